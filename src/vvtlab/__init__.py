@@ -1,0 +1,22 @@
+"""vvtlab: closed-loop multi-rate identification and OCC control design for VVT actuators.
+
+The pipeline (see ``docs/conventions.md``)::
+
+    excite (inverse PRBS) -> record (multi-rate, closed loop) -> Markov parameters
+      -> q-Markov COVER -> closed-loop model -> open-loop plant -> OCC / PI design
+      -> multi-rate closed-loop simulation -> metrics and reports
+"""
+
+from vvtlab.io import load_model, save_model
+from vvtlab.signals import inverse_prbs, mseq, prbs
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "__version__",
+    "inverse_prbs",
+    "load_model",
+    "mseq",
+    "prbs",
+    "save_model",
+]

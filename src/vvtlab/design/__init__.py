@@ -1,0 +1,3 @@
+"""vvtlab.design (under construction; see the issue that builds it)."""
+
+__all__: list[str] = []

@@ -1,0 +1,3 @@
+"""vvtlab.metrics (under construction; see the issue that builds it)."""
+
+__all__: list[str] = []

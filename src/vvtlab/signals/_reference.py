@@ -1,0 +1,110 @@
+"""Reference trajectories used in the thesis's experiments (SPEC §6)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["si_hcci_transition", "sinusoid", "square_wave", "steps", "time_grid"]
+
+
+def _check_positive(value: float, name: str, func: str) -> float:
+    v = float(value)
+    if not np.isfinite(v) or v <= 0:
+        raise ValueError(f"{func}: {name} must be a finite number > 0, got {value!r}")
+    return v
+
+
+def time_grid(duration: float, dt: float = 0.005) -> NDArray[np.float64]:
+    """Uniform controller-tick grid ``0, dt, ..., < duration`` (s)."""
+    duration = _check_positive(duration, "duration", "time_grid")
+    dt = _check_positive(dt, "dt", "time_grid")
+    n = int(np.floor(duration / dt + 1e-9))
+    return np.arange(n) * dt
+
+
+def steps(t: NDArray[np.float64], levels: Sequence[float],
+          times: Sequence[float]) -> NDArray[np.float64]:
+    """Piecewise-constant reference: ``levels[0]`` before ``times[0]``,
+    ``levels[k+1]`` from ``times[k]`` on.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Time grid, s.
+    levels : sequence of float, length K + 1
+        Levels (e.g. °CA).
+    times : sequence of float, length K
+        Switching times, s, increasing.
+    """
+    lv = np.asarray(levels, dtype=float)
+    tm = np.asarray(times, dtype=float)
+    if lv.ndim != 1 or tm.ndim != 1 or lv.size != tm.size + 1:
+        raise ValueError("steps: levels must have exactly one more entry than times, "
+                         f"got {lv.size} levels and {tm.size} times")
+    if tm.size and np.any(np.diff(tm) <= 0):
+        raise ValueError("steps: times must be strictly increasing")
+    idx = np.searchsorted(tm, np.asarray(t, dtype=float), side="right")
+    return lv[idx]
+
+
+def square_wave(t: NDArray[np.float64], low: float, high: float, period: float, *,
+                start_high: bool = False, delay: float = 0.0) -> NDArray[np.float64]:
+    """Square wave between ``low`` and ``high`` with the given period (s).
+
+    The first half period (after ``delay``) is at ``low`` unless
+    ``start_high``; before ``delay`` the reference is at the first level.
+    The thesis's bench tests step between -20° and 0° (Table 3-4).
+    """
+    period = _check_positive(period, "period", "square_wave")
+    tt = np.maximum(np.asarray(t, dtype=float) - delay, 0.0)
+    phase = np.floor(tt / (period / 2.0)).astype(int) % 2
+    first, second = (high, low) if start_high else (low, high)
+    return np.where(phase == 0, float(first), float(second))
+
+
+def sinusoid(t: NDArray[np.float64], *, amplitude: float, frequency: float,
+             mean: float = 0.0, phase: float = 0.0) -> NDArray[np.float64]:
+    """``mean + amplitude * sin(2 pi f t + phase)`` (thesis Table 4-5: 10° around 20°)."""
+    frequency = _check_positive(frequency, "frequency", "sinusoid")
+    return float(mean) + float(amplitude) * np.sin(
+        2 * np.pi * frequency * np.asarray(t, dtype=float) + phase)
+
+
+def si_hcci_transition(t: NDArray[np.float64], *, rpm: float, start: float = 0.0,
+                       initial: float = 0.0, change: float = -40.0,
+                       fractions: Sequence[float] = (0.5, 1.0 / 3.0, 1.0 / 6.0)
+                       ) -> NDArray[np.float64]:
+    """SI-HCCI transition reference (thesis §4.4).
+
+    The phase moves by ``change`` (°CA; -40 is a 40° retard, the bench used
+    -20) over ``len(fractions)`` engine cycles, a constant slope within each
+    cycle, covering ``fractions[i]`` of the change in cycle ``i`` (50 %,
+    33.3 %, 16.7 % in the thesis).
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Time grid, s.
+    rpm : float
+        Engine speed; one engine cycle lasts ``120 / rpm`` s.
+    start : float
+        Time the transition starts, s.
+    initial : float
+        Phase before the transition, °CA.
+    change : float
+        Total phase change, °CA.
+    fractions : sequence of float
+        Share of the change per cycle; must sum to 1.
+    """
+    rpm = _check_positive(rpm, "rpm", "si_hcci_transition")
+    fr = np.asarray(fractions, dtype=float)
+    if fr.ndim != 1 or fr.size == 0 or np.any(fr < 0) or abs(fr.sum() - 1.0) > 1e-9:
+        raise ValueError("si_hcci_transition: fractions must be non-negative and sum to 1, "
+                         f"got {list(fractions)!r}")
+    cycle = 120.0 / rpm
+    knots_t = start + cycle * np.arange(fr.size + 1)
+    knots_y = initial + change * np.concatenate([[0.0], np.cumsum(fr)])
+    return np.interp(np.asarray(t, dtype=float), knots_t, knots_y)

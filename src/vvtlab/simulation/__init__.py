@@ -1,0 +1,3 @@
+"""vvtlab.simulation (under construction; see the issue that builds it)."""
+
+__all__: list[str] = []
