@@ -1,3 +1,7 @@
-"""vvtlab.plants (under construction; see the issue that builds it)."""
+"""Plants: the HIL reference model, virtual hydraulic and electric VVT benches,
+the engine dyno.  Every plant satisfies :class:`Plant`.
+"""
 
-__all__: list[str] = []
+from vvtlab.plants._protocol import Plant
+
+__all__ = ["Plant"]
