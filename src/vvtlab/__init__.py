@@ -7,16 +7,20 @@ The pipeline (see ``docs/conventions.md``)::
       -> multi-rate closed-loop simulation -> metrics and reports
 """
 
-from vvtlab.io import load_model, save_model
+from vvtlab.io import EventChannel, Record, load_model, read_record, save_model, write_record
 from vvtlab.signals import inverse_prbs, mseq, prbs
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "EventChannel",
+    "Record",
     "__version__",
     "inverse_prbs",
     "load_model",
     "mseq",
     "prbs",
+    "read_record",
     "save_model",
+    "write_record",
 ]

@@ -2,11 +2,16 @@
 
 Functions and classes
 ---------------------
+Record, EventChannel
+    Multi-rate experiment record (fast grid + event-sampled channels).
+read_record, write_record
+    CSV, NPZ, MATLAB .mat and MDF4.
 save_model, load_model
     ``control.StateSpace`` <-> JSON model file (docs/conventions.md).
 """
 
 from vvtlab.io._atomic import atomic_path, atomic_write_bytes, atomic_write_text
+from vvtlab.io._formats import RecordFormat, read_record, write_record
 from vvtlab.io._model import (
     load_model,
     load_model_metadata,
@@ -14,8 +19,12 @@ from vvtlab.io._model import (
     model_to_dict,
     save_model,
 )
+from vvtlab.io._record import EventChannel, Record
 
 __all__ = [
+    "EventChannel",
+    "Record",
+    "RecordFormat",
     "atomic_path",
     "atomic_write_bytes",
     "atomic_write_text",
@@ -23,5 +32,7 @@ __all__ = [
     "load_model_metadata",
     "model_from_dict",
     "model_to_dict",
+    "read_record",
     "save_model",
+    "write_record",
 ]

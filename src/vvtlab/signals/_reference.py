@@ -22,7 +22,7 @@ def time_grid(duration: float, dt: float = 0.005) -> NDArray[np.float64]:
     duration = _check_positive(duration, "duration", "time_grid")
     dt = _check_positive(dt, "dt", "time_grid")
     n = int(np.floor(duration / dt + 1e-9))
-    return np.arange(n) * dt
+    return np.asarray(np.arange(n) * dt, dtype=np.float64)
 
 
 def steps(t: NDArray[np.float64], levels: Sequence[float],

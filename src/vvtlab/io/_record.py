@@ -1,0 +1,214 @@
+"""Multi-rate data records: fast-grid channels plus event-sampled channels."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["EventChannel", "Record"]
+
+
+def _as_vector(values: object, what: str) -> NDArray[np.float64]:
+    try:
+        arr = np.array(values, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{what}: expected a 1-D array of numbers") from exc
+    if arr.ndim != 1:
+        raise ValueError(f"{what}: expected a 1-D array, got shape {arr.shape}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"{what}: NaN or Inf at sample {k} (value {arr[k]})")
+    arr.setflags(write=False)
+    return arr
+
+
+def _check_name(name: object, what: str) -> str:
+    if not isinstance(name, str) or not name or name != name.strip() or "," in name:
+        raise ValueError(f"{what}: channel names must be non-empty strings without commas "
+                         f"or surrounding spaces, got {name!r}")
+    if name == "t" or name.endswith("_t"):
+        raise ValueError(f"{what}: channel name {name!r} is reserved (the suffix '_t' and the "
+                         "name 't' hold sample times in files)")
+    return name
+
+
+@dataclass(frozen=True)
+class EventChannel:
+    """A channel sampled at its own, possibly irregular, times.
+
+    Parameters
+    ----------
+    times : array_like, shape (K,)
+        Sample times, s, strictly increasing.
+    values : array_like, shape (K,)
+        Sample values (e.g. cam phase in °CA at crank events).
+    """
+
+    times: NDArray[np.float64]
+    values: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        t = _as_vector(self.times, "EventChannel.times")
+        v = _as_vector(self.values, "EventChannel.values")
+        if t.size != v.size:
+            raise ValueError(f"EventChannel: times has {t.size} samples but values has "
+                             f"{v.size}; they must have the same length")
+        if t.size > 1 and np.any(np.diff(t) <= 0):
+            k = int(np.flatnonzero(np.diff(t) <= 0)[0])
+            raise ValueError(f"EventChannel.times must be strictly increasing; sample {k + 1} "
+                             f"({t[k + 1]}) is not after sample {k} ({t[k]})")
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "values", v)
+
+    def __len__(self) -> int:
+        return int(self.times.size)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, EventChannel):
+            return NotImplemented
+        return bool(np.array_equal(self.times, other.times)
+                    and np.array_equal(self.values, other.values))
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True)
+class Record:
+    """A multi-rate experiment record.
+
+    Parameters
+    ----------
+    dt : float
+        Fast-grid period, s (the 5 ms controller tick).
+    fast : mapping of str to array_like, each shape (N,)
+        Channels on the uniform grid ``t0 + k * dt``: reference ``r``,
+        command ``u``, engine speed ``rpm``, ...  All the same length.
+    events : mapping of str to EventChannel, optional
+        Channels with their own sample times (cam phase at crank events).
+    t0 : float, optional
+        Time of the first fast sample, s.
+    units : mapping of str to str, optional
+        Unit of each channel (``"degCA"``, ``"V"``, ``"rpm"``...).
+    metadata : mapping of str to str, optional
+        Free-form provenance (operating point, controller, PRBS order...).
+
+    Raises
+    ------
+    ValueError
+        On NaN/Inf, length mismatch between fast channels, non-increasing
+        event times, a non-positive ``dt``, reserved or duplicate names, or
+        units for an unknown channel.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from vvtlab.io import EventChannel, Record
+    >>> rec = Record(dt=0.005, fast={"r": np.zeros(4)},
+    ...              events={"phase": EventChannel([0.0, 0.02], [1.0, 2.0])})
+    >>> rec.n_samples, rec.time[-1]
+    (4, 0.015)
+    """
+
+    dt: float
+    fast: Mapping[str, NDArray[np.float64]]
+    events: Mapping[str, EventChannel] = field(default_factory=dict)
+    t0: float = 0.0
+    units: Mapping[str, str] = field(default_factory=dict)
+    metadata: Mapping[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        dt = float(self.dt)
+        if not math.isfinite(dt) or dt <= 0:
+            raise ValueError(f"Record: dt must be a positive sample period in s, got {self.dt!r}")
+        t0 = float(self.t0)
+        if not math.isfinite(t0):
+            raise ValueError(f"Record: t0 must be finite, got {self.t0!r}")
+        if not isinstance(self.fast, Mapping):
+            raise TypeError("Record: fast must be a mapping of channel name to array")
+        fast: dict[str, NDArray[np.float64]] = {}
+        length: int | None = None
+        for name, values in self.fast.items():
+            _check_name(name, "Record.fast")
+            arr = _as_vector(values, f"Record: fast channel {name!r}")
+            if length is None:
+                length = arr.size
+            elif arr.size != length:
+                raise ValueError(f"Record: fast channel {name!r} has {arr.size} samples, "
+                                 f"expected {length} like the others")
+            fast[name] = arr
+        events: dict[str, EventChannel] = {}
+        for name, ch in dict(self.events).items():
+            _check_name(name, "Record.events")
+            if name in fast:
+                raise ValueError(f"Record: channel {name!r} is both a fast and an event channel")
+            if not isinstance(ch, EventChannel):
+                if isinstance(ch, tuple) and len(ch) == 2:
+                    ch = EventChannel(*ch)
+                else:
+                    raise TypeError(f"Record: event channel {name!r} must be an EventChannel "
+                                    "or a (times, values) pair")
+            events[name] = ch
+        if not fast and not events:
+            raise ValueError("Record: a record needs at least one channel")
+        units = {str(k): str(v) for k, v in dict(self.units).items()}
+        unknown = sorted(set(units) - set(fast) - set(events))
+        if unknown:
+            raise ValueError(f"Record: units given for unknown channel(s) {unknown}")
+        metadata = {str(k): str(v) for k, v in dict(self.metadata).items()}
+        object.__setattr__(self, "dt", dt)
+        object.__setattr__(self, "t0", t0)
+        object.__setattr__(self, "fast", MappingProxyType(fast))
+        object.__setattr__(self, "events", MappingProxyType(events))
+        object.__setattr__(self, "units", MappingProxyType(units))
+        object.__setattr__(self, "metadata", MappingProxyType(metadata))
+
+    @property
+    def n_samples(self) -> int:
+        """Number of fast-grid samples ``N``."""
+        for arr in self.fast.values():
+            return int(arr.size)
+        return 0
+
+    @property
+    def time(self) -> NDArray[np.float64]:
+        """Fast-grid times ``t0 + k * dt``, shape (N,), s."""
+        return np.asarray(self.t0 + np.arange(self.n_samples) * self.dt, dtype=np.float64)
+
+    @property
+    def channels(self) -> tuple[str, ...]:
+        """All channel names, fast first."""
+        return (*self.fast, *self.events)
+
+    def __getitem__(self, name: str) -> NDArray[np.float64]:
+        """Values of a fast or event channel by name."""
+        if name in self.fast:
+            return self.fast[name]
+        if name in self.events:
+            return self.events[name].values
+        raise KeyError(f"unknown channel {name!r}; the record has {list(self.channels)}")
+
+    def sample_times(self, name: str) -> NDArray[np.float64]:
+        """Sample times of a channel (the fast grid for a fast channel), s."""
+        if name in self.events:
+            return self.events[name].times
+        if name in self.fast:
+            return self.time
+        raise KeyError(f"unknown channel {name!r}; the record has {list(self.channels)}")
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Record):
+            return NotImplemented
+        return (self.dt == other.dt and self.t0 == other.t0
+                and list(self.fast) == list(other.fast)
+                and all(np.array_equal(self.fast[k], other.fast[k]) for k in self.fast)
+                and dict(self.events) == dict(other.events)
+                and dict(self.units) == dict(other.units)
+                and dict(self.metadata) == dict(other.metadata))
+
+    __hash__ = None  # type: ignore[assignment]
