@@ -17,6 +17,7 @@ __all__ = ["CliError", "main"]
 #: Sub-command modules, in the order ``--help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
     "vvtlab.cli._prbs",
+    "vvtlab.cli._demo",
 )
 
 

@@ -1,0 +1,24 @@
+"""``vvtlab demo``: the main job on the built-in virtual bench."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def register(sub: Any) -> argparse.ArgumentParser:
+    p: argparse.ArgumentParser = sub.add_parser(
+        "demo", help="run the main job on the built-in virtual bench",
+        description="Run the whole loop on the built-in virtual bench and write a report.")
+    p.add_argument("-o", "--output", default="demo-output", help="output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from vvtlab.experiments import Progress, null_progress, run_demo
+
+    result = run_demo(args.output, progress=null_progress if args.quiet else Progress())
+    print(f"report: {result.report}")
+    return 0
