@@ -18,7 +18,7 @@ demo: $(STAMP)
 	$(VENV)/bin/vvtlab demo -o demo-output
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/ruff check src tests $(wildcard benchmarks)
 
 typecheck: $(STAMP)
 	$(VENV)/bin/mypy
