@@ -9,12 +9,14 @@ The pipeline (see ``docs/conventions.md``)::
 
 from vvtlab.io import EventChannel, Record, load_model, read_record, save_model, write_record
 from vvtlab.signals import inverse_prbs, mseq, prbs
+from vvtlab.simulation import SimulationResult, simulate
 
 __version__ = "0.1.0"
 
 __all__ = [
     "EventChannel",
     "Record",
+    "SimulationResult",
     "__version__",
     "inverse_prbs",
     "load_model",
@@ -22,5 +24,6 @@ __all__ = [
     "prbs",
     "read_record",
     "save_model",
+    "simulate",
     "write_record",
 ]

@@ -1,3 +1,33 @@
-"""vvtlab.simulation (under construction; see the issue that builds it)."""
+"""Multi-rate closed-loop simulation of VVT control loops (SPEC §6).
 
-__all__: list[str] = []
+Functions and classes
+---------------------
+simulate, SimulationResult
+    5 ms controller ticks with zero-order hold, cam phase sampled at crank
+    events from the engine speed, quantized and held.
+Controller, Feedforward, LinearController, as_controller
+    The controller / feedforward protocols and the LTI adapter.
+SpeedProfile, speed_profile, crank_event_times
+    Engine speed over time and the crank-event (cam sample) times.
+"""
+
+from vvtlab.simulation._controller import (
+    Controller,
+    Feedforward,
+    LinearController,
+    as_controller,
+)
+from vvtlab.simulation._engine import SpeedProfile, crank_event_times, speed_profile
+from vvtlab.simulation._simulate import SimulationResult, simulate
+
+__all__ = [
+    "Controller",
+    "Feedforward",
+    "LinearController",
+    "SimulationResult",
+    "SpeedProfile",
+    "as_controller",
+    "crank_event_times",
+    "simulate",
+    "speed_profile",
+]

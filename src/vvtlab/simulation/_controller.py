@@ -1,0 +1,147 @@
+"""Controller and feedforward protocols, and the LTI-controller adapter."""
+
+from __future__ import annotations
+
+from numbers import Real
+from typing import Any, Protocol, runtime_checkable
+
+import control
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["Controller", "Feedforward", "LinearController", "as_controller"]
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """A discrete controller run once per controller tick.
+
+    ``step`` receives the tracking error ``e = r - y_measured`` (shape
+    ``(p,)``, °CA) at the tick and returns the command ``u`` (shape ``(m,)``
+    or a scalar for one channel) applied (after saturation) until the next
+    tick.  Sign: negative feedback, ``e = r - y`` (docs/conventions.md).
+    """
+
+    def reset(self) -> None:
+        """Return to the initial (zero) state before a run."""
+        ...
+
+    def step(self, e: NDArray[np.float64]) -> Any:
+        """One tick: error in, command out."""
+        ...
+
+
+@runtime_checkable
+class Feedforward(Protocol):
+    """A feedforward term added to the controller output each tick.
+
+    ``step(t, r, rpm)`` receives the tick time (s), the reference at the tick
+    (float for one channel, ``(p,)`` array otherwise) and the engine speed
+    (rpm), and returns ``u_ff`` (scalar or ``(m,)``), e.g. the EVVT
+    feedforward (4.32)-(4.33).
+    """
+
+    def reset(self) -> None:
+        ...
+
+    def step(self, t: float, r: Any, rpm: float) -> Any:
+        ...
+
+
+class LinearController:
+    """Discrete state-space controller ``x+ = A x + B e``, ``u = C x + D e``.
+
+    Parameters
+    ----------
+    A, B, C, D : ndarray
+        Discrete-time matrices at the controller tick (``B`` is ``(n, p)``,
+        ``D`` is ``(m, p)``).
+
+    Notes
+    -----
+    The output uses the current error (``D`` feedthrough) and the state
+    before the update, so ``step`` reproduces
+    ``control.forced_response`` of the same discrete system sample by sample.
+    """
+
+    def __init__(self, A: NDArray[np.float64], B: NDArray[np.float64],
+                 C: NDArray[np.float64], D: NDArray[np.float64]) -> None:
+        self.D = np.atleast_2d(np.asarray(D, dtype=float))
+        m, p = self.D.shape
+        a = np.asarray(A, dtype=float)
+        ns = int(a.shape[0]) if a.ndim == 2 else int(a.size > 0)
+        self.A = a.reshape(ns, ns)
+        self.B = np.asarray(B, dtype=float).reshape(ns, p)
+        self.C = np.asarray(C, dtype=float).reshape(m, ns)
+        self.n_states = self.A.shape[0]
+        self.n_inputs = self.B.shape[1]   # error channels
+        self.n_outputs = self.D.shape[0]  # command channels
+        self.x = np.zeros(self.n_states)
+
+    def reset(self) -> None:
+        self.x = np.zeros(self.n_states)
+
+    def step(self, e: NDArray[np.float64]) -> NDArray[np.float64]:
+        x = self.x
+        u: NDArray[np.float64] = self.C @ x + self.D @ e
+        self.x = self.A @ x + self.B @ e
+        return u
+
+
+def as_controller(controller: Any, dt: float) -> tuple[Any, str]:
+    """Adapt ``controller`` to the :class:`Controller` protocol at tick ``dt``.
+
+    Parameters
+    ----------
+    controller : control.StateSpace, control.TransferFunction, float, ndarray,
+        or an object with ``reset()`` and ``step(e)``
+        A discrete LTI controller must have ``dt`` equal to the tick (or
+        ``dt=True``, taken as the tick); a continuous one is discretized by
+        Tustin (bilinear) at ``dt`` with ``control.sample_system``; a number
+        or ``(m, p)`` array is a static gain.
+    dt : float
+        Controller tick, s.
+
+    Returns
+    -------
+    controller : Controller
+    description : str
+        How it was adapted (``"discrete"``, ``"tustin"``, ``"gain"``, ``"object"``).
+
+    Raises
+    ------
+    ValueError
+        Discrete controller at a different sample period.
+    TypeError
+        Anything else.
+    """
+    if isinstance(controller, control.StateSpace | control.TransferFunction):
+        kdt = controller.dt
+        how = "discrete"
+        if kdt is None or kdt == 0:
+            controller = control.sample_system(controller, dt, method="tustin")
+            how = "tustin"
+        elif kdt is not True and abs(float(kdt) - dt) > 1e-12 * max(dt, 1.0):
+            raise ValueError(f"simulate: controller is discrete at dt={kdt} s but the "
+                             f"controller tick is dt={dt} s; resample it first")
+        ss = control.ss(controller)
+        return LinearController(np.asarray(ss.A), np.asarray(ss.B), np.asarray(ss.C),
+                                np.asarray(ss.D)), how
+    if isinstance(controller, Real) and not isinstance(controller, bool):
+        k = float(controller)
+        return LinearController(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
+                                np.array([[k]])), "gain"
+    if isinstance(controller, np.ndarray | list | tuple):
+        K = np.atleast_2d(np.asarray(controller, dtype=float))
+        if K.ndim != 2:
+            raise TypeError("simulate: a gain controller must be a number or an (m, p) "
+                            f"array, got shape {np.shape(controller)}")
+        m, p = K.shape
+        return LinearController(np.zeros((0, 0)), np.zeros((0, p)), np.zeros((m, 0)),
+                                K), "gain"
+    if callable(getattr(controller, "step", None)) and callable(
+            getattr(controller, "reset", None)):
+        return controller, "object"
+    raise TypeError("simulate: controller must be a control.StateSpace/TransferFunction, "
+                    "a gain, an object with reset() and step(e), or None (open loop); "
+                    f"got {type(controller).__name__}")

@@ -1,0 +1,426 @@
+"""The multi-rate closed-loop simulator (SPEC §6)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from numbers import Real
+from typing import Any
+
+import control
+import numpy as np
+from numpy.typing import NDArray
+
+from vvtlab.plants import LinearPlant, Plant
+from vvtlab.simulation._controller import LinearController, as_controller
+from vvtlab.simulation._engine import crank_event_times, speed_profile
+
+__all__ = ["SimulationResult", "simulate"]
+
+_F = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Outcome of :func:`simulate`.
+
+    Single-channel signals are ``(N,)`` arrays, multichannel ones ``(N, ch)``
+    (time along axis 0); event signals are ``(K,)`` / ``(K, ch)``.
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        Controller ticks ``k * dt``, s.
+    reference : ndarray, shape (N,) or (N, p)
+        Reference at the ticks, °CA (open loop: the command reference).
+    command : ndarray, shape (N,) or (N, m)
+        Command applied over ``[t_k, t_k + dt)`` after saturation (V, rpm...).
+    measured : ndarray, shape (N,) or (N, p)
+        Cam phase the controller saw at each tick: the latest crank-event
+        sample at or before the tick, quantized and held, °CA.
+    phase : ndarray, shape (N,) or (N, p)
+        True cam phase at the ticks (before the control update), °CA.
+    rpm : ndarray, shape (N,)
+        Engine speed at the ticks, rpm.
+    event_times : ndarray, shape (K,)
+        Crank-event (cam sample) times, s.
+    event_measured : ndarray, shape (K,) or (K, p)
+        Quantized samples taken at the events, °CA.
+    event_phase : ndarray, shape (K,) or (K, p)
+        True phase at the events, °CA.
+    event_tick : ndarray of int, shape (K,)
+        Index of the tick at which the controller first sees each event
+        (``ceil(t_event / dt)``).
+    controller_output : ndarray, shape (N,) or (N, m)
+        Controller plus feedforward output before saturation.
+    feedforward : ndarray or None
+        Feedforward part of ``controller_output`` (None without feedforward).
+    states : ndarray or None, shape (N, n_states)
+        Plant state at the ticks if requested (``record_states=True``) and
+        the plant has a ``state()`` method.
+    dt : float
+        Controller tick, s.
+    events_per_cycle : int
+    quantization : float
+        Measurement resolution, °CA (0: none).
+    closed_loop : bool
+    metadata : mapping
+        Free-form description (plant, controller adaptation, seed, ...).
+    """
+
+    time: _F
+    reference: _F
+    command: _F
+    measured: _F
+    phase: _F
+    rpm: _F
+    event_times: _F
+    event_measured: _F
+    event_phase: _F
+    event_tick: NDArray[np.int64]
+    controller_output: _F
+    feedforward: _F | None
+    states: _F | None
+    dt: float
+    events_per_cycle: int
+    quantization: float
+    closed_loop: bool
+    metadata: Mapping[str, str] = field(default_factory=dict)
+
+    @property
+    def error(self) -> _F:
+        """Tracking error ``reference - measured`` at the ticks (closed loop), °CA."""
+        return np.asarray(self.reference - self.measured)
+
+    def to_record(self) -> Any:
+        """The run as a :class:`vvtlab.io.Record` (an experiment record).
+
+        Fast channels ``r`` (reference; in open loop the command reference),
+        ``u`` (applied command), ``rpm``, ``y`` (held measurement seen by the
+        controller) and ``phase_true``; event channel ``phase`` = the
+        quantized samples at the crank events, so identification can be run
+        on a simulated experiment.  Multichannel signals become ``r1, r2,
+        ...``, ``u1, ...``, ``phase1, ...``.
+        """
+        from vvtlab.io import EventChannel, Record
+
+        fast: dict[str, _F] = {}
+        events: dict[str, Any] = {}
+        units: dict[str, str] = {"rpm": "rpm"}
+
+        def put(name: str, arr: _F, unit: str) -> None:
+            a = np.asarray(arr, dtype=float)
+            if a.ndim == 1:
+                fast[name] = a
+                units[name] = unit
+            else:
+                for j in range(a.shape[1]):
+                    fast[f"{name}{j + 1}"] = np.ascontiguousarray(a[:, j])
+                    units[f"{name}{j + 1}"] = unit
+
+        put("r", self.reference, "degCA" if self.closed_loop else "")
+        put("u", self.command, "")
+        fast["rpm"] = np.asarray(self.rpm, dtype=float)
+        put("y", self.measured, "degCA")
+        put("phase_true", self.phase, "degCA")
+        ev = np.asarray(self.event_measured, dtype=float)
+        if ev.ndim == 1:
+            events["phase"] = EventChannel(self.event_times.copy(), ev.copy())
+            units["phase"] = "degCA"
+        else:
+            for j in range(ev.shape[1]):
+                events[f"phase{j + 1}"] = EventChannel(self.event_times.copy(),
+                                                       np.ascontiguousarray(ev[:, j]))
+                units[f"phase{j + 1}"] = "degCA"
+        meta = {str(k): str(v) for k, v in self.metadata.items()}
+        meta.setdefault("events_per_cycle", str(self.events_per_cycle))
+        meta.setdefault("quantization_degCA", repr(self.quantization))
+        return Record(dt=self.dt, fast=fast, events=events, units=units, metadata=meta)
+
+
+def _positive(value: Any, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise TypeError(f"simulate: {name} must be a number, got {type(value).__name__}")
+    v = float(value)
+    if not (np.isfinite(v) and v > 0):
+        raise ValueError(f"simulate: {name} must be a finite number > 0, got {value!r}")
+    return v
+
+
+def _signal_on_grid(sig: Any, t: _F, width: int, name: str) -> _F:
+    """Reference / command on the ticks as ``(N, width)``."""
+    n = t.size
+    if callable(sig):
+        try:
+            out = np.asarray(sig(t), dtype=float)
+        except (TypeError, ValueError):
+            out = np.array([np.asarray(sig(float(ti)), dtype=float) for ti in t])
+        if out.ndim == 0:
+            out = np.full(n, float(out))
+    elif isinstance(sig, Real) and not isinstance(sig, bool):
+        out = np.full((n, width), float(sig))
+    elif isinstance(sig, np.ndarray | list | tuple):
+        out = np.asarray(sig, dtype=float)
+    else:
+        raise TypeError(f"simulate: {name} must be an array on the tick grid, a number or a "
+                        f"callable of t, got {type(sig).__name__}")
+    if out.ndim == 1:
+        out = out[:, None]
+    if out.ndim != 2 or out.shape[0] != n or out.shape[1] not in (1, width):
+        raise ValueError(f"simulate: {name} must have shape ({n},) or ({n}, {width}) "
+                         f"(one value per controller tick of dt over the duration), "
+                         f"got shape {np.shape(out)}")
+    if out.shape[1] != width:
+        out = np.repeat(out, width, axis=1)
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"simulate: {name} contains non-finite values")
+    return np.ascontiguousarray(out)
+
+
+def _as_plant(plant: Any) -> Any:
+    if isinstance(plant, control.StateSpace | control.TransferFunction):
+        return LinearPlant(plant)
+    if not isinstance(plant, Plant):
+        raise TypeError("simulate: plant must satisfy the vvtlab.plants.Plant protocol "
+                        "(n_inputs, n_outputs, input_limits, reset, advance, phase) or be a "
+                        f"python-control LTI model, got {type(plant).__name__}")
+    return plant
+
+
+def _squeeze(a: _F) -> _F:
+    return a[:, 0].copy() if a.ndim == 2 and a.shape[1] == 1 else a
+
+
+def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
+             dt: float = 0.005, rpm: Any = 1500.0, events_per_cycle: int = 4,
+             quantization: float = 1.0, feedforward: Any = None, seed: int = 0,
+             rng: np.random.Generator | None = None,
+             initial_phase: Any = None, event_offset: float = 0.0,
+             record_states: bool = False) -> SimulationResult:
+    """Simulate a multi-rate VVT control loop (or an open-loop run).
+
+    Parameters
+    ----------
+    plant : Plant or control.StateSpace / control.TransferFunction
+        The actuator (:class:`vvtlab.plants.Plant`); an LTI model (command
+        in, phase out) is wrapped in :class:`vvtlab.plants.LinearPlant`.
+    controller : control LTI, number, (m, p) array, Controller, or None
+        Maps ``e = r - y`` to ``u`` at each tick.  Discrete LTI at ``dt``
+        is used as is; a continuous one is discretized by **Tustin** at
+        ``dt`` (``control.sample_system(K, dt, method="tustin")``); numbers
+        and arrays are static gains; any object with ``reset()`` and
+        ``step(e) -> u`` (:class:`Controller`) is called as is.  ``None``
+        runs open loop: ``reference`` is then the command.
+    reference : array (N,) or (N, p), number, or callable of t
+        Reference at the ``N = floor(duration / dt)`` ticks ``k * dt``
+        (°CA; the arrays of :mod:`vvtlab.signals` on ``time_grid(duration,
+        dt)`` fit), or a function of time evaluated there.
+    duration : float
+        Length of the run, s; ``N = floor(duration / dt + 1e-9)`` ticks.
+    dt : float
+        Controller tick, s (0.005 in the thesis).
+    rpm : float, array (N,), or callable of t
+        Engine speed; an array gives the speed at each tick (linear in
+        between), a callable is sampled 8 times per tick.  Crank events
+        come from integrating the crank angle.
+    events_per_cycle : int
+        Cam samples per engine cycle (4 on the benches); the event period
+        at constant speed is ``120 / (rpm * events_per_cycle)`` s.
+    quantization : float
+        Measurement resolution, °CA: samples are rounded to the nearest
+        multiple (``q * floor(y / q + 1/2)``); 0 turns it off.
+    feedforward : Feedforward, optional
+        Object with ``reset()`` and ``step(t, r, rpm) -> u_ff``; ``u_ff`` is
+        added to the controller output before saturation.
+    seed : int
+        Seed of the ``numpy.random.default_rng`` passed to ``plant.reset``
+        (noise and disturbances belong to the plant).
+    rng : numpy.random.Generator, optional
+        Use this generator instead of one built from ``seed``.
+    initial_phase : float or array (p,), optional
+        Phase to start at (passed to ``plant.reset``); default the plant's
+        rest position.
+    event_offset : float
+        Crank angle of the first event, ° in ``[0, 720 / events_per_cycle)``;
+        0 puts an event at ``t = 0``.  Before the first event the sensor
+        shows the (quantized) phase at ``t = 0``.
+    record_states : bool
+        Record ``plant.state()`` at the ticks when the plant has one.
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    ValueError
+        Non-positive ``duration``/``dt``/``rpm``, wrong signal shapes,
+        negative ``quantization``, controller at another sample period, or
+        controller/plant dimensions that do not fit.
+    TypeError
+        Plant, controller or signals of the wrong type.
+
+    Notes
+    -----
+    Each tick ``t_k = k dt``: record the true phase, form
+    ``e_k = r_k - y_held``, ``u_k = sat(K(e_k) + u_ff,k)`` with the plant's
+    ``input_limits``; hold ``u_k`` over ``[t_k, t_k+1)``, advancing the
+    plant to each crank event in ``(t_k, t_k+1]`` and sampling (and
+    quantizing) the phase there.  An event that falls between two ticks is
+    seen at the next tick at or after it (``ceil``); an event within
+    ``1e-9 dt`` of a tick counts as at the tick.  Saturation of the command
+    and mechanical stops of the phase are the plant's.  The controller has
+    no anti-windup (neither had the thesis's).  With one event per tick
+    (e.g. 6000 rpm and 4 events per cycle), quantization 0 and a linear
+    plant this is the ordinary single-rate sampled-data loop (zoh plant,
+    discrete controller).  Deterministic given ``seed``.
+
+    Examples
+    --------
+    >>> import control
+    >>> from vvtlab.plants import HILPlant
+    >>> res = simulate(HILPlant(), 0.5, 10.0, duration=1.0, rpm=1500)
+    >>> res.measured.shape, res.event_times[:3].round(3).tolist()
+    ((200,), [0.0, 0.02, 0.04])
+    """
+    dt = _positive(dt, "dt")
+    duration = _positive(duration, "duration")
+    if isinstance(quantization, bool) or not isinstance(quantization, Real) or not (
+            np.isfinite(quantization) and quantization >= 0):
+        raise ValueError(f"simulate: quantization must be a number >= 0 (°CA), "
+                         f"got {quantization!r}")
+    q = float(quantization)
+    n = int(np.floor(duration / dt + 1e-9))
+    if n < 1:
+        raise ValueError(f"simulate: duration must cover at least one tick of dt={dt} s, "
+                         f"got {duration}")
+    plant = _as_plant(plant)
+    m, p = int(plant.n_inputs), int(plant.n_outputs)
+    t = np.arange(n) * dt
+
+    closed = controller is not None
+    ctrl: Any = None
+    how = "open loop"
+    if closed:
+        ctrl, how = as_controller(controller, dt)
+        if isinstance(ctrl, LinearController):
+            if ctrl.n_inputs != p or ctrl.n_outputs != m:
+                if ctrl.n_inputs == 1 and ctrl.n_outputs == 1 and how == "gain":
+                    k = float(ctrl.D[0, 0])
+                    if m != p:
+                        raise ValueError(f"simulate: a scalar gain needs a square plant, got "
+                                         f"{m} inputs and {p} outputs")
+                    ctrl = LinearController(np.zeros((0, 0)), np.zeros((0, p)),
+                                            np.zeros((m, 0)), k * np.eye(m))
+                else:
+                    raise ValueError(
+                        f"simulate: controller maps {ctrl.n_inputs} errors to "
+                        f"{ctrl.n_outputs} commands but the plant has {p} outputs and "
+                        f"{m} inputs")
+    ref = _signal_on_grid(reference, t, p if closed else m, "reference")
+    prof = speed_profile(rpm, t)
+    rpm_t = prof(t) if not prof.constant else np.full(n, prof.knot_rpm[0])
+    ev_t = crank_event_times(prof, float(t[-1]), events_per_cycle=events_per_cycle,
+                             offset=float(event_offset))
+    # snap events that coincide with ticks (rounding) onto the tick
+    kk = np.rint(ev_t / dt)
+    near = np.abs(ev_t - kk * dt) <= 1e-9 * dt
+    ev_t = np.where(near, kk * dt, ev_t)
+    ev_tick = np.where(near, kk, np.ceil(ev_t / dt)).astype(np.int64)
+    n_ev = ev_t.size
+
+    lo, hi = (np.asarray(plant.input_limits[0], dtype=float).reshape(m),
+              np.asarray(plant.input_limits[1], dtype=float).reshape(m))
+    gen = rng if rng is not None else np.random.default_rng(seed)
+    init = None if initial_phase is None else np.broadcast_to(
+        np.asarray(initial_phase, dtype=float), (p,)).copy()
+    plant.reset(rng=gen, rpm=float(rpm_t[0]), phase=init)
+    if ctrl is not None:
+        ctrl.reset()
+    if feedforward is not None:
+        if not (callable(getattr(feedforward, "step", None))
+                and callable(getattr(feedforward, "reset", None))):
+            raise TypeError("simulate: feedforward must have reset() and step(t, r, rpm), "
+                            f"got {type(feedforward).__name__}")
+        feedforward.reset()
+    state_fn = getattr(plant, "state", None) if record_states else None
+
+    phase_out = np.empty((n, p))
+    meas_out = np.empty((n, p))
+    cmd_out = np.empty((n, m))
+    raw_out = np.empty((n, m))
+    ff_out = np.zeros((n, m)) if feedforward is not None else None
+    states_out: list[_F] | None = [] if callable(state_fn) else None
+    ev_meas = np.empty((n_ev, p))
+    ev_true = np.empty((n_ev, p))
+
+    def quant(y: _F) -> _F:
+        if q > 0:
+            return q * np.floor(y / q + 0.5)
+        return np.array(y, dtype=float)
+
+    y0 = np.asarray(plant.phase(), dtype=float).reshape(p)
+    y_held = quant(y0)
+    i_ev = 0
+    while i_ev < n_ev and ev_t[i_ev] <= 0.0:
+        ev_true[i_ev] = y0
+        ev_meas[i_ev] = y_held
+        i_ev += 1
+
+    const_rpm = prof.constant
+    rpm_c = float(rpm_t[0])
+    single_ff = p == 1
+    for k in range(n):
+        tk = t[k]
+        phase_out[k] = plant.phase()
+        meas_out[k] = y_held
+        if states_out is not None and state_fn is not None:
+            states_out.append(np.array(state_fn(), dtype=float).ravel())
+        rk = ref[k]
+        if ctrl is not None:
+            u = np.asarray(ctrl.step(rk - y_held), dtype=float).reshape(m)
+        else:
+            u = rk.copy()
+        if feedforward is not None and ff_out is not None:
+            uff = np.asarray(feedforward.step(float(tk), float(rk[0]) if single_ff else rk,
+                                              float(rpm_t[k])), dtype=float).reshape(m)
+            ff_out[k] = uff
+            u = u + uff
+        raw_out[k] = u
+        us = np.minimum(np.maximum(u, lo), hi)
+        cmd_out[k] = us
+        if k == n - 1:
+            break
+        t_next = t[k + 1]
+        ta = tk
+        while i_ev < n_ev and ev_t[i_ev] <= t_next:
+            te = ev_t[i_ev]
+            if te > ta:
+                plant.advance(us, ta, te, rpm_c if const_rpm else
+                              float(prof(0.5 * (ta + te))))
+                ta = te
+            y = np.asarray(plant.phase(), dtype=float).reshape(p)
+            ev_true[i_ev] = y
+            y_held = quant(y)
+            ev_meas[i_ev] = y_held
+            i_ev += 1
+        if t_next > ta:
+            plant.advance(us, ta, t_next, rpm_c if const_rpm else
+                          float(prof(0.5 * (ta + t_next))))
+
+    ev_t = ev_t[:i_ev]
+    meta = {"plant": type(plant).__name__, "controller": how, "seed": str(seed),
+            "dt": repr(dt), "events_per_cycle": str(int(events_per_cycle)),
+            "quantization_degCA": repr(q)}
+    if const_rpm:
+        meta["rpm"] = repr(rpm_c)
+    return SimulationResult(
+        time=t, reference=_squeeze(ref), command=_squeeze(cmd_out),
+        measured=_squeeze(meas_out), phase=_squeeze(phase_out), rpm=rpm_t,
+        event_times=ev_t, event_measured=_squeeze(ev_meas[:i_ev]),
+        event_phase=_squeeze(ev_true[:i_ev]), event_tick=ev_tick[:i_ev],
+        controller_output=_squeeze(raw_out),
+        feedforward=None if ff_out is None else _squeeze(ff_out),
+        states=None if states_out is None else np.array(states_out),
+        dt=dt, events_per_cycle=int(events_per_cycle), quantization=q,
+        closed_loop=closed, metadata=meta)
