@@ -18,6 +18,7 @@ __all__ = ["CliError", "main"]
 COMMAND_MODULES: tuple[str, ...] = (
     "vvtlab.cli._prbs",
     "vvtlab.cli._demo",
+    "vvtlab.cli._reproduce",
 )
 
 

@@ -2,5 +2,27 @@
 
 from vvtlab.experiments._demo import DemoResult, run_demo
 from vvtlab.experiments._progress import Progress, ProgressCallback, null_progress
+from vvtlab.experiments._reproduce import (
+    CHECKLIST,
+    SLIPS,
+    ItemContext,
+    ItemResult,
+    ReproductionResult,
+    reproduce,
+    reproduction_item,
+)
 
-__all__ = ["DemoResult", "Progress", "ProgressCallback", "null_progress", "run_demo"]
+__all__ = [
+    "CHECKLIST",
+    "SLIPS",
+    "DemoResult",
+    "ItemContext",
+    "ItemResult",
+    "Progress",
+    "ProgressCallback",
+    "ReproductionResult",
+    "null_progress",
+    "reproduce",
+    "reproduction_item",
+    "run_demo",
+]

@@ -1,0 +1,31 @@
+"""``vvtlab reproduce``: the thesis reproduction report."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def register(sub: Any) -> argparse.ArgumentParser:
+    p: argparse.ArgumentParser = sub.add_parser(
+        "reproduce", help="reproduce the thesis's tables and equations side by side",
+        description="Reproduce every item of the thesis checklist (SPEC §8): thesis number, "
+                    "vvtlab number, verdict; writes report.md/html, summary.json, tables, "
+                    "figures.")
+    p.add_argument("chapter", choices=("chapter2", "chapter3", "chapter4", "all"))
+    p.add_argument("-o", "--output", default="reproduction", help="output folder")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--seed", type=int, default=0, help="seed for simulated noise (default 0)")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from vvtlab.experiments import Progress, null_progress, reproduce
+
+    res = reproduce(args.chapter, args.output, figures=not args.no_figures, seed=args.seed,
+                    progress=null_progress if args.quiet else Progress())
+    counts = ", ".join(f"{k} {v}" for k, v in res.counts.items())
+    print(f"{len(res.items)} items ({counts}) in {res.seconds:.0f} s; report: {res.report}")
+    return 0

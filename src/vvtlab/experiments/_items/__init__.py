@@ -1,0 +1,1 @@
+"""Reproduction items; each module registers its items on import."""
