@@ -250,6 +250,7 @@ def test_feedforward_added_before_saturation() -> None:
     res = simulate(ct.tf([1.0], [1.0, 0.0]), 0.0, 0.0, duration=0.5, rpm=1500,
                    feedforward=ff, quantization=0)
     assert ff.calls == 100
+    assert res.feedforward is not None
     np.testing.assert_allclose(res.feedforward, 15.0)
     np.testing.assert_allclose(res.command, 15.0)
     with pytest.raises(TypeError, match="feedforward"):

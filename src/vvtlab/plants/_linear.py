@@ -8,16 +8,64 @@ period and hold their output in between.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import control
 import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["LinearPlant"]
+__all__ = ["LinearPlant", "affine_kernel", "dot_kernel"]
 
 _CACHE_MAX = 4096
+_KERNELS: dict[int, Callable[..., list[float]]] = {}
+
+
+_DOTS: dict[int, Callable[..., float]] = {}
+
+
+def dot_kernel(n: int) -> Callable[..., float]:
+    """``f((c, (d,)), x, u) -> c . x + d u`` unrolled for ``n`` states."""
+    f = _DOTS.get(n)
+    if f is None:
+        terms = " + ".join([f"c[{j}] * x[{j}]" for j in range(n)] + ["d[0] * u"])
+        ns: dict[str, Any] = {}
+        exec(compile(f"def dot(cd, x, u):\n    c, d = cd\n    return {terms}\n",
+                     f"<dot_kernel {n}>", "exec"), ns)
+        f = ns["dot"]
+        _DOTS[n] = f
+    return f
+
+
+def affine_kernel(n: int) -> Callable[..., list[float]]:
+    """``f(M, g, x, u) -> M x + g u`` unrolled for ``n`` states on Python floats.
+
+    ``M`` is the ``n x n`` matrix flattened row-major (a tuple of floats),
+    ``g`` a tuple of ``n`` floats, ``x`` a sequence of ``n`` floats, ``u`` a
+    float.  For the small models of VVT loops (1-8 states) this is several
+    times faster than numpy, whose per-call overhead dominates.
+    """
+    f = _KERNELS.get(n)
+    if f is not None:
+        return f
+    if n == 0:
+        def zero(M: Any, g: Any, x: Any, u: float) -> list[float]:
+            return []
+        _KERNELS[0] = zero
+        return zero
+    xs = ", ".join(f"x{j}" for j in range(n))
+    rows = []
+    for i in range(n):
+        terms = " + ".join(f"M[{i * n + j}] * x{j}" for j in range(n))
+        rows.append(f"{terms} + g[{i}] * u")
+    src = (f"def kernel(M, g, x, u):\n    {xs}{',' if n == 1 else ''} = x\n"
+           f"    return [{', '.join(rows)}]\n")
+    ns: dict[str, Any] = {}
+    exec(compile(src, f"<affine_kernel {n}>", "exec"), ns)  # generated arithmetic only
+    f = ns["kernel"]
+    _KERNELS[n] = f
+    return f
 
 
 def _limits(value: tuple[ArrayLike, ArrayLike] | None, m: int,
@@ -116,10 +164,37 @@ class LinearPlant:
         self._phase_limits = (None if phase_limits is None
                               else _limits(phase_limits, self.n_outputs, "LinearPlant"))
         self._cache: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
-        self.x = np.zeros(self.n_states)
+        # small continuous single-input single-output models run on Python floats:
+        # numpy's per-call overhead dominates for 1..8 states
+        self._small = (self.dt == 0.0 and self.n_inputs == 1 and self.n_outputs == 1
+                       and self.n_states <= 8 and self._phase_limits is None)
+        self._scache: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = {}
+        self._kernel = affine_kernel(self.n_states)
+        self._c = [float(v) for v in self.C.ravel()] if self._small else []
+        self._d = float(self.D[0, 0]) if self._small else 0.0
+        self._xs: list[float] = [0.0] * self.n_states
+        self._us = 0.0
+        self._cd = (tuple(self._c), (self._d,))
+        self._out = dot_kernel(self.n_states)
+        self._x = np.zeros(self.n_states)
         self._u = np.zeros(self.n_inputs)
         self._k = 0
         self._latched = False
+
+    @property
+    def x(self) -> NDArray[np.float64]:
+        """Current state, shape ``(n_states,)``."""
+        return np.array(self._xs) if self._small else self._x
+
+    @x.setter
+    def x(self, value: NDArray[np.float64]) -> None:
+        v = np.asarray(value, dtype=float).reshape(self.n_states)
+        self._x = v.copy()
+        self._xs = [float(a) for a in v]
+
+    def state(self) -> NDArray[np.float64]:
+        """Copy of the current state (recorded by ``simulate(record_states=True)``)."""
+        return np.array(self.x, dtype=float)
 
     # -- helpers ---------------------------------------------------------------
     def _propagator(self, h: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -174,6 +249,7 @@ class LinearPlant:
             self._u = np.zeros(self.n_inputs)
         else:
             self.x, self._u = self.equilibrium(phase)
+        self._us = float(self._u[0]) if self.n_inputs else 0.0
         self._k = 0
         self._latched = False
 
@@ -182,10 +258,25 @@ class LinearPlant:
         h = t1 - t0
         if h < 0:
             raise ValueError(f"{self.name}: advance: t1 must be >= t0, got {t0} -> {t1}")
+        if self._small:
+            uu = float(u[0])
+            if h > 0:
+                key = round(h * 1e12)
+                hit = self._scache.get(key)
+                if hit is None:
+                    phi, gam = self._propagator(h)
+                    hit = (tuple(float(a) for a in phi.ravel()),
+                           tuple(float(g) for g in gam[:, 0]))
+                    if len(self._scache) >= _CACHE_MAX:
+                        self._scache.clear()
+                    self._scache[key] = hit
+                self._xs = self._kernel(hit[0], hit[1], self._xs, uu)
+            self._us = uu
+            return
         if self.dt == 0.0:
             if h > 0:
                 phi, gam = self._propagator(h)
-                self.x = phi @ self.x + gam @ u
+                self._x = phi @ self._x + gam @ u
             self._u = u
             return
         # discrete plant: sample the command at its own step boundaries
@@ -195,7 +286,7 @@ class LinearPlant:
             self._u = np.array(u, dtype=float)
             self._latched = True
         while t1 >= (self._k + 1) * T - tol:
-            self.x = self.A @ self.x + self.B @ self._u
+            self._x = self.A @ self._x + self.B @ self._u
             self._k += 1
             self._latched = False
             if t1 > self._k * T + tol:
@@ -204,7 +295,9 @@ class LinearPlant:
 
     def phase(self) -> NDArray[np.float64]:
         """Output ``C x + D u_held`` (°CA), clipped to ``phase_limits`` if given."""
-        y = self.C @ self.x + self.D @ self._u
+        if self._small:
+            return np.array([self._out(self._cd, self._xs, self._us)])
+        y = self.C @ self._x + self.D @ self._u
         if self._phase_limits is not None:
             y = np.clip(y, self._phase_limits[0], self._phase_limits[1])
         return y

@@ -9,6 +9,8 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab.plants._linear import affine_kernel, dot_kernel
+
 __all__ = ["Controller", "Feedforward", "LinearController", "as_controller"]
 
 
@@ -77,11 +79,33 @@ class LinearController:
         self.n_inputs = self.B.shape[1]   # error channels
         self.n_outputs = self.D.shape[0]  # command channels
         self.x = np.zeros(self.n_states)
+        # single-channel controllers of modest order also run on Python floats
+        self.scalar = self.n_inputs == 1 and self.n_outputs == 1 and self.n_states <= 12
+        self._a = [[float(v) for v in row] for row in self.A]
+        self._b = [float(v) for v in self.B[:, 0]] if self.scalar else []
+        self._c = [float(v) for v in self.C[0]] if self.scalar else []
+        self._d = float(self.D[0, 0]) if self.scalar else 0.0
+        self._xs: list[float] = [0.0] * self.n_states
+        if self.scalar:
+            self._af = (tuple(float(v) for v in self.A.ravel()), tuple(self._b))
+            self._cd = (tuple(self._c), (self._d,))
+            self._kernel = affine_kernel(self.n_states)
+            self._dot = dot_kernel(self.n_states)
 
     def reset(self) -> None:
         self.x = np.zeros(self.n_states)
+        self._xs = [0.0] * self.n_states
+
+    def step_scalar(self, e: float) -> float:
+        """``step`` for a single-channel controller on floats (same arithmetic)."""
+        xs = self._xs
+        u: float = self._dot(self._cd, xs, e)
+        self._xs = self._kernel(self._af[0], self._af[1], xs, e)
+        return u
 
     def step(self, e: NDArray[np.float64]) -> NDArray[np.float64]:
+        if self.scalar:
+            return np.array([self.step_scalar(float(np.asarray(e).reshape(-1)[0]))])
         x = self.x
         u: NDArray[np.float64] = self.C @ x + self.D @ e
         self.x = self.A @ x + self.B @ e

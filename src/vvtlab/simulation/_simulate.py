@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from numbers import Real
@@ -191,6 +192,79 @@ def _squeeze(a: _F) -> _F:
     return a[:, 0].copy() if a.ndim == 2 and a.shape[1] == 1 else a
 
 
+def _loop_siso(plant: Any, ctrl: Any, ff: Any, ref: _F, t: _F, rpm_t: _F, prof: Any,
+               ev_t: _F, i_ev: int, y_held: float, lo: float, hi: float, q: float,
+               phase_out: _F, meas_out: _F, cmd_out: _F, raw_out: _F, ff_out: _F | None,
+               ev_true: _F, ev_meas: _F, state_fn: Any, states_out: list[_F] | None) -> int:
+    """The tick loop for one command and one phase, on Python floats.
+
+    Same semantics as the multichannel loop in :func:`simulate`; kept lean
+    (no per-tick numpy work beyond the plant's own) for the speed target.
+    """
+    n = t.size
+    n_ev = ev_t.size
+    tl = t.tolist()
+    refl = ref.tolist()
+    rpml = rpm_t.tolist()
+    evl = ev_t.tolist()
+    const_rpm = bool(prof.constant)
+    rpm_c = rpml[0]
+    lin = isinstance(ctrl, LinearController) and ctrl.scalar
+    step_s = ctrl.step_scalar if lin else None
+    phases = [0.0] * n
+    meas = [0.0] * n
+    cmds = [0.0] * n
+    raws = [0.0] * n
+    ffs = [0.0] * n
+    floor = math.floor
+    advance = plant.advance
+    phase_fn = plant.phase
+    for k in range(n):
+        tk = tl[k]
+        phases[k] = float(phase_fn()[0])
+        meas[k] = y_held
+        if states_out is not None and state_fn is not None:
+            states_out.append(np.array(state_fn(), dtype=float).ravel())
+        rk = refl[k]
+        if step_s is not None:
+            u = step_s(rk - y_held)
+        elif ctrl is not None:
+            u = float(np.asarray(ctrl.step(np.array([rk - y_held])), dtype=float).reshape(-1)[0])
+        else:
+            u = rk
+        if ff is not None:
+            uff = float(np.asarray(ff.step(tk, rk, rpml[k]), dtype=float).reshape(-1)[0])
+            ffs[k] = uff
+            u = u + uff
+        raws[k] = u
+        us = lo if u < lo else (hi if u > hi else u)
+        cmds[k] = us
+        if k == n - 1:
+            break
+        ua = np.array([us])
+        t_next = tl[k + 1]
+        ta = tk
+        while i_ev < n_ev and evl[i_ev] <= t_next:
+            te = evl[i_ev]
+            if te > ta:
+                advance(ua, ta, te, rpm_c if const_rpm else float(prof(0.5 * (ta + te))))
+                ta = te
+            y = float(phase_fn()[0])
+            ev_true[i_ev] = y
+            y_held = q * floor(y / q + 0.5) if q > 0 else y
+            ev_meas[i_ev] = y_held
+            i_ev += 1
+        if t_next > ta:
+            advance(ua, ta, t_next, rpm_c if const_rpm else float(prof(0.5 * (ta + t_next))))
+    phase_out[:] = phases
+    meas_out[:] = meas
+    cmd_out[:] = cmds
+    raw_out[:] = raws
+    if ff_out is not None:
+        ff_out[:] = ffs
+    return i_ev
+
+
 def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
              dt: float = 0.005, rpm: Any = 1500.0, events_per_cycle: int = 4,
              quantization: float = 1.0, feedforward: Any = None, seed: int = 0,
@@ -369,44 +443,51 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
 
     const_rpm = prof.constant
     rpm_c = float(rpm_t[0])
-    single_ff = p == 1
-    for k in range(n):
-        tk = t[k]
-        phase_out[k] = plant.phase()
-        meas_out[k] = y_held
-        if states_out is not None and state_fn is not None:
-            states_out.append(np.array(state_fn(), dtype=float).ravel())
-        rk = ref[k]
-        if ctrl is not None:
-            u = np.asarray(ctrl.step(rk - y_held), dtype=float).reshape(m)
-        else:
-            u = rk.copy()
-        if feedforward is not None and ff_out is not None:
-            uff = np.asarray(feedforward.step(float(tk), float(rk[0]) if single_ff else rk,
-                                              float(rpm_t[k])), dtype=float).reshape(m)
-            ff_out[k] = uff
-            u = u + uff
-        raw_out[k] = u
-        us = np.minimum(np.maximum(u, lo), hi)
-        cmd_out[k] = us
-        if k == n - 1:
-            break
-        t_next = t[k + 1]
-        ta = tk
-        while i_ev < n_ev and ev_t[i_ev] <= t_next:
-            te = ev_t[i_ev]
-            if te > ta:
-                plant.advance(us, ta, te, rpm_c if const_rpm else
-                              float(prof(0.5 * (ta + te))))
-                ta = te
-            y = np.asarray(plant.phase(), dtype=float).reshape(p)
-            ev_true[i_ev] = y
-            y_held = quant(y)
-            ev_meas[i_ev] = y_held
-            i_ev += 1
-        if t_next > ta:
-            plant.advance(us, ta, t_next, rpm_c if const_rpm else
-                          float(prof(0.5 * (ta + t_next))))
+    if m == 1 and p == 1:
+        i_ev = _loop_siso(plant, ctrl, feedforward, ref[:, 0], t, rpm_t, prof, ev_t, i_ev,
+                          float(y_held[0]), float(lo[0]), float(hi[0]), q, phase_out[:, 0],
+                          meas_out[:, 0], cmd_out[:, 0], raw_out[:, 0],
+                          None if ff_out is None else ff_out[:, 0], ev_true[:, 0],
+                          ev_meas[:, 0], state_fn if states_out is not None else None,
+                          states_out)
+    else:
+        for k in range(n):
+            tk = t[k]
+            phase_out[k] = plant.phase()
+            meas_out[k] = y_held
+            if states_out is not None and state_fn is not None:
+                states_out.append(np.array(state_fn(), dtype=float).ravel())
+            rk = ref[k]
+            if ctrl is not None:
+                u = np.asarray(ctrl.step(rk - y_held), dtype=float).reshape(m)
+            else:
+                u = rk.copy()
+            if feedforward is not None and ff_out is not None:
+                uff = np.asarray(feedforward.step(float(tk), float(rk[0]) if p == 1 else rk,
+                                                  float(rpm_t[k])), dtype=float).reshape(m)
+                ff_out[k] = uff
+                u = u + uff
+            raw_out[k] = u
+            us = np.minimum(np.maximum(u, lo), hi)
+            cmd_out[k] = us
+            if k == n - 1:
+                break
+            t_next = t[k + 1]
+            ta = tk
+            while i_ev < n_ev and ev_t[i_ev] <= t_next:
+                te = ev_t[i_ev]
+                if te > ta:
+                    plant.advance(us, ta, te, rpm_c if const_rpm else
+                                  float(prof(0.5 * (ta + te))))
+                    ta = te
+                y = np.asarray(plant.phase(), dtype=float).reshape(p)
+                ev_true[i_ev] = y
+                y_held = quant(y)
+                ev_meas[i_ev] = y_held
+                i_ev += 1
+            if t_next > ta:
+                plant.advance(us, ta, t_next, rpm_c if const_rpm else
+                              float(prof(0.5 * (ta + t_next))))
 
     ev_t = ev_t[:i_ev]
     meta = {"plant": type(plant).__name__, "controller": how, "seed": str(seed),
