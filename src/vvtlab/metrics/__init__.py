@@ -1,3 +1,35 @@
-"""vvtlab.metrics (under construction; see the issue that builds it)."""
+"""Performance metrics of VVT control runs (SPEC §7).
 
-__all__: list[str] = []
+Functions and classes
+---------------------
+step_response_metrics, step_metrics, StepMetrics, StepReport, StepSummary
+    Overshoot (° beyond the final value), 10-90 % rise, ±1 °CA settling,
+    control effort, per transition (thesis Table 3-4).
+cycle_errors, CycleErrors
+    Tracking error at the end of each engine cycle (Tables 4-2, 4-3).
+sinusoid_fit, SinusoidFit
+    Closed-loop gain and phase lag by a least-squares fit of the
+    fundamental (Table 4-5).
+"""
+
+from vvtlab.metrics._sinusoid import SinusoidFit, sinusoid_fit
+from vvtlab.metrics._step import (
+    StepMetrics,
+    StepReport,
+    StepSummary,
+    step_metrics,
+    step_response_metrics,
+)
+from vvtlab.metrics._tracking import CycleErrors, cycle_errors
+
+__all__ = [
+    "CycleErrors",
+    "SinusoidFit",
+    "StepMetrics",
+    "StepReport",
+    "StepSummary",
+    "cycle_errors",
+    "sinusoid_fit",
+    "step_metrics",
+    "step_response_metrics",
+]

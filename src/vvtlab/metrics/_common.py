@@ -1,0 +1,46 @@
+"""Input checks shared by the metrics."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+def as_series(x: Any, name: str, func: str, n: int | None = None) -> NDArray[np.float64]:
+    """A finite 1-D float array (length ``n`` if given)."""
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{func}: {name} must be an array of numbers") from None
+    if a.ndim == 2 and 1 in a.shape:
+        a = a.ravel()
+    if a.ndim != 1:
+        raise ValueError(f"{func}: {name} must be one-dimensional (one channel), "
+                         f"got shape {a.shape}")
+    if n is not None and a.size != n:
+        raise ValueError(f"{func}: {name} must have the length of t ({n}), got {a.size}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{func}: {name} contains non-finite values")
+    return a
+
+
+def as_time(t: Any, func: str, *, min_len: int = 2) -> NDArray[np.float64]:
+    a = as_series(t, "t", func)
+    if a.size < min_len:
+        raise ValueError(f"{func}: t must have at least {min_len} samples, got {a.size}")
+    if np.any(np.diff(a) <= 0):
+        raise ValueError(f"{func}: t must be strictly increasing (seconds)")
+    return a
+
+
+def positive(v: Any, name: str, func: str, *, allow_zero: bool = False) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise TypeError(f"{func}: {name} must be a number, got {type(v).__name__}") from None
+    if not np.isfinite(f) or f < 0 or (f == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{func}: {name} must be a finite number {bound}, got {v!r}")
+    return f
