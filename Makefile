@@ -4,12 +4,12 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint typecheck unit env clean
+.PHONY: demo test lint typecheck unit env clean browser
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[dev,mdf]'
+	$(PY) -m pip install -q -e '.[dev,mdf,app]'
 	touch $(STAMP)
 
 env: $(STAMP)
@@ -26,7 +26,19 @@ typecheck: $(STAMP)
 unit: $(STAMP)
 	$(VENV)/bin/pytest -q
 
-test: lint typecheck unit
+test: browser lint typecheck unit
+
+# Debian's chromium for the workbench's browser test (tests/test_app_browser.py):
+# installed when absent and we are root with apt-get; never fails `make test`
+# (without it the browser test skips and says why).
+browser:
+	@if command -v chromium >/dev/null 2>&1 || [ -x /usr/bin/chromium ]; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	  echo "installing Debian's chromium for the browser test"; \
+	  { apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium; } \
+	    >/dev/null 2>&1 || echo "could not install chromium; the browser test will skip"; \
+	else echo "chromium is absent and cannot be installed here; the browser test will skip"; \
+	fi
 
 clean:
 	rm -rf $(VENV) demo-output build *.egg-info

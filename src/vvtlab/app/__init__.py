@@ -1,3 +1,37 @@
-"""vvtlab.app (under construction; see the issue that builds it)."""
+"""Browser workbench for identification and control design (the thesis's PRBS-GUI).
 
-__all__: list[str] = []
+Start it with ``vvtlab app`` (see docs/app.md), or show it in a Jupyter
+notebook with ``vvtlab.app.create_app()``.
+
+Functions and classes
+---------------------
+serve
+    Serve the workbench on a local port (loopback by default).
+create_app
+    The page for one session, as a Panel layout (needs ``vvtlab[app]``).
+Workbench
+    The page's state and actions without any web framework.
+IdentifySettings
+    The identification step's settings (mirrors ``vvtlab identify``).
+read_upload, UploadError
+    Safe reading of uploaded record files (size limit, server-chosen names).
+example_path
+    The bundled virtual-bench example record.
+"""
+
+from vvtlab.app._server import serve
+from vvtlab.app._session import IdentifySettings, Workbench, example_path, safe_name
+from vvtlab.app._ui import create_app
+from vvtlab.app._uploads import DEFAULT_MAX_UPLOAD_BYTES, UploadError, read_upload
+
+__all__ = [
+    "DEFAULT_MAX_UPLOAD_BYTES",
+    "IdentifySettings",
+    "UploadError",
+    "Workbench",
+    "create_app",
+    "example_path",
+    "read_upload",
+    "safe_name",
+    "serve",
+]

@@ -19,6 +19,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "vvtlab.cli._prbs",
     "vvtlab.cli._demo",
     "vvtlab.cli._reproduce",
+    "vvtlab.cli._app",
 )
 
 

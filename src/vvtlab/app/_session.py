@@ -1,0 +1,265 @@
+"""The workbench's state and actions, independent of any web framework.
+
+:class:`Workbench` holds one user's record, settings and results and does
+every step of the page by calling vvtlab's library functions; the Panel
+front end (:mod:`vvtlab.app._ui`) only turns widget events into these calls
+and results into charts.  Everything the workbench writes goes below its
+``workdir``, under names the workbench makes itself.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vvtlab.app._uploads import DEFAULT_MAX_UPLOAD_BYTES, read_upload
+from vvtlab.io import Record, read_record
+
+__all__ = [
+    "EXAMPLE_NAME",
+    "IdentifySettings",
+    "Workbench",
+    "example_path",
+    "safe_name",
+]
+
+#: File name of the bundled example record in ``vvtlab/data``.
+EXAMPLE_NAME = "hil-1500rpm-prbs.csv"
+
+Setup = Literal["open-loop", "controller", "compensator", "general"]
+SETUPS: tuple[str, ...] = ("open-loop", "controller", "compensator", "general")
+Method = Literal["auto", "prbs", "white", "general"]
+METHODS: tuple[str, ...] = ("auto", "prbs", "white", "general")
+
+_SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
+
+
+def example_path() -> Path:
+    """Path of the bundled example record (see ``vvtlab.app._make_example``)."""
+    return Path(str(resources.files("vvtlab").joinpath("data", EXAMPLE_NAME)))
+
+
+def safe_name(text: str, *, default: str, suffix: str) -> str:
+    """A file name made from user text: ``[A-Za-z0-9_.-]`` only, no leading dot.
+
+    The result is a bare name (no folder part) ending in ``suffix``; it is
+    always placed by the caller inside a folder the workbench owns.
+    """
+    base = text.strip() if isinstance(text, str) else ""
+    if base.lower().endswith(suffix):
+        base = base[: -len(suffix)]
+    base = _SAFE.sub("_", base).strip("._-")[:64]
+    return (base or default) + suffix
+
+
+@dataclass(frozen=True)
+class IdentifySettings:
+    """What the identification step needs; mirrors ``vvtlab identify``'s options.
+
+    Attributes
+    ----------
+    input, output : str
+        Channel names (the output may be an event channel; its sample times
+        are then passed as ``output_times``).
+    markov : int
+        Number of Markov parameters ``q``.
+    order : int
+        Model order ``n``.
+    setup : str
+        ``"open-loop"``, ``"controller"``, ``"compensator"`` or ``"general"``.
+    controller : str or None
+        Controller spec as the CLI takes it (``"P:0.5"``, ``"PI:0.2,0.1"``).
+    prbs_order : int or None
+        PRBS order ``n`` of the excitation, if known.
+    method : str
+        Markov estimator (``"auto"``, ``"prbs"``, ``"white"``, ``"general"``).
+    """
+
+    input: str
+    output: str
+    markov: int
+    order: int
+    setup: str = "open-loop"
+    controller: str | None = None
+    prbs_order: int | None = None
+    method: str = "auto"
+
+    def __post_init__(self) -> None:
+        for name in ("markov", "order"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if self.order >= self.markov:
+            raise ValueError(f"order must be below the number of Markov parameters "
+                             f"({self.markov}), got {self.order}")
+        if self.setup not in SETUPS:
+            raise ValueError(f"setup must be one of {SETUPS}, got {self.setup!r}")
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.setup != "open-loop" and not self.controller:
+            raise ValueError(f"controller: the {self.setup!r} setup needs the controller "
+                             "used in the experiment (e.g. P:0.5 or PI:0.2,0.1)")
+
+
+@dataclass
+class Workbench:
+    """One user's workbench session.
+
+    Parameters
+    ----------
+    workdir : path-like
+        Folder the session may write into (uploads are staged in
+        ``workdir/.uploads``, models go to ``workdir/models``, controllers to
+        ``workdir/controllers``).
+    max_upload_bytes : int
+        Uploads larger than this are refused.
+    """
+
+    workdir: Path
+    max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES
+    record: Record | None = None
+    source: str = ""
+    result: Any = None
+    settings: IdentifySettings | None = None
+    design: Any = None
+    _saved: list[Path] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.workdir = Path(self.workdir).resolve()
+        if not self.workdir.is_dir():
+            raise FileNotFoundError(f"workdir does not exist: {self.workdir}")
+
+    # ---- step 1: data ---------------------------------------------------
+    def load_example(self) -> Record:
+        """Load the bundled virtual-bench example record."""
+        self.record = read_record(example_path())
+        self.source = f"example: {EXAMPLE_NAME}"
+        self.result = None
+        self.design = None
+        return self.record
+
+    def load_upload(self, data: bytes, filename: str, *, dt: float | None = None) -> Record:
+        """Load an uploaded record (see :func:`vvtlab.app._uploads.read_upload`)."""
+        rec = read_upload(data, filename, workdir=self.workdir,
+                          max_bytes=self.max_upload_bytes, dt=dt)
+        self.record = rec
+        shown = re.sub(r"[^\w .()-]", "_", os.path.basename(str(filename)))[:80]
+        self.source = f"upload: {shown}"
+        self.result = None
+        self.design = None
+        return rec
+
+    def _need_record(self) -> Record:
+        if self.record is None:
+            raise ValueError("no record loaded: upload a file or load the example first")
+        return self.record
+
+    def input_channels(self) -> list[str]:
+        """Channels on the fast grid (possible inputs)."""
+        return list(self._need_record().fast)
+
+    def output_channels(self) -> list[str]:
+        """All channels (possible outputs), event channels first."""
+        rec = self._need_record()
+        return [*rec.events, *rec.fast]
+
+    def record_summary(self) -> str:
+        """Markdown description of the loaded record."""
+        rec = self._need_record()
+        lines = [f"**{self.source}** — {rec.n_samples} samples at dt = {rec.dt:g} s "
+                 f"({rec.n_samples * rec.dt:.2f} s)", ""]
+        for name in rec.fast:
+            unit = rec.units.get(name, "")
+            lines.append(f"- fast channel `{name}` {unit}")
+        for name, ch in rec.events.items():
+            unit = rec.units.get(name, "")
+            period = float(np.mean(np.diff(ch.times))) if len(ch) > 1 else float("nan")
+            lines.append(f"- event channel `{name}` {unit}: {len(ch)} samples, "
+                         f"mean period {period * 1e3:.2f} ms")
+        for key, value in rec.metadata.items():
+            lines.append(f"- {key}: {value}")
+        return "\n".join(lines)
+
+    def guess_settings(self) -> dict[str, Any]:
+        """Defaults for the identification widgets from the record's metadata."""
+        rec = self._need_record()
+        md = rec.metadata
+        ins = self.input_channels()
+        outs = self.output_channels()
+        guess: dict[str, Any] = {
+            "input": "r" if "r" in ins else ins[0],
+            "output": outs[0] if outs else ins[0],
+            "setup": "controller" if md.get("controller") else "open-loop",
+            "controller": md.get("controller", ""),
+            "prbs_order": int(md["prbs_order"]) if md.get("prbs_order", "").isdigit() else None,
+            "markov": 60,
+            "order": 2,
+        }
+        return guess
+
+    # ---- step 2: identification -----------------------------------------
+    def channel_data(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+        """Values of a channel and, for an event channel, its sample times."""
+        rec = self._need_record()
+        if name in rec.fast:
+            return np.asarray(rec.fast[name]), None
+        if name in rec.events:
+            return np.asarray(rec.events[name].values), np.asarray(rec.events[name].times)
+        raise ValueError(f"channel {name!r} is not in the record; it has {list(rec.channels)}")
+
+    def identify(self, settings: IdentifySettings) -> Any:
+        """Identify a model with :func:`vvtlab.identify` and keep the result."""
+        from vvtlab.app import _backend
+
+        rec = self._need_record()
+        if settings.input not in rec.fast:
+            raise ValueError(f"input must be a fast channel of the record "
+                             f"({list(rec.fast)}), got {settings.input!r}")
+        u, _ = self.channel_data(settings.input)
+        y, times = self.channel_data(settings.output)
+        result = _backend.identify(u, y, dt=rec.dt, t0=rec.t0, output_times=times,
+                                   settings=settings)
+        self.result = result
+        self.settings = settings
+        self.design = None
+        return result
+
+    def cli_command(self, settings: IdentifySettings, *, data: str = "DATA.csv",
+                    output: str = "model.json") -> str:
+        """The ``vvtlab identify`` command line with the same settings."""
+        rec = self._need_record()
+        args = ["vvtlab", "identify", data, "--input", settings.input,
+                "--output", settings.output, "--dt", repr(rec.dt)]
+        if settings.output in rec.events:
+            args += ["--output-time", f"{settings.output}_t"]
+        args += ["--markov", str(settings.markov), "--order", str(settings.order),
+                 "--setup", settings.setup]
+        if settings.controller and settings.setup != "open-loop":
+            args += ["--controller", settings.controller]
+        if settings.prbs_order:
+            args += ["--prbs-order", str(settings.prbs_order)]
+        if settings.method != "auto":
+            args += ["--method", settings.method]
+        args += ["-o", output]
+        return shlex.join(args)
+
+    def save_model(self, name: str) -> Path:
+        """Save the identified model as ``workdir/models/<name>.json`` (CLI format)."""
+        from vvtlab.app import _backend
+
+        if self.result is None or self.settings is None:
+            raise ValueError("no identified model yet: run the identification first")
+        folder = self.workdir / "models"
+        folder.mkdir(exist_ok=True)
+        path = folder / safe_name(name, default="model", suffix=".json")
+        _backend.save_identified(path, self.result, self.settings, source=self.source)
+        self._saved.append(path)
+        return path

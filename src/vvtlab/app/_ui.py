@@ -1,0 +1,475 @@
+"""Panel front end of the workbench: widgets, charts and their callbacks.
+
+No numerics here: every number on the page comes from
+:class:`vvtlab.app._session.Workbench` (which calls the library).  Long
+steps run in a worker thread (``asyncio.to_thread``) while the page shows a
+progress bar, so the page and the server stay responsive.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import html
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from vvtlab.app import _backend
+from vvtlab.app._session import SETUPS, IdentifySettings, Workbench
+from vvtlab.app._uploads import UploadError, format_size
+
+__all__ = ["create_app"]
+
+_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e")
+
+
+def _fig(title: str, *, x_label: str, y_label: str, x_log: bool = False,
+         y_log: bool = False, height: int = 260) -> Any:
+    from bokeh.plotting import figure
+
+    fig = figure(title=title, height=height, sizing_mode="stretch_width",
+                 x_axis_type="log" if x_log else "linear",
+                 y_axis_type="log" if y_log else "linear",
+                 tools="pan,wheel_zoom,box_zoom,reset,save")
+    fig.xaxis.axis_label = x_label
+    fig.yaxis.axis_label = y_label
+    fig.toolbar.logo = None
+    return fig
+
+
+class WorkbenchUI:
+    """All widgets of one browser session, bound to one :class:`Workbench`."""
+
+    def __init__(self, bench: Workbench) -> None:
+        import panel as pn
+        from bokeh.models import ColumnDataSource
+
+        self.pn = pn
+        self.bench = bench
+        self._generation = 0
+        self._seen_uploads: set[tuple[str, int]] = set()
+
+        # ---- shared status line -------------------------------------------
+        self.status = pn.pane.Alert("Load a record to begin: upload a file or load the "
+                                    "bundled example.", alert_type="info",
+                                    css_classes=["vvt-status"], sizing_mode="stretch_width")
+        self.progress = pn.indicators.Progress(active=False, visible=False,
+                                               sizing_mode="stretch_width", height=12,
+                                               css_classes=["vvt-progress"])
+
+        # ---- step 1: load --------------------------------------------------
+        limit = format_size(bench.max_upload_bytes).replace(".0 ", "").replace(" ", "")
+        self.dropper = pn.widgets.FileDropper(
+            multiple=False, max_file_size=limit, chunk_size=4_000_000, layout="compact",
+            css_classes=["vvt-upload"], width=420, previews=[])
+        self.upload_dt = pn.widgets.FloatInput(
+            name="dt (s) for files without a time column t", value=None, step=0.001,
+            width=260)
+        self.example_button = pn.widgets.Button(name="Load the virtual-bench example",
+                                                button_type="primary",
+                                                css_classes=["vvt-example"])
+        self.record_info = pn.pane.Markdown("", css_classes=["vvt-record"],
+                                            sizing_mode="stretch_width")
+        self.record_src = ColumnDataSource({"t": [], "y": []})
+        self.record_src2 = ColumnDataSource({"t": [], "y": []})
+        self.record_fig = _fig("record", x_label="time (s)", y_label="value")
+        self.record_fig.line("t", "y", source=self.record_src, color=_COLORS[0],
+                             legend_label="input")
+        self.record_fig.scatter("t", "y", source=self.record_src2, color=_COLORS[1],
+                                size=3, legend_label="output")
+        self.dropper.param.watch(self._on_upload, "value")
+        self.example_button.on_click(self._on_example)
+
+        # ---- step 2: identify -----------------------------------------------
+        self.input_sel = pn.widgets.Select(name="input (fast channel)", options=[], width=180)
+        self.output_sel = pn.widgets.Select(name="output", options=[], width=180)
+        self.setup_sel = pn.widgets.Select(name="setup", options=list(SETUPS),
+                                           value="open-loop", width=160)
+        self.controller_in = pn.widgets.TextInput(name="controller in the loop",
+                                                  placeholder="P:0.5 or PI:0.2,0.1",
+                                                  width=180)
+        self.prbs_in = pn.widgets.IntInput(name="PRBS order (0: unknown)", value=0,
+                                           start=0, end=20, width=160)
+        self.method_sel = pn.widgets.Select(name="Markov estimator",
+                                            options=["auto", "prbs", "white", "general"],
+                                            value="auto", width=140)
+        self.markov_slider = pn.widgets.IntSlider(name="Markov parameters q", start=4,
+                                                  end=300, value=60, step=1,
+                                                  css_classes=["vvt-markov"], width=360)
+        self.order_slider = pn.widgets.IntSlider(name="model order n", start=1, end=20,
+                                                 value=2, step=1,
+                                                 css_classes=["vvt-order"], width=360)
+        self.identify_button = pn.widgets.Button(name="Identify", button_type="primary",
+                                                 css_classes=["vvt-identify"])
+        self.sv_src = ColumnDataSource({"k": [], "s": []})
+        self.sv_kept = ColumnDataSource({"k": [], "s": []})
+        self.sv_fig = _fig("data-matrix singular values (order selection)",
+                           x_label="state index", y_label="value", y_log=True)
+        self.sv_fig.scatter("k", "s", source=self.sv_src, size=7, color="#999999",
+                            legend_label="discarded")
+        self.sv_fig.scatter("k", "s", source=self.sv_kept, size=9, color=_COLORS[0],
+                            legend_label="kept")
+        self.bode_src = ColumnDataSource({"f": [], "mag_m": [], "mag_d": [], "ph_m": [],
+                                          "ph_d": []})
+        self.bode_mag = _fig("Bode magnitude", x_label="frequency (Hz)",
+                             y_label="magnitude (dB)", x_log=True, height=220)
+        self.bode_mag.line("f", "mag_d", source=self.bode_src, color=_COLORS[1],
+                           line_width=2, legend_label="data (Markov parameters)")
+        self.bode_mag.line("f", "mag_m", source=self.bode_src, color=_COLORS[0],
+                           line_width=2, line_dash="dashed", legend_label="identified")
+        self.bode_ph = _fig("Bode phase", x_label="frequency (Hz)",
+                            y_label="phase (deg)", x_log=True, height=200)
+        self.bode_ph.line("f", "ph_d", source=self.bode_src, color=_COLORS[1], line_width=2)
+        self.bode_ph.line("f", "ph_m", source=self.bode_src, color=_COLORS[0], line_width=2,
+                          line_dash="dashed")
+        self.bode_ph.x_range = self.bode_mag.x_range
+        self.fit_src = ColumnDataSource({"t": [], "y": [], "yhat": []})
+        self.fit_fig = _fig("time-domain fit", x_label="time (s)", y_label="output")
+        self.fit_fig.scatter("t", "y", source=self.fit_src, size=3, color=_COLORS[1],
+                             legend_label="measured")
+        self.fit_fig.line("t", "yhat", source=self.fit_src, color=_COLORS[0],
+                          legend_label="identified model")
+        for f in (self.sv_fig, self.bode_mag, self.fit_fig, self.record_fig):
+            f.legend.location = "top_right"
+            f.legend.label_text_font_size = "8pt"
+        self.model_info = pn.pane.Markdown("No model yet.", css_classes=["vvt-model"],
+                                           sizing_mode="stretch_width")
+        self.save_name = pn.widgets.TextInput(name="model file name", value="model",
+                                              width=200)
+        self.save_button = pn.widgets.Button(name="Save model", button_type="success",
+                                             disabled=True, css_classes=["vvt-save"])
+        self.save_info = pn.pane.Markdown("", css_classes=["vvt-saved"])
+        self.identify_button.on_click(self._on_identify)
+        self.markov_slider.param.watch(self._on_identify, "value_throttled")
+        self.order_slider.param.watch(self._on_identify, "value_throttled")
+        self.save_button.on_click(self._on_save)
+        self.input_sel.param.watch(self._on_channels, "value")
+        self.output_sel.param.watch(self._on_channels, "value")
+
+        # ---- step 3: design ---------------------------------------------------
+        self.design_kind = pn.widgets.RadioButtonGroup(name="controller",
+                                                       options=["OCC", "PI"], value="OCC")
+        self.ybar_in = pn.widgets.FloatInput(name="Ȳ (output variance bound)", value=50.0,
+                                             start=0.0, width=170)
+        self.w_in = pn.widgets.FloatInput(name="W (disturbance)", value=1.0, width=130)
+        self.v_in = pn.widgets.FloatInput(name="V (measurement)", value=0.01, width=130)
+        self.r_in = pn.widgets.TextInput(name="R (control weight[s])", value="1", width=130)
+        self.integrator_sel = pn.widgets.Select(name="integrator",
+                                                options=["none", "multi-input", "series"],
+                                                value="none", width=140)
+        self.kp_in = pn.widgets.FloatInput(name="PI kp", value=0.2, width=120)
+        self.ki_in = pn.widgets.FloatInput(name="PI ki (1/s)", value=0.1, width=120)
+        self.step_in = pn.widgets.FloatInput(name="step size (°CA)", value=10.0, width=130)
+        self.design_button = pn.widgets.Button(name="Design and simulate",
+                                               button_type="primary", disabled=True,
+                                               css_classes=["vvt-design"])
+        self.design_info = pn.pane.Markdown("Identify a model first.",
+                                            css_classes=["vvt-design-info"],
+                                            sizing_mode="stretch_width")
+        self.step_src = ColumnDataSource({"t": [], "ref": [], "model": [], "bench": []})
+        self.step_fig = _fig("closed-loop step response", x_label="time (s)",
+                             y_label="cam phase (°CA)")
+        self.step_fig.line("t", "ref", source=self.step_src, color="#777777",
+                           legend_label="reference")
+        self.step_fig.line("t", "model", source=self.step_src, color=_COLORS[0],
+                           line_width=2, legend_label="identified model")
+        self.step_fig.line("t", "bench", source=self.step_src, color=_COLORS[1],
+                           line_width=2, legend_label="virtual bench")
+        self.step_fig.legend.location = "bottom_right"
+        self.export_fmt = pn.widgets.Select(name="export as", options=["JSON", "C"],
+                                            value="JSON", width=100)
+        self.export_name = pn.widgets.TextInput(name="controller file name",
+                                                value="controller", width=180)
+        self.export_button = pn.widgets.Button(name="Export controller", disabled=True,
+                                               button_type="success",
+                                               css_classes=["vvt-export"])
+        self.export_info = pn.pane.Markdown("", css_classes=["vvt-exported"])
+        self.design_button.on_click(self._on_design)
+        self.export_button.on_click(self._on_export)
+        self.design_kind.param.watch(self._on_kind, "value")
+        self._on_kind()
+
+    # ---- layout ---------------------------------------------------------------
+    def layout(self) -> Any:
+        pn = self.pn
+        load = pn.Column(
+            pn.pane.Markdown("### 1 · Load a record\nCSV, MATLAB .mat, NPZ or MDF4 "
+                             f"(at most {format_size(self.bench.max_upload_bytes)}); "
+                             "the file's name is never used as a path on the server."),
+            pn.Row(self.dropper, pn.Column(self.upload_dt, self.example_button)),
+            self.record_info, self.record_fig,
+            css_classes=["vvt-step-load"], sizing_mode="stretch_width")
+        ident = pn.Column(
+            pn.pane.Markdown("### 2 · Identify (multi-rate q-Markov COVER)"),
+            pn.Row(self.input_sel, self.output_sel, self.setup_sel, self.controller_in),
+            pn.Row(self.prbs_in, self.method_sel, self.identify_button),
+            pn.Row(self.markov_slider, self.order_slider),
+            pn.Row(pn.Column(self.sv_fig, sizing_mode="stretch_width"),
+                   pn.Column(self.bode_mag, self.bode_ph, sizing_mode="stretch_width"),
+                   sizing_mode="stretch_width"),
+            self.fit_fig,
+            self.model_info,
+            pn.Row(self.save_name, self.save_button), self.save_info,
+            css_classes=["vvt-step-identify"], sizing_mode="stretch_width")
+        design = pn.Column(
+            pn.pane.Markdown("### 3 · Design and export a controller"),
+            self.design_kind,
+            pn.Row(self.ybar_in, self.w_in, self.v_in, self.r_in, self.integrator_sel),
+            pn.Row(self.kp_in, self.ki_in, self.step_in, self.design_button),
+            self.design_info, self.step_fig,
+            pn.Row(self.export_fmt, self.export_name, self.export_button), self.export_info,
+            css_classes=["vvt-step-design"], sizing_mode="stretch_width")
+        return pn.Column(
+            pn.pane.Markdown("## vvtlab workbench — identification and control design"),
+            self.status, self.progress, load, pn.layout.Divider(), ident,
+            pn.layout.Divider(), design, sizing_mode="stretch_width", max_width=1300)
+
+    # ---- helpers ----------------------------------------------------------------
+    def _say(self, text: str, kind: str = "info") -> None:
+        self.status.object = html.escape(text)
+        self.status.alert_type = kind  # type: ignore[assignment]
+
+    def _in_doc(self, func: Callable[[], None]) -> None:
+        """Run ``func`` holding the Bokeh document lock (raw Bokeh sources need it).
+
+        After an ``await`` an async callback no longer holds the lock, so the
+        chart updates are queued as a next-tick callback of the session's
+        document; outside a server (a notebook) they run at once.
+        """
+        doc = self.pn.state.curdoc
+        if doc is not None and doc.session_context is not None:
+            doc.add_next_tick_callback(func)
+        else:
+            func()
+
+    async def _run(self, label: str, func: Callable[[], Any]) -> Any:
+        """Run ``func`` in a worker thread with the progress bar on."""
+        self.progress.visible = True
+        self.progress.active = True
+        self._say(f"{label} …", "info")
+        try:
+            return await asyncio.to_thread(func)
+        finally:
+            self.progress.active = False
+            self.progress.visible = False
+
+    def _show_record(self) -> None:
+        bench = self.bench
+        rec = bench.record
+        assert rec is not None
+        self.record_info.object = bench.record_summary()
+        guess = bench.guess_settings()
+        self.input_sel.options = bench.input_channels()
+        self.input_sel.value = guess["input"]
+        self.output_sel.options = bench.output_channels()
+        self.output_sel.value = guess["output"]
+        self.setup_sel.value = guess["setup"]
+        self.controller_in.value = guess["controller"]
+        self.prbs_in.value = guess["prbs_order"] or 0
+        self._plot_record()
+        self.result_cleared()
+
+    def _plot_record(self) -> None:
+        bench = self.bench
+        u, _ = bench.channel_data(self.input_sel.value)
+        y, ty = bench.channel_data(self.output_sel.value)
+        rec = bench.record
+        assert rec is not None
+        t = rec.time
+        self.record_src.data = {"t": t, "y": u}
+        self.record_src2.data = {"t": t if ty is None else ty, "y": y}
+
+    def _on_channels(self, *_: Any) -> None:
+        if self.bench.record is not None and self.input_sel.value and self.output_sel.value:
+            self._plot_record()
+
+    def result_cleared(self) -> None:
+        self.sv_src.data = {"k": [], "s": []}
+        self.sv_kept.data = {"k": [], "s": []}
+        self.bode_src.data = {"f": [], "mag_m": [], "mag_d": [], "ph_m": [], "ph_d": []}
+        self.fit_src.data = {"t": [], "y": [], "yhat": []}
+        self.model_info.object = "No model yet."
+        self.save_button.disabled = True
+        self.design_button.disabled = True
+        self.export_button.disabled = True
+
+    # ---- callbacks ---------------------------------------------------------------
+    async def _on_example(self, *_: Any) -> None:
+        try:
+            await self._run("Loading the example", self.bench.load_example)
+        except Exception as exc:
+            self._say(f"Could not load the example: {exc}", "danger")
+            return
+        self._in_doc(self._record_loaded)
+
+    def _record_loaded(self) -> None:
+        self._show_record()
+        self._say(f"Loaded {self.bench.source}. Choose the settings and press Identify.",
+                  "success")
+
+    async def _on_upload(self, event: Any) -> None:
+        files: dict[str, Any] = dict(event.new or {})
+        new = [(name, data) for name, data in files.items()
+               if (name, len(data)) not in self._seen_uploads]
+        if not new:
+            return
+        name, data = new[-1]
+        self._seen_uploads.add((name, len(data)))
+        dt = self.upload_dt.value
+        try:
+            await self._run("Reading the upload",
+                            lambda: self.bench.load_upload(data, name, dt=dt))
+        except UploadError as exc:
+            self._say(str(exc), "danger")
+            return
+        except Exception as exc:  # never let a bad file take the page down
+            self._say(f"could not read the uploaded file: {type(exc).__name__}: {exc}",
+                      "danger")
+            return
+        self._in_doc(self._record_loaded)
+
+    def _settings(self) -> IdentifySettings:
+        return IdentifySettings(
+            input=str(self.input_sel.value), output=str(self.output_sel.value),
+            markov=int(self.markov_slider.value or 0),
+            order=int(self.order_slider.value or 0),
+            setup=str(self.setup_sel.value),
+            controller=(self.controller_in.value or "").strip() or None,
+            prbs_order=int(self.prbs_in.value or 0) or None, method=str(self.method_sel.value))
+
+    async def _on_identify(self, *_: Any) -> None:
+        if self.bench.record is None:
+            self._say("No record loaded: upload a file or load the example first.", "warning")
+            return
+        try:
+            settings = self._settings()
+        except ValueError as exc:
+            self._say(str(exc), "danger")
+            return
+        self._generation += 1
+        gen = self._generation
+        bench = self.bench
+
+        def work() -> Any:
+            bench.identify(settings)
+            return _backend.identification_view(bench, settings)
+
+        try:
+            view = await self._run(f"Identifying (q = {settings.markov}, n = "
+                                   f"{settings.order})", work)
+        except (ValueError, TypeError, KeyError, ArithmeticError) as exc:
+            if gen == self._generation:
+                self._say(f"identification failed: {exc}", "danger")
+                self._in_doc(self.result_cleared)
+            return
+        except Exception as exc:
+            if gen == self._generation:
+                self._say(f"identification failed: {type(exc).__name__}: {exc}", "danger")
+                traceback.print_exc()
+                self._in_doc(self.result_cleared)
+            return
+        if gen != self._generation:  # a newer request superseded this one
+            return
+
+        def show() -> None:
+            self._show_view(view)
+            self._say(f"Identified: order {settings.order}, {settings.markov} Markov "
+                      "parameters.", "success")
+
+        self._in_doc(show)
+
+    def _show_view(self, view: _backend.IdentificationView) -> None:
+        k = list(range(1, len(view.singular_values) + 1))
+        s = list(view.singular_values)
+        n = view.order
+        self.sv_src.data = {"k": k[n:], "s": s[n:]}
+        self.sv_kept.data = {"k": k[:n], "s": s[:n]}
+        self.bode_src.data = {"f": view.freq_hz, "mag_m": view.mag_model_db,
+                              "mag_d": view.mag_data_db, "ph_m": view.phase_model_deg,
+                              "ph_d": view.phase_data_deg}
+        self.fit_src.data = {"t": view.fit_time, "y": view.fit_measured,
+                             "yhat": view.fit_model}
+        self.model_info.object = view.summary
+        self.save_button.disabled = False
+        self.design_button.disabled = not _backend.design_available()
+        if not _backend.design_available():
+            self.design_info.object = _backend.design_unavailable_reason()
+
+    async def _on_save(self, *_: Any) -> None:
+        try:
+            path = await self._run("Saving the model",
+                                   lambda: self.bench.save_model(self.save_name.value or ""))
+        except Exception as exc:
+            self._say(f"could not save the model: {exc}", "danger")
+            return
+        rel = path.relative_to(self.bench.workdir)
+        self.save_info.object = f"Saved `{rel}` in the server's working folder."
+        self._say(f"Saved the model to {rel}", "success")
+
+    def _on_kind(self, *_: Any) -> None:
+        occ = self.design_kind.value == "OCC"
+        for w in (self.ybar_in, self.w_in, self.v_in, self.r_in, self.integrator_sel):
+            w.visible = occ
+        for w in (self.kp_in, self.ki_in):
+            w.visible = not occ
+
+    async def _on_design(self, *_: Any) -> None:
+        bench = self.bench
+        kind = str(self.design_kind.value)
+        opts = {"ybar": self.ybar_in.value, "W": self.w_in.value, "V": self.v_in.value,
+                "R": self.r_in.value, "integrator": self.integrator_sel.value,
+                "kp": self.kp_in.value, "ki": self.ki_in.value,
+                "step": self.step_in.value}
+        try:
+            view = await self._run(f"Designing {kind} and simulating the step",
+                                   lambda: _backend.design_and_simulate(bench, kind, opts))
+        except Exception as exc:
+            self._say(f"design failed: {exc}", "danger")
+            self.export_button.disabled = True
+            return
+
+        def show() -> None:
+            self.step_src.data = {"t": view.time, "ref": view.reference, "model": view.model,
+                                  "bench": view.bench}
+            self.design_info.object = view.summary
+            self.export_button.disabled = False
+            self._say(f"{kind} controller designed.", "success")
+
+        self._in_doc(show)
+
+    async def _on_export(self, *_: Any) -> None:
+        bench = self.bench
+        fmt = str(self.export_fmt.value)
+        try:
+            path: Path = await self._run(
+                f"Exporting the controller as {fmt}",
+                lambda: _backend.export_controller(bench, self.export_name.value or "", fmt))
+        except Exception as exc:
+            self._say(f"could not export the controller: {exc}", "danger")
+            return
+        rel = path.relative_to(bench.workdir)
+        self.export_info.object = f"Exported `{rel}` in the server's working folder."
+        self._say(f"Exported the controller to {rel}", "success")
+
+
+def create_app(workdir: str | Path = ".", *, max_upload_bytes: int | None = None) -> Any:
+    """Build the workbench page for one session (a Panel layout).
+
+    Parameters
+    ----------
+    workdir : path-like
+        Folder the session writes into.
+    max_upload_bytes : int, optional
+        Upload size limit (default :data:`vvtlab.app.DEFAULT_MAX_UPLOAD_BYTES`).
+
+    Returns
+    -------
+    panel.layout.Column
+        Servable with ``panel serve`` or displayable in a Jupyter notebook.
+    """
+    from vvtlab.app._uploads import DEFAULT_MAX_UPLOAD_BYTES
+
+    bench = Workbench(Path(workdir),
+                      max_upload_bytes=max_upload_bytes or DEFAULT_MAX_UPLOAD_BYTES)
+    return WorkbenchUI(bench).layout()

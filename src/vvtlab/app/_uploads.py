@@ -1,0 +1,136 @@
+"""Safe handling of uploaded record files for the workbench.
+
+An uploaded file arrives as bytes plus the name the browser reports.  The
+name is used for exactly one thing: its extension picks the reader.  The
+bytes are written to a fresh temporary file that the server names itself,
+inside the server's working folder, read with :func:`vvtlab.io.read_record`
+and deleted again, whatever happens.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path, PurePosixPath, PureWindowsPath
+
+from vvtlab.io import Record
+
+__all__ = [
+    "DEFAULT_MAX_UPLOAD_BYTES",
+    "UPLOAD_SUFFIXES",
+    "UploadError",
+    "format_size",
+    "read_upload",
+    "upload_suffix",
+]
+
+#: Uploads above this size are refused (100 MB).
+DEFAULT_MAX_UPLOAD_BYTES: int = 100 * 1024 * 1024
+
+#: File extensions the workbench accepts, mapped to the ``fmt`` of ``read_record``.
+UPLOAD_SUFFIXES: dict[str, str] = {
+    ".csv": "csv",
+    ".npz": "npz",
+    ".mat": "mat",
+    ".mf4": "mdf",
+    ".mdf": "mdf",
+}
+
+
+class UploadError(ValueError):
+    """An upload the workbench refuses; the message is meant for the page."""
+
+
+def format_size(n_bytes: int) -> str:
+    """Human-readable size in MB (1 MB = 2**20 bytes) or kB."""
+    if n_bytes >= 1024 * 1024:
+        return f"{n_bytes / (1024 * 1024):.1f} MB"
+    return f"{n_bytes / 1024:.1f} kB"
+
+
+def upload_suffix(filename: str) -> str:
+    """The lower-case extension of an uploaded file's *name*, checked.
+
+    Only the final component of the name (after any ``/`` or ``\\``) is
+    looked at, and only its suffix is used.
+
+    Raises
+    ------
+    UploadError
+        If the name has no extension the workbench reads.
+    """
+    if not isinstance(filename, str):
+        raise UploadError(f"upload: file name must be a string, got {type(filename).__name__}")
+    base = PureWindowsPath(PurePosixPath(filename).name).name
+    suffix = PurePosixPath(base).suffix.lower()
+    if suffix not in UPLOAD_SUFFIXES:
+        allowed = ", ".join(sorted(UPLOAD_SUFFIXES))
+        raise UploadError(f"upload: {base!r} is not a record file the workbench reads; "
+                          f"expected one of {allowed}")
+    return suffix
+
+
+def read_upload(data: bytes, filename: str, *, workdir: str | os.PathLike[str],
+                max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES, dt: float | None = None) -> Record:
+    """Read an uploaded record file.
+
+    Parameters
+    ----------
+    data : bytes
+        The file's contents.
+    filename : str
+        The name the browser reported; only its extension is used (it picks
+        the reader among :data:`UPLOAD_SUFFIXES`), never as a path.
+    workdir : path-like
+        The server's working folder.  The bytes go to a temporary file with a
+        server-chosen name in ``workdir/.uploads`` that is removed afterwards.
+    max_bytes : int, optional
+        Size limit; larger uploads are refused before anything is written.
+    dt : float, optional
+        Fast-grid period, s, for files without a time column ``t``.
+
+    Returns
+    -------
+    Record
+        The record read by :func:`vvtlab.io.read_record`.
+
+    Raises
+    ------
+    UploadError
+        On a file above the size limit, an unknown extension, an empty file,
+        or a file the reader rejects (the reader's message is included).
+    """
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    if not isinstance(data, bytes | bytearray | memoryview):
+        raise UploadError(f"upload: data must be bytes, got {type(data).__name__}")
+    size = len(data)
+    if size > max_bytes:
+        raise UploadError(f"upload refused: the file is {format_size(size)}, above the "
+                          f"limit of {format_size(max_bytes)}")
+    suffix = upload_suffix(filename)
+    if size == 0:
+        raise UploadError("upload: the file is empty")
+    from vvtlab.io import read_record
+
+    folder = Path(workdir) / ".uploads"
+    folder.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix="upload-", suffix=suffix, dir=folder)
+    tmp_path = Path(tmp)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(bytes(data))
+        try:
+            return read_record(tmp_path, fmt=UPLOAD_SUFFIXES[suffix],  # type: ignore[arg-type]
+                               dt=dt)
+        except (ValueError, TypeError, KeyError, OSError, EOFError) as exc:
+            msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+            msg = msg.replace(str(tmp_path), "the uploaded file")
+            raise UploadError(f"could not read the uploaded file as {suffix}: {msg}") from exc
+        except Exception as exc:  # readers of binary formats raise many kinds of errors
+            raise UploadError(f"could not read the uploaded file as {suffix}: "
+                              f"{type(exc).__name__}: {exc}") from exc
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp_path.unlink()

@@ -1,0 +1,132 @@
+"""Workbench logic without a browser: uploads, names, example, CLI options."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vvtlab.app import (
+    IdentifySettings,
+    UploadError,
+    Workbench,
+    example_path,
+    read_upload,
+    safe_name,
+)
+from vvtlab.app._make_example import EXAMPLE_SETTINGS, generate_example_record
+from vvtlab.cli._main import main
+from vvtlab.io import Record, read_record, write_record
+
+
+def _csv_bytes(tmp_path, rec: Record) -> bytes:
+    p = tmp_path / "src.csv"
+    write_record(p, rec)
+    return p.read_bytes()
+
+
+def test_upload_round_trip_and_no_file_left(tmp_path):
+    rec = Record(dt=0.005, fast={"r": np.arange(5.0), "u": np.ones(5)})
+    work = tmp_path / "work"
+    work.mkdir()
+    got = read_upload(_csv_bytes(tmp_path, rec), "../../etc/passwd.csv", workdir=work)
+    assert got == rec
+    # the upload was staged under a server-chosen name and removed again
+    assert list((work / ".uploads").iterdir()) == []
+    assert not (tmp_path / "etc").exists()
+
+
+@pytest.mark.parametrize("name", ["data.exe", "noext", "x.csv.sh", ""])
+def test_upload_unknown_extension_refused(tmp_path, name):
+    with pytest.raises(UploadError, match="expected one of"):
+        read_upload(b"t,r\n0,1\n", name, workdir=tmp_path)
+
+
+def test_upload_too_large_refused_before_writing(tmp_path):
+    data = bytes(2048)
+    with pytest.raises(UploadError, match=r"above the limit of 1\.0 kB"):
+        read_upload(data, "big.csv", workdir=tmp_path, max_bytes=1024)
+    assert not (tmp_path / ".uploads").exists()
+
+
+@pytest.mark.parametrize(("name", "data"), [
+    ("bad.csv", b"this is not,a record\n1,2,x\n"),
+    ("bad.mat", b"\x00\x01garbage" * 100),
+    ("bad.mf4", b"MDF     garbage" * 10),
+    ("bad.npz", b"PK\x03\x04 not a zip"),
+    ("empty.csv", b""),
+])
+def test_malformed_upload_gives_readable_error(tmp_path, name, data):
+    with pytest.raises(UploadError) as info:
+        read_upload(data, name, workdir=tmp_path)
+    msg = str(info.value)
+    assert "upload" in msg
+    assert str(tmp_path) not in msg  # the server's staging path is not leaked
+    assert not list(tmp_path.glob(".uploads/*"))  # nothing left behind
+
+
+def test_safe_name_stays_a_bare_name():
+    assert safe_name("../../x", default="m", suffix=".json") == "x.json"
+    assert safe_name("/etc/passwd", default="m", suffix=".json") == "etc_passwd.json"
+    assert safe_name("...", default="m", suffix=".json") == "m.json"
+    assert safe_name("run 1.json", default="m", suffix=".json") == "run_1.json"
+    assert "/" not in safe_name("a/b\\c", default="m", suffix=".c")
+
+
+def test_example_is_the_documented_script_output():
+    # the shipped CSV is exactly what the generator script writes (reproducible)
+    shipped = read_record(example_path())
+    assert shipped == generate_example_record()
+    assert shipped.metadata["controller"] == EXAMPLE_SETTINGS["controller"]
+    # 4 crank events per cycle at 1500 rpm: every 20 ms, 2.5 ms after a tick
+    times = shipped.events["phase"].times
+    assert np.allclose(np.diff(times), 0.02)
+    assert np.isclose(times[0], 0.0025)
+
+
+def test_workbench_load_and_cli_command(tmp_path):
+    wb = Workbench(tmp_path)
+    with pytest.raises(ValueError, match="no record loaded"):
+        wb.input_channels()
+    wb.load_example()
+    assert wb.input_channels() == ["r", "u", "rpm"]
+    assert wb.output_channels()[0] == "phase"
+    guess = wb.guess_settings()
+    assert guess["setup"] == "controller" and guess["controller"] == "P:0.5"
+    s = IdentifySettings(input="r", output="phase", markov=60, order=2, setup="controller",
+                         controller="P:0.5", prbs_order=10)
+    cmd = wb.cli_command(s, data="ex.csv", output="m.json")
+    assert cmd == ("vvtlab identify ex.csv --input r --output phase --dt 0.005 "
+                   "--output-time phase_t --markov 60 --order 2 --setup controller "
+                   "--controller P:0.5 --prbs-order 10 -o m.json")
+    with pytest.raises(ValueError, match="no identified model"):
+        wb.save_model("m")
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"markov": 0}, "markov must be a positive integer"),
+    ({"order": 60}, "order must be below"),
+    ({"setup": "closed"}, "setup must be one of"),
+    ({"method": "magic"}, "method must be one of"),
+    ({"setup": "controller", "controller": None}, "controller: the 'controller' setup"),
+])
+def test_settings_errors_name_the_argument(kwargs, match):
+    base = {"input": "r", "output": "y", "markov": 60, "order": 2}
+    base.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        IdentifySettings(**base)
+
+
+def test_workbench_upload_error_keeps_previous_record(tmp_path):
+    wb = Workbench(tmp_path)
+    wb.load_example()
+    before = wb.record
+    with pytest.raises(UploadError):
+        wb.load_upload(b"garbage", "x.csv")
+    assert wb.record is before
+
+
+def test_cli_app_bad_arguments_exit_2(capsys):
+    assert main(["app", "--port", "0"]) == 2
+    assert "--port" in capsys.readouterr().err
+    assert main(["app", "--max-upload-mb", "-1"]) == 2
+    assert "--max-upload-mb" in capsys.readouterr().err
