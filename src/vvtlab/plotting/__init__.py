@@ -1,3 +1,5 @@
 """vvtlab.plotting (under construction; see the issue that builds it)."""
 
-__all__: list[str] = []
+from vvtlab.plotting._simulation import plot_simulation
+
+__all__: list[str] = ["plot_simulation"]

@@ -1,0 +1,86 @@
+"""Figures of simulation runs (matplotlib imported lazily, Agg backend)."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+
+__all__ = ["plot_simulation"]
+
+
+def plot_simulation(result: Any, *, path: str | os.PathLike[str] | None = None,
+                    title: str | None = None, show_events: bool = True) -> Any:
+    """Plot a :class:`vvtlab.simulation.SimulationResult`: phase and command.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run from :func:`vvtlab.simulate`.
+    path : path-like, optional
+        Save the figure there (format from the extension, written atomically).
+    title : str, optional
+        Figure title.
+    show_events : bool
+        Mark the cam samples (crank events) on the phase panel.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Upper panel: reference, measured (held, quantized) and true phase, °CA;
+        lower panel: applied command (and the unsaturated controller output
+        where it differs).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    from vvtlab.io import atomic_path
+
+    for attr in ("time", "reference", "measured", "phase", "command"):
+        if not hasattr(result, attr):
+            raise TypeError(f"plot_simulation: result must be a SimulationResult, "
+                            f"got {type(result).__name__}")
+    fig = Figure(figsize=(9, 6), constrained_layout=True)
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    t = np.asarray(result.time)
+
+    def cols(a: Any) -> np.ndarray:
+        a = np.asarray(a, dtype=float)
+        return a[:, None] if a.ndim == 1 else a
+
+    ph, me = cols(result.phase), cols(result.measured)
+    for j in range(ph.shape[1]):
+        sfx = "" if ph.shape[1] == 1 else f" {j + 1}"
+        if result.closed_loop:
+            ax1.step(t, cols(result.reference)[:, j], where="post", color="k", lw=1,
+                     label=f"reference{sfx}")
+        ax1.plot(t, ph[:, j], lw=1.2, label=f"true phase{sfx}")
+        ax1.step(t, me[:, j], where="post", lw=0.8, alpha=0.8, label=f"measured{sfx}")
+        if show_events and np.size(result.event_times) <= 2000:
+            ev = cols(result.event_measured)
+            ax1.plot(result.event_times, ev[:, j], ".", ms=2.5, color="0.4")
+    ax1.set_ylabel("cam phase (°CA)")
+    ax1.legend(loc="best", fontsize=8)
+    ax1.grid(alpha=0.3)
+    u, raw = cols(result.command), cols(result.controller_output)
+    for j in range(u.shape[1]):
+        sfx = "" if u.shape[1] == 1 else f" {j + 1}"
+        ax2.step(t, u[:, j], where="post", lw=1, label=f"command{sfx}")
+        if not np.allclose(raw[:, j], u[:, j]):
+            ax2.step(t, raw[:, j], where="post", lw=0.6, ls=":",
+                     label=f"unsaturated{sfx}")
+    ax2.set_xlabel("time (s)")
+    ax2.set_ylabel("command")
+    ax2.legend(loc="best", fontsize=8)
+    ax2.grid(alpha=0.3)
+    if title:
+        fig.suptitle(title)
+    if path is not None:
+        target = os.fspath(path)
+        ext = os.path.splitext(target)[1].lstrip(".") or "png"
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, format=ext, dpi=110)
+    return fig
