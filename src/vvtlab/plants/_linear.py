@@ -166,10 +166,12 @@ class LinearPlant:
         self._cache: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
         # small continuous single-input single-output models run on Python floats:
         # numpy's per-call overhead dominates for 1..8 states
-        self._small = (self.dt == 0.0 and self.n_inputs == 1 and self.n_outputs == 1
+        self._small = (self.n_inputs == 1 and self.n_outputs == 1
                        and self.n_states <= 8 and self._phase_limits is None)
         self._scache: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = {}
         self._kernel = affine_kernel(self.n_states)
+        self._ab = (tuple(float(a) for a in self.A.ravel()),
+                    tuple(float(b) for b in self.B[:, 0]) if self.n_inputs else ())
         self._c = [float(v) for v in self.C.ravel()] if self._small else []
         self._d = float(self.D[0, 0]) if self._small else 0.0
         self._xs: list[float] = [0.0] * self.n_states
@@ -220,8 +222,9 @@ class LinearPlant:
         Raises
         ------
         ValueError
-            If the model has no invertible DC gain (not square, or an
-            integrator / pole at z = 1).
+            If there is no unique equilibrium (not square, or a singular
+            ``[A B; C D]``, e.g. a zero at s = 0).  An integrating model rests at
+            any phase with zero command.
         """
         y = np.asarray(phase, dtype=float).reshape(self.n_outputs)
         n, m, p = self.n_states, self.n_inputs, self.n_outputs
@@ -235,7 +238,7 @@ class LinearPlant:
         rhs = np.concatenate([np.zeros(n), y])
         if np.linalg.matrix_rank(big) < n + m:
             raise ValueError(f"{self.name}: phase: no unique equilibrium for the initial phase "
-                             "(the model has an integrator or a singular DC gain)")
+                             "(singular DC gain, e.g. a zero at s = 0)")
         sol = np.linalg.solve(big, rhs)
         return sol[:n], sol[n:]
 
@@ -258,6 +261,21 @@ class LinearPlant:
         h = t1 - t0
         if h < 0:
             raise ValueError(f"{self.name}: advance: t1 must be >= t0, got {t0} -> {t1}")
+        if self._small and self.dt > 0.0:
+            uu = float(u[0])
+            T = self.dt
+            tol = 1e-9 * T
+            if not self._latched and t0 >= self._k * T - tol:
+                self._us = uu
+                self._latched = True
+            while t1 >= (self._k + 1) * T - tol:
+                self._xs = self._kernel(self._ab[0], self._ab[1], self._xs, self._us)
+                self._k += 1
+                self._latched = False
+                if t1 > self._k * T + tol:
+                    self._us = uu
+                    self._latched = True
+            return
         if self._small:
             uu = float(u[0])
             if h > 0:

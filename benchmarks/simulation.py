@@ -1,0 +1,98 @@
+"""Simulator speed: simulated seconds per wall-clock second (issue 5).
+
+Run:  .venv/bin/python benchmarks/simulation.py [--seconds 82]
+
+1. The bench loop: 82 s (n = 13 PRBS length, 2 * 8191 * 5 ms) of the virtual
+   hydraulic bench at 1500 rpm / 60 psi with the PI controller (3.28) on
+   -20 <-> 0 degree steps, if the ``hydraulic-bench`` plant is registered; and
+   the HIL loop (3.25) with P = 0.5 at 1800 rpm (events between ticks).
+   Target (issue 5): 82 s of the bench loop in under 1 s.
+2. The same linear single-rate loop (plant zoh-sampled at 5 ms, discrete PI,
+   one cam event per tick) three ways: vvtlab.simulate, python-control's
+   ``input_output_response`` on the closed-loop system, and python-control's
+   ``forced_response`` (vectorized LTI simulation), with their max difference.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+from typing import Any
+
+import control as ct
+import numpy as np
+
+from vvtlab.plants import HILPlant, make_plant, plant_names
+from vvtlab.signals import square_wave, time_grid
+from vvtlab.simulation import simulate
+
+DT = 0.005
+
+
+def _best_of(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
+    best, out = np.inf, None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=82.0, help="simulated seconds (82)")
+    ap.add_argument("--repeat", type=int, default=3, help="best of N runs (3)")
+    a = ap.parse_args()
+    T = a.seconds
+    t = time_grid(T, DT)
+    r = square_wave(t, -20.0, 0.0, 4.0)
+    pi = ct.tf([0.2, 0.1], [1.0, 0.0])                    # PI (3.28), Tustin at 5 ms
+
+    print(f"vvtlab simulator benchmark: {T:g} simulated s, {t.size} ticks of {DT * 1e3:g} ms, "
+          f"best of {a.repeat}")
+    print(f"{'loop':58s} {'wall (s)':>9} {'sim s / wall s':>15}")
+    rows: list[tuple[str, float]] = []
+    if "hydraulic-bench" in plant_names():
+        def bench() -> Any:
+            return simulate(make_plant("hydraulic-bench", rpm=1500.0, oil_psi=60.0), pi, r,
+                            duration=T, rpm=1500.0)
+        w, _ = _best_of(bench, a.repeat)
+        rows.append(("hydraulic bench, 1500 rpm, 60 psi, PI (3.28), 4 events/cycle", w))
+    else:
+        print("  (hydraulic-bench plant not registered yet: bench loop skipped)")
+    w, _ = _best_of(lambda: simulate(HILPlant(), 0.5, r, duration=T, rpm=1800.0), a.repeat)
+    rows.append(("HIL (3.25), 1800 rpm (16.7 ms events), P = 0.5", w))
+    w, _ = _best_of(lambda: simulate(HILPlant(), pi, r, duration=T, rpm=1500.0), a.repeat)
+    rows.append(("HIL (3.25), 1500 rpm, PI (3.28)", w))
+    for name, w in rows:
+        print(f"{name:58s} {w:9.3f} {T / w:15.0f}")
+    if rows and rows[0][0].startswith("hydraulic"):
+        verdict = "meets" if rows[0][1] < 1.0 else "MISSES"
+        print(f"  -> bench loop {verdict} the < 1 s target for 82 s ({rows[0][1]:.3f} s "
+              f"for {T:g} s)")
+
+    # --- linear single-rate loop side by side with python-control -----------------
+    G = ct.tf([45.0], [0.1, 1.0]) * ct.tf([1.0], [0.02, 1.0])   # ~45 deg/V bench-like
+    Gd = ct.ss(ct.sample_system(G, DT, method="zoh"))
+    Kd = ct.ss(ct.sample_system(pi * 0.1, DT, method="tustin"))
+    L = ct.feedback(Gd * Kd, 1)
+    print()
+    print(f"linear single-rate loop (one event per tick, no quantization), {T:g} s:")
+    w_v, res = _best_of(lambda: simulate(Gd, Kd, r, duration=T, rpm=6000.0, quantization=0),
+                        a.repeat)
+    w_io, io = _best_of(lambda: ct.input_output_response(L, t, r), 1)
+    w_fr, fr = _best_of(lambda: ct.forced_response(L, t, r), a.repeat)
+    d_io = float(np.max(np.abs(res.phase - np.ravel(io.outputs))))
+    d_fr = float(np.max(np.abs(res.phase - np.ravel(fr.outputs))))
+    print(f"{'tool':58s} {'wall (s)':>9} {'sim s / wall s':>15} {'max |dy|':>10}")
+    print(f"{'vvtlab.simulate (multi-rate engine, tick loop)':58s} {w_v:9.3f} {T / w_v:15.0f}"
+          f" {'-':>10}")
+    print(f"{'control.input_output_response (closed loop)':58s} {w_io:9.3f} "
+          f"{T / w_io:15.0f} {d_io:10.1e}")
+    print(f"{'control.forced_response (closed loop, vectorized LTI)':58s} {w_fr:9.3f} "
+          f"{T / w_fr:15.0f} {d_fr:10.1e}")
+
+
+if __name__ == "__main__":
+    main()
