@@ -330,3 +330,17 @@ def test_to_record_roundtrip(tmp_path: object) -> None:
         back = read_record(path)
         np.testing.assert_allclose(back.events["phase"].times, res.event_times, atol=1e-12)
         np.testing.assert_allclose(back.fast["r"], res.reference)
+
+
+def test_record_states_and_mimo_record_names() -> None:
+    G = ct.ss([[-10.0, 0.0], [0.0, -6.0]], [[10.0, 0.0], [0.0, 6.0]], np.eye(2),
+              np.zeros((2, 2)))
+    res = simulate(G, np.eye(2) * 0.5, np.array([-10.0, -30.0]) * np.ones((200, 1)),
+                   duration=1.0, rpm=1200, events_per_cycle=1, record_states=True)
+    assert res.states is not None and res.states.shape == (200, 2)
+    np.testing.assert_allclose(res.phase, res.states, atol=1e-12)     # C = I
+    # 1 event per cycle at 1200 rpm: every 100 ms (the dyno's closed-loop rate)
+    np.testing.assert_allclose(np.diff(res.event_times), 0.1, atol=1e-12)
+    rec = res.to_record()
+    assert {"r1", "r2", "u1", "u2", "y1", "y2"} <= set(rec.fast)
+    assert set(rec.events) == {"phase1", "phase2"}
