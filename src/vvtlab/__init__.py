@@ -7,6 +7,7 @@ The pipeline (see ``docs/conventions.md``)::
       -> multi-rate closed-loop simulation -> metrics and reports
 """
 
+from vvtlab.identification import Identification, identify
 from vvtlab.io import EventChannel, Record, load_model, read_record, save_model, write_record
 from vvtlab.signals import inverse_prbs, mseq, prbs
 from vvtlab.simulation import SimulationResult, simulate
@@ -15,9 +16,11 @@ __version__ = "0.1.0"
 
 __all__ = [
     "EventChannel",
+    "Identification",
     "Record",
     "SimulationResult",
     "__version__",
+    "identify",
     "inverse_prbs",
     "load_model",
     "mseq",

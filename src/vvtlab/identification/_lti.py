@@ -1,0 +1,415 @@
+"""LTI helpers: d2c, zeros, pole/zero cancellation, named-mode removal, balanced
+truncation, fit %, frequency responses (no slycot)."""
+
+from __future__ import annotations
+
+import warnings
+from typing import Literal
+
+import control
+import numpy as np
+import scipy.linalg as la
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "balanced_truncation",
+    "cancel_pole_zero",
+    "d2c",
+    "dc_gain",
+    "fit_percent",
+    "frequency_response",
+    "remove_mode",
+    "siso_zeros",
+]
+
+
+def _ss(sys: object, name: str = "sys") -> control.StateSpace:
+    if isinstance(sys, control.TransferFunction):
+        return control.tf2ss(sys)
+    if not isinstance(sys, control.StateSpace):
+        raise TypeError(f"{name} must be a control.StateSpace or TransferFunction, got "
+                        f"{type(sys).__name__}")
+    return sys
+
+
+def _is_discrete(sys: control.StateSpace) -> bool:
+    return sys.dt is not None and sys.dt is not True and float(sys.dt) > 0
+
+
+def d2c(sys: control.StateSpace | control.TransferFunction, *,
+        method: Literal["zoh", "tustin"] = "zoh") -> control.StateSpace:
+    """Continuous-time equivalent of a discrete model.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or control.TransferFunction
+        Discrete model with ``dt > 0`` (s).
+    method : {"zoh", "tustin"}, optional
+        ``"zoh"`` inverts the zero-order-hold discretization by the matrix
+        logarithm; ``"tustin"`` inverts the bilinear map.
+
+    Returns
+    -------
+    control.StateSpace
+        Continuous model (``dt = 0``).
+
+    Raises
+    ------
+    ValueError
+        ``"zoh"``: a pole on the closed negative real axis (``z <= 0``) has no
+        real continuous-time counterpart.  ``"tustin"``: a pole at ``z = -1``.
+
+    Notes
+    -----
+    zoh: ``expm([[Ac, Bc], [0, 0]] dt) = [[A, B], [0, I]]``, so
+    ``[[Ac, Bc], [0, 0]] = logm([[A, B], [0, I]]) / dt``; ``Cc = C``, ``Dc = D``.
+    Tustin (inverse of ``z = (1 + s dt/2) / (1 - s dt/2)`` as in
+    ``scipy.signal.cont2discrete(..., "bilinear")``):
+    ``Ac = (2/dt)(A - I)(A + I)^-1``, ``Bc = (2/dt)(A + I)^-1 B``,
+    ``Cc = 2 C (A + I)^-1``, ``Dc = D - C (A + I)^-1 B``.
+
+    Examples
+    --------
+    >>> import control
+    >>> from vvtlab.identification import d2c
+    >>> g = control.c2d(control.ss(control.tf([1], [0.3, 1])), 0.005)
+    >>> round(float(d2c(g).A[0, 0]), 9)
+    -3.333333333
+    """
+    s = _ss(sys)
+    if not _is_discrete(s):
+        raise ValueError(f"sys must be a discrete model with dt > 0, got dt={s.dt!r}")
+    if method not in ("zoh", "tustin"):
+        raise ValueError(f"method must be 'zoh' or 'tustin', got {method!r}")
+    dt = float(s.dt)
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
+    n, m = B.shape
+    if n == 0:
+        return control.StateSpace(A, B, C, D, 0)
+    ev = np.linalg.eigvals(A)
+    if method == "zoh":
+        bad = ev[(np.abs(ev.imag) <= 1e-9 * np.maximum(1.0, np.abs(ev))) & (ev.real <= 0)]
+        if bad.size:
+            raise ValueError(f"sys: pole(s) {np.round(bad.real, 6).tolist()} on the negative "
+                             "real axis (z <= 0) have no real zoh continuous-time equivalent; "
+                             "use method='tustin', reduce the order, or raise the sample rate")
+        Mx = np.zeros((n + m, n + m))
+        Mx[:n, :n] = A
+        Mx[:n, n:] = B
+        Mx[n:, n:] = np.eye(m)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            Lg = la.logm(Mx)
+        if np.max(np.abs(np.imag(Lg))) > 1e-8 * max(1.0, np.max(np.abs(Lg))):
+            raise ValueError("sys: the matrix logarithm is not real (poles on the negative "
+                             "real axis); use method='tustin'")
+        Lg = np.real(Lg) / dt
+        return control.StateSpace(Lg[:n, :n], Lg[:n, n:], C, D, 0)
+    if np.any(np.abs(ev + 1.0) < 1e-10):
+        raise ValueError("sys: a pole at z = -1 has no Tustin continuous-time equivalent")
+    I = np.eye(n)
+    Ainv = np.linalg.inv(A + I)
+    # inverse of scipy's bilinear map (cont2discrete 'bilinear', alpha = 1/2)
+    Ac = (2.0 / dt) * (A - I) @ Ainv
+    Bc = (2.0 / dt) * Ainv @ B
+    Cc = 2.0 * C @ Ainv
+    Dc = D - C @ Ainv @ B
+    return control.StateSpace(Ac, Bc, Cc, Dc, 0)
+
+
+def siso_zeros(sys: control.StateSpace) -> NDArray[np.complex128]:
+    """Finite transmission zeros of a SISO state-space model (Rosenbrock pencil)."""
+    s = _ss(sys)
+    if s.ninputs != 1 or s.noutputs != 1:
+        raise ValueError("siso_zeros: sys must be SISO")
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
+    n = A.shape[0]
+    if n == 0:
+        return np.zeros(0, dtype=complex)
+    Mtop = np.block([[A, B], [C, D]])
+    N = np.zeros((n + 1, n + 1))
+    N[:n, :n] = np.eye(n)
+    with np.errstate(all="ignore"):
+        w = la.eigvals(Mtop, N)
+    w = w[np.isfinite(w)]
+    return w[np.abs(w) < 1e12]
+
+
+def _zpk(sys: control.StateSpace) -> tuple[NDArray[np.complex128], NDArray[np.complex128]]:
+    A = np.asarray(sys.A, dtype=float)
+    return siso_zeros(sys), np.linalg.eigvals(A) if A.size else np.zeros(0, dtype=complex)
+
+
+def _real_poly(roots: NDArray[np.complex128]) -> NDArray[np.float64]:
+    c = np.poly(roots) if roots.size else np.array([1.0])
+    return np.real(c)
+
+
+def _from_zp(zeros: NDArray[np.complex128], poles: NDArray[np.complex128], ref: complex,
+             target: complex, dt: float) -> control.StateSpace:
+    num = _real_poly(zeros)
+    den = _real_poly(poles)
+    val = np.polyval(num, ref) / np.polyval(den, ref)
+    k = float(np.real(target / val)) if val != 0 else 0.0
+    tf = control.TransferFunction(k * num, den, dt)
+    return control.tf2ss(tf)
+
+
+def _to_s(roots: NDArray[np.complex128], dt: float) -> NDArray[np.complex128]:
+    if dt > 0:
+        with np.errstate(divide="ignore"):
+            return np.log(roots.astype(complex)) / dt
+    return roots.astype(complex)
+
+
+def cancel_pole_zero(sys: control.StateSpace | control.TransferFunction, *,
+                     tol: float = 0.05, rtol: float = 0.02
+                     ) -> tuple[control.StateSpace, tuple[tuple[complex, complex], ...]]:
+    """Remove near-cancelling pole/zero pairs of a SISO model.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or control.TransferFunction
+        SISO model, continuous or discrete.
+    tol : float, optional
+        Absolute distance in rad/s (s-plane; discrete roots are mapped by
+        ``s = log(z) / dt``) below which a pole and a zero cancel.
+    rtol : float, optional
+        Relative part: a pair cancels when ``|s_p - s_z| <= tol + rtol * |s_p|``.
+
+    Returns
+    -------
+    model : control.StateSpace
+        The model without the pairs (minimal order), same ``dt``.
+    pairs : tuple of (pole, zero)
+        The cancelled pairs (in the model's own plane: z for discrete).
+
+    Notes
+    -----
+    Each pair factor ``(x - z0)/(x - p0)`` (monic, tends to 1 away from the
+    pair) is divided out and the leading gain is kept, so the response is
+    unchanged wherever the pair's factor is close to 1 (above it in
+    frequency) and repaired below it.  Integrator-type pairs near ``s = 0`` from the
+    closed-loop-to-open-loop step (thesis §2.4.5, SPEC §3.4) are what this is
+    for; an exact pair leaves the transfer function unchanged.
+    """
+    s = _ss(sys)
+    if s.ninputs != 1 or s.noutputs != 1:
+        raise ValueError("cancel_pole_zero: sys must be SISO (use minimal realizations for "
+                         "MIMO)")
+    dt = float(s.dt) if _is_discrete(s) else 0.0
+    zs, ps = _zpk(s)
+    zs_s, ps_s = _to_s(zs, dt), _to_s(ps, dt)
+    used_z: set[int] = set()
+    keep_p: list[int] = []
+    pairs: list[tuple[complex, complex]] = []
+    order = np.argsort(np.abs(ps_s))
+    for i in order:
+        best, bd = -1, np.inf
+        for j in range(zs.size):
+            if j in used_z:
+                continue
+            dd = abs(ps_s[i] - zs_s[j])
+            if dd < bd:
+                best, bd = j, dd
+        if best >= 0 and bd <= tol + rtol * abs(ps_s[i]):
+            used_z.add(best)
+            pairs.append((complex(ps[i]), complex(zs[best])))
+        else:
+            keep_p.append(int(i))
+    if not pairs:
+        return s, ()
+    kz = np.array([zs[j] for j in range(zs.size) if j not in used_z], dtype=complex)
+    kp = ps[np.array(sorted(keep_p), dtype=int)] if keep_p else np.zeros(0, dtype=complex)
+    kz = _conj_clean(kz)
+    kp = _conj_clean(kp)
+    # each pair factor is monic, (x - z0)/(x - p0) -> 1 far from the pair, so the
+    # leading gain k of G = k prod(x - z)/prod(x - p) is kept: evaluate at a
+    # point away from every root.
+    allr = np.concatenate([zs, ps])
+    rad = 2.0 * (float(np.max(np.abs(allr))) if allr.size else 1.0) + 1.0
+    ref = rad * np.exp(0.7j)
+    k = complex(np.squeeze(s(ref))) * np.prod(ref - ps) / np.prod(ref - zs)
+    return _from_zp(kz, kp, ref, k * np.prod(ref - kz) / np.prod(ref - kp), dt), tuple(pairs)
+
+
+def _conj_clean(r: NDArray[np.complex128]) -> NDArray[np.complex128]:
+    """Snap near-real roots to real so the polynomials stay real."""
+    r = r.copy()
+    small = np.abs(r.imag) < 1e-9 * np.maximum(1.0, np.abs(r))
+    r[small] = r[small].real
+    return r
+
+
+def remove_mode(sys: control.StateSpace | control.TransferFunction, frequency: float, *,
+                keep: Literal["dc", "hf"] = "dc") -> control.StateSpace:
+    """Remove a named mode (a pole pair and its nearest zero pair) from a SISO model.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or control.TransferFunction
+        SISO model, continuous or discrete.
+    frequency : float
+        Natural frequency of the mode to remove, Hz (e.g. the engine-cycle mode
+        at 8.3 Hz at 1000 rpm or 12.5 Hz at 1500 rpm, thesis Table 3-3).
+    keep : {"dc", "hf"}, optional
+        Keep the DC gain (default) or the gain at the highest frequency.
+
+    Returns
+    -------
+    control.StateSpace
+        Model without the mode (two fewer states for a complex pair).
+
+    Raises
+    ------
+    ValueError
+        If the model has no pole near the frequency (within a factor 2).
+    """
+    s = _ss(sys)
+    if s.ninputs != 1 or s.noutputs != 1:
+        raise ValueError("remove_mode: sys must be SISO")
+    f = float(frequency)
+    if not (np.isfinite(f) and f > 0):
+        raise ValueError(f"frequency must be a positive frequency in Hz, got {frequency!r}")
+    if keep not in ("dc", "hf"):
+        raise ValueError(f"keep must be 'dc' or 'hf', got {keep!r}")
+    dt = float(s.dt) if _is_discrete(s) else 0.0
+    zs, ps = _zpk(s)
+    ps_s = _to_s(ps, dt)
+    w0 = 2 * np.pi * f
+    wn = np.abs(ps_s)
+    i = int(np.argmin(np.abs(np.log(np.maximum(wn, 1e-300) / w0))))
+    if not 0.5 <= wn[i] / w0 <= 2.0:
+        raise ValueError(f"frequency: no pole of sys near {f} Hz (nearest natural frequency "
+                         f"{wn[i] / (2 * np.pi):.3g} Hz)")
+    rm_p = [i]
+    if abs(ps[i].imag) > 1e-9:
+        j = int(np.argmin(np.abs(ps - np.conj(ps[i])) + (np.arange(ps.size) == i) * 1e300))
+        rm_p.append(j)
+    zs_s = _to_s(zs, dt)
+    rm_z: list[int] = []
+    for _ in rm_p:
+        if len(rm_z) >= zs.size:
+            break
+        d = np.abs(zs_s - ps_s[i])
+        d[rm_z] = np.inf
+        rm_z.append(int(np.argmin(d)))
+    kp = np.delete(ps, rm_p)
+    kz = np.delete(zs, rm_z)
+    if keep == "dc":
+        ref = 1.0 + 0j if dt > 0 else 0j
+        target = complex(np.squeeze(s(ref))) if dt > 0 else complex(
+            np.squeeze(control.dcgain(s)))
+    else:
+        wr = 0.9 * np.pi / dt if dt > 0 else 100 * np.max(np.abs(ps_s))
+        ref = np.exp(1j * wr * dt) if dt > 0 else 1j * wr
+        target = complex(np.squeeze(s(ref)))
+    return _from_zp(_conj_clean(kz), _conj_clean(kp), ref, target, dt)
+
+
+def balanced_truncation(sys: control.StateSpace, order: int) -> control.StateSpace:
+    """Square-root balanced truncation of a stable model (no slycot).
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        Stable continuous or discrete model.
+    order : int
+        States kept, ``1 <= order <= n``.
+
+    Returns
+    -------
+    control.StateSpace
+
+    Raises
+    ------
+    ValueError
+        If ``sys`` is unstable or ``order`` is out of range.
+
+    Notes
+    -----
+    Gramians from the Lyapunov equations (``A P + P A^T + B B^T = 0`` or
+    ``A P A^T - P + B B^T = 0``), Cholesky factors ``P = R R^T``, ``Q = L L^T``,
+    SVD ``L^T R = U S V^T``; ``T = R V_r S_r^-1/2``, ``T^+ = S_r^-1/2 U_r^T L^T``.
+    The error bound is ``2 sum_{i>r} s_i`` (H-infinity).
+    """
+    s = _ss(sys)
+    n = s.nstates
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) \
+            or not 1 <= order <= n:
+        raise ValueError(f"order must be an integer in 1..{n}, got {order!r}")
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
+    ev = np.linalg.eigvals(A)
+    disc = _is_discrete(s)
+    if (disc and np.max(np.abs(ev)) >= 1.0) or (not disc and np.max(ev.real) >= 0.0):
+        raise ValueError("balanced_truncation: sys must be stable (split off unstable or "
+                         "integrating modes first)")
+    if disc:
+        P = la.solve_discrete_lyapunov(A, B @ B.T)
+        Q = la.solve_discrete_lyapunov(A.T, C.T @ C)
+    else:
+        P = la.solve_continuous_lyapunov(A, -B @ B.T)
+        Q = la.solve_continuous_lyapunov(A.T, -C.T @ C)
+    R = _psd_factor(P)
+    L = _psd_factor(Q)
+    U, sv, Vt = np.linalg.svd(L.T @ R)
+    r = int(order)
+    Sr = sv[:r]
+    if Sr[-1] <= 0:
+        raise ValueError(f"order {r} exceeds the minimal order of sys")
+    T = R @ Vt[:r].T / np.sqrt(Sr)[None, :]
+    Ti = (U[:, :r] / np.sqrt(Sr)[None, :]).T @ L.T
+    return control.StateSpace(Ti @ A @ T, Ti @ B, C @ T, D, s.dt)
+
+
+def _psd_factor(X: NDArray[np.float64]) -> NDArray[np.float64]:
+    X = 0.5 * (X + X.T)
+    w, V = np.linalg.eigh(X)
+    w = np.maximum(w, 0.0)
+    return V * np.sqrt(w)[None, :]
+
+
+def dc_gain(sys: control.StateSpace | control.TransferFunction) -> NDArray[np.float64]:
+    """DC gain matrix ``(p, m)`` (``G(1)`` discrete, ``G(0)`` continuous)."""
+    s = _ss(sys)
+    return np.atleast_2d(np.real(np.asarray(s(1.0 if _is_discrete(s) else 0.0))))
+
+
+def frequency_response(sys: control.StateSpace | control.TransferFunction,
+                       frequencies: ArrayLike) -> NDArray[np.complex128]:
+    """Complex frequency response at ``frequencies`` (Hz), shape ``(F, p, m)``."""
+    s = _ss(sys)
+    f = np.atleast_1d(np.asarray(frequencies, dtype=float))
+    w = 2 * np.pi * f
+    pts = np.exp(1j * w * float(s.dt)) if _is_discrete(s) else 1j * w
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
+    n = A.shape[0]
+    out = np.empty((f.size, C.shape[0], B.shape[1]), dtype=complex)
+    for i, zz in enumerate(pts):
+        out[i] = D + (C @ np.linalg.solve(zz * np.eye(n) - A, B) if n else 0.0)
+    return out
+
+
+def fit_percent(y: ArrayLike, y_model: ArrayLike) -> NDArray[np.float64]:
+    """Normalized fit ``100 (1 - ||y - y_model|| / ||y - mean(y)||)`` per channel, %.
+
+    Parameters
+    ----------
+    y, y_model : array_like, shape (N,) or (N, p)
+        Measured and simulated outputs.
+
+    Returns
+    -------
+    ndarray, shape (p,)
+        100 is a perfect fit, 0 is no better than the mean; can be negative.
+    """
+    a = np.asarray(y, dtype=float)
+    b = np.asarray(y_model, dtype=float)
+    if a.shape != b.shape:
+        raise ValueError(f"y and y_model must have the same shape, got {a.shape} and {b.shape}")
+    if a.ndim == 1:
+        a, b = a[:, None], b[:, None]
+    den = np.linalg.norm(a - a.mean(axis=0), axis=0)
+    if np.any(den == 0):
+        raise ValueError("y: a constant output channel has no defined fit")
+    return np.asarray(100.0 * (1.0 - np.linalg.norm(a - b, axis=0) / den))
