@@ -76,3 +76,17 @@ def test_simulate_cli_bad_input_exit_2_and_no_file(tmp_path: Path,
     assert "--plot" in capsys.readouterr().err
     assert not out.exists()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_metrics_cli_on_event_channel(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                      ) -> None:
+    out = tmp_path / "run.csv"
+    assert main(["simulate", "--plant", "hil", "--gain", "0.5", "--reference",
+                 "step:0,10,0.2", "--duration", "1", "-o", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["metrics", str(out), "--signal", "phase", "--json"]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert main(["metrics", str(out), "--signal", "y", "--json"]) == 0
+    fast = json.loads(capsys.readouterr().out)
+    assert ev["steps"][0]["rise_time"] == fast["steps"][0]["rise_time"]
+    assert main(["metrics", str(out), "--signal", "nope"]) == 2

@@ -178,3 +178,15 @@ def test_sinusoid_fit_large_lag_and_errors() -> None:
         sinusoid_fit(t, y, r, frequency=0.1)
     with pytest.raises(ValueError, match="frequency"):
         sinusoid_fit(t, y, r, frequency=-1)
+
+
+def test_held_on_grid_reproduces_simulator_view() -> None:
+    from vvtlab.metrics import held_on_grid
+    from vvtlab.plants import HILPlant
+    from vvtlab.simulation import simulate
+
+    res = simulate(HILPlant(), 0.5, 10.0, duration=1.0, rpm=1800)   # events between ticks
+    np.testing.assert_array_equal(held_on_grid(res.event_times, res.event_measured,
+                                               res.time), res.measured)
+    with pytest.raises(ValueError, match="strictly increasing"):
+        held_on_grid([0.0, 0.0], [1.0, 2.0], [0.0, 1.0])

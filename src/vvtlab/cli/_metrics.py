@@ -23,7 +23,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
                     "--sine-hz the closed-loop gain and phase lag.")
     p.add_argument("record", help="record file (.csv, .npz, .mat, .mf4)")
     p.add_argument("--signal", default="y",
-                   help="output channel to assess: y (measured, default) or phase_true")
+                   help="output channel to assess: y (measured, default), phase_true, or "
+                        "an event channel such as phase (held onto the tick grid)")
     p.add_argument("--band", type=float, default=1.0, help="settling band, °CA (1)")
     p.add_argument("--final", choices=("response", "reference"), default="response",
                    help="final value: mean response over --final-window (default) or "
@@ -51,12 +52,18 @@ def run(args: argparse.Namespace) -> int:
     from vvtlab.io import read_record
 
     rec = read_record(Path(args.record))
-    for ch in ("r", args.signal):
-        if ch not in rec.fast:
-            raise ValueError(f"record: {args.record} has no fast channel {ch!r} "
-                             f"(has {', '.join(rec.fast)})")
+    if "r" not in rec.fast:
+        raise ValueError(f"record: {args.record} has no fast channel 'r' "
+                         f"(has {', '.join(rec.fast)})")
     t = rec.time
-    y = np.asarray(rec.fast[args.signal], dtype=float)
+    if args.signal in rec.fast:
+        y = np.asarray(rec.fast[args.signal], dtype=float)
+    elif args.signal in rec.events:
+        ev = rec.events[args.signal]
+        y = metrics.held_on_grid(ev.times, ev.values, t)
+    else:
+        raise ValueError(f"--signal: {args.record} has no channel {args.signal!r} "
+                         f"(fast: {', '.join(rec.fast)}; events: {', '.join(rec.events)})")
     r = np.asarray(rec.fast["r"], dtype=float)
     u = np.asarray(rec.fast["u"], dtype=float) if "u" in rec.fast else None
     if args.cycles is not None:

@@ -10,8 +10,11 @@ cycle_errors, CycleErrors
 sinusoid_fit, SinusoidFit
     Closed-loop gain and phase lag by a least-squares fit of the
     fundamental (Table 4-5).
+held_on_grid
+    Event-sampled data (cam phase at crank events) held onto the tick grid.
 """
 
+from vvtlab.metrics._common import held_on_grid
 from vvtlab.metrics._sinusoid import SinusoidFit, sinusoid_fit
 from vvtlab.metrics._step import (
     StepMetrics,
@@ -29,6 +32,7 @@ __all__ = [
     "StepReport",
     "StepSummary",
     "cycle_errors",
+    "held_on_grid",
     "sinusoid_fit",
     "step_metrics",
     "step_response_metrics",

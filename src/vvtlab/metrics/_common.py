@@ -44,3 +44,35 @@ def positive(v: Any, name: str, func: str, *, allow_zero: bool = False) -> float
         bound = ">= 0" if allow_zero else "> 0"
         raise ValueError(f"{func}: {name} must be a finite number {bound}, got {v!r}")
     return f
+
+
+def held_on_grid(times: Any, values: Any, t: Any, *, initial: float | None = None
+                 ) -> NDArray[np.float64]:
+    """Event samples held onto a tick grid: at each ``t_k`` the latest sample at or
+    before it (the controller's view, docs/conventions.md "ceil" rule).
+
+    Parameters
+    ----------
+    times, values : array (K,)
+        Event times (s, increasing) and samples.
+    t : array (N,)
+        Tick grid, s.
+    initial : float, optional
+        Value before the first event (default: the first sample).
+
+    Returns
+    -------
+    ndarray, shape (N,)
+    """
+    func = "held_on_grid"
+    te = as_series(times, "times", func)
+    ve = as_series(values, "values", func, te.size)
+    tt = as_series(t, "t", func)
+    if te.size == 0:
+        raise ValueError(f"{func}: times must hold at least one event")
+    if np.any(np.diff(te) <= 0):
+        raise ValueError(f"{func}: times must be strictly increasing")
+    idx = np.searchsorted(te, tt + 1e-9 * max(1e-3, float(np.median(np.diff(tt)))
+                                              if tt.size > 1 else 1e-3), side="right") - 1
+    first = float(ve[0]) if initial is None else float(initial)
+    return np.where(idx >= 0, ve[np.maximum(idx, 0)], first)
