@@ -1,3 +1,113 @@
-"""vvtlab.design (under construction; see the issue that builds it)."""
+"""Control design: LQG/H2, OCC, baselines, feedforward, LPV, discretization, export.
 
-__all__: list[str] = []
+Functions and classes
+---------------------
+lqg, LQGDesign
+    LQG (H2) controller, continuous or discrete, from scipy's Riccati solvers.
+occ, OCCDesign, OCCHistory
+    Output-covariance-constrained design (thesis §3.3), with the series-integrator
+    (3.32) and multi-input integrator (3.33, 3.40) augmentations.
+augment_series_integrator, augment_integral_input
+    The augmented design plants.
+thesis_plant, thesis_occ, thesis_controller, THESIS_OCC
+    The printed design plants and settings: each thesis OCC design is one call.
+pid_controller, p_controller, pi_controller, pd_controller, thesis_baseline
+    Baselines with a documented derivative filter.
+EVVTFeedforward, HalfSpeedFeedforward
+    Feedforward terms (4.32)-(4.33) and (4.38), ``reset()`` / ``step(t, r, rpm)``.
+lpv_plant, GainScheduledController, lpv_occ_schedule
+    LPV family (3.34, Table 3-5) and gain scheduling over speed and oil pressure.
+discretize, DiscreteController
+    Tustin / zoh at the 5 ms tick; a stepping object.
+export_c, export_json, export_controller
+    C source (init + step, no allocation) and JSON model form.
+DesignError, NotStabilizableError, NotDetectableError, RiccatiError,
+OCCInfeasibleError, OCCNotConvergedError
+    Named errors (all ``ValueError``).
+
+Sign convention: every controller returned maps ``e = r - y`` to ``u``.
+"""
+
+from vvtlab.design._baseline import (
+    THESIS_BASELINES,
+    p_controller,
+    pd_controller,
+    pi_controller,
+    pid_controller,
+    thesis_baseline,
+)
+from vvtlab.design._discrete import DiscreteController, discretize
+from vvtlab.design._errors import (
+    DesignError,
+    NotDetectableError,
+    NotStabilizableError,
+    OCCInfeasibleError,
+    OCCNotConvergedError,
+    RiccatiError,
+)
+from vvtlab.design._export import export_c, export_controller, export_json
+from vvtlab.design._feedforward import EVVTFeedforward, HalfSpeedFeedforward
+from vvtlab.design._lpv import (
+    LPV_DENOMINATOR,
+    LPV_GAINS,
+    LPV_NUMERATORS,
+    GainScheduledController,
+    lpv_occ_schedule,
+    lpv_plant,
+)
+from vvtlab.design._lqg import LQGDesign, closed_loop_covariance, lqg
+from vvtlab.design._occ import (
+    OCCDesign,
+    OCCHistory,
+    augment_integral_input,
+    augment_series_integrator,
+    occ,
+)
+from vvtlab.design._thesis import (
+    THESIS_OCC,
+    ThesisOCCSetup,
+    thesis_controller,
+    thesis_occ,
+    thesis_plant,
+)
+
+__all__ = [
+    "LPV_DENOMINATOR",
+    "LPV_GAINS",
+    "LPV_NUMERATORS",
+    "THESIS_BASELINES",
+    "THESIS_OCC",
+    "DesignError",
+    "DiscreteController",
+    "EVVTFeedforward",
+    "GainScheduledController",
+    "HalfSpeedFeedforward",
+    "LQGDesign",
+    "NotDetectableError",
+    "NotStabilizableError",
+    "OCCDesign",
+    "OCCHistory",
+    "OCCInfeasibleError",
+    "OCCNotConvergedError",
+    "RiccatiError",
+    "ThesisOCCSetup",
+    "augment_integral_input",
+    "augment_series_integrator",
+    "closed_loop_covariance",
+    "discretize",
+    "export_c",
+    "export_controller",
+    "export_json",
+    "lpv_occ_schedule",
+    "lpv_plant",
+    "lqg",
+    "occ",
+    "p_controller",
+    "pd_controller",
+    "pi_controller",
+    "pid_controller",
+    "thesis_baseline",
+    "thesis_controller",
+    "thesis_occ",
+    "thesis_plant",
+]

@@ -1,0 +1,130 @@
+"""EVVT feedforward terms (thesis eq. 4.32-4.33 and 4.38), run once per controller tick."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import control
+import numpy as np
+
+from vvtlab.design._discrete import DiscreteController, Method, discretize
+
+__all__ = ["EVVTFeedforward", "HalfSpeedFeedforward"]
+
+
+def _positive(value: float, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
+            or not (np.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return float(value)
+
+
+class _Ticked:
+    """Checks that ``step`` is called once per tick of period ``dt``."""
+
+    dt: float
+    _t_last: float | None
+
+    def _check_tick(self, t: float) -> None:
+        t = float(t)
+        if not np.isfinite(t):
+            raise ValueError(f"t must be a finite time in s, got {t}")
+        if self._t_last is not None:
+            gap = t - self._t_last
+            if abs(gap - self.dt) > 1e-6 * max(1.0, self.dt) + 1e-9:
+                raise ValueError(f"t: step() must be called once per tick of dt={self.dt} s; "
+                                 f"got t={t} after t={self._t_last} (call reset() to restart)")
+        self._t_last = t
+
+
+class EVVTFeedforward(_Ticked):
+    r"""EVVT feedforward (4.32)-(4.33): ``u_ff = gain * rdot_f + speed_ratio * rpm``.
+
+    Parameters
+    ----------
+    tau : float
+        Time constant (s) of the filtered derivative ``rdot_f = s/(tau s + 1) ref``.
+        The thesis prints 0.05 s (4.33); SPEC §4.2 shows that Table 4-2 is only
+        reproduced with 0.002–0.005 s (0.05 makes the feedforward lag a ramp by
+        ~50 ms), so vvtlab's default is 0.005 and every table says which it used.
+    gain : float
+        ``K_FF`` in rpm per (°/s): 1/6 from (4.31) ``Phi = (6/s)(Omega_c - Omega_r)``.
+    speed_ratio : float
+        Ring-gear (cam pulley) speed per engine speed, 0.5: ``omega_r = rpm/2``.
+    dt : float
+        Controller tick, s.
+    method : {"tustin", "zoh"}
+        Discretization of the derivative filter.
+
+    Notes
+    -----
+    Interface (the simulator's ``Feedforward`` protocol): call ``reset()`` before a
+    run, then ``step(t, r, rpm)`` exactly once per tick, ``t`` advancing by ``dt``
+    (a skipped or repeated tick raises ``ValueError``). On the first tick after
+    ``reset()`` the filter starts in steady state at that reference, so a run that
+    starts at a constant reference has ``rdot_f = 0`` (no start-up kick).
+
+    Examples
+    --------
+    >>> from vvtlab.design import EVVTFeedforward
+    >>> ff = EVVTFeedforward()
+    >>> ff.reset()
+    >>> round(ff.step(0.0, 20.0, 1500.0), 9)
+    750.0
+    """
+
+    def __init__(self, *, tau: float = 0.005, gain: float = 1.0 / 6.0,
+                 speed_ratio: float = 0.5, dt: float = 0.005, method: Method = "tustin") -> None:
+        self.tau = _positive(tau, "tau")
+        self.gain = float(gain)
+        self.speed_ratio = float(speed_ratio)
+        self.dt = _positive(dt, "dt")
+        # s/(tau s + 1) = (1/tau)(1 - 1/(tau s + 1)): state x' = (r - x)/tau, out (r - x)/tau
+        filt = control.ss([[-1.0 / self.tau]], [[1.0 / self.tau]], [[-1.0 / self.tau]],
+                          [[1.0 / self.tau]])
+        self._filter = DiscreteController(discretize(filt, self.dt, method=method))
+        a, b = self._filter.A, self._filter.B
+        self._x_per_r = np.linalg.solve(np.eye(a.shape[0]) - a, b)[:, 0]
+        self._t_last: float | None = None
+
+    def reset(self) -> None:
+        """Forget the history; the next ``step`` starts the filter in steady state."""
+        self._t_last = None
+
+    def step(self, t: float, r: Any, rpm: float) -> float:
+        """Feedforward command for this tick (rpm units of the EVVT motor)."""
+        first = self._t_last is None
+        self._check_tick(t)
+        rv = float(r)
+        if first:
+            self._filter.reset(self._x_per_r * rv)
+        rdot = float(self._filter.step(rv))
+        return self.gain * rdot + self.speed_ratio * float(rpm)
+
+
+class HalfSpeedFeedforward(_Ticked):
+    """EVVT bench feedforward (4.38): ``u_ff = speed_ratio * rpm`` (half engine speed).
+
+    Same interface as :class:`EVVTFeedforward` (``reset()``, ``step(t, r, rpm)``).
+
+    Examples
+    --------
+    >>> from vvtlab.design import HalfSpeedFeedforward
+    >>> ff = HalfSpeedFeedforward()
+    >>> ff.reset(); ff.step(0.0, 20.0, 1500.0)
+    750.0
+    """
+
+    def __init__(self, *, speed_ratio: float = 0.5, dt: float = 0.005) -> None:
+        self.speed_ratio = float(speed_ratio)
+        self.dt = _positive(dt, "dt")
+        self._t_last: float | None = None
+
+    def reset(self) -> None:
+        """Forget the tick history."""
+        self._t_last = None
+
+    def step(self, t: float, r: Any, rpm: float) -> float:
+        """Half engine speed for this tick."""
+        self._check_tick(t)
+        return self.speed_ratio * float(rpm)

@@ -1,0 +1,475 @@
+"""Output-covariance-constrained (OCC) design: iteration on the LQG output weight."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal, get_args
+
+import control
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from vvtlab.design._errors import (
+    OCCInfeasibleError,
+    OCCNotConvergedError,
+    RiccatiError,
+)
+from vvtlab.design._lqg import LQGDesign, lqg, regulator_gain, riccati_covariances
+from vvtlab.design._util import is_discrete, plant_matrices
+
+__all__ = [
+    "Integrator",
+    "OCCDesign",
+    "OCCHistory",
+    "augment_integral_input",
+    "augment_series_integrator",
+    "occ",
+]
+
+Array = NDArray[np.float64]
+Integrator = Literal["none", "series", "multi-input"]
+_INTEGRATORS: tuple[str, ...] = get_args(Integrator)
+
+
+@dataclass(frozen=True)
+class OCCHistory:
+    """Iterates of the OCC algorithm, one row per LQG solve.
+
+    Attributes
+    ----------
+    q : ndarray, shape (k, ny)
+        Output weights tried.
+    y : ndarray, shape (k, ny)
+        Output variances ``diag(Y)`` they produced.
+    cost : ndarray, shape (k,)
+        ``trace(R U)`` of each iterate.
+    """
+
+    q: Array
+    y: Array
+    cost: Array
+
+
+@dataclass(frozen=True)
+class OCCDesign:
+    """Result of :func:`occ`.
+
+    Attributes
+    ----------
+    controller : control.StateSpace
+        The loop controller ``e -> u`` (``e = r - z``) for the *original* plant input,
+        including the integrator of the augmentation: for ``integrator="none"``
+        the LQG controller itself, ``"series"`` the LQG controller followed by
+        ``1/s`` (eq. 3.32), ``"multi-input"`` ``K1 + K2/s`` as one LTI (3.33, 3.40).
+        Discrete designs use the accumulator ``1/(z-1)`` instead of ``1/s``.
+    Q : ndarray, shape (ny, ny)
+        Diagonal output weight of the final iterate (the design is ``lqg(Q)``).
+    Y : ndarray, shape (ny, ny)
+        Output covariance of the closed loop; ``diag(Y) <= (1+tol) ybar``.
+    U : ndarray, shape (nu_design, nu_design)
+        Control covariance of the design plant's inputs.
+    cost : float
+        ``trace(R U)`` (thesis eq. 3.18).
+    iterations : int
+        Number of LQG solves.
+    converged : bool
+        Always True unless ``strict=False`` was passed.
+    active : ndarray of bool, shape (ny,)
+        Which bounds bind (non-negligible weight ``q_i``).
+    history : OCCHistory
+        All iterates.
+    ybar : ndarray, shape (ny,)
+        The bounds.
+    integrator : str
+        The augmentation used.
+    design_plant : control.StateSpace
+        The (possibly augmented) plant the LQG was computed for.
+    lqg : LQGDesign
+        The underlying LQG design on ``design_plant`` (gains, Riccati solutions).
+    """
+
+    controller: control.StateSpace
+    Q: Array
+    Y: Array
+    U: Array
+    cost: float
+    iterations: int
+    converged: bool
+    active: NDArray[np.bool_]
+    history: OCCHistory
+    ybar: Array
+    integrator: str
+    design_plant: control.StateSpace
+    lqg: LQGDesign
+
+    @property
+    def q(self) -> Array:
+        """The output weights ``diag(Q)``, shape (ny,)."""
+        return np.diag(self.Q).copy()
+
+
+def _aug_labels(plant: control.StateSpace, extra: list[str]) -> list[str]:
+    return [*plant.state_labels, *extra]
+
+
+def augment_series_integrator(plant: control.StateSpace) -> control.StateSpace:
+    """Plant with an integrator in series at its input (thesis Fig. 3-21, eq. 3.32).
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        ``(A, B, C, 0)`` with ``n`` states, ``nu`` inputs.
+
+    Returns
+    -------
+    control.StateSpace
+        ``Aa = [[A, B], [0, 0]]``, ``Ba = [[0], [I]]``, ``Ca = [C, 0]``: the new input
+        ``v`` is the derivative of the plant input (continuous) or its increment per
+        sample, ``xi(k+1) = xi(k) + v(k)`` (discrete; ``Aa[n:, n:] = I``).
+    """
+    A, B, C, _D = plant_matrices(plant)
+    n, nu = B.shape
+    last = np.eye(nu) if is_discrete(plant) else np.zeros((nu, nu))
+    Aa = np.block([[A, B], [np.zeros((nu, n)), last]])
+    Ba = np.vstack([np.zeros((n, nu)), np.eye(nu)])
+    Ca = np.hstack([C, np.zeros((C.shape[0], nu))])
+    return control.ss(Aa, Ba, Ca, np.zeros((C.shape[0], nu)), plant.dt,
+                      states=_aug_labels(plant, [f"xi[{i}]" for i in range(nu)]))
+
+
+def augment_integral_input(plant: control.StateSpace) -> control.StateSpace:
+    """Plant with a second, integrated input per plant input (thesis Fig. 3-22, 3.33, 3.38).
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        ``(A, B, C, 0)`` with ``n`` states, ``nu`` inputs.
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs ``[u1; u2]``, plant input ``u1 + xi``, ``xi' = u2``:
+        ``Aa = [[A, B], [0, 0]]``, ``Ba = [[B, 0], [0, I]]``, ``Ca = [C, 0]``
+        (SPEC §4.1; the thesis prints (3.38)'s ``Cp`` without the trailing 0 of the
+        integrator state, SPEC §9). Discrete: ``xi(k+1) = xi(k) + u2(k)``.
+    """
+    A, B, C, _D = plant_matrices(plant)
+    n, nu = B.shape
+    last = np.eye(nu) if is_discrete(plant) else np.zeros((nu, nu))
+    Aa = np.block([[A, B], [np.zeros((nu, n)), last]])
+    Ba = np.block([[B, np.zeros((n, nu))], [np.zeros((nu, nu)), np.eye(nu)]])
+    Ca = np.hstack([C, np.zeros((C.shape[0], nu))])
+    return control.ss(Aa, Ba, Ca, np.zeros((C.shape[0], 2 * nu)), plant.dt,
+                      states=_aug_labels(plant, [f"xi[{i}]" for i in range(nu)]))
+
+
+def _pad_cols(mat: ArrayLike | None, n: int, extra: int, name: str) -> ArrayLike | None:
+    if mat is None or extra == 0:
+        return mat
+    arr = np.atleast_2d(np.asarray(mat, dtype=float))
+    if arr.shape[1] == n:
+        return np.hstack([arr, np.zeros((arr.shape[0], extra))])
+    if arr.shape[1] == n + extra:
+        return arr
+    raise ValueError(f"{name} must have {n} (plant) or {n + extra} (augmented) columns, "
+                     f"got {arr.shape[1]}")
+
+
+def _pad_rows(mat: ArrayLike | None, n: int, extra: int, name: str) -> ArrayLike | None:
+    if mat is None or extra == 0:
+        return mat
+    arr = np.asarray(mat, dtype=float)
+    if arr.ndim == 1:
+        arr = arr.reshape(-1, 1)
+    if arr.shape[0] == n:
+        return np.vstack([arr, np.zeros((extra, arr.shape[1]))])
+    if arr.shape[0] == n + extra:
+        return arr
+    raise ValueError(f"Dp must have {n} (plant) or {n + extra} (augmented) rows, "
+                     f"got {arr.shape[0]}")
+
+
+def _loop_controller(d: LQGDesign, integrator: str, nu: int) -> control.StateSpace:
+    """The controller the loop sees, ``e -> u`` for the original plant input."""
+    if integrator == "none":
+        return d.controller
+    na = d.Ac.shape[0]
+    nm = d.F.shape[1]
+    acc = np.eye(nu) if d.dt > 0 else np.zeros((nu, nu))
+    if integrator == "series":
+        Gi, G1 = d.G, np.zeros((nu, na))
+    else:
+        G1, Gi = d.G[:nu], d.G[nu:]
+    A = np.block([[d.Ac, np.zeros((na, nu))], [Gi, acc]])
+    B = np.vstack([-d.F, np.zeros((nu, nm))])
+    C = np.hstack([G1, np.eye(nu)])
+    return control.ss(A, B, C, np.zeros((nu, nm)), d.dt,
+                      inputs=[f"e[{i}]" for i in range(nm)],
+                      outputs=[f"u[{i}]" for i in range(nu)],
+                      states=[*[f"xc[{i}]" for i in range(na)], *[f"xi[{i}]" for i in range(nu)]])
+
+
+def _newton_step(evaluate: Any, q: Array, b: Array, yb: Array, negligible: NDArray[np.bool_],
+                 kappa: float) -> Array:
+    """Safeguarded Newton step in ``log q`` on ``log(Y/ybar) = 0`` (``accelerate=True``).
+
+    Bounds that are met with a negligible weight are left out of the Newton system
+    and decay at ``50 kappa`` times the plain rate. The Jacobian
+    ``d log Y_i / d log q_j`` comes from forward differences (one LQG solve per
+    bound); the step is limited to a factor 100 in any ``q_i``.
+    """
+    act = np.logical_not(negligible & (b < 0))
+    step = 50.0 * kappa * b
+    idx = np.flatnonzero(act)
+    if idx.size == 0:
+        return step
+    h = 1e-5
+    J = np.zeros((idx.size, idx.size))
+    for col, j in enumerate(idx):
+        qp = q.copy()
+        qp[j] *= np.exp(h)
+        yp, _ = evaluate(qp)
+        J[:, col] = (np.log(yp / yb)[idx] - b[idx]) / h
+    da = np.linalg.lstsq(J, -b[idx], rcond=1e-12)[0]
+    if not np.all(np.isfinite(da)):
+        return kappa * b
+    big = np.abs(da).max()
+    if big > np.log(100.0):
+        da *= np.log(100.0) / big
+    step[idx] = da
+
+    def merit(bv: Array) -> float:
+        return float(np.linalg.norm(np.where(act, bv, np.maximum(bv, 0.0))))
+
+    phi0 = merit(b)
+    alpha = 1.0
+    for _ in range(10):  # backtracking on ||log(Y/ybar)|| over the bounds in play
+        yt, _ = evaluate(q * np.exp(alpha * step))
+        if merit(np.log(yt / yb)) < (1.0 - 1e-4 * alpha) * phi0:
+            return np.asarray(alpha * step)
+        alpha *= 0.5
+    return kappa * b
+
+
+def occ(plant: control.StateSpace, *, ybar: ArrayLike, W: ArrayLike, V: ArrayLike,
+        R: ArrayLike, Dp: ArrayLike | None = None, Cy: ArrayLike | None = None,
+        M: ArrayLike | None = None, integrator: Integrator = "none", kappa: float = 1.0,
+        tol: float = 1e-8, max_iter: int = 500, q0: ArrayLike | None = None,
+        q_max_ratio: float = 1e12, strict: bool = True,
+        accelerate: bool = False) -> OCCDesign:
+    r"""OCC controller: minimum ``trace(R U)`` subject to ``Y_ii <= ybar_i`` (thesis §3.3).
+
+    Parameters
+    ----------
+    plant : control.StateSpace
+        Continuous (``dt = 0``) or discrete plant ``(A, B, C, 0)``; the design is in the
+        same time domain.
+    ybar : float or array_like, shape (ny,)
+        Output-variance bounds, one per row of ``Cy`` (units of the output squared).
+    W, V, R : float or array_like
+        Process-noise intensity on ``Dp`` (``nw x nw``), measurement-noise intensity
+        (``nm x nm``) and control weight (``nu x nu`` of the *design* plant, so 2x2
+        for ``integrator="multi-input"`` on a SISO plant). A scalar means a multiple
+        of the identity, a vector a diagonal.
+    Dp, Cy, M : array_like, optional
+        Disturbance input, performance outputs and measurement; default the design
+        plant's ``B``, ``C`` and ``C``. With an integrator they may be given for the
+        original plant (zero rows/columns are added for the integrator state).
+    integrator : {"none", "series", "multi-input"}
+        Augmentation: none; an integrator in series with the plant input (3.32);
+        an extra integrated input (3.33, 3.38–3.40).
+    kappa : float
+        Exponent of the update ``q_i <- (Y_i / ybar_i)^kappa q_i``; 1 is safe,
+        large values oscillate.
+    tol : float
+        Stop when every ``Y_i <= (1+tol) ybar_i`` and every bound is either met to
+        ``tol`` relative or has a negligible weight (``q_i <= tol max(q)`` or at the
+        floor ``tol q0_i``).
+    max_iter : int
+        Maximum number of LQG solves.
+    q0 : array_like, optional
+        Initial weights, default ``1 / ybar``.
+    q_max_ratio : float
+        A weight growing beyond ``q_max_ratio * q0_i`` while its bound is violated
+        is reported as infeasible.
+    accelerate : bool
+        If True, replace the fixed-exponent update by a Newton step on
+        ``log(Y_i/ybar_i) = 0`` in ``log q`` (finite-difference Jacobian, step at most
+        a factor 100; bounds met with negligible weight decay 50x faster). Same fixed
+        point and stopping rule; far fewer iterations when the bounds are coupled or
+        ``Y`` is insensitive to ``q``. Off by default (the thesis's algorithm).
+    strict : bool
+        If True (default) a run that does not converge raises
+        :class:`OCCNotConvergedError`; if False the last iterate is returned with
+        ``converged=False``.
+
+    Returns
+    -------
+    OCCDesign
+
+    Raises
+    ------
+    OCCInfeasibleError
+        A bound is below the Kalman-filter error variance ``diag(Cy X Cy^T)`` (no
+        strictly proper controller can beat it), or the weight diverges while the
+        bound stays violated, or ``max_iter`` ends with the weight still growing.
+    OCCNotConvergedError
+        ``max_iter`` reached otherwise (only with ``strict=True``).
+    NotStabilizableError, NotDetectableError, RiccatiError
+        From :func:`lqg`.
+    ValueError
+        Bad arguments.
+
+    Notes
+    -----
+    For a fixed diagonal ``Q`` the OCC optimum is the LQG controller of
+    :func:`lqg`; the weights are found by the iteration of Zhu, Rotea and
+    Skelton, ``q_i^{k+1} = (Y_i(q^k) / \bar Y_i)^\kappa q_i^k`` started at
+    ``q_i = 1/\bar Y_i``, with a floor ``tol q0_i`` on each ``q_i``. Inactive
+    bounds drive their ``q_i`` towards 0; an infeasible bound drives it up without
+    limit. The thesis controllers (3.31), (3.33), (3.40), (4.37), (4.43) are this
+    iteration with ``ybar`` = 50, 200, 500, 70, 300 (SPEC §4.1); see
+    :func:`vvtlab.design.thesis_occ`.
+
+    References
+    ----------
+    G. Zhu, M. A. Rotea, R. E. Skelton, "A convergent algorithm for the output
+    covariance constraint control problem", SIAM J. Control Optim. 35(1), 1997.
+    Z. Ren, thesis §3.3, eq. (3.13)–(3.18).
+
+    Examples
+    --------
+    >>> import control
+    >>> from vvtlab.design import occ
+    >>> G = control.ss([[-7.62, -20.68], [1, 0]], [[1], [0]], [[-0.063, 647.39]], [[0]])
+    >>> d = occ(G, ybar=50, W=1, V=0.01, R=1)
+    >>> round(float(d.Y[0, 0]), 3)
+    50.0
+    """
+    if integrator not in _INTEGRATORS:
+        raise ValueError(f"integrator must be one of {_INTEGRATORS}, got {integrator!r}")
+    if not (isinstance(kappa, (int, float)) and np.isfinite(kappa) and kappa > 0):
+        raise ValueError(f"kappa must be a positive finite number, got {kappa!r}")
+    if not (isinstance(tol, (int, float)) and 0 < tol < 1):
+        raise ValueError(f"tol must be in (0, 1), got {tol!r}")
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+        raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
+    if not q_max_ratio > 1:
+        raise ValueError(f"q_max_ratio must be > 1, got {q_max_ratio!r}")
+    _A, B, C, _ = plant_matrices(plant)
+    n, nu = B.shape
+    if integrator == "series":
+        dplant = augment_series_integrator(plant)
+    elif integrator == "multi-input":
+        dplant = augment_integral_input(plant)
+    else:
+        dplant = plant
+    extra = 0 if integrator == "none" else nu
+    Dp_a = _pad_rows(Dp, n, extra, "Dp")
+    Cy_a = _pad_cols(Cy, n, extra, "Cy")
+    M_a = _pad_cols(M, n, extra, "M")
+    ny = (np.atleast_2d(np.asarray(Cy_a)).shape[0] if Cy_a is not None else C.shape[0])
+    yb = np.atleast_1d(np.asarray(ybar, dtype=float)).ravel()
+    if yb.size == 1 and ny > 1:
+        yb = np.full(ny, float(yb[0]))
+    if yb.shape != (ny,) or not np.all(np.isfinite(yb)) or np.any(yb <= 0):
+        raise ValueError(f"ybar must be {ny} positive finite bound(s) (one per performance "
+                         f"output), got {np.asarray(ybar).tolist()!r}")
+    if q0 is None:
+        q = 1.0 / yb
+    else:
+        q = np.atleast_1d(np.asarray(q0, dtype=float)).ravel()
+        if q.shape != (ny,) or not np.all(np.isfinite(q)) or np.any(q <= 0):
+            raise ValueError(f"q0 must be {ny} positive finite weight(s), got "
+                             f"{np.asarray(q0).tolist()!r}")
+    qinit = q.copy()
+    floor = tol * qinit
+    qs: list[Array] = []
+    ys: list[Array] = []
+    costs: list[float] = []
+
+    def hist() -> OCCHistory:
+        return OCCHistory(q=np.array(qs).reshape(-1, ny), y=np.array(ys).reshape(-1, ny),
+                          cost=np.array(costs))
+
+    d = lqg(dplant, Q=np.diag(q), R=R, W=W, V=V, Dp=Dp_a, Cy=Cy_a, M=M_a)
+    lower = np.diag(d.Cy @ d.X @ d.Cy.T)
+    if np.any(yb < lower * (1 - 1e-12)):
+        bad = int(np.argmax(lower / yb))
+        raise OCCInfeasibleError(
+            f"ybar[{bad}] = {yb[bad]:.6g} is infeasible: no strictly proper controller gets "
+            f"the output variance below the Kalman-filter error variance {lower[bad]:.6g}",
+            lower_bound=lower)
+    Aa, Ba = np.asarray(dplant.A, dtype=float), np.asarray(dplant.B, dtype=float)
+    disc = d.dt > 0
+    converged = False
+    negligible = np.zeros(ny, dtype=bool)
+
+    def evaluate(qv: Array) -> tuple[Array, float]:
+        try:
+            _, Gv = regulator_gain(Aa, Ba, d.Cy, np.diag(qv), d.R, discrete=disc)
+        except RiccatiError as exc:
+            ratio_prev = ys[-1] / yb if ys else np.ones(ny)
+            if np.any((qv > 1e6 * qinit) & (ratio_prev > 1)):
+                raise OCCInfeasibleError(
+                    f"bounds appear infeasible: the Riccati equation broke down at q = "
+                    f"{qv.tolist()} with Y/ybar still {ratio_prev.tolist()} ({exc})",
+                    history=hist()) from None
+            raise
+        Xh = riccati_covariances(Aa, Ba, d.M, d.X, d.F, Gv, d.V, discrete=disc)
+        yv = np.diag(d.Cy @ (d.X + Xh) @ d.Cy.T).copy()
+        return yv, float(np.trace(d.R @ Gv @ Xh @ Gv.T))
+
+    y, cost = np.diag(d.Y).copy(), d.cost
+    for k in range(max_iter):
+        if k > 0:
+            y, cost = evaluate(q)
+        qs.append(q.copy())
+        ys.append(y)
+        costs.append(cost)
+        ratio = y / yb
+        negligible = (q <= tol * q.max()) | (q <= floor * (1 + 1e-12))
+        tight = np.abs(ratio - 1.0) <= tol
+        if np.all(ratio <= 1.0 + tol) and np.all(tight | negligible):
+            converged = True
+            break
+        b = np.log(ratio)
+        step = kappa * b
+        if accelerate:
+            step = _newton_step(evaluate, q, b, yb, negligible, kappa)
+        qn = np.maximum(q * np.exp(step), floor)
+        blow = (qn > q_max_ratio * qinit) & (ratio > 1)
+        if np.any(blow):
+            i = int(np.argmax(blow))
+            raise OCCInfeasibleError(
+                f"ybar[{i}] = {yb[i]:.6g} appears infeasible: its weight q grew beyond "
+                f"{q_max_ratio:.3g} x its start while Y[{i}] stayed at {y[i]:.6g} "
+                f"(after {k + 1} iterations)", history=hist())
+        q = qn
+    if not converged:
+        h = hist()
+        ratio = h.y[-1] / yb
+        violated = ratio > 1 + tol
+        if np.any(violated):
+            # Probe: can a much larger weight on the violated bounds meet them at all?
+            probe = np.where(violated, q * 1e6, q)
+            y_probe, _ = evaluate(probe)
+            still = violated & (y_probe > yb * (1 + tol))
+            if np.any(still):
+                i = int(np.argmax(still))
+                raise OCCInfeasibleError(
+                    f"ybar[{i}] = {yb[i]:.6g} appears infeasible: after max_iter={max_iter} "
+                    f"iterations Y[{i}] = {h.y[-1][i]:.6g} is above it, and even 1e6 times "
+                    f"the weight gives {y_probe[i]:.6g}", history=h)
+        if strict:
+            raise OCCNotConvergedError(
+                f"OCC iteration did not converge in max_iter={max_iter} iterations "
+                f"(Y/ybar = {ratio.tolist()}, q = {h.q[-1].tolist()}); raise max_iter, "
+                "lower kappa, try accelerate=True, or pass strict=False to inspect the "
+                "last iterate", history=h)
+    if len(qs) > 1:  # final design with the full closed-loop Lyapunov covariances
+        d = lqg(dplant, Q=np.diag(q), R=R, W=W, V=V, Dp=Dp_a, Cy=Cy_a, M=M_a)
+    return OCCDesign(controller=_loop_controller(d, integrator, nu), Q=np.diag(q), Y=d.Y,
+                     U=d.U, cost=d.cost, iterations=len(qs), converged=converged,
+                     active=~negligible, history=hist(), ybar=yb, integrator=integrator,
+                     design_plant=dplant, lqg=d)
