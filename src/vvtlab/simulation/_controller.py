@@ -86,6 +86,8 @@ class LinearController:
         self._c = [float(v) for v in self.C[0]] if self.scalar else []
         self._d = float(self.D[0, 0]) if self.scalar else 0.0
         self._xs: list[float] = [0.0] * self.n_states
+        # [u; x+] = [[C, D], [A, B]] [x; e]: one product per tick
+        self._M = np.block([[self.C, self.D], [self.A, self.B]])
         if self.scalar:
             self._af = (tuple(float(v) for v in self.A.ravel()), tuple(self._b))
             self._cd = (tuple(self._c), (self._d,))
@@ -106,9 +108,9 @@ class LinearController:
     def step(self, e: NDArray[np.float64]) -> NDArray[np.float64]:
         if self.scalar:
             return np.array([self.step_scalar(float(np.asarray(e).reshape(-1)[0]))])
-        x = self.x
-        u: NDArray[np.float64] = self.C @ x + self.D @ e
-        self.x = self.A @ x + self.B @ e
+        out = self._M @ np.concatenate((self.x, e))
+        self.x = out[self.n_outputs:]
+        u: NDArray[np.float64] = out[: self.n_outputs]
         return u
 
 

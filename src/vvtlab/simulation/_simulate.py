@@ -451,6 +451,7 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
                           ev_meas[:, 0], state_fn if states_out is not None else None,
                           states_out)
     else:
+        bounded = bool(np.any(np.isfinite(lo)) or np.any(np.isfinite(hi)))
         for k in range(n):
             tk = t[k]
             phase_out[k] = plant.phase()
@@ -468,7 +469,7 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
                 ff_out[k] = uff
                 u = u + uff
             raw_out[k] = u
-            us = np.minimum(np.maximum(u, lo), hi)
+            us = np.minimum(np.maximum(u, lo), hi) if bounded else u
             cmd_out[k] = us
             if k == n - 1:
                 break
