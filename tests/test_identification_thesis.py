@@ -1,0 +1,288 @@
+"""Thesis must-shows for identification: (2.14), §2.4.5, Tables 2-5/2-6, HIL §3.4.
+
+All data are simulated here with a small self-contained loop (linear plant,
+discrete controller at 5 ms, event-sampled held output); nothing from
+vvtlab.simulation is used.
+"""
+
+from __future__ import annotations
+
+import itertools
+import warnings
+
+import control
+import numpy as np
+import pytest
+
+import vvtlab
+from vvtlab.identification import (
+    as_controller,
+    dc_gain,
+    frequency_response,
+    identify,
+)
+
+DT = 0.005
+
+
+# ------------------------------------------------------------------ simulation helpers
+
+
+def loop_sim(G, K, r1, r2):
+    """Single-rate loop at 5 ms: u = K(r1 - y) + r2, y = G u (G zoh-discretized,
+    K a discrete (Tustin) controller). Exact linear simulation of the loop."""
+    gd = control.c2d(control.ss(G), DT)
+    kd = as_controller(K, dt=DT, n_in=1, n_out=1)
+    A, B, C = (np.asarray(x, dtype=float) for x in (gd.A, gd.B, gd.C))
+    Ak, Bk, Ck, Dk = (np.asarray(x, dtype=float) for x in (kd.A, kd.B, kd.C, kd.D))
+    nk = Ak.shape[0]
+    Acl = np.block([[A - B @ Dk @ C, B @ Ck], [-Bk @ C, Ak]])
+    Bcl = np.block([[B @ Dk, B], [Bk, np.zeros((nk, 1))]])
+    Ccl = np.hstack([C, np.zeros((1, nk))])
+    cl = control.ss(Acl, Bcl, Ccl, np.zeros((1, 2)), DT)
+    return np.asarray(control.forced_response(cl, U=np.vstack([r1, r2])).outputs).ravel()
+
+
+def hil_sim(r, rpm, *, Kp=0.5, events_per_cycle=4, phase=0.0013):
+    """HIL loop of thesis §3.4: plant (3.25) G = -0.01348 (s - 2000)/(s + 26.96),
+    continuous, integrated exactly; controller u = Kp (r - y_held) at every 5 ms
+    tick (zero-order hold on u); the cam phase is sampled at crank events,
+    ``events_per_cycle`` per engine cycle (120/rpm s), first event at ``phase``;
+    the controller uses the latest sample at or before its tick.
+
+    Returns event times and values (the y channel a bench would record)."""
+    a = 26.96
+    b = 0.01348 * (2000.0 + a)  # G = -0.01348 + b/(s + a)
+    dg = -0.01348
+    n = r.size
+    T = 120.0 / (rpm * events_per_cycle)
+    te = np.arange(phase, n * DT, T)
+    ye = np.empty(te.size)
+    ed = np.exp(-a * DT)
+    x = 0.0
+    x_prev = 0.0
+    u_prev = 0.0
+    yh = 0.0
+    j = 0
+    for k in range(n):
+        tk = k * DT
+        while j < te.size and te[j] <= tk + 1e-12:
+            tau = te[j] - (tk - DT)  # time since the previous tick, u_prev held
+            e = np.exp(-a * tau)
+            xe = e * x_prev + (1.0 - e) / a * b * u_prev
+            ye[j] = xe + dg * u_prev
+            yh = ye[j]
+            j += 1
+        u = Kp * (r[k] - yh)
+        x_prev, u_prev = x, u
+        x = ed * x + (1.0 - ed) / a * b * u
+    return te[:j], ye[:j]
+
+
+def ratio_to_true(model, G, f):
+    g0 = frequency_response(control.c2d(control.ss(G), DT), f)[:, 0, 0]
+    return np.abs(frequency_response(model, f)[:, 0, 0] / g0)
+
+
+G1 = control.tf([1.0], [0.3, 1.0])
+G2 = control.tf([1.0], [1.0, 1.0, 1.0])
+
+
+# ------------------------------------------------------------------ (2.14), §2.4.5
+
+
+def test_open_loop_2_14_table_2_4_settings_dc_and_poles_within_2_percent():
+    # Table 2-4: G1 n=8, q=10, order 1; G2 n=11, q=60, order 2; a = 1, 5 ms.
+    for G, n, q, order in ((G1, 8, 10, 1), (G2, 11, 60, 2)):
+        gd = control.c2d(control.ss(G), DT)
+        r = vvtlab.inverse_prbs(n, periods=2)
+        y = control.forced_response(gd, U=r).outputs
+        res = identify(r, y, dt=DT, markov=q, order=order, prbs_order=n)
+        assert res.suggested_order == order
+        gc = res.continuous
+        assert gc is not None
+        dc = dc_gain(gc).item()
+        assert dc == pytest.approx(1.0, rel=0.02)
+        p_true = np.sort_complex(control.ss(G).poles())
+        p_id = np.sort_complex(gc.poles())
+        assert np.all(np.abs(p_id - p_true) <= 0.02 * np.abs(p_true))
+        print(f"(2.14) n={n}: DC {dc:.4f} (thesis {0.984 if n == 8 else 0.993}), poles "
+              f"{np.round(p_id, 4)}")
+
+
+def test_folding_error_falls_as_prbs_order_rises():
+    """§2.4.5: a short PRBS folds the impulse response (M_tau = g_tau - g_tau+m + ...)
+    and loses low-frequency gain; the error falls as the order rises."""
+    gd = control.c2d(control.ss(G1), DT)
+    errs = []
+    for n in (5, 6, 7, 8, 10):
+        r = vvtlab.inverse_prbs(n, periods=2)
+        y = control.forced_response(gd, U=r).outputs
+        res = identify(r, y, dt=DT, markov=10, order=1, prbs_order=n)
+        errs.append(abs(dc_gain(res.model).item() - 1.0))
+    print("DC gain error by PRBS order 5,6,7,8,10:", np.round(errs, 5))
+    assert all(a > b for a, b in itertools.pairwise(errs)), errs
+    assert errs[0] > 0.2 and errs[-1] < 1e-4
+    # (2.16)/(2.17): compensator setup, PI: order 9 -> 11 shrinks the low-frequency error
+    K = control.tf([0.2, 5.0], [1.0, 0.0])
+    lo = []
+    for n in (9, 11):
+        r = vvtlab.inverse_prbs(n, periods=2)
+        y = loop_sim(G1, K, np.zeros_like(r), r)
+        res = identify(r, y, dt=DT, markov=60, order=2, setup="compensator", controller=K,
+                       cancel=False)
+        lo.append(ratio_to_true(res.model, G1, [0.01])[0])
+    print("compensator/PI |G_id/G| at 0.01 Hz, n = 9, 11:", np.round(lo, 4))
+    assert abs(1 - lo[1]) < abs(1 - lo[0]) / 5
+
+
+# ------------------------------------------------------------------ Tables 2-5 / 2-6
+
+
+def _three_setups(G, K, n, q, order, **kw):
+    m = 2 ** n - 1
+    r = vvtlab.inverse_prbs(n, periods=2)
+    z = np.zeros_like(r)
+    r2 = np.roll(r, m // 2)  # second excitation for the general setup
+    out = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        out["controller"] = identify(r, loop_sim(G, K, r, z), dt=DT, markov=q, order=order,
+                                     setup="controller", controller=K, prbs_order=n, **kw)
+        out["compensator"] = identify(r, loop_sim(G, K, z, r), dt=DT, markov=q, order=order,
+                                      setup="compensator", controller=K, prbs_order=n, **kw)
+        out["general"] = identify(np.column_stack([r, r2]), loop_sim(G, K, r, r2), dt=DT,
+                                  markov=q, order=order, setup="general", **kw)
+    return out
+
+
+@pytest.mark.parametrize(("G", "n", "q", "order"), [(G1, 8, 10, 1), (G2, 11, 60, 2)])
+def test_p_controller_all_three_setups_recover_dc_within_2_percent(G, n, q, order):
+    # Table 2-2/2-3: K_P = 0.2; Table 2-4 settings
+    res = _three_setups(G, 0.2, n, q, order)
+    for setup, r in res.items():
+        dc = dc_gain(r.model).item()
+        print(f"P, {setup}: DC {dc:.4f}, method {r.method}")
+        assert dc == pytest.approx(1.0, rel=0.02), setup
+        assert r.closed_loop is not None
+
+
+# Table 2-2/2-3 PI controllers, Table 2-4 PI settings
+PI_CASES = [
+    (G1, control.tf([0.2, 5.0], [1.0, 0.0]), 9, 60, 2),
+    (G2, control.tf([0.5, 0.2], [1.0, 0.0]), 13, 60, 3),
+]
+
+
+@pytest.mark.parametrize(("G", "K", "n", "q", "order"), PI_CASES)
+def test_pi_controller_controller_and_compensator_lose_low_frequency_gain(G, K, n, q, order):
+    """The thesis's phenomenon (no cancellation): (I - H1)^-1 K^-1 divides a tiny DC
+    error of H1 by a near zero (SPEC §3.4) -> spurious pole near s = 0 and lost
+    low-frequency gain; the general setup (joint realization of [H1 H2], OKID
+    estimator on the two simultaneous excitations) stays accurate."""
+    res = _three_setups(G, K, n, q, order, cancel=False)
+    f = np.logspace(-4, -2, 21)
+    worst = {s: float(np.min(ratio_to_true(r.model, G, f))) for s, r in res.items()}
+    print("PI, min |G_id/G| over 1e-4..1e-2 Hz:", {k: round(v, 4) for k, v in worst.items()})
+    assert worst["controller"] < 0.9
+    assert worst["compensator"] < 0.9
+    assert worst["compensator"] < worst["controller"]  # compensator worst, as in the thesis
+    g_ratio = ratio_to_true(res["general"].model, G, np.logspace(-4, 0, 21))
+    assert np.all(np.abs(g_ratio - 1) < 0.02)
+    # the culprit: H1(0) is ~1 but not exactly (folding), SPEC §3.4
+    h1 = dc_gain(res["controller"].closed_loop).item()
+    assert h1 != pytest.approx(1.0, abs=1e-6)
+    assert h1 == pytest.approx(1.0, abs=0.01)
+
+
+@pytest.mark.parametrize(("G", "K", "n", "q", "order"), PI_CASES)
+def test_pi_controller_near_pole_zero_cancellation_repairs(G, K, n, q, order):
+    """What cancellation repairs (default tolerance 0.05 rad/s + 2 %): the controller
+    setup for both plants and the compensator setup for G2; the first-order
+    compensator case has its spurious pairs at ~0.2 rad/s and needs a 0.3 rad/s
+    tolerance."""
+    res = _three_setups(G, K, n, q, order)
+    for setup, r in res.items():
+        dc = dc_gain(r.model).item()
+        print(f"PI n={n}, {setup}, cancelled {len(r.cancelled)}: DC {dc:.4f}")
+        if setup == "compensator" and G is G1:
+            assert dc == pytest.approx(0.0, abs=0.05)  # not repaired at default tol
+            continue
+        assert dc == pytest.approx(1.0, rel=0.02), setup
+        assert r.model.nstates == control.ss(G).nstates
+    if G is G1:
+        r = vvtlab.inverse_prbs(n, periods=2)
+        y = loop_sim(G, K, np.zeros_like(r), r)
+        fix = identify(r, y, dt=DT, markov=q, order=order, setup="compensator", controller=K,
+                       cancel_tol=0.3)
+        assert dc_gain(fix.model).item() == pytest.approx(1.0, rel=0.02)
+
+
+def test_approach_a_and_b_almost_identical():
+    """§2.4.1: (a) solve in discrete time then d2c; (b) d2c then solve in continuous time."""
+    K = control.tf([0.2, 5.0], [1.0, 0.0])
+    r = vvtlab.inverse_prbs(11, periods=2)
+    y = loop_sim(G1, K, r, np.zeros_like(r))
+    ra = identify(r, y, dt=DT, markov=60, order=2, setup="controller", controller=K,
+                  approach="a")
+    rb = identify(r, y, dt=DT, markov=60, order=2, setup="controller", controller=K,
+                  approach="b")
+    assert ra.continuous is not None and rb.continuous is not None
+    f = np.logspace(-2, 1, 13)
+    fa = frequency_response(ra.continuous, f)[:, 0, 0]
+    fb = frequency_response(rb.continuous, f)[:, 0, 0]
+    # (b) inverts the continuous K while the loop ran the Tustin K: ~1 % apart
+    assert np.max(np.abs(fa / fb - 1)) < 0.02
+    assert dc_gain(rb.continuous).item() == pytest.approx(1.0, rel=0.02)
+
+
+# ------------------------------------------------------------------ HIL (3.25), §3.4
+
+
+G_HIL = control.tf([-0.01348, 0.01348 * 2000.0], [1.0, 26.96])
+
+
+@pytest.mark.parametrize("rpm", [1000, 1500, 2000])
+def test_hil_multirate_closed_loop_dc_and_delay(rpm):
+    """P = 0.5 at 5 ms, cam phase 4x/cycle (events 1.3 ms off the ticks), order-11
+    inverse PRBS (4 periods: 1 discarded, 3 cover all residues for p <= 6).
+    Open-loop DC within 5 % of 1.0 (the thesis's (3.26): 0.72/0.80/0.89) and a
+    phase lag beyond the plant's equal to a delay in [0, cam period + 5 ms]."""
+    n = 11
+    r = vvtlab.inverse_prbs(n, amplitude=5.0, periods=4)
+    te, ye = hil_sim(r, rpm)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = identify(r, ye, dt=DT, output_times=te, markov=60, order=4,
+                       setup="controller", controller=0.5, prbs_order=n)
+    T = 120.0 / (rpm * 4)
+    assert res.output_ratio == round(T / DT)
+    dc = dc_gain(res.model).item()
+    f = np.array([0.5, 1.0, 2.0])
+    fr = frequency_response(res.model, f)[:, 0, 0]
+    f0 = frequency_response(G_HIL, f)[:, 0, 0]
+    lag = -(np.unwrap(np.angle(fr)) - np.unwrap(np.angle(f0)))
+    delay = lag / (2 * np.pi * f)
+    print(f"HIL {rpm} rpm: DC {dc:.4f}, extra delay {np.round(delay * 1e3, 2)} ms "
+          f"(cam period {T * 1e3:.1f} ms)")
+    assert dc == pytest.approx(1.0, rel=0.05)
+    assert np.all(delay >= 0.0)
+    assert np.all(delay <= T + DT)
+
+
+def test_hil_1800_rpm_events_between_ticks():
+    """1800 rpm: 16.67 ms events, not a multiple of 5 ms; ticks by the ceil rule. The
+    irregular slow output does not visit every PRBS residue in 3 periods: the
+    PRBS estimator says so, and the general (multi-rate FIR) estimator works."""
+    n = 11
+    r = vvtlab.inverse_prbs(n, amplitude=5.0, periods=4)
+    te, ye = hil_sim(r, 1800)
+    with pytest.raises(ValueError, match="residues"):
+        identify(r, ye, dt=DT, output_times=te, markov=60, order=4, setup="controller",
+                 controller=0.5, prbs_order=n)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = identify(r, ye, dt=DT, output_times=te, markov=60, order=4,
+                       setup="controller", controller=0.5, method="general")
+    assert res.output_ratio is None
+    assert dc_gain(res.model).item() == pytest.approx(1.0, rel=0.05)
