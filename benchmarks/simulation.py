@@ -4,8 +4,9 @@ Run:  .venv/bin/python benchmarks/simulation.py [--seconds 82]
 
 1. The bench loop: 82 s (n = 13 PRBS length, 2 * 8191 * 5 ms) of the virtual
    hydraulic bench at 1500 rpm / 60 psi with the PI controller (3.28) on
-   -20 <-> 0 degree steps, if the ``hydraulic-bench`` plant is registered; and
-   the HIL loop (3.25) with P = 0.5 at 1800 rpm (events between ticks).
+   -20 <-> 0 degree steps, if the ``hydraulic-bench`` plant is registered; the
+   engine dyno's two-phaser loop (if registered); and the HIL loop (3.25) with
+   P = 0.5 at 1800 rpm (events between ticks).
    Target (issue 5): 82 s of the bench loop in under 1 s.
 2. The same linear single-rate loop (plant zoh-sampled at 5 ms, discrete PI,
    one cam event per tick) three ways: vvtlab.simulate, python-control's
@@ -61,6 +62,16 @@ def main() -> None:
         rows.append(("hydraulic bench, 1500 rpm, 60 psi, PI (3.28), 4 events/cycle", w))
     else:
         print("  (hydraulic-bench plant not registered yet: bench loop skipped)")
+    if "engine-dyno" in plant_names():
+        pi_dyno = ct.tf([0.07, 0.01], [1.0, 0.0])       # (3.36) read as 0.07 + 0.01/s
+        k2 = ct.append(ct.ss(pi_dyno), ct.ss(pi_dyno))
+        r2 = np.column_stack([square_wave(t, -30.0, -10.0, 8.0)] * 2)
+
+        def dyno() -> Any:
+            return simulate(make_plant("engine-dyno", rpm=1800.0, combusting=True), k2, r2,
+                            duration=T, rpm=1800.0, events_per_cycle=1)
+        w, _ = _best_of(dyno, a.repeat)
+        rows.append(("engine dyno (2 phasers), 1800 rpm, PI (3.36), 1 event/cycle", w))
     w, _ = _best_of(lambda: simulate(HILPlant(), 0.5, r, duration=T, rpm=1800.0), a.repeat)
     rows.append(("HIL (3.25), 1800 rpm (16.7 ms events), P = 0.5", w))
     w, _ = _best_of(lambda: simulate(HILPlant(), pi, r, duration=T, rpm=1500.0), a.repeat)
