@@ -489,3 +489,66 @@ def test_bench_small_signal_model_vs_4_39():
     print("gain ratio", np.round(ratios, 2), "phase diff", np.round(dph, 1))
     assert 1.0 < min(ratios) and max(ratios) < 2.3
     assert max(abs(x) for x in dph) < 30.0
+
+
+# ----------------------------------------------------------------------------------
+# composition with the design and identification packages
+# ----------------------------------------------------------------------------------
+
+def test_table_4_2_with_design_package_controllers():
+    # The design package's (4.34) PDs, its re-designed OCC (4.37) (q-iteration on
+    # (4.35), Ybar = 70, SPEC §4.1) and its EVVTFeedforward (tau = 0.005 s) give the
+    # same conclusions on the physics model as the printed controllers above.
+    from vvtlab.design import EVVTFeedforward, thesis_baseline, thesis_controller
+
+    ctrls = {"PD": thesis_baseline("4.34-K1", tau=TAU_D),
+             "PD+ff": thesis_baseline("4.34-K2", tau=TAU_D),
+             "OCC+ff": thesis_controller("4.37")}
+    for rpm in (1500, 2000):
+        cyc = 120.0 / rpm
+        start = 0.5 - 0.5 % cyc + cyc
+        dur = start + 4 * cyc + 2 * DT
+        t = time_grid(dur)
+        r = si_hcci_transition(t, rpm=rpm, start=start, change=-40.0)
+        idx = [round((start + i * cyc) / DT) for i in range(1, 5)]
+        got = {}
+        for name, k in ctrls.items():
+            ff = EVVTFeedforward(tau=TAU_FF, gain=0.0 if name == "PD" else 1.0 / 6.0)
+            res = simulate(EVVTModel(), k, r, duration=dur, rpm=rpm, quantization=0.0,
+                           feedforward=ff)
+            got[name] = res.phase[idx] - r[idx]
+        mean = {k: float(np.mean(np.abs(v))) for k, v in got.items()}
+        print(rpm, {k: np.round(v, 2).tolist() for k, v in got.items()})
+        assert mean["OCC+ff"] < mean["PD+ff"] < mean["PD"]
+        if rpm == 1500:
+            for name, thesis in TABLE_4_2[1500].items():
+                assert np.max(np.abs(got[name] - np.array(thesis))) <= 1.5, name
+
+
+@pytest.mark.parametrize("rpm", [1000, 1500])
+def test_bench_closed_loop_identification_table_4_4(rpm):
+    # Table 4-4 / (4.39): PRBS order 13 reference, 10° around 20°, P = 70, feedforward
+    # half engine speed, 4 samples/cycle (30 ms at 1000 rpm, 20 ms at 1500 rpm),
+    # 100 Markov parameters, order 4, controller setup.  vvtlab's identify needs
+    # every PRBS residue visited (p = 6 at 1000 rpm -> 4 inverse periods, p = 4 ->
+    # 3), longer than the thesis's 81.9 s.  The identified plant must match the
+    # bench's small-signal model where the PRBS excites it well (0.5-3 Hz).
+    from vvtlab.identification import identify
+    from vvtlab.signals import inverse_prbs
+
+    periods = 4 if rpm == 1000 else 3
+    r = 20.0 + inverse_prbs(13, 10.0, periods=periods)
+    res = simulate(EVVTBench(), 70.0, r, duration=r.size * DT, rpm=rpm,
+                   feedforward=HalfEngineSpeed(), initial_phase=20.0)
+    idn = identify(r, res.event_measured, output_times=res.event_times, dt=DT,
+                   markov=100, order=4, setup="controller", controller=70.0, prbs_order=13)
+    gi = idn.continuous if idn.continuous is not None else idn.model
+    gb = EVVTBench().linear_model(rpm)
+    for f in (0.5, 1.0, 2.0, 3.0):
+        w = 2 * np.pi * f
+        zi = complex(gi(1j * w)) if gi.dt == 0 else complex(gi(np.exp(1j * w * gi.dt)))
+        zb = complex(gb(1j * w))
+        print(rpm, f, "identified |G|w", round(abs(zi) * w, 4), "bench", round(abs(zb) * w, 4),
+              "phase diff", round(float(np.degrees(np.angle(zi / zb))), 1))
+        assert 0.75 < abs(zi) / abs(zb) < 1.3
+        assert abs(np.degrees(np.angle(zi / zb))) < 15.0
