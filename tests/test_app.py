@@ -9,11 +9,12 @@ from vvtlab.app import (
     IdentifySettings,
     UploadError,
     Workbench,
-    example_path,
+    example_file,
+    generate_example_record,
     read_upload,
     safe_name,
 )
-from vvtlab.app._make_example import EXAMPLE_SETTINGS, generate_example_record
+from vvtlab.app._example import EXAMPLE_SETTINGS
 from vvtlab.cli._main import main
 from vvtlab.io import Record, read_record, write_record
 
@@ -72,15 +73,19 @@ def test_safe_name_stays_a_bare_name():
     assert "/" not in safe_name("a/b\\c", default="m", suffix=".c")
 
 
-def test_example_is_the_documented_script_output():
-    # the shipped CSV is exactly what the generator script writes (reproducible)
-    shipped = read_record(example_path())
+def test_example_is_simulated_reproducibly(tmp_path):
+    # generated on first use into the working folder, identical on regeneration
+    path = example_file(tmp_path)
+    assert path.parent == tmp_path / "examples"
+    shipped = read_record(path)
     assert shipped == generate_example_record()
     assert shipped.metadata["controller"] == EXAMPLE_SETTINGS["controller"]
     # 4 crank events per cycle at 1500 rpm: every 20 ms, 2.5 ms after a tick
     times = shipped.events["phase"].times
     assert np.allclose(np.diff(times), 0.02)
     assert np.isclose(times[0], 0.0025)
+    # P = 0.5 loop: u = 0.5 (r - y_held) at every tick
+    assert np.allclose(shipped["u"], 0.5 * (shipped["r"] - shipped["y"]))
 
 
 def test_workbench_load_and_cli_command(tmp_path):
@@ -88,7 +93,7 @@ def test_workbench_load_and_cli_command(tmp_path):
     with pytest.raises(ValueError, match="no record loaded"):
         wb.input_channels()
     wb.load_example()
-    assert wb.input_channels() == ["r", "u", "rpm"]
+    assert wb.input_channels()[:3] == ["r", "u", "rpm"]
     assert wb.output_channels()[0] == "phase"
     guess = wb.guess_settings()
     assert guess["setup"] == "controller" and guess["controller"] == "P:0.5"

@@ -15,12 +15,13 @@ IdentifySettings
     The identification step's settings (mirrors ``vvtlab identify``).
 read_upload, UploadError
     Safe reading of uploaded record files (size limit, server-chosen names).
-example_path
-    The bundled virtual-bench example record.
+example_file, generate_example_record
+    The virtual-bench example record (HIL, thesis §3.4), simulated on first use.
 """
 
+from vvtlab.app._example import example_file, generate_example_record
 from vvtlab.app._server import serve
-from vvtlab.app._session import IdentifySettings, Workbench, example_path, safe_name
+from vvtlab.app._session import IdentifySettings, Workbench, safe_name
 from vvtlab.app._ui import create_app
 from vvtlab.app._uploads import DEFAULT_MAX_UPLOAD_BYTES, UploadError, read_upload
 
@@ -30,7 +31,8 @@ __all__ = [
     "UploadError",
     "Workbench",
     "create_app",
-    "example_path",
+    "example_file",
+    "generate_example_record",
     "read_upload",
     "safe_name",
     "serve",

@@ -48,15 +48,29 @@ def _need(module: str, name: str) -> Any:
 
 
 # ---- identification -----------------------------------------------------------------
-def parse_controller(spec: str | None, dt: float) -> Any:
-    """The controller object for a CLI-style spec, by the identification package's parser."""
+def parse_controller(spec: str | None) -> Any:
+    """The loop controller of a CLI-style spec (``P:0.5``, ``PI:0.2,0.1``).
+
+    ``P:k`` is the gain ``k``; ``PI:kp,ki`` is ``kp + ki/s`` (continuous;
+    :func:`vvtlab.identify` discretizes it with its default, Tustin), the
+    same objects ``vvtlab identify --controller`` builds.
+    """
+    import control
+
     if not spec:
         return None
-    parser = (_lib("vvtlab.identification", "parse_controller")
-              or _lib("vvtlab.identification", "controller_from_spec"))
-    if parser is None:
-        raise RuntimeError("vvtlab.identification has no controller-spec parser")
-    return parser(spec, dt=dt)
+    kind, _, rest = spec.strip().partition(":")
+    try:
+        values = [float(v) for v in rest.split(",")] if rest else []
+    except ValueError:
+        values = []
+    kind = kind.strip().upper()
+    if kind == "P" and len(values) == 1:
+        return values[0]
+    if kind == "PI" and len(values) == 2:
+        return control.tf([values[0], values[1]], [1.0, 0.0])
+    raise ValueError(f"controller must be P:kp or PI:kp,ki (e.g. P:0.5, PI:0.2,0.1), "
+                     f"got {spec!r}")
 
 
 def identify(u: NDArray[np.float64], y: NDArray[np.float64], *, dt: float, t0: float,
@@ -65,15 +79,12 @@ def identify(u: NDArray[np.float64], y: NDArray[np.float64], *, dt: float, t0: f
     """Call :func:`vvtlab.identify` with the workbench's settings."""
     func = _need("vvtlab.identification", "identify")
     kwargs: dict[str, Any] = {
-        "dt": dt, "markov": settings.markov, "order": settings.order,
+        "dt": dt, "t0": t0, "markov": settings.markov, "order": settings.order,
         "setup": settings.setup, "method": settings.method,
+        "output_times": output_times, "prbs_order": settings.prbs_order,
     }
-    if output_times is not None:
-        kwargs["output_times"] = np.asarray(output_times) - t0
     if settings.setup != "open-loop":
-        kwargs["controller"] = parse_controller(settings.controller, dt)
-    if settings.prbs_order:
-        kwargs["prbs_order"] = settings.prbs_order
+        kwargs["controller"] = parse_controller(settings.controller)
     return func(u, y, **kwargs)
 
 
@@ -116,54 +127,53 @@ def _db(x: NDArray[np.complex128]) -> NDArray[np.float64]:
 
 
 def identification_view(bench: Workbench, settings: IdentifySettings) -> IdentificationView:
-    """Arrange the identification result of ``bench`` for the charts."""
+    """Arrange the identification result of ``bench`` for the charts.
+
+    The identified map is the one whose Markov parameters came from the data:
+    the closed-loop model ``H`` for a closed-loop setup, else the plant.  Its
+    frequency response is drawn against the data's own: the FIR filter of
+    all estimated Markov parameters (``result.estimate.markov``).  The
+    time-domain fit simulates the identified map on the recorded input and
+    compares it with the measured output at the ticks where each sample is
+    used (:func:`vvtlab.identification.event_ticks`).
+    """
     import control
+
+    from vvtlab.identification import event_ticks, fit_percent, frequency_response
 
     result = bench.result
     rec = bench.record
     assert result is not None and rec is not None
     dt = rec.dt
-    # the map whose Markov parameters came from the data: H (closed loop) or G
-    fitted = result.closed_loop if getattr(result, "closed_loop", None) is not None \
-        else result.model
-    markov = np.asarray(result.markov)
-    fir = control.ss(control.tf(markov[:, 0, 0].tolist(),
-                                [1.0] + [0.0] * (markov.shape[0] - 1), dt))
-    nyq = 0.5 / dt
-    freq = np.logspace(np.log10(0.01), np.log10(0.98 * nyq), 300)
-    w = 2 * np.pi * freq
-    fr_m = control.frequency_response(fitted[0, 0], w)
-    fr_d = control.frequency_response(fir, w)
-    h_m = np.asarray(fr_m.complex).reshape(-1)
-    h_d = np.asarray(fr_d.complex).reshape(-1)
+    fitted = result.closed_loop if result.closed_loop is not None else result.model
+    est = np.asarray(result.estimate.markov)[:, 0, 0]
+    fir = control.tf(est.tolist(), [1.0] + [0.0] * (est.size - 1), dt)
+    freq = np.logspace(-2, np.log10(0.98 * 0.5 / dt), 300)
+    h_m = frequency_response(fitted, freq)[:, 0, 0]
+    h_d = np.asarray(control.frequency_response(fir, 2 * np.pi * freq).complex).reshape(-1)
     u, _ = bench.channel_data(settings.input)
     y, times = bench.channel_data(settings.output)
-    resp = control.forced_response(fitted[0, 0], T=rec.time, U=u)
-    yhat_fast = np.asarray(resp.outputs).reshape(-1)
+    sim = control.forced_response(fitted[0, 0], T=rec.time, U=u - float(np.mean(u)))
+    yhat_fast = np.asarray(sim.outputs).reshape(-1)
     if times is None:
         t_fit, idx = rec.time, np.arange(rec.n_samples)
-    else:  # each event sample is seen at the next tick (docs/conventions.md, "ceil")
-        idx = np.searchsorted(rec.time, times - 1e-9 * dt, side="left")
+    else:
+        idx = event_ticks(times, dt=dt, t0=rec.t0)
         keep = idx < rec.n_samples
         t_fit, idx, y = times[keep], idx[keep], y[keep]
     yhat = yhat_fast[idx]
-    fit_pct = _fit_percent(y, yhat)
-    summary = _model_summary(result, settings, bench, fit_pct)
-    sv = np.asarray(result.singular_values, dtype=float)
+    # compare deviations from the means (operating points are not modelled)
+    y_dev = y - float(np.mean(y))
+    yhat_dev = yhat - float(np.mean(yhat))
+    fit_pct = float(fit_percent(y_dev, yhat_dev)[0])
     return IdentificationView(
-        singular_values=sv, order=settings.order,
+        singular_values=np.asarray(result.singular_values, dtype=float),
+        order=int(result.order),
         freq_hz=freq, mag_model_db=_db(h_m),
         phase_model_deg=np.degrees(np.unwrap(np.angle(h_m))),
         mag_data_db=_db(h_d), phase_data_deg=np.degrees(np.unwrap(np.angle(h_d))),
-        fit_time=t_fit, fit_measured=y, fit_model=yhat, fit_percent=fit_pct,
-        summary=summary)
-
-
-def _fit_percent(y: NDArray[np.float64], yhat: NDArray[np.float64]) -> float:
-    func = _lib("vvtlab.identification", "fit_percent")
-    if func is not None:
-        return float(func(y, yhat))
-    raise RuntimeError("vvtlab.identification.fit_percent is not available")
+        fit_time=t_fit, fit_measured=y_dev, fit_model=yhat_dev, fit_percent=fit_pct,
+        summary=_model_summary(result, settings, bench, fit_pct))
 
 
 def _model_summary(result: Any, settings: IdentifySettings, bench: Workbench,
@@ -184,6 +194,11 @@ def _model_summary(result: Any, settings: IdentifySettings, bench: Workbench,
     if cont is not None:
         lines.append("- poles (s, rad/s): "
                      + ", ".join(_fmt_c(p) for p in np.sort_complex(control.poles(cont))))
+    if result.closed_loop is not None:
+        lines.append(f"- closed-loop model H: {result.closed_loop.nstates} states, "
+                     f"suggested order (largest gap) {result.suggested_order}")
+    for note in getattr(result, "notes", ()):
+        lines.append(f"- note: {note}")
     which = "closed-loop model" if settings.setup != "open-loop" else "model"
     lines.append(f"- time-domain fit of the {which} to the data: {fit_pct:.2f} %")
     lines.append("")
@@ -204,18 +219,29 @@ def _fmt_c(z: complex) -> str:
 
 # ---- design -------------------------------------------------------------------------
 def design_available() -> bool:
-    return _lib("vvtlab.design", "occ") is not None
+    """True when vvtlab.design (OCC, PI, export) and vvtlab.simulate are installed."""
+    return all(_lib(m, n) is not None for m, n in (
+        ("vvtlab.design", "occ"), ("vvtlab.design", "pi_controller"),
+        ("vvtlab.design", "export_controller"), ("vvtlab.simulation", "simulate")))
 
 
 def design_unavailable_reason() -> str:
-    return ("The design step needs vvtlab.occ and the PI design from vvtlab.design, "
-            "which this installation does not have yet.")
+    return ("The design step needs vvtlab.occ, vvtlab.design.pi_controller, "
+            "vvtlab.design.export_controller and vvtlab.simulate, which this installation "
+            "does not have.")
+
+
+def bench_names() -> list[str]:
+    """Names of the registered virtual benches (:func:`vvtlab.plants.plant_names`)."""
+    names = _lib("vvtlab.plants", "plant_names")
+    return list(names()) if names is not None else []
 
 
 @dataclass(frozen=True)
 class DesignView:
     """Step responses of a designed controller and a summary."""
 
+    controller: Any
     time: NDArray[np.float64]
     reference: NDArray[np.float64]
     model: NDArray[np.float64]
@@ -223,9 +249,132 @@ class DesignView:
     summary: str
 
 
+def _floats(text: Any, name: str) -> list[float]:
+    try:
+        values = [float(v) for v in str(text).replace(";", ",").split(",") if v.strip()]
+    except ValueError:
+        values = []
+    if not values or not all(np.isfinite(values)):
+        raise ValueError(f"{name} must be a number or a comma-separated list of numbers, "
+                         f"got {text!r}")
+    return values
+
+
+def _positive(value: Any, name: str) -> float:
+    if value is None or not np.isfinite(float(value)) or float(value) <= 0:
+        raise ValueError(f"{name} must be a positive number, got {value!r}")
+    return float(value)
+
+
 def design_and_simulate(bench: Workbench, kind: str, opts: dict[str, Any]) -> DesignView:
-    raise RuntimeError(design_unavailable_reason())
+    """Design OCC or PI for the identified plant and simulate a closed-loop step.
+
+    OCC (:func:`vvtlab.occ`) is designed on the identified continuous plant
+    (``result.continuous``), or on the discrete one when no continuous
+    equivalent exists; PI is :func:`vvtlab.design.pi_controller`.  The step
+    response is shown twice: on the identified fast-rate model (single-rate
+    loop with the controller discretized by Tustin at the record's tick —
+    the model already lumps the sampling delay), and on the matching virtual
+    bench with :func:`vvtlab.simulate` (crank-event sampling, quantization).
+    """
+    import control
+
+    from vvtlab.design import discretize, occ, pi_controller
+    from vvtlab.metrics import step_metrics
+    from vvtlab.plants import make_plant
+    from vvtlab.simulation import simulate
+
+    result = bench.result
+    rec = bench.record
+    if result is None or rec is None:
+        raise ValueError("no identified model yet: run the identification first")
+    dt = rec.dt
+    lines: list[str] = []
+    if kind == "OCC":
+        plant = result.continuous if result.continuous is not None else result.model
+        d = np.asarray(plant.D, dtype=float)
+        if np.any(d != 0):
+            # OCC needs (A, B, C, 0).  A feedthrough that is only estimation noise
+            # (the thesis's loops lump at least one tick of delay, so M_0 = 0) is
+            # dropped, and the page says so; a real one is refused.
+            dc = float(np.max(np.abs(np.asarray(control.dcgain(plant), dtype=float))))
+            if float(np.max(np.abs(d))) > 1e-3 * max(dc, 1e-12):
+                raise ValueError(f"OCC needs a strictly proper plant (D = 0); the identified "
+                                 f"plant has D = {d.tolist()} — identify with a delay or "
+                                 "another order")
+            plant = control.ss(plant.A, plant.B, plant.C, np.zeros_like(d), plant.dt)
+            lines.append(f"- identified D = {d.ravel().tolist()} (below 0.1 % of the DC "
+                         "gain: estimation noise of M_0) set to 0 for the OCC design")
+        ybar = _floats(opts.get("ybar"), "Ȳ")
+        R = _floats(opts.get("R"), "R")
+        W = _positive(opts.get("W"), "W")
+        V = _positive(opts.get("V"), "V")
+        integrator = str(opts.get("integrator") or "none")
+        des = occ(plant, ybar=ybar, W=W, V=V, R=R if len(R) > 1 else R[0],
+                  integrator=integrator)  # type: ignore[arg-type]
+        controller = des.controller
+        lines[:0] = [f"**OCC controller** ({'continuous' if plant.dt == 0 else 'discrete'} "
+                  f"design, integrator `{integrator}`): converged in {des.iterations} "
+                  "iterations",
+                  "",
+                  f"- output weight Q = {np.diag(des.Q).tolist()}, Y = "
+                  f"{np.diag(des.Y).tolist()} (Ȳ = {ybar}), active {des.active.tolist()}",
+                  f"- control covariance U = {np.diag(des.U).tolist()}, cost trace(RU) = "
+                  f"{des.cost:.6g}"]
+    elif kind == "PI":
+        kp = float(opts.get("kp") or 0.0)
+        ki = float(opts.get("ki") or 0.0)
+        controller = pi_controller(kp, ki)
+        lines += [f"**PI controller** {kp:g} + {ki:g}/s", ""]
+    else:
+        raise ValueError(f"kind must be 'OCC' or 'PI', got {kind!r}")
+    kd = discretize(controller, dt, method="tustin")
+    lines.append(f"- controller (e → u, Tustin at {dt:g} s): "
+                 f"{kd.nstates} states, poles {', '.join(_fmt_c(p) for p in kd.poles())}")
+    step = float(opts.get("step") or 10.0)
+    duration = 3.0
+    n = round(duration / dt)
+    t = np.arange(n, dtype=np.float64) * dt
+    ref = np.where(t >= 0.5, step, 0.0)
+    loop = control.feedback(result.model * kd, 1)
+    model_y = np.asarray(control.forced_response(loop, T=t, U=ref).outputs).reshape(-1)
+    md = rec.metadata
+    bench_name = str(opts.get("bench") or md.get("bench") or "")
+    rpm = float(opts.get("rpm") or md.get("rpm") or 1500.0)
+    bench_y = np.full(n, np.nan)
+    if bench_name:
+        sim = simulate(make_plant(bench_name, rpm=rpm), controller, ref, duration=duration,
+                       dt=dt, rpm=rpm, quantization=float(md.get("quantization_degCA", 1.0)),
+                       seed=0)
+        bench_y = np.asarray(sim.measured, dtype=float).reshape(-1)[:n]
+    for label, y in (("identified model", model_y), (f"virtual bench `{bench_name}`", bench_y)):
+        if not np.all(np.isfinite(y)):
+            lines.append(f"- {label}: not simulated (no bench chosen)")
+            continue
+        rep = step_metrics(t, y, ref)
+        m = rep.steps[0] if rep.steps else None
+        if m is not None:
+            lines.append(f"- {label}: overshoot {m.overshoot:.2f} °CA, 10–90 % rise "
+                         f"{m.rise_time:.3f} s, ±1 °CA settling {m.settling_time:.3f} s")
+    return DesignView(controller=controller, time=t, reference=ref, model=model_y,
+                      bench=bench_y, summary="\n".join(lines))
 
 
 def export_controller(bench: Workbench, name: str, fmt: str) -> Path:
-    raise RuntimeError(design_unavailable_reason())
+    """Export the designed controller to ``workdir/controllers`` as JSON or C."""
+    from vvtlab.app._session import safe_name
+    from vvtlab.design import export_controller as export
+
+    if bench.design is None:
+        raise ValueError("no controller designed yet: press 'Design and simulate' first")
+    if fmt not in ("JSON", "C"):
+        raise ValueError(f"fmt must be 'JSON' or 'C', got {fmt!r}")
+    folder = bench.workdir / "controllers"
+    folder.mkdir(exist_ok=True)
+    suffix = ".json" if fmt == "JSON" else ".c"
+    path = folder / safe_name(name, default="controller", suffix=suffix)
+    rec = bench.record
+    dt = rec.dt if rec is not None else 0.005
+    export(bench.design.controller, path, lang="json" if fmt == "JSON" else "c", dt=dt,
+           method="tustin", metadata={"created_by": "vvtlab app", "source": bench.source})
+    return path

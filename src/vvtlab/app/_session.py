@@ -13,26 +13,21 @@ import os
 import re
 import shlex
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab.app._example import EXAMPLE_NAME, example_file
 from vvtlab.app._uploads import DEFAULT_MAX_UPLOAD_BYTES, read_upload
 from vvtlab.io import Record, read_record
 
 __all__ = [
-    "EXAMPLE_NAME",
     "IdentifySettings",
     "Workbench",
-    "example_path",
     "safe_name",
 ]
-
-#: File name of the bundled example record in ``vvtlab/data``.
-EXAMPLE_NAME = "hil-1500rpm-prbs.csv"
 
 Setup = Literal["open-loop", "controller", "compensator", "general"]
 SETUPS: tuple[str, ...] = ("open-loop", "controller", "compensator", "general")
@@ -40,11 +35,6 @@ Method = Literal["auto", "prbs", "white", "general"]
 METHODS: tuple[str, ...] = ("auto", "prbs", "white", "general")
 
 _SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
-
-
-def example_path() -> Path:
-    """Path of the bundled example record (see ``vvtlab.app._make_example``)."""
-    return Path(str(resources.files("vvtlab").joinpath("data", EXAMPLE_NAME)))
 
 
 def safe_name(text: str, *, default: str, suffix: str) -> str:
@@ -139,8 +129,8 @@ class Workbench:
 
     # ---- step 1: data ---------------------------------------------------
     def load_example(self) -> Record:
-        """Load the bundled virtual-bench example record."""
-        self.record = read_record(example_path())
+        """Load the virtual-bench example record (simulated on first use)."""
+        self.record = read_record(example_file(self.workdir))
         self.source = f"example: {EXAMPLE_NAME}"
         self.result = None
         self.design = None
@@ -263,3 +253,18 @@ class Workbench:
         _backend.save_identified(path, self.result, self.settings, source=self.source)
         self._saved.append(path)
         return path
+
+    # ---- step 3: design ---------------------------------------------------
+    def design_controller(self, kind: str, opts: dict[str, Any]) -> Any:
+        """Design OCC or PI for the identified plant and simulate a step (library calls)."""
+        from vvtlab.app import _backend
+
+        view = _backend.design_and_simulate(self, kind, opts)
+        self.design = view
+        return view
+
+    def export_controller(self, name: str, fmt: str) -> Path:
+        """Export the designed controller to ``workdir/controllers`` (JSON or C)."""
+        from vvtlab.app import _backend
+
+        return _backend.export_controller(self, name, fmt)

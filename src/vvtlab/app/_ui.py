@@ -150,17 +150,22 @@ class WorkbenchUI:
         # ---- step 3: design ---------------------------------------------------
         self.design_kind = pn.widgets.RadioButtonGroup(name="controller",
                                                        options=["OCC", "PI"], value="OCC")
-        self.ybar_in = pn.widgets.FloatInput(name="Ȳ (output variance bound)", value=50.0,
+        self.ybar_in = pn.widgets.FloatInput(name="Ȳ (output variance bound)", value=5.0,
                                              start=0.0, width=170)
         self.w_in = pn.widgets.FloatInput(name="W (disturbance)", value=1.0, width=130)
         self.v_in = pn.widgets.FloatInput(name="V (measurement)", value=0.01, width=130)
-        self.r_in = pn.widgets.TextInput(name="R (control weight[s])", value="1", width=130)
+        self.r_in = pn.widgets.TextInput(name="R (control weight[s])", value="1,20",
+                                        width=130)
         self.integrator_sel = pn.widgets.Select(name="integrator",
                                                 options=["none", "multi-input", "series"],
-                                                value="none", width=140)
+                                                value="multi-input", width=140)
         self.kp_in = pn.widgets.FloatInput(name="PI kp", value=0.2, width=120)
         self.ki_in = pn.widgets.FloatInput(name="PI ki (1/s)", value=0.1, width=120)
         self.step_in = pn.widgets.FloatInput(name="step size (°CA)", value=10.0, width=130)
+        self.bench_sel = pn.widgets.Select(name="virtual bench", width=150,
+                                           options=["", *_backend.bench_names()], value="")
+        self.rpm_in = pn.widgets.FloatInput(name="engine speed (rpm)", value=1500.0,
+                                            start=100.0, width=140)
         self.design_button = pn.widgets.Button(name="Design and simulate",
                                                button_type="primary", disabled=True,
                                                css_classes=["vvt-design"])
@@ -216,7 +221,8 @@ class WorkbenchUI:
             pn.pane.Markdown("### 3 · Design and export a controller"),
             self.design_kind,
             pn.Row(self.ybar_in, self.w_in, self.v_in, self.r_in, self.integrator_sel),
-            pn.Row(self.kp_in, self.ki_in, self.step_in, self.design_button),
+            pn.Row(self.kp_in, self.ki_in, self.step_in, self.bench_sel, self.rpm_in,
+                   self.design_button),
             self.design_info, self.step_fig,
             pn.Row(self.export_fmt, self.export_name, self.export_button), self.export_info,
             css_classes=["vvt-step-design"], sizing_mode="stretch_width")
@@ -267,6 +273,13 @@ class WorkbenchUI:
         self.setup_sel.value = guess["setup"]
         self.controller_in.value = guess["controller"]
         self.prbs_in.value = guess["prbs_order"] or 0
+        md = rec.metadata
+        if md.get("bench", "") in self.bench_sel.options:
+            self.bench_sel.value = md["bench"]
+        try:
+            self.rpm_in.value = float(md.get("rpm", "1500"))
+        except ValueError:
+            pass
         self._plot_record()
         self.result_cleared()
 
@@ -380,6 +393,7 @@ class WorkbenchUI:
         self._in_doc(show)
 
     def _show_view(self, view: _backend.IdentificationView) -> None:
+        self.order_slider.end = max(2, min(20, int(self.markov_slider.value or 2) - 1))
         k = list(range(1, len(view.singular_values) + 1))
         s = list(view.singular_values)
         n = view.order
@@ -420,10 +434,11 @@ class WorkbenchUI:
         opts = {"ybar": self.ybar_in.value, "W": self.w_in.value, "V": self.v_in.value,
                 "R": self.r_in.value, "integrator": self.integrator_sel.value,
                 "kp": self.kp_in.value, "ki": self.ki_in.value,
-                "step": self.step_in.value}
+                "step": self.step_in.value, "bench": self.bench_sel.value,
+                "rpm": self.rpm_in.value}
         try:
             view = await self._run(f"Designing {kind} and simulating the step",
-                                   lambda: _backend.design_and_simulate(bench, kind, opts))
+                                   lambda: bench.design_controller(kind, opts))
         except Exception as exc:
             self._say(f"design failed: {exc}", "danger")
             self.export_button.disabled = True
@@ -444,7 +459,7 @@ class WorkbenchUI:
         try:
             path: Path = await self._run(
                 f"Exporting the controller as {fmt}",
-                lambda: _backend.export_controller(bench, self.export_name.value or "", fmt))
+                lambda: bench.export_controller(self.export_name.value or "", fmt))
         except Exception as exc:
             self._say(f"could not export the controller: {exc}", "danger")
             return
