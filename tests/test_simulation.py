@@ -5,6 +5,8 @@ from __future__ import annotations
 import control as ct
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.typing import NDArray
 
 from vvtlab.io import read_record, write_record
@@ -344,3 +346,29 @@ def test_record_states_and_mimo_record_names() -> None:
     rec = res.to_record()
     assert {"r1", "r2", "u1", "u2", "y1", "y2"} <= set(rec.fast)
     assert set(rec.events) == {"phase1", "phase2"}
+
+
+def test_plant_gets_speed_at_interval_midpoints_on_a_ramp() -> None:
+    plant = _Integrator()
+    simulate(plant, None, 1.0, duration=0.5, rpm=lambda s: 1000.0 + 500.0 * np.asarray(s),
+             quantization=0)
+    for t0, t1, rpm in plant.calls:
+        assert rpm == pytest.approx(1000.0 + 500.0 * 0.5 * (t0 + t1), rel=1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(rpm=st.floats(600.0, 7000.0), epc=st.sampled_from([1, 2, 4, 8, 16]),
+       frac=st.floats(0.0, 0.999))
+def test_event_grid_properties(rpm: float, epc: int, frac: float) -> None:
+    offset = frac * 720.0 / epc
+    res = simulate(_Integrator(), None, 1.0, duration=0.4, rpm=rpm, events_per_cycle=epc,
+                   quantization=0, event_offset=offset)
+    period = 120.0 / (rpm * epc)
+    ev = res.event_times
+    # evenly spaced, starting at the offset, up to the last tick
+    np.testing.assert_allclose(ev, (np.arange(ev.size) + frac) * period, rtol=0, atol=1e-12)
+    assert ev[-1] <= res.time[-1] + 1e-12 and ev[-1] + period > res.time[-1] - 1e-12
+    # seen at the next tick at or after the event; held value = the sample's value
+    assert np.all(res.time[res.event_tick] >= ev - 1e-12)
+    assert np.all(res.time[res.event_tick] - ev < DT + 1e-12)
+    np.testing.assert_allclose(res.measured[res.event_tick[-1]], ev[-1], atol=1e-12)
