@@ -7,6 +7,7 @@ The pipeline (see ``docs/conventions.md``)::
       -> multi-rate closed-loop simulation -> metrics and reports
 """
 
+from vvtlab.design import OCCDesign, discretize, lqg, occ
 from vvtlab.identification import Identification, identify
 from vvtlab.io import EventChannel, Record, load_model, read_record, save_model, write_record
 from vvtlab.signals import inverse_prbs, mseq, prbs
@@ -17,13 +18,17 @@ __version__ = "0.1.0"
 __all__ = [
     "EventChannel",
     "Identification",
+    "OCCDesign",
     "Record",
     "SimulationResult",
     "__version__",
+    "discretize",
     "identify",
     "inverse_prbs",
     "load_model",
+    "lqg",
     "mseq",
+    "occ",
     "prbs",
     "read_record",
     "save_model",

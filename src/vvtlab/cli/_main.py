@@ -20,6 +20,8 @@ COMMAND_MODULES: tuple[str, ...] = (
     "vvtlab.cli._demo",
     "vvtlab.cli._reproduce",
     "vvtlab.cli._app",
+    "vvtlab.cli._design",
+    "vvtlab.cli._export",
     "vvtlab.cli._simulate",
     "vvtlab.cli._metrics",
 )

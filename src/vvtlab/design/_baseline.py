@@ -75,7 +75,7 @@ def pid_controller(kp: float = 0.0, ki: float = 0.0, kd: float = 0.0, *,
     Am = np.zeros((n, n))
     if kd != 0.0:
         Am[n - 1, n - 1] = -1.0 / tau
-    return control.ss(Am, np.array(B).reshape(n, 1), np.array(C).reshape(1, n), [[D]],
+    return control.ss(Am, np.array(B).reshape(n, 1), np.array(C).reshape(1, n), [[D]], 0,
                       inputs=["e"], outputs=["u"], states=states or None)
 
 

@@ -66,8 +66,11 @@ def discretize(controller: control.StateSpace | control.TransferFunction, dt: fl
         raise ValueError(f"method must be one of {_METHODS}, got {method!r}")
     if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a positive sample period in s, got {dt!r}")
-    A, B, C, D = plant_matrices(controller, "controller")
+    A, B, C, D = plant_matrices(controller, "controller", allow_static=True)
     sys = controller if isinstance(controller, control.StateSpace) else control.ss(controller)
+    if A.shape[0] == 0 and not is_discrete(sys):  # static gain: same at any rate
+        return control.StateSpace(A, B, C, D, dt, inputs=list(sys.input_labels),
+                                  outputs=list(sys.output_labels))
     if is_discrete(sys):
         if abs(float(sys.dt) - dt) > 1e-12 * dt:
             raise ValueError(f"controller is already discrete with dt={sys.dt}, cannot "
@@ -118,9 +121,7 @@ class DiscreteController:
         if not isinstance(model, control.StateSpace) or not is_discrete(model):
             raise TypeError("model must be a discrete control.StateSpace (dt > 0); use "
                             "discretize() first")
-        A, B, C, D = plant_matrices(model, "model") if model.nstates else (
-            np.zeros((0, 0)), np.zeros((0, model.ninputs)), np.zeros((model.noutputs, 0)),
-            np.asarray(model.D, dtype=float))
+        A, B, C, D = plant_matrices(model, "model", allow_static=True)
         self.A, self.B, self.C, self.D = A, B, C, D
         self.dt = float(model.dt)
         self.n_states, self.n_inputs, self.n_outputs = A.shape[0], D.shape[1], D.shape[0]

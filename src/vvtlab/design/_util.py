@@ -26,7 +26,8 @@ def is_discrete(sys: control.StateSpace) -> bool:
     return dt is not None and dt is not False and float(dt) > 0
 
 
-def plant_matrices(plant: Any, name: str = "plant") -> tuple[NDArray[np.float64], ...]:
+def plant_matrices(plant: Any, name: str = "plant", *,
+                   allow_static: bool = False) -> tuple[NDArray[np.float64], ...]:
     """(A, B, C, D) of a StateSpace / TransferFunction, validated; returns float arrays."""
     if isinstance(plant, control.TransferFunction):
         plant = control.tf2ss(plant)
@@ -36,7 +37,7 @@ def plant_matrices(plant: Any, name: str = "plant") -> tuple[NDArray[np.float64]
     if plant.dt is True:
         raise ValueError(f"{name}: dt must be 0 (continuous) or a sample period in s, got True")
     A, B, C, D = (np.asarray(x, dtype=float) for x in (plant.A, plant.B, plant.C, plant.D))
-    if A.shape[0] == 0:
+    if A.shape[0] == 0 and not allow_static:
         raise ValueError(f"{name} must have at least one state")
     for label, arr in (("A", A), ("B", B), ("C", C), ("D", D)):
         if not np.all(np.isfinite(arr)):

@@ -1,0 +1,98 @@
+"""``vvtlab design``: OCC and baseline (P, PI, PD) controllers to a model file."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+
+from vvtlab.design import occ, pid_controller
+from vvtlab.io import load_model, save_model
+
+
+def _floats(text: str, name: str) -> list[float]:
+    try:
+        vals = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ValueError(f"{name} must be a number or a comma-separated list of numbers, "
+                         f"got {text!r}") from None
+    if not vals or not all(np.isfinite(vals)):
+        raise ValueError(f"{name} must be finite number(s), got {text!r}")
+    return vals
+
+
+def _weight(text: str, name: str) -> Any:
+    vals = _floats(text, name)
+    return vals[0] if len(vals) == 1 else np.diag(vals)
+
+
+def register(sub: Any) -> argparse.ArgumentParser:
+    p: argparse.ArgumentParser = sub.add_parser(
+        "design", help="design a controller (OCC, P, PI, PD) for a model file",
+        description="Design a controller and write it (continuous, e -> u with e = r - y) "
+                    "as a vvtlab model file.")
+    kinds = p.add_subparsers(dest="kind", metavar="KIND")
+    po = kinds.add_parser("occ", help="output-covariance-constrained design (thesis §3.3)")
+    po.add_argument("model", help="plant model file (JSON, D = 0)")
+    po.add_argument("--ybar", required=True,
+                    help="output-variance bound(s), comma-separated, one per output")
+    po.add_argument("--w", default="1", help="process-noise intensity W (scalar or diagonal)")
+    po.add_argument("--v", default="0.01", help="measurement-noise intensity V")
+    po.add_argument("--r", default="1", help="control weight R (e.g. 1,20 for multi-input)")
+    po.add_argument("--integrator", choices=("none", "series", "multi-input"), default="none",
+                    help="augmentation: none, series integrator (3.32), integral input (3.33)")
+    po.add_argument("--kappa", type=float, default=1.0, help="update exponent (default 1)")
+    po.add_argument("--tol", type=float, default=1e-8, help="convergence tolerance")
+    po.add_argument("--max-iter", type=int, default=500, help="maximum iterations")
+    po.add_argument("-o", "--output", required=True, help="controller model file to write")
+    po.set_defaults(func=run_occ)
+    for kind, helptext in (("p", "proportional"), ("pi", "proportional-integral"),
+                           ("pd", "proportional-derivative, filtered")):
+        pk = kinds.add_parser(kind, help=f"{helptext} controller")
+        pk.add_argument("--kp", type=float, required=True, help="proportional gain")
+        if "i" in kind:
+            pk.add_argument("--ki", type=float, required=True, help="integral gain (1/s)")
+        if "d" in kind:
+            pk.add_argument("--kd", type=float, required=True, help="derivative gain (s)")
+            pk.add_argument("--tau", type=float, default=0.005,
+                            help="derivative-filter time constant, s (default 0.005)")
+        pk.add_argument("-o", "--output", required=True, help="controller model file to write")
+        pk.set_defaults(func=run_pid)
+
+    def no_kind(args: argparse.Namespace) -> int:
+        p.print_help()
+        return 2
+
+    p.set_defaults(func=no_kind)
+    return p
+
+
+def run_occ(args: argparse.Namespace) -> int:
+    plant = load_model(args.model)
+    ybar = _floats(args.ybar, "--ybar")
+    d = occ(plant, ybar=ybar, W=_weight(args.w, "--w"), V=_weight(args.v, "--v"),
+            R=_weight(args.r, "--r"), integrator=args.integrator, kappa=args.kappa,
+            tol=args.tol, max_iter=args.max_iter)
+    meta = {"created_by": "vvtlab design occ", "plant": str(args.model), "ybar": ybar,
+            "W": args.w, "V": args.v, "R": args.r, "integrator": args.integrator,
+            "q": d.q.tolist(), "Y": np.diag(d.Y).tolist(), "cost": d.cost,
+            "iterations": d.iterations, "convention": "e -> u, e = r - y"}
+    save_model(args.output, d.controller, metadata=meta)
+    print(f"OCC converged in {d.iterations} iterations: q = {d.q.tolist()}, "
+          f"Y = {np.diag(d.Y).tolist()}, cost trace(RU) = {d.cost:.6g}; "
+          f"{d.controller.nstates}-state controller written to {args.output}")
+    return 0
+
+
+def run_pid(args: argparse.Namespace) -> int:
+    ki = getattr(args, "ki", 0.0)
+    kd = getattr(args, "kd", 0.0)
+    tau = getattr(args, "tau", 0.005)
+    k = pid_controller(args.kp, ki, kd, tau=tau)
+    meta = {"created_by": f"vvtlab design {args.kind}", "kp": args.kp, "ki": ki, "kd": kd,
+            "tau": tau if kd else None, "convention": "e -> u, e = r - y"}
+    save_model(args.output, k, metadata=meta)
+    print(f"{args.kind.upper()} controller kp={args.kp:g} ki={ki:g} kd={kd:g} written to "
+          f"{args.output}")
+    return 0
