@@ -326,7 +326,7 @@ def test_bad_options_name_the_argument():
         identify(u, y, dt=DT, markov=10, order=12)
     with pytest.raises(ValueError, match="y has 10 samples"):
         identify(u, y[:10], dt=DT, markov=10, order=1)
-    with pytest.raises(ValueError, match=r"not the autocorrelation|not have the period"):
+    with pytest.raises(ValueError, match=r"not the autocorrelation|neither an order-6"):
         markov_prbs(np.sign(np.random.default_rng(0).standard_normal(200)), np.zeros(200),
                     prbs_order=6)
     with pytest.raises(TypeError, match="controller must be"):

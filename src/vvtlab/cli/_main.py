@@ -24,6 +24,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "vvtlab.cli._export",
     "vvtlab.cli._simulate",
     "vvtlab.cli._metrics",
+    "vvtlab.cli._identify",
 )
 
 

@@ -224,8 +224,10 @@ def _detect_prbs(u: NDArray[np.float64], prbs_order: int | None, kind: PrbsKind
         ok = (np.array_equal(v[m:], -v[:-m]) if kd == "inverse"
               else (N < 2 * m or np.array_equal(v[m:], v[:-m])))
         if not ok:
-            raise ValueError(f"u: the input does not have the period of an order-{n} "
-                             f"{kd} PRBS (m = {m}); check prbs_order")
+            what = (f"neither an order-{n} inverse PRBS (u(k + m) = -u(k)) nor a plain one "
+                    f"(period m)" if kind == "auto" else
+                    f"not periodic like an order-{n} {kd} PRBS")
+            raise ValueError(f"u: the input is {what}, m = {m}; check prbs_order")
         found = (n, kd)
     else:
         for n in range(2, 21):

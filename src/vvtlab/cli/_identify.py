@@ -1,0 +1,205 @@
+"""``vvtlab identify``: closed-loop multi-rate PRBS q-Markov COVER identification."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import warnings
+from pathlib import Path
+from typing import Any
+
+import control
+import numpy as np
+
+from vvtlab.cli._main import CliError
+
+
+def register(sub: Any) -> argparse.ArgumentParser:
+    p: argparse.ArgumentParser = sub.add_parser(
+        "identify", help="identify a plant model from (closed-loop, multi-rate) data",
+        description="Markov parameters -> q-Markov COVER -> open-loop plant (thesis ch. 2-3). "
+                    "DATA is a record (CSV, NPZ, .mat, .mf4) read by vvtlab.io.read_record; "
+                    "the model is written as a vvtlab JSON model file.")
+    p.add_argument("data", metavar="DATA", help="record file (.csv .npz .mat .mf4)")
+    p.add_argument("--input", required=True, metavar="COL",
+                   help="excitation column (reference r for the controller setup); "
+                        "general setup: r1,r2")
+    p.add_argument("--output", required=True, metavar="COL",
+                   help="output column (a fast or an event channel, e.g. phase)")
+    p.add_argument("--dt", type=float, required=True, help="fast (input) period, s")
+    p.add_argument("--output-time", metavar="COL", default=None,
+                   help="column with the output's sample times, s (default: the event "
+                        "channel's own times, or the fast grid)")
+    p.add_argument("--markov", type=int, required=True, metavar="Q",
+                   help="number of Markov parameters matched")
+    p.add_argument("--order", required=True, metavar="N",
+                   help="model order (of the closed-loop model in closed-loop setups), or "
+                        "'auto' for the largest singular-value gap")
+    p.add_argument("--setup", default="open-loop",
+                   choices=("open-loop", "general", "controller", "compensator"))
+    p.add_argument("--controller", metavar="SPEC", default=None,
+                   help="loop controller: P:KP, PI:KP,KI (KP + KI/s, Tustin at --dt) or a "
+                        "model file")
+    p.add_argument("--prbs-order", type=int, default=None, metavar="n",
+                   help="PRBS order of the excitation (detected when omitted)")
+    p.add_argument("--method", default="auto", choices=("auto", "prbs", "white", "general"),
+                   help="Markov estimator (default auto)")
+    p.add_argument("--approach", default="a", choices=("a", "b"),
+                   help="(a) solve in discrete time then d2c, (b) d2c then solve (§2.4.1)")
+    p.add_argument("--no-cancel", action="store_true",
+                   help="keep near-cancelling pole/zero pairs")
+    p.add_argument("--cancel-tol", type=float, default=0.05,
+                   help="pole/zero cancellation distance, rad/s (default 0.05)")
+    p.add_argument("--arx-order", type=int, default=None,
+                   help="ARX order / FIR length of the general estimator")
+    p.add_argument("--compare", metavar="MODEL", default=None,
+                   help="reference model file drawn in the --plots comparisons")
+    p.add_argument("-o", "--output-model", required=True, metavar="MODEL.json",
+                   help="model file to write")
+    p.add_argument("--plots", metavar="DIR", default=None,
+                   help="write singular-values.png, bode.png and step.png there")
+    p.set_defaults(func=run)
+    return p
+
+
+def parse_controller(spec: str) -> Any:
+    """``P:0.1`` -> 0.1; ``PI:0.2,0.1`` -> tf(0.2 s + 0.1, s); else a model file."""
+    s = spec.strip()
+    head, _, rest = s.partition(":")
+    kind = head.strip().upper()
+    if kind in ("P", "PI") and rest:
+        try:
+            vals = [float(x) for x in rest.split(",")]
+        except ValueError as exc:
+            raise CliError(f"--controller: cannot read the numbers in {spec!r}") from exc
+        if not all(np.isfinite(vals)):
+            raise CliError(f"--controller: numbers must be finite, got {spec!r}")
+        if kind == "P":
+            if len(vals) != 1:
+                raise CliError(f"--controller: P takes one gain (P:KP), got {spec!r}")
+            return vals[0]
+        if len(vals) != 2:
+            raise CliError(f"--controller: PI takes two gains (PI:KP,KI), got {spec!r}")
+        return control.tf([vals[0], vals[1]], [1.0, 0.0])
+    path = Path(s)
+    if not path.is_file():
+        raise CliError(f"--controller: expected P:KP, PI:KP,KI or a model file, got {spec!r} "
+                       "(no such file)")
+    from vvtlab.io import load_model
+
+    return load_model(path)
+
+
+def run(args: argparse.Namespace) -> int:
+    from vvtlab import __version__
+    from vvtlab.identification import dc_gain, identify
+    from vvtlab.io import read_record, save_model
+
+    if not (np.isfinite(args.dt) and args.dt > 0):
+        raise CliError(f"--dt must be a positive sample period in s, got {args.dt}")
+    if args.order.strip().lower() == "auto":
+        order: int | None = None
+    else:
+        try:
+            order = int(args.order)
+        except ValueError as exc:
+            raise CliError(f"--order must be an integer or 'auto', got {args.order!r}") from exc
+    out = Path(args.output_model)
+    if out.suffix.lower() != ".json":
+        raise CliError(f"-o: the model file must end in .json, got {out.name!r}")
+    if args.plots is not None and Path(args.plots).exists() and not Path(args.plots).is_dir():
+        raise CliError(f"--plots: {args.plots} exists and is not a directory")
+    rec = read_record(args.data, dt=args.dt)
+    if not np.isclose(rec.dt, args.dt, rtol=1e-9, atol=0.0):
+        raise CliError(f"--dt {args.dt} s differs from the record's fast period {rec.dt} s")
+    in_cols = [c.strip() for c in args.input.split(",") if c.strip()]
+    for c in in_cols:
+        if c not in rec.fast:
+            raise CliError(f"--input: {c!r} is not a fast channel of {args.data} "
+                           f"(fast channels: {list(rec.fast)})")
+    u = np.column_stack([rec.fast[c] for c in in_cols])
+    if u.shape[1] == 1:
+        u = u[:, 0]
+    if args.output not in rec.channels:
+        raise CliError(f"--output: {args.output!r} is not a channel of {args.data} "
+                       f"(channels: {list(rec.channels)})")
+    y = rec[args.output]
+    times = None
+    if args.output_time is not None:
+        if args.output_time not in rec.channels:
+            raise CliError(f"--output-time: {args.output_time!r} is not a channel of "
+                           f"{args.data}")
+        times = np.asarray(rec[args.output_time], dtype=float)
+        if times.shape != y.shape:
+            raise CliError(f"--output-time: {args.output_time!r} has {times.size} samples, "
+                           f"--output has {y.size}")
+    elif args.output in rec.events:
+        times = rec.sample_times(args.output)
+    controller = parse_controller(args.controller) if args.controller else None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # printed below as notes
+        res = identify(u, y, dt=args.dt, markov=args.markov, order=order,
+                       output_times=times, setup=args.setup, controller=controller,
+                       prbs_order=args.prbs_order, method=args.method, t0=rec.t0,
+                       approach=args.approach, cancel=not args.no_cancel,
+                       cancel_tol=args.cancel_tol, arx_order=args.arx_order)
+    dc = dc_gain(res.model)
+    meta = {
+        "created_by": f"vvtlab identify (vvtlab {__version__})",
+        "data": os.fspath(args.data),
+        "input": in_cols, "output": args.output,
+        "output_time": args.output_time or (args.output if times is not None else None),
+        "dt": args.dt, "setup": res.setup, "method": res.method, "approach": res.approach,
+        "markov": res.q, "order": res.order, "suggested_order": res.suggested_order,
+        "prbs_order": res.estimate.prbs_order, "prbs_kind": res.estimate.prbs_kind,
+        "periods_used": res.estimate.periods_used, "output_ratio": res.output_ratio,
+        "controller": args.controller,
+        "cancelled_pairs": [[repr(p), repr(z)] for p, z in res.cancelled],
+        "singular_values": [float(x) for x in res.singular_values[:20]],
+        "dc_gain": dc.tolist(),
+        "model": "open-loop plant, discrete at the input rate (sampling delay lumped in)",
+        "notes": list(res.notes),
+    }
+    save_model(out, res.model, metadata=meta)
+    plots: list[str] = []
+    if args.plots is not None:
+        plots = _write_plots(Path(args.plots), res, args.compare)
+    print(f"identified {res.setup} ({res.method} estimator): q={res.q}, order {res.order} "
+          f"(suggested {res.suggested_order}), plant states {res.model.nstates}")
+    print(f"  DC gain {np.array2string(dc, precision=5)}"
+          + (f", cancelled {len(res.cancelled)} pole/zero pair(s)" if res.cancelled else ""))
+    if res.continuous is not None and res.continuous.nstates:
+        poles = np.sort_complex(res.continuous.poles())
+        print(f"  continuous poles {np.array2string(poles, precision=4)} rad/s")
+    for note in res.notes:
+        print(f"  note: {note}")
+    print(f"wrote {out}" + (f" and {len(plots)} plot(s) in {args.plots}" if plots else ""))
+    return 0
+
+
+def _write_plots(folder: Path, res: Any, compare: str | None) -> list[str]:
+    from vvtlab.io import load_model
+    from vvtlab.plotting import (
+        plot_bode_comparison,
+        plot_singular_values,
+        plot_step_comparison,
+    )
+
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    p = folder / "singular-values.png"
+    plot_singular_values(res, path=p)
+    written.append(str(p))
+    if res.model.ninputs == 1 and res.model.noutputs == 1:
+        models: dict[str, Any] = {"identified (discrete)": res.model}
+        if res.continuous is not None:
+            models["identified (continuous)"] = res.continuous
+        if compare:
+            models["reference"] = load_model(compare)
+        p = folder / "bode.png"
+        plot_bode_comparison(models, path=p, title="Identified open-loop plant")
+        written.append(str(p))
+        p = folder / "step.png"
+        plot_step_comparison(models, path=p, title="Identified open-loop plant: step")
+        written.append(str(p))
+    return written
