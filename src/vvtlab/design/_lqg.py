@@ -135,7 +135,8 @@ def riccati_covariances(A: Array, B: Array, M: Array, X: Array, F: Array, G: Arr
     """
     Acl = A + B @ G
     if discrete:
-        Xh = sla.solve_discrete_lyapunov(Acl, F @ (M @ X @ M.T + V) @ F.T)
+        Xh = sla.solve_discrete_lyapunov(Acl, F @ (M @ X @ M.T + V) @ F.T,
+                                       method="bilinear")
     else:
         Xh = sla.solve_continuous_lyapunov(Acl, -(F @ V @ F.T))
     return np.asarray(0.5 * (Xh + Xh.T), dtype=float)
@@ -172,7 +173,7 @@ def closed_loop_covariance(A: Array, B: Array, Dp: Array, M: Array, Ac: Array, F
     if not _stable(Acl, discrete):
         raise RiccatiError("closed loop is not asymptotically stable; covariances undefined")
     S = Bcl @ Wcl @ Bcl.T
-    P = (sla.solve_discrete_lyapunov(Acl, S) if discrete
+    P = (sla.solve_discrete_lyapunov(Acl, S, method="bilinear") if discrete
          else sla.solve_continuous_lyapunov(Acl, -S))
     return np.asarray(0.5 * (P + P.T), dtype=float)
 
