@@ -1,0 +1,618 @@
+"""Virtual hydraulic VVT bench (thesis §3.5-3.7; SPEC §5).
+
+The bench of the thesis is a Ford 5.4 L cylinder head with a vane-type
+hydraulic cam phaser, a PWM solenoid spool valve (0-5 V = 1-99 % duty), an
+electric oil pump (45 or 60 psi) and an electric motor turning the cam shaft
+(900-1800 "engine" rpm).  This module models it as a low-order nonlinear ODE
+whose small-signal behaviour follows the identified family and whose large-
+signal behaviour (rate limits, stops, hysteresis) follows the open-loop and
+closed-loop figures.  The same phaser core is reused by the engine dyno
+(:mod:`vvtlab.plants._dyno`).
+
+Model (per phaser, states ``s`` [V] and ``theta`` [°CA])::
+
+    p      = play(u, h)                         solenoid hysteresis, half width h
+    tau s' = p - u_null(t) - g * theta - s      spool / net valve opening, lag tau
+    theta' = F(k * dz(s, d)) + d_cam(t)         oil flow -> phase velocity
+    theta in [phase_min, phase_max]             mechanical stops
+
+``u_null(t)`` is the null duty at phase 0 plus a slow Ornstein-Uhlenbeck
+drift (oil pressure variation); ``g * theta`` is the phase-dependent part of
+the null (cam load and return spring); ``dz`` is a dead zone of half width
+``d`` (spool overlap); ``F`` is a smooth asymmetric saturation, the flow
+limit, ``F(x) = x / (1 + (x / V)^n)^(1/n)`` with ``V = V_adv`` for ``x > 0``
+and ``V_ret`` for ``x < 0``; ``d_cam`` is the cyclic cam-torque disturbance
+at the engine-cycle frequency ``rpm / 120`` Hz and its harmonics.
+
+Linearised about the null (``h = d = 0``, ``F`` linear) the command-to-phase
+transfer function is::
+
+    G(s) = (k / tau) / (s^2 + s / tau + k g / tau) = b / (s^2 + a1 s + a0)
+
+so ``tau = 1 / a1``, ``k = b / a1``, ``g = a0 / b`` are computed from the
+calibrated second-order family (:func:`hydraulic_bench_model`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "HydraulicBench",
+    "HydraulicBenchParams",
+    "PhaserCore",
+    "PhaserParams",
+    "hydraulic_bench_model",
+]
+
+# --- calibration tables ------------------------------------------------------------------
+
+#: Table 3-3 (thesis), 60 psi, second-order open-loop plants b / (s^2 + a1 s + a0):
+#: 1000 rpm "calculated second-order model" (592.2 / (s^2 + 11.63 s + 16.7), dropping the
+#: 3.56e-4 s^2 - 5.27 s numerator terms, which are the lumped sampling delay: zeros at
+#: +114 and +14700 rad/s) and 1500 rpm "identified second-order model"
+#: (1582 / (s^2 + 16.78 s + 34.82), dropping 0.0124 s^2 - 2.04 s: zeros 82 +- 347j rad/s).
+TABLE_3_3_60PSI: dict[float, tuple[float, float, float]] = {
+    1000.0: (11.63, 16.7, 592.2),
+    1500.0: (16.78, 34.82, 1582.0),
+}
+#: Nominal model (3.27), 647.2 / (s^2 + 7.615 s + 20.67) (DC 31.3 °/V): a 45 psi model
+#: (SPEC §5 consistency check via (3.34) and Table 3-5); the thesis compares its designs
+#: at 900 rpm, 45 psi (Fig. 3-23), so vvtlab anchors it there.
+NOMINAL_3_27_45PSI: tuple[float, float, float] = (7.615, 20.67, 647.2)
+#: Table 3-5: plant gain factors of the LPV model (3.34) by oil pressure and speed.
+TABLE_3_5: dict[float, dict[float, float]] = {
+    45.0: {900.0: 0.70, 1500.0: 0.72, 1800.0: 0.68},
+    60.0: {900.0: 0.95, 1500.0: 0.98, 1800.0: 0.93},
+}
+
+
+def _interp(x: float, xs: Sequence[float], ys: Sequence[float]) -> float:
+    """Piecewise-linear interpolation, held constant outside ``[xs[0], xs[-1]]``."""
+    return float(np.interp(x, xs, ys))
+
+
+def _speed_factor(oil_psi: float, rpm: float) -> float:
+    row = TABLE_3_5[oil_psi]
+    return _interp(rpm, list(row), list(row.values()))
+
+
+def _family_coefficients(rpm: float, oil_psi: float) -> tuple[float, float, float]:
+    """``(a1, a0, b)`` of the small-signal model at ``(rpm, oil_psi)``."""
+    # 60 psi: Table 3-3, interpolated in speed between 1000 and 1500 rpm; outside that
+    # interval the poles are held and the DC gain follows Table 3-5's speed profile.
+    speeds = sorted(TABLE_3_3_60PSI)
+    a1s = [TABLE_3_3_60PSI[r][0] for r in speeds]
+    a0s = [TABLE_3_3_60PSI[r][1] for r in speeds]
+    dcs = [TABLE_3_3_60PSI[r][2] / TABLE_3_3_60PSI[r][1] for r in speeds]
+    a1_60 = _interp(rpm, speeds, a1s)
+    a0_60 = _interp(rpm, speeds, a0s)
+    r_clamped = min(max(rpm, speeds[0]), speeds[-1])
+    dc_60 = _interp(rpm, speeds, dcs) * _speed_factor(60.0, rpm) / _speed_factor(60.0, r_clamped)
+    # 45 psi: nominal (3.27) poles at every speed, DC gain shaped by Table 3-5's 45 psi row.
+    a1_45, a0_45, b_45 = NOMINAL_3_27_45PSI
+    dc_45 = b_45 / a0_45 * _speed_factor(45.0, rpm) / _speed_factor(45.0, 900.0)
+    w = (oil_psi - 45.0) / 15.0
+    a1 = (1 - w) * a1_45 + w * a1_60
+    a0 = (1 - w) * a0_45 + w * a0_60
+    dc = (1 - w) * dc_45 + w * dc_60
+    return a1, a0, dc * a0
+
+
+def hydraulic_bench_model(rpm: float, oil_psi: float) -> control.TransferFunction:
+    """Small-signal command-to-phase model of the virtual bench at an operating point.
+
+    Parameters
+    ----------
+    rpm : float
+        Engine (motor) speed, rpm.  Calibrated over 900-1800 rpm.
+    oil_psi : float
+        Oil pressure, psi, in ``[45, 60]``.
+
+    Returns
+    -------
+    control.TransferFunction
+        ``b / (s^2 + a1 s + a0)`` in °CA/V (continuous time), the bench's
+        linearisation about the null duty, without the sampling delay (the
+        simulator's crank-event sampling adds that).
+
+    Raises
+    ------
+    ValueError
+        If ``rpm`` is not positive or ``oil_psi`` is outside ``[45, 60]``.
+
+    Notes
+    -----
+    Calibration (thesis numbers):
+
+    * 60 psi: Table 3-3 second-order models, 1000 rpm
+      ``592.2 / (s^2 + 11.63 s + 16.7)`` (DC 35.5 °/V) and 1500 rpm
+      ``1582 / (s^2 + 16.78 s + 34.82)`` (DC 45.4 °/V), coefficients
+      interpolated linearly in speed; outside 1000-1500 rpm the poles are
+      held and the DC gain follows the speed profile of Table 3-5.
+    * 45 psi: the nominal model (3.27) ``647.2 / (s^2 + 7.615 s + 20.67)``
+      (DC 31.3 °/V) at 900 rpm, DC gain scaled with speed by Table 3-5's
+      45 psi row (0.70, 0.72, 0.68 at 900, 1500, 1800 rpm).
+    * between 45 and 60 psi: linear interpolation of ``a1, a0`` and the DC gain.
+
+    Consistency with the LPV model (3.34)/Table 3-5 (common DC 44.9 °/V,
+    SPEC §5): 45 psi -> 31.4/32.3/30.5 °/V (here 31.3/32.2/30.4), 60 psi,
+    1500 rpm -> 44.0 °/V (here 45.4).
+
+    Examples
+    --------
+    >>> round(float(hydraulic_bench_model(1500, 60).dcgain()), 1)
+    45.4
+    """
+    rpm, oil_psi = _check_point(rpm, oil_psi, "hydraulic_bench_model")
+    a1, a0, b = _family_coefficients(rpm, oil_psi)
+    return control.tf([b], [1.0, a1, a0])
+
+
+def _check_point(rpm: float, oil_psi: float, where: str) -> tuple[float, float]:
+    try:
+        r = float(rpm)
+        p = float(oil_psi)
+    except (TypeError, ValueError):
+        raise TypeError(f"{where}: rpm and oil_psi must be numbers, got {rpm!r}, "
+                        f"{oil_psi!r}") from None
+    if not math.isfinite(r) or r <= 0:
+        raise ValueError(f"{where}: rpm must be a positive finite speed, got {rpm!r}")
+    if not math.isfinite(p) or not 45.0 <= p <= 60.0:
+        raise ValueError(f"{where}: oil_psi must be within the calibrated range 45..60 psi, "
+                         f"got {oil_psi!r}")
+    return r, p
+
+
+# --- the phaser core ---------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class PhaserParams:
+    """Parameters of one hydraulic phaser at one operating point (all plain floats).
+
+    Attributes
+    ----------
+    a1, a0, b : float
+        Small-signal model ``b / (s^2 + a1 s + a0)``, °CA/V.
+    null_duty : float
+        Null duty at mid travel ``(phase_min + phase_max) / 2``, V (the
+        command that holds the phase there).
+    adv_rate, ret_rate : float
+        Flow-limited phase velocity advancing / retarding, °CA/s (> 0).
+    knee : float
+        Sharpness ``n`` of the flow-limit saturation (larger = harder).
+    dead_band : float
+        Half width of the spool-overlap dead zone, V.
+    hysteresis : float
+        Half width of the solenoid play (hysteresis), V.
+    phase_min, phase_max : float
+        Mechanical stops, °CA.
+    cam_amplitude : float
+        Amplitude of the cam-torque phase oscillation (first harmonic), °CA.
+    cam_harmonics : tuple of float
+        Relative amplitudes of harmonics 1, 2, ... of the engine-cycle frequency.
+    cam_offset : float
+        Crank-angle offset of the cam-torque pattern, rad of engine cycle.
+    drift_std, drift_time : float
+        Stationary standard deviation (V) and correlation time (s) of the
+        null-duty drift (oil pressure variation).
+    noise_std : float
+        Measurement noise on the returned phase, °CA (redrawn at every call of
+        :meth:`PhaserCore.advance`).
+    cycle_jitter : float
+        Standard deviation of a cycle-to-cycle random phase offset (combustion
+        variability), °CA, redrawn at the start of every engine cycle.
+    transport_delay : float
+        Pure delay of the command before it reaches the solenoid, s.
+    max_step : float
+        Largest internal integration step, s.
+    """
+
+    a1: float
+    a0: float
+    b: float
+    null_duty: float = 2.5
+    adv_rate: float = 50.0
+    ret_rate: float = 70.0
+    knee: float = 4.0
+    dead_band: float = 0.01
+    hysteresis: float = 0.05
+    phase_min: float = -30.0
+    phase_max: float = 30.0
+    cam_amplitude: float = 0.3
+    cam_harmonics: tuple[float, ...] = (1.0, 0.3)
+    cam_offset: float = 0.0
+    drift_std: float = 0.01
+    drift_time: float = 10.0
+    noise_std: float = 0.05
+    cycle_jitter: float = 0.0
+    transport_delay: float = 0.0
+    max_step: float = 0.001
+
+    def __post_init__(self) -> None:
+        for name in ("a1", "a0", "b", "adv_rate", "ret_rate", "knee", "max_step",
+                     "drift_time"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ValueError(f"PhaserParams: {name} must be a positive number, got {v!r}")
+        for name in ("dead_band", "hysteresis", "cam_amplitude", "drift_std", "noise_std",
+                     "cycle_jitter", "transport_delay"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"PhaserParams: {name} must be a non-negative number, "
+                                 f"got {v!r}")
+        if not self.phase_min < self.phase_max:
+            raise ValueError("PhaserParams: phase_min must be below phase_max, got "
+                             f"{self.phase_min!r}, {self.phase_max!r}")
+
+    @property
+    def dc_gain(self) -> float:
+        """Small-signal DC gain ``b / a0``, °CA/V."""
+        return self.b / self.a0
+
+
+class PhaserCore:
+    """State and integrator of one hydraulic phaser (scalar float math, no numpy).
+
+    Parameters
+    ----------
+    params : PhaserParams
+        Parameters at the current operating point (replace with :meth:`set_params`
+        when the speed changes).
+
+    Notes
+    -----
+    Each internal step of length ``h <= max_step`` (the interval ``[t0, t1]``
+    is split into equal sub-steps, so any interval is hit exactly):
+    the play operator, the exact exponential update of the spool lag with the
+    other states frozen, explicit Euler for the flow term, the exact integral
+    of the cam-torque harmonics over the step (``theta_cam = A sum_j c_j
+    sin(j psi)`` with the cycle angle ``psi`` advanced by ``2 pi rpm/120 h``),
+    the stops (clip), an exact OU update of the drift and a fresh noise draw.
+    Random numbers come in blocks from the ``numpy.random.Generator`` given to
+    :meth:`reset`.
+    """
+
+    def __init__(self, params: PhaserParams) -> None:
+        self.params = params
+        self.theta = params.phase_min
+        self.s = 0.0
+        self.play = params.null_duty
+        self.drift = 0.0
+        self.noise = 0.0
+        self.psi = params.cam_offset
+        self._rng: np.random.Generator = np.random.default_rng(0)
+        self._normals: list[float] = []
+        self.clock = 0.0
+        self._pending: deque[tuple[float, float]] = deque()
+        self._last_u = math.nan
+        self._u_applied = self.play
+        self._set_derived()
+
+    def _set_derived(self) -> None:
+        p = self.params
+        self._tau = 1.0 / p.a1
+        self._k = p.b / p.a1
+        self._g = p.a0 / p.b
+        self._mid = 0.5 * (p.phase_min + p.phase_max)
+        self._lag_cache: dict[float, float] = {}
+        self._ou_cache: dict[float, tuple[float, float]] = {}
+
+    def set_params(self, params: PhaserParams) -> None:
+        """Switch to new parameters (e.g. a new speed) keeping the state."""
+        self.params = params
+        self._set_derived()
+
+    def null_duty(self, phase: float) -> float:
+        """Nominal command (V) that holds ``phase`` (no drift, no hysteresis)."""
+        return self.params.null_duty + self._g * (phase - self._mid)
+
+    def reset(self, rng: np.random.Generator, phase: float | None) -> None:
+        p = self.params
+        self._rng = rng
+        self._normals = []
+        self.theta = p.phase_min if phase is None else min(max(phase, p.phase_min),
+                                                            p.phase_max)
+        self.s = 0.0
+        self.play = self.null_duty(self.theta)
+        self.drift = p.drift_std * self._normal() if p.drift_std > 0 else 0.0
+        self.noise = 0.0
+        self.jitter = 0.0
+        self.psi = math.fmod(p.cam_offset, 2.0 * math.pi) % (2.0 * math.pi)
+        self.clock = 0.0
+        self._pending.clear()
+        self._last_u = math.nan
+        self._u_applied = self.play
+
+    def _normal(self) -> float:
+        if not self._normals:
+            self._normals = self._rng.standard_normal(1024).tolist()
+        return self._normals.pop()
+
+    def cam_phase(self, psi: float) -> float:
+        """Cam-torque phase oscillation at cycle angle ``psi`` (rad), °CA."""
+        a = self.params.cam_amplitude
+        return a * sum(c * math.sin((j + 1) * psi)
+                       for j, c in enumerate(self.params.cam_harmonics))
+
+    def advance(self, u: float, dt_total: float, rpm: float) -> None:
+        """Integrate over ``dt_total`` seconds with command ``u`` (V) held
+        (the phaser sees it ``transport_delay`` seconds later)."""
+        if dt_total <= 0.0:
+            return
+        delay = self.params.transport_delay
+        if delay <= 0.0:
+            self._integrate(u, dt_total, rpm)
+            self.clock += dt_total
+            return
+        t0 = self.clock
+        t1 = t0 + dt_total
+        if u != self._last_u:
+            self._pending.append((t0 + delay, u))
+            self._last_u = u
+        seg = t0
+        while self._pending and self._pending[0][0] < t1 - 1e-12:
+            t_eff, u_new = self._pending.popleft()
+            if t_eff > seg:
+                self._integrate(self._u_applied, t_eff - seg, rpm)
+                seg = t_eff
+            self._u_applied = u_new
+        self._integrate(self._u_applied, t1 - seg, rpm)
+        self.clock = t1
+
+    def _integrate(self, u: float, dt_total: float, rpm: float) -> None:
+        if dt_total <= 0.0:
+            return
+        p = self.params
+        n = max(1, math.ceil(dt_total / p.max_step - 1e-9))
+        h = dt_total / n
+        key = round(h, 12)
+        lag = self._lag_cache.get(key)
+        if lag is None:
+            lag = math.exp(-h / self._tau)
+            self._lag_cache[key] = lag
+        # solenoid hysteresis (play operator): u is held, so the play output is
+        # constant over the interval
+        play = self.play
+        if u - p.hysteresis > play:
+            play = u - p.hysteresis
+        elif u + p.hysteresis < play:
+            play = u + p.hysteresis
+        # slow null drift (oil pressure variation): exact OU update once per call
+        drift = self.drift
+        if p.drift_std > 0.0:
+            e = math.exp(-dt_total / p.drift_time)
+            drift = drift * e + p.drift_std * math.sqrt(max(0.0, 1.0 - e * e)) * self._normal()
+        k, g, db = self._k, self._g, p.dead_band
+        va, vr = p.adv_rate, p.ret_rate
+        mexp = -1.0 / p.knee
+        knee = p.knee
+        lo, hi = p.phase_min, p.phase_max
+        base = play - p.null_duty - drift + g * self._mid
+        theta, s = self.theta, self.s
+        for _ in range(n):
+            target = base - g * theta
+            s = target + (s - target) * lag          # spool lag, exact for frozen theta
+            if s > db:                               # dead zone (spool overlap)
+                x = k * (s - db)
+                theta += h * x * (1.0 + (x / va) ** knee) ** mexp   # flow limit, advance
+            elif s < -db:
+                x = k * (s + db)
+                theta += h * x * (1.0 + (-x / vr) ** knee) ** mexp  # flow limit, retard
+            if theta > hi:                           # mechanical stops
+                theta = hi
+            elif theta < lo:
+                theta = lo
+        self.theta, self.s, self.play, self.drift = theta, s, play, drift
+        psi = self.psi + 2.0 * math.pi * rpm / 120.0 * dt_total
+        if psi >= 2.0 * math.pi:
+            psi = math.fmod(psi, 2.0 * math.pi)
+            if p.cycle_jitter > 0.0:
+                self.jitter = p.cycle_jitter * self._normal()
+        self.psi = psi
+        self.noise = p.noise_std * self._normal() if p.noise_std > 0 else 0.0
+
+    def measured(self) -> float:
+        """Phase: slow phase plus the cam-torque oscillation (clipped to the stops)
+        plus measurement noise, °CA."""
+        p = self.params
+        th = self.theta
+        if p.cam_amplitude > 0.0:
+            th = min(max(th + self.cam_phase(self.psi), p.phase_min), p.phase_max)
+        return th + self.noise + self.jitter
+
+    def state(self) -> tuple[float, float, float, float]:
+        """``(theta, s, play, drift)``: slow phase °CA, valve opening V, solenoid
+        play output V, null drift V."""
+        return self.theta, self.s, self.play, self.drift
+
+
+# --- the bench ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class HydraulicBenchParams:
+    """Large-signal parameters of the virtual hydraulic bench (defaults = calibration).
+
+    Attributes
+    ----------
+    null_duty : float
+        Command holding mid travel (phase 0), V.  The thesis gives no value;
+        2.5 V (50 % duty) is the midpoint of the 0-5 V range.
+    adv_rate, ret_rate : dict of float
+        Flow-limited phase velocity (°CA/s) advancing / retarding, by oil
+        pressure (psi); interpolated linearly in pressure.  Calibrated against
+        Fig. 3-9 (open-loop 0 <-> 5 V step: settles in about 1.5 s advancing,
+        1.0 s retarding) and Table 3-4 (10-90 % rise 0.25-0.39 s advancing,
+        0.14-0.21 s retarding on 20° steps).
+    rate_speed_slope : float
+        Relative change of both rates per 1000 rpm about 1200 rpm (Table 3-4:
+        rise times fall slightly with speed).
+    knee, dead_band, hysteresis : float
+        See :class:`PhaserParams`.
+    phase_min, phase_max : float
+        Stops, ±30 °CA (§3.5.2).
+    cam_amplitude : float
+        First-harmonic amplitude of the cam-torque phase oscillation, °CA.
+    cam_harmonics : tuple of float
+        Relative harmonic amplitudes.
+    drift_std, drift_time, noise_std, max_step : float
+        See :class:`PhaserParams`.
+    """
+
+    null_duty: float = 2.5
+    adv_rate: dict[float, float] = field(default_factory=lambda: {45.0: 40.0, 60.0: 60.0})
+    ret_rate: dict[float, float] = field(default_factory=lambda: {45.0: 60.0, 60.0: 75.0})
+    rate_speed_slope: float = 0.0
+    knee: float = 4.0
+    dead_band: float = 0.01
+    hysteresis: float = 0.05
+    phase_min: float = -30.0
+    phase_max: float = 30.0
+    cam_amplitude: float = 0.3
+    cam_harmonics: tuple[float, ...] = (1.0, 0.3)
+    cam_offset: float = 0.0
+    drift_std: float = 0.01
+    drift_time: float = 10.0
+    noise_std: float = 0.05
+    max_step: float = 0.001
+
+
+class HydraulicBench:
+    """Virtual hydraulic VVT bench (thesis §3.5-3.7) as a :class:`~vvtlab.plants.Plant`.
+
+    Parameters
+    ----------
+    rpm : float
+        Engine (cam-drive motor) speed, rpm, used until :meth:`reset` or
+        :meth:`advance` pass another.  Calibrated over 900-1800 rpm.
+    oil_psi : float
+        Oil pressure, psi, in ``[45, 60]`` (the bench's electric pump).
+    params : HydraulicBenchParams, optional
+        Large-signal parameters; defaults are the calibration.
+
+    Attributes
+    ----------
+    n_inputs, n_outputs : int
+        1 and 1: command (V) -> cam phase (°CA).
+    input_limits : tuple of ndarray
+        ``([0.0], [5.0])`` V.
+
+    Raises
+    ------
+    ValueError
+        If ``rpm`` or ``oil_psi`` are out of range.
+
+    Notes
+    -----
+    See the module docstring for the equations and ``docs/plants.md``
+    ("Hydraulic bench") for the calibration of every parameter.  The bench
+    needs a *null duty* to hold a phase: :meth:`null_duty` returns the
+    nominal command holding a phase (no drift, no hysteresis).  Controllers
+    with an integrator find it; a proportional-only loop (the thesis's
+    identification and validation, P = 0.1 V/°) needs it as a constant
+    feedforward (bias) at the operating point.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> b = HydraulicBench(rpm=1500, oil_psi=60)
+    >>> b.reset(rng=np.random.default_rng(0), rpm=1500, phase=np.array([-14.0]))
+    >>> u = np.array([b.null_duty(-14.0)])
+    >>> for k in range(200):
+    ...     b.advance(u, 0.005 * k, 0.005 * (k + 1), 1500)
+    >>> abs(float(b.phase()[0]) + 14.0) < 2.0
+    True
+    """
+
+    n_inputs: int = 1
+    n_outputs: int = 1
+
+    def __init__(self, *, rpm: float = 1500.0, oil_psi: float = 60.0,
+                 params: HydraulicBenchParams | None = None) -> None:
+        rpm, oil_psi = _check_point(rpm, oil_psi, "HydraulicBench")
+        if params is None:
+            params = HydraulicBenchParams()
+        if not isinstance(params, HydraulicBenchParams):
+            raise TypeError("HydraulicBench: params must be a HydraulicBenchParams, got "
+                            f"{type(params).__name__}")
+        self.bench_params = params
+        self.oil_psi = oil_psi
+        self.rpm = rpm
+        self.input_limits = (np.array([0.0]), np.array([5.0]))
+        self._core = PhaserCore(self._phaser_params(rpm))
+
+    def _phaser_params(self, rpm: float) -> PhaserParams:
+        bp = self.bench_params
+        a1, a0, b = _family_coefficients(rpm, self.oil_psi)
+
+        def rate(table: dict[float, float]) -> float:
+            ps = sorted(table)
+            base = _interp(self.oil_psi, ps, [table[q] for q in ps])
+            return base * max(0.2, 1.0 + bp.rate_speed_slope * (rpm - 1200.0) / 1000.0)
+
+        return PhaserParams(
+            a1=a1, a0=a0, b=b, null_duty=bp.null_duty,
+            adv_rate=rate(bp.adv_rate), ret_rate=rate(bp.ret_rate), knee=bp.knee,
+            dead_band=bp.dead_band, hysteresis=bp.hysteresis,
+            phase_min=bp.phase_min, phase_max=bp.phase_max,
+            cam_amplitude=bp.cam_amplitude, cam_harmonics=tuple(bp.cam_harmonics),
+            cam_offset=bp.cam_offset, drift_std=bp.drift_std, drift_time=bp.drift_time,
+            noise_std=bp.noise_std, max_step=bp.max_step)
+
+    @property
+    def phaser_params(self) -> PhaserParams:
+        """Parameters of the phaser at the current speed."""
+        return self._core.params
+
+    def small_signal_model(self) -> control.TransferFunction:
+        """Linearisation at the current speed and oil pressure (see
+        :func:`hydraulic_bench_model`)."""
+        return hydraulic_bench_model(self.rpm, self.oil_psi)
+
+    def null_duty(self, phase: float) -> float:
+        """Nominal command (V) that holds ``phase`` (°CA) at the current speed."""
+        return self._core.null_duty(float(phase))
+
+    def _set_rpm(self, rpm: float) -> None:
+        if rpm != self.rpm:
+            if not (math.isfinite(rpm) and rpm > 0):
+                raise ValueError(f"HydraulicBench: rpm must be positive, got {rpm!r}")
+            self.rpm = rpm
+            self._core.set_params(self._phaser_params(rpm))
+
+    # -- Plant protocol ----------------------------------------------------------------
+    def reset(self, *, rng: np.random.Generator, rpm: float,
+              phase: NDArray[np.float64] | None = None) -> None:
+        """Start at ``phase`` (held at its null duty) or at the retard stop (oil drained)."""
+        self._set_rpm(float(rpm))
+        ph = None if phase is None else float(np.asarray(phase, dtype=float).reshape(-1)[0])
+        self._core.reset(rng, ph)
+
+    def advance(self, u: NDArray[np.float64], t0: float, t1: float, rpm: float) -> None:
+        """Integrate from ``t0`` to ``t1`` (s) with the command ``u`` (V) held."""
+        if t1 < t0:
+            raise ValueError(f"HydraulicBench: advance: t1 must be >= t0, got {t0} -> {t1}")
+        rpm_f = float(rpm)
+        if rpm_f != self.rpm:
+            self._set_rpm(rpm_f)
+        self._core.advance(float(u[0]), t1 - t0, rpm_f)
+
+    def phase(self) -> NDArray[np.float64]:
+        """Cam phase (°CA) including the small measurement noise."""
+        return np.array([self._core.measured()])
+
+    def state(self) -> NDArray[np.float64]:
+        """``[theta, s, play, drift]`` (see :meth:`PhaserCore.state`)."""
+        return np.array(self._core.state())
+
+
+def _make_hydraulic_bench(*, rpm: float = 1500.0, oil_psi: float = 60.0) -> HydraulicBench:
+    """Registry factory: ``make_plant("hydraulic-bench", rpm=..., oil_psi=...)``."""
+    return HydraulicBench(rpm=rpm, oil_psi=oil_psi)

@@ -1,0 +1,390 @@
+"""Virtual hydraulic VVT bench (thesis §3.5-3.7, SPEC §5): calibration tests.
+
+Every calibration assertion carries the thesis value it is checked against.
+Runs use ``vvtlab.simulate`` (5 ms ticks, 4 cam samples per engine cycle,
+1 °CA quantization) and ``vvtlab.metrics.step_metrics``.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+
+import control
+import numpy as np
+import pytest
+
+from vvtlab.metrics import step_metrics
+from vvtlab.plants import (
+    HydraulicBench,
+    HydraulicBenchParams,
+    LinearPlant,
+    Plant,
+    hydraulic_bench_model,
+    make_plant,
+)
+from vvtlab.plants._hydraulic import PhaserParams
+from vvtlab.simulation import simulate
+
+S = control.tf("s")
+#: PI baseline (3.28): K = 0.2 + 0.1/s (e -> u, V/°).
+PI_3_28 = 0.2 + 0.1 / S
+#: Multi-input OCC (3.33) as printed; it already maps e -> u with the loop's sign
+#: (positive numerator for a plant with positive DC gain; SPEC §9 lists only (3.32)
+#: and (4.37) as printed with u = -K e).
+OCC_3_33 = control.tf([84.5, 935.2, 1164.5, 220.0], [1.0, 122.2, 7464.7, 3022.0, 0.0])
+#: Table 3-3 models, as printed (the numerator zeros lump the sampling delay).
+TABLE_3_3_FULL = {
+    1000: control.tf([3.56e-4, -5.27, 592.2], [1.0, 11.63, 16.7]),
+    1500: control.tf([0.0124, -2.04, 1582.0], [1.0, 16.78, 34.82]),
+}
+#: Table 3-4 operating points (rpm, oil psi).
+TABLE_3_4_POINTS = [(r, p) for p in (45.0, 60.0) for r in (900.0, 1200.0, 1500.0, 1800.0)]
+
+
+class ConstantBias:
+    """Feedforward: a constant command (the bench's null duty at the operating point)."""
+
+    def __init__(self, value: float) -> None:
+        self.value = float(value)
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, t: float, r: float, rpm: float) -> float:
+        return self.value
+
+
+def quiet_params(**kw: object) -> HydraulicBenchParams:
+    """Bench with every non-smooth or random element switched off (for the linearisation)."""
+    base: dict[str, object] = dict(hysteresis=0.0, dead_band=0.0, cam_amplitude=0.0,
+                                   drift_std=0.0, noise_std=0.0)
+    base.update(kw)
+    return HydraulicBenchParams(**base)  # type: ignore[arg-type]
+
+
+# --- family, protocol, errors ----------------------------------------------------------
+
+def test_protocol_and_registry() -> None:
+    b = make_plant("hydraulic-bench", rpm=1500, oil_psi=60)
+    assert isinstance(b, HydraulicBench)
+    assert isinstance(b, Plant)
+    assert (b.n_inputs, b.n_outputs) == (1, 1)
+    np.testing.assert_array_equal(b.input_limits[0], [0.0])
+    np.testing.assert_array_equal(b.input_limits[1], [5.0])
+
+
+@pytest.mark.parametrize(("rpm", "psi", "dc"), [
+    (1000, 60, 592.2 / 16.7),    # Table 3-3, 1000 rpm second-order model: 35.46 °/V
+    (1500, 60, 1582.0 / 34.82),  # Table 3-3, 1500 rpm second-order model: 45.43 °/V
+    (900, 45, 647.2 / 20.67),    # nominal (3.27): 31.31 °/V (a 45 psi model, SPEC §5)
+])
+def test_family_dc_gain_at_anchor_points(rpm: float, psi: float, dc: float) -> None:
+    assert float(hydraulic_bench_model(rpm, psi).dcgain()) == pytest.approx(dc, rel=1e-12)
+
+
+def test_family_consistent_with_lpv_table_3_5() -> None:
+    # (3.34): common DC gain 0.0250144 / 0.000557 = 44.9 °/V times Table 3-5's factors.
+    lpv_dc = (0.0859049 - 0.0608905) / (1 - 1.954698 + 0.955255)
+    assert lpv_dc == pytest.approx(44.9, abs=0.05)
+    for rpm, factor in ((900, 0.70), (1500, 0.72), (1800, 0.68)):       # 45 psi row
+        dc = float(hydraulic_bench_model(rpm, 45).dcgain())
+        assert dc == pytest.approx(factor * lpv_dc, rel=0.02)
+    # 60 psi, 1500 rpm: 0.98 * 44.9 = 44.0 vs Table 3-3's 45.4 (3 % apart in the thesis)
+    assert float(hydraulic_bench_model(1500, 60).dcgain()) == pytest.approx(
+        0.98 * lpv_dc, rel=0.04)
+
+
+def test_small_signal_linearisation_matches_family() -> None:
+    # A 0.02 V command step from the null, every nonlinearity off, no sampling:
+    # the phase must follow the step response of hydraulic_bench_model.
+    for rpm, psi in ((1000, 60), (1500, 60), (900, 45), (1200, 52)):
+        bench = HydraulicBench(rpm=rpm, oil_psi=psi, params=quiet_params())
+        bench.reset(rng=np.random.default_rng(0), rpm=rpm, phase=np.array([-14.0]))
+        u = np.array([bench.null_duty(-14.0) + 0.02])
+        t = np.arange(601) * 0.005
+        y = []
+        for k in range(600):
+            bench.advance(u, 0.005 * k, 0.005 * (k + 1), rpm)
+            y.append(float(bench.phase()[0]) + 14.0)
+        _, ref = control.step_response(0.02 * hydraulic_bench_model(rpm, psi), t)
+        ref = np.asarray(ref)[1:]
+        err = np.max(np.abs(np.array(y) - ref)) / np.max(np.abs(ref))
+        assert err < 2e-3      # explicit Euler at 1 ms on the phase, exact spool lag
+
+
+def test_null_duty_holds_phase_and_depends_on_phase() -> None:
+    bench = HydraulicBench(rpm=1500, oil_psi=60, params=quiet_params())
+    g = 1.0 / float(hydraulic_bench_model(1500, 60).dcgain())
+    assert bench.null_duty(0.0) == pytest.approx(2.5)
+    assert bench.null_duty(-14.0) == pytest.approx(2.5 - 14.0 * g)
+    bench.reset(rng=np.random.default_rng(0), rpm=1500, phase=np.array([-14.0]))
+    u = np.array([bench.null_duty(-14.0)])
+    for k in range(400):
+        bench.advance(u, 0.005 * k, 0.005 * (k + 1), 1500)
+    assert float(bench.phase()[0]) == pytest.approx(-14.0, abs=1e-9)
+
+
+@pytest.mark.parametrize(("kw", "match"), [
+    (dict(rpm=1500, oil_psi=70), "oil_psi"),
+    (dict(rpm=1500, oil_psi=40), "oil_psi"),
+    (dict(rpm=-5, oil_psi=60), "rpm"),
+    (dict(rpm=float("nan"), oil_psi=60), "rpm"),
+])
+def test_bad_operating_point(kw: dict[str, float], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        HydraulicBench(**kw)
+
+
+def test_bad_arguments() -> None:
+    with pytest.raises(TypeError, match="params"):
+        HydraulicBench(params={"hysteresis": 0.1})  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="adv_rate"):
+        PhaserParams(a1=1.0, a0=1.0, b=1.0, adv_rate=-1.0)
+    with pytest.raises(ValueError, match="phase_min"):
+        PhaserParams(a1=1.0, a0=1.0, b=1.0, phase_min=5.0, phase_max=-5.0)
+    with pytest.raises(ValueError, match="make_plant"):
+        make_plant("hydraulic-bench", rpm=1500, combusting=True)
+    bench = HydraulicBench()
+    bench.reset(rng=np.random.default_rng(0), rpm=1500)
+    with pytest.raises(ValueError, match="t1"):
+        bench.advance(np.array([2.5]), 1.0, 0.5, 1500)
+
+
+def test_deterministic_given_seed_and_seed_matters() -> None:
+    r = np.where(np.arange(1200) < 600, -20.0, 0.0)
+
+    def run(seed: int) -> np.ndarray:
+        res = simulate(HydraulicBench(rpm=1500, oil_psi=60), PI_3_28, r, duration=6.0,
+                       rpm=1500, seed=seed, initial_phase=-20.0)
+        return res.phase
+
+    np.testing.assert_array_equal(run(3), run(3))
+    assert not np.array_equal(run(3), run(4))
+
+
+def test_stops_and_rest_position() -> None:
+    bench = HydraulicBench(rpm=1500, oil_psi=60)
+    res = simulate(bench, None, np.full(600, 5.0), duration=3.0, rpm=1500)
+    assert res.phase[0] == pytest.approx(-30.0, abs=0.6)       # rest: retard stop (oil drained)
+    assert np.max(res.phase) <= 30.0 + 0.2                       # stop + 0.05° noise
+    assert np.mean(res.phase[-100:]) == pytest.approx(30.0, abs=0.3)
+
+
+# --- open loop (Fig. 3-9, Fig. 3-11) ---------------------------------------------------
+
+def _settling(t: np.ndarray, y: np.ndarray, final: float, band: float = 1.0) -> float:
+    out = np.nonzero(np.abs(y - final) > band)[0]
+    return float(t[out[-1] + 1] - t[0]) if out.size else 0.0
+
+
+def test_open_loop_full_scale_step_settling_fig_3_9() -> None:
+    # Fig. 3-9 / §3.5.2: 0 <-> 5 V open-loop step settles in about 1.5 s advancing and
+    # 1.0 s retarding.  Checked at 900 rpm, 45 psi (the operating point of Fig. 3-23; the
+    # thesis does not state Fig. 3-9's); settling = into ±1 °CA of the stop.
+    t = np.arange(1600) * 0.005
+    u = np.where(t < 0.5, 0.0, np.where(t < 4.5, 5.0, 0.0))
+    res = simulate(HydraulicBench(rpm=900, oil_psi=45), None, u, duration=8.0, rpm=900,
+                   seed=1)
+    up = (t >= 0.5) & (t < 4.5)
+    down = t >= 4.5
+    ts_adv = _settling(t[up], res.phase[up], 30.0)
+    ts_ret = _settling(t[down], res.phase[down], -30.0)
+    assert ts_adv == pytest.approx(1.5, rel=0.25)     # thesis: ≈ 1.5 s advancing
+    assert ts_ret == pytest.approx(1.0, rel=0.25)     # thesis: ≈ 1.0 s retarding
+    assert ts_adv > ts_ret                            # advance slower (asymmetric loop)
+
+
+def test_open_loop_static_curve_has_hysteresis_and_saturates() -> None:
+    # Fig. 3-11: constant commands in 0.1 V steps; the phase sits at the stops except in a
+    # narrow band of commands and the up and down sweeps differ (hysteresis).
+    def sweep(levels: np.ndarray) -> np.ndarray:
+        bench = HydraulicBench(rpm=1500, oil_psi=60, params=HydraulicBenchParams(
+            drift_std=0.0, noise_std=0.0, cam_amplitude=0.0))
+        bench.reset(rng=np.random.default_rng(0), rpm=1500)
+        out = []
+        t = 0.0
+        for lv in levels:
+            for _ in range(400):                     # hold 2 s per level
+                bench.advance(np.array([lv]), t, t + 0.005, 1500)
+                t += 0.005
+            out.append(float(bench.phase()[0]))
+        return np.array(out)
+
+    up_levels = np.round(np.arange(0.0, 5.01, 0.1), 10)
+    up = sweep(up_levels)
+    down = sweep(up_levels[::-1])[::-1]   # start at the retard stop, go to 5 V first
+    at_stop = (np.abs(up) >= 29.5).mean()
+    assert at_stop > 0.7                              # "almost binary" (see docs: 1.3 V band)
+    assert np.all(np.diff(up) >= -1e-9)              # monotone in the command
+    # hysteresis: at the same command the down sweep sits higher (play of ±0.05 V)
+    mid = (np.abs(up) < 29.0) & (np.abs(down) < 29.0)
+    assert mid.any()
+    assert np.all(down[mid] - up[mid] > 0.5)
+
+
+def test_cam_torque_disturbance_at_engine_cycle_frequency() -> None:
+    # Table 3-3 / §3.6.1: the 4th-order fits show a mode at the engine-cycle frequency,
+    # 8.3 Hz at 1000 rpm and 12.5 Hz at 1500 rpm (the cyclic cam-torque disturbance).
+    for rpm in (1000.0, 1500.0):
+        bench = HydraulicBench(rpm=rpm, oil_psi=60, params=HydraulicBenchParams(
+            drift_std=0.0, noise_std=0.0))
+        bench.reset(rng=np.random.default_rng(0), rpm=rpm, phase=np.array([-14.0]))
+        u = np.array([bench.null_duty(-14.0)])
+        n, h = 4096, 0.001
+        y = np.empty(n)
+        for k in range(n):
+            bench.advance(u, k * h, (k + 1) * h, rpm)
+            y[k] = bench.phase()[0]
+        spec = np.abs(np.fft.rfft((y - y.mean()) * np.hanning(n)))
+        f = np.fft.rfftfreq(n, h)
+        assert f[np.argmax(spec)] == pytest.approx(rpm / 120.0, abs=0.3)
+
+
+# --- closed loop: P = 0.1 validation (Fig. 3-17, 3-18) -------------------------------------
+
+def _p_step_runs(rpm: float) -> tuple[np.ndarray, np.ndarray, list[tuple[float, int]]]:
+    """True phase of the P = 0.1 V/° loop on 12° steps about -14° (the identification's
+    operating point, §3.6.1), with the null duty at -14° as a constant bias."""
+    bench = HydraulicBench(rpm=rpm, oil_psi=60)
+    t = np.arange(int(14.0 / 0.005)) * 0.005
+    r = np.where((t < 2.0) | (((t - 2.0) % 6.0) >= 3.0), -20.0, -8.0)
+    res = simulate(bench, 0.1, r, duration=14.0, rpm=rpm, seed=2, initial_phase=-19.0,
+                   feedforward=ConstantBias(bench.null_duty(-14.0)))
+    steps = [(2.0, 1), (5.0, -1), (8.0, 1), (11.0, -1)]
+    return res.time, res.phase, steps
+
+
+def _t50(t: np.ndarray, x: np.ndarray) -> float:
+    k = int(np.argmax(x >= 0.5 * 0.8))        # half of the ~0.8 closed-loop DC gain
+    return float(t[k - 1] + (0.4 - x[k - 1]) / (x[k] - x[k - 1]) * (t[k] - t[k - 1]))
+
+
+@cache
+def _p_step_deviation(rpm: int) -> dict[str, tuple[float, float, float]]:
+    """For ``"advance"`` and ``"retard"``: (max |bench - model|, bench final - model
+    final, t50 bench - t50 model) of the mean of the two normalized bench responses in
+    that direction (true phase, 2.5 s after each 12° step) against the model's
+    closed-loop step response; t50 = time to 0.4 (half the ~0.8 closed-loop DC gain,
+    linear interpolation), s (> 0: the bench is slower than the model)."""
+    _, y, steps = _p_step_runs(float(rpm))
+    gd = control.c2d(TABLE_3_3_FULL[rpm], 0.005, "zoh")
+    cl = control.feedback(0.1 * gd, 1)
+    n = 500
+    tm = np.arange(n) * 0.005
+    _, ym = control.step_response(cl, tm)
+    ym = np.asarray(ym)
+    out = {}
+    for name, sgn in (("advance", 1), ("retard", -1)):
+        resps = []
+        for t0, sign in steps:
+            if sign != sgn:
+                continue
+            i0 = round(t0 / 0.005)
+            base = float(np.mean(y[i0 - 40:i0]))
+            resps.append((y[i0:i0 + n] - base) * sign / 12.0)
+        resp = np.mean(resps, axis=0)
+        out[name] = (float(np.max(np.abs(resp - ym))),
+                     float(np.mean(resp[-100:]) - np.mean(ym[-100:])),
+                     _t50(tm, resp) - _t50(tm, ym))
+    return out
+
+
+@pytest.mark.parametrize("rpm", [1000, 1500])
+def test_p_control_12deg_step_matches_identified_model(rpm: int) -> None:
+    # §3.6.2, Fig. 3-17 (1000 rpm) / Fig. 3-18 (1500 rpm), 60 psi: P = 0.1 V/°, 12° steps;
+    # "DC gains of both the actual system and the identified model are fairly close".
+    # "Within 15 %": in each direction the mean of two bench responses (true phase,
+    # normalized by the 12° step) stays within 0.15 of the Table 3-3 model's closed-loop
+    # step response (P = 0.1, zoh at 5 ms; the model lumps the sampling delay) at every
+    # tick of the 2.5 s after the step -- so DC (model: 0.78 / 0.82) agrees too.
+    for dev, _, _ in _p_step_deviation(rpm).values():
+        assert dev <= 0.15
+
+
+def test_p_control_advance_slower_than_model_at_1500() -> None:
+    # §3.6.2: "the step up responses of the identified model at 1500 rpm is faster than the
+    # actual system ... the identified model approximates the step down response".
+    d = _p_step_deviation(1500)
+    assert d["advance"][2] > 0.0                       # advancing: bench slower than model
+    assert d["retard"][2] < d["advance"][2]            # retarding: nearer the model
+
+
+# --- closed loop: PI (3.28) vs OCC (3.33), Table 3-4 -----------------------------------
+
+@cache
+def _table_3_4_row(rpm: float, psi: float, which: str) -> tuple[object, object]:
+    """Advance / retard means over three -20 -> 0 -> -20 cycles (3 s per level), on the
+    measured phase (1 °CA resolution, as recorded by the thesis's controller)."""
+    k = PI_3_28 if which == "PI" else OCC_3_33
+    t = np.arange(int(23.0 / 0.005)) * 0.005
+    r = np.where((t < 5.0) | (((t - 5.0) % 6.0) >= 3.0), -20.0, 0.0)
+    res = simulate(HydraulicBench(rpm=rpm, oil_psi=psi), k, r, duration=23.0, rpm=rpm,
+                   seed=5, initial_phase=-20.0)
+    rep = step_metrics(res.time, res.measured, res.reference, u=res.command)
+    return rep.advance, rep.retard
+
+
+@pytest.mark.parametrize(("rpm", "psi"), TABLE_3_4_POINTS)
+def test_occ_overshoot_below_pi_every_row(rpm: float, psi: float) -> None:
+    # Table 3-4: OCC overshoot below PI's in every row (PI 3-7°, OCC 3-4°).
+    for d in (0, 1):
+        pi = _table_3_4_row(rpm, psi, "PI")[d]
+        occ = _table_3_4_row(rpm, psi, "OCC")[d]
+        assert occ.overshoot < pi.overshoot          # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize(("rpm", "psi"), TABLE_3_4_POINTS)
+def test_rise_time_and_steady_oscillation(rpm: float, psi: float) -> None:
+    # Table 3-4: 10-90 % rise 0.18-0.39 s (both controllers, both directions) -> 0.15-0.45;
+    # §3.6.5: steady oscillation of 1 degree (one quantum) -> peak-to-peak <= 2 °CA.
+    for which in ("PI", "OCC"):
+        for s in _table_3_4_row(rpm, psi, which):
+            assert 0.15 <= s.rise_time <= 0.45      # type: ignore[attr-defined]
+            assert s.steady_oscillation <= 2.0     # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("rpm", [900.0, 1200.0, 1500.0, 1800.0])
+def test_pi_overshoot_and_settling_at_45_psi(rpm: float) -> None:
+    # Table 3-4, 45 psi: PI overshoot 5-7° advancing, 3-5° retarding (-> 4-8° mean of the
+    # two directions); settling 1.8-2.4 s (-> 1-3 s for the PI, both directions).
+    adv, ret = _table_3_4_row(rpm, 45.0, "PI")
+    mean_os = 0.5 * (adv.overshoot + ret.overshoot)  # type: ignore[attr-defined]
+    assert 4.0 <= mean_os <= 8.0
+    for s in (adv, ret):
+        assert 1.0 <= s.settling_time <= 3.0        # type: ignore[attr-defined]
+
+
+def test_table_3_3_models_cannot_give_table_3_4_pi_overshoot_at_60_psi() -> None:
+    # Why the 60 psi rows of Table 3-4 (PI overshoot 5-6°) are not reproduced: even the
+    # *linear* Table 3-3 models (60 psi, dropping only the delay-lumping numerator terms)
+    # with PI (3.28), the 0-5 V saturation, exact sampling and no quantization give PI
+    # overshoots below 4° on the -20 -> 0 step; the bench follows Table 3-3, so it
+    # cannot do better.  The 45 psi nominal (3.27) gives more than 5°.
+    t = np.arange(int(6.0 / 0.005)) * 0.005
+    r = np.where(t < 1.0, 0.0, 20.0)               # deviation from the -20° operating point
+
+    def pi_overshoot(g: control.TransferFunction, rpm: float) -> float:
+        # command limits about the null duty at -20° (2.5 V at 0°, slope 1/DC)
+        u0 = 2.5 - 20.0 / float(g.dcgain())
+        plant = LinearPlant(g, input_limits=(-u0, 5.0 - u0))
+        res = simulate(plant, PI_3_28, r, duration=6.0, rpm=rpm, quantization=0.0)
+        return step_metrics(res.time, res.phase, res.reference).steps[0].overshoot
+
+    for rpm in (1000, 1500):
+        num = TABLE_3_3_FULL[rpm].num[0][0]
+        g0 = control.tf([float(num[-1])], TABLE_3_3_FULL[rpm].den[0][0])
+        assert pi_overshoot(g0, rpm) < 4.0
+    assert pi_overshoot(control.tf([647.2], [1.0, 7.615, 20.67]), 900) > 5.0
+
+
+def test_speed_change_during_run_is_supported() -> None:
+    # The simulator may vary the speed; the bench re-evaluates its operating point.
+    # (The PI starts with an empty integrator, so the null duty is given as a bias.)
+    t = np.arange(1200) * 0.005
+    rpm = 900.0 + 900.0 * t / t[-1]
+    bench = HydraulicBench(rpm=900, oil_psi=45)
+    res = simulate(bench, PI_3_28, -14.0, duration=6.0, rpm=rpm, initial_phase=-14.0,
+                   feedforward=ConstantBias(bench.null_duty(-14.0)))
+    assert np.all(np.abs(res.phase[200:] + 14.0) < 3.0)
+    assert math.isfinite(float(res.phase[-1]))
