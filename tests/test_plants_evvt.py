@@ -332,16 +332,17 @@ def test_cam_torque_sensitivity():
     # shifts PD+ff by 0.5°.  Check the shift against that formula (loop settled first).
     k0 = {"PD": 7.0, "PD+ff": 1.0, "OCC+ff": 2.8e4 / 3.25e4}
     mean_t = 0.1
-    cam = CamTorque(friction=mean_t / 4, profile=6.0, preload=2.0)
+    cam = CamTorque(friction=mean_t / 4, profile=0.0, preload=0.0)   # the mean alone
     for name in CONTROLLERS:
         e0 = transition_errors(EVVTModel(cam_torque=CamTorque(0, 0, 0),
                                          governor_feedback="electrical"), name, 1500,
-                               preroll=1.5)
+                               preroll=3.0)
         e1 = transition_errors(EVVTModel(cam_torque=cam, governor_feedback="electrical"),
-                               name, 1500, preroll=1.5)
+                               name, 1500, preroll=3.0)
         shift = float(np.mean(e1 - e0))
-        # 15 %: the governor's PI zero at 0.1 rad/s leaves a 10 s creep in the settling
-        assert shift == pytest.approx(-5.0 * mean_t / k0[name], rel=0.15, abs=0.01), name
+        print(name, "shift", round(shift, 3), "formula", round(-5.0 * mean_t / k0[name], 3))
+        # 10 %: the governor's PI zero at 0.1 rad/s leaves a 10 s creep in the settling
+        assert shift == pytest.approx(-5.0 * mean_t / k0[name], rel=0.1, abs=0.01), name
 
 
 # ----------------------------------------------------------------------------------

@@ -7,7 +7,8 @@ Two plants whose command is the *commanded motor speed* (rpm, the thesis's
   (4.1)-(4.5)/(4.31), gear and motor dynamics with load (4.20)-(4.27)
   reduced to the first-order blocks (4.28)-(4.29), the motor's local PI speed
   governor (4.30), and the four-cylinder cam torque of Fig. 4-5
-  (:class:`CamTorque`), integrated with a fixed fine RK4 step.
+  (:class:`CamTorque`), integrated exactly over fixed fine steps with the
+  cam torque held at its mid-step value.
 * :class:`EVVTLinear` -- the linear design model (4.35), integrated exactly;
   :func:`evvt_linear_model` returns it as a ``control.StateSpace``.
 
@@ -179,8 +180,9 @@ class EVVTModel:
         simulation.  At a stop the phase is held while the speed difference
         pushes into it.
     fine_step : float
-        Largest internal RK4 step, s; default 2.5e-4 (60 steps per cam
-        torque period at 2000 rpm).
+        Largest internal step, s; default 2.5e-4 (60 steps per cam torque
+        period at 2000 rpm).  Each step is exact (matrix exponential) with the
+        cam torque held at its mid-step value.
 
     Raises
     ------
@@ -256,6 +258,7 @@ class EVVTModel:
         self._shaft = governor_feedback == "shaft"
         self._x = [0.0, 0.0, 0.0, 0.0, 0.0]   # phi, w_e, z, w_T, theta
         self._rpm = 0.0
+        self._cache: dict[float, tuple[float, ...]] = {}
 
     # -- Plant protocol ---------------------------------------------------------
     def reset(self, *, rng: np.random.Generator | None = None, rpm: float,
@@ -279,20 +282,74 @@ class EVVTModel:
         self._rpm = rpm
 
     def advance(self, u: NDArray[np.float64], t0: float, t1: float, rpm: float) -> None:
-        """Integrate over ``[t0, t1]`` with the command ``u`` (rpm) held."""
+        """Integrate over ``[t0, t1]`` with the command ``u`` (rpm) held.
+
+        Exact (matrix exponential) over fine steps of at most ``fine_step``
+        with the cam torque held at its mid-step value; one exact step when
+        the cam torque is constant."""
         h_total = float(t1) - float(t0)
         if h_total < 0:
             raise ValueError(f"EVVTModel.advance: t1 must be >= t0, got {t0!r}, {t1!r}")
         if h_total == 0.0:
             return
         uu = float(np.asarray(u, dtype=float).reshape(-1)[0])
-        n = max(1, math.ceil(h_total / self.fine_step - 1e-9))
+        rpm = float(rpm)
+        wr = 0.5 * rpm
+        cam = self.cam_torque
+        const_torque = cam.profile == 0.0 and cam.preload == 0.0
+        n = 1 if const_torque else max(1, math.ceil(h_total / self.fine_step - 1e-9))
         h = h_total / n
-        x = self._x
+        (a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23, a33,
+         b00, b01, b02, b10, b11, b12, b20, b21, b22, b30, b31, b32) = self._disc(h)
+        p, we, z, wt, th = self._x
+        dth = 6.0 * rpm * h          # crank angle, °CA per step at constant speed
+        half = 0.5 * dth
+        rng = self.phase_range
+        tq = cam.mean
         for _ in range(n):
-            x = self._rk4(x, uu, float(rpm), h)
-        self._x = x
-        self._rpm = float(rpm)
+            if not const_torque:
+                tq = cam(th + half + p)
+            p, we, z, wt = (
+                a00 * p + a01 * we + a02 * z + a03 * wt + b00 * uu + b01 * wr + b02 * tq,
+                a10 * p + a11 * we + a12 * z + a13 * wt + b10 * uu + b11 * wr + b12 * tq,
+                a20 * p + a21 * we + a22 * z + a23 * wt + b20 * uu + b21 * wr + b22 * tq,
+                a33 * wt + b30 * uu + b31 * wr + b32 * tq)
+            if rng is not None:
+                p = min(max(p, rng[0]), rng[1])
+            th = (th + dth) % 720.0
+        self._x = [p, we, z, wt, th]
+        self._rpm = rpm
+
+    def _continuous(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``x' = A x + B v``, ``x = (Φ, ω_e, z, ω_T)``, ``v = (u, ω_r, T_cam)``."""
+        g, ke, km = self.kinematic_gain, self.ge_gain, self.gm_gain
+        tau, a, s = self.time_constant, self.pi_zero, 1.0 if self._shaft else 0.0
+        am = np.array([[0.0, g, 0.0, g],
+                       [0.0, (-1.0 - ke) / tau, ke * a / tau, -ke * s / tau],
+                       [0.0, -1.0, 0.0, -s],
+                       [0.0, 0.0, 0.0, -1.0 / tau]])
+        bm = np.array([[0.0, -g, 0.0],
+                       [ke / tau, 0.0, 0.0],
+                       [1.0, 0.0, 0.0],
+                       [0.0, 0.0, km / tau]])
+        return am, bm
+
+    def _disc(self, h: float) -> tuple[float, ...]:
+        key = round(h, 12)
+        hit = self._cache.get(key)
+        if hit is None:
+            am, bm = self._continuous()
+            m = np.zeros((7, 7))
+            m[:4, :4] = am
+            m[:4, 4:] = bm
+            e = scipy.linalg.expm(m * key)
+            ad, bd = e[:4, :4], e[:4, 4:]
+            if len(self._cache) > 4096:
+                self._cache.clear()
+            hit = (*(float(ad[i, j]) for i in range(3) for j in range(4)), float(ad[3, 3]),
+                   *(float(bd[i, j]) for i in range(4) for j in range(3)))
+            self._cache[key] = hit
+        return hit
 
     def phase(self) -> NDArray[np.float64]:
         """True cam phase now, shape (1,), °CA."""
@@ -306,40 +363,6 @@ class EVVTModel:
     def motor_speed(self) -> float:
         """Current motor (carrier) speed, rpm."""
         return self._x[1] + self._x[3]
-
-    def _deriv(self, phi: float, w_e: float, z: float, w_t: float, theta: float,
-               u: float, rpm: float) -> tuple[float, float, float, float]:
-        meas = w_e + w_t if self._shaft else w_e
-        err = u - meas
-        e_a = err + self.pi_zero * z
-        tq = self.cam_torque(theta + phi)
-        tau = self.time_constant
-        dphi = self.kinematic_gain * (w_e + w_t - 0.5 * rpm)
-        rng = self.phase_range
-        if rng is not None and ((phi <= rng[0] and dphi < 0) or (phi >= rng[1] and dphi > 0)):
-            dphi = 0.0
-        return (dphi, (-w_e + self.ge_gain * e_a) / tau, err,
-                (-w_t + self.gm_gain * tq) / tau)
-
-    def _rk4(self, x: list[float], u: float, rpm: float, h: float) -> list[float]:
-        p, we, z, wt, th = x
-        dth = 6.0 * rpm * h          # crank angle advances exactly at constant speed
-        f = self._deriv
-        a1, b1, c1, d1 = f(p, we, z, wt, th, u, rpm)
-        hh = 0.5 * h
-        a2, b2, c2, d2 = f(p + hh * a1, we + hh * b1, z + hh * c1, wt + hh * d1,
-                           th + 0.5 * dth, u, rpm)
-        a3, b3, c3, d3 = f(p + hh * a2, we + hh * b2, z + hh * c2, wt + hh * d2,
-                           th + 0.5 * dth, u, rpm)
-        a4, b4, c4, d4 = f(p + h * a3, we + h * b3, z + h * c3, wt + h * d3, th + dth, u, rpm)
-        h6 = h / 6.0
-        p += h6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        rng = self.phase_range
-        if rng is not None:
-            p = min(max(p, rng[0]), rng[1])
-        return [p, we + h6 * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
-                z + h6 * (c1 + 2.0 * c2 + 2.0 * c3 + c4),
-                wt + h6 * (d1 + 2.0 * d2 + 2.0 * d3 + d4), (th + dth) % 720.0]
 
 
 def _pair(value: object, name: str, func: str) -> tuple[float, float]:
