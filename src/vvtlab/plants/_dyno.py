@@ -160,7 +160,7 @@ class EngineDynoParams:
     cam_harmonics: tuple[float, ...] = (1.0, 0.5, 0.25)
     intake_cam_offset: float = 0.5
     exhaust_cam_offset: float = 2.3
-    cycle_jitter_combusting: float = 0.3
+    cycle_jitter_combusting: float = 0.15
     intake_delay: float = 0.012
     exhaust_delay: float = 0.0
     drift_std: float = 0.01
