@@ -90,3 +90,23 @@ def test_metrics_cli_on_event_channel(tmp_path: Path, capsys: pytest.CaptureFixt
     fast = json.loads(capsys.readouterr().out)
     assert ev["steps"][0]["rise_time"] == fast["steps"][0]["rise_time"]
     assert main(["metrics", str(out), "--signal", "nope"]) == 2
+
+
+def test_issue_command_hydraulic_bench(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                       ) -> None:
+    # the command line of issue 5, with the bench PI (3.28) as the controller file
+    kpath = tmp_path / "K.json"
+    save_model(kpath, ct.ss(ct.tf([0.2, 0.1], [1.0, 0.0])))
+    out = tmp_path / "run.csv"
+    assert main(["simulate", "--plant", "hydraulic-bench", "--rpm", "1500", "--oil-psi", "60",
+                 "--controller", str(kpath), "--reference", "square:-20,0,2",
+                 "--duration", "8", "-o", str(out)]) == 0
+    rec = read_record(out)
+    assert rec.n_samples == 1600
+    assert rec.events["phase"].times.size == 400         # 20 ms events at 0..7.98 s
+    u = rec.fast["u"]
+    assert u.min() >= 0.0 and u.max() <= 5.0             # the bench's 0-5 V saturation
+    capsys.readouterr()
+    assert main(["metrics", str(out), "--skip-first", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["advance"]["count"] == 3 and data["retard"]["count"] == 3
