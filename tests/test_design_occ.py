@@ -164,7 +164,7 @@ def _closed_loop_step(eq: str, t_end: float) -> tuple[float, np.ndarray]:
     G = thesis_plant("3.29")
     K = _design(eq).controller
     T = control.feedback(G * K, 1)
-    t = np.linspace(0.0, t_end, 20001)
+    t = np.linspace(0.0, t_end, 4001)
     y = np.squeeze(control.step_response(T, t).outputs)
     return float(np.real(control.dcgain(T))), y
 
@@ -191,7 +191,7 @@ def test_3_33_removes_error_without_overshoot_of_pi():
     # smaller overshoot than the PI (3.28) on the same model (Fig. 3-23)
     G = thesis_plant("3.29")
     T = control.feedback(G * thesis_baseline("3.28"), 1)
-    t = np.linspace(0.0, 40.0, 20001)
+    t = np.linspace(0.0, 40.0, 4001)
     ypi = np.squeeze(control.step_response(T, t).outputs)
     assert y.max() - 1.0 < ypi.max() - 1.0
     _, y32 = _closed_loop_step("3.32", 10.0)
@@ -337,3 +337,35 @@ def test_discrete_multi_input_design_has_integrator():
     T = control.feedback(Gd * d.controller, 1)
     assert np.all(np.abs(T.poles()) < 1)
     assert float(np.real(control.dcgain(T))) == pytest.approx(1.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_plain_iteration_never_returns_a_wrong_design(seed):
+    # kappa = 1 (the thesis's update) is slow on coupled or flat problems: within a
+    # small budget it either converges to the accelerated solution or says it did not.
+    rng = np.random.default_rng(1000 + seed)
+    plant, kw, ybar = _random_case(rng)
+    ref = occ(plant, ybar=ybar, accelerate=True, **kw)
+    try:
+        d = occ(plant, ybar=ybar, max_iter=100, **kw)
+    except OCCNotConvergedError as exc:
+        assert len(exc.history.q) == 100
+        return
+    assert d.cost == pytest.approx(ref.cost, rel=1e-6)
+
+
+def test_accelerated_iteration_reaches_the_thesis_designs():
+    for eq in ("3.31", "3.33", "3.40", "4.37", "4.43"):
+        fast = thesis_occ(eq, accelerate=True)
+        assert fast.iterations < _design(eq).iterations or fast.iterations <= 8
+        assert fast.q[0] == pytest.approx(_design(eq).q[0], rel=1e-6)
+
+
+def test_infeasible_reported_by_probe_at_max_iter():
+    # With the divergence guard disabled, the end-of-run probe (1e6 x the weight still
+    # misses the bound) must report infeasibility rather than non-convergence.
+    G = control.ss(control.tf([1.0, -1.0], [1.0, 3.0, 2.0]))
+    G = control.ss(G.A, G.B, G.C, [[0.0]])
+    kw = {"W": 1.0, "V": 0.01, "R": 1.0}
+    with pytest.raises(OCCInfeasibleError, match="even 1e6 times"):
+        occ(G, ybar=0.15, max_iter=20, q_max_ratio=1e300, **kw)
