@@ -152,6 +152,11 @@ def test_feedforward_tick_checks_and_half_speed():
     assert h.step(0.005, 20.0, 1000.0) == 500.0
     with pytest.raises(ValueError, match="tau"):
         EVVTFeedforward(tau=0.0)
+    # the simulator passes r as a (1,) array
+    ff.reset()
+    assert ff.step(0.0, np.array([20.0]), np.float64(1500.0)) == pytest.approx(750.0)
+    with pytest.raises(ValueError, match="rpm"):
+        h.step(0.01, 0.0, [1.0, 2.0])
 
 
 # ---------------------------------------------------------------------------

@@ -19,6 +19,13 @@ def _positive(value: float, name: str) -> float:
     return float(value)
 
 
+def _scalar(value: Any, name: str) -> float:
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.size != 1 or not np.isfinite(arr[0]):
+        raise ValueError(f"{name} must be one finite number, got {value!r}")
+    return float(arr[0])
+
+
 class _Ticked:
     """Checks that ``step`` is called once per tick of period ``dt``."""
 
@@ -26,7 +33,7 @@ class _Ticked:
     _t_last: float | None
 
     def _check_tick(self, t: float) -> None:
-        t = float(t)
+        t = _scalar(t, "t")
         if not np.isfinite(t):
             raise ValueError(f"t must be a finite time in s, got {t}")
         if self._t_last is not None:
@@ -95,11 +102,11 @@ class EVVTFeedforward(_Ticked):
         """Feedforward command for this tick (rpm units of the EVVT motor)."""
         first = self._t_last is None
         self._check_tick(t)
-        rv = float(r)
+        rv = _scalar(r, "r")
         if first:
             self._filter.reset(self._x_per_r * rv)
         rdot = float(self._filter.step(rv))
-        return self.gain * rdot + self.speed_ratio * float(rpm)
+        return self.gain * rdot + self.speed_ratio * _scalar(rpm, "rpm")
 
 
 class HalfSpeedFeedforward(_Ticked):
@@ -127,4 +134,4 @@ class HalfSpeedFeedforward(_Ticked):
     def step(self, t: float, r: Any, rpm: float) -> float:
         """Half engine speed for this tick."""
         self._check_tick(t)
-        return self.speed_ratio * float(rpm)
+        return self.speed_ratio * _scalar(rpm, "rpm")
