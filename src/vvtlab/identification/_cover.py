@@ -167,8 +167,23 @@ def qmarkov_cover(markov: ArrayLike, q: int, order: int | None = None, *, dt: fl
         except np.linalg.LinAlgError as exc:
             raise ValueError("W must be symmetric positive definite") from exc
         Hk = (Hk.reshape(q * p, K, m) @ Lw).reshape(q * p, K * m)
-    # eigen-decomposition of D_q = Hk Hk^T via the SVD of Hk (better conditioned)
-    Uu, sv, _ = np.linalg.svd(Hk, full_matrices=False)
+    # eigen-decomposition of D_q = Hk Hk^T via the SVD of Hk (better conditioned than
+    # forming D_q); a wide Hk (long PRBS periods) is first compressed by a QR of Hk^T
+    # (Hk = R^T Q^T, same left singular vectors and values), O(K (q p)^2)
+    # A very wide Hk (K m > 2e6 entries per row block, e.g. order-15+ PRBS periods)
+    # uses the Gram matrix D_q itself: eigenvalues below ~1e-16 of the largest lose
+    # accuracy there, far below the noise floor of such records.
+    if Hk.shape[1] * Hk.shape[0] > 2e6 and Hk.shape[1] > 4 * Hk.shape[0]:
+        Dq = Hk @ Hk.T
+        S_, V_ = np.linalg.eigh(0.5 * (Dq + Dq.T))
+        idx_ = np.argsort(S_)[::-1]
+        Uu = V_[:, idx_]
+        sv = np.sqrt(np.maximum(S_[idx_], 0.0))
+    elif Hk.shape[1] > 4 * Hk.shape[0]:
+        Rt = np.asarray(np.linalg.qr(Hk.T, mode="r"), dtype=float).T
+        Uu, sv, _ = np.linalg.svd(Rt, full_matrices=False)
+    else:
+        Uu, sv, _ = np.linalg.svd(Hk, full_matrices=False)
     S = sv ** 2
     nmax = (q - 1) * p
     sugg = suggest_order(S, max_order=nmax, floor=1e-26)

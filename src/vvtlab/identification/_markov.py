@@ -178,11 +178,20 @@ def event_ticks(output_times: ArrayLike, *, dt: float, t0: float = 0.0,
 
 
 def _circ_xcorr(y: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Periodic cross-correlation ``R(tau) = (1/P) sum_k y(k) u(k - tau)``; y (P, p), u (P,)."""
+    """Periodic cross-correlation ``R(tau) = (1/P) sum_k y(k) u(k - tau)``; y (P, p), u (P,).
+
+    Computed as a zero-padded linear correlation at a fast FFT length (periods
+    ``2(2^n - 1)`` are often awkward FFT sizes), folded back onto the period."""
+    import scipy.fft as sfft
+
     P = y.shape[0]
-    Y = np.fft.rfft(y, axis=0)
-    U = np.fft.rfft(u)
-    return np.fft.irfft(Y * np.conj(U)[:, None], n=P, axis=0) / P
+    L = sfft.next_fast_len(2 * P, real=True)
+    Y = sfft.rfft(y, n=L, axis=0)
+    U = sfft.rfft(u, n=L)
+    c = sfft.irfft(Y * np.conj(U)[:, None], n=L, axis=0)
+    R = c[:P].copy()
+    R[1:] += c[L - P + 1:]
+    return np.asarray(R / P, dtype=float)
 
 
 def _detect_prbs(u: NDArray[np.float64], prbs_order: int | None, kind: PrbsKind
