@@ -328,6 +328,15 @@ def test_feedthrough_rejected_and_type_checked():
         occ("G", ybar=50, W=1, V=0.01, R=1)  # type: ignore[arg-type]
 
 
+def test_transfer_function_plant_accepted():
+    # (3.27) without its negligible s^2 term (the thesis's D ~ 0): same design as (3.29)
+    # up to the thesis's rounding of the realization (coefficients differ by < 0.1 %).
+    G = control.tf([-0.06, 647.2], [1.0, 7.615, 20.67])
+    d = occ(G, ybar=50, W=1, V=0.01, R=1, integrator="multi-input")
+    assert d.converged and d.controller.nstates == 4
+    assert d.Y[0, 0] == pytest.approx(50.0, rel=1e-6)
+
+
 def test_discrete_multi_input_design_has_integrator():
     # Discrete OCC (DARE) with the accumulator 1/(z - 1): loop DC gain infinite.
     Gd = control.sample_system(thesis_plant("3.29"), 0.005, method="zoh")

@@ -356,6 +356,8 @@ def occ(plant: control.StateSpace, *, ybar: ArrayLike, W: ArrayLike, V: ArrayLik
         raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
     if not q_max_ratio > 1:
         raise ValueError(f"q_max_ratio must be > 1, got {q_max_ratio!r}")
+    if isinstance(plant, control.TransferFunction):
+        plant = control.ss(plant)
     _A, B, C, _ = plant_matrices(plant)
     n, nu = B.shape
     if integrator == "series":
