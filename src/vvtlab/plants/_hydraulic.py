@@ -287,6 +287,8 @@ class PhaserCore:
         self.play = params.null_duty
         self.drift = 0.0
         self.noise = 0.0
+        self.jitter = 0.0
+        self._y = self.theta
         self.psi = params.cam_offset
         self._rng: np.random.Generator = np.random.default_rng(0)
         self._normals: list[float] = []
@@ -295,6 +297,7 @@ class PhaserCore:
         self._last_u = math.nan
         self._u_applied = self.play
         self._set_derived()
+        self._update_output()
 
     def _set_derived(self) -> None:
         p = self.params
@@ -309,6 +312,7 @@ class PhaserCore:
         """Switch to new parameters (e.g. a new speed) keeping the state."""
         self.params = params
         self._set_derived()
+        self._update_output()
 
     def null_duty(self, phase: float) -> float:
         """Nominal command (V) that holds ``phase`` (no drift, no hysteresis)."""
@@ -330,6 +334,7 @@ class PhaserCore:
         self._pending.clear()
         self._last_u = math.nan
         self._u_applied = self.play
+        self._update_output()
 
     def _normal(self) -> float:
         if not self._normals:
@@ -338,9 +343,24 @@ class PhaserCore:
 
     def cam_phase(self, psi: float) -> float:
         """Cam-torque phase oscillation at cycle angle ``psi`` (rad), °CA."""
-        a = self.params.cam_amplitude
-        return a * sum(c * math.sin((j + 1) * psi)
-                       for j, c in enumerate(self.params.cam_harmonics))
+        acc = 0.0
+        m = 1.0
+        sin = math.sin
+        for c in self.params.cam_harmonics:
+            acc += c * sin(m * psi)
+            m += 1.0
+        return self.params.cam_amplitude * acc
+
+    def _update_output(self) -> None:
+        p = self.params
+        th = self.theta
+        if p.cam_amplitude > 0.0:
+            th += self.cam_phase(self.psi)
+            if th > p.phase_max:
+                th = p.phase_max
+            elif th < p.phase_min:
+                th = p.phase_min
+        self._y = th + self.noise + self.jitter
 
     def advance(self, u: float, dt_total: float, rpm: float) -> None:
         """Integrate over ``dt_total`` seconds with command ``u`` (V) held
@@ -351,6 +371,7 @@ class PhaserCore:
         if delay <= 0.0:
             self._integrate(u, dt_total, rpm)
             self.clock += dt_total
+            self._update_output()
             return
         t0 = self.clock
         t1 = t0 + dt_total
@@ -366,6 +387,7 @@ class PhaserCore:
             self._u_applied = u_new
         self._integrate(self._u_applied, t1 - seg, rpm)
         self.clock = t1
+        self._update_output()
 
     def _integrate(self, u: float, dt_total: float, rpm: float) -> None:
         if dt_total <= 0.0:
@@ -421,12 +443,8 @@ class PhaserCore:
 
     def measured(self) -> float:
         """Phase: slow phase plus the cam-torque oscillation (clipped to the stops)
-        plus measurement noise, °CA."""
-        p = self.params
-        th = self.theta
-        if p.cam_amplitude > 0.0:
-            th = min(max(th + self.cam_phase(self.psi), p.phase_min), p.phase_max)
-        return th + self.noise + self.jitter
+        plus measurement noise, °CA (evaluated at the end of the last advance)."""
+        return self._y
 
     def state(self) -> tuple[float, float, float, float]:
         """``(theta, s, play, drift)``: slow phase °CA, valve opening V, solenoid
