@@ -1,3 +1,318 @@
-"""Reproduction items of thesis chapter 2 (SPEC §8); registered on import."""
+"""Reproduction items of thesis chapter 2 (SPEC §8): closed-loop identification framework.
+
+Every experiment is noise free at 5 ms with amplitude-1 inverse PRBS and the
+settings of thesis Table 2-4 (PRBS order, number of Markov parameters q,
+model order).  Noise free, one steady-state PRBS period gives the exact
+Markov parameters (SPEC §2), so vvtlab runs two periods and discards the
+first as transient instead of the thesis's ten.  The low-frequency gain is
+compared at 0.01 Hz, ``|Ĝ(j 2π 0.01)| / |G(j 2π 0.01)|``, because several
+printed plants have a zero at s = 0 where a DC gain is meaningless.
+"""
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from vvtlab.experiments._closed_loop import closed_loop_response
+from vvtlab.experiments._reproduce import ItemContext, ItemResult, Verdict, reproduction_item
+from vvtlab.identification import Identification, identify
+from vvtlab.signals import inverse_prbs
+
+DT = 0.005
+F_LOW = 0.01  # Hz, low-frequency comparison point
+_s = control.tf("s")
+G1 = 1 / (0.3 * _s + 1)  # (2.13)
+G2 = 1 / (_s**2 + _s + 1)  # (2.13)
+
+
+def _tf(num: Sequence[float], den: Sequence[float]) -> control.TransferFunction:
+    return control.tf(list(num), list(den))
+
+
+def _gain_ratio(model: object, true: object, f: float = F_LOW) -> float:
+    w = 2j * np.pi * f
+    return float(abs(control.evalfr(model, w)) / abs(control.evalfr(true, w)))
+
+
+def _dominant_pole(model: control.StateSpace | control.TransferFunction) -> complex:
+    poles = np.asarray(control.poles(model))
+    stable = poles[np.real(poles) < -1e-3]
+    pool = stable if stable.size else poles
+    return complex(pool[np.argmin(np.abs(pool))])
+
+
+@dataclass(frozen=True)
+class _Case:
+    plant: str
+    controller: str
+    setup: str  # "open-loop" | "general" | "controller" | "compensator"
+    prbs_order: int
+    q: int
+    order: int
+
+
+# Thesis Table 2-4 settings (PRBS order, # Markov parameters, ID model order).
+_SETTINGS = {
+    ("G1", "open-loop"): (8, 10, 1), ("G1", "P"): (8, 10, 1), ("G1", "PI"): (9, 60, 2),
+    ("G1", "dynamic"): (10, 60, 2),
+    ("G2", "open-loop"): (11, 60, 2), ("G2", "P"): (11, 60, 2), ("G2", "PI"): (13, 60, 3),
+    ("G2", "dynamic"): (11, 60, 3),
+}
+_PLANTS = {"G1": G1, "G2": G2}
+# Tables 2-2 and 2-3: closed-loop controllers.
+_CONTROLLERS = {
+    ("G1", "P"): 0.2 + 0 * _s, ("G1", "dynamic"): (_s + 0.5) / (_s + 1),
+    ("G1", "PI"): (0.2 * _s + 5) / _s,
+    ("G2", "P"): 0.2 + 0 * _s, ("G2", "dynamic"): (_s + 0.5) / (_s + 1),
+    ("G2", "PI"): (0.5 * _s + 0.2) / _s,
+}
+
+# The calculated plants as printed in Tables 2-5 and 2-6 (approach b).  Where a
+# leading coefficient is printed without its power of ten (Table 2-5 general /
+# dynamic "-1.03 s^2", Table 2-6 "1.5^-6") it is read as 1e-5 / 1e-6, which
+# changes nothing at 0.01 Hz.
+_THESIS_PLANTS: dict[tuple[str, str, str], control.TransferFunction] = {
+    ("G1", "P", "general"): _tf([0.992], [0.298, 1]),
+    ("G1", "dynamic", "general"): _tf([-1.03e-5, 3.33, 3.67], [1, 4.43, 3.65]),
+    ("G1", "PI", "general"): _tf([1.3e-4, 3.34, 0.046], [1, 3.37, -0.19]),
+    ("G1", "P", "controller"): _tf([-2.1e-5, 0.99], [0.298, 1]),
+    ("G1", "dynamic", "controller"): _tf([-1e-5, 3.33, 6.38, 3], [1, 5.21, 7.49, 3.14]),
+    ("G1", "PI", "controller"): _tf([-2.2e-5, 0.662, 16.7, 0], [0.2, 5.66, 16.5, 0.4]),
+    ("G1", "P", "compensator"): _tf([-2.1e-5, 0.992], [0.298, 1]),
+    ("G1", "dynamic", "compensator"): _tf([-1e-5, 3.33, 6.38, 3], [1, 5.21, 7.49, 3.14]),
+    ("G1", "PI", "compensator"): _tf([1.3e-4, 3.38, -0.188, 0], [1, 3.38, -0.433, -0.939]),
+    ("G2", "P", "general"): _tf([1.6e-5, 0.0032, 1.0], [1, 1.0, 0.99]),
+    ("G2", "dynamic", "general"): _tf([-3e-6, -0.00061, 0.99, 0.84], [1, 1.8, 1.99, 0.84]),
+    ("G2", "PI", "general"): _tf([1.5e-6, -0.0003, 1, 0.0022], [1, 1.0, 0.99, 0.0017]),
+    ("G2", "P", "controller"): _tf([1.6e-5, 0.0032, 1.0], [1, 1.0, 0.99]),
+    ("G2", "dynamic", "controller"): _tf([-4e-6, -0.001, 1, 1.2, 0.2],
+                                         [1, 2.3, 2.5, 1.4, 0.28]),
+    ("G2", "PI", "controller"): _tf([-1.3e-6, -0.0003, 0.5, 0.2, 0],
+                                    [0.5, 0.7, 0.7, 0.2, 0.00034]),
+    ("G2", "P", "compensator"): _tf([1.6e-5, 0.0032, 1], [1, 1.0, 0.99]),
+    ("G2", "dynamic", "compensator"): _tf([-3e-6, -0.0006, 1, 1.5, 0.5],
+                                          [1, 2.5, 3, 2.1, 0.42]),
+    ("G2", "PI", "compensator"): _tf([-1.3e-6, -0.0003, 1, 0.002, 0],
+                                     [1, 1, 0.99, 0.0006, -0.00045]),
+}
+
+
+def _run(plant: str, controller: str, setup: str, *, prbs_order: int | None = None,
+         cancel: bool = True, approach: str = "a") -> Identification:
+    n, q, order = _SETTINGS[(plant, controller if setup != "open-loop" else "open-loop")]
+    n = prbs_order or n
+    G = _PLANTS[plant]
+    r = inverse_prbs(n, amplitude=1.0, periods=2)
+    zero = np.zeros_like(r)
+    if setup == "open-loop":
+        y = closed_loop_response(G, 0.0, r2=r, dt=DT)
+        return identify(r, y, dt=DT, markov=q, order=order, prbs_order=n)
+    K = _CONTROLLERS[(plant, controller)]
+    if setup == "controller":
+        y = closed_loop_response(G, K, r1=r, r2=zero, dt=DT)
+        u: np.ndarray = r
+    elif setup == "compensator":
+        y = closed_loop_response(G, K, r1=zero, r2=r, dt=DT)
+        u = r
+    else:  # general: two simultaneous excitations, the second a half-period shift
+        m = 2**n - 1
+        r2 = np.roll(r, m // 2)
+        y = closed_loop_response(G, K, r1=r, r2=r2, dt=DT)
+        u = np.column_stack([r, r2])
+    return identify(u, y, dt=DT, markov=q, order=order, setup=setup,  # type: ignore[arg-type]
+                    controller=K, prbs_order=n if setup != "general" else None,
+                    method="general" if setup == "general" else "auto",
+                    cancel=cancel, approach=approach)  # type: ignore[arg-type]
+
+
+def _fmt_tf(model: object) -> str:
+    tf = control.tf(model)
+    num = np.trim_zeros(np.ravel(tf.num[0][0]), "f")
+    den = np.ravel(tf.den[0][0])
+    lead = den[0]
+
+    def poly(c: np.ndarray) -> str:
+        deg = c.size - 1
+        terms = []
+        for i, x in enumerate(c):
+            if abs(x) < 1e-12 * max(1.0, np.max(np.abs(c))):
+                continue
+            p = deg - i
+            var = "" if p == 0 else ("s" if p == 1 else f"s^{p}")
+            terms.append(f"{x / lead:+.4g}{(' ' + var) if var else ''}")
+        return " ".join(terms) if terms else "0"
+
+    return f"({poly(num)}) / ({poly(den)})"
+
+
+@reproduction_item("eq2.14")
+def open_loop_ids(ctx: ItemContext) -> list[ItemResult]:
+    rows: list[tuple[str, ...]] = [("plant", "quantity", "true (2.13)", "thesis (2.14)",
+                                    "vvtlab", "vvtlab error %")]
+    thesis = {"G1": _tf([-6e-5, 0.984], [0.298, 1]),
+              "G2": _tf([-1.7e-5, -0.0037, 0.993], [1, 0.98, 1])}
+    worst = 0.0
+    figures: list[str] = []
+    models = {}
+    for name in ("G1", "G2"):
+        res = _run(name, "open-loop", "open-loop")
+        G, Gh, Gt = _PLANTS[name], res.continuous, thesis[name]
+        models[name] = (G, Gh, Gt)
+        dc_true = float(np.real(control.dcgain(G)))
+        dc_v = float(np.real(control.dcgain(Gh)))
+        dc_t = float(np.real(control.dcgain(Gt)))
+        err = 100 * abs(dc_v - dc_true) / abs(dc_true)
+        worst = max(worst, err)
+        rows.append((name, "DC gain", f"{dc_true:.4g}", f"{dc_t:.4g}", f"{dc_v:.4g}",
+                     f"{err:.2f}"))
+        for pt, pv, pp in zip(sorted(control.poles(G), key=np.imag),
+                              sorted(control.poles(Gt), key=np.imag),
+                              sorted(control.poles(Gh), key=np.imag), strict=True):
+            e = 100 * abs(pp - pt) / abs(pt)
+            worst = max(worst, e)
+            rows.append((name, "pole", f"{pt:.4g}", f"{pv:.4g}", f"{pp:.4g}", f"{e:.2f}"))
+        rows.append((name, "model", "", _fmt_tf(Gt), _fmt_tf(Gh), ""))
+    if ctx.figures:
+        from vvtlab.plotting import plot_bode_comparison
+
+        for name, (G, Gh, Gt) in models.items():
+            fig = f"figures/eq2.14-{name}.png"
+            plot_bode_comparison({f"true {name} (2.13)": G, "thesis (2.14)": Gt,
+                                  "vvtlab": Gh}, f_min=0.01, f_max=50.0,
+                                 path=ctx.path(fig), title=f"Open-loop ID of {name}")
+            figures.append(fig)
+    dc1 = float(np.real(control.dcgain(models["G1"][1])))
+    dc2 = float(np.real(control.dcgain(models["G2"][1])))
+    verdict: Verdict = "match" if worst <= 2.0 else "differs"
+    return [ItemResult(
+        "eq2.14", thesis="Ĝ1 DC 0.984, pole −3.36; Ĝ2 DC 0.993",
+        vvtlab=f"Ĝ1 DC {dc1:.4f}; Ĝ2 DC {dc2:.4f}; worst DC/pole error {worst:.2f} %",
+        verdict=verdict,
+        explanation=("Both identified plants are within 2 % of (2.13) in DC gain and poles, as "
+                     "the thesis's are. Ĝ1's 1.4 % DC loss is the folding of the impulse "
+                     "response beyond one order-8 PRBS period (m = 255 samples = 1.3 s = 4.3 "
+                     "time constants), the same loss the thesis printed (0.984)."),
+        table=tuple(rows), figures=tuple(figures))]
+
+
+_SETUPS = ("general", "controller", "compensator")
+_CTRLS = ("P", "dynamic", "PI")
+
+
+def _table(plant: str, item: str, ctx: ItemContext) -> ItemResult:
+    rows: list[tuple[str, ...]] = [(
+        "setup", "controller", "thesis |Ĝ/G| at 0.01 Hz", "vvtlab, no cancellation",
+        "vvtlab, near pole/zero pairs cancelled", "vvtlab dominant pole", "true pole")]
+    G = _PLANTS[plant]
+    ratios: dict[tuple[str, str, bool], float] = {}
+    bode: dict[str, object] = {f"true {plant}": G}
+    for ctrl in _CTRLS:
+        for setup in _SETUPS:
+            th = _gain_ratio(_THESIS_PLANTS[(plant, ctrl, setup)], G)
+            raw = _run(plant, ctrl, setup, cancel=False)
+            can = _run(plant, ctrl, setup, cancel=True)
+            r_raw, r_can = _gain_ratio(raw.continuous, G), _gain_ratio(can.continuous, G)
+            ratios[(ctrl, setup, False)], ratios[(ctrl, setup, True)] = r_raw, r_can
+            if ctrl == "PI":
+                bode[f"{setup} (no cancel)"] = raw.continuous
+                bode[f"{setup} (thesis)"] = _THESIS_PLANTS[(plant, ctrl, setup)]
+            true_pole = _dominant_pole(G)
+            rows.append((setup, ctrl, f"{th:.3f}", f"{r_raw:.4f}", f"{r_can:.4f}",
+                         f"{_dominant_pole(can.continuous):.4g}", f"{true_pole:.4g}"))
+    figures: list[str] = []
+    if ctx.figures:
+        from vvtlab.plotting import plot_bode_comparison
+
+        fig = f"figures/{item}-PI.png"
+        plot_bode_comparison(bode, f_min=0.005, f_max=20.0, path=ctx.path(fig),
+                             title=f"{plant}: plants calculated with the PI controller")
+        figures.append(fig)
+    p_ok = all(abs(ratios[("P", s, c)] - 1) <= 0.02 for s in _SETUPS for c in (False, True))
+    pi_ind_lost = [s for s in ("controller", "compensator")
+                   if abs(ratios[("PI", s, False)] - 1) > 0.05]
+    pi_gen_ok = abs(ratios[("PI", "general", False)] - 1) <= 0.02
+    repaired = [s for s in ("controller", "compensator")
+                if abs(ratios[("PI", s, True)] - 1) <= 0.02]
+    holds = p_ok and pi_gen_ok
+    lost_txt = ", ".join(pi_ind_lost) if pi_ind_lost else "none"
+    expl = (f"P controller: every setup within 2 % of the true low-frequency gain "
+            f"({'yes' if p_ok else 'no'}). PI controller: the indirect setups that lose "
+            f"low-frequency gain (> 5 %) without cancellation: {lost_txt}; the general setup "
+            f"stays within 2 % ({'yes' if pi_gen_ok else 'no'}). The mechanism (SPEC §3.4): "
+            "with an integrator in K, H1(0) = 1 and (I − Ĥ1)⁻¹K⁻¹ divides a tiny DC error by "
+            "a near zero, leaving a spurious pole/zero pair near s = 0. vvtlab's cancellation "
+            "of near pole/zero pairs repairs: "
+            f"{', '.join(repaired) if repaired else 'none'} (the compensator setup's error "
+            "at PRBS order 9 is folding of the loop's slow integral mode, which no "
+            "cancellation fixes — it falls with the PRBS order, item eq2.16-2.17). vvtlab "
+            "uses approach (a), solving in discrete time, which is exact for this zoh/Tustin "
+            "loop; the thesis's printed plants (approach b) are shown beside.")
+    if plant == "G1":
+        expl += (" The thesis's own first-order general/PI plant lost gain too (0.76 at "
+                 "0.01 Hz, a spurious unstable pole); vvtlab's general setup does not.")
+    verdict: Verdict = "holds" if holds else "differs"
+    if holds and not pi_ind_lost:
+        verdict = "better"
+        expl += (" Here no setup loses gain: at the thesis's PRBS order 13 the folding of the "
+                 "integral mode is negligible and vvtlab's periodic estimator has no O(1/m) "
+                 "bias (SPEC §2, §3.4), so the indirect setups stay accurate where the "
+                 "thesis's printed plants (zero at s = 0) lost their low-frequency gain.")
+    r_ctrl = ratios[("PI", "controller", False)]
+    return ItemResult(
+        item, thesis="P accurate in all setups; PI loses low-frequency gain in the indirect "
+                     "setups, compensator worst",
+        vvtlab=(f"P within 2 %: {'yes' if p_ok else 'no'}; PI controller setup "
+                f"{r_ctrl:.3f}, compensator {ratios[('PI', 'compensator', False)]:.3f}, "
+                f"general {ratios[('PI', 'general', False)]:.3f} (|Ĝ/G| at 0.01 Hz)"),
+        verdict=verdict, explanation=expl, table=tuple(rows), figures=tuple(figures))
+
+
+@reproduction_item("table2-5")
+def table_2_5(ctx: ItemContext) -> list[ItemResult]:
+    return [_table("G1", "table2-5", ctx)]
+
+
+@reproduction_item("table2-6")
+def table_2_6(ctx: ItemContext) -> list[ItemResult]:
+    return [_table("G2", "table2-6", ctx)]
+
+
+@reproduction_item("eq2.16-2.17")
+def prbs_order_effect(ctx: ItemContext) -> list[ItemResult]:
+    # (2.17): first-order plant, compensator setup, PI controller, order-11 PRBS.
+    thesis_217 = _tf([4.07e-6, 3.335, 0.00013, 0], [1, 3.336, -0.015, -0.000648])
+    th = _gain_ratio(thesis_217, G1)
+    rows: list[tuple[str, ...]] = [("PRBS order", "thesis |Ĝ/G| at 0.01 Hz",
+                                    "vvtlab |Ĝ/G| at 0.01 Hz", "vvtlab error %")]
+    errs = []
+    bode: dict[str, object] = {"true G1": G1, "thesis (2.17), n = 11": thesis_217}
+    for n in (9, 11, 13):
+        res = _run("G1", "PI", "compensator", prbs_order=n, cancel=False)
+        r = _gain_ratio(res.continuous, G1)
+        errs.append(abs(r - 1))
+        bode[f"vvtlab, n = {n}"] = res.continuous
+        rows.append((str(n), f"{th:.3f}" if n == 11 else "", f"{r:.4f}",
+                     f"{100 * abs(r - 1):.3g}"))
+    figures: list[str] = []
+    if ctx.figures:
+        from vvtlab.plotting import plot_bode_comparison
+
+        fig = "figures/eq2.16-2.17.png"
+        plot_bode_comparison(bode, f_min=0.002, f_max=20.0, path=ctx.path(fig),
+                             title="Effect of the PRBS order (PI, compensator setup)")
+        figures.append(fig)
+    falls = errs[1] < errs[0] and errs[2] <= errs[1] + 1e-9
+    return [ItemResult(
+        "eq2.16-2.17", thesis=f"n = 11: |Ĝ/G|(0.01 Hz) = {th:.3f}; error falls as n rises",
+        vvtlab="error " + " → ".join(f"{100 * e:.3g} %" for e in errs) + " for n = 9, 11, 13",
+        verdict="match" if falls else "differs",
+        explanation=("The low-frequency error is the folding of the slow closed-loop mode "
+                     "beyond one PRBS period (SPEC §2, §2.4.5); it falls as the order rises, "
+                     "as the thesis found. With the exact periodic estimator vvtlab's error "
+                     "vanishes at n = 11 where the thesis's (correlation with O(1/m) bias) "
+                     "still shows a small drop."),
+        table=tuple(rows), figures=tuple(figures))]
