@@ -183,7 +183,8 @@ def test_lpv_family_gains():
 
 
 def test_gain_schedule_over_speed_and_pressure():
-    sched, designs = lpv_occ_schedule(ybar=20.0)
+    result = lpv_occ_schedule(ybar=20.0)
+    sched, designs = result.controller, result.designs
     assert len(designs) == 6 and all(d.converged for d in designs.values())
     w = np.array([1.0, 10.0, 100.0])
     for (rpm, psi), d in designs.items():  # exact at the grid points

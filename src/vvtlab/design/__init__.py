@@ -52,6 +52,7 @@ from vvtlab.design._lpv import (
     LPV_GAINS,
     LPV_NUMERATORS,
     GainScheduledController,
+    LPVSchedule,
     lpv_occ_schedule,
     lpv_plant,
 )
@@ -82,6 +83,7 @@ __all__ = [
     "EVVTFeedforward",
     "GainScheduledController",
     "HalfSpeedFeedforward",
+    "LPVSchedule",
     "LQGDesign",
     "NotDetectableError",
     "NotStabilizableError",

@@ -20,6 +20,7 @@ __all__ = [
     "LPV_GAINS",
     "LPV_NUMERATORS",
     "GainScheduledController",
+    "LPVSchedule",
     "lpv_occ_schedule",
     "lpv_plant",
 ]
@@ -241,11 +242,26 @@ class GainScheduledController:
         return u
 
 
+@dataclass(frozen=True)
+class LPVSchedule:
+    """Result of :func:`lpv_occ_schedule`.
+
+    Attributes
+    ----------
+    controller : GainScheduledController
+        The interpolating controller (a running object; ``reset()`` before a run).
+    designs : mapping (rpm, psi) -> OCCDesign
+        The discrete OCC design at each grid point.
+    """
+
+    controller: GainScheduledController
+    designs: Mapping[tuple[float, float], OCCDesign]
+
+
 def lpv_occ_schedule(*, ybar: float, W: Any = 1.0, V: Any = 0.01, R: Any = (1.0, 20.0),
                      integrator: Integrator = "multi-input",
                      rpms: Sequence[float] = _RPMS, pressures: Sequence[float] = _PSIS,
-                     dt: float = 0.005, **occ_options: Any,
-                     ) -> tuple[GainScheduledController, dict[tuple[float, float], OCCDesign]]:
+                     dt: float = 0.005, **occ_options: Any) -> LPVSchedule:
     """Discrete OCC designs on the LPV family at each grid point, gain-scheduled.
 
     Parameters
@@ -263,8 +279,8 @@ def lpv_occ_schedule(*, ybar: float, W: Any = 1.0, V: Any = 0.01, R: Any = (1.0,
 
     Returns
     -------
-    (GainScheduledController, dict)
-        The schedule and the grid designs keyed by (rpm, psi).
+    LPVSchedule
+        ``.controller`` (the schedule) and ``.designs`` keyed by (rpm, psi).
     """
     Rm = np.diag(R) if isinstance(R, tuple) else R
     designs: dict[tuple[float, float], OCCDesign] = {}
@@ -274,4 +290,4 @@ def lpv_occ_schedule(*, ybar: float, W: Any = 1.0, V: Any = 0.01, R: Any = (1.0,
                                                 R=Rm, integrator=integrator, **occ_options)
     sched = GainScheduledController(rpms, pressures,
                                     {key: d.controller for key, d in designs.items()})
-    return sched, designs
+    return LPVSchedule(controller=sched, designs=MappingProxyType(designs))
