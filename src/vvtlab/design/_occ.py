@@ -311,8 +311,9 @@ def occ(plant: control.StateSpace, *, ybar: ArrayLike, W: ArrayLike, V: ArrayLik
     ------
     OCCInfeasibleError
         A bound is below the Kalman-filter error variance ``diag(Cy X Cy^T)`` (no
-        strictly proper controller can beat it), or the weight diverges while the
-        bound stays violated, or ``max_iter`` ends with the weight still growing.
+        strictly proper controller can beat it), or the weight grows beyond
+        ``q_max_ratio`` times its start while the bound stays violated, or at
+        ``max_iter`` even a 1e6 times larger weight on a violated bound misses it.
     OCCNotConvergedError
         ``max_iter`` reached otherwise (only with ``strict=True``).
     NotStabilizableError, NotDetectableError, RiccatiError
