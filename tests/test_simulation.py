@@ -366,7 +366,9 @@ def test_event_grid_properties(rpm: float, epc: int, frac: float) -> None:
     period = 120.0 / (rpm * epc)
     ev = res.event_times
     # evenly spaced, starting at the offset, up to the last tick
-    np.testing.assert_allclose(ev, (np.arange(ev.size) + frac) * period, rtol=0, atol=1e-12)
+    # events within 1e-9 dt of a tick are snapped onto it (documented in simulate)
+    np.testing.assert_allclose(ev, (np.arange(ev.size) + frac) * period, rtol=0,
+                               atol=1e-9 * DT + 1e-12)
     assert ev[-1] <= res.time[-1] + 1e-12 and ev[-1] + period > res.time[-1] - 1e-12
     # seen at the next tick at or after the event; held value = the sample's value
     assert np.all(res.time[res.event_tick] >= ev - 1e-12)
