@@ -356,7 +356,7 @@ def test_plant_gets_speed_at_interval_midpoints_on_a_ramp() -> None:
         assert rpm == pytest.approx(1000.0 + 500.0 * 0.5 * (t0 + t1), rel=1e-12)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(rpm=st.floats(600.0, 7000.0), epc=st.sampled_from([1, 2, 4, 8, 16]),
        frac=st.floats(0.0, 0.999))
 def test_event_grid_properties(rpm: float, epc: int, frac: float) -> None:
