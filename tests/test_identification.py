@@ -400,6 +400,22 @@ def test_cancel_pole_zero_exact_pair_keeps_response():
     assert np.allclose(gr(1j * w), g(1j * w), rtol=2e-3)
 
 
+def test_cancel_pole_zero_keeps_distinct_dynamics_and_conjugates():
+    # lightly damped resonance with a mirror (non-minimum-phase) zero pair: kept
+    w0 = 2 * np.pi * 8.3
+    g = control.tf([1.0, -0.05 * w0, w0 ** 2], [1.0, 0.05 * w0, w0 ** 2])
+    gr, pairs = cancel_pole_zero(g)
+    assert pairs == () and gr.nstates == 2
+    # a complex pole pair 0.5 % from a zero pair cancels as a pair
+    h = control.tf([1.0, 0.2, 25.1], [1.0, 0.2, 25.0]) * control.tf([2.0], [1.0, 2.0])
+    hr, pairs = cancel_pole_zero(h)
+    assert len(pairs) == 2 and hr.nstates == 1
+    assert np.isclose(np.conj(pairs[0][0]), pairs[1][0])
+    assert dc_gain(hr).item() == pytest.approx(1.0, rel=1e-9)  # leading gain kept
+    with pytest.raises(ValueError, match="rtol must be"):
+        cancel_pole_zero(h, rtol=-1.0)
+
+
 def test_fit_percent_and_frequency_response():
     y = np.sin(np.linspace(0, 10, 500))
     assert fit_percent(y, y)[0] == pytest.approx(100.0)

@@ -167,6 +167,24 @@ def test_p_controller_all_three_setups_recover_dc_within_2_percent(G, n, q, orde
         assert r.closed_loop is not None
 
 
+@pytest.mark.parametrize(("G", "n", "q", "order"), [(G1, 10, 60, 2), (G2, 11, 60, 3)])
+def test_dynamic_controller_all_three_setups(G, n, q, order):
+    """Tables 2-5/2-6, dynamic controller K = (s + 0.5)/(s + 1), Table 2-4 settings:
+    the thesis finds all setups close (small DC deviation); after cancelling the
+    controller's pole/zero pairs the plant order and DC gain are recovered."""
+    K = control.tf([1.0, 0.5], [1.0, 1.0])
+    raw = _three_setups(G, K, n, q, order, cancel=False)
+    res = _three_setups(G, K, n, q, order)
+    for setup in res:
+        dc_raw = dc_gain(raw[setup].model).item()
+        dc = dc_gain(res[setup].model).item()
+        print(f"dynamic K, n={n}, {setup}: DC raw {dc_raw:.4f} -> {dc:.4f} "
+              f"({len(res[setup].cancelled)} pair(s) cancelled)")
+        assert dc_raw == pytest.approx(1.0, rel=0.03)
+        assert dc == pytest.approx(1.0, rel=0.01)
+        assert res[setup].model.nstates == control.ss(G).nstates
+
+
 # Table 2-2/2-3 PI controllers, Table 2-4 PI settings
 PI_CASES = [
     (G1, control.tf([0.2, 5.0], [1.0, 0.0]), 9, 60, 2),

@@ -49,7 +49,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-cancel", action="store_true",
                    help="keep near-cancelling pole/zero pairs")
     p.add_argument("--cancel-tol", type=float, default=0.05,
-                   help="pole/zero cancellation distance, rad/s (default 0.05)")
+                   help="cancel pole/zero pairs within this band around s = 0, rad/s "
+                        "(default 0.05; elsewhere pairs cancel within 10 %% of |Re p|)")
     p.add_argument("--arx-order", type=int, default=None,
                    help="ARX order / FIR length of the general estimator")
     p.add_argument("--compare", metavar="MODEL", default=None,

@@ -112,7 +112,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
              t0: float = 0.0, discard_periods: int | None = None,
              arx_order: int | None = None, n_markov: int | None = None,
              approach: Literal["a", "b"] = "a", cancel: bool = True,
-             cancel_tol: float = 0.05, cancel_rtol: float = 0.02,
+             cancel_tol: float = 0.05, cancel_rtol: float = 0.1,
              controller_discretization: Literal["tustin", "zoh"] = "tustin",
              output_offset: float | None = None,
              ) -> Identification:
@@ -170,8 +170,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
         Remove near-cancelling pole/zero pairs after the closed-loop-to-
         open-loop step (SISO).
     cancel_tol, cancel_rtol : float, optional
-        Cancellation distance ``tol + rtol |s_p|`` in rad/s
-        (:func:`cancel_pole_zero`).
+        Cancellation rule of :func:`cancel_pole_zero`: pole and zero both within
+        ``cancel_tol`` rad/s of the origin, or ``|s_p - s_z| <= cancel_rtol |Re s_p|``.
     controller_discretization : {"tustin", "zoh"}, optional
         How a continuous controller is put on the ``dt`` grid.
     output_offset : float, optional

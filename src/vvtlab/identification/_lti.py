@@ -163,7 +163,7 @@ def _to_s(roots: NDArray[np.complex128], dt: float) -> NDArray[np.complex128]:
 
 
 def cancel_pole_zero(sys: control.StateSpace | control.TransferFunction, *,
-                     tol: float = 0.05, rtol: float = 0.02
+                     tol: float = 0.05, rtol: float = 0.1
                      ) -> tuple[control.StateSpace, tuple[tuple[complex, complex], ...]]:
     """Remove near-cancelling pole/zero pairs of a SISO model.
 
@@ -172,10 +172,13 @@ def cancel_pole_zero(sys: control.StateSpace | control.TransferFunction, *,
     sys : control.StateSpace or control.TransferFunction
         SISO model, continuous or discrete.
     tol : float, optional
-        Absolute distance in rad/s (s-plane; discrete roots are mapped by
-        ``s = log(z) / dt``) below which a pole and a zero cancel.
+        Band around the origin, rad/s: a pole and a zero both within ``tol`` of
+        ``s = 0`` cancel (the integrator-type pairs of the closed-loop to
+        open-loop step).  Discrete roots are mapped by ``s = log(z) / dt``.
     rtol : float, optional
-        Relative part: a pair cancels when ``|s_p - s_z| <= tol + rtol * |s_p|``.
+        Elsewhere a pair cancels when ``|s_p - s_z| <= rtol * |Re s_p|``: its
+        factor then changes the frequency response by at most ``rtol``
+        (relative) at any frequency.
 
     Returns
     -------
@@ -186,37 +189,52 @@ def cancel_pole_zero(sys: control.StateSpace | control.TransferFunction, *,
 
     Notes
     -----
+    Poles and zeros are matched by minimum total distance (assignment
+    problem), and complex pairs cancel only together with their conjugates.
     Each pair factor ``(x - z0)/(x - p0)`` (monic, tends to 1 away from the
     pair) is divided out and the leading gain is kept, so the response is
-    unchanged wherever the pair's factor is close to 1 (above it in
-    frequency) and repaired below it.  Integrator-type pairs near ``s = 0`` from the
-    closed-loop-to-open-loop step (thesis §2.4.5, SPEC §3.4) are what this is
-    for; an exact pair leaves the transfer function unchanged.
+    unchanged wherever the pair's factor is close to 1 and repaired where it
+    was not: for a pair near ``s = 0`` that is the band below ``|s_p|``, where
+    the thesis's PI phenomenon lives (§2.4.5, SPEC §3.4).  An exact pair leaves
+    the transfer function unchanged.  Since
+    ``|F(jw) - 1| = |s_p - s_z| / |jw - s_p| <= |s_p - s_z| / |Re s_p|``, the
+    relative rule never removes a lightly damped resonance next to a distinct
+    anti-resonance or a non-minimum-phase mirror zero.
     """
+    from scipy.optimize import linear_sum_assignment
+
     s = _ss(sys)
     if s.ninputs != 1 or s.noutputs != 1:
         raise ValueError("cancel_pole_zero: sys must be SISO (use minimal realizations for "
                          "MIMO)")
+    for name, v in (("tol", tol), ("rtol", rtol)):
+        if not (np.isfinite(v) and v >= 0):
+            raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
     dt = float(s.dt) if _is_discrete(s) else 0.0
     zs, ps = _zpk(s)
     zs_s, ps_s = _to_s(zs, dt), _to_s(ps, dt)
-    used_z: set[int] = set()
-    keep_p: list[int] = []
-    pairs: list[tuple[complex, complex]] = []
-    order = np.argsort(np.abs(ps_s))
-    for i in order:
-        best, bd = -1, np.inf
-        for j in range(zs.size):
-            if j in used_z:
+    accepted: dict[int, int] = {}
+    if zs.size and ps.size:
+        dist = np.abs(ps_s[:, None] - zs_s[None, :])
+        ok = ((np.abs(ps_s)[:, None] <= tol) & (np.abs(zs_s)[None, :] <= tol)) | (
+            dist <= rtol * np.abs(ps_s.real)[:, None])
+        # most acceptable pairs first, then least total distance
+        big = 1.0 + 2.0 * float(np.sum(np.where(ok, dist, 0.0)))
+        ri, ci = linear_sum_assignment(np.where(ok, dist, big))
+        for i, j in zip(ri, ci, strict=True):
+            if ok[i, j]:
+                accepted[int(i)] = int(j)
+        # complex roots cancel only with their conjugates
+        for i in list(accepted):
+            if abs(ps[i].imag) <= 1e-9 * max(1.0, abs(ps[i])):
                 continue
-            dd = abs(ps_s[i] - zs_s[j])
-            if dd < bd:
-                best, bd = j, dd
-        if best >= 0 and bd <= tol + rtol * abs(ps_s[i]):
-            used_z.add(best)
-            pairs.append((complex(ps[i]), complex(zs[best])))
-        else:
-            keep_p.append(int(i))
+            mate = [k for k in accepted if k != i and abs(ps[k] - np.conj(ps[i])) <=
+                    1e-7 * max(1.0, abs(ps[i]))]
+            if not mate:
+                accepted.pop(i, None)
+    pairs = [(complex(ps[i]), complex(zs[j])) for i, j in sorted(accepted.items())]
+    used_z = set(accepted.values())
+    keep_p = [i for i in range(ps.size) if i not in accepted]
     if not pairs:
         return s, ()
     kz = np.array([zs[j] for j in range(zs.size) if j not in used_z], dtype=complex)
