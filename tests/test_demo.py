@@ -1,0 +1,41 @@
+"""``vvtlab demo`` (issues 2 and 6): the whole loop on the virtual bench."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import vvtlab as v
+from vvtlab.experiments import run_demo
+from vvtlab.identification import dc_gain
+from vvtlab.plants import hydraulic_bench_model
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    return run_demo(tmp_path_factory.mktemp("demo"), figures=False)
+
+
+def test_demo_pipeline_and_report(demo) -> None:  # type: ignore[no-untyped-def]
+    assert 1 <= demo.order <= 6
+    assert demo.design.converged
+    # the identified plant is close to the bench's small-signal model (SPEC §5: DC within ~15 %)
+    dc_id = float(np.real(dc_gain(demo.identification.continuous)).ravel()[0])
+    dc_true = float(np.real(dc_gain(hydraulic_bench_model(1500, 60))).ravel()[0])
+    assert abs(dc_id / dc_true - 1) < 0.2
+    # issue 6: the report shows OCC overshoot below PI's at similar rise time
+    assert demo.occ_beats_pi
+    text = demo.report.read_text()
+    assert "OCC overshoot below PI's at similar rise time: yes" in text
+    assert demo.html.read_text().startswith("<!DOCTYPE html>")
+
+
+def test_demo_files_load_back(demo) -> None:  # type: ignore[no-untyped-def]
+    out: Path = demo.out_dir
+    g = v.load_model(out / "model.json")
+    k = v.load_model(out / "controller.json")
+    assert g.dt == 0 and k.dt == 0
+    rec = v.read_record(out / "experiment.npz")
+    assert "phase" in rec.events and rec.dt == 0.005
