@@ -3,8 +3,12 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
+# Small dense solves dominate: BLAS threads only add contention on 2 cores.
+export OPENBLAS_NUM_THREADS ?= 1
+export OMP_NUM_THREADS ?= 1
+export MPLBACKEND ?= Agg
 
-.PHONY: demo test lint typecheck unit env clean browser
+.PHONY: demo test lint typecheck unit env clean browser reproduction
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -39,6 +43,10 @@ browser:
 	    >/dev/null 2>&1 || echo "could not install chromium; the browser test will skip"; \
 	else echo "chromium is absent and cannot be installed here; the browser test will skip"; \
 	fi
+
+# Regenerate docs/reproduction.md (and its figures) from a full `vvtlab reproduce all` run.
+reproduction: $(STAMP)
+	$(VENV)/bin/vvtlab reproduce all -o build/reproduction --docs docs
 
 clean:
 	rm -rf $(VENV) demo-output build *.egg-info
