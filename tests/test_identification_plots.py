@@ -15,9 +15,9 @@ DT = 0.005
 @pytest.fixture(scope="module")
 def ident():
     g = control.c2d(control.ss(control.tf([1.0], [1.0, 1.0, 1.0])), DT)
-    r = vvtlab.inverse_prbs(9, periods=2)
+    r = vvtlab.inverse_prbs(11, periods=2)  # Table 2-4 setting for G2
     y = control.forced_response(g, U=r).outputs
-    return vvtlab.identify(r, y, dt=DT, markov=30, order=2, prbs_order=9), g
+    return vvtlab.identify(r, y, dt=DT, markov=60, order=2, prbs_order=11), g
 
 
 def test_singular_value_chart_marks_orders(tmp_path, ident):
@@ -39,7 +39,7 @@ def test_bode_and_step_comparison(tmp_path, ident):
     assert len(fig.axes) == 2 and len(fig.axes[0].lines) == 3
     mag_true = fig.axes[0].lines[0].get_ydata()
     mag_id = fig.axes[0].lines[1].get_ydata()
-    # linear magnitudes agree to 3 % of the peak (n = 9 folds ~2.4 % of the DC gain)
+    # linear magnitudes agree to 3 % of the peak ((2.14) quality: DC within 0.4 %)
     lin = np.abs(10 ** (mag_true / 20) - 10 ** (mag_id / 20))
     assert np.max(lin) < 0.03 * np.max(10 ** (mag_true / 20))
     assert (tmp_path / "b.svg").read_text().lstrip().startswith("<?xml")
