@@ -17,15 +17,20 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--seed", type=int, default=0, help="seed for simulated noise (default 0)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.add_argument("--docs", metavar="DIR", default=None,
+                   help="also publish the report as DIR/reproduction.md with its figures in "
+                        "DIR/img/reproduction (used for the committed docs)")
     p.set_defaults(func=run)
     return p
 
 
 def run(args: argparse.Namespace) -> int:
-    from vvtlab.experiments import Progress, null_progress, reproduce
+    from vvtlab.experiments import Progress, null_progress, publish_reproduction, reproduce
 
     res = reproduce(args.chapter, args.output, figures=not args.no_figures, seed=args.seed,
                     progress=null_progress if args.quiet else Progress())
     counts = ", ".join(f"{k} {v}" for k, v in res.counts.items())
+    if args.docs:
+        print(f"published {publish_reproduction(res, args.docs)}")
     print(f"{len(res.items)} items ({counts}) in {res.seconds:.0f} s; report: {res.report}")
     return 0

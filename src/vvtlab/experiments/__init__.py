@@ -8,6 +8,7 @@ from vvtlab.experiments._reproduce import (
     ItemContext,
     ItemResult,
     ReproductionResult,
+    publish_reproduction,
     reproduce,
     reproduction_item,
 )
@@ -22,6 +23,7 @@ __all__ = [
     "ProgressCallback",
     "ReproductionResult",
     "null_progress",
+    "publish_reproduction",
     "reproduce",
     "reproduction_item",
     "run_demo",
