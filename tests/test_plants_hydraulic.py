@@ -388,3 +388,29 @@ def test_speed_change_during_run_is_supported() -> None:
                    feedforward=ConstantBias(bench.null_duty(-14.0)))
     assert np.all(np.abs(res.phase[200:] + 14.0) < 3.0)
     assert math.isfinite(float(res.phase[-1]))
+
+
+@pytest.mark.parametrize(("rpm", "markov", "periods"), [(1500.0, 60, 5), (1000.0, 90, 7)])
+def test_closed_loop_identification_recovers_table_3_3(rpm: float, markov: int,
+                                                       periods: int) -> None:
+    # The thesis's experiment on the virtual bench (Table 3-2): inverse PRBS n = 13,
+    # 12° about -14°, P = 0.1 V/° (with the null-duty bias), cam phase at 4 events per
+    # cycle, q = 60 / 90 Markov parameters, second-order model, controller setup (3.2),
+    # approach (b).  (Periods: 4 / 6 after the transient so that every PRBS residue is
+    # seen with an output every 4 / 6 ticks.)  The identified plant must match
+    # Table 3-3's model in magnitude within 15 % and phase within 10° over 0.05-3 Hz.
+    from vvtlab.identification import identify
+    from vvtlab.signals import inverse_prbs
+
+    r = inverse_prbs(13, amplitude=12.0, periods=periods, offset=-14.0)
+    bench = HydraulicBench(rpm=rpm, oil_psi=60)
+    res = simulate(bench, 0.1, r, duration=r.size * 0.005, rpm=rpm, initial_phase=-14.0,
+                   feedforward=ConstantBias(bench.null_duty(-14.0)), seed=3)
+    idn = identify(r, res.event_measured, output_times=res.event_times, dt=0.005,
+                   markov=markov, order=2, setup="controller", controller=0.1,
+                   prbs_order=13, approach="b")
+    w = 2 * np.pi * np.array([0.05, 0.1, 0.3, 1.0, 2.0, 3.0])
+    g_id = np.array([complex(np.squeeze(idn.continuous(1j * x))) for x in w])
+    g_th = np.array([complex(np.squeeze(TABLE_3_3_FULL[int(rpm)](1j * x))) for x in w])
+    np.testing.assert_array_less(np.abs(np.abs(g_id) / np.abs(g_th) - 1.0), 0.15)
+    np.testing.assert_array_less(np.abs(np.degrees(np.angle(g_id / g_th))), 10.0)
