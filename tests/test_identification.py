@@ -376,6 +376,25 @@ def test_balanced_truncation_error_bound():
         balanced_truncation(control.ss(control.tf([1], [1, -1])), 1)
 
 
+def test_balanced_truncation_keeps_integrator():
+    # EVVT-like: integrator times a slow and a fast lag; keep the integrator,
+    # drop the fast mode (discrete at 5 ms as identified, and continuous)
+    g = control.ss(control.tf([6.0], [1.0, 0.0]) * control.tf([1.0], [0.2, 1.0])
+                   * control.tf([1.0], [0.002, 1.0]))
+    for sys in (g, control.c2d(g, DT)):
+        gr = balanced_truncation(sys, 2, unstable="keep")
+        assert gr.nstates == 2
+        ev = np.linalg.eigvals(gr.A)
+        assert np.min(np.abs(ev - (1.0 if sys.dt else 0.0))) < 1e-9  # integrator kept
+        f = np.array([0.01, 0.1, 1.0])
+        assert np.allclose(frequency_response(gr, f), frequency_response(sys, f), rtol=0.02)
+    two_unstable = control.ss(control.tf([1.0], [1.0, 0.0]) * control.tf([1.0], [1.0, -1.0])
+                              * control.tf([1.0], [1.0, 5.0]))
+    with pytest.raises(ValueError, match="below the 2 unstable"):
+        balanced_truncation(two_unstable, 1, unstable="keep")
+    assert balanced_truncation(two_unstable, 2, unstable="keep").nstates == 2
+
+
 def test_remove_mode_engine_cycle_12_5_hz():
     w0 = 2 * np.pi * 12.5
     base = control.tf([-2.0, 1582.0], [1.0, 16.78, 34.82])  # Table 3-3 2nd-order shape

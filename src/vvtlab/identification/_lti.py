@@ -325,15 +325,23 @@ def remove_mode(sys: control.StateSpace | control.TransferFunction, frequency: f
     return _from_zp(_conj_clean(kz), _conj_clean(kp), ref, target, dt)
 
 
-def balanced_truncation(sys: control.StateSpace, order: int) -> control.StateSpace:
-    """Square-root balanced truncation of a stable model (no slycot).
+def balanced_truncation(sys: control.StateSpace | control.TransferFunction, order: int, *,
+                        unstable: Literal["error", "keep"] = "error",
+                        margin: float = 1e-6) -> control.StateSpace:
+    """Square-root balanced truncation (no slycot).
 
     Parameters
     ----------
-    sys : control.StateSpace
-        Stable continuous or discrete model.
+    sys : control.StateSpace or control.TransferFunction
+        Continuous or discrete model.
     order : int
-        States kept, ``1 <= order <= n``.
+        States kept, ``1 <= order <= n`` (including kept unstable modes).
+    unstable : {"error", "keep"}, optional
+        With unstable or marginal modes (integrators, ``|z| >= 1 - margin`` or
+        ``Re s >= -margin``): raise, or keep them untouched and reduce only the
+        stable part (additive stable/unstable split).
+    margin : float, optional
+        Stability margin defining the split.
 
     Returns
     -------
@@ -342,42 +350,92 @@ def balanced_truncation(sys: control.StateSpace, order: int) -> control.StateSpa
     Raises
     ------
     ValueError
-        If ``sys`` is unstable or ``order`` is out of range.
+        Unstable modes with ``unstable="error"``, ``order`` out of range or below
+        the number of unstable modes.
 
     Notes
     -----
     Gramians from the Lyapunov equations (``A P + P A^T + B B^T = 0`` or
-    ``A P A^T - P + B B^T = 0``), Cholesky factors ``P = R R^T``, ``Q = L L^T``,
+    ``A P A^T - P + B B^T = 0``), factors ``P = R R^T``, ``Q = L L^T``,
     SVD ``L^T R = U S V^T``; ``T = R V_r S_r^-1/2``, ``T^+ = S_r^-1/2 U_r^T L^T``.
-    The error bound is ``2 sum_{i>r} s_i`` (H-infinity).
+    H-infinity error bound ``2 sum_{i>r} s_i`` (of the stable part).  The split
+    uses an ordered real Schur form and a Sylvester equation to decouple the
+    blocks: ``G = G_stable + G_unstable``.
+
+    Examples
+    --------
+    >>> import control
+    >>> from vvtlab.identification import balanced_truncation
+    >>> g = control.ss(control.tf([1], [1, 1]) * control.tf([1], [0.01, 1]))
+    >>> balanced_truncation(g, 1).nstates
+    1
     """
     s = _ss(sys)
     n = s.nstates
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) \
             or not 1 <= order <= n:
         raise ValueError(f"order must be an integer in 1..{n}, got {order!r}")
+    if unstable not in ("error", "keep"):
+        raise ValueError(f"unstable must be 'error' or 'keep', got {unstable!r}")
     A, B, C, D = (np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
-    ev = np.linalg.eigvals(A)
     disc = _is_discrete(s)
-    if (disc and np.max(np.abs(ev)) >= 1.0) or (not disc and np.max(ev.real) >= 0.0):
-        raise ValueError("balanced_truncation: sys must be stable (split off unstable or "
-                         "integrating modes first)")
-    if disc:
-        P = la.solve_discrete_lyapunov(A, B @ B.T)
-        Q = la.solve_discrete_lyapunov(A.T, C.T @ C)
-    else:
-        P = la.solve_continuous_lyapunov(A, -B @ B.T)
-        Q = la.solve_continuous_lyapunov(A.T, -C.T @ C)
-    R = _psd_factor(P)
-    L = _psd_factor(Q)
-    U, sv, Vt = np.linalg.svd(L.T @ R)
+
+    def is_stable(ev: NDArray[np.complex128]) -> NDArray[np.bool_]:
+        return np.abs(ev) < 1.0 - margin if disc else ev.real < -margin
+
+    ev = np.linalg.eigvals(A)
+    n_uns = int(np.sum(~is_stable(ev)))
+    if n_uns and unstable == "error":
+        raise ValueError("balanced_truncation: sys must be stable (it has "
+                         f"{n_uns} unstable or marginal mode(s)); pass unstable='keep' to "
+                         "reduce only the stable part")
     r = int(order)
-    Sr = sv[:r]
-    if Sr[-1] <= 0:
-        raise ValueError(f"order {r} exceeds the minimal order of sys")
-    T = R @ Vt[:r].T / np.sqrt(Sr)[None, :]
-    Ti = (U[:, :r] / np.sqrt(Sr)[None, :]).T @ L.T
-    return control.StateSpace(Ti @ A @ T, Ti @ B, C @ T, D, s.dt)
+    if n_uns == 0:
+        As, Bs, Cs = A, B, C
+        Au = np.zeros((0, 0))
+        Bu = np.zeros((0, B.shape[1]))
+        Cu = np.zeros((C.shape[0], 0))
+    else:
+        if r < n_uns:
+            raise ValueError(f"order {r} is below the {n_uns} unstable/marginal mode(s) kept")
+        if n_uns == n:
+            return s
+        sort = ((lambda x: abs(x) < 1.0 - margin) if disc
+                else (lambda x: x.real < -margin))
+        Ts, Z, k = la.schur(A, output="real", sort=sort)
+        # Ts = [[A11, A12], [0, A22]], A11 stable (k states); decouple with X:
+        # A11 X - X A22 = -A12  ->  blocks diag(A11, A22) under [[I, X], [0, I]]
+        A11, A12, A22 = Ts[:k, :k], Ts[:k, k:], Ts[k:, k:]
+        X = la.solve_sylvester(A11, -A22, -A12)
+        Bz = Z.T @ B
+        Cz = C @ Z
+        Bs = Bz[:k] - X @ Bz[k:]
+        Bu = Bz[k:]
+        Cs = Cz[:, :k]
+        Cu = Cz[:, :k] @ X + Cz[:, k:]
+        As, Au = A11, A22
+    rs = r - Au.shape[0]
+    if rs == 0:
+        Ar, Br, Cr = np.zeros((0, 0)), np.zeros((0, B.shape[1])), np.zeros((C.shape[0], 0))
+    else:
+        if disc:
+            P = la.solve_discrete_lyapunov(As, Bs @ Bs.T)
+            Q = la.solve_discrete_lyapunov(As.T, Cs.T @ Cs)
+        else:
+            P = la.solve_continuous_lyapunov(As, -Bs @ Bs.T)
+            Q = la.solve_continuous_lyapunov(As.T, -Cs.T @ Cs)
+        R = _psd_factor(P)
+        L = _psd_factor(Q)
+        U, sv, Vt = np.linalg.svd(L.T @ R)
+        Sr = sv[:rs]
+        if Sr[-1] <= 1e-14 * max(sv[0], 1e-300):
+            raise ValueError(f"order {r} exceeds the minimal order of sys")
+        T = R @ Vt[:rs].T / np.sqrt(Sr)[None, :]
+        Ti = (U[:, :rs] / np.sqrt(Sr)[None, :]).T @ L.T
+        Ar, Br, Cr = Ti @ As @ T, Ti @ Bs, Cs @ T
+    nu = Au.shape[0]
+    Af = np.block([[Ar, np.zeros((rs, nu))], [np.zeros((nu, rs)), Au]])
+    return control.StateSpace(Af, np.vstack([Br, Bu]), np.hstack([Cr, Cu]), D, s.dt)
 
 
 def _psd_factor(X: NDArray[np.float64]) -> NDArray[np.float64]:
