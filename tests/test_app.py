@@ -44,8 +44,8 @@ def test_upload_unknown_extension_refused(tmp_path, name):
 
 def test_upload_too_large_refused_before_writing(tmp_path):
     data = bytes(2048)
-    with pytest.raises(UploadError, match=r"above the limit of 1\.0 kB"):
-        read_upload(data, "big.csv", workdir=tmp_path, max_bytes=1024)
+    with pytest.raises(UploadError, match=r"the file is 2\.0 kB, above the limit of 1\.0 kB"):
+        read_upload(data, "big.csv", workdir=tmp_path, max_bytes=1000)
     assert not (tmp_path / ".uploads").exists()
 
 
@@ -101,7 +101,7 @@ def test_workbench_load_and_cli_command(tmp_path):
                          controller="P:0.5", prbs_order=10)
     cmd = wb.cli_command(s, data="ex.csv", output="m.json")
     assert cmd == ("vvtlab identify ex.csv --input r --output phase --dt 0.005 "
-                   "--output-time phase_t --markov 60 --order 2 --setup controller "
+                   "--markov 60 --order 2 --setup controller "
                    "--controller P:0.5 --prbs-order 10 -o m.json")
     with pytest.raises(ValueError, match="no identified model"):
         wb.save_model("m")
@@ -130,8 +130,45 @@ def test_workbench_upload_error_keeps_previous_record(tmp_path):
     assert wb.record is before
 
 
+def test_controller_spec_matches_the_cli():
+    import control
+
+    from vvtlab.app._backend import parse_controller
+    from vvtlab.cli._identify import parse_controller as cli_parse
+
+    assert parse_controller("P:0.5") == cli_parse("P:0.5") == 0.5
+    a, b = parse_controller("PI:0.2,0.1"), cli_parse("PI:0.2,0.1")
+    assert isinstance(a, control.TransferFunction) and isinstance(b, control.TransferFunction)
+    assert np.array_equal(a.num[0][0], b.num[0][0]) and np.array_equal(a.den[0][0], b.den[0][0])
+    with pytest.raises(ValueError, match="controller must be"):
+        parse_controller("PID:1")
+
+
 def test_cli_app_bad_arguments_exit_2(capsys):
     assert main(["app", "--port", "0"]) == 2
     assert "--port" in capsys.readouterr().err
     assert main(["app", "--max-upload-mb", "-1"]) == 2
     assert "--max-upload-mb" in capsys.readouterr().err
+
+
+def test_dropper_refuses_oversized_upload_server_side():
+    # a client that skips the browser's size check is cut off once its chunks pass the limit
+    from types import SimpleNamespace
+
+    pn = pytest.importorskip("panel")
+    from vvtlab.app._ui import _limited_dropper
+
+    refused: list[tuple[str, int]] = []
+    d = _limited_dropper(pn)(max_bytes=10, on_refused=lambda n, s: refused.append((n, s)))
+
+    def ev(chunk: int, total: int, data: bytes) -> SimpleNamespace:
+        return SimpleNamespace(event_name="upload_event", data={
+            "name": "a.csv", "chunk": chunk, "total_chunks": total, "data": data,
+            "type": "application/octet-stream"})
+
+    for k in (1, 2, 3):
+        d._process_event(ev(k, 3, b"x" * 6))
+    assert refused == [("a.csv", 12)]
+    assert d.value == {} and d._file_buffer == {}
+    d._process_event(ev(1, 1, b"t,r\n"))  # a small file afterwards is accepted
+    assert d.value == {"a.csv": b"t,r\n"}

@@ -13,8 +13,10 @@ the README.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import re
+import shlex
 import shutil
 import socket
 import subprocess
@@ -61,7 +63,12 @@ def _wait_port(port: int, proc: subprocess.Popen[bytes], timeout: float = 60.0) 
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path]]:
+def session(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[object, str, Path]]:
+    """(browser, url, workdir): the server starts while Chromium launches."""
+    exe = _chromium()
+    if exe is None:
+        pytest.skip("Chromium not found (apt-get install chromium, or set VVTLAB_CHROMIUM); "
+                    "the browser test needs it")
     work = tmp_path_factory.mktemp("workbench")
     port = _free_port()
     log = (work.parent / "server.log").open("wb")
@@ -70,8 +77,13 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path
          "app", "--port", str(port), "--host", "127.0.0.1", "--workdir", str(work)],
         cwd=work, stdout=log, stderr=subprocess.STDOUT)
     try:
-        _wait_port(port, proc)
-        yield f"http://127.0.0.1:{port}/", work
+        with sync_api.sync_playwright() as pw:
+            b = pw.chromium.launch(executable_path=exe, args=CHROMIUM_FLAGS, headless=True)
+            try:
+                _wait_port(port, proc)
+                yield b, f"http://127.0.0.1:{port}/", work
+            finally:
+                b.close()
     finally:
         proc.terminate()
         try:
@@ -82,23 +94,14 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path
         log.close()
 
 
-@pytest.fixture(scope="module")
-def browser() -> Iterator[object]:
-    exe = _chromium()
-    if exe is None:
-        pytest.skip("Chromium not found (apt-get install chromium, or set VVTLAB_CHROMIUM); "
-                    "the browser test needs it")
-    with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=exe, args=CHROMIUM_FLAGS, headless=True)
-        try:
-            yield b
-        finally:
-            b.close()
+@pytest.fixture()
+def server(session):
+    return session[1], session[2]
 
 
 @pytest.fixture()
-def page(browser, server):
-    url, _ = server
+def page(session):
+    browser, url, _ = session
     ctx = browser.new_context(viewport={"width": 1300, "height": 1000})
     pg = ctx.new_page()
     pg.set_default_timeout(30_000)
@@ -113,7 +116,9 @@ def page(browser, server):
 def _text(pg, selector: str) -> str:
     """Text of a Panel pane (its content lives in the element's shadow root)."""
     return str(pg.locator(selector).first.evaluate(
-        "e => (e.shadowRoot ? e.shadowRoot.textContent : e.textContent) || ''"))
+        "e => Array.from((e.shadowRoot || e).children)"
+        ".filter(c => c.tagName !== 'STYLE' && c.tagName !== 'LINK')"
+        ".map(c => c.innerText).join('\\n')"))
 
 
 def _status(pg) -> str:
@@ -142,29 +147,113 @@ def _server_alive(pg, url: str) -> None:
     _wait_status(pg, "Loaded example")
 
 
-def test_malformed_upload_refused_and_server_keeps_serving(page, server, tmp_path):
+def test_malformed_and_200mb_uploads_refused_and_server_keeps_serving(page, server, tmp_path):
     url, work = server
+    upload = page.locator("input[type=file]").first
     bad = tmp_path / "broken.csv"
     bad.write_text("this is not,a record\n1,2,x\n")
-    page.locator("input[type=file]").first.set_input_files(str(bad))
+    upload.set_input_files(str(bad))
     msg = _wait_status(page, "could not read the uploaded file")
     assert "csv" in msg
     _shot(page, ".vvt-step-load", "step1-bad-upload.png")
     assert not list(work.glob(".uploads/*"))  # staged copy removed
     assert not (work / "broken.csv").exists()  # the uploaded name is never a path
-    _server_alive(page, url)
 
-
-def test_200mb_upload_refused_and_server_keeps_serving(page, server, tmp_path):
-    url, work = server
     big = tmp_path / "huge.csv"
     with big.open("wb") as fh:  # sparse 200 MB file
-        fh.truncate(200 * 1024 * 1024)
-    page.locator("input[type=file]").first.set_input_files(str(big))
+        fh.truncate(200_000_000)
+    upload.set_input_files(str(big))
     # FilePond (Panel's FileDropper) checks the 100 MB limit before sending a byte
     page.get_by_text("File is too large", exact=True).wait_for()
     sub = page.locator(".filepond--file-status-sub").first.inner_text()
     assert re.fullmatch(r"Maximum file size is 100\s*MB", sub.strip()), sub
+    size = page.locator(".filepond--file-info-sub").first.inner_text()
+    assert size.strip() == "200 MB", size
     _shot(page, ".vvt-step-load", "step1-too-large.png")
     assert not list(work.glob(".uploads/*"))
+
+    # the same page and a fresh one still work
+    page.get_by_role("button", name="Load the virtual-bench example").click()
+    _wait_status(page, "Loaded example")
     _server_alive(page, url)
+
+
+def _chart_png(pg, selector: str) -> bytes:
+    return bytes(pg.locator(selector).first.screenshot())
+
+
+def _wait_text_change(pg, selector: str, old: str, timeout: float = 30.0) -> str:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        got = _text(pg, selector)
+        if got != old:
+            return got
+        time.sleep(0.1)
+    raise AssertionError(f"{selector} did not change from {old!r}")
+
+
+def test_end_to_end_example_identify_save_matches_cli_design_export(page, server, tmp_path):
+    import numpy as np
+
+    from vvtlab.io import load_model
+
+    _, work = server
+    page.set_viewport_size({"width": 1300, "height": 2600})
+    page.get_by_role("button", name="Load the virtual-bench example").click()
+    _wait_status(page, "Loaded example")
+    _shot(page, ".vvt-step-load", "step1-load.png")
+
+    page.get_by_role("button", name="Identify", exact=True).click()
+    _wait_status(page, "Identified: order 2")
+    summary2 = _text(page, ".vvt-model")
+    assert "2 states" in summary2
+    bode2 = _chart_png(page, ".vvt-bode")
+    sv2 = _chart_png(page, ".vvt-sv")
+
+    # move the order control: keyboard on the slider handle (noUiSlider)
+    handle = page.locator(".vvt-order .noUi-handle").first
+    handle.focus()
+    handle.press("ArrowRight")
+    _wait_status(page, "Identified: order 3")
+    summary3 = _wait_text_change(page, ".vvt-model", summary2)
+    assert "3 states" in summary3 and summary3 != summary2
+    time.sleep(0.5)  # let the canvas repaint
+    assert _chart_png(page, ".vvt-bode") != bode2  # identified curve changed
+    assert _chart_png(page, ".vvt-sv") != sv2  # kept/discarded split moved
+    _shot(page, ".vvt-step-identify", "step2-identify.png")
+
+    page.locator(".vvt-save-name input").first.fill("e2e model")
+    page.get_by_role("button", name="Save model").click()
+    _wait_status(page, "Saved the model")
+    saved = work / "models" / "e2e_model.json"
+    assert saved.is_file()
+
+    # the page prints the equivalent command line; run it on the same record file
+    cmd = summary3[summary3.index("vvtlab identify"):].splitlines()[0]
+    argv = shlex.split(cmd)
+    assert argv[:3] == ["vvtlab", "identify", "DATA.csv"] and argv[-2:] == ["-o", "model.json"]
+    cli_out = tmp_path / "cli.json"
+    argv = [str(work / "examples" / "hil-1500rpm-prbs.csv"), *argv[3:-1], str(cli_out)]
+    proc = subprocess.run(
+        [sys.executable, "-c", "import sys; from vvtlab.cli import main; sys.exit(main())",
+         "identify", *argv], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    app_model, cli_model = load_model(saved), load_model(cli_out)
+    assert app_model.dt == cli_model.dt == 0.005
+    for name in ("A", "B", "C", "D"):  # identical matrices, bit for bit
+        a, b = getattr(app_model, name), getattr(cli_model, name)
+        assert a.shape == b.shape and np.array_equal(a, b), \
+            (name, a.shape, b.shape, np.max(np.abs(a - b)) if a.shape == b.shape else None,
+             json.loads(saved.read_text())["metadata"], json.loads(cli_out.read_text())["metadata"])
+    assert app_model.nstates > 0
+
+    # design OCC (defaults: Ȳ = 5, W = 1, V = 0.01, R = 1,20, multi-input) and export
+    page.get_by_role("button", name="Design and simulate").click()
+    _wait_status(page, "OCC controller designed")
+    info = _text(page, ".vvt-design-info")
+    assert "converged" in info and "virtual bench hil" in info
+    _shot(page, ".vvt-step-design", "step3-design.png")
+    page.get_by_role("button", name="Export controller").click()
+    _wait_status(page, "Exported the controller")
+    k = load_model(work / "controllers" / "controller.json")
+    assert k.dt == 0.005

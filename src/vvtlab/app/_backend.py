@@ -89,17 +89,29 @@ def identify(u: NDArray[np.float64], y: NDArray[np.float64], *, dt: float, t0: f
 
 
 def save_identified(path: Path, result: Any, settings: IdentifySettings, *,
-                    source: str) -> None:
+                    source: str, event_output: bool = False) -> None:
     """Write the identified model with :func:`vvtlab.io.save_model` (CLI format)."""
+    from vvtlab import __version__
+    from vvtlab.identification import dc_gain
     from vvtlab.io import save_model
 
+    # the same metadata fields as ``vvtlab identify`` writes
     metadata = {
-        "created_by": "vvtlab app",
-        "source": source,
-        "input": settings.input, "output": settings.output,
-        "markov": settings.markov, "order": settings.order,
-        "setup": settings.setup, "controller": settings.controller,
-        "prbs_order": settings.prbs_order, "method": settings.method,
+        "created_by": f"vvtlab app (vvtlab {__version__})",
+        "data": source,
+        "input": [settings.input], "output": settings.output,
+        "output_time": settings.output if event_output else None,
+        "dt": result.dt, "setup": result.setup, "method": result.method,
+        "approach": result.approach, "markov": result.q, "order": result.order,
+        "suggested_order": result.suggested_order,
+        "prbs_order": result.estimate.prbs_order, "prbs_kind": result.estimate.prbs_kind,
+        "periods_used": result.estimate.periods_used, "output_ratio": result.output_ratio,
+        "controller": settings.controller if settings.setup != "open-loop" else None,
+        "cancelled_pairs": [[repr(p), repr(z)] for p, z in result.cancelled],
+        "singular_values": [float(x) for x in result.singular_values[:20]],
+        "dc_gain": np.asarray(dc_gain(result.model)).tolist(),
+        "model": "open-loop plant, discrete at the input rate (sampling delay lumped in)",
+        "notes": list(result.notes),
     }
     save_model(path, result.model, metadata=metadata)
 

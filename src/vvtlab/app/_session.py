@@ -224,12 +224,14 @@ class Workbench:
 
     def cli_command(self, settings: IdentifySettings, *, data: str = "DATA.csv",
                     output: str = "model.json") -> str:
-        """The ``vvtlab identify`` command line with the same settings."""
+        """The ``vvtlab identify`` command line with the same settings.
+
+        An event channel's own sample times are used by both (the CLI's
+        ``--output-time`` default).
+        """
         rec = self._need_record()
         args = ["vvtlab", "identify", data, "--input", settings.input,
                 "--output", settings.output, "--dt", repr(rec.dt)]
-        if settings.output in rec.events:
-            args += ["--output-time", f"{settings.output}_t"]
         args += ["--markov", str(settings.markov), "--order", str(settings.order),
                  "--setup", settings.setup]
         if settings.controller and settings.setup != "open-loop":
@@ -250,7 +252,9 @@ class Workbench:
         folder = self.workdir / "models"
         folder.mkdir(exist_ok=True)
         path = folder / safe_name(name, default="model", suffix=".json")
-        _backend.save_identified(path, self.result, self.settings, source=self.source)
+        rec = self._need_record()
+        _backend.save_identified(path, self.result, self.settings, source=self.source,
+                                 event_output=self.settings.output in rec.events)
         self._saved.append(path)
         return path
 

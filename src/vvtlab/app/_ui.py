@@ -38,6 +38,48 @@ def _fig(title: str, *, x_label: str, y_label: str, x_log: bool = False,
     return fig
 
 
+def _limited_dropper(pn: Any) -> Any:
+    """Panel's FileDropper with a server-side size limit on the incoming chunks.
+
+    The browser side (FilePond) already refuses files above ``max_file_size``;
+    this also stops a client that skips that check: once the chunks of one
+    file exceed ``max_bytes`` they are dropped and ``on_refused(name, size)``
+    is called, so memory use stays bounded by the limit.
+    """
+    base = pn.widgets.FileDropper
+
+    class LimitedFileDropper(base):  # type: ignore[misc, valid-type]
+        def __init__(self, *, max_bytes: int, on_refused: Callable[[str, int], None],
+                     **params: Any) -> None:
+            super().__init__(**params)
+            self._max_bytes = int(max_bytes)
+            self._on_refused = on_refused
+            self._sizes: dict[str, int] = {}
+            self._refused: set[str] = set()
+
+        def _process_event(self, event: Any) -> None:
+            data = event.data
+            if event.event_name != "upload_event":
+                return super()._process_event(event)
+            name = str(data.get("name", ""))
+            if data.get("chunk") == 1:
+                self._sizes[name] = 0
+                self._refused.discard(name)
+            if name in self._refused:
+                return None
+            self._sizes[name] = self._sizes.get(name, 0) + len(data.get("data") or b"")
+            if self._sizes[name] > self._max_bytes:
+                self._refused.add(name)
+                self._file_buffer.pop(name, None)
+                self._on_refused(name, self._sizes.pop(name))
+                return None
+            if data.get("chunk") == data.get("total_chunks"):
+                self._sizes.pop(name, None)
+            return super()._process_event(event)
+
+    return LimitedFileDropper
+
+
 class WorkbenchUI:
     """All widgets of one browser session, bound to one :class:`Workbench`."""
 
@@ -59,8 +101,9 @@ class WorkbenchUI:
                                                css_classes=["vvt-progress"])
 
         # ---- step 1: load --------------------------------------------------
-        limit = format_size(bench.max_upload_bytes).replace(".0 ", "").replace(" ", "")
-        self.dropper = pn.widgets.FileDropper(
+        limit = f"{max(1, bench.max_upload_bytes // 1000)}KB"  # FilePond: 1 KB = 1000 B
+        self.dropper = _limited_dropper(pn)(
+            max_bytes=bench.max_upload_bytes, on_refused=self._on_refused,
             multiple=False, max_file_size=limit, chunk_size=4_000_000, layout="compact",
             css_classes=["vvt-upload"], width=420, previews=[])
         self.upload_dt = pn.widgets.FloatInput(
@@ -136,7 +179,7 @@ class WorkbenchUI:
         self.model_info = pn.pane.Markdown("No model yet.", css_classes=["vvt-model"],
                                            sizing_mode="stretch_width")
         self.save_name = pn.widgets.TextInput(name="model file name", value="model",
-                                              width=200)
+                                              width=200, css_classes=["vvt-save-name"])
         self.save_button = pn.widgets.Button(name="Save model", button_type="success",
                                              disabled=True, css_classes=["vvt-save"])
         self.save_info = pn.pane.Markdown("", css_classes=["vvt-saved"])
@@ -210,8 +253,9 @@ class WorkbenchUI:
             pn.Row(self.input_sel, self.output_sel, self.setup_sel, self.controller_in),
             pn.Row(self.prbs_in, self.method_sel, self.identify_button),
             pn.Row(self.markov_slider, self.order_slider),
-            pn.Row(pn.Column(self.sv_fig, sizing_mode="stretch_width"),
-                   pn.Column(self.bode_mag, self.bode_ph, sizing_mode="stretch_width"),
+            pn.Row(pn.Column(self.sv_fig, sizing_mode="stretch_width", css_classes=["vvt-sv"]),
+                   pn.Column(self.bode_mag, self.bode_ph, sizing_mode="stretch_width",
+                             css_classes=["vvt-bode"]),
                    sizing_mode="stretch_width"),
             self.fit_fig,
             self.model_info,
@@ -320,6 +364,11 @@ class WorkbenchUI:
         self._show_record()
         self._say(f"Loaded {self.bench.source}. Choose the settings and press Identify.",
                   "success")
+
+    def _on_refused(self, name: str, size: int) -> None:
+        self._say(f"upload refused: the file is larger than the limit of "
+                  f"{format_size(self.bench.max_upload_bytes)} (received "
+                  f"{format_size(size)} so far)", "danger")
 
     async def _on_upload(self, event: Any) -> None:
         files: dict[str, Any] = dict(event.new or {})

@@ -25,8 +25,8 @@ __all__ = [
     "upload_suffix",
 ]
 
-#: Uploads above this size are refused (100 MB).
-DEFAULT_MAX_UPLOAD_BYTES: int = 100 * 1024 * 1024
+#: Uploads above this size are refused (100 MB, decimal: the browser widget's unit).
+DEFAULT_MAX_UPLOAD_BYTES: int = 100_000_000
 
 #: File extensions the workbench accepts, mapped to the ``fmt`` of ``read_record``.
 UPLOAD_SUFFIXES: dict[str, str] = {
@@ -43,10 +43,10 @@ class UploadError(ValueError):
 
 
 def format_size(n_bytes: int) -> str:
-    """Human-readable size in MB (1 MB = 2**20 bytes) or kB."""
-    if n_bytes >= 1024 * 1024:
-        return f"{n_bytes / (1024 * 1024):.1f} MB"
-    return f"{n_bytes / 1024:.1f} kB"
+    """Human-readable size in decimal units (1 MB = 10**6 bytes, as the upload widget)."""
+    if n_bytes >= 1_000_000:
+        return f"{n_bytes / 1e6:.1f} MB"
+    return f"{n_bytes / 1e3:.1f} kB"
 
 
 def upload_suffix(filename: str) -> str:

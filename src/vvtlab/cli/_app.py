@@ -19,7 +19,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--workdir", default=".",
                    help="folder the server writes models/controllers into (default: .)")
     p.add_argument("--max-upload-mb", type=float, default=100.0,
-                   help="refuse uploads above this size in MB (default 100)")
+                   help="refuse uploads above this size in MB of 10^6 bytes (default 100)")
     p.add_argument("--show", action="store_true", help="open a browser tab")
     p.set_defaults(func=run)
     return p
@@ -36,5 +36,5 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("the workbench needs Panel: pip install 'vvtlab[app]' "
                          f"({exc})") from exc
     serve(port=args.port, host=args.host, workdir=args.workdir,
-          max_upload_bytes=int(args.max_upload_mb * 1024 * 1024), show=args.show)
+          max_upload_bytes=int(args.max_upload_mb * 1_000_000), show=args.show)
     return 0
