@@ -58,7 +58,8 @@ class ConstantBias:
 def quiet_params(**kw: object) -> HydraulicBenchParams:
     """Bench with every non-smooth or random element switched off (for the linearisation)."""
     base: dict[str, object] = dict(hysteresis=0.0, dead_band=0.0, cam_amplitude=0.0,
-                                   drift_std=0.0, noise_std=0.0)
+                                   drift_std=0.0, noise_std=0.0,
+                                   transport_delay={45.0: 0.0, 60.0: 0.0})
     base.update(kw)
     return HydraulicBenchParams(**base)  # type: ignore[arg-type]
 
@@ -111,6 +112,22 @@ def test_small_signal_linearisation_matches_family() -> None:
         ref = np.asarray(ref)[1:]
         err = np.max(np.abs(np.array(y) - ref)) / np.max(np.abs(ref))
         assert err < 2e-3      # explicit Euler at 1 ms on the phase, exact spool lag
+
+
+def test_low_pressure_transport_delay() -> None:
+    # HydraulicBenchParams.transport_delay: 20 ms at 45 psi (calibrated on Table 3-4's
+    # 45 psi rows), 10 ms at 52.5 psi, none at 60 psi.
+    for psi, delay in ((45.0, 0.02), (52.5, 0.01), (60.0, 0.0)):
+        bench = HydraulicBench(rpm=1500, oil_psi=psi, params=HydraulicBenchParams(
+            cam_amplitude=0.0, noise_std=0.0, drift_std=0.0))
+        assert bench.phaser_params.transport_delay == pytest.approx(delay)
+        bench.reset(rng=np.random.default_rng(0), rpm=1500, phase=np.array([-14.0]))
+        u = np.array([5.0])
+        if delay > 0:
+            bench.advance(u, 0.0, delay - 1e-4, 1500)
+            assert float(bench.phase()[0]) == -14.0
+        bench.advance(u, max(0.0, delay - 1e-4), delay + 0.005, 1500)
+        assert float(bench.phase()[0]) > -14.0
 
 
 def test_null_duty_holds_phase_and_depends_on_phase() -> None:

@@ -11,26 +11,33 @@ closed-loop figures.  The same phaser core is reused by the engine dyno
 
 Model (per phaser, states ``s`` [V] and ``theta`` [°CA])::
 
-    p      = play(u, h)                         solenoid hysteresis, half width h
-    tau s' = p - u_null(t) - g * theta - s      spool / net valve opening, lag tau
-    theta' = F(k * dz(s, d)) + d_cam(t)         oil flow -> phase velocity
-    theta in [phase_min, phase_max]             mechanical stops
+    p      = play(u(t - T_d), h)                          solenoid hysteresis, half width h
+    tau s' = p - u_null - drift(t) - g (theta - theta_mid) - s    spool / net valve opening
+    theta' = F(k dz(s, d))                                oil flow -> phase velocity
+    theta in [phase_min, phase_max]                       mechanical stops
+    y      = clip(theta + A sum_j c_j sin(j psi)) + n + j_c     measured cam phase
 
-``u_null(t)`` is the null duty at phase 0 plus a slow Ornstein-Uhlenbeck
-drift (oil pressure variation); ``g * theta`` is the phase-dependent part of
-the null (cam load and return spring); ``dz`` is a dead zone of half width
-``d`` (spool overlap); ``F`` is a smooth asymmetric saturation, the flow
-limit, ``F(x) = x / (1 + (x / V)^n)^(1/n)`` with ``V = V_adv`` for ``x > 0``
-and ``V_ret`` for ``x < 0``; ``d_cam`` is the cyclic cam-torque disturbance
-at the engine-cycle frequency ``rpm / 120`` Hz and its harmonics.
+``u_null`` is the null duty at mid travel ``theta_mid``; ``drift`` a slow
+Ornstein-Uhlenbeck process (oil pressure variation); ``g (theta -
+theta_mid)`` the phase-dependent part of the null (cam load, return spring),
+which makes the small-signal DC gain finite (``1/g``, as identified);
+``dz`` a dead zone of half width ``d`` (spool overlap); ``F`` the flow limit,
+a smooth asymmetric saturation ``F(x) = x / (1 + (x / V)^n)^(1/n)`` with
+``V = V_adv`` for ``x > 0`` and ``V_ret`` for ``x < 0`` (advancing against
+the cam load is slower); the last line adds the cyclic cam-torque
+oscillation at the engine-cycle frequency (``psi`` = cycle angle, ``2 pi``
+per ``120 / rpm`` s), sensor noise ``n`` and, on the firing dyno, a
+cycle-to-cycle offset ``j_c``.  ``T_d`` is a command transport delay (0 on
+the bench).
 
-Linearised about the null (``h = d = 0``, ``F`` linear) the command-to-phase
-transfer function is::
+Linearised about the null (``h = d = 0``, ``F`` linear, no oscillation) the
+command-to-phase transfer function is::
 
     G(s) = (k / tau) / (s^2 + s / tau + k g / tau) = b / (s^2 + a1 s + a0)
 
 so ``tau = 1 / a1``, ``k = b / a1``, ``g = a0 / b`` are computed from the
-calibrated second-order family (:func:`hydraulic_bench_model`).
+calibrated second-order family (:func:`hydraulic_bench_model`).  Parameters
+and their calibration: ``docs/plants.md``, section "Hydraulic bench".
 """
 
 from __future__ import annotations
@@ -121,7 +128,9 @@ def hydraulic_bench_model(rpm: float, oil_psi: float) -> control.TransferFunctio
     control.TransferFunction
         ``b / (s^2 + a1 s + a0)`` in °CA/V (continuous time), the bench's
         linearisation about the null duty, without the sampling delay (the
-        simulator's crank-event sampling adds that).
+        simulator's crank-event sampling adds that) and without the bench's
+        low-pressure transport delay (``HydraulicBenchParams.transport_delay``,
+        20 ms at 45 psi, none at 60 psi).
 
     Raises
     ------
@@ -269,15 +278,14 @@ class PhaserCore:
 
     Notes
     -----
-    Each internal step of length ``h <= max_step`` (the interval ``[t0, t1]``
-    is split into equal sub-steps, so any interval is hit exactly):
-    the play operator, the exact exponential update of the spool lag with the
-    other states frozen, explicit Euler for the flow term, the exact integral
-    of the cam-torque harmonics over the step (``theta_cam = A sum_j c_j
-    sin(j psi)`` with the cycle angle ``psi`` advanced by ``2 pi rpm/120 h``),
-    the stops (clip), an exact OU update of the drift and a fresh noise draw.
-    Random numbers come in blocks from the ``numpy.random.Generator`` given to
-    :meth:`reset`.
+    The interval of each :meth:`advance` is split at the moments a delayed
+    command takes effect and then into equal sub-steps ``h <= max_step``.
+    Per call: the play operator (the command is held, so once), an exact OU
+    update of the drift, and at the end the output (cam-torque oscillation,
+    clip, a fresh noise draw).  Per sub-step: the exact exponential update of
+    the spool lag with ``theta`` frozen, explicit Euler for the flow term,
+    the stops (clip).  Random numbers come in blocks from the
+    ``numpy.random.Generator`` given to :meth:`reset`.  Plain float math.
     """
 
     def __init__(self, params: PhaserParams) -> None:
@@ -482,6 +490,12 @@ class HydraulicBenchParams:
         Relative harmonic amplitudes.
     drift_std, drift_time, noise_std, max_step : float
         See :class:`PhaserParams`.
+    transport_delay : dict of float
+        Hydraulic lag of the command at low supply pressure, s, by oil
+        pressure (interpolated linearly): 20 ms at 45 psi, none at 60 psi.
+        Calibrated against Table 3-4's 45 psi rows (PI overshoot and
+        settling); at 60 psi any delay moves the P = 0.1 step at 1500 rpm
+        out of 15 % of Table 3-3's model (Fig. 3-18).
     """
 
     null_duty: float = 2.5
@@ -499,6 +513,8 @@ class HydraulicBenchParams:
     drift_std: float = 0.01
     drift_time: float = 10.0
     noise_std: float = 0.05
+    transport_delay: dict[float, float] = field(default_factory=lambda: {45.0: 0.02,
+                                                                         60.0: 0.0})
     max_step: float = 0.001
 
 
@@ -570,9 +586,11 @@ class HydraulicBench:
         bp = self.bench_params
         a1, a0, b = _family_coefficients(rpm, self.oil_psi)
 
-        def rate(table: dict[float, float]) -> float:
+        def rate(table: dict[float, float], speed: bool = True) -> float:
             ps = sorted(table)
             base = _interp(self.oil_psi, ps, [table[q] for q in ps])
+            if not speed:
+                return base
             return base * max(0.2, 1.0 + bp.rate_speed_slope * (rpm - 1200.0) / 1000.0)
 
         return PhaserParams(
@@ -582,7 +600,8 @@ class HydraulicBench:
             phase_min=bp.phase_min, phase_max=bp.phase_max,
             cam_amplitude=bp.cam_amplitude, cam_harmonics=tuple(bp.cam_harmonics),
             cam_offset=bp.cam_offset, drift_std=bp.drift_std, drift_time=bp.drift_time,
-            noise_std=bp.noise_std, max_step=bp.max_step)
+            noise_std=bp.noise_std, transport_delay=rate(bp.transport_delay, speed=False),
+            max_step=bp.max_step)
 
     @property
     def phaser_params(self) -> PhaserParams:
