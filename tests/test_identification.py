@@ -29,6 +29,9 @@ from vvtlab.identification import (
 
 DT = 0.005
 
+# the random test systems have poles on the negative real axis: no zoh d2c (noted)
+pytestmark = pytest.mark.filterwarnings("ignore:identify. no continuous model:RuntimeWarning")
+
 
 # ----------------------------------------------------------------- helpers
 
@@ -462,3 +465,36 @@ def test_identify_result_is_frozen_and_complete():
     assert res.closed_loop is None and res.method == "prbs"
     with pytest.raises(AttributeError):
         res.order = 3  # type: ignore[misc]
+
+
+def test_minimal_realization_and_mimo_controller_setup():
+    from vvtlab.identification import minimal_realization
+
+    rng = np.random.default_rng(21)
+    A, B, C, D = random_stable(rng, 3, 2, 2)
+    D = np.zeros((2, 2))
+    # non-minimal: append an uncontrollable and an unobservable state
+    Ab = np.block([[A, np.zeros((3, 2))], [np.zeros((2, 3)), np.diag([0.3, -0.2])]])
+    Bb = np.vstack([B, [[0.0, 0.0], [1.0, 0.5]]])
+    Cb = np.hstack([C, [[0.0, 0.0], [0.0, 0.0]]])
+    Bb[3] = 0.0  # state 3 uncontrollable, state 4 unobservable
+    big = control.ss(Ab, Bb, Cb, D, 1.0)
+    small = minimal_realization(big)
+    assert small.nstates == 3
+    M = true_markov(A, B, C, D, 50)
+    assert rel_err(true_markov(small.A, small.B, small.C, small.D, 50), M) < 1e-10
+    # 2x2 controller setup with a dynamic diagonal controller: H1 from a joint 2-input
+    # record (OKID), G = H1 (I - H1)^-1 K^-1 has G's 3 + K's 2 states -> minimal 3.
+    # Loop: u = K (r - y), y = G u (G strictly proper), built by hand.
+    kd = control.ss(np.diag([0.5, 0.2]), np.eye(2), np.diag([0.1, 0.2]), np.eye(2) * 0.4, 1.0)
+    Ak, Bk, Ck, Dk = (np.asarray(x) for x in (kd.A, kd.B, kd.C, kd.D))
+    Acl = np.block([[A - B @ Dk @ C, B @ Ck], [-Bk @ C, Ak]])
+    Bcl = np.vstack([B @ Dk, Bk])
+    Ccl = np.hstack([C, np.zeros((2, 2))])
+    r = rng.choice([-1.0, 1.0], size=(4000, 2))
+    y = simulate(Acl, Bcl, Ccl, np.zeros((2, 2)), r)
+    res = identify(r, y, dt=1.0, markov=12, order=5, method="general", arx_order=6,
+                   setup="controller", controller=kd)
+    assert res.model.nstates == 3
+    assert rel_err(true_markov(res.model.A, res.model.B, res.model.C, res.model.D, 50),
+                   M) < 1e-7

@@ -20,7 +20,7 @@ open_loop_from_closed_loop, as_controller
 
 Model tools
 -----------
-d2c, cancel_pole_zero, remove_mode, balanced_truncation, siso_zeros,
+d2c, cancel_pole_zero, minimal_realization, remove_mode, balanced_truncation, siso_zeros,
 dc_gain, frequency_response, fit_percent
 """
 
@@ -34,6 +34,7 @@ from vvtlab.identification._lti import (
     dc_gain,
     fit_percent,
     frequency_response,
+    minimal_realization,
     remove_mode,
     siso_zeros,
 )
@@ -61,6 +62,7 @@ __all__ = [
     "markov_general",
     "markov_prbs",
     "markov_white",
+    "minimal_realization",
     "open_loop_from_closed_loop",
     "qmarkov_cover",
     "remove_mode",

@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
 from vvtlab.identification._cover import qmarkov_cover
-from vvtlab.identification._lti import cancel_pole_zero, d2c
+from vvtlab.identification._lti import cancel_pole_zero, d2c, minimal_realization
 from vvtlab.identification._markov import (
     MarkovEstimate,
     _as_2d,
@@ -168,7 +168,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
         closed-loop model, then solve in continuous time (the thesis's choice).
     cancel : bool, optional
         Remove near-cancelling pole/zero pairs after the closed-loop-to-
-        open-loop step (SISO).
+        open-loop step (SISO: :func:`cancel_pole_zero`; MIMO: only
+        uncontrollable/unobservable states, :func:`minimal_realization`).
     cancel_tol, cancel_rtol : float, optional
         Cancellation rule of :func:`cancel_pole_zero`: pole and zero both within
         ``cancel_tol`` rad/s of the origin, or ``|s_p - s_z| <= cancel_rtol |Re s_p|``.
@@ -320,7 +321,9 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
             if cancel and raw.ninputs == 1 and raw.noutputs == 1:
                 G, pairs = cancel_pole_zero(raw, tol=cancel_tol, rtol=cancel_rtol)
             elif cancel:
-                notes.append("pole/zero cancellation skipped (MIMO plant)")
+                G = minimal_realization(raw)
+                notes.append(f"MIMO plant: minimal realization {raw.nstates} -> "
+                             f"{G.nstates} states (no near pole/zero pairing)")
         else:
             try:
                 Hc = d2c(H, method="zoh")
@@ -332,6 +335,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
             Gc = raw
             if cancel and raw.ninputs == 1 and raw.noutputs == 1:
                 Gc, pairs = cancel_pole_zero(raw, tol=cancel_tol, rtol=cancel_rtol)
+            elif cancel:
+                Gc = minimal_realization(raw)
             cont = Gc
             G = control.sample_system(Gc, d, method="zoh") if Gc.nstates else \
                 control.StateSpace(Gc.A, Gc.B, Gc.C, Gc.D, d)

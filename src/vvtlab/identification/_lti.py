@@ -18,6 +18,7 @@ __all__ = [
     "dc_gain",
     "fit_percent",
     "frequency_response",
+    "minimal_realization",
     "remove_mode",
     "siso_zeros",
 ]
@@ -249,6 +250,67 @@ def cancel_pole_zero(sys: control.StateSpace | control.TransferFunction, *,
     ref = rad * np.exp(0.7j)
     k = complex(np.squeeze(s(ref))) * np.prod(ref - ps) / np.prod(ref - zs)
     return _from_zp(kz, kp, ref, k * np.prod(ref - kz) / np.prod(ref - kp), dt), tuple(pairs)
+
+
+def _orth_krylov(A: NDArray[np.float64], B: NDArray[np.float64],
+                 tol: float) -> NDArray[np.float64]:
+    """Orthonormal basis of the Krylov space span[B, AB, A^2 B, ...] (rank by SVD)."""
+    n = A.shape[0]
+    scale = max(1.0, float(np.linalg.norm(A, 2)))
+
+    def orth(M: NDArray[np.float64], ref: float) -> NDArray[np.float64]:
+        if M.size == 0:
+            return np.zeros((n, 0))
+        U, sv, _ = np.linalg.svd(M, full_matrices=False)
+        return U[:, sv > tol * max(ref, 1e-300)]
+
+    ref = float(np.linalg.norm(B, 2)) if B.size else 0.0
+    V = orth(B, ref)
+    while V.shape[1] < n:
+        W = orth(np.hstack([V, A @ V]), max(ref, 1.0) * scale)
+        if W.shape[1] == V.shape[1]:
+            break
+        V = W
+    return V
+
+
+def minimal_realization(sys: control.StateSpace | control.TransferFunction, *,
+                        tol: float = 1e-8) -> control.StateSpace:
+    """Remove uncontrollable and unobservable states (MIMO; no slycot).
+
+    Parameters
+    ----------
+    sys : control.StateSpace or control.TransferFunction
+        Continuous or discrete model.
+    tol : float, optional
+        Relative singular-value threshold of the rank decisions.
+
+    Returns
+    -------
+    control.StateSpace
+        Same transfer function (to ``tol``), fewer states.
+
+    Notes
+    -----
+    Kalman decomposition by orthonormal Krylov bases: the reachable subspace
+    ``span[B, AB, ...]`` of ``(A, B)``, then the observable subspace of the
+    result via ``(A^T, C^T)``.  Exact (or ``tol``-near) pole/zero cancellations of
+    MIMO closed-loop-to-open-loop results, such as the controller's states in
+    the controller setup, disappear; near cancellations in the SISO sense are
+    :func:`cancel_pole_zero`'s job.
+    """
+    s = _ss(sys)
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
+    if A.shape[0] == 0:
+        return s
+    if not (np.isfinite(tol) and tol > 0):
+        raise ValueError(f"tol must be a positive number, got {tol!r}")
+    V = _orth_krylov(A, B, tol)
+    A1, B1, C1 = V.T @ A @ V, V.T @ B, C @ V
+    if A1.shape[0]:
+        Wo = _orth_krylov(A1.T, C1.T, tol)
+        A1, B1, C1 = Wo.T @ A1 @ Wo, Wo.T @ B1, C1 @ Wo
+    return control.StateSpace(A1, B1, C1, D, s.dt)
 
 
 def _conj_clean(r: NDArray[np.complex128]) -> NDArray[np.complex128]:
