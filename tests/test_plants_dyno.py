@@ -31,12 +31,17 @@ def diag(k: control.TransferFunction) -> control.StateSpace:
     return control.append(control.ss(k), control.ss(k))
 
 
+#: The alternative reading of (3.36), 0.07 + 0.1/s (a dropped "/" and a misplaced digit
+#: would both give the printed "0.07 + 0.01s"); compared in one test below.
+PI_ALT = 0.07 + 0.1 / S
+
+
 @cache
 def _run(rpm: float, combusting: bool, which: str) -> tuple[tuple[StepSummary, ...],
                                                              tuple[float, ...]]:
     """(advance, retard) summaries of intake then exhaust, and the mean |final - target|
     per cam, over three -30 -> -10 -> -30 cycles with 3 s per level."""
-    k = {"PI": PI_3_36, "OCC": OCC_3_40}[which]
+    k = {"PI": PI_3_36, "OCC": OCC_3_40, "PI_ALT": PI_ALT}[which]
     t = np.arange(int(23.0 / 0.005)) * 0.005
     r = np.where((t < 5.0) | (((t - 5.0) % 6.0) >= 3.0), -30.0, -10.0)
     res = simulate(EngineDyno(rpm=rpm, combusting=combusting), diag(k),
@@ -173,6 +178,18 @@ def test_occ_overshoot_much_lower_than_pi(rpm: float, combusting: bool) -> None:
     # and exhaust, advance and retard: OCC below PI in every case, below half of PI here.
     pi, _ = _run(rpm, combusting, "PI")
     occ, _ = _run(rpm, combusting, "OCC")
+    for p, o in zip(pi, occ, strict=True):
+        assert o.overshoot < 0.5 * p.overshoot
+
+
+@pytest.mark.parametrize("combusting", [False, True])
+def test_occ_overshoot_below_pi_also_for_the_alternative_pi_reading(combusting: bool) -> None:
+    # The conclusion does not hinge on the reading of (3.36): with 0.07 + 0.1/s the PI
+    # reaches the target (mean |final - target| < 2°) and still overshoots more than twice
+    # as much as the OCC, at 1200 rpm (Table 3-10 / 3-11 rows at 1200 rpm).
+    pi, sse = _run(1200.0, combusting, "PI_ALT")
+    occ, _ = _run(1200.0, combusting, "OCC")
+    assert max(sse) < 2.0
     for p, o in zip(pi, occ, strict=True):
         assert o.overshoot < 0.5 * p.overshoot
 
