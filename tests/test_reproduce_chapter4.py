@@ -168,3 +168,16 @@ def test_chapter4_plots(tmp_path):
         plot_transitions({"a": {"P": 3.0}})
     with pytest.raises(ValueError, match="frequencies"):
         plot_identified_bode([1.0], {})
+
+
+def test_end_to_end_occ_from_identified_bench_model(run):
+    # vvtlab's own pipeline (identify on the bench with Table 4-4 settings -> OCC with the
+    # (4.43) settings -> bench): the thesis's conclusion "OCC overshoots less than P at
+    # 1000 rpm" holds for it, with zero steady-state error (1 °CA resolution).
+    _, rows = _table(run[2], "fig4-10-4-11")
+    by = {(r[1], r[2]): r for r in rows if r[0].startswith("square")}
+    p, occ_id = by["1000", "P"], by["1000", "OCC on vvtlab's identified model"]
+    assert float(occ_id[3]) < float(p[3]) and float(occ_id[4]) < float(p[4])
+    for rpm in ("1000", "1500"):
+        adv, ret = (float(x) for x in by[rpm, "OCC on vvtlab's identified model"][8].split("/"))
+        assert abs(adv) <= 1.0 and abs(ret) <= 1.0

@@ -37,6 +37,7 @@ from vvtlab.design import (
     EVVTFeedforward,
     HalfSpeedFeedforward,
     OCCDesign,
+    occ,
     thesis_baseline,
     thesis_occ,
 )
@@ -152,7 +153,7 @@ def _design_item(item_id: str, eq: str, num_printed: Sequence[str],
     q_star = float(np.asarray(d.q).ravel()[0])
     y_out = float(np.asarray(d.Y).ravel()[0])
     vv = (f"OCC iteration, Ȳ = {setup.ybar:g}: q* = {q_star:.4g}, Y = {y_out:.4g}, "
-          f"{d.iterations} iterations; worst coefficient {100 * worst:.2f} %")
+          f"{d.iterations} iterations; largest difference {100 * worst:.2f} % (see table)")
     expl = [f"Design plant ({setup.plant}) as printed, W = {setup.W}, V = {setup.V}, "
             f"R = {setup.R}; Ȳ = {setup.ybar:g} recovered as the round output variance of "
             "the printed design (SPEC §4.1; the thesis never prints Ȳ). "
@@ -165,7 +166,22 @@ def _design_item(item_id: str, eq: str, num_printed: Sequence[str],
         expl.append(f"{label}: {why}.")
     if bad:
         expl.append("Not matched: " + ", ".join(bad) + ".")
-    return ItemResult(item_id, thesis=f"printed controller ({eq})", vvtlab=vv,
+    def poly(cs: Sequence[str]) -> str:
+        n = len(cs) - 1
+        out = []
+        for i, c in enumerate(cs):
+            mag = c.lstrip("-").replace("e+0", "e").replace("e+", "e")
+            power = f"s^{n - i}" if n - i > 1 else "s" if n - i == 1 else ""
+            term = power if mag == "1" and power else f"{mag} {power}".strip()
+            sign = "−" if c.startswith("-") else "+"
+            out.append((("−" if sign == "−" else "") if i == 0 else f"{sign} ") + term)
+        return " ".join(out)
+
+    num, den = (tuple(f"{r.got:.4g}" for r in rows if r.label.startswith(p))
+                for p in ("num", "den"))
+    printed = f"({poly(list(num_printed))})/({poly(list(den_printed))})"
+    vv = f"({poly(list(num))})/({poly(list(den))}); " + vv
+    return ItemResult(item_id, thesis=f"K = {printed}", vvtlab=vv,
                       verdict="differs" if bad or not d.converged else "match",
                       explanation=" ".join(expl), table=tuple(table))
 
@@ -562,6 +578,25 @@ def _bench_run(ctrl: Any, r: _F, rpm: float, *, seed: int, initial: float,
                     seed=seed, record_states=record_states)
 
 
+@functools.cache
+def _occ_identified(rpm: int, seed: int) -> tuple[control.StateSpace, OCCDesign, float]:
+    """vvtlab's end-to-end OCC: (4.43)'s settings on vvtlab's identified bench model.
+
+    Returns the controller (rpm/°, ``e -> u``), the design, and the feedthrough (°/rpm)
+    dropped from the identified model (the OCC plant of eq. 3.13 is strictly proper).
+    """
+    g = _bench_identification(rpm, seed).ident.continuous
+    if g is None:
+        raise ValueError(f"no continuous identified model at {rpm} rpm")
+    dropped = float(np.abs(np.asarray(g.D)).max())
+    setup = THESIS_OCC["4.43"]
+    plant = control.ss(g.A, 1000.0 * np.asarray(g.B), g.C, np.zeros_like(np.asarray(g.D)))
+    d = occ(plant, ybar=setup.ybar, W=setup.W, V=setup.V, R=setup.R)
+    k = d.controller
+    return (control.ss(k.A, k.B, 1000.0 * np.asarray(k.C), 1000.0 * np.asarray(k.D)), d,
+            dropped)
+
+
 def _controllers_bench() -> dict[str, Any]:
     return {"P": thesis_baseline("4.40"), "OCC": _controller("4.43")}
 
@@ -615,6 +650,20 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
                           f"{adv.settling_time:.2f}",
                           f"{adv.final - adv.target:+.2f}/{ret.final - ret.target:+.2f}",
                           thesis_note[name, rpm]))
+    # vvtlab's own pipeline: OCC designed on the model identified on the bench (Table 4-4)
+    k_id, d_id, dropped = _occ_identified(1500, ctx.seed)
+    id_steps = {}
+    for rpm in (1000, 1500):
+        res = _bench_run(k_id, r, float(rpm), seed=ctx.seed, initial=10.0)
+        rep = step_metrics(res.time, res.phase, res.reference, u=res.command)
+        adv = next(s for s in rep.steps if s.direction == "advance")
+        ret = next(s for s in rep.steps if s.direction == "retard")
+        id_steps[rpm] = (adv, ret)
+        table.append(("square 10↔30°", str(rpm), "OCC on vvtlab's identified model",
+                      f"{adv.overshoot:.2f}", f"{ret.overshoot:.2f}", f"{adv.rise_time:.3f}",
+                      f"{ret.rise_time:.3f}", f"{adv.settling_time:.2f}",
+                      f"{adv.final - adv.target:+.2f}/{ret.final - ret.target:+.2f}",
+                      "(not in thesis)"))
     for rpm in (1000, 1500):
         for name in ks:
             os_, mean_e, _ = tr[name, rpm]
@@ -681,7 +730,16 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
             "value, 10–90 % rise, ±1 °CA settling, on the true phase. Claims of §4.6.3: "
             + _claims_text(c)
             + " The bench's 1000 rpm governor was calibrated on Table 4-5's resonance, not on "
-              "these figures." + expl_extra)
+              "these figures." + expl_extra
+            + " vvtlab end to end (not in the thesis): the same OCC settings as (4.43) "
+              "(Ȳ = 300, W = 1, V = 0.01, R = 1, °/(1000 rpm) units) on the 1500 rpm model that "
+              f"vvtlab identified on the bench (item table4-4-eq4.39; its feedthrough "
+              f"{dropped:.2g} °/rpm, the d2c image of the lumped sampling delay, dropped since "
+              f"the OCC plant must be strictly proper) converge in {d_id.iterations} iterations; "
+              f"on the 1000 rpm square wave this controller overshoots "
+              f"{id_steps[1000][0].overshoot:.2f}/{id_steps[1000][1].overshoot:.2f}° "
+              f"(advance/retard) vs P {op[0]:.2f}/{op[1]:.2f}°, i.e. the thesis's conclusion "
+              "holds for the OCC designed from vvtlab's own identified model.")
     figs: tuple[str, ...] = ()
     if ctx.figures:
         from vvtlab.plotting._chapter4 import plot_transitions
