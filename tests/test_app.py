@@ -172,3 +172,66 @@ def test_dropper_refuses_oversized_upload_server_side():
     assert d.value == {} and d._file_buffer == {}
     d._process_event(ev(1, 1, b"t,r\n"))  # a small file afterwards is accepted
     assert d.value == {"a.csv": b"t,r\n"}
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".npz", ".mat", ".mf4"])
+def test_upload_each_record_format(tmp_path, suffix):
+    if suffix == ".mf4":
+        pytest.importorskip("asammdf", reason="MDF4 needs the mdf extra (asammdf)")
+    from vvtlab.io import EventChannel
+
+    rec = Record(dt=0.005, fast={"r": np.arange(8.0), "u": np.linspace(0, 1, 8)},
+                 events={"phase": EventChannel([0.0025, 0.0225], [1.0, 2.0])})
+    src = tmp_path / f"src{suffix}"
+    write_record(src, rec)
+    work = tmp_path / "work"
+    work.mkdir()
+    got = read_upload(src.read_bytes(), f"bench run{suffix}", workdir=work)
+    assert np.array_equal(got["r"], rec["r"]) and np.array_equal(got["phase"], rec["phase"])
+    assert np.array_equal(got.sample_times("phase"), rec.sample_times("phase"))
+    assert not list(work.glob(".uploads/*"))
+
+
+def test_workbench_flow_matches_cli_in_process(tmp_path, capsys):
+    # the same chain the browser test drives, without a browser (fast)
+    import control
+
+    from vvtlab.io import load_model
+
+    wb = Workbench(tmp_path)
+    wb.load_example()
+    s = IdentifySettings(input="r", output="phase", markov=60, order=2, setup="controller",
+                         controller="P:0.5", prbs_order=10)
+    wb.identify(s)
+    saved = wb.save_model("../../escape")
+    assert saved == tmp_path / "models" / "escape.json"
+    cli = tmp_path / "cli.json"
+    data = tmp_path / "examples" / "hil-1500rpm-prbs.csv"
+    argv = wb.cli_command(s, data=str(data), output=str(cli)).split()[1:]
+    assert main(argv) == 0, capsys.readouterr().err
+    a, b = load_model(saved), load_model(cli)
+    for name in ("A", "B", "C", "D"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    # HIL plant (3.25) has DC gain 1; the identified plant lumps the sampling delay
+    assert abs(float(control.dcgain(a)) - 1.0) < 0.05
+    view = wb.design_controller("OCC", {"ybar": "5", "W": 1.0, "V": 0.01, "R": "1,20",
+                                        "integrator": "multi-input", "step": 10.0,
+                                        "bench": "hil", "rpm": 1500.0})
+    assert "converged" in view.summary
+    # the identified model predicts the bench it was identified on: same level at the end
+    # (within the 0.1 °CA resolution) and a small mean gap over the step
+    assert view.model[-1] > 9.0
+    assert abs(view.model[-1] - view.bench[-1]) < 0.15
+    assert float(np.mean(np.abs(view.model - view.bench))) < 0.25
+    kj = wb.export_controller("k", "JSON")
+    kc = wb.export_controller("k", "C")
+    assert kj.parent == kc.parent == tmp_path / "controllers"
+    assert load_model(kj).dt == 0.005 and "vvt_ctrl" in kc.read_text()
+
+
+def test_create_app_builds_without_a_server(tmp_path):
+    pytest.importorskip("panel")
+    from vvtlab.app import create_app
+
+    layout = create_app(tmp_path)
+    assert hasattr(layout, "servable")  # a Panel layout: the same page in Jupyter
