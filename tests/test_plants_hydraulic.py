@@ -158,6 +158,10 @@ def test_bad_arguments() -> None:
         HydraulicBench(params={"hysteresis": 0.1})  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="adv_rate"):
         PhaserParams(a1=1.0, a0=1.0, b=1.0, adv_rate=-1.0)
+    with pytest.raises(TypeError, match="adv_rate"):
+        HydraulicBenchParams(adv_rate=40.0)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="ret_rate"):
+        HydraulicBench(oil_psi=45, params=HydraulicBenchParams(ret_rate={45.0: -1.0, 60.0: 70.0}))
     with pytest.raises(ValueError, match="phase_min"):
         PhaserParams(a1=1.0, a0=1.0, b=1.0, phase_min=5.0, phase_max=-5.0)
     with pytest.raises(ValueError, match="make_plant"):

@@ -488,6 +488,8 @@ class HydraulicBenchParams:
         First-harmonic amplitude of the cam-torque phase oscillation, °CA.
     cam_harmonics : tuple of float
         Relative harmonic amplitudes.
+    cam_offset : float
+        Cycle angle of the cam-torque pattern at ``t = 0``, rad.
     drift_std, drift_time, noise_std, max_step : float
         See :class:`PhaserParams`.
     transport_delay : dict of float
@@ -516,6 +518,15 @@ class HydraulicBenchParams:
     transport_delay: dict[float, float] = field(default_factory=lambda: {45.0: 0.02,
                                                                          60.0: 0.0})
     max_step: float = 0.001
+
+    def __post_init__(self) -> None:
+        for name in ("adv_rate", "ret_rate", "transport_delay"):
+            table = getattr(self, name)
+            if not isinstance(table, dict) or not table or not all(
+                    isinstance(k, int | float) and isinstance(v, int | float)
+                    and math.isfinite(v) for k, v in table.items()):
+                raise TypeError(f"HydraulicBenchParams: {name} must be a non-empty dict "
+                                f"{{oil pressure psi: value}}, got {table!r}")
 
 
 class HydraulicBench:
