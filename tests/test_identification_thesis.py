@@ -211,6 +211,17 @@ def test_pi_controller_controller_and_compensator_lose_low_frequency_gain(G, K, 
     h1 = dc_gain(res["controller"].closed_loop).item()
     assert h1 != pytest.approx(1.0, abs=1e-6)
     assert h1 == pytest.approx(1.0, abs=0.01)
+    if G is G1:
+        # SPEC §3.4 (verified there): H1(0) ~ 1.005, a spurious pole at ~ +0.025 rad/s
+        # and ~7 % low gain at 0.01 Hz for the controller setup at n = 9
+        assert h1 == pytest.approx(1.005, abs=0.002)
+        poles_s = np.log(res["controller"].model.poles().astype(complex)) / DT
+        spur = poles_s[np.abs(poles_s) < 0.1]
+        assert spur.size == 1 and 0.01 < spur[0].real < 0.05
+        g001 = ratio_to_true(res["controller"].model, G, [0.01])[0]
+        assert 0.88 < g001 < 0.95
+        print(f"G1/PI n=9 controller setup: H1(0) = {h1:.4f}, spurious pole "
+              f"{spur[0].real:+.4f} rad/s, |G_id/G| at 0.01 Hz = {g001:.3f}")
 
 
 @pytest.mark.parametrize(("G", "K", "n", "q", "order"), PI_CASES)
