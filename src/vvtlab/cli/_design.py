@@ -45,6 +45,12 @@ def register(sub: Any) -> argparse.ArgumentParser:
     po.add_argument("--kappa", type=float, default=1.0, help="update exponent (default 1)")
     po.add_argument("--tol", type=float, default=1e-8, help="convergence tolerance")
     po.add_argument("--max-iter", type=int, default=500, help="maximum iterations")
+    po.add_argument("--continuous", action="store_true",
+                    help="convert a discrete plant (e.g. from `vvtlab identify`) to continuous "
+                         "time (zoh, matrix logarithm) and design there, as the thesis does")
+    po.add_argument("--drop-feedthrough", action="store_true",
+                    help="set the plant's D to zero (OCC's plant (3.13) is strictly proper; an "
+                         "identified model carries a tiny D from the sampling)")
     po.add_argument("-o", "--output", required=True, help="controller model file to write")
     po.set_defaults(func=run_occ)
     for kind, helptext in (("p", "proportional"), ("pi", "proportional-integral"),
@@ -69,7 +75,25 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 
 def run_occ(args: argparse.Namespace) -> int:
+    import control
+
+    from vvtlab.cli._main import CliError
+
     plant = load_model(args.model)
+    notes = []
+    if args.continuous and plant.dt:
+        from vvtlab.identification import d2c
+
+        plant = d2c(plant, method="zoh")
+        notes.append("plant converted from discrete to continuous time (zoh, matrix logarithm)")
+    D = np.asarray(plant.D, dtype=float)
+    if np.any(D != 0.0):
+        if not args.drop_feedthrough:
+            raise CliError(f"{args.model}: the plant has a direct feedthrough D (max |D| = "
+                           f"{np.abs(D).max():.3g}); OCC needs a strictly proper plant — pass "
+                           "--drop-feedthrough to set D = 0 if it is negligible")
+        notes.append(f"feedthrough dropped (max |D| = {np.abs(D).max():.3g})")
+        plant = control.ss(plant.A, plant.B, plant.C, np.zeros_like(D), plant.dt)
     ybar = _floats(args.ybar, "--ybar")
     d = occ(plant, ybar=ybar, W=_weight(args.w, "--w"), V=_weight(args.v, "--v"),
             R=_weight(args.r, "--r"), integrator=args.integrator, kappa=args.kappa,
@@ -77,8 +101,11 @@ def run_occ(args: argparse.Namespace) -> int:
     meta = {"created_by": "vvtlab design occ", "plant": str(args.model), "ybar": ybar,
             "W": args.w, "V": args.v, "R": args.r, "integrator": args.integrator,
             "q": d.q.tolist(), "Y": np.diag(d.Y).tolist(), "cost": d.cost,
-            "iterations": d.iterations, "convention": "e -> u, e = r - y"}
+            "iterations": d.iterations, "convention": "e -> u, e = r - y",
+            "notes": notes, "domain": "discrete" if plant.dt else "continuous"}
     save_model(args.output, d.controller, metadata=meta)
+    for note in notes:
+        print(f"note: {note}")
     print(f"OCC converged in {d.iterations} iterations: q = {d.q.tolist()}, "
           f"Y = {np.diag(d.Y).tolist()}, cost trace(RU) = {d.cost:.6g}; "
           f"{d.controller.nstates}-state controller written to {args.output}")

@@ -206,6 +206,9 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
     ident = identify(record["r"], phase.values, output_times=phase.times, dt=DT,
                      markov=MARKOV, order=order, setup="controller", controller=P_GAIN,
                      prbs_order=PRBS_ORDER)
+    if ident.continuous is None:
+        raise ValueError("demo: the identified model has no continuous-time equivalent: "
+                         + "; ".join(ident.notes))
     plant = ident.continuous
     truth = hydraulic_bench_model(rpm, oil_psi)
     files.append(save_model(out / "model.json", plant, metadata={
@@ -215,7 +218,11 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
 
     # 3. OCC design -----------------------------------------------------------------
     progress(3, total, "multi-input OCC design (Ȳ = 200, W = I, V = 0.01, R = diag(1, 20))")
-    design = occ(plant, ybar=200.0, W=np.eye(2), V=0.01, R=np.diag([1.0, 20.0]),
+    # OCC's plant (3.13) is strictly proper; the identified model's tiny direct feedthrough
+    # (sampling artefact) is dropped explicitly and reported.
+    d_feed = float(np.abs(np.asarray(plant.D)).max())
+    design_plant = control.ss(plant.A, plant.B, plant.C, np.zeros_like(np.asarray(plant.D)))
+    design = occ(design_plant, ybar=200.0, W=np.eye(2), V=0.01, R=np.diag([1.0, 20.0]),
                  integrator="multi-input")
     files.append(save_model(out / "controller.json", design.controller, metadata={
         "created_by": "vvtlab demo", "design": "OCC multi-input", "ybar": 200.0,
@@ -316,7 +323,10 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
     lines += [
         "## 3. OCC design", "",
         "Multi-input OCC (thesis §3.6.3, eq. 3.33 settings): output-variance bound Ȳ = 200, "
-        "W = I₂, V = 0.01, R = diag(1, 20); the loop controller is K1 + K2/s.", "",
+        "W = I₂, V = 0.01, R = diag(1, 20); the loop controller is K1 + K2/s. The identified "
+        f"model's direct feedthrough |D| = {d_feed:.2g} °/V (a sampling artefact, "
+        f"{d_feed / abs(dc_id):.1e} of the DC gain) is set to zero: OCC's plant (3.13) is "
+        "strictly proper.", "",
         markdown_table(["", "value"], [
             ["converged", str(design.converged)], ["iterations", str(design.iterations)],
             ["output weight q*", f"{float(np.ravel(design.Q)[0]):.5g}"],
