@@ -12,7 +12,8 @@ Run:  .venv/bin/python benchmarks/identification.py [--full] [--repeat 3]
    Printed: wall time (best of ``--repeat``), error of the first 60 Markov
    parameters (relative to max |M_k|), DC-gain error and pole error of the
    order-1 model.  ``control.markov`` holds an N x m float64 matrix (and copies),
-   so its N = 1e6 run (~1.5 GB) only runs with ``--full``.
+   so its N = 1e6, m = 60 run (~1.1 GB) only runs with ``--full`` and m = 300
+   (~5.7 GB) never.
 2. DaISy flexible robot arm (measured data, first 600 samples identify, rest
    validate; fits from a simulation of the whole record from rest): vvtlab's
    general-input estimator (OKID/ARX, order 10) + COVER (q = 30) against
@@ -91,9 +92,10 @@ def part1(Ns: list[int], repeat: int, full: bool) -> None:
         for mm in (60, 300):
             need_gb = 3 * Nn * mm * 8 / 1e9
             label = f"control.markov(m={mm}) + ERA"
-            if need_gb > 1.0 and not full:
+            if (need_gb > 1.0 and not full) or need_gb > 3.0:
+                why = "--full runs it" if need_gb <= 3.0 else "not run on a shared machine"
                 print(f"{Nn:>9} {n:>6} {label:<34} {'skipped':>9}  (needs ~{need_gb:.1f} GB; "
-                      "--full runs it)")
+                      f"{why})")
                 continue
 
             def run_control(mm: int = mm, u: np.ndarray = u, y: np.ndarray = y
@@ -111,9 +113,11 @@ def part1(Ns: list[int], repeat: int, full: bool) -> None:
 
             tc, (mc, Hc) = _best_of(run_control, repeat)
             _row(Nn, n, label, tc, Hc[:q], M_true, mc, pole)
-    print("   Markov err: max |M_k - M_k,true| / max |M_true| over k < 60. control.markov "
-          "assumes M_k = 0 for k >= m (60 samples = 1 time constant: truncation bias);\n"
-          "   vvtlab's estimate is exact up to folding beyond one PRBS period and noise.")
+    print("   Markov err: max |M_k - M_k,true| / max |M_true| over k < 60.  control.markov fits "
+          "an FIR of length m by least squares\n   over all N samples (the tail beyond m "
+          "acts as extra noise); vvtlab averages the steady-state PRBS periods after\n"
+          "   discarding the first (1 of 2, 2 of 3, 5 of 6 periods used here): exact up to "
+          "folding and noise, at FFT cost.")
 
 
 def _row(N: int, n: int, label: str, t: float, M: np.ndarray, Mt: np.ndarray,
