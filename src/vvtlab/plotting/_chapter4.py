@@ -41,7 +41,8 @@ def _save(fig: Any, path: str | os.PathLike[str] | None, title: str | None) -> A
 
 def plot_transitions(groups: Mapping[str, Mapping[str, Any]], *,
                      path: str | os.PathLike[str] | None = None,
-                     title: str | None = None) -> Any:
+                     title: str | None = None,
+                     xlim: tuple[float, float] | None = None) -> Any:
     """Reference and true cam phase of several controllers, one panel per group.
 
     Parameters
@@ -51,6 +52,8 @@ def plot_transitions(groups: Mapping[str, Mapping[str, Any]], *,
     path : path-like, optional
         Save the figure there.
     title : str, optional
+    xlim : (float, float), optional
+        Time window shown, s (default: the whole run).
 
     Returns
     -------
@@ -76,6 +79,8 @@ def plot_transitions(groups: Mapping[str, Mapping[str, Any]], *,
                 first = False
             ax.plot(t, np.asarray(res.phase), lw=1.2, label=label)
         ax.set_title(name, fontsize=10)
+        if xlim is not None:
+            ax.set_xlim(*xlim)
         ax.set_ylabel("cam phase (°CA)")
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=8)

@@ -333,7 +333,7 @@ def item_table42(ctx: ItemContext) -> Sequence[ItemResult]:
 
         name = "figures/table4-2.png"
         plot_transitions({f"{rpm} rpm": {n: runs[rpm, n].result for n in _LOOPS}
-                          for rpm in (1500, 2000)}, path=ctx.path(name),
+                          for rpm in (1500, 2000)}, path=ctx.path(name), xlim=(0.4, 0.9),
                          title="SI-HCCI transition on the EVVT physics model (Fig. 4-6/4-7)")
         figs = (name,)
     th = _means(TABLE_4_2[1500])
@@ -404,7 +404,7 @@ def item_table43(ctx: ItemContext) -> Sequence[ItemResult]:
 
         name = "figures/table4-3.png"
         plot_transitions({f"{epc} samples/cycle": {n: runs[epc, n].result for n in _LOOPS}
-                          for epc in (4, 8, 16)}, path=ctx.path(name),
+                          for epc in (4, 8, 16)}, path=ctx.path(name), xlim=(0.4, 0.9),
                          title="SI-HCCI transition at 1500 rpm, 4/8/16 samples per cycle")
         figs = (name,)
     return [ItemResult(
@@ -833,12 +833,17 @@ def item_table45(ctx: ItemContext) -> Sequence[ItemResult]:
                     "2 Hz gains " + "/".join(f"{got[n, rpm, 2.0][0]:.2f}" for rpm in (1000, 1500)
                                              for n in ("P", "OCC"))))
     n_ok = sum(x.ok for x in c)
+    lag_th, lag_vv = TABLE_4_5[1000][0.1][2], got["P", 1000, 0.1][1]
     expl = ("Virtual EVVT bench (SAE 5W20), 10° sinusoids around 20°, P = 80 and vvtlab's OCC "
             "(4.43), half-engine-speed feedforward; gain and lag from a least-squares fit of the "
             "fundamental of the true phase over whole periods after a 2 s settling. Claims of "
             "§4.6.3: " + _claims_text(c) + " The bench's speed cap and 1000 rpm governor were "
             "calibrated on this table's high-frequency roll-off and 1 Hz peak (vvtlab.plants "
-            "EVVTBench), so the trends are partly built in; the OCC's smaller lag is not.")
+            "EVVTBench), so the trends are partly built in; the OCC's smaller lag is not. "
+            f"Numbers that differ: the thesis's low-frequency lags (e.g. P {lag_th:g}° at "
+            f"0.1 Hz, a {lag_th / 360 / 0.1:.2f} s delay) are far larger than a loop with a "
+            f"~0.2 s time constant produces (vvtlab {lag_vv:.0f}°); the 1000 rpm peak is "
+            f"{peak:.2f} vs 1.33 and the 2 Hz gains are lower than printed.")
     figs: tuple[str, ...] = ()
     if ctx.figures:
         from vvtlab.plotting._chapter4 import plot_frequency_table
