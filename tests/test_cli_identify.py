@@ -111,3 +111,30 @@ def test_identify_missing_file_exit_2(tmp_path, capsys):
                  "--dt", "0.005", "--markov", "10", "--order", "1",
                  "-o", str(tmp_path / "m.json")]) == 2
     assert "none.csv" in capsys.readouterr().err
+
+
+def test_identify_output_time_column(tmp_path, capsys):
+    """--output-time: the output's sample times come from another channel (here an
+    event channel whose values are the times, shifted by 1 ms so they differ from
+    the phase channel's own stamps); same model as with the phase's own times
+    shifted alike."""
+    from test_identification_thesis import hil_sim
+
+    r = vvtlab.inverse_prbs(11, amplitude=5.0, periods=4)
+    te, ye = hil_sim(r, 2000)
+    rec = Record(dt=DT, fast={"r": r}, events={"phase": EventChannel(te, ye),
+                                                "stamp": EventChannel(te, te + 0.001)})
+    data = tmp_path / "hil.npz"
+    write_record(data, rec)
+    base = ["identify", str(data), "--input", "r", "--output", "phase", "--dt", "0.005",
+            "--markov", "60", "--order", "4", "--setup", "controller", "--controller",
+            "P:0.5", "--prbs-order", "11"]
+    assert main([*base, "--output-time", "stamp", "-o", str(tmp_path / "a.json")]) == 0
+    meta = json.loads((tmp_path / "a.json").read_text())["metadata"]
+    assert meta["output_time"] == "stamp" and meta["output_ratio"] == 3
+    ga = load_model(tmp_path / "a.json")
+    res = vvtlab.identify(r, ye, dt=DT, output_times=te + 0.001, markov=60, order=4,
+                          setup="controller", controller=0.5, prbs_order=11)
+    assert np.allclose(dc_gain(ga), dc_gain(res.model), rtol=1e-12)
+    assert main([*base, "--output-time", "nope", "-o", str(tmp_path / "b.json")]) == 2
+    assert "--output-time: 'nope'" in capsys.readouterr().err
