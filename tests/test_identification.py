@@ -332,6 +332,12 @@ def test_bad_options_name_the_argument():
     with pytest.raises(ValueError, match=r"not the autocorrelation|neither an order-6"):
         markov_prbs(np.sign(np.random.default_rng(0).standard_normal(200)), np.zeros(200),
                     prbs_order=6)
+    with pytest.raises(ValueError, match="without a sample period"):
+        identify(u, y, dt=DT, markov=10, order=1, setup="controller",
+                 controller=control.tf([0.5], [1.0], True))
+    with pytest.raises(ValueError, match=r"dt=0\.01 s but the data"):
+        identify(u, y, dt=DT, markov=10, order=1, setup="controller",
+                 controller=control.tf([0.5], [1.0], 0.01))
     with pytest.raises(TypeError, match="controller must be"):
         identify(u, y, dt=DT, markov=10, order=1, setup="controller", controller="P")
 

@@ -71,6 +71,9 @@ def as_controller(controller: object, *, dt: float | None, n_in: int, n_out: int
     else:
         raise TypeError("controller must be a gain, control.StateSpace or "
                         f"control.TransferFunction, got {type(controller).__name__}")
+    if K.dt is True:
+        raise ValueError("controller: discrete controller without a sample period (dt=True); "
+                         "give it dt in s")
     if (K.ninputs, K.noutputs) != (n_in, n_out):
         raise ValueError(f"controller must map {n_in} error(s) to {n_out} command(s), got "
                          f"{K.ninputs} input(s) and {K.noutputs} output(s)")
