@@ -107,12 +107,17 @@ def _s_poles(model: control.StateSpace) -> NDArray[np.complex128]:
 
 
 def _poles_text(p: Any) -> str:
+    """Poles as text; a conjugate pair as ``a±bj``.  A discrete pole on the negative real
+    axis maps to ``log|z|/dt + j pi/dt`` (no conjugate) and is shown as ``a+bj``."""
+    zs = np.asarray(p, dtype=complex).reshape(-1)
     out = []
-    for z in np.asarray(p, dtype=complex).reshape(-1):
-        if abs(z.imag) < 1e-6 * max(1.0, abs(z)):
+    for z in zs:
+        tol = 1e-6 * max(1.0, abs(z))
+        if abs(z.imag) < tol:
             out.append(f"{z.real:.3g}")
         elif z.imag > 0:
-            out.append(f"{z.real:.3g}±{z.imag:.3g}j")
+            paired = bool(np.any(np.abs(zs - np.conj(z)) < 1e-6 * max(1.0, abs(z))))
+            out.append(f"{z.real:.3g}{'±' if paired else '+'}{z.imag:.3g}j")
     return ", ".join(out)
 
 
@@ -554,6 +559,10 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
              ("bench linearization at 45 psi", "(3.27) is its calibration",
               f"DC {float(np.real(control.dcgain(family[(1000.0, 45.0)].true))):.1f} °/V", "")]
     nom_holds = abs(dc_mean / dc327 - 1) <= 0.15 and abs(wnm / wn327 - 1) <= 0.15
+    gap = {p: 100.0 * float(np.mean([float(dc_gain(b.second).item())
+                                     / float(np.real(control.dcgain(b.true))) - 1.0
+                                     for (_, pp), b in family.items() if pp == p]))
+           for p in _PRESSURES}
     results.append(ItemResult(
         "eq3.27",
         thesis="(3.27) 647.2/(s²+7.615s+20.67), DC 31.3 °/V (a 45 psi model, SPEC §5)",
@@ -566,8 +575,16 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
             "its identified 45 psi models (continuous, zoh d2c) as the thesis averaged for "
             "(3.35). Criterion for the conclusion 'a second-order model with this DC gain and "
             "bandwidth represents the 45 psi bench': DC gain and natural frequency within 15 %. "
-            + ("It holds; the DC gain is low by the hysteresis/dead-band loss noted for "
-               "Table 3-3." if nom_holds else "It does not hold (see table).")),
+            + ("It holds; the DC gain is low by the quantization and hysteresis/dead-band loss "
+               "measured for Table 3-3." if nom_holds else
+               "It does not hold: the bandwidth (natural frequency) agrees, but the identified "
+               "DC gain of the virtual bench at 45 psi is low by more than 15 %. This is the "
+               "same identification loss that table3-2-3-3 separates at 60 psi (1 °CA "
+               "quantization amplified by the closed-to-open-loop step, plus the spool "
+               "hysteresis and dead band reducing the small-signal gain); against the bench's "
+               f"linearization it averages {gap[45.0]:+.1f} % at 45 psi and {gap[60.0]:+.1f} % "
+               "at 60 psi over the family. vvtlab reports the identified value rather than "
+               "correcting it.")),
         table=tuple(nrows)))
     return results
 
