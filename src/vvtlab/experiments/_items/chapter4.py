@@ -458,7 +458,7 @@ def _s_poles(model: control.StateSpace) -> NDArray[np.complex128]:
 def _bench_identification(rpm: int, seed: int) -> _BenchID:
     """Closed-loop multi-rate identification on the virtual bench, Table 4-4 settings."""
     _, n, q, order = TABLE_4_4[rpm]
-    r = 20.0 + inverse_prbs(n, amplitude=10.0, periods=1)      # 81.92 s, 10° around 20°
+    r = 20.0 + inverse_prbs(n, amplitude=10.0, periods=1)      # 81.91 s, 10° around 20°
     bench = EVVTBench()
     res = simulate(bench, P_ID, r, duration=r.size * DT, rpm=float(rpm),
                    feedforward=HalfSpeedFeedforward(), initial_phase=20.0, seed=seed)
@@ -519,21 +519,29 @@ def item_table44(ctx: ItemContext) -> Sequence[ItemResult]:
                                                       for b in ids.values()]))
     holds = all(gerr[r] <= 0.10 and perr[r] <= 15.0 for r in ids)
     slow = {r: [p for p in _s_poles(b.ident.model) if abs(p) < 1.0] for r, b in ids.items()}
+    p_ratio = {r: round(120.0 / (r * 4) / DT) for r in ids}
+    p439 = np.sort_complex(np.asarray(control.ss(G_439).poles(), dtype=complex))
     expl = (
         "Simulated experiment with Table 4-4's settings: P = 70 rpm/°, inverse PRBS order 13 "
-        "(10° around 20°) as the reference, one period (81.92 s), feedforward half engine speed "
+        f"(10° around 20°) as the reference, one period ({2 * 8191 * DT:.2f} s; the thesis "
+        "prints 81.88 s), feedforward half engine speed "
         "(4.38), cam phase 4×/cycle with 1 °CA resolution, controller setup G = Ĥ1 (1 − Ĥ1)⁻¹ "
-        "K⁻¹. The exact PRBS estimator would need 4 (1500 rpm) or 6 (1000 rpm) periods of m "
-        "so that the slow samples visit every PRBS residue (SPEC §3.2); with the thesis's one "
+        f"K⁻¹. The exact PRBS estimator would need {p_ratio[1500]} (1500 rpm) or "
+        f"{p_ratio[1000]} (1000 rpm) periods of m = 8191 after the transient (one per output "
+        "period in ticks) so that the slow samples visit every PRBS residue (SPEC §3.2); with "
+        "the thesis's one "
         "period vvtlab uses its general multi-rate least-squares Markov estimator. Conclusion "
         "(§4.6.1: the closed-loop multi-rate identification gives a 4th-order model of the "
         f"bench): the identified model follows the bench's true dynamics within "
         f"{100 * max(gerr.values()):.1f} % in gain and {max(perr.values()):.1f}° in phase over "
         "0.2–2 Hz, the band around the loop's crossover that a design uses (verdict: ≤ 10 % "
         "and ≤ 15°; truth: the bench's linear model with the mean sample-and-hold delay T/2). "
-        "The numbers differ from (4.39) because the bench is a calibrated model: its gain is "
-        "1.5× (4.39)'s by design (vvtlab.plants EVVTBench KAPPA) and it has the integrator "
-        "the kinematics (4.5) require where (4.39) has the unstable pair 0.19 ± 0.18j. "
+        "The numbers differ from (4.39) because the bench is a calibrated model: its "
+        "phase-rate gain is 1.5× the mid-band gain fitted to (4.39) (vvtlab.plants EVVTBench "
+        "KAPPA; the identified |G| is "
+        f"{abs(ids[1500].g_id[i1] / ids[1500].g_439[i1]):.2f}× (4.39)'s at 1 Hz) and it has "
+        "the integrator the kinematics (4.5) require where (4.39) has the unstable pair "
+        f"{_cplx(p439[np.abs(p439) < 1.0][:1])} (and conjugate). "
         f"Slow poles (|s| < 1 rad/s) identified: 1000 rpm {_cplx(slow[1000]) or 'none'}, "
         f"1500 rpm {_cplx(slow[1500]) or 'none'}; at 1500 rpm, where the P = 70 command hits "
         f"the oil-viscosity speed cap {100 * ids[1500].saturated:.0f} % of the time, the "
