@@ -642,7 +642,7 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
             sq_runs.setdefault(f"square wave, {rpm} rpm", {})[name] = res
             res2 = _bench_run(k, r2, float(rpm), seed=ctx.seed, initial=10.0)
             ce = cycle_errors(res2.time, res2.phase, res2.reference, rpm=float(rpm), start=0.5)
-            m2 = step_response_like(res2, 30.0)
+            m2 = _overshoot_beyond(res2, 30.0)
             tr[name, rpm] = (m2, ce.mean_abs, ce.errors)
             tr_runs.setdefault(f"20° in 3 cycles, {rpm} rpm", {})[name] = res2
     table: list[tuple[str, ...]] = [("test", "rpm", "controller", "overshoot adv °",
@@ -766,7 +766,7 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
         table=tuple(table), figures=figs)]
 
 
-def step_response_like(res: SimulationResult, target: float) -> float:
+def _overshoot_beyond(res: SimulationResult, target: float) -> float:
     """Overshoot (°) of the true phase beyond ``target`` after the reference reaches it."""
     k = int(np.argmax(res.reference >= target - 1e-9))
     return float(max(np.max(res.phase[k:]) - target, 0.0))
