@@ -176,6 +176,29 @@ def test_white_noise_estimator_converges():
     assert rel_err(est.markov, M) < 0.02
 
 
+def test_white_and_fir_estimators_from_slow_samples():
+    """Multi-rate without a PRBS: slow output every 4 ticks (plus an irregular
+    event pattern), white fast input; the correlation estimator converges
+    statistically and the multi-rate FIR least squares is exact (noise-free) up to
+    the FIR truncation."""
+    rng = np.random.default_rng(17)
+    A, B, C, D = random_stable(rng, 3, 1, 1)
+    u = rng.standard_normal(120_000)
+    y = dlsim(A, B, C, D, u)[:, 0]
+    M = true_markov(A, B, C, D, 40)
+    ticks = np.arange(3, u.size, 4)
+    w = markov_white(u, y[ticks], 40, output_ticks=ticks)
+    assert w.output_ratio == 4
+    assert rel_err(w.markov, M) < 0.05  # ~ 1/sqrt(30000) statistical error
+    # FIR truncation after 120 lags is below 1e-9 for this system
+    assert np.max(np.abs(np.linalg.eigvals(A))) ** 120 < 1e-9
+    irregular = np.cumsum(rng.integers(2, 6, size=20_000))
+    irregular = irregular[irregular < u.size]
+    g = markov_general(u, y[irregular], 40, arx_order=120, output_ticks=irregular,
+                       offset=False)
+    assert rel_err(g.markov, M) < 1e-8
+
+
 def test_general_estimator_with_coloured_input_beats_white_estimator():
     rng = np.random.default_rng(5)
     A, B, C, D = random_stable(rng, 3, 1, 1)
