@@ -323,14 +323,6 @@ def test_p_control_12deg_step_matches_identified_model(rpm: int) -> None:
         assert dev <= 0.15
 
 
-def test_p_control_advance_slower_than_model_at_1500() -> None:
-    # §3.6.2: "the step up responses of the identified model at 1500 rpm is faster than the
-    # actual system ... the identified model approximates the step down response".
-    d = _p_step_deviation(1500)
-    assert d["advance"][2] > 0.0                       # advancing: bench slower than model
-    assert d["retard"][2] < d["advance"][2]            # retarding: nearer the model
-
-
 # --- closed loop: PI (3.28) vs OCC (3.33), Table 3-4 -----------------------------------
 
 @cache

@@ -478,8 +478,10 @@ class HydraulicBenchParams:
         1.0 s retarding) and Table 3-4 (10-90 % rise 0.25-0.39 s advancing,
         0.14-0.21 s retarding on 20° steps).
     rate_speed_slope : float
-        Relative change of both rates per 1000 rpm about 1200 rpm (Table 3-4:
-        rise times fall slightly with speed).
+        Relative change of both rates per 1000 rpm about 1200 rpm: 0.2, so
+        -6 % at 900 and +12 % at 1800 rpm (Table 3-4: the PI's advancing rise
+        falls from 0.39 to 0.33 s at 45 psi and from 0.33 to 0.25 s at 60 psi
+        between 900 and 1800 rpm).
     knee, dead_band, hysteresis : float
         See :class:`PhaserParams`.
     phase_min, phase_max : float
@@ -501,9 +503,9 @@ class HydraulicBenchParams:
     """
 
     null_duty: float = 2.5
-    adv_rate: dict[float, float] = field(default_factory=lambda: {45.0: 40.0, 60.0: 60.0})
-    ret_rate: dict[float, float] = field(default_factory=lambda: {45.0: 60.0, 60.0: 75.0})
-    rate_speed_slope: float = 0.0
+    adv_rate: dict[float, float] = field(default_factory=lambda: {45.0: 40.0, 60.0: 57.0})
+    ret_rate: dict[float, float] = field(default_factory=lambda: {45.0: 66.0, 60.0: 75.0})
+    rate_speed_slope: float = 0.2
     knee: float = 4.0
     dead_band: float = 0.01
     hysteresis: float = 0.05
