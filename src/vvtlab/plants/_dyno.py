@@ -260,7 +260,9 @@ class EngineDyno:
         return self._cores[_PHASERS.index(phaser)].params
 
     def small_signal_model(self) -> control.StateSpace:
-        """Diagonal 2x2 linearisation at the current speed (intake, exhaust)."""
+        """Diagonal 2x2 linearisation at the current speed (intake, exhaust), as
+        :func:`engine_dyno_model`; it leaves out the intake's transport delay
+        (``EngineDynoParams.intake_delay``, 12 ms) and the sampling delay."""
         gi = engine_dyno_model("intake", self.rpm)
         ge = engine_dyno_model("exhaust", self.rpm)
         return control.append(control.ss(gi), control.ss(ge))

@@ -623,7 +623,8 @@ class HydraulicBench:
 
     def small_signal_model(self) -> control.TransferFunction:
         """Linearisation at the current speed and oil pressure (see
-        :func:`hydraulic_bench_model`)."""
+        :func:`hydraulic_bench_model`; without the transport delay of
+        :attr:`phaser_params`, 20 ms at 45 psi, none at 60 psi)."""
         return hydraulic_bench_model(self.rpm, self.oil_psi)
 
     def null_duty(self, phase: float) -> float:
