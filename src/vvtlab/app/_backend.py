@@ -138,7 +138,8 @@ def _db(x: NDArray[np.complex128]) -> NDArray[np.float64]:
     return np.asarray(20.0 * np.log10(np.maximum(np.abs(x), 1e-300)))
 
 
-def identification_view(bench: Workbench, settings: IdentifySettings) -> IdentificationView:
+def identification_view(bench: Workbench, settings: IdentifySettings,
+                        result: Any = None) -> IdentificationView:
     """Arrange the identification result of ``bench`` for the charts.
 
     The identified map is the one whose Markov parameters came from the data:
@@ -153,7 +154,8 @@ def identification_view(bench: Workbench, settings: IdentifySettings) -> Identif
 
     from vvtlab.identification import event_ticks, fit_percent, frequency_response
 
-    result = bench.result
+    if result is None:
+        result = bench.result
     rec = bench.record
     assert result is not None and rec is not None
     dt = rec.dt

@@ -205,8 +205,11 @@ class Workbench:
             return np.asarray(rec.events[name].values), np.asarray(rec.events[name].times)
         raise ValueError(f"channel {name!r} is not in the record; it has {list(rec.channels)}")
 
-    def identify(self, settings: IdentifySettings) -> Any:
-        """Identify a model with :func:`vvtlab.identify` and keep the result."""
+    def compute_identification(self, settings: IdentifySettings) -> Any:
+        """Run :func:`vvtlab.identify` on the loaded record; the session is not changed.
+
+        Safe to call from a worker thread; :meth:`accept` then keeps the result.
+        """
         from vvtlab.app import _backend
 
         rec = self._need_record()
@@ -215,11 +218,19 @@ class Workbench:
                              f"({list(rec.fast)}), got {settings.input!r}")
         u, _ = self.channel_data(settings.input)
         y, times = self.channel_data(settings.output)
-        result = _backend.identify(u, y, dt=rec.dt, t0=rec.t0, output_times=times,
-                                   settings=settings)
+        return _backend.identify(u, y, dt=rec.dt, t0=rec.t0, output_times=times,
+                                 settings=settings)
+
+    def accept(self, result: Any, settings: IdentifySettings) -> None:
+        """Make ``result`` (identified with ``settings``) the session's model."""
         self.result = result
         self.settings = settings
         self.design = None
+
+    def identify(self, settings: IdentifySettings) -> Any:
+        """Identify a model with :func:`vvtlab.identify` and keep the result."""
+        result = self.compute_identification(settings)
+        self.accept(result, settings)
         return result
 
     def cli_command(self, settings: IdentifySettings, *, data: str = "DATA.csv",

@@ -25,10 +25,12 @@ _COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e")
 
 
 def _fig(title: str, *, x_label: str, y_label: str, x_log: bool = False,
-         y_log: bool = False, height: int = 260) -> Any:
+         y_log: bool = False, height: int = 260, window: bool = False) -> Any:
+    from bokeh.models import Range1d
     from bokeh.plotting import figure
 
-    fig = figure(title=title, height=height, sizing_mode="stretch_width",
+    extra: dict[str, Any] = {"x_range": Range1d(start=0.0, end=3.0)} if window else {}
+    fig = figure(title=title, height=height, sizing_mode="stretch_width", **extra,
                  x_axis_type="log" if x_log else "linear",
                  y_axis_type="log" if y_log else "linear",
                  tools="pan,wheel_zoom,box_zoom,reset,save")
@@ -90,6 +92,7 @@ class WorkbenchUI:
         self.pn = pn
         self.bench = bench
         self._generation = 0
+        self._lock = asyncio.Lock()
         self._seen_uploads: set[tuple[str, int]] = set()
 
         # ---- shared status line -------------------------------------------
@@ -116,7 +119,8 @@ class WorkbenchUI:
                                             sizing_mode="stretch_width")
         self.record_src = ColumnDataSource({"t": [], "y": []})
         self.record_src2 = ColumnDataSource({"t": [], "y": []})
-        self.record_fig = _fig("record", x_label="time (s)", y_label="value")
+        self.record_fig = _fig("record (first 3 s; pan or zoom for the rest)",
+                               x_label="time (s)", y_label="value", window=True)
         self.record_fig.line("t", "y", source=self.record_src, color=_COLORS[0],
                              legend_label="input")
         self.record_fig.scatter("t", "y", source=self.record_src2, color=_COLORS[1],
@@ -168,7 +172,8 @@ class WorkbenchUI:
                           line_dash="dashed")
         self.bode_ph.x_range = self.bode_mag.x_range
         self.fit_src = ColumnDataSource({"t": [], "y": [], "yhat": []})
-        self.fit_fig = _fig("time-domain fit", x_label="time (s)", y_label="output")
+        self.fit_fig = _fig("time-domain fit (deviation from the mean; first 3 s shown)",
+                            x_label="time (s)", y_label="output", window=True)
         self.fit_fig.scatter("t", "y", source=self.fit_src, size=3, color=_COLORS[1],
                              legend_label="measured")
         self.fit_fig.line("t", "yhat", source=self.fit_src, color=_COLORS[0],
@@ -336,6 +341,13 @@ class WorkbenchUI:
         t = rec.time
         self.record_src.data = {"t": t, "y": u}
         self.record_src2.data = {"t": t if ty is None else ty, "y": y}
+        self._window(self.record_fig, float(t[0]), float(t[-1]))
+
+    @staticmethod
+    def _window(fig: Any, start: float, end: float, span: float = 3.0) -> None:
+        """Show the first ``span`` seconds (PRBS records are dense); pan/zoom for more."""
+        fig.x_range.start = start
+        fig.x_range.end = min(end, start + span)
 
     def _on_channels(self, *_: Any) -> None:
         if self.bench.record is not None and self.input_sel.value and self.output_sel.value:
@@ -414,12 +426,15 @@ class WorkbenchUI:
         bench = self.bench
 
         def work() -> Any:
-            bench.identify(settings)
-            return _backend.identification_view(bench, settings)
+            result = bench.compute_identification(settings)
+            return result, _backend.identification_view(bench, settings, result)
 
         try:
-            view = await self._run(f"Identifying (q = {settings.markov}, n = "
-                                   f"{settings.order})", work)
+            async with self._lock:  # one identification at a time per page
+                if gen != self._generation:  # superseded while waiting
+                    return
+                result, view = await self._run(f"Identifying (q = {settings.markov}, "
+                                               f"n = {settings.order})", work)
         except (ValueError, TypeError, KeyError, ArithmeticError) as exc:
             if gen == self._generation:
                 self._say(f"identification failed: {exc}", "danger")
@@ -433,6 +448,7 @@ class WorkbenchUI:
             return
         if gen != self._generation:  # a newer request superseded this one
             return
+        bench.accept(result, settings)
 
         def show() -> None:
             self._show_view(view)
@@ -453,6 +469,8 @@ class WorkbenchUI:
                               "ph_d": view.phase_data_deg}
         self.fit_src.data = {"t": view.fit_time, "y": view.fit_measured,
                              "yhat": view.fit_model}
+        if len(view.fit_time):
+            self._window(self.fit_fig, float(view.fit_time[0]), float(view.fit_time[-1]))
         self.model_info.object = view.summary
         self.save_button.disabled = False
         self.design_button.disabled = not _backend.design_available()
