@@ -313,8 +313,7 @@ class PhaserCore:
         self._k = p.b / p.a1
         self._g = p.a0 / p.b
         self._mid = 0.5 * (p.phase_min + p.phase_max)
-        self._lag_cache: dict[float, float] = {}
-        self._ou_cache: dict[float, tuple[float, float]] = {}
+        self._lag_cache: dict[float, tuple[int, float, float, float, float]] = {}
 
     def set_params(self, params: PhaserParams) -> None:
         """Switch to new parameters (e.g. a new speed) keeping the state."""
@@ -401,13 +400,18 @@ class PhaserCore:
         if dt_total <= 0.0:
             return
         p = self.params
-        n = max(1, math.ceil(dt_total / p.max_step - 1e-9))
-        h = dt_total / n
-        key = round(h, 12)
-        lag = self._lag_cache.get(key)
-        if lag is None:
-            lag = math.exp(-h / self._tau)
-            self._lag_cache[key] = lag
+        key = round(dt_total, 12)
+        steps = self._lag_cache.get(key)
+        if steps is None:
+            n_new = max(1, math.ceil(dt_total / p.max_step - 1e-9))
+            h_new = dt_total / n_new
+            e_d = math.exp(-dt_total / p.drift_time)
+            steps = (n_new, h_new, math.exp(-h_new / self._tau), e_d,
+                     p.drift_std * math.sqrt(max(0.0, 1.0 - e_d * e_d)))
+            if len(self._lag_cache) > 4096:
+                self._lag_cache.clear()
+            self._lag_cache[key] = steps
+        n, h, lag, e_drift, sd_drift = steps
         # solenoid hysteresis (play operator): u is held, so the play output is
         # constant over the interval
         play = self.play
@@ -417,11 +421,10 @@ class PhaserCore:
             play = u + p.hysteresis
         # slow null drift (oil pressure variation): exact OU update once per call
         drift = self.drift
-        if p.drift_std > 0.0:
-            e = math.exp(-dt_total / p.drift_time)
-            drift = drift * e + p.drift_std * math.sqrt(max(0.0, 1.0 - e * e)) * self._normal()
+        if sd_drift > 0.0:
+            drift = drift * e_drift + sd_drift * self._normal()
         k, g, db = self._k, self._g, p.dead_band
-        va, vr = p.adv_rate, p.ret_rate
+        iva, ivr = 1.0 / p.adv_rate, 1.0 / p.ret_rate
         mexp = -1.0 / p.knee
         knee = p.knee
         lo, hi = p.phase_min, p.phase_max
@@ -432,10 +435,10 @@ class PhaserCore:
             s = target + (s - target) * lag          # spool lag, exact for frozen theta
             if s > db:                               # dead zone (spool overlap)
                 x = k * (s - db)
-                theta += h * x * (1.0 + (x / va) ** knee) ** mexp   # flow limit, advance
+                theta += h * x * (1.0 + (x * iva) ** knee) ** mexp  # flow limit, advance
             elif s < -db:
                 x = k * (s + db)
-                theta += h * x * (1.0 + (-x / vr) ** knee) ** mexp  # flow limit, retard
+                theta += h * x * (1.0 + (-x * ivr) ** knee) ** mexp  # flow limit, retard
             if theta > hi:                           # mechanical stops
                 theta = hi
             elif theta < lo:
