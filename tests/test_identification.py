@@ -142,6 +142,30 @@ def test_random_2x2_orders_1_to_8_first_100_markov_exact():
         assert rel_err(true_markov(g.A, g.B, g.C, g.D, 100), M) < 1e-8, n
 
 
+def test_two_simultaneous_prbs_inverse_and_plain_exact():
+    """An inverse and a plain PRBS of the same order at once (odd / even harmonics):
+    both columns' Markov parameters exact, single-rate and with an odd output ratio."""
+    rng = np.random.default_rng(31)
+    u1 = vvtlab.inverse_prbs(9, periods=4)
+    u2 = vvtlab.prbs(9, periods=8, offset=2.0)
+    u = np.column_stack([u1, u2])
+    for n in (2, 5):
+        A, B, C, D = random_stable(rng, n, 2, 2)
+        y = simulate(A, B, C, D, np.column_stack([u1, u2 - 2.0]))
+        M = true_markov(A, B, C, D, 100)
+        est = markov_prbs(u, y, prbs_order=9)
+        assert est.markov.shape == (511, 2, 2)
+        assert rel_err(est.markov[:100], M) < 1e-10
+        ticks = np.arange(0, u1.size, 3)
+        est3 = markov_prbs(u, y[ticks], prbs_order=9, output_ticks=ticks)
+        assert rel_err(est3.markov[:100], M) < 1e-10
+    with pytest.raises(ValueError, match="p must be odd"):
+        t4 = np.arange(0, u1.size, 4)
+        markov_prbs(u, y[t4], prbs_order=9, output_ticks=t4)
+    with pytest.raises(ValueError, match="one inverse and one plain"):
+        markov_prbs(np.column_stack([u1, -u1]), y, prbs_order=9)
+
+
 def test_output_noise_error_shrinks_as_periods_grow():
     rng = np.random.default_rng(3)
     A, B, C, D = random_stable(rng, 4, 1, 1)

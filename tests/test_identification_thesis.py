@@ -247,6 +247,38 @@ def test_pi_controller_near_pole_zero_cancellation_repairs(G, K, n, q, order):
         assert dc_gain(fix.model).item() == pytest.approx(1.0, rel=0.02)
 
 
+def test_general_setup_with_the_exact_prbs_estimator():
+    """General setup with the thesis's estimator: r1 an inverse PRBS, r2 a plain PRBS
+    of the same order at the same time (odd/even harmonics of the 2m period separate
+    them exactly).  P controller: DC within 2 %.  PI: at G2/n = 13 the general setup
+    stays accurate down to 1e-3 Hz; at G1/n = 9 the folded H1 and H2 (folded with
+    opposite signs) make it lose low-frequency gain too (measured 0.92 at 0.01 Hz,
+    like the controller setup), and the near pole/zero cancellation repairs both."""
+    out = {}
+    for G, K, n, q, order in [(G1, 0.2, 8, 10, 1), (G2, 0.2, 11, 60, 2), *PI_CASES]:
+        r1 = vvtlab.inverse_prbs(n, periods=2)
+        r2 = vvtlab.prbs(n, periods=4)  # same 2m span: 4 periods of m
+        y = loop_sim(G, K, r1, r2)
+        u = np.column_stack([r1, r2])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            raw = identify(u, y, dt=DT, markov=q, order=order, setup="general",
+                           prbs_order=n, cancel=False)
+            fix = identify(u, y, dt=DT, markov=q, order=order, setup="general",
+                           prbs_order=n)
+        assert raw.method == "prbs" and raw.estimate.prbs_kind == "inverse+plain"
+        lo = ratio_to_true(raw.model, G, [1e-3, 1e-2])
+        out[(n, K == 0.2)] = lo
+        print(f"general/PRBS n={n} {'P' if K == 0.2 else 'PI'}: raw |G_id/G| at 1e-3, "
+              f"1e-2 Hz = {np.round(lo, 4)}, DC after cancellation "
+              f"{dc_gain(fix.model).item():.4f}")
+        assert dc_gain(fix.model).item() == pytest.approx(1.0, rel=0.02)
+        if K == 0.2:
+            assert dc_gain(raw.model).item() == pytest.approx(1.0, rel=0.02)
+    assert np.all(np.abs(out[(13, False)] - 1) < 0.01)
+    assert out[(9, False)][1] < 0.95  # G1, n = 9: low-frequency gain lost
+
+
 def test_approach_a_and_b_almost_identical():
     """§2.4.1: (a) solve in discrete time then d2c; (b) d2c then solve in continuous time."""
     K = control.tf([0.2, 5.0], [1.0, 0.0])

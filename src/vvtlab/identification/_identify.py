@@ -152,7 +152,9 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
         Markov estimator: exact periodic PRBS, white-noise correlation, or
         OKID / ARX least squares (FIR least squares for a slow output).
         ``"auto"``: ``"prbs"`` when ``prbs_order`` is given or a single input
-        is detected to be a PRBS, else ``"general"``.
+        is detected to be a PRBS, else ``"general"``.  The general setup can use
+        ``"prbs"`` with ``r1`` an inverse and ``r2`` a plain PRBS of the same
+        order (separated exactly on odd/even harmonics, :func:`markov_prbs`).
     t0 : float, optional
         Time of the first fast sample, s.
     discard_periods : int, optional
@@ -267,10 +269,10 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
                 meth = "general"
         else:
             meth = "general"
-    if meth == "prbs" and m_in != 1:
-        raise ValueError(f"method='prbs' takes a single excitation column, got {m_in}; "
-                         "use method='general' (e.g. for the general setup's two "
-                         "simultaneous excitations)")
+    if meth == "prbs" and m_in > 2:
+        raise ValueError(f"method='prbs' takes one excitation column, or two (an inverse "
+                         f"and a plain PRBS of the same order), got {m_in}; use "
+                         "method='general'")
     # ---- Markov parameters
     if meth == "prbs":
         est = markov_prbs(U, Y, dt=d, prbs_order=prbs_order, discard_periods=discard_periods,

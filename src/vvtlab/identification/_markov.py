@@ -297,8 +297,10 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
 
     Parameters
     ----------
-    u : array_like, shape (N,) or (N, 1)
+    u : array_like, shape (N,), (N, 1) or (N, 2)
         Fast-rate PRBS input (plain m-sequence or inverse PRBS, any offset).
+        Two columns: one inverse and one plain PRBS of the same order applied
+        at the same time (e.g. ``r1`` and ``r2`` of the general setup), see Notes.
     y : array_like, shape (N, p), or (K, p) with ``output_ticks``
         Output, at every fast tick or only at ``output_ticks``.
     dt : float, optional
@@ -364,6 +366,13 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
     ``a |H(-1)| / m`` (negligible for low-pass plants sampled fast) — pass
     ``output_offset`` when it is known.
 
+    Two simultaneous excitations: over the common period ``2m`` an inverse
+    PRBS (antiperiodic) has only odd harmonics and a plain PRBS (period ``m``)
+    only even ones, so correlating one steady-state ``2m`` period of ``y`` with
+    either input cancels the other's response exactly; each column then gets
+    its own formula above.  The slow output must visit every residue of ``2m``
+    (``p`` odd), and ``y`` must be a deviation from its operating point.
+
     References
     ----------
     Z. Ren, thesis §2.2, eq. (2.1)-(2.8); G. Zhu, "Weighted multirate q-Markov
@@ -383,15 +392,18 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
     if kind not in ("auto", "inverse", "plain"):
         raise ValueError(f"kind must be one of 'auto', 'inverse', 'plain', got {kind!r}")
     U = _as_2d(u, "u")
-    if U.shape[1] != 1:
-        raise ValueError(f"u: method 'prbs' takes one input channel, got {U.shape[1]}; "
-                         "excite the inputs in separate records or use method='general'")
     Y = _as_2d(y, "y")
     ticks = _check_ticks(output_ticks, U.shape[0], Y.shape[0])
     if prbs_order is not None and (isinstance(prbs_order, bool)
                                    or not isinstance(prbs_order, (int, np.integer))
                                    or not 2 <= int(prbs_order) <= 20):
         raise ValueError(f"prbs_order must be an integer in 2..20, got {prbs_order!r}")
+    if U.shape[1] == 2:
+        return _markov_prbs_pair(U, Y, ticks, d, prbs_order, discard_periods, output_offset)
+    if U.shape[1] != 1:
+        raise ValueError(f"u: method 'prbs' takes one input channel, or two (an inverse and "
+                         f"a plain PRBS of the same order), got {U.shape[1]}; excite the "
+                         "inputs in separate records or use method='general'")
     u1 = U[:, 0]
     N = u1.shape[0]
     n, kd, period, a, offset = _detect_prbs(u1, prbs_order, kind)
@@ -498,6 +510,95 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
     return MarkovEstimate(markov=M[:, :, None], method="prbs", dt=d, prbs_order=n,
                           prbs_kind=kd, period=period, periods_used=float(per_used),
                           discarded=start, amplitude=a, input_offset=np.array([offset]),
+                          output_ratio=ratio, notes=tuple(notes))
+
+
+def _markov_prbs_pair(U: NDArray[np.float64], Y: NDArray[np.float64],
+                      ticks: NDArray[np.int64] | None, d: float, prbs_order: int | None,
+                      discard_periods: int | None,
+                      output_offset: float | ArrayLike | None) -> MarkovEstimate:
+    """Two simultaneous excitations: one inverse and one plain PRBS of the same order.
+
+    Over the common period ``2m`` the inverse PRBS (antiperiodic) lives on the odd
+    harmonics and the plain PRBS (period ``m``) on the even ones, so the two
+    responses separate exactly: correlating one ``2m`` steady-state period of
+    ``y`` with either input cancels the other's contribution identically."""
+    N = U.shape[0]
+    info = []
+    for j in range(2):
+        try:
+            info.append(_detect_prbs(U[:, j], prbs_order, "auto"))
+        except ValueError as exc:
+            raise ValueError(f"u[:, {j}]: {exc}") from exc
+    kinds = [i[1] for i in info]
+    orders = [i[0] for i in info]
+    if sorted(kinds) != ["inverse", "plain"] or orders[0] != orders[1]:
+        raise ValueError("u: two simultaneous PRBS excitations must be one inverse and one "
+                         "plain PRBS of the same order (they occupy the odd and the even "
+                         f"harmonics of the 2m period); got {kinds[0]} order {orders[0]} "
+                         f"and {kinds[1]} order {orders[1]} — use method='general'")
+    n = orders[0]
+    m = mseq_period(n)
+    P = 2 * m
+    if N < P:
+        raise ValueError(f"u: record of {N} samples is shorter than one common period "
+                         f"2m = {P} of the two order-{n} PRBS")
+    n_per = N // P
+    disc = (1 if n_per >= 2 else 0) if discard_periods is None else int(discard_periods)
+    if disc < 0:
+        raise ValueError(f"discard_periods must be a non-negative integer, got "
+                         f"{discard_periods!r}")
+    notes: list[str] = []
+    if n_per - disc < 1:
+        raise ValueError(f"u: record holds {n_per} whole period(s) of {P} samples; with "
+                         f"discard_periods={disc} nothing is left")
+    if disc == 0:
+        notes.append("only one common period: no transient period discarded")
+    start, stop = disc * P, n_per * P
+    p = Y.shape[1]
+    if ticks is None:
+        ys, kk = Y[start:stop], np.arange(start, stop)
+    else:
+        sel = (ticks >= start) & (ticks < stop)
+        ys, kk = Y[sel], ticks[sel]
+    if output_offset is not None:
+        ys = ys - np.broadcast_to(np.asarray(output_offset, dtype=float), (p,))
+    res = (kk - start) % P
+    count = np.bincount(res, minlength=P)
+    missing = int(np.sum(count == 0))
+    ratio = _output_ratio(ticks)
+    if missing:
+        extra = ""
+        if ratio is not None and math.gcd(ratio, P) > 1:
+            extra = (f" The output comes every p = {ratio} ticks and gcd(p, 2m) = "
+                     f"{math.gcd(ratio, P)}: with an inverse and a plain PRBS together every "
+                     "residue of 2m is needed, so p must be odd and coprime to m.")
+        raise ValueError(f"output_times: the slow output samples visit {P - missing} of the "
+                         f"{P} residues of the common 2m period.{extra}")
+    acc = np.zeros((P, p))
+    np.add.at(acc, res, ys)
+    yper = acc / count[:, None]
+    c = m / (m + 1.0)
+    Ms = []
+    for j in range(2):
+        _, kd, _, a, off = info[j]
+        w = (U[start:start + P, j] - off) / a
+        R = _circ_xcorr(yper, w)
+        if kd == "inverse":
+            alt = np.where(np.arange(m) % 2 == 0, 1.0, -1.0)
+            Mj = c * (R[:m] + alt[:, None] * (alt @ R[:m])[None, :])
+        else:
+            Mj = c * (R[:m] + R[:m].sum(axis=0)[None, :])
+        Ms.append(Mj / a)
+    M = np.stack(Ms, axis=2)
+    notes.append("two excitations: inverse and plain PRBS separated on odd/even harmonics; "
+                 "the plain PRBS has a DC component, so y must be a deviation from the "
+                 "operating point (or pass output_offset)")
+    return MarkovEstimate(markov=M, method="prbs", dt=d, prbs_order=n,
+                          prbs_kind="+".join(kinds), period=P,
+                          periods_used=float((stop - start) / P), discarded=start,
+                          amplitude=float(info[0][3]),
+                          input_offset=np.array([info[0][4], info[1][4]]),
                           output_ratio=ratio, notes=tuple(notes))
 
 
