@@ -22,6 +22,25 @@ Model tools
 -----------
 d2c, cancel_pole_zero, minimal_realization, remove_mode, balanced_truncation, siso_zeros,
 dc_gain, frequency_response, fit_percent
+
+Choices made (and where they are documented)
+--------------------------------------------
+- Event samples between controller ticks go to the tick at or after them
+  (``ceil``, :func:`event_ticks`); the identified fast-rate model lumps the
+  sampling delay (thesis Fig. 3-4).
+- Exact PRBS estimator: steady-state periods averaged, the first discarded by
+  default; slow outputs are folded onto the residues of one period, which needs
+  ``gcd(p, m) = 1`` and enough periods (checked, :func:`markov_prbs`).  The
+  inverse PRBS rejects an output offset (exactly unless every residue is seen
+  in one half period only); the plain PRBS needs deviation data.
+- Two simultaneous excitations (general setup): an inverse and a plain PRBS of
+  one order (odd/even harmonics), or any inputs with the OKID estimator.
+- ``order`` in :func:`identify` is the order of the identified (closed-loop)
+  model, as in thesis Table 2-4; the plant comes out after the setup formula and
+  the near pole/zero cancellation (SISO: origin band ``cancel_tol`` rad/s, or
+  ``|s_p - s_z| <= cancel_rtol |Re s_p|``; MIMO: minimal realization only).
+- Continuous controllers are discretized by Tustin (``controller_discretization``)
+  for approach (a); approach (b) solves with the continuous controller.
 """
 
 from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
