@@ -113,6 +113,8 @@ def test_workbench_load_and_cli_command(tmp_path):
     ({"setup": "closed"}, "setup must be one of"),
     ({"method": "magic"}, "method must be one of"),
     ({"setup": "controller", "controller": None}, "controller: the 'controller' setup"),
+    ({"setup": "general", "controller": "P:1"}, "needs the two excitations"),
+    ({"input": "r1,r2"}, "setup takes one input channel"),
 ])
 def test_settings_errors_name_the_argument(kwargs, match):
     base = {"input": "r", "output": "y", "markov": 60, "order": 2}
@@ -235,3 +237,15 @@ def test_create_app_builds_without_a_server(tmp_path):
 
     layout = create_app(tmp_path)
     assert hasattr(layout, "servable")  # a Panel layout: the same page in Jupyter
+
+
+def test_upload_real_daisy_csv_with_its_own_time_column(tmp_path, shared_dir):
+    # measured data (DaISy heat exchanger, KU Leuven): time column 'ts', input q, output th
+    data = (shared_dir / "data" / "daisy" / "exchanger.csv").read_bytes()
+    wb = Workbench(tmp_path)
+    with pytest.raises(UploadError, match="no time column"):
+        wb.load_upload(data, "exchanger.csv")
+    rec = wb.load_upload(data, "exchanger.csv", time_column="ts")
+    assert rec.dt == 1.0 and rec.n_samples == 4000
+    guess = wb.guess_settings()
+    assert (guess["input"], guess["output"], guess["setup"]) == ("q", "th", "open-loop")

@@ -99,7 +99,7 @@ def save_identified(path: Path, result: Any, settings: IdentifySettings, *,
     metadata = {
         "created_by": f"vvtlab app (vvtlab {__version__})",
         "data": source,
-        "input": [settings.input], "output": settings.output,
+        "input": list(settings.inputs), "output": settings.output,
         "output_time": settings.output if event_output else None,
         "dt": result.dt, "setup": result.setup, "method": result.method,
         "approach": result.approach, "markov": result.q, "order": result.order,
@@ -165,9 +165,10 @@ def identification_view(bench: Workbench, settings: IdentifySettings,
     freq = np.logspace(-2, np.log10(0.98 * 0.5 / dt), 300)
     h_m = frequency_response(fitted, freq)[:, 0, 0]
     h_d = np.asarray(control.frequency_response(fir, 2 * np.pi * freq).complex).reshape(-1)
-    u, _ = bench.channel_data(settings.input)
+    u = bench.input_data(settings)
     y, times = bench.channel_data(settings.output)
-    sim = control.forced_response(fitted[0, 0], T=rec.time, U=u - float(np.mean(u)))
+    u_dev = (u - np.mean(u, axis=0)).T  # (m, N): every excitation drives the model
+    sim = control.forced_response(fitted[0, :], T=rec.time, U=u_dev)
     yhat_fast = np.asarray(sim.outputs).reshape(-1)
     if times is None:
         t_fit, idx = rec.time, np.arange(rec.n_samples)

@@ -82,6 +82,11 @@ class IdentifySettings:
     prbs_order: int | None = None
     method: str = "auto"
 
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        """Input channel names (``input`` is ``"r"`` or ``"r1,r2"`` as for the CLI)."""
+        return tuple(c.strip() for c in self.input.split(",") if c.strip())
+
     def __post_init__(self) -> None:
         for name in ("markov", "order"):
             value = getattr(self, name)
@@ -94,6 +99,13 @@ class IdentifySettings:
             raise ValueError(f"setup must be one of {SETUPS}, got {self.setup!r}")
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        ins = self.inputs
+        if self.setup == "general" and len(ins) != 2:
+            raise ValueError("input: the 'general' setup needs the two excitations r1 and r2 "
+                             f"(two input channels), got {list(ins)}")
+        if self.setup != "general" and len(ins) != 1:
+            raise ValueError(f"input: the {self.setup!r} setup takes one input channel, "
+                             f"got {list(ins)}")
         if self.setup != "open-loop" and not self.controller:
             raise ValueError(f"controller: the {self.setup!r} setup needs the controller "
                              "used in the experiment (e.g. P:0.5 or PI:0.2,0.1)")
@@ -136,10 +148,11 @@ class Workbench:
         self.design = None
         return self.record
 
-    def load_upload(self, data: bytes, filename: str, *, dt: float | None = None) -> Record:
+    def load_upload(self, data: bytes, filename: str, *, dt: float | None = None,
+                    time_column: str | None = None) -> Record:
         """Load an uploaded record (see :func:`vvtlab.app._uploads.read_upload`)."""
         rec = read_upload(data, filename, workdir=self.workdir,
-                          max_bytes=self.max_upload_bytes, dt=dt)
+                          max_bytes=self.max_upload_bytes, dt=dt, time_column=time_column)
         self.record = rec
         shown = re.sub(r"[^\w .()-]", "_", os.path.basename(str(filename)))[:80]
         self.source = f"upload: {shown}"
@@ -184,9 +197,12 @@ class Workbench:
         md = rec.metadata
         ins = self.input_channels()
         outs = self.output_channels()
+        inp = "r" if "r" in ins else ins[0]
+        # an event channel (cam phase) if any, else the last other fast channel
+        others = [c for c in outs if c != inp]
         guess: dict[str, Any] = {
-            "input": "r" if "r" in ins else ins[0],
-            "output": outs[0] if outs else ins[0],
+            "input": inp,
+            "output": (list(rec.events) or others[-1:] or [inp])[0],
             "setup": "controller" if md.get("controller") else "open-loop",
             "controller": md.get("controller", ""),
             "prbs_order": int(md["prbs_order"]) if md.get("prbs_order", "").isdigit() else None,
@@ -205,6 +221,11 @@ class Workbench:
             return np.asarray(rec.events[name].values), np.asarray(rec.events[name].times)
         raise ValueError(f"channel {name!r} is not in the record; it has {list(rec.channels)}")
 
+    def input_data(self, settings: IdentifySettings) -> NDArray[np.float64]:
+        """The excitation: ``(N,)`` for one input, ``(N, 2)`` for the general setup."""
+        cols = [self.channel_data(c)[0] for c in settings.inputs]
+        return cols[0] if len(cols) == 1 else np.column_stack(cols)
+
     def compute_identification(self, settings: IdentifySettings) -> Any:
         """Run :func:`vvtlab.identify` on the loaded record; the session is not changed.
 
@@ -213,10 +234,11 @@ class Workbench:
         from vvtlab.app import _backend
 
         rec = self._need_record()
-        if settings.input not in rec.fast:
-            raise ValueError(f"input must be a fast channel of the record "
-                             f"({list(rec.fast)}), got {settings.input!r}")
-        u, _ = self.channel_data(settings.input)
+        for name in settings.inputs:
+            if name not in rec.fast:
+                raise ValueError(f"input must be a fast channel of the record "
+                                 f"({list(rec.fast)}), got {name!r}")
+        u = self.input_data(settings)
         y, times = self.channel_data(settings.output)
         return _backend.identify(u, y, dt=rec.dt, t0=rec.t0, output_times=times,
                                  settings=settings)

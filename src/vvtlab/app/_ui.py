@@ -112,6 +112,8 @@ class WorkbenchUI:
         self.upload_dt = pn.widgets.FloatInput(
             name="dt (s) for files without a time column t", value=None, step=0.001,
             width=260)
+        self.upload_tcol = pn.widgets.TextInput(
+            name="time column, if not t", placeholder="e.g. ts", width=260)
         self.example_button = pn.widgets.Button(name="Load the virtual-bench example",
                                                 button_type="primary",
                                                 css_classes=["vvt-example"])
@@ -130,6 +132,8 @@ class WorkbenchUI:
 
         # ---- step 2: identify -----------------------------------------------
         self.input_sel = pn.widgets.Select(name="input (fast channel)", options=[], width=180)
+        self.input2_sel = pn.widgets.Select(name="second input r2 (general setup)",
+                                            options=[""], value="", width=200)
         self.output_sel = pn.widgets.Select(name="output", options=[], width=180)
         self.setup_sel = pn.widgets.Select(name="setup", options=list(SETUPS),
                                            value="open-loop", width=160)
@@ -250,12 +254,14 @@ class WorkbenchUI:
             pn.pane.Markdown("### 1 · Load a record\nCSV, MATLAB .mat, NPZ or MDF4 "
                              f"(at most {format_size(self.bench.max_upload_bytes)}); "
                              "the file's name is never used as a path on the server."),
-            pn.Row(self.dropper, pn.Column(self.upload_dt, self.example_button)),
+            pn.Row(self.dropper, pn.Column(self.upload_dt, self.upload_tcol),
+                   self.example_button),
             self.record_info, self.record_fig,
             css_classes=["vvt-step-load"], sizing_mode="stretch_width")
         ident = pn.Column(
             pn.pane.Markdown("### 2 · Identify (multi-rate q-Markov COVER)"),
-            pn.Row(self.input_sel, self.output_sel, self.setup_sel, self.controller_in),
+            pn.Row(self.input_sel, self.input2_sel, self.output_sel, self.setup_sel,
+                   self.controller_in),
             pn.Row(self.prbs_in, self.method_sel, self.identify_button),
             pn.Row(self.markov_slider, self.order_slider),
             pn.Row(pn.Column(self.sv_fig, sizing_mode="stretch_width", css_classes=["vvt-sv"]),
@@ -317,6 +323,8 @@ class WorkbenchUI:
         guess = bench.guess_settings()
         self.input_sel.options = bench.input_channels()
         self.input_sel.value = guess["input"]
+        self.input2_sel.options = ["", *bench.input_channels()]
+        self.input2_sel.value = ""
         self.output_sel.options = bench.output_channels()
         self.output_sel.value = guess["output"]
         self.setup_sel.value = guess["setup"]
@@ -391,11 +399,14 @@ class WorkbenchUI:
         name, data = new[-1]
         self._seen_uploads.add((name, len(data)))
         dt = self.upload_dt.value
+        tcol = (self.upload_tcol.value or "").strip() or None
         try:
             await self._run("Reading the upload",
-                            lambda: self.bench.load_upload(data, name, dt=dt))
+                            lambda: self.bench.load_upload(data, name, dt=dt, time_column=tcol))
         except UploadError as exc:
-            self._say(str(exc), "danger")
+            hint = (" — enter the sample period in the dt field (or the time column's name) "
+                    "and upload the file again") if "time column" in str(exc) else ""
+            self._say(f"{exc}{hint}", "danger")
             return
         except Exception as exc:  # never let a bad file take the page down
             self._say(f"could not read the uploaded file: {type(exc).__name__}: {exc}",
@@ -405,7 +416,9 @@ class WorkbenchUI:
 
     def _settings(self) -> IdentifySettings:
         return IdentifySettings(
-            input=str(self.input_sel.value), output=str(self.output_sel.value),
+            input=",".join(c for c in (str(self.input_sel.value or ""),
+                                        str(self.input2_sel.value or "")) if c),
+            output=str(self.output_sel.value),
             markov=int(self.markov_slider.value or 0),
             order=int(self.order_slider.value or 0),
             setup=str(self.setup_sel.value),

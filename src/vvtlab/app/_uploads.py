@@ -72,7 +72,8 @@ def upload_suffix(filename: str) -> str:
 
 
 def read_upload(data: bytes, filename: str, *, workdir: str | os.PathLike[str],
-                max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES, dt: float | None = None) -> Record:
+                max_bytes: int = DEFAULT_MAX_UPLOAD_BYTES, dt: float | None = None,
+                time_column: str | None = None) -> Record:
     """Read an uploaded record file.
 
     Parameters
@@ -89,6 +90,8 @@ def read_upload(data: bytes, filename: str, *, workdir: str | os.PathLike[str],
         Size limit; larger uploads are refused before anything is written.
     dt : float, optional
         Fast-grid period, s, for files without a time column ``t``.
+    time_column : str, optional
+        Name of the fast grid's time column when it is not ``t``.
 
     Returns
     -------
@@ -123,7 +126,7 @@ def read_upload(data: bytes, filename: str, *, workdir: str | os.PathLike[str],
             fh.write(bytes(data))
         try:
             return read_record(tmp_path, fmt=UPLOAD_SUFFIXES[suffix],  # type: ignore[arg-type]
-                               dt=dt)
+                               dt=dt, time_column=time_column or None)
         except (ValueError, TypeError, KeyError, OSError, EOFError) as exc:
             msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
             msg = msg.replace(str(tmp_path), "the uploaded file")
