@@ -23,6 +23,7 @@ Choices not fixed by the thesis (documented in each item's explanation):
 
 from __future__ import annotations
 
+import functools
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -36,11 +37,11 @@ from numpy.typing import NDArray
 from vvtlab.design import (
     THESIS_OCC,
     GainScheduledController,
+    OCCDesign,
     discretize,
     lpv_plant,
     occ,
     thesis_baseline,
-    thesis_controller,
     thesis_occ,
     thesis_plant,
 )
@@ -198,6 +199,12 @@ def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
         worst = max(worst, rel)
         rows.append((label, name, printed, f"{got:.5g}", f"{rel:.2f} %", verdict))
     return _CoefCheck(rows=rows, ok=bool(ok), worst_pct=worst, n_printed_precision=n_ulp)
+
+
+@functools.cache
+def _thesis_design(eq: str) -> OCCDesign:
+    """:func:`thesis_occ` once per process (the items share the printed designs)."""
+    return thesis_occ(eq)
 
 
 def _step_linear(G: control.StateSpace, K: control.StateSpace, t: _F) -> _F:
@@ -455,7 +462,9 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                "carry an engine-cycle mode (8.3/12.5 Hz)",
         vvtlab=f"2nd-order DC {dcs[0]:.1f} / {dcs[1]:.1f} °/V from the virtual bench; the same "
                f"experiment on its linearization {b1000.linear_dc[0]:.1f} / "
-               f"{b1500.linear_dc[0]:.1f} °/V",
+               f"{b1500.linear_dc[0]:.1f} °/V; "
+               + ("no engine-cycle mode in the full-order fits" if not any(eng_modes) else
+                  "an engine-cycle mode in the full-order fit"),
         verdict="holds" if all(holds) else "differs",
         explanation=(
             "Table 3-2 settings (PRBS order 13, 12 °CA about -14 °CA, P = 0.1 V/°, 60 psi, q = 90 "
@@ -613,8 +622,10 @@ def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
     steps: dict[str, _F] = {}
     info: dict[str, Any] = {}
     for eq in ("3.31", "3.32", "3.33", "3.40"):
-        d = thesis_occ(eq)
-        k = thesis_controller(eq)
+        d = _thesis_design(eq)
+        # the printed units are the design's for these four (output_scale 1)
+        assert THESIS_OCC[eq].output_scale == 1.0
+        k = d.controller
         num_p, den_p, sign = _PRINTED[eq]
         chk = _compare_printed(k, num_p, den_p, sign=sign, label=f"({eq})")
         info[eq] = (d, k, chk)
@@ -767,7 +778,7 @@ def _lpv_controller() -> tuple[GainScheduledController, dict[tuple[float, float]
 @reproduction_item("table3-4", "table3-6-3-7")
 def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
     k_pi = thesis_baseline("3.28")
-    k_occ = thesis_occ("3.33").controller
+    k_occ = _thesis_design("3.33").controller
     lpv, _ = _lpv_controller()
     reps: dict[tuple[str, float, float], StepReport] = {}
     shown: dict[str, Any] = {}
@@ -1101,7 +1112,7 @@ _TABLE_3_10_11: dict[tuple[str, str, float, str], tuple[float, ...]] = {
 @reproduction_item("table3-10-3-11")
 def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
     k_pi = control.ss(thesis_baseline("3.36"))
-    k_occ = control.ss(thesis_occ("3.40").controller)
+    k_occ = control.ss(_thesis_design("3.40").controller)
     dur = _STEP_DURATION
     t = time_grid(dur, DT)
     ref = _step_reference(t, -30.0, -10.0)
