@@ -146,11 +146,13 @@ def test_controller_spec_matches_the_cli():
         parse_controller("PID:1")
 
 
-def test_cli_app_bad_arguments_exit_2(capsys):
+def test_cli_app_bad_arguments_exit_2(capsys, tmp_path):
     assert main(["app", "--port", "0"]) == 2
     assert "--port" in capsys.readouterr().err
     assert main(["app", "--max-upload-mb", "-1"]) == 2
     assert "--max-upload-mb" in capsys.readouterr().err
+    assert main(["app", "--workdir", str(tmp_path / "missing")]) == 2
+    assert "workdir does not exist" in capsys.readouterr().err
 
 
 def test_dropper_refuses_oversized_upload_server_side():

@@ -31,10 +31,12 @@ def run(args: argparse.Namespace) -> int:
     if not 1 <= args.port <= 65535:
         raise ValueError(f"--port must be in 1..65535, got {args.port}")
     try:
-        from vvtlab.app import serve
+        import panel  # noqa: F401  (the optional 'app' extra)
     except ImportError as exc:
         raise ValueError("the workbench needs Panel: pip install 'vvtlab[app]' "
                          f"({exc})") from exc
+    from vvtlab.app import serve
+
     serve(port=args.port, host=args.host, workdir=args.workdir,
           max_upload_bytes=int(args.max_upload_mb * 1_000_000), show=args.show)
     return 0
