@@ -146,14 +146,57 @@ def _real_poly(roots: NDArray[np.complex128]) -> NDArray[np.float64]:
     return np.real(c)
 
 
+def _root_blocks(roots: NDArray[np.complex128]) -> list[NDArray[np.complex128]]:
+    """Roots grouped into real-coefficient blocks: conjugate pairs, pairs of reals, a
+    leftover real."""
+    r = _conj_clean(np.asarray(roots, dtype=complex))
+    cplx = sorted([x for x in r if x.imag > 0], key=lambda x: (abs(x), x.real))
+    reals = sorted([x.real for x in r if x.imag == 0])
+    blocks: list[NDArray[np.complex128]] = [np.array([x, np.conj(x)]) for x in cplx]
+    for i in range(0, len(reals) - 1, 2):
+        blocks.append(np.array(reals[i:i + 2], dtype=complex))
+    if len(reals) % 2:
+        blocks.append(np.array([reals[-1]], dtype=complex))
+    return blocks
+
+
 def _from_zp(zeros: NDArray[np.complex128], poles: NDArray[np.complex128], ref: complex,
              target: complex, dt: float) -> control.StateSpace:
-    num = _real_poly(zeros)
-    den = _real_poly(poles)
-    val = np.polyval(num, ref) / np.polyval(den, ref)
+    """Real state-space model with the given zeros and poles, scaled so that its value
+    at ``ref`` is ``target``: a series of first/second-order sections (no high-degree
+    polynomials, which lose accuracy)."""
+    pb = _root_blocks(poles)
+    zb = sorted(_root_blocks(zeros), key=len, reverse=True)
+    if len(zeros) > len(poles):
+        raise ValueError("model would be improper (more zeros than poles)")
+    cap = [len(x) for x in pb]
+    assigned: list[list[NDArray[np.complex128]]] = [[] for _ in pb]
+    for blk in zb:
+        j = next((i for i in range(len(pb)) if cap[i] >= len(blk)), None)
+        if j is None:  # a complex zero pair and only first-order sections left: merge
+            i1 = [i for i in range(len(pb)) if cap[i] >= 1][:2]
+            merged = np.concatenate([pb[i1[0]], pb[i1[1]]])
+            zs_m = assigned[i1[0]] + assigned[i1[1]]
+            cap_m = cap[i1[0]] + cap[i1[1]]
+            for i in sorted(i1, reverse=True):
+                del pb[i], cap[i], assigned[i]
+            pb.append(merged)
+            cap.append(cap_m)
+            assigned.append(zs_m)
+            j = len(pb) - 1
+        assigned[j].append(blk)
+        cap[j] -= len(blk)
+    sys: control.StateSpace | None = None
+    for pbk, zbl in zip(pb, assigned, strict=True):
+        zr = np.concatenate(zbl) if zbl else np.zeros(0, dtype=complex)
+        sec = control.tf2ss(control.TransferFunction(_real_poly(zr), _real_poly(pbk), dt))
+        sys = sec if sys is None else control.series(sys, sec)
+    if sys is None:
+        sys = control.StateSpace(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
+                                 [[1.0]], dt)
+    val = complex(np.squeeze(sys(ref)))
     k = float(np.real(target / val)) if val != 0 else 0.0
-    tf = control.TransferFunction(k * num, den, dt)
-    return control.tf2ss(tf)
+    return control.StateSpace(sys.A, sys.B, k * np.asarray(sys.C), k * np.asarray(sys.D), dt)
 
 
 def _to_s(roots: NDArray[np.complex128], dt: float) -> NDArray[np.complex128]:
