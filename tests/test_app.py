@@ -251,3 +251,38 @@ def test_upload_real_daisy_csv_with_its_own_time_column(tmp_path, shared_dir):
     assert rec.dt == 1.0 and rec.n_samples == 4000
     guess = wb.guess_settings()
     assert (guess["input"], guess["output"], guess["setup"]) == ("q", "th", "open-loop")
+
+
+def test_identification_runs_off_the_event_loop_with_progress(tmp_path):
+    # "never freezes": while the page's identification runs, the server's event
+    # loop keeps serving (here: a ticker coroutine) and the progress bar is shown
+    import asyncio
+
+    pytest.importorskip("panel")
+    from vvtlab.app._ui import WorkbenchUI
+
+    ui = WorkbenchUI(Workbench(tmp_path))
+    ui.bench.load_example()
+    ui._record_loaded()
+    assert ui.order_slider.value == 2 and ui.output_sel.value == "phase"
+    seen = {"ticks": 0, "progress": False}
+    done = asyncio.Event()
+
+    async def ticker() -> None:
+        while not done.is_set():
+            seen["ticks"] += 1
+            seen["progress"] |= bool(ui.progress.visible and ui.progress.active)
+            await asyncio.sleep(0.005)
+
+    async def run() -> None:
+        task = asyncio.create_task(ticker())
+        await asyncio.sleep(0)
+        await ui._on_identify()
+        done.set()
+        await task
+
+    asyncio.run(run())
+    assert "Identified: order 2" in ui.status.object
+    assert seen["progress"] and seen["ticks"] >= 5
+    assert not ui.progress.visible  # hidden again afterwards
+    assert "2 states" in ui.model_info.object and not ui.save_button.disabled
