@@ -1,8 +1,9 @@
 """Thesis reproduction, chapter 3: summary.json has every item, verdicts are valid and
 explained, and the identification/design items that must match do match (on the numbers).
 
-One run of ``reproduce("chapter3")`` (module-scoped fixture); the numbers are read back
-from the ``tables/*.csv`` files the run wrote, so the test checks what a reader sees.
+One run of ``reproduce("chapter3")`` (module-scoped fixture, ~40 s on an idle 2-core
+machine, up to ~100 s when the machine is shared); the numbers are read back from the
+``tables/*.csv`` files the run wrote, so the test checks what a reader sees.
 """
 
 from __future__ import annotations
@@ -15,8 +16,6 @@ from pathlib import Path
 import pytest
 
 from vvtlab.experiments import CHECKLIST, reproduce
-
-pytestmark = pytest.mark.slow
 
 CH3 = [i for i, (ch, _) in CHECKLIST.items() if ch == 3]
 VERDICTS = {"match", "better", "holds", "differs"}

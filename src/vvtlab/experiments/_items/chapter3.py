@@ -351,8 +351,9 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
                     linear_dc=lin_dc, true=bench.small_signal_model(), sim=res, r=r)
 
 
-def _validation_steps(b: _BenchID, seed: int) -> dict[str, float]:
-    """Fig. 3-17/3-18: P = 0.1 closed-loop 12° steps, bench vs identified model."""
+def _validation_steps(b: _BenchID, seed: int) -> tuple[dict[str, float], dict[str, _F], _F]:
+    """Fig. 3-17/3-18: P = 0.1 closed-loop 12° steps, bench vs identified model; metrics,
+    normalized responses (by the 12° step) and the normalized reference."""
     kp, lo, hi = 0.1, -14.0, -2.0
     dur = 8.0
     t = time_grid(dur, DT)
@@ -374,7 +375,8 @@ def _validation_steps(b: _BenchID, seed: int) -> dict[str, float]:
                                                  if s.direction == "retard"])) / (hi - lo)
         out[f"{name}_adv_rise"] = adv.rise_time
         out[f"{name}_ret_rise"] = ret.rise_time
-    return out
+    curves = {"bench": (rb.measured - lo) / (hi - lo), "model": rm.measured / (hi - lo)}
+    return out, curves, (ref - lo) / (hi - lo)
 
 
 @reproduction_item("table3-2-3-3", "fig3-19", "eq3.27")
@@ -391,6 +393,8 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     holds: list[bool] = []
     lin_oks: list[bool] = []
     val_rows: list[tuple[str, ...]] = []
+    val_curves: dict[str, _F] = {}
+    vref = np.zeros(1)
     for b, key in ((b1000, "1000 rpm"), (b1500, "1500 rpm")):
         num, den = _TABLE_3_3[f"{key} 2nd"]
         g_th = control.tf(list(num), list(den))
@@ -408,7 +412,9 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                      "4th order (Table 3-3)", f"{float(np.real(control.dcgain(g4))):.1f}",
                      _poles_text(p4), f"{float(dc_gain(b.ident.model).item()):.1f}",
                      _poles_text(_s_poles(b.ident.model)), "", ""))
-        v = _validation_steps(b, ctx.seed)
+        v, vc, vref = _validation_steps(b, ctx.seed)
+        val_curves[f"bench {key}"] = vc["bench"]
+        val_curves[f"identified model {key}"] = vc["model"]
         val_rows.append((key, f"{v['bench_adv_gain']:.3f} / {v['model_adv_gain']:.3f}",
                          f"{v['bench_ret_gain']:.3f} / {v['model_ret_gain']:.3f}",
                          f"{v['bench_adv_rise']:.2f} / {v['model_adv_rise']:.2f}",
@@ -424,6 +430,11 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                  "advance rise s", "retard rise s", "", ""))
     for vr in val_rows:
         rows.append((vr[0], "", vr[1], vr[2], vr[3], vr[4], "", ""))
+    rows.append(("order selection (Fig. 3-13)",
+                 "thesis, 1500 rpm: largest gap after state 1, order 4 chosen",
+                 "vvtlab largest-gap order 1000 / 1500 rpm",
+                 f"{b1000.ident.suggested_order} / {b1500.ident.suggested_order}",
+                 "", "", "", ""))
     sv = {"1000 rpm": b1000.ident.singular_values, "1500 rpm": b1500.ident.singular_values}
 
     def draw_sv(path: Any) -> None:
@@ -448,8 +459,16 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                          title="Bench open-loop plants, 60 psi (Fig. 3-14/3-16)",
                          styles={k: "--" for k in bode if k.startswith("thesis")})
 
-    figs = _fig(ctx, "table3-3_order_selection.png", draw_sv) + _fig(
-        ctx, "table3-3_bode.png", draw_bode)
+    def draw_val(path: Any) -> None:
+        from vvtlab.plotting._chapter3 import plot_step_curves
+
+        plot_step_curves(time_grid(8.0, DT), val_curves, path=path, reference=vref,
+                         title="P = 0.1 closed-loop 12° steps, 60 psi (Fig. 3-17/3-18)",
+                         ylabel="normalized phase")
+
+    figs = (_fig(ctx, "table3-3_order_selection.png", draw_sv)
+            + _fig(ctx, "table3-3_bode.png", draw_bode)
+            + _fig(ctx, "table3-3_validation_steps.png", draw_val))
     eng_modes = []
     for b in (b1000, b1500):
         fc = b.rpm / 120.0
