@@ -357,14 +357,18 @@ def design_and_simulate(bench: Workbench, kind: str, opts: dict[str, Any]) -> De
     bench_name = str(opts.get("bench") or md.get("bench") or "")
     rpm = float(opts.get("rpm") or md.get("rpm") or 1500.0)
     bench_y = np.full(n, np.nan)
+    bench_note = "not simulated (no bench chosen)"
     if bench_name:
-        sim = simulate(make_plant(bench_name, rpm=rpm), controller, ref, duration=duration,
-                       dt=dt, rpm=rpm, quantization=float(md.get("quantization_degCA", 1.0)),
-                       seed=0)
-        bench_y = np.asarray(sim.measured, dtype=float).reshape(-1)[:n]
+        try:
+            sim = simulate(make_plant(bench_name, rpm=rpm), controller, ref,
+                           duration=duration, dt=dt, rpm=rpm,
+                           quantization=float(md.get("quantization_degCA", 1.0)), seed=0)
+            bench_y = np.asarray(sim.measured, dtype=float).reshape(-1)[:n]
+        except (ValueError, TypeError, KeyError, ArithmeticError) as exc:
+            bench_note = f"not simulated: {exc}"
     for label, y in (("identified model", model_y), (f"virtual bench `{bench_name}`", bench_y)):
         if not np.all(np.isfinite(y)):
-            lines.append(f"- {label}: not simulated (no bench chosen)")
+            lines.append(f"- {label}: {bench_note}")
             continue
         rep = step_metrics(t, y, ref)
         m = rep.steps[0] if rep.steps else None
