@@ -43,9 +43,10 @@ def test_identify_hil_record_writes_model_and_plots(tmp_path, capsys, fmt):
     data = _hil_record(tmp_path, fmt)
     out = tmp_path / "model.json"
     plots = ["--plots", str(tmp_path / "plots")] if fmt == "csv" else []
+    mode = [] if fmt == "csv" else ["--output-mode", "samples"]
     rc = main(["identify", str(data), "--input", "r", "--output", "phase", "--dt", "0.005",
                "--markov", "60", "--order", "4", "--setup", "controller",
-               "--controller", "P:0.5", "--prbs-order", "11", "-o", str(out), *plots])
+               "--controller", "P:0.5", "--prbs-order", "11", "-o", str(out), *plots, *mode])
     assert rc == 0
     text = capsys.readouterr().out
     assert "identified controller (prbs estimator)" in text
@@ -56,6 +57,7 @@ def test_identify_hil_record_writes_model_and_plots(tmp_path, capsys, fmt):
     assert meta["setup"] == "controller" and meta["markov"] == 60 and meta["order"] == 4
     assert meta["prbs_order"] == 11 and meta["output_ratio"] == 4
     assert meta["controller"] == "P:0.5" and meta["created_by"].startswith("vvtlab identify")
+    assert meta["output_mode"] == "samples"
     for name in ("singular-values.png", "bode.png", "step.png") if plots else ():
         assert (tmp_path / "plots" / name).stat().st_size > 1000
 
@@ -136,5 +138,9 @@ def test_identify_output_time_column(tmp_path, capsys):
     res = vvtlab.identify(r, ye, dt=DT, output_times=te + 0.001, markov=60, order=4,
                           setup="controller", controller=0.5, prbs_order=11)
     assert np.allclose(dc_gain(ga), dc_gain(res.model), rtol=1e-12)
+    assert main([*base, "--output-mode", "held", "-o", str(tmp_path / "h.json")]) == 0
+    gh = load_model(tmp_path / "h.json")
+    assert json.loads((tmp_path / "h.json").read_text())["metadata"]["output_mode"] == "held"
+    assert dc_gain(gh).item() == pytest.approx(1.0, rel=0.02)
     assert main([*base, "--output-time", "nope", "-o", str(tmp_path / "b.json")]) == 2
     assert "--output-time: 'nope'" in capsys.readouterr().err

@@ -331,6 +331,37 @@ def test_hil_multirate_closed_loop_dc_and_delay(rpm):
     assert np.all(delay <= T + DT)
 
 
+@pytest.mark.parametrize("rpm", [1000, 1500, 2000])
+def test_hil_held_output_includes_sample_and_hold_delay(rpm):
+    """output_mode='held': identify from the signal the controller acts on (event
+    samples held on the 5 ms grid).  The plant then carries the sample-and-hold
+    delay that the thesis's Fig. 3-4 shows growing as the speed falls: about half
+    a cam period plus the 3.7 ms from each event (1.3 ms after a tick) to the next
+    tick, where the controller sees it; DC within 2 %.  (With the default
+    output_mode='samples' the extra lag is only 1.7-5.6 ms, test above: the loop
+    formula (3.2) then mixes the sampled output with the held feedback.)"""
+    n = 11
+    r = vvtlab.inverse_prbs(n, amplitude=5.0, periods=4)
+    te, ye = hil_sim(r, rpm)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = identify(r, ye, dt=DT, output_times=te, markov=60, order=4,
+                       setup="controller", controller=0.5, prbs_order=n,
+                       output_mode="held")
+    T = 120.0 / (rpm * 4)
+    f = np.array([0.5, 1.0, 2.0])
+    fr = frequency_response(res.model, f)[:, 0, 0]
+    f0 = frequency_response(G_HIL, f)[:, 0, 0]
+    delay = -(np.unwrap(np.angle(fr)) - np.unwrap(np.angle(f0))) / (2 * np.pi * f)
+    expected = T / 2 + (DT - 0.0013)  # hold (T/2 on average) + event-to-tick 3.7 ms
+    dc = dc_gain(res.model).item()
+    print(f"HIL held {rpm} rpm: DC {dc:.4f}, extra delay {np.round(delay * 1e3, 2)} ms, "
+          f"T/2 + 3.7 ms = {expected * 1e3:.1f} ms")
+    assert dc == pytest.approx(1.0, rel=0.02)
+    assert np.all(np.abs(delay - expected) < 0.25 * expected)
+    assert np.all(delay <= T + DT)
+
+
 def test_hil_1800_rpm_events_between_ticks():
     """1800 rpm: 16.67 ms events, not a multiple of 5 ms; ticks by the ceil rule. The
     irregular slow output does not visit every PRBS residue in 3 periods: the

@@ -42,6 +42,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
                         "model file")
     p.add_argument("--prbs-order", type=int, default=None, metavar="n",
                    help="PRBS order of the excitation (detected when omitted)")
+    p.add_argument("--output-mode", default="samples", choices=("samples", "held"),
+                   help="event output as slow samples (default) or held on the fast grid "
+                        "(what the controller sees; includes the sample-and-hold delay)")
     p.add_argument("--method", default="auto", choices=("auto", "prbs", "white", "general"),
                    help="Markov estimator (default auto)")
     p.add_argument("--approach", default="a", choices=("a", "b"),
@@ -143,7 +146,8 @@ def run(args: argparse.Namespace) -> int:
                        output_times=times, setup=args.setup, controller=controller,
                        prbs_order=args.prbs_order, method=args.method, t0=rec.t0,
                        approach=args.approach, cancel=not args.no_cancel,
-                       cancel_tol=args.cancel_tol, arx_order=args.arx_order)
+                       cancel_tol=args.cancel_tol, arx_order=args.arx_order,
+                       output_mode=args.output_mode)
     dc = dc_gain(res.model)
     meta = {
         "created_by": f"vvtlab identify (vvtlab {__version__})",
@@ -151,6 +155,7 @@ def run(args: argparse.Namespace) -> int:
         "input": in_cols, "output": args.output,
         "output_time": args.output_time or (args.output if times is not None else None),
         "dt": args.dt, "setup": res.setup, "method": res.method, "approach": res.approach,
+        "output_mode": args.output_mode if times is not None else None,
         "markov": res.q, "order": res.order, "suggested_order": res.suggested_order,
         "prbs_order": res.estimate.prbs_order, "prbs_kind": res.estimate.prbs_kind,
         "periods_used": res.estimate.periods_used, "output_ratio": res.output_ratio,

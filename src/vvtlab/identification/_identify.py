@@ -115,6 +115,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
              cancel_tol: float = 0.05, cancel_rtol: float = 0.1,
              controller_discretization: Literal["tustin", "zoh"] = "tustin",
              output_offset: float | None = None,
+             output_mode: Literal["samples", "held"] = "samples",
              ) -> Identification:
     """Identify a fast-rate plant model from (closed-loop, multi-rate) data.
 
@@ -179,6 +180,17 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
         How a continuous controller is put on the ``dt`` grid.
     output_offset : float, optional
         Known output operating point (``"prbs"`` only; see :func:`markov_prbs`).
+    output_mode : {"samples", "held"}, optional
+        How an event-based output is used.  ``"samples"`` (SPEC §3.2, Zhu's
+        multirate estimator): each slow sample at its tick; checks the
+        ``gcd(p, m)`` condition.  ``"held"``: the zero-order-held signal the
+        controller sees at every tick, identified at the fast rate; no residue
+        condition, and the model contains the sample-and-hold delay (about
+        half an event period plus the tick offset, thesis Fig. 3-4).  In a
+        closed loop the controller acts on the held signal, so ``"held"`` is
+        the output the closed-loop-to-open-loop formulas are consistent with;
+        ``"samples"`` yields a plant whose extra lag is only a few ms (see
+        tests/test_identification_thesis.py).
 
     Returns
     -------
@@ -223,6 +235,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
     if controller_discretization not in ("tustin", "zoh"):
         raise ValueError("controller_discretization must be 'tustin' or 'zoh', got "
                          f"{controller_discretization!r}")
+    if output_mode not in ("samples", "held"):
+        raise ValueError(f"output_mode must be 'samples' or 'held', got {output_mode!r}")
     q = _int_arg(markov, "markov", 2)
     if order is not None:
         order = _int_arg(order, "order", 1)
@@ -247,6 +261,13 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
             ticks, Y = ticks[keep], Y[keep]
         if ticks.size == 0:
             raise ValueError("output_times: no output sample falls inside the input record")
+        if output_mode == "held":
+            # the signal the controller sees: latest sample at or before each tick
+            last = np.searchsorted(ticks, np.arange(N), side="right") - 1
+            Y = Y[np.maximum(last, 0)]
+            notes.append("output_mode='held': event samples held on the fast grid (ceil "
+                         "rule); the model includes the sample-and-hold delay")
+            ticks = None
     elif Y.shape[0] != N:
         raise ValueError(f"y has {Y.shape[0]} samples but u has {N}; give output_times for a "
                          "slow or event-based output")
