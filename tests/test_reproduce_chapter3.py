@@ -129,3 +129,16 @@ def test_dyno_rows_and_table_3_9_subscripts(run):
             expect[(r["phaser"], r["rpm"])], abs=0.06)
     assert len(_table(out, "table3-10-3-11")) == 16
     assert summary["eq3.35"]["verdict"] in VERDICTS
+
+
+def test_an_item_function_that_raises_reports_every_one_of_its_items(monkeypatch, tmp_path):
+    from vvtlab.experiments import ItemContext
+    from vvtlab.experiments._items import chapter3
+
+    def boom(*args, **kwargs):
+        raise ValueError("simulated failure")
+
+    monkeypatch.setattr(chapter3, "_bench_prbs", boom)
+    res = chapter3._bench_identification(ItemContext(out_dir=tmp_path, figures=False))
+    assert [r.id for r in res] == ["table3-2-3-3", "fig3-19", "eq3.27"]
+    assert all(r.verdict == "differs" and "simulated failure" in r.explanation for r in res)

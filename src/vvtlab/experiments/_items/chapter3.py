@@ -24,6 +24,7 @@ Choices not fixed by the thesis (documented in each item's explanation):
 from __future__ import annotations
 
 import functools
+import traceback
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -212,6 +213,28 @@ def _step_linear(G: control.StateSpace, K: control.StateSpace, t: _F) -> _F:
     return np.asarray(np.squeeze(control.step_response(T, t).outputs), dtype=float)
 
 
+def _items(*ids: str) -> Callable[[Callable[[ItemContext], Sequence[ItemResult]]],
+                                   Callable[[ItemContext], Sequence[ItemResult]]]:
+    """:func:`reproduction_item` for a function producing several items: if it raises,
+    every one of its items is reported (verdict ``differs`` with the error), not only the
+    first, so summary.json keeps an entry per checklist id."""
+
+    def deco(func: Callable[[ItemContext], Sequence[ItemResult]]
+             ) -> Callable[[ItemContext], Sequence[ItemResult]]:
+        @functools.wraps(func)
+        def run(ctx: ItemContext) -> Sequence[ItemResult]:
+            try:
+                return func(ctx)
+            except Exception as exc:  # report, never hide the other items
+                msg = traceback.format_exception_only(type(exc), exc)[-1].strip()
+                return [ItemResult(i, thesis="(see thesis)", vvtlab="error", verdict="differs",
+                                   explanation=f"vvtlab raised: {msg}") for i in ids]
+
+        return reproduction_item(*ids)(run)
+
+    return deco
+
+
 # ----------------------------------------------------------------------------- (3.26) HIL
 
 #: (3.26) as printed: numerator, denominator (highest power first).
@@ -222,7 +245,7 @@ _EQ_3_26: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = {
 }
 
 
-@reproduction_item("eq3.26")
+@_items("eq3.26")
 def _hil(ctx: ItemContext) -> Sequence[ItemResult]:
     n, amp, q, order, kp = 11, 5.0, 60, 4, 0.5
     r = inverse_prbs(n, amplitude=amp, periods=4)
@@ -379,7 +402,7 @@ def _validation_steps(b: _BenchID, seed: int) -> tuple[dict[str, float], dict[st
     return out, curves, (ref - lo) / (hi - lo)
 
 
-@reproduction_item("table3-2-3-3", "fig3-19", "eq3.27")
+@_items("table3-2-3-3", "fig3-19", "eq3.27")
 def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     # ---------------- Table 3-2 settings: order 13, 60 psi; 1000 rpm q = 90, 1500 rpm q = 60
     b1000 = _bench_prbs(1000.0, 60.0, 13, 90, 4, ctx.seed)
@@ -633,7 +656,7 @@ _PRINTED: dict[str, tuple[list[str], list[str], int]] = {
 }
 
 
-@reproduction_item("eq3.31", "eq3.32", "eq3.33", "eq3.40")
+@_items("eq3.31", "eq3.32", "eq3.33", "eq3.40")
 def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
     out: list[ItemResult] = []
     G = thesis_plant("3.29")
@@ -794,7 +817,7 @@ def _lpv_controller() -> tuple[GainScheduledController, dict[tuple[float, float]
     return GainScheduledController((900.0, 1500.0, 1800.0), _PRESSURES, ctrls), designs
 
 
-@reproduction_item("table3-4", "table3-6-3-7")
+@_items("table3-4", "table3-6-3-7")
 def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
     k_pi = thesis_baseline("3.28")
     k_occ = _thesis_design("3.33").controller
@@ -978,7 +1001,7 @@ _TABLE_3_9: dict[tuple[str, float], tuple[tuple[float, ...], tuple[float, ...]]]
 _EQ_3_35 = ((0.003585, -21.69, 900.4), (1.0, 6.928, 31.68))
 
 
-@reproduction_item("table3-8-3-9", "eq3.35")
+@_items("table3-8-3-9", "eq3.35")
 def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     n, amp, kp, q, center = 13, 15.0, 0.1, 100, -20.0
     r = inverse_prbs(n, amplitude=amp, periods=4)
@@ -1128,7 +1151,7 @@ _TABLE_3_10_11: dict[tuple[str, str, float, str], tuple[float, ...]] = {
 }
 
 
-@reproduction_item("table3-10-3-11")
+@_items("table3-10-3-11")
 def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
     k_pi = control.ss(thesis_baseline("3.36"))
     k_occ = control.ss(_thesis_design("3.40").controller)
