@@ -51,6 +51,7 @@ from vvtlab.identification import (
     Identification,
     d2c,
     dc_gain,
+    fit_percent,
     frequency_response,
     identify,
     remove_mode,
@@ -254,7 +255,8 @@ def _hil(ctx: ItemContext) -> Sequence[ItemResult]:
     f_plot = np.logspace(-2, np.log10(40.0), 200)
     rows: list[tuple[str, ...]] = [("rpm", "thesis DC (3.26)", "vvtlab DC", "vvtlab DC error",
                                     "thesis |G/G0| @1 Hz", "vvtlab |G/G0| @1 Hz",
-                                    "vvtlab extra delay @0.5/1/2 Hz, ms", "cam period, ms")]
+                                    "vvtlab extra delay @0.5/1/2 Hz, ms", "cam period, ms",
+                                    "fit % of the PRBS response (Fig. 3-5)")]
     better = []
     curves: dict[str, Any] = {"true (3.25)": frequency_response(g_true, f_plot)[:, 0, 0]}
     dcs: list[float] = []
@@ -278,9 +280,18 @@ def _hil(ctx: ItemContext) -> Sequence[ItemResult]:
         lag = -(np.unwrap(np.angle(h_id)) - np.unwrap(np.angle(h_0)))
         delay_ms = 1e3 * lag / (2 * np.pi * f_check)
         cam = 120.0 / (rpm * 4)
+        # Fig. 3-5: the identified closed-loop model H (fast rate, sampling delay lumped in)
+        # driven by the PRBS, read at the tick at which each cam sample is seen, vs the
+        # recorded samples, over the last (undiscarded) PRBS period
+        assert idr.closed_loop is not None
+        y_fast = np.asarray(control.forced_response(idr.closed_loop, U=r).outputs).ravel()
+        tick = np.ceil(res.event_times / DT - 1e-9).astype(int)
+        last = (tick >= r.size - 2 * (2**n - 1)) & (tick < r.size)
+        fit = float(fit_percent(res.event_measured[last], y_fast[tick[last]])[0])
         rows.append((str(rpm), f"{dc_th:.3f}", f"{dc:.3f}", _pct(dc, 1.0),
                      f"{abs(h_th[1] / h_0[1]):.3f}", f"{abs(h_id[1] / h_0[1]):.3f}",
-                     " / ".join(f"{d:.1f}" for d in delay_ms), f"{1e3 * cam:.1f}"))
+                     " / ".join(f"{d:.1f}" for d in delay_ms), f"{1e3 * cam:.1f}",
+                     f"{fit:.1f}"))
         better.append(abs(dc - 1.0) <= 0.05 and abs(dc - 1.0) < abs(dc_th - 1.0)
                       and bool(np.all((delay_ms >= 0) & (delay_ms <= 1e3 * (cam + DT)))))
         curves[f"vvtlab {rpm} rpm"] = frequency_response(idr.model, f_plot)[:, 0, 0]
