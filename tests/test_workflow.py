@@ -93,3 +93,15 @@ def test_design_needs_drop_feedthrough_for_identified_models(bench_log: Path,
                  "-o", str(d / "K2.json")]) == 2
     assert "--drop-feedthrough" in capsys.readouterr().err
     assert not (d / "K2.json").exists()
+
+
+def test_output_time_may_name_the_event_time_column(bench_log: Path) -> None:
+    # In a CSV the event channel 'phase' is stored as columns phase_t, phase; naming the
+    # time column explicitly gives the same model as letting the event channel carry it.
+    d = bench_log.parent
+    common = [str(bench_log), "--input", "r", "--output", "phase", "--dt", "0.005",
+              "--markov", "40", "--order", "2", "--setup", "controller", "--controller", "P:0.1"]
+    assert main(["identify", *common, "-o", str(d / "a.json")]) == 0
+    assert main(["identify", *common, "--output-time", "phase_t", "-o", str(d / "b.json")]) == 0
+    a, b = (json.loads((d / n).read_text()) for n in ("a.json", "b.json"))
+    assert all(a[k] == b[k] for k in "ABCD")

@@ -129,7 +129,10 @@ def run(args: argparse.Namespace) -> int:
                        f"(channels: {list(rec.channels)})")
     y = rec[args.output]
     times = None
-    if args.output_time is not None:
+    if args.output_time is not None and args.output in rec.events \
+            and args.output_time == f"{args.output}_t":
+        times = rec.sample_times(args.output)  # the file column NAME_t of event channel NAME
+    elif args.output_time is not None:
         if args.output_time not in rec.channels:
             raise CliError(f"--output-time: {args.output_time!r} is not a channel of "
                            f"{args.data}")
