@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+import os
+
+# Small dense solves dominate the suite: BLAS threads only add contention on 2 cores.
+# (Set before numpy is imported by the test modules; `make test` sets it too.)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MPLBACKEND", "Agg")
+
 from pathlib import Path
 
 import pytest
