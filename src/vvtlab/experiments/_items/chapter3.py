@@ -617,6 +617,10 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
               _pct(den_mean[2], _EQ_3_27[1][2])),
              ("poles rad/s", _poles_text(p327), _poles_text(p_mean), ""),
              ("natural frequency rad/s", f"{wn327:.3f}", f"{wnm:.3f}", _pct(wnm, wn327)),
+             ("zeros rad/s (lumped sampling delay)", _poles_text(np.roots(_EQ_3_27[0])),
+              _poles_text(np.roots(num_mean) if abs(num_mean[0]) > 0 else np.roots(num_mean[1:])),
+              "right-half-plane zero(s) in both" if bool(np.any(np.roots(num_mean).real > 0))
+              and bool(np.any(np.roots(_EQ_3_27[0]).real > 0)) else ""),
              ("45 psi family DC range °/V", "", f"{dcs45.min():.1f}..{dcs45.max():.1f}", ""),
              ("bench linearization at 45 psi", "(3.27) is its calibration",
               f"DC {float(np.real(control.dcgain(family[(1000.0, 45.0)].true))):.1f} °/V", "")]
