@@ -969,6 +969,10 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
     def means(m: Mapping[tuple[str, str], float], d: str) -> str:
         return "/".join(f"{m[(d, n)]:.1f}" for n in ("OCC", "LPV", "PI"))
 
+    effort = {n: float(np.mean([getattr(reps[(n, p, r)], d).effort_rms
+                                for p in _PRESSURES for r in _SPEEDS
+                                for d in ("advance", "retard")])) for n in ("OCC", "LPV", "PI")}
+    effort_ok = effort["OCC"] < effort["LPV"] < effort["PI"]
     for d in ("advance", "retard"):
         rows2.append(("mean", "", d, f"{th_mean[(d, 'OCC')]:.1f} / {mean[(d, 'OCC')]:.1f}",
                       f"{th_mean[(d, 'PI')]:.1f} / {mean[(d, 'PI')]:.1f}",
@@ -998,7 +1002,14 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
                "on a model of each operating point, is about as well damped as the single OCC "
                "design (3.33). The thesis's LPV design method is not printed, so this "
                "difference is a design choice, not a hardware effect.")
-            + f" PI has the highest overshoot in {pi_highest}/{n2} rows."),
+            + f" PI has the highest overshoot in {pi_highest}/{n2} rows. Not part of the "
+            "verdict: the thesis also reports (Fig. 3-26) the lowest control effort for OCC "
+            "and the highest for PI; vvtlab's mean RMS of u - u_final over the step windows "
+            f"is OCC {effort['OCC']:.3f}, LPV {effort['LPV']:.3f}, PI {effort['PI']:.3f} V, "
+            + ("the same ordering." if effort_ok else
+               "a different ordering: the OCC's higher gain turns the 1 °CA quantization of "
+               "the measured phase into a steady command oscillation (the thesis notes the "
+               "larger OCC steady oscillation too, §3.6.5), which dominates the RMS.")),
         table=tuple(rows2), figures=figs36))
     return out
 
