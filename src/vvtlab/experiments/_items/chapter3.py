@@ -1234,6 +1234,8 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
                          title="Virtual dyno, 1800 rpm, combusting (Fig. 3-31)")
 
     figs = _fig(ctx, "table3-10-3-11_1800rpm_combusting.png", draw)
+    eff = {n: float(np.mean([getattr(reps[(tb, n, rp, cm)], d).effort_rms
+                             for (tb, d, rp, cm) in _TABLE_3_10_11])) for n in ("PI", "OCC")}
     over_ok = n_less + n_tie == n_rows and n_less > n_rows // 2
     holds = over_ok and rise_similar == n_rows
     return [ItemResult(
@@ -1262,5 +1264,8 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
                " - with one sample per engine cycle and 1 °CA resolution the virtual phasers "
                "reach ~90 % within 2-3 cycles but then creep, so the 10-90 % rise time of "
                "either controller can jump to ~1 s; the thesis's 'similar rise of 2-3 cycles' "
-               "is not reproduced in every row.")),
+               "is not reproduced in every row.")
+            + " Not part of the verdict: the thesis finds the two control efforts very "
+            "similar on the dyno (Fig. 3-32); vvtlab's mean RMS of u - u_final over the step "
+            f"windows is PI {eff['PI']:.3f} V, OCC {eff['OCC']:.3f} V."),
         table=tuple(rows), figures=figs)]
