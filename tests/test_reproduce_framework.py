@@ -59,3 +59,24 @@ def test_markdown_to_html_subset() -> None:
     assert "<h1>T</h1>" in html and "<td><code>x</code></td>" in html
     assert "<li>two</li>" in html and 'src="figures/f.png"' in html
     assert "code &lt;1&gt;" in html
+
+
+def test_a_raising_item_function_reports_all_its_ids(tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    from vvtlab.experiments import _reproduce as rp
+
+    rp._load_items()
+
+    def boom(ctx: object) -> list[ItemResult]:
+        raise RuntimeError("kaput")
+
+    registry = {k: v for k, v in rp._REGISTRY.items() if CHECKLIST[k][0] != 2}
+    registry.update({"eq2.14": boom, "table2-5": boom})
+    monkeypatch.setattr(rp, "_REGISTRY", registry)
+    monkeypatch.setattr(rp, "_load_items", lambda: None)
+    res = reproduce("chapter2", tmp_path, figures=False)
+    by_id = {r.id: r for r in res.items}
+    assert set(by_id) == {"eq2.14", "table2-5", "table2-6", "eq2.16-2.17"}
+    for i in ("eq2.14", "table2-5"):
+        assert by_id[i].verdict == "differs" and "kaput" in by_id[i].explanation
+    assert "not reproduce" in by_id["table2-6"].explanation

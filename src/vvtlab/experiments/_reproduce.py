@@ -214,13 +214,21 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
             produced = list(func(ctx))
         except Exception as exc:  # report, never hide the other items
             tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
-            produced = [ItemResult(item_id, thesis="(see thesis)", vvtlab="error",
-                                   verdict="differs", explanation=f"vvtlab raised: {tb}")]
+            siblings = [i for i, f in _REGISTRY.items() if f is func]
+            produced = [ItemResult(i, thesis="(see thesis)", vvtlab="error",
+                                   verdict="differs", explanation=f"vvtlab raised: {tb}")
+                        for i in siblings]
         done_funcs.add(id(func))
         secs = time.perf_counter() - t0
         for res in produced:
             if res.id in wanted:
                 results[res.id] = ItemResult(**{**res.__dict__, "seconds": secs})
+        for i, f in _REGISTRY.items():
+            if f is func and i in wanted and i not in results:
+                results[i] = ItemResult(i, thesis="(see thesis)", vvtlab="not produced",
+                                        verdict="differs",
+                                        explanation="the item function returned no result "
+                                                    "for this id")
     items = tuple(results[i] for i in wanted if i in results)
     for res in items:
         if len(res.table) > 1:
