@@ -30,6 +30,7 @@ import numpy as np
 from vvtlab.design import OCCDesign, occ, thesis_baseline
 from vvtlab.experiments._progress import ProgressCallback, null_progress
 from vvtlab.experiments._report import markdown_table, write_report
+from vvtlab.experiments._tf import tf_text
 from vvtlab.identification import (
     Identification,
     dc_gain,
@@ -124,29 +125,6 @@ def _choose_order(ident: Identification, r: np.ndarray, times: np.ndarray,
     best = max(fits.values())
     order = min(n for n, f in fits.items() if f >= best - 0.5)
     return order, fits
-
-
-def _fmt_tf(sys: Any) -> str:
-    tf = control.tf(sys)
-    return str(tf).split("\n", 4)[-1].strip() if "\n" in str(tf) else str(tf)
-
-
-def _tf_text(sys: Any) -> str:
-    tf = control.tf(sys)
-    num = np.ravel(tf.num[0][0])
-    den = np.ravel(tf.den[0][0])
-
-    def poly(c: np.ndarray) -> str:
-        deg = c.size - 1
-        parts = []
-        for i, x in enumerate(c):
-            p = deg - i
-            if abs(x) < 1e-12 * max(1.0, float(np.max(np.abs(c)))):
-                continue
-            parts.append(f"{x:+.4g}" + ("" if p == 0 else " s" if p == 1 else f" s^{p}"))
-        return " ".join(parts) or "0"
-
-    return f"({poly(num)}) / ({poly(den)})"
 
 
 def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: float = 60.0,
@@ -309,8 +287,8 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
         markdown_table(["order", "closed-loop fit of the recorded phase, %"],
                        [[n, f"{f:.2f}"] for n, f in fits.items()]), "",
         f"**Order chosen: {order}** — the smallest order within 0.5 fit-% of the best.", "",
-        f"Identified open-loop plant (continuous, °CA/V): `{_tf_text(plant)}`", "",
-        f"Bench small-signal model at this operating point: `{_tf_text(truth)}`", "",
+        f"Identified open-loop plant (continuous, °CA/V): `{tf_text(plant)}`", "",
+        f"Bench small-signal model at this operating point: `{tf_text(truth)}`", "",
         markdown_table(["", "identified", "bench model"],
                        [["DC gain, °/V", f"{dc_id:.2f}", f"{dc_true:.2f}"],
                         ["poles", ", ".join(f"{p:.3g}" for p in control.poles(plant)),
@@ -332,7 +310,7 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
             ["output weight q*", f"{float(np.ravel(design.Q)[0]):.5g}"],
             ["output variance Y", f"{float(np.ravel(design.Y)[0]):.5g}"],
             ["control cost trace(RU)", f"{design.cost:.5g}"]]), "",
-        f"Controller (e → u, V/°): `{_tf_text(design.controller)}`", "",
+        f"Controller (e → u, V/°): `{tf_text(design.controller)}`", "",
         "## 4. Step tests: PI (3.28) vs OCC", "",
         f"Square wave {STEP_LOW:g} ↔ {STEP_HIGH:g} °CA, period {STEP_PERIOD:g} s, on a fresh "
         "bench at the same operating point. Metrics (SPEC §7): overshoot in ° beyond the final "

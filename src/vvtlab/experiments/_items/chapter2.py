@@ -19,6 +19,7 @@ import numpy as np
 
 from vvtlab.experiments._closed_loop import closed_loop_response
 from vvtlab.experiments._reproduce import ItemContext, ItemResult, Verdict, reproduction_item
+from vvtlab.experiments._tf import tf_text
 from vvtlab.identification import Identification, identify
 from vvtlab.signals import inverse_prbs
 
@@ -129,26 +130,6 @@ def _run(plant: str, controller: str, setup: str, *, prbs_order: int | None = No
                     cancel=cancel, approach=approach)  # type: ignore[arg-type]
 
 
-def _fmt_tf(model: object) -> str:
-    tf = control.tf(model)
-    num = np.trim_zeros(np.ravel(tf.num[0][0]), "f")
-    den = np.ravel(tf.den[0][0])
-    lead = den[0]
-
-    def poly(c: np.ndarray) -> str:
-        deg = c.size - 1
-        terms = []
-        for i, x in enumerate(c):
-            if abs(x) < 1e-12 * max(1.0, np.max(np.abs(c))):
-                continue
-            p = deg - i
-            var = "" if p == 0 else ("s" if p == 1 else f"s^{p}")
-            terms.append(f"{x / lead:+.4g}{(' ' + var) if var else ''}")
-        return " ".join(terms) if terms else "0"
-
-    return f"({poly(num)}) / ({poly(den)})"
-
-
 @reproduction_item("eq2.14")
 def open_loop_ids(ctx: ItemContext) -> list[ItemResult]:
     rows: list[tuple[str, ...]] = [("plant", "quantity", "true (2.13)", "thesis (2.14)",
@@ -175,7 +156,7 @@ def open_loop_ids(ctx: ItemContext) -> list[ItemResult]:
             e = 100 * abs(pp - pt) / abs(pt)
             worst = max(worst, e)
             rows.append((name, "pole", f"{pt:.4g}", f"{pv:.4g}", f"{pp:.4g}", f"{e:.2f}"))
-        rows.append((name, "model", "", _fmt_tf(Gt), _fmt_tf(Gh), ""))
+        rows.append((name, "model", "", tf_text(Gt), tf_text(Gh), ""))
     if ctx.figures:
         from vvtlab.plotting import plot_bode_comparison
 

@@ -32,7 +32,6 @@ from typing import Any
 
 import control
 import numpy as np
-import scipy.signal as sps
 from numpy.typing import NDArray
 
 from vvtlab.design import (
@@ -47,6 +46,7 @@ from vvtlab.design import (
     thesis_plant,
 )
 from vvtlab.experiments._reproduce import ItemContext, ItemResult, reproduction_item
+from vvtlab.experiments._tf import half_ulp, tf_coefficients
 from vvtlab.identification import (
     Identification,
     d2c,
@@ -138,24 +138,6 @@ def _dominant(model: control.StateSpace, n: int, *, f_min: float = 5.0) -> contr
     return g
 
 
-def _tf_coefficients(k: control.StateSpace) -> tuple[_F, _F]:
-    """Numerator and monic denominator (highest power first), leading zeros of the
-    numerator stripped."""
-    num, den = sps.ss2tf(np.asarray(k.A), np.asarray(k.B), np.asarray(k.C), np.asarray(k.D))
-    num, den = np.atleast_2d(num)[0] / den[0], den / den[0]
-    scale = float(np.abs(num).max())
-    while num.size > 1 and abs(num[0]) <= 1e-9 * scale:
-        num = num[1:]
-    return num, den
-
-
-def _half_ulp(text: str) -> float:
-    """Half a unit in the last printed digit of a coefficient such as '1.1e4'."""
-    mant, _, exp = text.lower().partition("e")
-    decimals = len(mant.split(".")[1]) if "." in mant else 0
-    return 0.5 * 10.0 ** (int(exp or 0) - decimals)
-
-
 @dataclass(frozen=True)
 class _CoefCheck:
     rows: list[tuple[str, ...]]
@@ -169,7 +151,7 @@ def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
     """Each printed coefficient vs vvtlab's: match if within 0.5 % (design issue's
     tolerance) or, for coefficients printed with fewer digits, within half a unit of the
     last printed digit."""
-    num, den = _tf_coefficients(k)
+    num, den = tf_coefficients(k)
     num = sign * num
     rows: list[tuple[str, ...]] = []
     ok = num.size == len(num_printed) and den.size == len(den_printed)
@@ -192,7 +174,7 @@ def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
         rel = 100.0 * err / abs(ref)
         if err <= 0.005 * abs(ref):
             verdict = "match"
-        elif err <= _half_ulp(printed) * (1 + 1e-9):
+        elif err <= half_ulp(printed) * (1 + 1e-9):
             verdict = "match (printed precision)"
             n_ulp += 1
         else:
@@ -601,7 +583,7 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     m45 = [family[(r, 45.0)].second for r in (1000.0, 1200.0, 1500.0)]
     dcs45 = np.array([float(dc_gain(g).item()) for g in m45])
     cont = [d2c(g) for g in m45]
-    nums, dens = zip(*(_tf_coefficients(c) for c in cont), strict=True)
+    nums, dens = zip(*(tf_coefficients(c) for c in cont), strict=True)
     den_mean = np.mean(np.array([d[-3:] for d in dens]), axis=0)
     num_mean = np.mean(np.array([np.pad(nm, (3 - min(nm.size, 3), 0))[-3:] for nm in nums]),
                        axis=0)
@@ -1111,7 +1093,7 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     nums, dens = [], []
     for m in models.values():
         c = d2c(m)
-        nm, dn = _tf_coefficients(c)
+        nm, dn = tf_coefficients(c)
         nums.append(np.pad(nm, (3 - nm.size, 0)) if nm.size < 3 else nm[-3:])
         dens.append(dn[-3:])
     num_mean = np.mean(np.array(nums), axis=0)

@@ -29,7 +29,6 @@ from typing import Any
 
 import control
 import numpy as np
-import scipy.signal as sps
 from numpy.typing import NDArray
 
 from vvtlab.design import (
@@ -42,6 +41,7 @@ from vvtlab.design import (
     thesis_occ,
 )
 from vvtlab.experiments._reproduce import ItemContext, ItemResult, reproduction_item
+from vvtlab.experiments._tf import half_ulp, tf_coefficients
 from vvtlab.identification import Identification, frequency_response, identify
 from vvtlab.metrics import cycle_errors, sinusoid_fit, step_metrics
 from vvtlab.plants import CamTorque, EVVTBench, EVVTModel
@@ -62,25 +62,6 @@ def _fmt(x: float, digits: int = 2) -> str:
     return f"{x:+.{digits}f}"
 
 
-def _coeffs(k: control.StateSpace | control.TransferFunction) -> tuple[_F, _F]:
-    """Numerator and monic denominator of a SISO LTI system, highest power first."""
-    s = control.ss(k)
-    num, den = sps.ss2tf(np.asarray(s.A), np.asarray(s.B), np.asarray(s.C), np.asarray(s.D))
-    num = np.atleast_2d(num)[0] / den[0]
-    den = den / den[0]
-    scale = float(np.abs(num).max())
-    while num.size > 1 and abs(num[0]) <= 1e-9 * scale:
-        num = num[1:]
-    return num, den
-
-
-def _half_ulp(text: str) -> float:
-    """Half a unit in the last printed digit of a coefficient such as '2.9e5'."""
-    mant, _, exp = text.lower().partition("e")
-    decimals = len(mant.split(".")[1]) if "." in mant else 0
-    return 0.5 * 10.0 ** (int(exp or 0) - decimals)
-
-
 @dataclass(frozen=True)
 class _CoeffRow:
     label: str
@@ -93,7 +74,7 @@ class _CoeffRow:
 
 def _compare_coefficients(k: control.StateSpace, num_printed: Sequence[str],
                           den_printed: Sequence[str], sign: int) -> list[_CoeffRow]:
-    num, den = _coeffs(k)
+    num, den = tf_coefficients(k)
     num = sign * num
     if num.size != len(num_printed) or den.size != len(den_printed):
         raise ValueError(f"controller has {num.size}/{den.size} coefficients, the print "
@@ -107,7 +88,7 @@ def _compare_coefficients(k: control.StateSpace, num_printed: Sequence[str],
         err = abs(float(got) - ref)
         rel = err / abs(ref)
         rows.append(_CoeffRow(label, printed, float(got), rel, rel <= 0.005,
-                              err <= _half_ulp(printed) * (1 + 1e-9)))
+                              err <= half_ulp(printed) * (1 + 1e-9)))
     return rows
 
 
@@ -145,7 +126,7 @@ def _design_item(item_id: str, eq: str, num_printed: Sequence[str],
         corrected = why.split("=", 1)[1].strip() if "=" in why else ""
         if corrected:
             ok = abs(row.got - float(corrected)) <= max(0.005 * abs(float(corrected)),
-                                                        _half_ulp(corrected))
+                                                        half_ulp(corrected))
             if not ok:
                 bad.append(label)
     worst = max((r.rel for r in rows if r.label not in slip), default=0.0)
