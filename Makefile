@@ -2,7 +2,8 @@
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
-STAMP  := $(VENV)/.installed
+BASE   := $(VENV)/.installed-base
+STAMP  := $(VENV)/.installed-dev
 # Small dense solves dominate: BLAS threads only add contention on 2 cores.
 export OPENBLAS_NUM_THREADS ?= 1
 export OMP_NUM_THREADS ?= 1
@@ -10,15 +11,19 @@ export MPLBACKEND ?= Agg
 
 .PHONY: demo test lint typecheck unit env clean browser reproduction
 
-$(STAMP): pyproject.toml
+# The demo needs only the runtime dependencies; the tests add the extras.
+$(BASE): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e .
+	touch $(BASE)
+
+$(STAMP): $(BASE)
 	$(PY) -m pip install -q -e '.[dev,mdf,app]'
 	touch $(STAMP)
 
 env: $(STAMP)
 
-demo: $(STAMP)
+demo: $(BASE)
 	$(VENV)/bin/vvtlab demo -o demo-output
 
 lint: $(STAMP)
