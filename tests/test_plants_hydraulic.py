@@ -361,11 +361,94 @@ def test_rise_time_and_steady_oscillation(rpm: float, psi: float) -> None:
 def test_pi_overshoot_and_settling_at_45_psi(rpm: float) -> None:
     # Table 3-4, 45 psi: PI overshoot 5-7° advancing, 3-5° retarding (-> 4-8° mean of the
     # two directions); settling 1.8-2.4 s (-> 1-3 s for the PI, both directions).
+    # The 60 psi rows (PI 5-6°) are NOT met by the default bench (2.2-3.1°): see the
+    # spool-slew test below and docs/plants.md ("Round 2").
     adv, ret = _table_3_4_row(rpm, 45.0, "PI")
     mean_os = 0.5 * (adv.overshoot + ret.overshoot)  # type: ignore[attr-defined]
     assert 4.0 <= mean_os <= 8.0
     for s in (adv, ret):
         assert 1.0 <= s.settling_time <= 3.0        # type: ignore[attr-defined]
+
+
+#: Round 2 candidate (not the default): spool velocity limit 9 V/s, faster 60 psi flow
+#: limits (70 / 90 °/s), no 45 psi transport delay, play ±0.07 V.
+SLEW_CANDIDATE = dict(spool_slew=9.0, adv_rate={45.0: 40.0, 60.0: 70.0},
+                      ret_rate={45.0: 66.0, 60.0: 90.0},
+                      transport_delay={45.0: 0.0, 60.0: 0.0}, hysteresis=0.07)
+
+
+def test_spool_slew_limit_gives_the_60_psi_pi_overshoot() -> None:
+    # A nonlinear mechanism that reconciles Table 3-3 (P = 0.1 step) with Table 3-4's
+    # 60 psi PI overshoot (6° / 5° at 1500 rpm): the spool velocity limit.  With it the
+    # PI overshoots >= 4° at 1500 rpm, 60 psi; without it (default bench) < 4°, as the
+    # linear Table 3-3 models (test below).  It is not the default because it breaks the
+    # closed-loop PRBS identification (Table 3-3 recovered 34-47 % off; docs/plants.md).
+    t = np.arange(int(11.0 / 0.005)) * 0.005
+    r = np.where((t < 5.0) | (t >= 8.0), -20.0, 0.0)
+
+    def mean_os(params: HydraulicBenchParams) -> float:
+        res = simulate(HydraulicBench(rpm=1500, oil_psi=60, params=params), PI_3_28, r,
+                       duration=11.0, rpm=1500, seed=5, initial_phase=-20.0)
+        rep = step_metrics(res.time, res.measured, res.reference)
+        return 0.5 * (rep.advance.overshoot + rep.retard.overshoot)
+
+    assert mean_os(HydraulicBenchParams(**SLEW_CANDIDATE)) >= 4.0  # type: ignore[arg-type]
+    assert mean_os(HydraulicBenchParams()) < 4.0
+
+
+def test_spool_slew_limit_binds_only_on_large_commands() -> None:
+    # spool_slew (off by default): the spool opening s moves at most spool_slew V/s;
+    # a 0 -> 5 V command step hits it, a 0.02 V step does not (follows the model).
+    bench = HydraulicBench(rpm=1500, oil_psi=60, params=quiet_params(spool_slew=9.0))
+    assert bench.phaser_params.spool_slew == 9.0
+    bench.reset(rng=np.random.default_rng(0), rpm=1500, phase=np.array([-14.0]))
+    s_prev = float(bench.state()[1])
+    rates = []
+    for k in range(40):
+        bench.advance(np.array([5.0]), 0.005 * k, 0.005 * (k + 1), 1500)
+        s_now = float(bench.state()[1])
+        rates.append((s_now - s_prev) / 0.005)
+        s_prev = s_now
+    assert max(rates) == pytest.approx(9.0, rel=1e-9)
+    assert min(rates[:10]) == pytest.approx(9.0, rel=1e-9)
+    bench.reset(rng=np.random.default_rng(0), rpm=1500, phase=np.array([-14.0]))
+    u = np.array([bench.null_duty(-14.0) + 0.02])
+    t = np.arange(601) * 0.005
+    y = []
+    for k in range(600):
+        bench.advance(u, 0.005 * k, 0.005 * (k + 1), 1500)
+        y.append(float(bench.phase()[0]) + 14.0)
+    _, ref = control.step_response(0.02 * hydraulic_bench_model(1500, 60), t)
+    ref = np.asarray(ref)[1:]
+    assert np.max(np.abs(np.array(y) - ref)) / np.max(np.abs(ref)) < 2e-3
+
+
+def test_slipping_load_option_keeps_small_signal_model() -> None:
+    # load_play / load_static_share (off by default): an elasto-plastic phase-dependent
+    # load; within ±load_play of its anchor it is the full spring g = 1/DC, so a 0.02 V
+    # step still follows hydraulic_bench_model; the static null duty has slope
+    # load_static_share * g.
+    params = quiet_params(load_play=5.0, load_static_share=0.25)
+    bench = HydraulicBench(rpm=1500, oil_psi=60, params=params)
+    g = 1.0 / float(hydraulic_bench_model(1500, 60).dcgain())
+    assert bench.null_duty(-14.0) == pytest.approx(2.5 - 0.25 * 14.0 * g)
+    bench.reset(rng=np.random.default_rng(0), rpm=1500, phase=np.array([-14.0]))
+    u = np.array([bench.null_duty(-14.0) + 0.02])
+    t = np.arange(601) * 0.005
+    y = []
+    for k in range(600):
+        bench.advance(u, 0.005 * k, 0.005 * (k + 1), 1500)
+        y.append(float(bench.phase()[0]) + 14.0)
+    _, ref = control.step_response(0.02 * hydraulic_bench_model(1500, 60), t)
+    ref = np.asarray(ref)[1:]
+    assert np.max(np.abs(np.array(y) - ref)) / np.max(np.abs(ref)) < 2e-3
+    # a large command slips the load: +0.5 V would move a rigid spring by 0.5 DC =
+    # 22.7°; slipping, the phase runs on (here to the +30° stop, 44° away)
+    u = np.array([bench.null_duty(-14.0) + 0.5])
+    for k in range(600, 1200):
+        bench.advance(u, 0.005 * k, 0.005 * (k + 1), 1500)
+    dc = float(hydraulic_bench_model(1500, 60).dcgain())
+    assert float(bench.phase()[0]) + 14.0 > 1.5 * 0.5 * dc
 
 
 def test_table_3_3_models_cannot_give_table_3_4_pi_overshoot_at_60_psi() -> None:

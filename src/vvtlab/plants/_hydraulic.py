@@ -220,6 +220,13 @@ class PhaserParams:
         variability), °CA, redrawn at the start of every engine cycle.
     transport_delay : float
         Pure delay of the command before it reaches the solenoid, s.
+    load_play : float
+        Half width of the elasto-plastic (slipping) part of the phase-dependent
+        load, °CA; 0 makes the whole load a rigid spring (the linear model).
+    load_static_share : float
+        Share of the small-signal load stiffness ``g`` that is a true static
+        spring, in ``[0, 1]``; the rest (``(1 - share) g``) acts only within
+        ``±load_play`` of an anchor that slips with the phase.
     max_step : float
         Largest internal integration step, s.
     """
@@ -243,6 +250,9 @@ class PhaserParams:
     noise_std: float = 0.05
     cycle_jitter: float = 0.0
     transport_delay: float = 0.0
+    load_play: float = 0.0
+    load_static_share: float = 1.0
+    spool_slew: float = 0.0
     max_step: float = 0.001
 
     def __post_init__(self) -> None:
@@ -252,11 +262,15 @@ class PhaserParams:
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ValueError(f"PhaserParams: {name} must be a positive number, got {v!r}")
         for name in ("dead_band", "hysteresis", "cam_amplitude", "drift_std", "noise_std",
-                     "cycle_jitter", "transport_delay"):
+                     "cycle_jitter", "transport_delay", "load_play", "spool_slew"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"PhaserParams: {name} must be a non-negative number, "
                                  f"got {v!r}")
+        v = self.load_static_share
+        if not (isinstance(v, int | float) and 0.0 <= v <= 1.0):
+            raise ValueError(f"PhaserParams: load_static_share must be a number in [0, 1], "
+                             f"got {v!r}")
         if not self.phase_min < self.phase_max:
             raise ValueError("PhaserParams: phase_min must be below phase_max, got "
                              f"{self.phase_min!r}, {self.phase_max!r}")
@@ -291,6 +305,7 @@ class PhaserCore:
     def __init__(self, params: PhaserParams) -> None:
         self.params = params
         self.theta = params.phase_min
+        self.anchor = self.theta
         self.s = 0.0
         self.play = params.null_duty
         self.drift = 0.0
@@ -312,6 +327,11 @@ class PhaserCore:
         self._tau = 1.0 / p.a1
         self._k = p.b / p.a1
         self._g = p.a0 / p.b
+        if p.load_play > 0.0:
+            self._g_static = self._g * p.load_static_share
+        else:
+            self._g_static = self._g
+        self._g_slip = self._g - self._g_static
         self._mid = 0.5 * (p.phase_min + p.phase_max)
         self._lag_cache: dict[float, tuple[int, float, float, float, float]] = {}
 
@@ -322,8 +342,9 @@ class PhaserCore:
         self._update_output()
 
     def null_duty(self, phase: float) -> float:
-        """Nominal command (V) that holds ``phase`` (no drift, no hysteresis)."""
-        return self.params.null_duty + self._g * (phase - self._mid)
+        """Nominal command (V) that holds ``phase`` (no drift, no hysteresis) with the
+        slipping load unloaded (its anchor at ``phase``, as after :meth:`reset`)."""
+        return self.params.null_duty + self._g_static * (phase - self._mid)
 
     def reset(self, rng: np.random.Generator, phase: float | None) -> None:
         p = self.params
@@ -331,6 +352,7 @@ class PhaserCore:
         self._normals = []
         self.theta = p.phase_min if phase is None else min(max(phase, p.phase_min),
                                                             p.phase_max)
+        self.anchor = self.theta
         self.s = 0.0
         self.play = self.null_duty(self.theta)
         self.drift = p.drift_std * self._normal() if p.drift_std > 0 else 0.0
@@ -423,16 +445,36 @@ class PhaserCore:
         drift = self.drift
         if sd_drift > 0.0:
             drift = drift * e_drift + sd_drift * self._normal()
-        k, g, db = self._k, self._g, p.dead_band
+        k, db = self._k, p.dead_band
+        gs, gd, zmax = self._g_static, self._g_slip, p.load_play
         iva, ivr = 1.0 / p.adv_rate, 1.0 / p.ret_rate
         mexp = -1.0 / p.knee
         knee = p.knee
         lo, hi = p.phase_min, p.phase_max
-        base = play - p.null_duty - drift + g * self._mid
-        theta, s = self.theta, self.s
+        base = play - p.null_duty - drift + gs * self._mid
+        theta, s, anchor = self.theta, self.s, self.anchor
+        slew = p.spool_slew * h
+        one_lag = 1.0 - lag
         for _ in range(n):
-            target = base - g * theta
-            s = target + (s - target) * lag          # spool lag, exact for frozen theta
+            target = base - gs * theta
+            if gd > 0.0:                             # elasto-plastic load: slips beyond zmax
+                z = theta - anchor
+                if z > zmax:
+                    anchor = theta - zmax
+                    z = zmax
+                elif z < -zmax:
+                    anchor = theta + zmax
+                    z = -zmax
+                target -= gd * z
+            if slew > 0.0:                           # spool velocity limit
+                ds = (target - s) * one_lag
+                if ds > slew:
+                    ds = slew
+                elif ds < -slew:
+                    ds = -slew
+                s += ds
+            else:
+                s = target + (s - target) * lag      # spool lag, exact for frozen theta
             if s > db:                               # dead zone (spool overlap)
                 x = k * (s - db)
                 theta += h * x * (1.0 + (x * iva) ** knee) ** mexp  # flow limit, advance
@@ -444,6 +486,7 @@ class PhaserCore:
             elif theta < lo:
                 theta = lo
         self.theta, self.s, self.play, self.drift = theta, s, play, drift
+        self.anchor = anchor
         psi = self.psi + 2.0 * math.pi * rpm / 120.0 * dt_total
         if psi >= 2.0 * math.pi:
             psi = math.fmod(psi, 2.0 * math.pi)
@@ -522,6 +565,9 @@ class HydraulicBenchParams:
     noise_std: float = 0.05
     transport_delay: dict[float, float] = field(default_factory=lambda: {45.0: 0.02,
                                                                          60.0: 0.0})
+    load_play: float = 0.0
+    load_static_share: float = 1.0
+    spool_slew: float = 0.0
     max_step: float = 0.001
 
     def __post_init__(self) -> None:
@@ -617,6 +663,8 @@ class HydraulicBench:
             cam_amplitude=bp.cam_amplitude, cam_harmonics=tuple(bp.cam_harmonics),
             cam_offset=bp.cam_offset, drift_std=bp.drift_std, drift_time=bp.drift_time,
             noise_std=bp.noise_std, transport_delay=rate(bp.transport_delay, speed=False),
+            load_play=bp.load_play, load_static_share=bp.load_static_share,
+            spool_slew=bp.spool_slew,
             max_step=bp.max_step)
 
     @property
