@@ -52,13 +52,13 @@ def test_readme_workflow(bench_log: Path, capsys: pytest.CaptureFixture[str]) ->
                  "-o", str(d / "prbs.csv")]) == 0
     assert main(["identify", str(bench_log), "--input", "r", "--output", "phase",
                  "--dt", "0.005", "--markov", "60", "--order", "2", "--setup", "controller",
-                 "--controller", "P:0.1", "--prbs-order", "11",
+                 "--controller", "P:0.1", "--prbs-order", "11", "--no-feedthrough",
                  "-o", str(d / "model.json")]) == 0
     g = v.load_model(d / "model.json")
     assert g.dt == 0.005 and g.nstates >= 1
     assert main(["design", "occ", str(d / "model.json"), "--ybar", "200", "--w", "1",
                  "--v", "0.01", "--r", "1,20", "--integrator", "multi-input", "--continuous",
-                 "--drop-feedthrough", "-o", str(d / "K.json")]) == 0
+                 "-o", str(d / "K.json")]) == 0
     meta = json.loads((d / "K.json").read_text())["metadata"]
     assert meta["domain"] == "continuous" and meta["integrator"] == "multi-input"
     assert main(["simulate", "--plant", "hydraulic-bench", "--rpm", "1500", "--oil-psi", "60",

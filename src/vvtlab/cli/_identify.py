@@ -45,6 +45,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--output-mode", default="samples", choices=("samples", "held"),
                    help="event output as slow samples (default) or held on the fast grid "
                         "(what the controller sees; includes the sample-and-hold delay)")
+    p.add_argument("--no-feedthrough", action="store_true",
+                   help="the map has no direct feedthrough: set the estimated M_0 to 0 so the "
+                        "model is strictly proper (what OCC/LQG design needs)")
     p.add_argument("--method", default="auto", choices=("auto", "prbs", "white", "general"),
                    help="Markov estimator (default auto)")
     p.add_argument("--approach", default="a", choices=("a", "b"),
@@ -150,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
                        prbs_order=args.prbs_order, method=args.method, t0=rec.t0,
                        approach=args.approach, cancel=not args.no_cancel,
                        cancel_tol=args.cancel_tol, arx_order=args.arx_order,
-                       output_mode=args.output_mode)
+                       output_mode=args.output_mode, feedthrough=not args.no_feedthrough)
     dc = dc_gain(res.model)
     meta = {
         "created_by": f"vvtlab identify (vvtlab {__version__})",

@@ -117,8 +117,10 @@ def _choose_order(ident: Identification, r: np.ndarray, times: np.ndarray,
     keep = ticks < r.size
     ticks, yk = ticks[keep], y[keep]
     fits: dict[int, float] = {}
+    markov = ident.estimate.markov.copy()
+    markov[0] = 0.0  # no feedthrough, as in identify(..., feedthrough=False)
     for n in range(1, MAX_ORDER + 1):
-        H = qmarkov_cover(ident.estimate.markov, MARKOV, n, dt=DT).model
+        H = qmarkov_cover(markov, MARKOV, n, dt=DT).model
         resp = control.forced_response(H, T=np.arange(r.size) * DT, U=r - r.mean())
         y_model = np.asarray(resp.outputs).ravel()[ticks]
         fits[n] = float(fit_percent(yk - yk.mean(), y_model - y_model.mean())[0])
@@ -179,11 +181,11 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
     progress(2, total, f"q-Markov COVER identification (controller setup, q = {MARKOV})")
     first = identify(record["r"], phase.values, output_times=phase.times, dt=DT, markov=MARKOV,
                      order=None, setup="controller", controller=P_GAIN,
-                     prbs_order=PRBS_ORDER)
+                     prbs_order=PRBS_ORDER, feedthrough=False)
     order, fits = _choose_order(first, record["r"], phase.times, phase.values)
     ident = identify(record["r"], phase.values, output_times=phase.times, dt=DT,
                      markov=MARKOV, order=order, setup="controller", controller=P_GAIN,
-                     prbs_order=PRBS_ORDER)
+                     prbs_order=PRBS_ORDER, feedthrough=False)
     if ident.continuous is None:
         raise ValueError("demo: the identified model has no continuous-time equivalent: "
                          + "; ".join(ident.notes))
@@ -191,16 +193,14 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
     truth = hydraulic_bench_model(rpm, oil_psi)
     files.append(save_model(out / "model.json", plant, metadata={
         "created_by": "vvtlab demo", "setup": "controller", "controller": f"P:{P_GAIN}",
-        "markov": MARKOV, "order": order, "prbs_order": PRBS_ORDER, "rpm": rpm,
+        "markov": MARKOV, "order": order, "prbs_order": PRBS_ORDER, "feedthrough": False,
+        "rpm": rpm,
         "oil_psi": oil_psi}))
 
     # 3. OCC design -----------------------------------------------------------------
     progress(3, total, "multi-input OCC design (Ȳ = 200, W = I, V = 0.01, R = diag(1, 20))")
-    # OCC's plant (3.13) is strictly proper; the identified model's tiny direct feedthrough
-    # (sampling artefact) is dropped explicitly and reported.
-    d_feed = float(np.abs(np.asarray(plant.D)).max())
-    design_plant = control.ss(plant.A, plant.B, plant.C, np.zeros_like(np.asarray(plant.D)))
-    design = occ(design_plant, ybar=200.0, W=np.eye(2), V=0.01, R=np.diag([1.0, 20.0]),
+    m0 = float(np.abs(first.estimate.markov[0]).max())
+    design = occ(plant, ybar=200.0, W=np.eye(2), V=0.01, R=np.diag([1.0, 20.0]),
                  integrator="multi-input")
     files.append(save_model(out / "controller.json", design.controller, metadata={
         "created_by": "vvtlab demo", "design": "OCC multi-input", "ybar": 200.0,
@@ -301,10 +301,10 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
     lines += [
         "## 3. OCC design", "",
         "Multi-input OCC (thesis §3.6.3, eq. 3.33 settings): output-variance bound Ȳ = 200, "
-        "W = I₂, V = 0.01, R = diag(1, 20); the loop controller is K1 + K2/s. The identified "
-        f"model's direct feedthrough |D| = {d_feed:.2g} °/V (a sampling artefact, "
-        f"{d_feed / abs(dc_id):.1e} of the DC gain) is set to zero: OCC's plant (3.13) is "
-        "strictly proper.", "",
+        "W = I₂, V = 0.01, R = diag(1, 20); the loop controller is K1 + K2/s. OCC's plant "
+        "(3.13) is strictly proper: the closed loop cannot answer within the tick it is "
+        "excited, so identification was told `feedthrough=False` (the estimated M₀, "
+        f"|M₀| = {m0:.2g}, is noise and was set to 0).", "",
         markdown_table(["", "value"], [
             ["converged", str(design.converged)], ["iterations", str(design.iterations)],
             ["output weight q*", f"{float(np.ravel(design.Q)[0]):.5g}"],

@@ -116,6 +116,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
              controller_discretization: Literal["tustin", "zoh"] = "tustin",
              output_offset: float | None = None,
              output_mode: Literal["samples", "held"] = "samples",
+             feedthrough: bool = True,
              ) -> Identification:
     """Identify a fast-rate plant model from (closed-loop, multi-rate) data.
 
@@ -191,6 +192,14 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
         the output the closed-loop-to-open-loop formulas are consistent with;
         ``"samples"`` yields a plant whose extra lag is only a few ms (see
         tests/test_identification_thesis.py).
+
+    feedthrough : bool, optional
+        ``False`` states that the identified map has no direct feedthrough
+        (``M_0 = D = 0``): the estimated ``M_0`` (noise and round-off, e.g.
+        ``-2e-5`` for an event-sampled loop that cannot respond within the
+        tick) is set to zero before the realization, so the model is strictly
+        proper, as LQG/OCC design (thesis eq. 3.13) needs.  Default ``True``
+        keeps the estimate.
 
     Returns
     -------
@@ -320,6 +329,13 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
         raise ValueError(f"markov: q = {q} needs at least {q + 1} estimated Markov "
                          f"parameters, the {meth} estimate has {est_markov.shape[0]} (raise "
                          "the PRBS order or n_markov)")
+    if not isinstance(feedthrough, bool):
+        raise TypeError(f"feedthrough must be True or False, got {feedthrough!r}")
+    if not feedthrough:
+        m0 = float(np.abs(est_markov[0]).max())
+        est_markov = est_markov.copy()
+        est_markov[0] = 0.0
+        notes.append(f"feedthrough=False: estimated M_0 (max |M_0| = {m0:.3g}) set to 0")
     cov = qmarkov_cover(est_markov, q, order, dt=d)
     H = cov.model
     K = None
