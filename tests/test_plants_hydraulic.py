@@ -164,6 +164,12 @@ def test_bad_arguments() -> None:
         HydraulicBench(oil_psi=45, params=HydraulicBenchParams(ret_rate={45.0: -1.0, 60.0: 70.0}))
     with pytest.raises(ValueError, match="phase_min"):
         PhaserParams(a1=1.0, a0=1.0, b=1.0, phase_min=5.0, phase_max=-5.0)
+    with pytest.raises(ValueError, match="void_onset"):
+        PhaserParams(a1=1.0, a0=1.0, b=1.0, void_onset=0.0)
+    with pytest.raises(ValueError, match="void_gain"):
+        PhaserParams(a1=1.0, a0=1.0, b=1.0, void_gain=-0.1)
+    with pytest.raises(TypeError, match="void_gain"):
+        HydraulicBenchParams(void_gain=0.25)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="make_plant"):
         make_plant("hydraulic-bench", rpm=1500, combusting=True)
     bench = HydraulicBench()
@@ -238,7 +244,7 @@ def test_open_loop_static_curve_has_hysteresis_and_saturates() -> None:
     at_stop = (np.abs(up) >= 29.5).mean()
     assert at_stop > 0.7                              # "almost binary" (see docs: 1.3 V band)
     assert np.all(np.diff(up) >= -1e-9)              # monotone in the command
-    # hysteresis: at the same command the down sweep sits higher (play of ±0.05 V)
+    # hysteresis: at the same command the down sweep sits higher (play of ±0.1 V)
     mid = (np.abs(up) < 29.0) & (np.abs(down) < 29.0)
     assert mid.any()
     assert np.all(down[mid] - up[mid] > 0.5)
@@ -357,32 +363,27 @@ def test_rise_time_and_steady_oscillation(rpm: float, psi: float) -> None:
             assert s.steady_oscillation <= 2.0     # type: ignore[attr-defined]
 
 
-@pytest.mark.parametrize("rpm", [900.0, 1200.0, 1500.0, 1800.0])
-def test_pi_overshoot_and_settling_at_45_psi(rpm: float) -> None:
-    # Table 3-4, 45 psi: PI overshoot 5-7° advancing, 3-5° retarding (-> 4-8° mean of the
-    # two directions); settling 1.8-2.4 s (-> 1-3 s for the PI, both directions).
-    # The 60 psi rows (PI 5-6°) are NOT met by the default bench (2.2-3.1°): see the
-    # spool-slew test below and docs/plants.md ("Round 2").
-    adv, ret = _table_3_4_row(rpm, 45.0, "PI")
+@pytest.mark.parametrize(("rpm", "psi"), TABLE_3_4_POINTS)
+def test_pi_overshoot_and_settling(rpm: float, psi: float) -> None:
+    # Table 3-4: PI overshoot 5-7° advancing / 3-5° retarding at 45 psi, 5-6° both ways
+    # at 60 psi (-> 4-8° for the mean of the two directions); PI settling (±1 °CA)
+    # 1.61-2.57 s (-> 1-3 s, both directions).  NOT met at 60 psi: the bench settles
+    # in 0.6-0.9 s retarding (and 0.97 s advancing at 1200 rpm); only the upper bound
+    # is asserted there (docs/plants.md, "Calibration round 2").
+    adv, ret = _table_3_4_row(rpm, psi, "PI")
     mean_os = 0.5 * (adv.overshoot + ret.overshoot)  # type: ignore[attr-defined]
     assert 4.0 <= mean_os <= 8.0
     for s in (adv, ret):
-        assert 1.0 <= s.settling_time <= 3.0        # type: ignore[attr-defined]
+        assert s.settling_time <= 3.0               # type: ignore[attr-defined]
+        if psi == 45.0:
+            assert s.settling_time >= 1.0           # type: ignore[attr-defined]
 
 
-#: Round 2 candidate (not the default): spool velocity limit 9 V/s, faster 60 psi flow
-#: limits (70 / 90 °/s), no 45 psi transport delay, play ±0.07 V.
-SLEW_CANDIDATE = dict(spool_slew=9.0, adv_rate={45.0: 40.0, 60.0: 70.0},
-                      ret_rate={45.0: 66.0, 60.0: 90.0},
-                      transport_delay={45.0: 0.0, 60.0: 0.0}, hysteresis=0.07)
-
-
-def test_spool_slew_limit_gives_the_60_psi_pi_overshoot() -> None:
-    # A nonlinear mechanism that reconciles Table 3-3 (P = 0.1 step) with Table 3-4's
-    # 60 psi PI overshoot (6° / 5° at 1500 rpm): the spool velocity limit.  With it the
-    # PI overshoots >= 4° at 1500 rpm, 60 psi; without it (default bench) < 4°, as the
-    # linear Table 3-3 models (test below).  It is not the default because it breaks the
-    # closed-loop PRBS identification (Table 3-3 recovered 34-47 % off; docs/plants.md).
+def test_void_is_what_gives_the_60_psi_pi_overshoot() -> None:
+    # Calibration round 2: the void (cavitation at the flow limit, coasting when the
+    # valve brakes) is the mechanism behind Table 3-4's 60 psi PI overshoot (6° / 5° at
+    # 1500 rpm).  The same bench without it overshoots less than 4°, as the linear
+    # Table 3-3 models do (next test).
     t = np.arange(int(11.0 / 0.005)) * 0.005
     r = np.where((t < 5.0) | (t >= 8.0), -20.0, 0.0)
 
@@ -392,71 +393,40 @@ def test_spool_slew_limit_gives_the_60_psi_pi_overshoot() -> None:
         rep = step_metrics(res.time, res.measured, res.reference)
         return 0.5 * (rep.advance.overshoot + rep.retard.overshoot)
 
-    assert mean_os(HydraulicBenchParams(**SLEW_CANDIDATE)) >= 4.0  # type: ignore[arg-type]
-    assert mean_os(HydraulicBenchParams()) < 4.0
+    assert mean_os(HydraulicBenchParams()) >= 4.0
+    assert mean_os(HydraulicBenchParams(void_gain={45.0: 0.0, 60.0: 0.0})) < 4.0
 
 
-def test_spool_slew_limit_binds_only_on_large_commands() -> None:
-    # spool_slew (off by default): the spool opening s moves at most spool_slew V/s;
-    # a 0 -> 5 V command step hits it, a 0.02 V step does not (follows the model).
-    bench = HydraulicBench(rpm=1500, oil_psi=60, params=quiet_params(spool_slew=9.0))
-    assert bench.phaser_params.spool_slew == 9.0
-    bench.reset(rng=np.random.default_rng(0), rpm=1500, phase=np.array([-14.0]))
-    s_prev = float(bench.state()[1])
-    rates = []
-    for k in range(40):
-        bench.advance(np.array([5.0]), 0.005 * k, 0.005 * (k + 1), 1500)
-        s_now = float(bench.state()[1])
-        rates.append((s_now - s_prev) / 0.005)
-        s_prev = s_now
-    assert max(rates) == pytest.approx(9.0, rel=1e-9)
-    assert min(rates[:10]) == pytest.approx(9.0, rel=1e-9)
-    bench.reset(rng=np.random.default_rng(0), rpm=1500, phase=np.array([-14.0]))
-    u = np.array([bench.null_duty(-14.0) + 0.02])
-    t = np.arange(601) * 0.005
-    y = []
-    for k in range(600):
-        bench.advance(u, 0.005 * k, 0.005 * (k + 1), 1500)
-        y.append(float(bench.phase()[0]) + 14.0)
-    _, ref = control.step_response(0.02 * hydraulic_bench_model(1500, 60), t)
-    ref = np.asarray(ref)[1:]
-    assert np.max(np.abs(np.array(y) - ref)) / np.max(np.abs(ref)) < 2e-3
+def test_void_coasts_only_after_flow_limited_motion() -> None:
+    # Open loop, 1500 rpm, 60 psi, from -20°: a full-speed advance (5 V for 0.2 s, at the
+    # flow limit) then the null command of -20°; the void lets the phase run on by up to
+    # void_max = 3 °CA further (peak) than without it.  A small move (null + 0.3 V, well
+    # below the flow limit) is identical with and without the void.
+    def run(cmd: float, t_on: float, void: float) -> float:
+        bench = HydraulicBench(rpm=1500, oil_psi=60, params=quiet_params(
+            void_gain={45.0: 0.0, 60.0: void}))
+        bench.reset(rng=np.random.default_rng(0), rpm=1500, phase=np.array([-20.0]))
+        null = bench.null_duty(-20.0)
+        peak = -20.0
+        for k in range(400):
+            u = cmd if k * 0.005 < t_on else null
+            bench.advance(np.array([u]), 0.005 * k, 0.005 * (k + 1), 1500)
+            peak = max(peak, float(bench.phase()[0]))
+        return peak
 
-
-def test_slipping_load_option_keeps_small_signal_model() -> None:
-    # load_play / load_static_share (off by default): an elasto-plastic phase-dependent
-    # load; within ±load_play of its anchor it is the full spring g = 1/DC, so a 0.02 V
-    # step still follows hydraulic_bench_model; the static null duty has slope
-    # load_static_share * g.
-    params = quiet_params(load_play=5.0, load_static_share=0.25)
-    bench = HydraulicBench(rpm=1500, oil_psi=60, params=params)
-    g = 1.0 / float(hydraulic_bench_model(1500, 60).dcgain())
-    assert bench.null_duty(-14.0) == pytest.approx(2.5 - 0.25 * 14.0 * g)
-    bench.reset(rng=np.random.default_rng(0), rpm=1500, phase=np.array([-14.0]))
-    u = np.array([bench.null_duty(-14.0) + 0.02])
-    t = np.arange(601) * 0.005
-    y = []
-    for k in range(600):
-        bench.advance(u, 0.005 * k, 0.005 * (k + 1), 1500)
-        y.append(float(bench.phase()[0]) + 14.0)
-    _, ref = control.step_response(0.02 * hydraulic_bench_model(1500, 60), t)
-    ref = np.asarray(ref)[1:]
-    assert np.max(np.abs(np.array(y) - ref)) / np.max(np.abs(ref)) < 2e-3
-    # a large command slips the load: +0.5 V would move a rigid spring by 0.5 DC =
-    # 22.7°; slipping, the phase runs on (here to the +30° stop, 44° away)
-    u = np.array([bench.null_duty(-14.0) + 0.5])
-    for k in range(600, 1200):
-        bench.advance(u, 0.005 * k, 0.005 * (k + 1), 1500)
-    dc = float(hydraulic_bench_model(1500, 60).dcgain())
-    assert float(bench.phase()[0]) + 14.0 > 1.5 * 0.5 * dc
+    coast = run(5.0, 0.2, 0.25) - run(5.0, 0.2, 0.0)
+    assert 0.5 < coast <= 3.0 + 1e-9
+    small_on, small_off = run(2.5 - 20.0 / 45.4 + 0.3, 0.2, 0.25), run(
+        2.5 - 20.0 / 45.4 + 0.3, 0.2, 0.0)
+    assert small_on == small_off
 
 
 def test_table_3_3_models_cannot_give_table_3_4_pi_overshoot_at_60_psi() -> None:
-    # Why the 60 psi rows of Table 3-4 (PI overshoot 5-6°) are not reproduced: even the
-    # *linear* Table 3-3 models (60 psi, dropping only the delay-lumping numerator terms)
-    # with PI (3.28), the 0-5 V saturation, exact sampling and no quantization give PI
-    # overshoots below 4° on the -20 -> 0 step; the bench follows Table 3-3, so it
-    # cannot do better.  The 45 psi nominal (3.27) gives more than 5°.
+    # Why a nonlinear mechanism is needed for the 60 psi rows of Table 3-4 (PI overshoot
+    # 5-6°): the *linear* Table 3-3 models (60 psi, dropping only the delay-lumping
+    # numerator terms) with PI (3.28), the 0-5 V saturation, exact sampling and no
+    # quantization give PI overshoots below 4° on the -20 -> 0 step (round 1's bench,
+    # which follows them, gave 2.2-3.1°).  The 45 psi nominal (3.27) gives more than 5°.
     t = np.arange(int(6.0 / 0.005)) * 0.005
     r = np.where(t < 1.0, 0.0, 20.0)               # deviation from the -20° operating point
 

@@ -13,7 +13,7 @@ Model (per phaser, states ``s`` [V] and ``theta`` [°CA])::
 
     p      = play(u(t - T_d), h)                          solenoid hysteresis, half width h
     tau s' = p - u_null - drift(t) - g (theta - theta_mid) - s    spool / net valve opening
-    theta' = F(k dz(s, d))                                oil flow -> phase velocity
+    theta' = F(k dz(s, d)) (+ coasting on the void c)     oil flow -> phase velocity
     theta in [phase_min, phase_max]                       mechanical stops
     y      = clip(theta + A sum_j c_j sin(j psi)) + n + j_c     measured cam phase
 
@@ -29,6 +29,15 @@ oscillation at the engine-cycle frequency (``psi`` = cycle angle, ``2 pi``
 per ``120 / rpm`` s), sensor noise ``n`` and, on the firing dyno, a
 cycle-to-cycle offset ``j_c``.  ``T_d`` is a command transport delay (0 on
 the bench).
+
+Void (cavitation / aeration; calibration round 2): while the phase
+moves at the flow limit (``|theta'| >= f_v V``) the supply cannot keep the
+filling chamber full and a void ``c`` grows by ``gamma_v`` °CA per °CA of
+travel, up to ``c_max``; when the valve then brakes, the vane is not held
+by oil until the void has collapsed, so the phase keeps its speed
+(coasts) for ``c`` more degrees.  Moves that never reach the flow limit
+(the small-signal identification, the P = 0.1 12° steps) are not
+affected; the ±20° PI steps of Table 3-4 are.
 
 Linearised about the null (``h = d = 0``, ``F`` linear, no oscillation) the
 command-to-phase transfer function is::
@@ -220,13 +229,13 @@ class PhaserParams:
         variability), °CA, redrawn at the start of every engine cycle.
     transport_delay : float
         Pure delay of the command before it reaches the solenoid, s.
-    load_play : float
-        Half width of the elasto-plastic (slipping) part of the phase-dependent
-        load, °CA; 0 makes the whole load a rigid spring (the linear model).
-    load_static_share : float
-        Share of the small-signal load stiffness ``g`` that is a true static
-        spring, in ``[0, 1]``; the rest (``(1 - share) g``) acts only within
-        ``±load_play`` of an anchor that slips with the phase.
+    void_gain : float
+        Void (°CA) created per °CA travelled at the flow limit (0 = no void).
+    void_onset : float
+        Fraction of ``adv_rate`` / ``ret_rate`` from which the motion counts as
+        flow-limited, in ``(0, 1]``.
+    void_max : float
+        Largest void, °CA (the longest coast after a braking valve).
     max_step : float
         Largest internal integration step, s.
     """
@@ -250,9 +259,9 @@ class PhaserParams:
     noise_std: float = 0.05
     cycle_jitter: float = 0.0
     transport_delay: float = 0.0
-    load_play: float = 0.0
-    load_static_share: float = 1.0
-    spool_slew: float = 0.0
+    void_gain: float = 0.0
+    void_onset: float = 0.92
+    void_max: float = 3.0
     max_step: float = 0.001
 
     def __post_init__(self) -> None:
@@ -262,15 +271,14 @@ class PhaserParams:
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ValueError(f"PhaserParams: {name} must be a positive number, got {v!r}")
         for name in ("dead_band", "hysteresis", "cam_amplitude", "drift_std", "noise_std",
-                     "cycle_jitter", "transport_delay", "load_play", "spool_slew"):
+                     "cycle_jitter", "transport_delay", "void_gain", "void_max"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"PhaserParams: {name} must be a non-negative number, "
                                  f"got {v!r}")
-        v = self.load_static_share
-        if not (isinstance(v, int | float) and 0.0 <= v <= 1.0):
-            raise ValueError(f"PhaserParams: load_static_share must be a number in [0, 1], "
-                             f"got {v!r}")
+        v = self.void_onset
+        if not (isinstance(v, int | float) and 0.0 < v <= 1.0):
+            raise ValueError(f"PhaserParams: void_onset must be a number in (0, 1], got {v!r}")
         if not self.phase_min < self.phase_max:
             raise ValueError("PhaserParams: phase_min must be below phase_max, got "
                              f"{self.phase_min!r}, {self.phase_max!r}")
@@ -297,15 +305,15 @@ class PhaserCore:
     Per call: the play operator (the command is held, so once), an exact OU
     update of the drift, and at the end the output (cam-torque oscillation,
     clip, a fresh noise draw).  Per sub-step: the exact exponential update of
-    the spool lag with ``theta`` frozen, explicit Euler for the flow term,
-    the stops (clip).  Random numbers come in blocks from the
+    the spool lag with ``theta`` frozen, explicit Euler for the flow term
+    (with the void: grow at the flow limit, coast on it while braking), the
+    stops (clip; a stop also ends any coast).  Random numbers come in blocks from the
     ``numpy.random.Generator`` given to :meth:`reset`.  Plain float math.
     """
 
     def __init__(self, params: PhaserParams) -> None:
         self.params = params
         self.theta = params.phase_min
-        self.anchor = self.theta
         self.s = 0.0
         self.play = params.null_duty
         self.drift = 0.0
@@ -319,6 +327,7 @@ class PhaserCore:
         self._pending: deque[tuple[float, float]] = deque()
         self._last_u = math.nan
         self._u_applied = self.play
+        self.void = self._void_dir = self._speed = 0.0
         self._set_derived()
         self._update_output()
 
@@ -327,11 +336,6 @@ class PhaserCore:
         self._tau = 1.0 / p.a1
         self._k = p.b / p.a1
         self._g = p.a0 / p.b
-        if p.load_play > 0.0:
-            self._g_static = self._g * p.load_static_share
-        else:
-            self._g_static = self._g
-        self._g_slip = self._g - self._g_static
         self._mid = 0.5 * (p.phase_min + p.phase_max)
         self._lag_cache: dict[float, tuple[int, float, float, float, float]] = {}
 
@@ -342,9 +346,8 @@ class PhaserCore:
         self._update_output()
 
     def null_duty(self, phase: float) -> float:
-        """Nominal command (V) that holds ``phase`` (no drift, no hysteresis) with the
-        slipping load unloaded (its anchor at ``phase``, as after :meth:`reset`)."""
-        return self.params.null_duty + self._g_static * (phase - self._mid)
+        """Nominal command (V) that holds ``phase`` (no drift, no hysteresis)."""
+        return self.params.null_duty + self._g * (phase - self._mid)
 
     def reset(self, rng: np.random.Generator, phase: float | None) -> None:
         p = self.params
@@ -352,7 +355,6 @@ class PhaserCore:
         self._normals = []
         self.theta = p.phase_min if phase is None else min(max(phase, p.phase_min),
                                                             p.phase_max)
-        self.anchor = self.theta
         self.s = 0.0
         self.play = self.null_duty(self.theta)
         self.drift = p.drift_std * self._normal() if p.drift_std > 0 else 0.0
@@ -363,6 +365,7 @@ class PhaserCore:
         self._pending.clear()
         self._last_u = math.nan
         self._u_applied = self.play
+        self.void = self._void_dir = self._speed = 0.0
         self._update_output()
 
     def _normal(self) -> float:
@@ -445,48 +448,51 @@ class PhaserCore:
         drift = self.drift
         if sd_drift > 0.0:
             drift = drift * e_drift + sd_drift * self._normal()
-        k, db = self._k, p.dead_band
-        gs, gd, zmax = self._g_static, self._g_slip, p.load_play
+        k, g, db = self._k, self._g, p.dead_band
         iva, ivr = 1.0 / p.adv_rate, 1.0 / p.ret_rate
         mexp = -1.0 / p.knee
         knee = p.knee
         lo, hi = p.phase_min, p.phase_max
-        base = play - p.null_duty - drift + gs * self._mid
-        theta, s, anchor = self.theta, self.s, self.anchor
-        slew = p.spool_slew * h
-        one_lag = 1.0 - lag
+        base = play - p.null_duty - drift + g * self._mid
+        theta, s = self.theta, self.s
+        vg, vmax = p.void_gain, p.void_max
+        on_a, on_r = p.void_onset * p.adv_rate, -p.void_onset * p.ret_rate
+        void, vdir, speed = self.void, self._void_dir, self._speed
         for _ in range(n):
-            target = base - gs * theta
-            if gd > 0.0:                             # elasto-plastic load: slips beyond zmax
-                z = theta - anchor
-                if z > zmax:
-                    anchor = theta - zmax
-                    z = zmax
-                elif z < -zmax:
-                    anchor = theta + zmax
-                    z = -zmax
-                target -= gd * z
-            if slew > 0.0:                           # spool velocity limit
-                ds = (target - s) * one_lag
-                if ds > slew:
-                    ds = slew
-                elif ds < -slew:
-                    ds = -slew
-                s += ds
-            else:
-                s = target + (s - target) * lag      # spool lag, exact for frozen theta
+            target = base - g * theta
+            s = target + (s - target) * lag          # spool lag, exact for frozen theta
+            v = 0.0
             if s > db:                               # dead zone (spool overlap)
                 x = k * (s - db)
-                theta += h * x * (1.0 + (x * iva) ** knee) ** mexp  # flow limit, advance
+                v = x * (1.0 + (x * iva) ** knee) ** mexp   # flow limit, advance
             elif s < -db:
                 x = k * (s + db)
-                theta += h * x * (1.0 + (-x * ivr) ** knee) ** mexp  # flow limit, retard
+                v = x * (1.0 + (-x * ivr) ** knee) ** mexp  # flow limit, retard
+            if vg > 0.0:                             # void (cavitation) at the flow limit
+                if v >= on_a or v <= on_r:           # flow-limited: the void grows
+                    sg = 1.0 if v > 0.0 else -1.0
+                    if sg != vdir:
+                        void = 0.0
+                        vdir = sg
+                    void += h * vg * sg * v
+                    if void > vmax:
+                        void = vmax
+                elif void > 0.0 and vdir * v < speed:  # valve brakes: coast on the void
+                    extra = speed - vdir * v
+                    if extra * h > void:
+                        extra = void / h
+                    void -= extra * h
+                    v += vdir * extra
+                speed = vdir * v
+            theta += h * v
             if theta > hi:                           # mechanical stops
                 theta = hi
+                void = speed = 0.0
             elif theta < lo:
                 theta = lo
+                void = speed = 0.0
         self.theta, self.s, self.play, self.drift = theta, s, play, drift
-        self.anchor = anchor
+        self.void, self._void_dir, self._speed = void, vdir, speed
         psi = self.psi + 2.0 * math.pi * rpm / 120.0 * dt_total
         if psi >= 2.0 * math.pi:
             psi = math.fmod(psi, 2.0 * math.pi)
@@ -546,6 +552,13 @@ class HydraulicBenchParams:
         Calibrated against Table 3-4's 45 psi rows (PI overshoot and
         settling); at 60 psi any delay moves the P = 0.1 step at 1500 rpm
         out of 15 % of Table 3-3's model (Fig. 3-18).
+    void_gain : dict of float
+        Void per °CA travelled at the flow limit, by oil pressure
+        (interpolated linearly): 0 at 45 psi, 0.25 at 60 psi.  Calibrated
+        against Table 3-4's 60 psi PI overshoot (5-6°), which the linear
+        Table 3-3 models cannot give (see ``docs/plants.md``).
+    void_onset, void_max : float
+        See :class:`PhaserParams`: 0.92 of the flow limit, 3 °CA.
     """
 
     null_duty: float = 2.5
@@ -565,13 +578,13 @@ class HydraulicBenchParams:
     noise_std: float = 0.05
     transport_delay: dict[float, float] = field(default_factory=lambda: {45.0: 0.02,
                                                                          60.0: 0.0})
-    load_play: float = 0.0
-    load_static_share: float = 1.0
-    spool_slew: float = 0.0
+    void_gain: dict[float, float] = field(default_factory=lambda: {45.0: 0.0, 60.0: 0.25})
+    void_onset: float = 0.92
+    void_max: float = 3.0
     max_step: float = 0.001
 
     def __post_init__(self) -> None:
-        for name in ("adv_rate", "ret_rate", "transport_delay"):
+        for name in ("adv_rate", "ret_rate", "transport_delay", "void_gain"):
             table = getattr(self, name)
             if not isinstance(table, dict) or not table or not all(
                     isinstance(k, int | float) and isinstance(v, int | float)
@@ -663,9 +676,8 @@ class HydraulicBench:
             cam_amplitude=bp.cam_amplitude, cam_harmonics=tuple(bp.cam_harmonics),
             cam_offset=bp.cam_offset, drift_std=bp.drift_std, drift_time=bp.drift_time,
             noise_std=bp.noise_std, transport_delay=rate(bp.transport_delay, speed=False),
-            load_play=bp.load_play, load_static_share=bp.load_static_share,
-            spool_slew=bp.spool_slew,
-            max_step=bp.max_step)
+            void_gain=rate(bp.void_gain, speed=False), void_onset=bp.void_onset,
+            void_max=bp.void_max, max_step=bp.max_step)
 
     @property
     def phaser_params(self) -> PhaserParams:
