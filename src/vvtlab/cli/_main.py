@@ -16,15 +16,17 @@ __all__ = ["CliError", "main"]
 
 #: Sub-command modules, in the order ``--help`` lists them.
 COMMAND_MODULES: tuple[str, ...] = (
+    # the pipeline, in order
     "vvtlab.cli._prbs",
-    "vvtlab.cli._demo",
-    "vvtlab.cli._reproduce",
-    "vvtlab.cli._app",
+    "vvtlab.cli._identify",
     "vvtlab.cli._design",
     "vvtlab.cli._export",
     "vvtlab.cli._simulate",
     "vvtlab.cli._metrics",
-    "vvtlab.cli._identify",
+    # the whole loop, the thesis, the workbench
+    "vvtlab.cli._demo",
+    "vvtlab.cli._reproduce",
+    "vvtlab.cli._app",
 )
 
 
