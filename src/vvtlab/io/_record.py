@@ -111,7 +111,7 @@ class Record:
     >>> from vvtlab.io import EventChannel, Record
     >>> rec = Record(dt=0.005, fast={"r": np.zeros(4)},
     ...              events={"phase": EventChannel([0.0, 0.02], [1.0, 2.0])})
-    >>> rec.n_samples, rec.time[-1]
+    >>> rec.n_samples, float(rec.time[-1])
     (4, 0.015)
     """
 
