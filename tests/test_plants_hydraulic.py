@@ -366,17 +366,33 @@ def test_rise_time_and_steady_oscillation(rpm: float, psi: float) -> None:
 @pytest.mark.parametrize(("rpm", "psi"), TABLE_3_4_POINTS)
 def test_pi_overshoot_and_settling(rpm: float, psi: float) -> None:
     # Table 3-4: PI overshoot 5-7° advancing / 3-5° retarding at 45 psi, 5-6° both ways
-    # at 60 psi (-> 4-8° for the mean of the two directions); PI settling (±1 °CA)
-    # 1.61-2.57 s (-> 1-3 s, both directions).  NOT met at 60 psi: the bench settles
-    # in 0.6-0.9 s retarding (and 0.97 s advancing at 1200 rpm); only the upper bound
-    # is asserted there (docs/plants.md, "Calibration round 2").
+    # at 60 psi (-> 4-8° for the mean of the two directions); PI settling (±1 °CA),
+    # adv / ret: 45 psi 2.16/2.38, 2.39/1.86, 2.01/1.91, 2.10/1.82 s; 60 psi 2.26/2.57,
+    # 2.49/1.82, 1.71/1.84, 1.61/1.84 s at 900/1200/1500/1800 rpm (1.61-2.57 s -> 1-3 s,
+    # both directions).  Measured over seeds 0-7: 2.20-2.93 s (45 psi), 1.16-2.09 s
+    # (60 psi, held by the supply sag, next tests).
     adv, ret = _table_3_4_row(rpm, psi, "PI")
     mean_os = 0.5 * (adv.overshoot + ret.overshoot)  # type: ignore[attr-defined]
     assert 4.0 <= mean_os <= 8.0
     for s in (adv, ret):
-        assert s.settling_time <= 3.0               # type: ignore[attr-defined]
-        if psi == 45.0:
-            assert s.settling_time >= 1.0           # type: ignore[attr-defined]
+        assert 1.0 <= s.settling_time <= 3.0        # type: ignore[attr-defined]
+
+
+def test_sag_is_what_gives_the_60_psi_pi_settling() -> None:
+    # Calibration round 3: the supply sag after flow-limited motion holds the PI's final
+    # approach back, so it settles (±1 °CA) in 1.2-1.6 s at 1500 rpm, 60 psi (thesis
+    # Table 3-4: 1.71 / 1.84 s); without it the same bench settles in 0.96 / 0.77 s.
+    t = np.arange(int(11.0 / 0.005)) * 0.005
+    r = np.where((t < 5.0) | (t >= 8.0), -20.0, 0.0)
+
+    def settling(params: HydraulicBenchParams) -> tuple[float, float]:
+        res = simulate(HydraulicBench(rpm=1500, oil_psi=60, params=params), PI_3_28, r,
+                       duration=11.0, rpm=1500, seed=5, initial_phase=-20.0)
+        rep = step_metrics(res.time, res.measured, res.reference)
+        return rep.advance.settling_time, rep.retard.settling_time
+
+    assert min(settling(HydraulicBenchParams())) >= 1.0
+    assert min(settling(HydraulicBenchParams(sag_gain={45.0: 0.0, 60.0: 0.0}))) < 1.0
 
 
 def test_void_is_what_gives_the_60_psi_pi_overshoot() -> None:
@@ -400,11 +416,12 @@ def test_void_is_what_gives_the_60_psi_pi_overshoot() -> None:
 def test_void_coasts_only_after_flow_limited_motion() -> None:
     # Open loop, 1500 rpm, 60 psi, from -20°: a full-speed advance (5 V for 0.2 s, at the
     # flow limit) then the null command of -20°; the void lets the phase run on by up to
-    # void_max = 3 °CA further (peak) than without it.  A small move (null + 0.3 V, well
-    # below the flow limit) is identical with and without the void.
+    # void_max = 4.5 °CA further (peak) than without it (supply sag off, see below).  A
+    # small move (null + 0.3 V, well below the flow limit) is identical with and without
+    # the void.
     def run(cmd: float, t_on: float, void: float) -> float:
         bench = HydraulicBench(rpm=1500, oil_psi=60, params=quiet_params(
-            void_gain={45.0: 0.0, 60.0: void}))
+            void_gain={45.0: 0.0, 60.0: void}, sag_gain={45.0: 0.0, 60.0: 0.0}))
         bench.reset(rng=np.random.default_rng(0), rpm=1500, phase=np.array([-20.0]))
         null = bench.null_duty(-20.0)
         peak = -20.0
@@ -415,10 +432,44 @@ def test_void_coasts_only_after_flow_limited_motion() -> None:
         return peak
 
     coast = run(5.0, 0.2, 0.25) - run(5.0, 0.2, 0.0)
-    assert 0.5 < coast <= 3.0 + 1e-9
+    assert 0.5 < coast <= HydraulicBenchParams().void_max + 1e-9
     small_on, small_off = run(2.5 - 20.0 / 45.4 + 0.3, 0.2, 0.25), run(
         2.5 - 20.0 / 45.4 + 0.3, 0.2, 0.0)
     assert small_on == small_off
+
+
+def test_sag_builds_only_at_the_flow_limit_and_recovers() -> None:
+    # Open loop, 1500 rpm, 60 psi, from -20°: a full-speed advance (5 V for 0.2 s) builds
+    # a sag of sag_gain per °CA travelled at the flow limit, which then decays with
+    # sag_time (exp(-1) after one time constant); it holds the phase back (lower peak
+    # than without the sag).  A small move (null + 0.3 V, below the flow limit) builds
+    # none and is identical with and without it.
+    bp = HydraulicBenchParams()
+
+    def run(cmd: float, sag: float, n: int = 400) -> tuple[float, list[float]]:
+        bench = HydraulicBench(rpm=1500, oil_psi=60, params=quiet_params(
+            sag_gain={45.0: 0.0, 60.0: sag}))
+        bench.reset(rng=np.random.default_rng(0), rpm=1500, phase=np.array([-20.0]))
+        null = bench.null_duty(-20.0)
+        peak, sags = -20.0, []
+        for k in range(n):
+            u = cmd if k * 0.005 < 0.2 else null
+            bench.advance(np.array([u]), 0.005 * k, 0.005 * (k + 1), 1500)
+            peak = max(peak, float(bench.phase()[0]))
+            sags.append(bench._core.sag)
+        return peak, sags
+
+    n_tau = round(bp.sag_time / 0.005)
+    peak_on, sags = run(5.0, bp.sag_gain[60.0], n=200 + n_tau)
+    peak_off, _ = run(5.0, 0.0)
+    k = int(np.argmax(sags))                         # end of the flow-limited motion
+    assert k < 200
+    assert 0.05 < sags[k] <= bp.sag_max
+    assert sags[k + n_tau] == pytest.approx(sags[k] * math.exp(-1.0), rel=0.01)
+    assert peak_on < peak_off
+    small = 2.5 - 20.0 / 45.4 + 0.3
+    assert run(small, bp.sag_gain[60.0]) == run(small, 0.0)
+    assert max(run(small, bp.sag_gain[60.0])[1]) == 0.0
 
 
 def test_table_3_3_models_cannot_give_table_3_4_pi_overshoot_at_60_psi() -> None:

@@ -12,7 +12,8 @@ closed-loop figures.  The same phaser core is reused by the engine dyno
 Model (per phaser, states ``s`` [V] and ``theta`` [°CA])::
 
     p      = play(u(t - T_d), h)                          solenoid hysteresis, half width h
-    tau s' = p - u_null - drift(t) - g (theta - theta_mid) - s    spool / net valve opening
+    tau s' = p - u_null - drift(t) - g (theta - theta_mid) - q - s   spool / net valve opening
+    q'     = gamma_q theta' [flow-limited] - q / tau_q    supply sag (0 below the flow limit)
     theta' = F(k dz(s, d)) (+ coasting on the void c)     oil flow -> phase velocity
     theta in [phase_min, phase_max]                       mechanical stops
     y      = clip(theta + A sum_j c_j sin(j psi)) + n + j_c     measured cam phase
@@ -38,6 +39,13 @@ by oil until the void has collapsed, so the phase keeps its speed
 (coasts) for ``c`` more degrees.  Moves that never reach the flow limit
 (the small-signal identification, the P = 0.1 12° steps) are not
 affected; the ±20° PI steps of Table 3-4 are.
+
+Supply sag (calibration round 3): the same flow-limited travel also builds a
+deficit ``q`` of valve opening in the direction of the motion (``gamma_q`` V
+per °CA, ``|q| <= q_max``) that recovers with the time constant ``tau_q``:
+after a long flow-limited move the phase is held back and creeps in while
+the supply recovers, which is what makes the integral of a PI settle in
+about 2 s (Table 3-4) without touching the small-signal behaviour.
 
 Linearised about the null (``h = d = 0``, ``F`` linear, no oscillation) the
 command-to-phase transfer function is::
@@ -236,6 +244,16 @@ class PhaserParams:
         flow-limited, in ``(0, 1]``.
     void_max : float
         Largest void, °CA (the longest coast after a braking valve).
+    sag_gain : float
+        Supply sag: valve-opening deficit (V) built up per °CA travelled at
+        the flow limit (same onset as the void) and subtracted from the
+        spool's target in the direction of that motion, so that after a
+        flow-limited move the phase is held back and creeps in as the sag
+        recovers (> 0; < 0 would push on instead; 0 = none).
+    sag_time : float
+        Recovery time constant of the sag, s.
+    sag_max : float
+        Largest sag, V.
     max_step : float
         Largest internal integration step, s.
     """
@@ -262,20 +280,27 @@ class PhaserParams:
     void_gain: float = 0.0
     void_onset: float = 0.92
     void_max: float = 3.0
+    sag_gain: float = 0.0
+    sag_time: float = 1.0
+    sag_max: float = 0.5
     max_step: float = 0.001
 
     def __post_init__(self) -> None:
         for name in ("a1", "a0", "b", "adv_rate", "ret_rate", "knee", "max_step",
-                     "drift_time"):
+                     "drift_time", "sag_time"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ValueError(f"PhaserParams: {name} must be a positive number, got {v!r}")
         for name in ("dead_band", "hysteresis", "cam_amplitude", "drift_std", "noise_std",
-                     "cycle_jitter", "transport_delay", "void_gain", "void_max"):
+                     "cycle_jitter", "transport_delay", "void_gain", "void_max",
+                     "sag_max"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"PhaserParams: {name} must be a non-negative number, "
                                  f"got {v!r}")
+        if not (isinstance(self.sag_gain, int | float) and math.isfinite(self.sag_gain)):
+            raise ValueError(f"PhaserParams: sag_gain must be a finite number, "
+                             f"got {self.sag_gain!r}")
         v = self.void_onset
         if not (isinstance(v, int | float) and 0.0 < v <= 1.0):
             raise ValueError(f"PhaserParams: void_onset must be a number in (0, 1], got {v!r}")
@@ -328,6 +353,7 @@ class PhaserCore:
         self._last_u = math.nan
         self._u_applied = self.play
         self.void = self._void_dir = self._speed = 0.0
+        self.sag = 0.0
         self._set_derived()
         self._update_output()
 
@@ -337,7 +363,7 @@ class PhaserCore:
         self._k = p.b / p.a1
         self._g = p.a0 / p.b
         self._mid = 0.5 * (p.phase_min + p.phase_max)
-        self._lag_cache: dict[float, tuple[int, float, float, float, float]] = {}
+        self._lag_cache: dict[float, tuple[int, float, float, float, float, float]] = {}
 
     def set_params(self, params: PhaserParams) -> None:
         """Switch to new parameters (e.g. a new speed) keeping the state."""
@@ -366,6 +392,7 @@ class PhaserCore:
         self._last_u = math.nan
         self._u_applied = self.play
         self.void = self._void_dir = self._speed = 0.0
+        self.sag = 0.0
         self._update_output()
 
     def _normal(self) -> float:
@@ -432,11 +459,12 @@ class PhaserCore:
             h_new = dt_total / n_new
             e_d = math.exp(-dt_total / p.drift_time)
             steps = (n_new, h_new, math.exp(-h_new / self._tau), e_d,
-                     p.drift_std * math.sqrt(max(0.0, 1.0 - e_d * e_d)))
+                     p.drift_std * math.sqrt(max(0.0, 1.0 - e_d * e_d)),
+                     math.exp(-h_new / p.sag_time))
             if len(self._lag_cache) > 4096:
                 self._lag_cache.clear()
             self._lag_cache[key] = steps
-        n, h, lag, e_drift, sd_drift = steps
+        n, h, lag, e_drift, sd_drift, e_sag = steps
         # solenoid hysteresis (play operator): u is held, so the play output is
         # constant over the interval
         play = self.play
@@ -458,8 +486,12 @@ class PhaserCore:
         vg, vmax = p.void_gain, p.void_max
         on_a, on_r = p.void_onset * p.adv_rate, -p.void_onset * p.ret_rate
         void, vdir, speed = self.void, self._void_dir, self._speed
+        sgain, smax, sag = p.sag_gain, p.sag_max, self.sag
         for _ in range(n):
             target = base - g * theta
+            if sag != 0.0:                           # supply sag after flow-limited motion
+                target -= sag
+                sag *= e_sag
             s = target + (s - target) * lag          # spool lag, exact for frozen theta
             v = 0.0
             if s > db:                               # dead zone (spool overlap)
@@ -484,6 +516,12 @@ class PhaserCore:
                     void -= extra * h
                     v += vdir * extra
                 speed = vdir * v
+            if sgain != 0.0 and (v >= on_a or v <= on_r):  # supply sag at the flow limit
+                sag += h * sgain * v
+                if sag > smax:
+                    sag = smax
+                elif sag < -smax:
+                    sag = -smax
             theta += h * v
             if theta > hi:                           # mechanical stops
                 theta = hi
@@ -493,6 +531,7 @@ class PhaserCore:
                 void = speed = 0.0
         self.theta, self.s, self.play, self.drift = theta, s, play, drift
         self.void, self._void_dir, self._speed = void, vdir, speed
+        self.sag = sag
         psi = self.psi + 2.0 * math.pi * rpm / 120.0 * dt_total
         if psi >= 2.0 * math.pi:
             psi = math.fmod(psi, 2.0 * math.pi)
@@ -554,11 +593,19 @@ class HydraulicBenchParams:
         out of 15 % of Table 3-3's model (Fig. 3-18).
     void_gain : dict of float
         Void per °CA travelled at the flow limit, by oil pressure
-        (interpolated linearly): 0 at 45 psi, 0.25 at 60 psi.  Calibrated
+        (interpolated linearly): 0 at 45 psi, 0.4 at 60 psi.  Calibrated
         against Table 3-4's 60 psi PI overshoot (5-6°), which the linear
         Table 3-3 models cannot give (see ``docs/plants.md``).
     void_onset, void_max : float
-        See :class:`PhaserParams`: 0.92 of the flow limit, 3 °CA.
+        See :class:`PhaserParams`: 0.92 of the flow limit, 4.5 °CA.
+    sag_gain : dict of float
+        Supply sag per °CA travelled at the flow limit, V/°CA, by oil
+        pressure (interpolated linearly): 0 at 45 psi, 0.015 at 60 psi.
+        Calibrated against Table 3-4's 60 psi PI settling (1.6-2.6 s; without
+        it 0.6-1.0 s) together with the void (the sag takes ~1° of the
+        overshoot back).
+    sag_time, sag_max : float
+        See :class:`PhaserParams`: recovery 2.5 s, at most 0.5 V.
     """
 
     null_duty: float = 2.5
@@ -578,13 +625,16 @@ class HydraulicBenchParams:
     noise_std: float = 0.05
     transport_delay: dict[float, float] = field(default_factory=lambda: {45.0: 0.02,
                                                                          60.0: 0.0})
-    void_gain: dict[float, float] = field(default_factory=lambda: {45.0: 0.0, 60.0: 0.25})
+    void_gain: dict[float, float] = field(default_factory=lambda: {45.0: 0.0, 60.0: 0.4})
     void_onset: float = 0.92
-    void_max: float = 3.0
+    void_max: float = 4.5
+    sag_gain: dict[float, float] = field(default_factory=lambda: {45.0: 0.0, 60.0: 0.015})
+    sag_time: float = 2.5
+    sag_max: float = 0.5
     max_step: float = 0.001
 
     def __post_init__(self) -> None:
-        for name in ("adv_rate", "ret_rate", "transport_delay", "void_gain"):
+        for name in ("adv_rate", "ret_rate", "transport_delay", "void_gain", "sag_gain"):
             table = getattr(self, name)
             if not isinstance(table, dict) or not table or not all(
                     isinstance(k, int | float) and isinstance(v, int | float)
@@ -677,7 +727,8 @@ class HydraulicBench:
             cam_offset=bp.cam_offset, drift_std=bp.drift_std, drift_time=bp.drift_time,
             noise_std=bp.noise_std, transport_delay=rate(bp.transport_delay, speed=False),
             void_gain=rate(bp.void_gain, speed=False), void_onset=bp.void_onset,
-            void_max=bp.void_max, max_step=bp.max_step)
+            void_max=bp.void_max, sag_gain=rate(bp.sag_gain, speed=False),
+            sag_time=bp.sag_time, sag_max=bp.sag_max, max_step=bp.max_step)
 
     @property
     def phaser_params(self) -> PhaserParams:
