@@ -380,19 +380,20 @@ def test_pi_overshoot_and_settling(rpm: float, psi: float) -> None:
 
 def test_sag_is_what_gives_the_60_psi_pi_settling() -> None:
     # Calibration round 3: the supply sag after flow-limited motion holds the PI's final
-    # approach back, so it settles (±1 °CA) in 1.2-1.6 s at 1500 rpm, 60 psi (thesis
-    # Table 3-4: 1.71 / 1.84 s); without it the same bench settles in 0.96 / 0.77 s.
-    t = np.arange(int(11.0 / 0.005)) * 0.005
-    r = np.where((t < 5.0) | (t >= 8.0), -20.0, 0.0)
-
-    def settling(params: HydraulicBenchParams) -> tuple[float, float]:
-        res = simulate(HydraulicBench(rpm=1500, oil_psi=60, params=params), PI_3_28, r,
-                       duration=11.0, rpm=1500, seed=5, initial_phase=-20.0)
-        rep = step_metrics(res.time, res.measured, res.reference)
-        return rep.advance.settling_time, rep.retard.settling_time
-
-    assert min(settling(HydraulicBenchParams())) >= 1.0
-    assert min(settling(HydraulicBenchParams(sag_gain={45.0: 0.0, 60.0: 0.0}))) < 1.0
+    # approach back.  Same three-cycle run as the Table 3-4 rows (1500 rpm, 60 psi, seed
+    # 5): with the sag the PI settles (±1 °CA) in 1.21 / 1.16 s adv / ret (thesis Table
+    # 3-4: 1.71 / 1.84 s), without it in 0.96 / 0.77 s.
+    t = np.arange(int(23.0 / 0.005)) * 0.005
+    r = np.where((t < 5.0) | (((t - 5.0) % 6.0) >= 3.0), -20.0, 0.0)
+    res = simulate(HydraulicBench(rpm=1500, oil_psi=60, params=HydraulicBenchParams(
+        sag_gain={45.0: 0.0, 60.0: 0.0})), PI_3_28, r, duration=23.0, rpm=1500, seed=5,
+        initial_phase=-20.0)
+    rep = step_metrics(res.time, res.measured, res.reference)
+    without = (rep.advance.settling_time, rep.retard.settling_time)
+    with_sag = tuple(s.settling_time for s in _table_3_4_row(1500.0, 60.0, "PI"))  # type: ignore[attr-defined]
+    assert min(with_sag) >= 1.0
+    assert min(without) < 1.0
+    assert sum(with_sag) - sum(without) > 0.4
 
 
 def test_void_is_what_gives_the_60_psi_pi_overshoot() -> None:
