@@ -369,8 +369,8 @@ def test_pi_overshoot_and_settling(rpm: float, psi: float) -> None:
     # at 60 psi (-> 4-8° for the mean of the two directions); PI settling (±1 °CA),
     # adv / ret: 45 psi 2.16/2.38, 2.39/1.86, 2.01/1.91, 2.10/1.82 s; 60 psi 2.26/2.57,
     # 2.49/1.82, 1.71/1.84, 1.61/1.84 s at 900/1200/1500/1800 rpm (1.61-2.57 s -> 1-3 s,
-    # both directions).  Measured over seeds 0-7: 2.20-2.93 s (45 psi), 1.16-2.09 s
-    # (60 psi, held by the supply sag, next tests).
+    # both directions).  Measured: 2.20-2.93 s (45 psi, seeds 0-5), 1.16-2.09 s
+    # (60 psi, seeds 0-7; held by the supply sag, next tests).
     adv, ret = _table_3_4_row(rpm, psi, "PI")
     mean_os = 0.5 * (adv.overshoot + ret.overshoot)  # type: ignore[attr-defined]
     assert 4.0 <= mean_os <= 8.0
