@@ -12,6 +12,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+import control
 import numpy as np
 import pytest
 
@@ -78,21 +79,24 @@ def test_readme_workflow(bench_log: Path, capsys: pytest.CaptureFixture[str]) ->
                         str(d / "k.o")], check=True)
 
 
-def test_design_needs_drop_feedthrough_for_identified_models(bench_log: Path,
-                                                             capsys: pytest.CaptureFixture[str]
-                                                             ) -> None:
+def test_design_refuses_a_feedthrough_unless_told(bench_log: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
     d = bench_log.parent
     assert main(["identify", str(bench_log), "--input", "r", "--output", "phase",
                  "--dt", "0.005", "--markov", "60", "--order", "2", "--setup", "controller",
                  "--controller", "P:0.1", "-o", str(d / "m2.json")]) == 0
     g = v.load_model(d / "m2.json")
-    if np.all(np.asarray(g.D) == 0):
-        pytest.skip("identified model has no feedthrough")
+    # the estimated M_0 is noise, but not exactly zero: force a visible one to be sure
+    g = control.ss(g.A, g.B, g.C, np.asarray(g.D) + 1e-3, g.dt)
+    v.save_model(d / "m2.json", g)
     capsys.readouterr()
     assert main(["design", "occ", str(d / "m2.json"), "--ybar", "200", "--continuous",
                  "-o", str(d / "K2.json")]) == 2
     assert "--drop-feedthrough" in capsys.readouterr().err
     assert not (d / "K2.json").exists()
+    assert main(["design", "occ", str(d / "m2.json"), "--ybar", "200", "--continuous",
+                 "--drop-feedthrough", "-o", str(d / "K2.json")]) == 0
+    assert "feedthrough dropped" in capsys.readouterr().out
 
 
 def test_output_time_may_name_the_event_time_column(bench_log: Path) -> None:
