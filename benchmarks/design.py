@@ -13,24 +13,12 @@ Run:  .venv/bin/python benchmarks/design.py
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
-from typing import Any
-
 import control as ct
 import numpy as np
+from _timing import best_of  # benchmarks/_timing.py (scripts run from this folder)
 
 from vvtlab.design import DiscreteController, discretize, thesis_occ, thesis_plant
 from vvtlab.design._lqg import filter_gain, regulator_gain
-
-
-def _best_of(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def main() -> None:
@@ -38,8 +26,8 @@ def main() -> None:
     print(f"{'eq':>6} {'iter k=1':>9} {'time k=1':>10} {'iter acc':>9} {'time acc':>10} "
           f"{'q*':>10}")
     for eq in ("3.31", "3.33", "3.40", "4.37", "4.43"):
-        t1, d1 = _best_of(lambda eq=eq: thesis_occ(eq), 3)
-        t2, d2 = _best_of(lambda eq=eq: thesis_occ(eq, accelerate=True), 3)
+        t1, d1 = best_of(lambda eq=eq: thesis_occ(eq), 3)
+        t2, d2 = best_of(lambda eq=eq: thesis_occ(eq, accelerate=True), 3)
         assert abs(d1.q[0] / d2.q[0] - 1) < 1e-6
         print(f"{eq:>6} {d1.iterations:>9} {t1 * 1e3:>8.1f}ms {d2.iterations:>9} "
               f"{t2 * 1e3:>8.1f}ms {d1.q[0]:>10.5g}")
@@ -60,8 +48,8 @@ def main() -> None:
         lq, _, _ = ct.lqe(A, B, C, np.eye(1), V, method="scipy")
         return -np.asarray(k), np.asarray(lq)
 
-    ta, (g1, f1) = _best_of(ours, 50)
-    tb, (g2, f2) = _best_of(peer, 50)
+    ta, (g1, f1) = best_of(ours, 50)
+    tb, (g2, f2) = best_of(peer, 50)
     diff = max(np.abs(g1 - g2).max() / np.abs(g2).max(), np.abs(f1 - f2).max() / np.abs(f2).max())
     print(f"   vvtlab {ta * 1e3:.3f} ms   python-control lqr+lqe {tb * 1e3:.3f} ms   "
           f"max relative gain difference {diff:.2e}")
@@ -73,8 +61,8 @@ def main() -> None:
     def loop() -> np.ndarray:
         return DiscreteController(kd).run(e)
 
-    tl, u1 = _best_of(loop, 3)
-    tf, r = _best_of(lambda: ct.forced_response(kd, U=e), 3)
+    tl, u1 = best_of(loop, 3)
+    tf, r = best_of(lambda: ct.forced_response(kd, U=e), 3)
     u2 = np.squeeze(r.outputs)
     print(f"   DiscreteController.step loop {tl * 1e3:.1f} ms ({tl / e.size * 1e6:.2f} us/tick)"
           f"   control.forced_response {tf * 1e3:.1f} ms   max |diff| "

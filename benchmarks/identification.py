@@ -23,30 +23,20 @@ Run:  .venv/bin/python benchmarks/identification.py [--full] [--repeat 3]
 from __future__ import annotations
 
 import argparse
-import time
 import warnings
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import control
 import numpy as np
 import scipy.signal as sig
+from _timing import best_of  # benchmarks/_timing.py (scripts run from this folder)
 
 import vvtlab
 from vvtlab.identification import dc_gain, fit_percent, markov_prbs, qmarkov_cover
 
 DT = 0.005
 HERE = Path(__file__).resolve().parent
-
-
-def _best_of(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def _orders_for(N: int) -> tuple[int, int]:
@@ -86,7 +76,7 @@ def part1(Ns: list[int], repeat: int, full: bool) -> None:
         def markov_vvtlab(u: np.ndarray = u, y: np.ndarray = y, n: int = n) -> np.ndarray:
             return markov_prbs(u, y, prbs_order=n).markov[:q, 0, 0]
 
-        tv, mv = _best_of(run_vvtlab, repeat)
+        tv, mv = best_of(run_vvtlab, repeat)
         Mv = markov_vvtlab()
         _row(Nn, n, "vvtlab PRBS exact + COVER", tv, Mv, M_true, mv, pole)
         for mm in (60, 300):
@@ -111,7 +101,7 @@ def part1(Ns: list[int], repeat: int, full: bool) -> None:
                 sysd = control.ss(era.A, era.B, era.C, era.D, DT)
                 return sysd, np.asarray(H).ravel()
 
-            tc, (mc, Hc) = _best_of(run_control, repeat)
+            tc, (mc, Hc) = best_of(run_control, repeat)
             _row(Nn, n, label, tc, Hc[:q], M_true, mc, pole)
     print("   Markov err: max |M_k - M_k,true| / max |M_true| over k < 60.  control.markov fits "
           "an FIR of length m by least squares\n   over all N samples (the tail beyond m "
@@ -160,7 +150,7 @@ def part2(repeat: int) -> None:
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            tv, gv = _best_of(run_v, repeat)
+            tv, gv = best_of(run_v, repeat)
         yv = np.asarray(control.forced_response(gv, U=u - mu).outputs) + my
         fv = float(fit_percent(y[ni:], yv[ni:])[0])
         if NFourSID is None:
@@ -176,7 +166,7 @@ def part2(repeat: int) -> None:
                 ss, _ = nf.system_identification(rank=order)
                 return ss
 
-            tn, ssn = _best_of(run_n, repeat)
+            tn, ssn = best_of(run_n, repeat)
             gn = control.ss(ssn.a, ssn.b, ssn.c, ssn.d, 1.0)
             if np.max(np.abs(np.linalg.eigvals(gn.A))) >= 1.0:
                 fits.append("unstable")

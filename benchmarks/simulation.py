@@ -17,27 +17,17 @@ Run:  .venv/bin/python benchmarks/simulation.py [--seconds 82]
 from __future__ import annotations
 
 import argparse
-import time
-from collections.abc import Callable
 from typing import Any
 
 import control as ct
 import numpy as np
+from _timing import best_of  # benchmarks/_timing.py (scripts run from this folder)
 
 from vvtlab.plants import HILPlant, make_plant, plant_names
 from vvtlab.signals import square_wave, time_grid
 from vvtlab.simulation import simulate
 
 DT = 0.005
-
-
-def _best_of(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def main() -> None:
@@ -58,7 +48,7 @@ def main() -> None:
         def bench() -> Any:
             return simulate(make_plant("hydraulic-bench", rpm=1500.0, oil_psi=60.0), pi, r,
                             duration=T, rpm=1500.0)
-        w, _ = _best_of(bench, a.repeat)
+        w, _ = best_of(bench, a.repeat)
         rows.append(("hydraulic bench, 1500 rpm, 60 psi, PI (3.28), 4 events/cycle", w))
     else:
         print("  (hydraulic-bench plant not registered yet: bench loop skipped)")
@@ -70,11 +60,11 @@ def main() -> None:
         def dyno() -> Any:
             return simulate(make_plant("engine-dyno", rpm=1800.0, combusting=True), k2, r2,
                             duration=T, rpm=1800.0, events_per_cycle=1)
-        w, _ = _best_of(dyno, a.repeat)
+        w, _ = best_of(dyno, a.repeat)
         rows.append(("engine dyno (2 phasers), 1800 rpm, PI (3.36), 1 event/cycle", w))
-    w, _ = _best_of(lambda: simulate(HILPlant(), 0.5, r, duration=T, rpm=1800.0), a.repeat)
+    w, _ = best_of(lambda: simulate(HILPlant(), 0.5, r, duration=T, rpm=1800.0), a.repeat)
     rows.append(("HIL (3.25), 1800 rpm (16.7 ms events), P = 0.5", w))
-    w, _ = _best_of(lambda: simulate(HILPlant(), pi, r, duration=T, rpm=1500.0), a.repeat)
+    w, _ = best_of(lambda: simulate(HILPlant(), pi, r, duration=T, rpm=1500.0), a.repeat)
     rows.append(("HIL (3.25), 1500 rpm, PI (3.28)", w))
     for name, w in rows:
         print(f"{name:58s} {w:9.3f} {T / w:15.0f}")
@@ -90,10 +80,10 @@ def main() -> None:
     L = ct.feedback(Gd * Kd, 1)
     print()
     print(f"linear single-rate loop (one event per tick, no quantization), {T:g} s:")
-    w_v, res = _best_of(lambda: simulate(Gd, Kd, r, duration=T, rpm=6000.0, quantization=0),
+    w_v, res = best_of(lambda: simulate(Gd, Kd, r, duration=T, rpm=6000.0, quantization=0),
                         a.repeat)
-    w_io, io = _best_of(lambda: ct.input_output_response(L, t, r), 1)
-    w_fr, fr = _best_of(lambda: ct.forced_response(L, t, r), a.repeat)
+    w_io, io = best_of(lambda: ct.input_output_response(L, t, r), 1)
+    w_fr, fr = best_of(lambda: ct.forced_response(L, t, r), a.repeat)
     d_io = float(np.max(np.abs(res.phase - np.ravel(io.outputs))))
     d_fr = float(np.max(np.abs(res.phase - np.ravel(fr.outputs))))
     print(f"{'tool':58s} {'wall (s)':>9} {'sim s / wall s':>15} {'max |dy|':>10}")
