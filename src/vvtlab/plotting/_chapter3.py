@@ -14,28 +14,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from vvtlab.plotting._common import new_figure, save_figure
+
 __all__ = ["plot_bode_curves", "plot_order_selection", "plot_step_curves"]
 
 
 def _figure(nrows: int, figsize: tuple[float, float]) -> tuple[Any, Any]:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize, constrained_layout=True)
+    fig = new_figure(figsize)
     axes = fig.subplots(nrows, 1, sharex=True, squeeze=False)[:, 0]
     return fig, axes
 
 
 def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
-    from vvtlab.io import atomic_path
-
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(p) as tmp:
-        fig.savefig(tmp, format=p.suffix.lstrip(".") or "png", dpi=110)
-    return p
+    save_figure(fig, path)
+    return Path(path)
 
 
 def plot_bode_curves(frequencies: ArrayLike, curves: Mapping[str, ArrayLike], *,

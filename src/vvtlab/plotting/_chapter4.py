@@ -13,29 +13,19 @@ from typing import Any
 
 import numpy as np
 
+from vvtlab.plotting._common import new_figure, save_figure
+
 __all__ = ["plot_frequency_table", "plot_identified_bode", "plot_transitions",
            "plot_viscosity"]
 
 
-def _figure(size: tuple[float, float]) -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    return Figure(figsize=size, constrained_layout=True)
+_figure = new_figure
 
 
 def _save(fig: Any, path: str | os.PathLike[str] | None, title: str | None) -> Any:
     if title:
         fig.suptitle(title)
-    if path is not None:
-        from vvtlab.io import atomic_path
-
-        target = os.fspath(path)
-        ext = os.path.splitext(target)[1].lstrip(".") or "png"
-        with atomic_path(target) as tmp:
-            fig.savefig(tmp, format=ext, dpi=100)
+    save_figure(fig, path, dpi=100)
     return fig
 
 

@@ -6,6 +6,8 @@ import os
 from collections.abc import Mapping
 from typing import Any
 
+from vvtlab.plotting._common import save_figure
+
 __all__ = ["plot_runs"]
 
 
@@ -35,8 +37,6 @@ def plot_runs(runs: Mapping[str, Any], *, path: str | os.PathLike[str] | None = 
     matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure
 
-    from vvtlab.io import atomic_path
-
     if not runs:
         raise ValueError("runs must hold at least one simulation result")
     fig = Figure(figsize=(8.0, 6.0 if effort else 3.8), layout="constrained")
@@ -56,7 +56,5 @@ def plot_runs(runs: Mapping[str, Any], *, path: str | os.PathLike[str] | None = 
         axes[1].legend(fontsize=8)
     axes[-1].set_xlabel("time, s")
     axes[0].set_title(title or "closed-loop runs")
-    if path is not None:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, dpi=110)
+    save_figure(fig, path)
     return fig

@@ -12,26 +12,13 @@ from typing import Any
 
 import numpy as np
 
+from vvtlab.plotting._common import new_figure, save_figure
+
 __all__ = ["plot_bode_comparison", "plot_singular_values", "plot_step_comparison"]
 
 
-def _figure(size: tuple[float, float]) -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
-    return Figure(figsize=size, constrained_layout=True)
-
-
-def _save(fig: Any, path: str | os.PathLike[str] | None) -> None:
-    if path is None:
-        return
-    from vvtlab.io import atomic_path
-
-    ext = os.path.splitext(os.fspath(path))[1].lstrip(".") or "png"
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=ext, dpi=110)
+_figure = new_figure
+_save = save_figure
 
 
 def plot_singular_values(singular_values: Any, *, chosen: int | None = None,

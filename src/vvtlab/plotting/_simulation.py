@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from vvtlab.plotting._common import save_figure
+
 __all__ = ["plot_simulation"]
 
 
@@ -36,8 +38,6 @@ def plot_simulation(result: Any, *, path: str | os.PathLike[str] | None = None,
 
     matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure
-
-    from vvtlab.io import atomic_path
 
     for attr in ("time", "reference", "measured", "phase", "command"):
         if not hasattr(result, attr):
@@ -78,9 +78,5 @@ def plot_simulation(result: Any, *, path: str | os.PathLike[str] | None = None,
     ax2.grid(alpha=0.3)
     if title:
         fig.suptitle(title)
-    if path is not None:
-        target = os.fspath(path)
-        ext = os.path.splitext(target)[1].lstrip(".") or "png"
-        with atomic_path(target) as tmp:
-            fig.savefig(tmp, format=ext, dpi=110)
+    save_figure(fig, path)
     return fig
