@@ -112,6 +112,17 @@ def _aug_labels(plant: control.StateSpace, extra: list[str]) -> list[str]:
     return [*plant.state_labels, *extra]
 
 
+def _integrator_states(plant: control.StateSpace) -> tuple[Array, Array, Array]:
+    """``(B, Aa, Ca)``: one integrator state ``xi`` per input feeding the plant input,
+    ``Aa = [[A, B], [0, 0 or I]]`` (continuous / discrete), ``Ca = [C, 0]``."""
+    A, B, C, _D = plant_matrices(plant)
+    n, nu = B.shape
+    last = np.eye(nu) if is_discrete(plant) else np.zeros((nu, nu))
+    Aa = np.block([[A, B], [np.zeros((nu, n)), last]])
+    Ca = np.hstack([C, np.zeros((C.shape[0], nu))])
+    return B, Aa, Ca
+
+
 def augment_series_integrator(plant: control.StateSpace) -> control.StateSpace:
     """Plant with an integrator in series at its input (thesis Fig. 3-21, eq. 3.32).
 
@@ -127,13 +138,10 @@ def augment_series_integrator(plant: control.StateSpace) -> control.StateSpace:
         ``v`` is the derivative of the plant input (continuous) or its increment per
         sample, ``xi(k+1) = xi(k) + v(k)`` (discrete; ``Aa[n:, n:] = I``).
     """
-    A, B, C, _D = plant_matrices(plant)
+    B, Aa, Ca = _integrator_states(plant)
     n, nu = B.shape
-    last = np.eye(nu) if is_discrete(plant) else np.zeros((nu, nu))
-    Aa = np.block([[A, B], [np.zeros((nu, n)), last]])
     Ba = np.vstack([np.zeros((n, nu)), np.eye(nu)])
-    Ca = np.hstack([C, np.zeros((C.shape[0], nu))])
-    return control.ss(Aa, Ba, Ca, np.zeros((C.shape[0], nu)), plant.dt,
+    return control.ss(Aa, Ba, Ca, np.zeros((Ca.shape[0], nu)), plant.dt,
                       states=_aug_labels(plant, [f"xi[{i}]" for i in range(nu)]))
 
 
@@ -153,13 +161,10 @@ def augment_integral_input(plant: control.StateSpace) -> control.StateSpace:
         (SPEC §4.1; the thesis prints (3.38)'s ``Cp`` without the trailing 0 of the
         integrator state, SPEC §9). Discrete: ``xi(k+1) = xi(k) + u2(k)``.
     """
-    A, B, C, _D = plant_matrices(plant)
+    B, Aa, Ca = _integrator_states(plant)
     n, nu = B.shape
-    last = np.eye(nu) if is_discrete(plant) else np.zeros((nu, nu))
-    Aa = np.block([[A, B], [np.zeros((nu, n)), last]])
     Ba = np.block([[B, np.zeros((n, nu))], [np.zeros((nu, nu)), np.eye(nu)]])
-    Ca = np.hstack([C, np.zeros((C.shape[0], nu))])
-    return control.ss(Aa, Ba, Ca, np.zeros((C.shape[0], 2 * nu)), plant.dt,
+    return control.ss(Aa, Ba, Ca, np.zeros((Ca.shape[0], 2 * nu)), plant.dt,
                       states=_aug_labels(plant, [f"xi[{i}]" for i in range(nu)]))
 
 
