@@ -19,8 +19,9 @@ lpv_plant, GainScheduledController, lpv_occ_schedule
     LPV family (3.34, Table 3-5) and gain scheduling over speed and oil pressure.
 discretize, DiscreteController
     Tustin / zoh at the 5 ms tick; a stepping object.
-export_c, export_json, export_controller
-    C source (init + step, no allocation) and JSON model form.
+export_c, export_json, export_mat, export_controller, CExport, anti_windup_gain
+    C header + source (init + step, no allocation, float or double, optional output
+    limits with anti-windup), JSON model form, MATLAB ``.mat`` (A, B, C, D, Ts).
 DesignError, NotStabilizableError, NotDetectableError, RiccatiError,
 OCCInfeasibleError, OCCNotConvergedError
     Named errors (all ``ValueError``).
@@ -45,7 +46,14 @@ from vvtlab.design._errors import (
     OCCNotConvergedError,
     RiccatiError,
 )
-from vvtlab.design._export import export_c, export_controller, export_json
+from vvtlab.design._export import (
+    CExport,
+    anti_windup_gain,
+    export_c,
+    export_controller,
+    export_json,
+    export_mat,
+)
 from vvtlab.design._feedforward import EVVTFeedforward, HalfSpeedFeedforward
 from vvtlab.design._lpv import (
     LPV_DENOMINATOR,
@@ -78,6 +86,7 @@ __all__ = [
     "LPV_NUMERATORS",
     "THESIS_BASELINES",
     "THESIS_OCC",
+    "CExport",
     "DesignError",
     "DiscreteController",
     "EVVTFeedforward",
@@ -93,6 +102,7 @@ __all__ = [
     "OCCNotConvergedError",
     "RiccatiError",
     "ThesisOCCSetup",
+    "anti_windup_gain",
     "augment_integral_input",
     "augment_series_integrator",
     "closed_loop_covariance",
@@ -100,6 +110,7 @@ __all__ = [
     "export_c",
     "export_controller",
     "export_json",
+    "export_mat",
     "lpv_occ_schedule",
     "lpv_plant",
     "lqg",

@@ -1,27 +1,82 @@
-"""Export of discrete controllers: self-contained C (init + step) and a JSON model form."""
+"""Export of discrete controllers: C (header + source), a JSON model form and MATLAB .mat.
+
+The C pair is what an ECU build includes: ``<name>.h`` declares the state struct and
+the ``init`` / ``step`` functions (include-guarded, no other includes, safe to include
+from any number of translation units); ``<name>.c`` holds the coefficients with
+internal linkage (``static const``) and the two function definitions, so several
+exported controllers (different ``name``) link into one program.
+
+Output limits and anti-windup
+-----------------------------
+With ``limits=(lo, hi)`` the step function clamps ``u`` to ``[lo, hi]`` and feeds the
+clamped value back into the state update (observer form of Astrom & Rundqwist, 1989):
+
+    v = C x + D e;  u = clamp(v, lo, hi);  x+ = A x + B e + L (u - v)
+
+While the output is inside the limits ``u = v`` and the controller is the linear one
+bit for bit.  ``L`` (computed here, written as a constant) is
+
+- ``B D^-1`` (Hanus conditioning) when ``D`` is square and invertible and the
+  controller's zeros ``eig(A - B D^-1 C)`` are inside the unit circle: the state is
+  then exactly the state of the linear controller driven by the error that would
+  have produced the clamped output (``e' = e + D^-1 (u - v)``, so ``C x + D e' = u``);
+- otherwise (e.g. strictly proper LQG/OCC controllers, ``D = 0``) the steady-state
+  Kalman gain of the pair ``(A, C)`` with identity weights, which makes ``A - L C``
+  Schur stable: in saturation the controller state tracks the clamped output
+  instead of integrating the error.
+"""
 
 from __future__ import annotations
 
 import json
 import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, get_args
 
 import control
 import numpy as np
+import scipy.io
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
 
 from vvtlab.design._discrete import Method, discretize
 from vvtlab.design._util import is_discrete
-from vvtlab.io import atomic_write_text, model_to_dict
+from vvtlab.io import atomic_path, atomic_write_text, model_to_dict
 
-__all__ = ["Language", "export_c", "export_controller", "export_json"]
+__all__ = ["CExport", "Language", "Precision", "anti_windup_gain", "export_c",
+           "export_controller", "export_json", "export_mat"]
 
-Language = Literal["c", "json"]
+Language = Literal["c", "json", "mat"]
+Precision = Literal["double", "float"]
 _LANGS: tuple[str, ...] = get_args(Language)
+_PRECISIONS: tuple[str, ...] = get_args(Precision)
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 DIFFERENCE_EQUATION = "u[k] = C x[k] + D e[k]; x[k+1] = A x[k] + B e[k]; x[0] = 0"
+CLAMPED_EQUATION = ("v = C x[k] + D e[k]; u[k] = clamp(v, lo, hi); "
+                    "x[k+1] = A x[k] + B e[k] + L (u[k] - v); x[0] = 0")
+
+
+@dataclass(frozen=True)
+class CExport:
+    """The generated C pair (see :func:`export_c`).
+
+    Attributes
+    ----------
+    header, source : str
+        Text of ``<name>.h`` and ``<name>.c`` (the source includes ``header_name``).
+    header_name : str
+        File name the source includes, ``<name>.h`` by default.
+    anti_windup : str or None
+        ``"conditioning"`` or ``"observer"`` when limits were given (module notes).
+    """
+
+    header: str
+    source: str
+    header_name: str
+    anti_windup: str | None = None
 
 
 def _discrete(controller: Any, dt: float | None, method: Method) -> control.StateSpace:
@@ -39,20 +94,148 @@ def _discrete(controller: Any, dt: float | None, method: Method) -> control.Stat
     return discretize(controller, dt, method=method)
 
 
-def _num(v: float) -> str:
-    s = repr(float(v))
-    return s if ("e" in s or "." in s) else s + ".0"
+def _matrices(k: control.StateSpace) -> tuple[NDArray[np.float64], ...]:
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (k.A, k.B, k.C, k.D))
+    for label, m in (("A", A), ("B", B), ("C", C), ("D", D)):
+        if not np.all(np.isfinite(m)):
+            raise ValueError(f"controller matrix {label} contains NaN or Inf")
+    return A, B, C, D
 
 
-def _array(name: str, mat: np.ndarray) -> str:
-    flat = np.asarray(mat, dtype=float).ravel()
-    body = ", ".join(_num(v) for v in flat)
-    return f"static const double {name}[{flat.size}] = {{{body}}};\n"
+def anti_windup_gain(controller: control.StateSpace) -> tuple[NDArray[np.float64], str]:
+    """Anti-windup gain ``L`` (n, nu) of a discrete controller and the scheme's name.
+
+    Returns ``(B D^-1, "conditioning")`` when ``D`` is invertible and
+    ``A - B D^-1 C`` is Schur stable, else ``(L, "observer")`` with ``L`` the
+    steady-state Kalman gain of ``(A, C)`` (identity weights).  See the module notes.
+
+    Examples
+    --------
+    >>> import control
+    >>> from vvtlab.design import anti_windup_gain, discretize, pi_controller
+    >>> L, scheme = anti_windup_gain(discretize(pi_controller(0.5, 5.0), 0.005))
+    >>> scheme, L.shape
+    ('conditioning', (1, 1))
+    """
+    A, B, C, D = _matrices(controller)
+    n, nu = A.shape[0], D.shape[0]
+    if n == 0:
+        return np.zeros((0, nu)), "conditioning"
+    if D.shape[0] == D.shape[1] and np.linalg.cond(D) < 1e12:
+        L = B @ np.linalg.inv(D)
+        if np.max(np.abs(np.linalg.eigvals(A - L @ C))) < 1.0 - 1e-9:
+            return L, "conditioning"
+    try:
+        P = scipy.linalg.solve_discrete_are(A.T, C.T, np.eye(n), np.eye(nu))
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise ValueError("limits: no anti-windup gain for this controller (the pair (A, C) "
+                         f"is not detectable: {exc}); export it without limits") from exc
+    L = A @ P @ C.T @ np.linalg.inv(np.eye(nu) + C @ P @ C.T)
+    return L, "observer"
+
+
+def _limits(limits: tuple[ArrayLike, ArrayLike] | None, nu: int) -> tuple[np.ndarray, ...] | None:
+    if limits is None:
+        return None
+    try:
+        lo_in, hi_in = limits
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"limits must be a (lo, hi) pair, got {limits!r}") from exc
+    lo = np.broadcast_to(np.asarray(lo_in, dtype=float).ravel(), (nu,)) \
+        if np.size(lo_in) in (1, nu) else None
+    hi = np.broadcast_to(np.asarray(hi_in, dtype=float).ravel(), (nu,)) \
+        if np.size(hi_in) in (1, nu) else None
+    if lo is None or hi is None:
+        raise ValueError(f"limits: lo and hi must be scalars or have {nu} entries (one per "
+                         f"output), got {limits!r}")
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)):
+        raise ValueError(f"limits: need finite lo < hi, got lo={lo.tolist()}, hi={hi.tolist()}")
+    return lo, hi
+
+
+class _Writer:
+    """Formats numbers and arrays for one precision."""
+
+    def __init__(self, precision: str, name: str) -> None:
+        self.real = f"{name}_real"
+        self.float = precision == "float"
+
+    def num(self, v: float) -> str:
+        s = repr(float(v))
+        s = s if ("e" in s or "." in s or "n" in s) else s + ".0"
+        return s + "f" if self.float else s
+
+    def array(self, name: str, mat: np.ndarray) -> str:
+        flat = np.asarray(mat, dtype=float).ravel()
+        body = ", ".join(self.num(v) for v in flat)
+        return f"static const {self.real} {name}[{flat.size}] = {{{body}}};\n"
+
+
+def _header(name: str, k: control.StateSpace, precision: str, w: _Writer,
+            lim: tuple[np.ndarray, ...] | None) -> str:
+    up = name.upper()
+    nx, ne, nu = k.nstates, k.ninputs, k.noutputs
+    law = CLAMPED_EQUATION if lim is not None else DIFFERENCE_EQUATION
+    lines = [
+        f"/* {name}.h: discrete controller generated by vvtlab (e -> u, e = r - y).\n",
+        f" * dt = {float(k.dt)!r} s; {law}.\n",
+        f" * Arithmetic in {precision}; no allocation, no library calls. */\n",
+        f"#ifndef {up}_H\n#define {up}_H\n\n",
+        "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n",
+        f"#define {up}_NX {nx}\n#define {up}_NE {ne}\n#define {up}_NU {nu}\n",
+        f"#define {up}_DT {w.num(float(k.dt))}\n\n",
+        f"typedef {precision} {name}_real;\n\n",
+        f"typedef struct {{ {name}_real x[{max(nx, 1)}]; }} {name}_state;\n\n",
+        f"/* zero the state */\nvoid {name}_init({name}_state *s);\n",
+        f"/* one tick: u = f(x, e), then the state update */\n"
+        f"void {name}_step({name}_state *s, const {name}_real e[{ne}], {name}_real u[{nu}]);\n",
+    ]
+    if ne == 1 and nu == 1:
+        lines.append(f"/* SISO convenience: returns u */\n"
+                     f"{name}_real {name}_step1({name}_state *s, {name}_real e);\n")
+    lines.append(f"\n#ifdef __cplusplus\n}}\n#endif\n\n#endif /* {up}_H */\n")
+    return "".join(lines)
+
+
+def _step_body(name: str, nx: int, ne: int, nu: int, w: _Writer, clamped: bool) -> list[str]:
+    r = w.real
+    out = [f"void {name}_step({name}_state *s, const {r} e[{ne}], {r} u[{nu}])\n{{\n",
+           "    int i, j;\n"]
+    if nx:
+        out.append(f"    {r} xn[{nx}];\n")
+    if clamped:
+        out.append(f"    {r} du[{nu}];\n")
+    out.append(f"    for (i = 0; i < {nu}; ++i) {{\n        {r} acc = {w.num(0.0)};\n")
+    if nx:
+        out.append(f"        for (j = 0; j < {nx}; ++j) acc += {name}_C[i * {nx} + j] * s->x[j];\n")
+    out.append(f"        for (j = 0; j < {ne}; ++j) acc += {name}_D[i * {ne} + j] * e[j];\n")
+    if clamped:
+        out.append(f"        u[i] = acc < {name}_LO[i] ? {name}_LO[i] : "
+                   f"(acc > {name}_HI[i] ? {name}_HI[i] : acc);\n"
+                   "        du[i] = u[i] - acc;\n    }\n")
+    else:
+        out.append("        u[i] = acc;\n    }\n")
+    if nx:
+        out.append(f"    for (i = 0; i < {nx}; ++i) {{\n        {r} acc = {w.num(0.0)};\n"
+                   f"        for (j = 0; j < {nx}; ++j) acc += {name}_A[i * {nx} + j] * s->x[j];\n"
+                   f"        for (j = 0; j < {ne}; ++j) acc += {name}_B[i * {ne} + j] * e[j];\n")
+        if clamped:
+            out.append(f"        for (j = 0; j < {nu}; ++j) "
+                       f"acc += {name}_L[i * {nu} + j] * du[j];\n")
+        out.append("        xn[i] = acc;\n    }\n"
+                   f"    for (i = 0; i < {nx}; ++i) s->x[i] = xn[i];\n")
+    else:
+        out.append("    (void)s;\n")
+    out.append("}\n")
+    return out
 
 
 def export_c(controller: control.StateSpace | control.TransferFunction, *,
-             dt: float | None = None, method: Method = "tustin", name: str = "vvt_ctrl") -> str:
-    """Self-contained C99 source of a discrete controller (no allocation, no libm).
+             dt: float | None = None, method: Method = "tustin", name: str = "vvt_ctrl",
+             precision: Precision = "double",
+             limits: tuple[ArrayLike, ArrayLike] | None = None,
+             header_name: str | None = None) -> CExport:
+    """C99 header and source of a discrete controller (no allocation, no libm).
 
     Parameters
     ----------
@@ -63,75 +246,65 @@ def export_c(controller: control.StateSpace | control.TransferFunction, *,
     method : {"tustin", "zoh"}
         Discretization method for a continuous controller.
     name : str
-        C identifier prefix: the code defines ``<name>_state``, ``<name>_init`` and
-        ``<name>_step`` (and ``<name>_step1`` for SISO controllers).
+        C identifier prefix: the header declares ``<name>_real``, ``<name>_state``,
+        ``<name>_init`` and ``<name>_step`` (and ``<name>_step1`` for SISO).
+    precision : {"double", "float"}
+        C type of the state, coefficients and arithmetic (``<name>_real``).
+    limits : (lo, hi), optional
+        Output limits (scalars, or one per output): the output is clamped and the
+        state kept consistent with the clamped output (module notes: anti-windup).
+    header_name : str, optional
+        File name the source ``#include``-s (default ``<name>.h``).
 
     Returns
     -------
-    str
-        C source. ``void <name>_init(<name>_state *s)`` zeroes the state;
-        ``void <name>_step(<name>_state *s, const double e[NE], double u[NU])``
+    CExport
+        ``void <name>_init(<name>_state *s)`` zeroes the state;
+        ``void <name>_step(<name>_state *s, const <name>_real e[NE], <name>_real u[NU])``
         computes ``u[k] = C x[k] + D e[k]`` and then ``x[k+1] = A x[k] + B e[k]``
         (same order as :class:`vvtlab.design.DiscreteController`). Coefficients are
-        written with ``repr`` precision, so they round-trip bit for bit.
+        written with ``repr`` precision, so in double they round-trip bit for bit.
 
     Examples
     --------
     >>> import control
     >>> from vvtlab.design import export_c
-    >>> src = export_c(control.tf([0.2, 0.1], [1, 0]), dt=0.005)
-    >>> "vvt_ctrl_step" in src
-    True
+    >>> c = export_c(control.tf([0.2, 0.1], [1, 0]), dt=0.005, limits=(0.0, 5.0))
+    >>> "vvt_ctrl_step" in c.header, c.anti_windup
+    (True, 'conditioning')
     """
     if not isinstance(name, str) or not _NAME.match(name):
         raise ValueError(f"name must be a C identifier, got {name!r}")
+    if precision not in _PRECISIONS:
+        raise ValueError(f"precision must be one of {_PRECISIONS}, got {precision!r}")
     k = _discrete(controller, dt, method)
-    A, B, C, D = (np.asarray(m, dtype=float) for m in (k.A, k.B, k.C, k.D))
+    A, B, C, D = _matrices(k)
     nx, ne, nu = A.shape[0], D.shape[1], D.shape[0]
-    for label, m in (("A", A), ("B", B), ("C", C), ("D", D)):
-        if not np.all(np.isfinite(m)):
-            raise ValueError(f"controller matrix {label} contains NaN or Inf")
-    up = name.upper()
-    out = [
-        f"/* {name}: discrete controller generated by vvtlab (e -> u, e = r - y).\n",
-        f" * dt = {_num(float(k.dt))} s; {DIFFERENCE_EQUATION}.\n",
-        " * Self-contained: no allocation, no library calls. */\n",
-        f"#ifndef {up}_H\n#define {up}_H\n\n",
-        f"#define {up}_NX {nx}\n#define {up}_NE {ne}\n#define {up}_NU {nu}\n",
-        f"#define {up}_DT {_num(float(k.dt))}\n\n",
-        f"typedef struct {{ double x[{max(nx, 1)}]; }} {name}_state;\n\n",
-    ]
+    lim = _limits(limits, nu)
+    w = _Writer(precision, name)
+    hname = header_name or f"{name}.h"
+    if not re.match(r"^[A-Za-z0-9_.\-]+$", hname):
+        raise ValueError(f"header_name must be a plain file name, got {hname!r}")
+    src = [f"/* {name}.c: generated by vvtlab; see {hname}. */\n",
+           f"#include \"{hname}\"\n\n"]
     if nx:
-        out += [_array(f"{name}_A", A), _array(f"{name}_B", B), _array(f"{name}_C", C)]
-    out.append(_array(f"{name}_D", D))
-    out.append(f"\nvoid {name}_init({name}_state *s)\n{{\n    int i;\n"
-               f"    for (i = 0; i < {max(nx, 1)}; ++i) s->x[i] = 0.0;\n}}\n\n")
-    step = [f"void {name}_step({name}_state *s, const double e[{ne}], double u[{nu}])\n{{\n",
-            "    int i, j;\n"]
-    if nx:
-        step.append(f"    double xn[{nx}];\n")
-    step.append(f"    for (i = 0; i < {nu}; ++i) {{\n        double acc = 0.0;\n")
-    if nx:
-        step.append(f"        for (j = 0; j < {nx}; ++j) "
-                    f"acc += {name}_C[i * {nx} + j] * s->x[j];\n")
-    step.append(f"        for (j = 0; j < {ne}; ++j) acc += {name}_D[i * {ne} + j] * e[j];\n"
-                "        u[i] = acc;\n    }\n")
-    if nx:
-        step.append(
-            f"    for (i = 0; i < {nx}; ++i) {{\n        double acc = 0.0;\n"
-            f"        for (j = 0; j < {nx}; ++j) acc += {name}_A[i * {nx} + j] * s->x[j];\n"
-            f"        for (j = 0; j < {ne}; ++j) acc += {name}_B[i * {ne} + j] * e[j];\n"
-            "        xn[i] = acc;\n    }\n"
-            f"    for (i = 0; i < {nx}; ++i) s->x[i] = xn[i];\n")
-    else:
-        step.append("    (void)s;\n")
-    step.append("}\n")
-    out += step
+        src += [w.array(f"{name}_A", A), w.array(f"{name}_B", B), w.array(f"{name}_C", C)]
+    src.append(w.array(f"{name}_D", D))
+    scheme = None
+    if lim is not None:
+        L, scheme = anti_windup_gain(k)
+        src += [f"/* anti-windup ({scheme}): x+ = A x + B e + L (u - v) */\n",
+                w.array(f"{name}_LO", lim[0]), w.array(f"{name}_HI", lim[1])]
+        if nx:
+            src.append(w.array(f"{name}_L", L))
+    src.append(f"\nvoid {name}_init({name}_state *s)\n{{\n    int i;\n"
+               f"    for (i = 0; i < {max(nx, 1)}; ++i) s->x[i] = {w.num(0.0)};\n}}\n\n")
+    src += _step_body(name, nx, ne, nu, w, lim is not None)
     if ne == 1 and nu == 1:
-        out.append(f"\ndouble {name}_step1({name}_state *s, double e)\n{{\n"
-                   f"    double u;\n    {name}_step(s, &e, &u);\n    return u;\n}}\n")
-    out.append(f"\n#endif /* {up}_H */\n")
-    return "".join(out)
+        src.append(f"\n{w.real} {name}_step1({name}_state *s, {w.real} e)\n{{\n"
+                   f"    {w.real} u;\n    {name}_step(s, &e, &u);\n    return u;\n}}\n")
+    return CExport(header=_header(name, k, precision, w, lim), source="".join(src),
+                   header_name=hname, anti_windup=scheme)
 
 
 def export_json(controller: control.StateSpace | control.TransferFunction, *,
@@ -151,17 +324,52 @@ def export_json(controller: control.StateSpace | control.TransferFunction, *,
     return model_to_dict(k, metadata=meta)
 
 
+def export_mat(controller: control.StateSpace | control.TransferFunction, *,
+               dt: float | None = None, method: Method = "tustin") -> dict[str, Any]:
+    """MATLAB variables of the discrete controller: ``A, B, C, D, Ts`` (``ss(A,B,C,D,Ts)``).
+
+    Also ``InputName`` / ``OutputName`` (cell arrays of the labels).
+    """
+    k = _discrete(controller, dt, method)
+    A, B, C, D = _matrices(k)
+    return {"A": A, "B": B, "C": C, "D": D, "Ts": float(k.dt),
+            "InputName": np.array(list(k.input_labels), dtype=object),
+            "OutputName": np.array(list(k.output_labels), dtype=object)}
+
+
 def export_controller(controller: control.StateSpace | control.TransferFunction,
                       path: str | os.PathLike[str], *, lang: Language, dt: float | None = 0.005,
                       method: Method = "tustin", name: str = "vvt_ctrl",
+                      precision: Precision = "double",
+                      limits: tuple[ArrayLike, ArrayLike] | None = None,
                       metadata: dict[str, Any] | None = None) -> Path:
-    """Write :func:`export_c` or :func:`export_json` output to ``path`` atomically."""
+    """Write the controller to ``path`` atomically; returns the path written.
+
+    ``lang="c"``: ``path`` is the ``.c`` file and its header is written beside it
+    with the suffix ``.h`` (both or neither); ``"json"``: a model file
+    (:func:`export_json`); ``"mat"``: a MATLAB v5 file (:func:`export_mat`).
+    ``precision`` and ``limits`` apply to C only.
+    """
     if lang not in _LANGS:
         raise ValueError(f"lang must be one of {_LANGS}, got {lang!r}")
+    target = Path(path)
+    if lang != "c" and (precision != "double" or limits is not None):
+        raise ValueError(f"precision and limits apply to lang='c' only, got lang={lang!r}")
     if lang == "c":
-        text = export_c(controller, dt=dt, method=method, name=name)
+        if target.suffix != ".c":
+            raise ValueError(f"path: the C source must end in .c, got {target.name!r}")
+        hpath = target.with_suffix(".h")
+        code = export_c(controller, dt=dt, method=method, name=name, precision=precision,
+                        limits=limits, header_name=hpath.name)
+        with atomic_path(hpath) as th, atomic_path(target) as tc:
+            th.write_text(code.header, encoding="utf-8")
+            tc.write_text(code.source, encoding="utf-8")
+    elif lang == "mat":
+        variables = export_mat(controller, dt=dt, method=method)
+        with atomic_path(target, suffix=".mat") as tmp:
+            scipy.io.savemat(tmp, variables, format="5", oned_as="column")
     else:
         text = json.dumps(export_json(controller, dt=dt, method=method, metadata=metadata),
                           indent=1, allow_nan=False) + "\n"
-    atomic_write_text(path, text)
-    return Path(path)
+        atomic_write_text(target, text)
+    return target
