@@ -63,6 +63,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="reference model file drawn in the --plots comparisons")
     p.add_argument("-o", "--output-model", required=True, metavar="MODEL.json",
                    help="model file to write")
+    p.add_argument("--name", default="G",
+                   help="model name stored in the file (python-control system name, "
+                        "default G); its signals are named after the channels")
     p.add_argument("--plots", metavar="DIR", default=None,
                    help="write singular-values.png, bode.png and step.png there")
     p.set_defaults(func=run)
@@ -99,7 +102,7 @@ def parse_controller(spec: str) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     from vvtlab import __version__
-    from vvtlab.identification import dc_gain, identify
+    from vvtlab.identification import dc_gain, identify, label_identification
     from vvtlab.io import read_record, save_model
 
     if not (np.isfinite(args.dt) and args.dt > 0):
@@ -154,6 +157,7 @@ def run(args: argparse.Namespace) -> int:
                        approach=args.approach, cancel=not args.no_cancel,
                        cancel_tol=args.cancel_tol, arx_order=args.arx_order,
                        output_mode=args.output_mode, feedthrough=not args.no_feedthrough)
+    res = label_identification(res, inputs=in_cols, outputs=[args.output], name=args.name)
     dc = dc_gain(res.model)
     meta = {
         "created_by": f"vvtlab identify (vvtlab {__version__})",
@@ -171,6 +175,9 @@ def run(args: argparse.Namespace) -> int:
         "dc_gain": dc.tolist(),
         "model": "open-loop plant, discrete at the input rate (sampling delay lumped in)",
         "notes": list(res.notes),
+        "name": args.name,
+        "units": {"inputs": [rec.units.get(c) for c in res.model.input_labels],
+                  "outputs": [rec.units.get(c) for c in res.model.output_labels]},
     }
     save_model(out, res.model, metadata=meta)
     plots: list[str] = []

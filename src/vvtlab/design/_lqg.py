@@ -18,6 +18,7 @@ from vvtlab.design._util import (
     check_stabilizable,
     is_discrete,
     plant_matrices,
+    signal_labels,
 )
 
 __all__ = ["LQGDesign", "closed_loop_covariance", "filter_gain", "lqg", "regulator_gain",
@@ -278,8 +279,7 @@ def lqg(plant: control.StateSpace, *, Q: ArrayLike, R: ArrayLike, W: ArrayLike, 
     U = G @ Xhat @ G.T
     cost = float(np.trace(Rm @ U))
     ctrl = control.ss(Ac, -F, G, np.zeros((nu, Mm.shape[0])), dt,
-                      inputs=[f"e[{i}]" for i in range(Mm.shape[0])],
-                      outputs=[f"u[{i}]" for i in range(nu)],
+                      inputs=signal_labels("e", Mm.shape[0]), outputs=signal_labels("u", nu),
                       states=[f"xc[{i}]" for i in range(n)])
     return LQGDesign(controller=ctrl, Ac=Ac, F=F, G=G, K_riccati=np.asarray(K), X=np.asarray(X),
                      Xhat=Xhat, Y=0.5 * (Y + Y.T), U=0.5 * (U + U.T), cost=cost,

@@ -15,7 +15,7 @@ from vvtlab.design._errors import (
     RiccatiError,
 )
 from vvtlab.design._lqg import LQGDesign, lqg, regulator_gain, riccati_covariances
-from vvtlab.design._util import is_discrete, plant_matrices
+from vvtlab.design._util import is_discrete, plant_matrices, signal_labels
 
 __all__ = [
     "Integrator",
@@ -209,8 +209,7 @@ def _loop_controller(d: LQGDesign, integrator: str, nu: int) -> control.StateSpa
     B = np.vstack([-d.F, np.zeros((nu, nm))])
     C = np.hstack([G1, np.eye(nu)])
     return control.ss(A, B, C, np.zeros((nu, nm)), d.dt,
-                      inputs=[f"e[{i}]" for i in range(nm)],
-                      outputs=[f"u[{i}]" for i in range(nu)],
+                      inputs=signal_labels("e", nm), outputs=signal_labels("u", nu),
                       states=[*[f"xc[{i}]" for i in range(na)], *[f"xi[{i}]" for i in range(nu)]])
 
 

@@ -17,7 +17,14 @@ __all__ = [
     "check_stabilizable",
     "is_discrete",
     "plant_matrices",
+    "signal_labels",
 ]
+
+
+def signal_labels(base: str, n: int) -> list[str]:
+    """python-control signal names: ``[base]`` for one signal, ``base[i]`` for several
+    (so a SISO controller is ``e -> u`` and connects by name in ``control.interconnect``)."""
+    return [base] if n == 1 else [f"{base}[{i}]" for i in range(n)]
 
 
 def is_discrete(sys: control.StateSpace) -> bool:

@@ -4,6 +4,9 @@ Entry point
 -----------
 identify, Identification
     Data -> Markov parameters -> q-Markov COVER -> open-loop plant -> d2c.
+identify_record, label_identification
+    The same from a ``Record`` or ``control.TimeResponseData`` by channel name; models
+    carry the signal names (plant ``u -> phase``, controller ``e -> u``).
 
 Markov parameters
 -----------------
@@ -46,6 +49,7 @@ Choices made (and where they are documented)
 from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
 from vvtlab.identification._identify import Identification, identify
+from vvtlab.identification._labels import identify_record, label_identification
 from vvtlab.identification._lti import (
     balanced_truncation,
     cancel_pole_zero,
@@ -78,6 +82,8 @@ __all__ = [
     "fit_percent",
     "frequency_response",
     "identify",
+    "identify_record",
+    "label_identification",
     "markov_general",
     "markov_prbs",
     "markov_white",

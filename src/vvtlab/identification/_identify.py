@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
 from vvtlab.identification._cover import qmarkov_cover
+from vvtlab.identification._labels import label_identification, signal_names
 from vvtlab.identification._lti import cancel_pole_zero, d2c, minimal_realization
 from vvtlab.identification._markov import (
     MarkovEstimate,
@@ -391,9 +392,10 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
     for msg in notes:
         if msg.startswith("no continuous"):
             warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=2)
-    return Identification(model=G, continuous=cont, markov=est_markov[:q],
+    res = Identification(model=G, continuous=cont, markov=est_markov[:q],
                           singular_values=cov.singular_values,
                           suggested_order=cov.suggested_order, order=cov.order, q=q,
                           closed_loop=closed, open_loop_raw=raw, cancelled=pairs,
                           controller=K, setup=setup, method=meth, approach=approach, dt=d,
                           estimate=est, output_ratio=est.output_ratio, notes=tuple(notes))
+    return label_identification(res, inputs=signal_names(u), outputs=signal_names(y))

@@ -92,6 +92,10 @@ def _as_2d(x: ArrayLike, name: str) -> NDArray[np.float64]:
     if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:
         raise ValueError(f"{name} must have shape (N,) or (N, channels) with N > 0, "
                          f"got shape {np.shape(x)}")
+    if arr.shape[0] < arr.shape[1]:
+        raise ValueError(f"{name} has shape {arr.shape}: fewer samples than channels, it "
+                         f"looks transposed (python-control's (channels, N) layout); vvtlab "
+                         f"takes time along axis 0, (N, channels): pass {name}.T")
     if not np.all(np.isfinite(arr)):
         bad = int(np.argmax(~np.all(np.isfinite(arr), axis=1)))
         raise ValueError(f"{name} contains NaN or Inf (first at sample {bad}); remove or "

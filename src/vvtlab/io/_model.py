@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,7 @@ __all__ = ["MODEL_FORMAT", "MODEL_VERSION", "load_model", "model_from_dict", "mo
 
 MODEL_FORMAT = "vvtlab-model"
 MODEL_VERSION = 1
+_GENERIC_NAME = re.compile(r"^(sys\[\d+\].*)?$")  # python-control's automatic names
 
 
 def _matrix(value: Any, shape: tuple[int, int], name: str, where: str) -> np.ndarray:
@@ -54,6 +56,7 @@ def model_to_dict(model: control.StateSpace | control.TransferFunction, *,
         "inputs": list(model.input_labels),
         "outputs": list(model.output_labels),
         "states": list(model.state_labels),
+        **({"name": model.name} if not _GENERIC_NAME.match(model.name or "") else {}),
         "metadata": dict(metadata or {}),
     }
 
@@ -86,6 +89,8 @@ def model_from_dict(data: Mapping[str, Any], *, source: str = "model") -> contro
         labels = data.get(key)
         if labels is not None and len(labels) == count and count > 0:
             kwargs[arg] = [str(x) for x in labels]
+    if isinstance(data.get("name"), str) and data["name"]:
+        kwargs["name"] = data["name"]
     return control.StateSpace(A, B, C, D, dt, **kwargs)
 
 

@@ -6,6 +6,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,6 +27,16 @@ def _as_vector(values: object, what: str) -> NDArray[np.float64]:
         raise ValueError(f"{what}: NaN or Inf at sample {k} (value {arr[k]})")
     arr.setflags(write=False)
     return arr
+
+
+def _columns(table: object) -> Mapping[Any, Any] | None:
+    """A mapping as it is; a pandas DataFrame as ``{column: values}``; else None."""
+    if isinstance(table, Mapping):
+        return table
+    columns = getattr(table, "columns", None)
+    if columns is not None and hasattr(table, "to_numpy") and hasattr(table, "__getitem__"):
+        return {c: np.asarray(table[c]) for c in columns}
+    return None
 
 
 def _check_name(name: object, what: str) -> str:
@@ -129,11 +140,13 @@ class Record:
         t0 = float(self.t0)
         if not math.isfinite(t0):
             raise ValueError(f"Record: t0 must be finite, got {self.t0!r}")
-        if not isinstance(self.fast, Mapping):
-            raise TypeError("Record: fast must be a mapping of channel name to array")
+        fast_in = _columns(self.fast)
+        if fast_in is None:
+            raise TypeError("Record: fast must be a mapping of channel name to array (or a "
+                            "pandas DataFrame)")
         fast: dict[str, NDArray[np.float64]] = {}
         length: int | None = None
-        for name, values in self.fast.items():
+        for name, values in fast_in.items():
             _check_name(name, "Record.fast")
             arr = _as_vector(values, f"Record: fast channel {name!r}")
             if length is None:
@@ -212,3 +225,89 @@ class Record:
                 and dict(self.metadata) == dict(other.metadata))
 
     __hash__ = None  # type: ignore[assignment]
+
+    def to_pandas(self) -> Any:
+        """The record as a pandas ``DataFrame`` (fast channels), events in ``attrs``.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One column per fast channel, indexed by the fast-grid time ``t`` (s).
+            ``attrs`` holds what the grid cannot: ``"dt"``, ``"t0"``, ``"units"``,
+            ``"metadata"`` and ``"events"``, a dict of event channel name to a
+            ``pandas.Series`` of its values indexed by its own times (index name
+            ``NAME_t``).  :meth:`from_pandas` reads it back exactly.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from vvtlab.io import EventChannel, Record
+        >>> rec = Record(dt=0.005, fast={"r": np.arange(4.0)},
+        ...              events={"phase": EventChannel([0.001, 0.011], [1.0, 2.0])})
+        >>> df = rec.to_pandas()
+        >>> list(df.columns), list(df.attrs["events"])
+        (['r'], ['phase'])
+        >>> Record.from_pandas(df) == rec
+        True
+        """
+        import pandas as pd
+
+        index = pd.Index(self.time, name="t")
+        frame = pd.DataFrame({k: np.array(v) for k, v in self.fast.items()}, index=index)
+        frame.attrs = {
+            "dt": self.dt, "t0": self.t0, "units": dict(self.units),
+            "metadata": dict(self.metadata),
+            "events": {k: pd.Series(np.array(ch.values), index=pd.Index(
+                np.array(ch.times), name=f"{k}_t"), name=k) for k, ch in self.events.items()},
+        }
+        return frame
+
+    @classmethod
+    def from_pandas(cls, frame: Any, events: Mapping[str, Any] | None = None, *,
+                    dt: float | None = None, t0: float | None = None,
+                    units: Mapping[str, str] | None = None,
+                    metadata: Mapping[str, str] | None = None) -> Record:
+        """A record from a pandas ``DataFrame`` of fast channels (and event series).
+
+        Parameters
+        ----------
+        frame : pandas.DataFrame
+            Fast channels as columns, one row per tick; the index is the time in s
+            (a ``RangeIndex`` counts ticks and needs ``dt``).
+        events : mapping of str to pandas.Series, optional
+            Event channels: values indexed by their sample times, s.  Default:
+            ``frame.attrs["events"]`` (what :meth:`to_pandas` writes).
+        dt, t0 : float, optional
+            Fast period and first time, s.  Default: ``frame.attrs``, else from
+            the index (which must then be uniform to 1e-9 relative).
+        units, metadata : mapping, optional
+            Default: ``frame.attrs``.
+
+        Raises
+        ------
+        ValueError
+            A non-uniform time index without ``dt``, or anything :class:`Record` refuses.
+        """
+        if _columns(frame) is None or not hasattr(frame, "index"):
+            raise TypeError(f"from_pandas: frame must be a pandas DataFrame, got "
+                            f"{type(frame).__name__}")
+        attrs = dict(getattr(frame, "attrs", {}) or {})
+        dt = attrs.get("dt") if dt is None else dt
+        t0 = attrs.get("t0") if t0 is None else t0
+        index = np.asarray(frame.index, dtype=float)
+        if dt is None:
+            steps = np.diff(index)
+            if index.size < 2 or not np.allclose(steps, steps[0], rtol=1e-9, atol=0.0) \
+                    or steps[0] <= 0:
+                raise ValueError("from_pandas: the index is not a uniform time grid in s; "
+                                 "give dt (and t0)")
+            dt = float(steps[0])
+        if t0 is None:
+            t0 = float(index[0]) if index.size and type(frame.index).__name__ != "RangeIndex" \
+                else 0.0
+        ev_in = attrs.get("events", {}) if events is None else events
+        ev = {str(k): EventChannel(np.asarray(s.index, dtype=float), np.asarray(s, dtype=float))
+              for k, s in dict(ev_in).items()}
+        return cls(dt=float(dt), fast=frame, events=ev, t0=float(t0),
+                   units=attrs.get("units", {}) if units is None else units,
+                   metadata=attrs.get("metadata", {}) if metadata is None else metadata)
