@@ -107,6 +107,16 @@ class OCCDesign:
         """The output weights ``diag(Q)``, shape (ny,)."""
         return np.diag(self.Q).copy()
 
+    def __repr__(self) -> str:
+        from vvtlab.design._summary import occ_summary
+
+        return occ_summary(self).text()
+
+    def _repr_html_(self) -> str:
+        from vvtlab.design._summary import occ_summary
+
+        return occ_summary(self).html()
+
 
 def _aug_labels(plant: control.StateSpace, extra: list[str]) -> list[str]:
     return [*plant.state_labels, *extra]

@@ -98,6 +98,16 @@ class Identification:
     output_ratio: int | None
     notes: tuple[str, ...]
 
+    def __repr__(self) -> str:
+        from vvtlab.identification._summary import identification_summary
+
+        return identification_summary(self).text()
+
+    def _repr_html_(self) -> str:
+        from vvtlab.identification._summary import identification_summary
+
+        return identification_summary(self).html()
+
 
 def _int_arg(x: object, name: str, lo: int) -> int:
     if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or int(x) < lo:

@@ -8,6 +8,8 @@ read_record, write_record
     CSV, NPZ, MATLAB .mat and MDF4.
 save_model, load_model
     ``control.StateSpace`` <-> JSON model file (docs/conventions.md).
+Summary, format_values
+    Short text / HTML summaries (the results' ``__repr__`` and ``_repr_html_``).
 """
 
 from vvtlab.io._atomic import atomic_path, atomic_write_bytes, atomic_write_text
@@ -20,14 +22,17 @@ from vvtlab.io._model import (
     save_model,
 )
 from vvtlab.io._record import EventChannel, Record
+from vvtlab.io._summary import Summary, format_values
 
 __all__ = [
     "EventChannel",
     "Record",
     "RecordFormat",
+    "Summary",
     "atomic_path",
     "atomic_write_bytes",
     "atomic_write_text",
+    "format_values",
     "load_model",
     "load_model_metadata",
     "model_from_dict",

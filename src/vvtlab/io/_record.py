@@ -11,6 +11,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab.io._summary import Summary
+
 __all__ = ["EventChannel", "Record"]
 
 
@@ -225,6 +227,35 @@ class Record:
                 and dict(self.metadata) == dict(other.metadata))
 
     __hash__ = None  # type: ignore[assignment]
+
+    def summary(self) -> Summary:
+        """What a notebook shows: length, grid, channels with units, event rates."""
+        def named(name: str) -> str:
+            unit = self.units.get(name)
+            return f"{name} [{unit}]" if unit else name
+
+        n = self.n_samples
+        rows = [("samples", f"{n} at dt = {self.dt * 1e3:.6g} ms, t = {self.t0:.6g} … "
+                            f"{self.t0 + max(n - 1, 0) * self.dt:.6g} s")]
+        fast = [named(k) for k in self.fast]
+        rows.append(("fast", ", ".join(fast[:8]) + (f", … ({len(fast)})" if len(fast) > 8
+                                                     else "") or "none"))
+        for k, ch in list(self.events.items())[:6]:
+            span = float(ch.times[-1] - ch.times[0]) if len(ch) > 1 else 0.0
+            rate = f", ≈ {(len(ch) - 1) / span:.4g} Hz" if span > 0 else ""
+            rows.append((f"event {named(k)}", f"{len(ch)} samples{rate}"))
+        if len(self.events) > 6:
+            rows.append(("events", f"… {len(self.events)} in all"))
+        if self.metadata:
+            keys = list(self.metadata)
+            rows.append(("metadata", ", ".join(keys[:6]) + (" …" if len(keys) > 6 else "")))
+        return Summary("Record", tuple(rows))
+
+    def __repr__(self) -> str:
+        return self.summary().text()
+
+    def _repr_html_(self) -> str:
+        return self.summary().html()
 
     def to_pandas(self) -> Any:
         """The record as a pandas ``DataFrame`` (fast channels), events in ``attrs``.

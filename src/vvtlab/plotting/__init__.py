@@ -1,6 +1,9 @@
-"""Figures (the only package that imports matplotlib, lazily, Agg backend).
+"""Figures (the only package that imports matplotlib, lazily; no backend is ever selected).
 
-Computation stays in the library; these functions only draw results.
+Computation stays in the library; these functions only draw results.  Each takes
+``ax=`` (the Axes to draw on; a sequence of Axes, or ``fig=``, for multi-panel
+figures), returns the ``matplotlib.figure.Figure`` and saves it atomically when
+``path=`` is given — so they draw inline in a notebook as well as into files.
 """
 
 from vvtlab.plotting._demo import plot_runs

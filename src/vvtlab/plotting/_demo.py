@@ -6,13 +6,14 @@ import os
 from collections.abc import Mapping
 from typing import Any
 
-from vvtlab.plotting._common import save_figure
+from vvtlab.plotting._common import prepare_axes, save_figure
 
 __all__ = ["plot_runs"]
 
 
 def plot_runs(runs: Mapping[str, Any], *, path: str | os.PathLike[str] | None = None,
-              title: str | None = None, effort: bool = True) -> Any:
+              title: str | None = None, effort: bool = True, ax: Any = None,
+              fig: Any = None) -> Any:
     """Overlay closed-loop runs (:class:`vvtlab.simulation.SimulationResult`).
 
     Parameters
@@ -25,6 +26,8 @@ def plot_runs(runs: Mapping[str, Any], *, path: str | os.PathLike[str] | None = 
         Figure title.
     effort : bool
         Add a lower panel with the applied command (control effort).
+    ax : matplotlib Axes (or two with ``effort``), optional
+        Axes to draw on; or ``fig``, a Figure to add them to.
 
     Returns
     -------
@@ -32,15 +35,10 @@ def plot_runs(runs: Mapping[str, Any], *, path: str | os.PathLike[str] | None = 
         Upper panel: reference and measured cam phase (°CA); lower panel:
         command (V).
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
     if not runs:
         raise ValueError("runs must hold at least one simulation result")
-    fig = Figure(figsize=(8.0, 6.0 if effort else 3.8), layout="constrained")
-    axes = fig.subplots(2 if effort else 1, 1, sharex=True, squeeze=False)[:, 0]
+    fig, axes = prepare_axes(2 if effort else 1, (8.0, 6.0 if effort else 3.8), ax=ax, fig=fig,
+                             who="plot_runs")
     first = next(iter(runs.values()))
     axes[0].plot(first.time, first.reference, "k--", lw=1.0, label="reference")
     for label, res in runs.items():

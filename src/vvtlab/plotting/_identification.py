@@ -1,7 +1,8 @@
 """Identification figures: Markov singular values, Bode and step comparisons.
 
-matplotlib is imported lazily (Agg backend); figures are ``matplotlib.figure.Figure``
-objects, saved atomically when ``path`` is given.
+matplotlib is imported lazily and no backend is selected; each function draws on the
+caller's ``ax`` (or ``fig``) or on a new ``matplotlib.figure.Figure``, returns the
+figure, and saves it atomically when ``path`` is given.
 """
 
 from __future__ import annotations
@@ -12,19 +13,17 @@ from typing import Any
 
 import numpy as np
 
-from vvtlab.plotting._common import new_figure, save_figure
+from vvtlab.plotting._common import prepare_axes, save_figure
 
 __all__ = ["plot_bode_comparison", "plot_singular_values", "plot_step_comparison"]
 
-
-_figure = new_figure
 _save = save_figure
 
 
 def plot_singular_values(singular_values: Any, *, chosen: int | None = None,
                          suggested: int | None = None, max_shown: int = 30,
                          path: str | os.PathLike[str] | None = None,
-                         title: str | None = None) -> Any:
+                         title: str | None = None, ax: Any = None) -> Any:
     """Order-selection chart: sorted eigenvalues of the COVER data matrix (Fig. 3-13).
 
     Parameters
@@ -40,6 +39,8 @@ def plot_singular_values(singular_values: Any, *, chosen: int | None = None,
         Save the figure there (PNG, SVG, PDF by extension).
     title : str, optional
         Figure title.
+    ax : matplotlib.axes.Axes, optional
+        Draw there (e.g. inline in a notebook) instead of on a new figure.
 
     Returns
     -------
@@ -56,8 +57,7 @@ def plot_singular_values(singular_values: Any, *, chosen: int | None = None,
         raise ValueError("singular_values must not be empty")
     s = s[:max_shown]
     s = np.maximum(s / s[0], 1e-18) if s[0] > 0 else np.full_like(s, 1e-18)
-    fig = _figure((6.5, 4.0))
-    ax = fig.subplots()
+    fig, (ax,) = prepare_axes(1, (6.5, 4.0), ax=ax, who="plot_singular_values")
     k = np.arange(1, s.size + 1)
     ax.semilogy(k, s, "o", color="C0", label="data-matrix eigenvalues (normalized)")
     if suggested is not None and 1 <= suggested <= s.size:
@@ -82,7 +82,7 @@ def _resp(model: Any, f: np.ndarray) -> np.ndarray:
 def plot_bode_comparison(models: Mapping[str, Any], *, f_min: float = 0.01,
                          f_max: float | None = None, n: int = 400,
                          path: str | os.PathLike[str] | None = None,
-                         title: str | None = None) -> Any:
+                         title: str | None = None, ax: Any = None, fig: Any = None) -> Any:
     """Bode magnitude and phase of several SISO models on one chart.
 
     Parameters
@@ -99,6 +99,8 @@ def plot_bode_comparison(models: Mapping[str, Any], *, f_min: float = 0.01,
         Save the figure there.
     title : str, optional
         Figure title.
+    ax : sequence of two matplotlib Axes, optional
+        Magnitude and phase axes to draw on; or ``fig``, a Figure to add them to.
 
     Returns
     -------
@@ -111,8 +113,7 @@ def plot_bode_comparison(models: Mapping[str, Any], *, f_min: float = 0.01,
     if not (0 < f_min < fmax):
         raise ValueError(f"need 0 < f_min < f_max, got {f_min} and {fmax}")
     f = np.logspace(np.log10(f_min), np.log10(fmax), n)
-    fig = _figure((7.5, 6.0))
-    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    fig, (ax1, ax2) = prepare_axes(2, (7.5, 6.0), ax=ax, fig=fig, who="plot_bode_comparison")
     for label, mdl in models.items():
         if mdl.ninputs != 1 or mdl.noutputs != 1:
             raise ValueError(f"plot_bode_comparison: model {label!r} is not SISO")
@@ -122,8 +123,8 @@ def plot_bode_comparison(models: Mapping[str, Any], *, f_min: float = 0.01,
     ax1.set_ylabel("magnitude, dB")
     ax2.set_ylabel("phase, deg")
     ax2.set_xlabel("frequency, Hz")
-    for ax in (ax1, ax2):
-        ax.grid(True, which="both", alpha=0.3)
+    for a in (ax1, ax2):
+        a.grid(True, which="both", alpha=0.3)
     ax1.legend(fontsize=8)
     ax1.set_title(title or "Bode comparison")
     _save(fig, path)
@@ -132,7 +133,7 @@ def plot_bode_comparison(models: Mapping[str, Any], *, f_min: float = 0.01,
 
 def plot_step_comparison(models: Mapping[str, Any], *, t_final: float = 2.0,
                          path: str | os.PathLike[str] | None = None,
-                         title: str | None = None) -> Any:
+                         title: str | None = None, ax: Any = None) -> Any:
     """Unit-step responses of several SISO models on one chart.
 
     Parameters
@@ -145,6 +146,8 @@ def plot_step_comparison(models: Mapping[str, Any], *, t_final: float = 2.0,
         Save the figure there.
     title : str, optional
         Figure title.
+    ax : matplotlib.axes.Axes, optional
+        Draw there (e.g. inline in a notebook) instead of on a new figure.
 
     Returns
     -------
@@ -156,8 +159,7 @@ def plot_step_comparison(models: Mapping[str, Any], *, t_final: float = 2.0,
         raise ValueError("models must hold at least one model")
     if not (np.isfinite(t_final) and t_final > 0):
         raise ValueError(f"t_final must be a positive duration in s, got {t_final!r}")
-    fig = _figure((7.0, 4.0))
-    ax = fig.subplots()
+    fig, (ax,) = prepare_axes(1, (7.0, 4.0), ax=ax, who="plot_step_comparison")
     for label, mdl in models.items():
         if mdl.dt:
             t = np.arange(0.0, t_final + float(mdl.dt) / 2, float(mdl.dt))

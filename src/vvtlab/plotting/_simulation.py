@@ -1,4 +1,4 @@
-"""Figures of simulation runs (matplotlib imported lazily, Agg backend)."""
+"""Figures of simulation runs (matplotlib imported lazily; no backend is selected)."""
 
 from __future__ import annotations
 
@@ -7,13 +7,14 @@ from typing import Any
 
 import numpy as np
 
-from vvtlab.plotting._common import save_figure
+from vvtlab.plotting._common import prepare_axes, save_figure
 
 __all__ = ["plot_simulation"]
 
 
 def plot_simulation(result: Any, *, path: str | os.PathLike[str] | None = None,
-                    title: str | None = None, show_events: bool = True) -> Any:
+                    title: str | None = None, show_events: bool = True, ax: Any = None,
+                    fig: Any = None) -> Any:
     """Plot a :class:`vvtlab.simulation.SimulationResult`: phase and command.
 
     Parameters
@@ -26,6 +27,8 @@ def plot_simulation(result: Any, *, path: str | os.PathLike[str] | None = None,
         Figure title.
     show_events : bool
         Mark the cam samples (crank events) on the phase panel.
+    ax : sequence of two matplotlib Axes, optional
+        Phase and command axes to draw on; or ``fig``, a Figure to add them to.
 
     Returns
     -------
@@ -34,17 +37,11 @@ def plot_simulation(result: Any, *, path: str | os.PathLike[str] | None = None,
         lower panel: applied command (and the unsaturated controller output
         where it differs).
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    from matplotlib.figure import Figure
-
     for attr in ("time", "reference", "measured", "phase", "command"):
         if not hasattr(result, attr):
             raise TypeError(f"plot_simulation: result must be a SimulationResult, "
                             f"got {type(result).__name__}")
-    fig = Figure(figsize=(9, 6), constrained_layout=True)
-    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    fig, (ax1, ax2) = prepare_axes(2, (9.0, 6.0), ax=ax, fig=fig, who="plot_simulation")
     t = np.asarray(result.time)
 
     def cols(a: Any) -> np.ndarray:

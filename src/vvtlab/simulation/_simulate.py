@@ -88,6 +88,16 @@ class SimulationResult:
     closed_loop: bool
     metadata: Mapping[str, str] = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        from vvtlab.simulation._summary import simulation_summary
+
+        return simulation_summary(self).text()
+
+    def _repr_html_(self) -> str:
+        from vvtlab.simulation._summary import simulation_summary
+
+        return simulation_summary(self).html()
+
     @property
     def error(self) -> _F:
         """Tracking error ``reference - measured`` at the ticks (closed loop), °CA."""

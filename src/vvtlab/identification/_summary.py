@@ -1,0 +1,67 @@
+"""What a notebook shows for an :class:`Identification` (its ``__repr__`` / ``_repr_html_``)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import control
+import numpy as np
+
+from vvtlab.identification._lti import dc_gain, fit_percent
+from vvtlab.io import Summary, format_values
+
+if TYPE_CHECKING:
+    from vvtlab.identification._identify import Identification
+
+__all__ = ["identification_summary", "markov_fit"]
+
+
+def _markov_of(sys: control.StateSpace, q: int) -> np.ndarray:
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+    out = [D]
+    x = B
+    for _ in range(1, q):
+        out.append(C @ x)
+        x = A @ x
+    return np.asarray(out)
+
+
+def markov_fit(res: Identification) -> float:
+    """Fit (%) of the realized model's first ``q`` Markov parameters to the estimated ones
+    (:func:`fit_percent` on the stacked parameters; 100 = matched exactly)."""
+    realized = res.closed_loop if res.closed_loop is not None else res.model
+    est = np.asarray(res.markov, dtype=float)
+    if realized.dt == 0 or est.size < 2:
+        return float("nan")
+    mod = _markov_of(realized, est.shape[0])
+    a, b = est.reshape(-1), mod.reshape(-1)
+    if np.all(a == a[0]):
+        return float("nan")
+    return float(fit_percent(a, b)[0])
+
+
+def _labels(sys: control.StateSpace) -> str:
+    return f"{', '.join(sys.input_labels)} → {', '.join(sys.output_labels)}"
+
+
+def identification_summary(res: Identification) -> Summary:
+    """Setup, q, order, DC gain, poles and fit of an identification, in a few rows."""
+    g = res.model
+    rows = [
+        ("setup", f"{res.setup}, {res.method} estimator, approach {res.approach}, "
+                  f"dt = {res.dt * 1e3:.6g} ms"),
+        ("q, order", f"q = {res.q}, order {res.order} (suggested {res.suggested_order})"),
+        ("plant", f"{g.name}: {_labels(g)}, {g.nstates} states"),
+        ("DC gain", format_values(dc_gain(g))),
+    ]
+    if res.continuous is not None and res.continuous.nstates:
+        rows.append(("poles (s)", format_values(np.sort_complex(res.continuous.poles()))
+                     + " rad/s"))
+    elif g.nstates:
+        rows.append(("poles (z)", format_values(np.sort_complex(g.poles()))))
+    fit = markov_fit(res)
+    if np.isfinite(fit):
+        rows.append(("Markov fit", f"{fit:.2f} % of the {res.q} estimated parameters"))
+    if res.cancelled:
+        rows.append(("cancelled", f"{len(res.cancelled)} near pole/zero pair(s)"))
+    return Summary("Identification", tuple(rows), tuple(res.notes))
