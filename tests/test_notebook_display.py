@@ -132,3 +132,17 @@ def test_importing_and_plotting_keeps_the_backend(results):
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "svg"
+
+
+def test_reproduction_figures_draw_into_the_callers_figure(results, tmp_path):
+    from matplotlib.figure import Figure
+
+    from vvtlab.plotting._chapter3 import plot_step_curves
+    from vvtlab.plotting._chapter4 import plot_transitions
+
+    sim = results["SimulationResult"]
+    fig = Figure()
+    assert plot_transitions({"hil": {"occ": sim}}, fig=fig) is fig and len(fig.axes) == 1
+    fig2 = Figure()
+    plot_step_curves(sim.time, {"occ": sim.phase}, path=tmp_path / "s.png", fig=fig2)
+    assert len(fig2.axes) == 1 and len(fig2.axes[0].lines) == 1

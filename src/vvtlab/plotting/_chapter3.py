@@ -1,4 +1,4 @@
-"""Figures of the chapter-3 reproduction items (matplotlib imported lazily, Agg backend).
+"""Figures of the chapter-3 reproduction items (matplotlib imported lazily, no backend set).
 
 Each function draws one figure from plain arrays and saves it atomically; the
 reproduction items (:mod:`vvtlab.experiments._items.chapter3`) compute the data.
@@ -19,8 +19,8 @@ from vvtlab.plotting._common import new_figure, save_figure
 __all__ = ["plot_bode_curves", "plot_order_selection", "plot_step_curves"]
 
 
-def _figure(nrows: int, figsize: tuple[float, float]) -> tuple[Any, Any]:
-    fig = new_figure(figsize)
+def _figure(nrows: int, figsize: tuple[float, float], fig: Any = None) -> tuple[Any, Any]:
+    fig = new_figure(figsize) if fig is None else fig
     axes = fig.subplots(nrows, 1, sharex=True, squeeze=False)[:, 0]
     return fig, axes
 
@@ -32,7 +32,7 @@ def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
 
 def plot_bode_curves(frequencies: ArrayLike, curves: Mapping[str, ArrayLike], *,
                      path: str | os.PathLike[str], title: str = "",
-                     styles: Mapping[str, str] | None = None) -> Path:
+                     styles: Mapping[str, str] | None = None, fig: Any = None) -> Path:
     """Bode magnitude (dB) and phase (°) of several complex frequency responses.
 
     Parameters
@@ -46,13 +46,15 @@ def plot_bode_curves(frequencies: ArrayLike, curves: Mapping[str, ArrayLike], *,
     title : str
         Figure title.
     styles : mapping label -> matplotlib format string, optional
+    fig : matplotlib.figure.Figure, optional
+        Draw into this (empty) figure instead of a new one.
 
     Returns
     -------
     pathlib.Path
     """
     f = np.asarray(frequencies, dtype=float)
-    fig, (ax1, ax2) = _figure(2, (8.0, 6.0))
+    fig, (ax1, ax2) = _figure(2, (8.0, 6.0), fig)
     for label, h in curves.items():
         hh = np.asarray(h, dtype=complex).reshape(-1)
         fmt = (styles or {}).get(label, "-")
@@ -70,7 +72,7 @@ def plot_bode_curves(frequencies: ArrayLike, curves: Mapping[str, ArrayLike], *,
 
 
 def plot_order_selection(values: Mapping[str, ArrayLike], *, path: str | os.PathLike[str],
-                         n_show: int = 10, title: str = "") -> Path:
+                         n_show: int = 10, title: str = "", fig: Any = None) -> Path:
     """Data-matrix eigenvalues in decreasing order, one marker per state (thesis Fig. 3-13).
 
     Parameters
@@ -82,8 +84,10 @@ def plot_order_selection(values: Mapping[str, ArrayLike], *, path: str | os.Path
     n_show : int
         How many to plot.
     title : str
+    fig : matplotlib.figure.Figure, optional
+        Draw into this (empty) figure instead of a new one.
     """
-    fig, (ax,) = _figure(1, (7.0, 4.0))
+    fig, (ax,) = _figure(1, (7.0, 4.0), fig)
     for label, v in values.items():
         vv = np.asarray(v, dtype=float)[:n_show]
         ax.semilogy(np.arange(1, vv.size + 1), np.maximum(vv, 1e-300), "o-", label=label)
@@ -101,7 +105,7 @@ def plot_step_curves(t: ArrayLike, curves: Mapping[str, ArrayLike], *,
                      commands: Mapping[str, ArrayLike] | None = None, title: str = "",
                      ylabel: str = "cam phase, °CA",
                      times: Mapping[str, ArrayLike] | None = None,
-                     labels: Sequence[str] = ()) -> Path:
+                     labels: Sequence[str] = (), fig: Any = None) -> Path:
     """Step responses (and optionally the commands) of several runs on one time axis.
 
     Parameters
@@ -121,10 +125,12 @@ def plot_step_curves(t: ArrayLike, curves: Mapping[str, ArrayLike], *,
         Per-curve time vectors.
     labels : sequence of str
         Unused; reserved for ordering.
+    fig : matplotlib.figure.Figure, optional
+        Draw into this (empty) figure instead of a new one.
     """
     del labels
     tt = np.asarray(t, dtype=float)
-    fig, axes = _figure(2 if commands else 1, (9.0, 6.0 if commands else 4.0))
+    fig, axes = _figure(2 if commands else 1, (9.0, 6.0 if commands else 4.0), fig)
     ax = axes[0]
     if reference is not None:
         ax.step(tt, np.asarray(reference, dtype=float), where="post", color="k", lw=1,

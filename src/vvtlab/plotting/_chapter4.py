@@ -2,7 +2,8 @@
 
 Each function draws one figure from plain data (simulation results, complex
 frequency responses, tables) and, given ``path``, saves it atomically (format
-from the extension).  They return the ``matplotlib.figure.Figure``.
+from the extension).  They return the ``matplotlib.figure.Figure``; ``fig=`` (an
+empty Figure, e.g. a notebook's) is drawn into instead of a new one.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ __all__ = ["plot_frequency_table", "plot_identified_bode", "plot_transitions",
            "plot_viscosity"]
 
 
-_figure = new_figure
+def _figure(size: tuple[float, float], fig: Any = None) -> Any:
+    return new_figure(size) if fig is None else fig
 
 
 def _save(fig: Any, path: str | os.PathLike[str] | None, title: str | None) -> Any:
@@ -32,7 +34,7 @@ def _save(fig: Any, path: str | os.PathLike[str] | None, title: str | None) -> A
 def plot_transitions(groups: Mapping[str, Mapping[str, Any]], *,
                      path: str | os.PathLike[str] | None = None,
                      title: str | None = None,
-                     xlim: tuple[float, float] | None = None) -> Any:
+                     xlim: tuple[float, float] | None = None, fig: Any = None) -> Any:
     """Reference and true cam phase of several controllers, one panel per group.
 
     Parameters
@@ -53,7 +55,7 @@ def plot_transitions(groups: Mapping[str, Mapping[str, Any]], *,
     """
     if not groups:
         raise ValueError("plot_transitions: groups must not be empty")
-    fig = _figure((9.0, 2.8 * len(groups)))
+    fig = _figure((9.0, 2.8 * len(groups)), fig)
     axes = np.atleast_1d(fig.subplots(len(groups), 1))
     for ax, (name, runs) in zip(axes, groups.items(), strict=True):
         first = True
@@ -81,7 +83,7 @@ def plot_transitions(groups: Mapping[str, Mapping[str, Any]], *,
 def plot_identified_bode(frequencies: Sequence[float] | np.ndarray,
                          curves: Mapping[str, Mapping[str, np.ndarray]], *,
                          path: str | os.PathLike[str] | None = None,
-                         title: str | None = None) -> Any:
+                         title: str | None = None, fig: Any = None) -> Any:
     """Bode magnitude and phase of several models, one column per operating point.
 
     Parameters
@@ -99,7 +101,7 @@ def plot_identified_bode(frequencies: Sequence[float] | np.ndarray,
     f = np.asarray(frequencies, dtype=float)
     if f.ndim != 1 or f.size < 2:
         raise ValueError("plot_identified_bode: frequencies must be a 1-D array of >= 2 Hz values")
-    fig = _figure((4.5 * max(len(curves), 1), 6.0))
+    fig = _figure((4.5 * max(len(curves), 1), 6.0), fig)
     axes = np.asarray(fig.subplots(2, len(curves), squeeze=False))
     for j, (name, lines) in enumerate(curves.items()):
         for label, g in lines.items():
@@ -122,7 +124,7 @@ def plot_frequency_table(frequencies: Sequence[float],
                          got: Mapping[tuple[str, int], Sequence[tuple[float, float]]],
                          thesis: Mapping[tuple[str, int], Sequence[tuple[float, float]]], *,
                          path: str | os.PathLike[str] | None = None,
-                         title: str | None = None) -> Any:
+                         title: str | None = None, fig: Any = None) -> Any:
     """Closed-loop gain and phase lag per frequency: vvtlab (lines) vs thesis (markers).
 
     Parameters
@@ -138,7 +140,7 @@ def plot_frequency_table(frequencies: Sequence[float],
     """
     f = np.asarray(frequencies, dtype=float)
     speeds = sorted({k[1] for k in got})
-    fig = _figure((4.5 * max(len(speeds), 1), 6.0))
+    fig = _figure((4.5 * max(len(speeds), 1), 6.0), fig)
     axes = np.asarray(fig.subplots(2, len(speeds), squeeze=False))
     for (name, rpm), vals in got.items():
         j = speeds.index(rpm)
@@ -166,7 +168,7 @@ def plot_frequency_table(frequencies: Sequence[float],
 
 def plot_viscosity(runs: Mapping[str, Any], rpm_per_unit: float, *,
                    path: str | os.PathLike[str] | None = None,
-                   title: str | None = None) -> Any:
+                   title: str | None = None, fig: Any = None) -> Any:
     """Step response and motor speed above half engine speed per oil (thesis Fig. 4-14).
 
     Parameters
@@ -181,7 +183,7 @@ def plot_viscosity(runs: Mapping[str, Any], rpm_per_unit: float, *,
     -------
     matplotlib.figure.Figure
     """
-    fig = _figure((9.0, 6.0))
+    fig = _figure((9.0, 6.0), fig)
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     first = True
     for oil, res in runs.items():
