@@ -9,7 +9,7 @@ export OPENBLAS_NUM_THREADS ?= 1
 export OMP_NUM_THREADS ?= 1
 export MPLBACKEND ?= Agg
 
-.PHONY: demo test lint typecheck unit env clean browser reproduction
+.PHONY: demo test lint typecheck unit env clean browser reproduction docs
 
 # The demo needs only the runtime dependencies; the tests add the extras.
 $(BASE): pyproject.toml
@@ -52,6 +52,16 @@ browser:
 # Regenerate docs/reproduction.md (and its figures) from a full `vvtlab reproduce all` run.
 reproduction: $(STAMP)
 	$(VENV)/bin/vvtlab reproduce all -o build/reproduction --docs docs
+
+# The API reference site (mkdocs-material + mkdocstrings, numpydoc docstrings) in build/site;
+# --strict turns every warning into an error.
+DOCS_STAMP := $(VENV)/.installed-docs
+$(DOCS_STAMP): $(BASE)
+	$(PY) -m pip install -q -e '.[docs]'
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict -f mkdocs.yml
 
 clean:
 	rm -rf $(VENV) demo-output build *.egg-info
