@@ -3,6 +3,7 @@ named models that python-control connects without relabelling."""
 
 from __future__ import annotations
 
+import json
 import warnings
 
 import control
@@ -158,6 +159,13 @@ def test_cli_writes_labels_name_and_units(tmp_path):
     assert g.name == "bench_G" and g.input_labels == ["u"] and g.output_labels == ["phase"]
     meta = v.io.load_model_metadata(tmp_path / "g.json")
     assert meta["units"] == {"inputs": ["V"], "outputs": ["degCA"]}
+    assert main(["design", "occ", str(tmp_path / "g.json"), "--ybar", "40", "-o",
+                 str(tmp_path / "k_occ.json")]) == 0
+    k_occ = load_model(tmp_path / "k_occ.json")
+    assert k_occ.input_labels == ["e"] and k_occ.output_labels == ["u"]
+    assert v.io.load_model_metadata(tmp_path / "k_occ.json")["units"] == {
+        "inputs": ["degCA"], "outputs": ["V"]}
+    assert "name" not in json.loads((tmp_path / "k_occ.json").read_text())  # sys[N] not kept
     assert main(["design", "pi", "--kp", "0.05", "--ki", "0.2", "-o",
                  str(tmp_path / "k.json")]) == 0
     k = load_model(tmp_path / "k.json")

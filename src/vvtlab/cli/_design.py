@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from vvtlab.design import occ, pid_controller
-from vvtlab.io import load_model, save_model
+from vvtlab.io import load_model, load_model_metadata, save_model
 
 
 def _floats(text: str, name: str) -> list[float]:
@@ -103,6 +103,9 @@ def run_occ(args: argparse.Namespace) -> int:
             "q": d.q.tolist(), "Y": np.diag(d.Y).tolist(), "cost": d.cost,
             "iterations": d.iterations, "convention": "e -> u, e = r - y",
             "notes": notes, "domain": "discrete" if plant.dt else "continuous"}
+    units = load_model_metadata(args.model).get("units")
+    if isinstance(units, dict):  # e has the plant output's unit, u the plant input's
+        meta["units"] = {"inputs": units.get("outputs"), "outputs": units.get("inputs")}
     save_model(args.output, d.controller, metadata=meta)
     for note in notes:
         print(f"note: {note}")
