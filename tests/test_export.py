@@ -154,10 +154,13 @@ def test_header_links_from_two_translation_units(tmp_path):
 
 @needs_gcc
 def test_exported_c_static_gain_and_mimo(tmp_path):
-    # P controller: no states (no zero-size arrays in C)
+    # P controller: no states (no zero-size arrays in C), with and without limits
     e = np.linspace(-2, 2, 9).reshape(-1, 1)
     np.testing.assert_array_equal(_run_c(tmp_path, pid_controller(80.0), "p80", e,
                                          dt=0.005)[:, 0], 80.0 * e[:, 0])
+    np.testing.assert_array_equal(_run_c(tmp_path, pid_controller(80.0), "p80", e, dt=0.005,
+                                         limits=(-50.0, 100.0))[:, 0],
+                                  np.clip(80.0 * e[:, 0], -50.0, 100.0))
     # a 2-in / 2-out discrete system
     rng = np.random.default_rng(5)
     A = 0.5 * rng.normal(size=(3, 3)) / 3
@@ -167,6 +170,19 @@ def test_exported_c_static_gain_and_mimo(tmp_path):
     u_c = _run_c(tmp_path, mimo, "mimo", e2, dt=None)
     u_py = DiscreteController(mimo).run(e2)
     assert np.max(np.abs(u_c - u_py)) <= 1e-12 * max(1.0, np.abs(u_py).max())
+    # per-output limits on the MIMO controller: the documented law, MIMO
+    lo, hi = np.array([-0.5, -1.0]), np.array([0.5, 2.0])
+    u_lim = _run_c(tmp_path, mimo, "mimo", e2, dt=None, limits=(lo, hi))
+    A, B, C, D = (np.asarray(m) for m in (mimo.A, mimo.B, mimo.C, mimo.D))
+    L, _ = anti_windup_gain(mimo)
+    x, ref = np.zeros(3), []
+    for ek in e2:
+        vk = C @ x + D @ ek
+        uk = np.clip(vk, lo, hi)
+        x = A @ x + B @ ek + L @ (uk - vk)
+        ref.append(uk)
+    np.testing.assert_allclose(u_lim, np.array(ref), rtol=0, atol=1e-12)
+    assert np.all(u_lim >= lo) and np.all(u_lim <= hi) and np.any(u_lim == hi)
 
 
 def test_c_pair_is_self_contained():

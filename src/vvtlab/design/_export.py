@@ -203,7 +203,8 @@ def _step_body(name: str, nx: int, ne: int, nu: int, w: _Writer, clamped: bool) 
            "    int i, j;\n"]
     if nx:
         out.append(f"    {r} xn[{nx}];\n")
-    if clamped:
+    track = clamped and nx > 0  # a static gain has no state to keep consistent
+    if track:
         out.append(f"    {r} du[{nu}];\n")
     out.append(f"    for (i = 0; i < {nu}; ++i) {{\n        {r} acc = {w.num(0.0)};\n")
     if nx:
@@ -212,7 +213,7 @@ def _step_body(name: str, nx: int, ne: int, nu: int, w: _Writer, clamped: bool) 
     if clamped:
         out.append(f"        u[i] = acc < {name}_LO[i] ? {name}_LO[i] : "
                    f"(acc > {name}_HI[i] ? {name}_HI[i] : acc);\n"
-                   "        du[i] = u[i] - acc;\n    }\n")
+                   + ("        du[i] = u[i] - acc;\n" if track else "") + "    }\n")
     else:
         out.append("        u[i] = acc;\n    }\n")
     if nx:
