@@ -39,3 +39,34 @@ def test_demo_files_load_back(demo) -> None:  # type: ignore[no-untyped-def]
     assert g.dt == 0 and k.dt == 0
     rec = v.read_record(out / "experiment.npz")
     assert "phase" in rec.events and rec.dt == 0.005
+
+
+def test_demo_reports_the_occ_command_chatter(demo) -> None:  # type: ignore[no-untyped-def]
+    """Issue 15: the OCC's steady-state command chatter (≈0.9 V peak to peak on this bench,
+    the issue's own measurement) is measured per step and appears in the report."""
+    occ_steps = demo.metrics["OCC (vvtlab)"].steps
+    assert all(s.command_ptp is not None and s.command_rms is not None for s in occ_steps)
+    ptp = [s.command_ptp for s in occ_steps]
+    assert 0.3 < min(ptp) and max(ptp) < 2.0           # chatter, not a transient (≤ 5 V)
+    pi_ptp = [s.command_ptp for s in demo.metrics["PI (3.28)"].steps]
+    assert min(ptp) > max(pi_ptp)                       # OCC chatters more than the PI
+    text = demo.report.read_text()
+    assert "chatter p-p (V)" in text
+    for s in occ_steps:
+        assert f"| {s.command_ptp:.2f} | {s.command_rms:.3f} |" in text
+    # the metrics refer to the reference: every step settled and its final error is small
+    for rep in demo.metrics.values():
+        for s in rep.steps:
+            assert s.level == s.target and s.settled
+            assert abs(s.final_error) <= 1.0
+
+
+def test_demo_cli_prints_every_file(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                    demo) -> None:  # type: ignore[no-untyped-def]
+    from vvtlab.cli._main import main
+
+    assert main(["demo", "-o", str(tmp_path / "d"), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    for name in ("report.md", "report.html", "model.json", "controller.json",
+                 "experiment.npz", "metrics.json"):
+        assert str(tmp_path / "d" / name) in out

@@ -26,8 +26,12 @@ def test_step_metrics_match_control_step_info_time_series(sys: ct.TransferFuncti
     _, y = ct.step_response(sys, T)
     info = ct.step_info(y, T)                 # time-series form: final value = y[-1]
     yf = float(y[-1])
-    m = step_response_metrics(T, y, initial=0.0, final_window=0.0, band=0.02 * abs(yf))
+    m = step_response_metrics(T, y, initial=0.0, final_window=0.0, band=0.02 * abs(yf),
+                              interpolate=False)
     assert m.rise_time == pytest.approx(info["RiseTime"], abs=1e-12)
+    # vvtlab's default interpolates the crossings: within one sample of step_info's
+    mi = step_response_metrics(T, y, initial=0.0, final_window=0.0, band=0.02 * abs(yf))
+    assert mi.rise_time is not None and abs(mi.rise_time - info["RiseTime"]) <= T[1] - T[0]
     assert m.settling_time == pytest.approx(info["SettlingTime"], abs=1e-12)
     assert m.overshoot_percent == pytest.approx(info["Overshoot"], rel=1e-9, abs=1e-9)
     assert abs(m.peak) == pytest.approx(info["Peak"], rel=1e-12) or m.overshoot == 0
@@ -42,7 +46,8 @@ def test_step_metrics_match_control_step_info_model_form(sys: ct.TransferFunctio
     info = ct.step_info(sys, T)               # model form: final value = DC gain
     _, y = ct.step_response(sys, T)
     dc = float(np.real(sys.dcgain()))
-    m = step_response_metrics(T, y, initial=0.0, final=dc, band=0.02 * abs(dc))
+    m = step_response_metrics(T, y, initial=0.0, final=dc, band=0.02 * abs(dc),
+                              interpolate=False)
     assert m.rise_time == pytest.approx(info["RiseTime"], abs=1e-12)
     assert m.settling_time == pytest.approx(info["SettlingTime"], abs=1e-12)
     assert m.overshoot_percent == pytest.approx(info["Overshoot"], rel=1e-9, abs=1e-9)
@@ -56,7 +61,7 @@ def test_step_metrics_on_simulated_closed_loop_match_step_info() -> None:
     res = simulate(G, K, 1.0, duration=4.0, rpm=6000, quantization=0)
     info = ct.step_info(res.phase, res.time)
     m = step_response_metrics(res.time, res.phase, initial=0.0, final_window=0.0,
-                              band=0.02 * abs(res.phase[-1]))
+                              band=0.02 * abs(res.phase[-1]), interpolate=False)
     assert info["Overshoot"] > 1.0
     assert m.overshoot_percent == pytest.approx(info["Overshoot"], rel=1e-9)
     assert m.rise_time == pytest.approx(info["RiseTime"], abs=1e-12)
@@ -190,3 +195,101 @@ def test_held_on_grid_reproduces_simulator_view() -> None:
                                                res.time), res.measured)
     with pytest.raises(ValueError, match="strictly increasing"):
         held_on_grid([0.0, 0.0], [1.0, 2.0], [0.0, 1.0])
+
+
+# --- issue 15: metrics that cannot contradict the plot -------------------------------
+
+def _first_order_to(t: np.ndarray, t0: float, start: float, end: float, tau: float
+                    ) -> np.ndarray:
+    return np.where(t >= t0, start + (end - start) * (1 - np.exp(-(t - t0) / tau)), start)
+
+
+def test_a_response_that_reaches_30_percent_is_not_settled() -> None:
+    """The workbench case of issue 15: a 10 °CA step of which 3 °CA are reached."""
+    t = time_grid(3.5)
+    r = np.where(t >= 0.5, 10.0, 0.0)
+    y = _first_order_to(t, 0.5, 0.0, 3.0, 0.1)     # settles (flat) at 30 % of the step
+    s = step_metrics(t, y, r).steps[0]
+    assert s.target == 10.0 and s.level == 10.0
+    assert not s.settled and s.settling_time is None
+    assert s.rise_time is None                      # 90 % of the step is never reached
+    assert s.final_error == pytest.approx(-7.0, abs=1e-6)
+    rep = step_metrics(t, y, r)
+    assert rep.advance.settling_time is None and rep.advance.n_unsettled == 1
+    # the same with one call for the single step
+    m = step_response_metrics(t[100:], y[100:], initial=0.0, target=10.0)
+    assert m.settling_time is None and m.rise_time is None
+    # only asked for explicitly, the old "final = where the response ended" view settles
+    assert step_metrics(t, y, r, final="response").steps[0].settled
+
+
+def test_a_response_that_enters_the_band_only_at_the_end_is_not_settled() -> None:
+    t = time_grid(2.0)
+    y = np.clip(12.0 * t, 0.0, 20.0)               # 20 °CA only at t = 1.67 s
+    y = np.where(t > 1.95, 19.5, np.minimum(y, 18.5))   # in the band for the last 50 ms
+    m = step_response_metrics(t, y, initial=0.0, target=20.0, final_window=0.25)
+    assert not m.settled and m.settling_time is None
+
+
+def test_a_saturating_ramp_has_a_positive_rise_time() -> None:
+    """A rate-limited (saturated) response ramps at 40 °/s: 10-90 % of 20 °CA takes 0.4 s,
+    also seen through the held, quantized cam samples (20 ms at 1500 rpm)."""
+    from vvtlab.metrics import held_on_grid
+
+    t = time_grid(2.0)
+    y = np.clip(-20.0 + 40.0 * (t - 0.2), -20.0, 0.0)
+    y[t < 0.2] = -20.0
+    r = np.where(t >= 0.2, 0.0, -20.0)
+    s = step_metrics(t, y, r).steps[0]
+    assert s.rise_time == pytest.approx(0.4, abs=1e-9)     # exact: linear interpolation
+    te = np.arange(0.0, 2.0, 0.02)
+    ye = np.floor(np.interp(te, t, y) + 0.5)
+    yh = held_on_grid(te, ye, t)
+    sh = step_metrics(t, yh, r).steps[0]
+    assert sh.rise_time is not None and abs(sh.rise_time - 0.4) <= 0.02 + 0.005
+    assert sh.settled and sh.overshoot == 0.0
+
+
+def test_rise_time_is_zero_only_for_a_true_jump() -> None:
+    t = time_grid(1.0)
+    # a jump between two samples: interpolated crossings 0.8 of a sample apart, not 0
+    y = np.where(t >= 0.5, 20.0, 0.0)
+    r = np.where(t >= 0.495, 20.0, 0.0)
+    s = step_metrics(t, y, r).steps[0]
+    assert s.rise_time == pytest.approx(0.8 * 0.005)
+    # sample-based (control.step_info's) would call it 0
+    assert step_metrics(t, y, r, interpolate=False).steps[0].rise_time == 0.0
+    # already at the target at the first sample of the window: a true jump
+    m = step_response_metrics(t, np.full(t.size, 20.0), initial=0.0, target=20.0)
+    assert m.rise_time == 0.0
+
+
+def test_the_final_error_is_the_distance_to_the_reference() -> None:
+    """Issue 15's Python case: an OCC (Ȳ = 1000) step to -20 °CA that ends at -27.06."""
+    t = time_grid(4.0)
+    r = np.where(t >= 0.5, -20.0, -30.0)
+    y = _first_order_to(t, 0.5, -30.0, -27.06, 0.05)
+    s = step_metrics(t, y, r).steps[0]
+    assert s.final == pytest.approx(-27.06, abs=1e-6)
+    assert s.final_error == pytest.approx(s.final - s.target) == pytest.approx(-7.06, abs=1e-6)
+    assert abs(s.final_error) == pytest.approx(abs(-27.06 - -20.0), abs=1e-6)
+    assert s.settling_time is None and not s.settled   # never within 1 °CA of -20
+    assert step_metrics(t, y, r).retard.count == 0     # -30 -> -20 °CA is an advance
+    assert step_metrics(t, y, r).advance.abs_final_error == pytest.approx(7.06, abs=1e-6)
+
+
+def test_command_chatter_over_the_last_part_of_each_step() -> None:
+    t = time_grid(8.0)
+    r = square_wave(t, -20.0, 0.0, 4.0)
+    y = r.copy()
+    # 12.5 Hz chatter of ±0.4 V around 2.5 V in steady state, a 5 V kick at each step
+    u = 2.5 + 0.4 * np.sin(2 * np.pi * 12.5 * t)
+    u[np.isin(np.arange(t.size), np.nonzero(np.diff(r))[0] + 1)] = 5.0
+    rep = step_metrics(t, y, r, u=u, final_window=0.4)   # 0.4 s = 5 periods of 12.5 Hz
+    for s in rep.steps:
+        assert s.command_ptp == pytest.approx(0.8, abs=2e-3)
+        assert s.command_rms == pytest.approx(0.4 / np.sqrt(2), rel=1e-3)
+        assert s.peak_command == 5.0                     # the kick is not chatter
+    assert rep.advance.command_ptp == pytest.approx(0.8, abs=2e-3)
+    no_u = step_metrics(t, y, r).steps[0]
+    assert no_u.command_ptp is None and no_u.effort_rms is None

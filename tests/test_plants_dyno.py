@@ -51,7 +51,8 @@ def _run(rpm: float, combusting: bool, which: str) -> tuple[tuple[StepSummary, .
     sse: list[float] = []
     for j in range(2):
         rep = step_metrics(res.time, res.measured[:, j], res.reference[:, j],
-                           u=res.command[:, j], skip_first=True)
+                           u=res.command[:, j], skip_first=True,
+                           final="response")  # as calibrated (pinned, issue 15)
         summaries += [rep.advance, rep.retard]
         sse.append(float(np.mean([abs(s.final - s.target) for s in rep.steps])))
     return tuple(summaries), tuple(sse)

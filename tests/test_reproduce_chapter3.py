@@ -111,8 +111,8 @@ def test_bench_step_tests_occ_overshoot_below_pi(run):
     out, _, summary = run
     rows = _table(out, "table3-4")
     assert len(rows) == 16
-    n_less = sum(_pair(r["overshoot OCC thesis/vvtlab"])[1]
-                 < _pair(r["overshoot PI thesis/vvtlab"])[1] for r in rows)
+    n_less = sum(_pair(r["overshoot OCC thesis/vvtlab (°CA)"])[1]
+                 < _pair(r["overshoot PI thesis/vvtlab (°CA)"])[1] for r in rows)
     assert str(n_less) in summary["table3-4"]["vvtlab"]
     if summary["table3-4"]["verdict"] == "holds":
         assert n_less == 16

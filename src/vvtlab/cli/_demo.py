@@ -20,5 +20,8 @@ def run(args: argparse.Namespace) -> int:
     from vvtlab.experiments import Progress, null_progress, run_demo
 
     result = run_demo(args.output, progress=null_progress if args.quiet else Progress())
-    print(f"report: {result.report}")
+    print(f"wrote {len(result.files)} files to {result.out_dir}:")
+    for path in result.files:
+        print(f"  {path}")
+    print(f"report: {result.report} (and {result.html.name})")
     return 0

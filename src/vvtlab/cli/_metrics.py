@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any
@@ -17,8 +18,11 @@ def register(sub: Any) -> argparse.ArgumentParser:
         "metrics", help="step, end-of-cycle tracking and sinusoid metrics of a run",
         description="Metrics of a record written by 'vvtlab simulate' (or any record with "
                     "fast channels r and y, optionally u): step metrics per reference "
-                    "transition (overshoot ° beyond the final value, 10-90 %% rise, "
-                    "settling into ±BAND °CA, control effort RMS(u - u_final) and peak |u|), "
+                    "transition, against the reference level by default (overshoot °CA beyond "
+                    "it, 10-90 %% rise with interpolated crossings, settling into ±BAND °CA "
+                    "and staying there, final error = final response - reference, control "
+                    "effort RMS(u - u_final) and peak |u|, command chatter = peak-to-peak "
+                    "and RMS of u - u_final over the last FINAL_WINDOW s of each step), "
                     "or with --cycles the error at the end of each engine cycle, or with "
                     "--sine-hz the closed-loop gain and phase lag.")
     p.add_argument("record", help="record file (.csv, .npz, .mat, .mf4)")
@@ -26,11 +30,12 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="output channel to assess: y (measured, default), phase_true, or "
                         "an event channel such as phase (held onto the tick grid)")
     p.add_argument("--band", type=float, default=1.0, help="settling band, °CA (1)")
-    p.add_argument("--final", choices=("response", "reference"), default="response",
-                   help="final value: mean response over --final-window (default) or "
-                        "the reference level")
+    p.add_argument("--final", choices=("reference", "response"), default="reference",
+                   help="level the metrics refer to: the reference level (default) or the "
+                        "final response (its mean over --final-window)")
     p.add_argument("--final-window", type=float, default=0.25,
-                   help="averaging window for final values, s (0.25)")
+                   help="final window of each step, s (0.25): final value, steady "
+                        "oscillation and command chatter are taken over it")
     p.add_argument("--skip-first", action="store_true", help="ignore the first transition")
     p.add_argument("--cycles", type=int, default=None,
                    help="report the error y - r at the end of N engine cycles instead")
@@ -43,8 +48,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
     return p
 
 
-def _num(x: float, fmt: str = ".3f") -> str:
-    return "nan" if not np.isfinite(x) else format(x, fmt)
+def _num(x: float | None, fmt: str = ".3f", *, missing: str = "n/a") -> str:
+    return missing if x is None or not np.isfinite(x) else format(x, fmt)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -92,18 +97,27 @@ def run(args: argparse.Namespace) -> int:
     rep = metrics.step_metrics(t, y, r, u=u, band=args.band, final=args.final,
                                final_window=args.final_window, skip_first=args.skip_first)
     if args.json:
-        print(json.dumps({"steps": [s.__dict__ for s in rep.steps],
-                          "advance": rep.advance.__dict__, "retard": rep.retard.__dict__}))
+        print(json.dumps({"steps": [dataclasses.asdict(s) for s in rep.steps],
+                          "advance": dataclasses.asdict(rep.advance),
+                          "retard": dataclasses.asdict(rep.retard)}))
         return 0
-    print(f"{'t0 (s)':>8} {'dir':>8} {'step':>7} {'overshoot':>9} {'rise (s)':>8} "
-          f"{'settle (s)':>10} {'osc':>5} {'effort':>7} {'peak|u|':>7}")
-    for s in rep.steps:
-        print(f"{s.t_start:8.3f} {s.direction:>8} {s.step:7.2f} {s.overshoot:9.2f} "
-              f"{_num(s.rise_time):>8} {_num(s.settling_time):>10} "
-              f"{s.steady_oscillation:5.1f} {_num(s.effort_rms):>7} {_num(s.peak_command):>7}")
+    cu = rec.units.get("u") or "command units"
+    header = ["t0 (s)", "dir", "step (°CA)", "overshoot (°CA)", "rise (s)", "settling (s)",
+              "final error (°CA)", "osc (°CA)", f"effort RMS ({cu})", f"peak |u| ({cu})",
+              f"chatter p-p ({cu})", f"chatter RMS ({cu})"]
+    rows = [[f"{s.t_start:.3f}", s.direction, f"{s.step:.2f}", f"{s.overshoot:.2f}",
+             _num(s.rise_time, missing="not reached"),
+             _num(s.settling_time, missing="not settled"), _num(s.final_error, "+.2f"),
+             f"{s.steady_oscillation:.1f}", _num(s.effort_rms), _num(s.peak_command),
+             _num(s.command_ptp), _num(s.command_rms)] for s in rep.steps]
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    for line in (header, *rows):
+        print("  ".join(c.rjust(w) for c, w in zip(line, widths, strict=True)))
     for sm in (rep.advance, rep.retard):
         if sm.count:
-            print(f"mean {sm.direction} ({sm.count}): overshoot {sm.overshoot:.2f}°, rise "
-                  f"{_num(sm.rise_time)} s, settling {_num(sm.settling_time)} s"
-                  + (f" ({sm.n_unsettled} unsettled)" if sm.n_unsettled else ""))
+            print(f"mean {sm.direction} ({sm.count}): overshoot {_num(sm.overshoot, '.2f')} °CA, "
+                  f"rise {_num(sm.rise_time)} s, settling "
+                  f"{_num(sm.settling_time, missing='n/a')} s"
+                  + (f" ({sm.n_unsettled} not settled)" if sm.n_unsettled else "")
+                  + f", |final error| {_num(sm.abs_final_error, '.2f')} °CA")
     return 0

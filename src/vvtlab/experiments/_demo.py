@@ -10,13 +10,14 @@
 3. Multi-input OCC design on the identified plant with the thesis's (3.33)
    settings: Ȳ = 200, W = I₂, V = 0.01, R = diag(1, 20).
 4. Step tests −20 ↔ 0 °CA of the PI baseline (3.28) and the new OCC on the
-   same bench, with metrics (Table 3-4 definitions, SPEC §7).
+   same bench, with metrics (Table 3-4 definitions, thesis §3.6.5).
 5. A report (Markdown + HTML) with the model, the controller, the metrics
    table and figures.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time
@@ -89,7 +90,8 @@ class DemoResult:
     metrics : dict of str to StepReport
         Step metrics of the PI baseline and of the OCC controller.
     occ_beats_pi : bool
-        OCC's mean overshoot is below PI's with a mean rise time within 25 %.
+        OCC's mean overshoot is below PI's with a mean rise time within 25 %
+        (False if a step of either never reached 90 %).
     seconds : float
         Wall time of the run.
     files : tuple of Path
@@ -129,6 +131,59 @@ def _choose_order(ident: Identification, r: np.ndarray, times: np.ndarray,
     return order, fits
 
 
+#: The step-metric definitions, as the report states them (thesis §3.6.5, Table 3-4).
+_METRIC_DEFINITIONS = (
+    "Metrics (thesis §3.6.5, Table 3-4), all against the reference level: overshoot = ° "
+    "beyond the reference; 10–90 % rise time between the interpolated crossings; settling "
+    "into ±1 °CA of the reference and staying there (\"not settled\" otherwise); final error "
+    "= response − reference, mean over the last 0.25 s of each step; steady oscillation = "
+    "peak-to-peak of the phase over those 0.25 s; effort = RMS of u − u_final and peak |u| "
+    "over the step; command chatter = peak-to-peak and RMS of u − u_final over the last "
+    "0.25 s of each step.")
+
+
+def _num(x: float | None, fmt: str, missing: str = "n/a") -> str:
+    return missing if x is None else format(x, fmt)
+
+
+def _metrics_tables(metrics: dict[str, StepReport]) -> list[str]:
+    """Summary (per controller and direction) and per-step tables, units in every header."""
+    summary = [[name, sm.direction, str(sm.count), _num(sm.overshoot, ".2f"),
+                _num(sm.rise_time, ".3f"),
+                _num(sm.settling_time, ".3f", f"not settled ({sm.n_unsettled})"),
+                _num(sm.abs_final_error, ".2f"), _num(sm.effort_rms, ".3f"),
+                _num(sm.command_ptp, ".2f"), _num(sm.command_rms, ".3f")]
+               for name, rep in metrics.items() for sm in (rep.advance, rep.retard)]
+    rows = [[name, s.direction, f"{s.t_start:.2f}", f"{s.overshoot:.2f}",
+             _num(s.rise_time, ".3f", "not reached"),
+             _num(s.settling_time, ".3f", "not settled"), _num(s.final_error, "+.2f"),
+             f"{s.steady_oscillation:.1f}", _num(s.effort_rms, ".3f"),
+             _num(s.peak_command, ".2f"), _num(s.command_ptp, ".2f"),
+             _num(s.command_rms, ".3f")]
+            for name, rep in metrics.items() for s in rep.steps]
+    return [markdown_table(["controller", "direction", "steps", "mean overshoot (°CA)",
+                            "mean rise (s)", "mean settling (s)", "mean |final error| (°CA)",
+                            "mean effort RMS (V)", "mean chatter p-p (V)",
+                            "mean chatter RMS (V)"], summary), "",
+            markdown_table(["controller", "direction", "t (s)", "overshoot (°CA)", "rise (s)",
+                            "settling (s)", "final error (°CA)", "steady osc. (°CA)",
+                            "effort RMS (V)", "peak |u| (V)", "chatter p-p (V)",
+                            "chatter RMS (V)"], rows)]
+
+
+def _beats(occ_rep: StepReport, pi_rep: StepReport) -> bool:
+    """OCC's mean overshoot below PI's with a mean rise time within 25 % of PI's."""
+    def mean(rep: StepReport, attr: str) -> float | None:
+        vals = [getattr(s, attr) for s in rep.steps]
+        return None if any(v is None for v in vals) else float(np.mean(vals))
+
+    os_o, os_p = mean(occ_rep, "overshoot"), mean(pi_rep, "overshoot")
+    tr_o, tr_p = mean(occ_rep, "rise_time"), mean(pi_rep, "rise_time")
+    if None in (os_o, os_p, tr_o, tr_p):
+        return False
+    return bool(os_o < os_p and tr_o <= 1.25 * tr_p)  # type: ignore[operator]
+
+
 def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: float = 60.0,
              seed: int = 0, figures: bool = True,
              progress: ProgressCallback = null_progress) -> DemoResult:
@@ -164,7 +219,7 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
 
     # 1. closed-loop PRBS experiment ------------------------------------------------
     m = 2**PRBS_ORDER - 1
-    periods = 3  # 1 transient period + 4 m-periods: every residue seen at p = 4 (SPEC §3.2)
+    periods = 3  # 1 transient period + 4 m-periods: every residue seen at p = 4 (thesis §3.2)
     progress(1, total, f"PRBS experiment: inverse PRBS n={PRBS_ORDER}, ±{PRBS_AMPLITUDE:g}° "
                        f"around {PRBS_CENTER:g}°, P = {P_GAIN} V/°, {periods * 2 * m * DT:.0f} s "
                        f"at {rpm:g} rpm / {oil_psi:g} psi")
@@ -219,15 +274,7 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
                        initial_phase=STEP_LOW, seed=seed + 1)
         runs[name] = run
         metrics[name] = step_metrics(run.time, run.measured, run.reference, u=run.command)
-    pi, oc = metrics["PI (3.28)"], metrics["OCC (vvtlab)"]
-
-    def mean_of(rep: StepReport, attr: str) -> float:
-        vals = [getattr(s, attr) for s in rep.steps]
-        arr = np.asarray(vals, dtype=float)
-        return float(np.nanmean(arr))
-
-    occ_beats_pi = (mean_of(oc, "overshoot") < mean_of(pi, "overshoot")
-                    and mean_of(oc, "rise_time") <= 1.25 * mean_of(pi, "rise_time"))
+    occ_beats_pi = _beats(metrics["OCC (vvtlab)"], metrics["PI (3.28)"])
 
     # 5. figures ------------------------------------------------------------------------
     progress(5, total, "figures")
@@ -252,16 +299,6 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
     # 6. report -----------------------------------------------------------------------
     progress(6, total, "report")
     seconds = time.perf_counter() - start
-    rows = []
-    for name, rep in metrics.items():
-        for s in rep.steps:
-            rows.append([name, s.direction, f"{s.t_start:.2f}", f"{s.overshoot:.2f}",
-                         f"{s.rise_time:.3f}", f"{s.settling_time:.3f}",
-                         f"{s.steady_oscillation:.1f}", f"{s.effort_rms:.3f}",
-                         f"{s.peak_command:.2f}"])
-    summary_rows = [[name, f"{mean_of(rep, 'overshoot'):.2f}", f"{mean_of(rep, 'rise_time'):.3f}",
-                     f"{mean_of(rep, 'settling_time'):.3f}", f"{mean_of(rep, 'effort_rms'):.3f}"]
-                    for name, rep in metrics.items()]
     dc_id, dc_true = float(np.real(dc_gain(plant)).ravel()[0]), \
         float(np.real(dc_gain(truth)).ravel()[0])
     sv = ident.singular_values
@@ -275,7 +312,8 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
         f"amplitude {PRBS_AMPLITUDE:g} °CA around {PRBS_CENTER:g} °CA, proportional controller "
         f"{P_GAIN} V/° plus the null-duty bias {null:.3f} V (thesis §3.6.1). {periods} periods "
         f"({r.size * DT:.1f} s): the first is discarded as transient; with one cam sample every "
-        "4 ticks the remaining 4·m samples visit every residue of the PRBS period (SPEC §3.2). "
+        "4 ticks the remaining 4·m samples visit every residue of the PRBS period (thesis "
+        "§3.2, multi-rate PRBS q-Markov COVER). "
         f"{len(phase)} cam samples; command range {exp.command.min():.2f}–"
         f"{exp.command.max():.2f} V.", "",
         "## 2. Identification", "",
@@ -313,14 +351,9 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
         f"Controller (e → u, V/°): `{tf_text(design.controller)}`", "",
         "## 4. Step tests: PI (3.28) vs OCC", "",
         f"Square wave {STEP_LOW:g} ↔ {STEP_HIGH:g} °CA, period {STEP_PERIOD:g} s, on a fresh "
-        "bench at the same operating point. Metrics (SPEC §7): overshoot in ° beyond the final "
-        "value; 10–90 % rise time; settling into ±1 °CA; steady oscillation = peak-to-peak over "
-        "the last 0.25 s; effort = RMS of u − u_final and peak |u|.", "",
-        markdown_table(["controller", "mean overshoot, °", "mean rise, s", "mean settling, s",
-                        "mean effort RMS, V"], summary_rows), "",
-        markdown_table(["controller", "direction", "t, s", "overshoot, °", "rise, s",
-                        "settling, s", "steady osc., °", "effort RMS, V", "peak u, V"], rows),
-        "",
+        "bench at the same operating point; metrics on the measured (held, quantized) cam "
+        "phase. " + _METRIC_DEFINITIONS, "",
+        *_metrics_tables(metrics), "",
         f"**OCC overshoot below PI's at similar rise time: {'yes' if occ_beats_pi else 'no'}.**",
         "",
     ]
@@ -332,10 +365,12 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
               "- `controller.json` — the OCC controller; export it for an ECU with "
               "`vvtlab export controller.json --dt 0.005 --method tustin --lang c -o k.c`",
               "- `metrics.json` — the step metrics", ""]
-    metrics_json = {name: [s.__dict__ for s in rep.steps] for name, rep in metrics.items()}
+    metrics_json = {name: {"steps": [dataclasses.asdict(s) for s in rep.steps],
+                           "advance": dataclasses.asdict(rep.advance),
+                           "retard": dataclasses.asdict(rep.retard)}
+                    for name, rep in metrics.items()}
     mpath = out / "metrics.json"
-    atomic_write_text(mpath, json.dumps(metrics_json, indent=1, default=float,
-                                        allow_nan=True) + "\n")
+    atomic_write_text(mpath, json.dumps(metrics_json, indent=1) + "\n")
     report, html = write_report(out, "\n".join(lines), title="vvtlab demo")
     files += [mpath, report, html]
     return DemoResult(out_dir=out, report=report, html=html, identification=ident, order=order,

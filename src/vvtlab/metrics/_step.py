@@ -1,4 +1,4 @@
-"""Step-response metrics per reference transition (SPEC §7, thesis Table 3-4)."""
+"""Step-response metrics per reference transition (thesis §3.6.3, Table 3-4)."""
 
 from __future__ import annotations
 
@@ -13,87 +13,190 @@ from vvtlab.metrics._common import as_series, as_time, positive
 __all__ = ["StepMetrics", "StepReport", "StepSummary", "step_metrics",
            "step_response_metrics"]
 
-FinalMode = Literal["response", "reference"]
-_FINAL_MODES = ("response", "reference")
+FinalMode = Literal["reference", "response"]
+_FINAL_MODES = ("reference", "response")
 
 
 @dataclass(frozen=True)
 class StepMetrics:
     """Metrics of one step (or one reference transition).
 
+    ``None`` marks something that did not happen (the response never reached
+    90 % of the step, never settled) or could not be measured (no reference,
+    no command recorded); it is never replaced by a number.
+
     Attributes
     ----------
     t_start, t_end : float
         Start of the transition and end of the window analysed, s.
     initial : float
-        Response at the start, °CA.
+        Response just before the step, °CA.
+    target : float or None
+        Reference level after the transition, °CA.
     final : float
-        Final value the metrics refer to, °CA (see ``final`` of
-        :func:`step_response_metrics`).
-    target : float
-        Reference level after the transition (NaN if no reference given).
+        Where the response ended: its mean over the last ``final_window``
+        s of the window, °CA.
+    final_error : float or None
+        ``final - target``, °CA: the distance of the final response from
+        the reference, signed as ``y - r`` (None without a reference).
+    level : float
+        Level the step metrics refer to, °CA: ``target`` by default,
+        ``final`` when asked (``final="response"``) or without a reference.
     step : float
-        ``final - initial``, °CA.
+        ``level - initial``, °CA.
     direction : str
         ``"advance"`` (step > 0) or ``"retard"`` (step < 0); ``"none"`` if 0.
     overshoot : float
-        Largest excursion beyond ``final`` in the direction of the step, °CA
+        Largest excursion beyond ``level`` in the direction of the step, °CA
         (0 if none).
     overshoot_percent : float
         ``100 * overshoot / |step|``.
     peak, peak_time : float
         Extreme value in the step direction (°CA) and its time after
         ``t_start`` (s).
-    rise_time : float
-        10-90 % rise time, s: from the first sample at or beyond
-        ``initial + 0.1 step`` to the first sample at or beyond
-        ``initial + 0.9 step`` (NaN if not reached).
-    settling_time : float
-        Time after ``t_start`` from which the response stays within
-        ``±band`` of ``final``, s (NaN if it never does in the window).
+    rise_time : float or None
+        10-90 % rise time, s, between the interpolated crossings of
+        ``initial + 0.1 step`` and ``initial + 0.9 step`` (None if 90 % is
+        never reached).
+    settled : bool
+        The response enters the ``±band`` band around ``level`` and stays in
+        it until the end of the window, over at least the final window.
+    settling_time : float or None
+        Time after ``t_start`` from which the response stays within the band,
+        s; None if it has not settled.
     band : float
         Settling band, °CA.
     steady_oscillation : float
         Peak-to-peak of the response over the final window, °CA.
-    effort_rms : float
-        RMS of ``u - u_final`` over the window (NaN without ``u``).
-    peak_command : float
-        ``max |u|`` over the window (NaN without ``u``).
-    u_final : float
-        Final command (same definition of "final" as for the response).
+    effort_rms : float or None
+        RMS of ``u - u_final`` over the window (None without ``u``).
+    peak_command : float or None
+        ``max |u|`` over the window.
+    u_final : float or None
+        Mean command over the final window.
+    command_ptp, command_rms : float or None
+        Command chatter: peak-to-peak of ``u`` and RMS of ``u - u_final``
+        over the final window (the last ``final_window`` s of the step), in
+        the command's unit (V on the hydraulic benches).
     """
 
     t_start: float
     t_end: float
     initial: float
+    target: float | None
     final: float
-    target: float
+    final_error: float | None
+    level: float
     step: float
     direction: str
     overshoot: float
     overshoot_percent: float
     peak: float
     peak_time: float
-    rise_time: float
-    settling_time: float
+    rise_time: float | None
+    settled: bool
+    settling_time: float | None
     band: float
     steady_oscillation: float
-    effort_rms: float
-    peak_command: float
-    u_final: float
+    effort_rms: float | None
+    peak_command: float | None
+    u_final: float | None
+    command_ptp: float | None
+    command_rms: float | None
 
 
-def _final_value(t: NDArray[np.float64], x: NDArray[np.float64], window: float) -> float:
+def _final_window(t: NDArray[np.float64], window: float) -> NDArray[np.bool_]:
     if window <= 0:
-        return float(x[-1])
-    sel = t >= t[-1] - window + 1e-12 * max(1.0, abs(t[-1]))
-    return float(np.mean(x[sel]))
+        sel = np.zeros(t.size, dtype=bool)
+        sel[-1] = True
+        return sel
+    return np.asarray(t >= t[-1] - window + 1e-12 * max(1.0, abs(t[-1])))
+
+
+def _crossing(t: NDArray[np.float64], y: NDArray[np.float64], s: float, level: float,
+              start: int, interpolate: bool) -> tuple[float, int] | None:
+    """Time and index of the first sample at or beyond ``level`` (direction ``s``) from
+    ``start`` on, the time linearly interpolated from the sample before it."""
+    hits = np.nonzero(s * (y[start:] - level) >= 0)[0]
+    if not hits.size:
+        return None
+    k = start + int(hits[0])
+    if not interpolate or k == 0 or y[k] == y[k - 1]:
+        return float(t[k]), k
+    frac = (level - y[k - 1]) / (y[k] - y[k - 1])
+    return float(t[k - 1] + min(max(frac, 0.0), 1.0) * (t[k] - t[k - 1])), k
+
+
+def _rise(t: NDArray[np.float64], y: NDArray[np.float64], y0: float, delta: float,
+          limits: tuple[float, float], interpolate: bool) -> float | None:
+    s = float(np.sign(delta))
+    lo = _crossing(t, y, s, y0 + limits[0] * delta, 0, interpolate)
+    if lo is None:
+        return None
+    hi = _crossing(t, y, s, y0 + limits[1] * delta, lo[1], interpolate)
+    return None if hi is None else max(0.0, hi[0] - lo[0])
+
+
+def _command(tt: NDArray[np.float64], uu: NDArray[np.float64] | None,
+             win: NDArray[np.bool_]) -> dict[str, float | None]:
+    if uu is None:
+        return dict.fromkeys(("effort_rms", "peak_command", "u_final", "command_ptp",
+                              "command_rms"))
+    uf = float(np.mean(uu[win]))
+    return {"effort_rms": float(np.sqrt(np.mean((uu - uf) ** 2))),
+            "peak_command": float(np.max(np.abs(uu))), "u_final": uf,
+            "command_ptp": float(np.ptp(uu[win])),
+            "command_rms": float(np.sqrt(np.mean((uu[win] - uf) ** 2)))}
+
+
+def _metrics(tt: NDArray[np.float64], yy: NDArray[np.float64], uu: NDArray[np.float64] | None,
+             *, y0: float, target: float | None, final: float | None, use_target: bool,
+             band: float, final_window: float, rise_limits: tuple[float, float],
+             interpolate: bool) -> StepMetrics:
+    win = _final_window(tt, final_window)
+    yf = float(np.mean(yy[win])) if final is None else float(final)
+    level = target if (use_target and target is not None) else yf
+    delta = level - y0
+    s = float(np.sign(delta))
+    rel = tt - tt[0]
+    if s != 0:
+        overshoot = max(0.0, float(np.max(s * (yy - level))))
+        ipk = int(np.argmax(s * yy))
+        rise = _rise(tt, yy, y0, delta, rise_limits, interpolate)
+        pct = 100.0 * overshoot / abs(delta)
+    else:
+        overshoot, pct, rise = 0.0, 0.0, None
+        ipk = int(np.argmax(np.abs(yy - level)))
+    outside = np.nonzero(np.abs(yy - level) > band)[0]
+    j = 0 if outside.size == 0 else int(outside[-1]) + 1
+    # settled: inside the band from t_j to the end, and over the whole final window
+    settled = j < tt.size and bool(win[j:].sum() == win.sum())
+    return StepMetrics(
+        t_start=float(tt[0]), t_end=float(tt[-1]), initial=y0, target=target, final=yf,
+        final_error=None if target is None else yf - target, level=level, step=delta,
+        direction="advance" if s > 0 else ("retard" if s < 0 else "none"),
+        overshoot=overshoot, overshoot_percent=pct, peak=float(yy[ipk]),
+        peak_time=float(rel[ipk]), rise_time=rise, settled=settled,
+        settling_time=float(rel[j]) if settled else None, band=band,
+        steady_oscillation=float(np.ptp(yy[win])), **_command(tt, uu, win))
+
+
+def _options(func: str, band: float, final_window: float, rise_limits: tuple[float, float]
+             ) -> tuple[float, float, tuple[float, float]]:
+    band = positive(band, "band", func)
+    final_window = positive(final_window, "final_window", func, allow_zero=True)
+    lo_f, hi_f = (float(v) for v in rise_limits)
+    if not 0 <= lo_f < hi_f <= 1:
+        raise ValueError(f"{func}: rise_limits must satisfy 0 <= low < high <= 1, "
+                         f"got {rise_limits!r}")
+    return band, final_window, (lo_f, hi_f)
 
 
 def step_response_metrics(t: Any, y: Any, *, u: Any = None, initial: float | None = None,
-                          final: float | None = None, target: float | None = None,
+                          target: float | None = None, final: float | None = None,
                           band: float = 1.0, final_window: float = 0.25,
-                          rise_limits: tuple[float, float] = (0.1, 0.9)) -> StepMetrics:
+                          rise_limits: tuple[float, float] = (0.1, 0.9),
+                          interpolate: bool = True) -> StepMetrics:
     """Metrics of one step response ``y(t)`` starting at ``t[0]``.
 
     Parameters
@@ -103,23 +206,30 @@ def step_response_metrics(t: Any, y: Any, *, u: Any = None, initial: float | Non
     y : array (N,)
         Response, °CA.
     u : array (N,), optional
-        Command over the same window, for the control-effort figures.
+        Command over the same window, for the control-effort and chatter
+        figures.
     initial : float, optional
         Value before the step; default ``y[0]``.
-    final : float, optional
-        Final value; default the mean of ``y`` over the last
-        ``final_window`` seconds (the last sample if ``final_window`` is 0,
-        as ``control.step_info`` does).
     target : float, optional
-        Reference level, reported only.
+        Reference level after the step, °CA.  When given, overshoot, rise and
+        settling refer to it; without it they refer to ``final`` (as
+        ``control.step_info``, which has no reference).
+    final : float, optional
+        Final value of the response; default its mean over the last
+        ``final_window`` seconds (the last sample if ``final_window`` is 0).
     band : float
-        Settling band ±``band`` around ``final``, °CA (thesis Table 3-4:
+        Settling band ±``band`` around the level, °CA (thesis Table 3-4:
         "5 % (within 1 degree)", i.e. 1 °CA on its 20° steps).
     final_window : float
-        Length of the averaging window for ``final``, ``u_final`` and the
-        steady oscillation, s.
+        Length of the final window, s: ``final``, ``u_final``, the steady
+        oscillation and the command chatter are taken over it, and a settled
+        response is inside the band over all of it.
     rise_limits : (float, float)
         Fractions of the step for the rise time (10 %, 90 %).
+    interpolate : bool
+        Interpolate the rise-time crossings linearly between samples
+        (default); False takes the first sample at or beyond each level, as
+        ``control.step_info`` does.
 
     Returns
     -------
@@ -132,88 +242,65 @@ def step_response_metrics(t: Any, y: Any, *, u: Any = None, initial: float | Non
 
     Notes
     -----
-    Definitions (SPEC §7): with ``s = sign(final - initial)``,
-    overshoot ``= max(0, max_k s (y_k - final))`` °CA; rise time from
-    the first sample with ``s (y_k - initial - 0.1 Δ) >= 0`` to the first
-    with ``s (y_k - initial - 0.9 Δ) >= 0``, ``Δ = final - initial``
-    (samples, no interpolation, as ``control.step_info``); settling time
-    ``t_j - t_0`` with ``j`` one past the last sample where
-    ``|y_k - final| > band``; control effort ``sqrt(mean((u - u_final)^2))``
-    and ``max |u|``.  With ``initial = 0``, ``final_window = 0`` and
-    ``band = 0.02 |final|`` these equal ``control.step_info``'s RiseTime,
+    Definitions (thesis Table 3-4, §3.6.3): with ``L`` the level (``target``
+    or ``final``), ``Δ = L - initial`` and ``s = sign(Δ)``: overshoot
+    ``= max(0, max_k s (y_k - L))`` °CA; rise time from the crossing of
+    ``initial + 0.1 Δ`` to the next crossing of ``initial + 0.9 Δ``, each
+    interpolated between the two samples around it, so it is 0 only when the
+    response is already past 90 % at ``t[0]``; settling time ``t_j - t_0``
+    with ``j`` one past the last sample where ``|y_k - L| > band``, and only
+    if ``j`` is before the final window (a response that ends outside the band,
+    or comes into it only at the very end, has not settled: ``None``);
+    control effort ``sqrt(mean((u - u_final)^2))`` and ``max |u|``; command
+    chatter ``ptp(u)`` and ``RMS(u - u_final)`` over the final window.  With
+    ``initial = 0``, ``final_window = 0``, ``band = 0.02 |final|`` and
+    ``interpolate=False`` these equal ``control.step_info``'s RiseTime,
     SettlingTime and Overshoot (in %).
 
     Examples
     --------
     >>> import numpy as np
     >>> t = np.arange(0, 5, 0.005)
-    >>> m = step_response_metrics(t, 20 * (1 - np.exp(-t / 0.3)), final=20.0)
-    >>> round(m.rise_time, 2), m.overshoot
-    (0.66, 0.0)
+    >>> m = step_response_metrics(t, 20 * (1 - np.exp(-t / 0.3)), target=20.0)
+    >>> round(m.rise_time, 3), m.overshoot, m.settled
+    (0.659, 0.0, True)
+    >>> m = step_response_metrics(t, 6 * (1 - np.exp(-t / 0.3)), target=20.0)
+    >>> m.rise_time, m.settling_time, round(m.final_error, 2)
+    (None, None, -14.0)
     """
     func = "step_response_metrics"
     tt = as_time(t, func)
     yy = as_series(y, "y", func, tt.size)
-    band = positive(band, "band", func)
-    final_window = positive(final_window, "final_window", func, allow_zero=True)
-    lo_f, hi_f = (float(v) for v in rise_limits)
-    if not 0 <= lo_f < hi_f <= 1:
-        raise ValueError(f"{func}: rise_limits must satisfy 0 <= low < high <= 1, "
-                         f"got {rise_limits!r}")
-    y0 = float(yy[0]) if initial is None else float(initial)
-    yf = _final_value(tt, yy, final_window) if final is None else float(final)
-    delta = yf - y0
-    s = float(np.sign(delta))
-    rel = tt - tt[0]
-    if s != 0:
-        dev = s * (yy - yf)
-        overshoot = max(0.0, float(np.max(dev)))
-        ipk = int(np.argmax(s * yy))
-        lo_hits = np.nonzero(s * (yy - (y0 + lo_f * delta)) >= 0)[0]
-        hi_hits = np.nonzero(s * (yy - (y0 + hi_f * delta)) >= 0)[0]
-        rise = (float(tt[hi_hits[0]] - tt[lo_hits[0]]) if lo_hits.size and hi_hits.size
-                else float("nan"))
-        pct = 100.0 * overshoot / abs(delta)
-    else:
-        overshoot, pct, rise = 0.0, 0.0, float("nan")
-        ipk = int(np.argmax(np.abs(yy - yf)))
-    outside = np.nonzero(np.abs(yy - yf) > band)[0]
-    j = 0 if outside.size == 0 else int(outside[-1]) + 1
-    settling = float(rel[j]) if j < tt.size else float("nan")
-    win = tt >= tt[-1] - final_window + 1e-12 * max(1.0, abs(tt[-1]))
-    osc = float(np.ptp(yy[win])) if final_window > 0 else 0.0
-    if u is not None:
-        uu = as_series(u, "u", func, tt.size)
-        uf = _final_value(tt, uu, final_window)
-        effort = float(np.sqrt(np.mean((uu - uf) ** 2)))
-        upk = float(np.max(np.abs(uu)))
-    else:
-        uf = effort = upk = float("nan")
-    return StepMetrics(
-        t_start=float(tt[0]), t_end=float(tt[-1]), initial=y0, final=yf,
-        target=float("nan") if target is None else float(target), step=delta,
-        direction="advance" if s > 0 else ("retard" if s < 0 else "none"),
-        overshoot=overshoot, overshoot_percent=pct, peak=float(yy[ipk]),
-        peak_time=float(rel[ipk]), rise_time=rise, settling_time=settling, band=band,
-        steady_oscillation=osc, effort_rms=effort, peak_command=upk, u_final=uf)
+    uu = None if u is None else as_series(u, "u", func, tt.size)
+    band, final_window, limits = _options(func, band, final_window, rise_limits)
+    return _metrics(tt, yy, uu, y0=float(yy[0]) if initial is None else float(initial),
+                    target=None if target is None else float(target),
+                    final=None if final is None else float(final), use_target=True,
+                    band=band, final_window=final_window, rise_limits=limits,
+                    interpolate=bool(interpolate))
 
 
 @dataclass(frozen=True)
 class StepSummary:
     """Means over the steps of one direction (as Table 3-4 / 3-6 report them).
 
-    NaN entries (a step that never settled, say) are left out of each mean;
-    ``n_unsettled`` counts the steps without a settling time.
+    A mean is ``None`` when any step of the direction lacks the value (it never
+    reached 90 %, never settled, no command was recorded), so a summary never
+    hides a step that failed; ``n_unsettled`` counts the steps that did not
+    settle.  ``abs_final_error`` is the mean of ``|final - target|``, °CA.
     """
 
     direction: str
     count: int
-    overshoot: float
-    rise_time: float
-    settling_time: float
-    steady_oscillation: float
-    effort_rms: float
-    peak_command: float
+    overshoot: float | None
+    rise_time: float | None
+    settling_time: float | None
+    abs_final_error: float | None
+    steady_oscillation: float | None
+    effort_rms: float | None
+    peak_command: float | None
+    command_ptp: float | None
+    command_rms: float | None
     n_unsettled: int
 
 
@@ -227,16 +314,22 @@ class StepReport:
 
 
 def _summary(direction: str, steps: list[StepMetrics]) -> StepSummary:
-    def mean(name: str) -> float:
-        v = np.array([getattr(s, name) for s in steps], dtype=float)
-        v = v[np.isfinite(v)]
-        return float(np.mean(v)) if v.size else float("nan")
+    def mean(values: list[float | None]) -> float | None:
+        if not values or any(v is None for v in values):
+            return None
+        return float(np.mean(np.asarray(values, dtype=float)))
 
-    return StepSummary(direction=direction, count=len(steps), overshoot=mean("overshoot"),
-                       rise_time=mean("rise_time"), settling_time=mean("settling_time"),
-                       steady_oscillation=mean("steady_oscillation"),
-                       effort_rms=mean("effort_rms"), peak_command=mean("peak_command"),
-                       n_unsettled=sum(1 for s in steps if not np.isfinite(s.settling_time)))
+    def col(name: str) -> float | None:
+        return mean([getattr(s, name) for s in steps])
+
+    return StepSummary(
+        direction=direction, count=len(steps), overshoot=col("overshoot"),
+        rise_time=col("rise_time"), settling_time=col("settling_time"),
+        abs_final_error=mean([None if s.final_error is None else abs(s.final_error)
+                              for s in steps]),
+        steady_oscillation=col("steady_oscillation"), effort_rms=col("effort_rms"),
+        peak_command=col("peak_command"), command_ptp=col("command_ptp"),
+        command_rms=col("command_rms"), n_unsettled=sum(1 for s in steps if not s.settled))
 
 
 def transition_indices(r: NDArray[np.float64], *, tol: float | None = None
@@ -259,8 +352,8 @@ def transition_indices(r: NDArray[np.float64], *, tol: float | None = None
 
 
 def step_metrics(t: Any, y: Any, r: Any, *, u: Any = None, band: float = 1.0,
-                 final: FinalMode = "response", final_window: float = 0.25,
-                 skip_first: bool = False) -> StepReport:
+                 final: FinalMode = "reference", final_window: float = 0.25,
+                 skip_first: bool = False, interpolate: bool = True) -> StepReport:
     """Step metrics for every transition of the reference ``r``.
 
     Parameters
@@ -272,18 +365,21 @@ def step_metrics(t: Any, y: Any, r: Any, *, u: Any = None, band: float = 1.0,
     r : array (N,)
         Reference, °CA; each run of consecutive changes is one transition.
     u : array (N,), optional
-        Command, for the control-effort figures.
+        Command, for the control-effort and command-chatter figures.
     band : float
         Settling band, °CA (default 1, thesis Table 3-4).
-    final : {"response", "reference"}
-        Final value of each transition: the mean response over the last
-        ``final_window`` s before the next transition (default), or the
-        reference level after the transition.
+    final : {"reference", "response"}
+        Level the overshoot, rise and settling of each transition refer to:
+        the reference level after the transition (default), or where the
+        response ended (its mean over the last ``final_window`` s before the
+        next transition).  ``final_error`` is reported either way.
     final_window : float
-        Averaging window, s.
+        Final window of each step, s (see :func:`step_response_metrics`).
     skip_first : bool
         Leave out the first transition (e.g. the move from the rest position
         to the first level).
+    interpolate : bool
+        Interpolate the rise-time crossings between samples.
 
     Returns
     -------
@@ -299,9 +395,20 @@ def step_metrics(t: Any, y: Any, r: Any, *, u: Any = None, band: float = 1.0,
     -----
     Each transition's window runs from its first changing tick ``k0`` to the
     tick before the next transition (or the end).  ``initial`` is the
-    response at ``k0 - 1`` (just before the reference moves), rise and
-    overshoot refer to ``final`` as in :func:`step_response_metrics`, and
-    times count from ``t[k0]``.
+    response at ``k0 - 1`` (just before the reference moves), the definitions
+    are those of :func:`step_response_metrics`, and times count from
+    ``t[k0]``.  The command chatter of a step is taken over its last
+    ``final_window`` s, just before the next transition.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(0, 4, 0.005)
+    >>> r = np.where(t >= 1.0, 10.0, 0.0)
+    >>> y = np.where(t >= 1.0, 3.0 * (1 - np.exp(-(t - 1.0) / 0.1)), 0.0)
+    >>> s = step_metrics(t, y, r).steps[0]          # reaches 3 of 10 °CA
+    >>> s.settled, s.settling_time, round(s.final_error, 2)
+    (False, None, -7.0)
     """
     func = "step_metrics"
     tt = as_time(t, func)
@@ -310,12 +417,13 @@ def step_metrics(t: Any, y: Any, r: Any, *, u: Any = None, band: float = 1.0,
     uu = None if u is None else as_series(u, "u", func, tt.size)
     if final not in _FINAL_MODES:
         raise ValueError(f"{func}: final must be one of {_FINAL_MODES}, got {final!r}")
+    band, final_window, limits = _options(func, band, final_window, (0.1, 0.9))
     groups = transition_indices(rr)
+    starts = [g[0] for g in groups]
     if skip_first:
         groups = groups[1:]
     if not groups:
         raise ValueError(f"{func}: r has no transitions to analyse")
-    starts = [g[0] for g in transition_indices(rr)]
     out: list[StepMetrics] = []
     for k0, k1 in groups:
         nxt = [s for s in starts if s > k1]
@@ -323,12 +431,11 @@ def step_metrics(t: Any, y: Any, r: Any, *, u: Any = None, band: float = 1.0,
         if end - k0 < 2:
             continue
         sl = slice(k0, end)
-        target = float(rr[k1])
-        out.append(step_response_metrics(
-            tt[sl], yy[sl], u=None if uu is None else uu[sl],
-            initial=float(yy[k0 - 1]) if k0 > 0 else float(yy[0]),
-            final=target if final == "reference" else None, target=target, band=band,
-            final_window=final_window))
+        out.append(_metrics(
+            tt[sl], yy[sl], None if uu is None else uu[sl],
+            y0=float(yy[k0 - 1]) if k0 > 0 else float(yy[0]), target=float(rr[k1]),
+            final=None, use_target=final == "reference", band=band,
+            final_window=final_window, rise_limits=limits, interpolate=bool(interpolate)))
     return StepReport(steps=tuple(out),
                       advance=_summary("advance", [s for s in out if s.direction == "advance"]),
                       retard=_summary("retard", [s for s in out if s.direction == "retard"]))

@@ -18,7 +18,9 @@ Choices not fixed by the thesis (documented in each item's explanation):
   (Fig. 3-19) uses order 11 to keep the run short.
 * Step tests: square-wave references, metrics on the measured (held,
   quantized) phase as the thesis's controller saw it; overshoot in ° beyond the
-  response's final value, 10-90 % rise, settling into ±1 °CA.
+  reference level, 10-90 % rise (interpolated crossings), settling into ±1 °CA of the
+  reference and staying there (the definitions of :func:`vvtlab.metrics.step_metrics`,
+  the same as the demo's).
 """
 
 from __future__ import annotations
@@ -70,8 +72,17 @@ _F = NDArray[np.float64]
 # ----------------------------------------------------------------------------- helpers
 
 
-def _fmt(x: float, digits: int = 4) -> str:
-    return f"{x:.{digits}g}" if np.isfinite(x) else "n/a"
+def _fmt(x: float | None, digits: int = 4, missing: str = "n/a") -> str:
+    return f"{x:.{digits}g}" if x is not None and np.isfinite(x) else missing
+
+
+#: How a table shows a step that never entered and stayed in the ±1 °CA band.
+_UNSETTLED = "not settled"
+
+
+def _ratio(a: float | None, b: float | None) -> float:
+    """``a / b``, NaN when either is missing (a step that never reached 90 %)."""
+    return float("nan") if a is None or b is None or b == 0 else a / b
 
 
 def _pct(a: float, b: float) -> str:
@@ -367,7 +378,8 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
                     linear_dc=lin_dc, true=bench.small_signal_model(), sim=res, r=r)
 
 
-def _validation_steps(b: _BenchID, seed: int) -> tuple[dict[str, float], dict[str, _F], _F]:
+def _validation_steps(b: _BenchID, seed: int
+                      ) -> tuple[dict[str, Any], dict[str, _F], _F]:
     """Fig. 3-17/3-18: P = 0.1 closed-loop 12° steps, bench vs identified model; metrics,
     normalized responses (by the 12° step) and the normalized reference."""
     kp, lo, hi = 0.1, -14.0, -2.0
@@ -381,9 +393,11 @@ def _validation_steps(b: _BenchID, seed: int) -> tuple[dict[str, float], dict[st
     # the identified model in the same loop (deviation from lo; linear -> no bias needed)
     rm = simulate(LinearPlant(b.second), kp, ref - lo, duration=dur, rpm=b.rpm, seed=seed,
                   quantization=0.0)
-    out: dict[str, float] = {}
+    out: dict[str, Any] = {}
     for name, y in (("bench", rb.measured - lo), ("model", rm.measured)):
-        rep = step_metrics(t, y, ref - lo)
+        # a P loop keeps a steady-state error: gain and rise refer to where each response
+        # ended (final="response"), the comparison is of the two shapes
+        rep = step_metrics(t, y, ref - lo, final="response")
         adv, ret = rep.advance, rep.retard
         out[f"{name}_adv_gain"] = float(np.mean([abs(s.step) for s in rep.steps
                                                  if s.direction == "advance"])) / (hi - lo)
@@ -433,8 +447,8 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
         val_curves[f"identified model {key}"] = vc["model"]
         val_rows.append((key, f"{v['bench_adv_gain']:.3f} / {v['model_adv_gain']:.3f}",
                          f"{v['bench_ret_gain']:.3f} / {v['model_ret_gain']:.3f}",
-                         f"{v['bench_adv_rise']:.2f} / {v['model_adv_rise']:.2f}",
-                         f"{v['bench_ret_rise']:.2f} / {v['model_ret_rise']:.2f}"))
+                         f"{_fmt(v['bench_adv_rise'], 2)} / {_fmt(v['model_adv_rise'], 2)}",
+                         f"{_fmt(v['bench_ret_rise'], 2)} / {_fmt(v['model_ret_rise'], 2)}"))
         gain_close = (abs(v["model_adv_gain"] / v["bench_adv_gain"] - 1) <= 0.1
                       and abs(v["model_ret_gain"] / v["bench_ret_gain"] - 1) <= 0.1)
         lin_ok = abs(b.linear_dc[0] / dc_true - 1) <= 0.02
@@ -443,7 +457,7 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     rows.append(("", "", "", "", "", "", "", ""))
     rows.append(("Fig. 3-17/3-18 validation", "P = 0.1, 12° steps: bench / identified model",
                  "advance: normalized step", "retard: normalized step",
-                 "advance rise s", "retard rise s", "", ""))
+                 "advance rise (s)", "retard rise (s)", "", ""))
     for vr in val_rows:
         rows.append((vr[0], "", vr[1], vr[2], vr[3], vr[4], "", ""))
     rows.append(("order selection (Fig. 3-13)",
@@ -835,9 +849,10 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
                     shown[f"lpv {name}"] = res
     # ---------------- Table 3-4
     rows: list[tuple[str, ...]] = [(
-        "psi", "rpm", "dir", "overshoot PI thesis/vvtlab", "overshoot OCC thesis/vvtlab",
-        "settling PI thesis/vvtlab s", "settling OCC thesis/vvtlab s",
-        "rise PI thesis/vvtlab s", "rise OCC thesis/vvtlab s")]
+        "psi", "rpm", "dir", "overshoot PI thesis/vvtlab (°CA)",
+        "overshoot OCC thesis/vvtlab (°CA)",
+        "settling PI thesis/vvtlab (s)", "settling OCC thesis/vvtlab (s)",
+        "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
     n_less, n_rows, rise_similar = 0, 0, 0
     for psi in _PRESSURES:
         for rpm in _SPEEDS:
@@ -849,13 +864,13 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
                 rows.append((f"{psi:g}", f"{rpm:g}", direction,
                              f"{th[o]:g} / {pi.overshoot:.1f}",
                              f"{th[o + 1]:g} / {oc.overshoot:.1f}",
-                             f"{th[o + 2]:g} / {_fmt(pi.settling_time, 3)}",
-                             f"{th[o + 3]:g} / {_fmt(oc.settling_time, 3)}",
+                             f"{th[o + 2]:g} / {_fmt(pi.settling_time, 3, _UNSETTLED)}",
+                             f"{th[o + 3]:g} / {_fmt(oc.settling_time, 3, _UNSETTLED)}",
                              f"{th[o + 4]:g} / {_fmt(pi.rise_time, 2)}",
                              f"{th[o + 5]:g} / {_fmt(oc.rise_time, 2)}"))
                 n_rows += 1
                 n_less += int(oc.overshoot < pi.overshoot)
-                ratio = oc.rise_time / pi.rise_time
+                ratio = _ratio(oc.rise_time, pi.rise_time)
                 rise_similar += int(np.isfinite(ratio) and 0.6 <= ratio <= 1.6)
     sh = shown
 
@@ -887,8 +902,11 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
             "the eight operating points of Table 3-4, -20 ↔ 0 °CA square wave (two steps each "
             "way; the command offset by the null duty at mid travel, -10 °CA, for every "
             "controller), metrics on the measured phase (1 °CA resolution, 4 samples/cycle) "
-            "and averaged per direction. Overshoot is ° beyond the final value, rise 10-90 %, "
-            "settling into ±1 °CA. The numbers differ as simulated hardware must (the virtual "
+            "and averaged per direction. Overshoot is ° beyond the reference level, rise "
+            "10-90 % (interpolated crossings), settling into ±1 °CA of the reference and "
+            "staying there (\"not settled\" otherwise; a direction's mean settling time is "
+            "shown only when every step of it settled). The numbers differ as simulated "
+            "hardware must (the virtual "
             "bench overshoots less and settles faster than the real one). The thesis's "
             "conclusion has two parts. Lower OCC overshoot: "
             + ("holds in every row" if n_less == n_rows else
@@ -902,9 +920,10 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
 
     # ---------------- Tables 3-6 / 3-7
     rows2: list[tuple[str, ...]] = [(
-        "psi", "rpm", "dir", "overshoot OCC thesis/vvtlab", "overshoot PI thesis/vvtlab",
-        "overshoot LPV thesis/vvtlab", "rise OCC thesis/vvtlab s", "rise PI thesis/vvtlab s",
-        "rise LPV thesis/vvtlab s")]
+        "psi", "rpm", "dir", "overshoot OCC thesis/vvtlab (°CA)",
+        "overshoot PI thesis/vvtlab (°CA)", "overshoot LPV thesis/vvtlab (°CA)",
+        "rise OCC thesis/vvtlab (s)", "rise PI thesis/vvtlab (s)",
+        "rise LPV thesis/vvtlab (s)")]
     pi_highest, occ_lowest, lpv_between, n2 = 0, 0, 0, 0
     th_pi_highest, th_occ_lowest = 0, 0
     sums: dict[tuple[str, str], list[float]] = {}
@@ -1183,9 +1202,10 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
                 if table == "3-11" and rpm == 1800.0:
                     shown[name] = res
     rows: list[tuple[str, ...]] = [(
-        "table", "dir", "rpm", "cam", "overshoot PI thesis/vvtlab", "overshoot OCC thesis/vvtlab",
-        "settling PI thesis/vvtlab s", "settling OCC thesis/vvtlab s",
-        "rise PI thesis/vvtlab s", "rise OCC thesis/vvtlab s")]
+        "table", "dir", "rpm", "cam", "overshoot PI thesis/vvtlab (°CA)",
+        "overshoot OCC thesis/vvtlab (°CA)",
+        "settling PI thesis/vvtlab (s)", "settling OCC thesis/vvtlab (s)",
+        "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
     n_less, n_tie, n_rows, n_th_less, rise_similar = 0, 0, 0, 0, 0
     for key, th in _TABLE_3_10_11.items():
         table, direction, rpm, cam = key
@@ -1193,13 +1213,13 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
         oc = getattr(reps[(table, "OCC", rpm, cam)], direction)
         rows.append((table, direction, f"{rpm:g}", cam,
                      f"{th[0]:.2f} / {pi.overshoot:.1f}", f"{th[1]:.2f} / {oc.overshoot:.1f}",
-                     f"{th[2]:.2f} / {_fmt(pi.settling_time, 3)}",
-                     f"{th[3]:.2f} / {_fmt(oc.settling_time, 3)}",
+                     f"{th[2]:.2f} / {_fmt(pi.settling_time, 3, _UNSETTLED)}",
+                     f"{th[3]:.2f} / {_fmt(oc.settling_time, 3, _UNSETTLED)}",
                      f"{th[4]:.2f} / {_fmt(pi.rise_time, 2)}",
                      f"{th[5]:.2f} / {_fmt(oc.rise_time, 2)}"))
         n_rows += 1
         n_th_less += int(th[1] < th[0])
-        ratio = oc.rise_time / pi.rise_time
+        ratio = _ratio(oc.rise_time, pi.rise_time)
         rise_similar += int(np.isfinite(ratio) and 0.6 <= ratio <= 1.6)
         if oc.overshoot < pi.overshoot:
             n_less += 1
@@ -1220,6 +1240,10 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
                              for (tb, d, rp, cm) in _TABLE_3_10_11])) for n in ("PI", "OCC")}
     over_ok = n_less + n_tie == n_rows and n_less > n_rows // 2
     holds = over_ok and rise_similar == n_rows
+    settled = {n: sum(getattr(reps[(tb, n, rp, cm)], d).n_unsettled == 0
+                      for (tb, d, rp, cm) in _TABLE_3_10_11) for n in ("PI", "OCC")}
+    fin_err = {n: float(np.mean([getattr(reps[(tb, n, rp, cm)], d).abs_final_error
+                                 for (tb, d, rp, cm) in _TABLE_3_10_11])) for n in ("PI", "OCC")}
     return [ItemResult(
         "table3-10-3-11",
         thesis=f"OCC overshoot < PI in {n_th_less}/16 rows (1.9-3.4° vs 5.6-10.6°), similar "
@@ -1249,5 +1273,11 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
                "is not reproduced in every row.")
             + " Not part of the verdict: the thesis finds the two control efforts very "
             "similar on the dyno (Fig. 3-32); vvtlab's mean RMS of u - u_final over the step "
-            f"windows is PI {eff['PI']:.3f} V, OCC {eff['OCC']:.3f} V."),
+            f"windows is PI {eff['PI']:.3f} V, OCC {eff['OCC']:.3f} V. Settling (into ±1 °CA "
+            "of the reference and staying there): " + ", ".join(
+                f"{n} settled in {settled[n]}/{n_rows} rows (mean |final error| "
+                f"{fin_err[n]:.2f} °CA)" for n in ("PI", "OCC"))
+            + ("; the PI's 0.01/s integrator has not removed the offset of the mid-travel "
+               "null duty within the 4 s steps, so its response stops short of the reference"
+               if fin_err["PI"] > 1.0 else "") + "."),
         table=tuple(rows), figures=figs)]

@@ -626,18 +626,19 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
             m2 = _overshoot_beyond(res2, 30.0)
             tr[name, rpm] = (m2, ce.mean_abs, ce.errors)
             tr_runs.setdefault(f"20° in 3 cycles, {rpm} rpm", {})[name] = res2
-    table: list[tuple[str, ...]] = [("test", "rpm", "controller", "overshoot adv °",
-                                     "overshoot ret °", "rise adv s", "rise ret s",
-                                     "settling adv s", "final error adv/ret °", "thesis")]
+    table: list[tuple[str, ...]] = [("test", "rpm", "controller", "overshoot adv (°CA)",
+                                     "overshoot ret (°CA)", "rise adv (s)", "rise ret (s)",
+                                     "settling adv (s)", "final error adv/ret (°CA)", "thesis")]
     thesis_note = {("P", 1000): "overshoot ≈3.5 adv, ≈5.5 ret", ("OCC", 1000): "≈20 % less than P",
                    ("P", 1500): "overshoot ≈1", ("OCC", 1500): "faster advancing rise than P"}
     for rpm in (1000, 1500):
         for name in ks:
             adv, ret = sq[name, rpm]
             table.append(("square 10↔30°", str(rpm), name, f"{adv.overshoot:.2f}",
-                          f"{ret.overshoot:.2f}", f"{adv.rise_time:.3f}", f"{ret.rise_time:.3f}",
-                          f"{adv.settling_time:.2f}",
-                          f"{adv.final - adv.target:+.2f}/{ret.final - ret.target:+.2f}",
+                          f"{ret.overshoot:.2f}", _opt(adv.rise_time, ".3f", "not reached"),
+                          _opt(ret.rise_time, ".3f", "not reached"),
+                          _opt(adv.settling_time, ".2f", "not settled"),
+                          f"{_or_nan(adv.final_error):+.2f}/{_or_nan(ret.final_error):+.2f}",
                           thesis_note[name, rpm]))
     # vvtlab's own pipeline: OCC designed on the model identified on the bench (Table 4-4)
     k_id, d_id, dropped = _occ_identified(1500, ctx.seed)
@@ -649,9 +650,11 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
         ret = next(s for s in rep.steps if s.direction == "retard")
         id_steps[rpm] = (adv, ret)
         table.append(("square 10↔30°", str(rpm), "OCC on vvtlab's identified model",
-                      f"{adv.overshoot:.2f}", f"{ret.overshoot:.2f}", f"{adv.rise_time:.3f}",
-                      f"{ret.rise_time:.3f}", f"{adv.settling_time:.2f}",
-                      f"{adv.final - adv.target:+.2f}/{ret.final - ret.target:+.2f}",
+                      f"{adv.overshoot:.2f}", f"{ret.overshoot:.2f}",
+                      _opt(adv.rise_time, ".3f", "not reached"),
+                      _opt(ret.rise_time, ".3f", "not reached"),
+                      _opt(adv.settling_time, ".2f", "not settled"),
+                      f"{_or_nan(adv.final_error):+.2f}/{_or_nan(ret.final_error):+.2f}",
                       "(not in thesis)"))
     for rpm in (1000, 1500):
         for name in ks:
@@ -659,16 +662,16 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
             table.append(("20° in 3 cycles", str(rpm), name, f"{os_:.2f}", "", "", "", "",
                           f"mean |e| cycles 1–4 {mean_e:.2f}", ""))
     c = []
-    fin = max(abs(s.final - s.target) for v in sq.values() for s in v)
+    fin = max(abs(_or_nan(s.final_error)) for v in sq.values() for s in v)
     c.append(_Claim("both controllers reach zero steady-state error", fin <= 1.0,
                     f"largest final error {fin:.2f}° ≤ 1 °CA resolution"))
-    rp, ro = sq["P", 1000][0].rise_time, sq["OCC", 1000][0].rise_time
+    rp, ro = _or_nan(sq["P", 1000][0].rise_time), _or_nan(sq["OCC", 1000][0].rise_time)
     c.append(_Claim("1000 rpm: rise times of P and OCC almost identical",
                     abs(ro / rp - 1) <= 0.2, f"advance {rp:.3f} vs {ro:.3f} s"))
-    rp5, ro5 = sq["P", 1500][0].rise_time, sq["OCC", 1500][0].rise_time
+    rp5, ro5 = _or_nan(sq["P", 1500][0].rise_time), _or_nan(sq["OCC", 1500][0].rise_time)
     c.append(_Claim("1500 rpm: OCC rises faster than P (advance)", ro5 < rp5,
                     f"{ro5:.3f} vs P {rp5:.3f} s"))
-    rr_p, rr_o = sq["P", 1500][1].rise_time, sq["OCC", 1500][1].rise_time
+    rr_p, rr_o = _or_nan(sq["P", 1500][1].rise_time), _or_nan(sq["OCC", 1500][1].rise_time)
     c.append(_Claim("1500 rpm: similar rise for the retard steps", abs(rr_o / rr_p - 1) <= 0.2,
                     f"P {rr_p:.3f} vs OCC {rr_o:.3f} s"))
     op = (sq["P", 1000][0].overshoot, sq["P", 1000][1].overshoot)
@@ -678,8 +681,8 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
                     "thesis P ≈3.5/5.5°, OCC ≈20 % less"))
     o15 = sq["P", 1500][0].overshoot
     c.append(_Claim("1500 rpm: P overshoot about 1°", o15 <= 2.0, f"{o15:.2f}°"))
-    sp, so = sq["P", 1000][0].settling_time, sq["OCC", 1000][0].settling_time
-    sp5, so5 = sq["P", 1500][0].settling_time, sq["OCC", 1500][0].settling_time
+    sp, so = _or_nan(sq["P", 1000][0].settling_time), _or_nan(sq["OCC", 1000][0].settling_time)
+    sp5, so5 = _or_nan(sq["P", 1500][0].settling_time), _or_nan(sq["OCC", 1500][0].settling_time)
     c.append(_Claim("P settles faster than OCC", sp < so and sp5 < so5,
                     f"advance settling P {sp:.2f}/{sp5:.2f} s vs OCC {so:.2f}/{so5:.2f} s at "
                     "1000/1500 rpm"))
@@ -715,8 +718,8 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
             f"scaled by 1/{gratio:.2f} it overshoots {adv_s.overshoot:.2f}° on the 1000 rpm "
             f"advance step (P: {op[0]:.2f}°). The bench was not tuned to these figures.")
     expl = ("Virtual EVVT bench (SAE 5W20, 25 °C), P = 80 (4.40) and vvtlab's OCC (4.43) design, "
-            "both with the half-engine-speed feedforward (4.38); overshoot beyond the final "
-            "value, 10–90 % rise, ±1 °CA settling, on the true phase. Claims of §4.6.3: "
+            "both with the half-engine-speed feedforward (4.38); overshoot beyond the reference "
+            "level, 10–90 % rise, ±1 °CA settling, on the true phase. Claims of §4.6.3: "
             + _claims_text(c)
             + " The bench's 1000 rpm governor was calibrated on Table 4-5's resonance, not on "
               "these figures." + expl_extra
@@ -745,6 +748,16 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
                f"OCC {oo[0]:.1f}/{oo[1]:.1f}°; 1500 rpm P {o15:.1f}°",
         verdict="holds" if n_ok == len(c) else "differs", explanation=expl,
         table=tuple(table), figures=figs)]
+
+
+def _or_nan(x: float | None) -> float:
+    """A metric that did not happen (``None``: never reached 90 %, never settled) as NaN,
+    so every comparison with it is false."""
+    return float("nan") if x is None else float(x)
+
+
+def _opt(x: float | None, fmt: str, missing: str) -> str:
+    return missing if x is None else format(x, fmt)
 
 
 def _overshoot_beyond(res: SimulationResult, target: float) -> float:
@@ -873,9 +886,9 @@ def item_sec47(ctx: ItemContext) -> Sequence[ItemResult]:
         states = res.states
         assert states is not None
         top = float(np.max(states[:, 1])) / RPM_PER_UNIT
-        got[oil] = (m.rise_time, top)
+        got[oil] = (_or_nan(m.rise_time), top)
         runs[oil] = res
-    table: list[tuple[str, ...]] = [("oil", "rise 10–90 % thesis s", "rise vvtlab s",
+    table: list[tuple[str, ...]] = [("oil", "rise 10–90 % thesis (s)", "rise vvtlab (s)",
                                      "speed cap thesis (units above 750 rpm)",
                                      "peak speed difference vvtlab (units)")]
     for oil, (rt, units) in thesis.items():
