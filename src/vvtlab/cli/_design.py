@@ -7,9 +7,6 @@ from typing import Any
 
 import numpy as np
 
-from vvtlab.design import occ, pid_controller
-from vvtlab.io import load_model, save_model
-
 
 def _floats(text: str, name: str) -> list[float]:
     try:
@@ -78,6 +75,8 @@ def run_occ(args: argparse.Namespace) -> int:
     import control
 
     from vvtlab.cli._main import CliError
+    from vvtlab.design import occ
+    from vvtlab.io import load_model, save_model
 
     plant = load_model(args.model)
     notes = []
@@ -113,6 +112,8 @@ def run_occ(args: argparse.Namespace) -> int:
 
 
 def run_pid(args: argparse.Namespace) -> int:
+    from vvtlab.design import pid_controller
+    from vvtlab.io import save_model
     ki = getattr(args, "ki", 0.0)
     kd = getattr(args, "kd", 0.0)
     tau = getattr(args, "tau", 0.005)

@@ -5,9 +5,6 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from vvtlab.design import export_controller
-from vvtlab.io import load_model
-
 
 def register(sub: Any) -> argparse.ArgumentParser:
     p: argparse.ArgumentParser = sub.add_parser(
@@ -26,6 +23,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from vvtlab.design import export_controller
+    from vvtlab.io import load_model
+
     k = load_model(args.controller)
     export_controller(k, args.output, lang=args.lang, dt=args.dt, method=args.method,
                       name=args.name, metadata={"source": str(args.controller)})

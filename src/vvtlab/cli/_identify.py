@@ -8,7 +8,6 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-import control
 import numpy as np
 
 from vvtlab.cli._main import CliError
@@ -87,6 +86,8 @@ def parse_controller(spec: str) -> Any:
             return vals[0]
         if len(vals) != 2:
             raise CliError(f"--controller: PI takes two gains (PI:KP,KI), got {spec!r}")
+        import control
+
         return control.tf([vals[0], vals[1]], [1.0, 0.0])
     path = Path(s)
     if not path.is_file():

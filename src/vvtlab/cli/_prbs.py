@@ -8,9 +8,6 @@ from typing import Any
 
 import numpy as np
 
-from vvtlab.io import Record, write_record
-from vvtlab.signals import inverse_prbs, prbs
-
 
 def register(sub: Any) -> argparse.ArgumentParser:
     p: argparse.ArgumentParser = sub.add_parser(
@@ -30,6 +27,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from vvtlab.io import Record, write_record
+    from vvtlab.signals import inverse_prbs, prbs
+
     gen = inverse_prbs if args.kind == "inverse" else prbs
     r = gen(args.order, amplitude=args.amplitude, periods=args.periods, offset=args.offset)
     if not (np.isfinite(args.dt) and args.dt > 0):

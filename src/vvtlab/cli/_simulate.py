@@ -103,10 +103,10 @@ def register(sub: Any) -> argparse.ArgumentParser:
                     "crank events, quantized and held.  Writes a record (.csv/.npz/.mat/"
                     ".mf4) with channels t, r, u, rpm, y, phase_true and the event "
                     "channel phase.")
-    from vvtlab.plants import plant_names
-
     p.add_argument("--plant", required=True,
-                   help=f"plant name: {', '.join(plant_names())}")
+                   help="plant name: hydraulic-bench, engine-dyno, hil, evvt-bench, "
+                        "evvt-model, evvt-linear, or one registered with "
+                        "vvtlab.plants.register_plant (an unknown name lists them all)")
     p.add_argument("--rpm", type=float, default=1500.0, help="engine speed, rpm (default 1500)")
     p.add_argument("--oil-psi", type=float, default=None, help="oil pressure, psi (plants "
                    "that take it)")

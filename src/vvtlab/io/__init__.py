@@ -10,16 +10,21 @@ save_model, load_model
     ``control.StateSpace`` <-> JSON model file (docs/conventions.md).
 """
 
-from vvtlab.io._atomic import atomic_path, atomic_write_bytes, atomic_write_text
-from vvtlab.io._formats import RecordFormat, read_record, write_record
-from vvtlab.io._model import (
-    load_model,
-    load_model_metadata,
-    model_from_dict,
-    model_to_dict,
-    save_model,
-)
-from vvtlab.io._record import EventChannel, Record
+from typing import TYPE_CHECKING
+
+from vvtlab._lazy import lazy_exports
+
+if TYPE_CHECKING:  # imported on first use: read_record does not load python-control
+    from vvtlab.io._atomic import atomic_path, atomic_write_bytes, atomic_write_text
+    from vvtlab.io._formats import RecordFormat, read_record, write_record
+    from vvtlab.io._model import (
+        load_model,
+        load_model_metadata,
+        model_from_dict,
+        model_to_dict,
+        save_model,
+    )
+    from vvtlab.io._record import EventChannel, Record
 
 __all__ = [
     "EventChannel",
@@ -36,3 +41,11 @@ __all__ = [
     "save_model",
     "write_record",
 ]
+
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "vvtlab.io._atomic": ("atomic_path", "atomic_write_bytes", "atomic_write_text"),
+    "vvtlab.io._formats": ("RecordFormat", "read_record", "write_record"),
+    "vvtlab.io._model": ("load_model", "load_model_metadata", "model_from_dict",
+                         "model_to_dict", "save_model"),
+    "vvtlab.io._record": ("EventChannel", "Record"),
+})

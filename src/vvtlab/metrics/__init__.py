@@ -1,10 +1,11 @@
-"""Performance metrics of VVT control runs (SPEC §7).
+"""Performance metrics of VVT control runs (thesis §3.6.5, §4.4, §4.6.3).
 
 Functions and classes
 ---------------------
 step_response_metrics, step_metrics, StepMetrics, StepReport, StepSummary
-    Overshoot (° beyond the final value), 10-90 % rise, ±1 °CA settling,
-    control effort, per transition (thesis Table 3-4).
+    Against the reference level: overshoot (°CA beyond it), 10-90 % rise
+    (interpolated), ±1 °CA settling (None if the step never settles), final
+    error, control effort and command chatter, per transition (Table 3-4).
 cycle_errors, CycleErrors
     Tracking error at the end of each engine cycle (Tables 4-2, 4-3).
 sinusoid_fit, SinusoidFit

@@ -1,0 +1,51 @@
+"""Lazy package namespaces (PEP 562): a name is imported from its private module the
+first time it is used, so ``import vvtlab`` and ``vvtlab --help`` stay fast.
+
+Each package ``__init__`` keeps its curated ``__all__`` and, for type checkers and
+readers, the imports under ``if TYPE_CHECKING:``; at run time it calls
+:func:`lazy_exports` with the same names.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from collections.abc import Callable, Iterable
+from typing import Any
+
+__all__ = ["lazy_exports"]
+
+
+def lazy_exports(package: str, exports: dict[str, Iterable[str]], *,
+                 subpackages: Iterable[str] = ()
+                 ) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
+    """``(__getattr__, __dir__)`` for ``package``.
+
+    Parameters
+    ----------
+    package : str
+        The package's ``__name__``.
+    exports : dict of str to iterable of str
+        Module (absolute name) -> the names the package re-exports from it.
+    subpackages : iterable of str
+        Sub-packages reachable as attributes (``vvtlab.signals``), imported on
+        first access.
+    """
+    where = {name: module for module, names in exports.items() for name in names}
+    subs = frozenset(subpackages)
+
+    def __getattr__(name: str) -> Any:
+        module = where.get(name)
+        if module is not None:
+            value = getattr(importlib.import_module(module), name)
+        elif name in subs:
+            value = importlib.import_module(f"{package}.{name}")
+        else:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        setattr(sys.modules[package], name, value)  # later look-ups skip __getattr__
+        return value
+
+    def __dir__() -> list[str]:
+        return sorted(set(vars(sys.modules[package])) | set(where) | subs)
+
+    return __getattr__, __dir__
