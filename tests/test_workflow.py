@@ -23,24 +23,13 @@ from vvtlab.signals import inverse_prbs
 from vvtlab.simulation import simulate
 
 
-class _Bias:
-    def __init__(self, u0: float) -> None:
-        self.u0 = u0
-
-    def reset(self) -> None:
-        pass
-
-    def step(self, t: float, r: float, rpm: float) -> float:
-        return self.u0
-
-
 @pytest.fixture(scope="module")
 def bench_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("workflow")
     bench = make_plant("hydraulic-bench", rpm=1500, oil_psi=60)
     r = inverse_prbs(11, amplitude=12.0, periods=3, offset=-14.0)
     run = simulate(bench, 0.1, r, duration=r.size * 0.005, rpm=1500,
-                   feedforward=_Bias(float(bench.null_duty(-14.0))),  # type: ignore[attr-defined]
+                   bias=float(bench.null_duty(-14.0)),  # type: ignore[attr-defined]
                    initial_phase=-14.0, seed=3)
     path = folder / "bench_log.csv"
     v.write_record(path, run.to_record())

@@ -12,74 +12,43 @@ from vvtlab.cli._main import CliError
 
 __all__ = ["parse_reference", "register", "run"]
 
-_REF_HELP = (
-    "reference (°CA; the command in open loop): 'const:V', 'step:FROM,TO,TIME', "
-    "'square:LOW,HIGH,PERIOD', 'sine:MEAN,AMPLITUDE,FREQ_HZ', "
-    "'hcci:INITIAL,CHANGE,START' (SI-HCCI transition over 3 engine cycles), "
-    "'prbs:ORDER,AMPLITUDE[,OFFSET]' (inverse PRBS), or 'file:PATH' (channel r of a record)")
+def _ref_help() -> str:
+    from vvtlab.signals import REFERENCE_SPECS
 
-
-def _floats(body: str, n_min: int, n_max: int, kind: str) -> list[float]:
-    try:
-        vals = [float(v) for v in body.split(",")] if body.strip() else []
-    except ValueError:
-        raise ValueError(f"--reference {kind}: expected numbers separated by commas, "
-                         f"got {body!r}") from None
-    if not n_min <= len(vals) <= n_max:
-        want = str(n_min) if n_min == n_max else f"{n_min}..{n_max}"
-        raise ValueError(f"--reference {kind}: expected {want} numbers, got {len(vals)}")
-    return vals
+    return f"reference (°CA; the command in open loop): {REFERENCE_SPECS}"
 
 
 def parse_reference(spec: str, t: np.ndarray, *, rpm: float) -> np.ndarray:
-    """Reference on the tick grid ``t`` from a CLI spec (see ``--reference``).
+    """Reference on the tick grid ``t`` from a CLI spec (``vvtlab.signals.parse_reference``
+    with records read by ``vvtlab.read_record``); errors name ``--reference``."""
+    from vvtlab.io import read_record
+    from vvtlab.signals import parse_reference as parse
 
-    Raises
-    ------
-    ValueError
-        Unknown kind or wrong numbers (message names ``--reference``).
-    """
-    from vvtlab import signals
+    try:
+        return parse(spec, t, rpm=rpm, read_file=lambda path: read_record(path)["r"])
+    except ValueError as exc:
+        raise CliError(f"--{exc}") from None
 
+
+def _bias(spec: str | None, plant: Any, ref: np.ndarray) -> Any:
+    """``--bias``: a command in the plant's unit, or ``null[:PHASE]``, the command that
+    holds PHASE °CA (default: the mean reference) on plants that know it."""
+    if spec is None:
+        return None
     kind, _, body = spec.partition(":")
-    kind = kind.strip().lower()
-    if kind == "const":
-        (v,) = _floats(body, 1, 1, kind)
-        return np.full(t.size, v)
-    if kind == "step":
-        a, b, ts = _floats(body, 3, 3, kind)
-        return signals.steps(t, [a, b], [ts])
-    if kind == "square":
-        lo, hi, per = _floats(body, 3, 3, kind)
-        return signals.square_wave(t, lo, hi, per)
-    if kind == "sine":
-        mean, amp, f = _floats(body, 3, 3, kind)
-        return signals.sinusoid(t, amplitude=amp, frequency=f, mean=mean)
-    if kind == "hcci":
-        init, change, start = _floats(body, 3, 3, kind)
-        return signals.si_hcci_transition(t, rpm=rpm, start=start, initial=init,
-                                          change=change)
-    if kind == "prbs":
-        vals = _floats(body, 2, 3, kind)
-        order = int(vals[0])
-        if order != vals[0]:
-            raise ValueError(f"--reference prbs: ORDER must be an integer, got {vals[0]}")
-        one = signals.inverse_prbs(order, amplitude=vals[1],
-                                   offset=vals[2] if len(vals) > 2 else 0.0)
-        reps = int(np.ceil(t.size / one.size))
-        return np.tile(one, reps)[: t.size]
-    if kind == "file":
-        from vvtlab.io import read_record
-
-        rec = read_record(Path(body))
-        if "r" not in rec.fast:
-            raise ValueError(f"--reference file: {body} has no fast channel 'r'")
-        r = np.asarray(rec.fast["r"], dtype=float)
-        if r.size < t.size:
-            raise ValueError(f"--reference file: {body} has {r.size} samples, the run needs "
-                             f"{t.size}")
-        return r[: t.size]
-    raise ValueError(f"--reference: unknown kind {kind!r}; {_REF_HELP}")
+    if kind.strip().lower() != "null":
+        try:
+            return float(spec)
+        except ValueError:
+            raise CliError(f"--bias: expected a number or null[:PHASE], got {spec!r}") from None
+    if not callable(getattr(plant, "null_duty", None)):
+        raise CliError(f"--bias null: the plant {type(plant).__name__} has no null duty; "
+                       "give the bias as a number")
+    try:
+        phase = float(body) if body.strip() else float(np.mean(ref))
+    except ValueError:
+        raise CliError(f"--bias null: PHASE must be a number in °CA, got {body!r}") from None
+    return plant.null_duty(phase)
 
 
 def _option(text: str) -> tuple[str, Any]:
@@ -119,7 +88,12 @@ def register(sub: Any) -> argparse.ArgumentParser:
                       help="no controller: the reference is the command")
     p.add_argument("--feedforward", default="none",
                    help="'none' (default), 'evvt[:TAU]' (4.32)-(4.33), or 'half-speed' (4.38)")
-    p.add_argument("--reference", required=True, help=_REF_HELP)
+    p.add_argument("--reference", required=True, help=_ref_help())
+    p.add_argument("--bias", default=None, metavar="V|null[:PHASE]",
+                   help="constant command added to the controller's (the null-duty bias of "
+                        "thesis §3.6.1): a number in the command's unit (V), or 'null' for "
+                        "the hydraulic plants' null duty at PHASE °CA (default: the mean "
+                        "reference), so the phase does not sit at a stop")
     p.add_argument("--duration", type=float, required=True, help="run length, s")
     p.add_argument("--dt", type=float, default=0.005, help="controller tick, s (0.005)")
     p.add_argument("--events-per-cycle", type=int, default=4,
@@ -185,10 +159,11 @@ def run(args: argparse.Namespace) -> int:
         controller = None
     t = time_grid(args.duration, args.dt)
     ref = parse_reference(args.reference, t, rpm=args.rpm)
+    bias = _bias(args.bias, plant, ref)
     res = simulate(plant, controller, ref, duration=args.duration, dt=args.dt, rpm=args.rpm,
                    events_per_cycle=args.events_per_cycle, quantization=args.quantization,
                    feedforward=_feedforward(args.feedforward, args.dt), seed=args.seed,
-                   initial_phase=args.initial_phase)
+                   initial_phase=args.initial_phase, bias=bias)
     rec = res.to_record()
     meta = dict(rec.metadata)
     meta.update({"created_by": "vvtlab simulate", "plant": args.plant,
@@ -196,6 +171,7 @@ def run(args: argparse.Namespace) -> int:
                  args.controller or ("gain " + repr(args.gain) if args.gain is not None
                                      else "open loop"),
                  "feedforward": args.feedforward,
+                 "bias": "" if bias is None else repr(np.asarray(bias).tolist()),
                  "oil_psi": "" if args.oil_psi is None else repr(args.oil_psi)})
     from vvtlab.io import Record
 

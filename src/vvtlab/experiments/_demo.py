@@ -23,7 +23,6 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import control
 import numpy as np
@@ -56,19 +55,6 @@ P_GAIN = 0.1  # V/° (thesis §3.6.1)
 MARKOV = 60  # Table 3-2, 1500 rpm
 MAX_ORDER = 6
 STEP_LOW, STEP_HIGH, STEP_PERIOD, STEP_DURATION = -20.0, 0.0, 4.0, 10.0
-
-
-class _Bias:
-    """Constant feedforward: the bench's null duty at the operating point."""
-
-    def __init__(self, u0: float) -> None:
-        self.u0 = float(u0)
-
-    def reset(self) -> None:
-        """Nothing to reset."""
-
-    def step(self, t: float, r: Any, rpm: float) -> float:
-        return self.u0
 
 
 @dataclass(frozen=True)
@@ -227,7 +213,7 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
     r = inverse_prbs(PRBS_ORDER, amplitude=PRBS_AMPLITUDE, periods=periods, offset=PRBS_CENTER)
     null = float(bench.null_duty(PRBS_CENTER))
     exp = simulate(bench, P_GAIN, r, duration=r.size * DT, dt=DT, rpm=rpm,
-                   feedforward=_Bias(null), initial_phase=PRBS_CENTER, seed=seed)
+                   bias=null, initial_phase=PRBS_CENTER, seed=seed)
     record = exp.to_record()
     files.append(write_record(out / "experiment.npz", record))
     phase = record.events["phase"]
@@ -270,7 +256,7 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
     for name, K in (("PI (3.28)", thesis_baseline("3.28")), ("OCC (vvtlab)", design.controller)):
         b = make_plant("hydraulic-bench", rpm=rpm, oil_psi=oil_psi)
         run = simulate(b, K, ref, duration=STEP_DURATION, dt=DT, rpm=rpm,
-                       feedforward=_Bias(float(b.null_duty(STEP_LOW))),
+                       bias=float(b.null_duty(STEP_LOW)),
                        initial_phase=STEP_LOW, seed=seed + 1)
         runs[name] = run
         metrics[name] = step_metrics(run.time, run.measured, run.reference, u=run.command)

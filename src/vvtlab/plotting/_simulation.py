@@ -73,7 +73,8 @@ def plot_simulation(result: Any, *, path: str | os.PathLike[str] | None = None,
             ax2.step(t, raw[:, j], where="post", lw=0.6, ls=":",
                      label=f"unsaturated{sfx}")
     ax2.set_xlabel("time (s)")
-    ax2.set_ylabel("command")
+    unit = str(getattr(result, "metadata", {}).get("command_unit") or "unknown unit")
+    ax2.set_ylabel(f"command ({unit})")
     ax2.legend(loc="best", fontsize=8)
     ax2.grid(alpha=0.3)
     if title:

@@ -1,13 +1,14 @@
-"""Reference trajectories used in the thesis's experiments (SPEC §6)."""
+"""Reference trajectories used in the thesis's experiments (thesis §3.6, §4.4, §4.6)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["si_hcci_transition", "sinusoid", "square_wave", "steps", "time_grid"]
+__all__ = ["REFERENCE_SPECS", "parse_reference", "si_hcci_transition", "sinusoid",
+           "square_wave", "steps", "time_grid"]
 
 
 def _check_positive(value: float, name: str, func: str) -> float:
@@ -108,3 +109,105 @@ def si_hcci_transition(t: NDArray[np.float64], *, rpm: float, start: float = 0.0
     knots_t = start + cycle * np.arange(fr.size + 1)
     knots_y = initial + change * np.concatenate([[0.0], np.cumsum(fr)])
     return np.interp(np.asarray(t, dtype=float), knots_t, knots_y)
+
+
+#: The reference strings :func:`parse_reference` (and ``vvtlab simulate --reference``)
+#: accept.
+REFERENCE_SPECS = (
+    "'const:V', 'step:FROM,TO,TIME', 'square:LOW,HIGH,PERIOD', "
+    "'sine:MEAN,AMPLITUDE,FREQ_HZ', 'hcci:INITIAL,CHANGE,START' (SI-HCCI transition over "
+    "3 engine cycles), 'prbs:ORDER,AMPLITUDE[,OFFSET]' (inverse PRBS, repeated), or "
+    "'file:PATH' (channel r of a record)")
+
+
+def _spec_floats(body: str, n_min: int, n_max: int, kind: str) -> list[float]:
+    try:
+        vals = [float(v) for v in body.split(",")] if body.strip() else []
+    except ValueError:
+        raise ValueError(f"reference {kind}: expected numbers separated by commas, "
+                         f"got {body!r}") from None
+    if not n_min <= len(vals) <= n_max:
+        want = str(n_min) if n_min == n_max else f"{n_min}..{n_max}"
+        raise ValueError(f"reference {kind}: expected {want} numbers, got {len(vals)}")
+    return vals
+
+
+def parse_reference(spec: str, t: NDArray[np.float64], *, rpm: float = 1500.0,
+                    read_file: Callable[[str], NDArray[np.float64]] | None = None
+                    ) -> NDArray[np.float64]:
+    """A reference on the tick grid ``t`` from a short string such as ``"square:-20,0,4"``.
+
+    The one parser of reference strings: ``vvtlab simulate --reference`` and
+    :func:`vvtlab.simulate` both use it.
+
+    Parameters
+    ----------
+    spec : str
+        ``'const:V'``, ``'step:FROM,TO,TIME'``, ``'square:LOW,HIGH,PERIOD'``,
+        ``'sine:MEAN,AMPLITUDE,FREQ_HZ'``, ``'hcci:INITIAL,CHANGE,START'``
+        (:func:`si_hcci_transition`), ``'prbs:ORDER,AMPLITUDE[,OFFSET]'``
+        (:func:`vvtlab.signals.inverse_prbs`, repeated over ``t``) or
+        ``'file:PATH'``; levels in °CA, times in s.
+    t : ndarray, shape (N,)
+        Tick grid, s (:func:`time_grid`).
+    rpm : float
+        Engine speed for ``hcci`` (cycle length ``120 / rpm`` s).
+    read_file : callable, optional
+        ``read_file(path) -> r`` for ``file:PATH`` (the fast channel ``r`` of a
+        record; :func:`vvtlab.simulate` passes one built on
+        :func:`vvtlab.read_record`).
+
+    Returns
+    -------
+    ndarray, shape (N,)
+
+    Raises
+    ------
+    ValueError
+        Unknown kind or wrong numbers; the message starts with ``reference``.
+
+    Examples
+    --------
+    >>> r = parse_reference("square:-20,0,4", time_grid(8.0))
+    >>> float(r[0]), float(r[400]), r.size
+    (-20.0, 0.0, 1600)
+    """
+    from vvtlab.signals._prbs import inverse_prbs
+
+    if not isinstance(spec, str):
+        raise TypeError(f"reference: expected a string such as 'square:-20,0,4', "
+                        f"got {type(spec).__name__}")
+    tt = np.asarray(t, dtype=float)
+    kind, _, body = spec.partition(":")
+    kind = kind.strip().lower()
+    if kind == "const":
+        (v,) = _spec_floats(body, 1, 1, kind)
+        return np.full(tt.size, v)
+    if kind == "step":
+        a, b, ts = _spec_floats(body, 3, 3, kind)
+        return steps(tt, [a, b], [ts])
+    if kind == "square":
+        lo, hi, per = _spec_floats(body, 3, 3, kind)
+        return square_wave(tt, lo, hi, per)
+    if kind == "sine":
+        mean, amp, f = _spec_floats(body, 3, 3, kind)
+        return sinusoid(tt, amplitude=amp, frequency=f, mean=mean)
+    if kind == "hcci":
+        init, change, start = _spec_floats(body, 3, 3, kind)
+        return si_hcci_transition(tt, rpm=rpm, start=start, initial=init, change=change)
+    if kind == "prbs":
+        vals = _spec_floats(body, 2, 3, kind)
+        order = int(vals[0])
+        if order != vals[0]:
+            raise ValueError(f"reference prbs: ORDER must be an integer, got {vals[0]}")
+        one = inverse_prbs(order, amplitude=vals[1], offset=vals[2] if len(vals) > 2 else 0.0)
+        return np.tile(one, int(np.ceil(tt.size / one.size)))[: tt.size]
+    if kind == "file":
+        if read_file is None:
+            raise ValueError("reference file: no record reader given (read_file)")
+        r = np.asarray(read_file(body), dtype=float)
+        if r.size < tt.size:
+            raise ValueError(f"reference file: {body} has {r.size} samples, the run needs "
+                             f"{tt.size}")
+        return r[: tt.size]
+    raise ValueError(f"reference: unknown kind {kind!r}; expected {REFERENCE_SPECS}")

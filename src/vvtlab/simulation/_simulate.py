@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vvtlab.plants import LinearPlant, Plant
+from vvtlab.signals import parse_reference
 from vvtlab.simulation._controller import LinearController, as_controller
 from vvtlab.simulation._engine import crank_event_times, speed_profile
 
@@ -119,8 +120,9 @@ class SimulationResult:
                     fast[f"{name}{j + 1}"] = np.ascontiguousarray(a[:, j])
                     units[f"{name}{j + 1}"] = unit
 
-        put("r", self.reference, "degCA" if self.closed_loop else "")
-        put("u", self.command, "")
+        cu = str(self.metadata.get("command_unit") or "unknown")
+        put("r", self.reference, "degCA" if self.closed_loop else cu)
+        put("u", self.command, cu)
         fast["rpm"] = np.asarray(self.rpm, dtype=float)
         put("y", self.measured, "degCA")
         put("phase_true", self.phase, "degCA")
@@ -176,6 +178,60 @@ def _signal_on_grid(sig: Any, t: _F, width: int, name: str) -> _F:
     if not np.all(np.isfinite(out)):
         raise ValueError(f"simulate: {name} contains non-finite values")
     return np.ascontiguousarray(out)
+
+
+#: Unit of the command of the built-in plants (docs/conventions.md "Units"), by class.
+_COMMAND_UNITS = {"HydraulicBench": "V", "EngineDyno": "V", "HILPlant": "V",
+                  "EVVTBench": "rpm", "EVVTModel": "rpm", "EVVTLinear": "rpm"}
+
+
+def command_unit(plant: Any) -> str:
+    """Unit of a plant's command: its ``command_unit`` attribute if it has one, the
+    built-in plants' (V for the hydraulic actuators, rpm of motor speed for the EVVT),
+    else ``"unknown"``."""
+    return str(getattr(plant, "command_unit", None)
+               or _COMMAND_UNITS.get(type(plant).__name__, "unknown"))
+
+
+def _first_rpm(rpm: Any, t: _F) -> float:
+    """Engine speed at ``t = 0`` (for references timed in engine cycles)."""
+    return float(speed_profile(rpm, t)(t[:1])[0])
+
+
+def _reference_channel(path: str) -> _F:
+    """The fast channel ``r`` of a record file (``file:PATH`` references)."""
+    from vvtlab.io import read_record
+
+    rec = read_record(path)
+    if "r" not in rec.fast:
+        raise ValueError(f"reference file: {path} has no fast channel 'r' "
+                         f"(has {', '.join(rec.fast)})")
+    return np.asarray(rec.fast["r"], dtype=float)
+
+
+class _Biased:
+    """A feedforward plus a constant command (the null-duty bias)."""
+
+    def __init__(self, inner: Any, bias: Any, m: int) -> None:
+        try:
+            b = np.broadcast_to(np.asarray(bias, dtype=float), (m,)).copy()
+        except (TypeError, ValueError):
+            raise ValueError(f"simulate: bias must be a number or {m} numbers (one per "
+                             f"command), got {bias!r}") from None
+        if not np.all(np.isfinite(b)):
+            raise ValueError(f"simulate: bias must be finite, got {bias!r}")
+        self.inner, self.bias = inner, b
+
+    def reset(self) -> None:
+        if self.inner is not None:
+            self.inner.reset()
+
+    def step(self, t: float, r: Any, rpm: float) -> Any:
+        u: Any = self.bias.copy() if self.bias.size > 1 else float(self.bias[0])
+        if self.inner is not None:
+            extra = np.asarray(self.inner.step(t, r, rpm), dtype=float).reshape(-1)
+            u = u + (extra if self.bias.size > 1 else float(extra[0]))
+        return u
 
 
 def _as_plant(plant: Any) -> Any:
@@ -270,7 +326,7 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
              quantization: float = 1.0, feedforward: Any = None, seed: int = 0,
              rng: np.random.Generator | None = None,
              initial_phase: Any = None, event_offset: float = 0.0,
-             record_states: bool = False) -> SimulationResult:
+             record_states: bool = False, bias: Any = None) -> SimulationResult:
     """Simulate a multi-rate VVT control loop (or an open-loop run).
 
     Parameters
@@ -285,10 +341,12 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
         and arrays are static gains; any object with ``reset()`` and
         ``step(e) -> u`` (:class:`Controller`) is called as is.  ``None``
         runs open loop: ``reference`` is then the command.
-    reference : array (N,) or (N, p), number, or callable of t
+    reference : array (N,) or (N, p), number, str, or callable of t
         Reference at the ``N = floor(duration / dt)`` ticks ``k * dt``
         (°CA; the arrays of :mod:`vvtlab.signals` on ``time_grid(duration,
-        dt)`` fit), or a function of time evaluated there.
+        dt)`` fit), a function of time evaluated there, or a string as
+        ``vvtlab simulate --reference`` takes it (``"square:-20,0,4"``,
+        ``"file:prbs.csv"``; :func:`vvtlab.signals.parse_reference`).
     duration : float
         Length of the run, s; ``N = floor(duration / dt + 1e-9)`` ticks.
     dt : float
@@ -320,6 +378,11 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
         shows the (quantized) phase at ``t = 0``.
     record_states : bool
         Record ``plant.state()`` at the ticks when the plant has one.
+    bias : float or array (m,), optional
+        Constant command added to the controller output before saturation,
+        e.g. the hydraulic bench's null duty that holds the operating point
+        (``bench.null_duty(-14.0)`` V, thesis §3.6.1: "P = 0.1 plus the
+        null-duty bias"); it is part of ``feedforward`` in the result.
 
     Returns
     -------
@@ -391,6 +454,9 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
                         f"simulate: controller maps {ctrl.n_inputs} errors to "
                         f"{ctrl.n_outputs} commands but the plant has {p} outputs and "
                         f"{m} inputs")
+    if isinstance(reference, str):
+        reference = parse_reference(reference, t, rpm=_first_rpm(rpm, t),
+                                    read_file=_reference_channel)
     ref = _signal_on_grid(reference, t, p if closed else m, "reference")
     prof = speed_profile(rpm, t)
     rpm_t = prof(t) if not prof.constant else np.full(n, prof.knot_rpm[0])
@@ -411,6 +477,8 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
     plant.reset(rng=gen, rpm=float(rpm_t[0]), phase=init)
     if ctrl is not None:
         ctrl.reset()
+    if bias is not None:
+        feedforward = _Biased(feedforward, bias, m)
     if feedforward is not None:
         if not (callable(getattr(feedforward, "step", None))
                 and callable(getattr(feedforward, "reset", None))):
@@ -493,7 +561,7 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
     ev_t = ev_t[:i_ev]
     meta = {"plant": type(plant).__name__, "controller": how, "seed": str(seed),
             "dt": repr(dt), "events_per_cycle": str(int(events_per_cycle)),
-            "quantization_degCA": repr(q)}
+            "quantization_degCA": repr(q), "command_unit": command_unit(plant)}
     if const_rpm:
         meta["rpm"] = repr(rpm_c)
     return SimulationResult(

@@ -98,20 +98,6 @@ def _fig(ctx: ItemContext, name: str, draw: Callable[[Any], Any]) -> tuple[str, 
     return (f"figures/{name}",)
 
 
-class _Bias:
-    """Constant feedforward (the null duty a P-only loop needs), ``step(t, r, rpm)``."""
-
-    def __init__(self, value: Any) -> None:
-        self.value = value
-
-    def reset(self) -> None:
-        return None
-
-    def step(self, t: float, r: Any, rpm: float) -> Any:
-        del t, r, rpm
-        return self.value
-
-
 def _s_poles(model: control.StateSpace) -> NDArray[np.complex128]:
     """Poles in the s-plane (discrete poles mapped by log(z)/dt), sorted by |s|."""
     p = np.asarray(model.poles(), dtype=complex)
@@ -356,7 +342,7 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
     bench = HydraulicBench(rpm=rpm, oil_psi=psi)
     bias = bench.null_duty(center)
     res = simulate(bench, kp, r + center, duration=r.size * DT, rpm=rpm,
-                   feedforward=_Bias(bias), seed=seed, initial_phase=center)
+                   bias=bias, seed=seed, initial_phase=center)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT, markov=q,
@@ -388,7 +374,7 @@ def _validation_steps(b: _BenchID, seed: int
     ref = square_wave(t, lo, hi, 4.0, delay=0.5)
     bench = HydraulicBench(rpm=b.rpm, oil_psi=b.psi)
     bias = bench.null_duty(0.5 * (lo + hi))
-    rb = simulate(bench, kp, ref, duration=dur, rpm=b.rpm, feedforward=_Bias(bias),
+    rb = simulate(bench, kp, ref, duration=dur, rpm=b.rpm, bias=bias,
                   seed=seed, initial_phase=lo)
     # the identified model in the same loop (deviation from lo; linear -> no bias needed)
     rm = simulate(LinearPlant(b.second), kp, ref - lo, duration=dur, rpm=b.rpm, seed=seed,
@@ -808,7 +794,7 @@ def _bench_steps(controller: Any, rpm: float, psi: float, seed: int
     ref = _step_reference(t, -20.0, 0.0)
     bench = HydraulicBench(rpm=rpm, oil_psi=psi)
     res = simulate(bench, controller, ref, duration=_STEP_DURATION, rpm=rpm, seed=seed,
-                   initial_phase=-20.0, feedforward=_Bias(bench.null_duty(-10.0)))
+                   initial_phase=-20.0, bias=bench.null_duty(-10.0))
     return step_metrics(t, res.measured, ref, u=res.command), res, ref
 
 
@@ -1039,7 +1025,7 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
         bias = dyno.null_duty((center, center))
         R = np.column_stack([r + center, r + center])
         res = simulate(dyno, np.diag([kp, kp]), R, duration=r.size * DT, rpm=rpm,
-                       events_per_cycle=4, feedforward=_Bias(bias), seed=ctx.seed,
+                       events_per_cycle=4, bias=bias, seed=ctx.seed,
                        initial_phase=np.array([center, center]))
         for j, ph in enumerate(("intake", "exhaust")):
             with warnings.catch_warnings():
@@ -1195,7 +1181,7 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
                 res = simulate(dyno, control.append(k, k), R, duration=dur, rpm=rpm,
                                events_per_cycle=1, seed=ctx.seed,
                                initial_phase=np.array([-30.0, -30.0]),
-                               feedforward=_Bias(dyno.null_duty((-20.0, -20.0))))
+                               bias=dyno.null_duty((-20.0, -20.0)))
                 for j, cam in enumerate(("intake", "exhaust")):
                     reps[(table, name, rpm, cam)] = step_metrics(
                         t, res.measured[:, j], ref, u=res.command[:, j])
