@@ -25,6 +25,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "vvtlab.cli._metrics",
     # the whole loop, the thesis, the workbench
     "vvtlab.cli._demo",
+    "vvtlab.cli._example",
     "vvtlab.cli._reproduce",
     "vvtlab.cli._app",
 )

@@ -1,5 +1,7 @@
-"""Experiments composing the pipeline: the demo and the thesis reproduction."""
+"""Experiments composing the pipeline: the demo, the thesis reproduction and the
+sample bench log of the README walkthrough."""
 
+from vvtlab.experiments._bench_log import bench_log, write_bench_log
 from vvtlab.experiments._demo import DemoResult, run_demo
 from vvtlab.experiments._progress import Progress, ProgressCallback, null_progress
 from vvtlab.experiments._reproduce import (
@@ -22,9 +24,11 @@ __all__ = [
     "Progress",
     "ProgressCallback",
     "ReproductionResult",
+    "bench_log",
     "null_progress",
     "publish_reproduction",
     "reproduce",
     "reproduction_item",
     "run_demo",
+    "write_bench_log",
 ]

@@ -1,0 +1,100 @@
+"""The README's walkthrough "From a real bench to an ECU controller", read out of
+README.md and run command by command as printed (issue 15): sample bench log ->
+identify -> design -> simulate -> metrics -> C export, compiled by gcc; then the
+section's Python block on the files the commands wrote."""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+SECTION = "## From a real bench to an ECU controller"
+
+
+def _section() -> str:
+    text = README.read_text(encoding="utf-8")
+    start = text.index(SECTION)
+    nxt = text.find("\n## ", start + len(SECTION))
+    return text[start:nxt if nxt >= 0 else None]
+
+
+def _blocks(lang: str) -> list[str]:
+    return re.findall(rf"```{lang}\n(.*?)```", _section(), flags=re.S)
+
+
+def readme_commands() -> list[str]:
+    """The commands of the section's sh block: comments dropped, continuation lines
+    joined."""
+    (block,) = _blocks("sh")
+    commands: list[str] = []
+    pending = ""
+    for raw in block.splitlines():
+        line = raw.strip()
+        if not pending and (not line or line.startswith("#")):
+            continue
+        line = re.sub(r"\s+#.*$", "", line) if "#" in line else line
+        if line.endswith("\\"):
+            pending += line[:-1] + " "
+            continue
+        commands.append(pending + line)
+        pending = ""
+    assert not pending, "a continuation line ends the block"
+    return commands
+
+
+def test_the_walkthrough_has_the_steps_the_issue_asks_for() -> None:
+    cmds = readme_commands()
+    words = [shlex.split(c)[:2] for c in cmds]
+    assert words[0] == ["vvtlab", "prbs"] and "--periods" in shlex.split(cmds[0])
+    assert ["vvtlab", "example"] in words
+    assert words[-1][0] == "gcc"
+    assert all("--bias" in shlex.split(c) for c in cmds if shlex.split(c)[:2]
+               == ["vvtlab", "simulate"])
+    assert ".venv/bin" in _section()
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc for the last step")
+def test_readme_walkthrough_runs_as_printed(tmp_path: Path,
+                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    env = dict(os.environ)
+    for cmd in readme_commands():
+        argv = shlex.split(cmd)
+        if argv[0] == "vvtlab":
+            argv = [sys.executable, "-m", "vvtlab", *argv[1:]]
+        proc = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True,
+                              timeout=600)
+        assert proc.returncode == 0, f"{cmd}\n{proc.stdout}\n{proc.stderr}"
+        assert "warning" not in proc.stderr.lower(), f"{cmd}\n{proc.stderr}"
+    for name in ("prbs.csv", "bench_log.mf4", "model.json", "K.json", "PI.json", "run.csv",
+                 "run.png", "run_pi.csv", "k.c", "k.o"):
+        assert (tmp_path / name).is_file(), name
+
+    import vvtlab as v
+    from vvtlab.identification import dc_gain
+    from vvtlab.plants import hydraulic_bench_model
+
+    # the identified plant is the bench's (DC gain within 20 % of the bench's small-signal
+    # model at 1500 rpm / 60 psi, as in test_demo) and the OCC loop tracks on the bench
+    g = v.load_model(tmp_path / "model.json")
+    dc = float(np.real(dc_gain(g)).ravel()[0])
+    dc_true = float(np.real(dc_gain(hydraulic_bench_model(1500, 60))).ravel()[0])
+    assert abs(dc / dc_true - 1) < 0.2
+    run = v.read_record(tmp_path / "run.csv")
+    assert abs(run["y"][-40:].mean() - run["r"][-1]) <= 1.0
+    assert run.units["u"] == "V"
+
+    # the section's Python block, on the files the commands wrote
+    (code,) = _blocks("python")
+    monkeypatch.chdir(tmp_path)
+    scope: dict[str, object] = {}
+    exec(compile(code, str(README), "exec"), scope)  # noqa: S102
+    assert scope["G"] is not None
