@@ -96,5 +96,5 @@ def test_readme_walkthrough_runs_as_printed(tmp_path: Path,
     (code,) = _blocks("python")
     monkeypatch.chdir(tmp_path)
     scope: dict[str, object] = {}
-    exec(compile(code, str(README), "exec"), scope)  # noqa: S102
+    exec(compile(code, str(README), "exec"), scope)
     assert scope["G"] is not None
