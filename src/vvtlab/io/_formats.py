@@ -198,12 +198,28 @@ def _read_csv(path: Path, *, dt: float | None, time_column: str | None) -> Recor
     fast_like = [n for n in names if not (n.endswith("_t") or f"{n}_t" in cols)]
     lengths = {n: cols[n].size for n in fast_like}
     if head is None and len(set(lengths.values())) > 1:
-        raise ValueError(f"{source}: fast columns have different lengths {lengths}")
+        raise ValueError(f"{source}: fast columns have different lengths {lengths}; "
+                         + _event_naming_hint(lengths))
     for n in names:
         if n.endswith("_t") and n[:-2] in cols and cols[n].size != cols[n[:-2]].size:
             raise ValueError(f"{source}: event channel {n[:-2]!r} has {cols[n[:-2]].size} "
                              f"values but {cols[n].size} times")
     return _assemble(source, cols, head=head, dt=dt, time_column=time_column)
+
+
+def _event_naming_hint(lengths: dict[str, int]) -> str:
+    """The naming rule for event channels, with the rename that would apply it."""
+    longest = max(lengths.values())
+    short = [n for n, k in lengths.items() if k < longest]
+    rule = ("an event channel NAME (e.g. the cam phase at crank events) needs its sample "
+            "times in a column named NAME_t (phase with phase_t)")
+    pairs = [(a, b) for a in short for b in short
+             if a != b and lengths[a] == lengths[b] and "t" in a.lower()]
+    if pairs:
+        times, values = pairs[0]
+        return (f"{rule}: rename column {times!r} to {values + '_t'!r} if it holds the "
+                f"times of {values!r}")
+    return f"{rule}; shorter columns: {', '.join(repr(n) for n in short)}"
 
 
 # ----------------------------------------------------------------------------- NPZ
