@@ -9,7 +9,8 @@ from typing import Any
 def register(sub: Any) -> argparse.ArgumentParser:
     p: argparse.ArgumentParser = sub.add_parser(
         "reproduce", help="reproduce the thesis's tables and equations side by side",
-        description="Reproduce every item of the thesis checklist (SPEC §8): thesis number, "
+        description="Reproduce every item of the thesis checklist (docs/reproduction.md): "
+                    "thesis number, "
                     "vvtlab number, verdict; writes report.md/html, summary.json, tables, "
                     "figures.")
     p.add_argument("chapter", choices=("chapter2", "chapter3", "chapter4", "all"))

@@ -1,4 +1,4 @@
-"""Thesis reproduction: every item of SPEC §8 as a row, thesis vs vvtlab.
+"""Thesis reproduction: every item of the reproduction checklist as a row, thesis vs vvtlab.
 
 Each item is produced by a function registered with :func:`reproduction_item`;
 it computes vvtlab's number from scratch (identification, design, simulation)
@@ -40,7 +40,7 @@ Chapter = Literal["chapter2", "chapter3", "chapter4", "all"]
 _VERDICTS: tuple[str, ...] = get_args(Verdict)
 _CHAPTERS: tuple[str, ...] = get_args(Chapter)
 
-#: SPEC §8, one entry per item: id -> (chapter, title).
+#: The reproduction checklist (docs/reproduction.md), one entry per item: id -> (chapter, title).
 CHECKLIST: dict[str, tuple[int, str]] = {
     "eq2.14": (2, "Open-loop IDs of G1 = 1/(0.3s+1) and G2 = 1/(s²+s+1), Table 2-4 settings"),
     "table2-5": (2, "First-order plant: P, dynamic, PI controllers × general, controller, "
@@ -70,16 +70,17 @@ CHECKLIST: dict[str, tuple[int, str]] = {
     "sec4.7": (4, "Oil viscosity caps the EVVT motor speed (§4.7)"),
 }
 
-#: SPEC §9: slips in the thesis text, listed in every reproduction report.
+#: Slips in the thesis text, listed in every reproduction report.
 SLIPS: tuple[str, ...] = (
     "(3.32) and (4.37) are printed with the u = −K·e sign; vvtlab uses e = r − y, u = K e.",
     "(3.36) prints the dyno PI as \"0.07 + 0.01s\"; read as 0.07 + 0.01/s (a PI).",
     "(4.41) prints B with five entries for a four-state model.",
-    "(4.43) constant term 6.7·10⁷ looks like a typo for ≈6.5·10⁶ (SPEC §4.1).",
+    "(4.43) constant term 6.7·10⁷ looks like a typo for ≈6.5·10⁶ (the LQG of §3.3 at the "
+    "printed settings gives 6.667·10⁶).",
     "Table 3-9's subscripts for rows 2 and 3 are swapped relative to their row labels.",
     "(3.38) Cp is missing the trailing 0 for the integrator state.",
     "(4.32)-(4.33): the feedforward derivative filter printed as 0.05 s reproduces Table 4-2 "
-    "only with 0.002-0.005 s (SPEC §4.2).",
+    "only with 0.002-0.005 s (feedforward of §4.3.2, item table4-2).",
 )
 
 
@@ -163,7 +164,7 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
     Parameters
     ----------
     chapter : {"chapter2", "chapter3", "chapter4", "all"}
-        Which part of SPEC §8 to reproduce.
+        Which part of the reproduction checklist to reproduce.
     out_dir : path-like
         Output folder (created): ``report.md``, ``report.html``,
         ``summary.json``, ``tables/*.csv``, ``figures/*.png``.
@@ -273,7 +274,7 @@ def _markdown(chapter: str, items: Sequence[ItemResult], counts: dict[str, int],
         lines += [f"![{r.id}]({fig})" for fig in r.figures]
         if r.figures:
             lines.append("")
-    lines += ["## Slips in the thesis text (SPEC §9)", ""] + [f"- {s}" for s in SLIPS] + [""]
+    lines += ["## Slips in the thesis text", ""] + [f"- {s}" for s in SLIPS] + [""]
     return "\n".join(lines)
 
 

@@ -1,9 +1,9 @@
-"""Reproduction items of thesis chapter 2 (SPEC §8): closed-loop identification framework.
+"""Reproduction items of thesis chapter 2 : closed-loop identification framework.
 
 Every experiment is noise free at 5 ms with amplitude-1 inverse PRBS and the
 settings of thesis Table 2-4 (PRBS order, number of Markov parameters q,
 model order).  Noise free, one steady-state PRBS period gives the exact
-Markov parameters (SPEC §2), so vvtlab runs two periods and discards the
+Markov parameters (thesis §2.2, §2.4.5), so vvtlab runs two periods and discards the
 first as transient instead of the thesis's ten.  The low-frequency gain is
 compared at 0.01 Hz, ``|Ĝ(j 2π 0.01)| / |G(j 2π 0.01)|``, because several
 printed plants have a zero at s = 0 where a DC gain is meaningless.
@@ -223,7 +223,8 @@ def _table(plant: str, item: str, ctx: ItemContext) -> ItemResult:
     expl = (f"P controller: every setup within 2 % of the true low-frequency gain "
             f"({'yes' if p_ok else 'no'}). PI controller: the indirect setups that lose "
             f"low-frequency gain (> 5 %) without cancellation: {lost_txt}; the general setup "
-            f"stays within 2 % ({'yes' if pi_gen_ok else 'no'}). The mechanism (SPEC §3.4): "
+            f"stays within 2 % ({'yes' if pi_gen_ok else 'no'}). The mechanism (thesis §2.3, "
+            f"eq. 2.10-2.12): "
             "with an integrator in K, H1(0) = 1 and (I − Ĥ1)⁻¹K⁻¹ divides a tiny DC error by "
             "a near zero, leaving a spurious pole/zero pair near s = 0. vvtlab's cancellation "
             "of near pole/zero pairs repairs: "
@@ -240,7 +241,7 @@ def _table(plant: str, item: str, ctx: ItemContext) -> ItemResult:
         verdict = "better"
         expl += (" Here no setup loses gain: at the thesis's PRBS order 13 the folding of the "
                  "integral mode is negligible and vvtlab's periodic estimator has no O(1/m) "
-                 "bias (SPEC §2, §3.4), so the indirect setups stay accurate where the "
+                 "bias (thesis §2.2, §2.3), so the indirect setups stay accurate where the "
                  "thesis's printed plants (zero at s = 0) lost their low-frequency gain.")
     r_ctrl = ratios[("PI", "controller", False)]
     return ItemResult(
@@ -292,7 +293,8 @@ def prbs_order_effect(ctx: ItemContext) -> list[ItemResult]:
         vvtlab="error " + " → ".join(f"{100 * e:.3g} %" for e in errs) + " for n = 9, 11, 13",
         verdict="match" if falls else "differs",
         explanation=("The low-frequency error is the folding of the slow closed-loop mode "
-                     "beyond one PRBS period (SPEC §2, §2.4.5); it falls as the order rises, "
+                     "beyond one PRBS period (thesis §2.4.5, eq. 2.16-2.17); it falls as the "
+                     "order rises, "
                      "as the thesis found. With the exact periodic estimator vvtlab's error "
                      "vanishes at n = 11 where the thesis's (correlation with O(1/m) bias) "
                      "still shows a small drop."),

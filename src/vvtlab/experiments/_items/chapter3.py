@@ -1,4 +1,4 @@
-"""Reproduction items of thesis chapter 3 (SPEC §8); registered on import.
+"""Reproduction items of thesis chapter 3; registered on import.
 
 Every number on the vvtlab side is computed here from scratch: closed-loop
 multi-rate PRBS experiments are simulated on the virtual plants
@@ -613,12 +613,12 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
            for p in _PRESSURES}
     results.append(ItemResult(
         "eq3.27",
-        thesis="(3.27) 647.2/(s²+7.615s+20.67), DC 31.3 °/V (a 45 psi model, SPEC §5)",
+        thesis="(3.27) 647.2/(s²+7.615s+20.67), DC 31.3 °/V (a 45 psi model, see below)",
         vvtlab=f"mean identified 45 psi model DC {dc_mean:.1f} °/V, poles {_poles_text(p_mean)}",
         verdict="holds" if nom_holds else "differs",
         explanation=(
             "The thesis picked (3.27) from its family without saying how; its DC gain 31.3 °/V "
-            "places it at 45 psi (SPEC §5: (3.34) with Table 3-5 gives ≈31 °/V at 45 psi), "
+            "places it at 45 psi ((3.34) with Table 3-5 gives ≈31 °/V at 45 psi), "
             "where the virtual bench is calibrated to it. vvtlab averages the coefficients of "
             "its identified 45 psi models (continuous, zoh d2c) as the thesis averaged for "
             "(3.35). Criterion for the conclusion 'a second-order model with this DC gain and "
@@ -692,7 +692,8 @@ def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
                  "(Fig. 3-20)",
                  f"every coefficient within {info['3.31'][2].worst_pct:.2f} %; closed-loop DC "
                  f"{T31:.3f} (error {100 * (1 - T31):.1f} %)",
-                 "Design plant (3.29), W = 1, V = 0.01, R = 1, ybar = 50 (SPEC §4.1: never "
+                 "Design plant (3.29), W = 1, V = 0.01, R = 1, ybar = 50 (vvtlab's finding, "
+                 "thesis §3.3 OCC: never "
                  "printed; recovered as the round output variance), q* = "
                  f"{info['3.31'][0].q[0]:.4g}, "
                  f"{info['3.31'][0].iterations} OCC iterations (κ = 1 from q = 1/ybar). "
@@ -703,7 +704,7 @@ def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
                  f"every coefficient within printed precision (worst "
                  f"{info['3.32'][2].worst_pct:.2f} %); linear step overshoot {os32:.0f} %",
                  "Series integrator (Fig. 3-21), ybar = 10 (found by vvtlab: the output "
-                 "variance at the q* that reproduces the print; not in SPEC). The thesis prints "
+                 "variance at the q* that reproduces the print). The thesis prints "
                  "the controller with u = -K e; vvtlab's e -> u controller is its negative, "
                  "compared with sign -1. 1.1e4 is printed with two digits. Unit-step overshoot "
                  f"on (3.29): {os32:.0f} % with oscillation vs {os33:.0f} % for (3.33) - the "
@@ -713,7 +714,8 @@ def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
                  f"every coefficient within {info['3.33'][2].worst_pct:.2f} %; overshoot "
                  f"{os33:.0f} % vs PI (3.28) {ospi:.0f} % on (3.29)",
                  "Multi-input design (Fig. 3-22): integral input augmentation, W = I2, "
-                 "V = 0.01, R = diag(1, 20), ybar = 200 (SPEC §4.1), q* = "
+                 "V = 0.01, R = diag(1, 20), ybar = 200 (the output variance of the printed "
+                 "design; the thesis never prints Ȳ), q* = "
                  f"{info['3.33'][0].q[0]:.4g}, {info['3.33'][0].iterations} iterations. "
                  "Fig. 3-23's conclusion (less overshoot than the PI at a similar response "
                  f"time) on the design plant: {os33:.0f} % vs {ospi:.0f} %."),
@@ -721,9 +723,11 @@ def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
                  "5281 s)",
                  f"every coefficient within {info['3.40'][2].worst_pct:.2f} %",
                  "Dyno nominal (3.35) as (3.37), multi-input augmentation (3.38), W = I2, "
-                 "V = 0.01, R = diag(1, 20) (3.39), ybar = 500 (SPEC §4.1), q* = "
+                 "V = 0.01, R = diag(1, 20) (3.39), ybar = 500 (the output variance of the "
+                 "printed design), q* = "
                  f"{info['3.40'][0].q[0]:.4g}, {info['3.40'][0].iterations} iterations. "
-                 "(3.38) prints Cp without the trailing 0 of the integrator state (SPEC §9)."),
+                 "(3.38) prints Cp without the trailing 0 of the integrator state (a slip, see "
+                 "'Slips in the thesis text')."),
     }
     for eq in ("3.31", "3.32", "3.33", "3.40"):
         d, k, chk = info[eq]
@@ -1003,7 +1007,7 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
 
 # ----------------------------------------------------------------------------- dyno ID
 
-#: Table 3-9 as printed, keyed by the subscripts (SPEC §9: rows 2 and 3 carry swapped
+#: Table 3-9 as printed, keyed by the subscripts (a slip: rows 2 and 3 carry swapped
 #: row labels): (phaser, rpm) -> numerator, denominator.
 _TABLE_3_9: dict[tuple[str, float], tuple[tuple[float, ...], tuple[float, ...]]] = {
     ("intake", 1200.0): ((0.0199, -27.8, 911.0), (1.0, 7.09, 34.4)),
@@ -1073,7 +1077,7 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     out = [ItemResult(
         "table3-8-3-9",
         thesis="Table 3-9 DC 26.5 / 33.4 / 25.8 / 37.0 °/V (intake 1200, exhaust 1200, "
-               "intake 1500, exhaust 1500; subscripts, SPEC §9)",
+               "intake 1500, exhaust 1500; subscripts, a slip)",
         vvtlab="DC " + " / ".join(f"{float(dc_gain(models[k]).item()):.1f}" for k in (
             ("intake", 1200.0), ("exhaust", 1200.0), ("intake", 1500.0), ("exhaust", 1500.0)))
         + " °/V",
@@ -1084,7 +1088,8 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
             "open-loop models (closed-loop order 3, the z ≈ -1 sampling mode dropped). Both "
             "phasers are excited at once: the virtual dyno's two loops are independent, so "
             "this equals the thesis's separate runs. Table 3-9's row labels of rows 2 and 3 "
-            "contradict their subscripts; vvtlab follows the subscripts (SPEC §9). The "
+            "contradict their subscripts; vvtlab follows the subscripts (see 'Slips in the "
+            "thesis text'). The "
             "virtual dyno is calibrated to Table 3-9, so the thesis's models are its truth; "
             "the conclusion checked is that the identified models stay close to each other "
             "and to Table 3-9 (DC within 15 %): "
@@ -1239,7 +1244,8 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
                + f"; OCC rise within 0.6-1.6× PI's in {rise_similar}/{n_rows}",
         verdict="holds" if holds else "differs",
         explanation=(
-            "PI (3.36) read as 0.07 + 0.01/s (SPEC §9) vs OCC (3.40), Tustin at 5 ms, on the "
+            "PI (3.36) read as 0.07 + 0.01/s (printed '0.07 + 0.01s', a slip) vs OCC (3.40), "
+            "Tustin at 5 ms, on the "
             "virtual dyno, -30 ↔ -10 °CA steps on both phasers (two each way), one cam sample "
             "per engine cycle, motoring (Table 3-10) and combusting (Table 3-11: larger cyclic "
             "cam torque and cycle-to-cycle variation). The command is offset by the null duty "

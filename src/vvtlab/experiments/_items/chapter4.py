@@ -1,4 +1,4 @@
-"""Reproduction items of thesis chapter 4 (SPEC §8): the electric VVT.
+"""Reproduction items of thesis chapter 4: the electric VVT.
 
 Design items (4.37), (4.43) run vvtlab's OCC iteration on the printed design
 plants (4.35), (4.41) and compare every printed coefficient.  Simulation items
@@ -7,7 +7,7 @@ run vvtlab's own designs (not the printed controllers) on vvtlab's plants:
 * Tables 4-2 / 4-3: the EVVT physics model (:class:`vvtlab.plants.EVVTModel`,
   default cam torque, shaft-speed governor), SI-HCCI transition (40° retard in
   3 cycles), no measurement quantization (the thesis's Simulink study states
-  none), feedforward (4.32)-(4.33) with a 0.005 s derivative filter (SPEC §4.2;
+  none), feedforward (4.32)-(4.33) with a 0.005 s derivative filter (§4.3.2;
   the printed 0.05 s is shown too), PD (4.34) with a 5 ms derivative filter.
 * Table 4-4 / (4.39), Fig. 4-10/4-11, Table 4-5, §4.7: the virtual EVVT bench
   (:class:`vvtlab.plants.EVVTBench`, SAE 5W20 unless stated), cam phase
@@ -50,7 +50,7 @@ from vvtlab.signals import inverse_prbs, si_hcci_transition, sinusoid, steps, ti
 from vvtlab.simulation import SimulationResult, simulate
 
 DT = 0.005
-#: Feedforward derivative filter used for Tables 4-2/4-3 (SPEC §4.2), s.
+#: Feedforward derivative filter used for Tables 4-2/4-3 (§4.3.2), s.
 TAU_FF = 0.005
 #: The filter printed in (4.33), s.
 TAU_FF_PRINTED = 0.05
@@ -137,11 +137,12 @@ def _design_item(item_id: str, eq: str, num_printed: Sequence[str],
           f"{d.iterations} iterations; largest difference {100 * worst:.2f} % (see table)")
     expl = [f"Design plant ({setup.plant}) as printed, W = {setup.W}, V = {setup.V}, "
             f"R = {setup.R}; Ȳ = {setup.ybar:g} recovered as the round output variance of "
-            "the printed design (SPEC §4.1; the thesis never prints Ȳ). "
+            "the printed design (OCC of §3.3; the thesis never prints Ȳ). "
             f"{n_print} coefficient(s) printed with too few digits for 0.5 % are matched "
             "to their last printed digit."]
     if setup.printed_sign < 0:
-        expl.append("The thesis prints this controller with u = −K e (SPEC §9); the table "
+        expl.append("The thesis prints this controller with u = −K e (see 'Slips in the thesis "
+                    "text'); the table "
                     "compares −K of vvtlab's e → u controller with the print.")
     for label, why in slip.items():
         expl.append(f"{label}: {why}.")
@@ -185,13 +186,14 @@ def item_eq443(ctx: ItemContext) -> Sequence[ItemResult]:
     """(4.43): OCC on the bench nominal (4.41), W = 1, V = 0.01, R = 1, ×1000 units."""
     # Printed (4.43), thesis text: K = (6.35e4 s^3 + 8.465e5 s^2 + 1e7 s + 6.7e7) /
     # (s^4 + 147.6 s^3 + 6937 s^2 + 8.62e4 s + 8.17e4) rpm/°.
-    slip = {"num s^0": "printed 6.7e7 is a slip for 6.7e6 (SPEC §9: the mantissa matches, "
+    slip = {"num s^0": "printed 6.7e7 is a slip for 6.7e6 (see 'Slips in the thesis text': the "
+            "mantissa matches, "
                        "the exponent is one too large); compared with the corrected = 6.7e6"}
     res = _design_item("eq4.43", "4.43", ["6.35e4", "8.465e5", "1e7", "6.7e7"],
                        ["1", "147.6", "6937", "8.62e4", "8.17e4"], slip)
     extra = ("The model (4.39)/(4.41) is in °/(1000 rpm) and the printed controller in rpm/°: "
              "vvtlab's controller is multiplied by 1000. (4.41) prints B with five entries "
-             "for a four-state model; B = [1 0 0 0]ᵀ is used (SPEC §9).")
+             "for a four-state model; B = [1 0 0 0]ᵀ is used (see 'Slips in the thesis text').")
     return [ItemResult(res.id, res.thesis, res.vvtlab, res.verdict,
                        res.explanation + " " + extra, res.table)]
 
@@ -281,7 +283,7 @@ def item_table42(ctx: ItemContext) -> Sequence[ItemResult]:
     within = {(rpm, n): float(np.max(np.abs(runs[rpm, n].errors - np.array(TABLE_4_2[rpm][n]))))
               for rpm in (1500, 2000) for n in _LOOPS}
     n_close = sum(v <= 1.5 for v in within.values())
-    # the printed 0.05 s filter, and the sensitivity to the cam torque (SPEC §5)
+    # the printed 0.05 s filter, and the sensitivity to the cam torque (§4.2, Fig. 4-5)
     printed = {n: _transition(n, 1500, 4, TAU_FF_PRINTED, "default", ctx.seed).errors[0]
                for n in _LOOPS[1:]}
     sens = max(float(np.max(np.abs(_transition(n, 1500, 4, TAU_FF, cam, ctx.seed).errors
@@ -298,7 +300,7 @@ def item_table42(ctx: ItemContext) -> Sequence[ItemResult]:
         f"Feedforward filter τ = {TAU_FF} s in (4.33); with the printed τ = {TAU_FF_PRINTED} s "
         f"the cycle-1 errors become {printed['PD w/ ff']:+.1f}° (PD w/ ff) and "
         f"{printed['OCC w/ ff']:+.1f}° (OCC w/ ff), nothing like the table, so the print is "
-        "taken as a slip (SPEC §4.2). "
+        "taken as a slip (§4.3.2). "
         f"The 2000 rpm PD row differs: the thesis prints a smaller cycle-1 lag at 2000 rpm "
         f"(+2.8°) than at 1500 rpm (+3.5°) for a ramp 4/3 as fast; the type-1 loop (plant "
         f"integrator, K1 = 7 + 0.03 s) lags a ramp in proportion to its rate, and vvtlab gives "
@@ -509,7 +511,7 @@ def item_table44(ctx: ItemContext) -> Sequence[ItemResult]:
         "(4.38), cam phase 4×/cycle with 1 °CA resolution, controller setup G = Ĥ1 (1 − Ĥ1)⁻¹ "
         f"K⁻¹. The exact PRBS estimator would need {p_ratio[1500]} (1500 rpm) or "
         f"{p_ratio[1000]} (1000 rpm) periods of m = 8191 after the transient (one per output "
-        "period in ticks) so that the slow samples visit every PRBS residue (SPEC §3.2); with "
+        "period in ticks) so that the slow samples visit every PRBS residue (thesis §3.2); with "
         "the thesis's one "
         "period vvtlab uses its general multi-rate least-squares Markov estimator. Conclusion "
         "(§4.6.1: the closed-loop multi-rate identification gives a 4th-order model of the "
@@ -529,7 +531,7 @@ def item_table44(ctx: ItemContext) -> Sequence[ItemResult]:
         "integrator comes out as a slightly unstable real pole, as (4.39)'s low-frequency "
         "poles did, and the model is off at 0.1 Hz (table). Below the crossover the "
         "controller-setup formula divides by 1 − Ĥ1 → 0 (type-1 loop), so small errors of Ĥ1 "
-        "become large errors of G there (SPEC §3.4).")
+        "become large errors of G there (thesis §2.3, eq. 2.11).")
     figs: tuple[str, ...] = ()
     if ctx.figures:
         from vvtlab.plotting._chapter4 import plot_identified_bode
