@@ -7,8 +7,6 @@ from pathlib import Path
 from typing import Any
 
 from vvtlab.cli._main import CliError
-from vvtlab.design import export_controller
-from vvtlab.io import load_model
 
 
 def register(sub: Any) -> argparse.ArgumentParser:
@@ -45,6 +43,9 @@ def _parse_limits(text: str | None) -> tuple[float, float] | None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from vvtlab.design import export_controller
+    from vvtlab.io import load_model
+
     limits = _parse_limits(args.limits)
     if args.lang != "c" and (limits is not None or args.precision != "double"):
         raise CliError("--limits and --precision apply to --lang c only")

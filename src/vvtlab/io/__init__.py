@@ -12,17 +12,22 @@ Summary, format_values
     Short text / HTML summaries (the results' ``__repr__`` and ``_repr_html_``).
 """
 
-from vvtlab.io._atomic import atomic_path, atomic_write_bytes, atomic_write_text
-from vvtlab.io._formats import RecordFormat, read_record, write_record
-from vvtlab.io._model import (
-    load_model,
-    load_model_metadata,
-    model_from_dict,
-    model_to_dict,
-    save_model,
-)
-from vvtlab.io._record import EventChannel, Record
-from vvtlab.io._summary import Summary, format_values
+from typing import TYPE_CHECKING
+
+from vvtlab._lazy import lazy_exports
+
+if TYPE_CHECKING:  # imported on first use: read_record does not load python-control
+    from vvtlab.io._atomic import atomic_path, atomic_write_bytes, atomic_write_text
+    from vvtlab.io._formats import RecordFormat, read_record, write_record
+    from vvtlab.io._model import (
+        load_model,
+        load_model_metadata,
+        model_from_dict,
+        model_to_dict,
+        save_model,
+    )
+    from vvtlab.io._record import EventChannel, Record
+    from vvtlab.io._summary import Summary, format_values
 
 __all__ = [
     "EventChannel",
@@ -41,3 +46,12 @@ __all__ = [
     "save_model",
     "write_record",
 ]
+
+__getattr__, __dir__ = lazy_exports(__name__, {
+    "vvtlab.io._atomic": ("atomic_path", "atomic_write_bytes", "atomic_write_text"),
+    "vvtlab.io._formats": ("RecordFormat", "read_record", "write_record"),
+    "vvtlab.io._model": ("load_model", "load_model_metadata", "model_from_dict",
+                         "model_to_dict", "save_model"),
+    "vvtlab.io._record": ("EventChannel", "Record"),
+    "vvtlab.io._summary": ("Summary", "format_values"),
+})

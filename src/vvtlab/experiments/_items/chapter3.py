@@ -1,4 +1,4 @@
-"""Reproduction items of thesis chapter 3 (SPEC §8); registered on import.
+"""Reproduction items of thesis chapter 3; registered on import.
 
 Every number on the vvtlab side is computed here from scratch: closed-loop
 multi-rate PRBS experiments are simulated on the virtual plants
@@ -18,7 +18,9 @@ Choices not fixed by the thesis (documented in each item's explanation):
   (Fig. 3-19) uses order 11 to keep the run short.
 * Step tests: square-wave references, metrics on the measured (held,
   quantized) phase as the thesis's controller saw it; overshoot in ° beyond the
-  response's final value, 10-90 % rise, settling into ±1 °CA.
+  reference level, 10-90 % rise (interpolated crossings), settling into ±1 °CA of the
+  reference and staying there (the definitions of :func:`vvtlab.metrics.step_metrics`,
+  the same as the demo's).
 """
 
 from __future__ import annotations
@@ -70,8 +72,17 @@ _F = NDArray[np.float64]
 # ----------------------------------------------------------------------------- helpers
 
 
-def _fmt(x: float, digits: int = 4) -> str:
-    return f"{x:.{digits}g}" if np.isfinite(x) else "n/a"
+def _fmt(x: float | None, digits: int = 4, missing: str = "n/a") -> str:
+    return f"{x:.{digits}g}" if x is not None and np.isfinite(x) else missing
+
+
+#: How a table shows a step that never entered and stayed in the ±1 °CA band.
+_UNSETTLED = "not settled"
+
+
+def _ratio(a: float | None, b: float | None) -> float:
+    """``a / b``, NaN when either is missing (a step that never reached 90 %)."""
+    return float("nan") if a is None or b is None or b == 0 else a / b
 
 
 def _pct(a: float, b: float) -> str:
@@ -85,20 +96,6 @@ def _fig(ctx: ItemContext, name: str, draw: Callable[[Any], Any]) -> tuple[str, 
     (ctx.out_dir / "figures").mkdir(parents=True, exist_ok=True)
     draw(ctx.out_dir / "figures" / name)
     return (f"figures/{name}",)
-
-
-class _Bias:
-    """Constant feedforward (the null duty a P-only loop needs), ``step(t, r, rpm)``."""
-
-    def __init__(self, value: Any) -> None:
-        self.value = value
-
-    def reset(self) -> None:
-        return None
-
-    def step(self, t: float, r: Any, rpm: float) -> Any:
-        del t, r, rpm
-        return self.value
 
 
 def _s_poles(model: control.StateSpace) -> NDArray[np.complex128]:
@@ -345,7 +342,7 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
     bench = HydraulicBench(rpm=rpm, oil_psi=psi)
     bias = bench.null_duty(center)
     res = simulate(bench, kp, r + center, duration=r.size * DT, rpm=rpm,
-                   feedforward=_Bias(bias), seed=seed, initial_phase=center)
+                   bias=bias, seed=seed, initial_phase=center)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT, markov=q,
@@ -367,7 +364,8 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
                     linear_dc=lin_dc, true=bench.small_signal_model(), sim=res, r=r)
 
 
-def _validation_steps(b: _BenchID, seed: int) -> tuple[dict[str, float], dict[str, _F], _F]:
+def _validation_steps(b: _BenchID, seed: int
+                      ) -> tuple[dict[str, Any], dict[str, _F], _F]:
     """Fig. 3-17/3-18: P = 0.1 closed-loop 12° steps, bench vs identified model; metrics,
     normalized responses (by the 12° step) and the normalized reference."""
     kp, lo, hi = 0.1, -14.0, -2.0
@@ -376,14 +374,16 @@ def _validation_steps(b: _BenchID, seed: int) -> tuple[dict[str, float], dict[st
     ref = square_wave(t, lo, hi, 4.0, delay=0.5)
     bench = HydraulicBench(rpm=b.rpm, oil_psi=b.psi)
     bias = bench.null_duty(0.5 * (lo + hi))
-    rb = simulate(bench, kp, ref, duration=dur, rpm=b.rpm, feedforward=_Bias(bias),
+    rb = simulate(bench, kp, ref, duration=dur, rpm=b.rpm, bias=bias,
                   seed=seed, initial_phase=lo)
     # the identified model in the same loop (deviation from lo; linear -> no bias needed)
     rm = simulate(LinearPlant(b.second), kp, ref - lo, duration=dur, rpm=b.rpm, seed=seed,
                   quantization=0.0)
-    out: dict[str, float] = {}
+    out: dict[str, Any] = {}
     for name, y in (("bench", rb.measured - lo), ("model", rm.measured)):
-        rep = step_metrics(t, y, ref - lo)
+        # a P loop keeps a steady-state error: gain and rise refer to where each response
+        # ended (final="response"), the comparison is of the two shapes
+        rep = step_metrics(t, y, ref - lo, final="response")
         adv, ret = rep.advance, rep.retard
         out[f"{name}_adv_gain"] = float(np.mean([abs(s.step) for s in rep.steps
                                                  if s.direction == "advance"])) / (hi - lo)
@@ -433,8 +433,8 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
         val_curves[f"identified model {key}"] = vc["model"]
         val_rows.append((key, f"{v['bench_adv_gain']:.3f} / {v['model_adv_gain']:.3f}",
                          f"{v['bench_ret_gain']:.3f} / {v['model_ret_gain']:.3f}",
-                         f"{v['bench_adv_rise']:.2f} / {v['model_adv_rise']:.2f}",
-                         f"{v['bench_ret_rise']:.2f} / {v['model_ret_rise']:.2f}"))
+                         f"{_fmt(v['bench_adv_rise'], 2)} / {_fmt(v['model_adv_rise'], 2)}",
+                         f"{_fmt(v['bench_ret_rise'], 2)} / {_fmt(v['model_ret_rise'], 2)}"))
         gain_close = (abs(v["model_adv_gain"] / v["bench_adv_gain"] - 1) <= 0.1
                       and abs(v["model_ret_gain"] / v["bench_ret_gain"] - 1) <= 0.1)
         lin_ok = abs(b.linear_dc[0] / dc_true - 1) <= 0.02
@@ -443,7 +443,7 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     rows.append(("", "", "", "", "", "", "", ""))
     rows.append(("Fig. 3-17/3-18 validation", "P = 0.1, 12° steps: bench / identified model",
                  "advance: normalized step", "retard: normalized step",
-                 "advance rise s", "retard rise s", "", ""))
+                 "advance rise (s)", "retard rise (s)", "", ""))
     for vr in val_rows:
         rows.append((vr[0], "", vr[1], vr[2], vr[3], vr[4], "", ""))
     rows.append(("order selection (Fig. 3-13)",
@@ -613,12 +613,12 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
            for p in _PRESSURES}
     results.append(ItemResult(
         "eq3.27",
-        thesis="(3.27) 647.2/(s²+7.615s+20.67), DC 31.3 °/V (a 45 psi model, SPEC §5)",
+        thesis="(3.27) 647.2/(s²+7.615s+20.67), DC 31.3 °/V (a 45 psi model, see below)",
         vvtlab=f"mean identified 45 psi model DC {dc_mean:.1f} °/V, poles {_poles_text(p_mean)}",
         verdict="holds" if nom_holds else "differs",
         explanation=(
             "The thesis picked (3.27) from its family without saying how; its DC gain 31.3 °/V "
-            "places it at 45 psi (SPEC §5: (3.34) with Table 3-5 gives ≈31 °/V at 45 psi), "
+            "places it at 45 psi ((3.34) with Table 3-5 gives ≈31 °/V at 45 psi), "
             "where the virtual bench is calibrated to it. vvtlab averages the coefficients of "
             "its identified 45 psi models (continuous, zoh d2c) as the thesis averaged for "
             "(3.35). Criterion for the conclusion 'a second-order model with this DC gain and "
@@ -692,7 +692,8 @@ def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
                  "(Fig. 3-20)",
                  f"every coefficient within {info['3.31'][2].worst_pct:.2f} %; closed-loop DC "
                  f"{T31:.3f} (error {100 * (1 - T31):.1f} %)",
-                 "Design plant (3.29), W = 1, V = 0.01, R = 1, ybar = 50 (SPEC §4.1: never "
+                 "Design plant (3.29), W = 1, V = 0.01, R = 1, ybar = 50 (vvtlab's finding, "
+                 "thesis §3.3 OCC: never "
                  "printed; recovered as the round output variance), q* = "
                  f"{info['3.31'][0].q[0]:.4g}, "
                  f"{info['3.31'][0].iterations} OCC iterations (κ = 1 from q = 1/ybar). "
@@ -703,7 +704,7 @@ def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
                  f"every coefficient within printed precision (worst "
                  f"{info['3.32'][2].worst_pct:.2f} %); linear step overshoot {os32:.0f} %",
                  "Series integrator (Fig. 3-21), ybar = 10 (found by vvtlab: the output "
-                 "variance at the q* that reproduces the print; not in SPEC). The thesis prints "
+                 "variance at the q* that reproduces the print). The thesis prints "
                  "the controller with u = -K e; vvtlab's e -> u controller is its negative, "
                  "compared with sign -1. 1.1e4 is printed with two digits. Unit-step overshoot "
                  f"on (3.29): {os32:.0f} % with oscillation vs {os33:.0f} % for (3.33) - the "
@@ -713,7 +714,8 @@ def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
                  f"every coefficient within {info['3.33'][2].worst_pct:.2f} %; overshoot "
                  f"{os33:.0f} % vs PI (3.28) {ospi:.0f} % on (3.29)",
                  "Multi-input design (Fig. 3-22): integral input augmentation, W = I2, "
-                 "V = 0.01, R = diag(1, 20), ybar = 200 (SPEC §4.1), q* = "
+                 "V = 0.01, R = diag(1, 20), ybar = 200 (the output variance of the printed "
+                 "design; the thesis never prints Ȳ), q* = "
                  f"{info['3.33'][0].q[0]:.4g}, {info['3.33'][0].iterations} iterations. "
                  "Fig. 3-23's conclusion (less overshoot than the PI at a similar response "
                  f"time) on the design plant: {os33:.0f} % vs {ospi:.0f} %."),
@@ -721,9 +723,11 @@ def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
                  "5281 s)",
                  f"every coefficient within {info['3.40'][2].worst_pct:.2f} %",
                  "Dyno nominal (3.35) as (3.37), multi-input augmentation (3.38), W = I2, "
-                 "V = 0.01, R = diag(1, 20) (3.39), ybar = 500 (SPEC §4.1), q* = "
+                 "V = 0.01, R = diag(1, 20) (3.39), ybar = 500 (the output variance of the "
+                 "printed design), q* = "
                  f"{info['3.40'][0].q[0]:.4g}, {info['3.40'][0].iterations} iterations. "
-                 "(3.38) prints Cp without the trailing 0 of the integrator state (SPEC §9)."),
+                 "(3.38) prints Cp without the trailing 0 of the integrator state (a slip, see "
+                 "'Slips in the thesis text')."),
     }
     for eq in ("3.31", "3.32", "3.33", "3.40"):
         d, k, chk = info[eq]
@@ -794,7 +798,7 @@ def _bench_steps(controller: Any, rpm: float, psi: float, seed: int
     ref = _step_reference(t, -20.0, 0.0)
     bench = HydraulicBench(rpm=rpm, oil_psi=psi)
     res = simulate(bench, controller, ref, duration=_STEP_DURATION, rpm=rpm, seed=seed,
-                   initial_phase=-20.0, feedforward=_Bias(bench.null_duty(-10.0)))
+                   initial_phase=-20.0, bias=bench.null_duty(-10.0))
     return step_metrics(t, res.measured, ref, u=res.command), res, ref
 
 
@@ -835,9 +839,10 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
                     shown[f"lpv {name}"] = res
     # ---------------- Table 3-4
     rows: list[tuple[str, ...]] = [(
-        "psi", "rpm", "dir", "overshoot PI thesis/vvtlab", "overshoot OCC thesis/vvtlab",
-        "settling PI thesis/vvtlab s", "settling OCC thesis/vvtlab s",
-        "rise PI thesis/vvtlab s", "rise OCC thesis/vvtlab s")]
+        "psi", "rpm", "dir", "overshoot PI thesis/vvtlab (°CA)",
+        "overshoot OCC thesis/vvtlab (°CA)",
+        "settling PI thesis/vvtlab (s)", "settling OCC thesis/vvtlab (s)",
+        "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
     n_less, n_rows, rise_similar = 0, 0, 0
     for psi in _PRESSURES:
         for rpm in _SPEEDS:
@@ -849,13 +854,13 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
                 rows.append((f"{psi:g}", f"{rpm:g}", direction,
                              f"{th[o]:g} / {pi.overshoot:.1f}",
                              f"{th[o + 1]:g} / {oc.overshoot:.1f}",
-                             f"{th[o + 2]:g} / {_fmt(pi.settling_time, 3)}",
-                             f"{th[o + 3]:g} / {_fmt(oc.settling_time, 3)}",
+                             f"{th[o + 2]:g} / {_fmt(pi.settling_time, 3, _UNSETTLED)}",
+                             f"{th[o + 3]:g} / {_fmt(oc.settling_time, 3, _UNSETTLED)}",
                              f"{th[o + 4]:g} / {_fmt(pi.rise_time, 2)}",
                              f"{th[o + 5]:g} / {_fmt(oc.rise_time, 2)}"))
                 n_rows += 1
                 n_less += int(oc.overshoot < pi.overshoot)
-                ratio = oc.rise_time / pi.rise_time
+                ratio = _ratio(oc.rise_time, pi.rise_time)
                 rise_similar += int(np.isfinite(ratio) and 0.6 <= ratio <= 1.6)
     sh = shown
 
@@ -887,8 +892,11 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
             "the eight operating points of Table 3-4, -20 ↔ 0 °CA square wave (two steps each "
             "way; the command offset by the null duty at mid travel, -10 °CA, for every "
             "controller), metrics on the measured phase (1 °CA resolution, 4 samples/cycle) "
-            "and averaged per direction. Overshoot is ° beyond the final value, rise 10-90 %, "
-            "settling into ±1 °CA. The numbers differ as simulated hardware must (the virtual "
+            "and averaged per direction. Overshoot is ° beyond the reference level, rise "
+            "10-90 % (interpolated crossings), settling into ±1 °CA of the reference and "
+            "staying there (\"not settled\" otherwise; a direction's mean settling time is "
+            "shown only when every step of it settled). The numbers differ as simulated "
+            "hardware must (the virtual "
             "bench overshoots less and settles faster than the real one). The thesis's "
             "conclusion has two parts. Lower OCC overshoot: "
             + ("holds in every row" if n_less == n_rows else
@@ -902,9 +910,10 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
 
     # ---------------- Tables 3-6 / 3-7
     rows2: list[tuple[str, ...]] = [(
-        "psi", "rpm", "dir", "overshoot OCC thesis/vvtlab", "overshoot PI thesis/vvtlab",
-        "overshoot LPV thesis/vvtlab", "rise OCC thesis/vvtlab s", "rise PI thesis/vvtlab s",
-        "rise LPV thesis/vvtlab s")]
+        "psi", "rpm", "dir", "overshoot OCC thesis/vvtlab (°CA)",
+        "overshoot PI thesis/vvtlab (°CA)", "overshoot LPV thesis/vvtlab (°CA)",
+        "rise OCC thesis/vvtlab (s)", "rise PI thesis/vvtlab (s)",
+        "rise LPV thesis/vvtlab (s)")]
     pi_highest, occ_lowest, lpv_between, n2 = 0, 0, 0, 0
     th_pi_highest, th_occ_lowest = 0, 0
     sums: dict[tuple[str, str], list[float]] = {}
@@ -998,7 +1007,7 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
 
 # ----------------------------------------------------------------------------- dyno ID
 
-#: Table 3-9 as printed, keyed by the subscripts (SPEC §9: rows 2 and 3 carry swapped
+#: Table 3-9 as printed, keyed by the subscripts (a slip: rows 2 and 3 carry swapped
 #: row labels): (phaser, rpm) -> numerator, denominator.
 _TABLE_3_9: dict[tuple[str, float], tuple[tuple[float, ...], tuple[float, ...]]] = {
     ("intake", 1200.0): ((0.0199, -27.8, 911.0), (1.0, 7.09, 34.4)),
@@ -1020,7 +1029,7 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
         bias = dyno.null_duty((center, center))
         R = np.column_stack([r + center, r + center])
         res = simulate(dyno, np.diag([kp, kp]), R, duration=r.size * DT, rpm=rpm,
-                       events_per_cycle=4, feedforward=_Bias(bias), seed=ctx.seed,
+                       events_per_cycle=4, bias=bias, seed=ctx.seed,
                        initial_phase=np.array([center, center]))
         for j, ph in enumerate(("intake", "exhaust")):
             with warnings.catch_warnings():
@@ -1068,7 +1077,7 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     out = [ItemResult(
         "table3-8-3-9",
         thesis="Table 3-9 DC 26.5 / 33.4 / 25.8 / 37.0 °/V (intake 1200, exhaust 1200, "
-               "intake 1500, exhaust 1500; subscripts, SPEC §9)",
+               "intake 1500, exhaust 1500; subscripts, a slip)",
         vvtlab="DC " + " / ".join(f"{float(dc_gain(models[k]).item()):.1f}" for k in (
             ("intake", 1200.0), ("exhaust", 1200.0), ("intake", 1500.0), ("exhaust", 1500.0)))
         + " °/V",
@@ -1079,7 +1088,8 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
             "open-loop models (closed-loop order 3, the z ≈ -1 sampling mode dropped). Both "
             "phasers are excited at once: the virtual dyno's two loops are independent, so "
             "this equals the thesis's separate runs. Table 3-9's row labels of rows 2 and 3 "
-            "contradict their subscripts; vvtlab follows the subscripts (SPEC §9). The "
+            "contradict their subscripts; vvtlab follows the subscripts (see 'Slips in the "
+            "thesis text'). The "
             "virtual dyno is calibrated to Table 3-9, so the thesis's models are its truth; "
             "the conclusion checked is that the identified models stay close to each other "
             "and to Table 3-9 (DC within 15 %): "
@@ -1176,16 +1186,17 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
                 res = simulate(dyno, control.append(k, k), R, duration=dur, rpm=rpm,
                                events_per_cycle=1, seed=ctx.seed,
                                initial_phase=np.array([-30.0, -30.0]),
-                               feedforward=_Bias(dyno.null_duty((-20.0, -20.0))))
+                               bias=dyno.null_duty((-20.0, -20.0)))
                 for j, cam in enumerate(("intake", "exhaust")):
                     reps[(table, name, rpm, cam)] = step_metrics(
                         t, res.measured[:, j], ref, u=res.command[:, j])
                 if table == "3-11" and rpm == 1800.0:
                     shown[name] = res
     rows: list[tuple[str, ...]] = [(
-        "table", "dir", "rpm", "cam", "overshoot PI thesis/vvtlab", "overshoot OCC thesis/vvtlab",
-        "settling PI thesis/vvtlab s", "settling OCC thesis/vvtlab s",
-        "rise PI thesis/vvtlab s", "rise OCC thesis/vvtlab s")]
+        "table", "dir", "rpm", "cam", "overshoot PI thesis/vvtlab (°CA)",
+        "overshoot OCC thesis/vvtlab (°CA)",
+        "settling PI thesis/vvtlab (s)", "settling OCC thesis/vvtlab (s)",
+        "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
     n_less, n_tie, n_rows, n_th_less, rise_similar = 0, 0, 0, 0, 0
     for key, th in _TABLE_3_10_11.items():
         table, direction, rpm, cam = key
@@ -1193,13 +1204,13 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
         oc = getattr(reps[(table, "OCC", rpm, cam)], direction)
         rows.append((table, direction, f"{rpm:g}", cam,
                      f"{th[0]:.2f} / {pi.overshoot:.1f}", f"{th[1]:.2f} / {oc.overshoot:.1f}",
-                     f"{th[2]:.2f} / {_fmt(pi.settling_time, 3)}",
-                     f"{th[3]:.2f} / {_fmt(oc.settling_time, 3)}",
+                     f"{th[2]:.2f} / {_fmt(pi.settling_time, 3, _UNSETTLED)}",
+                     f"{th[3]:.2f} / {_fmt(oc.settling_time, 3, _UNSETTLED)}",
                      f"{th[4]:.2f} / {_fmt(pi.rise_time, 2)}",
                      f"{th[5]:.2f} / {_fmt(oc.rise_time, 2)}"))
         n_rows += 1
         n_th_less += int(th[1] < th[0])
-        ratio = oc.rise_time / pi.rise_time
+        ratio = _ratio(oc.rise_time, pi.rise_time)
         rise_similar += int(np.isfinite(ratio) and 0.6 <= ratio <= 1.6)
         if oc.overshoot < pi.overshoot:
             n_less += 1
@@ -1220,6 +1231,10 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
                              for (tb, d, rp, cm) in _TABLE_3_10_11])) for n in ("PI", "OCC")}
     over_ok = n_less + n_tie == n_rows and n_less > n_rows // 2
     holds = over_ok and rise_similar == n_rows
+    settled = {n: sum(getattr(reps[(tb, n, rp, cm)], d).n_unsettled == 0
+                      for (tb, d, rp, cm) in _TABLE_3_10_11) for n in ("PI", "OCC")}
+    fin_err = {n: float(np.mean([getattr(reps[(tb, n, rp, cm)], d).abs_final_error
+                                 for (tb, d, rp, cm) in _TABLE_3_10_11])) for n in ("PI", "OCC")}
     return [ItemResult(
         "table3-10-3-11",
         thesis=f"OCC overshoot < PI in {n_th_less}/16 rows (1.9-3.4° vs 5.6-10.6°), similar "
@@ -1229,7 +1244,8 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
                + f"; OCC rise within 0.6-1.6× PI's in {rise_similar}/{n_rows}",
         verdict="holds" if holds else "differs",
         explanation=(
-            "PI (3.36) read as 0.07 + 0.01/s (SPEC §9) vs OCC (3.40), Tustin at 5 ms, on the "
+            "PI (3.36) read as 0.07 + 0.01/s (printed '0.07 + 0.01s', a slip) vs OCC (3.40), "
+            "Tustin at 5 ms, on the "
             "virtual dyno, -30 ↔ -10 °CA steps on both phasers (two each way), one cam sample "
             "per engine cycle, motoring (Table 3-10) and combusting (Table 3-11: larger cyclic "
             "cam torque and cycle-to-cycle variation). The command is offset by the null duty "
@@ -1249,5 +1265,11 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
                "is not reproduced in every row.")
             + " Not part of the verdict: the thesis finds the two control efforts very "
             "similar on the dyno (Fig. 3-32); vvtlab's mean RMS of u - u_final over the step "
-            f"windows is PI {eff['PI']:.3f} V, OCC {eff['OCC']:.3f} V."),
+            f"windows is PI {eff['PI']:.3f} V, OCC {eff['OCC']:.3f} V. Settling (into ±1 °CA "
+            "of the reference and staying there): " + ", ".join(
+                f"{n} settled in {settled[n]}/{n_rows} rows (mean |final error| "
+                f"{fin_err[n]:.2f} °CA)" for n in ("PI", "OCC"))
+            + ("; the PI's 0.01/s integrator has not removed the offset of the mid-travel "
+               "null duty within the 4 s steps, so its response stops short of the reference"
+               if fin_err["PI"] > 1.0 else "") + "."),
         table=tuple(rows), figures=figs)]
