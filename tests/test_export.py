@@ -117,6 +117,7 @@ def test_float_variant_within_1e5_of_python(tmp_path, eq):
     u_py = DiscreteController(discretize(k, 0.005)).run(e)
     scale = np.abs(u_py).max()
     err = np.max(np.abs(u_c - u_py)) / scale
+    print(f"float {eq}: max error {err:.2e} of max |u| = {scale:.3g}")
     assert err <= 1e-5, f"float export: max error {err:.2e} of max |u| = {scale:.3g}"
     assert err > 0  # it really ran in single precision
     assert "typedef float kf_real;" in (tmp_path / "kf.h").read_text()
@@ -265,6 +266,7 @@ def test_clamped_controller_respects_limits_and_does_not_wind_up(tmp_path, desig
     band = 0.05 * abs(r_high - r_low)
     t_aw = _settling_time(y_c[half:], r_low, band)
     t_naive = _settling_time(y_nv[half:], r_low, band)
+    print(f"{design}: settling after the saturated half {t_aw:.3f} s (plain clamp {t_naive:.3f} s)")
     assert t_aw <= settle_max, (t_aw, t_naive)
     assert t_naive > 3.0 * t_aw, (t_aw, t_naive)
 
