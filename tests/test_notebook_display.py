@@ -144,5 +144,7 @@ def test_reproduction_figures_draw_into_the_callers_figure(results, tmp_path):
     fig = Figure()
     assert plot_transitions({"hil": {"occ": sim}}, fig=fig) is fig and len(fig.axes) == 1
     fig2 = Figure()
-    plot_step_curves(sim.time, {"occ": sim.phase}, path=tmp_path / "s.png", fig=fig2)
+    assert plot_step_curves(sim.time, {"occ": sim.phase}, path=tmp_path / "s.png",
+                            fig=fig2) is fig2
     assert len(fig2.axes) == 1 and len(fig2.axes[0].lines) == 1
+    assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"

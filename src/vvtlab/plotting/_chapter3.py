@@ -1,14 +1,14 @@
 """Figures of the chapter-3 reproduction items (matplotlib imported lazily, no backend set).
 
-Each function draws one figure from plain arrays and saves it atomically; the
-reproduction items (:mod:`vvtlab.experiments._items.chapter3`) compute the data.
+Each function draws one figure from plain arrays (into ``fig=`` if given), saves it
+atomically when ``path`` is given and returns the figure; the reproduction items
+(:mod:`vvtlab.experiments._items.chapter3`) compute the data.
 """
 
 from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -25,14 +25,14 @@ def _figure(nrows: int, figsize: tuple[float, float], fig: Any = None) -> tuple[
     return fig, axes
 
 
-def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
+def _save(fig: Any, path: str | os.PathLike[str] | None) -> Any:
     save_figure(fig, path)
-    return Path(path)
+    return fig
 
 
 def plot_bode_curves(frequencies: ArrayLike, curves: Mapping[str, ArrayLike], *,
-                     path: str | os.PathLike[str], title: str = "",
-                     styles: Mapping[str, str] | None = None, fig: Any = None) -> Path:
+                     path: str | os.PathLike[str] | None = None, title: str = "",
+                     styles: Mapping[str, str] | None = None, fig: Any = None) -> Any:
     """Bode magnitude (dB) and phase (°) of several complex frequency responses.
 
     Parameters
@@ -41,7 +41,7 @@ def plot_bode_curves(frequencies: ArrayLike, curves: Mapping[str, ArrayLike], *,
         Frequencies, Hz.
     curves : mapping label -> array_like of complex, shape (F,)
         Frequency responses.
-    path : path-like
+    path : path-like, optional
         Output file (PNG), written atomically.
     title : str
         Figure title.
@@ -51,7 +51,7 @@ def plot_bode_curves(frequencies: ArrayLike, curves: Mapping[str, ArrayLike], *,
 
     Returns
     -------
-    pathlib.Path
+    matplotlib.figure.Figure
     """
     f = np.asarray(frequencies, dtype=float)
     fig, (ax1, ax2) = _figure(2, (8.0, 6.0), fig)
@@ -71,15 +71,16 @@ def plot_bode_curves(frequencies: ArrayLike, curves: Mapping[str, ArrayLike], *,
     return _save(fig, path)
 
 
-def plot_order_selection(values: Mapping[str, ArrayLike], *, path: str | os.PathLike[str],
-                         n_show: int = 10, title: str = "", fig: Any = None) -> Path:
+def plot_order_selection(values: Mapping[str, ArrayLike], *,
+                         path: str | os.PathLike[str] | None = None, n_show: int = 10,
+                         title: str = "", fig: Any = None) -> Any:
     """Data-matrix eigenvalues in decreasing order, one marker per state (thesis Fig. 3-13).
 
     Parameters
     ----------
     values : mapping label -> array_like, shape (k,)
         Eigenvalues of the COVER data matrix (decreasing).
-    path : path-like
+    path : path-like, optional
         Output file (PNG).
     n_show : int
         How many to plot.
@@ -101,11 +102,11 @@ def plot_order_selection(values: Mapping[str, ArrayLike], *, path: str | os.Path
 
 
 def plot_step_curves(t: ArrayLike, curves: Mapping[str, ArrayLike], *,
-                     path: str | os.PathLike[str], reference: ArrayLike | None = None,
+                     path: str | os.PathLike[str] | None = None, reference: ArrayLike | None = None,
                      commands: Mapping[str, ArrayLike] | None = None, title: str = "",
                      ylabel: str = "cam phase, °CA",
                      times: Mapping[str, ArrayLike] | None = None,
-                     labels: Sequence[str] = (), fig: Any = None) -> Path:
+                     labels: Sequence[str] = (), fig: Any = None) -> Any:
     """Step responses (and optionally the commands) of several runs on one time axis.
 
     Parameters
@@ -114,7 +115,7 @@ def plot_step_curves(t: ArrayLike, curves: Mapping[str, ArrayLike], *,
         Time, s (shared by every curve unless ``times`` gives one per label).
     curves : mapping label -> array_like, shape (N,)
         Responses.
-    path : path-like
+    path : path-like, optional
         Output file (PNG).
     reference : array_like, shape (N,), optional
         Reference drawn in black.
