@@ -99,9 +99,11 @@ class Record:
     ----------
     dt : float
         Fast-grid period, s (the 5 ms controller tick).
-    fast : mapping of str to array_like, each shape (N,)
+    fast : mapping of str to array_like, each shape (N,), or pandas.DataFrame
         Channels on the uniform grid ``t0 + k * dt``: reference ``r``,
-        command ``u``, engine speed ``rpm``, ...  All the same length.
+        command ``u``, engine speed ``rpm``, ...  All the same length.  A
+        DataFrame's columns are the channels (its index is not read: give ``dt``
+        and ``t0``, or use :meth:`from_pandas`, which reads the time index).
     events : mapping of str to EventChannel, optional
         Channels with their own sample times (cam phase at crank events).
     t0 : float, optional
