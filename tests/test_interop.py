@@ -137,6 +137,11 @@ def test_identify_hints_at_a_transposed_array():
         identify(r, y.reshape(1, -1), dt=DT, markov=10, order=2)
 
 
+def test_identify_points_a_record_to_identify_record():
+    with pytest.raises(TypeError, match="identify_record"):
+        identify(_closed_loop_record(), None, dt=DT, markov=10, order=2)
+
+
 def test_identify_takes_labels_from_pandas_series():
     r = v.inverse_prbs(8, periods=2)
     y = control.forced_response(PLANT, U=r).outputs

@@ -86,7 +86,9 @@ def _as_2d(x: ArrayLike, name: str) -> NDArray[np.float64]:
     try:
         arr = np.asarray(x, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name} must be a numeric array, got {type(x).__name__}") from exc
+        hint = (" (identify_record takes a Record or a TimeResponseData by channel name)"
+                if type(x).__name__ in ("Record", "TimeResponseData") else "")
+        raise TypeError(f"{name} must be a numeric array, got {type(x).__name__}{hint}") from exc
     if arr.ndim == 1:
         arr = arr[:, None]
     if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:
