@@ -39,6 +39,13 @@ def test_demo_files_load_back(demo) -> None:  # type: ignore[no-untyped-def]
     assert g.dt == 0 and k.dt == 0
     rec = v.read_record(out / "experiment.npz")
     assert "phase" in rec.events and rec.dt == 0.005
+    # units everywhere (issue 15): record headers and model files
+    assert rec.units["u"] == "V" and rec.units["phase"] == "degCA"
+    assert all(rec.units[c] for c in (*rec.fast, *rec.events))
+    from vvtlab.io import load_model_metadata
+
+    assert load_model_metadata(out / "model.json")["units"]["input"] == "V"
+    assert load_model_metadata(out / "controller.json")["units"]["output"] == "V"
 
 
 def test_demo_reports_the_occ_command_chatter(demo) -> None:  # type: ignore[no-untyped-def]

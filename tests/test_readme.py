@@ -80,6 +80,7 @@ def test_readme_walkthrough_runs_as_printed(tmp_path: Path,
 
     import vvtlab as v
     from vvtlab.identification import dc_gain
+    from vvtlab.io import load_model_metadata
     from vvtlab.plants import hydraulic_bench_model
 
     # the identified plant is the bench's (DC gain within 20 % of the bench's small-signal
@@ -91,6 +92,11 @@ def test_readme_walkthrough_runs_as_printed(tmp_path: Path,
     run = v.read_record(tmp_path / "run.csv")
     assert abs(run["y"][-40:].mean() - run["r"][-1]) <= 1.0
     assert run.units["u"] == "V"
+    # units in the model files (issue 15)
+    assert load_model_metadata(tmp_path / "model.json")["units"] == {
+        "input": "V", "output": "degCA", "time": "s"}
+    k_units = load_model_metadata(tmp_path / "K.json")["units"]
+    assert "degCA" in k_units["input"] and "V" in k_units["output"]
 
     # the section's Python block, on the files the commands wrote
     (code,) = _blocks("python")

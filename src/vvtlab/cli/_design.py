@@ -76,7 +76,7 @@ def run_occ(args: argparse.Namespace) -> int:
 
     from vvtlab.cli._main import CliError
     from vvtlab.design import occ
-    from vvtlab.io import load_model, save_model
+    from vvtlab.io import load_model, load_model_metadata, save_model
 
     plant = load_model(args.model)
     notes = []
@@ -102,6 +102,10 @@ def run_occ(args: argparse.Namespace) -> int:
             "q": d.q.tolist(), "Y": np.diag(d.Y).tolist(), "cost": d.cost,
             "iterations": d.iterations, "convention": "e -> u, e = r - y",
             "notes": notes, "domain": "discrete" if plant.dt else "continuous"}
+    pu = load_model_metadata(args.model).get("units") or {}
+    meta["units"] = {"input": f"error e = r - y, {pu.get('output', 'unit of y')}",
+                     "output": f"command, {pu.get('input', 'unit of the plant input')}",
+                     "time": "s"}
     save_model(args.output, d.controller, metadata=meta)
     for note in notes:
         print(f"note: {note}")
@@ -119,7 +123,9 @@ def run_pid(args: argparse.Namespace) -> int:
     tau = getattr(args, "tau", 0.005)
     k = pid_controller(args.kp, ki, kd, tau=tau)
     meta = {"created_by": f"vvtlab design {args.kind}", "kp": args.kp, "ki": ki, "kd": kd,
-            "tau": tau if kd else None, "convention": "e -> u, e = r - y"}
+            "tau": tau if kd else None, "convention": "e -> u, e = r - y",
+            "units": {"input": "error e = r - y (°CA on the VVT benches)",
+                      "output": "command (V on the hydraulic benches)", "time": "s"}}
     save_model(args.output, k, metadata=meta)
     print(f"{args.kind.upper()} controller kp={args.kp:g} ki={ki:g} kd={kd:g} written to "
           f"{args.output}")

@@ -173,6 +173,8 @@ def run(args: argparse.Namespace) -> int:
         "model": "open-loop plant, discrete at the input rate (sampling delay lumped in)",
         "notes": list(res.notes),
     }
+    meta["units"] = {"input": rec.units.get("u") or "unknown (no unit of 'u' in the record)",
+                     "output": rec.units.get(args.output) or "unknown", "time": "s"}
     save_model(out, res.model, metadata=meta)
     plots: list[str] = []
     if args.plots is not None:

@@ -235,8 +235,8 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
     files.append(save_model(out / "model.json", plant, metadata={
         "created_by": "vvtlab demo", "setup": "controller", "controller": f"P:{P_GAIN}",
         "markov": MARKOV, "order": order, "prbs_order": PRBS_ORDER, "feedthrough": False,
-        "rpm": rpm,
-        "oil_psi": oil_psi}))
+        "rpm": rpm, "oil_psi": oil_psi,
+        "units": {"input": "V", "output": "degCA", "time": "s"}}))
 
     # 3. OCC design -----------------------------------------------------------------
     progress(3, total, "multi-input OCC design (Ȳ = 200, W = I, V = 0.01, R = diag(1, 20))")
@@ -245,7 +245,8 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
                  integrator="multi-input")
     files.append(save_model(out / "controller.json", design.controller, metadata={
         "created_by": "vvtlab demo", "design": "OCC multi-input", "ybar": 200.0,
-        "sign": "e = r - y -> u"}))
+        "sign": "e = r - y -> u",
+        "units": {"input": "degCA (error e = r - y)", "output": "V", "time": "s"}}))
 
     # 4. step tests ------------------------------------------------------------------
     progress(4, total, "step tests −20 ↔ 0 °CA: PI (3.28) vs OCC on the bench")
