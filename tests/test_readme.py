@@ -104,3 +104,26 @@ def test_readme_walkthrough_runs_as_printed(tmp_path: Path,
     scope: dict[str, object] = {}
     exec(compile(code, str(README), "exec"), scope)
     assert scope["G"] is not None
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".mat"])
+def test_example_bench_log_by_suffix(tmp_path: Path, suffix: str) -> None:
+    """``vvtlab example bench-log -o FILE`` picks the format by the suffix; the file
+    holds what a bench records, with units, and equals the library's ``bench_log``."""
+    import vvtlab as v
+    from vvtlab.cli import main
+    from vvtlab.experiments import bench_log
+
+    path = tmp_path / f"bench_log{suffix}"
+    assert main(["example", "bench-log", "-o", str(path)]) == 0
+    rec = v.read_record(path)
+    assert sorted(rec.fast) == ["r", "rpm", "u"] and list(rec.events) == ["phase"]
+    assert rec.units["u"] == "V" and rec.units["phase"] == "degCA"
+    ref = bench_log()
+    np.testing.assert_array_equal(rec["r"], ref["r"])
+    np.testing.assert_allclose(rec.events["phase"].times, ref.events["phase"].times)
+    np.testing.assert_array_equal(rec.events["phase"].values, ref.events["phase"].values)
+    # the phase follows the PRBS around −14 °CA (P = 0.1: ±6 °CA, 12 °CA peak to peak
+    # at seed 0) and never reaches the −30 °CA stop
+    ph = rec.events["phase"].values
+    assert ph.min() > -25.0 and np.ptp(ph) >= 10.0 and abs(np.median(ph) + 14.0) <= 2.0

@@ -21,6 +21,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--dt", type=float, default=0.005, help="sample period, s (default 0.005)")
     p.add_argument("--kind", choices=("inverse", "plain"), default="inverse",
                    help="inverse PRBS (thesis eq. 2.5, default) or plain m-sequence")
+    p.add_argument("--unit", default="degCA",
+                   help="unit of the values, written to the record header (degCA for a "
+                        "phase reference, the default; V for an open-loop command)")
     p.add_argument("-o", "--output", required=True, help="output file (.csv or .npz)")
     p.set_defaults(func=run)
     return p
@@ -34,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     r = gen(args.order, amplitude=args.amplitude, periods=args.periods, offset=args.offset)
     if not (np.isfinite(args.dt) and args.dt > 0):
         raise ValueError(f"--dt must be a positive sample period in s, got {args.dt}")
-    rec = Record(dt=args.dt, fast={"r": r},
+    rec = Record(dt=args.dt, fast={"r": r}, units={"r": args.unit},
                  metadata={"kind": f"{args.kind} PRBS", "order": str(args.order),
                            "amplitude": repr(args.amplitude), "periods": str(args.periods),
                            "offset": repr(args.offset)})
