@@ -293,3 +293,28 @@ def test_command_chatter_over_the_last_part_of_each_step() -> None:
     assert rep.advance.command_ptp == pytest.approx(0.8, abs=2e-3)
     no_u = step_metrics(t, y, r).steps[0]
     assert no_u.command_ptp is None and no_u.effort_rms is None
+
+
+def test_vvtlab_metrics_has_units_and_a_final_error_column(
+        tmp_path, capsys: pytest.CaptureFixture[str]) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    import vvtlab as v
+    from vvtlab.cli import main
+
+    t = time_grid(4.0)
+    r = np.where(t >= 1.0, 10.0, 0.0)
+    y = _first_order_to(t, 1.0, 0.0, 3.0, 0.1)                # reaches 3 of 10 °CA
+    u = 0.1 * (r - y) + 2.5
+    rec = v.Record(dt=0.005, fast={"r": r, "y": y, "u": u},
+                   units={"r": "degCA", "y": "degCA", "u": "V"})
+    v.write_record(tmp_path / "run.csv", rec)
+    assert main(["metrics", str(tmp_path / "run.csv")]) == 0
+    header, row = capsys.readouterr().out.splitlines()[:2]
+    for col in ("step (°CA)", "overshoot (°CA)", "rise (s)", "settling (s)",
+                "final error (°CA)", "effort RMS (V)", "chatter p-p (V)", "chatter RMS (V)"):
+        assert col in header
+    assert "not settled" in row and "-7.00" in row
+    assert main(["metrics", str(tmp_path / "run.csv"), "--json"]) == 0
+    step = json.loads(capsys.readouterr().out)["steps"][0]     # valid JSON: None -> null
+    assert step["settling_time"] is None and step["final_error"] == pytest.approx(-7.0)
