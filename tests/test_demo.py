@@ -44,8 +44,10 @@ def test_demo_files_load_back(demo) -> None:  # type: ignore[no-untyped-def]
     assert all(rec.units[c] for c in (*rec.fast, *rec.events))
     from vvtlab.io import load_model_metadata
 
-    assert load_model_metadata(out / "model.json")["units"]["input"] == "V"
-    assert load_model_metadata(out / "controller.json")["units"]["output"] == "V"
+    assert load_model_metadata(out / "model.json")["units"] == {
+        "inputs": ["V"], "outputs": ["degCA"]}
+    assert load_model_metadata(out / "controller.json")["units"] == {
+        "inputs": ["degCA"], "outputs": ["V"]}
 
 
 def test_demo_reports_the_occ_command_chatter(demo) -> None:  # type: ignore[no-untyped-def]

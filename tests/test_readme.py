@@ -94,9 +94,9 @@ def test_readme_walkthrough_runs_as_printed(tmp_path: Path,
     assert run.units["u"] == "V"
     # units in the model files (issue 15)
     assert load_model_metadata(tmp_path / "model.json")["units"] == {
-        "input": "V", "output": "degCA", "time": "s"}
-    k_units = load_model_metadata(tmp_path / "K.json")["units"]
-    assert "degCA" in k_units["input"] and "V" in k_units["output"]
+        "inputs": ["V"], "outputs": ["degCA"]}
+    assert load_model_metadata(tmp_path / "K.json")["units"] == {
+        "inputs": ["degCA"], "outputs": ["V"]}
 
     # the section's Python block, on the files the commands wrote
     (code,) = _blocks("python")

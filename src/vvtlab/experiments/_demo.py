@@ -236,7 +236,7 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
         "created_by": "vvtlab demo", "setup": "controller", "controller": f"P:{P_GAIN}",
         "markov": MARKOV, "order": order, "prbs_order": PRBS_ORDER, "feedthrough": False,
         "rpm": rpm, "oil_psi": oil_psi,
-        "units": {"input": "V", "output": "degCA", "time": "s"}}))
+        "units": {"inputs": ["V"], "outputs": ["degCA"]}}))
 
     # 3. OCC design -----------------------------------------------------------------
     progress(3, total, "multi-input OCC design (Ȳ = 200, W = I, V = 0.01, R = diag(1, 20))")
@@ -246,7 +246,7 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
     files.append(save_model(out / "controller.json", design.controller, metadata={
         "created_by": "vvtlab demo", "design": "OCC multi-input", "ybar": 200.0,
         "sign": "e = r - y -> u",
-        "units": {"input": "degCA (error e = r - y)", "output": "V", "time": "s"}}))
+        "units": {"inputs": ["degCA"], "outputs": ["V"]}}))
 
     # 4. step tests ------------------------------------------------------------------
     progress(4, total, "step tests −20 ↔ 0 °CA: PI (3.28) vs OCC on the bench")

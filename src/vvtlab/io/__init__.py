@@ -8,6 +8,8 @@ read_record, write_record
     CSV, NPZ, MATLAB .mat and MDF4.
 save_model, load_model
     ``control.StateSpace`` <-> JSON model file (docs/conventions.md).
+Summary, format_values
+    Short text / HTML summaries (the results' ``__repr__`` and ``_repr_html_``).
 """
 
 from typing import TYPE_CHECKING
@@ -25,14 +27,17 @@ if TYPE_CHECKING:  # imported on first use: read_record does not load python-con
         save_model,
     )
     from vvtlab.io._record import EventChannel, Record
+    from vvtlab.io._summary import Summary, format_values
 
 __all__ = [
     "EventChannel",
     "Record",
     "RecordFormat",
+    "Summary",
     "atomic_path",
     "atomic_write_bytes",
     "atomic_write_text",
+    "format_values",
     "load_model",
     "load_model_metadata",
     "model_from_dict",
@@ -48,4 +53,5 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "vvtlab.io._model": ("load_model", "load_model_metadata", "model_from_dict",
                          "model_to_dict", "save_model"),
     "vvtlab.io._record": ("EventChannel", "Record"),
+    "vvtlab.io._summary": ("Summary", "format_values"),
 })
