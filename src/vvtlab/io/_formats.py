@@ -9,13 +9,19 @@ files round-trip exactly; files from elsewhere are read without it.
 
 from __future__ import annotations
 
-import csv
+import contextlib
+import gc
 import html
-import io as _io
 import json
+import logging
 import math
 import os
 import re
+import stat
+import sys
+import warnings
+import zipfile
+from collections.abc import Iterator
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
@@ -23,10 +29,14 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._validate import one_line
 from vvtlab.io._atomic import atomic_path
+from vvtlab.io._csv import read_csv, write_csv
+from vvtlab.io._errors import RecordReadError
+from vvtlab.io._isolate import DEFAULT_LIMITS, ReadLimits, default_isolation, read_isolated
 from vvtlab.io._record import EventChannel, Record
 
-__all__ = ["RecordFormat", "read_record", "write_record"]
+__all__ = ["RecordFormat", "read_direct", "read_record", "read_record_isolated", "write_record"]
 
 RecordFormat = Literal["csv", "npz", "mat", "mdf"]
 _FORMATS: tuple[str, ...] = ("csv", "npz", "mat", "mdf")
@@ -123,78 +133,15 @@ def _assemble(source: str, columns: Mapping[str, NDArray[np.float64]], *,
 # ----------------------------------------------------------------------------- CSV
 
 def _write_csv(path: Path, record: Record) -> None:
-    names = ["t", *record.fast]
-    for n in record.events:
-        names += [f"{n}_t", n]
-    columns: list[NDArray[np.float64]] = [record.time, *record.fast.values()]
-    for ch in record.events.values():
-        columns += [ch.times, ch.values]
-    rows = max((c.size for c in columns), default=0)
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        fh.write(f"# {json.dumps(_header(record), separators=(',', ':'))}\n")
-        w = csv.writer(fh, lineterminator="\n")
-        w.writerow(names)
-        lists = [c.tolist() for c in columns]
-        for i in range(rows):
-            w.writerow([repr(c[i]) if i < len(c) else "" for c in lists])
+    write_csv(path, record, _header(record))
 
 
-def _read_csv(path: Path, *, dt: float | None, time_column: str | None) -> Record:
+def _read_csv(path: Path, *, dt: float | None, time_column: str | None,
+              limits: ReadLimits) -> Record:
     source = str(path)
-    text = path.read_text(encoding="utf-8-sig")
-    if not text.strip():
-        raise ValueError(f"{source}: file is empty")
-    head: dict[str, Any] | None = None
-    lines = text.splitlines()
-    body_start = 0
-    while body_start < len(lines) and (lines[body_start].startswith("#")
-                                       or not lines[body_start].strip()):
-        line = lines[body_start][1:].strip()
-        if line.startswith("{") and _HEADER_TAG in line:
-            head = _parse_header(line, source)
-        body_start += 1
-    reader = csv.reader(_io.StringIO("\n".join(lines[body_start:])))
-    try:
-        names = [h.strip() for h in next(reader)]
-    except StopIteration:
-        raise ValueError(f"{source}: file has no header row") from None
-    if not names or any(not h for h in names):
-        raise ValueError(f"{source}: header row has an empty column name")
-    if len(set(names)) != len(names):
-        dup = sorted({h for h in names if names.count(h) > 1})
-        raise ValueError(f"{source}: duplicate column name(s) {dup}")
-    raw: list[list[float | None]] = [[] for _ in names]
-    for lineno, row in enumerate(reader, start=body_start + 2):
-        if not row or all(not c.strip() for c in row):
-            continue
-        if len(row) != len(names):
-            raise ValueError(f"{source}: line {lineno} has {len(row)} fields, the header has "
-                             f"{len(names)}")
-        for j, cell in enumerate(row):
-            cell = cell.strip()
-            if not cell:
-                raw[j].append(None)
-                continue
-            try:
-                val = float(cell)
-            except ValueError:
-                raise ValueError(f"{source}: line {lineno}, column {names[j]!r}: "
-                                 f"{cell!r} is not a number") from None
-            if not math.isfinite(val):
-                raise ValueError(f"{source}: line {lineno}, column {names[j]!r}: "
-                                 f"NaN or Inf is not allowed")
-            raw[j].append(val)
-    if not raw[0]:
-        raise ValueError(f"{source}: file has a header but no data rows")
-    cols: dict[str, NDArray[np.float64]] = {}
-    for name, vals in zip(names, raw, strict=True):
-        # an empty cell is allowed only below a column's last sample (event channels)
-        last = max((i for i, v in enumerate(vals) if v is not None), default=-1)
-        holes = [i for i in range(last + 1) if vals[i] is None]
-        if holes:
-            raise ValueError(f"{source}: column {name!r} has an empty cell at data row "
-                             f"{holes[0] + 1} before its last value")
-        cols[name] = np.array(vals[: last + 1], dtype=np.float64)
+    head_json, cols = read_csv(path)
+    head = None if head_json is None else _parse_header(head_json, source)
+    names = list(cols)
     fast_like = [n for n in names if not (n.endswith("_t") or f"{n}_t" in cols)]
     lengths = {n: cols[n].size for n in fast_like}
     if head is None and len(set(lengths.values())) > 1:
@@ -219,19 +166,40 @@ def _write_npz(path: Path, record: Record) -> None:
         np.savez(fh, **arrays)
 
 
-def _read_npz(path: Path, *, dt: float | None, time_column: str | None) -> Record:
+def _numeric_column(source: str, name: str, value: Any) -> NDArray[np.float64] | None:
+    """A channel as float64, None for non-numeric entries; complex data is refused."""
+    arr = np.asarray(value)
+    if arr.dtype.kind == "c":
+        raise ValueError(f"{source}: channel {name!r} holds complex numbers; vvtlab channels "
+                         "are real (store the real and imaginary parts as two channels)")
+    if arr.dtype.kind not in "fiub":
+        return None
+    return np.asarray(arr, dtype=np.float64).ravel()
+
+
+def _read_npz(path: Path, *, dt: float | None, time_column: str | None,
+              limits: ReadLimits) -> Record:
     source = str(path)
     if path.stat().st_size == 0:
         raise ValueError(f"{source}: file is empty")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except (ValueError, OSError) as exc:
-        raise ValueError(f"{source}: not a readable NPZ file ({exc})") from exc
+    with zipfile.ZipFile(path) as zf:  # declared sizes bound the memory before reading
+        declared = sum(i.file_size for i in zf.infolist())
+    if declared > limits.memory_bytes:
+        raise ValueError(f"{source}: the archive declares {declared / 2**20:.0f} MiB of "
+                         f"arrays, over ReadLimits.memory_bytes "
+                         f"({limits.memory_bytes / 2**20:.0f} MiB)")
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
     head = None
     if _META_VAR in arrays:
         head = _parse_header(str(arrays.pop(_META_VAR)), source)
-    cols = {k: np.asarray(v, dtype=np.float64).ravel() for k, v in arrays.items()}
+    cols = {}
+    for k, v in arrays.items():
+        col = _numeric_column(source, k, v)
+        if col is None:
+            raise ValueError(f"{source}: array {k!r} has dtype {np.asarray(v).dtype}, "
+                             "expected numbers")
+        cols[k] = col
     return _assemble(source, cols, head=head, dt=dt, time_column=time_column)
 
 
@@ -257,7 +225,14 @@ def _write_mat(path: Path, record: Record) -> None:
         scipy.io.savemat(fh, data, oned_as="column", do_compression=True)
 
 
-def _read_mat(path: Path, *, dt: float | None, time_column: str | None) -> Record:
+def _bound(source: str, what: str, nbytes: float, limits: ReadLimits) -> None:
+    if nbytes > limits.memory_bytes:
+        raise ValueError(f"{source}: {what} declares {nbytes / 2**20:.0f} MiB of data, over "
+                         f"ReadLimits.memory_bytes ({limits.memory_bytes / 2**20:.0f} MiB)")
+
+
+def _read_mat(path: Path, *, dt: float | None, time_column: str | None,
+              limits: ReadLimits) -> Record:
     import scipy.io
 
     source = str(path)
@@ -265,11 +240,13 @@ def _read_mat(path: Path, *, dt: float | None, time_column: str | None) -> Recor
         raise ValueError(f"{source}: file is empty")
     raw: dict[str, Any]
     try:
-        raw = scipy.io.loadmat(str(path), squeeze_me=True, chars_as_strings=True)
+        listing = scipy.io.whosmat(str(path))
     except NotImplementedError:
-        raw = _read_mat73(path)
-    except (ValueError, TypeError, OSError) as exc:
-        raise ValueError(f"{source}: not a readable MATLAB file ({exc})") from exc
+        raw = _read_mat73(path, limits)
+    else:
+        for name, shape, _cls in listing:
+            _bound(source, f"variable {name!r}", 16.0 * math.prod(shape), limits)
+        raw = scipy.io.loadmat(str(path), squeeze_me=True, chars_as_strings=True)
     head = None
     if _META_VAR in raw:
         head = _parse_header(str(raw.pop(_META_VAR)), source)
@@ -277,14 +254,13 @@ def _read_mat(path: Path, *, dt: float | None, time_column: str | None) -> Recor
     for k, v in raw.items():
         if k.startswith("__"):
             continue
-        arr = np.asarray(v)
-        if arr.dtype.kind not in "fiub":
-            continue  # strings, structs, cells: not channels
-        cols[k] = arr.astype(np.float64).ravel()
+        col = _numeric_column(source, k, v)
+        if col is not None:  # strings, structs, cells: not channels
+            cols[k] = col
     return _assemble(source, cols, head=head, dt=dt, time_column=time_column)
 
 
-def _read_mat73(path: Path) -> dict[str, Any]:
+def _read_mat73(path: Path, limits: ReadLimits) -> dict[str, Any]:
     try:
         import h5py
     except ImportError as exc:  # pragma: no cover - depends on the environment
@@ -295,9 +271,10 @@ def _read_mat73(path: Path) -> dict[str, Any]:
         for k, ds in fh.items():
             if not isinstance(ds, h5py.Dataset):
                 continue
+            _bound(str(path), f"dataset {k!r}", float(ds.size) * ds.dtype.itemsize, limits)
             arr = np.asarray(ds[()])
             if ds.attrs.get("MATLAB_class", b"") in (b"char", "char"):
-                out[k] = "".join(chr(int(c)) for c in arr.ravel())
+                out[k] = "".join(chr(int(c)) for c in arr.ravel()[:100_000])
             else:
                 out[k] = arr
     return out
@@ -324,7 +301,18 @@ def _write_mdf(path: Path, record: Record) -> None:
     mdf.close()
 
 
-def _read_mdf(path: Path, *, dt: float | None, time_column: str | None) -> Record:
+def _mdf_bound(source: str, gi: int, group: Any, limits: ReadLimits) -> None:
+    cg = group.channel_group
+    cycles = float(getattr(cg, "cycles_nr", 0) or 0)
+    record = float(getattr(cg, "samples_byte_nr", 0) or 0) + float(
+        getattr(cg, "invalidation_bytes_nr", 0) or 0)
+    # the raw records plus a float64 copy of every channel
+    _bound(source, f"channel group {gi} ({cycles:.0f} records)",
+           cycles * (record + 16.0 * len(group.channels)), limits)
+
+
+def _read_mdf(path: Path, *, dt: float | None, time_column: str | None,
+              limits: ReadLimits) -> Record:
     try:
         from asammdf import MDF
     except ImportError as exc:
@@ -332,10 +320,7 @@ def _read_mdf(path: Path, *, dt: float | None, time_column: str | None) -> Recor
     source = str(path)
     if path.stat().st_size == 0:
         raise ValueError(f"{source}: file is empty")
-    try:
-        mdf = MDF(str(path))
-    except Exception as exc:  # asammdf raises many kinds for a bad file
-        raise ValueError(f"{source}: not a readable MDF file ({exc})") from exc
+    mdf = MDF(str(path))
     try:
         head = None
         comment = html.unescape(str(mdf.header.comment or ""))
@@ -345,11 +330,15 @@ def _read_mdf(path: Path, *, dt: float | None, time_column: str | None) -> Recor
         signals: dict[str, tuple[NDArray[np.float64], NDArray[np.float64], str]] = {}
         groups: list[Any] = list(mdf.groups)
         for gi, group in enumerate(groups):
+            _mdf_bound(source, gi, group, limits)
+        for gi, group in enumerate(groups):
             for ci, ch in enumerate(group.channels):
                 if ci == 0 and ch.channel_type == 2:  # master (time) channel
                     continue
                 sig = mdf.get(ch.name, group=gi, index=ci)
-                if sig.samples.dtype.kind not in "fiub" or sig.samples.ndim != 1:
+                if sig.samples.ndim != 1:
+                    continue
+                if _numeric_column(source, ch.name, sig.samples) is None:
                     continue
                 signals[ch.name] = (np.asarray(sig.timestamps, dtype=np.float64),
                                     np.asarray(sig.samples, dtype=np.float64), str(sig.unit))
@@ -415,9 +404,87 @@ def write_record(path: str | os.PathLike[str], record: Record, *,
     return p
 
 
+@contextlib.contextmanager
+def _quiet_parser() -> Iterator[None]:
+    """Silence a parser's warnings, logging and ``__del__`` noise (it fails as one error)."""
+    hook = sys.unraisablehook
+    logger = logging.getLogger("asammdf")
+    disabled = logger.disabled
+    sys.unraisablehook = lambda _unraisable: None
+    logger.disabled = True
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            yield
+    finally:
+        gc.collect()  # run the __del__ of half-built parser objects while silenced
+        sys.unraisablehook = hook
+        logger.disabled = disabled
+
+
+def _problem(source: str, exc: BaseException) -> str:
+    msg = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
+    if msg.startswith(f"{source}: "):
+        return msg[len(source) + 2:]
+    if isinstance(exc, ValueError | TypeError) and not isinstance(exc, UnicodeError):
+        return msg or type(exc).__name__
+    return f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
+
+
+def read_direct(path: Path, kind: str, *, dt: float | None = None,
+                time_column: str | None = None,
+                limits: ReadLimits = DEFAULT_LIMITS) -> Record:
+    """Run reader ``kind`` in this process; every failure is a :class:`RecordReadError`.
+
+    ``KeyError`` for a missing ``time_column`` (an argument problem) passes
+    through.
+    """
+    source = str(path)
+    try:
+        with _quiet_parser():
+            return _READERS[kind](path, dt=dt, time_column=time_column, limits=limits)
+    except RecordReadError:
+        raise
+    except KeyError as exc:
+        if time_column is not None and "time column" in str(exc):
+            raise
+        raise RecordReadError(source, kind, _problem(source, exc)) from None
+    except MemoryError:
+        raise RecordReadError(source, kind, "not enough memory to read the file; it may be "
+                              "malformed") from None
+    except RecursionError:
+        raise RecordReadError(source, kind, "nesting too deep; the file is malformed"
+                              ) from None
+    except Exception as exc:  # any parser failure on an untrusted file is a read error
+        raise RecordReadError(source, kind, _problem(source, exc)) from None
+
+
+def _check_source(p: Path, kind: str, limits: ReadLimits) -> None:
+    try:
+        st = p.stat()
+    except FileNotFoundError:
+        if p.is_symlink():
+            raise RecordReadError(p, kind, "is a broken symbolic link") from None
+        raise FileNotFoundError(f"no such file: {p}") from None
+    except OSError as exc:
+        why = "a symbolic link loop" if exc.errno == 40 else exc.strerror
+        raise RecordReadError(p, kind, f"cannot be opened ({why})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise RecordReadError(p, kind, "is a directory, expected a file")
+    if not stat.S_ISREG(st.st_mode):
+        raise RecordReadError(p, kind, "is not a regular file (a FIFO, device or socket)")
+    if st.st_size > limits.file_bytes:
+        raise RecordReadError(p, kind, f"is {st.st_size / 2**20:.0f} MiB, over "
+                              f"ReadLimits.file_bytes ({limits.file_bytes / 2**20:.0f} MiB)")
+    if not os.access(p, os.R_OK):
+        raise RecordReadError(p, kind, "is not readable (permission denied)")
+
+
 def read_record(path: str | os.PathLike[str], *, fmt: RecordFormat | None = None,
                 dt: float | None = None, time_column: str | None = None,
-                channels: Sequence[str] | None = None) -> Record:
+                channels: Sequence[str] | None = None,
+                isolate: bool | Literal["auto"] = "auto",
+                limits: ReadLimits | None = None) -> Record:
     """Read a :class:`Record` from CSV, NPZ, MATLAB .mat (v5, or v7.3 with h5py) or MDF4.
 
     Parameters
@@ -433,6 +500,15 @@ def read_record(path: str | os.PathLike[str], *, fmt: RecordFormat | None = None
         Name of the fast grid's time column if it is not ``t`` (e.g. ``ts``).
     channels : sequence of str, optional
         Channels that must be present; a missing one raises ``KeyError``.
+    isolate : bool or "auto"
+        Parse in a child process under ``limits`` (memory, time), so that a
+        malformed file that crashes or bloats the parser becomes a
+        :class:`RecordReadError`.  ``"auto"`` (default) isolates the formats
+        parsed by C extensions (``.mat``, MDF4); CSV and NPZ are parsed
+        in-process with their declared sizes bounded.
+    limits : ReadLimits, optional
+        Memory, time and file-size limits (default :data:`DEFAULT_LIMITS`:
+        2 GiB, 60 s, 1 GiB).
 
     Returns
     -------
@@ -442,9 +518,11 @@ def read_record(path: str | os.PathLike[str], *, fmt: RecordFormat | None = None
     ------
     FileNotFoundError
         If ``path`` does not exist.
-    ValueError
-        Empty file, NaN/Inf, non-increasing or non-uniform times, columns of
-        different lengths, unreadable content.
+    RecordReadError
+        (a ``ValueError``) The file cannot be read: empty, NaN/Inf, complex,
+        non-increasing or non-uniform times, columns of different lengths,
+        malformed content, a crash, time-out or memory overrun of the reader.
+        The message names the file and the reader.
     KeyError
         A channel in ``channels`` (or ``time_column``) is not in the file.
 
@@ -459,12 +537,34 @@ def read_record(path: str | os.PathLike[str], *, fmt: RecordFormat | None = None
     """
     p = Path(path)
     kind = _format_of(p, fmt)
-    if not p.is_file():
-        raise FileNotFoundError(f"no such file: {p}")
-    if dt is not None and (not math.isfinite(float(dt)) or float(dt) <= 0):
-        raise ValueError(f"dt must be a positive sample period in s, got {dt!r}")
-    rec = _READERS[kind](p, dt=None if dt is None else float(dt), time_column=time_column)
+    lim = DEFAULT_LIMITS if limits is None else limits
+    if not isinstance(lim, ReadLimits):
+        raise TypeError(f"limits must be a vvtlab.io.ReadLimits, got {type(lim).__name__}")
+    if isolate not in (True, False, "auto"):
+        raise ValueError(f"isolate must be True, False or 'auto', got {isolate!r}")
+    _check_source(p, kind, lim)
+    if dt is not None:
+        from vvtlab._validate import check_number
+
+        dt = check_number(dt, "dt", lo=0, lo_open=True, what="a positive sample period in s")
+    use_child = default_isolation(kind) if isolate == "auto" else bool(isolate)
+    if use_child:
+        rec = read_isolated(p, kind, limits=lim, dt=dt, time_column=time_column)
+    else:
+        rec = read_direct(p, kind, dt=dt, time_column=time_column, limits=lim)
     for name in channels or ():
         if name not in rec.channels:
-            raise KeyError(f"{p}: unknown column {name!r}; the file has {list(rec.channels)}")
+            raise KeyError(one_line(f"{p}: unknown column {name!r}; the file has "
+                                    f"{list(rec.channels)}"))
     return rec
+
+
+def read_record_isolated(path: str | os.PathLike[str], *, limits: ReadLimits | None = None,
+                         **options: Any) -> Record:
+    """:func:`read_record` in a child process under ``limits``, whatever the format.
+
+    For untrusted uploads (the workbench): a file that crashes, hangs or
+    bloats its parser raises :class:`RecordReadError`, never takes the caller
+    down.  ``options`` are those of :func:`read_record`.
+    """
+    return read_record(path, isolate=True, limits=limits, **options)

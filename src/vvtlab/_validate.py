@@ -1,0 +1,138 @@
+"""Generic argument checks shared by every layer (numbers, arrays, sizes, messages).
+
+One place for the checks that used to be copied inline: each raises a
+``ValueError`` (or ``TypeError`` for a wrong type) whose one-line message names
+the argument and says what was expected (docs/conventions.md, "Errors").
+``numpy`` scalars are numbers; ``bool`` is not; complex values are refused
+rather than silently cast to real.
+"""
+
+from __future__ import annotations
+
+from numbers import Integral, Real
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "MAX_MESSAGE",
+    "MAX_SAMPLES",
+    "check_integer",
+    "check_number",
+    "check_samples",
+    "one_line",
+    "real_array",
+]
+
+#: Longest error message vvtlab prints (characters); longer ones are cut with "...".
+MAX_MESSAGE = 400
+#: Largest number of samples (ticks, PRBS samples, ...) one request may ask for:
+#: 5e7 float64 samples is 400 MB per channel.
+MAX_SAMPLES = 50_000_000
+
+
+def one_line(text: object, limit: int = MAX_MESSAGE) -> str:
+    """``text`` on one line (whitespace runs collapsed), at most ``limit`` characters."""
+    s = " ".join(str(text).split())
+    return s if len(s) <= limit else s[: max(limit - 3, 0)] + "..."
+
+
+def check_number(value: Any, name: str, *, lo: float | None = None, hi: float | None = None,
+                 lo_open: bool = False, what: str = "a number") -> float:
+    """A finite real number (numpy scalars accepted, bool and complex refused) in range.
+
+    Examples
+    --------
+    >>> check_number(np.float32(2), "kappa", lo=0, lo_open=True)
+    2.0
+    >>> check_number(float("nan"), "--start")
+    Traceback (most recent call last):
+    ...
+    ValueError: --start must be a finite number, got nan
+    """
+    if isinstance(value, bool | np.bool_) or not isinstance(value, Real):
+        if isinstance(value, complex | np.complexfloating):
+            raise ValueError(f"{name} must be a real number, got the complex {value!r}")
+        raise TypeError(f"{name} must be {what}, got {type(value).__name__} {one_line(value, 60)}")
+    v = float(value)
+    if not np.isfinite(v):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    low_bad = lo is not None and (v <= lo if lo_open else v < lo)
+    if low_bad or (hi is not None and v > hi):
+        rng = _range_text(lo, hi, lo_open)
+        raise ValueError(f"{name} must be {what} {rng}, got {value!r}")
+    return v
+
+
+def _range_text(lo: float | None, hi: float | None, lo_open: bool) -> str:
+    if lo is not None and hi is not None:
+        return f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+    if lo is not None:
+        return f"{'>' if lo_open else '>='} {lo:g}"
+    return f"<= {hi:g}"
+
+
+def check_integer(value: Any, name: str, *, lo: int | None = None,
+                  hi: int | None = None) -> int:
+    """An integer (numpy integers accepted; bool, 2.7 and 1e400 refused) in ``[lo, hi]``.
+
+    Examples
+    --------
+    >>> check_integer(np.int64(3), "n", lo=0)
+    3
+    >>> check_integer(2.7, "n")
+    Traceback (most recent call last):
+    ...
+    TypeError: n must be an integer, got float 2.7
+    """
+    if isinstance(value, bool | np.bool_) or not isinstance(value, Integral):
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__} "
+                        f"{one_line(value, 60)}")
+    v = int(value)
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        bounds = (f"in {lo}..{hi}" if lo is not None and hi is not None
+                  else f">= {lo}" if lo is not None else f"<= {hi}")
+        raise ValueError(f"{name} must be an integer {bounds}, got {v}")
+    return v
+
+
+def check_samples(count: float, name: str, detail: str, *, limit: int = MAX_SAMPLES) -> int:
+    """Refuse a request for more than ``limit`` samples, saying how large it was.
+
+    ``detail`` says where the count comes from (``"duration 1e9 s at dt 0.005 s"``).
+
+    Examples
+    --------
+    >>> check_samples(1e9 / 0.005, "simulate", "duration 1e9 s at dt 0.005 s")
+    Traceback (most recent call last):
+    ...
+    ValueError: simulate: duration 1e9 s at dt 0.005 s is 2e+11 samples; the limit is 5e+07
+    """
+    if not np.isfinite(count) or count > limit:
+        raise ValueError(f"{name}: {detail} is {count:.3g} samples; the limit is {limit:.3g}")
+    return int(count)
+
+
+def real_array(values: Any, name: str) -> NDArray[np.float64]:
+    """``values`` as a float64 array; complex data is refused, not cast to its real part.
+
+    Examples
+    --------
+    >>> real_array([1, 2], "u").dtype
+    dtype('float64')
+    >>> real_array([1 + 2j], "u")
+    Traceback (most recent call last):
+    ...
+    ValueError: u must be real, got complex values
+    """
+    arr = np.asarray(values)
+    if arr.dtype.kind == "c":
+        raise ValueError(f"{name} must be real, got complex values")
+    if arr.dtype.kind == "O":
+        if any(isinstance(v, complex | np.complexfloating) for v in arr.ravel()[:1000]):
+            raise ValueError(f"{name} must be real, got complex values")
+    try:
+        return np.asarray(arr, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be an array of numbers ({one_line(exc, 80)})") from None
