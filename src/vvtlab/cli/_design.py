@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from vvtlab.cli._common import finite_float, outputs_for
 from vvtlab.design import occ, pid_controller
 from vvtlab.io import load_model, save_model
 
@@ -42,8 +43,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
     po.add_argument("--r", default="1", help="control weight R (e.g. 1,20 for multi-input)")
     po.add_argument("--integrator", choices=("none", "series", "multi-input"), default="none",
                     help="augmentation: none, series integrator (3.32), integral input (3.33)")
-    po.add_argument("--kappa", type=float, default=1.0, help="update exponent (default 1)")
-    po.add_argument("--tol", type=float, default=1e-8, help="convergence tolerance")
+    po.add_argument("--kappa", type=finite_float, default=1.0, help="update exponent (default 1)")
+    po.add_argument("--tol", type=finite_float, default=1e-8, help="convergence tolerance")
     po.add_argument("--max-iter", type=int, default=500, help="maximum iterations")
     po.add_argument("--continuous", action="store_true",
                     help="convert a discrete plant (e.g. from `vvtlab identify`) to continuous "
@@ -56,12 +57,12 @@ def register(sub: Any) -> argparse.ArgumentParser:
     for kind, helptext in (("p", "proportional"), ("pi", "proportional-integral"),
                            ("pd", "proportional-derivative, filtered")):
         pk = kinds.add_parser(kind, help=f"{helptext} controller")
-        pk.add_argument("--kp", type=float, required=True, help="proportional gain")
+        pk.add_argument("--kp", type=finite_float, required=True, help="proportional gain")
         if "i" in kind:
-            pk.add_argument("--ki", type=float, required=True, help="integral gain (1/s)")
+            pk.add_argument("--ki", type=finite_float, required=True, help="integral gain (1/s)")
         if "d" in kind:
-            pk.add_argument("--kd", type=float, required=True, help="derivative gain (s)")
-            pk.add_argument("--tau", type=float, default=0.005,
+            pk.add_argument("--kd", type=finite_float, required=True, help="derivative gain (s)")
+            pk.add_argument("--tau", type=finite_float, default=0.005,
                             help="derivative-filter time constant, s (default 0.005)")
         pk.add_argument("-o", "--output", required=True, help="controller model file to write")
         pk.set_defaults(func=run_pid)
@@ -75,6 +76,11 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 
 def run_occ(args: argparse.Namespace) -> int:
+    with outputs_for({"-o": args.output}, inputs=[args.model]):
+        return _run_occ(args)
+
+
+def _run_occ(args: argparse.Namespace) -> int:
     import control
 
     from vvtlab.cli._main import CliError
@@ -113,6 +119,11 @@ def run_occ(args: argparse.Namespace) -> int:
 
 
 def run_pid(args: argparse.Namespace) -> int:
+    with outputs_for({"-o": args.output}):
+        return _run_pid(args)
+
+
+def _run_pid(args: argparse.Namespace) -> int:
     ki = getattr(args, "ki", 0.0)
     kd = getattr(args, "kd", 0.0)
     tau = getattr(args, "tau", 0.005)

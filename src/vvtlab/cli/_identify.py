@@ -11,7 +11,10 @@ from typing import Any
 import control
 import numpy as np
 
+from vvtlab.cli._common import finite_float, outputs_for
 from vvtlab.cli._main import CliError
+
+PLOT_FILES = ("singular-values.png", "bode.png", "step.png")
 
 
 def register(sub: Any) -> argparse.ArgumentParser:
@@ -26,7 +29,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
                         "general setup: r1,r2")
     p.add_argument("--output", required=True, metavar="COL",
                    help="output column (a fast or an event channel, e.g. phase)")
-    p.add_argument("--dt", type=float, required=True, help="fast (input) period, s")
+    p.add_argument("--dt", type=finite_float, required=True, help="fast (input) period, s")
     p.add_argument("--output-time", metavar="COL", default=None,
                    help="column with the output's sample times, s (default: the event "
                         "channel's own times, or the fast grid)")
@@ -54,7 +57,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="(a) solve in discrete time then d2c, (b) d2c then solve (§2.4.1)")
     p.add_argument("--no-cancel", action="store_true",
                    help="keep near-cancelling pole/zero pairs")
-    p.add_argument("--cancel-tol", type=float, default=0.05,
+    p.add_argument("--cancel-tol", type=finite_float, default=0.05,
                    help="cancel pole/zero pairs within this band around s = 0, rad/s "
                         "(default 0.05; elsewhere pairs cancel within 10 %% of |Re p|)")
     p.add_argument("--arx-order", type=int, default=None,
@@ -98,10 +101,6 @@ def parse_controller(spec: str) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    from vvtlab import __version__
-    from vvtlab.identification import dc_gain, identify
-    from vvtlab.io import read_record, save_model
-
     if not (np.isfinite(args.dt) and args.dt > 0):
         raise CliError(f"--dt must be a positive sample period in s, got {args.dt}")
     if args.order.strip().lower() == "auto":
@@ -114,12 +113,24 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.output_model)
     if out.suffix.lower() != ".json":
         raise CliError(f"-o: the model file must end in .json, got {out.name!r}")
-    if args.plots is not None and Path(args.plots).exists() and not Path(args.plots).is_dir():
-        raise CliError(f"--plots: {args.plots} exists and is not a directory")
+    inputs = [args.data, args.compare]
+    if args.controller and Path(args.controller.strip()).is_file():
+        inputs.append(args.controller.strip())
+    with outputs_for({"-o": out}, inputs=inputs, folder=args.plots, folder_files=PLOT_FILES):
+        return _identify(args, out, order)
+
+
+def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
+    from vvtlab import __version__
+    from vvtlab.identification import dc_gain, identify
+    from vvtlab.io import read_record, save_model
+
     rec = read_record(args.data, dt=args.dt)
     if not np.isclose(rec.dt, args.dt, rtol=1e-9, atol=0.0):
         raise CliError(f"--dt {args.dt} s differs from the record's fast period {rec.dt} s")
     in_cols = [c.strip() for c in args.input.split(",") if c.strip()]
+    if not in_cols:
+        raise CliError(f"--input: expected a column name (or r1,r2), got {args.input!r}")
     for c in in_cols:
         if c not in rec.fast:
             raise CliError(f"--input: {c!r} is not a fast channel of {args.data} "

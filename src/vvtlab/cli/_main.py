@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 __all__ = ["CliError", "main"]
 
@@ -34,10 +36,32 @@ class CliError(Exception):
     """An error the CLI reports as a one-line message with exit code 2."""
 
 
+#: Where an unexpected error (a bug) should be reported.
+REPORT_HINT = "this is a bug in vvtlab; please report it with the command line that caused it"
+_TEMP_NAME = re.compile(r"\.([^/\s'\"]+?)\.\d+\.[A-Za-z0-9_]{8}(\.[A-Za-z0-9]+)?(?=$|[\s'\":)])")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (no usage dump) pointing at ``--help``."""
+
+    def error(self, message: str) -> NoReturn:
+        from vvtlab._validate import one_line
+
+        self.exit(2, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
+
+
+def _message(exc: BaseException) -> str:
+    """One bounded line; temporary file names replaced by their targets."""
+    from vvtlab._validate import one_line
+
+    msg = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
+    return one_line(_TEMP_NAME.sub(lambda m: m.group(1), msg) or type(exc).__name__)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from vvtlab import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="vvtlab",
         description="Closed-loop multi-rate identification and OCC design for VVT actuators.",
     )
@@ -56,15 +80,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     if func is None:
         parser.print_help()
         return 2
+    kind = getattr(args, "kind", None) if args.command == "design" else None
+    where = " ".join(x for x in ("vvtlab", args.command, kind) if x)
     try:
         return int(func(args) or 0)
-    except (CliError, ValueError, TypeError, FileNotFoundError, KeyError) as exc:
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"vvtlab {args.command}: error: {msg}", file=sys.stderr)
+    except (CliError, ValueError, TypeError, FileNotFoundError, KeyError, OSError) as exc:
+        # bad input (named vvtlab errors are ValueErrors), missing or unwritable files
+        print(f"{where}: error: {_message(exc)}", file=sys.stderr)
         return 2
-    except OSError as exc:
-        print(f"vvtlab {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+    except KeyboardInterrupt:
+        print(f"{where}: interrupted; nothing was written", file=sys.stderr)
+        return 130
+    except BaseException as exc:  # the guard: never a traceback
+        if isinstance(exc, SystemExit):
+            raise
+        print(f"{where}: internal error: {type(exc).__name__}: {_message(exc)} "
+              f"({REPORT_HINT})", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -9,7 +9,25 @@ from typing import Any
 
 import numpy as np
 
+from vvtlab.cli._common import finite_float
+
 __all__ = ["register", "run"]
+
+
+def _dumps(obj: Any) -> str:
+    """Strict JSON: NaN and infinities (an unsettled step) become null."""
+    def clean(x: Any) -> Any:
+        if isinstance(x, float | np.floating):
+            return float(x) if np.isfinite(x) else None
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, list | tuple):
+            return [clean(v) for v in x]
+        if isinstance(x, np.integer):
+            return int(x)
+        return x
+
+    return json.dumps(clean(obj), allow_nan=False)
 
 
 def register(sub: Any) -> argparse.ArgumentParser:
@@ -25,18 +43,18 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--signal", default="y",
                    help="output channel to assess: y (measured, default), phase_true, or "
                         "an event channel such as phase (held onto the tick grid)")
-    p.add_argument("--band", type=float, default=1.0, help="settling band, °CA (1)")
+    p.add_argument("--band", type=finite_float, default=1.0, help="settling band, °CA (1)")
     p.add_argument("--final", choices=("response", "reference"), default="response",
                    help="final value: mean response over --final-window (default) or "
                         "the reference level")
-    p.add_argument("--final-window", type=float, default=0.25,
+    p.add_argument("--final-window", type=finite_float, default=0.25,
                    help="averaging window for final values, s (0.25)")
     p.add_argument("--skip-first", action="store_true", help="ignore the first transition")
     p.add_argument("--cycles", type=int, default=None,
                    help="report the error y - r at the end of N engine cycles instead")
-    p.add_argument("--start", type=float, default=None,
+    p.add_argument("--start", type=finite_float, default=None,
                    help="transition start for --cycles, s (default: first change of r)")
-    p.add_argument("--sine-hz", type=float, default=None,
+    p.add_argument("--sine-hz", type=finite_float, default=None,
                    help="report gain and phase lag at this frequency instead")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=run)
@@ -72,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
         rpm = float(np.median(rec.fast["rpm"]))
         ce = metrics.cycle_errors(t, y, r, rpm=rpm, start=args.start, n_cycles=args.cycles)
         if args.json:
-            print(json.dumps({"start": ce.start, "rpm": ce.rpm, "times": ce.times.tolist(),
+            print(_dumps({"start": ce.start, "rpm": ce.rpm, "times": ce.times.tolist(),
                               "errors": ce.errors.tolist(), "mean_abs": ce.mean_abs}))
         else:
             print(f"end-of-cycle error y - r (°CA), {rpm:g} rpm, start {ce.start:g} s")
@@ -83,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     if args.sine_hz is not None:
         fit = metrics.sinusoid_fit(t, y, r, frequency=args.sine_hz)
         if args.json:
-            print(json.dumps({"frequency": fit.frequency, "gain": fit.gain,
+            print(_dumps({"frequency": fit.frequency, "gain": fit.gain,
                               "phase_lag_deg": fit.phase_lag, "periods": fit.periods}))
         else:
             print(f"{fit.frequency:g} Hz: gain {fit.gain:.3f}, phase lag "
@@ -92,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     rep = metrics.step_metrics(t, y, r, u=u, band=args.band, final=args.final,
                                final_window=args.final_window, skip_first=args.skip_first)
     if args.json:
-        print(json.dumps({"steps": [s.__dict__ for s in rep.steps],
+        print(_dumps({"steps": [s.__dict__ for s in rep.steps],
                           "advance": rep.advance.__dict__, "retard": rep.retard.__dict__}))
         return 0
     print(f"{'t0 (s)':>8} {'dir':>8} {'step':>7} {'overshoot':>9} {'rise (s)':>8} "

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from vvtlab.cli._common import finite_float, outputs_for
 from vvtlab.io import Record, write_record
 from vvtlab.signals import inverse_prbs, prbs
 
@@ -18,10 +19,11 @@ def register(sub: Any) -> argparse.ArgumentParser:
         description="Write a PRBS excitation as columns t,r (CSV) or arrays (NPZ), "
                     "chosen by the output file's extension.")
     p.add_argument("--order", type=int, required=True, help="PRBS order n (2..20)")
-    p.add_argument("--amplitude", type=float, required=True, help="level a > 0 (e.g. °CA)")
+    p.add_argument("--amplitude", type=finite_float, required=True, help="level a > 0 (e.g. °CA)")
     p.add_argument("--periods", type=int, default=1, help="whole periods (default 1)")
-    p.add_argument("--offset", type=float, default=0.0, help="constant added (default 0)")
-    p.add_argument("--dt", type=float, default=0.005, help="sample period, s (default 0.005)")
+    p.add_argument("--offset", type=finite_float, default=0.0, help="constant added (default 0)")
+    p.add_argument("--dt", type=finite_float, default=0.005,
+                   help="sample period, s (default 0.005)")
     p.add_argument("--kind", choices=("inverse", "plain"), default="inverse",
                    help="inverse PRBS (thesis eq. 2.5, default) or plain m-sequence")
     p.add_argument("-o", "--output", required=True, help="output file (.csv or .npz)")
@@ -30,10 +32,15 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    with outputs_for({"-o": args.output}):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     gen = inverse_prbs if args.kind == "inverse" else prbs
-    r = gen(args.order, amplitude=args.amplitude, periods=args.periods, offset=args.offset)
     if not (np.isfinite(args.dt) and args.dt > 0):
         raise ValueError(f"--dt must be a positive sample period in s, got {args.dt}")
+    r = gen(args.order, amplitude=args.amplitude, periods=args.periods, offset=args.offset)
     rec = Record(dt=args.dt, fast={"r": r},
                  metadata={"kind": f"{args.kind} PRBS", "order": str(args.order),
                            "amplitude": repr(args.amplitude), "periods": str(args.periods),

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from vvtlab.cli._common import check_figure, finite_float, outputs_for
 from vvtlab.cli._main import CliError
 
 __all__ = ["parse_reference", "register", "run"]
@@ -28,7 +29,15 @@ def _floats(body: str, n_min: int, n_max: int, kind: str) -> list[float]:
     if not n_min <= len(vals) <= n_max:
         want = str(n_min) if n_min == n_max else f"{n_min}..{n_max}"
         raise ValueError(f"--reference {kind}: expected {want} numbers, got {len(vals)}")
+    if not all(np.isfinite(vals)):
+        raise ValueError(f"--reference {kind}: numbers must be finite, got {body!r}")
     return vals
+
+
+def _at_least(value: float, low: float, what: str, kind: str, *, strict: bool) -> None:
+    if value < low or (strict and value == low):
+        raise ValueError(f"--reference {kind}: {what} must be {'>' if strict else '>='} "
+                         f"{low:g}, got {value:g}")
 
 
 def parse_reference(spec: str, t: np.ndarray, *, rpm: float) -> np.ndarray:
@@ -48,15 +57,22 @@ def parse_reference(spec: str, t: np.ndarray, *, rpm: float) -> np.ndarray:
         return np.full(t.size, v)
     if kind == "step":
         a, b, ts = _floats(body, 3, 3, kind)
+        _at_least(ts, 0.0, "TIME (s)", kind, strict=False)
         return signals.steps(t, [a, b], [ts])
     if kind == "square":
         lo, hi, per = _floats(body, 3, 3, kind)
+        _at_least(per, 0.0, "PERIOD (s)", kind, strict=True)
         return signals.square_wave(t, lo, hi, per)
     if kind == "sine":
         mean, amp, f = _floats(body, 3, 3, kind)
+        _at_least(f, 0.0, "FREQ_HZ", kind, strict=True)
+        if t.size > 1 and f >= 0.5 / float(t[1] - t[0]):
+            raise ValueError(f"--reference sine: FREQ_HZ {f:g} is at or above the Nyquist "
+                             f"frequency {0.5 / float(t[1] - t[0]):g} Hz of the tick")
         return signals.sinusoid(t, amplitude=amp, frequency=f, mean=mean)
     if kind == "hcci":
         init, change, start = _floats(body, 3, 3, kind)
+        _at_least(start, 0.0, "START (s)", kind, strict=False)
         return signals.si_hcci_transition(t, rpm=rpm, start=start, initial=init,
                                           change=change)
     if kind == "prbs":
@@ -107,26 +123,27 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
     p.add_argument("--plant", required=True,
                    help=f"plant name: {', '.join(plant_names())}")
-    p.add_argument("--rpm", type=float, default=1500.0, help="engine speed, rpm (default 1500)")
-    p.add_argument("--oil-psi", type=float, default=None, help="oil pressure, psi (plants "
+    p.add_argument("--rpm", type=finite_float, default=1500.0,
+                   help="engine speed, rpm (default 1500)")
+    p.add_argument("--oil-psi", type=finite_float, default=None, help="oil pressure, psi (plants "
                    "that take it)")
     p.add_argument("--plant-option", type=_option, action="append", default=[],
                    metavar="KEY=VALUE", help="further plant option (repeatable)")
     ctrl = p.add_mutually_exclusive_group(required=True)
     ctrl.add_argument("--controller", help="controller model file (JSON, e -> u)")
-    ctrl.add_argument("--gain", type=float, help="proportional controller gain")
+    ctrl.add_argument("--gain", type=finite_float, help="proportional controller gain")
     ctrl.add_argument("--open-loop", action="store_true",
                       help="no controller: the reference is the command")
     p.add_argument("--feedforward", default="none",
                    help="'none' (default), 'evvt[:TAU]' (4.32)-(4.33), or 'half-speed' (4.38)")
     p.add_argument("--reference", required=True, help=_REF_HELP)
-    p.add_argument("--duration", type=float, required=True, help="run length, s")
-    p.add_argument("--dt", type=float, default=0.005, help="controller tick, s (0.005)")
+    p.add_argument("--duration", type=finite_float, required=True, help="run length, s")
+    p.add_argument("--dt", type=finite_float, default=0.005, help="controller tick, s (0.005)")
     p.add_argument("--events-per-cycle", type=int, default=4,
                    help="cam samples per engine cycle (4)")
-    p.add_argument("--quantization", type=float, default=1.0,
+    p.add_argument("--quantization", type=finite_float, default=1.0,
                    help="measurement resolution, °CA (1; 0 = off)")
-    p.add_argument("--initial-phase", type=float, default=None, help="start phase, °CA")
+    p.add_argument("--initial-phase", type=finite_float, default=None, help="start phase, °CA")
     p.add_argument("--seed", type=int, default=0, help="random seed (0)")
     p.add_argument("-o", "--output", required=True, help="output record file")
     p.add_argument("--plot", default=None, help="also write a figure (e.g. run.png)")
@@ -156,6 +173,14 @@ def _feedforward(spec: str, dt: float) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_figure(args.plot, "--plot")
+    ref_file = args.reference.partition(":")[2] if args.reference.strip().lower().startswith(
+        "file:") else None
+    with outputs_for({"-o": args.output, "--plot": args.plot}, inputs=[args.controller, ref_file]):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from vvtlab.io import load_model, write_record
     from vvtlab.plants import make_plant
     from vvtlab.signals import time_grid
@@ -165,10 +190,6 @@ def run(args: argparse.Namespace) -> int:
         if not (np.isfinite(val) and val > 0):
             raise ValueError(f"{name} must be a positive number, got {val}")
     out = Path(args.output)
-    for opt, target in (("-o", args.output), ("--plot", args.plot)):
-        if target is not None and not Path(target).resolve().parent.is_dir():
-            raise FileNotFoundError(f"{opt}: output folder does not exist: "
-                                    f"{Path(target).parent}")
     options = dict(args.plant_option)
     options["rpm"] = args.rpm
     if args.oil_psi is not None:
@@ -183,6 +204,11 @@ def run(args: argparse.Namespace) -> int:
         controller = args.gain
     else:
         controller = None
+    from vvtlab._validate import check_samples
+    from vvtlab.simulation import MAX_TICKS
+
+    check_samples(args.duration / args.dt, "simulate", f"--duration {args.duration:g} s at "
+                  f"--dt {args.dt:g} s", limit=MAX_TICKS)
     t = time_grid(args.duration, args.dt)
     ref = parse_reference(args.reference, t, rpm=args.rpm)
     res = simulate(plant, controller, ref, duration=args.duration, dt=args.dt, rpm=args.rpm,

@@ -9,6 +9,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vvtlab._validate import check_number
 from vvtlab.design._errors import (
     OCCInfeasibleError,
     OCCNotConvergedError,
@@ -354,10 +355,8 @@ def occ(plant: control.StateSpace, *, ybar: ArrayLike, W: ArrayLike, V: ArrayLik
     """
     if integrator not in _INTEGRATORS:
         raise ValueError(f"integrator must be one of {_INTEGRATORS}, got {integrator!r}")
-    if not (isinstance(kappa, (int, float)) and np.isfinite(kappa) and kappa > 0):
-        raise ValueError(f"kappa must be a positive finite number, got {kappa!r}")
-    if not (isinstance(tol, (int, float)) and 0 < tol < 1):
-        raise ValueError(f"tol must be in (0, 1), got {tol!r}")
+    kappa = check_number(kappa, "kappa", lo=0, lo_open=True, what="a positive number")
+    tol = check_number(tol, "tol", lo=0, lo_open=True, hi=1, what="a number")
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
     if not q_max_ratio > 1:

@@ -8,6 +8,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vvtlab._validate import real_array
 from vvtlab.design._errors import NotDetectableError, NotStabilizableError
 
 __all__ = [
@@ -36,7 +37,8 @@ def plant_matrices(plant: Any, name: str = "plant", *,
                         f"{type(plant).__name__}")
     if plant.dt is True:
         raise ValueError(f"{name}: dt must be 0 (continuous) or a sample period in s, got True")
-    A, B, C, D = (np.asarray(x, dtype=float) for x in (plant.A, plant.B, plant.C, plant.D))
+    A, B, C, D = (real_array(x, f"{name}: matrix {k}")
+                  for k, x in zip("ABCD", (plant.A, plant.B, plant.C, plant.D), strict=True))
     if A.shape[0] == 0 and not allow_static:
         raise ValueError(f"{name} must have at least one state")
     for label, arr in (("A", A), ("B", B), ("C", C), ("D", D)):
@@ -48,7 +50,7 @@ def plant_matrices(plant: Any, name: str = "plant", *,
 def as_matrix(value: ArrayLike, shape: tuple[int, int], name: str) -> NDArray[np.float64]:
     """Coerce to a float matrix of exactly ``shape`` (a (k,) vector is taken as a row if
     shape[0] == 1, a column if shape[1] == 1)."""
-    arr = np.asarray(value, dtype=float)
+    arr = real_array(value, name)
     if arr.ndim == 0:
         arr = arr.reshape(1, 1)
     elif arr.ndim == 1:
@@ -65,7 +67,7 @@ def as_psd(value: ArrayLike, size: int, name: str, *, definite: bool) -> NDArray
 
     A scalar means ``value * I``, a vector of length ``size`` a diagonal matrix.
     """
-    arr = np.asarray(value, dtype=float)
+    arr = real_array(value, name)
     if arr.ndim == 0:
         arr = float(arr) * np.eye(size)
     elif arr.ndim == 1:

@@ -18,6 +18,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vvtlab._validate import real_array
 from vvtlab.signals import mseq_period
 
 __all__ = [
@@ -83,10 +84,7 @@ class MarkovEstimate:
 
 
 def _as_2d(x: ArrayLike, name: str) -> NDArray[np.float64]:
-    try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name} must be a numeric array, got {type(x).__name__}") from exc
+    arr = real_array(x, name)  # complex data refused, not cast to its real part
     if arr.ndim == 1:
         arr = arr[:, None]
     if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:

@@ -21,8 +21,7 @@ import stat
 import sys
 import warnings
 import zipfile
-from collections.abc import Iterator
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Literal
 

@@ -5,8 +5,9 @@ asammdf or scipy) or make it allocate gigabytes.  :func:`read_isolated` runs
 the reader in a fresh child interpreter (``subprocess``, never a fork of a
 threaded server, and never a re-import of the caller's main module), caps the
 child's address space with ``RLIMIT_AS`` and its run time with a timeout,
-and passes the channels back as arrays (JSON + NPZ on a pipe, no pickle).  A crash, a time-out or a memory overrun becomes
-a one-line :class:`~vvtlab.io.RecordReadError` naming the file and the reader.
+and passes the channels back as arrays (JSON + NPZ on a pipe, no pickle).  A
+crash, a time-out or a memory overrun becomes a one-line
+:class:`~vvtlab.io.RecordReadError` naming the file and the reader.
 """
 
 from __future__ import annotations
@@ -174,7 +175,8 @@ def _child_env() -> dict[str, str]:
 
 
 def _run_child(path: Path, kind: str, request: bytes, limits: ReadLimits) -> bytes:
-    cmd = [sys.executable, "-c", _CHILD_CODE.format(pkg=str(Path(__file__).resolve().parents[1]))]
+    pkg = str(Path(__file__).resolve().parents[1])
+    cmd = [sys.executable, "-c", _CHILD_CODE.format(pkg=pkg)]
     proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             stderr=subprocess.DEVNULL, env=_child_env())
     try:

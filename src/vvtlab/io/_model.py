@@ -11,23 +11,41 @@ from typing import Any
 import control
 import numpy as np
 
+from vvtlab._validate import check_integer, one_line
 from vvtlab.io._atomic import atomic_write_text
+from vvtlab.io._errors import ModelFileError
 
-__all__ = ["MODEL_FORMAT", "MODEL_VERSION", "load_model", "model_from_dict", "model_to_dict",
-           "save_model"]
+__all__ = ["MAX_CHANNELS", "MAX_STATES", "MODEL_FORMAT", "MODEL_VERSION", "load_model",
+           "model_from_dict", "model_to_dict", "save_model"]
 
 MODEL_FORMAT = "vvtlab-model"
 MODEL_VERSION = 1
+#: Largest model a file may hold: states, and inputs/outputs (a 2000-state A is 32 MB).
+MAX_STATES = 2000
+MAX_CHANNELS = 1000
+#: Largest model file read, bytes.
+MAX_FILE_BYTES = 256 * 2**20
 
 
 def _matrix(value: Any, shape: tuple[int, int], name: str, where: str) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    try:
+        raw = np.asarray(value)
+        if raw.dtype.kind == "c":
+            raise ModelFileError(where, f"matrix {name} is complex, expected real numbers")
+        if raw.dtype.kind not in "fiu" and raw.size:
+            raise ModelFileError(where, f"matrix {name} must be a list of rows of numbers")
+        arr = np.asarray(raw, dtype=float)
+    except (ValueError, TypeError) as exc:
+        if isinstance(exc, ModelFileError):
+            raise
+        raise ModelFileError(where, f"matrix {name} must be a list of rows of numbers "
+                             "(rows of equal length)") from None
     if arr.size == 0:
         arr = np.zeros(shape)
     if arr.shape != shape:
-        raise ValueError(f"{where}: matrix {name} has shape {arr.shape}, expected {shape}")
+        raise ModelFileError(where, f"matrix {name} has shape {arr.shape}, expected {shape}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{where}: matrix {name} contains NaN or Inf")
+        raise ModelFileError(where, f"matrix {name} contains NaN or Inf")
     return arr
 
 
@@ -58,24 +76,41 @@ def model_to_dict(model: control.StateSpace | control.TransferFunction, *,
     }
 
 
+def _shapes_and_dt(data: Mapping[str, Any], source: str) -> tuple[int, int, int, float]:
+    shapes = data.get("shapes")
+    if not isinstance(shapes, Mapping):
+        raise ModelFileError(source, "model file lacks a 'shapes' entry {\"n\": ..., \"m\": ..., "
+                             "\"p\": ...}")
+    dims = []
+    for key, top in (("n", MAX_STATES), ("m", MAX_CHANNELS), ("p", MAX_CHANNELS)):
+        try:
+            dims.append(check_integer(shapes.get(key), f"shapes.{key}", lo=0))
+        except (TypeError, ValueError) as exc:
+            raise ModelFileError(source, exc) from None
+        if dims[-1] > top:
+            raise ModelFileError(source, f"shapes.{key} = {dims[-1]} is larger than vvtlab "
+                                 f"reads (at most {top})")
+    dt = data.get("dt")
+    if isinstance(dt, bool) or not isinstance(dt, int | float) or not np.isfinite(dt) \
+            or dt < 0:
+        raise ModelFileError(source, f"dt must be 0 (continuous) or a positive sample period "
+                             f"in s, got {one_line(repr(dt), 60)}")
+    return dims[0], dims[1], dims[2], float(dt)
+
+
 def model_from_dict(data: Mapping[str, Any], *, source: str = "model") -> control.StateSpace:
-    """Inverse of :func:`model_to_dict`; validates the schema."""
+    """Inverse of :func:`model_to_dict`; validates the schema (:class:`ModelFileError`)."""
     if not isinstance(data, Mapping) or data.get("format") != MODEL_FORMAT:
-        raise ValueError(f"{source}: not a vvtlab model file (missing "
-                         f"\"format\": \"{MODEL_FORMAT}\")")
-    if data.get("version") != MODEL_VERSION:
-        raise ValueError(f"{source}: unsupported model file version {data.get('version')!r}, "
-                         f"expected {MODEL_VERSION}")
+        raise ModelFileError(source, f"not a vvtlab model file (missing "
+                             f"\"format\": \"{MODEL_FORMAT}\")")
+    if data.get("version") != MODEL_VERSION or isinstance(data.get("version"), bool):
+        raise ModelFileError(source, f"unsupported model file version "
+                             f"{one_line(repr(data.get('version')), 40)}, expected "
+                             f"{MODEL_VERSION}")
     if data.get("kind") != "statespace":
-        raise ValueError(f"{source}: unsupported model kind {data.get('kind')!r}")
-    try:
-        shapes = data["shapes"]
-        n, m, p = int(shapes["n"]), int(shapes["m"]), int(shapes["p"])
-        dt = float(data["dt"])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"{source}: model file lacks a valid 'shapes' or 'dt' entry") from exc
-    if dt < 0 or not np.isfinite(dt):
-        raise ValueError(f"{source}: dt must be 0 or a positive sample period, got {dt}")
+        raise ModelFileError(source, f"unsupported model kind "
+                             f"{one_line(repr(data.get('kind')), 40)}")
+    n, m, p, dt = _shapes_and_dt(data, source)
     A = _matrix(data.get("A", []), (n, n), "A", source)
     B = _matrix(data.get("B", []), (n, m), "B", source)
     C = _matrix(data.get("C", []), (p, n), "C", source)
@@ -84,9 +119,12 @@ def model_from_dict(data: Mapping[str, Any], *, source: str = "model") -> contro
     for key, count, arg in (("inputs", m, "inputs"), ("outputs", p, "outputs"),
                             ("states", n, "states")):
         labels = data.get(key)
-        if labels is not None and len(labels) == count and count > 0:
-            kwargs[arg] = [str(x) for x in labels]
-    return control.StateSpace(A, B, C, D, dt, **kwargs)
+        if isinstance(labels, list) and len(labels) == count and count > 0:
+            kwargs[arg] = [one_line(x, 100) for x in labels]
+    try:
+        return control.StateSpace(A, B, C, D, dt, **kwargs)
+    except (ValueError, TypeError) as exc:
+        raise ModelFileError(source, f"not a valid state-space model ({exc})") from None
 
 
 def save_model(path: str | os.PathLike[str], model: control.StateSpace | control.TransferFunction,
@@ -121,6 +159,28 @@ def save_model(path: str | os.PathLike[str], model: control.StateSpace | control
     return Path(path)
 
 
+def _read_json(path: str | os.PathLike[str]) -> Any:
+    p = Path(path)
+    if not p.is_file():
+        if not p.exists():
+            raise FileNotFoundError(f"no such file: {p}")
+        raise ModelFileError(p, "is not a regular file (a directory, FIFO or device)")
+    size = p.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise ModelFileError(p, f"is {size / 2**20:.0f} MiB; model files are at most "
+                             f"{MAX_FILE_BYTES / 2**20:.0f} MiB")
+    try:
+        return json.loads(p.read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ModelFileError(p, f"not UTF-8 text (byte at offset {exc.start})") from None
+    except json.JSONDecodeError as exc:
+        raise ModelFileError(p, f"not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    except RecursionError:
+        raise ModelFileError(p, "not a model file (JSON nested too deeply)") from None
+    except OSError as exc:
+        raise ModelFileError(p, f"cannot be read ({exc.strerror})") from None
+
+
 def load_model(path: str | os.PathLike[str]) -> control.StateSpace:
     """Read a JSON model file written by :func:`save_model` into a ``control.StateSpace``.
 
@@ -128,19 +188,15 @@ def load_model(path: str | os.PathLike[str]) -> control.StateSpace:
     ------
     FileNotFoundError
         If ``path`` does not exist.
-    ValueError
-        If the file is not valid JSON or not a vvtlab model file.
+    ModelFileError
+        (a ``ValueError``) If the file is not valid JSON or not a vvtlab model
+        file (wrong schema, field types, sizes); the message names the file.
     """
-    p = Path(path)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{p}: not valid JSON ({exc.msg} at line {exc.lineno})") from exc
-    return model_from_dict(data, source=str(p))
+    return model_from_dict(_read_json(path), source=str(path))
 
 
 def load_model_metadata(path: str | os.PathLike[str]) -> dict[str, Any]:
     """The ``metadata`` entry of a model file."""
-    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    data = _read_json(path)
     meta = data.get("metadata", {}) if isinstance(data, dict) else {}
-    return dict(meta)
+    return dict(meta) if isinstance(meta, dict) else {}

@@ -59,6 +59,28 @@ def _fit(tt: NDArray[np.float64], x: NDArray[np.float64], w: float
     return complex(coef[1], coef[2]), float(coef[0]), x - basis @ coef
 
 
+#: Share of the reference's RMS variation its fundamental at the test frequency must
+#: carry (a sine: 1, a square wave at that frequency: 0.90).
+MIN_FUNDAMENTAL_SHARE = 0.5
+
+
+def _check_contains(tt: NDArray[np.float64], r: NDArray[np.float64], r1: complex, f: float,
+                    func: str) -> None:
+    """Refuse a frequency the reference does not oscillate at (the gain would be noise)."""
+    dev = r - np.mean(r)
+    rms = float(np.sqrt(np.mean(dev**2)))
+    share = abs(r1) / (np.sqrt(2.0) * rms) if rms > 0 else 0.0
+    if share >= MIN_FUNDAMENTAL_SHARE:
+        return
+    spec = np.abs(np.fft.rfft(dev))
+    freqs = np.fft.rfftfreq(dev.size, d=float(np.median(np.diff(tt))))
+    peak = float(freqs[int(np.argmax(spec[1:])) + 1]) if spec.size > 1 and rms > 0 else 0.0
+    where = f"; its strongest component is near {peak:.3g} Hz" if peak > 0 else ""
+    raise ValueError(f"{func}: r does not oscillate at {f:g} Hz (the fundamental carries "
+                     f"{100 * share:.0f} % of its variation, at least "
+                     f"{100 * MIN_FUNDAMENTAL_SHARE:.0f} % needed){where}")
+
+
 def sinusoid_fit(t: Any, y: Any, r: Any, *, frequency: float,
                  t_start: float | None = None) -> SinusoidFit:
     """Gain and phase lag of ``y`` relative to ``r`` at ``frequency``.
@@ -85,7 +107,10 @@ def sinusoid_fit(t: Any, y: Any, r: Any, *, frequency: float,
     Raises
     ------
     ValueError
-        Less than one whole period in the window, bad lengths.
+        Less than one whole period in the window, bad lengths, a frequency at
+        or above Nyquist, or a reference that does not oscillate at
+        ``frequency`` (its fundamental carries less than
+        ``MIN_FUNDAMENTAL_SHARE`` of its RMS variation).
 
     Notes
     -----
@@ -100,6 +125,10 @@ def sinusoid_fit(t: Any, y: Any, r: Any, *, frequency: float,
     yy = as_series(y, "y", func, tt.size)
     rr = as_series(r, "r", func, tt.size)
     f = positive(frequency, "frequency", func)
+    dt = float(np.median(np.diff(tt)))
+    if f >= 0.5 / dt:
+        raise ValueError(f"{func}: frequency {f:g} Hz is at or above the Nyquist frequency "
+                         f"{0.5 / dt:g} Hz of samples every {dt:g} s")
     period = 1.0 / f
     span = tt[-1] - tt[0]
     if t_start is None:
@@ -118,8 +147,7 @@ def sinusoid_fit(t: Any, y: Any, r: Any, *, frequency: float,
     w = 2 * np.pi * f
     r1, r0, _ = _fit(tt[sel], rr[sel], w)
     y1, y0, res = _fit(tt[sel], yy[sel], w)
-    if abs(r1) == 0:
-        raise ValueError(f"{func}: r has no component at {f} Hz")
+    _check_contains(tt[sel], rr[sel], r1, f, func)
     lag = float(np.degrees(np.angle(r1) - np.angle(y1)))
     lag = (lag + 90.0) % 360.0 - 90.0
     return SinusoidFit(frequency=f, gain=abs(y1) / abs(r1), phase_lag=lag,

@@ -7,6 +7,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._validate import check_samples
+
 __all__ = ["MSEQ_TAPS", "inverse_prbs", "mseq", "mseq_period", "prbs"]
 
 #: Non-zero coefficients ``a_i`` of the PRBS polynomial for each order ``n``:
@@ -155,6 +157,7 @@ def prbs(order: int, amplitude: float = 1.0, periods: int = 1,
     n = _check_order(order, "prbs")
     a = _check_amplitude(amplitude, "prbs")
     p = _check_periods(periods, "prbs")
+    check_samples(float(p) * ((1 << n) - 1), "prbs", f"order {n} x {p} periods")
     one = (-a + 2.0 * a * mseq(n).astype(np.float64))
     return np.tile(one, p) + float(offset)
 
@@ -201,6 +204,7 @@ def inverse_prbs(order: int, amplitude: float = 1.0, periods: int = 1,
     n = _check_order(order, "inverse_prbs")
     a = _check_amplitude(amplitude, "inverse_prbs")
     p = _check_periods(periods, "inverse_prbs")
+    check_samples(2.0 * p * ((1 << n) - 1), "inverse_prbs", f"order {n} x {p} periods")
     m = (1 << n) - 1
     u_hat = np.tile(mseq(n), 2)  # 2m samples of the m-periodic sequence
     s_pos = (np.arange(2 * m) % 2) == 0  # s(k) = +a

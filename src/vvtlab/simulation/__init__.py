@@ -9,6 +9,8 @@ Controller, Feedforward, LinearController, as_controller
     The controller / feedforward protocols and the LTI adapter.
 SpeedProfile, speed_profile, crank_event_times
     Engine speed over time and the crank-event (cam sample) times.
+MAX_TICKS, MAX_RPM
+    Size limits of one run (ticks and crank events; engine speed).
 """
 
 from vvtlab.simulation._controller import (
@@ -18,9 +20,11 @@ from vvtlab.simulation._controller import (
     as_controller,
 )
 from vvtlab.simulation._engine import SpeedProfile, crank_event_times, speed_profile
-from vvtlab.simulation._simulate import SimulationResult, simulate
+from vvtlab.simulation._simulate import MAX_RPM, MAX_TICKS, SimulationResult, simulate
 
 __all__ = [
+    "MAX_RPM",
+    "MAX_TICKS",
     "Controller",
     "Feedforward",
     "LinearController",

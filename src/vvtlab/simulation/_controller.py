@@ -9,6 +9,7 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._validate import check_number, real_array
 from vvtlab.plants._linear import affine_kernel, dot_kernel
 
 __all__ = ["Controller", "Feedforward", "LinearController", "as_controller"]
@@ -151,14 +152,19 @@ def as_controller(controller: Any, dt: float) -> tuple[Any, str]:
             raise ValueError(f"simulate: controller is discrete at dt={kdt} s but the "
                              f"controller tick is dt={dt} s; resample it first")
         ss = control.ss(controller)
-        return LinearController(np.asarray(ss.A), np.asarray(ss.B), np.asarray(ss.C),
-                                np.asarray(ss.D)), how
+        mats = [real_array(x, f"simulate: controller matrix {k}")
+                for k, x in zip("ABCD", (ss.A, ss.B, ss.C, ss.D), strict=True)]
+        if not all(np.all(np.isfinite(x)) for x in mats):
+            raise ValueError("simulate: the controller's matrices contain NaN or Inf")
+        return LinearController(*mats), how
     if isinstance(controller, Real) and not isinstance(controller, bool):
-        k = float(controller)
+        k = check_number(controller, "simulate: controller gain")
         return LinearController(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
                                 np.array([[k]])), "gain"
     if isinstance(controller, np.ndarray | list | tuple):
-        K = np.atleast_2d(np.asarray(controller, dtype=float))
+        K = np.atleast_2d(real_array(controller, "simulate: controller gain"))
+        if not np.all(np.isfinite(K)):
+            raise ValueError("simulate: controller gain contains NaN or Inf")
         if K.ndim != 2:
             raise TypeError("simulate: a gain controller must be a number or an (m, p) "
                             f"array, got shape {np.shape(controller)}")

@@ -12,6 +12,7 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._validate import check_number, check_samples, real_array
 from vvtlab.plants import LinearPlant, Plant
 from vvtlab.simulation._controller import LinearController, as_controller
 from vvtlab.simulation._engine import crank_event_times, speed_profile
@@ -19,6 +20,10 @@ from vvtlab.simulation._engine import crank_event_times, speed_profile
 __all__ = ["SimulationResult", "simulate"]
 
 _F = NDArray[np.float64]
+#: Largest run simulate accepts: ticks (and crank events), 2.8 h at 5 ms.
+MAX_TICKS = 2_000_000
+#: Fastest engine speed simulate accepts, rpm.
+MAX_RPM = 100_000.0
 
 
 @dataclass(frozen=True)
@@ -159,9 +164,9 @@ def _signal_on_grid(sig: Any, t: _F, width: int, name: str) -> _F:
         if out.ndim == 0:
             out = np.full(n, float(out))
     elif isinstance(sig, Real) and not isinstance(sig, bool):
-        out = np.full((n, width), float(sig))
+        out = np.full((n, width), check_number(sig, f"simulate: {name}"))
     elif isinstance(sig, np.ndarray | list | tuple):
-        out = np.asarray(sig, dtype=float)
+        out = real_array(sig, f"simulate: {name}")
     else:
         raise TypeError(f"simulate: {name} must be an array on the tick grid, a number or a "
                         f"callable of t, got {type(sig).__name__}")
@@ -364,6 +369,8 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
         raise ValueError(f"simulate: quantization must be a number >= 0 (°CA), "
                          f"got {quantization!r}")
     q = float(quantization)
+    check_samples(duration / dt, "simulate", f"duration {duration:g} s at dt {dt:g} s",
+                  limit=MAX_TICKS)
     n = int(np.floor(duration / dt + 1e-9))
     if n < 1:
         raise ValueError(f"simulate: duration must cover at least one tick of dt={dt} s, "
@@ -393,6 +400,12 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
                         f"{m} inputs")
     ref = _signal_on_grid(reference, t, p if closed else m, "reference")
     prof = speed_profile(rpm, t)
+    top = float(np.max(prof.knot_rpm)) if np.size(prof.knot_rpm) else 0.0
+    if top > MAX_RPM:
+        raise ValueError(f"simulate: rpm {top:g} is beyond any engine (at most {MAX_RPM:g})")
+    check_samples(top / 120.0 * float(events_per_cycle) * duration, "simulate",
+                  f"{duration:g} s at {top:g} rpm and {events_per_cycle} events per cycle "
+                  "(crank events)", limit=MAX_TICKS)
     rpm_t = prof(t) if not prof.constant else np.full(n, prof.knot_rpm[0])
     ev_t = crank_event_times(prof, float(t[-1]), events_per_cycle=events_per_cycle,
                              offset=float(event_offset))
@@ -407,7 +420,9 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
               np.asarray(plant.input_limits[1], dtype=float).reshape(m))
     gen = rng if rng is not None else np.random.default_rng(seed)
     init = None if initial_phase is None else np.broadcast_to(
-        np.asarray(initial_phase, dtype=float), (p,)).copy()
+        real_array(initial_phase, "simulate: initial_phase"), (p,)).copy()
+    if init is not None and not np.all(np.isfinite(init)):
+        raise ValueError(f"simulate: initial_phase must be finite, got {initial_phase!r}")
     plant.reset(rng=gen, rpm=float(rpm_t[0]), phase=init)
     if ctrl is not None:
         ctrl.reset()
