@@ -24,11 +24,28 @@ def register(sub: Any) -> argparse.ArgumentParser:
     return p
 
 
-def run(args: argparse.Namespace) -> int:
-    from vvtlab.experiments import Progress, null_progress, publish_reproduction, reproduce
+#: Left in the output folder while a run is under way: a killed run leaves it behind.
+MARKER = "INCOMPLETE.txt"
 
-    res = reproduce(args.chapter, args.output, figures=not args.no_figures, seed=args.seed,
+
+def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from vvtlab.experiments import Progress, null_progress, publish_reproduction, reproduce
+    from vvtlab.io import atomic_write_text, check_output
+
+    out = Path(args.output)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"-o: {out} exists and is not a directory")
+    check_output(out / MARKER if out.is_dir() else out)
+    out.mkdir(parents=True, exist_ok=True)
+    marker = out / MARKER
+    atomic_write_text(marker, "vvtlab reproduce has not finished writing this folder (it "
+                      "is still running, or it was stopped); report.md and the figures here "
+                      "may be missing or stale.\n")
+    res = reproduce(args.chapter, out, figures=not args.no_figures, seed=args.seed,
                     progress=null_progress if args.quiet else Progress())
+    marker.unlink()
     counts = ", ".join(f"{k} {v}" for k, v in res.counts.items())
     if args.docs:
         print(f"published {publish_reproduction(res, args.docs)}")

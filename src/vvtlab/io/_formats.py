@@ -71,6 +71,16 @@ def _parse_header(text: str, source: str) -> dict[str, Any]:
         raise ValueError(f"{source}: corrupt vvtlab header ({exc.msg})") from exc
     if not isinstance(head, dict) or head.get("format") != _HEADER_TAG:
         raise ValueError(f"{source}: corrupt vvtlab header")
+    for key, kinds, what in (("dt", (int, float), "a number"), ("t0", (int, float), "a number"),
+                             ("fast", (list,), "a list of names"),
+                             ("events", (list,), "a list of names"),
+                             ("units", (dict,), "an object"), ("metadata", (dict,), "an object")):
+        value = head.get(key, {} if key in ("units", "metadata") else None)
+        if isinstance(value, bool) or not isinstance(value, kinds):
+            raise ValueError(f"{source}: corrupt vvtlab header: {key!r} must be {what}, got "
+                             f"{one_line(repr(value), 40)}")
+    if not all(isinstance(n, str) for n in [*head["fast"], *head["events"]]):
+        raise ValueError(f"{source}: corrupt vvtlab header: channel names must be strings")
     return head
 
 
@@ -416,7 +426,6 @@ def _quiet_parser() -> Iterator[None]:
             warnings.simplefilter("ignore")
             yield
     finally:
-        gc.collect()  # run the __del__ of half-built parser objects while silenced
         sys.unraisablehook = hook
         logger.disabled = disabled
 
@@ -439,23 +448,25 @@ def read_direct(path: Path, kind: str, *, dt: float | None = None,
     through.
     """
     source = str(path)
-    try:
-        with _quiet_parser():
+    err: BaseException | None = None
+    with _quiet_parser():
+        try:
             return _READERS[kind](path, dt=dt, time_column=time_column, limits=limits)
-    except RecordReadError:
-        raise
-    except KeyError as exc:
-        if time_column is not None and "time column" in str(exc):
-            raise
-        raise RecordReadError(source, kind, _problem(source, exc)) from None
-    except MemoryError:
-        raise RecordReadError(source, kind, "not enough memory to read the file; it may be "
-                              "malformed") from None
-    except RecursionError:
-        raise RecordReadError(source, kind, "nesting too deep; the file is malformed"
-                              ) from None
-    except Exception as exc:  # any parser failure on an untrusted file is a read error
-        raise RecordReadError(source, kind, _problem(source, exc)) from None
+        except KeyError as exc:
+            err = exc if time_column is not None and "time column" in str(exc) else \
+                RecordReadError(source, kind, _problem(source, exc))
+        except MemoryError:
+            err = RecordReadError(source, kind, "not enough memory to read the file (it may "
+                                  "be malformed; see ReadLimits.memory_bytes)")
+        except RecursionError:
+            err = RecordReadError(source, kind, "nesting too deep; the file is malformed")
+        except Exception as exc:  # any parser failure on an untrusted file is a read error
+            err = exc if isinstance(exc, RecordReadError) else \
+                RecordReadError(source, kind, _problem(source, exc))
+        # the parser's exception and its frames are gone here; collect the half-built
+        # objects now, while their __del__ noise is silenced
+        gc.collect(1)
+    raise err
 
 
 def _check_source(p: Path, kind: str, limits: ReadLimits) -> None:

@@ -1,0 +1,278 @@
+"""Byte-mutation fuzzing of vvtlab's readers (issue 16): every outcome a record or a named error.
+
+Run:  .venv/bin/python benchmarks/fuzz.py [--cases 3000] [--seed 1] [--formats csv,mdf]
+      (``make fuzz``; tests/test_fuzz.py runs a small slice of the same cases)
+
+Valid files written by vvtlab's own writers (CSV, NPZ, compressed and plain
+MATLAB v5, MDF4, a JSON model file) are mutated with a seeded
+``numpy.random.default_rng`` (byte overwrites, truncation, insertion,
+deletion, and for text formats hostile tokens such as ``nan``, ``1e400``, a
+long cell or deep nesting).  A worker process reads each case in-process
+(``vvtlab.io`` readers, ``load_model``) under the default memory limit; when
+the parser kills the worker (SIGSEGV in asammdf or scipy) or exceeds the time
+limit, the case is read again through ``read_record(..., isolate=True)``,
+which must turn it into a ``RecordReadError``.  Counted per format: records,
+named errors, crashes and time-outs contained by the isolated reader,
+tracebacks (any other exception: a bug) and interpreter crashes of the caller.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import select
+import subprocess
+import sys
+import tempfile
+import time
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FORMATS = ("csv", "npz", "mat", "matu", "mdf", "model")
+EXT = {"csv": ".csv", "npz": ".npz", "mat": ".mat", "matu": ".mat", "mdf": ".mf4",
+       "model": ".json"}
+READER = {"csv": "csv", "npz": "npz", "mat": "mat", "matu": "mat", "mdf": "mdf"}
+#: Time limit of one case, s (the isolated reader's ReadLimits.seconds as well).
+CASE_SECONDS = 20.0
+_TOKENS = (b"nan", b"inf", b"-inf", b"1e400", b"1e-400", b"x", b"", b'"', b"\xff\xfe",
+           b"1" * 140_000, b"[" * 200_000, b"true", b"null", b"2.7", b"-1", b"200000",
+           b"1j", b"{}", b"\r\n", b"\x00")
+
+
+# ----------------------------------------------------------------------------- inputs
+
+def base_files(folder: Path) -> dict[str, bytes]:
+    """The valid file of each format, written by vvtlab's writers (deterministic)."""
+    import control
+    import scipy.io
+
+    from vvtlab.io import EventChannel, Record, save_model, write_record
+
+    rng = np.random.default_rng(20261216)
+    rec = Record(dt=0.005, fast={"r": rng.standard_normal(120), "u": rng.standard_normal(120)},
+                 events={"phase": EventChannel(np.arange(30) * 0.02 + 0.001,
+                                               rng.standard_normal(30))},
+                 units={"phase": "degCA"}, metadata={"fuzz": "base"})
+    out: dict[str, bytes] = {}
+    for fmt in ("csv", "npz", "mat", "mdf"):
+        p = folder / f"base{EXT[fmt]}"
+        write_record(p, rec)
+        out[fmt] = p.read_bytes()
+    p = folder / "base_plain.mat"
+    scipy.io.savemat(p, {"t": rec.time, "r": rec["r"], "u": rec["u"], "phase": rec["phase"],
+                         "phase_t": rec.sample_times("phase")}, oned_as="column")
+    out["matu"] = p.read_bytes()
+    p = folder / "model.json"
+    save_model(p, control.ss([[-1.0, 0.5], [0.0, -2.0]], [[1.0], [0.0]], [[1.0, 0.0]],
+                             [[0.0]], 0.005), metadata={"fuzz": "base"})
+    out["model"] = p.read_bytes()
+    return out
+
+
+def mutate(data: bytes, fmt: str, rng: np.random.Generator) -> bytes:
+    """One seeded mutation of ``data``."""
+    buf = bytearray(data)
+    text = fmt in ("csv", "model")
+    op = int(rng.integers(0, 6 if text else 5))
+    n = len(buf)
+    if op == 0:  # overwrite 1..8 bytes
+        for _ in range(int(rng.integers(1, 9))):
+            buf[int(rng.integers(0, n))] = int(rng.integers(0, 256))
+    elif op == 1:  # truncate
+        del buf[int(rng.integers(0, n)):]
+    elif op == 2:  # insert random bytes
+        k = int(rng.integers(0, n))
+        buf[k:k] = rng.integers(0, 256, int(rng.integers(1, 65))).astype(np.uint8).tobytes()
+    elif op == 3:  # delete a span
+        k = int(rng.integers(0, n))
+        del buf[k:k + int(rng.integers(1, 257))]
+    elif op == 4:  # overwrite a 4- or 8-byte word with an extreme integer
+        k = int(rng.integers(0, max(n - 8, 1)))
+        word = int(rng.choice([0, 1, 2**31 - 1, 2**32 - 1, 2**63 - 1, 2**64 - 1]))
+        width = int(rng.choice([4, 8]))
+        buf[k:k + width] = (word % 2**(8 * width)).to_bytes(width, "little")
+    else:  # text: replace a token (number, name, bracket) by a hostile one
+        token = _TOKENS[int(rng.integers(0, len(_TOKENS)))]
+        k = int(rng.integers(0, n))
+        end = k
+        while end < n and chr(buf[end]) not in ",\n:[]{} ":
+            end += 1
+        buf[k:end] = token
+    return bytes(buf)
+
+
+def case_bytes(base: dict[str, bytes], fmt: str, seed: int, case: int) -> bytes:
+    """Case ``case`` of ``fmt``: 1..3 mutations drawn from ``default_rng([seed, fmt, case])``."""
+    rng = np.random.default_rng([seed, FORMATS.index(fmt), case])
+    data = base[fmt]
+    for _ in range(int(rng.integers(1, 4))):
+        data = mutate(data, fmt, rng)
+    return data
+
+
+# ----------------------------------------------------------------------------- worker
+
+def _named() -> tuple[type, ...]:
+    from vvtlab.io import ModelFileError, RecordReadError
+
+    return (RecordReadError, ModelFileError)
+
+
+def read_case(path: str, fmt: str, *, isolate: bool) -> tuple[str, str]:
+    """Outcome of one case: ``("record"|"named"|"traceback", detail)``."""
+    from vvtlab.io import ReadLimits, load_model, read_record
+    from vvtlab.io._formats import read_direct
+
+    limits = ReadLimits(seconds=CASE_SECONDS)
+    try:
+        if fmt == "model":
+            load_model(path)
+        elif isolate:
+            read_record(path, isolate=True, limits=limits)
+        elif fmt in ("mat", "matu", "mdf"):
+            read_direct(Path(path), READER[fmt], limits=limits)
+        else:
+            read_record(path, isolate=False, limits=limits)
+    except _named() as exc:
+        msg = str(exc)
+        if "\n" in msg or len(msg) > 500:
+            return "traceback", f"multi-line or long message ({len(msg)} chars)"
+        return "named", msg
+    except BaseException as exc:
+        return "traceback", f"{type(exc).__name__}: {str(exc)[:200]}"
+    return "record", ""
+
+
+def worker() -> None:
+    """Read cases named on stdin (JSON lines); answer one JSON line each."""
+    from vvtlab.io._isolate import DEFAULT_LIMITS, _limit_memory
+
+    import importlib
+
+    for name in ("scipy.io", "pandas", "asammdf", "vvtlab.io"):  # before the first clock
+        with contextlib.suppress(ImportError):
+            importlib.import_module(name)
+
+    _limit_memory(DEFAULT_LIMITS.memory_bytes)
+    print("ready", flush=True)
+    for line in sys.stdin:
+        req = json.loads(line)
+        t0 = time.perf_counter()
+        outcome, detail = read_case(req["path"], req["fmt"], isolate=False)
+        print(json.dumps({"outcome": outcome, "detail": detail[:300],
+                          "secs": time.perf_counter() - t0}), flush=True)
+
+
+class _Worker:
+    def __init__(self) -> None:
+        env = dict(os.environ)
+        src = str(Path(__file__).resolve().parents[1] / "src")
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (src, env.get("PYTHONPATH", "")) if p)
+        self.proc = subprocess.Popen([sys.executable, __file__, "--worker"],
+                                     stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     stderr=subprocess.DEVNULL, env=env, text=True)
+        assert self.proc.stdout is not None
+        self.proc.stdout.readline()  # "ready": imports done
+
+    def ask(self, path: str, fmt: str, timeout: float) -> dict[str, Any] | str:
+        """The worker's answer, or ``"crash"`` / ``"timeout"``."""
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        try:
+            self.proc.stdin.write(json.dumps({"path": path, "fmt": fmt}) + "\n")
+            self.proc.stdin.flush()
+        except BrokenPipeError:
+            return "crash"
+        ready, _, _ = select.select([self.proc.stdout], [], [], timeout)
+        if not ready:
+            return "timeout"
+        line = self.proc.stdout.readline()
+        return json.loads(line) if line else "crash"
+
+    def close(self) -> int | None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.proc.wait()
+        return self.proc.returncode
+
+
+# ----------------------------------------------------------------------------- driver
+
+def run(formats: tuple[str, ...], cases: int, seed: int, *,
+        folder: Path | None = None) -> dict[str, Counter[str]]:
+    """Fuzz ``cases`` mutations of each format; returns the outcome counts per format."""
+    tmp = Path(tempfile.mkdtemp(prefix="vvtlab-fuzz-")) if folder is None else folder
+    base = base_files(tmp)
+    counts: dict[str, Counter[str]] = {}
+    examples: dict[str, str] = {}
+    w = _Worker()
+    for fmt in formats:
+        c: Counter[str] = Counter()
+        path = str(tmp / f"case{EXT[fmt]}")
+        for case in range(cases):
+            Path(path).write_bytes(case_bytes(base, fmt, seed, case))
+            ans = w.ask(path, fmt, CASE_SECONDS)
+            if isinstance(ans, str):  # the parser crashed or hung the worker: isolate it
+                why = ans
+                w.close()
+                w = _Worker()
+                outcome, detail = read_case(path, fmt, isolate=True)
+                c[f"{why} contained" if outcome == "named" else f"{why} {outcome}"] += 1
+                print(f"  {fmt} case {case}: {why} -> {outcome}: {detail[:120]}", flush=True)
+                continue
+            c[ans["outcome"]] += 1
+            c["over time limit"] += ans["secs"] > CASE_SECONDS
+            c["max ms"] = max(c["max ms"], int(1000 * ans["secs"]))
+            if ans["outcome"] == "traceback":
+                examples.setdefault(f"{fmt} traceback", f"case {case}: {ans['detail']}")
+        counts[fmt] = c
+    w.close()
+    for k, v in examples.items():
+        print(f"  example {k}: {v}")
+    return counts
+
+
+def failures(c: Counter[str]) -> int:
+    """Cases that are neither a record nor a named error (nor a contained crash)."""
+    return (c["traceback"] + c["crash traceback"] + c["timeout traceback"]
+            + c["timeout record"] + c["over time limit"])
+
+
+def report(counts: dict[str, Counter[str]]) -> str:
+    keys = ["record", "named", "crash contained", "timeout contained", "traceback",
+            "over time limit", "max ms"]
+    extra = sorted({k for c in counts.values() for k in c} - set(keys))
+    cols = keys + extra
+    lines = [f"{'format':<7}" + "".join(f"{k:>19}" for k in cols)]
+    for fmt, c in counts.items():
+        lines.append(f"{fmt:<7}" + "".join(f"{c.get(k, 0):>19}" for k in cols))
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", type=int, default=3000, help="cases per format (3000)")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--formats", default=",".join(FORMATS))
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.worker:
+        worker()
+        return
+    formats = tuple(f for f in args.formats.split(",") if f)
+    t0 = time.perf_counter()
+    counts = run(formats, args.cases, args.seed)
+    print(report(counts))
+    bad = sum(failures(c) for c in counts.values())
+    print(f"{len(formats) * args.cases} cases in {time.perf_counter() - t0:.0f} s; "
+          f"tracebacks or uncontained crashes/time-outs: {bad}; interpreter crashes of the "
+          "caller: 0 (this process is the caller and is still running)")
+    sys.exit(1 if bad else 0)
+
+
+if __name__ == "__main__":
+    main()
