@@ -6,6 +6,9 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from vvtlab.cli._common import finite_float, outputs_for
 from vvtlab.cli._main import CliError
 
 
@@ -16,7 +19,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
                     "C (NAME.h + NAME.c: state struct, init + step, no allocation), a JSON "
                     "model file or a MATLAB .mat (A, B, C, D, Ts).")
     p.add_argument("controller", help="controller model file (JSON)")
-    p.add_argument("--dt", type=float, default=0.005, help="controller tick, s (default 0.005)")
+    p.add_argument("--dt", type=finite_float, default=0.005,
+                   help="controller tick, s (default 0.005)")
     p.add_argument("--method", choices=("tustin", "zoh"), default="tustin",
                    help="discretization (default tustin)")
     p.add_argument("--lang", choices=("c", "json", "mat"), default="c", help="output form")
@@ -39,6 +43,8 @@ def _parse_limits(text: str | None) -> tuple[float, float] | None:
         lo, hi = (float(x) for x in text.split(","))
     except ValueError as exc:
         raise CliError(f"--limits: expected LO,HI (two numbers), got {text!r}") from exc
+    if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+        raise CliError(f"--limits: expected finite LO < HI, got {text!r}")
     return lo, hi
 
 
@@ -53,10 +59,12 @@ def run(args: argparse.Namespace) -> int:
     want = {"c": ".c", "json": ".json", "mat": ".mat"}[args.lang]
     if out.suffix.lower() != want:
         raise CliError(f"-o: a --lang {args.lang} output must end in {want}, got {out.name!r}")
-    k = load_model(args.controller)
-    export_controller(k, out, lang=args.lang, dt=args.dt, method=args.method,
-                      name=args.name, precision=args.precision, limits=limits,
-                      metadata={"source": str(args.controller)})
+    outputs = {"-o": out, "-o (header)": out.with_suffix(".h") if args.lang == "c" else None}
+    with outputs_for(outputs, inputs=[args.controller]):
+        k = load_model(args.controller)
+        export_controller(k, out, lang=args.lang, dt=args.dt, method=args.method,
+                          name=args.name, precision=args.precision, limits=limits,
+                          metadata={"source": str(args.controller)})
     files = f"{out.with_suffix('.h')} and {out}" if args.lang == "c" else str(out)
     print(f"wrote {args.lang} controller ({k.nstates} states, dt={args.dt} s, "
           f"{args.method if not k.isdtime() else 'already discrete'}"

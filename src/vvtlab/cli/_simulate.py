@@ -8,9 +8,11 @@ from typing import Any
 
 import numpy as np
 
+from vvtlab.cli._common import check_figure, finite_float, outputs_for
 from vvtlab.cli._main import CliError
 
 __all__ = ["parse_reference", "register", "run"]
+
 
 def _ref_help() -> str:
     from vvtlab.signals import REFERENCE_SPECS
@@ -76,14 +78,15 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="plant name: hydraulic-bench, engine-dyno, hil, evvt-bench, "
                         "evvt-model, evvt-linear, or one registered with "
                         "vvtlab.plants.register_plant (an unknown name lists them all)")
-    p.add_argument("--rpm", type=float, default=1500.0, help="engine speed, rpm (default 1500)")
-    p.add_argument("--oil-psi", type=float, default=None, help="oil pressure, psi (plants "
+    p.add_argument("--rpm", type=finite_float, default=1500.0,
+                   help="engine speed, rpm (default 1500)")
+    p.add_argument("--oil-psi", type=finite_float, default=None, help="oil pressure, psi (plants "
                    "that take it)")
     p.add_argument("--plant-option", type=_option, action="append", default=[],
                    metavar="KEY=VALUE", help="further plant option (repeatable)")
     ctrl = p.add_mutually_exclusive_group(required=True)
     ctrl.add_argument("--controller", help="controller model file (JSON, e -> u)")
-    ctrl.add_argument("--gain", type=float, help="proportional controller gain")
+    ctrl.add_argument("--gain", type=finite_float, help="proportional controller gain")
     ctrl.add_argument("--open-loop", action="store_true",
                       help="no controller: the reference is the command")
     p.add_argument("--feedforward", default="none",
@@ -94,13 +97,13 @@ def register(sub: Any) -> argparse.ArgumentParser:
                         "thesis §3.6.1): a number in the command's unit (V), or 'null' for "
                         "the hydraulic plants' null duty at PHASE °CA (default: the mean "
                         "reference), so the phase does not sit at a stop")
-    p.add_argument("--duration", type=float, required=True, help="run length, s")
-    p.add_argument("--dt", type=float, default=0.005, help="controller tick, s (0.005)")
+    p.add_argument("--duration", type=finite_float, required=True, help="run length, s")
+    p.add_argument("--dt", type=finite_float, default=0.005, help="controller tick, s (0.005)")
     p.add_argument("--events-per-cycle", type=int, default=4,
                    help="cam samples per engine cycle (4)")
-    p.add_argument("--quantization", type=float, default=1.0,
+    p.add_argument("--quantization", type=finite_float, default=1.0,
                    help="measurement resolution, °CA (1; 0 = off)")
-    p.add_argument("--initial-phase", type=float, default=None, help="start phase, °CA")
+    p.add_argument("--initial-phase", type=finite_float, default=None, help="start phase, °CA")
     p.add_argument("--seed", type=int, default=0, help="random seed (0)")
     p.add_argument("-o", "--output", required=True, help="output record file")
     p.add_argument("--plot", default=None, help="also write a figure (e.g. run.png)")
@@ -130,6 +133,14 @@ def _feedforward(spec: str, dt: float) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_figure(args.plot, "--plot")
+    ref_file = args.reference.partition(":")[2] if args.reference.strip().lower().startswith(
+        "file:") else None
+    with outputs_for({"-o": args.output, "--plot": args.plot}, inputs=[args.controller, ref_file]):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from vvtlab.io import load_model, write_record
     from vvtlab.plants import make_plant
     from vvtlab.signals import time_grid
@@ -139,10 +150,6 @@ def run(args: argparse.Namespace) -> int:
         if not (np.isfinite(val) and val > 0):
             raise ValueError(f"{name} must be a positive number, got {val}")
     out = Path(args.output)
-    for opt, target in (("-o", args.output), ("--plot", args.plot)):
-        if target is not None and not Path(target).resolve().parent.is_dir():
-            raise FileNotFoundError(f"{opt}: output folder does not exist: "
-                                    f"{Path(target).parent}")
     options = dict(args.plant_option)
     options["rpm"] = args.rpm
     if args.oil_psi is not None:
@@ -157,6 +164,11 @@ def run(args: argparse.Namespace) -> int:
         controller = args.gain
     else:
         controller = None
+    from vvtlab._validate import check_samples
+    from vvtlab.simulation import MAX_TICKS
+
+    check_samples(args.duration / args.dt, "simulate", f"--duration {args.duration:g} s at "
+                  f"--dt {args.dt:g} s", limit=MAX_TICKS)
     t = time_grid(args.duration, args.dt)
     ref = parse_reference(args.reference, t, rpm=args.rpm)
     bias = _bias(args.bias, plant, ref)

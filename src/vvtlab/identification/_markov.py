@@ -18,6 +18,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vvtlab._validate import real_array
 from vvtlab.signals import mseq_period
 
 __all__ = [
@@ -84,11 +85,12 @@ class MarkovEstimate:
 
 def _as_2d(x: ArrayLike, name: str) -> NDArray[np.float64]:
     try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        hint = (" (identify_record takes a Record or a TimeResponseData by channel name)"
-                if type(x).__name__ in ("Record", "TimeResponseData") else "")
-        raise TypeError(f"{name} must be a numeric array, got {type(x).__name__}{hint}") from exc
+        arr = real_array(x, name)  # complex data refused, not cast to its real part
+    except TypeError as exc:
+        if type(x).__name__ not in ("Record", "TimeResponseData"):
+            raise
+        raise TypeError(f"{name} must be a numeric array, got {type(x).__name__} (identify_record "
+                        "takes a Record or a TimeResponseData by channel name)") from exc
     if arr.ndim == 1:
         arr = arr[:, None]
     if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:

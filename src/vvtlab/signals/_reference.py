@@ -129,7 +129,15 @@ def _spec_floats(body: str, n_min: int, n_max: int, kind: str) -> list[float]:
     if not n_min <= len(vals) <= n_max:
         want = str(n_min) if n_min == n_max else f"{n_min}..{n_max}"
         raise ValueError(f"reference {kind}: expected {want} numbers, got {len(vals)}")
+    if not all(np.isfinite(vals)):
+        raise ValueError(f"reference {kind}: numbers must be finite, got {body!r}")
     return vals
+
+
+def _spec_at_least(value: float, low: float, what: str, kind: str, *, strict: bool) -> None:
+    if value < low or (strict and value == low):
+        raise ValueError(f"reference {kind}: {what} must be {'>' if strict else '>='} "
+                         f"{low:g}, got {value:g}")
 
 
 def parse_reference(spec: str, t: NDArray[np.float64], *, rpm: float = 1500.0,
@@ -185,15 +193,22 @@ def parse_reference(spec: str, t: NDArray[np.float64], *, rpm: float = 1500.0,
         return np.full(tt.size, v)
     if kind == "step":
         a, b, ts = _spec_floats(body, 3, 3, kind)
+        _spec_at_least(ts, 0.0, "TIME (s)", kind, strict=False)
         return steps(tt, [a, b], [ts])
     if kind == "square":
         lo, hi, per = _spec_floats(body, 3, 3, kind)
+        _spec_at_least(per, 0.0, "PERIOD (s)", kind, strict=True)
         return square_wave(tt, lo, hi, per)
     if kind == "sine":
         mean, amp, f = _spec_floats(body, 3, 3, kind)
+        _spec_at_least(f, 0.0, "FREQ_HZ", kind, strict=True)
+        if tt.size > 1 and f >= 0.5 / float(tt[1] - tt[0]):
+            raise ValueError(f"reference sine: FREQ_HZ {f:g} is at or above the Nyquist "
+                             f"frequency {0.5 / float(tt[1] - tt[0]):g} Hz of the tick")
         return sinusoid(tt, amplitude=amp, frequency=f, mean=mean)
     if kind == "hcci":
         init, change, start = _spec_floats(body, 3, 3, kind)
+        _spec_at_least(start, 0.0, "START (s)", kind, strict=False)
         return si_hcci_transition(tt, rpm=rpm, start=start, initial=init, change=change)
     if kind == "prbs":
         vals = _spec_floats(body, 2, 3, kind)
