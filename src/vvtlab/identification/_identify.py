@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
 from vvtlab.identification._cover import qmarkov_cover
+from vvtlab.identification._general import GeneralOptions, default_arx_order, refine_general
 from vvtlab.identification._lti import cancel_pole_zero, d2c, minimal_realization
 from vvtlab.identification._markov import (
     MarkovEstimate,
@@ -76,6 +77,9 @@ class Identification:
         Output period in fast ticks for a regular slow output.
     notes : tuple of str
         Choices and warnings.
+    predictor_gain : ndarray or None
+        Gain ``K`` of the one-step predictor (innovation form) when the general
+        estimator refined the model on the prediction error (unstable plant).
     """
 
     model: control.StateSpace
@@ -96,6 +100,7 @@ class Identification:
     estimate: MarkovEstimate
     output_ratio: int | None
     notes: tuple[str, ...]
+    predictor_gain: NDArray[np.float64] | None = None
 
 
 def _int_arg(x: object, name: str, lo: int) -> int:
@@ -117,6 +122,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
              output_offset: float | None = None,
              output_mode: Literal["samples", "held"] = "samples",
              feedthrough: bool = True,
+             general: GeneralOptions | None = None,
              ) -> Identification:
     """Identify a fast-rate plant model from (closed-loop, multi-rate) data.
 
@@ -162,7 +168,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
     discard_periods : int, optional
         PRBS periods dropped as transient (default 1 when at least two).
     arx_order : int, optional
-        ARX order (``"general"``, default ``max(2 order, 10)``) or FIR length
+        ARX order (``"general"``, default from the record length,
+        :func:`~vvtlab.identification.default_arx_order`) or FIR length
         (``"general"`` with a slow output, default ``max(5 q, 100)``).
     n_markov : int, optional
         Markov parameters estimated and used for the covariances (default: all
@@ -200,6 +207,9 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
         tick) is set to zero before the realization, so the model is strictly
         proper, as LQG/OCC design (thesis eq. 3.13) needs.  Default ``True``
         keeps the estimate.
+    general : GeneralOptions, optional
+        Stability enforcement and prediction-error refinement after the COVER
+        step of ``method="general"`` (defaults: :class:`GeneralOptions`).
 
     Returns
     -------
@@ -319,7 +329,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
             est = markov_white(U, Y, nm, dt=d, output_ticks=ticks)
         else:
             if ticks is None:
-                lo = arx_order if arx_order is not None else max(2 * (order or 5), 10)
+                lo = arx_order if arx_order is not None else default_arx_order(
+                    N, m_in, p, order)
             else:
                 lo = arx_order if arx_order is not None else max(5 * q, 100)
             est = markov_general(U, Y, nm, dt=d, arx_order=lo, output_ticks=ticks)
@@ -338,6 +349,12 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
         notes.append(f"feedthrough=False: estimated M_0 (max |M_0| = {m0:.3g}) set to 0")
     cov = qmarkov_cover(est_markov, q, order, dt=d)
     H = cov.model
+    gain = None
+    if meth == "general":  # stability step + prediction-error refinement (_general.py)
+        H, gain, more = refine_general(H, U, Y, ticks, markov=est_markov, q=q, feedthrough=feedthrough,
+                                       options=general if general is not None else
+                                       GeneralOptions())
+        notes.extend(more)
     K = None
     raw = None
     pairs: tuple[tuple[complex, complex], ...] = ()
@@ -396,4 +413,5 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
                           suggested_order=cov.suggested_order, order=cov.order, q=q,
                           closed_loop=closed, open_loop_raw=raw, cancelled=pairs,
                           controller=K, setup=setup, method=meth, approach=approach, dt=d,
-                          estimate=est, output_ratio=est.output_ratio, notes=tuple(notes))
+                          estimate=est, output_ratio=est.output_ratio, notes=tuple(notes),
+                          predictor_gain=gain)

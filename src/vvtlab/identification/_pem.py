@@ -1,0 +1,300 @@
+"""Prediction-error refinement of a discrete state-space model (general inputs).
+
+Variable projection over ``(A, C)`` (balanced coordinates of the start model):
+``B``, ``D`` and the initial state enter the simulated output linearly and are
+solved by least squares inside the residual, so ``scipy.optimize.least_squares``
+only searches ``A`` and ``C``.  Two criteria:
+
+- ``"simulation"`` (output error): ``y - G u`` from the fitted initial state;
+  the iterate is kept stable (an unstable ``A`` is rejected by a penalty), so a
+  stable start stays stable.
+- ``"prediction"`` (one-step prediction error, innovation form): the predictor
+  ``x(k+1) = (A - K C) x + (B - K D) u + K y``, ``yhat = C x + D u`` is a stable
+  system with inputs ``[u, y]``; its matrices are the parameters, so ``A`` may
+  be unstable (an unstable plant) while the predictor is not.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.signal as sig
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+
+__all__: list[str] = []
+
+F = NDArray[np.float64]
+_RHO_MAX = 1.0 - 1e-7  # spectral radius above which an iterate counts as unstable
+
+
+@dataclass(frozen=True)
+class _Fit:
+    A: F
+    B: F
+    C: F
+    D: F
+    K: F | None
+    x0: F
+    offset: F
+    cost: float
+    nfev: int
+
+
+def spectral_radius(A: F) -> float:
+    """Largest pole magnitude of ``A`` (0 for an empty matrix)."""
+    return float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+
+
+def simulate(A: F, B: F, C: F, D: F, U: F, x0: F | None = None) -> F:
+    """Plain state recursion ``x(k+1) = A x + B u``, ``y = C x + D u`` (exact)."""
+    N = U.shape[0]
+    x = np.zeros(A.shape[0]) if x0 is None else np.asarray(x0, dtype=float).copy()
+    X = np.empty((N, A.shape[0]))
+    Bu = U @ B.T
+    with np.errstate(over="ignore", invalid="ignore"):
+        for t in range(N):
+            X[t] = x
+            x = A @ x + Bu[t]
+    return np.asarray(X @ C.T + U @ D.T)
+
+
+def block_sizes(n: int) -> list[int]:
+    """2x2 blocks, and one 1x1 block when ``n`` is odd."""
+    return [2] * (n // 2) + [1] * (n % 2)
+
+
+def block_matrix(th: F, sizes: list[int]) -> F:
+    """Block-diagonal ``A`` of observable companions ``[[-a1, 1], [-a0, 0]]`` / ``[lam]``."""
+    n = sum(sizes)
+    A = np.zeros((n, n))
+    i = j = 0
+    for s in sizes:
+        if s == 2:
+            A[i, i], A[i, i + 1], A[i + 1, i] = -th[j], 1.0, -th[j + 1]
+        else:
+            A[i, i] = th[j]
+        i, j = i + s, j + s
+    return A
+
+
+def blocks_stable(th: F, sizes: list[int]) -> bool:
+    """Every block's poles strictly inside ``|z| < _RHO_MAX`` (Jury test for 2x2)."""
+    j = 0
+    for s in sizes:
+        if s == 2:
+            a1, a0 = th[j], th[j + 1]
+            r2 = _RHO_MAX ** 2
+            # z^2 + a1 z + a0 with roots in |z| < rho  <=>  scaled Jury conditions
+            if not (abs(a0) < r2 and abs(a1) < _RHO_MAX + a0 / _RHO_MAX):
+                return False
+        elif abs(th[j]) >= _RHO_MAX:
+            return False
+        j += s
+    return True
+
+
+def to_blocks(A: F, C: F) -> tuple[list[int], F, F]:
+    """Similarity transform of ``(A, C)`` to the block-companion form (poles paired).
+
+    Complex poles keep their conjugate; real poles are paired in sorted order.
+    """
+    n = A.shape[0]
+    lam, V = np.linalg.eig(A)
+    CV = C @ V
+    cplx = [k for k in range(n) if lam[k].imag > 1e-12 * max(1.0, abs(lam[k]))]
+    real = sorted((k for k in range(n) if abs(lam[k].imag) <= 1e-12 * max(1.0, abs(lam[k]))),
+                  key=lambda k: lam[k].real)
+    pairs: list[tuple[int, ...]] = []
+    for k in cplx:
+        kc = int(np.argmin(np.abs(lam - np.conj(lam[k])) + 1e9 * (np.arange(n) == k)))
+        pairs.append((k, kc))
+    pairs += [tuple(real[i:i + 2]) for i in range(0, len(real) - 1, 2)]
+    if len(real) % 2:
+        pairs.append((real[-1],))
+    pairs.sort(key=len, reverse=True)
+    sizes = [len(pr) for pr in pairs]
+    th = np.zeros(n)
+    Cb = np.zeros((C.shape[0], n))
+    i = 0
+    for pr in pairs:
+        if len(pr) == 1:
+            th[i] = lam[pr[0]].real
+            Cb[:, i] = CV[:, pr[0]].real
+        else:
+            l1, l2 = lam[pr[0]], lam[pr[1]]
+            if abs(l1 - l2) < 1e-8 * max(1.0, abs(l1)):
+                l2 = l2 * (1 - 1e-6) - 1e-9  # repeated pole: nudge to keep Vc invertible
+            a1, a0 = -(l1 + l2).real, (l1 * l2).real
+            th[i:i + 2] = a1, a0
+            Vc = np.array([[l1, l2], [-a0, -a0]], dtype=complex)
+            Cb[:, i:i + 2] = np.real(CV[:, list(pr)] @ np.linalg.inv(Vc))
+        i += len(pr)
+    return sizes, th, Cb
+
+
+def _impulse_free(den: F, N: int) -> F:
+    d = np.zeros(N)
+    d[0] = 1.0
+    return np.asarray(sig.lfilter([1.0], den, d))
+
+
+def regressors(th: F, sizes: list[int], C: F, U: F, *, feedthrough_inputs: int) -> F:
+    """Columns of the simulated output that multiply ``vec B``, ``vec D``, ``x0``.
+
+    ``A = block_matrix(th, sizes)``.  Returns ``Phi`` of shape
+    ``(N, p, n m + p mf + n)``, ``mf = feedthrough_inputs`` (the first ``mf``
+    inputs have a direct term): ``y(t) = Phi(t) @ [B.ravel(); D.ravel(); x0]``.
+    Per 2x2 block ``C_b (zI - A_b)^-1 e_1 = (c1 z^-1 - c2 a0 z^-2) / den`` and
+    ``e_2 -> (c2 z^-1 + (c1 + c2 a1) z^-2) / den``, ``den = 1 + a1 z^-1 + a0 z^-2``:
+    one second-order filter per block and input (exact, real arithmetic).
+    """
+    N, m = U.shape
+    n, p = sum(sizes), C.shape[0]
+    mf = feedthrough_inputs
+    Phi = np.zeros((N, p, n * m + p * mf + n))
+    ox = n * m + p * mf
+    i = 0
+    for s in sizes:
+        if s == 2:
+            a1, a0 = th[i], th[i + 1]
+            den = np.array([1.0, a1, a0])
+        else:
+            a1, a0 = 0.0, 0.0
+            den = np.array([1.0, -th[i]])
+        f1 = sig.lfilter([0.0, 1.0], den, U, axis=0)  # z^-1 / den u, (N, m)
+        f2 = np.vstack([np.zeros((1, m)), f1[:-1]])
+        g1 = _impulse_free(den, N)
+        g2 = np.concatenate([[0.0], g1[:-1]])
+        for r in range(p):
+            if s == 2:
+                c1, c2 = C[r, i], C[r, i + 1]
+                Phi[:, r, i * m:(i + 1) * m] = c1 * f1 - c2 * a0 * f2
+                Phi[:, r, (i + 1) * m:(i + 2) * m] = c2 * f1 + (c1 + c2 * a1) * f2
+                Phi[:, r, ox + i] = c1 * g1 - c2 * a0 * g2
+                Phi[:, r, ox + i + 1] = c2 * g1 + (c1 + c2 * a1) * g2
+            else:
+                Phi[:, r, i * m:(i + 1) * m] = C[r, i] * f1
+                Phi[:, r, ox + i] = C[r, i] * g1
+        i += s
+    for r in range(p):
+        for j in range(mf):
+            Phi[:, r, n * m + r * mf + j] = U[:, j]
+    return Phi
+
+
+def fit_linear(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
+               feedthrough_inputs: int, feedthrough: bool = True, x0: bool = True
+               ) -> tuple[F, F, F, F, F]:
+    """Least-squares ``B``, ``D``, ``x0`` and an output offset for fixed ``A``, ``C``.
+
+    ``A`` is ``block_matrix(th, sizes)``; ``rows`` selects the fast samples where
+    ``Y`` is measured (multi-rate); ``feedthrough=False`` keeps ``D = 0``,
+    ``x0=False`` the initial state.  Returns ``(B, D, x0, offset, residual)``.
+    """
+    n, p, m = sum(sizes), C.shape[0], U.shape[1]
+    mf = feedthrough_inputs
+    Phi = regressors(th, sizes, C, U, feedthrough_inputs=mf)
+    if rows is not None:
+        Phi = Phi[rows]
+    keep = np.ones(Phi.shape[2], dtype=bool)
+    if not feedthrough:
+        keep[n * m:n * m + p * mf] = False
+    if not x0:
+        keep[n * m + p * mf:] = False
+    nk = int(keep.sum())
+    G = np.concatenate([Phi[:, :, keep], np.broadcast_to(np.eye(p), (Phi.shape[0], p, p))],
+                       axis=2).reshape(-1, nk + p)
+    scale = np.linalg.norm(G, axis=0)
+    scale[scale == 0] = 1.0
+    sol = np.linalg.lstsq(G / scale, Y.ravel(), rcond=None)[0] / scale
+    full = np.zeros(Phi.shape[2])
+    full[keep] = sol[:nk]
+    B = full[:n * m].reshape(n, m)
+    D = full[n * m:n * m + p * mf].reshape(p, mf)
+    res = Y - (G @ sol).reshape(Y.shape)
+    return B, D, full[n * m + p * mf:], sol[nk:], res
+
+
+def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
+           criterion: str, D0: F, B0: F, feedthrough: bool, max_nfev: int,
+           regularization: float, x0: bool = True) -> _Fit:
+    """Minimize the simulation or one-step prediction error over ``A`` (and ``C``).
+
+    ``A`` is parametrized by its pole pairs (block companion form, ``n``
+    numbers); ``C`` is fixed to ``[1, 0]`` per block for one output (no
+    redundancy) and free otherwise (with the ``regularization`` term).  ``B``,
+    ``D`` and the initial state are the least-squares solution for each
+    iterate (variable projection).  For ``"prediction"`` the start gain is
+    :func:`kalman_gain` of the start model.
+    """
+    n, p, m = A0.shape[0], C0.shape[0], U.shape[1]
+    Uin = U
+    Ab0 = A0
+    if criterion == "prediction":
+        if rows is not None:
+            raise ValueError("criterion='prediction' needs the output at every fast tick")
+        K0 = kalman_gain(A0, B0, C0, Y)
+        Ab0 = A0 - K0 @ C0
+        Uin = np.hstack([U, Y])
+    sizes, tha, Cb = to_blocks(Ab0, C0)
+    free_c = p > 1
+    if not free_c:
+        Cb = np.zeros((1, n))
+        Cb[0, np.cumsum([0] + sizes[:-1])] = 1.0
+    th0 = np.concatenate([tha, Cb.ravel()]) if free_c else tha
+    scale_y = float(np.linalg.norm(Y)) or 1.0
+    w = np.sqrt(regularization) * scale_y / max(float(np.linalg.norm(th0)), 1e-12)
+    bad = np.full(Y.size, 10.0 * scale_y / np.sqrt(max(Y.size, 1)))
+
+    def unpack(th: F) -> tuple[F, F]:
+        return th[:n], (th[n:].reshape(p, n) if free_c else Cb)
+
+    def resid(th: F) -> F:
+        ta, C = unpack(th)
+        reg = w * (th - th0) if free_c else np.zeros(0)
+        if not blocks_stable(ta, sizes):
+            return np.concatenate([bad, reg])
+        *_, r = fit_linear(ta, sizes, C, Uin, Y, rows, feedthrough_inputs=m,
+                           feedthrough=feedthrough, x0=x0)
+        if not np.all(np.isfinite(r)):
+            return np.concatenate([bad, reg])
+        return np.concatenate([r.ravel(), reg])
+
+    r0 = resid(th0)
+    nfev = 1
+    th = th0
+    if blocks_stable(tha, sizes):
+        sol = least_squares(resid, th0, method="trf", x_scale="jac", max_nfev=max_nfev,
+                            xtol=1e-10, ftol=1e-10, gtol=1e-10)
+        nfev += int(sol.nfev)
+        if 2.0 * sol.cost <= float(np.sum(r0 ** 2)):
+            th = sol.x
+    ta, C = unpack(th)
+    Bb, D, xi, off, r = fit_linear(ta, sizes, C, Uin, Y, rows, feedthrough_inputs=m,
+                              feedthrough=feedthrough, x0=x0)
+    Ab = block_matrix(ta, sizes)
+    if criterion == "prediction":
+        K = Bb[:, m:]
+        B = Bb[:, :m] + K @ D
+        A = Ab + K @ C
+    else:
+        K, B, A = None, Bb, Ab
+    return _Fit(A=A, B=B, C=C, D=D, K=K, x0=xi, offset=off, cost=float(np.sum(r ** 2)), nfev=nfev)
+
+
+def kalman_gain(A: F, B: F, C: F, Y: F) -> F:
+    """Steady-state predictor gain ``K`` (``Q = B B^T + 1e-6 I``, ``R`` = output variance)."""
+    n, p = A.shape[0], C.shape[0]
+    R = np.diag(np.maximum(np.var(Y, axis=0), 1e-12))
+    Q = B @ B.T * float(np.mean(np.diag(R))) + 1e-6 * np.eye(n) * float(np.trace(B @ B.T) + 1)
+    try:
+        P = sla.solve_discrete_are(A.T, C.T, Q, R)
+        K = A @ P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
+        if spectral_radius(A - K @ C) < _RHO_MAX:
+            return np.asarray(K)
+    except (np.linalg.LinAlgError, ValueError):
+        pass
+    return np.zeros((n, p))  # (A, C) not detectable: the plain simulator as predictor
