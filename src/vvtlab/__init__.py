@@ -8,7 +8,7 @@ The pipeline (see ``docs/conventions.md``)::
 """
 
 from vvtlab.design import OCCDesign, discretize, lqg, occ
-from vvtlab.identification import Identification, identify
+from vvtlab.identification import Identification, compare, identify, resid
 from vvtlab.io import EventChannel, Record, load_model, read_record, save_model, write_record
 from vvtlab.signals import inverse_prbs, mseq, prbs
 from vvtlab.simulation import SimulationResult, simulate
@@ -22,6 +22,7 @@ __all__ = [
     "Record",
     "SimulationResult",
     "__version__",
+    "compare",
     "discretize",
     "identify",
     "inverse_prbs",
@@ -31,6 +32,7 @@ __all__ = [
     "occ",
     "prbs",
     "read_record",
+    "resid",
     "save_model",
     "simulate",
     "write_record",

@@ -18,6 +18,13 @@ qmarkov_cover, CoverRealization, suggest_order
 open_loop_from_closed_loop, as_controller
     General (2.10), controller (2.11 / 3.2) and compensator (2.12) setups.
 
+General inputs and validation
+-----------------------------
+GeneralOptions, default_arx_order
+    Stability step and prediction-error refinement of ``method="general"``.
+compare, Comparison, resid, ResidualAnalysis
+    Fit % (simulation or one-step prediction) and residual tests on data.
+
 Model tools
 -----------
 d2c, cancel_pole_zero, minimal_realization, remove_mode, balanced_truncation, siso_zeros,
@@ -45,6 +52,7 @@ Choices made (and where they are documented)
 
 from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
+from vvtlab.identification._general import GeneralOptions, default_arx_order
 from vvtlab.identification._identify import Identification, identify
 from vvtlab.identification._lti import (
     balanced_truncation,
@@ -64,16 +72,22 @@ from vvtlab.identification._markov import (
     markov_prbs,
     markov_white,
 )
+from vvtlab.identification._validation import Comparison, ResidualAnalysis, compare, resid
 
 __all__ = [
+    "Comparison",
     "CoverRealization",
+    "GeneralOptions",
     "Identification",
     "MarkovEstimate",
+    "ResidualAnalysis",
     "as_controller",
     "balanced_truncation",
     "cancel_pole_zero",
+    "compare",
     "d2c",
     "dc_gain",
+    "default_arx_order",
     "event_ticks",
     "fit_percent",
     "frequency_response",
@@ -85,6 +99,7 @@ __all__ = [
     "open_loop_from_closed_loop",
     "qmarkov_cover",
     "remove_mode",
+    "resid",
     "siso_zeros",
     "suggest_order",
 ]

@@ -351,9 +351,9 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
     H = cov.model
     gain = None
     if meth == "general":  # stability step + prediction-error refinement (_general.py)
-        H, gain, more = refine_general(H, U, Y, ticks, markov=est_markov, q=q, feedthrough=feedthrough,
-                                       options=general if general is not None else
-                                       GeneralOptions())
+        H, gain, more = refine_general(H, U, Y, ticks, markov=est_markov, q=q,
+                                       feedthrough=feedthrough, options=general
+                                       if general is not None else GeneralOptions())
         notes.extend(more)
     K = None
     raw = None

@@ -243,7 +243,7 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     free_c = p > 1
     if not free_c:
         Cb = np.zeros((1, n))
-        Cb[0, np.cumsum([0] + sizes[:-1])] = 1.0
+        Cb[0, np.cumsum([0, *sizes[:-1]])] = 1.0
     th0 = np.concatenate([tha, Cb.ravel()]) if free_c else tha
     scale_y = float(np.linalg.norm(Y)) or 1.0
     w = np.sqrt(regularization) * scale_y / max(float(np.linalg.norm(th0)), 1e-12)
@@ -282,7 +282,8 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         A = Ab + K @ C
     else:
         K, B, A = None, Bb, Ab
-    return _Fit(A=A, B=B, C=C, D=D, K=K, x0=xi, offset=off, cost=float(np.sum(r ** 2)), nfev=nfev)
+    return _Fit(A=A, B=B, C=C, D=D, K=K, x0=xi, offset=off, cost=float(np.sum(r ** 2)),
+                nfev=nfev)
 
 
 def kalman_gain(A: F, B: F, C: F, Y: F) -> F:

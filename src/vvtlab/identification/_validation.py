@@ -1,0 +1,289 @@
+"""Model validation on data: ``compare`` (fit %) and ``resid`` (residual tests), issue 10."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import stats
+
+from vvtlab.identification._lti import fit_percent
+from vvtlab.identification._markov import _as_2d, _check_dt, event_ticks
+from vvtlab.identification._pem import simulate
+
+__all__ = ["Comparison", "ResidualAnalysis", "compare", "resid"]
+
+F = NDArray[np.float64]
+_Z99 = float(stats.norm.ppf(0.995))  # two-sided 99 % normal quantile, 2.576
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Result of :func:`compare`.
+
+    Attributes
+    ----------
+    fit : ndarray, shape (p,)
+        Normalized fit ``100 (1 - ||y - yhat|| / ||y - mean(y)||)`` per output, %,
+        over the samples after ``warmup``.
+    simulated : ndarray, shape (K, p)
+        Model output at the measured samples (simulation, or ``horizon=1``
+        one-step prediction).
+    ticks : ndarray of int, shape (K,)
+        Fast-grid index of each measured sample.
+    horizon : int or None
+        ``None`` for simulation, 1 for one-step-ahead prediction.
+    """
+
+    fit: F
+    simulated: F
+    ticks: NDArray[np.int64]
+    horizon: int | None
+
+
+@dataclass(frozen=True)
+class ResidualAnalysis:
+    """Result of :func:`resid`.
+
+    Attributes
+    ----------
+    lags : ndarray of int, shape (L + 1,)
+        ``0 .. max_lag`` (autocorrelation lags; cross-correlation uses ``-L .. L``).
+    residuals : ndarray, shape (K, p)
+        ``y - yhat`` (simulation or one-step prediction error).
+    autocorrelation : ndarray, shape (L + 1, p)
+        Normalized residual autocorrelation (1 at lag 0).
+    crosscorrelation : ndarray, shape (2 L + 1, p, m)
+        Normalized input-residual cross-correlation ``r_eu(tau)``,
+        ``tau = -L .. L`` (``e(t + tau)`` against ``u(t)``).
+    auto_bound : float
+        99 % band ``2.576 / sqrt(K)`` of a white residual.
+    cross_bound : ndarray, shape (p, m)
+        99 % band of ``r_eu`` for independent ``e`` and ``u`` (each ``u``'s own
+        autocorrelation taken into account: ``2.576 sqrt(sum_k r_e(k) r_u(k)) / sqrt(K)``).
+    whiteness_pvalue, independence_pvalue : ndarray, shape (p,)
+        Ljung-Box test of the residual autocorrelation (lags ``1 .. L``) and a
+        chi-square test of the cross-correlation between the residual and the
+        prewhitened inputs (lags ``0 .. L``, all inputs) per output.
+    white, independent : bool
+        Verdicts at the 1 % level (every output's p-value above 0.01).
+    """
+
+    lags: NDArray[np.int64]
+    residuals: F
+    autocorrelation: F
+    crosscorrelation: F
+    auto_bound: float
+    cross_bound: F
+    whiteness_pvalue: F
+    independence_pvalue: F
+    white: bool
+    independent: bool
+
+
+def _discrete(model: object, dt: float) -> control.StateSpace:
+    if isinstance(model, control.TransferFunction):
+        model = control.ss(model)
+    if not isinstance(model, control.StateSpace):
+        raise TypeError(f"model must be a control.StateSpace or TransferFunction, got "
+                        f"{type(model).__name__}")
+    if model.isctime():
+        return control.sample_system(model, dt, method="zoh")
+    if model.dt is not True and not np.isclose(float(model.dt), dt, rtol=1e-9):
+        raise ValueError(f"dt = {dt} does not match the model's sample period {model.dt}")
+    return model
+
+
+def _outputs(model: object, u: ArrayLike, y: ArrayLike, dt: float,
+             output_times: ArrayLike | None, t0: float, horizon: int | None,
+             kalman_gain: ArrayLike | None) -> tuple[F, F, NDArray[np.int64], F]:
+    """Simulated/predicted output at the measured samples: (yhat, Y, ticks, U)."""
+    d = _check_dt(dt)
+    G = _discrete(model, d)
+    U = _as_2d(u, "u")
+    Y = _as_2d(y, "y")
+    N = U.shape[0]
+    if U.shape[1] != G.ninputs:
+        raise ValueError(f"u has {U.shape[1]} column(s), the model has {G.ninputs} input(s)")
+    if Y.shape[1] != G.noutputs:
+        raise ValueError(f"y has {Y.shape[1]} column(s), the model has {G.noutputs} "
+                         "output(s)")
+    if output_times is None:
+        if Y.shape[0] != N:
+            raise ValueError(f"y has {Y.shape[0]} samples but u has {N}; give output_times "
+                             "for a slow or event-based output")
+        ticks = np.arange(N)
+    else:
+        ticks = event_ticks(np.asarray(output_times, dtype=float), dt=d, t0=t0)
+        if ticks.shape[0] != Y.shape[0]:
+            raise ValueError(f"output_times must have {Y.shape[0]} entries to match y, got "
+                             f"{ticks.shape[0]}")
+        if ticks.size and (ticks.min() < 0 or ticks.max() >= N):
+            raise ValueError("output_times: samples outside the input record")
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (G.A, G.B, G.C, G.D))
+    if horizon is None:
+        return simulate(A, B, C, D, U)[ticks], Y, ticks, U
+    if horizon != 1:
+        raise ValueError(f"horizon must be None (simulation) or 1, got {horizon!r}")
+    if output_times is not None:
+        raise ValueError("horizon=1 needs the output at every fast tick (no output_times)")
+    if kalman_gain is None:
+        raise ValueError("kalman_gain is required for horizon=1 (e.g. "
+                         "Identification.predictor_gain)")
+    K = np.asarray(kalman_gain, dtype=float).reshape(A.shape[0], C.shape[0])
+    # innovation-form predictor: x+ = (A - K C) x + (B - K D) u + K y, yhat = C x + D u
+    Ab, Bb = A - K @ C, np.hstack([B - K @ D, K])
+    Db = np.hstack([D, np.zeros((C.shape[0], C.shape[0]))])
+    return simulate(Ab, Bb, C, Db, np.hstack([U, Y])), Y, ticks, U
+
+
+def compare(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
+            output_times: ArrayLike | None = None, t0: float = 0.0,
+            horizon: int | None = None, kalman_gain: ArrayLike | None = None,
+            warmup: int = 0) -> Comparison:
+    """Fit % of a model on data, per output (MATLAB's ``compare``).
+
+    Parameters
+    ----------
+    model : control.StateSpace or control.TransferFunction
+        Discrete (sample period ``dt``) or continuous (zoh-discretized at ``dt``).
+    u : array_like, shape (N,) or (N, m)
+        Input on the fast grid ``t0 + k dt``.
+    y : array_like, shape (N,) / (N, p), or (K,) / (K, p) with ``output_times``
+        Measured output.
+    dt : float
+        Fast sample period, s.
+    output_times : array_like, shape (K,), optional
+        Output sample times (multi-rate); each sample is compared with the model
+        output at tick ``ceil((t - t0) / dt)`` (:func:`event_ticks`).
+    t0 : float, optional
+        Time of the first fast sample, s.
+    horizon : {None, 1}, optional
+        ``None``: simulation from rest; ``1``: one-step-ahead prediction with the
+        innovation-form predictor ``x(k+1) = (A - K C) x + (B - K D) u + K y``,
+        ``yhat = C x + D u`` (needs ``kalman_gain``; the way to judge a model of
+        an unstable plant).
+    kalman_gain : array_like, shape (n, p), optional
+        Predictor gain ``K`` (``Identification.predictor_gain``).
+    warmup : int, optional
+        Leading measured samples used only to settle the state, not in the fit.
+
+    Returns
+    -------
+    Comparison
+
+    Notes
+    -----
+    The data are used as given (no offset removal): pass deviations from the
+    operating point the model was identified on.
+
+    Examples
+    --------
+    >>> import numpy as np, control
+    >>> from vvtlab.identification import compare
+    >>> g = control.ss(0.9, 1.0, 0.1, 0.0, 1.0)
+    >>> u = np.random.default_rng(0).normal(size=200)
+    >>> y = control.forced_response(g, U=u).outputs
+    >>> float(compare(g, u, y, dt=1.0).fit[0])
+    100.0
+    """
+    w = int(warmup)
+    if isinstance(warmup, bool) or w != warmup or w < 0:
+        raise ValueError(f"warmup must be an integer >= 0, got {warmup!r}")
+    yh, Y, ticks, _ = _outputs(model, u, y, dt, output_times, t0, horizon, kalman_gain)
+    if w >= Y.shape[0] - 1:
+        raise ValueError(f"warmup = {w} leaves fewer than 2 of the {Y.shape[0]} samples")
+    return Comparison(fit=fit_percent(Y[w:], yh[w:]), simulated=yh, ticks=ticks,
+                      horizon=horizon)
+
+
+def _ncorr(a: F, b: F, L: int) -> F:
+    """``sum_t a(t + tau) b(t) / N / (std a std b)`` for ``tau = -L .. L``."""
+    N = a.size
+    a = a - a.mean()
+    b = b - b.mean()
+    den = N * a.std() * b.std()
+    full = np.correlate(a, b, mode="full") / (den if den > 0 else 1.0)  # lags -(N-1)..N-1
+    mid = N - 1
+    return np.asarray(full[mid - L:mid + L + 1])
+
+
+def _prewhiten(u: F, order: int = 10) -> F:
+    """Residual of a least-squares AR(order) fit of ``u`` (zero-mean)."""
+    x = u - u.mean()
+    if x.size <= 3 * order:
+        return x
+    Phi = np.column_stack([x[order - i - 1:x.size - i - 1] for i in range(order)])
+    a = np.linalg.lstsq(Phi, x[order:], rcond=None)[0]
+    return np.asarray(x[order:] - Phi @ a)
+
+
+def resid(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
+          output_times: ArrayLike | None = None, t0: float = 0.0,
+          horizon: int | None = None, kalman_gain: ArrayLike | None = None,
+          max_lag: int = 25, warmup: int = 0) -> ResidualAnalysis:
+    """Residual whiteness and input-residual independence tests (MATLAB's ``resid``).
+
+    Parameters
+    ----------
+    model, u, y, dt, output_times, t0, horizon, kalman_gain, warmup
+        As in :func:`compare`; the residual is ``y - yhat`` after ``warmup``.
+        With a slow output (``output_times``) the inputs are taken at the
+        output ticks.
+    max_lag : int, optional
+        Largest lag ``L`` tested.
+
+    Returns
+    -------
+    ResidualAnalysis
+
+    Notes
+    -----
+    Whiteness: Ljung-Box ``Q = K (K + 2) sum_{k=1}^{L} r_e(k)^2 / (K - k)`` against
+    chi-square with ``L`` degrees of freedom.  Independence: each input is
+    prewhitened by a least-squares AR(10) fit, and
+    ``S = K sum_j sum_{tau=0}^{L} r_{e w_j}(tau)^2`` is tested against chi-square
+    with ``m (L + 1)`` degrees of freedom (Box-Jenkins; exact for white ``e``).
+    Verdicts at the 1 % level; the per-lag bands are 99 %.
+    """
+    L = int(max_lag)
+    if isinstance(max_lag, bool) or L != max_lag or L < 1:
+        raise ValueError(f"max_lag must be an integer >= 1, got {max_lag!r}")
+    w = int(warmup)
+    if isinstance(warmup, bool) or w != warmup or w < 0:
+        raise ValueError(f"warmup must be an integer >= 0, got {warmup!r}")
+    yh, Y, ticks, U = _outputs(model, u, y, dt, output_times, t0, horizon, kalman_gain)
+    E = (Y - yh)[w:]
+    Us = U[ticks][w:]
+    K, p = E.shape
+    m = Us.shape[1]
+    if K < 3 * L + 10:
+        raise ValueError(f"max_lag = {L} needs at least {3 * L + 10} residual samples, "
+                         f"got {K}")
+    auto = np.stack([_ncorr(E[:, r], E[:, r], L)[L:] for r in range(p)], axis=1)
+    cross = np.stack([np.stack([_ncorr(E[:, r], Us[:, j], L) for j in range(m)], axis=1)
+                      for r in range(p)], axis=1)
+    bound = np.zeros((p, m))
+    for j in range(m):
+        ru = _ncorr(Us[:, j], Us[:, j], L)
+        for r in range(p):
+            re = np.concatenate([auto[:0:-1, r], auto[:, r]])
+            bound[r, j] = _Z99 * np.sqrt(max(float(np.sum(re * ru)), 1e-12) / K)
+    k = np.arange(1, L + 1)
+    q_lb = K * (K + 2) * np.sum(auto[1:] ** 2 / (K - k)[:, None], axis=0)
+    p_white = np.asarray(stats.chi2.sf(q_lb, L))
+    wj = [_prewhiten(Us[:, j]) for j in range(m)]
+    p_ind = np.zeros(p)
+    for r in range(p):
+        s = 0.0
+        for j in range(m):
+            e = E[E.shape[0] - wj[j].size:, r]
+            s += float(np.sum(_ncorr(e, wj[j], L)[L:] ** 2)) * wj[j].size
+        p_ind[r] = stats.chi2.sf(s, m * (L + 1))
+    return ResidualAnalysis(lags=np.arange(L + 1), residuals=E, autocorrelation=auto,
+                            crosscorrelation=cross, auto_bound=_Z99 / np.sqrt(K),
+                            cross_bound=bound, whiteness_pvalue=p_white,
+                            independence_pvalue=p_ind, white=bool(np.all(p_white > 0.01)),
+                            independent=bool(np.all(p_ind > 0.01)))
