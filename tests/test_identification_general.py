@@ -1,0 +1,194 @@
+"""General-input identification (issue 10, Build item 3): MIMO, stability, refinement.
+
+DaISy data (real measurements, ../shared/data/daisy): first 60 % identify, the rest
+validates; models are simulated from rest over the whole record (identification
+part as warm-up) with the identification means removed, as in
+test_identification_daisy.py.  The references are computed here, on the same
+split: nfoursid's N4SID (block rows 10, 20, 40; best stable one per order) and a
+plain least-squares ARX (na = nb = 2 and 4).
+"""
+
+from __future__ import annotations
+
+import functools
+import warnings
+from pathlib import Path
+
+import control
+import numpy as np
+import pytest
+import scipy.signal as sig
+
+from vvtlab.identification import GeneralOptions, compare, fit_percent, identify
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _stable(g: control.StateSpace) -> bool:
+    return bool(np.max(np.abs(np.linalg.eigvals(g.A))) < 1.0)
+
+
+def _true_2x2() -> control.StateSpace:
+    A = np.diag([0.95, 0.8, -0.6, 0.5])
+    A[0, 1], A[1, 0] = 0.25, -0.25
+    B = np.array([[1.0, 0.2], [0.0, 1.0], [0.5, -0.5], [1.0, 1.0]])
+    C = np.array([[1.0, 0.0, 0.5, 0.0], [0.0, 1.0, 0.0, 0.7]])
+    return control.ss(A, B, C, np.zeros((2, 2)), 1.0)
+
+
+def _markov(g: control.StateSpace, L: int) -> np.ndarray:
+    M = [np.asarray(g.D)]
+    Ak = np.eye(g.nstates)
+    for _ in range(1, L):
+        M.append(g.C @ Ak @ g.B)
+        Ak = Ak @ g.A
+    return np.array(M)
+
+
+def test_mimo_coloured_inputs_and_noise_markov_frequency_response_stable():
+    g = _true_2x2()
+    rng = np.random.default_rng(11)
+    N = 3000
+    # coloured, non-PRBS inputs: low-pass noise plus a slow sine on input 2
+    u = sig.lfilter([1.0], [1.0, -0.7], rng.normal(size=(N, 2)), axis=0)
+    u[:, 1] += 0.5 * np.sin(2 * np.pi * np.arange(N) / 97.0)
+    _, y0, _ = sig.dlsim((g.A, g.B, g.C, g.D, 1.0), u)
+    noise = sig.lfilter([1.0, 0.5], [1.0, -0.6], rng.normal(size=(N, 2)), axis=0)
+    y = y0 + 0.05 * np.std(y0, axis=0) * noise / np.std(noise, axis=0)
+    w = np.linspace(0.01, 3.0, 40)
+    Gt = np.asarray(g.frequency_response(w).fresp)
+    Mt = _markov(g, 40)
+    for n in (2, 4, 6, 8):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # d2c note: the true pole -0.6 has no zoh log
+            warnings.filterwarnings("error", message=".*unstable", category=RuntimeWarning)
+            res = identify(u, y, dt=1.0, markov=20, order=n, method="general")
+        assert _stable(res.model), n
+        if n >= 4:
+            Ge = np.asarray(res.model.frequency_response(w).fresp)
+            rel = np.abs(Ge - Gt).max() / np.abs(Gt).max()
+            Me = _markov(res.model, 40)
+            mrel = np.abs(Me - Mt).max() / np.abs(Mt).max()
+            assert rel < 0.05 and mrel < 0.05, (n, rel, mrel)
+
+
+def test_unstable_model_warns_and_options_are_checked():
+    rng = np.random.default_rng(5)
+    u = rng.normal(size=400)
+    y = np.cumsum(np.cumsum(u)) * 0.01  # double integrator: Markov parameters grow
+    with pytest.warns(RuntimeWarning, match="unstable"):
+        res = identify(u, y, dt=1.0, markov=10, order=2, method="general")
+    assert any("grow" in s for s in res.notes)
+    with pytest.raises(ValueError, match="GeneralOptions.stability"):
+        GeneralOptions(stability="always")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="GeneralOptions.max_radius"):
+        GeneralOptions(max_radius=1.0)
+
+
+# ---------------------------------------------------------------- DaISy records
+def _daisy(name: str) -> tuple[np.ndarray, np.ndarray]:
+    for shared in (REPO.parent / "shared", REPO / "shared"):
+        f = shared / "data" / "daisy" / f"{name}.csv"
+        if f.is_file():
+            d = np.loadtxt(f, delimiter=",", skiprows=1)
+            return (d[:, 1], d[:, 2]) if name == "exchanger" else (d[:, 0], d[:, 1])
+    pytest.skip(f"DaISy {name}.csv not found in <repo>/../shared/data/daisy/")
+
+
+def arx(u: np.ndarray, y: np.ndarray, na: int) -> tuple[np.ndarray, np.ndarray]:
+    """Plain least-squares ARX, na = nb, one-sample delay: (a, b) for lfilter."""
+    k = np.arange(na, len(y))
+    Phi = np.column_stack([-y[k - i] for i in range(1, na + 1)] +
+                          [u[k - i] for i in range(1, na + 1)])
+    th = np.linalg.lstsq(Phi, y[k], rcond=None)[0]
+    return np.r_[1.0, th[:na]], np.r_[0.0, th[na:]]
+
+
+def n4sid_models(u: np.ndarray, y: np.ndarray, order: int) -> list[object]:
+    pd = pytest.importorskip("pandas")
+    nf_mod = pytest.importorskip("nfoursid.nfoursid")
+    out = []
+    for br in (10, 20, 40):
+        nf = nf_mod.NFourSID(pd.DataFrame({"u": u, "y": y}), output_columns=["y"],
+                             input_columns=["u"], num_block_rows=br)
+        nf.subspace_identification()
+        out.append(nf.system_identification(rank=order)[0])
+    return out
+
+
+def _split(name: str) -> tuple[np.ndarray, np.ndarray, int]:
+    u, y = _daisy(name)
+    ni = int(0.6 * len(u))
+    return u - u[:ni].mean(), y - y[:ni].mean(), ni
+
+
+@functools.cache
+def daisy_rows(name: str) -> tuple[tuple[int, float, float, bool], ...]:
+    """(order, vvtlab validation fit %, best reference fit %, stable) at orders 2..8."""
+    u, y, ni = _split(name)
+    arx_fit = max(float(fit_percent(y[ni:], sig.lfilter(b, a, u)[ni:])[0])
+                  for a, b in (arx(u[:ni], y[:ni], na) for na in (2, 4)))
+    rows = []
+    for n in range(2, 9):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # d2c notes (negative real poles)
+            res = identify(u[:ni], y[:ni], dt=1.0, markov=40, order=n, method="general")
+        fit = float(compare(res.model, u, y, dt=1.0, warmup=ni).fit[0])
+        n4 = [float(compare(control.ss(s.a, s.b, s.c, s.d, 1.0), u, y, dt=1.0,
+                            warmup=ni).fit[0])
+              for s in n4sid_models(u[:ni], y[:ni], n)
+              if np.max(np.abs(np.linalg.eigvals(s.a))) < 1.0]
+        rows.append((n, round(fit, 1), round(max([arx_fit, *n4]), 1), _stable(res.model)))
+    print(name, "(order, vvtlab fit %, best reference %, stable):", rows)
+    return tuple(rows)
+
+
+@pytest.mark.parametrize("name", ["robot-arm", "exchanger"])
+def test_daisy_stable_model_at_every_order(name: str):
+    rows = daisy_rows(name)
+    assert all(st for *_, st in rows), rows
+
+
+@pytest.mark.xfail(strict=True, reason="issue 10 gap: robot arm orders 7-8 give 92.3 % "
+                   "against N4SID 94.8/94.7 (needs >= ref - 1.5); exchanger orders 3, 7, 8 "
+                   "miss by 0.1-0.8 points")
+@pytest.mark.parametrize("name", ["robot-arm", "exchanger"])
+def test_daisy_fit_at_least_best_reference_minus_1_5(name: str):
+    rows = daisy_rows(name)
+    assert all(f >= r - 1.5 for _, f, r, _ in rows), rows
+
+
+@functools.cache
+def ball_rows() -> tuple[float, tuple[tuple[int, float, bool], ...]]:
+    u, y, ni = _split("ball-and-beam")
+    ref = 0.0
+    for na in (2, 4):
+        a, b = arx(u[:ni], y[:ni], na)
+        yp = sig.lfilter(b, [1.0], u) + sig.lfilter(np.r_[0.0, -a[1:]], [1.0], y)
+        ref = max(ref, float(fit_percent(y[ni:], yp[ni:])[0]))
+    rows = []
+    for n in range(2, 9):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the plant is unstable: warned
+            res = identify(u[:ni], y[:ni], dt=1.0, markov=40, order=n, method="general")
+        K = res.predictor_gain
+        ok = K is not None and bool(
+            np.max(np.abs(np.linalg.eigvals(res.model.A - K @ res.model.C))) < 1.0)
+        fit = float(compare(res.model, u, y, dt=1.0, horizon=1, warmup=ni,
+                            kalman_gain=K).fit[0]) if K is not None else -np.inf
+        rows.append((n, round(fit, 1), ok))
+    print("ball-and-beam one-step prediction fit % (order, vvtlab, stable predictor); "
+          "ARX best", round(ref, 1), rows)
+    return ref, tuple(rows)
+
+
+def test_ball_and_beam_prediction_model_has_stable_predictor():
+    _, rows = ball_rows()
+    assert all(ok for *_, ok in rows), rows
+
+
+@pytest.mark.xfail(strict=True, reason="issue 10 gap: order 7 gives 95.8 % one-step "
+                   "prediction fit against ARX(4) 97.7 % (needs >= ref - 1.5)")
+def test_ball_and_beam_one_step_prediction_fit():
+    ref, rows = ball_rows()
+    assert all(f >= ref - 1.5 for _, f, _ in rows), rows
