@@ -79,9 +79,9 @@ def test_unstable_model_warns_and_options_are_checked():
     with pytest.warns(RuntimeWarning, match="unstable"):
         res = identify(u, y, dt=1.0, markov=10, order=2, method="general")
     assert any("grow" in s for s in res.notes)
-    with pytest.raises(ValueError, match="GeneralOptions.stability"):
+    with pytest.raises(ValueError, match=r"GeneralOptions\.stability"):
         GeneralOptions(stability="always")  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="GeneralOptions.max_radius"):
+    with pytest.raises(ValueError, match=r"GeneralOptions\.max_radius"):
         GeneralOptions(max_radius=1.0)
 
 

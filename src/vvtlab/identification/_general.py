@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import control
 import numpy as np
@@ -139,8 +139,8 @@ def _starts(A: F, B: F, C: F, D: F, markov: F, q: int, max_radius: float
             hi = qmarkov_cover(markov, q, nh).model
             Ah, _ = reflect_unstable(np.asarray(hi.A), max_radius)
             bt = balanced_truncation(control.StateSpace(Ah, hi.B, hi.C, hi.D, 1.0), n)
-            out.append(("balanced truncation of COVER order " + str(nh),
-                        *(np.asarray(M, dtype=float) for M in (bt.A, bt.B, bt.C, bt.D))))
+            Ab, Bb, Cb, Db = (np.asarray(M, dtype=float) for M in (bt.A, bt.B, bt.C, bt.D))
+            out.append((f"balanced truncation of COVER order {nh}", Ab, Bb, Cb, Db))
         except ValueError:
             pass
     return out
@@ -192,7 +192,7 @@ def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] |
         notes.append("general: simulation-error refinement skipped (unstable start model)")
         crit = "none"
     K: F | None = None
-    kw = {"feedthrough": feedthrough, "max_nfev": options.max_nfev,
+    kw: dict[str, Any] = {"feedthrough": feedthrough, "max_nfev": options.max_nfev,
           "regularization": options.regularization}
     if n and crit == "none" and stable:
         sizes, th, Cb = _pem.to_blocks(A, C)
