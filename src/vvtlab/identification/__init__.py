@@ -46,6 +46,11 @@ Choices made (and where they are documented)
   model, as in thesis Table 2-4; the plant comes out after the setup formula and
   the near pole/zero cancellation (SISO: origin band ``cancel_tol`` rad/s, or
   ``|s_p - s_z| <= cancel_rtol |Re s_p|``; MIMO: minimal realization only).
+- ``method="general"`` (:class:`GeneralOptions`): OKID order from the record length;
+  a stable model unless the OKID Markov parameters grow (unstable COVER poles
+  reflected, else a warning); simulation-error refinement (stable) or one-step
+  prediction-error refinement in innovation form (unstable plant, gain in
+  ``Identification.predictor_gain``); the deviation model (means removed).
 - Continuous controllers are discretized by Tustin (``controller_discretization``)
   for approach (a); approach (b) solves with the continuous controller.
 """
