@@ -16,7 +16,7 @@ from vvtlab._lazy import lazy_exports
 
 if TYPE_CHECKING:
     from vvtlab.design import OCCDesign, discretize, lqg, occ
-    from vvtlab.identification import Identification, identify
+    from vvtlab.identification import Identification, compare, identify, resid
     from vvtlab.io import EventChannel, Record, load_model, read_record, save_model, write_record
     from vvtlab.signals import inverse_prbs, mseq, prbs
     from vvtlab.simulation import SimulationResult, simulate
@@ -30,6 +30,7 @@ __all__ = [
     "Record",
     "SimulationResult",
     "__version__",
+    "compare",
     "discretize",
     "identify",
     "inverse_prbs",
@@ -39,6 +40,7 @@ __all__ = [
     "occ",
     "prbs",
     "read_record",
+    "resid",
     "save_model",
     "simulate",
     "write_record",
@@ -46,7 +48,7 @@ __all__ = [
 
 __getattr__, __dir__ = lazy_exports(__name__, {
     "vvtlab.design": ("OCCDesign", "discretize", "lqg", "occ"),
-    "vvtlab.identification": ("Identification", "identify"),
+    "vvtlab.identification": ("Identification", "compare", "identify", "resid"),
     "vvtlab.io": ("EventChannel", "Record", "load_model", "read_record", "save_model",
                   "write_record"),
     "vvtlab.signals": ("inverse_prbs", "mseq", "prbs"),
