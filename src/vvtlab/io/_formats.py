@@ -32,8 +32,11 @@ from vvtlab._validate import one_line
 from vvtlab.io._atomic import atomic_path
 from vvtlab.io._csv import read_csv, write_csv
 from vvtlab.io._errors import RecordReadError
+from vvtlab.io._grid import Series, build_record, fit_grid
 from vvtlab.io._isolate import DEFAULT_LIMITS, ReadLimits, default_isolation, read_isolated
+from vvtlab.io._mdf import read_foreign_mdf
 from vvtlab.io._record import EventChannel, Record
+from vvtlab.io._select import ImportOptions, check_alias, parse_channels, select_from_record
 
 __all__ = ["RecordFormat", "read_direct", "read_record", "read_record_isolated", "write_record"]
 
@@ -85,21 +88,13 @@ def _parse_header(text: str, source: str) -> dict[str, Any]:
 
 
 def _infer_dt(t: NDArray[np.float64], source: str) -> tuple[float, float]:
-    if t.size < 2:
-        raise ValueError(f"{source}: the time column needs at least 2 samples to give dt")
-    d = np.diff(t)
-    if np.any(d <= 0):
-        k = int(np.flatnonzero(d <= 0)[0])
-        raise ValueError(f"{source}: time column 't' is not increasing at row {k + 1}")
-    dt = float((t[-1] - t[0]) / (t.size - 1))
-    if np.max(np.abs(d - dt)) > 1e-6 * max(dt, 1e-12) + 1e-9:
-        raise ValueError(f"{source}: time column is not uniform (steps from {d.min()} to "
-                         f"{d.max()} s); put slow or event channels in NAME/NAME_t columns")
-    return dt, float(t[0])
+    dt, t0, _dev = fit_grid(t, dt=None, snap=0.0, what="time column 't'", path=source,
+                            reader="")
+    return dt, t0
 
 
 def _assemble(source: str, columns: Mapping[str, NDArray[np.float64]], *,
-              head: dict[str, Any] | None, dt: float | None, time_column: str | None,
+              head: dict[str, Any] | None, opts: ImportOptions, reader: str,
               units: Mapping[str, str] | None = None) -> Record:
     """Build a Record from named 1-D columns (event value/time pairs by suffix)."""
     cols = dict(columns)
@@ -113,30 +108,42 @@ def _assemble(source: str, columns: Mapping[str, NDArray[np.float64]], *,
             raise ValueError(f"{source}: header names channel(s) {missing} the file lacks")
         fast = {n: cols[n] for n in fast_names}
         events = {n: EventChannel(cols[f"{n}_t"], cols[n]) for n in event_names}
-        return Record(dt=rec_dt, t0=t0, fast=fast, events=events,
-                      units=dict(head.get("units", {})), metadata=dict(head.get("metadata", {})))
-    tcol = time_column or "t"
+        rec = Record(dt=rec_dt, t0=t0, fast=fast, events=events,
+                     units=dict(head.get("units", {})), metadata=dict(head.get("metadata", {})))
+        return select_from_record(rec, opts, source, reader)
+    return build_record(source, reader, _column_series(source, cols, opts, reader, units),
+                        fast=opts.fast, dt=opts.dt, snap=opts.snap, default_raster="t")
+
+
+def _column_series(source: str, cols: dict[str, NDArray[np.float64]], opts: ImportOptions,
+                   reader: str, units: Mapping[str, str] | None) -> list[Series]:
+    """The columns of a foreign table as series: ``t`` (or ``time_column``) and ``NAME_t``."""
+    tcol = opts.time_column or "t"
     event_names = [n[:-2] for n in cols if n.endswith("_t") and n[:-2] in cols]
-    fast_names = [n for n in cols if n != tcol and n not in event_names
-                  and not (n.endswith("_t") and n[:-2] in event_names)]
+    values = [n for n in cols if n != tcol and not (n.endswith("_t") and n[:-2] in cols)]
     if tcol in cols:
-        rec_dt, t0 = _infer_dt(cols[tcol], source)
-        if dt is not None and abs(dt - rec_dt) > 1e-6 * dt:
-            raise ValueError(f"{source}: dt={dt} disagrees with the time column's "
-                             f"step {rec_dt}")
-    elif time_column is not None:
-        raise KeyError(f"{source}: no time column {time_column!r}; columns are {list(cols)}")
-    elif dt is None:
+        grid = cols[tcol]
+    elif opts.time_column is not None:
+        raise KeyError(f"{source}: no time column {opts.time_column!r}; columns are "
+                       f"{list(cols)}")
+    elif opts.dt is None and any(n not in event_names for n in values):
         raise ValueError(f"{source}: the file has no time column 't'; pass dt= (the sample "
                          "period in s) or time_column=")
     else:
-        rec_dt, t0 = float(dt), 0.0
-    if dt is not None:
-        rec_dt = float(dt)
-    fast = {n: cols[n] for n in fast_names}
-    events = {n: EventChannel(cols[f"{n}_t"], cols[n]) for n in event_names}
-    units = {k: v for k, v in dict(units or {}).items() if k in fast or k in events}
-    return Record(dt=rec_dt, t0=t0, fast=fast, events=events, units=units)
+        lengths = [cols[n].size for n in values if n not in event_names] or [0]
+        grid = np.arange(max(lengths)) * float(opts.dt or 1.0)
+    wanted = opts.channels if opts.channels is not None else [(n, n) for n in values]
+    out = []
+    for alias, name in wanted:
+        if name not in values:
+            raise KeyError(one_line(f"{source}: unknown column {name!r}; the file has "
+                                    f"{values}"))
+        check_alias(alias, name, source, reader)
+        event = name in event_names
+        out.append(Series(alias=alias, source=name, raster=name if event else "t",
+                          times=cols[f"{name}_t"] if event else grid, values=cols[name],
+                          unit=dict(units or {}).get(name, "")))
+    return out
 
 
 # ----------------------------------------------------------------------------- CSV
@@ -145,10 +152,9 @@ def _write_csv(path: Path, record: Record) -> None:
     write_csv(path, record, _header(record))
 
 
-def _read_csv(path: Path, *, dt: float | None, time_column: str | None,
-              limits: ReadLimits) -> Record:
+def _read_csv(path: Path, opts: ImportOptions, limits: ReadLimits) -> Record:
     source = str(path)
-    head_json, cols = read_csv(path)
+    head_json, cols, units = read_csv(path, opts)
     head = None if head_json is None else _parse_header(head_json, source)
     names = list(cols)
     fast_like = [n for n in names if not (n.endswith("_t") or f"{n}_t" in cols)]
@@ -160,7 +166,7 @@ def _read_csv(path: Path, *, dt: float | None, time_column: str | None,
         if n.endswith("_t") and n[:-2] in cols and cols[n].size != cols[n[:-2]].size:
             raise ValueError(f"{source}: event channel {n[:-2]!r} has {cols[n[:-2]].size} "
                              f"values but {cols[n].size} times")
-    return _assemble(source, cols, head=head, dt=dt, time_column=time_column)
+    return _assemble(source, cols, head=head, opts=opts, reader="csv", units=units)
 
 
 def _event_naming_hint(lengths: dict[str, int]) -> str:
@@ -202,8 +208,7 @@ def _numeric_column(source: str, name: str, value: Any) -> NDArray[np.float64] |
     return np.asarray(arr, dtype=np.float64).ravel()
 
 
-def _read_npz(path: Path, *, dt: float | None, time_column: str | None,
-              limits: ReadLimits) -> Record:
+def _read_npz(path: Path, opts: ImportOptions, limits: ReadLimits) -> Record:
     source = str(path)
     if path.stat().st_size == 0:
         raise ValueError(f"{source}: file is empty")
@@ -225,7 +230,7 @@ def _read_npz(path: Path, *, dt: float | None, time_column: str | None,
             raise ValueError(f"{source}: array {k!r} has dtype {np.asarray(v).dtype}, "
                              "expected numbers")
         cols[k] = col
-    return _assemble(source, cols, head=head, dt=dt, time_column=time_column)
+    return _assemble(source, cols, head=head, opts=opts, reader="npz")
 
 
 # ----------------------------------------------------------------------------- MAT
@@ -256,8 +261,7 @@ def _bound(source: str, what: str, nbytes: float, limits: ReadLimits) -> None:
                          f"ReadLimits.memory_bytes ({limits.memory_bytes / 2**20:.0f} MiB)")
 
 
-def _read_mat(path: Path, *, dt: float | None, time_column: str | None,
-              limits: ReadLimits) -> Record:
+def _read_mat(path: Path, opts: ImportOptions, limits: ReadLimits) -> Record:
     import scipy.io
 
     source = str(path)
@@ -282,7 +286,7 @@ def _read_mat(path: Path, *, dt: float | None, time_column: str | None,
         col = _numeric_column(source, k, v)
         if col is not None:  # strings, structs, cells: not channels
             cols[k] = col
-    return _assemble(source, cols, head=head, dt=dt, time_column=time_column)
+    return _assemble(source, cols, head=head, opts=opts, reader="mat")
 
 
 def _read_mat73(path: Path, limits: ReadLimits) -> dict[str, Any]:
@@ -336,8 +340,7 @@ def _mdf_bound(source: str, gi: int, group: Any, limits: ReadLimits) -> None:
            cycles * (record + 16.0 * len(group.channels)), limits)
 
 
-def _read_mdf(path: Path, *, dt: float | None, time_column: str | None,
-              limits: ReadLimits) -> Record:
+def _read_mdf(path: Path, opts: ImportOptions, limits: ReadLimits) -> Record:
     try:
         from asammdf import MDF
     except ImportError as exc:
@@ -352,7 +355,9 @@ def _read_mdf(path: Path, *, dt: float | None, time_column: str | None,
         m = re.search(r"\{.*\}", comment, re.S)
         if m and _HEADER_TAG in m.group(0):
             head = _parse_header(m.group(0), source)
-        signals: dict[str, tuple[NDArray[np.float64], NDArray[np.float64], str]] = {}
+        if head is None:  # a bench log: only the channels asked for are read
+            return read_foreign_mdf(mdf, source, opts, limits, _mdf_bound)
+        signals: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
         groups: list[Any] = list(mdf.groups)
         for gi, group in enumerate(groups):
             _mdf_bound(source, gi, group, limits)
@@ -366,28 +371,15 @@ def _read_mdf(path: Path, *, dt: float | None, time_column: str | None,
                 if _numeric_column(source, ch.name, sig.samples) is None:
                     continue
                 signals[ch.name] = (np.asarray(sig.timestamps, dtype=np.float64),
-                                    np.asarray(sig.samples, dtype=np.float64), str(sig.unit))
+                                    np.asarray(sig.samples, dtype=np.float64))
     finally:
         mdf.close()
-    units = {k: u for k, (_, _, u) in signals.items() if u}
-    if head is not None:
-        cols: dict[str, NDArray[np.float64]] = {}
-        for n, (ts, v, _) in signals.items():
-            cols[n] = v
-            if n in head["events"]:
-                cols[f"{n}_t"] = ts
-        return _assemble(source, cols, head=head, dt=dt, time_column=None)
-    # foreign file: the channels sharing the longest uniform time base are fast
-    if not signals:
-        raise ValueError(f"{source}: no numeric channels")
-    best = max(signals.values(), key=lambda s: s[0].size)[0]
-    cols = {"t": best}
-    for n, (ts, v, _) in signals.items():
-        if ts.size == best.size and np.array_equal(ts, best):
-            cols[n] = v
-        else:
-            cols[n], cols[f"{n}_t"] = v, ts
-    return _assemble(source, cols, head=None, dt=dt, time_column=None, units=units)
+    cols: dict[str, NDArray[np.float64]] = {}
+    for n, (ts, v) in signals.items():
+        cols[n] = v
+        if n in head["events"]:
+            cols[f"{n}_t"] = ts
+    return _assemble(source, cols, head=head, opts=opts, reader="mdf")
 
 
 # ----------------------------------------------------------------------------- API
@@ -457,19 +449,28 @@ def _problem(source: str, exc: BaseException) -> str:
 
 def read_direct(path: Path, kind: str, *, dt: float | None = None,
                 time_column: str | None = None,
-                limits: ReadLimits = DEFAULT_LIMITS) -> Record:
+                limits: ReadLimits = DEFAULT_LIMITS,
+                options: ImportOptions | Mapping[str, Any] | None = None) -> Record:
     """Run reader ``kind`` in this process; every failure is a :class:`RecordReadError`.
 
-    ``KeyError`` for a missing ``time_column`` (an argument problem) passes
-    through.
+    ``options`` (an :class:`ImportOptions`, or its JSON form from the isolated
+    reader) replaces ``dt`` and ``time_column``.  ``KeyError`` for a missing
+    channel or ``time_column`` (an argument problem) passes through.
     """
+    if options is None:
+        opts = ImportOptions(dt=dt, time_column=time_column)
+    else:
+        opts = options if isinstance(options, ImportOptions) else \
+            ImportOptions.from_json(options)
     source = str(path)
     err: BaseException | None = None
     with _quiet_parser():
         try:
-            return _READERS[kind](path, dt=dt, time_column=time_column, limits=limits)
+            return _READERS[kind](path, opts, limits)
         except KeyError as exc:
-            err = exc if time_column is not None and "time column" in str(exc) else \
+            msg = str(exc.args[0]) if exc.args else ""
+            # ours (a channel or time column not in the file) start with the file's name
+            err = exc if msg.startswith(f"{source}: ") else \
                 RecordReadError(source, kind, _problem(source, exc))
         except MemoryError:
             err = RecordReadError(source, kind, "not enough memory to read the file (it may "
@@ -507,31 +508,63 @@ def _check_source(p: Path, kind: str, limits: ReadLimits) -> None:
 
 
 def read_record(path: str | os.PathLike[str], *, fmt: RecordFormat | None = None,
-                dt: float | None = None, time_column: str | None = None,
-                channels: Sequence[str] | None = None,
+                channels: Mapping[str, str] | Sequence[str] | None = None,
+                fast: str | None = None, dt: float | None = None, snap: float = 0.25,
+                time_column: str | None = None, text: Literal["skip", "error"] = "skip",
+                sep: str | None = None, decimal: str | None = None,
+                units_row: bool | None = None,
                 isolate: bool | Literal["auto"] = "auto",
                 limits: ReadLimits | None = None) -> Record:
-    """Read a :class:`Record` from CSV, NPZ, MATLAB .mat (v5, or v7.3 with h5py) or MDF4.
+    """Read a :class:`Record` from CSV, NPZ, MATLAB .mat, MDF4 or Parquet.
+
+    vvtlab's own files (with their JSON header) are read exactly.  A file
+    from elsewhere (a bench log) is read channel by channel: each channel has
+    its sample times; the fast raster's times are fitted by the grid
+    ``t0 + k dt`` (stamps within ``snap * dt`` of it are snapped, the largest
+    deviation is kept in ``metadata["snap_max_s"]`` and shown by the repr);
+    channels on other rasters become event channels with their own times.
 
     Parameters
     ----------
     path : path-like
-        Source file; the format follows the extension unless ``fmt`` is given.
-    fmt : {"csv", "npz", "mat", "mdf"}, optional
+        Source file; the format follows the extension (``.csv .txt .npz .mat
+        .mf4 .mdf .parquet``) unless ``fmt`` is given.
+    fmt : {"csv", "npz", "mat", "mdf", "parquet"}, optional
         Format, overriding the extension.
+    channels : mapping of str to str, or sequence of str, optional
+        The channels to read, and only those: ``{"phase":
+        "VVT_phiCamInAct\\ETKC:1", "u": "VVT_dcCtl"}`` maps the record's
+        names (aliases) to the file's; a list keeps the file's names.  A name
+        found in several MDF4 groups is an error listing them; ``NAME@GROUP``
+        (the group's index, acquisition name or comment) chooses one.  Checks
+        (NaN, reserved names such as ``X_t``, text) apply to these channels
+        only.  Default: every channel.
+    fast : str, optional
+        The channel (alias) whose raster is the fast grid.  Default: the
+        raster whose period is ``dt``, else the only uniform raster (a CSV's
+        time column ``t``).
     dt : float, optional
-        Fast-grid period, s, for files without a time column (e.g. a DaISy
-        CSV); checked against the time column when both exist.
+        Fast-grid period, s: chooses the fast raster (without ``fast``), and
+        is the period for files without a time column (e.g. a DaISy CSV).
+    snap : float
+        Largest deviation of a fast time stamp from the grid, as a fraction
+        of ``dt`` (default 0.25; 0 for exactly uniform stamps).
     time_column : str, optional
-        Name of the fast grid's time column if it is not ``t`` (e.g. ``ts``).
-    channels : sequence of str, optional
-        Channels that must be present; a missing one raises ``KeyError``.
+        Name of a table's time column if it is not ``t`` (e.g. ``ts``).
+    text : {"skip", "error"}
+        What reading every channel does with a text channel (an MDF4 string
+        channel asked for by name is always refused).
+    sep, decimal, units_row : optional
+        CSV dialect: separator (``","``, ``";"`` or a tab), decimal mark
+        (``"."`` or ``","``), and whether a row of units follows the header.
+        Detected from the file when not given; a BOM and CRLF line ends are
+        accepted.
     isolate : bool or "auto"
         Parse in a child process under ``limits`` (memory, time), so that a
         malformed file that crashes or bloats the parser becomes a
         :class:`RecordReadError`.  ``"auto"`` (default) isolates the formats
-        parsed by C extensions (``.mat``, MDF4); CSV and NPZ are parsed
-        in-process with their declared sizes bounded.
+        parsed by C extensions (``.mat``, MDF4, Parquet); CSV and NPZ are
+        parsed in-process with their declared sizes bounded.
     limits : ReadLimits, optional
         Memory, time and file-size limits (default :data:`DEFAULT_LIMITS`:
         2 GiB, 60 s, 1 GiB).
@@ -545,10 +578,12 @@ def read_record(path: str | os.PathLike[str], *, fmt: RecordFormat | None = None
     FileNotFoundError
         If ``path`` does not exist.
     RecordReadError
-        (a ``ValueError``) The file cannot be read: empty, NaN/Inf, complex,
-        non-increasing or non-uniform times, columns of different lengths,
-        malformed content, a crash, time-out or memory overrun of the reader.
-        The message names the file and the reader.
+        (a ``ValueError``) The file cannot be read: empty, NaN/Inf in a
+        channel read, complex or text channels asked for, a reserved name
+        without an alias, a name in several groups, non-increasing times or
+        fast stamps off the grid, malformed content, a crash, time-out or
+        memory overrun of the reader.  The message names the file, the reader
+        and the channel.
     KeyError
         A channel in ``channels`` (or ``time_column``) is not in the file.
 
@@ -560,6 +595,11 @@ def read_record(path: str | os.PathLike[str], *, fmt: RecordFormat | None = None
     >>> _ = write_record(p, Record(dt=0.005, fast={"u": np.arange(3.0)}))
     >>> read_record(p)["u"].tolist()
     [0.0, 1.0, 2.0]
+    >>> with open(p, "w") as fh:  # a European bench PC's export
+    ...     _ = fh.write("t;duty\\n;%\\n0,000;1,5\\n0,005;2,5\\n")
+    >>> rec = read_record(p, channels={"u": "duty"})
+    >>> rec["u"].tolist(), dict(rec.units)
+    ([1.5, 2.5], {'u': '%'})
     """
     p = Path(path)
     kind = _format_of(p, fmt)
@@ -573,16 +613,13 @@ def read_record(path: str | os.PathLike[str], *, fmt: RecordFormat | None = None
         from vvtlab._validate import check_number
 
         dt = check_number(dt, "dt", lo=0, lo_open=True, what="a positive sample period in s")
+    opts = ImportOptions(channels=parse_channels(channels), fast=fast, dt=dt, snap=snap,
+                         time_column=time_column, text=text, sep=sep, decimal=decimal,
+                         units_row=units_row)
     use_child = default_isolation(kind) if isolate == "auto" else bool(isolate)
     if use_child:
-        rec = read_isolated(p, kind, limits=lim, dt=dt, time_column=time_column)
-    else:
-        rec = read_direct(p, kind, dt=dt, time_column=time_column, limits=lim)
-    for name in channels or ():
-        if name not in rec.channels:
-            raise KeyError(one_line(f"{p}: unknown column {name!r}; the file has "
-                                    f"{list(rec.channels)}"))
-    return rec
+        return read_isolated(p, kind, limits=lim, options=opts.to_json())
+    return read_direct(p, kind, limits=lim, options=opts)
 
 
 def read_record_isolated(path: str | os.PathLike[str], *, limits: ReadLimits | None = None,
@@ -591,6 +628,7 @@ def read_record_isolated(path: str | os.PathLike[str], *, limits: ReadLimits | N
 
     For untrusted uploads (the workbench): a file that crashes, hangs or
     bloats its parser raises :class:`RecordReadError`, never takes the caller
-    down.  ``options`` are those of :func:`read_record`.
+    down.  ``options`` are those of :func:`read_record` (``channels``,
+    ``fast``, ``dt``, ``snap``, ``sep``, ...).
     """
     return read_record(path, isolate=True, limits=limits, **options)
