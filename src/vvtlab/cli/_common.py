@@ -8,10 +8,12 @@ import math
 import os
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from vvtlab.cli._main import CliError
 
-__all__ = ["FIGURE_FORMATS", "check_figure", "finite_float", "outputs_for"]
+__all__ = ["FIGURE_FORMATS", "add_record_options", "check_figure", "finite_float",
+           "outputs_for", "read_record_for", "record_note"]
 
 #: Figure formats matplotlib's Agg/PDF/SVG/PS back ends write.
 FIGURE_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff",
@@ -83,3 +85,54 @@ def outputs_for(files: Mapping[str, str | os.PathLike[str] | None], *,
             with contextlib.suppress(OSError):
                 made.rmdir()
         raise
+
+
+def _channel(text: str) -> tuple[str, str]:
+    """argparse type of ``--channel``: ``ALIAS=NAME`` (or ``NAME``, keeping the name)."""
+    alias, sep, name = text.partition("=")
+    if not sep:
+        name, _, _group = text.strip().rpartition("@") if "@" in text else ("", "", "")
+        return (name or text.strip()), text.strip()
+    if not alias.strip() or not name.strip():
+        raise argparse.ArgumentTypeError(f"expected ALIAS=NAME (e.g. "
+                                         f"phase=VVT_phiCamInAct\\ETKC:1), got {text!r}")
+    return alias.strip(), name.strip()
+
+
+def add_record_options(p: argparse.ArgumentParser, *, what: str = "the record") -> None:
+    """``--channel ALIAS=NAME`` (repeatable) and ``--fast ALIAS`` for a command reading records."""
+    p.add_argument("--channel", type=_channel, action="append", default=None,
+                   metavar="ALIAS=NAME",
+                   help=f"read only these channels of {what}, NAME (e.g. an INCA name "
+                        "VVT_phiCamInAct\\ETKC:1, or NAME@GROUP when it is in several MDF4 "
+                        "groups) under the name ALIAS; repeat for each channel")
+    p.add_argument("--fast", metavar="ALIAS", default=None,
+                   help="channel whose raster is the fast grid (default: the raster with "
+                        "the fast period; other rasters become event channels)")
+
+
+def read_record_for(path: str | os.PathLike[str], args: argparse.Namespace,
+                    **options: Any) -> Any:
+    """:func:`vvtlab.io.read_record` with the ``--channel`` / ``--fast`` options of ``args``."""
+    from vvtlab.io import read_record
+
+    pairs = getattr(args, "channel", None) or []
+    channels: dict[str, str] = {}
+    for alias, name in pairs:
+        if alias in channels:
+            raise CliError(f"--channel: alias {alias!r} is given twice")
+        channels[alias] = name
+    return read_record(path, channels=channels or None, fast=getattr(args, "fast", None),
+                       **options)
+
+
+def record_note(rec: Any, path: str | os.PathLike[str]) -> str | None:
+    """A line about what reading did to the time stamps (``None`` if nothing)."""
+    try:
+        dev = float(rec.metadata.get("snap_max_s", "nan"))
+    except ValueError:
+        return None
+    if not math.isfinite(dev):
+        return None
+    return (f"read {path}: fast time stamps snapped to the {rec.dt * 1e3:g} ms grid "
+            f"(largest deviation {dev * 1e6:.3g} µs)")

@@ -10,7 +10,13 @@ from typing import Any
 
 import numpy as np
 
-from vvtlab.cli._common import finite_float, outputs_for
+from vvtlab.cli._common import (
+    add_record_options,
+    finite_float,
+    outputs_for,
+    read_record_for,
+    record_note,
+)
 from vvtlab.cli._main import CliError
 
 PLOT_FILES = ("singular-values.png", "bode.png", "step.png")
@@ -32,6 +38,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--output-time", metavar="COL", default=None,
                    help="column with the output's sample times, s (default: the event "
                         "channel's own times, or the fast grid)")
+    add_record_options(p, what="DATA")
     p.add_argument("--markov", type=int, required=True, metavar="Q",
                    help="number of Markov parameters matched")
     p.add_argument("--order", required=True, metavar="N",
@@ -127,9 +134,12 @@ def run(args: argparse.Namespace) -> int:
 def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
     from vvtlab import __version__
     from vvtlab.identification import dc_gain, identify, label_identification
-    from vvtlab.io import read_record, save_model
+    from vvtlab.io import save_model
 
-    rec = read_record(args.data, dt=args.dt)
+    rec = read_record_for(args.data, args, dt=args.dt)
+    note = record_note(rec, args.data)
+    if note:
+        print(note)
     if not np.isclose(rec.dt, args.dt, rtol=1e-9, atol=0.0):
         raise CliError(f"--dt {args.dt} s differs from the record's fast period {rec.dt} s")
     in_cols = [c.strip() for c in args.input.split(",") if c.strip()]

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from vvtlab.cli._common import finite_float
+from vvtlab.cli._common import add_record_options, finite_float, read_record_for, record_note
 
 __all__ = ["register", "run"]
 
@@ -62,6 +62,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--sine-hz", type=finite_float, default=None,
                    help="report gain and phase lag at this frequency instead")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add_record_options(p, what="the record (alias its channels r, y, u, rpm)")
     p.set_defaults(func=run)
     return p
 
@@ -72,9 +73,10 @@ def _num(x: float | None, fmt: str = ".3f", *, missing: str = "n/a") -> str:
 
 def run(args: argparse.Namespace) -> int:
     from vvtlab import metrics
-    from vvtlab.io import read_record
-
-    rec = read_record(Path(args.record))
+    rec = read_record_for(Path(args.record), args)
+    note = record_note(rec, args.record)
+    if note and not args.json:
+        print(note)
     if "r" not in rec.fast:
         raise ValueError(f"record: {args.record} has no fast channel 'r' "
                          f"(has {', '.join(rec.fast)})")

@@ -8,7 +8,13 @@ from typing import Any
 
 import numpy as np
 
-from vvtlab.cli._common import check_figure, finite_float, outputs_for
+from vvtlab.cli._common import (
+    add_record_options,
+    check_figure,
+    finite_float,
+    outputs_for,
+    read_record_for,
+)
 from vvtlab.cli._main import CliError
 
 __all__ = ["parse_reference", "register", "run"]
@@ -20,14 +26,16 @@ def _ref_help() -> str:
     return f"reference (°CA; the command in open loop): {REFERENCE_SPECS}"
 
 
-def parse_reference(spec: str, t: np.ndarray, *, rpm: float) -> np.ndarray:
+def parse_reference(spec: str, t: np.ndarray, *, rpm: float,
+                    args: argparse.Namespace | None = None) -> np.ndarray:
     """Reference on the tick grid ``t`` from a CLI spec (``vvtlab.signals.parse_reference``
-    with records read by ``vvtlab.read_record``); errors name ``--reference``."""
-    from vvtlab.io import read_record
+    with records read by ``vvtlab.read_record``, with ``--channel``/``--fast`` of ``args``);
+    errors name ``--reference``."""
     from vvtlab.signals import parse_reference as parse
 
+    opts = args if args is not None else argparse.Namespace()
     try:
-        return parse(spec, t, rpm=rpm, read_file=lambda path: read_record(path)["r"])
+        return parse(spec, t, rpm=rpm, read_file=lambda path: read_record_for(path, opts)["r"])
     except ValueError as exc:
         raise CliError(f"--{exc}") from None
 
@@ -92,6 +100,7 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--feedforward", default="none",
                    help="'none' (default), 'evvt[:TAU]' (4.32)-(4.33), or 'half-speed' (4.38)")
     p.add_argument("--reference", required=True, help=_ref_help())
+    add_record_options(p, what="a file:PATH reference (its channel r: --channel r=NAME)")
     p.add_argument("--bias", default=None, metavar="V|null[:PHASE]",
                    help="constant command added to the controller's (the null-duty bias of "
                         "thesis §3.6.1): a number in the command's unit (V), or 'null' for "
@@ -170,7 +179,7 @@ def _run(args: argparse.Namespace) -> int:
     check_samples(args.duration / args.dt, "simulate", f"--duration {args.duration:g} s at "
                   f"--dt {args.dt:g} s", limit=MAX_TICKS)
     t = time_grid(args.duration, args.dt)
-    ref = parse_reference(args.reference, t, rpm=args.rpm)
+    ref = parse_reference(args.reference, t, rpm=args.rpm, args=args)
     bias = _bias(args.bias, plant, ref)
     res = simulate(plant, controller, ref, duration=args.duration, dt=args.dt, rpm=args.rpm,
                    events_per_cycle=args.events_per_cycle, quantization=args.quantization,

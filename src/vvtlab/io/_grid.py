@@ -47,18 +47,18 @@ def _fail(path: object, reader: str, problem: str) -> RecordReadError:
 
 def _check_series(s: Series, path: object, reader: str) -> None:
     if s.times.size != s.values.size:
-        raise _fail(path, reader, f"channel {s.source!r}: {s.values.size} values but "
+        raise _fail(path, reader, f"channel '{s.source}': {s.values.size} values but "
                     f"{s.times.size} time stamps")
     for what, arr in (("value", s.values), ("time stamp", s.times)):
         bad = ~np.isfinite(arr)
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
-            raise _fail(path, reader, f"channel {s.source!r}: NaN or Inf {what} at sample {k}"
+            raise _fail(path, reader, f"channel '{s.source}': NaN or Inf {what} at sample {k}"
                         + (f" (t = {s.times[k]:.6g} s)" if what == "value" else ""))
     d = np.diff(s.times)
     if np.any(d <= 0):
         k = int(np.flatnonzero(d <= 0)[0])
-        raise _fail(path, reader, f"channel {s.source!r}: time stamps not increasing at "
+        raise _fail(path, reader, f"channel '{s.source}': time stamps not increasing at "
                     f"sample {k + 1} (t = {s.times[k + 1]:.9g} s)")
 
 
@@ -90,8 +90,12 @@ def fit_grid(t: NDArray[np.float64], *, dt: float | None, snap: float, what: str
                     "raster; pass fast= or dt= to choose the fast raster)")
     period = float(dt) if dt is not None else float((t[-1] - t[0]) / (n - 1))
     dev = float(np.max(np.abs(t - (t[0] + k * period))))
-    if dev <= _UNIFORM * period:
-        return period, float(t[0]), dev if dev > 0 else 0.0
+    if dev <= _UNIFORM * period:  # whole microseconds if they fit as well (0.001, not 0.000999..)
+        p_r = period if dt is not None else round(period / _RESOLUTION) * _RESOLUTION
+        t0_r = round(float(t[0]) / _RESOLUTION) * _RESOLUTION
+        if p_r > 0 and float(np.max(np.abs(t - (t0_r + k * p_r)))) <= _UNIFORM * period:
+            return p_r, t0_r, 0.0
+        return period, float(t[0]), 0.0
     if dt is None:
         period = float(np.polyfit(k, t, 1)[0])
     r = t - k * period
@@ -185,7 +189,7 @@ def build_record(path: object, reader: str, series: Sequence[Series], *,
         label = _fast_raster(rasters, fast=fast, dt=dt, snap=snap, path=path, reader=reader)
     lead = rasters[label][0]
     period, t0, dev = fit_grid(lead.times, dt=dt, snap=snap, what=f"the time stamps of "
-                               f"{lead.source!r} ({label})", path=path, reader=reader)
+                               f"'{lead.source}' ({label})", path=path, reader=reader)
     n = lead.times.size
     grid = t0 + np.arange(n) * period
     fast_ch: dict[str, NDArray[np.float64]] = {}

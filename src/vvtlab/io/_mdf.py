@@ -61,17 +61,17 @@ def _locate(mdf: Any, source: str, path: object) -> tuple[int, int]:
         name, group = split_group(source)
         hits = [(g, c) for g, c in mdf.channels_db.get(name, ()) if _is_value(groups[g], c)]
     if not hits:
-        raise KeyError(f"{path}: unknown channel {name!r}" + _similar(mdf, name))
+        raise KeyError(f"{path}: unknown channel '{name}'" + _similar(mdf, name))
     if group is not None:
         want = [(g, c) for g, c in hits
                 if group == str(g) or group in _group_names(groups[g])]
         if not want:
-            raise KeyError(f"{path}: channel {name!r} is not in group {group!r}; it is in "
+            raise KeyError(f"{path}: channel '{name}' is not in group '{group}'; it is in "
                            + ", ".join(_label(g, groups[g]) for g, _ in hits))
         hits = want
     if len(hits) > 1:
         where = ", ".join(_label(g, groups[g]) for g, _ in hits)
-        raise _fail(path, f"channel {name!r} is in several groups: {where}; choose one with "
+        raise _fail(path, f"channel '{name}' is in several groups: {where}; choose one with "
                     f"{name}@GROUP (the group's index or name), e.g. {name}@{hits[0][0]}")
     return hits[0]
 
@@ -91,12 +91,12 @@ def _plan_all(mdf: Any, path: object, text: str) -> list[tuple[str, str, int, in
                 continue
             if int(ch.data_type) in _TEXT_TYPES:
                 if text == "error":
-                    raise _fail(path, f"channel {ch.name!r} ({_label(gi, group)}) holds text, "
+                    raise _fail(path, f"channel '{ch.name}' ({_label(gi, group)}) holds text, "
                                 "not numbers")
                 continue
             if ch.name in seen:
                 g0 = seen[ch.name]
-                raise _fail(path, f"channel {ch.name!r} is in several groups: "
+                raise _fail(path, f"channel '{ch.name}' is in several groups: "
                             f"{_label(g0, mdf.groups[g0])}, {_label(gi, group)}; read it "
                             f"with channels={{ALIAS: '{ch.name}@{gi}'}} (or its group name)")
             seen[ch.name] = gi
@@ -113,7 +113,7 @@ def _plan(mdf: Any, opts: ImportOptions, path: object) -> list[tuple[str, str, i
         gi, ci = _locate(mdf, source, path)
         check_alias(alias, source, path, "mdf")
         if int(mdf.groups[gi].channels[ci].data_type) in _TEXT_TYPES:
-            raise _fail(path, f"channel {source!r} ({_label(gi, mdf.groups[gi])}) holds text, "
+            raise _fail(path, f"channel '{source}' ({_label(gi, mdf.groups[gi])}) holds text, "
                         "not numbers; it cannot be a record channel")
         plan.append((alias, source, gi, ci))
     return plan
@@ -136,7 +136,7 @@ def read_foreign_mdf(mdf: Any, path: object, opts: ImportOptions, limits: ReadLi
             why = "an array channel" if samples.ndim != 1 else f"{samples.dtype} values"
             if opts.channels is None and opts.text == "skip":
                 continue
-            raise _fail(path, f"channel {source!r} ({_label(gi, groups[gi])}) holds {why}, "
+            raise _fail(path, f"channel '{source}' ({_label(gi, groups[gi])}) holds {why}, "
                         "not numbers")
         series.append(Series(alias=alias, source=source, raster=_label(gi, groups[gi]),
                              times=np.asarray(sig.timestamps, dtype=np.float64),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -248,6 +249,11 @@ class Record:
             rows.append((f"event {named(k)}", f"{len(ch)} samples{rate}"))
         if len(self.events) > 6:
             rows.append(("events", f"… {len(self.events)} in all"))
+        with contextlib.suppress(ValueError):  # set by read_record on a bench log
+            snapped = float(self.metadata.get("snap_max_s", "nan"))
+            if math.isfinite(snapped):
+                rows.append(("time stamps", f"snapped to the grid, largest deviation "
+                                            f"{snapped * 1e6:.3g} µs"))
         if self.metadata:
             keys = list(self.metadata)
             rows.append(("metadata", ", ".join(keys[:6]) + (" …" if len(keys) > 6 else "")))

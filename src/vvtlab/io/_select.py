@@ -37,7 +37,7 @@ def parse_channels(channels: Mapping[str, str] | Sequence[str] | None
     for alias, source in items:
         if not isinstance(alias, str) or not isinstance(source, str) or not source.strip():
             raise TypeError(f"channels: expected alias -> source name strings, got "
-                            f"{alias!r}: {source!r}")
+                            f"'{alias}': '{source}'")
         pairs.append((alias, source.strip()))
     aliases = [a for a, _ in pairs]
     dup = sorted({a for a in aliases if aliases.count(a) > 1})
@@ -50,7 +50,7 @@ def parse_channels(channels: Mapping[str, str] | Sequence[str] | None
 
 def _plain(source: object) -> str:
     if not isinstance(source, str):
-        raise TypeError(f"channels: expected channel names (strings), got {source!r}")
+        raise TypeError(f"channels: expected channel names (strings), got '{source}'")
     name, sep, _group = source.strip().rpartition("@")
     return name if sep and name else source.strip()
 
@@ -73,9 +73,9 @@ def check_alias(alias: str, source: str, path: object, reader: str) -> None:
                    "files)")
     if problem is not None:
         stem = alias.strip().removesuffix("_t").replace(",", "_") or "x"
-        raise RecordReadError(path, reader, f"channel {source!r}: the name {alias!r} "
+        raise RecordReadError(path, reader, f"channel '{source}': the name '{alias}' "
                               f"{problem}; give it an alias, e.g. "
-                              f"channels={{{stem.lower()!r}: {source!r}}}")
+                              f"channels={{{stem.lower()!r}: '{source}'}}")
 
 
 @dataclass(frozen=True)
@@ -142,7 +142,7 @@ def select_from_record(rec: Record, opts: ImportOptions, path: object, reader: s
     for alias, source in opts.channels:
         name = split_group(source)[0] if source not in rec.channels else source
         if name not in rec.channels:
-            raise KeyError(f"{path}: unknown column {name!r}; the file has "
+            raise KeyError(f"{path}: unknown column '{name}'; the file has "
                            f"{list(rec.channels)}")
         check_alias(alias, source, path, reader)
         if name in rec.fast:
