@@ -156,3 +156,77 @@ def test_identified_from_the_cli_like_the_clean_file(files: dict[str, Path], tmp
     w = np.logspace(-1, np.log10(np.pi / DT), 50)
     np.testing.assert_allclose(g_bench(np.exp(1j * w * DT)), g_clean(np.exp(1j * w * DT)),
                                rtol=1e-9, atol=1e-12)
+
+
+# ----------------------------------------------------------------------------- CSV
+
+def _table(rec: Record) -> list[list[str]]:
+    """A foreign CSV's rows (no vvtlab header): t, fast channels, event pairs."""
+    ev = rec.events["phase"]
+    rows = [["t", *rec.fast, "phase_t", "phase"]]
+    for i in range(rec.n_samples):
+        cells = [repr(float(rec.time[i])), *(repr(float(v[i])) for v in rec.fast.values())]
+        cells += [repr(float(ev.times[i])), repr(float(ev.values[i]))] if i < len(ev) \
+            else ["", ""]
+        rows.append(cells)
+    return rows
+
+
+def _write(path: Path, rows: list[list[str]], *, sep: str = ",", decimal: str = ".",
+           newline: str = "\n", bom: bool = False) -> Path:
+    text = newline.join(sep.join(c.replace(".", decimal) for c in r) for r in rows) + newline
+    path.write_bytes((b"\xef\xbb\xbf" if bom else b"") + text.encode("utf-8"))
+    return path
+
+
+@pytest.fixture(scope="module")
+def small() -> Record:
+    rng = np.random.default_rng(5)
+    n = 200
+    return Record(dt=DT, t0=T0, fast={"r": rng.normal(size=n), "u": 1e3 * rng.normal(size=n)},
+                  events={"phase": EventChannel(T0 + 0.0031 + 0.02 * np.arange(50),
+                                                rng.normal(size=50))})
+
+
+def test_european_csvs_read_like_the_clean_one(tmp_path: Path, small: Record) -> None:
+    rows = _table(small)
+    clean = read_record(_write(tmp_path / "clean.csv", rows))
+    assert clean == small
+    units = [rows[0], ["[s]", "[degCA]", "V", "s", "°CA"], *rows[1:]]
+    variants = {
+        "semicolon_comma.csv": _write(tmp_path / "a.csv", rows, sep=";", decimal=","),
+        "tab.csv": _write(tmp_path / "b.csv", rows, sep="\t"),
+        "units.csv": _write(tmp_path / "c.csv", units),
+        "bom_crlf.csv": _write(tmp_path / "d.csv", rows, newline="\r\n", bom=True),
+        "all.csv": _write(tmp_path / "e.csv", units, sep=";", decimal=",", newline="\r\n",
+                          bom=True),
+    }
+    for name, p in variants.items():
+        rec = read_record(p)
+        bare = Record(dt=rec.dt, t0=rec.t0, fast=rec.fast, events=rec.events)
+        assert bare == clean, name
+    with_units = read_record(variants["all.csv"])
+    assert dict(with_units.units) == {"r": "degCA", "u": "V", "phase": "°CA"}
+    # the dialect can be given instead of detected
+    given = read_record(variants["semicolon_comma.csv"], sep=";", decimal=",",
+                        units_row=False)
+    assert given == clean
+    with pytest.raises(RecordReadError, match=r"line 2, column 't': '1234,5' is not a number"):
+        read_record(variants["semicolon_comma.csv"], sep=";", decimal=".")
+
+
+def test_csv_channels_aliases_and_jitter(tmp_path: Path, small: Record) -> None:
+    rows = _table(small)
+    rng = np.random.default_rng(3)
+    for i in range(1, len(rows)):
+        rows[i][0] = repr(float(rows[i][0]) + rng.uniform(-20e-6, 20e-6))
+    rows[5][2] = "nan"  # an unrelated channel
+    p = _write(tmp_path / "jitter.csv", rows)
+    rec = read_record(p, channels={"ref": "r", "cam": "phase"})
+    assert (rec.dt, rec.t0, list(rec.fast), list(rec.events)) == (DT, T0, ["ref"], ["cam"])
+    np.testing.assert_array_equal(rec["ref"], small["r"])
+    assert 10e-6 < float(rec.metadata["snap_max_s"]) <= 20e-6 + 1e-9
+    with pytest.raises(RecordReadError, match=r"line 6, column 'u': NaN"):
+        read_record(p)
+    with pytest.raises(RecordReadError, match=r"not uniform|off the 5 ms grid"):
+        read_record(p, channels=["r"], snap=0.001)

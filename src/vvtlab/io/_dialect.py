@@ -47,7 +47,7 @@ def is_units_row(cells: list[str], decimal: str) -> bool:
     cells = [c.strip() for c in cells]
     if not any(cells):
         return False
-    return not any(_NUMBER.match(c) and (decimal == "," or "," not in c) for c in cells if c)
+    return not any(_NUMBER.match(c) for c in cells if c)  # "1,5" is a number, whatever the mark
 
 
 def detect_dialect(header: str, rows: list[str], *, sep: str | None = None,
