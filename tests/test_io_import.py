@@ -230,3 +230,25 @@ def test_csv_channels_aliases_and_jitter(tmp_path: Path, small: Record) -> None:
         read_record(p)
     with pytest.raises(RecordReadError, match=r"not uniform|off the 5 ms grid"):
         read_record(p, channels=["r"], snap=0.001)
+
+
+# ----------------------------------------------------------------------------- Parquet
+
+def test_parquet_round_trip_and_foreign_frames(tmp_path: Path, small: Record) -> None:
+    pytest.importorskip("pyarrow", reason="Parquet needs the 'parquet' extra (pyarrow)")
+    rec = Record(dt=small.dt, t0=small.t0, fast=small.fast, events=small.events,
+                 units={"r": "degCA"}, metadata={"rpm": "1500"})
+    p = write_record(tmp_path / "run.parquet", rec)
+    assert read_record(p) == rec == read_record(p, isolate=False)
+    only = read_record(p, channels={"cam": "phase"}, isolate=False)
+    assert list(only.events) == ["cam"] and only.events["cam"] == rec.events["phase"]
+    # a frame from pandas, its time index a column 't'; a text column is skipped
+    frame = rec.to_pandas()
+    frame["note"] = "bench 3"
+    frame.attrs = {}  # (pandas writes attrs as JSON; the event Series are not)
+    frame.to_parquet(tmp_path / "frame.parquet")
+    back = read_record(tmp_path / "frame.parquet")
+    assert (back.dt, back.t0, list(back.fast)) == (rec.dt, rec.t0, ["r", "u"])
+    np.testing.assert_array_equal(back["u"], rec["u"])
+    with pytest.raises(RecordReadError, match="column 'note' holds"):
+        read_record(tmp_path / "frame.parquet", channels=["r", "note"])

@@ -5,7 +5,7 @@ Functions and classes
 Record, EventChannel
     Multi-rate experiment record (fast grid + event-sampled channels).
 read_record, write_record
-    CSV, NPZ, MATLAB .mat and MDF4.
+    CSV, NPZ, MATLAB .mat, MDF4 and Parquet; bench logs by channel name.
 save_model, load_model
     ``control.StateSpace`` <-> JSON model file (docs/conventions.md).
 Summary, format_values

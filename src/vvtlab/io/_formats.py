@@ -35,15 +35,16 @@ from vvtlab.io._errors import RecordReadError
 from vvtlab.io._grid import Series, build_record, fit_grid
 from vvtlab.io._isolate import DEFAULT_LIMITS, ReadLimits, default_isolation, read_isolated
 from vvtlab.io._mdf import read_foreign_mdf
+from vvtlab.io._parquet import read_parquet_columns, write_parquet
 from vvtlab.io._record import EventChannel, Record
 from vvtlab.io._select import ImportOptions, check_alias, parse_channels, select_from_record
 
 __all__ = ["RecordFormat", "read_direct", "read_record", "read_record_isolated", "write_record"]
 
-RecordFormat = Literal["csv", "npz", "mat", "mdf"]
-_FORMATS: tuple[str, ...] = ("csv", "npz", "mat", "mdf")
+RecordFormat = Literal["csv", "npz", "mat", "mdf", "parquet"]
+_FORMATS: tuple[str, ...] = ("csv", "npz", "mat", "mdf", "parquet")
 _EXT: dict[str, str] = {".csv": "csv", ".txt": "csv", ".npz": "npz", ".mat": "mat",
-                        ".mf4": "mdf", ".mdf": "mdf"}
+                        ".mf4": "mdf", ".mdf": "mdf", ".parquet": "parquet", ".pq": "parquet"}
 _HEADER_TAG = "vvtlab-record"
 _META_VAR = "vvtlab_meta"
 _MAT_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,62}$")
@@ -382,24 +383,41 @@ def _read_mdf(path: Path, opts: ImportOptions, limits: ReadLimits) -> Record:
     return _assemble(source, cols, head=head, opts=opts, reader="mdf")
 
 
+# ----------------------------------------------------------------------------- Parquet
+
+def _write_parquet(path: Path, record: Record) -> None:
+    write_parquet(path, record, json.dumps(_header(record)))
+
+
+def _read_parquet(path: Path, opts: ImportOptions, limits: ReadLimits) -> Record:
+    source = str(path)
+    if path.stat().st_size == 0:
+        raise ValueError(f"{source}: file is empty")
+    head_json, cols = read_parquet_columns(path, opts, limits)
+    head = None if head_json is None else _parse_header(head_json, source)
+    return _assemble(source, cols, head=head, opts=opts, reader="parquet")
+
+
 # ----------------------------------------------------------------------------- API
 
-_WRITERS = {"csv": _write_csv, "npz": _write_npz, "mat": _write_mat, "mdf": _write_mdf}
-_READERS = {"csv": _read_csv, "npz": _read_npz, "mat": _read_mat, "mdf": _read_mdf}
+_WRITERS = {"csv": _write_csv, "npz": _write_npz, "mat": _write_mat, "mdf": _write_mdf,
+            "parquet": _write_parquet}
+_READERS = {"csv": _read_csv, "npz": _read_npz, "mat": _read_mat, "mdf": _read_mdf,
+            "parquet": _read_parquet}
 
 
 def write_record(path: str | os.PathLike[str], record: Record, *,
                  fmt: RecordFormat | None = None) -> Path:
-    """Write a :class:`Record` to CSV, NPZ, MATLAB .mat (v5) or MDF4, atomically.
+    """Write a :class:`Record` to CSV, NPZ, MATLAB .mat (v5), MDF4 or Parquet, atomically.
 
     Parameters
     ----------
     path : path-like
         Destination; the format follows the extension (``.csv``, ``.npz``,
-        ``.mat``, ``.mf4``) unless ``fmt`` is given.
+        ``.mat``, ``.mf4``, ``.parquet``) unless ``fmt`` is given.
     record : Record
         The data to write.
-    fmt : {"csv", "npz", "mat", "mdf"}, optional
+    fmt : {"csv", "npz", "mat", "mdf", "parquet"}, optional
         Format, overriding the extension.
 
     Returns

@@ -225,5 +225,5 @@ def read_isolated(path: Path, kind: str, *, limits: ReadLimits = DEFAULT_LIMITS,
 
 
 def default_isolation(kind: str) -> bool:
-    """``isolate="auto"``: the formats whose parsers are C code (MDF4, MATLAB)."""
-    return kind in ("mat", "mdf") and sys.platform != "emscripten"
+    """``isolate="auto"``: the formats whose parsers are C code (MDF4, MATLAB, Parquet)."""
+    return kind in ("mat", "mdf", "parquet") and sys.platform != "emscripten"
