@@ -32,7 +32,7 @@ from vvtlab._validate import one_line
 from vvtlab.io._atomic import atomic_path
 from vvtlab.io._csv import read_csv, write_csv
 from vvtlab.io._errors import RecordReadError
-from vvtlab.io._grid import Series, build_record, fit_grid
+from vvtlab.io._grid import Series, build_record
 from vvtlab.io._isolate import DEFAULT_LIMITS, ReadLimits, default_isolation, read_isolated
 from vvtlab.io._mdf import read_foreign_mdf
 from vvtlab.io._parquet import read_parquet_columns, write_parquet
@@ -88,12 +88,6 @@ def _parse_header(text: str, source: str) -> dict[str, Any]:
     return head
 
 
-def _infer_dt(t: NDArray[np.float64], source: str) -> tuple[float, float]:
-    dt, t0, _dev = fit_grid(t, dt=None, snap=0.0, what="time column 't'", path=source,
-                            reader="")
-    return dt, t0
-
-
 def _assemble(source: str, columns: Mapping[str, NDArray[np.float64]], *,
               head: dict[str, Any] | None, opts: ImportOptions, reader: str,
               units: Mapping[str, str] | None = None) -> Record:
@@ -132,7 +126,7 @@ def _column_series(source: str, cols: dict[str, NDArray[np.float64]], opts: Impo
                          "period in s) or time_column=")
     else:
         lengths = [cols[n].size for n in values if n not in event_names] or [0]
-        grid = np.arange(max(lengths)) * float(opts.dt or 1.0)
+        grid = np.arange(max(lengths), dtype=np.float64) * float(opts.dt or 1.0)
     wanted = opts.channels if opts.channels is not None else [(n, n) for n in values]
     out = []
     for alias, name in wanted:

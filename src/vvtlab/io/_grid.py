@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,11 +42,11 @@ class Series:
     unit: str = ""
 
 
-def _fail(path: object, reader: str, problem: str) -> RecordReadError:
+def _fail(path: Any, reader: str, problem: str) -> RecordReadError:
     return RecordReadError(path, reader, problem)
 
 
-def _check_series(s: Series, path: object, reader: str) -> None:
+def _check_series(s: Series, path: Any, reader: str) -> None:
     if s.times.size != s.values.size:
         raise _fail(path, reader, f"channel '{s.source}': {s.values.size} values but "
                     f"{s.times.size} time stamps")
@@ -63,7 +64,7 @@ def _check_series(s: Series, path: object, reader: str) -> None:
 
 
 def fit_grid(t: NDArray[np.float64], *, dt: float | None, snap: float, what: str,
-             path: object, reader: str) -> tuple[float, float, float]:
+             path: Any, reader: str) -> tuple[float, float, float]:
     """``(dt, t0, largest deviation)`` of the grid ``t0 + k dt`` through stamps ``t``.
 
     Stamps uniform to ``1e-6 dt`` keep ``t0 = t[0]`` (and ``dt`` from the end
@@ -84,9 +85,9 @@ def fit_grid(t: NDArray[np.float64], *, dt: float | None, snap: float, what: str
     jumps = np.diff(k)
     if np.any(jumps != 1):
         i = int(np.flatnonzero(jumps != 1)[0])
-        period = f"dt = {dt:g} s" if dt is not None else f"its median step {step:.6g} s"
+        told = f"dt = {dt:g} s" if dt is not None else f"its median step {step:.6g} s"
         raise _fail(path, reader, f"{what} is not uniform: the step at row {i + 1} is "
-                    f"{steps[i]:.6g} s against {period} (a gap, a repeated stamp or another "
+                    f"{steps[i]:.6g} s against {told} (a gap, a repeated stamp or another "
                     "raster; pass fast= or dt= to choose the fast raster)")
     period = float(dt) if dt is not None else float((t[-1] - t[0]) / (n - 1))
     dev = float(np.max(np.abs(t - (t[0] + k * period))))
@@ -146,7 +147,7 @@ def _describe(rasters: dict[str, list[Series]], snap: float) -> str:
 
 
 def _fast_raster(rasters: dict[str, list[Series]], *, fast: str | None, dt: float | None,
-                 snap: float, path: object, reader: str) -> str:
+                 snap: float, path: Any, reader: str) -> str:
     if fast is not None:
         for label, members in rasters.items():
             if any(s.alias == fast for s in members):
@@ -169,7 +170,7 @@ def _fast_raster(rasters: dict[str, list[Series]], *, fast: str | None, dt: floa
                 "pass fast=NAME (or dt=, the fast period in s)")
 
 
-def build_record(path: object, reader: str, series: Sequence[Series], *,
+def build_record(path: Any, reader: str, series: Sequence[Series], *,
                  fast: str | None, dt: float | None, snap: float,
                  default_raster: str | None = None,
                  metadata: dict[str, str] | None = None) -> Record:

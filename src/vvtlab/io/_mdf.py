@@ -29,7 +29,7 @@ _TEXT_TYPES = range(6, 15)  # strings, byte arrays, MIME, CANopen date/time
 _TAG = re.compile(r"<[^>]*>")
 
 
-def _fail(path: object, problem: str) -> RecordReadError:
+def _fail(path: Any, problem: str) -> RecordReadError:
     return RecordReadError(path, "mdf", problem)
 
 
@@ -52,7 +52,7 @@ def _is_value(group: Any, ci: int) -> bool:
     return int(group.channels[ci].channel_type) not in _MASTER_TYPES
 
 
-def _locate(mdf: Any, source: str, path: object) -> tuple[int, int]:
+def _locate(mdf: Any, source: str, path: Any) -> tuple[int, int]:
     """``(group, index)`` of ``NAME`` or ``NAME@GROUP``; errors list the candidates."""
     groups = list(mdf.groups)
     name, group = source, None
@@ -82,9 +82,10 @@ def _similar(mdf: Any, name: str) -> str:
     return f" (similar: {near})" if near else ""
 
 
-def _plan_all(mdf: Any, path: object, text: str) -> list[tuple[str, str, int, int]]:
+def _plan_all(mdf: Any, path: Any, text: str) -> list[tuple[str, str, int, int]]:
     """Every value channel of a foreign file: ``(alias, source, group, index)``."""
-    plan, seen = [], {}
+    plan: list[tuple[str, str, int, int]] = []
+    seen: dict[str, int] = {}
     for gi, group in enumerate(mdf.groups):
         for ci, ch in enumerate(group.channels):
             if not _is_value(group, ci):
@@ -105,7 +106,7 @@ def _plan_all(mdf: Any, path: object, text: str) -> list[tuple[str, str, int, in
     return plan
 
 
-def _plan(mdf: Any, opts: ImportOptions, path: object) -> list[tuple[str, str, int, int]]:
+def _plan(mdf: Any, opts: ImportOptions, path: Any) -> list[tuple[str, str, int, int]]:
     if opts.channels is None:
         return _plan_all(mdf, path, opts.text)
     plan = []
@@ -119,7 +120,7 @@ def _plan(mdf: Any, opts: ImportOptions, path: object) -> list[tuple[str, str, i
     return plan
 
 
-def read_foreign_mdf(mdf: Any, path: object, opts: ImportOptions, limits: ReadLimits,
+def read_foreign_mdf(mdf: Any, path: Any, opts: ImportOptions, limits: ReadLimits,
                      bound: Callable[[str, int, Any, ReadLimits], None]) -> Record:
     """The channels ``opts`` names (all value channels by default) as a :class:`Record`."""
     plan = _plan(mdf, opts, path)

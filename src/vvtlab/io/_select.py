@@ -63,7 +63,7 @@ def split_group(source: str) -> tuple[str, str | None]:
     return source, None
 
 
-def check_alias(alias: str, source: str, path: object, reader: str) -> None:
+def check_alias(alias: str, source: str, path: Any, reader: str) -> None:
     """Refuse an alias the record cannot hold, naming the channel, the file and the fix."""
     problem = None
     if not alias or alias != alias.strip() or "," in alias:
@@ -131,7 +131,7 @@ class ImportOptions:
             (str(a), str(s)) for a, s in ch)})
 
 
-def select_from_record(rec: Record, opts: ImportOptions, path: object, reader: str) -> Record:
+def select_from_record(rec: Record, opts: ImportOptions, path: Any, reader: str) -> Record:
     """Keep (and rename) the channels ``opts`` asks for from a vvtlab-written record."""
     if opts.channels is None:
         if opts.fast is not None and opts.fast not in rec.fast:
