@@ -252,3 +252,41 @@ def test_parquet_round_trip_and_foreign_frames(tmp_path: Path, small: Record) ->
     np.testing.assert_array_equal(back["u"], rec["u"])
     with pytest.raises(RecordReadError, match="column 'note' holds"):
         read_record(tmp_path / "frame.parquet", channels=["r", "note"])
+
+
+# ----------------------------------------------------------------------------- CLI, isolation
+
+def test_cli_metrics_and_simulate_read_aliased_channels(tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]
+                                                        ) -> None:
+    from vvtlab.cli import main
+
+    t = np.arange(400) * DT
+    ref = np.where(t < 0.5, 0.0, 10.0)
+    resp = np.where(t < 0.5, 0.0, 10.0 * (1 - np.exp(-(t - 0.5) / 0.05)))
+    rows = [["t", "Sollwert", "Istwert", "Fehler_t"], ["s", "°KW", "°KW", "-"],
+            *([repr(float(a)), repr(float(b)), repr(float(c)), "nan"]
+              for a, b, c in zip(t, ref, resp, strict=True))]
+    log = _write(tmp_path / "log.csv", rows, sep=";", decimal=",")
+    args = ["metrics", str(log), "--channel", "r=Sollwert", "--channel", "y=Istwert",
+            "--json"]
+    assert main(args[:2]) == 2  # every column: the NaN column is named
+    assert "column 'Fehler_t': NaN" in capsys.readouterr().err
+    assert main(args) == 0, capsys.readouterr().err
+    steps = json.loads(capsys.readouterr().out)["steps"]
+    assert len(steps) == 1 and steps[0]["rise_time"] == pytest.approx(0.11, abs=0.006)
+    out = tmp_path / "run.npz"
+    assert main(["simulate", "--plant", "hil", "--gain", "0.5", "--reference",
+                 f"file:{log}", "--channel", "r=Sollwert", "--duration", "2.0", "-o",
+                 str(out)]) == 0, capsys.readouterr().err
+    np.testing.assert_array_equal(read_record(out)["r"], ref)
+
+
+def test_isolated_reader_takes_the_import_options(tmp_path: Path, small: Record) -> None:
+    from vvtlab.io import read_record_isolated
+
+    p = _write(tmp_path / "de.csv", _table(small), sep=";", decimal=",")
+    opts = {"channels": {"ref": "r"}, "sep": ";", "decimal": ",", "snap": 0.1}
+    assert read_record_isolated(p, **opts) == read_record(p, **opts, isolate=False)
+    with pytest.raises(KeyError, match="unknown column 'nope'"):
+        read_record_isolated(p, channels=["nope"])
