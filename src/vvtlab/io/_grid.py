@@ -99,21 +99,27 @@ def fit_grid(t: NDArray[np.float64], *, dt: float | None, snap: float, what: str
         return period, float(t[0]), 0.0
     if dt is None:
         period = float(np.polyfit(k, t, 1)[0])
-    r = t - k * period
-    t0 = float(0.5 * (r.max() + r.min()))
-    if float(0.5 * (r.max() - r.min())) >= _RESOLUTION:
-        if dt is None:
-            period = round(period / _RESOLUTION) * _RESOLUTION
-            r = t - k * period
-            t0 = float(0.5 * (r.max() + r.min()))
-        t0 = round(t0 / _RESOLUTION) * _RESOLUTION
-    dev = float(np.max(np.abs(t - (t0 + k * period))))
+    t0, dev = _origin(t, k, period)
+    if dev >= _RESOLUTION:  # scattered by a microsecond or more: whole microseconds
+        p_r = period if dt is not None else round(period / _RESOLUTION) * _RESOLUTION
+        t0_r = round(_origin(t, k, p_r)[0] / _RESOLUTION) * _RESOLUTION
+        dev_r = float(np.max(np.abs(t - (t0_r + k * p_r)))) if p_r > 0 else np.inf
+        if dev_r <= dev + _RESOLUTION:
+            period, t0, dev = p_r, t0_r, dev_r
     if dev > snap * period:
         i = int(np.argmax(np.abs(t - (t0 + k * period))))
         raise _fail(path, reader, f"{what}: time stamp {t[i]:.9g} s is {dev * 1e3:.4g} ms off "
                     f"the {period * 1e3:.6g} ms grid, more than snap = {snap:g} dt allows "
                     f"({snap * period * 1e3:.4g} ms)")
     return period, t0, dev
+
+
+def _origin(t: NDArray[np.float64], k: NDArray[np.float64], period: float
+            ) -> tuple[float, float]:
+    """Mid-range origin of stamps ``t`` at ticks ``k`` and their largest deviation."""
+    r = t - k * period
+    t0 = float(0.5 * (r.max() + r.min()))
+    return t0, float(0.5 * (r.max() - r.min()))
 
 
 def _rasters(series: Sequence[Series]) -> dict[str, list[Series]]:
