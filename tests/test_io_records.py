@@ -67,13 +67,13 @@ def test_mdf4_written_by_asammdf_is_read(tmp_path: Path) -> None:
     mdf.append([asammdf.Signal(2 * te, te, name="cam", unit="deg")])
     mdf.save(str(tmp_path / "bench.mf4"))
     mdf.close()
-    # two uniform rasters (5 ms, 20 ms): the fast one is chosen by dt (or fast=), not by
-    # sample count (issue 11)
-    with pytest.raises(ValueError, match=r"several uniform rasters.*5 ms: duty, ref.*20 ms"):
-        read_record(tmp_path / "bench.mf4")
-    rec = read_record(tmp_path / "bench.mf4", dt=0.005)
+    # two uniform rasters (5 ms, 20 ms): the one with more channels, or dt=, or fast=
+    rec = read_record(tmp_path / "bench.mf4")
+    assert rec == read_record(tmp_path / "bench.mf4", dt=0.005)
     assert rec == read_record(tmp_path / "bench.mf4", fast="duty")
     assert rec.dt == 0.005 and rec.n_samples == 400
+    with pytest.raises(ValueError, match=r"several uniform rasters.*5 ms: duty.*20 ms: cam"):
+        read_record(tmp_path / "bench.mf4", channels=["duty", "cam"])
     np.testing.assert_array_equal(rec["duty"], np.sin(t))
     np.testing.assert_array_equal(rec.events["cam"].times, te)
     assert rec.units["cam"] == "deg"

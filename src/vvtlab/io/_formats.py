@@ -552,9 +552,10 @@ def read_record(path: str | os.PathLike[str], *, fmt: RecordFormat | None = None
         (NaN, reserved names such as ``X_t``, text) apply to these channels
         only.  Default: every channel.
     fast : str, optional
-        The channel (alias) whose raster is the fast grid.  Default: the
-        raster whose period is ``dt``, else the only uniform raster (a CSV's
-        time column ``t``).
+        The channel (alias) whose raster is the fast grid.  Default: a
+        table's time column ``t``; in MDF4 the raster whose period is ``dt``,
+        else the uniform raster holding the most of the channels read (a tie
+        is an error listing the rasters: pass ``fast`` or ``dt``).
     dt : float, optional
         Fast-grid period, s: chooses the fast raster (without ``fast``), and
         is the period for files without a time column (e.g. a DaISy CSV).

@@ -3,7 +3,8 @@
 A bench log holds channels on several rasters (5 ms, 1 ms, 100 ms, crank
 synchronous).  :func:`build_record` takes every channel read as a
 :class:`Series` (its own times), chooses the fast raster (``fast=``, else the
-raster whose period is ``dt``, else the only uniform one), fits the grid
+raster whose period is ``dt``, else the uniform raster holding the most
+channels, a tie being an error that lists the rasters), fits the grid
 ``t0 + k dt`` to its time stamps, snaps stamps within ``snap * dt`` of it (the
 largest deviation goes to the metadata), and keeps the other rasters as event
 channels with their own times.
@@ -169,8 +170,10 @@ def _fast_raster(rasters: dict[str, list[Series]], *, fast: str | None, dt: floa
             return max(match, key=lambda lab: rasters[lab][0].times.size)
         raise _fail(path, reader, f"no raster has the period dt = {dt:g} s; rasters: "
                     f"{_describe(rasters, snap)}; pass fast=NAME")
-    if len(uniform) == 1:
-        return uniform[0]
+    most = max((len(rasters[lab]) for lab in uniform), default=0)
+    busiest = [lab for lab in uniform if len(rasters[lab]) == most]
+    if len(busiest) == 1:  # the task raster holding most of the channels read
+        return busiest[0]
     what = "no uniform raster" if not uniform else "several uniform rasters"
     raise _fail(path, reader, f"{what} to take as the fast grid: {_describe(rasters, snap)}; "
                 "pass fast=NAME (or dt=, the fast period in s)")
