@@ -8,6 +8,8 @@ results for the charts (:class:`IdentificationView`, :class:`DesignView`).
 from __future__ import annotations
 
 import importlib
+import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,8 +29,25 @@ __all__ = [
     "export_controller",
     "identification_view",
     "identify",
+    "metadata_number",
+    "metadata_text",
     "save_identified",
 ]
+
+
+def metadata_text(md: Mapping[str, str], key: str) -> str:
+    """A metadata value as stripped text, "" when absent (records from elsewhere have none)."""
+    value = md.get(key)
+    return "" if value is None else str(value).strip()
+
+
+def metadata_number(md: Mapping[str, str], key: str) -> float | None:
+    """A positive finite number from the metadata, or None when absent or not one."""
+    try:
+        value = float(metadata_text(md, key))
+    except ValueError:
+        return None
+    return value if math.isfinite(value) and value > 0 else None
 
 
 def _lib(module: str, name: str) -> Any:
@@ -132,6 +151,8 @@ class IdentificationView:
     fit_model: NDArray[np.float64]
     fit_percent: float
     summary: str
+    #: what the Bode and fit charts show, e.g. "closed loop H: r → phase" or "plant: u → y"
+    shown: str = ""
 
 
 def _db(x: NDArray[np.complex128]) -> NDArray[np.float64]:
@@ -160,6 +181,9 @@ def identification_view(bench: Workbench, settings: IdentifySettings,
     assert result is not None and rec is not None
     dt = rec.dt
     fitted = result.closed_loop if result.closed_loop is not None else result.model
+    shown = f"{settings.inputs[0]} → {settings.output}"
+    shown = (f"closed loop H: {shown}" if result.closed_loop is not None
+             else f"plant: {shown}")
     est = np.asarray(result.estimate.markov)[:, 0, 0]
     fir = control.tf(est.tolist(), [1.0] + [0.0] * (est.size - 1), dt)
     freq = np.logspace(-2, np.log10(0.98 * 0.5 / dt), 300)
@@ -188,7 +212,7 @@ def identification_view(bench: Workbench, settings: IdentifySettings,
         phase_model_deg=np.degrees(np.unwrap(np.angle(h_m))),
         mag_data_db=_db(h_d), phase_data_deg=np.degrees(np.unwrap(np.angle(h_d))),
         fit_time=t_fit, fit_measured=y_dev, fit_model=yhat_dev, fit_percent=fit_pct,
-        summary=_model_summary(result, settings, bench, fit_pct))
+        summary=_model_summary(result, settings, bench, fit_pct), shown=shown)
 
 
 def _model_summary(result: Any, settings: IdentifySettings, bench: Workbench,
@@ -203,6 +227,9 @@ def _model_summary(result: Any, settings: IdentifySettings, bench: Workbench,
         f"**Identified plant** (discrete, dt = {model.dt:g} s): {model.nstates} states, "
         f"{settings.markov} Markov parameters, setup `{settings.setup}`",
         "",
+        *(["The charts above show the closed loop H that the data measure; the plant "
+           "below is computed from H and the loop's controller.", ""]
+          if result.closed_loop is not None else []),
         f"- DC gain: {', '.join(f'{g:.5g}' for g in dc)}",
         "- poles (z): " + ", ".join(_fmt_c(p) for p in poles),
     ]
@@ -355,14 +382,16 @@ def design_and_simulate(bench: Workbench, kind: str, opts: dict[str, Any]) -> De
     model_y = np.asarray(control.forced_response(loop, T=t, U=ref).outputs).reshape(-1)
     md = rec.metadata
     bench_name = str(opts.get("bench") or md.get("bench") or "")
-    rpm = float(opts.get("rpm") or md.get("rpm") or 1500.0)
+    rpm = _positive(opts.get("rpm") or metadata_number(md, "rpm") or 1500.0,
+                    "engine speed (rpm)")
     bench_y = np.full(n, np.nan)
     bench_note = "not simulated (no bench chosen)"
     if bench_name:
         try:
             sim = simulate(make_plant(bench_name, rpm=rpm), controller, ref,
                            duration=duration, dt=dt, rpm=rpm,
-                           quantization=float(md.get("quantization_degCA", 1.0)), seed=0)
+                           quantization=metadata_number(md, "quantization_degCA") or 1.0,
+                           seed=0)
             bench_y = np.asarray(sim.measured, dtype=float).reshape(-1)[:n]
         except (ValueError, TypeError, KeyError, ArithmeticError) as exc:
             bench_note = f"not simulated: {exc}"
@@ -379,21 +408,15 @@ def design_and_simulate(bench: Workbench, kind: str, opts: dict[str, Any]) -> De
                       bench=bench_y, summary="\n".join(lines))
 
 
-def export_controller(bench: Workbench, name: str, fmt: str) -> Path:
-    """Export the designed controller to ``workdir/controllers`` as JSON or C."""
-    from vvtlab.app._session import safe_name
+def export_controller(bench: Workbench, path: Path, fmt: str) -> None:
+    """Write the designed controller to ``path`` as JSON or C (Tustin at the record's tick)."""
     from vvtlab.design import export_controller as export
 
     if bench.design is None:
         raise ValueError("no controller designed yet: press 'Design and simulate' first")
     if fmt not in ("JSON", "C"):
         raise ValueError(f"fmt must be 'JSON' or 'C', got {fmt!r}")
-    folder = bench.workdir / "controllers"
-    folder.mkdir(exist_ok=True)
-    suffix = ".json" if fmt == "JSON" else ".c"
-    path = folder / safe_name(name, default="controller", suffix=suffix)
     rec = bench.record
     dt = rec.dt if rec is not None else 0.005
     export(bench.design.controller, path, lang="json" if fmt == "JSON" else "c", dt=dt,
            method="tustin", metadata={"created_by": "vvtlab app", "source": bench.source})
-    return path

@@ -67,6 +67,9 @@ def serve(*, port: int = 8050, host: str = "127.0.0.1", workdir: str | os.PathLi
         raise ImportError("the workbench needs Panel: pip install 'vvtlab[app]'") from exc
 
     from vvtlab.app._ui import create_app
+    from vvtlab.app._uploads import remove_stale_uploads
+
+    remove_stale_uploads(folder)  # left only by a server that was killed mid-read
 
     def page() -> Any:
         return create_app(folder, max_upload_bytes=max_upload_bytes)

@@ -9,9 +9,12 @@ and results into charts.  Everything the workbench writes goes below its
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shlex
+import sys
+import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -19,11 +22,13 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab.app._backend import metadata_number, metadata_text
 from vvtlab.app._example import EXAMPLE_NAME, example_file
 from vvtlab.app._uploads import DEFAULT_MAX_UPLOAD_BYTES, read_upload
 from vvtlab.io import Record, read_record
 
 __all__ = [
+    "PI_DEFAULTS",
     "IdentifySettings",
     "Workbench",
     "safe_name",
@@ -34,20 +39,63 @@ SETUPS: tuple[str, ...] = ("open-loop", "controller", "compensator", "general")
 Method = Literal["auto", "prbs", "white", "general"]
 METHODS: tuple[str, ...] = ("auto", "prbs", "white", "general")
 
-_SAFE = re.compile(r"[^A-Za-z0-9_.-]+")
+#: PI gains (kp V/°CA, ki V/(°CA·s)) offered for a record of a known virtual bench.
+#: ``hydraulic-bench``: the thesis's tuned bench baseline (3.28), 0.2 + 0.1/s.
+#: ``hil``: the HIL model (3.25) has a DC gain of 1 °CA/V, about 45 times less than
+#: the hydraulic bench, so (3.28) barely moves it (3 of 10 °CA after 3 s); 0.5 + 10/s
+#: reaches a 10 °CA step in about 0.2 s without overshoot on the example record
+#: (tests/test_app.py checks it on the virtual bench).
+PI_DEFAULTS: dict[str, tuple[float, float]] = {
+    "hil": (0.5, 10.0),
+    "hydraulic-bench": (0.2, 0.1),
+}
+
+#: Characters kept in a saved file's name besides letters and digits (of any script).
+_KEEP = "_.-"
+_MAX_NAME_BYTES = 120
+
+
+def _name_char(c: str) -> bool:
+    if not (c.isalnum() or c in _KEEP):
+        return False
+    try:
+        c.encode(sys.getfilesystemencoding())
+    except UnicodeEncodeError:  # e.g. an ASCII-only file system encoding
+        return False
+    return True
 
 
 def safe_name(text: str, *, default: str, suffix: str) -> str:
-    """A file name made from user text: ``[A-Za-z0-9_.-]`` only, no leading dot.
+    """A file name made from user text: letters, digits and ``_.-``, no leading dot.
 
-    The result is a bare name (no folder part) ending in ``suffix``; it is
-    always placed by the caller inside a folder the workbench owns.
+    Letters and digits of any script are kept (NFC-normalized) when the file
+    system's encoding can hold them; every other run of characters becomes
+    one ``_``.  The result is a bare name (no folder part) ending in
+    ``suffix``; it is always placed by the caller inside a folder the
+    workbench owns.  Different texts can give the same name (``a/b`` and
+    ``a:b``); :meth:`Workbench.save_model` gives such a collision a distinct
+    name instead of overwriting.
+
+    Examples
+    --------
+    >>> safe_name("../../Öl-Messung 1", default="model", suffix=".json")
+    'Öl-Messung_1.json'
+    >>> safe_name("..", default="model", suffix=".json")
+    'model.json'
     """
-    base = text.strip() if isinstance(text, str) else ""
+    base = unicodedata.normalize("NFC", text.strip()) if isinstance(text, str) else ""
     if base.lower().endswith(suffix):
         base = base[: -len(suffix)]
-    base = _SAFE.sub("_", base).strip("._-")[:64]
-    return (base or default) + suffix
+    kept: list[str] = []
+    for c in base:  # a run of other characters becomes one "_"
+        if _name_char(c):
+            kept.append(c)
+        elif not kept or kept[-1] != "\0":
+            kept.append("\0")
+    base = "".join(kept).replace("\0", "_").strip("._-")[:64]
+    while len(base.encode("utf-8")) > _MAX_NAME_BYTES:
+        base = base[:-1]
+    return (base.rstrip("._-") or default) + suffix
 
 
 @dataclass(frozen=True)
@@ -132,7 +180,8 @@ class Workbench:
     result: Any = None
     settings: IdentifySettings | None = None
     design: Any = None
-    _saved: list[Path] = field(default_factory=list)
+    #: (folder, suffix, typed name) -> the file this session saved under it
+    _saved: dict[tuple[str, str, str], Path] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.workdir = Path(self.workdir).resolve()
@@ -192,24 +241,38 @@ class Workbench:
         return "\n".join(lines)
 
     def guess_settings(self) -> dict[str, Any]:
-        """Defaults for the identification widgets from the record's metadata."""
+        """Defaults for the widgets from the record's channels and metadata.
+
+        Any record :func:`vvtlab.io.read_record` reads gives a guess: the
+        metadata keys vvtlab writes (``controller``, ``prbs_order``,
+        ``bench``, ``rpm``) are used when present and well-formed, never
+        required.  ``"from_metadata"`` says whether the setup came from them
+        (otherwise it is the open-loop default and the user's choice).
+        """
         rec = self._need_record()
         md = rec.metadata
         ins = self.input_channels()
         outs = self.output_channels()
-        inp = "r" if "r" in ins else ins[0]
+        # no fast channel (a record of event channels only): no input to offer
+        inp = "r" if "r" in ins else (ins[0] if ins else "")
         # an event channel (cam phase) if any, else the last other fast channel
         others = [c for c in outs if c != inp]
-        guess: dict[str, Any] = {
+        controller = metadata_text(md, "controller")
+        prbs = metadata_text(md, "prbs_order")
+        bench = metadata_text(md, "bench")
+        return {
             "input": inp,
-            "output": (list(rec.events) or others[-1:] or [inp])[0],
-            "setup": "controller" if md.get("controller") else "open-loop",
-            "controller": md.get("controller", ""),
-            "prbs_order": int(md["prbs_order"]) if md.get("prbs_order", "").isdigit() else None,
+            "output": (list(rec.events) or others[-1:] or outs)[0],
+            "setup": "controller" if controller else "open-loop",
+            "from_metadata": bool(controller),
+            "controller": controller,
+            "prbs_order": int(prbs) if prbs.isdigit() and 2 <= int(prbs) <= 20 else None,
             "markov": 60,
             "order": 2,
+            "bench": bench,
+            "rpm": metadata_number(md, "rpm"),
+            "pi": PI_DEFAULTS.get(bench),
         }
-        return guess
 
     # ---- step 2: identification -----------------------------------------
     def channel_data(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
@@ -276,20 +339,72 @@ class Workbench:
         args += ["-o", output]
         return shlex.join(args)
 
+    def _claim(self, folder_name: str, text: str, *, default: str, suffix: str) -> Path:
+        """A new file in ``workdir/folder_name`` for the typed name; nothing is overwritten.
+
+        The name is :func:`safe_name` of ``text``; when that file exists it
+        gets ``-2``, ``-3``, ... (texts that sanitize alike, such as ``a/b``
+        and ``a\\0b``, or a file of another session), unless this session
+        saved it under the very same text (saving again updates it).  The
+        file is created empty here (exclusively, so two sessions cannot
+        claim the same name); the caller replaces it atomically.
+        """
+        folder = self.workdir / folder_name
+        folder.mkdir(exist_ok=True)
+        key = (folder_name, suffix, text if isinstance(text, str) else "")
+        own = self._saved.get(key)
+        if own is not None and own.is_file():
+            return own
+        name = safe_name(text, default=default, suffix=suffix)
+        stem = name[: -len(suffix)]
+        for k in range(1, 1000):
+            path = folder / (name if k == 1 else f"{stem}-{k}{suffix}")
+            try:
+                os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644))
+            except FileExistsError:
+                continue
+            self._saved[key] = path
+            return path
+        raise ValueError(f"name: {folder_name}/ already holds {name} and 998 numbered "
+                         "variants of it; choose another name")
+
+    def _write_claimed(self, folder_name: str, text: str, *, default: str, suffix: str,
+                       write: Any) -> Path:
+        """Claim a path (see :meth:`_claim`) and fill it with ``write(path)``."""
+        text = text if isinstance(text, str) else ""
+        key = (folder_name, suffix, text)
+        existed = key in self._saved
+        path = self._claim(folder_name, text, default=default, suffix=suffix)
+        try:
+            write(path)
+        except BaseException:
+            if not existed:  # give the reserved name back
+                self._saved.pop(key, None)
+                with contextlib.suppress(OSError):
+                    if path.stat().st_size == 0:
+                        path.unlink()
+            raise
+        return path
+
     def save_model(self, name: str) -> Path:
-        """Save the identified model as ``workdir/models/<name>.json`` (CLI format)."""
+        """Save the identified model as ``workdir/models/<name>.json`` (CLI format).
+
+        The name is made safe (:func:`safe_name`) and never overwrites another
+        file (see :meth:`_claim`); the path written is returned.
+        """
         from vvtlab.app import _backend
 
         if self.result is None or self.settings is None:
             raise ValueError("no identified model yet: run the identification first")
-        folder = self.workdir / "models"
-        folder.mkdir(exist_ok=True)
-        path = folder / safe_name(name, default="model", suffix=".json")
         rec = self._need_record()
-        _backend.save_identified(path, self.result, self.settings, source=self.source,
-                                 event_output=self.settings.output in rec.events)
-        self._saved.append(path)
-        return path
+        settings, result = self.settings, self.result
+
+        def write(path: Path) -> None:
+            _backend.save_identified(path, result, settings, source=self.source,
+                                     event_output=settings.output in rec.events)
+
+        return self._write_claimed("models", name, default="model", suffix=".json",
+                                   write=write)
 
     # ---- step 3: design ---------------------------------------------------
     def design_controller(self, kind: str, opts: dict[str, Any]) -> Any:
@@ -301,7 +416,17 @@ class Workbench:
         return view
 
     def export_controller(self, name: str, fmt: str) -> Path:
-        """Export the designed controller to ``workdir/controllers`` (JSON or C)."""
+        """Export the designed controller to ``workdir/controllers`` (JSON or C).
+
+        Names are handled as in :meth:`save_model` (safe, never overwriting).
+        """
         from vvtlab.app import _backend
 
-        return _backend.export_controller(self, name, fmt)
+        if self.design is None:
+            raise ValueError("no controller designed yet: press 'Design and simulate' first")
+        if fmt not in ("JSON", "C"):
+            raise ValueError(f"fmt must be 'JSON' or 'C', got {fmt!r}")
+        suffix = ".json" if fmt == "JSON" else ".c"
+        return self._write_claimed(
+            "controllers", name, default="controller", suffix=suffix,
+            write=lambda path: _backend.export_controller(self, path, fmt))

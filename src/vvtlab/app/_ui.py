@@ -9,19 +9,23 @@ progress bar, so the page and the server stay responsive.
 from __future__ import annotations
 
 import asyncio
+import functools
 import html
 import traceback
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from vvtlab._messages import INPUT_ERRORS, error_message
 from vvtlab.app import _backend
-from vvtlab.app._session import SETUPS, IdentifySettings, Workbench
-from vvtlab.app._uploads import UploadError, format_size
+from vvtlab.app._session import PI_DEFAULTS, SETUPS, IdentifySettings, Workbench, safe_name
+from vvtlab.app._uploads import format_size
 
 __all__ = ["create_app"]
 
 _COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e")
+_BODE_TITLE = "Bode magnitude of the identified map"
+_FIT_TITLE = "time-domain fit of the {shown} (deviation from the mean; first 3 s shown)"
 
 
 def _fig(title: str, *, x_label: str, y_label: str, x_log: bool = False,
@@ -40,6 +44,18 @@ def _fig(title: str, *, x_label: str, y_label: str, x_log: bool = False,
     return fig
 
 
+def _renamed_note(path: Path, text: str, default: str, suffix: str) -> str:
+    """Say so when a saved file got a numbered name because the plain one was taken."""
+    plain = safe_name(text, default=default, suffix=suffix)
+    return "" if path.name == plain else f" ({plain} already exists and was kept)"
+
+
+def _small_legend(fig: Any, location: str) -> None:
+    fig.legend.location = location
+    fig.legend.label_text_font_size = "8pt"
+
+
+@functools.cache  # one class for all pages (a Param class per page is slow and stays)
 def _limited_dropper(pn: Any) -> Any:
     """Panel's FileDropper with a server-side size limit on the incoming chunks.
 
@@ -82,18 +98,67 @@ def _limited_dropper(pn: Any) -> Any:
     return LimitedFileDropper
 
 
+def _guard_message(label: str, exc: BaseException) -> str:
+    """The page's one-line message for an exception in the action ``label``.
+
+    Bad input (:data:`vvtlab._messages.INPUT_ERRORS`) reads exactly as the
+    CLI's ``error:`` line; anything else also names the exception's type and
+    is logged with its traceback on the server.
+    """
+    text = error_message(exc)
+    if not isinstance(exc, INPUT_ERRORS):
+        traceback.print_exception(exc)
+        text = f"{type(exc).__name__}: {text}"
+    return f"{label}: {text}" if label else text
+
+
+def _guarded(label: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """Decorate a widget callback: any exception becomes a message on the page.
+
+    The server keeps serving: nothing raised in one page's action reaches
+    Panel or Bokeh (a failing next-tick callback would otherwise leave the
+    page stuck on its "…" status).
+    """
+    def wrap(method: Callable[..., Any]) -> Callable[..., Any]:
+        if asyncio.iscoroutinefunction(method):
+            @functools.wraps(method)
+            async def run_async(self: WorkbenchUI, *args: Any, **kwargs: Any) -> Any:
+                try:
+                    return await method(self, *args, **kwargs)
+                except Exception as exc:
+                    self._fail(label, exc)
+                    return None
+            return run_async
+
+        @functools.wraps(method)
+        def run(self: WorkbenchUI, *args: Any, **kwargs: Any) -> Any:
+            try:
+                return method(self, *args, **kwargs)
+            except Exception as exc:
+                self._fail(label, exc)
+                return None
+        return run
+    return wrap
+
+
 class WorkbenchUI:
-    """All widgets of one browser session, bound to one :class:`Workbench`."""
+    """All widgets of one browser session, bound to one :class:`Workbench`.
+
+    A fresh page holds only the load step; the charts and the identify and
+    design steps are built when the first record is loaded
+    (:meth:`_build_steps`), so that many pages load at once without each
+    building every chart (issue 16).
+    """
 
     def __init__(self, bench: Workbench) -> None:
         import panel as pn
-        from bokeh.models import ColumnDataSource
 
         self.pn = pn
         self.bench = bench
         self._generation = 0
         self._lock = asyncio.Lock()
         self._seen_uploads: set[tuple[str, int]] = set()
+        self._built = False
 
         # ---- shared status line -------------------------------------------
         self.status = pn.pane.Alert("Load a record to begin: upload a file or load the "
@@ -117,8 +182,38 @@ class WorkbenchUI:
         self.example_button = pn.widgets.Button(name="Load the virtual-bench example",
                                                 button_type="primary",
                                                 css_classes=["vvt-example"])
+        self.dropper.param.watch(self._on_upload, "value")
+        self.example_button.on_click(self._on_example)
+        # filled by _build_steps once a record is loaded (few models per fresh page)
+        self._record_area = pn.Column(sizing_mode="stretch_width")
+        self._steps_area = pn.Column(
+            pn.pane.HTML("<h3>2 · Identify</h3><h3>3 · Design and export a controller</h3>"
+                         "<p>These steps appear once a record is loaded.</p>"),
+            sizing_mode="stretch_width")
+
+    def _build_steps(self) -> None:
+        """Build the record chart and the identify and design steps (once)."""
+        if self._built:
+            return
+        pn = self.pn
         self.record_info = pn.pane.Markdown("", css_classes=["vvt-record"],
                                             sizing_mode="stretch_width")
+        self._build_record_chart()
+        self._build_identify()
+        self._build_design()
+        self._record_area.objects = [self.record_info, self.record_fig]
+        self._steps_area.objects = [
+            pn.layout.Divider(),
+            pn.Column(*self._identify_layout(), css_classes=["vvt-step-identify"],
+                      sizing_mode="stretch_width"),
+            pn.layout.Divider(),
+            pn.Column(*self._design_layout(), css_classes=["vvt-step-design"],
+                      sizing_mode="stretch_width")]
+        self._built = True
+
+    def _build_record_chart(self) -> None:
+        from bokeh.models import ColumnDataSource
+
         self.record_src = ColumnDataSource({"t": [], "y": []})
         self.record_src2 = ColumnDataSource({"t": [], "y": []})
         self.record_fig = _fig("record (first 3 s; pan or zoom for the rest)",
@@ -127,10 +222,10 @@ class WorkbenchUI:
                              legend_label="input")
         self.record_fig.scatter("t", "y", source=self.record_src2, color=_COLORS[1],
                                 size=3, legend_label="output")
-        self.dropper.param.watch(self._on_upload, "value")
-        self.example_button.on_click(self._on_example)
+        _small_legend(self.record_fig, "top_right")
 
-        # ---- step 2: identify -----------------------------------------------
+    def _build_identify(self) -> None:
+        pn = self.pn
         self.input_sel = pn.widgets.Select(name="input (fast channel)", options=[], width=180)
         self.input2_sel = pn.widgets.Select(name="second input r2 (general setup)",
                                             options=[""], value="", width=200)
@@ -153,38 +248,7 @@ class WorkbenchUI:
                                                  css_classes=["vvt-order"], width=360)
         self.identify_button = pn.widgets.Button(name="Identify", button_type="primary",
                                                  css_classes=["vvt-identify"])
-        self.sv_src = ColumnDataSource({"k": [], "s": []})
-        self.sv_kept = ColumnDataSource({"k": [], "s": []})
-        self.sv_fig = _fig("data-matrix singular values (order selection)",
-                           x_label="state index", y_label="value", y_log=True)
-        self.sv_fig.scatter("k", "s", source=self.sv_src, size=7, color="#999999",
-                            legend_label="discarded")
-        self.sv_fig.scatter("k", "s", source=self.sv_kept, size=9, color=_COLORS[0],
-                            legend_label="kept")
-        self.bode_src = ColumnDataSource({"f": [], "mag_m": [], "mag_d": [], "ph_m": [],
-                                          "ph_d": []})
-        self.bode_mag = _fig("Bode magnitude", x_label="frequency (Hz)",
-                             y_label="magnitude (dB)", x_log=True, height=220)
-        self.bode_mag.line("f", "mag_d", source=self.bode_src, color=_COLORS[1],
-                           line_width=2, legend_label="data (Markov parameters)")
-        self.bode_mag.line("f", "mag_m", source=self.bode_src, color=_COLORS[0],
-                           line_width=2, line_dash="dashed", legend_label="identified")
-        self.bode_ph = _fig("Bode phase", x_label="frequency (Hz)",
-                            y_label="phase (deg)", x_log=True, height=200)
-        self.bode_ph.line("f", "ph_d", source=self.bode_src, color=_COLORS[1], line_width=2)
-        self.bode_ph.line("f", "ph_m", source=self.bode_src, color=_COLORS[0], line_width=2,
-                          line_dash="dashed")
-        self.bode_ph.x_range = self.bode_mag.x_range
-        self.fit_src = ColumnDataSource({"t": [], "y": [], "yhat": []})
-        self.fit_fig = _fig("time-domain fit (deviation from the mean; first 3 s shown)",
-                            x_label="time (s)", y_label="output", window=True)
-        self.fit_fig.scatter("t", "y", source=self.fit_src, size=3, color=_COLORS[1],
-                             legend_label="measured")
-        self.fit_fig.line("t", "yhat", source=self.fit_src, color=_COLORS[0],
-                          legend_label="identified model")
-        for f in (self.sv_fig, self.bode_mag, self.fit_fig, self.record_fig):
-            f.legend.location = "top_right"
-            f.legend.label_text_font_size = "8pt"
+        self._build_identify_charts()
         self.model_info = pn.pane.Markdown("No model yet.", css_classes=["vvt-model"],
                                            sizing_mode="stretch_width")
         self.save_name = pn.widgets.TextInput(name="model file name", value="model",
@@ -199,7 +263,50 @@ class WorkbenchUI:
         self.input_sel.param.watch(self._on_channels, "value")
         self.output_sel.param.watch(self._on_channels, "value")
 
-        # ---- step 3: design ---------------------------------------------------
+    def _build_identify_charts(self) -> None:
+        from bokeh.models import ColumnDataSource, Legend
+
+        self.sv_src = ColumnDataSource({"k": [], "s": []})
+        self.sv_kept = ColumnDataSource({"k": [], "s": []})
+        self.sv_fig = _fig("data-matrix singular values (order selection)",
+                           x_label="state index", y_label="value", y_log=True)
+        self.sv_fig.scatter("k", "s", source=self.sv_src, size=7, color="#999999",
+                            legend_label="discarded")
+        self.sv_fig.scatter("k", "s", source=self.sv_kept, size=9, color=_COLORS[0],
+                            legend_label="kept")
+        self.bode_src = ColumnDataSource({"f": [], "mag_m": [], "mag_d": [], "ph_m": [],
+                                          "ph_d": []})
+        self.bode_mag = _fig(_BODE_TITLE, x_label="frequency (Hz)",
+                             y_label="magnitude (dB)", x_log=True, height=250)
+        data = self.bode_mag.line("f", "mag_d", source=self.bode_src, color=_COLORS[1],
+                                  line_width=2)
+        model = self.bode_mag.line("f", "mag_m", source=self.bode_src, color=_COLORS[0],
+                                   line_width=2, line_dash="dashed")
+        # below the axes, so that no curve is hidden (the 5-30 Hz roll-off was)
+        self.bode_mag.add_layout(Legend(items=[("data (Markov parameters)", [data]),
+                                               ("identified model", [model])],
+                                        orientation="horizontal", label_text_font_size="8pt",
+                                        css_classes=["vvt-bode-legend"]), "below")
+        self.bode_ph = _fig("Bode phase", x_label="frequency (Hz)",
+                            y_label="phase (deg)", x_log=True, height=200)
+        self.bode_ph.line("f", "ph_d", source=self.bode_src, color=_COLORS[1], line_width=2)
+        self.bode_ph.line("f", "ph_m", source=self.bode_src, color=_COLORS[0], line_width=2,
+                          line_dash="dashed")
+        self.bode_ph.x_range = self.bode_mag.x_range
+        self.fit_src = ColumnDataSource({"t": [], "y": [], "yhat": []})
+        self.fit_fig = _fig(_FIT_TITLE.format(shown="identified model"), x_label="time (s)",
+                            y_label="output", window=True)
+        self.fit_fig.scatter("t", "y", source=self.fit_src, size=3, color=_COLORS[1],
+                             legend_label="measured")
+        self.fit_fig.line("t", "yhat", source=self.fit_src, color=_COLORS[0],
+                          legend_label="identified model")
+        for f in (self.sv_fig, self.fit_fig):
+            _small_legend(f, "top_right")
+
+    def _build_design(self) -> None:
+        pn = self.pn
+        from bokeh.models import ColumnDataSource
+
         self.design_kind = pn.widgets.RadioButtonGroup(name="controller",
                                                        options=["OCC", "PI"], value="OCC")
         self.ybar_in = pn.widgets.FloatInput(name="Ȳ (output variance bound)", value=5.0,
@@ -211,8 +318,9 @@ class WorkbenchUI:
         self.integrator_sel = pn.widgets.Select(name="integrator",
                                                 options=["none", "multi-input", "series"],
                                                 value="multi-input", width=140)
-        self.kp_in = pn.widgets.FloatInput(name="PI kp", value=0.2, width=120)
-        self.ki_in = pn.widgets.FloatInput(name="PI ki (1/s)", value=0.1, width=120)
+        kp, ki = PI_DEFAULTS["hil"]  # the example's bench; a record of another bench sets its own
+        self.kp_in = pn.widgets.FloatInput(name="PI kp", value=kp, width=120)
+        self.ki_in = pn.widgets.FloatInput(name="PI ki (1/s)", value=ki, width=120)
         self.step_in = pn.widgets.FloatInput(name="step size (°CA)", value=10.0, width=130)
         self.bench_sel = pn.widgets.Select(name="virtual bench", width=150,
                                            options=["", *_backend.bench_names()], value="")
@@ -225,7 +333,8 @@ class WorkbenchUI:
                                             css_classes=["vvt-design-info"],
                                             sizing_mode="stretch_width")
         self.step_src = ColumnDataSource({"t": [], "ref": [], "model": [], "bench": []})
-        self.step_fig = _fig("closed-loop step response", x_label="time (s)",
+        self.step_fig = _fig("closed-loop step response (identified plant and virtual bench "
+                             "with the designed controller)", x_label="time (s)",
                              y_label="cam phase (°CA)")
         self.step_fig.line("t", "ref", source=self.step_src, color="#777777",
                            legend_label="reference")
@@ -251,14 +360,21 @@ class WorkbenchUI:
     def layout(self) -> Any:
         pn = self.pn
         load = pn.Column(
-            pn.pane.Markdown("### 1 · Load a record\nCSV, MATLAB .mat, NPZ or MDF4 "
-                             f"(at most {format_size(self.bench.max_upload_bytes)}); "
-                             "the file's name is never used as a path on the server."),
+            pn.pane.HTML("<h3>1 · Load a record</h3>CSV, MATLAB .mat, NPZ or MDF4 (at most "
+                         f"{format_size(self.bench.max_upload_bytes)}); the file's name is "
+                         "never used as a path on the server."),
             pn.Row(self.dropper, pn.Column(self.upload_dt, self.upload_tcol),
                    self.example_button),
-            self.record_info, self.record_fig,
+            self._record_area,
             css_classes=["vvt-step-load"], sizing_mode="stretch_width")
-        ident = pn.Column(
+        return pn.Column(
+            pn.pane.HTML("<h2>vvtlab workbench — identification and control design</h2>"),
+            self.status, self.progress, load, self._steps_area, sizing_mode="stretch_width",
+            max_width=1300)
+
+    def _identify_layout(self) -> list[Any]:
+        pn = self.pn
+        return [
             pn.pane.Markdown("### 2 · Identify (multi-rate q-Markov COVER)"),
             pn.Row(self.input_sel, self.input2_sel, self.output_sel, self.setup_sel,
                    self.controller_in),
@@ -270,39 +386,47 @@ class WorkbenchUI:
                    sizing_mode="stretch_width"),
             self.fit_fig,
             self.model_info,
-            pn.Row(self.save_name, self.save_button), self.save_info,
-            css_classes=["vvt-step-identify"], sizing_mode="stretch_width")
-        design = pn.Column(
+            pn.Row(self.save_name, self.save_button), self.save_info]
+
+    def _design_layout(self) -> list[Any]:
+        pn = self.pn
+        return [
             pn.pane.Markdown("### 3 · Design and export a controller"),
             self.design_kind,
             pn.Row(self.ybar_in, self.w_in, self.v_in, self.r_in, self.integrator_sel),
             pn.Row(self.kp_in, self.ki_in, self.step_in, self.bench_sel, self.rpm_in,
                    self.design_button),
             self.design_info, self.step_fig,
-            pn.Row(self.export_fmt, self.export_name, self.export_button), self.export_info,
-            css_classes=["vvt-step-design"], sizing_mode="stretch_width")
-        return pn.Column(
-            pn.pane.Markdown("## vvtlab workbench — identification and control design"),
-            self.status, self.progress, load, pn.layout.Divider(), ident,
-            pn.layout.Divider(), design, sizing_mode="stretch_width", max_width=1300)
+            pn.Row(self.export_fmt, self.export_name, self.export_button), self.export_info]
 
     # ---- helpers ----------------------------------------------------------------
     def _say(self, text: str, kind: str = "info") -> None:
         self.status.object = html.escape(text)
         self.status.alert_type = kind  # type: ignore[assignment]
 
-    def _in_doc(self, func: Callable[[], None]) -> None:
+    def _fail(self, label: str, exc: BaseException) -> None:
+        """Show the one-line message of a failed action (the CLI's wording)."""
+        self._say(_guard_message(label, exc), "danger")
+
+    def _in_doc(self, func: Callable[[], None], label: str) -> None:
         """Run ``func`` holding the Bokeh document lock (raw Bokeh sources need it).
 
         After an ``await`` an async callback no longer holds the lock, so the
         chart updates are queued as a next-tick callback of the session's
-        document; outside a server (a notebook) they run at once.
+        document; outside a server (a notebook) they run at once.  An
+        exception in ``func`` is shown as the failure of the action ``label``.
         """
+        def run() -> None:
+            try:
+                func()
+            except Exception as exc:
+                self._fail(label, exc)
+
         doc = self.pn.state.curdoc
         if doc is not None and doc.session_context is not None:
-            doc.add_next_tick_callback(func)
+            doc.add_next_tick_callback(run)
         else:
-            func()
+            run()
 
     async def _run(self, label: str, func: Callable[[], Any]) -> Any:
         """Run ``func`` in a worker thread with the progress bar on."""
@@ -316,13 +440,13 @@ class WorkbenchUI:
             self.progress.visible = False
 
     def _show_record(self) -> None:
+        """Fill the widgets from the loaded record; ``guess_settings`` needs no metadata."""
+        self._build_steps()
         bench = self.bench
-        rec = bench.record
-        assert rec is not None
         self.record_info.object = bench.record_summary()
         guess = bench.guess_settings()
         self.input_sel.options = bench.input_channels()
-        self.input_sel.value = guess["input"]
+        self.input_sel.value = guess["input"] or None
         self.input2_sel.options = ["", *bench.input_channels()]
         self.input2_sel.value = ""
         self.output_sel.options = bench.output_channels()
@@ -330,26 +454,30 @@ class WorkbenchUI:
         self.setup_sel.value = guess["setup"]
         self.controller_in.value = guess["controller"]
         self.prbs_in.value = guess["prbs_order"] or 0
-        md = rec.metadata
-        if md.get("bench", "") in self.bench_sel.options:
-            self.bench_sel.value = md["bench"]
-        try:
-            self.rpm_in.value = float(md.get("rpm", "1500"))
-        except ValueError:
-            pass
+        if guess["bench"] in self.bench_sel.options:
+            self.bench_sel.value = guess["bench"]
+        if guess["rpm"] is not None:
+            self.rpm_in.value = guess["rpm"]
+        if guess["pi"] is not None:
+            self.kp_in.value, self.ki_in.value = guess["pi"]
         self._plot_record()
         self.result_cleared()
 
     def _plot_record(self) -> None:
         bench = self.bench
-        u, _ = bench.channel_data(self.input_sel.value)
-        y, ty = bench.channel_data(self.output_sel.value)
         rec = bench.record
         assert rec is not None
+        y, ty = bench.channel_data(self.output_sel.value)
         t = rec.time
-        self.record_src.data = {"t": t, "y": u}
-        self.record_src2.data = {"t": t if ty is None else ty, "y": y}
-        self._window(self.record_fig, float(t[0]), float(t[-1]))
+        if self.input_sel.value:
+            self.record_src.data = {"t": t, "y": bench.channel_data(self.input_sel.value)[0]}
+        else:  # a record without fast channels: only the output is drawn
+            self.record_src.data = {"t": [], "y": []}
+        t_out = t if ty is None else ty
+        self.record_src2.data = {"t": t_out, "y": y}
+        span = t if t.size else t_out
+        if span.size:
+            self._window(self.record_fig, float(span[0]), float(span[-1]))
 
     @staticmethod
     def _window(fig: Any, start: float, end: float, span: float = 3.0) -> None:
@@ -357,8 +485,9 @@ class WorkbenchUI:
         fig.x_range.start = start
         fig.x_range.end = min(end, start + span)
 
+    @_guarded("could not draw the record")
     def _on_channels(self, *_: Any) -> None:
-        if self.bench.record is not None and self.input_sel.value and self.output_sel.value:
+        if self.bench.record is not None and self.output_sel.value:
             self._plot_record()
 
     def result_cleared(self) -> None:
@@ -372,24 +501,31 @@ class WorkbenchUI:
         self.export_button.disabled = True
 
     # ---- callbacks ---------------------------------------------------------------
+    @_guarded("could not load the example")
     async def _on_example(self, *_: Any) -> None:
-        try:
-            await self._run("Loading the example", self.bench.load_example)
-        except Exception as exc:
-            self._say(f"Could not load the example: {exc}", "danger")
-            return
-        self._in_doc(self._record_loaded)
+        await self._run("Loading the example", self.bench.load_example)
+        self._in_doc(self._record_loaded, "could not show the record")
 
     def _record_loaded(self) -> None:
         self._show_record()
-        self._say(f"Loaded {self.bench.source}. Choose the settings and press Identify.",
-                  "success")
+        guess = self.bench.guess_settings()
+        if not self.bench.input_channels():
+            self._say(f"Loaded {self.bench.source}, but it has no fast (uniformly sampled) "
+                      "channel to use as the input; identification needs one.", "warning")
+        elif guess["from_metadata"]:
+            self._say(f"Loaded {self.bench.source}. Choose the settings and press Identify.",
+                      "success")
+        else:
+            self._say(f"Loaded {self.bench.source}. The file does not say how it was "
+                      "recorded: check the input, output and setup (a closed-loop "
+                      "experiment needs its controller), then press Identify.", "success")
 
     def _on_refused(self, name: str, size: int) -> None:
         self._say(f"upload refused: the file is larger than the limit of "
                   f"{format_size(self.bench.max_upload_bytes)} (received "
                   f"{format_size(size)} so far)", "danger")
 
+    @_guarded("")  # an upload's message names the file and the reader itself
     async def _on_upload(self, event: Any) -> None:
         files: dict[str, Any] = dict(event.new or {})
         new = [(name, data) for name, data in files.items()
@@ -403,16 +539,12 @@ class WorkbenchUI:
         try:
             await self._run("Reading the upload",
                             lambda: self.bench.load_upload(data, name, dt=dt, time_column=tcol))
-        except UploadError as exc:
+        except ValueError as exc:
             hint = (" — enter the sample period in the dt field (or the time column's name) "
                     "and upload the file again") if "time column" in str(exc) else ""
-            self._say(f"{exc}{hint}", "danger")
+            self._say(f"{error_message(exc)}{hint}", "danger")
             return
-        except Exception as exc:  # never let a bad file take the page down
-            self._say(f"could not read the uploaded file: {type(exc).__name__}: {exc}",
-                      "danger")
-            return
-        self._in_doc(self._record_loaded)
+        self._in_doc(self._record_loaded, "could not show the record")
 
     def _settings(self) -> IdentifySettings:
         return IdentifySettings(
@@ -425,15 +557,12 @@ class WorkbenchUI:
             controller=(self.controller_in.value or "").strip() or None,
             prbs_order=int(self.prbs_in.value or 0) or None, method=str(self.method_sel.value))
 
+    @_guarded("identification failed")
     async def _on_identify(self, *_: Any) -> None:
         if self.bench.record is None:
             self._say("No record loaded: upload a file or load the example first.", "warning")
             return
-        try:
-            settings = self._settings()
-        except ValueError as exc:
-            self._say(str(exc), "danger")
-            return
+        settings = self._settings()
         self._generation += 1
         gen = self._generation
         bench = self.bench
@@ -448,16 +577,10 @@ class WorkbenchUI:
                     return
                 result, view = await self._run(f"Identifying (q = {settings.markov}, "
                                                f"n = {settings.order})", work)
-        except (ValueError, TypeError, KeyError, ArithmeticError) as exc:
-            if gen == self._generation:
-                self._say(f"identification failed: {exc}", "danger")
-                self._in_doc(self.result_cleared)
-            return
         except Exception as exc:
-            if gen == self._generation:
-                self._say(f"identification failed: {type(exc).__name__}: {exc}", "danger")
-                traceback.print_exc()
-                self._in_doc(self.result_cleared)
+            if gen == self._generation:  # a superseded request fails silently
+                self._fail("identification failed", exc)
+                self._in_doc(self.result_cleared, "identification failed")
             return
         if gen != self._generation:  # a newer request superseded this one
             return
@@ -468,7 +591,7 @@ class WorkbenchUI:
             self._say(f"Identified: order {settings.order}, {settings.markov} Markov "
                       "parameters.", "success")
 
-        self._in_doc(show)
+        self._in_doc(show, "could not show the identification")
 
     def _show_view(self, view: _backend.IdentificationView) -> None:
         self.order_slider.end = max(2, min(20, int(self.markov_slider.value or 2) - 1))
@@ -480,6 +603,9 @@ class WorkbenchUI:
         self.bode_src.data = {"f": view.freq_hz, "mag_m": view.mag_model_db,
                               "mag_d": view.mag_data_db, "ph_m": view.phase_model_deg,
                               "ph_d": view.phase_data_deg}
+        self.bode_mag.title.text = f"Bode magnitude, {view.shown}: identified model vs data"
+        self.bode_ph.title.text = f"Bode phase, {view.shown}"
+        self.fit_fig.title.text = _FIT_TITLE.format(shown=view.shown)
         self.fit_src.data = {"t": view.fit_time, "y": view.fit_measured,
                              "yhat": view.fit_model}
         if len(view.fit_time):
@@ -490,16 +616,14 @@ class WorkbenchUI:
         if not _backend.design_available():
             self.design_info.object = _backend.design_unavailable_reason()
 
+    @_guarded("could not save the model")
     async def _on_save(self, *_: Any) -> None:
-        try:
-            path = await self._run("Saving the model",
-                                   lambda: self.bench.save_model(self.save_name.value or ""))
-        except Exception as exc:
-            self._say(f"could not save the model: {exc}", "danger")
-            return
+        path = await self._run("Saving the model",
+                               lambda: self.bench.save_model(self.save_name.value or ""))
         rel = path.relative_to(self.bench.workdir)
-        self.save_info.object = f"Saved `{rel}` in the server's working folder."
-        self._say(f"Saved the model to {rel}", "success")
+        note = _renamed_note(path, self.save_name.value or "", "model", ".json")
+        self.save_info.object = f"Saved `{rel}` in the server's working folder{note}."
+        self._say(f"Saved the model to {rel}{note}", "success")
 
     def _on_kind(self, *_: Any) -> None:
         occ = self.design_kind.value == "OCC"
@@ -508,6 +632,7 @@ class WorkbenchUI:
         for w in (self.kp_in, self.ki_in):
             w.visible = not occ
 
+    @_guarded("design failed")
     async def _on_design(self, *_: Any) -> None:
         bench = self.bench
         kind = str(self.design_kind.value)
@@ -516,13 +641,9 @@ class WorkbenchUI:
                 "kp": self.kp_in.value, "ki": self.ki_in.value,
                 "step": self.step_in.value, "bench": self.bench_sel.value,
                 "rpm": self.rpm_in.value}
-        try:
-            view = await self._run(f"Designing {kind} and simulating the step",
-                                   lambda: bench.design_controller(kind, opts))
-        except Exception as exc:
-            self._say(f"design failed: {exc}", "danger")
-            self.export_button.disabled = True
-            return
+        self.export_button.disabled = True
+        view = await self._run(f"Designing {kind} and simulating the step",
+                               lambda: bench.design_controller(kind, opts))
 
         def show() -> None:
             self.step_src.data = {"t": view.time, "ref": view.reference, "model": view.model,
@@ -531,21 +652,19 @@ class WorkbenchUI:
             self.export_button.disabled = False
             self._say(f"{kind} controller designed.", "success")
 
-        self._in_doc(show)
+        self._in_doc(show, "could not show the design")
 
+    @_guarded("could not export the controller")
     async def _on_export(self, *_: Any) -> None:
         bench = self.bench
         fmt = str(self.export_fmt.value)
-        try:
-            path: Path = await self._run(
-                f"Exporting the controller as {fmt}",
-                lambda: bench.export_controller(self.export_name.value or "", fmt))
-        except Exception as exc:
-            self._say(f"could not export the controller: {exc}", "danger")
-            return
+        path: Path = await self._run(
+            f"Exporting the controller as {fmt}",
+            lambda: bench.export_controller(self.export_name.value or "", fmt))
         rel = path.relative_to(bench.workdir)
-        self.export_info.object = f"Exported `{rel}` in the server's working folder."
-        self._say(f"Exported the controller to {rel}", "success")
+        note = _renamed_note(path, self.export_name.value or "", "controller", path.suffix)
+        self.export_info.object = f"Exported `{rel}` in the server's working folder{note}."
+        self._say(f"Exported the controller to {rel}{note}", "success")
 
 
 def create_app(workdir: str | Path = ".", *, max_upload_bytes: int | None = None) -> Any:

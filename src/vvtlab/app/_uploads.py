@@ -3,8 +3,8 @@
 An uploaded file arrives as bytes plus the name the browser reports.  The
 name is used for exactly one thing: its extension picks the reader.  The
 bytes are written to a fresh temporary file that the server names itself,
-inside the server's working folder, read with :func:`vvtlab.io.read_record`
-and deleted again, whatever happens.
+inside the server's working folder, read by :func:`_read_upload` (the one
+call into a record reader) and deleted again, whatever happens.
 """
 
 from __future__ import annotations
@@ -12,18 +12,26 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
+import time
 from pathlib import Path, PurePosixPath, PureWindowsPath
 
+from vvtlab._messages import INPUT_ERRORS, error_message
 from vvtlab.io import Record
 
 __all__ = [
     "DEFAULT_MAX_UPLOAD_BYTES",
+    "STAGING_FOLDER",
     "UPLOAD_SUFFIXES",
     "UploadError",
     "format_size",
     "read_upload",
+    "remove_stale_uploads",
     "upload_suffix",
 ]
+
+#: Folder below the working folder where uploads are staged while they are read.
+STAGING_FOLDER = ".uploads"
+_STAGED_PREFIX = "upload-"
 
 #: Uploads above this size are refused (100 MB, decimal: the browser widget's unit).
 DEFAULT_MAX_UPLOAD_BYTES: int = 100_000_000
@@ -115,25 +123,54 @@ def read_upload(data: bytes, filename: str, *, workdir: str | os.PathLike[str],
     suffix = upload_suffix(filename)
     if size == 0:
         raise UploadError("upload: the file is empty")
-    from vvtlab.io import read_record
-
-    folder = Path(workdir) / ".uploads"
+    folder = Path(workdir) / STAGING_FOLDER
     folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="upload-", suffix=suffix, dir=folder)
+    fd, tmp = tempfile.mkstemp(prefix=_STAGED_PREFIX, suffix=suffix, dir=folder)
     tmp_path = Path(tmp)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(bytes(data))
         try:
-            return read_record(tmp_path, fmt=UPLOAD_SUFFIXES[suffix],  # type: ignore[arg-type]
-                               dt=dt, time_column=time_column or None)
-        except (ValueError, TypeError, KeyError, OSError, EOFError) as exc:
-            msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
-            msg = msg.replace(str(tmp_path), "the uploaded file")
+            return _read_upload(tmp_path, fmt=UPLOAD_SUFFIXES[suffix], dt=dt,
+                                time_column=time_column or None)
+        except (*INPUT_ERRORS, EOFError) as exc:
+            msg = error_message(exc).replace(str(tmp_path), "the uploaded file")
             raise UploadError(f"could not read the uploaded file as {suffix}: {msg}") from exc
         except Exception as exc:  # readers of binary formats raise many kinds of errors
+            msg = error_message(exc).replace(str(tmp_path), "the uploaded file")
             raise UploadError(f"could not read the uploaded file as {suffix}: "
-                              f"{type(exc).__name__}: {exc}") from exc
-    finally:
+                              f"{type(exc).__name__}: {msg}") from exc
+    finally:  # the staged copy goes, whatever happened (also on BaseException)
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
+
+
+def _read_upload(path: Path, *, fmt: str, dt: float | None,
+                 time_column: str | None) -> Record:
+    """Parse a staged upload: the one place the workbench calls a record reader.
+
+    It is the switch point for the isolated reader of untrusted files (a
+    child process with memory and time limits, issue 16); every upload goes
+    through here and nothing else in the app reads an uploaded file.
+    """
+    from vvtlab.io import read_record
+
+    return read_record(path, fmt=fmt, dt=dt, time_column=time_column)  # type: ignore[arg-type]
+
+
+def remove_stale_uploads(workdir: str | os.PathLike[str], *,
+                         older_than: float = 3600.0) -> list[Path]:
+    """Delete staged uploads older than ``older_than`` seconds (left by a killed server).
+
+    A staged file is removed right after it is read; one can stay behind only
+    when the process died in between.  Returns the removed paths.
+    """
+    folder = Path(workdir) / STAGING_FOLDER
+    now = time.time()
+    removed = []
+    for path in folder.glob(f"{_STAGED_PREFIX}*"):
+        with contextlib.suppress(OSError):
+            if path.is_file() and now - path.stat().st_mtime > older_than:
+                path.unlink()
+                removed.append(path)
+    return removed

@@ -12,6 +12,8 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from vvtlab._messages import INPUT_ERRORS, error_message
+
 __all__ = ["CliError", "main"]
 
 #: Sub-command modules, in the order ``--help`` lists them.
@@ -58,12 +60,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(func(args) or 0)
-    except (CliError, ValueError, TypeError, FileNotFoundError, KeyError) as exc:
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"vvtlab {args.command}: error: {msg}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"vvtlab {args.command}: error: {exc}", file=sys.stderr)
+    except (CliError, *INPUT_ERRORS) as exc:  # the workbench shows the same message
+        print(f"vvtlab {args.command}: error: {error_message(exc)}", file=sys.stderr)
         return 2
 
 
