@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import html
+
 import numpy as np
 import pytest
 
@@ -286,3 +288,332 @@ def test_identification_runs_off_the_event_loop_with_progress(tmp_path):
     assert seen["progress"] and seen["ticks"] >= 5
     assert not ui.progress.visible  # hidden again afterwards
     assert "2 states" in ui.model_info.object and not ui.save_button.disabled
+
+
+# ---- issue 15: any record read_record reads loads; errors on the page ------------------
+
+def write_foreign_record(path, rec: Record) -> None:
+    """Write ``rec`` as a file from elsewhere would be: no vvtlab header or metadata.
+
+    ``.csv``: vvtlab's CSV with its ``#`` header line removed; ``.mf4``: written with
+    asammdf directly (fast channels in one group, each event channel on its own times);
+    ``.mat``: ``scipy.io.savemat`` of the columns ``t``, fast channels, ``NAME``/``NAME_t``.
+    """
+    from pathlib import Path
+
+    path = Path(path)
+    if path.suffix == ".csv":
+        write_record(path, rec)
+        lines = path.read_text().splitlines(keepends=True)
+        assert lines[0].startswith("# ")
+        path.write_text("".join(lines[1:]))
+    elif path.suffix == ".mf4":
+        from asammdf import MDF, Signal
+
+        mdf = MDF(version="4.10")
+        mdf.append([Signal(samples=v, timestamps=rec.time, name=n) for n, v in rec.fast.items()])
+        for n, ch in rec.events.items():
+            mdf.append([Signal(samples=ch.values, timestamps=ch.times, name=n)])
+        mdf.save(str(path), overwrite=True)
+        mdf.close()
+    elif path.suffix == ".mat":
+        import scipy.io
+
+        cols = {"t": rec.time, **rec.fast}
+        for n, ch in rec.events.items():
+            cols[n], cols[f"{n}_t"] = ch.values, ch.times
+        scipy.io.savemat(str(path), cols, oned_as="column")
+    else:  # pragma: no cover - a test's typo
+        raise ValueError(path.suffix)
+
+
+@pytest.fixture(scope="module")
+def example_record() -> Record:
+    return generate_example_record()
+
+
+def _ui(tmp_path):
+    pytest.importorskip("panel")
+    from vvtlab.app._ui import WorkbenchUI
+
+    return WorkbenchUI(Workbench(tmp_path))
+
+
+def _identify(ui) -> None:
+    import asyncio
+
+    asyncio.run(ui._on_identify())
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".mf4", ".mat"])
+def test_record_without_vvtlab_metadata_loads_and_identifies(tmp_path, example_record, suffix):
+    # the KeyError 'bench' of issue 15: the page stayed on "Reading the upload ..."
+    if suffix == ".mf4":
+        pytest.importorskip("asammdf", reason="MDF4 needs the mdf extra (asammdf)")
+    src = tmp_path / f"bench log{suffix}"
+    write_foreign_record(src, example_record)
+    ui = _ui(tmp_path)
+    ui.bench.load_upload(src.read_bytes(), src.name)
+    assert ui.bench.record.metadata == {}  # really a file without vvtlab's header
+    ui._record_loaded()
+    assert ui.status.alert_type == "success", ui.status.object
+    assert "does not say how it was recorded" in ui.status.object
+    # channel lists, record plot, and the open-loop default left to the user
+    assert ui.input_sel.value == "r" and ui.output_sel.value == "phase"
+    assert ui.setup_sel.value == "open-loop" and ui.controller_in.value == ""
+    assert len(ui.record_src.data["y"]) == example_record.n_samples
+    assert np.array_equal(ui.record_src2.data["y"], example_record["phase"])
+    _identify(ui)
+    assert ui.status.object.startswith("Identified: order 2"), ui.status.object
+    assert ui.bode_mag.title.text.startswith("Bode magnitude, plant: r → phase")
+
+
+def test_odd_metadata_and_event_only_records_load(tmp_path):
+    from vvtlab.io import EventChannel
+
+    ui = _ui(tmp_path)
+    odd = {"bench": "no-such-bench", "rpm": "fast", "prbs_order": "x", "controller": " ",
+           "quantization_degCA": "fine"}
+    ui.bench.record = Record(dt=0.005, fast={"r": np.arange(8.0), "y": np.ones(8)},
+                             metadata=odd)
+    ui._record_loaded()
+    assert ui.status.alert_type == "success", ui.status.object
+    assert ui.bench_sel.value == "" and ui.rpm_in.value == 1500.0 and ui.prbs_in.value == 0
+    assert ui.setup_sel.value == "open-loop"
+    # a record of event channels only: loads and says why it cannot be identified
+    ui.bench.record = Record(dt=0.005, fast={},
+                             events={"phase": EventChannel([0.0, 0.02], [1.0, 2.0])})
+    ui._record_loaded()
+    assert ui.status.alert_type == "warning" and "no fast" in ui.status.object
+    assert list(ui.record_src2.data["y"]) == [1.0, 2.0]
+
+
+def test_backend_error_is_the_cli_message_and_the_page_keeps_working(tmp_path, capsys,
+                                                                     example_record):
+    # 40 rows of the example: the record reads, identification refuses it
+    src = tmp_path / "short.csv"
+    write_foreign_record(src, Record(dt=example_record.dt,
+                                     fast={n: v[:40] for n, v in example_record.fast.items()},
+                                     events={}))
+    ui = _ui(tmp_path)
+    ui.bench.load_upload(src.read_bytes(), src.name)
+    ui._record_loaded()
+    ui.output_sel.value = "y"
+    _identify(ui)
+    page = ui.status.object
+    assert ui.status.alert_type == "danger"
+    argv = ["identify", str(src), "--input", "r", "--output", "y", "--dt", "0.005",
+            "--markov", "60", "--order", "2", "--setup", "open-loop",
+            "-o", str(tmp_path / "m.json")]
+    assert main(argv) == 2
+    cli = capsys.readouterr().err.strip()
+    assert cli.startswith("vvtlab identify: error: ")
+    assert html.unescape(page) == "identification failed: " + cli.split(": error: ", 1)[1]
+    # the next action on the same page works
+    ui.bench.load_example()
+    ui._record_loaded()
+    _identify(ui)
+    assert ui.status.object.startswith("Identified: order 2")
+
+
+def test_unexpected_exceptions_are_shown_not_raised(tmp_path, monkeypatch):
+    import asyncio
+
+    ui = _ui(tmp_path)
+    ui.bench.load_example()
+    ui._record_loaded()
+
+    def boom(*_a, **_k):
+        raise RuntimeError("solver\nexploded")
+
+    monkeypatch.setattr(ui.bench, "compute_identification", boom)
+    _identify(ui)
+    assert ui.status.object == "identification failed: RuntimeError: solver exploded"
+    monkeypatch.setattr(ui.bench, "record_summary", boom)  # fails in the next-tick step
+    asyncio.run(ui._on_example())
+    assert ui.status.object == "could not show the record: RuntimeError: solver exploded"
+    monkeypatch.undo()
+    asyncio.run(ui._on_example())
+    assert ui.status.object.startswith("Loaded example")
+
+
+def test_headings_say_what_is_plotted_and_the_bode_legend_is_outside(tmp_path):
+    ui = _ui(tmp_path)
+    ui.bench.load_example()
+    ui._record_loaded()
+    assert ui.setup_sel.value == "controller"  # guessed from the example's metadata
+    _identify(ui)
+    assert ui.bode_mag.title.text.startswith("Bode magnitude, closed loop H: r → phase")
+    assert "closed loop H: r → phase" in ui.fit_fig.title.text
+    assert "charts above show the closed loop H" in ui.model_info.object
+    legends = [m for m in ui.bode_mag.below if type(m).__name__ == "Legend"]
+    assert len(legends) == 1 and len(legends[0].items) == 2
+    assert not [m for m in ui.bode_mag.center if type(m).__name__ == "Legend"]
+
+
+def test_example_pi_defaults_track_the_step(tmp_path):
+    # the page's PI defaults for the example (HIL, DC gain 1 °CA/V) reach a 10 °CA step;
+    # the thesis's bench PI (3.28) offered for hydraulic-bench records does not here
+    import control
+
+    from vvtlab.app._session import PI_DEFAULTS
+    from vvtlab.design import pi_controller, thesis_baseline
+
+    ui = _ui(tmp_path)
+    ui.bench.load_example()
+    ui._record_loaded()
+    _identify(ui)
+    assert (ui.kp_in.value, ui.ki_in.value) == PI_DEFAULTS["hil"]
+    opts = {"kp": ui.kp_in.value, "ki": ui.ki_in.value, "step": 10.0, "bench": "hil",
+            "rpm": 1500.0}
+    view = ui.bench.design_controller("PI", opts)
+    t = view.time
+    late = t >= 1.5  # step at 0.5 s; within 1 °CA of the target from 1 s after it
+    assert np.all(np.abs(view.bench[late] - 10.0) <= 1.0)
+    assert np.all(np.abs(view.model[late] - 10.0) <= 1.0)
+    assert float(np.max(view.bench)) < 11.0  # and no large overshoot
+    weak = ui.bench.design_controller("PI", {**opts, "kp": 0.2, "ki": 0.1})
+    assert float(weak.bench[-1]) < 5.0  # (3.28) on this bench: 3 of 10 °CA after 3 s
+    # hydraulic-bench records get (3.28) itself
+    f = np.array([0.1, 1.0, 10.0])
+    a = control.frequency_response(pi_controller(*PI_DEFAULTS["hydraulic-bench"]), 2 * np.pi * f)
+    b = control.frequency_response(thesis_baseline("3.28"), 2 * np.pi * f)
+    assert np.allclose(a.complex, b.complex)
+
+
+def test_a_fresh_page_builds_no_chart_until_a_record_is_loaded(tmp_path):
+    # the load point of issue 16: a page load is cheap because it holds only step 1
+    pytest.importorskip("panel")
+    from bokeh.document import Document
+    from bokeh.models import Plot
+
+    from vvtlab.app._ui import WorkbenchUI
+
+    ui = WorkbenchUI(Workbench(tmp_path))
+    doc = Document()
+    ui.layout().server_doc(doc)
+    assert not [m for m in doc.models if isinstance(m, Plot)]
+    ui.bench.load_example()
+    ui._record_loaded()
+    assert len([m for m in doc.models if isinstance(m, Plot)]) == 6  # record, sv, bode x2, ...
+
+
+# ---- issue 16: saved names never overwrite; staged uploads always removed ------------------
+
+def _identified(tmp_path) -> Workbench:
+    wb = Workbench(tmp_path)
+    wb.load_example()
+    wb.identify(IdentifySettings(input="r", output="phase", markov=20, order=2,
+                                 setup="controller", controller="P:0.5", prbs_order=10))
+    return wb
+
+
+def test_names_that_sanitize_alike_get_distinct_files(tmp_path):
+    from vvtlab.io import load_model_metadata
+
+    wb = _identified(tmp_path)
+    a = wb.save_model("a/b")
+    b = wb.save_model("a\0b")
+    assert (a.name, b.name) == ("a_b.json", "a_b-2.json")
+    empty, dot, dotdot = wb.save_model(""), wb.save_model("."), wb.save_model("..")
+    assert [p.name for p in (empty, dot, dotdot)] == ["model.json", "model-2.json",
+                                                       "model-3.json"]
+    paths = [a, b, empty, dot, dotdot]
+    assert all(p.parent == tmp_path / "models" for p in paths)
+    assert len({load_model_metadata(p)["output"] for p in paths}) == 1  # all real models
+    assert sorted(p.name for p in (tmp_path / "models").iterdir()) == sorted(
+        p.name for p in paths)
+    # saving again under the same text updates that file, nothing else
+    assert wb.save_model("a/b") == a and len(list((tmp_path / "models").iterdir())) == 5
+
+
+def test_another_session_never_overwrites_and_unicode_is_kept(tmp_path):
+    first = _identified(tmp_path).save_model("Öl-Messung été")
+    before = first.read_bytes()
+    assert first.name == "Öl-Messung_été.json"
+    second = _identified(tmp_path).save_model("Öl-Messung été")  # a new page, same text
+    assert second.name == "Öl-Messung_été-2.json"
+    assert first.read_bytes() == before
+    assert safe_name("Ωμέγα/日本", default="m", suffix=".c") == "Ωμέγα_日本.c"
+    long = safe_name("é" * 200, default="m", suffix=".json")
+    assert len(long.encode()) <= 130 and long.endswith(".json")
+
+
+def test_controller_exports_never_overwrite(tmp_path):
+    wb = _identified(tmp_path)
+    wb.design_controller("PI", {"kp": 0.5, "ki": 10.0, "step": 10.0})
+    c1 = wb.export_controller("k/1", "C")
+    c2 = wb.export_controller("k:1", "C")
+    j1 = wb.export_controller("k/1", "JSON")
+    assert (c1.name, c2.name, j1.name) == ("k_1.c", "k_1-2.c", "k_1.json")
+    assert "vvt_ctrl" in c1.read_text() and "vvt_ctrl" in c2.read_text()
+
+
+def test_a_failed_save_leaves_no_file_and_gives_the_name_back(tmp_path, monkeypatch):
+    from vvtlab.app import _backend
+
+    wb = _identified(tmp_path)
+
+    def fail(*_a, **_k):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(_backend, "save_identified", fail)
+    with pytest.raises(OSError, match="disk full"):
+        wb.save_model("m")
+    assert list((tmp_path / "models").iterdir()) == []
+    monkeypatch.undo()
+    assert wb.save_model("m").name == "m.json"
+
+
+def _staged(work) -> list:
+    return list((work / ".uploads").glob("*")) if (work / ".uploads").exists() else []
+
+
+@pytest.mark.parametrize("raised", [RuntimeError("reader crashed"), MemoryError(),
+                                    KeyboardInterrupt()])
+def test_staged_upload_removed_whatever_the_reader_does(tmp_path, monkeypatch, raised):
+    # every upload is parsed through _uploads._read_upload (the isolated reader's slot)
+    from vvtlab.app import _uploads
+
+    seen = []
+
+    def reader(path, **kw):
+        seen.append((path.is_file(), path.parent, kw["fmt"]))
+        raise raised
+
+    monkeypatch.setattr(_uploads, "_read_upload", reader)
+    data = b"t,r\n0,1\n0.005,2\n"
+    if isinstance(raised, Exception):
+        with pytest.raises(UploadError, match=type(raised).__name__):
+            read_upload(data, "x.csv", workdir=tmp_path)
+    else:
+        with pytest.raises(type(raised)):
+            read_upload(data, "x.csv", workdir=tmp_path)
+    assert seen == [(True, tmp_path / ".uploads", "csv")]
+    assert _staged(tmp_path) == []
+
+
+def test_staged_upload_removed_after_success_and_reader_error(tmp_path):
+    good = b"t,r\n0,1\n0.005,2\n"
+    assert read_upload(good, "x.csv", workdir=tmp_path)["r"].tolist() == [1.0, 2.0]
+    assert _staged(tmp_path) == []
+    with pytest.raises(UploadError, match="not a number"):
+        read_upload(b"t,r\n0,x\n", "x.csv", workdir=tmp_path)
+    assert _staged(tmp_path) == []
+
+
+def test_stale_staged_uploads_are_removed_at_start(tmp_path):
+    import os
+    import time
+
+    from vvtlab.app._uploads import remove_stale_uploads
+
+    folder = tmp_path / ".uploads"
+    folder.mkdir()
+    old, fresh, other = folder / "upload-a.mf4", folder / "upload-b.mat", folder / "keep.txt"
+    for p in (old, fresh, other):
+        p.write_bytes(b"x")
+    os.utime(old, (time.time() - 7200, time.time() - 7200))
+    os.utime(other, (time.time() - 7200, time.time() - 7200))
+    assert remove_stale_uploads(tmp_path) == [old]
+    assert sorted(p.name for p in folder.iterdir()) == ["keep.txt", "upload-b.mat"]

@@ -257,3 +257,83 @@ def test_end_to_end_example_identify_save_matches_cli_design_export(page, server
     _wait_status(page, "Exported the controller")
     k = load_model(work / "controllers" / "controller.json")
     assert k.dt == 0.005
+
+
+# ---- issue 15: the workbench with your own data ------------------------------------------
+
+@pytest.fixture(scope="module")
+def example_record():
+    from vvtlab.app import generate_example_record
+
+    return generate_example_record()
+
+
+def _record_points(pg, timeout: float = 30.0) -> int:
+    """Points of the record chart's output curve in the browser's own document."""
+    js = ("() => { for (const d of Bokeh.documents) { const m = "
+          "d.get_model_by_name('vvt-record-output'); if (m) return m.data.y.length; } "
+          "return -1; }")
+    end = time.monotonic() + timeout
+    n = -1
+    while time.monotonic() < end:
+        n = int(pg.evaluate(js))
+        if n > 0:
+            return n
+        time.sleep(0.1)
+    return n
+
+
+def _upload(pg, path: Path) -> None:
+    pg.locator("input[type=file]").first.set_input_files(str(path))
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".mf4", ".mat"])
+def test_own_record_without_vvtlab_header_plots_and_identifies(page, server, tmp_path,
+                                                                example_record, suffix):
+    # plain CSV (the example without its '#' header line), MDF4 written by asammdf,
+    # MATLAB .mat written by scipy: none carries vvtlab's metadata
+    from test_app import write_foreign_record
+
+    if suffix == ".mf4":
+        pytest.importorskip("asammdf", reason="MDF4 needs the mdf extra (asammdf)")
+    _, work = server
+    src = tmp_path / f"bench-log{suffix}"
+    write_foreign_record(src, example_record)
+    _upload(page, src)
+    msg = _wait_status(page, f"Loaded upload: {src.name}")
+    assert "does not say how it was recorded" in msg
+    assert _record_points(page) == example_record["phase"].size
+    assert not list(work.glob(".uploads/*"))
+    page.get_by_role("button", name="Identify", exact=True).click()
+    _wait_status(page, "Identified: order 2")
+    assert "Identified plant" in _text(page, ".vvt-model")
+
+
+def test_backend_error_shows_the_cli_message_and_the_server_keeps_serving(
+        page, server, tmp_path, example_record, capsys):
+    from test_app import write_foreign_record
+
+    from vvtlab.cli import main
+    from vvtlab.io import Record
+
+    url, _ = server
+    src = tmp_path / "short.csv"  # 40 rows: the record reads, identification refuses it
+    write_foreign_record(src, Record(dt=example_record.dt, fast={
+        n: v[:40] for n, v in example_record.fast.items()}))
+    _upload(page, src)
+    _wait_status(page, "Loaded upload: short.csv")
+    page.get_by_role("button", name="Identify", exact=True).click()
+    shown = _wait_status(page, "identification failed: ")
+    # the CLI on the same file with the page's settings (the guessed output phase_true)
+    assert main(["identify", str(src), "--input", "r", "--output", "phase_true",
+                 "--dt", "0.005", "--markov", "60", "--order", "2", "--setup", "open-loop",
+                 "-o", str(tmp_path / "m.json")]) == 2
+    cli = capsys.readouterr().err.strip()
+    assert cli.startswith("vvtlab identify: error: ")
+    assert shown.strip() == "identification failed: " + cli.split(": error: ", 1)[1]
+    # the same page goes on working, and so does a new one
+    page.get_by_role("button", name="Load the virtual-bench example").click()
+    _wait_status(page, "Loaded example")
+    page.get_by_role("button", name="Identify", exact=True).click()
+    _wait_status(page, "Identified: order 2")
+    _server_alive(page, url)

@@ -214,8 +214,9 @@ class WorkbenchUI:
     def _build_record_chart(self) -> None:
         from bokeh.models import ColumnDataSource
 
-        self.record_src = ColumnDataSource({"t": [], "y": []})
-        self.record_src2 = ColumnDataSource({"t": [], "y": []})
+        # named, so that the browser test can see the data arrive
+        self.record_src = ColumnDataSource({"t": [], "y": []}, name="vvt-record-input")
+        self.record_src2 = ColumnDataSource({"t": [], "y": []}, name="vvt-record-output")
         self.record_fig = _fig("record (first 3 s; pan or zoom for the rest)",
                                x_label="time (s)", y_label="value", window=True)
         self.record_fig.line("t", "y", source=self.record_src, color=_COLORS[0],
@@ -264,7 +265,8 @@ class WorkbenchUI:
         self.output_sel.param.watch(self._on_channels, "value")
 
     def _build_identify_charts(self) -> None:
-        from bokeh.models import ColumnDataSource, Legend
+        from bokeh.models import ColumnDataSource
+        from bokeh.models.annotations import Legend
 
         self.sv_src = ColumnDataSource({"k": [], "s": []})
         self.sv_kept = ColumnDataSource({"k": [], "s": []})

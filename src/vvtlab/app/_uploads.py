@@ -32,6 +32,7 @@ __all__ = [
 #: Folder below the working folder where uploads are staged while they are read.
 STAGING_FOLDER = ".uploads"
 _STAGED_PREFIX = "upload-"
+_READ_ERRORS: tuple[type[Exception], ...] = (*INPUT_ERRORS, EOFError)
 
 #: Uploads above this size are refused (100 MB, decimal: the browser widget's unit).
 DEFAULT_MAX_UPLOAD_BYTES: int = 100_000_000
@@ -133,7 +134,7 @@ def read_upload(data: bytes, filename: str, *, workdir: str | os.PathLike[str],
         try:
             return _read_upload(tmp_path, fmt=UPLOAD_SUFFIXES[suffix], dt=dt,
                                 time_column=time_column or None)
-        except (*INPUT_ERRORS, EOFError) as exc:
+        except _READ_ERRORS as exc:
             msg = error_message(exc).replace(str(tmp_path), "the uploaded file")
             raise UploadError(f"could not read the uploaded file as {suffix}: {msg}") from exc
         except Exception as exc:  # readers of binary formats raise many kinds of errors

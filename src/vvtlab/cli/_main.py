@@ -36,6 +36,9 @@ class CliError(Exception):
     """An error the CLI reports as a one-line message with exit code 2."""
 
 
+_REPORTED: tuple[type[Exception], ...] = (CliError, *INPUT_ERRORS)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from vvtlab import __version__
 
@@ -60,7 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(func(args) or 0)
-    except (CliError, *INPUT_ERRORS) as exc:  # the workbench shows the same message
+    except _REPORTED as exc:  # the workbench shows the same message
         print(f"vvtlab {args.command}: error: {error_message(exc)}", file=sys.stderr)
         return 2
 
