@@ -312,7 +312,6 @@ def test_own_record_without_vvtlab_header_plots_and_identifies(page, server, tmp
 def test_backend_error_shows_the_cli_message_and_the_server_keeps_serving(
         page, server, tmp_path, example_record, capsys):
     from test_app import write_foreign_record
-
     from vvtlab.cli import main
     from vvtlab.io import Record
 
