@@ -336,3 +336,23 @@ def test_backend_error_shows_the_cli_message_and_the_server_keeps_serving(
     page.get_by_role("button", name="Identify", exact=True).click()
     _wait_status(page, "Identified: order 2")
     _server_alive(page, url)
+
+
+def test_upload_without_time_column_is_read_again_once_dt_is_given(page, server, tmp_path):
+    # the hint says "enter dt": doing so reads the refused file again (no re-upload needed)
+    src = tmp_path / "no-time.csv"
+    src.write_text("r,y\n" + "".join(f"{k % 3},{k % 5}\n" for k in range(200)))
+    _upload(page, src)
+    _wait_status(page, "no time column 't'")
+    page.locator(".vvt-dt input").first.fill("0.01")
+    page.locator(".vvt-dt input").first.press("Enter")
+    _wait_status(page, "Loaded upload: no-time.csv")
+    assert _record_points(page) == 200
+    # a new version under the same name (the page keeps dt): read, not ignored
+    src.write_text("r,y\n" + "".join(f"{k % 3},{k % 5}\n" for k in range(150)))
+    _upload(page, src)
+    end = time.monotonic() + 30
+    while _record_points(page) != 150 and time.monotonic() < end:
+        time.sleep(0.2)
+    assert _record_points(page) == 150
+    _wait_status(page, "Loaded upload: no-time.csv")

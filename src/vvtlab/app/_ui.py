@@ -157,7 +157,8 @@ class WorkbenchUI:
         self.bench = bench
         self._generation = 0
         self._lock = asyncio.Lock()
-        self._seen_uploads: set[tuple[str, int]] = set()
+        self._pending: tuple[str, bytes] | None = None  # an upload that needs dt
+        self._last_upload: bytes | None = None
         self._built = False
 
         # ---- shared status line -------------------------------------------
@@ -176,13 +177,15 @@ class WorkbenchUI:
             css_classes=["vvt-upload"], width=420, previews=[])
         self.upload_dt = pn.widgets.FloatInput(
             name="dt (s) for files without a time column t", value=None, step=0.001,
-            width=260)
+            width=260, css_classes=["vvt-dt"])
         self.upload_tcol = pn.widgets.TextInput(
             name="time column, if not t", placeholder="e.g. ts", width=260)
         self.example_button = pn.widgets.Button(name="Load the virtual-bench example",
                                                 button_type="primary",
                                                 css_classes=["vvt-example"])
         self.dropper.param.watch(self._on_upload, "value")
+        self.upload_dt.param.watch(self._on_read_options, "value")
+        self.upload_tcol.param.watch(self._on_read_options, "value")
         self.example_button.on_click(self._on_example)
         # filled by _build_steps once a record is loaded (few models per fresh page)
         self._record_area = pn.Column(sizing_mode="stretch_width")
@@ -529,21 +532,32 @@ class WorkbenchUI:
 
     @_guarded("")  # an upload's message names the file and the reader itself
     async def _on_upload(self, event: Any) -> None:
-        files: dict[str, Any] = dict(event.new or {})
-        new = [(name, data) for name, data in files.items()
-               if (name, len(data)) not in self._seen_uploads]
-        if not new:
-            return
-        name, data = new[-1]
-        self._seen_uploads.add((name, len(data)))
+        # the widget updates its dict in place: a new upload is a new bytes object
+        new = [(name, data) for name, data in dict(event.new or {}).items()
+               if data is not self._last_upload]
+        if new:
+            self._last_upload = new[-1][1]
+            await self._read(*new[-1])
+
+    @_guarded("")
+    async def _on_read_options(self, *_: Any) -> None:
+        """The dt or time-column field changed: read a refused upload again."""
+        if self._pending is not None:
+            await self._read(*self._pending)
+
+    async def _read(self, name: str, data: bytes) -> None:
+        self._pending = None
         dt = self.upload_dt.value
         tcol = (self.upload_tcol.value or "").strip() or None
         try:
             await self._run("Reading the upload",
                             lambda: self.bench.load_upload(data, name, dt=dt, time_column=tcol))
         except ValueError as exc:
-            hint = (" — enter the sample period in the dt field (or the time column's name) "
-                    "and upload the file again") if "time column" in str(exc) else ""
+            hint = ""
+            if "time column" in str(exc):  # kept until the dt or time-column field is set
+                self._pending = (name, data)
+                hint = (" — enter the sample period in the dt field (or the time column's "
+                        "name) and the file is read again")
             self._say(f"{error_message(exc)}{hint}", "danger")
             return
         self._in_doc(self._record_loaded, "could not show the record")
