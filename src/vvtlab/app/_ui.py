@@ -55,6 +55,14 @@ def _small_legend(fig: Any, location: str) -> None:
     fig.legend.label_text_font_size = "8pt"
 
 
+def _legend_below(fig: Any, items: list[tuple[str, Any]]) -> None:
+    """A legend below the axes, where it hides no data (the Bode roll-off, the record)."""
+    from bokeh.models.annotations import Legend
+
+    fig.add_layout(Legend(items=[(label, [r]) for label, r in items],
+                          orientation="horizontal", label_text_font_size="8pt"), "below")
+
+
 @functools.cache  # one class for all pages (a Param class per page is slow and stays)
 def _limited_dropper(pn: Any) -> Any:
     """Panel's FileDropper with a server-side size limit on the incoming chunks.
@@ -177,9 +185,9 @@ class WorkbenchUI:
             css_classes=["vvt-upload"], width=420, previews=[])
         self.upload_dt = pn.widgets.FloatInput(
             name="dt (s) for files without a time column t", value=None, step=0.001,
-            width=260, css_classes=["vvt-dt"])
+            width=200, css_classes=["vvt-dt"])
         self.upload_tcol = pn.widgets.TextInput(
-            name="time column, if not t", placeholder="e.g. ts", width=260)
+            name="time column, if not t", placeholder="e.g. ts", width=150)
         self.example_button = pn.widgets.Button(name="Load the virtual-bench example",
                                                 button_type="primary",
                                                 css_classes=["vvt-example"])
@@ -187,12 +195,19 @@ class WorkbenchUI:
         self.upload_dt.param.watch(self._on_read_options, "value")
         self.upload_tcol.param.watch(self._on_read_options, "value")
         self.example_button.on_click(self._on_example)
-        # filled by _build_steps once a record is loaded (few models per fresh page)
-        self._record_area = pn.Column(sizing_mode="stretch_width")
-        self._steps_area = pn.Column(
-            pn.pane.HTML("<h3>2 · Identify</h3><h3>3 · Design and export a controller</h3>"
-                         "<p>These steps appear once a record is loaded.</p>"),
-            sizing_mode="stretch_width")
+        # A fresh page has few panes and layouts (each costs every page load, issue
+        # 16); _build_steps appends the record chart to step 1 and steps 2 and 3.
+        head = pn.pane.HTML(
+            "<h2>vvtlab workbench — identification and control design</h2>"
+            "<h3>1 · Load a record</h3>CSV, MATLAB .mat, NPZ or MDF4 (at most "
+            f"{format_size(bench.max_upload_bytes)}); the file's name is never used "
+            "as a path on the server. Steps 2 (identify) and 3 (design and export) "
+            "appear once a record is loaded.", sizing_mode="stretch_width")
+        self._load_step = pn.Column(
+            head, self.status, self.progress,
+            pn.Row(self.dropper, self.upload_dt, self.upload_tcol, self.example_button),
+            css_classes=["vvt-step-load"], sizing_mode="stretch_width")
+        self._page = pn.Column(self._load_step, sizing_mode="stretch_width", max_width=1300)
 
     def _build_steps(self) -> None:
         """Build the record chart and the identify and design steps (once)."""
@@ -204,14 +219,14 @@ class WorkbenchUI:
         self._build_record_chart()
         self._build_identify()
         self._build_design()
-        self._record_area.objects = [self.record_info, self.record_fig]
-        self._steps_area.objects = [
+        self._load_step.extend([self.record_info, self.record_fig])
+        self._page.extend([
             pn.layout.Divider(),
             pn.Column(*self._identify_layout(), css_classes=["vvt-step-identify"],
                       sizing_mode="stretch_width"),
             pn.layout.Divider(),
             pn.Column(*self._design_layout(), css_classes=["vvt-step-design"],
-                      sizing_mode="stretch_width")]
+                      sizing_mode="stretch_width")])
         self._built = True
 
     def _build_record_chart(self) -> None:
@@ -222,11 +237,10 @@ class WorkbenchUI:
         self.record_src2 = ColumnDataSource({"t": [], "y": []}, name="vvt-record-output")
         self.record_fig = _fig("record (first 3 s; pan or zoom for the rest)",
                                x_label="time (s)", y_label="value", window=True)
-        self.record_fig.line("t", "y", source=self.record_src, color=_COLORS[0],
-                             legend_label="input")
-        self.record_fig.scatter("t", "y", source=self.record_src2, color=_COLORS[1],
-                                size=3, legend_label="output")
-        _small_legend(self.record_fig, "top_right")
+        u = self.record_fig.line("t", "y", source=self.record_src, color=_COLORS[0])
+        y = self.record_fig.scatter("t", "y", source=self.record_src2, color=_COLORS[1],
+                                    size=3)
+        _legend_below(self.record_fig, [("input", u), ("output", y)])
 
     def _build_identify(self) -> None:
         pn = self.pn
@@ -269,7 +283,6 @@ class WorkbenchUI:
 
     def _build_identify_charts(self) -> None:
         from bokeh.models import ColumnDataSource
-        from bokeh.models.annotations import Legend
 
         self.sv_src = ColumnDataSource({"k": [], "s": []})
         self.sv_kept = ColumnDataSource({"k": [], "s": []})
@@ -288,10 +301,8 @@ class WorkbenchUI:
         model = self.bode_mag.line("f", "mag_m", source=self.bode_src, color=_COLORS[0],
                                    line_width=2, line_dash="dashed")
         # below the axes, so that no curve is hidden (the 5-30 Hz roll-off was)
-        self.bode_mag.add_layout(Legend(items=[("data (Markov parameters)", [data]),
-                                               ("identified model", [model])],
-                                        orientation="horizontal", label_text_font_size="8pt",
-                                        css_classes=["vvt-bode-legend"]), "below")
+        _legend_below(self.bode_mag, [("data (Markov parameters)", data),
+                                      ("identified model", model)])
         self.bode_ph = _fig("Bode phase", x_label="frequency (Hz)",
                             y_label="phase (deg)", x_log=True, height=200)
         self.bode_ph.line("f", "ph_d", source=self.bode_src, color=_COLORS[1], line_width=2)
@@ -301,12 +312,10 @@ class WorkbenchUI:
         self.fit_src = ColumnDataSource({"t": [], "y": [], "yhat": []})
         self.fit_fig = _fig(_FIT_TITLE.format(shown="identified model"), x_label="time (s)",
                             y_label="output", window=True)
-        self.fit_fig.scatter("t", "y", source=self.fit_src, size=3, color=_COLORS[1],
-                             legend_label="measured")
-        self.fit_fig.line("t", "yhat", source=self.fit_src, color=_COLORS[0],
-                          legend_label="identified model")
-        for f in (self.sv_fig, self.fit_fig):
-            _small_legend(f, "top_right")
+        meas = self.fit_fig.scatter("t", "y", source=self.fit_src, size=3, color=_COLORS[1])
+        fit = self.fit_fig.line("t", "yhat", source=self.fit_src, color=_COLORS[0])
+        _legend_below(self.fit_fig, [("measured", meas), ("identified model", fit)])
+        _small_legend(self.sv_fig, "top_right")
 
     def _build_design(self) -> None:
         pn = self.pn
@@ -363,19 +372,8 @@ class WorkbenchUI:
 
     # ---- layout ---------------------------------------------------------------
     def layout(self) -> Any:
-        pn = self.pn
-        load = pn.Column(
-            pn.pane.HTML("<h3>1 · Load a record</h3>CSV, MATLAB .mat, NPZ or MDF4 (at most "
-                         f"{format_size(self.bench.max_upload_bytes)}); the file's name is "
-                         "never used as a path on the server."),
-            pn.Row(self.dropper, pn.Column(self.upload_dt, self.upload_tcol),
-                   self.example_button),
-            self._record_area,
-            css_classes=["vvt-step-load"], sizing_mode="stretch_width")
-        return pn.Column(
-            pn.pane.HTML("<h2>vvtlab workbench — identification and control design</h2>"),
-            self.status, self.progress, load, self._steps_area, sizing_mode="stretch_width",
-            max_width=1300)
+        """The page (a Panel column); steps 2 and 3 join it when a record is loaded."""
+        return self._page
 
     def _identify_layout(self) -> list[Any]:
         pn = self.pn
