@@ -474,6 +474,8 @@ def test_example_pi_defaults_track_the_step(tmp_path):
     assert float(np.max(view.bench)) < 11.0  # and no large overshoot
     weak = ui.bench.design_controller("PI", {**opts, "kp": 0.2, "ki": 0.1})
     assert float(weak.bench[-1]) < 5.0  # (3.28) on this bench: 3 of 10 °CA after 3 s
+    # and the page's metrics say so (measured against the reference, issue 15)
+    assert "not settled" in weak.summary and "not settled" not in view.summary
     # hydraulic-bench records get (3.28) itself
     f = np.array([0.1, 1.0, 10.0])
     a = control.frequency_response(pi_controller(*PI_DEFAULTS["hydraulic-bench"]), 2 * np.pi * f)

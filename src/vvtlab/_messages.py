@@ -11,24 +11,27 @@ import re
 
 __all__ = ["INPUT_ERRORS", "error_message"]
 
-#: Exceptions that mean "bad input" (exit code 2 in the CLI, a message on the page).
+#: Exceptions that mean bad input (named vvtlab errors are ``ValueError``s) or a
+#: missing or unwritable file: exit code 2 in the CLI, a message on the page.
 INPUT_ERRORS: tuple[type[Exception], ...] = (ValueError, TypeError, OSError, KeyError)
 
-_BREAKS = re.compile(r"\s*[\r\n]+\s*")
+_TEMP_NAME = re.compile(r"\.([^/\s'\"]+?)\.\d+\.[A-Za-z0-9_]{8}(\.[A-Za-z0-9]+)?(?=$|[\s'\":)])")
 
 
 def error_message(exc: BaseException) -> str:
-    """The one-line message for ``exc``: its text (a ``KeyError``'s key unquoted).
+    """The one-line, bounded message for ``exc``; temporary file names become their targets.
 
-    Line breaks inside the text are joined with spaces, so the message stays
-    on one line.
+    A ``KeyError``'s key is shown unquoted; an exception without text gives
+    its type's name.
 
     Examples
     --------
-    >>> error_message(ValueError("dt must be positive, got -1"))
+    >>> error_message(ValueError("dt must be positive,\\n got -1"))
     'dt must be positive, got -1'
     >>> error_message(KeyError("run.csv: unknown column 'y'"))
     "run.csv: unknown column 'y'"
     """
-    text = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-    return _BREAKS.sub(" ", str(text)).strip()
+    from vvtlab._validate import one_line
+
+    msg = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
+    return one_line(_TEMP_NAME.sub(lambda m: m.group(1), msg) or type(exc).__name__)

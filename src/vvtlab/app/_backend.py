@@ -252,6 +252,11 @@ def _model_summary(result: Any, settings: IdentifySettings, bench: Workbench,
     return "\n".join(lines)
 
 
+def _num(x: float | None, unit: str, missing: str, fmt: str = ".3f") -> str:
+    """A metric for the page; ``None`` (it did not happen) is said in words."""
+    return missing if x is None or not np.isfinite(x) else f"{x:{fmt}}{unit}"
+
+
 def _fmt_c(z: complex) -> str:
     z = complex(z)
     if abs(z.imag) < 1e-12:
@@ -403,7 +408,9 @@ def design_and_simulate(bench: Workbench, kind: str, opts: dict[str, Any]) -> De
         m = rep.steps[0] if rep.steps else None
         if m is not None:
             lines.append(f"- {label}: overshoot {m.overshoot:.2f} °CA, 10–90 % rise "
-                         f"{m.rise_time:.3f} s, ±1 °CA settling {m.settling_time:.3f} s")
+                         f"{_num(m.rise_time, ' s', 'not reached')}, ±1 °CA settling "
+                         f"{_num(m.settling_time, ' s', 'not settled')}, final error "
+                         f"{_num(m.final_error, ' °CA', 'n/a', '+.2f')}")
     return DesignView(controller=controller, time=t, reference=ref, model=model_y,
                       bench=bench_y, summary="\n".join(lines))
 

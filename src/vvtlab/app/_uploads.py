@@ -150,13 +150,15 @@ def _read_upload(path: Path, *, fmt: str, dt: float | None,
                  time_column: str | None) -> Record:
     """Parse a staged upload: the one place the workbench calls a record reader.
 
-    It is the switch point for the isolated reader of untrusted files (a
-    child process with memory and time limits, issue 16); every upload goes
-    through here and nothing else in the app reads an uploaded file.
+    Every upload goes through here and nothing else in the app reads an
+    uploaded file: :func:`vvtlab.io.read_record_isolated` parses it in a
+    child process with memory and time limits, so a file that crashes, hangs
+    or bloats its parser becomes a :class:`vvtlab.io.RecordReadError` and
+    never takes the server down (issue 16).
     """
-    from vvtlab.io import read_record
+    from vvtlab.io import read_record_isolated
 
-    return read_record(path, fmt=fmt, dt=dt, time_column=time_column)  # type: ignore[arg-type]
+    return read_record_isolated(path, fmt=fmt, dt=dt, time_column=time_column)
 
 
 def remove_stale_uploads(workdir: str | os.PathLike[str], *,

@@ -11,6 +11,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from vvtlab._messages import INPUT_ERRORS, error_message
 
@@ -27,6 +28,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "vvtlab.cli._metrics",
     # the whole loop, the thesis, the workbench
     "vvtlab.cli._demo",
+    "vvtlab.cli._example",
     "vvtlab.cli._reproduce",
     "vvtlab.cli._app",
 )
@@ -36,13 +38,29 @@ class CliError(Exception):
     """An error the CLI reports as a one-line message with exit code 2."""
 
 
+#: Where an unexpected error (a bug) should be reported.
+REPORT_HINT = "this is a bug in vvtlab; please report it with the command line that caused it"
 _REPORTED: tuple[type[Exception], ...] = (CliError, *INPUT_ERRORS)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (no usage dump) pointing at ``--help``."""
+
+    def error(self, message: str) -> NoReturn:
+        from vvtlab._validate import one_line
+
+        self.exit(2, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
+
+
+def _message(exc: BaseException) -> str:
+    """One bounded line (the workbench shows the same: :func:`vvtlab._messages.error_message`)."""
+    return error_message(exc)
 
 
 def build_parser() -> argparse.ArgumentParser:
     from vvtlab import __version__
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="vvtlab",
         description="Closed-loop multi-rate identification and OCC design for VVT actuators.",
     )
@@ -61,11 +79,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     if func is None:
         parser.print_help()
         return 2
+    kind = getattr(args, "kind", None) if args.command == "design" else None
+    where = " ".join(x for x in ("vvtlab", args.command, kind) if x)
     try:
         return int(func(args) or 0)
-    except _REPORTED as exc:  # the workbench shows the same message
-        print(f"vvtlab {args.command}: error: {error_message(exc)}", file=sys.stderr)
+    except _REPORTED as exc:
+        # bad input (named vvtlab errors are ValueErrors), missing or unwritable files
+        print(f"{where}: error: {_message(exc)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"{where}: interrupted; nothing was written", file=sys.stderr)
+        return 130
+    except BaseException as exc:  # the guard: never a traceback
+        if isinstance(exc, SystemExit):
+            raise
+        print(f"{where}: internal error: {type(exc).__name__}: {_message(exc)} "
+              f"({REPORT_HINT})", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -4,6 +4,9 @@ Entry point
 -----------
 identify, Identification
     Data -> Markov parameters -> q-Markov COVER -> open-loop plant -> d2c.
+identify_record, label_identification
+    The same from a ``Record`` or ``control.TimeResponseData`` by channel name; models
+    carry the signal names (plant ``u -> phase``, controller ``e -> u``).
 
 Markov parameters
 -----------------
@@ -17,6 +20,13 @@ qmarkov_cover, CoverRealization, suggest_order
     q-Markov COVER with data-matrix eigenvalues and largest-gap order.
 open_loop_from_closed_loop, as_controller
     General (2.10), controller (2.11 / 3.2) and compensator (2.12) setups.
+
+General inputs and validation
+-----------------------------
+GeneralOptions, default_arx_order
+    Stability step and prediction-error refinement of ``method="general"``.
+compare, Comparison, resid, ResidualAnalysis
+    Fit % (simulation or one-step prediction) and residual tests on data.
 
 Model tools
 -----------
@@ -39,13 +49,20 @@ Choices made (and where they are documented)
   model, as in thesis Table 2-4; the plant comes out after the setup formula and
   the near pole/zero cancellation (SISO: origin band ``cancel_tol`` rad/s, or
   ``|s_p - s_z| <= cancel_rtol |Re s_p|``; MIMO: minimal realization only).
+- ``method="general"`` (:class:`GeneralOptions`): OKID order from the record length;
+  a stable model unless the OKID Markov parameters grow (unstable COVER poles
+  reflected, else a warning); simulation-error refinement (stable) or one-step
+  prediction-error refinement in innovation form (unstable plant, gain in
+  ``Identification.predictor_gain``); the deviation model (means removed).
 - Continuous controllers are discretized by Tustin (``controller_discretization``)
   for approach (a); approach (b) solves with the continuous controller.
 """
 
 from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
+from vvtlab.identification._general import GeneralOptions, default_arx_order
 from vvtlab.identification._identify import Identification, identify
+from vvtlab.identification._labels import identify_record, label_identification
 from vvtlab.identification._lti import (
     balanced_truncation,
     cancel_pole_zero,
@@ -64,20 +81,28 @@ from vvtlab.identification._markov import (
     markov_prbs,
     markov_white,
 )
+from vvtlab.identification._validation import Comparison, ResidualAnalysis, compare, resid
 
 __all__ = [
+    "Comparison",
     "CoverRealization",
+    "GeneralOptions",
     "Identification",
     "MarkovEstimate",
+    "ResidualAnalysis",
     "as_controller",
     "balanced_truncation",
     "cancel_pole_zero",
+    "compare",
     "d2c",
     "dc_gain",
+    "default_arx_order",
     "event_ticks",
     "fit_percent",
     "frequency_response",
     "identify",
+    "identify_record",
+    "label_identification",
     "markov_general",
     "markov_prbs",
     "markov_white",
@@ -85,6 +110,7 @@ __all__ = [
     "open_loop_from_closed_loop",
     "qmarkov_cover",
     "remove_mode",
+    "resid",
     "siso_zeros",
     "suggest_order",
 ]

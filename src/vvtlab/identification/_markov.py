@@ -18,6 +18,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vvtlab._validate import real_array
 from vvtlab.signals import mseq_period
 
 __all__ = [
@@ -84,14 +85,21 @@ class MarkovEstimate:
 
 def _as_2d(x: ArrayLike, name: str) -> NDArray[np.float64]:
     try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name} must be a numeric array, got {type(x).__name__}") from exc
+        arr = real_array(x, name)  # complex data refused, not cast to its real part
+    except TypeError as exc:
+        if type(x).__name__ not in ("Record", "TimeResponseData"):
+            raise
+        raise TypeError(f"{name} must be a numeric array, got {type(x).__name__} (identify_record "
+                        "takes a Record or a TimeResponseData by channel name)") from exc
     if arr.ndim == 1:
         arr = arr[:, None]
     if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:
         raise ValueError(f"{name} must have shape (N,) or (N, channels) with N > 0, "
                          f"got shape {np.shape(x)}")
+    if arr.shape[0] < arr.shape[1]:
+        raise ValueError(f"{name} has shape {arr.shape}: fewer samples than channels, it "
+                         f"looks transposed (python-control's (channels, N) layout); vvtlab "
+                         f"takes time along axis 0, (N, channels): pass {name}.T")
     if not np.all(np.isfinite(arr)):
         bad = int(np.argmax(~np.all(np.isfinite(arr), axis=1)))
         raise ValueError(f"{name} contains NaN or Inf (first at sample {bad}); remove or "

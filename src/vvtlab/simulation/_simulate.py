@@ -12,13 +12,19 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._validate import check_number, check_samples, real_array
 from vvtlab.plants import LinearPlant, Plant
+from vvtlab.signals import parse_reference
 from vvtlab.simulation._controller import LinearController, as_controller
 from vvtlab.simulation._engine import crank_event_times, speed_profile
 
 __all__ = ["SimulationResult", "simulate"]
 
 _F = NDArray[np.float64]
+#: Largest run simulate accepts: ticks (and crank events), 2.8 h at 5 ms.
+MAX_TICKS = 2_000_000
+#: Fastest engine speed simulate accepts, rpm.
+MAX_RPM = 100_000.0
 
 
 @dataclass(frozen=True)
@@ -88,6 +94,16 @@ class SimulationResult:
     closed_loop: bool
     metadata: Mapping[str, str] = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        from vvtlab.simulation._summary import simulation_summary
+
+        return simulation_summary(self).text()
+
+    def _repr_html_(self) -> str:
+        from vvtlab.simulation._summary import simulation_summary
+
+        return simulation_summary(self).html()
+
     @property
     def error(self) -> _F:
         """Tracking error ``reference - measured`` at the ticks (closed loop), °CA."""
@@ -119,8 +135,9 @@ class SimulationResult:
                     fast[f"{name}{j + 1}"] = np.ascontiguousarray(a[:, j])
                     units[f"{name}{j + 1}"] = unit
 
-        put("r", self.reference, "degCA" if self.closed_loop else "")
-        put("u", self.command, "")
+        cu = str(self.metadata.get("command_unit") or "unknown")
+        put("r", self.reference, "degCA" if self.closed_loop else cu)
+        put("u", self.command, cu)
         fast["rpm"] = np.asarray(self.rpm, dtype=float)
         put("y", self.measured, "degCA")
         put("phase_true", self.phase, "degCA")
@@ -159,9 +176,9 @@ def _signal_on_grid(sig: Any, t: _F, width: int, name: str) -> _F:
         if out.ndim == 0:
             out = np.full(n, float(out))
     elif isinstance(sig, Real) and not isinstance(sig, bool):
-        out = np.full((n, width), float(sig))
+        out = np.full((n, width), check_number(sig, f"simulate: {name}"))
     elif isinstance(sig, np.ndarray | list | tuple):
-        out = np.asarray(sig, dtype=float)
+        out = real_array(sig, f"simulate: {name}")
     else:
         raise TypeError(f"simulate: {name} must be an array on the tick grid, a number or a "
                         f"callable of t, got {type(sig).__name__}")
@@ -176,6 +193,60 @@ def _signal_on_grid(sig: Any, t: _F, width: int, name: str) -> _F:
     if not np.all(np.isfinite(out)):
         raise ValueError(f"simulate: {name} contains non-finite values")
     return np.ascontiguousarray(out)
+
+
+#: Unit of the command of the built-in plants (docs/conventions.md "Units"), by class.
+_COMMAND_UNITS = {"HydraulicBench": "V", "EngineDyno": "V", "HILPlant": "V",
+                  "EVVTBench": "rpm", "EVVTModel": "rpm", "EVVTLinear": "rpm"}
+
+
+def command_unit(plant: Any) -> str:
+    """Unit of a plant's command: its ``command_unit`` attribute if it has one, the
+    built-in plants' (V for the hydraulic actuators, rpm of motor speed for the EVVT),
+    else ``"unknown"``."""
+    return str(getattr(plant, "command_unit", None)
+               or _COMMAND_UNITS.get(type(plant).__name__, "unknown"))
+
+
+def _first_rpm(rpm: Any, t: _F) -> float:
+    """Engine speed at ``t = 0`` (for references timed in engine cycles)."""
+    return float(speed_profile(rpm, t)(t[:1])[0])
+
+
+def _reference_channel(path: str) -> _F:
+    """The fast channel ``r`` of a record file (``file:PATH`` references)."""
+    from vvtlab.io import read_record
+
+    rec = read_record(path)
+    if "r" not in rec.fast:
+        raise ValueError(f"reference file: {path} has no fast channel 'r' "
+                         f"(has {', '.join(rec.fast)})")
+    return np.asarray(rec.fast["r"], dtype=float)
+
+
+class _Biased:
+    """A feedforward plus a constant command (the null-duty bias)."""
+
+    def __init__(self, inner: Any, bias: Any, m: int) -> None:
+        try:
+            b = np.broadcast_to(np.asarray(bias, dtype=float), (m,)).copy()
+        except (TypeError, ValueError):
+            raise ValueError(f"simulate: bias must be a number or {m} numbers (one per "
+                             f"command), got {bias!r}") from None
+        if not np.all(np.isfinite(b)):
+            raise ValueError(f"simulate: bias must be finite, got {bias!r}")
+        self.inner, self.bias = inner, b
+
+    def reset(self) -> None:
+        if self.inner is not None:
+            self.inner.reset()
+
+    def step(self, t: float, r: Any, rpm: float) -> Any:
+        u: Any = self.bias.copy() if self.bias.size > 1 else float(self.bias[0])
+        if self.inner is not None:
+            extra = np.asarray(self.inner.step(t, r, rpm), dtype=float).reshape(-1)
+            u = u + (extra if self.bias.size > 1 else float(extra[0]))
+        return u
 
 
 def _as_plant(plant: Any) -> Any:
@@ -270,7 +341,7 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
              quantization: float = 1.0, feedforward: Any = None, seed: int = 0,
              rng: np.random.Generator | None = None,
              initial_phase: Any = None, event_offset: float = 0.0,
-             record_states: bool = False) -> SimulationResult:
+             record_states: bool = False, bias: Any = None) -> SimulationResult:
     """Simulate a multi-rate VVT control loop (or an open-loop run).
 
     Parameters
@@ -285,10 +356,12 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
         and arrays are static gains; any object with ``reset()`` and
         ``step(e) -> u`` (:class:`Controller`) is called as is.  ``None``
         runs open loop: ``reference`` is then the command.
-    reference : array (N,) or (N, p), number, or callable of t
+    reference : array (N,) or (N, p), number, str, or callable of t
         Reference at the ``N = floor(duration / dt)`` ticks ``k * dt``
         (°CA; the arrays of :mod:`vvtlab.signals` on ``time_grid(duration,
-        dt)`` fit), or a function of time evaluated there.
+        dt)`` fit), a function of time evaluated there, or a string as
+        ``vvtlab simulate --reference`` takes it (``"square:-20,0,4"``,
+        ``"file:prbs.csv"``; :func:`vvtlab.signals.parse_reference`).
     duration : float
         Length of the run, s; ``N = floor(duration / dt + 1e-9)`` ticks.
     dt : float
@@ -320,6 +393,11 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
         shows the (quantized) phase at ``t = 0``.
     record_states : bool
         Record ``plant.state()`` at the ticks when the plant has one.
+    bias : float or array (m,), optional
+        Constant command added to the controller output before saturation,
+        e.g. the hydraulic bench's null duty that holds the operating point
+        (``bench.null_duty(-14.0)`` V, thesis §3.6.1: "P = 0.1 plus the
+        null-duty bias"); it is part of ``feedforward`` in the result.
 
     Returns
     -------
@@ -364,6 +442,8 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
         raise ValueError(f"simulate: quantization must be a number >= 0 (°CA), "
                          f"got {quantization!r}")
     q = float(quantization)
+    check_samples(duration / dt, "simulate", f"duration {duration:g} s at dt {dt:g} s",
+                  limit=MAX_TICKS)
     n = int(np.floor(duration / dt + 1e-9))
     if n < 1:
         raise ValueError(f"simulate: duration must cover at least one tick of dt={dt} s, "
@@ -391,8 +471,17 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
                         f"simulate: controller maps {ctrl.n_inputs} errors to "
                         f"{ctrl.n_outputs} commands but the plant has {p} outputs and "
                         f"{m} inputs")
+    if isinstance(reference, str):
+        reference = parse_reference(reference, t, rpm=_first_rpm(rpm, t),
+                                    read_file=_reference_channel)
     ref = _signal_on_grid(reference, t, p if closed else m, "reference")
     prof = speed_profile(rpm, t)
+    top = float(np.max(prof.knot_rpm)) if np.size(prof.knot_rpm) else 0.0
+    if top > MAX_RPM:
+        raise ValueError(f"simulate: rpm {top:g} is beyond any engine (at most {MAX_RPM:g})")
+    check_samples(top / 120.0 * float(events_per_cycle) * duration, "simulate",
+                  f"{duration:g} s at {top:g} rpm and {events_per_cycle} events per cycle "
+                  "(crank events)", limit=MAX_TICKS)
     rpm_t = prof(t) if not prof.constant else np.full(n, prof.knot_rpm[0])
     ev_t = crank_event_times(prof, float(t[-1]), events_per_cycle=events_per_cycle,
                              offset=float(event_offset))
@@ -407,10 +496,14 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
               np.asarray(plant.input_limits[1], dtype=float).reshape(m))
     gen = rng if rng is not None else np.random.default_rng(seed)
     init = None if initial_phase is None else np.broadcast_to(
-        np.asarray(initial_phase, dtype=float), (p,)).copy()
+        real_array(initial_phase, "simulate: initial_phase"), (p,)).copy()
+    if init is not None and not np.all(np.isfinite(init)):
+        raise ValueError(f"simulate: initial_phase must be finite, got {initial_phase!r}")
     plant.reset(rng=gen, rpm=float(rpm_t[0]), phase=init)
     if ctrl is not None:
         ctrl.reset()
+    if bias is not None:
+        feedforward = _Biased(feedforward, bias, m)
     if feedforward is not None:
         if not (callable(getattr(feedforward, "step", None))
                 and callable(getattr(feedforward, "reset", None))):
@@ -493,7 +586,7 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
     ev_t = ev_t[:i_ev]
     meta = {"plant": type(plant).__name__, "controller": how, "seed": str(seed),
             "dt": repr(dt), "events_per_cycle": str(int(events_per_cycle)),
-            "quantization_degCA": repr(q)}
+            "quantization_degCA": repr(q), "command_unit": command_unit(plant)}
     if const_rpm:
         meta["rpm"] = repr(rpm_c)
     return SimulationResult(
