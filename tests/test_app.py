@@ -619,3 +619,29 @@ def test_stale_staged_uploads_are_removed_at_start(tmp_path):
     os.utime(other, (time.time() - 7200, time.time() - 7200))
     assert remove_stale_uploads(tmp_path) == [old]
     assert sorted(p.name for p in folder.iterdir()) == ["keep.txt", "upload-b.mat"]
+
+
+def test_a_reader_that_crashes_is_a_message_and_the_next_upload_works(tmp_path, monkeypatch,
+                                                                       example_record):
+    # the upload path parses in a child process (read_record_isolated): make that child
+    # die of SIGSEGV, as asammdf/scipy did on mutated files, and the page says so
+    import asyncio
+
+    from vvtlab.io import _isolate
+
+    src = tmp_path / "bench log.mat"
+    write_foreign_record(src, example_record)
+    work = tmp_path / "work"
+    work.mkdir()
+    ui = _ui(work)
+    crash = "import os, signal\nos.kill(os.getpid(), signal.SIGSEGV)\n"
+    monkeypatch.setattr(_isolate, "_CHILD_CODE", crash + "{pkg!r}")
+    asyncio.run(ui._read(src.name, src.read_bytes()))
+    assert ui.status.alert_type == "danger"
+    assert "the reader crashed (SIGSEGV)" in ui.status.object, ui.status.object
+    assert "upload-" not in ui.status.object  # no staging name on the page
+    assert _staged(work) == [] and ui.bench.record is None
+    monkeypatch.undo()
+    asyncio.run(ui._read(src.name, src.read_bytes()))
+    assert ui.status.object.startswith("Loaded upload: bench log.mat"), ui.status.object
+    assert _staged(work) == []
