@@ -42,7 +42,7 @@ from vvtlab.design import (
 )
 from vvtlab.experiments._reproduce import ItemContext, ItemResult, reproduction_item
 from vvtlab.experiments._tf import half_ulp, tf_coefficients
-from vvtlab.identification import Identification, frequency_response, identify
+from vvtlab.identification import GeneralOptions, Identification, frequency_response, identify
 from vvtlab.metrics import cycle_errors, sinusoid_fit, step_metrics
 from vvtlab.plants import CamTorque, EVVTBench, EVVTModel
 from vvtlab.plants._evvt_bench import RPM_PER_UNIT
@@ -437,6 +437,13 @@ def _s_poles(model: control.StateSpace) -> NDArray[np.complex128]:
     return np.sort_complex(np.log(z) / float(model.dt))
 
 
+#: Table 4-4 is the thesis's q-Markov COVER of the closed loop as it stands: vvtlab's
+#: prediction-error refinement of general-input models (not in the thesis) is left out
+#: here; at 1500 rpm it moves the fast closed-loop pole from z = +0.08 to -0.30, which has
+#: no real zoh continuous equivalent for the OCC design of (4.43).
+_THESIS_COVER = GeneralOptions(refine="none")
+
+
 @functools.cache
 def _bench_identification(rpm: int, seed: int) -> _BenchID:
     """Closed-loop multi-rate identification on the virtual bench, Table 4-4 settings."""
@@ -451,7 +458,7 @@ def _bench_identification(rpm: int, seed: int) -> _BenchID:
         warnings.simplefilter("ignore", RuntimeWarning)
         ident = identify(r, res.event_measured, dt=DT, output_times=res.event_times, markov=q,
                          order=order, setup="controller", controller=P_ID, method="general",
-                         arx_order=ARX_ORDER)
+                         arx_order=ARX_ORDER, general=_THESIS_COVER)
     T = 120.0 / (rpm * 4)
     lin = bench.linear_model(float(rpm))
     # truth for a model that lumps the sampling: the bench's linear model times the mean
