@@ -318,7 +318,14 @@ def test_rate_ratio_sharing_a_factor_with_prbs_period_is_an_error():
     ticks = np.arange(0, u.size, 6)
     with pytest.raises(ValueError, match=r"gcd\(6, 4095\) = 3"):
         identify(u, y[ticks], dt=DT, output_times=ticks * DT, markov=10, order=1,
-                 prbs_order=12)
+                 prbs_order=12, method="prbs")
+    # method="auto" never refuses what another estimator identifies: it says why it
+    # left the exact estimator and uses the multi-rate FIR least squares
+    res = identify(u, y[ticks], dt=DT, output_times=ticks * DT, markov=10, order=1,
+                   prbs_order=12)
+    assert res.method == "general"
+    assert any("gcd(6, 4095) = 3" in n for n in res.notes)
+    assert dc_gain(res.model).item() == pytest.approx(1.0, rel=1e-3)
 
 
 # ----------------------------------------------------------------- bad input

@@ -364,14 +364,25 @@ def test_hil_held_output_includes_sample_and_hold_delay(rpm):
 
 def test_hil_1800_rpm_events_between_ticks():
     """1800 rpm: 16.67 ms events, not a multiple of 5 ms; ticks by the ceil rule. The
-    irregular slow output does not visit every PRBS residue in 3 periods: the
-    PRBS estimator says so, and the general (multi-rate FIR) estimator works."""
+    irregular slow output does not visit every PRBS residue in 3 periods: the forced
+    PRBS estimator says so, the default picks the general (multi-rate FIR) estimator
+    and says why, and the general estimator works."""
     n = 11
     r = vvtlab.inverse_prbs(n, amplitude=5.0, periods=4)
     te, ye = hil_sim(r, 1800)
-    with pytest.raises(ValueError, match="residues"):
+    with pytest.raises(ValueError, match="residues"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
         identify(r, ye, dt=DT, output_times=te, markov=60, order=4, setup="controller",
-                 controller=0.5, prbs_order=n)
+                 controller=0.5, prbs_order=n, method="prbs")
+    with pytest.warns(RuntimeWarning, match="tick spacing of the output samples is irregular"):
+        with pytest.raises(ValueError, match="residues"):
+            identify(r, ye, dt=DT, output_times=te, markov=60, order=4, setup="controller",
+                     controller=0.5, prbs_order=n, method="prbs")
+    auto = identify(r, ye, dt=DT, output_times=te, markov=60, order=4, setup="controller",
+                    controller=0.5, prbs_order=n)
+    assert auto.method == "general"
+    assert "irregular" in auto.notes[0] or any("irregular" in x for x in auto.notes)
+    assert dc_gain(auto.model).item() == pytest.approx(1.0, rel=0.03)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         res = identify(r, ye, dt=DT, output_times=te, markov=60, order=4,

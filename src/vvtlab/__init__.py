@@ -8,7 +8,13 @@ The pipeline (see ``docs/conventions.md``)::
 """
 
 from vvtlab.design import OCCDesign, discretize, lqg, occ
-from vvtlab.identification import Identification, identify
+from vvtlab.identification import (
+    Identification,
+    estimate_markov,
+    identify,
+    open_loop,
+    qmarkov_cover,
+)
 from vvtlab.io import EventChannel, Record, load_model, read_record, save_model, write_record
 from vvtlab.signals import inverse_prbs, mseq, prbs
 from vvtlab.simulation import SimulationResult, simulate
@@ -23,13 +29,16 @@ __all__ = [
     "SimulationResult",
     "__version__",
     "discretize",
+    "estimate_markov",
     "identify",
     "inverse_prbs",
     "load_model",
     "lqg",
     "mseq",
     "occ",
+    "open_loop",
     "prbs",
+    "qmarkov_cover",
     "read_record",
     "save_model",
     "simulate",

@@ -4,6 +4,19 @@ Entry point
 -----------
 identify, Identification
     Data -> Markov parameters -> q-Markov COVER -> open-loop plant -> d2c.
+PrbsOptions, GeneralOptions, CancelRule, OrderSelection
+    Option groups with named defaults.
+OrderChoice, OrderScore, ResponseBand
+    Order selection report; uncertainty band from per-period PRBS estimates.
+
+Stages (callable one by one)
+----------------------------
+estimate_markov
+    Markov parameters with the estimator chosen from the record (``notes`` say why).
+markov_ratio, command_from_controller, held_output
+    Two-stage closed loop: plant from ``r -> y`` and ``r -> u``.
+open_loop, OpenLoop
+    Setup formulas (2.10-2.12) and near pole/zero cancellation.
 
 Markov parameters
 -----------------
@@ -43,6 +56,7 @@ Choices made (and where they are documented)
   for approach (a); approach (b) solves with the continuous controller.
 """
 
+from vvtlab.identification._band import ResponseBand
 from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
 from vvtlab.identification._identify import Identification, identify
@@ -64,24 +78,52 @@ from vvtlab.identification._markov import (
     markov_prbs,
     markov_white,
 )
+from vvtlab.identification._options import (
+    CancelRule,
+    GeneralOptions,
+    OrderSelection,
+    PrbsOptions,
+)
+from vvtlab.identification._order import OrderChoice, OrderScore
+from vvtlab.identification._stages import (
+    OpenLoop,
+    command_from_controller,
+    estimate_markov,
+    held_output,
+    markov_ratio,
+    open_loop,
+)
 
 __all__ = [
+    "CancelRule",
     "CoverRealization",
+    "GeneralOptions",
     "Identification",
     "MarkovEstimate",
+    "OpenLoop",
+    "OrderChoice",
+    "OrderScore",
+    "OrderSelection",
+    "PrbsOptions",
+    "ResponseBand",
     "as_controller",
     "balanced_truncation",
     "cancel_pole_zero",
+    "command_from_controller",
     "d2c",
     "dc_gain",
+    "estimate_markov",
     "event_ticks",
     "fit_percent",
     "frequency_response",
+    "held_output",
     "identify",
     "markov_general",
     "markov_prbs",
+    "markov_ratio",
     "markov_white",
     "minimal_realization",
+    "open_loop",
     "open_loop_from_closed_loop",
     "qmarkov_cover",
     "remove_mode",

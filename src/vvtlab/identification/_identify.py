@@ -1,4 +1,8 @@
-"""``identify``: Markov parameters -> q-Markov COVER -> closed-loop to open-loop -> d2c."""
+"""``identify``: Markov parameters -> q-Markov COVER -> closed-loop to open-loop -> d2c.
+
+A short composition of the stages in :mod:`._stages` (estimate_markov, markov_ratio,
+open_loop), :mod:`._order` (order selection) and :mod:`._band` (uncertainty band).
+"""
 
 from __future__ import annotations
 
@@ -10,25 +14,36 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
+from vvtlab.identification._band import ResponseBand, response_band
+from vvtlab.identification._checks import command_check, output_checks
+from vvtlab.identification._closedloop import as_controller
 from vvtlab.identification._cover import qmarkov_cover
-from vvtlab.identification._lti import cancel_pole_zero, d2c, minimal_realization
-from vvtlab.identification._markov import (
-    MarkovEstimate,
-    _as_2d,
-    _check_dt,
-    _detect_prbs,
-    event_ticks,
-    markov_general,
-    markov_prbs,
-    markov_white,
+from vvtlab.identification._lti import dc_gain
+from vvtlab.identification._markov import MarkovEstimate, _as_2d, _check_dt
+from vvtlab.identification._options import (
+    CancelRule,
+    GeneralOptions,
+    OrderSelection,
+    PrbsOptions,
+)
+from vvtlab.identification._order import OrderChoice, choose_order, simulated_fit
+from vvtlab.identification._stages import (
+    METHODS,
+    OpenLoop,
+    _continuous,
+    _estimate,
+    command_from_controller,
+    fast_ticks,
+    held_output,
+    markov_ratio,
+    open_loop,
 )
 
 __all__ = ["Identification", "identify"]
 
 SETUPS = ("open-loop", "general", "controller", "compensator")
-METHODS = ("auto", "prbs", "white", "general")
 APPROACHES = ("a", "b")
+LOOP_METHODS = ("auto", "formula", "command")
 
 
 @dataclass(frozen=True)
@@ -46,19 +61,22 @@ class Identification:
         the continuous-time plant solved directly; ``None`` when no real
         continuous equivalent exists (reason in ``notes``).
     markov : ndarray, shape (q, p, m)
-        The ``q`` Markov parameters matched (of the closed-loop map for a
-        closed-loop setup).
+        The ``q`` Markov parameters matched: of the closed-loop map for the
+        ``"formula"`` loop method, of the plant for ``"command"`` and
+        ``"open-loop"``.
     singular_values : ndarray
         Eigenvalues of the COVER data matrix, decreasing (order selection).
     suggested_order : int
         Order at the largest gap of ``singular_values``.
     order : int
-        Order of the identified (closed-loop for closed-loop setups) model.
+        Order of the realized model (the closed-loop model for the
+        ``"formula"`` loop method, the plant for ``"command"``).
     q : int
         Number of Markov parameters matched.
     closed_loop : control.StateSpace or None
         Identified discrete closed-loop model ``H`` (``[H1 H2]`` for the
-        general setup) when a closed-loop setup was used.
+        general setup); for ``"command"`` the loop of ``model`` and the
+        controller at the fast rate.
     open_loop_raw : control.StateSpace or None
         The plant straight from the closed-loop-to-open-loop formula, before
         pole/zero cancellation (shows the thesis's PI phenomenon, §2.4.5).
@@ -71,11 +89,23 @@ class Identification:
     dt : float
         Fast sample period, s.
     estimate : MarkovEstimate
-        The full Markov-parameter estimate (all lags, PRBS details).
+        The Markov-parameter estimate of the input-to-output map (all lags,
+        PRBS details, the estimator choice in its ``notes``).
     output_ratio : int or None
         Output period in fast ticks for a regular slow output.
     notes : tuple of str
         Choices and warnings.
+    loop_method : str
+        ``"formula"`` (setup formula on the closed-loop model), ``"command"``
+        (two-stage: plant Markov parameters from ``r -> y`` and ``r -> u``) or
+        ``"open-loop"``.
+    order_choice : OrderChoice or None
+        Candidates' scores and the reason, when ``order`` was chosen.
+    band : ResponseBand or None
+        Uncertainty band of ``|G|`` from the per-period PRBS estimates (two or
+        more steady periods, each visiting every residue; SISO).
+    command_estimate : MarkovEstimate or None
+        ``r -> u`` estimate of the ``"command"`` loop method.
     """
 
     model: control.StateSpace
@@ -96,6 +126,10 @@ class Identification:
     estimate: MarkovEstimate
     output_ratio: int | None
     notes: tuple[str, ...]
+    loop_method: str = "formula"
+    order_choice: OrderChoice | None = None
+    band: ResponseBand | None = None
+    command_estimate: MarkovEstimate | None = None
 
 
 def _int_arg(x: object, name: str, lo: int) -> int:
@@ -104,19 +138,58 @@ def _int_arg(x: object, name: str, lo: int) -> int:
     return int(x)
 
 
-def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int | None,
+def _choice(x: object, name: str, allowed: tuple[str, ...]) -> None:
+    if x not in allowed:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {x!r}")
+
+
+def _options(prbs: PrbsOptions | None, general: GeneralOptions | None,
+             cancel: bool | CancelRule, legacy: dict[str, object]
+             ) -> tuple[PrbsOptions, GeneralOptions, CancelRule]:
+    """Option groups from the grouped arguments or from today's keywords (not both)."""
+    def pick(group: object, cls: type, keys: dict[str, str]) -> object:
+        given = {f: legacy[k] for k, f in keys.items() if legacy[k] is not None}
+        if group is not None:
+            if not isinstance(group, cls):
+                raise TypeError(f"{cls.__name__.lower()}: expected a {cls.__name__}, got "
+                                f"{type(group).__name__}")
+            if given:
+                raise ValueError(f"give {', '.join(k for k in keys if legacy[k] is not None)} "
+                                 f"either as keywords or inside {cls.__name__}, not both")
+            return group
+        return cls(**given)
+
+    p = pick(prbs, PrbsOptions, {"discard_periods": "discard_periods",
+                                  "output_offset": "output_offset"})
+    g = pick(general, GeneralOptions, {"arx_order": "arx_order", "n_markov": "n_markov"})
+    if isinstance(cancel, CancelRule):
+        rule = cancel
+    elif isinstance(cancel, bool):
+        rule = CancelRule(cancel, float(legacy["cancel_tol"]),  # type: ignore[arg-type]
+                          float(legacy["cancel_rtol"]))  # type: ignore[arg-type]
+    else:
+        raise TypeError(f"cancel must be True, False or a CancelRule, got {cancel!r}")
+    assert isinstance(p, PrbsOptions) and isinstance(g, GeneralOptions)
+    return p, g, rule
+
+
+def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
+             order: int | Literal["auto"] | None,
              output_times: ArrayLike | None = None,
              setup: Literal["open-loop", "general", "controller", "compensator"] = "open-loop",
              controller: object = None, prbs_order: int | None = None,
              method: Literal["auto", "prbs", "white", "general"] = "auto",
              t0: float = 0.0, discard_periods: int | None = None,
              arx_order: int | None = None, n_markov: int | None = None,
-             approach: Literal["a", "b"] = "a", cancel: bool = True,
+             approach: Literal["a", "b"] = "a", cancel: bool | CancelRule = True,
              cancel_tol: float = 0.05, cancel_rtol: float = 0.1,
              controller_discretization: Literal["tustin", "zoh"] = "tustin",
              output_offset: float | None = None,
              output_mode: Literal["samples", "held"] = "samples",
-             feedthrough: bool = True,
+             feedthrough: bool = True, command: ArrayLike | None = None,
+             loop_method: Literal["auto", "formula", "command"] = "auto",
+             prbs: PrbsOptions | None = None, general: GeneralOptions | None = None,
+             order_selection: OrderSelection | None = None,
              ) -> Identification:
     """Identify a fast-rate plant model from (closed-loop, multi-rate) data.
 
@@ -133,9 +206,15 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
         Fast (input) sample period, s (0.005 on the VVT setups).
     markov : int
         ``q``, the number of Markov parameters matched (thesis Table 2-4).
-    order : int or None
-        Order of the identified (closed-loop) model; ``None`` takes the
-        suggested order (largest gap of the singular values).
+    order : int, None or "auto"
+        Order of the realized model (the closed-loop model for the
+        ``"formula"`` loop method, as in thesis Table 2-4; the plant for
+        ``"command"``).  ``None`` / ``"auto"``: every order up to
+        ``order_selection.max_order`` is realized and scored by the fit of the
+        recorded output; the chosen one is stable, has the data's DC sign and
+        is the singular-value-gap order when that fits within the tolerance of
+        the best, else the smallest such order (``order_choice`` has the
+        scores).  At most ``(markov - 1) p`` and the data matrix's rank.
     output_times : array_like, shape (K,), optional
         Output sample times in s (event-based or slow output).  Each sample is
         assigned to the fast tick ``ceil((t - t0)/dt)`` at which the controller
@@ -153,8 +232,12 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
     method : {"auto", "prbs", "white", "general"}
         Markov estimator: exact periodic PRBS, white-noise correlation, or
         OKID / ARX least squares (FIR least squares for a slow output).
-        ``"auto"``: ``"prbs"`` when ``prbs_order`` is given or a single input
-        is detected to be a PRBS, else ``"general"``.  The general setup can use
+        ``"auto"`` looks at the record (:func:`estimate_markov`): the exact
+        periodic estimator for a PRBS with a fast output or a regular slow
+        output visiting every residue, the robust general estimator otherwise
+        (irregular tick spacing, missing residues, other inputs); the choice
+        and the reason are in ``notes``.  Forcing ``"prbs"`` where it is biased
+        warns and names the reason.  The general setup can use
         ``"prbs"`` with ``r1`` an inverse and ``r2`` a plain PRBS of the same
         order (separated exactly on odd/even harmonics, :func:`markov_prbs`).
     t0 : float, optional
@@ -170,7 +253,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
     approach : {"a", "b"}, optional
         §2.4.1: (a) solve for the plant in discrete time, then d2c; (b) d2c the
         closed-loop model, then solve in continuous time (the thesis's choice).
-    cancel : bool, optional
+    cancel : bool or CancelRule, optional
         Remove near-cancelling pole/zero pairs after the closed-loop-to-
         open-loop step (SISO: :func:`cancel_pole_zero`; MIMO: only
         uncontrollable/unobservable states, :func:`minimal_realization`).
@@ -191,7 +274,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
         closed loop the controller acts on the held signal, so ``"held"`` is
         the output the closed-loop-to-open-loop formulas are consistent with;
         ``"samples"`` yields a plant whose extra lag is only a few ms (see
-        tests/test_identification_thesis.py).
+        tests/test_identification_thesis.py).  With ``"samples"`` the
+        controller setup uses the ``"command"`` loop method by default.
 
     feedthrough : bool, optional
         ``False`` states that the identified map has no direct feedthrough
@@ -201,6 +285,28 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
         proper, as LQG/OCC design (thesis eq. 3.13) needs.  Default ``True``
         keeps the estimate.
 
+    command : array_like, shape (N,) or (N, m), optional
+        The recorded command ``u`` on the fast grid (controller setup).  It is
+        checked against ``K(r - y)`` from ``controller`` (a warning names a
+        disagreement, e.g. a loop run with another gain) and used by the
+        ``"command"`` loop method instead of the reconstructed command.
+    loop_method : {"auto", "formula", "command"}, optional
+        Closed-loop to open-loop.  ``"formula"``: realize ``H`` and apply the
+        setup formula (eq. 2.10-2.12).  ``"command"`` (controller setup): the
+        plant's Markov parameters from those of ``r -> y`` and ``r -> u``
+        (:func:`markov_ratio`), ``u`` the recorded command or ``K(r - y_held)``
+        with the held output the controller saw; consistent for an
+        event-sampled output, where the formula mixes the sampled output with
+        the held feedback (4 % DC error at 1000 rpm on the HIL loop).
+        ``"auto"``: ``"command"`` for the controller setup with an
+        event-sampled output (``output_mode="samples"``) or a recorded
+        ``command``, else ``"formula"``.
+    prbs, general : PrbsOptions, GeneralOptions, optional
+        Estimator options; the keywords ``discard_periods``, ``output_offset``,
+        ``arx_order``, ``n_markov`` are the same fields.
+    order_selection : OrderSelection, optional
+        Candidates and tolerance of ``order=None``.
+
     Returns
     -------
     Identification
@@ -208,7 +314,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
     Raises
     ------
     ValueError
-        Bad options, NaN in the data, a record shorter than one PRBS period,
+        Bad options, ``order`` above ``(markov - 1) p`` or the data's rank, NaN
+        in the data, a record shorter than one PRBS period,
         slow output samples that miss PRBS residues (``gcd(p, m) > 1``), or a
         controller for which ``I - H1``, ``K`` or ``I - K H2`` is singular.
     TypeError
@@ -216,10 +323,15 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
 
     Notes
     -----
-    Pipeline: Markov parameters of ``u -> y`` at the fast rate (SPEC §2, §3.2,
-    §3.3) -> q-Markov COVER realization ``H`` (SPEC §3.1) -> for closed-loop
-    setups ``G`` from ``H`` and ``K`` (eq. 2.10-2.12), near pole/zero pairs
-    removed -> ``d2c``.  Offsets: the input's operating point is removed; the
+    Pipeline: Markov parameters of ``u -> y`` at the fast rate (thesis §2.2,
+    Zhu's multirate estimator) -> q-Markov COVER realization ``H`` (thesis
+    §3.2) -> for closed-loop setups ``G`` from ``H`` and ``K`` (eq. 2.10-2.12),
+    near pole/zero pairs removed -> ``d2c``.  Stages: :func:`estimate_markov`,
+    :func:`qmarkov_cover`, :func:`open_loop`.  Warnings (``RuntimeWarning``,
+    also in ``notes``) name an output that barely moves or sits at a limit, a
+    recorded command that disagrees with the controller, and an unstable plant
+    or one whose DC sign differs from the data's.  Offsets: the input's
+    operating point is removed; the
     output's is removed by the inverse PRBS (or the ``offset`` term of the
     general estimator).
 
@@ -234,166 +346,206 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
     -3.333
     """
     d = _check_dt(dt)
-    if setup not in SETUPS:
-        raise ValueError(f"setup must be one of {', '.join(map(repr, SETUPS))}, got {setup!r}")
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}, got "
-                         f"{method!r}")
-    if approach not in APPROACHES:
-        raise ValueError(f"approach must be 'a' or 'b', got {approach!r}")
-    if controller_discretization not in ("tustin", "zoh"):
-        raise ValueError("controller_discretization must be 'tustin' or 'zoh', got "
-                         f"{controller_discretization!r}")
-    if output_mode not in ("samples", "held"):
-        raise ValueError(f"output_mode must be 'samples' or 'held', got {output_mode!r}")
-    q = _int_arg(markov, "markov", 2)
-    if order is not None:
-        order = _int_arg(order, "order", 1)
-    if setup in ("controller", "compensator") and controller is None:
-        raise ValueError(f"controller is required for setup={setup!r}")
-    U = _as_2d(u, "u")
-    Y = _as_2d(y, "y")
-    N, m_in = U.shape
-    p = Y.shape[1]
-    notes: list[str] = []
-    ticks = None
-    if output_times is not None:
-        tt = np.asarray(output_times, dtype=float)
-        if tt.ndim != 1 or tt.shape[0] != Y.shape[0]:
-            raise ValueError(f"output_times must have shape ({Y.shape[0]},) to match y, got "
-                             f"{tt.shape}")
-        ticks = event_ticks(tt, dt=d, t0=t0)
-        keep = (ticks >= 0) & (ticks < N)
-        if not np.all(keep):
-            notes.append(f"{int(np.sum(~keep))} output sample(s) outside the input record "
-                         "were dropped")
-            ticks, Y = ticks[keep], Y[keep]
-        if ticks.size == 0:
-            raise ValueError("output_times: no output sample falls inside the input record")
-        if output_mode == "held":
-            # the signal the controller sees: latest sample at or before each tick
-            last = np.searchsorted(ticks, np.arange(N), side="right") - 1
-            Y = Y[np.maximum(last, 0)]
-            notes.append("output_mode='held': event samples held on the fast grid (ceil "
-                         "rule); the model includes the sample-and-hold delay")
-            ticks = None
-    elif Y.shape[0] != N:
-        raise ValueError(f"y has {Y.shape[0]} samples but u has {N}; give output_times for a "
-                         "slow or event-based output")
-    if setup == "general" and m_in <= p:
-        raise ValueError(f"u: the general setup takes both excitations [r1 | r2] as columns "
-                         f"({p} reference column(s) plus the input excitation), got {m_in}")
-    if setup in ("controller",) and m_in != p:
-        raise ValueError(f"u: the controller setup takes the reference r1 ({p} column(s)), "
-                         f"got {m_in}")
-    # ---- method
-    meth = method
-    if meth == "auto":
-        if prbs_order is not None:
-            meth = "prbs"
-        elif m_in == 1:
-            try:
-                _detect_prbs(U[:, 0], None, "auto")
-                meth = "prbs"
-            except ValueError:
-                meth = "general"
-        else:
-            meth = "general"
-    if meth == "prbs" and m_in > 2:
-        raise ValueError(f"method='prbs' takes one excitation column, or two (an inverse "
-                         f"and a plain PRBS of the same order), got {m_in}; use "
-                         "method='general'")
-    # ---- Markov parameters
-    if meth == "prbs":
-        est = markov_prbs(U, Y, dt=d, prbs_order=prbs_order, discard_periods=discard_periods,
-                          output_ticks=ticks, output_offset=output_offset)
-        if n_markov is not None:
-            nm = _int_arg(n_markov, "n_markov", q + 1)
-            est_markov = est.markov[:nm]
-        else:
-            est_markov = est.markov
-    else:
-        nm = _int_arg(n_markov, "n_markov", q + 1) if n_markov is not None else \
-            min(max(3 * q, 500), N - 1)
-        if meth == "white":
-            est = markov_white(U, Y, nm, dt=d, output_ticks=ticks)
-        else:
-            if ticks is None:
-                lo = arx_order if arx_order is not None else max(2 * (order or 5), 10)
-            else:
-                lo = arx_order if arx_order is not None else max(5 * q, 100)
-            est = markov_general(U, Y, nm, dt=d, arx_order=lo, output_ticks=ticks)
-        est_markov = est.markov
-    notes.extend(est.notes)
-    if est_markov.shape[0] < q + 1:
-        raise ValueError(f"markov: q = {q} needs at least {q + 1} estimated Markov "
-                         f"parameters, the {meth} estimate has {est_markov.shape[0]} (raise "
-                         "the PRBS order or n_markov)")
+    _choice(setup, "setup", SETUPS)
+    _choice(method, "method", METHODS)
+    _choice(approach, "approach", APPROACHES)
+    _choice(controller_discretization, "controller_discretization", ("tustin", "zoh"))
+    _choice(output_mode, "output_mode", ("samples", "held"))
+    _choice(loop_method, "loop_method", LOOP_METHODS)
     if not isinstance(feedthrough, bool):
         raise TypeError(f"feedthrough must be True or False, got {feedthrough!r}")
-    if not feedthrough:
-        m0 = float(np.abs(est_markov[0]).max())
-        est_markov = est_markov.copy()
-        est_markov[0] = 0.0
-        notes.append(f"feedthrough=False: estimated M_0 (max |M_0| = {m0:.3g}) set to 0")
-    cov = qmarkov_cover(est_markov, q, order, dt=d)
-    H = cov.model
-    K = None
-    raw = None
-    pairs: tuple[tuple[complex, complex], ...] = ()
-    cont: control.StateSpace | None = None
-    if setup == "open-loop":
-        G = H
-        closed = None
+    q = _int_arg(markov, "markov", 2)
+    want = _order_arg(order)
+    if setup in ("controller", "compensator") and controller is None:
+        raise ValueError(f"controller is required for setup={setup!r}")
+    popt, gopt, rule = _options(prbs, general, cancel, dict(
+        discard_periods=discard_periods, output_offset=output_offset, arx_order=arx_order,
+        n_markov=n_markov, cancel_tol=cancel_tol, cancel_rtol=cancel_rtol))
+    U, Y = _as_2d(u, "u"), _as_2d(y, "y")
+    N, m_in = U.shape
+    p = Y.shape[1]
+    ticks, Y, notes = fast_ticks(output_times, Y, N, dt=d, t0=t0)
+    if output_mode == "held" and ticks is not None:
+        Y, ticks = held_output(Y, ticks, N), None
+        notes.append("output_mode='held': event samples held on the fast grid (ceil "
+                     "rule); the model includes the sample-and-hold delay")
+    _check_shapes(setup, m_in, p, q, want)
+    cmd = None if command is None else _as_2d(command, "command")
+    if cmd is not None and (setup != "controller" or cmd.shape[0] != N):
+        raise ValueError(f"command: the recorded command must be on the fast grid ({N} "
+                         f"samples) of a controller-setup record, got {cmd.shape[0]} "
+                         f"samples with setup={setup!r}")
+    route = _route(loop_method, setup, ticks, cmd, approach)
+    alarms = output_checks(U, Y, setup)
+    kw = dict(dt=d, method=method, q=q, order=want, prbs_order=prbs_order, prbs=popt,
+              general=gopt)
+    est = _estimate(U, Y, ticks, **kw)  # type: ignore[arg-type]
+    est_u = None
+    sim_in = U
+    if route == "command":
+        Kd = as_controller(controller, dt=d, n_in=p, n_out=p, method=controller_discretization)
+        u_spec = command_from_controller(U, held_output(Y, ticks, N), Kd)
+        if cmd is not None:
+            alarms += command_check(cmd, u_spec, start=est.discarded)
+        sim_in = cmd if cmd is not None else u_spec
+        est_u = _estimate(U, sim_in, None, **kw, what=" (r -> u)")  # type: ignore[arg-type]
+        L = min(est.markov.shape[0], est_u.markov.shape[0])
+        mk = markov_ratio(est.markov[:L], est_u.markov[:L])
+        notes.append("loop method 'command': plant Markov parameters from r -> y and r -> u "
+                     + ("(recorded command)" if cmd is not None else
+                        "(u = K(r - y_held) reconstructed from the controller spec)"))
     else:
-        closed = H
-        if setup == "general":
-            Kd = None
-        else:
-            n_e, n_u = (p, p) if setup == "controller" else (p, m_in)
-            Kd = as_controller(controller, dt=d if approach == "a" else None, n_in=n_e,
-                               n_out=n_u, method=controller_discretization)
-        K = Kd
-        if approach == "a":
-            raw = open_loop_from_closed_loop(H, setup, Kd, n_r1=p)
-            G = raw
-            if cancel and raw.ninputs == 1 and raw.noutputs == 1:
-                G, pairs = cancel_pole_zero(raw, tol=cancel_tol, rtol=cancel_rtol)
-            elif cancel:
-                G = minimal_realization(raw)
-                notes.append(f"MIMO plant: minimal realization {raw.nstates} -> "
-                             f"{G.nstates} states (no near pole/zero pairing)")
-        else:
-            try:
-                Hc = d2c(H, method="zoh")
-            except ValueError as exc:
-                raise ValueError(f"approach 'b': the identified closed-loop model has no "
-                                 f"continuous-time equivalent ({exc}); use approach='a'"
-                                 ) from exc
-            raw = open_loop_from_closed_loop(Hc, setup, Kd, n_r1=p)
-            Gc = raw
-            if cancel and raw.ninputs == 1 and raw.noutputs == 1:
-                Gc, pairs = cancel_pole_zero(raw, tol=cancel_tol, rtol=cancel_rtol)
-            elif cancel:
-                Gc = minimal_realization(raw)
-            cont = Gc
-            G = control.sample_system(Gc, d, method="zoh") if Gc.nstates else \
-                control.StateSpace(Gc.A, Gc.B, Gc.C, Gc.D, d)
-    if cont is None:
-        try:
-            cont = d2c(G, method="zoh") if G.nstates else control.StateSpace(
-                G.A, G.B, G.C, G.D, 0)
-        except ValueError as exc:
-            notes.append(f"no continuous model: {exc}")
-            cont = None
-    if pairs:
-        notes.append(f"cancelled {len(pairs)} near pole/zero pair(s)")
+        mk = est.markov
+    notes.extend(est.notes)
+    if est_u is not None:
+        notes.extend(est_u.notes)
+    if mk.shape[0] < q + 1:
+        raise ValueError(f"markov: q = {q} needs at least {q + 1} estimated Markov "
+                         f"parameters, the estimate has {mk.shape[0]} (raise the PRBS order "
+                         "or n_markov)")
+    if not feedthrough:
+        m0 = float(np.abs(mk[0]).max())
+        mk = mk.copy()
+        mk[0] = 0.0
+        notes.append(f"feedthrough=False: estimated M_0 (max |M_0| = {m0:.3g}) set to 0")
+
+    def realize(n: int | None) -> tuple[OpenLoop, control.StateSpace, object]:
+        cov = qmarkov_cover(mk, q, n, dt=d)
+        if route == "command":
+            G = cov.model
+            ol = OpenLoop(G, None, None, (), Kd)
+            return ol, G, cov
+        ol = open_loop(cov.model, setup, controller, approach=approach, cancel=rule,
+                       discretization=controller_discretization, n_r1=p)
+        return ol, (ol.model if setup == "open-loop" else cov.model), cov
+
+    first = qmarkov_cover(mk, q, None, dt=d)
+    data_dc = _data_dc(mk, setup if route != "command" else "open-loop", controller, d,
+                       controller_discretization)
+    choice = None
+    if want is None:
+        def score(n: int) -> tuple[control.StateSpace, float, float]:
+            ol, sim_model, _ = realize(n)
+            return (ol.model, *simulated_fit(sim_model, sim_in, Y, ticks))
+
+        rule_o = order_selection or OrderSelection()
+        sv = first.singular_values
+        rank = int(np.sum(sv > 1e-13 * max(float(sv[0]), 1e-300)))
+        top = max(1, min(rule_o.max_order, rank, (q - 1) * p))
+        choice = choose_order(list(range(1, top + 1)), first.suggested_order, data_dc,
+                              score, rule_o)
+        notes.append(f"order selection: {choice.reason}")
+        want = choice.order
+    ol, _, cov = realize(want)
+    G = ol.model
+    cont = ol.continuous if ol.continuous is not None else _continuous(G, notes)
+    notes.extend(ol.notes)
+    closed = None if setup == "open-loop" else (
+        control.feedback(G * ol.controller, np.eye(p)) if route == "command" else
+        cov.model)  # type: ignore[attr-defined]
+    band = _band(G, est, est_u, route, setup, ol.controller, d, popt)
+    alarms += _model_alarms(G, choice, data_dc)
+    for msg in alarms:
+        warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=2)
     for msg in notes:
         if msg.startswith("no continuous"):
             warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=2)
-    return Identification(model=G, continuous=cont, markov=est_markov[:q],
-                          singular_values=cov.singular_values,
-                          suggested_order=cov.suggested_order, order=cov.order, q=q,
-                          closed_loop=closed, open_loop_raw=raw, cancelled=pairs,
-                          controller=K, setup=setup, method=meth, approach=approach, dt=d,
-                          estimate=est, output_ratio=est.output_ratio, notes=tuple(notes))
+    return Identification(
+        model=G, continuous=cont, markov=mk[:q], singular_values=first.singular_values,
+        suggested_order=first.suggested_order, order=want, q=q, closed_loop=closed,
+        open_loop_raw=ol.raw, cancelled=ol.cancelled, controller=ol.controller, setup=setup,
+        method=est.method, approach=approach, dt=d, estimate=est,
+        output_ratio=est.output_ratio, notes=tuple(notes + alarms),
+        loop_method="open-loop" if setup == "open-loop" else route, order_choice=choice,
+        band=band, command_estimate=est_u)
+
+
+def _order_arg(order: object) -> int | None:
+    if order is None or (isinstance(order, str) and order.strip().lower() == "auto"):
+        return None
+    if isinstance(order, str):
+        raise ValueError(f"order must be a positive integer, None or 'auto', got {order!r}")
+    return _int_arg(order, "order", 1)
+
+
+def _check_shapes(setup: str, m_in: int, p: int, q: int, order: int | None) -> None:
+    if setup == "general" and m_in <= p:
+        raise ValueError(f"u: the general setup takes both excitations [r1 | r2] as columns "
+                         f"({p} reference column(s) plus the input excitation), got {m_in}")
+    if setup == "controller" and m_in != p:
+        raise ValueError(f"u: the controller setup takes the reference r1 ({p} column(s)), "
+                         f"got {m_in}")
+    if order is not None and order > (q - 1) * p:
+        raise ValueError(f"order must be an integer in 1..{(q - 1) * p} ((markov - 1) p: "
+                         f"q = {q} Markov parameters support at most that many states), got "
+                         f"{order}; raise markov or lower the order")
+
+
+def _route(loop_method: str, setup: str, ticks: object, cmd: object, approach: str) -> str:
+    if loop_method == "command":
+        if setup != "controller":
+            raise ValueError(f"loop_method='command' needs setup='controller', got {setup!r}")
+        return "command"
+    if loop_method == "formula" or setup != "controller" or approach == "b":
+        return "formula"
+    return "command" if (ticks is not None or cmd is not None) else "formula"
+
+
+def _data_dc(mk: NDArray[np.float64], setup: str, controller: object, dt: float,
+             how: Literal["tustin", "zoh"]) -> float:
+    """Non-parametric plant DC (first channel) from the Markov estimate; nan if undefined."""
+    h = mk.sum(axis=0)
+    with np.errstate(all="ignore"):
+        if setup == "open-loop":
+            return float(h[0, 0])
+        if setup == "general":
+            p = h.shape[0]
+            return float(h[0, p] / (1.0 - h[0, 0])) if h.shape[1] > p else float("nan")
+        K = as_controller(controller, dt=dt, n_in=h.shape[0],
+                          n_out=h.shape[0] if setup == "controller" else h.shape[1],
+                          method=how)
+        try:
+            k0 = float(np.real(np.asarray(control.dcgain(K))).ravel()[0])
+        except (ValueError, np.linalg.LinAlgError):
+            return float("nan")
+        h0 = np.float64(h[0, 0])
+        k0 = np.float64(k0)
+        g = h0 / ((1.0 - h0) * k0) if setup == "controller" else h0 / (1.0 - k0 * h0)
+    return float(g) if np.isfinite(g) else float("nan")
+
+
+def _band(G: control.StateSpace, est: MarkovEstimate, est_u: MarkovEstimate | None,
+          route: str, setup: str, K: control.StateSpace | None, dt: float,
+          popt: PrbsOptions) -> ResponseBand | None:
+    if est.per_period is None:
+        return None
+    if route == "command":
+        if est_u is None or est_u.per_period is None or \
+                est_u.per_period.shape[0] != est.per_period.shape[0]:
+            return None
+        return response_band(G, est.per_period, setup="command", dt=dt,
+                             denominator=est_u.per_period, coverage=popt.band_coverage)
+    return response_band(G, est.per_period, setup=setup, dt=dt, controller=K,
+                         coverage=popt.band_coverage)
+
+
+def _model_alarms(G: control.StateSpace, choice: OrderChoice | None, data_dc: float
+                  ) -> list[str]:
+    out = []
+    if np.isfinite(data_dc) and data_dc != 0 and (choice is None or any(
+            s.admissible for s in choice.scores)):
+        try:
+            dc = float(np.real(dc_gain(G)).ravel()[0])
+        except (ValueError, np.linalg.LinAlgError):
+            dc = float("nan")
+        if np.isfinite(dc) and np.sign(dc) != np.sign(data_dc):
+            out.append(f"the identified plant's DC gain {dc:.4g} has the opposite sign of the "
+                       f"data's ({data_dc:.4g}, from the Markov estimate); check the order")
+    if G.nstates:
+        rad = float(np.max(np.abs(G.poles())))
+        if rad >= 1.0:
+            out.append(f"the identified plant is unstable (largest pole modulus {rad:.4g} at "
+                       f"dt = {G.dt} s); check the order, the setup and the controller")
+    if choice is not None and not any(s.admissible for s in choice.scores):
+        out.append(choice.reason)
+    return out

@@ -63,6 +63,10 @@ class MarkovEstimate:
         than the input; ``None`` when single-rate or irregular.
     notes : tuple of str
         Warnings and choices made (e.g. ARX order).
+    per_period : ndarray, shape (k, L, p, m), or None
+        ``"prbs"``: the estimate of each of the ``k >= 2`` steady-state periods
+        alone (for single-rate data their mean is ``markov``), when every period visits every
+        residue; the spread gives the uncertainty band of the response.
     """
 
     markov: NDArray[np.float64]
@@ -77,6 +81,7 @@ class MarkovEstimate:
     input_offset: NDArray[np.float64] = field(default_factory=lambda: np.zeros(1))
     output_ratio: int | None = None
     notes: tuple[str, ...] = ()
+    per_period: NDArray[np.float64] | None = None
 
 
 # --------------------------------------------------------------------------- helpers
@@ -490,13 +495,25 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
                       "record more periods or use method='general'.")
         raise ValueError(f"output_times: the slow output samples visit {m - missing} of the "
                          f"{m} residues of the order-{n} PRBS period.{detail}")
+    M = _fold_prbs(res, sgn[:, None] * ys, m, w, a, sign_fold)
+    per_used = (stop - start) / period
+    blocks = _per_period(rel, res, sgn[:, None] * ys, m, w, a, sign_fold, period,
+                         round(per_used))
+    return MarkovEstimate(markov=M, method="prbs", dt=d, prbs_order=n,
+                          prbs_kind=kd, period=period, periods_used=float(per_used),
+                          discarded=start, amplitude=a, input_offset=np.array([offset]),
+                          output_ratio=ratio, notes=tuple(notes), per_period=blocks)
+
+
+def _fold_prbs(res: NDArray[np.int64], ys: NDArray[np.float64], m: int,
+               w: NDArray[np.float64], a: float, sign_fold: bool) -> NDArray[np.float64]:
+    """Markov parameters ``(m, p, 1)`` from signed samples folded onto the m residues."""
+    p = ys.shape[1]
+    count = np.bincount(res, minlength=m)
     acc = np.zeros((m, p))
-    np.add.at(acc, res, sgn[:, None] * ys)
+    np.add.at(acc, res, ys)
     x = acc / count[:, None]
-    if sign_fold:
-        yper = np.concatenate([x, -x], axis=0)
-    else:
-        yper = x
+    yper = np.concatenate([x, -x], axis=0) if sign_fold else x
     R = _circ_xcorr(yper, w)  # (period, p), unit-level input
     c = m / (m + 1.0)
     if sign_fold:
@@ -505,12 +522,24 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
         M = c * (R[:m] + alt[:, None] * T[None, :])
     else:
         M = c * (R + R.sum(axis=0)[None, :])
-    M = M / a  # the input had level a, not 1
-    per_used = (stop - start) / period
-    return MarkovEstimate(markov=M[:, :, None], method="prbs", dt=d, prbs_order=n,
-                          prbs_kind=kd, period=period, periods_used=float(per_used),
-                          discarded=start, amplitude=a, input_offset=np.array([offset]),
-                          output_ratio=ratio, notes=tuple(notes))
+    return np.asarray(M / a, dtype=float)[:, :, None]  # the input had level a, not 1
+
+
+def _per_period(rel: NDArray[np.int64], res: NDArray[np.int64], ys: NDArray[np.float64],
+                m: int, w: NDArray[np.float64], a: float, sign_fold: bool, period: int,
+                n_blocks: int) -> NDArray[np.float64] | None:
+    """One estimate per steady-state input period ``(k, m, p, 1)``, or ``None`` when
+    fewer than two periods are left or a period alone misses a residue."""
+    if n_blocks < 2:
+        return None
+    blk = rel // period
+    out = []
+    for i in range(n_blocks):
+        sel = blk == i
+        if np.unique(res[sel]).size < m:
+            return None
+        out.append(_fold_prbs(res[sel], ys[sel], m, w, a, sign_fold))
+    return np.stack(out)
 
 
 def _markov_prbs_pair(U: NDArray[np.float64], Y: NDArray[np.float64],

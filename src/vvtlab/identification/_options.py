@@ -1,0 +1,165 @@
+"""Option groups of :func:`~vvtlab.identification.identify` (small frozen dataclasses).
+
+Every default that used to be a formula inside ``identify`` is a named field here,
+so a user can see it, change it, and pass it to the stage functions
+(:func:`~vvtlab.identification.estimate_markov`, :func:`~vvtlab.identification.open_loop`)
+as well.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["CancelRule", "GeneralOptions", "OrderSelection", "PrbsOptions"]
+
+
+def _check_int(x: object, name: str, lo: int, *, none_ok: bool = True) -> None:
+    if x is None and none_ok:
+        return
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or int(x) < lo:
+        raise ValueError(f"{name} must be an integer >= {lo}, got {x!r}")
+
+
+def _check_pos(x: object, name: str) -> None:
+    if isinstance(x, bool) or not isinstance(x, (int, float, np.floating, np.integer)) \
+            or not (np.isfinite(float(x)) and float(x) > 0):
+        raise ValueError(f"{name} must be a positive number, got {x!r}")
+
+
+@dataclass(frozen=True)
+class PrbsOptions:
+    """Options of the exact periodic PRBS estimator (:func:`markov_prbs`).
+
+    Attributes
+    ----------
+    discard_periods : int or None
+        Input periods dropped as transient; ``None``: 1 when the record holds
+        at least two periods, else 0 (with a warning).
+    output_offset : float or None
+        Known output operating point; ``None``: removed by the inverse PRBS.
+    band_coverage : float
+        Coverage factor of the uncertainty band from the per-period estimates:
+        the band is the mean response ``± band_coverage`` standard errors
+        (2 ≈ 95 % for Gaussian errors).
+    """
+
+    discard_periods: int | None = None
+    output_offset: float | None = None
+    band_coverage: float = 2.0
+
+    def __post_init__(self) -> None:
+        _check_int(self.discard_periods, "discard_periods", 0)
+        _check_pos(self.band_coverage, "band_coverage")
+
+
+#: Named defaults of the general (OKID / ARX / multi-rate FIR) estimator.
+ARX_ORDER_MIN = 10
+ARX_ORDER_PER_STATE = 2
+FIR_LENGTH_MIN = 100
+FIR_LENGTH_PER_MARKOV = 5
+N_MARKOV_MIN = 500
+N_MARKOV_PER_Q = 3
+ORDER_GUESS = 5
+
+
+@dataclass(frozen=True)
+class GeneralOptions:
+    """Options of the general-input estimator (:func:`markov_general`).
+
+    Attributes
+    ----------
+    arx_order : int or None
+        ARX (observer) order for a fast output; ``None``:
+        ``max(ARX_ORDER_PER_STATE * order, ARX_ORDER_MIN)`` = ``max(2 order, 10)``
+        (``order`` taken as ``ORDER_GUESS`` = 5 when it is still to be chosen).
+    fir_length : int or None
+        FIR length for a slow (event-sampled) output; ``None``:
+        ``max(FIR_LENGTH_PER_MARKOV * q, FIR_LENGTH_MIN)`` = ``max(5 q, 100)``.
+    n_markov : int or None
+        Markov parameters estimated (and used for the COVER covariances);
+        ``None``: ``max(N_MARKOV_PER_Q * q, N_MARKOV_MIN)`` = ``max(3 q, 500)``,
+        at most ``N - 1``; for the PRBS estimator all ``m`` of the period.
+    offset : bool
+        Fit a constant output offset alongside.
+    """
+
+    arx_order: int | None = None
+    fir_length: int | None = None
+    n_markov: int | None = None
+    offset: bool = True
+
+    def __post_init__(self) -> None:
+        _check_int(self.arx_order, "arx_order", 1)
+        _check_int(self.fir_length, "fir_length", 1)
+        _check_int(self.n_markov, "n_markov", 2)
+        if not isinstance(self.offset, bool):
+            raise TypeError(f"offset must be True or False, got {self.offset!r}")
+
+    def arx_for(self, order: int | None) -> int:
+        """ARX order used for a fast output."""
+        if self.arx_order is not None:
+            return int(self.arx_order)
+        return max(ARX_ORDER_PER_STATE * (order or ORDER_GUESS), ARX_ORDER_MIN)
+
+    def fir_for(self, q: int) -> int:
+        """FIR length used for a slow output."""
+        if self.fir_length is not None:
+            return int(self.fir_length)
+        return max(FIR_LENGTH_PER_MARKOV * q, FIR_LENGTH_MIN)
+
+    def n_markov_for(self, q: int, n_samples: int) -> int:
+        """Number of Markov parameters estimated."""
+        if self.n_markov is not None:
+            return int(self.n_markov)
+        return min(max(N_MARKOV_PER_Q * q, N_MARKOV_MIN), n_samples - 1)
+
+
+@dataclass(frozen=True)
+class CancelRule:
+    """Near pole/zero cancellation after the closed-loop-to-open-loop step.
+
+    Attributes
+    ----------
+    enabled : bool
+        Cancel at all (SISO: :func:`cancel_pole_zero`; MIMO: minimal realization).
+    tol : float
+        Pole and zero both within ``tol`` rad/s of the origin cancel.
+    rtol : float
+        Elsewhere a pair cancels when ``|s_p - s_z| <= rtol |Re s_p|``.
+    """
+
+    enabled: bool = True
+    tol: float = 0.05
+    rtol: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.enabled, bool):
+            raise TypeError(f"cancel must be True or False, got {self.enabled!r}")
+        _check_pos(self.tol, "cancel_tol")
+        _check_pos(self.rtol, "cancel_rtol")
+
+
+@dataclass(frozen=True)
+class OrderSelection:
+    """How ``order=None`` (or ``"auto"``) is chosen (:func:`select_order`).
+
+    Attributes
+    ----------
+    max_order : int
+        Largest candidate order.
+    tolerance : float
+        Fit-% points: the chosen order is the smallest admissible one whose
+        fit is within ``tolerance`` of the best admissible fit.
+    """
+
+    max_order: int = 6
+    tolerance: float = 0.5
+
+    def __post_init__(self) -> None:
+        _check_int(self.max_order, "max_order", 1, none_ok=False)
+        if isinstance(self.tolerance, bool) or not isinstance(
+                self.tolerance, (int, float, np.floating)) or not self.tolerance >= 0:
+            raise ValueError(f"tolerance must be a number >= 0 (fit-% points), got "
+                             f"{self.tolerance!r}")
