@@ -43,11 +43,12 @@ def loop_sim(G, K, r1, r2):
     return np.asarray(control.forced_response(cl, U=np.vstack([r1, r2])).outputs).ravel()
 
 
-def hil_sim(r, rpm, *, Kp=0.5, events_per_cycle=4, phase=0.0013):
+def hil_sim(r, rpm, *, Kp=0.5, events_per_cycle=4, phase=0.0013, late=None):
     """HIL loop of thesis §3.4: plant (3.25) G = -0.01348 (s - 2000)/(s + 26.96),
     continuous, integrated exactly; controller u = Kp (r - y_held) at every 5 ms
     tick (zero-order hold on u); the cam phase is sampled at crank events,
-    ``events_per_cycle`` per engine cycle (120/rpm s), first event at ``phase``;
+    ``events_per_cycle`` per engine cycle (120/rpm s), first event at ``phase``,
+    each event ``late[j]`` s after its nominal instant (jitter; default none);
     the controller uses the latest sample at or before its tick.
 
     Returns event times and values (the y channel a bench would record)."""
@@ -57,6 +58,8 @@ def hil_sim(r, rpm, *, Kp=0.5, events_per_cycle=4, phase=0.0013):
     n = r.size
     T = 120.0 / (rpm * events_per_cycle)
     te = np.arange(phase, n * DT, T)
+    if late is not None:
+        te = te + np.asarray(late)[:te.size]
     ye = np.empty(te.size)
     ed = np.exp(-a * DT)
     x = 0.0
@@ -389,3 +392,55 @@ def test_hil_1800_rpm_events_between_ticks():
                        setup="controller", controller=0.5, method="general")
     assert res.output_ratio is None
     assert dc_gain(res.model).item() == pytest.approx(1.0, rel=0.05)
+
+
+# ------------------------------------------------------------------ jittered events (issue 10)
+
+
+@pytest.mark.parametrize("rpm", [1000, 1500, 1800, 2000])
+@pytest.mark.parametrize("periods", [2, 4])
+def test_hil_jittered_events_default_call_identifies(rpm, periods):
+    """Real event timing: every crank event a random fraction of a 5 ms tick late
+    (uniform in [0, 1) tick, seeded), random first-event phase, 2 or 4 order-11
+    inverse-PRBS periods.  The default call picks the robust estimator (irregular
+    tick spacing, says why in notes) and the consistent loop method, and gets DC
+    within 3 % and |G| within 5 % of (3.25) from 0.05 to 2 Hz; with 2 % output noise
+    (sigma = 2 % of the output's peak-to-peak range) |G| within 10 %.
+    (Before: 'visits 1706 of the 2047 residues' at 1000/1500 rpm, +19 % DC at 2000.)"""
+    rng = np.random.default_rng(1000 * periods + rpm)
+    n = 11
+    r = vvtlab.inverse_prbs(n, amplitude=5.0, periods=periods)
+    T = 120.0 / (rpm * 4)
+    k_max = int(r.size * DT / T) + 2
+    te, ye = hil_sim(r, rpm, phase=float(rng.uniform(0.0, T)),
+                     late=rng.uniform(0.0, DT, k_max))
+    assert np.ptp(np.diff(np.ceil(te / DT - 1e-9))) >= 1  # tick spacing is irregular
+    f = np.logspace(np.log10(0.05), np.log10(2.0), 40)
+    g0 = np.abs(frequency_response(G_HIL, f)[:, 0, 0])
+    kw = dict(dt=0.005, output_times=te, markov=60, order=2, setup="controller",
+              controller=0.5, prbs_order=11)
+    noisy = ye + 0.02 * np.ptp(ye) * rng.standard_normal(ye.size)
+    for y, tol in ((ye, 0.05), (noisy, 0.10)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # e.g. "no continuous model"
+            res = identify(r, y, **kw)
+        dc = dc_gain(res.model).item()
+        err = np.max(np.abs(np.abs(frequency_response(res.model, f)[:, 0, 0]) / g0 - 1))
+        print(f"jitter {rpm} rpm, {periods} periods, tol {tol}: DC {dc:.4f}, max |G| err "
+              f"{err:.4f} ({res.method}, {res.loop_method})")
+        assert res.method == "general" and "irregular" in " ".join(res.notes)
+        assert dc == pytest.approx(1.0, rel=0.03)
+        assert err < tol
+
+
+def test_forcing_prbs_on_jittered_events_warns_with_the_reason():
+    rng = np.random.default_rng(7)
+    r = vvtlab.inverse_prbs(11, amplitude=5.0, periods=8)
+    te, ye = hil_sim(r, 2000, late=rng.uniform(0.0, DT, 20000) *
+                     (rng.uniform(size=20000) < 0.2))  # now and then late across a tick
+    with pytest.warns(RuntimeWarning, match="biased here: the tick spacing .* irregular"):
+        try:
+            identify(r, ye, dt=DT, output_times=te, markov=60, order=2, setup="controller",
+                     controller=0.5, prbs_order=11, method="prbs")
+        except ValueError as exc:  # and, if residues are missing, the error says so too
+            assert "residues" in str(exc)

@@ -391,14 +391,14 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
         est_u = _estimate(U, sim_in, None, **kw, what=" (r -> u)")  # type: ignore[arg-type]
         L = min(est.markov.shape[0], est_u.markov.shape[0])
         mk = markov_ratio(est.markov[:L], est_u.markov[:L])
-        notes.append("loop method 'command': plant Markov parameters from r -> y and r -> u "
-                     + ("(recorded command)" if cmd is not None else
-                        "(u = K(r - y_held) reconstructed from the controller spec)"))
     else:
         mk = est.markov
     notes.extend(est.notes)
     if est_u is not None:
         notes.extend(est_u.notes)
+        notes.append("loop method 'command': plant Markov parameters from r -> y and r -> u "
+                     + ("(recorded command)" if cmd is not None else
+                        "(u = K(r - y_held) reconstructed from the controller spec)"))
     if mk.shape[0] < q + 1:
         raise ValueError(f"markov: q = {q} needs at least {q + 1} estimated Markov "
                          f"parameters, the estimate has {mk.shape[0]} (raise the PRBS order "
