@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import warnings
 from pathlib import Path
 from typing import Any
@@ -33,13 +34,17 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--markov", type=int, required=True, metavar="Q",
                    help="number of Markov parameters matched")
     p.add_argument("--order", required=True, metavar="N",
-                   help="model order (of the closed-loop model in closed-loop setups), or "
-                        "'auto' for the largest singular-value gap")
+                   help="model order, or 'auto': singular-value gap plus the fit of the "
+                        "recorded output, never an unstable model or one with the wrong DC "
+                        "sign (scores printed)")
     p.add_argument("--setup", default="open-loop",
                    choices=("open-loop", "general", "controller", "compensator"))
     p.add_argument("--controller", metavar="SPEC", default=None,
                    help="loop controller: P:KP, PI:KP,KI (KP + KI/s, Tustin at --dt) or a "
                         "model file")
+    p.add_argument("--command", metavar="COL", default=None,
+                   help="recorded command column (controller setup): checked against "
+                        "K(r - y) from --controller and used to identify the plant")
     p.add_argument("--prbs-order", type=int, default=None, metavar="n",
                    help="PRBS order of the excitation (detected when omitted)")
     p.add_argument("--output-mode", default="samples", choices=("samples", "held"),
@@ -146,9 +151,15 @@ def run(args: argparse.Namespace) -> int:
     elif args.output in rec.events:
         times = rec.sample_times(args.output)
     controller = parse_controller(args.controller) if args.controller else None
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # printed below as notes
-        res = identify(u, y, dt=args.dt, markov=args.markov, order=order,
+    command = None
+    if args.command is not None:
+        if args.command not in rec.fast:
+            raise CliError(f"--command: {args.command!r} is not a fast channel of {args.data} "
+                           f"(fast channels: {list(rec.fast)})")
+        command = rec.fast[args.command]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)  # printed below as warnings
+        res = identify(u, y, dt=args.dt, markov=args.markov, order=order, command=command,
                        output_times=times, setup=args.setup, controller=controller,
                        prbs_order=args.prbs_order, method=args.method, t0=rec.t0,
                        approach=args.approach, cancel=not args.no_cancel,
@@ -163,6 +174,7 @@ def run(args: argparse.Namespace) -> int:
         "dt": args.dt, "setup": res.setup, "method": res.method, "approach": res.approach,
         "output_mode": args.output_mode if times is not None else None,
         "markov": res.q, "order": res.order, "suggested_order": res.suggested_order,
+        "loop_method": res.loop_method, "command": args.command,
         "prbs_order": res.estimate.prbs_order, "prbs_kind": res.estimate.prbs_kind,
         "periods_used": res.estimate.periods_used, "output_ratio": res.output_ratio,
         "controller": args.controller,
@@ -183,8 +195,17 @@ def run(args: argparse.Namespace) -> int:
     if res.continuous is not None and res.continuous.nstates:
         poles = np.sort_complex(res.continuous.poles())
         print(f"  continuous poles {np.array2string(poles, precision=4)} rad/s")
+    if res.order_choice is not None:
+        for sc in res.order_choice.scores:
+            print(f"  order {sc.order}: fit {sc.fit:6.2f} %, AIC {sc.aic:.4g}, DC {sc.dc:.4g}, "
+                  f"{'stable' if sc.stable else 'UNSTABLE'}"
+                  + ("" if sc.dc_sign_ok else ", wrong DC sign"))
+    alarms = {str(w.message).removeprefix("identify: ") for w in caught}
     for note in res.notes:
-        print(f"  note: {note}")
+        if note in alarms:
+            print(f"  WARNING: {note}", file=sys.stderr)
+        else:
+            print(f"  note: {note}")
     print(f"wrote {out}" + (f" and {len(plots)} plot(s) in {args.plots}" if plots else ""))
     return 0
 
@@ -209,7 +230,8 @@ def _write_plots(folder: Path, res: Any, compare: str | None) -> list[str]:
         if compare:
             models["reference"] = load_model(compare)
         p = folder / "bode.png"
-        plot_bode_comparison(models, path=p, title="Identified open-loop plant")
+        plot_bode_comparison(models, path=p, title="Identified open-loop plant",
+                             band=res.band)
         written.append(str(p))
         p = folder / "step.png"
         plot_step_comparison(models, path=p, title="Identified open-loop plant: step")

@@ -9,7 +9,7 @@ __all__: list[str] = []
 
 #: The output "barely moves" when its standard deviation is below this fraction of the
 #: excitation's (closed-loop setups: reference and output are both in output units).
-FLAT_RATIO = 0.01
+FLAT_RATIO = 0.002
 #: The output "sits at a limit" when its longest run at its minimum or maximum value
 #: covers at least this fraction of the samples.
 LIMIT_RUN = 0.1

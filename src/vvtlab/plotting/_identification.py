@@ -82,7 +82,7 @@ def _resp(model: Any, f: np.ndarray) -> np.ndarray:
 def plot_bode_comparison(models: Mapping[str, Any], *, f_min: float = 0.01,
                          f_max: float | None = None, n: int = 400,
                          path: str | os.PathLike[str] | None = None,
-                         title: str | None = None) -> Any:
+                         title: str | None = None, band: Any = None) -> Any:
     """Bode magnitude and phase of several SISO models on one chart.
 
     Parameters
@@ -99,6 +99,9 @@ def plot_bode_comparison(models: Mapping[str, Any], *, f_min: float = 0.01,
         Save the figure there.
     title : str, optional
         Figure title.
+    band : ResponseBand, optional
+        Uncertainty band of the identified magnitude
+        (:attr:`Identification.band`), shaded on the magnitude chart.
 
     Returns
     -------
@@ -119,6 +122,13 @@ def plot_bode_comparison(models: Mapping[str, Any], *, f_min: float = 0.01,
         h = _resp(mdl, f)
         ax1.semilogx(f, 20 * np.log10(np.maximum(np.abs(h), 1e-300)), label=label)
         ax2.semilogx(f, np.degrees(np.unwrap(np.angle(h))), label=label)
+    if band is not None:
+        fb = np.asarray(band.frequency, dtype=float)
+        sel = (fb >= f[0]) & (fb <= f[-1])
+        lo = 20 * np.log10(np.maximum(np.asarray(band.lower, dtype=float)[sel], 1e-300))
+        hi = 20 * np.log10(np.maximum(np.asarray(band.upper, dtype=float)[sel], 1e-300))
+        ax1.fill_between(fb[sel], lo, hi, color="0.6", alpha=0.35, lw=0,
+                         label=f"band ±{band.coverage:g} s.e. ({band.periods} periods)")
     ax1.set_ylabel("magnitude, dB")
     ax2.set_ylabel("phase, deg")
     ax2.set_xlabel("frequency, Hz")

@@ -250,7 +250,7 @@ def _hil(ctx: ItemContext) -> Sequence[ItemResult]:
             warnings.simplefilter("ignore", RuntimeWarning)
             idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT,
                            markov=q, order=order, setup="controller", controller=kp,
-                           prbs_order=n)
+                           prbs_order=n, loop_method="formula")  # the thesis's (3.2)
         dc = float(dc_gain(idr.model).item())
         dcs.append(dc)
         num, den = _EQ_3_26[rpm]
@@ -349,7 +349,8 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT, markov=q,
-                       order=order, setup="controller", controller=kp, prbs_order=n)
+                       order=order, setup="controller", controller=kp, prbs_order=n,
+                       loop_method="formula")  # the thesis's (3.2)
         second = _dominant(idr.model, 2)
         lin_dc: tuple[float, float] = (float("nan"), float("nan"))
         if linear_check:
@@ -360,7 +361,7 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
                               seed=seed, quantization=quant)
                 il = identify(r, rl.event_measured, output_times=rl.event_times, dt=DT,
                               markov=q, order=order, setup="controller", controller=kp,
-                              prbs_order=n)
+                              prbs_order=n, loop_method="formula")
                 vals.append(float(dc_gain(_dominant(il.model, 2)).item()))
             lin_dc = (vals[0], vals[1])
     return _BenchID(rpm=rpm, psi=psi, prbs_order=n, q=q, ident=idr, second=second,
@@ -1027,7 +1028,7 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                 warnings.simplefilter("ignore", RuntimeWarning)
                 idr = identify(r, res.event_measured[:, j], output_times=res.event_times,
                                dt=DT, markov=q, order=3, setup="controller", controller=kp,
-                               prbs_order=n)
+                               prbs_order=n, loop_method="formula")  # the thesis's (3.2)
             models[(ph, rpm)] = _dominant(idr.model, 2)
             s = control.ss(dyno.small_signal_model())
             truth[(ph, rpm)] = control.tf(control.ss(s.A, s.B[:, j:j + 1], s.C[j:j + 1, :],

@@ -449,7 +449,7 @@ def _bench_identification(rpm: int, seed: int) -> _BenchID:
         warnings.simplefilter("ignore", RuntimeWarning)
         ident = identify(r, res.event_measured, dt=DT, output_times=res.event_times, markov=q,
                          order=order, setup="controller", controller=P_ID, method="general",
-                         arx_order=ARX_ORDER)
+                         arx_order=ARX_ORDER, loop_method="formula")  # the thesis's (3.2)
     T = 120.0 / (rpm * 4)
     lin = bench.linear_model(float(rpm))
     # truth for a model that lumps the sampling: the bench's linear model times the mean

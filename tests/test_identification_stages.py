@@ -1,0 +1,188 @@
+"""Issue 10/15: identification stages one by one, option groups, order selection,
+sanity warnings and the per-period uncertainty band."""
+
+from __future__ import annotations
+
+import warnings
+
+import control
+import numpy as np
+import pytest
+import scipy.signal as sig
+
+import vvtlab
+from vvtlab.identification import (
+    CancelRule,
+    GeneralOptions,
+    PrbsOptions,
+    dc_gain,
+    estimate_markov,
+    frequency_response,
+    identify,
+    markov_ratio,
+    open_loop,
+    qmarkov_cover,
+)
+
+DT = 0.005
+G1 = control.c2d(control.ss(control.tf([1.0], [0.3, 1.0])), DT)  # thesis (2.14)
+G2 = control.c2d(control.ss(control.tf([1.0], [1.0, 1.0, 1.0])), DT)
+G3 = control.c2d(control.ss(control.tf([1.0], [0.03, 0.4, 1.0])), DT)  # poles -3.3, -10
+
+
+def closed_loop_data(K, r, noise=0.0, seed=0, G=G2):
+    """Single-rate P loop at 5 ms (exact, linear): y = G u, u = K (r - y)."""
+    cl = control.feedback(G * K, 1)
+    y = np.asarray(control.forced_response(cl, U=r).outputs).ravel()
+    return y + noise * np.random.default_rng(seed).standard_normal(y.size)
+
+
+def test_stages_compose_to_identify():
+    r = vvtlab.inverse_prbs(11, periods=2)
+    y = closed_loop_data(2.0, r)
+    est = estimate_markov(r, y, dt=DT, prbs_order=11)
+    assert est.method == "prbs" and "exact periodic estimator" in est.notes[0]
+    H = qmarkov_cover(est.markov, 60, 2, dt=DT).model
+    ol = open_loop(H, "controller", 2.0)
+    res = identify(r, y, dt=DT, markov=60, order=2, setup="controller", controller=2.0,
+                   prbs_order=11)
+    f = np.array([0.01, 0.1, 0.5, 1.0, 10.0])
+    np.testing.assert_allclose(frequency_response(ol.model, f),
+                               frequency_response(res.model, f), rtol=1e-9)
+    assert res.loop_method == "formula"
+    np.testing.assert_allclose(frequency_response(res.model, f[:3]),
+                               frequency_response(G2, f[:3]), rtol=0.02)
+
+
+def test_option_groups_equal_todays_keywords():
+    rng = np.random.default_rng(3)
+    u = rng.standard_normal(3000)
+    y = sig.lfilter([0, 0.1], [1, -0.9], u) + 0.01 * rng.standard_normal(3000)
+    a = identify(u, y, dt=DT, markov=20, order=1, arx_order=12, n_markov=200)
+    b = identify(u, y, dt=DT, markov=20, order=1,
+                 general=GeneralOptions(arx_order=12, n_markov=200))
+    np.testing.assert_allclose(a.markov, b.markov, rtol=0, atol=0)
+    assert GeneralOptions().arx_for(None) == 10 and GeneralOptions().fir_for(60) == 300
+    with pytest.raises(ValueError, match="either as keywords or inside GeneralOptions"):
+        identify(u, y, dt=DT, markov=20, order=1, arx_order=3,
+                 general=GeneralOptions(arx_order=12))
+    with pytest.raises(ValueError, match="discard_periods must be an integer >= 0"):
+        PrbsOptions(discard_periods=-1)
+    with pytest.raises(ValueError, match="cancel_tol must be a positive number"):
+        CancelRule(tol=0.0)
+
+
+def test_markov_ratio_recovers_the_plant_from_a_closed_loop():
+    r = vvtlab.inverse_prbs(10, periods=3)
+    K = 1.5
+    y = closed_loop_data(K, r, G=G1)
+    u = K * (r - y)
+    T = estimate_markov(r, y, dt=DT).markov
+    S = estimate_markov(r, u, dt=DT).markov
+    g = markov_ratio(T, S)[:200, 0, 0]
+    A, B, C = (np.asarray(x, dtype=float) for x in (G1.A, G1.B, G1.C))
+    true = np.array([0.0] + [(C @ np.linalg.matrix_power(A, k - 1) @ B).item()
+                             for k in range(1, 200)])
+    assert np.max(np.abs(g - true)) < 1e-3 * np.max(np.abs(true))
+    with pytest.raises(ValueError, match="singular"):
+        markov_ratio(T, np.zeros_like(S))
+
+
+# ----------------------------------------------------------------- order
+
+
+def test_order_larger_than_markov_or_data_support_is_an_error():
+    r = vvtlab.inverse_prbs(8, periods=2)
+    y = sig.lfilter([0, 0.1], [1, -0.9], r)  # first order, noise free: rank 1
+    with pytest.raises(ValueError, match=r"order must be an integer in 1\.\.9 \(\(markov - 1\)"):
+        identify(r, y, dt=DT, markov=10, order=10)
+    with pytest.raises(ValueError, match="exceeds the rank of the data matrix"):
+        identify(r, y, dt=DT, markov=10, order=3)
+
+
+def test_order_auto_reports_candidates_and_picks_a_stable_model_with_the_data_dc_sign():
+    r = vvtlab.inverse_prbs(10, periods=3)
+    y = closed_loop_data(2.0, r, noise=0.05, G=G3)
+    res = identify(r, y, dt=DT, markov=60, order="auto", setup="controller", controller=2.0)
+    ch = res.order_choice
+    assert ch is not None and ch.order == res.order == 2  # second-order plant, P loop
+    assert [s.order for s in ch.scores] == list(range(1, 7))
+    assert all(np.isfinite(s.fit) for s in ch.scores)
+    chosen = next(s for s in ch.scores if s.order == res.order)
+    assert chosen.admissible
+    assert chosen.fit >= max(s.fit for s in ch.scores if s.admissible) - 0.5
+    assert np.sign(dc_gain(res.model).item()) == np.sign(ch.data_dc) == 1
+    assert np.all(np.abs(res.model.poles()) < 1)
+    assert any(n.startswith("order selection: order") for n in res.notes)
+
+
+# ----------------------------------------------------------------- sanity warnings
+
+
+def test_flat_output_warns():
+    r = vvtlab.inverse_prbs(9, amplitude=12.0, periods=2) - 14.0
+    y = np.full(r.size, -30.0)  # phase at its stop for 70 % of the record
+    k0 = int(0.7 * r.size)
+    y[k0:] = np.round(-30.0 + 3.0 * np.abs(np.sin(np.arange(r.size - k0) / 9.0)))
+    with pytest.warns(RuntimeWarning, match="sits at its lower limit -30"):
+        identify(r, y, dt=DT, markov=20, order=1, setup="controller", controller=0.1)
+    with pytest.warns(RuntimeWarning, match="barely moves"):
+        identify(r, 0.001 * closed_loop_data(0.5, r), dt=DT, markov=20, order=1,
+                 setup="controller", controller=0.5)
+
+
+def test_recorded_command_disagreeing_with_the_controller_warns_and_is_used():
+    r = vvtlab.inverse_prbs(10, periods=3)
+    y = closed_loop_data(0.1, r, G=G1)  # the loop ran K = 0.1
+    u = 0.1 * (r - y)
+    kw = dict(dt=DT, markov=60, order=1, setup="controller", controller=0.2)  # spec says 0.2
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        blind = identify(r, y, **kw)
+    assert dc_gain(blind.model).item() == pytest.approx(0.5, rel=0.02)  # halved, silently
+    with pytest.warns(RuntimeWarning, match=r"recorded command disagrees .* 0\.5 x K\(r - y\)"):
+        res = identify(r, y, command=u, **kw)
+    assert res.loop_method == "command"
+    assert dc_gain(res.model).item() == pytest.approx(1.0, rel=0.02)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # the right spec: no warning
+        ok = identify(r, y, command=u, **{**kw, "controller": 0.1})
+    assert dc_gain(ok.model).item() == pytest.approx(1.0, rel=0.02)
+
+
+def test_unstable_result_is_never_silent():
+    rng = np.random.default_rng(5)
+    u = rng.standard_normal(600)
+    y = sig.lfilter([0, 0.1], [1, -1.02], u)  # an unstable plant, identified as is
+    with pytest.warns(RuntimeWarning, match="identified plant is unstable"):
+        identify(u, y, dt=DT, markov=20, order=1, method="general")
+
+
+# ----------------------------------------------------------------- uncertainty band
+
+
+@pytest.mark.parametrize("setup", ["open-loop", "controller"])
+def test_band_from_per_period_estimates_covers_the_truth_and_scales_with_noise(setup):
+    r = vvtlab.inverse_prbs(9, periods=9)  # 8 steady periods after the discarded one
+    widths = []
+    for sigma in (0.02, 0.04):
+        if setup == "open-loop":
+            y = np.asarray(control.forced_response(G1, U=r).outputs).ravel()
+            y = y + sigma * np.random.default_rng(11).standard_normal(y.size)
+            res = identify(r, y, dt=DT, markov=60, order=1, prbs_order=9)
+        else:
+            y = closed_loop_data(2.0, r, noise=sigma, seed=11, G=G1)
+            res = identify(r, y, dt=DT, markov=60, order=1, prbs_order=9,
+                           setup="controller", controller=2.0)
+        b = res.band
+        assert b is not None and b.periods == 8 and b.coverage == 2.0
+        true = np.abs(frequency_response(G1, b.frequency)[:, 0, 0])
+        inside = (true >= b.lower) & (true <= b.upper)
+        assert np.mean(inside) > 0.8
+        assert np.all(b.lower <= b.magnitude) and np.all(b.magnitude <= b.upper)
+        widths.append(np.median(b.std_error))
+    assert widths[1] / widths[0] == pytest.approx(2.0, rel=0.25)  # linear in the noise
+    one = identify(r[:2 * 2 * 511], y[:2 * 2 * 511], dt=DT, markov=60, order=1, prbs_order=9,
+                   **({} if setup == "open-loop" else dict(setup="controller",
+                                                           controller=2.0)))
+    assert one.band is None  # a single steady period has no spread
