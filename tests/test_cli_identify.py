@@ -144,3 +144,74 @@ def test_identify_output_time_column(tmp_path, capsys):
     assert dc_gain(gh).item() == pytest.approx(1.0, rel=0.02)
     assert main([*base, "--output-time", "nope", "-o", str(tmp_path / "b.json")]) == 2
     assert "--output-time: 'nope'" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------- issue 15: sanity checks
+
+
+def _bench_record(path, kp, *, bias=True, n=11, periods=3):
+    """The demo's closed-loop PRBS experiment on the virtual hydraulic bench (1500 rpm,
+    60 psi, 12 °CA about -14 °CA, P = kp); without the null-duty bias the phase sits at
+    its -30 °CA stop (the walkthrough's flat record)."""
+    from vvtlab.experiments._demo import _Bias
+    from vvtlab.plants import make_plant
+
+    bench = make_plant("hydraulic-bench", rpm=1500, oil_psi=60)
+    r = vvtlab.inverse_prbs(n, amplitude=12.0, periods=periods, offset=-14.0)
+    ff = _Bias(float(bench.null_duty(-14.0))) if bias else None
+    exp = vvtlab.simulate(bench, kp, r, duration=r.size * DT, dt=DT, rpm=1500,
+                          feedforward=ff, initial_phase=-14.0 if bias else None, seed=0)
+    write_record(path, exp.to_record())
+    return path
+
+
+_BENCH = ["--input", "r", "--output", "phase", "--dt", "0.005", "--markov", "60",
+          "--setup", "controller"]
+
+
+def test_order_auto_on_the_demo_data_gives_a_stable_model_with_the_right_dc_sign(
+        tmp_path, capsys):
+    """Issue 15: `--order auto` on the demo's data picked order 1 (the largest gap) and
+    returned DC -65 °/V with a pole at +0.72 rad/s.  Now: stable, DC sign of the data
+    (the bench's small-signal DC is +45 °/V), the candidates' scores printed."""
+    data = _bench_record(tmp_path / "experiment.npz", 0.1, n=13)
+    out = tmp_path / "m.json"
+    assert main(["identify", str(data), *_BENCH, "--order", "auto", "--controller", "P:0.1",
+                 "--prbs-order", "13", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "order 1: fit" in text and "order 6: fit" in text and "order selection" in text
+    g = load_model(out)
+    assert np.all(np.abs(g.poles()) < 1.0)
+    assert dc_gain(g).item() > 0
+    assert dc_gain(g).item() == pytest.approx(45.4, rel=0.2)  # Table 3-3, 1500 rpm
+    meta = json.loads(out.read_text())["metadata"]
+    assert meta["order"] == g.nstates and meta["loop_method"] == "command"
+
+
+def test_flat_output_record_warns(tmp_path, capsys):
+    """The walkthrough's record without the null-duty bias: the phase hugs the -30 °CA
+    stop; identify used to exit 0 with DC 0.755 °/V and no word."""
+    data = _bench_record(tmp_path / "flat.npz", 0.1, bias=False)
+    assert main(["identify", str(data), *_BENCH, "--order", "2", "--controller", "P:0.1",
+                 "--prbs-order", "11", "-o", str(tmp_path / "f.json")]) == 0
+    err = capsys.readouterr().err
+    assert "WARNING: output y takes only 3 distinct values" in err
+
+
+def test_wrong_controller_gain_warns_when_the_command_is_logged(tmp_path, capsys):
+    """The loop ran P = 0.1 but the spec says 0.2: with the recorded command the
+    mismatch is named and the plant no longer depends on the wrong gain."""
+    data = _bench_record(tmp_path / "gain.npz", 0.1)
+    models = {}
+    for spec in ("P:0.2", "P:0.1"):
+        out = tmp_path / f"{spec[2:]}.json"
+        assert main(["identify", str(data), *_BENCH, "--order", "2", "--controller", spec,
+                     "--prbs-order", "11", "--command", "u", "-o", str(out)]) == 0
+        models[spec] = dc_gain(load_model(out)).item()
+        err = capsys.readouterr().err
+        assert ("disagrees with the controller spec: it is 0.5 x K(r - y)" in err) == \
+            (spec == "P:0.2")
+    assert models["P:0.2"] == pytest.approx(models["P:0.1"], rel=1e-9)
+    assert main(["identify", str(data), *_BENCH, "--order", "2", "--controller", "P:0.1",
+                 "--command", "nope", "-o", str(tmp_path / "x.json")]) == 2
+    assert "--command: 'nope' is not a fast channel" in capsys.readouterr().err

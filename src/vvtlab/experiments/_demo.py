@@ -33,11 +33,9 @@ from vvtlab.experiments._report import markdown_table, write_report
 from vvtlab.experiments._tf import tf_text
 from vvtlab.identification import (
     Identification,
+    OrderSelection,
     dc_gain,
-    event_ticks,
-    fit_percent,
     identify,
-    qmarkov_cover,
 )
 from vvtlab.io import atomic_write_text, save_model, write_record
 from vvtlab.metrics import StepReport, step_metrics
@@ -109,26 +107,6 @@ class DemoResult:
     files: tuple[Path, ...]
 
 
-def _choose_order(ident: Identification, r: np.ndarray, times: np.ndarray,
-                  y: np.ndarray) -> tuple[int, dict[int, float]]:
-    """Smallest order whose closed-loop model reproduces the recorded phase
-    within 0.5 fit-% of the best order in 1..MAX_ORDER."""
-    ticks = event_ticks(times, dt=DT)
-    keep = ticks < r.size
-    ticks, yk = ticks[keep], y[keep]
-    fits: dict[int, float] = {}
-    markov = ident.estimate.markov.copy()
-    markov[0] = 0.0  # no feedthrough, as in identify(..., feedthrough=False)
-    for n in range(1, MAX_ORDER + 1):
-        H = qmarkov_cover(markov, MARKOV, n, dt=DT).model
-        resp = control.forced_response(H, T=np.arange(r.size) * DT, U=r - r.mean())
-        y_model = np.asarray(resp.outputs).ravel()[ticks]
-        fits[n] = float(fit_percent(yk - yk.mean(), y_model - y_model.mean())[0])
-    best = max(fits.values())
-    order = min(n for n, f in fits.items() if f >= best - 0.5)
-    return order, fits
-
-
 def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: float = 60.0,
              seed: int = 0, figures: bool = True,
              progress: ProgressCallback = null_progress) -> DemoResult:
@@ -179,13 +157,18 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
 
     # 2. identification -------------------------------------------------------------
     progress(2, total, f"q-Markov COVER identification (controller setup, q = {MARKOV})")
-    first = identify(record["r"], phase.values, output_times=phase.times, dt=DT, markov=MARKOV,
-                     order=None, setup="controller", controller=P_GAIN,
-                     prbs_order=PRBS_ORDER, feedthrough=False)
-    order, fits = _choose_order(first, record["r"], phase.times, phase.values)
+    # order=None: identification's rule (the same as `vvtlab identify --order auto`):
+    # candidates 1..MAX_ORDER scored by the fit of the recorded phase, only stable models
+    # with the data's DC sign; the singular-value-gap order if it fits within 2 fit-% of
+    # the best, else the smallest such order
     ident = identify(record["r"], phase.values, output_times=phase.times, dt=DT,
-                     markov=MARKOV, order=order, setup="controller", controller=P_GAIN,
-                     prbs_order=PRBS_ORDER, feedthrough=False)
+                     markov=MARKOV, order=None, setup="controller", controller=P_GAIN,
+                     prbs_order=PRBS_ORDER, feedthrough=False,
+                     order_selection=OrderSelection(max_order=MAX_ORDER))
+    first = ident
+    assert ident.order_choice is not None
+    order = ident.order
+    fits = {sc.order: sc.fit for sc in ident.order_choice.scores}
     if ident.continuous is None:
         raise ValueError("demo: the identified model has no continuous-time equivalent: "
                          + "; ".join(ident.notes))
@@ -284,9 +267,10 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
         "Largest data-matrix singular values: "
         + ", ".join(f"{x:.3g}" for x in sv[:8]) + f". Largest gap after order "
         f"{ident.suggested_order}.", "",
-        markdown_table(["order", "closed-loop fit of the recorded phase, %"],
-                       [[n, f"{f:.2f}"] for n, f in fits.items()]), "",
-        f"**Order chosen: {order}** — the smallest order within 0.5 fit-% of the best.", "",
+        markdown_table(["order", "fit of the recorded phase, %", "stable", "DC gain, °/V"],
+                       [[sc.order, f"{sc.fit:.2f}", "yes" if sc.stable else "no",
+                         f"{sc.dc:.3g}"] for sc in ident.order_choice.scores]), "",
+        f"**Order chosen: {order}** — {ident.order_choice.reason}.", "",
         f"Identified open-loop plant (continuous, °CA/V): `{tf_text(plant)}`", "",
         f"Bench small-signal model at this operating point: `{tf_text(truth)}`", "",
         markdown_table(["", "identified", "bench model"],

@@ -70,7 +70,7 @@ def command_check(u_recorded: NDArray[np.float64], u_from_spec: NDArray[np.float
         if bb == 0.0:
             continue
         gain = float(a @ b) / bb
-        resid = float(np.linalg.norm(a - gain * b) / max(np.linalg.norm(a), 1e-300))
+        resid = float(np.linalg.norm(a - gain * b)) / max(float(np.linalg.norm(a)), 1e-300)
         if abs(gain - 1.0) > COMMAND_RTOL or resid > 2 * COMMAND_RTOL:
             name = "command" if u_recorded.shape[1] == 1 else f"command[:, {j}]"
             out.append(f"the recorded {name} disagrees with the controller spec: it is "

@@ -44,6 +44,9 @@ __all__ = ["Identification", "identify"]
 SETUPS = ("open-loop", "general", "controller", "compensator")
 APPROACHES = ("a", "b")
 LOOP_METHODS = ("auto", "formula", "command")
+#: Plant Markov parameters computed by the "command" loop method (the recursion of
+#: markov_ratio costs L^2): 4096 lags = 20 s at 5 ms.
+RATIO_LAGS = 4096
 
 
 @dataclass(frozen=True)
@@ -389,7 +392,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
             alarms += command_check(cmd, u_spec, start=est.discarded)
         sim_in = cmd if cmd is not None else u_spec
         est_u = _estimate(U, sim_in, None, **kw, what=" (r -> u)")  # type: ignore[arg-type]
-        L = min(est.markov.shape[0], est_u.markov.shape[0])
+        L = min(est.markov.shape[0], est_u.markov.shape[0], RATIO_LAGS)
         mk = markov_ratio(est.markov[:L], est_u.markov[:L])
     else:
         mk = est.markov

@@ -150,12 +150,16 @@ class OrderSelection:
     max_order : int
         Largest candidate order.
     tolerance : float
-        Fit-% points: the chosen order is the smallest admissible one whose
-        fit is within ``tolerance`` of the best admissible fit.
+        Fit-% points.  Admissible orders give a stable plant whose DC sign is
+        the data's; the chosen one is the singular-value-gap order when it is
+        admissible and fits within ``tolerance`` of the best admissible fit,
+        else the smallest admissible order that does: a state must buy more
+        than ``tolerance`` points of fit (on a nonlinear bench, higher orders
+        fit slow drift and noise by a point or so while their DC drifts).
     """
 
     max_order: int = 6
-    tolerance: float = 0.5
+    tolerance: float = 2.0
 
     def __post_init__(self) -> None:
         _check_int(self.max_order, "max_order", 1, none_ok=False)

@@ -76,11 +76,27 @@ class OrderChoice:
     reason: str
 
 
+def simulate_lti(model: control.StateSpace, U: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Response ``(N, p)`` of a discrete model from rest, by one IIR filter per channel
+    pair (``scipy.signal.lfilter``: C speed, unlike a time-stepping loop)."""
+    import scipy.signal as sig
+
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (model.A, model.B, model.C, model.D))
+    out = np.zeros((U.shape[0], C.shape[0]))
+    for j in range(B.shape[1]):
+        for i in range(C.shape[0]):
+            if A.shape[0] == 0:
+                out[:, i] += D[i, j] * U[:, j]
+                continue
+            num, den = sig.ss2tf(A, B[:, j:j + 1], C[i:i + 1], D[i:i + 1, j:j + 1])
+            out[:, i] += sig.lfilter(np.ravel(num), den, U[:, j])
+    return out
+
+
 def simulated_fit(model: control.StateSpace, U: NDArray[np.float64], Y: NDArray[np.float64],
                   ticks: NDArray[np.int64] | None) -> tuple[float, float]:
     """(fit %, AIC) of ``model`` simulated from ``U`` against ``Y`` (at ``ticks``)."""
-    resp = control.forced_response(model, U=(U - U.mean(axis=0)).T)
-    ym = np.asarray(np.atleast_2d(resp.outputs), dtype=float).reshape(model.noutputs, -1).T
+    ym = simulate_lti(model, U - U.mean(axis=0))
     if ticks is not None:
         ym = ym[ticks]
     y = Y - Y.mean(axis=0)
