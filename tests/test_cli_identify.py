@@ -215,3 +215,18 @@ def test_wrong_controller_gain_warns_when_the_command_is_logged(tmp_path, capsys
     assert main(["identify", str(data), *_BENCH, "--order", "2", "--controller", "P:0.1",
                  "--command", "nope", "-o", str(tmp_path / "x.json")]) == 2
     assert "--command: 'nope' is not a fast channel" in capsys.readouterr().err
+
+
+def test_plots_carry_the_per_period_uncertainty_band(tmp_path, capsys):
+    g = control.c2d(control.ss(control.tf([1.0], [0.3, 1.0])), DT)
+    u = vvtlab.inverse_prbs(9, periods=5)
+    y = np.asarray(control.forced_response(g, U=u).outputs).ravel()
+    y = y + 0.05 * np.random.default_rng(4).standard_normal(y.size)
+    data = tmp_path / "ol.npz"
+    write_record(data, Record(dt=DT, fast={"u": u, "y": y}))
+    assert main(["identify", str(data), "--input", "u", "--output", "y", "--dt", "0.005",
+                 "--markov", "60", "--order", "1", "-o", str(tmp_path / "m.json"),
+                 "--plots", str(tmp_path / "figs")]) == 0
+    out = capsys.readouterr().out
+    assert "uncertainty band of |G|: ±2 standard errors from 4 steady PRBS periods" in out
+    assert "drawn in bode.png" in out and (tmp_path / "figs" / "bode.png").is_file()

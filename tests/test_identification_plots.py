@@ -52,3 +52,20 @@ def test_bode_and_step_comparison(tmp_path, ident):
     with pytest.raises(ValueError, match="not SISO"):
         plot_bode_comparison({"mimo": control.ss(np.eye(2) * 0.5, np.eye(2), np.eye(2),
                                                  np.zeros((2, 2)), DT)})
+
+
+def test_bode_comparison_shades_the_per_period_band(tmp_path):
+    g = control.c2d(control.ss(control.tf([1.0], [0.3, 1.0])), DT)
+    r = vvtlab.inverse_prbs(9, periods=5)
+    y = np.asarray(control.forced_response(g, U=r).outputs).ravel()
+    y = y + 0.05 * np.random.default_rng(2).standard_normal(y.size)
+    res = vvtlab.identify(r, y, dt=DT, markov=60, order=1, prbs_order=9)
+    assert res.band is not None and res.band.periods == 4
+    fig = plot_bode_comparison({"identified": res.model}, band=res.band,
+                               path=tmp_path / "band.png")
+    polys = fig.axes[0].collections
+    assert len(polys) == 1 and "4 periods" in polys[0].get_label()
+    # the shaded region spans the band (dB) at the band's own frequencies
+    verts = polys[0].get_paths()[0].vertices
+    hi_db = 20 * np.log10(res.band.upper.max())
+    assert verts[:, 1].max() == pytest.approx(hi_db, abs=1e-6)
