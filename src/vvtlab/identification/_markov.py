@@ -390,7 +390,7 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
     >>> u = v.inverse_prbs(7, periods=3)
     >>> y = sig.lfilter([0.0, 0.5], [1.0, -0.5], u)
     >>> est = markov_prbs(u, y, prbs_order=7)
-    >>> np.round(est.markov[:4, 0, 0], 6).tolist()
+    >>> (np.round(est.markov[:4, 0, 0], 6) + 0.0).tolist()  # + 0.0: no "-0.0"
     [0.0, 0.5, 0.25, 0.125]
     """
     d = _check_dt(dt)
@@ -463,10 +463,10 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
         cn = np.bincount(res[neg], minlength=m)
         both = (cp > 0) & (cn > 0)
         if np.any(both):
-            sp = np.zeros((m, p))
-            sn = np.zeros((m, p))
-            np.add.at(sp, res[pos], ys[pos])
-            np.add.at(sn, res[neg], ys[neg])
+            sp = np.stack([np.bincount(res[pos], weights=ys[pos, j], minlength=m)
+                           for j in range(p)], axis=1)
+            sn = np.stack([np.bincount(res[neg], weights=ys[neg, j], minlength=m)
+                           for j in range(p)], axis=1)
             y0 = 0.5 * (sp[both] / cp[both, None] + sn[both] / cn[both, None]).mean(axis=0)
         else:
             y0 = ys.mean(axis=0)
@@ -495,51 +495,71 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
                       "record more periods or use method='general'.")
         raise ValueError(f"output_times: the slow output samples visit {m - missing} of the "
                          f"{m} residues of the order-{n} PRBS period.{detail}")
-    M = _fold_prbs(res, sgn[:, None] * ys, m, w, a, sign_fold)
     per_used = (stop - start) / period
-    blocks = _per_period(rel, res, sgn[:, None] * ys, m, w, a, sign_fold, period,
-                         round(per_used))
+    M, blocks, note = _fold_prbs(rel // period, res, sgn[:, None] * ys, m, w, a, sign_fold,
+                                 round(per_used))
+    if note:
+        notes.append(note)
     return MarkovEstimate(markov=M, method="prbs", dt=d, prbs_order=n,
                           prbs_kind=kd, period=period, periods_used=float(per_used),
                           discarded=start, amplitude=a, input_offset=np.array([offset]),
                           output_ratio=ratio, notes=tuple(notes), per_period=blocks)
 
 
-def _fold_prbs(res: NDArray[np.int64], ys: NDArray[np.float64], m: int,
-               w: NDArray[np.float64], a: float, sign_fold: bool) -> NDArray[np.float64]:
-    """Markov parameters ``(m, p, 1)`` from signed samples folded onto the m residues."""
+#: Pretest of the weakly excited term: the tail estimate replaces the exact one when the
+#: two agree within this many standard errors (from the per-period spread).
+WEAK_TERM_SE = 3.0
+
+
+def _fold_prbs(blk: NDArray[np.int64], res: NDArray[np.int64], ys: NDArray[np.float64],
+               m: int, w: NDArray[np.float64], a: float, sign_fold: bool, n_blocks: int
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None, str]:
+    """Markov parameters ``(m, p, 1)`` from signed samples folded onto the m residues,
+    the per-period estimates ``(k, m, p, 1)`` (``None`` if fewer than two periods or a
+    period alone misses a residue) and a note.
+
+    The exact formula's correction term ``T`` (inverse PRBS: ``sum (-1)^j R(j)``, the
+    response at the Nyquist frequency; plain: ``sum R(j)``, at DC) is carried by the one
+    harmonic the PRBS excites with power ``a^2 / m`` only, so its noise doubles the
+    variance of every lag.  Where the response has died out (second half of the period)
+    ``M_tau = 0`` gives ``T`` from many lags instead; it is used when it agrees with the
+    exact ``T`` within ``WEAK_TERM_SE`` standard errors of their per-period difference
+    (never on noise-free data, where the exact value is kept)."""
     p = ys.shape[1]
-    count = np.bincount(res, minlength=m)
-    acc = np.zeros((m, p))
-    np.add.at(acc, res, ys)
-    x = acc / count[:, None]
-    yper = np.concatenate([x, -x], axis=0) if sign_fold else x
-    R = _circ_xcorr(yper, w)  # (period, p), unit-level input
+    k = max(int(n_blocks), 1)
+    flat = np.minimum(blk, k - 1) * m + res
+    cnt = np.bincount(flat, minlength=k * m).reshape(k, m).astype(float)
+    acc = np.stack([np.bincount(flat, weights=ys[:, j], minlength=k * m)
+                    for j in range(p)], axis=-1).reshape(k, m, p)
+    x_all = acc.sum(axis=0) / cnt.sum(axis=0)[:, None]
+    per_ok = k >= 2 and bool(np.all(cnt > 0))
+    cols = [x_all] + ([acc[i] / cnt[i][:, None] for i in range(k)] if per_ok else [])
+    X = np.concatenate(cols, axis=1)  # (m, p (1 + k))
+    yper = np.concatenate([X, -X], axis=0) if sign_fold else X
+    R = _circ_xcorr(yper, w)[:m]  # unit-level input
+    alt = np.where(np.arange(m) % 2 == 0, 1.0, -1.0) if sign_fold else np.ones(m)
+    T = alt @ R
+    tail = slice(m // 2, m)
+    T_tail = -(alt[tail] @ R[tail]) / (m - m // 2)
     c = m / (m + 1.0)
-    if sign_fold:
-        alt = np.where(np.arange(m) % 2 == 0, 1.0, -1.0)
-        T = alt @ R[:m]
-        M = c * (R[:m] + alt[:, None] * T[None, :])
-    else:
-        M = c * (R + R.sum(axis=0)[None, :])
-    return np.asarray(M / a, dtype=float)[:, :, None]  # the input had level a, not 1
-
-
-def _per_period(rel: NDArray[np.int64], res: NDArray[np.int64], ys: NDArray[np.float64],
-                m: int, w: NDArray[np.float64], a: float, sign_fold: bool, period: int,
-                n_blocks: int) -> NDArray[np.float64] | None:
-    """One estimate per steady-state input period ``(k, m, p, 1)``, or ``None`` when
-    fewer than two periods are left or a period alone misses a residue."""
-    if n_blocks < 2:
-        return None
-    blk = rel // period
-    out = []
-    for i in range(n_blocks):
-        sel = blk == i
-        if np.unique(res[sel]).size < m:
-            return None
-        out.append(_fold_prbs(res[sel], ys[sel], m, w, a, sign_fold))
-    return np.stack(out)
+    note = ""
+    T_use = T.copy()
+    if per_ok:
+        d = (T - T_tail)[p:].reshape(k, p)
+        se = d.std(axis=0, ddof=1) / np.sqrt(k)
+        dm = d.mean(axis=0)
+        noisy = se > 1e-9 * np.abs(R[:, :p]).max(axis=0)  # noise-free data: keep exact
+        ok = noisy & (np.abs(dm) <= WEAK_TERM_SE * se)
+        if np.any(ok):
+            T_use[:p] = np.where(ok, T_tail[:p], T[:p])
+            what = "Nyquist" if sign_fold else "DC"
+            note = (f"the weakly excited {what} term of the exact formula was taken from "
+                    f"the second half of the period (agrees with the exact value within "
+                    f"{WEAK_TERM_SE:g} standard errors; half the noise variance)")
+    M = c * (R + alt[:, None] * T_use[None, :]) / a  # the input had level a, not 1
+    main = M[:, :p, None]
+    blocks = M[:, p:].reshape(m, k, p).transpose(1, 0, 2)[..., None] if per_ok else None
+    return np.asarray(main, dtype=float), blocks, note
 
 
 def _markov_prbs_pair(U: NDArray[np.float64], Y: NDArray[np.float64],

@@ -222,7 +222,7 @@ def estimate_markov(u: ArrayLike, y: ArrayLike, *, dt: float,
     >>> import scipy.signal as sig, vvtlab as v
     >>> u = v.inverse_prbs(7, periods=3)
     >>> est = v.estimate_markov(u, sig.lfilter([0.0, 0.5], [1.0, -0.5], u), dt=0.005)
-    >>> est.method, [round(float(x), 6) for x in est.markov[:3, 0, 0]]
+    >>> est.method, [round(float(x), 6) + 0.0 for x in est.markov[:3, 0, 0]]
     ('prbs', [0.0, 0.5, 0.25])
     """
     d = _check_dt(dt)
