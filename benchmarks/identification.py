@@ -1,23 +1,30 @@
-"""Identification speed and accuracy: vvtlab vs python-control, and vs N4SID (issue 3).
+"""Identification speed and accuracy: vvtlab vs python-control, and vs N4SID (issues 3, 10).
 
-Run:  .venv/bin/python benchmarks/identification.py [--full] [--repeat 3]
+Run:  .venv/bin/python benchmarks/identification.py [--full] [--repeat 3] [--seeds 5]
 
 1. Same data, two tool chains: the thesis plant G1 = 1/(0.3 s + 1) at 5 ms, driven
-   by an inverse PRBS (order chosen so that N = 1e4 / 1e5 / 1e6 samples hold
-   whole periods), output noise sigma = 0.01.
+   by an order-11 inverse PRBS (period 20.5 s, ten times G1's settling time; as many
+   whole periods as N = 1e4 / 1e5 / 1e6 samples hold), output noise sigma = 0.01.
    vvtlab: exact periodic PRBS estimator (FFT) + q-Markov COVER (q = 60, order 1).
    python-control: ``control.markov`` (least squares on an N x m Toeplitz
    matrix, m = 60 and m = 300) + ``control.eigensys_realization`` (ERA, r = 1,
    Hankel over all m Markov parameters).
    Printed: wall time (best of ``--repeat``), error of the first 60 Markov
-   parameters (relative to max |M_k|), DC-gain error and pole error of the
-   order-1 model.  ``control.markov`` holds an N x m float64 matrix (and copies),
-   so its N = 1e6, m = 60 run (~1.1 GB) only runs with ``--full`` and m = 300
-   (~5.7 GB) never.
+   parameters (max |M_k - M_k,true| relative to max |M_k|, mean over ``--seeds``
+   noise draws), DC-gain error and pole error of the order-1 model.
+   ``control.markov`` holds an N x m float64 matrix (and copies), so its N = 1e6,
+   m = 60 run (~1.1 GB) only runs with ``--full`` and m = 300 (~5.7 GB) never.
 2. DaISy flexible robot arm (measured data, first 600 samples identify, rest
    validate; fits from a simulation of the whole record from rest): vvtlab's
    general-input estimator (OKID/ARX, order 10) + COVER (q = 30) against
    nfoursid's N4SID (block rows 10) at the same orders 4, 6, 8.
+3. Jittered multi-rate closed loop (issue 10): the HIL plant (3.25) with P = 0.5 at
+   5 ms (vvtlab.simulate, HILPlant), cam phase at 4 crank events per cycle, the
+   engine speed rippling randomly by +-3 % so that the events fall at irregular
+   fractions of a tick, 4 periods of an order-11 inverse PRBS, 1000/1500/1800/2000
+   rpm.  The default ``identify(..., order=2, setup="controller", controller=0.5,
+   prbs_order=11)`` against the thesis's formula route (3.2) with the general
+   estimator: DC error and max |G| error from 0.05 to 2 Hz against (3.25).
 """
 
 from __future__ import annotations
@@ -39,25 +46,23 @@ DT = 0.005
 HERE = Path(__file__).resolve().parent
 
 
+PRBS_ORDER = 11
+
+
 def _orders_for(N: int) -> tuple[int, int]:
-    """PRBS order and whole periods (>= 2) closest to N samples."""
-    best = (9, 2)
-    for n in range(6, 18):
-        per = N // (2 * (2 ** n - 1))
-        if per >= 2:
-            best = (n, per)
-    return best
+    """PRBS order and whole periods (>= 2) in about N samples."""
+    return PRBS_ORDER, max(2, N // (2 * (2 ** PRBS_ORDER - 1)))
 
 
-def part1(Ns: list[int], repeat: int, full: bool) -> None:
+def part1(Ns: list[int], repeat: int, full: bool, seeds: int = 5) -> None:
     g = control.c2d(control.ss(control.tf([1.0], [0.3, 1.0])), DT)
     a, b = float(g.A[0, 0]), float(g.B[0, 0])
     c = float(g.C[0, 0])
     q = 60
     M_true = np.array([0.0] + [c * a ** (k - 1) * b for k in range(1, q)])
     pole = a
-    rng = np.random.default_rng(2026)
-    print("1. G1 = 1/(0.3 s + 1) at 5 ms, inverse PRBS, output noise 0.01; q = 60, order 1")
+    print("1. G1 = 1/(0.3 s + 1) at 5 ms, order-11 inverse PRBS, output noise 0.01; q = 60, "
+          f"order 1; Markov err: mean over {seeds} noise draws")
     hdr = (f"{'N':>9} {'PRBS':>6} {'tool':<34} {'time s':>9} {'Markov err':>11} "
            f"{'DC err':>9} {'pole err':>9}")
     print(hdr)
@@ -65,7 +70,10 @@ def part1(Ns: list[int], repeat: int, full: bool) -> None:
     for N in Ns:
         n, per = _orders_for(N)
         u = vvtlab.inverse_prbs(n, periods=per)
-        y = sig.lfilter([0.0, c * b], [1.0, -a], u) + 0.01 * rng.standard_normal(u.size)
+        y0 = sig.lfilter([0.0, c * b], [1.0, -a], u)
+        ys = [y0 + 0.01 * np.random.default_rng(2026 + i).standard_normal(u.size)
+              for i in range(seeds)]
+        y = ys[0]
         Nn = u.size
 
         def run_vvtlab(u: np.ndarray = u, y: np.ndarray = y, n: int = n
@@ -77,7 +85,7 @@ def part1(Ns: list[int], repeat: int, full: bool) -> None:
             return markov_prbs(u, y, prbs_order=n).markov[:q, 0, 0]
 
         tv, mv = best_of(run_vvtlab, repeat)
-        Mv = markov_vvtlab()
+        Mv = [markov_vvtlab(y=yi) for yi in ys]
         _row(Nn, n, "vvtlab PRBS exact + COVER", tv, Mv, M_true, mv, pole)
         for mm in (60, 300):
             need_gb = 3 * Nn * mm * 8 / 1e9
@@ -102,17 +110,20 @@ def part1(Ns: list[int], repeat: int, full: bool) -> None:
                 return sysd, np.asarray(H).ravel()
 
             tc, (mc, Hc) = best_of(run_control, repeat)
-            _row(Nn, n, label, tc, Hc[:q], M_true, mc, pole)
+            Hs = [Hc] + [run_control(y=yi)[1] for yi in ys[1:]]
+            _row(Nn, n, label, tc, [h[:q] for h in Hs], M_true, mc, pole)
     print("   Markov err: max |M_k - M_k,true| / max |M_true| over k < 60.  control.markov fits "
-          "an FIR of length m by least squares\n   over all N samples (the tail beyond m "
-          "acts as extra noise); vvtlab averages the steady-state PRBS periods after\n"
-          "   discarding the first (1 of 2, 2 of 3, 5 of 6 periods used here): exact up to "
-          "folding and noise, at FFT cost.")
+          "an FIR of length m by least squares\n   over all N samples (bias from the tail "
+          "beyond m); vvtlab averages the steady-state PRBS periods after discarding\n"
+          "   the first: exact up to folding and noise, at FFT cost.  At sigma = 0.01 both "
+          "sit at the noise floor sigma / (a sqrt N);\n   vvtlab's weakly excited Nyquist "
+          "term comes from the period's tail (3-s.e. pretest), else its noise would double "
+          "the variance.")
 
 
-def _row(N: int, n: int, label: str, t: float, M: np.ndarray, Mt: np.ndarray,
+def _row(N: int, n: int, label: str, t: float, M: list[np.ndarray], Mt: np.ndarray,
          model: control.StateSpace, pole: float) -> None:
-    err = float(np.max(np.abs(M - Mt)) / np.max(np.abs(Mt)))
+    err = float(np.mean([np.max(np.abs(Mi - Mt)) for Mi in M]) / np.max(np.abs(Mt)))
     dc = float(dc_gain(model).item())
     p = float(np.real(model.poles()[0]))
     print(f"{N:>9} {n:>6} {label:<34} {t:>9.4f} {err:>11.2e} {abs(dc - 1.0):>9.2e} "
@@ -179,16 +190,58 @@ def part2(repeat: int) -> None:
           "simulation fit. br = block rows.")
 
 
+def part3(seed: int = 0) -> None:
+    from vvtlab.identification import frequency_response
+    from vvtlab.plants import HILPlant, hil_reference_model
+
+    print("\n3. Jittered multi-rate HIL loop (3.25), P = 0.5, 4 events/cycle, speed ripple "
+          "+-3 %, 4 periods of an order-11 inverse PRBS")
+    f = np.logspace(np.log10(0.05), np.log10(2.0), 40)
+    g0 = frequency_response(hil_reference_model(), f)[:, 0, 0]
+    print(f"{'rpm':>6} {'tick steps':>10}  {'default (auto)':<34} {'formula (3.2) + general':<30}")
+    for rpm in (1000, 1500, 1800, 2000):
+        rng = np.random.default_rng(seed + rpm)
+        r = vvtlab.inverse_prbs(11, amplitude=5.0, periods=4)
+        # random speed ripple, smoothed over ~50 ms: crank events at irregular fractions
+        ripple = np.convolve(rng.standard_normal(r.size), np.ones(10) / np.sqrt(10), "same")
+        speed = rpm * (1.0 + 0.03 * np.clip(ripple, -1.0, 1.0))
+        sim = vvtlab.simulate(HILPlant(), 0.5, r, duration=r.size * DT, rpm=speed,
+                              quantization=0.0, event_offset=float(rng.uniform(0, 180)),
+                              seed=seed)
+        ticks = np.ceil(sim.event_times / DT - 1e-9)
+        steps = np.diff(ticks)
+        cells = []
+        for kw in ({}, {"loop_method": "formula", "method": "general"}):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                res = vvtlab.identify(r, sim.event_measured, dt=DT,
+                                      output_times=sim.event_times, markov=60, order=2,
+                                      setup="controller", controller=0.5, prbs_order=11,
+                                      **kw)  # type: ignore[arg-type]
+            dc = float(dc_gain(res.model).item())
+            err = float(np.max(np.abs(np.abs(frequency_response(res.model, f)[:, 0, 0])
+                                      / np.abs(g0) - 1)))
+            cells.append(f"DC {100 * (dc - 1):+6.2f} %, |G| {100 * err:5.2f} %"
+                         + (f" ({res.method})" if not kw else ""))
+        print(f"{rpm:>6} {int(steps.min()):>4}..{int(steps.max()):<5}  {cells[0]:<34} "
+              f"{cells[1]:<30}")
+    print("   DC and |G| errors against (3.25) (DC gain 1), |G| max from 0.05 to 2 Hz.  The "
+          "formula route mixes the sampled output with\n   the held feedback the controller "
+          "saw; the default 'command' route takes the plant from r -> y and r -> u.")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--full", action="store_true",
                     help="also run control.markov at N = 1e6 (~1.5 GB of memory)")
     ap.add_argument("--repeat", type=int, default=3, help="best of R runs (default 3)")
     ap.add_argument("--sizes", default="1e4,1e5,1e6", help="record lengths N")
+    ap.add_argument("--seeds", type=int, default=5, help="noise draws for the Markov error")
     args = ap.parse_args()
     Ns = [int(float(x)) for x in args.sizes.split(",")]
-    part1(Ns, max(1, args.repeat), args.full)
+    part1(Ns, max(1, args.repeat), args.full, max(1, args.seeds))
     part2(max(1, args.repeat))
+    part3()
 
 
 if __name__ == "__main__":

@@ -186,3 +186,27 @@ def test_band_from_per_period_estimates_covers_the_truth_and_scales_with_noise(s
                    **({} if setup == "open-loop" else dict(setup="controller",
                                                            controller=2.0)))
     assert one.band is None  # a single steady period has no spread
+
+
+def test_weak_term_from_the_tail_halves_the_noise_and_keeps_noise_free_data_exact():
+    """The inverse PRBS excites the Nyquist harmonic with power a^2/m only; the exact
+    formula's term for it doubles the variance of every Markov parameter.  Taken from
+    the tail of the period (when consistent), the error falls by ~1/sqrt(2)."""
+    g = control.c2d(control.ss(control.tf([1.0], [0.3, 1.0])), DT)
+    A, B, C = (np.asarray(x, dtype=float) for x in (g.A, g.B, g.C))
+    true = np.array([0.0] + [(C @ np.linalg.matrix_power(A, k - 1) @ B).item()
+                             for k in range(1, 60)])
+    u = vvtlab.inverse_prbs(10, periods=12)
+    y0 = np.asarray(control.forced_response(g, U=u).outputs).ravel()
+    exact = estimate_markov(u, y0, dt=DT)
+    assert not any("weakly excited" in n for n in exact.notes)
+    assert np.max(np.abs(exact.markov[:60, 0, 0] - true)) < 1e-9  # folding: 0.0165 a^1023
+    e_tail, e_exact = [], []
+    for seed in range(6):
+        y = y0 + 0.01 * np.random.default_rng(seed).standard_normal(u.size)
+        est = estimate_markov(u, y, dt=DT)
+        assert any("weakly excited Nyquist term" in n for n in est.notes)
+        e_tail.append(est.markov[:60, 0, 0] - true)
+        e_exact.append(est.per_period[:, :60, 0, 0].mean(axis=0) - true)  # exact formula
+    ratio = np.sqrt(np.mean(np.square(e_tail)) / np.mean(np.square(e_exact)))
+    assert 0.55 < ratio < 0.85  # 1/sqrt(2) = 0.71 in expectation
