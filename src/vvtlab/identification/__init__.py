@@ -48,10 +48,20 @@ Choices made (and where they are documented)
   in one half period only); the plain PRBS needs deviation data.
 - Two simultaneous excitations (general setup): an inverse and a plain PRBS of
   one order (odd/even harmonics), or any inputs with the OKID estimator.
-- ``order`` in :func:`identify` is the order of the identified (closed-loop)
-  model, as in thesis Table 2-4; the plant comes out after the setup formula and
-  the near pole/zero cancellation (SISO: origin band ``cancel_tol`` rad/s, or
-  ``|s_p - s_z| <= cancel_rtol |Re s_p|``; MIMO: minimal realization only).
+- ``order`` in :func:`identify` is the order of the realized model: the closed-loop
+  model for the ``"formula"`` loop method (thesis Table 2-4; the plant comes out after
+  the setup formula and the near pole/zero cancellation, SISO: origin band
+  ``cancel_tol`` rad/s, or ``|s_p - s_z| <= cancel_rtol |Re s_p|``; MIMO: minimal
+  realization only), the plant for ``"command"``.  ``order=None``/``"auto"``: scored
+  candidates, stable and with the data's DC sign (:class:`OrderSelection`), the same
+  rule in ``vvtlab identify --order auto`` and the demo.
+- Event-sampled output in the controller setup: the ``"command"`` loop method (default)
+  takes the plant from ``r -> y`` and ``r -> u`` (:func:`markov_ratio`), ``u`` the
+  recorded command or ``K(r - y_held)``; the formula (3.2) mixes the sampled output
+  with the held feedback (4 % DC error at 1000 rpm on the HIL loop).
+- ``method="auto"`` (:func:`estimate_markov`): the exact periodic estimator where it is
+  exact (PRBS, fast output or a regular slow output visiting every residue), the
+  multi-rate FIR least squares otherwise (irregular tick spacing, missing residues).
 - Continuous controllers are discretized by Tustin (``controller_discretization``)
   for approach (a); approach (b) solves with the continuous controller.
 """

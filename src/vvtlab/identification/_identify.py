@@ -7,6 +7,7 @@ open_loop), :mod:`._order` (order selection) and :mod:`._band` (uncertainty band
 from __future__ import annotations
 
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Literal
 
@@ -17,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from vvtlab.identification._band import ResponseBand, response_band
 from vvtlab.identification._checks import command_check, output_checks
 from vvtlab.identification._closedloop import as_controller
-from vvtlab.identification._cover import qmarkov_cover
+from vvtlab.identification._cover import CoverRealization, qmarkov_cover
 from vvtlab.identification._lti import dc_gain
 from vvtlab.identification._markov import MarkovEstimate, _as_2d, _check_dt
 from vvtlab.identification._options import (
@@ -349,118 +350,159 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
     -3.333
     """
     d = _check_dt(dt)
-    _choice(setup, "setup", SETUPS)
-    _choice(method, "method", METHODS)
-    _choice(approach, "approach", APPROACHES)
-    _choice(controller_discretization, "controller_discretization", ("tustin", "zoh"))
-    _choice(output_mode, "output_mode", ("samples", "held"))
-    _choice(loop_method, "loop_method", LOOP_METHODS)
+    for val, name, allowed in ((setup, "setup", SETUPS), (method, "method", METHODS),
+                               (approach, "approach", APPROACHES),
+                               (controller_discretization, "controller_discretization",
+                                ("tustin", "zoh")),
+                               (output_mode, "output_mode", ("samples", "held")),
+                               (loop_method, "loop_method", LOOP_METHODS)):
+        _choice(val, name, allowed)
     if not isinstance(feedthrough, bool):
         raise TypeError(f"feedthrough must be True or False, got {feedthrough!r}")
-    q = _int_arg(markov, "markov", 2)
-    want = _order_arg(order)
+    q, want = _int_arg(markov, "markov", 2), _order_arg(order)
     if setup in ("controller", "compensator") and controller is None:
         raise ValueError(f"controller is required for setup={setup!r}")
     popt, gopt, rule = _options(prbs, general, cancel, dict(
         discard_periods=discard_periods, output_offset=output_offset, arx_order=arx_order,
         n_markov=n_markov, cancel_tol=cancel_tol, cancel_rtol=cancel_rtol))
-    U, Y = _as_2d(u, "u"), _as_2d(y, "y")
-    N, m_in = U.shape
-    p = Y.shape[1]
-    ticks, Y, notes = fast_ticks(output_times, Y, N, dt=d, t0=t0)
-    if output_mode == "held" and ticks is not None:
-        Y, ticks = held_output(Y, ticks, N), None
-        notes.append("output_mode='held': event samples held on the fast grid (ceil "
-                     "rule); the model includes the sample-and-hold delay")
-    _check_shapes(setup, m_in, p, q, want)
-    cmd = None if command is None else _as_2d(command, "command")
-    if cmd is not None and (setup != "controller" or cmd.shape[0] != N):
-        raise ValueError(f"command: the recorded command must be on the fast grid ({N} "
-                         f"samples) of a controller-setup record, got {cmd.shape[0]} "
-                         f"samples with setup={setup!r}")
+    U, Y, ticks, cmd, notes = _data(u, y, output_times, command, d, t0, output_mode, setup)
+    _check_shapes(setup, U.shape[1], Y.shape[1], q, want)
     route = _route(loop_method, setup, ticks, cmd, approach)
-    alarms = output_checks(U, Y, setup)
     kw = dict(dt=d, method=method, q=q, order=want, prbs_order=prbs_order, prbs=popt,
               general=gopt)
-    est = _estimate(U, Y, ticks, **kw)  # type: ignore[arg-type]
-    est_u = None
-    sim_in = U
-    if route == "command":
-        Kd = as_controller(controller, dt=d, n_in=p, n_out=p, method=controller_discretization)
-        u_spec = command_from_controller(U, held_output(Y, ticks, N), Kd)
-        if cmd is not None:
-            alarms += command_check(cmd, u_spec, start=est.discarded)
-        sim_in = cmd if cmd is not None else u_spec
-        est_u = _estimate(U, sim_in, None, **kw, what=" (r -> u)")  # type: ignore[arg-type]
-        L = min(est.markov.shape[0], est_u.markov.shape[0], RATIO_LAGS)
-        mk = markov_ratio(est.markov[:L], est_u.markov[:L])
-    else:
-        mk = est.markov
-    notes.extend(est.notes)
-    if est_u is not None:
-        notes.extend(est_u.notes)
-        notes.append("loop method 'command': plant Markov parameters from r -> y and r -> u "
-                     + ("(recorded command)" if cmd is not None else
-                        "(u = K(r - y_held) reconstructed from the controller spec)"))
+    st = _markov_stage(U, Y, ticks, cmd, route, setup, controller, controller_discretization,
+                       kw)
+    notes += st.notes
+    mk = st.markov
     if mk.shape[0] < q + 1:
         raise ValueError(f"markov: q = {q} needs at least {q + 1} estimated Markov "
                          f"parameters, the estimate has {mk.shape[0]} (raise the PRBS order "
                          "or n_markov)")
     if not feedthrough:
-        m0 = float(np.abs(mk[0]).max())
-        mk = mk.copy()
-        mk[0] = 0.0
-        notes.append(f"feedthrough=False: estimated M_0 (max |M_0| = {m0:.3g}) set to 0")
-
-    def realize(n: int | None) -> tuple[OpenLoop, control.StateSpace, object]:
-        cov = qmarkov_cover(mk, q, n, dt=d)
-        if route == "command":
-            G = cov.model
-            ol = OpenLoop(G, None, None, (), Kd)
-            return ol, G, cov
-        ol = open_loop(cov.model, setup, controller, approach=approach, cancel=rule,
-                       discretization=controller_discretization, n_r1=p)
-        return ol, (ol.model if setup == "open-loop" else cov.model), cov
-
+        notes.append(f"feedthrough=False: estimated M_0 (max |M_0| = "
+                     f"{float(np.abs(mk[0]).max()):.3g}) set to 0")
+        mk = np.concatenate([np.zeros_like(mk[:1]), mk[1:]])
+    real = _Realizer(mk, q, d, route, setup, controller, approach, rule,
+                     controller_discretization, st.controller)
     first = qmarkov_cover(mk, q, None, dt=d)
     data_dc = _data_dc(mk, setup if route != "command" else "open-loop", controller, d,
                        controller_discretization)
     choice = None
     if want is None:
-        def score(n: int) -> tuple[control.StateSpace, float, float]:
-            ol, sim_model, _ = realize(n)
-            return (ol.model, *simulated_fit(sim_model, sim_in, Y, ticks))
-
-        rule_o = order_selection or OrderSelection()
-        sv = first.singular_values
-        rank = int(np.sum(sv > 1e-13 * max(float(sv[0]), 1e-300)))
-        top = max(1, min(rule_o.max_order, rank, (q - 1) * p))
-        choice = choose_order(list(range(1, top + 1)), first.suggested_order, data_dc,
-                              score, rule_o)
+        choice = _pick_order(real, first, data_dc, st.sim_input, Y, ticks,
+                             order_selection or OrderSelection())
         notes.append(f"order selection: {choice.reason}")
         want = choice.order
-    ol, _, cov = realize(want)
+    ol, _, cov = real(want)
     G = ol.model
     cont = ol.continuous if ol.continuous is not None else _continuous(G, notes)
     notes.extend(ol.notes)
     closed = None if setup == "open-loop" else (
-        control.feedback(G * ol.controller, np.eye(p)) if route == "command" else
-        cov.model)  # type: ignore[attr-defined]
-    band = _band(G, est, est_u, route, setup, ol.controller, d, popt)
-    alarms += _model_alarms(G, choice, data_dc)
-    for msg in alarms:
+        control.feedback(G * ol.controller, np.eye(Y.shape[1])) if route == "command"
+        else cov.model)
+    alarms = st.alarms + _model_alarms(G, choice, data_dc)
+    for msg in alarms + [n for n in notes if n.startswith("no continuous")]:
         warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=2)
-    for msg in notes:
-        if msg.startswith("no continuous"):
-            warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=2)
     return Identification(
         model=G, continuous=cont, markov=mk[:q], singular_values=first.singular_values,
         suggested_order=first.suggested_order, order=want, q=q, closed_loop=closed,
         open_loop_raw=ol.raw, cancelled=ol.cancelled, controller=ol.controller, setup=setup,
-        method=est.method, approach=approach, dt=d, estimate=est,
-        output_ratio=est.output_ratio, notes=tuple(notes + alarms),
+        method=st.estimate.method, approach=approach, dt=d, estimate=st.estimate,
+        output_ratio=st.estimate.output_ratio, notes=tuple(notes + alarms),
         loop_method="open-loop" if setup == "open-loop" else route, order_choice=choice,
-        band=band, command_estimate=est_u)
+        band=_band(G, st.estimate, st.command_estimate, route, setup, ol.controller, d, popt),
+        command_estimate=st.command_estimate)
+
+
+def _data(u: ArrayLike, y: ArrayLike, output_times: ArrayLike | None,
+          command: ArrayLike | None, d: float, t0: float, output_mode: str, setup: str
+          ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64] | None,
+                     NDArray[np.float64] | None, list[str]]:
+    """Arrays on the fast grid: input, output, output ticks, recorded command, notes."""
+    U, Y = _as_2d(u, "u"), _as_2d(y, "y")
+    N = U.shape[0]
+    ticks, Y, notes = fast_ticks(output_times, Y, N, dt=d, t0=t0)
+    if output_mode == "held" and ticks is not None:
+        Y, ticks = held_output(Y, ticks, N), None
+        notes.append("output_mode='held': event samples held on the fast grid (ceil "
+                     "rule); the model includes the sample-and-hold delay")
+    cmd = None if command is None else _as_2d(command, "command")
+    if cmd is not None and (setup != "controller" or cmd.shape[0] != N):
+        raise ValueError(f"command: the recorded command must be on the fast grid ({N} "
+                         f"samples) of a controller-setup record, got {cmd.shape[0]} "
+                         f"samples with setup={setup!r}")
+    return U, Y, ticks, cmd, notes
+
+
+@dataclass(frozen=True)
+class _MarkovStage:
+    estimate: MarkovEstimate
+    command_estimate: MarkovEstimate | None
+    markov: NDArray[np.float64]
+    sim_input: NDArray[np.float64]
+    controller: control.StateSpace | None
+    notes: list[str]
+    alarms: list[str]
+
+
+def _markov_stage(U: NDArray[np.float64], Y: NDArray[np.float64],
+                  ticks: NDArray[np.int64] | None, cmd: NDArray[np.float64] | None,
+                  route: str, setup: str, controller: object,
+                  how: Literal["tustin", "zoh"], kw: Mapping[str, object]) -> _MarkovStage:
+    """Markov parameters to realize: of ``u -> y`` (formula), or of the plant from
+    ``r -> y`` and ``r -> u`` (command route), with the record's sanity warnings."""
+    alarms = output_checks(U, Y, setup)
+    est = _estimate(U, Y, ticks, **kw)  # type: ignore[arg-type]
+    if route != "command":
+        return _MarkovStage(est, None, est.markov, U, None, list(est.notes), alarms)
+    p = Y.shape[1]
+    Kd = as_controller(controller, dt=float(kw["dt"]),  # type: ignore[arg-type]
+                       n_in=p, n_out=p, method=how)
+    u_spec = command_from_controller(U, held_output(Y, ticks, U.shape[0]), Kd)
+    if cmd is not None:
+        alarms += command_check(cmd, u_spec, start=est.discarded)
+    uu = cmd if cmd is not None else u_spec
+    est_u = _estimate(U, uu, None, **kw, what=" (r -> u)")  # type: ignore[arg-type]
+    L = min(est.markov.shape[0], est_u.markov.shape[0], RATIO_LAGS)
+    notes = list(est.notes) + list(est_u.notes) + [
+        "loop method 'command': plant Markov parameters from r -> y and r -> u "
+        + ("(recorded command)" if cmd is not None else
+           "(u = K(r - y_held) reconstructed from the controller spec)")]
+    return _MarkovStage(est, est_u, markov_ratio(est.markov[:L], est_u.markov[:L]), uu, Kd,
+                        notes, alarms)
+
+
+class _Realizer:
+    """``realize(n) -> (OpenLoop, model simulated for the order score, COVER result)``."""
+
+    def __init__(self, mk: NDArray[np.float64], q: int, dt: float, route: str, setup: str,
+                 controller: object, approach: Literal["a", "b"], rule: CancelRule,
+                 how: Literal["tustin", "zoh"], Kd: control.StateSpace | None) -> None:
+        self.args = (mk, q, dt, route, setup, controller, approach, rule, how, Kd)
+
+    def __call__(self, n: int | None) -> tuple[OpenLoop, control.StateSpace, CoverRealization]:
+        mk, q, dt, route, setup, controller, approach, rule, how, Kd = self.args
+        cov = qmarkov_cover(mk, q, n, dt=dt)
+        if route == "command":
+            return OpenLoop(cov.model, None, None, (), Kd), cov.model, cov
+        ol = open_loop(cov.model, setup, controller,  # type: ignore[arg-type]
+                       approach=approach, cancel=rule,
+                       discretization=how, n_r1=mk.shape[1])
+        return ol, (ol.model if setup == "open-loop" else cov.model), cov
+
+
+def _pick_order(real: _Realizer, first: CoverRealization, data_dc: float,
+                sim_in: NDArray[np.float64], Y: NDArray[np.float64],
+                ticks: NDArray[np.int64] | None, rule: OrderSelection) -> OrderChoice:
+    """Score orders ``1..min(max_order, rank, (q - 1) p)`` (:func:`choose_order`)."""
+    def score(n: int) -> tuple[control.StateSpace, float, float]:
+        ol, sim_model, _ = real(n)
+        return (ol.model, *simulated_fit(sim_model, sim_in, Y, ticks))
+
+    sv = first.singular_values
+    rank = int(np.sum(sv > 1e-13 * max(float(sv[0]), 1e-300)))
+    top = max(1, min(rule.max_order, rank, (first.q - 1) * Y.shape[1]))
+    return choose_order(list(range(1, top + 1)), first.suggested_order, data_dc, score, rule)
 
 
 def _order_arg(order: object) -> int | None:
