@@ -68,7 +68,9 @@ def _choose_method(U: NDArray[np.float64], ticks: NDArray[np.int64] | None,
         return "general", "two excitations that are not an inverse and a plain PRBS", None
     n, kd, period = infos[0][0], infos[0][1], infos[0][2]
     m = mseq_period(n)
-    what = f"{kd} PRBS of order {n} detected"
+    n_per = N // (2 * m if m_in == 2 else period)
+    disc = (1 if n_per >= 2 else 0) if prbs.discard_periods is None else prbs.discard_periods
+    what = f"{kd} PRBS of order {n} detected ({n_per} whole periods, {n_per - disc} steady)"
     if ticks is None:
         return "prbs", f"{what}, output at every tick: exact periodic estimator", None
     steps = np.diff(ticks)
@@ -170,6 +172,12 @@ def fast_ticks(output_times: ArrayLike | None, Y: NDArray[np.float64], N: int, *
         raise ValueError("output_times: no output sample falls inside the input record")
     if ticks.size == N and np.all(ticks == np.arange(N)):
         return None, Y, notes
+    off = (tt[keep] - t0) / dt - ticks
+    on_grid = bool(np.all(np.abs(off) <= 1e-9))
+    notes.append(f"output: {ticks.size} event samples, " + (
+        "on the tick grid" if on_grid else
+        f"{int(np.sum(np.abs(off) > 1e-9))} between ticks (each assigned to the tick at or "
+        "after it, the ceil rule)"))
     return ticks, Y, notes
 
 
