@@ -210,3 +210,14 @@ def test_weak_term_from_the_tail_halves_the_noise_and_keeps_noise_free_data_exac
         e_exact.append(est.per_period[:, :60, 0, 0].mean(axis=0) - true)  # exact formula
     ratio = np.sqrt(np.mean(np.square(e_tail)) / np.mean(np.square(e_exact)))
     assert 0.55 < ratio < 0.85  # 1/sqrt(2) = 0.71 in expectation
+
+
+def test_command_from_a_dynamic_controller_matches_a_direct_simulation():
+    from vvtlab.identification import as_controller, command_from_controller
+
+    K = as_controller(control.tf([0.2, 0.1], [1.0, 0.0]), dt=DT, n_in=1, n_out=1)  # (3.28)
+    rng = np.random.default_rng(8)
+    r, yh = rng.standard_normal(500), rng.standard_normal(500)
+    u = command_from_controller(r, yh, K)[:, 0]
+    ref = np.asarray(control.forced_response(K, U=r - yh).outputs).ravel()
+    np.testing.assert_allclose(u, ref, rtol=1e-9, atol=1e-12)

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from vvtlab.identification._lti import dc_gain, fit_percent
 from vvtlab.identification._options import OrderSelection
+from vvtlab.identification._stages import simulate_lti
 
 __all__ = ["OrderChoice", "OrderScore"]
 
@@ -74,23 +75,6 @@ class OrderChoice:
     data_dc: float
     scores: tuple[OrderScore, ...]
     reason: str
-
-
-def simulate_lti(model: control.StateSpace, U: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Response ``(N, p)`` of a discrete model from rest, by one IIR filter per channel
-    pair (``scipy.signal.lfilter``: C speed, unlike a time-stepping loop)."""
-    import scipy.signal as sig
-
-    A, B, C, D = (np.asarray(x, dtype=float) for x in (model.A, model.B, model.C, model.D))
-    out = np.zeros((U.shape[0], C.shape[0]))
-    for j in range(B.shape[1]):
-        for i in range(C.shape[0]):
-            if A.shape[0] == 0:
-                out[:, i] += D[i, j] * U[:, j]
-                continue
-            num, den = sig.ss2tf(A, B[:, j:j + 1], C[i:i + 1], D[i:i + 1, j:j + 1])
-            out[:, i] += sig.lfilter(np.ravel(num), den, U[:, j])
-    return out
 
 
 def simulated_fit(model: control.StateSpace, U: NDArray[np.float64], Y: NDArray[np.float64],

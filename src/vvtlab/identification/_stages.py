@@ -279,8 +279,24 @@ def command_from_controller(r: ArrayLike, y_held: ArrayLike, controller: control
     K = controller
     if K.nstates == 0:
         return np.asarray(E @ np.asarray(K.D, dtype=float).T, dtype=float)
-    out = control.forced_response(K, U=E.T).outputs
-    return np.asarray(np.atleast_2d(out), dtype=float).reshape(K.noutputs, -1).T
+    return simulate_lti(K, E)
+
+
+def simulate_lti(model: control.StateSpace, U: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Response ``(N, p)`` of a discrete model from rest, by one IIR filter per channel
+    pair (``scipy.signal.lfilter``: C speed, unlike a time-stepping loop)."""
+    import scipy.signal as sig
+
+    A, B, C, D = (np.asarray(x, dtype=float) for x in (model.A, model.B, model.C, model.D))
+    out = np.zeros((U.shape[0], C.shape[0]))
+    for j in range(B.shape[1]):
+        for i in range(C.shape[0]):
+            if A.shape[0] == 0:
+                out[:, i] += D[i, j] * U[:, j]
+                continue
+            num, den = sig.ss2tf(A, B[:, j:j + 1], C[i:i + 1], D[i:i + 1, j:j + 1])
+            out[:, i] += sig.lfilter(np.ravel(num), den, U[:, j])
+    return out
 
 
 def markov_ratio(numerator: ArrayLike, denominator: ArrayLike) -> NDArray[np.float64]:
