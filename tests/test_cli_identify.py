@@ -153,14 +153,13 @@ def _bench_record(path, kp, *, bias=True, n=11, periods=3):
     """The demo's closed-loop PRBS experiment on the virtual hydraulic bench (1500 rpm,
     60 psi, 12 °CA about -14 °CA, P = kp); without the null-duty bias the phase sits at
     its -30 °CA stop (the walkthrough's flat record)."""
-    from vvtlab.experiments._demo import _Bias
     from vvtlab.plants import make_plant
 
     bench = make_plant("hydraulic-bench", rpm=1500, oil_psi=60)
     r = vvtlab.inverse_prbs(n, amplitude=12.0, periods=periods, offset=-14.0)
-    ff = _Bias(float(bench.null_duty(-14.0))) if bias else None
     exp = vvtlab.simulate(bench, kp, r, duration=r.size * DT, dt=DT, rpm=1500,
-                          feedforward=ff, initial_phase=-14.0 if bias else None, seed=0)
+                          bias=float(bench.null_duty(-14.0)) if bias else None,
+                          initial_phase=-14.0 if bias else None, seed=0)
     write_record(path, exp.to_record())
     return path
 

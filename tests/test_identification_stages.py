@@ -13,7 +13,7 @@ import scipy.signal as sig
 import vvtlab
 from vvtlab.identification import (
     CancelRule,
-    GeneralOptions,
+    MarkovOptions,
     PrbsOptions,
     dc_gain,
     estimate_markov,
@@ -60,12 +60,13 @@ def test_option_groups_equal_todays_keywords():
     y = sig.lfilter([0, 0.1], [1, -0.9], u) + 0.01 * rng.standard_normal(3000)
     a = identify(u, y, dt=DT, markov=20, order=1, arx_order=12, n_markov=200)
     b = identify(u, y, dt=DT, markov=20, order=1,
-                 general=GeneralOptions(arx_order=12, n_markov=200))
+                 estimator=MarkovOptions(arx_order=12, n_markov=200))
     np.testing.assert_allclose(a.markov, b.markov, rtol=0, atol=0)
-    assert GeneralOptions().arx_for(None) == 10 and GeneralOptions().fir_for(60) == 300
-    with pytest.raises(ValueError, match="either as keywords or inside GeneralOptions"):
+    assert MarkovOptions().arx_for(None, 3000, 1, 1) == 14  # round(3000^(1/3))
+    assert MarkovOptions().fir_for(60) == 300
+    with pytest.raises(ValueError, match="either as keywords or inside MarkovOptions"):
         identify(u, y, dt=DT, markov=20, order=1, arx_order=3,
-                 general=GeneralOptions(arx_order=12))
+                 estimator=MarkovOptions(arx_order=12))
     with pytest.raises(ValueError, match="discard_periods must be an integer >= 0"):
         PrbsOptions(discard_periods=-1)
     with pytest.raises(ValueError, match="cancel_tol must be a positive number"):

@@ -9,13 +9,14 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vvtlab._validate import check_number
 from vvtlab.design._errors import (
     OCCInfeasibleError,
     OCCNotConvergedError,
     RiccatiError,
 )
 from vvtlab.design._lqg import LQGDesign, lqg, regulator_gain, riccati_covariances
-from vvtlab.design._util import is_discrete, plant_matrices
+from vvtlab.design._util import is_discrete, plant_matrices, signal_labels
 
 __all__ = [
     "Integrator",
@@ -106,6 +107,16 @@ class OCCDesign:
     def q(self) -> Array:
         """The output weights ``diag(Q)``, shape (ny,)."""
         return np.diag(self.Q).copy()
+
+    def __repr__(self) -> str:
+        from vvtlab.design._summary import occ_summary
+
+        return occ_summary(self).text()
+
+    def _repr_html_(self) -> str:
+        from vvtlab.design._summary import occ_summary
+
+        return occ_summary(self).html()
 
 
 def _aug_labels(plant: control.StateSpace, extra: list[str]) -> list[str]:
@@ -209,8 +220,7 @@ def _loop_controller(d: LQGDesign, integrator: str, nu: int) -> control.StateSpa
     B = np.vstack([-d.F, np.zeros((nu, nm))])
     C = np.hstack([G1, np.eye(nu)])
     return control.ss(A, B, C, np.zeros((nu, nm)), d.dt,
-                      inputs=[f"e[{i}]" for i in range(nm)],
-                      outputs=[f"u[{i}]" for i in range(nu)],
+                      inputs=signal_labels("e", nm), outputs=signal_labels("u", nu),
                       states=[*[f"xc[{i}]" for i in range(na)], *[f"xi[{i}]" for i in range(nu)]])
 
 
@@ -354,10 +364,8 @@ def occ(plant: control.StateSpace, *, ybar: ArrayLike, W: ArrayLike, V: ArrayLik
     """
     if integrator not in _INTEGRATORS:
         raise ValueError(f"integrator must be one of {_INTEGRATORS}, got {integrator!r}")
-    if not (isinstance(kappa, (int, float)) and np.isfinite(kappa) and kappa > 0):
-        raise ValueError(f"kappa must be a positive finite number, got {kappa!r}")
-    if not (isinstance(tol, (int, float)) and 0 < tol < 1):
-        raise ValueError(f"tol must be in (0, 1), got {tol!r}")
+    kappa = check_number(kappa, "kappa", lo=0, lo_open=True, what="a positive number")
+    tol = check_number(tol, "tol", lo=0, lo_open=True, hi=1, what="a number")
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
     if not q_max_ratio > 1:

@@ -4,8 +4,12 @@ Entry point
 -----------
 identify, Identification
     Data -> Markov parameters -> q-Markov COVER -> open-loop plant -> d2c.
-PrbsOptions, GeneralOptions, CancelRule, OrderSelection
-    Option groups with named defaults.
+identify_record, label_identification
+    The same from a ``Record`` or ``control.TimeResponseData`` by channel name; models
+    carry the signal names (plant ``u -> phase``, controller ``e -> u``).
+PrbsOptions, MarkovOptions, CancelRule, OrderSelection
+    Option groups with named defaults (PRBS estimator, Markov-estimate lengths,
+    cancellation rule, order selection).
 OrderChoice, OrderScore, ResponseBand
     Order selection report; uncertainty band from per-period PRBS estimates.
 
@@ -30,6 +34,13 @@ qmarkov_cover, CoverRealization, suggest_order
     q-Markov COVER with data-matrix eigenvalues and largest-gap order.
 open_loop_from_closed_loop, as_controller
     General (2.10), controller (2.11 / 3.2) and compensator (2.12) setups.
+
+General inputs and validation
+-----------------------------
+GeneralOptions, default_arx_order
+    Stability step and prediction-error refinement of ``method="general"``.
+compare, Comparison, resid, ResidualAnalysis
+    Fit % (simulation or one-step prediction) and residual tests on data.
 
 Model tools
 -----------
@@ -62,6 +73,11 @@ Choices made (and where they are documented)
 - ``method="auto"`` (:func:`estimate_markov`): the exact periodic estimator where it is
   exact (PRBS, fast output or a regular slow output visiting every residue), the
   multi-rate FIR least squares otherwise (irregular tick spacing, missing residues).
+- ``method="general"`` (:class:`GeneralOptions`): OKID order from the record length;
+  a stable model unless the OKID Markov parameters grow (unstable COVER poles
+  reflected, else a warning); simulation-error refinement (stable) or one-step
+  prediction-error refinement in innovation form (unstable plant, gain in
+  ``Identification.predictor_gain``); the deviation model (means removed).
 - Continuous controllers are discretized by Tustin (``controller_discretization``)
   for approach (a); approach (b) solves with the continuous controller.
 """
@@ -69,7 +85,9 @@ Choices made (and where they are documented)
 from vvtlab.identification._band import ResponseBand
 from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
+from vvtlab.identification._general import GeneralOptions, default_arx_order
 from vvtlab.identification._identify import Identification, identify
+from vvtlab.identification._labels import identify_record, label_identification
 from vvtlab.identification._lti import (
     balanced_truncation,
     cancel_pole_zero,
@@ -90,7 +108,7 @@ from vvtlab.identification._markov import (
 )
 from vvtlab.identification._options import (
     CancelRule,
-    GeneralOptions,
+    MarkovOptions,
     OrderSelection,
     PrbsOptions,
 )
@@ -103,31 +121,39 @@ from vvtlab.identification._stages import (
     markov_ratio,
     open_loop,
 )
+from vvtlab.identification._validation import Comparison, ResidualAnalysis, compare, resid
 
 __all__ = [
     "CancelRule",
+    "Comparison",
     "CoverRealization",
     "GeneralOptions",
     "Identification",
     "MarkovEstimate",
+    "MarkovOptions",
     "OpenLoop",
     "OrderChoice",
     "OrderScore",
     "OrderSelection",
     "PrbsOptions",
+    "ResidualAnalysis",
     "ResponseBand",
     "as_controller",
     "balanced_truncation",
     "cancel_pole_zero",
     "command_from_controller",
+    "compare",
     "d2c",
     "dc_gain",
+    "default_arx_order",
     "estimate_markov",
     "event_ticks",
     "fit_percent",
     "frequency_response",
     "held_output",
     "identify",
+    "identify_record",
+    "label_identification",
     "markov_general",
     "markov_prbs",
     "markov_ratio",
@@ -137,6 +163,7 @@ __all__ = [
     "open_loop_from_closed_loop",
     "qmarkov_cover",
     "remove_mode",
+    "resid",
     "siso_zeros",
     "suggest_order",
 ]

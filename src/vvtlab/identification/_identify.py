@@ -19,11 +19,13 @@ from vvtlab.identification._band import ResponseBand, response_band
 from vvtlab.identification._checks import command_check, output_checks
 from vvtlab.identification._closedloop import as_controller
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover
+from vvtlab.identification._general import GeneralOptions, refine_general
+from vvtlab.identification._labels import label_identification, signal_names
 from vvtlab.identification._lti import dc_gain
 from vvtlab.identification._markov import MarkovEstimate, _as_2d, _check_dt
 from vvtlab.identification._options import (
     CancelRule,
-    GeneralOptions,
+    MarkovOptions,
     OrderSelection,
     PrbsOptions,
 )
@@ -110,6 +112,9 @@ class Identification:
         more steady periods, each visiting every residue; SISO).
     command_estimate : MarkovEstimate or None
         ``r -> u`` estimate of the ``"command"`` loop method.
+    predictor_gain : ndarray or None
+        Gain ``K`` of the one-step predictor (innovation form) when the general
+        estimator refined the model on the prediction error (unstable plant).
     """
 
     model: control.StateSpace
@@ -134,6 +139,17 @@ class Identification:
     order_choice: OrderChoice | None = None
     band: ResponseBand | None = None
     command_estimate: MarkovEstimate | None = None
+    predictor_gain: NDArray[np.float64] | None = None
+
+    def __repr__(self) -> str:
+        from vvtlab.identification._summary import identification_summary
+
+        return identification_summary(self).text()
+
+    def _repr_html_(self) -> str:
+        from vvtlab.identification._summary import identification_summary
+
+        return identification_summary(self).html()
 
 
 def _int_arg(x: object, name: str, lo: int) -> int:
@@ -147,9 +163,9 @@ def _choice(x: object, name: str, allowed: tuple[str, ...]) -> None:
         raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {x!r}")
 
 
-def _options(prbs: PrbsOptions | None, general: GeneralOptions | None,
+def _options(prbs: PrbsOptions | None, estimator: MarkovOptions | None,
              cancel: bool | CancelRule, legacy: dict[str, object]
-             ) -> tuple[PrbsOptions, GeneralOptions, CancelRule]:
+             ) -> tuple[PrbsOptions, MarkovOptions, CancelRule]:
     """Option groups from the grouped arguments or from today's keywords (not both)."""
     def pick(group: object, cls: type, keys: dict[str, str]) -> object:
         given = {f: legacy[k] for k, f in keys.items() if legacy[k] is not None}
@@ -165,7 +181,7 @@ def _options(prbs: PrbsOptions | None, general: GeneralOptions | None,
 
     p = pick(prbs, PrbsOptions, {"discard_periods": "discard_periods",
                                   "output_offset": "output_offset"})
-    g = pick(general, GeneralOptions, {"arx_order": "arx_order", "n_markov": "n_markov"})
+    g = pick(estimator, MarkovOptions, {"arx_order": "arx_order", "n_markov": "n_markov"})
     if isinstance(cancel, CancelRule):
         rule = cancel
     elif isinstance(cancel, bool):
@@ -173,7 +189,7 @@ def _options(prbs: PrbsOptions | None, general: GeneralOptions | None,
                           float(legacy["cancel_rtol"]))  # type: ignore[arg-type]
     else:
         raise TypeError(f"cancel must be True, False or a CancelRule, got {cancel!r}")
-    assert isinstance(p, PrbsOptions) and isinstance(g, GeneralOptions)
+    assert isinstance(p, PrbsOptions) and isinstance(g, MarkovOptions)
     return p, g, rule
 
 
@@ -192,7 +208,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
              output_mode: Literal["samples", "held"] = "samples",
              feedthrough: bool = True, command: ArrayLike | None = None,
              loop_method: Literal["auto", "formula", "command"] = "auto",
-             prbs: PrbsOptions | None = None, general: GeneralOptions | None = None,
+             prbs: PrbsOptions | None = None, estimator: MarkovOptions | None = None,
+             general: GeneralOptions | None = None,
              order_selection: OrderSelection | None = None,
              ) -> Identification:
     """Identify a fast-rate plant model from (closed-loop, multi-rate) data.
@@ -249,7 +266,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
     discard_periods : int, optional
         PRBS periods dropped as transient (default 1 when at least two).
     arx_order : int, optional
-        ARX order (``"general"``, default ``max(2 order, 10)``) or FIR length
+        ARX order (``"general"``, default from the record length,
+        :func:`~vvtlab.identification.default_arx_order`) or FIR length
         (``"general"`` with a slow output, default ``max(5 q, 100)``).
     n_markov : int, optional
         Markov parameters estimated and used for the covariances (default: all
@@ -305,9 +323,13 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
         ``"auto"``: ``"command"`` for the controller setup with an
         event-sampled output (``output_mode="samples"``) or a recorded
         ``command``, else ``"formula"``.
-    prbs, general : PrbsOptions, GeneralOptions, optional
+    prbs, estimator : PrbsOptions, MarkovOptions, optional
         Estimator options; the keywords ``discard_periods``, ``output_offset``,
         ``arx_order``, ``n_markov`` are the same fields.
+    general : GeneralOptions, optional
+        Stability enforcement and prediction-error refinement after the COVER
+        step of ``method="general"`` (defaults: :class:`GeneralOptions`; the
+        ``"command"`` loop method realizes the plant without them).
     order_selection : OrderSelection, optional
         Candidates and tolerance of ``order=None``.
 
@@ -362,14 +384,14 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
     q, want = _int_arg(markov, "markov", 2), _order_arg(order)
     if setup in ("controller", "compensator") and controller is None:
         raise ValueError(f"controller is required for setup={setup!r}")
-    popt, gopt, rule = _options(prbs, general, cancel, dict(
+    popt, gopt, rule = _options(prbs, estimator, cancel, dict(
         discard_periods=discard_periods, output_offset=output_offset, arx_order=arx_order,
         n_markov=n_markov, cancel_tol=cancel_tol, cancel_rtol=cancel_rtol))
     U, Y, ticks, cmd, notes = _data(u, y, output_times, command, d, t0, output_mode, setup)
     _check_shapes(setup, U.shape[1], Y.shape[1], q, want)
     route = _route(loop_method, setup, ticks, cmd, approach)
     kw = dict(dt=d, method=method, q=q, order=want, prbs_order=prbs_order, prbs=popt,
-              general=gopt)
+              estimator=gopt)
     st = _markov_stage(U, Y, ticks, cmd, route, setup, controller, controller_discretization,
                        kw)
     notes += st.notes
@@ -382,8 +404,14 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
         notes.append(f"feedthrough=False: estimated M_0 (max |M_0| = "
                      f"{float(np.abs(mk[0]).max()):.3g}) set to 0")
         mk = np.concatenate([np.zeros_like(mk[:1]), mk[1:]])
+    refine = None
+    if route != "command" and st.estimate.method == "general":
+        gen = general if general is not None else GeneralOptions()
+        if not isinstance(gen, GeneralOptions):
+            raise TypeError(f"general: expected a GeneralOptions, got {type(gen).__name__}")
+        refine = (U, Y, ticks, gen, feedthrough)
     real = _Realizer(mk, q, d, route, setup, controller, approach, rule,
-                     controller_discretization, st.controller)
+                     controller_discretization, st.controller, refine)
     first = qmarkov_cover(mk, q, None, dt=d)
     data_dc = _data_dc(mk, setup if route != "command" else "open-loop", controller, d,
                        controller_discretization)
@@ -393,17 +421,19 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
                              order_selection or OrderSelection())
         notes.append(f"order selection: {choice.reason}")
         want = choice.order
-    ol, _, cov = real(want)
+    rz = real(want)
+    ol = rz.open_loop
     G = ol.model
+    notes.extend(rz.notes)
     cont = ol.continuous if ol.continuous is not None else _continuous(G, notes)
     notes.extend(ol.notes)
     closed = None if setup == "open-loop" else (
         control.feedback(G * ol.controller, np.eye(Y.shape[1])) if route == "command"
-        else cov.model)
+        else rz.closed_loop)
     alarms = st.alarms + _model_alarms(G, choice, data_dc)
     for msg in alarms + [n for n in notes if n.startswith("no continuous")]:
         warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=2)
-    return Identification(
+    res = Identification(
         model=G, continuous=cont, markov=mk[:q], singular_values=first.singular_values,
         suggested_order=first.suggested_order, order=want, q=q, closed_loop=closed,
         open_loop_raw=ol.raw, cancelled=ol.cancelled, controller=ol.controller, setup=setup,
@@ -411,7 +441,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
         output_ratio=st.estimate.output_ratio, notes=tuple(notes + alarms),
         loop_method="open-loop" if setup == "open-loop" else route, order_choice=choice,
         band=_band(G, st.estimate, st.command_estimate, route, setup, ol.controller, d, popt),
-        command_estimate=st.command_estimate)
+        command_estimate=st.command_estimate, predictor_gain=rz.gain)
+    return label_identification(res, inputs=signal_names(u), outputs=signal_names(y))
 
 
 def _data(u: ArrayLike, y: ArrayLike, output_times: ArrayLike | None,
@@ -473,22 +504,42 @@ def _markov_stage(U: NDArray[np.float64], Y: NDArray[np.float64],
 
 
 class _Realizer:
-    """``realize(n) -> (OpenLoop, model simulated for the order score, COVER result)``."""
+    """``realize(n) -> _Realized``: COVER of order ``n``, for ``method="general"`` the
+    stability step and refinement (:func:`refine_general`), then the plant."""
 
     def __init__(self, mk: NDArray[np.float64], q: int, dt: float, route: str, setup: str,
                  controller: object, approach: Literal["a", "b"], rule: CancelRule,
-                 how: Literal["tustin", "zoh"], Kd: control.StateSpace | None) -> None:
+                 how: Literal["tustin", "zoh"], Kd: control.StateSpace | None,
+                 refine: tuple[NDArray[np.float64], NDArray[np.float64],
+                               NDArray[np.int64] | None, GeneralOptions, bool] | None
+                 ) -> None:
         self.args = (mk, q, dt, route, setup, controller, approach, rule, how, Kd)
+        self.refine = refine
 
-    def __call__(self, n: int | None) -> tuple[OpenLoop, control.StateSpace, CoverRealization]:
+    def __call__(self, n: int | None) -> _Realized:
         mk, q, dt, route, setup, controller, approach, rule, how, Kd = self.args
         cov = qmarkov_cover(mk, q, n, dt=dt)
         if route == "command":
-            return OpenLoop(cov.model, None, None, (), Kd), cov.model, cov
-        ol = open_loop(cov.model, setup, controller,  # type: ignore[arg-type]
-                       approach=approach, cancel=rule,
-                       discretization=how, n_r1=mk.shape[1])
-        return ol, (ol.model if setup == "open-loop" else cov.model), cov
+            return _Realized(OpenLoop(cov.model, None, None, (), Kd), cov.model, cov,
+                             cov.model, None, [])
+        H, gain, more = cov.model, None, list[str]()
+        if self.refine is not None:
+            U, Y, ticks, opts, feedthrough = self.refine
+            H, gain, more = refine_general(H, U, Y, ticks, markov=mk, q=q, options=opts,
+                                           feedthrough=feedthrough)
+        ol = open_loop(H, setup, controller,  # type: ignore[arg-type]
+                       approach=approach, cancel=rule, discretization=how, n_r1=mk.shape[1])
+        return _Realized(ol, ol.model if setup == "open-loop" else H, cov, H, gain, more)
+
+
+@dataclass(frozen=True)
+class _Realized:
+    open_loop: OpenLoop
+    sim_model: control.StateSpace   # simulated for the order score
+    cover: CoverRealization
+    closed_loop: control.StateSpace  # the realized (refined) model of the estimated map
+    gain: NDArray[np.float64] | None
+    notes: list[str]
 
 
 def _pick_order(real: _Realizer, first: CoverRealization, data_dc: float,
@@ -496,8 +547,8 @@ def _pick_order(real: _Realizer, first: CoverRealization, data_dc: float,
                 ticks: NDArray[np.int64] | None, rule: OrderSelection) -> OrderChoice:
     """Score orders ``1..min(max_order, rank, (q - 1) p)`` (:func:`choose_order`)."""
     def score(n: int) -> tuple[control.StateSpace, float, float]:
-        ol, sim_model, _ = real(n)
-        return (ol.model, *simulated_fit(sim_model, sim_in, Y, ticks))
+        rz = real(n)
+        return (rz.open_loop.model, *simulated_fit(rz.sim_model, sim_in, Y, ticks))
 
     sv = first.singular_values
     rank = int(np.sum(sv > 1e-13 * max(float(sv[0]), 1e-300)))

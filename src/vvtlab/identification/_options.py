@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["CancelRule", "GeneralOptions", "OrderSelection", "PrbsOptions"]
+__all__ = ["CancelRule", "MarkovOptions", "OrderSelection", "PrbsOptions"]
 
 
 def _check_int(x: object, name: str, lo: int, *, none_ok: bool = True) -> None:
@@ -54,26 +54,26 @@ class PrbsOptions:
         _check_pos(self.band_coverage, "band_coverage")
 
 
-#: Named defaults of the general (OKID / ARX / multi-rate FIR) estimator.
-ARX_ORDER_MIN = 10
-ARX_ORDER_PER_STATE = 2
+#: Named defaults of the Markov-estimate lengths of the general estimator.
 FIR_LENGTH_MIN = 100
 FIR_LENGTH_PER_MARKOV = 5
 N_MARKOV_MIN = 500
 N_MARKOV_PER_Q = 3
-ORDER_GUESS = 5
 
 
 @dataclass(frozen=True)
-class GeneralOptions:
-    """Options of the general-input estimator (:func:`markov_general`).
+class MarkovOptions:
+    """Lengths of the general-input Markov estimate (:func:`markov_general`, OKID / ARX).
+
+    The stability step and prediction-error refinement that follow the COVER step
+    of ``method="general"`` are :class:`GeneralOptions`.
 
     Attributes
     ----------
     arx_order : int or None
-        ARX (observer) order for a fast output; ``None``:
-        ``max(ARX_ORDER_PER_STATE * order, ARX_ORDER_MIN)`` = ``max(2 order, 10)``
-        (``order`` taken as ``ORDER_GUESS`` = 5 when it is still to be chosen).
+        ARX (observer) order for a fast output; ``None``: from the record length,
+        :func:`default_arx_order` (``clip(round(N^(1/3)), 10, 40)``, at least
+        ``2 order``).
     fir_length : int or None
         FIR length for a slow (event-sampled) output; ``None``:
         ``max(FIR_LENGTH_PER_MARKOV * q, FIR_LENGTH_MIN)`` = ``max(5 q, 100)``.
@@ -97,11 +97,14 @@ class GeneralOptions:
         if not isinstance(self.offset, bool):
             raise TypeError(f"offset must be True or False, got {self.offset!r}")
 
-    def arx_for(self, order: int | None) -> int:
+    def arx_for(self, order: int | None, n_samples: int, n_inputs: int,
+                n_outputs: int) -> int:
         """ARX order used for a fast output."""
+        from vvtlab.identification._general import default_arx_order
+
         if self.arx_order is not None:
             return int(self.arx_order)
-        return max(ARX_ORDER_PER_STATE * (order or ORDER_GUESS), ARX_ORDER_MIN)
+        return default_arx_order(n_samples, n_inputs, n_outputs, order)
 
     def fir_for(self, q: int) -> int:
         """FIR length used for a slow output."""

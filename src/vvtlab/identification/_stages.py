@@ -28,7 +28,7 @@ from vvtlab.identification._markov import (
     markov_prbs,
     markov_white,
 )
-from vvtlab.identification._options import CancelRule, GeneralOptions, PrbsOptions
+from vvtlab.identification._options import CancelRule, MarkovOptions, PrbsOptions
 from vvtlab.signals import mseq_period
 
 __all__ = ["OpenLoop", "command_from_controller", "estimate_markov", "held_output",
@@ -96,7 +96,7 @@ def _choose_method(U: NDArray[np.float64], ticks: NDArray[np.int64] | None,
 def _estimate(U: NDArray[np.float64], Y: NDArray[np.float64],
               ticks: NDArray[np.int64] | None, *, dt: float, method: str, q: int,
               order: int | None, prbs_order: int | None, prbs: PrbsOptions,
-              general: GeneralOptions, what: str = "") -> MarkovEstimate:
+              estimator: MarkovOptions, what: str = "") -> MarkovEstimate:
     """The estimator stage on arrays already on the fast grid (``ticks`` checked)."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}, got "
@@ -121,15 +121,16 @@ def _estimate(U: NDArray[np.float64], Y: NDArray[np.float64],
         est = markov_prbs(U, Y, dt=dt, prbs_order=prbs_order,
                           discard_periods=prbs.discard_periods, output_ticks=ticks,
                           output_offset=prbs.output_offset)
-        if general.n_markov is not None:
-            est = _truncate(est, int(general.n_markov))
+        if estimator.n_markov is not None:
+            est = _truncate(est, int(estimator.n_markov))
     else:
-        nm = general.n_markov_for(q, N)
+        nm = estimator.n_markov_for(q, N)
         if meth == "white":
             est = markov_white(U, Y, nm, dt=dt, output_ticks=ticks)
         else:
-            lo = general.arx_for(order) if ticks is None else general.fir_for(q)
-            est = markov_general(U, Y, nm, dt=dt, arx_order=lo, offset=general.offset,
+            lo = (estimator.arx_for(order, N, U.shape[1], Y.shape[1]) if ticks is None
+                  else estimator.fir_for(q))
+            est = markov_general(U, Y, nm, dt=dt, arx_order=lo, offset=estimator.offset,
                                  output_ticks=ticks)
     return _with_notes(est, tuple(notes) + est.notes)
 
@@ -186,7 +187,7 @@ def estimate_markov(u: ArrayLike, y: ArrayLike, *, dt: float,
                     method: Method = "auto", prbs_order: int | None = None,
                     markov: int = 60, order: int | None = None,
                     prbs: PrbsOptions | None = None,
-                    general: GeneralOptions | None = None) -> MarkovEstimate:
+                    estimator: MarkovOptions | None = None) -> MarkovEstimate:
     """Markov parameters of ``u -> y`` at the fast rate, estimator chosen from the data.
 
     Parameters
@@ -215,10 +216,10 @@ def estimate_markov(u: ArrayLike, y: ArrayLike, *, dt: float,
         PRBS order of the excitation (checked; detected when omitted).
     markov : int, optional
         Number of Markov parameters that will be matched (``q``); sets the
-        general estimator's default lengths (:class:`GeneralOptions`).
+        general estimator's default lengths (:class:`MarkovOptions`).
     order : int, optional
         Model order, for the default ARX order.
-    prbs, general : PrbsOptions, GeneralOptions, optional
+    prbs, estimator : PrbsOptions, MarkovOptions, optional
         Estimator options (named defaults).
 
     Returns
@@ -239,7 +240,7 @@ def estimate_markov(u: ArrayLike, y: ArrayLike, *, dt: float,
     q = _pos_int(markov, "markov", 2)
     est = _estimate(U, Y, ticks, dt=d, method=method, q=q, order=order,
                     prbs_order=prbs_order, prbs=prbs or PrbsOptions(),
-                    general=general or GeneralOptions())
+                    estimator=estimator or MarkovOptions())
     return _with_notes(est, tuple(notes) + est.notes)
 
 
