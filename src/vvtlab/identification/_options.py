@@ -75,8 +75,8 @@ class MarkovOptions:
         :func:`default_arx_order` (``clip(round(N^(1/3)), 10, 40)``, at least
         ``2 order``).
     fir_length : int or None
-        FIR length for a slow (event-sampled) output; ``None``:
-        ``max(FIR_LENGTH_PER_MARKOV * q, FIR_LENGTH_MIN)`` = ``max(5 q, 100)``.
+        FIR length for a slow (event-sampled) output; ``None``: ``arx_order`` if
+        given, else ``max(FIR_LENGTH_PER_MARKOV * q, FIR_LENGTH_MIN)`` = ``max(5 q, 100)``.
     n_markov : int or None
         Markov parameters estimated (and used for the COVER covariances);
         ``None``: ``max(N_MARKOV_PER_Q * q, N_MARKOV_MIN)`` = ``max(3 q, 500)``,
@@ -107,9 +107,12 @@ class MarkovOptions:
         return default_arx_order(n_samples, n_inputs, n_outputs, order)
 
     def fir_for(self, q: int) -> int:
-        """FIR length used for a slow output."""
+        """FIR length used for a slow output (``arx_order`` when only that is given, as
+        the ``identify(arx_order=...)`` keyword always meant)."""
         if self.fir_length is not None:
             return int(self.fir_length)
+        if self.arx_order is not None:
+            return int(self.arx_order)
         return max(FIR_LENGTH_PER_MARKOV * q, FIR_LENGTH_MIN)
 
     def n_markov_for(self, q: int, n_samples: int) -> int:

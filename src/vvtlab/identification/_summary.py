@@ -64,4 +64,7 @@ def identification_summary(res: Identification) -> Summary:
         rows.append(("Markov fit", f"{fit:.2f} % of the {res.q} estimated parameters"))
     if res.cancelled:
         rows.append(("cancelled", f"{len(res.cancelled)} near pole/zero pair(s)"))
-    return Summary("Identification", tuple(rows), tuple(res.notes))
+    if res.loop_method == "command":
+        rows.append(("loop method", "command (plant from r -> y and r -> u)"))
+    short = tuple(n if len(n) <= 100 else n[:99] + "…" for n in res.notes)  # full: .notes
+    return Summary("Identification", tuple(rows), short)
