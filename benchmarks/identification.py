@@ -14,6 +14,8 @@ Run:  .venv/bin/python benchmarks/identification.py [--full] [--repeat 3] [--see
    noise draws), DC-gain error and pole error of the order-1 model.
    ``control.markov`` holds an N x m float64 matrix (and copies), so its N = 1e6,
    m = 60 run (~1.1 GB) only runs with ``--full`` and m = 300 (~5.7 GB) never.
+   Repeated at N = 1e5 with sigma = 0.001, where control.markov's truncation bias
+   (the impulse response beyond m lags) and not the noise sets its error.
 2. DaISy flexible robot arm (measured data, first 600 samples identify, rest
    validate; fits from a simulation of the whole record from rest): vvtlab's
    general-input estimator (OKID/ARX, order 10) + COVER (q = 30) against
@@ -54,15 +56,16 @@ def _orders_for(N: int) -> tuple[int, int]:
     return PRBS_ORDER, max(2, N // (2 * (2 ** PRBS_ORDER - 1)))
 
 
-def part1(Ns: list[int], repeat: int, full: bool, seeds: int = 5) -> None:
+def part1(Ns: list[int], repeat: int, full: bool, seeds: int = 5, noise: float = 0.01,
+          explain: bool = True) -> None:
     g = control.c2d(control.ss(control.tf([1.0], [0.3, 1.0])), DT)
     a, b = float(g.A[0, 0]), float(g.B[0, 0])
     c = float(g.C[0, 0])
     q = 60
     M_true = np.array([0.0] + [c * a ** (k - 1) * b for k in range(1, q)])
     pole = a
-    print("1. G1 = 1/(0.3 s + 1) at 5 ms, order-11 inverse PRBS, output noise 0.01; q = 60, "
-          f"order 1; Markov err: mean over {seeds} noise draws")
+    print(f"\n1. G1 = 1/(0.3 s + 1) at 5 ms, order-11 inverse PRBS, output noise {noise:g}; "
+          f"q = 60, order 1; Markov err: mean over {seeds} noise draws")
     hdr = (f"{'N':>9} {'PRBS':>6} {'tool':<34} {'time s':>9} {'Markov err':>11} "
            f"{'DC err':>9} {'pole err':>9}")
     print(hdr)
@@ -71,7 +74,7 @@ def part1(Ns: list[int], repeat: int, full: bool, seeds: int = 5) -> None:
         n, per = _orders_for(N)
         u = vvtlab.inverse_prbs(n, periods=per)
         y0 = sig.lfilter([0.0, c * b], [1.0, -a], u)
-        ys = [y0 + 0.01 * np.random.default_rng(2026 + i).standard_normal(u.size)
+        ys = [y0 + noise * np.random.default_rng(2026 + i).standard_normal(u.size)
               for i in range(seeds)]
         y = ys[0]
         Nn = u.size
@@ -112,6 +115,8 @@ def part1(Ns: list[int], repeat: int, full: bool, seeds: int = 5) -> None:
             tc, (mc, Hc) = best_of(run_control, repeat)
             Hs = [Hc] + [run_control(y=yi)[1] for yi in ys[1:]]
             _row(Nn, n, label, tc, [h[:q] for h in Hs], M_true, mc, pole)
+    if not explain:
+        return
     print("   Markov err: max |M_k - M_k,true| / max |M_true| over k < 60.  control.markov fits "
           "an FIR of length m by least squares\n   over all N samples (bias from the tail "
           "beyond m); vvtlab averages the steady-state PRBS periods after discarding\n"
@@ -240,6 +245,10 @@ def main() -> None:
     args = ap.parse_args()
     Ns = [int(float(x)) for x in args.sizes.split(",")]
     part1(Ns, max(1, args.repeat), args.full, max(1, args.seeds))
+    # where the exactness shows: a tenth of the noise, control.markov's truncation bias
+    # (the impulse response beyond m lags) dominates its error
+    part1([100000], max(1, args.repeat), args.full, max(1, args.seeds), noise=0.001,
+          explain=False)
     part2(max(1, args.repeat))
     part3()
 
