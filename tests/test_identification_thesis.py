@@ -398,10 +398,10 @@ def test_hil_1800_rpm_events_between_ticks():
 
 
 @pytest.mark.parametrize("rpm", [1000, 1500, 1800, 2000])
-@pytest.mark.parametrize("periods", [2, 4])
+@pytest.mark.parametrize("periods", [2, 3, 4])
 def test_hil_jittered_events_default_call_identifies(rpm, periods):
     """Real event timing: every crank event a random fraction of a 5 ms tick late
-    (uniform in [0, 1) tick, seeded), random first-event phase, 2 or 4 order-11
+    (uniform in [0, 1) tick, seeded), random first-event phase, 2 to 4 order-11
     inverse-PRBS periods.  The default call picks the robust estimator (irregular
     tick spacing, says why in notes) and the consistent loop method, and gets DC
     within 3 % and |G| within 5 % of (3.25) from 0.05 to 2 Hz; with 2 % output noise
