@@ -16,7 +16,15 @@ from vvtlab._lazy import lazy_exports
 
 if TYPE_CHECKING:
     from vvtlab.design import OCCDesign, discretize, lqg, occ
-    from vvtlab.identification import Identification, compare, identify, resid
+    from vvtlab.identification import (
+        Identification,
+        compare,
+        estimate_markov,
+        identify,
+        open_loop,
+        qmarkov_cover,
+        resid,
+    )
     from vvtlab.io import EventChannel, Record, load_model, read_record, save_model, write_record
     from vvtlab.signals import inverse_prbs, mseq, prbs
     from vvtlab.simulation import SimulationResult, simulate
@@ -32,13 +40,16 @@ __all__ = [
     "__version__",
     "compare",
     "discretize",
+    "estimate_markov",
     "identify",
     "inverse_prbs",
     "load_model",
     "lqg",
     "mseq",
     "occ",
+    "open_loop",
     "prbs",
+    "qmarkov_cover",
     "read_record",
     "resid",
     "save_model",
@@ -48,7 +59,8 @@ __all__ = [
 
 __getattr__, __dir__ = lazy_exports(__name__, {
     "vvtlab.design": ("OCCDesign", "discretize", "lqg", "occ"),
-    "vvtlab.identification": ("Identification", "compare", "identify", "resid"),
+    "vvtlab.identification": ("Identification", "compare", "estimate_markov", "identify",
+                              "open_loop", "qmarkov_cover", "resid"),
     "vvtlab.io": ("EventChannel", "Record", "load_model", "read_record", "save_model",
                   "write_record"),
     "vvtlab.signals": ("inverse_prbs", "mseq", "prbs"),

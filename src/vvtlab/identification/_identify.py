@@ -1,8 +1,13 @@
-"""``identify``: Markov parameters -> q-Markov COVER -> closed-loop to open-loop -> d2c."""
+"""``identify``: Markov parameters -> q-Markov COVER -> closed-loop to open-loop -> d2c.
+
+A short composition of the stages in :mod:`._stages` (estimate_markov, markov_ratio,
+open_loop), :mod:`._order` (order selection) and :mod:`._band` (uncertainty band).
+"""
 
 from __future__ import annotations
 
 import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Literal
 
@@ -10,27 +15,41 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
-from vvtlab.identification._cover import qmarkov_cover
-from vvtlab.identification._general import GeneralOptions, default_arx_order, refine_general
+from vvtlab.identification._band import ResponseBand, response_band
+from vvtlab.identification._checks import command_check, output_checks
+from vvtlab.identification._closedloop import as_controller
+from vvtlab.identification._cover import CoverRealization, qmarkov_cover
+from vvtlab.identification._general import GeneralOptions, refine_general
 from vvtlab.identification._labels import label_identification, signal_names
-from vvtlab.identification._lti import cancel_pole_zero, d2c, minimal_realization
-from vvtlab.identification._markov import (
-    MarkovEstimate,
-    _as_2d,
-    _check_dt,
-    _detect_prbs,
-    event_ticks,
-    markov_general,
-    markov_prbs,
-    markov_white,
+from vvtlab.identification._lti import dc_gain
+from vvtlab.identification._markov import MarkovEstimate, _as_2d, _check_dt
+from vvtlab.identification._options import (
+    CancelRule,
+    MarkovOptions,
+    OrderSelection,
+    PrbsOptions,
+)
+from vvtlab.identification._order import OrderChoice, choose_order, simulated_fit
+from vvtlab.identification._stages import (
+    METHODS,
+    OpenLoop,
+    _continuous,
+    _estimate,
+    command_from_controller,
+    fast_ticks,
+    held_output,
+    markov_ratio,
+    open_loop,
 )
 
 __all__ = ["Identification", "identify"]
 
 SETUPS = ("open-loop", "general", "controller", "compensator")
-METHODS = ("auto", "prbs", "white", "general")
 APPROACHES = ("a", "b")
+LOOP_METHODS = ("auto", "formula", "command")
+#: Plant Markov parameters computed by the "command" loop method (the recursion of
+#: markov_ratio costs L^2): 4096 lags = 20 s at 5 ms.
+RATIO_LAGS = 4096
 
 
 @dataclass(frozen=True)
@@ -48,19 +67,22 @@ class Identification:
         the continuous-time plant solved directly; ``None`` when no real
         continuous equivalent exists (reason in ``notes``).
     markov : ndarray, shape (q, p, m)
-        The ``q`` Markov parameters matched (of the closed-loop map for a
-        closed-loop setup).
+        The ``q`` Markov parameters matched: of the closed-loop map for the
+        ``"formula"`` loop method, of the plant for ``"command"`` and
+        ``"open-loop"``.
     singular_values : ndarray
         Eigenvalues of the COVER data matrix, decreasing (order selection).
     suggested_order : int
         Order at the largest gap of ``singular_values``.
     order : int
-        Order of the identified (closed-loop for closed-loop setups) model.
+        Order of the realized model (the closed-loop model for the
+        ``"formula"`` loop method, the plant for ``"command"``).
     q : int
         Number of Markov parameters matched.
     closed_loop : control.StateSpace or None
         Identified discrete closed-loop model ``H`` (``[H1 H2]`` for the
-        general setup) when a closed-loop setup was used.
+        general setup); for ``"command"`` the loop of ``model`` and the
+        controller at the fast rate.
     open_loop_raw : control.StateSpace or None
         The plant straight from the closed-loop-to-open-loop formula, before
         pole/zero cancellation (shows the thesis's PI phenomenon, §2.4.5).
@@ -73,11 +95,23 @@ class Identification:
     dt : float
         Fast sample period, s.
     estimate : MarkovEstimate
-        The full Markov-parameter estimate (all lags, PRBS details).
+        The Markov-parameter estimate of the input-to-output map (all lags,
+        PRBS details, the estimator choice in its ``notes``).
     output_ratio : int or None
         Output period in fast ticks for a regular slow output.
     notes : tuple of str
         Choices and warnings.
+    loop_method : str
+        ``"formula"`` (setup formula on the closed-loop model), ``"command"``
+        (two-stage: plant Markov parameters from ``r -> y`` and ``r -> u``) or
+        ``"open-loop"``.
+    order_choice : OrderChoice or None
+        Candidates' scores and the reason, when ``order`` was chosen.
+    band : ResponseBand or None
+        Uncertainty band of ``|G|`` from the per-period PRBS estimates (two or
+        more steady periods, each visiting every residue; SISO).
+    command_estimate : MarkovEstimate or None
+        ``r -> u`` estimate of the ``"command"`` loop method.
     predictor_gain : ndarray or None
         Gain ``K`` of the one-step predictor (innovation form) when the general
         estimator refined the model on the prediction error (unstable plant).
@@ -101,6 +135,10 @@ class Identification:
     estimate: MarkovEstimate
     output_ratio: int | None
     notes: tuple[str, ...]
+    loop_method: str = "formula"
+    order_choice: OrderChoice | None = None
+    band: ResponseBand | None = None
+    command_estimate: MarkovEstimate | None = None
     predictor_gain: NDArray[np.float64] | None = None
 
     def __repr__(self) -> str:
@@ -120,20 +158,59 @@ def _int_arg(x: object, name: str, lo: int) -> int:
     return int(x)
 
 
-def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int | None,
+def _choice(x: object, name: str, allowed: tuple[str, ...]) -> None:
+    if x not in allowed:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {x!r}")
+
+
+def _options(prbs: PrbsOptions | None, estimator: MarkovOptions | None,
+             cancel: bool | CancelRule, legacy: dict[str, object]
+             ) -> tuple[PrbsOptions, MarkovOptions, CancelRule]:
+    """Option groups from the grouped arguments or from today's keywords (not both)."""
+    def pick(group: object, cls: type, keys: dict[str, str]) -> object:
+        given = {f: legacy[k] for k, f in keys.items() if legacy[k] is not None}
+        if group is not None:
+            if not isinstance(group, cls):
+                raise TypeError(f"{cls.__name__.lower()}: expected a {cls.__name__}, got "
+                                f"{type(group).__name__}")
+            if given:
+                raise ValueError(f"give {', '.join(k for k in keys if legacy[k] is not None)} "
+                                 f"either as keywords or inside {cls.__name__}, not both")
+            return group
+        return cls(**given)
+
+    p = pick(prbs, PrbsOptions, {"discard_periods": "discard_periods",
+                                  "output_offset": "output_offset"})
+    g = pick(estimator, MarkovOptions, {"arx_order": "arx_order", "n_markov": "n_markov"})
+    if isinstance(cancel, CancelRule):
+        rule = cancel
+    elif isinstance(cancel, bool):
+        rule = CancelRule(cancel, float(legacy["cancel_tol"]),  # type: ignore[arg-type]
+                          float(legacy["cancel_rtol"]))  # type: ignore[arg-type]
+    else:
+        raise TypeError(f"cancel must be True, False or a CancelRule, got {cancel!r}")
+    assert isinstance(p, PrbsOptions) and isinstance(g, MarkovOptions)
+    return p, g, rule
+
+
+def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
+             order: int | Literal["auto"] | None,
              output_times: ArrayLike | None = None,
              setup: Literal["open-loop", "general", "controller", "compensator"] = "open-loop",
              controller: object = None, prbs_order: int | None = None,
              method: Literal["auto", "prbs", "white", "general"] = "auto",
              t0: float = 0.0, discard_periods: int | None = None,
              arx_order: int | None = None, n_markov: int | None = None,
-             approach: Literal["a", "b"] = "a", cancel: bool = True,
+             approach: Literal["a", "b"] = "a", cancel: bool | CancelRule = True,
              cancel_tol: float = 0.05, cancel_rtol: float = 0.1,
              controller_discretization: Literal["tustin", "zoh"] = "tustin",
              output_offset: float | None = None,
              output_mode: Literal["samples", "held"] = "samples",
-             feedthrough: bool = True,
+             feedthrough: bool = True, command: ArrayLike | None = None,
+             loop_method: Literal["auto", "formula", "command"] = "auto",
+             prbs: PrbsOptions | None = None, estimator: MarkovOptions | None = None,
              general: GeneralOptions | None = None,
+             order_selection: OrderSelection | None = None,
              ) -> Identification:
     """Identify a fast-rate plant model from (closed-loop, multi-rate) data.
 
@@ -150,9 +227,15 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
         Fast (input) sample period, s (0.005 on the VVT setups).
     markov : int
         ``q``, the number of Markov parameters matched (thesis Table 2-4).
-    order : int or None
-        Order of the identified (closed-loop) model; ``None`` takes the
-        suggested order (largest gap of the singular values).
+    order : int, None or "auto"
+        Order of the realized model (the closed-loop model for the
+        ``"formula"`` loop method, as in thesis Table 2-4; the plant for
+        ``"command"``).  ``None`` / ``"auto"``: every order up to
+        ``order_selection.max_order`` is realized and scored by the fit of the
+        recorded output; the chosen one is stable, has the data's DC sign and
+        is the singular-value-gap order when that fits within the tolerance of
+        the best, else the smallest such order (``order_choice`` has the
+        scores).  At most ``(markov - 1) p`` and the data matrix's rank.
     output_times : array_like, shape (K,), optional
         Output sample times in s (event-based or slow output).  Each sample is
         assigned to the fast tick ``ceil((t - t0)/dt)`` at which the controller
@@ -170,8 +253,12 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
     method : {"auto", "prbs", "white", "general"}
         Markov estimator: exact periodic PRBS, white-noise correlation, or
         OKID / ARX least squares (FIR least squares for a slow output).
-        ``"auto"``: ``"prbs"`` when ``prbs_order`` is given or a single input
-        is detected to be a PRBS, else ``"general"``.  The general setup can use
+        ``"auto"`` looks at the record (:func:`estimate_markov`): the exact
+        periodic estimator for a PRBS with a fast output or a regular slow
+        output visiting every residue, the robust general estimator otherwise
+        (irregular tick spacing, missing residues, other inputs); the choice
+        and the reason are in ``notes``.  Forcing ``"prbs"`` where it is biased
+        warns and names the reason.  The general setup can use
         ``"prbs"`` with ``r1`` an inverse and ``r2`` a plain PRBS of the same
         order (separated exactly on odd/even harmonics, :func:`markov_prbs`).
     t0 : float, optional
@@ -188,7 +275,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
     approach : {"a", "b"}, optional
         §2.4.1: (a) solve for the plant in discrete time, then d2c; (b) d2c the
         closed-loop model, then solve in continuous time (the thesis's choice).
-    cancel : bool, optional
+    cancel : bool or CancelRule, optional
         Remove near-cancelling pole/zero pairs after the closed-loop-to-
         open-loop step (SISO: :func:`cancel_pole_zero`; MIMO: only
         uncontrollable/unobservable states, :func:`minimal_realization`).
@@ -209,7 +296,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
         closed loop the controller acts on the held signal, so ``"held"`` is
         the output the closed-loop-to-open-loop formulas are consistent with;
         ``"samples"`` yields a plant whose extra lag is only a few ms (see
-        tests/test_identification_thesis.py).
+        tests/test_identification_thesis.py).  With ``"samples"`` the
+        controller setup uses the ``"command"`` loop method by default.
 
     feedthrough : bool, optional
         ``False`` states that the identified map has no direct feedthrough
@@ -218,9 +306,32 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
         tick) is set to zero before the realization, so the model is strictly
         proper, as LQG/OCC design (thesis eq. 3.13) needs.  Default ``True``
         keeps the estimate.
+
+    command : array_like, shape (N,) or (N, m), optional
+        The recorded command ``u`` on the fast grid (controller setup).  It is
+        checked against ``K(r - y)`` from ``controller`` (a warning names a
+        disagreement, e.g. a loop run with another gain) and used by the
+        ``"command"`` loop method instead of the reconstructed command.
+    loop_method : {"auto", "formula", "command"}, optional
+        Closed-loop to open-loop.  ``"formula"``: realize ``H`` and apply the
+        setup formula (eq. 2.10-2.12).  ``"command"`` (controller setup): the
+        plant's Markov parameters from those of ``r -> y`` and ``r -> u``
+        (:func:`markov_ratio`), ``u`` the recorded command or ``K(r - y_held)``
+        with the held output the controller saw; consistent for an
+        event-sampled output, where the formula mixes the sampled output with
+        the held feedback (4 % DC error at 1000 rpm on the HIL loop).
+        ``"auto"``: ``"command"`` for the controller setup with an
+        event-sampled output (``output_mode="samples"``) or a recorded
+        ``command``, else ``"formula"``.
+    prbs, estimator : PrbsOptions, MarkovOptions, optional
+        Estimator options; the keywords ``discard_periods``, ``output_offset``,
+        ``arx_order``, ``n_markov`` are the same fields.
     general : GeneralOptions, optional
         Stability enforcement and prediction-error refinement after the COVER
-        step of ``method="general"`` (defaults: :class:`GeneralOptions`).
+        step of ``method="general"`` (defaults: :class:`GeneralOptions`; the
+        ``"command"`` loop method realizes the plant without them).
+    order_selection : OrderSelection, optional
+        Candidates and tolerance of ``order=None``.
 
     Returns
     -------
@@ -229,7 +340,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
     Raises
     ------
     ValueError
-        Bad options, NaN in the data, a record shorter than one PRBS period,
+        Bad options, ``order`` above ``(markov - 1) p`` or the data's rank, NaN
+        in the data, a record shorter than one PRBS period,
         slow output samples that miss PRBS residues (``gcd(p, m) > 1``), or a
         controller for which ``I - H1``, ``K`` or ``I - K H2`` is singular.
     TypeError
@@ -237,10 +349,15 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
 
     Notes
     -----
-    Pipeline: Markov parameters of ``u -> y`` at the fast rate (SPEC §2, §3.2,
-    §3.3) -> q-Markov COVER realization ``H`` (SPEC §3.1) -> for closed-loop
-    setups ``G`` from ``H`` and ``K`` (eq. 2.10-2.12), near pole/zero pairs
-    removed -> ``d2c``.  Offsets: the input's operating point is removed; the
+    Pipeline: Markov parameters of ``u -> y`` at the fast rate (thesis §2.2,
+    Zhu's multirate estimator) -> q-Markov COVER realization ``H`` (thesis
+    §3.2) -> for closed-loop setups ``G`` from ``H`` and ``K`` (eq. 2.10-2.12),
+    near pole/zero pairs removed -> ``d2c``.  Stages: :func:`estimate_markov`,
+    :func:`qmarkov_cover`, :func:`open_loop`.  Warnings (``RuntimeWarning``,
+    also in ``notes``) name an output that barely moves or sits at a limit, a
+    recorded command that disagrees with the controller, and an unstable plant
+    or one whose DC sign differs from the data's.  Offsets: the input's
+    operating point is removed; the
     output's is removed by the inverse PRBS (or the ``offset`` term of the
     general estimator).
 
@@ -255,175 +372,276 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int, order: int |
     -3.333
     """
     d = _check_dt(dt)
-    if setup not in SETUPS:
-        raise ValueError(f"setup must be one of {', '.join(map(repr, SETUPS))}, got {setup!r}")
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}, got "
-                         f"{method!r}")
-    if approach not in APPROACHES:
-        raise ValueError(f"approach must be 'a' or 'b', got {approach!r}")
-    if controller_discretization not in ("tustin", "zoh"):
-        raise ValueError("controller_discretization must be 'tustin' or 'zoh', got "
-                         f"{controller_discretization!r}")
-    if output_mode not in ("samples", "held"):
-        raise ValueError(f"output_mode must be 'samples' or 'held', got {output_mode!r}")
-    q = _int_arg(markov, "markov", 2)
-    if order is not None:
-        order = _int_arg(order, "order", 1)
+    for val, name, allowed in ((setup, "setup", SETUPS), (method, "method", METHODS),
+                               (approach, "approach", APPROACHES),
+                               (controller_discretization, "controller_discretization",
+                                ("tustin", "zoh")),
+                               (output_mode, "output_mode", ("samples", "held")),
+                               (loop_method, "loop_method", LOOP_METHODS)):
+        _choice(val, name, allowed)
+    if not isinstance(feedthrough, bool):
+        raise TypeError(f"feedthrough must be True or False, got {feedthrough!r}")
+    q, want = _int_arg(markov, "markov", 2), _order_arg(order)
     if setup in ("controller", "compensator") and controller is None:
         raise ValueError(f"controller is required for setup={setup!r}")
-    U = _as_2d(u, "u")
-    Y = _as_2d(y, "y")
-    N, m_in = U.shape
+    popt, gopt, rule = _options(prbs, estimator, cancel, dict(
+        discard_periods=discard_periods, output_offset=output_offset, arx_order=arx_order,
+        n_markov=n_markov, cancel_tol=cancel_tol, cancel_rtol=cancel_rtol))
+    U, Y, ticks, cmd, notes = _data(u, y, output_times, command, d, t0, output_mode, setup)
+    _check_shapes(setup, U.shape[1], Y.shape[1], q, want)
+    route = _route(loop_method, setup, ticks, cmd, approach)
+    kw = dict(dt=d, method=method, q=q, order=want, prbs_order=prbs_order, prbs=popt,
+              estimator=gopt)
+    st = _markov_stage(U, Y, ticks, cmd, route, setup, controller, controller_discretization,
+                       kw)
+    notes += st.notes
+    mk = st.markov
+    if mk.shape[0] < q + 1:
+        raise ValueError(f"markov: q = {q} needs at least {q + 1} estimated Markov "
+                         f"parameters, the estimate has {mk.shape[0]} (raise the PRBS order "
+                         "or n_markov)")
+    if not feedthrough:
+        notes.append(f"feedthrough=False: estimated M_0 (max |M_0| = "
+                     f"{float(np.abs(mk[0]).max()):.3g}) set to 0")
+        mk = np.concatenate([np.zeros_like(mk[:1]), mk[1:]])
+    refine = None
+    if route != "command" and st.estimate.method == "general":
+        gen = general if general is not None else GeneralOptions()
+        if not isinstance(gen, GeneralOptions):
+            raise TypeError(f"general: expected a GeneralOptions, got {type(gen).__name__}")
+        refine = (U, Y, ticks, gen, feedthrough)
+    real = _Realizer(mk, q, d, route, setup, controller, approach, rule,
+                     controller_discretization, st.controller, refine)
+    first = qmarkov_cover(mk, q, None, dt=d)
+    data_dc = _data_dc(mk, setup if route != "command" else "open-loop", controller, d,
+                       controller_discretization)
+    choice = None
+    if want is None:
+        choice = _pick_order(real, first, data_dc, st.sim_input, Y, ticks,
+                             order_selection or OrderSelection())
+        notes.append(f"order selection: {choice.reason}")
+        want = choice.order
+    rz = real(want)
+    ol = rz.open_loop
+    G = ol.model
+    notes.extend(rz.notes)
+    cont = ol.continuous if ol.continuous is not None else _continuous(G, notes)
+    notes.extend(ol.notes)
+    closed = None if setup == "open-loop" else (
+        control.feedback(G * ol.controller, np.eye(Y.shape[1])) if route == "command"
+        else rz.closed_loop)
+    alarms = st.alarms + _model_alarms(G, choice, data_dc)
+    for msg in alarms + [n for n in notes if n.startswith("no continuous")]:
+        warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=2)
+    res = Identification(
+        model=G, continuous=cont, markov=mk[:q], singular_values=first.singular_values,
+        suggested_order=first.suggested_order, order=want, q=q, closed_loop=closed,
+        open_loop_raw=ol.raw, cancelled=ol.cancelled, controller=ol.controller, setup=setup,
+        method=st.estimate.method, approach=approach, dt=d, estimate=st.estimate,
+        output_ratio=st.estimate.output_ratio, notes=tuple(notes + alarms),
+        loop_method="open-loop" if setup == "open-loop" else route, order_choice=choice,
+        band=_band(G, st.estimate, st.command_estimate, route, setup, ol.controller, d, popt),
+        command_estimate=st.command_estimate, predictor_gain=rz.gain)
+    return label_identification(res, inputs=signal_names(u), outputs=signal_names(y))
+
+
+def _data(u: ArrayLike, y: ArrayLike, output_times: ArrayLike | None,
+          command: ArrayLike | None, d: float, t0: float, output_mode: str, setup: str
+          ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64] | None,
+                     NDArray[np.float64] | None, list[str]]:
+    """Arrays on the fast grid: input, output, output ticks, recorded command, notes."""
+    U, Y = _as_2d(u, "u"), _as_2d(y, "y")
+    N = U.shape[0]
+    ticks, Y, notes = fast_ticks(output_times, Y, N, dt=d, t0=t0)
+    if output_mode == "held" and ticks is not None:
+        Y, ticks = held_output(Y, ticks, N), None
+        notes.append("output_mode='held': event samples held on the fast grid (ceil "
+                     "rule); the model includes the sample-and-hold delay")
+    cmd = None if command is None else _as_2d(command, "command")
+    if cmd is not None and (setup != "controller" or cmd.shape[0] != N):
+        raise ValueError(f"command: the recorded command must be on the fast grid ({N} "
+                         f"samples) of a controller-setup record, got {cmd.shape[0]} "
+                         f"samples with setup={setup!r}")
+    return U, Y, ticks, cmd, notes
+
+
+@dataclass(frozen=True)
+class _MarkovStage:
+    estimate: MarkovEstimate
+    command_estimate: MarkovEstimate | None
+    markov: NDArray[np.float64]
+    sim_input: NDArray[np.float64]
+    controller: control.StateSpace | None
+    notes: list[str]
+    alarms: list[str]
+
+
+def _markov_stage(U: NDArray[np.float64], Y: NDArray[np.float64],
+                  ticks: NDArray[np.int64] | None, cmd: NDArray[np.float64] | None,
+                  route: str, setup: str, controller: object,
+                  how: Literal["tustin", "zoh"], kw: Mapping[str, object]) -> _MarkovStage:
+    """Markov parameters to realize: of ``u -> y`` (formula), or of the plant from
+    ``r -> y`` and ``r -> u`` (command route), with the record's sanity warnings."""
+    alarms = output_checks(U, Y, setup)
+    est = _estimate(U, Y, ticks, **kw)  # type: ignore[arg-type]
+    if route != "command":
+        return _MarkovStage(est, None, est.markov, U, None, list(est.notes), alarms)
     p = Y.shape[1]
-    notes: list[str] = []
-    ticks = None
-    if output_times is not None:
-        tt = np.asarray(output_times, dtype=float)
-        if tt.ndim != 1 or tt.shape[0] != Y.shape[0]:
-            raise ValueError(f"output_times must have shape ({Y.shape[0]},) to match y, got "
-                             f"{tt.shape}")
-        ticks = event_ticks(tt, dt=d, t0=t0)
-        keep = (ticks >= 0) & (ticks < N)
-        if not np.all(keep):
-            notes.append(f"{int(np.sum(~keep))} output sample(s) outside the input record "
-                         "were dropped")
-            ticks, Y = ticks[keep], Y[keep]
-        if ticks.size == 0:
-            raise ValueError("output_times: no output sample falls inside the input record")
-        if output_mode == "held":
-            # the signal the controller sees: latest sample at or before each tick
-            last = np.searchsorted(ticks, np.arange(N), side="right") - 1
-            Y = Y[np.maximum(last, 0)]
-            notes.append("output_mode='held': event samples held on the fast grid (ceil "
-                         "rule); the model includes the sample-and-hold delay")
-            ticks = None
-    elif Y.shape[0] != N:
-        raise ValueError(f"y has {Y.shape[0]} samples but u has {N}; give output_times for a "
-                         "slow or event-based output")
+    Kd = as_controller(controller, dt=float(kw["dt"]),  # type: ignore[arg-type]
+                       n_in=p, n_out=p, method=how)
+    u_spec = command_from_controller(U, held_output(Y, ticks, U.shape[0]), Kd)
+    if cmd is not None:
+        alarms += command_check(cmd, u_spec, start=est.discarded)
+    uu = cmd if cmd is not None else u_spec
+    est_u = _estimate(U, uu, None, **kw, what=" (r -> u)")  # type: ignore[arg-type]
+    L = min(est.markov.shape[0], est_u.markov.shape[0], RATIO_LAGS)
+    notes = list(est.notes) + list(est_u.notes) + [
+        "loop method 'command': plant Markov parameters from r -> y and r -> u "
+        + ("(recorded command)" if cmd is not None else
+           "(u = K(r - y_held) reconstructed from the controller spec)")]
+    return _MarkovStage(est, est_u, markov_ratio(est.markov[:L], est_u.markov[:L]), uu, Kd,
+                        notes, alarms)
+
+
+class _Realizer:
+    """``realize(n) -> _Realized``: COVER of order ``n``, for ``method="general"`` the
+    stability step and refinement (:func:`refine_general`), then the plant."""
+
+    def __init__(self, mk: NDArray[np.float64], q: int, dt: float, route: str, setup: str,
+                 controller: object, approach: Literal["a", "b"], rule: CancelRule,
+                 how: Literal["tustin", "zoh"], Kd: control.StateSpace | None,
+                 refine: tuple[NDArray[np.float64], NDArray[np.float64],
+                               NDArray[np.int64] | None, GeneralOptions, bool] | None
+                 ) -> None:
+        self.args = (mk, q, dt, route, setup, controller, approach, rule, how, Kd)
+        self.refine = refine
+
+    def __call__(self, n: int | None) -> _Realized:
+        mk, q, dt, route, setup, controller, approach, rule, how, Kd = self.args
+        cov = qmarkov_cover(mk, q, n, dt=dt)
+        if route == "command":
+            return _Realized(OpenLoop(cov.model, None, None, (), Kd), cov.model, cov,
+                             cov.model, None, [])
+        H, gain, more = cov.model, None, list[str]()
+        if self.refine is not None:
+            U, Y, ticks, opts, feedthrough = self.refine
+            H, gain, more = refine_general(H, U, Y, ticks, markov=mk, q=q, options=opts,
+                                           feedthrough=feedthrough)
+        ol = open_loop(H, setup, controller,  # type: ignore[arg-type]
+                       approach=approach, cancel=rule, discretization=how, n_r1=mk.shape[1])
+        return _Realized(ol, ol.model if setup == "open-loop" else H, cov, H, gain, more)
+
+
+@dataclass(frozen=True)
+class _Realized:
+    open_loop: OpenLoop
+    sim_model: control.StateSpace   # simulated for the order score
+    cover: CoverRealization
+    closed_loop: control.StateSpace  # the realized (refined) model of the estimated map
+    gain: NDArray[np.float64] | None
+    notes: list[str]
+
+
+def _pick_order(real: _Realizer, first: CoverRealization, data_dc: float,
+                sim_in: NDArray[np.float64], Y: NDArray[np.float64],
+                ticks: NDArray[np.int64] | None, rule: OrderSelection) -> OrderChoice:
+    """Score orders ``1..min(max_order, rank, (q - 1) p)`` (:func:`choose_order`)."""
+    def score(n: int) -> tuple[control.StateSpace, float, float]:
+        rz = real(n)
+        return (rz.open_loop.model, *simulated_fit(rz.sim_model, sim_in, Y, ticks))
+
+    sv = first.singular_values
+    rank = int(np.sum(sv > 1e-13 * max(float(sv[0]), 1e-300)))
+    top = max(1, min(rule.max_order, rank, (first.q - 1) * Y.shape[1]))
+    return choose_order(list(range(1, top + 1)), first.suggested_order, data_dc, score, rule)
+
+
+def _order_arg(order: object) -> int | None:
+    if order is None or (isinstance(order, str) and order.strip().lower() == "auto"):
+        return None
+    if isinstance(order, str):
+        raise ValueError(f"order must be a positive integer, None or 'auto', got {order!r}")
+    return _int_arg(order, "order", 1)
+
+
+def _check_shapes(setup: str, m_in: int, p: int, q: int, order: int | None) -> None:
     if setup == "general" and m_in <= p:
         raise ValueError(f"u: the general setup takes both excitations [r1 | r2] as columns "
                          f"({p} reference column(s) plus the input excitation), got {m_in}")
-    if setup in ("controller",) and m_in != p:
+    if setup == "controller" and m_in != p:
         raise ValueError(f"u: the controller setup takes the reference r1 ({p} column(s)), "
                          f"got {m_in}")
-    # ---- method
-    meth = method
-    if meth == "auto":
-        if prbs_order is not None:
-            meth = "prbs"
-        elif m_in == 1:
-            try:
-                _detect_prbs(U[:, 0], None, "auto")
-                meth = "prbs"
-            except ValueError:
-                meth = "general"
-        else:
-            meth = "general"
-    if meth == "prbs" and m_in > 2:
-        raise ValueError(f"method='prbs' takes one excitation column, or two (an inverse "
-                         f"and a plain PRBS of the same order), got {m_in}; use "
-                         "method='general'")
-    # ---- Markov parameters
-    if meth == "prbs":
-        est = markov_prbs(U, Y, dt=d, prbs_order=prbs_order, discard_periods=discard_periods,
-                          output_ticks=ticks, output_offset=output_offset)
-        if n_markov is not None:
-            nm = _int_arg(n_markov, "n_markov", q + 1)
-            est_markov = est.markov[:nm]
-        else:
-            est_markov = est.markov
-    else:
-        nm = _int_arg(n_markov, "n_markov", q + 1) if n_markov is not None else \
-            min(max(3 * q, 500), N - 1)
-        if meth == "white":
-            est = markov_white(U, Y, nm, dt=d, output_ticks=ticks)
-        else:
-            if ticks is None:
-                lo = arx_order if arx_order is not None else default_arx_order(
-                    N, m_in, p, order)
-            else:
-                lo = arx_order if arx_order is not None else max(5 * q, 100)
-            est = markov_general(U, Y, nm, dt=d, arx_order=lo, output_ticks=ticks)
-        est_markov = est.markov
-    notes.extend(est.notes)
-    if est_markov.shape[0] < q + 1:
-        raise ValueError(f"markov: q = {q} needs at least {q + 1} estimated Markov "
-                         f"parameters, the {meth} estimate has {est_markov.shape[0]} (raise "
-                         "the PRBS order or n_markov)")
-    if not isinstance(feedthrough, bool):
-        raise TypeError(f"feedthrough must be True or False, got {feedthrough!r}")
-    if not feedthrough:
-        m0 = float(np.abs(est_markov[0]).max())
-        est_markov = est_markov.copy()
-        est_markov[0] = 0.0
-        notes.append(f"feedthrough=False: estimated M_0 (max |M_0| = {m0:.3g}) set to 0")
-    cov = qmarkov_cover(est_markov, q, order, dt=d)
-    H = cov.model
-    gain = None
-    if meth == "general":  # stability step + prediction-error refinement (_general.py)
-        H, gain, more = refine_general(H, U, Y, ticks, markov=est_markov, q=q,
-                                       feedthrough=feedthrough, options=general
-                                       if general is not None else GeneralOptions())
-        notes.extend(more)
-    K = None
-    raw = None
-    pairs: tuple[tuple[complex, complex], ...] = ()
-    cont: control.StateSpace | None = None
-    if setup == "open-loop":
-        G = H
-        closed = None
-    else:
-        closed = H
+    if order is not None and order > (q - 1) * p:
+        raise ValueError(f"order must be an integer in 1..{(q - 1) * p} ((markov - 1) p: "
+                         f"q = {q} Markov parameters support at most that many states), got "
+                         f"{order}; raise markov or lower the order")
+
+
+def _route(loop_method: str, setup: str, ticks: object, cmd: object, approach: str) -> str:
+    if loop_method == "command":
+        if setup != "controller":
+            raise ValueError(f"loop_method='command' needs setup='controller', got {setup!r}")
+        return "command"
+    if loop_method == "formula" or setup != "controller" or approach == "b":
+        return "formula"
+    return "command" if (ticks is not None or cmd is not None) else "formula"
+
+
+def _data_dc(mk: NDArray[np.float64], setup: str, controller: object, dt: float,
+             how: Literal["tustin", "zoh"]) -> float:
+    """Non-parametric plant DC (first channel) from the Markov estimate; nan if undefined."""
+    h = mk.sum(axis=0)
+    with np.errstate(all="ignore"):
+        if setup == "open-loop":
+            return float(h[0, 0])
         if setup == "general":
-            Kd = None
-        else:
-            n_e, n_u = (p, p) if setup == "controller" else (p, m_in)
-            Kd = as_controller(controller, dt=d if approach == "a" else None, n_in=n_e,
-                               n_out=n_u, method=controller_discretization)
-        K = Kd
-        if approach == "a":
-            raw = open_loop_from_closed_loop(H, setup, Kd, n_r1=p)
-            G = raw
-            if cancel and raw.ninputs == 1 and raw.noutputs == 1:
-                G, pairs = cancel_pole_zero(raw, tol=cancel_tol, rtol=cancel_rtol)
-            elif cancel:
-                G = minimal_realization(raw)
-                notes.append(f"MIMO plant: minimal realization {raw.nstates} -> "
-                             f"{G.nstates} states (no near pole/zero pairing)")
-        else:
-            try:
-                Hc = d2c(H, method="zoh")
-            except ValueError as exc:
-                raise ValueError(f"approach 'b': the identified closed-loop model has no "
-                                 f"continuous-time equivalent ({exc}); use approach='a'"
-                                 ) from exc
-            raw = open_loop_from_closed_loop(Hc, setup, Kd, n_r1=p)
-            Gc = raw
-            if cancel and raw.ninputs == 1 and raw.noutputs == 1:
-                Gc, pairs = cancel_pole_zero(raw, tol=cancel_tol, rtol=cancel_rtol)
-            elif cancel:
-                Gc = minimal_realization(raw)
-            cont = Gc
-            G = control.sample_system(Gc, d, method="zoh") if Gc.nstates else \
-                control.StateSpace(Gc.A, Gc.B, Gc.C, Gc.D, d)
-    if cont is None:
+            p = h.shape[0]
+            return float(h[0, p] / (1.0 - h[0, 0])) if h.shape[1] > p else float("nan")
+        K = as_controller(controller, dt=dt, n_in=h.shape[0],
+                          n_out=h.shape[0] if setup == "controller" else h.shape[1],
+                          method=how)
         try:
-            cont = d2c(G, method="zoh") if G.nstates else control.StateSpace(
-                G.A, G.B, G.C, G.D, 0)
-        except ValueError as exc:
-            notes.append(f"no continuous model: {exc}")
-            cont = None
-    if pairs:
-        notes.append(f"cancelled {len(pairs)} near pole/zero pair(s)")
-    for msg in notes:
-        if msg.startswith("no continuous"):
-            warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=2)
-    res = Identification(model=G, continuous=cont, markov=est_markov[:q],
-                          singular_values=cov.singular_values,
-                          suggested_order=cov.suggested_order, order=cov.order, q=q,
-                          closed_loop=closed, open_loop_raw=raw, cancelled=pairs,
-                          controller=K, setup=setup, method=meth, approach=approach, dt=d,
-                          estimate=est, output_ratio=est.output_ratio, notes=tuple(notes),
-                          predictor_gain=gain)
-    return label_identification(res, inputs=signal_names(u), outputs=signal_names(y))
+            k0 = float(np.real(np.asarray(control.dcgain(K))).ravel()[0])
+        except (ValueError, np.linalg.LinAlgError):
+            return float("nan")
+        h0 = np.float64(h[0, 0])
+        k0 = np.float64(k0)
+        g = h0 / ((1.0 - h0) * k0) if setup == "controller" else h0 / (1.0 - k0 * h0)
+    return float(g) if np.isfinite(g) else float("nan")
+
+
+def _band(G: control.StateSpace, est: MarkovEstimate, est_u: MarkovEstimate | None,
+          route: str, setup: str, K: control.StateSpace | None, dt: float,
+          popt: PrbsOptions) -> ResponseBand | None:
+    if est.per_period is None:
+        return None
+    if route == "command":
+        if est_u is None or est_u.per_period is None or \
+                est_u.per_period.shape[0] != est.per_period.shape[0]:
+            return None
+        return response_band(G, est.per_period, setup="command", dt=dt,
+                             denominator=est_u.per_period, coverage=popt.band_coverage)
+    return response_band(G, est.per_period, setup=setup, dt=dt, controller=K,
+                         coverage=popt.band_coverage)
+
+
+def _model_alarms(G: control.StateSpace, choice: OrderChoice | None, data_dc: float
+                  ) -> list[str]:
+    out = []
+    if np.isfinite(data_dc) and data_dc != 0 and (choice is None or any(
+            s.admissible for s in choice.scores)):
+        try:
+            dc = float(np.real(dc_gain(G)).ravel()[0])
+        except (ValueError, np.linalg.LinAlgError):
+            dc = float("nan")
+        if np.isfinite(dc) and np.sign(dc) != np.sign(data_dc):
+            out.append(f"the identified plant's DC gain {dc:.4g} has the opposite sign of the "
+                       f"data's ({data_dc:.4g}, from the Markov estimate); check the order")
+    if G.nstates:
+        rad = float(np.max(np.abs(G.poles())))
+        if rad >= 1.0:
+            out.append(f"the identified plant is unstable (largest pole modulus {rad:.4g} at "
+                       f"dt = {G.dt} s); check the order, the setup and the controller")
+    if choice is not None and not any(s.admissible for s in choice.scores):
+        out.append(choice.reason)
+    return out
