@@ -33,10 +33,11 @@ from typing import Any
 
 import numpy as np
 
-FORMATS = ("csv", "npz", "mat", "matu", "mdf", "model")
+FORMATS = ("csv", "npz", "mat", "matu", "mdf", "model", "mat73")
 EXT = {"csv": ".csv", "npz": ".npz", "mat": ".mat", "matu": ".mat", "mdf": ".mf4",
-       "model": ".json"}
-READER = {"csv": "csv", "npz": "npz", "mat": "mat", "matu": "mat", "mdf": "mdf"}
+       "model": ".json", "mat73": ".mat"}
+READER = {"csv": "csv", "npz": "npz", "mat": "mat", "matu": "mat", "mdf": "mdf",
+          "mat73": "mat"}
 #: Time limit of one case, s (the isolated reader's ReadLimits.seconds as well).
 CASE_SECONDS = 20.0
 _TOKENS = (b"nan", b"inf", b"-inf", b"1e400", b"1e-400", b"x", b"", b'"', b"\xff\xfe",
@@ -61,17 +62,47 @@ def base_files(folder: Path) -> dict[str, bytes]:
     out: dict[str, bytes] = {}
     for fmt in ("csv", "npz", "mat", "mdf"):
         p = folder / f"base{EXT[fmt]}"
-        write_record(p, rec)
-        out[fmt] = p.read_bytes()
+        with contextlib.suppress(ValueError):  # MDF4 needs asammdf
+            write_record(p, rec)
+            out[fmt] = _fixed_clock(p.read_bytes(), fmt)
     p = folder / "base_plain.mat"
     scipy.io.savemat(p, {"t": rec.time, "r": rec["r"], "u": rec["u"], "phase": rec["phase"],
                          "phase_t": rec.sample_times("phase")}, oned_as="column")
-    out["matu"] = p.read_bytes()
+    out["matu"] = _fixed_clock(p.read_bytes(), "mat")
     p = folder / "model.json"
     save_model(p, control.ss([[-1.0, 0.5], [0.0, -2.0]], [[1.0], [0.0]], [[1.0, 0.0]],
                              [[0.0]], 0.005), metadata={"fuzz": "base"})
     out["model"] = p.read_bytes()
+    with contextlib.suppress(ImportError):
+        out["mat73"] = _mat73(folder / "base73.mat")
     return out
+
+
+def _mat73(path: Path) -> bytes:
+    """A MATLAB v7.3 (HDF5) file as MATLAB writes it: a text header in the user block."""
+    import h5py
+
+    with h5py.File(path, "w", userblock_size=512) as fh:
+        fh.create_dataset("t", data=(np.arange(50) * 0.005)[None, :])
+        fh.create_dataset("u", data=np.arange(50.0)[None, :])
+    with open(path, "r+b") as fh:
+        fh.write(b"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created by vvtlab test".ljust(116))
+        fh.seek(124)
+        fh.write(b"\x00\x02IM")
+    return path.read_bytes()
+
+
+def _fixed_clock(data: bytes, fmt: str) -> bytes:
+    """The writers' time stamps set to fixed values, so case N is the same file every run."""
+    buf = bytearray(data)
+    if fmt == "mat":  # the 116-byte text header holds "Created on: <date>"
+        buf[:116] = b"MATLAB 5.0 MAT-file, Platform: posix, Created by vvtlab fuzz".ljust(116)
+    elif fmt == "mdf":  # HD start time (block offset 72) and FH time (offset 40), ns
+        for tag, offset in ((b"##HD", 72), (b"##FH", 40)):
+            k = buf.find(tag)
+            if k >= 0:
+                buf[k + offset:k + offset + 8] = (1_700_000_000 * 10**9).to_bytes(8, "little")
+    return bytes(buf)
 
 
 def mutate(data: bytes, fmt: str, rng: np.random.Generator) -> bytes:
@@ -134,7 +165,7 @@ def read_case(path: str, fmt: str, *, isolate: bool) -> tuple[str, str]:
             load_model(path)
         elif isolate:
             read_record(path, isolate=True, limits=limits)
-        elif fmt in ("mat", "matu", "mdf"):
+        elif fmt in ("mat", "matu", "mdf", "mat73"):
             read_direct(Path(path), READER[fmt], limits=limits)
         else:
             read_record(path, isolate=False, limits=limits)
