@@ -233,12 +233,16 @@ RAW_FAILURES = [
     ("matu", 240, "UnboundLocalError"),
     ("mat73", 9, "RuntimeError"),
     ("matu", 246, "signal"),  # SIGSEGV
-    ("matu", 647, "signal"),  # SIGBUS or SIGSEGV, depending on the memory layout
+    ("matu", 647, "signal?"),  # SIGBUS/SIGSEGV raw; vvtlab's reader refuses it earlier
+    ("mdf", 10, "MdfException"),
+    ("mdf", 213, "signal"),
+    ("mdf", 291, "MemoryError"),  # asks for more than the 3 GiB address space given it
 ]
 
 _RAW = """
-import sys
+import resource, sys
 import numpy as np
+resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
 path, fmt = sys.argv[1], sys.argv[2]
 try:
     if fmt == "mdf":
@@ -278,7 +282,7 @@ def test_parser_failures_and_crashes_become_named_errors(tmp_path: Path, fmt: st
     got = (signal.Signals(-done.returncode).name if done.returncode < 0
            else done.stdout.strip())
     # what happened before issue 16: a traceback, or a dead interpreter
-    assert got in ("SIGSEGV", "SIGBUS") if raw == "signal" else got == raw
+    assert got in ("SIGSEGV", "SIGBUS") if raw.startswith("signal") else got == raw
     with pytest.raises(RecordReadError) as exc:
         read_record(p)
     msg = _one_line(exc, p, "mat" if fmt != "mdf" else "mdf")
