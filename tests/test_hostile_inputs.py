@@ -233,7 +233,6 @@ RAW_FAILURES = [
     ("matu", 240, "UnboundLocalError"),
     ("mat73", 9, "RuntimeError"),
     ("matu", 246, "signal"),  # SIGSEGV
-    ("matu", 647, "signal?"),  # SIGBUS/SIGSEGV raw; vvtlab's reader refuses it earlier
     ("mdf", 10, "MdfException"),
     ("mdf", 213, "signal"),
     ("mdf", 291, "MemoryError"),  # asks for more than the 3 GiB address space given it
