@@ -9,7 +9,7 @@ export OPENBLAS_NUM_THREADS ?= 1
 export OMP_NUM_THREADS ?= 1
 export MPLBACKEND ?= Agg
 
-.PHONY: demo test lint typecheck unit env clean browser reproduction
+.PHONY: demo test lint typecheck unit env clean browser reproduction fuzz
 
 # The demo needs only the runtime dependencies; the tests add the extras.
 $(BASE): pyproject.toml
@@ -52,6 +52,10 @@ browser:
 # Regenerate docs/reproduction.md (and its figures) from a full `vvtlab reproduce all` run.
 reproduction: $(STAMP)
 	$(VENV)/bin/vvtlab reproduce all -o build/reproduction --docs docs
+
+# Byte-mutation fuzzing of every reader (issue 16): 3000 cases per format, counts printed.
+fuzz: $(STAMP)
+	$(PY) benchmarks/fuzz.py --cases $(or $(CASES),3000)
 
 clean:
 	rm -rf $(VENV) demo-output build *.egg-info

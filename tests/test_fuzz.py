@@ -1,0 +1,42 @@
+"""Issue 16: byte-mutation fuzzing of every reader (a small slice of benchmarks/fuzz.py).
+
+Each outcome must be a Record or a named vvtlab error (RecordReadError /
+ModelFileError, one line); a case that crashes or hangs its parser must be
+contained by the isolated reader.  ``make fuzz`` runs 3000 cases per format.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+CASES = 150  # per format: 1050 cases, ~30 s on 2 cores
+
+
+def _fuzz() -> Any:
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "fuzz.py"
+    spec = importlib.util.spec_from_file_location("vvtlab_fuzz", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_every_mutated_file_is_a_record_or_a_named_error(tmp_path: Path,
+                                                         capsys: pytest.CaptureFixture[str]
+                                                         ) -> None:
+    pytest.importorskip("asammdf")
+    fuzz = _fuzz()
+    counts = fuzz.run(fuzz.FORMATS, CASES, 7, folder=tmp_path)
+    table = fuzz.report(counts)
+    with capsys.disabled():
+        print(f"\nfuzz, {CASES} cases per format (seed 7):\n{table}")
+    assert set(counts) == set(fuzz.FORMATS)
+    for fmt, c in counts.items():
+        assert fuzz.failures(c) == 0, f"{fmt}: {dict(c)}\n{table}"
+        done = c["record"] + c["named"] + c["crash contained"] + c["timeout contained"]
+        assert done + c["crash record"] == CASES, (fmt, dict(c))
+        assert c["named"] > 0  # the mutations do break the files
