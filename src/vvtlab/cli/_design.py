@@ -8,8 +8,6 @@ from typing import Any
 import numpy as np
 
 from vvtlab.cli._common import finite_float, outputs_for
-from vvtlab.design import occ, pid_controller
-from vvtlab.io import load_model, save_model
 
 
 def _floats(text: str, name: str) -> list[float]:
@@ -84,6 +82,8 @@ def _run_occ(args: argparse.Namespace) -> int:
     import control
 
     from vvtlab.cli._main import CliError
+    from vvtlab.design import occ
+    from vvtlab.io import load_model, load_model_metadata, save_model
 
     plant = load_model(args.model)
     notes = []
@@ -109,6 +109,9 @@ def _run_occ(args: argparse.Namespace) -> int:
             "q": d.q.tolist(), "Y": np.diag(d.Y).tolist(), "cost": d.cost,
             "iterations": d.iterations, "convention": "e -> u, e = r - y",
             "notes": notes, "domain": "discrete" if plant.dt else "continuous"}
+    units = load_model_metadata(args.model).get("units")
+    if isinstance(units, dict):  # e has the plant output's unit, u the plant input's
+        meta["units"] = {"inputs": units.get("outputs"), "outputs": units.get("inputs")}
     save_model(args.output, d.controller, metadata=meta)
     for note in notes:
         print(f"note: {note}")
@@ -124,6 +127,9 @@ def run_pid(args: argparse.Namespace) -> int:
 
 
 def _run_pid(args: argparse.Namespace) -> int:
+    from vvtlab.design import pid_controller
+    from vvtlab.io import save_model
+
     ki = getattr(args, "ki", 0.0)
     kd = getattr(args, "kd", 0.0)
     tau = getattr(args, "tau", 0.005)

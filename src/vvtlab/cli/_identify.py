@@ -8,7 +8,6 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-import control
 import numpy as np
 
 from vvtlab.cli._common import finite_float, outputs_for
@@ -66,6 +65,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="reference model file drawn in the --plots comparisons")
     p.add_argument("-o", "--output-model", required=True, metavar="MODEL.json",
                    help="model file to write")
+    p.add_argument("--name", default="G",
+                   help="model name stored in the file (python-control system name, "
+                        "default G); its signals are named after the channels")
     p.add_argument("--plots", metavar="DIR", default=None,
                    help="write singular-values.png, bode.png and step.png there")
     p.set_defaults(func=run)
@@ -90,6 +92,8 @@ def parse_controller(spec: str) -> Any:
             return vals[0]
         if len(vals) != 2:
             raise CliError(f"--controller: PI takes two gains (PI:KP,KI), got {spec!r}")
+        import control
+
         return control.tf([vals[0], vals[1]], [1.0, 0.0])
     path = Path(s)
     if not path.is_file():
@@ -122,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
     from vvtlab import __version__
-    from vvtlab.identification import dc_gain, identify
+    from vvtlab.identification import dc_gain, identify, label_identification
     from vvtlab.io import read_record, save_model
 
     rec = read_record(args.data, dt=args.dt)
@@ -165,6 +169,7 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
                        approach=args.approach, cancel=not args.no_cancel,
                        cancel_tol=args.cancel_tol, arx_order=args.arx_order,
                        output_mode=args.output_mode, feedthrough=not args.no_feedthrough)
+    res = label_identification(res, inputs=in_cols, outputs=[args.output], name=args.name)
     dc = dc_gain(res.model)
     meta = {
         "created_by": f"vvtlab identify (vvtlab {__version__})",
@@ -182,6 +187,9 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
         "dc_gain": dc.tolist(),
         "model": "open-loop plant, discrete at the input rate (sampling delay lumped in)",
         "notes": list(res.notes),
+        "name": args.name,
+        "units": {"inputs": [rec.units.get(c) for c in res.model.input_labels],
+                  "outputs": [rec.units.get(c) for c in res.model.output_labels]},
     }
     save_model(out, res.model, metadata=meta)
     plots: list[str] = []

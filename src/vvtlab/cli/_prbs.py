@@ -9,8 +9,6 @@ from typing import Any
 import numpy as np
 
 from vvtlab.cli._common import finite_float, outputs_for
-from vvtlab.io import Record, write_record
-from vvtlab.signals import inverse_prbs, prbs
 
 
 def register(sub: Any) -> argparse.ArgumentParser:
@@ -26,6 +24,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="sample period, s (default 0.005)")
     p.add_argument("--kind", choices=("inverse", "plain"), default="inverse",
                    help="inverse PRBS (thesis eq. 2.5, default) or plain m-sequence")
+    p.add_argument("--unit", default="degCA",
+                   help="unit of the values, written to the record header (degCA for a "
+                        "phase reference, the default; V for an open-loop command)")
     p.add_argument("-o", "--output", required=True, help="output file (.csv or .npz)")
     p.set_defaults(func=run)
     return p
@@ -37,11 +38,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from vvtlab.io import Record, write_record
+    from vvtlab.signals import inverse_prbs, prbs
+
     gen = inverse_prbs if args.kind == "inverse" else prbs
     if not (np.isfinite(args.dt) and args.dt > 0):
         raise ValueError(f"--dt must be a positive sample period in s, got {args.dt}")
     r = gen(args.order, amplitude=args.amplitude, periods=args.periods, offset=args.offset)
-    rec = Record(dt=args.dt, fast={"r": r},
+    rec = Record(dt=args.dt, fast={"r": r}, units={"r": args.unit},
                  metadata={"kind": f"{args.kind} PRBS", "order": str(args.order),
                            "amplitude": repr(args.amplitude), "periods": str(args.periods),
                            "offset": repr(args.offset)})

@@ -16,7 +16,7 @@ from vvtlab.design._errors import (
     RiccatiError,
 )
 from vvtlab.design._lqg import LQGDesign, lqg, regulator_gain, riccati_covariances
-from vvtlab.design._util import is_discrete, plant_matrices
+from vvtlab.design._util import is_discrete, plant_matrices, signal_labels
 
 __all__ = [
     "Integrator",
@@ -107,6 +107,16 @@ class OCCDesign:
     def q(self) -> Array:
         """The output weights ``diag(Q)``, shape (ny,)."""
         return np.diag(self.Q).copy()
+
+    def __repr__(self) -> str:
+        from vvtlab.design._summary import occ_summary
+
+        return occ_summary(self).text()
+
+    def _repr_html_(self) -> str:
+        from vvtlab.design._summary import occ_summary
+
+        return occ_summary(self).html()
 
 
 def _aug_labels(plant: control.StateSpace, extra: list[str]) -> list[str]:
@@ -210,8 +220,7 @@ def _loop_controller(d: LQGDesign, integrator: str, nu: int) -> control.StateSpa
     B = np.vstack([-d.F, np.zeros((nu, nm))])
     C = np.hstack([G1, np.eye(nu)])
     return control.ss(A, B, C, np.zeros((nu, nm)), d.dt,
-                      inputs=[f"e[{i}]" for i in range(nm)],
-                      outputs=[f"u[{i}]" for i in range(nu)],
+                      inputs=signal_labels("e", nm), outputs=signal_labels("u", nu),
                       states=[*[f"xc[{i}]" for i in range(na)], *[f"xi[{i}]" for i in range(nu)]])
 
 

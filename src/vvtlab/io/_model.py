@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -20,6 +21,7 @@ __all__ = ["MAX_CHANNELS", "MAX_STATES", "MODEL_FORMAT", "MODEL_VERSION", "load_
 
 MODEL_FORMAT = "vvtlab-model"
 MODEL_VERSION = 1
+_GENERIC_NAME = re.compile(r"^(sys\[\d+\].*)?$")  # python-control's automatic names
 #: Largest model a file may hold: states, and inputs/outputs (a 2000-state A is 32 MB).
 MAX_STATES = 2000
 MAX_CHANNELS = 1000
@@ -72,6 +74,7 @@ def model_to_dict(model: control.StateSpace | control.TransferFunction, *,
         "inputs": list(model.input_labels),
         "outputs": list(model.output_labels),
         "states": list(model.state_labels),
+        **({"name": model.name} if not _GENERIC_NAME.match(model.name or "") else {}),
         "metadata": dict(metadata or {}),
     }
 
@@ -121,6 +124,8 @@ def model_from_dict(data: Mapping[str, Any], *, source: str = "model") -> contro
         labels = data.get(key)
         if isinstance(labels, list) and len(labels) == count and count > 0:
             kwargs[arg] = [one_line(x, 100) for x in labels]
+    if isinstance(data.get("name"), str) and data["name"]:
+        kwargs["name"] = one_line(data["name"], 100)
     try:
         return control.StateSpace(A, B, C, D, dt, **kwargs)
     except (ValueError, TypeError) as exc:

@@ -1,4 +1,4 @@
-"""Reproduction items of thesis chapter 4 (SPEC §8): the electric VVT.
+"""Reproduction items of thesis chapter 4: the electric VVT.
 
 Design items (4.37), (4.43) run vvtlab's OCC iteration on the printed design
 plants (4.35), (4.41) and compare every printed coefficient.  Simulation items
@@ -7,7 +7,7 @@ run vvtlab's own designs (not the printed controllers) on vvtlab's plants:
 * Tables 4-2 / 4-3: the EVVT physics model (:class:`vvtlab.plants.EVVTModel`,
   default cam torque, shaft-speed governor), SI-HCCI transition (40° retard in
   3 cycles), no measurement quantization (the thesis's Simulink study states
-  none), feedforward (4.32)-(4.33) with a 0.005 s derivative filter (SPEC §4.2;
+  none), feedforward (4.32)-(4.33) with a 0.005 s derivative filter (§4.3.2;
   the printed 0.05 s is shown too), PD (4.34) with a 5 ms derivative filter.
 * Table 4-4 / (4.39), Fig. 4-10/4-11, Table 4-5, §4.7: the virtual EVVT bench
   (:class:`vvtlab.plants.EVVTBench`, SAE 5W20 unless stated), cam phase
@@ -50,7 +50,7 @@ from vvtlab.signals import inverse_prbs, si_hcci_transition, sinusoid, steps, ti
 from vvtlab.simulation import SimulationResult, simulate
 
 DT = 0.005
-#: Feedforward derivative filter used for Tables 4-2/4-3 (SPEC §4.2), s.
+#: Feedforward derivative filter used for Tables 4-2/4-3 (§4.3.2), s.
 TAU_FF = 0.005
 #: The filter printed in (4.33), s.
 TAU_FF_PRINTED = 0.05
@@ -137,11 +137,12 @@ def _design_item(item_id: str, eq: str, num_printed: Sequence[str],
           f"{d.iterations} iterations; largest difference {100 * worst:.2f} % (see table)")
     expl = [f"Design plant ({setup.plant}) as printed, W = {setup.W}, V = {setup.V}, "
             f"R = {setup.R}; Ȳ = {setup.ybar:g} recovered as the round output variance of "
-            "the printed design (SPEC §4.1; the thesis never prints Ȳ). "
+            "the printed design (OCC of §3.3; the thesis never prints Ȳ). "
             f"{n_print} coefficient(s) printed with too few digits for 0.5 % are matched "
             "to their last printed digit."]
     if setup.printed_sign < 0:
-        expl.append("The thesis prints this controller with u = −K e (SPEC §9); the table "
+        expl.append("The thesis prints this controller with u = −K e (see 'Slips in the thesis "
+                    "text'); the table "
                     "compares −K of vvtlab's e → u controller with the print.")
     for label, why in slip.items():
         expl.append(f"{label}: {why}.")
@@ -185,13 +186,14 @@ def item_eq443(ctx: ItemContext) -> Sequence[ItemResult]:
     """(4.43): OCC on the bench nominal (4.41), W = 1, V = 0.01, R = 1, ×1000 units."""
     # Printed (4.43), thesis text: K = (6.35e4 s^3 + 8.465e5 s^2 + 1e7 s + 6.7e7) /
     # (s^4 + 147.6 s^3 + 6937 s^2 + 8.62e4 s + 8.17e4) rpm/°.
-    slip = {"num s^0": "printed 6.7e7 is a slip for 6.7e6 (SPEC §9: the mantissa matches, "
+    slip = {"num s^0": "printed 6.7e7 is a slip for 6.7e6 (see 'Slips in the thesis text': the "
+            "mantissa matches, "
                        "the exponent is one too large); compared with the corrected = 6.7e6"}
     res = _design_item("eq4.43", "4.43", ["6.35e4", "8.465e5", "1e7", "6.7e7"],
                        ["1", "147.6", "6937", "8.62e4", "8.17e4"], slip)
     extra = ("The model (4.39)/(4.41) is in °/(1000 rpm) and the printed controller in rpm/°: "
              "vvtlab's controller is multiplied by 1000. (4.41) prints B with five entries "
-             "for a four-state model; B = [1 0 0 0]ᵀ is used (SPEC §9).")
+             "for a four-state model; B = [1 0 0 0]ᵀ is used (see 'Slips in the thesis text').")
     return [ItemResult(res.id, res.thesis, res.vvtlab, res.verdict,
                        res.explanation + " " + extra, res.table)]
 
@@ -281,7 +283,7 @@ def item_table42(ctx: ItemContext) -> Sequence[ItemResult]:
     within = {(rpm, n): float(np.max(np.abs(runs[rpm, n].errors - np.array(TABLE_4_2[rpm][n]))))
               for rpm in (1500, 2000) for n in _LOOPS}
     n_close = sum(v <= 1.5 for v in within.values())
-    # the printed 0.05 s filter, and the sensitivity to the cam torque (SPEC §5)
+    # the printed 0.05 s filter, and the sensitivity to the cam torque (§4.2, Fig. 4-5)
     printed = {n: _transition(n, 1500, 4, TAU_FF_PRINTED, "default", ctx.seed).errors[0]
                for n in _LOOPS[1:]}
     sens = max(float(np.max(np.abs(_transition(n, 1500, 4, TAU_FF, cam, ctx.seed).errors
@@ -298,7 +300,7 @@ def item_table42(ctx: ItemContext) -> Sequence[ItemResult]:
         f"Feedforward filter τ = {TAU_FF} s in (4.33); with the printed τ = {TAU_FF_PRINTED} s "
         f"the cycle-1 errors become {printed['PD w/ ff']:+.1f}° (PD w/ ff) and "
         f"{printed['OCC w/ ff']:+.1f}° (OCC w/ ff), nothing like the table, so the print is "
-        "taken as a slip (SPEC §4.2). "
+        "taken as a slip (§4.3.2). "
         f"The 2000 rpm PD row differs: the thesis prints a smaller cycle-1 lag at 2000 rpm "
         f"(+2.8°) than at 1500 rpm (+3.5°) for a ramp 4/3 as fast; the type-1 loop (plant "
         f"integrator, K1 = 7 + 0.03 s) lags a ramp in proportion to its rate, and vvtlab gives "
@@ -509,7 +511,7 @@ def item_table44(ctx: ItemContext) -> Sequence[ItemResult]:
         "(4.38), cam phase 4×/cycle with 1 °CA resolution, controller setup G = Ĥ1 (1 − Ĥ1)⁻¹ "
         f"K⁻¹. The exact PRBS estimator would need {p_ratio[1500]} (1500 rpm) or "
         f"{p_ratio[1000]} (1000 rpm) periods of m = 8191 after the transient (one per output "
-        "period in ticks) so that the slow samples visit every PRBS residue (SPEC §3.2); with "
+        "period in ticks) so that the slow samples visit every PRBS residue (thesis §3.2); with "
         "the thesis's one "
         "period vvtlab uses its general multi-rate least-squares Markov estimator. Conclusion "
         "(§4.6.1: the closed-loop multi-rate identification gives a 4th-order model of the "
@@ -529,7 +531,7 @@ def item_table44(ctx: ItemContext) -> Sequence[ItemResult]:
         "integrator comes out as a slightly unstable real pole, as (4.39)'s low-frequency "
         "poles did, and the model is off at 0.1 Hz (table). Below the crossover the "
         "controller-setup formula divides by 1 − Ĥ1 → 0 (type-1 loop), so small errors of Ĥ1 "
-        "become large errors of G there (SPEC §3.4).")
+        "become large errors of G there (thesis §2.3, eq. 2.11).")
     figs: tuple[str, ...] = ()
     if ctx.figures:
         from vvtlab.plotting._chapter4 import plot_identified_bode
@@ -626,18 +628,19 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
             m2 = _overshoot_beyond(res2, 30.0)
             tr[name, rpm] = (m2, ce.mean_abs, ce.errors)
             tr_runs.setdefault(f"20° in 3 cycles, {rpm} rpm", {})[name] = res2
-    table: list[tuple[str, ...]] = [("test", "rpm", "controller", "overshoot adv °",
-                                     "overshoot ret °", "rise adv s", "rise ret s",
-                                     "settling adv s", "final error adv/ret °", "thesis")]
+    table: list[tuple[str, ...]] = [("test", "rpm", "controller", "overshoot adv (°CA)",
+                                     "overshoot ret (°CA)", "rise adv (s)", "rise ret (s)",
+                                     "settling adv (s)", "final error adv/ret (°CA)", "thesis")]
     thesis_note = {("P", 1000): "overshoot ≈3.5 adv, ≈5.5 ret", ("OCC", 1000): "≈20 % less than P",
                    ("P", 1500): "overshoot ≈1", ("OCC", 1500): "faster advancing rise than P"}
     for rpm in (1000, 1500):
         for name in ks:
             adv, ret = sq[name, rpm]
             table.append(("square 10↔30°", str(rpm), name, f"{adv.overshoot:.2f}",
-                          f"{ret.overshoot:.2f}", f"{adv.rise_time:.3f}", f"{ret.rise_time:.3f}",
-                          f"{adv.settling_time:.2f}",
-                          f"{adv.final - adv.target:+.2f}/{ret.final - ret.target:+.2f}",
+                          f"{ret.overshoot:.2f}", _opt(adv.rise_time, ".3f", "not reached"),
+                          _opt(ret.rise_time, ".3f", "not reached"),
+                          _opt(adv.settling_time, ".2f", "not settled"),
+                          f"{_or_nan(adv.final_error):+.2f}/{_or_nan(ret.final_error):+.2f}",
                           thesis_note[name, rpm]))
     # vvtlab's own pipeline: OCC designed on the model identified on the bench (Table 4-4)
     k_id, d_id, dropped = _occ_identified(1500, ctx.seed)
@@ -649,9 +652,11 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
         ret = next(s for s in rep.steps if s.direction == "retard")
         id_steps[rpm] = (adv, ret)
         table.append(("square 10↔30°", str(rpm), "OCC on vvtlab's identified model",
-                      f"{adv.overshoot:.2f}", f"{ret.overshoot:.2f}", f"{adv.rise_time:.3f}",
-                      f"{ret.rise_time:.3f}", f"{adv.settling_time:.2f}",
-                      f"{adv.final - adv.target:+.2f}/{ret.final - ret.target:+.2f}",
+                      f"{adv.overshoot:.2f}", f"{ret.overshoot:.2f}",
+                      _opt(adv.rise_time, ".3f", "not reached"),
+                      _opt(ret.rise_time, ".3f", "not reached"),
+                      _opt(adv.settling_time, ".2f", "not settled"),
+                      f"{_or_nan(adv.final_error):+.2f}/{_or_nan(ret.final_error):+.2f}",
                       "(not in thesis)"))
     for rpm in (1000, 1500):
         for name in ks:
@@ -659,16 +664,16 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
             table.append(("20° in 3 cycles", str(rpm), name, f"{os_:.2f}", "", "", "", "",
                           f"mean |e| cycles 1–4 {mean_e:.2f}", ""))
     c = []
-    fin = max(abs(s.final - s.target) for v in sq.values() for s in v)
+    fin = max(abs(_or_nan(s.final_error)) for v in sq.values() for s in v)
     c.append(_Claim("both controllers reach zero steady-state error", fin <= 1.0,
                     f"largest final error {fin:.2f}° ≤ 1 °CA resolution"))
-    rp, ro = sq["P", 1000][0].rise_time, sq["OCC", 1000][0].rise_time
+    rp, ro = _or_nan(sq["P", 1000][0].rise_time), _or_nan(sq["OCC", 1000][0].rise_time)
     c.append(_Claim("1000 rpm: rise times of P and OCC almost identical",
                     abs(ro / rp - 1) <= 0.2, f"advance {rp:.3f} vs {ro:.3f} s"))
-    rp5, ro5 = sq["P", 1500][0].rise_time, sq["OCC", 1500][0].rise_time
+    rp5, ro5 = _or_nan(sq["P", 1500][0].rise_time), _or_nan(sq["OCC", 1500][0].rise_time)
     c.append(_Claim("1500 rpm: OCC rises faster than P (advance)", ro5 < rp5,
                     f"{ro5:.3f} vs P {rp5:.3f} s"))
-    rr_p, rr_o = sq["P", 1500][1].rise_time, sq["OCC", 1500][1].rise_time
+    rr_p, rr_o = _or_nan(sq["P", 1500][1].rise_time), _or_nan(sq["OCC", 1500][1].rise_time)
     c.append(_Claim("1500 rpm: similar rise for the retard steps", abs(rr_o / rr_p - 1) <= 0.2,
                     f"P {rr_p:.3f} vs OCC {rr_o:.3f} s"))
     op = (sq["P", 1000][0].overshoot, sq["P", 1000][1].overshoot)
@@ -678,8 +683,8 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
                     "thesis P ≈3.5/5.5°, OCC ≈20 % less"))
     o15 = sq["P", 1500][0].overshoot
     c.append(_Claim("1500 rpm: P overshoot about 1°", o15 <= 2.0, f"{o15:.2f}°"))
-    sp, so = sq["P", 1000][0].settling_time, sq["OCC", 1000][0].settling_time
-    sp5, so5 = sq["P", 1500][0].settling_time, sq["OCC", 1500][0].settling_time
+    sp, so = _or_nan(sq["P", 1000][0].settling_time), _or_nan(sq["OCC", 1000][0].settling_time)
+    sp5, so5 = _or_nan(sq["P", 1500][0].settling_time), _or_nan(sq["OCC", 1500][0].settling_time)
     c.append(_Claim("P settles faster than OCC", sp < so and sp5 < so5,
                     f"advance settling P {sp:.2f}/{sp5:.2f} s vs OCC {so:.2f}/{so5:.2f} s at "
                     "1000/1500 rpm"))
@@ -715,8 +720,8 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
             f"scaled by 1/{gratio:.2f} it overshoots {adv_s.overshoot:.2f}° on the 1000 rpm "
             f"advance step (P: {op[0]:.2f}°). The bench was not tuned to these figures.")
     expl = ("Virtual EVVT bench (SAE 5W20, 25 °C), P = 80 (4.40) and vvtlab's OCC (4.43) design, "
-            "both with the half-engine-speed feedforward (4.38); overshoot beyond the final "
-            "value, 10–90 % rise, ±1 °CA settling, on the true phase. Claims of §4.6.3: "
+            "both with the half-engine-speed feedforward (4.38); overshoot beyond the reference "
+            "level, 10–90 % rise, ±1 °CA settling, on the true phase. Claims of §4.6.3: "
             + _claims_text(c)
             + " The bench's 1000 rpm governor was calibrated on Table 4-5's resonance, not on "
               "these figures." + expl_extra
@@ -745,6 +750,16 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
                f"OCC {oo[0]:.1f}/{oo[1]:.1f}°; 1500 rpm P {o15:.1f}°",
         verdict="holds" if n_ok == len(c) else "differs", explanation=expl,
         table=tuple(table), figures=figs)]
+
+
+def _or_nan(x: float | None) -> float:
+    """A metric that did not happen (``None``: never reached 90 %, never settled) as NaN,
+    so every comparison with it is false."""
+    return float("nan") if x is None else float(x)
+
+
+def _opt(x: float | None, fmt: str, missing: str) -> str:
+    return missing if x is None else format(x, fmt)
 
 
 def _overshoot_beyond(res: SimulationResult, target: float) -> float:
@@ -873,9 +888,9 @@ def item_sec47(ctx: ItemContext) -> Sequence[ItemResult]:
         states = res.states
         assert states is not None
         top = float(np.max(states[:, 1])) / RPM_PER_UNIT
-        got[oil] = (m.rise_time, top)
+        got[oil] = (_or_nan(m.rise_time), top)
         runs[oil] = res
-    table: list[tuple[str, ...]] = [("oil", "rise 10–90 % thesis s", "rise vvtlab s",
+    table: list[tuple[str, ...]] = [("oil", "rise 10–90 % thesis (s)", "rise vvtlab (s)",
                                      "speed cap thesis (units above 750 rpm)",
                                      "peak speed difference vvtlab (units)")]
     for oil, (rt, units) in thesis.items():
