@@ -181,9 +181,9 @@ def read_case(path: str, fmt: str, *, isolate: bool) -> tuple[str, str]:
 
 def worker() -> None:
     """Read cases named on stdin (JSON lines); answer one JSON line each."""
-    from vvtlab.io._isolate import DEFAULT_LIMITS, _limit_memory
-
     import importlib
+
+    from vvtlab.io._isolate import DEFAULT_LIMITS, _limit_memory
 
     for name in ("scipy.io", "pandas", "asammdf", "vvtlab.io"):  # before the first clock
         with contextlib.suppress(ImportError):

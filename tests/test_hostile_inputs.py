@@ -213,7 +213,7 @@ def test_messages_are_bounded(tmp_path: Path) -> None:
 
 def test_isolated_reader_turns_a_time_out_into_a_named_error(tmp_path: Path) -> None:
     p = _written(tmp_path, "run.mat")
-    with pytest.raises(RecordReadError, match="longer than 0.01 s") as exc:
+    with pytest.raises(RecordReadError, match=r"longer than 0\.01 s") as exc:
         read_record(p, limits=ReadLimits(seconds=0.01))
     _one_line(exc, p, "mat")
 
@@ -323,9 +323,9 @@ def test_deeply_nested_model_file_is_a_named_error(tmp_path: Path) -> None:
 
 
 def test_model_file_n_1e400_is_a_named_error(tmp_path: Path) -> None:
-    p, data = _model_text(tmp_path)
+    p, _ = _model_text(tmp_path)
     p.write_text(p.read_text().replace('"n": 1', '"n": 1e400'))  # OverflowError before
-    with pytest.raises(ModelFileError, match="shapes.n must be an integer"):
+    with pytest.raises(ModelFileError, match=r"shapes\.n must be an integer"):
         load_model(p)
 
 
@@ -346,6 +346,13 @@ def test_model_file_fields_are_type_checked(tmp_path: Path, field: str, value: o
         data["shapes"][field] = value  # type: ignore[index]
     p.write_text(json.dumps(data))
     with pytest.raises(ModelFileError, match=match):
+        load_model(p)
+
+
+def test_model_file_with_a_huge_integer_literal(tmp_path: Path) -> None:
+    p, _ = _model_text(tmp_path)
+    p.write_text(p.read_text().replace('"n": 1', '"n": ' + "1" * 140_000))  # ValueError
+    with pytest.raises(ModelFileError, match="not valid JSON"):
         load_model(p)
 
 

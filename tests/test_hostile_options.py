@@ -55,7 +55,7 @@ def test_numpy_scalars_are_numbers() -> None:
 def test_sine_metrics_refuse_frequencies_the_run_does_not_contain() -> None:
     t = time_grid(10.0, 0.005)
     r = square_wave(t, 0.0, 10.0, 2.0)  # 0.5 Hz
-    with pytest.raises(ValueError, match="does not oscillate at 1 Hz.*near 0.5 Hz"):
+    with pytest.raises(ValueError, match=r"does not oscillate at 1 Hz.*near 0\.5 Hz"):
         sinusoid_fit(t, r, r, frequency=1.0)
     with pytest.raises(ValueError, match="Nyquist"):
         sinusoid_fit(t, r, r, frequency=1e9)

@@ -51,7 +51,7 @@ def test_export_onto_its_own_input_is_refused(tmp_path: Path, capsys: pytest.Cap
     assert main(["design", "pi", "--kp", "1", "--ki", "2", "-o", str(k)]) == 0
     before = _snapshot(tmp_path)
     capsys.readouterr()
-    assert main(["export", str(k), "-o", str(k)]) == 2
+    assert main(["export", str(k), "--lang", "json", "-o", str(k)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "same file as the input" in err
     assert _snapshot(tmp_path) == before

@@ -180,6 +180,8 @@ def _read_json(path: str | os.PathLike[str]) -> Any:
         raise ModelFileError(p, f"not UTF-8 text (byte at offset {exc.start})") from None
     except json.JSONDecodeError as exc:
         raise ModelFileError(p, f"not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    except ValueError as exc:  # e.g. an integer literal of 140 000 digits
+        raise ModelFileError(p, f"not valid JSON ({one_line(exc, 120)})") from None
     except RecursionError:
         raise ModelFileError(p, "not a model file (JSON nested too deeply)") from None
     except OSError as exc:
