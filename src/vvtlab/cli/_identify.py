@@ -97,8 +97,10 @@ def parse_controller(spec: str) -> Any:
         return control.tf([vals[0], vals[1]], [1.0, 0.0])
     path = Path(s)
     if not path.is_file():
+        why = ("a directory" if path.is_dir() else "not a regular file" if path.exists()
+               else "no such file")
         raise CliError(f"--controller: expected P:KP, PI:KP,KI or a model file, got {spec!r} "
-                       "(no such file)")
+                       f"({why})")
     from vvtlab.io import load_model
 
     return load_model(path)
