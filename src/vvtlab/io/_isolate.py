@@ -190,8 +190,9 @@ def _run_child(path: Path, kind: str, request: bytes, limits: ReadLimits) -> byt
         code = proc.returncode
         why = (f"the reader crashed ({_signal_name(-code)})" if code < 0
                else f"the reader stopped (exit code {code})")
-        raise RecordReadError(path, kind, f"{why}; the file is malformed or not a "
-                              f"{kind} file")
+        name = {"csv": "CSV", "npz": "NPZ", "mat": "MATLAB", "mdf": "MDF4"}.get(kind, kind)
+        raise RecordReadError(path, kind, f"{why}; the file is malformed or not a {name} "
+                              "file")
     return out
 
 
