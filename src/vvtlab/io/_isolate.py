@@ -190,9 +190,9 @@ def _run_child(path: Path, kind: str, request: bytes, limits: ReadLimits) -> byt
         code = proc.returncode
         why = (f"the reader crashed ({_signal_name(-code)})" if code < 0
                else f"the reader stopped (exit code {code})")
-        name = {"csv": "CSV", "npz": "NPZ", "mat": "MATLAB", "mdf": "MDF4"}.get(kind, kind)
-        raise RecordReadError(path, kind, f"{why}; the file is malformed or not a {name} "
-                              "file")
+        name = {"csv": "a CSV", "npz": "an NPZ", "mat": "a MATLAB", "mdf": "an MDF4"}.get(
+            kind, f"a {kind}")
+        raise RecordReadError(path, kind, f"{why}; the file is malformed or not {name} file")
     return out
 
 
