@@ -111,6 +111,8 @@ def mutate(data: bytes, fmt: str, rng: np.random.Generator) -> bytes:
     text = fmt in ("csv", "model")
     op = int(rng.integers(0, 6 if text else 5))
     n = len(buf)
+    if n == 0:  # an earlier mutation emptied the file
+        return bytes(rng.integers(0, 256, int(rng.integers(1, 9))).astype(np.uint8))
     if op == 0:  # overwrite 1..8 bytes
         for _ in range(int(rng.integers(1, 9))):
             buf[int(rng.integers(0, n))] = int(rng.integers(0, 256))
