@@ -13,7 +13,9 @@ the parser kills the worker (SIGSEGV in asammdf or scipy) or exceeds the time
 limit, the case is read again through ``read_record(..., isolate=True)``,
 which must turn it into a ``RecordReadError``.  Counted per format: records,
 named errors, crashes and time-outs contained by the isolated reader,
-tracebacks (any other exception: a bug) and interpreter crashes of the caller.
+tracebacks (any other exception: a bug) and interpreter crashes of the caller;
+also the slowest case, the worker's peak resident memory, and how many cases
+were refused for declaring or needing more than ``ReadLimits.memory_bytes``.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import argparse
 import contextlib
 import json
 import os
+import resource
 import select
 import subprocess
 import sys
@@ -197,8 +200,9 @@ def worker() -> None:
         req = json.loads(line)
         t0 = time.perf_counter()
         outcome, detail = read_case(req["path"], req["fmt"], isolate=False)
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024  # MiB (Linux: KiB)
         print(json.dumps({"outcome": outcome, "detail": detail[:300],
-                          "secs": time.perf_counter() - t0}), flush=True)
+                          "secs": time.perf_counter() - t0, "rss": rss}), flush=True)
 
 
 class _Worker:
@@ -260,6 +264,9 @@ def run(formats: tuple[str, ...], cases: int, seed: int, *,
             c[ans["outcome"]] += 1
             c["over time limit"] += ans["secs"] > CASE_SECONDS
             c["max ms"] = max(c["max ms"], int(1000 * ans["secs"]))
+            c["peak MiB"] = max(c["peak MiB"], int(ans["rss"]))
+            c["memory refused"] += ans["outcome"] == "named" and (
+                "memory" in ans["detail"] or "MiB of" in ans["detail"])
             if ans["outcome"] == "traceback":
                 examples.setdefault(f"{fmt} traceback", f"case {case}: {ans['detail']}")
         counts[fmt] = c
@@ -277,12 +284,14 @@ def failures(c: Counter[str]) -> int:
 
 def report(counts: dict[str, Counter[str]]) -> str:
     keys = ["record", "named", "crash contained", "timeout contained", "traceback",
-            "over time limit", "max ms"]
+            "over time limit", "memory refused", "max ms", "peak MiB"]
     extra = sorted({k for c in counts.values() for k in c} - set(keys))
     cols = keys + extra
-    lines = [f"{'format':<7}" + "".join(f"{k:>19}" for k in cols)]
+    width = [max(len(k), 6) + 2 for k in cols]
+    lines = [f"{'format':<7}" + "".join(f"{k:>{w}}" for k, w in zip(cols, width, strict=True))]
     for fmt, c in counts.items():
-        lines.append(f"{fmt:<7}" + "".join(f"{c.get(k, 0):>19}" for k in cols))
+        lines.append(f"{fmt:<7}" + "".join(f"{c.get(k, 0):>{w}}"
+                                           for k, w in zip(cols, width, strict=True)))
     return "\n".join(lines)
 
 
