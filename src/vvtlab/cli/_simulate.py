@@ -28,8 +28,10 @@ def parse_reference(spec: str, t: np.ndarray, *, rpm: float) -> np.ndarray:
 
     try:
         return parse(spec, t, rpm=rpm, read_file=lambda path: read_record(path)["r"])
-    except ValueError as exc:
-        raise CliError(f"--{exc}") from None
+    except (ValueError, OSError, KeyError) as exc:
+        msg = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
+        raise CliError(f"--{msg}" if msg.startswith("reference") else f"--reference: {msg}"
+                       ) from None
 
 
 def _bias(spec: str | None, plant: Any, ref: np.ndarray) -> Any:
