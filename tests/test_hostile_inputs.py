@@ -218,6 +218,21 @@ def test_isolated_reader_turns_a_time_out_into_a_named_error(tmp_path: Path) -> 
     _one_line(exc, p, "mat")
 
 
+def test_limits_are_settable_from_the_environment(tmp_path: Path,
+                                                  monkeypatch: pytest.MonkeyPatch,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    from vvtlab.cli import main
+
+    p = _written(tmp_path, "run.mat")
+    monkeypatch.setenv("VVTLAB_READ_SECONDS", "0.01")
+    assert main(["metrics", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "longer than 0.01 s (ReadLimits.seconds)" in err
+    monkeypatch.setenv("VVTLAB_READ_FILE_MB", "0.001")
+    with pytest.raises(RecordReadError, match=r"over ReadLimits\.file_bytes"):
+        read_record(p)
+
+
 def test_isolated_reader_round_trips_every_format(tmp_path: Path) -> None:
     for name in ("a.csv", "a.npz", "a.mat", "a.mf4"):
         if name.endswith(".mf4"):

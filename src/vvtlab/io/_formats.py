@@ -32,7 +32,13 @@ from vvtlab._validate import one_line
 from vvtlab.io._atomic import atomic_path
 from vvtlab.io._csv import read_csv, write_csv
 from vvtlab.io._errors import RecordReadError
-from vvtlab.io._isolate import DEFAULT_LIMITS, ReadLimits, default_isolation, read_isolated
+from vvtlab.io._isolate import (
+    DEFAULT_LIMITS,
+    ReadLimits,
+    default_isolation,
+    limits_from_environment,
+    read_isolated,
+)
 from vvtlab.io._record import EventChannel, Record
 
 __all__ = ["RecordFormat", "read_direct", "read_record", "read_record_isolated", "write_record"]
@@ -533,7 +539,9 @@ def read_record(path: str | os.PathLike[str], *, fmt: RecordFormat | None = None
         parsed by C extensions (``.mat``, MDF4); CSV and NPZ are parsed
         in-process with their declared sizes bounded.
     limits : ReadLimits, optional
-        Memory, time and file-size limits (default :data:`DEFAULT_LIMITS`:
+        Memory, time and file-size limits (default: the environment's
+        ``VVTLAB_READ_MEMORY_MB``, ``VVTLAB_READ_SECONDS``,
+        ``VVTLAB_READ_FILE_MB`` where set, else :data:`DEFAULT_LIMITS`:
         2 GiB, 60 s, 1 GiB).
 
     Returns
@@ -563,7 +571,7 @@ def read_record(path: str | os.PathLike[str], *, fmt: RecordFormat | None = None
     """
     p = Path(path)
     kind = _format_of(p, fmt)
-    lim = DEFAULT_LIMITS if limits is None else limits
+    lim = limits_from_environment() if limits is None else limits
     if not isinstance(lim, ReadLimits):
         raise TypeError(f"limits must be a vvtlab.io.ReadLimits, got {type(lim).__name__}")
     if isolate not in (True, False, "auto"):

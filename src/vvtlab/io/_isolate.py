@@ -63,8 +63,36 @@ class ReadLimits:
         check_integer(self.file_bytes, "ReadLimits.file_bytes", lo=1)
 
 
-#: The limits :func:`vvtlab.io.read_record` uses unless told otherwise.
+#: The built-in limits (2 GiB, 60 s, 1 GiB).
 DEFAULT_LIMITS = ReadLimits()
+
+#: Environment variables that override :data:`DEFAULT_LIMITS` (the CLI's way to set them).
+LIMIT_VARIABLES = {"VVTLAB_READ_MEMORY_MB": "memory_bytes", "VVTLAB_READ_SECONDS": "seconds",
+                   "VVTLAB_READ_FILE_MB": "file_bytes"}
+
+
+def limits_from_environment() -> ReadLimits:
+    """:data:`DEFAULT_LIMITS` with the ``VVTLAB_READ_*`` variables applied.
+
+    Examples
+    --------
+    >>> import os
+    >>> os.environ["VVTLAB_READ_SECONDS"] = "5"
+    >>> limits_from_environment().seconds
+    5.0
+    >>> del os.environ["VVTLAB_READ_SECONDS"]
+    """
+    values: dict[str, Any] = {}
+    for var, field in LIMIT_VARIABLES.items():
+        text = os.environ.get(var)
+        if not text:
+            continue
+        try:
+            v = float(text)
+        except ValueError:
+            raise ValueError(f"{var} must be a number, got {text!r}") from None
+        values[field] = v if field == "seconds" else int(v * 2**20)
+    return dataclasses.replace(DEFAULT_LIMITS, **values) if values else DEFAULT_LIMITS
 
 
 def _vm_bytes() -> int:
