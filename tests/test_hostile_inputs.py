@@ -218,6 +218,16 @@ def test_isolated_reader_turns_a_time_out_into_a_named_error(tmp_path: Path) -> 
     _one_line(exc, p, "mat")
 
 
+def test_isolated_reader_turns_a_memory_overrun_into_a_named_error(tmp_path: Path) -> None:
+    n = 400_000
+    p = tmp_path / "big.csv"
+    write_record(p, Record(dt=0.005, fast={f"c{i}": np.sin(np.arange(n) + i) for i in range(4)}))
+    assert p.stat().st_size > 32 * 2**20  # the bytes alone do not fit in the limit
+    with pytest.raises(RecordReadError, match=r"needs more memory than allowed.*= 32 MiB") as exc:
+        read_record(p, isolate=True, limits=ReadLimits(memory_bytes=32 * 2**20))
+    _one_line(exc, p, "csv")
+
+
 def test_limits_are_settable_from_the_environment(tmp_path: Path,
                                                   monkeypatch: pytest.MonkeyPatch,
                                                   capsys: pytest.CaptureFixture[str]) -> None:

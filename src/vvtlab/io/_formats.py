@@ -478,8 +478,10 @@ def read_direct(path: Path, kind: str, *, dt: float | None = None,
             err = exc if time_column is not None and "time column" in str(exc) else \
                 RecordReadError(source, kind, _problem(source, exc))
         except MemoryError:
-            err = RecordReadError(source, kind, "not enough memory to read the file (it may "
-                                  "be malformed; see ReadLimits.memory_bytes)")
+            err = RecordReadError(source, kind, f"reading needs more memory than allowed or "
+                                  f"available (ReadLimits.memory_bytes = "
+                                  f"{limits.memory_bytes / 2**20:.0f} MiB); the file may be "
+                                  "malformed")
         except RecursionError:
             err = RecordReadError(source, kind, "nesting too deep; the file is malformed")
         except Exception as exc:  # any parser failure on an untrusted file is a read error

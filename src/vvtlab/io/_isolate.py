@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import importlib
 import io
 import json
 import os
@@ -149,6 +150,9 @@ def _reply(meta: dict[str, Any], arrays: dict[str, Any] | None = None) -> None:
     out.flush()
 
 
+_PARSERS = {"csv": ("pandas",), "mat": ("scipy.io", "h5py"), "mdf": ("asammdf",)}
+
+
 def child_main() -> None:
     """Reader process: request (JSON) on stdin, reply (JSON + NPZ, no pickle) on stdout."""
     req = json.loads(sys.stdin.buffer.read().decode("utf-8"))
@@ -159,6 +163,9 @@ def child_main() -> None:
         os.dup2(fd, 2)
     from vvtlab.io._formats import read_direct
 
+    for module in _PARSERS.get(kind, ()):  # imported before the limit: it bounds the parse
+        with contextlib.suppress(ImportError):
+            importlib.import_module(module)
     _limit_memory(limits.memory_bytes)
     try:
         rec = read_direct(Path(path), kind, limits=limits, **req["options"])
