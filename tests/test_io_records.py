@@ -42,8 +42,8 @@ def records(draw: st.DrawFn) -> Record:
 def test_round_trip_without_loss(tmp_path: Path, ext: str, rec: Record) -> None:
     path = tmp_path / f"rec.{ext}"
     write_record(path, rec)
-    back = read_record(path)
-    assert back == rec
+    back = read_record(path, isolate=False)  # the readers themselves (isolation: see
+    assert back == rec                       # test_hostile_inputs, one child per read)
     assert back.time.tolist() == rec.time.tolist()
 
 
