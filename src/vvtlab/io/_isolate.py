@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import importlib
 import io
 import json
 import os
@@ -63,8 +64,36 @@ class ReadLimits:
         check_integer(self.file_bytes, "ReadLimits.file_bytes", lo=1)
 
 
-#: The limits :func:`vvtlab.io.read_record` uses unless told otherwise.
+#: The built-in limits (2 GiB, 60 s, 1 GiB).
 DEFAULT_LIMITS = ReadLimits()
+
+#: Environment variables that override :data:`DEFAULT_LIMITS` (the CLI's way to set them).
+LIMIT_VARIABLES = {"VVTLAB_READ_MEMORY_MB": "memory_bytes", "VVTLAB_READ_SECONDS": "seconds",
+                   "VVTLAB_READ_FILE_MB": "file_bytes"}
+
+
+def limits_from_environment() -> ReadLimits:
+    """:data:`DEFAULT_LIMITS` with the ``VVTLAB_READ_*`` variables applied.
+
+    Examples
+    --------
+    >>> import os
+    >>> os.environ["VVTLAB_READ_SECONDS"] = "5"
+    >>> limits_from_environment().seconds
+    5.0
+    >>> del os.environ["VVTLAB_READ_SECONDS"]
+    """
+    values: dict[str, Any] = {}
+    for var, field in LIMIT_VARIABLES.items():
+        text = os.environ.get(var)
+        if not text:
+            continue
+        try:
+            v = float(text)
+        except ValueError:
+            raise ValueError(f"{var} must be a number, got {text!r}") from None
+        values[field] = v if field == "seconds" else int(v * 2**20)
+    return dataclasses.replace(DEFAULT_LIMITS, **values) if values else DEFAULT_LIMITS
 
 
 def _vm_bytes() -> int:
@@ -121,6 +150,9 @@ def _reply(meta: dict[str, Any], arrays: dict[str, Any] | None = None) -> None:
     out.flush()
 
 
+_PARSERS = {"csv": ("pandas",), "mat": ("scipy.io", "h5py"), "mdf": ("asammdf",)}
+
+
 def child_main() -> None:
     """Reader process: request (JSON) on stdin, reply (JSON + NPZ, no pickle) on stdout."""
     req = json.loads(sys.stdin.buffer.read().decode("utf-8"))
@@ -131,6 +163,9 @@ def child_main() -> None:
         os.dup2(fd, 2)
     from vvtlab.io._formats import read_direct
 
+    for module in _PARSERS.get(kind, ()):  # imported before the limit: it bounds the parse
+        with contextlib.suppress(ImportError):
+            importlib.import_module(module)
     _limit_memory(limits.memory_bytes)
     try:
         rec = read_direct(Path(path), kind, limits=limits, **req["options"])
@@ -190,8 +225,9 @@ def _run_child(path: Path, kind: str, request: bytes, limits: ReadLimits) -> byt
         code = proc.returncode
         why = (f"the reader crashed ({_signal_name(-code)})" if code < 0
                else f"the reader stopped (exit code {code})")
-        raise RecordReadError(path, kind, f"{why}; the file is malformed or not a "
-                              f"{kind} file")
+        name = {"csv": "a CSV", "npz": "an NPZ", "mat": "a MATLAB", "mdf": "an MDF4"}.get(
+            kind, f"a {kind}")
+        raise RecordReadError(path, kind, f"{why}; the file is malformed or not {name} file")
     return out
 
 
