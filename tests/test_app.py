@@ -220,7 +220,9 @@ def test_workbench_flow_matches_cli_in_process(tmp_path, capsys):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     # HIL plant (3.25) has DC gain 1; the identified plant lumps the sampling delay
     assert abs(float(control.dcgain(a)) - 1.0) < 0.05
-    view = wb.design_controller("OCC", {"ybar": "5", "W": 1.0, "V": 0.01, "R": "1,20",
+    # Ȳ = 6 (the page's default): Ȳ = 5 sits within 10 % of this identified plant's OCC
+    # floor (q ~ 1600) and that design destabilises the bench; 5.5 already tracks.
+    view = wb.design_controller("OCC", {"ybar": "6", "W": 1.0, "V": 0.01, "R": "1,20",
                                         "integrator": "multi-input", "step": 10.0,
                                         "bench": "hil", "rpm": 1500.0})
     assert "converged" in view.summary

@@ -357,8 +357,11 @@ def design_and_simulate(bench: Workbench, kind: str, opts: dict[str, Any]) -> De
         W = _positive(opts.get("W"), "W")
         V = _positive(opts.get("V"), "V")
         integrator = str(opts.get("integrator") or "none")
+        # Newton-accelerated weight update: the same fixed point and stopping rule as the
+        # thesis's q <- (Y/ybar) q, in a handful of iterations where that update crawls
+        # (a bound near the Kalman-filter floor: the example's Ȳ = 5 needs > 500).
         des = occ(plant, ybar=ybar, W=W, V=V, R=R if len(R) > 1 else R[0],
-                  integrator=integrator)  # type: ignore[arg-type]
+                  integrator=integrator, accelerate=True)  # type: ignore[arg-type]
         controller = des.controller
         lines[:0] = [f"**OCC controller** ({'continuous' if plant.dt == 0 else 'discrete'} "
                   f"design, integrator `{integrator}`): converged in {des.iterations} "

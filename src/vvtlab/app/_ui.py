@@ -323,7 +323,9 @@ class WorkbenchUI:
 
         self.design_kind = pn.widgets.RadioButtonGroup(name="controller",
                                                        options=["OCC", "PI"], value="OCC")
-        self.ybar_in = pn.widgets.FloatInput(name="Ȳ (output variance bound)", value=5.0,
+        # Ȳ = 6: on the example's identified plant Ȳ = 5 lies within 10 % of the OCC floor
+        # (weight q ~ 1600) and that design is unstable on the bench; 6 tracks 10 °CA.
+        self.ybar_in = pn.widgets.FloatInput(name="Ȳ (output variance bound)", value=6.0,
                                              start=0.0, width=170)
         self.w_in = pn.widgets.FloatInput(name="W (disturbance)", value=1.0, width=130)
         self.v_in = pn.widgets.FloatInput(name="V (measurement)", value=0.01, width=130)

@@ -65,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Closed-loop multi-rate identification and OCC design for VVT actuators.",
     )
     parser.add_argument("--version", action="version", version=f"vvtlab {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="subcommand", metavar="COMMAND")
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
     return parser
@@ -79,8 +79,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if func is None:
         parser.print_help()
         return 2
-    kind = getattr(args, "kind", None) if args.command == "design" else None
-    where = " ".join(x for x in ("vvtlab", args.command, kind) if x)
+    kind = getattr(args, "kind", None) if args.subcommand == "design" else None
+    where = " ".join(x for x in ("vvtlab", args.subcommand, kind) if x)
     try:
         return int(func(args) or 0)
     except _REPORTED as exc:
