@@ -9,7 +9,7 @@ export OPENBLAS_NUM_THREADS ?= 1
 export OMP_NUM_THREADS ?= 1
 export MPLBACKEND ?= Agg
 
-.PHONY: demo test lint typecheck unit env clean browser reproduction docs
+.PHONY: demo test lint typecheck unit env clean browser reproduction docs fuzz
 
 # The demo needs only the runtime dependencies; the tests add the extras.
 $(BASE): pyproject.toml
@@ -62,6 +62,10 @@ $(DOCS_STAMP): $(BASE)
 
 docs: $(DOCS_STAMP)
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict -f mkdocs.yml
+
+# Byte-mutation fuzzing of every reader (issue 16): 3000 cases per format, counts printed.
+fuzz: $(STAMP)
+	$(PY) benchmarks/fuzz.py --cases $(or $(CASES),3000)
 
 clean:
 	rm -rf $(VENV) demo-output build *.egg-info

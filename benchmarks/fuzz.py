@@ -13,7 +13,9 @@ the parser kills the worker (SIGSEGV in asammdf or scipy) or exceeds the time
 limit, the case is read again through ``read_record(..., isolate=True)``,
 which must turn it into a ``RecordReadError``.  Counted per format: records,
 named errors, crashes and time-outs contained by the isolated reader,
-tracebacks (any other exception: a bug) and interpreter crashes of the caller.
+tracebacks (any other exception: a bug) and interpreter crashes of the caller;
+also the slowest case, the worker's peak resident memory, and how many cases
+were refused for declaring or needing more than ``ReadLimits.memory_bytes``.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import argparse
 import contextlib
 import json
 import os
+import resource
 import select
 import subprocess
 import sys
@@ -33,10 +36,11 @@ from typing import Any
 
 import numpy as np
 
-FORMATS = ("csv", "npz", "mat", "matu", "mdf", "model")
+FORMATS = ("csv", "npz", "mat", "matu", "mdf", "model", "mat73")
 EXT = {"csv": ".csv", "npz": ".npz", "mat": ".mat", "matu": ".mat", "mdf": ".mf4",
-       "model": ".json"}
-READER = {"csv": "csv", "npz": "npz", "mat": "mat", "matu": "mat", "mdf": "mdf"}
+       "model": ".json", "mat73": ".mat"}
+READER = {"csv": "csv", "npz": "npz", "mat": "mat", "matu": "mat", "mdf": "mdf",
+          "mat73": "mat"}
 #: Time limit of one case, s (the isolated reader's ReadLimits.seconds as well).
 CASE_SECONDS = 20.0
 _TOKENS = (b"nan", b"inf", b"-inf", b"1e400", b"1e-400", b"x", b"", b'"', b"\xff\xfe",
@@ -61,17 +65,47 @@ def base_files(folder: Path) -> dict[str, bytes]:
     out: dict[str, bytes] = {}
     for fmt in ("csv", "npz", "mat", "mdf"):
         p = folder / f"base{EXT[fmt]}"
-        write_record(p, rec)
-        out[fmt] = p.read_bytes()
+        with contextlib.suppress(ValueError):  # MDF4 needs asammdf
+            write_record(p, rec)
+            out[fmt] = _fixed_clock(p.read_bytes(), fmt)
     p = folder / "base_plain.mat"
     scipy.io.savemat(p, {"t": rec.time, "r": rec["r"], "u": rec["u"], "phase": rec["phase"],
                          "phase_t": rec.sample_times("phase")}, oned_as="column")
-    out["matu"] = p.read_bytes()
+    out["matu"] = _fixed_clock(p.read_bytes(), "mat")
     p = folder / "model.json"
     save_model(p, control.ss([[-1.0, 0.5], [0.0, -2.0]], [[1.0], [0.0]], [[1.0, 0.0]],
                              [[0.0]], 0.005), metadata={"fuzz": "base"})
     out["model"] = p.read_bytes()
+    with contextlib.suppress(ImportError):
+        out["mat73"] = _mat73(folder / "base73.mat")
     return out
+
+
+def _mat73(path: Path) -> bytes:
+    """A MATLAB v7.3 (HDF5) file as MATLAB writes it: a text header in the user block."""
+    import h5py
+
+    with h5py.File(path, "w", userblock_size=512) as fh:
+        fh.create_dataset("t", data=(np.arange(50) * 0.005)[None, :])
+        fh.create_dataset("u", data=np.arange(50.0)[None, :])
+    with open(path, "r+b") as fh:
+        fh.write(b"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created by vvtlab test".ljust(116))
+        fh.seek(124)
+        fh.write(b"\x00\x02IM")
+    return path.read_bytes()
+
+
+def _fixed_clock(data: bytes, fmt: str) -> bytes:
+    """The writers' time stamps set to fixed values, so case N is the same file every run."""
+    buf = bytearray(data)
+    if fmt == "mat":  # the 116-byte text header holds "Created on: <date>"
+        buf[:116] = b"MATLAB 5.0 MAT-file, Platform: posix, Created by vvtlab fuzz".ljust(116)
+    elif fmt == "mdf":  # HD start time (block offset 72) and FH time (offset 40), ns
+        for tag, offset in ((b"##HD", 72), (b"##FH", 40)):
+            k = buf.find(tag)
+            if k >= 0:
+                buf[k + offset:k + offset + 8] = (1_700_000_000 * 10**9).to_bytes(8, "little")
+    return bytes(buf)
 
 
 def mutate(data: bytes, fmt: str, rng: np.random.Generator) -> bytes:
@@ -80,6 +114,8 @@ def mutate(data: bytes, fmt: str, rng: np.random.Generator) -> bytes:
     text = fmt in ("csv", "model")
     op = int(rng.integers(0, 6 if text else 5))
     n = len(buf)
+    if n == 0:  # an earlier mutation emptied the file
+        return bytes(rng.integers(0, 256, int(rng.integers(1, 9))).astype(np.uint8))
     if op == 0:  # overwrite 1..8 bytes
         for _ in range(int(rng.integers(1, 9))):
             buf[int(rng.integers(0, n))] = int(rng.integers(0, 256))
@@ -134,7 +170,7 @@ def read_case(path: str, fmt: str, *, isolate: bool) -> tuple[str, str]:
             load_model(path)
         elif isolate:
             read_record(path, isolate=True, limits=limits)
-        elif fmt in ("mat", "matu", "mdf"):
+        elif fmt in ("mat", "matu", "mdf", "mat73"):
             read_direct(Path(path), READER[fmt], limits=limits)
         else:
             read_record(path, isolate=False, limits=limits)
@@ -150,9 +186,9 @@ def read_case(path: str, fmt: str, *, isolate: bool) -> tuple[str, str]:
 
 def worker() -> None:
     """Read cases named on stdin (JSON lines); answer one JSON line each."""
-    from vvtlab.io._isolate import DEFAULT_LIMITS, _limit_memory
-
     import importlib
+
+    from vvtlab.io._isolate import DEFAULT_LIMITS, _limit_memory
 
     for name in ("scipy.io", "pandas", "asammdf", "vvtlab.io"):  # before the first clock
         with contextlib.suppress(ImportError):
@@ -164,8 +200,9 @@ def worker() -> None:
         req = json.loads(line)
         t0 = time.perf_counter()
         outcome, detail = read_case(req["path"], req["fmt"], isolate=False)
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024  # MiB (Linux: KiB)
         print(json.dumps({"outcome": outcome, "detail": detail[:300],
-                          "secs": time.perf_counter() - t0}), flush=True)
+                          "secs": time.perf_counter() - t0, "rss": rss}), flush=True)
 
 
 class _Worker:
@@ -227,6 +264,9 @@ def run(formats: tuple[str, ...], cases: int, seed: int, *,
             c[ans["outcome"]] += 1
             c["over time limit"] += ans["secs"] > CASE_SECONDS
             c["max ms"] = max(c["max ms"], int(1000 * ans["secs"]))
+            c["peak MiB"] = max(c["peak MiB"], int(ans["rss"]))
+            c["memory refused"] += ans["outcome"] == "named" and (
+                "memory" in ans["detail"] or "MiB of" in ans["detail"])
             if ans["outcome"] == "traceback":
                 examples.setdefault(f"{fmt} traceback", f"case {case}: {ans['detail']}")
         counts[fmt] = c
@@ -244,12 +284,14 @@ def failures(c: Counter[str]) -> int:
 
 def report(counts: dict[str, Counter[str]]) -> str:
     keys = ["record", "named", "crash contained", "timeout contained", "traceback",
-            "over time limit", "max ms"]
+            "over time limit", "memory refused", "max ms", "peak MiB"]
     extra = sorted({k for c in counts.values() for k in c} - set(keys))
     cols = keys + extra
-    lines = [f"{'format':<7}" + "".join(f"{k:>19}" for k in cols)]
+    width = [max(len(k), 6) + 2 for k in cols]
+    lines = [f"{'format':<7}" + "".join(f"{k:>{w}}" for k, w in zip(cols, width, strict=True))]
     for fmt, c in counts.items():
-        lines.append(f"{fmt:<7}" + "".join(f"{c.get(k, 0):>19}" for k in cols))
+        lines.append(f"{fmt:<7}" + "".join(f"{c.get(k, 0):>{w}}"
+                                           for k, w in zip(cols, width, strict=True)))
     return "\n".join(lines)
 
 

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import re
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
+
+from vvtlab._messages import INPUT_ERRORS, error_message
 
 __all__ = ["CliError", "main"]
 
@@ -39,7 +40,7 @@ class CliError(Exception):
 
 #: Where an unexpected error (a bug) should be reported.
 REPORT_HINT = "this is a bug in vvtlab; please report it with the command line that caused it"
-_TEMP_NAME = re.compile(r"\.([^/\s'\"]+?)\.\d+\.[A-Za-z0-9_]{8}(\.[A-Za-z0-9]+)?(?=$|[\s'\":)])")
+_REPORTED: tuple[type[Exception], ...] = (CliError, *INPUT_ERRORS)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -52,11 +53,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _message(exc: BaseException) -> str:
-    """One bounded line; temporary file names replaced by their targets."""
-    from vvtlab._validate import one_line
-
-    msg = str(exc.args[0]) if isinstance(exc, KeyError) and exc.args else str(exc)
-    return one_line(_TEMP_NAME.sub(lambda m: m.group(1), msg) or type(exc).__name__)
+    """One bounded line (the workbench shows the same: :func:`vvtlab._messages.error_message`)."""
+    return error_message(exc)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -67,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Closed-loop multi-rate identification and OCC design for VVT actuators.",
     )
     parser.add_argument("--version", action="version", version=f"vvtlab {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="subcommand", metavar="COMMAND")
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(sub)
     return parser
@@ -81,11 +79,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if func is None:
         parser.print_help()
         return 2
-    kind = getattr(args, "kind", None) if args.command == "design" else None
-    where = " ".join(x for x in ("vvtlab", args.command, kind) if x)
+    kind = getattr(args, "kind", None) if args.subcommand == "design" else None
+    where = " ".join(x for x in ("vvtlab", args.subcommand, kind) if x)
     try:
         return int(func(args) or 0)
-    except (CliError, ValueError, TypeError, FileNotFoundError, KeyError, OSError) as exc:
+    except _REPORTED as exc:
         # bad input (named vvtlab errors are ValueErrors), missing or unwritable files
         print(f"{where}: error: {_message(exc)}", file=sys.stderr)
         return 2

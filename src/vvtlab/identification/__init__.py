@@ -7,6 +7,20 @@ identify, Identification
 identify_record, label_identification
     The same from a ``Record`` or ``control.TimeResponseData`` by channel name; models
     carry the signal names (plant ``u -> phase``, controller ``e -> u``).
+PrbsOptions, MarkovOptions, CancelRule, OrderSelection
+    Option groups with named defaults (PRBS estimator, Markov-estimate lengths,
+    cancellation rule, order selection).
+OrderChoice, OrderScore, ResponseBand
+    Order selection report; uncertainty band from per-period PRBS estimates.
+
+Stages (callable one by one)
+----------------------------
+estimate_markov
+    Markov parameters with the estimator chosen from the record (``notes`` say why).
+markov_ratio, command_from_controller, held_output
+    Two-stage closed loop: plant from ``r -> y`` and ``r -> u``.
+open_loop, OpenLoop
+    Setup formulas (2.10-2.12) and near pole/zero cancellation.
 
 Markov parameters
 -----------------
@@ -45,10 +59,20 @@ Choices made (and where they are documented)
   in one half period only); the plain PRBS needs deviation data.
 - Two simultaneous excitations (general setup): an inverse and a plain PRBS of
   one order (odd/even harmonics), or any inputs with the OKID estimator.
-- ``order`` in :func:`identify` is the order of the identified (closed-loop)
-  model, as in thesis Table 2-4; the plant comes out after the setup formula and
-  the near pole/zero cancellation (SISO: origin band ``cancel_tol`` rad/s, or
-  ``|s_p - s_z| <= cancel_rtol |Re s_p|``; MIMO: minimal realization only).
+- ``order`` in :func:`identify` is the order of the realized model: the closed-loop
+  model for the ``"formula"`` loop method (thesis Table 2-4; the plant comes out after
+  the setup formula and the near pole/zero cancellation, SISO: origin band
+  ``cancel_tol`` rad/s, or ``|s_p - s_z| <= cancel_rtol |Re s_p|``; MIMO: minimal
+  realization only), the plant for ``"command"``.  ``order=None``/``"auto"``: scored
+  candidates, stable and with the data's DC sign (:class:`OrderSelection`), the same
+  rule in ``vvtlab identify --order auto`` and the demo.
+- Event-sampled output in the controller setup: the ``"command"`` loop method (default)
+  takes the plant from ``r -> y`` and ``r -> u`` (:func:`markov_ratio`), ``u`` the
+  recorded command or ``K(r - y_held)``; the formula (3.2) mixes the sampled output
+  with the held feedback (4 % DC error at 1000 rpm on the HIL loop).
+- ``method="auto"`` (:func:`estimate_markov`): the exact periodic estimator where it is
+  exact (PRBS, fast output or a regular slow output visiting every residue), the
+  multi-rate FIR least squares otherwise (irregular tick spacing, missing residues).
 - ``method="general"`` (:class:`GeneralOptions`): OKID order from the record length;
   a stable model unless the OKID Markov parameters grow (unstable COVER poles
   reflected, else a warning); simulation-error refinement (stable) or one-step
@@ -58,6 +82,7 @@ Choices made (and where they are documented)
   for approach (a); approach (b) solves with the continuous controller.
 """
 
+from vvtlab.identification._band import ResponseBand
 from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
 from vvtlab.identification._general import GeneralOptions, default_arx_order
@@ -81,32 +106,60 @@ from vvtlab.identification._markov import (
     markov_prbs,
     markov_white,
 )
+from vvtlab.identification._options import (
+    CancelRule,
+    MarkovOptions,
+    OrderSelection,
+    PrbsOptions,
+)
+from vvtlab.identification._order import OrderChoice, OrderScore
+from vvtlab.identification._stages import (
+    OpenLoop,
+    command_from_controller,
+    estimate_markov,
+    held_output,
+    markov_ratio,
+    open_loop,
+)
 from vvtlab.identification._validation import Comparison, ResidualAnalysis, compare, resid
 
 __all__ = [
+    "CancelRule",
     "Comparison",
     "CoverRealization",
     "GeneralOptions",
     "Identification",
     "MarkovEstimate",
+    "MarkovOptions",
+    "OpenLoop",
+    "OrderChoice",
+    "OrderScore",
+    "OrderSelection",
+    "PrbsOptions",
     "ResidualAnalysis",
+    "ResponseBand",
     "as_controller",
     "balanced_truncation",
     "cancel_pole_zero",
+    "command_from_controller",
     "compare",
     "d2c",
     "dc_gain",
     "default_arx_order",
+    "estimate_markov",
     "event_ticks",
     "fit_percent",
     "frequency_response",
+    "held_output",
     "identify",
     "identify_record",
     "label_identification",
     "markov_general",
     "markov_prbs",
+    "markov_ratio",
     "markov_white",
     "minimal_realization",
+    "open_loop",
     "open_loop_from_closed_loop",
     "qmarkov_cover",
     "remove_mode",
