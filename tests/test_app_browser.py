@@ -356,3 +356,27 @@ def test_upload_without_time_column_is_read_again_once_dt_is_given(page, server,
         time.sleep(0.2)
     assert _record_points(page) == 150
     _wait_status(page, "Loaded upload: no-time.csv")
+
+
+# The fuzz cases of issue 16 that kill their parser (benchmarks/fuzz.py, seed 1; checked
+# against the raw parser in tests/test_hostile_inputs.py::RAW_FAILURES): a .mat that makes
+# scipy.io.loadmat die of SIGSEGV and an MDF4 that makes asammdf die of SIGSEGV.
+@pytest.mark.parametrize(("fmt", "case"), [("matu", 246), ("mdf", 213)])
+def test_files_that_crash_their_parser_are_a_message_and_the_server_keeps_serving(
+        page, server, tmp_path, fmt, case):
+    from test_hostile_inputs import _fuzz_module
+
+    if fmt == "mdf":
+        pytest.importorskip("asammdf", reason="MDF4 needs the mdf extra (asammdf)")
+    url, work = server
+    fuzz = _fuzz_module()
+    src = tmp_path / f"mutated{fuzz.EXT[fmt]}"
+    src.write_bytes(fuzz.case_bytes(fuzz.base_files(tmp_path), fmt, 1, case))
+    _upload(page, src)
+    msg = _wait_status(page, "could not read the uploaded file")
+    assert src.name in msg or fuzz.EXT[fmt].lstrip(".") in msg, msg
+    assert not list(work.glob(".uploads/*"))  # the staged upload is removed
+    # the same page and a fresh one go on working: the server process survived
+    page.get_by_role("button", name="Load the virtual-bench example").click()
+    _wait_status(page, "Loaded example")
+    _server_alive(page, url)

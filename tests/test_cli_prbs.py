@@ -56,6 +56,6 @@ def test_every_command_has_help() -> None:
     from vvtlab.cli._main import build_parser
 
     parser = build_parser()
-    sub = next(a for a in parser._actions if a.dest == "command")
+    sub = next(a for a in parser._actions if a.dest == "subcommand")
     for name, p in sub.choices.items():  # type: ignore[attr-defined]
         assert p.format_help().strip(), name
