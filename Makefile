@@ -18,7 +18,7 @@ $(BASE): pyproject.toml
 	touch $(BASE)
 
 $(STAMP): $(BASE)
-	$(PY) -m pip install -q -e '.[dev,mdf,app]'
+	$(PY) -m pip install -q -e '.[dev,mdf,app,docs]'
 	touch $(STAMP)
 
 env: $(STAMP)
