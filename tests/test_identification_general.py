@@ -149,9 +149,6 @@ def test_daisy_stable_model_at_every_order(name: str):
     assert all(st for *_, st in rows), rows
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10 gap: robot arm orders 7-8 give 92.3 % "
-                   "against N4SID 94.8/94.7 (needs >= ref - 1.5); exchanger orders 3, 7, 8 "
-                   "miss by 0.1-0.8 points")
 @pytest.mark.parametrize("name", ["robot-arm", "exchanger"])
 def test_daisy_fit_at_least_best_reference_minus_1_5(name: str):
     rows = daisy_rows(name)
@@ -187,8 +184,6 @@ def test_ball_and_beam_prediction_model_has_stable_predictor():
     assert all(ok for *_, ok in rows), rows
 
 
-@pytest.mark.xfail(strict=True, reason="issue 10 gap: order 7 gives 95.8 % one-step "
-                   "prediction fit against ARX(4) 97.7 % (needs >= ref - 1.5)")
 def test_ball_and_beam_one_step_prediction_fit():
     ref, rows = ball_rows()
     assert all(f >= ref - 1.5 for _, f, _ in rows), rows

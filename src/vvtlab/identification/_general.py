@@ -10,11 +10,22 @@ squares and realizes them by q-Markov COVER (as before); then, by default:
    (``z -> 1 / conj(z)``, radius at most ``max_radius``), and ``B``, ``D`` are
    re-fitted by least squares.  A model that is still unstable at the end gives
    a ``RuntimeWarning`` that says so.
-2. **Prediction-error refinement** (:mod:`vvtlab.identification._pem`): the
-   simulation error (stable systems) or the one-step prediction error of the
-   innovation form (unstable systems) minimized over the state-space matrices
-   with ``scipy.optimize.least_squares``, started from the (stabilized) COVER
-   model in balanced coordinates.
+2. **Prediction-error refinement** (:mod:`vvtlab.identification._pem`), started
+   from the (stabilized) COVER model and from the balanced truncation of a
+   COVER model of twice the order.
+
+   - Stable systems: the simulation error with a fitted initial state, plus
+     ``rest_weight`` times the simulation error *from rest* over the second
+     half of the record (a fitted initial state must not carry the fit: without
+     this term, at higher orders the optimizer parks a mode on the unit circle
+     and cancels its response with the initial state, a model that fails from
+     rest), with an output offset and linear drift as nuisance terms; the start
+     whose refined criterion is smallest wins.
+   - Unstable systems: the one-step prediction error of the innovation form;
+     its many linear parameters over-fit, so the candidates (each start,
+     refined or not) are fitted on the first ``1 - holdout`` of the record and
+     chosen by their one-step error on the held-out tail, and the linear
+     parameters are re-estimated on the whole record.
 """
 
 from __future__ import annotations
@@ -61,6 +72,18 @@ class GeneralOptions:
         Weight of ``||theta - theta_0||^2`` relative to ``||y||^2 / ||theta_0||^2``
         (fixes the similarity-transform freedom of the full parametrization;
         small enough not to move the fit).
+    rest_weight : float
+        Simulation error: weight of the from-rest error over the second half of
+        the record relative to the fitted-initial-state error over all of it.
+        0 leaves the initial state free; large values bias the fit by the
+        record's own initial transient (the true state at the first sample is
+        not zero).
+    drift : bool
+        Simulation error: fit a linear output drift besides the offset (nuisance
+        terms, not part of the model).
+    holdout : float
+        One-step prediction error: trailing fraction of the record that chooses
+        the predictor poles (in (0, 0.5]).
     """
 
     stability: Literal["auto", "enforce", "free"] = "auto"
@@ -68,6 +91,9 @@ class GeneralOptions:
     max_radius: float = 0.999
     max_nfev: int = 200
     regularization: float = 1e-8
+    rest_weight: float = 0.1
+    drift: bool = True
+    holdout: float = 0.25
 
     def __post_init__(self) -> None:
         if self.stability not in STABILITY:
@@ -86,6 +112,15 @@ class GeneralOptions:
         if not float(self.regularization) >= 0.0:
             raise ValueError(f"GeneralOptions.regularization must be >= 0, got "
                              f"{self.regularization!r}")
+        if not 0.0 <= float(self.rest_weight) < np.inf:
+            raise ValueError(f"GeneralOptions.rest_weight must be finite and >= 0, got "
+                             f"{self.rest_weight!r}")
+        if not isinstance(self.drift, bool):
+            raise ValueError(f"GeneralOptions.drift must be True or False, got "
+                             f"{self.drift!r}")
+        if not 0.0 < float(self.holdout) <= 0.5:
+            raise ValueError(f"GeneralOptions.holdout must be in (0, 0.5], got "
+                             f"{self.holdout!r}")
 
 
 def default_arx_order(n_samples: int, n_inputs: int, n_outputs: int, order: int | None
@@ -146,14 +181,75 @@ def _starts(A: F, B: F, C: F, D: F, markov: F, q: int, max_radius: float
     return out
 
 
-def _sim_score(fit: _pem._Fit, U: F, Y: F, ticks: NDArray[np.int64] | None) -> float:
-    """From-rest simulation error over the last two thirds of the record."""
-    ys = _pem.simulate(fit.A, fit.B, fit.C, fit.D, U) + fit.offset
-    if ticks is not None:
-        ys = ys[ticks]
-    k0 = Y.shape[0] // 3
-    err = Y[k0:] - ys[k0:]
-    return float(np.sum(err ** 2)) if np.all(np.isfinite(err)) else np.inf
+def _refine_simulation(starts: list[tuple[str, F, F, F, F]], U: F, Y: F,
+                       ticks: NDArray[np.int64] | None, options: GeneralOptions,
+                       kw: dict[str, Any]) -> tuple[_pem._Fit, str]:
+    """Simulation-error refinement from every start; the smallest criterion wins.
+
+    Every start is refined on the same criterion (fitted initial state, the
+    from-rest term weighted by ``options.rest_weight``, offset and drift), so
+    their criterion values compare directly.
+    """
+    fits = [(name, _pem.refine(A0, C0, U, Y, ticks, criterion="simulation", B0=B0, D0=D0,
+                               drift=options.drift, rest_weight=options.rest_weight, **kw))
+            for name, A0, B0, C0, D0 in starts]
+    name, fit = min(fits, key=lambda c: c[1].cost)
+    rms = np.sqrt(fit.cost / Y.size)
+    return fit, (f"general: simulation-error refinement ({len(fits)} starts; initial state "
+                 f"fitted, from-rest weight {options.rest_weight:g} on the second half"
+                 f"{', offset and drift' if options.drift else ', offset'}), chosen: {name} "
+                 f"(criterion RMS {rms:.4g})")
+
+
+def _predict(fit: _pem._Fit, U: F, Y: F) -> F:
+    """One-step prediction of the innovation-form fit from its own initial state."""
+    assert fit.K is not None
+    K = fit.K
+    Ab, Bb = fit.A - K @ fit.C, np.hstack([fit.B - K @ fit.D, K])
+    Db = np.hstack([fit.D, np.zeros((fit.C.shape[0], K.shape[1]))])
+    return _pem.simulate(Ab, Bb, fit.C, Db, np.hstack([U, Y]), fit.x0) + fit.offset
+
+
+def _refine_prediction(starts: list[tuple[str, F, F, F, F]], U: F, Y: F,
+                       options: GeneralOptions, kw: dict[str, Any]
+                       ) -> tuple[_pem._Fit, str]:
+    """One-step prediction-error refinement with the predictor poles chosen on held-out data.
+
+    The predictor's linear parameters (``B``, ``K``, ``D``, initial state) are
+    many and the one-step criterion rewards fitting noise, so each start is
+    refined on the first ``1 - holdout`` of the record, and also kept with only
+    its linear parameters solved (no refinement); the candidate with the
+    smallest one-step error on the held-out tail (predictor run from its fitted
+    initial state over the whole record) gives the predictor poles, and the
+    linear parameters are then re-estimated on the whole record.
+    """
+    N = Y.shape[0]
+    nf = N - round(options.holdout * N)
+    n = starts[0][1].shape[0]
+    if nf < 10 * (n + 1) or N - nf < 10:
+        fits = [(name, _pem.refine(A0, C0, U, Y, None, criterion="prediction", B0=B0,
+                                   D0=D0, **kw)) for name, A0, B0, C0, D0 in starts]
+        name, fit = min(fits, key=lambda c: c[1].cost)
+        return fit, (f"general: prediction-error refinement ({len(fits)} starts, record too "
+                     f"short for a hold-out), chosen: {name}, one-step residual RMS "
+                     f"{np.sqrt(fit.cost / Y.size):.4g}")
+    cands = []
+    for name, A0, B0, C0, D0 in starts:
+        for nfev, how in ((kw["max_nfev"], "refined"), (0, "not refined")):
+            f = _pem.refine(A0, C0, U[:nf], Y[:nf], None, criterion="prediction", B0=B0,
+                            D0=D0, **{**kw, "max_nfev": nfev})
+            e = Y[nf:] - _predict(f, U, Y)[nf:]
+            score = float(np.sum(e ** 2)) if np.all(np.isfinite(e)) else np.inf
+            cands.append((score, f"{name}, {how}", f))
+    score, name, best = min(cands, key=lambda c: c[0])
+    assert best.K is not None
+    fit = _pem.refine(best.A, best.C, U, Y, None, criterion="prediction", B0=best.B,
+                      D0=best.D, K0=best.K, **{**kw, "max_nfev": 0})
+    return fit, (f"general: prediction-error refinement on the first {nf} of {N} samples, "
+                 f"{len(cands)} candidates, chosen by the one-step error on the last "
+                 f"{N - nf}: {name} (held-out RMS {np.sqrt(score / Y[nf:].size):.4g}); B, D, "
+                 f"K re-estimated on the whole record, one-step residual RMS "
+                 f"{np.sqrt(fit.cost / Y.size):.4g}")
 
 
 def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] | None, *,
@@ -162,12 +258,10 @@ def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] |
     """Stabilize and refine a COVER model on the data; returns (model, gain K, notes).
 
     ``U`` (N, m) is on the fast grid; ``Y`` (N, p), or (K, p) at fast-grid
-    indices ``ticks``.  Means are removed (the model maps deviations).
-    Simulation error: each start of :func:`_starts` is refined with the initial
-    state estimated, and the COVER start also from rest with the first third of
-    the record as warm-up; the candidate with the smallest from-rest simulation
-    error on the last two thirds of the record is returned (a model whose fit
-    relies on a large fitted initial state does not win).
+    indices ``ticks``.  Means are removed (the model maps deviations).  The
+    starts are those of :func:`_starts`; simulation error:
+    :func:`_refine_simulation`, one-step prediction error:
+    :func:`_refine_prediction`.
     """
     notes: list[str] = []
     A, B, C, D = (np.asarray(M, dtype=float) for M in (H.A, H.B, H.C, H.D))
@@ -193,34 +287,19 @@ def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] |
         crit = "none"
     K: F | None = None
     kw: dict[str, Any] = {"feedthrough": feedthrough, "max_nfev": options.max_nfev,
-          "regularization": options.regularization}
+                          "regularization": options.regularization}
     if n and crit == "none" and stable:
         sizes, th, Cb = _pem.to_blocks(A, C)
-        B, D, *_ = _pem.fit_linear(th, sizes, Cb, Ud, Yd, ticks,
-                                     feedthrough_inputs=U.shape[1], feedthrough=feedthrough)
-        A, C = _pem.block_matrix(th, sizes), Cb
+        lin = _pem.fit_linear(th, sizes, Cb, Ud, Yd, ticks, feedthrough_inputs=U.shape[1],
+                              feedthrough=feedthrough)
+        A, B, C, D = _pem.block_matrix(th, sizes), lin.B, Cb, lin.D
         notes.append("general: B, D re-fitted by least squares (no refinement)")
-    elif n and crit == "prediction":
-        fit = _pem.refine(A, C, Ud, Yd, ticks, criterion=crit, B0=B, D0=D, **kw)
+    elif n and crit in ("prediction", "simulation"):
+        starts = _starts(A, B, C, D, markov, q, options.max_radius)
+        fit, note = (_refine_prediction(starts, Ud, Yd, options, kw) if crit == "prediction"
+                     else _refine_simulation(starts, Ud, Yd, ticks, options, kw))
         A, B, C, D, K = fit.A, fit.B, fit.C, fit.D, fit.K
-        notes.append(f"general: prediction-error refinement ({fit.nfev} evaluations), "
-                     f"one-step residual RMS {np.sqrt(fit.cost / Yd.size):.4g}")
-    elif n and crit == "simulation":
-        cands = []
-        k0 = Yd.shape[0] // 3
-        rows = np.arange(k0, Yd.shape[0]) if ticks is None else ticks[k0:]
-        for name, A0, B0, C0, D0 in _starts(A, B, C, D, markov, q, options.max_radius):
-            f = _pem.refine(A0, C0, Ud, Yd, ticks, criterion=crit, B0=B0, D0=D0, **kw)
-            cands.append((_sim_score(f, Ud, Yd, ticks), name + ", initial state fitted", f))
-            if name == "COVER":
-                f = _pem.refine(A0, C0, Ud, Yd[k0:], rows, criterion=crit, B0=B0, D0=D0,
-                                x0=False, **kw)
-                cands.append((_sim_score(f, Ud, Yd, ticks), name + ", from rest", f))
-        score, name, fit = min(cands, key=lambda c: c[0])
-        A, B, C, D = fit.A, fit.B, fit.C, fit.D
-        notes.append(f"general: simulation-error refinement, {len(cands)} candidates, "
-                     f"chosen: {name} (from-rest RMS error "
-                     f"{np.sqrt(score / max(Yd[Yd.shape[0] // 3:].size, 1)):.4g})")
+        notes.append(note)
     rho = _pem.spectral_radius(A)
     if rho >= 1.0:
         msg = (f"the identified model is unstable (spectral radius {rho:.4g})" +

@@ -1,13 +1,15 @@
 """Prediction-error refinement of a discrete state-space model (general inputs).
 
-Variable projection over ``(A, C)`` (balanced coordinates of the start model):
-``B``, ``D`` and the initial state enter the simulated output linearly and are
-solved by least squares inside the residual, so ``scipy.optimize.least_squares``
-only searches ``A`` and ``C``.  Two criteria:
+Variable projection over ``(A, C)`` (pole pairs of ``A``; ``C`` free for
+several outputs): ``B``, ``D``, the initial state and the output offset (and
+drift) enter the simulated output linearly and are solved by least squares
+inside the residual, so ``scipy.optimize.least_squares`` only searches ``A``
+and ``C``.  Two criteria:
 
-- ``"simulation"`` (output error): ``y - G u`` from the fitted initial state;
-  the iterate is kept stable (an unstable ``A`` is rejected by a penalty), so a
-  stable start stays stable.
+- ``"simulation"`` (output error): ``y - G u`` from the fitted initial state,
+  optionally plus a weighted from-rest term (``rest_weight``); the iterate is
+  kept stable (an unstable ``A`` is rejected by a penalty), so a stable start
+  stays stable.
 - ``"prediction"`` (one-step prediction error, innovation form): the predictor
   ``x(k+1) = (A - K C) x + (B - K D) u + K y``, ``yhat = C x + D u`` is a stable
   system with inputs ``[u, y]``; its matrices are the parameters, so ``A`` may
@@ -17,6 +19,7 @@ only searches ``A`` and ``C``.  Two criteria:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg as sla
@@ -39,6 +42,7 @@ class _Fit:
     K: F | None
     x0: F
     offset: F
+    drift: F
     cost: float
     nfev: int
 
@@ -185,50 +189,82 @@ def regressors(th: F, sizes: list[int], C: F, U: F, *, feedthrough_inputs: int) 
     return Phi
 
 
+class _Linear(NamedTuple):
+    B: F
+    D: F
+    x0: F
+    offset: F
+    drift: F
+    residual: F  # flat: measured samples, then the weighted from-rest block
+
+
+def _nuisance(rows: NDArray[np.int64] | None, K: int, p: int, drift: bool) -> F:
+    """Offset (and linear drift, time scaled to [-1/2, 1/2]) columns, shape (K, p, p | 2p)."""
+    one = np.broadcast_to(np.eye(p), (K, p, p))
+    if not drift:
+        return np.asarray(one)
+    t = (np.arange(K) if rows is None else rows).astype(float)
+    t = (t - t[0]) / max(float(t[-1] - t[0]), 1.0) - 0.5 if K else t
+    return np.concatenate([one, t[:, None, None] * np.eye(p)], axis=2)
+
+
 def fit_linear(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
-               feedthrough_inputs: int, feedthrough: bool = True, x0: bool = True
-               ) -> tuple[F, F, F, F, F]:
-    """Least-squares ``B``, ``D``, ``x0`` and an output offset for fixed ``A``, ``C``.
+               feedthrough_inputs: int, feedthrough: bool = True, drift: bool = False,
+               rest_weight: float = 0.0) -> _Linear:
+    """Least-squares ``B``, ``D``, ``x0`` and output nuisance terms for fixed ``A``, ``C``.
 
     ``A`` is ``block_matrix(th, sizes)``; ``rows`` selects the fast samples where
-    ``Y`` is measured (multi-rate); ``feedthrough=False`` keeps ``D = 0``,
-    ``x0=False`` the initial state.  Returns ``(B, D, x0, offset, residual)``.
+    ``Y`` is measured (multi-rate); ``feedthrough=False`` keeps ``D = 0``.  The
+    nuisance terms are an output offset and, with ``drift``, a linear drift.
+    ``rest_weight > 0`` adds ``rest_weight`` times the squared error of the same
+    model simulated from rest (``x0 = 0``) over the second half of the measured
+    samples: a fitted initial state that cancels a persistent mode there costs.
     """
     n, p, m = sum(sizes), C.shape[0], U.shape[1]
     mf = feedthrough_inputs
     Phi = regressors(th, sizes, C, U, feedthrough_inputs=mf)
     if rows is not None:
         Phi = Phi[rows]
+    K = Phi.shape[0]
     keep = np.ones(Phi.shape[2], dtype=bool)
     if not feedthrough:
         keep[n * m:n * m + p * mf] = False
-    if not x0:
-        keep[n * m + p * mf:] = False
     nk = int(keep.sum())
-    G = np.concatenate([Phi[:, :, keep], np.broadcast_to(np.eye(p), (Phi.shape[0], p, p))],
-                       axis=2).reshape(-1, nk + p)
+    G3 = np.concatenate([Phi[:, :, keep], _nuisance(rows, K, p, drift)], axis=2)
+    G, rhs = G3.reshape(-1, G3.shape[2]), Y.ravel()
+    if rest_weight > 0.0 and n:
+        h = K // 2
+        Gr = G3[h:].copy()
+        Gr[:, :, nk - n:nk] = 0.0  # x0 columns (last of the kept model columns)
+        w = np.sqrt(rest_weight)
+        G = np.vstack([G, w * Gr.reshape(-1, Gr.shape[2])])
+        rhs = np.concatenate([rhs, w * Y[h:].ravel()])
     scale = np.linalg.norm(G, axis=0)
     scale[scale == 0] = 1.0
-    sol = np.linalg.lstsq(G / scale, Y.ravel(), rcond=None)[0] / scale
+    sol = np.linalg.lstsq(G / scale, rhs, rcond=None)[0] / scale
     full = np.zeros(Phi.shape[2])
     full[keep] = sol[:nk]
     B = full[:n * m].reshape(n, m)
     D = full[n * m:n * m + p * mf].reshape(p, mf)
-    res = Y - (G @ sol).reshape(Y.shape)
-    return B, D, full[n * m + p * mf:], sol[nk:], res
+    nu = sol[nk:]
+    return _Linear(B=B, D=D, x0=full[n * m + p * mf:], offset=nu[:p],
+                   drift=nu[p:] if drift else np.zeros(p), residual=rhs - G @ sol)
 
 
 def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
            criterion: str, D0: F, B0: F, feedthrough: bool, max_nfev: int,
-           regularization: float, x0: bool = True) -> _Fit:
+           regularization: float, drift: bool = False, rest_weight: float = 0.0,
+           K0: F | None = None) -> _Fit:
     """Minimize the simulation or one-step prediction error over ``A`` (and ``C``).
 
     ``A`` is parametrized by its pole pairs (block companion form, ``n``
     numbers); ``C`` is fixed to ``[1, 0]`` per block for one output (no
     redundancy) and free otherwise (with the ``regularization`` term).  ``B``,
-    ``D`` and the initial state are the least-squares solution for each
-    iterate (variable projection).  For ``"prediction"`` the start gain is
-    :func:`kalman_gain` of the start model.
+    ``D``, the initial state and the nuisance terms are the least-squares
+    solution for each iterate (variable projection, :func:`fit_linear`, where
+    ``drift`` and ``rest_weight`` act).  For ``"prediction"`` the start gain is
+    ``K0``, by default :func:`kalman_gain` of the start model.  ``max_nfev=0``
+    keeps the start's poles and only solves the linear parameters.
     """
     n, p, m = A0.shape[0], C0.shape[0], U.shape[1]
     Uin = U
@@ -236,7 +272,8 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     if criterion == "prediction":
         if rows is not None:
             raise ValueError("criterion='prediction' needs the output at every fast tick")
-        K0 = kalman_gain(A0, B0, C0, Y)
+        if K0 is None:
+            K0 = kalman_gain(A0, B0, C0, Y)
         Ab0 = A0 - K0 @ C0
         Uin = np.hstack([U, Y])
     sizes, tha, Cb = to_blocks(Ab0, C0)
@@ -247,7 +284,10 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     th0 = np.concatenate([tha, Cb.ravel()]) if free_c else tha
     scale_y = float(np.linalg.norm(Y)) or 1.0
     w = np.sqrt(regularization) * scale_y / max(float(np.linalg.norm(th0)), 1e-12)
-    bad = np.full(Y.size, 10.0 * scale_y / np.sqrt(max(Y.size, 1)))
+    lin = {"feedthrough_inputs": m, "feedthrough": feedthrough, "drift": drift,
+           "rest_weight": rest_weight}
+    n_res = Y.size + (Y.shape[0] - Y.shape[0] // 2) * p * (rest_weight > 0.0 and n > 0)
+    bad = np.full(n_res, 10.0 * scale_y / np.sqrt(max(n_res, 1)))
 
     def unpack(th: F) -> tuple[F, F]:
         return th[:n], (th[n:].reshape(p, n) if free_c else Cb)
@@ -257,33 +297,31 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         reg = w * (th - th0) if free_c else np.zeros(0)
         if not blocks_stable(ta, sizes):
             return np.concatenate([bad, reg])
-        *_, r = fit_linear(ta, sizes, C, Uin, Y, rows, feedthrough_inputs=m,
-                           feedthrough=feedthrough, x0=x0)
+        r = fit_linear(ta, sizes, C, Uin, Y, rows, **lin).residual
         if not np.all(np.isfinite(r)):
             return np.concatenate([bad, reg])
-        return np.concatenate([r.ravel(), reg])
+        return np.concatenate([r, reg])
 
-    r0 = resid(th0)
-    nfev = 1
+    nfev = 0
     th = th0
-    if blocks_stable(tha, sizes):
+    if max_nfev > 0 and blocks_stable(tha, sizes):
+        r0 = resid(th0)
         sol = least_squares(resid, th0, method="trf", x_scale="jac", max_nfev=max_nfev,
                             xtol=1e-10, ftol=1e-10, gtol=1e-10)
-        nfev += int(sol.nfev)
+        nfev = 1 + int(sol.nfev)
         if 2.0 * sol.cost <= float(np.sum(r0 ** 2)):
             th = sol.x
     ta, C = unpack(th)
-    Bb, D, xi, off, r = fit_linear(ta, sizes, C, Uin, Y, rows, feedthrough_inputs=m,
-                              feedthrough=feedthrough, x0=x0)
+    fl = fit_linear(ta, sizes, C, Uin, Y, rows, **lin)
     Ab = block_matrix(ta, sizes)
     if criterion == "prediction":
-        K = Bb[:, m:]
-        B = Bb[:, :m] + K @ D
+        K = fl.B[:, m:]
+        B = fl.B[:, :m] + K @ fl.D
         A = Ab + K @ C
     else:
-        K, B, A = None, Bb, Ab
-    return _Fit(A=A, B=B, C=C, D=D, K=K, x0=xi, offset=off, cost=float(np.sum(r ** 2)),
-                nfev=nfev)
+        K, B, A = None, fl.B, Ab
+    return _Fit(A=A, B=B, C=C, D=fl.D, K=K, x0=fl.x0, offset=fl.offset, drift=fl.drift,
+                cost=float(np.sum(fl.residual ** 2)), nfev=nfev)
 
 
 def kalman_gain(A: F, B: F, C: F, Y: F) -> F:
