@@ -12,8 +12,10 @@ refinement), one-step predictor from ``Identification.predictor_gain``.
 N4SID: nfoursid, block rows 10 / 20 / 40, its Kalman gain for the prediction.
 ARX: plain least squares, na = nb = 2 and 4.  "U" marks an unstable model
 (no simulation fit) or, for prediction, an unstable predictor A - K C; "(U)" after
-a vvtlab prediction fit marks an unstable plant model (expected here); time is
-the vvtlab identification wall time.
+a vvtlab prediction fit marks an unstable plant model (expected here); "need" is
+the issue-10 target, the best of ARX and N4SID at that order minus 1.5 points,
+and "ok" says whether vvtlab reaches it; time is the vvtlab identification CPU
+time (process time: the machine is shared).
 """
 
 from __future__ import annotations
@@ -82,15 +84,15 @@ def run(name: str, predict: bool) -> None:
             nfs.append(nf)
     except ImportError:
         nfs = []
-    print(f"{'order':>6} {'vvtlab':>8} {'time s':>7} {'N4SID br=10':>12} {'br=20':>7} "
-          f"{'br=40':>7}")
+    print(f"{'order':>6} {'vvtlab':>8} {'cpu s':>6} {'N4SID br=10':>12} {'br=20':>7} "
+          f"{'br=40':>7} {'need':>6} {'ok':>3}")
     for n in range(2, 9):
-        t = time.perf_counter()
+        t = time.process_time()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             res = vvtlab.identify(u[:ni], y[:ni], dt=1.0, markov=40, order=n,
                                   method="general")
-        tv = time.perf_counter() - t
+        tv = time.process_time() - t
         g = res.model
         if predict:
             K = res.predictor_gain
@@ -114,8 +116,11 @@ def run(name: str, predict: bool) -> None:
             else:
                 cols.append(None)
         unst = "" if bool(np.max(np.abs(np.linalg.eigvals(g.A))) < 1) else " (U)"
-        print(f"{n:>6} {_fmt(fv) + unst:>8} {tv:>7.2f} " +
-              " ".join(f"{_fmt(c):>{w}}" for c, w in zip(cols, (12, 7, 7), strict=False)))
+        need = max(c for c in [*arx, *cols] if c is not None) - 1.5
+        ok = "yes" if fv is not None and round(fv, 1) >= round(need, 1) else "NO"
+        print(f"{n:>6} {_fmt(fv) + unst:>8} {tv:>6.2f} " +
+              " ".join(f"{_fmt(c):>{w}}" for c, w in zip(cols, (12, 7, 7), strict=False)) +
+              f" {need:>6.1f} {ok:>3}")
 
 
 def main() -> None:

@@ -83,6 +83,44 @@ def test_unstable_model_warns_and_options_are_checked():
         GeneralOptions(stability="always")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"GeneralOptions\.max_radius"):
         GeneralOptions(max_radius=1.0)
+    with pytest.raises(ValueError, match=r"GeneralOptions\.rest_weight"):
+        GeneralOptions(rest_weight=-0.1)
+    with pytest.raises(ValueError, match=r"GeneralOptions\.holdout"):
+        GeneralOptions(holdout=0.9)
+    with pytest.raises(ValueError, match=r"GeneralOptions\.drift"):
+        GeneralOptions(drift=1)  # type: ignore[arg-type]
+
+
+def test_overparametrized_model_of_a_record_started_mid_operation_holds_from_rest():
+    """Lightly damped 4th-order plant (poles at radius 0.995 and 0.99), band-limited
+    input (nothing above 0.2 cycles/sample), the record starting mid-operation (its
+    initial state is not zero), 2 % white output noise.  At orders 4..8 the default
+    general path gives a stable model whose frequency response in the excited band
+    is within 2 % of the truth and whose from-rest fit on fresh data is at the
+    noise limit.  (With ``rest_weight=0`` the order-8 fit parks a mode on the unit
+    circle that its fitted initial state cancels: it fails from rest.)"""
+    rng = np.random.default_rng(3)
+    pz = [0.995 * np.exp(0.35j), 0.99 * np.exp(0.8j)]
+    den = np.real(np.poly([pz[0], np.conj(pz[0]), pz[1], np.conj(pz[1])]))
+    g = control.ss(control.tf([0, 0.02, -0.01, 0.015, 0.0], den, 1.0))
+    b, a = sig.butter(6, 0.4)
+    u = sig.lfilter(b, a, rng.normal(size=4200))
+    y0 = sig.dlsim((g.A, g.B, g.C, g.D, 1.0), u)[1][:, 0]
+    u, y0 = u[3000:], y0[3000:]  # drop the first 3000 samples: the record starts mid-way
+    y = y0 + 0.02 * np.std(y0) * rng.normal(size=y0.size)
+    ni = 720
+    w = np.linspace(0.05, 1.0, 60)
+    Gt = np.asarray(g(np.exp(1j * w))).ravel()
+    for n in (4, 6, 8):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # d2c notes
+            warnings.filterwarnings("error", message=".*unstable", category=RuntimeWarning)
+            res = identify(u[:ni], y[:ni], dt=1.0, markov=40, order=n, method="general")
+        assert _stable(res.model), n
+        Ge = np.array([np.asarray(res.model(np.exp(1j * x))).ravel()[0] for x in w])
+        rel = np.abs(Ge - Gt).max() / np.abs(Gt).max()
+        fit = float(compare(res.model, u, y, dt=1.0, warmup=ni).fit[0])
+        assert rel < 0.02 and fit > 97.0, (n, rel, fit)
 
 
 # ---------------------------------------------------------------- DaISy records
@@ -104,16 +142,21 @@ def arx(u: np.ndarray, y: np.ndarray, na: int) -> tuple[np.ndarray, np.ndarray]:
     return np.r_[1.0, th[:na]], np.r_[0.0, th[na:]]
 
 
-def n4sid_models(u: np.ndarray, y: np.ndarray, order: int) -> list[object]:
+@functools.cache
+def _n4sid(name: str, br: int) -> object:
     pd = pytest.importorskip("pandas")
     nf_mod = pytest.importorskip("nfoursid.nfoursid")
-    out = []
-    for br in (10, 20, 40):
-        nf = nf_mod.NFourSID(pd.DataFrame({"u": u, "y": y}), output_columns=["y"],
-                             input_columns=["u"], num_block_rows=br)
-        nf.subspace_identification()
-        out.append(nf.system_identification(rank=order)[0])
-    return out
+    u, y, ni = _split(name)
+    nf = nf_mod.NFourSID(pd.DataFrame({"u": u[:ni], "y": y[:ni]}), output_columns=["y"],
+                         input_columns=["u"], num_block_rows=br)
+    nf.subspace_identification()
+    return nf
+
+
+def n4sid_models(name: str, order: int) -> list[object]:
+    """nfoursid's N4SID models (block rows 10, 20, 40) of the identification part."""
+    return [_n4sid(name, br).system_identification(rank=order)[0]  # type: ignore[attr-defined]
+            for br in (10, 20, 40)]
 
 
 def _split(name: str) -> tuple[np.ndarray, np.ndarray, int]:
@@ -136,7 +179,7 @@ def daisy_rows(name: str) -> tuple[tuple[int, float, float, bool], ...]:
         fit = float(compare(res.model, u, y, dt=1.0, warmup=ni).fit[0])
         n4 = [float(compare(control.ss(s.a, s.b, s.c, s.d, 1.0), u, y, dt=1.0,
                             warmup=ni).fit[0])
-              for s in n4sid_models(u[:ni], y[:ni], n)
+              for s in n4sid_models(name, n)
               if np.max(np.abs(np.linalg.eigvals(s.a))) < 1.0]
         rows.append((n, round(fit, 1), round(max([arx_fit, *n4]), 1), _stable(res.model)))
     print(name, "(order, vvtlab fit %, best reference %, stable):", rows)
