@@ -7,7 +7,6 @@ contained by the isolated reader.  ``make fuzz`` runs 3000 cases per format.
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 from typing import Any
 
@@ -17,12 +16,9 @@ CASES = 150  # per format: 1050 cases, ~30 s on 2 cores
 
 
 def _fuzz() -> Any:
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "fuzz.py"
-    spec = importlib.util.spec_from_file_location("vvtlab_fuzz", path)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    from test_hostile_inputs import _fuzz_module  # benchmarks/fuzz.py, loaded by path
+
+    return _fuzz_module()
 
 
 def test_every_mutated_file_is_a_record_or_a_named_error(tmp_path: Path,

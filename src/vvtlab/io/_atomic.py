@@ -141,7 +141,7 @@ class _Group:
         for tmp, target in self.pending:
             os.replace(tmp, target)
         for folder in {t.parent for _, t in self.pending}:
-            _fsync_dir(folder)
+            _fsync(folder)
         self.pending.clear()
 
     def discard(self) -> None:
@@ -188,16 +188,8 @@ def output_group() -> Iterator[None]:
         _GROUP.reset(token)
 
 
-def _fsync_dir(folder: Path) -> None:
-    with contextlib.suppress(OSError):
-        fd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-
-
-def _fsync_file(path: Path) -> None:
+def _fsync(path: Path) -> None:
+    """Flush a file's (or a folder's entries') data to disk; best effort."""
     with contextlib.suppress(OSError):
         fd = os.open(path, os.O_RDONLY)
         try:
@@ -231,13 +223,13 @@ def atomic_path(path: str | os.PathLike[str], *, suffix: str | None = None) -> I
     try:
         yield tmp_path
         os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp made it 0600: honour the umask
-        _fsync_file(tmp_path)
+        _fsync(tmp_path)
         group = _GROUP.get()
         if group is not None:
             group.pending.append((tmp_path, target))
         else:
             os.replace(tmp_path, target)
-            _fsync_dir(folder)
+            _fsync(folder)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
