@@ -1,0 +1,212 @@
+"""The simulator gives bit-identical results to the recorded reference runs.
+
+``tests/data/sim_reference.npz`` was written by this module
+(``python tests/test_simulation_reference.py --write``) on the simulator as it
+was before the tick loop was made one (commit cc7691c, two loops: a SISO loop
+on floats and a multichannel loop on arrays).  For each case it holds, per
+result array, the SHA-256 of the full float64/int64 bytes, the first
+``HEAD`` rows, and summary statistics (size, sum, min, max).  The comparison
+is exact (bytes), no tolerance: the refactored loop performs the same
+floating-point operations in the same order.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import control as ct
+import numpy as np
+import pytest
+
+from vvtlab.design import EVVTFeedforward, HalfSpeedFeedforward
+from vvtlab.plants import EVVTBench, EVVTModel, HILPlant, LinearPlant, make_plant
+from vvtlab.signals import square_wave, time_grid
+from vvtlab.simulation import SimulationResult, simulate
+
+DATA = Path(__file__).parent / "data" / "sim_reference.npz"
+HEAD = 300
+FIELDS = ("reference", "command", "measured", "phase", "rpm", "event_times",
+          "event_measured", "event_phase", "event_tick", "controller_output",
+          "feedforward", "states")
+PI = ct.tf([0.2, 0.1], [1.0, 0.0])                     # PI (3.28), Tustin at 5 ms
+
+
+class _Integrating:
+    """A controller object (not LinearController): ``u = 0.3 e + sum(0.01 e)``."""
+
+    def __init__(self) -> None:
+        self.acc = np.zeros(1)
+
+    def reset(self) -> None:
+        self.acc = np.zeros(1)
+
+    def step(self, e: Any) -> Any:
+        self.acc = self.acc + 0.01 * np.asarray(e, dtype=float)
+        return 0.3 * np.asarray(e, dtype=float) + self.acc
+
+
+def _hydraulic() -> SimulationResult:
+    t = time_grid(4.0, 0.005)
+    bench = make_plant("hydraulic-bench", rpm=1500.0, oil_psi=60.0)
+    return simulate(bench, PI, square_wave(t, -20.0, 0.0, 1.0), duration=4.0, rpm=1500.0,
+                    seed=0)
+
+
+def _hydraulic_bias() -> SimulationResult:
+    t = time_grid(3.0, 0.005)
+    bench = make_plant("hydraulic-bench", rpm=1000.0, oil_psi=45.0)
+    return simulate(bench, 0.1, square_wave(t, -24.0, -4.0, 1.0), duration=3.0, rpm=1000.0,
+                    bias=bench.null_duty(-14.0), initial_phase=-14.0, seed=7,
+                    record_states=True)
+
+
+def _dyno() -> SimulationResult:
+    t = time_grid(3.0, 0.005)
+    pi = ct.tf([0.07, 0.01], [1.0, 0.0])
+    r = np.column_stack([square_wave(t, -30.0, -10.0, 1.0), square_wave(t, -20.0, -5.0, 1.5)])
+    return simulate(make_plant("engine-dyno", rpm=1800.0, combusting=True),
+                    ct.append(ct.ss(pi), ct.ss(pi)), r, duration=3.0, rpm=1800.0,
+                    events_per_cycle=1, seed=2, record_states=True)
+
+
+def _dyno_gain_open() -> SimulationResult:
+    dyno = make_plant("engine-dyno", rpm=1500.0)
+    t = time_grid(2.0, 0.005)
+    u = np.column_stack([2.5 + 0.5 * square_wave(t, -1.0, 1.0, 0.5),
+                         np.full(t.size, 2.4)])
+    return simulate(dyno, None, u, duration=2.0, rpm=1500.0, seed=1)
+
+
+def _dyno_scalar_gain() -> SimulationResult:
+    dyno = make_plant("engine-dyno", rpm=1500.0)
+    return simulate(dyno, 0.05, -15.0, duration=2.0, rpm=1500.0, events_per_cycle=4,
+                    bias=dyno.null_duty((-15.0, -15.0)), seed=4)
+
+
+def _hil() -> SimulationResult:
+    t = time_grid(3.0, 0.005)
+    return simulate(HILPlant(), 0.5, square_wave(t, -20.0, 0.0, 1.0), duration=3.0,
+                    rpm=1800.0, event_offset=22.5, record_states=True)
+
+
+def _hil_varying_rpm() -> SimulationResult:
+    return simulate(HILPlant(), PI, "square:-20,0,1", duration=3.0,
+                    rpm=lambda t: 1200.0 + 400.0 * np.sin(2.0 * t), quantization=0.5)
+
+
+def _hil_object_controller() -> SimulationResult:
+    t = time_grid(2.0, 0.005)
+    rpm = np.linspace(1000.0, 2500.0, t.size)
+    return simulate(HILPlant(), _Integrating(), lambda tt: 10.0 * np.sin(3.0 * tt),
+                    duration=2.0, rpm=rpm, events_per_cycle=2, quantization=0.25)
+
+
+def _high_order_controller() -> SimulationResult:
+    # 14 states: LinearController's array path (not its float path)
+    k = ct.ss(PI) * ct.ss(ct.tf([1.0], [0.001, 1.0])) ** 13
+    t = time_grid(2.0, 0.005)
+    return simulate(HILPlant(), k, square_wave(t, -10.0, 10.0, 0.5), duration=2.0,
+                    rpm=1500.0)
+
+
+def _evvt_bench_ff() -> SimulationResult:
+    t = time_grid(3.0, 0.005)
+    r = 20.0 + square_wave(t, -10.0, 10.0, 1.0)
+    return simulate(EVVTBench(), 70.0, r, duration=3.0, rpm=1500.0,
+                    feedforward=HalfSpeedFeedforward(), initial_phase=20.0, seed=3,
+                    record_states=True)
+
+
+def _evvt_model_ff() -> SimulationResult:
+    t = time_grid(2.0, 0.005)
+    r = square_wave(t, 0.0, -40.0, 0.6)
+    return simulate(EVVTModel(), ct.tf([40.0, 10.0], [1.0, 0.0]), r, duration=2.0,
+                    rpm=2000.0, events_per_cycle=12, quantization=0.0,
+                    feedforward=EVVTFeedforward(tau=0.01, gain=1.0 / 6.0), seed=5)
+
+
+def _open_loop_rng() -> SimulationResult:
+    t = time_grid(3.0, 0.005)
+    bench = make_plant("hydraulic-bench", rpm=1500.0, oil_psi=60.0)
+    u = bench.null_duty(-14.0) + 0.2 * square_wave(t, -1.0, 1.0, 0.5)
+    return simulate(bench, None, u, duration=3.0, rpm=np.linspace(1200.0, 1800.0, t.size),
+                    rng=np.random.default_rng(11))
+
+
+def _linear_single_rate() -> SimulationResult:
+    g = ct.tf([45.0], [0.1, 1.0]) * ct.tf([1.0], [0.02, 1.0])
+    gd = ct.ss(ct.sample_system(g, 0.005, method="zoh"))
+    kd = ct.ss(ct.sample_system(PI * 0.1, 0.005, method="tustin"))
+    t = time_grid(2.0, 0.005)
+    return simulate(LinearPlant(gd), kd, square_wave(t, -20.0, 0.0, 0.5), duration=2.0,
+                    rpm=6000.0, quantization=0)
+
+
+CASES: dict[str, Callable[[], SimulationResult]] = {
+    "hydraulic": _hydraulic, "hydraulic_bias": _hydraulic_bias, "dyno": _dyno,
+    "dyno_open_loop": _dyno_gain_open, "dyno_scalar_gain": _dyno_scalar_gain, "hil": _hil,
+    "hil_varying_rpm": _hil_varying_rpm, "hil_object_controller": _hil_object_controller,
+    "high_order_controller": _high_order_controller, "evvt_bench_ff": _evvt_bench_ff,
+    "evvt_model_ff": _evvt_model_ff, "open_loop_rng": _open_loop_rng,
+    "linear_single_rate": _linear_single_rate,
+}
+
+
+def _arrays(res: SimulationResult) -> dict[str, np.ndarray]:
+    out = {}
+    for f in FIELDS:
+        a = getattr(res, f)
+        if a is not None:
+            a = np.asarray(a)
+            out[f] = np.ascontiguousarray(a, dtype=np.int64 if f == "event_tick"
+                                          else np.float64)
+    return out
+
+
+def _digest(a: np.ndarray) -> str:
+    return hashlib.sha256(a.tobytes() + repr(a.shape).encode()).hexdigest()
+
+
+def _record(name: str, res: SimulationResult) -> dict[str, np.ndarray]:
+    rows: dict[str, np.ndarray] = {}
+    for f, a in _arrays(res).items():
+        rows[f"{name}__{f}__sha256"] = np.array(_digest(a))
+        rows[f"{name}__{f}__head"] = a[:HEAD]
+        rows[f"{name}__{f}__stats"] = np.array(
+            [a.size, float(np.sum(a)), float(np.min(a)) if a.size else 0.0,
+             float(np.max(a)) if a.size else 0.0])
+    return rows
+
+
+def _write() -> None:
+    rows: dict[str, np.ndarray] = {}
+    for name, case in CASES.items():
+        rows.update(_record(name, case()))
+    DATA.parent.mkdir(exist_ok=True)
+    np.savez_compressed(DATA, **rows)
+
+
+@pytest.fixture(scope="module")
+def reference() -> dict[str, np.ndarray]:
+    with np.load(DATA) as z:
+        return {k: z[k] for k in z.files}
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_bit_identical_to_reference(name: str, reference: dict[str, np.ndarray]) -> None:
+    got = _arrays(CASES[name]())
+    want = sorted(k.split("__")[1] for k in reference if k.startswith(name + "__")
+                  and k.endswith("__sha256"))
+    assert sorted(got) == want, f"{name}: fields {sorted(got)} vs reference {want}"
+    for f, a in got.items():
+        head = reference[f"{name}__{f}__head"]
+        np.testing.assert_array_equal(a[:HEAD], head, err_msg=f"{name}.{f} (first rows)")
+        assert _digest(a) == str(reference[f"{name}__{f}__sha256"]), f"{name}.{f} (bytes)"
+
+
+if __name__ == "__main__" and "--write" in sys.argv:
+    _write()
