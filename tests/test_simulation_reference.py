@@ -3,7 +3,8 @@
 ``tests/data/sim_reference.npz`` was written by this module
 (``python tests/test_simulation_reference.py --write``) on the simulator as it
 was before the tick loop was made one (commit cc7691c, two loops: a SISO loop
-on floats and a multichannel loop on arrays).  For each case it holds, per
+on floats and a multichannel loop on arrays; the cases then said ``seed=N``,
+now ``rng=N``, the same ``default_rng(N)``).  For each case it holds, per
 result array, the SHA-256 of the full float64/int64 bytes, the first
 ``HEAD`` rows, and summary statistics (size, sum, min, max).  The comparison
 is exact (bytes), no tolerance: the refactored loop performs the same
@@ -53,14 +54,14 @@ def _hydraulic() -> SimulationResult:
     t = time_grid(4.0, 0.005)
     bench = make_plant("hydraulic-bench", rpm=1500.0, oil_psi=60.0)
     return simulate(bench, PI, square_wave(t, -20.0, 0.0, 1.0), duration=4.0, rpm=1500.0,
-                    seed=0)
+                    rng=0)
 
 
 def _hydraulic_bias() -> SimulationResult:
     t = time_grid(3.0, 0.005)
     bench = make_plant("hydraulic-bench", rpm=1000.0, oil_psi=45.0)
     return simulate(bench, 0.1, square_wave(t, -24.0, -4.0, 1.0), duration=3.0, rpm=1000.0,
-                    bias=bench.null_duty(-14.0), initial_phase=-14.0, seed=7,
+                    bias=bench.null_duty(-14.0), initial_phase=-14.0, rng=7,
                     record_states=True)
 
 
@@ -70,7 +71,7 @@ def _dyno() -> SimulationResult:
     r = np.column_stack([square_wave(t, -30.0, -10.0, 1.0), square_wave(t, -20.0, -5.0, 1.5)])
     return simulate(make_plant("engine-dyno", rpm=1800.0, combusting=True),
                     ct.append(ct.ss(pi), ct.ss(pi)), r, duration=3.0, rpm=1800.0,
-                    events_per_cycle=1, seed=2, record_states=True)
+                    events_per_cycle=1, rng=2, record_states=True)
 
 
 def _dyno_gain_open() -> SimulationResult:
@@ -78,13 +79,13 @@ def _dyno_gain_open() -> SimulationResult:
     t = time_grid(2.0, 0.005)
     u = np.column_stack([2.5 + 0.5 * square_wave(t, -1.0, 1.0, 0.5),
                          np.full(t.size, 2.4)])
-    return simulate(dyno, None, u, duration=2.0, rpm=1500.0, seed=1)
+    return simulate(dyno, None, u, duration=2.0, rpm=1500.0, rng=1)
 
 
 def _dyno_scalar_gain() -> SimulationResult:
     dyno = make_plant("engine-dyno", rpm=1500.0)
     return simulate(dyno, 0.05, -15.0, duration=2.0, rpm=1500.0, events_per_cycle=4,
-                    bias=dyno.null_duty((-15.0, -15.0)), seed=4)
+                    bias=dyno.null_duty((-15.0, -15.0)), rng=4)
 
 
 def _hil() -> SimulationResult:
@@ -117,7 +118,7 @@ def _evvt_bench_ff() -> SimulationResult:
     t = time_grid(3.0, 0.005)
     r = 20.0 + square_wave(t, -10.0, 10.0, 1.0)
     return simulate(EVVTBench(), 70.0, r, duration=3.0, rpm=1500.0,
-                    feedforward=HalfSpeedFeedforward(), initial_phase=20.0, seed=3,
+                    feedforward=HalfSpeedFeedforward(), initial_phase=20.0, rng=3,
                     record_states=True)
 
 
@@ -126,7 +127,7 @@ def _evvt_model_ff() -> SimulationResult:
     r = square_wave(t, 0.0, -40.0, 0.6)
     return simulate(EVVTModel(), ct.tf([40.0, 10.0], [1.0, 0.0]), r, duration=2.0,
                     rpm=2000.0, events_per_cycle=12, quantization=0.0,
-                    feedforward=EVVTFeedforward(tau=0.01, gain=1.0 / 6.0), seed=5)
+                    feedforward=EVVTFeedforward(tau=0.01, gain=1.0 / 6.0), rng=5)
 
 
 def _open_loop_rng() -> SimulationResult:

@@ -7,6 +7,8 @@ simulate, SimulationResult
     events from the engine speed, quantized and held.
 Controller, Feedforward, LinearController, as_controller
     The controller / feedforward protocols and the LTI adapter.
+Sensor
+    The cam sensor: events per engine cycle, quantization, first event's angle.
 SpeedProfile, speed_profile, crank_event_times
     Engine speed over time and the crank-event (cam sample) times.
 MAX_TICKS, MAX_RPM
@@ -20,6 +22,7 @@ from vvtlab.simulation._controller import (
     as_controller,
 )
 from vvtlab.simulation._engine import SpeedProfile, crank_event_times, speed_profile
+from vvtlab.simulation._loop import Sensor
 from vvtlab.simulation._simulate import MAX_RPM, MAX_TICKS, SimulationResult, simulate
 
 __all__ = [
@@ -28,6 +31,7 @@ __all__ = [
     "Controller",
     "Feedforward",
     "LinearController",
+    "Sensor",
     "SimulationResult",
     "SpeedProfile",
     "as_controller",

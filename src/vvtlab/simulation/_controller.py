@@ -115,7 +115,7 @@ class LinearController:
         return u
 
 
-def as_controller(controller: Any, dt: float) -> tuple[Any, str]:
+def as_controller(controller: Any, dt: float) -> tuple[Controller, str]:
     """Adapt ``controller`` to the :class:`Controller` protocol at tick ``dt``.
 
     Parameters

@@ -2,25 +2,37 @@
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
+import warnings
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from numbers import Real
-from typing import Any
+from typing import Any, TypeAlias
 
 import control
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from vvtlab._validate import check_number, check_samples, real_array
+from vvtlab._validate import check_integer, check_number, check_samples, real_array
 from vvtlab.plants import LinearPlant, Plant
 from vvtlab.signals import parse_reference
-from vvtlab.simulation._controller import LinearController, as_controller
-from vvtlab.simulation._engine import crank_event_times, speed_profile
+from vvtlab.simulation._controller import (
+    Controller,
+    Feedforward,
+    LinearController,
+    as_controller,
+)
+from vvtlab.simulation._engine import SpeedProfile, crank_event_times, speed_profile
+from vvtlab.simulation._loop import Sensor, check_sensor, loop_state, run_loop
 
 __all__ = ["SimulationResult", "simulate"]
 
 _F = NDArray[np.float64]
+#: What ``simulate`` takes as a plant, a controller, a reference, an engine speed.
+PlantLike: TypeAlias = Plant | control.StateSpace | control.TransferFunction
+ControllerLike: TypeAlias = (Controller | control.StateSpace | control.TransferFunction
+                             | float | ArrayLike | None)
+ReferenceLike: TypeAlias = ArrayLike | float | str | Callable[[Any], ArrayLike]
+SpeedLike: TypeAlias = float | ArrayLike | Callable[[Any], ArrayLike]
 #: Largest run simulate accepts: ticks (and crank events), 2.8 h at 5 ms.
 MAX_TICKS = 2_000_000
 #: Fastest engine speed simulate accepts, rpm.
@@ -227,7 +239,7 @@ def _reference_channel(path: str) -> _F:
 class _Biased:
     """A feedforward plus a constant command (the null-duty bias)."""
 
-    def __init__(self, inner: Any, bias: Any, m: int) -> None:
+    def __init__(self, inner: Feedforward | None, bias: ArrayLike, m: int) -> None:
         try:
             b = np.broadcast_to(np.asarray(bias, dtype=float), (m,)).copy()
         except (TypeError, ValueError):
@@ -249,7 +261,7 @@ class _Biased:
         return u
 
 
-def _as_plant(plant: Any) -> Any:
+def _as_plant(plant: PlantLike) -> Plant:
     if isinstance(plant, control.StateSpace | control.TransferFunction):
         return LinearPlant(plant)
     if not isinstance(plant, Plant):
@@ -263,85 +275,104 @@ def _squeeze(a: _F) -> _F:
     return a[:, 0].copy() if a.ndim == 2 and a.shape[1] == 1 else a
 
 
-def _loop_siso(plant: Any, ctrl: Any, ff: Any, ref: _F, t: _F, rpm_t: _F, prof: Any,
-               ev_t: _F, i_ev: int, y_held: float, lo: float, hi: float, q: float,
-               phase_out: _F, meas_out: _F, cmd_out: _F, raw_out: _F, ff_out: _F | None,
-               ev_true: _F, ev_meas: _F, state_fn: Any, states_out: list[_F] | None) -> int:
-    """The tick loop for one command and one phase, on Python floats.
-
-    Same semantics as the multichannel loop in :func:`simulate`; kept lean
-    (no per-tick numpy work beyond the plant's own) for the speed target.
-    """
-    n = t.size
-    n_ev = ev_t.size
-    tl = t.tolist()
-    refl = ref.tolist()
-    rpml = rpm_t.tolist()
-    evl = ev_t.tolist()
-    const_rpm = bool(prof.constant)
-    rpm_c = rpml[0]
-    lin = isinstance(ctrl, LinearController) and ctrl.scalar
-    step_s = ctrl.step_scalar if lin else None
-    phases = [0.0] * n
-    meas = [0.0] * n
-    cmds = [0.0] * n
-    raws = [0.0] * n
-    ffs = [0.0] * n
-    floor = math.floor
-    advance = plant.advance
-    phase_fn = plant.phase
-    for k in range(n):
-        tk = tl[k]
-        phases[k] = float(phase_fn()[0])
-        meas[k] = y_held
-        if states_out is not None and state_fn is not None:
-            states_out.append(np.array(state_fn(), dtype=float).ravel())
-        rk = refl[k]
-        if step_s is not None:
-            u = step_s(rk - y_held)
-        elif ctrl is not None:
-            u = float(np.asarray(ctrl.step(np.array([rk - y_held])), dtype=float).reshape(-1)[0])
-        else:
-            u = rk
-        if ff is not None:
-            uff = float(np.asarray(ff.step(tk, rk, rpml[k]), dtype=float).reshape(-1)[0])
-            ffs[k] = uff
-            u = u + uff
-        raws[k] = u
-        us = lo if u < lo else (hi if u > hi else u)
-        cmds[k] = us
-        if k == n - 1:
-            break
-        ua = np.array([us])
-        t_next = tl[k + 1]
-        ta = tk
-        while i_ev < n_ev and evl[i_ev] <= t_next:
-            te = evl[i_ev]
-            if te > ta:
-                advance(ua, ta, te, rpm_c if const_rpm else float(prof(0.5 * (ta + te))))
-                ta = te
-            y = float(phase_fn()[0])
-            ev_true[i_ev] = y
-            y_held = q * floor(y / q + 0.5) if q > 0 else y
-            ev_meas[i_ev] = y_held
-            i_ev += 1
-        if t_next > ta:
-            advance(ua, ta, t_next, rpm_c if const_rpm else float(prof(0.5 * (ta + t_next))))
-    phase_out[:] = phases
-    meas_out[:] = meas
-    cmd_out[:] = cmds
-    raw_out[:] = raws
-    if ff_out is not None:
-        ff_out[:] = ffs
-    return i_ev
+def _controller_for(controller: ControllerLike, dt: float, m: int, p: int
+                    ) -> tuple[Controller | None, str]:
+    """The controller adapted to the plant's ``m`` commands and ``p`` phases."""
+    if controller is None:
+        return None, "open loop"
+    ctrl, how = as_controller(controller, dt)
+    if not isinstance(ctrl, LinearController) or (ctrl.n_inputs == p and ctrl.n_outputs == m):
+        return ctrl, how
+    if ctrl.n_inputs == 1 and ctrl.n_outputs == 1 and how == "gain":
+        if m != p:
+            raise ValueError(f"simulate: a scalar gain needs a square plant, got "
+                             f"{m} inputs and {p} outputs")
+        k = float(ctrl.D[0, 0])
+        return LinearController(np.zeros((0, 0)), np.zeros((0, p)), np.zeros((m, 0)),
+                                k * np.eye(m)), how
+    raise ValueError(f"simulate: controller maps {ctrl.n_inputs} errors to {ctrl.n_outputs} "
+                     f"commands but the plant has {p} outputs and {m} inputs")
 
 
-def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
-             dt: float = 0.005, rpm: Any = 1500.0, events_per_cycle: int = 4,
-             quantization: float = 1.0, feedforward: Any = None, seed: int = 0,
-             rng: np.random.Generator | None = None,
-             initial_phase: Any = None, event_offset: float = 0.0,
-             record_states: bool = False, bias: Any = None) -> SimulationResult:
+def _generator(rng: int | np.random.Generator, seed: int | None
+               ) -> tuple[np.random.Generator, str]:
+    """The run's generator from ``rng`` (or the deprecated ``seed``), and its description."""
+    if seed is not None:
+        warnings.warn("simulate: seed= is deprecated, pass rng= (an int seed or a "
+                      "numpy.random.Generator)", DeprecationWarning, stacklevel=3)
+        if not (isinstance(rng, int) and not isinstance(rng, bool) and rng == 0):
+            raise ValueError("simulate: give rng= only (seed= is its deprecated alias), "
+                             "not both")
+        rng = seed
+    if isinstance(rng, np.random.Generator):
+        return rng, f"Generator({type(rng.bit_generator).__name__})"
+    s = check_integer(rng, "simulate: rng (an int seed or a numpy.random.Generator)", lo=0)
+    return np.random.default_rng(s), str(s)
+
+
+def _sensor_of(sensor: Sensor | None, events_per_cycle: int | None,
+               quantization: float | None, event_offset: float | None) -> Sensor:
+    keywords = (events_per_cycle, quantization, event_offset)
+    if sensor is None:
+        d = Sensor()
+        return Sensor(*check_sensor(
+            d.events_per_cycle if events_per_cycle is None else events_per_cycle,
+            d.quantization if quantization is None else quantization,
+            d.event_offset if event_offset is None else event_offset, "simulate"))
+    if not isinstance(sensor, Sensor):
+        raise TypeError(f"simulate: sensor must be a vvtlab.simulation.Sensor, got "
+                        f"{type(sensor).__name__}")
+    if any(v is not None for v in keywords):
+        raise ValueError("simulate: give the sensor as sensor= or as events_per_cycle/"
+                         "quantization/event_offset, not both")
+    return sensor
+
+
+def _event_times(prof: SpeedProfile, t: _F, dt: float, sensor: Sensor
+                 ) -> tuple[_F, NDArray[np.int64]]:
+    """Crank-event times (those within ``1e-9 dt`` of a tick snapped onto it) and the
+    tick at which the controller first sees each."""
+    ev_t = crank_event_times(prof, float(t[-1]), events_per_cycle=sensor.events_per_cycle,
+                             offset=sensor.event_offset)
+    kk = np.rint(ev_t / dt)
+    near = np.abs(ev_t - kk * dt) <= 1e-9 * dt
+    ev_t = np.where(near, kk * dt, ev_t)
+    return ev_t, np.where(near, kk, np.ceil(ev_t / dt)).astype(np.int64)
+
+
+def _speed(rpm: SpeedLike, t: _F, duration: float, sensor: Sensor) -> SpeedProfile:
+    prof = speed_profile(rpm, t)
+    top = float(np.max(prof.knot_rpm)) if np.size(prof.knot_rpm) else 0.0
+    if top > MAX_RPM:
+        raise ValueError(f"simulate: rpm {top:g} is beyond any engine (at most {MAX_RPM:g})")
+    check_samples(top / 120.0 * float(sensor.events_per_cycle) * duration, "simulate",
+                  f"{duration:g} s at {top:g} rpm and {sensor.events_per_cycle} events per "
+                  "cycle (crank events)", limit=MAX_TICKS)
+    return prof
+
+
+def _feedforward_of(feedforward: Feedforward | None, bias: ArrayLike | None, m: int
+                    ) -> Feedforward | None:
+    ff = _Biased(feedforward, bias, m) if bias is not None else feedforward
+    if ff is not None and not (callable(getattr(ff, "step", None))
+                               and callable(getattr(ff, "reset", None))):
+        raise TypeError("simulate: feedforward must have reset() and step(t, r, rpm), "
+                        f"got {type(ff).__name__}")
+    return ff
+
+
+def _table(values: list[Any], width: int) -> _F:
+    """Loop buffer -> ``(N,)`` (one channel) or ``(N, width)``."""
+    return _squeeze(np.array(values, dtype=float).reshape(len(values), width))
+
+
+def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceLike, *,
+             duration: float, dt: float = 0.005, rpm: SpeedLike = 1500.0,
+             sensor: Sensor | None = None, events_per_cycle: int | None = None,
+             quantization: float | None = None, event_offset: float | None = None,
+             feedforward: Feedforward | None = None, rng: int | np.random.Generator = 0,
+             initial_phase: ArrayLike | None = None, record_states: bool = False,
+             bias: ArrayLike | None = None, seed: int | None = None) -> SimulationResult:
     """Simulate a multi-rate VVT control loop (or an open-loop run).
 
     Parameters
@@ -370,27 +401,29 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
         Engine speed; an array gives the speed at each tick (linear in
         between), a callable is sampled 8 times per tick.  Crank events
         come from integrating the crank angle.
-    events_per_cycle : int
+    sensor : Sensor, optional
+        The cam sensor (events per cycle, quantization, first event's crank
+        angle); default ``Sensor()``, 4 events per cycle, 1 °CA, event at 0.
+        The three keywords below say the same one at a time (give either).
+    events_per_cycle : int, optional
         Cam samples per engine cycle (4 on the benches); the event period
         at constant speed is ``120 / (rpm * events_per_cycle)`` s.
-    quantization : float
+    quantization : float, optional
         Measurement resolution, °CA: samples are rounded to the nearest
-        multiple (``q * floor(y / q + 1/2)``); 0 turns it off.
+        multiple (``q * floor(y / q + 1/2)``); 0 turns it off.  Default 1.
+    event_offset : float, optional
+        Crank angle of the first event, ° in ``[0, 720 / events_per_cycle)``;
+        0 (default) puts an event at ``t = 0``.  Before the first event the
+        sensor shows the (quantized) phase at ``t = 0``.
     feedforward : Feedforward, optional
         Object with ``reset()`` and ``step(t, r, rpm) -> u_ff``; ``u_ff`` is
         added to the controller output before saturation.
-    seed : int
-        Seed of the ``numpy.random.default_rng`` passed to ``plant.reset``
-        (noise and disturbances belong to the plant).
-    rng : numpy.random.Generator, optional
-        Use this generator instead of one built from ``seed``.
+    rng : int or numpy.random.Generator
+        Randomness passed to ``plant.reset`` (noise and disturbances belong
+        to the plant): a seed of ``numpy.random.default_rng`` or a generator.
     initial_phase : float or array (p,), optional
         Phase to start at (passed to ``plant.reset``); default the plant's
         rest position.
-    event_offset : float
-        Crank angle of the first event, ° in ``[0, 720 / events_per_cycle)``;
-        0 puts an event at ``t = 0``.  Before the first event the sensor
-        shows the (quantized) phase at ``t = 0``.
     record_states : bool
         Record ``plant.state()`` at the ticks when the plant has one.
     bias : float or array (m,), optional
@@ -398,6 +431,8 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
         e.g. the hydraulic bench's null duty that holds the operating point
         (``bench.null_duty(-14.0)`` V, thesis §3.6.1: "P = 0.1 plus the
         null-duty bias"); it is part of ``feedforward`` in the result.
+    seed : int, optional
+        Deprecated alias of ``rng`` (an int seed); warns.
 
     Returns
     -------
@@ -410,7 +445,7 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
         negative ``quantization``, controller at another sample period, or
         controller/plant dimensions that do not fit.
     TypeError
-        Plant, controller or signals of the wrong type.
+        Plant, controller, sensor or signals of the wrong type.
 
     Notes
     -----
@@ -425,7 +460,8 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
     no anti-windup (neither had the thesis's).  With one event per tick
     (e.g. 6000 rpm and 4 events per cycle), quantization 0 and a linear
     plant this is the ordinary single-rate sampled-data loop (zoh plant,
-    discrete controller).  Deterministic given ``seed``.
+    discrete controller).  Deterministic given ``rng``.  One loop runs every
+    plant (``vvtlab.simulation._loop``; docs/conventions.md "The loop").
 
     Examples
     --------
@@ -434,168 +470,68 @@ def simulate(plant: Any, controller: Any, reference: Any, *, duration: float,
     >>> res = simulate(HILPlant(), 0.5, 10.0, duration=1.0, rpm=1500)
     >>> res.measured.shape, res.event_times[:3].round(3).tolist()
     ((200,), [0.0, 0.02, 0.04])
+    >>> simulate(HILPlant(), 0.5, 10.0, duration=1.0, sensor=Sensor(quantization=0),
+    ...          rng=3).quantization
+    0.0
     """
     dt = _positive(dt, "dt")
     duration = _positive(duration, "duration")
-    if isinstance(quantization, bool) or not isinstance(quantization, Real) or not (
-            np.isfinite(quantization) and quantization >= 0):
-        raise ValueError(f"simulate: quantization must be a number >= 0 (°CA), "
-                         f"got {quantization!r}")
-    q = float(quantization)
+    sens = _sensor_of(sensor, events_per_cycle, quantization, event_offset)
+    gen, rng_text = _generator(rng, seed)
     check_samples(duration / dt, "simulate", f"duration {duration:g} s at dt {dt:g} s",
                   limit=MAX_TICKS)
     n = int(np.floor(duration / dt + 1e-9))
     if n < 1:
         raise ValueError(f"simulate: duration must cover at least one tick of dt={dt} s, "
                          f"got {duration}")
-    plant = _as_plant(plant)
-    m, p = int(plant.n_inputs), int(plant.n_outputs)
-    t = np.arange(n) * dt
-
-    closed = controller is not None
-    ctrl: Any = None
-    how = "open loop"
-    if closed:
-        ctrl, how = as_controller(controller, dt)
-        if isinstance(ctrl, LinearController):
-            if ctrl.n_inputs != p or ctrl.n_outputs != m:
-                if ctrl.n_inputs == 1 and ctrl.n_outputs == 1 and how == "gain":
-                    k = float(ctrl.D[0, 0])
-                    if m != p:
-                        raise ValueError(f"simulate: a scalar gain needs a square plant, got "
-                                         f"{m} inputs and {p} outputs")
-                    ctrl = LinearController(np.zeros((0, 0)), np.zeros((0, p)),
-                                            np.zeros((m, 0)), k * np.eye(m))
-                else:
-                    raise ValueError(
-                        f"simulate: controller maps {ctrl.n_inputs} errors to "
-                        f"{ctrl.n_outputs} commands but the plant has {p} outputs and "
-                        f"{m} inputs")
+    the_plant = _as_plant(plant)
+    m, p = int(the_plant.n_inputs), int(the_plant.n_outputs)
+    t: _F = np.asarray(np.arange(n) * dt, dtype=np.float64)
+    ctrl, how = _controller_for(controller, dt, m, p)
     if isinstance(reference, str):
         reference = parse_reference(reference, t, rpm=_first_rpm(rpm, t),
                                     read_file=_reference_channel)
-    ref = _signal_on_grid(reference, t, p if closed else m, "reference")
-    prof = speed_profile(rpm, t)
-    top = float(np.max(prof.knot_rpm)) if np.size(prof.knot_rpm) else 0.0
-    if top > MAX_RPM:
-        raise ValueError(f"simulate: rpm {top:g} is beyond any engine (at most {MAX_RPM:g})")
-    check_samples(top / 120.0 * float(events_per_cycle) * duration, "simulate",
-                  f"{duration:g} s at {top:g} rpm and {events_per_cycle} events per cycle "
-                  "(crank events)", limit=MAX_TICKS)
+    ref = _signal_on_grid(reference, t, p if ctrl is not None else m, "reference")
+    prof = _speed(rpm, t, duration, sens)
     rpm_t = prof(t) if not prof.constant else np.full(n, prof.knot_rpm[0])
-    ev_t = crank_event_times(prof, float(t[-1]), events_per_cycle=events_per_cycle,
-                             offset=float(event_offset))
-    # snap events that coincide with ticks (rounding) onto the tick
-    kk = np.rint(ev_t / dt)
-    near = np.abs(ev_t - kk * dt) <= 1e-9 * dt
-    ev_t = np.where(near, kk * dt, ev_t)
-    ev_tick = np.where(near, kk, np.ceil(ev_t / dt)).astype(np.int64)
-    n_ev = ev_t.size
-
-    lo, hi = (np.asarray(plant.input_limits[0], dtype=float).reshape(m),
-              np.asarray(plant.input_limits[1], dtype=float).reshape(m))
-    gen = rng if rng is not None else np.random.default_rng(seed)
+    ev_t, ev_tick = _event_times(prof, t, dt, sens)
     init = None if initial_phase is None else np.broadcast_to(
         real_array(initial_phase, "simulate: initial_phase"), (p,)).copy()
     if init is not None and not np.all(np.isfinite(init)):
         raise ValueError(f"simulate: initial_phase must be finite, got {initial_phase!r}")
-    plant.reset(rng=gen, rpm=float(rpm_t[0]), phase=init)
+    ff = _feedforward_of(feedforward, bias, m)
+    the_plant.reset(rng=gen, rpm=float(rpm_t[0]), phase=init)
     if ctrl is not None:
         ctrl.reset()
-    if bias is not None:
-        feedforward = _Biased(feedforward, bias, m)
-    if feedforward is not None:
-        if not (callable(getattr(feedforward, "step", None))
-                and callable(getattr(feedforward, "reset", None))):
-            raise TypeError("simulate: feedforward must have reset() and step(t, r, rpm), "
-                            f"got {type(feedforward).__name__}")
-        feedforward.reset()
-    state_fn = getattr(plant, "state", None) if record_states else None
+    if ff is not None:
+        ff.reset()
 
-    phase_out = np.empty((n, p))
-    meas_out = np.empty((n, p))
-    cmd_out = np.empty((n, m))
-    raw_out = np.empty((n, m))
-    ff_out = np.zeros((n, m)) if feedforward is not None else None
-    states_out: list[_F] | None = [] if callable(state_fn) else None
-    ev_meas = np.empty((n_ev, p))
-    ev_true = np.empty((n_ev, p))
-
-    def quant(y: _F) -> _F:
-        if q > 0:
-            return q * np.floor(y / q + 0.5)
-        return np.array(y, dtype=float)
-
-    y0 = np.asarray(plant.phase(), dtype=float).reshape(p)
-    y_held = quant(y0)
+    s = loop_state(the_plant, ctrl, ff, quantization=sens.quantization,
+                   record_states=record_states)
+    s.allocate(n, ev_t.size)
+    evl = ev_t.tolist()
+    y0 = s.sense()
+    y_held = s.quantize(y0)
     i_ev = 0
-    while i_ev < n_ev and ev_t[i_ev] <= 0.0:
-        ev_true[i_ev] = y0
-        ev_meas[i_ev] = y_held
+    while i_ev < len(evl) and evl[i_ev] <= 0.0:
+        s.event_phase[i_ev], s.event_measured[i_ev] = y0, y_held
         i_ev += 1
+    rows = ref[:, 0].tolist() if m == p == 1 else list(ref)
+    i_ev = run_loop(s, rows, t.tolist(), rpm_t.tolist(), prof, evl, i_ev, y_held)
 
-    const_rpm = prof.constant
-    rpm_c = float(rpm_t[0])
-    if m == 1 and p == 1:
-        i_ev = _loop_siso(plant, ctrl, feedforward, ref[:, 0], t, rpm_t, prof, ev_t, i_ev,
-                          float(y_held[0]), float(lo[0]), float(hi[0]), q, phase_out[:, 0],
-                          meas_out[:, 0], cmd_out[:, 0], raw_out[:, 0],
-                          None if ff_out is None else ff_out[:, 0], ev_true[:, 0],
-                          ev_meas[:, 0], state_fn if states_out is not None else None,
-                          states_out)
-    else:
-        bounded = bool(np.any(np.isfinite(lo)) or np.any(np.isfinite(hi)))
-        for k in range(n):
-            tk = t[k]
-            phase_out[k] = plant.phase()
-            meas_out[k] = y_held
-            if states_out is not None and state_fn is not None:
-                states_out.append(np.array(state_fn(), dtype=float).ravel())
-            rk = ref[k]
-            if ctrl is not None:
-                u = np.asarray(ctrl.step(rk - y_held), dtype=float).reshape(m)
-            else:
-                u = rk.copy()
-            if feedforward is not None and ff_out is not None:
-                uff = np.asarray(feedforward.step(float(tk), float(rk[0]) if p == 1 else rk,
-                                                  float(rpm_t[k])), dtype=float).reshape(m)
-                ff_out[k] = uff
-                u = u + uff
-            raw_out[k] = u
-            us = np.minimum(np.maximum(u, lo), hi) if bounded else u
-            cmd_out[k] = us
-            if k == n - 1:
-                break
-            t_next = t[k + 1]
-            ta = tk
-            while i_ev < n_ev and ev_t[i_ev] <= t_next:
-                te = ev_t[i_ev]
-                if te > ta:
-                    plant.advance(us, ta, te, rpm_c if const_rpm else
-                                  float(prof(0.5 * (ta + te))))
-                    ta = te
-                y = np.asarray(plant.phase(), dtype=float).reshape(p)
-                ev_true[i_ev] = y
-                y_held = quant(y)
-                ev_meas[i_ev] = y_held
-                i_ev += 1
-            if t_next > ta:
-                plant.advance(us, ta, t_next, rpm_c if const_rpm else
-                              float(prof(0.5 * (ta + t_next))))
-
-    ev_t = ev_t[:i_ev]
-    meta = {"plant": type(plant).__name__, "controller": how, "seed": str(seed),
-            "dt": repr(dt), "events_per_cycle": str(int(events_per_cycle)),
-            "quantization_degCA": repr(q), "command_unit": command_unit(plant)}
-    if const_rpm:
-        meta["rpm"] = repr(rpm_c)
+    meta = {"plant": type(the_plant).__name__, "controller": how, "seed": rng_text,
+            "dt": repr(dt), "events_per_cycle": str(sens.events_per_cycle),
+            "quantization_degCA": repr(sens.quantization),
+            "command_unit": command_unit(the_plant)}
+    if prof.constant:
+        meta["rpm"] = repr(float(rpm_t[0]))
     return SimulationResult(
-        time=t, reference=_squeeze(ref), command=_squeeze(cmd_out),
-        measured=_squeeze(meas_out), phase=_squeeze(phase_out), rpm=rpm_t,
-        event_times=ev_t, event_measured=_squeeze(ev_meas[:i_ev]),
-        event_phase=_squeeze(ev_true[:i_ev]), event_tick=ev_tick[:i_ev],
-        controller_output=_squeeze(raw_out),
-        feedforward=None if ff_out is None else _squeeze(ff_out),
-        states=None if states_out is None else np.array(states_out),
-        dt=dt, events_per_cycle=int(events_per_cycle), quantization=q,
-        closed_loop=closed, metadata=meta)
+        time=t, reference=_squeeze(ref), command=_table(s.command, m),
+        measured=_table(s.measured, p), phase=_table(s.phase, p), rpm=rpm_t,
+        event_times=ev_t[:i_ev], event_measured=_table(s.event_measured[:i_ev], p),
+        event_phase=_table(s.event_phase[:i_ev], p), event_tick=ev_tick[:i_ev],
+        controller_output=_table(s.raw, m),
+        feedforward=None if ff is None else _table(s.ff, m),
+        states=np.array(s.states) if s.state is not None else None,
+        dt=dt, events_per_cycle=sens.events_per_cycle, quantization=sens.quantization,
+        closed_loop=ctrl is not None, metadata=meta)
