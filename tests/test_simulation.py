@@ -12,7 +12,13 @@ from numpy.typing import NDArray
 from vvtlab.io import read_record, write_record
 from vvtlab.plants import HILPlant, LinearPlant
 from vvtlab.signals import square_wave, time_grid
-from vvtlab.simulation import SimulationResult, crank_event_times, simulate, speed_profile
+from vvtlab.simulation import (
+    Sensor,
+    SimulationResult,
+    crank_event_times,
+    simulate,
+    speed_profile,
+)
 
 DT = 0.005
 
@@ -270,11 +276,48 @@ class _NoisyPlant(_Integrator):
 
 
 def test_deterministic_given_seed() -> None:
-    a = simulate(_NoisyPlant(), 0.5, 5.0, duration=1.0, seed=3)
-    b = simulate(_NoisyPlant(), 0.5, 5.0, duration=1.0, seed=3)
-    c = simulate(_NoisyPlant(), 0.5, 5.0, duration=1.0, seed=4)
+    a = simulate(_NoisyPlant(), 0.5, 5.0, duration=1.0, rng=3)
+    b = simulate(_NoisyPlant(), 0.5, 5.0, duration=1.0, rng=3)
+    c = simulate(_NoisyPlant(), 0.5, 5.0, duration=1.0, rng=4)
     np.testing.assert_array_equal(a.measured, b.measured)
     assert not np.array_equal(a.measured, c.measured)
+    g = simulate(_NoisyPlant(), 0.5, 5.0, duration=1.0, rng=np.random.default_rng(3))
+    np.testing.assert_array_equal(g.measured, a.measured)
+    assert a.metadata["seed"] == "3" and g.metadata["seed"] == "Generator(PCG64)"
+
+
+def test_seed_is_a_deprecated_alias_of_rng() -> None:
+    a = simulate(_NoisyPlant(), 0.5, 5.0, duration=1.0, rng=3)
+    with pytest.warns(DeprecationWarning, match="seed= is deprecated, pass rng="):
+        b = simulate(_NoisyPlant(), 0.5, 5.0, duration=1.0, seed=3)
+    np.testing.assert_array_equal(a.measured, b.measured)
+    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="not both"):
+        simulate(_NoisyPlant(), 0.5, 5.0, duration=1.0, seed=3, rng=4)
+    with pytest.raises(TypeError, match="simulate: rng"):
+        simulate(_NoisyPlant(), 0.5, 5.0, duration=1.0, rng=1.5)  # type: ignore[arg-type]
+
+
+def test_sensor_dataclass_equals_the_keywords() -> None:
+    t = time_grid(1.0, DT)
+    r = square_wave(t, -10.0, 10.0, 0.25)
+    kw = simulate(HILPlant(), 0.5, r, duration=1.0, rpm=1800.0, events_per_cycle=2,
+                  quantization=0.5, event_offset=90.0)
+    sn = simulate(HILPlant(), 0.5, r, duration=1.0, rpm=1800.0,
+                  sensor=Sensor(events_per_cycle=2, quantization=0.5, event_offset=90.0))
+    for f in ("measured", "phase", "command", "event_times", "event_measured"):
+        np.testing.assert_array_equal(getattr(kw, f), getattr(sn, f))
+    assert (sn.events_per_cycle, sn.quantization) == (2, 0.5)
+    assert sn.event_times[0] == pytest.approx(90.0 / (6.0 * 1800.0))
+    with pytest.raises(ValueError, match="not both"):
+        simulate(HILPlant(), 0.5, r, duration=1.0, sensor=Sensor(), quantization=0.0)
+    with pytest.raises(TypeError, match="sensor"):
+        simulate(HILPlant(), 0.5, r, duration=1.0, sensor=4)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="Sensor: quantization"):
+        Sensor(quantization=-1.0)
+    with pytest.raises(TypeError, match="Sensor: events_per_cycle"):
+        Sensor(events_per_cycle=2.5)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="simulate: event_offset"):
+        simulate(HILPlant(), 0.5, r, duration=1.0, events_per_cycle=8, event_offset=90.0)
 
 
 def test_controller_object_and_gain_and_continuous_equivalence() -> None:

@@ -396,7 +396,7 @@ def design_and_simulate(bench: Workbench, kind: str, opts: dict[str, Any]) -> De
             sim = simulate(make_plant(bench_name, rpm=rpm), controller, ref,
                            duration=duration, dt=dt, rpm=rpm,
                            quantization=metadata_number(md, "quantization_degCA") or 1.0,
-                           seed=0)
+                           rng=0)
             bench_y = np.asarray(sim.measured, dtype=float).reshape(-1)[:n]
         except (ValueError, TypeError, KeyError, ArithmeticError) as exc:
             bench_note = f"not simulated: {exc}"

@@ -47,7 +47,7 @@ def generate_example_record(*, prbs_order: int = 10, periods: int = 3,
     dt = 0.005
     r = inverse_prbs(prbs_order, amplitude=amplitude, periods=periods)
     res = simulate(make_plant("hil", rpm=rpm), kp, r, duration=r.size * dt, dt=dt, rpm=rpm,
-                   events_per_cycle=4, quantization=quantization, event_offset=22.5, seed=0)
+                   events_per_cycle=4, quantization=quantization, event_offset=22.5, rng=0)
     rec = res.to_record()
     meta = dict(rec.metadata)
     meta.update({

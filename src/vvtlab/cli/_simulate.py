@@ -174,7 +174,7 @@ def _run(args: argparse.Namespace) -> int:
     bias = _bias(args.bias, plant, ref)
     res = simulate(plant, controller, ref, duration=args.duration, dt=args.dt, rpm=args.rpm,
                    events_per_cycle=args.events_per_cycle, quantization=args.quantization,
-                   feedforward=_feedforward(args.feedforward, args.dt), seed=args.seed,
+                   feedforward=_feedforward(args.feedforward, args.dt), rng=args.seed,
                    initial_phase=args.initial_phase, bias=bias)
     rec = res.to_record()
     meta = dict(rec.metadata)

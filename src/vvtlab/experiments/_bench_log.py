@@ -57,7 +57,7 @@ def bench_log(*, rpm: float = 1500.0, oil_psi: float = 60.0, prbs_order: int = 1
     r = inverse_prbs(prbs_order, amplitude=amplitude, periods=periods, offset=offset)
     null = float(bench.null_duty(offset))
     run = simulate(bench, gain, r, duration=r.size * DT, dt=DT, rpm=rpm, bias=null,
-                   initial_phase=offset, seed=seed)
+                   initial_phase=offset, rng=seed)
     full = run.to_record()
     fast = {k: full.fast[k] for k in ("r", "u", "rpm")}
     phase = full.events["phase"]

@@ -213,7 +213,7 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
     r = inverse_prbs(PRBS_ORDER, amplitude=PRBS_AMPLITUDE, periods=periods, offset=PRBS_CENTER)
     null = float(bench.null_duty(PRBS_CENTER))
     exp = simulate(bench, P_GAIN, r, duration=r.size * DT, dt=DT, rpm=rpm,
-                   bias=null, initial_phase=PRBS_CENTER, seed=seed)
+                   bias=null, initial_phase=PRBS_CENTER, rng=seed)
     record = exp.to_record()
     files.append(write_record(out / "experiment.npz", record))
     phase = record.events["phase"]
@@ -258,7 +258,7 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
         b = make_plant("hydraulic-bench", rpm=rpm, oil_psi=oil_psi)
         run = simulate(b, K, ref, duration=STEP_DURATION, dt=DT, rpm=rpm,
                        bias=float(b.null_duty(STEP_LOW)),
-                       initial_phase=STEP_LOW, seed=seed + 1)
+                       initial_phase=STEP_LOW, rng=seed + 1)
         runs[name] = run
         metrics[name] = step_metrics(run.time, run.measured, run.reference, u=run.command)
     occ_beats_pi = _beats(metrics["OCC (vvtlab)"], metrics["PI (3.28)"])

@@ -241,7 +241,7 @@ def _hil(ctx: ItemContext) -> Sequence[ItemResult]:
     dcs: list[float] = []
     for rpm in (1000, 1500, 2000):
         res = simulate(HILPlant(), kp, r, duration=r.size * DT, rpm=float(rpm),
-                       events_per_cycle=4, quantization=0.0, seed=ctx.seed,
+                       events_per_cycle=4, quantization=0.0, rng=ctx.seed,
                        event_offset=10.0)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -342,7 +342,7 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
     bench = HydraulicBench(rpm=rpm, oil_psi=psi)
     bias = bench.null_duty(center)
     res = simulate(bench, kp, r + center, duration=r.size * DT, rpm=rpm,
-                   bias=bias, seed=seed, initial_phase=center)
+                   bias=bias, rng=seed, initial_phase=center)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT, markov=q,
@@ -354,7 +354,7 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
             vals = []
             for quant in (0.0, 1.0):
                 rl = simulate(LinearPlant(g_lin), kp, r, duration=r.size * DT, rpm=rpm,
-                              seed=seed, quantization=quant)
+                              rng=seed, quantization=quant)
                 il = identify(r, rl.event_measured, output_times=rl.event_times, dt=DT,
                               markov=q, order=order, setup="controller", controller=kp,
                               prbs_order=n)
@@ -375,9 +375,9 @@ def _validation_steps(b: _BenchID, seed: int
     bench = HydraulicBench(rpm=b.rpm, oil_psi=b.psi)
     bias = bench.null_duty(0.5 * (lo + hi))
     rb = simulate(bench, kp, ref, duration=dur, rpm=b.rpm, bias=bias,
-                  seed=seed, initial_phase=lo)
+                  rng=seed, initial_phase=lo)
     # the identified model in the same loop (deviation from lo; linear -> no bias needed)
-    rm = simulate(LinearPlant(b.second), kp, ref - lo, duration=dur, rpm=b.rpm, seed=seed,
+    rm = simulate(LinearPlant(b.second), kp, ref - lo, duration=dur, rpm=b.rpm, rng=seed,
                   quantization=0.0)
     out: dict[str, Any] = {}
     for name, y in (("bench", rb.measured - lo), ("model", rm.measured)):
@@ -797,7 +797,7 @@ def _bench_steps(controller: Any, rpm: float, psi: float, seed: int
     t = time_grid(_STEP_DURATION, DT)
     ref = _step_reference(t, -20.0, 0.0)
     bench = HydraulicBench(rpm=rpm, oil_psi=psi)
-    res = simulate(bench, controller, ref, duration=_STEP_DURATION, rpm=rpm, seed=seed,
+    res = simulate(bench, controller, ref, duration=_STEP_DURATION, rpm=rpm, rng=seed,
                    initial_phase=-20.0, bias=bench.null_duty(-10.0))
     return step_metrics(t, res.measured, ref, u=res.command), res, ref
 
@@ -1029,7 +1029,7 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
         bias = dyno.null_duty((center, center))
         R = np.column_stack([r + center, r + center])
         res = simulate(dyno, np.diag([kp, kp]), R, duration=r.size * DT, rpm=rpm,
-                       events_per_cycle=4, bias=bias, seed=ctx.seed,
+                       events_per_cycle=4, bias=bias, rng=ctx.seed,
                        initial_phase=np.array([center, center]))
         for j, ph in enumerate(("intake", "exhaust")):
             with warnings.catch_warnings():
@@ -1184,7 +1184,7 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
             for name, k in (("PI", k_pi), ("OCC", k_occ)):
                 dyno = EngineDyno(rpm=rpm, combusting=comb)
                 res = simulate(dyno, control.append(k, k), R, duration=dur, rpm=rpm,
-                               events_per_cycle=1, seed=ctx.seed,
+                               events_per_cycle=1, rng=ctx.seed,
                                initial_phase=np.array([-30.0, -30.0]),
                                bias=dyno.null_duty((-20.0, -20.0)))
                 for j, cam in enumerate(("intake", "exhaust")):

@@ -249,7 +249,7 @@ def _transition(name: str, rpm: int, epc: int, tau_ff: float, torque: str,
     k, kff = _loop(name)
     ff = EVVTFeedforward(tau=tau_ff, gain=kff)
     res = simulate(EVVTModel(cam_torque=cams[torque]), k, r, duration=dur, rpm=float(rpm),
-                   events_per_cycle=epc, quantization=0.0, feedforward=ff, seed=seed)
+                   events_per_cycle=epc, quantization=0.0, feedforward=ff, rng=seed)
     ce = cycle_errors(res.time, res.phase, res.reference, rpm=float(rpm), start=start)
     return _Transition(res, start, ce.errors, ce.mean_abs)
 
@@ -451,7 +451,7 @@ def _bench_identification(rpm: int, seed: int) -> _BenchID:
     r = 20.0 + inverse_prbs(n, amplitude=10.0, periods=1)      # 81.91 s, 10° around 20°
     bench = EVVTBench()
     res = simulate(bench, P_ID, r, duration=r.size * DT, rpm=float(rpm),
-                   feedforward=HalfSpeedFeedforward(), initial_phase=20.0, seed=seed)
+                   feedforward=HalfSpeedFeedforward(), initial_phase=20.0, rng=seed)
     top = bench.top_speed
     sat = float(np.mean(np.abs(res.command) >= top - 1e-9))
     with warnings.catch_warnings():
@@ -573,7 +573,7 @@ def _bench_run(ctrl: Any, r: _F, rpm: float, *, seed: int, initial: float,
                oil: str = "SAE 5W20", record_states: bool = False) -> SimulationResult:
     return simulate(EVVTBench(oil=oil), ctrl, r, duration=r.size * DT,  # type: ignore[arg-type]
                     rpm=rpm, feedforward=HalfSpeedFeedforward(), initial_phase=initial,
-                    seed=seed, record_states=record_states)
+                    rng=seed, record_states=record_states)
 
 
 @functools.cache
