@@ -177,7 +177,7 @@ def _positive(value: Any, name: str) -> float:
     return v
 
 
-def _signal_on_grid(sig: Any, t: _F, width: int, name: str) -> _F:
+def _signal_on_grid(sig: ReferenceLike, t: _F, width: int, name: str) -> _F:
     """Reference / command on the ticks as ``(N, width)``."""
     n = t.size
     if callable(sig):
@@ -212,7 +212,7 @@ _COMMAND_UNITS = {"HydraulicBench": "V", "EngineDyno": "V", "HILPlant": "V",
                   "EVVTBench": "rpm", "EVVTModel": "rpm", "EVVTLinear": "rpm"}
 
 
-def command_unit(plant: Any) -> str:
+def command_unit(plant: object) -> str:
     """Unit of a plant's command: its ``command_unit`` attribute if it has one, the
     built-in plants' (V for the hydraulic actuators, rpm of motor speed for the EVVT),
     else ``"unknown"``."""
@@ -220,7 +220,7 @@ def command_unit(plant: Any) -> str:
                or _COMMAND_UNITS.get(type(plant).__name__, "unknown"))
 
 
-def _first_rpm(rpm: Any, t: _F) -> float:
+def _first_rpm(rpm: SpeedLike, t: _F) -> float:
     """Engine speed at ``t = 0`` (for references timed in engine cycles)."""
     return float(speed_profile(rpm, t)(t[:1])[0])
 
