@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from numbers import Real
 from typing import Any, Protocol, runtime_checkable
 
@@ -91,6 +92,7 @@ class LinearController:
         self._M = np.block([[self.C, self.D], [self.A, self.B]])
         if self.scalar:
             self._af = (tuple(float(v) for v in self.A.ravel()), tuple(self._b))
+            self._am, self._ag = self._af
             self._cd = (tuple(self._c), (self._d,))
             self._kernel = affine_kernel(self.n_states)
             self._dot = dot_kernel(self.n_states)
@@ -103,8 +105,21 @@ class LinearController:
         """``step`` for a single-channel controller on floats (same arithmetic)."""
         xs = self._xs
         u: float = self._dot(self._cd, xs, e)
-        self._xs = self._kernel(self._af[0], self._af[1], xs, e)
+        self._xs = self._kernel(self._am, self._ag, xs, e)
         return u
+
+    def scalar_stepper(self) -> Callable[[float], float]:
+        """:meth:`step_scalar` as a closure with its kernels bound (the simulator's
+        tick loop; same arithmetic, state kept on the controller, so :meth:`reset`
+        still applies)."""
+        dot, cd, kernel, am, ag = self._dot, self._cd, self._kernel, self._am, self._ag
+
+        def step(e: float) -> float:
+            xs = self._xs
+            u: float = dot(cd, xs, e)
+            self._xs = kernel(am, ag, xs, e)
+            return u
+        return step
 
     def step(self, e: NDArray[np.float64]) -> NDArray[np.float64]:
         if self.scalar:

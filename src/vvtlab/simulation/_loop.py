@@ -151,8 +151,13 @@ def _scalar_parts(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
     control: Callable[[Any], Any]
     if ctrl is None:
         control = float
+    elif isinstance(ctrl, LinearController) and ctrl.scalar and ctrl.n_states == 0:
+        gain = float(ctrl.D[0, 0])          # step_scalar's ``d * e`` without its calls
+
+        def control(e: float) -> float:
+            return gain * e
     elif isinstance(ctrl, LinearController) and ctrl.scalar:
-        control = ctrl.step_scalar
+        control = ctrl.scalar_stepper()
     else:
         step = ctrl.step
 
