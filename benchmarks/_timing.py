@@ -7,11 +7,13 @@ from collections.abc import Callable
 from typing import Any
 
 
-def best_of(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
-    """Best wall time of ``repeat`` calls of ``fn`` (s) and the last result."""
+def best_of(fn: Callable[[], Any], repeat: int,
+            clock: Callable[[], float] = time.perf_counter) -> tuple[float, Any]:
+    """Best time of ``repeat`` calls of ``fn`` (s; wall clock unless ``clock`` says
+    otherwise, e.g. ``time.process_time``) and the last result."""
     best, out = float("inf"), None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best, out

@@ -1,6 +1,9 @@
 """Simulator speed: simulated seconds per wall-clock second (issue 5).
 
-Run:  .venv/bin/python benchmarks/simulation.py [--seconds 82]
+Run:  .venv/bin/python benchmarks/simulation.py [--seconds 82] [--cpu]
+
+``--cpu`` times CPU seconds of this process (``time.process_time``) instead of
+wall time: steadier on a shared machine when comparing two versions of the loop.
 
 1. The bench loop: 82 s (n = 13 PRBS length, 2 * 8191 * 5 ms) of the virtual
    hydraulic bench at 1500 rpm / 60 psi with the PI controller (3.28) on
@@ -17,11 +20,12 @@ Run:  .venv/bin/python benchmarks/simulation.py [--seconds 82]
 from __future__ import annotations
 
 import argparse
+import time
 from typing import Any
 
 import control as ct
 import numpy as np
-from _timing import best_of  # benchmarks/_timing.py (scripts run from this folder)
+from _timing import best_of as _best_of  # benchmarks/_timing.py (scripts run from this folder)
 
 from vvtlab.plants import HILPlant, make_plant, plant_names
 from vvtlab.signals import square_wave, time_grid
@@ -34,15 +38,22 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=82.0, help="simulated seconds (82)")
     ap.add_argument("--repeat", type=int, default=3, help="best of N runs (3)")
+    ap.add_argument("--cpu", action="store_true",
+                    help="CPU time of this process instead of wall time")
     a = ap.parse_args()
     T = a.seconds
+    clock = time.process_time if a.cpu else time.perf_counter
+
+    def best_of(fn: Any, repeat: int) -> tuple[float, Any]:
+        return _best_of(fn, repeat, clock)
     t = time_grid(T, DT)
     r = square_wave(t, -20.0, 0.0, 4.0)
     pi = ct.tf([0.2, 0.1], [1.0, 0.0])                    # PI (3.28), Tustin at 5 ms
 
+    what = "cpu" if a.cpu else "wall"
     print(f"vvtlab simulator benchmark: {T:g} simulated s, {t.size} ticks of {DT * 1e3:g} ms, "
-          f"best of {a.repeat}")
-    print(f"{'loop':58s} {'wall (s)':>9} {'sim s / wall s':>15}")
+          f"best of {a.repeat}, {what} time")
+    print(f"{'loop':58s} {what + ' (s)':>9} {'sim s / ' + what + ' s':>15}")
     rows: list[tuple[str, float]] = []
     if "hydraulic-bench" in plant_names():
         def bench() -> Any:
@@ -86,7 +97,7 @@ def main() -> None:
     w_fr, fr = best_of(lambda: ct.forced_response(L, t, r), a.repeat)
     d_io = float(np.max(np.abs(res.phase - np.ravel(io.outputs))))
     d_fr = float(np.max(np.abs(res.phase - np.ravel(fr.outputs))))
-    print(f"{'tool':58s} {'wall (s)':>9} {'sim s / wall s':>15} {'max |dy|':>10}")
+    print(f"{'tool':58s} {what + ' (s)':>9} {'sim s / ' + what + ' s':>15} {'max |dy|':>10}")
     print(f"{'vvtlab.simulate (multi-rate engine, tick loop)':58s} {w_v:9.3f} {T / w_v:15.0f}"
           f" {'-':>10}")
     print(f"{'control.input_output_response (closed loop)':58s} {w_io:9.3f} "
