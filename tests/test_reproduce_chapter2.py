@@ -1,10 +1,14 @@
-"""``vvtlab reproduce chapter2`` end to end (issue 6): summary.json and the numbers."""
+"""``vvtlab reproduce chapter2`` end to end (issue 6): summary.json and the numbers.
+
+The numbers are read from each item's ``values`` in summary.json (issue 12), not from
+the text or the table cells.
+"""
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -12,50 +16,61 @@ from vvtlab.experiments import CHECKLIST, reproduce
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
     out = tmp_path_factory.mktemp("chapter2")
     reproduce("chapter2", out, figures=False)
-    return out
+    summary = json.loads((out / "summary.json").read_text())
+    return out, {e["id"]: e for e in summary}
 
 
-def _rows(out: Path, item: str) -> list[dict[str, str]]:
-    with open(out / "tables" / f"{item}.csv", newline="") as fh:
-        return list(csv.DictReader(fh))
+def _values(run: tuple[Path, dict[str, Any]], item: str) -> dict[str, float]:
+    return run[1][item]["values"]
 
 
-def test_summary_has_every_chapter2_item(run: Path) -> None:
-    summary = json.loads((run / "summary.json").read_text())
-    ids = [e["id"] for e in summary]
-    assert ids == [i for i, (ch, _) in CHECKLIST.items() if ch == 2]
-    for e in summary:
+def test_summary_has_every_chapter2_item(run: tuple[Path, dict[str, Any]]) -> None:
+    out, summary = run
+    assert list(summary) == [i for i, (ch, _) in CHECKLIST.items() if ch == 2]
+    for e in summary.values():
         assert e["verdict"] in {"match", "better", "holds", "differs"}
         assert e["thesis"] and e["vvtlab"]
         assert e["verdict"] != "differs", e
-    assert (run / "report.md").read_text().count("### ") == len(ids)
-    assert (run / "report.html").is_file()
+        assert e["values"], e["id"]
+    assert (out / "report.md").read_text().count("### ") == len(summary)
+    assert (out / "report.html").is_file()
 
 
-def test_eq_2_14_dc_and_poles_within_2_percent(run: Path) -> None:
+def test_eq_2_14_dc_and_poles_within_2_percent(run: tuple[Path, dict[str, Any]]) -> None:
     # identification issue: DC gain and poles within 2 % of the true plant (2.13)
-    for row in _rows(run, "eq2.14"):
-        if row["quantity"] in ("DC gain", "pole"):
-            assert float(row["vvtlab error %"]) <= 2.0, row
+    v = _values(run, "eq2.14")
+    errs = {k: x for k, x in v.items() if k.endswith(" error %")
+            and not k.startswith("worst")}
+    # G1: DC + 1 pole, G2: DC + 2 poles
+    assert len(errs) == 5
+    assert max(errs.values()) <= 2.0 and v["worst DC/pole error %"] == max(errs.values())
+    assert v["G1 DC gain.true"] == pytest.approx(1.0) and v["G2 DC gain.true"] == \
+        pytest.approx(1.0)
+    # (2.14) as printed: Ĝ1 DC 0.984, Ĝ2 DC 0.993
+    assert v["G1 DC gain.thesis"] == pytest.approx(0.984)
+    assert v["G2 DC gain.thesis"] == pytest.approx(0.993)
 
 
-def test_table_2_5_pattern(run: Path) -> None:
-    rows = {(r["setup"], r["controller"]): r for r in _rows(run, "table2-5")}
+def test_table_2_5_pattern(run: tuple[Path, dict[str, Any]]) -> None:
+    v = _values(run, "table2-5")
     for setup in ("general", "controller", "compensator"):
         # P controller: every setup recovers the plant (low-frequency gain within 2 %)
-        assert abs(float(rows[(setup, "P")]["vvtlab, no cancellation"]) - 1) <= 0.02
+        assert abs(v[f"|Ĝ/G| P {setup}.vvtlab"] - 1) <= 0.02
     # PI: the indirect setups lose low-frequency gain (thesis §2.4.3), general stays accurate
-    assert float(rows[("controller", "PI")]["vvtlab, no cancellation"]) < 0.95
-    assert float(rows[("compensator", "PI")]["vvtlab, no cancellation"]) < 0.5
-    assert abs(float(rows[("general", "PI")]["vvtlab, no cancellation"]) - 1) <= 0.02
+    assert v["|Ĝ/G| PI controller.vvtlab"] < 0.95
+    assert v["|Ĝ/G| PI compensator.vvtlab"] < 0.5
+    assert abs(v["|Ĝ/G| PI general.vvtlab"] - 1) <= 0.02
     # cancellation of the near pole/zero pair repairs the controller setup (SPEC §3.4)
-    assert abs(float(rows[("controller", "PI")]["vvtlab, near pole/zero pairs cancelled"]) - 1) \
-        <= 0.02
+    assert abs(v["|Ĝ/G| PI controller.vvtlab cancelled"] - 1) <= 0.02
+    # the thesis's own first-order general/PI plant lost gain: Table 2-5's printed
+    # (1.3e-4 s² + 3.34 s + 0.046)/(s² + 3.37 s − 0.19) over G1 at 0.01 Hz is 0.748
+    assert v["|Ĝ/G| PI general.thesis"] == pytest.approx(0.748, abs=0.001)
 
 
-def test_prbs_order_error_falls(run: Path) -> None:
-    errs = [float(r["vvtlab error %"]) for r in _rows(run, "eq2.16-2.17")]
+def test_prbs_order_error_falls(run: tuple[Path, dict[str, Any]]) -> None:
+    v = _values(run, "eq2.16-2.17")
+    errs = [v[f"error % n={n}"] for n in (9, 11, 13)]
     assert errs[0] > 10 * errs[1] and errs[1] >= errs[2]

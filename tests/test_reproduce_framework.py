@@ -80,3 +80,33 @@ def test_a_raising_item_function_reports_all_its_ids(tmp_path: Path,
     for i in ("eq2.14", "table2-5"):
         assert by_id[i].verdict == "differs" and "kaput" in by_id[i].explanation
     assert "not reproduce" in by_id["table2-6"].explanation
+
+
+def test_item_values_are_read_only_floats_and_reach_summary_json(tmp_path: Path,
+                                                                 monkeypatch: pytest.MonkeyPatch
+                                                                 ) -> None:
+    from vvtlab.experiments import _reproduce as rp
+
+    res = ItemResult("eq2.14", thesis="x", vvtlab="y", verdict="match",
+                     values=rp.compared("DC gain", 0.984, 1, tolerance=0.02))
+    assert dict(res.values) == {"DC gain.thesis": 0.984, "DC gain.vvtlab": 1.0,
+                                "DC gain.tolerance": 0.02}
+    assert isinstance(res.values["DC gain.vvtlab"], float)
+    with pytest.raises(TypeError):
+        res.values["DC gain.vvtlab"] = 2.0  # type: ignore[index]
+    with pytest.raises(TypeError, match="values must map str to float"):
+        ItemResult("eq2.14", thesis="x", vvtlab="y", verdict="match",
+                   values={"a": "1"})  # type: ignore[dict-item]
+    rp._load_items()
+
+    def item(ctx: object) -> list[ItemResult]:
+        return [ItemResult("eq2.14", thesis="x", vvtlab="y", verdict="match",
+                           values={"a": 1.5, "b": float("nan")})]
+
+    registry = {k: v for k, v in rp._REGISTRY.items() if CHECKLIST[k][0] != 2}
+    registry["eq2.14"] = item
+    monkeypatch.setattr(rp, "_REGISTRY", registry)
+    monkeypatch.setattr(rp, "_load_items", lambda: None)
+    reproduce("chapter2", tmp_path, figures=False)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary[0]["values"] == {"a": 1.5, "b": None}   # NaN (not measured) is null

@@ -18,14 +18,16 @@ and compares it with the thesis's printed number.  Verdicts:
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import shutil
 import time
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Literal, get_args
 
 from vvtlab.experiments._progress import ProgressCallback, null_progress
@@ -33,7 +35,7 @@ from vvtlab.experiments._report import markdown_table, write_csv_table, write_re
 from vvtlab.io import atomic_write_text
 
 __all__ = ["CHECKLIST", "SLIPS", "Chapter", "ItemContext", "ItemResult", "ReproductionResult",
-           "Verdict", "publish_reproduction", "reproduce", "reproduction_item"]
+           "Verdict", "compared", "publish_reproduction", "reproduce", "reproduction_item"]
 
 Verdict = Literal["match", "better", "holds", "differs"]
 Chapter = Literal["chapter2", "chapter3", "chapter4", "all"]
@@ -90,6 +92,11 @@ class ItemResult:
 
     ``table`` is a header row followed by data rows (thesis vs vvtlab side by
     side); ``figures`` are file names relative to the output folder.
+    ``values`` holds the item's numbers (what its verdict and its text are
+    made of), named ``"<quantity>.thesis"``, ``"<quantity>.vvtlab"``,
+    ``"<quantity>.tolerance"`` where a quantity has a printed counterpart
+    (:func:`compared`), plain ``"<quantity>"`` otherwise; NaN is a number
+    vvtlab could not measure (a step that never settled).
     """
 
     id: str
@@ -100,6 +107,7 @@ class ItemResult:
     table: tuple[tuple[str, ...], ...] = ()
     figures: tuple[str, ...] = ()
     seconds: float = 0.0
+    values: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.verdict not in _VERDICTS:
@@ -107,6 +115,29 @@ class ItemResult:
                              f"got {self.verdict!r}")
         if self.id not in CHECKLIST:
             raise ValueError(f"ItemResult: unknown checklist id {self.id!r}")
+        vals: dict[str, float] = {}
+        for k, v in self.values.items():
+            if not isinstance(k, str) or isinstance(v, bool) or not isinstance(
+                    v, (int, float)):
+                raise TypeError(f"ItemResult: values must map str to float, got {k!r}: {v!r}")
+            vals[k] = float(v)
+        object.__setattr__(self, "values", MappingProxyType(vals))
+
+
+def compared(quantity: str, thesis: float, vvtlab: float,
+             tolerance: float | None = None) -> dict[str, float]:
+    """The values of one compared quantity: ``quantity.thesis``, ``.vvtlab`` and, where a
+    verdict rule gives one, ``.tolerance`` (the largest ``|vvtlab - thesis|`` that matches).
+
+    Examples
+    --------
+    >>> compared("DC gain", 0.725, 1.002)
+    {'DC gain.thesis': 0.725, 'DC gain.vvtlab': 1.002}
+    """
+    out = {f"{quantity}.thesis": float(thesis), f"{quantity}.vvtlab": float(vvtlab)}
+    if tolerance is not None:
+        out[f"{quantity}.tolerance"] = float(tolerance)
+    return out
 
 
 @dataclass(frozen=True)
@@ -223,7 +254,8 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
         secs = time.perf_counter() - t0
         for res in produced:
             if res.id in wanted:
-                results[res.id] = ItemResult(**{**res.__dict__, "seconds": secs})
+                results[res.id] = ItemResult(**{**res.__dict__, "seconds": secs,
+                                                "values": dict(res.values)})
         for i, f in _REGISTRY.items():
             if f is func and i in wanted and i not in results:
                 results[i] = ItemResult(i, thesis="(see thesis)", vvtlab="not produced",
@@ -236,7 +268,9 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
             write_csv_table(out / "tables" / f"{res.id}.csv", res.table[0], res.table[1:])
     summary_path = out / "summary.json"
     summary = [{"id": r.id, "title": CHECKLIST[r.id][1], "thesis": r.thesis, "vvtlab": r.vvtlab,
-                "verdict": r.verdict, "explanation": r.explanation} for r in items]
+                "verdict": r.verdict, "explanation": r.explanation,
+                "values": {k: (v if math.isfinite(v) else None) for k, v in r.values.items()}}
+               for r in items]
     atomic_write_text(summary_path, json.dumps(summary, indent=1, ensure_ascii=False) + "\n")
     counts = {v: sum(r.verdict == v for r in items) for v in _VERDICTS}
     seconds = time.perf_counter() - start

@@ -18,7 +18,13 @@ import control
 import numpy as np
 
 from vvtlab.experiments._closed_loop import closed_loop_response
-from vvtlab.experiments._reproduce import ItemContext, ItemResult, Verdict, reproduction_item
+from vvtlab.experiments._reproduce import (
+    ItemContext,
+    ItemResult,
+    Verdict,
+    compared,
+    reproduction_item,
+)
 from vvtlab.experiments._tf import tf_text
 from vvtlab.identification import Identification, identify
 from vvtlab.signals import inverse_prbs
@@ -139,6 +145,7 @@ def open_loop_ids(ctx: ItemContext) -> list[ItemResult]:
     worst = 0.0
     figures: list[str] = []
     models = {}
+    values: dict[str, float] = {}
     for name in ("G1", "G2"):
         res = _run(name, "open-loop", "open-loop")
         G, Gh, Gt = _PLANTS[name], res.continuous, thesis[name]
@@ -148,13 +155,18 @@ def open_loop_ids(ctx: ItemContext) -> list[ItemResult]:
         dc_t = float(np.real(control.dcgain(Gt)))
         err = 100 * abs(dc_v - dc_true) / abs(dc_true)
         worst = max(worst, err)
+        values.update(compared(f"{name} DC gain", dc_t, dc_v))
+        values[f"{name} DC gain.true"] = dc_true
+        values[f"{name} DC gain error %"] = err
         rows.append((name, "DC gain", f"{dc_true:.4g}", f"{dc_t:.4g}", f"{dc_v:.4g}",
                      f"{err:.2f}"))
-        for pt, pv, pp in zip(sorted(control.poles(G), key=np.imag),
-                              sorted(control.poles(Gt), key=np.imag),
-                              sorted(control.poles(Gh), key=np.imag), strict=True):
+        for k, (pt, pv, pp) in enumerate(zip(sorted(control.poles(G), key=np.imag),
+                                             sorted(control.poles(Gt), key=np.imag),
+                                             sorted(control.poles(Gh), key=np.imag),
+                                             strict=True)):
             e = 100 * abs(pp - pt) / abs(pt)
             worst = max(worst, e)
+            values[f"{name} pole {k + 1} error %"] = e
             rows.append((name, "pole", f"{pt:.4g}", f"{pv:.4g}", f"{pp:.4g}", f"{e:.2f}"))
         rows.append((name, "model", "", tf_text(Gt), tf_text(Gh), ""))
     if ctx.figures:
@@ -173,6 +185,7 @@ def open_loop_ids(ctx: ItemContext) -> list[ItemResult]:
         "eq2.14", thesis="Ĝ1 DC 0.984, pole −3.36; Ĝ2 DC 0.993",
         vvtlab=f"Ĝ1 DC {dc1:.4f}; Ĝ2 DC {dc2:.4f}; worst DC/pole error {worst:.2f} %",
         verdict=verdict,
+        values={**values, "worst DC/pole error %": worst, "tolerance %": 2.0},
         explanation=("Both identified plants are within 2 % of (2.13) in DC gain and poles, as "
                      "the thesis's are. Ĝ1's 1.4 % DC loss is the folding of the impulse "
                      "response beyond one order-8 PRBS period (m = 255 samples = 1.3 s = 4.3 "
@@ -190,6 +203,7 @@ def _table(plant: str, item: str, ctx: ItemContext) -> ItemResult:
         "vvtlab, near pole/zero pairs cancelled", "vvtlab dominant pole", "true pole")]
     G = _PLANTS[plant]
     ratios: dict[tuple[str, str, bool], float] = {}
+    values: dict[str, float] = {}
     bode: dict[str, object] = {f"true {plant}": G}
     for ctrl in _CTRLS:
         for setup in _SETUPS:
@@ -198,6 +212,8 @@ def _table(plant: str, item: str, ctx: ItemContext) -> ItemResult:
             can = _run(plant, ctrl, setup, cancel=True)
             r_raw, r_can = _gain_ratio(raw.continuous, G), _gain_ratio(can.continuous, G)
             ratios[(ctrl, setup, False)], ratios[(ctrl, setup, True)] = r_raw, r_can
+            values.update(compared(f"|Ĝ/G| {ctrl} {setup}", th, r_raw))
+            values[f"|Ĝ/G| {ctrl} {setup}.vvtlab cancelled"] = r_can
             if ctrl == "PI":
                 bode[f"{setup} (no cancel)"] = raw.continuous
                 bode[f"{setup} (thesis)"] = _THESIS_PLANTS[(plant, ctrl, setup)]
@@ -250,7 +266,8 @@ def _table(plant: str, item: str, ctx: ItemContext) -> ItemResult:
         vvtlab=(f"P within 2 %: {'yes' if p_ok else 'no'}; PI controller setup "
                 f"{r_ctrl:.3f}, compensator {ratios[('PI', 'compensator', False)]:.3f}, "
                 f"general {ratios[('PI', 'general', False)]:.3f} (|Ĝ/G| at 0.01 Hz)"),
-        verdict=verdict, explanation=expl, table=tuple(rows), figures=tuple(figures))
+        verdict=verdict, explanation=expl, table=tuple(rows), figures=tuple(figures),
+        values=values)
 
 
 @reproduction_item("table2-5")
@@ -271,11 +288,14 @@ def prbs_order_effect(ctx: ItemContext) -> list[ItemResult]:
     rows: list[tuple[str, ...]] = [("PRBS order", "thesis |Ĝ/G| at 0.01 Hz",
                                     "vvtlab |Ĝ/G| at 0.01 Hz", "vvtlab error %")]
     errs = []
+    values: dict[str, float] = {"|Ĝ/G| n=11.thesis": th}
     bode: dict[str, object] = {"true G1": G1, "thesis (2.17), n = 11": thesis_217}
     for n in (9, 11, 13):
         res = _run("G1", "PI", "compensator", prbs_order=n, cancel=False)
         r = _gain_ratio(res.continuous, G1)
         errs.append(abs(r - 1))
+        values[f"|Ĝ/G| n={n}.vvtlab"] = r
+        values[f"error % n={n}"] = 100 * abs(r - 1)
         bode[f"vvtlab, n = {n}"] = res.continuous
         rows.append((str(n), f"{th:.3f}" if n == 11 else "", f"{r:.4f}",
                      f"{100 * abs(r - 1):.3g}"))
@@ -291,7 +311,7 @@ def prbs_order_effect(ctx: ItemContext) -> list[ItemResult]:
     return [ItemResult(
         "eq2.16-2.17", thesis=f"n = 11: |Ĝ/G|(0.01 Hz) = {th:.3f}; error falls as n rises",
         vvtlab="error " + " → ".join(f"{100 * e:.3g} %" for e in errs) + " for n = 9, 11, 13",
-        verdict="match" if falls else "differs",
+        verdict="match" if falls else "differs", values=values,
         explanation=("The low-frequency error is the folding of the slow closed-loop mode "
                      "beyond one PRBS period (thesis §2.4.5, eq. 2.16-2.17); it falls as the "
                      "order rises, "
