@@ -47,7 +47,7 @@ from vvtlab.design import (
     thesis_occ,
     thesis_plant,
 )
-from vvtlab.experiments._reproduce import ItemContext, ItemResult, reproduction_item
+from vvtlab.experiments._reproduce import ItemContext, ItemResult, compared, reproduction_item
 from vvtlab.experiments._tf import half_ulp, tf_coefficients
 from vvtlab.identification import (
     Identification,
@@ -78,6 +78,26 @@ def _fmt(x: float | None, digits: int = 4, missing: str = "n/a") -> str:
 
 #: How a table shows a step that never entered and stayed in the ±1 °CA band.
 _UNSETTLED = "not settled"
+
+
+def _num(x: float | None) -> float:
+    """A metric as a number for ``ItemResult.values``: NaN where it was not measured."""
+    return float("nan") if x is None else float(x)
+
+
+def _step_values(where: str, names: Sequence[str], reps: Sequence[Any],
+                 printed: Mapping[str, float]) -> dict[str, float]:
+    """``values`` of one step-test row: ``"<metric> <controller> <where>"`` with the printed
+    number (``printed["<metric> <controller>"]``, where there is one) beside vvtlab's."""
+    out: dict[str, float] = {}
+    for name, rep in zip(names, reps, strict=True):
+        for metric, got in (("overshoot", rep.overshoot), ("settling", rep.settling_time),
+                            ("rise", rep.rise_time)):
+            key = f"{metric} {name} {where}"
+            out[f"{key}.vvtlab"] = _num(got)
+            if f"{metric} {name}" in printed:
+                out[f"{key}.thesis"] = printed[f"{metric} {name}"]
+    return out
 
 
 def _ratio(a: float | None, b: float | None) -> float:
@@ -141,6 +161,7 @@ class _CoefCheck:
     ok: bool
     worst_pct: float
     n_printed_precision: int
+    values: dict[str, float]
 
 
 def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
@@ -154,6 +175,7 @@ def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
     ok = num.size == len(num_printed) and den.size == len(den_printed)
     worst = 0.0
     n_ulp = 0
+    values: dict[str, float] = {}
     scale = float(np.abs(den).max())
     pairs = [(f"num s^{len(num_printed) - 1 - i}", g, p)
              for i, (g, p) in enumerate(zip(num, num_printed, strict=False))]
@@ -163,12 +185,15 @@ def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
         ref = float(printed)
         if ref == 0.0:
             good = abs(got) <= 1e-9 * scale
+            values.update(compared(f"{label} {name}", ref, got, 1e-9 * scale))
             rows.append((label, name, printed, f"{got:.4g}", "exact 0" if good else "≠ 0",
                          "match" if good else "differs"))
             ok &= good
             continue
         err = abs(got - ref)
         rel = 100.0 * err / abs(ref)
+        values.update(compared(f"{label} {name}", ref, got,
+                               max(0.005 * abs(ref), half_ulp(printed) * (1 + 1e-9))))
         if err <= 0.005 * abs(ref):
             verdict = "match"
         elif err <= half_ulp(printed) * (1 + 1e-9):
@@ -179,7 +204,8 @@ def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
             ok = False
         worst = max(worst, rel)
         rows.append((label, name, printed, f"{got:.5g}", f"{rel:.2f} %", verdict))
-    return _CoefCheck(rows=rows, ok=bool(ok), worst_pct=worst, n_printed_precision=n_ulp)
+    return _CoefCheck(rows=rows, ok=bool(ok), worst_pct=worst, n_printed_precision=n_ulp,
+                      values=values)
 
 
 @functools.cache
@@ -239,6 +265,7 @@ def _hil(ctx: ItemContext) -> Sequence[ItemResult]:
     better = []
     curves: dict[str, Any] = {"true (3.25)": frequency_response(g_true, f_plot)[:, 0, 0]}
     dcs: list[float] = []
+    values: dict[str, float] = {}
     for rpm in (1000, 1500, 2000):
         res = simulate(HILPlant(), kp, r, duration=r.size * DT, rpm=float(rpm),
                        events_per_cycle=4, quantization=0.0, seed=ctx.seed,
@@ -267,6 +294,14 @@ def _hil(ctx: ItemContext) -> Sequence[ItemResult]:
         tick = np.ceil(res.event_times / DT - 1e-9).astype(int)
         last = (tick >= r.size - 2 * (2**n - 1)) & (tick < r.size)
         fit = float(fit_percent(res.event_measured[last], y_fast[tick[last]])[0])
+        values.update(compared(f"DC gain {rpm} rpm", dc_th, dc))
+        values[f"DC gain {rpm} rpm.true"] = 1.0
+        values.update(compared(f"|G/G0| 1 Hz {rpm} rpm", float(abs(h_th[1] / h_0[1])),
+                               float(abs(h_id[1] / h_0[1]))))
+        values.update({f"extra delay ms {f:g} Hz {rpm} rpm": float(dm)
+                       for f, dm in zip(f_check, delay_ms, strict=True)})
+        values[f"cam period ms {rpm} rpm"] = 1e3 * cam
+        values[f"fit % {rpm} rpm"] = fit
         rows.append((str(rpm), f"{dc_th:.3f}", f"{dc:.3f}", _pct(dc, 1.0),
                      f"{abs(h_th[1] / h_0[1]):.3f}", f"{abs(h_id[1] / h_0[1]):.3f}",
                      " / ".join(f"{d:.1f}" for d in delay_ms), f"{1e3 * cam:.1f}",
@@ -290,7 +325,7 @@ def _hil(ctx: ItemContext) -> Sequence[ItemResult]:
         thesis="(3.26) DC gains 0.725 / 0.804 / 0.893 at 1000/1500/2000 rpm (truth 1.0)",
         vvtlab="DC gains " + " / ".join(f"{d:.3f}" for d in dcs)
                + f"; order {order}, q = {q}, PRBS n = {n}",
-        verdict="better" if ok else "differs",
+        verdict="better" if ok else "differs", values=values,
         explanation=(
             "Closed-loop multi-rate identification of the HIL model (3.25) with P = 0.5, "
             "cam phase at 4 crank events per cycle (20/15/10 ms output period, 5 ms input), "
@@ -411,12 +446,17 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     val_rows: list[tuple[str, ...]] = []
     val_curves: dict[str, _F] = {}
     vref = np.zeros(1)
+    values: dict[str, float] = {}
     for b, key in ((b1000, "1000 rpm"), (b1500, "1500 rpm")):
         num, den = _TABLE_3_3[f"{key} 2nd"]
         g_th = control.tf(list(num), list(den))
         dc_th = float(np.real(control.dcgain(g_th)))
         dc_id = float(dc_gain(b.second).item())
         dc_true = float(np.real(control.dcgain(b.true)))
+        values.update(compared(f"DC gain 2nd order {key}", dc_th, dc_id))
+        values[f"DC gain {key}.linearization"] = dc_true
+        values[f"DC gain {key}.linearization identified"] = b.linear_dc[0]
+        values[f"DC gain {key}.linearization identified, quantized"] = b.linear_dc[1]
         rows.append((f"{key}, 60 psi, 2nd order", f"({num[2]:g})/(s²+{den[1]:g}s+{den[2]:g})",
                      f"{dc_th:.1f}", _poles_text(np.sort_complex(g_th.poles())),
                      f"{dc_id:.1f}", _poles_text(_s_poles(b.second)), f"{dc_true:.1f}",
@@ -429,6 +469,8 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                      _poles_text(p4), f"{float(dc_gain(b.ident.model).item()):.1f}",
                      _poles_text(_s_poles(b.ident.model)), "", ""))
         v, vc, vref = _validation_steps(b, ctx.seed)
+        values.update({f"validation {k.replace('_', ' ')} {key}": (np.nan if x is None else x)
+                       for k, x in v.items()})
         val_curves[f"bench {key}"] = vc["bench"]
         val_curves[f"identified model {key}"] = vc["model"]
         val_rows.append((key, f"{v['bench_adv_gain']:.3f} / {v['model_adv_gain']:.3f}",
@@ -491,6 +533,9 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
         fs = np.abs(_s_poles(b.ident.model)) / (2 * np.pi)
         eng_modes.append(bool(np.any(np.abs(fs / fc - 1) < 0.2)))
     dcs = [float(dc_gain(b.second).item()) for b in (b1000, b1500)]
+    values.update({"suggested order 1000 rpm": b1000.ident.suggested_order,
+                   "suggested order 1500 rpm": b1500.ident.suggested_order,
+                   "full-order fits with an engine-cycle mode": sum(eng_modes)})
     results.append(ItemResult(
         "table3-2-3-3",
         thesis="Table 3-3 2nd-order DC 35.5 °/V (1000 rpm), 45.4 °/V (1500 rpm); 4th-order fits "
@@ -500,7 +545,7 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                f"{b1500.linear_dc[0]:.1f} °/V; "
                + ("no engine-cycle mode in the full-order fits" if not any(eng_modes) else
                   "an engine-cycle mode in the full-order fit"),
-        verdict="holds" if all(holds) else "differs",
+        verdict="holds" if all(holds) else "differs", values=values,
         explanation=(
             "Table 3-2 settings (PRBS order 13, 12 °CA about -14 °CA, P = 0.1 V/°, 60 psi, q = 90 "
             "at 1000 rpm and 60 at 1500 rpm; 4 periods, 1 discarded: at 30 ms output sampling "
@@ -536,10 +581,15 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     frows: list[tuple[str, ...]] = [("rpm", "psi", "PRBS order", "bench linearization DC °/V",
                                      "vvtlab DC °/V", "difference", "vvtlab poles rad/s",
                                      "LPV (3.34)/Table 3-5 DC °/V")]
+    fvalues: dict[str, float] = {}
     for (rpm, psi), b in sorted(family.items(), key=lambda kv: (kv[0][1], kv[0][0])):
         dct = float(np.real(control.dcgain(b.true)))
         dci = float(dc_gain(b.second).item())
         dclpv = float(np.real(control.dcgain(lpv_plant(rpm, psi))))
+        point = f"{rpm:g} rpm {psi:g} psi"
+        fvalues.update({f"DC gain {point}.vvtlab": dci, f"DC gain {point}.linearization": dct,
+                        f"DC gain {point}.LPV (3.34)": dclpv,
+                        f"slowest pole rad/s {point}": float(np.min(np.abs(_s_poles(b.second))))})
         frows.append((f"{rpm:g}", f"{psi:g}", str(b.prbs_order), f"{dct:.1f}", f"{dci:.1f}",
                       _pct(dci, dct), _poles_text(_s_poles(b.second)), f"{dclpv:.1f}"))
     ranks = [float(dc_gain(family[(r, 60.0)].second).item())
@@ -564,6 +614,7 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
         vvtlab=f"{len(family)} identified models; DC 60 psi > 45 psi at {sum(ranks)}/3 speeds; "
                f"slowest pole {min(dom.values()):.2f}..{max(dom.values()):.2f} rad/s",
         verdict="holds" if fam_holds else "differs",
+        values={**fvalues, "speeds with DC 60 psi > 45 psi": sum(ranks)},
         explanation=(
             "Closed-loop PRBS identification (order 11 at the extra points to keep the run "
             "short, order 13 at the Table 3-2 points) at 1000/1200/1500 rpm × 45/60 psi, the "
@@ -611,11 +662,17 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                                      / float(np.real(control.dcgain(b.true))) - 1.0
                                      for (_, pp), b in family.items() if pp == p]))
            for p in _PRESSURES}
+    v327 = {**compared("DC gain", dc327, dc_mean, 0.15 * dc327),
+            **compared("natural frequency rad/s", wn327, wnm, 0.15 * wn327),
+            **compared("den s^1", _EQ_3_27[1][1], den_mean[1]),
+            **compared("den s^0", _EQ_3_27[1][2], den_mean[2]),
+            "45 psi family DC min": float(dcs45.min()), "45 psi family DC max": float(dcs45.max()),
+            **{f"DC gap to linearization % {p:g} psi": g for p, g in gap.items()}}
     results.append(ItemResult(
         "eq3.27",
         thesis="(3.27) 647.2/(s²+7.615s+20.67), DC 31.3 °/V (a 45 psi model, see below)",
         vvtlab=f"mean identified 45 psi model DC {dc_mean:.1f} °/V, poles {_poles_text(p_mean)}",
-        verdict="holds" if nom_holds else "differs",
+        verdict="holds" if nom_holds else "differs", values=v327,
         explanation=(
             "The thesis picked (3.27) from its family without saying how; its DC gain 31.3 °/V "
             "places it at 45 psi ((3.34) with Table 3-5 gives ≈31 °/V at 45 psi), "
@@ -729,6 +786,10 @@ def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
                  "(3.38) prints Cp without the trailing 0 of the integrator state (a slip, see "
                  "'Slips in the thesis text')."),
     }
+    extra = {"3.31": {"closed-loop DC gain (3.29)": T31},
+             "3.32": {"step overshoot % (3.29)": os32},
+             "3.33": {"step overshoot % (3.29)": os33, "PI (3.28) step overshoot % (3.29)": ospi},
+             "3.40": {}}
     for eq in ("3.31", "3.32", "3.33", "3.40"):
         d, k, chk = info[eq]
         th, vv, ex = texts[eq]
@@ -736,7 +797,9 @@ def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
             f"eq{eq}", thesis=th, vvtlab=vv, verdict="match" if chk.ok else "differs",
             explanation=ex if chk.ok else ex + " Some coefficients differ beyond 0.5 % and "
             "beyond the printed precision (see table).",
-            table=(header, *chk.rows), figures=figs if eq != "3.40" else ()))
+            table=(header, *chk.rows), figures=figs if eq != "3.40" else (),
+            values={**chk.values, **extra[eq], "worst coefficient difference %": chk.worst_pct,
+                    "q*": float(np.asarray(d.q).ravel()[0]), "iterations": d.iterations}))
     return out
 
 
@@ -844,6 +907,7 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
         "settling PI thesis/vvtlab (s)", "settling OCC thesis/vvtlab (s)",
         "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
     n_less, n_rows, rise_similar = 0, 0, 0
+    v34: dict[str, float] = {}
     for psi in _PRESSURES:
         for rpm in _SPEEDS:
             th = _TABLE_3_4[(psi, rpm)]
@@ -851,6 +915,10 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
                 pi = getattr(reps[("PI", psi, rpm)], direction)
                 oc = getattr(reps[("OCC", psi, rpm)], direction)
                 o = 6 * j
+                v34.update(_step_values(
+                    f"{psi:g} psi {rpm:g} rpm {direction}", ("PI", "OCC"), (pi, oc),
+                    dict(zip(("overshoot PI", "overshoot OCC", "settling PI", "settling OCC",
+                              "rise PI", "rise OCC"), th[o:o + 6], strict=True))))
                 rows.append((f"{psi:g}", f"{rpm:g}", direction,
                              f"{th[o]:g} / {pi.overshoot:.1f}",
                              f"{th[o + 1]:g} / {oc.overshoot:.1f}",
@@ -887,6 +955,9 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
         vvtlab=f"OCC overshoot < PI in {n_less}/{n_rows} rows; OCC rise within 0.6-1.6× PI's "
                f"in {rise_similar}/{n_rows}",
         verdict="holds" if holds34 else "differs",
+        values={**v34, "rows": n_rows, "rows OCC overshoot < PI.vvtlab": n_less,
+                "rows OCC overshoot < PI.thesis": th_less,
+                "rows OCC rise within 0.6-1.6x PI": rise_similar},
         explanation=(
             "PI (3.28) vs multi-input OCC (3.33), both Tustin at 5 ms, on the virtual bench at "
             "the eight operating points of Table 3-4, -20 ↔ 0 °CA square wave (two steps each "
@@ -918,6 +989,7 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
     th_pi_highest, th_occ_lowest = 0, 0
     sums: dict[tuple[str, str], list[float]] = {}
     th_sums: dict[tuple[str, str], list[float]] = {}
+    v36: dict[str, float] = {}
     for psi in _PRESSURES:
         for rpm in _SPEEDS:
             os_th = _TABLE_3_6_7_OS[(psi, rpm)]
@@ -925,6 +997,13 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
             for j, direction in enumerate(("advance", "retard")):
                 v = {n: getattr(reps[(n, psi, rpm)], direction) for n in ("OCC", "PI", "LPV")}
                 o = 3 * j
+                v36.update({f"overshoot {n} {psi:g} psi {rpm:g} rpm {direction}.{w}": x
+                            for i, n in enumerate(("OCC", "PI", "LPV"))
+                            for w, x in (("thesis", os_th[o + i]), ("vvtlab", v[n].overshoot))})
+                v36.update({f"rise {n} {psi:g} psi {rpm:g} rpm {direction}.{w}": x
+                            for i, n in enumerate(("OCC", "PI", "LPV"))
+                            for w, x in (("thesis", tr_th[o + i]),
+                                         ("vvtlab", _num(v[n].rise_time)))})
                 rows2.append((f"{psi:g}", f"{rpm:g}", direction,
                               *(f"{os_th[o + i]:g} / {v[n].overshoot:.1f}"
                                 for i, n in enumerate(("OCC", "PI", "LPV"))),
@@ -977,6 +1056,13 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
                f"{means(mean, 'retard')}°; OCC lowest in {occ_lowest}/{n2}, PI highest in "
                f"{pi_highest}/{n2}",
         verdict="holds" if holds36 else "differs",
+        values={**v36, **{f"mean overshoot {n} {d}.{w}": m[(d, n)]
+                          for w, m in (("thesis", th_mean), ("vvtlab", mean))
+                          for d in ("advance", "retard") for n in ("OCC", "LPV", "PI")},
+                **{f"mean effort rms {n}": e for n, e in effort.items()},
+                "rows": n2, "rows OCC lowest.vvtlab": occ_lowest,
+                "rows OCC lowest.thesis": th_occ_lowest, "rows PI highest.vvtlab": pi_highest,
+                "rows PI highest.thesis": th_pi_highest, "rows LPV between": lpv_between},
         explanation=(
             "The thesis does not say how its LPV controller was designed, only that it is "
             "scheduled on the LPV model (3.34)/Table 3-5 (gain by speed and pressure, zero by "
@@ -1045,12 +1131,16 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                                     "thesis poles rad/s", "vvtlab DC °/V", "vvtlab poles rad/s",
                                     "DC difference", "virtual dyno linearization DC °/V")]
     ok = []
+    vdyno: dict[str, float] = {}
     for key in (("intake", 1200.0), ("exhaust", 1200.0), ("intake", 1500.0),
                 ("exhaust", 1500.0)):
         num, den = _TABLE_3_9[key]
         g = control.tf(list(num), list(den))
         dth = float(np.real(control.dcgain(g)))
         did = float(dc_gain(models[key]).item())
+        vdyno.update(compared(f"DC gain {key[0]} {key[1]:g} rpm", dth, did, 0.15 * dth))
+        vdyno[f"DC gain {key[0]} {key[1]:g} rpm.linearization"] = float(
+            np.real(control.dcgain(truth[key])))
         rows.append((key[0], f"{key[1]:g}", f"{dth:.1f}",
                      _poles_text(np.sort_complex(g.poles()[np.abs(g.poles()) < 1e3])),
                      f"{did:.1f}", _poles_text(_s_poles(models[key])), _pct(did, dth),
@@ -1081,7 +1171,7 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
         vvtlab="DC " + " / ".join(f"{float(dc_gain(models[k]).item()):.1f}" for k in (
             ("intake", 1200.0), ("exhaust", 1200.0), ("intake", 1500.0), ("exhaust", 1500.0)))
         + " °/V",
-        verdict="holds" if hold else "differs",
+        verdict="holds" if hold else "differs", values=vdyno,
         explanation=(
             "Table 3-8 settings on the virtual dyno (motoring): PRBS order 13, magnitude 15 "
             "about -20 °CA, P = 0.1 V/°, 4 samples per cycle (25/20 ms), q = 100, 2nd-order "
@@ -1127,12 +1217,21 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
               _pct(dc_mean, dc335))]
     wn_ok = abs(np.sqrt(den_mean[2] / _EQ_3_35[1][2]) - 1) <= 0.15
     h335 = abs(dc_mean / dc335 - 1) <= 0.15 and wn_ok
+    v335 = {**compared("DC gain", dc335, dc_mean, 0.15 * dc335),
+            **compared("natural frequency rad/s", float(np.sqrt(_EQ_3_35[1][2])),
+                       float(np.sqrt(den_mean[2])), 0.15 * float(np.sqrt(_EQ_3_35[1][2]))),
+            "DC gain.mean of printed Table 3-9": float(th_num[2] / th_den[2]),
+            **{f"{c}.{w}": x for c, i, j in (("num s^1", 0, 1), ("num s^0", 0, 2),
+                                            ("den s^1", 1, 1), ("den s^0", 1, 2))
+               for w, x in (("thesis", _EQ_3_35[i][j]),
+                            ("mean of printed Table 3-9", (th_num, th_den)[i][j]),
+                            ("vvtlab", (num_mean, den_mean)[i][j]))}}
     out.append(ItemResult(
         "eq3.35",
         thesis="(3.35) (0.003585 s² - 21.69 s + 900.4)/(s² + 6.928 s + 31.68), DC 28.4 °/V",
         vvtlab=f"mean of vvtlab's models: DC {dc_mean:.1f} °/V, denominator s² + "
                f"{den_mean[1]:.3g} s + {den_mean[2]:.3g}",
-        verdict="holds" if h335 else "differs",
+        verdict="holds" if h335 else "differs", values=v335,
         explanation=(
             "The thesis averaged twelve identified models (three per phaser and speed) of "
             "which Table 3-9 prints four; the mean of the four printed rows reproduces "
@@ -1198,10 +1297,15 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
         "settling PI thesis/vvtlab (s)", "settling OCC thesis/vvtlab (s)",
         "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
     n_less, n_tie, n_rows, n_th_less, rise_similar = 0, 0, 0, 0, 0
+    vsteps: dict[str, float] = {}
     for key, th in _TABLE_3_10_11.items():
         table, direction, rpm, cam = key
         pi = getattr(reps[(table, "PI", rpm, cam)], direction)
         oc = getattr(reps[(table, "OCC", rpm, cam)], direction)
+        vsteps.update(_step_values(
+            f"Table {table} {direction} {rpm:g} rpm {cam}", ("PI", "OCC"), (pi, oc),
+            dict(zip(("overshoot PI", "overshoot OCC", "settling PI", "settling OCC",
+                      "rise PI", "rise OCC"), th, strict=True))))
         rows.append((table, direction, f"{rpm:g}", cam,
                      f"{th[0]:.2f} / {pi.overshoot:.1f}", f"{th[1]:.2f} / {oc.overshoot:.1f}",
                      f"{th[2]:.2f} / {_fmt(pi.settling_time, 3, _UNSETTLED)}",
@@ -1243,6 +1347,13 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
                + (f", within the 1 °CA resolution of PI in {n_tie}" if n_tie else "")
                + f"; OCC rise within 0.6-1.6× PI's in {rise_similar}/{n_rows}",
         verdict="holds" if holds else "differs",
+        values={**vsteps, "rows": n_rows, "rows OCC overshoot < PI.vvtlab": n_less,
+                "rows OCC overshoot < PI.thesis": n_th_less,
+                "rows OCC overshoot within 1 °CA of PI": n_tie,
+                "rows OCC rise within 0.6-1.6x PI": rise_similar,
+                **{f"mean effort rms {n}": e for n, e in eff.items()},
+                **{f"rows settled {n}": float(x) for n, x in settled.items()},
+                **{f"mean abs final error {n}": e for n, e in fin_err.items()}},
         explanation=(
             "PI (3.36) read as 0.07 + 0.01/s (printed '0.07 + 0.01s', a slip) vs OCC (3.40), "
             "Tustin at 5 ms, on the "
