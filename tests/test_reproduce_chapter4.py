@@ -6,7 +6,6 @@ Table 4-4 is most of it), so it runs once per module.
 
 from __future__ import annotations
 
-import csv
 import json
 
 import numpy as np
@@ -25,16 +24,8 @@ def run(tmp_path_factory):
     return res, {e["id"]: e for e in summary}, out
 
 
-def _table(out, item_id):
-    with open(out / "tables" / f"{item_id}.csv", encoding="utf-8", newline="") as fh:
-        rows = list(csv.reader(fh))
-    return rows[0], rows[1:]
-
-
-def _half_ulp(text: str) -> float:
-    mant, _, exp = text.lower().partition("e")
-    decimals = len(mant.split(".")[1]) if "." in mant else 0
-    return 0.5 * 10.0 ** (int(exp or 0) - decimals)
+def _values(summary, item_id):
+    return summary[item_id]["values"]
 
 
 def test_summary_has_every_chapter4_item_with_valid_verdicts(run):
@@ -43,7 +34,7 @@ def test_summary_has_every_chapter4_item_with_valid_verdicts(run):
     for item_id, e in summary.items():
         assert e["verdict"] in ("match", "better", "holds", "differs"), item_id
         assert e["vvtlab"] not in ("error", "not reproduced"), (item_id, e["explanation"])
-        assert e["thesis"] and e["vvtlab"]
+        assert e["thesis"] and e["vvtlab"] and e["values"]
         if e["verdict"] == "differs":
             assert len(e["explanation"]) > 80, item_id
     # figures=False: nothing drawn
@@ -54,79 +45,89 @@ def test_summary_has_every_chapter4_item_with_valid_verdicts(run):
         assert f"### {item_id}" in report
 
 
-@pytest.mark.parametrize(("item_id", "slip"), [("eq4.37", {}),
-                                               ("eq4.43", {"num s^0": "6.7e6"})])
+@pytest.mark.parametrize(("item_id", "slip"), [("eq4.37", ()), ("eq4.43", ("num s^0",))])
 def test_design_items_match_printed_coefficients(run, item_id, slip):
     # Printed controllers (thesis text): (4.37) K = (-164 s^3 - 3.9e4 s^2 - 2.9e5 s - 2.8e4)/
     # (s^4 + 298.8 s^3 + 1.8e4 s^2 + 3.27e5 s + 3.25e4) (u = -K e); (4.43) K = (6.35e4 s^3 +
     # 8.465e5 s^2 + 1e7 s + 6.7e7)/(s^4 + 147.6 s^3 + 6937 s^2 + 8.62e4 s + 8.17e4), whose
     # constant is the SPEC §9 slip for 6.7e6.  Design tolerance: 0.5 % per coefficient, or
     # half a unit of the last printed digit where the print has fewer digits.
-    _, summary, out = run
+    _, summary, _ = run
     assert summary[item_id]["verdict"] == "match"
-    header, rows = _table(out, item_id)
-    assert header[:3] == ["coefficient", f"thesis ({item_id[2:]})", "vvtlab"]
-    assert len(rows) == 9
-    for label, printed, got, *_ in rows:
-        ref = slip.get(label, printed)
-        err = abs(float(got) - float(ref))
-        # the CSV holds 5 significant digits of vvtlab's value
-        assert err <= max(0.005 * abs(float(ref)), _half_ulp(ref)) + 1e-4 * abs(float(got)), (
-            label, got, ref)
+    v = _values(summary, item_id)
+    eq = f"({item_id[2:]})"
+    coefs = [k[len(eq) + 1:-len(".thesis")] for k in v if k.startswith(eq)
+             and k.endswith(".thesis")]
+    assert len(coefs) == 9
+    for c in coefs:
+        got = v[f"{eq} {c}.vvtlab"]
+        if c in slip:
+            ref, tol = v[f"{eq} {c}.corrected"], v[f"{eq} {c}.corrected tolerance"]
+            assert abs(got - v[f"{eq} {c}.thesis"]) > v[f"{eq} {c}.tolerance"]   # the slip
+        else:
+            ref, tol = v[f"{eq} {c}.thesis"], v[f"{eq} {c}.tolerance"]
+        assert abs(got - ref) <= tol, (c, got, ref)
     if slip:
-        const = next(r for r in rows if r[0] == "num s^0")
-        assert float(const[2]) == pytest.approx(6.67e6, rel=0.005)  # not the printed 6.7e7
+        assert v["(4.43) num s^0.thesis"] == 6.7e7 and v["(4.43) num s^0.corrected"] == 6.7e6
+        assert v["(4.43) num s^0.vvtlab"] == pytest.approx(6.67e6, rel=0.005)
+    else:
+        assert v["(4.37) num s^3.thesis"] == -164.0
 
 
 def test_table_4_2_conclusion_and_reported_pd_row(run):
-    _, summary, out = run
-    _, rows = _table(out, "table4-2")
-    means = {r[0]: [float(x) for x in r[2:]] for r in rows if r[1] == "mean |e|"}
+    _, summary, _ = run
+    v = _values(summary, "table4-2")
     for rpm in ("1500", "2000"):
-        _, pd, _, pdff, _, occ = means[rpm]
-        assert occ < pdff and occ < pd            # OCC w/ ff lowest (thesis §4.4)
+        m = {n: v[f"mean |e| {n} {rpm} rpm.vvtlab"] for n in ("PD", "PD w/ ff", "OCC w/ ff")}
+        assert m["OCC w/ ff"] < m["PD w/ ff"] and m["OCC w/ ff"] < m["PD"]  # thesis §4.4
+    # Table 4-2 as printed: PD cycle 1 +3.5° at 1500 rpm, +2.8° at 2000 rpm
+    assert v["error PD 1500 rpm cycle 1.thesis"] == 3.5
+    assert v["error PD 2000 rpm cycle 1.thesis"] == 2.8
     assert summary["table4-2"]["verdict"] == "holds"
     # the 2000 rpm PD row is reported as a difference with its reason
     assert "2000 rpm PD row differs" in summary["table4-2"]["explanation"]
-    cyc1 = {r[0]: float(r[3]) for r in rows if r[1] == "1"}
-    assert cyc1["2000"] > cyc1["1500"]           # faster ramp, larger lag (type-1 loop)
+    # faster ramp, larger lag (type-1 loop)
+    assert v["error PD 2000 rpm cycle 1.vvtlab"] > v["error PD 1500 rpm cycle 1.vvtlab"]
 
 
 def test_table_4_3_verdict_is_explained(run):
-    _, summary, out = run
-    _, rows = _table(out, "table4-3")
-    means = {r[0]: [float(x) for x in r[2:]] for r in rows if r[1] == "mean |e|"}
-    assert set(means) == {"4", "8", "16"}
+    _, summary, _ = run
+    v = _values(summary, "table4-3")
+    means = {epc: v[f"mean |e| OCC w/ ff {epc}/cycle.vvtlab"] for epc in (4, 8, 16)}
+    assert all(np.isfinite(list(means.values())))
     e = summary["table4-3"]
     if e["verdict"] == "differs":
         assert "sampling delay" in e["explanation"]
     else:
-        assert means["8"][5] < means["4"][5]
+        assert means[8] < means[4]
 
 
 def test_bench_identification_follows_the_bench(run):
     # Table 4-4 settings on the virtual bench; verdict rule: gain within 10 % and phase
     # within 15° of the bench's true response over 0.2-2 Hz at 1000 and 1500 rpm.
-    _, summary, out = run
-    _, rows = _table(out, "table4-4-eq4.39")
-    d = {r[0]: r[1:] for r in rows}
-    gains = [float(x.rstrip(" %")) for x in d["max | |G_id/G_true| − 1 |, 0.2–2 Hz"][1:]]
-    phases = [float(x.rstrip("°")) for x in d["max |phase(G_id/G_true)|, 0.2–2 Hz"][1:]]
-    assert max(gains) <= 10.0 and max(phases) <= 15.0
+    _, summary, _ = run
+    v = _values(summary, "table4-4-eq4.39")
+    for rpm in (1000, 1500):
+        assert v[f"max gain error % 0.2-2 Hz {rpm} rpm"] <= 10.0
+        assert v[f"max phase error deg 0.2-2 Hz {rpm} rpm"] <= 15.0
+        # Table 4-4: 100 Markov parameters, order 4
+        q = f"Markov parameters {rpm} rpm"
+        assert v[f"{q}.vvtlab"] == v[f"{q}.thesis"] == 100
+        assert v[f"order {rpm} rpm.vvtlab"] == v[f"order {rpm} rpm.thesis"] == 4
     assert summary["table4-4-eq4.39"]["verdict"] == "holds"
-    assert d["Markov parameters, order"][1:] == ["100, 4", "100, 4"]
 
 
 def test_frequency_response_and_viscosity_numbers(run):
-    out = run[2]
-    _, rows = _table(out, "table4-5")
-    for r in rows:
-        if r[1] == "0.01":
-            assert float(r[3]) == pytest.approx(1.0, abs=0.05)   # P gain at 0.01 Hz
-            assert float(r[5]) == pytest.approx(1.0, abs=0.05)   # OCC gain
-    _, rows = _table(out, "sec4.7")
-    rise = {r[0]: float(r[2]) for r in rows[:2]}
+    _, summary, _ = run
+    v = _values(summary, "table4-5")
+    for rpm in (1000, 1500):
+        for n in ("P", "OCC"):
+            assert v[f"gain {n} {rpm} rpm 0.01 Hz.vvtlab"] == pytest.approx(1.0, abs=0.05)
+            assert v[f"gain {n} {rpm} rpm 0.01 Hz.thesis"] == 1.0   # Table 4-5 as printed
+    v = _values(summary, "sec4.7")
+    rise = {oil: v[f"rise s {oil}.vvtlab"] for oil in ("SAE 5W20", "SAE 30")}
     # thesis §4.7: 0.30 s (5W20) vs 0.48 s (SAE 30)
+    assert v["rise s SAE 30.thesis"] == 0.48 and v["rise s SAE 5W20.thesis"] == 0.30
     assert rise["SAE 30"] > 1.35 * rise["SAE 5W20"]
     assert rise["SAE 30"] == pytest.approx(0.48, rel=0.2)
 
@@ -135,8 +136,13 @@ def test_hardware_verdicts_state_their_claims(run):
     _, summary, _ = run
     for item_id in ("fig4-10-4-11", "table4-5", "sec4.7"):
         e = summary[item_id]
-        assert "[holds]" in e["explanation"] or "[DIFFERS]" in e["explanation"]
-        assert (e["verdict"] == "holds") == ("[DIFFERS]" not in e["explanation"]), item_id
+        v = _values(summary, item_id)
+        n = int(v["claims"])
+        assert n >= 3 and v["claims holding"] == sum(v[f"claim {k} holds"]
+                                                     for k in range(1, n + 1))
+        assert (e["verdict"] == "holds") == (v["claims holding"] == n), item_id
+        assert e["explanation"].count("[holds]") == v["claims holding"]
+        assert e["explanation"].count("[DIFFERS]") == n - v["claims holding"]
 
 
 def test_chapter4_plots(tmp_path):
@@ -174,10 +180,8 @@ def test_end_to_end_occ_from_identified_bench_model(run):
     # vvtlab's own pipeline (identify on the bench with Table 4-4 settings -> OCC with the
     # (4.43) settings -> bench): the thesis's conclusion "OCC overshoots less than P at
     # 1000 rpm" holds for it, with zero steady-state error (1 °CA resolution).
-    _, rows = _table(run[2], "fig4-10-4-11")
-    by = {(r[1], r[2]): r for r in rows if r[0].startswith("square")}
-    p, occ_id = by["1000", "P"], by["1000", "OCC on vvtlab's identified model"]
-    assert float(occ_id[3]) < float(p[3]) and float(occ_id[4]) < float(p[4])
-    for rpm in ("1000", "1500"):
-        adv, ret = (float(x) for x in by[rpm, "OCC on vvtlab's identified model"][8].split("/"))
-        assert abs(adv) <= 1.0 and abs(ret) <= 1.0
+    v = _values(run[1], "fig4-10-4-11")
+    for d in ("adv", "ret"):
+        assert v[f"overshoot {d} OCC identified 1000 rpm"] < v[f"overshoot {d} P 1000 rpm"]
+        for rpm in (1000, 1500):
+            assert abs(v[f"final error {d} OCC identified {rpm} rpm"]) <= 1.0

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import functools
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,7 +40,7 @@ from vvtlab.design import (
     thesis_baseline,
     thesis_occ,
 )
-from vvtlab.experiments._reproduce import ItemContext, ItemResult, reproduction_item
+from vvtlab.experiments._reproduce import ItemContext, ItemResult, compared, reproduction_item
 from vvtlab.experiments._tf import half_ulp, tf_coefficients
 from vvtlab.identification import GeneralOptions, Identification, frequency_response, identify
 from vvtlab.metrics import cycle_errors, sinusoid_fit, step_metrics
@@ -115,7 +115,11 @@ def _design_item(item_id: str, eq: str, num_printed: Sequence[str],
     table: list[tuple[str, ...]] = [("coefficient", f"thesis ({eq})", "vvtlab", "difference %",
                                      "≤ 0.5 %", "within printed digits")]
     bad = []
+    values: dict[str, float] = {}
     for r in rows:
+        values.update(compared(f"({eq}) {r.label}", float(r.printed), r.got,
+                               max(0.005 * abs(float(r.printed)),
+                                   half_ulp(r.printed) * (1 + 1e-9))))
         table.append((r.label, r.printed, f"{r.got:.5g}", f"{100 * r.rel:.2f}",
                       "yes" if r.within_half_percent else "no",
                       "yes" if r.within_print else "no"))
@@ -125,6 +129,9 @@ def _design_item(item_id: str, eq: str, num_printed: Sequence[str],
         row = next(r for r in rows if r.label == label)
         corrected = why.split("=", 1)[1].strip() if "=" in why else ""
         if corrected:
+            values[f"({eq}) {label}.corrected"] = float(corrected)
+            values[f"({eq}) {label}.corrected tolerance"] = max(
+                0.005 * abs(float(corrected)), half_ulp(corrected))
             ok = abs(row.got - float(corrected)) <= max(0.005 * abs(float(corrected)),
                                                         half_ulp(corrected))
             if not ok:
@@ -165,7 +172,10 @@ def _design_item(item_id: str, eq: str, num_printed: Sequence[str],
     vv = f"({poly(list(num))})/({poly(list(den))}); " + vv
     return ItemResult(item_id, thesis=f"K = {printed}", vvtlab=vv,
                       verdict="differs" if bad or not d.converged else "match",
-                      explanation=" ".join(expl), table=tuple(table))
+                      explanation=" ".join(expl), table=tuple(table),
+                      values={**values, "q*": q_star, "Y": y_out, "iterations": d.iterations,
+                              "converged": float(d.converged),
+                              "worst coefficient difference %": 100 * worst})
 
 
 # ---------------------------------------------------------------------------- (4.37)
@@ -195,7 +205,7 @@ def item_eq443(ctx: ItemContext) -> Sequence[ItemResult]:
              "vvtlab's controller is multiplied by 1000. (4.41) prints B with five entries "
              "for a four-state model; B = [1 0 0 0]ᵀ is used (see 'Slips in the thesis text').")
     return [ItemResult(res.id, res.thesis, res.vvtlab, res.verdict,
-                       res.explanation + " " + extra, res.table)]
+                       res.explanation + " " + extra, res.table, values=res.values)]
 
 
 # ---------------------------------------------------------------------- Tables 4-2/4-3
@@ -256,6 +266,20 @@ def _transition(name: str, rpm: int, epc: int, tau_ff: float, torque: str,
 
 def _means(table: dict[str, tuple[float, ...]]) -> dict[str, float]:
     return {k: float(np.mean(np.abs(v))) for k, v in table.items()}
+
+
+def _cycle_values(where: str, runs: Mapping[str, _Transition],
+                  printed: Mapping[str, tuple[float, ...]]) -> dict[str, float]:
+    """``values`` of one Table 4-2/4-3 row group: end-of-cycle errors and mean |e| per loop,
+    printed beside vvtlab's."""
+    out: dict[str, float] = {}
+    th = _means(dict(printed))
+    for n in _LOOPS:
+        for i in range(4):
+            out.update(compared(f"error {n} {where} cycle {i + 1}", printed[n][i],
+                                float(runs[n].errors[i])))
+        out.update(compared(f"mean |e| {n} {where}", th[n], runs[n].mean_abs))
+    return out
 
 
 @reproduction_item("table4-2")
@@ -320,6 +344,14 @@ def item_table42(ctx: ItemContext) -> Sequence[ItemResult]:
                          title="SI-HCCI transition on the EVVT physics model (Fig. 4-6/4-7)")
         figs = (name,)
     th = _means(TABLE_4_2[1500])
+    values: dict[str, float] = {}
+    for rpm in (1500, 2000):
+        values.update(_cycle_values(f"{rpm} rpm", {n: runs[rpm, n] for n in _LOOPS},
+                                    TABLE_4_2[rpm]))
+    values.update({f"error {n} 1500 rpm cycle 1, printed tau": float(x)
+                   for n, x in printed.items()})
+    values.update({"cam torque sensitivity max": sens, "columns within 1.5 deg": n_close,
+                   "OCC w/ ff lowest": float(holds)})
     return [ItemResult(
         "table4-2",
         thesis=f"OCC w/ ff lowest error; 1500 rpm mean |e| PD {th['PD']:.2f}, "
@@ -327,7 +359,7 @@ def item_table42(ctx: ItemContext) -> Sequence[ItemResult]:
         vvtlab=f"lowest: {best[1500]} (1500), {best[2000]} (2000); 1500 rpm mean |e| "
                + ", ".join(f"{n} {runs[1500, n].mean_abs:.2f}" for n in _LOOPS) + "°",
         verdict="holds" if holds else "differs", explanation=expl, table=tuple(table),
-        figures=figs)]
+        figures=figs, values=values)]
 
 
 @reproduction_item("table4-3")
@@ -390,6 +422,13 @@ def item_table43(ctx: ItemContext) -> Sequence[ItemResult]:
                           for epc in (4, 8, 16)}, path=ctx.path(name), xlim=(0.4, 0.9),
                          title="SI-HCCI transition at 1500 rpm, 4/8/16 samples per cycle")
         figs = (name,)
+    values: dict[str, float] = {}
+    for epc in (4, 8, 16):
+        values.update(_cycle_values(f"{epc}/cycle", {n: runs[epc, n] for n in _LOOPS},
+                                    printed[epc]))
+    values.update({"controllers whose error falls 4->8": len(c1),
+                   "controllers with no significant fall 8->16": len(c2),
+                   "OCC w/ ff smallest at 4/cycle": float(c3)})
     return [ItemResult(
         "table4-3",
         thesis="error falls 4→8 samples/cycle, not significantly 8→16; mean |e| OCC w/ ff "
@@ -399,7 +438,7 @@ def item_table43(ctx: ItemContext) -> Sequence[ItemResult]:
                f"{m[16, 'OCC w/ ff']:.2f}°, PD {m[4, 'PD']:.2f}/{m[8, 'PD']:.2f}/"
                f"{m[16, 'PD']:.2f}° at 4/8/16",
         verdict="holds" if holds else "differs", explanation=expl, table=tuple(table),
-        figures=figs)]
+        figures=figs, values=values)]
 
 
 # ------------------------------------------------------------------ bench: Table 4-4
@@ -556,6 +595,17 @@ def item_table44(ctx: ItemContext) -> Sequence[ItemResult]:
         plot_identified_bode(f, curves, path=ctx.path(name),
                              title="EVVT bench identification (Table 4-4) vs (4.39)")
         figs = (name,)
+    values: dict[str, float] = {}
+    for rpm, b in ids.items():
+        values.update({f"max gain error % 0.2-2 Hz {rpm} rpm": 100 * gerr[rpm],
+                       f"max phase error deg 0.2-2 Hz {rpm} rpm": perr[rpm],
+                       f"Markov parameters {rpm} rpm.vvtlab": b.ident.q,
+                       f"Markov parameters {rpm} rpm.thesis": TABLE_4_4[rpm][2],
+                       f"order {rpm} rpm.vvtlab": b.ident.order,
+                       f"order {rpm} rpm.thesis": TABLE_4_4[rpm][3],
+                       f"|G_id|/|(4.39)| 1 Hz {rpm} rpm": float(abs(b.g_id[i1] / b.g_439[i1])),
+                       f"time at the speed cap % {rpm} rpm": 100 * b.saturated})
+    values.update({"max gain error % tolerance": 10.0, "max phase error deg tolerance": 15.0})
     return [ItemResult(
         "table4-4-eq4.39",
         thesis="4th-order model (4.39) from 81.88 s, P = 70, 100 Markov parameters",
@@ -564,7 +614,7 @@ def item_table44(ctx: ItemContext) -> Sequence[ItemResult]:
                f"{abs(ids[1000].g_id[i1] / ids[1000].g_439[i1]):.2f} (1000), "
                f"{abs(ids[1500].g_id[i1] / ids[1500].g_439[i1]):.2f} (1500)",
         verdict="holds" if holds else "differs", explanation=expl, table=tuple(table),
-        figures=figs)]
+        figures=figs, values=values)]
 
 
 # ------------------------------------------------------------ bench: Fig. 4-10 / 4-11
@@ -608,6 +658,20 @@ class _Claim:
 
 def _claims_text(claims: Sequence[_Claim]) -> str:
     return " ".join(f"[{'holds' if c.ok else 'DIFFERS'}] {c.text} ({c.detail})." for c in claims)
+
+
+def _claims_values(claims: Sequence[_Claim]) -> dict[str, float]:
+    """``claim k holds`` (1 or 0) per claim, ``claims`` and ``claims holding``."""
+    out = {f"claim {k} holds": float(c.ok) for k, c in enumerate(claims, start=1)}
+    return {**out, "claims": len(claims), "claims holding": sum(c.ok for c in claims)}
+
+
+def _step_values(where: str, adv: Any, ret: Any) -> dict[str, float]:
+    """``values`` of one square-wave row (advance and retard step metrics)."""
+    return {f"{m} {d} {where}": _or_nan(getattr(s, a))
+            for d, s in (("adv", adv), ("ret", ret))
+            for m, a in (("overshoot", "overshoot"), ("rise", "rise_time"),
+                         ("settling", "settling_time"), ("final error", "final_error"))}
 
 
 @reproduction_item("fig4-10-4-11")
@@ -750,13 +814,21 @@ def item_fig410(ctx: ItemContext) -> Sequence[ItemResult]:
                          title="EVVT bench, square wave 10↔30° (Fig. 4-10)")
         plot_transitions(tr_runs, path=ctx.path(figs[1]),
                          title="EVVT bench, 20° advance in 3 engine cycles (Fig. 4-11)")
+    values = _claims_values(c)
+    for rpm in (1000, 1500):
+        for name in ks:
+            values.update(_step_values(f"{name} {rpm} rpm", *sq[name, rpm]))
+            values[f"Fig. 4-11 overshoot {name} {rpm} rpm"] = tr[name, rpm][0]
+            values[f"Fig. 4-11 mean |e| {name} {rpm} rpm"] = tr[name, rpm][1]
+        values.update(_step_values(f"OCC identified {rpm} rpm", *id_steps[rpm]))
+    values["OCC identified iterations"] = d_id.iterations
     return [ItemResult(
         "fig4-10-4-11",
         thesis="P ≈3.5/5.5° overshoot at 1000 rpm, OCC ≈20 % less; ≈1° at 1500; OCC faster",
         vvtlab=f"{n_ok}/{len(c)} claims hold; 1000 rpm overshoot P {op[0]:.1f}/{op[1]:.1f}°, "
                f"OCC {oo[0]:.1f}/{oo[1]:.1f}°; 1500 rpm P {o15:.1f}°",
         verdict="holds" if n_ok == len(c) else "differs", explanation=expl,
-        table=tuple(table), figures=figs)]
+        table=tuple(table), figures=figs, values=values)]
 
 
 def _or_nan(x: float | None) -> float:
@@ -868,6 +940,14 @@ def item_table45(ctx: ItemContext) -> Sequence[ItemResult]:
                              path=ctx.path(name),
                              title="EVVT closed-loop frequency response (Table 4-5)")
         figs = (name,)
+    values = _claims_values(c)
+    for rpm in (1000, 1500):
+        for f in freqs:
+            for i, n in enumerate(("P", "OCC")):
+                values.update(compared(f"gain {n} {rpm} rpm {f:g} Hz", TABLE_4_5[rpm][f][i],
+                                       got[n, rpm, f][0]))
+                values.update(compared(f"lag {n} {rpm} rpm {f:g} Hz",
+                                       TABLE_4_5[rpm][f][i + 2], got[n, rpm, f][1]))
     return [ItemResult(
         "table4-5",
         thesis="gain ≈1 at low f, P ≈ OCC gains, OCC less lag, 1000 rpm peak 1.33 at 1 Hz",
@@ -875,7 +955,7 @@ def item_table45(ctx: ItemContext) -> Sequence[ItemResult]:
                f"{got['P', 1000, 1.0][0]:.2f}, lag P/OCC {got['P', 1000, 1.0][1]:.0f}/"
                f"{got['OCC', 1000, 1.0][1]:.0f}°",
         verdict="holds" if n_ok == len(c) else "differs", explanation=expl,
-        table=tuple(table), figures=figs)]
+        table=tuple(table), figures=figs, values=values)]
 
 
 # ---------------------------------------------------------------------- bench: §4.7
@@ -930,11 +1010,15 @@ def item_sec47(ctx: ItemContext) -> Sequence[ItemResult]:
         plot_viscosity(runs, RPM_PER_UNIT, path=ctx.path(name),
                        title="Oil viscosity: 20° advance step at 1500 rpm (Fig. 4-14)")
         figs = (name,)
+    values = _claims_values(c)
+    for oil, (rt, units) in thesis.items():
+        values.update(compared(f"rise s {oil}", rt, got[oil][0]))
+        values.update(compared(f"speed cap units {oil}", units, got[oil][1]))
     return [ItemResult(
         "sec4.7",
         thesis="rise 0.30 s (SAE 5W20, cap ≈50 units) vs 0.48 s (SAE 30, ≈30 units)",
         vvtlab=f"rise {got['SAE 5W20'][0]:.2f} s (peak {got['SAE 5W20'][1]:.0f} units) vs "
                f"{got['SAE 30'][0]:.2f} s ({got['SAE 30'][1]:.0f} units)",
         verdict="holds" if n_ok == len(c) else "differs", explanation=expl,
-        table=tuple(table), figures=figs)]
+        table=tuple(table), figures=figs, values=values)]
 
