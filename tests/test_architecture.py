@@ -75,3 +75,14 @@ def test_every_subpackage_has_a_curated_namespace() -> None:
         assert isinstance(getattr(mod, "__all__", None), list), package
         for name in mod.__all__:
             assert hasattr(mod, name), f"vvtlab.{package}.{name}"
+
+
+def test_thesis_data_is_data_only() -> None:
+    # vvtlab/_thesis_data.py holds the thesis's printed tables and equations once; any layer
+    # may import it, so it imports nothing (no vvtlab, no numpy/control), only the stdlib
+    # pieces a literal table needs.
+    names = _imports(SRC / "_thesis_data.py")
+    assert names <= {"__future__", "types"}, names
+    tree = ast.parse((SRC / "_thesis_data.py").read_text(encoding="utf-8"))
+    defs = [n for n in tree.body if isinstance(n, (ast.FunctionDef, ast.ClassDef))]
+    assert not defs, "data only: no functions or classes"

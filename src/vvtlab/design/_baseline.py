@@ -7,6 +7,8 @@ from types import MappingProxyType
 import control
 import numpy as np
 
+from vvtlab._thesis_data import BASELINES
+
 __all__ = ["THESIS_BASELINES", "p_controller", "pd_controller", "pi_controller",
            "pid_controller", "thesis_baseline"]
 
@@ -94,14 +96,8 @@ def pd_controller(kp: float, kd: float, *, tau: float = DEFAULT_TAU) -> control.
     return pid_controller(kp, 0.0, kd, tau=tau)
 
 
-#: The thesis's baseline tunings as (kp, ki, kd), keyed by equation.
-THESIS_BASELINES: MappingProxyType[str, tuple[float, float, float]] = MappingProxyType({
-    "3.28": (0.2, 0.1, 0.0),      # hydraulic bench PI, V/°
-    "3.36": (0.07, 0.01, 0.0),    # dyno PI; printed "0.07 + 0.01s", read as 0.07 + 0.01/s
-    "4.34-K1": (7.0, 0.0, 0.03),  # EVVT PD without feedforward, rpm/°
-    "4.34-K2": (1.0, 0.0, 0.005),  # EVVT PD with feedforward
-    "4.40": (80.0, 0.0, 0.0),     # EVVT bench P, rpm/°
-})
+#: The thesis's baseline tunings as (kp, ki, kd), keyed by equation (vvtlab._thesis_data).
+THESIS_BASELINES: MappingProxyType[str, tuple[float, float, float]] = BASELINES
 
 
 def thesis_baseline(eq: str, *, tau: float = DEFAULT_TAU) -> control.StateSpace:

@@ -9,6 +9,7 @@ from typing import Any
 import control
 import numpy as np
 
+from vvtlab._thesis_data import DESIGN_PLANTS
 from vvtlab.design._occ import Integrator, OCCDesign, occ
 
 __all__ = ["THESIS_OCC", "ThesisOCCSetup", "thesis_controller", "thesis_occ", "thesis_plant"]
@@ -21,20 +22,8 @@ def _ss(A: Any, B: Any, C: Any) -> control.StateSpace:
     return control.ss(A, B, C, np.zeros((C.shape[0], B.shape[1])))
 
 
-_PLANTS = {
-    # (3.29): hydraulic bench nominal (3.27) as printed by the thesis (controllable
-    # canonical form, D ~ 0: the 0.0003 s^2 term of (3.27) is dropped). V, 0-5 V -> °CA.
-    "3.29": ([[-7.62, -20.68], [1.0, 0.0]], [1.0, 0.0], [-0.063, 647.39]),
-    # (3.37): engine-dyno nominal (3.35); (3.38) is its multi-input augmentation.
-    "3.37": ([[-6.93, -31.69], [1.0, 0.0]], [1.0, 0.0], [-21.7, 900.7]),
-    # (4.35): EVVT physics model, motor-speed command -> cam phase; Dp = [0 0 0 1]^T.
-    "4.35": ([[0.0, 225.0, 0.0, -25.0], [0.0, -230.0, 0.1, 0.0], [0.0, -225.0, 0.0, 0.0],
-              [0.0, 0.0, 0.0, -5.0]], [0.0, 1.0, 1.0, 0.0], [6.0, 0.0, 0.0, 0.0]),
-    # (4.41): EVVT bench nominal (4.39) in °/(1000 rpm). The thesis prints B with five
-    # entries (SPEC §9); the fourth-order model needs B = [1 0 0 0]^T.
-    "4.41": ([[-12.17, -158.9, 62.31, -11.19], [1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0],
-              [0.0, 0.0, 1.0, 0.0]], [1.0, 0.0, 0.0, 0.0], [-9.64, 139.9, 5756.0, 5783.0]),
-}
+#: The printed design plants (3.29), (3.37), (4.35), (4.41): vvtlab._thesis_data.
+_PLANTS = DESIGN_PLANTS
 
 
 def thesis_plant(eq: str) -> control.StateSpace:

@@ -30,6 +30,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Literal, get_args
 
+from vvtlab._thesis_data import SLIPS as _PRINTED_SLIPS
 from vvtlab.experiments._progress import ProgressCallback, null_progress
 from vvtlab.experiments._report import markdown_table, write_csv_table, write_report
 from vvtlab.io import atomic_write_text
@@ -72,18 +73,8 @@ CHECKLIST: dict[str, tuple[int, str]] = {
     "sec4.7": (4, "Oil viscosity caps the EVVT motor speed (§4.7)"),
 }
 
-#: Slips in the thesis text, listed in every reproduction report.
-SLIPS: tuple[str, ...] = (
-    "(3.32) and (4.37) are printed with the u = −K·e sign; vvtlab uses e = r − y, u = K e.",
-    "(3.36) prints the dyno PI as \"0.07 + 0.01s\"; read as 0.07 + 0.01/s (a PI).",
-    "(4.41) prints B with five entries for a four-state model.",
-    "(4.43) constant term 6.7·10⁷ looks like a typo for ≈6.5·10⁶ (the LQG of §3.3 at the "
-    "printed settings gives 6.667·10⁶).",
-    "Table 3-9's subscripts for rows 2 and 3 are swapped relative to their row labels.",
-    "(3.38) Cp is missing the trailing 0 for the integrator state.",
-    "(4.32)-(4.33): the feedforward derivative filter printed as 0.05 s reproduces Table 4-2 "
-    "only with 0.002-0.005 s (feedforward of §4.3.2, item table4-2).",
-)
+#: Slips in the thesis text, listed in every reproduction report (vvtlab._thesis_data).
+SLIPS: tuple[str, ...] = _PRINTED_SLIPS
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,8 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._thesis_data import EQ_3_35
+from vvtlab._thesis_data import TABLE_3_9 as _PRINTED_3_9
 from vvtlab.plants._hydraulic import PhaserCore, PhaserParams, _interp
 
 __all__ = [
@@ -30,20 +32,13 @@ __all__ = [
 ]
 
 #: Table 3-9 second-order plants ``(n2 s^2 + n1 s + n0) / (s^2 + a1 s + a0)`` keyed by
-#: (phaser, rpm) as ``(n2, n1, n0, a1, a0)``.  The thesis's row labels of rows 2 and 3
-#: ("Intake VVT @1500", "Exhaust VVT @1200") contradict their subscripts (G_e_1200,
-#: G_i_1500); vvtlab follows the subscripts because they group consistently: intake
-#: DC 26.5 / 25.8 °/V with an s-coefficient of -27.8 / -31.2, exhaust 33.4 / 37.0 °/V
-#: with -13.8 / -13.4 (SPEC §9 notes the swap).
+#: (phaser, rpm) as ``(n2, n1, n0, a1, a0)``, from :data:`vvtlab._thesis_data.TABLE_3_9`
+#: (keyed by the printed subscripts; SPEC §9 notes the swapped row labels).
 TABLE_3_9: dict[tuple[str, float], tuple[float, float, float, float, float]] = {
-    ("intake", 1200.0): (0.0199, -27.8, 911.0, 7.09, 34.4),
-    ("exhaust", 1200.0): (-0.000283, -13.8, 675.0, 5.92, 20.2),
-    ("intake", 1500.0): (0.00519, -31.2, 1191.0, 8.33, 46.1),
-    ("exhaust", 1500.0): (0.00609, -13.4, 954.0, 6.34, 25.8),
-}
+    key: (num[0], num[1], num[2], den[1], den[2])
+    for key, (num, den) in _PRINTED_3_9.items()}
 #: Nominal dyno model (3.35), the average of the identified models.
-NOMINAL_3_35: tuple[tuple[float, float, float], tuple[float, float, float]] = (
-    (0.003585, -21.69, 900.4), (1.0, 6.928, 31.68))
+NOMINAL_3_35: tuple[tuple[float, ...], tuple[float, ...]] = EQ_3_35
 
 _PHASERS = ("intake", "exhaust")
 

@@ -68,6 +68,9 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._thesis_data import EQ_3_27, TABLE_3_3
+from vvtlab._thesis_data import TABLE_3_5 as _PRINTED_3_5
+
 __all__ = [
     "HydraulicBench",
     "HydraulicBenchParams",
@@ -84,18 +87,16 @@ __all__ = [
 #: +114 and +14700 rad/s) and 1500 rpm "identified second-order model"
 #: (1582 / (s^2 + 16.78 s + 34.82), dropping 0.0124 s^2 - 2.04 s: zeros 82 +- 347j rad/s).
 TABLE_3_3_60PSI: dict[float, tuple[float, float, float]] = {
-    1000.0: (11.63, 16.7, 592.2),
-    1500.0: (16.78, 34.82, 1582.0),
-}
+    rpm: (den[1], den[2], num[2])
+    for rpm, (num, den) in ((1000.0, TABLE_3_3["1000 rpm 2nd"]),
+                            (1500.0, TABLE_3_3["1500 rpm 2nd"]))}
 #: Nominal model (3.27), 647.2 / (s^2 + 7.615 s + 20.67) (DC 31.3 °/V): a 45 psi model
 #: (SPEC §5 consistency check via (3.34) and Table 3-5); the thesis compares its designs
 #: at 900 rpm, 45 psi (Fig. 3-23), so vvtlab anchors it there.
-NOMINAL_3_27_45PSI: tuple[float, float, float] = (7.615, 20.67, 647.2)
+NOMINAL_3_27_45PSI: tuple[float, float, float] = (
+    EQ_3_27[1][1], EQ_3_27[1][2], EQ_3_27[0][2])
 #: Table 3-5: plant gain factors of the LPV model (3.34) by oil pressure and speed.
-TABLE_3_5: dict[float, dict[float, float]] = {
-    45.0: {900.0: 0.70, 1500.0: 0.72, 1800.0: 0.68},
-    60.0: {900.0: 0.95, 1500.0: 0.98, 1800.0: 0.93},
-}
+TABLE_3_5: dict[float, dict[float, float]] = _PRINTED_3_5
 
 
 def _interp(x: float, xs: Sequence[float], ys: Sequence[float]) -> float:

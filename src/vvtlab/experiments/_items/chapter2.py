@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from vvtlab._thesis_data import EQ_2_14, EQ_2_17, TABLE_2_2_2_3, TABLE_2_4, TABLE_2_5_2_6
 from vvtlab.experiments._closed_loop import closed_loop_response
 from vvtlab.experiments._reproduce import (
     ItemContext,
@@ -38,6 +39,15 @@ G2 = 1 / (_s**2 + _s + 1)  # (2.13)
 
 def _tf(num: Sequence[float], den: Sequence[float]) -> control.TransferFunction:
     return control.tf(list(num), list(den))
+
+
+def _controller(num: Sequence[float], den: Sequence[float]) -> control.TransferFunction:
+    """A printed first-order (or static) controller as an expression in s, as the thesis
+    writes it: ``k``, ``(a s + b)/(c s + d)``, ``(a s + b)/s``."""
+    if len(num) == 1 and len(den) == 1:
+        return num[0] / den[0] + 0 * _s
+    n = num[0] * _s + num[1]
+    return n / (den[0] * _s + den[1] if den[1] else den[0] * _s)
 
 
 def _gain_ratio(model: object, true: object, f: float = F_LOW) -> float:
@@ -63,49 +73,13 @@ class _Case:
 
 
 # Thesis Table 2-4 settings (PRBS order, # Markov parameters, ID model order).
-_SETTINGS = {
-    ("G1", "open-loop"): (8, 10, 1), ("G1", "P"): (8, 10, 1), ("G1", "PI"): (9, 60, 2),
-    ("G1", "dynamic"): (10, 60, 2),
-    ("G2", "open-loop"): (11, 60, 2), ("G2", "P"): (11, 60, 2), ("G2", "PI"): (13, 60, 3),
-    ("G2", "dynamic"): (11, 60, 3),
-}
+_SETTINGS = TABLE_2_4
 _PLANTS = {"G1": G1, "G2": G2}
 # Tables 2-2 and 2-3: closed-loop controllers.
-_CONTROLLERS = {
-    ("G1", "P"): 0.2 + 0 * _s, ("G1", "dynamic"): (_s + 0.5) / (_s + 1),
-    ("G1", "PI"): (0.2 * _s + 5) / _s,
-    ("G2", "P"): 0.2 + 0 * _s, ("G2", "dynamic"): (_s + 0.5) / (_s + 1),
-    ("G2", "PI"): (0.5 * _s + 0.2) / _s,
-}
-
-# The calculated plants as printed in Tables 2-5 and 2-6 (approach b).  Where a
-# leading coefficient is printed without its power of ten (Table 2-5 general /
-# dynamic "-1.03 s^2", Table 2-6 "1.5^-6") it is read as 1e-5 / 1e-6, which
-# changes nothing at 0.01 Hz.
+_CONTROLLERS = {key: _controller(num, den) for key, (num, den) in TABLE_2_2_2_3.items()}
+# The calculated plants as printed in Tables 2-5 and 2-6 (approach b).
 _THESIS_PLANTS: dict[tuple[str, str, str], control.TransferFunction] = {
-    ("G1", "P", "general"): _tf([0.992], [0.298, 1]),
-    ("G1", "dynamic", "general"): _tf([-1.03e-5, 3.33, 3.67], [1, 4.43, 3.65]),
-    ("G1", "PI", "general"): _tf([1.3e-4, 3.34, 0.046], [1, 3.37, -0.19]),
-    ("G1", "P", "controller"): _tf([-2.1e-5, 0.99], [0.298, 1]),
-    ("G1", "dynamic", "controller"): _tf([-1e-5, 3.33, 6.38, 3], [1, 5.21, 7.49, 3.14]),
-    ("G1", "PI", "controller"): _tf([-2.2e-5, 0.662, 16.7, 0], [0.2, 5.66, 16.5, 0.4]),
-    ("G1", "P", "compensator"): _tf([-2.1e-5, 0.992], [0.298, 1]),
-    ("G1", "dynamic", "compensator"): _tf([-1e-5, 3.33, 6.38, 3], [1, 5.21, 7.49, 3.14]),
-    ("G1", "PI", "compensator"): _tf([1.3e-4, 3.38, -0.188, 0], [1, 3.38, -0.433, -0.939]),
-    ("G2", "P", "general"): _tf([1.6e-5, 0.0032, 1.0], [1, 1.0, 0.99]),
-    ("G2", "dynamic", "general"): _tf([-3e-6, -0.00061, 0.99, 0.84], [1, 1.8, 1.99, 0.84]),
-    ("G2", "PI", "general"): _tf([1.5e-6, -0.0003, 1, 0.0022], [1, 1.0, 0.99, 0.0017]),
-    ("G2", "P", "controller"): _tf([1.6e-5, 0.0032, 1.0], [1, 1.0, 0.99]),
-    ("G2", "dynamic", "controller"): _tf([-4e-6, -0.001, 1, 1.2, 0.2],
-                                         [1, 2.3, 2.5, 1.4, 0.28]),
-    ("G2", "PI", "controller"): _tf([-1.3e-6, -0.0003, 0.5, 0.2, 0],
-                                    [0.5, 0.7, 0.7, 0.2, 0.00034]),
-    ("G2", "P", "compensator"): _tf([1.6e-5, 0.0032, 1], [1, 1.0, 0.99]),
-    ("G2", "dynamic", "compensator"): _tf([-3e-6, -0.0006, 1, 1.5, 0.5],
-                                          [1, 2.5, 3, 2.1, 0.42]),
-    ("G2", "PI", "compensator"): _tf([-1.3e-6, -0.0003, 1, 0.002, 0],
-                                     [1, 1, 0.99, 0.0006, -0.00045]),
-}
+    key: _tf(num, den) for key, (num, den) in TABLE_2_5_2_6.items()}
 
 
 def _run(plant: str, controller: str, setup: str, *, prbs_order: int | None = None,
@@ -140,8 +114,7 @@ def _run(plant: str, controller: str, setup: str, *, prbs_order: int | None = No
 def open_loop_ids(ctx: ItemContext) -> list[ItemResult]:
     rows: list[tuple[str, ...]] = [("plant", "quantity", "true (2.13)", "thesis (2.14)",
                                     "vvtlab", "vvtlab error %")]
-    thesis = {"G1": _tf([-6e-5, 0.984], [0.298, 1]),
-              "G2": _tf([-1.7e-5, -0.0037, 0.993], [1, 0.98, 1])}
+    thesis = {name: _tf(num, den) for name, (num, den) in EQ_2_14.items()}
     worst = 0.0
     figures: list[str] = []
     models = {}
@@ -283,7 +256,7 @@ def table_2_6(ctx: ItemContext) -> list[ItemResult]:
 @reproduction_item("eq2.16-2.17")
 def prbs_order_effect(ctx: ItemContext) -> list[ItemResult]:
     # (2.17): first-order plant, compensator setup, PI controller, order-11 PRBS.
-    thesis_217 = _tf([4.07e-6, 3.335, 0.00013, 0], [1, 3.336, -0.015, -0.000648])
+    thesis_217 = _tf(*EQ_2_17)
     th = _gain_ratio(thesis_217, G1)
     rows: list[tuple[str, ...]] = [("PRBS order", "thesis |Ĝ/G| at 0.01 Hz",
                                     "vvtlab |Ĝ/G| at 0.01 Hz", "vvtlab error %")]

@@ -36,6 +36,18 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._thesis_data import (
+    EQ_3_26,
+    EQ_3_27,
+    EQ_3_35,
+    PRINTED_CONTROLLERS,
+    TABLE_3_3,
+    TABLE_3_4,
+    TABLE_3_6_7_OS,
+    TABLE_3_6_7_TR,
+    TABLE_3_9,
+    TABLE_3_10_11,
+)
 from vvtlab.design import (
     THESIS_OCC,
     GainScheduledController,
@@ -243,12 +255,6 @@ def _items(*ids: str) -> Callable[[Callable[[ItemContext], Sequence[ItemResult]]
 
 # ----------------------------------------------------------------------------- (3.26) HIL
 
-#: (3.26) as printed: numerator, denominator (highest power first).
-_EQ_3_26: dict[int, tuple[tuple[float, ...], tuple[float, ...]]] = {
-    1000: ((-0.0001, -6.32, 768.6), (1.0001, 32.98, 1060.7)),
-    1500: ((0.00252, -6.3, 1339.0), (0.998, 52.74, 1664.5)),
-    2000: ((0.0006, -9.99, 1911.6), (0.999, 78.86, 2140.2)),
-}
 
 
 @_items("eq3.26")
@@ -277,7 +283,7 @@ def _hil(ctx: ItemContext) -> Sequence[ItemResult]:
                            prbs_order=n)
         dc = float(dc_gain(idr.model).item())
         dcs.append(dc)
-        num, den = _EQ_3_26[rpm]
+        num, den = EQ_3_26[rpm]
         g_th = control.tf(list(num), list(den))
         dc_th = float(np.real(control.dcgain(g_th)))
         h_id = frequency_response(idr.model, f_check)[:, 0, 0]
@@ -342,16 +348,6 @@ def _hil(ctx: ItemContext) -> Sequence[ItemResult]:
 
 
 # ----------------------------------------------------------------------------- bench ID
-
-#: Table 3-3 as printed (highest power first).
-_TABLE_3_3: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
-    "1000 rpm 4th": ((3.6e-4, -5.3, 586.0, -1.8e4, 2.1e6), (1.0, 11.63, 2780.0, 3.21e4, 4.6e4)),
-    "1000 rpm 2nd": ((3.56e-4, -5.27, 592.2), (1.0, 11.63, 16.7)),
-    "1500 rpm 4th": ((0.012, -3.1, 1354.0, -2.9e4, 9.0e6), (1.0, 14.54, 5971.0, 8.54e4, 2.38e5)),
-    "1500 rpm 2nd": ((0.0124, -2.04, 1582.0), (1.0, 16.78, 34.82)),
-}
-#: (3.27) as printed.
-_EQ_3_27 = ((0.0003, -0.06, 647.2), (1.0, 7.615, 20.67))
 
 
 @dataclass(frozen=True)
@@ -448,7 +444,7 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     vref = np.zeros(1)
     values: dict[str, float] = {}
     for b, key in ((b1000, "1000 rpm"), (b1500, "1500 rpm")):
-        num, den = _TABLE_3_3[f"{key} 2nd"]
+        num, den = TABLE_3_3[f"{key} 2nd"]
         g_th = control.tf(list(num), list(den))
         dc_th = float(np.real(control.dcgain(g_th)))
         dc_id = float(dc_gain(b.second).item())
@@ -461,7 +457,7 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                      f"{dc_th:.1f}", _poles_text(np.sort_complex(g_th.poles())),
                      f"{dc_id:.1f}", _poles_text(_s_poles(b.second)), f"{dc_true:.1f}",
                      f"{b.linear_dc[0]:.1f} / {b.linear_dc[1]:.1f}"))
-        n4, d4 = _TABLE_3_3[f"{key} 4th"]
+        n4, d4 = TABLE_3_3[f"{key} 4th"]
         g4 = control.tf(list(n4), list(d4))
         p4 = np.sort_complex(g4.poles())
         rows.append((f"{key}, 60 psi, full order {b.ident.order} (closed loop)",
@@ -506,7 +502,7 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     for b, key in ((b1000, "1000 rpm"), (b1500, "1500 rpm")):
         bode[f"bench linearization {key}"] = frequency_response(b.true, f_plot)[:, 0, 0]
         bode[f"vvtlab 2nd order {key}"] = frequency_response(b.second, f_plot)[:, 0, 0]
-        num, den = _TABLE_3_3[f"{key} 4th"]
+        num, den = TABLE_3_3[f"{key} 4th"]
         bode[f"thesis 4th order {key}"] = frequency_response(
             control.tf(list(num), list(den)), f_plot)[:, 0, 0]
 
@@ -627,7 +623,7 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
         table=tuple(frows), figures=ffigs))
 
     # ---------------- (3.27): the nominal (45 psi) model
-    g327 = control.tf(list(_EQ_3_27[0]), list(_EQ_3_27[1]))
+    g327 = control.tf(list(EQ_3_27[0]), list(EQ_3_27[1]))
     dc327 = float(np.real(control.dcgain(g327)))
     p327 = np.sort_complex(g327.poles())
     p327 = p327[np.abs(p327) < 1e3]
@@ -641,19 +637,19 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     g_mean = control.tf(list(num_mean), list(den_mean))
     dc_mean = float(np.real(control.dcgain(g_mean)))
     p_mean = np.sort_complex(np.roots(den_mean))
-    wn327, wnm = float(np.sqrt(_EQ_3_27[1][2])), float(np.sqrt(den_mean[2]))
+    wn327, wnm = float(np.sqrt(EQ_3_27[1][2])), float(np.sqrt(den_mean[2]))
     nrows = [("quantity", "thesis (3.27)", "vvtlab: mean of the 45 psi family", "difference"),
              ("DC gain °/V", f"{dc327:.2f}", f"{dc_mean:.2f}", _pct(dc_mean, dc327)),
-             ("denominator s^1", f"{_EQ_3_27[1][1]:g}", f"{den_mean[1]:.3f}",
-              _pct(den_mean[1], _EQ_3_27[1][1])),
-             ("denominator s^0", f"{_EQ_3_27[1][2]:g}", f"{den_mean[2]:.3f}",
-              _pct(den_mean[2], _EQ_3_27[1][2])),
+             ("denominator s^1", f"{EQ_3_27[1][1]:g}", f"{den_mean[1]:.3f}",
+              _pct(den_mean[1], EQ_3_27[1][1])),
+             ("denominator s^0", f"{EQ_3_27[1][2]:g}", f"{den_mean[2]:.3f}",
+              _pct(den_mean[2], EQ_3_27[1][2])),
              ("poles rad/s", _poles_text(p327), _poles_text(p_mean), ""),
              ("natural frequency rad/s", f"{wn327:.3f}", f"{wnm:.3f}", _pct(wnm, wn327)),
-             ("zeros rad/s (lumped sampling delay)", _poles_text(np.roots(_EQ_3_27[0])),
+             ("zeros rad/s (lumped sampling delay)", _poles_text(np.roots(EQ_3_27[0])),
               _poles_text(np.roots(num_mean) if abs(num_mean[0]) > 0 else np.roots(num_mean[1:])),
               "right-half-plane zero(s) in both" if bool(np.any(np.roots(num_mean).real > 0))
-              and bool(np.any(np.roots(_EQ_3_27[0]).real > 0)) else ""),
+              and bool(np.any(np.roots(EQ_3_27[0]).real > 0)) else ""),
              ("45 psi family DC range °/V", "", f"{dcs45.min():.1f}..{dcs45.max():.1f}", ""),
              ("bench linearization at 45 psi", "(3.27) is its calibration",
               f"DC {float(np.real(control.dcgain(family[(1000.0, 45.0)].true))):.1f} °/V", "")]
@@ -664,8 +660,8 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
            for p in _PRESSURES}
     v327 = {**compared("DC gain", dc327, dc_mean, 0.15 * dc327),
             **compared("natural frequency rad/s", wn327, wnm, 0.15 * wn327),
-            **compared("den s^1", _EQ_3_27[1][1], den_mean[1]),
-            **compared("den s^0", _EQ_3_27[1][2], den_mean[2]),
+            **compared("den s^1", EQ_3_27[1][1], den_mean[1]),
+            **compared("den s^0", EQ_3_27[1][2], den_mean[2]),
             "45 psi family DC min": float(dcs45.min()), "45 psi family DC max": float(dcs45.max()),
             **{f"DC gap to linearization % {p:g} psi": g for p, g in gap.items()}}
     results.append(ItemResult(
@@ -696,18 +692,6 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
 
 # ----------------------------------------------------------------------------- designs
 
-#: Printed controllers, highest power first, as strings (digits matter).
-_PRINTED: dict[str, tuple[list[str], list[str], int]] = {
-    # (3.31): (194.8 s + 2701)/(s^2 + 131 s + 8582)
-    "3.31": (["194.8", "2701"], ["1", "131", "8582"], +1),
-    # (3.32), printed with u = -K e: (-239.9 s^2 - 2751 s - 1.1e4)/(s (s^3 + 51.3 s^2 +
-    # 1305 s + 1.97e4))
-    "3.32": (["-239.9", "-2751", "-1.1e4"], ["1", "51.3", "1305", "1.97e4", "0"], -1),
-    # (3.33): (84.5 s^3 + 935.2 s^2 + 1164.5 s + 220)/(s^4 + 122.2 s^3 + 7464.7 s^2 + 3022 s)
-    "3.33": (["84.5", "935.2", "1164.5", "220"], ["1", "122.2", "7464.7", "3022", "0"], +1),
-    # (3.40): (119.2 s^3 + 1083 s^2 + 1503 s + 292.4)/(s^4 + 265.8 s^3 + 1.43e4 s^2 + 5281 s)
-    "3.40": (["119.2", "1083", "1503", "292.4"], ["1", "265.8", "1.43e4", "5281", "0"], +1),
-}
 
 
 @_items("eq3.31", "eq3.32", "eq3.33", "eq3.40")
@@ -722,7 +706,7 @@ def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
         # the printed units are the design's for these four (output_scale 1)
         assert THESIS_OCC[eq].output_scale == 1.0
         k = d.controller
-        num_p, den_p, sign = _PRINTED[eq]
+        num_p, den_p, sign = PRINTED_CONTROLLERS[eq]
         chk = _compare_printed(k, num_p, den_p, sign=sign, label=f"({eq})")
         info[eq] = (d, k, chk)
         if eq != "3.40":
@@ -808,41 +792,6 @@ def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
 _SPEEDS = (900.0, 1200.0, 1500.0, 1800.0)
 _PRESSURES = (45.0, 60.0)
 
-#: Table 3-4 as printed: (psi, rpm) -> (adv os PI, OCC, ts PI, OCC, tr PI, OCC,
-#: ret os PI, OCC, ts PI, OCC, tr PI, OCC).
-_TABLE_3_4: dict[tuple[float, float], tuple[float, ...]] = {
-    (45.0, 900.0): (7, 3, 2.16, 2.24, 0.39, 0.34, 4, 3, 2.38, 2.10, 0.19, 0.17),
-    (45.0, 1200.0): (5, 4, 2.39, 2.20, 0.36, 0.32, 5, 3, 1.86, 2.03, 0.17, 0.15),
-    (45.0, 1500.0): (5, 4, 2.01, 2.26, 0.32, 0.28, 3, 3, 1.91, 2.1, 0.20, 0.21),
-    (45.0, 1800.0): (6, 4, 2.10, 1.98, 0.33, 0.26, 4, 3, 1.82, 2.02, 0.18, 0.21),
-    (60.0, 900.0): (6, 3, 2.26, 2.01, 0.33, 0.24, 6, 3, 2.57, 1.92, 0.17, 0.14),
-    (60.0, 1200.0): (6, 3, 2.49, 2.00, 0.30, 0.20, 5, 3, 1.82, 1.88, 0.20, 0.20),
-    (60.0, 1500.0): (6, 3, 1.71, 1.97, 0.28, 0.18, 5, 3, 1.84, 1.98, 0.16, 0.21),
-    (60.0, 1800.0): (5, 3, 1.61, 1.84, 0.25, 0.18, 5, 3, 1.84, 1.82, 0.16, 0.20),
-}
-#: Tables 3-6 (advance) and 3-7 (retard) overshoot as printed: (psi, rpm) ->
-#: (adv OCC, PI, LPV, ret OCC, PI, LPV).
-_TABLE_3_6_7_OS: dict[tuple[float, float], tuple[float, ...]] = {
-    (45.0, 900.0): (4.1, 5.7, 5.0, 3.6, 4.8, 3.9),
-    (45.0, 1200.0): (4.0, 5.5, 4.5, 3.6, 4.2, 3.6),
-    (45.0, 1500.0): (4.2, 5.3, 4.5, 3.1, 3.6, 3.3),
-    (45.0, 1800.0): (4.2, 5.5, 4.8, 4.0, 4.1, 3.0),
-    (60.0, 900.0): (3.7, 6.1, 5.8, 3.0, 5.5, 4.0),
-    (60.0, 1200.0): (3.5, 6.1, 5.3, 3.0, 5.2, 3.9),
-    (60.0, 1500.0): (3.3, 5.6, 5.1, 3.0, 4.7, 3.4),
-    (60.0, 1800.0): (3.9, 6.0, 5.2, 3.5, 4.6, 3.2),
-}
-#: Tables 3-6/3-7 rise times (advance OCC, PI, LPV, retard OCC, PI, LPV).
-_TABLE_3_6_7_TR: dict[tuple[float, float], tuple[float, ...]] = {
-    (45.0, 900.0): (0.31, 0.31, 0.30, 0.23, 0.16, 0.16),
-    (45.0, 1200.0): (0.31, 0.30, 0.31, 0.24, 0.17, 0.16),
-    (45.0, 1500.0): (0.29, 0.30, 0.30, 0.26, 0.16, 0.16),
-    (45.0, 1800.0): (0.29, 0.28, 0.29, 0.23, 0.16, 0.16),
-    (60.0, 900.0): (0.24, 0.25, 0.23, 0.18, 0.16, 0.16),
-    (60.0, 1200.0): (0.20, 0.22, 0.23, 0.21, 0.15, 0.14),
-    (60.0, 1500.0): (0.21, 0.21, 0.21, 0.25, 0.13, 0.13),
-    (60.0, 1800.0): (0.20, 0.20, 0.20, 0.21, 0.13, 0.13),
-}
 
 
 def _step_reference(t: _F, low: float, high: float) -> _F:
@@ -910,7 +859,7 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
     v34: dict[str, float] = {}
     for psi in _PRESSURES:
         for rpm in _SPEEDS:
-            th = _TABLE_3_4[(psi, rpm)]
+            th = TABLE_3_4[(psi, rpm)]
             for j, direction in enumerate(("advance", "retard")):
                 pi = getattr(reps[("PI", psi, rpm)], direction)
                 oc = getattr(reps[("OCC", psi, rpm)], direction)
@@ -944,8 +893,8 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
 
     figs34 = _fig(ctx, "table3-4_900rpm_45psi.png", draw34)
     holds34 = n_less == n_rows and rise_similar == n_rows
-    th_less = sum(int(v[1] < v[0]) + int(v[7] < v[6]) for v in _TABLE_3_4.values())
-    th_ratio = [v[o + 5] / v[o + 4] for v in _TABLE_3_4.values() for o in (0, 6)]
+    th_less = sum(int(v[1] < v[0]) + int(v[7] < v[6]) for v in TABLE_3_4.values())
+    th_ratio = [v[o + 5] / v[o + 4] for v in TABLE_3_4.values() for o in (0, 6)]
     part2 = (f"the OCC rise time is within 0.6-1.6× the PI's (the thesis's own ratios span "
              f"{min(th_ratio):.2f}-{max(th_ratio):.2f}) in {rise_similar}/{n_rows} rows")
     out = [ItemResult(
@@ -992,8 +941,8 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
     v36: dict[str, float] = {}
     for psi in _PRESSURES:
         for rpm in _SPEEDS:
-            os_th = _TABLE_3_6_7_OS[(psi, rpm)]
-            tr_th = _TABLE_3_6_7_TR[(psi, rpm)]
+            os_th = TABLE_3_6_7_OS[(psi, rpm)]
+            tr_th = TABLE_3_6_7_TR[(psi, rpm)]
             for j, direction in enumerate(("advance", "retard")):
                 v = {n: getattr(reps[(n, psi, rpm)], direction) for n in ("OCC", "PI", "LPV")}
                 o = 3 * j
@@ -1093,15 +1042,6 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
 
 # ----------------------------------------------------------------------------- dyno ID
 
-#: Table 3-9 as printed, keyed by the subscripts (a slip: rows 2 and 3 carry swapped
-#: row labels): (phaser, rpm) -> numerator, denominator.
-_TABLE_3_9: dict[tuple[str, float], tuple[tuple[float, ...], tuple[float, ...]]] = {
-    ("intake", 1200.0): ((0.0199, -27.8, 911.0), (1.0, 7.09, 34.4)),
-    ("exhaust", 1200.0): ((-0.000283, -13.8, 675.0), (1.0, 5.92, 20.2)),
-    ("intake", 1500.0): ((0.00519, -31.2, 1191.0), (1.0, 8.33, 46.1)),
-    ("exhaust", 1500.0): ((0.00609, -13.4, 954.0), (1.0, 6.34, 25.8)),
-}
-_EQ_3_35 = ((0.003585, -21.69, 900.4), (1.0, 6.928, 31.68))
 
 
 @_items("table3-8-3-9", "eq3.35")
@@ -1134,7 +1074,7 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     vdyno: dict[str, float] = {}
     for key in (("intake", 1200.0), ("exhaust", 1200.0), ("intake", 1500.0),
                 ("exhaust", 1500.0)):
-        num, den = _TABLE_3_9[key]
+        num, den = TABLE_3_9[key]
         g = control.tf(list(num), list(den))
         dth = float(np.real(control.dcgain(g)))
         did = float(dc_gain(models[key]).item())
@@ -1151,7 +1091,7 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     curves: dict[str, Any] = {}
     for key, m in models.items():
         curves[f"vvtlab {key[0]} {key[1]:g}"] = frequency_response(m, f_plot)[:, 0, 0]
-        num, den = _TABLE_3_9[key]
+        num, den = TABLE_3_9[key]
         curves[f"thesis {key[0]} {key[1]:g}"] = frequency_response(
             control.tf(list(num), list(den)), f_plot)[:, 0, 0]
 
@@ -1199,31 +1139,31 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     num_mean = np.mean(np.array(nums), axis=0)
     den_mean = np.mean(np.array(dens), axis=0)
     dc_mean = float(num_mean[-1] / den_mean[-1])
-    dc335 = _EQ_3_35[0][2] / _EQ_3_35[1][2]
+    dc335 = EQ_3_35[0][2] / EQ_3_35[1][2]
     # the thesis's own average of its four printed rows
-    th_num = np.mean(np.array([v[0] for v in _TABLE_3_9.values()]), axis=0)
-    th_den = np.mean(np.array([v[1] for v in _TABLE_3_9.values()]), axis=0)
+    th_num = np.mean(np.array([v[0] for v in TABLE_3_9.values()]), axis=0)
+    th_den = np.mean(np.array([v[1] for v in TABLE_3_9.values()]), axis=0)
     rows2 = [("coefficient", "thesis (3.35)", "mean of the printed Table 3-9 rows",
               "vvtlab: mean of its 4 identified models", "vvtlab difference"),
-             ("num s^1", f"{_EQ_3_35[0][1]:g}", f"{th_num[1]:.4g}", f"{num_mean[1]:.4g}",
-              _pct(num_mean[1], _EQ_3_35[0][1])),
-             ("num s^0", f"{_EQ_3_35[0][2]:g}", f"{th_num[2]:.4g}", f"{num_mean[2]:.4g}",
-              _pct(num_mean[2], _EQ_3_35[0][2])),
-             ("den s^1", f"{_EQ_3_35[1][1]:g}", f"{th_den[1]:.4g}", f"{den_mean[1]:.4g}",
-              _pct(den_mean[1], _EQ_3_35[1][1])),
-             ("den s^0", f"{_EQ_3_35[1][2]:g}", f"{th_den[2]:.4g}", f"{den_mean[2]:.4g}",
-              _pct(den_mean[2], _EQ_3_35[1][2])),
+             ("num s^1", f"{EQ_3_35[0][1]:g}", f"{th_num[1]:.4g}", f"{num_mean[1]:.4g}",
+              _pct(num_mean[1], EQ_3_35[0][1])),
+             ("num s^0", f"{EQ_3_35[0][2]:g}", f"{th_num[2]:.4g}", f"{num_mean[2]:.4g}",
+              _pct(num_mean[2], EQ_3_35[0][2])),
+             ("den s^1", f"{EQ_3_35[1][1]:g}", f"{th_den[1]:.4g}", f"{den_mean[1]:.4g}",
+              _pct(den_mean[1], EQ_3_35[1][1])),
+             ("den s^0", f"{EQ_3_35[1][2]:g}", f"{th_den[2]:.4g}", f"{den_mean[2]:.4g}",
+              _pct(den_mean[2], EQ_3_35[1][2])),
              ("DC gain °/V", f"{dc335:.2f}", f"{th_num[2] / th_den[2]:.2f}", f"{dc_mean:.2f}",
               _pct(dc_mean, dc335))]
-    wn_ok = abs(np.sqrt(den_mean[2] / _EQ_3_35[1][2]) - 1) <= 0.15
+    wn_ok = abs(np.sqrt(den_mean[2] / EQ_3_35[1][2]) - 1) <= 0.15
     h335 = abs(dc_mean / dc335 - 1) <= 0.15 and wn_ok
     v335 = {**compared("DC gain", dc335, dc_mean, 0.15 * dc335),
-            **compared("natural frequency rad/s", float(np.sqrt(_EQ_3_35[1][2])),
-                       float(np.sqrt(den_mean[2])), 0.15 * float(np.sqrt(_EQ_3_35[1][2]))),
+            **compared("natural frequency rad/s", float(np.sqrt(EQ_3_35[1][2])),
+                       float(np.sqrt(den_mean[2])), 0.15 * float(np.sqrt(EQ_3_35[1][2]))),
             "DC gain.mean of printed Table 3-9": float(th_num[2] / th_den[2]),
             **{f"{c}.{w}": x for c, i, j in (("num s^1", 0, 1), ("num s^0", 0, 2),
                                             ("den s^1", 1, 1), ("den s^0", 1, 2))
-               for w, x in (("thesis", _EQ_3_35[i][j]),
+               for w, x in (("thesis", EQ_3_35[i][j]),
                             ("mean of printed Table 3-9", (th_num, th_den)[i][j]),
                             ("vvtlab", (num_mean, den_mean)[i][j]))}}
     out.append(ItemResult(
@@ -1246,26 +1186,6 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
 
 # ----------------------------------------------------------------------------- dyno steps
 
-#: Tables 3-10 (motoring) and 3-11 (combusting) as printed: (table, direction, rpm, cam)
-#: -> (overshoot PI, OCC, settling PI, OCC, rise PI, OCC).
-_TABLE_3_10_11: dict[tuple[str, str, float, str], tuple[float, ...]] = {
-    ("3-10", "advance", 1200.0, "intake"): (10.60, 3.10, 1.00, 2.17, 0.20, 0.20),
-    ("3-10", "advance", 1800.0, "intake"): (7.10, 2.50, 0.50, 2.10, 0.13, 0.13),
-    ("3-10", "advance", 1200.0, "exhaust"): (6.90, 1.90, 0.90, 2.30, 0.20, 0.30),
-    ("3-10", "advance", 1800.0, "exhaust"): (6.20, 3.30, 0.90, 2.00, 0.20, 0.20),
-    ("3-10", "retard", 1200.0, "intake"): (9.00, 2.80, 1.70, 2.60, 0.20, 0.20),
-    ("3-10", "retard", 1800.0, "intake"): (8.00, 2.80, 1.20, 2.60, 0.13, 0.20),
-    ("3-10", "retard", 1200.0, "exhaust"): (8.20, 2.80, 2.90, 2.30, 0.20, 0.20),
-    ("3-10", "retard", 1800.0, "exhaust"): (8.30, 3.40, 1.30, 2.30, 0.13, 0.20),
-    ("3-11", "advance", 1200.0, "intake"): (9.80, 2.90, 2.30, 2.40, 0.20, 0.20),
-    ("3-11", "advance", 1800.0, "intake"): (7.10, 2.50, 0.50, 2.20, 0.13, 0.20),
-    ("3-11", "advance", 1200.0, "exhaust"): (7.80, 2.90, 1.50, 2.60, 0.20, 0.20),
-    ("3-11", "advance", 1800.0, "exhaust"): (5.60, 3.00, 0.90, 2.20, 0.13, 0.13),
-    ("3-11", "retard", 1200.0, "intake"): (9.00, 2.90, 1.10, 2.70, 0.20, 0.20),
-    ("3-11", "retard", 1800.0, "intake"): (7.60, 2.90, 0.70, 2.30, 0.20, 0.20),
-    ("3-11", "retard", 1200.0, "exhaust"): (8.10, 3.00, 2.20, 2.30, 0.20, 0.20),
-    ("3-11", "retard", 1800.0, "exhaust"): (7.30, 3.40, 0.90, 2.40, 0.13, 0.20),
-}
 
 
 @_items("table3-10-3-11")
@@ -1298,7 +1218,7 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
         "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
     n_less, n_tie, n_rows, n_th_less, rise_similar = 0, 0, 0, 0, 0
     vsteps: dict[str, float] = {}
-    for key, th in _TABLE_3_10_11.items():
+    for key, th in TABLE_3_10_11.items():
         table, direction, rpm, cam = key
         pi = getattr(reps[(table, "PI", rpm, cam)], direction)
         oc = getattr(reps[(table, "OCC", rpm, cam)], direction)
@@ -1332,13 +1252,13 @@ def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
 
     figs = _fig(ctx, "table3-10-3-11_1800rpm_combusting.png", draw)
     eff = {n: float(np.mean([getattr(reps[(tb, n, rp, cm)], d).effort_rms
-                             for (tb, d, rp, cm) in _TABLE_3_10_11])) for n in ("PI", "OCC")}
+                             for (tb, d, rp, cm) in TABLE_3_10_11])) for n in ("PI", "OCC")}
     over_ok = n_less + n_tie == n_rows and n_less > n_rows // 2
     holds = over_ok and rise_similar == n_rows
     settled = {n: sum(getattr(reps[(tb, n, rp, cm)], d).n_unsettled == 0
-                      for (tb, d, rp, cm) in _TABLE_3_10_11) for n in ("PI", "OCC")}
+                      for (tb, d, rp, cm) in TABLE_3_10_11) for n in ("PI", "OCC")}
     fin_err = {n: float(np.mean([getattr(reps[(tb, n, rp, cm)], d).abs_final_error
-                                 for (tb, d, rp, cm) in _TABLE_3_10_11])) for n in ("PI", "OCC")}
+                                 for (tb, d, rp, cm) in TABLE_3_10_11])) for n in ("PI", "OCC")}
     return [ItemResult(
         "table3-10-3-11",
         thesis=f"OCC overshoot < PI in {n_th_less}/16 rows (1.9-3.4° vs 5.6-10.6°), similar "

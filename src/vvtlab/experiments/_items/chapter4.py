@@ -31,6 +31,14 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._thesis_data import (
+    EQ_4_39,
+    PRINTED_CONTROLLERS,
+    TABLE_4_2,
+    TABLE_4_3,
+    TABLE_4_4,
+    TABLE_4_5,
+)
 from vvtlab.design import (
     THESIS_OCC,
     EVVTFeedforward,
@@ -185,8 +193,8 @@ def item_eq437(ctx: ItemContext) -> Sequence[ItemResult]:
     """(4.37): OCC on the EVVT model (4.35), Dp = [0 0 0 1]^T, W = 2, V = 0.01, R = 1."""
     # Printed (4.37), thesis text: K = (-164 s^3 - 3.9e4 s^2 - 2.9e5 s - 2.8e4) /
     # (s^4 + 298.8 s^3 + 1.8e4 s^2 + 3.27e5 s + 3.25e4).
-    return [_design_item("eq4.37", "4.37", ["-164", "-3.9e4", "-2.9e5", "-2.8e4"],
-                         ["1", "298.8", "1.8e4", "3.27e5", "3.25e4"], {})]
+    num, den, _ = PRINTED_CONTROLLERS["4.37"]
+    return [_design_item("eq4.37", "4.37", num, den, {})]
 
 
 # ---------------------------------------------------------------------------- (4.43)
@@ -199,8 +207,8 @@ def item_eq443(ctx: ItemContext) -> Sequence[ItemResult]:
     slip = {"num s^0": "printed 6.7e7 is a slip for 6.7e6 (see 'Slips in the thesis text': the "
             "mantissa matches, "
                        "the exponent is one too large); compared with the corrected = 6.7e6"}
-    res = _design_item("eq4.43", "4.43", ["6.35e4", "8.465e5", "1e7", "6.7e7"],
-                       ["1", "147.6", "6937", "8.62e4", "8.17e4"], slip)
+    num, den, _ = PRINTED_CONTROLLERS["4.43"]
+    res = _design_item("eq4.43", "4.43", num, den, slip)
     extra = ("The model (4.39)/(4.41) is in °/(1000 rpm) and the printed controller in rpm/°: "
              "vvtlab's controller is multiplied by 1000. (4.41) prints B with five entries "
              "for a four-state model; B = [1 0 0 0]ᵀ is used (see 'Slips in the thesis text').")
@@ -210,20 +218,6 @@ def item_eq443(ctx: ItemContext) -> Sequence[ItemResult]:
 
 # ---------------------------------------------------------------------- Tables 4-2/4-3
 
-#: Table 4-2 (4 samples/cycle): error y - r (°CA) at the end of cycles 1-4.
-TABLE_4_2: dict[int, dict[str, tuple[float, ...]]] = {
-    1500: {"PD": (3.5, 2.3, 1.1, -0.1), "PD w/ ff": (0.9, -0.8, -1.5, -1.5),
-           "OCC w/ ff": (-0.5, -1.0, -0.9, -0.8)},
-    2000: {"PD": (2.8, 1.8, 0.8, -0.1), "PD w/ ff": (1.6, -0.2, -1.2, -1.5),
-           "OCC w/ ff": (1.3, -0.5, -0.6, -0.8)},
-}
-#: Table 4-3 (1500 rpm): 8 and 16 samples per cycle.
-TABLE_4_3: dict[int, dict[str, tuple[float, ...]]] = {
-    8: {"PD": (2.6, 1.7, 0.9, 0.1), "PD w/ ff": (1.2, 0.0, -0.6, -0.9),
-        "OCC w/ ff": (0.3, -0.3, -0.4, -0.4)},
-    16: {"PD": (2.6, 1.8, 0.9, 0.1), "PD w/ ff": (1.8, 0.7, -0.1, -0.5),
-         "OCC w/ ff": (1.0, 0.5, 0.2, 0.0)},
-}
 _LOOPS = ("PD", "PD w/ ff", "OCC w/ ff")
 
 
@@ -443,10 +437,8 @@ def item_table43(ctx: ItemContext) -> Sequence[ItemResult]:
 
 # ------------------------------------------------------------------ bench: Table 4-4
 
-#: Table 4-4 settings: output period (s), PRBS order, Markov parameters, model order.
-TABLE_4_4 = {1000: (0.030, 13, 100, 4), 1500: (0.020, 13, 100, 4)}
 #: (4.39), °/(1000 rpm), thesis text.
-G_439 = control.tf([-9.72, 139.0, 5760.0, 5785.0], [1.0, 12.17, 158.9, -62.33, 11.2])
+G_439 = control.tf(list(EQ_4_39[0]), list(EQ_4_39[1]))
 P_ID = 70.0            # identification P gain (§4.6.1), rpm/°
 #: Comparison frequencies, Hz; the verdict uses 0.2-2 Hz, the band around the P = 70
 #: loop's crossover (70 rpm/° x 0.07 °/(rpm s) = 4.9 rad/s = 0.8 Hz) that a design uses.
@@ -848,17 +840,6 @@ def _overshoot_beyond(res: SimulationResult, target: float) -> float:
 
 
 # ------------------------------------------------------------------- bench: Table 4-5
-
-#: Table 4-5 (thesis text): frequency -> (gain P, gain OCC, lag P, lag OCC) per rpm.
-TABLE_4_5: dict[int, dict[float, tuple[float, float, float, float]]] = {
-    1000: {0.01: (1, 1, 6, 5), 0.1: (0.98, 0.98, 21, 16), 0.2: (0.97, 0.96, 30, 19),
-           0.4: (0.95, 0.97, 46, 30), 0.8: (1.18, 1.18, 74, 49), 1.0: (1.33, 1.35, 94, 58),
-           1.5: (1.05, 1.04, 161, 108), 2.0: (0.70, 0.72, 202, 137)},
-    1500: {0.01: (1, 1, 4, 4), 0.1: (0.97, 0.97, 21, 9), 0.2: (0.95, 0.96, 33, 19),
-           0.4: (0.93, 0.95, 50, 21), 0.8: (0.96, 1.02, 66, 46), 1.0: (0.95, 0.98, 87, 58),
-           1.5: (0.82, 0.78, 119, 91), 2.0: (0.60, 0.61, 144, 115)},
-}
-
 
 @functools.cache
 def _sine_test(name: str, rpm: int, f: float, seed: int) -> tuple[float, float]:
