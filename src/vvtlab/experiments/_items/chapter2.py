@@ -18,14 +18,14 @@ import control
 import numpy as np
 
 from vvtlab._thesis_data import EQ_2_14, EQ_2_17, TABLE_2_2_2_3, TABLE_2_4, TABLE_2_5_2_6
-from vvtlab.experiments._closed_loop import closed_loop_response
-from vvtlab.experiments._reproduce import (
+from vvtlab.experiments._checklist import (
     ItemContext,
     ItemResult,
     Verdict,
     compared,
     reproduction_item,
 )
+from vvtlab.experiments._closed_loop import closed_loop_response
 from vvtlab.experiments._tf import tf_text
 from vvtlab.identification import Identification, identify
 from vvtlab.signals import inverse_prbs

@@ -59,7 +59,7 @@ from vvtlab.design import (
     thesis_occ,
     thesis_plant,
 )
-from vvtlab.experiments._reproduce import ItemContext, ItemResult, compared, reproduction_item
+from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
 from vvtlab.experiments._tf import half_ulp, tf_coefficients
 from vvtlab.identification import (
     Identification,

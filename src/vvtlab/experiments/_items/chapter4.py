@@ -48,7 +48,7 @@ from vvtlab.design import (
     thesis_baseline,
     thesis_occ,
 )
-from vvtlab.experiments._reproduce import ItemContext, ItemResult, compared, reproduction_item
+from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
 from vvtlab.experiments._tf import half_ulp, tf_coefficients
 from vvtlab.identification import GeneralOptions, Identification, frequency_response, identify
 from vvtlab.metrics import cycle_errors, sinusoid_fit, step_metrics
