@@ -125,14 +125,22 @@ def test_dyno_rows_and_table_3_9_subscripts(run):
     assert _values(summary, "eq3.35")["DC gain.thesis"] == pytest.approx(900.4 / 31.68)
 
 
-def test_an_item_function_that_raises_reports_every_one_of_its_items(monkeypatch, tmp_path):
-    from vvtlab.experiments import ItemContext
+def test_items_sharing_a_failing_experiment_each_report_the_error(monkeypatch, tmp_path):
+    # the three bench-identification items share the PRBS runs; if they raise, every one
+    # of them is reported (verdict differs with the error), the others are not hidden
+    from vvtlab.experiments import _reproduce as rp
     from vvtlab.experiments._items import chapter3
 
     def boom(*args, **kwargs):
         raise ValueError("simulated failure")
 
+    bench = ("table3-2-3-3", "fig3-19", "eq3.27")
+    rp._load_items()
     monkeypatch.setattr(chapter3, "_bench_prbs", boom)
-    res = chapter3._bench_identification(ItemContext(out_dir=tmp_path, figures=False))
-    assert [r.id for r in res] == ["table3-2-3-3", "fig3-19", "eq3.27"]
-    assert all(r.verdict == "differs" and "simulated failure" in r.explanation for r in res)
+    monkeypatch.setattr(rp, "_REGISTRY", {i: rp._REGISTRY[i] for i in bench})
+    res = reproduce("chapter3", tmp_path, figures=False)
+    by_id = {r.id: r for r in res.items}
+    assert set(by_id) == set(CH3)
+    for i in bench:
+        assert by_id[i].verdict == "differs" and "simulated failure" in by_id[i].explanation
+    assert "not reproduce" in by_id["eq3.26"].explanation

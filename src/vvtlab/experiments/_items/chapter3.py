@@ -26,7 +26,6 @@ Choices not fixed by the thesis (documented in each item's explanation):
 from __future__ import annotations
 
 import functools
-import traceback
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -231,34 +230,14 @@ def _step_linear(G: control.StateSpace, K: control.StateSpace, t: _F) -> _F:
     return np.asarray(np.squeeze(control.step_response(T, t).outputs), dtype=float)
 
 
-def _items(*ids: str) -> Callable[[Callable[[ItemContext], Sequence[ItemResult]]],
-                                   Callable[[ItemContext], Sequence[ItemResult]]]:
-    """:func:`reproduction_item` for a function producing several items: if it raises,
-    every one of its items is reported (verdict ``differs`` with the error), not only the
-    first, so summary.json keeps an entry per checklist id."""
-
-    def deco(func: Callable[[ItemContext], Sequence[ItemResult]]
-             ) -> Callable[[ItemContext], Sequence[ItemResult]]:
-        @functools.wraps(func)
-        def run(ctx: ItemContext) -> Sequence[ItemResult]:
-            try:
-                return func(ctx)
-            except Exception as exc:  # report, never hide the other items
-                msg = traceback.format_exception_only(type(exc), exc)[-1].strip()
-                return [ItemResult(i, thesis="(see thesis)", vvtlab="error", verdict="differs",
-                                   explanation=f"vvtlab raised: {msg}") for i in ids]
-
-        return reproduction_item(*ids)(run)
-
-    return deco
 
 
 # ----------------------------------------------------------------------------- (3.26) HIL
 
 
 
-@_items("eq3.26")
-def _hil(ctx: ItemContext) -> Sequence[ItemResult]:
+@reproduction_item("eq3.26")
+def item_eq3_26(ctx: ItemContext) -> Sequence[ItemResult]:
     n, amp, q, order, kp = 11, 5.0, 60, 4, 0.5
     r = inverse_prbs(n, amplitude=amp, periods=4)
     g_true = control.ss(hil_reference_model())
@@ -365,6 +344,7 @@ class _BenchID:
     r: _F
 
 
+@functools.cache
 def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *,
                 center: float = -14.0, amp: float = 12.0, kp: float = 0.1,
                 linear_check: bool = True) -> _BenchID:
@@ -426,17 +406,99 @@ def _validation_steps(b: _BenchID, seed: int
     return out, curves, (ref - lo) / (hi - lo)
 
 
-@_items("table3-2-3-3", "fig3-19", "eq3.27")
-def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
-    # ---------------- Table 3-2 settings: order 13, 60 psi; 1000 rpm q = 90, 1500 rpm q = 60
-    b1000 = _bench_prbs(1000.0, 60.0, 13, 90, 4, ctx.seed)
-    b1500 = _bench_prbs(1500.0, 60.0, 13, 60, 4, ctx.seed)
+def _table3_2_runs(seed: int) -> tuple[_BenchID, _BenchID]:
+    """Table 3-2 settings: order 13, 60 psi; 1000 rpm q = 90, 1500 rpm q = 60."""
+    return (_bench_prbs(1000.0, 60.0, 13, 90, 4, seed),
+            _bench_prbs(1500.0, 60.0, 13, 60, 4, seed))
+
+
+def _family(seed: int) -> dict[tuple[float, float], _BenchID]:
+    """Fig. 3-19: the Table 3-2 runs and four more over speed and oil pressure."""
+    b1000, b1500 = _table3_2_runs(seed)
+    family: dict[tuple[float, float], _BenchID] = {(1000.0, 60.0): b1000, (1500.0, 60.0): b1500}
+    for rpm, psi in ((1000.0, 45.0), (1200.0, 45.0), (1500.0, 45.0), (1200.0, 60.0)):
+        family[(rpm, psi)] = _bench_prbs(rpm, psi, 11, 60, 3, seed, linear_check=False)
+    return family
+
+
+def _table3_3_figures(ctx: ItemContext, b1000: _BenchID, b1500: _BenchID,
+                      val_curves: dict[str, _F], vref: _F) -> tuple[str, ...]:
+    """Figures of item table3-2-3-3: order selection, Bode, validation steps."""
+    sv = {"1000 rpm": b1000.ident.singular_values, "1500 rpm": b1500.ident.singular_values}
+
+    def draw_sv(path: Any) -> None:
+        from vvtlab.plotting._chapter3 import plot_order_selection
+
+        plot_order_selection(sv, path=path, title="Order selection (Fig. 3-13): data-matrix "
+                             "eigenvalues, bench 60 psi")
+
+    f_plot = np.logspace(-2, np.log10(40.0), 200)
+    bode: dict[str, Any] = {}
+    for b, key in ((b1000, "1000 rpm"), (b1500, "1500 rpm")):
+        bode[f"bench linearization {key}"] = frequency_response(b.true, f_plot)[:, 0, 0]
+        bode[f"vvtlab 2nd order {key}"] = frequency_response(b.second, f_plot)[:, 0, 0]
+        num, den = TABLE_3_3[f"{key} 4th"]
+        bode[f"thesis 4th order {key}"] = frequency_response(
+            control.tf(list(num), list(den)), f_plot)[:, 0, 0]
+
+    def draw_bode(path: Any) -> None:
+        from vvtlab.plotting._chapter3 import plot_bode_curves
+
+        plot_bode_curves(f_plot, bode, path=path,
+                         title="Bench open-loop plants, 60 psi (Fig. 3-14/3-16)",
+                         styles={k: "--" for k in bode if k.startswith("thesis")})
+
+    def draw_val(path: Any) -> None:
+        from vvtlab.plotting._chapter3 import plot_step_curves
+
+        plot_step_curves(time_grid(8.0, DT), val_curves, path=path, reference=vref,
+                         title="P = 0.1 closed-loop 12° steps, 60 psi (Fig. 3-17/3-18)",
+                         ylabel="normalized phase")
+
+    return (_fig(ctx, "table3-3_order_selection.png", draw_sv)
+            + _fig(ctx, "table3-3_bode.png", draw_bode)
+            + _fig(ctx, "table3-3_validation_steps.png", draw_val))
+
+
+def _table3_3_explanation(holds: Sequence[bool], lin_oks: Sequence[bool],
+                          eng_modes: Sequence[bool]) -> str:
+    return (
+        "Table 3-2 settings (PRBS order 13, 12 °CA about -14 °CA, P = 0.1 V/°, 60 psi, q = 90 "
+        "at 1000 rpm and 60 at 1500 rpm; 4 periods, 1 discarded: at 30 ms output sampling "
+        "every residue of the 8191-period needs 6 periods of m) on the virtual bench, whose "
+        "small-signal model is calibrated to Table 3-3 - so the thesis's models are the "
+        "bench's truth here. The same experiment on the bench's linearization without "
+        "quantization recovers its DC gain "
+        + ("within 2 % (the method matches). " if all(lin_oks) else
+           "only outside 2 % at some speed (see table). ")
+        + "The identified DC gains of the virtual bench come out lower for two reasons the "
+        "table separates: the 1 °CA quantization (periodic with the PRBS in a deterministic "
+        "loop, so it is not averaged out, and the closed-to-open-loop step (3.2) amplifies "
+        "a closed-loop DC error by 1/(1 - H1(0)) ≈ 4.5), and the spool hysteresis and dead "
+        "band, which reduce the effective small-signal gain of a ±1.2 V excitation. The "
+        "thesis's validation conclusion (Fig. 3-17/3-18: closed-loop P = 0.1 12° steps of "
+        "the identified model and the bench end at nearly the same level) "
+        + ("holds: normalized step sizes agree within 10 % in both directions. "
+           if all(holds) else "does not hold within 10 % at every speed (see table). ")
+        + "The 2nd-order models come from the full-order fit by dropping its fastest "
+        "mode(s) (a pole near z = -1, the Nyquist mode of the 4-6 tick hold of the slow "
+        "output) with remove_mode, as the thesis removed the engine-cycle pair. "
+        + ("vvtlab's full-order fits show no engine-cycle mode: the virtual bench's cam "
+           "torque is an additive disturbance uncorrelated with the PRBS, so the periodic "
+           "cross-correlation averages it out; the thesis's 8.3/12.5 Hz modes are not "
+           "reproduced." if not any(eng_modes) else
+           "vvtlab's full-order fit has a mode near the engine-cycle frequency."))
+
+
+@reproduction_item("table3-2-3-3")
+def item_table3_2_3_3(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Tables 3-2/3-3: the bench identification at 60 psi, 1000 and 1500 rpm."""
+    b1000, b1500 = _table3_2_runs(ctx.seed)
     rows: list[tuple[str, ...]] = [("condition", "thesis model (Table 3-3)", "thesis DC °/V",
                                     "thesis poles rad/s", "vvtlab DC °/V", "vvtlab poles rad/s",
                                     "bench linearization DC °/V",
                                     "same experiment on the linearization: DC °/V without / "
                                     "with 1 °CA quantization")]
-    results: list[ItemResult] = []
     holds: list[bool] = []
     lin_oks: list[bool] = []
     val_rows: list[tuple[str, ...]] = []
@@ -489,40 +551,7 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                  "vvtlab largest-gap order 1000 / 1500 rpm",
                  f"{b1000.ident.suggested_order} / {b1500.ident.suggested_order}",
                  "", "", "", ""))
-    sv = {"1000 rpm": b1000.ident.singular_values, "1500 rpm": b1500.ident.singular_values}
-
-    def draw_sv(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_order_selection
-
-        plot_order_selection(sv, path=path, title="Order selection (Fig. 3-13): data-matrix "
-                             "eigenvalues, bench 60 psi")
-
-    f_plot = np.logspace(-2, np.log10(40.0), 200)
-    bode: dict[str, Any] = {}
-    for b, key in ((b1000, "1000 rpm"), (b1500, "1500 rpm")):
-        bode[f"bench linearization {key}"] = frequency_response(b.true, f_plot)[:, 0, 0]
-        bode[f"vvtlab 2nd order {key}"] = frequency_response(b.second, f_plot)[:, 0, 0]
-        num, den = TABLE_3_3[f"{key} 4th"]
-        bode[f"thesis 4th order {key}"] = frequency_response(
-            control.tf(list(num), list(den)), f_plot)[:, 0, 0]
-
-    def draw_bode(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_bode_curves
-
-        plot_bode_curves(f_plot, bode, path=path,
-                         title="Bench open-loop plants, 60 psi (Fig. 3-14/3-16)",
-                         styles={k: "--" for k in bode if k.startswith("thesis")})
-
-    def draw_val(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_step_curves
-
-        plot_step_curves(time_grid(8.0, DT), val_curves, path=path, reference=vref,
-                         title="P = 0.1 closed-loop 12° steps, 60 psi (Fig. 3-17/3-18)",
-                         ylabel="normalized phase")
-
-    figs = (_fig(ctx, "table3-3_order_selection.png", draw_sv)
-            + _fig(ctx, "table3-3_bode.png", draw_bode)
-            + _fig(ctx, "table3-3_validation_steps.png", draw_val))
+    figs = _table3_3_figures(ctx, b1000, b1500, val_curves, vref)
     eng_modes = []
     for b in (b1000, b1500):
         fc = b.rpm / 120.0
@@ -532,7 +561,7 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
     values.update({"suggested order 1000 rpm": b1000.ident.suggested_order,
                    "suggested order 1500 rpm": b1500.ident.suggested_order,
                    "full-order fits with an engine-cycle mode": sum(eng_modes)})
-    results.append(ItemResult(
+    return [ItemResult(
         "table3-2-3-3",
         thesis="Table 3-3 2nd-order DC 35.5 °/V (1000 rpm), 45.4 °/V (1500 rpm); 4th-order fits "
                "carry an engine-cycle mode (8.3/12.5 Hz)",
@@ -542,38 +571,14 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                + ("no engine-cycle mode in the full-order fits" if not any(eng_modes) else
                   "an engine-cycle mode in the full-order fit"),
         verdict="holds" if all(holds) else "differs", values=values,
-        explanation=(
-            "Table 3-2 settings (PRBS order 13, 12 °CA about -14 °CA, P = 0.1 V/°, 60 psi, q = 90 "
-            "at 1000 rpm and 60 at 1500 rpm; 4 periods, 1 discarded: at 30 ms output sampling "
-            "every residue of the 8191-period needs 6 periods of m) on the virtual bench, whose "
-            "small-signal model is calibrated to Table 3-3 - so the thesis's models are the "
-            "bench's truth here. The same experiment on the bench's linearization without "
-            "quantization recovers its DC gain "
-            + ("within 2 % (the method matches). " if all(lin_oks) else
-               "only outside 2 % at some speed (see table). ")
-            + "The identified DC gains of the virtual bench come out lower for two reasons the "
-            "table separates: the 1 °CA quantization (periodic with the PRBS in a deterministic "
-            "loop, so it is not averaged out, and the closed-to-open-loop step (3.2) amplifies "
-            "a closed-loop DC error by 1/(1 - H1(0)) ≈ 4.5), and the spool hysteresis and dead "
-            "band, which reduce the effective small-signal gain of a ±1.2 V excitation. The "
-            "thesis's validation conclusion (Fig. 3-17/3-18: closed-loop P = 0.1 12° steps of "
-            "the identified model and the bench end at nearly the same level) "
-            + ("holds: normalized step sizes agree within 10 % in both directions. "
-               if all(holds) else "does not hold within 10 % at every speed (see table). ")
-            + "The 2nd-order models come from the full-order fit by dropping its fastest "
-            "mode(s) (a pole near z = -1, the Nyquist mode of the 4-6 tick hold of the slow "
-            "output) with remove_mode, as the thesis removed the engine-cycle pair. "
-            + ("vvtlab's full-order fits show no engine-cycle mode: the virtual bench's cam "
-               "torque is an additive disturbance uncorrelated with the PRBS, so the periodic "
-               "cross-correlation averages it out; the thesis's 8.3/12.5 Hz modes are not "
-               "reproduced." if not any(eng_modes) else
-               "vvtlab's full-order fit has a mode near the engine-cycle frequency.")),
-        table=tuple(rows), figures=figs))
+        explanation=_table3_3_explanation(holds, lin_oks, eng_modes),
+        table=tuple(rows), figures=figs)]
 
-    # ---------------- Fig. 3-19: family over speed and oil pressure
-    family: dict[tuple[float, float], _BenchID] = {(1000.0, 60.0): b1000, (1500.0, 60.0): b1500}
-    for rpm, psi in ((1000.0, 45.0), (1200.0, 45.0), (1500.0, 45.0), (1200.0, 60.0)):
-        family[(rpm, psi)] = _bench_prbs(rpm, psi, 11, 60, 3, ctx.seed, linear_check=False)
+
+@reproduction_item("fig3-19")
+def item_fig3_19(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Fig. 3-19: the identified model family over speed and oil pressure."""
+    family = _family(ctx.seed)
     frows: list[tuple[str, ...]] = [("rpm", "psi", "PRBS order", "bench linearization DC °/V",
                                      "vvtlab DC °/V", "difference", "vvtlab poles rad/s",
                                      "LPV (3.34)/Table 3-5 DC °/V")]
@@ -603,7 +608,7 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                          title="Identified model family (Fig. 3-19), virtual bench")
 
     ffigs = _fig(ctx, "fig3-19_family.png", draw_family)
-    results.append(ItemResult(
+    return [ItemResult(
         "fig3-19",
         thesis="a family of 2nd-order models over speed and oil pressure; poles close, the "
                "gain set mainly by pressure (Fig. 3-19, §3.7)",
@@ -620,9 +625,13 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
             + ("holds." if fam_holds else "does not hold at every speed (see table).")
             + " As for Table 3-3, the identified DC gains sit below the bench's linearization "
             "by the hysteresis/dead-band loss."),
-        table=tuple(frows), figures=ffigs))
+        table=tuple(frows), figures=ffigs)]
 
-    # ---------------- (3.27): the nominal (45 psi) model
+
+@reproduction_item("eq3.27")
+def item_eq3_27(ctx: ItemContext) -> Sequence[ItemResult]:
+    """(3.27): the nominal (45 psi) model vs the mean of vvtlab's 45 psi family."""
+    family = _family(ctx.seed)
     g327 = control.tf(list(EQ_3_27[0]), list(EQ_3_27[1]))
     dc327 = float(np.real(control.dcgain(g327)))
     p327 = np.sort_complex(g327.poles())
@@ -664,7 +673,7 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
             **compared("den s^0", EQ_3_27[1][2], den_mean[2]),
             "45 psi family DC min": float(dcs45.min()), "45 psi family DC max": float(dcs45.max()),
             **{f"DC gap to linearization % {p:g} psi": g for p, g in gap.items()}}
-    results.append(ItemResult(
+    return [ItemResult(
         "eq3.27",
         thesis="(3.27) 647.2/(s²+7.615s+20.67), DC 31.3 °/V (a 45 psi model, see below)",
         vvtlab=f"mean identified 45 psi model DC {dc_mean:.1f} °/V, poles {_poles_text(p_mean)}",
@@ -686,16 +695,15 @@ def _bench_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                f"linearization it averages {gap[45.0]:+.1f} % at 45 psi and {gap[60.0]:+.1f} % "
                "at 60 psi over the family. vvtlab reports the identified value rather than "
                "correcting it.")),
-        table=tuple(nrows)))
-    return results
+        table=tuple(nrows))]
 
 
 # ----------------------------------------------------------------------------- designs
 
 
 
-@_items("eq3.31", "eq3.32", "eq3.33", "eq3.40")
-def _designs(ctx: ItemContext) -> Sequence[ItemResult]:
+@reproduction_item("eq3.31", "eq3.32", "eq3.33", "eq3.40")
+def item_eq3_31_3_32_3_33_3_40(ctx: ItemContext) -> Sequence[ItemResult]:
     out: list[ItemResult] = []
     G = thesis_plant("3.29")
     t = np.linspace(0.0, 10.0, 4001)
@@ -830,8 +838,10 @@ def _lpv_controller() -> tuple[GainScheduledController, dict[tuple[float, float]
     return GainScheduledController((900.0, 1500.0, 1800.0), _PRESSURES, ctrls), designs
 
 
-@_items("table3-4", "table3-6-3-7")
-def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
+@functools.cache
+def _step_runs(seed: int) -> tuple[dict[tuple[str, float, float], StepReport], dict[str, Any]]:
+    """PI (3.28), OCC (3.33) and LPV step tests at the eight operating points: the step
+    reports by (controller, psi, rpm) and the runs the figures show."""
     k_pi = thesis_baseline("3.28")
     k_occ = _thesis_design("3.33").controller
     lpv, _ = _lpv_controller()
@@ -842,14 +852,20 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
             for name, k in (("PI", k_pi), ("OCC", k_occ), ("LPV", lpv)):
                 if name == "LPV":
                     lpv.schedule(rpm, psi)
-                rep, res, ref = _bench_steps(k, rpm, psi, ctx.seed)
+                rep, res, ref = _bench_steps(k, rpm, psi, seed)
                 reps[(name, psi, rpm)] = rep
                 if (rpm, psi) == (900.0, 45.0) and name != "LPV":
                     shown[name] = res
                     shown["ref"] = ref
                 if (rpm, psi) == (1200.0, 60.0):
                     shown[f"lpv {name}"] = res
-    # ---------------- Table 3-4
+    return reps, shown
+
+
+@reproduction_item("table3-4")
+def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Table 3-4: PI (3.28) vs OCC (3.33) on the virtual bench."""
+    reps, shown = _step_runs(ctx.seed)
     rows: list[tuple[str, ...]] = [(
         "psi", "rpm", "dir", "overshoot PI thesis/vvtlab (°CA)",
         "overshoot OCC thesis/vvtlab (°CA)",
@@ -897,7 +913,7 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
     th_ratio = [v[o + 5] / v[o + 4] for v in TABLE_3_4.values() for o in (0, 6)]
     part2 = (f"the OCC rise time is within 0.6-1.6× the PI's (the thesis's own ratios span "
              f"{min(th_ratio):.2f}-{max(th_ratio):.2f}) in {rise_similar}/{n_rows} rows")
-    out = [ItemResult(
+    return [ItemResult(
         "table3-4",
         thesis=f"OCC overshoot < PI in {th_less}/16 rows (3-4° vs 3-7°), almost identical "
                "rise (0.14-0.39 s) and settling (≈2 s)",
@@ -928,7 +944,12 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
                "virtual bench's retard dynamics at high oil pressure.")),
         table=tuple(rows), figures=figs34)]
 
-    # ---------------- Tables 3-6 / 3-7
+
+@reproduction_item("table3-6-3-7")
+def item_table3_6_3_7(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Tables 3-6/3-7: LPV vs the fixed OCC and PI designs."""
+    reps, shown = _step_runs(ctx.seed)
+    sh = shown
     rows2: list[tuple[str, ...]] = [(
         "psi", "rpm", "dir", "overshoot OCC thesis/vvtlab (°CA)",
         "overshoot PI thesis/vvtlab (°CA)", "overshoot LPV thesis/vvtlab (°CA)",
@@ -996,7 +1017,7 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
         rows2.append(("mean", "", d, f"{th_mean[(d, 'OCC')]:.1f} / {mean[(d, 'OCC')]:.1f}",
                       f"{th_mean[(d, 'PI')]:.1f} / {mean[(d, 'PI')]:.1f}",
                       f"{th_mean[(d, 'LPV')]:.1f} / {mean[(d, 'LPV')]:.1f}", "", "", ""))
-    out.append(ItemResult(
+    return [ItemResult(
         "table3-6-3-7",
         thesis=f"mean overshoot OCC < LPV < PI (advance {means(th_mean, 'advance')}°, retard "
                f"{means(th_mean, 'retard')}°); OCC lowest in {th_occ_lowest}/16 rows, PI highest "
@@ -1036,16 +1057,18 @@ def _bench_step_tests(ctx: ItemContext) -> Sequence[ItemResult]:
                "a different ordering: the OCC's higher gain turns the 1 °CA quantization of "
                "the measured phase into a steady command oscillation (the thesis notes the "
                "larger OCC steady oscillation too, §3.6.5), which dominates the RMS.")),
-        table=tuple(rows2), figures=figs36))
-    return out
+        table=tuple(rows2), figures=figs36)]
 
 
 # ----------------------------------------------------------------------------- dyno ID
 
 
 
-@_items("table3-8-3-9", "eq3.35")
-def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
+@functools.cache
+def _dyno_models(seed: int) -> tuple[dict[tuple[str, float], control.StateSpace],
+                                     dict[tuple[str, float], control.TransferFunction]]:
+    """Table 3-8 experiment on the virtual dyno: vvtlab's 2nd-order models and the dyno's
+    linearization, by (phaser, rpm)."""
     n, amp, kp, q, center = 13, 15.0, 0.1, 100, -20.0
     r = inverse_prbs(n, amplitude=amp, periods=4)
     models: dict[tuple[str, float], control.StateSpace] = {}
@@ -1055,7 +1078,7 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
         bias = dyno.null_duty((center, center))
         R = np.column_stack([r + center, r + center])
         res = simulate(dyno, np.diag([kp, kp]), R, duration=r.size * DT, rpm=rpm,
-                       events_per_cycle=4, bias=bias, seed=ctx.seed,
+                       events_per_cycle=4, bias=bias, seed=seed,
                        initial_phase=np.array([center, center]))
         for j, ph in enumerate(("intake", "exhaust")):
             with warnings.catch_warnings():
@@ -1067,6 +1090,13 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
             s = control.ss(dyno.small_signal_model())
             truth[(ph, rpm)] = control.tf(control.ss(s.A, s.B[:, j:j + 1], s.C[j:j + 1, :],
                                                      s.D[j:j + 1, j:j + 1]))
+    return models, truth
+
+
+@reproduction_item("table3-8-3-9")
+def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Tables 3-8/3-9: the dyno identification."""
+    models, truth = _dyno_models(ctx.seed)
     rows: list[tuple[str, ...]] = [("phaser", "rpm", "thesis DC °/V (Table 3-9)",
                                     "thesis poles rad/s", "vvtlab DC °/V", "vvtlab poles rad/s",
                                     "DC difference", "virtual dyno linearization DC °/V")]
@@ -1086,7 +1116,6 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                      f"{did:.1f}", _poles_text(_s_poles(models[key])), _pct(did, dth),
                      f"{float(np.real(control.dcgain(truth[key]))):.1f}"))
         ok.append(abs(did / dth - 1) <= 0.15)
-    dcs = [float(dc_gain(models[k]).item()) for k in sorted(models)]
     f_plot = np.logspace(-2, np.log10(20.0), 150)
     curves: dict[str, Any] = {}
     for key, m in models.items():
@@ -1104,7 +1133,7 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
 
     figs = _fig(ctx, "table3-9_dyno_bode.png", draw)
     hold = all(ok)
-    out = [ItemResult(
+    return [ItemResult(
         "table3-8-3-9",
         thesis="Table 3-9 DC 26.5 / 33.4 / 25.8 / 37.0 °/V (intake 1200, exhaust 1200, "
                "intake 1500, exhaust 1500; subscripts, a slip)",
@@ -1128,8 +1157,12 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
             "(hysteresis and dead band of the spool); the thesis notes the same direction "
             "(§3.8.3: its nominal model's DC gain is smaller than the real system's)."),
         table=tuple(rows), figures=figs)]
-    del dcs
-    # ---------------- (3.35): the average model
+
+
+@reproduction_item("eq3.35")
+def item_eq3_35(ctx: ItemContext) -> Sequence[ItemResult]:
+    """(3.35): the nominal dyno model vs the mean of vvtlab's four models."""
+    models, _ = _dyno_models(ctx.seed)
     nums, dens = [], []
     for m in models.values():
         c = d2c(m)
@@ -1166,7 +1199,7 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
                for w, x in (("thesis", EQ_3_35[i][j]),
                             ("mean of printed Table 3-9", (th_num, th_den)[i][j]),
                             ("vvtlab", (num_mean, den_mean)[i][j]))}}
-    out.append(ItemResult(
+    return [ItemResult(
         "eq3.35",
         thesis="(3.35) (0.003585 s² - 21.69 s + 900.4)/(s² + 6.928 s + 31.68), DC 28.4 °/V",
         vvtlab=f"mean of vvtlab's models: DC {dc_mean:.1f} °/V, denominator s² + "
@@ -1180,16 +1213,15 @@ def _dyno_identification(ctx: ItemContext) -> Sequence[ItemResult]:
             "nominal second-order model with this DC gain and bandwidth (DC and natural "
             "frequency within 15 %) represents both phasers at both speeds: "
             + ("holds." if h335 else "does not hold (see table).")),
-        table=tuple(rows2)))
-    return out
+        table=tuple(rows2))]
 
 
 # ----------------------------------------------------------------------------- dyno steps
 
 
 
-@_items("table3-10-3-11")
-def _dyno_steps(ctx: ItemContext) -> Sequence[ItemResult]:
+@reproduction_item("table3-10-3-11")
+def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
     k_pi = control.ss(thesis_baseline("3.36"))
     k_occ = control.ss(_thesis_design("3.40").controller)
     dur = _STEP_DURATION
