@@ -129,14 +129,14 @@ def test_items_sharing_a_failing_experiment_each_report_the_error(monkeypatch, t
     # the three bench-identification items share the PRBS runs; if they raise, every one
     # of them is reported (verdict differs with the error), the others are not hidden
     from vvtlab.experiments import _reproduce as rp
-    from vvtlab.experiments._items import chapter3
+    from vvtlab.experiments._items.chapter3 import bench_identification
 
     def boom(*args, **kwargs):
         raise ValueError("simulated failure")
 
     bench = ("table3-2-3-3", "fig3-19", "eq3.27")
     rp._load_items()
-    monkeypatch.setattr(chapter3, "_bench_prbs", boom)
+    monkeypatch.setattr(bench_identification, "_bench_prbs", boom)
     monkeypatch.setattr(rp, "_REGISTRY", {i: rp._REGISTRY[i] for i in bench})
     res = reproduce("chapter3", tmp_path, figures=False)
     by_id = {r.id: r for r in res.items}

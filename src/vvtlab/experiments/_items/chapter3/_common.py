@@ -1,0 +1,193 @@
+"""Helpers shared by the chapter 3 items: formatting, poles, figures, printed-coefficient
+comparison, the step-test reference."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import control
+import numpy as np
+from numpy.typing import NDArray
+
+from vvtlab.design import (
+    OCCDesign,
+    thesis_occ,
+)
+from vvtlab.experiments._checklist import ItemContext, compared
+from vvtlab.experiments._tf import half_ulp, tf_coefficients
+from vvtlab.identification import (
+    remove_mode,
+)
+from vvtlab.signals import steps
+
+DT = 0.005
+_F = NDArray[np.float64]
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def _fmt(x: float | None, digits: int = 4, missing: str = "n/a") -> str:
+    return f"{x:.{digits}g}" if x is not None and np.isfinite(x) else missing
+
+
+#: How a table shows a step that never entered and stayed in the ±1 °CA band.
+_UNSETTLED = "not settled"
+
+
+def _num(x: float | None) -> float:
+    """A metric as a number for ``ItemResult.values``: NaN where it was not measured."""
+    return float("nan") if x is None else float(x)
+
+
+def _step_values(where: str, names: Sequence[str], reps: Sequence[Any],
+                 printed: Mapping[str, float]) -> dict[str, float]:
+    """``values`` of one step-test row: ``"<metric> <controller> <where>"`` with the printed
+    number (``printed["<metric> <controller>"]``, where there is one) beside vvtlab's."""
+    out: dict[str, float] = {}
+    for name, rep in zip(names, reps, strict=True):
+        for metric, got in (("overshoot", rep.overshoot), ("settling", rep.settling_time),
+                            ("rise", rep.rise_time)):
+            key = f"{metric} {name} {where}"
+            out[f"{key}.vvtlab"] = _num(got)
+            if f"{metric} {name}" in printed:
+                out[f"{key}.thesis"] = printed[f"{metric} {name}"]
+    return out
+
+
+def _ratio(a: float | None, b: float | None) -> float:
+    """``a / b``, NaN when either is missing (a step that never reached 90 %)."""
+    return float("nan") if a is None or b is None or b == 0 else a / b
+
+
+def _pct(a: float, b: float) -> str:
+    return f"{100.0 * (a / b - 1.0):+.1f} %" if b != 0 and np.isfinite(a) else "n/a"
+
+
+def _fig(ctx: ItemContext, name: str, draw: Callable[[Any], Any]) -> tuple[str, ...]:
+    """Draw one figure into ``ctx.out_dir/figures/name`` if figures are wanted."""
+    if not ctx.figures:
+        return ()
+    (ctx.out_dir / "figures").mkdir(parents=True, exist_ok=True)
+    draw(ctx.out_dir / "figures" / name)
+    return (f"figures/{name}",)
+
+
+def _s_poles(model: control.StateSpace) -> NDArray[np.complex128]:
+    """Poles in the s-plane (discrete poles mapped by log(z)/dt), sorted by |s|."""
+    p = np.asarray(model.poles(), dtype=complex)
+    if model.dt not in (0, None):
+        p = np.log(p) / float(model.dt)
+    return p[np.argsort(np.abs(p))]
+
+
+def _poles_text(p: Any) -> str:
+    """Poles as text; a conjugate pair as ``a±bj``.  A discrete pole on the negative real
+    axis maps to ``log|z|/dt + j pi/dt`` (no conjugate) and is shown as ``a+bj``."""
+    zs = np.asarray(p, dtype=complex).reshape(-1)
+    out = []
+    for z in zs:
+        tol = 1e-6 * max(1.0, abs(z))
+        if abs(z.imag) < tol:
+            out.append(f"{z.real:.3g}")
+        elif z.imag > 0:
+            paired = bool(np.any(np.abs(zs - np.conj(z)) < 1e-6 * max(1.0, abs(z))))
+            out.append(f"{z.real:.3g}{'±' if paired else '+'}{z.imag:.3g}j")
+    return ", ".join(out)
+
+
+def _dominant(model: control.StateSpace, n: int, *, f_min: float = 5.0) -> control.StateSpace:
+    """Drop modes faster than ``f_min`` Hz (pole and nearest zero, :func:`remove_mode`, DC
+    kept), fastest first, until ``n`` states remain: the engine-cycle / sampling modes of
+    Table 3-3 (the bench's own dynamics are below 3 Hz)."""
+    g = model
+    while g.nstates > n:
+        ps = _s_poles(g)
+        f_hz = float(np.abs(ps[-1])) / (2 * np.pi)
+        if f_hz < f_min:
+            break
+        g = remove_mode(g, f_hz)
+    return g
+
+
+@dataclass(frozen=True)
+class _CoefCheck:
+    rows: list[tuple[str, ...]]
+    ok: bool
+    worst_pct: float
+    n_printed_precision: int
+    values: dict[str, float]
+
+
+def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
+                     den_printed: Sequence[str], *, sign: int, label: str) -> _CoefCheck:
+    """Each printed coefficient vs vvtlab's: match if within 0.5 % (design issue's
+    tolerance) or, for coefficients printed with fewer digits, within half a unit of the
+    last printed digit."""
+    num, den = tf_coefficients(k)
+    num = sign * num
+    rows: list[tuple[str, ...]] = []
+    ok = num.size == len(num_printed) and den.size == len(den_printed)
+    worst = 0.0
+    n_ulp = 0
+    values: dict[str, float] = {}
+    scale = float(np.abs(den).max())
+    pairs = [(f"num s^{len(num_printed) - 1 - i}", g, p)
+             for i, (g, p) in enumerate(zip(num, num_printed, strict=False))]
+    pairs += [(f"den s^{len(den_printed) - 1 - i}", g, p)
+              for i, (g, p) in enumerate(zip(den, den_printed, strict=False))]
+    for name, got, printed in pairs:
+        ref = float(printed)
+        if ref == 0.0:
+            good = abs(got) <= 1e-9 * scale
+            values.update(compared(f"{label} {name}", ref, got, 1e-9 * scale))
+            rows.append((label, name, printed, f"{got:.4g}", "exact 0" if good else "≠ 0",
+                         "match" if good else "differs"))
+            ok &= good
+            continue
+        err = abs(got - ref)
+        rel = 100.0 * err / abs(ref)
+        values.update(compared(f"{label} {name}", ref, got,
+                               max(0.005 * abs(ref), half_ulp(printed) * (1 + 1e-9))))
+        if err <= 0.005 * abs(ref):
+            verdict = "match"
+        elif err <= half_ulp(printed) * (1 + 1e-9):
+            verdict = "match (printed precision)"
+            n_ulp += 1
+        else:
+            verdict = "differs"
+            ok = False
+        worst = max(worst, rel)
+        rows.append((label, name, printed, f"{got:.5g}", f"{rel:.2f} %", verdict))
+    return _CoefCheck(rows=rows, ok=bool(ok), worst_pct=worst, n_printed_precision=n_ulp,
+                      values=values)
+
+
+@functools.cache
+def _thesis_design(eq: str) -> OCCDesign:
+    """:func:`thesis_occ` once per process (the items share the printed designs)."""
+    return thesis_occ(eq)
+
+
+def _step_linear(G: control.StateSpace, K: control.StateSpace, t: _F) -> _F:
+    T = control.feedback(G * K, 1)
+    return np.asarray(np.squeeze(control.step_response(T, t).outputs), dtype=float)
+
+
+
+
+
+
+#: The operating points of Tables 3-4, 3-6, 3-7.
+_SPEEDS = (900.0, 1200.0, 1500.0, 1800.0)
+_PRESSURES = (45.0, 60.0)
+
+
+def _step_reference(t: _F, low: float, high: float) -> _F:
+    """Two advance and two retard steps, 4 s each, after 2 s at ``low``."""
+    return steps(t, [low, high, low, high, low], [2.0, 6.0, 10.0, 14.0])
+
+
+_STEP_DURATION = 18.0

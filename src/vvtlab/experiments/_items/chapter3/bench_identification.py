@@ -1,0 +1,418 @@
+"""Items table3-2-3-3, fig3-19, eq3.27: the hydraulic bench identification, its model
+family and the nominal model (3.27)."""
+
+from __future__ import annotations
+
+import functools
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import control
+import numpy as np
+
+from vvtlab._thesis_data import (
+    EQ_3_27,
+    TABLE_3_3,
+)
+from vvtlab.design import (
+    lpv_plant,
+)
+from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
+from vvtlab.experiments._items.chapter3._common import (
+    _F,
+    _PRESSURES,
+    DT,
+    _dominant,
+    _fig,
+    _fmt,
+    _pct,
+    _poles_text,
+    _s_poles,
+)
+from vvtlab.experiments._tf import tf_coefficients
+from vvtlab.identification import (
+    Identification,
+    d2c,
+    dc_gain,
+    frequency_response,
+    identify,
+)
+from vvtlab.metrics import step_metrics
+from vvtlab.plants import HydraulicBench, LinearPlant
+from vvtlab.signals import inverse_prbs, square_wave, time_grid
+from vvtlab.simulation import SimulationResult, simulate
+
+# ----------------------------------------------------------------------------- bench ID
+
+
+@dataclass(frozen=True)
+class _BenchID:
+    rpm: float
+    psi: float
+    prbs_order: int
+    q: int
+    ident: Identification          # the identification at the full (closed-loop) order
+    second: control.StateSpace     # the 2nd-order open-loop model (discrete, 5 ms)
+    linear_dc: tuple[float, float]  # same experiment on the linearization: DC without /
+                                    # with 1 degCA quantization
+    true: control.TransferFunction  # the bench's small-signal model (no sampling delay)
+    sim: SimulationResult
+    r: _F
+
+
+@functools.cache
+def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *,
+                center: float = -14.0, amp: float = 12.0, kp: float = 0.1,
+                linear_check: bool = True) -> _BenchID:
+    """Thesis §3.6.1: closed-loop PRBS experiment with P = 0.1 V/° about -14 °CA."""
+    r = inverse_prbs(n, amplitude=amp, periods=4)
+    bench = HydraulicBench(rpm=rpm, oil_psi=psi)
+    bias = bench.null_duty(center)
+    res = simulate(bench, kp, r + center, duration=r.size * DT, rpm=rpm,
+                   bias=bias, seed=seed, initial_phase=center)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT, markov=q,
+                       order=order, setup="controller", controller=kp, prbs_order=n)
+        second = _dominant(idr.model, 2)
+        lin_dc: tuple[float, float] = (float("nan"), float("nan"))
+        if linear_check:
+            g_lin = control.ss(bench.small_signal_model())
+            vals = []
+            for quant in (0.0, 1.0):
+                rl = simulate(LinearPlant(g_lin), kp, r, duration=r.size * DT, rpm=rpm,
+                              seed=seed, quantization=quant)
+                il = identify(r, rl.event_measured, output_times=rl.event_times, dt=DT,
+                              markov=q, order=order, setup="controller", controller=kp,
+                              prbs_order=n)
+                vals.append(float(dc_gain(_dominant(il.model, 2)).item()))
+            lin_dc = (vals[0], vals[1])
+    return _BenchID(rpm=rpm, psi=psi, prbs_order=n, q=q, ident=idr, second=second,
+                    linear_dc=lin_dc, true=bench.small_signal_model(), sim=res, r=r)
+
+
+def _validation_steps(b: _BenchID, seed: int
+                      ) -> tuple[dict[str, Any], dict[str, _F], _F]:
+    """Fig. 3-17/3-18: P = 0.1 closed-loop 12° steps, bench vs identified model; metrics,
+    normalized responses (by the 12° step) and the normalized reference."""
+    kp, lo, hi = 0.1, -14.0, -2.0
+    dur = 8.0
+    t = time_grid(dur, DT)
+    ref = square_wave(t, lo, hi, 4.0, delay=0.5)
+    bench = HydraulicBench(rpm=b.rpm, oil_psi=b.psi)
+    bias = bench.null_duty(0.5 * (lo + hi))
+    rb = simulate(bench, kp, ref, duration=dur, rpm=b.rpm, bias=bias,
+                  seed=seed, initial_phase=lo)
+    # the identified model in the same loop (deviation from lo; linear -> no bias needed)
+    rm = simulate(LinearPlant(b.second), kp, ref - lo, duration=dur, rpm=b.rpm, seed=seed,
+                  quantization=0.0)
+    out: dict[str, Any] = {}
+    for name, y in (("bench", rb.measured - lo), ("model", rm.measured)):
+        # a P loop keeps a steady-state error: gain and rise refer to where each response
+        # ended (final="response"), the comparison is of the two shapes
+        rep = step_metrics(t, y, ref - lo, final="response")
+        adv, ret = rep.advance, rep.retard
+        out[f"{name}_adv_gain"] = float(np.mean([abs(s.step) for s in rep.steps
+                                                 if s.direction == "advance"])) / (hi - lo)
+        out[f"{name}_ret_gain"] = float(np.mean([abs(s.step) for s in rep.steps
+                                                 if s.direction == "retard"])) / (hi - lo)
+        out[f"{name}_adv_rise"] = adv.rise_time
+        out[f"{name}_ret_rise"] = ret.rise_time
+    curves = {"bench": (rb.measured - lo) / (hi - lo), "model": rm.measured / (hi - lo)}
+    return out, curves, (ref - lo) / (hi - lo)
+
+
+def _table3_2_runs(seed: int) -> tuple[_BenchID, _BenchID]:
+    """Table 3-2 settings: order 13, 60 psi; 1000 rpm q = 90, 1500 rpm q = 60."""
+    return (_bench_prbs(1000.0, 60.0, 13, 90, 4, seed),
+            _bench_prbs(1500.0, 60.0, 13, 60, 4, seed))
+
+
+def _family(seed: int) -> dict[tuple[float, float], _BenchID]:
+    """Fig. 3-19: the Table 3-2 runs and four more over speed and oil pressure."""
+    b1000, b1500 = _table3_2_runs(seed)
+    family: dict[tuple[float, float], _BenchID] = {(1000.0, 60.0): b1000, (1500.0, 60.0): b1500}
+    for rpm, psi in ((1000.0, 45.0), (1200.0, 45.0), (1500.0, 45.0), (1200.0, 60.0)):
+        family[(rpm, psi)] = _bench_prbs(rpm, psi, 11, 60, 3, seed, linear_check=False)
+    return family
+
+
+def _table3_3_figures(ctx: ItemContext, b1000: _BenchID, b1500: _BenchID,
+                      val_curves: dict[str, _F], vref: _F) -> tuple[str, ...]:
+    """Figures of item table3-2-3-3: order selection, Bode, validation steps."""
+    sv = {"1000 rpm": b1000.ident.singular_values, "1500 rpm": b1500.ident.singular_values}
+
+    def draw_sv(path: Any) -> None:
+        from vvtlab.plotting._chapter3 import plot_order_selection
+
+        plot_order_selection(sv, path=path, title="Order selection (Fig. 3-13): data-matrix "
+                             "eigenvalues, bench 60 psi")
+
+    f_plot = np.logspace(-2, np.log10(40.0), 200)
+    bode: dict[str, Any] = {}
+    for b, key in ((b1000, "1000 rpm"), (b1500, "1500 rpm")):
+        bode[f"bench linearization {key}"] = frequency_response(b.true, f_plot)[:, 0, 0]
+        bode[f"vvtlab 2nd order {key}"] = frequency_response(b.second, f_plot)[:, 0, 0]
+        num, den = TABLE_3_3[f"{key} 4th"]
+        bode[f"thesis 4th order {key}"] = frequency_response(
+            control.tf(list(num), list(den)), f_plot)[:, 0, 0]
+
+    def draw_bode(path: Any) -> None:
+        from vvtlab.plotting._chapter3 import plot_bode_curves
+
+        plot_bode_curves(f_plot, bode, path=path,
+                         title="Bench open-loop plants, 60 psi (Fig. 3-14/3-16)",
+                         styles={k: "--" for k in bode if k.startswith("thesis")})
+
+    def draw_val(path: Any) -> None:
+        from vvtlab.plotting._chapter3 import plot_step_curves
+
+        plot_step_curves(time_grid(8.0, DT), val_curves, path=path, reference=vref,
+                         title="P = 0.1 closed-loop 12° steps, 60 psi (Fig. 3-17/3-18)",
+                         ylabel="normalized phase")
+
+    return (_fig(ctx, "table3-3_order_selection.png", draw_sv)
+            + _fig(ctx, "table3-3_bode.png", draw_bode)
+            + _fig(ctx, "table3-3_validation_steps.png", draw_val))
+
+
+def _table3_3_explanation(holds: Sequence[bool], lin_oks: Sequence[bool],
+                          eng_modes: Sequence[bool]) -> str:
+    return (
+        "Table 3-2 settings (PRBS order 13, 12 °CA about -14 °CA, P = 0.1 V/°, 60 psi, q = 90 "
+        "at 1000 rpm and 60 at 1500 rpm; 4 periods, 1 discarded: at 30 ms output sampling "
+        "every residue of the 8191-period needs 6 periods of m) on the virtual bench, whose "
+        "small-signal model is calibrated to Table 3-3 - so the thesis's models are the "
+        "bench's truth here. The same experiment on the bench's linearization without "
+        "quantization recovers its DC gain "
+        + ("within 2 % (the method matches). " if all(lin_oks) else
+           "only outside 2 % at some speed (see table). ")
+        + "The identified DC gains of the virtual bench come out lower for two reasons the "
+        "table separates: the 1 °CA quantization (periodic with the PRBS in a deterministic "
+        "loop, so it is not averaged out, and the closed-to-open-loop step (3.2) amplifies "
+        "a closed-loop DC error by 1/(1 - H1(0)) ≈ 4.5), and the spool hysteresis and dead "
+        "band, which reduce the effective small-signal gain of a ±1.2 V excitation. The "
+        "thesis's validation conclusion (Fig. 3-17/3-18: closed-loop P = 0.1 12° steps of "
+        "the identified model and the bench end at nearly the same level) "
+        + ("holds: normalized step sizes agree within 10 % in both directions. "
+           if all(holds) else "does not hold within 10 % at every speed (see table). ")
+        + "The 2nd-order models come from the full-order fit by dropping its fastest "
+        "mode(s) (a pole near z = -1, the Nyquist mode of the 4-6 tick hold of the slow "
+        "output) with remove_mode, as the thesis removed the engine-cycle pair. "
+        + ("vvtlab's full-order fits show no engine-cycle mode: the virtual bench's cam "
+           "torque is an additive disturbance uncorrelated with the PRBS, so the periodic "
+           "cross-correlation averages it out; the thesis's 8.3/12.5 Hz modes are not "
+           "reproduced." if not any(eng_modes) else
+           "vvtlab's full-order fit has a mode near the engine-cycle frequency."))
+
+
+@reproduction_item("table3-2-3-3")
+def item_table3_2_3_3(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Tables 3-2/3-3: the bench identification at 60 psi, 1000 and 1500 rpm."""
+    b1000, b1500 = _table3_2_runs(ctx.seed)
+    rows: list[tuple[str, ...]] = [("condition", "thesis model (Table 3-3)", "thesis DC °/V",
+                                    "thesis poles rad/s", "vvtlab DC °/V", "vvtlab poles rad/s",
+                                    "bench linearization DC °/V",
+                                    "same experiment on the linearization: DC °/V without / "
+                                    "with 1 °CA quantization")]
+    holds: list[bool] = []
+    lin_oks: list[bool] = []
+    val_rows: list[tuple[str, ...]] = []
+    val_curves: dict[str, _F] = {}
+    vref = np.zeros(1)
+    values: dict[str, float] = {}
+    for b, key in ((b1000, "1000 rpm"), (b1500, "1500 rpm")):
+        num, den = TABLE_3_3[f"{key} 2nd"]
+        g_th = control.tf(list(num), list(den))
+        dc_th = float(np.real(control.dcgain(g_th)))
+        dc_id = float(dc_gain(b.second).item())
+        dc_true = float(np.real(control.dcgain(b.true)))
+        values.update(compared(f"DC gain 2nd order {key}", dc_th, dc_id))
+        values[f"DC gain {key}.linearization"] = dc_true
+        values[f"DC gain {key}.linearization identified"] = b.linear_dc[0]
+        values[f"DC gain {key}.linearization identified, quantized"] = b.linear_dc[1]
+        rows.append((f"{key}, 60 psi, 2nd order", f"({num[2]:g})/(s²+{den[1]:g}s+{den[2]:g})",
+                     f"{dc_th:.1f}", _poles_text(np.sort_complex(g_th.poles())),
+                     f"{dc_id:.1f}", _poles_text(_s_poles(b.second)), f"{dc_true:.1f}",
+                     f"{b.linear_dc[0]:.1f} / {b.linear_dc[1]:.1f}"))
+        n4, d4 = TABLE_3_3[f"{key} 4th"]
+        g4 = control.tf(list(n4), list(d4))
+        p4 = np.sort_complex(g4.poles())
+        rows.append((f"{key}, 60 psi, full order {b.ident.order} (closed loop)",
+                     "4th order (Table 3-3)", f"{float(np.real(control.dcgain(g4))):.1f}",
+                     _poles_text(p4), f"{float(dc_gain(b.ident.model).item()):.1f}",
+                     _poles_text(_s_poles(b.ident.model)), "", ""))
+        v, vc, vref = _validation_steps(b, ctx.seed)
+        values.update({f"validation {k.replace('_', ' ')} {key}": (np.nan if x is None else x)
+                       for k, x in v.items()})
+        val_curves[f"bench {key}"] = vc["bench"]
+        val_curves[f"identified model {key}"] = vc["model"]
+        val_rows.append((key, f"{v['bench_adv_gain']:.3f} / {v['model_adv_gain']:.3f}",
+                         f"{v['bench_ret_gain']:.3f} / {v['model_ret_gain']:.3f}",
+                         f"{_fmt(v['bench_adv_rise'], 2)} / {_fmt(v['model_adv_rise'], 2)}",
+                         f"{_fmt(v['bench_ret_rise'], 2)} / {_fmt(v['model_ret_rise'], 2)}"))
+        gain_close = (abs(v["model_adv_gain"] / v["bench_adv_gain"] - 1) <= 0.1
+                      and abs(v["model_ret_gain"] / v["bench_ret_gain"] - 1) <= 0.1)
+        lin_ok = abs(b.linear_dc[0] / dc_true - 1) <= 0.02
+        holds.append(gain_close and lin_ok)
+        lin_oks.append(lin_ok)
+    rows.append(("", "", "", "", "", "", "", ""))
+    rows.append(("Fig. 3-17/3-18 validation", "P = 0.1, 12° steps: bench / identified model",
+                 "advance: normalized step", "retard: normalized step",
+                 "advance rise (s)", "retard rise (s)", "", ""))
+    for vr in val_rows:
+        rows.append((vr[0], "", vr[1], vr[2], vr[3], vr[4], "", ""))
+    rows.append(("order selection (Fig. 3-13)",
+                 "thesis, 1500 rpm: largest gap after state 1, order 4 chosen",
+                 "vvtlab largest-gap order 1000 / 1500 rpm",
+                 f"{b1000.ident.suggested_order} / {b1500.ident.suggested_order}",
+                 "", "", "", ""))
+    figs = _table3_3_figures(ctx, b1000, b1500, val_curves, vref)
+    eng_modes = []
+    for b in (b1000, b1500):
+        fc = b.rpm / 120.0
+        fs = np.abs(_s_poles(b.ident.model)) / (2 * np.pi)
+        eng_modes.append(bool(np.any(np.abs(fs / fc - 1) < 0.2)))
+    dcs = [float(dc_gain(b.second).item()) for b in (b1000, b1500)]
+    values.update({"suggested order 1000 rpm": b1000.ident.suggested_order,
+                   "suggested order 1500 rpm": b1500.ident.suggested_order,
+                   "full-order fits with an engine-cycle mode": sum(eng_modes)})
+    return [ItemResult(
+        "table3-2-3-3",
+        thesis="Table 3-3 2nd-order DC 35.5 °/V (1000 rpm), 45.4 °/V (1500 rpm); 4th-order fits "
+               "carry an engine-cycle mode (8.3/12.5 Hz)",
+        vvtlab=f"2nd-order DC {dcs[0]:.1f} / {dcs[1]:.1f} °/V from the virtual bench; the same "
+               f"experiment on its linearization {b1000.linear_dc[0]:.1f} / "
+               f"{b1500.linear_dc[0]:.1f} °/V; "
+               + ("no engine-cycle mode in the full-order fits" if not any(eng_modes) else
+                  "an engine-cycle mode in the full-order fit"),
+        verdict="holds" if all(holds) else "differs", values=values,
+        explanation=_table3_3_explanation(holds, lin_oks, eng_modes),
+        table=tuple(rows), figures=figs)]
+
+
+@reproduction_item("fig3-19")
+def item_fig3_19(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Fig. 3-19: the identified model family over speed and oil pressure."""
+    family = _family(ctx.seed)
+    frows: list[tuple[str, ...]] = [("rpm", "psi", "PRBS order", "bench linearization DC °/V",
+                                     "vvtlab DC °/V", "difference", "vvtlab poles rad/s",
+                                     "LPV (3.34)/Table 3-5 DC °/V")]
+    fvalues: dict[str, float] = {}
+    for (rpm, psi), b in sorted(family.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        dct = float(np.real(control.dcgain(b.true)))
+        dci = float(dc_gain(b.second).item())
+        dclpv = float(np.real(control.dcgain(lpv_plant(rpm, psi))))
+        point = f"{rpm:g} rpm {psi:g} psi"
+        fvalues.update({f"DC gain {point}.vvtlab": dci, f"DC gain {point}.linearization": dct,
+                        f"DC gain {point}.LPV (3.34)": dclpv,
+                        f"slowest pole rad/s {point}": float(np.min(np.abs(_s_poles(b.second))))})
+        frows.append((f"{rpm:g}", f"{psi:g}", str(b.prbs_order), f"{dct:.1f}", f"{dci:.1f}",
+                      _pct(dci, dct), _poles_text(_s_poles(b.second)), f"{dclpv:.1f}"))
+    ranks = [float(dc_gain(family[(r, 60.0)].second).item())
+             > float(dc_gain(family[(r, 45.0)].second).item()) for r in (1000.0, 1200.0, 1500.0)]
+    dom = {k: float(np.min(np.abs(_s_poles(b.second)))) for k, b in family.items()}
+    fam_holds = all(ranks)
+    f_plot2 = np.logspace(-2, np.log10(20.0), 150)
+    fcurves = {f"{rpm:g} rpm {psi:g} psi": frequency_response(b.second, f_plot2)[:, 0, 0]
+               for (rpm, psi), b in sorted(family.items())}
+
+    def draw_family(path: Any) -> None:
+        from vvtlab.plotting._chapter3 import plot_bode_curves
+
+        plot_bode_curves(f_plot2, fcurves, path=path,
+                         title="Identified model family (Fig. 3-19), virtual bench")
+
+    ffigs = _fig(ctx, "fig3-19_family.png", draw_family)
+    return [ItemResult(
+        "fig3-19",
+        thesis="a family of 2nd-order models over speed and oil pressure; poles close, the "
+               "gain set mainly by pressure (Fig. 3-19, §3.7)",
+        vvtlab=f"{len(family)} identified models; DC 60 psi > 45 psi at {sum(ranks)}/3 speeds; "
+               f"slowest pole {min(dom.values()):.2f}..{max(dom.values()):.2f} rad/s",
+        verdict="holds" if fam_holds else "differs",
+        values={**fvalues, "speeds with DC 60 psi > 45 psi": sum(ranks)},
+        explanation=(
+            "Closed-loop PRBS identification (order 11 at the extra points to keep the run "
+            "short, order 13 at the Table 3-2 points) at 1000/1200/1500 rpm × 45/60 psi, the "
+            "speeds whose 4-per-cycle output period is a whole number of 5 ms ticks (900 and "
+            "1800 rpm would need the slower general estimator). The thesis's conclusion - a "
+            "family whose gain rises with oil pressure while the slow dynamics stay similar - "
+            + ("holds." if fam_holds else "does not hold at every speed (see table).")
+            + " As for Table 3-3, the identified DC gains sit below the bench's linearization "
+            "by the hysteresis/dead-band loss."),
+        table=tuple(frows), figures=ffigs)]
+
+
+@reproduction_item("eq3.27")
+def item_eq3_27(ctx: ItemContext) -> Sequence[ItemResult]:
+    """(3.27): the nominal (45 psi) model vs the mean of vvtlab's 45 psi family."""
+    family = _family(ctx.seed)
+    g327 = control.tf(list(EQ_3_27[0]), list(EQ_3_27[1]))
+    dc327 = float(np.real(control.dcgain(g327)))
+    p327 = np.sort_complex(g327.poles())
+    p327 = p327[np.abs(p327) < 1e3]
+    m45 = [family[(r, 45.0)].second for r in (1000.0, 1200.0, 1500.0)]
+    dcs45 = np.array([float(dc_gain(g).item()) for g in m45])
+    cont = [d2c(g) for g in m45]
+    nums, dens = zip(*(tf_coefficients(c) for c in cont), strict=True)
+    den_mean = np.mean(np.array([d[-3:] for d in dens]), axis=0)
+    num_mean = np.mean(np.array([np.pad(nm, (3 - min(nm.size, 3), 0))[-3:] for nm in nums]),
+                       axis=0)
+    g_mean = control.tf(list(num_mean), list(den_mean))
+    dc_mean = float(np.real(control.dcgain(g_mean)))
+    p_mean = np.sort_complex(np.roots(den_mean))
+    wn327, wnm = float(np.sqrt(EQ_3_27[1][2])), float(np.sqrt(den_mean[2]))
+    nrows = [("quantity", "thesis (3.27)", "vvtlab: mean of the 45 psi family", "difference"),
+             ("DC gain °/V", f"{dc327:.2f}", f"{dc_mean:.2f}", _pct(dc_mean, dc327)),
+             ("denominator s^1", f"{EQ_3_27[1][1]:g}", f"{den_mean[1]:.3f}",
+              _pct(den_mean[1], EQ_3_27[1][1])),
+             ("denominator s^0", f"{EQ_3_27[1][2]:g}", f"{den_mean[2]:.3f}",
+              _pct(den_mean[2], EQ_3_27[1][2])),
+             ("poles rad/s", _poles_text(p327), _poles_text(p_mean), ""),
+             ("natural frequency rad/s", f"{wn327:.3f}", f"{wnm:.3f}", _pct(wnm, wn327)),
+             ("zeros rad/s (lumped sampling delay)", _poles_text(np.roots(EQ_3_27[0])),
+              _poles_text(np.roots(num_mean) if abs(num_mean[0]) > 0 else np.roots(num_mean[1:])),
+              "right-half-plane zero(s) in both" if bool(np.any(np.roots(num_mean).real > 0))
+              and bool(np.any(np.roots(EQ_3_27[0]).real > 0)) else ""),
+             ("45 psi family DC range °/V", "", f"{dcs45.min():.1f}..{dcs45.max():.1f}", ""),
+             ("bench linearization at 45 psi", "(3.27) is its calibration",
+              f"DC {float(np.real(control.dcgain(family[(1000.0, 45.0)].true))):.1f} °/V", "")]
+    nom_holds = abs(dc_mean / dc327 - 1) <= 0.15 and abs(wnm / wn327 - 1) <= 0.15
+    gap = {p: 100.0 * float(np.mean([float(dc_gain(b.second).item())
+                                     / float(np.real(control.dcgain(b.true))) - 1.0
+                                     for (_, pp), b in family.items() if pp == p]))
+           for p in _PRESSURES}
+    v327 = {**compared("DC gain", dc327, dc_mean, 0.15 * dc327),
+            **compared("natural frequency rad/s", wn327, wnm, 0.15 * wn327),
+            **compared("den s^1", EQ_3_27[1][1], den_mean[1]),
+            **compared("den s^0", EQ_3_27[1][2], den_mean[2]),
+            "45 psi family DC min": float(dcs45.min()), "45 psi family DC max": float(dcs45.max()),
+            **{f"DC gap to linearization % {p:g} psi": g for p, g in gap.items()}}
+    return [ItemResult(
+        "eq3.27",
+        thesis="(3.27) 647.2/(s²+7.615s+20.67), DC 31.3 °/V (a 45 psi model, see below)",
+        vvtlab=f"mean identified 45 psi model DC {dc_mean:.1f} °/V, poles {_poles_text(p_mean)}",
+        verdict="holds" if nom_holds else "differs", values=v327,
+        explanation=(
+            "The thesis picked (3.27) from its family without saying how; its DC gain 31.3 °/V "
+            "places it at 45 psi ((3.34) with Table 3-5 gives ≈31 °/V at 45 psi), "
+            "where the virtual bench is calibrated to it. vvtlab averages the coefficients of "
+            "its identified 45 psi models (continuous, zoh d2c) as the thesis averaged for "
+            "(3.35). Criterion for the conclusion 'a second-order model with this DC gain and "
+            "bandwidth represents the 45 psi bench': DC gain and natural frequency within 15 %. "
+            + ("It holds; the DC gain is low by the quantization and hysteresis/dead-band loss "
+               "measured for Table 3-3." if nom_holds else
+               "It does not hold: the bandwidth (natural frequency) agrees, but the identified "
+               "DC gain of the virtual bench at 45 psi is low by more than 15 %. This is the "
+               "same identification loss that table3-2-3-3 separates at 60 psi (1 °CA "
+               "quantization amplified by the closed-to-open-loop step, plus the spool "
+               "hysteresis and dead band reducing the small-signal gain); against the bench's "
+               f"linearization it averages {gap[45.0]:+.1f} % at 45 psi and {gap[60.0]:+.1f} % "
+               "at 60 psi over the family. vvtlab reports the identified value rather than "
+               "correcting it.")),
+        table=tuple(nrows))]
+
+

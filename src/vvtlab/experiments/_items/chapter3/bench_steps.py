@@ -1,0 +1,305 @@
+"""Items table3-4, table3-6-3-7: PI, OCC and LPV step tests on the virtual bench."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import control
+import numpy as np
+
+from vvtlab._thesis_data import (
+    TABLE_3_4,
+    TABLE_3_6_7_OS,
+    TABLE_3_6_7_TR,
+)
+from vvtlab.design import (
+    THESIS_OCC,
+    GainScheduledController,
+    discretize,
+    lpv_plant,
+    occ,
+    thesis_baseline,
+)
+from vvtlab.experiments._checklist import ItemContext, ItemResult, reproduction_item
+from vvtlab.experiments._items.chapter3._common import (
+    _F,
+    _PRESSURES,
+    _SPEEDS,
+    _STEP_DURATION,
+    _UNSETTLED,
+    DT,
+    _fig,
+    _fmt,
+    _num,
+    _ratio,
+    _step_reference,
+    _step_values,
+    _thesis_design,
+)
+from vvtlab.identification import (
+    d2c,
+)
+from vvtlab.metrics import StepReport, step_metrics
+from vvtlab.plants import HydraulicBench
+from vvtlab.signals import time_grid
+from vvtlab.simulation import SimulationResult, simulate
+
+# ----------------------------------------------------------------------------- step tests
+
+
+
+
+
+
+def _bench_steps(controller: Any, rpm: float, psi: float, seed: int
+                 ) -> tuple[StepReport, SimulationResult, _F]:
+    """-20 <-> 0 °CA steps (§3.6.3); the command is offset by the bench's null duty at
+    mid travel (-10 °CA), so the loop starts at its operating point."""
+    t = time_grid(_STEP_DURATION, DT)
+    ref = _step_reference(t, -20.0, 0.0)
+    bench = HydraulicBench(rpm=rpm, oil_psi=psi)
+    res = simulate(bench, controller, ref, duration=_STEP_DURATION, rpm=rpm, seed=seed,
+                   initial_phase=-20.0, bias=bench.null_duty(-10.0))
+    return step_metrics(t, res.measured, ref, u=res.command), res, ref
+
+
+def _lpv_controller() -> tuple[GainScheduledController, dict[tuple[float, float], Any]]:
+    """LPV: the (3.33) multi-input OCC design repeated on the LPV family (3.34)/Table 3-5
+    at each grid point, Tustin at 5 ms, coefficients interpolated over (rpm, psi)."""
+    designs: dict[tuple[float, float], Any] = {}
+    ctrls: dict[tuple[float, float], control.StateSpace] = {}
+    s = THESIS_OCC["3.33"]
+    for rpm in (900.0, 1500.0, 1800.0):
+        for psi in _PRESSURES:
+            g = d2c(lpv_plant(rpm, psi, dt=DT))
+            d = occ(g, ybar=s.ybar, W=s.W, V=s.V, R=np.diag(s.R), integrator=s.integrator,
+                    tol=1e-6)
+            designs[(rpm, psi)] = d
+            ctrls[(rpm, psi)] = discretize(d.controller, DT)
+    return GainScheduledController((900.0, 1500.0, 1800.0), _PRESSURES, ctrls), designs
+
+
+@functools.cache
+def _step_runs(seed: int) -> tuple[dict[tuple[str, float, float], StepReport], dict[str, Any]]:
+    """PI (3.28), OCC (3.33) and LPV step tests at the eight operating points: the step
+    reports by (controller, psi, rpm) and the runs the figures show."""
+    k_pi = thesis_baseline("3.28")
+    k_occ = _thesis_design("3.33").controller
+    lpv, _ = _lpv_controller()
+    reps: dict[tuple[str, float, float], StepReport] = {}
+    shown: dict[str, Any] = {}
+    for psi in _PRESSURES:
+        for rpm in _SPEEDS:
+            for name, k in (("PI", k_pi), ("OCC", k_occ), ("LPV", lpv)):
+                if name == "LPV":
+                    lpv.schedule(rpm, psi)
+                rep, res, ref = _bench_steps(k, rpm, psi, seed)
+                reps[(name, psi, rpm)] = rep
+                if (rpm, psi) == (900.0, 45.0) and name != "LPV":
+                    shown[name] = res
+                    shown["ref"] = ref
+                if (rpm, psi) == (1200.0, 60.0):
+                    shown[f"lpv {name}"] = res
+    return reps, shown
+
+
+@reproduction_item("table3-4")
+def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Table 3-4: PI (3.28) vs OCC (3.33) on the virtual bench."""
+    reps, shown = _step_runs(ctx.seed)
+    rows: list[tuple[str, ...]] = [(
+        "psi", "rpm", "dir", "overshoot PI thesis/vvtlab (°CA)",
+        "overshoot OCC thesis/vvtlab (°CA)",
+        "settling PI thesis/vvtlab (s)", "settling OCC thesis/vvtlab (s)",
+        "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
+    n_less, n_rows, rise_similar = 0, 0, 0
+    v34: dict[str, float] = {}
+    for psi in _PRESSURES:
+        for rpm in _SPEEDS:
+            th = TABLE_3_4[(psi, rpm)]
+            for j, direction in enumerate(("advance", "retard")):
+                pi = getattr(reps[("PI", psi, rpm)], direction)
+                oc = getattr(reps[("OCC", psi, rpm)], direction)
+                o = 6 * j
+                v34.update(_step_values(
+                    f"{psi:g} psi {rpm:g} rpm {direction}", ("PI", "OCC"), (pi, oc),
+                    dict(zip(("overshoot PI", "overshoot OCC", "settling PI", "settling OCC",
+                              "rise PI", "rise OCC"), th[o:o + 6], strict=True))))
+                rows.append((f"{psi:g}", f"{rpm:g}", direction,
+                             f"{th[o]:g} / {pi.overshoot:.1f}",
+                             f"{th[o + 1]:g} / {oc.overshoot:.1f}",
+                             f"{th[o + 2]:g} / {_fmt(pi.settling_time, 3, _UNSETTLED)}",
+                             f"{th[o + 3]:g} / {_fmt(oc.settling_time, 3, _UNSETTLED)}",
+                             f"{th[o + 4]:g} / {_fmt(pi.rise_time, 2)}",
+                             f"{th[o + 5]:g} / {_fmt(oc.rise_time, 2)}"))
+                n_rows += 1
+                n_less += int(oc.overshoot < pi.overshoot)
+                ratio = _ratio(oc.rise_time, pi.rise_time)
+                rise_similar += int(np.isfinite(ratio) and 0.6 <= ratio <= 1.6)
+    sh = shown
+
+    def draw34(path: Any) -> None:
+        from vvtlab.plotting._chapter3 import plot_step_curves
+
+        plot_step_curves(sh["PI"].time, {"PI (3.28)": sh["PI"].measured,
+                                         "OCC (3.33)": sh["OCC"].measured},
+                         path=path, reference=sh["ref"],
+                         commands={"PI (3.28)": sh["PI"].command,
+                                   "OCC (3.33)": sh["OCC"].command},
+                         title="Virtual bench, 900 rpm, 45 psi (Fig. 3-23/3-24)")
+
+    figs34 = _fig(ctx, "table3-4_900rpm_45psi.png", draw34)
+    holds34 = n_less == n_rows and rise_similar == n_rows
+    th_less = sum(int(v[1] < v[0]) + int(v[7] < v[6]) for v in TABLE_3_4.values())
+    th_ratio = [v[o + 5] / v[o + 4] for v in TABLE_3_4.values() for o in (0, 6)]
+    part2 = (f"the OCC rise time is within 0.6-1.6× the PI's (the thesis's own ratios span "
+             f"{min(th_ratio):.2f}-{max(th_ratio):.2f}) in {rise_similar}/{n_rows} rows")
+    return [ItemResult(
+        "table3-4",
+        thesis=f"OCC overshoot < PI in {th_less}/16 rows (3-4° vs 3-7°), almost identical "
+               "rise (0.14-0.39 s) and settling (≈2 s)",
+        vvtlab=f"OCC overshoot < PI in {n_less}/{n_rows} rows; OCC rise within 0.6-1.6× PI's "
+               f"in {rise_similar}/{n_rows}",
+        verdict="holds" if holds34 else "differs",
+        values={**v34, "rows": n_rows, "rows OCC overshoot < PI.vvtlab": n_less,
+                "rows OCC overshoot < PI.thesis": th_less,
+                "rows OCC rise within 0.6-1.6x PI": rise_similar},
+        explanation=(
+            "PI (3.28) vs multi-input OCC (3.33), both Tustin at 5 ms, on the virtual bench at "
+            "the eight operating points of Table 3-4, -20 ↔ 0 °CA square wave (two steps each "
+            "way; the command offset by the null duty at mid travel, -10 °CA, for every "
+            "controller), metrics on the measured phase (1 °CA resolution, 4 samples/cycle) "
+            "and averaged per direction. Overshoot is ° beyond the reference level, rise "
+            "10-90 % (interpolated crossings), settling into ±1 °CA of the reference and "
+            "staying there (\"not settled\" otherwise; a direction's mean settling time is "
+            "shown only when every step of it settled). The numbers differ as simulated "
+            "hardware must (the virtual "
+            "bench overshoots less and settles faster than the real one). The thesis's "
+            "conclusion has two parts. Lower OCC overshoot: "
+            + ("holds in every row" if n_less == n_rows else
+               f"holds in {n_less}/{n_rows} rows") + "; similar rise time: " + part2 + ". "
+            + ("Both parts hold." if holds34 else
+               "Where the rise-time part fails, the OCC (designed on the 45 psi nominal model "
+               "(3.27)) retards markedly slower than the PI at 60 psi on the virtual bench, "
+               "which the thesis's bench did not show - a calibration difference of the "
+               "virtual bench's retard dynamics at high oil pressure.")),
+        table=tuple(rows), figures=figs34)]
+
+
+@reproduction_item("table3-6-3-7")
+def item_table3_6_3_7(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Tables 3-6/3-7: LPV vs the fixed OCC and PI designs."""
+    reps, shown = _step_runs(ctx.seed)
+    sh = shown
+    rows2: list[tuple[str, ...]] = [(
+        "psi", "rpm", "dir", "overshoot OCC thesis/vvtlab (°CA)",
+        "overshoot PI thesis/vvtlab (°CA)", "overshoot LPV thesis/vvtlab (°CA)",
+        "rise OCC thesis/vvtlab (s)", "rise PI thesis/vvtlab (s)",
+        "rise LPV thesis/vvtlab (s)")]
+    pi_highest, occ_lowest, lpv_between, n2 = 0, 0, 0, 0
+    th_pi_highest, th_occ_lowest = 0, 0
+    sums: dict[tuple[str, str], list[float]] = {}
+    th_sums: dict[tuple[str, str], list[float]] = {}
+    v36: dict[str, float] = {}
+    for psi in _PRESSURES:
+        for rpm in _SPEEDS:
+            os_th = TABLE_3_6_7_OS[(psi, rpm)]
+            tr_th = TABLE_3_6_7_TR[(psi, rpm)]
+            for j, direction in enumerate(("advance", "retard")):
+                v = {n: getattr(reps[(n, psi, rpm)], direction) for n in ("OCC", "PI", "LPV")}
+                o = 3 * j
+                v36.update({f"overshoot {n} {psi:g} psi {rpm:g} rpm {direction}.{w}": x
+                            for i, n in enumerate(("OCC", "PI", "LPV"))
+                            for w, x in (("thesis", os_th[o + i]), ("vvtlab", v[n].overshoot))})
+                v36.update({f"rise {n} {psi:g} psi {rpm:g} rpm {direction}.{w}": x
+                            for i, n in enumerate(("OCC", "PI", "LPV"))
+                            for w, x in (("thesis", tr_th[o + i]),
+                                         ("vvtlab", _num(v[n].rise_time)))})
+                rows2.append((f"{psi:g}", f"{rpm:g}", direction,
+                              *(f"{os_th[o + i]:g} / {v[n].overshoot:.1f}"
+                                for i, n in enumerate(("OCC", "PI", "LPV"))),
+                              *(f"{tr_th[o + i]:g} / {_fmt(v[n].rise_time, 2)}"
+                                for i, n in enumerate(("OCC", "PI", "LPV")))))
+                n2 += 1
+                osv = {n: v[n].overshoot for n in v}
+                for i, n in enumerate(("OCC", "PI", "LPV")):
+                    sums.setdefault((direction, n), []).append(osv[n])
+                    th_sums.setdefault((direction, n), []).append(os_th[o + i])
+                pi_highest += int(osv["PI"] >= max(osv["OCC"], osv["LPV"]))
+                occ_lowest += int(osv["OCC"] <= min(osv["PI"], osv["LPV"]))
+                lpv_between += int(osv["OCC"] <= osv["LPV"] <= osv["PI"])
+                th_pi_highest += int(os_th[o + 1] >= max(os_th[o], os_th[o + 2]))
+                th_occ_lowest += int(os_th[o] <= min(os_th[o + 1], os_th[o + 2]))
+
+    def draw36(path: Any) -> None:
+        from vvtlab.plotting._chapter3 import plot_step_curves
+
+        curves = {n: sh[f"lpv {n}"].measured for n in ("OCC", "PI", "LPV")}
+        plot_step_curves(sh["lpv PI"].time, curves, path=path,
+                         reference=sh["lpv PI"].reference,
+                         commands={n: sh[f"lpv {n}"].command for n in ("OCC", "PI", "LPV")},
+                         title="OCC, PI and LPV at 1200 rpm, 60 psi (Fig. 3-25/3-26)")
+
+    figs36 = _fig(ctx, "table3-6-3-7_1200rpm_60psi.png", draw36)
+    mean = {k: float(np.mean(v)) for k, v in sums.items()}
+    th_mean = {k: float(np.mean(v)) for k, v in th_sums.items()}
+    order_ok = {d: mean[(d, "OCC")] < mean[(d, "LPV")] < mean[(d, "PI")]
+                for d in ("advance", "retard")}
+    holds36 = all(order_ok.values())
+
+    def means(m: Mapping[tuple[str, str], float], d: str) -> str:
+        return "/".join(f"{m[(d, n)]:.1f}" for n in ("OCC", "LPV", "PI"))
+
+    effort = {n: float(np.mean([getattr(reps[(n, p, r)], d).effort_rms
+                                for p in _PRESSURES for r in _SPEEDS
+                                for d in ("advance", "retard")])) for n in ("OCC", "LPV", "PI")}
+    effort_ok = effort["OCC"] < effort["LPV"] < effort["PI"]
+    for d in ("advance", "retard"):
+        rows2.append(("mean", "", d, f"{th_mean[(d, 'OCC')]:.1f} / {mean[(d, 'OCC')]:.1f}",
+                      f"{th_mean[(d, 'PI')]:.1f} / {mean[(d, 'PI')]:.1f}",
+                      f"{th_mean[(d, 'LPV')]:.1f} / {mean[(d, 'LPV')]:.1f}", "", "", ""))
+    return [ItemResult(
+        "table3-6-3-7",
+        thesis=f"mean overshoot OCC < LPV < PI (advance {means(th_mean, 'advance')}°, retard "
+               f"{means(th_mean, 'retard')}°); OCC lowest in {th_occ_lowest}/16 rows, PI highest "
+               f"in {th_pi_highest}/16",
+        vvtlab=f"mean overshoot OCC/LPV/PI advance {means(mean, 'advance')}°, retard "
+               f"{means(mean, 'retard')}°; OCC lowest in {occ_lowest}/{n2}, PI highest in "
+               f"{pi_highest}/{n2}",
+        verdict="holds" if holds36 else "differs",
+        values={**v36, **{f"mean overshoot {n} {d}.{w}": m[(d, n)]
+                          for w, m in (("thesis", th_mean), ("vvtlab", mean))
+                          for d in ("advance", "retard") for n in ("OCC", "LPV", "PI")},
+                **{f"mean effort rms {n}": e for n, e in effort.items()},
+                "rows": n2, "rows OCC lowest.vvtlab": occ_lowest,
+                "rows OCC lowest.thesis": th_occ_lowest, "rows PI highest.vvtlab": pi_highest,
+                "rows PI highest.thesis": th_pi_highest, "rows LPV between": lpv_between},
+        explanation=(
+            "The thesis does not say how its LPV controller was designed, only that it is "
+            "scheduled on the LPV model (3.34)/Table 3-5 (gain by speed and pressure, zero by "
+            "pressure, common poles). vvtlab's LPV controller repeats the (3.33) design "
+            "(multi-input OCC, W = I2, V = 0.01, R = diag(1, 20), ybar = 200) on the zoh d2c "
+            "of (3.34) at each Table 3-5 grid point (900/1500/1800 rpm × 45/60 psi), "
+            "discretizes each by Tustin, and interpolates the coefficients over speed and "
+            "pressure (GainScheduledController); the OCC and PI are those of Table 3-4, same "
+            "steps and metrics. Conclusion checked: the ordering of the mean overshoot, "
+            "OCC < LPV < PI, in both directions (Tables 3-6/3-7 report mean performance). "
+            + ("It holds in both directions." if holds36 else
+               "It fails in the " + " and ".join(d for d, ok in order_ok.items() if not ok)
+               + " direction: vvtlab's LPV controller, designed with the OCC method itself "
+               "on a model of each operating point, is about as well damped as the single OCC "
+               "design (3.33). The thesis's LPV design method is not printed, so this "
+               "difference is a design choice, not a hardware effect.")
+            + f" PI has the highest overshoot in {pi_highest}/{n2} rows. Not part of the "
+            "verdict: the thesis also reports (Fig. 3-26) the lowest control effort for OCC "
+            "and the highest for PI; vvtlab's mean RMS of u - u_final over the step windows "
+            f"is OCC {effort['OCC']:.3f}, LPV {effort['LPV']:.3f}, PI {effort['PI']:.3f} V, "
+            + ("the same ordering." if effort_ok else
+               "a different ordering: the OCC's higher gain turns the 1 °CA quantization of "
+               "the measured phase into a steady command oscillation (the thesis notes the "
+               "larger OCC steady oscillation too, §3.6.5), which dominates the RMS.")),
+        table=tuple(rows2), figures=figs36)]
+
+

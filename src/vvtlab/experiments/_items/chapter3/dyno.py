@@ -1,0 +1,327 @@
+"""Items table3-8-3-9, eq3.35, table3-10-3-11: the engine dyno identification, its nominal
+model (3.35) and the PI vs OCC step tests."""
+
+from __future__ import annotations
+
+import functools
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+import control
+import numpy as np
+
+from vvtlab._thesis_data import (
+    EQ_3_35,
+    TABLE_3_9,
+    TABLE_3_10_11,
+)
+from vvtlab.design import (
+    thesis_baseline,
+)
+from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
+from vvtlab.experiments._items.chapter3._common import (
+    _STEP_DURATION,
+    _UNSETTLED,
+    DT,
+    _dominant,
+    _fig,
+    _fmt,
+    _pct,
+    _poles_text,
+    _ratio,
+    _s_poles,
+    _step_reference,
+    _step_values,
+    _thesis_design,
+)
+from vvtlab.experiments._tf import tf_coefficients
+from vvtlab.identification import (
+    d2c,
+    dc_gain,
+    frequency_response,
+    identify,
+)
+from vvtlab.metrics import StepReport, step_metrics
+from vvtlab.plants import EngineDyno
+from vvtlab.signals import inverse_prbs, time_grid
+from vvtlab.simulation import SimulationResult, simulate
+
+# ----------------------------------------------------------------------------- dyno ID
+
+
+
+@functools.cache
+def _dyno_models(seed: int) -> tuple[dict[tuple[str, float], control.StateSpace],
+                                     dict[tuple[str, float], control.TransferFunction]]:
+    """Table 3-8 experiment on the virtual dyno: vvtlab's 2nd-order models and the dyno's
+    linearization, by (phaser, rpm)."""
+    n, amp, kp, q, center = 13, 15.0, 0.1, 100, -20.0
+    r = inverse_prbs(n, amplitude=amp, periods=4)
+    models: dict[tuple[str, float], control.StateSpace] = {}
+    truth: dict[tuple[str, float], control.TransferFunction] = {}
+    for rpm in (1200.0, 1500.0):
+        dyno = EngineDyno(rpm=rpm, combusting=False)
+        bias = dyno.null_duty((center, center))
+        R = np.column_stack([r + center, r + center])
+        res = simulate(dyno, np.diag([kp, kp]), R, duration=r.size * DT, rpm=rpm,
+                       events_per_cycle=4, bias=bias, seed=seed,
+                       initial_phase=np.array([center, center]))
+        for j, ph in enumerate(("intake", "exhaust")):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                idr = identify(r, res.event_measured[:, j], output_times=res.event_times,
+                               dt=DT, markov=q, order=3, setup="controller", controller=kp,
+                               prbs_order=n)
+            models[(ph, rpm)] = _dominant(idr.model, 2)
+            s = control.ss(dyno.small_signal_model())
+            truth[(ph, rpm)] = control.tf(control.ss(s.A, s.B[:, j:j + 1], s.C[j:j + 1, :],
+                                                     s.D[j:j + 1, j:j + 1]))
+    return models, truth
+
+
+@reproduction_item("table3-8-3-9")
+def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Tables 3-8/3-9: the dyno identification."""
+    models, truth = _dyno_models(ctx.seed)
+    rows: list[tuple[str, ...]] = [("phaser", "rpm", "thesis DC °/V (Table 3-9)",
+                                    "thesis poles rad/s", "vvtlab DC °/V", "vvtlab poles rad/s",
+                                    "DC difference", "virtual dyno linearization DC °/V")]
+    ok = []
+    vdyno: dict[str, float] = {}
+    for key in (("intake", 1200.0), ("exhaust", 1200.0), ("intake", 1500.0),
+                ("exhaust", 1500.0)):
+        num, den = TABLE_3_9[key]
+        g = control.tf(list(num), list(den))
+        dth = float(np.real(control.dcgain(g)))
+        did = float(dc_gain(models[key]).item())
+        vdyno.update(compared(f"DC gain {key[0]} {key[1]:g} rpm", dth, did, 0.15 * dth))
+        vdyno[f"DC gain {key[0]} {key[1]:g} rpm.linearization"] = float(
+            np.real(control.dcgain(truth[key])))
+        rows.append((key[0], f"{key[1]:g}", f"{dth:.1f}",
+                     _poles_text(np.sort_complex(g.poles()[np.abs(g.poles()) < 1e3])),
+                     f"{did:.1f}", _poles_text(_s_poles(models[key])), _pct(did, dth),
+                     f"{float(np.real(control.dcgain(truth[key]))):.1f}"))
+        ok.append(abs(did / dth - 1) <= 0.15)
+    f_plot = np.logspace(-2, np.log10(20.0), 150)
+    curves: dict[str, Any] = {}
+    for key, m in models.items():
+        curves[f"vvtlab {key[0]} {key[1]:g}"] = frequency_response(m, f_plot)[:, 0, 0]
+        num, den = TABLE_3_9[key]
+        curves[f"thesis {key[0]} {key[1]:g}"] = frequency_response(
+            control.tf(list(num), list(den)), f_plot)[:, 0, 0]
+
+    def draw(path: Any) -> None:
+        from vvtlab.plotting._chapter3 import plot_bode_curves
+
+        plot_bode_curves(f_plot, curves, path=path,
+                         title="Dyno intake/exhaust models (Fig. 3-29)",
+                         styles={k: "--" for k in curves if k.startswith("thesis")})
+
+    figs = _fig(ctx, "table3-9_dyno_bode.png", draw)
+    hold = all(ok)
+    return [ItemResult(
+        "table3-8-3-9",
+        thesis="Table 3-9 DC 26.5 / 33.4 / 25.8 / 37.0 °/V (intake 1200, exhaust 1200, "
+               "intake 1500, exhaust 1500; subscripts, a slip)",
+        vvtlab="DC " + " / ".join(f"{float(dc_gain(models[k]).item()):.1f}" for k in (
+            ("intake", 1200.0), ("exhaust", 1200.0), ("intake", 1500.0), ("exhaust", 1500.0)))
+        + " °/V",
+        verdict="holds" if hold else "differs", values=vdyno,
+        explanation=(
+            "Table 3-8 settings on the virtual dyno (motoring): PRBS order 13, magnitude 15 "
+            "about -20 °CA, P = 0.1 V/°, 4 samples per cycle (25/20 ms), q = 100, 2nd-order "
+            "open-loop models (closed-loop order 3, the z ≈ -1 sampling mode dropped). Both "
+            "phasers are excited at once: the virtual dyno's two loops are independent, so "
+            "this equals the thesis's separate runs. Table 3-9's row labels of rows 2 and 3 "
+            "contradict their subscripts; vvtlab follows the subscripts (see 'Slips in the "
+            "thesis text'). The "
+            "virtual dyno is calibrated to Table 3-9, so the thesis's models are its truth; "
+            "the conclusion checked is that the identified models stay close to each other "
+            "and to Table 3-9 (DC within 15 %): "
+            + ("it holds." if hold else "it does not hold in every row (see table).")
+            + " As on the bench, the identified DC gains come out below the linearization "
+            "(hysteresis and dead band of the spool); the thesis notes the same direction "
+            "(§3.8.3: its nominal model's DC gain is smaller than the real system's)."),
+        table=tuple(rows), figures=figs)]
+
+
+@reproduction_item("eq3.35")
+def item_eq3_35(ctx: ItemContext) -> Sequence[ItemResult]:
+    """(3.35): the nominal dyno model vs the mean of vvtlab's four models."""
+    models, _ = _dyno_models(ctx.seed)
+    nums, dens = [], []
+    for m in models.values():
+        c = d2c(m)
+        nm, dn = tf_coefficients(c)
+        nums.append(np.pad(nm, (3 - nm.size, 0)) if nm.size < 3 else nm[-3:])
+        dens.append(dn[-3:])
+    num_mean = np.mean(np.array(nums), axis=0)
+    den_mean = np.mean(np.array(dens), axis=0)
+    dc_mean = float(num_mean[-1] / den_mean[-1])
+    dc335 = EQ_3_35[0][2] / EQ_3_35[1][2]
+    # the thesis's own average of its four printed rows
+    th_num = np.mean(np.array([v[0] for v in TABLE_3_9.values()]), axis=0)
+    th_den = np.mean(np.array([v[1] for v in TABLE_3_9.values()]), axis=0)
+    rows2 = [("coefficient", "thesis (3.35)", "mean of the printed Table 3-9 rows",
+              "vvtlab: mean of its 4 identified models", "vvtlab difference"),
+             ("num s^1", f"{EQ_3_35[0][1]:g}", f"{th_num[1]:.4g}", f"{num_mean[1]:.4g}",
+              _pct(num_mean[1], EQ_3_35[0][1])),
+             ("num s^0", f"{EQ_3_35[0][2]:g}", f"{th_num[2]:.4g}", f"{num_mean[2]:.4g}",
+              _pct(num_mean[2], EQ_3_35[0][2])),
+             ("den s^1", f"{EQ_3_35[1][1]:g}", f"{th_den[1]:.4g}", f"{den_mean[1]:.4g}",
+              _pct(den_mean[1], EQ_3_35[1][1])),
+             ("den s^0", f"{EQ_3_35[1][2]:g}", f"{th_den[2]:.4g}", f"{den_mean[2]:.4g}",
+              _pct(den_mean[2], EQ_3_35[1][2])),
+             ("DC gain °/V", f"{dc335:.2f}", f"{th_num[2] / th_den[2]:.2f}", f"{dc_mean:.2f}",
+              _pct(dc_mean, dc335))]
+    wn_ok = abs(np.sqrt(den_mean[2] / EQ_3_35[1][2]) - 1) <= 0.15
+    h335 = abs(dc_mean / dc335 - 1) <= 0.15 and wn_ok
+    v335 = {**compared("DC gain", dc335, dc_mean, 0.15 * dc335),
+            **compared("natural frequency rad/s", float(np.sqrt(EQ_3_35[1][2])),
+                       float(np.sqrt(den_mean[2])), 0.15 * float(np.sqrt(EQ_3_35[1][2]))),
+            "DC gain.mean of printed Table 3-9": float(th_num[2] / th_den[2]),
+            **{f"{c}.{w}": x for c, i, j in (("num s^1", 0, 1), ("num s^0", 0, 2),
+                                            ("den s^1", 1, 1), ("den s^0", 1, 2))
+               for w, x in (("thesis", EQ_3_35[i][j]),
+                            ("mean of printed Table 3-9", (th_num, th_den)[i][j]),
+                            ("vvtlab", (num_mean, den_mean)[i][j]))}}
+    return [ItemResult(
+        "eq3.35",
+        thesis="(3.35) (0.003585 s² - 21.69 s + 900.4)/(s² + 6.928 s + 31.68), DC 28.4 °/V",
+        vvtlab=f"mean of vvtlab's models: DC {dc_mean:.1f} °/V, denominator s² + "
+               f"{den_mean[1]:.3g} s + {den_mean[2]:.3g}",
+        verdict="holds" if h335 else "differs", values=v335,
+        explanation=(
+            "The thesis averaged twelve identified models (three per phaser and speed) of "
+            "which Table 3-9 prints four; the mean of the four printed rows reproduces "
+            "(3.35)'s denominator to 0.2 % and its constant to 3.6 %. vvtlab averages the "
+            "coefficients of its four identified models (zoh d2c). Conclusion checked: one "
+            "nominal second-order model with this DC gain and bandwidth (DC and natural "
+            "frequency within 15 %) represents both phasers at both speeds: "
+            + ("holds." if h335 else "does not hold (see table).")),
+        table=tuple(rows2))]
+
+
+
+# ----------------------------------------------------------------------------- dyno steps
+
+
+
+@reproduction_item("table3-10-3-11")
+def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
+    k_pi = control.ss(thesis_baseline("3.36"))
+    k_occ = control.ss(_thesis_design("3.40").controller)
+    dur = _STEP_DURATION
+    t = time_grid(dur, DT)
+    ref = _step_reference(t, -30.0, -10.0)
+    R = np.column_stack([ref, ref])
+    reps: dict[tuple[str, str, float, str], StepReport] = {}
+    shown: dict[str, SimulationResult] = {}
+    for table, comb in (("3-10", False), ("3-11", True)):
+        for rpm in (1200.0, 1800.0):
+            for name, k in (("PI", k_pi), ("OCC", k_occ)):
+                dyno = EngineDyno(rpm=rpm, combusting=comb)
+                res = simulate(dyno, control.append(k, k), R, duration=dur, rpm=rpm,
+                               events_per_cycle=1, seed=ctx.seed,
+                               initial_phase=np.array([-30.0, -30.0]),
+                               bias=dyno.null_duty((-20.0, -20.0)))
+                for j, cam in enumerate(("intake", "exhaust")):
+                    reps[(table, name, rpm, cam)] = step_metrics(
+                        t, res.measured[:, j], ref, u=res.command[:, j])
+                if table == "3-11" and rpm == 1800.0:
+                    shown[name] = res
+    rows: list[tuple[str, ...]] = [(
+        "table", "dir", "rpm", "cam", "overshoot PI thesis/vvtlab (°CA)",
+        "overshoot OCC thesis/vvtlab (°CA)",
+        "settling PI thesis/vvtlab (s)", "settling OCC thesis/vvtlab (s)",
+        "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
+    n_less, n_tie, n_rows, n_th_less, rise_similar = 0, 0, 0, 0, 0
+    vsteps: dict[str, float] = {}
+    for key, th in TABLE_3_10_11.items():
+        table, direction, rpm, cam = key
+        pi = getattr(reps[(table, "PI", rpm, cam)], direction)
+        oc = getattr(reps[(table, "OCC", rpm, cam)], direction)
+        vsteps.update(_step_values(
+            f"Table {table} {direction} {rpm:g} rpm {cam}", ("PI", "OCC"), (pi, oc),
+            dict(zip(("overshoot PI", "overshoot OCC", "settling PI", "settling OCC",
+                      "rise PI", "rise OCC"), th, strict=True))))
+        rows.append((table, direction, f"{rpm:g}", cam,
+                     f"{th[0]:.2f} / {pi.overshoot:.1f}", f"{th[1]:.2f} / {oc.overshoot:.1f}",
+                     f"{th[2]:.2f} / {_fmt(pi.settling_time, 3, _UNSETTLED)}",
+                     f"{th[3]:.2f} / {_fmt(oc.settling_time, 3, _UNSETTLED)}",
+                     f"{th[4]:.2f} / {_fmt(pi.rise_time, 2)}",
+                     f"{th[5]:.2f} / {_fmt(oc.rise_time, 2)}"))
+        n_rows += 1
+        n_th_less += int(th[1] < th[0])
+        ratio = _ratio(oc.rise_time, pi.rise_time)
+        rise_similar += int(np.isfinite(ratio) and 0.6 <= ratio <= 1.6)
+        if oc.overshoot < pi.overshoot:
+            n_less += 1
+        elif oc.overshoot - pi.overshoot <= 1.0:
+            n_tie += 1
+    sh = shown
+
+    def draw(path: Any) -> None:
+        from vvtlab.plotting._chapter3 import plot_step_curves
+
+        curves = {f"{n} {cam}": sh[n].measured[:, j] for n in ("PI", "OCC")
+                  for j, cam in enumerate(("intake", "exhaust"))}
+        plot_step_curves(sh["PI"].time, curves, path=path, reference=ref,
+                         title="Virtual dyno, 1800 rpm, combusting (Fig. 3-31)")
+
+    figs = _fig(ctx, "table3-10-3-11_1800rpm_combusting.png", draw)
+    eff = {n: float(np.mean([getattr(reps[(tb, n, rp, cm)], d).effort_rms
+                             for (tb, d, rp, cm) in TABLE_3_10_11])) for n in ("PI", "OCC")}
+    over_ok = n_less + n_tie == n_rows and n_less > n_rows // 2
+    holds = over_ok and rise_similar == n_rows
+    settled = {n: sum(getattr(reps[(tb, n, rp, cm)], d).n_unsettled == 0
+                      for (tb, d, rp, cm) in TABLE_3_10_11) for n in ("PI", "OCC")}
+    fin_err = {n: float(np.mean([getattr(reps[(tb, n, rp, cm)], d).abs_final_error
+                                 for (tb, d, rp, cm) in TABLE_3_10_11])) for n in ("PI", "OCC")}
+    return [ItemResult(
+        "table3-10-3-11",
+        thesis=f"OCC overshoot < PI in {n_th_less}/16 rows (1.9-3.4° vs 5.6-10.6°), similar "
+               "rise (2-3 cycles), OCC settles slower",
+        vvtlab=f"OCC overshoot < PI in {n_less}/{n_rows} rows"
+               + (f", within the 1 °CA resolution of PI in {n_tie}" if n_tie else "")
+               + f"; OCC rise within 0.6-1.6× PI's in {rise_similar}/{n_rows}",
+        verdict="holds" if holds else "differs",
+        values={**vsteps, "rows": n_rows, "rows OCC overshoot < PI.vvtlab": n_less,
+                "rows OCC overshoot < PI.thesis": n_th_less,
+                "rows OCC overshoot within 1 °CA of PI": n_tie,
+                "rows OCC rise within 0.6-1.6x PI": rise_similar,
+                **{f"mean effort rms {n}": e for n, e in eff.items()},
+                **{f"rows settled {n}": float(x) for n, x in settled.items()},
+                **{f"mean abs final error {n}": e for n, e in fin_err.items()}},
+        explanation=(
+            "PI (3.36) read as 0.07 + 0.01/s (printed '0.07 + 0.01s', a slip) vs OCC (3.40), "
+            "Tustin at 5 ms, on the "
+            "virtual dyno, -30 ↔ -10 °CA steps on both phasers (two each way), one cam sample "
+            "per engine cycle, motoring (Table 3-10) and combusting (Table 3-11: larger cyclic "
+            "cam torque and cycle-to-cycle variation). The command is offset by the null duty "
+            "at mid travel (-20 °CA): the PI's 0.01/s integrator would need minutes to find "
+            "it. The virtual dyno's PI overshoot is smaller than the thesis's 6-11° (its "
+            "phasers are calibrated to the small-signal Table 3-9 and the bench's large-signal "
+            "behaviour, not to the dyno's PI runs), so the numbers differ. The thesis's "
+            "conclusion has two parts. Lower OCC overshoot (a row where OCC exceeds PI by no "
+            "more than the 1 °CA resolution counts as a tie): "
+            + ("holds" if over_ok else "does not hold") + f" (OCC lower in {n_less}/{n_rows}"
+            + (f", tie in {n_tie}" if n_tie else "") + "). Similar rise time (OCC within "
+            f"0.6-1.6× the PI's): {rise_similar}/{n_rows} rows"
+            + ("." if rise_similar == n_rows else
+               " - with one sample per engine cycle and 1 °CA resolution the virtual phasers "
+               "reach ~90 % within 2-3 cycles but then creep, so the 10-90 % rise time of "
+               "either controller can jump to ~1 s; the thesis's 'similar rise of 2-3 cycles' "
+               "is not reproduced in every row.")
+            + " Not part of the verdict: the thesis finds the two control efforts very "
+            "similar on the dyno (Fig. 3-32); vvtlab's mean RMS of u - u_final over the step "
+            f"windows is PI {eff['PI']:.3f} V, OCC {eff['OCC']:.3f} V. Settling (into ±1 °CA "
+            "of the reference and staying there): " + ", ".join(
+                f"{n} settled in {settled[n]}/{n_rows} rows (mean |final error| "
+                f"{fin_err[n]:.2f} °CA)" for n in ("PI", "OCC"))
+            + ("; the PI's 0.01/s integrator has not removed the offset of the mid-travel "
+               "null duty within the 4 s steps, so its response stops short of the reference"
+               if fin_err["PI"] > 1.0 else "") + "."),
+        table=tuple(rows), figures=figs)]
+
