@@ -111,7 +111,7 @@ def _run(plant: str, controller: str, setup: str, *, prbs_order: int | None = No
 
 
 @reproduction_item("eq2.14")
-def open_loop_ids(ctx: ItemContext) -> list[ItemResult]:
+def item_eq2_14(ctx: ItemContext) -> list[ItemResult]:
     rows: list[tuple[str, ...]] = [("plant", "quantity", "true (2.13)", "thesis (2.14)",
                                     "vvtlab", "vvtlab error %")]
     thesis = {name: _tf(num, den) for name, (num, den) in EQ_2_14.items()}
@@ -244,17 +244,17 @@ def _table(plant: str, item: str, ctx: ItemContext) -> ItemResult:
 
 
 @reproduction_item("table2-5")
-def table_2_5(ctx: ItemContext) -> list[ItemResult]:
+def item_table2_5(ctx: ItemContext) -> list[ItemResult]:
     return [_table("G1", "table2-5", ctx)]
 
 
 @reproduction_item("table2-6")
-def table_2_6(ctx: ItemContext) -> list[ItemResult]:
+def item_table2_6(ctx: ItemContext) -> list[ItemResult]:
     return [_table("G2", "table2-6", ctx)]
 
 
 @reproduction_item("eq2.16-2.17")
-def prbs_order_effect(ctx: ItemContext) -> list[ItemResult]:
+def item_eq2_16_2_17(ctx: ItemContext) -> list[ItemResult]:
     # (2.17): first-order plant, compensator setup, PI controller, order-11 PRBS.
     thesis_217 = _tf(*EQ_2_17)
     th = _gain_ratio(thesis_217, G1)

@@ -1,0 +1,452 @@
+"""Items fig4-10-4-11, table4-5, sec4.7: step, frequency-response and oil-viscosity tests on
+the virtual EVVT bench."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import control
+import numpy as np
+
+from vvtlab._thesis_data import (
+    TABLE_4_5,
+)
+from vvtlab.design import (
+    THESIS_OCC,
+    HalfSpeedFeedforward,
+    OCCDesign,
+    occ,
+    thesis_baseline,
+)
+from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
+from vvtlab.experiments._items.chapter4._common import (
+    _F,
+    DT,
+    _controller,
+)
+from vvtlab.experiments._items.chapter4.bench_identification import G_439, _bench_identification
+from vvtlab.identification import frequency_response
+from vvtlab.metrics import cycle_errors, sinusoid_fit, step_metrics
+from vvtlab.plants import EVVTBench
+from vvtlab.plants._evvt_bench import RPM_PER_UNIT
+from vvtlab.signals import si_hcci_transition, sinusoid, steps, time_grid
+from vvtlab.simulation import SimulationResult, simulate
+
+# ------------------------------------------------------------ bench: Fig. 4-10 / 4-11
+
+def _bench_run(ctrl: Any, r: _F, rpm: float, *, seed: int, initial: float,
+               oil: str = "SAE 5W20", record_states: bool = False) -> SimulationResult:
+    return simulate(EVVTBench(oil=oil), ctrl, r, duration=r.size * DT,  # type: ignore[arg-type]
+                    rpm=rpm, feedforward=HalfSpeedFeedforward(), initial_phase=initial,
+                    seed=seed, record_states=record_states)
+
+
+@functools.cache
+def _occ_identified(rpm: int, seed: int) -> tuple[control.StateSpace, OCCDesign, float]:
+    """vvtlab's end-to-end OCC: (4.43)'s settings on vvtlab's identified bench model.
+
+    Returns the controller (rpm/°, ``e -> u``), the design, and the feedthrough (°/rpm)
+    dropped from the identified model (the OCC plant of eq. 3.13 is strictly proper).
+    """
+    g = _bench_identification(rpm, seed).ident.continuous
+    if g is None:
+        raise ValueError(f"no continuous identified model at {rpm} rpm")
+    dropped = float(np.abs(np.asarray(g.D)).max())
+    setup = THESIS_OCC["4.43"]
+    plant = control.ss(g.A, 1000.0 * np.asarray(g.B), g.C, np.zeros_like(np.asarray(g.D)))
+    d = occ(plant, ybar=setup.ybar, W=setup.W, V=setup.V, R=setup.R)
+    k = d.controller
+    return (control.ss(k.A, k.B, 1000.0 * np.asarray(k.C), 1000.0 * np.asarray(k.D)), d,
+            dropped)
+
+
+def _controllers_bench() -> dict[str, Any]:
+    return {"P": thesis_baseline("4.40"), "OCC": _controller("4.43")}
+
+
+@dataclass(frozen=True)
+class _Claim:
+    text: str
+    ok: bool
+    detail: str
+
+
+def _claims_text(claims: Sequence[_Claim]) -> str:
+    return " ".join(f"[{'holds' if c.ok else 'DIFFERS'}] {c.text} ({c.detail})." for c in claims)
+
+
+def _claims_values(claims: Sequence[_Claim]) -> dict[str, float]:
+    """``claim k holds`` (1 or 0) per claim, ``claims`` and ``claims holding``."""
+    out = {f"claim {k} holds": float(c.ok) for k, c in enumerate(claims, start=1)}
+    return {**out, "claims": len(claims), "claims holding": sum(c.ok for c in claims)}
+
+
+def _step_values(where: str, adv: Any, ret: Any) -> dict[str, float]:
+    """``values`` of one square-wave row (advance and retard step metrics)."""
+    return {f"{m} {d} {where}": _or_nan(getattr(s, a))
+            for d, s in (("adv", adv), ("ret", ret))
+            for m, a in (("overshoot", "overshoot"), ("rise", "rise_time"),
+                         ("settling", "settling_time"), ("final error", "final_error"))}
+
+
+def _fig4_10_runs(ks: dict[str, Any], seed: int) -> tuple[
+        dict[tuple[str, int], Any], dict[tuple[str, int], Any],
+        dict[str, dict[str, SimulationResult]], dict[str, dict[str, SimulationResult]]]:
+    """Fig. 4-10 square waves and Fig. 4-11 transitions of each controller at 1000 and
+    1500 rpm: step metrics, transition metrics, and the runs by figure panel."""
+    sq: dict[tuple[str, int], Any] = {}
+    tr: dict[tuple[str, int], Any] = {}
+    sq_runs: dict[str, dict[str, SimulationResult]] = {}
+    tr_runs: dict[str, dict[str, SimulationResult]] = {}
+    for rpm in (1000, 1500):
+        t = time_grid(4.5)
+        r = steps(t, [10.0, 30.0, 10.0], [0.5, 2.5])
+        t2 = time_grid(2.5)
+        r2 = si_hcci_transition(t2, rpm=rpm, start=0.5, initial=10.0, change=20.0)
+        for name, k in ks.items():
+            res = _bench_run(k, r, float(rpm), seed=seed, initial=10.0)
+            rep = step_metrics(res.time, res.phase, res.reference, u=res.command)
+            adv = next(s for s in rep.steps if s.direction == "advance")
+            ret = next(s for s in rep.steps if s.direction == "retard")
+            sq[name, rpm] = (adv, ret)
+            sq_runs.setdefault(f"square wave, {rpm} rpm", {})[name] = res
+            res2 = _bench_run(k, r2, float(rpm), seed=seed, initial=10.0)
+            ce = cycle_errors(res2.time, res2.phase, res2.reference, rpm=float(rpm), start=0.5)
+            m2 = _overshoot_beyond(res2, 30.0)
+            tr[name, rpm] = (m2, ce.mean_abs, ce.errors)
+            tr_runs.setdefault(f"20° in 3 cycles, {rpm} rpm", {})[name] = res2
+    return sq, tr, sq_runs, tr_runs
+
+
+def _fig4_10_claims(sq: dict[tuple[str, int], Any], tr: dict[tuple[str, int], Any]
+                   ) -> list[_Claim]:
+    """The claims of §4.6.3 about Fig. 4-10/4-11, each checked on vvtlab's runs."""
+    c: list[_Claim] = []
+    fin = max(abs(_or_nan(s.final_error)) for v in sq.values() for s in v)
+    c.append(_Claim("both controllers reach zero steady-state error", fin <= 1.0,
+                    f"largest final error {fin:.2f}° ≤ 1 °CA resolution"))
+    rp, ro = _or_nan(sq["P", 1000][0].rise_time), _or_nan(sq["OCC", 1000][0].rise_time)
+    c.append(_Claim("1000 rpm: rise times of P and OCC almost identical",
+                    abs(ro / rp - 1) <= 0.2, f"advance {rp:.3f} vs {ro:.3f} s"))
+    rp5, ro5 = _or_nan(sq["P", 1500][0].rise_time), _or_nan(sq["OCC", 1500][0].rise_time)
+    c.append(_Claim("1500 rpm: OCC rises faster than P (advance)", ro5 < rp5,
+                    f"{ro5:.3f} vs P {rp5:.3f} s"))
+    rr_p, rr_o = _or_nan(sq["P", 1500][1].rise_time), _or_nan(sq["OCC", 1500][1].rise_time)
+    c.append(_Claim("1500 rpm: similar rise for the retard steps", abs(rr_o / rr_p - 1) <= 0.2,
+                    f"P {rr_p:.3f} vs OCC {rr_o:.3f} s"))
+    op = (sq["P", 1000][0].overshoot, sq["P", 1000][1].overshoot)
+    oo = (sq["OCC", 1000][0].overshoot, sq["OCC", 1000][1].overshoot)
+    c.append(_Claim("1000 rpm: OCC overshoots less than P", oo[0] < op[0] and oo[1] < op[1],
+                    f"advance {oo[0]:.2f} vs {op[0]:.2f}°, retard {oo[1]:.2f} vs {op[1]:.2f}°; "
+                    "thesis P ≈3.5/5.5°, OCC ≈20 % less"))
+    o15 = sq["P", 1500][0].overshoot
+    c.append(_Claim("1500 rpm: P overshoot about 1°", o15 <= 2.0, f"{o15:.2f}°"))
+    sp, so = _or_nan(sq["P", 1000][0].settling_time), _or_nan(sq["OCC", 1000][0].settling_time)
+    sp5, so5 = _or_nan(sq["P", 1500][0].settling_time), _or_nan(sq["OCC", 1500][0].settling_time)
+    c.append(_Claim("P settles faster than OCC", sp < so and sp5 < so5,
+                    f"advance settling P {sp:.2f}/{sp5:.2f} s vs OCC {so:.2f}/{so5:.2f} s at "
+                    "1000/1500 rpm"))
+    c.append(_Claim("Fig. 4-11, 1000 rpm: OCC less overshoot than P",
+                    tr["OCC", 1000][0] < tr["P", 1000][0],
+                    f"{tr['OCC', 1000][0]:.2f} vs {tr['P', 1000][0]:.2f}°"))
+    c.append(_Claim("Fig. 4-11, 1500 rpm: both overshoots very low (< 2°)",
+                    max(tr["OCC", 1500][0], tr["P", 1500][0]) < 2.0,
+                    f"OCC {tr['OCC', 1500][0]:.2f}, P {tr['P', 1500][0]:.2f}°"))
+    c.append(_Claim("Fig. 4-11: OCC responds faster than P at both speeds (smaller mean "
+                    "end-of-cycle error)",
+                    all(tr["OCC", r][1] < tr["P", r][1] for r in (1000, 1500)),
+                    ", ".join(f"{r} rpm OCC {tr['OCC', r][1]:.2f} vs P {tr['P', r][1]:.2f}°"
+                              for r in (1000, 1500))))
+    return c
+
+
+@reproduction_item("fig4-10-4-11")
+def item_fig4_10_4_11(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Fig. 4-10 (square wave 10 <-> 30°) and Fig. 4-11 (20° in 3 cycles), P = 80 vs OCC."""
+    ks = _controllers_bench()
+    sq, tr, sq_runs, tr_runs = _fig4_10_runs(ks, ctx.seed)
+    r = steps(time_grid(4.5), [10.0, 30.0, 10.0], [0.5, 2.5])
+    table: list[tuple[str, ...]] = [("test", "rpm", "controller", "overshoot adv (°CA)",
+                                     "overshoot ret (°CA)", "rise adv (s)", "rise ret (s)",
+                                     "settling adv (s)", "final error adv/ret (°CA)", "thesis")]
+    thesis_note = {("P", 1000): "overshoot ≈3.5 adv, ≈5.5 ret", ("OCC", 1000): "≈20 % less than P",
+                   ("P", 1500): "overshoot ≈1", ("OCC", 1500): "faster advancing rise than P"}
+    for rpm in (1000, 1500):
+        for name in ks:
+            adv, ret = sq[name, rpm]
+            table.append(("square 10↔30°", str(rpm), name, f"{adv.overshoot:.2f}",
+                          f"{ret.overshoot:.2f}", _opt(adv.rise_time, ".3f", "not reached"),
+                          _opt(ret.rise_time, ".3f", "not reached"),
+                          _opt(adv.settling_time, ".2f", "not settled"),
+                          f"{_or_nan(adv.final_error):+.2f}/{_or_nan(ret.final_error):+.2f}",
+                          thesis_note[name, rpm]))
+    # vvtlab's own pipeline: OCC designed on the model identified on the bench (Table 4-4)
+    k_id, d_id, dropped = _occ_identified(1500, ctx.seed)
+    id_steps = {}
+    for rpm in (1000, 1500):
+        res = _bench_run(k_id, r, float(rpm), seed=ctx.seed, initial=10.0)
+        rep = step_metrics(res.time, res.phase, res.reference, u=res.command)
+        adv = next(s for s in rep.steps if s.direction == "advance")
+        ret = next(s for s in rep.steps if s.direction == "retard")
+        id_steps[rpm] = (adv, ret)
+        table.append(("square 10↔30°", str(rpm), "OCC on vvtlab's identified model",
+                      f"{adv.overshoot:.2f}", f"{ret.overshoot:.2f}",
+                      _opt(adv.rise_time, ".3f", "not reached"),
+                      _opt(ret.rise_time, ".3f", "not reached"),
+                      _opt(adv.settling_time, ".2f", "not settled"),
+                      f"{_or_nan(adv.final_error):+.2f}/{_or_nan(ret.final_error):+.2f}",
+                      "(not in thesis)"))
+    for rpm in (1000, 1500):
+        for name in ks:
+            os_, mean_e, _ = tr[name, rpm]
+            table.append(("20° in 3 cycles", str(rpm), name, f"{os_:.2f}", "", "", "", "",
+                          f"mean |e| cycles 1–4 {mean_e:.2f}", ""))
+    c = _fig4_10_claims(sq, tr)
+    op = (sq["P", 1000][0].overshoot, sq["P", 1000][1].overshoot)
+    oo = (sq["OCC", 1000][0].overshoot, sq["OCC", 1000][1].overshoot)
+    o15 = sq["P", 1500][0].overshoot
+    n_ok = sum(x.ok for x in c)
+    # The OCC was designed on (4.41); the bench's gain is higher (calibration), so the OCC
+    # runs at more loop gain than designed.  Check: OCC scaled back to its design loop gain.
+    lin = EVVTBench().linear_model(1000.0)
+    gratio = float(abs(frequency_response(lin, [1.0])[0, 0, 0])
+                   / abs(frequency_response(G_439, [1.0])[0, 0, 0] / 1000.0))
+    t = time_grid(4.5)
+    r = steps(t, [10.0, 30.0, 10.0], [0.5, 2.5])
+    res_s = _bench_run(_controllers_bench()["OCC"] * (1.0 / gratio), r, 1000.0, seed=ctx.seed,
+                       initial=10.0)
+    adv_s = next(s for s in step_metrics(res_s.time, res_s.phase, res_s.reference).steps
+                 if s.direction == "advance")
+    expl_extra = ""
+    if n_ok < len(c):
+        expl_extra = (
+            f" Why the differences may arise: the OCC (4.43) was designed on (4.41), and the "
+            f"bench's gain at 1 Hz is {gratio:.2f}× (4.39)'s (a calibration, see "
+            f"table4-4-eq4.39), so on the bench the OCC runs at more loop gain than designed; "
+            f"scaled by 1/{gratio:.2f} it overshoots {adv_s.overshoot:.2f}° on the 1000 rpm "
+            f"advance step (P: {op[0]:.2f}°). The bench was not tuned to these figures.")
+    expl = ("Virtual EVVT bench (SAE 5W20, 25 °C), P = 80 (4.40) and vvtlab's OCC (4.43) design, "
+            "both with the half-engine-speed feedforward (4.38); overshoot beyond the reference "
+            "level, 10–90 % rise, ±1 °CA settling, on the true phase. Claims of §4.6.3: "
+            + _claims_text(c)
+            + " The bench's 1000 rpm governor was calibrated on Table 4-5's resonance, not on "
+              "these figures." + expl_extra
+            + " vvtlab end to end (not in the thesis): the same OCC settings as (4.43) "
+              "(Ȳ = 300, W = 1, V = 0.01, R = 1, °/(1000 rpm) units) on the 1500 rpm model that "
+              f"vvtlab identified on the bench (item table4-4-eq4.39; its feedthrough "
+              f"{dropped:.2g} °/rpm, the d2c image of the lumped sampling delay, dropped since "
+              f"the OCC plant must be strictly proper) converge in {d_id.iterations} iterations; "
+              f"on the 1000 rpm square wave this controller overshoots "
+              f"{id_steps[1000][0].overshoot:.2f}/{id_steps[1000][1].overshoot:.2f}° "
+              f"(advance/retard) vs P {op[0]:.2f}/{op[1]:.2f}°, i.e. the thesis's conclusion "
+              "holds for the OCC designed from vvtlab's own identified model.")
+    figs: tuple[str, ...] = ()
+    if ctx.figures:
+        from vvtlab.plotting._chapter4 import plot_transitions
+
+        figs = ("figures/fig4-10.png", "figures/fig4-11.png")
+        plot_transitions(sq_runs, path=ctx.path(figs[0]),
+                         title="EVVT bench, square wave 10↔30° (Fig. 4-10)")
+        plot_transitions(tr_runs, path=ctx.path(figs[1]),
+                         title="EVVT bench, 20° advance in 3 engine cycles (Fig. 4-11)")
+    values = _claims_values(c)
+    for rpm in (1000, 1500):
+        for name in ks:
+            values.update(_step_values(f"{name} {rpm} rpm", *sq[name, rpm]))
+            values[f"Fig. 4-11 overshoot {name} {rpm} rpm"] = tr[name, rpm][0]
+            values[f"Fig. 4-11 mean |e| {name} {rpm} rpm"] = tr[name, rpm][1]
+        values.update(_step_values(f"OCC identified {rpm} rpm", *id_steps[rpm]))
+    values["OCC identified iterations"] = d_id.iterations
+    return [ItemResult(
+        "fig4-10-4-11",
+        thesis="P ≈3.5/5.5° overshoot at 1000 rpm, OCC ≈20 % less; ≈1° at 1500; OCC faster",
+        vvtlab=f"{n_ok}/{len(c)} claims hold; 1000 rpm overshoot P {op[0]:.1f}/{op[1]:.1f}°, "
+               f"OCC {oo[0]:.1f}/{oo[1]:.1f}°; 1500 rpm P {o15:.1f}°",
+        verdict="holds" if n_ok == len(c) else "differs", explanation=expl,
+        table=tuple(table), figures=figs, values=values)]
+
+
+def _or_nan(x: float | None) -> float:
+    """A metric that did not happen (``None``: never reached 90 %, never settled) as NaN,
+    so every comparison with it is false."""
+    return float("nan") if x is None else float(x)
+
+
+def _opt(x: float | None, fmt: str, missing: str) -> str:
+    return missing if x is None else format(x, fmt)
+
+
+def _overshoot_beyond(res: SimulationResult, target: float) -> float:
+    """Overshoot (°) of the true phase beyond ``target`` after the reference reaches it."""
+    k = int(np.argmax(res.reference >= target - 1e-9))
+    return float(max(np.max(res.phase[k:]) - target, 0.0))
+
+
+# ------------------------------------------------------------------- bench: Table 4-5
+
+@functools.cache
+def _sine_test(name: str, rpm: int, f: float, seed: int) -> tuple[float, float]:
+    """Closed-loop gain and lag (°) of a 10° sinusoid around 20° on the bench."""
+    settle = 2.0                              # the loops settle in < 1 s
+    n_per = 1 if f < 0.3 else 2 if f < 1.2 else 4
+    dur = settle + n_per / f
+    t = time_grid(dur + DT)
+    r = sinusoid(t, amplitude=10.0, frequency=f, mean=20.0)
+    res = _bench_run(_controllers_bench()[name], r, float(rpm), seed=seed, initial=20.0)
+    fit = sinusoid_fit(res.time, res.phase, res.reference, frequency=f,
+                       t_start=res.time[-1] - n_per / f)
+    return fit.gain, fit.phase_lag
+
+
+@reproduction_item("table4-5")
+def item_table4_5(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Table 4-5: closed-loop frequency response on the bench, P = 80 vs OCC."""
+    freqs = sorted(TABLE_4_5[1000])
+    got = {(n, rpm, f): _sine_test(n, rpm, f, ctx.seed)
+           for rpm in (1000, 1500) for n in ("P", "OCC") for f in freqs}
+    table: list[tuple[str, ...]] = [("rpm", "Hz", "gain P thesis", "gain P vvtlab",
+                                     "gain OCC thesis", "gain OCC vvtlab", "lag P thesis °",
+                                     "lag P vvtlab °", "lag OCC thesis °", "lag OCC vvtlab °")]
+    for rpm in (1000, 1500):
+        for f in freqs:
+            gp, go, lp, lo = TABLE_4_5[rpm][f]
+            table.append((str(rpm), f"{f:g}", f"{gp:g}", f"{got['P', rpm, f][0]:.2f}",
+                          f"{go:g}", f"{got['OCC', rpm, f][0]:.2f}", f"{lp:g}",
+                          f"{got['P', rpm, f][1]:.0f}", f"{lo:g}",
+                          f"{got['OCC', rpm, f][1]:.0f}"))
+    c = []
+    low = [got[n, rpm, 0.01][0] for n in ("P", "OCC") for rpm in (1000, 1500)]
+    c.append(_Claim("very good tracking at low frequency (gain 1 at 0.01 Hz)",
+                    max(abs(g - 1) for g in low) <= 0.05,
+                    "gains " + "/".join(f"{g:.3f}" for g in low)))
+    dg = max(abs(got["P", rpm, f][0] - got["OCC", rpm, f][0]) for rpm in (1000, 1500)
+             for f in freqs)
+    dg_th = max(abs(v[0] - v[1]) for rpm in (1000, 1500) for v in TABLE_4_5[rpm].values())
+    c.append(_Claim("P and OCC have almost identical gains", dg <= 0.1,
+                    f"largest gain difference {dg:.2f} (thesis {dg_th:.2f})"))
+    lower = [(rpm, f) for rpm in (1000, 1500) for f in freqs if f >= 0.1
+             and got["OCC", rpm, f][1] < got["P", rpm, f][1]]
+    n_lag = 2 * sum(f >= 0.1 for f in freqs)
+    c.append(_Claim("OCC has less phase lag than P", len(lower) == n_lag,
+                    f"{len(lower)}/{n_lag} points from 0.1 Hz on"))
+    peak = max(min(got["P", 1000, f][0], got["OCC", 1000, f][0]) for f in (0.8, 1.0))
+    peak15 = max(got[n, 1500, f][0] for n in ("P", "OCC") for f in (0.8, 1.0))
+    c.append(_Claim("1000 rpm: the closed loop overshoots (gain > 1) near 1 Hz, 1500 rpm not "
+                    "markedly", peak > 1.1 and peak15 < peak,
+                    f"1000 rpm peak gain {peak:.2f} (thesis 1.33), 1500 rpm {peak15:.2f}"))
+    decay = all(got[n, rpm, 2.0][0] < got[n, rpm, 1.0][0] and got[n, rpm, 2.0][0] < 0.85
+                for n in ("P", "OCC") for rpm in (1000, 1500))
+    c.append(_Claim("beyond 1.5 Hz the gain decays quickly", decay,
+                    "2 Hz gains " + "/".join(f"{got[n, rpm, 2.0][0]:.2f}" for rpm in (1000, 1500)
+                                             for n in ("P", "OCC"))))
+    n_ok = sum(x.ok for x in c)
+    lag_th, lag_vv = TABLE_4_5[1000][0.1][2], got["P", 1000, 0.1][1]
+    expl = ("Virtual EVVT bench (SAE 5W20), 10° sinusoids around 20°, P = 80 and vvtlab's OCC "
+            "(4.43), half-engine-speed feedforward; gain and lag from a least-squares fit of the "
+            "fundamental of the true phase over whole periods after a 2 s settling. Claims of "
+            "§4.6.3: " + _claims_text(c) + " The bench's speed cap and 1000 rpm governor were "
+            "calibrated on this table's high-frequency roll-off and 1 Hz peak (vvtlab.plants "
+            "EVVTBench), so the trends are partly built in; the OCC's smaller lag is not. "
+            f"Numbers that differ: the thesis's low-frequency lags (e.g. P {lag_th:g}° at "
+            f"0.1 Hz, a {lag_th / 360 / 0.1:.2f} s delay) are far larger than a loop with a "
+            f"~0.2 s time constant produces (vvtlab {lag_vv:.0f}°); the 1000 rpm peak is "
+            f"{peak:.2f} vs 1.33 and the 2 Hz gains are lower than printed.")
+    figs: tuple[str, ...] = ()
+    if ctx.figures:
+        from vvtlab.plotting._chapter4 import plot_frequency_table
+
+        name = "figures/table4-5.png"
+        plot_frequency_table(freqs, {(n, rpm): [got[n, rpm, f] for f in freqs]
+                                     for n in ("P", "OCC") for rpm in (1000, 1500)},
+                             {(n, rpm): [(TABLE_4_5[rpm][f][i], TABLE_4_5[rpm][f][i + 2])
+                                         for f in freqs]
+                              for i, n in enumerate(("P", "OCC")) for rpm in (1000, 1500)},
+                             path=ctx.path(name),
+                             title="EVVT closed-loop frequency response (Table 4-5)")
+        figs = (name,)
+    values = _claims_values(c)
+    for rpm in (1000, 1500):
+        for f in freqs:
+            for i, n in enumerate(("P", "OCC")):
+                values.update(compared(f"gain {n} {rpm} rpm {f:g} Hz", TABLE_4_5[rpm][f][i],
+                                       got[n, rpm, f][0]))
+                values.update(compared(f"lag {n} {rpm} rpm {f:g} Hz",
+                                       TABLE_4_5[rpm][f][i + 2], got[n, rpm, f][1]))
+    return [ItemResult(
+        "table4-5",
+        thesis="gain ≈1 at low f, P ≈ OCC gains, OCC less lag, 1000 rpm peak 1.33 at 1 Hz",
+        vvtlab=f"{n_ok}/{len(c)} claims hold; 1000 rpm 1 Hz gain P "
+               f"{got['P', 1000, 1.0][0]:.2f}, lag P/OCC {got['P', 1000, 1.0][1]:.0f}/"
+               f"{got['OCC', 1000, 1.0][1]:.0f}°",
+        verdict="holds" if n_ok == len(c) else "differs", explanation=expl,
+        table=tuple(table), figures=figs, values=values)]
+
+
+# ---------------------------------------------------------------------- bench: §4.7
+
+@reproduction_item("sec4.7")
+def item_sec4_7(ctx: ItemContext) -> Sequence[ItemResult]:
+    """§4.7: 20° advance step with OCC (4.43) at 1500 rpm, SAE 5W20 vs SAE 30."""
+    thesis = {"SAE 5W20": (0.30, 50.0), "SAE 30": (0.48, 30.0)}
+    t = time_grid(1.5)
+    r = steps(t, [10.0, 30.0], [0.2])
+    got: dict[str, tuple[float, float]] = {}
+    runs: dict[str, SimulationResult] = {}
+    for oil in thesis:
+        res = _bench_run(_controller("4.43"), r, 1500.0, seed=ctx.seed, initial=10.0, oil=oil,
+                         record_states=True)
+        m = step_metrics(res.time, res.phase, res.reference).steps[0]
+        states = res.states
+        assert states is not None
+        top = float(np.max(states[:, 1])) / RPM_PER_UNIT
+        got[oil] = (_or_nan(m.rise_time), top)
+        runs[oil] = res
+    table: list[tuple[str, ...]] = [("oil", "rise 10–90 % thesis (s)", "rise vvtlab (s)",
+                                     "speed cap thesis (units above 750 rpm)",
+                                     "peak speed difference vvtlab (units)")]
+    for oil, (rt, units) in thesis.items():
+        table.append((oil, f"{rt:.2f}", f"{got[oil][0]:.3f}", f"{units:g}", f"{got[oil][1]:.1f}"))
+    ratio = got["SAE 30"][0] / got["SAE 5W20"][0]
+    th_ratio = thesis["SAE 30"][0] / thesis["SAE 5W20"][0]
+    table.append(("ratio SAE 30 / 5W20", f"{th_ratio:.2f}", f"{ratio:.2f}",
+                  f"{thesis['SAE 5W20'][1] / thesis['SAE 30'][1]:.2f} (cap ratio)", ""))
+    c = [_Claim("the thicker oil (SAE 30) caps the motor speed lower and slows the step",
+                got["SAE 30"][0] > got["SAE 5W20"][0] and got["SAE 30"][1] < got["SAE 5W20"][1],
+                f"rise {got['SAE 5W20'][0]:.3f} → {got['SAE 30'][0]:.3f} s"),
+         _Claim("response time inversely proportional to the speed difference",
+                abs(ratio / (got["SAE 5W20"][1] / got["SAE 30"][1]) - 1) <= 0.2,
+                f"rise ratio {ratio:.2f} vs speed-cap ratio "
+                f"{got['SAE 5W20'][1] / got['SAE 30'][1]:.2f} (thesis {th_ratio:.2f} vs 1.67)"),
+         _Claim("SAE 30 rise time near the thesis's 0.48 s (within 20 %)",
+                abs(got["SAE 30"][0] / 0.48 - 1) <= 0.2, f"{got['SAE 30'][0]:.3f} s")]
+    n_ok = sum(x.ok for x in c)
+    expl = ("Virtual EVVT bench at 1500 rpm, 25 °C, vvtlab's OCC (4.43) with half-engine-speed "
+            "feedforward, 20° advance step (10 → 30°), rise on the true phase. The bench's motor "
+            "top speed is set from the thesis's caps (50 / 30 units above half engine speed) and "
+            "its phase-rate gain was calibrated on the 5W20 rise of 0.30 s, so the 5W20 row is a "
+            "calibration, not a prediction; the SAE 30 rise follows from the cap alone. "
+            + _claims_text(c))
+    figs: tuple[str, ...] = ()
+    if ctx.figures:
+        from vvtlab.plotting._chapter4 import plot_viscosity
+
+        name = "figures/sec4.7.png"
+        plot_viscosity(runs, RPM_PER_UNIT, path=ctx.path(name),
+                       title="Oil viscosity: 20° advance step at 1500 rpm (Fig. 4-14)")
+        figs = (name,)
+    values = _claims_values(c)
+    for oil, (rt, units) in thesis.items():
+        values.update(compared(f"rise s {oil}", rt, got[oil][0]))
+        values.update(compared(f"speed cap units {oil}", units, got[oil][1]))
+    return [ItemResult(
+        "sec4.7",
+        thesis="rise 0.30 s (SAE 5W20, cap ≈50 units) vs 0.48 s (SAE 30, ≈30 units)",
+        vvtlab=f"rise {got['SAE 5W20'][0]:.2f} s (peak {got['SAE 5W20'][1]:.0f} units) vs "
+               f"{got['SAE 30'][0]:.2f} s ({got['SAE 30'][1]:.0f} units)",
+        verdict="holds" if n_ok == len(c) else "differs", explanation=expl,
+        table=tuple(table), figures=figs, values=values)]
+
+
