@@ -110,3 +110,22 @@ def test_item_values_are_read_only_floats_and_reach_summary_json(tmp_path: Path,
     reproduce("chapter2", tmp_path, figures=False)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary[0]["values"] == {"a": 1.5, "b": None}   # NaN (not measured) is null
+
+
+def test_shared_item_helpers() -> None:
+    import control
+    import numpy as np
+
+    from vvtlab.experiments._items._shared import fmt_number, fmt_signed, or_nan, s_poles
+
+    # z = 0.5 and z = -0.5 at dt = 0.1: s = 10 ln 0.5 (real) and 10 ln 0.5 + j 10 pi
+    g = control.ss(np.diag([0.5, -0.5]), [[1.0], [1.0]], [[1.0, 1.0]], [[0.0]], 0.1)
+    both = s_poles(g)
+    assert both[0] == pytest.approx(10 * np.log(0.5))
+    assert both[1] == pytest.approx(10 * np.log(0.5) + 10j * np.pi)
+    only = s_poles(g, drop_negative_real=True, sort="complex")
+    assert only.shape == (1,) and only[0] == pytest.approx(10 * np.log(0.5))
+    with pytest.raises(ValueError, match="sort must be"):
+        s_poles(g, sort="size")  # type: ignore[arg-type]
+    assert fmt_number(None) == "n/a" and fmt_number(1.23456, 3) == "1.23"
+    assert fmt_signed(0.5) == "+0.50" and np.isnan(or_nan(None)) and or_nan(2) == 2.0

@@ -17,6 +17,7 @@ from vvtlab.design import (
     thesis_occ,
 )
 from vvtlab.experiments._checklist import ItemContext, compared
+from vvtlab.experiments._items._shared import or_nan, s_poles
 from vvtlab.experiments._tf import half_ulp, tf_coefficients
 from vvtlab.identification import (
     remove_mode,
@@ -29,17 +30,10 @@ _F = NDArray[np.float64]
 # ----------------------------------------------------------------------------- helpers
 
 
-def _fmt(x: float | None, digits: int = 4, missing: str = "n/a") -> str:
-    return f"{x:.{digits}g}" if x is not None and np.isfinite(x) else missing
-
 
 #: How a table shows a step that never entered and stayed in the ±1 °CA band.
 _UNSETTLED = "not settled"
 
-
-def _num(x: float | None) -> float:
-    """A metric as a number for ``ItemResult.values``: NaN where it was not measured."""
-    return float("nan") if x is None else float(x)
 
 
 def _step_values(where: str, names: Sequence[str], reps: Sequence[Any],
@@ -51,7 +45,7 @@ def _step_values(where: str, names: Sequence[str], reps: Sequence[Any],
         for metric, got in (("overshoot", rep.overshoot), ("settling", rep.settling_time),
                             ("rise", rep.rise_time)):
             key = f"{metric} {name} {where}"
-            out[f"{key}.vvtlab"] = _num(got)
+            out[f"{key}.vvtlab"] = or_nan(got)
             if f"{metric} {name}" in printed:
                 out[f"{key}.thesis"] = printed[f"{metric} {name}"]
     return out
@@ -75,13 +69,6 @@ def _fig(ctx: ItemContext, name: str, draw: Callable[[Any], Any]) -> tuple[str, 
     return (f"figures/{name}",)
 
 
-def _s_poles(model: control.StateSpace) -> NDArray[np.complex128]:
-    """Poles in the s-plane (discrete poles mapped by log(z)/dt), sorted by |s|."""
-    p = np.asarray(model.poles(), dtype=complex)
-    if model.dt not in (0, None):
-        p = np.log(p) / float(model.dt)
-    return p[np.argsort(np.abs(p))]
-
 
 def _poles_text(p: Any) -> str:
     """Poles as text; a conjugate pair as ``a±bj``.  A discrete pole on the negative real
@@ -104,7 +91,7 @@ def _dominant(model: control.StateSpace, n: int, *, f_min: float = 5.0) -> contr
     Table 3-3 (the bench's own dynamics are below 3 Hz)."""
     g = model
     while g.nstates > n:
-        ps = _s_poles(g)
+        ps = s_poles(g)
         f_hz = float(np.abs(ps[-1])) / (2 * np.pi)
         if f_hz < f_min:
             break

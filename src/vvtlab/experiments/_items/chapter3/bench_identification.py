@@ -20,16 +20,15 @@ from vvtlab.design import (
     lpv_plant,
 )
 from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
+from vvtlab.experiments._items._shared import fmt_number, s_poles
 from vvtlab.experiments._items.chapter3._common import (
     _F,
     _PRESSURES,
     DT,
     _dominant,
     _fig,
-    _fmt,
     _pct,
     _poles_text,
-    _s_poles,
 )
 from vvtlab.experiments._tf import tf_coefficients
 from vvtlab.identification import (
@@ -48,7 +47,7 @@ from vvtlab.simulation import SimulationResult, simulate
 
 
 @dataclass(frozen=True)
-class _BenchID:
+class _HydraulicID:
     rpm: float
     psi: float
     prbs_order: int
@@ -65,7 +64,7 @@ class _BenchID:
 @functools.cache
 def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *,
                 center: float = -14.0, amp: float = 12.0, kp: float = 0.1,
-                linear_check: bool = True) -> _BenchID:
+                linear_check: bool = True) -> _HydraulicID:
     """Thesis §3.6.1: closed-loop PRBS experiment with P = 0.1 V/° about -14 °CA."""
     r = inverse_prbs(n, amplitude=amp, periods=4)
     bench = HydraulicBench(rpm=rpm, oil_psi=psi)
@@ -89,11 +88,11 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
                               prbs_order=n)
                 vals.append(float(dc_gain(_dominant(il.model, 2)).item()))
             lin_dc = (vals[0], vals[1])
-    return _BenchID(rpm=rpm, psi=psi, prbs_order=n, q=q, ident=idr, second=second,
+    return _HydraulicID(rpm=rpm, psi=psi, prbs_order=n, q=q, ident=idr, second=second,
                     linear_dc=lin_dc, true=bench.small_signal_model(), sim=res, r=r)
 
 
-def _validation_steps(b: _BenchID, seed: int
+def _validation_steps(b: _HydraulicID, seed: int
                       ) -> tuple[dict[str, Any], dict[str, _F], _F]:
     """Fig. 3-17/3-18: P = 0.1 closed-loop 12° steps, bench vs identified model; metrics,
     normalized responses (by the 12° step) and the normalized reference."""
@@ -124,22 +123,22 @@ def _validation_steps(b: _BenchID, seed: int
     return out, curves, (ref - lo) / (hi - lo)
 
 
-def _table3_2_runs(seed: int) -> tuple[_BenchID, _BenchID]:
+def _table3_2_runs(seed: int) -> tuple[_HydraulicID, _HydraulicID]:
     """Table 3-2 settings: order 13, 60 psi; 1000 rpm q = 90, 1500 rpm q = 60."""
     return (_bench_prbs(1000.0, 60.0, 13, 90, 4, seed),
             _bench_prbs(1500.0, 60.0, 13, 60, 4, seed))
 
 
-def _family(seed: int) -> dict[tuple[float, float], _BenchID]:
+def _family(seed: int) -> dict[tuple[float, float], _HydraulicID]:
     """Fig. 3-19: the Table 3-2 runs and four more over speed and oil pressure."""
     b1000, b1500 = _table3_2_runs(seed)
-    family: dict[tuple[float, float], _BenchID] = {(1000.0, 60.0): b1000, (1500.0, 60.0): b1500}
+    family: dict[tuple[float, float], _HydraulicID] = {(1000.0, 60.0): b1000, (1500.0, 60.0): b1500}
     for rpm, psi in ((1000.0, 45.0), (1200.0, 45.0), (1500.0, 45.0), (1200.0, 60.0)):
         family[(rpm, psi)] = _bench_prbs(rpm, psi, 11, 60, 3, seed, linear_check=False)
     return family
 
 
-def _table3_3_figures(ctx: ItemContext, b1000: _BenchID, b1500: _BenchID,
+def _table3_3_figures(ctx: ItemContext, b1000: _HydraulicID, b1500: _HydraulicID,
                       val_curves: dict[str, _F], vref: _F) -> tuple[str, ...]:
     """Figures of item table3-2-3-3: order selection, Bode, validation steps."""
     sv = {"1000 rpm": b1000.ident.singular_values, "1500 rpm": b1500.ident.singular_values}
@@ -235,7 +234,7 @@ def item_table3_2_3_3(ctx: ItemContext) -> Sequence[ItemResult]:
         values[f"DC gain {key}.linearization identified, quantized"] = b.linear_dc[1]
         rows.append((f"{key}, 60 psi, 2nd order", f"({num[2]:g})/(s²+{den[1]:g}s+{den[2]:g})",
                      f"{dc_th:.1f}", _poles_text(np.sort_complex(g_th.poles())),
-                     f"{dc_id:.1f}", _poles_text(_s_poles(b.second)), f"{dc_true:.1f}",
+                     f"{dc_id:.1f}", _poles_text(s_poles(b.second)), f"{dc_true:.1f}",
                      f"{b.linear_dc[0]:.1f} / {b.linear_dc[1]:.1f}"))
         n4, d4 = TABLE_3_3[f"{key} 4th"]
         g4 = control.tf(list(n4), list(d4))
@@ -243,7 +242,7 @@ def item_table3_2_3_3(ctx: ItemContext) -> Sequence[ItemResult]:
         rows.append((f"{key}, 60 psi, full order {b.ident.order} (closed loop)",
                      "4th order (Table 3-3)", f"{float(np.real(control.dcgain(g4))):.1f}",
                      _poles_text(p4), f"{float(dc_gain(b.ident.model).item()):.1f}",
-                     _poles_text(_s_poles(b.ident.model)), "", ""))
+                     _poles_text(s_poles(b.ident.model)), "", ""))
         v, vc, vref = _validation_steps(b, ctx.seed)
         values.update({f"validation {k.replace('_', ' ')} {key}": (np.nan if x is None else x)
                        for k, x in v.items()})
@@ -251,8 +250,8 @@ def item_table3_2_3_3(ctx: ItemContext) -> Sequence[ItemResult]:
         val_curves[f"identified model {key}"] = vc["model"]
         val_rows.append((key, f"{v['bench_adv_gain']:.3f} / {v['model_adv_gain']:.3f}",
                          f"{v['bench_ret_gain']:.3f} / {v['model_ret_gain']:.3f}",
-                         f"{_fmt(v['bench_adv_rise'], 2)} / {_fmt(v['model_adv_rise'], 2)}",
-                         f"{_fmt(v['bench_ret_rise'], 2)} / {_fmt(v['model_ret_rise'], 2)}"))
+                         *(f"{fmt_number(v[f'bench_{d}_rise'], 2)} / "
+                           f"{fmt_number(v[f'model_{d}_rise'], 2)}" for d in ("adv", "ret"))))
         gain_close = (abs(v["model_adv_gain"] / v["bench_adv_gain"] - 1) <= 0.1
                       and abs(v["model_ret_gain"] / v["bench_ret_gain"] - 1) <= 0.1)
         lin_ok = abs(b.linear_dc[0] / dc_true - 1) <= 0.02
@@ -273,7 +272,7 @@ def item_table3_2_3_3(ctx: ItemContext) -> Sequence[ItemResult]:
     eng_modes = []
     for b in (b1000, b1500):
         fc = b.rpm / 120.0
-        fs = np.abs(_s_poles(b.ident.model)) / (2 * np.pi)
+        fs = np.abs(s_poles(b.ident.model)) / (2 * np.pi)
         eng_modes.append(bool(np.any(np.abs(fs / fc - 1) < 0.2)))
     dcs = [float(dc_gain(b.second).item()) for b in (b1000, b1500)]
     values.update({"suggested order 1000 rpm": b1000.ident.suggested_order,
@@ -308,12 +307,12 @@ def item_fig3_19(ctx: ItemContext) -> Sequence[ItemResult]:
         point = f"{rpm:g} rpm {psi:g} psi"
         fvalues.update({f"DC gain {point}.vvtlab": dci, f"DC gain {point}.linearization": dct,
                         f"DC gain {point}.LPV (3.34)": dclpv,
-                        f"slowest pole rad/s {point}": float(np.min(np.abs(_s_poles(b.second))))})
+                        f"slowest pole rad/s {point}": float(np.min(np.abs(s_poles(b.second))))})
         frows.append((f"{rpm:g}", f"{psi:g}", str(b.prbs_order), f"{dct:.1f}", f"{dci:.1f}",
-                      _pct(dci, dct), _poles_text(_s_poles(b.second)), f"{dclpv:.1f}"))
+                      _pct(dci, dct), _poles_text(s_poles(b.second)), f"{dclpv:.1f}"))
     ranks = [float(dc_gain(family[(r, 60.0)].second).item())
              > float(dc_gain(family[(r, 45.0)].second).item()) for r in (1000.0, 1200.0, 1500.0)]
-    dom = {k: float(np.min(np.abs(_s_poles(b.second)))) for k, b in family.items()}
+    dom = {k: float(np.min(np.abs(s_poles(b.second)))) for k, b in family.items()}
     fam_holds = all(ranks)
     f_plot2 = np.logspace(-2, np.log10(20.0), 150)
     fcurves = {f"{rpm:g} rpm {psi:g} psi": frequency_response(b.second, f_plot2)[:, 0, 0]

@@ -23,6 +23,7 @@ from vvtlab.design import (
     thesis_baseline,
 )
 from vvtlab.experiments._checklist import ItemContext, ItemResult, reproduction_item
+from vvtlab.experiments._items._shared import fmt_number, or_nan
 from vvtlab.experiments._items.chapter3._common import (
     _F,
     _PRESSURES,
@@ -31,8 +32,6 @@ from vvtlab.experiments._items.chapter3._common import (
     _UNSETTLED,
     DT,
     _fig,
-    _fmt,
-    _num,
     _ratio,
     _step_reference,
     _step_values,
@@ -130,10 +129,10 @@ def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
                 rows.append((f"{psi:g}", f"{rpm:g}", direction,
                              f"{th[o]:g} / {pi.overshoot:.1f}",
                              f"{th[o + 1]:g} / {oc.overshoot:.1f}",
-                             f"{th[o + 2]:g} / {_fmt(pi.settling_time, 3, _UNSETTLED)}",
-                             f"{th[o + 3]:g} / {_fmt(oc.settling_time, 3, _UNSETTLED)}",
-                             f"{th[o + 4]:g} / {_fmt(pi.rise_time, 2)}",
-                             f"{th[o + 5]:g} / {_fmt(oc.rise_time, 2)}"))
+                             f"{th[o + 2]:g} / {fmt_number(pi.settling_time, 3, _UNSETTLED)}",
+                             f"{th[o + 3]:g} / {fmt_number(oc.settling_time, 3, _UNSETTLED)}",
+                             f"{th[o + 4]:g} / {fmt_number(pi.rise_time, 2)}",
+                             f"{th[o + 5]:g} / {fmt_number(oc.rise_time, 2)}"))
                 n_rows += 1
                 n_less += int(oc.overshoot < pi.overshoot)
                 ratio = _ratio(oc.rise_time, pi.rise_time)
@@ -216,11 +215,11 @@ def item_table3_6_3_7(ctx: ItemContext) -> Sequence[ItemResult]:
                 v36.update({f"rise {n} {psi:g} psi {rpm:g} rpm {direction}.{w}": x
                             for i, n in enumerate(("OCC", "PI", "LPV"))
                             for w, x in (("thesis", tr_th[o + i]),
-                                         ("vvtlab", _num(v[n].rise_time)))})
+                                         ("vvtlab", or_nan(v[n].rise_time)))})
                 rows2.append((f"{psi:g}", f"{rpm:g}", direction,
                               *(f"{os_th[o + i]:g} / {v[n].overshoot:.1f}"
                                 for i, n in enumerate(("OCC", "PI", "LPV"))),
-                              *(f"{tr_th[o + i]:g} / {_fmt(v[n].rise_time, 2)}"
+                              *(f"{tr_th[o + i]:g} / {fmt_number(v[n].rise_time, 2)}"
                                 for i, n in enumerate(("OCC", "PI", "LPV")))))
                 n2 += 1
                 osv = {n: v[n].overshoot for n in v}

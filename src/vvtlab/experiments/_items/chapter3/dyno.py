@@ -20,17 +20,16 @@ from vvtlab.design import (
     thesis_baseline,
 )
 from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
+from vvtlab.experiments._items._shared import fmt_number, s_poles
 from vvtlab.experiments._items.chapter3._common import (
     _STEP_DURATION,
     _UNSETTLED,
     DT,
     _dominant,
     _fig,
-    _fmt,
     _pct,
     _poles_text,
     _ratio,
-    _s_poles,
     _step_reference,
     _step_values,
     _thesis_design,
@@ -100,7 +99,7 @@ def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
             np.real(control.dcgain(truth[key])))
         rows.append((key[0], f"{key[1]:g}", f"{dth:.1f}",
                      _poles_text(np.sort_complex(g.poles()[np.abs(g.poles()) < 1e3])),
-                     f"{did:.1f}", _poles_text(_s_poles(models[key])), _pct(did, dth),
+                     f"{did:.1f}", _poles_text(s_poles(models[key])), _pct(did, dth),
                      f"{float(np.real(control.dcgain(truth[key]))):.1f}"))
         ok.append(abs(did / dth - 1) <= 0.15)
     f_plot = np.logspace(-2, np.log10(20.0), 150)
@@ -248,10 +247,10 @@ def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
                       "rise PI", "rise OCC"), th, strict=True))))
         rows.append((table, direction, f"{rpm:g}", cam,
                      f"{th[0]:.2f} / {pi.overshoot:.1f}", f"{th[1]:.2f} / {oc.overshoot:.1f}",
-                     f"{th[2]:.2f} / {_fmt(pi.settling_time, 3, _UNSETTLED)}",
-                     f"{th[3]:.2f} / {_fmt(oc.settling_time, 3, _UNSETTLED)}",
-                     f"{th[4]:.2f} / {_fmt(pi.rise_time, 2)}",
-                     f"{th[5]:.2f} / {_fmt(oc.rise_time, 2)}"))
+                     f"{th[2]:.2f} / {fmt_number(pi.settling_time, 3, _UNSETTLED)}",
+                     f"{th[3]:.2f} / {fmt_number(oc.settling_time, 3, _UNSETTLED)}",
+                     f"{th[4]:.2f} / {fmt_number(pi.rise_time, 2)}",
+                     f"{th[5]:.2f} / {fmt_number(oc.rise_time, 2)}"))
         n_rows += 1
         n_th_less += int(th[1] < th[0])
         ratio = _ratio(oc.rise_time, pi.rise_time)

@@ -27,9 +27,6 @@ TAU_FF_PRINTED = 0.05
 _F = NDArray[np.float64]
 
 
-def _fmt(x: float, digits: int = 2) -> str:
-    return f"{x:+.{digits}f}"
-
 
 @dataclass(frozen=True)
 class _CoeffRow:

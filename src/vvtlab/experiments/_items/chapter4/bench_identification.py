@@ -19,6 +19,7 @@ from vvtlab.design import (
     HalfSpeedFeedforward,
 )
 from vvtlab.experiments._checklist import ItemContext, ItemResult, reproduction_item
+from vvtlab.experiments._items._shared import s_poles
 from vvtlab.experiments._items.chapter4._common import (
     _F,
     DT,
@@ -43,7 +44,7 @@ ARX_ORDER = 350
 
 
 @dataclass(frozen=True)
-class _BenchID:
+class _EVVTBenchID:
     rpm: int
     ident: Identification
     saturated: float
@@ -54,12 +55,6 @@ class _BenchID:
     poles_true: NDArray[np.complex128]
 
 
-def _s_poles(model: control.StateSpace) -> NDArray[np.complex128]:
-    """Continuous-time images log(z)/dt of a discrete model's poles (z > 0 side)."""
-    z = np.asarray(model.poles(), dtype=complex)
-    z = z[np.abs(np.angle(z)) < 0.9 * np.pi]      # drop negative-real (delay) poles
-    return np.sort_complex(np.log(z) / float(model.dt))
-
 
 #: Table 4-4 is the thesis's q-Markov COVER of the closed loop as it stands: vvtlab's
 #: prediction-error refinement of general-input models (not in the thesis) is left out
@@ -69,7 +64,7 @@ _THESIS_COVER = GeneralOptions(refine="none")
 
 
 @functools.cache
-def _bench_identification(rpm: int, seed: int) -> _BenchID:
+def _bench_identification(rpm: int, seed: int) -> _EVVTBenchID:
     """Closed-loop multi-rate identification on the virtual bench, Table 4-4 settings."""
     _, n, q, order = TABLE_4_4[rpm]
     r = 20.0 + inverse_prbs(n, amplitude=10.0, periods=1)      # 81.91 s, 10° around 20°
@@ -88,9 +83,15 @@ def _bench_identification(rpm: int, seed: int) -> _BenchID:
     # truth for a model that lumps the sampling: the bench's linear model times the mean
     # sample-and-hold delay T/2 of a cam sample every T seconds
     g_true = frequency_response(lin, _F_ID)[:, 0, 0] * np.exp(-1j * np.pi * _F_ID * T)
-    return _BenchID(rpm, ident, sat, _F_ID, frequency_response(ident.model, _F_ID)[:, 0, 0],
+    return _EVVTBenchID(rpm, ident, sat, _F_ID, frequency_response(ident.model, _F_ID)[:, 0, 0],
                     g_true, frequency_response(G_439, _F_ID)[:, 0, 0] / 1000.0,
                     np.sort_complex(np.asarray(control.ss(lin).poles(), dtype=complex)))
+
+
+def _poles(model: control.StateSpace) -> NDArray[np.complex128]:
+    """Continuous-time images of a discrete model's poles, the negative-real (lumped
+    delay) ones left out, in :func:`numpy.sort_complex` order."""
+    return s_poles(model, drop_negative_real=True, sort="complex")
 
 
 def _cplx(z: Sequence[complex] | NDArray[np.complex128]) -> str:
@@ -114,7 +115,7 @@ def item_table4_4_eq4_39(ctx: ItemContext) -> Sequence[ItemResult]:
                   *[f"{b.ident.method} (OKID/FIR least squares)" for b in ids.values()]))
     table.append(("identified poles, rad/s", "(4.39): " + _cplx(np.sort_complex(
         np.asarray(control.ss(G_439).poles(), dtype=complex))),
-        *[_cplx(_s_poles(b.ident.model)) for b in ids.values()]))
+        *[_cplx(_poles(b.ident.model)) for b in ids.values()]))
     table.append(("bench's true poles, rad/s", "(unknown hardware)",
                   *[_cplx(b.poles_true) for b in ids.values()]))
     ratio = {r: b.g_id / b.g_true for r, b in ids.items()}
@@ -132,7 +133,7 @@ def item_table4_4_eq4_39(ctx: ItemContext) -> Sequence[ItemResult]:
     table.append(("command at the speed cap", "—", *[f"{100 * b.saturated:.1f} % of the time"
                                                       for b in ids.values()]))
     holds = all(gerr[r] <= 0.10 and perr[r] <= 15.0 for r in ids)
-    slow = {r: [p for p in _s_poles(b.ident.model) if abs(p) < 1.0] for r, b in ids.items()}
+    slow = {r: [p for p in _poles(b.ident.model) if abs(p) < 1.0] for r, b in ids.items()}
     p_ratio = {r: round(120.0 / (r * 4) / DT) for r in ids}
     p439 = np.sort_complex(np.asarray(control.ss(G_439).poles(), dtype=complex))
     expl = (

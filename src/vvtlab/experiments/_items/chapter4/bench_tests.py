@@ -22,6 +22,7 @@ from vvtlab.design import (
     thesis_baseline,
 )
 from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
+from vvtlab.experiments._items._shared import or_nan
 from vvtlab.experiments._items.chapter4._common import (
     _F,
     DT,
@@ -86,7 +87,7 @@ def _claims_values(claims: Sequence[_Claim]) -> dict[str, float]:
 
 def _step_values(where: str, adv: Any, ret: Any) -> dict[str, float]:
     """``values`` of one square-wave row (advance and retard step metrics)."""
-    return {f"{m} {d} {where}": _or_nan(getattr(s, a))
+    return {f"{m} {d} {where}": or_nan(getattr(s, a))
             for d, s in (("adv", adv), ("ret", ret))
             for m, a in (("overshoot", "overshoot"), ("rise", "rise_time"),
                          ("settling", "settling_time"), ("final error", "final_error"))}
@@ -125,16 +126,16 @@ def _fig4_10_claims(sq: dict[tuple[str, int], Any], tr: dict[tuple[str, int], An
                    ) -> list[_Claim]:
     """The claims of §4.6.3 about Fig. 4-10/4-11, each checked on vvtlab's runs."""
     c: list[_Claim] = []
-    fin = max(abs(_or_nan(s.final_error)) for v in sq.values() for s in v)
+    fin = max(abs(or_nan(s.final_error)) for v in sq.values() for s in v)
     c.append(_Claim("both controllers reach zero steady-state error", fin <= 1.0,
                     f"largest final error {fin:.2f}° ≤ 1 °CA resolution"))
-    rp, ro = _or_nan(sq["P", 1000][0].rise_time), _or_nan(sq["OCC", 1000][0].rise_time)
+    rp, ro = or_nan(sq["P", 1000][0].rise_time), or_nan(sq["OCC", 1000][0].rise_time)
     c.append(_Claim("1000 rpm: rise times of P and OCC almost identical",
                     abs(ro / rp - 1) <= 0.2, f"advance {rp:.3f} vs {ro:.3f} s"))
-    rp5, ro5 = _or_nan(sq["P", 1500][0].rise_time), _or_nan(sq["OCC", 1500][0].rise_time)
+    rp5, ro5 = or_nan(sq["P", 1500][0].rise_time), or_nan(sq["OCC", 1500][0].rise_time)
     c.append(_Claim("1500 rpm: OCC rises faster than P (advance)", ro5 < rp5,
                     f"{ro5:.3f} vs P {rp5:.3f} s"))
-    rr_p, rr_o = _or_nan(sq["P", 1500][1].rise_time), _or_nan(sq["OCC", 1500][1].rise_time)
+    rr_p, rr_o = or_nan(sq["P", 1500][1].rise_time), or_nan(sq["OCC", 1500][1].rise_time)
     c.append(_Claim("1500 rpm: similar rise for the retard steps", abs(rr_o / rr_p - 1) <= 0.2,
                     f"P {rr_p:.3f} vs OCC {rr_o:.3f} s"))
     op = (sq["P", 1000][0].overshoot, sq["P", 1000][1].overshoot)
@@ -144,8 +145,8 @@ def _fig4_10_claims(sq: dict[tuple[str, int], Any], tr: dict[tuple[str, int], An
                     "thesis P ≈3.5/5.5°, OCC ≈20 % less"))
     o15 = sq["P", 1500][0].overshoot
     c.append(_Claim("1500 rpm: P overshoot about 1°", o15 <= 2.0, f"{o15:.2f}°"))
-    sp, so = _or_nan(sq["P", 1000][0].settling_time), _or_nan(sq["OCC", 1000][0].settling_time)
-    sp5, so5 = _or_nan(sq["P", 1500][0].settling_time), _or_nan(sq["OCC", 1500][0].settling_time)
+    sp, so = or_nan(sq["P", 1000][0].settling_time), or_nan(sq["OCC", 1000][0].settling_time)
+    sp5, so5 = or_nan(sq["P", 1500][0].settling_time), or_nan(sq["OCC", 1500][0].settling_time)
     c.append(_Claim("P settles faster than OCC", sp < so and sp5 < so5,
                     f"advance settling P {sp:.2f}/{sp5:.2f} s vs OCC {so:.2f}/{so5:.2f} s at "
                     "1000/1500 rpm"))
@@ -181,7 +182,7 @@ def item_fig4_10_4_11(ctx: ItemContext) -> Sequence[ItemResult]:
                           f"{ret.overshoot:.2f}", _opt(adv.rise_time, ".3f", "not reached"),
                           _opt(ret.rise_time, ".3f", "not reached"),
                           _opt(adv.settling_time, ".2f", "not settled"),
-                          f"{_or_nan(adv.final_error):+.2f}/{_or_nan(ret.final_error):+.2f}",
+                          f"{or_nan(adv.final_error):+.2f}/{or_nan(ret.final_error):+.2f}",
                           thesis_note[name, rpm]))
     # vvtlab's own pipeline: OCC designed on the model identified on the bench (Table 4-4)
     k_id, d_id, dropped = _occ_identified(1500, ctx.seed)
@@ -197,7 +198,7 @@ def item_fig4_10_4_11(ctx: ItemContext) -> Sequence[ItemResult]:
                       _opt(adv.rise_time, ".3f", "not reached"),
                       _opt(ret.rise_time, ".3f", "not reached"),
                       _opt(adv.settling_time, ".2f", "not settled"),
-                      f"{_or_nan(adv.final_error):+.2f}/{_or_nan(ret.final_error):+.2f}",
+                      f"{or_nan(adv.final_error):+.2f}/{or_nan(ret.final_error):+.2f}",
                       "(not in thesis)"))
     for rpm in (1000, 1500):
         for name in ks:
@@ -268,11 +269,6 @@ def item_fig4_10_4_11(ctx: ItemContext) -> Sequence[ItemResult]:
         verdict="holds" if n_ok == len(c) else "differs", explanation=expl,
         table=tuple(table), figures=figs, values=values)]
 
-
-def _or_nan(x: float | None) -> float:
-    """A metric that did not happen (``None``: never reached 90 %, never settled) as NaN,
-    so every comparison with it is false."""
-    return float("nan") if x is None else float(x)
 
 
 def _opt(x: float | None, fmt: str, missing: str) -> str:
@@ -402,7 +398,7 @@ def item_sec4_7(ctx: ItemContext) -> Sequence[ItemResult]:
         states = res.states
         assert states is not None
         top = float(np.max(states[:, 1])) / RPM_PER_UNIT
-        got[oil] = (_or_nan(m.rise_time), top)
+        got[oil] = (or_nan(m.rise_time), top)
         runs[oil] = res
     table: list[tuple[str, ...]] = [("oil", "rise 10–90 % thesis (s)", "rise vvtlab (s)",
                                      "speed cap thesis (units above 750 rpm)",

@@ -18,13 +18,13 @@ from vvtlab.design import (
     thesis_baseline,
 )
 from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
+from vvtlab.experiments._items._shared import fmt_signed
 from vvtlab.experiments._items.chapter4._common import (
     _F,
     DT,
     TAU_FF,
     TAU_FF_PRINTED,
     _controller,
-    _fmt,
 )
 from vvtlab.metrics import cycle_errors
 from vvtlab.plants import CamTorque, EVVTModel
@@ -102,7 +102,8 @@ def item_table4_2(ctx: ItemContext) -> Sequence[ItemResult]:
         for i in range(4):
             row = [str(rpm), str(i + 1)]
             for n in _LOOPS:
-                row += [_fmt(TABLE_4_2[rpm][n][i], 1), _fmt(float(runs[rpm, n].errors[i]))]
+                row += [fmt_signed(TABLE_4_2[rpm][n][i], 1),
+                        fmt_signed(float(runs[rpm, n].errors[i]))]
             table.append(tuple(row))
         row = [str(rpm), "mean |e|"]
         th = _means(TABLE_4_2[rpm])
@@ -123,8 +124,8 @@ def item_table4_2(ctx: ItemContext) -> Sequence[ItemResult]:
                                    - runs[1500, n].errors)))
                for n in _LOOPS for cam in ("none", "4x"))
     table.append(("1500", "cycle 1, printed τ = 0.05 s", "", "", "",
-                  f"{_fmt(float(printed['PD w/ ff']))}", "",
-                  f"{_fmt(float(printed['OCC w/ ff']))}"))
+                  f"{fmt_signed(float(printed['PD w/ ff']))}", "",
+                  f"{fmt_signed(float(printed['OCC w/ ff']))}"))
     pd_lag = (float(runs[1500, "PD"].errors[0]), float(runs[2000, "PD"].errors[0]))
     expl = (
         f"Conclusion (thesis §4.4: the OCC with feedforward has the lowest overall tracking "
@@ -183,7 +184,8 @@ def item_table4_3(ctx: ItemContext) -> Sequence[ItemResult]:
         for i in range(4):
             row = [str(epc), str(i + 1)]
             for n in _LOOPS:
-                row += [_fmt(printed[epc][n][i], 1), _fmt(float(runs[epc, n].errors[i]))]
+                row += [fmt_signed(printed[epc][n][i], 1),
+                        fmt_signed(float(runs[epc, n].errors[i]))]
             table.append(tuple(row))
     for epc in (4, 8, 16):
         th = _means(printed[epc])

@@ -1,0 +1,45 @@
+"""Helpers shared by the reproduction items of every chapter (one home for each)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import control
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["fmt_number", "fmt_signed", "or_nan", "s_poles"]
+
+
+def fmt_number(x: float | None, digits: int = 4, missing: str = "n/a") -> str:
+    """``x`` to ``digits`` significant digits; ``missing`` for None or a non-finite value."""
+    return f"{x:.{digits}g}" if x is not None and np.isfinite(x) else missing
+
+
+def fmt_signed(x: float, digits: int = 2) -> str:
+    """``x`` with its sign and ``digits`` decimals (a tracking error, °CA)."""
+    return f"{x:+.{digits}f}"
+
+
+def or_nan(x: float | None) -> float:
+    """A metric that did not happen (``None``: never reached 90 %, never settled) as NaN,
+    so every comparison with it is false and ``ItemResult.values`` stays numeric."""
+    return float("nan") if x is None else float(x)
+
+
+def s_poles(model: control.StateSpace, *, drop_negative_real: bool = False,
+            sort: Literal["magnitude", "complex"] = "magnitude") -> NDArray[np.complex128]:
+    """Poles in the s-plane: a discrete model's poles mapped by log(z)/dt.
+
+    ``drop_negative_real`` leaves out discrete poles near the negative real axis
+    (|arg z| ≥ 0.9π: the Nyquist / lumped-delay modes, which have no real continuous
+    image); ``sort`` orders by ``|s|`` or as :func:`numpy.sort_complex`.
+    """
+    if sort not in ("magnitude", "complex"):
+        raise ValueError(f"s_poles: sort must be 'magnitude' or 'complex', got {sort!r}")
+    p = np.asarray(model.poles(), dtype=complex)
+    if model.dt not in (0, None):
+        if drop_negative_real:
+            p = p[np.abs(np.angle(p)) < 0.9 * np.pi]
+        p = np.log(p) / float(model.dt)
+    return p[np.argsort(np.abs(p))] if sort == "magnitude" else np.sort_complex(p)
