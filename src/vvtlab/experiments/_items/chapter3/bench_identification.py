@@ -45,7 +45,6 @@ from vvtlab.simulation import SimulationResult, simulate
 
 # ----------------------------------------------------------------------------- bench ID
 
-
 @dataclass(frozen=True)
 class _HydraulicID:
     rpm: float

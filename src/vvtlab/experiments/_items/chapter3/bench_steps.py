@@ -47,11 +47,6 @@ from vvtlab.simulation import SimulationResult, simulate
 
 # ----------------------------------------------------------------------------- step tests
 
-
-
-
-
-
 def _bench_steps(controller: Any, rpm: float, psi: float, seed: int
                  ) -> tuple[StepReport, SimulationResult, _F]:
     """-20 <-> 0 °CA steps (§3.6.3); the command is offset by the bench's null duty at
@@ -102,6 +97,29 @@ def _step_runs(seed: int) -> tuple[dict[tuple[str, float, float], StepReport], d
                 if (rpm, psi) == (1200.0, 60.0):
                     shown[f"lpv {name}"] = res
     return reps, shown
+
+
+def _table3_4_explanation(*, holds34: Any, n_less: Any, n_rows: Any, part2: Any) -> str:
+    """The explanation of item table3-4, from its numbers."""
+    return (
+        "PI (3.28) vs multi-input OCC (3.33), both Tustin at 5 ms, on the virtual bench at "
+        "the eight operating points of Table 3-4, -20 ↔ 0 °CA square wave (two steps each "
+        "way; the command offset by the null duty at mid travel, -10 °CA, for every "
+        "controller), metrics on the measured phase (1 °CA resolution, 4 samples/cycle) "
+        "and averaged per direction. Overshoot is ° beyond the reference level, rise "
+        "10-90 % (interpolated crossings), settling into ±1 °CA of the reference and "
+        "staying there (\"not settled\" otherwise; a direction's mean settling time is "
+        "shown only when every step of it settled). The numbers differ as simulated "
+        "hardware must (the virtual "
+        "bench overshoots less and settles faster than the real one). The thesis's "
+        "conclusion has two parts. Lower OCC overshoot: "
+        + ("holds in every row" if n_less == n_rows else
+           f"holds in {n_less}/{n_rows} rows") + "; similar rise time: " + part2 + ". "
+        + ("Both parts hold." if holds34 else
+           "Where the rise-time part fails, the OCC (designed on the 45 psi nominal model "
+           "(3.27)) retards markedly slower than the PI at 60 psi on the virtual bench, "
+           "which the thesis's bench did not show - a calibration difference of the "
+           "virtual bench's retard dynamics at high oil pressure."))
 
 
 @reproduction_item("table3-4")
@@ -165,26 +183,38 @@ def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
         values={**v34, "rows": n_rows, "rows OCC overshoot < PI.vvtlab": n_less,
                 "rows OCC overshoot < PI.thesis": th_less,
                 "rows OCC rise within 0.6-1.6x PI": rise_similar},
-        explanation=(
-            "PI (3.28) vs multi-input OCC (3.33), both Tustin at 5 ms, on the virtual bench at "
-            "the eight operating points of Table 3-4, -20 ↔ 0 °CA square wave (two steps each "
-            "way; the command offset by the null duty at mid travel, -10 °CA, for every "
-            "controller), metrics on the measured phase (1 °CA resolution, 4 samples/cycle) "
-            "and averaged per direction. Overshoot is ° beyond the reference level, rise "
-            "10-90 % (interpolated crossings), settling into ±1 °CA of the reference and "
-            "staying there (\"not settled\" otherwise; a direction's mean settling time is "
-            "shown only when every step of it settled). The numbers differ as simulated "
-            "hardware must (the virtual "
-            "bench overshoots less and settles faster than the real one). The thesis's "
-            "conclusion has two parts. Lower OCC overshoot: "
-            + ("holds in every row" if n_less == n_rows else
-               f"holds in {n_less}/{n_rows} rows") + "; similar rise time: " + part2 + ". "
-            + ("Both parts hold." if holds34 else
-               "Where the rise-time part fails, the OCC (designed on the 45 psi nominal model "
-               "(3.27)) retards markedly slower than the PI at 60 psi on the virtual bench, "
-               "which the thesis's bench did not show - a calibration difference of the "
-               "virtual bench's retard dynamics at high oil pressure.")),
+        explanation=_table3_4_explanation(holds34=holds34, n_less=n_less, n_rows=n_rows,
+                                          part2=part2),
         table=tuple(rows), figures=figs34)]
+
+
+def _table3_6_3_7_explanation(*, effort: Any, effort_ok: Any, holds36: Any, n2: Any, order_ok: Any,
+                              pi_highest: Any) -> str:
+    """The explanation of item table3-6-3-7, from its numbers."""
+    return (
+        "The thesis does not say how its LPV controller was designed, only that it is "
+        "scheduled on the LPV model (3.34)/Table 3-5 (gain by speed and pressure, zero by "
+        "pressure, common poles). vvtlab's LPV controller repeats the (3.33) design "
+        "(multi-input OCC, W = I2, V = 0.01, R = diag(1, 20), ybar = 200) on the zoh d2c "
+        "of (3.34) at each Table 3-5 grid point (900/1500/1800 rpm × 45/60 psi), "
+        "discretizes each by Tustin, and interpolates the coefficients over speed and "
+        "pressure (GainScheduledController); the OCC and PI are those of Table 3-4, same "
+        "steps and metrics. Conclusion checked: the ordering of the mean overshoot, "
+        "OCC < LPV < PI, in both directions (Tables 3-6/3-7 report mean performance). "
+        + ("It holds in both directions." if holds36 else
+           "It fails in the " + " and ".join(d for d, ok in order_ok.items() if not ok)
+           + " direction: vvtlab's LPV controller, designed with the OCC method itself "
+           "on a model of each operating point, is about as well damped as the single OCC "
+           "design (3.33). The thesis's LPV design method is not printed, so this "
+           "difference is a design choice, not a hardware effect.")
+        + f" PI has the highest overshoot in {pi_highest}/{n2} rows. Not part of the "
+        "verdict: the thesis also reports (Fig. 3-26) the lowest control effort for OCC "
+        "and the highest for PI; vvtlab's mean RMS of u - u_final over the step windows "
+        f"is OCC {effort['OCC']:.3f}, LPV {effort['LPV']:.3f}, PI {effort['PI']:.3f} V, "
+        + ("the same ordering." if effort_ok else
+           "a different ordering: the OCC's higher gain turns the 1 °CA quantization of "
+           "the measured phase into a steady command oscillation (the thesis notes the "
+           "larger OCC steady oscillation too, §3.6.5), which dominates the RMS."))
 
 
 @reproduction_item("table3-6-3-7")
@@ -275,30 +305,8 @@ def item_table3_6_3_7(ctx: ItemContext) -> Sequence[ItemResult]:
                 "rows": n2, "rows OCC lowest.vvtlab": occ_lowest,
                 "rows OCC lowest.thesis": th_occ_lowest, "rows PI highest.vvtlab": pi_highest,
                 "rows PI highest.thesis": th_pi_highest, "rows LPV between": lpv_between},
-        explanation=(
-            "The thesis does not say how its LPV controller was designed, only that it is "
-            "scheduled on the LPV model (3.34)/Table 3-5 (gain by speed and pressure, zero by "
-            "pressure, common poles). vvtlab's LPV controller repeats the (3.33) design "
-            "(multi-input OCC, W = I2, V = 0.01, R = diag(1, 20), ybar = 200) on the zoh d2c "
-            "of (3.34) at each Table 3-5 grid point (900/1500/1800 rpm × 45/60 psi), "
-            "discretizes each by Tustin, and interpolates the coefficients over speed and "
-            "pressure (GainScheduledController); the OCC and PI are those of Table 3-4, same "
-            "steps and metrics. Conclusion checked: the ordering of the mean overshoot, "
-            "OCC < LPV < PI, in both directions (Tables 3-6/3-7 report mean performance). "
-            + ("It holds in both directions." if holds36 else
-               "It fails in the " + " and ".join(d for d, ok in order_ok.items() if not ok)
-               + " direction: vvtlab's LPV controller, designed with the OCC method itself "
-               "on a model of each operating point, is about as well damped as the single OCC "
-               "design (3.33). The thesis's LPV design method is not printed, so this "
-               "difference is a design choice, not a hardware effect.")
-            + f" PI has the highest overshoot in {pi_highest}/{n2} rows. Not part of the "
-            "verdict: the thesis also reports (Fig. 3-26) the lowest control effort for OCC "
-            "and the highest for PI; vvtlab's mean RMS of u - u_final over the step windows "
-            f"is OCC {effort['OCC']:.3f}, LPV {effort['LPV']:.3f}, PI {effort['PI']:.3f} V, "
-            + ("the same ordering." if effort_ok else
-               "a different ordering: the OCC's higher gain turns the 1 °CA quantization of "
-               "the measured phase into a steady command oscillation (the thesis notes the "
-               "larger OCC steady oscillation too, §3.6.5), which dominates the RMS.")),
+        explanation=_table3_6_3_7_explanation(effort=effort, effort_ok=effort_ok, holds36=holds36,
+                                              n2=n2, order_ok=order_ok, pi_highest=pi_highest),
         table=tuple(rows2), figures=figs36)]
 
 

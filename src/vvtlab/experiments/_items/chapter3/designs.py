@@ -28,8 +28,6 @@ from vvtlab.experiments._items.chapter3._common import (
 
 # ----------------------------------------------------------------------------- designs
 
-
-
 @reproduction_item("eq3.31", "eq3.32", "eq3.33", "eq3.40")
 def item_eq3_31_3_32_3_33_3_40(ctx: ItemContext) -> Sequence[ItemResult]:
     out: list[ItemResult] = []

@@ -48,8 +48,6 @@ from vvtlab.simulation import SimulationResult, simulate
 
 # ----------------------------------------------------------------------------- dyno ID
 
-
-
 @functools.cache
 def _dyno_models(seed: int) -> tuple[dict[tuple[str, float], control.StateSpace],
                                      dict[tuple[str, float], control.TransferFunction]]:
@@ -205,6 +203,38 @@ def item_eq3_35(ctx: ItemContext) -> Sequence[ItemResult]:
 
 # ----------------------------------------------------------------------------- dyno steps
 
+def _table3_10_3_11_explanation(*, eff: Any, fin_err: Any, n_less: Any, n_rows: Any, n_tie: Any,
+                                over_ok: Any, rise_similar: Any, settled: Any) -> str:
+    """The explanation of item table3-10-3-11, from its numbers."""
+    return (
+        "PI (3.36) read as 0.07 + 0.01/s (printed '0.07 + 0.01s', a slip) vs OCC (3.40), "
+        "Tustin at 5 ms, on the "
+        "virtual dyno, -30 ↔ -10 °CA steps on both phasers (two each way), one cam sample "
+        "per engine cycle, motoring (Table 3-10) and combusting (Table 3-11: larger cyclic "
+        "cam torque and cycle-to-cycle variation). The command is offset by the null duty "
+        "at mid travel (-20 °CA): the PI's 0.01/s integrator would need minutes to find "
+        "it. The virtual dyno's PI overshoot is smaller than the thesis's 6-11° (its "
+        "phasers are calibrated to the small-signal Table 3-9 and the bench's large-signal "
+        "behaviour, not to the dyno's PI runs), so the numbers differ. The thesis's "
+        "conclusion has two parts. Lower OCC overshoot (a row where OCC exceeds PI by no "
+        "more than the 1 °CA resolution counts as a tie): "
+        + ("holds" if over_ok else "does not hold") + f" (OCC lower in {n_less}/{n_rows}"
+        + (f", tie in {n_tie}" if n_tie else "") + "). Similar rise time (OCC within "
+        f"0.6-1.6× the PI's): {rise_similar}/{n_rows} rows"
+        + ("." if rise_similar == n_rows else
+           " - with one sample per engine cycle and 1 °CA resolution the virtual phasers "
+           "reach ~90 % within 2-3 cycles but then creep, so the 10-90 % rise time of "
+           "either controller can jump to ~1 s; the thesis's 'similar rise of 2-3 cycles' "
+           "is not reproduced in every row.")
+        + " Not part of the verdict: the thesis finds the two control efforts very "
+        "similar on the dyno (Fig. 3-32); vvtlab's mean RMS of u - u_final over the step "
+        f"windows is PI {eff['PI']:.3f} V, OCC {eff['OCC']:.3f} V. Settling (into ±1 °CA "
+        "of the reference and staying there): " + ", ".join(
+            f"{n} settled in {settled[n]}/{n_rows} rows (mean |final error| "
+            f"{fin_err[n]:.2f} °CA)" for n in ("PI", "OCC"))
+        + ("; the PI's 0.01/s integrator has not removed the offset of the mid-travel "
+           "null duty within the 4 s steps, so its response stops short of the reference"
+           if fin_err["PI"] > 1.0 else "") + ".")
 
 
 @reproduction_item("table3-10-3-11")
@@ -293,34 +323,8 @@ def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
                 **{f"mean effort rms {n}": e for n, e in eff.items()},
                 **{f"rows settled {n}": float(x) for n, x in settled.items()},
                 **{f"mean abs final error {n}": e for n, e in fin_err.items()}},
-        explanation=(
-            "PI (3.36) read as 0.07 + 0.01/s (printed '0.07 + 0.01s', a slip) vs OCC (3.40), "
-            "Tustin at 5 ms, on the "
-            "virtual dyno, -30 ↔ -10 °CA steps on both phasers (two each way), one cam sample "
-            "per engine cycle, motoring (Table 3-10) and combusting (Table 3-11: larger cyclic "
-            "cam torque and cycle-to-cycle variation). The command is offset by the null duty "
-            "at mid travel (-20 °CA): the PI's 0.01/s integrator would need minutes to find "
-            "it. The virtual dyno's PI overshoot is smaller than the thesis's 6-11° (its "
-            "phasers are calibrated to the small-signal Table 3-9 and the bench's large-signal "
-            "behaviour, not to the dyno's PI runs), so the numbers differ. The thesis's "
-            "conclusion has two parts. Lower OCC overshoot (a row where OCC exceeds PI by no "
-            "more than the 1 °CA resolution counts as a tie): "
-            + ("holds" if over_ok else "does not hold") + f" (OCC lower in {n_less}/{n_rows}"
-            + (f", tie in {n_tie}" if n_tie else "") + "). Similar rise time (OCC within "
-            f"0.6-1.6× the PI's): {rise_similar}/{n_rows} rows"
-            + ("." if rise_similar == n_rows else
-               " - with one sample per engine cycle and 1 °CA resolution the virtual phasers "
-               "reach ~90 % within 2-3 cycles but then creep, so the 10-90 % rise time of "
-               "either controller can jump to ~1 s; the thesis's 'similar rise of 2-3 cycles' "
-               "is not reproduced in every row.")
-            + " Not part of the verdict: the thesis finds the two control efforts very "
-            "similar on the dyno (Fig. 3-32); vvtlab's mean RMS of u - u_final over the step "
-            f"windows is PI {eff['PI']:.3f} V, OCC {eff['OCC']:.3f} V. Settling (into ±1 °CA "
-            "of the reference and staying there): " + ", ".join(
-                f"{n} settled in {settled[n]}/{n_rows} rows (mean |final error| "
-                f"{fin_err[n]:.2f} °CA)" for n in ("PI", "OCC"))
-            + ("; the PI's 0.01/s integrator has not removed the offset of the mid-travel "
-               "null duty within the 4 s steps, so its response stops short of the reference"
-               if fin_err["PI"] > 1.0 else "") + "."),
+        explanation=_table3_10_3_11_explanation(eff=eff, fin_err=fin_err, n_less=n_less,
+                                                n_rows=n_rows, n_tie=n_tie, over_ok=over_ok,
+                                                rise_similar=rise_similar, settled=settled),
         table=tuple(rows), figures=figs)]
 

@@ -30,8 +30,6 @@ from vvtlab.simulation import simulate
 
 # ----------------------------------------------------------------------------- (3.26) HIL
 
-
-
 @reproduction_item("eq3.26")
 def item_eq3_26(ctx: ItemContext) -> Sequence[ItemResult]:
     n, amp, q, order, kp = 11, 5.0, 60, 4, 0.5

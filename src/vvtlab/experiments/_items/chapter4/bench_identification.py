@@ -6,6 +6,7 @@ import functools
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import control
 import numpy as np
@@ -99,6 +100,39 @@ def _cplx(z: Sequence[complex] | NDArray[np.complex128]) -> str:
                      for p in z)
 
 
+def _table4_4_explanation(*, gerr: Any, i1: Any, ids: Any, p439: Any, p_ratio: Any, perr: Any,
+                          slow: Any) -> str:
+    """The explanation of item table4-4-eq4.39, from its numbers."""
+    return (
+        "Simulated experiment with Table 4-4's settings: P = 70 rpm/°, inverse PRBS order 13 "
+        f"(10° around 20°) as the reference, one period ({2 * 8191 * DT:.2f} s; the thesis "
+        "prints 81.88 s), feedforward half engine speed "
+        "(4.38), cam phase 4×/cycle with 1 °CA resolution, controller setup G = Ĥ1 (1 − Ĥ1)⁻¹ "
+        f"K⁻¹. The exact PRBS estimator would need {p_ratio[1500]} (1500 rpm) or "
+        f"{p_ratio[1000]} (1000 rpm) periods of m = 8191 after the transient (one per output "
+        "period in ticks) so that the slow samples visit every PRBS residue (thesis §3.2); with "
+        "the thesis's one "
+        "period vvtlab uses its general multi-rate least-squares Markov estimator. Conclusion "
+        "(§4.6.1: the closed-loop multi-rate identification gives a 4th-order model of the "
+        f"bench): the identified model follows the bench's true dynamics within "
+        f"{100 * max(gerr.values()):.1f} % in gain and {max(perr.values()):.1f}° in phase over "
+        "0.2–2 Hz, the band around the loop's crossover that a design uses (verdict: ≤ 10 % "
+        "and ≤ 15°; truth: the bench's linear model with the mean sample-and-hold delay T/2). "
+        "The numbers differ from (4.39) because the bench is a calibrated model: its "
+        "phase-rate gain is 1.5× the mid-band gain fitted to (4.39) (vvtlab.plants EVVTBench "
+        "KAPPA; the identified |G| is "
+        f"{abs(ids[1500].g_id[i1] / ids[1500].g_439[i1]):.2f}× (4.39)'s at 1 Hz) and it has "
+        "the integrator the kinematics (4.5) require where (4.39) has the unstable pair "
+        f"{_cplx(p439[np.abs(p439) < 1.0][:1])} (and conjugate). "
+        f"Slow poles (|s| < 1 rad/s) identified: 1000 rpm {_cplx(slow[1000]) or 'none'}, "
+        f"1500 rpm {_cplx(slow[1500]) or 'none'}; at 1500 rpm, where the P = 70 command hits "
+        f"the oil-viscosity speed cap {100 * ids[1500].saturated:.0f} % of the time, the "
+        "integrator comes out as a slightly unstable real pole, as (4.39)'s low-frequency "
+        "poles did, and the model is off at 0.1 Hz (table). Below the crossover the "
+        "controller-setup formula divides by 1 − Ĥ1 → 0 (type-1 loop), so small errors of Ĥ1 "
+        "become large errors of G there (thesis §2.3, eq. 2.11).")
+
+
 @reproduction_item("table4-4-eq4.39")
 def item_table4_4_eq4_39(ctx: ItemContext) -> Sequence[ItemResult]:
     """Table 4-4 / (4.39): closed-loop multi-rate identification on the EVVT bench."""
@@ -136,34 +170,8 @@ def item_table4_4_eq4_39(ctx: ItemContext) -> Sequence[ItemResult]:
     slow = {r: [p for p in _poles(b.ident.model) if abs(p) < 1.0] for r, b in ids.items()}
     p_ratio = {r: round(120.0 / (r * 4) / DT) for r in ids}
     p439 = np.sort_complex(np.asarray(control.ss(G_439).poles(), dtype=complex))
-    expl = (
-        "Simulated experiment with Table 4-4's settings: P = 70 rpm/°, inverse PRBS order 13 "
-        f"(10° around 20°) as the reference, one period ({2 * 8191 * DT:.2f} s; the thesis "
-        "prints 81.88 s), feedforward half engine speed "
-        "(4.38), cam phase 4×/cycle with 1 °CA resolution, controller setup G = Ĥ1 (1 − Ĥ1)⁻¹ "
-        f"K⁻¹. The exact PRBS estimator would need {p_ratio[1500]} (1500 rpm) or "
-        f"{p_ratio[1000]} (1000 rpm) periods of m = 8191 after the transient (one per output "
-        "period in ticks) so that the slow samples visit every PRBS residue (thesis §3.2); with "
-        "the thesis's one "
-        "period vvtlab uses its general multi-rate least-squares Markov estimator. Conclusion "
-        "(§4.6.1: the closed-loop multi-rate identification gives a 4th-order model of the "
-        f"bench): the identified model follows the bench's true dynamics within "
-        f"{100 * max(gerr.values()):.1f} % in gain and {max(perr.values()):.1f}° in phase over "
-        "0.2–2 Hz, the band around the loop's crossover that a design uses (verdict: ≤ 10 % "
-        "and ≤ 15°; truth: the bench's linear model with the mean sample-and-hold delay T/2). "
-        "The numbers differ from (4.39) because the bench is a calibrated model: its "
-        "phase-rate gain is 1.5× the mid-band gain fitted to (4.39) (vvtlab.plants EVVTBench "
-        "KAPPA; the identified |G| is "
-        f"{abs(ids[1500].g_id[i1] / ids[1500].g_439[i1]):.2f}× (4.39)'s at 1 Hz) and it has "
-        "the integrator the kinematics (4.5) require where (4.39) has the unstable pair "
-        f"{_cplx(p439[np.abs(p439) < 1.0][:1])} (and conjugate). "
-        f"Slow poles (|s| < 1 rad/s) identified: 1000 rpm {_cplx(slow[1000]) or 'none'}, "
-        f"1500 rpm {_cplx(slow[1500]) or 'none'}; at 1500 rpm, where the P = 70 command hits "
-        f"the oil-viscosity speed cap {100 * ids[1500].saturated:.0f} % of the time, the "
-        "integrator comes out as a slightly unstable real pole, as (4.39)'s low-frequency "
-        "poles did, and the model is off at 0.1 Hz (table). Below the crossover the "
-        "controller-setup formula divides by 1 − Ĥ1 → 0 (type-1 loop), so small errors of Ĥ1 "
-        "become large errors of G there (thesis §2.3, eq. 2.11).")
+    expl = _table4_4_explanation(gerr=gerr, i1=i1, ids=ids, p439=p439, p_ratio=p_ratio, perr=perr,
+                                 slow=slow)
     figs: tuple[str, ...] = ()
     if ctx.figures:
         from vvtlab.plotting._chapter4 import plot_identified_bode

@@ -164,6 +164,26 @@ def _fig4_10_claims(sq: dict[tuple[str, int], Any], tr: dict[tuple[str, int], An
     return c
 
 
+def _fig4_10_4_11_explanation(*, c: Any, d_id: Any, dropped: Any, expl_extra: Any, id_steps: Any,
+                              op: Any) -> str:
+    """The explanation of item fig4-10-4-11, from its numbers."""
+    return ("Virtual EVVT bench (SAE 5W20, 25 °C), P = 80 (4.40) and vvtlab's OCC (4.43) design, "
+        "both with the half-engine-speed feedforward (4.38); overshoot beyond the reference "
+        "level, 10–90 % rise, ±1 °CA settling, on the true phase. Claims of §4.6.3: "
+        + _claims_text(c)
+        + " The bench's 1000 rpm governor was calibrated on Table 4-5's resonance, not on "
+          "these figures." + expl_extra
+        + " vvtlab end to end (not in the thesis): the same OCC settings as (4.43) "
+          "(Ȳ = 300, W = 1, V = 0.01, R = 1, °/(1000 rpm) units) on the 1500 rpm model that "
+          f"vvtlab identified on the bench (item table4-4-eq4.39; its feedthrough "
+          f"{dropped:.2g} °/rpm, the d2c image of the lumped sampling delay, dropped since "
+          f"the OCC plant must be strictly proper) converge in {d_id.iterations} iterations; "
+          f"on the 1000 rpm square wave this controller overshoots "
+          f"{id_steps[1000][0].overshoot:.2f}/{id_steps[1000][1].overshoot:.2f}° "
+          f"(advance/retard) vs P {op[0]:.2f}/{op[1]:.2f}°, i.e. the thesis's conclusion "
+          "holds for the OCC designed from vvtlab's own identified model.")
+
+
 @reproduction_item("fig4-10-4-11")
 def item_fig4_10_4_11(ctx: ItemContext) -> Sequence[ItemResult]:
     """Fig. 4-10 (square wave 10 <-> 30°) and Fig. 4-11 (20° in 3 cycles), P = 80 vs OCC."""
@@ -229,21 +249,8 @@ def item_fig4_10_4_11(ctx: ItemContext) -> Sequence[ItemResult]:
             f"table4-4-eq4.39), so on the bench the OCC runs at more loop gain than designed; "
             f"scaled by 1/{gratio:.2f} it overshoots {adv_s.overshoot:.2f}° on the 1000 rpm "
             f"advance step (P: {op[0]:.2f}°). The bench was not tuned to these figures.")
-    expl = ("Virtual EVVT bench (SAE 5W20, 25 °C), P = 80 (4.40) and vvtlab's OCC (4.43) design, "
-            "both with the half-engine-speed feedforward (4.38); overshoot beyond the reference "
-            "level, 10–90 % rise, ±1 °CA settling, on the true phase. Claims of §4.6.3: "
-            + _claims_text(c)
-            + " The bench's 1000 rpm governor was calibrated on Table 4-5's resonance, not on "
-              "these figures." + expl_extra
-            + " vvtlab end to end (not in the thesis): the same OCC settings as (4.43) "
-              "(Ȳ = 300, W = 1, V = 0.01, R = 1, °/(1000 rpm) units) on the 1500 rpm model that "
-              f"vvtlab identified on the bench (item table4-4-eq4.39; its feedthrough "
-              f"{dropped:.2g} °/rpm, the d2c image of the lumped sampling delay, dropped since "
-              f"the OCC plant must be strictly proper) converge in {d_id.iterations} iterations; "
-              f"on the 1000 rpm square wave this controller overshoots "
-              f"{id_steps[1000][0].overshoot:.2f}/{id_steps[1000][1].overshoot:.2f}° "
-              f"(advance/retard) vs P {op[0]:.2f}/{op[1]:.2f}°, i.e. the thesis's conclusion "
-              "holds for the OCC designed from vvtlab's own identified model.")
+    expl = _fig4_10_4_11_explanation(c=c, d_id=d_id, dropped=dropped, expl_extra=expl_extra,
+                                     id_steps=id_steps, op=op)
     figs: tuple[str, ...] = ()
     if ctx.figures:
         from vvtlab.plotting._chapter4 import plot_transitions
