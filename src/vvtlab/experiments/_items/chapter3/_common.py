@@ -178,3 +178,16 @@ def _step_reference(t: _F, low: float, high: float) -> _F:
 
 
 _STEP_DURATION = 18.0
+
+
+def _bode_fig(ctx: ItemContext, name: str, f: _F, curves: Mapping[str, Any], title: str
+              ) -> tuple[str, ...]:
+    """A Bode figure of ``curves`` (frequency responses at ``f`` Hz), the thesis's dashed."""
+
+    def draw(path: Any) -> None:
+        from vvtlab.plotting._chapter3 import plot_bode_curves
+
+        plot_bode_curves(f, dict(curves), path=path, title=title,
+                         styles={k: "--" for k in curves if k.startswith("thesis")})
+
+    return _fig(ctx, name, draw)

@@ -25,6 +25,7 @@ from vvtlab.experiments._items.chapter3._common import (
     _F,
     _PRESSURES,
     DT,
+    _bode_fig,
     _dominant,
     _fig,
     _pct,
@@ -157,12 +158,6 @@ def _table3_3_figures(ctx: ItemContext, b1000: _HydraulicID, b1500: _HydraulicID
         bode[f"thesis 4th order {key}"] = frequency_response(
             control.tf(list(num), list(den)), f_plot)[:, 0, 0]
 
-    def draw_bode(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_bode_curves
-
-        plot_bode_curves(f_plot, bode, path=path,
-                         title="Bench open-loop plants, 60 psi (Fig. 3-14/3-16)",
-                         styles={k: "--" for k in bode if k.startswith("thesis")})
 
     def draw_val(path: Any) -> None:
         from vvtlab.plotting._chapter3 import plot_step_curves
@@ -172,7 +167,8 @@ def _table3_3_figures(ctx: ItemContext, b1000: _HydraulicID, b1500: _HydraulicID
                          ylabel="normalized phase")
 
     return (_fig(ctx, "table3-3_order_selection.png", draw_sv)
-            + _fig(ctx, "table3-3_bode.png", draw_bode)
+            + _bode_fig(ctx, "table3-3_bode.png", f_plot, bode,
+                        "Bench open-loop plants, 60 psi (Fig. 3-14/3-16)")
             + _fig(ctx, "table3-3_validation_steps.png", draw_val))
 
 

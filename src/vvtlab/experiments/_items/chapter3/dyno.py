@@ -25,6 +25,7 @@ from vvtlab.experiments._items.chapter3._common import (
     _STEP_DURATION,
     _UNSETTLED,
     DT,
+    _bode_fig,
     _dominant,
     _fig,
     _pct,
@@ -108,14 +109,9 @@ def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
         curves[f"thesis {key[0]} {key[1]:g}"] = frequency_response(
             control.tf(list(num), list(den)), f_plot)[:, 0, 0]
 
-    def draw(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_bode_curves
 
-        plot_bode_curves(f_plot, curves, path=path,
-                         title="Dyno intake/exhaust models (Fig. 3-29)",
-                         styles={k: "--" for k in curves if k.startswith("thesis")})
-
-    figs = _fig(ctx, "table3-9_dyno_bode.png", draw)
+    figs = _bode_fig(ctx, "table3-9_dyno_bode.png", f_plot, curves,
+                     "Dyno intake/exhaust models (Fig. 3-29)")
     hold = all(ok)
     return [ItemResult(
         "table3-8-3-9",

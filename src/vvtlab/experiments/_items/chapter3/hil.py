@@ -15,7 +15,7 @@ from vvtlab._thesis_data import (
 from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
 from vvtlab.experiments._items.chapter3._common import (
     DT,
-    _fig,
+    _bode_fig,
     _pct,
 )
 from vvtlab.identification import (
@@ -90,14 +90,9 @@ def item_eq3_26(ctx: ItemContext) -> Sequence[ItemResult]:
         curves[f"vvtlab {rpm} rpm"] = frequency_response(idr.model, f_plot)[:, 0, 0]
         curves[f"thesis (3.26) {rpm} rpm"] = frequency_response(g_th, f_plot)[:, 0, 0]
 
-    def draw(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_bode_curves
 
-        plot_bode_curves(f_plot, curves, path=path,
-                         title="HIL (3.25): identified open-loop plants (Fig. 3-3/3-4)",
-                         styles={k: "--" for k in curves if k.startswith("thesis")})
-
-    figs = _fig(ctx, "eq3.26_hil_bode.png", draw)
+    figs = _bode_fig(ctx, "eq3.26_hil_bode.png", f_plot, curves,
+                     "HIL (3.25): identified open-loop plants (Fig. 3-3/3-4)")
     ok = all(better)
     return [ItemResult(
         "eq3.26",
