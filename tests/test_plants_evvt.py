@@ -24,6 +24,7 @@ import control
 import numpy as np
 import pytest
 
+import vvtlab._thesis_data as _thesis_data
 from vvtlab.plants import (
     CamTorque,
     EVVTBench,
@@ -43,19 +44,12 @@ TAU_D = 0.005
 TAU_FF = 0.005
 
 # Thesis Table 4-2 (4 samples/cycle) and Table 4-3 (1500 rpm), error at the end
-# of each engine cycle, °CA, positive = lagging behind the 40° retard.
-TABLE_4_2 = {
-    1500: {"PD": [3.5, 2.3, 1.1, -0.1], "PD+ff": [0.9, -0.8, -1.5, -1.5],
-           "OCC+ff": [-0.5, -1.0, -0.9, -0.8]},
-    2000: {"PD": [2.8, 1.8, 0.8, -0.1], "PD+ff": [1.6, -0.2, -1.2, -1.5],
-           "OCC+ff": [1.3, -0.5, -0.6, -0.8]},
-}
-TABLE_4_3 = {
-    8: {"PD": [2.6, 1.7, 0.9, 0.1], "PD+ff": [1.2, 0.0, -0.6, -0.9],
-        "OCC+ff": [0.3, -0.3, -0.4, -0.4]},
-    16: {"PD": [2.6, 1.8, 0.9, 0.1], "PD+ff": [1.8, 0.7, -0.1, -0.5],
-         "OCC+ff": [1.0, 0.5, 0.2, 0.0]},
-}
+# of each engine cycle, °CA, positive = lagging behind the 40° retard: as printed, from
+# vvtlab._thesis_data (columns "PD", "PD w/ ff", "OCC w/ ff" named "PD", "PD+ff", "OCC+ff").
+TABLE_4_2 = {rpm: {k.replace(" w/ ", "+"): list(v) for k, v in cols.items()}
+             for rpm, cols in _thesis_data.TABLE_4_2.items()}
+TABLE_4_3 = {epc: {k.replace(" w/ ", "+"): list(v) for k, v in cols.items()}
+             for epc, cols in _thesis_data.TABLE_4_3.items()}
 
 
 def pd(kp: float, kd: float) -> control.TransferFunction:
