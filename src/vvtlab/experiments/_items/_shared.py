@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Literal
 
 import control
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["fmt_number", "fmt_signed", "or_nan", "s_poles"]
+from vvtlab.experiments._tf import tf_coefficients
+
+__all__ = ["coefficient_pairs", "fmt_number", "fmt_signed", "or_nan", "s_poles"]
 
 
 def fmt_number(x: float | None, digits: int = 4, missing: str = "n/a") -> str:
@@ -43,3 +46,19 @@ def s_poles(model: control.StateSpace, *, drop_negative_real: bool = False,
             p = p[np.abs(np.angle(p)) < 0.9 * np.pi]
         p = np.log(p) / float(model.dt)
     return p[np.argsort(np.abs(p))] if sort == "magnitude" else np.sort_complex(p)
+
+
+def coefficient_pairs(k: control.StateSpace, num_printed: Sequence[str],
+                      den_printed: Sequence[str], *, sign: int
+                      ) -> tuple[list[tuple[str, float, str]], bool, float]:
+    """vvtlab's transfer-function coefficients of ``k`` (times ``sign`` in the numerator)
+    beside the printed ones: ``(label, vvtlab, printed)`` per coefficient ("num s^2",
+    "den s^0"...), whether the counts agree, and ``max |den|`` (the scale of a zero)."""
+    num, den = tf_coefficients(k)
+    num = sign * num
+    pairs = [(f"num s^{len(num_printed) - 1 - i}", float(g), p)
+             for i, (g, p) in enumerate(zip(num, num_printed, strict=False))]
+    pairs += [(f"den s^{len(den_printed) - 1 - i}", float(g), p)
+              for i, (g, p) in enumerate(zip(den, den_printed, strict=False))]
+    same = num.size == len(num_printed) and den.size == len(den_printed)
+    return pairs, same, float(np.abs(den).max())

@@ -17,8 +17,8 @@ from vvtlab.design import (
     thesis_occ,
 )
 from vvtlab.experiments._checklist import ItemContext, compared
-from vvtlab.experiments._items._shared import or_nan, s_poles
-from vvtlab.experiments._tf import half_ulp, tf_coefficients
+from vvtlab.experiments._items._shared import coefficient_pairs, or_nan, s_poles
+from vvtlab.experiments._tf import half_ulp
 from vvtlab.identification import (
     remove_mode,
 )
@@ -113,18 +113,11 @@ def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
     """Each printed coefficient vs vvtlab's: match if within 0.5 % (design issue's
     tolerance) or, for coefficients printed with fewer digits, within half a unit of the
     last printed digit."""
-    num, den = tf_coefficients(k)
-    num = sign * num
+    pairs, ok, scale = coefficient_pairs(k, num_printed, den_printed, sign=sign)
     rows: list[tuple[str, ...]] = []
-    ok = num.size == len(num_printed) and den.size == len(den_printed)
     worst = 0.0
     n_ulp = 0
     values: dict[str, float] = {}
-    scale = float(np.abs(den).max())
-    pairs = [(f"num s^{len(num_printed) - 1 - i}", g, p)
-             for i, (g, p) in enumerate(zip(num, num_printed, strict=False))]
-    pairs += [(f"den s^{len(den_printed) - 1 - i}", g, p)
-              for i, (g, p) in enumerate(zip(den, den_printed, strict=False))]
     for name, got, printed in pairs:
         ref = float(printed)
         if ref == 0.0:

@@ -16,6 +16,7 @@ from vvtlab.design import (
     OCCDesign,
     thesis_occ,
 )
+from vvtlab.experiments._items._shared import coefficient_pairs
 from vvtlab.experiments._tf import half_ulp, tf_coefficients
 
 DT = 0.005
@@ -40,16 +41,13 @@ class _CoeffRow:
 
 def _compare_coefficients(k: control.StateSpace, num_printed: Sequence[str],
                           den_printed: Sequence[str], sign: int) -> list[_CoeffRow]:
-    num, den = tf_coefficients(k)
-    num = sign * num
-    if num.size != len(num_printed) or den.size != len(den_printed):
+    pairs, same, _ = coefficient_pairs(k, num_printed, den_printed, sign=sign)
+    if not same:
+        num, den = tf_coefficients(k)
         raise ValueError(f"controller has {num.size}/{den.size} coefficients, the print "
                          f"{len(num_printed)}/{len(den_printed)}")
     rows = []
-    for label, got, printed in [*[(f"num s^{len(num_printed) - 1 - i}", g, p)
-                                  for i, (g, p) in enumerate(zip(num, num_printed, strict=True))],
-                                *[(f"den s^{len(den_printed) - 1 - i}", g, p)
-                                  for i, (g, p) in enumerate(zip(den, den_printed, strict=True))]]:
+    for label, got, printed in pairs:
         ref = float(printed)
         err = abs(float(got) - ref)
         rel = err / abs(ref)
