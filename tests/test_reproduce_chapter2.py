@@ -74,3 +74,21 @@ def test_prbs_order_error_falls(run: tuple[Path, dict[str, Any]]) -> None:
     v = _values(run, "eq2.16-2.17")
     errs = [v[f"error % n={n}"] for n in (9, 11, 13)]
     assert errs[0] > 10 * errs[1] and errs[1] >= errs[2]
+
+
+def test_table_2_5_verdict_is_a_function_of_the_numbers() -> None:
+    # the verdict rule of Tables 2-5/2-6 on made-up numbers (no identification run):
+    # P within 2 % everywhere and the general PI setup within 2 % -> holds; better when no
+    # indirect PI setup loses more than 5 % either; differs otherwise
+    from vvtlab.experiments._items.chapter2 import _SETUPS, _setup_verdict, _SetupNumbers
+
+    def numbers(pi_controller: float, pi_general: float) -> _SetupNumbers:
+        raw = {(c, s): 1.0 for c in ("P", "dynamic", "PI") for s in _SETUPS}
+        raw[("PI", "controller")], raw[("PI", "general")] = pi_controller, pi_general
+        return _SetupNumbers("G1", thesis=raw, raw=raw, cancelled=dict(raw),
+                             dominant=dict.fromkeys(raw, -1 + 0j), true_pole=-1 + 0j)
+
+    assert _setup_verdict(numbers(1.0, 1.0)).verdict == "better"
+    v = _setup_verdict(numbers(0.9, 1.0))
+    assert v.verdict == "holds" and v.pi_indirect_lost == ("controller",)
+    assert _setup_verdict(numbers(1.0, 0.97)).verdict == "differs"

@@ -11,7 +11,7 @@ printed plants have a zero at s = 0 where a DC gain is meaningless.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import control
@@ -170,54 +170,75 @@ _SETUPS = ("general", "controller", "compensator")
 _CTRLS = ("P", "dynamic", "PI")
 
 
-def _table(plant: str, item: str, ctx: ItemContext) -> ItemResult:
-    rows: list[tuple[str, ...]] = [(
-        "setup", "controller", "thesis |Ĝ/G| at 0.01 Hz", "vvtlab, no cancellation",
-        "vvtlab, near pole/zero pairs cancelled", "vvtlab dominant pole", "true pole")]
+@dataclass(frozen=True)
+class _SetupNumbers:
+    """Table 2-5/2-6: |Ĝ/G| at 0.01 Hz by (controller, setup), the thesis's printed plant,
+    vvtlab's without and with cancellation of near pole/zero pairs, and dominant poles."""
+
+    plant: str
+    thesis: Mapping[tuple[str, str], float]
+    raw: Mapping[tuple[str, str], float]
+    cancelled: Mapping[tuple[str, str], float]
+    dominant: Mapping[tuple[str, str], complex]
+    true_pole: complex
+
+
+@dataclass(frozen=True)
+class _SetupVerdict:
+    p_ok: bool
+    pi_general_ok: bool
+    pi_indirect_lost: tuple[str, ...]
+    repaired: tuple[str, ...]
+    verdict: Verdict
+
+
+def _setup_compute(plant: str) -> tuple[_SetupNumbers, dict[str, object]]:
+    """Every (controller, setup) identification of ``plant``; the numbers, and the PI
+    models for the figure."""
     G = _PLANTS[plant]
-    ratios: dict[tuple[str, str, bool], float] = {}
-    values: dict[str, float] = {}
+    th: dict[tuple[str, str], float] = {}
+    raw: dict[tuple[str, str], float] = {}
+    can: dict[tuple[str, str], float] = {}
+    dom: dict[tuple[str, str], complex] = {}
     bode: dict[str, object] = {f"true {plant}": G}
     for ctrl in _CTRLS:
         for setup in _SETUPS:
-            th = _gain_ratio(_THESIS_PLANTS[(plant, ctrl, setup)], G)
-            raw = _run(plant, ctrl, setup, cancel=False)
-            can = _run(plant, ctrl, setup, cancel=True)
-            r_raw, r_can = _gain_ratio(raw.continuous, G), _gain_ratio(can.continuous, G)
-            ratios[(ctrl, setup, False)], ratios[(ctrl, setup, True)] = r_raw, r_can
-            values.update(compared(f"|Ĝ/G| {ctrl} {setup}", th, r_raw))
-            values[f"|Ĝ/G| {ctrl} {setup}.vvtlab cancelled"] = r_can
+            key = (ctrl, setup)
+            th[key] = _gain_ratio(_THESIS_PLANTS[(plant, ctrl, setup)], G)
+            m_raw = _run(plant, ctrl, setup, cancel=False)
+            m_can = _run(plant, ctrl, setup, cancel=True)
+            raw[key], can[key] = _gain_ratio(m_raw.continuous, G), _gain_ratio(m_can.continuous, G)
+            dom[key] = _dominant_pole(m_can.continuous)
             if ctrl == "PI":
-                bode[f"{setup} (no cancel)"] = raw.continuous
+                bode[f"{setup} (no cancel)"] = m_raw.continuous
                 bode[f"{setup} (thesis)"] = _THESIS_PLANTS[(plant, ctrl, setup)]
-            true_pole = _dominant_pole(G)
-            rows.append((setup, ctrl, f"{th:.3f}", f"{r_raw:.4f}", f"{r_can:.4f}",
-                         f"{_dominant_pole(can.continuous):.4g}", f"{true_pole:.4g}"))
-    figures: list[str] = []
-    if ctx.figures:
-        from vvtlab.plotting import plot_bode_comparison
+    return _SetupNumbers(plant, th, raw, can, dom, _dominant_pole(G)), bode
 
-        fig = f"figures/{item}-PI.png"
-        plot_bode_comparison(bode, f_min=0.005, f_max=20.0, path=ctx.path(fig),
-                             title=f"{plant}: plants calculated with the PI controller")
-        figures.append(fig)
-    p_ok = all(abs(ratios[("P", s, c)] - 1) <= 0.02 for s in _SETUPS for c in (False, True))
-    pi_ind_lost = [s for s in ("controller", "compensator")
-                   if abs(ratios[("PI", s, False)] - 1) > 0.05]
-    pi_gen_ok = abs(ratios[("PI", "general", False)] - 1) <= 0.02
-    repaired = [s for s in ("controller", "compensator")
-                if abs(ratios[("PI", s, True)] - 1) <= 0.02]
-    holds = p_ok and pi_gen_ok
-    lost_txt = ", ".join(pi_ind_lost) if pi_ind_lost else "none"
+
+def _setup_verdict(n: _SetupNumbers) -> _SetupVerdict:
+    """P within 2 % everywhere and the general PI setup within 2 %: holds; better if no
+    indirect PI setup loses more than 5 % either."""
+    p_ok = all(abs(r[("P", s)] - 1) <= 0.02 for s in _SETUPS for r in (n.raw, n.cancelled))
+    lost = tuple(s for s in ("controller", "compensator") if abs(n.raw[("PI", s)] - 1) > 0.05)
+    gen_ok = abs(n.raw[("PI", "general")] - 1) <= 0.02
+    repaired = tuple(s for s in ("controller", "compensator")
+                     if abs(n.cancelled[("PI", s)] - 1) <= 0.02)
+    holds = p_ok and gen_ok
+    verdict: Verdict = ("better" if not lost else "holds") if holds else "differs"
+    return _SetupVerdict(p_ok, gen_ok, lost, repaired, verdict)
+
+
+def _setup_explanation(plant: str, v: _SetupVerdict) -> str:
+    lost_txt = ", ".join(v.pi_indirect_lost) if v.pi_indirect_lost else "none"
     expl = (f"P controller: every setup within 2 % of the true low-frequency gain "
-            f"({'yes' if p_ok else 'no'}). PI controller: the indirect setups that lose "
+            f"({'yes' if v.p_ok else 'no'}). PI controller: the indirect setups that lose "
             f"low-frequency gain (> 5 %) without cancellation: {lost_txt}; the general setup "
-            f"stays within 2 % ({'yes' if pi_gen_ok else 'no'}). The mechanism (thesis §2.3, "
-            f"eq. 2.10-2.12): "
+            f"stays within 2 % ({'yes' if v.pi_general_ok else 'no'}). The mechanism (thesis "
+            f"§2.3, eq. 2.10-2.12): "
             "with an integrator in K, H1(0) = 1 and (I − Ĥ1)⁻¹K⁻¹ divides a tiny DC error by "
             "a near zero, leaving a spurious pole/zero pair near s = 0. vvtlab's cancellation "
             "of near pole/zero pairs repairs: "
-            f"{', '.join(repaired) if repaired else 'none'} (the compensator setup's error "
+            f"{', '.join(v.repaired) if v.repaired else 'none'} (the compensator setup's error "
             "at PRBS order 9 is folding of the loop's slow integral mode, which no "
             "cancellation fixes — it falls with the PRBS order, item eq2.16-2.17). vvtlab "
             "uses approach (a), solving in discrete time, which is exact for this zoh/Tustin "
@@ -225,22 +246,56 @@ def _table(plant: str, item: str, ctx: ItemContext) -> ItemResult:
     if plant == "G1":
         expl += (" The thesis's own first-order general/PI plant lost gain too (0.76 at "
                  "0.01 Hz, a spurious unstable pole); vvtlab's general setup does not.")
-    verdict: Verdict = "holds" if holds else "differs"
-    if holds and not pi_ind_lost:
-        verdict = "better"
+    if v.verdict == "better":
         expl += (" Here no setup loses gain: at the thesis's PRBS order 13 the folding of the "
                  "integral mode is negligible and vvtlab's periodic estimator has no O(1/m) "
                  "bias (thesis §2.2, §2.3), so the indirect setups stay accurate where the "
                  "thesis's printed plants (zero at s = 0) lost their low-frequency gain.")
-    r_ctrl = ratios[("PI", "controller", False)]
+    return expl
+
+
+def _setup_render(item: str, n: _SetupNumbers, v: _SetupVerdict,
+                  figures: tuple[str, ...]) -> ItemResult:
+    rows: list[tuple[str, ...]] = [(
+        "setup", "controller", "thesis |Ĝ/G| at 0.01 Hz", "vvtlab, no cancellation",
+        "vvtlab, near pole/zero pairs cancelled", "vvtlab dominant pole", "true pole")]
+    values: dict[str, float] = {}
+    for ctrl in _CTRLS:
+        for setup in _SETUPS:
+            key = (ctrl, setup)
+            values.update(compared(f"|Ĝ/G| {ctrl} {setup}", n.thesis[key], n.raw[key]))
+            values[f"|Ĝ/G| {ctrl} {setup}.vvtlab cancelled"] = n.cancelled[key]
+            rows.append((setup, ctrl, f"{n.thesis[key]:.3f}", f"{n.raw[key]:.4f}",
+                         f"{n.cancelled[key]:.4f}", f"{n.dominant[key]:.4g}",
+                         f"{n.true_pole:.4g}"))
     return ItemResult(
         item, thesis="P accurate in all setups; PI loses low-frequency gain in the indirect "
                      "setups, compensator worst",
-        vvtlab=(f"P within 2 %: {'yes' if p_ok else 'no'}; PI controller setup "
-                f"{r_ctrl:.3f}, compensator {ratios[('PI', 'compensator', False)]:.3f}, "
-                f"general {ratios[('PI', 'general', False)]:.3f} (|Ĝ/G| at 0.01 Hz)"),
-        verdict=verdict, explanation=expl, table=tuple(rows), figures=tuple(figures),
-        values=values)
+        vvtlab=(f"P within 2 %: {'yes' if v.p_ok else 'no'}; PI controller setup "
+                f"{n.raw[('PI', 'controller')]:.3f}, compensator "
+                f"{n.raw[('PI', 'compensator')]:.3f}, general {n.raw[('PI', 'general')]:.3f} "
+                "(|Ĝ/G| at 0.01 Hz)"),
+        verdict=v.verdict, explanation=_setup_explanation(n.plant, v), table=tuple(rows),
+        figures=figures, values=values)
+
+
+def _setup_figure(ctx: ItemContext, item: str, plant: str,
+                  bode: Mapping[str, object]) -> tuple[str, ...]:
+    if not ctx.figures:
+        return ()
+    from vvtlab.plotting import plot_bode_comparison
+
+    fig = f"figures/{item}-PI.png"
+    plot_bode_comparison(dict(bode), f_min=0.005, f_max=20.0, path=ctx.path(fig),
+                         title=f"{plant}: plants calculated with the PI controller")
+    return (fig,)
+
+
+def _table(plant: str, item: str, ctx: ItemContext) -> ItemResult:
+    """Tables 2-5/2-6: compute, verdict, figure, render."""
+    numbers, bode = _setup_compute(plant)
+    figures = _setup_figure(ctx, item, plant, bode)
+    return _setup_render(item, numbers, _setup_verdict(numbers), figures)
 
 
 @reproduction_item("table2-5")
