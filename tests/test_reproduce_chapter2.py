@@ -92,3 +92,24 @@ def test_table_2_5_verdict_is_a_function_of_the_numbers() -> None:
     v = _setup_verdict(numbers(0.9, 1.0))
     assert v.verdict == "holds" and v.pi_indirect_lost == ("controller",)
     assert _setup_verdict(numbers(1.0, 0.97)).verdict == "differs"
+
+
+def test_eq_2_14_and_eq_2_16_verdicts_are_functions_of_the_numbers() -> None:
+    from vvtlab.experiments._items.chapter2 import (
+        _open_loop_verdict,
+        _OpenLoopNumbers,
+        _prbs_order_verdict,
+        _PrbsOrderNumbers,
+    )
+
+    def open_loop(dc: float) -> _OpenLoopNumbers:
+        return _OpenLoopNumbers(dc={"G1": (1.0, 0.984, dc)},
+                                poles={"G1": ((-3.333 + 0j, -3.36 + 0j, -3.333 + 0j),)},
+                                models={"G1": ("", "")})
+
+    assert _open_loop_verdict(open_loop(0.985)) == "match"        # 1.5 % DC error
+    assert _open_loop_verdict(open_loop(0.97)) == "differs"       # 3 %
+    assert open_loop(0.97).errors()["G1 DC gain error %"] == pytest.approx(3.0)
+    assert _prbs_order_verdict(_PrbsOrderNumbers(0.9, {9: 0.1, 11: 0.99, 13: 1.0})) == "match"
+    assert _prbs_order_verdict(_PrbsOrderNumbers(0.9, {9: 0.1, 11: 0.99, 13: 0.9})) == \
+        "differs"

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import control
 import numpy as np
@@ -110,60 +111,99 @@ def _run(plant: str, controller: str, setup: str, *, prbs_order: int | None = No
                     cancel=cancel, approach=approach)  # type: ignore[arg-type]
 
 
-@reproduction_item("eq2.14")
-def item_eq2_14(ctx: ItemContext) -> list[ItemResult]:
+@dataclass(frozen=True)
+class _OpenLoopNumbers:
+    """(2.14): DC gain and poles of each plant, as (true (2.13), thesis (2.14), vvtlab)."""
+
+    dc: Mapping[str, tuple[float, float, float]]
+    poles: Mapping[str, tuple[tuple[complex, complex, complex], ...]]
+    models: Mapping[str, tuple[str, str]]     # thesis's and vvtlab's model as text
+
+    def errors(self) -> dict[str, float]:
+        """Percent errors of vvtlab's DC gains and poles against (2.13)."""
+        out: dict[str, float] = {}
+        for name, (true, _, got) in self.dc.items():
+            out[f"{name} DC gain error %"] = 100 * abs(got - true) / abs(true)
+            for k, (pt, _, pp) in enumerate(self.poles[name]):
+                out[f"{name} pole {k + 1} error %"] = 100 * abs(pp - pt) / abs(pt)
+        return out
+
+
+def _open_loop_compute() -> tuple[_OpenLoopNumbers, dict[str, tuple[Any, Any, Any]]]:
+    thesis = {name: _tf(num, den) for name, (num, den) in EQ_2_14.items()}
+    models: dict[str, tuple[Any, Any, Any]] = {}
+    dc: dict[str, tuple[float, float, float]] = {}
+    poles: dict[str, tuple[tuple[complex, complex, complex], ...]] = {}
+    text: dict[str, tuple[str, str]] = {}
+    for name in ("G1", "G2"):
+        G, Gh, Gt = _PLANTS[name], _run(name, "open-loop", "open-loop").continuous, thesis[name]
+        models[name] = (G, Gh, Gt)
+        d_true, d_t, d_v = (float(np.real(control.dcgain(m))) for m in (G, Gt, Gh))
+        dc[name] = (d_true, d_t, d_v)
+        p_true, p_t, p_v = (sorted(control.poles(m), key=np.imag) for m in (G, Gt, Gh))
+        poles[name] = tuple(zip(p_true, p_t, p_v, strict=True))
+        text[name] = (tf_text(Gt), tf_text(Gh))
+    return _OpenLoopNumbers(dc, poles, text), models
+
+
+def _open_loop_verdict(n: _OpenLoopNumbers) -> Verdict:
+    """Every DC gain and pole within 2 % of (2.13)."""
+    return "match" if max(n.errors().values()) <= 2.0 else "differs"
+
+
+def _open_loop_render(n: _OpenLoopNumbers, verdict: Verdict,
+                      figures: tuple[str, ...]) -> ItemResult:
     rows: list[tuple[str, ...]] = [("plant", "quantity", "true (2.13)", "thesis (2.14)",
                                     "vvtlab", "vvtlab error %")]
-    thesis = {name: _tf(num, den) for name, (num, den) in EQ_2_14.items()}
-    worst = 0.0
-    figures: list[str] = []
-    models = {}
+    errs = n.errors()
     values: dict[str, float] = {}
-    for name in ("G1", "G2"):
-        res = _run(name, "open-loop", "open-loop")
-        G, Gh, Gt = _PLANTS[name], res.continuous, thesis[name]
-        models[name] = (G, Gh, Gt)
-        dc_true = float(np.real(control.dcgain(G)))
-        dc_v = float(np.real(control.dcgain(Gh)))
-        dc_t = float(np.real(control.dcgain(Gt)))
-        err = 100 * abs(dc_v - dc_true) / abs(dc_true)
-        worst = max(worst, err)
+    for name, (dc_true, dc_t, dc_v) in n.dc.items():
         values.update(compared(f"{name} DC gain", dc_t, dc_v))
         values[f"{name} DC gain.true"] = dc_true
-        values[f"{name} DC gain error %"] = err
+        values[f"{name} DC gain error %"] = errs[f"{name} DC gain error %"]
         rows.append((name, "DC gain", f"{dc_true:.4g}", f"{dc_t:.4g}", f"{dc_v:.4g}",
-                     f"{err:.2f}"))
-        for k, (pt, pv, pp) in enumerate(zip(sorted(control.poles(G), key=np.imag),
-                                             sorted(control.poles(Gt), key=np.imag),
-                                             sorted(control.poles(Gh), key=np.imag),
-                                             strict=True)):
-            e = 100 * abs(pp - pt) / abs(pt)
-            worst = max(worst, e)
+                     f"{errs[f'{name} DC gain error %']:.2f}"))
+        for k, (pt, pv, pp) in enumerate(n.poles[name]):
+            e = errs[f"{name} pole {k + 1} error %"]
             values[f"{name} pole {k + 1} error %"] = e
             rows.append((name, "pole", f"{pt:.4g}", f"{pv:.4g}", f"{pp:.4g}", f"{e:.2f}"))
-        rows.append((name, "model", "", tf_text(Gt), tf_text(Gh), ""))
-    if ctx.figures:
-        from vvtlab.plotting import plot_bode_comparison
-
-        for name, (G, Gh, Gt) in models.items():
-            fig = f"figures/eq2.14-{name}.png"
-            plot_bode_comparison({f"true {name} (2.13)": G, "thesis (2.14)": Gt,
-                                  "vvtlab": Gh}, f_min=0.01, f_max=50.0,
-                                 path=ctx.path(fig), title=f"Open-loop ID of {name}")
-            figures.append(fig)
-    dc1 = float(np.real(control.dcgain(models["G1"][1])))
-    dc2 = float(np.real(control.dcgain(models["G2"][1])))
-    verdict: Verdict = "match" if worst <= 2.0 else "differs"
-    return [ItemResult(
+        rows.append((name, "model", "", *n.models[name], ""))
+    worst = max(errs.values())
+    return ItemResult(
         "eq2.14", thesis="Ĝ1 DC 0.984, pole −3.36; Ĝ2 DC 0.993",
-        vvtlab=f"Ĝ1 DC {dc1:.4f}; Ĝ2 DC {dc2:.4f}; worst DC/pole error {worst:.2f} %",
+        vvtlab=f"Ĝ1 DC {n.dc['G1'][2]:.4f}; Ĝ2 DC {n.dc['G2'][2]:.4f}; worst DC/pole error "
+               f"{worst:.2f} %",
         verdict=verdict,
         values={**values, "worst DC/pole error %": worst, "tolerance %": 2.0},
         explanation=("Both identified plants are within 2 % of (2.13) in DC gain and poles, as "
                      "the thesis's are. Ĝ1's 1.4 % DC loss is the folding of the impulse "
                      "response beyond one order-8 PRBS period (m = 255 samples = 1.3 s = 4.3 "
                      "time constants), the same loss the thesis printed (0.984)."),
-        table=tuple(rows), figures=tuple(figures))]
+        table=tuple(rows), figures=figures)
+
+
+def _open_loop_figures(ctx: ItemContext, models: Mapping[str, tuple[Any, Any, Any]]
+                       ) -> tuple[str, ...]:
+    if not ctx.figures:
+        return ()
+    from vvtlab.plotting import plot_bode_comparison
+
+    figures = []
+    for name, (G, Gh, Gt) in models.items():
+        fig = f"figures/eq2.14-{name}.png"
+        plot_bode_comparison({f"true {name} (2.13)": G, "thesis (2.14)": Gt, "vvtlab": Gh},
+                             f_min=0.01, f_max=50.0, path=ctx.path(fig),
+                             title=f"Open-loop ID of {name}")
+        figures.append(fig)
+    return tuple(figures)
+
+
+@reproduction_item("eq2.14")
+def item_eq2_14(ctx: ItemContext) -> list[ItemResult]:
+    """(2.14): open-loop identification of G1 and G2 (compute, verdict, figure, render)."""
+    numbers, models = _open_loop_compute()
+    figures = _open_loop_figures(ctx, models)
+    return [_open_loop_render(numbers, _open_loop_verdict(numbers), figures)]
 
 
 _SETUPS = ("general", "controller", "compensator")
@@ -308,42 +348,74 @@ def item_table2_6(ctx: ItemContext) -> list[ItemResult]:
     return [_table("G2", "table2-6", ctx)]
 
 
-@reproduction_item("eq2.16-2.17")
-def item_eq2_16_2_17(ctx: ItemContext) -> list[ItemResult]:
-    # (2.17): first-order plant, compensator setup, PI controller, order-11 PRBS.
+_PRBS_ORDERS = (9, 11, 13)
+
+
+@dataclass(frozen=True)
+class _PrbsOrderNumbers:
+    """(2.16)-(2.17): |Ĝ/G| at 0.01 Hz of the thesis's n = 11 model and of vvtlab's models
+    at each PRBS order (first-order plant, PI, compensator setup)."""
+
+    thesis_n11: float
+    vvtlab: Mapping[int, float]
+
+
+def _prbs_order_compute() -> tuple[_PrbsOrderNumbers, dict[str, object]]:
     thesis_217 = _tf(*EQ_2_17)
-    th = _gain_ratio(thesis_217, G1)
+    bode: dict[str, object] = {"true G1": G1, "thesis (2.17), n = 11": thesis_217}
+    ratios: dict[int, float] = {}
+    for n in _PRBS_ORDERS:
+        res = _run("G1", "PI", "compensator", prbs_order=n, cancel=False)
+        ratios[n] = _gain_ratio(res.continuous, G1)
+        bode[f"vvtlab, n = {n}"] = res.continuous
+    return _PrbsOrderNumbers(_gain_ratio(thesis_217, G1), ratios), bode
+
+
+def _prbs_order_verdict(n: _PrbsOrderNumbers) -> Verdict:
+    """The low-frequency error falls from n = 9 to 11 and does not rise from 11 to 13."""
+    e9, e11, e13 = (abs(n.vvtlab[k] - 1) for k in _PRBS_ORDERS)
+    return "match" if e11 < e9 and e13 <= e11 + 1e-9 else "differs"
+
+
+def _prbs_order_render(n: _PrbsOrderNumbers, verdict: Verdict,
+                       figures: tuple[str, ...]) -> ItemResult:
     rows: list[tuple[str, ...]] = [("PRBS order", "thesis |Ĝ/G| at 0.01 Hz",
                                     "vvtlab |Ĝ/G| at 0.01 Hz", "vvtlab error %")]
-    errs = []
-    values: dict[str, float] = {"|Ĝ/G| n=11.thesis": th}
-    bode: dict[str, object] = {"true G1": G1, "thesis (2.17), n = 11": thesis_217}
-    for n in (9, 11, 13):
-        res = _run("G1", "PI", "compensator", prbs_order=n, cancel=False)
-        r = _gain_ratio(res.continuous, G1)
-        errs.append(abs(r - 1))
-        values[f"|Ĝ/G| n={n}.vvtlab"] = r
-        values[f"error % n={n}"] = 100 * abs(r - 1)
-        bode[f"vvtlab, n = {n}"] = res.continuous
-        rows.append((str(n), f"{th:.3f}" if n == 11 else "", f"{r:.4f}",
+    values: dict[str, float] = {"|Ĝ/G| n=11.thesis": n.thesis_n11}
+    for k, r in n.vvtlab.items():
+        values[f"|Ĝ/G| n={k}.vvtlab"] = r
+        values[f"error % n={k}"] = 100 * abs(r - 1)
+        rows.append((str(k), f"{n.thesis_n11:.3f}" if k == 11 else "", f"{r:.4f}",
                      f"{100 * abs(r - 1):.3g}"))
-    figures: list[str] = []
-    if ctx.figures:
-        from vvtlab.plotting import plot_bode_comparison
-
-        fig = "figures/eq2.16-2.17.png"
-        plot_bode_comparison(bode, f_min=0.002, f_max=20.0, path=ctx.path(fig),
-                             title="Effect of the PRBS order (PI, compensator setup)")
-        figures.append(fig)
-    falls = errs[1] < errs[0] and errs[2] <= errs[1] + 1e-9
-    return [ItemResult(
-        "eq2.16-2.17", thesis=f"n = 11: |Ĝ/G|(0.01 Hz) = {th:.3f}; error falls as n rises",
-        vvtlab="error " + " → ".join(f"{100 * e:.3g} %" for e in errs) + " for n = 9, 11, 13",
-        verdict="match" if falls else "differs", values=values,
+    return ItemResult(
+        "eq2.16-2.17",
+        thesis=f"n = 11: |Ĝ/G|(0.01 Hz) = {n.thesis_n11:.3f}; error falls as n rises",
+        vvtlab="error " + " → ".join(f"{100 * abs(r - 1):.3g} %" for r in n.vvtlab.values())
+               + " for n = 9, 11, 13",
+        verdict=verdict, values=values,
         explanation=("The low-frequency error is the folding of the slow closed-loop mode "
                      "beyond one PRBS period (thesis §2.4.5, eq. 2.16-2.17); it falls as the "
                      "order rises, "
                      "as the thesis found. With the exact periodic estimator vvtlab's error "
                      "vanishes at n = 11 where the thesis's (correlation with O(1/m) bias) "
                      "still shows a small drop."),
-        table=tuple(rows), figures=tuple(figures))]
+        table=tuple(rows), figures=figures)
+
+
+def _prbs_order_figure(ctx: ItemContext, bode: Mapping[str, object]) -> tuple[str, ...]:
+    if not ctx.figures:
+        return ()
+    from vvtlab.plotting import plot_bode_comparison
+
+    fig = "figures/eq2.16-2.17.png"
+    plot_bode_comparison(dict(bode), f_min=0.002, f_max=20.0, path=ctx.path(fig),
+                         title="Effect of the PRBS order (PI, compensator setup)")
+    return (fig,)
+
+
+@reproduction_item("eq2.16-2.17")
+def item_eq2_16_2_17(ctx: ItemContext) -> list[ItemResult]:
+    """(2.16)-(2.17): a higher PRBS order reduces the low-frequency error."""
+    numbers, bode = _prbs_order_compute()
+    figures = _prbs_order_figure(ctx, bode)
+    return [_prbs_order_render(numbers, _prbs_order_verdict(numbers), figures)]
