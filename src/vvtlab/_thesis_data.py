@@ -13,10 +13,30 @@ from __future__ import annotations
 from types import MappingProxyType
 
 __all__ = [
-    "BASELINES", "DESIGN_PLANTS", "EQ_2_14", "EQ_2_17", "EQ_3_26", "EQ_3_27", "EQ_3_35",
-    "EQ_4_39", "PRINTED_CONTROLLERS", "SLIPS", "TABLE_2_2_2_3", "TABLE_2_4",
-    "TABLE_2_5_2_6", "TABLE_3_3", "TABLE_3_4", "TABLE_3_5", "TABLE_3_6_7_OS",
-    "TABLE_3_6_7_TR", "TABLE_3_9", "TABLE_3_10_11", "TABLE_4_2", "TABLE_4_3", "TABLE_4_4",
+    "BASELINES",
+    "DESIGN_PLANTS",
+    "EQ_2_14",
+    "EQ_2_17",
+    "EQ_3_26",
+    "EQ_3_27",
+    "EQ_3_35",
+    "EQ_4_39",
+    "PRINTED_CONTROLLERS",
+    "SEC_4_7",
+    "SLIPS",
+    "TABLE_2_2_2_3",
+    "TABLE_2_4",
+    "TABLE_2_5_2_6",
+    "TABLE_3_3",
+    "TABLE_3_4",
+    "TABLE_3_5",
+    "TABLE_3_6_7_OS",
+    "TABLE_3_6_7_TR",
+    "TABLE_3_9",
+    "TABLE_3_10_11",
+    "TABLE_4_2",
+    "TABLE_4_3",
+    "TABLE_4_4",
     "TABLE_4_5",
 ]
 
@@ -246,6 +266,9 @@ TABLE_4_5: dict[int, dict[float, tuple[float, float, float, float]]] = {
            0.4: (0.93, 0.95, 50, 21), 0.8: (0.96, 1.02, 66, 46), 1.0: (0.95, 0.98, 87, 58),
            1.5: (0.82, 0.78, 119, 91), 2.0: (0.60, 0.61, 144, 115)},
 }
+#: §4.7, 20° advance step at 1500 rpm with the OCC (4.43): oil -> (10-90 % rise time s,
+#: motor speed cap in units above half engine speed).
+SEC_4_7: dict[str, tuple[float, float]] = {"SAE 5W20": (0.30, 50.0), "SAE 30": (0.48, 30.0)}
 
 # ------------------------------------------------------------------------- slips
 

@@ -12,6 +12,7 @@ import control
 import numpy as np
 
 from vvtlab._thesis_data import (
+    SEC_4_7,
     TABLE_4_5,
 )
 from vvtlab.design import (
@@ -393,7 +394,7 @@ def item_table4_5(ctx: ItemContext) -> Sequence[ItemResult]:
 @reproduction_item("sec4.7")
 def item_sec4_7(ctx: ItemContext) -> Sequence[ItemResult]:
     """§4.7: 20° advance step with OCC (4.43) at 1500 rpm, SAE 5W20 vs SAE 30."""
-    thesis = {"SAE 5W20": (0.30, 50.0), "SAE 30": (0.48, 30.0)}
+    thesis = SEC_4_7
     t = time_grid(1.5)
     r = steps(t, [10.0, 30.0], [0.2])
     got: dict[str, tuple[float, float]] = {}
