@@ -80,3 +80,52 @@ def test_a_raising_item_function_reports_all_its_ids(tmp_path: Path,
     for i in ("eq2.14", "table2-5"):
         assert by_id[i].verdict == "differs" and "kaput" in by_id[i].explanation
     assert "not reproduce" in by_id["table2-6"].explanation
+
+
+def test_item_values_are_read_only_floats_and_reach_summary_json(tmp_path: Path,
+                                                                 monkeypatch: pytest.MonkeyPatch
+                                                                 ) -> None:
+    from vvtlab.experiments import _reproduce as rp
+
+    res = ItemResult("eq2.14", thesis="x", vvtlab="y", verdict="match",
+                     values=rp.compared("DC gain", 0.984, 1, tolerance=0.02))
+    assert dict(res.values) == {"DC gain.thesis": 0.984, "DC gain.vvtlab": 1.0,
+                                "DC gain.tolerance": 0.02}
+    assert isinstance(res.values["DC gain.vvtlab"], float)
+    with pytest.raises(TypeError):
+        res.values["DC gain.vvtlab"] = 2.0  # type: ignore[index]
+    with pytest.raises(TypeError, match="values must map str to float"):
+        ItemResult("eq2.14", thesis="x", vvtlab="y", verdict="match",
+                   values={"a": "1"})  # type: ignore[dict-item]
+    rp._load_items()
+
+    def item(ctx: object) -> list[ItemResult]:
+        return [ItemResult("eq2.14", thesis="x", vvtlab="y", verdict="match",
+                           values={"a": 1.5, "b": float("nan")})]
+
+    registry = {k: v for k, v in rp._REGISTRY.items() if CHECKLIST[k][0] != 2}
+    registry["eq2.14"] = item
+    monkeypatch.setattr(rp, "_REGISTRY", registry)
+    monkeypatch.setattr(rp, "_load_items", lambda: None)
+    reproduce("chapter2", tmp_path, figures=False)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary[0]["values"] == {"a": 1.5, "b": None}   # NaN (not measured) is null
+
+
+def test_shared_item_helpers() -> None:
+    import control
+    import numpy as np
+
+    from vvtlab.experiments._items._shared import fmt_number, fmt_signed, or_nan, s_poles
+
+    # z = 0.5 and z = -0.5 at dt = 0.1: s = 10 ln 0.5 (real) and 10 ln 0.5 + j 10 pi
+    g = control.ss(np.diag([0.5, -0.5]), [[1.0], [1.0]], [[1.0, 1.0]], [[0.0]], 0.1)
+    both = s_poles(g)
+    assert both[0] == pytest.approx(10 * np.log(0.5))
+    assert both[1] == pytest.approx(10 * np.log(0.5) + 10j * np.pi)
+    only = s_poles(g, drop_negative_real=True, sort="complex")
+    assert only.shape == (1,) and only[0] == pytest.approx(10 * np.log(0.5))
+    with pytest.raises(ValueError, match="sort must be"):
+        s_poles(g, sort="size")  # type: ignore[arg-type]
+    assert fmt_number(None) == "n/a" and fmt_number(1.23456, 3) == "1.23"
+    assert fmt_signed(0.5) == "+0.50" and np.isnan(or_nan(None)) and or_nan(2) == 2.0

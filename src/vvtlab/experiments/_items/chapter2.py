@@ -11,14 +11,22 @@ printed plants have a zero at s = 0 where a DC gain is meaningless.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import control
 import numpy as np
 
+from vvtlab._thesis_data import EQ_2_14, EQ_2_17, TABLE_2_2_2_3, TABLE_2_4, TABLE_2_5_2_6
+from vvtlab.experiments._checklist import (
+    ItemContext,
+    ItemResult,
+    Verdict,
+    compared,
+    reproduction_item,
+)
 from vvtlab.experiments._closed_loop import closed_loop_response
-from vvtlab.experiments._reproduce import ItemContext, ItemResult, Verdict, reproduction_item
 from vvtlab.experiments._tf import tf_text
 from vvtlab.identification import Identification, identify
 from vvtlab.signals import inverse_prbs
@@ -32,6 +40,15 @@ G2 = 1 / (_s**2 + _s + 1)  # (2.13)
 
 def _tf(num: Sequence[float], den: Sequence[float]) -> control.TransferFunction:
     return control.tf(list(num), list(den))
+
+
+def _controller(num: Sequence[float], den: Sequence[float]) -> control.TransferFunction:
+    """A printed first-order (or static) controller as an expression in s, as the thesis
+    writes it: ``k``, ``(a s + b)/(c s + d)``, ``(a s + b)/s``."""
+    if len(num) == 1 and len(den) == 1:
+        return num[0] / den[0] + 0 * _s
+    n = num[0] * _s + num[1]
+    return n / (den[0] * _s + den[1] if den[1] else den[0] * _s)
 
 
 def _gain_ratio(model: object, true: object, f: float = F_LOW) -> float:
@@ -57,49 +74,13 @@ class _Case:
 
 
 # Thesis Table 2-4 settings (PRBS order, # Markov parameters, ID model order).
-_SETTINGS = {
-    ("G1", "open-loop"): (8, 10, 1), ("G1", "P"): (8, 10, 1), ("G1", "PI"): (9, 60, 2),
-    ("G1", "dynamic"): (10, 60, 2),
-    ("G2", "open-loop"): (11, 60, 2), ("G2", "P"): (11, 60, 2), ("G2", "PI"): (13, 60, 3),
-    ("G2", "dynamic"): (11, 60, 3),
-}
+_SETTINGS = TABLE_2_4
 _PLANTS = {"G1": G1, "G2": G2}
 # Tables 2-2 and 2-3: closed-loop controllers.
-_CONTROLLERS = {
-    ("G1", "P"): 0.2 + 0 * _s, ("G1", "dynamic"): (_s + 0.5) / (_s + 1),
-    ("G1", "PI"): (0.2 * _s + 5) / _s,
-    ("G2", "P"): 0.2 + 0 * _s, ("G2", "dynamic"): (_s + 0.5) / (_s + 1),
-    ("G2", "PI"): (0.5 * _s + 0.2) / _s,
-}
-
-# The calculated plants as printed in Tables 2-5 and 2-6 (approach b).  Where a
-# leading coefficient is printed without its power of ten (Table 2-5 general /
-# dynamic "-1.03 s^2", Table 2-6 "1.5^-6") it is read as 1e-5 / 1e-6, which
-# changes nothing at 0.01 Hz.
+_CONTROLLERS = {key: _controller(num, den) for key, (num, den) in TABLE_2_2_2_3.items()}
+# The calculated plants as printed in Tables 2-5 and 2-6 (approach b).
 _THESIS_PLANTS: dict[tuple[str, str, str], control.TransferFunction] = {
-    ("G1", "P", "general"): _tf([0.992], [0.298, 1]),
-    ("G1", "dynamic", "general"): _tf([-1.03e-5, 3.33, 3.67], [1, 4.43, 3.65]),
-    ("G1", "PI", "general"): _tf([1.3e-4, 3.34, 0.046], [1, 3.37, -0.19]),
-    ("G1", "P", "controller"): _tf([-2.1e-5, 0.99], [0.298, 1]),
-    ("G1", "dynamic", "controller"): _tf([-1e-5, 3.33, 6.38, 3], [1, 5.21, 7.49, 3.14]),
-    ("G1", "PI", "controller"): _tf([-2.2e-5, 0.662, 16.7, 0], [0.2, 5.66, 16.5, 0.4]),
-    ("G1", "P", "compensator"): _tf([-2.1e-5, 0.992], [0.298, 1]),
-    ("G1", "dynamic", "compensator"): _tf([-1e-5, 3.33, 6.38, 3], [1, 5.21, 7.49, 3.14]),
-    ("G1", "PI", "compensator"): _tf([1.3e-4, 3.38, -0.188, 0], [1, 3.38, -0.433, -0.939]),
-    ("G2", "P", "general"): _tf([1.6e-5, 0.0032, 1.0], [1, 1.0, 0.99]),
-    ("G2", "dynamic", "general"): _tf([-3e-6, -0.00061, 0.99, 0.84], [1, 1.8, 1.99, 0.84]),
-    ("G2", "PI", "general"): _tf([1.5e-6, -0.0003, 1, 0.0022], [1, 1.0, 0.99, 0.0017]),
-    ("G2", "P", "controller"): _tf([1.6e-5, 0.0032, 1.0], [1, 1.0, 0.99]),
-    ("G2", "dynamic", "controller"): _tf([-4e-6, -0.001, 1, 1.2, 0.2],
-                                         [1, 2.3, 2.5, 1.4, 0.28]),
-    ("G2", "PI", "controller"): _tf([-1.3e-6, -0.0003, 0.5, 0.2, 0],
-                                    [0.5, 0.7, 0.7, 0.2, 0.00034]),
-    ("G2", "P", "compensator"): _tf([1.6e-5, 0.0032, 1], [1, 1.0, 0.99]),
-    ("G2", "dynamic", "compensator"): _tf([-3e-6, -0.0006, 1, 1.5, 0.5],
-                                          [1, 2.5, 3, 2.1, 0.42]),
-    ("G2", "PI", "compensator"): _tf([-1.3e-6, -0.0003, 1, 0.002, 0],
-                                     [1, 1, 0.99, 0.0006, -0.00045]),
-}
+    key: _tf(num, den) for key, (num, den) in TABLE_2_5_2_6.items()}
 
 
 def _run(plant: str, controller: str, setup: str, *, prbs_order: int | None = None,
@@ -130,105 +111,174 @@ def _run(plant: str, controller: str, setup: str, *, prbs_order: int | None = No
                     cancel=cancel, approach=approach)  # type: ignore[arg-type]
 
 
-@reproduction_item("eq2.14")
-def open_loop_ids(ctx: ItemContext) -> list[ItemResult]:
+@dataclass(frozen=True)
+class _OpenLoopNumbers:
+    """(2.14): DC gain and poles of each plant, as (true (2.13), thesis (2.14), vvtlab)."""
+
+    dc: Mapping[str, tuple[float, float, float]]
+    poles: Mapping[str, tuple[tuple[complex, complex, complex], ...]]
+    models: Mapping[str, tuple[str, str]]     # thesis's and vvtlab's model as text
+
+    def errors(self) -> dict[str, float]:
+        """Percent errors of vvtlab's DC gains and poles against (2.13)."""
+        out: dict[str, float] = {}
+        for name, (true, _, got) in self.dc.items():
+            out[f"{name} DC gain error %"] = 100 * abs(got - true) / abs(true)
+            for k, (pt, _, pp) in enumerate(self.poles[name]):
+                out[f"{name} pole {k + 1} error %"] = 100 * abs(pp - pt) / abs(pt)
+        return out
+
+
+def _open_loop_compute() -> tuple[_OpenLoopNumbers, dict[str, tuple[Any, Any, Any]]]:
+    thesis = {name: _tf(num, den) for name, (num, den) in EQ_2_14.items()}
+    models: dict[str, tuple[Any, Any, Any]] = {}
+    dc: dict[str, tuple[float, float, float]] = {}
+    poles: dict[str, tuple[tuple[complex, complex, complex], ...]] = {}
+    text: dict[str, tuple[str, str]] = {}
+    for name in ("G1", "G2"):
+        G, Gh, Gt = _PLANTS[name], _run(name, "open-loop", "open-loop").continuous, thesis[name]
+        models[name] = (G, Gh, Gt)
+        d_true, d_t, d_v = (float(np.real(control.dcgain(m))) for m in (G, Gt, Gh))
+        dc[name] = (d_true, d_t, d_v)
+        p_true, p_t, p_v = (sorted(control.poles(m), key=np.imag) for m in (G, Gt, Gh))
+        poles[name] = tuple(zip(p_true, p_t, p_v, strict=True))
+        text[name] = (tf_text(Gt), tf_text(Gh))
+    return _OpenLoopNumbers(dc, poles, text), models
+
+
+def _open_loop_verdict(n: _OpenLoopNumbers) -> Verdict:
+    """Every DC gain and pole within 2 % of (2.13)."""
+    return "match" if max(n.errors().values()) <= 2.0 else "differs"
+
+
+def _open_loop_render(n: _OpenLoopNumbers, verdict: Verdict,
+                      figures: tuple[str, ...]) -> ItemResult:
     rows: list[tuple[str, ...]] = [("plant", "quantity", "true (2.13)", "thesis (2.14)",
                                     "vvtlab", "vvtlab error %")]
-    thesis = {"G1": _tf([-6e-5, 0.984], [0.298, 1]),
-              "G2": _tf([-1.7e-5, -0.0037, 0.993], [1, 0.98, 1])}
-    worst = 0.0
-    figures: list[str] = []
-    models = {}
-    for name in ("G1", "G2"):
-        res = _run(name, "open-loop", "open-loop")
-        G, Gh, Gt = _PLANTS[name], res.continuous, thesis[name]
-        models[name] = (G, Gh, Gt)
-        dc_true = float(np.real(control.dcgain(G)))
-        dc_v = float(np.real(control.dcgain(Gh)))
-        dc_t = float(np.real(control.dcgain(Gt)))
-        err = 100 * abs(dc_v - dc_true) / abs(dc_true)
-        worst = max(worst, err)
+    errs = n.errors()
+    values: dict[str, float] = {}
+    for name, (dc_true, dc_t, dc_v) in n.dc.items():
+        values.update(compared(f"{name} DC gain", dc_t, dc_v))
+        values[f"{name} DC gain.true"] = dc_true
+        values[f"{name} DC gain error %"] = errs[f"{name} DC gain error %"]
         rows.append((name, "DC gain", f"{dc_true:.4g}", f"{dc_t:.4g}", f"{dc_v:.4g}",
-                     f"{err:.2f}"))
-        for pt, pv, pp in zip(sorted(control.poles(G), key=np.imag),
-                              sorted(control.poles(Gt), key=np.imag),
-                              sorted(control.poles(Gh), key=np.imag), strict=True):
-            e = 100 * abs(pp - pt) / abs(pt)
-            worst = max(worst, e)
+                     f"{errs[f'{name} DC gain error %']:.2f}"))
+        for k, (pt, pv, pp) in enumerate(n.poles[name]):
+            e = errs[f"{name} pole {k + 1} error %"]
+            values[f"{name} pole {k + 1} error %"] = e
             rows.append((name, "pole", f"{pt:.4g}", f"{pv:.4g}", f"{pp:.4g}", f"{e:.2f}"))
-        rows.append((name, "model", "", tf_text(Gt), tf_text(Gh), ""))
-    if ctx.figures:
-        from vvtlab.plotting import plot_bode_comparison
-
-        for name, (G, Gh, Gt) in models.items():
-            fig = f"figures/eq2.14-{name}.png"
-            plot_bode_comparison({f"true {name} (2.13)": G, "thesis (2.14)": Gt,
-                                  "vvtlab": Gh}, f_min=0.01, f_max=50.0,
-                                 path=ctx.path(fig), title=f"Open-loop ID of {name}")
-            figures.append(fig)
-    dc1 = float(np.real(control.dcgain(models["G1"][1])))
-    dc2 = float(np.real(control.dcgain(models["G2"][1])))
-    verdict: Verdict = "match" if worst <= 2.0 else "differs"
-    return [ItemResult(
+        rows.append((name, "model", "", *n.models[name], ""))
+    worst = max(errs.values())
+    return ItemResult(
         "eq2.14", thesis="Ĝ1 DC 0.984, pole −3.36; Ĝ2 DC 0.993",
-        vvtlab=f"Ĝ1 DC {dc1:.4f}; Ĝ2 DC {dc2:.4f}; worst DC/pole error {worst:.2f} %",
+        vvtlab=f"Ĝ1 DC {n.dc['G1'][2]:.4f}; Ĝ2 DC {n.dc['G2'][2]:.4f}; worst DC/pole error "
+               f"{worst:.2f} %",
         verdict=verdict,
+        values={**values, "worst DC/pole error %": worst, "tolerance %": 2.0},
         explanation=("Both identified plants are within 2 % of (2.13) in DC gain and poles, as "
                      "the thesis's are. Ĝ1's 1.4 % DC loss is the folding of the impulse "
                      "response beyond one order-8 PRBS period (m = 255 samples = 1.3 s = 4.3 "
                      "time constants), the same loss the thesis printed (0.984)."),
-        table=tuple(rows), figures=tuple(figures))]
+        table=tuple(rows), figures=figures)
+
+
+def _open_loop_figures(ctx: ItemContext, models: Mapping[str, tuple[Any, Any, Any]]
+                       ) -> tuple[str, ...]:
+    if not ctx.figures:
+        return ()
+    from vvtlab.plotting import plot_bode_comparison
+
+    figures = []
+    for name, (G, Gh, Gt) in models.items():
+        fig = f"figures/eq2.14-{name}.png"
+        plot_bode_comparison({f"true {name} (2.13)": G, "thesis (2.14)": Gt, "vvtlab": Gh},
+                             f_min=0.01, f_max=50.0, path=ctx.path(fig),
+                             title=f"Open-loop ID of {name}")
+        figures.append(fig)
+    return tuple(figures)
+
+
+@reproduction_item("eq2.14")
+def item_eq2_14(ctx: ItemContext) -> list[ItemResult]:
+    """(2.14): open-loop identification of G1 and G2 (compute, verdict, figure, render)."""
+    numbers, models = _open_loop_compute()
+    figures = _open_loop_figures(ctx, models)
+    return [_open_loop_render(numbers, _open_loop_verdict(numbers), figures)]
 
 
 _SETUPS = ("general", "controller", "compensator")
 _CTRLS = ("P", "dynamic", "PI")
 
 
-def _table(plant: str, item: str, ctx: ItemContext) -> ItemResult:
-    rows: list[tuple[str, ...]] = [(
-        "setup", "controller", "thesis |Ĝ/G| at 0.01 Hz", "vvtlab, no cancellation",
-        "vvtlab, near pole/zero pairs cancelled", "vvtlab dominant pole", "true pole")]
+@dataclass(frozen=True)
+class _SetupNumbers:
+    """Table 2-5/2-6: |Ĝ/G| at 0.01 Hz by (controller, setup), the thesis's printed plant,
+    vvtlab's without and with cancellation of near pole/zero pairs, and dominant poles."""
+
+    plant: str
+    thesis: Mapping[tuple[str, str], float]
+    raw: Mapping[tuple[str, str], float]
+    cancelled: Mapping[tuple[str, str], float]
+    dominant: Mapping[tuple[str, str], complex]
+    true_pole: complex
+
+
+@dataclass(frozen=True)
+class _SetupVerdict:
+    p_ok: bool
+    pi_general_ok: bool
+    pi_indirect_lost: tuple[str, ...]
+    repaired: tuple[str, ...]
+    verdict: Verdict
+
+
+def _setup_compute(plant: str) -> tuple[_SetupNumbers, dict[str, object]]:
+    """Every (controller, setup) identification of ``plant``; the numbers, and the PI
+    models for the figure."""
     G = _PLANTS[plant]
-    ratios: dict[tuple[str, str, bool], float] = {}
+    th: dict[tuple[str, str], float] = {}
+    raw: dict[tuple[str, str], float] = {}
+    can: dict[tuple[str, str], float] = {}
+    dom: dict[tuple[str, str], complex] = {}
     bode: dict[str, object] = {f"true {plant}": G}
     for ctrl in _CTRLS:
         for setup in _SETUPS:
-            th = _gain_ratio(_THESIS_PLANTS[(plant, ctrl, setup)], G)
-            raw = _run(plant, ctrl, setup, cancel=False)
-            can = _run(plant, ctrl, setup, cancel=True)
-            r_raw, r_can = _gain_ratio(raw.continuous, G), _gain_ratio(can.continuous, G)
-            ratios[(ctrl, setup, False)], ratios[(ctrl, setup, True)] = r_raw, r_can
+            key = (ctrl, setup)
+            th[key] = _gain_ratio(_THESIS_PLANTS[(plant, ctrl, setup)], G)
+            m_raw = _run(plant, ctrl, setup, cancel=False)
+            m_can = _run(plant, ctrl, setup, cancel=True)
+            raw[key], can[key] = _gain_ratio(m_raw.continuous, G), _gain_ratio(m_can.continuous, G)
+            dom[key] = _dominant_pole(m_can.continuous)
             if ctrl == "PI":
-                bode[f"{setup} (no cancel)"] = raw.continuous
+                bode[f"{setup} (no cancel)"] = m_raw.continuous
                 bode[f"{setup} (thesis)"] = _THESIS_PLANTS[(plant, ctrl, setup)]
-            true_pole = _dominant_pole(G)
-            rows.append((setup, ctrl, f"{th:.3f}", f"{r_raw:.4f}", f"{r_can:.4f}",
-                         f"{_dominant_pole(can.continuous):.4g}", f"{true_pole:.4g}"))
-    figures: list[str] = []
-    if ctx.figures:
-        from vvtlab.plotting import plot_bode_comparison
+    return _SetupNumbers(plant, th, raw, can, dom, _dominant_pole(G)), bode
 
-        fig = f"figures/{item}-PI.png"
-        plot_bode_comparison(bode, f_min=0.005, f_max=20.0, path=ctx.path(fig),
-                             title=f"{plant}: plants calculated with the PI controller")
-        figures.append(fig)
-    p_ok = all(abs(ratios[("P", s, c)] - 1) <= 0.02 for s in _SETUPS for c in (False, True))
-    pi_ind_lost = [s for s in ("controller", "compensator")
-                   if abs(ratios[("PI", s, False)] - 1) > 0.05]
-    pi_gen_ok = abs(ratios[("PI", "general", False)] - 1) <= 0.02
-    repaired = [s for s in ("controller", "compensator")
-                if abs(ratios[("PI", s, True)] - 1) <= 0.02]
-    holds = p_ok and pi_gen_ok
-    lost_txt = ", ".join(pi_ind_lost) if pi_ind_lost else "none"
+
+def _setup_verdict(n: _SetupNumbers) -> _SetupVerdict:
+    """P within 2 % everywhere and the general PI setup within 2 %: holds; better if no
+    indirect PI setup loses more than 5 % either."""
+    p_ok = all(abs(r[("P", s)] - 1) <= 0.02 for s in _SETUPS for r in (n.raw, n.cancelled))
+    lost = tuple(s for s in ("controller", "compensator") if abs(n.raw[("PI", s)] - 1) > 0.05)
+    gen_ok = abs(n.raw[("PI", "general")] - 1) <= 0.02
+    repaired = tuple(s for s in ("controller", "compensator")
+                     if abs(n.cancelled[("PI", s)] - 1) <= 0.02)
+    holds = p_ok and gen_ok
+    verdict: Verdict = ("better" if not lost else "holds") if holds else "differs"
+    return _SetupVerdict(p_ok, gen_ok, lost, repaired, verdict)
+
+
+def _setup_explanation(plant: str, v: _SetupVerdict) -> str:
+    lost_txt = ", ".join(v.pi_indirect_lost) if v.pi_indirect_lost else "none"
     expl = (f"P controller: every setup within 2 % of the true low-frequency gain "
-            f"({'yes' if p_ok else 'no'}). PI controller: the indirect setups that lose "
+            f"({'yes' if v.p_ok else 'no'}). PI controller: the indirect setups that lose "
             f"low-frequency gain (> 5 %) without cancellation: {lost_txt}; the general setup "
-            f"stays within 2 % ({'yes' if pi_gen_ok else 'no'}). The mechanism (thesis §2.3, "
-            f"eq. 2.10-2.12): "
+            f"stays within 2 % ({'yes' if v.pi_general_ok else 'no'}). The mechanism (thesis "
+            f"§2.3, eq. 2.10-2.12): "
             "with an integrator in K, H1(0) = 1 and (I − Ĥ1)⁻¹K⁻¹ divides a tiny DC error by "
             "a near zero, leaving a spurious pole/zero pair near s = 0. vvtlab's cancellation "
             "of near pole/zero pairs repairs: "
-            f"{', '.join(repaired) if repaired else 'none'} (the compensator setup's error "
+            f"{', '.join(v.repaired) if v.repaired else 'none'} (the compensator setup's error "
             "at PRBS order 9 is folding of the loop's slow integral mode, which no "
             "cancellation fixes — it falls with the PRBS order, item eq2.16-2.17). vvtlab "
             "uses approach (a), solving in discrete time, which is exact for this zoh/Tustin "
@@ -236,66 +286,136 @@ def _table(plant: str, item: str, ctx: ItemContext) -> ItemResult:
     if plant == "G1":
         expl += (" The thesis's own first-order general/PI plant lost gain too (0.76 at "
                  "0.01 Hz, a spurious unstable pole); vvtlab's general setup does not.")
-    verdict: Verdict = "holds" if holds else "differs"
-    if holds and not pi_ind_lost:
-        verdict = "better"
+    if v.verdict == "better":
         expl += (" Here no setup loses gain: at the thesis's PRBS order 13 the folding of the "
                  "integral mode is negligible and vvtlab's periodic estimator has no O(1/m) "
                  "bias (thesis §2.2, §2.3), so the indirect setups stay accurate where the "
                  "thesis's printed plants (zero at s = 0) lost their low-frequency gain.")
-    r_ctrl = ratios[("PI", "controller", False)]
+    return expl
+
+
+def _setup_render(item: str, n: _SetupNumbers, v: _SetupVerdict,
+                  figures: tuple[str, ...]) -> ItemResult:
+    rows: list[tuple[str, ...]] = [(
+        "setup", "controller", "thesis |Ĝ/G| at 0.01 Hz", "vvtlab, no cancellation",
+        "vvtlab, near pole/zero pairs cancelled", "vvtlab dominant pole", "true pole")]
+    values: dict[str, float] = {}
+    for ctrl in _CTRLS:
+        for setup in _SETUPS:
+            key = (ctrl, setup)
+            values.update(compared(f"|Ĝ/G| {ctrl} {setup}", n.thesis[key], n.raw[key]))
+            values[f"|Ĝ/G| {ctrl} {setup}.vvtlab cancelled"] = n.cancelled[key]
+            rows.append((setup, ctrl, f"{n.thesis[key]:.3f}", f"{n.raw[key]:.4f}",
+                         f"{n.cancelled[key]:.4f}", f"{n.dominant[key]:.4g}",
+                         f"{n.true_pole:.4g}"))
     return ItemResult(
         item, thesis="P accurate in all setups; PI loses low-frequency gain in the indirect "
                      "setups, compensator worst",
-        vvtlab=(f"P within 2 %: {'yes' if p_ok else 'no'}; PI controller setup "
-                f"{r_ctrl:.3f}, compensator {ratios[('PI', 'compensator', False)]:.3f}, "
-                f"general {ratios[('PI', 'general', False)]:.3f} (|Ĝ/G| at 0.01 Hz)"),
-        verdict=verdict, explanation=expl, table=tuple(rows), figures=tuple(figures))
+        vvtlab=(f"P within 2 %: {'yes' if v.p_ok else 'no'}; PI controller setup "
+                f"{n.raw[('PI', 'controller')]:.3f}, compensator "
+                f"{n.raw[('PI', 'compensator')]:.3f}, general {n.raw[('PI', 'general')]:.3f} "
+                "(|Ĝ/G| at 0.01 Hz)"),
+        verdict=v.verdict, explanation=_setup_explanation(n.plant, v), table=tuple(rows),
+        figures=figures, values=values)
+
+
+def _setup_figure(ctx: ItemContext, item: str, plant: str,
+                  bode: Mapping[str, object]) -> tuple[str, ...]:
+    if not ctx.figures:
+        return ()
+    from vvtlab.plotting import plot_bode_comparison
+
+    fig = f"figures/{item}-PI.png"
+    plot_bode_comparison(dict(bode), f_min=0.005, f_max=20.0, path=ctx.path(fig),
+                         title=f"{plant}: plants calculated with the PI controller")
+    return (fig,)
+
+
+def _table(plant: str, item: str, ctx: ItemContext) -> ItemResult:
+    """Tables 2-5/2-6: compute, verdict, figure, render."""
+    numbers, bode = _setup_compute(plant)
+    figures = _setup_figure(ctx, item, plant, bode)
+    return _setup_render(item, numbers, _setup_verdict(numbers), figures)
 
 
 @reproduction_item("table2-5")
-def table_2_5(ctx: ItemContext) -> list[ItemResult]:
+def item_table2_5(ctx: ItemContext) -> list[ItemResult]:
     return [_table("G1", "table2-5", ctx)]
 
 
 @reproduction_item("table2-6")
-def table_2_6(ctx: ItemContext) -> list[ItemResult]:
+def item_table2_6(ctx: ItemContext) -> list[ItemResult]:
     return [_table("G2", "table2-6", ctx)]
 
 
-@reproduction_item("eq2.16-2.17")
-def prbs_order_effect(ctx: ItemContext) -> list[ItemResult]:
-    # (2.17): first-order plant, compensator setup, PI controller, order-11 PRBS.
-    thesis_217 = _tf([4.07e-6, 3.335, 0.00013, 0], [1, 3.336, -0.015, -0.000648])
-    th = _gain_ratio(thesis_217, G1)
+_PRBS_ORDERS = (9, 11, 13)
+
+
+@dataclass(frozen=True)
+class _PrbsOrderNumbers:
+    """(2.16)-(2.17): |Ĝ/G| at 0.01 Hz of the thesis's n = 11 model and of vvtlab's models
+    at each PRBS order (first-order plant, PI, compensator setup)."""
+
+    thesis_n11: float
+    vvtlab: Mapping[int, float]
+
+
+def _prbs_order_compute() -> tuple[_PrbsOrderNumbers, dict[str, object]]:
+    thesis_217 = _tf(*EQ_2_17)
+    bode: dict[str, object] = {"true G1": G1, "thesis (2.17), n = 11": thesis_217}
+    ratios: dict[int, float] = {}
+    for n in _PRBS_ORDERS:
+        res = _run("G1", "PI", "compensator", prbs_order=n, cancel=False)
+        ratios[n] = _gain_ratio(res.continuous, G1)
+        bode[f"vvtlab, n = {n}"] = res.continuous
+    return _PrbsOrderNumbers(_gain_ratio(thesis_217, G1), ratios), bode
+
+
+def _prbs_order_verdict(n: _PrbsOrderNumbers) -> Verdict:
+    """The low-frequency error falls from n = 9 to 11 and does not rise from 11 to 13."""
+    e9, e11, e13 = (abs(n.vvtlab[k] - 1) for k in _PRBS_ORDERS)
+    return "match" if e11 < e9 and e13 <= e11 + 1e-9 else "differs"
+
+
+def _prbs_order_render(n: _PrbsOrderNumbers, verdict: Verdict,
+                       figures: tuple[str, ...]) -> ItemResult:
     rows: list[tuple[str, ...]] = [("PRBS order", "thesis |Ĝ/G| at 0.01 Hz",
                                     "vvtlab |Ĝ/G| at 0.01 Hz", "vvtlab error %")]
-    errs = []
-    bode: dict[str, object] = {"true G1": G1, "thesis (2.17), n = 11": thesis_217}
-    for n in (9, 11, 13):
-        res = _run("G1", "PI", "compensator", prbs_order=n, cancel=False)
-        r = _gain_ratio(res.continuous, G1)
-        errs.append(abs(r - 1))
-        bode[f"vvtlab, n = {n}"] = res.continuous
-        rows.append((str(n), f"{th:.3f}" if n == 11 else "", f"{r:.4f}",
+    values: dict[str, float] = {"|Ĝ/G| n=11.thesis": n.thesis_n11}
+    for k, r in n.vvtlab.items():
+        values[f"|Ĝ/G| n={k}.vvtlab"] = r
+        values[f"error % n={k}"] = 100 * abs(r - 1)
+        rows.append((str(k), f"{n.thesis_n11:.3f}" if k == 11 else "", f"{r:.4f}",
                      f"{100 * abs(r - 1):.3g}"))
-    figures: list[str] = []
-    if ctx.figures:
-        from vvtlab.plotting import plot_bode_comparison
-
-        fig = "figures/eq2.16-2.17.png"
-        plot_bode_comparison(bode, f_min=0.002, f_max=20.0, path=ctx.path(fig),
-                             title="Effect of the PRBS order (PI, compensator setup)")
-        figures.append(fig)
-    falls = errs[1] < errs[0] and errs[2] <= errs[1] + 1e-9
-    return [ItemResult(
-        "eq2.16-2.17", thesis=f"n = 11: |Ĝ/G|(0.01 Hz) = {th:.3f}; error falls as n rises",
-        vvtlab="error " + " → ".join(f"{100 * e:.3g} %" for e in errs) + " for n = 9, 11, 13",
-        verdict="match" if falls else "differs",
+    return ItemResult(
+        "eq2.16-2.17",
+        thesis=f"n = 11: |Ĝ/G|(0.01 Hz) = {n.thesis_n11:.3f}; error falls as n rises",
+        vvtlab="error " + " → ".join(f"{100 * abs(r - 1):.3g} %" for r in n.vvtlab.values())
+               + " for n = 9, 11, 13",
+        verdict=verdict, values=values,
         explanation=("The low-frequency error is the folding of the slow closed-loop mode "
                      "beyond one PRBS period (thesis §2.4.5, eq. 2.16-2.17); it falls as the "
                      "order rises, "
                      "as the thesis found. With the exact periodic estimator vvtlab's error "
                      "vanishes at n = 11 where the thesis's (correlation with O(1/m) bias) "
                      "still shows a small drop."),
-        table=tuple(rows), figures=tuple(figures))]
+        table=tuple(rows), figures=figures)
+
+
+def _prbs_order_figure(ctx: ItemContext, bode: Mapping[str, object]) -> tuple[str, ...]:
+    if not ctx.figures:
+        return ()
+    from vvtlab.plotting import plot_bode_comparison
+
+    fig = "figures/eq2.16-2.17.png"
+    plot_bode_comparison(dict(bode), f_min=0.002, f_max=20.0, path=ctx.path(fig),
+                         title="Effect of the PRBS order (PI, compensator setup)")
+    return (fig,)
+
+
+@reproduction_item("eq2.16-2.17")
+def item_eq2_16_2_17(ctx: ItemContext) -> list[ItemResult]:
+    """(2.16)-(2.17): a higher PRBS order reduces the low-frequency error."""
+    numbers, bode = _prbs_order_compute()
+    figures = _prbs_order_figure(ctx, bode)
+    return [_prbs_order_render(numbers, _prbs_order_verdict(numbers), figures)]

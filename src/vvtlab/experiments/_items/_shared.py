@@ -1,0 +1,64 @@
+"""Helpers shared by the reproduction items of every chapter (one home for each)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Literal
+
+import control
+import numpy as np
+from numpy.typing import NDArray
+
+from vvtlab.experiments._tf import tf_coefficients
+
+__all__ = ["coefficient_pairs", "fmt_number", "fmt_signed", "or_nan", "s_poles"]
+
+
+def fmt_number(x: float | None, digits: int = 4, missing: str = "n/a") -> str:
+    """``x`` to ``digits`` significant digits; ``missing`` for None or a non-finite value."""
+    return f"{x:.{digits}g}" if x is not None and np.isfinite(x) else missing
+
+
+def fmt_signed(x: float, digits: int = 2) -> str:
+    """``x`` with its sign and ``digits`` decimals (a tracking error, °CA)."""
+    return f"{x:+.{digits}f}"
+
+
+def or_nan(x: float | None) -> float:
+    """A metric that did not happen (``None``: never reached 90 %, never settled) as NaN,
+    so every comparison with it is false and ``ItemResult.values`` stays numeric."""
+    return float("nan") if x is None else float(x)
+
+
+def s_poles(model: control.StateSpace, *, drop_negative_real: bool = False,
+            sort: Literal["magnitude", "complex"] = "magnitude") -> NDArray[np.complex128]:
+    """Poles in the s-plane: a discrete model's poles mapped by log(z)/dt.
+
+    ``drop_negative_real`` leaves out discrete poles near the negative real axis
+    (|arg z| ≥ 0.9π: the Nyquist / lumped-delay modes, which have no real continuous
+    image); ``sort`` orders by ``|s|`` or as :func:`numpy.sort_complex`.
+    """
+    if sort not in ("magnitude", "complex"):
+        raise ValueError(f"s_poles: sort must be 'magnitude' or 'complex', got {sort!r}")
+    p = np.asarray(model.poles(), dtype=complex)
+    if model.dt not in (0, None):
+        if drop_negative_real:
+            p = p[np.abs(np.angle(p)) < 0.9 * np.pi]
+        p = np.log(p) / float(model.dt)
+    return p[np.argsort(np.abs(p))] if sort == "magnitude" else np.sort_complex(p)
+
+
+def coefficient_pairs(k: control.StateSpace, num_printed: Sequence[str],
+                      den_printed: Sequence[str], *, sign: int
+                      ) -> tuple[list[tuple[str, float, str]], bool, float]:
+    """vvtlab's transfer-function coefficients of ``k`` (times ``sign`` in the numerator)
+    beside the printed ones: ``(label, vvtlab, printed)`` per coefficient ("num s^2",
+    "den s^0"...), whether the counts agree, and ``max |den|`` (the scale of a zero)."""
+    num, den = tf_coefficients(k)
+    num = sign * num
+    pairs = [(f"num s^{len(num_printed) - 1 - i}", float(g), p)
+             for i, (g, p) in enumerate(zip(num, num_printed, strict=False))]
+    pairs += [(f"den s^{len(den_printed) - 1 - i}", float(g), p)
+              for i, (g, p) in enumerate(zip(den, den_printed, strict=False))]
+    same = num.size == len(num_printed) and den.size == len(den_printed)
+    return pairs, same, float(np.abs(den).max())
