@@ -51,6 +51,7 @@ browser:
 
 # Regenerate docs/reproduction.md (and its figures) from a full `vvtlab reproduce all` run.
 reproduction: $(STAMP)
+	mkdir -p build
 	$(VENV)/bin/vvtlab reproduce all -o build/reproduction --docs docs
 
 # The API reference site (mkdocs-material + mkdocstrings, numpydoc docstrings) in build/site;
