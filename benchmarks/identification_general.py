@@ -34,7 +34,8 @@ from vvtlab.identification import fit_percent
 HERE = Path(__file__).resolve().parent
 
 
-def _load(name: str) -> tuple[np.ndarray, np.ndarray] | None:
+def load_daisy(name: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """(u, y) of a DaISy record beside the repository, or None (also used by the tests)."""
     for shared in (HERE.parent.parent / "shared", HERE.parent / "shared"):
         f = shared / "data" / "daisy" / f"{name}.csv"
         if f.is_file():
@@ -43,7 +44,9 @@ def _load(name: str) -> tuple[np.ndarray, np.ndarray] | None:
     return None
 
 
-def _arx(u: np.ndarray, y: np.ndarray, na: int) -> tuple[np.ndarray, np.ndarray]:
+def arx(u: np.ndarray, y: np.ndarray, na: int) -> tuple[np.ndarray, np.ndarray]:
+    """Plain least-squares ARX reference, na = nb, one-sample delay: (a, b) for lfilter
+    (also used by the tests)."""
     k = np.arange(na, len(y))
     Phi = np.column_stack([-y[k - i] for i in range(1, na + 1)] +
                           [u[k - i] for i in range(1, na + 1)])
@@ -56,7 +59,7 @@ def _fmt(x: float | None) -> str:
 
 
 def run(name: str, predict: bool) -> None:
-    data = _load(name)
+    data = load_daisy(name)
     if data is None:
         print(f"{name}: skipped (../shared/data/daisy/{name}.csv not found)")
         return
@@ -67,7 +70,7 @@ def run(name: str, predict: bool) -> None:
     print(f"\n{name}: validation {kind} fit %, samples {ni}..{len(u) - 1}")
     arx = []
     for na in (2, 4):
-        a, b = _arx(u[:ni], y[:ni], na)
+        a, b = arx(u[:ni], y[:ni], na)
         yh = (sig.lfilter(b, [1.0], u) + sig.lfilter(np.r_[0.0, -a[1:]], [1.0], y)
               if predict else sig.lfilter(b, a, u))
         stable = bool(np.all(np.abs(np.roots(a)) < 1))

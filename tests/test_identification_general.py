@@ -13,6 +13,7 @@ from __future__ import annotations
 import functools
 import warnings
 from pathlib import Path
+from typing import Any
 
 import control
 import numpy as np
@@ -124,22 +125,28 @@ def test_overparametrized_model_of_a_record_started_mid_operation_holds_from_res
 
 
 # ---------------------------------------------------------------- DaISy records
+def _reference_tools() -> Any:
+    """benchmarks/identification_general.py, loaded by path: the one home of the DaISy
+    loader and the plain least-squares ARX reference the benchmark prints."""
+    import importlib.util
+
+    path = REPO / "benchmarks" / "identification_general.py"
+    spec = importlib.util.spec_from_file_location("vvtlab_bench_general", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+_REF = _reference_tools()
+arx = _REF.arx
+
+
 def _daisy(name: str) -> tuple[np.ndarray, np.ndarray]:
-    for shared in (REPO.parent / "shared", REPO / "shared"):
-        f = shared / "data" / "daisy" / f"{name}.csv"
-        if f.is_file():
-            d = np.loadtxt(f, delimiter=",", skiprows=1)
-            return (d[:, 1], d[:, 2]) if name == "exchanger" else (d[:, 0], d[:, 1])
-    pytest.skip(f"DaISy {name}.csv not found in <repo>/../shared/data/daisy/")
-
-
-def arx(u: np.ndarray, y: np.ndarray, na: int) -> tuple[np.ndarray, np.ndarray]:
-    """Plain least-squares ARX, na = nb, one-sample delay: (a, b) for lfilter."""
-    k = np.arange(na, len(y))
-    Phi = np.column_stack([-y[k - i] for i in range(1, na + 1)] +
-                          [u[k - i] for i in range(1, na + 1)])
-    th = np.linalg.lstsq(Phi, y[k], rcond=None)[0]
-    return np.r_[1.0, th[:na]], np.r_[0.0, th[na:]]
+    data = _REF.load_daisy(name)
+    if data is None:
+        pytest.skip(f"DaISy {name}.csv not found in <repo>/../shared/data/daisy/")
+    return data
 
 
 @functools.cache
