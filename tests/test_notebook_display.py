@@ -40,10 +40,13 @@ def results():
                  events={"phase": EventChannel(1234.5 + np.arange(50) * 0.04, np.zeros(50))},
                  units={"r": "degCA", "phase": "degCA"})
     return {"Record": rec, "Identification": ident, "OCCDesign": design,
-            "SimulationResult": sim}
+            "SimulationResult": sim,
+            "Comparison": v.compare(ident.model, r, y, dt=DT),
+            "ResidualAnalysis": v.resid(ident.model, r, y, dt=DT)}
 
 
-@pytest.mark.parametrize("kind", ["Record", "Identification", "OCCDesign", "SimulationResult"])
+@pytest.mark.parametrize("kind", ["Record", "Identification", "OCCDesign", "SimulationResult",
+                                  "Comparison", "ResidualAnalysis"])
 def test_repr_is_short_and_html_is_a_table(results, kind):
     obj = results[kind]
     text = repr(obj)

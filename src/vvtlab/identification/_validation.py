@@ -12,6 +12,7 @@ from scipy import stats
 from vvtlab.identification._lti import fit_percent
 from vvtlab.identification._markov import _as_2d, _check_dt, event_ticks
 from vvtlab.identification._pem import simulate
+from vvtlab.io import Summary, format_values
 
 __all__ = ["Comparison", "ResidualAnalysis", "compare", "resid"]
 
@@ -41,6 +42,17 @@ class Comparison:
     simulated: F
     ticks: NDArray[np.int64]
     horizon: int | None
+
+    def _summary(self) -> Summary:
+        kind = "simulation" if self.horizon is None else f"{self.horizon}-step prediction"
+        return Summary("Comparison", (("fit %", format_values(self.fit)), ("kind", kind),
+                                      ("samples", str(self.ticks.size))))
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
 
 @dataclass(frozen=True)
@@ -81,6 +93,22 @@ class ResidualAnalysis:
     independence_pvalue: F
     white: bool
     independent: bool
+
+    def _summary(self) -> Summary:
+        return Summary("ResidualAnalysis", (
+            ("white", f"{self.white} (Ljung-Box p = {format_values(self.whiteness_pvalue)})"),
+            ("independent of the input", f"{self.independent} (p = "
+                                         f"{format_values(self.independence_pvalue)})"),
+            ("largest |autocorrelation|, lag ≥ 1",
+             f"{float(np.abs(self.autocorrelation[1:]).max()):.3g} "
+             f"(99 % band {self.auto_bound:.3g})"),
+            ("residuals", str(self.residuals.shape[0]))))
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
 
 def _discrete(model: object, dt: float) -> control.StateSpace:
