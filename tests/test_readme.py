@@ -75,7 +75,7 @@ def test_readme_walkthrough_runs_as_printed(tmp_path: Path,
         assert proc.returncode == 0, f"{cmd}\n{proc.stdout}\n{proc.stderr}"
         assert "warning" not in proc.stderr.lower(), f"{cmd}\n{proc.stderr}"
     for name in ("prbs.csv", "bench_log.mf4", "model.json", "K.json", "PI.json", "run.csv",
-                 "run.png", "run_pi.csv", "k.c", "k.o"):
+                 "run.png", "run_pi.csv", "k.c", "k.o", "model_u.json", "k_f32.h", "k_f32.o"):
         assert (tmp_path / name).is_file(), name
 
     import vvtlab as v
@@ -89,6 +89,9 @@ def test_readme_walkthrough_runs_as_printed(tmp_path: Path,
     dc = float(np.real(dc_gain(g)).ravel()[0])
     dc_true = float(np.real(dc_gain(hydraulic_bench_model(1500, 60))).ravel()[0])
     assert abs(dc / dc_true - 1) < 0.2
+    # the logged-command route (G = T/S) identifies the same bench, to the same bound
+    dc_u = float(np.real(dc_gain(v.load_model(tmp_path / "model_u.json"))).ravel()[0])
+    assert abs(dc_u / dc_true - 1) < 0.2
     run = v.read_record(tmp_path / "run.csv")
     assert abs(run["y"][-40:].mean() - run["r"][-1]) <= 1.0
     assert run.units["u"] == "V"
