@@ -14,9 +14,15 @@ from vvtlab.experiments._reproduce import ReproductionResult
 
 
 def test_checklist_covers_spec_section_8() -> None:
-    # SPEC §8: chapter 2 (4 items), chapter 3 (13), chapter 4 (8)
+    # SPEC §8: chapter 2 (4 items), chapter 3 (13), chapter 4 (8); issue 13 adds the
+    # claims never judged before (2 + 8 + 2)
     by_chapter = {c: [i for i, (ch, _) in CHECKLIST.items() if ch == c] for c in (2, 3, 4)}
-    assert len(by_chapter[2]) == 4 and len(by_chapter[3]) == 13 and len(by_chapter[4]) == 8
+    assert len(by_chapter[2]) == 4 + 2 and len(by_chapter[3]) == 13 + 8
+    assert len(by_chapter[4]) == 8 + 2
+    issue_13 = {"fig2-7-phase", "sec2.4.1-approach-b", "fig3-13", "table3-3-engine-mode",
+                "fig3-15", "eq3.34-lpv", "fig3-24-effort", "table3-6-3-7-settling", "fig3-30",
+                "sec3.6.5-oscillation", "sec4.4-max-error", "fig4-13"}
+    assert issue_13 <= set(CHECKLIST)
     assert any("3.32" in s for s in SLIPS) and any("Table 3-9" in s for s in SLIPS)
 
 
@@ -76,7 +82,7 @@ def test_a_raising_item_function_reports_all_its_ids(tmp_path: Path,
     monkeypatch.setattr(rp, "_load_items", lambda: None)
     res = reproduce("chapter2", tmp_path, figures=False)
     by_id = {r.id: r for r in res.items}
-    assert set(by_id) == {"eq2.14", "table2-5", "table2-6", "eq2.16-2.17"}
+    assert set(by_id) == {i for i, (ch, _) in CHECKLIST.items() if ch == 2}
     for i in ("eq2.14", "table2-5"):
         assert by_id[i].verdict == "differs" and "kaput" in by_id[i].explanation
     assert "not reproduce" in by_id["table2-6"].explanation

@@ -7,9 +7,11 @@ from vvtlab.experiments._progress import Progress, ProgressCallback, null_progre
 from vvtlab.experiments._reproduce import (
     CHECKLIST,
     SLIPS,
+    Claim,
     ItemContext,
     ItemResult,
     ReproductionResult,
+    judge,
     publish_reproduction,
     reproduce,
     reproduction_item,
@@ -18,6 +20,7 @@ from vvtlab.experiments._reproduce import (
 __all__ = [
     "CHECKLIST",
     "SLIPS",
+    "Claim",
     "DemoResult",
     "ItemContext",
     "ItemResult",
@@ -25,6 +28,7 @@ __all__ = [
     "ProgressCallback",
     "ReproductionResult",
     "bench_log",
+    "judge",
     "null_progress",
     "publish_reproduction",
     "reproduce",

@@ -8,17 +8,24 @@ their functions here with :func:`reproduction_item`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Literal, get_args
 
-__all__ = ["CHECKLIST", "ItemContext", "ItemFunction", "ItemResult", "Verdict", "compared",
-           "reproduction_item"]
+import numpy as np
 
-Verdict = Literal["match", "better", "holds", "differs"]
+__all__ = ["CHECKLIST", "Claim", "ClaimKind", "ClaimRule", "ItemContext", "ItemFunction",
+           "ItemResult", "Verdict", "compared", "judge", "reproduction_item"]
+
+Verdict = Literal["match", "better", "holds", "differs", "calibrated"]
 _VERDICTS: tuple[str, ...] = get_args(Verdict)
+ClaimRule = Literal["within", "relative", "at_most", "at_least"]
+_RULES: tuple[str, ...] = get_args(ClaimRule)
+ClaimKind = Literal["match", "holds", "better"]
+_KINDS: tuple[str, ...] = get_args(ClaimKind)
 
 #: The reproduction checklist (docs/reproduction.md), one entry per item: id -> (chapter, title).
 CHECKLIST: dict[str, tuple[int, str]] = {
@@ -27,29 +34,176 @@ CHECKLIST: dict[str, tuple[int, str]] = {
                     "compensator setups"),
     "table2-6": (2, "Second-order plant: P, dynamic, PI controllers × three setups"),
     "eq2.16-2.17": (2, "Higher PRBS order reduces the low-frequency error (PI, compensator)"),
+    "fig2-7-phase": (2, "Phase error of the P-controller models beyond the PRBS band, ~20 Hz "
+                        "(Fig. 2-7)"),
+    "sec2.4.1-approach-b": (2, "Approach (b) of §2.4.1 (plant calculated in continuous time) "
+                               "beside approach (a)"),
     "eq3.26": (3, "HIL multi-rate identification at 1000/1500/2000 rpm (Fig. 3-3/3-4)"),
     "table3-2-3-3": (3, "Hydraulic bench identification, Tables 3-2/3-3"),
+    "fig3-13": (3, "Model-order selection from the data matrix at 1500 rpm (Fig. 3-13)"),
+    "table3-3-engine-mode": (3, "The engine-cycle mode (~8 Hz) of the identified bench models "
+                                "(Table 3-3)"),
+    "fig3-15": (3, "Non-minimum-phase zeros near the engine-cycle frequency at 1000 rpm "
+                   "(Fig. 3-15)"),
     "fig3-19": (3, "Identified model family over operating points (Fig. 3-19)"),
     "eq3.27": (3, "Nominal bench model (3.27)"),
+    "eq3.34-lpv": (3, "LPV model (3.34) and Table 3-5 rebuilt from the identified family"),
     "eq3.31": (3, "OCC design (3.31) on plant (3.29)"),
     "eq3.32": (3, "OCC with a series integrator (3.32): overshoot (Fig. 3-20)"),
     "eq3.33": (3, "Multi-input OCC design (3.33)"),
     "table3-4": (3, "PI (3.28) vs OCC (3.33) on the bench, eight operating points"),
+    "fig3-24-effort": (3, "Control effort of OCC vs PI (and LPV) on bench and dyno "
+                          "(Figs 3-24, 3-26, 3-32)"),
     "table3-6-3-7": (3, "LPV design vs fixed designs (Tables 3-6, 3-7)"),
+    "table3-6-3-7-settling": (3, "Settling times of OCC vs PI (Tables 3-4, 3-6/3-7, "
+                                 "3-10/3-11)"),
     "table3-8-3-9": (3, "Engine dyno identification (Tables 3-8, 3-9)"),
     "eq3.35": (3, "Nominal dyno model (3.35)"),
+    "fig3-30": (3, "Dyno nominal model validation: P = 0.1 V/° step, model vs dyno "
+                   "(Fig. 3-30)"),
     "eq3.40": (3, "Multi-input OCC design for the dyno (3.40)"),
     "table3-10-3-11": (3, "Dyno PI vs OCC, motoring and combusting (Tables 3-10, 3-11)"),
+    "sec3.6.5-oscillation": (3, "OCC's larger steady-state oscillation than PI's (§3.6.5)"),
     "eq4.37": (4, "EVVT OCC design (4.37)"),
     "table4-2": (4, "EVVT SI-HCCI transition tracking error per cycle, 1500/2000 rpm"),
     "table4-3": (4, "EVVT tracking error at 8 and 16 samples per cycle"),
+    "sec4.4-max-error": (4, "EVVT maximum tracking error within 1.5° at 4 samples per cycle "
+                            "(§4.4, §4.8)"),
     "table4-4-eq4.39": (4, "EVVT bench closed-loop identification (Table 4-4, (4.39))"),
+    "fig4-13": (4, "EVVT bench 7th-order identification with the 1 Hz resonance "
+                   "(Fig. 4-13)"),
     "eq4.43": (4, "EVVT bench OCC design (4.43)"),
     "fig4-10-4-11": (4, "EVVT bench P = 80 vs OCC step responses (Fig. 4-10/4-11)"),
     "table4-5": (4, "EVVT closed-loop frequency response (Table 4-5)"),
     "sec4.7": (4, "Oil viscosity caps the EVVT motor speed (§4.7)"),
 }
 
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim of an item's thesis column, judged from numbers alone.
+
+    ``rule`` says how ``vvtlab`` is judged against ``bound``:
+
+    ``"within"``
+        ``|vvtlab - thesis| <= bound`` (an absolute tolerance).
+    ``"relative"``
+        ``|vvtlab - thesis| <= bound * |thesis|``.
+    ``"at_most"`` / ``"at_least"``
+        ``vvtlab <= bound`` / ``vvtlab >= bound`` (a count of rows, a ratio, a
+        margin; ``thesis`` is then the thesis's own number for the same
+        quantity, shown beside, or NaN).
+
+    ``kind`` is what passing means: the numbers ``match`` the printed ones, the
+    thesis's conclusion ``holds`` on the virtual hardware, or vvtlab is ``better``
+    on the thesis's own metric over the thesis's own range.  ``reason`` says why
+    the bound is what it is.  ``calibrated`` marks a number a virtual plant was
+    tuned to reach: it is checked (a missed calibration fails) but it is not
+    evidence for the thesis's claim.  A NaN ``vvtlab`` (never measured, never
+    settled) fails every rule.
+
+    Examples
+    --------
+    >>> c = Claim("OCC overshoot below PI's, rows of 16", vvtlab=15, rule="at_least",
+    ...           bound=14, reason="the thesis: 16/16; two rows may tie within noise")
+    >>> c.passes
+    True
+    >>> judge([c])
+    'holds'
+    """
+
+    name: str
+    vvtlab: float
+    rule: ClaimRule
+    bound: float
+    reason: str
+    thesis: float = float("nan")
+    kind: ClaimKind = "holds"
+    calibrated: bool = False
+
+    def __post_init__(self) -> None:
+        if self.rule not in _RULES:
+            raise ValueError(f"Claim: rule must be one of {list(_RULES)}, got {self.rule!r}")
+        if self.kind not in _KINDS:
+            raise ValueError(f"Claim: kind must be one of {list(_KINDS)}, got {self.kind!r}")
+        for arg in ("vvtlab", "bound", "thesis"):
+            v = getattr(self, arg)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
+                raise TypeError(f"Claim: {arg} must be a real number, got {v!r}")
+            object.__setattr__(self, arg, float(v))
+        if self.rule in ("within", "relative") and not math.isfinite(self.thesis):
+            raise ValueError(f"Claim: rule {self.rule!r} needs a finite thesis value "
+                             f"({self.name!r})")
+        if not math.isfinite(self.bound) or (self.rule in ("within", "relative")
+                                             and self.bound < 0):
+            raise ValueError(f"Claim: bound must be finite (and >= 0 for a tolerance), got "
+                             f"{self.bound!r} ({self.name!r})")
+        if not self.reason.strip():
+            raise ValueError(f"Claim: reason must say why the bound is {self.bound!r} "
+                             f"({self.name!r})")
+
+    @property
+    def passes(self) -> bool:
+        """Whether ``vvtlab`` satisfies ``rule`` against ``bound`` (False for NaN)."""
+        v, t, b = self.vvtlab, self.thesis, self.bound
+        if not math.isfinite(v):
+            return False
+        if self.rule == "within":
+            return abs(v - t) <= b
+        if self.rule == "relative":
+            return abs(v - t) <= b * abs(t)
+        return v <= b if self.rule == "at_most" else v >= b
+
+    def to_dict(self) -> dict[str, object]:
+        """The claim as JSON-ready numbers and words (NaN as None), with ``passes``."""
+        out: dict[str, object] = {}
+        for k in ("name", "thesis", "vvtlab", "rule", "bound", "kind", "calibrated",
+                  "reason"):
+            v = getattr(self, k)
+            out[k] = None if isinstance(v, float) and not math.isfinite(v) else v
+        out["passes"] = self.passes
+        return out
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, object]) -> Claim:
+        """The inverse of :meth:`to_dict` (``passes`` is recomputed, not read)."""
+        def num(k: str) -> float:
+            v = d.get(k)
+            return float("nan") if v is None else float(v)  # type: ignore[arg-type]
+
+        return cls(str(d["name"]), vvtlab=num("vvtlab"), rule=d["rule"],  # type: ignore[arg-type]
+                   bound=num("bound"), reason=str(d["reason"]), thesis=num("thesis"),
+                   kind=d.get("kind", "holds"),  # type: ignore[arg-type]
+                   calibrated=bool(d.get("calibrated", False)))
+
+
+def judge(claims: Sequence[Claim]) -> Verdict:
+    """An item's verdict from its claims (a pure function of their numbers).
+
+    ``differs`` if any claim fails (a missed calibration target too);
+    otherwise ``calibrated`` if every claim is a calibration target; ``better``
+    if an evidence claim is of kind ``better``; ``match`` if every evidence
+    claim is of kind ``match``; ``holds`` else.
+
+    Examples
+    --------
+    >>> ok = Claim("DC gain", vvtlab=1.01, thesis=1.0, rule="relative", bound=0.02,
+    ...            kind="match", reason="2 %: the identification's noise-free error")
+    >>> judge([ok])
+    'match'
+    >>> judge([ok, Claim("rise s", vvtlab=0.5, rule="at_most", bound=0.3, reason="r")])
+    'differs'
+    """
+    if not claims:
+        raise ValueError("judge: claims must not be empty")
+    if not all(c.passes for c in claims):
+        return "differs"
+    evidence = [c for c in claims if not c.calibrated]
+    if not evidence:
+        return "calibrated"
+    if any(c.kind == "better" for c in evidence):
+        return "better"
+    return "match" if all(c.kind == "match" for c in evidence) else "holds"
 
 
 @dataclass(frozen=True)
@@ -62,7 +216,10 @@ class ItemResult:
     made of), named ``"<quantity>.thesis"``, ``"<quantity>.vvtlab"``,
     ``"<quantity>.tolerance"`` where a quantity has a printed counterpart
     (:func:`compared`), plain ``"<quantity>"`` otherwise; NaN is a number
-    vvtlab could not measure (a step that never settled).
+    vvtlab could not measure (a step that never settled).  ``claims`` are the
+    judged claims of the thesis column (:class:`Claim`); when given, ``verdict``
+    must be :func:`judge` of them, so every verdict can be recomputed from the
+    numbers in ``summary.json``.
     """
 
     id: str
@@ -74,8 +231,13 @@ class ItemResult:
     figures: tuple[str, ...] = ()
     seconds: float = 0.0
     values: Mapping[str, float] = field(default_factory=dict)
+    claims: tuple[Claim, ...] = ()
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "claims", tuple(self.claims))
+        if self.claims and self.verdict != judge(self.claims):
+            raise ValueError(f"ItemResult {self.id}: verdict {self.verdict!r} is not what its "
+                             f"claims give ({judge(self.claims)!r})")
         if self.verdict not in _VERDICTS:
             raise ValueError(f"ItemResult: verdict must be one of {list(_VERDICTS)}, "
                              f"got {self.verdict!r}")

@@ -13,6 +13,12 @@ and compares it with the thesis's printed number.  Verdicts:
     thesis's *conclusion* holds (e.g. "OCC overshoot < PI in 8/8 rows").
 ``differs``
     vvtlab disagrees; the explanation says why.
+``calibrated``
+    every claim is a number a virtual plant was tuned to reach: checked, but
+    not evidence for the thesis.
+
+An item judges its claims (:class:`Claim`, :func:`judge`): each verdict is a pure
+function of the numbers ``summary.json`` carries.
 """
 
 from __future__ import annotations
@@ -34,18 +40,22 @@ from vvtlab.experiments._checklist import (
     _REGISTRY,
     _VERDICTS,
     CHECKLIST,
+    Claim,
     ItemContext,
     ItemResult,
     Verdict,
     compared,
+    judge,
     reproduction_item,
 )
 from vvtlab.experiments._progress import ProgressCallback, null_progress
 from vvtlab.experiments._report import markdown_table, write_csv_table, write_report
 from vvtlab.io import atomic_write_text
 
-__all__ = ["CHECKLIST", "SLIPS", "Chapter", "ItemContext", "ItemResult", "ReproductionResult",
-           "Verdict", "compared", "publish_reproduction", "reproduce", "reproduction_item"]
+__all__ = ["CHECKLIST", "SLIPS", "Chapter", "Claim", "ItemContext", "ItemResult",
+           "ReproductionResult",
+           "Verdict", "compared", "judge", "publish_reproduction", "reproduce",
+           "reproduction_item"]
 
 Chapter = Literal["chapter2", "chapter3", "chapter4", "all"]
 _CHAPTERS: tuple[str, ...] = get_args(Chapter)
@@ -153,7 +163,8 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
     summary_path = out / "summary.json"
     summary = [{"id": r.id, "title": CHECKLIST[r.id][1], "thesis": r.thesis, "vvtlab": r.vvtlab,
                 "verdict": r.verdict, "explanation": r.explanation,
-                "values": {k: (v if math.isfinite(v) else None) for k, v in r.values.items()}}
+                "values": {k: (v if math.isfinite(v) else None) for k, v in r.values.items()},
+                "claims": [c.to_dict() for c in r.claims]}
                for r in items]
     atomic_write_text(summary_path, json.dumps(summary, indent=1, ensure_ascii=False) + "\n")
     counts = {v: sum(r.verdict == v for r in items) for v in _VERDICTS}
