@@ -80,7 +80,7 @@ def test_table_2_5_verdict_is_a_function_of_the_numbers() -> None:
     # the verdict rule of Tables 2-5/2-6 on made-up numbers (no identification run):
     # P within 2 % everywhere and the general PI setup within 2 % -> holds; better when no
     # indirect PI setup loses more than 5 % either; differs otherwise
-    from vvtlab.experiments._items.chapter2 import _SETUPS, _setup_verdict, _SetupNumbers
+    from vvtlab.experiments._items.chapter2.setups import _SETUPS, _setup_verdict, _SetupNumbers
 
     def numbers(pi_controller: float, pi_general: float) -> _SetupNumbers:
         raw = {(c, s): 1.0 for c in ("P", "dynamic", "PI") for s in _SETUPS}
@@ -95,9 +95,8 @@ def test_table_2_5_verdict_is_a_function_of_the_numbers() -> None:
 
 
 def test_eq_2_14_and_eq_2_16_verdicts_are_functions_of_the_numbers() -> None:
-    from vvtlab.experiments._items.chapter2 import (
-        _open_loop_verdict,
-        _OpenLoopNumbers,
+    from vvtlab.experiments._items.chapter2.open_loop import _open_loop_verdict, _OpenLoopNumbers
+    from vvtlab.experiments._items.chapter2.prbs_order import (
         _prbs_order_verdict,
         _PrbsOrderNumbers,
     )
