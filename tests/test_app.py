@@ -110,7 +110,7 @@ def test_workbench_load_and_cli_command(tmp_path):
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [
-    ({"markov": 0}, "markov must be a positive integer"),
+    ({"markov": 0}, "markov must be an integer >= 1"),
     ({"order": 60}, "order must be below"),
     ({"setup": "closed"}, "setup must be one of"),
     ({"method": "magic"}, "method must be one of"),
@@ -134,18 +134,50 @@ def test_workbench_upload_error_keeps_previous_record(tmp_path):
     assert wb.record is before
 
 
-def test_controller_spec_matches_the_cli():
+@pytest.mark.parametrize("spec", ["P:0.5", "PI:0.2,0.1", "pi:kp=0.2,ki=0.1", "PID:1"])
+def test_cli_and_app_read_a_controller_spec_alike(tmp_path, monkeypatch, spec):
+    """Both faces hand the spec to vvtlab.design.parse_controller and pass on its result."""
     import control
 
-    from vvtlab.app._backend import parse_controller
+    import vvtlab.design
+    import vvtlab.identification
+    from vvtlab.app._backend import identify
     from vvtlab.cli._identify import parse_controller as cli_parse
+    from vvtlab.cli._main import CliError
 
-    assert parse_controller("P:0.5") == cli_parse("P:0.5") == 0.5
-    a, b = parse_controller("PI:0.2,0.1"), cli_parse("PI:0.2,0.1")
-    assert isinstance(a, control.TransferFunction) and isinstance(b, control.TransferFunction)
-    assert np.array_equal(a.num[0][0], b.num[0][0]) and np.array_equal(a.den[0][0], b.den[0][0])
-    with pytest.raises(ValueError, match="controller must be"):
-        parse_controller("PID:1")
+    real, seen = vvtlab.design.parse_controller, []
+    monkeypatch.setattr(vvtlab.design, "parse_controller",
+                        lambda s, **kw: seen.append(s) or real(s, **kw))
+    got = {}
+
+    def fake_identify(*_a, controller=None, **_k):
+        got["controller"] = controller
+        raise LookupError("stop here")
+
+    monkeypatch.setattr(vvtlab.identification, "identify", fake_identify)
+    wb = Workbench(tmp_path)
+    wb.load_example()
+    settings = IdentifySettings(input="r", output="phase", markov=60, order=2,
+                                setup="controller", controller=spec)
+    if spec == "PID:1":  # one message, the CLI adding only its argument name and the file
+        with pytest.raises(ValueError, match="controller must be P:KP") as app_err:
+            identify(wb.record, settings)
+        with pytest.raises(CliError, match="--controller must be P:KP") as cli_err:
+            cli_parse(spec)
+        assert str(cli_err.value).startswith("--" + str(app_err.value))
+        assert seen == [spec, spec]
+        return
+    with pytest.raises(LookupError):
+        identify(wb.record, settings)
+    cli_k, app_k = cli_parse(spec), got["controller"]
+    assert seen == [spec, spec]
+    assert type(cli_k) is type(app_k)
+    if isinstance(cli_k, control.TransferFunction):
+        assert np.array_equal(cli_k.num[0][0], app_k.num[0][0])
+        assert np.array_equal(cli_k.den[0][0], app_k.den[0][0])
+        assert np.array_equal(cli_k.num[0][0], [0.2, 0.1])  # kp + ki/s, kp = 0.2, ki = 0.1
+    else:
+        assert cli_k == app_k == 0.5
 
 
 def test_cli_app_bad_arguments_exit_2(capsys, tmp_path):
@@ -162,10 +194,10 @@ def test_dropper_refuses_oversized_upload_server_side():
     from types import SimpleNamespace
 
     pn = pytest.importorskip("panel")
-    from vvtlab.app._ui import _limited_dropper
+    from vvtlab.app._dropper import limited_dropper
 
     refused: list[tuple[str, int]] = []
-    d = _limited_dropper(pn)(max_bytes=10, on_refused=lambda n, s: refused.append((n, s)))
+    d = limited_dropper(pn)(max_bytes=10, on_refused=lambda n, s: refused.append((n, s)))
 
     def ev(chunk: int, total: int, data: bytes) -> SimpleNamespace:
         return SimpleNamespace(event_name="upload_event", data={
@@ -218,6 +250,18 @@ def test_workbench_flow_matches_cli_in_process(tmp_path, capsys):
     a, b = load_model(saved), load_model(cli)
     for name in ("A", "B", "C", "D"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    # the same metadata (vvtlab.identification.identification_metadata) but for who wrote
+    # the file and where the data came from
+    from vvtlab.io import load_model_metadata
+
+    ma, mb = load_model_metadata(saved), load_model_metadata(cli)
+    assert ma.pop("created_by").startswith("vvtlab app")
+    assert mb.pop("created_by").startswith("vvtlab identify")
+    assert (ma.pop("data"), mb.pop("data")) == (wb.source, str(data))
+    assert ma == mb
+    # the plant u (V) -> phase (°CA), labelled after the channels as the CLI does
+    assert ma["controller"] == "P:0.5" and ma["units"] == {"inputs": ["V"],
+                                                           "outputs": ["degCA"]}
     # HIL plant (3.25) has DC gain 1; the identified plant lumps the sampling delay
     assert abs(float(control.dcgain(a)) - 1.0) < 0.05
     # Ȳ = 6 (the page's default): Ȳ = 5 sits within 10 % of this identified plant's OCC

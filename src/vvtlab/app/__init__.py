@@ -21,7 +21,8 @@ example_file, generate_example_record
 
 from vvtlab.app._example import example_file, generate_example_record
 from vvtlab.app._server import serve
-from vvtlab.app._session import IdentifySettings, Workbench, safe_name
+from vvtlab.app._session import Workbench, safe_name
+from vvtlab.app._settings import IdentifySettings
 from vvtlab.app._ui import create_app
 from vvtlab.app._uploads import DEFAULT_MAX_UPLOAD_BYTES, UploadError, read_upload
 

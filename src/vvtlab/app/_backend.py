@@ -7,32 +7,38 @@ results for the charts (:class:`IdentificationView`, :class:`DesignView`).
 
 from __future__ import annotations
 
-import importlib
 import math
+import shlex
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-if TYPE_CHECKING:  # pragma: no cover
-    from vvtlab.app._session import IdentifySettings, Workbench
+from vvtlab._validate import check_number
+from vvtlab.app._settings import IdentifySettings
+from vvtlab.io import Record
 
 __all__ = [
     "DesignView",
     "IdentificationView",
+    "bench_names",
+    "channel_data",
+    "cli_command",
     "design_and_simulate",
-    "design_available",
-    "design_unavailable_reason",
     "export_controller",
     "identification_view",
     "identify",
+    "input_data",
     "metadata_number",
     "metadata_text",
     "save_identified",
 ]
+
+#: The model name the app stores, as ``vvtlab identify --name`` defaults to.
+MODEL_NAME = "G"
 
 
 def metadata_text(md: Mapping[str, str], key: str) -> str:
@@ -50,88 +56,90 @@ def metadata_number(md: Mapping[str, str], key: str) -> float | None:
     return value if math.isfinite(value) and value > 0 else None
 
 
-def _lib(module: str, name: str) -> Any:
-    """``module.name`` or None when that part of vvtlab is not there yet."""
-    try:
-        mod = importlib.import_module(module)
-    except ImportError:
-        return None
-    return getattr(mod, name, None)
+# ---- record and settings ----------------------------------------------------------
+def channel_data(record: Record,
+                 name: str) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """Values of a channel and, for an event channel, its sample times."""
+    if name in record.fast:
+        return np.asarray(record.fast[name]), None
+    if name in record.events:
+        return np.asarray(record.events[name].values), np.asarray(record.events[name].times)
+    raise ValueError(f"channel {name!r} is not in the record; it has {list(record.channels)}")
 
 
-def _need(module: str, name: str) -> Any:
-    func = _lib(module, name)
-    if func is None:
-        raise RuntimeError(f"{module}.{name} is not available in this vvtlab installation")
-    return func
+def input_data(record: Record, settings: IdentifySettings) -> NDArray[np.float64]:
+    """The excitation: ``(N,)`` for one input, ``(N, 2)`` for the general setup."""
+    cols = [channel_data(record, c)[0] for c in settings.inputs]
+    return cols[0] if len(cols) == 1 else np.column_stack(cols)
+
+
+def cli_command(record: Record, settings: IdentifySettings, *, data: str = "DATA.csv",
+                output: str = "model.json") -> str:
+    """The ``vvtlab identify`` command line with the same settings.
+
+    An event channel's own sample times are used by both (the CLI's
+    ``--output-time`` default).
+    """
+    args = ["vvtlab", "identify", data, "--input", settings.input,
+            "--output", settings.output, "--dt", repr(record.dt)]
+    args += ["--markov", str(settings.markov), "--order", str(settings.order),
+             "--setup", settings.setup]
+    if settings.controller and settings.setup != "open-loop":
+        args += ["--controller", settings.controller]
+    if settings.prbs_order:
+        args += ["--prbs-order", str(settings.prbs_order)]
+    if settings.method != "auto":
+        args += ["--method", settings.method]
+    args += ["-o", output]
+    return shlex.join(args)
 
 
 # ---- identification -----------------------------------------------------------------
-def parse_controller(spec: str | None) -> Any:
-    """The loop controller of a CLI-style spec (``P:0.5``, ``PI:0.2,0.1``).
+def identify(record: Record, settings: IdentifySettings) -> Any:
+    """:func:`vvtlab.identify` on ``record`` with the workbench's settings.
 
-    ``P:k`` is the gain ``k``; ``PI:kp,ki`` is ``kp + ki/s`` (continuous;
-    :func:`vvtlab.identify` discretizes it with its default, Tustin), the
-    same objects ``vvtlab identify --controller`` builds.
+    The controller spec is read by :func:`vvtlab.design.parse_controller`
+    (as ``vvtlab identify --controller``) and the models are labelled with
+    the channel names (:func:`vvtlab.identification.label_identification`).
     """
-    import control
+    from vvtlab.design import parse_controller
+    from vvtlab.identification import identify as identify_model
+    from vvtlab.identification import label_identification
 
-    if not spec:
-        return None
-    kind, _, rest = spec.strip().partition(":")
-    try:
-        values = [float(v) for v in rest.split(",")] if rest else []
-    except ValueError:
-        values = []
-    kind = kind.strip().upper()
-    if kind == "P" and len(values) == 1:
-        return values[0]
-    if kind == "PI" and len(values) == 2:
-        return control.tf([values[0], values[1]], [1.0, 0.0])
-    raise ValueError(f"controller must be P:kp or PI:kp,ki (e.g. P:0.5, PI:0.2,0.1), "
-                     f"got {spec!r}")
-
-
-def identify(u: NDArray[np.float64], y: NDArray[np.float64], *, dt: float, t0: float,
-             output_times: NDArray[np.float64] | None,
-             settings: IdentifySettings) -> Any:
-    """Call :func:`vvtlab.identify` with the workbench's settings."""
-    func = _need("vvtlab.identification", "identify")
-    kwargs: dict[str, Any] = {
-        "dt": dt, "t0": t0, "markov": settings.markov, "order": settings.order,
-        "setup": settings.setup, "method": settings.method,
-        "output_times": output_times, "prbs_order": settings.prbs_order,
-    }
-    if settings.setup != "open-loop":
-        kwargs["controller"] = parse_controller(settings.controller)
-    return func(u, y, **kwargs)
+    for name in settings.inputs:
+        if name not in record.fast:
+            raise ValueError(f"input must be a fast channel of the record "
+                             f"({list(record.fast)}), got {name!r}")
+    y, times = channel_data(record, settings.output)
+    controller = None
+    if settings.setup != "open-loop" and settings.controller:
+        controller = parse_controller(settings.controller)
+    result = identify_model(input_data(record, settings), y, dt=record.dt, t0=record.t0,
+                            markov=settings.markov, order=settings.order,
+                            setup=settings.setup, method=settings.method,  # type: ignore[arg-type]
+                            output_times=times, prbs_order=settings.prbs_order,
+                            controller=controller)
+    return label_identification(result, inputs=list(settings.inputs),
+                                outputs=[settings.output], name=MODEL_NAME)
 
 
-def save_identified(path: Path, result: Any, settings: IdentifySettings, *,
-                    source: str, event_output: bool = False) -> None:
-    """Write the identified model with :func:`vvtlab.io.save_model` (CLI format)."""
+def save_identified(path: Path, result: Any, settings: IdentifySettings, *, record: Record,
+                    source: str) -> None:
+    """Write the identified model with :func:`vvtlab.io.save_model` (CLI format).
+
+    The metadata is :func:`vvtlab.identification.identification_metadata`'s,
+    the same fields ``vvtlab identify`` writes.
+    """
     from vvtlab import __version__
-    from vvtlab.identification import dc_gain
+    from vvtlab.identification import identification_metadata
     from vvtlab.io import save_model
 
-    # the same metadata fields as ``vvtlab identify`` writes
-    metadata = {
-        "created_by": f"vvtlab app (vvtlab {__version__})",
-        "data": source,
-        "input": list(settings.inputs), "output": settings.output,
-        "output_time": settings.output if event_output else None,
-        "dt": result.dt, "setup": result.setup, "method": result.method,
-        "approach": result.approach, "markov": result.q, "order": result.order,
-        "suggested_order": result.suggested_order,
-        "prbs_order": result.estimate.prbs_order, "prbs_kind": result.estimate.prbs_kind,
-        "periods_used": result.estimate.periods_used, "output_ratio": result.output_ratio,
-        "controller": settings.controller if settings.setup != "open-loop" else None,
-        "cancelled_pairs": [[repr(p), repr(z)] for p, z in result.cancelled],
-        "singular_values": [float(x) for x in result.singular_values[:20]],
-        "dc_gain": np.asarray(dc_gain(result.model)).tolist(),
-        "model": "open-loop plant, discrete at the input rate (sampling delay lumped in)",
-        "notes": list(result.notes),
-    }
+    metadata = identification_metadata(
+        result, created_by=f"vvtlab app (vvtlab {__version__})", data=source,
+        inputs=settings.inputs, output=settings.output,
+        output_time=settings.output if settings.output in record.events else None,
+        controller=settings.controller if settings.setup != "open-loop" else None,
+        name=MODEL_NAME, units=record.units)
     save_model(path, result.model, metadata=metadata)
 
 
@@ -159,9 +167,9 @@ def _db(x: NDArray[np.complex128]) -> NDArray[np.float64]:
     return np.asarray(20.0 * np.log10(np.maximum(np.abs(x), 1e-300)))
 
 
-def identification_view(bench: Workbench, settings: IdentifySettings,
-                        result: Any = None) -> IdentificationView:
-    """Arrange the identification result of ``bench`` for the charts.
+def identification_view(record: Record, settings: IdentifySettings, result: Any, *,
+                        command: str) -> IdentificationView:
+    """Arrange an identification ``result`` of ``record`` for the charts.
 
     The identified map is the one whose Markov parameters came from the data:
     the closed-loop model ``H`` for a closed-loop setup, else the plant.  Its
@@ -169,16 +177,14 @@ def identification_view(bench: Workbench, settings: IdentifySettings,
     all estimated Markov parameters (``result.estimate.markov``).  The
     time-domain fit simulates the identified map on the recorded input and
     compares it with the measured output at the ticks where each sample is
-    used (:func:`vvtlab.identification.event_ticks`).
+    used (:func:`vvtlab.identification.event_ticks`).  ``command`` is the
+    equivalent ``vvtlab identify`` command line, shown in the summary.
     """
     import control
 
     from vvtlab.identification import event_ticks, fit_percent, frequency_response
 
-    if result is None:
-        result = bench.result
-    rec = bench.record
-    assert result is not None and rec is not None
+    rec = record
     dt = rec.dt
     fitted = result.closed_loop if result.closed_loop is not None else result.model
     shown = f"{settings.inputs[0]} → {settings.output}"
@@ -189,8 +195,8 @@ def identification_view(bench: Workbench, settings: IdentifySettings,
     freq = np.logspace(-2, np.log10(0.98 * 0.5 / dt), 300)
     h_m = frequency_response(fitted, freq)[:, 0, 0]
     h_d = np.asarray(control.frequency_response(fir, 2 * np.pi * freq).complex).reshape(-1)
-    u = bench.input_data(settings)
-    y, times = bench.channel_data(settings.output)
+    u = input_data(rec, settings)
+    y, times = channel_data(rec, settings.output)
     u_dev = (u - np.mean(u, axis=0)).T  # (m, N): every excitation drives the model
     sim = control.forced_response(fitted[0, :], T=rec.time, U=u_dev)
     yhat_fast = np.asarray(sim.outputs).reshape(-1)
@@ -212,11 +218,11 @@ def identification_view(bench: Workbench, settings: IdentifySettings,
         phase_model_deg=np.degrees(np.unwrap(np.angle(h_m))),
         mag_data_db=_db(h_d), phase_data_deg=np.degrees(np.unwrap(np.angle(h_d))),
         fit_time=t_fit, fit_measured=y_dev, fit_model=yhat_dev, fit_percent=fit_pct,
-        summary=_model_summary(result, settings, bench, fit_pct), shown=shown)
+        summary=_model_summary(result, settings, fit_pct, command), shown=shown)
 
 
-def _model_summary(result: Any, settings: IdentifySettings, bench: Workbench,
-                   fit_pct: float) -> str:
+def _model_summary(result: Any, settings: IdentifySettings, fit_pct: float,
+                   command: str) -> str:
     import control
 
     model = result.model
@@ -247,7 +253,7 @@ def _model_summary(result: Any, settings: IdentifySettings, bench: Workbench,
     lines.append("Same model from the command line:")
     lines.append("")
     lines.append("```")
-    lines.append(bench.cli_command(settings))
+    lines.append(command)
     lines.append("```")
     return "\n".join(lines)
 
@@ -265,23 +271,11 @@ def _fmt_c(z: complex) -> str:
 
 
 # ---- design -------------------------------------------------------------------------
-def design_available() -> bool:
-    """True when vvtlab.design (OCC, PI, export) and vvtlab.simulate are installed."""
-    return all(_lib(m, n) is not None for m, n in (
-        ("vvtlab.design", "occ"), ("vvtlab.design", "pi_controller"),
-        ("vvtlab.design", "export_controller"), ("vvtlab.simulation", "simulate")))
-
-
-def design_unavailable_reason() -> str:
-    return ("The design step needs vvtlab.occ, vvtlab.design.pi_controller, "
-            "vvtlab.design.export_controller and vvtlab.simulate, which this installation "
-            "does not have.")
-
-
 def bench_names() -> list[str]:
     """Names of the registered virtual benches (:func:`vvtlab.plants.plant_names`)."""
-    names = _lib("vvtlab.plants", "plant_names")
-    return list(names()) if names is not None else []
+    from vvtlab.plants import plant_names
+
+    return list(plant_names())
 
 
 @dataclass(frozen=True)
@@ -296,24 +290,70 @@ class DesignView:
     summary: str
 
 
-def _floats(text: Any, name: str) -> list[float]:
-    try:
-        values = [float(v) for v in str(text).replace(";", ",").split(",") if v.strip()]
-    except ValueError:
-        values = []
-    if not values or not all(np.isfinite(values)):
-        raise ValueError(f"{name} must be a number or a comma-separated list of numbers, "
-                         f"got {text!r}")
-    return values
-
-
 def _positive(value: Any, name: str) -> float:
-    if value is None or not np.isfinite(float(value)) or float(value) <= 0:
-        raise ValueError(f"{name} must be a positive number, got {value!r}")
-    return float(value)
+    return check_number(value, name, lo=0.0, lo_open=True, what="a positive number")
 
 
-def design_and_simulate(bench: Workbench, kind: str, opts: dict[str, Any]) -> DesignView:
+def _design_occ(result: Any, opts: Mapping[str, Any]) -> tuple[Any, list[str]]:
+    """OCC on the identified plant (continuous when there is one) and its summary lines."""
+    from vvtlab.design import drop_feedthrough, occ, parse_numbers
+
+    plant = result.continuous if result.continuous is not None else result.model
+    d = np.asarray(plant.D, dtype=float)
+    notes: list[str] = []
+    if np.any(d != 0):
+        # OCC needs (A, B, C, 0): a feedthrough below 0.1 % of the DC gain is estimation
+        # noise of M_0 (the loops lump at least one tick of delay) and is dropped
+        plant = drop_feedthrough(plant, rtol=1e-3)
+        notes.append(f"- identified D = {d.ravel().tolist()} (below 0.1 % of the DC gain: "
+                     "estimation noise of M_0) set to 0 for the OCC design")
+    ybar = parse_numbers(opts.get("ybar"), "Ȳ")
+    R = parse_numbers(opts.get("R"), "R")
+    W = _positive(opts.get("W"), "W")
+    V = _positive(opts.get("V"), "V")
+    integrator = str(opts.get("integrator") or "none")
+    # Newton-accelerated weight update: the same fixed point and stopping rule as the
+    # thesis's q <- (Y/ybar) q, in a handful of iterations where that update crawls
+    # (a bound near the Kalman-filter floor: the example's Ȳ = 5 needs > 500).
+    des = occ(plant, ybar=ybar, W=W, V=V, R=R if len(R) > 1 else R[0],
+              integrator=integrator, accelerate=True)  # type: ignore[arg-type]
+    lines = [f"**OCC controller** ({'continuous' if plant.dt == 0 else 'discrete'} "
+             f"design, integrator `{integrator}`): converged in {des.iterations} iterations",
+             "",
+             f"- output weight Q = {np.diag(des.Q).tolist()}, Y = "
+             f"{np.diag(des.Y).tolist()} (Ȳ = {ybar}), active {des.active.tolist()}",
+             f"- control covariance U = {np.diag(des.U).tolist()}, cost trace(RU) = "
+             f"{des.cost:.6g}", *notes]
+    return des.controller, lines
+
+
+def _design_pi(opts: Mapping[str, Any]) -> tuple[Any, list[str]]:
+    from vvtlab.design import pi_controller
+
+    kp = check_number(opts.get("kp") or 0.0, "kp")
+    ki = check_number(opts.get("ki") or 0.0, "ki")
+    return pi_controller(kp, ki), [f"**PI controller** {kp:g} + {ki:g}/s", ""]
+
+
+def _step_lines(label: str, t: NDArray[np.float64], y: NDArray[np.float64],
+                ref: NDArray[np.float64], missing: str) -> list[str]:
+    """The step metrics of one response as a summary line (``missing`` when not run)."""
+    from vvtlab.metrics import step_metrics
+
+    if not np.all(np.isfinite(y)):
+        return [f"- {label}: {missing}"]
+    rep = step_metrics(t, y, ref)
+    if not rep.steps:
+        return []
+    m = rep.steps[0]
+    return [f"- {label}: overshoot {m.overshoot:.2f} °CA, 10–90 % rise "
+            f"{_num(m.rise_time, ' s', 'not reached')}, ±1 °CA settling "
+            f"{_num(m.settling_time, ' s', 'not settled')}, final error "
+            f"{_num(m.final_error, ' °CA', 'n/a', '+.2f')}"]
+
+
+def design_and_simulate(record: Record, result: Any, kind: str,
+                        opts: Mapping[str, Any]) -> DesignView:
     """Design OCC or PI for the identified plant and simulate a closed-loop step.
 
     OCC (:func:`vvtlab.occ`) is designed on the identified continuous plant
@@ -323,72 +363,33 @@ def design_and_simulate(bench: Workbench, kind: str, opts: dict[str, Any]) -> De
     loop with the controller discretized by Tustin at the record's tick —
     the model already lumps the sampling delay), and on the matching virtual
     bench with :func:`vvtlab.simulate` (crank-event sampling, quantization).
+    ``opts`` holds the page's fields (``ybar``, ``W``, ``V``, ``R``,
+    ``integrator``, ``kp``, ``ki``, ``step``, ``bench``, ``rpm``).
     """
     import control
 
-    from vvtlab.design import discretize, occ, pi_controller
-    from vvtlab.metrics import step_metrics
+    from vvtlab.design import discretize
     from vvtlab.plants import make_plant
     from vvtlab.simulation import simulate
 
-    result = bench.result
-    rec = bench.record
-    if result is None or rec is None:
-        raise ValueError("no identified model yet: run the identification first")
-    dt = rec.dt
-    lines: list[str] = []
     if kind == "OCC":
-        plant = result.continuous if result.continuous is not None else result.model
-        d = np.asarray(plant.D, dtype=float)
-        if np.any(d != 0):
-            # OCC needs (A, B, C, 0).  A feedthrough that is only estimation noise
-            # (the thesis's loops lump at least one tick of delay, so M_0 = 0) is
-            # dropped, and the page says so; a real one is refused.
-            dc = float(np.max(np.abs(np.asarray(control.dcgain(plant), dtype=float))))
-            if float(np.max(np.abs(d))) > 1e-3 * max(dc, 1e-12):
-                raise ValueError(f"OCC needs a strictly proper plant (D = 0); the identified "
-                                 f"plant has D = {d.tolist()} — identify with a delay or "
-                                 "another order")
-            plant = control.ss(plant.A, plant.B, plant.C, np.zeros_like(d), plant.dt)
-            lines.append(f"- identified D = {d.ravel().tolist()} (below 0.1 % of the DC "
-                         "gain: estimation noise of M_0) set to 0 for the OCC design")
-        ybar = _floats(opts.get("ybar"), "Ȳ")
-        R = _floats(opts.get("R"), "R")
-        W = _positive(opts.get("W"), "W")
-        V = _positive(opts.get("V"), "V")
-        integrator = str(opts.get("integrator") or "none")
-        # Newton-accelerated weight update: the same fixed point and stopping rule as the
-        # thesis's q <- (Y/ybar) q, in a handful of iterations where that update crawls
-        # (a bound near the Kalman-filter floor: the example's Ȳ = 5 needs > 500).
-        des = occ(plant, ybar=ybar, W=W, V=V, R=R if len(R) > 1 else R[0],
-                  integrator=integrator, accelerate=True)  # type: ignore[arg-type]
-        controller = des.controller
-        lines[:0] = [f"**OCC controller** ({'continuous' if plant.dt == 0 else 'discrete'} "
-                  f"design, integrator `{integrator}`): converged in {des.iterations} "
-                  "iterations",
-                  "",
-                  f"- output weight Q = {np.diag(des.Q).tolist()}, Y = "
-                  f"{np.diag(des.Y).tolist()} (Ȳ = {ybar}), active {des.active.tolist()}",
-                  f"- control covariance U = {np.diag(des.U).tolist()}, cost trace(RU) = "
-                  f"{des.cost:.6g}"]
+        controller, lines = _design_occ(result, opts)
     elif kind == "PI":
-        kp = float(opts.get("kp") or 0.0)
-        ki = float(opts.get("ki") or 0.0)
-        controller = pi_controller(kp, ki)
-        lines += [f"**PI controller** {kp:g} + {ki:g}/s", ""]
+        controller, lines = _design_pi(opts)
     else:
         raise ValueError(f"kind must be 'OCC' or 'PI', got {kind!r}")
+    dt = record.dt
     kd = discretize(controller, dt, method="tustin")
     lines.append(f"- controller (e → u, Tustin at {dt:g} s): "
                  f"{kd.nstates} states, poles {', '.join(_fmt_c(p) for p in kd.poles())}")
-    step = float(opts.get("step") or 10.0)
+    step = check_number(opts.get("step") or 10.0, "step")
     duration = 3.0
     n = round(duration / dt)
     t = np.arange(n, dtype=np.float64) * dt
     ref = np.where(t >= 0.5, step, 0.0)
     loop = control.feedback(result.model * kd, 1)
     model_y = np.asarray(control.forced_response(loop, T=t, U=ref).outputs).reshape(-1)
-    md = rec.metadata
+    md = record.metadata
     bench_name = str(opts.get("bench") or md.get("bench") or "")
     rpm = _positive(opts.get("rpm") or metadata_number(md, "rpm") or 1500.0,
                     "engine speed (rpm)")
@@ -403,30 +404,18 @@ def design_and_simulate(bench: Workbench, kind: str, opts: dict[str, Any]) -> De
             bench_y = np.asarray(sim.measured, dtype=float).reshape(-1)[:n]
         except (ValueError, TypeError, KeyError, ArithmeticError) as exc:
             bench_note = f"not simulated: {exc}"
-    for label, y in (("identified model", model_y), (f"virtual bench `{bench_name}`", bench_y)):
-        if not np.all(np.isfinite(y)):
-            lines.append(f"- {label}: {bench_note}")
-            continue
-        rep = step_metrics(t, y, ref)
-        m = rep.steps[0] if rep.steps else None
-        if m is not None:
-            lines.append(f"- {label}: overshoot {m.overshoot:.2f} °CA, 10–90 % rise "
-                         f"{_num(m.rise_time, ' s', 'not reached')}, ±1 °CA settling "
-                         f"{_num(m.settling_time, ' s', 'not settled')}, final error "
-                         f"{_num(m.final_error, ' °CA', 'n/a', '+.2f')}")
+    lines += _step_lines("identified model", t, model_y, ref, bench_note)
+    lines += _step_lines(f"virtual bench `{bench_name}`", t, bench_y, ref, bench_note)
     return DesignView(controller=controller, time=t, reference=ref, model=model_y,
                       bench=bench_y, summary="\n".join(lines))
 
 
-def export_controller(bench: Workbench, path: Path, fmt: str) -> None:
-    """Write the designed controller to ``path`` as JSON or C (Tustin at the record's tick)."""
+def export_controller(controller: Any, path: Path, fmt: str, *, dt: float,
+                      source: str) -> None:
+    """Write ``controller`` to ``path`` as JSON or C (Tustin at the record's tick ``dt``)."""
     from vvtlab.design import export_controller as export
 
-    if bench.design is None:
-        raise ValueError("no controller designed yet: press 'Design and simulate' first")
     if fmt not in ("JSON", "C"):
         raise ValueError(f"fmt must be 'JSON' or 'C', got {fmt!r}")
-    rec = bench.record
-    dt = rec.dt if rec is not None else 0.005
-    export(bench.design.controller, path, lang="json" if fmt == "JSON" else "c", dt=dt,
-           method="tustin", metadata={"created_by": "vvtlab app", "source": bench.source})
+    export(controller, path, lang="json" if fmt == "JSON" else "c", dt=dt,
+           method="tustin", metadata={"created_by": "vvtlab app", "source": source})

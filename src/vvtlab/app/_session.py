@@ -12,18 +12,19 @@ from __future__ import annotations
 import contextlib
 import os
 import re
-import shlex
 import sys
 import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab.app import _backend
 from vvtlab.app._backend import metadata_number, metadata_text
 from vvtlab.app._example import EXAMPLE_NAME, example_file
+from vvtlab.app._settings import PI_DEFAULTS, IdentifySettings
 from vvtlab.app._uploads import DEFAULT_MAX_UPLOAD_BYTES, read_upload
 from vvtlab.io import Record, read_record
 
@@ -32,23 +33,7 @@ __all__ = [
     "IdentifySettings",
     "Workbench",
     "safe_name",
-]
-
-Setup = Literal["open-loop", "controller", "compensator", "general"]
-SETUPS: tuple[str, ...] = ("open-loop", "controller", "compensator", "general")
-Method = Literal["auto", "prbs", "white", "general"]
-METHODS: tuple[str, ...] = ("auto", "prbs", "white", "general")
-
-#: PI gains (kp V/°CA, ki V/(°CA·s)) offered for a record of a known virtual bench.
-#: ``hydraulic-bench``: the thesis's tuned bench baseline (3.28), 0.2 + 0.1/s.
-#: ``hil``: the HIL model (3.25) has a DC gain of 1 °CA/V, about 45 times less than
-#: the hydraulic bench, so (3.28) barely moves it (3 of 10 °CA after 3 s); 0.5 + 10/s
-#: reaches a 10 °CA step in about 0.2 s without overshoot on the example record
-#: (tests/test_app.py checks it on the virtual bench).
-PI_DEFAULTS: dict[str, tuple[float, float]] = {
-    "hil": (0.5, 10.0),
-    "hydraulic-bench": (0.2, 0.1),
-}
+]  # PI_DEFAULTS and IdentifySettings live in vvtlab.app._settings
 
 #: Characters kept in a saved file's name besides letters and digits (of any script).
 _KEEP = "_.-"
@@ -96,67 +81,6 @@ def safe_name(text: str, *, default: str, suffix: str) -> str:
     while len(base.encode("utf-8")) > _MAX_NAME_BYTES:
         base = base[:-1]
     return (base.rstrip("._-") or default) + suffix
-
-
-@dataclass(frozen=True)
-class IdentifySettings:
-    """What the identification step needs; mirrors ``vvtlab identify``'s options.
-
-    Attributes
-    ----------
-    input, output : str
-        Channel names (the output may be an event channel; its sample times
-        are then passed as ``output_times``).
-    markov : int
-        Number of Markov parameters ``q``.
-    order : int
-        Model order ``n``.
-    setup : str
-        ``"open-loop"``, ``"controller"``, ``"compensator"`` or ``"general"``.
-    controller : str or None
-        Controller spec as the CLI takes it (``"P:0.5"``, ``"PI:0.2,0.1"``).
-    prbs_order : int or None
-        PRBS order ``n`` of the excitation, if known.
-    method : str
-        Markov estimator (``"auto"``, ``"prbs"``, ``"white"``, ``"general"``).
-    """
-
-    input: str
-    output: str
-    markov: int
-    order: int
-    setup: str = "open-loop"
-    controller: str | None = None
-    prbs_order: int | None = None
-    method: str = "auto"
-
-    @property
-    def inputs(self) -> tuple[str, ...]:
-        """Input channel names (``input`` is ``"r"`` or ``"r1,r2"`` as for the CLI)."""
-        return tuple(c.strip() for c in self.input.split(",") if c.strip())
-
-    def __post_init__(self) -> None:
-        for name in ("markov", "order"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
-        if self.order >= self.markov:
-            raise ValueError(f"order must be below the number of Markov parameters "
-                             f"({self.markov}), got {self.order}")
-        if self.setup not in SETUPS:
-            raise ValueError(f"setup must be one of {SETUPS}, got {self.setup!r}")
-        if self.method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
-        ins = self.inputs
-        if self.setup == "general" and len(ins) != 2:
-            raise ValueError("input: the 'general' setup needs the two excitations r1 and r2 "
-                             f"(two input channels), got {list(ins)}")
-        if self.setup != "general" and len(ins) != 1:
-            raise ValueError(f"input: the {self.setup!r} setup takes one input channel, "
-                             f"got {list(ins)}")
-        if self.setup != "open-loop" and not self.controller:
-            raise ValueError(f"controller: the {self.setup!r} setup needs the controller "
-                             "used in the experiment (e.g. P:0.5 or PI:0.2,0.1)")
 
 
 @dataclass
@@ -277,34 +201,27 @@ class Workbench:
     # ---- step 2: identification -----------------------------------------
     def channel_data(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
         """Values of a channel and, for an event channel, its sample times."""
-        rec = self._need_record()
-        if name in rec.fast:
-            return np.asarray(rec.fast[name]), None
-        if name in rec.events:
-            return np.asarray(rec.events[name].values), np.asarray(rec.events[name].times)
-        raise ValueError(f"channel {name!r} is not in the record; it has {list(rec.channels)}")
+        return _backend.channel_data(self._need_record(), name)
 
     def input_data(self, settings: IdentifySettings) -> NDArray[np.float64]:
         """The excitation: ``(N,)`` for one input, ``(N, 2)`` for the general setup."""
-        cols = [self.channel_data(c)[0] for c in settings.inputs]
-        return cols[0] if len(cols) == 1 else np.column_stack(cols)
+        return _backend.input_data(self._need_record(), settings)
 
     def compute_identification(self, settings: IdentifySettings) -> Any:
         """Run :func:`vvtlab.identify` on the loaded record; the session is not changed.
 
         Safe to call from a worker thread; :meth:`accept` then keeps the result.
         """
-        from vvtlab.app import _backend
+        return _backend.identify(self._need_record(), settings)
 
-        rec = self._need_record()
-        for name in settings.inputs:
-            if name not in rec.fast:
-                raise ValueError(f"input must be a fast channel of the record "
-                                 f"({list(rec.fast)}), got {name!r}")
-        u = self.input_data(settings)
-        y, times = self.channel_data(settings.output)
-        return _backend.identify(u, y, dt=rec.dt, t0=rec.t0, output_times=times,
-                                 settings=settings)
+    def identification_view(self, settings: IdentifySettings,
+                            result: Any = None) -> _backend.IdentificationView:
+        """The charts' numbers for ``result`` (default: the session's model)."""
+        result = self.result if result is None else result
+        if result is None:
+            raise ValueError("no identified model yet: run the identification first")
+        return _backend.identification_view(self._need_record(), settings, result,
+                                            command=self.cli_command(settings))
 
     def accept(self, result: Any, settings: IdentifySettings) -> None:
         """Make ``result`` (identified with ``settings``) the session's model."""
@@ -325,19 +242,7 @@ class Workbench:
         An event channel's own sample times are used by both (the CLI's
         ``--output-time`` default).
         """
-        rec = self._need_record()
-        args = ["vvtlab", "identify", data, "--input", settings.input,
-                "--output", settings.output, "--dt", repr(rec.dt)]
-        args += ["--markov", str(settings.markov), "--order", str(settings.order),
-                 "--setup", settings.setup]
-        if settings.controller and settings.setup != "open-loop":
-            args += ["--controller", settings.controller]
-        if settings.prbs_order:
-            args += ["--prbs-order", str(settings.prbs_order)]
-        if settings.method != "auto":
-            args += ["--method", settings.method]
-        args += ["-o", output]
-        return shlex.join(args)
+        return _backend.cli_command(self._need_record(), settings, data=data, output=output)
 
     def _claim(self, folder_name: str, text: str, *, default: str, suffix: str) -> Path:
         """A new file in ``workdir/folder_name`` for the typed name; nothing is overwritten.
@@ -392,16 +297,13 @@ class Workbench:
         The name is made safe (:func:`safe_name`) and never overwrites another
         file (see :meth:`_claim`); the path written is returned.
         """
-        from vvtlab.app import _backend
-
         if self.result is None or self.settings is None:
             raise ValueError("no identified model yet: run the identification first")
         rec = self._need_record()
         settings, result = self.settings, self.result
 
         def write(path: Path) -> None:
-            _backend.save_identified(path, result, settings, source=self.source,
-                                     event_output=settings.output in rec.events)
+            _backend.save_identified(path, result, settings, record=rec, source=self.source)
 
         return self._write_claimed("models", name, default="model", suffix=".json",
                                    write=write)
@@ -409,9 +311,9 @@ class Workbench:
     # ---- step 3: design ---------------------------------------------------
     def design_controller(self, kind: str, opts: dict[str, Any]) -> Any:
         """Design OCC or PI for the identified plant and simulate a step (library calls)."""
-        from vvtlab.app import _backend
-
-        view = _backend.design_and_simulate(self, kind, opts)
+        if self.result is None or self.record is None:
+            raise ValueError("no identified model yet: run the identification first")
+        view = _backend.design_and_simulate(self.record, self.result, kind, opts)
         self.design = view
         return view
 
@@ -420,13 +322,13 @@ class Workbench:
 
         Names are handled as in :meth:`save_model` (safe, never overwriting).
         """
-        from vvtlab.app import _backend
-
         if self.design is None:
             raise ValueError("no controller designed yet: press 'Design and simulate' first")
         if fmt not in ("JSON", "C"):
             raise ValueError(f"fmt must be 'JSON' or 'C', got {fmt!r}")
         suffix = ".json" if fmt == "JSON" else ".c"
+        controller, dt = self.design.controller, self._need_record().dt
         return self._write_claimed(
             "controllers", name, default="controller", suffix=suffix,
-            write=lambda path: _backend.export_controller(self, path, fmt))
+            write=lambda path: _backend.export_controller(controller, path, fmt, dt=dt,
+                                                          source=self.source))

@@ -18,7 +18,9 @@ from typing import Any
 
 from vvtlab._messages import INPUT_ERRORS, error_message
 from vvtlab.app import _backend
-from vvtlab.app._session import PI_DEFAULTS, SETUPS, IdentifySettings, Workbench, safe_name
+from vvtlab.app._dropper import limited_dropper
+from vvtlab.app._session import Workbench, safe_name
+from vvtlab.app._settings import PI_DEFAULTS, SETUPS, IdentifySettings
 from vvtlab.app._uploads import format_size
 
 __all__ = ["create_app"]
@@ -61,49 +63,6 @@ def _legend_below(fig: Any, items: list[tuple[str, Any]]) -> None:
 
     fig.add_layout(Legend(items=[(label, [r]) for label, r in items],
                           orientation="horizontal", label_text_font_size="8pt"), "below")
-
-
-@functools.cache  # one class for all pages (a Param class per page is slow and stays)
-def _limited_dropper(pn: Any) -> Any:
-    """Panel's FileDropper with a server-side size limit on the incoming chunks.
-
-    The browser side (FilePond) already refuses files above ``max_file_size``;
-    this also stops a client that skips that check: once the chunks of one
-    file exceed ``max_bytes`` they are dropped and ``on_refused(name, size)``
-    is called, so memory use stays bounded by the limit.
-    """
-    base = pn.widgets.FileDropper
-
-    class LimitedFileDropper(base):  # type: ignore[misc, valid-type]
-        def __init__(self, *, max_bytes: int, on_refused: Callable[[str, int], None],
-                     **params: Any) -> None:
-            super().__init__(**params)
-            self._max_bytes = int(max_bytes)
-            self._on_refused = on_refused
-            self._sizes: dict[str, int] = {}
-            self._refused: set[str] = set()
-
-        def _process_event(self, event: Any) -> None:
-            data = event.data
-            if event.event_name != "upload_event":
-                return super()._process_event(event)
-            name = str(data.get("name", ""))
-            if data.get("chunk") == 1:
-                self._sizes[name] = 0
-                self._refused.discard(name)
-            if name in self._refused:
-                return None
-            self._sizes[name] = self._sizes.get(name, 0) + len(data.get("data") or b"")
-            if self._sizes[name] > self._max_bytes:
-                self._refused.add(name)
-                self._file_buffer.pop(name, None)
-                self._on_refused(name, self._sizes.pop(name))
-                return None
-            if data.get("chunk") == data.get("total_chunks"):
-                self._sizes.pop(name, None)
-            return super()._process_event(event)
-
-    return LimitedFileDropper
 
 
 def _guard_message(label: str, exc: BaseException) -> str:
@@ -179,7 +138,7 @@ class WorkbenchUI:
 
         # ---- step 1: load --------------------------------------------------
         limit = f"{max(1, bench.max_upload_bytes // 1000)}KB"  # FilePond: 1 KB = 1000 B
-        self.dropper = _limited_dropper(pn)(
+        self.dropper = limited_dropper(pn)(
             max_bytes=bench.max_upload_bytes, on_refused=self._on_refused,
             multiple=False, max_file_size=limit, chunk_size=4_000_000, layout="compact",
             css_classes=["vvt-upload"], width=420, previews=[])
@@ -585,7 +544,7 @@ class WorkbenchUI:
 
         def work() -> Any:
             result = bench.compute_identification(settings)
-            return result, _backend.identification_view(bench, settings, result)
+            return result, bench.identification_view(settings, result)
 
         try:
             async with self._lock:  # one identification at a time per page
@@ -628,9 +587,7 @@ class WorkbenchUI:
             self._window(self.fit_fig, float(view.fit_time[0]), float(view.fit_time[-1]))
         self.model_info.object = view.summary
         self.save_button.disabled = False
-        self.design_button.disabled = not _backend.design_available()
-        if not _backend.design_available():
-            self.design_info.object = _backend.design_unavailable_reason()
+        self.design_button.disabled = False
 
     @_guarded("could not save the model")
     async def _on_save(self, *_: Any) -> None:

@@ -10,19 +10,10 @@ import numpy as np
 from vvtlab.cli._common import finite_float, outputs_for
 
 
-def _floats(text: str, name: str) -> list[float]:
-    try:
-        vals = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise ValueError(f"{name} must be a number or a comma-separated list of numbers, "
-                         f"got {text!r}") from None
-    if not vals or not all(np.isfinite(vals)):
-        raise ValueError(f"{name} must be finite number(s), got {text!r}")
-    return vals
-
-
 def _weight(text: str, name: str) -> Any:
-    vals = _floats(text, name)
+    from vvtlab.design import parse_numbers
+
+    vals = parse_numbers(text, name)
     return vals[0] if len(vals) == 1 else np.diag(vals)
 
 
@@ -79,10 +70,8 @@ def run_occ(args: argparse.Namespace) -> int:
 
 
 def _run_occ(args: argparse.Namespace) -> int:
-    import control
-
     from vvtlab.cli._main import CliError
-    from vvtlab.design import occ
+    from vvtlab.design import drop_feedthrough, occ, parse_numbers
     from vvtlab.io import load_model, load_model_metadata, save_model
 
     plant = load_model(args.model)
@@ -99,8 +88,8 @@ def _run_occ(args: argparse.Namespace) -> int:
                            f"{np.abs(D).max():.3g}); OCC needs a strictly proper plant — pass "
                            "--drop-feedthrough to set D = 0 if it is negligible")
         notes.append(f"feedthrough dropped (max |D| = {np.abs(D).max():.3g})")
-        plant = control.ss(plant.A, plant.B, plant.C, np.zeros_like(D), plant.dt)
-    ybar = _floats(args.ybar, "--ybar")
+        plant = drop_feedthrough(plant)
+    ybar = parse_numbers(args.ybar, "--ybar")
     d = occ(plant, ybar=ybar, W=_weight(args.w, "--w"), V=_weight(args.v, "--v"),
             R=_weight(args.r, "--r"), integrator=args.integrator, kappa=args.kappa,
             tol=args.tol, max_iter=args.max_iter)

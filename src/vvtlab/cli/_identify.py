@@ -49,8 +49,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--setup", default="open-loop",
                    choices=("open-loop", "general", "controller", "compensator"))
     p.add_argument("--controller", metavar="SPEC", default=None,
-                   help="loop controller: P:KP, PI:KP,KI (KP + KI/s, Tustin at --dt) or a "
-                        "model file")
+                   help="loop controller: P:KP, PI:KP,KI or PI:kp=KP,ki=KI (KP + KI/s, "
+                        "Tustin at --dt) or a model file")
     p.add_argument("--command", metavar="COL", default=None,
                    help="recorded command column (controller setup): checked against "
                         "K(r - y) from --controller and used to identify the plant")
@@ -87,35 +87,20 @@ def register(sub: Any) -> argparse.ArgumentParser:
 
 
 def parse_controller(spec: str) -> Any:
-    """``P:0.1`` -> 0.1; ``PI:0.2,0.1`` -> tf(0.2 s + 0.1, s); else a model file."""
-    s = spec.strip()
-    head, _, rest = s.partition(":")
-    kind = head.strip().upper()
-    if kind in ("P", "PI") and rest:
-        try:
-            vals = [float(x) for x in rest.split(",")]
-        except ValueError as exc:
-            raise CliError(f"--controller: cannot read the numbers in {spec!r}") from exc
-        if not all(np.isfinite(vals)):
-            raise CliError(f"--controller: numbers must be finite, got {spec!r}")
-        if kind == "P":
-            if len(vals) != 1:
-                raise CliError(f"--controller: P takes one gain (P:KP), got {spec!r}")
-            return vals[0]
-        if len(vals) != 2:
-            raise CliError(f"--controller: PI takes two gains (PI:KP,KI), got {spec!r}")
-        import control
+    """``--controller``: a model file, else :func:`vvtlab.design.parse_controller`'s spec."""
+    path = Path(spec.strip())
+    if path.is_file():
+        from vvtlab.io import load_model
 
-        return control.tf([vals[0], vals[1]], [1.0, 0.0])
-    path = Path(s)
-    if not path.is_file():
+        return load_model(path)
+    from vvtlab.design import parse_controller as from_spec
+
+    try:
+        return from_spec(spec, name="--controller")
+    except ValueError as exc:
         why = ("a directory" if path.is_dir() else "not a regular file" if path.exists()
                else "no such file")
-        raise CliError(f"--controller: expected P:KP, PI:KP,KI or a model file, got {spec!r} "
-                       f"({why})")
-    from vvtlab.io import load_model
-
-    return load_model(path)
+        raise CliError(f"{exc}; nor a model file ({why})") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -140,7 +125,12 @@ def run(args: argparse.Namespace) -> int:
 
 def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
     from vvtlab import __version__
-    from vvtlab.identification import dc_gain, identify, label_identification
+    from vvtlab.identification import (
+        dc_gain,
+        identification_metadata,
+        identify,
+        label_identification,
+    )
     from vvtlab.io import save_model
 
     rec = read_record_for(args.data, args, dt=args.dt)
@@ -194,27 +184,12 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
                        output_mode=args.output_mode, feedthrough=not args.no_feedthrough)
     res = label_identification(res, inputs=in_cols, outputs=[args.output], name=args.name)
     dc = dc_gain(res.model)
-    meta = {
-        "created_by": f"vvtlab identify (vvtlab {__version__})",
-        "data": os.fspath(args.data),
-        "input": in_cols, "output": args.output,
-        "output_time": args.output_time or (args.output if times is not None else None),
-        "dt": args.dt, "setup": res.setup, "method": res.method, "approach": res.approach,
-        "output_mode": args.output_mode if times is not None else None,
-        "markov": res.q, "order": res.order, "suggested_order": res.suggested_order,
-        "loop_method": res.loop_method, "command": args.command,
-        "prbs_order": res.estimate.prbs_order, "prbs_kind": res.estimate.prbs_kind,
-        "periods_used": res.estimate.periods_used, "output_ratio": res.output_ratio,
-        "controller": args.controller,
-        "cancelled_pairs": [[repr(p), repr(z)] for p, z in res.cancelled],
-        "singular_values": [float(x) for x in res.singular_values[:20]],
-        "dc_gain": dc.tolist(),
-        "model": "open-loop plant, discrete at the input rate (sampling delay lumped in)",
-        "notes": list(res.notes),
-        "name": args.name,
-        "units": {"inputs": [rec.units.get(c) for c in res.model.input_labels],
-                  "outputs": [rec.units.get(c) for c in res.model.output_labels]},
-    }
+    meta = identification_metadata(
+        res, created_by=f"vvtlab identify (vvtlab {__version__})", data=os.fspath(args.data),
+        inputs=in_cols, output=args.output,
+        output_time=args.output_time or (args.output if times is not None else None),
+        output_mode=args.output_mode, controller=args.controller, command=args.command,
+        name=args.name, units=rec.units)
     save_model(out, res.model, metadata=meta)
     plots: list[str] = []
     if args.plots is not None:

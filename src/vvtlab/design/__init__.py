@@ -25,6 +25,9 @@ export_c, export_json, export_mat, export_controller, CExport, anti_windup_gain
 DesignError, NotStabilizableError, NotDetectableError, RiccatiError,
 OCCInfeasibleError, OCCNotConvergedError
     Named errors (all ``ValueError``).
+parse_controller, parse_numbers, drop_feedthrough
+    Controllers (``P:KP``, ``PI:KP,KI``) and number lists from text, as the CLI and the
+    app take them; a negligible feedthrough ``D`` dropped before OCC.
 
 Sign convention: every controller returned maps ``e = r - y`` to ``u``.
 """
@@ -55,6 +58,7 @@ from vvtlab.design._export import (
     export_mat,
 )
 from vvtlab.design._feedforward import EVVTFeedforward, HalfSpeedFeedforward
+from vvtlab.design._feedthrough import drop_feedthrough
 from vvtlab.design._lpv import (
     LPV_DENOMINATOR,
     LPV_GAINS,
@@ -72,6 +76,7 @@ from vvtlab.design._occ import (
     augment_series_integrator,
     occ,
 )
+from vvtlab.design._spec import parse_controller, parse_numbers
 from vvtlab.design._thesis import (
     THESIS_OCC,
     ThesisOCCSetup,
@@ -107,6 +112,7 @@ __all__ = [
     "augment_series_integrator",
     "closed_loop_covariance",
     "discretize",
+    "drop_feedthrough",
     "export_c",
     "export_controller",
     "export_json",
@@ -116,6 +122,8 @@ __all__ = [
     "lqg",
     "occ",
     "p_controller",
+    "parse_controller",
+    "parse_numbers",
     "pd_controller",
     "pi_controller",
     "pid_controller",

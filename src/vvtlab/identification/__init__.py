@@ -41,6 +41,8 @@ GeneralOptions, default_arx_order
     Stability step and prediction-error refinement of ``method="general"``.
 compare, Comparison, resid, ResidualAnalysis
     Fit % (simulation or one-step prediction) and residual tests on data.
+identification_metadata
+    The model-file metadata of a result (what ``vvtlab identify`` and the app store).
 
 Model tools
 -----------
@@ -106,6 +108,7 @@ from vvtlab.identification._markov import (
     markov_prbs,
     markov_white,
 )
+from vvtlab.identification._metadata import identification_metadata
 from vvtlab.identification._options import (
     CancelRule,
     MarkovOptions,
@@ -151,6 +154,7 @@ __all__ = [
     "fit_percent",
     "frequency_response",
     "held_output",
+    "identification_metadata",
     "identify",
     "identify_record",
     "label_identification",
