@@ -2,7 +2,17 @@
 sample bench log of the README walkthrough."""
 
 from vvtlab.experiments._bench_log import bench_log, write_bench_log
-from vvtlab.experiments._demo import DemoResult, run_demo
+from vvtlab.experiments._demo import (
+    DemoExperiment,
+    DemoResult,
+    DemoStepTests,
+    demo_design,
+    demo_experiment,
+    demo_identify,
+    demo_step_tests,
+    run_demo,
+    write_demo_report,
+)
 from vvtlab.experiments._progress import Progress, ProgressCallback, null_progress
 from vvtlab.experiments._reproduce import (
     CHECKLIST,
@@ -21,13 +31,19 @@ __all__ = [
     "CHECKLIST",
     "SLIPS",
     "Claim",
+    "DemoExperiment",
     "DemoResult",
+    "DemoStepTests",
     "ItemContext",
     "ItemResult",
     "Progress",
     "ProgressCallback",
     "ReproductionResult",
     "bench_log",
+    "demo_design",
+    "demo_experiment",
+    "demo_identify",
+    "demo_step_tests",
     "judge",
     "null_progress",
     "publish_reproduction",
@@ -35,4 +51,5 @@ __all__ = [
     "reproduction_item",
     "run_demo",
     "write_bench_log",
+    "write_demo_report",
 ]

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import control
 import numpy as np
+from numpy.typing import NDArray
 
 from vvtlab.design import OCCDesign, occ, thesis_baseline
 from vvtlab.experiments._progress import ProgressCallback, null_progress
@@ -37,13 +38,23 @@ from vvtlab.identification import (
     dc_gain,
     identify,
 )
-from vvtlab.io import atomic_write_text, save_model, write_record
+from vvtlab.io import Record, atomic_write_text, save_model, write_record
 from vvtlab.metrics import StepReport, step_metrics
 from vvtlab.plants import hydraulic_bench_model, make_plant
 from vvtlab.signals import inverse_prbs, square_wave, time_grid
 from vvtlab.simulation import SimulationResult, simulate
 
-__all__ = ["DemoResult", "run_demo"]
+__all__ = [
+    "DemoExperiment",
+    "DemoResult",
+    "DemoStepTests",
+    "demo_design",
+    "demo_experiment",
+    "demo_identify",
+    "demo_step_tests",
+    "run_demo",
+    "write_demo_report",
+]
 
 DT = 0.005
 PRBS_ORDER = 13
@@ -93,6 +104,55 @@ class DemoResult:
     occ_beats_pi: bool
     seconds: float
     files: tuple[Path, ...]
+
+
+@dataclass(frozen=True)
+class DemoExperiment:
+    """The closed-loop PRBS experiment of :func:`demo_experiment`.
+
+    Attributes
+    ----------
+    record : Record
+        What the bench logged (``r``, ``u``, ..., the event channel ``phase``).
+    simulation : SimulationResult
+        The bench run itself.
+    reference : ndarray
+        The inverse PRBS around ``PRBS_CENTER`` (°CA).
+    null_duty : float
+        The bias added to the P controller's command (V).
+    periods : int
+        PRBS periods run (the first is discarded as transient).
+    rpm, oil_psi : float
+        The bench's operating point.
+    seed : int
+        Seed of the bench's disturbances and noise.
+    """
+
+    record: Record
+    simulation: SimulationResult
+    reference: NDArray[np.float64]
+    null_duty: float
+    periods: int
+    rpm: float
+    oil_psi: float
+    seed: int
+
+
+@dataclass(frozen=True)
+class DemoStepTests:
+    """The step tests of :func:`demo_step_tests`: one bench run and its metrics per controller.
+
+    Attributes
+    ----------
+    runs : dict of str to SimulationResult
+    metrics : dict of str to StepReport
+    occ_beats_pi : bool
+        See :attr:`DemoResult.occ_beats_pi`.
+    """
+
+    runs: dict[str, SimulationResult]
+    metrics: dict[str, StepReport]
+    occ_beats_pi: bool
 
 
 #: The step-metric definitions, as the report states them (thesis §3.6.5, Table 3-4).
@@ -148,10 +208,229 @@ def _beats(occ_rep: StepReport, pi_rep: StepReport) -> bool:
     return bool(os_o < os_p and tr_o <= 1.25 * tr_p)  # type: ignore[operator]
 
 
+PI_NAME, OCC_NAME = "PI (3.28)", "OCC (vvtlab)"
+PRBS_PERIODS = 3  # 1 transient period + 4 m-periods: every residue seen at p = 4 (§3.2)
+
+
+def demo_experiment(*, rpm: float = 1500.0, oil_psi: float = 60.0,
+                    seed: int = 0) -> DemoExperiment:
+    """Stage 1: the closed-loop PRBS experiment on the virtual hydraulic bench.
+
+    Inverse PRBS of order ``PRBS_ORDER``, ``±PRBS_AMPLITUDE`` °CA around
+    ``PRBS_CENTER`` (thesis §3.6.1), P = ``P_GAIN`` V/° plus the null-duty
+    bias, ``rng=seed``.
+
+    Examples
+    --------
+    >>> exp = demo_experiment()
+    >>> exp.record.dt, "phase" in exp.record.events
+    (0.005, True)
+    """
+    bench = make_plant("hydraulic-bench", rpm=rpm, oil_psi=oil_psi)
+    periods = PRBS_PERIODS
+    r = inverse_prbs(PRBS_ORDER, amplitude=PRBS_AMPLITUDE, periods=periods, offset=PRBS_CENTER)
+    null = float(bench.null_duty(PRBS_CENTER))
+    exp = simulate(bench, P_GAIN, r, duration=r.size * DT, dt=DT, rpm=rpm,
+                   bias=null, initial_phase=PRBS_CENTER, rng=seed)
+    return DemoExperiment(record=exp.to_record(), simulation=exp, reference=r,
+                          null_duty=null, periods=periods, rpm=rpm, oil_psi=oil_psi,
+                          seed=seed)
+
+
+def demo_identify(experiment: DemoExperiment) -> Identification:
+    """Stage 2: q-Markov COVER identification in the controller setup (3.2), q = ``MARKOV``.
+
+    ``order=None``: identification's rule (the same as ``vvtlab identify
+    --order auto``): candidates 1..``MAX_ORDER`` scored by the fit of the
+    recorded phase, only stable models with the data's DC sign; the
+    singular-value-gap order if it fits within 2 fit-% of the best, else the
+    smallest such order.  ``feedthrough=False``: OCC's plant is strictly proper.
+
+    Raises
+    ------
+    ValueError
+        When the identified model has no continuous-time equivalent (the design plant).
+    """
+    record = experiment.record
+    phase = record.events["phase"]
+    ident = identify(record["r"], phase.values, output_times=phase.times, dt=DT,
+                     markov=MARKOV, order=None, setup="controller", controller=P_GAIN,
+                     prbs_order=PRBS_ORDER, feedthrough=False,
+                     order_selection=OrderSelection(max_order=MAX_ORDER))
+    if ident.continuous is None:
+        raise ValueError("demo: the identified model has no continuous-time equivalent: "
+                         + "; ".join(ident.notes))
+    return ident
+
+
+def demo_design(plant: control.StateSpace) -> OCCDesign:
+    """Stage 3: multi-input OCC with the thesis's (3.33) settings.
+
+    Ȳ = 200, W = I₂, V = 0.01, R = diag(1, 20), integral input (3.33).
+    """
+    return occ(plant, ybar=200.0, W=np.eye(2), V=0.01, R=np.diag([1.0, 20.0]),
+               integrator="multi-input")
+
+
+def demo_step_tests(controller: object, *, rpm: float = 1500.0, oil_psi: float = 60.0,
+                    seed: int = 0) -> DemoStepTests:
+    """Stage 4: square-wave steps ``STEP_LOW`` ↔ ``STEP_HIGH`` °CA, PI (3.28) vs ``controller``.
+
+    Each controller runs on a fresh bench at the operating point (``rng=seed + 1``,
+    the null-duty bias of ``STEP_LOW``); metrics by :func:`vvtlab.metrics.step_metrics`.
+    """
+    t = time_grid(STEP_DURATION, DT)
+    ref = square_wave(t, STEP_LOW, STEP_HIGH, STEP_PERIOD)
+    runs: dict[str, SimulationResult] = {}
+    metrics: dict[str, StepReport] = {}
+    for name, K in ((PI_NAME, thesis_baseline("3.28")), (OCC_NAME, controller)):
+        b = make_plant("hydraulic-bench", rpm=rpm, oil_psi=oil_psi)
+        run = simulate(b, K, ref, duration=STEP_DURATION, dt=DT, rpm=rpm,
+                       bias=float(b.null_duty(STEP_LOW)),
+                       initial_phase=STEP_LOW, rng=seed + 1)
+        runs[name] = run
+        metrics[name] = step_metrics(run.time, run.measured, run.reference, u=run.command)
+    return DemoStepTests(runs=runs, metrics=metrics,
+                         occ_beats_pi=_beats(metrics[OCC_NAME], metrics[PI_NAME]))
+
+
+def _demo_figures(out: Path, ident: Identification, truth: control.StateSpace,
+                  steps: DemoStepTests, experiment: DemoExperiment) -> dict[str, str]:
+    """The three PNG figures under ``out/figures``; their paths relative to ``out``."""
+    from vvtlab.plotting import plot_bode_comparison, plot_runs, plot_singular_values
+
+    figs = {"sv": "figures/singular_values.png", "bode": "figures/bode.png",
+            "steps": "figures/steps.png"}
+    plot_singular_values(ident.singular_values, chosen=ident.order,
+                         suggested=ident.suggested_order, path=out / figs["sv"],
+                         title="Data-matrix singular values (order selection, Fig. 3-13)")
+    op = f"{experiment.rpm:g} rpm, {experiment.oil_psi:g} psi"
+    plot_bode_comparison({"identified (vvtlab)": ident.continuous,
+                          f"bench small-signal model ({op})": truth},
+                         f_min=0.05, f_max=50.0, path=out / figs["bode"],
+                         title="Open-loop plant: identified vs bench")
+    plot_runs(steps.runs, path=out / figs["steps"], effort=True,
+              title="Step tests on the virtual bench: PI (3.28) vs OCC")
+    return figs
+
+
+def _experiment_lines(exp: DemoExperiment, seconds: float) -> list[str]:
+    m = 2**PRBS_ORDER - 1
+    rpm, r, phase = exp.rpm, exp.reference, exp.record.events["phase"]
+    return [
+        "# vvtlab demo: identify, design and test on the virtual hydraulic bench", "",
+        f"Operating point {rpm:g} rpm, {exp.oil_psi:g} psi; controller tick {DT * 1e3:g} ms; "
+        f"cam phase sampled at 4 crank events per cycle ({120 / (rpm * 4) * 1e3:g} ms), "
+        f"quantized to 1 °CA. Run time {seconds:.1f} s.", "",
+        "## 1. Closed-loop PRBS experiment", "",
+        f"Inverse PRBS of order {PRBS_ORDER} (period {2 * m} samples = {2 * m * DT:.2f} s), "
+        f"amplitude {PRBS_AMPLITUDE:g} °CA around {PRBS_CENTER:g} °CA, proportional controller "
+        f"{P_GAIN} V/° plus the null-duty bias {exp.null_duty:.3f} V (thesis §3.6.1). "
+        f"{exp.periods} periods ({r.size * DT:.1f} s): the first is discarded as transient; "
+        "with one cam sample every 4 ticks the remaining 4·m samples visit every residue of "
+        "the PRBS period (thesis §3.2, multi-rate PRBS q-Markov COVER). "
+        f"{len(phase)} cam samples; command range {exp.simulation.command.min():.2f}–"
+        f"{exp.simulation.command.max():.2f} V.", ""]
+
+
+def _identification_lines(ident: Identification, truth: control.StateSpace) -> list[str]:
+    plant = ident.continuous
+    assert plant is not None and ident.order_choice is not None
+    dc_id = float(np.real(dc_gain(plant)).ravel()[0])
+    dc_true = float(np.real(dc_gain(truth)).ravel()[0])
+    sv = ident.singular_values
+    return [
+        "## 2. Identification", "",
+        f"PRBS q-Markov COVER, controller setup G = Ĥ1 (I − Ĥ1)⁻¹ K⁻¹ (3.2), q = {MARKOV} "
+        "Markov parameters at the 5 ms input rate.", "",
+        "Largest data-matrix singular values: "
+        + ", ".join(f"{x:.3g}" for x in sv[:8]) + f". Largest gap after order "
+        f"{ident.suggested_order}.", "",
+        markdown_table(["order", "fit of the recorded phase, %", "stable", "DC gain, °/V"],
+                       [[sc.order, f"{sc.fit:.2f}", "yes" if sc.stable else "no",
+                         f"{sc.dc:.3g}"] for sc in ident.order_choice.scores]), "",
+        f"**Order chosen: {ident.order}** — {ident.order_choice.reason}.", "",
+        f"Identified open-loop plant (continuous, °CA/V): `{tf_text(plant)}`", "",
+        f"Bench small-signal model at this operating point: `{tf_text(truth)}`", "",
+        markdown_table(["", "identified", "bench model"],
+                       [["DC gain, °/V", f"{dc_id:.2f}", f"{dc_true:.2f}"],
+                        ["poles", ", ".join(f"{p:.3g}" for p in control.poles(plant)),
+                         ", ".join(f"{p:.3g}" for p in control.poles(truth))]]), "",
+        "The bench is nonlinear (rate-limited, hysteretic, cam-torque disturbed, quantized); "
+        "its small-signal model is the reference, not an exact truth.", ""]
+
+
+def _design_and_step_lines(ident: Identification, design: OCCDesign,
+                           steps: DemoStepTests) -> list[str]:
+    m0 = float(np.abs(ident.estimate.markov[0]).max())
+    return [
+        "## 3. OCC design", "",
+        "Multi-input OCC (thesis §3.6.3, eq. 3.33 settings): output-variance bound Ȳ = 200, "
+        "W = I₂, V = 0.01, R = diag(1, 20); the loop controller is K1 + K2/s. OCC's plant "
+        "(3.13) is strictly proper: the closed loop cannot answer within the tick it is "
+        "excited, so identification was told `feedthrough=False` (the estimated M₀, "
+        f"|M₀| = {m0:.2g}, is noise and was set to 0).", "",
+        markdown_table(["", "value"], [
+            ["converged", str(design.converged)], ["iterations", str(design.iterations)],
+            ["output weight q*", f"{float(np.ravel(design.Q)[0]):.5g}"],
+            ["output variance Y", f"{float(np.ravel(design.Y)[0]):.5g}"],
+            ["control cost trace(RU)", f"{design.cost:.5g}"]]), "",
+        f"Controller (e → u, V/°): `{tf_text(design.controller)}`", "",
+        "## 4. Step tests: PI (3.28) vs OCC", "",
+        f"Square wave {STEP_LOW:g} ↔ {STEP_HIGH:g} °CA, period {STEP_PERIOD:g} s, on a fresh "
+        "bench at the same operating point; metrics on the measured (held, quantized) cam "
+        "phase. " + _METRIC_DEFINITIONS, "",
+        *_metrics_tables(steps.metrics), "",
+        "**OCC overshoot below PI's at similar rise time: "
+        f"{'yes' if steps.occ_beats_pi else 'no'}.**", ""]
+
+
+_FILES_SECTION = [
+    "## Files", "",
+    "- `experiment.npz` — the PRBS experiment record (`vvtlab.read_record`)",
+    "- `model.json` — the identified plant (`vvtlab.load_model`)",
+    "- `controller.json` — the OCC controller; export it for an ECU with "
+    "`vvtlab export controller.json --dt 0.005 --method tustin --lang c -o k.c`",
+    "- `metrics.json` — the step metrics", ""]
+
+
+def write_demo_report(out_dir: str | os.PathLike[str], experiment: DemoExperiment,
+                      ident: Identification, design: OCCDesign, steps: DemoStepTests, *,
+                      figures: dict[str, str] | None = None,
+                      seconds: float = 0.0) -> tuple[Path, Path, Path]:
+    """Stage 5: ``metrics.json``, ``report.md`` and ``report.html`` in ``out_dir``.
+
+    ``figures`` maps ``"sv"``, ``"bode"``, ``"steps"`` to figure paths relative to
+    ``out_dir`` (linked from the report when given); ``seconds`` is the run time
+    the report states.  Returns the paths (report, html, metrics).
+    """
+    out = Path(out_dir)
+    truth = hydraulic_bench_model(experiment.rpm, experiment.oil_psi)
+    lines = [*_experiment_lines(experiment, seconds), *_identification_lines(ident, truth)]
+    if figures:
+        lines += [f"![singular values]({figures['sv']})", "", f"![bode]({figures['bode']})", ""]
+    lines += _design_and_step_lines(ident, design, steps)
+    if figures:
+        lines += [f"![steps]({figures['steps']})", ""]
+    lines += _FILES_SECTION
+    metrics_json = {name: {"steps": [dataclasses.asdict(s) for s in rep.steps],
+                           "advance": dataclasses.asdict(rep.advance),
+                           "retard": dataclasses.asdict(rep.retard)}
+                    for name, rep in steps.metrics.items()}
+    mpath = out / "metrics.json"
+    atomic_write_text(mpath, json.dumps(metrics_json, indent=1) + "\n")
+    report, html = write_report(out, "\n".join(lines), title="vvtlab demo")
+    return report, html, mpath
+
+
 def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: float = 60.0,
              seed: int = 0, figures: bool = True,
              progress: ProgressCallback = null_progress) -> DemoResult:
     """Run the main job on the virtual hydraulic bench and write a report.
+
+    A short composition of the stages, each callable on its own:
+    :func:`demo_experiment` → :func:`demo_identify` → :func:`demo_design` →
+    :func:`demo_step_tests` → :func:`write_demo_report`.
 
     Parameters
     ----------
@@ -179,172 +458,40 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
     if figures:
         (out / "figures").mkdir(exist_ok=True)
     total = 6
-    files: list[Path] = []
-
-    # 1. closed-loop PRBS experiment ------------------------------------------------
     m = 2**PRBS_ORDER - 1
-    periods = 3  # 1 transient period + 4 m-periods: every residue seen at p = 4 (thesis §3.2)
     progress(1, total, f"PRBS experiment: inverse PRBS n={PRBS_ORDER}, ±{PRBS_AMPLITUDE:g}° "
-                       f"around {PRBS_CENTER:g}°, P = {P_GAIN} V/°, {periods * 2 * m * DT:.0f} s "
-                       f"at {rpm:g} rpm / {oil_psi:g} psi")
-    bench = make_plant("hydraulic-bench", rpm=rpm, oil_psi=oil_psi)
-    r = inverse_prbs(PRBS_ORDER, amplitude=PRBS_AMPLITUDE, periods=periods, offset=PRBS_CENTER)
-    null = float(bench.null_duty(PRBS_CENTER))
-    exp = simulate(bench, P_GAIN, r, duration=r.size * DT, dt=DT, rpm=rpm,
-                   bias=null, initial_phase=PRBS_CENTER, rng=seed)
-    record = exp.to_record()
-    files.append(write_record(out / "experiment.npz", record))
-    phase = record.events["phase"]
-
-    # 2. identification -------------------------------------------------------------
+                       f"around {PRBS_CENTER:g}°, P = {P_GAIN} V/°, "
+                       f"{PRBS_PERIODS * 2 * m * DT:.0f} s at {rpm:g} rpm / {oil_psi:g} psi")
+    experiment = demo_experiment(rpm=rpm, oil_psi=oil_psi, seed=seed)
+    files = [write_record(out / "experiment.npz", experiment.record)]
     progress(2, total, f"q-Markov COVER identification (controller setup, q = {MARKOV})")
-    # order=None: identification's rule (the same as `vvtlab identify --order auto`):
-    # candidates 1..MAX_ORDER scored by the fit of the recorded phase, only stable models
-    # with the data's DC sign; the singular-value-gap order if it fits within 2 fit-% of
-    # the best, else the smallest such order
-    ident = identify(record["r"], phase.values, output_times=phase.times, dt=DT,
-                     markov=MARKOV, order=None, setup="controller", controller=P_GAIN,
-                     prbs_order=PRBS_ORDER, feedthrough=False,
-                     order_selection=OrderSelection(max_order=MAX_ORDER))
-    first = ident
-    assert ident.order_choice is not None
-    order = ident.order
-    fits = {sc.order: sc.fit for sc in ident.order_choice.scores}
-    if ident.continuous is None:
-        raise ValueError("demo: the identified model has no continuous-time equivalent: "
-                         + "; ".join(ident.notes))
+    ident = demo_identify(experiment)
     plant = ident.continuous
-    truth = hydraulic_bench_model(rpm, oil_psi)
+    assert plant is not None and ident.order_choice is not None
     files.append(save_model(out / "model.json", plant, metadata={
         "created_by": "vvtlab demo", "setup": "controller", "controller": f"P:{P_GAIN}",
-        "markov": MARKOV, "order": order, "prbs_order": PRBS_ORDER, "feedthrough": False,
-        "rpm": rpm, "oil_psi": oil_psi,
+        "markov": MARKOV, "order": ident.order, "prbs_order": PRBS_ORDER,
+        "feedthrough": False, "rpm": rpm, "oil_psi": oil_psi,
         "units": {"inputs": ["V"], "outputs": ["degCA"]}}))
-
-    # 3. OCC design -----------------------------------------------------------------
     progress(3, total, "multi-input OCC design (Ȳ = 200, W = I, V = 0.01, R = diag(1, 20))")
-    m0 = float(np.abs(first.estimate.markov[0]).max())
-    design = occ(plant, ybar=200.0, W=np.eye(2), V=0.01, R=np.diag([1.0, 20.0]),
-                 integrator="multi-input")
+    design = demo_design(plant)
     files.append(save_model(out / "controller.json", design.controller, metadata={
         "created_by": "vvtlab demo", "design": "OCC multi-input", "ybar": 200.0,
-        "sign": "e = r - y -> u",
-        "units": {"inputs": ["degCA"], "outputs": ["V"]}}))
-
-    # 4. step tests ------------------------------------------------------------------
+        "sign": "e = r - y -> u", "units": {"inputs": ["degCA"], "outputs": ["V"]}}))
     progress(4, total, "step tests −20 ↔ 0 °CA: PI (3.28) vs OCC on the bench")
-    t = time_grid(STEP_DURATION, DT)
-    ref = square_wave(t, STEP_LOW, STEP_HIGH, STEP_PERIOD)
-    runs: dict[str, SimulationResult] = {}
-    metrics: dict[str, StepReport] = {}
-    for name, K in (("PI (3.28)", thesis_baseline("3.28")), ("OCC (vvtlab)", design.controller)):
-        b = make_plant("hydraulic-bench", rpm=rpm, oil_psi=oil_psi)
-        run = simulate(b, K, ref, duration=STEP_DURATION, dt=DT, rpm=rpm,
-                       bias=float(b.null_duty(STEP_LOW)),
-                       initial_phase=STEP_LOW, rng=seed + 1)
-        runs[name] = run
-        metrics[name] = step_metrics(run.time, run.measured, run.reference, u=run.command)
-    occ_beats_pi = _beats(metrics["OCC (vvtlab)"], metrics["PI (3.28)"])
-
-    # 5. figures ------------------------------------------------------------------------
+    steps = demo_step_tests(design.controller, rpm=rpm, oil_psi=oil_psi, seed=seed)
     progress(5, total, "figures")
     figs: dict[str, str] = {}
     if figures:
-        from vvtlab.plotting import plot_bode_comparison, plot_runs, plot_singular_values
-
-        figs["sv"] = "figures/singular_values.png"
-        plot_singular_values(ident.singular_values, chosen=order,
-                             suggested=ident.suggested_order, path=out / figs["sv"],
-                             title="Data-matrix singular values (order selection, Fig. 3-13)")
-        figs["bode"] = "figures/bode.png"
-        plot_bode_comparison({"identified (vvtlab)": plant,
-                              f"bench small-signal model ({rpm:g} rpm, {oil_psi:g} psi)": truth},
-                             f_min=0.05, f_max=50.0, path=out / figs["bode"],
-                             title="Open-loop plant: identified vs bench")
-        figs["steps"] = "figures/steps.png"
-        plot_runs(runs, path=out / figs["steps"], effort=True,
-                  title="Step tests on the virtual bench: PI (3.28) vs OCC")
+        figs = _demo_figures(out, ident, hydraulic_bench_model(rpm, oil_psi), steps,
+                             experiment)
         files += [out / f for f in figs.values()]
-
-    # 6. report -----------------------------------------------------------------------
     progress(6, total, "report")
-    seconds = time.perf_counter() - start
-    dc_id, dc_true = float(np.real(dc_gain(plant)).ravel()[0]), \
-        float(np.real(dc_gain(truth)).ravel()[0])
-    sv = ident.singular_values
-    lines = [
-        "# vvtlab demo: identify, design and test on the virtual hydraulic bench", "",
-        f"Operating point {rpm:g} rpm, {oil_psi:g} psi; controller tick {DT * 1e3:g} ms; cam "
-        f"phase sampled at 4 crank events per cycle ({120 / (rpm * 4) * 1e3:g} ms), quantized "
-        f"to 1 °CA. Run time {seconds:.1f} s.", "",
-        "## 1. Closed-loop PRBS experiment", "",
-        f"Inverse PRBS of order {PRBS_ORDER} (period {2 * m} samples = {2 * m * DT:.2f} s), "
-        f"amplitude {PRBS_AMPLITUDE:g} °CA around {PRBS_CENTER:g} °CA, proportional controller "
-        f"{P_GAIN} V/° plus the null-duty bias {null:.3f} V (thesis §3.6.1). {periods} periods "
-        f"({r.size * DT:.1f} s): the first is discarded as transient; with one cam sample every "
-        "4 ticks the remaining 4·m samples visit every residue of the PRBS period (thesis "
-        "§3.2, multi-rate PRBS q-Markov COVER). "
-        f"{len(phase)} cam samples; command range {exp.command.min():.2f}–"
-        f"{exp.command.max():.2f} V.", "",
-        "## 2. Identification", "",
-        f"PRBS q-Markov COVER, controller setup G = Ĥ1 (I − Ĥ1)⁻¹ K⁻¹ (3.2), q = {MARKOV} "
-        "Markov parameters at the 5 ms input rate.", "",
-        "Largest data-matrix singular values: "
-        + ", ".join(f"{x:.3g}" for x in sv[:8]) + f". Largest gap after order "
-        f"{ident.suggested_order}.", "",
-        markdown_table(["order", "fit of the recorded phase, %", "stable", "DC gain, °/V"],
-                       [[sc.order, f"{sc.fit:.2f}", "yes" if sc.stable else "no",
-                         f"{sc.dc:.3g}"] for sc in ident.order_choice.scores]), "",
-        f"**Order chosen: {order}** — {ident.order_choice.reason}.", "",
-        f"Identified open-loop plant (continuous, °CA/V): `{tf_text(plant)}`", "",
-        f"Bench small-signal model at this operating point: `{tf_text(truth)}`", "",
-        markdown_table(["", "identified", "bench model"],
-                       [["DC gain, °/V", f"{dc_id:.2f}", f"{dc_true:.2f}"],
-                        ["poles", ", ".join(f"{p:.3g}" for p in control.poles(plant)),
-                         ", ".join(f"{p:.3g}" for p in control.poles(truth))]]), "",
-        "The bench is nonlinear (rate-limited, hysteretic, cam-torque disturbed, quantized); "
-        "its small-signal model is the reference, not an exact truth.", "",
-    ]
-    if figures:
-        lines += [f"![singular values]({figs['sv']})", "", f"![bode]({figs['bode']})", ""]
-    lines += [
-        "## 3. OCC design", "",
-        "Multi-input OCC (thesis §3.6.3, eq. 3.33 settings): output-variance bound Ȳ = 200, "
-        "W = I₂, V = 0.01, R = diag(1, 20); the loop controller is K1 + K2/s. OCC's plant "
-        "(3.13) is strictly proper: the closed loop cannot answer within the tick it is "
-        "excited, so identification was told `feedthrough=False` (the estimated M₀, "
-        f"|M₀| = {m0:.2g}, is noise and was set to 0).", "",
-        markdown_table(["", "value"], [
-            ["converged", str(design.converged)], ["iterations", str(design.iterations)],
-            ["output weight q*", f"{float(np.ravel(design.Q)[0]):.5g}"],
-            ["output variance Y", f"{float(np.ravel(design.Y)[0]):.5g}"],
-            ["control cost trace(RU)", f"{design.cost:.5g}"]]), "",
-        f"Controller (e → u, V/°): `{tf_text(design.controller)}`", "",
-        "## 4. Step tests: PI (3.28) vs OCC", "",
-        f"Square wave {STEP_LOW:g} ↔ {STEP_HIGH:g} °CA, period {STEP_PERIOD:g} s, on a fresh "
-        "bench at the same operating point; metrics on the measured (held, quantized) cam "
-        "phase. " + _METRIC_DEFINITIONS, "",
-        *_metrics_tables(metrics), "",
-        f"**OCC overshoot below PI's at similar rise time: {'yes' if occ_beats_pi else 'no'}.**",
-        "",
-    ]
-    if figures:
-        lines += [f"![steps]({figs['steps']})", ""]
-    lines += ["## Files", "",
-              "- `experiment.npz` — the PRBS experiment record (`vvtlab.read_record`)",
-              "- `model.json` — the identified plant (`vvtlab.load_model`)",
-              "- `controller.json` — the OCC controller; export it for an ECU with "
-              "`vvtlab export controller.json --dt 0.005 --method tustin --lang c -o k.c`",
-              "- `metrics.json` — the step metrics", ""]
-    metrics_json = {name: {"steps": [dataclasses.asdict(s) for s in rep.steps],
-                           "advance": dataclasses.asdict(rep.advance),
-                           "retard": dataclasses.asdict(rep.retard)}
-                    for name, rep in metrics.items()}
-    mpath = out / "metrics.json"
-    atomic_write_text(mpath, json.dumps(metrics_json, indent=1) + "\n")
-    report, html = write_report(out, "\n".join(lines), title="vvtlab demo")
+    report, html, mpath = write_demo_report(out, experiment, ident, design, steps,
+                                            figures=figs, seconds=time.perf_counter() - start)
     files += [mpath, report, html]
-    return DemoResult(out_dir=out, report=report, html=html, identification=ident, order=order,
-                      order_fits=fits, design=design, metrics=metrics,
-                      occ_beats_pi=occ_beats_pi, seconds=time.perf_counter() - start,
-                      files=tuple(files))
+    return DemoResult(out_dir=out, report=report, html=html, identification=ident,
+                      order=ident.order,
+                      order_fits={sc.order: sc.fit for sc in ident.order_choice.scores},
+                      design=design, metrics=steps.metrics, occ_beats_pi=steps.occ_beats_pi,
+                      seconds=time.perf_counter() - start, files=tuple(files))
