@@ -125,12 +125,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
     from vvtlab import __version__
-    from vvtlab.identification import (
-        dc_gain,
-        identification_metadata,
-        identify,
-        label_identification,
-    )
+    from vvtlab.identification import identification_metadata, identify, label_identification
     from vvtlab.io import save_model
 
     rec = read_record_for(args.data, args, dt=args.dt)
@@ -139,6 +134,40 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
         print(note)
     if not np.isclose(rec.dt, args.dt, rtol=1e-9, atol=0.0):
         raise CliError(f"--dt {args.dt} s differs from the record's fast period {rec.dt} s")
+    in_cols, u, y, times = _channels(args, rec)
+    controller = parse_controller(args.controller) if args.controller else None
+    command = None
+    if args.command is not None:
+        if args.command not in rec.fast:
+            raise CliError(f"--command: {args.command!r} is not a fast channel of {args.data} "
+                           f"(fast channels: {list(rec.fast)})")
+        command = rec.fast[args.command]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)  # printed below as warnings
+        res = identify(u, y, dt=args.dt, markov=args.markov, order=order, command=command,
+                       output_times=times, setup=args.setup, controller=controller,
+                       prbs_order=args.prbs_order, method=args.method, t0=rec.t0,
+                       approach=args.approach, cancel=not args.no_cancel,
+                       cancel_tol=args.cancel_tol, arx_order=args.arx_order,
+                       output_mode=args.output_mode, feedthrough=not args.no_feedthrough)
+    res = label_identification(res, inputs=in_cols, outputs=[args.output], name=args.name)
+    meta = identification_metadata(
+        res, created_by=f"vvtlab identify (vvtlab {__version__})", data=os.fspath(args.data),
+        inputs=in_cols, output=args.output,
+        output_time=args.output_time or (args.output if times is not None else None),
+        output_mode=args.output_mode, controller=args.controller, command=args.command,
+        name=args.name, units=rec.units)
+    save_model(out, res.model, metadata=meta)
+    plots: list[str] = []
+    if args.plots is not None:
+        plots = _write_plots(Path(args.plots), res, args.compare)
+    _print_result(res, args, out, plots, caught)
+    return 0
+
+
+def _channels(args: argparse.Namespace,
+              rec: Any) -> tuple[list[str], Any, Any, Any]:
+    """``--input`` columns, the input array, the output and its sample times (or None)."""
     in_cols = [c.strip() for c in args.input.split(",") if c.strip()]
     if not in_cols:
         raise CliError(f"--input: expected a column name (or r1,r2), got {args.input!r}")
@@ -167,33 +196,15 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
                            f"--output has {y.size}")
     elif args.output in rec.events:
         times = rec.sample_times(args.output)
-    controller = parse_controller(args.controller) if args.controller else None
-    command = None
-    if args.command is not None:
-        if args.command not in rec.fast:
-            raise CliError(f"--command: {args.command!r} is not a fast channel of {args.data} "
-                           f"(fast channels: {list(rec.fast)})")
-        command = rec.fast[args.command]
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", RuntimeWarning)  # printed below as warnings
-        res = identify(u, y, dt=args.dt, markov=args.markov, order=order, command=command,
-                       output_times=times, setup=args.setup, controller=controller,
-                       prbs_order=args.prbs_order, method=args.method, t0=rec.t0,
-                       approach=args.approach, cancel=not args.no_cancel,
-                       cancel_tol=args.cancel_tol, arx_order=args.arx_order,
-                       output_mode=args.output_mode, feedthrough=not args.no_feedthrough)
-    res = label_identification(res, inputs=in_cols, outputs=[args.output], name=args.name)
+    return in_cols, u, y, times
+
+
+def _print_result(res: Any, args: argparse.Namespace, out: Path, plots: list[str],
+                  caught: list[warnings.WarningMessage]) -> None:
+    """The summary lines; notes that were warnings go to stderr."""
+    from vvtlab.identification import dc_gain
+
     dc = dc_gain(res.model)
-    meta = identification_metadata(
-        res, created_by=f"vvtlab identify (vvtlab {__version__})", data=os.fspath(args.data),
-        inputs=in_cols, output=args.output,
-        output_time=args.output_time or (args.output if times is not None else None),
-        output_mode=args.output_mode, controller=args.controller, command=args.command,
-        name=args.name, units=rec.units)
-    save_model(out, res.model, metadata=meta)
-    plots: list[str] = []
-    if args.plots is not None:
-        plots = _write_plots(Path(args.plots), res, args.compare)
     print(f"identified {res.setup} ({res.method} estimator): q={res.q}, order {res.order} "
           f"(suggested {res.suggested_order}), plant states {res.model.nstates}")
     print(f"  DC gain {np.array2string(dc, precision=5)}"
@@ -218,7 +229,6 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
         else:
             print(f"  note: {note}")
     print(f"wrote {out}" + (f" and {len(plots)} plot(s) in {args.plots}" if plots else ""))
-    return 0
 
 
 def _write_plots(folder: Path, res: Any, compare: str | None) -> list[str]:
