@@ -3,6 +3,9 @@
 The app computes nothing itself: this module only picks the library
 function for each step, passes the user's settings and arranges the
 results for the charts (:class:`IdentificationView`, :class:`DesignView`).
+Every function takes plain values (a :class:`vvtlab.io.Record`, the
+:class:`~vvtlab.app._settings.IdentifySettings`, the page's options, a result),
+never the session, which calls them (:mod:`vvtlab.app._session`).
 """
 
 from __future__ import annotations

@@ -48,7 +48,8 @@ class IdentifySettings:
     setup : str
         ``"open-loop"``, ``"controller"``, ``"compensator"`` or ``"general"``.
     controller : str or None
-        Controller spec as the CLI takes it (``"P:0.5"``, ``"PI:0.2,0.1"``).
+        Controller spec as the CLI takes it (``"P:0.5"``, ``"PI:0.2,0.1"``), read by
+        :func:`vvtlab.design.parse_controller`.
     prbs_order : int or None
         PRBS order ``n`` of the excitation, if known.
     method : str
