@@ -79,3 +79,39 @@ def test_demo_cli_prints_every_file(tmp_path: Path, capsys: pytest.CaptureFixtur
     for name in ("report.md", "report.html", "model.json", "controller.json",
                  "experiment.npz", "metrics.json"):
         assert str(tmp_path / "d" / name) in out
+
+
+def test_demo_stages_compose_to_run_demo(demo, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """run_demo is the composition of its stages: called one by one they give its numbers."""
+    import control
+
+    from vvtlab.experiments import (
+        demo_design,
+        demo_experiment,
+        demo_identify,
+        demo_step_tests,
+        write_demo_report,
+    )
+
+    exp = demo_experiment(seed=0)
+    assert exp.record.dt == 0.005 and exp.periods == 3
+    ident = demo_identify(exp)
+    assert ident.order == demo.order
+    g, g_demo = ident.continuous, demo.identification.continuous
+    np.testing.assert_allclose(np.sort_complex(control.poles(g)),
+                               np.sort_complex(control.poles(g_demo)), rtol=1e-12)
+    np.testing.assert_allclose(dc_gain(g), dc_gain(g_demo), rtol=1e-12)
+    design = demo_design(g)
+    assert design.iterations == demo.design.iterations
+    assert design.cost == pytest.approx(demo.design.cost, rel=1e-12)
+    steps = demo_step_tests(design.controller, seed=0)
+    assert steps.occ_beats_pi == demo.occ_beats_pi
+    for name, rep in demo.metrics.items():
+        assert [s.overshoot for s in steps.metrics[name].steps] == pytest.approx(
+            [s.overshoot for s in rep.steps], rel=1e-9)
+    report, html, metrics = write_demo_report(tmp_path, exp, ident, design, steps)
+    assert {report.name, html.name, metrics.name} == {"report.md", "report.html",
+                                                       "metrics.json"}
+    text = report.read_text()
+    assert "OCC overshoot below PI's at similar rise time: yes" in text
+    assert "![steps]" not in text  # no figures given, none linked
