@@ -101,8 +101,9 @@ def parse_controller(spec: str, *, name: str = "controller") -> float | control.
     if values is None:
         if gains is not None and body.strip():
             count = ("one gain", "two gains")[len(gains) - 1]
-            raise ValueError(f"{name}: {kind} takes {count}, as numbers ({kind}:{','.join(gains).upper()} "
-                             f"or {kind}:{','.join(g + '=' + g.upper() for g in gains)}), "
+            plain = f"{kind}:{','.join(gains).upper()}"
+            named = f"{kind}:{','.join(g + '=' + g.upper() for g in gains)}"
+            raise ValueError(f"{name}: {kind} takes {count}, as numbers ({plain} or {named}), "
                              f"got {one_line(repr(spec), 80)}")
         raise ValueError(f"{name} must be {_FORMS}, got {one_line(repr(spec), 80)}")
     values = [check_number(v, f"{name} {g}") for g, v in zip(gains or (), values, strict=True)]
