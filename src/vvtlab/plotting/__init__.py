@@ -6,6 +6,7 @@ figures), returns the ``matplotlib.figure.Figure`` and saves it atomically when
 ``path=`` is given — so they draw inline in a notebook as well as into files.
 """
 
+from vvtlab.plotting._comparison import plot_metric_bars, plot_pole_zero_map
 from vvtlab.plotting._demo import plot_runs
 from vvtlab.plotting._identification import (
     plot_bode_comparison,
@@ -16,6 +17,8 @@ from vvtlab.plotting._simulation import plot_simulation
 
 __all__: list[str] = [
     "plot_bode_comparison",
+    "plot_metric_bars",
+    "plot_pole_zero_map",
     "plot_runs",
     "plot_simulation",
     "plot_singular_values",
