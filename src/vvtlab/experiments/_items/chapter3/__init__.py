@@ -25,10 +25,16 @@ Choices not fixed by the thesis (documented in each item's explanation):
 
 from vvtlab.experiments._items.chapter3 import (
     bench_identification,
+    bench_orders,
     bench_steps,
     designs,
     dyno,
+    effort,
+    engine_mode,
     hil,
+    oscillation,
+    settling,
 )
 
-__all__ = ["bench_identification", "bench_steps", "designs", "dyno", "hil"]
+__all__ = ["bench_identification", "bench_orders", "bench_steps", "designs", "dyno", "effort",
+           "engine_mode", "hil", "oscillation", "settling"]

@@ -95,10 +95,11 @@ def _oscillation_rows(n: OscillationNumbers) -> list[tuple[str, ...]]:
         rows.append(("bench", f"{r[0]:g} psi {r[1]:g} rpm {r[2]}",
                      f"{n.bench_phase[('PI', *r)]:.2f} / {n.bench_phase[('OCC', *r)]:.2f}",
                      f"{n.bench_command[('PI', *r)]:.3f} / {n.bench_command[('OCC', *r)]:.3f}"))
-    for r in DYNO_ROWS:
-        rows.append((f"dyno Table {r[0]}", f"{r[1]} {r[2]:g} rpm {r[3]}",
-                     f"{n.dyno_phase[('PI', r)]:.2f} / {n.dyno_phase[('OCC', r)]:.2f}",
-                     f"{n.dyno_command[('PI', r)]:.3f} / {n.dyno_command[('OCC', r)]:.3f}"))
+    for row in DYNO_ROWS:
+        rows.append((f"dyno Table {row[0]}", f"{row[1]} {row[2]:g} rpm {row[3]}",
+                     f"{n.dyno_phase[('PI', row)]:.2f} / {n.dyno_phase[('OCC', row)]:.2f}",
+                     f"{n.dyno_command[('PI', row)]:.3f} / "
+                     f"{n.dyno_command[('OCC', row)]:.3f}"))
     return rows
 
 

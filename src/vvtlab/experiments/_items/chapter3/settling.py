@@ -175,10 +175,10 @@ def _settling_rows(n: SettlingNumbers) -> list[tuple[str, ...]]:
             *((_thesis_bench("3-4", c, r),) if c != "LPV" else ()),
             _thesis_bench("3-6", c, r), n.bench_of(c, r))) for c in ("PI", "OCC", "LPV")]
         rows.append(("3-4, 3-6/3-7", f"{r[0]:g} psi {r[1]:g} rpm {r[2]}", *cols))
-    for r in DYNO_ROWS:
-        rows.append((r[0], f"{r[1]} {r[2]:g} rpm {r[3]}",
-                     *(f"{f(_thesis_dyno(c, r))} / {f(n.dyno[(c, r)])}" for c in ("PI", "OCC")),
-                     ""))
+    for row in DYNO_ROWS:
+        rows.append((row[0], f"{row[1]} {row[2]:g} rpm {row[3]}",
+                     *(f"{f(_thesis_dyno(c, row))} / {f(n.dyno[(c, row)])}"
+                       for c in ("PI", "OCC")), ""))
     return rows
 
 
@@ -191,10 +191,10 @@ def _settling_values(n: SettlingNumbers) -> dict[str, float]:
             v[f"settling {c} {key}.thesis Tables 3-6/3-7"] = _thesis_bench("3-6", c, r)
             if c != "LPV":
                 v[f"settling {c} {key}.thesis Table 3-4"] = _thesis_bench("3-4", c, r)
-    for r in DYNO_ROWS:
+    for row in DYNO_ROWS:
         for c in ("PI", "OCC"):
-            key = f"settling {c} Table {r[0]} {r[1]} {r[2]:g} rpm {r[3]}"
-            v[f"{key}.vvtlab"], v[f"{key}.thesis"] = n.dyno[(c, r)], _thesis_dyno(c, r)
+            key = f"settling {c} Table {row[0]} {row[1]} {row[2]:g} rpm {row[3]}"
+            v[f"{key}.vvtlab"], v[f"{key}.thesis"] = n.dyno[(c, row)], _thesis_dyno(c, row)
     for group, per in _means(n).items():
         v.update({f"mean settling {c} {group} (settled rows)": x for c, x in per.items()})
     vv, th = _counts(n)["3-6 LPV same retard"]
