@@ -10,6 +10,7 @@ the bench and dyno step tests: ~10 s together on an idle machine).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 
 import control
@@ -86,9 +87,8 @@ def test_fig3_13_gaps_recomputed_from_the_data_matrix(results) -> None:
 
 def _windows(t: np.ndarray, r: np.ndarray) -> list[tuple[int, int, float]]:
     """(first, end, step sign) of each transition of the square-wave reference."""
-    ch = list(np.nonzero(np.diff(r) != 0)[0] + 1) + [t.size]
-    return [(a, b, float(np.sign(r[a] - r[a - 1]))) for a, b in zip(ch[:-1], ch[1:],
-                                                                    strict=True)]
+    ch = [*list(np.nonzero(np.diff(r) != 0)[0] + 1), t.size]
+    return [(a, b, float(np.sign(r[a] - r[a - 1]))) for a, b in itertools.pairwise(ch)]
 
 
 def test_effort_at_900rpm_45psi_recomputed_from_the_commands(results) -> None:
@@ -216,11 +216,11 @@ def test_oscillation_verdict_flips() -> None:
 def test_order_selection_verdict_flips() -> None:
     real = bench_orders.order_numbers(0)
     tail = tuple(1e-4 * 0.98 ** k for k in range(20))
-    thesis_like = (1.0, 1e-2, 5e-3, 4e-3, 5e-4, 4e-4) + tail
+    thesis_like = (1.0, 0.01, 0.005, 0.004, 0.0005, 0.0004, *tail)
     good = dataclasses.replace(real, singular_values={**real.singular_values,
                                                       1500.0: thesis_like})
     # the 4th and 5th values close together: the gap 4→5 shrinks, the order moves to 5
-    bad_sv = (1.0, 1e-2, 5e-3, 4e-3, 3.9e-3, 4e-4) + tail
+    bad_sv = (1.0, 0.01, 0.005, 0.004, 0.0039, 0.0004, *tail)
     bad = dataclasses.replace(real, singular_values={**real.singular_values, 1500.0: bad_sv})
     _flips(bench_orders.order_claims, good, bad)
 

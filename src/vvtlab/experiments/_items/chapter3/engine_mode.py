@@ -237,8 +237,10 @@ def item_table3_3_engine_mode(ctx: ItemContext) -> Sequence[ItemResult]:
     r = {rpm: n.mode_hz(rpm) for rpm in _SPEEDS}
     return [ItemResult(
         "table3-3-engine-mode",
-        thesis="the 4th-order fits have a mode at the engine-cycle frequency (8.37 Hz at "
-               "1000 rpm, 12.25 Hz at 1500 rpm as printed; cycle 8.33 / 12.5 Hz), removed by "
+        thesis="the 4th-order fits have a mode at the engine-cycle frequency (" + ", ".join(
+            f"{c.thesis * cycle_hz(rpm):.3g} Hz at {rpm:g} rpm" for rpm, c in zip(
+                _SPEEDS, claims, strict=True)) + " as printed in Table 3-3; cycle "
+               + " / ".join(f"{cycle_hz(rpm):.3g}" for rpm in _SPEEDS) + " Hz), removed by "
                "pole-zero cancellation for the 2nd-order models",
         vvtlab="nearest mode " + ", ".join(
             f"{r[rpm]:.3g} Hz at {rpm:g} rpm ({r[rpm] / cycle_hz(rpm):.2f}× the cycle)"

@@ -114,12 +114,15 @@ def settling_claims(n: SettlingNumbers) -> tuple[Claim, ...]:
     """Each settling claim of §3.6.5, §3.7, §3.9 and §3.10, judged from ``n``."""
     c = _counts(n)
     pi_th = [_thesis_bench("3-4", "PI", r) for r in _BENCH_ROWS]
+    ratio_th = [_thesis_bench("3-4", "OCC", r) / _thesis_bench("3-4", "PI", r)
+                for r in _BENCH_ROWS]
     pi_mean = float(np.mean([n.bench_of("PI", r) for r in _BENCH_ROWS]))
     return (
         rows_claim(f"Table 3-4: OCC settling within {_SAME[0]:.2f}-{_SAME[1]:.2f}× PI's",
                    c["3-4 same"][0], 16, thesis=c["3-4 same"][1],
                    what="§3.6.5: 'both controllers have almost identical 5 % (within 1 "
-                        "degree) settling time' (the thesis's OCC/PI ratios span 0.75-1.15)"),
+                        "degree) settling time' (the thesis's OCC/PI ratios span "
+                        f"{min(ratio_th):.3f}-{max(ratio_th):.3f})"),
         Claim("Table 3-4: PI mean settling, s", vvtlab=pi_mean, thesis=float(np.mean(pi_th)),
               rule="relative", bound=0.25, kind="match", calibrated=True,
               reason="the bench's supply sag and transport delay were tuned to Table 3-4's PI "
@@ -236,14 +239,17 @@ def _settling_summary(n: SettlingNumbers) -> str:
 def _settling_render(n: SettlingNumbers, claims: Sequence[Claim],
                      figures: tuple[str, ...]) -> ItemResult:
     failed = [c.name for c in claims if not c.passes]
-    lpv_vv, lpv_th = _counts(n)["3-6 LPV same retard"]
+    counts = _counts(n)
+    lpv_vv, lpv_th = counts["3-6 LPV same retard"]
     th_occ = _means(n)["Tables 3-6/3-7 thesis"]["OCC"]
     vv_occ = _means(n)["vvtlab bench"]["OCC"]
     return ItemResult(
         "table3-6-3-7-settling",
-        thesis="Table 3-4: OCC and PI settle in almost the same time (≈2 s); Tables 3-6/3-7: "
-               "OCC slower than PI in 16/16 rows, LPV faster than OCC; Tables 3-10/3-11: OCC "
-               "slower than PI in 15/16",
+        thesis=f"Table 3-4: OCC and PI settle in almost the same time (≈2 s; OCC within "
+               f"0.75-1.33× PI in {counts['3-4 same'][1]}/16 rows); Tables 3-6/3-7: OCC "
+               f"slower than PI in {counts['3-6 OCC slower'][1]}/16 rows, LPV faster than OCC "
+               f"in {counts['3-6 LPV faster'][1]}/16; Tables 3-10/3-11: OCC slower than PI in "
+               f"{counts['3-10 OCC slower'][1]}/16",
         vvtlab=_settling_summary(n),
         verdict=judge(claims), claims=tuple(claims), values=_settling_values(n),
         table=tuple(_settling_rows(n)), figures=figures,
