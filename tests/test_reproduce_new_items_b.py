@@ -238,3 +238,27 @@ def test_engine_mode_and_nmp_verdicts_flip() -> None:
     z_bad = {**real.zeros, 1000.0: (3.0 + 4.8j * w[1000.0], 3.0 - 4.8j * w[1000.0])}
     _flips(engine_mode.nmp_claims, dataclasses.replace(real, zeros=z_good),
            dataclasses.replace(real, zeros=z_bad))
+
+
+# ------------------------------------------------------------------ the new figures
+
+def test_comparison_figures_draw_and_refuse_bad_input(tmp_path) -> None:
+    from vvtlab.plotting import plot_metric_bars, plot_pole_zero_map
+
+    path = tmp_path / "pz.png"
+    fig = plot_pole_zero_map({"G": ([-1 + 2j, -1 - 2j], [3.0])}, circles={"cycle": 2.0},
+                             limit=5.0, path=path)
+    assert path.stat().st_size > 0 and len(fig.axes) == 1
+    assert fig.axes[0].get_xlim() == (-5.0, 5.0)
+    path = tmp_path / "bars.png"
+    fig = plot_metric_bars({"a": {"PI": 1.0, "OCC": math.nan}, "b": {"PI": 2.0}},
+                           ylabel="effort, V", path=path)
+    assert path.stat().st_size > 0
+    # the NaN bar is marked, the missing one is not
+    assert [t.get_text() for t in fig.axes[0].texts] == ["n/a"]
+    with pytest.raises(ValueError, match="maps"):
+        plot_pole_zero_map({})
+    with pytest.raises(ValueError, match="limit"):
+        plot_pole_zero_map({"G": ([-1.0], [])}, limit=-1.0)
+    with pytest.raises(ValueError, match="groups"):
+        plot_metric_bars({}, ylabel="x")

@@ -51,7 +51,7 @@ DYNO_ROWS: tuple[DynoKey, ...] = tuple(
 
 #: Share of a table's rows a "holds in every row" claim of the thesis must hold in on the
 #: virtual hardware: 7 of 8 (14 of 16) - one row in eight may flip where the two numbers
-#: compared are within the 1 °CA quantization of the measured phase.
+#: compared are close (the 1 °CA resolution of the measured phase moves them by a sample).
 ROW_SHARE = 7.0 / 8.0
 
 
@@ -65,7 +65,8 @@ def rows_claim(name: str, count: int, n_rows: int, *, thesis: float,
     return Claim(f"{name}, rows of {n_rows}", vvtlab=count, rule="at_least", bound=bound,
                  thesis=thesis,
                  reason=f"{what}; at least {bound} of {n_rows} rows (7/8: one row in eight may "
-                        "flip where the two numbers are within the 1 °CA quantization)")
+                        "flip where the two numbers are close, the 1 °CA resolution of the "
+                        "measured phase moving a step's metrics by a sample)")
 
 
 def bench_summaries(seed: int) -> dict[tuple[str, float, float, str], StepSummary]:
