@@ -6,5 +6,6 @@ settings of thesis Table 2-4 (see :mod:`._common`).
 """
 
 from vvtlab.experiments._items.chapter2 import open_loop, prbs_order, setups
+from vvtlab.experiments._items.chapter2 import phase_and_approach as phase_and_approach
 
 __all__ = ["open_loop", "prbs_order", "setups"]
