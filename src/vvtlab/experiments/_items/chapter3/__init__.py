@@ -30,6 +30,7 @@ from vvtlab.experiments._items.chapter3 import (
     dyno,
     hil,
 )
+from vvtlab.experiments._items.chapter3 import dyno_validation as dyno_validation
 from vvtlab.experiments._items.chapter3 import lpv_family as lpv_family
 
 __all__ = ["bench_identification", "bench_steps", "designs", "dyno", "hil"]
