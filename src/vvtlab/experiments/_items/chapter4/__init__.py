@@ -25,5 +25,6 @@ from vvtlab.experiments._items.chapter4 import (
     designs,
     transitions,
 )
+from vvtlab.experiments._items.chapter4 import resonance as resonance
 
 __all__ = ["bench_identification", "bench_tests", "designs", "transitions"]
