@@ -188,9 +188,9 @@ def item_fig4_13(ctx: ItemContext) -> list[ItemResult]:
         "the 7th order adds nothing (largest gain errors "
         f"{n.error(MODELS[0]):.3f} vs {n.error(MODELS[1]):.3f}, at "
         f"{n.f[int(np.argmax(np.abs(n.model[MODELS[1]] - n.measured)))]:g} Hz; at 1.5 Hz the "
-        "10° sinusoid needs 94 °/s, more than the speed cap allows at 1000 rpm). The thesis's need for seven states points to "
-        "dynamics of the hardware the virtual bench does not have (the thesis leaves the "
-        "physics open).")
+        "10° sinusoid needs 94 °/s, more than the speed cap allows at 1000 rpm). The "
+        "thesis's need for seven states points to dynamics of the hardware the virtual "
+        "bench does not have (the thesis leaves the physics open).")
     return [ItemResult(
         "fig4-13",
         thesis="1000 rpm closed loop overshoots near 1 Hz (1.33); the 4th-order (4.39) does "
