@@ -103,7 +103,7 @@ def _errors(model: object) -> tuple[float, float, float, float]:
     r = _ratio(model, G2, _F_GRID)
     ph = np.abs(np.degrees(np.angle(r)))
     band = _F_GRID <= F_BAND
-    edge = float(np.interp(np.log10(F_EDGE), np.log10(_F_GRID), ph))
+    edge = float(np.abs(np.degrees(np.angle(_ratio(model, G2, np.array([F_EDGE]))[0]))))
     return (100 * float(np.max(np.abs(np.abs(r[band]) - 1))), float(np.max(ph[band])), edge,
             _onset(_F_GRID, ph))
 
