@@ -152,6 +152,10 @@ def fig2_7_claims(n: Fig27Numbers) -> tuple[Claim, ...]:
     )
 
 
+def _hz(f: float) -> str:
+    return f"{f:.3g}" if np.isfinite(f) else "none below 99 Hz"
+
+
 def _fig2_7_render(n: Fig27Numbers, claims: tuple[Claim, ...],
                    figures: tuple[str, ...]) -> ItemResult:
     rows: list[tuple[str, ...]] = [(
@@ -164,7 +168,7 @@ def _fig2_7_render(n: Fig27Numbers, claims: tuple[Claim, ...],
         rows.append((s, f"{n.thesis_gain_err[s]:.2f} / {n.gain_err[s]:.2f}",
                      f"{n.thesis_phase_err[s]:.2f} / {n.phase_err[s]:.2f}",
                      f"{n.thesis_phase_edge[s]:.1f} / {n.phase_edge[s]:.1f}",
-                     f"{n.thesis_onset[s]:.3g} / {n.onset[s]:.3g}"))
+                     f"{_hz(n.thesis_onset[s])} / {_hz(n.onset[s])}"))
         values.update(compared(f"gain error % {s}", n.thesis_gain_err[s], n.gain_err[s]))
         values.update(compared(f"phase error deg {s}", n.thesis_phase_err[s], n.phase_err[s]))
         values.update(compared(f"phase error at 20 Hz deg {s}", n.thesis_phase_edge[s],

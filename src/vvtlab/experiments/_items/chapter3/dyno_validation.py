@@ -201,6 +201,7 @@ def item_fig3_30(ctx: ItemContext) -> list[ItemResult]:
                          title="P = 0.1 V/°, 20° step: virtual dyno vs nominal model "
                                "(Fig. 3-30)", ylabel="normalized cam phase")
 
+    over = [s.overshoot for s in n.dyno_shape.values()]
     expl = (
         "P = 0.1 V/°, a 20° step from −30 to −10 °CA (the dyno's −40..0 range), motoring, "
         "both phasers at 1200 and 1500 rpm (Table 3-9's points), cam phase 4×/cycle as in "
@@ -213,8 +214,9 @@ def item_fig3_30(ctx: ItemContext) -> list[ItemResult]:
         f"{worst:.3f}, against {n.spread:.3f} between two of the dyno's own responses "
         "(intake and exhaust differ: Table 3-9); an absolute 15 % pointwise bound would fail "
         "on the dyno's own responses, as timing at the steep rise and the cyclic cam "
-        "oscillation dominate it. The P loop overshoots strongly (≈50 % of the final value) "
-        "in the model and on the dyno. The thesis attributes "
+        "oscillation dominate it. The P loop overshoots strongly in the model and on the "
+        f"dyno ({100 * m.overshoot:.0f} % and {100 * min(over):.0f}-{100 * max(over):.0f} % "
+        "of the final value). The thesis attributes "
         "the lower model DC to the PRBS length; on the virtual dyno the identified DC is "
         "lower by the spool hysteresis/dead-band loss (item table3-2-3-3).")
     return [ItemResult(

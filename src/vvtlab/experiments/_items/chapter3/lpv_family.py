@@ -174,8 +174,10 @@ def _lpv_table(n: LpvNumbers) -> tuple[tuple[str, ...], ...]:
                      f"s² + {a1:.3g} s + {a0:.3g}", n.poles[(rpm, psi)],
                      f"{100 * n.common_error[(rpm, psi)]:.1f} %",
                      f"{n.slow_zero[(rpm, psi)]:.3g}"))
+    common = np.log(np.asarray(control.ss(lpv_plant(1500.0, 45.0)).poles(), dtype=complex))
     rows.append(("(3.34)", "45 / 60", "", "", "", "", "common: z² − 1.954698 z + 0.955255",
-                 "-4.58±1.37j", f"thesis's printed models: {100 * n.thesis_common_error:.0f} %",
+                 _poles_text(common / 0.005),
+                 f"thesis's printed models: {100 * n.thesis_common_error:.0f} %",
                  f"{n.thesis_zero[45.0]:.3g} / {n.thesis_zero[60.0]:.3g}"))
     return tuple(rows)
 
@@ -201,20 +203,23 @@ def _lpv_values(n: LpvNumbers) -> dict[str, float]:
 
 
 def _lpv_explanation(n: LpvNumbers) -> str:
-    e45 = max(v for k, v in n.common_error.items() if k[1] == 45.0)
+    e45 = max(common_pole_error({k: np.array([1.0, *v]) for k, v in n.den.items()
+                                 if k[1] == 45.0}).values())
+    z60 = min(v for k, v in n.slow_zero.items() if k[1] == 60.0)
     return (
         "vvtlab's six identified 2nd-order models of the Fig. 3-19 family (item fig3-19; "
         "zoh d2c) are put in the form of (3.34): a common denominator (the mean of the six), "
         "a zero and a gain per point (K = DC / 44.9 °/V, (3.34)'s common DC gain, so K reads "
         "as Table 3-5). The claims: the poles are not all close — the 45 psi models agree "
-        f"(common-pole error ≤ {100 * e45:.0f} % among themselves) but the 60 psi models have "
+        f"(common-pole error ≤ {100 * e45:.1f} % with their own mean) but the 60 psi models "
+        "have "
         "two real poles whose spread follows Table 3-3 (the bench's 60 psi calibration), and "
         "the thesis's own printed models (Table 3-3, (3.27)) are as far apart "
         f"({100 * n.thesis_common_error:.0f} % on the same metric). The zero does follow the "
         "pressure: the 45 psi models carry a right-half-plane zero near "
         f"{np.mean([v for k, v in n.slow_zero.items() if k[1] == 45.0]):.0f} rad/s (the "
         "bench's 20 ms low-pressure transport delay, calibrated on Table 3-4, not on (3.34)), "
-        "the 60 psi models none below 250 rad/s; (3.34)'s zeros are left-half-plane "
+        f"the 60 psi models none below {z60:.0f} rad/s; (3.34)'s zeros are left-half-plane "
         f"({n.thesis_zero[45.0]:.0f} / {n.thesis_zero[60.0]:.0f} rad/s). The gains: higher at "
         "60 psi (calibrated), nearly speed independent at 45 psi (calibrated on Table 3-5), "
         "speed dependent at 60 psi where the bench follows Table 3-3, which contradicts "

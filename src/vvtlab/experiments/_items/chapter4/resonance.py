@@ -36,6 +36,7 @@ from vvtlab.experiments._items.chapter4.bench_identification import (
 )
 from vvtlab.experiments._items.chapter4.bench_tests import _sine_test
 from vvtlab.identification import frequency_response, open_loop, qmarkov_cover
+from vvtlab.plants import EVVTBench
 
 __all__ = ["ResonanceNumbers", "cover_plant", "fig4_13_claims", "fig4_13_compute"]
 
@@ -119,8 +120,9 @@ def fig4_13_claims(n: ResonanceNumbers) -> tuple[Claim, ...]:
         Claim("the 7th order captures it better than the 4th at 1000 rpm: reduction of the "
               "largest gain error",
               vvtlab=n.error(MODELS[0]) - n.error(MODELS[1]), rule="at_least", bound=0.05,
-              reason="the thesis needed the 7th order because the 4th missed the peak "
-                     "(~0.3); 0.05 is a visible improvement on Fig. 4-13's gain plot"),
+              reason="the thesis needed the 7th order because its 4th-order (4.39) misses "
+                     "the 1 Hz gain by more than 0.5; 0.05 is a visible improvement on "
+                     "Fig. 4-13's gain plot"),
     )
 
 
@@ -175,12 +177,16 @@ def item_fig4_13(ctx: ItemContext) -> list[ItemResult]:
     n = fig4_13_compute(ctx.seed)
     claims = fig4_13_claims(n)
     p4, p7 = (n.peak(n.model[k]) for k in MODELS[:2])
+    wn, zeta = EVVTBench().governor_at(1000.0)
+    g439 = n.model[MODELS[3]]
     expl = (
         "Closed-loop gain with P = 80 at Table 4-5's frequencies, 1000 rpm. The virtual "
         f"bench peaks at {n.peak(n.measured):.2f} near 1 Hz (thesis 1.33) — a calibration: "
-        "its 1000 rpm speed governor (ω_n = 13 rad/s, ζ = 0.7) was chosen for this peak. "
+        f"its 1000 rpm speed governor (ω_n = {wn:.3g} rad/s, ζ = {zeta:.2g}) was chosen "
+        "for this peak. "
         f"The printed (4.39) closed with P = 80 has {n.peak(n.model[MODELS[3]]):.2f} there "
-        "(its unstable low-frequency pair peaks near 0.2 Hz instead), and vvtlab's nominal "
+        f"(its gain peaks at {np.max(g439):.2f} near "
+        f"{n.f[int(np.argmax(g439))]:g} Hz instead), and vvtlab's nominal "
         f"1500 rpm model {n.peak(n.model[MODELS[2]]):.2f}: the nominal models miss the peak, "
         f"as the thesis says. The 7th-order COVER of the 1000 rpm data gives {p7:.3f}, but "
         f"the 4th-order one already gives {p4:.3f}: on the virtual bench the resonance is "
