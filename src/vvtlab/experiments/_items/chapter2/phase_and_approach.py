@@ -114,9 +114,8 @@ def fig2_7_compute() -> Fig27Numbers:
     th = {s: _errors(THESIS_PLANTS[("G2", "P", s)]) for s in SETUPS}
     n13 = _errors(_case("G2", "P", "controller", "b", 13).continuous)[2]
     d0 = float(np.asarray(_case("G2", "P", "controller", "b").markov)[0].item())
-    pick = lambda d, i: {s: d[s][i] for s in SETUPS}  # noqa: E731
-    return Fig27Numbers(pick(vv, 0), pick(vv, 1), pick(vv, 2), pick(vv, 3), pick(th, 0),
-                        pick(th, 1), pick(th, 2), pick(th, 3), n13, d0)
+    cols = [{s: d[s][i] for s in SETUPS} for d in (vv, th) for i in range(4)]
+    return Fig27Numbers(*cols, phase_edge_n13=n13, feedthrough_n11=d0)
 
 
 def fig2_7_claims(n: Fig27Numbers) -> tuple[Claim, ...]:
