@@ -114,8 +114,11 @@ def fig2_7_compute() -> Fig27Numbers:
     th = {s: _errors(THESIS_PLANTS[("G2", "P", s)]) for s in SETUPS}
     n13 = _errors(_case("G2", "P", "controller", "b", 13).continuous)[2]
     d0 = float(np.asarray(_case("G2", "P", "controller", "b").markov)[0].item())
-    cols = [{s: d[s][i] for s in SETUPS} for d in (vv, th) for i in range(4)]
-    return Fig27Numbers(*cols, phase_edge_n13=n13, feedthrough_n11=d0)
+    def col(d: Mapping[str, tuple[float, ...]], i: int) -> dict[str, float]:
+        return {s: d[s][i] for s in SETUPS}
+
+    return Fig27Numbers(col(vv, 0), col(vv, 1), col(vv, 2), col(vv, 3), col(th, 0),
+                        col(th, 1), col(th, 2), col(th, 3), n13, d0)
 
 
 def fig2_7_claims(n: Fig27Numbers) -> tuple[Claim, ...]:
