@@ -35,6 +35,8 @@ from vvtlab.experiments._items.chapter3 import (
     oscillation,
     settling,
 )
+from vvtlab.experiments._items.chapter3 import dyno_validation as dyno_validation
+from vvtlab.experiments._items.chapter3 import lpv_family as lpv_family
 
 __all__ = ["bench_identification", "bench_orders", "bench_steps", "designs", "dyno", "effort",
            "engine_mode", "hil", "oscillation", "settling"]
