@@ -774,6 +774,18 @@ class HydraulicBench:
         """Cam phase (°CA) including the small measurement noise."""
         return np.array([self._core.measured()])
 
+    def advance_scalar(self, u: float, t0: float, t1: float, rpm: float) -> None:
+        """:meth:`advance` with the command as a float (the simulator's float path)."""
+        if t1 < t0:
+            raise ValueError(f"HydraulicBench: advance: t1 must be >= t0, got {t0} -> {t1}")
+        if rpm != self.rpm:
+            self._set_rpm(float(rpm))
+        self._core.advance(u, t1 - t0, rpm)
+
+    def phase_scalar(self) -> float:
+        """:meth:`phase` as a float (the simulator's float path)."""
+        return self._core.measured()
+
     def state(self) -> NDArray[np.float64]:
         """``[theta, s, play, drift]`` (see :meth:`PhaserCore.state`)."""
         return np.array(self._core.state())

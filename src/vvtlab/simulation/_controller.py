@@ -109,17 +109,15 @@ class LinearController:
         return u
 
     def scalar_stepper(self) -> Callable[[float], float]:
-        """:meth:`step_scalar` as a closure with its kernels bound (the simulator's
-        tick loop; same arithmetic, state kept on the controller, so :meth:`reset`
-        still applies)."""
-        dot, cd, kernel, am, ag = self._dot, self._cd, self._kernel, self._am, self._ag
-
-        def step(e: float) -> float:
-            xs = self._xs
-            u: float = dot(cd, xs, e)
-            self._xs = kernel(am, ag, xs, e)
-            return u
-        return step
+        """:meth:`step_scalar` as one generated closure with the coefficients bound as
+        locals (the simulator's tick loop): the same products and sums in the same
+        order, so the same floats; the state stays on the controller, so
+        :meth:`reset` still applies."""
+        if self.n_states == 0:
+            d = self._d
+            return lambda e: d * e
+        return _fused_factory(self.n_states)(self, *self._c, self._d,
+                                             *self._am, *self._ag)
 
     def step(self, e: NDArray[np.float64]) -> NDArray[np.float64]:
         if self.scalar:
@@ -128,6 +126,40 @@ class LinearController:
         self.x = out[self.n_outputs:]
         u: NDArray[np.float64] = out[: self.n_outputs]
         return u
+
+
+_FUSED: dict[int, Callable[..., Callable[[float], float]]] = {}
+
+
+def _fused_factory(n: int) -> Callable[..., Callable[[float], float]]:
+    """``factory(ctrl, c_0..c_n-1, d, M_00..M_nn, g_0..g_n-1) -> step(e)``: one tick of
+    :meth:`LinearController.step_scalar` unrolled for ``n >= 1`` states.
+
+    ``u = c_0 x_0 + ... + d e`` and ``x+ = M x + g e`` are written term by term in
+    the order of ``dot_kernel`` / ``affine_kernel`` (left to right), so every
+    rounding is the same as theirs.
+    """
+    f = _FUSED.get(n)
+    if f is not None:
+        return f
+    xs = [f"x{j}" for j in range(n)]
+    cs, ms, gs = ([f"c{j}" for j in range(n)], [f"m{i}_{j}" for i in range(n) for j in range(n)],
+                  [f"g{i}" for i in range(n)])
+    out = " + ".join([f"c{j} * x{j}" for j in range(n)] + ["d * e"])
+    rows = [" + ".join([f"m{i}_{j} * x{j}" for j in range(n)] + [f"g{i} * e"])
+            for i in range(n)]
+    src = (f"def factory(ctrl, {', '.join(cs)}, d, {', '.join(ms)}, {', '.join(gs)}):\n"
+           f"    def step(e):\n"
+           f"        {', '.join(xs)}, = ctrl._xs\n"
+           f"        u = {out}\n"
+           f"        ctrl._xs = [{', '.join(rows)}]\n"
+           f"        return u\n"
+           f"    return step\n")
+    ns: dict[str, Any] = {}
+    exec(compile(src, f"<fused controller {n}>", "exec"), ns)  # generated arithmetic only
+    f = ns["factory"]
+    _FUSED[n] = f
+    return f
 
 
 def as_controller(controller: Any, dt: float) -> tuple[Controller, str]:

@@ -97,15 +97,27 @@ class LoopState:
     feedforward : callable or None
         ``(t, r, rpm) -> u_ff``, added before saturation.
     sense : callable
-        The plant's true phase now.
+        The plant's true phase now (a read of its state: two reads with no advance
+        between give the same value, so the loop reuses an event's sample as the
+        phase at a tick that ends on it).
     quantize : callable
         A sample as the sensor reads it.
     saturate : callable
         The command clipped to the plant's ``input_limits``.
     hold : callable
-        The command as ``plant.advance`` takes it (a ``(m,)`` array).
+        The command as ``advance`` takes it (a ``(m,)`` array; a float for a plant's
+        float interface).
+    advance : callable
+        ``plant.advance``, or ``plant.advance_scalar`` when a one-command, one-phase
+        plant offers the optional float interface (``advance_scalar(u: float, t0, t1,
+        rpm)`` and ``phase_scalar() -> float``, the same step as ``advance`` /
+        ``phase`` without a ``(1,)`` array each way).
     state : callable or None
         ``plant.state`` when states are recorded.
+    delayed : bool
+        Controller timing ``"next-tick"``: the controller uses the reading held one
+        tick earlier (a unit delay between sample and controller); else the reading
+        held at the tick (``"same-tick"``).
     phase, measured, command, raw, ff, event_phase, event_measured : list
         Per-tick and per-event buffers (preallocated), filled by :func:`run_loop`.
     states : list
@@ -120,7 +132,9 @@ class LoopState:
     quantize: Callable[[Any], Any]
     saturate: Callable[[Any], Any]
     hold: Callable[[Any], Any]
+    advance: Callable[[Any, float, float, float], None]
     state: Callable[[], Any] | None
+    delayed: bool = False
     phase: list[Any] = field(default_factory=list)
     measured: list[Any] = field(default_factory=list)
     command: list[Any] = field(default_factory=list)
@@ -169,12 +183,19 @@ def _scalar_parts(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
 
         def feed(t: float, r: Any, rpm: float) -> float:
             return float(np.asarray(ff_step(t, r, rpm), dtype=float).reshape(-1)[0])
+    sense: Callable[[], float] = lambda: float(phase_fn()[0])  # noqa: E731
+    hold: Callable[[float], Any] = lambda u: np.array([u])  # noqa: E731
+    advance = plant.advance
+    fast_advance = getattr(plant, "advance_scalar", None)
+    fast_phase = getattr(plant, "phase_scalar", None)
+    if callable(fast_advance) and callable(fast_phase):
+        # the plant's optional float interface: the same step without a (1,) array each way
+        sense, hold, advance = fast_phase, _same, fast_advance
     return {
-        "control": control, "feedforward": feed,
-        "sense": lambda: float(phase_fn()[0]),
+        "control": control, "feedforward": feed, "sense": sense,
         "quantize": (lambda y: q * floor(y / q + 0.5)) if q > 0 else float,
         "saturate": lambda u: lo if u < lo else (hi if u > hi else u),
-        "hold": lambda u: np.array([u]),
+        "hold": hold, "advance": advance,
     }
 
 
@@ -205,12 +226,13 @@ def _array_parts(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
         "quantize": ((lambda y: q * np.floor(y / q + 0.5)) if q > 0
                      else (lambda y: np.array(y, dtype=float))),
         "saturate": (lambda u: np.minimum(np.maximum(u, lo), hi)) if bounded else _same,
-        "hold": _same,
+        "hold": _same, "advance": plant.advance,
     }
 
 
 def loop_state(plant: Plant, ctrl: Controller | None, ff: Feedforward | None, *,
-               quantization: float, record_states: bool) -> LoopState:
+               quantization: float, record_states: bool, delayed: bool = False
+               ) -> LoopState:
     """The :class:`LoopState` of a run (floats for one channel, arrays otherwise)."""
     m, p = int(plant.n_inputs), int(plant.n_outputs)
     lo = np.asarray(plant.input_limits[0], dtype=float).reshape(m)
@@ -220,7 +242,7 @@ def loop_state(plant: Plant, ctrl: Controller | None, ff: Feedforward | None, *,
     else:
         parts = _array_parts(plant, ctrl, ff, quantization, lo, hi)
     state_fn = getattr(plant, "state", None) if record_states else None
-    return LoopState(plant=plant, closed=ctrl is not None,
+    return LoopState(plant=plant, closed=ctrl is not None, delayed=delayed,
                      state=state_fn if callable(state_fn) else None, **parts)
 
 
@@ -235,18 +257,26 @@ def run_loop(s: LoopState, ref: list[Any], t: list[float], rpm_t: list[float],
     const_rpm, rpm_c = bool(prof.constant), rpm_t[0]
     control, closed, feed = s.control, s.closed, s.feedforward
     sense, quantize, saturate, hold = s.sense, s.quantize, s.saturate, s.hold
-    advance, state = s.plant.advance, s.state
+    advance, state = s.advance, s.state
     phases, meas, cmds, raws, ffs = s.phase, s.measured, s.command, s.raw, s.ff
     ev_true, ev_meas = s.event_phase, s.event_measured
     last = n - 1
+    delayed = s.delayed
+    y_prev = y_held                     # next-tick timing: the reading one tick ago
+    y_now = sense()                     # the true phase at the tick
+    y = y_now
     for k in range(n):
         tk = t[k]
-        phases[k] = sense()
-        meas[k] = y_held
+        phases[k] = y_now
+        if delayed:
+            y_use, y_prev = y_prev, y_held
+        else:
+            y_use = y_held
+        meas[k] = y_use
         if state is not None:
             s.states.append(np.array(state(), dtype=float).ravel())
         rk = ref[k]
-        u = control(rk - y_held) if closed else control(rk)
+        u = control(rk - y_use) if closed else control(rk)
         if feed is not None:
             uff = feed(tk, rk, rpm_t[k])
             ffs[k] = uff
@@ -271,4 +301,7 @@ def run_loop(s: LoopState, ref: list[Any], t: list[float], rpm_t: list[float],
             i_ev += 1
         if t_next > ta:
             advance(ua, ta, t_next, rpm_c if const_rpm else float(prof(0.5 * (ta + t_next))))
+            y_now = sense()
+        else:                           # the tick ended on an event: its sample is the phase
+            y_now = y
     return i_ev

@@ -6,7 +6,7 @@ import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from numbers import Real
-from typing import Any, TypeAlias
+from typing import Any, Literal, TypeAlias, get_args
 
 import control
 import numpy as np
@@ -33,6 +33,9 @@ ControllerLike: TypeAlias = (Controller | control.StateSpace | control.TransferF
                              | float | ArrayLike | None)
 ReferenceLike: TypeAlias = ArrayLike | float | str | Callable[[Any], ArrayLike]
 SpeedLike: TypeAlias = float | ArrayLike | Callable[[Any], ArrayLike]
+#: When the controller uses a cam sample: at the tick that first sees it, or one tick later.
+Timing: TypeAlias = Literal["same-tick", "next-tick"]
+_TIMINGS: tuple[str, ...] = get_args(Timing)
 #: Largest run simulate accepts: ticks (and crank events), 2.8 h at 5 ms.
 MAX_TICKS = 2_000_000
 #: Fastest engine speed simulate accepts, rpm.
@@ -55,8 +58,9 @@ class SimulationResult:
     command : ndarray, shape (N,) or (N, m)
         Command applied over ``[t_k, t_k + dt)`` after saturation (V, rpm...).
     measured : ndarray, shape (N,) or (N, p)
-        Cam phase the controller saw at each tick: the latest crank-event
-        sample at or before the tick, quantized and held, °CA.
+        Cam phase the controller used at each tick: the latest crank-event
+        sample at or before the tick (``timing="next-tick"``: before the
+        previous tick), quantized and held, °CA.
     phase : ndarray, shape (N,) or (N, p)
         True cam phase at the ticks (before the control update), °CA.
     rpm : ndarray, shape (N,)
@@ -68,8 +72,9 @@ class SimulationResult:
     event_phase : ndarray, shape (K,) or (K, p)
         True phase at the events, °CA.
     event_tick : ndarray of int, shape (K,)
-        Index of the tick at which the controller first sees each event
-        (``ceil(t_event / dt)``).
+        Index of the tick at which the controller first uses each event
+        (``ceil(t_event / dt)``; one more with ``timing="next-tick"``, which
+        is ``N`` for events in the last tick).
     controller_output : ndarray, shape (N,) or (N, m)
         Controller plus feedforward output before saturation.
     feedforward : ndarray or None
@@ -166,15 +171,6 @@ class SimulationResult:
         meta.setdefault("events_per_cycle", str(self.events_per_cycle))
         meta.setdefault("quantization_degCA", repr(self.quantization))
         return Record(dt=self.dt, fast=fast, events=events, units=units, metadata=meta)
-
-
-def _positive(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, Real):
-        raise TypeError(f"simulate: {name} must be a number, got {type(value).__name__}")
-    v = float(value)
-    if not (np.isfinite(v) and v > 0):
-        raise ValueError(f"simulate: {name} must be a finite number > 0, got {value!r}")
-    return v
 
 
 def _signal_on_grid(sig: ReferenceLike, t: _F, width: int, name: str) -> _F:
@@ -372,7 +368,8 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
              quantization: float | None = None, event_offset: float | None = None,
              feedforward: Feedforward | None = None, rng: int | np.random.Generator = 0,
              initial_phase: ArrayLike | None = None, record_states: bool = False,
-             bias: ArrayLike | None = None, seed: int | None = None) -> SimulationResult:
+             bias: ArrayLike | None = None, seed: int | None = None,
+             timing: Timing = "same-tick") -> SimulationResult:
     """Simulate a multi-rate VVT control loop (or an open-loop run).
 
     Parameters
@@ -433,6 +430,15 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         null-duty bias"); it is part of ``feedforward`` in the result.
     seed : int, optional
         Deprecated alias of ``rng`` (an int seed); warns.
+    timing : {"same-tick", "next-tick"}
+        When the controller uses a cam sample.  ``"same-tick"`` (default): at
+        the first tick at or after the event, ``e_k = r_k - y_held(t_k)``.
+        ``"next-tick"``: one tick later, ``e_k = r_k - y_held(t_(k-1))`` (the
+        reading at ``t = 0`` at ``k = 0``) — a unit delay between the sampled
+        measurement and the controller, as in a Simulink model whose sensor
+        block feeds the controller through a ``1/z`` at the tick.  Equal to the
+        same-tick run of a plant with an extra unit delay on its measurement.
+        ``measured`` and ``event_tick`` say what the controller used, and when.
 
     Returns
     -------
@@ -450,7 +456,8 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
     Notes
     -----
     Each tick ``t_k = k dt``: record the true phase, form
-    ``e_k = r_k - y_held``, ``u_k = sat(K(e_k) + u_ff,k)`` with the plant's
+    ``e_k = r_k - y_held`` (``timing="next-tick"``: the reading held at
+    ``t_(k-1)``), ``u_k = sat(K(e_k) + u_ff,k)`` with the plant's
     ``input_limits``; hold ``u_k`` over ``[t_k, t_k+1)``, advancing the
     plant to each crank event in ``(t_k, t_k+1]`` and sampling (and
     quantizing) the phase there.  An event that falls between two ticks is
@@ -474,8 +481,11 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
     ...          rng=3).quantization
     0.0
     """
-    dt = _positive(dt, "dt")
-    duration = _positive(duration, "duration")
+    if timing not in _TIMINGS:
+        raise ValueError(f"simulate: timing must be one of {', '.join(map(repr, _TIMINGS))}, "
+                         f"got {timing!r}")
+    dt = check_number(dt, "simulate: dt", lo=0.0, lo_open=True)
+    duration = check_number(duration, "simulate: duration", lo=0.0, lo_open=True)
     sens = _sensor_of(sensor, events_per_cycle, quantization, event_offset)
     gen, rng_text = _generator(rng, seed)
     check_samples(duration / dt, "simulate", f"duration {duration:g} s at dt {dt:g} s",
@@ -506,8 +516,9 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
     if ff is not None:
         ff.reset()
 
+    delayed = timing == "next-tick"
     s = loop_state(the_plant, ctrl, ff, quantization=sens.quantization,
-                   record_states=record_states)
+                   record_states=record_states, delayed=delayed)
     s.allocate(n, ev_t.size)
     evl = ev_t.tolist()
     y0 = s.sense()
@@ -522,7 +533,9 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
     meta = {"plant": type(the_plant).__name__, "controller": how, "seed": rng_text,
             "dt": repr(dt), "events_per_cycle": str(sens.events_per_cycle),
             "quantization_degCA": repr(sens.quantization),
-            "command_unit": command_unit(the_plant)}
+            "command_unit": command_unit(the_plant), "timing": timing}
+    if delayed:
+        ev_tick = ev_tick + 1
     if prof.constant:
         meta["rpm"] = repr(float(rpm_t[0]))
     return SimulationResult(
