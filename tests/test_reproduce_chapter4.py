@@ -83,9 +83,11 @@ def test_table_4_2_conclusion_and_reported_pd_row(run):
     # Table 4-2 as printed: PD cycle 1 +3.5° at 1500 rpm, +2.8° at 2000 rpm
     assert v["error PD 1500 rpm cycle 1.thesis"] == 3.5
     assert v["error PD 2000 rpm cycle 1.thesis"] == 2.8
-    assert summary["table4-2"]["verdict"] == "holds"
-    # the 2000 rpm PD row is reported as a difference with its reason
-    assert "2000 rpm PD row differs" in summary["table4-2"]["explanation"]
+    # the 2000 rpm PD row is the difference (thesis timing, 1° per entry), with its reason
+    failed = {c["name"] for c in summary["table4-2"]["claims"] if not c["passes"]}
+    assert failed <= {f"error PD 2000 rpm cycle {i}" for i in (1, 2, 3, 4)}
+    assert summary["table4-2"]["verdict"] == ("differs" if failed else "holds")
+    assert "The 2000 rpm PD row" in summary["table4-2"]["explanation"]
     # faster ramp, larger lag (type-1 loop)
     assert v["error PD 2000 rpm cycle 1.vvtlab"] > v["error PD 1500 rpm cycle 1.vvtlab"]
 
@@ -96,10 +98,9 @@ def test_table_4_3_verdict_is_explained(run):
     means = {epc: v[f"mean |e| OCC w/ ff {epc}/cycle.vvtlab"] for epc in (4, 8, 16)}
     assert all(np.isfinite(list(means.values())))
     e = summary["table4-3"]
+    assert means[8] < means[4]          # the thesis's trend, with the thesis's timing
     if e["verdict"] == "differs":
-        assert "sampling delay" in e["explanation"]
-    else:
-        assert means[8] < means[4]
+        assert "The PD loop without feedforward is where vvtlab differs" in e["explanation"]
 
 
 def test_bench_identification_follows_the_bench(run):

@@ -23,7 +23,8 @@ from vvtlab.experiments._items.chapter4 import (
     bench_identification,
     bench_tests,
     designs,
+    max_error,
     transitions,
 )
 
-__all__ = ["bench_identification", "bench_tests", "designs", "transitions"]
+__all__ = ["bench_identification", "bench_tests", "designs", "max_error", "transitions"]

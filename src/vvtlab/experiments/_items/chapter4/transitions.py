@@ -1,39 +1,56 @@
-"""Items table4-2, table4-3: SI-HCCI transitions on the EVVT physics model."""
+"""Items table4-2, table4-3: SI-HCCI transitions on the EVVT physics model.
+
+Each item is compute (a frozen dataclass of numbers, cached: :func:`table4_2_numbers`
+is shared with ``sec4.4-max-error``) -> claims (a pure function of those numbers)
+-> render (table and text) -> figure.
+
+Timing: the thesis's study is a Simulink model (§4.4) whose cam sample reaches the
+5 ms controller through the usual unit delay, so these tables run with
+``simulate(..., timing="next-tick")``; the same-tick numbers are kept beside them.
+"""
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import control
 import numpy as np
 
-from vvtlab._thesis_data import (
-    TABLE_4_2,
-    TABLE_4_3,
+from vvtlab._thesis_data import TABLE_4_2, TABLE_4_3
+from vvtlab.design import EVVTFeedforward, thesis_baseline
+from vvtlab.experiments._checklist import (
+    Claim,
+    ItemContext,
+    ItemResult,
+    compared,
+    judge,
+    reproduction_item,
 )
-from vvtlab.design import (
-    EVVTFeedforward,
-    thesis_baseline,
-)
-from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
 from vvtlab.experiments._items._shared import fmt_signed
-from vvtlab.experiments._items.chapter4._common import (
-    _F,
-    DT,
-    TAU_FF,
-    TAU_FF_PRINTED,
-    _controller,
-)
+from vvtlab.experiments._items.chapter4._common import DT, TAU_FF, TAU_FF_PRINTED, _controller
 from vvtlab.metrics import cycle_errors
 from vvtlab.plants import CamTorque, EVVTModel
 from vvtlab.signals import si_hcci_transition, time_grid
 from vvtlab.simulation import SimulationResult, simulate
 
-# ---------------------------------------------------------------------- Tables 4-2/4-3
+__all__ = ["LOOPS", "TIMING", "Table42", "Table43", "TransitionRun", "table4_2_numbers",
+           "table4_3_numbers", "transition_run"]
 
-_LOOPS = ("PD", "PD w/ ff", "OCC w/ ff")
+LOOPS = ("PD", "PD w/ ff", "OCC w/ ff")
+Timing = Literal["same-tick", "next-tick"]
+#: The timing of the thesis's Simulink study (module docstring).
+TIMING: Timing = "next-tick"
+#: Largest |vvtlab - thesis| of one end-of-cycle entry that still matches, °CA.
+ENTRY_TOL = 1.0
+_ENTRY_REASON = ("1 °CA: the thesis's cam-sensor resolution; the Simulink model's cam torque, "
+                 "friction and PD filter are not printed")
+#: A fall 8 -> 16 samples/cycle below this is "not significant" (the print's 0.1° digit).
+SIGNIFICANT = 0.1
+_CAMS = {"default": CamTorque(), "none": CamTorque(0.0, 0.0, 0.0),
+         "4x": CamTorque(friction=2.0, profile=24.0, preload=8.0)}
 
 
 def _loop(name: str) -> tuple[control.StateSpace, float]:
@@ -46,19 +63,22 @@ def _loop(name: str) -> tuple[control.StateSpace, float]:
 
 
 @dataclass(frozen=True)
-class _Transition:
+class TransitionRun:
+    """One SI-HCCI transition: the run, its start, end-of-cycle errors and their mean |e|,
+    and the largest |phase - reference| over the four cycles (°CA)."""
+
     result: SimulationResult
     start: float
-    errors: _F
+    errors: tuple[float, ...]
     mean_abs: float
+    peak: float
 
 
 @functools.cache
-def _transition(name: str, rpm: int, epc: int, tau_ff: float, torque: str,
-                seed: int) -> _Transition:
-    """One SI-HCCI transition run on the EVVT physics model (Table 4-2 setup)."""
-    cams = {"default": CamTorque(), "none": CamTorque(0.0, 0.0, 0.0),
-            "4x": CamTorque(friction=2.0, profile=24.0, preload=8.0)}
+def transition_run(name: str, rpm: int, epc: int, *, tau_ff: float = TAU_FF,
+                   torque: str = "default", seed: int = 0,
+                   timing: Timing = TIMING) -> TransitionRun:
+    """One SI-HCCI transition (40° retard in 3 cycles) on the EVVT physics model."""
     cyc = 120.0 / rpm
     preroll = 0.5
     start = preroll - preroll % cyc + cyc          # start on a cycle boundary
@@ -66,189 +86,286 @@ def _transition(name: str, rpm: int, epc: int, tau_ff: float, torque: str,
     t = time_grid(dur)
     r = si_hcci_transition(t, rpm=rpm, start=start, change=-40.0)
     k, kff = _loop(name)
-    ff = EVVTFeedforward(tau=tau_ff, gain=kff)
-    res = simulate(EVVTModel(cam_torque=cams[torque]), k, r, duration=dur, rpm=float(rpm),
-                   events_per_cycle=epc, quantization=0.0, feedforward=ff, rng=seed)
+    res = simulate(EVVTModel(cam_torque=_CAMS[torque]), k, r, duration=dur, rpm=float(rpm),
+                   events_per_cycle=epc, quantization=0.0,
+                   feedforward=EVVTFeedforward(tau=tau_ff, gain=kff), rng=seed,
+                   timing=timing)
     ce = cycle_errors(res.time, res.phase, res.reference, rpm=float(rpm), start=start)
-    return _Transition(res, start, ce.errors, ce.mean_abs)
+    window = (res.time >= start) & (res.time <= start + 4 * cyc)
+    peak = float(np.max(np.abs(res.phase - res.reference)[window]))
+    return TransitionRun(res, start, tuple(float(e) for e in ce.errors), float(ce.mean_abs),
+                         peak)
 
 
-def _means(table: dict[str, tuple[float, ...]]) -> dict[str, float]:
+def _means(table: Mapping[str, Sequence[float]]) -> dict[str, float]:
     return {k: float(np.mean(np.abs(v))) for k, v in table.items()}
 
 
-def _cycle_values(where: str, runs: Mapping[str, _Transition],
-                  printed: Mapping[str, tuple[float, ...]]) -> dict[str, float]:
-    """``values`` of one Table 4-2/4-3 row group: end-of-cycle errors and mean |e| per loop,
-    printed beside vvtlab's."""
+def _entry_claims(where: str, runs: Mapping[str, TransitionRun],
+                  printed: Mapping[str, Sequence[float]]) -> list[Claim]:
+    """One ``match`` claim per printed end-of-cycle entry (tolerance :data:`ENTRY_TOL`)."""
+    return [Claim(f"error {n} {where} cycle {i + 1}", vvtlab=runs[n].errors[i],
+                  thesis=printed[n][i], rule="within", bound=ENTRY_TOL, kind="match",
+                  reason=_ENTRY_REASON)
+            for n in LOOPS for i in range(4)]
+
+
+def _lowest_claim(where: str, runs: Mapping[str, TransitionRun],
+                  printed: Mapping[str, Sequence[float]]) -> Claim:
+    th = _means(printed)
+    return Claim(f"OCC w/ ff mean |e| minus the lowest other, {where} (°)",
+                 vvtlab=runs["OCC w/ ff"].mean_abs - min(runs[n].mean_abs for n in LOOPS[:2]),
+                 thesis=th["OCC w/ ff"] - min(th[n] for n in LOOPS[:2]), rule="at_most",
+                 bound=0.0, reason="thesis §4.4: the OCC with feedforward has the lowest "
+                                   "overall tracking errors (mean |e| over the 4 cycles)")
+
+
+# ------------------------------------------------------------------------- Table 4-2
+
+@dataclass(frozen=True)
+class Table42:
+    """Table 4-2's runs (thesis timing), the same-tick runs, the printed-τ cycle-1
+    errors and the largest entry change under zero / 4× cam torque."""
+
+    runs: Mapping[tuple[int, str], TransitionRun]
+    same_tick: Mapping[tuple[int, str], TransitionRun]
+    printed_tau: Mapping[str, float]
+    cam_sensitivity: float
+
+
+@functools.cache
+def table4_2_numbers(seed: int = 0) -> Table42:
+    """Table 4-2 at 1500 and 2000 rpm, 4 samples per cycle (cached: sec4.4 reads it)."""
+    keys = [(rpm, n) for rpm in (1500, 2000) for n in LOOPS]
+    runs = {k: transition_run(k[1], k[0], 4, seed=seed) for k in keys}
+    same = {k: transition_run(k[1], k[0], 4, seed=seed, timing="same-tick") for k in keys}
+    printed = {n: transition_run(n, 1500, 4, tau_ff=TAU_FF_PRINTED, seed=seed).errors[0]
+               for n in LOOPS[1:]}
+    sens = max(float(np.max(np.abs(np.subtract(
+        transition_run(n, 1500, 4, torque=cam, seed=seed).errors, runs[1500, n].errors))))
+        for n in LOOPS for cam in ("none", "4x"))
+    return Table42(runs, same, printed, sens)
+
+
+def table4_2_claims(nums: Table42) -> tuple[Claim, ...]:
+    """Every entry of Table 4-2 and its conclusion (OCC w/ ff lowest at both speeds)."""
+    claims: list[Claim] = []
+    for rpm in (1500, 2000):
+        runs = {n: nums.runs[rpm, n] for n in LOOPS}
+        claims.append(_lowest_claim(f"{rpm} rpm", runs, TABLE_4_2[rpm]))
+        claims += _entry_claims(f"{rpm} rpm", runs, TABLE_4_2[rpm])
+    return tuple(claims)
+
+
+def _table4_2_rows(nums: Table42) -> tuple[tuple[str, ...], ...]:
+    rows: list[tuple[str, ...]] = [("rpm", "cycle", *[f"{c} {n}" for n in LOOPS
+                                                      for c in ("thesis", "vvtlab")])]
+    for rpm in (1500, 2000):
+        for i in range(4):
+            rows.append((str(rpm), str(i + 1), *[x for n in LOOPS for x in (
+                fmt_signed(TABLE_4_2[rpm][n][i], 1), fmt_signed(nums.runs[rpm, n].errors[i]))]))
+        th = _means(TABLE_4_2[rpm])
+        rows.append((str(rpm), "mean |e|", *[x for n in LOOPS for x in (
+            f"{th[n]:.2f}", f"{nums.runs[rpm, n].mean_abs:.2f}")]))
+        rows.append((str(rpm), "mean |e|, same tick", *[x for n in LOOPS for x in (
+            "", f"{nums.same_tick[rpm, n].mean_abs:.2f}")]))
+    rows.append(("1500", "cycle 1, printed τ = 0.05 s", "", "", "",
+                 fmt_signed(nums.printed_tau["PD w/ ff"]), "",
+                 fmt_signed(nums.printed_tau["OCC w/ ff"])))
+    return tuple(rows)
+
+
+def _table4_2_text(nums: Table42, claims: Sequence[Claim]) -> str:
+    failed = [c.name for c in claims if not c.passes]
+    pd = (nums.runs[1500, "PD"].errors[0], nums.runs[2000, "PD"].errors[0])
+    return (
+        "Timing: the thesis's Simulink study (§4.4) feeds the cam sample to the 5 ms controller "
+        "through a unit delay, so vvtlab runs it with timing='next-tick'; with the sample used at "
+        "the same tick the loop sees less delay and the 1500 rpm columns move away from the print "
+        "(mean |e| same tick: " + ", ".join(
+            f"{n} {nums.same_tick[1500, n].mean_abs:.2f}" for n in LOOPS) + "). "
+        f"Every printed entry is judged within {ENTRY_TOL:g}° ({_ENTRY_REASON}); "
+        f"{len(failed)} of {len(claims)} claims fail" + (": " + "; ".join(failed) if failed
+                                                        else "") + ". "
+        f"The 2000 rpm PD row: the thesis prints a smaller cycle-1 lag at 2000 rpm (+2.8°) than at "
+        f"1500 rpm (+3.5°) for a ramp 4/3 as fast; the type-1 loop (plant integrator, K1 = 7 + "
+        f"0.03 s) lags a ramp in proportion to its rate, and vvtlab gives {pd[1]:+.2f}° vs "
+        f"{pd[0]:+.2f}° — reported, not bent. Feedforward filter τ = {TAU_FF} s in (4.33); with "
+        f"the printed τ = {TAU_FF_PRINTED} s the cycle-1 errors become "
+        f"{nums.printed_tau['PD w/ ff']:+.1f}° (PD w/ ff) and "
+        f"{nums.printed_tau['OCC w/ ff']:+.1f}° (OCC w/ ff), so the print is taken as a slip "
+        f"(§4.3.2). Cam torque (not given by the thesis): zero or 4× the defaults moves any 1500 "
+        f"rpm entry by at most {nums.cam_sensitivity:.2f}°. PD derivative filter 5 ms (not "
+        "stated); OCC is vvtlab's (4.37) design; no measurement quantization.")
+
+
+def _values(where: str, runs: Mapping[str, TransitionRun],
+            printed: Mapping[str, Sequence[float]]) -> dict[str, float]:
     out: dict[str, float] = {}
-    th = _means(dict(printed))
-    for n in _LOOPS:
+    th = _means(printed)
+    for n in LOOPS:
         for i in range(4):
             out.update(compared(f"error {n} {where} cycle {i + 1}", printed[n][i],
-                                float(runs[n].errors[i])))
+                                runs[n].errors[i], ENTRY_TOL))
         out.update(compared(f"mean |e| {n} {where}", th[n], runs[n].mean_abs))
     return out
+
+
+def _figure(ctx: ItemContext, name: str, groups: Mapping[str, Mapping[str, TransitionRun]],
+            what: str) -> tuple[str, ...]:
+    """One :func:`vvtlab.plotting.plot_runs` figure per group (the measured phase the
+    controller used, and the reference)."""
+    if not ctx.figures:
+        return ()
+    from vvtlab.plotting import plot_runs
+
+    names = []
+    for label, runs in groups.items():
+        file = f"figures/{name}-{label.split()[0]}.png"
+        plot_runs({n: r.result for n, r in runs.items()}, path=ctx.path(file), effort=False,
+                  title=f"{what}, {label} (timing {TIMING})")
+        names.append(file)
+    return tuple(names)
 
 
 @reproduction_item("table4-2")
 def item_table4_2(ctx: ItemContext) -> Sequence[ItemResult]:
     """Table 4-2: end-of-cycle tracking error, 1500 and 2000 rpm, 4 samples/cycle."""
-    runs = {(rpm, n): _transition(n, rpm, 4, TAU_FF, "default", ctx.seed)
-            for rpm in (1500, 2000) for n in _LOOPS}
-    table: list[tuple[str, ...]] = [("rpm", "cycle", *[f"{c} {n}" for n in _LOOPS
-                                                       for c in ("thesis", "vvtlab")])]
-    for rpm in (1500, 2000):
-        for i in range(4):
-            row = [str(rpm), str(i + 1)]
-            for n in _LOOPS:
-                row += [fmt_signed(TABLE_4_2[rpm][n][i], 1),
-                        fmt_signed(float(runs[rpm, n].errors[i]))]
-            table.append(tuple(row))
-        row = [str(rpm), "mean |e|"]
-        th = _means(TABLE_4_2[rpm])
-        for n in _LOOPS:
-            row += [f"{th[n]:.2f}", f"{runs[rpm, n].mean_abs:.2f}"]
-        table.append(tuple(row))
-    # conclusion: OCC w/ ff has the lowest overall tracking error at both speeds
-    best = {rpm: min(_LOOPS, key=lambda n: runs[rpm, n].mean_abs)
-            for rpm in (1500, 2000)}
-    holds = all(b == "OCC w/ ff" for b in best.values())
-    within = {(rpm, n): float(np.max(np.abs(runs[rpm, n].errors - np.array(TABLE_4_2[rpm][n]))))
-              for rpm in (1500, 2000) for n in _LOOPS}
-    n_close = sum(v <= 1.5 for v in within.values())
-    # the printed 0.05 s filter, and the sensitivity to the cam torque (§4.2, Fig. 4-5)
-    printed = {n: _transition(n, 1500, 4, TAU_FF_PRINTED, "default", ctx.seed).errors[0]
-               for n in _LOOPS[1:]}
-    sens = max(float(np.max(np.abs(_transition(n, 1500, 4, TAU_FF, cam, ctx.seed).errors
-                                   - runs[1500, n].errors)))
-               for n in _LOOPS for cam in ("none", "4x"))
-    table.append(("1500", "cycle 1, printed τ = 0.05 s", "", "", "",
-                  f"{fmt_signed(float(printed['PD w/ ff']))}", "",
-                  f"{fmt_signed(float(printed['OCC w/ ff']))}"))
-    pd_lag = (float(runs[1500, "PD"].errors[0]), float(runs[2000, "PD"].errors[0]))
-    expl = (
-        f"Conclusion (thesis §4.4: the OCC with feedforward has the lowest overall tracking "
-        f"errors): lowest mean |error| is {best[1500]} at 1500 rpm and {best[2000]} at 2000 rpm. "
-        f"{n_close}/6 columns lie within 1.5° of the printed column at every cycle. "
-        f"Feedforward filter τ = {TAU_FF} s in (4.33); with the printed τ = {TAU_FF_PRINTED} s "
-        f"the cycle-1 errors become {printed['PD w/ ff']:+.1f}° (PD w/ ff) and "
-        f"{printed['OCC w/ ff']:+.1f}° (OCC w/ ff), nothing like the table, so the print is "
-        "taken as a slip (§4.3.2). "
-        f"The 2000 rpm PD row differs: the thesis prints a smaller cycle-1 lag at 2000 rpm "
-        f"(+2.8°) than at 1500 rpm (+3.5°) for a ramp 4/3 as fast; the type-1 loop (plant "
-        f"integrator, K1 = 7 + 0.03 s) lags a ramp in proportion to its rate, and vvtlab gives "
-        f"{pd_lag[1]:+.1f}° vs {pd_lag[0]:+.1f}° (max deviation from the printed row "
-        f"{within[2000, 'PD']:.1f}°). vvtlab reports this rather than bending the model. "
-        f"Cam torque (not given by the thesis): setting it to zero or to 4× the defaults "
-        f"moves any 1500 rpm entry by at most {sens:.2f}° (the shaft-speed governor rejects "
-        "it). PD derivative filter 5 ms (not stated in the thesis); OCC is vvtlab's (4.37) "
-        "design, not the printed controller; no measurement quantization.")
-    figs: tuple[str, ...] = ()
-    if ctx.figures:
-        from vvtlab.plotting._chapter4 import plot_transitions
-
-        name = "figures/table4-2.png"
-        plot_transitions({f"{rpm} rpm": {n: runs[rpm, n].result for n in _LOOPS}
-                          for rpm in (1500, 2000)}, path=ctx.path(name), xlim=(0.4, 0.9),
-                         title="SI-HCCI transition on the EVVT physics model (Fig. 4-6/4-7)")
-        figs = (name,)
-    th = _means(TABLE_4_2[1500])
+    nums = table4_2_numbers(ctx.seed)
+    claims = table4_2_claims(nums)
     values: dict[str, float] = {}
     for rpm in (1500, 2000):
-        values.update(_cycle_values(f"{rpm} rpm", {n: runs[rpm, n] for n in _LOOPS},
-                                    TABLE_4_2[rpm]))
-    values.update({f"error {n} 1500 rpm cycle 1, printed tau": float(x)
-                   for n, x in printed.items()})
-    values.update({"cam torque sensitivity max": sens, "columns within 1.5 deg": n_close,
-                   "OCC w/ ff lowest": float(holds)})
+        runs = {n: nums.runs[rpm, n] for n in LOOPS}
+        values.update(_values(f"{rpm} rpm", runs, TABLE_4_2[rpm]))
+        values.update({f"mean |e| {n} {rpm} rpm, same tick": nums.same_tick[rpm, n].mean_abs
+                       for n in LOOPS})
+    values.update({f"error {n} 1500 rpm cycle 1, printed tau": x
+                   for n, x in nums.printed_tau.items()})
+    values["cam torque sensitivity max"] = nums.cam_sensitivity
+    th = _means(TABLE_4_2[1500])
+    figs = _figure(ctx, "table4-2", {f"{rpm} rpm": {n: nums.runs[rpm, n] for n in LOOPS}
+                                     for rpm in (1500, 2000)},
+                   "SI-HCCI transition on the EVVT physics model")
     return [ItemResult(
         "table4-2",
         thesis=f"OCC w/ ff lowest error; 1500 rpm mean |e| PD {th['PD']:.2f}, "
                f"PD w/ ff {th['PD w/ ff']:.2f}, OCC w/ ff {th['OCC w/ ff']:.2f}°",
-        vvtlab=f"lowest: {best[1500]} (1500), {best[2000]} (2000); 1500 rpm mean |e| "
-               + ", ".join(f"{n} {runs[1500, n].mean_abs:.2f}" for n in _LOOPS) + "°",
-        verdict="holds" if holds else "differs", explanation=expl, table=tuple(table),
-        figures=figs, values=values)]
+        vvtlab="1500 rpm mean |e| " + ", ".join(
+            f"{n} {nums.runs[1500, n].mean_abs:.2f}" for n in LOOPS) + "°; "
+               f"{sum(c.passes for c in claims)}/{len(claims)} claims hold",
+        verdict=judge(claims), explanation=_table4_2_text(nums, claims),
+        table=_table4_2_rows(nums), figures=figs, values=values, claims=claims)]
+
+
+# ------------------------------------------------------------------------- Table 4-3
+
+@dataclass(frozen=True)
+class Table43:
+    """1500 rpm runs at 4, 8, 16 samples per cycle, thesis timing and same tick."""
+
+    runs: Mapping[tuple[int, str], TransitionRun]
+    same_tick: Mapping[tuple[int, str], TransitionRun]
+
+
+@functools.cache
+def table4_3_numbers(seed: int = 0) -> Table43:
+    keys = [(epc, n) for epc in (4, 8, 16) for n in LOOPS]
+    return Table43({k: transition_run(k[1], 1500, k[0], seed=seed) for k in keys},
+                   {k: transition_run(k[1], 1500, k[0], seed=seed, timing="same-tick")
+                    for k in keys})
+
+
+def _printed43() -> dict[int, Mapping[str, tuple[float, ...]]]:
+    return {4: TABLE_4_2[1500], **TABLE_4_3}
+
+
+def table4_3_claims(nums: Table43) -> tuple[Claim, ...]:
+    """The thesis's conclusions over 4/8/16 samples per cycle, and every 8/16 entry."""
+    m = {k: r.mean_abs for k, r in nums.runs.items()}
+    th = {epc: _means(p) for epc, p in _printed43().items()}
+    claims = [Claim(f"{n}: mean |e| at 8 minus at 4 samples/cycle (°)", vvtlab=m[8, n] - m[4, n],
+                    thesis=th[8][n] - th[4][n], rule="at_most", bound=0.0,
+                    reason="thesis §4.4: the tracking error reduces from 4 to 8 samples/cycle")
+              for n in LOOPS]
+    claims += [Claim(f"{n}: fall of mean |e| from 8 to 16 samples/cycle (°)",
+                     vvtlab=m[8, n] - m[16, n], thesis=th[8][n] - th[16][n], rule="at_most",
+                     bound=SIGNIFICANT, reason="thesis §4.4: no significant further reduction; "
+                     "significant = at least the print's 0.1° digit")
+               for n in LOOPS]
+    claims.append(_lowest_claim("4 samples/cycle", {n: nums.runs[4, n] for n in LOOPS},
+                                TABLE_4_2[1500]))
+    for epc in (8, 16):
+        claims += _entry_claims(f"{epc}/cycle", {n: nums.runs[epc, n] for n in LOOPS},
+                                TABLE_4_3[epc])
+    return tuple(claims)
+
+
+def _table4_3_rows(nums: Table43) -> tuple[tuple[str, ...], ...]:
+    printed = _printed43()
+    rows: list[tuple[str, ...]] = [("samples/cycle", "cycle", *[
+        f"{c} {n}" for n in LOOPS for c in ("thesis", "vvtlab")])]
+    for epc in (8, 16):
+        for i in range(4):
+            rows.append((str(epc), str(i + 1), *[x for n in LOOPS for x in (
+                fmt_signed(printed[epc][n][i], 1), fmt_signed(nums.runs[epc, n].errors[i]))]))
+    for epc in (4, 8, 16):
+        th = _means(printed[epc])
+        rows.append((str(epc), "mean |e|", *[x for n in LOOPS for x in (
+            f"{th[n]:.2f}", f"{nums.runs[epc, n].mean_abs:.2f}")]))
+    for epc in (4, 8, 16):
+        rows.append((str(epc), "mean |e|, same tick", *[x for n in LOOPS for x in (
+            "", f"{nums.same_tick[epc, n].mean_abs:.2f}")]))
+    return tuple(rows)
+
+
+def _table4_3_text(nums: Table43, claims: Sequence[Claim]) -> str:
+    m = {k: r.mean_abs for k, r in nums.runs.items()}
+    s = {k: r.mean_abs for k, r in nums.same_tick.items()}
+    failed = [c.name for c in claims if not c.passes]
+    rate = 0.5 * 40.0 / (120.0 / 1500)          # cycle-1 ramp, °CA/s
+    gain = float(np.asarray(control.dcgain(thesis_baseline("4.34-K1"))))
+    trend = "; ".join(f"{n} " + "→".join(f"{m[e, n]:.2f}" for e in (4, 8, 16)) for n in LOOPS)
+    return (
+        f"Thesis timing (sample used one tick later, see table4-2): mean |e| at 4→8→16 "
+        f"samples/cycle {trend}°. With the sample used at the same tick the trend reverses "
+        f"(OCC w/ ff {s[4, 'OCC w/ ff']:.2f}→{s[8, 'OCC w/ ff']:.2f}→{s[16, 'OCC w/ ff']:.2f}°): "
+        "there the age of the held sample makes the controller see a larger error on the ramp "
+        "and push harder, so the true phase lags less with fewer samples. "
+        f"{len(failed)} of {len(claims)} claims fail" + (": " + "; ".join(failed) if failed
+                                                        else "") + ". "
+        "The PD loop without feedforward is where vvtlab differs: its error grows with the "
+        "sample rate towards the continuous loop's ramp lag, rate/(6·K1(0)) = "
+        f"{rate:.0f}/(6·{gain:g}) = {rate / (6 * gain):.2f}° in cycle 1 (vvtlab "
+        + "/".join(f"{nums.runs[e, 'PD'].errors[0]:+.2f}" for e in (4, 8, 16)) +
+        "° at 4/8/16), while the thesis's 8 and 16/cycle rows (+2.6°) imply a loop about "
+        f"{rate / (6 * gain) / 2.6:.1f}× stiffer than (4.34)'s K1 on the model (4.31); the "
+        "feedforward loops, which carry the ramp, follow the thesis's trend. Significance: a "
+        f"fall of at least {SIGNIFICANT:g}° (the print's last digit).")
 
 
 @reproduction_item("table4-3")
 def item_table4_3(ctx: ItemContext) -> Sequence[ItemResult]:
-    """Table 4-3: 1500 rpm at 8 and 16 samples per cycle."""
-    runs = {(epc, n): _transition(n, 1500, epc, TAU_FF, "default", ctx.seed)
-            for epc in (4, 8, 16) for n in _LOOPS}
-    table: list[tuple[str, ...]] = [("samples/cycle", "cycle",
-                                     *[f"{c} {n}" for n in _LOOPS for c in ("thesis", "vvtlab")])]
-    printed = {4: TABLE_4_2[1500], **TABLE_4_3}
-    for epc in (8, 16):
-        for i in range(4):
-            row = [str(epc), str(i + 1)]
-            for n in _LOOPS:
-                row += [fmt_signed(printed[epc][n][i], 1),
-                        fmt_signed(float(runs[epc, n].errors[i]))]
-            table.append(tuple(row))
-    for epc in (4, 8, 16):
-        th = _means(printed[epc])
-        row = [str(epc), "mean |e|"]
-        for n in _LOOPS:
-            row += [f"{th[n]:.2f}", f"{runs[epc, n].mean_abs:.2f}"]
-        table.append(tuple(row))
-    # conclusion: 4 -> 8 reduces the error; 8 -> 16 does not reduce it significantly
-    # (less than half the 4 -> 8 reduction); OCC w/ ff is already small at 4/cycle.
-    m = {(epc, n): runs[epc, n].mean_abs for epc in (4, 8, 16) for n in _LOOPS}
-    red48 = {n: m[4, n] - m[8, n] for n in _LOOPS}
-    red816 = {n: m[8, n] - m[16, n] for n in _LOOPS}
-    c1 = [n for n in _LOOPS if red48[n] > 0]
-    c2 = [n for n in _LOOPS if red816[n] < 0.5 * max(red48[n], 0.0) or red816[n] <= 0.05]
-    c3 = m[4, "OCC w/ ff"] <= min(m[4, "PD"], m[4, "PD w/ ff"])
-    holds = len(c1) == 3 and len(c2) == 3 and c3
-    expl = (f"Conclusion (thesis §4.4): the error falls from 4 to 8 samples per cycle "
-            f"(vvtlab: for {len(c1)}/3 controllers: "
-            + ", ".join(f"{n} {m[4, n]:.2f}→{m[8, n]:.2f}°" for n in _LOOPS)
-            + f"), a further increase to 16 gives no significant reduction (less than half the "
-            f"4→8 reduction, or ≤ 0.05°: {len(c2)}/3: "
-            + ", ".join(f"{n} {m[8, n]:.2f}→{m[16, n]:.2f}°" for n in _LOOPS)
-            + f"), and the OCC w/ ff is already the smallest at 4/cycle ({'yes' if c3 else 'no'})."
-            " Same setup as Table 4-2 (τ = 0.005 s feedforward filter, vvtlab's OCC design).")
-    if not holds:
-        rate = 0.5 * 40.0 / (120.0 / 1500)          # cycle-1 ramp, °CA/s
-        kp = float(thesis_baseline("4.34-K1").D[0, 0]) - 0.03 / 0.005
-        expl += (" The conclusion does not hold on vvtlab's model, and the reason is "
-                 "structural: in vvtlab's loop (controller sees the latest crank-event sample) "
-                 "the sampling delay makes the controller see a larger error on a ramp and push "
-                 "harder, so the *true* phase lags less with fewer samples. Faster sampling "
-                 "approaches the continuous loop, whose steady ramp lag for PD is rate/(6 kp) = "
-                 f"{rate:.0f}/(6·{kp:g}) = {rate / (6 * kp):.2f}° in cycle 1 (vvtlab PD: "
-                 f"{runs[4, 'PD'].errors[0]:+.2f}/{runs[8, 'PD'].errors[0]:+.2f}/"
-                 f"{runs[16, 'PD'].errors[0]:+.2f}° at 4/8/16). The thesis's falling errors "
-                 "need a loop in which the measurement delay grows the true lag (e.g. errors "
-                 "taken on a delayed measured signal); its Simulink model is not described in "
-                 "enough detail to tell. Its own 16/cycle rows are larger than its 8/cycle rows.")
-    figs: tuple[str, ...] = ()
-    if ctx.figures:
-        from vvtlab.plotting._chapter4 import plot_transitions
-
-        name = "figures/table4-3.png"
-        plot_transitions({f"{epc} samples/cycle": {n: runs[epc, n].result for n in _LOOPS}
-                          for epc in (4, 8, 16)}, path=ctx.path(name), xlim=(0.4, 0.9),
-                         title="SI-HCCI transition at 1500 rpm, 4/8/16 samples per cycle")
-        figs = (name,)
+    """Table 4-3: 1500 rpm at 4, 8 and 16 samples per cycle."""
+    nums = table4_3_numbers(ctx.seed)
+    claims = table4_3_claims(nums)
+    printed = _printed43()
     values: dict[str, float] = {}
     for epc in (4, 8, 16):
-        values.update(_cycle_values(f"{epc}/cycle", {n: runs[epc, n] for n in _LOOPS},
-                                    printed[epc]))
-    values.update({"controllers whose error falls 4->8": len(c1),
-                   "controllers with no significant fall 8->16": len(c2),
-                   "OCC w/ ff smallest at 4/cycle": float(c3)})
+        values.update(_values(f"{epc}/cycle", {n: nums.runs[epc, n] for n in LOOPS},
+                              printed[epc]))
+        values.update({f"mean |e| {n} {epc}/cycle, same tick": nums.same_tick[epc, n].mean_abs
+                       for n in LOOPS})
+    m = {k: r.mean_abs for k, r in nums.runs.items()}
+    th = {epc: _means(p)["OCC w/ ff"] for epc, p in printed.items()}
+    figs = _figure(ctx, "table4-3", {f"{epc} samples/cycle": {n: nums.runs[epc, n]
+                                                              for n in LOOPS}
+                                     for epc in (4, 8, 16)}, "SI-HCCI transition at 1500 rpm")
     return [ItemResult(
         "table4-3",
         thesis="error falls 4→8 samples/cycle, not significantly 8→16; mean |e| OCC w/ ff "
-               f"{_means(printed[4])['OCC w/ ff']:.2f}/{_means(printed[8])['OCC w/ ff']:.2f}/"
-               f"{_means(printed[16])['OCC w/ ff']:.2f}°",
+               f"{th[4]:.2f}/{th[8]:.2f}/{th[16]:.2f}°",
         vvtlab=f"mean |e| OCC w/ ff {m[4, 'OCC w/ ff']:.2f}/{m[8, 'OCC w/ ff']:.2f}/"
                f"{m[16, 'OCC w/ ff']:.2f}°, PD {m[4, 'PD']:.2f}/{m[8, 'PD']:.2f}/"
                f"{m[16, 'PD']:.2f}° at 4/8/16",
-        verdict="holds" if holds else "differs", explanation=expl, table=tuple(table),
-        figures=figs, values=values)]
-
-
+        verdict=judge(claims), explanation=_table4_3_text(nums, claims),
+        table=_table4_3_rows(nums), figures=figs, values=values, claims=claims)]
