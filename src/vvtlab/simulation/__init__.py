@@ -5,6 +5,8 @@ Functions and classes
 simulate, SimulationResult
     5 ms controller ticks with zero-order hold, cam phase sampled at crank
     events from the engine speed, quantized and held.
+simulate_batch, BatchResult
+    Many linear loops of one structure at once, vectorised over the batch.
 Controller, Feedforward, LinearController, as_controller
     The controller / feedforward protocols and the LTI adapter.
 Sensor
@@ -15,6 +17,7 @@ MAX_TICKS, MAX_RPM
     Size limits of one run (ticks and crank events; engine speed).
 """
 
+from vvtlab.simulation._batch import BatchResult, simulate_batch
 from vvtlab.simulation._controller import (
     Controller,
     Feedforward,
@@ -28,6 +31,7 @@ from vvtlab.simulation._simulate import MAX_RPM, MAX_TICKS, SimulationResult, si
 __all__ = [
     "MAX_RPM",
     "MAX_TICKS",
+    "BatchResult",
     "Controller",
     "Feedforward",
     "LinearController",
@@ -37,5 +41,6 @@ __all__ = [
     "as_controller",
     "crank_event_times",
     "simulate",
+    "simulate_batch",
     "speed_profile",
 ]

@@ -1,0 +1,406 @@
+"""Many linear loops of one structure simulated together (issue 14 point 6).
+
+:func:`simulate_batch` runs the tick loop of :func:`vvtlab.simulate` once for a
+batch of discrete LTI plants and LTI controllers that share their sizes (a Monte
+Carlo over plant parameters, a grid of controller gains): every quantity of the
+loop is a ``(B,)`` array, one entry per loop, and each tick is a few dozen numpy
+operations whatever ``B`` is.  The matrix products are unrolled term by term in the
+order of the single-loop float path (``dot_kernel`` / ``affine_kernel``), so a
+single-channel loop of up to 8 plant states gives the same floats as
+:func:`vvtlab.simulate`; coefficients that are zero in every loop are skipped.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import control
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from vvtlab._validate import check_integer, check_number, check_samples
+from vvtlab.plants import LinearPlant
+from vvtlab.signals import parse_reference
+from vvtlab.simulation._controller import LinearController
+from vvtlab.simulation._loop import Sensor
+from vvtlab.simulation._simulate import (
+    _TIMINGS,
+    MAX_TICKS,
+    ControllerLike,
+    ReferenceLike,
+    SimulationResult,
+    SpeedLike,
+    Timing,
+    _controller_for,
+    _event_times,
+    _first_rpm,
+    _reference_channel,
+    _sensor_of,
+    _signal_on_grid,
+    _speed,
+)
+
+__all__ = ["BatchResult", "simulate_batch"]
+
+_F = NDArray[np.float64]
+#: Largest batch simulate_batch accepts (loops); with MAX_TICKS it bounds the buffers.
+MAX_BATCH = 100_000
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Outcome of :func:`simulate_batch`: ``B`` loops on one tick grid.
+
+    Per-loop signals carry the loop on axis 0, then time (``(B, N)`` for one
+    channel, ``(B, N, ch)`` otherwise; events ``(B, K)`` / ``(B, K, ch)``);
+    :meth:`result` gives loop ``i`` as a :class:`SimulationResult`.  Fields
+    mean what they mean there.
+
+    Attributes
+    ----------
+    time, reference, rpm, event_times, event_tick
+        Shared by every loop (the reference is ``(N,)`` or ``(N, p)``).
+    command, measured, phase, controller_output : ndarray
+    event_measured, event_phase : ndarray
+    dt, events_per_cycle, quantization, timing
+        The run's settings.
+    metadata : mapping
+        Shared description (controller adaptation, timing, ...).
+    """
+
+    time: _F
+    reference: _F
+    rpm: _F
+    command: _F
+    measured: _F
+    phase: _F
+    controller_output: _F
+    event_times: _F
+    event_measured: _F
+    event_phase: _F
+    event_tick: NDArray[np.int64]
+    dt: float
+    events_per_cycle: int
+    quantization: float
+    timing: str
+    metadata: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def size(self) -> int:
+        """Number of loops ``B``."""
+        return int(self.command.shape[0])
+
+    def result(self, i: int) -> SimulationResult:
+        """Loop ``i`` as :func:`vvtlab.simulate` returns it (views into this batch)."""
+        i = check_integer(i, "BatchResult.result: i", lo=-self.size, hi=self.size - 1)
+        return SimulationResult(
+            time=self.time, reference=self.reference, command=self.command[i],
+            measured=self.measured[i], phase=self.phase[i], rpm=self.rpm,
+            event_times=self.event_times, event_measured=self.event_measured[i],
+            event_phase=self.event_phase[i], event_tick=self.event_tick,
+            controller_output=self.controller_output[i], feedforward=None, states=None,
+            dt=self.dt, events_per_cycle=self.events_per_cycle,
+            quantization=self.quantization, closed_loop=True,
+            metadata={**self.metadata, "batch_index": str(i % self.size)})
+
+
+@dataclass(frozen=True)
+class _Stack:
+    """``x+ = A x + B v``, ``w = C x + D v`` for every loop: ``A[i][j]`` is the ``(B,)``
+    array of that entry over the batch, ``None`` where it is zero in every loop."""
+
+    A: list[list[_F | None]]
+    B: list[list[_F | None]]
+    C: list[list[_F | None]]
+    D: list[list[_F | None]]
+
+
+def _stack(mats: Sequence[tuple[_F, _F, _F, _F]]) -> _Stack:
+    def entries(k: int) -> list[list[_F | None]]:
+        arr = np.stack([m[k] for m in mats], axis=-1)          # (rows, cols, B)
+        return [[np.ascontiguousarray(arr[r, c]) if np.any(arr[r, c] != 0.0) else None
+                 for c in range(arr.shape[1])] for r in range(arr.shape[0])]
+    return _Stack(entries(0), entries(1), entries(2), entries(3))
+
+
+def _affine(rows_x: list[list[_F | None]], rows_v: list[list[_F | None]],
+            x: list[_F], v: list[_F], zero: _F) -> list[_F]:
+    """``M x + G v`` row by row, terms left to right (the float path's order)."""
+    out = []
+    for mx, gv in zip(rows_x, rows_v, strict=True):
+        acc: _F | None = None
+        for coef, xv in [*zip(mx, x, strict=True), *zip(gv, v, strict=True)]:
+            if coef is None:
+                continue
+            term = coef * xv
+            acc = term if acc is None else acc + term
+        out.append(zero if acc is None else acc)
+    return out
+
+
+def _plant_matrices(plants: Sequence[Any], dt: float) -> tuple[list[tuple[_F, _F, _F, _F]],
+                                                                 tuple[_F, _F] | None]:
+    """Discrete state-space matrices of each plant, and the plants' common input limits."""
+    mats, limits = [], None
+    for i, p in enumerate(plants):
+        if isinstance(p, LinearPlant):
+            if p._phase_limits is not None:
+                raise ValueError(f"simulate_batch: plants[{i}] has phase_limits; the batch "
+                                 "runs linear loops only")
+            lim = (np.asarray(p.input_limits[0], float), np.asarray(p.input_limits[1], float))
+            if limits is not None and not all(np.array_equal(a, b) for a, b in
+                                              zip(lim, limits, strict=True)):
+                raise ValueError("simulate_batch: the plants' input_limits differ; give "
+                                 "them once as input_limits=")
+            limits, sys = lim, p.sys
+        elif isinstance(p, control.StateSpace | control.TransferFunction):
+            sys = control.ss(p)
+        else:
+            raise TypeError(f"simulate_batch: plants[{i}] must be a discrete "
+                            f"control.StateSpace/TransferFunction or a LinearPlant, got "
+                            f"{type(p).__name__}")
+        pdt = sys.dt
+        if pdt is None or pdt is True or pdt == 0 or abs(float(pdt) - dt) > 1e-12 * dt:
+            raise ValueError(f"simulate_batch: plants[{i}] must be discrete at the tick "
+                             f"dt={dt} s (control.sample_system(G, dt)), got dt={pdt!r}")
+        mats.append(tuple(np.atleast_2d(np.asarray(getattr(sys, k), dtype=float))
+                          for k in "ABCD"))
+    return mats, limits  # type: ignore[return-value]
+
+
+def _check_structure(what: str, mats: Sequence[tuple[_F, ...]]) -> None:
+    shapes = {tuple(m.shape for m in mm) for mm in mats}
+    if len(shapes) != 1:
+        raise ValueError(f"simulate_batch: every {what} must have the same state, input and "
+                         f"output sizes, got {len(shapes)} different structures")
+    if not all(np.all(np.isfinite(m)) for mm in mats for m in mm):
+        raise ValueError(f"simulate_batch: the {what} matrices contain NaN or Inf")
+
+
+def _controllers(controllers: ControllerLike | Sequence[ControllerLike], b: int, dt: float,
+                 m: int, p: int) -> tuple[list[tuple[_F, _F, _F, _F]], str]:
+    many = isinstance(controllers, list | tuple)
+    items = list(controllers) if many else [controllers]  # type: ignore[arg-type]
+    if many and len(items) != b:
+        raise ValueError(f"simulate_batch: controllers must be one controller or {b} "
+                         f"(one per plant), got {len(items)}")
+    mats, hows = [], set()
+    for i, c in enumerate(items):
+        if c is None:
+            raise ValueError(f"simulate_batch: controllers[{i}] is None; the batch runs "
+                             "closed loops only")
+        k, how = _controller_for(c, dt, m, p)
+        if not isinstance(k, LinearController):
+            raise TypeError(f"simulate_batch: controllers[{i}] must be LTI or a gain, got "
+                            f"{type(c).__name__}")
+        mats.append((k.A, k.B, k.C, k.D))
+        hows.add(how)
+    return (mats if many else mats * b), "/".join(sorted(hows))
+
+
+def _tick_events(ev_t: _F, t: _F) -> tuple[list[int], list[bool]]:
+    """For each tick, how many events fall in ``(t_k, t_k+1]`` and whether the last of
+    them is at ``t_k+1`` (an event at ``t <= 0`` is counted before the loop)."""
+    n = t.size
+    counts = [0] * n
+    at_end = [False] * n
+    k = 0
+    for te in ev_t.tolist():
+        if te <= 0.0:
+            continue
+        while k + 1 < n and t[k + 1] < te:
+            k += 1
+        if k + 1 >= n:
+            break
+        counts[k] += 1
+        at_end[k] = at_end[k] or te == t[k + 1]
+    return counts, at_end
+
+
+def simulate_batch(plants: Sequence[Any], controllers: ControllerLike | Sequence[ControllerLike],
+                   reference: ReferenceLike, *, duration: float, dt: float = 0.005,
+                   rpm: SpeedLike = 1500.0, sensor: Sensor | None = None,
+                   events_per_cycle: int | None = None, quantization: float | None = None,
+                   event_offset: float | None = None,
+                   input_limits: tuple[ArrayLike, ArrayLike] | None = None,
+                   timing: Timing = "same-tick") -> BatchResult:
+    """Simulate many linear loops of one structure together, vectorised over the batch.
+
+    Each loop is what :func:`vvtlab.simulate` runs for ``simulate(plants[i],
+    controllers[i], reference, ...)`` with the same keywords: the multi-rate loop
+    (5 ms ticks, zero-order hold, crank-event samples, quantization, saturation,
+    controller timing), from rest.
+
+    Parameters
+    ----------
+    plants : sequence of control.StateSpace / TransferFunction or LinearPlant
+        ``B`` plants, discrete at the tick ``dt`` (``control.sample_system(G, dt)``),
+        all with the same numbers of states, inputs and outputs.
+    controllers : LTI, number, array, or a sequence of ``B`` of them
+        One controller for every loop, or one per plant (same structure); as
+        :func:`vvtlab.simulate` takes them (continuous ones by Tustin at ``dt``).
+    reference : array (N,) or (N, p), number, str, or callable of t
+        The reference shared by every loop (as :func:`vvtlab.simulate`).
+    duration, dt, rpm, sensor, events_per_cycle, quantization, event_offset, timing
+        As :func:`vvtlab.simulate`; engine speed and sensor are shared.
+    input_limits : (low, high), optional
+        Command saturation shared by every loop; default the ``LinearPlant``s'
+        (unbounded for LTI models).
+
+    Returns
+    -------
+    BatchResult
+
+    Raises
+    ------
+    ValueError
+        Plants not discrete at ``dt``, different structures, a controller count
+        that is not 1 or ``B``, and what :func:`vvtlab.simulate` refuses.
+    TypeError
+        A plant or controller of another kind (nonlinear plants: use ``simulate``).
+
+    Notes
+    -----
+    Single-channel loops with at most 8 plant and 12 controller states give the
+    same floats as :func:`vvtlab.simulate` (products and sums in the same order);
+    multichannel ones agree to rounding (``simulate`` uses numpy's matrix product
+    there).  Cost per tick is independent of ``B`` up to numpy's per-call overhead,
+    so the batch pays from a few dozen loops on (``benchmarks/simulation_batch.py``).
+
+    Examples
+    --------
+    >>> import control
+    >>> G = [control.sample_system(control.tf([k], [0.1, 1.0]), 0.005) for k in (20, 45)]
+    >>> res = simulate_batch(G, control.tf([0.02, 0.01], [1.0, 0.0]), 10.0, duration=1.0)
+    >>> res.size, res.phase.shape
+    (2, (2, 200))
+    >>> from vvtlab.simulation import simulate
+    >>> one = simulate(G[1], control.tf([0.02, 0.01], [1.0, 0.0]), 10.0, duration=1.0)
+    >>> bool(np.array_equal(res.result(1).phase, one.phase))
+    True
+    """
+    if timing not in _TIMINGS:
+        raise ValueError(f"simulate_batch: timing must be one of "
+                         f"{', '.join(map(repr, _TIMINGS))}, got {timing!r}")
+    dt = check_number(dt, "simulate_batch: dt", lo=0.0, lo_open=True)
+    duration = check_number(duration, "simulate_batch: duration", lo=0.0, lo_open=True)
+    if not isinstance(plants, Sequence) or isinstance(plants, str) or not plants:
+        raise TypeError("simulate_batch: plants must be a non-empty sequence of LTI models")
+    b = check_integer(len(plants), "simulate_batch: number of plants", lo=1, hi=MAX_BATCH)
+    sens = _sensor_of(sensor, events_per_cycle, quantization, event_offset)
+    check_samples(duration / dt, "simulate_batch", f"duration {duration:g} s at dt {dt:g} s",
+                  limit=MAX_TICKS)
+    check_samples(duration / dt * b, "simulate_batch", f"{b} loops of {duration:g} s",
+                  limit=50_000_000)
+    n = int(np.floor(duration / dt + 1e-9))
+    if n < 1:
+        raise ValueError(f"simulate_batch: duration must cover at least one tick of dt={dt} s, "
+                         f"got {duration}")
+    pm, limits = _plant_matrices(plants, dt)
+    _check_structure("plant", pm)
+    m, p = pm[0][1].shape[1], pm[0][2].shape[0]
+    km, how = _controllers(controllers, b, dt, m, p)
+    _check_structure("controller", km)
+    t: _F = np.asarray(np.arange(n) * dt, dtype=np.float64)
+    if isinstance(reference, str):
+        reference = parse_reference(reference, t, rpm=_first_rpm(rpm, t),
+                                    read_file=_reference_channel)
+    ref = _signal_on_grid(reference, t, p, "reference")
+    prof = _speed(rpm, t, duration, sens)
+    rpm_t = prof(t) if not prof.constant else np.full(n, prof.knot_rpm[0])
+    ev_t, ev_tick = _event_times(prof, t, dt, sens)
+    lo, hi = _limits(input_limits, limits, m)
+    out = _run(_stack(pm), _stack(km), ref, ev_t, t, b, lo, hi, sens.quantization,
+               timing == "next-tick")
+    meta = {"plant": "LinearPlant", "controller": how, "seed": "0", "dt": repr(dt),
+            "events_per_cycle": str(sens.events_per_cycle),
+            "quantization_degCA": repr(sens.quantization), "command_unit": "unknown",
+            "timing": timing}
+    if prof.constant:
+        meta["rpm"] = repr(float(rpm_t[0]))
+    k_ev = out["event_phase"].shape[1]
+    return BatchResult(
+        time=t, reference=ref[:, 0].copy() if p == 1 else ref, rpm=rpm_t,
+        event_times=ev_t[:k_ev], event_tick=(ev_tick + (timing == "next-tick"))[:k_ev],
+        dt=dt, events_per_cycle=sens.events_per_cycle, quantization=sens.quantization,
+        timing=timing, metadata=meta, **out)
+
+
+def _limits(given: tuple[ArrayLike, ArrayLike] | None, plants: tuple[_F, _F] | None,
+            m: int) -> tuple[_F, _F]:
+    if given is None:
+        return plants if plants is not None else (np.full(m, -np.inf), np.full(m, np.inf))
+    try:
+        lo = np.broadcast_to(np.asarray(given[0], dtype=float), (m,)).copy()
+        hi = np.broadcast_to(np.asarray(given[1], dtype=float), (m,)).copy()
+    except (TypeError, ValueError, IndexError):
+        raise ValueError(f"simulate_batch: input_limits must be a pair (low, high) of numbers "
+                         f"or {m} numbers each, got {given!r}") from None
+    if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo > hi):
+        raise ValueError(f"simulate_batch: input_limits must satisfy low <= high, got {given!r}")
+    return lo, hi
+
+
+def _out(buf: _F) -> _F:
+    """``(N, ch, B)`` loop buffer -> ``(B, N)`` for one channel, ``(B, N, ch)`` otherwise."""
+    arr = np.ascontiguousarray(buf.transpose(2, 0, 1))
+    return arr[:, :, 0].copy() if arr.shape[2] == 1 else arr
+
+
+def _run(P: _Stack, K: _Stack, ref: _F, ev_t: _F, t: _F, b: int, lo: _F, hi: _F, q: float,
+         delayed: bool) -> dict[str, _F]:
+    """The tick loop of :func:`vvtlab.simulation._loop.run_loop` for discrete LTI plants,
+    on ``(B,)`` arrays (one per state / channel)."""
+    n, p, m = t.size, len(P.C), len(K.C)
+    zero = np.zeros(b)
+    x, xc = [zero] * len(P.A), [zero] * len(K.A)
+    bounds = [(float(lo[i]), float(hi[i])) for i in range(m)]
+    clip = [not (np.isinf(a) and np.isinf(c)) for a, c in bounds]
+
+    def quantize(y: list[_F]) -> list[_F]:
+        return [q * np.floor(v / q + 0.5) for v in y] if q > 0 else y
+
+    counts, at_end = _tick_events(ev_t, t)
+    n0 = int(np.count_nonzero(ev_t <= 0.0))
+    phase, meas = np.empty((n, p, b)), np.empty((n, p, b))
+    cmd, raw = np.empty((n, m, b)), np.empty((n, m, b))
+    k_ev = n0 + sum(counts)
+    ev_true, ev_meas = np.empty((k_ev, p, b)), np.empty((k_ev, p, b))
+    y_now = _affine(P.C, P.D, x, [zero] * m, zero)        # at rest, no command held yet
+    held = quantize(y_now)
+    ev_true[:n0], ev_meas[:n0] = np.array(y_now), np.array(held)
+    i_ev, prev, rows = n0, held, ref.tolist()
+    for k in range(n):
+        phase[k] = y_now
+        if delayed:
+            use, prev = prev, held
+        else:
+            use = held
+        meas[k] = use
+        rk = rows[k]
+        e = [rk[c] - use[c] for c in range(p)]
+        u = _affine(K.C, K.D, xc, e, zero)
+        xc = _affine(K.A, K.B, xc, e, zero)
+        raw[k] = u
+        us = [np.minimum(np.maximum(u[i], bounds[i][0]), bounds[i][1]) if clip[i] else u[i]
+              for i in range(m)]
+        cmd[k] = us
+        if k == n - 1:
+            break
+        inside = counts[k] - at_end[k]
+        if inside:                                          # the plant holds x_k mid-tick
+            y_in = _affine(P.C, P.D, x, us, zero)
+            held = quantize(y_in)
+            ev_true[i_ev:i_ev + inside], ev_meas[i_ev:i_ev + inside] = y_in, held
+            i_ev += inside
+        x = _affine(P.A, P.B, x, us, zero)
+        y_now = _affine(P.C, P.D, x, us, zero)
+        if at_end[k]:
+            held = quantize(y_now)
+            ev_true[i_ev], ev_meas[i_ev] = y_now, held
+            i_ev += 1
+    return {"phase": _out(phase), "measured": _out(meas), "command": _out(cmd),
+            "controller_output": _out(raw), "event_phase": _out(ev_true[:i_ev]),
+            "event_measured": _out(ev_meas[:i_ev])}
