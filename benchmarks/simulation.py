@@ -10,7 +10,8 @@ wall time: steadier on a shared machine when comparing two versions of the loop.
    -20 <-> 0 degree steps, if the ``hydraulic-bench`` plant is registered; the
    engine dyno's two-phaser loop (if registered); and the HIL loop (3.25) with
    P = 0.5 at 1800 rpm (events between ticks).
-   Target (issue 5): 82 s of the bench loop in under 1 s.
+   Target (issue 5): 82 s of the bench loop in under 1 s; issue 14: >= 1000x real
+   time (``benchmarks/simulation_batch.py`` prints it beside the batch speed-up).
 2. The same linear single-rate loop (plant zoh-sampled at 5 ms, discrete PI,
    one cam event per tick) three ways: vvtlab.simulate, python-control's
    ``input_output_response`` on the closed-loop system, and python-control's
@@ -82,7 +83,8 @@ def main() -> None:
     if rows and rows[0][0].startswith("hydraulic"):
         verdict = "meets" if rows[0][1] < 1.0 else "MISSES"
         print(f"  -> bench loop {verdict} the < 1 s target for 82 s ({rows[0][1]:.3f} s "
-              f"for {T:g} s)")
+              f"for {T:g} s); {T / rows[0][1]:.0f}x real time "
+              f"({'meets' if T / rows[0][1] >= 1000 else 'MISSES'} issue 14's >= 1000x)")
 
     # --- linear single-rate loop side by side with python-control -----------------
     G = ct.tf([45.0], [0.1, 1.0]) * ct.tf([1.0], [0.02, 1.0])   # ~45 deg/V bench-like

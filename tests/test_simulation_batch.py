@@ -59,7 +59,7 @@ def test_batch_equals_one_at_a_time_siso(rpm, epc, q, timing) -> None:
     batch = simulate_batch(plants, ctrls, r, input_limits=(-0.5, 0.5), **kw)
     runs = [simulate(LinearPlant(g, input_limits=(-0.5, 0.5)), k, r, **kw)
             for g, k in zip(plants, ctrls, strict=True)]
-    assert batch.size == 6 and batch.phase.shape == (6, t.size)
+    assert batch.size == 6 and batch.phase.shape == (t.size, 6)
     assert np.any(np.abs(batch.command) == 0.5)           # saturation was exercised
     _compare(batch, runs, atol=0.0)                        # bit for bit
 
@@ -88,7 +88,7 @@ def test_batch_equals_one_at_a_time_mimo() -> None:
     r = np.column_stack([square_wave(t, 0.0, 5.0, 0.7), 2.0 * np.sin(3.0 * t)])
     batch = simulate_batch(plants, k, r, duration=2.0, rpm=1800.0)
     runs = [simulate(g, k, r, duration=2.0, rpm=1800.0) for g in plants]
-    assert batch.command.shape == (4, t.size, 2)
+    assert batch.command.shape == (t.size, 4, 2)
     _compare(batch, runs, atol=1e-12)                      # numpy's matmul in simulate
 
 

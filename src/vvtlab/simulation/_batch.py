@@ -4,10 +4,10 @@
 batch of discrete LTI plants and LTI controllers that share their sizes (a Monte
 Carlo over plant parameters, a grid of controller gains): every quantity of the
 loop is a ``(B,)`` array, one entry per loop, and each tick is a few dozen numpy
-operations whatever ``B`` is.  The matrix products are unrolled term by term in the
+operations whatever ``B`` is.  The matrix products are summed term by term in the
 order of the single-loop float path (``dot_kernel`` / ``affine_kernel``), so a
 single-channel loop of up to 8 plant states gives the same floats as
-:func:`vvtlab.simulate`; coefficients that are zero in every loop are skipped.
+:func:`vvtlab.simulate`.
 """
 
 from __future__ import annotations
@@ -45,18 +45,20 @@ from vvtlab.simulation._simulate import (
 __all__ = ["BatchResult", "simulate_batch"]
 
 _F = NDArray[np.float64]
-#: Largest batch simulate_batch accepts (loops); with MAX_TICKS it bounds the buffers.
+#: Largest batch simulate_batch accepts (loops).
 MAX_BATCH = 100_000
+#: Largest loops x ticks of one batch: six float64 buffers of 2e7 are ~1 GB.
+MAX_BATCH_SAMPLES = 20_000_000
 
 
 @dataclass(frozen=True)
 class BatchResult:
     """Outcome of :func:`simulate_batch`: ``B`` loops on one tick grid.
 
-    Per-loop signals carry the loop on axis 0, then time (``(B, N)`` for one
-    channel, ``(B, N, ch)`` otherwise; events ``(B, K)`` / ``(B, K, ch)``);
-    :meth:`result` gives loop ``i`` as a :class:`SimulationResult`.  Fields
-    mean what they mean there.
+    Per-loop signals keep time on axis 0 and the loop on axis 1 (``(N, B)``
+    for one channel, ``(N, B, ch)`` otherwise; events ``(K, B)`` /
+    ``(K, B, ch)``); :meth:`result` gives loop ``i`` as a
+    :class:`SimulationResult`.  Fields mean what they mean there.
 
     Attributes
     ----------
@@ -90,54 +92,62 @@ class BatchResult:
     @property
     def size(self) -> int:
         """Number of loops ``B``."""
-        return int(self.command.shape[0])
+        return int(self.command.shape[1])
 
     def result(self, i: int) -> SimulationResult:
-        """Loop ``i`` as :func:`vvtlab.simulate` returns it (views into this batch)."""
+        """Loop ``i`` as :func:`vvtlab.simulate` returns it (strided views into the batch)."""
         i = check_integer(i, "BatchResult.result: i", lo=-self.size, hi=self.size - 1)
         return SimulationResult(
-            time=self.time, reference=self.reference, command=self.command[i],
-            measured=self.measured[i], phase=self.phase[i], rpm=self.rpm,
-            event_times=self.event_times, event_measured=self.event_measured[i],
-            event_phase=self.event_phase[i], event_tick=self.event_tick,
-            controller_output=self.controller_output[i], feedforward=None, states=None,
+            time=self.time, reference=self.reference, command=self.command[:, i],
+            measured=self.measured[:, i], phase=self.phase[:, i], rpm=self.rpm,
+            event_times=self.event_times, event_measured=self.event_measured[:, i],
+            event_phase=self.event_phase[:, i], event_tick=self.event_tick,
+            controller_output=self.controller_output[:, i], feedforward=None, states=None,
             dt=self.dt, events_per_cycle=self.events_per_cycle,
             quantization=self.quantization, closed_loop=True,
             metadata={**self.metadata, "batch_index": str(i % self.size)})
 
 
-@dataclass(frozen=True)
 class _Stack:
-    """``x+ = A x + B v``, ``w = C x + D v`` for every loop: ``A[i][j]`` is the ``(B,)``
-    array of that entry over the batch, ``None`` where it is zero in every loop."""
+    """``x+ = A x + B v``, ``w = C x + D v`` for every loop, as two generated functions of
+    the ``(B,)`` arrays of the states and inputs: ``output(*x, *v) -> w`` and
+    ``advance(*x, *v) -> x+`` (tuples of ``(B,)`` arrays).
 
-    A: list[list[_F | None]]
-    B: list[list[_F | None]]
-    C: list[list[_F | None]]
-    D: list[list[_F | None]]
+    Each row is written term by term, states then inputs, left to right: the order of
+    the single-loop float path (``c . x + d v``, ``M x + g v``), so a one-input loop gets
+    the same floats.  A coefficient that is zero in every loop is left out (its term
+    adds an exact zero).
+    """
 
+    def __init__(self, mats: Sequence[tuple[_F, _F, _F, _F]]) -> None:
+        a, bm, c, d = (np.stack([mm[i] for mm in mats], axis=-1) for i in range(4))
+        self.n, self.k, self.r = a.shape[0], bm.shape[1], c.shape[0]
+        coef: dict[str, _F] = {}
+        self.output = self._function("out", c, d, coef)
+        self.advance = self._function("adv", a, bm, coef)
 
-def _stack(mats: Sequence[tuple[_F, _F, _F, _F]]) -> _Stack:
-    def entries(k: int) -> list[list[_F | None]]:
-        arr = np.stack([m[k] for m in mats], axis=-1)          # (rows, cols, B)
-        return [[np.ascontiguousarray(arr[r, c]) if np.any(arr[r, c] != 0.0) else None
-                 for c in range(arr.shape[1])] for r in range(arr.shape[0])]
-    return _Stack(entries(0), entries(1), entries(2), entries(3))
-
-
-def _affine(rows_x: list[list[_F | None]], rows_v: list[list[_F | None]],
-            x: list[_F], v: list[_F], zero: _F) -> list[_F]:
-    """``M x + G v`` row by row, terms left to right (the float path's order)."""
-    out = []
-    for mx, gv in zip(rows_x, rows_v, strict=True):
-        acc: _F | None = None
-        for coef, xv in [*zip(mx, x, strict=True), *zip(gv, v, strict=True)]:
-            if coef is None:
-                continue
-            term = coef * xv
-            acc = term if acc is None else acc + term
-        out.append(zero if acc is None else acc)
-    return out
+    def _function(self, tag: str, mx: _F, mv: _F, coef: dict[str, _F]) -> Any:
+        xs = [f"x{j}" for j in range(self.n)]
+        vs = [f"v{j}" for j in range(self.k)]
+        rows = []
+        for i in range(mx.shape[0]):
+            terms = []
+            for names, mat in ((xs, mx), (vs, mv)):
+                for j, name in enumerate(names):
+                    if np.any(mat[i, j] != 0.0):
+                        key = f"{tag}_{i}_{len(terms)}"
+                        coef[key] = np.ascontiguousarray(mat[i, j])
+                        terms.append(f"{key} * {name}")
+            rows.append(" + ".join(terms) if terms else "zero")
+        used = [k for k in coef if k.startswith(f"{tag}_")]
+        src = (f"def make(zero, {', '.join(used) or '_'}):\n"
+               f"    def f({', '.join(xs + vs)}):\n"
+               f"        return ({', '.join(rows)}{',' if len(rows) == 1 else ''})\n"
+               f"    return f\n")
+        ns: dict[str, Any] = {}
+        exec(compile(src, f"<batch {tag}>", "exec"), ns)  # generated arithmetic only
+        zero = np.zeros(next(iter(coef.values())).shape if coef else mx.shape[-1:])
+        return ns["make"](zero, *([coef[k] for k in used] or [None]))
 
 
 def _plant_matrices(plants: Sequence[Any], dt: float) -> tuple[list[tuple[_F, _F, _F, _F]],
@@ -275,7 +285,7 @@ def simulate_batch(plants: Sequence[Any], controllers: ControllerLike | Sequence
     >>> G = [control.sample_system(control.tf([k], [0.1, 1.0]), 0.005) for k in (20, 45)]
     >>> res = simulate_batch(G, control.tf([0.02, 0.01], [1.0, 0.0]), 10.0, duration=1.0)
     >>> res.size, res.phase.shape
-    (2, (2, 200))
+    (2, (200, 2))
     >>> from vvtlab.simulation import simulate
     >>> one = simulate(G[1], control.tf([0.02, 0.01], [1.0, 0.0]), 10.0, duration=1.0)
     >>> bool(np.array_equal(res.result(1).phase, one.phase))
@@ -293,7 +303,7 @@ def simulate_batch(plants: Sequence[Any], controllers: ControllerLike | Sequence
     check_samples(duration / dt, "simulate_batch", f"duration {duration:g} s at dt {dt:g} s",
                   limit=MAX_TICKS)
     check_samples(duration / dt * b, "simulate_batch", f"{b} loops of {duration:g} s",
-                  limit=50_000_000)
+                  limit=MAX_BATCH_SAMPLES)
     n = int(np.floor(duration / dt + 1e-9))
     if n < 1:
         raise ValueError(f"simulate_batch: duration must cover at least one tick of dt={dt} s, "
@@ -312,7 +322,7 @@ def simulate_batch(plants: Sequence[Any], controllers: ControllerLike | Sequence
     rpm_t = prof(t) if not prof.constant else np.full(n, prof.knot_rpm[0])
     ev_t, ev_tick = _event_times(prof, t, dt, sens)
     lo, hi = _limits(input_limits, limits, m)
-    out = _run(_stack(pm), _stack(km), ref, ev_t, t, b, lo, hi, sens.quantization,
+    out = _run(_Stack(pm), _Stack(km), ref, ev_t, t, b, lo, hi, sens.quantization,
                timing == "next-tick")
     meta = {"plant": "LinearPlant", "controller": how, "seed": "0", "dt": repr(dt),
             "events_per_cycle": str(sens.events_per_cycle),
@@ -320,7 +330,7 @@ def simulate_batch(plants: Sequence[Any], controllers: ControllerLike | Sequence
             "timing": timing}
     if prof.constant:
         meta["rpm"] = repr(float(rpm_t[0]))
-    k_ev = out["event_phase"].shape[1]
+    k_ev = out["event_phase"].shape[0]
     return BatchResult(
         time=t, reference=ref[:, 0].copy() if p == 1 else ref, rpm=rpm_t,
         event_times=ev_t[:k_ev], event_tick=(ev_tick + (timing == "next-tick"))[:k_ev],
@@ -343,64 +353,78 @@ def _limits(given: tuple[ArrayLike, ArrayLike] | None, plants: tuple[_F, _F] | N
     return lo, hi
 
 
-def _out(buf: _F) -> _F:
-    """``(N, ch, B)`` loop buffer -> ``(B, N)`` for one channel, ``(B, N, ch)`` otherwise."""
-    arr = np.ascontiguousarray(buf.transpose(2, 0, 1))
-    return arr[:, :, 0].copy() if arr.shape[2] == 1 else arr
+class _Buffer:
+    """A per-tick (or per-event) signal of every loop: ``(rows, B)`` for one channel,
+    ``(rows, B, ch)`` otherwise (time on axis 0, loops on axis 1)."""
+
+    def __init__(self, rows: int, b: int, ch: int) -> None:
+        self.data = np.empty((rows, b) if ch == 1 else (rows, b, ch))
+        self.one = ch == 1
+
+    def put(self, i: int | slice, v: tuple[_F, ...]) -> None:
+        if self.one:
+            self.data[i] = v[0]
+        else:
+            for c, vc in enumerate(v):
+                self.data[i, ..., c] = vc
 
 
 def _run(P: _Stack, K: _Stack, ref: _F, ev_t: _F, t: _F, b: int, lo: _F, hi: _F, q: float,
          delayed: bool) -> dict[str, _F]:
     """The tick loop of :func:`vvtlab.simulation._loop.run_loop` for discrete LTI plants,
-    on ``(B,)`` arrays (one per state / channel)."""
-    n, p, m = t.size, len(P.C), len(K.C)
+    on tuples of ``(B,)`` arrays (one per state or channel)."""
+    n, p, m = t.size, P.r, K.r
     zero = np.zeros(b)
-    x, xc = [zero] * len(P.A), [zero] * len(K.A)
+    x, xc = (zero,) * P.n, (zero,) * K.n
     bounds = [(float(lo[i]), float(hi[i])) for i in range(m)]
-    clip = [not (np.isinf(a) and np.isinf(c)) for a, c in bounds]
+    bounded = bool(np.any(np.isfinite(lo)) or np.any(np.isfinite(hi)))
+    ctrl_out, ctrl_adv, plant_out, plant_adv = K.output, K.advance, P.output, P.advance
 
-    def quantize(y: list[_F]) -> list[_F]:
-        return [q * np.floor(v / q + 0.5) for v in y] if q > 0 else y
+    def quantize(y: tuple[_F, ...]) -> tuple[_F, ...]:
+        return tuple(q * np.floor(v / q + 0.5) for v in y) if q > 0 else y
 
     counts, at_end = _tick_events(ev_t, t)
     n0 = int(np.count_nonzero(ev_t <= 0.0))
-    phase, meas = np.empty((n, p, b)), np.empty((n, p, b))
-    cmd, raw = np.empty((n, m, b)), np.empty((n, m, b))
     k_ev = n0 + sum(counts)
-    ev_true, ev_meas = np.empty((k_ev, p, b)), np.empty((k_ev, p, b))
-    y_now = _affine(P.C, P.D, x, [zero] * m, zero)        # at rest, no command held yet
+    phase, meas, cmd, raw = (_Buffer(n, b, p), _Buffer(n, b, p), _Buffer(n, b, m),
+                             _Buffer(n, b, m))
+    ev_true, ev_meas = _Buffer(k_ev, b, p), _Buffer(k_ev, b, p)
+    y_now = plant_out(*x, *(zero,) * m)                   # at rest, no command held yet
     held = quantize(y_now)
-    ev_true[:n0], ev_meas[:n0] = np.array(y_now), np.array(held)
+    ev_true.put(slice(0, n0), y_now)
+    ev_meas.put(slice(0, n0), held)
     i_ev, prev, rows = n0, held, ref.tolist()
     for k in range(n):
-        phase[k] = y_now
+        phase.put(k, y_now)
         if delayed:
             use, prev = prev, held
         else:
             use = held
-        meas[k] = use
+        meas.put(k, use)
         rk = rows[k]
         e = [rk[c] - use[c] for c in range(p)]
-        u = _affine(K.C, K.D, xc, e, zero)
-        xc = _affine(K.A, K.B, xc, e, zero)
-        raw[k] = u
-        us = [np.minimum(np.maximum(u[i], bounds[i][0]), bounds[i][1]) if clip[i] else u[i]
-              for i in range(m)]
-        cmd[k] = us
+        u = ctrl_out(*xc, *e)
+        xc = ctrl_adv(*xc, *e)
+        raw.put(k, u)
+        us = tuple(np.minimum(np.maximum(u[i], bounds[i][0]), bounds[i][1])
+                   for i in range(m)) if bounded else u
+        cmd.put(k, us)
         if k == n - 1:
             break
         inside = counts[k] - at_end[k]
         if inside:                                          # the plant holds x_k mid-tick
-            y_in = _affine(P.C, P.D, x, us, zero)
+            y_in = plant_out(*x, *us)
             held = quantize(y_in)
-            ev_true[i_ev:i_ev + inside], ev_meas[i_ev:i_ev + inside] = y_in, held
+            ev_true.put(slice(i_ev, i_ev + inside), y_in)
+            ev_meas.put(slice(i_ev, i_ev + inside), held)
             i_ev += inside
-        x = _affine(P.A, P.B, x, us, zero)
-        y_now = _affine(P.C, P.D, x, us, zero)
+        x = plant_adv(*x, *us)
+        y_now = plant_out(*x, *us)
         if at_end[k]:
             held = quantize(y_now)
-            ev_true[i_ev], ev_meas[i_ev] = y_now, held
+            ev_true.put(i_ev, y_now)
+            ev_meas.put(i_ev, held)
             i_ev += 1
-    return {"phase": _out(phase), "measured": _out(meas), "command": _out(cmd),
-            "controller_output": _out(raw), "event_phase": _out(ev_true[:i_ev]),
-            "event_measured": _out(ev_meas[:i_ev])}
+    return {"phase": phase.data, "measured": meas.data, "command": cmd.data,
+            "controller_output": raw.data, "event_phase": ev_true.data[:i_ev],
+            "event_measured": ev_meas.data[:i_ev]}
