@@ -75,19 +75,24 @@ def main() -> None:
           f"{'max |dy|':>10s}")
     for b in [int(s) for s in a.loops.split(",")]:
         plants = _plants(b)
-        kw: dict[str, Any] = dict(duration=T, rpm=1500.0)
-        wb, res = best_of(lambda: simulate_batch(plants, k, r, input_limits=(-2.5, 2.5), **kw),
-                          1 if b > 200 else a.repeat)
-        n1 = min(10, b)
-        w1, ones = best_of(lambda: [simulate(LinearPlant(g, input_limits=(-2.5, 2.5)), k, r,
-                                             **kw) for g in plants[:n1]], 1)
-        d = max(float(np.max(np.abs(res.phase[:, i] - one.phase))) for i, one in
-                enumerate(ones))
-        print(f"-- {b} loops, 1500 rpm (multi-rate), 1 deg quantization, +-2.5 V")
-        _row("  vvtlab.simulate, one loop at a time", w1 / n1, T, "1.0", "-")
-        _row(f"  vvtlab.simulate_batch, {b} together", wb / b, T, f"{w1 / n1 / (wb / b):.1f}",
-             f"{d:.1e}")
+        _multi_rate(plants, k, r, T, best_of)
         _single_rate(plants, k, t, r, T, best_of)
+
+
+def _multi_rate(plants: list[ct.StateSpace], k: ct.TransferFunction, r: Any, T: float,
+                best_of: Any) -> None:
+    """The loops at 1500 rpm with quantization and saturation, batch vs one at a time."""
+    b, n1 = len(plants), min(10, len(plants))
+    kw: dict[str, Any] = dict(duration=T, rpm=1500.0)
+    wb, res = best_of(lambda: simulate_batch(plants, k, r, input_limits=(-2.5, 2.5), **kw),
+                      1 if b > 200 else 3)
+    w1, ones = best_of(lambda: [simulate(LinearPlant(g, input_limits=(-2.5, 2.5)), k, r, **kw)
+                                for g in plants[:n1]], 1)
+    d = max(float(np.max(np.abs(res.phase[:, i] - one.phase))) for i, one in enumerate(ones))
+    print(f"-- {b} loops, 1500 rpm (multi-rate), 1 deg quantization, +-2.5 V")
+    _row("  vvtlab.simulate, one loop at a time", w1 / n1, T, "1.0", "-")
+    _row(f"  vvtlab.simulate_batch, {b} together", wb / b, T, f"{w1 / n1 / (wb / b):.1f}",
+         f"{d:.1e}")
 
 
 def _single_rate(plants: list[ct.StateSpace], k: ct.TransferFunction, t: Any, r: Any,
