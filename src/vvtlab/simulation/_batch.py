@@ -122,32 +122,28 @@ class _Stack:
     def __init__(self, mats: Sequence[tuple[_F, _F, _F, _F]]) -> None:
         a, bm, c, d = (np.stack([mm[i] for mm in mats], axis=-1) for i in range(4))
         self.n, self.k, self.r = a.shape[0], bm.shape[1], c.shape[0]
-        coef: dict[str, _F] = {}
-        self.output = self._function("out", c, d, coef)
-        self.advance = self._function("adv", a, bm, coef)
+        self.output = self._function("out", c, d)
+        self.advance = self._function("adv", a, bm)
 
-    def _function(self, tag: str, mx: _F, mv: _F, coef: dict[str, _F]) -> Any:
-        xs = [f"x{j}" for j in range(self.n)]
-        vs = [f"v{j}" for j in range(self.k)]
+    def _function(self, tag: str, mx: _F, mv: _F) -> Any:
+        names = [f"x{j}" for j in range(self.n)] + [f"v{j}" for j in range(self.k)]
+        full = np.concatenate([mx, mv], axis=1)            # (rows, n + k, B)
+        coef: list[_F] = [np.zeros(full.shape[-1])]        # "zero": a row with no terms
         rows = []
-        for i in range(mx.shape[0]):
-            terms = []
-            for names, mat in ((xs, mx), (vs, mv)):
-                for j, name in enumerate(names):
-                    if np.any(mat[i, j] != 0.0):
-                        key = f"{tag}_{i}_{len(terms)}"
-                        coef[key] = np.ascontiguousarray(mat[i, j])
-                        terms.append(f"{key} * {name}")
-            rows.append(" + ".join(terms) if terms else "zero")
-        used = [k for k in coef if k.startswith(f"{tag}_")]
-        src = (f"def make(zero, {', '.join(used) or '_'}):\n"
-               f"    def f({', '.join(xs + vs)}):\n"
+        for i in range(full.shape[0]):
+            terms: list[str] = []
+            for j, name in enumerate(names):
+                if np.any(full[i, j] != 0.0):
+                    coef.append(np.ascontiguousarray(full[i, j]))
+                    terms.append(f"c{len(coef) - 1} * {name}")
+            rows.append(" + ".join(terms) if terms else "c0")
+        src = (f"def make({', '.join(f'c{i}' for i in range(len(coef)))}):\n"
+               f"    def f({', '.join(names)}):\n"
                f"        return ({', '.join(rows)}{',' if len(rows) == 1 else ''})\n"
                f"    return f\n")
         ns: dict[str, Any] = {}
         exec(compile(src, f"<batch {tag}>", "exec"), ns)  # generated arithmetic only
-        zero = np.zeros(next(iter(coef.values())).shape if coef else mx.shape[-1:])
-        return ns["make"](zero, *([coef[k] for k in used] or [None]))
+        return ns["make"](*coef)
 
 
 def _plant_matrices(plants: Sequence[Any], dt: float) -> tuple[list[tuple[_F, _F, _F, _F]],

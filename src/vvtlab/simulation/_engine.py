@@ -10,6 +10,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._validate import check_integer, check_number, real_array
+
 __all__ = ["SpeedProfile", "crank_event_times", "speed_profile"]
 
 #: Crank degrees per second per rpm (360 / 60).
@@ -92,8 +94,7 @@ def speed_profile(rpm: Any, t_grid: NDArray[np.float64], *,
         Anything else.
     """
     if isinstance(rpm, Real) and not isinstance(rpm, bool):
-        v = np.array([float(rpm)])
-        _check_rpm_values(v)
+        v = np.array([check_number(rpm, "simulate: rpm", lo=0.0, lo_open=True)])
         return SpeedProfile(np.array([0.0]), v, True)
     n = t_grid.size
     if callable(rpm):
@@ -101,7 +102,7 @@ def speed_profile(rpm: Any, t_grid: NDArray[np.float64], *,
         tk = np.arange(n * substeps + 1, dtype=float) * (dt / substeps)
         vals = _eval_callable(rpm, tk, "rpm")
     elif isinstance(rpm, np.ndarray | list | tuple):
-        vals = np.asarray(rpm, dtype=float)
+        vals = real_array(rpm, "simulate: rpm")
         if vals.ndim != 1 or vals.size != n:
             raise ValueError(f"simulate: rpm array must have shape ({n},) (one value per "
                              f"controller tick), got shape {vals.shape}")
@@ -149,11 +150,10 @@ def crank_event_times(profile: SpeedProfile, t_end: float, *, events_per_cycle: 
     ``tau = 2 d / (w + sqrt(w^2 + 2 a d))`` (``w = 6 v_i``, ``a = 6 s_i``,
     ``d`` the remaining angle), a form without cancellation.
     """
-    if not isinstance(events_per_cycle, int | np.integer) or events_per_cycle < 1:
-        raise ValueError("simulate: events_per_cycle must be a positive integer, got "
-                         f"{events_per_cycle!r}")
-    dtheta = 720.0 / int(events_per_cycle)
-    if not (np.isfinite(offset) and 0.0 <= offset < dtheta):
+    events_per_cycle = check_integer(events_per_cycle, "simulate: events_per_cycle", lo=1)
+    dtheta = 720.0 / events_per_cycle
+    offset = check_number(offset, "simulate: event_offset", lo=0.0)
+    if offset >= dtheta:
         raise ValueError(f"simulate: event_offset must be in [0, {dtheta}) crank degrees, "
                          f"got {offset!r}")
     if profile.constant:

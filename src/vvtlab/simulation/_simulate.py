@@ -237,7 +237,7 @@ class _Biased:
 
     def __init__(self, inner: Feedforward | None, bias: ArrayLike, m: int) -> None:
         try:
-            b = np.broadcast_to(np.asarray(bias, dtype=float), (m,)).copy()
+            b = np.broadcast_to(real_array(bias, "simulate: bias"), (m,)).copy()
         except (TypeError, ValueError):
             raise ValueError(f"simulate: bias must be a number or {m} numbers (one per "
                              f"command), got {bias!r}") from None
