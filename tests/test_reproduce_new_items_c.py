@@ -43,6 +43,9 @@ def test_table4_2_with_thesis_timing_lands_on_spec_values(items) -> None:
     assert nums.same_tick[1500, "PD"].errors[0] == pytest.approx(4.2, abs=0.1)
     v = items["table4-2"].values
     assert v["error OCC w/ ff 1500 rpm cycle 1.tolerance"] == transitions.ENTRY_TOL
+    # the reason for the timing: the print is twice as close with it (0.42° vs 0.85°)
+    assert (v["mean |vvtlab - thesis| entries"]
+            < 0.6 * v["mean |vvtlab - thesis| entries, same tick"])
 
 
 def test_table4_2_verdict_flips_when_the_pd_row_is_moved(items) -> None:

@@ -36,8 +36,8 @@ from vvtlab.plants import CamTorque, EVVTModel
 from vvtlab.signals import si_hcci_transition, time_grid
 from vvtlab.simulation import SimulationResult, simulate
 
-__all__ = ["LOOPS", "TIMING", "Table42", "Table43", "TransitionRun", "table4_2_numbers",
-           "table4_3_numbers", "transition_run"]
+__all__ = ["LOOPS", "TIMING", "Table42", "Table43", "TransitionRun", "print_deviation",
+           "table4_2_numbers", "table4_3_numbers", "transition_run"]
 
 LOOPS = ("PD", "PD w/ ff", "OCC w/ ff")
 Timing = Literal["same-tick", "next-tick"]
@@ -175,15 +175,25 @@ def _table4_2_rows(nums: Table42) -> tuple[tuple[str, ...], ...]:
     return tuple(rows)
 
 
+def print_deviation(runs: Mapping[tuple[int, str], TransitionRun]) -> float:
+    """Mean |vvtlab - thesis| over the 24 entries of Table 4-2, °CA."""
+    return float(np.mean([abs(runs[rpm, n].errors[i] - TABLE_4_2[rpm][n][i])
+                          for rpm in (1500, 2000) for n in LOOPS for i in range(4)]))
+
+
 def _table4_2_text(nums: Table42, claims: Sequence[Claim]) -> str:
     failed = [c.name for c in claims if not c.passes]
     pd = (nums.runs[1500, "PD"].errors[0], nums.runs[2000, "PD"].errors[0])
     return (
-        "Timing: the thesis's Simulink study (§4.4) feeds the cam sample to the 5 ms controller "
-        "through a unit delay, so vvtlab runs it with timing='next-tick'; with the sample used at "
-        "the same tick the loop sees less delay and the 1500 rpm columns move away from the print "
-        "(mean |e| same tick: " + ", ".join(
-            f"{n} {nums.same_tick[1500, n].mean_abs:.2f}" for n in LOOPS) + "). "
+        "Timing: the thesis's study is a Simulink model (§4.4: controller output every 5 ms, "
+        "feedback updated 4 times per cycle) whose block diagram is not printed; a sampled "
+        "sensor signal reaching a 5 ms discrete controller through a unit delay (the usual "
+        "1/z or rate transition that breaks the loop) is taken as its setup, so vvtlab runs "
+        "timing='next-tick'. The numbers support the choice: mean |vvtlab − print| over the 24 "
+        f"entries is {print_deviation(nums.runs):.2f}° with it and "
+        f"{print_deviation(nums.same_tick):.2f}° with the sample used at the same tick (mean |e| "
+        "there: " + ", ".join(f"{n} {nums.same_tick[1500, n].mean_abs:.2f}" for n in LOOPS)
+        + " at 1500 rpm), and Table 4-3's trend comes back only with it (table4-3). "
         f"Every printed entry is judged within {ENTRY_TOL:g}° ({_ENTRY_REASON}); "
         f"{len(failed)} of {len(claims)} claims fail" + (": " + "; ".join(failed) if failed
                                                         else "") + ". "
@@ -242,6 +252,8 @@ def item_table4_2(ctx: ItemContext) -> Sequence[ItemResult]:
     values.update({f"error {n} 1500 rpm cycle 1, printed tau": x
                    for n, x in nums.printed_tau.items()})
     values["cam torque sensitivity max"] = nums.cam_sensitivity
+    values["mean |vvtlab - thesis| entries"] = print_deviation(nums.runs)
+    values["mean |vvtlab - thesis| entries, same tick"] = print_deviation(nums.same_tick)
     th = _means(TABLE_4_2[1500])
     figs = _figure(ctx, "table4-2", {f"{rpm} rpm": {n: nums.runs[rpm, n] for n in LOOPS}
                                      for rpm in (1500, 2000)},
