@@ -261,6 +261,7 @@ def run_loop(s: LoopState, ref: list[Any], t: list[float], rpm_t: list[float],
     phases, meas, cmds, raws, ffs = s.phase, s.measured, s.command, s.raw, s.ff
     ev_true, ev_meas = s.event_phase, s.event_measured
     last = n - 1
+    same_hold = hold is _same           # arrays and the float interface: no conversion
     delayed = s.delayed
     y_prev = y_held                     # next-tick timing: the reading one tick ago
     y_now = sense()                     # the true phase at the tick
@@ -286,7 +287,7 @@ def run_loop(s: LoopState, ref: list[Any], t: list[float], rpm_t: list[float],
         cmds[k] = us
         if k == last:
             break
-        ua = hold(us)
+        ua = us if same_hold else hold(us)
         t_next = t[k + 1]
         ta = tk
         while ev[i_ev] <= t_next:
