@@ -23,8 +23,9 @@ from vvtlab.experiments._items.chapter4 import (
     bench_identification,
     bench_tests,
     designs,
+    max_error,
     transitions,
 )
 from vvtlab.experiments._items.chapter4 import resonance as resonance
 
-__all__ = ["bench_identification", "bench_tests", "designs", "transitions"]
+__all__ = ["bench_identification", "bench_tests", "designs", "max_error", "transitions"]
