@@ -21,10 +21,12 @@ ALLOWED: dict[str, set[str]] = {
     "plotting": {"signals", "io", "identification", "metrics", "simulation"},
     "experiments": {"signals", "io", "plants", "identification", "design", "simulation",
                     "metrics", "plotting"},
+    "sweep": {"signals", "io", "plants", "identification", "design", "simulation",
+              "metrics", "plotting", "experiments"},
     "cli": {"signals", "io", "plants", "identification", "design", "simulation", "metrics",
-            "plotting", "experiments", "app"},
+            "plotting", "experiments", "app", "sweep"},
     "app": {"signals", "io", "plants", "identification", "design", "simulation", "metrics",
-            "plotting", "experiments"},
+            "plotting", "experiments", "sweep"},
 }
 
 

@@ -17,6 +17,8 @@ EVVTFeedforward, HalfSpeedFeedforward
     Feedforward terms (4.32)-(4.33) and (4.38), ``reset()`` / ``step(t, r, rpm)``.
 lpv_plant, GainScheduledController, lpv_occ_schedule
     LPV family (3.34, Table 3-5) and gain scheduling over speed and oil pressure.
+export_lpv_c, lpv_tables
+    A gain schedule as C lookup tables with bilinear interpolation.
 discretize, DiscreteController
     Tustin / zoh at the 5 ms tick; a stepping object.
 export_c, export_json, export_mat, export_controller, CExport, anti_windup_gain
@@ -64,6 +66,7 @@ from vvtlab.design._lpv import (
     lpv_occ_schedule,
     lpv_plant,
 )
+from vvtlab.design._lpv_table import export_lpv_c, lpv_tables
 from vvtlab.design._lqg import LQGDesign, closed_loop_covariance, lqg
 from vvtlab.design._occ import (
     OCCDesign,
@@ -123,4 +126,6 @@ __all__ = [
     "thesis_controller",
     "thesis_occ",
     "thesis_plant",
+    "export_lpv_c",
+    "lpv_tables",
 ]

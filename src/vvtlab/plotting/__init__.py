@@ -13,9 +13,12 @@ from vvtlab.plotting._identification import (
     plot_step_comparison,
 )
 from vvtlab.plotting._simulation import plot_simulation
+from vvtlab.plotting._sweep import plot_operating_map, plot_robustness
 
 __all__: list[str] = [
     "plot_bode_comparison",
+    "plot_operating_map",
+    "plot_robustness",
     "plot_runs",
     "plot_simulation",
     "plot_singular_values",
