@@ -31,6 +31,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "vvtlab.cli._example",
     "vvtlab.cli._reproduce",
     "vvtlab.cli._app",
+    "vvtlab.cli._sweep",
 )
 
 

@@ -23,6 +23,7 @@ from typing import Any
 
 import control
 import numpy as np
+import scipy.linalg
 
 from vvtlab._messages import error_message
 from vvtlab._thesis_data import EQ_3_27, PRINTED_CONTROLLERS
@@ -65,7 +66,7 @@ def _linear_base(job: JobOptions, point: Point) -> control.TransferFunction:
     return hydraulic_bench_model(point.rpm, point.oil_psi)
 
 
-def _perturbed(G: control.TransferFunction, point: Point) -> control.TransferFunction:
+def _perturbed(G: control.TransferFunction, point: Point) -> control.StateSpace:
     """Viscosity (flow gain / nu), gain (1 + g), time constants (1 + c), then the delay."""
     num = np.atleast_1d(np.squeeze(G.num[0][0])).astype(float)
     den = np.atleast_1d(np.squeeze(G.den[0][0])).astype(float)
@@ -75,13 +76,23 @@ def _perturbed(G: control.TransferFunction, point: Point) -> control.TransferFun
     c = 1.0 + point.time_constant  # G(c s): coefficient of s^k times c^k
     num = num * c ** np.arange(num.size - 1, -1, -1)
     den = den * c ** np.arange(den.size - 1, -1, -1)
-    out = control.tf(num / den[0], den / den[0])
-    if point.delay > 0:
-        out = out * control.tf(*control.pade(point.delay, 3))
-    return out
+    return _with_delay(control.tf(num / den[0], den / den[0]), point.delay)
 
 
-def point_plant(job: JobOptions, point: Point) -> tuple[Any, control.TransferFunction]:
+def _with_delay(G: control.TransferFunction, delay: float) -> control.StateSpace:
+    """``G`` in series with a 3rd-order Padé delay, as a balanced state-space model
+    (the product's canonical form is too ill-conditioned for an equilibrium solve)."""
+    sys = control.ss(G)
+    if delay > 0:
+        sys = control.series(control.ss(control.tf(*control.pade(delay, 3))), sys)
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+    if A.size:
+        _, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+        A, B, C = A * (1.0 / scale)[:, None] * scale[None, :], B / scale[:, None], C * scale
+    return control.ss(A, B, C, D)
+
+
+def point_plant(job: JobOptions, point: Point) -> tuple[Any, control.StateSpace]:
     """A fresh virtual plant of the point and its linear model (for the stability check)."""
     if job.plant == "hydraulic-bench":
         if point.viscosity == 1.0:
@@ -92,19 +103,24 @@ def point_plant(job: JobOptions, point: Point) -> tuple[Any, control.TransferFun
                 adv_rate={k: v / point.viscosity for k, v in d.adv_rate.items()},
                 ret_rate={k: v / point.viscosity for k, v in d.ret_rate.items()})
             bench = HydraulicBench(rpm=point.rpm, oil_psi=point.oil_psi, params=params)
-        G = hydraulic_bench_model(point.rpm, point.oil_psi)
-        delay = bench.phaser_params.transport_delay
-        if delay > 0:
-            G = G * control.tf(*control.pade(delay, 3))
+        G = _with_delay(hydraulic_bench_model(point.rpm, point.oil_psi),
+                        bench.phaser_params.transport_delay)
         return bench, G
     G = _perturbed(_linear_base(job, point), point)
     return LinearPlant(G, name=f"{job.plant} plant"), G
 
 
-def _bias(plant: Any, phase: float) -> float:
+def _start(plant: Any, phase: float) -> tuple[float, dict[str, Any]]:
+    """``(offset, simulate keywords)`` to start at rest at ``phase``.
+
+    The bench starts at ``phase`` held by its null duty (the demo's way). A linear
+    plant is a small-signal model about the null: it runs in deviations from rest
+    (``offset = phase`` is taken off the reference), which by linearity is the same
+    response, and for integer levels the same 1 °CA quantization grid.
+    """
     if isinstance(plant, LinearPlant):
-        return float(plant.equilibrium([phase])[1][0])
-    return float(plant.null_duty(phase))
+        return phase, {}
+    return 0.0, {"bias": float(plant.null_duty(phase)), "initial_phase": phase}
 
 
 def _identified_occ(job: JobOptions, point: Point, seed: int, row: dict[str, Any]) -> Any:
@@ -112,9 +128,9 @@ def _identified_occ(job: JobOptions, point: Point, seed: int, row: dict[str, Any
     plant, _ = point_plant(job, point)
     r = inverse_prbs(job.prbs_order, amplitude=job.prbs_amplitude, periods=job.prbs_periods,
                      offset=job.prbs_center)
-    exp = simulate(plant, job.p_gain, r, duration=r.size * job.dt, dt=job.dt, rpm=point.rpm,
-                   bias=_bias(plant, job.prbs_center), initial_phase=job.prbs_center,
-                   rng=seed, quantization=point.quantization,
+    offset, start = _start(plant, job.prbs_center)
+    exp = simulate(plant, job.p_gain, r - offset, duration=r.size * job.dt, dt=job.dt,
+                   rpm=point.rpm, rng=seed, quantization=point.quantization, **start,
                    events_per_cycle=job.events_per_cycle)
     record = exp.to_record()
     phase = record.events["phase"]
@@ -172,7 +188,7 @@ def _discrete(K: Any, dt: float) -> control.TransferFunction:
     return control.tf(Kd)
 
 
-def _stability(G: control.TransferFunction, Kd: control.TransferFunction,
+def _stability(G: control.StateSpace, Kd: control.TransferFunction,
                dt: float) -> float:
     Gd = control.sample_system(control.ss(G), dt, method="zoh")
     loop = control.feedback(Gd * control.ss(Kd), 1)
@@ -190,9 +206,10 @@ def _run(job: JobOptions, point: Point, seed: int, row: dict[str, Any]) -> None:
     row["stable"] = bool(row["max_pole"] < 1.0)
     t = time_grid(job.step_duration, job.dt)
     ref = square_wave(t, job.step_low, job.step_high, job.step_period)
-    run = simulate(plant, K, ref, duration=job.step_duration, dt=job.dt, rpm=point.rpm,
-                   bias=_bias(plant, job.step_low), initial_phase=job.step_low, rng=seed + 1,
-                   quantization=point.quantization, events_per_cycle=job.events_per_cycle)
+    offset, start = _start(plant, job.step_low)
+    run = simulate(plant, K, ref - offset, duration=job.step_duration, dt=job.dt,
+                   rpm=point.rpm, rng=seed + 1, quantization=point.quantization,
+                   events_per_cycle=job.events_per_cycle, **start)
     if not np.all(np.isfinite(run.measured)):
         raise ValueError("the step test diverged (non-finite cam phase)")
     row.update(_step_columns(step_metrics(run.time, run.measured, run.reference,

@@ -85,7 +85,9 @@ class Robustness:
     stable_share : float
         Share of plants whose closed loop is stable (``stable`` column).
     inside_share : float
-        Share stable, with every step settled and the worst overshoot <= ``bound``.
+        Share stable with the worst-step overshoot <= ``bound``.
+    settled_share : float
+        Share stable with every step settled (into ±1 °CA, thesis §3.6.5).
     bound : float
         Overshoot bound, °CA.
     overshoot : ndarray
@@ -99,26 +101,29 @@ class Robustness:
     failed: int
     stable_share: float
     inside_share: float
+    settled_share: float
     bound: float
     overshoot: NDArray[np.float64]
     percentiles: Mapping[int, float]
 
 
 def robustness(table: Any, *, bound: float) -> dict[str, Robustness]:
-    """Per controller: share stable, share inside the overshoot bound, overshoot spread."""
+    """Per controller: shares stable, inside the overshoot bound and settled; overshoot spread."""
     out: dict[str, Robustness] = {}
     for ctrl in dict.fromkeys(table["controller"]):
         sub = table[table["controller"] == ctrl]
         stable = sub["stable"].to_numpy(dtype=bool) & (sub["error"] == "").to_numpy()
         os_ = sub["overshoot"].to_numpy(dtype=float)
-        inside = stable & (sub["n_unsettled"].to_numpy() == 0) & (os_ <= bound)
+        inside = stable & (os_ <= bound)
+        settled = stable & (sub["n_unsettled"].to_numpy() == 0)
         ok = os_[stable & np.isfinite(os_)]
         pct = {q: float(np.percentile(ok, q)) if ok.size else float("nan")
                for q in (5, 50, 95)}
         out[str(ctrl)] = Robustness(
             controller=str(ctrl), plants=len(sub), failed=int((sub["error"] != "").sum()),
             stable_share=float(stable.mean()) if len(sub) else float("nan"),
-            inside_share=float(inside.mean()) if len(sub) else float("nan"), bound=bound,
+            inside_share=float(inside.mean()) if len(sub) else float("nan"),
+            settled_share=float(settled.mean()) if len(sub) else float("nan"), bound=bound,
             overshoot=os_, percentiles=MappingProxyType(pct))
     return out
 
