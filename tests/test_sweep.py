@@ -121,7 +121,7 @@ def test_each_point_reruns_alone_identically(map_run: tuple[Path, pd.DataFrame],
                                       check_exact=True)
 
 
-@pytest.mark.filterwarnings("ignore:identify\: no continuous model:RuntimeWarning")
+@pytest.mark.filterwarnings("ignore:identify. no continuous model:RuntimeWarning")
 def test_sweep_point_equals_run_demo_at_the_same_point(tmp_path: Path) -> None:
     # the demo's full settings (PRBS n = 13, q = 60, auto order, 10 s of steps) on the bench
     from vvtlab.experiments import run_demo
@@ -387,3 +387,16 @@ def test_specs_are_frozen_values_and_the_example_map_is_the_thesis_map() -> None
     assert point_seed(spec.seed, p) != point_seed(spec.seed + 1, p)
     assert MonteCarlo(samples=3, gain=(-0.2, 0.2)).draw(5, 2) == \
         MonteCarlo(samples=300, gain=(-0.2, 0.2)).draw(5, 2)
+
+
+def test_readme_shows_the_example_spec_file() -> None:
+    import re
+    import tomllib
+
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("## Calibration sweeps"):]
+    section = section[:section.index("\n## ", 5)]
+    (block,) = re.findall(r"```toml\n(.*?)```", section, flags=re.S)
+    assert spec_from_dict(tomllib.loads(block)) == load_spec(
+        ROOT / "examples" / "sweep_thesis_map.toml")
+    assert block == (ROOT / "examples" / "sweep_thesis_map.toml").read_text(encoding="utf-8")

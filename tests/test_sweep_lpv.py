@@ -97,6 +97,7 @@ def test_c_tables_match_the_python_schedule_at_and_between_grid_points(
     # at a grid point the table row is that point's design (interpolation is exact there)
     num, den = lpv_tables(schedule)
     np.testing.assert_array_equal(num[1, 1], schedule._coeffs(1500.0, 60.0)[0])
+    np.testing.assert_array_equal(den[2, 0], schedule._coeffs(1800.0, 45.0)[1])
     # the LTI controller of an operating point carries the interpolated coefficients
     assert schedule.at(1000.0, 50.0).dt == schedule.dt
 

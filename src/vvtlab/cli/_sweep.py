@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from vvtlab.cli._main import CliError
@@ -40,9 +41,15 @@ def run(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise CliError(f"--workers: expected a positive integer, got {args.workers}")
     spec = load_spec(args.spec)
-    res = run_sweep(spec, args.output, executor=args.executor, scheduler=args.scheduler,
-                    workers=args.workers, resume=args.resume, progress=not args.quiet,
-                    figures=not args.no_figures)
+    try:
+        res = run_sweep(spec, args.output, executor=args.executor, scheduler=args.scheduler,
+                        workers=args.workers, resume=args.resume, progress=not args.quiet,
+                        figures=not args.no_figures)
+    except KeyboardInterrupt:
+        print(f"vvtlab sweep: interrupted; the finished points are kept in "
+              f"{args.output}/points: rerun with --resume to compute the rest",
+              file=sys.stderr)
+        return 130
     print(f"sweep {spec.name}: {len(res.table)} points ({res.computed} computed, "
           f"{res.reused} reused, {res.failed} failed) in {res.seconds:.1f} s")
     print(f"table: {res.table_path}")

@@ -113,9 +113,11 @@ __all__ = [
     "export_c",
     "export_controller",
     "export_json",
+    "export_lpv_c",
     "export_mat",
     "lpv_occ_schedule",
     "lpv_plant",
+    "lpv_tables",
     "lqg",
     "occ",
     "p_controller",
@@ -126,6 +128,4 @@ __all__ = [
     "thesis_controller",
     "thesis_occ",
     "thesis_plant",
-    "export_lpv_c",
-    "lpv_tables",
 ]

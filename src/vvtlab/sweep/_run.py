@@ -90,7 +90,8 @@ def _local(job: JobOptions, seed: int, points: Sequence[Point],
 def _dask(job: JobOptions, seed: int, points: Sequence[Point],
           scheduler: str) -> Iterator[dict[str, Any]]:
     try:
-        from distributed import Client, as_completed as dask_completed
+        from distributed import Client
+        from distributed import as_completed as dask_completed
     except ImportError:  # pragma: no cover - depends on the environment
         raise ImportError("executor='dask' needs dask.distributed: pip install "
                           "'vvtlab[sweep]'") from None

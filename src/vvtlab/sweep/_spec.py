@@ -252,10 +252,10 @@ class Point:
     @property
     def key(self) -> str:
         """Stable file-name key of the point (a hash of every coordinate)."""
-        return hashlib.sha256(_canonical(astuple_point(self)).encode()).hexdigest()[:20]
+        return hashlib.sha256(_canonical(_astuple(self)).encode()).hexdigest()[:20]
 
 
-def astuple_point(p: Point) -> tuple[Any, ...]:
+def _astuple(p: Point) -> tuple[Any, ...]:
     return tuple(getattr(p, f.name) for f in fields(p))
 
 
