@@ -15,6 +15,7 @@ the script prints points/s, the speed-up of 2 workers over 1, and the map's numb
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -56,7 +57,10 @@ def main() -> None:
                 times["dask LocalCluster, 2 workers"], tables["dask"] = _run(
                     spec, Path(tmp) / "dask", executor="dask",
                     scheduler=cluster.scheduler_address)
-    print(f"\n{'executor':<32}{'wall s':>9}{'points/s':>10}")
+    load = os.getloadavg()
+    print(f"\nmachine: {os.cpu_count()} cores, load average {load[0]:.1f} / {load[1]:.1f} / "
+          f"{load[2]:.1f} (1/5/15 min) at the end")
+    print(f"{'executor':<32}{'wall s':>9}{'points/s':>10}")
     for name, s in times.items():
         print(f"{name:<32}{s:>9.1f}{n / s:>10.2f}")
     ratio = times["local, 1 worker"] / times["local, 2 workers"]

@@ -72,8 +72,25 @@ def _ops() -> list[tuple[float, float]]:
     return grid + between + outside
 
 
-@pytest.fixture(scope="module")
-def schedule() -> GainScheduledController:
+def _from_sweep(tmp: Path) -> GainScheduledController:
+    # LPV from a sweep: OCC identified and designed at each point of a 3 x 2 grid (the
+    # bench's small-signal model, short PRBS), scheduled over the grid
+    from vvtlab.sweep import Axes, JobOptions, SweepSpec, lpv_schedule, run_sweep
+
+    spec = SweepSpec(name="lpv", seed=4,
+                     axes=Axes(rpm=(900.0, 1500.0, 1800.0), oil_psi=(45.0, 60.0),
+                               controller=("OCC",)),
+                     job=JobOptions(plant="linear", prbs_order=10, order=2,
+                                    step_duration=4.0))
+    res = run_sweep(spec, tmp / "sweep", workers=2, progress=False, figures=False)
+    return lpv_schedule(res.table, controller="OCC")
+
+
+@pytest.fixture(scope="module", params=["thesis-3.34", "sweep"])
+def schedule(request: pytest.FixtureRequest,
+             tmp_path_factory: pytest.TempPathFactory) -> GainScheduledController:
+    if request.param == "sweep":
+        return _from_sweep(tmp_path_factory.mktemp("lpv"))
     # the thesis's LPV scheduling (3.34, Table 3-5): discrete multi-input OCC at each grid
     # point, bound 20 (discrete variance, as tests/test_design_misc.py uses it)
     return lpv_occ_schedule(ybar=20.0).controller

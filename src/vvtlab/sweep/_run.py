@@ -196,14 +196,13 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *,
     if missing:
         from tqdm import tqdm
 
-        by_key = {p.key: p for p in missing}
         rows = (_local(spec.job, spec.seed, missing, workers) if executor == "local"
                 else _dask(spec.job, spec.seed, missing, scheduler or ""))
         with tqdm(total=len(missing), disable=not progress, file=sys.stderr,
                   desc=f"sweep {spec.name}", unit="point") as bar:
             for row in rows:
                 p = Point(**{k: row[k] for k in _COORDS})
-                atomic_write_text(out / "points" / f"{by_key[p.key].key}.json",
+                atomic_write_text(out / "points" / f"{p.key}.json",
                                   json.dumps(row) + "\n")
                 if on_row is not None:
                     on_row(row)
