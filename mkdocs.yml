@@ -20,6 +20,7 @@ nav:
       - simulate: api/simulate.md
       - records and model files: api/io.md
       - plotting: api/plotting.md
+      - sweeps: api/sweep.md
 plugins:
   - search
   - mkdocstrings:
