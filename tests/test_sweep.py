@@ -158,6 +158,34 @@ def test_sweep_point_equals_run_demo_at_the_same_point(tmp_path: Path) -> None:
             assert row["effort_rms"] == float(np.mean([s.effort_rms for s in rep.steps]))
 
 
+def test_sweep_pi_point_equals_the_simulate_and_metrics_commands(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # the same PI (3.28) point through the existing commands: vvtlab simulate (the
+    # point's step-test seed is its seed + 1, as the demo's) -> vvtlab metrics --json
+    from vvtlab.design import thesis_baseline
+    from vvtlab.io import save_model
+
+    spec = SweepSpec(name="cli-point", seed=3, axes=Axes(rpm=(1800.0,), oil_psi=(60.0,),
+                                                         controller=("PI",)))
+    (point,) = spec.points()
+    row = run_point(spec.job, spec.seed, point)
+    save_model(tmp_path / "pi.json", thesis_baseline("3.28"))
+    assert main(["simulate", "--plant", "hydraulic-bench", "--rpm", "1800", "--oil-psi", "60",
+                 "--controller", str(tmp_path / "pi.json"), "--reference", "square:-20,0,4",
+                 "--bias", "null:-20", "--initial-phase", "-20", "--duration", "10",
+                 "--seed", str(row["point_seed"] + 1), "-o", str(tmp_path / "run.npz")]) == 0
+    capsys.readouterr()
+    assert main(["metrics", str(tmp_path / "run.npz"), "--json"]) == 0
+    steps = json.loads(capsys.readouterr().out)["steps"]
+    assert len(steps) == 4
+    assert row["overshoot"] == max(s["overshoot"] for s in steps)
+    assert row["rise_time"] == float(np.mean([s["rise_time"] for s in steps]))
+    assert row["settling_time"] == float(np.mean([s["settling_time"] for s in steps]))
+    assert row["effort_rms"] == float(np.mean([s["effort_rms"] for s in steps]))
+    adv = [s["overshoot"] for s in steps if s["direction"] == "advance"]
+    assert row["advance_overshoot"] == pytest.approx(float(np.mean(adv)), rel=1e-15)
+
+
 # --- executors, streaming, resume --------------------------------------------------------
 
 def test_dask_local_cluster_gives_the_identical_table(
