@@ -18,7 +18,7 @@ __all__ = ["plot_operating_map", "plot_robustness"]
 
 
 def plot_operating_map(maps: Mapping[str, ArrayLike], *, rpms: Sequence[float],
-                       pressures: Sequence[float], label: str = "",
+                       pressures: Sequence[float], label: str = "", missing: str = "n/a",
                        path: str | os.PathLike[str] | None = None, title: str | None = None,
                        fig: Any = None) -> Any:
     """Heat maps of one metric over engine speed × oil pressure, one panel per controller.
@@ -31,6 +31,8 @@ def plot_operating_map(maps: Mapping[str, ArrayLike], *, rpms: Sequence[float],
         The grid's axes (columns: rpm, rows: psi).
     label : str
         Colour-bar label with the unit (e.g. ``"overshoot, °CA"``).
+    missing : str
+        Text of a NaN cell.
     path : path-like, optional
         Save the figure there (atomically).
     title : str, optional
@@ -65,9 +67,11 @@ def plot_operating_map(maps: Mapping[str, ArrayLike], *, rpms: Sequence[float],
         ax.set_xlabel("engine speed, rpm")
         ax.set_ylabel("oil pressure, psi")
         ax.set_title(name)
+        span = hi - lo if hi > lo else 1.0
         for (i, j), v in np.ndenumerate(g):
-            ax.text(j, i, "n/a" if not np.isfinite(v) else f"{v:.3g}", ha="center",
-                    va="center", fontsize=8, color="w")
+            light = np.isfinite(v) and (v - lo) / span > 0.6  # viridis is light at the top
+            ax.text(j, i, missing if not np.isfinite(v) else f"{v:.3g}", ha="center",
+                    va="center", fontsize=8, color="k" if light or not np.isfinite(v) else "w")
     fig.colorbar(image, ax=list(axes), label=label)
     fig.suptitle(title or label)
     save_figure(fig, path)

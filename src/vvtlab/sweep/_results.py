@@ -139,7 +139,8 @@ def write_figures(table: Any, folder: Path, spec: SweepSpec) -> tuple[Path, ...]
             m = operating_map(table, metric)
             path = folder / f"map_{metric}.png"
             plot_operating_map(m.values, rpms=m.rpms, pressures=m.pressures, label=label,
-                               path=path, title=f"{spec.name}: {label}")
+                               path=path, missing="not in every run",
+                               title=f"{spec.name}: {label} (mean over the runs of a cell)")
             files.append(path)
     if spec.monte_carlo is not None:
         bound = spec.monte_carlo.overshoot_bound
