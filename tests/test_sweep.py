@@ -428,3 +428,12 @@ def test_readme_shows_the_example_spec_file() -> None:
     assert spec_from_dict(tomllib.loads(block)) == load_spec(
         ROOT / "examples" / "sweep_thesis_map.toml")
     assert block == (ROOT / "examples" / "sweep_thesis_map.toml").read_text(encoding="utf-8")
+
+
+def test_sweep_figures_refuse_arrays_of_the_wrong_shape() -> None:
+    from vvtlab.plotting import plot_operating_map, plot_robustness
+
+    with pytest.raises(ValueError, match=r"maps\['OCC'\] must have shape \(1, 2\)"):
+        plot_operating_map({"OCC": np.zeros((2, 1))}, rpms=[900, 1500], pressures=[45])
+    with pytest.raises(ValueError, match="overshoot must hold at least one"):
+        plot_robustness({}, stable_share={}, inside_share={}, bound=5.0)
