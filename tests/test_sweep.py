@@ -121,7 +121,6 @@ def test_each_point_reruns_alone_identically(map_run: tuple[Path, pd.DataFrame],
                                       check_exact=True)
 
 
-@pytest.mark.filterwarnings("ignore:identify. no continuous model:RuntimeWarning")
 def test_sweep_point_equals_run_demo_at_the_same_point(tmp_path: Path) -> None:
     # the demo's full settings (PRBS n = 13, q = 60, auto order, 10 s of steps) on the bench
     from vvtlab.experiments import run_demo
@@ -139,6 +138,7 @@ def test_sweep_point_equals_run_demo_at_the_same_point(tmp_path: Path) -> None:
             # sweep's row carries the error the demo raises
             assert rows["OCC"]["error"].startswith("ValueError: the identified model has no "
                                                    "continuous-time equivalent")
+            assert "RuntimeWarning: identify: no continuous model" in rows["OCC"]["warnings"]
             with pytest.warns(RuntimeWarning), pytest.raises(ValueError, match="no continuous"):
                 run_demo(tmp_path / "demo-fails", rpm=rpm, oil_psi=psi, seed=seed,
                          figures=False)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from typing import Any
 
 import control
@@ -46,7 +47,7 @@ __all__ = ["METRIC_COLUMNS", "point_plant", "run_point"]
 #: Every result column of a row besides the coordinates (a failed point has them
 #: all, NaN / -1 / "" / False).
 METRIC_COLUMNS: tuple[str, ...] = (
-    "point_seed", "error", "order", "dc_gain", "q_star", "occ_converged", "max_pole",
+    "point_seed", "error", "warnings", "order", "dc_gain", "q_star", "occ_converged", "max_pole",
     "stable", "overshoot", "rise_time", "settling_time", "abs_final_error", "effort_rms",
     "n_unsettled", "advance_overshoot", "advance_rise_time", "advance_settling_time",
     "retard_overshoot", "retard_rise_time", "retard_settling_time", "controller_tf")
@@ -54,7 +55,7 @@ METRIC_COLUMNS: tuple[str, ...] = (
 
 def _blank(seed: int) -> dict[str, Any]:
     row: dict[str, Any] = dict.fromkeys(METRIC_COLUMNS, math.nan)
-    row.update(point_seed=seed, error="", order=-1, occ_converged=False, stable=False,
+    row.update(point_seed=seed, error="", warnings="", order=-1, occ_converged=False, stable=False,
                n_unsettled=-1, controller_tf="")
     return row
 
@@ -231,12 +232,17 @@ def run_point(job: JobOptions, sweep_seed: int, point: Point) -> dict[str, Any]:
     Returns
     -------
     dict
-        The point's coordinates and every column of :data:`METRIC_COLUMNS`.
+        The point's coordinates and every column of :data:`METRIC_COLUMNS`; the
+        warnings the stages gave (e.g. identification notes) are in ``warnings``.
     """
     seed = point_seed(sweep_seed, point)
     row = {**{k: getattr(point, k) for k in point.__dataclass_fields__}, **_blank(seed)}
-    try:
-        _run(job, point, seed, row)
-    except Exception as exc:  # a failed point is a row with its error, never a stop
-        row["error"] = f"{type(exc).__name__}: {error_message(exc)}"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            _run(job, point, seed, row)
+        except Exception as exc:  # a failed point is a row with its error, never a stop
+            row["error"] = f"{type(exc).__name__}: {error_message(exc)}"
+    said = dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught)
+    row["warnings"] = "; ".join(said)
     return row

@@ -320,10 +320,10 @@ class SweepSpec:
                                              or len(self.axes.delay) > 1):
             raise SpecError("[monte_carlo] draws gain/time_constant/delay: leave them out "
                             "of [axes]")
-        if self.job.plant == "hydraulic-bench":
+        if self.job.plant in ("hydraulic-bench", "linear"):
             bad = [p for p in self.axes.oil_psi if not 45.0 <= p <= 60.0]
-            _check(not bad, "[axes].oil_psi", "within 45..60 psi on the hydraulic bench",
-                   list(self.axes.oil_psi))
+            _check(not bad, "[axes].oil_psi", "within 45..60 psi on the hydraulic bench "
+                   "and its small-signal model", list(self.axes.oil_psi))
 
     def points(self) -> tuple[Point, ...]:
         """Every point, in grid order (speed, pressure, viscosity, ..., controller last)."""
