@@ -214,26 +214,33 @@ def test_killed_sweep_resumes_with_only_the_missing_points(
                             env=_env(), start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE)
     points = out / "points"
+
+    def results() -> list[Path]:  # point files, not the atomic writer's temporaries
+        return [f for f in points.glob("*.json") if not f.name.startswith(".")]
+
     deadline = time.monotonic() + 120
     try:
         while time.monotonic() < deadline and proc.poll() is None:
-            if points.is_dir() and len(list(points.glob("*.json"))) >= 10:
+            if points.is_dir() and len(results()) >= 10:
                 break
             time.sleep(0.02)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its worker, at once
         proc.wait()
     assert proc.returncode == -signal.SIGKILL, proc.stderr.read() if proc.stderr else ""
-    before = {f.name: (f.stat().st_mtime_ns, f.read_bytes()) for f in points.glob("*.json")}
+    before = {f.name: (f.stat().st_mtime_ns, f.read_bytes()) for f in results()}
     assert 10 <= len(before) < 80
     assert not (out / "results.parquet").exists()
-    assert not list(points.glob(".*"))  # no half-written point file is left as a result
+    for _, data in before.values():  # a point file is whole or absent (atomic writes)
+        assert len(json.loads(data)) == len(table.columns)
     capsys.readouterr()
     assert main(["sweep", str(map_spec), "-o", str(out), "--resume", "--quiet",
                  "--no-figures", "--workers", "2"]) == 0
     said = capsys.readouterr().out
     assert f"({80 - len(before)} computed, {len(before)} reused, 0 failed)" in said
-    for f in points.glob("*.json"):
+    assert len(results()) == 80
+    assert not list(points.glob(".*"))  # a temporary the kill left behind is cleaned up
+    for f in results():
         if f.name in before:  # finished points were not computed or written again
             assert (f.stat().st_mtime_ns, f.read_bytes()) == before[f.name]
     pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), table,
