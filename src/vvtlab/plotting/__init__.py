@@ -6,6 +6,7 @@ figures), returns the ``matplotlib.figure.Figure`` and saves it atomically when
 ``path=`` is given — so they draw inline in a notebook as well as into files.
 """
 
+from vvtlab.plotting._comparison import plot_metric_bars, plot_pole_zero_map
 from vvtlab.plotting._demo import plot_runs
 from vvtlab.plotting._identification import (
     plot_bode_comparison,
@@ -17,7 +18,9 @@ from vvtlab.plotting._sweep import plot_operating_map, plot_robustness
 
 __all__: list[str] = [
     "plot_bode_comparison",
+    "plot_metric_bars",
     "plot_operating_map",
+    "plot_pole_zero_map",
     "plot_robustness",
     "plot_runs",
     "plot_simulation",
