@@ -46,7 +46,7 @@ def _run(rpm: float, combusting: bool, which: str) -> tuple[tuple[StepSummary, .
     r = np.where((t < 5.0) | (((t - 5.0) % 6.0) >= 3.0), -30.0, -10.0)
     res = simulate(EngineDyno(rpm=rpm, combusting=combusting), diag(k),
                    np.column_stack([r, r]), duration=23.0, rpm=rpm, events_per_cycle=1,
-                   initial_phase=[-30.0, -30.0], seed=11)
+                   initial_phase=[-30.0, -30.0], rng=11)
     summaries: list[StepSummary] = []
     sse: list[float] = []
     for j in range(2):
@@ -110,8 +110,8 @@ def test_nominal_3_35_is_the_average_of_table_3_9() -> None:
 
 
 def test_small_signal_linearisation_matches_table_3_9() -> None:
-    quiet = EngineDynoParams(hysteresis=0.0, dead_band=0.0, cam_amplitude_motoring=0.0,
-                             drift_std=0.0, noise_std=0.0, intake_delay=0.0)
+    quiet = EngineDynoParams(cam_amplitude_motoring=0.0, intake_delay=0.0).with_phaser(
+        hysteresis=0.0, dead_band=0.0, drift_std=0.0, noise_std=0.0)
     for rpm in (1200.0, 1350.0, 1500.0):
         d = EngineDyno(rpm=rpm, params=quiet)
         d.reset(rng=np.random.default_rng(0), rpm=rpm, phase=np.array([-20.0, -20.0]))
@@ -129,7 +129,8 @@ def test_small_signal_linearisation_matches_table_3_9() -> None:
 
 def test_intake_transport_delay() -> None:
     # The intake phaser sees its command 12 ms late (Table 3-9's intake zeros, see docs).
-    quiet = EngineDynoParams(cam_amplitude_motoring=0.0, drift_std=0.0, noise_std=0.0)
+    quiet = EngineDynoParams(cam_amplitude_motoring=0.0).with_phaser(drift_std=0.0,
+                                                                      noise_std=0.0)
     d = EngineDyno(rpm=1200, params=quiet)
     d.reset(rng=np.random.default_rng(0), rpm=1200, phase=np.array([-20.0, -20.0]))
     u = d.null_duty([-20.0, -20.0]) + 1.0
@@ -145,7 +146,7 @@ def test_combustion_disturbance_larger_than_motoring() -> None:
     # the engine was combusting": open loop at the null duty, 2 s at 1200 rpm.
     def spread(comb: bool) -> np.ndarray:
         d = EngineDyno(rpm=1200, combusting=comb,
-                       params=EngineDynoParams(drift_std=0.0, hysteresis=0.0))
+                       params=EngineDynoParams().with_phaser(drift_std=0.0, hysteresis=0.0))
         d.reset(rng=np.random.default_rng(0), rpm=1200, phase=np.array([-20.0, -20.0]))
         u = d.null_duty([-20.0, -20.0])
         y = np.empty((2000, 2))
@@ -163,7 +164,7 @@ def test_deterministic_given_seed() -> None:
     def run(seed: int) -> np.ndarray:
         return simulate(EngineDyno(rpm=1500, combusting=True), diag(OCC_3_40), r,
                         duration=2.0, rpm=1500, events_per_cycle=1,
-                        initial_phase=[-20.0, -20.0], seed=seed).phase
+                        initial_phase=[-20.0, -20.0], rng=seed).phase
 
     np.testing.assert_array_equal(run(1), run(1))
     assert not np.array_equal(run(1), run(2))

@@ -23,7 +23,7 @@ from vvtlab.plants import (
     hydraulic_bench_model,
     make_plant,
 )
-from vvtlab.plants._hydraulic import PhaserParams
+from vvtlab.plants._phaser import PhaserHardware, PhaserParams
 from vvtlab.simulation import simulate
 
 S = control.tf("s")
@@ -57,11 +57,10 @@ class ConstantBias:
 
 def quiet_params(**kw: object) -> HydraulicBenchParams:
     """Bench with every non-smooth or random element switched off (for the linearisation)."""
-    base: dict[str, object] = dict(hysteresis=0.0, dead_band=0.0, cam_amplitude=0.0,
-                                   drift_std=0.0, noise_std=0.0,
-                                   transport_delay={45.0: 0.0, 60.0: 0.0})
+    base: dict[str, object] = dict(cam_amplitude=0.0, transport_delay={45.0: 0.0, 60.0: 0.0})
     base.update(kw)
-    return HydraulicBenchParams(**base)  # type: ignore[arg-type]
+    return HydraulicBenchParams(**base).with_phaser(  # type: ignore[arg-type]
+        hysteresis=0.0, dead_band=0.0, drift_std=0.0, noise_std=0.0)
 
 
 # --- family, protocol, errors ----------------------------------------------------------
@@ -119,7 +118,7 @@ def test_low_pressure_transport_delay() -> None:
     # 45 psi rows), 10 ms at 52.5 psi, none at 60 psi.
     for psi, delay in ((45.0, 0.02), (52.5, 0.01), (60.0, 0.0)):
         bench = HydraulicBench(rpm=1500, oil_psi=psi, params=HydraulicBenchParams(
-            cam_amplitude=0.0, noise_std=0.0, drift_std=0.0))
+            cam_amplitude=0.0).with_phaser(noise_std=0.0, drift_std=0.0))
         assert bench.phaser_params.transport_delay == pytest.approx(delay)
         bench.reset(rng=np.random.default_rng(0), rpm=1500, phase=np.array([-14.0]))
         u = np.array([5.0])
@@ -163,9 +162,9 @@ def test_bad_arguments() -> None:
     with pytest.raises(ValueError, match="ret_rate"):
         HydraulicBench(oil_psi=45, params=HydraulicBenchParams(ret_rate={45.0: -1.0, 60.0: 70.0}))
     with pytest.raises(ValueError, match="phase_min"):
-        PhaserParams(a1=1.0, a0=1.0, b=1.0, phase_min=5.0, phase_max=-5.0)
+        PhaserHardware(phase_min=5.0, phase_max=-5.0)
     with pytest.raises(ValueError, match="void_onset"):
-        PhaserParams(a1=1.0, a0=1.0, b=1.0, void_onset=0.0)
+        PhaserHardware(void_onset=0.0)
     with pytest.raises(ValueError, match="void_gain"):
         PhaserParams(a1=1.0, a0=1.0, b=1.0, void_gain=-0.1)
     with pytest.raises(TypeError, match="void_gain"):
@@ -178,12 +177,34 @@ def test_bad_arguments() -> None:
         bench.advance(np.array([2.5]), 1.0, 0.5, 1500)
 
 
+def test_phaser_schema_is_one_dataclass_shared_with_the_dyno() -> None:
+    # Issue 12: the bench and the dyno compose the same PhaserHardware; the dyno's
+    # differs from the bench's only in its stops (-40..0 °CA) and cam harmonics.
+    from dataclasses import asdict
+
+    from vvtlab.plants import EngineDynoParams
+    bench, dyno = HydraulicBenchParams().phaser, EngineDynoParams().phaser
+    assert type(bench) is type(dyno) is PhaserHardware
+    diff = {k for k, v in asdict(bench).items() if asdict(dyno)[k] != v}
+    assert diff == {"phase_min", "phase_max", "cam_harmonics"}
+    quiet = HydraulicBenchParams().with_phaser(hysteresis=0.0)
+    assert quiet.phaser.hysteresis == 0.0
+    assert quiet.adv_rate == HydraulicBenchParams().adv_rate
+    assert HydraulicBench(params=quiet).phaser_params.hardware is quiet.phaser
+    with pytest.raises(TypeError, match="phaser"):
+        HydraulicBenchParams(phaser={"hysteresis": 0.0})  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="PhaserHardware: knee"):
+        PhaserHardware(knee=0.0)
+    with pytest.raises(TypeError, match="hysteresis"):
+        PhaserHardware(hysteresis="0.1")  # type: ignore[arg-type]
+
+
 def test_deterministic_given_seed_and_seed_matters() -> None:
     r = np.where(np.arange(1200) < 600, -20.0, 0.0)
 
     def run(seed: int) -> np.ndarray:
         res = simulate(HydraulicBench(rpm=1500, oil_psi=60), PI_3_28, r, duration=6.0,
-                       rpm=1500, seed=seed, initial_phase=-20.0)
+                       rpm=1500, rng=seed, initial_phase=-20.0)
         return res.phase
 
     np.testing.assert_array_equal(run(3), run(3))
@@ -212,7 +233,7 @@ def test_open_loop_full_scale_step_settling_fig_3_9() -> None:
     t = np.arange(1600) * 0.005
     u = np.where(t < 0.5, 0.0, np.where(t < 4.5, 5.0, 0.0))
     res = simulate(HydraulicBench(rpm=900, oil_psi=45), None, u, duration=8.0, rpm=900,
-                   seed=1)
+                   rng=1)
     up = (t >= 0.5) & (t < 4.5)
     down = t >= 4.5
     ts_adv = _settling(t[up], res.phase[up], 30.0)
@@ -227,7 +248,7 @@ def test_open_loop_static_curve_has_hysteresis_and_saturates() -> None:
     # narrow band of commands and the up and down sweeps differ (hysteresis).
     def sweep(levels: np.ndarray) -> np.ndarray:
         bench = HydraulicBench(rpm=1500, oil_psi=60, params=HydraulicBenchParams(
-            drift_std=0.0, noise_std=0.0, cam_amplitude=0.0))
+            cam_amplitude=0.0).with_phaser(drift_std=0.0, noise_std=0.0))
         bench.reset(rng=np.random.default_rng(0), rpm=1500)
         out = []
         t = 0.0
@@ -255,7 +276,7 @@ def test_cam_torque_disturbance_at_engine_cycle_frequency() -> None:
     # 8.3 Hz at 1000 rpm and 12.5 Hz at 1500 rpm (the cyclic cam-torque disturbance).
     for rpm in (1000.0, 1500.0):
         bench = HydraulicBench(rpm=rpm, oil_psi=60, params=HydraulicBenchParams(
-            drift_std=0.0, noise_std=0.0))
+            ).with_phaser(drift_std=0.0, noise_std=0.0))
         bench.reset(rng=np.random.default_rng(0), rpm=rpm, phase=np.array([-14.0]))
         u = np.array([bench.null_duty(-14.0)])
         n, h = 4096, 0.001
@@ -276,7 +297,7 @@ def _p_step_runs(rpm: float) -> tuple[np.ndarray, np.ndarray, list[tuple[float, 
     bench = HydraulicBench(rpm=rpm, oil_psi=60)
     t = np.arange(int(14.0 / 0.005)) * 0.005
     r = np.where((t < 2.0) | (((t - 2.0) % 6.0) >= 3.0), -20.0, -8.0)
-    res = simulate(bench, 0.1, r, duration=14.0, rpm=rpm, seed=2, initial_phase=-19.0,
+    res = simulate(bench, 0.1, r, duration=14.0, rpm=rpm, rng=2, initial_phase=-19.0,
                    feedforward=ConstantBias(bench.null_duty(-14.0)))
     steps = [(2.0, 1), (5.0, -1), (8.0, 1), (11.0, -1)]
     return res.time, res.phase, steps
@@ -339,7 +360,7 @@ def _table_3_4_report(rpm: float, psi: float, which: str) -> StepReport:
     t = np.arange(int(23.0 / 0.005)) * 0.005
     r = np.where((t < 5.0) | (((t - 5.0) % 6.0) >= 3.0), -20.0, 0.0)
     res = simulate(HydraulicBench(rpm=rpm, oil_psi=psi), k, r, duration=23.0, rpm=rpm,
-                   seed=5, initial_phase=-20.0)
+                   rng=5, initial_phase=-20.0)
     # calibrated with the metrics relative to the final response (pinned, issue 15)
     return step_metrics(res.time, res.measured, res.reference, u=res.command,
                         final="response")
@@ -403,7 +424,7 @@ def test_sag_is_what_gives_the_60_psi_pi_settling() -> None:
     t = np.arange(int(23.0 / 0.005)) * 0.005
     r = np.where((t < 5.0) | (((t - 5.0) % 6.0) >= 3.0), -20.0, 0.0)
     res = simulate(HydraulicBench(rpm=1500, oil_psi=60, params=HydraulicBenchParams(
-        sag_gain={45.0: 0.0, 60.0: 0.0})), PI_3_28, r, duration=23.0, rpm=1500, seed=5,
+        sag_gain={45.0: 0.0, 60.0: 0.0})), PI_3_28, r, duration=23.0, rpm=1500, rng=5,
         initial_phase=-20.0)
     rep = step_metrics(res.time, res.measured, res.reference, final="response")
     without = (rep.advance.settling_time, rep.retard.settling_time)
@@ -423,7 +444,7 @@ def test_void_is_what_gives_the_60_psi_pi_overshoot() -> None:
 
     def mean_os(params: HydraulicBenchParams) -> float:
         res = simulate(HydraulicBench(rpm=1500, oil_psi=60, params=params), PI_3_28, r,
-                       duration=11.0, rpm=1500, seed=5, initial_phase=-20.0)
+                       duration=11.0, rpm=1500, rng=5, initial_phase=-20.0)
         rep = step_metrics(res.time, res.measured, res.reference, final="response")
         return 0.5 * (rep.advance.overshoot + rep.retard.overshoot)
 
@@ -450,7 +471,7 @@ def test_void_coasts_only_after_flow_limited_motion() -> None:
         return peak
 
     coast = run(5.0, 0.2, 0.25) - run(5.0, 0.2, 0.0)
-    assert 0.5 < coast <= HydraulicBenchParams().void_max + 1e-9
+    assert 0.5 < coast <= HydraulicBenchParams().phaser.void_max + 1e-9
     small_on, small_off = run(2.5 - 20.0 / 45.4 + 0.3, 0.2, 0.25), run(
         2.5 - 20.0 / 45.4 + 0.3, 0.2, 0.0)
     assert small_on == small_off
@@ -477,12 +498,12 @@ def test_sag_builds_only_at_the_flow_limit_and_recovers() -> None:
             sags.append(bench._core.sag)
         return peak, sags
 
-    n_tau = round(bp.sag_time / 0.005)
+    n_tau = round(bp.phaser.sag_time / 0.005)
     peak_on, sags = run(5.0, bp.sag_gain[60.0], n=200 + n_tau)
     peak_off, _ = run(5.0, 0.0)
     k = int(np.argmax(sags))                         # end of the flow-limited motion
     assert k < 200
-    assert 0.05 < sags[k] <= bp.sag_max
+    assert 0.05 < sags[k] <= bp.phaser.sag_max
     assert sags[k + n_tau] == pytest.approx(sags[k] * math.exp(-1.0), rel=0.01)
     assert peak_on < peak_off
     small = 2.5 - 20.0 / 45.4 + 0.3
@@ -541,7 +562,7 @@ def test_closed_loop_identification_recovers_table_3_3(rpm: float, markov: int,
     r = inverse_prbs(13, amplitude=12.0, periods=periods, offset=-14.0)
     bench = HydraulicBench(rpm=rpm, oil_psi=60)
     res = simulate(bench, 0.1, r, duration=r.size * 0.005, rpm=rpm, initial_phase=-14.0,
-                   feedforward=ConstantBias(bench.null_duty(-14.0)), seed=3)
+                   feedforward=ConstantBias(bench.null_duty(-14.0)), rng=3)
     idn = identify(r, res.event_measured, output_times=res.event_times, dt=0.005,
                    markov=markov, order=2, setup="controller", controller=0.1,
                    prbs_order=13, approach="b")

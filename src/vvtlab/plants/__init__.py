@@ -8,6 +8,7 @@ from vvtlab.plants._evvt_bench import EVVTBench
 from vvtlab.plants._hil import HILPlant, hil_reference_model
 from vvtlab.plants._hydraulic import HydraulicBench, HydraulicBenchParams, hydraulic_bench_model
 from vvtlab.plants._linear import LinearPlant
+from vvtlab.plants._phaser import PhaserHardware
 from vvtlab.plants._protocol import Plant
 from vvtlab.plants._registry import make_plant, plant_names, register_plant
 
@@ -22,6 +23,7 @@ __all__ = [
     "HydraulicBench",
     "HydraulicBenchParams",
     "LinearPlant",
+    "PhaserHardware",
     "Plant",
     "engine_dyno_model",
     "evvt_linear_model",

@@ -20,9 +20,11 @@ from numpy.typing import NDArray
 
 from vvtlab._thesis_data import EQ_3_35
 from vvtlab._thesis_data import TABLE_3_9 as _PRINTED_3_9
-from vvtlab.plants._hydraulic import PhaserCore, PhaserParams, _interp
+from vvtlab._validate import check_number
+from vvtlab.plants._phaser import PhaserCore, PhaserHardware, PhaserParams, _interp, _WithPhaser
 
 __all__ = [
+    "DYNO_PHASER",
     "NOMINAL_3_35",
     "TABLE_3_9",
     "EngineDyno",
@@ -97,38 +99,40 @@ def engine_dyno_model(phaser: str | None = None, rpm: float = 1500.0
     if phaser not in _PHASERS:
         raise ValueError(f"engine_dyno_model: phaser must be one of {_PHASERS} or None, "
                          f"got {phaser!r}")
-    r = float(rpm)
-    if not (math.isfinite(r) and r > 0):
-        raise ValueError(f"engine_dyno_model: rpm must be a positive speed, got {rpm!r}")
+    r = check_number(rpm, "engine_dyno_model: rpm", lo=0.0, lo_open=True,
+                     what="a positive speed")
     a1, a0, b = _coefficients(phaser, r)
     return control.tf([b], [1.0, a1, a0])
 
 
+#: The dyno's phaser hardware: the bench's (§3.8: "very similar to the one used on the
+#: test bench") with a 40° travel, ±20° about mid travel -20 °CA (§3.8: "can be advanced
+#: or retarded by 20 degrees"; the thesis's test steps run between -10 and -30 °CA), and
+#: the richer cam-torque pulse of one cylinder (one valve event per cam per cycle).
+DYNO_PHASER = PhaserHardware(phase_min=-40.0, phase_max=0.0, cam_harmonics=(1.0, 0.5, 0.25))
+
+
 @dataclass(frozen=True)
-class EngineDynoParams:
+class EngineDynoParams(_WithPhaser):
     """Large-signal parameters of the virtual dyno (defaults = calibration).
 
     Attributes
     ----------
-    null_duty : float
-        Command holding mid travel, V (2.5 V = 50 % duty; not given in the thesis).
+    phaser : PhaserHardware
+        The operating-point independent part of each phaser (the schema shared
+        with the bench): :data:`DYNO_PHASER`, the bench's valve, null duty,
+        noise and drift with stops -40 … 0 °CA and cam harmonics (1, 0.5, 0.25).
+        ``with_phaser(**changes)`` returns a copy with some of them changed.
     adv_rate, ret_rate : float
         Flow-limited phase velocity at 41 psi, °CA/s, advancing / retarding;
         scaled by ``sqrt(p_oil / 41)``.  Calibrated so that the PI and OCC
         20° steps rise in 2-3 engine cycles (Tables 3-10, 3-11: 0.13-0.3 s).
-    knee, dead_band, hysteresis : float
-        As for the bench (:class:`~vvtlab.plants._hydraulic.PhaserParams`).
-    phase_min, phase_max : float
-        Stops, °CA: a 40° travel, ±20° about mid travel -20 °CA (§3.8: "can be
-        advanced or retarded by 20 degrees"; the thesis's test steps run
-        between -10 and -30 °CA).
     cam_amplitude_motoring, cam_amplitude_combusting : float
         First-harmonic amplitude of the cyclic cam-torque phase oscillation,
         °CA, without / with combustion (§3.8: "much greater ... because the
         engine was combusting").
-    cam_harmonics : tuple of float
-        Relative amplitudes of the harmonics of the cycle frequency (one
-        cylinder: one valve event per cam per cycle, a short, rich pulse).
+    intake_cam_offset, exhaust_cam_offset : float
+        Cycle angle of each phaser's cam-torque pattern at ``t = 0``, rad.
     cycle_jitter_combusting : float
         Cycle-to-cycle random phase offset with combustion, °CA (std).
     intake_delay, exhaust_delay : float
@@ -138,30 +142,27 @@ class EngineDynoParams:
         but +49 / +71 rad/s for the exhaust (≈ 20 / 14 ms), which is about
         the sampling delay alone (half the 25 / 20 ms sample period plus the
         tick); the intake's extra ≈ 12 ms is modelled as a transport delay.
-    drift_std, drift_time, noise_std, max_step : float
-        As for the bench.
     """
 
-    null_duty: float = 2.5
+    phaser: PhaserHardware = DYNO_PHASER
     adv_rate: float = 110.0
     ret_rate: float = 140.0
-    knee: float = 4.0
-    dead_band: float = 0.01
-    hysteresis: float = 0.05
-    phase_min: float = -40.0
-    phase_max: float = 0.0
     cam_amplitude_motoring: float = 0.3
     cam_amplitude_combusting: float = 0.8
-    cam_harmonics: tuple[float, ...] = (1.0, 0.5, 0.25)
     intake_cam_offset: float = 0.5
     exhaust_cam_offset: float = 2.3
     cycle_jitter_combusting: float = 0.15
     intake_delay: float = 0.012
     exhaust_delay: float = 0.0
-    drift_std: float = 0.01
-    drift_time: float = 10.0
-    noise_std: float = 0.05
-    max_step: float = 0.001
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.phaser, PhaserHardware):
+            raise TypeError("EngineDynoParams: phaser must be a PhaserHardware, got "
+                            f"{type(self.phaser).__name__}")
+        for name in ("adv_rate", "ret_rate", "cam_amplitude_motoring",
+                     "cam_amplitude_combusting", "intake_cam_offset", "exhaust_cam_offset",
+                     "cycle_jitter_combusting", "intake_delay", "exhaust_delay"):
+            check_number(getattr(self, name), f"EngineDynoParams: {name}")
 
 
 class EngineDyno:
@@ -237,16 +238,12 @@ class EngineDyno:
         scale = math.sqrt(dyno_oil_pressure(rpm) / 41.0)
         amp = dp.cam_amplitude_combusting if self.combusting else dp.cam_amplitude_motoring
         return PhaserParams(
-            a1=a1, a0=a0, b=b, null_duty=dp.null_duty,
-            adv_rate=dp.adv_rate * scale, ret_rate=dp.ret_rate * scale, knee=dp.knee,
-            dead_band=dp.dead_band, hysteresis=dp.hysteresis,
-            phase_min=dp.phase_min, phase_max=dp.phase_max,
-            cam_amplitude=amp, cam_harmonics=tuple(dp.cam_harmonics),
+            a1=a1, a0=a0, b=b, adv_rate=dp.adv_rate * scale, ret_rate=dp.ret_rate * scale,
+            cam_amplitude=amp,
             cam_offset=dp.intake_cam_offset if phaser == "intake" else dp.exhaust_cam_offset,
-            drift_std=dp.drift_std, drift_time=dp.drift_time, noise_std=dp.noise_std,
             cycle_jitter=dp.cycle_jitter_combusting if self.combusting else 0.0,
             transport_delay=dp.intake_delay if phaser == "intake" else dp.exhaust_delay,
-            max_step=dp.max_step)
+            hardware=dp.phaser)
 
     def phaser_params(self, phaser: str) -> PhaserParams:
         """Parameters of ``"intake"`` or ``"exhaust"`` at the current speed."""
@@ -311,13 +308,7 @@ class EngineDyno:
 
 
 def _positive_rpm(rpm: float) -> float:
-    try:
-        r = float(rpm)
-    except (TypeError, ValueError):
-        raise TypeError(f"EngineDyno: rpm must be a number, got {rpm!r}") from None
-    if not (math.isfinite(r) and r > 0):
-        raise ValueError(f"EngineDyno: rpm must be a positive finite speed, got {rpm!r}")
-    return r
+    return check_number(rpm, "EngineDyno: rpm", lo=0.0, lo_open=True, what="a positive speed")
 
 
 def _make_engine_dyno(*, rpm: float = 1500.0, combusting: bool = False) -> EngineDyno:

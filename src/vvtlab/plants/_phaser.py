@@ -1,0 +1,450 @@
+"""The hydraulic cam phaser shared by the virtual bench and the engine dyno.
+
+One phaser (thesis §3.5: vane phaser, PWM solenoid spool valve) is a low-order
+nonlinear ODE; :mod:`vvtlab.plants._hydraulic` and :mod:`vvtlab.plants._dyno`
+compose it.  The schema has two parts:
+
+* :class:`PhaserHardware` -- what does not depend on the operating point (valve,
+  stops, noise, the void and sag shapes, the integration step).  The bench's and the
+  dyno's parameter classes each hold one (``params.phaser``).
+* :class:`PhaserParams` -- one phaser at one operating point: the small-signal
+  model, the flow limits, the cam-torque oscillation, the delays and the gains of the
+  large-signal mechanisms, plus its :class:`PhaserHardware`.
+
+Model (per phaser, states ``s`` [V] and ``theta`` [°CA])::
+
+    p      = play(u(t - T_d), h)                          solenoid hysteresis, half width h
+    tau s' = p - u_null - drift(t) - g (theta - theta_mid) - q - s   spool / net valve opening
+    q'     = gamma_q theta' [flow-limited] - q / tau_q    supply sag (0 below the flow limit)
+    theta' = F(k dz(s, d)) (+ coasting on the void c)     oil flow -> phase velocity
+    theta in [phase_min, phase_max]                       mechanical stops
+    y      = clip(theta + A sum_j c_j sin(j psi)) + n + j_c     measured cam phase
+
+See :mod:`vvtlab.plants._hydraulic` for the meaning of each term and
+``docs/plants.md`` for the calibration.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from vvtlab._validate import check_number
+
+__all__ = ["PhaserCore", "PhaserHardware", "PhaserParams"]
+
+
+def _interp(x: float, xs: Sequence[float], ys: Sequence[float]) -> float:
+    """Piecewise-linear interpolation, held constant outside ``[xs[0], xs[-1]]``."""
+    return float(np.interp(x, xs, ys))
+
+
+def _check_fields(obj: object, positive: Sequence[str], nonnegative: Sequence[str]) -> None:
+    """Positive / non-negative finite numbers, one-line errors naming the class and field."""
+    where = type(obj).__name__
+    for name in positive:
+        check_number(getattr(obj, name), f"{where}: {name}", lo=0.0, lo_open=True,
+                     what="a positive number")
+    for name in nonnegative:
+        check_number(getattr(obj, name), f"{where}: {name}", lo=0.0,
+                     what="a non-negative number")
+
+
+@dataclass(frozen=True)
+class PhaserHardware:
+    """The operating-point independent part of a hydraulic phaser (the one schema the
+    bench and the dyno share; defaults = the bench's calibration).
+
+    Attributes
+    ----------
+    null_duty : float
+        Null duty at mid travel ``(phase_min + phase_max) / 2``, V (the
+        command that holds the phase there).
+    knee : float
+        Sharpness ``n`` of the flow-limit saturation (larger = harder).
+    dead_band : float
+        Half width of the spool-overlap dead zone, V.
+    hysteresis : float
+        Half width of the solenoid play (hysteresis), V.
+    phase_min, phase_max : float
+        Mechanical stops, °CA.
+    cam_harmonics : tuple of float
+        Relative amplitudes of harmonics 1, 2, ... of the engine-cycle frequency
+        in the cam-torque phase oscillation.
+    drift_std, drift_time : float
+        Stationary standard deviation (V) and correlation time (s) of the
+        null-duty drift (oil pressure variation).
+    noise_std : float
+        Measurement noise on the returned phase, °CA (redrawn at every call of
+        :meth:`PhaserCore.advance`).
+    void_onset : float
+        Fraction of the flow limit from which the motion counts as flow-limited
+        (void and sag build up), in ``(0, 1]``.
+    void_max : float
+        Largest void, °CA (the longest coast after a braking valve).
+    sag_time : float
+        Recovery time constant of the supply sag, s.
+    sag_max : float
+        Largest sag, V.
+    max_step : float
+        Largest internal integration step, s.
+    """
+
+    null_duty: float = 2.5
+    knee: float = 4.0
+    dead_band: float = 0.01
+    hysteresis: float = 0.05
+    phase_min: float = -30.0
+    phase_max: float = 30.0
+    cam_harmonics: tuple[float, ...] = (1.0, 0.3)
+    drift_std: float = 0.01
+    drift_time: float = 10.0
+    noise_std: float = 0.05
+    void_onset: float = 0.92
+    void_max: float = 4.5
+    sag_time: float = 2.5
+    sag_max: float = 0.5
+    max_step: float = 0.001
+
+    def __post_init__(self) -> None:
+        _check_fields(self, ("knee", "max_step", "drift_time", "sag_time"),
+                      ("dead_band", "hysteresis", "drift_std", "noise_std", "void_max",
+                       "sag_max"))
+        for name in ("null_duty", "phase_min", "phase_max"):
+            check_number(getattr(self, name), f"PhaserHardware: {name}")
+        check_number(self.void_onset, "PhaserHardware: void_onset", lo=0.0, hi=1.0,
+                     lo_open=True)
+        if not self.phase_min < self.phase_max:
+            raise ValueError("PhaserHardware: phase_min must be below phase_max, got "
+                             f"{self.phase_min!r}, {self.phase_max!r}")
+        if not isinstance(self.cam_harmonics, tuple):
+            raise TypeError("PhaserHardware: cam_harmonics must be a tuple of numbers, got "
+                            f"{type(self.cam_harmonics).__name__}")
+        for c in self.cam_harmonics:
+            check_number(c, "PhaserHardware: cam_harmonics")
+
+
+class _WithPhaser:
+    """Mixin of the bench's and the dyno's parameter classes: ``with_phaser(**changes)``."""
+
+    phaser: PhaserHardware
+
+    def with_phaser(self, **changes: Any) -> Any:
+        """A copy whose :class:`PhaserHardware` has ``changes`` applied, e.g.
+        ``HydraulicBenchParams().with_phaser(hysteresis=0.0)``."""
+        return replace(self, phaser=replace(self.phaser, **changes))  # type: ignore[type-var]
+
+
+@dataclass(frozen=True)
+class PhaserParams:
+    """One hydraulic phaser at one operating point (all plain floats).
+
+    Attributes
+    ----------
+    a1, a0, b : float
+        Small-signal model ``b / (s^2 + a1 s + a0)``, °CA/V.
+    adv_rate, ret_rate : float
+        Flow-limited phase velocity advancing / retarding, °CA/s (> 0).
+    cam_amplitude : float
+        Amplitude of the cam-torque phase oscillation (first harmonic), °CA.
+    cam_offset : float
+        Crank-angle offset of the cam-torque pattern, rad of engine cycle.
+    cycle_jitter : float
+        Standard deviation of a cycle-to-cycle random phase offset (combustion
+        variability), °CA, redrawn at the start of every engine cycle.
+    transport_delay : float
+        Pure delay of the command before it reaches the solenoid, s.
+    void_gain : float
+        Void (°CA) created per °CA travelled at the flow limit (0 = no void).
+    sag_gain : float
+        Supply sag: valve-opening deficit (V) built up per °CA travelled at
+        the flow limit (same onset as the void) and subtracted from the
+        spool's target in the direction of that motion, so that after a
+        flow-limited move the phase is held back and creeps in as the sag
+        recovers (> 0; < 0 would push on instead; 0 = none).
+    hardware : PhaserHardware
+        The operating-point independent part.
+    """
+
+    a1: float
+    a0: float
+    b: float
+    adv_rate: float = 50.0
+    ret_rate: float = 70.0
+    cam_amplitude: float = 0.3
+    cam_offset: float = 0.0
+    cycle_jitter: float = 0.0
+    transport_delay: float = 0.0
+    void_gain: float = 0.0
+    sag_gain: float = 0.0
+    hardware: PhaserHardware = field(default_factory=PhaserHardware)
+
+    def __post_init__(self) -> None:
+        _check_fields(self, ("a1", "a0", "b", "adv_rate", "ret_rate"),
+                      ("cam_amplitude", "cycle_jitter", "transport_delay", "void_gain"))
+        check_number(self.cam_offset, "PhaserParams: cam_offset")
+        check_number(self.sag_gain, "PhaserParams: sag_gain")
+        if not isinstance(self.hardware, PhaserHardware):
+            raise TypeError("PhaserParams: hardware must be a PhaserHardware, got "
+                            f"{type(self.hardware).__name__}")
+
+    @property
+    def dc_gain(self) -> float:
+        """Small-signal DC gain ``b / a0``, °CA/V."""
+        return self.b / self.a0
+
+
+#: Per interval length: (sub-steps, sub-step, spool-lag factor, drift decay, drift
+#: innovation std, sag decay per sub-step).
+_Steps = tuple[int, float, float, float, float, float]
+
+
+class PhaserCore:
+    """State and integrator of one hydraulic phaser (scalar float math, no numpy).
+
+    Parameters
+    ----------
+    params : PhaserParams
+        Parameters at the current operating point (replace with :meth:`set_params`
+        when the speed changes).
+
+    Notes
+    -----
+    The interval of each :meth:`advance` is split at the moments a delayed
+    command takes effect and then into equal sub-steps ``h <= max_step``.
+    Per call: the play operator (the command is held, so once), an exact OU
+    update of the drift, and at the end the output (cam-torque oscillation,
+    clip, a fresh noise draw).  Per sub-step: the exact exponential update of
+    the spool lag with ``theta`` frozen, explicit Euler for the flow term
+    (with the void: grow at the flow limit, coast on it while braking), the
+    stops (clip; a stop also ends any coast).  Random numbers come in blocks from the
+    ``numpy.random.Generator`` given to :meth:`reset`.  Plain float math.
+    """
+
+    def __init__(self, params: PhaserParams) -> None:
+        hw = params.hardware
+        self.params = params
+        self.theta = hw.phase_min
+        self.s = 0.0
+        self.play = hw.null_duty
+        self.drift = 0.0
+        self.noise = 0.0
+        self.jitter = 0.0
+        self._y = self.theta
+        self.psi = params.cam_offset
+        self._rng: np.random.Generator = np.random.default_rng(0)
+        self._normals: list[float] = []
+        self.clock = 0.0
+        self._pending: deque[tuple[float, float]] = deque()
+        self._last_u = math.nan
+        self._u_applied = self.play
+        self.void = self._void_dir = self._speed = 0.0
+        self.sag = 0.0
+        self._set_derived()
+        self._update_output()
+
+    def _set_derived(self) -> None:
+        p = self.params
+        self._hw = p.hardware
+        self._tau = 1.0 / p.a1
+        self._k = p.b / p.a1
+        self._g = p.a0 / p.b
+        self._mid = 0.5 * (self._hw.phase_min + self._hw.phase_max)
+        self._lag_cache: dict[float, _Steps] = {}
+
+    def set_params(self, params: PhaserParams) -> None:
+        """Switch to new parameters (e.g. a new speed) keeping the state."""
+        self.params = params
+        self._set_derived()
+        self._update_output()
+
+    def null_duty(self, phase: float) -> float:
+        """Nominal command (V) that holds ``phase`` (no drift, no hysteresis)."""
+        return self._hw.null_duty + self._g * (phase - self._mid)
+
+    def reset(self, rng: np.random.Generator, phase: float | None) -> None:
+        """Start at ``phase`` (held at its null duty) or at the retard stop; draw from
+        ``rng`` from now on."""
+        p, hw = self.params, self._hw
+        self._rng = rng
+        self._normals = []
+        self.theta = hw.phase_min if phase is None else min(max(phase, hw.phase_min),
+                                                             hw.phase_max)
+        self.s = 0.0
+        self.play = self.null_duty(self.theta)
+        self.drift = hw.drift_std * self._normal() if hw.drift_std > 0 else 0.0
+        self.noise = 0.0
+        self.jitter = 0.0
+        self.psi = math.fmod(p.cam_offset, 2.0 * math.pi) % (2.0 * math.pi)
+        self.clock = 0.0
+        self._pending.clear()
+        self._last_u = math.nan
+        self._u_applied = self.play
+        self.void = self._void_dir = self._speed = 0.0
+        self.sag = 0.0
+        self._update_output()
+
+    def _normal(self) -> float:
+        if not self._normals:
+            self._normals = self._rng.standard_normal(1024).tolist()
+        return self._normals.pop()
+
+    def cam_phase(self, psi: float) -> float:
+        """Cam-torque phase oscillation at cycle angle ``psi`` (rad), °CA."""
+        acc = 0.0
+        m = 1.0
+        sin = math.sin
+        for c in self._hw.cam_harmonics:
+            acc += c * sin(m * psi)
+            m += 1.0
+        return self.params.cam_amplitude * acc
+
+    def _update_output(self) -> None:
+        hw = self._hw
+        th = self.theta
+        if self.params.cam_amplitude > 0.0:
+            th += self.cam_phase(self.psi)
+            if th > hw.phase_max:
+                th = hw.phase_max
+            elif th < hw.phase_min:
+                th = hw.phase_min
+        self._y = th + self.noise + self.jitter
+
+    def advance(self, u: float, dt_total: float, rpm: float) -> None:
+        """Integrate over ``dt_total`` seconds with command ``u`` (V) held
+        (the phaser sees it ``transport_delay`` seconds later)."""
+        if dt_total <= 0.0:
+            return
+        delay = self.params.transport_delay
+        if delay <= 0.0:
+            self._integrate(u, dt_total, rpm)
+            self.clock += dt_total
+            self._update_output()
+            return
+        t0 = self.clock
+        t1 = t0 + dt_total
+        if u != self._last_u:
+            self._pending.append((t0 + delay, u))
+            self._last_u = u
+        seg = t0
+        while self._pending and self._pending[0][0] < t1 - 1e-12:
+            t_eff, u_new = self._pending.popleft()
+            if t_eff > seg:
+                self._integrate(self._u_applied, t_eff - seg, rpm)
+                seg = t_eff
+            self._u_applied = u_new
+        self._integrate(self._u_applied, t1 - seg, rpm)
+        self.clock = t1
+        self._update_output()
+
+    def _steps(self, dt_total: float) -> _Steps:
+        """Sub-steps and decay factors of an interval of ``dt_total`` s (cached)."""
+        key = round(dt_total, 12)
+        steps = self._lag_cache.get(key)
+        if steps is None:
+            hw = self._hw
+            n_new = max(1, math.ceil(dt_total / hw.max_step - 1e-9))
+            h_new = dt_total / n_new
+            e_d = math.exp(-dt_total / hw.drift_time)
+            steps = (n_new, h_new, math.exp(-h_new / self._tau), e_d,
+                     hw.drift_std * math.sqrt(max(0.0, 1.0 - e_d * e_d)),
+                     math.exp(-h_new / hw.sag_time))
+            if len(self._lag_cache) > 4096:
+                self._lag_cache.clear()
+            self._lag_cache[key] = steps
+        return steps
+
+    def _integrate(self, u: float, dt_total: float, rpm: float) -> None:
+        if dt_total <= 0.0:
+            return
+        p, hw = self.params, self._hw
+        n, h, lag, e_drift, sd_drift, e_sag = self._steps(dt_total)
+        # solenoid hysteresis (play operator): u is held, so the play output is
+        # constant over the interval
+        play = self.play
+        if u - hw.hysteresis > play:
+            play = u - hw.hysteresis
+        elif u + hw.hysteresis < play:
+            play = u + hw.hysteresis
+        # slow null drift (oil pressure variation): exact OU update once per call
+        drift = self.drift
+        if sd_drift > 0.0:
+            drift = drift * e_drift + sd_drift * self._normal()
+        k, g, db = self._k, self._g, hw.dead_band
+        iva, ivr = 1.0 / p.adv_rate, 1.0 / p.ret_rate
+        mexp = -1.0 / hw.knee
+        knee = hw.knee
+        lo, hi = hw.phase_min, hw.phase_max
+        base = play - hw.null_duty - drift + g * self._mid
+        theta, s = self.theta, self.s
+        vg, vmax = p.void_gain, hw.void_max
+        on_a, on_r = hw.void_onset * p.adv_rate, -hw.void_onset * p.ret_rate
+        void, vdir, speed = self.void, self._void_dir, self._speed
+        sgain, smax, sag = p.sag_gain, hw.sag_max, self.sag
+        for _ in range(n):
+            target = base - g * theta
+            if sag != 0.0:                           # supply sag after flow-limited motion
+                target -= sag
+                sag *= e_sag
+            s = target + (s - target) * lag          # spool lag, exact for frozen theta
+            v = 0.0
+            if s > db:                               # dead zone (spool overlap)
+                x = k * (s - db)
+                v = x * (1.0 + (x * iva) ** knee) ** mexp   # flow limit, advance
+            elif s < -db:
+                x = k * (s + db)
+                v = x * (1.0 + (-x * ivr) ** knee) ** mexp  # flow limit, retard
+            if vg > 0.0:                             # void (cavitation) at the flow limit
+                if v >= on_a or v <= on_r:           # flow-limited: the void grows
+                    sg = 1.0 if v > 0.0 else -1.0
+                    if sg != vdir:
+                        void = 0.0
+                        vdir = sg
+                    void += h * vg * sg * v
+                    if void > vmax:
+                        void = vmax
+                elif void > 0.0 and vdir * v < speed:  # valve brakes: coast on the void
+                    extra = speed - vdir * v
+                    if extra * h > void:
+                        extra = void / h
+                    void -= extra * h
+                    v += vdir * extra
+                speed = vdir * v
+            if sgain != 0.0 and (v >= on_a or v <= on_r):  # supply sag at the flow limit
+                sag += h * sgain * v
+                if sag > smax:
+                    sag = smax
+                elif sag < -smax:
+                    sag = -smax
+            theta += h * v
+            if theta > hi:                           # mechanical stops
+                theta = hi
+                void = speed = 0.0
+            elif theta < lo:
+                theta = lo
+                void = speed = 0.0
+        self.theta, self.s, self.play, self.drift = theta, s, play, drift
+        self.void, self._void_dir, self._speed = void, vdir, speed
+        self.sag = sag
+        psi = self.psi + 2.0 * math.pi * rpm / 120.0 * dt_total
+        if psi >= 2.0 * math.pi:
+            psi = math.fmod(psi, 2.0 * math.pi)
+            if p.cycle_jitter > 0.0:
+                self.jitter = p.cycle_jitter * self._normal()
+        self.psi = psi
+        self.noise = hw.noise_std * self._normal() if hw.noise_std > 0 else 0.0
+
+    def measured(self) -> float:
+        """Phase: slow phase plus the cam-torque oscillation (clipped to the stops)
+        plus measurement noise, °CA (evaluated at the end of the last advance)."""
+        return self._y
+
+    def state(self) -> tuple[float, float, float, float]:
+        """``(theta, s, play, drift)``: slow phase °CA, valve opening V, solenoid
+        play output V, null drift V."""
+        return self.theta, self.s, self.play, self.drift
