@@ -27,6 +27,8 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from vvtlab._validate import check_integer, check_number
+
 __all__ = ["CamTorque", "EVVTLinear", "EVVTModel", "evvt_linear_model"]
 
 GovernorFeedback = Literal["shaft", "electrical"]
@@ -35,16 +37,13 @@ _FEEDBACKS: tuple[str, ...] = ("shaft", "electrical")
 
 def _finite(value: object, name: str, func: str, *, positive: bool = False,
             nonneg: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise TypeError(f"{func}: {name} must be a real number, got {type(value).__name__}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ValueError(f"{func}: {name} must be finite, got {value!r}")
-    if positive and v <= 0:
-        raise ValueError(f"{func}: {name} must be > 0, got {value!r}")
-    if nonneg and v < 0:
-        raise ValueError(f"{func}: {name} must be >= 0, got {value!r}")
-    return v
+    """``vvtlab._validate.check_number`` with a ``func: name`` prefix."""
+    if positive:
+        return check_number(value, f"{func}: {name}", lo=0.0, lo_open=True,
+                            what="a positive number")
+    if nonneg:
+        return check_number(value, f"{func}: {name}", lo=0.0, what="a non-negative number")
+    return check_number(value, f"{func}: {name}")
 
 
 @dataclass(frozen=True)
@@ -107,10 +106,7 @@ class CamTorque:
         lift = _finite(self.lift_duration, "lift_duration", "CamTorque", positive=True)
         if lift >= 720.0:
             raise ValueError(f"CamTorque: lift_duration must be in (0, 720) °CA, got {lift!r}")
-        if isinstance(self.n_cylinders, bool) or not isinstance(self.n_cylinders, int) \
-                or self.n_cylinders < 1:
-            raise ValueError("CamTorque: n_cylinders must be an integer >= 1, "
-                             f"got {self.n_cylinders!r}")
+        check_integer(self.n_cylinders, "CamTorque: n_cylinders", lo=1)
         _finite(self.spacing, "spacing", "CamTorque", nonneg=True)
 
     @property
