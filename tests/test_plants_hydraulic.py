@@ -405,8 +405,8 @@ def test_pi_overshoot_and_settling(rpm: float, psi: float) -> None:
     # at 60 psi (-> 4-8° for the mean of the two directions); PI settling (±1 °CA),
     # adv / ret: 45 psi 2.16/2.38, 2.39/1.86, 2.01/1.91, 2.10/1.82 s; 60 psi 2.26/2.57,
     # 2.49/1.82, 1.71/1.84, 1.61/1.84 s at 900/1200/1500/1800 rpm (1.61-2.57 s -> 1-3 s,
-    # both directions).  Measured: 2.20-2.93 s (45 psi, seeds 0-5), 1.16-2.09 s
-    # (60 psi, seeds 0-7; held by the supply sag, next tests).
+    # both directions).  Measured (round 4, seed 5): 2.01-2.73 s (45 psi), 1.28-2.63 s
+    # (60 psi; held by the oil-compliance push-on, next tests).
     adv, ret = _table_3_4_row(rpm, psi, "PI")
     mean_os = 0.5 * (adv.overshoot + ret.overshoot)  # type: ignore[attr-defined]
     assert 4.0 <= mean_os <= 8.0
@@ -416,29 +416,39 @@ def test_pi_overshoot_and_settling(rpm: float, psi: float) -> None:
         assert 1.0 <= _settled_mean(rpm, psi, "PI", direction) <= 3.0
 
 
-def test_sag_is_what_gives_the_60_psi_pi_settling() -> None:
-    # Calibration round 3: the supply sag after flow-limited motion holds the PI's final
-    # approach back.  Same three-cycle run as the Table 3-4 rows (1500 rpm, 60 psi, seed
-    # 5): with the sag the PI settles (±1 °CA) in 1.21 / 1.16 s adv / ret (thesis Table
-    # 3-4: 1.71 / 1.84 s), without it in 0.96 / 0.77 s.
+def test_compliance_push_on_gives_the_60_psi_settling_and_occ_overshoot() -> None:
+    # Calibration round 4 (issue 13): after flow-limited travel the compressed oil of the
+    # driving chamber keeps pushing the vane on (sag_gain < 0) and decays with sag_time.
+    # Same three-cycle run as the Table 3-4 rows (1500 rpm, 60 psi, seed 5): with it the
+    # PI settles (±1 °CA) in 2.11 / 1.74 s adv / ret (thesis Table 3-4: 1.71 / 1.84 s;
+    # without it 2.17 / 0.61 s) and the OCC (3.33) overshoots 3.9 / 3.7° (thesis 3 / 3°;
+    # without it 0.3 / 0.4°).
     t = np.arange(int(23.0 / 0.005)) * 0.005
     r = np.where((t < 5.0) | (((t - 5.0) % 6.0) >= 3.0), -20.0, 0.0)
-    res = simulate(HydraulicBench(rpm=1500, oil_psi=60, params=HydraulicBenchParams(
-        sag_gain={45.0: 0.0, 60.0: 0.0})), PI_3_28, r, duration=23.0, rpm=1500, rng=5,
-        initial_phase=-20.0)
-    rep = step_metrics(res.time, res.measured, res.reference, final="response")
+
+    def report(k: control.TransferFunction) -> StepReport:
+        res = simulate(HydraulicBench(rpm=1500, oil_psi=60, params=HydraulicBenchParams(
+            sag_gain={45.0: 0.0, 60.0: 0.0})), k, r, duration=23.0, rpm=1500, rng=5,
+            initial_phase=-20.0)
+        return step_metrics(res.time, res.measured, res.reference, final="response")
+
+    rep = report(PI_3_28)
     without = (rep.advance.settling_time, rep.retard.settling_time)
-    with_sag = tuple(_settled_mean(1500.0, 60.0, "PI", d) for d in ("advance", "retard"))
-    assert min(with_sag) >= 1.0
+    with_push = tuple(_settled_mean(1500.0, 60.0, "PI", d) for d in ("advance", "retard"))
+    assert min(with_push) >= 1.0
     assert min(without) < 1.0
-    assert sum(with_sag) - sum(without) > 0.4
+    assert sum(with_push) - sum(without) > 0.4
+    occ_with = _table_3_4_row(1500.0, 60.0, "OCC")
+    occ_without = report(OCC_3_33)
+    assert min(s.overshoot for s in occ_with) >= 2.5     # type: ignore[attr-defined]
+    assert max(occ_without.advance.overshoot, occ_without.retard.overshoot) < 1.0
 
 
-def test_void_is_what_gives_the_60_psi_pi_overshoot() -> None:
-    # Calibration round 2: the void (cavitation at the flow limit, coasting when the
-    # valve brakes) is the mechanism behind Table 3-4's 60 psi PI overshoot (6° / 5° at
-    # 1500 rpm).  The same bench without it overshoots less than 4°, as the linear
-    # Table 3-3 models do (next test).
+def test_void_and_push_on_give_the_60_psi_pi_overshoot() -> None:
+    # Calibration rounds 2 and 4: the void (cavitation at the flow limit, coasting when
+    # the valve brakes) and the oil-compliance push-on are the mechanisms behind Table
+    # 3-4's 60 psi PI overshoot (6° / 5° at 1500 rpm).  The same bench without either
+    # overshoots less than 4°, as the linear Table 3-3 models do (test below).
     t = np.arange(int(11.0 / 0.005)) * 0.005
     r = np.where((t < 5.0) | (t >= 8.0), -20.0, 0.0)
 
@@ -449,7 +459,8 @@ def test_void_is_what_gives_the_60_psi_pi_overshoot() -> None:
         return 0.5 * (rep.advance.overshoot + rep.retard.overshoot)
 
     assert mean_os(HydraulicBenchParams()) >= 4.0
-    assert mean_os(HydraulicBenchParams(void_gain={45.0: 0.0, 60.0: 0.0})) < 4.0
+    assert mean_os(HydraulicBenchParams(void_gain={45.0: 0.0, 60.0: 0.0},
+                                        sag_gain={45.0: 0.0, 60.0: 0.0})) < 4.0
 
 
 def test_void_coasts_only_after_flow_limited_motion() -> None:
@@ -479,10 +490,11 @@ def test_void_coasts_only_after_flow_limited_motion() -> None:
 
 def test_sag_builds_only_at_the_flow_limit_and_recovers() -> None:
     # Open loop, 1500 rpm, 60 psi, from -20°: a full-speed advance (5 V for 0.2 s) builds
-    # a sag of sag_gain per °CA travelled at the flow limit, which then decays with
-    # sag_time (exp(-1) after one time constant); it holds the phase back (lower peak
-    # than without the sag).  A small move (null + 0.3 V, below the flow limit) builds
-    # none and is identical with and without it.
+    # a sag of sag_gain per °CA travelled at the flow limit (negative since round 4: the
+    # oil compliance pushes on), which then decays with sag_time (exp(-1) after one time
+    # constant); it carries the phase further (higher peak than without it).  A small
+    # move (null + 0.3 V, below the flow limit) builds none and is identical with and
+    # without it.
     bp = HydraulicBenchParams()
 
     def run(cmd: float, sag: float, n: int = 400) -> tuple[float, list[float]]:
@@ -501,11 +513,12 @@ def test_sag_builds_only_at_the_flow_limit_and_recovers() -> None:
     n_tau = round(bp.phaser.sag_time / 0.005)
     peak_on, sags = run(5.0, bp.sag_gain[60.0], n=200 + n_tau)
     peak_off, _ = run(5.0, 0.0)
-    k = int(np.argmax(sags))                         # end of the flow-limited motion
+    # end of the flow-limited motion: the last tick at the largest (negative: push-on) sag
+    k = len(sags) - 1 - int(np.argmin(sags[::-1]))
     assert k < 200
-    assert 0.05 < sags[k] <= bp.phaser.sag_max
+    assert -bp.phaser.sag_max <= sags[k] < -0.05
     assert sags[k + n_tau] == pytest.approx(sags[k] * math.exp(-1.0), rel=0.01)
-    assert peak_on < peak_off
+    assert peak_on > peak_off
     small = 2.5 - 20.0 / 45.4 + 0.3
     assert run(small, bp.sag_gain[60.0]) == run(small, 0.0)
     assert max(run(small, bp.sag_gain[60.0])[1]) == 0.0

@@ -9,6 +9,13 @@ result array, the SHA-256 of the full float64/int64 bytes, the first
 ``HEAD`` rows, and summary statistics (size, sum, min, max).  The comparison
 is exact (bytes), no tolerance: the refactored loop performs the same
 floating-point operations in the same order.
+
+Re-recorded cases (only these; every other case is still the cc7691c recording):
+``hydraulic`` and ``hydraulic_bias`` after the issue-13 bench calibration round (oil
+compliance "push-on" after flow-limited travel, void onset 0.94, branch ``bench``; see
+docs/plants.md, "Calibration round (issue 13)"), which changes the hydraulic bench's
+large-signal behaviour by design.  ``python tests/test_simulation_reference.py --write
+hydraulic hydraulic_bias`` re-records named cases only.
 """
 
 from __future__ import annotations
@@ -183,10 +190,15 @@ def _record(name: str, res: SimulationResult) -> dict[str, np.ndarray]:
     return rows
 
 
-def _write() -> None:
+def _write(names: list[str] | None = None) -> None:
+    """Record every case, or only ``names`` (keeping the other recorded cases)."""
     rows: dict[str, np.ndarray] = {}
+    if names:
+        with np.load(DATA) as z:
+            rows = {k: z[k] for k in z.files if k.split("__")[0] not in names}
     for name, case in CASES.items():
-        rows.update(_record(name, case()))
+        if not names or name in names:
+            rows.update(_record(name, case()))
     DATA.parent.mkdir(exist_ok=True)
     np.savez_compressed(DATA, **rows)
 
@@ -210,4 +222,4 @@ def test_bit_identical_to_reference(name: str, reference: dict[str, np.ndarray])
 
 
 if __name__ == "__main__" and "--write" in sys.argv:
-    _write()
+    _write([a for a in sys.argv[1:] if a != "--write"] or None)

@@ -154,6 +154,8 @@ class EngineDynoParams(_WithPhaser):
     cycle_jitter_combusting: float = 0.15
     intake_delay: float = 0.012
     exhaust_delay: float = 0.0
+    void_gain: float = 0.0
+    sag_gain: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.phaser, PhaserHardware):
@@ -161,7 +163,8 @@ class EngineDynoParams(_WithPhaser):
                             f"{type(self.phaser).__name__}")
         for name in ("adv_rate", "ret_rate", "cam_amplitude_motoring",
                      "cam_amplitude_combusting", "intake_cam_offset", "exhaust_cam_offset",
-                     "cycle_jitter_combusting", "intake_delay", "exhaust_delay"):
+                     "cycle_jitter_combusting", "intake_delay", "exhaust_delay", "void_gain",
+                     "sag_gain"):
             check_number(getattr(self, name), f"EngineDynoParams: {name}")
 
 
@@ -243,7 +246,7 @@ class EngineDyno:
             cam_offset=dp.intake_cam_offset if phaser == "intake" else dp.exhaust_cam_offset,
             cycle_jitter=dp.cycle_jitter_combusting if self.combusting else 0.0,
             transport_delay=dp.intake_delay if phaser == "intake" else dp.exhaust_delay,
-            hardware=dp.phaser)
+            void_gain=dp.void_gain, sag_gain=dp.sag_gain, hardware=dp.phaser)
 
     def phaser_params(self, phaser: str) -> PhaserParams:
         """Parameters of ``"intake"`` or ``"exhaust"`` at the current speed."""

@@ -44,8 +44,11 @@ Supply sag (calibration round 3): the same flow-limited travel also builds a
 deficit ``q`` of valve opening in the direction of the motion (``gamma_q`` V
 per °CA, ``|q| <= q_max``) that recovers with the time constant ``tau_q``:
 after a long flow-limited move the phase is held back and creeps in while
-the supply recovers, which is what makes the integral of a PI settle in
-about 2 s (Table 3-4) without touching the small-signal behaviour.
+the supply recovers.  Calibration round 4 (issue 13) turned its sign
+(``gamma_q < 0``): oil compliance of the driving chamber pushes the vane on
+after a flow-limited move, which gives the OCC its Table 3-4 overshoot and
+rise and keeps the PI settling in 1-3 s, without touching the small-signal
+behaviour.
 
 Linearised about the null (``h = d = 0``, ``F`` linear, no oscillation) the
 command-to-phase transfer function is::
@@ -198,8 +201,8 @@ class HydraulicBenchParams(_WithPhaser):
         Valve, stops, noise, void / sag shapes and integration step (the schema
         shared with the dyno); the defaults are the bench's calibration: null duty
         2.5 V at mid travel (50 % duty; the thesis gives no value), stops ±30 °CA
-        (§3.5.2), void onset 0.92 of the flow limit and at most 4.5 °CA, sag
-        recovery 2.5 s and at most 0.5 V.  ``with_phaser(**changes)`` returns a
+        (§3.5.2), void / push-on onset 0.94 of the flow limit (round 3: 0.92),
+        void at most 4.5 °CA, push-on decay 1.5 s and at most 0.5 V.  ``with_phaser(**changes)`` returns a
         copy with some of them changed.
     adv_rate, ret_rate : dict of float
         Flow-limited phase velocity (°CA/s) advancing / retarding, by oil
@@ -222,14 +225,18 @@ class HydraulicBenchParams(_WithPhaser):
         the P = 0.1 step at 1500 rpm out of 15 % of Table 3-3's model (Fig. 3-18).
     void_gain : dict of float
         Void per °CA travelled at the flow limit, by oil pressure: 0 at 45 psi,
-        0.4 at 60 psi.  Calibrated against Table 3-4's 60 psi PI overshoot
-        (5-6°), which the linear Table 3-3 models cannot give (see
-        ``docs/plants.md``).
+        0.1 at 60 psi (round 2: 0.4).  Together with the push-on below it gives
+        Table 3-4's 60 psi PI overshoot (5-6°), which the linear Table 3-3 models
+        cannot give (see ``docs/plants.md``).
     sag_gain : dict of float
-        Supply sag per °CA travelled at the flow limit, V/°CA, by oil pressure:
-        0 at 45 psi, 0.015 at 60 psi.  Calibrated against Table 3-4's 60 psi PI
-        settling (1.6-2.6 s; without it 0.6-1.0 s) together with the void (the
-        sag takes ~1° of the overshoot back).
+        Valve-opening bias per °CA travelled at the flow limit, V/°CA, by oil
+        pressure: -0.02 at 45 psi, -0.04 at 60 psi.  Negative = *push-on*
+        (calibration round 4, issue 13): the oil compressed in the driving
+        chamber during a flow-limited move keeps pushing the vane on after the
+        valve brakes and decays with ``phaser.sag_time`` (1.5 s).  Calibrated
+        against Table 3-4's OCC overshoot (3-4°) and rise (within 0.6-1.6x the
+        PI's); it also keeps the 60 psi PI settling in 1-3 s.  (Round 3 had
+        +0.015 at 60 psi, a supply sag holding the phase back.)
     """
 
     phaser: PhaserHardware = field(default_factory=PhaserHardware)
@@ -240,8 +247,9 @@ class HydraulicBenchParams(_WithPhaser):
     cam_offset: float = 0.0
     transport_delay: dict[float, float] = field(default_factory=lambda: {45.0: 0.02,
                                                                          60.0: 0.0})
-    void_gain: dict[float, float] = field(default_factory=lambda: {45.0: 0.0, 60.0: 0.4})
-    sag_gain: dict[float, float] = field(default_factory=lambda: {45.0: 0.0, 60.0: 0.015})
+    void_gain: dict[float, float] = field(default_factory=lambda: {45.0: 0.0, 60.0: 0.1})
+    sag_gain: dict[float, float] = field(default_factory=lambda: {45.0: -0.02,
+                                                                  60.0: -0.04})
 
     def __post_init__(self) -> None:
         if not isinstance(self.phaser, PhaserHardware):

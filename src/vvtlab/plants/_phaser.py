@@ -105,9 +105,9 @@ class PhaserHardware:
     drift_std: float = 0.01
     drift_time: float = 10.0
     noise_std: float = 0.05
-    void_onset: float = 0.92
+    void_onset: float = 0.94
     void_max: float = 4.5
-    sag_time: float = 2.5
+    sag_time: float = 1.5
     sag_max: float = 0.5
     max_step: float = 0.001
 
