@@ -202,8 +202,8 @@ class HydraulicBenchParams(_WithPhaser):
         shared with the dyno); the defaults are the bench's calibration: null duty
         2.5 V at mid travel (50 % duty; the thesis gives no value), stops ±30 °CA
         (§3.5.2), void / push-on onset 0.94 of the flow limit (round 3: 0.92),
-        void at most 4.5 °CA, push-on decay 1.5 s and at most 0.5 V.  ``with_phaser(**changes)`` returns a
-        copy with some of them changed.
+        void at most 4.5 °CA, push-on decay 1.5 s and at most 0.5 V.
+        ``with_phaser(**changes)`` returns a copy with some of them changed.
     adv_rate, ret_rate : dict of float
         Flow-limited phase velocity (°CA/s) advancing / retarding, by oil
         pressure.  Calibrated against Fig. 3-9 (open-loop 0 <-> 5 V step:
