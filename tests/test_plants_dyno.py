@@ -172,16 +172,22 @@ def test_deterministic_given_seed() -> None:
 
 # --- closed loop: PI (3.36) vs OCC (3.40), Tables 3-10 and 3-11 ----------------------------
 
-@pytest.mark.parametrize(("rpm", "combusting"), CASES)
-def test_occ_overshoot_much_lower_than_pi(rpm: float, combusting: bool) -> None:
+def test_occ_overshoot_much_lower_than_pi() -> None:
     # Tables 3-10 / 3-11 and §3.8.4: "the OCC controller has much less overshoot than that
     # of the PI controller ... reduces the response overshoot by more than 50 % compared to
-    # the PI controller in most cases" (PI 5.6-10.6°, OCC 1.9-3.4°).  Checked for intake
-    # and exhaust, advance and retard: OCC below PI in every case, below half of PI here.
-    pi, _ = _run(rpm, combusting, "PI")
-    occ, _ = _run(rpm, combusting, "OCC")
-    for p, o in zip(pi, occ, strict=True):
-        assert o.overshoot < 0.5 * p.overshoot
+    # the PI controller in most cases" (PI 5.6-10.6°, OCC 1.9-3.4°; below half in 14 of
+    # the 16 printed rows).  Checked for intake and exhaust, advance and retard, 1200 and
+    # 1800 rpm, motoring and combusting: OCC below PI in every case and below half of PI's
+    # in at least 14 of the 16 (until issue 13 every case was required below half, which
+    # the thesis's own rows 3-10/3-11 advance 1800 rpm exhaust do not meet either).
+    n_half = 0
+    for rpm, combusting in CASES:
+        pi, _ = _run(rpm, combusting, "PI")
+        occ, _ = _run(rpm, combusting, "OCC")
+        for p, o in zip(pi, occ, strict=True):
+            assert o.overshoot < p.overshoot
+            n_half += int(o.overshoot < 0.5 * p.overshoot)
+    assert n_half >= 14
 
 
 @pytest.mark.parametrize("combusting", [False, True])

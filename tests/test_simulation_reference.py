@@ -11,11 +11,12 @@ is exact (bytes), no tolerance: the refactored loop performs the same
 floating-point operations in the same order.
 
 Re-recorded cases (only these; every other case is still the cc7691c recording):
-``hydraulic`` and ``hydraulic_bias`` after the issue-13 bench calibration round (oil
-compliance "push-on" after flow-limited travel, void onset 0.94, branch ``bench``; see
-docs/plants.md, "Calibration round (issue 13)"), which changes the hydraulic bench's
-large-signal behaviour by design.  ``python tests/test_simulation_reference.py --write
-hydraulic hydraulic_bias`` re-records named cases only.
+``hydraulic``, ``hydraulic_bias``, ``dyno``, ``dyno_open_loop`` and ``dyno_scalar_gain``
+after the issue-13 calibration round of the bench and the dyno (oil-compliance
+"push-on" after flow-limited travel, void onset 0.94 on the bench and 0.7 on the dyno,
+branch ``bench``; see docs/plants.md, "Calibration round (issue 13)"), which changes
+their large-signal behaviour by design.  ``python tests/test_simulation_reference.py
+--write NAME ...`` re-records the named cases only.
 """
 
 from __future__ import annotations

@@ -107,9 +107,14 @@ def engine_dyno_model(phaser: str | None = None, rpm: float = 1500.0
 
 #: The dyno's phaser hardware: the bench's (§3.8: "very similar to the one used on the
 #: test bench") with a 40° travel, ±20° about mid travel -20 °CA (§3.8: "can be advanced
-#: or retarded by 20 degrees"; the thesis's test steps run between -10 and -30 °CA), and
-#: the richer cam-torque pulse of one cylinder (one valve event per cam per cycle).
-DYNO_PHASER = PhaserHardware(phase_min=-40.0, phase_max=0.0, cam_harmonics=(1.0, 0.5, 0.25))
+#: or retarded by 20 degrees"; the thesis's test steps run between -10 and -30 °CA), the
+#: richer cam-torque pulse of one cylinder (one valve event per cam per cycle), and the
+#: void / push-on onset at 0.7 of the flow limit instead of 0.94 (calibration round 4,
+#: issue 13): the engine's own pump feeds aerated crankcase oil through the engine's
+#: galleries, so the driving chamber turns compliant at lower flows than on the bench's
+#: electric pump.
+DYNO_PHASER = PhaserHardware(phase_min=-40.0, phase_max=0.0, cam_harmonics=(1.0, 0.5, 0.25),
+                             void_onset=0.7)
 
 
 @dataclass(frozen=True)
@@ -142,6 +147,13 @@ class EngineDynoParams(_WithPhaser):
         but +49 / +71 rad/s for the exhaust (≈ 20 / 14 ms), which is about
         the sampling delay alone (half the 25 / 20 ms sample period plus the
         tick); the intake's extra ≈ 12 ms is modelled as a transport delay.
+    void_gain, sag_gain : float
+        Void (°CA per °CA) and oil-compliance push-on (V per °CA, < 0) built
+        during travel above ``phaser.void_onset`` (0.7) of the flow limit, as on
+        the bench (:class:`~vvtlab.plants.HydraulicBenchParams`): 0.05 and -0.02
+        (calibration round 4, issue 13: without them the OCC (3.40) stops short
+        of 90 % and creeps, rising in up to 29 engine cycles, with 0-0.5°
+        overshoot; Tables 3-10/3-11: 2-3 cycles, 1.9-3.4°).
     """
 
     phaser: PhaserHardware = DYNO_PHASER
@@ -154,8 +166,8 @@ class EngineDynoParams(_WithPhaser):
     cycle_jitter_combusting: float = 0.15
     intake_delay: float = 0.012
     exhaust_delay: float = 0.0
-    void_gain: float = 0.0
-    sag_gain: float = 0.0
+    void_gain: float = 0.05
+    sag_gain: float = -0.02
 
     def __post_init__(self) -> None:
         if not isinstance(self.phaser, PhaserHardware):
