@@ -109,12 +109,12 @@ def engine_dyno_model(phaser: str | None = None, rpm: float = 1500.0
 #: test bench") with a 40° travel, ±20° about mid travel -20 °CA (§3.8: "can be advanced
 #: or retarded by 20 degrees"; the thesis's test steps run between -10 and -30 °CA), the
 #: richer cam-torque pulse of one cylinder (one valve event per cam per cycle), and the
-#: void / push-on onset at 0.7 of the flow limit instead of 0.94 (calibration round 4,
-#: issue 13): the engine's own pump feeds aerated crankcase oil through the engine's
-#: galleries, so the driving chamber turns compliant at lower flows than on the bench's
-#: electric pump.
+#: void / push-on onset at 0.7 of the flow limit in both directions instead of 0.94 /
+#: 0.85 (calibration round 4, issue 13): the engine's own pump feeds aerated crankcase
+#: oil through the engine's galleries, so the driving chamber turns compliant at lower
+#: flows than on the bench's electric pump.
 DYNO_PHASER = PhaserHardware(phase_min=-40.0, phase_max=0.0, cam_harmonics=(1.0, 0.5, 0.25),
-                             void_onset=0.7)
+                             void_onset=0.7, void_onset_retard=None)
 
 
 @dataclass(frozen=True)

@@ -85,6 +85,10 @@ class PhaserHardware:
     void_onset : float
         Fraction of the flow limit from which the motion counts as flow-limited
         (void and sag build up), in ``(0, 1]``.
+    void_onset_retard : float or None
+        The same for retarding motion (``None``: ``void_onset``).  Retarding is
+        assisted by the cam torque, so the filling chamber runs short of oil at
+        a smaller fraction of the (cam-assisted, faster) retarding flow limit.
     void_max : float
         Largest void, °CA (the longest coast after a braking valve).
     sag_time : float
@@ -106,8 +110,9 @@ class PhaserHardware:
     drift_time: float = 10.0
     noise_std: float = 0.05
     void_onset: float = 0.94
+    void_onset_retard: float | None = 0.85
     void_max: float = 4.5
-    sag_time: float = 1.5
+    sag_time: float = 2.0
     sag_max: float = 0.5
     max_step: float = 0.001
 
@@ -119,6 +124,9 @@ class PhaserHardware:
             check_number(getattr(self, name), f"PhaserHardware: {name}")
         check_number(self.void_onset, "PhaserHardware: void_onset", lo=0.0, hi=1.0,
                      lo_open=True)
+        if self.void_onset_retard is not None:
+            check_number(self.void_onset_retard, "PhaserHardware: void_onset_retard", lo=0.0,
+                         hi=1.0, lo_open=True)
         if not self.phase_min < self.phase_max:
             raise ValueError("PhaserHardware: phase_min must be below phase_max, got "
                              f"{self.phase_min!r}, {self.phase_max!r}")
@@ -383,7 +391,8 @@ class PhaserCore:
         base = play - hw.null_duty - drift + g * self._mid
         theta, s = self.theta, self.s
         vg, vmax = p.void_gain, hw.void_max
-        on_a, on_r = hw.void_onset * p.adv_rate, -hw.void_onset * p.ret_rate
+        on_ret = hw.void_onset if hw.void_onset_retard is None else hw.void_onset_retard
+        on_a, on_r = hw.void_onset * p.adv_rate, -on_ret * p.ret_rate
         void, vdir, speed = self.void, self._void_dir, self._speed
         sgain, smax, sag = p.sag_gain, hw.sag_max, self.sag
         for _ in range(n):
