@@ -149,7 +149,8 @@ class EngineDynoParams(_WithPhaser):
         tick); the intake's extra ≈ 12 ms is modelled as a transport delay.
     void_gain, sag_gain : float
         Void (°CA per °CA) and oil-compliance push-on (V per °CA, < 0) built
-        during travel above ``phaser.void_onset`` (0.7) of the flow limit, as on
+        during travel above 0.7 of the flow limit (``phaser.void_onset``, both
+        directions), decaying with ``phaser.sag_time`` (2.0 s), as on
         the bench (:class:`~vvtlab.plants.HydraulicBenchParams`): 0.05 and -0.02
         (calibration round 4, issue 13: without them the OCC (3.40) stops short
         of 90 % and creeps, rising in up to 29 engine cycles, with 0-0.5°

@@ -201,8 +201,9 @@ class HydraulicBenchParams(_WithPhaser):
         Valve, stops, noise, void / sag shapes and integration step (the schema
         shared with the dyno); the defaults are the bench's calibration: null duty
         2.5 V at mid travel (50 % duty; the thesis gives no value), stops ±30 °CA
-        (§3.5.2), void / push-on onset 0.94 of the flow limit (round 3: 0.92),
-        void at most 4.5 °CA, push-on decay 1.5 s and at most 0.5 V.
+        (§3.5.2), void / push-on onset 0.94 of the advancing and 0.85 of the
+        retarding flow limit (round 3: 0.92 both), void at most 4.5 °CA,
+        push-on decay 2.0 s and at most 0.5 V.
         ``with_phaser(**changes)`` returns a copy with some of them changed.
     adv_rate, ret_rate : dict of float
         Flow-limited phase velocity (°CA/s) advancing / retarding, by oil
@@ -233,7 +234,7 @@ class HydraulicBenchParams(_WithPhaser):
         pressure: -0.02 at 45 psi, -0.04 at 60 psi.  Negative = *push-on*
         (calibration round 4, issue 13): the oil compressed in the driving
         chamber during a flow-limited move keeps pushing the vane on after the
-        valve brakes and decays with ``phaser.sag_time`` (1.5 s).  Calibrated
+        valve brakes and decays with ``phaser.sag_time`` (2.0 s).  Calibrated
         against Table 3-4's OCC overshoot (3-4°) and rise (within 0.6-1.6x the
         PI's); it also keeps the 60 psi PI settling in 1-3 s.  (Round 3 had
         +0.015 at 60 psi, a supply sag holding the phase back.)
