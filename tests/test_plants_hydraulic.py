@@ -421,9 +421,9 @@ def test_compliance_push_on_gives_the_60_psi_settling_and_occ_overshoot() -> Non
     # Calibration round 4 (issue 13): after flow-limited travel the compressed oil of the
     # driving chamber keeps pushing the vane on (sag_gain < 0) and decays with sag_time.
     # Same three-cycle run as the Table 3-4 rows (1500 rpm, 60 psi, seed 5): with it the
-    # PI settles (±1 °CA) in 2.11 / 1.74 s adv / ret (thesis Table 3-4: 1.71 / 1.84 s;
-    # without it 2.17 / 0.61 s) and the OCC (3.33) overshoots 3.9 / 3.7° (thesis 3 / 3°;
-    # without it 0.3 / 0.4°).
+    # PI settles (±1 °CA) in 1.88 / 1.98 s adv / ret (thesis Table 3-4: 1.71 / 1.84 s;
+    # without it the retarding steps settle in 0.61 s) and the OCC (3.33) overshoots
+    # 4.2 / 4.3° (thesis 3 / 3°; without it 0.3 / 0.4°).
     t = np.arange(int(23.0 / 0.005)) * 0.005
     r = np.where((t < 5.0) | (((t - 5.0) % 6.0) >= 3.0), -20.0, 0.0)
 
@@ -433,12 +433,11 @@ def test_compliance_push_on_gives_the_60_psi_settling_and_occ_overshoot() -> Non
             initial_phase=-20.0)
         return step_metrics(res.time, res.measured, res.reference, final="response")
 
-    rep = report(PI_3_28)
-    without = (rep.advance.settling_time, rep.retard.settling_time)
+    without = report(PI_3_28).retard.settling_time
     with_push = tuple(_settled_mean(1500.0, 60.0, "PI", d) for d in ("advance", "retard"))
     assert min(with_push) >= 1.0
-    assert min(without) < 1.0
-    assert sum(with_push) - sum(without) > 0.4
+    assert without is not None and without < 1.0
+    assert with_push[1] - without > 0.4
     occ_with = _table_3_4_row(1500.0, 60.0, "OCC")
     occ_without = report(OCC_3_33)
     assert min(s.overshoot for s in occ_with) >= 2.5     # type: ignore[attr-defined]

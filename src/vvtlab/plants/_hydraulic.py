@@ -201,7 +201,7 @@ class HydraulicBenchParams(_WithPhaser):
         Valve, stops, noise, void / sag shapes and integration step (the schema
         shared with the dyno); the defaults are the bench's calibration: null duty
         2.5 V at mid travel (50 % duty; the thesis gives no value), stops ±30 °CA
-        (§3.5.2), void / push-on onset 0.94 of the advancing and 0.85 of the
+        (§3.5.2), void / push-on onset 0.94 of the advancing and 0.87 of the
         retarding flow limit (round 3: 0.92 both), void at most 4.5 °CA,
         push-on decay 2.0 s and at most 0.5 V.
         ``with_phaser(**changes)`` returns a copy with some of them changed.
@@ -231,7 +231,7 @@ class HydraulicBenchParams(_WithPhaser):
         cannot give (see ``docs/plants.md``).
     sag_gain : dict of float
         Valve-opening bias per °CA travelled at the flow limit, V/°CA, by oil
-        pressure: -0.02 at 45 psi, -0.04 at 60 psi.  Negative = *push-on*
+        pressure: -0.0175 at 45 psi, -0.04 at 60 psi.  Negative = *push-on*
         (calibration round 4, issue 13): the oil compressed in the driving
         chamber during a flow-limited move keeps pushing the vane on after the
         valve brakes and decays with ``phaser.sag_time`` (2.0 s).  Calibrated
@@ -249,7 +249,7 @@ class HydraulicBenchParams(_WithPhaser):
     transport_delay: dict[float, float] = field(default_factory=lambda: {45.0: 0.02,
                                                                          60.0: 0.0})
     void_gain: dict[float, float] = field(default_factory=lambda: {45.0: 0.0, 60.0: 0.1})
-    sag_gain: dict[float, float] = field(default_factory=lambda: {45.0: -0.02,
+    sag_gain: dict[float, float] = field(default_factory=lambda: {45.0: -0.0175,
                                                                   60.0: -0.04})
 
     def __post_init__(self) -> None:

@@ -110,7 +110,7 @@ class PhaserHardware:
     drift_time: float = 10.0
     noise_std: float = 0.05
     void_onset: float = 0.94
-    void_onset_retard: float | None = 0.85
+    void_onset_retard: float | None = 0.87
     void_max: float = 4.5
     sag_time: float = 2.0
     sag_max: float = 0.5
