@@ -52,7 +52,7 @@ def test_readme_workflow(bench_log: Path, capsys: pytest.CaptureFixture[str]) ->
     meta = json.loads((d / "K.json").read_text())["metadata"]
     assert meta["domain"] == "continuous" and meta["integrator"] == "multi-input"
     assert main(["simulate", "--plant", "hydraulic-bench", "--rpm", "1500", "--oil-psi", "60",
-                 "--controller", str(d / "K.json"), "--reference", "square:-20,0,2",
+                 "--controller", str(d / "K.json"), "--reference", "square:-20,0,4",
                  "--duration", "8", "-o", str(d / "run.csv")]) == 0
     capsys.readouterr()
     assert main(["metrics", str(d / "run.csv")]) == 0
@@ -60,6 +60,9 @@ def test_readme_workflow(bench_log: Path, capsys: pytest.CaptureFixture[str]) ->
     assert "mean advance" in out and "mean retard" in out
     run = v.read_record(d / "run.csv")
     # the designed loop tracks: the phase ends within 2° of the last reference level
+    # (2 s holds, as in the README walkthrough: since the issue-13 bench calibration the
+    # OCC overshoots 3-4° and settles in about 2 s, as Table 3-4's hardware; after 1 s
+    # holds it was still 2.4° off)
     assert abs(run["y"][-40:].mean() - run["r"][-1]) < 2.0
     assert main(["export", str(d / "K.json"), "--dt", "0.005", "--method", "tustin",
                  "--lang", "c", "-o", str(d / "k.c")]) == 0
