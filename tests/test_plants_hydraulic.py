@@ -23,7 +23,7 @@ from vvtlab.plants import (
     hydraulic_bench_model,
     make_plant,
 )
-from vvtlab.plants._hydraulic import PhaserParams
+from vvtlab.plants._phaser import PhaserHardware, PhaserParams
 from vvtlab.simulation import simulate
 
 S = control.tf("s")
@@ -57,11 +57,10 @@ class ConstantBias:
 
 def quiet_params(**kw: object) -> HydraulicBenchParams:
     """Bench with every non-smooth or random element switched off (for the linearisation)."""
-    base: dict[str, object] = dict(hysteresis=0.0, dead_band=0.0, cam_amplitude=0.0,
-                                   drift_std=0.0, noise_std=0.0,
-                                   transport_delay={45.0: 0.0, 60.0: 0.0})
+    base: dict[str, object] = dict(cam_amplitude=0.0, transport_delay={45.0: 0.0, 60.0: 0.0})
     base.update(kw)
-    return HydraulicBenchParams(**base)  # type: ignore[arg-type]
+    return HydraulicBenchParams(**base).with_phaser(  # type: ignore[arg-type]
+        hysteresis=0.0, dead_band=0.0, drift_std=0.0, noise_std=0.0)
 
 
 # --- family, protocol, errors ----------------------------------------------------------
@@ -119,7 +118,7 @@ def test_low_pressure_transport_delay() -> None:
     # 45 psi rows), 10 ms at 52.5 psi, none at 60 psi.
     for psi, delay in ((45.0, 0.02), (52.5, 0.01), (60.0, 0.0)):
         bench = HydraulicBench(rpm=1500, oil_psi=psi, params=HydraulicBenchParams(
-            cam_amplitude=0.0, noise_std=0.0, drift_std=0.0))
+            cam_amplitude=0.0).with_phaser(noise_std=0.0, drift_std=0.0))
         assert bench.phaser_params.transport_delay == pytest.approx(delay)
         bench.reset(rng=np.random.default_rng(0), rpm=1500, phase=np.array([-14.0]))
         u = np.array([5.0])
@@ -163,9 +162,9 @@ def test_bad_arguments() -> None:
     with pytest.raises(ValueError, match="ret_rate"):
         HydraulicBench(oil_psi=45, params=HydraulicBenchParams(ret_rate={45.0: -1.0, 60.0: 70.0}))
     with pytest.raises(ValueError, match="phase_min"):
-        PhaserParams(a1=1.0, a0=1.0, b=1.0, phase_min=5.0, phase_max=-5.0)
+        PhaserHardware(phase_min=5.0, phase_max=-5.0)
     with pytest.raises(ValueError, match="void_onset"):
-        PhaserParams(a1=1.0, a0=1.0, b=1.0, void_onset=0.0)
+        PhaserHardware(void_onset=0.0)
     with pytest.raises(ValueError, match="void_gain"):
         PhaserParams(a1=1.0, a0=1.0, b=1.0, void_gain=-0.1)
     with pytest.raises(TypeError, match="void_gain"):
@@ -178,12 +177,35 @@ def test_bad_arguments() -> None:
         bench.advance(np.array([2.5]), 1.0, 0.5, 1500)
 
 
+def test_phaser_schema_is_one_dataclass_shared_with_the_dyno() -> None:
+    # Issue 12: the bench and the dyno compose the same PhaserHardware; the dyno's
+    # differs from the bench's only in its stops (-40..0 °CA), cam harmonics and the
+    # void / push-on onsets (0.7 of the flow limit both ways: aerated engine oil, issue 13).
+    from dataclasses import asdict
+
+    from vvtlab.plants import EngineDynoParams
+    bench, dyno = HydraulicBenchParams().phaser, EngineDynoParams().phaser
+    assert type(bench) is type(dyno) is PhaserHardware
+    diff = {k for k, v in asdict(bench).items() if asdict(dyno)[k] != v}
+    assert diff == {"phase_min", "phase_max", "cam_harmonics", "void_onset", "void_onset_retard"}
+    quiet = HydraulicBenchParams().with_phaser(hysteresis=0.0)
+    assert quiet.phaser.hysteresis == 0.0
+    assert quiet.adv_rate == HydraulicBenchParams().adv_rate
+    assert HydraulicBench(params=quiet).phaser_params.hardware is quiet.phaser
+    with pytest.raises(TypeError, match="phaser"):
+        HydraulicBenchParams(phaser={"hysteresis": 0.0})  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="PhaserHardware: knee"):
+        PhaserHardware(knee=0.0)
+    with pytest.raises(TypeError, match="hysteresis"):
+        PhaserHardware(hysteresis="0.1")  # type: ignore[arg-type]
+
+
 def test_deterministic_given_seed_and_seed_matters() -> None:
     r = np.where(np.arange(1200) < 600, -20.0, 0.0)
 
     def run(seed: int) -> np.ndarray:
         res = simulate(HydraulicBench(rpm=1500, oil_psi=60), PI_3_28, r, duration=6.0,
-                       rpm=1500, seed=seed, initial_phase=-20.0)
+                       rpm=1500, rng=seed, initial_phase=-20.0)
         return res.phase
 
     np.testing.assert_array_equal(run(3), run(3))
@@ -212,7 +234,7 @@ def test_open_loop_full_scale_step_settling_fig_3_9() -> None:
     t = np.arange(1600) * 0.005
     u = np.where(t < 0.5, 0.0, np.where(t < 4.5, 5.0, 0.0))
     res = simulate(HydraulicBench(rpm=900, oil_psi=45), None, u, duration=8.0, rpm=900,
-                   seed=1)
+                   rng=1)
     up = (t >= 0.5) & (t < 4.5)
     down = t >= 4.5
     ts_adv = _settling(t[up], res.phase[up], 30.0)
@@ -227,7 +249,7 @@ def test_open_loop_static_curve_has_hysteresis_and_saturates() -> None:
     # narrow band of commands and the up and down sweeps differ (hysteresis).
     def sweep(levels: np.ndarray) -> np.ndarray:
         bench = HydraulicBench(rpm=1500, oil_psi=60, params=HydraulicBenchParams(
-            drift_std=0.0, noise_std=0.0, cam_amplitude=0.0))
+            cam_amplitude=0.0).with_phaser(drift_std=0.0, noise_std=0.0))
         bench.reset(rng=np.random.default_rng(0), rpm=1500)
         out = []
         t = 0.0
@@ -255,7 +277,7 @@ def test_cam_torque_disturbance_at_engine_cycle_frequency() -> None:
     # 8.3 Hz at 1000 rpm and 12.5 Hz at 1500 rpm (the cyclic cam-torque disturbance).
     for rpm in (1000.0, 1500.0):
         bench = HydraulicBench(rpm=rpm, oil_psi=60, params=HydraulicBenchParams(
-            drift_std=0.0, noise_std=0.0))
+            ).with_phaser(drift_std=0.0, noise_std=0.0))
         bench.reset(rng=np.random.default_rng(0), rpm=rpm, phase=np.array([-14.0]))
         u = np.array([bench.null_duty(-14.0)])
         n, h = 4096, 0.001
@@ -276,7 +298,7 @@ def _p_step_runs(rpm: float) -> tuple[np.ndarray, np.ndarray, list[tuple[float, 
     bench = HydraulicBench(rpm=rpm, oil_psi=60)
     t = np.arange(int(14.0 / 0.005)) * 0.005
     r = np.where((t < 2.0) | (((t - 2.0) % 6.0) >= 3.0), -20.0, -8.0)
-    res = simulate(bench, 0.1, r, duration=14.0, rpm=rpm, seed=2, initial_phase=-19.0,
+    res = simulate(bench, 0.1, r, duration=14.0, rpm=rpm, rng=2, initial_phase=-19.0,
                    feedforward=ConstantBias(bench.null_duty(-14.0)))
     steps = [(2.0, 1), (5.0, -1), (8.0, 1), (11.0, -1)]
     return res.time, res.phase, steps
@@ -339,7 +361,7 @@ def _table_3_4_report(rpm: float, psi: float, which: str) -> StepReport:
     t = np.arange(int(23.0 / 0.005)) * 0.005
     r = np.where((t < 5.0) | (((t - 5.0) % 6.0) >= 3.0), -20.0, 0.0)
     res = simulate(HydraulicBench(rpm=rpm, oil_psi=psi), k, r, duration=23.0, rpm=rpm,
-                   seed=5, initial_phase=-20.0)
+                   rng=5, initial_phase=-20.0)
     # calibrated with the metrics relative to the final response (pinned, issue 15)
     return step_metrics(res.time, res.measured, res.reference, u=res.command,
                         final="response")
@@ -384,8 +406,8 @@ def test_pi_overshoot_and_settling(rpm: float, psi: float) -> None:
     # at 60 psi (-> 4-8° for the mean of the two directions); PI settling (±1 °CA),
     # adv / ret: 45 psi 2.16/2.38, 2.39/1.86, 2.01/1.91, 2.10/1.82 s; 60 psi 2.26/2.57,
     # 2.49/1.82, 1.71/1.84, 1.61/1.84 s at 900/1200/1500/1800 rpm (1.61-2.57 s -> 1-3 s,
-    # both directions).  Measured: 2.20-2.93 s (45 psi, seeds 0-5), 1.16-2.09 s
-    # (60 psi, seeds 0-7; held by the supply sag, next tests).
+    # both directions).  Measured (round 4, seed 5): 2.01-2.73 s (45 psi), 1.28-2.63 s
+    # (60 psi; held by the oil-compliance push-on, next tests).
     adv, ret = _table_3_4_row(rpm, psi, "PI")
     mean_os = 0.5 * (adv.overshoot + ret.overshoot)  # type: ignore[attr-defined]
     assert 4.0 <= mean_os <= 8.0
@@ -395,40 +417,50 @@ def test_pi_overshoot_and_settling(rpm: float, psi: float) -> None:
         assert 1.0 <= _settled_mean(rpm, psi, "PI", direction) <= 3.0
 
 
-def test_sag_is_what_gives_the_60_psi_pi_settling() -> None:
-    # Calibration round 3: the supply sag after flow-limited motion holds the PI's final
-    # approach back.  Same three-cycle run as the Table 3-4 rows (1500 rpm, 60 psi, seed
-    # 5): with the sag the PI settles (±1 °CA) in 1.21 / 1.16 s adv / ret (thesis Table
-    # 3-4: 1.71 / 1.84 s), without it in 0.96 / 0.77 s.
+def test_compliance_push_on_gives_the_60_psi_settling_and_occ_overshoot() -> None:
+    # Calibration round 4 (issue 13): after flow-limited travel the compressed oil of the
+    # driving chamber keeps pushing the vane on (sag_gain < 0) and decays with sag_time.
+    # Same three-cycle run as the Table 3-4 rows (1500 rpm, 60 psi, seed 5): with it the
+    # PI settles (±1 °CA) in 1.88 / 1.98 s adv / ret (thesis Table 3-4: 1.71 / 1.84 s;
+    # without it the retarding steps settle in 0.61 s) and the OCC (3.33) overshoots
+    # 4.2 / 4.3° (thesis 3 / 3°; without it 0.3 / 0.4°).
     t = np.arange(int(23.0 / 0.005)) * 0.005
     r = np.where((t < 5.0) | (((t - 5.0) % 6.0) >= 3.0), -20.0, 0.0)
-    res = simulate(HydraulicBench(rpm=1500, oil_psi=60, params=HydraulicBenchParams(
-        sag_gain={45.0: 0.0, 60.0: 0.0})), PI_3_28, r, duration=23.0, rpm=1500, seed=5,
-        initial_phase=-20.0)
-    rep = step_metrics(res.time, res.measured, res.reference, final="response")
-    without = (rep.advance.settling_time, rep.retard.settling_time)
-    with_sag = tuple(_settled_mean(1500.0, 60.0, "PI", d) for d in ("advance", "retard"))
-    assert min(with_sag) >= 1.0
-    assert min(without) < 1.0
-    assert sum(with_sag) - sum(without) > 0.4
+
+    def report(k: control.TransferFunction) -> StepReport:
+        res = simulate(HydraulicBench(rpm=1500, oil_psi=60, params=HydraulicBenchParams(
+            sag_gain={45.0: 0.0, 60.0: 0.0})), k, r, duration=23.0, rpm=1500, rng=5,
+            initial_phase=-20.0)
+        return step_metrics(res.time, res.measured, res.reference, final="response")
+
+    without = report(PI_3_28).retard.settling_time
+    with_push = tuple(_settled_mean(1500.0, 60.0, "PI", d) for d in ("advance", "retard"))
+    assert min(with_push) >= 1.0
+    assert without is not None and without < 1.0
+    assert with_push[1] - without > 0.4
+    occ_with = _table_3_4_row(1500.0, 60.0, "OCC")
+    occ_without = report(OCC_3_33)
+    assert min(s.overshoot for s in occ_with) >= 2.5     # type: ignore[attr-defined]
+    assert max(occ_without.advance.overshoot, occ_without.retard.overshoot) < 1.0
 
 
-def test_void_is_what_gives_the_60_psi_pi_overshoot() -> None:
-    # Calibration round 2: the void (cavitation at the flow limit, coasting when the
-    # valve brakes) is the mechanism behind Table 3-4's 60 psi PI overshoot (6° / 5° at
-    # 1500 rpm).  The same bench without it overshoots less than 4°, as the linear
-    # Table 3-3 models do (next test).
+def test_void_and_push_on_give_the_60_psi_pi_overshoot() -> None:
+    # Calibration rounds 2 and 4: the void (cavitation at the flow limit, coasting when
+    # the valve brakes) and the oil-compliance push-on are the mechanisms behind Table
+    # 3-4's 60 psi PI overshoot (6° / 5° at 1500 rpm).  The same bench without either
+    # overshoots less than 4°, as the linear Table 3-3 models do (test below).
     t = np.arange(int(11.0 / 0.005)) * 0.005
     r = np.where((t < 5.0) | (t >= 8.0), -20.0, 0.0)
 
     def mean_os(params: HydraulicBenchParams) -> float:
         res = simulate(HydraulicBench(rpm=1500, oil_psi=60, params=params), PI_3_28, r,
-                       duration=11.0, rpm=1500, seed=5, initial_phase=-20.0)
+                       duration=11.0, rpm=1500, rng=5, initial_phase=-20.0)
         rep = step_metrics(res.time, res.measured, res.reference, final="response")
         return 0.5 * (rep.advance.overshoot + rep.retard.overshoot)
 
     assert mean_os(HydraulicBenchParams()) >= 4.0
-    assert mean_os(HydraulicBenchParams(void_gain={45.0: 0.0, 60.0: 0.0})) < 4.0
+    assert mean_os(HydraulicBenchParams(void_gain={45.0: 0.0, 60.0: 0.0},
+                                        sag_gain={45.0: 0.0, 60.0: 0.0})) < 4.0
 
 
 def test_void_coasts_only_after_flow_limited_motion() -> None:
@@ -450,7 +482,7 @@ def test_void_coasts_only_after_flow_limited_motion() -> None:
         return peak
 
     coast = run(5.0, 0.2, 0.25) - run(5.0, 0.2, 0.0)
-    assert 0.5 < coast <= HydraulicBenchParams().void_max + 1e-9
+    assert 0.5 < coast <= HydraulicBenchParams().phaser.void_max + 1e-9
     small_on, small_off = run(2.5 - 20.0 / 45.4 + 0.3, 0.2, 0.25), run(
         2.5 - 20.0 / 45.4 + 0.3, 0.2, 0.0)
     assert small_on == small_off
@@ -458,10 +490,11 @@ def test_void_coasts_only_after_flow_limited_motion() -> None:
 
 def test_sag_builds_only_at_the_flow_limit_and_recovers() -> None:
     # Open loop, 1500 rpm, 60 psi, from -20°: a full-speed advance (5 V for 0.2 s) builds
-    # a sag of sag_gain per °CA travelled at the flow limit, which then decays with
-    # sag_time (exp(-1) after one time constant); it holds the phase back (lower peak
-    # than without the sag).  A small move (null + 0.3 V, below the flow limit) builds
-    # none and is identical with and without it.
+    # a sag of sag_gain per °CA travelled at the flow limit (negative since round 4: the
+    # oil compliance pushes on), which then decays with sag_time (exp(-1) after one time
+    # constant); it carries the phase further (higher peak than without it).  A small
+    # move (null + 0.3 V, below the flow limit) builds none and is identical with and
+    # without it.
     bp = HydraulicBenchParams()
 
     def run(cmd: float, sag: float, n: int = 400) -> tuple[float, list[float]]:
@@ -477,14 +510,15 @@ def test_sag_builds_only_at_the_flow_limit_and_recovers() -> None:
             sags.append(bench._core.sag)
         return peak, sags
 
-    n_tau = round(bp.sag_time / 0.005)
+    n_tau = round(bp.phaser.sag_time / 0.005)
     peak_on, sags = run(5.0, bp.sag_gain[60.0], n=200 + n_tau)
     peak_off, _ = run(5.0, 0.0)
-    k = int(np.argmax(sags))                         # end of the flow-limited motion
+    # end of the flow-limited motion: the last tick at the largest (negative: push-on) sag
+    k = len(sags) - 1 - int(np.argmin(sags[::-1]))
     assert k < 200
-    assert 0.05 < sags[k] <= bp.sag_max
+    assert -bp.phaser.sag_max <= sags[k] < -0.05
     assert sags[k + n_tau] == pytest.approx(sags[k] * math.exp(-1.0), rel=0.01)
-    assert peak_on < peak_off
+    assert peak_on > peak_off
     small = 2.5 - 20.0 / 45.4 + 0.3
     assert run(small, bp.sag_gain[60.0]) == run(small, 0.0)
     assert max(run(small, bp.sag_gain[60.0])[1]) == 0.0
@@ -541,7 +575,7 @@ def test_closed_loop_identification_recovers_table_3_3(rpm: float, markov: int,
     r = inverse_prbs(13, amplitude=12.0, periods=periods, offset=-14.0)
     bench = HydraulicBench(rpm=rpm, oil_psi=60)
     res = simulate(bench, 0.1, r, duration=r.size * 0.005, rpm=rpm, initial_phase=-14.0,
-                   feedforward=ConstantBias(bench.null_duty(-14.0)), seed=3)
+                   feedforward=ConstantBias(bench.null_duty(-14.0)), rng=3)
     idn = identify(r, res.event_measured, output_times=res.event_times, dt=0.005,
                    markov=markov, order=2, setup="controller", controller=0.1,
                    prbs_order=13, approach="b")
