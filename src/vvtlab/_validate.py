@@ -1,16 +1,21 @@
 """Generic argument checks shared by every layer (numbers, arrays, sizes, messages).
 
 One place for the checks that used to be copied inline: each raises a
-``ValueError`` (or ``TypeError`` for a wrong type) whose one-line message names
-the argument and says what was expected (docs/conventions.md, "Errors").
-``numpy`` scalars are numbers; ``bool`` is not; complex values are refused
-rather than silently cast to real.
+``TypeError`` for a wrong type (a float where an integer is expected, a string
+where a number is) and a ``ValueError`` for a wrong value (out of range, NaN,
+a wrong shape, a choice not offered), with a one-line message that names the
+argument and says what was expected (docs/conventions.md, "Errors").  The
+``name`` argument carries the ``function: argument`` prefix
+(``check_integer(order, "prbs: order", lo=2, hi=20)``).  ``numpy`` scalars are
+numbers; ``bool`` is not; complex values are refused rather than silently cast
+to real.
 """
 
 from __future__ import annotations
 
 from numbers import Integral, Real
-from typing import Any
+from collections.abc import Iterable
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,12 +23,19 @@ from numpy.typing import NDArray
 __all__ = [
     "MAX_MESSAGE",
     "MAX_SAMPLES",
+    "check_bool",
+    "check_choice",
     "check_integer",
     "check_number",
+    "check_positive",
     "check_samples",
+    "check_signal",
+    "is_discrete",
     "one_line",
     "real_array",
 ]
+
+_T = TypeVar("_T")
 
 #: Longest error message vvtlab prints (characters); longer ones are cut with "...".
 MAX_MESSAGE = 400
@@ -136,3 +148,101 @@ def real_array(values: Any, name: str) -> NDArray[np.float64]:
         return np.asarray(arr, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise TypeError(f"{name} must be an array of numbers ({one_line(exc, 80)})") from None
+
+
+def check_positive(value: Any, name: str, *, what: str = "a number") -> float:
+    """A finite real number ``> 0`` (a sample period, a duration, a time constant).
+
+    Examples
+    --------
+    >>> check_positive(0.005, "time_grid: dt")
+    0.005
+    >>> check_positive(0, "time_grid: dt")
+    Traceback (most recent call last):
+    ...
+    ValueError: time_grid: dt must be a number > 0, got 0
+    """
+    return check_number(value, name, lo=0.0, lo_open=True, what=what)
+
+
+def check_bool(value: Any, name: str) -> bool:
+    """``True`` or ``False`` (``numpy.bool_`` accepted; 0, 1 and ``"yes"`` refused).
+
+    Examples
+    --------
+    >>> check_bool(1, "identify: feedthrough")
+    Traceback (most recent call last):
+    ...
+    TypeError: identify: feedthrough must be True or False, got int 1
+    """
+    if not isinstance(value, bool | np.bool_):
+        raise TypeError(f"{name} must be True or False, got {type(value).__name__} "
+                        f"{one_line(value, 60)}")
+    return bool(value)
+
+
+def check_choice(value: _T, name: str, allowed: Iterable[object]) -> _T:
+    """One of ``allowed`` (a ``Literal`` option checked at run time), else ``ValueError``.
+
+    Examples
+    --------
+    >>> check_choice("zoh", "discretize: method", ("tustin", "zoh"))
+    'zoh'
+    >>> check_choice("euler", "discretize: method", ("tustin", "zoh"))
+    Traceback (most recent call last):
+    ...
+    ValueError: discretize: method must be one of 'tustin', 'zoh', got 'euler'
+    """
+    options = tuple(allowed)
+    try:
+        ok = value in options
+    except TypeError:  # an unhashable / incomparable value is simply not one of them
+        ok = False
+    if not ok:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, options))}, got "
+                         f"{one_line(repr(value), 80)}")
+    return value
+
+
+def check_signal(values: Any, name: str, *, ndim: tuple[int, ...] = (1, 2),
+                 min_samples: int = 1) -> NDArray[np.float64]:
+    """A real, finite signal as float64, time along axis 0, of rank in ``ndim``.
+
+    Examples
+    --------
+    >>> check_signal([0.0, 1.0], "steps: levels").shape
+    (2,)
+    >>> check_signal([[0.0, float("nan")]], "compare: y")
+    Traceback (most recent call last):
+    ...
+    ValueError: compare: y contains NaN or Inf (first at sample 0)
+    """
+    arr = real_array(values, name)
+    if arr.ndim not in ndim:
+        shapes = " or ".join({1: "(N,)", 2: "(N, channels)"}.get(k, f"{k}-D") for k in ndim)
+        raise ValueError(f"{name} must have shape {shapes}, got shape {arr.shape}")
+    if arr.ndim and arr.shape[0] < min_samples:
+        raise ValueError(f"{name} must have at least {min_samples} sample(s), got "
+                         f"{arr.shape[0]}")
+    finite = np.isfinite(arr)
+    if not np.all(finite):
+        bad = int(np.argmax(~finite.reshape(finite.shape[0], -1).all(axis=1))) if arr.ndim else 0
+        raise ValueError(f"{name} contains NaN or Inf (first at sample {bad})")
+    return arr
+
+
+def is_discrete(sys: Any) -> bool:
+    """True for a discrete-time python-control model with a sample period (``dt > 0``).
+
+    Continuous models (``dt = 0``) and unspecified time bases (``dt=None``) are not;
+    ``dt=True`` (discrete without a period) is not either: the callers refuse it with
+    their own message.
+
+    Examples
+    --------
+    >>> import control
+    >>> is_discrete(control.ss([], [], [], [[1.0]], 0.005)), is_discrete(control.tf(1, [1, 1]))
+    (True, False)
+    """
+    dt = getattr(sys, "dt", None)
+    return dt is not None and not isinstance(dt, bool) and float(dt) > 0

@@ -87,7 +87,7 @@ from vvtlab.identification._closedloop import as_controller, open_loop_from_clos
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
 from vvtlab.identification._general import GeneralOptions, default_arx_order
 from vvtlab.identification._identify import Identification, identify
-from vvtlab.identification._labels import identify_record, label_identification
+from vvtlab.identification._labels import label_identification
 from vvtlab.identification._lti import (
     balanced_truncation,
     cancel_pole_zero,
@@ -113,6 +113,7 @@ from vvtlab.identification._options import (
     PrbsOptions,
 )
 from vvtlab.identification._order import OrderChoice, OrderScore
+from vvtlab.identification._record_input import identify_record
 from vvtlab.identification._stages import (
     OpenLoop,
     command_from_controller,

@@ -33,7 +33,7 @@ if TYPE_CHECKING:  # imported on first use: read_record does not load python-con
     )
     from vvtlab.io._errors import ModelFileError, OutputError, RecordReadError
     from vvtlab.io._formats import RecordFormat, read_record, read_record_isolated, write_record
-    from vvtlab.io._isolate import DEFAULT_LIMITS, ReadLimits
+    from vvtlab.io._limits import DEFAULT_LIMITS, ReadLimits
     from vvtlab.io._model import (
         load_model,
         load_model_metadata,
@@ -77,7 +77,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "vvtlab.io._errors": ("ModelFileError", "OutputError", "RecordReadError"),
     "vvtlab.io._formats": ("RecordFormat", "read_record", "read_record_isolated",
                            "write_record"),
-    "vvtlab.io._isolate": ("DEFAULT_LIMITS", "ReadLimits"),
+    "vvtlab.io._limits": ("DEFAULT_LIMITS", "ReadLimits"),
     "vvtlab.io._model": ("load_model", "load_model_metadata", "model_from_dict",
                          "model_to_dict", "save_model"),
     "vvtlab.io._record": ("EventChannel", "Record"),

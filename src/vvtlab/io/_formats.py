@@ -33,13 +33,8 @@ from vvtlab.io._atomic import atomic_path
 from vvtlab.io._csv import read_csv, write_csv
 from vvtlab.io._errors import RecordReadError
 from vvtlab.io._grid import Series, build_record
-from vvtlab.io._isolate import (
-    DEFAULT_LIMITS,
-    ReadLimits,
-    default_isolation,
-    limits_from_environment,
-    read_isolated,
-)
+from vvtlab.io._isolate import default_isolation, read_isolated
+from vvtlab.io._limits import DEFAULT_LIMITS, ReadLimits, limits_from_environment
 from vvtlab.io._mdf import read_foreign_mdf
 from vvtlab.io._parquet import read_parquet_columns, write_parquet
 from vvtlab.io._record import EventChannel, Record

@@ -14,119 +14,20 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import importlib
 import io
 import json
 import os
 import signal
 import subprocess
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from vvtlab.io._errors import RecordReadError
+from vvtlab.io._limits import DEFAULT_LIMITS, ReadLimits
 from vvtlab.io._record import EventChannel, Record
 
-__all__ = ["DEFAULT_LIMITS", "ReadLimits", "read_isolated"]
-
-
-@dataclass(frozen=True)
-class ReadLimits:
-    """Limits for reading one record file.
-
-    Parameters
-    ----------
-    memory_bytes : int
-        Address space the reader may add to what its process holds at start
-        (``RLIMIT_AS`` in the isolated child), default 2 GiB.  In-process
-        readers use it to refuse files that declare more data than this.
-    seconds : float
-        Wall-clock time the isolated reader may take, default 60 s.
-    file_bytes : int
-        Largest file accepted, default 1 GiB.
-
-    Examples
-    --------
-    >>> ReadLimits(memory_bytes=512 * 2**20).seconds
-    60.0
-    """
-
-    memory_bytes: int = 2 * 1024**3
-    seconds: float = 60.0
-    file_bytes: int = 1024**3
-
-    def __post_init__(self) -> None:
-        from vvtlab._validate import check_integer, check_number
-
-        check_integer(self.memory_bytes, "ReadLimits.memory_bytes", lo=16 * 2**20)
-        check_number(self.seconds, "ReadLimits.seconds", lo=0, lo_open=True)
-        check_integer(self.file_bytes, "ReadLimits.file_bytes", lo=1)
-
-
-#: The built-in limits (2 GiB, 60 s, 1 GiB).
-DEFAULT_LIMITS = ReadLimits()
-
-#: Environment variables that override :data:`DEFAULT_LIMITS` (the CLI's way to set them).
-LIMIT_VARIABLES = {"VVTLAB_READ_MEMORY_MB": "memory_bytes", "VVTLAB_READ_SECONDS": "seconds",
-                   "VVTLAB_READ_FILE_MB": "file_bytes"}
-
-
-def limits_from_environment() -> ReadLimits:
-    """:data:`DEFAULT_LIMITS` with the ``VVTLAB_READ_*`` variables applied.
-
-    Examples
-    --------
-    >>> import os
-    >>> os.environ["VVTLAB_READ_SECONDS"] = "5"
-    >>> limits_from_environment().seconds
-    5.0
-    >>> del os.environ["VVTLAB_READ_SECONDS"]
-    """
-    values: dict[str, Any] = {}
-    for var, field in LIMIT_VARIABLES.items():
-        text = os.environ.get(var)
-        if not text:
-            continue
-        try:
-            v = float(text)
-        except ValueError:
-            raise ValueError(f"{var} must be a number, got {text!r}") from None
-        values[field] = v if field == "seconds" else int(v * 2**20)
-    return dataclasses.replace(DEFAULT_LIMITS, **values) if values else DEFAULT_LIMITS
-
-
-def _vm_bytes() -> int:
-    try:
-        with open("/proc/self/statm") as fh:
-            return int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
-    except (OSError, ValueError, IndexError):
-        return 0
-
-
-def _limit_memory(extra: int) -> None:
-    try:
-        import resource
-    except ImportError:  # pragma: no cover - Windows
-        return
-    cap = _vm_bytes() + extra
-    with contextlib.suppress(ValueError, OSError):
-        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
-
-
-def _pack(rec: Record) -> tuple[dict[str, Any], dict[str, Any]]:
-    """JSON-able description and the arrays (``f0``, ``e0_t``, ``e0_v``, ...)."""
-    arrays: dict[str, Any] = {}
-    fast, events = [], []
-    for i, (name, values) in enumerate(rec.fast.items()):
-        fast.append(name)
-        arrays[f"f{i}"] = values
-    for i, (name, ch) in enumerate(rec.events.items()):
-        events.append(name)
-        arrays[f"e{i}_t"], arrays[f"e{i}_v"] = ch.times, ch.values
-    meta = {"dt": rec.dt, "t0": rec.t0, "fast": fast, "events": events,
-            "units": dict(rec.units), "metadata": dict(rec.metadata)}
-    return meta, arrays
+__all__ = ["default_isolation", "read_isolated"]
 
 
 def _unpack(meta: dict[str, Any], arrays: Any) -> Record:
@@ -135,54 +36,6 @@ def _unpack(meta: dict[str, Any], arrays: Any) -> Record:
               for i, n in enumerate(meta["events"])}
     return Record(dt=meta["dt"], t0=meta["t0"], fast=fast, events=events,
                   units=meta["units"], metadata=meta["metadata"])
-
-
-def _reply(meta: dict[str, Any], arrays: dict[str, Any] | None = None) -> None:
-    import numpy as np
-
-    head = json.dumps(meta).encode("utf-8")
-    out = sys.stdout.buffer
-    out.write(len(head).to_bytes(8, "little") + head)
-    if arrays is not None:
-        buf = io.BytesIO()
-        np.savez(buf, **arrays)
-        out.write(buf.getvalue())
-    out.flush()
-
-
-_PARSERS = {"csv": ("pandas",), "mat": ("scipy.io", "h5py"), "mdf": ("asammdf",),
-            "parquet": ("pyarrow", "pyarrow.parquet")}
-
-
-def child_main() -> None:
-    """Reader process: request (JSON) on stdin, reply (JSON + NPZ, no pickle) on stdout."""
-    req = json.loads(sys.stdin.buffer.read().decode("utf-8"))
-    path, kind = req["path"], req["kind"]
-    limits = ReadLimits(**req["limits"])
-    with contextlib.suppress(OSError):  # the parent reports; parser chatter is dropped
-        fd = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(fd, 2)
-    from vvtlab.io._formats import read_direct
-
-    for module in _PARSERS.get(kind, ()):  # imported before the limit: it bounds the parse
-        with contextlib.suppress(ImportError):
-            importlib.import_module(module)
-    _limit_memory(limits.memory_bytes)
-    try:
-        rec = read_direct(Path(path), kind, limits=limits, **req["options"])
-        meta, arrays = _pack(rec)
-        _reply({"status": "ok", "record": meta}, arrays)
-    except MemoryError:
-        _reply({"status": "memory"})
-    except RecordReadError as exc:
-        _reply({"status": "error", "type": "read", "problem": exc.problem})
-    except KeyError as exc:
-        _reply({"status": "error", "type": "key", "problem": str(exc.args[0] if exc.args
-                                                                  else exc)})
-    except FileNotFoundError as exc:
-        _reply({"status": "error", "type": "missing", "problem": str(exc)})
-    except BaseException as exc:  # anything else: reported as a read error
-        _reply({"status": "error", "type": "read", "problem": f"{type(exc).__name__}: {exc}"})
 
 
 def _signal_name(code: int) -> str:
@@ -198,7 +51,7 @@ for name, sub in (("vvtlab", ""), ("vvtlab.io", "/io")):
     m = types.ModuleType(name)
     m.__path__ = [{pkg!r} + sub]
     sys.modules[name] = m
-from vvtlab.io._isolate import child_main
+from vvtlab.io._child import child_main
 child_main()
 """
 

@@ -18,7 +18,7 @@ import numpy as np
 
 from vvtlab.io._errors import RecordReadError
 from vvtlab.io._grid import Series, build_record
-from vvtlab.io._isolate import ReadLimits
+from vvtlab.io._limits import ReadLimits
 from vvtlab.io._record import Record
 from vvtlab.io._select import ImportOptions, check_alias, split_group
 

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vvtlab.io._errors import RecordReadError
-from vvtlab.io._isolate import ReadLimits
+from vvtlab.io._limits import ReadLimits
 from vvtlab.io._record import Record
 from vvtlab.io._select import ImportOptions
 

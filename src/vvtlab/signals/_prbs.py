@@ -7,7 +7,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab._validate import check_samples
+from vvtlab._validate import check_integer, check_positive, check_samples
 
 __all__ = ["MSEQ_TAPS", "inverse_prbs", "mseq", "mseq_period", "prbs"]
 
@@ -43,26 +43,16 @@ _MAX_ORDER = max(MSEQ_TAPS)
 
 
 def _check_order(order: object, func: str) -> int:
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)):
-        raise TypeError(f"{func}: order must be an integer in {_MIN_ORDER}..{_MAX_ORDER}, "
-                        f"got {order!r}")
-    if not _MIN_ORDER <= int(order) <= _MAX_ORDER:
-        raise ValueError(f"{func}: order must be an integer in {_MIN_ORDER}..{_MAX_ORDER}, "
-                         f"got {order}")
-    return int(order)
+    # the range is the taps table's, nowhere typed again
+    return check_integer(order, f"{func}: order", lo=_MIN_ORDER, hi=_MAX_ORDER)
 
 
 def _check_periods(periods: object, func: str) -> int:
-    if isinstance(periods, bool) or not isinstance(periods, (int, np.integer)) or periods < 1:
-        raise ValueError(f"{func}: periods must be a positive integer, got {periods!r}")
-    return int(periods)
+    return check_integer(periods, f"{func}: periods", lo=1)
 
 
 def _check_amplitude(amplitude: float, func: str) -> float:
-    a = float(amplitude)
-    if not np.isfinite(a) or a <= 0:
-        raise ValueError(f"{func}: amplitude must be a finite number > 0, got {amplitude!r}")
-    return a
+    return check_positive(amplitude, f"{func}: amplitude")
 
 
 def mseq_period(order: int) -> int:

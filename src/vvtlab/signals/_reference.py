@@ -7,21 +7,16 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._validate import check_positive
+
 __all__ = ["REFERENCE_SPECS", "parse_reference", "si_hcci_transition", "sinusoid",
            "square_wave", "steps", "time_grid"]
 
 
-def _check_positive(value: float, name: str, func: str) -> float:
-    v = float(value)
-    if not np.isfinite(v) or v <= 0:
-        raise ValueError(f"{func}: {name} must be a finite number > 0, got {value!r}")
-    return v
-
-
 def time_grid(duration: float, dt: float = 0.005) -> NDArray[np.float64]:
     """Uniform controller-tick grid ``0, dt, ..., < duration`` (s)."""
-    duration = _check_positive(duration, "duration", "time_grid")
-    dt = _check_positive(dt, "dt", "time_grid")
+    duration = check_positive(duration, "time_grid: duration")
+    dt = check_positive(dt, "time_grid: dt")
     n = int(np.floor(duration / dt + 1e-9))
     return np.asarray(np.arange(n) * dt, dtype=np.float64)
 
@@ -59,7 +54,7 @@ def square_wave(t: NDArray[np.float64], low: float, high: float, period: float, 
     ``start_high``; before ``delay`` the reference is at the first level.
     The thesis's bench tests step between -20° and 0° (Table 3-4).
     """
-    period = _check_positive(period, "period", "square_wave")
+    period = check_positive(period, "square_wave: period")
     tt = np.maximum(np.asarray(t, dtype=float) - delay, 0.0)
     phase = np.floor(tt / (period / 2.0)).astype(int) % 2
     first, second = (high, low) if start_high else (low, high)
@@ -69,7 +64,7 @@ def square_wave(t: NDArray[np.float64], low: float, high: float, period: float, 
 def sinusoid(t: NDArray[np.float64], *, amplitude: float, frequency: float,
              mean: float = 0.0, phase: float = 0.0) -> NDArray[np.float64]:
     """``mean + amplitude * sin(2 pi f t + phase)`` (thesis Table 4-5: 10° around 20°)."""
-    frequency = _check_positive(frequency, "frequency", "sinusoid")
+    frequency = check_positive(frequency, "sinusoid: frequency")
     return float(mean) + float(amplitude) * np.sin(
         2 * np.pi * frequency * np.asarray(t, dtype=float) + phase)
 
@@ -100,7 +95,7 @@ def si_hcci_transition(t: NDArray[np.float64], *, rpm: float, start: float = 0.0
     fractions : sequence of float
         Share of the change per cycle; must sum to 1.
     """
-    rpm = _check_positive(rpm, "rpm", "si_hcci_transition")
+    rpm = check_positive(rpm, "si_hcci_transition: rpm")
     fr = np.asarray(fractions, dtype=float)
     if fr.ndim != 1 or fr.size == 0 or np.any(fr < 0) or abs(fr.sum() - 1.0) > 1e-9:
         raise ValueError("si_hcci_transition: fractions must be non-negative and sum to 1, "
