@@ -85,6 +85,7 @@ Choices made (and where they are documented)
 from vvtlab.identification._band import ResponseBand
 from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
+from vvtlab.identification._data import MarkovEstimate, event_ticks
 from vvtlab.identification._general import GeneralOptions, default_arx_order
 from vvtlab.identification._identify import Identification, identify
 from vvtlab.identification._labels import label_identification
@@ -99,13 +100,8 @@ from vvtlab.identification._lti import (
     remove_mode,
     siso_zeros,
 )
-from vvtlab.identification._markov import (
-    MarkovEstimate,
-    event_ticks,
-    markov_general,
-    markov_prbs,
-    markov_white,
-)
+from vvtlab.identification._markov_ls import markov_general, markov_white
+from vvtlab.identification._markov_prbs import markov_prbs
 from vvtlab.identification._options import (
     CancelRule,
     MarkovOptions,

@@ -19,10 +19,10 @@ from vvtlab.identification._band import ResponseBand, response_band
 from vvtlab.identification._checks import command_check, output_checks
 from vvtlab.identification._closedloop import as_controller
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover
+from vvtlab.identification._data import MarkovEstimate, as_2d, check_dt
 from vvtlab.identification._general import GeneralOptions, refine_general
 from vvtlab.identification._labels import label_identification, signal_names
 from vvtlab.identification._lti import dc_gain
-from vvtlab.identification._markov import MarkovEstimate, _as_2d, _check_dt
 from vvtlab.identification._options import (
     CancelRule,
     MarkovOptions,
@@ -33,13 +33,13 @@ from vvtlab.identification._order import OrderChoice, choose_order, simulated_fi
 from vvtlab.identification._stages import (
     METHODS,
     OpenLoop,
-    _continuous,
-    _estimate,
     command_from_controller,
+    continuous_or_none,
     fast_ticks,
     held_output,
     markov_ratio,
     open_loop,
+    run_estimator,
 )
 
 __all__ = ["Identification", "identify"]
@@ -371,7 +371,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
     >>> round(float(res.continuous.poles()[0].real), 3)
     -3.333
     """
-    d = _check_dt(dt)
+    d = check_dt(dt)
     for val, name, allowed in ((setup, "setup", SETUPS), (method, "method", METHODS),
                                (approach, "approach", APPROACHES),
                                (controller_discretization, "controller_discretization",
@@ -425,7 +425,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
     ol = rz.open_loop
     G = ol.model
     notes.extend(rz.notes)
-    cont = ol.continuous if ol.continuous is not None else _continuous(G, notes)
+    cont = ol.continuous if ol.continuous is not None else continuous_or_none(G, notes)
     notes.extend(ol.notes)
     closed = None if setup == "open-loop" else (
         control.feedback(G * ol.controller, np.eye(Y.shape[1])) if route == "command"
@@ -450,14 +450,14 @@ def _data(u: ArrayLike, y: ArrayLike, output_times: ArrayLike | None,
           ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64] | None,
                      NDArray[np.float64] | None, list[str]]:
     """Arrays on the fast grid: input, output, output ticks, recorded command, notes."""
-    U, Y = _as_2d(u, "u"), _as_2d(y, "y")
+    U, Y = as_2d(u, "u"), as_2d(y, "y")
     N = U.shape[0]
     ticks, Y, notes = fast_ticks(output_times, Y, N, dt=d, t0=t0)
     if output_mode == "held" and ticks is not None:
         Y, ticks = held_output(Y, ticks, N), None
         notes.append("output_mode='held': event samples held on the fast grid (ceil "
                      "rule); the model includes the sample-and-hold delay")
-    cmd = None if command is None else _as_2d(command, "command")
+    cmd = None if command is None else as_2d(command, "command")
     if cmd is not None and (setup != "controller" or cmd.shape[0] != N):
         raise ValueError(f"command: the recorded command must be on the fast grid ({N} "
                          f"samples) of a controller-setup record, got {cmd.shape[0]} "
@@ -483,7 +483,7 @@ def _markov_stage(U: NDArray[np.float64], Y: NDArray[np.float64],
     """Markov parameters to realize: of ``u -> y`` (formula), or of the plant from
     ``r -> y`` and ``r -> u`` (command route), with the record's sanity warnings."""
     alarms = output_checks(U, Y, setup)
-    est = _estimate(U, Y, ticks, **kw)  # type: ignore[arg-type]
+    est = run_estimator(U, Y, ticks, **kw)  # type: ignore[arg-type]
     if route != "command":
         return _MarkovStage(est, None, est.markov, U, None, list(est.notes), alarms)
     p = Y.shape[1]
@@ -493,7 +493,7 @@ def _markov_stage(U: NDArray[np.float64], Y: NDArray[np.float64],
     if cmd is not None:
         alarms += command_check(cmd, u_spec, start=est.discarded)
     uu = cmd if cmd is not None else u_spec
-    est_u = _estimate(U, uu, None, **kw, what=" (r -> u)")  # type: ignore[arg-type]
+    est_u = run_estimator(U, uu, None, **kw, what=" (r -> u)")  # type: ignore[arg-type]
     L = min(est.markov.shape[0], est_u.markov.shape[0], RATIO_LAGS)
     notes = list(est.notes) + list(est_u.notes) + [
         "loop method 'command': plant Markov parameters from r -> y and r -> u "

@@ -17,18 +17,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
+from vvtlab.identification._data import MarkovEstimate, as_2d, check_dt, event_ticks
 from vvtlab.identification._lti import cancel_pole_zero, d2c, minimal_realization
-from vvtlab.identification._markov import (
-    MarkovEstimate,
-    _as_2d,
-    _check_dt,
-    _detect_prbs,
-    event_ticks,
-    markov_general,
-    markov_prbs,
-    markov_white,
-)
+from vvtlab.identification._markov_ls import markov_general, markov_white
+from vvtlab.identification._markov_prbs import markov_prbs
 from vvtlab.identification._options import CancelRule, MarkovOptions, PrbsOptions
+from vvtlab.identification._prbs_detect import detect_prbs
 from vvtlab.signals import mseq_period
 
 __all__ = ["OpenLoop", "command_from_controller", "estimate_markov", "held_output",
@@ -59,7 +53,7 @@ def _choose_method(U: NDArray[np.float64], ticks: NDArray[np.int64] | None,
     if m_in > 2:
         return "general", f"{m_in} excitation columns: OKID/ARX least squares", None
     try:
-        infos = [_detect_prbs(U[:, j], prbs_order, "auto") for j in range(m_in)]
+        infos = [detect_prbs(U[:, j], prbs_order, "auto") for j in range(m_in)]
     except ValueError as exc:
         if prbs_order is not None:  # the user says it is one: a wrong order is an error
             raise
@@ -93,7 +87,7 @@ def _choose_method(U: NDArray[np.float64], ticks: NDArray[np.int64] | None,
                     "exact periodic estimator"), None
 
 
-def _estimate(U: NDArray[np.float64], Y: NDArray[np.float64],
+def run_estimator(U: NDArray[np.float64], Y: NDArray[np.float64],
               ticks: NDArray[np.int64] | None, *, dt: float, method: str, q: int,
               order: int | None, prbs_order: int | None, prbs: PrbsOptions,
               estimator: MarkovOptions, what: str = "") -> MarkovEstimate:
@@ -234,11 +228,11 @@ def estimate_markov(u: ArrayLike, y: ArrayLike, *, dt: float,
     >>> est.method, [round(float(x), 6) + 0.0 for x in est.markov[:3, 0, 0]]
     ('prbs', [0.0, 0.5, 0.25])
     """
-    d = _check_dt(dt)
-    U, Y = _as_2d(u, "u"), _as_2d(y, "y")
+    d = check_dt(dt)
+    U, Y = as_2d(u, "u"), as_2d(y, "y")
     ticks, Y, notes = fast_ticks(output_times, Y, U.shape[0], dt=d, t0=t0)
     q = _pos_int(markov, "markov", 2)
-    est = _estimate(U, Y, ticks, dt=d, method=method, q=q, order=order,
+    est = run_estimator(U, Y, ticks, dt=d, method=method, q=q, order=order,
                     prbs_order=prbs_order, prbs=prbs or PrbsOptions(),
                     estimator=estimator or MarkovOptions())
     return _with_notes(est, tuple(notes) + est.notes)
@@ -275,7 +269,7 @@ def command_from_controller(r: ArrayLike, y_held: ArrayLike, controller: control
         Discrete controller at the grid's period (e.g. from :func:`as_controller`),
         started from rest.
     """
-    R, Yh = _as_2d(r, "r"), _as_2d(y_held, "y_held")
+    R, Yh = as_2d(r, "r"), as_2d(y_held, "y_held")
     E = R - Yh
     K = controller
     if K.nstates == 0:
@@ -411,7 +405,7 @@ def open_loop(closed_loop_model: control.StateSpace,
     d = float(H.dt)
     p = H.noutputs
     if setup == "open-loop":
-        return OpenLoop(H, _continuous(H, []), None, (), None)
+        return OpenLoop(H, continuous_or_none(H, []), None, (), None)
     if setup in ("controller", "compensator") and controller is None:
         raise ValueError(f"controller is required for setup={setup!r}")
     Kd = None
@@ -424,7 +418,7 @@ def open_loop(closed_loop_model: control.StateSpace,
     if approach == "a":
         raw = open_loop_from_closed_loop(H, setup, Kd, n_r1=r1)
         G, pairs = _cancel(raw, rule, notes)
-        return OpenLoop(G, _continuous(G, notes), raw, pairs, Kd, tuple(notes))
+        return OpenLoop(G, continuous_or_none(G, notes), raw, pairs, Kd, tuple(notes))
     try:
         Hc = d2c(H, method="zoh")
     except ValueError as exc:
@@ -452,7 +446,7 @@ def _cancel(raw: control.StateSpace, rule: CancelRule, notes: list[str]
     return G, ()
 
 
-def _continuous(G: control.StateSpace, notes: list[str]) -> control.StateSpace | None:
+def continuous_or_none(G: control.StateSpace, notes: list[str]) -> control.StateSpace | None:
     try:
         return d2c(G, method="zoh") if G.nstates else control.StateSpace(G.A, G.B, G.C, G.D,
                                                                          0)

@@ -9,8 +9,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
+from vvtlab.identification._data import as_2d, check_dt, event_ticks
 from vvtlab.identification._lti import fit_percent
-from vvtlab.identification._markov import _as_2d, _check_dt, event_ticks
 from vvtlab.identification._pem import simulate
 from vvtlab.io import Summary, format_values
 
@@ -128,10 +128,10 @@ def _outputs(model: object, u: ArrayLike, y: ArrayLike, dt: float,
              output_times: ArrayLike | None, t0: float, horizon: int | None,
              kalman_gain: ArrayLike | None) -> tuple[F, F, NDArray[np.int64], F]:
     """Simulated/predicted output at the measured samples: (yhat, Y, ticks, U)."""
-    d = _check_dt(dt)
+    d = check_dt(dt)
     G = _discrete(model, d)
-    U = _as_2d(u, "u")
-    Y = _as_2d(y, "y")
+    U = as_2d(u, "u")
+    Y = as_2d(y, "y")
     N = U.shape[0]
     if U.shape[1] != G.ninputs:
         raise ValueError(f"u has {U.shape[1]} column(s), the model has {G.ninputs} input(s)")
