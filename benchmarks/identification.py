@@ -161,7 +161,7 @@ def part2(repeat: int) -> None:
           f"{'N4SID br=10':>12} {'br=20':>8} {'br=40':>8} {'time s (40)':>12}")
     for order in (4, 6, 8):
         def run_v(order: int = order) -> control.StateSpace:
-            return vvtlab.identify(u[:ni] - mu, y[:ni] - my, dt=1.0, markov=30, order=order,
+            return vvtlab.identify(u[:ni] - mu, y[:ni] - my, dt=1.0, q=30, order=order,
                                    method="general", arx_order=10).model
 
         with warnings.catch_warnings():
@@ -196,13 +196,13 @@ def part2(repeat: int) -> None:
 
 
 def part3(seed: int = 0) -> None:
-    from vvtlab.identification import frequency_response
+    from vvtlab.identification import frequency_response_hz
     from vvtlab.plants import HILPlant, hil_reference_model
 
     print("\n3. Jittered multi-rate HIL loop (3.25), P = 0.5, 4 events/cycle, speed ripple "
           "+-3 %, 4 periods of an order-11 inverse PRBS")
     f = np.logspace(np.log10(0.05), np.log10(2.0), 40)
-    g0 = frequency_response(hil_reference_model(), f)[:, 0, 0]
+    g0 = frequency_response_hz(hil_reference_model(), f)[:, 0, 0]
     print(f"{'rpm':>6} {'tick steps':>10}  {'default (auto)':<34} {'formula (3.2) + general':<30}")
     for rpm in (1000, 1500, 1800, 2000):
         rng = np.random.default_rng(seed + rpm)
@@ -220,11 +220,11 @@ def part3(seed: int = 0) -> None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 res = vvtlab.identify(r, sim.event_measured, dt=DT,
-                                      output_times=sim.event_times, markov=60, order=2,
+                                      output_times=sim.event_times, q=60, order=2,
                                       setup="controller", controller=0.5, prbs_order=11,
                                       **kw)  # type: ignore[arg-type]
             dc = float(dc_gain(res.model).item())
-            err = float(np.max(np.abs(np.abs(frequency_response(res.model, f)[:, 0, 0])
+            err = float(np.max(np.abs(np.abs(frequency_response_hz(res.model, f)[:, 0, 0])
                                       / np.abs(g0) - 1)))
             cells.append(f"DC {100 * (dc - 1):+6.2f} %, |G| {100 * err:5.2f} %"
                          + (f" ({res.method})" if not kw else ""))

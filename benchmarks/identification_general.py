@@ -6,7 +6,7 @@ Robot arm, heat exchanger (simulation fit) and ball-and-beam (unstable plant:
 one-step-ahead prediction fit) from ../shared/data/daisy; first 60 % identify,
 the rest validates; identification means removed; models run from rest over the
 whole record (identification part as warm-up), the fit is on the validation
-part.  vvtlab: ``identify(..., method="general", markov=40)`` with default
+part.  vvtlab: ``identify(..., method="general", q=40)`` with default
 ``GeneralOptions`` (OKID -> COVER -> stability step -> prediction-error
 refinement), one-step predictor from ``Identification.predictor_gain``.
 N4SID: nfoursid, block rows 10 / 20 / 40, its Kalman gain for the prediction.
@@ -93,7 +93,7 @@ def run(name: str, predict: bool) -> None:
         t = time.process_time()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            res = vvtlab.identify(u[:ni], y[:ni], dt=1.0, markov=40, order=n,
+            res = vvtlab.identify(u[:ni], y[:ni], dt=1.0, q=40, order=n,
                                   method="general")
         tv = time.process_time() - t
         g = res.model

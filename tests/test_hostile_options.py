@@ -33,7 +33,7 @@ def _err(capsys: pytest.CaptureFixture[str]) -> str:
 def test_complex_data_is_refused_not_cast() -> None:
     u = inverse_prbs(5, amplitude=1.0, periods=4).astype(complex)
     with pytest.raises(ValueError, match="u must be real"):
-        identify(u, u.real, dt=0.005, markov=5, order=2)
+        identify(u, u.real, dt=0.005, q=5, order=2)
     with pytest.raises(ValueError, match="must be real"):
         occ(G, ybar=50, W=1j, V=0.01, R=1)
     with pytest.raises(ValueError, match="reference must be real"):

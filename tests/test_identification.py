@@ -17,7 +17,7 @@ from vvtlab.identification import (
     dc_gain,
     event_ticks,
     fit_percent,
-    frequency_response,
+    frequency_response_hz,
     identify,
     markov_general,
     markov_prbs,
@@ -136,7 +136,7 @@ def test_random_2x2_orders_1_to_8_first_100_markov_exact():
         # joint two-input record (independent random binary inputs), OKID estimator
         uu = rng.choice([-1.0, 1.0], size=(3000, 2))
         yy = simulate(A, B, C, D, uu)
-        r = identify(uu, yy, dt=1.0, markov=2 * n + 2, order=n, method="general",
+        r = identify(uu, yy, dt=1.0, q=2 * n + 2, order=n, method="general",
                      arx_order=n + 2)
         g = r.model
         assert rel_err(true_markov(g.A, g.B, g.C, g.D, 100), M) < 1e-8, n
@@ -242,9 +242,9 @@ def test_suggest_order_largest_gap_and_override():
     A, B, C, D = random_stable(rng, 3, 1, 1)
     u = vvtlab.inverse_prbs(8, periods=2)
     y = simulate(A, B, C, D, u)
-    res = identify(u, y, dt=DT, markov=12, order=None)
+    res = identify(u, y, dt=DT, q=12, order=None)
     assert res.suggested_order == 3 and res.order == 3
-    res2 = identify(u, y, dt=DT, markov=12, order=2)
+    res2 = identify(u, y, dt=DT, q=12, order=2)
     assert res2.order == 2 and res2.model.nstates == 2
     assert np.all(np.diff(res.singular_values) <= 0)
 
@@ -270,7 +270,7 @@ def test_multirate_prbs_fast_markov_exact_from_slow_samples(p):
     ticks = np.arange(1, u.size, p)
     times = ticks * DT - 0.0013  # events between ticks, assigned to the tick after
     assert np.array_equal(event_ticks(times, dt=DT), ticks)
-    est = identify(u, y[ticks], dt=DT, output_times=times, markov=10, order=3,
+    est = identify(u, y[ticks], dt=DT, output_times=times, q=10, order=3,
                    prbs_order=n, output_offset=0.0)
     assert est.output_ratio == p
     g = est.model
@@ -317,11 +317,11 @@ def test_rate_ratio_sharing_a_factor_with_prbs_period_is_an_error():
     y = sig.lfilter([0, 0.1], [1, -0.9], u)
     ticks = np.arange(0, u.size, 6)
     with pytest.raises(ValueError, match=r"gcd\(6, 4095\) = 3"):
-        identify(u, y[ticks], dt=DT, output_times=ticks * DT, markov=10, order=1,
+        identify(u, y[ticks], dt=DT, output_times=ticks * DT, q=10, order=1,
                  prbs_order=12, method="prbs")
     # method="auto" never refuses what another estimator identifies: it says why it
     # left the exact estimator and uses the multi-rate FIR least squares
-    res = identify(u, y[ticks], dt=DT, output_times=ticks * DT, markov=10, order=1,
+    res = identify(u, y[ticks], dt=DT, output_times=ticks * DT, q=10, order=1,
                    prbs_order=12)
     assert res.method == "general"
     assert any("gcd(6, 4095) = 3" in n for n in res.notes)
@@ -335,7 +335,7 @@ def test_record_shorter_than_one_prbs_period():
     u = vvtlab.inverse_prbs(10)[:1500]
     y = sig.lfilter([0, 0.1], [1, -0.9], u)
     with pytest.raises(ValueError, match="shorter than one period"):
-        identify(u, y, dt=DT, markov=10, order=1, prbs_order=10)
+        identify(u, y, dt=DT, q=10, order=1, prbs_order=10)
 
 
 def test_nan_in_data_is_an_error():
@@ -343,11 +343,11 @@ def test_nan_in_data_is_an_error():
     y = sig.lfilter([0, 0.1], [1, -0.9], u)
     y[100] = np.nan
     with pytest.raises(ValueError, match=r"y contains NaN.*sample 100"):
-        identify(u, y, dt=DT, markov=10, order=1)
+        identify(u, y, dt=DT, q=10, order=1)
     u2 = u.copy()
     u2[5] = np.inf
     with pytest.raises(ValueError, match="u contains NaN"):
-        identify(u2, np.nan_to_num(y), dt=DT, markov=10, order=1)
+        identify(u2, np.nan_to_num(y), dt=DT, q=10, order=1)
 
 
 def test_controller_making_closed_loop_inversion_singular():
@@ -355,45 +355,55 @@ def test_controller_making_closed_loop_inversion_singular():
     # plant with feedthrough 0.5 in open loop, treated as compensator data (K = 2):
     y = sig.lfilter([0.5, 0.1], [1, -0.5], u)
     with pytest.raises(ValueError, match="I - K H2"):
-        identify(u, y, dt=DT, markov=10, order=1, setup="compensator", controller=2.0)
+        identify(u, y, dt=DT, q=10, order=1, setup="compensator", controller=2.0)
     # controller setup with K = 0 (K^-1 does not exist)
     y1 = sig.lfilter([0, 0.1], [1, -0.9], u)
     with pytest.raises(ValueError, match="not invertible"):
-        identify(u, y1, dt=DT, markov=10, order=1, setup="controller", controller=0.0)
+        identify(u, y1, dt=DT, q=10, order=1, setup="controller", controller=0.0)
     # identified H1 with unit feedthrough: I - H1 singular
     y2 = sig.lfilter([1.0, 0.1], [1, -0.5], u)
     with pytest.raises(ValueError, match="I - H1"):
-        identify(u, y2, dt=DT, markov=10, order=1, setup="controller", controller=0.5)
+        identify(u, y2, dt=DT, q=10, order=1, setup="controller", controller=0.5)
 
 
 def test_bad_options_name_the_argument():
     u = vvtlab.inverse_prbs(6, periods=2)
     y = sig.lfilter([0, 0.1], [1, -0.9], u)
     with pytest.raises(ValueError, match="setup must be one of"):
-        identify(u, y, dt=DT, markov=10, order=1, setup="closed")  # type: ignore[arg-type]
+        identify(u, y, dt=DT, q=10, order=1, setup="closed")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="method must be one of"):
-        identify(u, y, dt=DT, markov=10, order=1, method="n4sid")  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="markov must be an integer"):
-        identify(u, y, dt=DT, markov=1, order=1)
+        identify(u, y, dt=DT, q=10, order=1, method="n4sid")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="identify: q must be an integer >= 2"):
+        identify(u, y, dt=DT, q=1, order=1)
+    with pytest.raises(TypeError, match="identify: q must be an integer, got float"):
+        identify(u, y, dt=DT, q=10.5, order=1)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="identify: q is required"):
+        identify(u, y, dt=DT, order=1)
+    # markov= (an int here, the array on Identification) is the deprecated name of q
+    with pytest.warns(DeprecationWarning, match="markov= is deprecated, pass q="):
+        old = identify(u, y, dt=DT, markov=10, order=1)
+    assert old.q == 10 and old.markov.shape == (10, 1, 1)
+    with pytest.raises(TypeError, match="not both q and its deprecated name markov"):
+        identify(u, y, dt=DT, q=10, markov=10, order=1)
     with pytest.raises(ValueError, match="dt must be a positive"):
-        identify(u, y, dt=-1.0, markov=10, order=1)
+        identify(u, y, dt=-1.0, q=10, order=1)
     with pytest.raises(ValueError, match="controller is required"):
-        identify(u, y, dt=DT, markov=10, order=1, setup="controller")
+        identify(u, y, dt=DT, q=10, order=1, setup="controller")
     with pytest.raises(ValueError, match=r"order must be an integer in 1\.\.9"):
-        identify(u, y, dt=DT, markov=10, order=12)
+        identify(u, y, dt=DT, q=10, order=12)
     with pytest.raises(ValueError, match="y has 10 samples"):
-        identify(u, y[:10], dt=DT, markov=10, order=1)
+        identify(u, y[:10], dt=DT, q=10, order=1)
     with pytest.raises(ValueError, match=r"not the autocorrelation|neither an order-6"):
         markov_prbs(np.sign(np.random.default_rng(0).standard_normal(200)), np.zeros(200),
                     prbs_order=6)
     with pytest.raises(ValueError, match="without a sample period"):
-        identify(u, y, dt=DT, markov=10, order=1, setup="controller",
+        identify(u, y, dt=DT, q=10, order=1, setup="controller",
                  controller=control.tf([0.5], [1.0], True))
     with pytest.raises(ValueError, match=r"dt=0\.01 s but the data"):
-        identify(u, y, dt=DT, markov=10, order=1, setup="controller",
+        identify(u, y, dt=DT, q=10, order=1, setup="controller",
                  controller=control.tf([0.5], [1.0], 0.01))
     with pytest.raises(TypeError, match="controller must be"):
-        identify(u, y, dt=DT, markov=10, order=1, setup="controller", controller="P")
+        identify(u, y, dt=DT, q=10, order=1, setup="controller", controller="P")
 
 
 # ----------------------------------------------------------------- LTI tools
@@ -450,7 +460,7 @@ def test_balanced_truncation_keeps_integrator():
         ev = np.linalg.eigvals(gr.A)
         assert np.min(np.abs(ev - (1.0 if sys.dt else 0.0))) < 1e-9  # integrator kept
         f = np.array([0.01, 0.1, 1.0])
-        assert np.allclose(frequency_response(gr, f), frequency_response(sys, f), rtol=0.02)
+        assert np.allclose(frequency_response_hz(gr, f), frequency_response_hz(sys, f), rtol=0.02)
     two_unstable = control.ss(control.tf([1.0], [1.0, 0.0]) * control.tf([1.0], [1.0, -1.0])
                               * control.tf([1.0], [1.0, 5.0]))
     with pytest.raises(ValueError, match="below the 2 unstable"):
@@ -505,11 +515,27 @@ def test_fit_percent_and_frequency_response():
     assert fit_percent(y, y + 0.1 * np.linalg.norm(y - y.mean()) / np.sqrt(500)
                        )[0] == pytest.approx(90.0, abs=0.5)
     g = control.tf([1.0], [0.3, 1.0])
-    fr = frequency_response(g, [0.0, 1 / (2 * np.pi * 0.3)])
+    fr = frequency_response_hz(g, [0.0, 1 / (2 * np.pi * 0.3)])
     assert fr.shape == (2, 1, 1)
     assert abs(fr[1, 0, 0]) == pytest.approx(1 / np.sqrt(2))
     with pytest.raises(ValueError, match="same shape"):
         fit_percent(y, y[:-1])
+
+
+def test_renamed_functions_keep_a_deprecated_alias():
+    # issue 12 point 6: identification.as_controller (a StateSpace) collided with
+    # simulation.as_controller (a (Controller, str) pair), and frequency_response (Hz,
+    # (F, p, m)) with python-control's (rad/s, (p, m, F)); the old names warn, are the
+    # new functions, and are not part of the curated namespace
+    import vvtlab.identification as ident
+    import vvtlab.simulation as sim
+
+    for old, new in (("as_controller", "controller_statespace"),
+                     ("frequency_response", "frequency_response_hz")):
+        with pytest.warns(DeprecationWarning, match=new):
+            assert getattr(ident, old) is getattr(ident, new)
+        assert old not in ident.__all__ and new in ident.__all__
+    assert "as_controller" in sim.__all__  # the simulator's keeps its name
 
 
 def test_identify_result_is_frozen_and_complete():
@@ -518,7 +544,7 @@ def test_identify_result_is_frozen_and_complete():
     y = control.forced_response(g, U=r).outputs
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        res = vvtlab.identify(r, y, dt=DT, markov=10, order=1, prbs_order=8)
+        res = vvtlab.identify(r, y, dt=DT, q=10, order=1, prbs_order=8)
     assert isinstance(res, vvtlab.Identification)
     assert res.model.dt == DT and res.continuous is not None and res.continuous.dt == 0
     assert res.markov.shape == (10, 1, 1)
@@ -553,7 +579,7 @@ def test_minimal_realization_and_mimo_controller_setup():
     Ccl = np.hstack([C, np.zeros((2, 2))])
     r = rng.choice([-1.0, 1.0], size=(4000, 2))
     y = simulate(Acl, Bcl, Ccl, np.zeros((2, 2)), r)
-    res = identify(r, y, dt=1.0, markov=12, order=5, method="general", arx_order=6,
+    res = identify(r, y, dt=1.0, q=12, order=5, method="general", arx_order=6,
                    setup="controller", controller=kd)
     assert res.model.nstates == 3
     assert rel_err(true_markov(res.model.A, res.model.B, res.model.C, res.model.D, 50),

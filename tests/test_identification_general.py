@@ -63,7 +63,7 @@ def test_mimo_coloured_inputs_and_noise_markov_frequency_response_stable():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # d2c note: the true pole -0.6 has no zoh log
             warnings.filterwarnings("error", message=".*unstable", category=RuntimeWarning)
-            res = identify(u, y, dt=1.0, markov=20, order=n, method="general")
+            res = identify(u, y, dt=1.0, q=20, order=n, method="general")
         assert _stable(res.model), n
         if n >= 4:
             Ge = np.asarray(res.model.frequency_response(w).fresp)
@@ -78,7 +78,7 @@ def test_unstable_model_warns_and_options_are_checked():
     u = rng.normal(size=400)
     y = np.cumsum(np.cumsum(u)) * 0.01  # double integrator: Markov parameters grow
     with pytest.warns(RuntimeWarning, match="unstable"):
-        res = identify(u, y, dt=1.0, markov=10, order=2, method="general")
+        res = identify(u, y, dt=1.0, q=10, order=2, method="general")
     assert any("grow" in s for s in res.notes)
     with pytest.raises(ValueError, match=r"GeneralOptions\.stability"):
         GeneralOptions(stability="always")  # type: ignore[arg-type]
@@ -88,7 +88,7 @@ def test_unstable_model_warns_and_options_are_checked():
         GeneralOptions(rest_weight=-0.1)
     with pytest.raises(ValueError, match=r"GeneralOptions\.holdout"):
         GeneralOptions(holdout=0.9)
-    with pytest.raises(ValueError, match=r"GeneralOptions\.drift"):
+    with pytest.raises(TypeError, match=r"GeneralOptions\.drift must be True or False"):
         GeneralOptions(drift=1)  # type: ignore[arg-type]
 
 
@@ -116,7 +116,7 @@ def test_overparametrized_model_of_a_record_started_mid_operation_holds_from_res
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # d2c notes
             warnings.filterwarnings("error", message=".*unstable", category=RuntimeWarning)
-            res = identify(u[:ni], y[:ni], dt=1.0, markov=40, order=n, method="general")
+            res = identify(u[:ni], y[:ni], dt=1.0, q=40, order=n, method="general")
         assert _stable(res.model), n
         Ge = np.array([np.asarray(res.model(np.exp(1j * x))).ravel()[0] for x in w])
         rel = np.abs(Ge - Gt).max() / np.abs(Gt).max()
@@ -182,7 +182,7 @@ def daisy_rows(name: str) -> tuple[tuple[int, float, float, bool], ...]:
     for n in range(2, 9):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # d2c notes (negative real poles)
-            res = identify(u[:ni], y[:ni], dt=1.0, markov=40, order=n, method="general")
+            res = identify(u[:ni], y[:ni], dt=1.0, q=40, order=n, method="general")
         fit = float(compare(res.model, u, y, dt=1.0, warmup=ni).fit[0])
         n4 = [float(compare(control.ss(s.a, s.b, s.c, s.d, 1.0), u, y, dt=1.0,
                             warmup=ni).fit[0])
@@ -217,7 +217,7 @@ def ball_rows() -> tuple[float, tuple[tuple[int, float, bool], ...]]:
     for n in range(2, 9):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the plant is unstable: warned
-            res = identify(u[:ni], y[:ni], dt=1.0, markov=40, order=n, method="general")
+            res = identify(u[:ni], y[:ni], dt=1.0, q=40, order=n, method="general")
         K = res.predictor_gain
         ok = K is not None and bool(
             np.max(np.abs(np.linalg.eigvals(res.model.A - K @ res.model.C))) < 1.0)

@@ -17,7 +17,7 @@ from vvtlab.identification import (
     PrbsOptions,
     dc_gain,
     estimate_markov,
-    frequency_response,
+    frequency_response_hz,
     identify,
     markov_ratio,
     open_loop,
@@ -44,32 +44,32 @@ def test_stages_compose_to_identify():
     assert est.method == "prbs" and "exact periodic estimator" in est.notes[0]
     H = qmarkov_cover(est.markov, 60, 2, dt=DT).model
     ol = open_loop(H, "controller", 2.0)
-    res = identify(r, y, dt=DT, markov=60, order=2, setup="controller", controller=2.0,
+    res = identify(r, y, dt=DT, q=60, order=2, setup="controller", controller=2.0,
                    prbs_order=11)
     f = np.array([0.01, 0.1, 0.5, 1.0, 10.0])
-    np.testing.assert_allclose(frequency_response(ol.model, f),
-                               frequency_response(res.model, f), rtol=1e-9)
+    np.testing.assert_allclose(frequency_response_hz(ol.model, f),
+                               frequency_response_hz(res.model, f), rtol=1e-9)
     assert res.loop_method == "formula"
-    np.testing.assert_allclose(frequency_response(res.model, f[:3]),
-                               frequency_response(G2, f[:3]), rtol=0.02)
+    np.testing.assert_allclose(frequency_response_hz(res.model, f[:3]),
+                               frequency_response_hz(G2, f[:3]), rtol=0.02)
 
 
 def test_option_groups_equal_todays_keywords():
     rng = np.random.default_rng(3)
     u = rng.standard_normal(3000)
     y = sig.lfilter([0, 0.1], [1, -0.9], u) + 0.01 * rng.standard_normal(3000)
-    a = identify(u, y, dt=DT, markov=20, order=1, arx_order=12, n_markov=200)
-    b = identify(u, y, dt=DT, markov=20, order=1,
+    a = identify(u, y, dt=DT, q=20, order=1, arx_order=12, n_markov=200)
+    b = identify(u, y, dt=DT, q=20, order=1,
                  estimator=MarkovOptions(arx_order=12, n_markov=200))
     np.testing.assert_allclose(a.markov, b.markov, rtol=0, atol=0)
     assert MarkovOptions().arx_for(None, 3000, 1, 1) == 14  # round(3000^(1/3))
     assert MarkovOptions().fir_for(60) == 300
     with pytest.raises(ValueError, match="either as keywords or inside MarkovOptions"):
-        identify(u, y, dt=DT, markov=20, order=1, arx_order=3,
+        identify(u, y, dt=DT, q=20, order=1, arx_order=3,
                  estimator=MarkovOptions(arx_order=12))
     with pytest.raises(ValueError, match="discard_periods must be an integer >= 0"):
         PrbsOptions(discard_periods=-1)
-    with pytest.raises(ValueError, match="cancel_tol must be a positive number"):
+    with pytest.raises(ValueError, match="cancel_tol must be a number > 0"):
         CancelRule(tol=0.0)
 
 
@@ -95,16 +95,16 @@ def test_markov_ratio_recovers_the_plant_from_a_closed_loop():
 def test_order_larger_than_markov_or_data_support_is_an_error():
     r = vvtlab.inverse_prbs(8, periods=2)
     y = sig.lfilter([0, 0.1], [1, -0.9], r)  # first order, noise free: rank 1
-    with pytest.raises(ValueError, match=r"order must be an integer in 1\.\.9 \(\(markov - 1\)"):
-        identify(r, y, dt=DT, markov=10, order=10)
+    with pytest.raises(ValueError, match=r"order must be an integer in 1\.\.9 \(\(q - 1\)"):
+        identify(r, y, dt=DT, q=10, order=10)
     with pytest.raises(ValueError, match="exceeds the rank of the data matrix"):
-        identify(r, y, dt=DT, markov=10, order=3)
+        identify(r, y, dt=DT, q=10, order=3)
 
 
 def test_order_auto_reports_candidates_and_picks_a_stable_model_with_the_data_dc_sign():
     r = vvtlab.inverse_prbs(10, periods=3)
     y = closed_loop_data(2.0, r, noise=0.05, G=G3)
-    res = identify(r, y, dt=DT, markov=60, order="auto", setup="controller", controller=2.0)
+    res = identify(r, y, dt=DT, q=60, order="auto", setup="controller", controller=2.0)
     ch = res.order_choice
     assert ch is not None and ch.order == res.order == 2  # second-order plant, P loop
     assert [s.order for s in ch.scores] == list(range(1, 7))
@@ -126,9 +126,9 @@ def test_flat_output_warns():
     k0 = int(0.7 * r.size)
     y[k0:] = np.round(-30.0 + 3.0 * np.abs(np.sin(np.arange(r.size - k0) / 9.0)))
     with pytest.warns(RuntimeWarning, match="sits at its lower limit -30"):
-        identify(r, y, dt=DT, markov=20, order=1, setup="controller", controller=0.1)
+        identify(r, y, dt=DT, q=20, order=1, setup="controller", controller=0.1)
     with pytest.warns(RuntimeWarning, match="barely moves"):
-        identify(r, 0.001 * closed_loop_data(0.5, r), dt=DT, markov=20, order=1,
+        identify(r, 0.001 * closed_loop_data(0.5, r), dt=DT, q=20, order=1,
                  setup="controller", controller=0.5)
 
 
@@ -136,7 +136,7 @@ def test_recorded_command_disagreeing_with_the_controller_warns_and_is_used():
     r = vvtlab.inverse_prbs(10, periods=3)
     y = closed_loop_data(0.1, r, G=G1)  # the loop ran K = 0.1
     u = 0.1 * (r - y)
-    kw = dict(dt=DT, markov=60, order=1, setup="controller", controller=0.2)  # spec says 0.2
+    kw = dict(dt=DT, q=60, order=1, setup="controller", controller=0.2)  # spec says 0.2
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         blind = identify(r, y, **kw)
@@ -156,7 +156,7 @@ def test_unstable_result_is_never_silent():
     u = rng.standard_normal(600)
     y = sig.lfilter([0, 0.1], [1, -1.02], u)  # an unstable plant, identified as is
     with pytest.warns(RuntimeWarning, match="identified plant is unstable"):
-        identify(u, y, dt=DT, markov=20, order=1, method="general")
+        identify(u, y, dt=DT, q=20, order=1, method="general")
 
 
 # ----------------------------------------------------------------- uncertainty band
@@ -170,20 +170,20 @@ def test_band_from_per_period_estimates_covers_the_truth_and_scales_with_noise(s
         if setup == "open-loop":
             y = np.asarray(control.forced_response(G1, U=r).outputs).ravel()
             y = y + sigma * np.random.default_rng(11).standard_normal(y.size)
-            res = identify(r, y, dt=DT, markov=60, order=1, prbs_order=9)
+            res = identify(r, y, dt=DT, q=60, order=1, prbs_order=9)
         else:
             y = closed_loop_data(2.0, r, noise=sigma, seed=11, G=G1)
-            res = identify(r, y, dt=DT, markov=60, order=1, prbs_order=9,
+            res = identify(r, y, dt=DT, q=60, order=1, prbs_order=9,
                            setup="controller", controller=2.0)
         b = res.band
         assert b is not None and b.periods == 8 and b.coverage == 2.0
-        true = np.abs(frequency_response(G1, b.frequency)[:, 0, 0])
+        true = np.abs(frequency_response_hz(G1, b.frequency)[:, 0, 0])
         inside = (true >= b.lower) & (true <= b.upper)
         assert np.mean(inside) > 0.8
         assert np.all(b.lower <= b.magnitude) and np.all(b.magnitude <= b.upper)
         widths.append(np.median(b.std_error))
     assert widths[1] / widths[0] == pytest.approx(2.0, rel=0.25)  # linear in the noise
-    one = identify(r[:2 * 2 * 511], y[:2 * 2 * 511], dt=DT, markov=60, order=1, prbs_order=9,
+    one = identify(r[:2 * 2 * 511], y[:2 * 2 * 511], dt=DT, q=60, order=1, prbs_order=9,
                    **({} if setup == "open-loop" else dict(setup="controller",
                                                            controller=2.0)))
     assert one.band is None  # a single steady period has no spread
@@ -214,9 +214,9 @@ def test_weak_term_from_the_tail_halves_the_noise_and_keeps_noise_free_data_exac
 
 
 def test_command_from_a_dynamic_controller_matches_a_direct_simulation():
-    from vvtlab.identification import as_controller, command_from_controller
+    from vvtlab.identification import controller_statespace, command_from_controller
 
-    K = as_controller(control.tf([0.2, 0.1], [1.0, 0.0]), dt=DT, n_in=1, n_out=1)  # (3.28)
+    K = controller_statespace(control.tf([0.2, 0.1], [1.0, 0.0]), dt=DT, n_in=1, n_out=1)  # (3.28)
     rng = np.random.default_rng(8)
     r, yh = rng.standard_normal(500), rng.standard_normal(500)
     u = command_from_controller(r, yh, K)[:, 0]

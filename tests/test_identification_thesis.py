@@ -16,9 +16,9 @@ import pytest
 
 import vvtlab
 from vvtlab.identification import (
-    as_controller,
+    controller_statespace,
     dc_gain,
-    frequency_response,
+    frequency_response_hz,
     identify,
 )
 
@@ -32,7 +32,7 @@ def loop_sim(G, K, r1, r2):
     """Single-rate loop at 5 ms: u = K(r1 - y) + r2, y = G u (G zoh-discretized,
     K a discrete (Tustin) controller). Exact linear simulation of the loop."""
     gd = control.c2d(control.ss(G), DT)
-    kd = as_controller(K, dt=DT, n_in=1, n_out=1)
+    kd = controller_statespace(K, dt=DT, n_in=1, n_out=1)
     A, B, C = (np.asarray(x, dtype=float) for x in (gd.A, gd.B, gd.C))
     Ak, Bk, Ck, Dk = (np.asarray(x, dtype=float) for x in (kd.A, kd.B, kd.C, kd.D))
     nk = Ak.shape[0]
@@ -83,8 +83,8 @@ def hil_sim(r, rpm, *, Kp=0.5, events_per_cycle=4, phase=0.0013, late=None):
 
 
 def ratio_to_true(model, G, f):
-    g0 = frequency_response(control.c2d(control.ss(G), DT), f)[:, 0, 0]
-    return np.abs(frequency_response(model, f)[:, 0, 0] / g0)
+    g0 = frequency_response_hz(control.c2d(control.ss(G), DT), f)[:, 0, 0]
+    return np.abs(frequency_response_hz(model, f)[:, 0, 0] / g0)
 
 
 G1 = control.tf([1.0], [0.3, 1.0])
@@ -100,7 +100,7 @@ def test_open_loop_2_14_table_2_4_settings_dc_and_poles_within_2_percent():
         gd = control.c2d(control.ss(G), DT)
         r = vvtlab.inverse_prbs(n, periods=2)
         y = control.forced_response(gd, U=r).outputs
-        res = identify(r, y, dt=DT, markov=q, order=order, prbs_order=n)
+        res = identify(r, y, dt=DT, q=q, order=order, prbs_order=n)
         assert res.suggested_order == order
         gc = res.continuous
         assert gc is not None
@@ -121,7 +121,7 @@ def test_folding_error_falls_as_prbs_order_rises():
     for n in (5, 6, 7, 8, 10):
         r = vvtlab.inverse_prbs(n, periods=2)
         y = control.forced_response(gd, U=r).outputs
-        res = identify(r, y, dt=DT, markov=10, order=1, prbs_order=n)
+        res = identify(r, y, dt=DT, q=10, order=1, prbs_order=n)
         errs.append(abs(dc_gain(res.model).item() - 1.0))
     print("DC gain error by PRBS order 5,6,7,8,10:", np.round(errs, 5))
     assert all(a > b for a, b in itertools.pairwise(errs)), errs
@@ -132,7 +132,7 @@ def test_folding_error_falls_as_prbs_order_rises():
     for n in (9, 11):
         r = vvtlab.inverse_prbs(n, periods=2)
         y = loop_sim(G1, K, np.zeros_like(r), r)
-        res = identify(r, y, dt=DT, markov=60, order=2, setup="compensator", controller=K,
+        res = identify(r, y, dt=DT, q=60, order=2, setup="compensator", controller=K,
                        cancel=False)
         lo.append(ratio_to_true(res.model, G1, [0.01])[0])
     print("compensator/PI |G_id/G| at 0.01 Hz, n = 9, 11:", np.round(lo, 4))
@@ -150,12 +150,12 @@ def _three_setups(G, K, n, q, order, **kw):
     out = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        out["controller"] = identify(r, loop_sim(G, K, r, z), dt=DT, markov=q, order=order,
+        out["controller"] = identify(r, loop_sim(G, K, r, z), dt=DT, q=q, order=order,
                                      setup="controller", controller=K, prbs_order=n, **kw)
-        out["compensator"] = identify(r, loop_sim(G, K, z, r), dt=DT, markov=q, order=order,
+        out["compensator"] = identify(r, loop_sim(G, K, z, r), dt=DT, q=q, order=order,
                                       setup="compensator", controller=K, prbs_order=n, **kw)
         out["general"] = identify(np.column_stack([r, r2]), loop_sim(G, K, r, r2), dt=DT,
-                                  markov=q, order=order, setup="general", **kw)
+                                  q=q, order=order, setup="general", **kw)
     return out
 
 
@@ -245,7 +245,7 @@ def test_pi_controller_near_pole_zero_cancellation_repairs(G, K, n, q, order):
     if G is G1:
         r = vvtlab.inverse_prbs(n, periods=2)
         y = loop_sim(G, K, np.zeros_like(r), r)
-        fix = identify(r, y, dt=DT, markov=q, order=order, setup="compensator", controller=K,
+        fix = identify(r, y, dt=DT, q=q, order=order, setup="compensator", controller=K,
                        cancel_tol=0.3)
         assert dc_gain(fix.model).item() == pytest.approx(1.0, rel=0.02)
 
@@ -265,9 +265,9 @@ def test_general_setup_with_the_exact_prbs_estimator():
         u = np.column_stack([r1, r2])
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            raw = identify(u, y, dt=DT, markov=q, order=order, setup="general",
+            raw = identify(u, y, dt=DT, q=q, order=order, setup="general",
                            prbs_order=n, cancel=False)
-            fix = identify(u, y, dt=DT, markov=q, order=order, setup="general",
+            fix = identify(u, y, dt=DT, q=q, order=order, setup="general",
                            prbs_order=n)
         assert raw.method == "prbs" and raw.estimate.prbs_kind == "inverse+plain"
         lo = ratio_to_true(raw.model, G, [1e-3, 1e-2])
@@ -287,14 +287,14 @@ def test_approach_a_and_b_almost_identical():
     K = control.tf([0.2, 5.0], [1.0, 0.0])
     r = vvtlab.inverse_prbs(11, periods=2)
     y = loop_sim(G1, K, r, np.zeros_like(r))
-    ra = identify(r, y, dt=DT, markov=60, order=2, setup="controller", controller=K,
+    ra = identify(r, y, dt=DT, q=60, order=2, setup="controller", controller=K,
                   approach="a")
-    rb = identify(r, y, dt=DT, markov=60, order=2, setup="controller", controller=K,
+    rb = identify(r, y, dt=DT, q=60, order=2, setup="controller", controller=K,
                   approach="b")
     assert ra.continuous is not None and rb.continuous is not None
     f = np.logspace(-2, 1, 13)
-    fa = frequency_response(ra.continuous, f)[:, 0, 0]
-    fb = frequency_response(rb.continuous, f)[:, 0, 0]
+    fa = frequency_response_hz(ra.continuous, f)[:, 0, 0]
+    fb = frequency_response_hz(rb.continuous, f)[:, 0, 0]
     # (b) inverts the continuous K while the loop ran the Tustin K: ~1 % apart
     assert np.max(np.abs(fa / fb - 1)) < 0.02
     assert dc_gain(rb.continuous).item() == pytest.approx(1.0, rel=0.02)
@@ -317,14 +317,14 @@ def test_hil_multirate_closed_loop_dc_and_delay(rpm):
     te, ye = hil_sim(r, rpm)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        res = identify(r, ye, dt=DT, output_times=te, markov=60, order=4,
+        res = identify(r, ye, dt=DT, output_times=te, q=60, order=4,
                        setup="controller", controller=0.5, prbs_order=n)
     T = 120.0 / (rpm * 4)
     assert res.output_ratio == round(T / DT)
     dc = dc_gain(res.model).item()
     f = np.array([0.5, 1.0, 2.0])
-    fr = frequency_response(res.model, f)[:, 0, 0]
-    f0 = frequency_response(G_HIL, f)[:, 0, 0]
+    fr = frequency_response_hz(res.model, f)[:, 0, 0]
+    f0 = frequency_response_hz(G_HIL, f)[:, 0, 0]
     lag = -(np.unwrap(np.angle(fr)) - np.unwrap(np.angle(f0)))
     delay = lag / (2 * np.pi * f)
     print(f"HIL {rpm} rpm: DC {dc:.4f}, extra delay {np.round(delay * 1e3, 2)} ms "
@@ -348,13 +348,13 @@ def test_hil_held_output_includes_sample_and_hold_delay(rpm):
     te, ye = hil_sim(r, rpm)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        res = identify(r, ye, dt=DT, output_times=te, markov=60, order=4,
+        res = identify(r, ye, dt=DT, output_times=te, q=60, order=4,
                        setup="controller", controller=0.5, prbs_order=n,
                        output_mode="held")
     T = 120.0 / (rpm * 4)
     f = np.array([0.5, 1.0, 2.0])
-    fr = frequency_response(res.model, f)[:, 0, 0]
-    f0 = frequency_response(G_HIL, f)[:, 0, 0]
+    fr = frequency_response_hz(res.model, f)[:, 0, 0]
+    f0 = frequency_response_hz(G_HIL, f)[:, 0, 0]
     delay = -(np.unwrap(np.angle(fr)) - np.unwrap(np.angle(f0))) / (2 * np.pi * f)
     expected = T / 2 + (DT - 0.0013)  # hold (T/2 on average) + event-to-tick 3.7 ms
     dc = dc_gain(res.model).item()
@@ -375,20 +375,20 @@ def test_hil_1800_rpm_events_between_ticks():
     te, ye = hil_sim(r, 1800)
     with pytest.raises(ValueError, match="residues"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        identify(r, ye, dt=DT, output_times=te, markov=60, order=4, setup="controller",
+        identify(r, ye, dt=DT, output_times=te, q=60, order=4, setup="controller",
                  controller=0.5, prbs_order=n, method="prbs")
     with pytest.warns(RuntimeWarning, match="tick spacing of the output samples is irregular"):
         with pytest.raises(ValueError, match="residues"):
-            identify(r, ye, dt=DT, output_times=te, markov=60, order=4, setup="controller",
+            identify(r, ye, dt=DT, output_times=te, q=60, order=4, setup="controller",
                      controller=0.5, prbs_order=n, method="prbs")
-    auto = identify(r, ye, dt=DT, output_times=te, markov=60, order=4, setup="controller",
+    auto = identify(r, ye, dt=DT, output_times=te, q=60, order=4, setup="controller",
                     controller=0.5, prbs_order=n)
     assert auto.method == "general"
     assert "irregular" in auto.notes[0] or any("irregular" in x for x in auto.notes)
     assert dc_gain(auto.model).item() == pytest.approx(1.0, rel=0.03)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        res = identify(r, ye, dt=DT, output_times=te, markov=60, order=4,
+        res = identify(r, ye, dt=DT, output_times=te, q=60, order=4,
                        setup="controller", controller=0.5, method="general")
     assert res.output_ratio is None
     assert dc_gain(res.model).item() == pytest.approx(1.0, rel=0.05)
@@ -416,8 +416,8 @@ def test_hil_jittered_events_default_call_identifies(rpm, periods):
                      late=rng.uniform(0.0, DT, k_max))
     assert np.ptp(np.diff(np.ceil(te / DT - 1e-9))) >= 1  # tick spacing is irregular
     f = np.logspace(np.log10(0.05), np.log10(2.0), 40)
-    g0 = np.abs(frequency_response(G_HIL, f)[:, 0, 0])
-    kw = dict(dt=0.005, output_times=te, markov=60, order=2, setup="controller",
+    g0 = np.abs(frequency_response_hz(G_HIL, f)[:, 0, 0])
+    kw = dict(dt=0.005, output_times=te, q=60, order=2, setup="controller",
               controller=0.5, prbs_order=11)
     noisy = ye + 0.02 * np.ptp(ye) * rng.standard_normal(ye.size)
     for y, tol in ((ye, 0.05), (noisy, 0.10)):
@@ -425,7 +425,7 @@ def test_hil_jittered_events_default_call_identifies(rpm, periods):
             warnings.simplefilter("ignore", RuntimeWarning)  # e.g. "no continuous model"
             res = identify(r, y, **kw)
         dc = dc_gain(res.model).item()
-        err = np.max(np.abs(np.abs(frequency_response(res.model, f)[:, 0, 0]) / g0 - 1))
+        err = np.max(np.abs(np.abs(frequency_response_hz(res.model, f)[:, 0, 0]) / g0 - 1))
         print(f"jitter {rpm} rpm, {periods} periods, tol {tol}: DC {dc:.4f}, max |G| err "
               f"{err:.4f} ({res.method}, {res.loop_method})")
         assert res.method == "general" and "irregular" in " ".join(res.notes)
@@ -440,7 +440,7 @@ def test_forcing_prbs_on_jittered_events_warns_with_the_reason():
                      (rng.uniform(size=20000) < 0.2))  # now and then late across a tick
     with pytest.warns(RuntimeWarning, match="biased here: the tick spacing .* irregular"):
         try:
-            identify(r, ye, dt=DT, output_times=te, markov=60, order=2, setup="controller",
+            identify(r, ye, dt=DT, output_times=te, q=60, order=2, setup="controller",
                      controller=0.5, prbs_order=11, method="prbs")
         except ValueError as exc:  # and, if residues are missing, the error says so too
             assert "residues" in str(exc)

@@ -72,7 +72,7 @@ def test_record_accepts_a_dataframe_and_refuses_bad_frames():
 
 
 def _identified(rec: Record):
-    return identify_record(rec, input="r", output="phase", markov=40, order=3,
+    return identify_record(rec, input="r", output="phase", q=40, order=3,
                            setup="controller", controller=0.1, feedthrough=False)
 
 
@@ -84,7 +84,7 @@ def test_identify_record_names_the_models_after_the_channels():
     assert res.closed_loop.input_labels == ["r"] and res.closed_loop.output_labels == ["phase"]
     assert res.controller.input_labels == ["e"] and res.controller.output_labels == ["u"]
     # same numbers as identify on the arrays (labels only differ)
-    ref = identify(rec["r"], rec["phase"], dt=DT, t0=rec.t0, markov=40, order=3,
+    ref = identify(rec["r"], rec["phase"], dt=DT, t0=rec.t0, q=40, order=3,
                    setup="controller", controller=0.1, feedthrough=False)
     np.testing.assert_array_equal(np.asarray(G.A), np.asarray(ref.model.A))
     # the identified plant is the true plant (noise-free data; measured 9e-5 relative on the
@@ -117,35 +117,35 @@ def test_identify_accepts_time_response_data():
     r = v.inverse_prbs(8, amplitude=1.0, periods=2)
     g = control.ss(PLANT, inputs="u", outputs="phase", name="bench")
     resp = control.forced_response(g, T=1.0 + np.arange(r.size) * DT, U=r)
-    res = identify_record(resp, markov=30, order=3, prbs_order=8, name="Gid")
-    ref = identify(r, resp.outputs, dt=DT, t0=1.0, markov=30, order=3, prbs_order=8)
+    res = identify_record(resp, q=30, order=3, prbs_order=8, name="Gid")
+    ref = identify(r, resp.outputs, dt=DT, t0=1.0, q=30, order=3, prbs_order=8)
     assert res.model.name == "Gid" and res.model.input_labels == ["u"]
     assert res.model.output_labels == ["phase"]
     np.testing.assert_allclose(control.dcgain(res.model), control.dcgain(ref.model), rtol=1e-12)
     with pytest.raises(ValueError, match="'x'"):
-        identify_record(resp, input="x", markov=30, order=3)
+        identify_record(resp, input="x", q=30, order=3)
     with pytest.raises(TypeError, match=r"Record or a control\.TimeResponseData"):
-        identify_record(np.zeros(3), markov=3, order=1)
+        identify_record(np.zeros(3), q=3, order=1)
 
 
 def test_identify_hints_at_a_transposed_array():
     r = v.inverse_prbs(8, periods=2)
     y = control.forced_response(PLANT, U=r).outputs
     with pytest.raises(ValueError, match=r"looks transposed.*u\.T"):
-        identify(np.vstack([r, r]), y, dt=DT, markov=10, order=2, setup="general")
+        identify(np.vstack([r, r]), y, dt=DT, q=10, order=2, setup="general")
     with pytest.raises(ValueError, match=r"y has shape \(1, 1020\).*transposed"):
-        identify(r, y.reshape(1, -1), dt=DT, markov=10, order=2)
+        identify(r, y.reshape(1, -1), dt=DT, q=10, order=2)
 
 
 def test_identify_points_a_record_to_identify_record():
     with pytest.raises(TypeError, match="identify_record"):
-        identify(_closed_loop_record(), None, dt=DT, markov=10, order=2)
+        identify(_closed_loop_record(), None, dt=DT, q=10, order=2)
 
 
 def test_identify_takes_labels_from_pandas_series():
     r = v.inverse_prbs(8, periods=2)
     y = control.forced_response(PLANT, U=r).outputs
-    res = identify(pd.Series(r, name="cmd"), pd.Series(y, name="cam"), dt=DT, markov=10,
+    res = identify(pd.Series(r, name="cmd"), pd.Series(y, name="cam"), dt=DT, q=10,
                    order=2)
     assert res.model.input_labels == ["cmd"] and res.model.output_labels == ["cam"]
 

@@ -548,7 +548,7 @@ def test_bench_closed_loop_identification_table_4_4(rpm):
     res = simulate(EVVTBench(), 70.0, r, duration=r.size * DT, rpm=rpm,
                    feedforward=HalfEngineSpeed(), initial_phase=20.0)
     idn = identify(r, res.event_measured, output_times=res.event_times, dt=DT,
-                   markov=100, order=4, setup="controller", controller=70.0, prbs_order=13)
+                   q=100, order=4, setup="controller", controller=70.0, prbs_order=13)
     gi = idn.continuous if idn.continuous is not None else idn.model
     gb = EVVTBench().linear_model(rpm)
     for f in (0.5, 1.0, 2.0, 3.0):

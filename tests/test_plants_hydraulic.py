@@ -543,7 +543,7 @@ def test_closed_loop_identification_recovers_table_3_3(rpm: float, markov: int,
     res = simulate(bench, 0.1, r, duration=r.size * 0.005, rpm=rpm, initial_phase=-14.0,
                    feedforward=ConstantBias(bench.null_duty(-14.0)), seed=3)
     idn = identify(r, res.event_measured, output_times=res.event_times, dt=0.005,
-                   markov=markov, order=2, setup="controller", controller=0.1,
+                   q=markov, order=2, setup="controller", controller=0.1,
                    prbs_order=13, approach="b")
     w = 2 * np.pi * np.array([0.05, 0.1, 0.3, 1.0, 2.0, 3.0])
     g_id = np.array([complex(np.squeeze(idn.continuous(1j * x))) for x in w])

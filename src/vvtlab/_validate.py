@@ -13,8 +13,9 @@ to real.
 
 from __future__ import annotations
 
-from numbers import Integral, Real
+import warnings
 from collections.abc import Iterable
+from numbers import Integral, Real
 from typing import Any, TypeVar
 
 import numpy as np
@@ -33,6 +34,7 @@ __all__ = [
     "is_discrete",
     "one_line",
     "real_array",
+    "renamed_argument",
 ]
 
 _T = TypeVar("_T")
@@ -246,3 +248,29 @@ def is_discrete(sys: Any) -> bool:
     """
     dt = getattr(sys, "dt", None)
     return dt is not None and not isinstance(dt, bool) and float(dt) > 0
+
+
+def renamed_argument(value: Any, old_value: Any, name: str, old_name: str, *,
+                     default: Any = None, required: bool = False, why: str = "") -> Any:
+    """The value of an argument that was renamed ``old_name`` -> ``name``.
+
+    ``name`` may carry the ``function: `` prefix.  The old keyword still works and warns
+    (``DeprecationWarning``, at the caller of the public function); both at once is a
+    ``TypeError``, and so is neither when ``required``.
+
+    Examples
+    --------
+    >>> renamed_argument(10, None, "identify: q", "markov")
+    10
+    """
+    func, _, arg = name.rpartition(": ")
+    where = f"{func}: " if func else ""
+    if old_value is None:
+        if value is None and required:
+            raise TypeError(f"{where}{arg} is required")
+        return default if value is None else value
+    if value is not None:
+        raise TypeError(f"{where}give {arg}, not both {arg} and its deprecated name {old_name}")
+    warnings.warn(f"{where}{old_name}= is deprecated, pass {arg}={' (' + why + ')' if why else ''}",
+                  DeprecationWarning, stacklevel=3)
+    return old_value

@@ -7,6 +7,8 @@ lqg, LQGDesign
 occ, OCCDesign, OCCHistory
     Output-covariance-constrained design (thesis §3.3), with the series-integrator
     (3.32) and multi-input integrator (3.33, 3.40) augmentations.
+occ_problem, OCCProblem
+    Stage 1 of occ (design plant, padded matrices, bounds, start weights), callable alone.
 augment_series_integrator, augment_integral_input
     The augmented design plants.
 thesis_plant, thesis_occ, thesis_controller, THESIS_OCC
@@ -68,9 +70,11 @@ from vvtlab.design._lqg import LQGDesign, closed_loop_covariance, lqg
 from vvtlab.design._occ import (
     OCCDesign,
     OCCHistory,
+    OCCProblem,
     augment_integral_input,
     augment_series_integrator,
     occ,
+    occ_problem,
 )
 from vvtlab.design._thesis import (
     THESIS_OCC,
@@ -100,6 +104,7 @@ __all__ = [
     "OCCHistory",
     "OCCInfeasibleError",
     "OCCNotConvergedError",
+    "OCCProblem",
     "RiccatiError",
     "ThesisOCCSetup",
     "anti_windup_gain",
@@ -115,6 +120,7 @@ __all__ = [
     "lpv_plant",
     "lqg",
     "occ",
+    "occ_problem",
     "p_controller",
     "pd_controller",
     "pi_controller",

@@ -8,6 +8,7 @@ import control
 import numpy as np
 
 from vvtlab._thesis_data import BASELINES
+from vvtlab._validate import check_choice, check_number
 
 __all__ = ["THESIS_BASELINES", "p_controller", "pd_controller", "pi_controller",
            "pid_controller", "thesis_baseline"]
@@ -17,10 +18,7 @@ DEFAULT_TAU = 0.005
 
 
 def _gain(value: float, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
-            or not np.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    return float(value)
+    return check_number(value, f"pid_controller: {name}")
 
 
 def pid_controller(kp: float = 0.0, ki: float = 0.0, kd: float = 0.0, *,
@@ -111,7 +109,6 @@ def thesis_baseline(eq: str, *, tau: float = DEFAULT_TAU) -> control.StateSpace:
     tau : float
         Derivative-filter time constant for the PDs of (4.34), s.
     """
-    if eq not in THESIS_BASELINES:
-        raise ValueError(f"eq must be one of {sorted(THESIS_BASELINES)}, got {eq!r}")
+    check_choice(eq, "thesis_baseline: eq", sorted(THESIS_BASELINES))
     kp, ki, kd = THESIS_BASELINES[eq]
     return pid_controller(kp, ki, kd, tau=tau)

@@ -9,7 +9,8 @@ import numpy as np
 import scipy.signal as ss
 from numpy.typing import ArrayLike, NDArray
 
-from vvtlab.design._util import is_discrete, plant_matrices
+from vvtlab._validate import check_choice, check_positive, is_discrete
+from vvtlab.design._util import plant_matrices
 
 __all__ = ["DiscreteController", "Method", "discretize"]
 
@@ -62,10 +63,8 @@ def discretize(controller: control.StateSpace | control.TransferFunction, dt: fl
     >>> kd.dt
     0.005
     """
-    if method not in _METHODS:
-        raise ValueError(f"method must be one of {_METHODS}, got {method!r}")
-    if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be a positive sample period in s, got {dt!r}")
+    check_choice(method, "discretize: method", _METHODS)
+    dt = check_positive(dt, "discretize: dt", what="a positive sample period in s")
     A, B, C, D = plant_matrices(controller, "controller", allow_static=True)
     sys = controller if isinstance(controller, control.StateSpace) else control.ss(controller)
     if A.shape[0] == 0 and not is_discrete(sys):  # static gain: same at any rate

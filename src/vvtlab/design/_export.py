@@ -41,8 +41,8 @@ import scipy.io
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from vvtlab._validate import check_choice, is_discrete
 from vvtlab.design._discrete import Method, discretize
-from vvtlab.design._util import is_discrete
 from vvtlab.io import atomic_path, atomic_write_text, model_to_dict
 
 __all__ = ["CExport", "Language", "Precision", "anti_windup_gain", "export_c",
@@ -276,8 +276,7 @@ def export_c(controller: control.StateSpace | control.TransferFunction, *,
     """
     if not isinstance(name, str) or not _NAME.match(name):
         raise ValueError(f"name must be a C identifier, got {name!r}")
-    if precision not in _PRECISIONS:
-        raise ValueError(f"precision must be one of {_PRECISIONS}, got {precision!r}")
+    check_choice(precision, "export_c: precision", _PRECISIONS)
     k = _discrete(controller, dt, method)
     A, B, C, D = _matrices(k)
     nx, ne, nu = A.shape[0], D.shape[1], D.shape[0]
@@ -351,8 +350,7 @@ def export_controller(controller: control.StateSpace | control.TransferFunction,
     (:func:`export_json`); ``"mat"``: a MATLAB v5 file (:func:`export_mat`).
     ``precision`` and ``limits`` apply to C only.
     """
-    if lang not in _LANGS:
-        raise ValueError(f"lang must be one of {_LANGS}, got {lang!r}")
+    check_choice(lang, "export_controller: lang", _LANGS)
     target = Path(path)
     if lang != "c" and (precision != "double" or limits is not None):
         raise ValueError(f"precision and limits apply to lang='c' only, got lang={lang!r}")

@@ -7,16 +7,10 @@ from typing import Any
 import control
 import numpy as np
 
+from vvtlab._validate import check_positive
 from vvtlab.design._discrete import DiscreteController, Method, discretize
 
 __all__ = ["EVVTFeedforward", "HalfSpeedFeedforward"]
-
-
-def _positive(value: float, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
-            or not (np.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return float(value)
 
 
 def _scalar(value: Any, name: str) -> float:
@@ -82,10 +76,10 @@ class EVVTFeedforward(_Ticked):
 
     def __init__(self, *, tau: float = 0.005, gain: float = 1.0 / 6.0,
                  speed_ratio: float = 0.5, dt: float = 0.005, method: Method = "tustin") -> None:
-        self.tau = _positive(tau, "tau")
+        self.tau = check_positive(tau, "EVVTFeedforward: tau")
         self.gain = float(gain)
         self.speed_ratio = float(speed_ratio)
-        self.dt = _positive(dt, "dt")
+        self.dt = check_positive(dt, "EVVTFeedforward: dt")
         # s/(tau s + 1) = (1/tau)(1 - 1/(tau s + 1)): state x' = (r - x)/tau, out (r - x)/tau
         filt = control.ss([[-1.0 / self.tau]], [[1.0 / self.tau]], [[-1.0 / self.tau]],
                           [[1.0 / self.tau]])
@@ -124,7 +118,7 @@ class HalfSpeedFeedforward(_Ticked):
 
     def __init__(self, *, speed_ratio: float = 0.5, dt: float = 0.005) -> None:
         self.speed_ratio = float(speed_ratio)
-        self.dt = _positive(dt, "dt")
+        self.dt = check_positive(dt, "HalfSpeedFeedforward: dt")
         self._t_last: float | None = None
 
     def reset(self) -> None:

@@ -12,8 +12,8 @@ import numpy as np
 import scipy.signal as ss
 from numpy.typing import NDArray
 
+from vvtlab._validate import is_discrete
 from vvtlab.design._occ import Integrator, OCCDesign, occ
-from vvtlab.design._util import is_discrete
 
 __all__ = [
     "LPV_DENOMINATOR",

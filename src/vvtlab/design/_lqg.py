@@ -10,13 +10,13 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
+from vvtlab._validate import is_discrete
 from vvtlab.design._errors import RiccatiError
 from vvtlab.design._util import (
     as_matrix,
     as_psd,
     check_detectable,
     check_stabilizable,
-    is_discrete,
     plant_matrices,
     signal_labels,
 )

@@ -9,22 +9,30 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from vvtlab._validate import check_number
+from vvtlab._validate import (
+    check_choice,
+    check_integer,
+    check_number,
+    check_positive,
+    is_discrete,
+)
 from vvtlab.design._errors import (
     OCCInfeasibleError,
     OCCNotConvergedError,
     RiccatiError,
 )
 from vvtlab.design._lqg import LQGDesign, lqg, regulator_gain, riccati_covariances
-from vvtlab.design._util import is_discrete, plant_matrices, signal_labels
+from vvtlab.design._util import plant_matrices, signal_labels
 
 __all__ = [
     "Integrator",
     "OCCDesign",
     "OCCHistory",
+    "OCCProblem",
     "augment_integral_input",
     "augment_series_integrator",
     "occ",
+    "occ_problem",
 ]
 
 Array = NDArray[np.float64]
@@ -362,14 +370,76 @@ def occ(plant: control.StateSpace, *, ybar: ArrayLike, W: ArrayLike, V: ArrayLik
     >>> round(float(d.Y[0, 0]), 3)
     50.0
     """
-    if integrator not in _INTEGRATORS:
-        raise ValueError(f"integrator must be one of {_INTEGRATORS}, got {integrator!r}")
-    kappa = check_number(kappa, "kappa", lo=0, lo_open=True, what="a positive number")
-    tol = check_number(tol, "tol", lo=0, lo_open=True, hi=1, what="a number")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-        raise ValueError(f"max_iter must be a positive integer, got {max_iter!r}")
-    if not q_max_ratio > 1:
-        raise ValueError(f"q_max_ratio must be > 1, got {q_max_ratio!r}")
+    integrator = check_choice(integrator, "occ: integrator", _INTEGRATORS)
+    kappa = check_positive(kappa, "occ: kappa")
+    tol = check_number(tol, "occ: tol", lo=0, lo_open=True, hi=1, what="a number")
+    max_iter = check_integer(max_iter, "occ: max_iter", lo=1)
+    q_max_ratio = check_number(q_max_ratio, "occ: q_max_ratio", lo=1, lo_open=True)
+    # 1. the problem: design plant (with the integrator), padded Dp / Cy / M, bounds, q0
+    prob = occ_problem(plant, ybar=ybar, Dp=Dp, Cy=Cy, M=M, integrator=integrator, q0=q0)
+
+    def design(q: Array) -> LQGDesign:
+        return lqg(prob.plant, Q=np.diag(q), R=R, W=W, V=V, Dp=prob.Dp, Cy=prob.Cy, M=prob.M)
+
+    # 2. the first LQG solve, and the bound no controller can beat (Kalman error variance)
+    d = design(prob.q0)
+    _check_lower_bound(d, prob.ybar)
+    # 3. the weight iteration q <- (Y / ybar)^kappa q (thesis §3.3)
+    it = _Iteration(prob, d, tol=tol, kappa=kappa, q_max_ratio=q_max_ratio,
+                    accelerate=accelerate)
+    converged = it.run(max_iter)
+    if not converged:
+        it.explain_failure(max_iter, strict)
+    # 4. the final design with the full closed-loop Lyapunov covariances
+    if len(it.qs) > 1:
+        d = design(it.q)
+    return OCCDesign(controller=_loop_controller(d, integrator, prob.nu), Q=np.diag(it.q),
+                     Y=d.Y, U=d.U, cost=d.cost, iterations=len(it.qs), converged=converged,
+                     active=~it.negligible, history=it.history(), ybar=prob.ybar,
+                     integrator=integrator, design_plant=prob.plant, lqg=d)
+
+
+@dataclass(frozen=True)
+class OCCProblem:
+    """The data of one OCC design, as :func:`occ` sets it up (:func:`occ_problem`).
+
+    Attributes
+    ----------
+    plant : control.StateSpace
+        The design plant (with the integrator state for ``integrator != "none"``).
+    Dp, Cy, M : array_like or None
+        Disturbance input, performance outputs and measurement for the design plant
+        (``None``: the design plant's ``B``, ``C``, ``C``).
+    ybar : ndarray, shape (ny,)
+        Output-variance bounds.
+    q0 : ndarray, shape (ny,)
+        Starting output weights (default ``1 / ybar``).
+    nu : int
+        Inputs of the original plant.
+    """
+
+    plant: control.StateSpace
+    Dp: ArrayLike | None
+    Cy: ArrayLike | None
+    M: ArrayLike | None
+    ybar: Array
+    q0: Array
+    nu: int
+
+
+def occ_problem(plant: control.StateSpace, *, ybar: ArrayLike, Dp: ArrayLike | None = None,
+                Cy: ArrayLike | None = None, M: ArrayLike | None = None,
+                integrator: Integrator = "none", q0: ArrayLike | None = None) -> OCCProblem:
+    """Stage 1 of :func:`occ`: the design plant, the padded matrices, bounds and weights.
+
+    Examples
+    --------
+    >>> import control
+    >>> G = control.ss([[-7.62, -20.68], [1, 0]], [[1], [0]], [[-0.063, 647.39]], [[0]])
+    >>> occ_problem(G, ybar=50, integrator="series").plant.nstates
+    3
+    """
+    integrator = check_choice(integrator, "occ: integrator", _INTEGRATORS)
     if isinstance(plant, control.TransferFunction):
         plant = control.ss(plant)
     _A, B, C, _ = plant_matrices(plant)
@@ -398,17 +468,10 @@ def occ(plant: control.StateSpace, *, ybar: ArrayLike, W: ArrayLike, V: ArrayLik
         if q.shape != (ny,) or not np.all(np.isfinite(q)) or np.any(q <= 0):
             raise ValueError(f"q0 must be {ny} positive finite weight(s), got "
                              f"{np.asarray(q0).tolist()!r}")
-    qinit = q.copy()
-    floor = tol * qinit
-    qs: list[Array] = []
-    ys: list[Array] = []
-    costs: list[float] = []
+    return OCCProblem(dplant, Dp_a, Cy_a, M_a, yb, q, nu)
 
-    def hist() -> OCCHistory:
-        return OCCHistory(q=np.array(qs).reshape(-1, ny), y=np.array(ys).reshape(-1, ny),
-                          cost=np.array(costs))
 
-    d = lqg(dplant, Q=np.diag(q), R=R, W=W, V=V, Dp=Dp_a, Cy=Cy_a, M=M_a)
+def _check_lower_bound(d: LQGDesign, yb: Array) -> None:
     lower = np.diag(d.Cy @ d.X @ d.Cy.T)
     if np.any(yb < lower * (1 - 1e-12)):
         bad = int(np.argmax(lower / yb))
@@ -416,60 +479,94 @@ def occ(plant: control.StateSpace, *, ybar: ArrayLike, W: ArrayLike, V: ArrayLik
             f"ybar[{bad}] = {yb[bad]:.6g} is infeasible: no strictly proper controller gets "
             f"the output variance below the Kalman-filter error variance {lower[bad]:.6g}",
             lower_bound=lower)
-    Aa, Ba = np.asarray(dplant.A, dtype=float), np.asarray(dplant.B, dtype=float)
-    disc = d.dt > 0
-    converged = False
-    negligible = np.zeros(ny, dtype=bool)
 
-    def evaluate(qv: Array) -> tuple[Array, float]:
+
+class _Iteration:
+    """The OCC weight iteration on one problem: iterates, the cheap evaluation of a
+    weight (regulator Riccati plus the filter covariances of the first solve), the
+    stopping rule and the diagnosis when it does not converge."""
+
+    def __init__(self, prob: OCCProblem, d: LQGDesign, *, tol: float, kappa: float,
+                 q_max_ratio: float, accelerate: bool) -> None:
+        self.prob, self.d = prob, d
+        self.tol, self.kappa, self.q_max_ratio, self.accelerate = (tol, kappa, q_max_ratio,
+                                                                   accelerate)
+        self.q = prob.q0.copy()
+        self.qinit = prob.q0.copy()
+        self.floor = tol * self.qinit
+        self.qs: list[Array] = []
+        self.ys: list[Array] = []
+        self.costs: list[float] = []
+        self.negligible = np.zeros(prob.ybar.size, dtype=bool)
+        self.Aa = np.asarray(prob.plant.A, dtype=float)
+        self.Ba = np.asarray(prob.plant.B, dtype=float)
+        self.disc = d.dt > 0
+
+    def history(self) -> OCCHistory:
+        ny = self.prob.ybar.size
+        return OCCHistory(q=np.array(self.qs).reshape(-1, ny),
+                          y=np.array(self.ys).reshape(-1, ny), cost=np.array(self.costs))
+
+    def evaluate(self, qv: Array) -> tuple[Array, float]:
+        """Output variances and cost of the weight ``qv``."""
+        d, yb = self.d, self.prob.ybar
         try:
-            _, Gv = regulator_gain(Aa, Ba, d.Cy, np.diag(qv), d.R, discrete=disc)
+            _, Gv = regulator_gain(self.Aa, self.Ba, d.Cy, np.diag(qv), d.R,
+                                   discrete=self.disc)
         except RiccatiError as exc:
-            ratio_prev = ys[-1] / yb if ys else np.ones(ny)
-            if np.any((qv > 1e6 * qinit) & (ratio_prev > 1)):
+            ratio_prev = self.ys[-1] / yb if self.ys else np.ones(yb.size)
+            if np.any((qv > 1e6 * self.qinit) & (ratio_prev > 1)):
                 raise OCCInfeasibleError(
                     f"bounds appear infeasible: the Riccati equation broke down at q = "
                     f"{qv.tolist()} with Y/ybar still {ratio_prev.tolist()} ({exc})",
-                    history=hist()) from None
+                    history=self.history()) from None
             raise
-        Xh = riccati_covariances(Aa, Ba, d.M, d.X, d.F, Gv, d.V, discrete=disc)
+        Xh = riccati_covariances(self.Aa, self.Ba, d.M, d.X, d.F, Gv, d.V,
+                                 discrete=self.disc)
         yv = np.diag(d.Cy @ (d.X + Xh) @ d.Cy.T).copy()
         return yv, float(np.trace(d.R @ Gv @ Xh @ Gv.T))
 
-    y, cost = np.diag(d.Y).copy(), d.cost
-    for k in range(max_iter):
-        if k > 0:
-            y, cost = evaluate(q)
-        qs.append(q.copy())
-        ys.append(y)
-        costs.append(cost)
-        ratio = y / yb
-        negligible = (q <= tol * q.max()) | (q <= floor * (1 + 1e-12))
-        tight = np.abs(ratio - 1.0) <= tol
-        if np.all(ratio <= 1.0 + tol) and np.all(tight | negligible):
-            converged = True
-            break
-        b = np.log(ratio)
-        step = kappa * b
-        if accelerate:
-            step = _newton_step(evaluate, q, b, yb, negligible, kappa)
-        qn = np.maximum(q * np.exp(step), floor)
-        blow = (qn > q_max_ratio * qinit) & (ratio > 1)
-        if np.any(blow):
-            i = int(np.argmax(blow))
-            raise OCCInfeasibleError(
-                f"ybar[{i}] = {yb[i]:.6g} appears infeasible: its weight q grew beyond "
-                f"{q_max_ratio:.3g} x its start while Y[{i}] stayed at {y[i]:.6g} "
-                f"(after {k + 1} iterations)", history=hist())
-        q = qn
-    if not converged:
-        h = hist()
+    def run(self, max_iter: int) -> bool:
+        """Iterate until every bound is met and tight (or its weight negligible)."""
+        yb, tol = self.prob.ybar, self.tol
+        y, cost = np.diag(self.d.Y).copy(), self.d.cost
+        for k in range(max_iter):
+            if k > 0:
+                y, cost = self.evaluate(self.q)
+            self.qs.append(self.q.copy())
+            self.ys.append(y)
+            self.costs.append(cost)
+            ratio = y / yb
+            q = self.q
+            self.negligible = (q <= tol * q.max()) | (q <= self.floor * (1 + 1e-12))
+            tight = np.abs(ratio - 1.0) <= tol
+            if np.all(ratio <= 1.0 + tol) and np.all(tight | self.negligible):
+                return True
+            b = np.log(ratio)
+            step = self.kappa * b
+            if self.accelerate:
+                step = _newton_step(self.evaluate, q, b, yb, self.negligible, self.kappa)
+            qn = np.maximum(q * np.exp(step), self.floor)
+            blow = (qn > self.q_max_ratio * self.qinit) & (ratio > 1)
+            if np.any(blow):
+                i = int(np.argmax(blow))
+                raise OCCInfeasibleError(
+                    f"ybar[{i}] = {yb[i]:.6g} appears infeasible: its weight q grew beyond "
+                    f"{self.q_max_ratio:.3g} x its start while Y[{i}] stayed at {y[i]:.6g} "
+                    f"(after {k + 1} iterations)", history=self.history())
+            self.q = qn
+        return False
+
+    def explain_failure(self, max_iter: int, strict: bool) -> None:
+        """No convergence: infeasible (a probe with 1e6 x the weight still fails),
+        not converged (``strict``), or accepted as the last iterate."""
+        yb, tol, h = self.prob.ybar, self.tol, self.history()
         ratio = h.y[-1] / yb
         violated = ratio > 1 + tol
         if np.any(violated):
             # Probe: can a much larger weight on the violated bounds meet them at all?
-            probe = np.where(violated, q * 1e6, q)
-            y_probe, _ = evaluate(probe)
+            probe = np.where(violated, self.q * 1e6, self.q)
+            y_probe, _ = self.evaluate(probe)
             still = violated & (y_probe > yb * (1 + tol))
             if np.any(still):
                 i = int(np.argmax(still))
@@ -483,9 +580,3 @@ def occ(plant: control.StateSpace, *, ybar: ArrayLike, W: ArrayLike, V: ArrayLik
                 f"(Y/ybar = {ratio.tolist()}, q = {h.q[-1].tolist()}); raise max_iter, "
                 "lower kappa, try accelerate=True, or pass strict=False to inspect the "
                 "last iterate", history=h)
-    if len(qs) > 1:  # final design with the full closed-loop Lyapunov covariances
-        d = lqg(dplant, Q=np.diag(q), R=R, W=W, V=V, Dp=Dp_a, Cy=Cy_a, M=M_a)
-    return OCCDesign(controller=_loop_controller(d, integrator, nu), Q=np.diag(q), Y=d.Y,
-                     U=d.U, cost=d.cost, iterations=len(qs), converged=converged,
-                     active=~negligible, history=hist(), ybar=yb, integrator=integrator,
-                     design_plant=dplant, lqg=d)

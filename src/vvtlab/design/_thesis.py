@@ -10,6 +10,7 @@ import control
 import numpy as np
 
 from vvtlab._thesis_data import DESIGN_PLANTS
+from vvtlab._validate import check_choice
 from vvtlab.design._occ import Integrator, OCCDesign, occ
 
 __all__ = ["THESIS_OCC", "ThesisOCCSetup", "thesis_controller", "thesis_occ", "thesis_plant"]
@@ -41,8 +42,7 @@ def thesis_plant(eq: str) -> control.StateSpace:
     control.StateSpace
         Continuous time, ``D = 0``.
     """
-    if eq not in _PLANTS:
-        raise ValueError(f"eq must be one of {sorted(_PLANTS)}, got {eq!r}")
+    check_choice(eq, "thesis_plant: eq", sorted(_PLANTS))
     return _ss(*_PLANTS[eq])
 
 
@@ -128,8 +128,7 @@ def thesis_occ(eq: str, **overrides: Any) -> OCCDesign:
     >>> d.converged, round(float(d.Y[0, 0]), 6)
     (True, 50.0)
     """
-    if eq not in THESIS_OCC:
-        raise ValueError(f"eq must be one of {sorted(THESIS_OCC)}, got {eq!r}")
+    check_choice(eq, "thesis_occ: eq", sorted(THESIS_OCC))
     s = THESIS_OCC[eq]
     kw: dict[str, Any] = {"ybar": s.ybar, "W": s.W, "V": s.V,
                           "R": np.diag(s.R) if isinstance(s.R, tuple) else s.R,

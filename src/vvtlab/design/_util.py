@@ -16,7 +16,6 @@ __all__ = [
     "as_psd",
     "check_detectable",
     "check_stabilizable",
-    "is_discrete",
     "plant_matrices",
     "signal_labels",
 ]
@@ -26,12 +25,6 @@ def signal_labels(base: str, n: int) -> list[str]:
     """python-control signal names: ``[base]`` for one signal, ``base[i]`` for several
     (so a SISO controller is ``e -> u`` and connects by name in ``control.interconnect``)."""
     return [base] if n == 1 else [f"{base}[{i}]" for i in range(n)]
-
-
-def is_discrete(sys: control.StateSpace) -> bool:
-    """True for a discrete-time model (``dt > 0``); ``dt=True`` is rejected elsewhere."""
-    dt = sys.dt
-    return dt is not None and dt is not False and float(dt) > 0
 
 
 def plant_matrices(plant: Any, name: str = "plant", *,

@@ -32,7 +32,7 @@ Realization and closed loop
 ---------------------------
 qmarkov_cover, CoverRealization, suggest_order
     q-Markov COVER with data-matrix eigenvalues and largest-gap order.
-open_loop_from_closed_loop, as_controller
+open_loop_from_closed_loop, controller_statespace
     General (2.10), controller (2.11 / 3.2) and compensator (2.12) setups.
 
 General inputs and validation
@@ -45,7 +45,7 @@ compare, Comparison, resid, ResidualAnalysis
 Model tools
 -----------
 d2c, cancel_pole_zero, minimal_realization, remove_mode, balanced_truncation, siso_zeros,
-dc_gain, frequency_response, fit_percent
+dc_gain, frequency_response_hz, fit_percent
 
 Choices made (and where they are documented)
 --------------------------------------------
@@ -82,8 +82,11 @@ Choices made (and where they are documented)
   for approach (a); approach (b) solves with the continuous controller.
 """
 
+import warnings
+from typing import Any
+
 from vvtlab.identification._band import ResponseBand
-from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
+from vvtlab.identification._closedloop import controller_statespace, open_loop_from_closed_loop
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
 from vvtlab.identification._data import MarkovEstimate, event_ticks
 from vvtlab.identification._general import GeneralOptions, default_arx_order
@@ -95,7 +98,7 @@ from vvtlab.identification._lti import (
     d2c,
     dc_gain,
     fit_percent,
-    frequency_response,
+    frequency_response_hz,
     minimal_realization,
     remove_mode,
     siso_zeros,
@@ -135,18 +138,18 @@ __all__ = [
     "PrbsOptions",
     "ResidualAnalysis",
     "ResponseBand",
-    "as_controller",
     "balanced_truncation",
     "cancel_pole_zero",
     "command_from_controller",
     "compare",
+    "controller_statespace",
     "d2c",
     "dc_gain",
     "default_arx_order",
     "estimate_markov",
     "event_ticks",
     "fit_percent",
-    "frequency_response",
+    "frequency_response_hz",
     "held_output",
     "identify",
     "identify_record",
@@ -164,3 +167,22 @@ __all__ = [
     "siso_zeros",
     "suggest_order",
 ]
+
+#: Old names kept one release for callers (not in ``__all__``): each warns once used.
+_DEPRECATED = {
+    # identification.as_controller returned a StateSpace, simulation.as_controller a
+    # (Controller, str) pair: one name, two meanings
+    "as_controller": ("controller_statespace", controller_statespace),
+    # python-control's frequency_response takes rad/s and returns (p, m, F); this one
+    # takes Hz and returns (F, p, m)
+    "frequency_response": ("frequency_response_hz", frequency_response_hz),
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _DEPRECATED:
+        new, func = _DEPRECATED[name]
+        warnings.warn(f"vvtlab.identification.{name} is deprecated, use {new}",
+                      DeprecationWarning, stacklevel=2)
+        return func
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

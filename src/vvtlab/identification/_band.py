@@ -8,7 +8,7 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab.identification._lti import frequency_response
+from vvtlab.identification._lti import frequency_response_hz
 
 __all__ = ["ResponseBand"]
 
@@ -75,10 +75,10 @@ def response_band(model: control.StateSpace, per_period: NDArray[np.float64], *,
         S = _dtft(denominator[:, :L, 0, 0], f, dt)
         G = H[:, 0] / S
     elif setup == "controller" and controller is not None:
-        Kf = frequency_response(controller, f)[:, 0, 0]
+        Kf = frequency_response_hz(controller, f)[:, 0, 0]
         G = H[:, 0] / ((1.0 - H[:, 0]) * Kf[None, :])
     elif setup == "compensator" and controller is not None:
-        Kf = frequency_response(controller, f)[:, 0, 0]
+        Kf = frequency_response_hz(controller, f)[:, 0, 0]
         G = H[:, 0] / (1.0 - Kf[None, :] * H[:, 0])
     elif setup == "general" and H.shape[1] == 2:
         G = H[:, 1] / (1.0 - H[:, 0])
@@ -88,7 +88,7 @@ def response_band(model: control.StateSpace, per_period: NDArray[np.float64], *,
         return None
     mean = G.mean(axis=0)
     se = np.sqrt(np.sum(np.abs(G - mean) ** 2, axis=0) / (k * (k - 1)))
-    mag = np.abs(frequency_response(model, f)[:, 0, 0])
+    mag = np.abs(frequency_response_hz(model, f)[:, 0, 0])
     return ResponseBand(frequency=f, magnitude=mag, lower=np.maximum(mag - coverage * se, 0.0),
                         upper=mag + coverage * se, std_error=se, mean_response=mean,
                         periods=int(k), coverage=float(coverage))

@@ -9,18 +9,20 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["as_controller", "open_loop_from_closed_loop"]
+from vvtlab._validate import is_discrete
+
+__all__ = ["controller_statespace", "open_loop_from_closed_loop"]
 
 Setup = Literal["general", "controller", "compensator"]
 
 
-def _is_discrete(sys: control.StateSpace) -> bool:
-    return sys.dt is not None and sys.dt is not True and float(sys.dt) > 0
-
-
-def as_controller(controller: object, *, dt: float | None, n_in: int, n_out: int,
-                  method: Literal["tustin", "zoh"] = "tustin") -> control.StateSpace:
+def controller_statespace(controller: object, *, dt: float | None, n_in: int, n_out: int,
+                          method: Literal["tustin", "zoh"] = "tustin") -> control.StateSpace:
     """A controller as a ``control.StateSpace`` at the wanted time base.
+
+    (Formerly ``vvtlab.identification.as_controller``, a deprecated alias now:
+    ``vvtlab.simulation.as_controller`` is another function, returning the
+    simulator's ``(Controller, description)`` pair.)
 
     Parameters
     ----------
@@ -78,10 +80,10 @@ def as_controller(controller: object, *, dt: float | None, n_in: int, n_out: int
         raise ValueError(f"controller must map {n_in} error(s) to {n_out} command(s), got "
                          f"{K.ninputs} input(s) and {K.noutputs} output(s)")
     if dt is None:
-        if _is_discrete(K):
+        if is_discrete(K):
             return d2c(K, method=method)
         return K
-    if _is_discrete(K):
+    if is_discrete(K):
         if not np.isclose(float(K.dt), float(dt), rtol=1e-9, atol=0.0):
             raise ValueError(f"controller: discrete controller has dt={K.dt} s but the data "
                              f"has dt={dt} s")

@@ -8,6 +8,8 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vvtlab._validate import check_integer
+
 __all__ = ["CoverRealization", "qmarkov_cover", "suggest_order"]
 
 
@@ -145,9 +147,7 @@ def qmarkov_cover(markov: ArrayLike, q: int, order: int | None = None, *, dt: fl
     if not np.all(np.isfinite(Mk)):
         raise ValueError("markov contains NaN or Inf")
     L, p, m = Mk.shape
-    if isinstance(q, bool) or not isinstance(q, (int, np.integer)) or q < 2:
-        raise ValueError(f"q (number of Markov parameters) must be an integer >= 2, got {q!r}")
-    q = int(q)
+    q = check_integer(q, "qmarkov_cover: q (number of Markov parameters)", lo=2)
     if L < q + 1:
         raise ValueError(f"markov holds {L} Markov parameters; q = {q} needs at least {q + 1}")
     Lc = L if covariance_lags is None else int(covariance_lags)
@@ -188,10 +188,8 @@ def qmarkov_cover(markov: ArrayLike, q: int, order: int | None = None, *, dt: fl
     nmax = (q - 1) * p
     sugg = suggest_order(S, max_order=nmax, floor=1e-26)
     n = sugg if order is None else order
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= int(n) <= nmax:
-        raise ValueError(f"order must be an integer in 1..{nmax} ((q - 1) * p for q = {q}), "
-                         f"got {order!r}")
-    n = int(n)
+    n = check_integer(n, f"qmarkov_cover: order ((q - 1) * p = {nmax} for q = {q})", lo=1,
+                      hi=nmax)
     if sv[n - 1] <= 1e-13 * max(sv[0], 1e-300):
         raise ValueError(f"order {n} exceeds the rank of the data matrix (singular values "
                          f"beyond {int(np.sum(sv > 1e-13 * sv[0]))} are numerically zero); "

@@ -38,6 +38,7 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._validate import check_bool, check_choice, check_integer
 from vvtlab.identification import _pem
 from vvtlab.identification._cover import qmarkov_cover
 from vvtlab.identification._lti import balanced_truncation
@@ -96,28 +97,19 @@ class GeneralOptions:
     holdout: float = 0.25
 
     def __post_init__(self) -> None:
-        if self.stability not in STABILITY:
-            raise ValueError(f"GeneralOptions.stability must be one of {STABILITY}, got "
-                             f"{self.stability!r}")
-        if self.refine not in REFINE:
-            raise ValueError(f"GeneralOptions.refine must be one of {REFINE}, got "
-                             f"{self.refine!r}")
+        check_choice(self.stability, "GeneralOptions.stability", STABILITY)
+        check_choice(self.refine, "GeneralOptions.refine", REFINE)
         if not 0.0 < float(self.max_radius) < 1.0:
             raise ValueError(f"GeneralOptions.max_radius must be in (0, 1), got "
                              f"{self.max_radius!r}")
-        if isinstance(self.max_nfev, bool) or not isinstance(self.max_nfev, int) \
-                or self.max_nfev < 1:
-            raise ValueError(f"GeneralOptions.max_nfev must be an integer >= 1, got "
-                             f"{self.max_nfev!r}")
+        check_integer(self.max_nfev, "GeneralOptions.max_nfev", lo=1)
         if not float(self.regularization) >= 0.0:
             raise ValueError(f"GeneralOptions.regularization must be >= 0, got "
                              f"{self.regularization!r}")
         if not 0.0 <= float(self.rest_weight) < np.inf:
             raise ValueError(f"GeneralOptions.rest_weight must be finite and >= 0, got "
                              f"{self.rest_weight!r}")
-        if not isinstance(self.drift, bool):
-            raise ValueError(f"GeneralOptions.drift must be True or False, got "
-                             f"{self.drift!r}")
+        check_bool(self.drift, "GeneralOptions.drift")
         if not 0.0 < float(self.holdout) <= 0.5:
             raise ValueError(f"GeneralOptions.holdout must be in (0, 0.5], got "
                              f"{self.holdout!r}")

@@ -15,9 +15,10 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vvtlab._validate import check_bool, check_choice, check_integer, renamed_argument
 from vvtlab.identification._band import ResponseBand, response_band
 from vvtlab.identification._checks import command_check, output_checks
-from vvtlab.identification._closedloop import as_controller
+from vvtlab.identification._closedloop import controller_statespace
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover
 from vvtlab.identification._data import MarkovEstimate, as_2d, check_dt
 from vvtlab.identification._general import GeneralOptions, refine_general
@@ -43,6 +44,9 @@ from vvtlab.identification._stages import (
 )
 
 __all__ = ["Identification", "identify"]
+
+#: Why ``markov=`` became ``q=`` (the deprecation message says it).
+_Q_WHY = "the number of Markov parameters matched; Identification.markov is the array"
 
 SETUPS = ("open-loop", "general", "controller", "compensator")
 APPROACHES = ("a", "b")
@@ -152,17 +156,6 @@ class Identification:
         return identification_summary(self).html()
 
 
-def _int_arg(x: object, name: str, lo: int) -> int:
-    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or int(x) < lo:
-        raise ValueError(f"{name} must be an integer >= {lo}, got {x!r}")
-    return int(x)
-
-
-def _choice(x: object, name: str, allowed: tuple[str, ...]) -> None:
-    if x not in allowed:
-        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {x!r}")
-
-
 def _options(prbs: PrbsOptions | None, estimator: MarkovOptions | None,
              cancel: bool | CancelRule, legacy: dict[str, object]
              ) -> tuple[PrbsOptions, MarkovOptions, CancelRule]:
@@ -193,7 +186,7 @@ def _options(prbs: PrbsOptions | None, estimator: MarkovOptions | None,
     return p, g, rule
 
 
-def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
+def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
              order: int | Literal["auto"] | None,
              output_times: ArrayLike | None = None,
              setup: Literal["open-loop", "general", "controller", "compensator"] = "open-loop",
@@ -211,6 +204,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
              prbs: PrbsOptions | None = None, estimator: MarkovOptions | None = None,
              general: GeneralOptions | None = None,
              order_selection: OrderSelection | None = None,
+             markov: int | None = None,
              ) -> Identification:
     """Identify a fast-rate plant model from (closed-loop, multi-rate) data.
 
@@ -225,8 +219,10 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
         Measured output (cam phase).
     dt : float
         Fast (input) sample period, s (0.005 on the VVT setups).
-    markov : int
-        ``q``, the number of Markov parameters matched (thesis Table 2-4).
+    q : int
+        The number of Markov parameters matched (thesis Table 2-4; ``q`` of the
+        q-Markov COVER, kept in ``Identification.q``; the matched parameters
+        themselves are the array ``Identification.markov``).  Required.
     order : int, None or "auto"
         Order of the realized model (the closed-loop model for the
         ``"formula"`` loop method, as in thesis Table 2-4; the plant for
@@ -235,7 +231,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
         recorded output; the chosen one is stable, has the data's DC sign and
         is the singular-value-gap order when that fits within the tolerance of
         the best, else the smallest such order (``order_choice`` has the
-        scores).  At most ``(markov - 1) p`` and the data matrix's rank.
+        scores).  At most ``(q - 1) p`` and the data matrix's rank.
     output_times : array_like, shape (K,), optional
         Output sample times in s (event-based or slow output).  Each sample is
         assigned to the fast tick ``ceil((t - t0)/dt)`` at which the controller
@@ -332,6 +328,9 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
         ``"command"`` loop method realizes the plant without them).
     order_selection : OrderSelection, optional
         Candidates and tolerance of ``order=None``.
+    markov : int, optional
+        Deprecated name of ``q`` (it collided with the array
+        ``Identification.markov``); warns.
 
     Returns
     -------
@@ -340,7 +339,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
     Raises
     ------
     ValueError
-        Bad options, ``order`` above ``(markov - 1) p`` or the data's rank, NaN
+        Bad options, ``order`` above ``(q - 1) p`` or the data's rank, NaN
         in the data, a record shorter than one PRBS period,
         slow output samples that miss PRBS residues (``gcd(p, m) > 1``), or a
         controller for which ``I - H1``, ``K`` or ``I - K H2`` is singular.
@@ -367,7 +366,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
     >>> g = control.c2d(control.ss(control.tf([1], [0.3, 1])), 0.005)
     >>> r = v.inverse_prbs(8, periods=2)
     >>> yy = control.forced_response(g, U=r).outputs
-    >>> res = v.identify(r, yy, dt=0.005, markov=10, order=1, prbs_order=8)
+    >>> res = v.identify(r, yy, dt=0.005, q=10, order=1, prbs_order=8)
     >>> round(float(res.continuous.poles()[0].real), 3)
     -3.333
     """
@@ -378,10 +377,11 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
                                 ("tustin", "zoh")),
                                (output_mode, "output_mode", ("samples", "held")),
                                (loop_method, "loop_method", LOOP_METHODS)):
-        _choice(val, name, allowed)
-    if not isinstance(feedthrough, bool):
-        raise TypeError(f"feedthrough must be True or False, got {feedthrough!r}")
-    q, want = _int_arg(markov, "markov", 2), _order_arg(order)
+        check_choice(val, name, allowed)
+    check_bool(feedthrough, "feedthrough")
+    q = check_integer(renamed_argument(q, markov, "identify: q", "markov", required=True,
+                                       why=_Q_WHY), "identify: q", lo=2)
+    want = _order_arg(order)
     if setup in ("controller", "compensator") and controller is None:
         raise ValueError(f"controller is required for setup={setup!r}")
     popt, gopt, rule = _options(prbs, estimator, cancel, dict(
@@ -397,7 +397,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, markov: int,
     notes += st.notes
     mk = st.markov
     if mk.shape[0] < q + 1:
-        raise ValueError(f"markov: q = {q} needs at least {q + 1} estimated Markov "
+        raise ValueError(f"q: q = {q} needs at least {q + 1} estimated Markov "
                          f"parameters, the estimate has {mk.shape[0]} (raise the PRBS order "
                          "or n_markov)")
     if not feedthrough:
@@ -487,8 +487,8 @@ def _markov_stage(U: NDArray[np.float64], Y: NDArray[np.float64],
     if route != "command":
         return _MarkovStage(est, None, est.markov, U, None, list(est.notes), alarms)
     p = Y.shape[1]
-    Kd = as_controller(controller, dt=float(kw["dt"]),  # type: ignore[arg-type]
-                       n_in=p, n_out=p, method=how)
+    Kd = controller_statespace(controller, dt=float(kw["dt"]),  # type: ignore[arg-type]
+                               n_in=p, n_out=p, method=how)
     u_spec = command_from_controller(U, held_output(Y, ticks, U.shape[0]), Kd)
     if cmd is not None:
         alarms += command_check(cmd, u_spec, start=est.discarded)
@@ -561,7 +561,7 @@ def _order_arg(order: object) -> int | None:
         return None
     if isinstance(order, str):
         raise ValueError(f"order must be a positive integer, None or 'auto', got {order!r}")
-    return _int_arg(order, "order", 1)
+    return check_integer(order, "order", lo=1)
 
 
 def _check_shapes(setup: str, m_in: int, p: int, q: int, order: int | None) -> None:
@@ -572,9 +572,9 @@ def _check_shapes(setup: str, m_in: int, p: int, q: int, order: int | None) -> N
         raise ValueError(f"u: the controller setup takes the reference r1 ({p} column(s)), "
                          f"got {m_in}")
     if order is not None and order > (q - 1) * p:
-        raise ValueError(f"order must be an integer in 1..{(q - 1) * p} ((markov - 1) p: "
+        raise ValueError(f"order must be an integer in 1..{(q - 1) * p} ((q - 1) p: "
                          f"q = {q} Markov parameters support at most that many states), got "
-                         f"{order}; raise markov or lower the order")
+                         f"{order}; raise q or lower the order")
 
 
 def _route(loop_method: str, setup: str, ticks: object, cmd: object, approach: str) -> str:
@@ -597,9 +597,9 @@ def _data_dc(mk: NDArray[np.float64], setup: str, controller: object, dt: float,
         if setup == "general":
             p = h.shape[0]
             return float(h[0, p] / (1.0 - h[0, 0])) if h.shape[1] > p else float("nan")
-        K = as_controller(controller, dt=dt, n_in=h.shape[0],
-                          n_out=h.shape[0] if setup == "controller" else h.shape[1],
-                          method=how)
+        K = controller_statespace(controller, dt=dt, n_in=h.shape[0],
+                                  n_out=h.shape[0] if setup == "controller" else h.shape[1],
+                                  method=how)
         try:
             k0 = float(np.real(np.asarray(control.dcgain(K))).ravel()[0])
         except (ValueError, np.linalg.LinAlgError):

@@ -11,13 +11,15 @@ import numpy as np
 import scipy.linalg as la
 from numpy.typing import ArrayLike, NDArray
 
+from vvtlab._validate import check_choice, check_integer, check_number, check_positive, is_discrete
+
 __all__ = [
     "balanced_truncation",
     "cancel_pole_zero",
     "d2c",
     "dc_gain",
     "fit_percent",
-    "frequency_response",
+    "frequency_response_hz",
     "minimal_realization",
     "remove_mode",
     "siso_zeros",
@@ -31,10 +33,6 @@ def _ss(sys: object, name: str = "sys") -> control.StateSpace:
         raise TypeError(f"{name} must be a control.StateSpace or TransferFunction, got "
                         f"{type(sys).__name__}")
     return sys
-
-
-def _is_discrete(sys: control.StateSpace) -> bool:
-    return sys.dt is not None and sys.dt is not True and float(sys.dt) > 0
 
 
 def d2c(sys: control.StateSpace | control.TransferFunction, *,
@@ -78,7 +76,7 @@ def d2c(sys: control.StateSpace | control.TransferFunction, *,
     -3.333333333
     """
     s = _ss(sys)
-    if not _is_discrete(s):
+    if not is_discrete(s):
         raise ValueError(f"sys must be a discrete model with dt > 0, got dt={s.dt!r}")
     if method not in ("zoh", "tustin"):
         raise ValueError(f"method must be 'zoh' or 'tustin', got {method!r}")
@@ -252,9 +250,8 @@ def cancel_pole_zero(sys: control.StateSpace | control.TransferFunction, *,
         raise ValueError("cancel_pole_zero: sys must be SISO (use minimal realizations for "
                          "MIMO)")
     for name, v in (("tol", tol), ("rtol", rtol)):
-        if not (np.isfinite(v) and v >= 0):
-            raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
-    dt = float(s.dt) if _is_discrete(s) else 0.0
+        check_number(v, f"cancel_pole_zero: {name}", lo=0)
+    dt = float(s.dt) if is_discrete(s) else 0.0
     zs, ps = _zpk(s)
     zs_s, ps_s = _to_s(zs, dt), _to_s(ps, dt)
     accepted: dict[int, int] = {}
@@ -346,8 +343,7 @@ def minimal_realization(sys: control.StateSpace | control.TransferFunction, *,
     A, B, C, D = (np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
     if A.shape[0] == 0:
         return s
-    if not (np.isfinite(tol) and tol > 0):
-        raise ValueError(f"tol must be a positive number, got {tol!r}")
+    check_positive(tol, "minimal_realization: tol")
     V = _orth_krylov(A, B, tol)
     A1, B1, C1 = V.T @ A @ V, V.T @ B, C @ V
     if A1.shape[0]:
@@ -391,12 +387,9 @@ def remove_mode(sys: control.StateSpace | control.TransferFunction, frequency: f
     s = _ss(sys)
     if s.ninputs != 1 or s.noutputs != 1:
         raise ValueError("remove_mode: sys must be SISO")
-    f = float(frequency)
-    if not (np.isfinite(f) and f > 0):
-        raise ValueError(f"frequency must be a positive frequency in Hz, got {frequency!r}")
-    if keep not in ("dc", "hf"):
-        raise ValueError(f"keep must be 'dc' or 'hf', got {keep!r}")
-    dt = float(s.dt) if _is_discrete(s) else 0.0
+    f = check_positive(frequency, "remove_mode: frequency", what="a frequency in Hz")
+    check_choice(keep, "remove_mode: keep", ("dc", "hf"))
+    dt = float(s.dt) if is_discrete(s) else 0.0
     zs, ps = _zpk(s)
     ps_s = _to_s(ps, dt)
     w0 = 2 * np.pi * f
@@ -477,13 +470,10 @@ def balanced_truncation(sys: control.StateSpace | control.TransferFunction, orde
     """
     s = _ss(sys)
     n = s.nstates
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) \
-            or not 1 <= order <= n:
-        raise ValueError(f"order must be an integer in 1..{n}, got {order!r}")
-    if unstable not in ("error", "keep"):
-        raise ValueError(f"unstable must be 'error' or 'keep', got {unstable!r}")
+    check_integer(order, "balanced_truncation: order", lo=1, hi=n)
+    check_choice(unstable, "balanced_truncation: unstable", ("error", "keep"))
     A, B, C, D = (np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
-    disc = _is_discrete(s)
+    disc = is_discrete(s)
 
     def is_stable(ev: NDArray[np.complex128]) -> NDArray[np.bool_]:
         return np.abs(ev) < 1.0 - margin if disc else ev.real < -margin
@@ -553,16 +543,29 @@ def _psd_factor(X: NDArray[np.float64]) -> NDArray[np.float64]:
 def dc_gain(sys: control.StateSpace | control.TransferFunction) -> NDArray[np.float64]:
     """DC gain matrix ``(p, m)`` (``G(1)`` discrete, ``G(0)`` continuous)."""
     s = _ss(sys)
-    return np.atleast_2d(np.real(np.asarray(s(1.0 if _is_discrete(s) else 0.0))))
+    return np.atleast_2d(np.real(np.asarray(s(1.0 if is_discrete(s) else 0.0))))
 
 
-def frequency_response(sys: control.StateSpace | control.TransferFunction,
-                       frequencies: ArrayLike) -> NDArray[np.complex128]:
-    """Complex frequency response at ``frequencies`` (Hz), shape ``(F, p, m)``."""
+def frequency_response_hz(sys: control.StateSpace | control.TransferFunction,
+                          frequencies: ArrayLike) -> NDArray[np.complex128]:
+    """Complex frequency response at ``frequencies`` in Hz, shape ``(F, p, m)``.
+
+    Named for its units and layout: python-control's ``frequency_response`` takes
+    rad/s and returns ``(p, m, F)`` arrays (``vvtlab.identification.frequency_response``
+    is a deprecated alias of this function).
+
+    Examples
+    --------
+    >>> import control, numpy as np
+    >>> from vvtlab.identification import frequency_response_hz
+    >>> g = control.tf([1], [1 / (2 * np.pi), 1])  # corner at 1 Hz
+    >>> round(float(abs(frequency_response_hz(g, [1.0])[0, 0, 0])), 4)
+    0.7071
+    """
     s = _ss(sys)
     f = np.atleast_1d(np.asarray(frequencies, dtype=float))
     w = 2 * np.pi * f
-    pts = np.exp(1j * w * float(s.dt)) if _is_discrete(s) else 1j * w
+    pts = np.exp(1j * w * float(s.dt)) if is_discrete(s) else 1j * w
     A, B, C, D = (np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
     n = A.shape[0]
     out = np.empty((f.size, C.shape[0], B.shape[1]), dtype=complex)

@@ -143,101 +143,120 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
         raise ValueError(f"u: method 'prbs' takes one input channel, or two (an inverse and "
                          f"a plain PRBS of the same order), got {U.shape[1]}; excite the "
                          "inputs in separate records or use method='general'")
+    # 1. the input: order, kind, period, level and offset of the PRBS
     u1 = U[:, 0]
-    N = u1.shape[0]
     n, kd, period, a, offset = detect_prbs(u1, prbs_order, kind)
-    m = mseq_period(n)
-    n_per = N // period
+    m, sign_fold = mseq_period(n), kd == "inverse"
+    # 2. the steady-state window: whole periods after the discarded transient
+    n_per = u1.shape[0] // period
+    disc = steady_periods(n_per, discard_periods, period)
     notes: list[str] = []
-    if discard_periods is None:
-        disc = 1 if n_per >= 2 else 0
-        if disc == 0:
-            msg = ("markov_prbs: only one input period recorded; it is used without "
-                   "discarding a transient period (the estimate includes the start-up "
-                   "transient)")
-            warnings.warn(msg, RuntimeWarning, stacklevel=2)
-            notes.append(msg)
-    else:
-        if isinstance(discard_periods, bool) or not isinstance(discard_periods,
-                                                               (int, np.integer)) \
-                or discard_periods < 0:
-            raise ValueError(f"discard_periods must be a non-negative integer, got "
-                             f"{discard_periods!r}")
-        disc = int(discard_periods)
-    if n_per - disc < 1:
-        raise ValueError(f"u: record holds {n_per} whole period(s) of {period} samples; "
-                         f"with discard_periods={disc} nothing is left")
+    if discard_periods is None and disc == 0:
+        msg = ("markov_prbs: only one input period recorded; it is used without "
+               "discarding a transient period (the estimate includes the start-up "
+               "transient)")
+        warnings.warn(msg, RuntimeWarning, stacklevel=2)
+        notes.append(msg)
     start, stop = disc * period, n_per * period
-    w = (u1[start:start + period] - offset) / a  # unit-level one period (phase start)
-    p = Y.shape[1]
-    ratio = output_ratio(ticks)
-    sign_fold = kd == "inverse"
-    if ticks is None:
-        ys = Y[start:stop]
-        kk = np.arange(start, stop)
-    else:
-        sel = (ticks >= start) & (ticks < stop)
-        ys = Y[sel]
-        kk = ticks[sel]
-        if ys.shape[0] == 0:
-            raise ValueError("output_times: no output sample falls in the steady-state "
-                             "periods of the input")
+    # 3. the output samples in the window, their residues and half-period signs
+    ys, kk = window_samples(Y, ticks, start, stop)
     rel = kk - start
     res = rel % m
     sgn = np.where((rel // m) % 2 == 1, -1.0, 1.0) if sign_fold else np.ones(rel.shape)
-    if output_offset is not None:
-        y0 = np.broadcast_to(np.asarray(output_offset, dtype=float), (p,))
-        if not np.all(np.isfinite(y0)):
-            raise ValueError("output_offset must be finite")
-        ys = ys - y0
-    elif sign_fold:
-        # y = y0 + s x_r: y0 is exact from residues sampled in both half periods
-        pos, neg = sgn > 0, sgn < 0
-        cp = np.bincount(res[pos], minlength=m)
-        cn = np.bincount(res[neg], minlength=m)
-        both = (cp > 0) & (cn > 0)
-        if np.any(both):
-            sp = np.stack([np.bincount(res[pos], weights=ys[pos, j], minlength=m)
-                           for j in range(p)], axis=1)
-            sn = np.stack([np.bincount(res[neg], weights=ys[neg, j], minlength=m)
-                           for j in range(p)], axis=1)
-            y0 = 0.5 * (sp[both] / cp[both, None] + sn[both] / cn[both, None]).mean(axis=0)
-        else:
-            y0 = ys.mean(axis=0)
-            notes.append("output offset estimated by the mean of the slow samples (every "
-                         "residue is sampled in one half period only): bias of order "
-                         "a |H(-1)| / m; pass output_offset if it is known")
-        ys = ys - y0
-    count = np.bincount(res, minlength=m)
-    missing = int(np.sum(count == 0))
-    if missing:
-        detail = ""
-        if ratio is not None:
-            g = math.gcd(ratio, m)
-            if g > 1:
-                detail = (f" The output comes every p = {ratio} fast ticks and gcd(p, m) = "
-                          f"gcd({ratio}, {m}) = {g}, so only every {g}-th residue is ever "
-                          f"sampled; choose a PRBS order with gcd(p, 2**n - 1) = 1 (p = 6 "
-                          "needs odd n, p = 5 needs n not a multiple of 4) or another "
-                          "output rate.")
-            else:
-                detail = (f" With an output every p = {ratio} ticks all residues need at "
-                          f"least {ratio} periods of m = {m} samples after the discarded "
-                          "transient; record more periods.")
-        else:
-            detail = (" The event-based output does not visit every residue of the period; "
-                      "record more periods or use method='general'.")
-        raise ValueError(f"output_times: the slow output samples visit {m - missing} of the "
-                         f"{m} residues of the order-{n} PRBS period.{detail}")
+    # 4. the output operating point removed
+    ys, note = _remove_offset(ys, res, sgn, m, output_offset, sign_fold)
+    notes += [note] if note else []
+    # 5. every residue of the period visited (gcd(p, m) = 1 for a regular slow output)
+    ratio = output_ratio(ticks)
+    _check_residues(res, m, n, ratio)
+    # 6. fold onto one period and apply the exact formula (eq. 2.7 / 2.8)
     per_used = (stop - start) / period
+    w = (u1[start:start + period] - offset) / a  # unit-level one period (phase start)
     M, blocks, note = _fold_prbs(rel // period, res, sgn[:, None] * ys, m, w, a, sign_fold,
                                  round(per_used))
-    if note:
-        notes.append(note)
+    notes += [note] if note else []
     return MarkovEstimate(markov=M, method="prbs", dt=d, prbs_order=n,
                           prbs_kind=kd, period=period, periods_used=float(per_used),
                           discarded=start, amplitude=a, input_offset=np.array([offset]),
                           output_ratio=ratio, notes=tuple(notes), per_period=blocks)
+
+
+def steady_periods(n_per: int, discard_periods: int | None, period: int) -> int:
+    """Input periods discarded as transient: ``discard_periods``, default 1 when the
+    record holds two or more whole periods of ``period`` samples, else 0."""
+    if discard_periods is None:
+        disc = 1 if n_per >= 2 else 0
+    else:
+        disc = check_integer(discard_periods, "markov_prbs: discard_periods", lo=0)
+    if n_per - disc < 1:
+        raise ValueError(f"u: record holds {n_per} whole period(s) of {period} samples; "
+                         f"with discard_periods={disc} nothing is left")
+    return disc
+
+
+def window_samples(Y: NDArray[np.float64], ticks: NDArray[np.int64] | None, start: int,
+                   stop: int) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Output samples whose fast tick lies in ``[start, stop)``, and those ticks."""
+    if ticks is None:
+        return Y[start:stop], np.arange(start, stop)
+    sel = (ticks >= start) & (ticks < stop)
+    if not np.any(sel):
+        raise ValueError("output_times: no output sample falls in the steady-state "
+                         "periods of the input")
+    return Y[sel], ticks[sel]
+
+
+def _remove_offset(ys: NDArray[np.float64], res: NDArray[np.int64], sgn: NDArray[np.float64],
+                   m: int, output_offset: float | ArrayLike | None, sign_fold: bool
+                   ) -> tuple[NDArray[np.float64], str]:
+    """Output samples minus the operating point (given, or estimated for the inverse
+    PRBS, see :func:`markov_prbs` Notes), and a note when the estimate is biased."""
+    p = ys.shape[1]
+    if output_offset is not None:
+        y0 = np.broadcast_to(np.asarray(output_offset, dtype=float), (p,))
+        if not np.all(np.isfinite(y0)):
+            raise ValueError("output_offset must be finite")
+        return ys - y0, ""
+    if not sign_fold:
+        return ys, ""
+    # y = y0 + s x_r: y0 is exact from residues sampled in both half periods
+    pos, neg = sgn > 0, sgn < 0
+    cp = np.bincount(res[pos], minlength=m)
+    cn = np.bincount(res[neg], minlength=m)
+    both = (cp > 0) & (cn > 0)
+    if not np.any(both):
+        return ys - ys.mean(axis=0), (
+            "output offset estimated by the mean of the slow samples (every residue is "
+            "sampled in one half period only): bias of order a |H(-1)| / m; pass "
+            "output_offset if it is known")
+    sp = np.stack([np.bincount(res[pos], weights=ys[pos, j], minlength=m)
+                   for j in range(p)], axis=1)
+    sn = np.stack([np.bincount(res[neg], weights=ys[neg, j], minlength=m)
+                   for j in range(p)], axis=1)
+    y0 = 0.5 * (sp[both] / cp[both, None] + sn[both] / cn[both, None]).mean(axis=0)
+    return ys - y0, ""
+
+
+def _check_residues(res: NDArray[np.int64], m: int, n: int, ratio: int | None) -> None:
+    """Refuse slow samples that miss a residue of the period, saying why (gcd, length)."""
+    missing = int(np.sum(np.bincount(res, minlength=m) == 0))
+    if not missing:
+        return
+    if ratio is None:
+        detail = (" The event-based output does not visit every residue of the period; "
+                  "record more periods or use method='general'.")
+    elif (g := math.gcd(ratio, m)) > 1:
+        detail = (f" The output comes every p = {ratio} fast ticks and gcd(p, m) = "
+                  f"gcd({ratio}, {m}) = {g}, so only every {g}-th residue is ever "
+                  f"sampled; choose a PRBS order with gcd(p, 2**n - 1) = 1 (p = 6 "
+                  "needs odd n, p = 5 needs n not a multiple of 4) or another "
+                  "output rate.")
+    else:
+        detail = (f" With an output every p = {ratio} ticks all residues need at "
+                  f"least {ratio} periods of m = {m} samples after the discarded "
+                  "transient; record more periods.")
+    raise ValueError(f"output_times: the slow output samples visit {m - missing} of the "
+                     f"{m} residues of the order-{n} PRBS period.{detail}")
 
 
 #: Pretest of the weakly excited term: the tail estimate replaces the exact one when the
@@ -327,26 +346,15 @@ def _markov_prbs_pair(U: NDArray[np.float64], Y: NDArray[np.float64],
         raise ValueError(f"u: record of {N} samples is shorter than one common period "
                          f"2m = {P} of the two order-{n} PRBS")
     n_per = N // P
-    disc = (1 if n_per >= 2 else 0) if discard_periods is None else int(discard_periods)
-    if disc < 0:
-        raise ValueError(f"discard_periods must be a non-negative integer, got "
-                         f"{discard_periods!r}")
+    disc = steady_periods(n_per, discard_periods, P)
     notes: list[str] = []
-    if n_per - disc < 1:
-        raise ValueError(f"u: record holds {n_per} whole period(s) of {P} samples; with "
-                         f"discard_periods={disc} nothing is left")
     if disc == 0:
         notes.append("only one common period: no transient period discarded")
     start, stop = disc * P, n_per * P
     p = Y.shape[1]
-    if ticks is None:
-        ys, kk = Y[start:stop], np.arange(start, stop)
-    else:
-        sel = (ticks >= start) & (ticks < stop)
-        ys, kk = Y[sel], ticks[sel]
-    if output_offset is not None:
-        ys = ys - np.broadcast_to(np.asarray(output_offset, dtype=float), (p,))
+    ys, kk = window_samples(Y, ticks, start, stop)
     res = (kk - start) % P
+    ys, _ = _remove_offset(ys, res, np.ones(res.shape), P, output_offset, False)
     count = np.bincount(res, minlength=P)
     missing = int(np.sum(count == 0))
     ratio = output_ratio(ticks)

@@ -10,22 +10,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
+from vvtlab._validate import check_bool, check_integer, check_number, check_positive
 
 __all__ = ["CancelRule", "MarkovOptions", "OrderSelection", "PrbsOptions"]
 
 
 def _check_int(x: object, name: str, lo: int, *, none_ok: bool = True) -> None:
-    if x is None and none_ok:
-        return
-    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or int(x) < lo:
-        raise ValueError(f"{name} must be an integer >= {lo}, got {x!r}")
-
-
-def _check_pos(x: object, name: str) -> None:
-    if isinstance(x, bool) or not isinstance(x, (int, float, np.floating, np.integer)) \
-            or not (np.isfinite(float(x)) and float(x) > 0):
-        raise ValueError(f"{name} must be a positive number, got {x!r}")
+    if not (x is None and none_ok):
+        check_integer(x, name, lo=lo)
 
 
 @dataclass(frozen=True)
@@ -51,7 +43,7 @@ class PrbsOptions:
 
     def __post_init__(self) -> None:
         _check_int(self.discard_periods, "discard_periods", 0)
-        _check_pos(self.band_coverage, "band_coverage")
+        check_positive(self.band_coverage, "band_coverage")
 
 
 #: Named defaults of the Markov-estimate lengths of the general estimator.
@@ -94,8 +86,7 @@ class MarkovOptions:
         _check_int(self.arx_order, "arx_order", 1)
         _check_int(self.fir_length, "fir_length", 1)
         _check_int(self.n_markov, "n_markov", 2)
-        if not isinstance(self.offset, bool):
-            raise TypeError(f"offset must be True or False, got {self.offset!r}")
+        check_bool(self.offset, "MarkovOptions.offset")
 
     def arx_for(self, order: int | None, n_samples: int, n_inputs: int,
                 n_outputs: int) -> int:
@@ -141,10 +132,9 @@ class CancelRule:
     rtol: float = 0.1
 
     def __post_init__(self) -> None:
-        if not isinstance(self.enabled, bool):
-            raise TypeError(f"cancel must be True or False, got {self.enabled!r}")
-        _check_pos(self.tol, "cancel_tol")
-        _check_pos(self.rtol, "cancel_rtol")
+        check_bool(self.enabled, "cancel")
+        check_positive(self.tol, "cancel_tol")
+        check_positive(self.rtol, "cancel_rtol")
 
 
 @dataclass(frozen=True)
@@ -169,7 +159,5 @@ class OrderSelection:
 
     def __post_init__(self) -> None:
         _check_int(self.max_order, "max_order", 1, none_ok=False)
-        if isinstance(self.tolerance, bool) or not isinstance(
-                self.tolerance, (int, float, np.floating)) or not self.tolerance >= 0:
-            raise ValueError(f"tolerance must be a number >= 0 (fit-% points), got "
-                             f"{self.tolerance!r}")
+        check_number(self.tolerance, "OrderSelection.tolerance", lo=0,
+                     what="a number of fit-% points")

@@ -98,7 +98,7 @@ def identify_record(data: Record | Any, *, input: Sequence[str] | str | None = N
     name : str, optional
         Name of the identified plant (default ``"G"``).
     **options
-        Everything else :func:`identify` takes (``markov``, ``order``, ``setup``,
+        Everything else :func:`identify` takes (``q``, ``order``, ``setup``,
         ``controller``, ...).
 
     Returns
@@ -115,7 +115,7 @@ def identify_record(data: Record | Any, *, input: Sequence[str] | str | None = N
     >>> g = control.c2d(control.ss(control.tf([1], [0.3, 1])), 0.005)
     >>> r = v.inverse_prbs(8, periods=2)
     >>> resp = control.forced_response(g, T=np.arange(r.size) * 0.005, U=r)
-    >>> res = identify_record(resp, markov=10, order=1, prbs_order=8, name="G")
+    >>> res = identify_record(resp, q=10, order=1, prbs_order=8, name="G")
     >>> res.model.name, res.model.input_labels, res.model.output_labels
     ('G', ['u[0]'], ['y[0]'])
     """

@@ -16,7 +16,8 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from vvtlab.identification._closedloop import as_controller, open_loop_from_closed_loop
+from vvtlab._validate import check_choice, check_integer, renamed_argument
+from vvtlab.identification._closedloop import controller_statespace, open_loop_from_closed_loop
 from vvtlab.identification._data import MarkovEstimate, as_2d, check_dt, event_ticks
 from vvtlab.identification._lti import cancel_pole_zero, d2c, minimal_realization
 from vvtlab.identification._markov_ls import markov_general, markov_white
@@ -92,9 +93,7 @@ def run_estimator(U: NDArray[np.float64], Y: NDArray[np.float64],
               order: int | None, prbs_order: int | None, prbs: PrbsOptions,
               estimator: MarkovOptions, what: str = "") -> MarkovEstimate:
     """The estimator stage on arrays already on the fast grid (``ticks`` checked)."""
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {', '.join(map(repr, METHODS))}, got "
-                         f"{method!r}")
+    check_choice(method, "method", METHODS)
     N = U.shape[0]
     notes: list[str] = []
     meth = method
@@ -179,9 +178,10 @@ def fast_ticks(output_times: ArrayLike | None, Y: NDArray[np.float64], N: int, *
 def estimate_markov(u: ArrayLike, y: ArrayLike, *, dt: float,
                     output_times: ArrayLike | None = None, t0: float = 0.0,
                     method: Method = "auto", prbs_order: int | None = None,
-                    markov: int = 60, order: int | None = None,
+                    q: int | None = None, order: int | None = None,
                     prbs: PrbsOptions | None = None,
-                    estimator: MarkovOptions | None = None) -> MarkovEstimate:
+                    estimator: MarkovOptions | None = None,
+                    markov: int | None = None) -> MarkovEstimate:
     """Markov parameters of ``u -> y`` at the fast rate, estimator chosen from the data.
 
     Parameters
@@ -208,13 +208,15 @@ def estimate_markov(u: ArrayLike, y: ArrayLike, *, dt: float,
         ``"prbs"`` on an irregularly sampled output warns and names the reason.
     prbs_order : int, optional
         PRBS order of the excitation (checked; detected when omitted).
-    markov : int, optional
-        Number of Markov parameters that will be matched (``q``); sets the
+    q : int, optional
+        Number of Markov parameters that will be matched (default 60); sets the
         general estimator's default lengths (:class:`MarkovOptions`).
     order : int, optional
         Model order, for the default ARX order.
     prbs, estimator : PrbsOptions, MarkovOptions, optional
         Estimator options (named defaults).
+    markov : int, optional
+        Deprecated name of ``q`` (``MarkovEstimate.markov`` is the array); warns.
 
     Returns
     -------
@@ -231,17 +233,12 @@ def estimate_markov(u: ArrayLike, y: ArrayLike, *, dt: float,
     d = check_dt(dt)
     U, Y = as_2d(u, "u"), as_2d(y, "y")
     ticks, Y, notes = fast_ticks(output_times, Y, U.shape[0], dt=d, t0=t0)
-    q = _pos_int(markov, "markov", 2)
+    q = check_integer(renamed_argument(q, markov, "estimate_markov: q", "markov", default=60),
+                      "estimate_markov: q", lo=2)
     est = run_estimator(U, Y, ticks, dt=d, method=method, q=q, order=order,
                     prbs_order=prbs_order, prbs=prbs or PrbsOptions(),
                     estimator=estimator or MarkovOptions())
     return _with_notes(est, tuple(notes) + est.notes)
-
-
-def _pos_int(x: object, name: str, lo: int) -> int:
-    if isinstance(x, bool) or not isinstance(x, (int, np.integer)) or int(x) < lo:
-        raise ValueError(f"{name} must be an integer >= {lo}, got {x!r}")
-    return int(x)
 
 
 # --------------------------------------------------------------------------- command route
@@ -266,7 +263,7 @@ def command_from_controller(r: ArrayLike, y_held: ArrayLike, controller: control
     r, y_held : array_like, shape (N,) or (N, p)
         Reference and the held output on the fast grid.
     controller : control.StateSpace
-        Discrete controller at the grid's period (e.g. from :func:`as_controller`),
+        Discrete controller at the grid's period (e.g. from :func:`controller_statespace`),
         started from rest.
     """
     R, Yh = as_2d(r, "r"), as_2d(y_held, "y_held")
@@ -411,8 +408,8 @@ def open_loop(closed_loop_model: control.StateSpace,
     Kd = None
     if setup != "general":
         n_e, n_u = (p, p) if setup == "controller" else (p, H.ninputs)
-        Kd = as_controller(controller, dt=d if approach == "a" else None, n_in=n_e,
-                           n_out=n_u, method=discretization)
+        Kd = controller_statespace(controller, dt=d if approach == "a" else None, n_in=n_e,
+                                   n_out=n_u, method=discretization)
     r1 = p if n_r1 is None else n_r1
     notes: list[str] = []
     if approach == "a":

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
+from vvtlab._validate import check_integer
 from vvtlab.identification._data import as_2d, check_dt, event_ticks
 from vvtlab.identification._lti import fit_percent
 from vvtlab.identification._pem import simulate
@@ -217,9 +218,7 @@ def compare(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
     >>> float(compare(g, u, y, dt=1.0).fit[0])
     100.0
     """
-    w = int(warmup)
-    if isinstance(warmup, bool) or w != warmup or w < 0:
-        raise ValueError(f"warmup must be an integer >= 0, got {warmup!r}")
+    w = check_integer(warmup, "compare: warmup", lo=0)
     yh, Y, ticks, _ = _outputs(model, u, y, dt, output_times, t0, horizon, kalman_gain)
     if w >= Y.shape[0] - 1:
         raise ValueError(f"warmup = {w} leaves fewer than 2 of the {Y.shape[0]} samples")
@@ -276,12 +275,8 @@ def resid(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
     with ``m (L + 1)`` degrees of freedom (Box-Jenkins; exact for white ``e``).
     Verdicts at the 1 % level; the per-lag bands are 99 %.
     """
-    L = int(max_lag)
-    if isinstance(max_lag, bool) or L != max_lag or L < 1:
-        raise ValueError(f"max_lag must be an integer >= 1, got {max_lag!r}")
-    w = int(warmup)
-    if isinstance(warmup, bool) or w != warmup or w < 0:
-        raise ValueError(f"warmup must be an integer >= 0, got {warmup!r}")
+    L = check_integer(max_lag, "resid: max_lag", lo=1)
+    w = check_integer(warmup, "resid: warmup", lo=0)
     yh, Y, ticks, U = _outputs(model, u, y, dt, output_times, t0, horizon, kalman_gain)
     E = (Y - yh)[w:]
     Us = U[ticks][w:]

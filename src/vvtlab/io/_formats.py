@@ -28,7 +28,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab._validate import one_line
+from vvtlab._validate import check_choice, one_line
 from vvtlab.io._atomic import atomic_path
 from vvtlab.io._csv import read_csv, write_csv
 from vvtlab.io._errors import RecordReadError
@@ -53,8 +53,7 @@ _MAT_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,62}$")
 
 def _format_of(path: Path, fmt: str | None) -> str:
     if fmt is not None:
-        if fmt not in _FORMATS:
-            raise ValueError(f"fmt must be one of {list(_FORMATS)}, got {fmt!r}")
+        check_choice(fmt, "fmt", list(_FORMATS))
         return fmt
     ext = path.suffix.lower()
     if ext not in _EXT:

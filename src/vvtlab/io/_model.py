@@ -12,7 +12,7 @@ from typing import Any
 import control
 import numpy as np
 
-from vvtlab._validate import check_integer, one_line
+from vvtlab._validate import check_integer, check_number, one_line
 from vvtlab.io._atomic import atomic_write_text
 from vvtlab.io._errors import ModelFileError
 
@@ -93,12 +93,12 @@ def _shapes_and_dt(data: Mapping[str, Any], source: str) -> tuple[int, int, int,
         if dims[-1] > top:
             raise ModelFileError(source, f"shapes.{key} = {dims[-1]} is larger than vvtlab "
                                  f"reads (at most {top})")
-    dt = data.get("dt")
-    if isinstance(dt, bool) or not isinstance(dt, int | float) or not np.isfinite(dt) \
-            or dt < 0:
-        raise ModelFileError(source, f"dt must be 0 (continuous) or a positive sample period "
-                             f"in s, got {one_line(repr(dt), 60)}")
-    return dims[0], dims[1], dims[2], float(dt)
+    try:
+        dt = check_number(data.get("dt"), "dt", lo=0,
+                          what="0 (continuous) or a positive sample period in s, a number")
+    except (TypeError, ValueError) as exc:
+        raise ModelFileError(source, exc) from None
+    return dims[0], dims[1], dims[2], dt
 
 
 def model_from_dict(data: Mapping[str, Any], *, source: str = "model") -> control.StateSpace:

@@ -7,6 +7,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._validate import check_number
+
 
 def as_series(x: Any, name: str, func: str, n: int | None = None) -> NDArray[np.float64]:
     """A finite 1-D float array (length ``n`` if given)."""
@@ -36,14 +38,8 @@ def as_time(t: Any, func: str, *, min_len: int = 2) -> NDArray[np.float64]:
 
 
 def positive(v: Any, name: str, func: str, *, allow_zero: bool = False) -> float:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise TypeError(f"{func}: {name} must be a number, got {type(v).__name__}") from None
-    if not np.isfinite(f) or f < 0 or (f == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{func}: {name} must be a finite number {bound}, got {v!r}")
-    return f
+    """``v`` a finite number ``> 0`` (``>= 0`` with ``allow_zero``), checked as ``func: name``."""
+    return check_number(v, f"{func}: {name}", lo=0.0, lo_open=not allow_zero)
 
 
 def held_on_grid(times: Any, values: Any, t: Any, *, initial: float | None = None

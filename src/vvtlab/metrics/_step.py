@@ -8,6 +8,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._validate import check_choice
 from vvtlab.metrics._common import as_series, as_time, positive
 
 __all__ = ["StepMetrics", "StepReport", "StepSummary", "step_metrics",
@@ -415,8 +416,7 @@ def step_metrics(t: Any, y: Any, r: Any, *, u: Any = None, band: float = 1.0,
     yy = as_series(y, "y", func, tt.size)
     rr = as_series(r, "r", func, tt.size)
     uu = None if u is None else as_series(u, "u", func, tt.size)
-    if final not in _FINAL_MODES:
-        raise ValueError(f"{func}: final must be one of {_FINAL_MODES}, got {final!r}")
+    check_choice(final, f"{func}: final", _FINAL_MODES)
     band, final_window, limits = _options(func, band, final_window, (0.1, 0.9))
     groups = transition_indices(rr)
     starts = [g[0] for g in groups]

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._validate import check_integer
 from vvtlab.metrics._common import as_series, as_time, positive
 
 __all__ = ["CycleErrors", "cycle_errors"]
@@ -84,8 +85,7 @@ def cycle_errors(t: Any, y: Any, r: Any, *, rpm: float, start: float | None = No
     yy = as_series(y, "y", func, tt.size)
     rr = as_series(r, "r", func, tt.size)
     rpm = positive(rpm, "rpm", func)
-    if not isinstance(n_cycles, int | np.integer) or n_cycles < 1:
-        raise ValueError(f"{func}: n_cycles must be a positive integer, got {n_cycles!r}")
+    n_cycles = check_integer(n_cycles, f"{func}: n_cycles", lo=1)
     if start is None:
         tol = 1e-9 * (1.0 + float(np.max(np.abs(rr))))
         ch = np.nonzero(np.abs(np.diff(rr)) > tol)[0]
