@@ -214,7 +214,7 @@ def test_weak_term_from_the_tail_halves_the_noise_and_keeps_noise_free_data_exac
 
 
 def test_command_from_a_dynamic_controller_matches_a_direct_simulation():
-    from vvtlab.identification import controller_statespace, command_from_controller
+    from vvtlab.identification import command_from_controller, controller_statespace
 
     K = controller_statespace(control.tf([0.2, 0.1], [1.0, 0.0]), dt=DT, n_in=1, n_out=1)  # (3.28)
     rng = np.random.default_rng(8)
