@@ -380,7 +380,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         check_choice(val, name, allowed)
     check_bool(feedthrough, "feedthrough")
     q = check_integer(renamed_argument(q, markov, "identify: q", "markov", required=True,
-                                       why=_Q_WHY), "identify: q", lo=2)
+                                       why=_Q_WHY),
+                      "identify: markov" if markov is not None else "identify: q", lo=2)
     want = _order_arg(order)
     if setup in ("controller", "compensator") and controller is None:
         raise ValueError(f"controller is required for setup={setup!r}")

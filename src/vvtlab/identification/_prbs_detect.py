@@ -37,9 +37,12 @@ def circ_xcorr(y: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.flo
 
 
 def detect_prbs(u: NDArray[np.float64], prbs_order: int | None, kind: PrbsKind
-                 ) -> tuple[int, str, int, float, float]:
-    """Find (order, kind, period, amplitude, offset) of a one-channel PRBS record."""
-    N = u.shape[0]
+                ) -> tuple[int, str, int, float, float]:
+    """Find (order, kind, period, amplitude, offset) of a one-channel PRBS record.
+
+    Stages: two levels -> the order and kind (checked when given, else the shortest
+    period found) -> the offset -> the m-sequence autocorrelation (thesis eq. 2.8).
+    """
     lo, hi = float(np.min(u)), float(np.max(u))
     a = (hi - lo) / 2.0
     mid = (hi + lo) / 2.0
@@ -50,60 +53,67 @@ def detect_prbs(u: NDArray[np.float64], prbs_order: int | None, kind: PrbsKind
         raise ValueError("u: method 'prbs' needs a two-level PRBS input (thesis eq. 2.3/2.5); "
                          "use method='white' or 'general' for other inputs")
     v = np.where(u > mid, 1.0, -1.0)
-    found: tuple[int, str] | None = None
-    if prbs_order is not None:
-        n = int(prbs_order)
-        m = mseq_period(n)
-        if kind == "auto":
-            if N < 2 * m:
-                if N >= m:
-                    raise ValueError(f"u: record of {N} samples is shorter than one period of "
-                                     f"the order-{n} inverse PRBS (2m = {2 * m} samples); "
-                                     "record a whole period (pass kind='plain' if it is one "
-                                     f"period of a plain PRBS, m = {m})")
-                raise ValueError(f"u: record of {N} samples is shorter than one period of "
-                                 f"the order-{n} PRBS (m = {m}, inverse period 2m = {2 * m} "
-                                 "samples); record at least one whole period")
-            kd = "inverse" if np.array_equal(v[m:], -v[:-m]) else "plain"
-        else:
-            kd = kind
-        per = 2 * m if kd == "inverse" else m
-        if N < per:
-            raise ValueError(f"u: record of {N} samples is shorter than one period of the "
-                             f"order-{n} {kd} PRBS ({per} samples); record at least one "
-                             "whole period")
-        ok = (np.array_equal(v[m:], -v[:-m]) if kd == "inverse"
-              else (N < 2 * m or np.array_equal(v[m:], v[:-m])))
-        if not ok:
-            what = (f"neither an order-{n} inverse PRBS (u(k + m) = -u(k)) nor a plain one "
-                    f"(period m)" if kind == "auto" else
-                    f"not periodic like an order-{n} {kd} PRBS")
-            raise ValueError(f"u: the input is {what}, m = {m}; check prbs_order")
-        found = (n, kd)
-    else:
-        for n in PRBS_ORDERS:
-            m = mseq_period(n)
-            if N < 2 * m:
-                break
-            if kind in ("auto", "inverse") and np.array_equal(v[m:], -v[:-m]):
-                found = (n, "inverse")
-                break
-            if kind in ("auto", "plain") and np.array_equal(v[m:], v[:-m]):
-                found = (n, "plain")
-                break
-        if found is None:
-            raise ValueError("u: no PRBS period found in the input (needs at least two "
-                             "periods of m = 2**n - 1 samples of an m-sequence); pass "
-                             "prbs_order, or use method='general'")
-    n, kd = found
+    n, kd = (_search_order(v, kind) if prbs_order is None
+             else _check_order(v, int(prbs_order), kind))
     m = mseq_period(n)
     period = 2 * m if kd == "inverse" else m
-    if kd == "inverse":
-        offset = float(np.mean(u[:period]))
+    offset = float(np.mean(u[:period])) if kd == "inverse" else mid
+    _check_autocorrelation((u[:period] - offset) / a, n, kd)
+    return n, kd, period, a, offset
+
+
+def _check_order(v: NDArray[np.float64], n: int, kind: PrbsKind) -> tuple[int, str]:
+    """The given order: the kind (told apart by ``u(k + m) = -u(k)`` for ``"auto"``),
+    a whole period recorded, and the record periodic like that PRBS."""
+    N = v.shape[0]
+    m = mseq_period(n)
+    if kind == "auto":
+        if N < 2 * m:
+            if N >= m:
+                raise ValueError(f"u: record of {N} samples is shorter than one period of "
+                                 f"the order-{n} inverse PRBS (2m = {2 * m} samples); "
+                                 "record a whole period (pass kind='plain' if it is one "
+                                 f"period of a plain PRBS, m = {m})")
+            raise ValueError(f"u: record of {N} samples is shorter than one period of "
+                             f"the order-{n} PRBS (m = {m}, inverse period 2m = {2 * m} "
+                             "samples); record at least one whole period")
+        kd = "inverse" if np.array_equal(v[m:], -v[:-m]) else "plain"
     else:
-        offset = mid
-    # m-sequence check: periodic autocorrelation of one period (thesis eq. 2.8)
-    w = (u[:period] - offset) / a
+        kd = kind
+    per = 2 * m if kd == "inverse" else m
+    if N < per:
+        raise ValueError(f"u: record of {N} samples is shorter than one period of the "
+                         f"order-{n} {kd} PRBS ({per} samples); record at least one "
+                         "whole period")
+    ok = (np.array_equal(v[m:], -v[:-m]) if kd == "inverse"
+          else (N < 2 * m or np.array_equal(v[m:], v[:-m])))
+    if not ok:
+        what = (f"neither an order-{n} inverse PRBS (u(k + m) = -u(k)) nor a plain one "
+                f"(period m)" if kind == "auto" else
+                f"not periodic like an order-{n} {kd} PRBS")
+        raise ValueError(f"u: the input is {what}, m = {m}; check prbs_order")
+    return n, kd
+
+
+def _search_order(v: NDArray[np.float64], kind: PrbsKind) -> tuple[int, str]:
+    """The lowest order of the taps table whose period the record repeats twice."""
+    N = v.shape[0]
+    for n in PRBS_ORDERS:
+        m = mseq_period(n)
+        if N < 2 * m:
+            break
+        if kind in ("auto", "inverse") and np.array_equal(v[m:], -v[:-m]):
+            return n, "inverse"
+        if kind in ("auto", "plain") and np.array_equal(v[m:], v[:-m]):
+            return n, "plain"
+    raise ValueError("u: no PRBS period found in the input (needs at least two "
+                     "periods of m = 2**n - 1 samples of an m-sequence); pass "
+                     "prbs_order, or use method='general'")
+
+
+def _check_autocorrelation(w: NDArray[np.float64], n: int, kd: str) -> None:
+    """Periodic autocorrelation of one unit-level period ``w`` is an m-sequence's (2.8)."""
+    period, m = w.shape[0], mseq_period(n)
     r = np.fft.irfft(np.abs(np.fft.rfft(w)) ** 2, n=period) / period
     expect = np.full(period, -1.0 / m)
     expect[0] = 1.0
@@ -115,4 +125,3 @@ def detect_prbs(u: NDArray[np.float64], prbs_order: int | None, kind: PrbsKind
         raise ValueError(f"u: the input has the period of an order-{n} PRBS but not the "
                          "autocorrelation of an m-sequence (eq. 2.8); it is not a PRBS of "
                          "that order")
-    return n, kd, period, a, offset

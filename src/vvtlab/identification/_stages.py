@@ -234,7 +234,8 @@ def estimate_markov(u: ArrayLike, y: ArrayLike, *, dt: float,
     U, Y = as_2d(u, "u"), as_2d(y, "y")
     ticks, Y, notes = fast_ticks(output_times, Y, U.shape[0], dt=d, t0=t0)
     q = check_integer(renamed_argument(q, markov, "estimate_markov: q", "markov", default=60),
-                      "estimate_markov: q", lo=2)
+                      "estimate_markov: markov" if markov is not None else "estimate_markov: q",
+                      lo=2)
     est = run_estimator(U, Y, ticks, dt=d, method=method, q=q, order=order,
                     prbs_order=prbs_order, prbs=prbs or PrbsOptions(),
                     estimator=estimator or MarkovOptions())
