@@ -355,6 +355,13 @@ def occ(plant: control.StateSpace, *, ybar: ArrayLike, W: ArrayLike, V: ArrayLik
     iteration with ``ybar`` = 50, 200, 500, 70, 300 (SPEC §4.1); see
     :func:`vvtlab.design.thesis_occ`.
 
+    Stages (python-control ``OptimalControlProblem`` style, each callable alone):
+    :func:`occ_problem` sets up the design plant, the padded ``Dp``/``Cy``/``M``, the
+    bounds and the start weights; :func:`lqg` solves once and gives the Kalman-filter
+    floor no controller can beat; the weight iteration then re-solves only the
+    regulator Riccati equation per step; a final :func:`lqg` gives the closed-loop
+    covariances.
+
     References
     ----------
     G. Zhu, M. A. Rotea, R. E. Skelton, "A convergent algorithm for the output
