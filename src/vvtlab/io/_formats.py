@@ -28,7 +28,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab._validate import check_choice, one_line
+from vvtlab._validate import check_choice, check_number, check_positive, one_line
 from vvtlab.io._atomic import atomic_path
 from vvtlab.io._csv import read_csv, write_csv
 from vvtlab.io._errors import RecordReadError
@@ -75,14 +75,19 @@ def _parse_header(text: str, source: str) -> dict[str, Any]:
         raise ValueError(f"{source}: corrupt vvtlab header ({exc.msg})") from exc
     if not isinstance(head, dict) or head.get("format") != _HEADER_TAG:
         raise ValueError(f"{source}: corrupt vvtlab header")
-    for key, kinds, what in (("dt", (int, float), "a number"), ("t0", (int, float), "a number"),
-                             ("fast", (list,), "a list of names"),
-                             ("events", (list,), "a list of names"),
-                             ("units", (dict,), "an object"), ("metadata", (dict,), "an object")):
+    for key, kinds, what in (("dt", None, "a number"), ("t0", None, "a number"),
+                             ("fast", list, "a list of names"),
+                             ("events", list, "a list of names"),
+                             ("units", dict, "an object"), ("metadata", dict, "an object")):
         value = head.get(key, {} if key in ("units", "metadata") else None)
-        if isinstance(value, bool) or not isinstance(value, kinds):
+        try:
+            if kinds is None:
+                check_number(value, key)
+            elif not isinstance(value, kinds):
+                raise TypeError(what)
+        except (TypeError, ValueError):
             raise ValueError(f"{source}: corrupt vvtlab header: {key!r} must be {what}, got "
-                             f"{one_line(repr(value), 40)}")
+                             f"{one_line(repr(value), 40)}") from None
     if not all(isinstance(n, str) for n in [*head["fast"], *head["events"]]):
         raise ValueError(f"{source}: corrupt vvtlab header: channel names must be strings")
     return head
@@ -627,9 +632,7 @@ def read_record(path: str | os.PathLike[str], *, fmt: RecordFormat | None = None
         raise ValueError(f"isolate must be True, False or 'auto', got {isolate!r}")
     _check_source(p, kind, lim)
     if dt is not None:
-        from vvtlab._validate import check_number
-
-        dt = check_number(dt, "dt", lo=0, lo_open=True, what="a positive sample period in s")
+        dt = check_positive(dt, "dt", what="a positive sample period in s")
     opts = ImportOptions(channels=parse_channels(channels), fast=fast, dt=dt, snap=snap,
                          time_column=time_column, text=text, sep=sep, decimal=decimal,
                          units_row=units_row)
