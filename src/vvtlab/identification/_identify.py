@@ -377,8 +377,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
                                 ("tustin", "zoh")),
                                (output_mode, "output_mode", ("samples", "held")),
                                (loop_method, "loop_method", LOOP_METHODS)):
-        check_choice(val, name, allowed)
-    check_bool(feedthrough, "feedthrough")
+        check_choice(val, f"identify: {name}", allowed)
+    check_bool(feedthrough, "identify: feedthrough")
     q = check_integer(renamed_argument(q, markov, "identify: q", "markov", required=True,
                                        why=_Q_WHY),
                       "identify: markov" if markov is not None else "identify: q", lo=2)
