@@ -7,24 +7,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab._validate import check_number
+from vvtlab._validate import check_number, check_signal, real_array
 
 
 def as_series(x: Any, name: str, func: str, n: int | None = None) -> NDArray[np.float64]:
-    """A finite 1-D float array (length ``n`` if given)."""
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise TypeError(f"{func}: {name} must be an array of numbers") from None
+    """A finite 1-D float array (length ``n`` if given); a ``(N, 1)`` column is one channel."""
+    a = real_array(x, f"{func}: {name}")
     if a.ndim == 2 and 1 in a.shape:
         a = a.ravel()
-    if a.ndim != 1:
-        raise ValueError(f"{func}: {name} must be one-dimensional (one channel), "
-                         f"got shape {a.shape}")
+    a = check_signal(a, f"{func}: {name} (one channel)", ndim=(1,), min_samples=0)
     if n is not None and a.size != n:
         raise ValueError(f"{func}: {name} must have the length of t ({n}), got {a.size}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{func}: {name} contains non-finite values")
     return a
 
 
