@@ -188,7 +188,8 @@ def worker() -> None:
     """Read cases named on stdin (JSON lines); answer one JSON line each."""
     import importlib
 
-    from vvtlab.io._isolate import DEFAULT_LIMITS, _limit_memory
+    from vvtlab.io import DEFAULT_LIMITS
+    from vvtlab.io._child import _limit_memory  # the isolated reader's own memory cap
 
     for name in ("scipy.io", "pandas", "asammdf", "vvtlab.io"):  # before the first clock
         with contextlib.suppress(ImportError):
