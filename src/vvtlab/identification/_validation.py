@@ -9,8 +9,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
+from vvtlab._validate import check_integer
+from vvtlab.identification._data import as_2d, check_dt, event_ticks
 from vvtlab.identification._lti import fit_percent
-from vvtlab.identification._markov import _as_2d, _check_dt, event_ticks
 from vvtlab.identification._pem import simulate
 from vvtlab.io import Summary, format_values
 
@@ -128,10 +129,10 @@ def _outputs(model: object, u: ArrayLike, y: ArrayLike, dt: float,
              output_times: ArrayLike | None, t0: float, horizon: int | None,
              kalman_gain: ArrayLike | None) -> tuple[F, F, NDArray[np.int64], F]:
     """Simulated/predicted output at the measured samples: (yhat, Y, ticks, U)."""
-    d = _check_dt(dt)
+    d = check_dt(dt)
     G = _discrete(model, d)
-    U = _as_2d(u, "u")
-    Y = _as_2d(y, "y")
+    U = as_2d(u, "u")
+    Y = as_2d(y, "y")
     N = U.shape[0]
     if U.shape[1] != G.ninputs:
         raise ValueError(f"u has {U.shape[1]} column(s), the model has {G.ninputs} input(s)")
@@ -217,9 +218,7 @@ def compare(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
     >>> float(compare(g, u, y, dt=1.0).fit[0])
     100.0
     """
-    w = int(warmup)
-    if isinstance(warmup, bool) or w != warmup or w < 0:
-        raise ValueError(f"warmup must be an integer >= 0, got {warmup!r}")
+    w = check_integer(warmup, "compare: warmup", lo=0)
     yh, Y, ticks, _ = _outputs(model, u, y, dt, output_times, t0, horizon, kalman_gain)
     if w >= Y.shape[0] - 1:
         raise ValueError(f"warmup = {w} leaves fewer than 2 of the {Y.shape[0]} samples")
@@ -276,12 +275,8 @@ def resid(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
     with ``m (L + 1)`` degrees of freedom (Box-Jenkins; exact for white ``e``).
     Verdicts at the 1 % level; the per-lag bands are 99 %.
     """
-    L = int(max_lag)
-    if isinstance(max_lag, bool) or L != max_lag or L < 1:
-        raise ValueError(f"max_lag must be an integer >= 1, got {max_lag!r}")
-    w = int(warmup)
-    if isinstance(warmup, bool) or w != warmup or w < 0:
-        raise ValueError(f"warmup must be an integer >= 0, got {warmup!r}")
+    L = check_integer(max_lag, "resid: max_lag", lo=1)
+    w = check_integer(warmup, "resid: warmup", lo=0)
     yh, Y, ticks, U = _outputs(model, u, y, dt, output_times, t0, horizon, kalman_gain)
     E = (Y - yh)[w:]
     Us = U[ticks][w:]
