@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from vvtlab._validate import check_integer
 from vvtlab.app._uploads import DEFAULT_MAX_UPLOAD_BYTES
 
 __all__ = ["serve"]
@@ -46,18 +47,17 @@ def serve(*, port: int = 8050, host: str = "127.0.0.1", workdir: str | os.PathLi
 
     Raises
     ------
+    TypeError
+        On a port or size limit that is not an integer.
     ValueError
         On a port outside 1..65535, an empty host or a non-positive size limit.
     FileNotFoundError
         If ``workdir`` does not exist.
     """
-    if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535:
-        raise ValueError(f"port must be an integer in 1..65535, got {port!r}")
+    check_integer(port, "serve: port", lo=1, hi=65535)
     if not isinstance(host, str) or not host.strip():
         raise ValueError(f"host must be a non-empty address, got {host!r}")
-    if isinstance(max_upload_bytes, bool) or not isinstance(max_upload_bytes, int) \
-            or max_upload_bytes <= 0:
-        raise ValueError(f"max_upload_bytes must be a positive integer, got {max_upload_bytes!r}")
+    check_integer(max_upload_bytes, "serve: max_upload_bytes", lo=1)
     folder = Path(workdir).resolve()
     if not folder.is_dir():
         raise FileNotFoundError(f"workdir does not exist: {folder}")
