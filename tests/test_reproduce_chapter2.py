@@ -76,28 +76,58 @@ def test_prbs_order_error_falls(run: tuple[Path, dict[str, Any]]) -> None:
     assert errs[0] > 10 * errs[1] and errs[1] >= errs[2]
 
 
-def test_table_2_5_verdict_is_a_function_of_the_numbers() -> None:
-    # the verdict rule of Tables 2-5/2-6 on made-up numbers (no identification run):
-    # P within 2 % everywhere and the general PI setup within 2 % -> holds; better when no
-    # indirect PI setup loses more than 5 % either; differs otherwise
-    from vvtlab.experiments._items.chapter2.setups import _SETUPS, _setup_verdict, _SetupNumbers
-
-    def numbers(pi_controller: float, pi_general: float) -> _SetupNumbers:
-        raw = {(c, s): 1.0 for c in ("P", "dynamic", "PI") for s in _SETUPS}
-        raw[("PI", "controller")], raw[("PI", "general")] = pi_controller, pi_general
-        return _SetupNumbers("G1", thesis=raw, raw=raw, cancelled=dict(raw),
-                             dominant=dict.fromkeys(raw, -1 + 0j), true_pole=-1 + 0j)
-
-    assert _setup_verdict(numbers(1.0, 1.0)).verdict == "better"
-    v = _setup_verdict(numbers(0.9, 1.0))
-    assert v.verdict == "holds" and v.pi_indirect_lost == ("controller",)
-    assert _setup_verdict(numbers(1.0, 0.97)).verdict == "differs"
+def test_table_2_6_reads_holds_over_the_thesis_range(run: tuple[Path, dict[str, Any]]) -> None:
+    # issue 13: below 0.01 Hz vvtlab's uncancelled compensator/PI model of G2 loses gain
+    # (0.327 at 0.001 Hz, issue 13's number) and has a spurious unstable pole (+0.0091 rad/s)
+    e = run[1]["table2-6"]
+    assert e["verdict"] == "holds"
+    v = e["values"]
+    assert v["min |Ĝ/G| 0.001-0.01 Hz PI compensator.vvtlab"] == pytest.approx(0.327, abs=0.01)
+    pole = next(c for c in e["claims"] if "unstable pole" in c["name"])
+    assert pole["vvtlab"] == pytest.approx(0.0091, abs=0.0005) and pole["passes"]
+    assert "no setup loses gain" not in e["explanation"]
+    # Table 2-5: the thesis's own general/PI plant lost 74 % over the range, vvtlab's none
+    assert run[1]["table2-5"]["verdict"] == "better"
 
 
-def test_eq_2_14_and_eq_2_16_verdicts_are_functions_of_the_numbers() -> None:
-    from vvtlab.experiments._items.chapter2.open_loop import _open_loop_verdict, _OpenLoopNumbers
+def test_eq_2_16_judges_the_n11_number(run: tuple[Path, dict[str, Any]]) -> None:
+    e = run[1]["eq2.16-2.17"]
+    n11 = next(c for c in e["claims"] if c["name"].startswith("n = 11"))
+    # (2.17) over G1 at 0.01 Hz is 0.949 (thesis §2.4.5): error 0.051
+    assert n11["thesis"] == pytest.approx(0.051, abs=0.001) and n11["kind"] == "better"
+    assert e["verdict"] == "better"
+
+
+def test_setup_claims_are_functions_of_the_numbers() -> None:
+    # the claims of Tables 2-5/2-6 on made-up numbers (no identification run)
+    from vvtlab.experiments._checklist import judge
+    from vvtlab.experiments._items.chapter2.setups import _SETUPS, _setup_claims, _SetupNumbers
+
+    def numbers(pi_comp_min: float, pi_general: float, pole: float) -> _SetupNumbers:
+        keys = [(c, s) for c in ("P", "dynamic", "PI") for s in _SETUPS]
+        ones = dict.fromkeys(keys, 1.0)
+        th_rng = dict.fromkeys(keys, (1.0, 1.0))
+        th_rng[("PI", "compensator")] = (0.1, 1.0)
+        rng = dict.fromkeys(keys, (1.0, 1.0))
+        rng[("PI", "compensator")] = (pi_comp_min, 1.0)
+        rng[("PI", "general")] = (pi_general, 1.0)
+        right = dict.fromkeys(keys, (-1.0, -1.0))
+        right[("PI", "compensator")] = (0.02, pole)
+        return _SetupNumbers("G2", thesis=ones, raw=ones, cancelled=dict(ones),
+                             dominant=dict.fromkeys(keys, -1 + 0j), true_pole=-1 + 0j,
+                             thesis_range=th_rng, raw_range=rng, rightmost=right)
+
+    assert judge(_setup_claims(numbers(0.3, 1.0, 0.01))) == "holds"
+    assert judge(_setup_claims(numbers(0.97, 1.0, 0.01))) == "differs"   # loses no gain
+    assert judge(_setup_claims(numbers(0.3, 0.97, 0.01))) == "differs"   # general off 3 %
+    assert judge(_setup_claims(numbers(0.3, 1.0, -0.01))) == "differs"   # no unstable pole
+
+
+def test_eq_2_14_and_eq_2_16_claims_are_functions_of_the_numbers() -> None:
+    from vvtlab.experiments._checklist import judge
+    from vvtlab.experiments._items.chapter2.open_loop import _open_loop_claims, _OpenLoopNumbers
     from vvtlab.experiments._items.chapter2.prbs_order import (
-        _prbs_order_verdict,
+        _prbs_order_claims,
         _PrbsOrderNumbers,
     )
 
@@ -106,9 +136,13 @@ def test_eq_2_14_and_eq_2_16_verdicts_are_functions_of_the_numbers() -> None:
                                 poles={"G1": ((-3.333 + 0j, -3.36 + 0j, -3.333 + 0j),)},
                                 models={"G1": ("", "")})
 
-    assert _open_loop_verdict(open_loop(0.985)) == "match"        # 1.5 % DC error
-    assert _open_loop_verdict(open_loop(0.97)) == "differs"       # 3 %
+    assert judge(_open_loop_claims(open_loop(0.985))) == "match"       # 0.1 % off (2.14)
+    assert judge(_open_loop_claims(open_loop(0.96))) == "differs"      # 2.4 %
     assert open_loop(0.97).errors()["G1 DC gain error %"] == pytest.approx(3.0)
-    assert _prbs_order_verdict(_PrbsOrderNumbers(0.9, {9: 0.1, 11: 0.99, 13: 1.0})) == "match"
-    assert _prbs_order_verdict(_PrbsOrderNumbers(0.9, {9: 0.1, 11: 0.99, 13: 0.9})) == \
+    assert judge(_prbs_order_claims(_PrbsOrderNumbers(0.9, {9: 0.1, 11: 0.99, 13: 1.0}))) \
+        == "better"
+    # n = 11 worse than the thesis's own 0.9: the trend holds but the number is not better
+    assert judge(_prbs_order_claims(_PrbsOrderNumbers(0.95, {9: 0.1, 11: 0.9, 13: 0.95}))) \
+        == "differs"
+    assert judge(_prbs_order_claims(_PrbsOrderNumbers(0.9, {9: 0.1, 11: 0.99, 13: 0.9}))) == \
         "differs"

@@ -9,9 +9,15 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab.experiments._tf import tf_coefficients
+from vvtlab.experiments._checklist import Claim
+from vvtlab.experiments._tf import half_ulp, tf_coefficients
 
-__all__ = ["coefficient_pairs", "fmt_number", "fmt_signed", "or_nan", "s_poles"]
+__all__ = ["ROW_SLACK", "coefficient_claims", "coefficient_pairs", "fmt_number", "fmt_signed",
+           "or_nan", "row_count_claim", "s_poles"]
+
+#: Rows of a thesis table that may disagree with the thesis's count before a "k of n rows"
+#: claim fails: one, since vvtlab's 1 °CA measurement resolution can swap a near tie.
+ROW_SLACK = 1
 
 
 def fmt_number(x: float | None, digits: int = 4, missing: str = "n/a") -> str:
@@ -62,3 +68,35 @@ def coefficient_pairs(k: control.StateSpace, num_printed: Sequence[str],
               for i, (g, p) in enumerate(zip(den, den_printed, strict=False))]
     same = num.size == len(num_printed) and den.size == len(den_printed)
     return pairs, same, float(np.abs(den).max())
+
+
+def coefficient_claims(label: str, pairs: Sequence[tuple[str, float, str]], *,
+                       scale: float) -> list[Claim]:
+    """One ``match`` claim per printed coefficient ``(name, vvtlab, printed)``: within
+    0.5 % (the design issue's tolerance) or half a unit of the last printed digit,
+    whichever is larger; a printed 0 within ``1e-9 * scale`` (round-off)."""
+    out = []
+    for name, got, printed in pairs:
+        ref = float(printed)
+        if ref == 0.0:
+            out.append(Claim(f"{label} {name}", vvtlab=got, thesis=0.0, rule="within",
+                             bound=1e-9 * scale, kind="match",
+                             reason="printed as an exact 0: round-off of the polynomial "
+                                    "conversion only (1e-9 of the largest coefficient)"))
+            continue
+        tol = max(0.005 * abs(ref), half_ulp(printed) * (1 + 1e-9))
+        out.append(Claim(f"{label} {name}", vvtlab=got, thesis=ref, rule="within", bound=tol,
+                         kind="match",
+                         reason=f"0.5 % of the printed {printed}, or half a unit of its last "
+                                "printed digit where the print carries fewer digits"))
+    return out
+
+
+def row_count_claim(name: str, vvtlab: int, thesis: int, *, rows: int,
+                    what: str = "") -> Claim:
+    """``vvtlab`` rows of ``rows`` show the thesis's pattern; passes at the thesis's own
+    count less :data:`ROW_SLACK` (never above ``rows``)."""
+    bound = max(0, min(rows, thesis) - ROW_SLACK)
+    return Claim(name, vvtlab=vvtlab, thesis=thesis, rule="at_least", bound=bound,
+                 reason=(f"the thesis's own count ({thesis}/{rows}) less {ROW_SLACK}: vvtlab's "
+                         "1 °CA resolution can swap one near tie" + (f"; {what}" if what else "")))

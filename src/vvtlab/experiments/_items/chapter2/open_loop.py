@@ -11,10 +11,11 @@ import numpy as np
 
 from vvtlab._thesis_data import EQ_2_14
 from vvtlab.experiments._checklist import (
+    Claim,
     ItemContext,
     ItemResult,
-    Verdict,
     compared,
+    judge,
     reproduction_item,
 )
 from vvtlab.experiments._items.chapter2._common import PLANTS, printed_tf, run_case
@@ -56,12 +57,27 @@ def _open_loop_compute() -> tuple[_OpenLoopNumbers, dict[str, tuple[Any, Any, An
     return _OpenLoopNumbers(dc, poles, text), models
 
 
-def _open_loop_verdict(n: _OpenLoopNumbers) -> Verdict:
-    """Every DC gain and pole within 2 % of (2.13)."""
-    return "match" if max(n.errors().values()) <= 2.0 else "differs"
+#: (2.14) prints 3-4 digits; the thesis's own models are within 1.6 % of (2.13), vvtlab's
+#: must reach the same accuracy against the print.
+_TOL = 0.02
 
 
-def _open_loop_render(n: _OpenLoopNumbers, verdict: Verdict,
+def _open_loop_claims(n: _OpenLoopNumbers) -> list[Claim]:
+    """The thesis column, (2.14): each DC gain and pole beside the printed one."""
+    why = ("2 %: the thesis's own (2.14) is within 1.6 % of the true (2.13); vvtlab's model "
+           "must be as close to the printed one")
+    out = []
+    for name, (_, dc_t, dc_v) in n.dc.items():
+        out.append(Claim(f"{name} DC gain", vvtlab=dc_v, thesis=dc_t, rule="relative",
+                         bound=_TOL, kind="match", reason=why))
+        for k, (_, pt, pv) in enumerate(n.poles[name]):
+            out.append(Claim(f"{name} pole {k + 1}: |p - p(2.14)| / |p(2.14)|",
+                             vvtlab=abs(pv - pt) / abs(pt), rule="at_most", bound=_TOL,
+                             kind="match", reason=why))
+    return out
+
+
+def _open_loop_render(n: _OpenLoopNumbers, claims: list[Claim],
                       figures: tuple[str, ...]) -> ItemResult:
     rows: list[tuple[str, ...]] = [("plant", "quantity", "true (2.13)", "thesis (2.14)",
                                     "vvtlab", "vvtlab error %")]
@@ -83,10 +99,10 @@ def _open_loop_render(n: _OpenLoopNumbers, verdict: Verdict,
         "eq2.14", thesis="Ĝ1 DC 0.984, pole −3.36; Ĝ2 DC 0.993",
         vvtlab=f"Ĝ1 DC {n.dc['G1'][2]:.4f}; Ĝ2 DC {n.dc['G2'][2]:.4f}; worst DC/pole error "
                f"{worst:.2f} %",
-        verdict=verdict,
-        values={**values, "worst DC/pole error %": worst, "tolerance %": 2.0},
+        verdict=judge(claims), claims=tuple(claims),
+        values={**values, "worst DC/pole error %": worst, "tolerance %": 100 * _TOL},
         explanation=("Both identified plants are within 2 % of (2.13) in DC gain and poles, as "
-                     "the thesis's are. Ĝ1's 1.4 % DC loss is the folding of the impulse "
+                     "the thesis's are, and so within 2 % of the printed (2.14). Ĝ1's 1.4 % DC loss is the folding of the impulse "
                      "response beyond one order-8 PRBS period (m = 255 samples = 1.3 s = 4.3 "
                      "time constants), the same loss the thesis printed (0.984)."),
         table=tuple(rows), figures=figures)
@@ -113,4 +129,4 @@ def item_eq2_14(ctx: ItemContext) -> list[ItemResult]:
     """(2.14): open-loop identification of G1 and G2 (compute, verdict, figure, render)."""
     numbers, models = _open_loop_compute()
     figures = _open_loop_figures(ctx, models)
-    return [_open_loop_render(numbers, _open_loop_verdict(numbers), figures)]
+    return [_open_loop_render(numbers, _open_loop_claims(numbers), figures)]

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
 
 from vvtlab.experiments._checklist import (
+    Claim,
     ItemContext,
     ItemResult,
-    Verdict,
     compared,
+    judge,
     reproduction_item,
 )
 from vvtlab.experiments._items.chapter2._common import (
@@ -24,10 +28,20 @@ _SETUPS = ("general", "controller", "compensator")
 _CTRLS = ("P", "dynamic", "PI")
 
 
+#: The thesis's low-frequency range (Figs 2-6 to 2-10 start at 0.001 Hz), Hz.
+_F_RANGE = np.logspace(-3, -2, 7)
+#: A setup "loses" low-frequency gain when |Ĝ/G| falls more than 5 % below 1 somewhere in
+#: that range; it "stays accurate" within 2 % (the accuracy of the P models, thesis's and
+#: vvtlab's alike).
+_LOST, _ACCURATE = 0.05, 0.02
+
+
 @dataclass(frozen=True)
 class _SetupNumbers:
     """Table 2-5/2-6: |Ĝ/G| at 0.01 Hz by (controller, setup), the thesis's printed plant,
-    vvtlab's without and with cancellation of near pole/zero pairs, and dominant poles."""
+    vvtlab's without and with cancellation of near pole/zero pairs, and dominant poles;
+    over the thesis's range 0.001-0.01 Hz the smallest and the largest |Ĝ/G| (thesis's,
+    vvtlab's uncancelled) and the rightmost pole (thesis's, vvtlab's uncancelled)."""
 
     plant: str
     thesis: Mapping[tuple[str, str], float]
@@ -35,101 +49,142 @@ class _SetupNumbers:
     cancelled: Mapping[tuple[str, str], float]
     dominant: Mapping[tuple[str, str], complex]
     true_pole: complex
+    thesis_range: Mapping[tuple[str, str], tuple[float, float]] = field(default_factory=dict)
+    raw_range: Mapping[tuple[str, str], tuple[float, float]] = field(default_factory=dict)
+    rightmost: Mapping[tuple[str, str], tuple[float, float]] = field(default_factory=dict)
+
+    def worst(self, key: tuple[str, str], *, thesis: bool = False) -> float:
+        """Largest |Ĝ/G - 1| over 0.001-0.01 Hz."""
+        lo, hi = (self.thesis_range if thesis else self.raw_range)[key]
+        return max(1.0 - lo, hi - 1.0)
 
 
-@dataclass(frozen=True)
-class _SetupVerdict:
-    p_ok: bool
-    pi_general_ok: bool
-    pi_indirect_lost: tuple[str, ...]
-    repaired: tuple[str, ...]
-    verdict: Verdict
+def _span(model: object, G: object) -> tuple[float, float]:
+    r = [gain_ratio(model, G, f) for f in _F_RANGE]
+    return min(r), max(r)
+
+
+def _rightmost(model: object) -> float:
+    return float(np.max(np.real(control.poles(model))))
 
 
 def _setup_compute(plant: str) -> tuple[_SetupNumbers, dict[str, object]]:
     """Every (controller, setup) identification of ``plant``; the numbers, and the PI
     models for the figure."""
     G = PLANTS[plant]
-    th: dict[tuple[str, str], float] = {}
-    raw: dict[tuple[str, str], float] = {}
-    can: dict[tuple[str, str], float] = {}
-    dom: dict[tuple[str, str], complex] = {}
+    th, raw, can, dom = {}, {}, {}, {}
+    th_rng, raw_rng, right = {}, {}, {}
     bode: dict[str, object] = {f"true {plant}": G}
     for ctrl in _CTRLS:
         for setup in _SETUPS:
             key = (ctrl, setup)
-            th[key] = gain_ratio(THESIS_PLANTS[(plant, ctrl, setup)], G)
-            m_raw = run_case(plant, ctrl, setup, cancel=False)
-            m_can = run_case(plant, ctrl, setup, cancel=True)
-            raw[key], can[key] = gain_ratio(m_raw.continuous, G), gain_ratio(m_can.continuous, G)
-            dom[key] = dominant_pole(m_can.continuous)
+            printed = THESIS_PLANTS[(plant, ctrl, setup)]
+            th[key], th_rng[key] = gain_ratio(printed, G), _span(printed, G)
+            m_raw = run_case(plant, ctrl, setup, cancel=False).continuous
+            m_can = run_case(plant, ctrl, setup, cancel=True).continuous
+            raw[key], can[key] = gain_ratio(m_raw, G), gain_ratio(m_can, G)
+            raw_rng[key], dom[key] = _span(m_raw, G), dominant_pole(m_can)
+            right[key] = (_rightmost(printed), _rightmost(m_raw))
             if ctrl == "PI":
-                bode[f"{setup} (no cancel)"] = m_raw.continuous
-                bode[f"{setup} (thesis)"] = THESIS_PLANTS[(plant, ctrl, setup)]
-    return _SetupNumbers(plant, th, raw, can, dom, dominant_pole(G)), bode
+                bode[f"{setup} (no cancel)"] = m_raw
+                bode[f"{setup} (thesis)"] = printed
+    return _SetupNumbers(plant, th, raw, can, dom, dominant_pole(G), th_rng, raw_rng,
+                         right), bode
 
 
-def _setup_verdict(n: _SetupNumbers) -> _SetupVerdict:
-    """P within 2 % everywhere and the general PI setup within 2 %: holds; better if no
-    indirect PI setup loses more than 5 % either."""
-    p_ok = all(abs(r[("P", s)] - 1) <= 0.02 for s in _SETUPS for r in (n.raw, n.cancelled))
-    lost = tuple(s for s in ("controller", "compensator") if abs(n.raw[("PI", s)] - 1) > 0.05)
-    gen_ok = abs(n.raw[("PI", "general")] - 1) <= 0.02
-    repaired = tuple(s for s in ("controller", "compensator")
-                     if abs(n.cancelled[("PI", s)] - 1) <= 0.02)
-    holds = p_ok and gen_ok
-    verdict: Verdict = ("better" if not lost else "holds") if holds else "differs"
-    return _SetupVerdict(p_ok, gen_ok, lost, repaired, verdict)
+def _setup_claims(n: _SetupNumbers) -> list[Claim]:
+    """The thesis column over the thesis's range 0.001-0.01 Hz, vvtlab uncancelled (the
+    thesis's method): P accurate in every setup; PI loses low-frequency gain in every
+    indirect setup where the thesis's own plant does, the compensator setup worst, with a
+    spurious unstable pole; the general setup stays accurate — ``better`` where the
+    thesis's own general plant lost gain and vvtlab's does not."""
+    acc = (f"{100 * _ACCURATE:g} %: the accuracy of the P models (thesis's and vvtlab's "
+           "alike) over the range")
+    out = [Claim(f"P {s}: max |Ĝ/G - 1|, 0.001-0.01 Hz", vvtlab=n.worst(("P", s)),
+                 thesis=n.worst(("P", s), thesis=True), rule="at_most", bound=_ACCURATE,
+                 reason=acc) for s in _SETUPS]
+    for s in ("controller", "compensator"):
+        if n.thesis_range[("PI", s)][0] < 1 - _LOST:
+            out.append(Claim(f"PI {s}: min |Ĝ/G|, 0.001-0.01 Hz (loses gain)",
+                             vvtlab=n.raw_range[("PI", s)][0],
+                             thesis=n.thesis_range[("PI", s)][0], rule="at_most",
+                             bound=1 - _LOST,
+                             reason=f"'loses gain': more than {100 * _LOST:g} % below 1 "
+                                    "somewhere in the thesis's range, as the thesis's does"))
+    out.append(Claim("PI: compensator's min |Ĝ/G| minus the controller setup's (worst)",
+                     vvtlab=n.raw_range[("PI", "compensator")][0]
+                     - n.raw_range[("PI", "controller")][0],
+                     thesis=n.thesis_range[("PI", "compensator")][0]
+                     - n.thesis_range[("PI", "controller")][0], rule="at_most", bound=0.0,
+                     reason="'compensator worst': its smallest gain is the lowest"))
+    out.append(Claim("PI compensator: rightmost pole, rad/s (spurious unstable pole)",
+                     vvtlab=n.rightmost[("PI", "compensator")][1],
+                     thesis=n.rightmost[("PI", "compensator")][0], rule="at_least",
+                     bound=0.0, reason="the thesis's compensator/PI plant has a pole in the "
+                                       "right half plane (eq. 2.10-2.12); so must vvtlab's"))
+    g_th, g_vv = n.worst(("PI", "general"), thesis=True), n.worst(("PI", "general"))
+    kind = "better" if g_th > _LOST else "holds"
+    out.append(Claim("PI general: max |Ĝ/G - 1|, 0.001-0.01 Hz (stays accurate)", vvtlab=g_vv,
+                     thesis=g_th, rule="at_most", bound=_ACCURATE, kind=kind,
+                     reason=acc + ("; better: the thesis's own general plant loses "
+                                   f"{100 * g_th:.0f} % there" if kind == "better" else "")))
+    return out
 
 
-def _setup_explanation(plant: str, v: _SetupVerdict) -> str:
-    lost_txt = ", ".join(v.pi_indirect_lost) if v.pi_indirect_lost else "none"
-    expl = (f"P controller: every setup within 2 % of the true low-frequency gain "
-            f"({'yes' if v.p_ok else 'no'}). PI controller: the indirect setups that lose "
-            f"low-frequency gain (> 5 %) without cancellation: {lost_txt}; the general setup "
-            f"stays within 2 % ({'yes' if v.pi_general_ok else 'no'}). The mechanism (thesis "
-            f"§2.3, eq. 2.10-2.12): "
-            "with an integrator in K, H1(0) = 1 and (I − Ĥ1)⁻¹K⁻¹ divides a tiny DC error by "
-            "a near zero, leaving a spurious pole/zero pair near s = 0. vvtlab's cancellation "
-            "of near pole/zero pairs repairs: "
-            f"{', '.join(v.repaired) if v.repaired else 'none'} (the compensator setup's error "
-            "at PRBS order 9 is folding of the loop's slow integral mode, which no "
-            "cancellation fixes — it falls with the PRBS order, item eq2.16-2.17). vvtlab "
-            "uses approach (a), solving in discrete time, which is exact for this zoh/Tustin "
-            "loop; the thesis's printed plants (approach b) are shown beside.")
-    if plant == "G1":
-        expl += (" The thesis's own first-order general/PI plant lost gain too (0.76 at "
-                 "0.01 Hz, a spurious unstable pole); vvtlab's general setup does not.")
-    if v.verdict == "better":
-        expl += (" Here no setup loses gain: at the thesis's PRBS order 13 the folding of the "
-                 "integral mode is negligible and vvtlab's periodic estimator has no O(1/m) "
-                 "bias (thesis §2.2, §2.3), so the indirect setups stay accurate where the "
-                 "thesis's printed plants (zero at s = 0) lost their low-frequency gain.")
+def _setup_explanation(plant: str, n: _SetupNumbers, claims: Sequence[Claim]) -> str:
+    lost = [s for s in ("controller", "compensator") if n.raw_range[("PI", s)][0] < 1 - _LOST]
+    rp = n.rightmost[("PI", "compensator")][1]
+    expl = ("Judged over the thesis's low-frequency range 0.001-0.01 Hz on vvtlab's plants "
+            "without cancellation (the thesis's method). P controller: every setup within 2 % "
+            f"({'yes' if claims[0].passes and claims[1].passes and claims[2].passes else 'no'}"
+            "). PI controller: the indirect setups that lose low-frequency gain (> 5 %): "
+            f"{', '.join(lost) or 'none'}; the compensator setup's model has a pole at "
+            f"{rp:+.4f} rad/s. The mechanism (thesis §2.3, eq. 2.10-2.12): with an integrator "
+            "in K, H1(0) = 1 and (I − Ĥ1)⁻¹K⁻¹ divides a tiny DC error by a near zero, leaving "
+            "a spurious pole/zero pair near s = 0 whose effect shows below 0.01 Hz. vvtlab's "
+            "cancellation of near pole/zero pairs (not in the thesis) repairs: "
+            + (", ".join(s for s in ("controller", "compensator")
+                         if abs(n.cancelled[("PI", s)] - 1) <= _ACCURATE) or "none")
+            + " (at 0.01 Hz; the compensator setup's error at low PRBS order is folding of the "
+            "loop's slow integral mode, which no cancellation fixes — it falls with the PRBS "
+            "order, item eq2.16-2.17). vvtlab uses approach (a), solving in discrete time; the "
+            "thesis's printed plants (approach b) are shown beside.")
+    if claims[-1].kind == "better":
+        expl += (" Better: the thesis's own general/PI plant lost gain too ("
+                 f"{n.thesis_range[('PI', 'general')][0]:.2f} at 0.001 Hz, a spurious unstable "
+                 "pole); vvtlab's general setup stays within 2 % over the range.")
     return expl
 
 
-def _setup_render(item: str, n: _SetupNumbers, v: _SetupVerdict,
+def _setup_render(item: str, n: _SetupNumbers, claims: list[Claim],
                   figures: tuple[str, ...]) -> ItemResult:
     rows: list[tuple[str, ...]] = [(
         "setup", "controller", "thesis |Ĝ/G| at 0.01 Hz", "vvtlab, no cancellation",
-        "vvtlab, near pole/zero pairs cancelled", "vvtlab dominant pole", "true pole")]
+        "vvtlab, near pole/zero pairs cancelled", "vvtlab dominant pole", "true pole",
+        "min |Ĝ/G| 0.001-0.01 Hz thesis / vvtlab", "rightmost pole thesis / vvtlab")]
     values: dict[str, float] = {}
     for ctrl in _CTRLS:
         for setup in _SETUPS:
             key = (ctrl, setup)
             values.update(compared(f"|Ĝ/G| {ctrl} {setup}", n.thesis[key], n.raw[key]))
             values[f"|Ĝ/G| {ctrl} {setup}.vvtlab cancelled"] = n.cancelled[key]
+            values[f"min |Ĝ/G| 0.001-0.01 Hz {ctrl} {setup}.thesis"] = n.thesis_range[key][0]
+            values[f"min |Ĝ/G| 0.001-0.01 Hz {ctrl} {setup}.vvtlab"] = n.raw_range[key][0]
             rows.append((setup, ctrl, f"{n.thesis[key]:.3f}", f"{n.raw[key]:.4f}",
                          f"{n.cancelled[key]:.4f}", f"{n.dominant[key]:.4g}",
-                         f"{n.true_pole:.4g}"))
+                         f"{n.true_pole:.4g}",
+                         f"{n.thesis_range[key][0]:.3f} / {n.raw_range[key][0]:.3f}",
+                         f"{n.rightmost[key][0]:+.4g} / {n.rightmost[key][1]:+.4g}"))
     return ItemResult(
         item, thesis="P accurate in all setups; PI loses low-frequency gain in the indirect "
                      "setups, compensator worst",
-        vvtlab=(f"P within 2 %: {'yes' if v.p_ok else 'no'}; PI controller setup "
-                f"{n.raw[('PI', 'controller')]:.3f}, compensator "
-                f"{n.raw[('PI', 'compensator')]:.3f}, general {n.raw[('PI', 'general')]:.3f} "
-                "(|Ĝ/G| at 0.01 Hz)"),
-        verdict=v.verdict, explanation=_setup_explanation(n.plant, v), table=tuple(rows),
+        vvtlab=("PI min |Ĝ/G| over 0.001-0.01 Hz: controller setup "
+                f"{n.raw_range[('PI', 'controller')][0]:.3f}, compensator "
+                f"{n.raw_range[('PI', 'compensator')][0]:.3f} (pole "
+                f"{n.rightmost[('PI', 'compensator')][1]:+.4f} rad/s), general "
+                f"{n.raw_range[('PI', 'general')][0]:.3f}; P within 2 %"),
+        verdict=judge(claims), claims=tuple(claims),
+        explanation=_setup_explanation(n.plant, n, claims), table=tuple(rows),
         figures=figures, values=values)
 
 
@@ -149,7 +204,7 @@ def _table(plant: str, item: str, ctx: ItemContext) -> ItemResult:
     """Tables 2-5/2-6: compute, verdict, figure, render."""
     numbers, bode = _setup_compute(plant)
     figures = _setup_figure(ctx, item, plant, bode)
-    return _setup_render(item, numbers, _setup_verdict(numbers), figures)
+    return _setup_render(item, numbers, _setup_claims(numbers), figures)
 
 
 @reproduction_item("table2-5")
