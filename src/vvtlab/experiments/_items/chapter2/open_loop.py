@@ -102,9 +102,10 @@ def _open_loop_render(n: _OpenLoopNumbers, claims: list[Claim],
         verdict=judge(claims), claims=tuple(claims),
         values={**values, "worst DC/pole error %": worst, "tolerance %": 100 * _TOL},
         explanation=("Both identified plants are within 2 % of (2.13) in DC gain and poles, as "
-                     "the thesis's are, and so within 2 % of the printed (2.14). Ĝ1's 1.4 % DC loss is the folding of the impulse "
-                     "response beyond one order-8 PRBS period (m = 255 samples = 1.3 s = 4.3 "
-                     "time constants), the same loss the thesis printed (0.984)."),
+                     "the thesis's are, and so within 2 % of the printed (2.14). Ĝ1's 1.4 % DC "
+                     "loss is the folding of the impulse response beyond one order-8 PRBS period "
+                     "(m = 255 samples = 1.3 s = 4.3 time constants), the same loss the thesis "
+                     "printed (0.984)."),
         table=tuple(rows), figures=figures)
 
 

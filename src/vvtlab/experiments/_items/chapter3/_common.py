@@ -16,8 +16,13 @@ from vvtlab.design import (
     OCCDesign,
     thesis_occ,
 )
-from vvtlab.experiments._checklist import ItemContext, compared
-from vvtlab.experiments._items._shared import coefficient_pairs, or_nan, s_poles
+from vvtlab.experiments._checklist import Claim, ItemContext, compared
+from vvtlab.experiments._items._shared import (
+    coefficient_claims,
+    coefficient_pairs,
+    or_nan,
+    s_poles,
+)
 from vvtlab.experiments._tf import half_ulp
 from vvtlab.identification import (
     remove_mode,
@@ -29,6 +34,14 @@ _F = NDArray[np.float64]
 
 # ----------------------------------------------------------------------------- helpers
 
+
+
+#: Tolerance of an identified model's DC gain, natural frequency and damping against the
+#: model it should recover, relative, with its reason (every identification item).
+ID_TOL = 0.10
+ID_TOL_REASON = ("10 %: the thesis accepts its models when their P-loop steps end at "
+                 "'nearly the same level' as the plant's (Fig. 3-17/3-18); vvtlab holds that "
+                 "validation to 10 % too")
 
 
 #: How a table shows a step that never entered and stayed in the ±1 °CA band.
@@ -99,6 +112,24 @@ def _dominant(model: control.StateSpace, n: int, *, f_min: float = 5.0) -> contr
     return g
 
 
+def _nominal_claims(label: str, printed: Sequence[float], mean: Sequence[float], *,
+                   dc: tuple[float, float]) -> list[Claim]:
+    """A nominal 2nd-order model against the mean of vvtlab's identified ones: DC gain,
+    natural frequency and damping ratio of the denominators ``printed`` and ``mean``
+    (``s² + a s + b``, highest first), each within :data:`ID_TOL`."""
+    def shape(den: Sequence[float]) -> tuple[float, float]:
+        wn = float(np.sqrt(den[2] / den[0]))
+        return wn, float(den[1] / den[0]) / (2 * wn)
+
+    (wn_t, z_t), (wn_v, z_v) = shape(printed), shape(mean)
+    return [Claim(f"{label} DC gain °/V", vvtlab=dc[1], thesis=dc[0], rule="relative",
+                  bound=ID_TOL, reason=ID_TOL_REASON),
+            Claim(f"{label} natural frequency rad/s", vvtlab=wn_v, thesis=wn_t,
+                  rule="relative", bound=ID_TOL, reason=ID_TOL_REASON),
+            Claim(f"{label} damping ratio", vvtlab=z_v, thesis=z_t, rule="relative",
+                  bound=ID_TOL, reason=ID_TOL_REASON)]
+
+
 @dataclass(frozen=True)
 class _CoefCheck:
     rows: list[tuple[str, ...]]
@@ -106,6 +137,7 @@ class _CoefCheck:
     worst_pct: float
     n_printed_precision: int
     values: dict[str, float]
+    claims: tuple[Claim, ...] = ()
 
 
 def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
@@ -113,7 +145,8 @@ def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
     """Each printed coefficient vs vvtlab's: match if within 0.5 % (design issue's
     tolerance) or, for coefficients printed with fewer digits, within half a unit of the
     last printed digit."""
-    pairs, ok, scale = coefficient_pairs(k, num_printed, den_printed, sign=sign)
+    pairs, same, scale = coefficient_pairs(k, num_printed, den_printed, sign=sign)
+    ok = same
     rows: list[tuple[str, ...]] = []
     worst = 0.0
     n_ulp = 0
@@ -141,8 +174,14 @@ def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
             ok = False
         worst = max(worst, rel)
         rows.append((label, name, printed, f"{got:.5g}", f"{rel:.2f} %", verdict))
+    claims = coefficient_claims(label, pairs, scale=scale)
+    if not same:
+        claims.append(Claim(f"{label} coefficients beyond the print", vvtlab=0.0,
+                            rule="at_least", bound=1.0, kind="match",
+                            reason="vvtlab's controller has a different number of "
+                                   "coefficients than the printed one"))
     return _CoefCheck(rows=rows, ok=bool(ok), worst_pct=worst, n_printed_precision=n_ulp,
-                      values=values)
+                      values=values, claims=tuple(claims))
 
 
 @functools.cache

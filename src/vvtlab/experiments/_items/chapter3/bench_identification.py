@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import functools
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -19,15 +19,25 @@ from vvtlab._thesis_data import (
 from vvtlab.design import (
     lpv_plant,
 )
-from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
+from vvtlab.experiments._checklist import (
+    Claim,
+    ItemContext,
+    ItemResult,
+    compared,
+    judge,
+    reproduction_item,
+)
 from vvtlab.experiments._items._shared import fmt_number, s_poles
 from vvtlab.experiments._items.chapter3._common import (
     _F,
     _PRESSURES,
     DT,
+    ID_TOL,
+    ID_TOL_REASON,
     _bode_fig,
     _dominant,
     _fig,
+    _nominal_claims,
     _pct,
     _poles_text,
 )
@@ -173,6 +183,11 @@ def _table3_3_figures(ctx: ItemContext, b1000: _HydraulicID, b1500: _HydraulicID
             + _fig(ctx, "table3-3_validation_steps.png", draw_val))
 
 
+def _gap_text(claims: Sequence[Claim]) -> str:
+    failed = [c.name for c in claims if not c.passes]
+    return (" Claims that fail: " + "; ".join(failed) + "." if failed else "")
+
+
 def _table3_3_explanation(holds: Sequence[bool], lin_oks: Sequence[bool],
                           eng_modes: Sequence[bool]) -> str:
     return (
@@ -201,6 +216,46 @@ def _table3_3_explanation(holds: Sequence[bool], lin_oks: Sequence[bool],
            "cross-correlation averages it out; the thesis's 8.3/12.5 Hz modes are not "
            "reproduced." if not any(eng_modes) else
            "vvtlab's full-order fit has a mode near the engine-cycle frequency."))
+
+
+def _table3_3_claims(v: Mapping[str, float]) -> list[Claim]:
+    """The thesis column of Tables 3-2/3-3 from the item's values: the bench's
+    linearization is Table 3-3 (a calibration, not evidence); the method recovers it on
+    the linearization; the identified DC gains of the bench against Table 3-3; the
+    validation steps; the engine-cycle mode of the 4th-order fits; the order-selection gap
+    (Fig. 3-13, 1500 rpm: after state 1)."""
+    out: list[Claim] = []
+    for key in ("1000 rpm", "1500 rpm"):
+        th = v[f"DC gain 2nd order {key}.thesis"]
+        lin = v[f"DC gain {key}.linearization"]
+        out += [
+            Claim(f"{key}: bench linearization DC °/V", vvtlab=lin, thesis=th,
+                  rule="relative", bound=0.01, kind="match", calibrated=True,
+                  reason="the virtual bench's small-signal model is calibrated to Table 3-3"),
+            Claim(f"{key}: identified DC of the linearization (no quantization) °/V",
+                  vvtlab=v[f"DC gain {key}.linearization identified"], thesis=lin,
+                  rule="relative", bound=0.02,
+                  reason="the same experiment on a noise-free linear plant: the exact "
+                         "periodic estimator's error only"),
+            Claim(f"{key}: identified 2nd-order DC of the bench °/V",
+                  vvtlab=v[f"DC gain 2nd order {key}.vvtlab"], thesis=th, rule="relative",
+                  bound=ID_TOL, reason=ID_TOL_REASON + "; Table 3-3 is the bench's truth"),
+        ]
+        for d in ("adv", "ret"):
+            ratio = (v[f"validation model {d} gain {key}"]
+                     / v[f"validation bench {d} gain {key}"])
+            out.append(Claim(f"{key}: validation step size model/bench ({d}), |ratio - 1|",
+                             vvtlab=abs(ratio - 1), rule="at_most", bound=ID_TOL,
+                             reason="Fig. 3-17/3-18: the steps end at nearly the same level; "
+                                    "10 %"))
+    out.append(Claim("full-order fits with an engine-cycle mode (±20 % of rpm/120 Hz)",
+                     vvtlab=v["full-order fits with an engine-cycle mode"], thesis=2.0,
+                     rule="at_least", bound=2.0,
+                     reason="Table 3-3: both 4th-order fits carry the mode (8.3/12.5 Hz)"))
+    out.append(Claim("1500 rpm: largest singular-value gap after state", thesis=1.0,
+                     vvtlab=v["suggested order 1500 rpm"], rule="within", bound=0.0,
+                     reason="Fig. 3-13: a position in a list, an integer: equal or not"))
+    return out
 
 
 @reproduction_item("table3-2-3-3")
@@ -274,6 +329,7 @@ def item_table3_2_3_3(ctx: ItemContext) -> Sequence[ItemResult]:
     values.update({"suggested order 1000 rpm": b1000.ident.suggested_order,
                    "suggested order 1500 rpm": b1500.ident.suggested_order,
                    "full-order fits with an engine-cycle mode": sum(eng_modes)})
+    claims = _table3_3_claims(values)
     return [ItemResult(
         "table3-2-3-3",
         thesis="Table 3-3 2nd-order DC 35.5 °/V (1000 rpm), 45.4 °/V (1500 rpm); 4th-order fits "
@@ -283,9 +339,47 @@ def item_table3_2_3_3(ctx: ItemContext) -> Sequence[ItemResult]:
                f"{b1500.linear_dc[0]:.1f} °/V; "
                + ("no engine-cycle mode in the full-order fits" if not any(eng_modes) else
                   "an engine-cycle mode in the full-order fit"),
-        verdict="holds" if all(holds) else "differs", values=values,
-        explanation=_table3_3_explanation(holds, lin_oks, eng_modes),
+        verdict=judge(claims), claims=tuple(claims), values=values,
+        explanation=_table3_3_explanation(holds, lin_oks, eng_modes) + _gap_text(claims),
         table=tuple(rows), figures=figs)]
+
+
+def _second_order_shape(model: Any) -> tuple[float, bool]:
+    """Natural frequency (rad/s, the geometric mean of the two slow poles' moduli) and
+    whether the pair is complex, of a 2nd-order model (continuous or discrete)."""
+    p = s_poles(model)[:2]
+    return float(np.sqrt(np.prod(np.abs(p)))), bool(np.any(np.abs(p.imag) > 1e-6))
+
+
+#: The thesis's own printed 2nd-order bench models: Table 3-3 (60 psi) and (3.27) (45 psi).
+_THESIS_FAMILY = {(1000.0, 60.0): TABLE_3_3["1000 rpm 2nd"],
+                  (1500.0, 60.0): TABLE_3_3["1500 rpm 2nd"], (None, 45.0): EQ_3_27}
+
+
+def _fig3_19_claims(shape: Mapping[tuple[float, float], tuple[float, bool]],
+                    ranks: int) -> list[Claim]:
+    """Fig. 3-19's 'poles close' against the thesis's own printed 2nd-order models; 'the
+    gain set mainly by pressure' is built into the bench's calibration."""
+    th = {k: _second_order_shape(control.ss(control.tf(list(n), list(d))))
+          for k, (n, d) in _THESIS_FAMILY.items()}
+    th_wn = [w for w, _ in th.values()]
+    wn = [w for w, _ in shape.values()]
+    kind_th = {psi: c for (_, psi), (_, c) in th.items()}
+    same = sum(c == kind_th[psi] for (_, psi), (_, c) in shape.items())
+    return [
+        Claim("DC 60 psi > 45 psi, speeds of 3", vvtlab=ranks, thesis=3.0, rule="at_least",
+              bound=3.0, calibrated=True,
+              reason="the virtual bench's gain rises with oil pressure by construction "
+                     "(calibrated to (3.34)/Table 3-5)"),
+        Claim("natural-frequency spread over the family, max/min", vvtlab=max(wn) / min(wn),
+              thesis=max(th_wn) / min(th_wn), rule="at_most", bound=max(th_wn) / min(th_wn),
+              reason="'poles close': no wider than the thesis's own printed 2nd-order models "
+                     "(Table 3-3 and (3.27))"),
+        Claim("models whose pole pair is complex/real as the thesis's at that pressure",
+              vvtlab=same, thesis=float(len(shape)), rule="at_least", bound=float(len(shape)),
+              reason="the thesis's 45 psi model (3.27) has complex poles, its 60 psi models "
+                     "(Table 3-3) real ones; every model of the family must agree"),
+    ]
 
 
 @reproduction_item("fig3-19")
@@ -309,7 +403,12 @@ def item_fig3_19(ctx: ItemContext) -> Sequence[ItemResult]:
     ranks = [float(dc_gain(family[(r, 60.0)].second).item())
              > float(dc_gain(family[(r, 45.0)].second).item()) for r in (1000.0, 1200.0, 1500.0)]
     dom = {k: float(np.min(np.abs(s_poles(b.second)))) for k, b in family.items()}
-    fam_holds = all(ranks)
+    shape = {k: _second_order_shape(b.second) for k, b in family.items()}
+    claims = _fig3_19_claims(shape, sum(ranks))
+    fam_holds = judge(claims) != "differs"
+    for (rpm, psi), (w, cplx) in shape.items():
+        fvalues[f"natural frequency rad/s {rpm:g} rpm {psi:g} psi"] = w
+        fvalues[f"complex poles {rpm:g} rpm {psi:g} psi"] = float(cplx)
     f_plot2 = np.logspace(-2, np.log10(20.0), 150)
     fcurves = {f"{rpm:g} rpm {psi:g} psi": frequency_response(b.second, f_plot2)[:, 0, 0]
                for (rpm, psi), b in sorted(family.items())}
@@ -325,17 +424,23 @@ def item_fig3_19(ctx: ItemContext) -> Sequence[ItemResult]:
         "fig3-19",
         thesis="a family of 2nd-order models over speed and oil pressure; poles close, the "
                "gain set mainly by pressure (Fig. 3-19, §3.7)",
-        vvtlab=f"{len(family)} identified models; DC 60 psi > 45 psi at {sum(ranks)}/3 speeds; "
-               f"slowest pole {min(dom.values()):.2f}..{max(dom.values()):.2f} rad/s",
-        verdict="holds" if fam_holds else "differs",
+        vvtlab=f"{len(family)} identified models; DC 60 psi > 45 psi at {sum(ranks)}/3 speeds "
+               f"(calibrated); natural frequency {claims[1].vvtlab:.2f}× spread (thesis "
+               f"{claims[1].thesis:.2f}×); pole type as the thesis's in {claims[2].vvtlab:.0f}/"
+               f"{len(family)}; slowest pole {min(dom.values()):.2f}..{max(dom.values()):.2f} "
+               "rad/s",
+        verdict=judge(claims), claims=tuple(claims),
         values={**fvalues, "speeds with DC 60 psi > 45 psi": sum(ranks)},
         explanation=(
             "Closed-loop PRBS identification (order 11 at the extra points to keep the run "
             "short, order 13 at the Table 3-2 points) at 1000/1200/1500 rpm × 45/60 psi, the "
             "speeds whose 4-per-cycle output period is a whole number of 5 ms ticks (900 and "
-            "1800 rpm would need the slower general estimator). The thesis's conclusion - a "
-            "family whose gain rises with oil pressure while the slow dynamics stay similar - "
-            + ("holds." if fam_holds else "does not hold at every speed (see table).")
+            "1800 rpm would need the slower general estimator). The gain rising with pressure is "
+            "built into the bench's calibration, so it is checked but is no evidence. 'Poles "
+            "close' is judged against the thesis's own printed 2nd-order models (Table 3-3 at "
+            "60 psi: real poles; (3.27) at 45 psi: complex poles): the natural frequencies must "
+            "spread no wider than theirs and the pole pairs be of the same kind at each "
+            "pressure; " + ("it holds." if fam_holds else "it does not hold (see claims).")
             + " As for Table 3-3, the identified DC gains sit below the bench's linearization "
             "by the hysteresis/dead-band loss."),
         table=tuple(frows), figures=ffigs)]
@@ -375,13 +480,19 @@ def item_eq3_27(ctx: ItemContext) -> Sequence[ItemResult]:
              ("45 psi family DC range °/V", "", f"{dcs45.min():.1f}..{dcs45.max():.1f}", ""),
              ("bench linearization at 45 psi", "(3.27) is its calibration",
               f"DC {float(np.real(control.dcgain(family[(1000.0, 45.0)].true))):.1f} °/V", "")]
-    nom_holds = abs(dc_mean / dc327 - 1) <= 0.15 and abs(wnm / wn327 - 1) <= 0.15
+    dc_lin = float(np.real(control.dcgain(family[(1000.0, 45.0)].true)))
+    claims = [Claim("bench linearization at 1000 rpm, 45 psi: DC °/V", vvtlab=dc_lin,
+                    thesis=dc327, rule="relative", bound=0.02, kind="match", calibrated=True,
+                    reason="the virtual bench is calibrated to (3.27) at 45 psi; 2 %: "
+                           "(3.34)/Table 3-5's speed dependence at 45 psi"),
+              *_nominal_claims("(3.27)", EQ_3_27[1], den_mean, dc=(dc327, dc_mean))]
+    nom_holds = judge(claims) != "differs"
     gap = {p: 100.0 * float(np.mean([float(dc_gain(b.second).item())
                                      / float(np.real(control.dcgain(b.true))) - 1.0
                                      for (_, pp), b in family.items() if pp == p]))
            for p in _PRESSURES}
-    v327 = {**compared("DC gain", dc327, dc_mean, 0.15 * dc327),
-            **compared("natural frequency rad/s", wn327, wnm, 0.15 * wn327),
+    v327 = {**compared("DC gain", dc327, dc_mean, ID_TOL * dc327),
+            **compared("natural frequency rad/s", wn327, wnm, ID_TOL * wn327),
             **compared("den s^1", EQ_3_27[1][1], den_mean[1]),
             **compared("den s^0", EQ_3_27[1][2], den_mean[2]),
             "45 psi family DC min": float(dcs45.min()), "45 psi family DC max": float(dcs45.max()),
@@ -390,18 +501,20 @@ def item_eq3_27(ctx: ItemContext) -> Sequence[ItemResult]:
         "eq3.27",
         thesis="(3.27) 647.2/(s²+7.615s+20.67), DC 31.3 °/V (a 45 psi model, see below)",
         vvtlab=f"mean identified 45 psi model DC {dc_mean:.1f} °/V, poles {_poles_text(p_mean)}",
-        verdict="holds" if nom_holds else "differs", values=v327,
+        verdict=judge(claims), claims=tuple(claims), values=v327,
         explanation=(
             "The thesis picked (3.27) from its family without saying how; its DC gain 31.3 °/V "
             "places it at 45 psi ((3.34) with Table 3-5 gives ≈31 °/V at 45 psi), "
             "where the virtual bench is calibrated to it. vvtlab averages the coefficients of "
             "its identified 45 psi models (continuous, zoh d2c) as the thesis averaged for "
             "(3.35). Criterion for the conclusion 'a second-order model with this DC gain and "
-            "bandwidth represents the 45 psi bench': DC gain and natural frequency within 15 %. "
+            "bandwidth represents the 45 psi bench': DC gain, natural frequency and damping "
+            "ratio within 10 % (the tolerance of every identification item, see claims). "
             + ("It holds; the DC gain is low by the quantization and hysteresis/dead-band loss "
                "measured for Table 3-3." if nom_holds else
-               "It does not hold: the bandwidth (natural frequency) agrees, but the identified "
-               "DC gain of the virtual bench at 45 psi is low by more than 15 %. This is the "
+               "It does not hold: the natural frequency agrees, but the identified DC gain of "
+               "the virtual bench at 45 psi is low by more than 10 % and its poles are less "
+               "damped (see claims). The DC loss is the "
                "same identification loss that table3-2-3-3 separates at 60 psi (1 °CA "
                "quantization amplified by the closed-to-open-loop step, plus the spool "
                "hysteresis and dead band reducing the small-signal gain); against the bench's "

@@ -22,8 +22,14 @@ from vvtlab.design import (
     occ,
     thesis_baseline,
 )
-from vvtlab.experiments._checklist import ItemContext, ItemResult, reproduction_item
-from vvtlab.experiments._items._shared import fmt_number, or_nan
+from vvtlab.experiments._checklist import (
+    Claim,
+    ItemContext,
+    ItemResult,
+    judge,
+    reproduction_item,
+)
+from vvtlab.experiments._items._shared import fmt_number, or_nan, row_count_claim
 from vvtlab.experiments._items.chapter3._common import (
     _F,
     _PRESSURES,
@@ -46,6 +52,15 @@ from vvtlab.signals import time_grid
 from vvtlab.simulation import SimulationResult, simulate
 
 # ----------------------------------------------------------------------------- step tests
+
+_SIMILAR_WHY = ("'almost identical': a ratio OCC/PI within 0.6-1.6, the span of the thesis's "
+                "own rise ratios in Table 3-4")
+
+
+def _similar(ratio: float) -> int:
+    """1 if ``ratio`` (OCC/PI) is 'almost identical', 0.6-1.6 (NaN: never)."""
+    return int(bool(np.isfinite(ratio)) and 0.6 <= ratio <= 1.6)
+
 
 def _bench_steps(controller: Any, rpm: float, psi: float, seed: int
                  ) -> tuple[StepReport, SimulationResult, _F]:
@@ -112,10 +127,10 @@ def _table3_4_explanation(*, holds34: Any, n_less: Any, n_rows: Any, part2: Any)
         "shown only when every step of it settled). The numbers differ as simulated "
         "hardware must (the virtual "
         "bench overshoots less and settles faster than the real one). The thesis's "
-        "conclusion has two parts. Lower OCC overshoot: "
+        "conclusion has three parts. Lower OCC overshoot: "
         + ("holds in every row" if n_less == n_rows else
            f"holds in {n_less}/{n_rows} rows") + "; similar rise time: " + part2 + ". "
-        + ("Both parts hold." if holds34 else
+        + ("All parts hold." if holds34 else
            "Where the rise-time part fails, the OCC (designed on the 45 psi nominal model "
            "(3.27)) retards markedly slower than the PI at 60 psi on the virtual bench, "
            "which the thesis's bench did not show - a calibration difference of the "
@@ -131,7 +146,7 @@ def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
         "overshoot OCC thesis/vvtlab (°CA)",
         "settling PI thesis/vvtlab (s)", "settling OCC thesis/vvtlab (s)",
         "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
-    n_less, n_rows, rise_similar = 0, 0, 0
+    n_less, n_rows, rise_similar, settle_similar = 0, 0, 0, 0
     v34: dict[str, float] = {}
     for psi in _PRESSURES:
         for rpm in _SPEEDS:
@@ -153,8 +168,8 @@ def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
                              f"{th[o + 5]:g} / {fmt_number(oc.rise_time, 2)}"))
                 n_rows += 1
                 n_less += int(oc.overshoot < pi.overshoot)
-                ratio = _ratio(oc.rise_time, pi.rise_time)
-                rise_similar += int(np.isfinite(ratio) and 0.6 <= ratio <= 1.6)
+                rise_similar += _similar(_ratio(oc.rise_time, pi.rise_time))
+                settle_similar += _similar(_ratio(oc.settling_time, pi.settling_time))
     sh = shown
 
     def draw34(path: Any) -> None:
@@ -168,9 +183,17 @@ def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
                          title="Virtual bench, 900 rpm, 45 psi (Fig. 3-23/3-24)")
 
     figs34 = _fig(ctx, "table3-4_900rpm_45psi.png", draw34)
-    holds34 = n_less == n_rows and rise_similar == n_rows
     th_less = sum(int(v[1] < v[0]) + int(v[7] < v[6]) for v in TABLE_3_4.values())
     th_ratio = [v[o + 5] / v[o + 4] for v in TABLE_3_4.values() for o in (0, 6)]
+    th_settle = sum(_similar(v[o + 3] / v[o + 2]) for v in TABLE_3_4.values() for o in (0, 6))
+    claims = [
+        row_count_claim("rows with OCC overshoot < PI", n_less, th_less, rows=n_rows),
+        row_count_claim("rows with OCC rise within 0.6-1.6x PI's", rise_similar,
+                        sum(_similar(x) for x in th_ratio), rows=n_rows, what=_SIMILAR_WHY),
+        row_count_claim("rows with OCC settling within 0.6-1.6x PI's", settle_similar,
+                        th_settle, rows=n_rows, what=_SIMILAR_WHY),
+    ]
+    holds34 = judge(claims) != "differs"
     part2 = (f"the OCC rise time is within 0.6-1.6× the PI's (the thesis's own ratios span "
              f"{min(th_ratio):.2f}-{max(th_ratio):.2f}) in {rise_similar}/{n_rows} rows")
     return [ItemResult(
@@ -178,13 +201,16 @@ def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
         thesis=f"OCC overshoot < PI in {th_less}/16 rows (3-4° vs 3-7°), almost identical "
                "rise (0.14-0.39 s) and settling (≈2 s)",
         vvtlab=f"OCC overshoot < PI in {n_less}/{n_rows} rows; OCC rise within 0.6-1.6× PI's "
-               f"in {rise_similar}/{n_rows}",
-        verdict="holds" if holds34 else "differs",
+               f"in {rise_similar}/{n_rows}, settling in {settle_similar}/{n_rows}",
+        verdict=judge(claims), claims=tuple(claims),
         values={**v34, "rows": n_rows, "rows OCC overshoot < PI.vvtlab": n_less,
+                "rows OCC settling within 0.6-1.6x PI": settle_similar,
                 "rows OCC overshoot < PI.thesis": th_less,
                 "rows OCC rise within 0.6-1.6x PI": rise_similar},
         explanation=_table3_4_explanation(holds34=holds34, n_less=n_less, n_rows=n_rows,
-                                          part2=part2),
+                                          part2=part2)
+        + f" Similar settling (≈2 s, OCC within 0.6-1.6× PI's): {settle_similar}/{n_rows} "
+          f"rows (thesis {th_settle}/16).",
         table=tuple(rows), figures=figs34)]
 
 
@@ -215,6 +241,27 @@ def _table3_6_3_7_explanation(*, effort: Any, effort_ok: Any, holds36: Any, n2: 
            "a different ordering: the OCC's higher gain turns the 1 °CA quantization of "
            "the measured phase into a steady command oscillation (the thesis notes the "
            "larger OCC steady oscillation too, §3.6.5), which dominates the RMS."))
+
+
+def _table3_6_3_7_claims(mean: Mapping[tuple[str, str], float],
+                         th_mean: Mapping[tuple[str, str], float], *, n2: int, occ_lowest: int,
+                         th_occ_lowest: int, pi_highest: int, th_pi_highest: int
+                         ) -> list[Claim]:
+    """Tables 3-6/3-7: the mean-overshoot order OCC < LPV < PI in each direction (the
+    smaller of the two gaps, °CA, must be positive), OCC lowest and PI highest by rows."""
+    def margin(m: Mapping[tuple[str, str], float], d: str) -> float:
+        return min(m[(d, "LPV")] - m[(d, "OCC")], m[(d, "PI")] - m[(d, "LPV")])
+
+    out = [Claim(f"{d}: smaller gap of the mean-overshoot order OCC < LPV < PI, °CA",
+                 vvtlab=margin(mean, d), thesis=margin(th_mean, d), rule="at_least",
+                 bound=1e-9, reason="the order must be strict (Tables 3-6/3-7 report the "
+                                    "means in this order)")
+           for d in ("advance", "retard")]
+    out.append(row_count_claim("rows with OCC overshoot lowest", occ_lowest, th_occ_lowest,
+                               rows=n2))
+    out.append(row_count_claim("rows with PI overshoot highest", pi_highest, th_pi_highest,
+                               rows=n2))
+    return out
 
 
 @reproduction_item("table3-6-3-7")
@@ -274,9 +321,11 @@ def item_table3_6_3_7(ctx: ItemContext) -> Sequence[ItemResult]:
     figs36 = _fig(ctx, "table3-6-3-7_1200rpm_60psi.png", draw36)
     mean = {k: float(np.mean(v)) for k, v in sums.items()}
     th_mean = {k: float(np.mean(v)) for k, v in th_sums.items()}
-    order_ok = {d: mean[(d, "OCC")] < mean[(d, "LPV")] < mean[(d, "PI")]
-                for d in ("advance", "retard")}
-    holds36 = all(order_ok.values())
+    claims = _table3_6_3_7_claims(mean, th_mean, n2=n2, occ_lowest=occ_lowest,
+                                  th_occ_lowest=th_occ_lowest, pi_highest=pi_highest,
+                                  th_pi_highest=th_pi_highest)
+    order_ok = {d: c.passes for d, c in zip(("advance", "retard"), claims, strict=False)}
+    holds36 = judge(claims) != "differs"
 
     def means(m: Mapping[tuple[str, str], float], d: str) -> str:
         return "/".join(f"{m[(d, n)]:.1f}" for n in ("OCC", "LPV", "PI"))
@@ -297,7 +346,7 @@ def item_table3_6_3_7(ctx: ItemContext) -> Sequence[ItemResult]:
         vvtlab=f"mean overshoot OCC/LPV/PI advance {means(mean, 'advance')}°, retard "
                f"{means(mean, 'retard')}°; OCC lowest in {occ_lowest}/{n2}, PI highest in "
                f"{pi_highest}/{n2}",
-        verdict="holds" if holds36 else "differs",
+        verdict=judge(claims), claims=tuple(claims),
         values={**v36, **{f"mean overshoot {n} {d}.{w}": m[(d, n)]
                           for w, m in (("thesis", th_mean), ("vvtlab", mean))
                           for d in ("advance", "retard") for n in ("OCC", "LPV", "PI")},

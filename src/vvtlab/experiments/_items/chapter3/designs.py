@@ -17,7 +17,13 @@ from vvtlab.design import (
     thesis_baseline,
     thesis_plant,
 )
-from vvtlab.experiments._checklist import ItemContext, ItemResult, reproduction_item
+from vvtlab.experiments._checklist import (
+    Claim,
+    ItemContext,
+    ItemResult,
+    judge,
+    reproduction_item,
+)
 from vvtlab.experiments._items.chapter3._common import (
     _F,
     _compare_printed,
@@ -27,6 +33,21 @@ from vvtlab.experiments._items.chapter3._common import (
 )
 
 # ----------------------------------------------------------------------------- designs
+
+def _figure_claims(dc31: float, os32: float, os_pi: float) -> dict[str, tuple[Claim, ...]]:
+    """The Fig. 3-20 conclusions in the thesis column of (3.31) and (3.32), on the design
+    plant (3.29) with vvtlab's (matching) controllers."""
+    return {
+        "3.31": (Claim("(3.31) steady-state error of the unit step on (3.29)", vvtlab=1 - dc31,
+                       rule="at_least", bound=0.02,
+                       reason="'leaves a steady-state error' (Fig. 3-20): more than 2 %, "
+                              "the line width of the figure's normalized axis"),),
+        "3.32": (Claim("(3.32) unit-step overshoot on (3.29), %", vvtlab=os32,
+                       thesis=float("nan"), rule="at_least", bound=os_pi,
+                       reason="'large overshoot' (Fig. 3-20): more than the PI (3.28)'s on "
+                              f"the same plant ({os_pi:.0f} %)"),),
+    }
+
 
 @reproduction_item("eq3.31", "eq3.32", "eq3.33", "eq3.40")
 def item_eq3_31_3_32_3_33_3_40(ctx: ItemContext) -> Sequence[ItemResult]:
@@ -108,11 +129,13 @@ def item_eq3_31_3_32_3_33_3_40(ctx: ItemContext) -> Sequence[ItemResult]:
              "3.32": {"step overshoot % (3.29)": os32},
              "3.33": {"step overshoot % (3.29)": os33, "PI (3.28) step overshoot % (3.29)": ospi},
              "3.40": {}}
+    figure_claims = _figure_claims(T31, os32, ospi)
     for eq in ("3.31", "3.32", "3.33", "3.40"):
         d, k, chk = info[eq]
         th, vv, ex = texts[eq]
+        claims = (*chk.claims, *figure_claims.get(eq, ()))
         out.append(ItemResult(
-            f"eq{eq}", thesis=th, vvtlab=vv, verdict="match" if chk.ok else "differs",
+            f"eq{eq}", thesis=th, vvtlab=vv, verdict=judge(claims), claims=claims,
             explanation=ex if chk.ok else ex + " Some coefficients differ beyond 0.5 % and "
             "beyond the printed precision (see table).",
             table=(header, *chk.rows), figures=figs if eq != "3.40" else (),

@@ -19,15 +19,25 @@ from vvtlab._thesis_data import (
 from vvtlab.design import (
     thesis_baseline,
 )
-from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
-from vvtlab.experiments._items._shared import fmt_number, s_poles
+from vvtlab.experiments._checklist import (
+    Claim,
+    ItemContext,
+    ItemResult,
+    compared,
+    judge,
+    reproduction_item,
+)
+from vvtlab.experiments._items._shared import fmt_number, row_count_claim, s_poles
 from vvtlab.experiments._items.chapter3._common import (
     _STEP_DURATION,
     _UNSETTLED,
     DT,
+    ID_TOL,
+    ID_TOL_REASON,
     _bode_fig,
     _dominant,
     _fig,
+    _nominal_claims,
     _pct,
     _poles_text,
     _ratio,
@@ -35,6 +45,7 @@ from vvtlab.experiments._items.chapter3._common import (
     _step_values,
     _thesis_design,
 )
+from vvtlab.experiments._items.chapter3.bench_steps import _SIMILAR_WHY, _similar
 from vvtlab.experiments._tf import tf_coefficients
 from vvtlab.identification import (
     d2c,
@@ -85,7 +96,7 @@ def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
     rows: list[tuple[str, ...]] = [("phaser", "rpm", "thesis DC °/V (Table 3-9)",
                                     "thesis poles rad/s", "vvtlab DC °/V", "vvtlab poles rad/s",
                                     "DC difference", "virtual dyno linearization DC °/V")]
-    ok = []
+    claims: list[Claim] = []
     vdyno: dict[str, float] = {}
     for key in (("intake", 1200.0), ("exhaust", 1200.0), ("intake", 1500.0),
                 ("exhaust", 1500.0)):
@@ -93,14 +104,20 @@ def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
         g = control.tf(list(num), list(den))
         dth = float(np.real(control.dcgain(g)))
         did = float(dc_gain(models[key]).item())
-        vdyno.update(compared(f"DC gain {key[0]} {key[1]:g} rpm", dth, did, 0.15 * dth))
-        vdyno[f"DC gain {key[0]} {key[1]:g} rpm.linearization"] = float(
-            np.real(control.dcgain(truth[key])))
+        dlin = float(np.real(control.dcgain(truth[key])))
+        vdyno.update(compared(f"DC gain {key[0]} {key[1]:g} rpm", dth, did, ID_TOL * dth))
+        vdyno[f"DC gain {key[0]} {key[1]:g} rpm.linearization"] = dlin
+        where = f"{key[0]} {key[1]:g} rpm"
+        claims += [Claim(f"{where}: dyno linearization DC °/V", vvtlab=dlin, thesis=dth,
+                         rule="relative", bound=0.01, kind="match", calibrated=True,
+                         reason="the virtual dyno is calibrated to Table 3-9"),
+                   Claim(f"{where}: identified DC °/V", vvtlab=did, thesis=dth,
+                         rule="relative", bound=ID_TOL,
+                         reason=ID_TOL_REASON + "; Table 3-9 is the dyno's truth")]
         rows.append((key[0], f"{key[1]:g}", f"{dth:.1f}",
                      _poles_text(np.sort_complex(g.poles()[np.abs(g.poles()) < 1e3])),
                      f"{did:.1f}", _poles_text(s_poles(models[key])), _pct(did, dth),
                      f"{float(np.real(control.dcgain(truth[key]))):.1f}"))
-        ok.append(abs(did / dth - 1) <= 0.15)
     f_plot = np.logspace(-2, np.log10(20.0), 150)
     curves: dict[str, Any] = {}
     for key, m in models.items():
@@ -112,7 +129,7 @@ def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
 
     figs = _bode_fig(ctx, "table3-9_dyno_bode.png", f_plot, curves,
                      "Dyno intake/exhaust models (Fig. 3-29)")
-    hold = all(ok)
+    hold = judge(claims) != "differs"
     return [ItemResult(
         "table3-8-3-9",
         thesis="Table 3-9 DC 26.5 / 33.4 / 25.8 / 37.0 °/V (intake 1200, exhaust 1200, "
@@ -120,7 +137,7 @@ def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
         vvtlab="DC " + " / ".join(f"{float(dc_gain(models[k]).item()):.1f}" for k in (
             ("intake", 1200.0), ("exhaust", 1200.0), ("intake", 1500.0), ("exhaust", 1500.0)))
         + " °/V",
-        verdict="holds" if hold else "differs", values=vdyno,
+        verdict=judge(claims), claims=tuple(claims), values=vdyno,
         explanation=(
             "Table 3-8 settings on the virtual dyno (motoring): PRBS order 13, magnitude 15 "
             "about -20 °CA, P = 0.1 V/°, 4 samples per cycle (25/20 ms), q = 100, 2nd-order "
@@ -131,7 +148,8 @@ def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
             "thesis text'). The "
             "virtual dyno is calibrated to Table 3-9, so the thesis's models are its truth; "
             "the conclusion checked is that the identified models stay close to each other "
-            "and to Table 3-9 (DC within 15 %): "
+            "and to Table 3-9 (DC within 10 %, the tolerance of every identification item; the "
+            "linearization matching Table 3-9 is a calibration, no evidence): "
             + ("it holds." if hold else "it does not hold in every row (see table).")
             + " As on the bench, the identified DC gains come out below the linearization "
             "(hysteresis and dead band of the spool); the thesis notes the same direction "
@@ -168,11 +186,11 @@ def item_eq3_35(ctx: ItemContext) -> Sequence[ItemResult]:
               _pct(den_mean[2], EQ_3_35[1][2])),
              ("DC gain °/V", f"{dc335:.2f}", f"{th_num[2] / th_den[2]:.2f}", f"{dc_mean:.2f}",
               _pct(dc_mean, dc335))]
-    wn_ok = abs(np.sqrt(den_mean[2] / EQ_3_35[1][2]) - 1) <= 0.15
-    h335 = abs(dc_mean / dc335 - 1) <= 0.15 and wn_ok
-    v335 = {**compared("DC gain", dc335, dc_mean, 0.15 * dc335),
+    claims = _nominal_claims("(3.35)", EQ_3_35[1], den_mean, dc=(dc335, dc_mean))
+    h335 = judge(claims) != "differs"
+    v335 = {**compared("DC gain", dc335, dc_mean, ID_TOL * dc335),
             **compared("natural frequency rad/s", float(np.sqrt(EQ_3_35[1][2])),
-                       float(np.sqrt(den_mean[2])), 0.15 * float(np.sqrt(EQ_3_35[1][2]))),
+                       float(np.sqrt(den_mean[2])), ID_TOL * float(np.sqrt(EQ_3_35[1][2]))),
             "DC gain.mean of printed Table 3-9": float(th_num[2] / th_den[2]),
             **{f"{c}.{w}": x for c, i, j in (("num s^1", 0, 1), ("num s^0", 0, 2),
                                             ("den s^1", 1, 1), ("den s^0", 1, 2))
@@ -184,14 +202,14 @@ def item_eq3_35(ctx: ItemContext) -> Sequence[ItemResult]:
         thesis="(3.35) (0.003585 s² - 21.69 s + 900.4)/(s² + 6.928 s + 31.68), DC 28.4 °/V",
         vvtlab=f"mean of vvtlab's models: DC {dc_mean:.1f} °/V, denominator s² + "
                f"{den_mean[1]:.3g} s + {den_mean[2]:.3g}",
-        verdict="holds" if h335 else "differs", values=v335,
+        verdict=judge(claims), claims=tuple(claims), values=v335,
         explanation=(
             "The thesis averaged twelve identified models (three per phaser and speed) of "
             "which Table 3-9 prints four; the mean of the four printed rows reproduces "
             "(3.35)'s denominator to 0.2 % and its constant to 3.6 %. vvtlab averages the "
             "coefficients of its four identified models (zoh d2c). Conclusion checked: one "
-            "nominal second-order model with this DC gain and bandwidth (DC and natural "
-            "frequency within 15 %) represents both phasers at both speeds: "
+            "nominal second-order model with this DC gain and bandwidth (DC, natural "
+            "frequency and damping ratio within 10 %) represents both phasers at both speeds: "
             + ("holds." if h335 else "does not hold (see table).")),
         table=tuple(rows2))]
 
@@ -233,6 +251,14 @@ def _table3_10_3_11_explanation(*, eff: Any, fin_err: Any, n_less: Any, n_rows: 
            if fin_err["PI"] > 1.0 else "") + ".")
 
 
+def _settles_slower(occ: float | None, pi: float | None) -> int:
+    """1 if the OCC settles later than the PI (an OCC that never settles is slower, a PI
+    that never settles is not beaten)."""
+    if pi is None:
+        return 0
+    return int(occ is None or occ > pi)
+
+
 @reproduction_item("table3-10-3-11")
 def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
     k_pi = control.ss(thesis_baseline("3.36"))
@@ -262,6 +288,7 @@ def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
         "settling PI thesis/vvtlab (s)", "settling OCC thesis/vvtlab (s)",
         "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
     n_less, n_tie, n_rows, n_th_less, rise_similar = 0, 0, 0, 0, 0
+    th_rise, slower, th_slower = 0, 0, 0
     vsteps: dict[str, float] = {}
     for key, th in TABLE_3_10_11.items():
         table, direction, rpm, cam = key
@@ -279,8 +306,10 @@ def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
                      f"{th[5]:.2f} / {fmt_number(oc.rise_time, 2)}"))
         n_rows += 1
         n_th_less += int(th[1] < th[0])
-        ratio = _ratio(oc.rise_time, pi.rise_time)
-        rise_similar += int(np.isfinite(ratio) and 0.6 <= ratio <= 1.6)
+        rise_similar += _similar(_ratio(oc.rise_time, pi.rise_time))
+        th_rise += _similar(th[5] / th[4])
+        th_slower += int(th[3] > th[2])
+        slower += _settles_slower(oc.settling_time, pi.settling_time)
         if oc.overshoot < pi.overshoot:
             n_less += 1
         elif oc.overshoot - pi.overshoot <= 1.0:
@@ -298,8 +327,18 @@ def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
     figs = _fig(ctx, "table3-10-3-11_1800rpm_combusting.png", draw)
     eff = {n: float(np.mean([getattr(reps[(tb, n, rp, cm)], d).effort_rms
                              for (tb, d, rp, cm) in TABLE_3_10_11])) for n in ("PI", "OCC")}
-    over_ok = n_less + n_tie == n_rows and n_less > n_rows // 2
-    holds = over_ok and rise_similar == n_rows
+    claims = [
+        row_count_claim("rows with OCC overshoot < PI (or within 1 °CA)", n_less + n_tie,
+                        n_th_less, rows=n_rows),
+        Claim("rows with OCC overshoot strictly < PI", vvtlab=n_less, thesis=n_th_less,
+              rule="at_least", bound=n_rows // 2 + 1,
+              reason="ties within the 1 °CA resolution must stay a minority"),
+        row_count_claim("rows with OCC rise within 0.6-1.6x PI's", rise_similar, th_rise,
+                        rows=n_rows, what=_SIMILAR_WHY),
+        row_count_claim("rows where OCC settles slower than PI", slower, th_slower,
+                        rows=n_rows),
+    ]
+    over_ok = claims[0].passes and claims[1].passes
     settled = {n: sum(getattr(reps[(tb, n, rp, cm)], d).n_unsettled == 0
                       for (tb, d, rp, cm) in TABLE_3_10_11) for n in ("PI", "OCC")}
     fin_err = {n: float(np.mean([getattr(reps[(tb, n, rp, cm)], d).abs_final_error
@@ -310,9 +349,12 @@ def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
                "rise (2-3 cycles), OCC settles slower",
         vvtlab=f"OCC overshoot < PI in {n_less}/{n_rows} rows"
                + (f", within the 1 °CA resolution of PI in {n_tie}" if n_tie else "")
-               + f"; OCC rise within 0.6-1.6× PI's in {rise_similar}/{n_rows}",
-        verdict="holds" if holds else "differs",
-        values={**vsteps, "rows": n_rows, "rows OCC overshoot < PI.vvtlab": n_less,
+               + f"; OCC rise within 0.6-1.6× PI's in {rise_similar}/{n_rows}; OCC settles "
+               f"slower in {slower}/{n_rows} (thesis {th_slower}/16)",
+        verdict=judge(claims), claims=tuple(claims),
+        values={**vsteps, "rows": n_rows, "rows OCC settles slower.vvtlab": slower,
+                "rows OCC settles slower.thesis": th_slower,
+                "rows OCC overshoot < PI.vvtlab": n_less,
                 "rows OCC overshoot < PI.thesis": n_th_less,
                 "rows OCC overshoot within 1 °CA of PI": n_tie,
                 "rows OCC rise within 0.6-1.6x PI": rise_similar,

@@ -12,7 +12,14 @@ import numpy as np
 from vvtlab._thesis_data import (
     EQ_3_26,
 )
-from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
+from vvtlab.experiments._checklist import (
+    Claim,
+    ItemContext,
+    ItemResult,
+    compared,
+    judge,
+    reproduction_item,
+)
 from vvtlab.experiments._items.chapter3._common import (
     DT,
     _bode_fig,
@@ -30,6 +37,27 @@ from vvtlab.simulation import simulate
 
 # ----------------------------------------------------------------------------- (3.26) HIL
 
+def _hil_claims(rpm: int, dc: float, dc_th: float, delay_ms: np.ndarray,
+                max_delay_ms: float) -> list[Claim]:
+    """(3.26) at one speed: the DC error against the truth 1.0 (the thesis's own is 11-28 %:
+    SPEC §8 says vvtlab should do better), and the lumped phase lag a delay in
+    [0, cam period + one tick] (Fig. 3-4)."""
+    return [
+        Claim(f"{rpm} rpm: |DC gain - 1| (truth 1.0)", vvtlab=abs(dc - 1.0),
+              thesis=abs(dc_th - 1.0), rule="at_most", bound=0.05, kind="better",
+              reason="5 %: under half the thesis's smallest DC error (10.7 % at 2000 rpm), "
+                     "on the thesis's own metric at each of its speeds"),
+        Claim(f"{rpm} rpm: smallest extra delay over 0.5-2 Hz, ms",
+              vvtlab=float(np.min(delay_ms)), rule="at_least", bound=0.0,
+              reason="the lag beyond (3.25) is the sampling-and-hold delay (Fig. 3-4): "
+                     "not negative"),
+        Claim(f"{rpm} rpm: largest extra delay over 0.5-2 Hz, ms",
+              vvtlab=float(np.max(delay_ms)), rule="at_most", bound=max_delay_ms,
+              reason="the sampling-and-hold delay is at most one cam period plus one 5 ms "
+                     "tick"),
+    ]
+
+
 @reproduction_item("eq3.26")
 def item_eq3_26(ctx: ItemContext) -> Sequence[ItemResult]:
     n, amp, q, order, kp = 11, 5.0, 60, 4, 0.5
@@ -41,7 +69,7 @@ def item_eq3_26(ctx: ItemContext) -> Sequence[ItemResult]:
                                     "thesis |G/G0| @1 Hz", "vvtlab |G/G0| @1 Hz",
                                     "vvtlab extra delay @0.5/1/2 Hz, ms", "cam period, ms",
                                     "fit % of the PRBS response (Fig. 3-5)")]
-    better = []
+    claims: list[Claim] = []
     curves: dict[str, Any] = {"true (3.25)": frequency_response(g_true, f_plot)[:, 0, 0]}
     dcs: list[float] = []
     values: dict[str, float] = {}
@@ -85,21 +113,21 @@ def item_eq3_26(ctx: ItemContext) -> Sequence[ItemResult]:
                      f"{abs(h_th[1] / h_0[1]):.3f}", f"{abs(h_id[1] / h_0[1]):.3f}",
                      " / ".join(f"{d:.1f}" for d in delay_ms), f"{1e3 * cam:.1f}",
                      f"{fit:.1f}"))
-        better.append(abs(dc - 1.0) <= 0.05 and abs(dc - 1.0) < abs(dc_th - 1.0)
-                      and bool(np.all((delay_ms >= 0) & (delay_ms <= 1e3 * (cam + DT)))))
+        claims += _hil_claims(rpm, dc, dc_th, delay_ms, 1e3 * (cam + DT))
         curves[f"vvtlab {rpm} rpm"] = frequency_response(idr.model, f_plot)[:, 0, 0]
         curves[f"thesis (3.26) {rpm} rpm"] = frequency_response(g_th, f_plot)[:, 0, 0]
 
 
     figs = _bode_fig(ctx, "eq3.26_hil_bode.png", f_plot, curves,
                      "HIL (3.25): identified open-loop plants (Fig. 3-3/3-4)")
-    ok = all(better)
+    verdict = judge(claims)
+    ok = verdict != "differs"
     return [ItemResult(
         "eq3.26",
         thesis="(3.26) DC gains 0.725 / 0.804 / 0.893 at 1000/1500/2000 rpm (truth 1.0)",
         vvtlab="DC gains " + " / ".join(f"{d:.3f}" for d in dcs)
                + f"; order {order}, q = {q}, PRBS n = {n}",
-        verdict="better" if ok else "differs", values=values,
+        verdict=verdict, claims=tuple(claims), values=values,
         explanation=(
             "Closed-loop multi-rate identification of the HIL model (3.25) with P = 0.5, "
             "cam phase at 4 crank events per cycle (20/15/10 ms output period, 5 ms input), "
