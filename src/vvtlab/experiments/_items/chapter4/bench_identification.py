@@ -19,7 +19,13 @@ from vvtlab._thesis_data import (
 from vvtlab.design import (
     HalfSpeedFeedforward,
 )
-from vvtlab.experiments._checklist import ItemContext, ItemResult, reproduction_item
+from vvtlab.experiments._checklist import (
+    Claim,
+    ItemContext,
+    ItemResult,
+    judge,
+    reproduction_item,
+)
 from vvtlab.experiments._items._shared import s_poles
 from vvtlab.experiments._items.chapter4._common import (
     _F,
@@ -134,6 +140,30 @@ def _table4_4_explanation(*, gerr: Any, i1: Any, ids: Any, p439: Any, p_ratio: A
         "become large errors of G there (thesis §2.3, eq. 2.11).")
 
 
+_GAIN_TOL, _PHASE_TOL = 0.10, 15.0
+
+
+def _table4_4_claims(gerr: dict[int, float], perr: dict[int, float],
+                     phase_439: float) -> list[Claim]:
+    """§4.6.1's conclusion — the closed-loop multi-rate identification gives a model of the
+    bench — against the bench's known truth over 0.2-2 Hz (evidence); the bench's 1500 rpm
+    dynamics are a fit of (4.39) (a calibration, checked apart)."""
+    why_g = "10 %: the tolerance of every identification item of chapter 3 (ID_TOL)"
+    why_p = ("15°: about the lag of one 20 ms output period (4 samples per cycle, 1500 rpm) "
+             "at 2 Hz (14.4°); a larger error is not a sampling effect")
+    out = []
+    for rpm in sorted(gerr):
+        out.append(Claim(f"{rpm} rpm: max ||G_id/G_true| - 1|, 0.2-2 Hz", vvtlab=gerr[rpm],
+                         rule="at_most", bound=_GAIN_TOL, reason=why_g))
+        out.append(Claim(f"{rpm} rpm: max |phase(G_id/G_true)|, 0.2-2 Hz, deg",
+                         vvtlab=perr[rpm], rule="at_most", bound=_PHASE_TOL, reason=why_p))
+    out.append(Claim("1500 rpm: bench phase minus (4.39)'s at 1 Hz, deg", vvtlab=phase_439,
+                     thesis=0.0, rule="within", bound=_PHASE_TOL, calibrated=True,
+                     reason="the bench's 1500 rpm governor is a fit of (4.39) over 0.4-4 Hz "
+                            "(vvtlab.plants EVVTBench); its gain is not (KAPPA serves §4.7)"))
+    return out
+
+
 @reproduction_item("table4-4-eq4.39")
 def item_table4_4_eq4_39(ctx: ItemContext) -> Sequence[ItemResult]:
     """Table 4-4 / (4.39): closed-loop multi-rate identification on the EVVT bench."""
@@ -167,7 +197,8 @@ def item_table4_4_eq4_39(ctx: ItemContext) -> Sequence[ItemResult]:
                   *[f"{abs(b.g_id[i1] / b.g_439[i1]):.2f}" for b in ids.values()]))
     table.append(("command at the speed cap", "—", *[f"{100 * b.saturated:.1f} % of the time"
                                                       for b in ids.values()]))
-    holds = all(gerr[r] <= 0.10 and perr[r] <= 15.0 for r in ids)
+    ph439 = float(np.degrees(np.angle(ids[1500].g_true[i1] / ids[1500].g_439[i1])))
+    claims = _table4_4_claims(gerr, perr, ph439)
     slow = {r: [p for p in _poles(b.ident.model) if abs(p) < 1.0] for r, b in ids.items()}
     p_ratio = {r: round(120.0 / (r * 4) / DT) for r in ids}
     p439 = np.sort_complex(np.asarray(control.ss(G_439).poles(), dtype=complex))
@@ -200,7 +231,9 @@ def item_table4_4_eq4_39(ctx: ItemContext) -> Sequence[ItemResult]:
                        f"order {rpm} rpm.thesis": TABLE_4_4[rpm][3],
                        f"|G_id|/|(4.39)| 1 Hz {rpm} rpm": float(abs(b.g_id[i1] / b.g_439[i1])),
                        f"time at the speed cap % {rpm} rpm": 100 * b.saturated})
-    values.update({"max gain error % tolerance": 10.0, "max phase error deg tolerance": 15.0})
+    values.update({"max gain error % tolerance": 100 * _GAIN_TOL,
+                   "max phase error deg tolerance": _PHASE_TOL,
+                   "bench phase minus (4.39) phase at 1 Hz, 1500 rpm, deg": ph439})
     return [ItemResult(
         "table4-4-eq4.39",
         thesis="4th-order model (4.39) from 81.88 s, P = 70, 100 Markov parameters",
@@ -208,7 +241,7 @@ def item_table4_4_eq4_39(ctx: ItemContext) -> Sequence[ItemResult]:
                f"{max(perr.values()):.0f}° of the bench over 0.2–2 Hz; |G|/|(4.39)| at 1 Hz "
                f"{abs(ids[1000].g_id[i1] / ids[1000].g_439[i1]):.2f} (1000), "
                f"{abs(ids[1500].g_id[i1] / ids[1500].g_439[i1]):.2f} (1500)",
-        verdict="holds" if holds else "differs", explanation=expl, table=tuple(table),
+        verdict=judge(claims), claims=tuple(claims), explanation=expl, table=tuple(table),
         figures=figs, values=values)]
 
 

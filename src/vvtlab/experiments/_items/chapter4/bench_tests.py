@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import control
@@ -22,8 +21,15 @@ from vvtlab.design import (
     occ,
     thesis_baseline,
 )
-from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
-from vvtlab.experiments._items._shared import or_nan
+from vvtlab.experiments._checklist import (
+    Claim,
+    ItemContext,
+    ItemResult,
+    compared,
+    judge,
+    reproduction_item,
+)
+from vvtlab.experiments._items._shared import or_nan, row_count_claim
 from vvtlab.experiments._items.chapter4._common import (
     _F,
     DT,
@@ -33,7 +39,6 @@ from vvtlab.experiments._items.chapter4.bench_identification import G_439, _benc
 from vvtlab.identification import frequency_response
 from vvtlab.metrics import cycle_errors, sinusoid_fit, step_metrics
 from vvtlab.plants import EVVTBench
-from vvtlab.plants._evvt_bench import RPM_PER_UNIT
 from vvtlab.signals import si_hcci_transition, sinusoid, steps, time_grid
 from vvtlab.simulation import SimulationResult, simulate
 
@@ -69,21 +74,15 @@ def _controllers_bench() -> dict[str, Any]:
     return {"P": thesis_baseline("4.40"), "OCC": _controller("4.43")}
 
 
-@dataclass(frozen=True)
-class _Claim:
-    text: str
-    ok: bool
-    detail: str
+def _claims_text(claims: Sequence[Claim]) -> str:
+    return " ".join(f"[{'holds' if c.passes else 'DIFFERS'}"
+                    f"{', calibrated' if c.calibrated else ''}] {c.name}: {c.vvtlab:.3g} "
+                    f"({c.rule.replace('_', ' ')} {c.bound:.3g})." for c in claims)
 
 
-def _claims_text(claims: Sequence[_Claim]) -> str:
-    return " ".join(f"[{'holds' if c.ok else 'DIFFERS'}] {c.text} ({c.detail})." for c in claims)
-
-
-def _claims_values(claims: Sequence[_Claim]) -> dict[str, float]:
-    """``claim k holds`` (1 or 0) per claim, ``claims`` and ``claims holding``."""
-    out = {f"claim {k} holds": float(c.ok) for k, c in enumerate(claims, start=1)}
-    return {**out, "claims": len(claims), "claims holding": sum(c.ok for c in claims)}
+def _claims_values(claims: Sequence[Claim]) -> dict[str, float]:
+    """``claims`` and ``claims holding`` (the claims themselves are in summary.json)."""
+    return {"claims": len(claims), "claims holding": sum(c.passes for c in claims)}
 
 
 def _step_values(where: str, adv: Any, ret: Any) -> dict[str, float]:
@@ -124,45 +123,44 @@ def _fig4_10_runs(ks: dict[str, Any], seed: int) -> tuple[
 
 
 def _fig4_10_claims(sq: dict[tuple[str, int], Any], tr: dict[tuple[str, int], Any]
-                   ) -> list[_Claim]:
-    """The claims of §4.6.3 about Fig. 4-10/4-11, each checked on vvtlab's runs."""
-    c: list[_Claim] = []
+                    ) -> list[Claim]:
+    """The claims of §4.6.3 about Fig. 4-10/4-11, each a number of vvtlab's runs."""
+    def m(name: str, rpm: int, k: int, attr: str) -> float:
+        return or_nan(getattr(sq[name, rpm][k], attr))
+
+    sim = "'almost identical' / 'similar': within 20 %"
     fin = max(abs(or_nan(s.final_error)) for v in sq.values() for s in v)
-    c.append(_Claim("both controllers reach zero steady-state error", fin <= 1.0,
-                    f"largest final error {fin:.2f}° ≤ 1 °CA resolution"))
-    rp, ro = or_nan(sq["P", 1000][0].rise_time), or_nan(sq["OCC", 1000][0].rise_time)
-    c.append(_Claim("1000 rpm: rise times of P and OCC almost identical",
-                    abs(ro / rp - 1) <= 0.2, f"advance {rp:.3f} vs {ro:.3f} s"))
-    rp5, ro5 = or_nan(sq["P", 1500][0].rise_time), or_nan(sq["OCC", 1500][0].rise_time)
-    c.append(_Claim("1500 rpm: OCC rises faster than P (advance)", ro5 < rp5,
-                    f"{ro5:.3f} vs P {rp5:.3f} s"))
-    rr_p, rr_o = or_nan(sq["P", 1500][1].rise_time), or_nan(sq["OCC", 1500][1].rise_time)
-    c.append(_Claim("1500 rpm: similar rise for the retard steps", abs(rr_o / rr_p - 1) <= 0.2,
-                    f"P {rr_p:.3f} vs OCC {rr_o:.3f} s"))
-    op = (sq["P", 1000][0].overshoot, sq["P", 1000][1].overshoot)
-    oo = (sq["OCC", 1000][0].overshoot, sq["OCC", 1000][1].overshoot)
-    c.append(_Claim("1000 rpm: OCC overshoots less than P", oo[0] < op[0] and oo[1] < op[1],
-                    f"advance {oo[0]:.2f} vs {op[0]:.2f}°, retard {oo[1]:.2f} vs {op[1]:.2f}°; "
-                    "thesis P ≈3.5/5.5°, OCC ≈20 % less"))
-    o15 = sq["P", 1500][0].overshoot
-    c.append(_Claim("1500 rpm: P overshoot about 1°", o15 <= 2.0, f"{o15:.2f}°"))
-    sp, so = or_nan(sq["P", 1000][0].settling_time), or_nan(sq["OCC", 1000][0].settling_time)
-    sp5, so5 = or_nan(sq["P", 1500][0].settling_time), or_nan(sq["OCC", 1500][0].settling_time)
-    c.append(_Claim("P settles faster than OCC", sp < so and sp5 < so5,
-                    f"advance settling P {sp:.2f}/{sp5:.2f} s vs OCC {so:.2f}/{so5:.2f} s at "
-                    "1000/1500 rpm"))
-    c.append(_Claim("Fig. 4-11, 1000 rpm: OCC less overshoot than P",
-                    tr["OCC", 1000][0] < tr["P", 1000][0],
-                    f"{tr['OCC', 1000][0]:.2f} vs {tr['P', 1000][0]:.2f}°"))
-    c.append(_Claim("Fig. 4-11, 1500 rpm: both overshoots very low (< 2°)",
-                    max(tr["OCC", 1500][0], tr["P", 1500][0]) < 2.0,
-                    f"OCC {tr['OCC', 1500][0]:.2f}, P {tr['P', 1500][0]:.2f}°"))
-    c.append(_Claim("Fig. 4-11: OCC responds faster than P at both speeds (smaller mean "
-                    "end-of-cycle error)",
-                    all(tr["OCC", r][1] < tr["P", r][1] for r in (1000, 1500)),
-                    ", ".join(f"{r} rpm OCC {tr['OCC', r][1]:.2f} vs P {tr['P', r][1]:.2f}°"
-                              for r in (1000, 1500))))
-    return c
+    return [
+        Claim("largest |final error| of every step, °", vvtlab=fin, rule="at_most", bound=1.0,
+              reason="'zero steady-state error' to the 1 °CA measurement resolution"),
+        Claim("1000 rpm advance rise |OCC/P - 1|", rule="at_most", bound=0.2, reason=sim,
+              vvtlab=abs(m("OCC", 1000, 0, "rise_time") / m("P", 1000, 0, "rise_time") - 1)),
+        Claim("1500 rpm advance rise OCC minus P, s", rule="at_most", bound=0.0,
+              vvtlab=m("OCC", 1500, 0, "rise_time") - m("P", 1500, 0, "rise_time"),
+              reason="'OCC rises faster than P' when advancing"),
+        Claim("1500 rpm retard rise |OCC/P - 1|", rule="at_most", bound=0.2, reason=sim,
+              vvtlab=abs(m("OCC", 1500, 1, "rise_time") / m("P", 1500, 1, "rise_time") - 1)),
+        Claim("1000 rpm overshoot OCC minus P, worse direction, °", rule="at_most", bound=0.0,
+              vvtlab=max(m("OCC", 1000, k, "overshoot") - m("P", 1000, k, "overshoot")
+                         for k in (0, 1)),
+              reason="'OCC ≈20 % less overshoot than P' in both directions"),
+        Claim("1500 rpm P advance overshoot, °", vvtlab=m("P", 1500, 0, "overshoot"),
+              thesis=1.0, rule="at_most", bound=2.0,
+              reason="'about 1°': at most 1° more, the 1 °CA resolution"),
+        Claim("advance settling P minus OCC, slower speed, s", rule="at_most", bound=0.0,
+              vvtlab=max(m("P", r, 0, "settling_time") - m("OCC", r, 0, "settling_time")
+                         for r in (1000, 1500)),
+              reason="'P settles faster than OCC' at both speeds"),
+        Claim("Fig. 4-11, 1000 rpm: overshoot OCC minus P, °", rule="at_most", bound=0.0,
+              vvtlab=tr["OCC", 1000][0] - tr["P", 1000][0],
+              reason="'OCC less overshoot than P'"),
+        Claim("Fig. 4-11, 1500 rpm: larger overshoot of P and OCC, °", rule="at_most",
+              bound=2.0, vvtlab=max(tr["OCC", 1500][0], tr["P", 1500][0]),
+              reason="'both overshoots very low': below 2° (twice the resolution)"),
+        Claim("Fig. 4-11: mean end-of-cycle |e| OCC minus P, worse speed, °", rule="at_most",
+              bound=0.0, vvtlab=max(tr["OCC", r][1] - tr["P", r][1] for r in (1000, 1500)),
+              reason="'OCC responds faster than P' at both speeds"),
+    ]
 
 
 def _fig4_10_4_11_explanation(*, c: Any, d_id: Any, dropped: Any, expl_extra: Any, id_steps: Any,
@@ -230,7 +228,7 @@ def item_fig4_10_4_11(ctx: ItemContext) -> Sequence[ItemResult]:
     op = (sq["P", 1000][0].overshoot, sq["P", 1000][1].overshoot)
     oo = (sq["OCC", 1000][0].overshoot, sq["OCC", 1000][1].overshoot)
     o15 = sq["P", 1500][0].overshoot
-    n_ok = sum(x.ok for x in c)
+    n_ok = sum(x.passes for x in c)
     # The OCC was designed on (4.41); the bench's gain is higher (calibration), so the OCC
     # runs at more loop gain than designed.  Check: OCC scaled back to its design loop gain.
     lin = EVVTBench().linear_model(1000.0)
@@ -274,7 +272,7 @@ def item_fig4_10_4_11(ctx: ItemContext) -> Sequence[ItemResult]:
         thesis="P ≈3.5/5.5° overshoot at 1000 rpm, OCC ≈20 % less; ≈1° at 1500; OCC faster",
         vvtlab=f"{n_ok}/{len(c)} claims hold; 1000 rpm overshoot P {op[0]:.1f}/{op[1]:.1f}°, "
                f"OCC {oo[0]:.1f}/{oo[1]:.1f}°; 1500 rpm P {o15:.1f}°",
-        verdict="holds" if n_ok == len(c) else "differs", explanation=expl,
+        verdict=judge(c), claims=tuple(c), explanation=expl,
         table=tuple(table), figures=figs, values=values)]
 
 
@@ -321,39 +319,17 @@ def item_table4_5(ctx: ItemContext) -> Sequence[ItemResult]:
                           f"{go:g}", f"{got['OCC', rpm, f][0]:.2f}", f"{lp:g}",
                           f"{got['P', rpm, f][1]:.0f}", f"{lo:g}",
                           f"{got['OCC', rpm, f][1]:.0f}"))
-    c = []
-    low = [got[n, rpm, 0.01][0] for n in ("P", "OCC") for rpm in (1000, 1500)]
-    c.append(_Claim("very good tracking at low frequency (gain 1 at 0.01 Hz)",
-                    max(abs(g - 1) for g in low) <= 0.05,
-                    "gains " + "/".join(f"{g:.3f}" for g in low)))
-    dg = max(abs(got["P", rpm, f][0] - got["OCC", rpm, f][0]) for rpm in (1000, 1500)
-             for f in freqs)
-    dg_th = max(abs(v[0] - v[1]) for rpm in (1000, 1500) for v in TABLE_4_5[rpm].values())
-    c.append(_Claim("P and OCC have almost identical gains", dg <= 0.1,
-                    f"largest gain difference {dg:.2f} (thesis {dg_th:.2f})"))
-    lower = [(rpm, f) for rpm in (1000, 1500) for f in freqs if f >= 0.1
-             and got["OCC", rpm, f][1] < got["P", rpm, f][1]]
-    n_lag = 2 * sum(f >= 0.1 for f in freqs)
-    c.append(_Claim("OCC has less phase lag than P", len(lower) == n_lag,
-                    f"{len(lower)}/{n_lag} points from 0.1 Hz on"))
-    peak = max(min(got["P", 1000, f][0], got["OCC", 1000, f][0]) for f in (0.8, 1.0))
-    peak15 = max(got[n, 1500, f][0] for n in ("P", "OCC") for f in (0.8, 1.0))
-    c.append(_Claim("1000 rpm: the closed loop overshoots (gain > 1) near 1 Hz, 1500 rpm not "
-                    "markedly", peak > 1.1 and peak15 < peak,
-                    f"1000 rpm peak gain {peak:.2f} (thesis 1.33), 1500 rpm {peak15:.2f}"))
-    decay = all(got[n, rpm, 2.0][0] < got[n, rpm, 1.0][0] and got[n, rpm, 2.0][0] < 0.85
-                for n in ("P", "OCC") for rpm in (1000, 1500))
-    c.append(_Claim("beyond 1.5 Hz the gain decays quickly", decay,
-                    "2 Hz gains " + "/".join(f"{got[n, rpm, 2.0][0]:.2f}" for rpm in (1000, 1500)
-                                             for n in ("P", "OCC"))))
-    n_ok = sum(x.ok for x in c)
+    c = _table4_5_claims(got, freqs)
+    peak = c[3].vvtlab
+    n_ok = sum(x.passes for x in c)
     lag_th, lag_vv = TABLE_4_5[1000][0.1][2], got["P", 1000, 0.1][1]
     expl = ("Virtual EVVT bench (SAE 5W20), 10° sinusoids around 20°, P = 80 and vvtlab's OCC "
             "(4.43), half-engine-speed feedforward; gain and lag from a least-squares fit of the "
             "fundamental of the true phase over whole periods after a 2 s settling. Claims of "
             "§4.6.3: " + _claims_text(c) + " The bench's speed cap and 1000 rpm governor were "
             "calibrated on this table's high-frequency roll-off and 1 Hz peak (vvtlab.plants "
-            "EVVTBench), so the trends are partly built in; the OCC's smaller lag is not. "
+            "EVVTBench), so those claims are marked calibrated and are no evidence; the "
+            "low-frequency tracking, the equal gains and the OCC's smaller lag are. "
             f"Numbers that differ: the thesis's low-frequency lags (e.g. P {lag_th:g}° at "
             f"0.1 Hz, a {lag_th / 360 / 0.1:.2f} s delay) are far larger than a loop with a "
             f"~0.2 s time constant produces (vvtlab {lag_vv:.0f}°); the 1000 rpm peak is "
@@ -385,11 +361,56 @@ def item_table4_5(ctx: ItemContext) -> Sequence[ItemResult]:
         vvtlab=f"{n_ok}/{len(c)} claims hold; 1000 rpm 1 Hz gain P "
                f"{got['P', 1000, 1.0][0]:.2f}, lag P/OCC {got['P', 1000, 1.0][1]:.0f}/"
                f"{got['OCC', 1000, 1.0][1]:.0f}°",
-        verdict="holds" if n_ok == len(c) else "differs", explanation=expl,
+        verdict=judge(c), claims=tuple(c), explanation=expl,
         table=tuple(table), figures=figs, values=values)]
 
 
+def _table4_5_claims(got: dict[tuple[str, int, float], tuple[float, float]],
+                     freqs: Sequence[float]) -> list[Claim]:
+    """§4.6.3 on Table 4-5: low-frequency tracking, equal gains, less OCC lag (evidence);
+    the 1 Hz peak at 1000 rpm and the roll-off beyond 1.5 Hz (calibration targets)."""
+    speeds = (1000, 1500)
+    low = max(abs(got[n, r, 0.01][0] - 1) for n in ("P", "OCC") for r in speeds)
+    dg = max(abs(got["P", r, f][0] - got["OCC", r, f][0]) for r in speeds for f in freqs)
+    dg_th = max(abs(v[0] - v[1]) for r in speeds for v in TABLE_4_5[r].values())
+    pts = [(r, f) for r in speeds for f in freqs if f >= 0.1]
+    lower = sum(got["OCC", r, f][1] < got["P", r, f][1] for r, f in pts)
+    th_lower = sum(TABLE_4_5[r][f][3] < TABLE_4_5[r][f][2] for r, f in pts)
+    peak = max(min(got["P", 1000, f][0], got["OCC", 1000, f][0]) for f in (0.8, 1.0))
+    peak15 = max(got[n, 1500, f][0] for n in ("P", "OCC") for f in (0.8, 1.0))
+    g2 = [(got[n, r, 2.0][0], got[n, r, 1.0][0]) for n in ("P", "OCC") for r in speeds]
+    cal = "the bench's 1000 rpm governor and speed cap were calibrated on this table"
+    return [
+        Claim("max |gain - 1| at 0.01 Hz", vvtlab=low, thesis=0.0, rule="within", bound=0.05,
+              reason="'very good tracking at low frequency': within 5 % of 1"),
+        Claim("largest |gain P - gain OCC|", vvtlab=dg, thesis=dg_th, rule="at_most",
+              bound=0.1, reason="'almost identical gains': 0.1 (the thesis's own largest "
+                                f"difference is {dg_th:.2f})"),
+        row_count_claim("points from 0.1 Hz with OCC lag < P lag", lower, th_lower,
+                        rows=len(pts)),
+        Claim("1000 rpm peak gain near 1 Hz (smaller of P, OCC)", vvtlab=peak, thesis=1.33,
+              rule="at_least", bound=1.1, calibrated=True,
+              reason=cal + "; 'overshoots': a gain above 1.1"),
+        Claim("1500 rpm peak gain near 1 Hz minus 1000 rpm's", vvtlab=peak15 - peak,
+              rule="at_most", bound=0.0, calibrated=True, reason=cal),
+        Claim("largest 2 Hz gain minus 1 Hz gain", vvtlab=max(a - b for a, b in g2),
+              rule="at_most", bound=0.0, calibrated=True,
+              reason=cal + "; 'decays quickly beyond 1.5 Hz'"),
+        Claim("largest 2 Hz gain", vvtlab=max(a for a, _ in g2), thesis=0.72,
+              rule="at_most", bound=0.85, calibrated=True,
+              reason=cal + "; the thesis's largest 2 Hz gain is 0.72"),
+    ]
+
+
 # ---------------------------------------------------------------------- bench: §4.7
+
+def _rpm_per_unit() -> float:
+    """rpm of speed difference per normalized unit of Fig. 4-14, from the public top speeds
+    of the two oils (``top_speed`` = a common base + rpm-per-unit × the thesis's cap)."""
+    caps = {oil: units for oil, (_, units) in SEC_4_7.items()}
+    tops = {oil: EVVTBench(oil=oil).top_speed for oil in caps}  # type: ignore[arg-type]
+    return (tops["SAE 5W20"] - tops["SAE 30"]) / (caps["SAE 5W20"] - caps["SAE 30"])
+
 
 @reproduction_item("sec4.7")
 def item_sec4_7(ctx: ItemContext) -> Sequence[ItemResult]:
@@ -399,13 +420,14 @@ def item_sec4_7(ctx: ItemContext) -> Sequence[ItemResult]:
     r = steps(t, [10.0, 30.0], [0.2])
     got: dict[str, tuple[float, float]] = {}
     runs: dict[str, SimulationResult] = {}
+    rpm_per_unit = _rpm_per_unit()
     for oil in thesis:
         res = _bench_run(_controller("4.43"), r, 1500.0, seed=ctx.seed, initial=10.0, oil=oil,
                          record_states=True)
         m = step_metrics(res.time, res.phase, res.reference).steps[0]
         states = res.states
         assert states is not None
-        top = float(np.max(states[:, 1])) / RPM_PER_UNIT
+        top = float(np.max(states[:, 1])) / rpm_per_unit
         got[oil] = (or_nan(m.rise_time), top)
         runs[oil] = res
     table: list[tuple[str, ...]] = [("oil", "rise 10–90 % thesis (s)", "rise vvtlab (s)",
@@ -417,16 +439,7 @@ def item_sec4_7(ctx: ItemContext) -> Sequence[ItemResult]:
     th_ratio = thesis["SAE 30"][0] / thesis["SAE 5W20"][0]
     table.append(("ratio SAE 30 / 5W20", f"{th_ratio:.2f}", f"{ratio:.2f}",
                   f"{thesis['SAE 5W20'][1] / thesis['SAE 30'][1]:.2f} (cap ratio)", ""))
-    c = [_Claim("the thicker oil (SAE 30) caps the motor speed lower and slows the step",
-                got["SAE 30"][0] > got["SAE 5W20"][0] and got["SAE 30"][1] < got["SAE 5W20"][1],
-                f"rise {got['SAE 5W20'][0]:.3f} → {got['SAE 30'][0]:.3f} s"),
-         _Claim("response time inversely proportional to the speed difference",
-                abs(ratio / (got["SAE 5W20"][1] / got["SAE 30"][1]) - 1) <= 0.2,
-                f"rise ratio {ratio:.2f} vs speed-cap ratio "
-                f"{got['SAE 5W20'][1] / got['SAE 30'][1]:.2f} (thesis {th_ratio:.2f} vs 1.67)"),
-         _Claim("SAE 30 rise time near the thesis's 0.48 s (within 20 %)",
-                abs(got["SAE 30"][0] / 0.48 - 1) <= 0.2, f"{got['SAE 30'][0]:.3f} s")]
-    n_ok = sum(x.ok for x in c)
+    c = _sec4_7_claims(got, thesis)
     expl = ("Virtual EVVT bench at 1500 rpm, 25 °C, vvtlab's OCC (4.43) with half-engine-speed "
             "feedforward, 20° advance step (10 → 30°), rise on the true phase. The bench's motor "
             "top speed is set from the thesis's caps (50 / 30 units above half engine speed) and "
@@ -438,7 +451,7 @@ def item_sec4_7(ctx: ItemContext) -> Sequence[ItemResult]:
         from vvtlab.plotting._chapter4 import plot_viscosity
 
         name = "figures/sec4.7.png"
-        plot_viscosity(runs, RPM_PER_UNIT, path=ctx.path(name),
+        plot_viscosity(runs, rpm_per_unit, path=ctx.path(name),
                        title="Oil viscosity: 20° advance step at 1500 rpm (Fig. 4-14)")
         figs = (name,)
     values = _claims_values(c)
@@ -450,7 +463,34 @@ def item_sec4_7(ctx: ItemContext) -> Sequence[ItemResult]:
         thesis="rise 0.30 s (SAE 5W20, cap ≈50 units) vs 0.48 s (SAE 30, ≈30 units)",
         vvtlab=f"rise {got['SAE 5W20'][0]:.2f} s (peak {got['SAE 5W20'][1]:.0f} units) vs "
                f"{got['SAE 30'][0]:.2f} s ({got['SAE 30'][1]:.0f} units)",
-        verdict="holds" if n_ok == len(c) else "differs", explanation=expl,
+        verdict=judge(c), claims=tuple(c), explanation=expl,
         table=tuple(table), figures=figs, values=values)]
+
+
+def _sec4_7_claims(got: dict[str, tuple[float, float]],
+                   thesis: dict[str, tuple[float, float]]) -> list[Claim]:
+    """§4.7: the speed caps and the 5W20 rise are the bench's calibration; the SAE 30 rise
+    and the inverse proportionality follow from the cap alone (evidence)."""
+    (r5, u5), (r30, u30) = got["SAE 5W20"], got["SAE 30"]
+    (t5, c5), (t30, c30) = thesis["SAE 5W20"], thesis["SAE 30"]
+    cap = "the bench's motor top speed is set from the thesis's caps"
+    return [
+        Claim("SAE 5W20 rise s", vvtlab=r5, thesis=t5, rule="relative", bound=0.1,
+              kind="match", calibrated=True,
+              reason="the bench's phase-rate gain (KAPPA) was calibrated on it; 10 %"),
+        Claim("SAE 5W20 peak speed difference, units", vvtlab=u5, thesis=c5, rule="relative",
+              bound=0.1, kind="match", calibrated=True, reason=cap + "; 10 %"),
+        Claim("SAE 30 peak speed difference, units", vvtlab=u30, thesis=c30, rule="relative",
+              bound=0.1, kind="match", calibrated=True, reason=cap + "; 10 %"),
+        Claim("SAE 30 rise s", vvtlab=r30, thesis=t30, rule="relative", bound=0.1,
+              kind="match", reason="the tolerance of the 5W20 calibration, 10 %: it follows "
+                                   "from the cap alone"),
+        Claim("rise SAE 30 minus SAE 5W20, s", vvtlab=r30 - r5, thesis=t30 - t5,
+              rule="at_least", bound=1e-9, reason="the thicker oil slows the step"),
+        Claim("|(rise ratio) / (speed-cap ratio) - 1|", vvtlab=abs((r30 / r5) / (u5 / u30) - 1),
+              thesis=abs((t30 / t5) / (c5 / c30) - 1), rule="at_most", bound=0.1,
+              reason="'response time inversely proportional to the speed difference': "
+                     "within 10 % (the thesis's own numbers: 4 %)"),
+    ]
 
 

@@ -12,13 +12,39 @@ from vvtlab._thesis_data import (
 from vvtlab.design import (
     THESIS_OCC,
 )
-from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
+from vvtlab.experiments._checklist import (
+    Claim,
+    ItemContext,
+    ItemResult,
+    compared,
+    judge,
+    reproduction_item,
+)
 from vvtlab.experiments._items.chapter4._common import (
+    _CoeffRow,
     _compare_coefficients,
     _controller,
     _design,
 )
 from vvtlab.experiments._tf import half_ulp
+
+
+def _design_claims(eq: str, rows: Sequence[_CoeffRow], slip: dict[str, str], *,
+                   converged: bool) -> list[Claim]:
+    """Each printed coefficient within 0.5 % or half a unit of its last printed digit; a
+    slip's coefficient against its corrected value; the OCC iteration converged."""
+    out = [Claim("OCC iteration converged", vvtlab=float(converged), rule="at_least",
+                 bound=1.0, kind="match", reason="a design that did not converge is no design")]
+    for r in rows:
+        text = r.printed
+        if r.label in slip and "=" in slip[r.label]:
+            text = slip[r.label].split("=", 1)[1].strip()
+        ref = float(text)
+        out.append(Claim(f"({eq}) {r.label}" + (" (slip corrected)" if text != r.printed else ""),
+                         vvtlab=r.got, thesis=ref, rule="within",
+                         bound=max(0.005 * abs(ref), half_ulp(text) * (1 + 1e-9)), kind="match",
+                         reason=f"0.5 % of {text}, or half a unit of its last printed digit"))
+    return out
 
 
 def _design_item(item_id: str, eq: str, num_printed: Sequence[str],
@@ -51,6 +77,7 @@ def _design_item(item_id: str, eq: str, num_printed: Sequence[str],
                                                         half_ulp(corrected))
             if not ok:
                 bad.append(label)
+    claims = _design_claims(eq, rows, slip, converged=d.converged)
     worst = max((r.rel for r in rows if r.label not in slip), default=0.0)
     n_print = sum(not r.within_half_percent and r.within_print for r in rows)
     q_star = float(np.asarray(d.q).ravel()[0])
@@ -86,7 +113,7 @@ def _design_item(item_id: str, eq: str, num_printed: Sequence[str],
     printed = f"({poly(list(num_printed))})/({poly(list(den_printed))})"
     vv = f"({poly(list(num))})/({poly(list(den))}); " + vv
     return ItemResult(item_id, thesis=f"K = {printed}", vvtlab=vv,
-                      verdict="differs" if bad or not d.converged else "match",
+                      verdict=judge(claims), claims=tuple(claims),
                       explanation=" ".join(expl), table=tuple(table),
                       values={**values, "q*": q_star, "Y": y_out, "iterations": d.iterations,
                               "converged": float(d.converged),
@@ -120,6 +147,7 @@ def item_eq4_43(ctx: ItemContext) -> Sequence[ItemResult]:
              "vvtlab's controller is multiplied by 1000. (4.41) prints B with five entries "
              "for a four-state model; B = [1 0 0 0]ᵀ is used (see 'Slips in the thesis text').")
     return [ItemResult(res.id, res.thesis, res.vvtlab, res.verdict,
-                       res.explanation + " " + extra, res.table, values=res.values)]
+                       res.explanation + " " + extra, res.table, values=res.values,
+                       claims=res.claims)]
 
 
