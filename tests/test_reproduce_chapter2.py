@@ -146,3 +146,7 @@ def test_eq_2_14_and_eq_2_16_claims_are_functions_of_the_numbers() -> None:
         == "differs"
     assert judge(_prbs_order_claims(_PrbsOrderNumbers(0.9, {9: 0.1, 11: 0.99, 13: 0.9}))) == \
         "differs"
+
+
+def test_every_verdict_is_judged_from_claims_that_can_flip(run, claims_check) -> None:
+    claims_check(list(run[1].values()))

@@ -15,7 +15,7 @@ import pytest
 from vvtlab.experiments import CHECKLIST, reproduce
 
 CH3 = [i for i, (ch, _) in CHECKLIST.items() if ch == 3]
-VERDICTS = {"match", "better", "holds", "differs"}
+VERDICTS = {"match", "better", "holds", "differs", "calibrated"}
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +51,10 @@ def test_printed_designs_match_coefficient_by_coefficient(run):
     # design tolerance (0.5 % or, for 2-digit prints such as 1.1e4, half a unit of the last
     # printed digit)
     for item in ("eq3.31", "eq3.32", "eq3.33", "eq3.40"):
-        assert summary[item]["verdict"] == "match", item
+        # (3.31), (3.32) also carry Fig. 3-20's conclusion (a judged claim): "holds"
+        assert summary[item]["verdict"] == ("holds" if item in ("eq3.31", "eq3.32")
+                                            else "match"), item
+        assert all(c["passes"] for c in summary[item]["claims"]), item
         v = _values(summary, item)
         coefs = [k[:-len(".thesis")] for k in v if k.startswith("(") and k.endswith(".thesis")]
         assert len(coefs) >= 5
@@ -144,3 +147,29 @@ def test_items_sharing_a_failing_experiment_each_report_the_error(monkeypatch, t
     for i in bench:
         assert by_id[i].verdict == "differs" and "simulated failure" in by_id[i].explanation
     assert "not reproduce" in by_id["eq3.26"].explanation
+
+
+def test_every_verdict_is_judged_from_claims_that_can_flip(run, claims_check):
+    claims_check(list(run[2].values()))
+
+
+def test_issue_13_chapter3_verdicts_read_as_the_numbers_say(run):
+    _, _, summary = run
+
+    def claim(item, start):
+        return next(c for c in summary[item]["claims"] if c["name"].startswith(start))
+
+    # Table 3-3: the engine-cycle mode and the order-selection gap (thesis: after state 1)
+    t33 = summary["table3-2-3-3"]
+    assert t33["verdict"] == "differs"
+    assert not claim("table3-2-3-3", "full-order fits with an engine-cycle mode")["passes"]
+    assert claim("table3-2-3-3", "1500 rpm: largest singular-value gap")["thesis"] == 1.0
+    assert claim("table3-2-3-3", "1000 rpm: bench linearization")["calibrated"]
+    # Fig. 3-19: the pressure ordering is built into the bench (calibrated), the poles are
+    # judged against the thesis's own printed 2nd-order models
+    assert claim("fig3-19", "DC 60 psi > 45 psi")["calibrated"]
+    assert not claim("fig3-19", "natural-frequency spread")["calibrated"]
+    # (3.27): the identified DC gain is 13.7 % low, beyond the 10 % every identification
+    # item uses (Fig. 3-17/3-18's validation), so the item differs
+    dc = claim("eq3.27", "(3.27) DC gain")
+    assert dc["bound"] == 0.1 and not dc["passes"] and summary["eq3.27"]["verdict"] == "differs"

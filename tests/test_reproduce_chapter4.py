@@ -138,11 +138,11 @@ def test_hardware_verdicts_state_their_claims(run):
         e = summary[item_id]
         v = _values(summary, item_id)
         n = int(v["claims"])
-        assert n >= 3 and v["claims holding"] == sum(v[f"claim {k} holds"]
-                                                     for k in range(1, n + 1))
-        assert (e["verdict"] == "holds") == (v["claims holding"] == n), item_id
-        assert e["explanation"].count("[holds]") == v["claims holding"]
-        assert e["explanation"].count("[DIFFERS]") == n - v["claims holding"]
+        ok = sum(c["passes"] for c in e["claims"])
+        assert n >= 3 and n == len(e["claims"]) and v["claims holding"] == ok
+        assert (e["verdict"] != "differs") == (ok == n), item_id
+        assert e["explanation"].count("[holds") == ok
+        assert e["explanation"].count("[DIFFERS") == n - ok
 
 
 def test_chapter4_plots(tmp_path):
@@ -185,3 +185,18 @@ def test_end_to_end_occ_from_identified_bench_model(run):
         assert v[f"overshoot {d} OCC identified 1000 rpm"] < v[f"overshoot {d} P 1000 rpm"]
         for rpm in (1000, 1500):
             assert abs(v[f"final error {d} OCC identified {rpm} rpm"]) <= 1.0
+
+
+def test_every_verdict_is_judged_from_claims_that_can_flip(run, claims_check):
+    claims_check(list(run[1].values()))
+
+
+def test_calibration_targets_are_claims_apart(run):
+    _, summary, _ = run
+    for item, start in (("sec4.7", "SAE 5W20 rise"), ("table4-5", "1000 rpm peak gain"),
+                        ("table4-4-eq4.39", "1500 rpm: bench phase")):
+        c = next(c for c in summary[item]["claims"] if c["name"].startswith(start))
+        assert c["calibrated"], (item, start)
+    # sec4.7's evidence: the SAE 30 rise follows from the cap alone (thesis 0.48 s)
+    c = next(c for c in summary["sec4.7"]["claims"] if c["name"] == "SAE 30 rise s")
+    assert not c["calibrated"] and c["thesis"] == 0.48

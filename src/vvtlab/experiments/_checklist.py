@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Literal, get_args
@@ -153,6 +153,35 @@ class Claim:
         if self.rule == "relative":
             return abs(v - t) <= b * abs(t)
         return v <= b if self.rule == "at_most" else v >= b
+
+    def _edge(self) -> float:
+        """The vvtlab value on the boundary of the passing set (the side above ``thesis``
+        for ``within`` / ``relative``)."""
+        if self.rule == "within":
+            return self.thesis + self.bound
+        if self.rule == "relative":
+            return self.thesis + self.bound * abs(self.thesis)
+        return self.bound
+
+    def moved_outside(self) -> Claim:
+        """This claim with ``vvtlab`` just outside its bound (so it fails): what a number
+        that must make the verdict ``differs`` looks like.
+
+        Examples
+        --------
+        >>> c = Claim("rows", vvtlab=16, rule="at_least", bound=15, reason="r")
+        >>> c.moved_outside().passes, c.moved_outside().vvtlab < 15
+        (False, True)
+        """
+        edge = self._edge()
+        step = 1e-6 * max(1.0, abs(edge), abs(self.bound))
+        return replace(self, vvtlab=edge - step if self.rule == "at_least" else edge + step)
+
+    def moved_inside(self) -> Claim:
+        """This claim with ``vvtlab`` on its passing side (the thesis's value for a
+        tolerance, the bound itself for ``at_most`` / ``at_least``)."""
+        inside = self.thesis if self.rule in ("within", "relative") else self.bound
+        return replace(self, vvtlab=inside)
 
     def to_dict(self) -> dict[str, object]:
         """The claim as JSON-ready numbers and words (NaN as None), with ``passes``."""

@@ -5,14 +5,16 @@ it computes vvtlab's number from scratch (identification, design, simulation)
 and compares it with the thesis's printed number.  Verdicts:
 
 ``match``
-    vvtlab's number agrees with the thesis's within the stated tolerance.
+    every evidence claim compares vvtlab's number with a printed one, within a
+    tolerance that says why.
 ``better``
-    vvtlab is closer to the truth than the thesis (e.g. a DC gain error).
+    vvtlab is better than the thesis on the thesis's own metric over the
+    thesis's own range (e.g. a DC gain error at every speed).
 ``holds``
     a hardware result: the numbers differ as simulated hardware must, but the
-    thesis's *conclusion* holds (e.g. "OCC overshoot < PI in 8/8 rows").
+    thesis's *conclusion* holds (e.g. "OCC overshoot < PI in 15 of 16 rows").
 ``differs``
-    vvtlab disagrees; the explanation says why.
+    some claim fails (a missed calibration target too); the explanation says why.
 ``calibrated``
     every claim is a number a virtual plant was tuned to reach: checked, but
     not evidence for the thesis.
@@ -129,9 +131,8 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
         progress(k, len(wanted), f"{item_id}: {CHECKLIST[item_id][1]}")
         func = _REGISTRY.get(item_id)
         if func is None:
-            results[item_id] = ItemResult(item_id, thesis="(see thesis)",
-                                          vvtlab="not reproduced", verdict="differs",
-                                          explanation="vvtlab does not reproduce this item yet.")
+            results[item_id] = _missing(item_id, "not reproduced",
+                                        "vvtlab does not reproduce this item yet.")
             continue
         if id(func) in done_funcs:
             continue
@@ -141,9 +142,7 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
         except Exception as exc:  # report, never hide the other items
             tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
             siblings = [i for i, f in _REGISTRY.items() if f is func]
-            produced = [ItemResult(i, thesis="(see thesis)", vvtlab="error",
-                                   verdict="differs", explanation=f"vvtlab raised: {tb}")
-                        for i in siblings]
+            produced = [_missing(i, "error", f"vvtlab raised: {tb}") for i in siblings]
         done_funcs.add(id(func))
         secs = time.perf_counter() - t0
         for res in produced:
@@ -152,10 +151,8 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
                                                 "values": dict(res.values)})
         for i, f in _REGISTRY.items():
             if f is func and i in wanted and i not in results:
-                results[i] = ItemResult(i, thesis="(see thesis)", vvtlab="not produced",
-                                        verdict="differs",
-                                        explanation="the item function returned no result "
-                                                    "for this id")
+                results[i] = _missing(i, "not produced",
+                                      "the item function returned no result for this id")
     items = tuple(results[i] for i in wanted if i in results)
     for res in items:
         if len(res.table) > 1:
@@ -175,14 +172,67 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
                               seconds=seconds, counts=counts)
 
 
+def _missing(item_id: str, what: str, why: str) -> ItemResult:
+    """An item vvtlab could not produce: one failing claim, so its verdict is judge()'s
+    like every other."""
+    claim = Claim("vvtlab produces this item", vvtlab=0.0, rule="at_least", bound=1.0,
+                  reason=why)
+    return ItemResult(item_id, thesis="(see thesis)", vvtlab=what, verdict=judge([claim]),
+                      explanation=why, claims=(claim,))
+
+
+_VERDICT_TEXT = (
+    "Every item's verdict is computed from its claims (`summary.json` carries each claim's "
+    "thesis value, vvtlab value, rule, bound and reason, so a reader can recompute it). A "
+    "claim passes when vvtlab's number satisfies its rule against its bound: `within` "
+    "(|vvtlab − thesis| ≤ bound), `relative` (|vvtlab − thesis| ≤ bound·|thesis|), "
+    "`at_most`, `at_least` (a count of rows, a margin, a ratio); an unmeasured number (NaN) "
+    "never passes. Each bound carries its reason. A claim that tests a number a virtual "
+    "plant was tuned to reach is *calibrated*: it must pass, but it is no evidence. The "
+    "five verdicts: **differs** — some claim fails (a missed calibration target too); "
+    "**calibrated** — every claim passes and all are calibration targets; **better** — "
+    "every claim passes and one evidence claim shows vvtlab better than the thesis on the "
+    "thesis's own metric over the thesis's own range; **match** — every claim passes and "
+    "every evidence claim compares vvtlab's number with a printed one; **holds** — every "
+    "claim passes and the thesis's conclusion holds on the simulated hardware.")
+
+
+def _headline(items: Sequence[ItemResult]) -> list[str]:
+    """The verdict counts by chapter, and the calibrated items and claims listed apart."""
+    chapters = sorted({CHECKLIST[r.id][0] for r in items})
+    rows = [[v, *(sum(r.verdict == v and CHECKLIST[r.id][0] == ch for r in items)
+                  for ch in chapters), sum(r.verdict == v for r in items)] for v in _VERDICTS]
+    lines = [markdown_table(["verdict", *(f"chapter {ch}" for ch in chapters), "all"], rows),
+             ""]
+    cal = [r.id for r in items if r.verdict == "calibrated"]
+    mixed = [(r.id, [c.name for c in r.claims if c.calibrated]) for r in items
+             if r.verdict != "calibrated" and any(c.calibrated for c in r.claims)]
+    lines += [f"Calibrated items (no evidence): {', '.join(cal) if cal else 'none'}.", ""]
+    if mixed:
+        lines += ["Calibrated claims inside other items (checked, not counted as evidence):",
+                  ""] + [f"- {i}: {'; '.join(names)}" for i, names in mixed] + [""]
+    return lines
+
+
+def _claims_table(r: ItemResult) -> list[str]:
+    def num(x: float) -> str:
+        return f"{x:.4g}" if math.isfinite(x) else "—"
+
+    rows = [[c.name, num(c.thesis), num(c.vvtlab), c.rule.replace("_", " "), num(c.bound),
+             c.kind + (", calibrated" if c.calibrated else ""),
+             "yes" if c.passes else "**no**", c.reason] for c in r.claims]
+    return ["Claims:", "", markdown_table(["claim", "thesis", "vvtlab", "rule", "bound", "kind",
+                                           "passes", "reason"], rows), ""]
+
+
 def _markdown(chapter: str, items: Sequence[ItemResult], counts: dict[str, int],
               seconds: float) -> str:
     lines = ["# vvtlab: thesis reproduction", "",
              f"Reproduction of Z. Ren's thesis ({chapter}), generated by "
              f"`vvtlab reproduce {chapter}` in {seconds:.0f} s. Each row: the thesis's number, "
-             "vvtlab's, and the verdict (match, better, holds — the thesis's conclusion holds "
-             "on simulated hardware —, differs).", "",
+             "vvtlab's, and the verdict.", "", _VERDICT_TEXT, "",
              "Verdicts: " + ", ".join(f"{k}: {v}" for k, v in counts.items()), "",
+             *_headline(items),
              markdown_table(["item", "thesis", "vvtlab", "verdict"],
                             [[f"[{r.id}](#{r.id.replace('.', '')})", r.thesis, r.vvtlab,
                               r.verdict] for r in items]), ""]
@@ -197,6 +247,8 @@ def _markdown(chapter: str, items: Sequence[ItemResult], counts: dict[str, int],
                   f"- verdict: **{r.verdict}**", ""]
         if r.explanation:
             lines += [r.explanation, ""]
+        if r.claims:
+            lines += _claims_table(r)
         if len(r.table) > 1:
             lines += [markdown_table(r.table[0], r.table[1:]), "",
                       f"(CSV: `tables/{r.id}.csv`)", ""]
