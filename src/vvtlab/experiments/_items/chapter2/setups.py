@@ -10,6 +10,7 @@ import numpy as np
 
 from vvtlab.experiments._checklist import (
     Claim,
+    ClaimKind,
     ItemContext,
     ItemResult,
     compared,
@@ -123,7 +124,7 @@ def _setup_claims(n: _SetupNumbers) -> list[Claim]:
                      bound=0.0, reason="the thesis's compensator/PI plant has a pole in the "
                                        "right half plane (eq. 2.10-2.12); so must vvtlab's"))
     g_th, g_vv = n.worst(("PI", "general"), thesis=True), n.worst(("PI", "general"))
-    kind = "better" if g_th > _LOST else "holds"
+    kind: ClaimKind = "better" if g_th > _LOST else "holds"
     out.append(Claim("PI general: max |Ĝ/G - 1|, 0.001-0.01 Hz (stays accurate)", vvtlab=g_vv,
                      thesis=g_th, rule="at_most", bound=_ACCURATE, kind=kind,
                      reason=acc + ("; better: the thesis's own general plant loses "

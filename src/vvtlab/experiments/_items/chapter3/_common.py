@@ -217,7 +217,7 @@ def _bode_fig(ctx: ItemContext, name: str, f: _F, curves: Mapping[str, Any], tit
     """A Bode figure of ``curves`` (frequency responses at ``f`` Hz), the thesis's dashed."""
 
     def draw(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_bode_curves
+        from vvtlab.plotting import plot_bode_curves
 
         plot_bode_curves(f, dict(curves), path=path, title=title,
                          styles={k: "--" for k in curves if k.startswith("thesis")})

@@ -155,7 +155,7 @@ def _table3_3_figures(ctx: ItemContext, b1000: _HydraulicID, b1500: _HydraulicID
     sv = {"1000 rpm": b1000.ident.singular_values, "1500 rpm": b1500.ident.singular_values}
 
     def draw_sv(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_order_selection
+        from vvtlab.plotting import plot_order_selection
 
         plot_order_selection(sv, path=path, title="Order selection (Fig. 3-13): data-matrix "
                              "eigenvalues, bench 60 psi")
@@ -171,7 +171,7 @@ def _table3_3_figures(ctx: ItemContext, b1000: _HydraulicID, b1500: _HydraulicID
 
 
     def draw_val(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_step_curves
+        from vvtlab.plotting import plot_step_curves
 
         plot_step_curves(time_grid(8.0, DT), val_curves, path=path, reference=vref,
                          title="P = 0.1 closed-loop 12° steps, 60 psi (Fig. 3-17/3-18)",
@@ -414,7 +414,7 @@ def item_fig3_19(ctx: ItemContext) -> Sequence[ItemResult]:
                for (rpm, psi), b in sorted(family.items())}
 
     def draw_family(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_bode_curves
+        from vvtlab.plotting import plot_bode_curves
 
         plot_bode_curves(f_plot2, fcurves, path=path,
                          title="Identified model family (Fig. 3-19), virtual bench")

@@ -173,7 +173,7 @@ def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
     sh = shown
 
     def draw34(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_step_curves
+        from vvtlab.plotting import plot_step_curves
 
         plot_step_curves(sh["PI"].time, {"PI (3.28)": sh["PI"].measured,
                                          "OCC (3.33)": sh["OCC"].measured},
@@ -310,7 +310,7 @@ def item_table3_6_3_7(ctx: ItemContext) -> Sequence[ItemResult]:
                 th_occ_lowest += int(os_th[o] <= min(os_th[o + 1], os_th[o + 2]))
 
     def draw36(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_step_curves
+        from vvtlab.plotting import plot_step_curves
 
         curves = {n: sh[f"lpv {n}"].measured for n in ("OCC", "PI", "LPV")}
         plot_step_curves(sh["lpv PI"].time, curves, path=path,

@@ -70,7 +70,7 @@ def item_eq3_31_3_32_3_33_3_40(ctx: ItemContext) -> Sequence[ItemResult]:
     header = ("design", "coefficient", "thesis", "vvtlab", "difference", "verdict")
 
     def draw(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_step_curves
+        from vvtlab.plotting import plot_step_curves
 
         plot_step_curves(t, steps, path=path, reference=np.ones_like(t),
                          title="Unit steps on the design plant (3.29) (Fig. 3-20/3-23)",

@@ -317,7 +317,7 @@ def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
     sh = shown
 
     def draw(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_step_curves
+        from vvtlab.plotting import plot_step_curves
 
         curves = {f"{n} {cam}": sh[n].measured[:, j] for n in ("PI", "OCC")
                   for j, cam in enumerate(("intake", "exhaust"))}

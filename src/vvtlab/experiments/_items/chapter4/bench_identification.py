@@ -206,7 +206,7 @@ def item_table4_4_eq4_39(ctx: ItemContext) -> Sequence[ItemResult]:
                                  slow=slow)
     figs: tuple[str, ...] = ()
     if ctx.figures:
-        from vvtlab.plotting._chapter4 import plot_identified_bode
+        from vvtlab.plotting import plot_identified_bode
 
         name = "figures/table4-4-eq4.39.png"
         f = np.logspace(-1.3, 0.6, 60)

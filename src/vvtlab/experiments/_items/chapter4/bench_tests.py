@@ -252,7 +252,7 @@ def item_fig4_10_4_11(ctx: ItemContext) -> Sequence[ItemResult]:
                                      id_steps=id_steps, op=op)
     figs: tuple[str, ...] = ()
     if ctx.figures:
-        from vvtlab.plotting._chapter4 import plot_transitions
+        from vvtlab.plotting import plot_transitions
 
         figs = ("figures/fig4-10.png", "figures/fig4-11.png")
         plot_transitions(sq_runs, path=ctx.path(figs[0]),
@@ -336,7 +336,7 @@ def item_table4_5(ctx: ItemContext) -> Sequence[ItemResult]:
             f"{peak:.2f} vs 1.33 and the 2 Hz gains are lower than printed.")
     figs: tuple[str, ...] = ()
     if ctx.figures:
-        from vvtlab.plotting._chapter4 import plot_frequency_table
+        from vvtlab.plotting import plot_frequency_table
 
         name = "figures/table4-5.png"
         plot_frequency_table(freqs, {(n, rpm): [got[n, rpm, f] for f in freqs]
@@ -448,7 +448,7 @@ def item_sec4_7(ctx: ItemContext) -> Sequence[ItemResult]:
             + _claims_text(c))
     figs: tuple[str, ...] = ()
     if ctx.figures:
-        from vvtlab.plotting._chapter4 import plot_viscosity
+        from vvtlab.plotting import plot_viscosity
 
         name = "figures/sec4.7.png"
         plot_viscosity(runs, rpm_per_unit, path=ctx.path(name),
