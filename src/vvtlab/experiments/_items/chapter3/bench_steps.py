@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import control
@@ -243,119 +244,149 @@ def _table3_6_3_7_explanation(*, effort: Any, effort_ok: Any, holds36: Any, n2: 
            "larger OCC steady oscillation too, §3.6.5), which dominates the RMS."))
 
 
-def _table3_6_3_7_claims(mean: Mapping[tuple[str, str], float],
-                         th_mean: Mapping[tuple[str, str], float], *, n2: int, occ_lowest: int,
-                         th_occ_lowest: int, pi_highest: int, th_pi_highest: int
-                         ) -> list[Claim]:
+def _table3_6_3_7_claims(c: _LpvCounts) -> list[Claim]:
     """Tables 3-6/3-7: the mean-overshoot order OCC < LPV < PI in each direction (the
     smaller of the two gaps, °CA, must be positive), OCC lowest and PI highest by rows."""
     def margin(m: Mapping[tuple[str, str], float], d: str) -> float:
         return min(m[(d, "LPV")] - m[(d, "OCC")], m[(d, "PI")] - m[(d, "LPV")])
 
     out = [Claim(f"{d}: smaller gap of the mean-overshoot order OCC < LPV < PI, °CA",
-                 vvtlab=margin(mean, d), thesis=margin(th_mean, d), rule="at_least",
+                 vvtlab=margin(c.mean, d), thesis=margin(c.thesis_mean, d), rule="at_least",
                  bound=1e-9, reason="the order must be strict (Tables 3-6/3-7 report the "
                                     "means in this order)")
            for d in ("advance", "retard")]
-    out.append(row_count_claim("rows with OCC overshoot lowest", occ_lowest, th_occ_lowest,
-                               rows=n2))
-    out.append(row_count_claim("rows with PI overshoot highest", pi_highest, th_pi_highest,
-                               rows=n2))
+    out.append(row_count_claim("rows with OCC overshoot lowest", c.occ_lowest,
+                               c.thesis_occ_lowest, rows=c.rows))
+    out.append(row_count_claim("rows with PI overshoot highest", c.pi_highest,
+                               c.thesis_pi_highest, rows=c.rows))
     return out
 
 
-@reproduction_item("table3-6-3-7")
-def item_table3_6_3_7(ctx: ItemContext) -> Sequence[ItemResult]:
-    """Tables 3-6/3-7: LPV vs the fixed OCC and PI designs."""
-    reps, shown = _step_runs(ctx.seed)
-    sh = shown
-    rows2: list[tuple[str, ...]] = [(
-        "psi", "rpm", "dir", "overshoot OCC thesis/vvtlab (°CA)",
-        "overshoot PI thesis/vvtlab (°CA)", "overshoot LPV thesis/vvtlab (°CA)",
-        "rise OCC thesis/vvtlab (s)", "rise PI thesis/vvtlab (s)",
-        "rise LPV thesis/vvtlab (s)")]
-    pi_highest, occ_lowest, lpv_between, n2 = 0, 0, 0, 0
-    th_pi_highest, th_occ_lowest = 0, 0
+_NAMES36 = ("OCC", "PI", "LPV")
+
+
+@dataclass(frozen=True)
+class _LpvCounts:
+    """Tables 3-6/3-7 counted: rows, OCC lowest / PI highest / LPV between (vvtlab's and
+    the thesis's), mean overshoot by (direction, controller), mean effort RMS."""
+
+    rows: int
+    occ_lowest: int
+    pi_highest: int
+    lpv_between: int
+    thesis_occ_lowest: int
+    thesis_pi_highest: int
+    mean: Mapping[tuple[str, str], float]
+    thesis_mean: Mapping[tuple[str, str], float]
+    effort: Mapping[str, float]
+
+
+def _lpv_row(v: Mapping[str, Any], os_th: Sequence[float], tr_th: Sequence[float],
+             o: int, where: tuple[str, str, str]) -> tuple[tuple[str, ...], dict[str, float]]:
+    """One row of Tables 3-6/3-7 (text and values)."""
+    key = " ".join((f"{where[0]} psi", f"{where[1]} rpm", where[2]))
+    values = {f"overshoot {n} {key}.{w}": x for i, n in enumerate(_NAMES36)
+              for w, x in (("thesis", os_th[o + i]), ("vvtlab", v[n].overshoot))}
+    values.update({f"rise {n} {key}.{w}": x for i, n in enumerate(_NAMES36)
+                   for w, x in (("thesis", tr_th[o + i]), ("vvtlab", or_nan(v[n].rise_time)))})
+    row = (*where, *(f"{os_th[o + i]:g} / {v[n].overshoot:.1f}" for i, n in enumerate(_NAMES36)),
+           *(f"{tr_th[o + i]:g} / {fmt_number(v[n].rise_time, 2)}"
+             for i, n in enumerate(_NAMES36)))
+    return row, values
+
+
+def _lpv_table(reps: Mapping[tuple[str, float, float], StepReport]
+               ) -> tuple[list[tuple[str, ...]], dict[str, float], _LpvCounts]:
+    rows: list[tuple[str, ...]] = []
+    values: dict[str, float] = {}
+    c = dict.fromkeys(("rows", "occ_lowest", "pi_highest", "lpv_between", "thesis_occ_lowest",
+                       "thesis_pi_highest"), 0)
     sums: dict[tuple[str, str], list[float]] = {}
     th_sums: dict[tuple[str, str], list[float]] = {}
-    v36: dict[str, float] = {}
     for psi in _PRESSURES:
         for rpm in _SPEEDS:
-            os_th = TABLE_3_6_7_OS[(psi, rpm)]
-            tr_th = TABLE_3_6_7_TR[(psi, rpm)]
-            for j, direction in enumerate(("advance", "retard")):
-                v = {n: getattr(reps[(n, psi, rpm)], direction) for n in ("OCC", "PI", "LPV")}
-                o = 3 * j
-                v36.update({f"overshoot {n} {psi:g} psi {rpm:g} rpm {direction}.{w}": x
-                            for i, n in enumerate(("OCC", "PI", "LPV"))
-                            for w, x in (("thesis", os_th[o + i]), ("vvtlab", v[n].overshoot))})
-                v36.update({f"rise {n} {psi:g} psi {rpm:g} rpm {direction}.{w}": x
-                            for i, n in enumerate(("OCC", "PI", "LPV"))
-                            for w, x in (("thesis", tr_th[o + i]),
-                                         ("vvtlab", or_nan(v[n].rise_time)))})
-                rows2.append((f"{psi:g}", f"{rpm:g}", direction,
-                              *(f"{os_th[o + i]:g} / {v[n].overshoot:.1f}"
-                                for i, n in enumerate(("OCC", "PI", "LPV"))),
-                              *(f"{tr_th[o + i]:g} / {fmt_number(v[n].rise_time, 2)}"
-                                for i, n in enumerate(("OCC", "PI", "LPV")))))
-                n2 += 1
+            os_th, tr_th = TABLE_3_6_7_OS[(psi, rpm)], TABLE_3_6_7_TR[(psi, rpm)]
+            for j, d in enumerate(("advance", "retard")):
+                v = {n: getattr(reps[(n, psi, rpm)], d) for n in _NAMES36}
+                row, vals = _lpv_row(v, os_th, tr_th, 3 * j, (f"{psi:g}", f"{rpm:g}", d))
+                rows.append(row)
+                values.update(vals)
                 osv = {n: v[n].overshoot for n in v}
-                for i, n in enumerate(("OCC", "PI", "LPV")):
-                    sums.setdefault((direction, n), []).append(osv[n])
-                    th_sums.setdefault((direction, n), []).append(os_th[o + i])
-                pi_highest += int(osv["PI"] >= max(osv["OCC"], osv["LPV"]))
-                occ_lowest += int(osv["OCC"] <= min(osv["PI"], osv["LPV"]))
-                lpv_between += int(osv["OCC"] <= osv["LPV"] <= osv["PI"])
-                th_pi_highest += int(os_th[o + 1] >= max(os_th[o], os_th[o + 2]))
-                th_occ_lowest += int(os_th[o] <= min(os_th[o + 1], os_th[o + 2]))
+                th = dict(zip(_NAMES36, os_th[3 * j:3 * j + 3], strict=True))
+                for n in _NAMES36:
+                    sums.setdefault((d, n), []).append(osv[n])
+                    th_sums.setdefault((d, n), []).append(th[n])
+                c["rows"] += 1
+                c["pi_highest"] += int(osv["PI"] >= max(osv["OCC"], osv["LPV"]))
+                c["occ_lowest"] += int(osv["OCC"] <= min(osv["PI"], osv["LPV"]))
+                c["lpv_between"] += int(osv["OCC"] <= osv["LPV"] <= osv["PI"])
+                c["thesis_pi_highest"] += int(th["PI"] >= max(th["OCC"], th["LPV"]))
+                c["thesis_occ_lowest"] += int(th["OCC"] <= min(th["PI"], th["LPV"]))
+    effort = {n: float(np.mean([getattr(reps[(n, p, r)], d).effort_rms for p in _PRESSURES
+                                for r in _SPEEDS for d in ("advance", "retard")]))
+              for n in ("OCC", "LPV", "PI")}
+    return rows, values, _LpvCounts(
+        **c, mean={k: float(np.mean(x)) for k, x in sums.items()},
+        thesis_mean={k: float(np.mean(x)) for k, x in th_sums.items()}, effort=effort)
 
-    def draw36(path: Any) -> None:
-        from vvtlab.plotting import plot_step_curves
 
-        curves = {n: sh[f"lpv {n}"].measured for n in ("OCC", "PI", "LPV")}
-        plot_step_curves(sh["lpv PI"].time, curves, path=path,
-                         reference=sh["lpv PI"].reference,
-                         commands={n: sh[f"lpv {n}"].command for n in ("OCC", "PI", "LPV")},
-                         title="OCC, PI and LPV at 1200 rpm, 60 psi (Fig. 3-25/3-26)")
-
-    figs36 = _fig(ctx, "table3-6-3-7_1200rpm_60psi.png", draw36)
-    mean = {k: float(np.mean(v)) for k, v in sums.items()}
-    th_mean = {k: float(np.mean(v)) for k, v in th_sums.items()}
-    claims = _table3_6_3_7_claims(mean, th_mean, n2=n2, occ_lowest=occ_lowest,
-                                  th_occ_lowest=th_occ_lowest, pi_highest=pi_highest,
-                                  th_pi_highest=th_pi_highest)
-    order_ok = {d: c.passes for d, c in zip(("advance", "retard"), claims, strict=False)}
-    holds36 = judge(claims) != "differs"
+def _table3_6_3_7_render(rows: list[tuple[str, ...]], v36: dict[str, float], c: _LpvCounts,
+                         claims: list[Claim], figures: tuple[str, ...]) -> ItemResult:
+    header = ("psi", "rpm", "dir", "overshoot OCC thesis/vvtlab (°CA)",
+              "overshoot PI thesis/vvtlab (°CA)", "overshoot LPV thesis/vvtlab (°CA)",
+              "rise OCC thesis/vvtlab (s)", "rise PI thesis/vvtlab (s)",
+              "rise LPV thesis/vvtlab (s)")
+    mean, th_mean = c.mean, c.thesis_mean
+    means_rows = [("mean", "", d, *(f"{th_mean[(d, n)]:.1f} / {mean[(d, n)]:.1f}"
+                                    for n in _NAMES36), "", "", "") for d in ("advance", "retard")]
 
     def means(m: Mapping[tuple[str, str], float], d: str) -> str:
         return "/".join(f"{m[(d, n)]:.1f}" for n in ("OCC", "LPV", "PI"))
 
-    effort = {n: float(np.mean([getattr(reps[(n, p, r)], d).effort_rms
-                                for p in _PRESSURES for r in _SPEEDS
-                                for d in ("advance", "retard")])) for n in ("OCC", "LPV", "PI")}
-    effort_ok = effort["OCC"] < effort["LPV"] < effort["PI"]
-    for d in ("advance", "retard"):
-        rows2.append(("mean", "", d, f"{th_mean[(d, 'OCC')]:.1f} / {mean[(d, 'OCC')]:.1f}",
-                      f"{th_mean[(d, 'PI')]:.1f} / {mean[(d, 'PI')]:.1f}",
-                      f"{th_mean[(d, 'LPV')]:.1f} / {mean[(d, 'LPV')]:.1f}", "", "", ""))
-    return [ItemResult(
+    order_ok = {d: cl.passes for d, cl in zip(("advance", "retard"), claims, strict=False)}
+    eff = c.effort
+    return ItemResult(
         "table3-6-3-7",
         thesis=f"mean overshoot OCC < LPV < PI (advance {means(th_mean, 'advance')}°, retard "
-               f"{means(th_mean, 'retard')}°); OCC lowest in {th_occ_lowest}/16 rows, PI highest "
-               f"in {th_pi_highest}/16",
+               f"{means(th_mean, 'retard')}°); OCC lowest in {c.thesis_occ_lowest}/16 rows, PI "
+               f"highest in {c.thesis_pi_highest}/16",
         vvtlab=f"mean overshoot OCC/LPV/PI advance {means(mean, 'advance')}°, retard "
-               f"{means(mean, 'retard')}°; OCC lowest in {occ_lowest}/{n2}, PI highest in "
-               f"{pi_highest}/{n2}",
+               f"{means(mean, 'retard')}°; OCC lowest in {c.occ_lowest}/{c.rows}, PI highest "
+               f"in {c.pi_highest}/{c.rows}",
         verdict=judge(claims), claims=tuple(claims),
         values={**v36, **{f"mean overshoot {n} {d}.{w}": m[(d, n)]
                           for w, m in (("thesis", th_mean), ("vvtlab", mean))
                           for d in ("advance", "retard") for n in ("OCC", "LPV", "PI")},
-                **{f"mean effort rms {n}": e for n, e in effort.items()},
-                "rows": n2, "rows OCC lowest.vvtlab": occ_lowest,
-                "rows OCC lowest.thesis": th_occ_lowest, "rows PI highest.vvtlab": pi_highest,
-                "rows PI highest.thesis": th_pi_highest, "rows LPV between": lpv_between},
-        explanation=_table3_6_3_7_explanation(effort=effort, effort_ok=effort_ok, holds36=holds36,
-                                              n2=n2, order_ok=order_ok, pi_highest=pi_highest),
-        table=tuple(rows2), figures=figs36)]
+                **{f"mean effort rms {n}": e for n, e in eff.items()},
+                "rows": c.rows, "rows OCC lowest.vvtlab": c.occ_lowest,
+                "rows OCC lowest.thesis": c.thesis_occ_lowest,
+                "rows PI highest.vvtlab": c.pi_highest,
+                "rows PI highest.thesis": c.thesis_pi_highest,
+                "rows LPV between": c.lpv_between},
+        explanation=_table3_6_3_7_explanation(
+            effort=eff, effort_ok=eff["OCC"] < eff["LPV"] < eff["PI"],
+            holds36=judge(claims) != "differs", n2=c.rows, order_ok=order_ok,
+            pi_highest=c.pi_highest),
+        table=(header, *rows, *means_rows), figures=figures)
 
 
+def _table3_6_3_7_figures(ctx: ItemContext, sh: Mapping[str, Any]) -> tuple[str, ...]:
+    def draw(path: Any) -> None:
+        from vvtlab.plotting import plot_step_curves
+
+        plot_step_curves(sh["lpv PI"].time, {n: sh[f"lpv {n}"].measured for n in _NAMES36},
+                         path=path, reference=sh["lpv PI"].reference,
+                         commands={n: sh[f"lpv {n}"].command for n in _NAMES36},
+                         title="OCC, PI and LPV at 1200 rpm, 60 psi (Fig. 3-25/3-26)")
+
+    return _fig(ctx, "table3-6-3-7_1200rpm_60psi.png", draw)
+
+
+@reproduction_item("table3-6-3-7")
+def item_table3_6_3_7(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Tables 3-6/3-7: LPV vs the fixed OCC and PI designs (compute, claims, render)."""
+    reps, shown = _step_runs(ctx.seed)
+    rows, values, counts = _lpv_table(reps)
+    claims = _table3_6_3_7_claims(counts)
+    return [_table3_6_3_7_render(rows, values, counts, claims,
+                                 _table3_6_3_7_figures(ctx, shown))]

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import functools
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import control
@@ -259,12 +260,23 @@ def _settles_slower(occ: float | None, pi: float | None) -> int:
     return int(occ is None or occ > pi)
 
 
-@reproduction_item("table3-10-3-11")
-def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
+@dataclass(frozen=True)
+class _DynoSteps:
+    """Tables 3-10/3-11 on the virtual dyno: the step reports by (table, controller, rpm,
+    cam), the time grid and reference, and the runs Fig. 3-31 shows."""
+
+    reps: Mapping[tuple[str, str, float, str], StepReport]
+    t: np.ndarray
+    ref: np.ndarray
+    shown: Mapping[str, SimulationResult]
+
+
+@functools.cache
+def _dyno_steps_compute(seed: int) -> _DynoSteps:
+    """PI (3.36) vs OCC (3.40), -30 <-> -10 °CA on both phasers, motoring and combusting."""
     k_pi = control.ss(thesis_baseline("3.36"))
     k_occ = control.ss(_thesis_design("3.40").controller)
-    dur = _STEP_DURATION
-    t = time_grid(dur, DT)
+    t = time_grid(_STEP_DURATION, DT)
     ref = _step_reference(t, -30.0, -10.0)
     R = np.column_stack([ref, ref])
     reps: dict[tuple[str, str, float, str], StepReport] = {}
@@ -273,8 +285,8 @@ def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
         for rpm in (1200.0, 1800.0):
             for name, k in (("PI", k_pi), ("OCC", k_occ)):
                 dyno = EngineDyno(rpm=rpm, combusting=comb)
-                res = simulate(dyno, control.append(k, k), R, duration=dur, rpm=rpm,
-                               events_per_cycle=1, rng=ctx.seed,
+                res = simulate(dyno, control.append(k, k), R, duration=_STEP_DURATION,
+                               rpm=rpm, events_per_cycle=1, rng=seed,
                                initial_phase=np.array([-30.0, -30.0]),
                                bias=dyno.null_duty((-20.0, -20.0)))
                 for j, cam in enumerate(("intake", "exhaust")):
@@ -282,19 +294,68 @@ def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
                         t, res.measured[:, j], ref, u=res.command[:, j])
                 if table == "3-11" and rpm == 1800.0:
                     shown[name] = res
+    return _DynoSteps(reps, t, ref, shown)
+
+
+@dataclass(frozen=True)
+class _DynoCounts:
+    """The rows of Tables 3-10/3-11 counted, vvtlab's and the thesis's."""
+
+    rows: int
+    less: int
+    tie: int
+    thesis_less: int
+    rise_similar: int
+    thesis_rise: int
+    slower: int
+    thesis_slower: int
+
+
+def _dyno_counts(n: _DynoSteps) -> _DynoCounts:
+    c = dict.fromkeys(("rows", "less", "tie", "thesis_less", "rise_similar", "thesis_rise",
+                       "slower", "thesis_slower"), 0)
+    for (table, direction, rpm, cam), th in TABLE_3_10_11.items():
+        pi = getattr(n.reps[(table, "PI", rpm, cam)], direction)
+        oc = getattr(n.reps[(table, "OCC", rpm, cam)], direction)
+        c["rows"] += 1
+        c["thesis_less"] += int(th[1] < th[0])
+        c["rise_similar"] += _similar(_ratio(oc.rise_time, pi.rise_time))
+        c["thesis_rise"] += _similar(th[5] / th[4])
+        c["thesis_slower"] += int(th[3] > th[2])
+        c["slower"] += _settles_slower(oc.settling_time, pi.settling_time)
+        c["less"] += int(oc.overshoot < pi.overshoot)
+        c["tie"] += int(not oc.overshoot < pi.overshoot
+                        and oc.overshoot - pi.overshoot <= 1.0)
+    return _DynoCounts(**c)
+
+
+def _dyno_steps_claims(c: _DynoCounts) -> list[Claim]:
+    """Tables 3-10/3-11: OCC overshoot below PI's (ties within the 1 °CA resolution a
+    minority), similar rise, OCC settles slower — each by rows, against the thesis's."""
+    return [
+        row_count_claim("rows with OCC overshoot < PI (or within 1 °CA)", c.less + c.tie,
+                        c.thesis_less, rows=c.rows),
+        Claim("rows with OCC overshoot strictly < PI", vvtlab=c.less, thesis=c.thesis_less,
+              rule="at_least", bound=c.rows // 2 + 1,
+              reason="ties within the 1 °CA resolution must stay a minority"),
+        row_count_claim("rows with OCC rise within 0.6-1.6x PI's", c.rise_similar,
+                        c.thesis_rise, rows=c.rows, what=_SIMILAR_WHY),
+        row_count_claim("rows where OCC settles slower than PI", c.slower, c.thesis_slower,
+                        rows=c.rows),
+    ]
+
+
+def _dyno_steps_table(n: _DynoSteps) -> tuple[list[tuple[str, ...]], dict[str, float]]:
     rows: list[tuple[str, ...]] = [(
         "table", "dir", "rpm", "cam", "overshoot PI thesis/vvtlab (°CA)",
         "overshoot OCC thesis/vvtlab (°CA)",
         "settling PI thesis/vvtlab (s)", "settling OCC thesis/vvtlab (s)",
         "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
-    n_less, n_tie, n_rows, n_th_less, rise_similar = 0, 0, 0, 0, 0
-    th_rise, slower, th_slower = 0, 0, 0
-    vsteps: dict[str, float] = {}
-    for key, th in TABLE_3_10_11.items():
-        table, direction, rpm, cam = key
-        pi = getattr(reps[(table, "PI", rpm, cam)], direction)
-        oc = getattr(reps[(table, "OCC", rpm, cam)], direction)
-        vsteps.update(_step_values(
+    values: dict[str, float] = {}
+    for (table, direction, rpm, cam), th in TABLE_3_10_11.items():
+        pi = getattr(n.reps[(table, "PI", rpm, cam)], direction)
+        oc = getattr(n.reps[(table, "OCC", rpm, cam)], direction)
+        values.update(_step_values(
             f"Table {table} {direction} {rpm:g} rpm {cam}", ("PI", "OCC"), (pi, oc),
             dict(zip(("overshoot PI", "overshoot OCC", "settling PI", "settling OCC",
                       "rise PI", "rise OCC"), th, strict=True))))
@@ -304,65 +365,62 @@ def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
                      f"{th[3]:.2f} / {fmt_number(oc.settling_time, 3, _UNSETTLED)}",
                      f"{th[4]:.2f} / {fmt_number(pi.rise_time, 2)}",
                      f"{th[5]:.2f} / {fmt_number(oc.rise_time, 2)}"))
-        n_rows += 1
-        n_th_less += int(th[1] < th[0])
-        rise_similar += _similar(_ratio(oc.rise_time, pi.rise_time))
-        th_rise += _similar(th[5] / th[4])
-        th_slower += int(th[3] > th[2])
-        slower += _settles_slower(oc.settling_time, pi.settling_time)
-        if oc.overshoot < pi.overshoot:
-            n_less += 1
-        elif oc.overshoot - pi.overshoot <= 1.0:
-            n_tie += 1
-    sh = shown
+    return rows, values
 
+
+def _dyno_steps_render(n: _DynoSteps, c: _DynoCounts, claims: list[Claim],
+                       figures: tuple[str, ...]) -> ItemResult:
+    rows, vsteps = _dyno_steps_table(n)
+
+    def mean(n_: str, attr: str) -> float:
+        return float(np.mean([getattr(getattr(n.reps[(tb, n_, rp, cm)], d), attr)
+                              for (tb, d, rp, cm) in TABLE_3_10_11]))
+
+    eff = {k: mean(k, "effort_rms") for k in ("PI", "OCC")}
+    fin_err = {k: mean(k, "abs_final_error") for k in ("PI", "OCC")}
+    settled = {k: sum(getattr(n.reps[(tb, k, rp, cm)], d).n_unsettled == 0
+                      for (tb, d, rp, cm) in TABLE_3_10_11) for k in ("PI", "OCC")}
+    return ItemResult(
+        "table3-10-3-11",
+        thesis=f"OCC overshoot < PI in {c.thesis_less}/16 rows (1.9-3.4° vs 5.6-10.6°), "
+               "similar rise (2-3 cycles), OCC settles slower",
+        vvtlab=f"OCC overshoot < PI in {c.less}/{c.rows} rows"
+               + (f", within the 1 °CA resolution of PI in {c.tie}" if c.tie else "")
+               + f"; OCC rise within 0.6-1.6× PI's in {c.rise_similar}/{c.rows}; OCC settles "
+               f"slower in {c.slower}/{c.rows} (thesis {c.thesis_slower}/16)",
+        verdict=judge(claims), claims=tuple(claims),
+        values={**vsteps, "rows": c.rows, "rows OCC settles slower.vvtlab": c.slower,
+                "rows OCC settles slower.thesis": c.thesis_slower,
+                "rows OCC overshoot < PI.vvtlab": c.less,
+                "rows OCC overshoot < PI.thesis": c.thesis_less,
+                "rows OCC overshoot within 1 °CA of PI": c.tie,
+                "rows OCC rise within 0.6-1.6x PI": c.rise_similar,
+                **{f"mean effort rms {k}": e for k, e in eff.items()},
+                **{f"rows settled {k}": float(x) for k, x in settled.items()},
+                **{f"mean abs final error {k}": e for k, e in fin_err.items()}},
+        explanation=_table3_10_3_11_explanation(
+            eff=eff, fin_err=fin_err, n_less=c.less, n_rows=c.rows, n_tie=c.tie,
+            over_ok=claims[0].passes and claims[1].passes, rise_similar=c.rise_similar,
+            settled=settled),
+        table=tuple(rows), figures=figures)
+
+
+def _dyno_steps_figures(ctx: ItemContext, n: _DynoSteps) -> tuple[str, ...]:
     def draw(path: Any) -> None:
         from vvtlab.plotting import plot_step_curves
 
-        curves = {f"{n} {cam}": sh[n].measured[:, j] for n in ("PI", "OCC")
+        curves = {f"{k} {cam}": n.shown[k].measured[:, j] for k in ("PI", "OCC")
                   for j, cam in enumerate(("intake", "exhaust"))}
-        plot_step_curves(sh["PI"].time, curves, path=path, reference=ref,
+        plot_step_curves(n.shown["PI"].time, curves, path=path, reference=n.ref,
                          title="Virtual dyno, 1800 rpm, combusting (Fig. 3-31)")
 
-    figs = _fig(ctx, "table3-10-3-11_1800rpm_combusting.png", draw)
-    eff = {n: float(np.mean([getattr(reps[(tb, n, rp, cm)], d).effort_rms
-                             for (tb, d, rp, cm) in TABLE_3_10_11])) for n in ("PI", "OCC")}
-    claims = [
-        row_count_claim("rows with OCC overshoot < PI (or within 1 °CA)", n_less + n_tie,
-                        n_th_less, rows=n_rows),
-        Claim("rows with OCC overshoot strictly < PI", vvtlab=n_less, thesis=n_th_less,
-              rule="at_least", bound=n_rows // 2 + 1,
-              reason="ties within the 1 °CA resolution must stay a minority"),
-        row_count_claim("rows with OCC rise within 0.6-1.6x PI's", rise_similar, th_rise,
-                        rows=n_rows, what=_SIMILAR_WHY),
-        row_count_claim("rows where OCC settles slower than PI", slower, th_slower,
-                        rows=n_rows),
-    ]
-    over_ok = claims[0].passes and claims[1].passes
-    settled = {n: sum(getattr(reps[(tb, n, rp, cm)], d).n_unsettled == 0
-                      for (tb, d, rp, cm) in TABLE_3_10_11) for n in ("PI", "OCC")}
-    fin_err = {n: float(np.mean([getattr(reps[(tb, n, rp, cm)], d).abs_final_error
-                                 for (tb, d, rp, cm) in TABLE_3_10_11])) for n in ("PI", "OCC")}
-    return [ItemResult(
-        "table3-10-3-11",
-        thesis=f"OCC overshoot < PI in {n_th_less}/16 rows (1.9-3.4° vs 5.6-10.6°), similar "
-               "rise (2-3 cycles), OCC settles slower",
-        vvtlab=f"OCC overshoot < PI in {n_less}/{n_rows} rows"
-               + (f", within the 1 °CA resolution of PI in {n_tie}" if n_tie else "")
-               + f"; OCC rise within 0.6-1.6× PI's in {rise_similar}/{n_rows}; OCC settles "
-               f"slower in {slower}/{n_rows} (thesis {th_slower}/16)",
-        verdict=judge(claims), claims=tuple(claims),
-        values={**vsteps, "rows": n_rows, "rows OCC settles slower.vvtlab": slower,
-                "rows OCC settles slower.thesis": th_slower,
-                "rows OCC overshoot < PI.vvtlab": n_less,
-                "rows OCC overshoot < PI.thesis": n_th_less,
-                "rows OCC overshoot within 1 °CA of PI": n_tie,
-                "rows OCC rise within 0.6-1.6x PI": rise_similar,
-                **{f"mean effort rms {n}": e for n, e in eff.items()},
-                **{f"rows settled {n}": float(x) for n, x in settled.items()},
-                **{f"mean abs final error {n}": e for n, e in fin_err.items()}},
-        explanation=_table3_10_3_11_explanation(eff=eff, fin_err=fin_err, n_less=n_less,
-                                                n_rows=n_rows, n_tie=n_tie, over_ok=over_ok,
-                                                rise_similar=rise_similar, settled=settled),
-        table=tuple(rows), figures=figs)]
+    return _fig(ctx, "table3-10-3-11_1800rpm_combusting.png", draw)
 
+
+@reproduction_item("table3-10-3-11")
+def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Tables 3-10/3-11: dyno PI vs OCC (compute, claims, figure, render)."""
+    numbers = _dyno_steps_compute(ctx.seed)
+    counts = _dyno_counts(numbers)
+    return [_dyno_steps_render(numbers, counts, _dyno_steps_claims(counts),
+                               _dyno_steps_figures(ctx, numbers))]
