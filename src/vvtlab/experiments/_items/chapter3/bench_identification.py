@@ -258,78 +258,93 @@ def _table3_3_claims(v: Mapping[str, float]) -> list[Claim]:
     return out
 
 
+@dataclass(frozen=True)
+class _Condition:
+    """One condition of Table 3-3 (60 psi, one speed): its two table rows, its values,
+    its Fig. 3-17/3-18 validation row and normalized curves, and the verdict pieces the
+    explanation names (validation gains within 10 %, the linearization recovered)."""
+
+    rows: tuple[tuple[str, ...], tuple[str, ...]]
+    values: dict[str, float]
+    validation_row: tuple[str, ...]
+    curves: dict[str, _F]
+    reference: _F
+    gain_close: bool
+    linear_ok: bool
+
+
+def _table3_3_condition(b: _HydraulicID, key: str, seed: int) -> _Condition:
+    num, den = TABLE_3_3[f"{key} 2nd"]
+    g_th = control.tf(list(num), list(den))
+    dc_th = float(np.real(control.dcgain(g_th)))
+    dc_id = float(dc_gain(b.second).item())
+    dc_true = float(np.real(control.dcgain(b.true)))
+    values = {**compared(f"DC gain 2nd order {key}", dc_th, dc_id),
+              f"DC gain {key}.linearization": dc_true,
+              f"DC gain {key}.linearization identified": b.linear_dc[0],
+              f"DC gain {key}.linearization identified, quantized": b.linear_dc[1]}
+    n4, d4 = TABLE_3_3[f"{key} 4th"]
+    g4 = control.tf(list(n4), list(d4))
+    rows = ((f"{key}, 60 psi, 2nd order", f"({num[2]:g})/(s²+{den[1]:g}s+{den[2]:g})",
+             f"{dc_th:.1f}", _poles_text(np.sort_complex(g_th.poles())), f"{dc_id:.1f}",
+             _poles_text(s_poles(b.second)), f"{dc_true:.1f}",
+             f"{b.linear_dc[0]:.1f} / {b.linear_dc[1]:.1f}"),
+            (f"{key}, 60 psi, full order {b.ident.order} (closed loop)",
+             "4th order (Table 3-3)", f"{float(np.real(control.dcgain(g4))):.1f}",
+             _poles_text(np.sort_complex(g4.poles())),
+             f"{float(dc_gain(b.ident.model).item()):.1f}",
+             _poles_text(s_poles(b.ident.model)), "", ""))
+    v, vc, vref = _validation_steps(b, seed)
+    values.update({f"validation {k.replace('_', ' ')} {key}": (np.nan if x is None else x)
+                   for k, x in v.items()})
+    val_row = (key, f"{v['bench_adv_gain']:.3f} / {v['model_adv_gain']:.3f}",
+               f"{v['bench_ret_gain']:.3f} / {v['model_ret_gain']:.3f}",
+               *(f"{fmt_number(v[f'bench_{d}_rise'], 2)} / "
+                 f"{fmt_number(v[f'model_{d}_rise'], 2)}" for d in ("adv", "ret")))
+    gain_close = (abs(v["model_adv_gain"] / v["bench_adv_gain"] - 1) <= ID_TOL
+                  and abs(v["model_ret_gain"] / v["bench_ret_gain"] - 1) <= ID_TOL)
+    return _Condition(rows, values, val_row,
+                      {f"bench {key}": vc["bench"], f"identified model {key}": vc["model"]},
+                      vref, gain_close, abs(b.linear_dc[0] / dc_true - 1) <= 0.02)
+
+
+def _engine_modes(b: _HydraulicID) -> bool:
+    """Whether the full-order fit has a mode within 20 % of the engine-cycle frequency."""
+    fs = np.abs(s_poles(b.ident.model)) / (2 * np.pi)
+    return bool(np.any(np.abs(fs / (b.rpm / 120.0) - 1) < 0.2))
+
+
 @reproduction_item("table3-2-3-3")
 def item_table3_2_3_3(ctx: ItemContext) -> Sequence[ItemResult]:
     """Tables 3-2/3-3: the bench identification at 60 psi, 1000 and 1500 rpm."""
     b1000, b1500 = _table3_2_runs(ctx.seed)
-    rows: list[tuple[str, ...]] = [("condition", "thesis model (Table 3-3)", "thesis DC °/V",
-                                    "thesis poles rad/s", "vvtlab DC °/V", "vvtlab poles rad/s",
-                                    "bench linearization DC °/V",
-                                    "same experiment on the linearization: DC °/V without / "
-                                    "with 1 °CA quantization")]
-    holds: list[bool] = []
-    lin_oks: list[bool] = []
-    val_rows: list[tuple[str, ...]] = []
-    val_curves: dict[str, _F] = {}
-    vref = np.zeros(1)
+    conds = [_table3_3_condition(b, key, ctx.seed)
+             for b, key in ((b1000, "1000 rpm"), (b1500, "1500 rpm"))]
+    eng_modes = [_engine_modes(b) for b in (b1000, b1500)]
     values: dict[str, float] = {}
-    for b, key in ((b1000, "1000 rpm"), (b1500, "1500 rpm")):
-        num, den = TABLE_3_3[f"{key} 2nd"]
-        g_th = control.tf(list(num), list(den))
-        dc_th = float(np.real(control.dcgain(g_th)))
-        dc_id = float(dc_gain(b.second).item())
-        dc_true = float(np.real(control.dcgain(b.true)))
-        values.update(compared(f"DC gain 2nd order {key}", dc_th, dc_id))
-        values[f"DC gain {key}.linearization"] = dc_true
-        values[f"DC gain {key}.linearization identified"] = b.linear_dc[0]
-        values[f"DC gain {key}.linearization identified, quantized"] = b.linear_dc[1]
-        rows.append((f"{key}, 60 psi, 2nd order", f"({num[2]:g})/(s²+{den[1]:g}s+{den[2]:g})",
-                     f"{dc_th:.1f}", _poles_text(np.sort_complex(g_th.poles())),
-                     f"{dc_id:.1f}", _poles_text(s_poles(b.second)), f"{dc_true:.1f}",
-                     f"{b.linear_dc[0]:.1f} / {b.linear_dc[1]:.1f}"))
-        n4, d4 = TABLE_3_3[f"{key} 4th"]
-        g4 = control.tf(list(n4), list(d4))
-        p4 = np.sort_complex(g4.poles())
-        rows.append((f"{key}, 60 psi, full order {b.ident.order} (closed loop)",
-                     "4th order (Table 3-3)", f"{float(np.real(control.dcgain(g4))):.1f}",
-                     _poles_text(p4), f"{float(dc_gain(b.ident.model).item()):.1f}",
-                     _poles_text(s_poles(b.ident.model)), "", ""))
-        v, vc, vref = _validation_steps(b, ctx.seed)
-        values.update({f"validation {k.replace('_', ' ')} {key}": (np.nan if x is None else x)
-                       for k, x in v.items()})
-        val_curves[f"bench {key}"] = vc["bench"]
-        val_curves[f"identified model {key}"] = vc["model"]
-        val_rows.append((key, f"{v['bench_adv_gain']:.3f} / {v['model_adv_gain']:.3f}",
-                         f"{v['bench_ret_gain']:.3f} / {v['model_ret_gain']:.3f}",
-                         *(f"{fmt_number(v[f'bench_{d}_rise'], 2)} / "
-                           f"{fmt_number(v[f'model_{d}_rise'], 2)}" for d in ("adv", "ret"))))
-        gain_close = (abs(v["model_adv_gain"] / v["bench_adv_gain"] - 1) <= 0.1
-                      and abs(v["model_ret_gain"] / v["bench_ret_gain"] - 1) <= 0.1)
-        lin_ok = abs(b.linear_dc[0] / dc_true - 1) <= 0.02
-        holds.append(gain_close and lin_ok)
-        lin_oks.append(lin_ok)
-    rows.append(("", "", "", "", "", "", "", ""))
-    rows.append(("Fig. 3-17/3-18 validation", "P = 0.1, 12° steps: bench / identified model",
-                 "advance: normalized step", "retard: normalized step",
-                 "advance rise (s)", "retard rise (s)", "", ""))
-    for vr in val_rows:
-        rows.append((vr[0], "", vr[1], vr[2], vr[3], vr[4], "", ""))
-    rows.append(("order selection (Fig. 3-13)",
-                 "thesis, 1500 rpm: largest gap after state 1, order 4 chosen",
-                 "vvtlab largest-gap order 1000 / 1500 rpm",
-                 f"{b1000.ident.suggested_order} / {b1500.ident.suggested_order}",
-                 "", "", "", ""))
-    figs = _table3_3_figures(ctx, b1000, b1500, val_curves, vref)
-    eng_modes = []
-    for b in (b1000, b1500):
-        fc = b.rpm / 120.0
-        fs = np.abs(s_poles(b.ident.model)) / (2 * np.pi)
-        eng_modes.append(bool(np.any(np.abs(fs / fc - 1) < 0.2)))
-    dcs = [float(dc_gain(b.second).item()) for b in (b1000, b1500)]
+    for c in conds:
+        values.update(c.values)
     values.update({"suggested order 1000 rpm": b1000.ident.suggested_order,
                    "suggested order 1500 rpm": b1500.ident.suggested_order,
                    "full-order fits with an engine-cycle mode": sum(eng_modes)})
     claims = _table3_3_claims(values)
+    blank = ("",) * 8
+    rows = [("condition", "thesis model (Table 3-3)", "thesis DC °/V", "thesis poles rad/s",
+             "vvtlab DC °/V", "vvtlab poles rad/s", "bench linearization DC °/V",
+             "same experiment on the linearization: DC °/V without / with 1 °CA "
+             "quantization"), *(r for c in conds for r in c.rows), blank,
+            ("Fig. 3-17/3-18 validation", "P = 0.1, 12° steps: bench / identified model",
+             "advance: normalized step", "retard: normalized step", "advance rise (s)",
+             "retard rise (s)", "", ""),
+            *((vr[0], "", vr[1], vr[2], vr[3], vr[4], "", "")
+              for vr in (c.validation_row for c in conds)),
+            ("order selection (Fig. 3-13)",
+             "thesis, 1500 rpm: largest gap after state 1, order 4 chosen",
+             "vvtlab largest-gap order 1000 / 1500 rpm",
+             f"{b1000.ident.suggested_order} / {b1500.ident.suggested_order}", "", "", "", "")]
+    curves = {k: x for c in conds for k, x in c.curves.items()}
+    figs = _table3_3_figures(ctx, b1000, b1500, curves, conds[-1].reference)
+    dcs = [float(dc_gain(b.second).item()) for b in (b1000, b1500)]
     return [ItemResult(
         "table3-2-3-3",
         thesis="Table 3-3 2nd-order DC 35.5 °/V (1000 rpm), 45.4 °/V (1500 rpm); 4th-order fits "
@@ -340,7 +355,9 @@ def item_table3_2_3_3(ctx: ItemContext) -> Sequence[ItemResult]:
                + ("no engine-cycle mode in the full-order fits" if not any(eng_modes) else
                   "an engine-cycle mode in the full-order fit"),
         verdict=judge(claims), claims=tuple(claims), values=values,
-        explanation=_table3_3_explanation(holds, lin_oks, eng_modes) + _gap_text(claims),
+        explanation=_table3_3_explanation([c.gain_close and c.linear_ok for c in conds],
+                                          [c.linear_ok for c in conds], eng_modes)
+        + _gap_text(claims),
         table=tuple(rows), figures=figs)]
 
 

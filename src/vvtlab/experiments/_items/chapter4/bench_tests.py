@@ -183,82 +183,91 @@ def _fig4_10_4_11_explanation(*, c: Any, d_id: Any, dropped: Any, expl_extra: An
           "holds for the OCC designed from vvtlab's own identified model.")
 
 
+_THESIS_NOTE = {("P", 1000): "overshoot ≈3.5 adv, ≈5.5 ret", ("OCC", 1000): "≈20 % less than P",
+                ("P", 1500): "overshoot ≈1", ("OCC", 1500): "faster advancing rise than P"}
+
+
+def _square_wave() -> _F:
+    return steps(time_grid(4.5), [10.0, 30.0, 10.0], [0.5, 2.5])
+
+
+def _square_row(label: str, rpm: int, adv: Any, ret: Any, note: str) -> tuple[str, ...]:
+    return ("square 10↔30°", str(rpm), label, f"{adv.overshoot:.2f}", f"{ret.overshoot:.2f}",
+            _opt(adv.rise_time, ".3f", "not reached"), _opt(ret.rise_time, ".3f", "not reached"),
+            _opt(adv.settling_time, ".2f", "not settled"),
+            f"{or_nan(adv.final_error):+.2f}/{or_nan(ret.final_error):+.2f}", note)
+
+
+def _advance_retard(res: SimulationResult) -> tuple[Any, Any]:
+    rep = step_metrics(res.time, res.phase, res.reference, u=res.command)
+    return (next(s for s in rep.steps if s.direction == "advance"),
+            next(s for s in rep.steps if s.direction == "retard"))
+
+
+def _identified_occ_steps(seed: int) -> tuple[dict[int, tuple[Any, Any]], OCCDesign, float]:
+    """vvtlab's own pipeline: the OCC designed on the model identified on the bench
+    (Table 4-4), on the Fig. 4-10 square wave at 1000 and 1500 rpm."""
+    k_id, d_id, dropped = _occ_identified(1500, seed)
+    return ({rpm: _advance_retard(_bench_run(k_id, _square_wave(), float(rpm), seed=seed,
+                                             initial=10.0)) for rpm in (1000, 1500)},
+            d_id, dropped)
+
+
+def _scaled_occ(seed: int) -> tuple[float, float]:
+    """The OCC (4.43) scaled back to its design loop gain (the bench's gain at 1 Hz over
+    (4.39)'s): the ratio and its 1000 rpm advance overshoot, °."""
+    lin = EVVTBench().linear_model(1000.0)
+    gratio = float(abs(frequency_response(lin, [1.0])[0, 0, 0])
+                   / abs(frequency_response(G_439, [1.0])[0, 0, 0] / 1000.0))
+    res = _bench_run(_controllers_bench()["OCC"] * (1.0 / gratio), _square_wave(), 1000.0,
+                     seed=seed, initial=10.0)
+    adv = next(s for s in step_metrics(res.time, res.phase, res.reference).steps
+               if s.direction == "advance")
+    return gratio, adv.overshoot
+
+
+def _fig4_10_figures(ctx: ItemContext, sq_runs: Any, tr_runs: Any) -> tuple[str, ...]:
+    if not ctx.figures:
+        return ()
+    from vvtlab.plotting import plot_transitions
+
+    figs = ("figures/fig4-10.png", "figures/fig4-11.png")
+    plot_transitions(sq_runs, path=ctx.path(figs[0]),
+                     title="EVVT bench, square wave 10↔30° (Fig. 4-10)")
+    plot_transitions(tr_runs, path=ctx.path(figs[1]),
+                     title="EVVT bench, 20° advance in 3 engine cycles (Fig. 4-11)")
+    return figs
+
+
 @reproduction_item("fig4-10-4-11")
 def item_fig4_10_4_11(ctx: ItemContext) -> Sequence[ItemResult]:
     """Fig. 4-10 (square wave 10 <-> 30°) and Fig. 4-11 (20° in 3 cycles), P = 80 vs OCC."""
     ks = _controllers_bench()
     sq, tr, sq_runs, tr_runs = _fig4_10_runs(ks, ctx.seed)
-    r = steps(time_grid(4.5), [10.0, 30.0, 10.0], [0.5, 2.5])
+    id_steps, d_id, dropped = _identified_occ_steps(ctx.seed)
     table: list[tuple[str, ...]] = [("test", "rpm", "controller", "overshoot adv (°CA)",
                                      "overshoot ret (°CA)", "rise adv (s)", "rise ret (s)",
                                      "settling adv (s)", "final error adv/ret (°CA)", "thesis")]
-    thesis_note = {("P", 1000): "overshoot ≈3.5 adv, ≈5.5 ret", ("OCC", 1000): "≈20 % less than P",
-                   ("P", 1500): "overshoot ≈1", ("OCC", 1500): "faster advancing rise than P"}
-    for rpm in (1000, 1500):
-        for name in ks:
-            adv, ret = sq[name, rpm]
-            table.append(("square 10↔30°", str(rpm), name, f"{adv.overshoot:.2f}",
-                          f"{ret.overshoot:.2f}", _opt(adv.rise_time, ".3f", "not reached"),
-                          _opt(ret.rise_time, ".3f", "not reached"),
-                          _opt(adv.settling_time, ".2f", "not settled"),
-                          f"{or_nan(adv.final_error):+.2f}/{or_nan(ret.final_error):+.2f}",
-                          thesis_note[name, rpm]))
-    # vvtlab's own pipeline: OCC designed on the model identified on the bench (Table 4-4)
-    k_id, d_id, dropped = _occ_identified(1500, ctx.seed)
-    id_steps = {}
-    for rpm in (1000, 1500):
-        res = _bench_run(k_id, r, float(rpm), seed=ctx.seed, initial=10.0)
-        rep = step_metrics(res.time, res.phase, res.reference, u=res.command)
-        adv = next(s for s in rep.steps if s.direction == "advance")
-        ret = next(s for s in rep.steps if s.direction == "retard")
-        id_steps[rpm] = (adv, ret)
-        table.append(("square 10↔30°", str(rpm), "OCC on vvtlab's identified model",
-                      f"{adv.overshoot:.2f}", f"{ret.overshoot:.2f}",
-                      _opt(adv.rise_time, ".3f", "not reached"),
-                      _opt(ret.rise_time, ".3f", "not reached"),
-                      _opt(adv.settling_time, ".2f", "not settled"),
-                      f"{or_nan(adv.final_error):+.2f}/{or_nan(ret.final_error):+.2f}",
-                      "(not in thesis)"))
-    for rpm in (1000, 1500):
-        for name in ks:
-            os_, mean_e, _ = tr[name, rpm]
-            table.append(("20° in 3 cycles", str(rpm), name, f"{os_:.2f}", "", "", "", "",
-                          f"mean |e| cycles 1–4 {mean_e:.2f}", ""))
+    table += [_square_row(name, rpm, sq[name, rpm][0], sq[name, rpm][1],
+                          _THESIS_NOTE[name, rpm]) for rpm in (1000, 1500) for name in ks]
+    table += [_square_row("OCC on vvtlab's identified model", rpm, id_steps[rpm][0],
+                          id_steps[rpm][1], "(not in thesis)") for rpm in (1000, 1500)]
+    table += [("20° in 3 cycles", str(rpm), name, f"{tr[name, rpm][0]:.2f}", "", "", "", "",
+               f"mean |e| cycles 1–4 {tr[name, rpm][1]:.2f}", "")
+              for rpm in (1000, 1500) for name in ks]
     c = _fig4_10_claims(sq, tr)
     op = (sq["P", 1000][0].overshoot, sq["P", 1000][1].overshoot)
     oo = (sq["OCC", 1000][0].overshoot, sq["OCC", 1000][1].overshoot)
-    o15 = sq["P", 1500][0].overshoot
     n_ok = sum(x.passes for x in c)
-    # The OCC was designed on (4.41); the bench's gain is higher (calibration), so the OCC
-    # runs at more loop gain than designed.  Check: OCC scaled back to its design loop gain.
-    lin = EVVTBench().linear_model(1000.0)
-    gratio = float(abs(frequency_response(lin, [1.0])[0, 0, 0])
-                   / abs(frequency_response(G_439, [1.0])[0, 0, 0] / 1000.0))
-    t = time_grid(4.5)
-    r = steps(t, [10.0, 30.0, 10.0], [0.5, 2.5])
-    res_s = _bench_run(_controllers_bench()["OCC"] * (1.0 / gratio), r, 1000.0, seed=ctx.seed,
-                       initial=10.0)
-    adv_s = next(s for s in step_metrics(res_s.time, res_s.phase, res_s.reference).steps
-                 if s.direction == "advance")
     expl_extra = ""
     if n_ok < len(c):
+        gratio, os_scaled = _scaled_occ(ctx.seed)
         expl_extra = (
             f" Why the differences may arise: the OCC (4.43) was designed on (4.41), and the "
             f"bench's gain at 1 Hz is {gratio:.2f}× (4.39)'s (a calibration, see "
             f"table4-4-eq4.39), so on the bench the OCC runs at more loop gain than designed; "
-            f"scaled by 1/{gratio:.2f} it overshoots {adv_s.overshoot:.2f}° on the 1000 rpm "
+            f"scaled by 1/{gratio:.2f} it overshoots {os_scaled:.2f}° on the 1000 rpm "
             f"advance step (P: {op[0]:.2f}°). The bench was not tuned to these figures.")
-    expl = _fig4_10_4_11_explanation(c=c, d_id=d_id, dropped=dropped, expl_extra=expl_extra,
-                                     id_steps=id_steps, op=op)
-    figs: tuple[str, ...] = ()
-    if ctx.figures:
-        from vvtlab.plotting import plot_transitions
-
-        figs = ("figures/fig4-10.png", "figures/fig4-11.png")
-        plot_transitions(sq_runs, path=ctx.path(figs[0]),
-                         title="EVVT bench, square wave 10↔30° (Fig. 4-10)")
-        plot_transitions(tr_runs, path=ctx.path(figs[1]),
-                         title="EVVT bench, 20° advance in 3 engine cycles (Fig. 4-11)")
     values = _claims_values(c)
     for rpm in (1000, 1500):
         for name in ks:
@@ -271,9 +280,11 @@ def item_fig4_10_4_11(ctx: ItemContext) -> Sequence[ItemResult]:
         "fig4-10-4-11",
         thesis="P ≈3.5/5.5° overshoot at 1000 rpm, OCC ≈20 % less; ≈1° at 1500; OCC faster",
         vvtlab=f"{n_ok}/{len(c)} claims hold; 1000 rpm overshoot P {op[0]:.1f}/{op[1]:.1f}°, "
-               f"OCC {oo[0]:.1f}/{oo[1]:.1f}°; 1500 rpm P {o15:.1f}°",
-        verdict=judge(c), claims=tuple(c), explanation=expl,
-        table=tuple(table), figures=figs, values=values)]
+               f"OCC {oo[0]:.1f}/{oo[1]:.1f}°; 1500 rpm P {sq['P', 1500][0].overshoot:.1f}°",
+        verdict=judge(c), claims=tuple(c),
+        explanation=_fig4_10_4_11_explanation(c=c, d_id=d_id, dropped=dropped,
+                                              expl_extra=expl_extra, id_steps=id_steps, op=op),
+        table=tuple(table), figures=_fig4_10_figures(ctx, sq_runs, tr_runs), values=values)]
 
 
 
