@@ -135,3 +135,68 @@ def test_shared_item_helpers() -> None:
         s_poles(g, sort="size")  # type: ignore[arg-type]
     assert fmt_number(None) == "n/a" and fmt_number(1.23456, 3) == "1.23"
     assert fmt_signed(0.5) == "+0.50" and np.isnan(or_nan(None)) and or_nan(2) == 2.0
+
+
+def test_claims_move_across_their_bounds() -> None:
+    from vvtlab.experiments import Claim, judge
+
+    claims = [Claim("a", vvtlab=1.0, thesis=1.0, rule="within", bound=0.1, reason="r"),
+              Claim("b", vvtlab=1.0, thesis=2.0, rule="relative", bound=0.6, reason="r"),
+              Claim("c", vvtlab=1.0, rule="at_most", bound=0.0, reason="r"),
+              Claim("d", vvtlab=5.0, rule="at_least", bound=5.0, reason="r", calibrated=True)]
+    for c in claims:
+        assert not c.moved_outside().passes and c.moved_inside().passes, c.name
+    assert judge([claims[0], claims[3]]) == "holds"
+    assert judge([claims[3]]) == "calibrated"          # every claim a calibration target
+    assert judge([claims[3].moved_outside()]) == "differs"   # a missed target fails too
+    back = Claim.from_dict(claims[1].to_dict())
+    assert back == claims[1] and back.passes == claims[1].passes
+
+
+def test_shared_claim_helpers() -> None:
+    from vvtlab.experiments._items._shared import (
+        ROW_SLACK,
+        coefficient_claims,
+        row_count_claim,
+    )
+
+    c = row_count_claim("rows", 15, 16, rows=16)
+    assert c.bound == 16 - ROW_SLACK and c.passes and not row_count_claim("r", 14, 16,
+                                                                          rows=16).passes
+    # 1.1e4 printed with two digits: half a unit of the last digit (500) beats 0.5 % (55)
+    k = coefficient_claims("(x)", [("num s^0", 11_400.0, "1.1e4"), ("den s^0", 0.0, "0")],
+                           scale=1.0)
+    assert k[0].bound == pytest.approx(500.0) and k[0].passes and k[1].passes
+    assert all(x.kind == "match" for x in k)
+
+
+def test_report_counts_verdicts_and_lists_calibrated_claims(tmp_path: Path,
+                                                           monkeypatch: pytest.MonkeyPatch
+                                                           ) -> None:
+    from vvtlab.experiments import Claim
+    from vvtlab.experiments import _reproduce as rp
+
+    rp._load_items()
+    cal = Claim("tuned gain", vvtlab=1.0, thesis=1.0, rule="within", bound=0.1,
+                calibrated=True, reason="the plant was tuned to it")
+    ev = Claim("a conclusion", vvtlab=3.0, rule="at_least", bound=2.0, reason="r")
+
+    def item(ctx: object) -> list[ItemResult]:
+        return [ItemResult("eq2.14", thesis="x", vvtlab="y", verdict="calibrated",
+                           claims=(cal,)),
+                ItemResult("table2-5", thesis="x", vvtlab="y", verdict="holds",
+                           claims=(cal, ev))]
+
+    registry = {k: v for k, v in rp._REGISTRY.items() if CHECKLIST[k][0] != 2}
+    registry["eq2.14"] = registry["table2-5"] = item
+    monkeypatch.setattr(rp, "_REGISTRY", registry)
+    monkeypatch.setattr(rp, "_load_items", lambda: None)
+    res = reproduce("chapter2", tmp_path, figures=False)
+    text = res.report.read_text()
+    assert "| calibrated | 1 | 1 |" in text and "| differs | 4 | 4 |" in text
+    assert "Calibrated items (no evidence): eq2.14." in text
+    assert "- table2-5: tuned gain" in text
+    assert "**calibrated**" in text and "`at_least`" in text      # the rules explained
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    missing = next(e for e in summary if e["id"] == "table2-6")
+    assert missing["verdict"] == "differs" and missing["claims"][0]["passes"] is False

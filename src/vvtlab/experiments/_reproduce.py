@@ -44,6 +44,7 @@ from vvtlab.experiments._checklist import (
     CHECKLIST,
     Claim,
     ItemContext,
+    ItemFunction,
     ItemResult,
     Verdict,
     compared,
@@ -123,6 +124,33 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
     ctx = ItemContext(out_dir=out, figures=figures, seed=seed)
     wanted = [i for i, (ch, _) in CHECKLIST.items()
               if chapter == "all" or f"chapter{ch}" == chapter]
+    results = _run_items(wanted, ctx, progress)
+    items = tuple(results[i] for i in wanted if i in results)
+    summary_path = _write_outputs(out, items)
+    counts = {v: sum(r.verdict == v for r in items) for v in _VERDICTS}
+    seconds = time.perf_counter() - start
+    md = _markdown(chapter, items, counts, seconds)
+    report, _ = write_report(out, md, title="vvtlab thesis reproduction")
+    return ReproductionResult(out_dir=out, items=items, report=report, summary=summary_path,
+                              seconds=seconds, counts=counts)
+
+
+def _run_one(func: ItemFunction, ctx: ItemContext) -> tuple[list[ItemResult], float]:
+    """One item function's results and its run time; a raise becomes a failing result
+    for each of its ids (never hiding the other items)."""
+    t0 = time.perf_counter()
+    try:
+        produced = list(func(ctx))
+    except Exception as exc:  # report, never hide the other items
+        tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
+        produced = [_missing(i, "error", f"vvtlab raised: {tb}")
+                    for i, f in _REGISTRY.items() if f is func]
+    return produced, time.perf_counter() - t0
+
+
+def _run_items(wanted: Sequence[str], ctx: ItemContext,
+               progress: ProgressCallback) -> dict[str, ItemResult]:
+    """Every wanted item by id, each registered function run once."""
     results: dict[str, ItemResult] = {}
     done_funcs: set[int] = set()
     for k, item_id in enumerate(wanted, start=1):
@@ -136,15 +164,8 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
             continue
         if id(func) in done_funcs:
             continue
-        t0 = time.perf_counter()
-        try:
-            produced = list(func(ctx))
-        except Exception as exc:  # report, never hide the other items
-            tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
-            siblings = [i for i, f in _REGISTRY.items() if f is func]
-            produced = [_missing(i, "error", f"vvtlab raised: {tb}") for i in siblings]
+        produced, secs = _run_one(func, ctx)
         done_funcs.add(id(func))
-        secs = time.perf_counter() - t0
         for res in produced:
             if res.id in wanted:
                 results[res.id] = ItemResult(**{**res.__dict__, "seconds": secs,
@@ -153,7 +174,11 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
             if f is func and i in wanted and i not in results:
                 results[i] = _missing(i, "not produced",
                                       "the item function returned no result for this id")
-    items = tuple(results[i] for i in wanted if i in results)
+    return results
+
+
+def _write_outputs(out: Path, items: Sequence[ItemResult]) -> Path:
+    """The CSV tables and summary.json (every item's numbers and claims)."""
     for res in items:
         if len(res.table) > 1:
             write_csv_table(out / "tables" / f"{res.id}.csv", res.table[0], res.table[1:])
@@ -164,12 +189,7 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
                 "claims": [c.to_dict() for c in r.claims]}
                for r in items]
     atomic_write_text(summary_path, json.dumps(summary, indent=1, ensure_ascii=False) + "\n")
-    counts = {v: sum(r.verdict == v for r in items) for v in _VERDICTS}
-    seconds = time.perf_counter() - start
-    md = _markdown(chapter, items, counts, seconds)
-    report, _ = write_report(out, md, title="vvtlab thesis reproduction")
-    return ReproductionResult(out_dir=out, items=items, report=report, summary=summary_path,
-                              seconds=seconds, counts=counts)
+    return summary_path
 
 
 def _missing(item_id: str, what: str, why: str) -> ItemResult:
