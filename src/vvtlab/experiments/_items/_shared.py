@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Literal
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Literal
 
 import control
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab.experiments._checklist import Claim
+from vvtlab.experiments._checklist import Claim, ItemContext
 from vvtlab.experiments._tf import half_ulp, tf_coefficients
 
-__all__ = ["ROW_SLACK", "coefficient_claims", "coefficient_pairs", "fmt_number", "fmt_signed",
-           "or_nan", "row_count_claim", "s_poles"]
+__all__ = ["ROW_SLACK", "bode_figure", "coefficient_claims", "coefficient_pairs", "figure",
+           "fmt_number", "fmt_signed", "or_nan", "pct_text", "poles_text", "ratio",
+           "row_count_claim", "s_poles"]
 
 #: Rows of a thesis table that may disagree with the thesis's count before a "k of n rows"
 #: claim fails: one, since vvtlab's 1 °CA measurement resolution can swap a near tie.
@@ -100,3 +101,46 @@ def row_count_claim(name: str, vvtlab: int, thesis: int, *, rows: int,
     return Claim(name, vvtlab=vvtlab, thesis=thesis, rule="at_least", bound=bound,
                  reason=(f"the thesis's own count ({thesis}/{rows}) less {ROW_SLACK}: vvtlab's "
                          "1 °CA resolution can swap one near tie" + (f"; {what}" if what else "")))
+
+
+def ratio(a: float | None, b: float | None) -> float:
+    """``a / b``, NaN when either is missing (a step that never reached 90 %)."""
+    return float("nan") if a is None or b is None or b == 0 else a / b
+
+def pct_text(a: float, b: float) -> str:
+    """``a`` against ``b`` as a signed percentage (``"+1.2 %"``), ``"n/a"`` if undefined."""
+    return f"{100.0 * (a / b - 1.0):+.1f} %" if b != 0 and np.isfinite(a) else "n/a"
+
+def figure(ctx: ItemContext, name: str, draw: Callable[[Any], Any]) -> tuple[str, ...]:
+    """Draw one figure into ``ctx.out_dir/figures/name`` if figures are wanted."""
+    if not ctx.figures:
+        return ()
+    (ctx.out_dir / "figures").mkdir(parents=True, exist_ok=True)
+    draw(ctx.out_dir / "figures" / name)
+    return (f"figures/{name}",)
+
+def poles_text(p: Any) -> str:
+    """Poles as text; a conjugate pair as ``a±bj``.  A discrete pole on the negative real
+    axis maps to ``log|z|/dt + j pi/dt`` (no conjugate) and is shown as ``a+bj``."""
+    zs = np.asarray(p, dtype=complex).reshape(-1)
+    out = []
+    for z in zs:
+        tol = 1e-6 * max(1.0, abs(z))
+        if abs(z.imag) < tol:
+            out.append(f"{z.real:.3g}")
+        elif z.imag > 0:
+            paired = bool(np.any(np.abs(zs - np.conj(z)) < 1e-6 * max(1.0, abs(z))))
+            out.append(f"{z.real:.3g}{'±' if paired else '+'}{z.imag:.3g}j")
+    return ", ".join(out)
+
+def bode_figure(ctx: ItemContext, name: str, f: NDArray[np.float64],
+                curves: Mapping[str, Any], title: str) -> tuple[str, ...]:
+    """A Bode figure of ``curves`` (frequency responses at ``f`` Hz), the thesis's dashed."""
+
+    def draw(path: Any) -> None:
+        from vvtlab.plotting import plot_bode_curves
+
+        plot_bode_curves(f, dict(curves), path=path, title=title,
+                         styles={k: "--" for k in curves if k.startswith("thesis")})
+
+    return figure(ctx, name, draw)

@@ -4,7 +4,7 @@ comparison, the step-test reference."""
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,11 +16,16 @@ from vvtlab.design import (
     OCCDesign,
     thesis_occ,
 )
-from vvtlab.experiments._checklist import Claim, ItemContext, compared
+from vvtlab.experiments._checklist import Claim, compared
 from vvtlab.experiments._items._shared import (
+    bode_figure,
     coefficient_claims,
     coefficient_pairs,
+    figure,
     or_nan,
+    pct_text,
+    poles_text,
+    ratio,
     s_poles,
 )
 from vvtlab.experiments._tf import half_ulp
@@ -35,7 +40,6 @@ _F = NDArray[np.float64]
 # ----------------------------------------------------------------------------- helpers
 
 
-
 #: Tolerance of an identified model's DC gain, natural frequency and damping against the
 #: model it should recover, relative, with its reason (every identification item).
 ID_TOL = 0.10
@@ -46,7 +50,6 @@ ID_TOL_REASON = ("10 %: the thesis accepts its models when their P-loop steps en
 
 #: How a table shows a step that never entered and stayed in the ±1 °CA band.
 _UNSETTLED = "not settled"
-
 
 
 def _step_values(where: str, names: Sequence[str], reps: Sequence[Any],
@@ -62,40 +65,6 @@ def _step_values(where: str, names: Sequence[str], reps: Sequence[Any],
             if f"{metric} {name}" in printed:
                 out[f"{key}.thesis"] = printed[f"{metric} {name}"]
     return out
-
-
-def _ratio(a: float | None, b: float | None) -> float:
-    """``a / b``, NaN when either is missing (a step that never reached 90 %)."""
-    return float("nan") if a is None or b is None or b == 0 else a / b
-
-
-def _pct(a: float, b: float) -> str:
-    return f"{100.0 * (a / b - 1.0):+.1f} %" if b != 0 and np.isfinite(a) else "n/a"
-
-
-def _fig(ctx: ItemContext, name: str, draw: Callable[[Any], Any]) -> tuple[str, ...]:
-    """Draw one figure into ``ctx.out_dir/figures/name`` if figures are wanted."""
-    if not ctx.figures:
-        return ()
-    (ctx.out_dir / "figures").mkdir(parents=True, exist_ok=True)
-    draw(ctx.out_dir / "figures" / name)
-    return (f"figures/{name}",)
-
-
-
-def _poles_text(p: Any) -> str:
-    """Poles as text; a conjugate pair as ``a±bj``.  A discrete pole on the negative real
-    axis maps to ``log|z|/dt + j pi/dt`` (no conjugate) and is shown as ``a+bj``."""
-    zs = np.asarray(p, dtype=complex).reshape(-1)
-    out = []
-    for z in zs:
-        tol = 1e-6 * max(1.0, abs(z))
-        if abs(z.imag) < tol:
-            out.append(f"{z.real:.3g}")
-        elif z.imag > 0:
-            paired = bool(np.any(np.abs(zs - np.conj(z)) < 1e-6 * max(1.0, abs(z))))
-            out.append(f"{z.real:.3g}{'±' if paired else '+'}{z.imag:.3g}j")
-    return ", ".join(out)
 
 
 def _dominant(model: control.StateSpace, n: int, *, f_min: float = 5.0) -> control.StateSpace:
@@ -195,10 +164,6 @@ def _step_linear(G: control.StateSpace, K: control.StateSpace, t: _F) -> _F:
     return np.asarray(np.squeeze(control.step_response(T, t).outputs), dtype=float)
 
 
-
-
-
-
 #: The operating points of Tables 3-4, 3-6, 3-7.
 _SPEEDS = (900.0, 1200.0, 1500.0, 1800.0)
 _PRESSURES = (45.0, 60.0)
@@ -212,14 +177,10 @@ def _step_reference(t: _F, low: float, high: float) -> _F:
 _STEP_DURATION = 18.0
 
 
-def _bode_fig(ctx: ItemContext, name: str, f: _F, curves: Mapping[str, Any], title: str
-              ) -> tuple[str, ...]:
-    """A Bode figure of ``curves`` (frequency responses at ``f`` Hz), the thesis's dashed."""
-
-    def draw(path: Any) -> None:
-        from vvtlab.plotting import plot_bode_curves
-
-        plot_bode_curves(f, dict(curves), path=path, title=title,
-                         styles={k: "--" for k in curves if k.startswith("thesis")})
-
-    return _fig(ctx, name, draw)
+# Helpers that moved to vvtlab.experiments._items._shared, under their old names here for
+# the items that import them from this module.
+_ratio = ratio
+_pct = pct_text
+_fig = figure
+_poles_text = poles_text
+_bode_fig = bode_figure

@@ -215,7 +215,6 @@ def item_eq3_35(ctx: ItemContext) -> Sequence[ItemResult]:
         table=tuple(rows2))]
 
 
-
 # ----------------------------------------------------------------------------- dyno steps
 
 def _table3_10_3_11_explanation(*, eff: Any, fin_err: Any, n_less: Any, n_rows: Any, n_tie: Any,

@@ -28,7 +28,6 @@ TAU_FF_PRINTED = 0.05
 _F = NDArray[np.float64]
 
 
-
 @dataclass(frozen=True)
 class _CoeffRow:
     label: str

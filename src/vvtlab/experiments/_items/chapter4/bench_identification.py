@@ -62,7 +62,6 @@ class _EVVTBenchID:
     poles_true: NDArray[np.complex128]
 
 
-
 #: Table 4-4 is the thesis's q-Markov COVER of the closed loop as it stands: vvtlab's
 #: prediction-error refinement of general-input models (not in the thesis) is left out
 #: here; at 1500 rpm it moves the fast closed-loop pole from z = +0.08 to -0.30, which has

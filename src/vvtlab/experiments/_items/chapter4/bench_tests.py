@@ -287,7 +287,6 @@ def item_fig4_10_4_11(ctx: ItemContext) -> Sequence[ItemResult]:
         table=tuple(table), figures=_fig4_10_figures(ctx, sq_runs, tr_runs), values=values)]
 
 
-
 def _opt(x: float | None, fmt: str, missing: str) -> str:
     return missing if x is None else format(x, fmt)
 
