@@ -85,7 +85,7 @@ def _claims_values(claims: Sequence[Claim]) -> dict[str, float]:
     return {"claims": len(claims), "claims holding": sum(c.passes for c in claims)}
 
 
-def _step_values(where: str, adv: Any, ret: Any) -> dict[str, float]:
+def _square_values(where: str, adv: Any, ret: Any) -> dict[str, float]:
     """``values`` of one square-wave row (advance and retard step metrics)."""
     return {f"{m} {d} {where}": or_nan(getattr(s, a))
             for d, s in (("adv", adv), ("ret", ret))
@@ -271,10 +271,10 @@ def item_fig4_10_4_11(ctx: ItemContext) -> Sequence[ItemResult]:
     values = _claims_values(c)
     for rpm in (1000, 1500):
         for name in ks:
-            values.update(_step_values(f"{name} {rpm} rpm", *sq[name, rpm]))
+            values.update(_square_values(f"{name} {rpm} rpm", *sq[name, rpm]))
             values[f"Fig. 4-11 overshoot {name} {rpm} rpm"] = tr[name, rpm][0]
             values[f"Fig. 4-11 mean |e| {name} {rpm} rpm"] = tr[name, rpm][1]
-        values.update(_step_values(f"OCC identified {rpm} rpm", *id_steps[rpm]))
+        values.update(_square_values(f"OCC identified {rpm} rpm", *id_steps[rpm]))
     values["OCC identified iterations"] = d_id.iterations
     return [ItemResult(
         "fig4-10-4-11",
@@ -504,3 +504,7 @@ def _sec4_7_claims(got: dict[str, tuple[float, float]],
     ]
 
 
+
+
+#: The former name of :func:`_square_values` (chapter 3's ``_step_values`` differs).
+_step_values = _square_values

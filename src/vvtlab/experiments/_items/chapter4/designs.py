@@ -20,6 +20,7 @@ from vvtlab.experiments._checklist import (
     judge,
     reproduction_item,
 )
+from vvtlab.experiments._items._shared import coefficient_claims
 from vvtlab.experiments._items.chapter4._common import (
     _CoeffRow,
     _compare_coefficients,
@@ -31,20 +32,17 @@ from vvtlab.experiments._tf import half_ulp
 
 def _design_claims(eq: str, rows: Sequence[_CoeffRow], slip: dict[str, str], *,
                    converged: bool) -> list[Claim]:
-    """Each printed coefficient within 0.5 % or half a unit of its last printed digit; a
-    slip's coefficient against its corrected value; the OCC iteration converged."""
-    out = [Claim("OCC iteration converged", vvtlab=float(converged), rule="at_least",
-                 bound=1.0, kind="match", reason="a design that did not converge is no design")]
-    for r in rows:
-        text = r.printed
-        if r.label in slip and "=" in slip[r.label]:
-            text = slip[r.label].split("=", 1)[1].strip()
-        ref = float(text)
-        out.append(Claim(f"({eq}) {r.label}" + (" (slip corrected)" if text != r.printed else ""),
-                         vvtlab=r.got, thesis=ref, rule="within",
-                         bound=max(0.005 * abs(ref), half_ulp(text) * (1 + 1e-9)), kind="match",
-                         reason=f"0.5 % of {text}, or half a unit of its last printed digit"))
-    return out
+    """Each printed coefficient within 0.5 % or half a unit of its last printed digit (a
+    slip's coefficient against its corrected value); the OCC iteration converged."""
+    def printed(r: _CoeffRow) -> str:
+        why = slip.get(r.label, "")
+        return why.split("=", 1)[1].strip() if "=" in why else r.printed
+
+    pairs = [(r.label + (" (slip corrected)" if printed(r) != r.printed else ""), r.got,
+              printed(r)) for r in rows]
+    return [Claim("OCC iteration converged", vvtlab=float(converged), rule="at_least",
+                  bound=1.0, kind="match", reason="a design that did not converge is no design"),
+            *coefficient_claims(f"({eq})", pairs, scale=1.0)]
 
 
 def _design_item(item_id: str, eq: str, num_printed: Sequence[str],
