@@ -138,42 +138,96 @@ def _table3_4_explanation(*, holds34: Any, n_less: Any, n_rows: Any, part2: Any)
            "virtual bench's retard dynamics at high oil pressure."))
 
 
-@reproduction_item("table3-4")
-def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
-    """Table 3-4: PI (3.28) vs OCC (3.33) on the virtual bench."""
-    reps, shown = _step_runs(ctx.seed)
-    rows: list[tuple[str, ...]] = [(
-        "psi", "rpm", "dir", "overshoot PI thesis/vvtlab (°CA)",
-        "overshoot OCC thesis/vvtlab (°CA)",
-        "settling PI thesis/vvtlab (s)", "settling OCC thesis/vvtlab (s)",
-        "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
-    n_less, n_rows, rise_similar, settle_similar = 0, 0, 0, 0
-    v34: dict[str, float] = {}
+@dataclass(frozen=True)
+class _PiOccCounts:
+    """Table 3-4 counted: rows, OCC overshoot below PI's, OCC rise and settling within
+    0.6-1.6× PI's — vvtlab's and the thesis's — and the thesis's rise-ratio span."""
+
+    rows: int
+    less: int
+    rise_similar: int
+    settle_similar: int
+    thesis_less: int
+    thesis_rise: int
+    thesis_settle: int
+    thesis_rise_span: tuple[float, float]
+
+
+def _table3_4_table(reps: Mapping[tuple[str, float, float], StepReport]
+                    ) -> tuple[list[tuple[str, ...]], dict[str, float], _PiOccCounts]:
+    rows: list[tuple[str, ...]] = []
+    values: dict[str, float] = {}
+    less = rise = settle = 0
     for psi in _PRESSURES:
         for rpm in _SPEEDS:
             th = TABLE_3_4[(psi, rpm)]
             for j, direction in enumerate(("advance", "retard")):
                 pi = getattr(reps[("PI", psi, rpm)], direction)
                 oc = getattr(reps[("OCC", psi, rpm)], direction)
-                o = 6 * j
-                v34.update(_step_values(
+                t6 = th[6 * j:6 * j + 6]
+                values.update(_step_values(
                     f"{psi:g} psi {rpm:g} rpm {direction}", ("PI", "OCC"), (pi, oc),
                     dict(zip(("overshoot PI", "overshoot OCC", "settling PI", "settling OCC",
-                              "rise PI", "rise OCC"), th[o:o + 6], strict=True))))
+                              "rise PI", "rise OCC"), t6, strict=True))))
                 rows.append((f"{psi:g}", f"{rpm:g}", direction,
-                             f"{th[o]:g} / {pi.overshoot:.1f}",
-                             f"{th[o + 1]:g} / {oc.overshoot:.1f}",
-                             f"{th[o + 2]:g} / {fmt_number(pi.settling_time, 3, _UNSETTLED)}",
-                             f"{th[o + 3]:g} / {fmt_number(oc.settling_time, 3, _UNSETTLED)}",
-                             f"{th[o + 4]:g} / {fmt_number(pi.rise_time, 2)}",
-                             f"{th[o + 5]:g} / {fmt_number(oc.rise_time, 2)}"))
-                n_rows += 1
-                n_less += int(oc.overshoot < pi.overshoot)
-                rise_similar += _similar(_ratio(oc.rise_time, pi.rise_time))
-                settle_similar += _similar(_ratio(oc.settling_time, pi.settling_time))
-    sh = shown
+                             f"{t6[0]:g} / {pi.overshoot:.1f}", f"{t6[1]:g} / {oc.overshoot:.1f}",
+                             f"{t6[2]:g} / {fmt_number(pi.settling_time, 3, _UNSETTLED)}",
+                             f"{t6[3]:g} / {fmt_number(oc.settling_time, 3, _UNSETTLED)}",
+                             f"{t6[4]:g} / {fmt_number(pi.rise_time, 2)}",
+                             f"{t6[5]:g} / {fmt_number(oc.rise_time, 2)}"))
+                less += int(oc.overshoot < pi.overshoot)
+                rise += _similar(_ratio(oc.rise_time, pi.rise_time))
+                settle += _similar(_ratio(oc.settling_time, pi.settling_time))
+    th_ratio = [v[o + 5] / v[o + 4] for v in TABLE_3_4.values() for o in (0, 6)]
+    counts = _PiOccCounts(
+        len(rows), less, rise, settle,
+        sum(int(v[1] < v[0]) + int(v[7] < v[6]) for v in TABLE_3_4.values()),
+        sum(_similar(x) for x in th_ratio),
+        sum(_similar(v[o + 3] / v[o + 2]) for v in TABLE_3_4.values() for o in (0, 6)),
+        (min(th_ratio), max(th_ratio)))
+    return rows, values, counts
 
-    def draw34(path: Any) -> None:
+
+def _table3_4_claims(c: _PiOccCounts) -> list[Claim]:
+    """Table 3-4: lower OCC overshoot, almost identical rise and settling, by rows."""
+    return [
+        row_count_claim("rows with OCC overshoot < PI", c.less, c.thesis_less, rows=c.rows),
+        row_count_claim("rows with OCC rise within 0.6-1.6x PI's", c.rise_similar,
+                        c.thesis_rise, rows=c.rows, what=_SIMILAR_WHY),
+        row_count_claim("rows with OCC settling within 0.6-1.6x PI's", c.settle_similar,
+                        c.thesis_settle, rows=c.rows, what=_SIMILAR_WHY),
+    ]
+
+
+def _table3_4_render(rows: list[tuple[str, ...]], v34: dict[str, float], c: _PiOccCounts,
+                     claims: list[Claim], figures: tuple[str, ...]) -> ItemResult:
+    header = ("psi", "rpm", "dir", "overshoot PI thesis/vvtlab (°CA)",
+              "overshoot OCC thesis/vvtlab (°CA)", "settling PI thesis/vvtlab (s)",
+              "settling OCC thesis/vvtlab (s)", "rise PI thesis/vvtlab (s)",
+              "rise OCC thesis/vvtlab (s)")
+    part2 = (f"the OCC rise time is within 0.6-1.6× the PI's (the thesis's own ratios span "
+             f"{c.thesis_rise_span[0]:.2f}-{c.thesis_rise_span[1]:.2f}) in "
+             f"{c.rise_similar}/{c.rows} rows")
+    return ItemResult(
+        "table3-4",
+        thesis=f"OCC overshoot < PI in {c.thesis_less}/16 rows (3-4° vs 3-7°), almost "
+               "identical rise (0.14-0.39 s) and settling (≈2 s)",
+        vvtlab=f"OCC overshoot < PI in {c.less}/{c.rows} rows; OCC rise within 0.6-1.6× PI's "
+               f"in {c.rise_similar}/{c.rows}, settling in {c.settle_similar}/{c.rows}",
+        verdict=judge(claims), claims=tuple(claims),
+        values={**v34, "rows": c.rows, "rows OCC overshoot < PI.vvtlab": c.less,
+                "rows OCC settling within 0.6-1.6x PI": c.settle_similar,
+                "rows OCC overshoot < PI.thesis": c.thesis_less,
+                "rows OCC rise within 0.6-1.6x PI": c.rise_similar},
+        explanation=_table3_4_explanation(holds34=judge(claims) != "differs", n_less=c.less,
+                                          n_rows=c.rows, part2=part2)
+        + f" Similar settling (≈2 s, OCC within 0.6-1.6× PI's): {c.settle_similar}/{c.rows} "
+          f"rows (thesis {c.thesis_settle}/16).",
+        table=(header, *rows), figures=figures)
+
+
+def _table3_4_figures(ctx: ItemContext, sh: Mapping[str, Any]) -> tuple[str, ...]:
+    def draw(path: Any) -> None:
         from vvtlab.plotting import plot_step_curves
 
         plot_step_curves(sh["PI"].time, {"PI (3.28)": sh["PI"].measured,
@@ -183,36 +237,16 @@ def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
                                    "OCC (3.33)": sh["OCC"].command},
                          title="Virtual bench, 900 rpm, 45 psi (Fig. 3-23/3-24)")
 
-    figs34 = _fig(ctx, "table3-4_900rpm_45psi.png", draw34)
-    th_less = sum(int(v[1] < v[0]) + int(v[7] < v[6]) for v in TABLE_3_4.values())
-    th_ratio = [v[o + 5] / v[o + 4] for v in TABLE_3_4.values() for o in (0, 6)]
-    th_settle = sum(_similar(v[o + 3] / v[o + 2]) for v in TABLE_3_4.values() for o in (0, 6))
-    claims = [
-        row_count_claim("rows with OCC overshoot < PI", n_less, th_less, rows=n_rows),
-        row_count_claim("rows with OCC rise within 0.6-1.6x PI's", rise_similar,
-                        sum(_similar(x) for x in th_ratio), rows=n_rows, what=_SIMILAR_WHY),
-        row_count_claim("rows with OCC settling within 0.6-1.6x PI's", settle_similar,
-                        th_settle, rows=n_rows, what=_SIMILAR_WHY),
-    ]
-    holds34 = judge(claims) != "differs"
-    part2 = (f"the OCC rise time is within 0.6-1.6× the PI's (the thesis's own ratios span "
-             f"{min(th_ratio):.2f}-{max(th_ratio):.2f}) in {rise_similar}/{n_rows} rows")
-    return [ItemResult(
-        "table3-4",
-        thesis=f"OCC overshoot < PI in {th_less}/16 rows (3-4° vs 3-7°), almost identical "
-               "rise (0.14-0.39 s) and settling (≈2 s)",
-        vvtlab=f"OCC overshoot < PI in {n_less}/{n_rows} rows; OCC rise within 0.6-1.6× PI's "
-               f"in {rise_similar}/{n_rows}, settling in {settle_similar}/{n_rows}",
-        verdict=judge(claims), claims=tuple(claims),
-        values={**v34, "rows": n_rows, "rows OCC overshoot < PI.vvtlab": n_less,
-                "rows OCC settling within 0.6-1.6x PI": settle_similar,
-                "rows OCC overshoot < PI.thesis": th_less,
-                "rows OCC rise within 0.6-1.6x PI": rise_similar},
-        explanation=_table3_4_explanation(holds34=holds34, n_less=n_less, n_rows=n_rows,
-                                          part2=part2)
-        + f" Similar settling (≈2 s, OCC within 0.6-1.6× PI's): {settle_similar}/{n_rows} "
-          f"rows (thesis {th_settle}/16).",
-        table=tuple(rows), figures=figs34)]
+    return _fig(ctx, "table3-4_900rpm_45psi.png", draw)
+
+
+@reproduction_item("table3-4")
+def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Table 3-4: PI (3.28) vs OCC (3.33) on the virtual bench (compute, claims, render)."""
+    reps, shown = _step_runs(ctx.seed)
+    rows, values, counts = _table3_4_table(reps)
+    return [_table3_4_render(rows, values, counts, _table3_4_claims(counts),
+                             _table3_4_figures(ctx, shown))]
 
 
 def _table3_6_3_7_explanation(*, effort: Any, effort_ok: Any, holds36: Any, n2: Any, order_ok: Any,

@@ -90,6 +90,18 @@ def _dyno_models(seed: int) -> tuple[dict[tuple[str, float], control.StateSpace]
     return models, truth
 
 
+def _table3_9_claims(where: str, thesis: float, identified: float,
+                     linearization: float) -> list[Claim]:
+    """One row of Table 3-9: the dyno's linearization is the row (a calibration); the
+    identified DC gain against it within :data:`ID_TOL`."""
+    return [Claim(f"{where}: dyno linearization DC °/V", vvtlab=linearization, thesis=thesis,
+                  rule="relative", bound=0.01, kind="match", calibrated=True,
+                  reason="the virtual dyno is calibrated to Table 3-9"),
+            Claim(f"{where}: identified DC °/V", vvtlab=identified, thesis=thesis,
+                  rule="relative", bound=ID_TOL,
+                  reason=ID_TOL_REASON + "; Table 3-9 is the dyno's truth")]
+
+
 @reproduction_item("table3-8-3-9")
 def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
     """Tables 3-8/3-9: the dyno identification."""
@@ -108,13 +120,7 @@ def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
         dlin = float(np.real(control.dcgain(truth[key])))
         vdyno.update(compared(f"DC gain {key[0]} {key[1]:g} rpm", dth, did, ID_TOL * dth))
         vdyno[f"DC gain {key[0]} {key[1]:g} rpm.linearization"] = dlin
-        where = f"{key[0]} {key[1]:g} rpm"
-        claims += [Claim(f"{where}: dyno linearization DC °/V", vvtlab=dlin, thesis=dth,
-                         rule="relative", bound=0.01, kind="match", calibrated=True,
-                         reason="the virtual dyno is calibrated to Table 3-9"),
-                   Claim(f"{where}: identified DC °/V", vvtlab=did, thesis=dth,
-                         rule="relative", bound=ID_TOL,
-                         reason=ID_TOL_REASON + "; Table 3-9 is the dyno's truth")]
+        claims += _table3_9_claims(f"{key[0]} {key[1]:g} rpm", dth, did, dlin)
         rows.append((key[0], f"{key[1]:g}", f"{dth:.1f}",
                      _poles_text(np.sort_complex(g.poles()[np.abs(g.poles()) < 1e3])),
                      f"{did:.1f}", _poles_text(s_poles(models[key])), _pct(did, dth),
