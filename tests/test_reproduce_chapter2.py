@@ -31,7 +31,7 @@ def test_summary_has_every_chapter2_item(run: tuple[Path, dict[str, Any]]) -> No
     out, summary = run
     assert list(summary) == [i for i, (ch, _) in CHECKLIST.items() if ch == 2]
     for e in summary.values():
-        assert e["verdict"] in {"match", "better", "holds", "differs"}
+        assert e["verdict"] in {"match", "better", "holds", "differs", "calibrated"}
         assert e["thesis"] and e["vvtlab"]
         assert e["verdict"] != "differs", e
         assert e["values"], e["id"]

@@ -32,7 +32,7 @@ def test_summary_has_every_chapter4_item_with_valid_verdicts(run):
     res, summary, out = run
     assert set(summary) == set(CH4)
     for item_id, e in summary.items():
-        assert e["verdict"] in ("match", "better", "holds", "differs"), item_id
+        assert e["verdict"] in ("match", "better", "holds", "differs", "calibrated"), item_id
         assert e["vvtlab"] not in ("error", "not reproduced"), (item_id, e["explanation"])
         assert e["thesis"] and e["vvtlab"] and e["values"]
         if e["verdict"] == "differs":
