@@ -163,6 +163,28 @@ def _table4_4_claims(gerr: dict[int, float], perr: dict[int, float],
     return out
 
 
+def _table4_4_figures(ctx: ItemContext, ids: dict[int, _EVVTBenchID]) -> tuple[str, ...]:
+    """The identified models beside the bench's truth and (4.39), Bode."""
+    figs: tuple[str, ...] = ()
+    if ctx.figures:
+        from vvtlab.plotting import plot_identified_bode
+
+        name = "figures/table4-4-eq4.39.png"
+        f = np.logspace(-1.3, 0.6, 60)
+        curves = {}
+        for rpm, b in ids.items():
+            T = 120.0 / (rpm * 4)
+            lin = EVVTBench().linear_model(float(rpm))
+            curves[f"{rpm} rpm"] = {
+                "identified": frequency_response(b.ident.model, f)[:, 0, 0],
+                "bench (true)": frequency_response(lin, f)[:, 0, 0] * np.exp(-1j * np.pi * f * T),
+                "(4.39)/1000": frequency_response(G_439, f)[:, 0, 0] / 1000.0}
+        plot_identified_bode(f, curves, path=ctx.path(name),
+                             title="EVVT bench identification (Table 4-4) vs (4.39)")
+        figs = (name,)
+    return figs
+
+
 @reproduction_item("table4-4-eq4.39")
 def item_table4_4_eq4_39(ctx: ItemContext) -> Sequence[ItemResult]:
     """Table 4-4 / (4.39): closed-loop multi-rate identification on the EVVT bench."""
@@ -203,23 +225,7 @@ def item_table4_4_eq4_39(ctx: ItemContext) -> Sequence[ItemResult]:
     p439 = np.sort_complex(np.asarray(control.ss(G_439).poles(), dtype=complex))
     expl = _table4_4_explanation(gerr=gerr, i1=i1, ids=ids, p439=p439, p_ratio=p_ratio, perr=perr,
                                  slow=slow)
-    figs: tuple[str, ...] = ()
-    if ctx.figures:
-        from vvtlab.plotting import plot_identified_bode
-
-        name = "figures/table4-4-eq4.39.png"
-        f = np.logspace(-1.3, 0.6, 60)
-        curves = {}
-        for rpm, b in ids.items():
-            T = 120.0 / (rpm * 4)
-            lin = EVVTBench().linear_model(float(rpm))
-            curves[f"{rpm} rpm"] = {
-                "identified": frequency_response(b.ident.model, f)[:, 0, 0],
-                "bench (true)": frequency_response(lin, f)[:, 0, 0] * np.exp(-1j * np.pi * f * T),
-                "(4.39)/1000": frequency_response(G_439, f)[:, 0, 0] / 1000.0}
-        plot_identified_bode(f, curves, path=ctx.path(name),
-                             title="EVVT bench identification (Table 4-4) vs (4.39)")
-        figs = (name,)
+    figs = _table4_4_figures(ctx, ids)
     values: dict[str, float] = {}
     for rpm, b in ids.items():
         values.update({f"max gain error % 0.2-2 Hz {rpm} rpm": 100 * gerr[rpm],
