@@ -27,6 +27,7 @@ if TYPE_CHECKING:
         plot_transitions,
         plot_viscosity,
     )
+    from vvtlab.plotting._comparison import plot_metric_bars, plot_pole_zero_map
     from vvtlab.plotting._demo import plot_runs
     from vvtlab.plotting._identification import (
         plot_bode_comparison,
@@ -40,7 +41,9 @@ __all__: list[str] = [
     "plot_bode_curves",
     "plot_frequency_table",
     "plot_identified_bode",
+    "plot_metric_bars",
     "plot_order_selection",
+    "plot_pole_zero_map",
     "plot_runs",
     "plot_simulation",
     "plot_singular_values",
@@ -55,6 +58,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
                                   "plot_step_curves"),
     "vvtlab.plotting._chapter4": ("plot_frequency_table", "plot_identified_bode",
                                   "plot_transitions", "plot_viscosity"),
+    "vvtlab.plotting._comparison": ("plot_metric_bars", "plot_pole_zero_map"),
     "vvtlab.plotting._demo": ("plot_runs",),
     "vvtlab.plotting._identification": ("plot_bode_comparison", "plot_singular_values",
                                         "plot_step_comparison"),

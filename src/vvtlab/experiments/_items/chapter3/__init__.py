@@ -25,10 +25,18 @@ Choices not fixed by the thesis (documented in each item's explanation):
 
 from vvtlab.experiments._items.chapter3 import (
     bench_identification,
+    bench_orders,
     bench_steps,
     designs,
     dyno,
+    effort,
+    engine_mode,
     hil,
+    oscillation,
+    settling,
 )
+from vvtlab.experiments._items.chapter3 import dyno_validation as dyno_validation
+from vvtlab.experiments._items.chapter3 import lpv_family as lpv_family
 
-__all__ = ["bench_identification", "bench_steps", "designs", "dyno", "hil"]
+__all__ = ["bench_identification", "bench_orders", "bench_steps", "designs", "dyno", "effort",
+           "engine_mode", "hil", "oscillation", "settling"]
