@@ -4,7 +4,7 @@ comparison, the step-test reference."""
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,8 +16,18 @@ from vvtlab.design import (
     OCCDesign,
     thesis_occ,
 )
-from vvtlab.experiments._checklist import ItemContext, compared
-from vvtlab.experiments._items._shared import coefficient_pairs, or_nan, s_poles
+from vvtlab.experiments._checklist import Claim, compared
+from vvtlab.experiments._items._shared import (
+    bode_figure,
+    coefficient_claims,
+    coefficient_pairs,
+    figure,
+    or_nan,
+    pct_text,
+    poles_text,
+    ratio,
+    s_poles,
+)
 from vvtlab.experiments._tf import half_ulp
 from vvtlab.identification import (
     remove_mode,
@@ -30,10 +40,16 @@ _F = NDArray[np.float64]
 # ----------------------------------------------------------------------------- helpers
 
 
+#: Tolerance of an identified model's DC gain, natural frequency and damping against the
+#: model it should recover, relative, with its reason (every identification item).
+ID_TOL = 0.10
+ID_TOL_REASON = ("10 %: the thesis accepts its models when their P-loop steps end at "
+                 "'nearly the same level' as the plant's (Fig. 3-17/3-18); vvtlab holds that "
+                 "validation to 10 % too")
+
 
 #: How a table shows a step that never entered and stayed in the ±1 °CA band.
 _UNSETTLED = "not settled"
-
 
 
 def _step_values(where: str, names: Sequence[str], reps: Sequence[Any],
@@ -51,40 +67,6 @@ def _step_values(where: str, names: Sequence[str], reps: Sequence[Any],
     return out
 
 
-def _ratio(a: float | None, b: float | None) -> float:
-    """``a / b``, NaN when either is missing (a step that never reached 90 %)."""
-    return float("nan") if a is None or b is None or b == 0 else a / b
-
-
-def _pct(a: float, b: float) -> str:
-    return f"{100.0 * (a / b - 1.0):+.1f} %" if b != 0 and np.isfinite(a) else "n/a"
-
-
-def _fig(ctx: ItemContext, name: str, draw: Callable[[Any], Any]) -> tuple[str, ...]:
-    """Draw one figure into ``ctx.out_dir/figures/name`` if figures are wanted."""
-    if not ctx.figures:
-        return ()
-    (ctx.out_dir / "figures").mkdir(parents=True, exist_ok=True)
-    draw(ctx.out_dir / "figures" / name)
-    return (f"figures/{name}",)
-
-
-
-def _poles_text(p: Any) -> str:
-    """Poles as text; a conjugate pair as ``a±bj``.  A discrete pole on the negative real
-    axis maps to ``log|z|/dt + j pi/dt`` (no conjugate) and is shown as ``a+bj``."""
-    zs = np.asarray(p, dtype=complex).reshape(-1)
-    out = []
-    for z in zs:
-        tol = 1e-6 * max(1.0, abs(z))
-        if abs(z.imag) < tol:
-            out.append(f"{z.real:.3g}")
-        elif z.imag > 0:
-            paired = bool(np.any(np.abs(zs - np.conj(z)) < 1e-6 * max(1.0, abs(z))))
-            out.append(f"{z.real:.3g}{'±' if paired else '+'}{z.imag:.3g}j")
-    return ", ".join(out)
-
-
 def _dominant(model: control.StateSpace, n: int, *, f_min: float = 5.0) -> control.StateSpace:
     """Drop modes faster than ``f_min`` Hz (pole and nearest zero, :func:`remove_mode`, DC
     kept), fastest first, until ``n`` states remain: the engine-cycle / sampling modes of
@@ -99,6 +81,24 @@ def _dominant(model: control.StateSpace, n: int, *, f_min: float = 5.0) -> contr
     return g
 
 
+def _nominal_claims(label: str, printed: Sequence[float], mean: Sequence[float], *,
+                   dc: tuple[float, float]) -> list[Claim]:
+    """A nominal 2nd-order model against the mean of vvtlab's identified ones: DC gain,
+    natural frequency and damping ratio of the denominators ``printed`` and ``mean``
+    (``s² + a s + b``, highest first), each within :data:`ID_TOL`."""
+    def shape(den: Sequence[float]) -> tuple[float, float]:
+        wn = float(np.sqrt(den[2] / den[0]))
+        return wn, float(den[1] / den[0]) / (2 * wn)
+
+    (wn_t, z_t), (wn_v, z_v) = shape(printed), shape(mean)
+    return [Claim(f"{label} DC gain °/V", vvtlab=dc[1], thesis=dc[0], rule="relative",
+                  bound=ID_TOL, reason=ID_TOL_REASON),
+            Claim(f"{label} natural frequency rad/s", vvtlab=wn_v, thesis=wn_t,
+                  rule="relative", bound=ID_TOL, reason=ID_TOL_REASON),
+            Claim(f"{label} damping ratio", vvtlab=z_v, thesis=z_t, rule="relative",
+                  bound=ID_TOL, reason=ID_TOL_REASON)]
+
+
 @dataclass(frozen=True)
 class _CoefCheck:
     rows: list[tuple[str, ...]]
@@ -106,6 +106,7 @@ class _CoefCheck:
     worst_pct: float
     n_printed_precision: int
     values: dict[str, float]
+    claims: tuple[Claim, ...] = ()
 
 
 def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
@@ -113,7 +114,8 @@ def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
     """Each printed coefficient vs vvtlab's: match if within 0.5 % (design issue's
     tolerance) or, for coefficients printed with fewer digits, within half a unit of the
     last printed digit."""
-    pairs, ok, scale = coefficient_pairs(k, num_printed, den_printed, sign=sign)
+    pairs, same, scale = coefficient_pairs(k, num_printed, den_printed, sign=sign)
+    ok = same
     rows: list[tuple[str, ...]] = []
     worst = 0.0
     n_ulp = 0
@@ -141,8 +143,14 @@ def _compare_printed(k: control.StateSpace, num_printed: Sequence[str],
             ok = False
         worst = max(worst, rel)
         rows.append((label, name, printed, f"{got:.5g}", f"{rel:.2f} %", verdict))
+    claims = coefficient_claims(label, pairs, scale=scale)
+    if not same:
+        claims.append(Claim(f"{label} coefficients beyond the print", vvtlab=0.0,
+                            rule="at_least", bound=1.0, kind="match",
+                            reason="vvtlab's controller has a different number of "
+                                   "coefficients than the printed one"))
     return _CoefCheck(rows=rows, ok=bool(ok), worst_pct=worst, n_printed_precision=n_ulp,
-                      values=values)
+                      values=values, claims=tuple(claims))
 
 
 @functools.cache
@@ -154,10 +162,6 @@ def _thesis_design(eq: str) -> OCCDesign:
 def _step_linear(G: control.StateSpace, K: control.StateSpace, t: _F) -> _F:
     T = control.feedback(G * K, 1)
     return np.asarray(np.squeeze(control.step_response(T, t).outputs), dtype=float)
-
-
-
-
 
 
 #: The operating points of Tables 3-4, 3-6, 3-7.
@@ -173,14 +177,10 @@ def _step_reference(t: _F, low: float, high: float) -> _F:
 _STEP_DURATION = 18.0
 
 
-def _bode_fig(ctx: ItemContext, name: str, f: _F, curves: Mapping[str, Any], title: str
-              ) -> tuple[str, ...]:
-    """A Bode figure of ``curves`` (frequency responses at ``f`` Hz), the thesis's dashed."""
-
-    def draw(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_bode_curves
-
-        plot_bode_curves(f, dict(curves), path=path, title=title,
-                         styles={k: "--" for k in curves if k.startswith("thesis")})
-
-    return _fig(ctx, name, draw)
+# Helpers that moved to vvtlab.experiments._items._shared, under their old names here for
+# the items that import them from this module.
+_ratio = ratio
+_pct = pct_text
+_fig = figure
+_poles_text = poles_text
+_bode_fig = bode_figure

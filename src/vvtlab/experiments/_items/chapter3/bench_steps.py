@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import control
@@ -22,8 +23,14 @@ from vvtlab.design import (
     occ,
     thesis_baseline,
 )
-from vvtlab.experiments._checklist import ItemContext, ItemResult, reproduction_item
-from vvtlab.experiments._items._shared import fmt_number, or_nan
+from vvtlab.experiments._checklist import (
+    Claim,
+    ItemContext,
+    ItemResult,
+    judge,
+    reproduction_item,
+)
+from vvtlab.experiments._items._shared import fmt_number, or_nan, row_count_claim
 from vvtlab.experiments._items.chapter3._common import (
     _F,
     _PRESSURES,
@@ -46,6 +53,15 @@ from vvtlab.signals import time_grid
 from vvtlab.simulation import SimulationResult, simulate
 
 # ----------------------------------------------------------------------------- step tests
+
+_SIMILAR_WHY = ("'almost identical': a ratio OCC/PI within 0.6-1.6, the span of the thesis's "
+                "own rise ratios in Table 3-4")
+
+
+def _similar(ratio: float) -> int:
+    """1 if ``ratio`` (OCC/PI) is 'almost identical', 0.6-1.6 (NaN: never)."""
+    return int(bool(np.isfinite(ratio)) and 0.6 <= ratio <= 1.6)
+
 
 def _bench_steps(controller: Any, rpm: float, psi: float, seed: int
                  ) -> tuple[StepReport, SimulationResult, _F]:
@@ -112,53 +128,107 @@ def _table3_4_explanation(*, holds34: Any, n_less: Any, n_rows: Any, part2: Any)
         "shown only when every step of it settled). The numbers differ as simulated "
         "hardware must (the virtual "
         "bench overshoots less and settles faster than the real one). The thesis's "
-        "conclusion has two parts. Lower OCC overshoot: "
+        "conclusion has three parts. Lower OCC overshoot: "
         + ("holds in every row" if n_less == n_rows else
            f"holds in {n_less}/{n_rows} rows") + "; similar rise time: " + part2 + ". "
-        + ("Both parts hold." if holds34 else
+        + ("All parts hold." if holds34 else
            "Where the rise-time part fails, the OCC (designed on the 45 psi nominal model "
            "(3.27)) retards markedly slower than the PI at 60 psi on the virtual bench, "
            "which the thesis's bench did not show - a calibration difference of the "
            "virtual bench's retard dynamics at high oil pressure."))
 
 
-@reproduction_item("table3-4")
-def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
-    """Table 3-4: PI (3.28) vs OCC (3.33) on the virtual bench."""
-    reps, shown = _step_runs(ctx.seed)
-    rows: list[tuple[str, ...]] = [(
-        "psi", "rpm", "dir", "overshoot PI thesis/vvtlab (°CA)",
-        "overshoot OCC thesis/vvtlab (°CA)",
-        "settling PI thesis/vvtlab (s)", "settling OCC thesis/vvtlab (s)",
-        "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
-    n_less, n_rows, rise_similar = 0, 0, 0
-    v34: dict[str, float] = {}
+@dataclass(frozen=True)
+class _PiOccCounts:
+    """Table 3-4 counted: rows, OCC overshoot below PI's, OCC rise and settling within
+    0.6-1.6× PI's — vvtlab's and the thesis's — and the thesis's rise-ratio span."""
+
+    rows: int
+    less: int
+    rise_similar: int
+    settle_similar: int
+    thesis_less: int
+    thesis_rise: int
+    thesis_settle: int
+    thesis_rise_span: tuple[float, float]
+
+
+def _table3_4_table(reps: Mapping[tuple[str, float, float], StepReport]
+                    ) -> tuple[list[tuple[str, ...]], dict[str, float], _PiOccCounts]:
+    rows: list[tuple[str, ...]] = []
+    values: dict[str, float] = {}
+    less = rise = settle = 0
     for psi in _PRESSURES:
         for rpm in _SPEEDS:
             th = TABLE_3_4[(psi, rpm)]
             for j, direction in enumerate(("advance", "retard")):
                 pi = getattr(reps[("PI", psi, rpm)], direction)
                 oc = getattr(reps[("OCC", psi, rpm)], direction)
-                o = 6 * j
-                v34.update(_step_values(
+                t6 = th[6 * j:6 * j + 6]
+                values.update(_step_values(
                     f"{psi:g} psi {rpm:g} rpm {direction}", ("PI", "OCC"), (pi, oc),
                     dict(zip(("overshoot PI", "overshoot OCC", "settling PI", "settling OCC",
-                              "rise PI", "rise OCC"), th[o:o + 6], strict=True))))
+                              "rise PI", "rise OCC"), t6, strict=True))))
                 rows.append((f"{psi:g}", f"{rpm:g}", direction,
-                             f"{th[o]:g} / {pi.overshoot:.1f}",
-                             f"{th[o + 1]:g} / {oc.overshoot:.1f}",
-                             f"{th[o + 2]:g} / {fmt_number(pi.settling_time, 3, _UNSETTLED)}",
-                             f"{th[o + 3]:g} / {fmt_number(oc.settling_time, 3, _UNSETTLED)}",
-                             f"{th[o + 4]:g} / {fmt_number(pi.rise_time, 2)}",
-                             f"{th[o + 5]:g} / {fmt_number(oc.rise_time, 2)}"))
-                n_rows += 1
-                n_less += int(oc.overshoot < pi.overshoot)
-                ratio = _ratio(oc.rise_time, pi.rise_time)
-                rise_similar += int(np.isfinite(ratio) and 0.6 <= ratio <= 1.6)
-    sh = shown
+                             f"{t6[0]:g} / {pi.overshoot:.1f}", f"{t6[1]:g} / {oc.overshoot:.1f}",
+                             f"{t6[2]:g} / {fmt_number(pi.settling_time, 3, _UNSETTLED)}",
+                             f"{t6[3]:g} / {fmt_number(oc.settling_time, 3, _UNSETTLED)}",
+                             f"{t6[4]:g} / {fmt_number(pi.rise_time, 2)}",
+                             f"{t6[5]:g} / {fmt_number(oc.rise_time, 2)}"))
+                less += int(oc.overshoot < pi.overshoot)
+                rise += _similar(_ratio(oc.rise_time, pi.rise_time))
+                settle += _similar(_ratio(oc.settling_time, pi.settling_time))
+    th_ratio = [v[o + 5] / v[o + 4] for v in TABLE_3_4.values() for o in (0, 6)]
+    counts = _PiOccCounts(
+        len(rows), less, rise, settle,
+        sum(int(v[1] < v[0]) + int(v[7] < v[6]) for v in TABLE_3_4.values()),
+        sum(_similar(x) for x in th_ratio),
+        sum(_similar(v[o + 3] / v[o + 2]) for v in TABLE_3_4.values() for o in (0, 6)),
+        (min(th_ratio), max(th_ratio)))
+    return rows, values, counts
 
-    def draw34(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_step_curves
+
+def _table3_4_claims(c: _PiOccCounts) -> list[Claim]:
+    """Table 3-4: lower OCC overshoot, almost identical rise and settling, by rows."""
+    return [
+        row_count_claim("rows with OCC overshoot < PI", c.less, c.thesis_less, rows=c.rows),
+        row_count_claim("rows with OCC rise within 0.6-1.6x PI's", c.rise_similar,
+                        c.thesis_rise, rows=c.rows, what=_SIMILAR_WHY),
+        row_count_claim("rows with OCC settling within 0.6-1.6x PI's", c.settle_similar,
+                        c.thesis_settle, rows=c.rows, what=_SIMILAR_WHY),
+    ]
+
+
+def _table3_4_render(rows: list[tuple[str, ...]], v34: dict[str, float], c: _PiOccCounts,
+                     claims: list[Claim], figures: tuple[str, ...]) -> ItemResult:
+    header = ("psi", "rpm", "dir", "overshoot PI thesis/vvtlab (°CA)",
+              "overshoot OCC thesis/vvtlab (°CA)", "settling PI thesis/vvtlab (s)",
+              "settling OCC thesis/vvtlab (s)", "rise PI thesis/vvtlab (s)",
+              "rise OCC thesis/vvtlab (s)")
+    part2 = (f"the OCC rise time is within 0.6-1.6× the PI's (the thesis's own ratios span "
+             f"{c.thesis_rise_span[0]:.2f}-{c.thesis_rise_span[1]:.2f}) in "
+             f"{c.rise_similar}/{c.rows} rows")
+    return ItemResult(
+        "table3-4",
+        thesis=f"OCC overshoot < PI in {c.thesis_less}/16 rows (3-4° vs 3-7°), almost "
+               "identical rise (0.14-0.39 s) and settling (≈2 s)",
+        vvtlab=f"OCC overshoot < PI in {c.less}/{c.rows} rows; OCC rise within 0.6-1.6× PI's "
+               f"in {c.rise_similar}/{c.rows}, settling in {c.settle_similar}/{c.rows}",
+        verdict=judge(claims), claims=tuple(claims),
+        values={**v34, "rows": c.rows, "rows OCC overshoot < PI.vvtlab": c.less,
+                "rows OCC settling within 0.6-1.6x PI": c.settle_similar,
+                "rows OCC overshoot < PI.thesis": c.thesis_less,
+                "rows OCC rise within 0.6-1.6x PI": c.rise_similar},
+        explanation=_table3_4_explanation(holds34=judge(claims) != "differs", n_less=c.less,
+                                          n_rows=c.rows, part2=part2)
+        + f" Similar settling (≈2 s, OCC within 0.6-1.6× PI's): {c.settle_similar}/{c.rows} "
+          f"rows (thesis {c.thesis_settle}/16).",
+        table=(header, *rows), figures=figures)
+
+
+def _table3_4_figures(ctx: ItemContext, sh: Mapping[str, Any]) -> tuple[str, ...]:
+    def draw(path: Any) -> None:
+        from vvtlab.plotting import plot_step_curves
 
         plot_step_curves(sh["PI"].time, {"PI (3.28)": sh["PI"].measured,
                                          "OCC (3.33)": sh["OCC"].measured},
@@ -167,25 +237,16 @@ def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
                                    "OCC (3.33)": sh["OCC"].command},
                          title="Virtual bench, 900 rpm, 45 psi (Fig. 3-23/3-24)")
 
-    figs34 = _fig(ctx, "table3-4_900rpm_45psi.png", draw34)
-    holds34 = n_less == n_rows and rise_similar == n_rows
-    th_less = sum(int(v[1] < v[0]) + int(v[7] < v[6]) for v in TABLE_3_4.values())
-    th_ratio = [v[o + 5] / v[o + 4] for v in TABLE_3_4.values() for o in (0, 6)]
-    part2 = (f"the OCC rise time is within 0.6-1.6× the PI's (the thesis's own ratios span "
-             f"{min(th_ratio):.2f}-{max(th_ratio):.2f}) in {rise_similar}/{n_rows} rows")
-    return [ItemResult(
-        "table3-4",
-        thesis=f"OCC overshoot < PI in {th_less}/16 rows (3-4° vs 3-7°), almost identical "
-               "rise (0.14-0.39 s) and settling (≈2 s)",
-        vvtlab=f"OCC overshoot < PI in {n_less}/{n_rows} rows; OCC rise within 0.6-1.6× PI's "
-               f"in {rise_similar}/{n_rows}",
-        verdict="holds" if holds34 else "differs",
-        values={**v34, "rows": n_rows, "rows OCC overshoot < PI.vvtlab": n_less,
-                "rows OCC overshoot < PI.thesis": th_less,
-                "rows OCC rise within 0.6-1.6x PI": rise_similar},
-        explanation=_table3_4_explanation(holds34=holds34, n_less=n_less, n_rows=n_rows,
-                                          part2=part2),
-        table=tuple(rows), figures=figs34)]
+    return _fig(ctx, "table3-4_900rpm_45psi.png", draw)
+
+
+@reproduction_item("table3-4")
+def item_table3_4(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Table 3-4: PI (3.28) vs OCC (3.33) on the virtual bench (compute, claims, render)."""
+    reps, shown = _step_runs(ctx.seed)
+    rows, values, counts = _table3_4_table(reps)
+    return [_table3_4_render(rows, values, counts, _table3_4_claims(counts),
+                             _table3_4_figures(ctx, shown))]
 
 
 def _table3_6_3_7_explanation(*, effort: Any, effort_ok: Any, holds36: Any, n2: Any, order_ok: Any,
@@ -217,96 +278,149 @@ def _table3_6_3_7_explanation(*, effort: Any, effort_ok: Any, holds36: Any, n2: 
            "larger OCC steady oscillation too, §3.6.5), which dominates the RMS."))
 
 
-@reproduction_item("table3-6-3-7")
-def item_table3_6_3_7(ctx: ItemContext) -> Sequence[ItemResult]:
-    """Tables 3-6/3-7: LPV vs the fixed OCC and PI designs."""
-    reps, shown = _step_runs(ctx.seed)
-    sh = shown
-    rows2: list[tuple[str, ...]] = [(
-        "psi", "rpm", "dir", "overshoot OCC thesis/vvtlab (°CA)",
-        "overshoot PI thesis/vvtlab (°CA)", "overshoot LPV thesis/vvtlab (°CA)",
-        "rise OCC thesis/vvtlab (s)", "rise PI thesis/vvtlab (s)",
-        "rise LPV thesis/vvtlab (s)")]
-    pi_highest, occ_lowest, lpv_between, n2 = 0, 0, 0, 0
-    th_pi_highest, th_occ_lowest = 0, 0
+def _table3_6_3_7_claims(c: _LpvCounts) -> list[Claim]:
+    """Tables 3-6/3-7: the mean-overshoot order OCC < LPV < PI in each direction (the
+    smaller of the two gaps, °CA, must be positive), OCC lowest and PI highest by rows."""
+    def margin(m: Mapping[tuple[str, str], float], d: str) -> float:
+        return min(m[(d, "LPV")] - m[(d, "OCC")], m[(d, "PI")] - m[(d, "LPV")])
+
+    out = [Claim(f"{d}: smaller gap of the mean-overshoot order OCC < LPV < PI, °CA",
+                 vvtlab=margin(c.mean, d), thesis=margin(c.thesis_mean, d), rule="at_least",
+                 bound=1e-9, reason="the order must be strict (Tables 3-6/3-7 report the "
+                                    "means in this order)")
+           for d in ("advance", "retard")]
+    out.append(row_count_claim("rows with OCC overshoot lowest", c.occ_lowest,
+                               c.thesis_occ_lowest, rows=c.rows))
+    out.append(row_count_claim("rows with PI overshoot highest", c.pi_highest,
+                               c.thesis_pi_highest, rows=c.rows))
+    return out
+
+
+_NAMES36 = ("OCC", "PI", "LPV")
+
+
+@dataclass(frozen=True)
+class _LpvCounts:
+    """Tables 3-6/3-7 counted: rows, OCC lowest / PI highest / LPV between (vvtlab's and
+    the thesis's), mean overshoot by (direction, controller), mean effort RMS."""
+
+    rows: int
+    occ_lowest: int
+    pi_highest: int
+    lpv_between: int
+    thesis_occ_lowest: int
+    thesis_pi_highest: int
+    mean: Mapping[tuple[str, str], float]
+    thesis_mean: Mapping[tuple[str, str], float]
+    effort: Mapping[str, float]
+
+
+def _lpv_row(v: Mapping[str, Any], os_th: Sequence[float], tr_th: Sequence[float],
+             o: int, where: tuple[str, str, str]) -> tuple[tuple[str, ...], dict[str, float]]:
+    """One row of Tables 3-6/3-7 (text and values)."""
+    key = " ".join((f"{where[0]} psi", f"{where[1]} rpm", where[2]))
+    values = {f"overshoot {n} {key}.{w}": x for i, n in enumerate(_NAMES36)
+              for w, x in (("thesis", os_th[o + i]), ("vvtlab", v[n].overshoot))}
+    values.update({f"rise {n} {key}.{w}": x for i, n in enumerate(_NAMES36)
+                   for w, x in (("thesis", tr_th[o + i]), ("vvtlab", or_nan(v[n].rise_time)))})
+    row = (*where, *(f"{os_th[o + i]:g} / {v[n].overshoot:.1f}" for i, n in enumerate(_NAMES36)),
+           *(f"{tr_th[o + i]:g} / {fmt_number(v[n].rise_time, 2)}"
+             for i, n in enumerate(_NAMES36)))
+    return row, values
+
+
+def _lpv_table(reps: Mapping[tuple[str, float, float], StepReport]
+               ) -> tuple[list[tuple[str, ...]], dict[str, float], _LpvCounts]:
+    rows: list[tuple[str, ...]] = []
+    values: dict[str, float] = {}
+    c = dict.fromkeys(("rows", "occ_lowest", "pi_highest", "lpv_between", "thesis_occ_lowest",
+                       "thesis_pi_highest"), 0)
     sums: dict[tuple[str, str], list[float]] = {}
     th_sums: dict[tuple[str, str], list[float]] = {}
-    v36: dict[str, float] = {}
     for psi in _PRESSURES:
         for rpm in _SPEEDS:
-            os_th = TABLE_3_6_7_OS[(psi, rpm)]
-            tr_th = TABLE_3_6_7_TR[(psi, rpm)]
-            for j, direction in enumerate(("advance", "retard")):
-                v = {n: getattr(reps[(n, psi, rpm)], direction) for n in ("OCC", "PI", "LPV")}
-                o = 3 * j
-                v36.update({f"overshoot {n} {psi:g} psi {rpm:g} rpm {direction}.{w}": x
-                            for i, n in enumerate(("OCC", "PI", "LPV"))
-                            for w, x in (("thesis", os_th[o + i]), ("vvtlab", v[n].overshoot))})
-                v36.update({f"rise {n} {psi:g} psi {rpm:g} rpm {direction}.{w}": x
-                            for i, n in enumerate(("OCC", "PI", "LPV"))
-                            for w, x in (("thesis", tr_th[o + i]),
-                                         ("vvtlab", or_nan(v[n].rise_time)))})
-                rows2.append((f"{psi:g}", f"{rpm:g}", direction,
-                              *(f"{os_th[o + i]:g} / {v[n].overshoot:.1f}"
-                                for i, n in enumerate(("OCC", "PI", "LPV"))),
-                              *(f"{tr_th[o + i]:g} / {fmt_number(v[n].rise_time, 2)}"
-                                for i, n in enumerate(("OCC", "PI", "LPV")))))
-                n2 += 1
+            os_th, tr_th = TABLE_3_6_7_OS[(psi, rpm)], TABLE_3_6_7_TR[(psi, rpm)]
+            for j, d in enumerate(("advance", "retard")):
+                v = {n: getattr(reps[(n, psi, rpm)], d) for n in _NAMES36}
+                row, vals = _lpv_row(v, os_th, tr_th, 3 * j, (f"{psi:g}", f"{rpm:g}", d))
+                rows.append(row)
+                values.update(vals)
                 osv = {n: v[n].overshoot for n in v}
-                for i, n in enumerate(("OCC", "PI", "LPV")):
-                    sums.setdefault((direction, n), []).append(osv[n])
-                    th_sums.setdefault((direction, n), []).append(os_th[o + i])
-                pi_highest += int(osv["PI"] >= max(osv["OCC"], osv["LPV"]))
-                occ_lowest += int(osv["OCC"] <= min(osv["PI"], osv["LPV"]))
-                lpv_between += int(osv["OCC"] <= osv["LPV"] <= osv["PI"])
-                th_pi_highest += int(os_th[o + 1] >= max(os_th[o], os_th[o + 2]))
-                th_occ_lowest += int(os_th[o] <= min(os_th[o + 1], os_th[o + 2]))
+                th = dict(zip(_NAMES36, os_th[3 * j:3 * j + 3], strict=True))
+                for n in _NAMES36:
+                    sums.setdefault((d, n), []).append(osv[n])
+                    th_sums.setdefault((d, n), []).append(th[n])
+                c["rows"] += 1
+                c["pi_highest"] += int(osv["PI"] >= max(osv["OCC"], osv["LPV"]))
+                c["occ_lowest"] += int(osv["OCC"] <= min(osv["PI"], osv["LPV"]))
+                c["lpv_between"] += int(osv["OCC"] <= osv["LPV"] <= osv["PI"])
+                c["thesis_pi_highest"] += int(th["PI"] >= max(th["OCC"], th["LPV"]))
+                c["thesis_occ_lowest"] += int(th["OCC"] <= min(th["PI"], th["LPV"]))
+    effort = {n: float(np.mean([getattr(reps[(n, p, r)], d).effort_rms for p in _PRESSURES
+                                for r in _SPEEDS for d in ("advance", "retard")]))
+              for n in ("OCC", "LPV", "PI")}
+    return rows, values, _LpvCounts(
+        **c, mean={k: float(np.mean(x)) for k, x in sums.items()},
+        thesis_mean={k: float(np.mean(x)) for k, x in th_sums.items()}, effort=effort)
 
-    def draw36(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_step_curves
 
-        curves = {n: sh[f"lpv {n}"].measured for n in ("OCC", "PI", "LPV")}
-        plot_step_curves(sh["lpv PI"].time, curves, path=path,
-                         reference=sh["lpv PI"].reference,
-                         commands={n: sh[f"lpv {n}"].command for n in ("OCC", "PI", "LPV")},
-                         title="OCC, PI and LPV at 1200 rpm, 60 psi (Fig. 3-25/3-26)")
-
-    figs36 = _fig(ctx, "table3-6-3-7_1200rpm_60psi.png", draw36)
-    mean = {k: float(np.mean(v)) for k, v in sums.items()}
-    th_mean = {k: float(np.mean(v)) for k, v in th_sums.items()}
-    order_ok = {d: mean[(d, "OCC")] < mean[(d, "LPV")] < mean[(d, "PI")]
-                for d in ("advance", "retard")}
-    holds36 = all(order_ok.values())
+def _table3_6_3_7_render(rows: list[tuple[str, ...]], v36: dict[str, float], c: _LpvCounts,
+                         claims: list[Claim], figures: tuple[str, ...]) -> ItemResult:
+    header = ("psi", "rpm", "dir", "overshoot OCC thesis/vvtlab (°CA)",
+              "overshoot PI thesis/vvtlab (°CA)", "overshoot LPV thesis/vvtlab (°CA)",
+              "rise OCC thesis/vvtlab (s)", "rise PI thesis/vvtlab (s)",
+              "rise LPV thesis/vvtlab (s)")
+    mean, th_mean = c.mean, c.thesis_mean
+    means_rows = [("mean", "", d, *(f"{th_mean[(d, n)]:.1f} / {mean[(d, n)]:.1f}"
+                                    for n in _NAMES36), "", "", "") for d in ("advance", "retard")]
 
     def means(m: Mapping[tuple[str, str], float], d: str) -> str:
         return "/".join(f"{m[(d, n)]:.1f}" for n in ("OCC", "LPV", "PI"))
 
-    effort = {n: float(np.mean([getattr(reps[(n, p, r)], d).effort_rms
-                                for p in _PRESSURES for r in _SPEEDS
-                                for d in ("advance", "retard")])) for n in ("OCC", "LPV", "PI")}
-    effort_ok = effort["OCC"] < effort["LPV"] < effort["PI"]
-    for d in ("advance", "retard"):
-        rows2.append(("mean", "", d, f"{th_mean[(d, 'OCC')]:.1f} / {mean[(d, 'OCC')]:.1f}",
-                      f"{th_mean[(d, 'PI')]:.1f} / {mean[(d, 'PI')]:.1f}",
-                      f"{th_mean[(d, 'LPV')]:.1f} / {mean[(d, 'LPV')]:.1f}", "", "", ""))
-    return [ItemResult(
+    order_ok = {d: cl.passes for d, cl in zip(("advance", "retard"), claims, strict=False)}
+    eff = c.effort
+    return ItemResult(
         "table3-6-3-7",
         thesis=f"mean overshoot OCC < LPV < PI (advance {means(th_mean, 'advance')}°, retard "
-               f"{means(th_mean, 'retard')}°); OCC lowest in {th_occ_lowest}/16 rows, PI highest "
-               f"in {th_pi_highest}/16",
+               f"{means(th_mean, 'retard')}°); OCC lowest in {c.thesis_occ_lowest}/16 rows, PI "
+               f"highest in {c.thesis_pi_highest}/16",
         vvtlab=f"mean overshoot OCC/LPV/PI advance {means(mean, 'advance')}°, retard "
-               f"{means(mean, 'retard')}°; OCC lowest in {occ_lowest}/{n2}, PI highest in "
-               f"{pi_highest}/{n2}",
-        verdict="holds" if holds36 else "differs",
+               f"{means(mean, 'retard')}°; OCC lowest in {c.occ_lowest}/{c.rows}, PI highest "
+               f"in {c.pi_highest}/{c.rows}",
+        verdict=judge(claims), claims=tuple(claims),
         values={**v36, **{f"mean overshoot {n} {d}.{w}": m[(d, n)]
                           for w, m in (("thesis", th_mean), ("vvtlab", mean))
                           for d in ("advance", "retard") for n in ("OCC", "LPV", "PI")},
-                **{f"mean effort rms {n}": e for n, e in effort.items()},
-                "rows": n2, "rows OCC lowest.vvtlab": occ_lowest,
-                "rows OCC lowest.thesis": th_occ_lowest, "rows PI highest.vvtlab": pi_highest,
-                "rows PI highest.thesis": th_pi_highest, "rows LPV between": lpv_between},
-        explanation=_table3_6_3_7_explanation(effort=effort, effort_ok=effort_ok, holds36=holds36,
-                                              n2=n2, order_ok=order_ok, pi_highest=pi_highest),
-        table=tuple(rows2), figures=figs36)]
+                **{f"mean effort rms {n}": e for n, e in eff.items()},
+                "rows": c.rows, "rows OCC lowest.vvtlab": c.occ_lowest,
+                "rows OCC lowest.thesis": c.thesis_occ_lowest,
+                "rows PI highest.vvtlab": c.pi_highest,
+                "rows PI highest.thesis": c.thesis_pi_highest,
+                "rows LPV between": c.lpv_between},
+        explanation=_table3_6_3_7_explanation(
+            effort=eff, effort_ok=eff["OCC"] < eff["LPV"] < eff["PI"],
+            holds36=judge(claims) != "differs", n2=c.rows, order_ok=order_ok,
+            pi_highest=c.pi_highest),
+        table=(header, *rows, *means_rows), figures=figures)
 
 
+def _table3_6_3_7_figures(ctx: ItemContext, sh: Mapping[str, Any]) -> tuple[str, ...]:
+    def draw(path: Any) -> None:
+        from vvtlab.plotting import plot_step_curves
+
+        plot_step_curves(sh["lpv PI"].time, {n: sh[f"lpv {n}"].measured for n in _NAMES36},
+                         path=path, reference=sh["lpv PI"].reference,
+                         commands={n: sh[f"lpv {n}"].command for n in _NAMES36},
+                         title="OCC, PI and LPV at 1200 rpm, 60 psi (Fig. 3-25/3-26)")
+
+    return _fig(ctx, "table3-6-3-7_1200rpm_60psi.png", draw)
+
+
+@reproduction_item("table3-6-3-7")
+def item_table3_6_3_7(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Tables 3-6/3-7: LPV vs the fixed OCC and PI designs (compute, claims, render)."""
+    reps, shown = _step_runs(ctx.seed)
+    rows, values, counts = _lpv_table(reps)
+    claims = _table3_6_3_7_claims(counts)
+    return [_table3_6_3_7_render(rows, values, counts, claims,
+                                 _table3_6_3_7_figures(ctx, shown))]

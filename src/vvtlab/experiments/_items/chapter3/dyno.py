@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import functools
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import control
@@ -19,15 +20,25 @@ from vvtlab._thesis_data import (
 from vvtlab.design import (
     thesis_baseline,
 )
-from vvtlab.experiments._checklist import ItemContext, ItemResult, compared, reproduction_item
-from vvtlab.experiments._items._shared import fmt_number, s_poles
+from vvtlab.experiments._checklist import (
+    Claim,
+    ItemContext,
+    ItemResult,
+    compared,
+    judge,
+    reproduction_item,
+)
+from vvtlab.experiments._items._shared import fmt_number, row_count_claim, s_poles
 from vvtlab.experiments._items.chapter3._common import (
     _STEP_DURATION,
     _UNSETTLED,
     DT,
+    ID_TOL,
+    ID_TOL_REASON,
     _bode_fig,
     _dominant,
     _fig,
+    _nominal_claims,
     _pct,
     _poles_text,
     _ratio,
@@ -35,6 +46,7 @@ from vvtlab.experiments._items.chapter3._common import (
     _step_values,
     _thesis_design,
 )
+from vvtlab.experiments._items.chapter3.bench_steps import _SIMILAR_WHY, _similar
 from vvtlab.experiments._tf import tf_coefficients
 from vvtlab.identification import (
     d2c,
@@ -78,6 +90,18 @@ def _dyno_models(seed: int) -> tuple[dict[tuple[str, float], control.StateSpace]
     return models, truth
 
 
+def _table3_9_claims(where: str, thesis: float, identified: float,
+                     linearization: float) -> list[Claim]:
+    """One row of Table 3-9: the dyno's linearization is the row (a calibration); the
+    identified DC gain against it within :data:`ID_TOL`."""
+    return [Claim(f"{where}: dyno linearization DC °/V", vvtlab=linearization, thesis=thesis,
+                  rule="relative", bound=0.01, kind="match", calibrated=True,
+                  reason="the virtual dyno is calibrated to Table 3-9"),
+            Claim(f"{where}: identified DC °/V", vvtlab=identified, thesis=thesis,
+                  rule="relative", bound=ID_TOL,
+                  reason=ID_TOL_REASON + "; Table 3-9 is the dyno's truth")]
+
+
 @reproduction_item("table3-8-3-9")
 def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
     """Tables 3-8/3-9: the dyno identification."""
@@ -85,7 +109,7 @@ def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
     rows: list[tuple[str, ...]] = [("phaser", "rpm", "thesis DC °/V (Table 3-9)",
                                     "thesis poles rad/s", "vvtlab DC °/V", "vvtlab poles rad/s",
                                     "DC difference", "virtual dyno linearization DC °/V")]
-    ok = []
+    claims: list[Claim] = []
     vdyno: dict[str, float] = {}
     for key in (("intake", 1200.0), ("exhaust", 1200.0), ("intake", 1500.0),
                 ("exhaust", 1500.0)):
@@ -93,14 +117,14 @@ def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
         g = control.tf(list(num), list(den))
         dth = float(np.real(control.dcgain(g)))
         did = float(dc_gain(models[key]).item())
-        vdyno.update(compared(f"DC gain {key[0]} {key[1]:g} rpm", dth, did, 0.15 * dth))
-        vdyno[f"DC gain {key[0]} {key[1]:g} rpm.linearization"] = float(
-            np.real(control.dcgain(truth[key])))
+        dlin = float(np.real(control.dcgain(truth[key])))
+        vdyno.update(compared(f"DC gain {key[0]} {key[1]:g} rpm", dth, did, ID_TOL * dth))
+        vdyno[f"DC gain {key[0]} {key[1]:g} rpm.linearization"] = dlin
+        claims += _table3_9_claims(f"{key[0]} {key[1]:g} rpm", dth, did, dlin)
         rows.append((key[0], f"{key[1]:g}", f"{dth:.1f}",
                      _poles_text(np.sort_complex(g.poles()[np.abs(g.poles()) < 1e3])),
                      f"{did:.1f}", _poles_text(s_poles(models[key])), _pct(did, dth),
                      f"{float(np.real(control.dcgain(truth[key]))):.1f}"))
-        ok.append(abs(did / dth - 1) <= 0.15)
     f_plot = np.logspace(-2, np.log10(20.0), 150)
     curves: dict[str, Any] = {}
     for key, m in models.items():
@@ -112,7 +136,7 @@ def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
 
     figs = _bode_fig(ctx, "table3-9_dyno_bode.png", f_plot, curves,
                      "Dyno intake/exhaust models (Fig. 3-29)")
-    hold = all(ok)
+    hold = judge(claims) != "differs"
     return [ItemResult(
         "table3-8-3-9",
         thesis="Table 3-9 DC 26.5 / 33.4 / 25.8 / 37.0 °/V (intake 1200, exhaust 1200, "
@@ -120,7 +144,7 @@ def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
         vvtlab="DC " + " / ".join(f"{float(dc_gain(models[k]).item()):.1f}" for k in (
             ("intake", 1200.0), ("exhaust", 1200.0), ("intake", 1500.0), ("exhaust", 1500.0)))
         + " °/V",
-        verdict="holds" if hold else "differs", values=vdyno,
+        verdict=judge(claims), claims=tuple(claims), values=vdyno,
         explanation=(
             "Table 3-8 settings on the virtual dyno (motoring): PRBS order 13, magnitude 15 "
             "about -20 °CA, P = 0.1 V/°, 4 samples per cycle (25/20 ms), q = 100, 2nd-order "
@@ -131,7 +155,8 @@ def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
             "thesis text'). The "
             "virtual dyno is calibrated to Table 3-9, so the thesis's models are its truth; "
             "the conclusion checked is that the identified models stay close to each other "
-            "and to Table 3-9 (DC within 15 %): "
+            "and to Table 3-9 (DC within 10 %, the tolerance of every identification item; the "
+            "linearization matching Table 3-9 is a calibration, no evidence): "
             + ("it holds." if hold else "it does not hold in every row (see table).")
             + " As on the bench, the identified DC gains come out below the linearization "
             "(hysteresis and dead band of the spool); the thesis notes the same direction "
@@ -168,11 +193,11 @@ def item_eq3_35(ctx: ItemContext) -> Sequence[ItemResult]:
               _pct(den_mean[2], EQ_3_35[1][2])),
              ("DC gain °/V", f"{dc335:.2f}", f"{th_num[2] / th_den[2]:.2f}", f"{dc_mean:.2f}",
               _pct(dc_mean, dc335))]
-    wn_ok = abs(np.sqrt(den_mean[2] / EQ_3_35[1][2]) - 1) <= 0.15
-    h335 = abs(dc_mean / dc335 - 1) <= 0.15 and wn_ok
-    v335 = {**compared("DC gain", dc335, dc_mean, 0.15 * dc335),
+    claims = _nominal_claims("(3.35)", EQ_3_35[1], den_mean, dc=(dc335, dc_mean))
+    h335 = judge(claims) != "differs"
+    v335 = {**compared("DC gain", dc335, dc_mean, ID_TOL * dc335),
             **compared("natural frequency rad/s", float(np.sqrt(EQ_3_35[1][2])),
-                       float(np.sqrt(den_mean[2])), 0.15 * float(np.sqrt(EQ_3_35[1][2]))),
+                       float(np.sqrt(den_mean[2])), ID_TOL * float(np.sqrt(EQ_3_35[1][2]))),
             "DC gain.mean of printed Table 3-9": float(th_num[2] / th_den[2]),
             **{f"{c}.{w}": x for c, i, j in (("num s^1", 0, 1), ("num s^0", 0, 2),
                                             ("den s^1", 1, 1), ("den s^0", 1, 2))
@@ -184,17 +209,16 @@ def item_eq3_35(ctx: ItemContext) -> Sequence[ItemResult]:
         thesis="(3.35) (0.003585 s² - 21.69 s + 900.4)/(s² + 6.928 s + 31.68), DC 28.4 °/V",
         vvtlab=f"mean of vvtlab's models: DC {dc_mean:.1f} °/V, denominator s² + "
                f"{den_mean[1]:.3g} s + {den_mean[2]:.3g}",
-        verdict="holds" if h335 else "differs", values=v335,
+        verdict=judge(claims), claims=tuple(claims), values=v335,
         explanation=(
             "The thesis averaged twelve identified models (three per phaser and speed) of "
             "which Table 3-9 prints four; the mean of the four printed rows reproduces "
             "(3.35)'s denominator to 0.2 % and its constant to 3.6 %. vvtlab averages the "
             "coefficients of its four identified models (zoh d2c). Conclusion checked: one "
-            "nominal second-order model with this DC gain and bandwidth (DC and natural "
-            "frequency within 15 %) represents both phasers at both speeds: "
+            "nominal second-order model with this DC gain and bandwidth (DC, natural "
+            "frequency and damping ratio within 10 %) represents both phasers at both speeds: "
             + ("holds." if h335 else "does not hold (see table).")),
         table=tuple(rows2))]
-
 
 
 # ----------------------------------------------------------------------------- dyno steps
@@ -233,12 +257,31 @@ def _table3_10_3_11_explanation(*, eff: Any, fin_err: Any, n_less: Any, n_rows: 
            if fin_err["PI"] > 1.0 else "") + ".")
 
 
-@reproduction_item("table3-10-3-11")
-def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
+def _settles_slower(occ: float | None, pi: float | None) -> int:
+    """1 if the OCC settles later than the PI (an OCC that never settles is slower, a PI
+    that never settles is not beaten)."""
+    if pi is None:
+        return 0
+    return int(occ is None or occ > pi)
+
+
+@dataclass(frozen=True)
+class _DynoSteps:
+    """Tables 3-10/3-11 on the virtual dyno: the step reports by (table, controller, rpm,
+    cam), the time grid and reference, and the runs Fig. 3-31 shows."""
+
+    reps: Mapping[tuple[str, str, float, str], StepReport]
+    t: np.ndarray
+    ref: np.ndarray
+    shown: Mapping[str, SimulationResult]
+
+
+@functools.cache
+def _dyno_steps_compute(seed: int) -> _DynoSteps:
+    """PI (3.36) vs OCC (3.40), -30 <-> -10 °CA on both phasers, motoring and combusting."""
     k_pi = control.ss(thesis_baseline("3.36"))
     k_occ = control.ss(_thesis_design("3.40").controller)
-    dur = _STEP_DURATION
-    t = time_grid(dur, DT)
+    t = time_grid(_STEP_DURATION, DT)
     ref = _step_reference(t, -30.0, -10.0)
     R = np.column_stack([ref, ref])
     reps: dict[tuple[str, str, float, str], StepReport] = {}
@@ -247,8 +290,8 @@ def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
         for rpm in (1200.0, 1800.0):
             for name, k in (("PI", k_pi), ("OCC", k_occ)):
                 dyno = EngineDyno(rpm=rpm, combusting=comb)
-                res = simulate(dyno, control.append(k, k), R, duration=dur, rpm=rpm,
-                               events_per_cycle=1, rng=ctx.seed,
+                res = simulate(dyno, control.append(k, k), R, duration=_STEP_DURATION,
+                               rpm=rpm, events_per_cycle=1, rng=seed,
                                initial_phase=np.array([-30.0, -30.0]),
                                bias=dyno.null_duty((-20.0, -20.0)))
                 for j, cam in enumerate(("intake", "exhaust")):
@@ -256,18 +299,68 @@ def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
                         t, res.measured[:, j], ref, u=res.command[:, j])
                 if table == "3-11" and rpm == 1800.0:
                     shown[name] = res
+    return _DynoSteps(reps, t, ref, shown)
+
+
+@dataclass(frozen=True)
+class _DynoCounts:
+    """The rows of Tables 3-10/3-11 counted, vvtlab's and the thesis's."""
+
+    rows: int
+    less: int
+    tie: int
+    thesis_less: int
+    rise_similar: int
+    thesis_rise: int
+    slower: int
+    thesis_slower: int
+
+
+def _dyno_counts(n: _DynoSteps) -> _DynoCounts:
+    c = dict.fromkeys(("rows", "less", "tie", "thesis_less", "rise_similar", "thesis_rise",
+                       "slower", "thesis_slower"), 0)
+    for (table, direction, rpm, cam), th in TABLE_3_10_11.items():
+        pi = getattr(n.reps[(table, "PI", rpm, cam)], direction)
+        oc = getattr(n.reps[(table, "OCC", rpm, cam)], direction)
+        c["rows"] += 1
+        c["thesis_less"] += int(th[1] < th[0])
+        c["rise_similar"] += _similar(_ratio(oc.rise_time, pi.rise_time))
+        c["thesis_rise"] += _similar(th[5] / th[4])
+        c["thesis_slower"] += int(th[3] > th[2])
+        c["slower"] += _settles_slower(oc.settling_time, pi.settling_time)
+        c["less"] += int(oc.overshoot < pi.overshoot)
+        c["tie"] += int(not oc.overshoot < pi.overshoot
+                        and oc.overshoot - pi.overshoot <= 1.0)
+    return _DynoCounts(**c)
+
+
+def _dyno_steps_claims(c: _DynoCounts) -> list[Claim]:
+    """Tables 3-10/3-11: OCC overshoot below PI's (ties within the 1 °CA resolution a
+    minority), similar rise, OCC settles slower — each by rows, against the thesis's."""
+    return [
+        row_count_claim("rows with OCC overshoot < PI (or within 1 °CA)", c.less + c.tie,
+                        c.thesis_less, rows=c.rows),
+        Claim("rows with OCC overshoot strictly < PI", vvtlab=c.less, thesis=c.thesis_less,
+              rule="at_least", bound=c.rows // 2 + 1,
+              reason="ties within the 1 °CA resolution must stay a minority"),
+        row_count_claim("rows with OCC rise within 0.6-1.6x PI's", c.rise_similar,
+                        c.thesis_rise, rows=c.rows, what=_SIMILAR_WHY),
+        row_count_claim("rows where OCC settles slower than PI", c.slower, c.thesis_slower,
+                        rows=c.rows),
+    ]
+
+
+def _dyno_steps_table(n: _DynoSteps) -> tuple[list[tuple[str, ...]], dict[str, float]]:
     rows: list[tuple[str, ...]] = [(
         "table", "dir", "rpm", "cam", "overshoot PI thesis/vvtlab (°CA)",
         "overshoot OCC thesis/vvtlab (°CA)",
         "settling PI thesis/vvtlab (s)", "settling OCC thesis/vvtlab (s)",
         "rise PI thesis/vvtlab (s)", "rise OCC thesis/vvtlab (s)")]
-    n_less, n_tie, n_rows, n_th_less, rise_similar = 0, 0, 0, 0, 0
-    vsteps: dict[str, float] = {}
-    for key, th in TABLE_3_10_11.items():
-        table, direction, rpm, cam = key
-        pi = getattr(reps[(table, "PI", rpm, cam)], direction)
-        oc = getattr(reps[(table, "OCC", rpm, cam)], direction)
-        vsteps.update(_step_values(
+    values: dict[str, float] = {}
+    for (table, direction, rpm, cam), th in TABLE_3_10_11.items():
+        pi = getattr(n.reps[(table, "PI", rpm, cam)], direction)
+        oc = getattr(n.reps[(table, "OCC", rpm, cam)], direction)
+        values.update(_step_values(
             f"Table {table} {direction} {rpm:g} rpm {cam}", ("PI", "OCC"), (pi, oc),
             dict(zip(("overshoot PI", "overshoot OCC", "settling PI", "settling OCC",
                       "rise PI", "rise OCC"), th, strict=True))))
@@ -277,50 +370,62 @@ def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
                      f"{th[3]:.2f} / {fmt_number(oc.settling_time, 3, _UNSETTLED)}",
                      f"{th[4]:.2f} / {fmt_number(pi.rise_time, 2)}",
                      f"{th[5]:.2f} / {fmt_number(oc.rise_time, 2)}"))
-        n_rows += 1
-        n_th_less += int(th[1] < th[0])
-        ratio = _ratio(oc.rise_time, pi.rise_time)
-        rise_similar += int(np.isfinite(ratio) and 0.6 <= ratio <= 1.6)
-        if oc.overshoot < pi.overshoot:
-            n_less += 1
-        elif oc.overshoot - pi.overshoot <= 1.0:
-            n_tie += 1
-    sh = shown
+    return rows, values
 
+
+def _dyno_steps_render(n: _DynoSteps, c: _DynoCounts, claims: list[Claim],
+                       figures: tuple[str, ...]) -> ItemResult:
+    rows, vsteps = _dyno_steps_table(n)
+
+    def mean(n_: str, attr: str) -> float:
+        return float(np.mean([getattr(getattr(n.reps[(tb, n_, rp, cm)], d), attr)
+                              for (tb, d, rp, cm) in TABLE_3_10_11]))
+
+    eff = {k: mean(k, "effort_rms") for k in ("PI", "OCC")}
+    fin_err = {k: mean(k, "abs_final_error") for k in ("PI", "OCC")}
+    settled = {k: sum(getattr(n.reps[(tb, k, rp, cm)], d).n_unsettled == 0
+                      for (tb, d, rp, cm) in TABLE_3_10_11) for k in ("PI", "OCC")}
+    return ItemResult(
+        "table3-10-3-11",
+        thesis=f"OCC overshoot < PI in {c.thesis_less}/16 rows (1.9-3.4° vs 5.6-10.6°), "
+               "similar rise (2-3 cycles), OCC settles slower",
+        vvtlab=f"OCC overshoot < PI in {c.less}/{c.rows} rows"
+               + (f", within the 1 °CA resolution of PI in {c.tie}" if c.tie else "")
+               + f"; OCC rise within 0.6-1.6× PI's in {c.rise_similar}/{c.rows}; OCC settles "
+               f"slower in {c.slower}/{c.rows} (thesis {c.thesis_slower}/16)",
+        verdict=judge(claims), claims=tuple(claims),
+        values={**vsteps, "rows": c.rows, "rows OCC settles slower.vvtlab": c.slower,
+                "rows OCC settles slower.thesis": c.thesis_slower,
+                "rows OCC overshoot < PI.vvtlab": c.less,
+                "rows OCC overshoot < PI.thesis": c.thesis_less,
+                "rows OCC overshoot within 1 °CA of PI": c.tie,
+                "rows OCC rise within 0.6-1.6x PI": c.rise_similar,
+                **{f"mean effort rms {k}": e for k, e in eff.items()},
+                **{f"rows settled {k}": float(x) for k, x in settled.items()},
+                **{f"mean abs final error {k}": e for k, e in fin_err.items()}},
+        explanation=_table3_10_3_11_explanation(
+            eff=eff, fin_err=fin_err, n_less=c.less, n_rows=c.rows, n_tie=c.tie,
+            over_ok=claims[0].passes and claims[1].passes, rise_similar=c.rise_similar,
+            settled=settled),
+        table=tuple(rows), figures=figures)
+
+
+def _dyno_steps_figures(ctx: ItemContext, n: _DynoSteps) -> tuple[str, ...]:
     def draw(path: Any) -> None:
-        from vvtlab.plotting._chapter3 import plot_step_curves
+        from vvtlab.plotting import plot_step_curves
 
-        curves = {f"{n} {cam}": sh[n].measured[:, j] for n in ("PI", "OCC")
+        curves = {f"{k} {cam}": n.shown[k].measured[:, j] for k in ("PI", "OCC")
                   for j, cam in enumerate(("intake", "exhaust"))}
-        plot_step_curves(sh["PI"].time, curves, path=path, reference=ref,
+        plot_step_curves(n.shown["PI"].time, curves, path=path, reference=n.ref,
                          title="Virtual dyno, 1800 rpm, combusting (Fig. 3-31)")
 
-    figs = _fig(ctx, "table3-10-3-11_1800rpm_combusting.png", draw)
-    eff = {n: float(np.mean([getattr(reps[(tb, n, rp, cm)], d).effort_rms
-                             for (tb, d, rp, cm) in TABLE_3_10_11])) for n in ("PI", "OCC")}
-    over_ok = n_less + n_tie == n_rows and n_less > n_rows // 2
-    holds = over_ok and rise_similar == n_rows
-    settled = {n: sum(getattr(reps[(tb, n, rp, cm)], d).n_unsettled == 0
-                      for (tb, d, rp, cm) in TABLE_3_10_11) for n in ("PI", "OCC")}
-    fin_err = {n: float(np.mean([getattr(reps[(tb, n, rp, cm)], d).abs_final_error
-                                 for (tb, d, rp, cm) in TABLE_3_10_11])) for n in ("PI", "OCC")}
-    return [ItemResult(
-        "table3-10-3-11",
-        thesis=f"OCC overshoot < PI in {n_th_less}/16 rows (1.9-3.4° vs 5.6-10.6°), similar "
-               "rise (2-3 cycles), OCC settles slower",
-        vvtlab=f"OCC overshoot < PI in {n_less}/{n_rows} rows"
-               + (f", within the 1 °CA resolution of PI in {n_tie}" if n_tie else "")
-               + f"; OCC rise within 0.6-1.6× PI's in {rise_similar}/{n_rows}",
-        verdict="holds" if holds else "differs",
-        values={**vsteps, "rows": n_rows, "rows OCC overshoot < PI.vvtlab": n_less,
-                "rows OCC overshoot < PI.thesis": n_th_less,
-                "rows OCC overshoot within 1 °CA of PI": n_tie,
-                "rows OCC rise within 0.6-1.6x PI": rise_similar,
-                **{f"mean effort rms {n}": e for n, e in eff.items()},
-                **{f"rows settled {n}": float(x) for n, x in settled.items()},
-                **{f"mean abs final error {n}": e for n, e in fin_err.items()}},
-        explanation=_table3_10_3_11_explanation(eff=eff, fin_err=fin_err, n_less=n_less,
-                                                n_rows=n_rows, n_tie=n_tie, over_ok=over_ok,
-                                                rise_similar=rise_similar, settled=settled),
-        table=tuple(rows), figures=figs)]
+    return _fig(ctx, "table3-10-3-11_1800rpm_combusting.png", draw)
 
+
+@reproduction_item("table3-10-3-11")
+def item_table3_10_3_11(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Tables 3-10/3-11: dyno PI vs OCC (compute, claims, figure, render)."""
+    numbers = _dyno_steps_compute(ctx.seed)
+    counts = _dyno_counts(numbers)
+    return [_dyno_steps_render(numbers, counts, _dyno_steps_claims(counts),
+                               _dyno_steps_figures(ctx, numbers))]
