@@ -180,23 +180,7 @@ def _inside(module: str, package: str) -> bool:
 #: Violations outside the ``valid`` branch's packages, fixed by other branches of issue 12
 #: (the integrator empties this set after merging them).  Each entry is
 #: "importer -> imported"; the test also fails when an entry is no longer needed.
-_KNOWN_VIOLATIONS_TO_FIX_AT_MERGE: set[str] = {
-    # the chapter plot functions become public in vvtlab.plotting (issue 12, point 6)
-    "vvtlab.experiments._items.chapter3._common -> vvtlab.plotting._chapter3",
-    "vvtlab.experiments._items.chapter3.bench_identification -> vvtlab.plotting._chapter3",
-    "vvtlab.experiments._items.chapter3.bench_steps -> vvtlab.plotting._chapter3",
-    "vvtlab.experiments._items.chapter3.designs -> vvtlab.plotting._chapter3",
-    "vvtlab.experiments._items.chapter3.dyno -> vvtlab.plotting._chapter3",
-    "vvtlab.experiments._items.chapter4.bench_identification -> vvtlab.plotting._chapter4",
-    "vvtlab.experiments._items.chapter4.bench_tests -> vvtlab.plotting._chapter4",
-    "vvtlab.experiments._items.chapter4.transitions -> vvtlab.plotting._chapter4",
-    # RPM_PER_UNIT is thesis data (vvtlab._thesis_data) or a public plants constant
-    "vvtlab.experiments._items.chapter4.bench_tests -> vvtlab.plants._evvt_bench",
-    # the simulator's linear kernels: public in vvtlab.plants, or moved to simulation
-    "vvtlab.simulation._controller -> vvtlab.plants._linear",
-    # plants/__init__ registers the factories of _registry, which imports vvtlab.plants
-    "cycle: vvtlab.plants <-> vvtlab.plants._registry",
-}
+_KNOWN_VIOLATIONS_TO_FIX_AT_MERGE: set[str] = set()
 
 
 def _private_imports() -> set[str]:

@@ -118,7 +118,7 @@ def identify(record: Record, settings: IdentifySettings) -> Any:
     if settings.setup != "open-loop" and settings.controller:
         controller = parse_controller(settings.controller)
     result = identify_model(input_data(record, settings), y, dt=record.dt, t0=record.t0,
-                            markov=settings.markov, order=settings.order,
+                            q=settings.markov, order=settings.order,
                             setup=settings.setup, method=settings.method,  # type: ignore[arg-type]
                             output_times=times, prbs_order=settings.prbs_order,
                             controller=controller)
@@ -185,7 +185,7 @@ def identification_view(record: Record, settings: IdentifySettings, result: Any,
     """
     import control
 
-    from vvtlab.identification import event_ticks, fit_percent, frequency_response
+    from vvtlab.identification import event_ticks, fit_percent, frequency_response_hz
 
     rec = record
     dt = rec.dt
@@ -196,7 +196,7 @@ def identification_view(record: Record, settings: IdentifySettings, result: Any,
     est = np.asarray(result.estimate.markov)[:, 0, 0]
     fir = control.tf(est.tolist(), [1.0] + [0.0] * (est.size - 1), dt)
     freq = np.logspace(-2, np.log10(0.98 * 0.5 / dt), 300)
-    h_m = frequency_response(fitted, freq)[:, 0, 0]
+    h_m = frequency_response_hz(fitted, freq)[:, 0, 0]
     h_d = np.asarray(control.frequency_response(fir, 2 * np.pi * freq).complex).reshape(-1)
     u = input_data(rec, settings)
     y, times = channel_data(rec, settings.output)

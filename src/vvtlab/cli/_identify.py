@@ -144,7 +144,7 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
         command = rec.fast[args.command]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)  # printed below as warnings
-        res = identify(u, y, dt=args.dt, markov=args.markov, order=order, command=command,
+        res = identify(u, y, dt=args.dt, q=args.markov, order=order, command=command,
                        output_times=times, setup=args.setup, controller=controller,
                        prbs_order=args.prbs_order, method=args.method, t0=rec.t0,
                        approach=args.approach, cancel=not args.no_cancel,

@@ -254,7 +254,7 @@ def demo_identify(experiment: DemoExperiment) -> Identification:
     record = experiment.record
     phase = record.events["phase"]
     ident = identify(record["r"], phase.values, output_times=phase.times, dt=DT,
-                     markov=MARKOV, order=None, setup="controller", controller=P_GAIN,
+                     q=MARKOV, order=None, setup="controller", controller=P_GAIN,
                      prbs_order=PRBS_ORDER, feedthrough=False,
                      order_selection=OrderSelection(max_order=MAX_ORDER))
     if ident.continuous is None:

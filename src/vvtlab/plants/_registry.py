@@ -49,6 +49,7 @@ def register_plant(name: str, factory: Callable[..., Any], *, description: str =
     if not callable(factory):
         raise TypeError(f"register_plant: factory must be callable, got {type(factory).__name__}")
     key = name.strip().lower()
+    _load_builtin()  # a user's plant never shadows a built-in one unnoticed
     if key in _REGISTRY and not replace and _REGISTRY[key].factory is not factory:
         raise ValueError(f"register_plant: a plant named {key!r} is already registered")
     _REGISTRY[key] = PlantEntry(key, factory, description)
@@ -61,8 +62,38 @@ def plant_names() -> tuple[str, ...]:
 
 
 def _load_builtin() -> None:
-    # importing the package registers every built-in plant
-    import vvtlab.plants  # noqa: F401
+    global _BUILTIN_LOADED
+    if not _BUILTIN_LOADED:
+        _BUILTIN_LOADED = True
+        _register_builtin()
+
+
+_BUILTIN_LOADED = False
+
+
+def _register_builtin() -> None:
+    """Register the built-in plants (once, on the first lookup)."""
+    from vvtlab.plants._hil import _make_hil
+
+    register_plant("hil", _make_hil, description="HIL reference model (3.25)")
+
+    from vvtlab.plants._evvt import _make_evvt_linear, _make_evvt_model
+    from vvtlab.plants._evvt_bench import _make_evvt_bench
+
+    register_plant("evvt-model", _make_evvt_model,
+                   description="electric VVT physics model with cam torque (4.1)-(4.31)")
+    register_plant("evvt-linear", _make_evvt_linear,
+                   description="electric VVT linear design model (4.35)")
+    register_plant("evvt-bench", _make_evvt_bench,
+                   description="virtual electric VVT bench with oil-viscosity speed cap (§4.5-4.7)")
+
+    from vvtlab.plants._dyno import _make_engine_dyno
+    from vvtlab.plants._hydraulic import _make_hydraulic_bench
+
+    register_plant("hydraulic-bench", _make_hydraulic_bench,
+                   description="virtual hydraulic VVT bench, 900-1800 rpm, 45-60 psi (§3.5-3.7)")
+    register_plant("engine-dyno", _make_engine_dyno,
+                   description="engine dyno, intake + exhaust hydraulic phasers (§3.8-3.9)")
 
 
 def make_plant(name: str, **operating_point: Any) -> Any:

@@ -74,9 +74,9 @@ def plot_singular_values(singular_values: Any, *, chosen: int | None = None,
 
 
 def _resp(model: Any, f: np.ndarray) -> np.ndarray:
-    from vvtlab.identification import frequency_response
+    from vvtlab.identification import frequency_response_hz
 
-    return frequency_response(model, f)[:, 0, 0]
+    return frequency_response_hz(model, f)[:, 0, 0]
 
 
 def plot_bode_comparison(models: Mapping[str, Any], *, f_min: float = 0.01,

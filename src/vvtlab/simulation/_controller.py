@@ -10,8 +10,8 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._kernels import affine_kernel, dot_kernel
 from vvtlab._validate import check_number, real_array
-from vvtlab.plants._linear import affine_kernel, dot_kernel
 
 __all__ = ["Controller", "Feedforward", "LinearController", "as_controller"]
 

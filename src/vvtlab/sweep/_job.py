@@ -136,7 +136,7 @@ def _identified_occ(job: JobOptions, point: Point, seed: int, row: dict[str, Any
     record = exp.to_record()
     phase = record.events["phase"]
     ident = identify(record["r"], phase.values, output_times=phase.times, dt=job.dt,
-                     markov=job.markov, order=job.order or None, setup="controller",
+                     q=job.markov, order=job.order or None, setup="controller",
                      controller=job.p_gain, prbs_order=job.prbs_order, feedthrough=False,
                      order_selection=OrderSelection(max_order=job.max_order))
     row["order"] = int(ident.order)

@@ -75,7 +75,7 @@ def run_case(plant: str, controller: str, setup: str, *, prbs_order: int | None 
     zero = np.zeros_like(r)
     if setup == "open-loop":
         y = closed_loop_response(G, 0.0, r2=r, dt=DT)
-        return identify(r, y, dt=DT, markov=q, order=order, prbs_order=n)
+        return identify(r, y, dt=DT, q=q, order=order, prbs_order=n)
     K = CONTROLLERS[(plant, controller)]
     if setup == "controller":
         y = closed_loop_response(G, K, r1=r, r2=zero, dt=DT)
@@ -88,7 +88,7 @@ def run_case(plant: str, controller: str, setup: str, *, prbs_order: int | None 
         r2 = np.roll(r, m // 2)
         y = closed_loop_response(G, K, r1=r, r2=r2, dt=DT)
         u = np.column_stack([r, r2])
-    return identify(u, y, dt=DT, markov=q, order=order, setup=setup,  # type: ignore[arg-type]
+    return identify(u, y, dt=DT, q=q, order=order, setup=setup,  # type: ignore[arg-type]
                     controller=K, prbs_order=n if setup != "general" else None,
                     method="general" if setup == "general" else "auto",
                     cancel=cancel, approach=approach)  # type: ignore[arg-type]

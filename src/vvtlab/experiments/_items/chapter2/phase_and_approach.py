@@ -33,7 +33,7 @@ from vvtlab.experiments._items.chapter2._common import (
     gain_ratio,
     run_case,
 )
-from vvtlab.identification import Identification, frequency_response
+from vvtlab.identification import Identification, frequency_response_hz
 
 __all__ = [
     "ApproachNumbers",
@@ -67,8 +67,8 @@ def _case(plant: str, ctrl: str, setup: str, approach: str,
 
 
 def _ratio(model: object, true: object, f: NDArray[np.float64]) -> NDArray[np.complex128]:
-    g = frequency_response(control.ss(model), f)[:, 0, 0]
-    return g / frequency_response(control.ss(true), f)[:, 0, 0]
+    g = frequency_response_hz(control.ss(model), f)[:, 0, 0]
+    return g / frequency_response_hz(control.ss(true), f)[:, 0, 0]
 
 
 def _onset(f: NDArray[np.float64], phase_err: NDArray[np.float64]) -> float:
@@ -254,7 +254,7 @@ def approach_compute() -> ApproachNumbers:
     th: dict[Case, float] = {}
     dd: dict[Case, float] = {}
     for plant, G in PLANTS.items():
-        g_true = frequency_response(control.ss(G), _F_APPROACH)[:, 0, 0]
+        g_true = frequency_response_hz(control.ss(G), _F_APPROACH)[:, 0, 0]
         for ctrl in CONTROLLERS:
             for setup in SETUPS:
                 key = (plant, ctrl, setup)
@@ -262,7 +262,7 @@ def approach_compute() -> ApproachNumbers:
                 b = _case(plant, ctrl, setup, "b").continuous
                 ra[key], rb[key] = gain_ratio(a, G), gain_ratio(b, G)
                 th[key] = gain_ratio(THESIS_PLANTS[key], G)
-                diff = (frequency_response(a, _F_APPROACH) - frequency_response(
+                diff = (frequency_response_hz(a, _F_APPROACH) - frequency_response_hz(
                     b, _F_APPROACH))[:, 0, 0]
                 dd[key] = float(np.max(np.abs(diff) / np.abs(g_true)))
     return ApproachNumbers(ra, rb, th, dd)

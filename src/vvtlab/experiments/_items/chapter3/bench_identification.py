@@ -46,7 +46,7 @@ from vvtlab.identification import (
     Identification,
     d2c,
     dc_gain,
-    frequency_response,
+    frequency_response_hz,
     identify,
 )
 from vvtlab.metrics import step_metrics
@@ -83,7 +83,7 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
                    bias=bias, rng=seed, initial_phase=center)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT, markov=q,
+        idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT, q=q,
                        order=order, setup="controller", controller=kp, prbs_order=n,
                        loop_method="formula")  # the thesis's (3.2)
         second = _dominant(idr.model, 2)
@@ -95,7 +95,7 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
                 rl = simulate(LinearPlant(g_lin), kp, r, duration=r.size * DT, rpm=rpm,
                               rng=seed, quantization=quant)
                 il = identify(r, rl.event_measured, output_times=rl.event_times, dt=DT,
-                              markov=q, order=order, setup="controller", controller=kp,
+                              q=q, order=order, setup="controller", controller=kp,
                               prbs_order=n, loop_method="formula")
                 vals.append(float(dc_gain(_dominant(il.model, 2)).item()))
             lin_dc = (vals[0], vals[1])
@@ -163,10 +163,10 @@ def _table3_3_figures(ctx: ItemContext, b1000: _HydraulicID, b1500: _HydraulicID
     f_plot = np.logspace(-2, np.log10(40.0), 200)
     bode: dict[str, Any] = {}
     for b, key in ((b1000, "1000 rpm"), (b1500, "1500 rpm")):
-        bode[f"bench linearization {key}"] = frequency_response(b.true, f_plot)[:, 0, 0]
-        bode[f"vvtlab 2nd order {key}"] = frequency_response(b.second, f_plot)[:, 0, 0]
+        bode[f"bench linearization {key}"] = frequency_response_hz(b.true, f_plot)[:, 0, 0]
+        bode[f"vvtlab 2nd order {key}"] = frequency_response_hz(b.second, f_plot)[:, 0, 0]
         num, den = TABLE_3_3[f"{key} 4th"]
-        bode[f"thesis 4th order {key}"] = frequency_response(
+        bode[f"thesis 4th order {key}"] = frequency_response_hz(
             control.tf(list(num), list(den)), f_plot)[:, 0, 0]
 
 
@@ -427,7 +427,7 @@ def item_fig3_19(ctx: ItemContext) -> Sequence[ItemResult]:
         fvalues[f"natural frequency rad/s {rpm:g} rpm {psi:g} psi"] = w
         fvalues[f"complex poles {rpm:g} rpm {psi:g} psi"] = float(cplx)
     f_plot2 = np.logspace(-2, np.log10(20.0), 150)
-    fcurves = {f"{rpm:g} rpm {psi:g} psi": frequency_response(b.second, f_plot2)[:, 0, 0]
+    fcurves = {f"{rpm:g} rpm {psi:g} psi": frequency_response_hz(b.second, f_plot2)[:, 0, 0]
                for (rpm, psi), b in sorted(family.items())}
 
     def draw_family(path: Any) -> None:

@@ -51,7 +51,7 @@ from vvtlab.experiments._tf import tf_coefficients
 from vvtlab.identification import (
     d2c,
     dc_gain,
-    frequency_response,
+    frequency_response_hz,
     identify,
 )
 from vvtlab.metrics import StepReport, step_metrics
@@ -81,7 +81,7 @@ def _dyno_models(seed: int) -> tuple[dict[tuple[str, float], control.StateSpace]
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 idr = identify(r, res.event_measured[:, j], output_times=res.event_times,
-                               dt=DT, markov=q, order=3, setup="controller", controller=kp,
+                               dt=DT, q=q, order=3, setup="controller", controller=kp,
                                prbs_order=n, loop_method="formula")  # the thesis's (3.2)
             models[(ph, rpm)] = _dominant(idr.model, 2)
             s = control.ss(dyno.small_signal_model())
@@ -128,9 +128,9 @@ def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
     f_plot = np.logspace(-2, np.log10(20.0), 150)
     curves: dict[str, Any] = {}
     for key, m in models.items():
-        curves[f"vvtlab {key[0]} {key[1]:g}"] = frequency_response(m, f_plot)[:, 0, 0]
+        curves[f"vvtlab {key[0]} {key[1]:g}"] = frequency_response_hz(m, f_plot)[:, 0, 0]
         num, den = TABLE_3_9[key]
-        curves[f"thesis {key[0]} {key[1]:g}"] = frequency_response(
+        curves[f"thesis {key[0]} {key[1]:g}"] = frequency_response_hz(
             control.tf(list(num), list(den)), f_plot)[:, 0, 0]
 
 

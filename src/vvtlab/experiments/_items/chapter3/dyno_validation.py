@@ -194,7 +194,7 @@ def item_fig3_30(ctx: ItemContext) -> list[ItemResult]:
     curves = {f"dyno {k}": y for k, y in n.dyno.items()} | dict(n.model)
 
     def draw(path: object) -> None:
-        from vvtlab.plotting._chapter3 import plot_step_curves
+        from vvtlab.plotting import plot_step_curves
 
         plot_step_curves(n.t, curves, path=path,  # type: ignore[arg-type]
                          reference=(steps(n.t, [LOW, HIGH], [T_STEP]) - LOW) / 20.0,

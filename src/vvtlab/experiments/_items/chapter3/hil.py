@@ -29,7 +29,7 @@ from vvtlab.experiments._items.chapter3._common import (
 from vvtlab.identification import (
     dc_gain,
     fit_percent,
-    frequency_response,
+    frequency_response_hz,
     identify,
 )
 from vvtlab.plants import HILPlant, hil_reference_model
@@ -75,11 +75,11 @@ def _hil_speed(rpm: int, seed: int, r: np.ndarray, g_true: control.StateSpace) -
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT,
-                       markov=_MARKOV, order=_ORDER, setup="controller", controller=_KP,
+                       q=_MARKOV, order=_ORDER, setup="controller", controller=_KP,
                        prbs_order=_PRBS_ORDER, loop_method="formula")  # the thesis's (3.2)
     num, den = EQ_3_26[rpm]
     g_th = control.tf(list(num), list(den))
-    h_id, h_0, h_th = (frequency_response(g, _F_CHECK)[:, 0, 0]
+    h_id, h_0, h_th = (frequency_response_hz(g, _F_CHECK)[:, 0, 0]
                        for g in (idr.model, g_true, g_th))
     lag = -(np.unwrap(np.angle(h_id)) - np.unwrap(np.angle(h_0)))
     delay = 1e3 * lag / (2 * np.pi * _F_CHECK)
@@ -96,8 +96,8 @@ def _hil_speed(rpm: int, seed: int, r: np.ndarray, g_true: control.StateSpace) -
                      float(abs(h_th[1] / h_0[1])), (float(delay[0]), float(delay[1]),
                                                     float(delay[2])),
                      1e3 * 120.0 / (rpm * 4), fit,
-                     frequency_response(idr.model, _F_PLOT)[:, 0, 0],
-                     frequency_response(g_th, _F_PLOT)[:, 0, 0])
+                     frequency_response_hz(idr.model, _F_PLOT)[:, 0, 0],
+                     frequency_response_hz(g_th, _F_PLOT)[:, 0, 0])
 
 
 @functools.cache
@@ -106,7 +106,7 @@ def _hil_compute(seed: int) -> _HilNumbers:
     r = inverse_prbs(_PRBS_ORDER, amplitude=_AMPLITUDE, periods=4)
     g_true = control.ss(hil_reference_model())
     return _HilNumbers(tuple(_hil_speed(rpm, seed, r, g_true) for rpm in _SPEEDS),
-                       frequency_response(g_true, _F_PLOT)[:, 0, 0])
+                       frequency_response_hz(g_true, _F_PLOT)[:, 0, 0])
 
 
 def _hil_claims(n: _HilNumbers) -> list[Claim]:

@@ -31,7 +31,7 @@ from vvtlab.experiments._checklist import (
 from vvtlab.experiments._items.chapter3._common import _F, _bode_fig, _poles_text
 from vvtlab.experiments._items.chapter3.bench_identification import _family
 from vvtlab.experiments._tf import tf_coefficients
-from vvtlab.identification import d2c, dc_gain, frequency_response
+from vvtlab.identification import d2c, dc_gain, frequency_response_hz
 
 __all__ = ["LpvNumbers", "common_pole_error", "lpv_claims", "lpv_compute"]
 
@@ -232,10 +232,10 @@ def _lpv_figure(ctx: ItemContext, seed: int) -> tuple[str, ...]:
     if not ctx.figures:
         return ()
     f = np.logspace(-2, np.log10(20.0), 150)
-    curves = {f"vvtlab {rpm:g} rpm {psi:g} psi": frequency_response(b.second, f)[:, 0, 0]
+    curves = {f"vvtlab {rpm:g} rpm {psi:g} psi": frequency_response_hz(b.second, f)[:, 0, 0]
               for (rpm, psi), b in sorted(_family(seed).items())}
     for psi in (45.0, 60.0):
-        curves[f"thesis (3.34) 1500 rpm {psi:g} psi"] = frequency_response(
+        curves[f"thesis (3.34) 1500 rpm {psi:g} psi"] = frequency_response_hz(
             lpv_plant(1500.0, psi), f)[:, 0, 0]
     return _bode_fig(ctx, "eq3.34-lpv.png", f, curves,
                      "LPV (3.34) vs vvtlab's identified family")

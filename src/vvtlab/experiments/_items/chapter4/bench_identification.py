@@ -31,7 +31,7 @@ from vvtlab.experiments._items.chapter4._common import (
     _F,
     DT,
 )
-from vvtlab.identification import GeneralOptions, Identification, frequency_response, identify
+from vvtlab.identification import GeneralOptions, Identification, frequency_response_hz, identify
 from vvtlab.plants import EVVTBench
 from vvtlab.signals import inverse_prbs
 from vvtlab.simulation import simulate
@@ -81,7 +81,7 @@ def _bench_identification(rpm: int, seed: int) -> _EVVTBenchID:
     sat = float(np.mean(np.abs(res.command) >= top - 1e-9))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        ident = identify(r, res.event_measured, dt=DT, output_times=res.event_times, markov=q,
+        ident = identify(r, res.event_measured, dt=DT, output_times=res.event_times, q=q,
                          order=order, setup="controller", controller=P_ID, method="general",
                          arx_order=ARX_ORDER, general=_THESIS_COVER,
                          loop_method="formula")  # the thesis's (3.2)
@@ -89,9 +89,9 @@ def _bench_identification(rpm: int, seed: int) -> _EVVTBenchID:
     lin = bench.linear_model(float(rpm))
     # truth for a model that lumps the sampling: the bench's linear model times the mean
     # sample-and-hold delay T/2 of a cam sample every T seconds
-    g_true = frequency_response(lin, _F_ID)[:, 0, 0] * np.exp(-1j * np.pi * _F_ID * T)
-    return _EVVTBenchID(rpm, ident, sat, _F_ID, frequency_response(ident.model, _F_ID)[:, 0, 0],
-                    g_true, frequency_response(G_439, _F_ID)[:, 0, 0] / 1000.0,
+    g_true = frequency_response_hz(lin, _F_ID)[:, 0, 0] * np.exp(-1j * np.pi * _F_ID * T)
+    return _EVVTBenchID(rpm, ident, sat, _F_ID, frequency_response_hz(ident.model, _F_ID)[:, 0, 0],
+                    g_true, frequency_response_hz(G_439, _F_ID)[:, 0, 0] / 1000.0,
                     np.sort_complex(np.asarray(control.ss(lin).poles(), dtype=complex)))
 
 
@@ -176,9 +176,10 @@ def _table4_4_figures(ctx: ItemContext, ids: dict[int, _EVVTBenchID]) -> tuple[s
             T = 120.0 / (rpm * 4)
             lin = EVVTBench().linear_model(float(rpm))
             curves[f"{rpm} rpm"] = {
-                "identified": frequency_response(b.ident.model, f)[:, 0, 0],
-                "bench (true)": frequency_response(lin, f)[:, 0, 0] * np.exp(-1j * np.pi * f * T),
-                "(4.39)/1000": frequency_response(G_439, f)[:, 0, 0] / 1000.0}
+                "identified": frequency_response_hz(b.ident.model, f)[:, 0, 0],
+                "bench (true)": (frequency_response_hz(lin, f)[:, 0, 0]
+                                 * np.exp(-1j * np.pi * f * T)),
+                "(4.39)/1000": frequency_response_hz(G_439, f)[:, 0, 0] / 1000.0}
         plot_identified_bode(f, curves, path=ctx.path(name),
                              title="EVVT bench identification (Table 4-4) vs (4.39)")
         figs = (name,)

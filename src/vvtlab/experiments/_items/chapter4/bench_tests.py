@@ -36,7 +36,7 @@ from vvtlab.experiments._items.chapter4._common import (
     _controller,
 )
 from vvtlab.experiments._items.chapter4.bench_identification import G_439, _bench_identification
-from vvtlab.identification import frequency_response
+from vvtlab.identification import frequency_response_hz
 from vvtlab.metrics import cycle_errors, sinusoid_fit, step_metrics
 from vvtlab.plants import EVVTBench
 from vvtlab.signals import si_hcci_transition, sinusoid, steps, time_grid
@@ -217,8 +217,8 @@ def _scaled_occ(seed: int) -> tuple[float, float]:
     """The OCC (4.43) scaled back to its design loop gain (the bench's gain at 1 Hz over
     (4.39)'s): the ratio and its 1000 rpm advance overshoot, °."""
     lin = EVVTBench().linear_model(1000.0)
-    gratio = float(abs(frequency_response(lin, [1.0])[0, 0, 0])
-                   / abs(frequency_response(G_439, [1.0])[0, 0, 0] / 1000.0))
+    gratio = float(abs(frequency_response_hz(lin, [1.0])[0, 0, 0])
+                   / abs(frequency_response_hz(G_439, [1.0])[0, 0, 0] / 1000.0))
     res = _bench_run(_controllers_bench()["OCC"] * (1.0 / gratio), _square_wave(), 1000.0,
                      seed=seed, initial=10.0)
     adv = next(s for s in step_metrics(res.time, res.phase, res.reference).steps

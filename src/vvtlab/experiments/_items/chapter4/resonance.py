@@ -35,7 +35,7 @@ from vvtlab.experiments._items.chapter4.bench_identification import (
     _bench_identification,
 )
 from vvtlab.experiments._items.chapter4.bench_tests import _sine_test
-from vvtlab.identification import frequency_response, open_loop, qmarkov_cover
+from vvtlab.identification import frequency_response_hz, open_loop, qmarkov_cover
 from vvtlab.plants import EVVTBench
 
 __all__ = ["ResonanceNumbers", "cover_plant", "fig4_13_claims", "fig4_13_compute"]
@@ -59,7 +59,7 @@ def cover_plant(rpm: int, order: int, seed: int) -> control.StateSpace:
 def closed_loop_gain(plant: control.StateSpace | control.TransferFunction,
                      f: tuple[float, ...]) -> tuple[_F, _F]:
     """Gain and phase lag (°, positive = lag) of ``plant`` closed with P = 80."""
-    h = frequency_response(control.feedback(P_TEST * plant, 1), list(f))[:, 0, 0]
+    h = frequency_response_hz(control.feedback(P_TEST * plant, 1), list(f))[:, 0, 0]
     return np.abs(h), -np.degrees(np.unwrap(np.angle(h)))
 
 
@@ -157,7 +157,7 @@ def _fig4_13_values(n: ResonanceNumbers) -> dict[str, float]:
 def _fig4_13_figure(ctx: ItemContext, n: ResonanceNumbers) -> tuple[str, ...]:
     if not ctx.figures:
         return ()
-    from vvtlab.plotting._chapter4 import plot_frequency_table
+    from vvtlab.plotting import plot_frequency_table
 
     got = {("virtual bench", 1000): list(zip(n.measured, n.measured_lag, strict=True))}
     for k in MODELS:
