@@ -100,7 +100,7 @@ def test_item_values_are_read_only_floats_and_reach_summary_json(tmp_path: Path,
     assert isinstance(res.values["DC gain.vvtlab"], float)
     with pytest.raises(TypeError):
         res.values["DC gain.vvtlab"] = 2.0  # type: ignore[index]
-    with pytest.raises(TypeError, match="values must map str to float"):
+    with pytest.raises(TypeError, match=r"ItemResult: values\[.a.\] must be a real number"):
         ItemResult("eq2.14", thesis="x", vvtlab="y", verdict="match",
                    values={"a": "1"})  # type: ignore[dict-item]
     rp._load_items()

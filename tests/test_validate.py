@@ -95,7 +95,7 @@ def test_prbs_order_range_is_the_taps_tables_everywhere(monkeypatch):
 
 #: Inline ``isinstance(x, bool) or not isinstance(...)`` checks left in packages other
 #: helpers of issue 12 own (they switch to vvtlab._validate; the integrator empties this).
-_INLINE_CHECKS_TO_FIX_AT_MERGE = {"experiments/_checklist.py"}
+_INLINE_CHECKS_TO_FIX_AT_MERGE: set[str] = set()
 
 
 def test_no_inline_copies_of_the_checks():

@@ -29,6 +29,7 @@ __all__ = [
     "check_integer",
     "check_number",
     "check_positive",
+    "check_real",
     "check_samples",
     "check_signal",
     "is_discrete",
@@ -77,6 +78,27 @@ def check_number(value: Any, name: str, *, lo: float | None = None, hi: float | 
         rng = _range_text(lo, hi, lo_open)
         raise ValueError(f"{name} must be {what} {rng}, got {value!r}")
     return v
+
+
+def check_real(value: Any, name: str) -> float:
+    """A real number, NaN and infinities allowed (a measurement that may be missing);
+    bool and complex refused (``TypeError``).
+
+    Examples
+    --------
+    >>> check_real(np.float32(0.5), "Claim: vvtlab")
+    0.5
+    >>> check_real(float("nan"), "Claim: vvtlab")
+    nan
+    >>> check_real(True, "Claim: vvtlab")
+    Traceback (most recent call last):
+    ...
+    TypeError: Claim: vvtlab must be a real number, got bool True
+    """
+    if isinstance(value, bool | np.bool_) or not isinstance(value, Real):
+        raise TypeError(f"{name} must be a real number, got {type(value).__name__} "
+                        f"{one_line(value, 60)}")
+    return float(value)
 
 
 def _range_text(lo: float | None, hi: float | None, lo_open: bool) -> str:

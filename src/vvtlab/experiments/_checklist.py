@@ -15,7 +15,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Literal, get_args
 
-import numpy as np
+from vvtlab._validate import check_choice, check_real
 
 __all__ = ["CHECKLIST", "Claim", "ClaimKind", "ClaimRule", "ItemContext", "ItemFunction",
            "ItemResult", "Verdict", "compared", "judge", "reproduction_item"]
@@ -122,15 +122,10 @@ class Claim:
     calibrated: bool = False
 
     def __post_init__(self) -> None:
-        if self.rule not in _RULES:
-            raise ValueError(f"Claim: rule must be one of {list(_RULES)}, got {self.rule!r}")
-        if self.kind not in _KINDS:
-            raise ValueError(f"Claim: kind must be one of {list(_KINDS)}, got {self.kind!r}")
+        check_choice(self.rule, "Claim: rule", _RULES)
+        check_choice(self.kind, "Claim: kind", _KINDS)
         for arg in ("vvtlab", "bound", "thesis"):
-            v = getattr(self, arg)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)):
-                raise TypeError(f"Claim: {arg} must be a real number, got {v!r}")
-            object.__setattr__(self, arg, float(v))
+            object.__setattr__(self, arg, check_real(getattr(self, arg), f"Claim: {arg}"))
         if self.rule in ("within", "relative") and not math.isfinite(self.thesis):
             raise ValueError(f"Claim: rule {self.rule!r} needs a finite thesis value "
                              f"({self.name!r})")
@@ -274,10 +269,9 @@ class ItemResult:
             raise ValueError(f"ItemResult: unknown checklist id {self.id!r}")
         vals: dict[str, float] = {}
         for k, v in self.values.items():
-            if not isinstance(k, str) or isinstance(v, bool) or not isinstance(
-                    v, (int, float)):
-                raise TypeError(f"ItemResult: values must map str to float, got {k!r}: {v!r}")
-            vals[k] = float(v)
+            if not isinstance(k, str):
+                raise TypeError(f"ItemResult: values must map str to float, got the key {k!r}")
+            vals[k] = check_real(v, f"ItemResult: values[{k!r}]")
         object.__setattr__(self, "values", MappingProxyType(vals))
 
 
