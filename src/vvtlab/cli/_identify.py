@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from vvtlab._validate import check_integer
 from vvtlab.cli._common import (
     add_record_options,
     finite_float,
@@ -142,6 +143,7 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
             raise CliError(f"--command: {args.command!r} is not a fast channel of {args.data} "
                            f"(fast channels: {list(rec.fast)})")
         command = rec.fast[args.command]
+    check_integer(args.markov, "--markov", lo=2)  # the flag's name, not identify's q
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)  # printed below as warnings
         res = identify(u, y, dt=args.dt, q=args.markov, order=order, command=command,
