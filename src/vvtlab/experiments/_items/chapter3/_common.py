@@ -4,7 +4,7 @@ comparison, the step-test reference."""
 from __future__ import annotations
 
 import functools
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,8 +28,9 @@ from vvtlab.experiments._items._shared import (
     ratio,
     s_poles,
 )
-from vvtlab.experiments._tf import half_ulp
+from vvtlab.experiments._tf import half_ulp, tf_coefficients
 from vvtlab.identification import (
+    d2c,
     remove_mode,
 )
 from vvtlab.signals import steps
@@ -97,6 +98,18 @@ def _nominal_claims(label: str, printed: Sequence[float], mean: Sequence[float],
                   rule="relative", bound=ID_TOL, reason=ID_TOL_REASON),
             Claim(f"{label} damping ratio", vvtlab=z_v, thesis=z_t, rule="relative",
                   bound=ID_TOL, reason=ID_TOL_REASON)]
+
+
+def _coefficient_mean(models: Iterable[Any]) -> tuple[_F, _F]:
+    """The nominal model of a family as the thesis builds (3.35): the mean of the last
+    three numerator and denominator coefficients (``s²``, ``s``, ``1``; a shorter numerator
+    padded with leading zeros) of each discrete model's zoh :func:`d2c`."""
+    nums, dens = [], []
+    for m in models:
+        nm, dn = tf_coefficients(d2c(m))
+        nums.append(np.pad(nm, (3 - nm.size, 0)) if nm.size < 3 else nm[-3:])
+        dens.append(dn[-3:])
+    return np.mean(np.array(nums), axis=0), np.mean(np.array(dens), axis=0)
 
 
 @dataclass(frozen=True)

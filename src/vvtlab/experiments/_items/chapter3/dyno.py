@@ -30,12 +30,14 @@ from vvtlab.experiments._checklist import (
 )
 from vvtlab.experiments._items._shared import fmt_number, row_count_claim, s_poles
 from vvtlab.experiments._items.chapter3._common import (
+    _F,
     _STEP_DURATION,
     _UNSETTLED,
     DT,
     ID_TOL,
     ID_TOL_REASON,
     _bode_fig,
+    _coefficient_mean,
     _dominant,
     _fig,
     _nominal_claims,
@@ -47,9 +49,7 @@ from vvtlab.experiments._items.chapter3._common import (
     _thesis_design,
 )
 from vvtlab.experiments._items.chapter3.bench_steps import _SIMILAR_WHY, _similar
-from vvtlab.experiments._tf import tf_coefficients
 from vvtlab.identification import (
-    d2c,
     dc_gain,
     frequency_response_hz,
     identify,
@@ -90,6 +90,51 @@ def _dyno_models(seed: int) -> tuple[dict[tuple[str, float], control.StateSpace]
     return models, truth
 
 
+#: Table 3-9's rows in the thesis's order (its subscripts, see 'Slips in the thesis text').
+_DYNO_KEYS = (("intake", 1200.0), ("exhaust", 1200.0), ("intake", 1500.0),
+              ("exhaust", 1500.0))
+_F_DYNO = np.logspace(-2, np.log10(20.0), 150)
+
+
+@dataclass(frozen=True)
+class _DynoRow:
+    """One Table 3-9 row: the thesis's DC gain and poles, vvtlab's identified DC gain and
+    poles, the virtual dyno's linearization DC gain, and both frequency responses."""
+
+    phaser: str
+    rpm: float
+    dc_thesis: float
+    poles_thesis: np.ndarray
+    dc: float
+    poles: np.ndarray
+    dc_linear: float
+    curve: np.ndarray
+    curve_thesis: np.ndarray
+
+
+@dataclass(frozen=True)
+class _DynoIDNumbers:
+    rows: tuple[_DynoRow, ...]
+
+
+@functools.cache
+def _table3_9_compute(seed: int) -> _DynoIDNumbers:
+    """The numbers of item table3-8-3-9 (from the cached Table 3-8 experiment)."""
+    models, truth = _dyno_models(seed)
+    rows = []
+    for key in _DYNO_KEYS:
+        num, den = TABLE_3_9[key]
+        g = control.tf(list(num), list(den))
+        rows.append(_DynoRow(
+            key[0], key[1], float(np.real(control.dcgain(g))),
+            np.sort_complex(g.poles()[np.abs(g.poles()) < 1e3]),
+            float(dc_gain(models[key]).item()), s_poles(models[key]),
+            float(np.real(control.dcgain(truth[key]))),
+            frequency_response_hz(models[key], _F_DYNO)[:, 0, 0],
+            frequency_response_hz(g, _F_DYNO)[:, 0, 0]))
+    return _DynoIDNumbers(tuple(rows))
+
+
 def _table3_9_claims(where: str, thesis: float, identified: float,
                      linearization: float) -> list[Claim]:
     """One row of Table 3-9: the dyno's linearization is the row (a calibration); the
@@ -102,114 +147,144 @@ def _table3_9_claims(where: str, thesis: float, identified: float,
                   reason=ID_TOL_REASON + "; Table 3-9 is the dyno's truth")]
 
 
-@reproduction_item("table3-8-3-9")
-def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
-    """Tables 3-8/3-9: the dyno identification."""
-    models, truth = _dyno_models(ctx.seed)
+def _table3_8_3_9_claims(n: _DynoIDNumbers) -> list[Claim]:
+    """Every Table 3-9 row's claims, in the table's order."""
+    return [c for r in n.rows
+            for c in _table3_9_claims(f"{r.phaser} {r.rpm:g} rpm", r.dc_thesis, r.dc,
+                                      r.dc_linear)]
+
+
+def _table3_8_3_9_values(n: _DynoIDNumbers) -> dict[str, float]:
+    values: dict[str, float] = {}
+    for r in n.rows:
+        values.update(compared(f"DC gain {r.phaser} {r.rpm:g} rpm", r.dc_thesis, r.dc,
+                               ID_TOL * r.dc_thesis))
+        values[f"DC gain {r.phaser} {r.rpm:g} rpm.linearization"] = r.dc_linear
+    return values
+
+
+_TABLE3_9_EXPLANATION = (
+    "Table 3-8 settings on the virtual dyno (motoring): PRBS order 13, magnitude 15 "
+    "about -20 °CA, P = 0.1 V/°, 4 samples per cycle (25/20 ms), q = 100, 2nd-order "
+    "open-loop models (closed-loop order 3, the z ≈ -1 sampling mode dropped). Both "
+    "phasers are excited at once: the virtual dyno's two loops are independent, so "
+    "this equals the thesis's separate runs. Table 3-9's row labels of rows 2 and 3 "
+    "contradict their subscripts; vvtlab follows the subscripts (see 'Slips in the "
+    "thesis text'). The "
+    "virtual dyno is calibrated to Table 3-9, so the thesis's models are its truth; "
+    "the conclusion checked is that the identified models stay close to each other "
+    "and to Table 3-9 (DC within 10 %, the tolerance of every identification item; the "
+    "linearization matching Table 3-9 is a calibration, no evidence): {holds}"
+    " As on the bench, the identified DC gains come out below the linearization "
+    "(hysteresis and dead band of the spool); the thesis notes the same direction "
+    "(§3.8.3: its nominal model's DC gain is smaller than the real system's).")
+
+
+def _table3_8_3_9_render(n: _DynoIDNumbers, claims: list[Claim],
+                         figures: tuple[str, ...]) -> ItemResult:
     rows: list[tuple[str, ...]] = [("phaser", "rpm", "thesis DC °/V (Table 3-9)",
                                     "thesis poles rad/s", "vvtlab DC °/V", "vvtlab poles rad/s",
                                     "DC difference", "virtual dyno linearization DC °/V")]
-    claims: list[Claim] = []
-    vdyno: dict[str, float] = {}
-    for key in (("intake", 1200.0), ("exhaust", 1200.0), ("intake", 1500.0),
-                ("exhaust", 1500.0)):
-        num, den = TABLE_3_9[key]
-        g = control.tf(list(num), list(den))
-        dth = float(np.real(control.dcgain(g)))
-        did = float(dc_gain(models[key]).item())
-        dlin = float(np.real(control.dcgain(truth[key])))
-        vdyno.update(compared(f"DC gain {key[0]} {key[1]:g} rpm", dth, did, ID_TOL * dth))
-        vdyno[f"DC gain {key[0]} {key[1]:g} rpm.linearization"] = dlin
-        claims += _table3_9_claims(f"{key[0]} {key[1]:g} rpm", dth, did, dlin)
-        rows.append((key[0], f"{key[1]:g}", f"{dth:.1f}",
-                     _poles_text(np.sort_complex(g.poles()[np.abs(g.poles()) < 1e3])),
-                     f"{did:.1f}", _poles_text(s_poles(models[key])), _pct(did, dth),
-                     f"{float(np.real(control.dcgain(truth[key]))):.1f}"))
-    f_plot = np.logspace(-2, np.log10(20.0), 150)
-    curves: dict[str, Any] = {}
-    for key, m in models.items():
-        curves[f"vvtlab {key[0]} {key[1]:g}"] = frequency_response_hz(m, f_plot)[:, 0, 0]
-        num, den = TABLE_3_9[key]
-        curves[f"thesis {key[0]} {key[1]:g}"] = frequency_response_hz(
-            control.tf(list(num), list(den)), f_plot)[:, 0, 0]
-
-
-    figs = _bode_fig(ctx, "table3-9_dyno_bode.png", f_plot, curves,
-                     "Dyno intake/exhaust models (Fig. 3-29)")
-    hold = judge(claims) != "differs"
-    return [ItemResult(
+    rows += [(r.phaser, f"{r.rpm:g}", f"{r.dc_thesis:.1f}", _poles_text(r.poles_thesis),
+              f"{r.dc:.1f}", _poles_text(r.poles), _pct(r.dc, r.dc_thesis),
+              f"{r.dc_linear:.1f}") for r in n.rows]
+    verdict = judge(claims)
+    return ItemResult(
         "table3-8-3-9",
         thesis="Table 3-9 DC 26.5 / 33.4 / 25.8 / 37.0 °/V (intake 1200, exhaust 1200, "
                "intake 1500, exhaust 1500; subscripts, a slip)",
-        vvtlab="DC " + " / ".join(f"{float(dc_gain(models[k]).item()):.1f}" for k in (
-            ("intake", 1200.0), ("exhaust", 1200.0), ("intake", 1500.0), ("exhaust", 1500.0)))
-        + " °/V",
-        verdict=judge(claims), claims=tuple(claims), values=vdyno,
-        explanation=(
-            "Table 3-8 settings on the virtual dyno (motoring): PRBS order 13, magnitude 15 "
-            "about -20 °CA, P = 0.1 V/°, 4 samples per cycle (25/20 ms), q = 100, 2nd-order "
-            "open-loop models (closed-loop order 3, the z ≈ -1 sampling mode dropped). Both "
-            "phasers are excited at once: the virtual dyno's two loops are independent, so "
-            "this equals the thesis's separate runs. Table 3-9's row labels of rows 2 and 3 "
-            "contradict their subscripts; vvtlab follows the subscripts (see 'Slips in the "
-            "thesis text'). The "
-            "virtual dyno is calibrated to Table 3-9, so the thesis's models are its truth; "
-            "the conclusion checked is that the identified models stay close to each other "
-            "and to Table 3-9 (DC within 10 %, the tolerance of every identification item; the "
-            "linearization matching Table 3-9 is a calibration, no evidence): "
-            + ("it holds." if hold else "it does not hold in every row (see table).")
-            + " As on the bench, the identified DC gains come out below the linearization "
-            "(hysteresis and dead band of the spool); the thesis notes the same direction "
-            "(§3.8.3: its nominal model's DC gain is smaller than the real system's)."),
-        table=tuple(rows), figures=figs)]
+        vvtlab="DC " + " / ".join(f"{r.dc:.1f}" for r in n.rows) + " °/V",
+        verdict=verdict, claims=tuple(claims), values=_table3_8_3_9_values(n),
+        explanation=_TABLE3_9_EXPLANATION.format(
+            holds="it holds." if verdict != "differs" else
+            "it does not hold in every row (see table)."),
+        table=tuple(rows), figures=figures)
 
 
-@reproduction_item("eq3.35")
-def item_eq3_35(ctx: ItemContext) -> Sequence[ItemResult]:
-    """(3.35): the nominal dyno model vs the mean of vvtlab's four models."""
-    models, _ = _dyno_models(ctx.seed)
-    nums, dens = [], []
-    for m in models.values():
-        c = d2c(m)
-        nm, dn = tf_coefficients(c)
-        nums.append(np.pad(nm, (3 - nm.size, 0)) if nm.size < 3 else nm[-3:])
-        dens.append(dn[-3:])
-    num_mean = np.mean(np.array(nums), axis=0)
-    den_mean = np.mean(np.array(dens), axis=0)
-    dc_mean = float(num_mean[-1] / den_mean[-1])
-    dc335 = EQ_3_35[0][2] / EQ_3_35[1][2]
+def _table3_8_3_9_figures(ctx: ItemContext, n: _DynoIDNumbers) -> tuple[str, ...]:
+    curves: dict[str, Any] = {}
+    for r in n.rows:
+        curves[f"vvtlab {r.phaser} {r.rpm:g}"] = r.curve
+        curves[f"thesis {r.phaser} {r.rpm:g}"] = r.curve_thesis
+    return _bode_fig(ctx, "table3-9_dyno_bode.png", _F_DYNO, curves,
+                     "Dyno intake/exhaust models (Fig. 3-29)")
+
+
+@reproduction_item("table3-8-3-9")
+def item_table3_8_3_9(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Tables 3-8/3-9: the dyno identification (compute, claims, figure, render)."""
+    numbers = _table3_9_compute(ctx.seed)
+    return [_table3_8_3_9_render(numbers, _table3_8_3_9_claims(numbers),
+                                 _table3_8_3_9_figures(ctx, numbers))]
+
+
+@functools.cache
+def _dyno_nominal(seed: int) -> tuple[_F, _F]:
+    """vvtlab's nominal dyno model (numerator, denominator, ``s²`` first): the coefficient
+    mean of its four identified models, as (3.35) is of the thesis's (items eq3.35,
+    fig3-30)."""
+    return _coefficient_mean(_dyno_models(seed)[0].values())
+
+
+@dataclass(frozen=True)
+class _NominalDyno:
+    """(3.35): vvtlab's coefficient mean and the mean of the printed Table 3-9 rows
+    (numerator, denominator, ``s²`` first) and their DC gains."""
+
+    num: _F
+    den: _F
+    num_printed: _F
+    den_printed: _F
+    dc: float
+    dc_printed: float
+
+
+@functools.cache
+def _eq3_35_compute(seed: int) -> _NominalDyno:
+    num, den = _dyno_nominal(seed)
     # the thesis's own average of its four printed rows
     th_num = np.mean(np.array([v[0] for v in TABLE_3_9.values()]), axis=0)
     th_den = np.mean(np.array([v[1] for v in TABLE_3_9.values()]), axis=0)
-    rows2 = [("coefficient", "thesis (3.35)", "mean of the printed Table 3-9 rows",
-              "vvtlab: mean of its 4 identified models", "vvtlab difference"),
-             ("num s^1", f"{EQ_3_35[0][1]:g}", f"{th_num[1]:.4g}", f"{num_mean[1]:.4g}",
-              _pct(num_mean[1], EQ_3_35[0][1])),
-             ("num s^0", f"{EQ_3_35[0][2]:g}", f"{th_num[2]:.4g}", f"{num_mean[2]:.4g}",
-              _pct(num_mean[2], EQ_3_35[0][2])),
-             ("den s^1", f"{EQ_3_35[1][1]:g}", f"{th_den[1]:.4g}", f"{den_mean[1]:.4g}",
-              _pct(den_mean[1], EQ_3_35[1][1])),
-             ("den s^0", f"{EQ_3_35[1][2]:g}", f"{th_den[2]:.4g}", f"{den_mean[2]:.4g}",
-              _pct(den_mean[2], EQ_3_35[1][2])),
-             ("DC gain °/V", f"{dc335:.2f}", f"{th_num[2] / th_den[2]:.2f}", f"{dc_mean:.2f}",
-              _pct(dc_mean, dc335))]
-    claims = _nominal_claims("(3.35)", EQ_3_35[1], den_mean, dc=(dc335, dc_mean))
-    h335 = judge(claims) != "differs"
-    v335 = {**compared("DC gain", dc335, dc_mean, ID_TOL * dc335),
-            **compared("natural frequency rad/s", float(np.sqrt(EQ_3_35[1][2])),
-                       float(np.sqrt(den_mean[2])), ID_TOL * float(np.sqrt(EQ_3_35[1][2]))),
-            "DC gain.mean of printed Table 3-9": float(th_num[2] / th_den[2]),
+    return _NominalDyno(num, den, th_num, th_den, float(num[-1] / den[-1]),
+                        float(th_num[2] / th_den[2]))
+
+
+_DC_335 = EQ_3_35[0][2] / EQ_3_35[1][2]
+
+
+def _eq3_35_claims(n: _NominalDyno) -> list[Claim]:
+    return _nominal_claims("(3.35)", EQ_3_35[1], n.den.tolist(), dc=(_DC_335, n.dc))
+
+
+def _eq3_35_values(n: _NominalDyno) -> dict[str, float]:
+    wn = float(np.sqrt(EQ_3_35[1][2]))
+    return {**compared("DC gain", _DC_335, n.dc, ID_TOL * _DC_335),
+            **compared("natural frequency rad/s", wn, float(np.sqrt(n.den[2])), ID_TOL * wn),
+            "DC gain.mean of printed Table 3-9": n.dc_printed,
             **{f"{c}.{w}": x for c, i, j in (("num s^1", 0, 1), ("num s^0", 0, 2),
                                             ("den s^1", 1, 1), ("den s^0", 1, 2))
                for w, x in (("thesis", EQ_3_35[i][j]),
-                            ("mean of printed Table 3-9", (th_num, th_den)[i][j]),
-                            ("vvtlab", (num_mean, den_mean)[i][j]))}}
-    return [ItemResult(
+                            ("mean of printed Table 3-9", (n.num_printed, n.den_printed)[i][j]),
+                            ("vvtlab", (n.num, n.den)[i][j]))}}
+
+
+def _eq3_35_render(n: _NominalDyno, claims: list[Claim]) -> ItemResult:
+    rows: list[tuple[str, ...]] = [("coefficient", "thesis (3.35)",
+                                    "mean of the printed Table 3-9 rows",
+                                    "vvtlab: mean of its 4 identified models",
+                                    "vvtlab difference")]
+    rows += [(c, f"{EQ_3_35[i][j]:g}", f"{(n.num_printed, n.den_printed)[i][j]:.4g}",
+              f"{(n.num, n.den)[i][j]:.4g}", _pct((n.num, n.den)[i][j], EQ_3_35[i][j]))
+             for c, i, j in (("num s^1", 0, 1), ("num s^0", 0, 2), ("den s^1", 1, 1),
+                             ("den s^0", 1, 2))]
+    rows.append(("DC gain °/V", f"{_DC_335:.2f}", f"{n.dc_printed:.2f}", f"{n.dc:.2f}",
+                 _pct(n.dc, _DC_335)))
+    return ItemResult(
         "eq3.35",
         thesis="(3.35) (0.003585 s² - 21.69 s + 900.4)/(s² + 6.928 s + 31.68), DC 28.4 °/V",
-        vvtlab=f"mean of vvtlab's models: DC {dc_mean:.1f} °/V, denominator s² + "
-               f"{den_mean[1]:.3g} s + {den_mean[2]:.3g}",
-        verdict=judge(claims), claims=tuple(claims), values=v335,
+        vvtlab=f"mean of vvtlab's models: DC {n.dc:.1f} °/V, denominator s² + "
+               f"{n.den[1]:.3g} s + {n.den[2]:.3g}",
+        verdict=judge(claims), claims=tuple(claims), values=_eq3_35_values(n),
         explanation=(
             "The thesis averaged twelve identified models (three per phaser and speed) of "
             "which Table 3-9 prints four; the mean of the four printed rows reproduces "
@@ -217,8 +292,16 @@ def item_eq3_35(ctx: ItemContext) -> Sequence[ItemResult]:
             "coefficients of its four identified models (zoh d2c). Conclusion checked: one "
             "nominal second-order model with this DC gain and bandwidth (DC, natural "
             "frequency and damping ratio within 10 %) represents both phasers at both speeds: "
-            + ("holds." if h335 else "does not hold (see table).")),
-        table=tuple(rows2))]
+            + ("holds." if judge(claims) != "differs" else "does not hold (see table).")),
+        table=tuple(rows))
+
+
+@reproduction_item("eq3.35")
+def item_eq3_35(ctx: ItemContext) -> Sequence[ItemResult]:
+    """(3.35): the nominal dyno model vs the mean of vvtlab's four models (compute,
+    claims, render)."""
+    numbers = _eq3_35_compute(ctx.seed)
+    return [_eq3_35_render(numbers, _eq3_35_claims(numbers))]
 
 
 # ----------------------------------------------------------------------------- dyno steps

@@ -29,9 +29,7 @@ from vvtlab.experiments._checklist import (
 )
 from vvtlab.experiments._items._shared import or_nan
 from vvtlab.experiments._items.chapter3._common import _F, DT, _fig
-from vvtlab.experiments._items.chapter3.dyno import _dyno_models
-from vvtlab.experiments._tf import tf_coefficients
-from vvtlab.identification import d2c
+from vvtlab.experiments._items.chapter3.dyno import _dyno_nominal
 from vvtlab.metrics import step_metrics
 from vvtlab.plants import EngineDyno
 from vvtlab.signals import steps, time_grid
@@ -80,15 +78,11 @@ def _shape(t: _F, y: _F) -> StepShape:
     return StepShape(final, float(np.max(y) - final) / final, or_nan(s.rise_time))
 
 
-@functools.cache
 def _nominal(seed: int) -> control.TransferFunction:
-    """vvtlab's nominal dyno model: coefficient mean of its identified models (zoh d2c)."""
-    nums, dens = [], []
-    for m in _dyno_models(seed)[0].values():
-        nm, dn = tf_coefficients(d2c(m))
-        nums.append(np.pad(nm, (3 - nm.size, 0)) if nm.size < 3 else nm[-3:])
-        dens.append(dn[-3:])
-    return control.tf(list(np.mean(nums, axis=0)), list(np.mean(dens, axis=0)))
+    """vvtlab's nominal dyno model: coefficient mean of its identified models (zoh d2c),
+    the one item eq3.35 reports."""
+    num, den = _dyno_nominal(seed)
+    return control.tf(list(num), list(den))
 
 
 def _model_step(g: control.TransferFunction, t: _F) -> _F:
