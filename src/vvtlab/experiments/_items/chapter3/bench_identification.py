@@ -35,16 +35,15 @@ from vvtlab.experiments._items.chapter3._common import (
     ID_TOL,
     ID_TOL_REASON,
     _bode_fig,
+    _coefficient_mean,
     _dominant,
     _fig,
     _nominal_claims,
     _pct,
     _poles_text,
 )
-from vvtlab.experiments._tf import tf_coefficients
 from vvtlab.identification import (
     Identification,
-    d2c,
     dc_gain,
     frequency_response_hz,
     identify,
@@ -399,145 +398,236 @@ def _fig3_19_claims(shape: Mapping[tuple[float, float], tuple[float, bool]],
     ]
 
 
-@reproduction_item("fig3-19")
-def item_fig3_19(ctx: ItemContext) -> Sequence[ItemResult]:
-    """Fig. 3-19: the identified model family over speed and oil pressure."""
-    family = _family(ctx.seed)
-    frows: list[tuple[str, ...]] = [("rpm", "psi", "PRBS order", "bench linearization DC °/V",
-                                     "vvtlab DC °/V", "difference", "vvtlab poles rad/s",
-                                     "LPV (3.34)/Table 3-5 DC °/V")]
-    fvalues: dict[str, float] = {}
+_F_FAMILY = np.logspace(-2, np.log10(20.0), 150)
+
+
+@dataclass(frozen=True)
+class _FamilyPoint:
+    """One Fig. 3-19 model: its PRBS order, the bench linearization's, vvtlab's and the LPV
+    (3.34)'s DC gains, vvtlab's poles, slowest pole, natural frequency, whether the pair is
+    complex, and its frequency response."""
+
+    rpm: float
+    psi: float
+    prbs_order: int
+    dc_linear: float
+    dc: float
+    dc_lpv: float
+    poles: np.ndarray
+    slowest: float
+    wn: float
+    complex_pair: bool
+    curve: np.ndarray
+
+
+@dataclass(frozen=True)
+class _FamilyNumbers:
+    """Fig. 3-19: the points (sorted by pressure, then speed) and the number of speeds at
+    which the 60 psi DC gain exceeds the 45 psi one."""
+
+    points: tuple[_FamilyPoint, ...]
+    ranks: int
+
+
+@functools.cache
+def _fig3_19_compute(seed: int) -> _FamilyNumbers:
+    """The numbers of item fig3-19 (from the cached family runs)."""
+    family = _family(seed)
+    points = []
     for (rpm, psi), b in sorted(family.items(), key=lambda kv: (kv[0][1], kv[0][0])):
-        dct = float(np.real(control.dcgain(b.true)))
-        dci = float(dc_gain(b.second).item())
-        dclpv = float(np.real(control.dcgain(lpv_plant(rpm, psi))))
-        point = f"{rpm:g} rpm {psi:g} psi"
-        fvalues.update({f"DC gain {point}.vvtlab": dci, f"DC gain {point}.linearization": dct,
-                        f"DC gain {point}.LPV (3.34)": dclpv,
-                        f"slowest pole rad/s {point}": float(np.min(np.abs(s_poles(b.second))))})
-        frows.append((f"{rpm:g}", f"{psi:g}", str(b.prbs_order), f"{dct:.1f}", f"{dci:.1f}",
-                      _pct(dci, dct), _poles_text(s_poles(b.second)), f"{dclpv:.1f}"))
-    ranks = [float(dc_gain(family[(r, 60.0)].second).item())
-             > float(dc_gain(family[(r, 45.0)].second).item()) for r in (1000.0, 1200.0, 1500.0)]
-    dom = {k: float(np.min(np.abs(s_poles(b.second)))) for k, b in family.items()}
-    shape = {k: _second_order_shape(b.second) for k, b in family.items()}
-    claims = _fig3_19_claims(shape, sum(ranks))
-    fam_holds = judge(claims) != "differs"
-    for (rpm, psi), (w, cplx) in shape.items():
-        fvalues[f"natural frequency rad/s {rpm:g} rpm {psi:g} psi"] = w
-        fvalues[f"complex poles {rpm:g} rpm {psi:g} psi"] = float(cplx)
-    f_plot2 = np.logspace(-2, np.log10(20.0), 150)
-    fcurves = {f"{rpm:g} rpm {psi:g} psi": frequency_response_hz(b.second, f_plot2)[:, 0, 0]
-               for (rpm, psi), b in sorted(family.items())}
+        wn, cplx = _second_order_shape(b.second)
+        points.append(_FamilyPoint(
+            rpm, psi, b.prbs_order, float(np.real(control.dcgain(b.true))),
+            float(dc_gain(b.second).item()), float(np.real(control.dcgain(lpv_plant(rpm, psi)))),
+            s_poles(b.second), float(np.min(np.abs(s_poles(b.second)))), wn, cplx,
+            frequency_response_hz(b.second, _F_FAMILY)[:, 0, 0]))
+    ranks = sum(float(dc_gain(family[(r, 60.0)].second).item())
+                > float(dc_gain(family[(r, 45.0)].second).item()) for r in (1000.0, 1200.0, 1500.0))
+    return _FamilyNumbers(tuple(points), ranks)
+
+
+def _fig3_19_values(n: _FamilyNumbers) -> dict[str, float]:
+    values: dict[str, float] = {}
+    for p in n.points:
+        point = f"{p.rpm:g} rpm {p.psi:g} psi"
+        values.update({f"DC gain {point}.vvtlab": p.dc, f"DC gain {point}.linearization":
+                       p.dc_linear, f"DC gain {point}.LPV (3.34)": p.dc_lpv,
+                       f"slowest pole rad/s {point}": p.slowest,
+                       f"natural frequency rad/s {point}": p.wn,
+                       f"complex poles {point}": float(p.complex_pair)})
+    values["speeds with DC 60 psi > 45 psi"] = n.ranks
+    return values
+
+
+_FIG3_19_EXPLANATION = (
+    "Closed-loop PRBS identification (order 11 at the extra points to keep the run "
+    "short, order 13 at the Table 3-2 points) at 1000/1200/1500 rpm × 45/60 psi, the "
+    "speeds whose 4-per-cycle output period is a whole number of 5 ms ticks (900 and "
+    "1800 rpm would need the slower general estimator). The gain rising with pressure is "
+    "built into the bench's calibration, so it is checked but is no evidence. 'Poles "
+    "close' is judged against the thesis's own printed 2nd-order models (Table 3-3 at "
+    "60 psi: real poles; (3.27) at 45 psi: complex poles): the natural frequencies must "
+    "spread no wider than theirs and the pole pairs be of the same kind at each "
+    "pressure; {holds} As for Table 3-3, the identified DC gains sit below the bench's "
+    "linearization by the hysteresis/dead-band loss.")
+
+
+def _fig3_19_render(n: _FamilyNumbers, claims: list[Claim],
+                    figures: tuple[str, ...]) -> ItemResult:
+    rows: list[tuple[str, ...]] = [("rpm", "psi", "PRBS order", "bench linearization DC °/V",
+                                    "vvtlab DC °/V", "difference", "vvtlab poles rad/s",
+                                    "LPV (3.34)/Table 3-5 DC °/V")]
+    rows += [(f"{p.rpm:g}", f"{p.psi:g}", str(p.prbs_order), f"{p.dc_linear:.1f}",
+              f"{p.dc:.1f}", _pct(p.dc, p.dc_linear), _poles_text(p.poles), f"{p.dc_lpv:.1f}")
+             for p in n.points]
+    slowest = [p.slowest for p in n.points]
+    verdict = judge(claims)
+    return ItemResult(
+        "fig3-19",
+        thesis="a family of 2nd-order models over speed and oil pressure; poles close, the "
+               "gain set mainly by pressure (Fig. 3-19, §3.7)",
+        vvtlab=f"{len(n.points)} identified models; DC 60 psi > 45 psi at {n.ranks}/3 speeds "
+               f"(calibrated); natural frequency {claims[1].vvtlab:.2f}× spread (thesis "
+               f"{claims[1].thesis:.2f}×); pole type as the thesis's in {claims[2].vvtlab:.0f}/"
+               f"{len(n.points)}; slowest pole {min(slowest):.2f}..{max(slowest):.2f} rad/s",
+        verdict=verdict, claims=tuple(claims), values=_fig3_19_values(n),
+        explanation=_FIG3_19_EXPLANATION.format(
+            holds="it holds." if verdict != "differs" else "it does not hold (see claims)."),
+        table=tuple(rows), figures=figures)
+
+
+def _fig3_19_figures(ctx: ItemContext, n: _FamilyNumbers) -> tuple[str, ...]:
+    curves = {f"{p.rpm:g} rpm {p.psi:g} psi": p.curve
+              for p in sorted(n.points, key=lambda p: (p.rpm, p.psi))}
 
     def draw_family(path: Any) -> None:
         from vvtlab.plotting import plot_bode_curves
 
-        plot_bode_curves(f_plot2, fcurves, path=path,
+        plot_bode_curves(_F_FAMILY, curves, path=path,
                          title="Identified model family (Fig. 3-19), virtual bench")
 
-    ffigs = _fig(ctx, "fig3-19_family.png", draw_family)
-    return [ItemResult(
-        "fig3-19",
-        thesis="a family of 2nd-order models over speed and oil pressure; poles close, the "
-               "gain set mainly by pressure (Fig. 3-19, §3.7)",
-        vvtlab=f"{len(family)} identified models; DC 60 psi > 45 psi at {sum(ranks)}/3 speeds "
-               f"(calibrated); natural frequency {claims[1].vvtlab:.2f}× spread (thesis "
-               f"{claims[1].thesis:.2f}×); pole type as the thesis's in {claims[2].vvtlab:.0f}/"
-               f"{len(family)}; slowest pole {min(dom.values()):.2f}..{max(dom.values()):.2f} "
-               "rad/s",
-        verdict=judge(claims), claims=tuple(claims),
-        values={**fvalues, "speeds with DC 60 psi > 45 psi": sum(ranks)},
-        explanation=(
-            "Closed-loop PRBS identification (order 11 at the extra points to keep the run "
-            "short, order 13 at the Table 3-2 points) at 1000/1200/1500 rpm × 45/60 psi, the "
-            "speeds whose 4-per-cycle output period is a whole number of 5 ms ticks (900 and "
-            "1800 rpm would need the slower general estimator). The gain rising with pressure is "
-            "built into the bench's calibration, so it is checked but is no evidence. 'Poles "
-            "close' is judged against the thesis's own printed 2nd-order models (Table 3-3 at "
-            "60 psi: real poles; (3.27) at 45 psi: complex poles): the natural frequencies must "
-            "spread no wider than theirs and the pole pairs be of the same kind at each "
-            "pressure; " + ("it holds." if fam_holds else "it does not hold (see claims).")
-            + " As for Table 3-3, the identified DC gains sit below the bench's linearization "
-            "by the hysteresis/dead-band loss."),
-        table=tuple(frows), figures=ffigs)]
+    return _fig(ctx, "fig3-19_family.png", draw_family)
 
 
-@reproduction_item("eq3.27")
-def item_eq3_27(ctx: ItemContext) -> Sequence[ItemResult]:
-    """(3.27): the nominal (45 psi) model vs the mean of vvtlab's 45 psi family."""
-    family = _family(ctx.seed)
-    g327 = control.tf(list(EQ_3_27[0]), list(EQ_3_27[1]))
-    dc327 = float(np.real(control.dcgain(g327)))
-    p327 = np.sort_complex(g327.poles())
-    p327 = p327[np.abs(p327) < 1e3]
+@reproduction_item("fig3-19")
+def item_fig3_19(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Fig. 3-19: the identified model family over speed and oil pressure (compute,
+    claims, figure, render)."""
+    n = _fig3_19_compute(ctx.seed)
+    claims = _fig3_19_claims({(p.rpm, p.psi): (p.wn, p.complex_pair) for p in n.points},
+                             n.ranks)
+    return [_fig3_19_render(n, claims, _fig3_19_figures(ctx, n))]
+
+
+@dataclass(frozen=True)
+class _Nominal45:
+    """(3.27) against vvtlab: the coefficient mean of its 45 psi models (``s²`` first),
+    its DC gain, poles and zeros, the 45 psi DC gains, the bench linearization's DC at
+    1000 rpm, 45 psi, and the mean DC gap (%) to the linearization at each pressure."""
+
+    num: _F
+    den: _F
+    dc: float
+    poles: np.ndarray
+    zeros: np.ndarray
+    dcs45: _F
+    dc_linear: float
+    gap: Mapping[float, float]
+
+
+@functools.cache
+def _eq3_27_compute(seed: int) -> _Nominal45:
+    family = _family(seed)
     m45 = [family[(r, 45.0)].second for r in (1000.0, 1200.0, 1500.0)]
-    dcs45 = np.array([float(dc_gain(g).item()) for g in m45])
-    cont = [d2c(g) for g in m45]
-    nums, dens = zip(*(tf_coefficients(c) for c in cont), strict=True)
-    den_mean = np.mean(np.array([d[-3:] for d in dens]), axis=0)
-    num_mean = np.mean(np.array([np.pad(nm, (3 - min(nm.size, 3), 0))[-3:] for nm in nums]),
-                       axis=0)
-    g_mean = control.tf(list(num_mean), list(den_mean))
-    dc_mean = float(np.real(control.dcgain(g_mean)))
-    p_mean = np.sort_complex(np.roots(den_mean))
-    wn327, wnm = float(np.sqrt(EQ_3_27[1][2])), float(np.sqrt(den_mean[2]))
-    nrows = [("quantity", "thesis (3.27)", "vvtlab: mean of the 45 psi family", "difference"),
-             ("DC gain °/V", f"{dc327:.2f}", f"{dc_mean:.2f}", _pct(dc_mean, dc327)),
-             ("denominator s^1", f"{EQ_3_27[1][1]:g}", f"{den_mean[1]:.3f}",
-              _pct(den_mean[1], EQ_3_27[1][1])),
-             ("denominator s^0", f"{EQ_3_27[1][2]:g}", f"{den_mean[2]:.3f}",
-              _pct(den_mean[2], EQ_3_27[1][2])),
-             ("poles rad/s", _poles_text(p327), _poles_text(p_mean), ""),
-             ("natural frequency rad/s", f"{wn327:.3f}", f"{wnm:.3f}", _pct(wnm, wn327)),
-             ("zeros rad/s (lumped sampling delay)", _poles_text(np.roots(EQ_3_27[0])),
-              _poles_text(np.roots(num_mean) if abs(num_mean[0]) > 0 else np.roots(num_mean[1:])),
-              "right-half-plane zero(s) in both" if bool(np.any(np.roots(num_mean).real > 0))
-              and bool(np.any(np.roots(EQ_3_27[0]).real > 0)) else ""),
-             ("45 psi family DC range °/V", "", f"{dcs45.min():.1f}..{dcs45.max():.1f}", ""),
-             ("bench linearization at 45 psi", "(3.27) is its calibration",
-              f"DC {float(np.real(control.dcgain(family[(1000.0, 45.0)].true))):.1f} °/V", "")]
-    dc_lin = float(np.real(control.dcgain(family[(1000.0, 45.0)].true)))
-    claims = [Claim("bench linearization at 1000 rpm, 45 psi: DC °/V", vvtlab=dc_lin,
-                    thesis=dc327, rule="relative", bound=0.02, kind="match", calibrated=True,
-                    reason="the virtual bench is calibrated to (3.27) at 45 psi; 2 %: "
-                           "(3.34)/Table 3-5's speed dependence at 45 psi"),
-              *_nominal_claims("(3.27)", EQ_3_27[1], den_mean, dc=(dc327, dc_mean))]
-    nom_holds = judge(claims) != "differs"
+    num, den = _coefficient_mean(m45)
     gap = {p: 100.0 * float(np.mean([float(dc_gain(b.second).item())
                                      / float(np.real(control.dcgain(b.true))) - 1.0
                                      for (_, pp), b in family.items() if pp == p]))
            for p in _PRESSURES}
-    v327 = {**compared("DC gain", dc327, dc_mean, ID_TOL * dc327),
-            **compared("natural frequency rad/s", wn327, wnm, ID_TOL * wn327),
-            **compared("den s^1", EQ_3_27[1][1], den_mean[1]),
-            **compared("den s^0", EQ_3_27[1][2], den_mean[2]),
-            "45 psi family DC min": float(dcs45.min()), "45 psi family DC max": float(dcs45.max()),
-            **{f"DC gap to linearization % {p:g} psi": g for p, g in gap.items()}}
+    return _Nominal45(
+        num, den, float(np.real(control.dcgain(control.tf(list(num), list(den))))),
+        np.sort_complex(np.roots(den)),
+        np.roots(num) if abs(num[0]) > 0 else np.roots(num[1:]),
+        np.array([float(dc_gain(g).item()) for g in m45]),
+        float(np.real(control.dcgain(family[(1000.0, 45.0)].true))), gap)
+
+
+_G_327 = control.tf(list(EQ_3_27[0]), list(EQ_3_27[1]))
+_DC_327 = float(np.real(control.dcgain(_G_327)))
+_WN_327 = float(np.sqrt(EQ_3_27[1][2]))
+
+
+def _eq3_27_claims(n: _Nominal45) -> list[Claim]:
+    return [Claim("bench linearization at 1000 rpm, 45 psi: DC °/V", vvtlab=n.dc_linear,
+                  thesis=_DC_327, rule="relative", bound=0.02, kind="match", calibrated=True,
+                  reason="the virtual bench is calibrated to (3.27) at 45 psi; 2 %: "
+                         "(3.34)/Table 3-5's speed dependence at 45 psi"),
+            *_nominal_claims("(3.27)", EQ_3_27[1], n.den.tolist(), dc=(_DC_327, n.dc))]
+
+
+def _eq3_27_values(n: _Nominal45) -> dict[str, float]:
+    return {**compared("DC gain", _DC_327, n.dc, ID_TOL * _DC_327),
+            **compared("natural frequency rad/s", _WN_327, float(np.sqrt(n.den[2])),
+                       ID_TOL * _WN_327),
+            **compared("den s^1", EQ_3_27[1][1], n.den[1]),
+            **compared("den s^0", EQ_3_27[1][2], n.den[2]),
+            "45 psi family DC min": float(n.dcs45.min()),
+            "45 psi family DC max": float(n.dcs45.max()),
+            **{f"DC gap to linearization % {p:g} psi": g for p, g in n.gap.items()}}
+
+
+def _eq3_27_table(n: _Nominal45) -> tuple[tuple[str, ...], ...]:
+    p327 = np.sort_complex(_G_327.poles())
+    p327 = p327[np.abs(p327) < 1e3]
+    wnm = float(np.sqrt(n.den[2]))
+    rhp = bool(np.any(np.roots(n.num).real > 0)) and bool(np.any(np.roots(EQ_3_27[0]).real > 0))
+    return (("quantity", "thesis (3.27)", "vvtlab: mean of the 45 psi family", "difference"),
+            ("DC gain °/V", f"{_DC_327:.2f}", f"{n.dc:.2f}", _pct(n.dc, _DC_327)),
+            ("denominator s^1", f"{EQ_3_27[1][1]:g}", f"{n.den[1]:.3f}",
+             _pct(n.den[1], EQ_3_27[1][1])),
+            ("denominator s^0", f"{EQ_3_27[1][2]:g}", f"{n.den[2]:.3f}",
+             _pct(n.den[2], EQ_3_27[1][2])),
+            ("poles rad/s", _poles_text(p327), _poles_text(n.poles), ""),
+            ("natural frequency rad/s", f"{_WN_327:.3f}", f"{wnm:.3f}", _pct(wnm, _WN_327)),
+            ("zeros rad/s (lumped sampling delay)", _poles_text(np.roots(EQ_3_27[0])),
+             _poles_text(n.zeros), "right-half-plane zero(s) in both" if rhp else ""),
+            ("45 psi family DC range °/V", "", f"{n.dcs45.min():.1f}..{n.dcs45.max():.1f}", ""),
+            ("bench linearization at 45 psi", "(3.27) is its calibration",
+             f"DC {n.dc_linear:.1f} °/V", ""))
+
+
+def _eq3_27_explanation(n: _Nominal45, holds: bool) -> str:
+    return (
+        "The thesis picked (3.27) from its family without saying how; its DC gain 31.3 °/V "
+        "places it at 45 psi ((3.34) with Table 3-5 gives ≈31 °/V at 45 psi), "
+        "where the virtual bench is calibrated to it. vvtlab averages the coefficients of "
+        "its identified 45 psi models (continuous, zoh d2c) as the thesis averaged for "
+        "(3.35). Criterion for the conclusion 'a second-order model with this DC gain and "
+        "bandwidth represents the 45 psi bench': DC gain, natural frequency and damping "
+        "ratio within 10 % (the tolerance of every identification item, see claims). "
+        + ("It holds; the DC gain is low by the quantization and hysteresis/dead-band loss "
+           "measured for Table 3-3." if holds else
+           "It does not hold: the natural frequency agrees, but the identified DC gain of "
+           "the virtual bench at 45 psi is low by more than 10 % and its poles are less "
+           "damped (see claims). The DC loss is the "
+           "same identification loss that table3-2-3-3 separates at 60 psi (1 °CA "
+           "quantization amplified by the closed-to-open-loop step, plus the spool "
+           "hysteresis and dead band reducing the small-signal gain); against the bench's "
+           f"linearization it averages {n.gap[45.0]:+.1f} % at 45 psi and {n.gap[60.0]:+.1f} % "
+           "at 60 psi over the family. vvtlab reports the identified value rather than "
+           "correcting it."))
+
+
+@reproduction_item("eq3.27")
+def item_eq3_27(ctx: ItemContext) -> Sequence[ItemResult]:
+    """(3.27): the nominal (45 psi) model vs the mean of vvtlab's 45 psi family (compute,
+    claims, render)."""
+    n = _eq3_27_compute(ctx.seed)
+    claims = _eq3_27_claims(n)
     return [ItemResult(
         "eq3.27",
         thesis="(3.27) 647.2/(s²+7.615s+20.67), DC 31.3 °/V (a 45 psi model, see below)",
-        vvtlab=f"mean identified 45 psi model DC {dc_mean:.1f} °/V, poles {_poles_text(p_mean)}",
-        verdict=judge(claims), claims=tuple(claims), values=v327,
-        explanation=(
-            "The thesis picked (3.27) from its family without saying how; its DC gain 31.3 °/V "
-            "places it at 45 psi ((3.34) with Table 3-5 gives ≈31 °/V at 45 psi), "
-            "where the virtual bench is calibrated to it. vvtlab averages the coefficients of "
-            "its identified 45 psi models (continuous, zoh d2c) as the thesis averaged for "
-            "(3.35). Criterion for the conclusion 'a second-order model with this DC gain and "
-            "bandwidth represents the 45 psi bench': DC gain, natural frequency and damping "
-            "ratio within 10 % (the tolerance of every identification item, see claims). "
-            + ("It holds; the DC gain is low by the quantization and hysteresis/dead-band loss "
-               "measured for Table 3-3." if nom_holds else
-               "It does not hold: the natural frequency agrees, but the identified DC gain of "
-               "the virtual bench at 45 psi is low by more than 10 % and its poles are less "
-               "damped (see claims). The DC loss is the "
-               "same identification loss that table3-2-3-3 separates at 60 psi (1 °CA "
-               "quantization amplified by the closed-to-open-loop step, plus the spool "
-               "hysteresis and dead band reducing the small-signal gain); against the bench's "
-               f"linearization it averages {gap[45.0]:+.1f} % at 45 psi and {gap[60.0]:+.1f} % "
-               "at 60 psi over the family. vvtlab reports the identified value rather than "
-               "correcting it.")),
-        table=tuple(nrows))]
-
-
+        vvtlab=f"mean identified 45 psi model DC {n.dc:.1f} °/V, poles {_poles_text(n.poles)}",
+        verdict=judge(claims), claims=tuple(claims), values=_eq3_27_values(n),
+        explanation=_eq3_27_explanation(n, judge(claims) != "differs"),
+        table=_eq3_27_table(n))]
