@@ -4,7 +4,8 @@ the virtual EVVT bench."""
 from __future__ import annotations
 
 import functools
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import control
@@ -299,6 +300,9 @@ def _overshoot_beyond(res: SimulationResult, target: float) -> float:
 
 # ------------------------------------------------------------------- bench: Table 4-5
 
+_SPEEDS_4_5 = (1000, 1500)
+
+
 @functools.cache
 def _sine_test(name: str, rpm: int, f: float, seed: int) -> tuple[float, float]:
     """Closed-loop gain and lag (°) of a 10° sinusoid around 20° on the bench."""
@@ -313,73 +317,28 @@ def _sine_test(name: str, rpm: int, f: float, seed: int) -> tuple[float, float]:
     return fit.gain, fit.phase_lag
 
 
-@reproduction_item("table4-5")
-def item_table4_5(ctx: ItemContext) -> Sequence[ItemResult]:
-    """Table 4-5: closed-loop frequency response on the bench, P = 80 vs OCC."""
-    freqs = sorted(TABLE_4_5[1000])
-    got = {(n, rpm, f): _sine_test(n, rpm, f, ctx.seed)
-           for rpm in (1000, 1500) for n in ("P", "OCC") for f in freqs}
-    table: list[tuple[str, ...]] = [("rpm", "Hz", "gain P thesis", "gain P vvtlab",
-                                     "gain OCC thesis", "gain OCC vvtlab", "lag P thesis °",
-                                     "lag P vvtlab °", "lag OCC thesis °", "lag OCC vvtlab °")]
-    for rpm in (1000, 1500):
-        for f in freqs:
-            gp, go, lp, lo = TABLE_4_5[rpm][f]
-            table.append((str(rpm), f"{f:g}", f"{gp:g}", f"{got['P', rpm, f][0]:.2f}",
-                          f"{go:g}", f"{got['OCC', rpm, f][0]:.2f}", f"{lp:g}",
-                          f"{got['P', rpm, f][1]:.0f}", f"{lo:g}",
-                          f"{got['OCC', rpm, f][1]:.0f}"))
-    c = _table4_5_claims(got, freqs)
-    peak = c[3].vvtlab
-    n_ok = sum(x.passes for x in c)
-    lag_th, lag_vv = TABLE_4_5[1000][0.1][2], got["P", 1000, 0.1][1]
-    expl = ("Virtual EVVT bench (SAE 5W20), 10° sinusoids around 20°, P = 80 and vvtlab's OCC "
-            "(4.43), half-engine-speed feedforward; gain and lag from a least-squares fit of the "
-            "fundamental of the true phase over whole periods after a 2 s settling. Claims of "
-            "§4.6.3: " + _claims_text(c) + " The bench's speed cap and 1000 rpm governor were "
-            "calibrated on this table's high-frequency roll-off and 1 Hz peak (vvtlab.plants "
-            "EVVTBench), so those claims are marked calibrated and are no evidence; the "
-            "low-frequency tracking, the equal gains and the OCC's smaller lag are. "
-            f"Numbers that differ: the thesis's low-frequency lags (e.g. P {lag_th:g}° at "
-            f"0.1 Hz, a {lag_th / 360 / 0.1:.2f} s delay) are far larger than a loop with a "
-            f"~0.2 s time constant produces (vvtlab {lag_vv:.0f}°); the 1000 rpm peak is "
-            f"{peak:.2f} vs 1.33 and the 2 Hz gains are lower than printed.")
-    figs: tuple[str, ...] = ()
-    if ctx.figures:
-        from vvtlab.plotting import plot_frequency_table
+@dataclass(frozen=True)
+class _FrequencyTests:
+    """Table 4-5 on the virtual bench: the test frequencies (Hz) and the closed-loop gain
+    and lag (°) by (controller, rpm, frequency)."""
 
-        name = "figures/table4-5.png"
-        plot_frequency_table(freqs, {(n, rpm): [got[n, rpm, f] for f in freqs]
-                                     for n in ("P", "OCC") for rpm in (1000, 1500)},
-                             {(n, rpm): [(TABLE_4_5[rpm][f][i], TABLE_4_5[rpm][f][i + 2])
-                                         for f in freqs]
-                              for i, n in enumerate(("P", "OCC")) for rpm in (1000, 1500)},
-                             path=ctx.path(name),
-                             title="EVVT closed-loop frequency response (Table 4-5)")
-        figs = (name,)
-    values = _claims_values(c)
-    for rpm in (1000, 1500):
-        for f in freqs:
-            for i, n in enumerate(("P", "OCC")):
-                values.update(compared(f"gain {n} {rpm} rpm {f:g} Hz", TABLE_4_5[rpm][f][i],
-                                       got[n, rpm, f][0]))
-                values.update(compared(f"lag {n} {rpm} rpm {f:g} Hz",
-                                       TABLE_4_5[rpm][f][i + 2], got[n, rpm, f][1]))
-    return [ItemResult(
-        "table4-5",
-        thesis="gain ≈1 at low f, P ≈ OCC gains, OCC less lag, 1000 rpm peak 1.33 at 1 Hz",
-        vvtlab=f"{n_ok}/{len(c)} claims hold; 1000 rpm 1 Hz gain P "
-               f"{got['P', 1000, 1.0][0]:.2f}, lag P/OCC {got['P', 1000, 1.0][1]:.0f}/"
-               f"{got['OCC', 1000, 1.0][1]:.0f}°",
-        verdict=judge(c), claims=tuple(c), explanation=expl,
-        table=tuple(table), figures=figs, values=values)]
+    freqs: tuple[float, ...]
+    got: Mapping[tuple[str, int, float], tuple[float, float]]
 
 
-def _table4_5_claims(got: dict[tuple[str, int, float], tuple[float, float]],
+@functools.cache
+def _table4_5_compute(seed: int) -> _FrequencyTests:
+    freqs = tuple(sorted(TABLE_4_5[1000]))
+    return _FrequencyTests(freqs, {(n, rpm, f): _sine_test(n, rpm, f, seed)
+                                   for rpm in _SPEEDS_4_5 for n in ("P", "OCC")
+                                   for f in freqs})
+
+
+def _table4_5_claims(got: Mapping[tuple[str, int, float], tuple[float, float]],
                      freqs: Sequence[float]) -> list[Claim]:
     """§4.6.3 on Table 4-5: low-frequency tracking, equal gains, less OCC lag (evidence);
     the 1 Hz peak at 1000 rpm and the roll-off beyond 1.5 Hz (calibration targets)."""
-    speeds = (1000, 1500)
+    speeds = _SPEEDS_4_5
     low = max(abs(got[n, r, 0.01][0] - 1) for n in ("P", "OCC") for r in speeds)
     dg = max(abs(got["P", r, f][0] - got["OCC", r, f][0]) for r in speeds for f in freqs)
     dg_th = max(abs(v[0] - v[1]) for r in speeds for v in TABLE_4_5[r].values())
@@ -412,6 +371,82 @@ def _table4_5_claims(got: dict[tuple[str, int, float], tuple[float, float]],
     ]
 
 
+def _table4_5_values(n: _FrequencyTests, claims: Sequence[Claim]) -> dict[str, float]:
+    values = _claims_values(claims)
+    for rpm in _SPEEDS_4_5:
+        for f in n.freqs:
+            for i, c in enumerate(("P", "OCC")):
+                values.update(compared(f"gain {c} {rpm} rpm {f:g} Hz", TABLE_4_5[rpm][f][i],
+                                       n.got[c, rpm, f][0]))
+                values.update(compared(f"lag {c} {rpm} rpm {f:g} Hz",
+                                       TABLE_4_5[rpm][f][i + 2], n.got[c, rpm, f][1]))
+    return values
+
+
+def _table4_5_explanation(n: _FrequencyTests, claims: Sequence[Claim]) -> str:
+    lag_th, lag_vv = TABLE_4_5[1000][0.1][2], n.got["P", 1000, 0.1][1]
+    return (
+        "Virtual EVVT bench (SAE 5W20), 10° sinusoids around 20°, P = 80 and vvtlab's OCC "
+        "(4.43), half-engine-speed feedforward; gain and lag from a least-squares fit of the "
+        "fundamental of the true phase over whole periods after a 2 s settling. Claims of "
+        "§4.6.3: " + _claims_text(claims) + " The bench's speed cap and 1000 rpm governor "
+        "were calibrated on this table's high-frequency roll-off and 1 Hz peak (vvtlab.plants "
+        "EVVTBench), so those claims are marked calibrated and are no evidence; the "
+        "low-frequency tracking, the equal gains and the OCC's smaller lag are. "
+        f"Numbers that differ: the thesis's low-frequency lags (e.g. P {lag_th:g}° at "
+        f"0.1 Hz, a {lag_th / 360 / 0.1:.2f} s delay) are far larger than a loop with a "
+        f"~0.2 s time constant produces (vvtlab {lag_vv:.0f}°); the 1000 rpm peak is "
+        f"{claims[3].vvtlab:.2f} vs 1.33 and the 2 Hz gains are lower than printed.")
+
+
+def _table4_5_render(n: _FrequencyTests, claims: list[Claim],
+                     figures: tuple[str, ...]) -> ItemResult:
+    got = n.got
+    table: list[tuple[str, ...]] = [("rpm", "Hz", "gain P thesis", "gain P vvtlab",
+                                     "gain OCC thesis", "gain OCC vvtlab", "lag P thesis °",
+                                     "lag P vvtlab °", "lag OCC thesis °", "lag OCC vvtlab °")]
+    for rpm in _SPEEDS_4_5:
+        for f in n.freqs:
+            gp, go, lp, lo = TABLE_4_5[rpm][f]
+            table.append((str(rpm), f"{f:g}", f"{gp:g}", f"{got['P', rpm, f][0]:.2f}",
+                          f"{go:g}", f"{got['OCC', rpm, f][0]:.2f}", f"{lp:g}",
+                          f"{got['P', rpm, f][1]:.0f}", f"{lo:g}",
+                          f"{got['OCC', rpm, f][1]:.0f}"))
+    return ItemResult(
+        "table4-5",
+        thesis="gain ≈1 at low f, P ≈ OCC gains, OCC less lag, 1000 rpm peak 1.33 at 1 Hz",
+        vvtlab=f"{sum(x.passes for x in claims)}/{len(claims)} claims hold; 1000 rpm 1 Hz "
+               f"gain P {got['P', 1000, 1.0][0]:.2f}, lag P/OCC {got['P', 1000, 1.0][1]:.0f}/"
+               f"{got['OCC', 1000, 1.0][1]:.0f}°",
+        verdict=judge(claims), claims=tuple(claims), explanation=_table4_5_explanation(n, claims),
+        table=tuple(table), figures=figures, values=_table4_5_values(n, claims))
+
+
+def _table4_5_figures(ctx: ItemContext, n: _FrequencyTests) -> tuple[str, ...]:
+    if not ctx.figures:
+        return ()
+    from vvtlab.plotting import plot_frequency_table
+
+    name = "figures/table4-5.png"
+    plot_frequency_table(n.freqs, {(c, rpm): [n.got[c, rpm, f] for f in n.freqs]
+                                   for c in ("P", "OCC") for rpm in _SPEEDS_4_5},
+                         {(c, rpm): [(TABLE_4_5[rpm][f][i], TABLE_4_5[rpm][f][i + 2])
+                                     for f in n.freqs]
+                          for i, c in enumerate(("P", "OCC")) for rpm in _SPEEDS_4_5},
+                         path=ctx.path(name),
+                         title="EVVT closed-loop frequency response (Table 4-5)")
+    return (name,)
+
+
+@reproduction_item("table4-5")
+def item_table4_5(ctx: ItemContext) -> Sequence[ItemResult]:
+    """Table 4-5: closed-loop frequency response on the bench, P = 80 vs OCC (compute,
+    claims, figure, render)."""
+    n = _table4_5_compute(ctx.seed)
+    claims = _table4_5_claims(n.got, n.freqs)
+    return [_table4_5_render(n, claims, _table4_5_figures(ctx, n))]
+
+
 # ---------------------------------------------------------------------- bench: §4.7
 
 def _rpm_per_unit() -> float:
@@ -422,63 +457,37 @@ def _rpm_per_unit() -> float:
     return (tops["SAE 5W20"] - tops["SAE 30"]) / (caps["SAE 5W20"] - caps["SAE 30"])
 
 
-@reproduction_item("sec4.7")
-def item_sec4_7(ctx: ItemContext) -> Sequence[ItemResult]:
-    """§4.7: 20° advance step with OCC (4.43) at 1500 rpm, SAE 5W20 vs SAE 30."""
-    thesis = SEC_4_7
+@dataclass(frozen=True)
+class _ViscosityTests:
+    """§4.7 on the virtual bench: rise time (s) and peak speed difference (Fig. 4-14
+    units) by oil, the runs, and the rpm per unit."""
+
+    got: Mapping[str, tuple[float, float]]
+    runs: Mapping[str, SimulationResult]
+    rpm_per_unit: float
+
+
+@functools.cache
+def _sec4_7_compute(seed: int) -> _ViscosityTests:
+    """20° advance step (10 -> 30°) with OCC (4.43) at 1500 rpm, each oil."""
     t = time_grid(1.5)
     r = steps(t, [10.0, 30.0], [0.2])
     got: dict[str, tuple[float, float]] = {}
     runs: dict[str, SimulationResult] = {}
     rpm_per_unit = _rpm_per_unit()
-    for oil in thesis:
-        res = _bench_run(_controller("4.43"), r, 1500.0, seed=ctx.seed, initial=10.0, oil=oil,
+    for oil in SEC_4_7:
+        res = _bench_run(_controller("4.43"), r, 1500.0, seed=seed, initial=10.0, oil=oil,
                          record_states=True)
         m = step_metrics(res.time, res.phase, res.reference).steps[0]
         states = res.states
         assert states is not None
-        top = float(np.max(states[:, 1])) / rpm_per_unit
-        got[oil] = (or_nan(m.rise_time), top)
+        got[oil] = (or_nan(m.rise_time), float(np.max(states[:, 1])) / rpm_per_unit)
         runs[oil] = res
-    table: list[tuple[str, ...]] = [("oil", "rise 10–90 % thesis (s)", "rise vvtlab (s)",
-                                     "speed cap thesis (units above 750 rpm)",
-                                     "peak speed difference vvtlab (units)")]
-    for oil, (rt, units) in thesis.items():
-        table.append((oil, f"{rt:.2f}", f"{got[oil][0]:.3f}", f"{units:g}", f"{got[oil][1]:.1f}"))
-    ratio = got["SAE 30"][0] / got["SAE 5W20"][0]
-    th_ratio = thesis["SAE 30"][0] / thesis["SAE 5W20"][0]
-    table.append(("ratio SAE 30 / 5W20", f"{th_ratio:.2f}", f"{ratio:.2f}",
-                  f"{thesis['SAE 5W20'][1] / thesis['SAE 30'][1]:.2f} (cap ratio)", ""))
-    c = _sec4_7_claims(got, thesis)
-    expl = ("Virtual EVVT bench at 1500 rpm, 25 °C, vvtlab's OCC (4.43) with half-engine-speed "
-            "feedforward, 20° advance step (10 → 30°), rise on the true phase. The bench's motor "
-            "top speed is set from the thesis's caps (50 / 30 units above half engine speed) and "
-            "its phase-rate gain was calibrated on the 5W20 rise of 0.30 s, so the 5W20 row is a "
-            "calibration, not a prediction; the SAE 30 rise follows from the cap alone. "
-            + _claims_text(c))
-    figs: tuple[str, ...] = ()
-    if ctx.figures:
-        from vvtlab.plotting import plot_viscosity
-
-        name = "figures/sec4.7.png"
-        plot_viscosity(runs, rpm_per_unit, path=ctx.path(name),
-                       title="Oil viscosity: 20° advance step at 1500 rpm (Fig. 4-14)")
-        figs = (name,)
-    values = _claims_values(c)
-    for oil, (rt, units) in thesis.items():
-        values.update(compared(f"rise s {oil}", rt, got[oil][0]))
-        values.update(compared(f"speed cap units {oil}", units, got[oil][1]))
-    return [ItemResult(
-        "sec4.7",
-        thesis="rise 0.30 s (SAE 5W20, cap ≈50 units) vs 0.48 s (SAE 30, ≈30 units)",
-        vvtlab=f"rise {got['SAE 5W20'][0]:.2f} s (peak {got['SAE 5W20'][1]:.0f} units) vs "
-               f"{got['SAE 30'][0]:.2f} s ({got['SAE 30'][1]:.0f} units)",
-        verdict=judge(c), claims=tuple(c), explanation=expl,
-        table=tuple(table), figures=figs, values=values)]
+    return _ViscosityTests(got, runs, rpm_per_unit)
 
 
-def _sec4_7_claims(got: dict[str, tuple[float, float]],
-                   thesis: dict[str, tuple[float, float]]) -> list[Claim]:
+def _sec4_7_claims(got: Mapping[str, tuple[float, float]],
+                   thesis: Mapping[str, tuple[float, float]]) -> list[Claim]:
     """§4.7: the speed caps and the 5W20 rise are the bench's calibration; the SAE 30 rise
     and the inverse proportionality follow from the cap alone (evidence)."""
     (r5, u5), (r30, u30) = got["SAE 5W20"], got["SAE 30"]
@@ -504,6 +513,54 @@ def _sec4_7_claims(got: dict[str, tuple[float, float]],
     ]
 
 
+def _sec4_7_render(n: _ViscosityTests, claims: list[Claim],
+                   figures: tuple[str, ...]) -> ItemResult:
+    got = n.got
+    table: list[tuple[str, ...]] = [("oil", "rise 10–90 % thesis (s)", "rise vvtlab (s)",
+                                     "speed cap thesis (units above 750 rpm)",
+                                     "peak speed difference vvtlab (units)")]
+    table += [(oil, f"{rt:.2f}", f"{got[oil][0]:.3f}", f"{units:g}", f"{got[oil][1]:.1f}")
+              for oil, (rt, units) in SEC_4_7.items()]
+    table.append(("ratio SAE 30 / 5W20",
+                  f"{SEC_4_7['SAE 30'][0] / SEC_4_7['SAE 5W20'][0]:.2f}",
+                  f"{got['SAE 30'][0] / got['SAE 5W20'][0]:.2f}",
+                  f"{SEC_4_7['SAE 5W20'][1] / SEC_4_7['SAE 30'][1]:.2f} (cap ratio)", ""))
+    values = _claims_values(claims)
+    for oil, (rt, units) in SEC_4_7.items():
+        values.update(compared(f"rise s {oil}", rt, got[oil][0]))
+        values.update(compared(f"speed cap units {oil}", units, got[oil][1]))
+    expl = ("Virtual EVVT bench at 1500 rpm, 25 °C, vvtlab's OCC (4.43) with half-engine-speed "
+            "feedforward, 20° advance step (10 → 30°), rise on the true phase. The bench's motor "
+            "top speed is set from the thesis's caps (50 / 30 units above half engine speed) and "
+            "its phase-rate gain was calibrated on the 5W20 rise of 0.30 s, so the 5W20 row is a "
+            "calibration, not a prediction; the SAE 30 rise follows from the cap alone. "
+            + _claims_text(claims))
+    return ItemResult(
+        "sec4.7",
+        thesis="rise 0.30 s (SAE 5W20, cap ≈50 units) vs 0.48 s (SAE 30, ≈30 units)",
+        vvtlab=f"rise {got['SAE 5W20'][0]:.2f} s (peak {got['SAE 5W20'][1]:.0f} units) vs "
+               f"{got['SAE 30'][0]:.2f} s ({got['SAE 30'][1]:.0f} units)",
+        verdict=judge(claims), claims=tuple(claims), explanation=expl,
+        table=tuple(table), figures=figures, values=values)
+
+
+def _sec4_7_figures(ctx: ItemContext, n: _ViscosityTests) -> tuple[str, ...]:
+    if not ctx.figures:
+        return ()
+    from vvtlab.plotting import plot_viscosity
+
+    name = "figures/sec4.7.png"
+    plot_viscosity(dict(n.runs), n.rpm_per_unit, path=ctx.path(name),
+                   title="Oil viscosity: 20° advance step at 1500 rpm (Fig. 4-14)")
+    return (name,)
+
+
+@reproduction_item("sec4.7")
+def item_sec4_7(ctx: ItemContext) -> Sequence[ItemResult]:
+    """§4.7: 20° advance step with OCC (4.43) at 1500 rpm, SAE 5W20 vs SAE 30 (compute,
+    claims, figure, render)."""
+    n = _sec4_7_compute(ctx.seed)
+    return [_sec4_7_render(n, _sec4_7_claims(n.got, SEC_4_7), _sec4_7_figures(ctx, n))]
 
 
 #: The former name of :func:`_square_values` (chapter 3's ``_step_values`` differs).
