@@ -429,9 +429,9 @@ class _FamilyNumbers:
     ranks: int
 
 
-@functools.cache
 def _fig3_19_compute(seed: int) -> _FamilyNumbers:
-    """The numbers of item fig3-19 (from the cached family runs)."""
+    """The numbers of item fig3-19. Not cached itself: the runs it reads are
+    (:func:`_bench_prbs`), and a run that fails then fails every item sharing it."""
     family = _family(seed)
     points = []
     for (rpm, psi), b in sorted(family.items(), key=lambda kv: (kv[0][1], kv[0][0])):
@@ -535,8 +535,8 @@ class _Nominal45:
     gap: Mapping[float, float]
 
 
-@functools.cache
 def _eq3_27_compute(seed: int) -> _Nominal45:
+    """The numbers of item eq3.27 (from the cached family runs, as fig3-19's)."""
     family = _family(seed)
     m45 = [family[(r, 45.0)].second for r in (1000.0, 1200.0, 1500.0)]
     num, den = _coefficient_mean(m45)

@@ -117,7 +117,6 @@ class _DynoIDNumbers:
     rows: tuple[_DynoRow, ...]
 
 
-@functools.cache
 def _table3_9_compute(seed: int) -> _DynoIDNumbers:
     """The numbers of item table3-8-3-9 (from the cached Table 3-8 experiment)."""
     models, truth = _dyno_models(seed)
@@ -239,8 +238,8 @@ class _NominalDyno:
     dc_printed: float
 
 
-@functools.cache
 def _eq3_35_compute(seed: int) -> _NominalDyno:
+    """The numbers of item eq3.35 (the nominal model cached by :func:`_dyno_nominal`)."""
     num, den = _dyno_nominal(seed)
     # the thesis's own average of its four printed rows
     th_num = np.mean(np.array([v[0] for v in TABLE_3_9.values()]), axis=0)

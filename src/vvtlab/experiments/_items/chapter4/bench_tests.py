@@ -326,7 +326,6 @@ class _FrequencyTests:
     got: Mapping[tuple[str, int, float], tuple[float, float]]
 
 
-@functools.cache
 def _table4_5_compute(seed: int) -> _FrequencyTests:
     freqs = tuple(sorted(TABLE_4_5[1000]))
     return _FrequencyTests(freqs, {(n, rpm, f): _sine_test(n, rpm, f, seed)
@@ -467,7 +466,6 @@ class _ViscosityTests:
     rpm_per_unit: float
 
 
-@functools.cache
 def _sec4_7_compute(seed: int) -> _ViscosityTests:
     """20° advance step (10 -> 30°) with OCC (4.43) at 1500 rpm, each oil."""
     t = time_grid(1.5)
