@@ -10,30 +10,19 @@ caches them for the three items here.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Mapping
 from typing import Any
 
-import control
-import numpy as np
-
-from vvtlab.design import thesis_baseline
 from vvtlab.experiments._checklist import Claim
 from vvtlab.experiments._items._shared import or_nan
 from vvtlab.experiments._items.chapter3._common import (
     _PRESSURES,
     _SPEEDS,
-    _STEP_DURATION,
-    DT,
-    _step_reference,
-    _thesis_design,
 )
 from vvtlab.experiments._items.chapter3.bench_steps import _step_runs
-from vvtlab.metrics import StepReport, StepSummary, step_metrics
-from vvtlab.plants import EngineDyno
-from vvtlab.signals import time_grid
-from vvtlab.simulation import simulate
+from vvtlab.experiments._items.chapter3.dyno import _dyno_steps_compute
+from vvtlab.metrics import StepReport, StepSummary
 
 __all__ = ["BENCH_CONTROLLERS", "DIRECTIONS", "DYNO_ROWS", "ROW_SHARE", "BenchKey", "DynoKey",
            "bench_summaries", "dyno_step_reports", "dyno_summaries", "rows_claim",
@@ -78,29 +67,10 @@ def bench_summaries(seed: int) -> dict[tuple[str, float, float, str], StepSummar
             for d in DIRECTIONS}
 
 
-@functools.cache
-def dyno_step_reports(seed: int) -> dict[tuple[str, str, float, str], StepReport]:
-    """The dyno step tests of Tables 3-10/3-11 (the settings of item table3-10-3-11): PI
-    (3.36) and OCC (3.40) on both phasers, -30 <-> -10 °CA, one cam sample per cycle, the
-    command offset by the null duty at -20 °CA; reports by (table, controller, rpm, cam)."""
-    k_pi = control.ss(thesis_baseline("3.36"))
-    k_occ = control.ss(_thesis_design("3.40").controller)
-    t = time_grid(_STEP_DURATION, DT)
-    ref = _step_reference(t, -30.0, -10.0)
-    R = np.column_stack([ref, ref])
-    reps: dict[tuple[str, str, float, str], StepReport] = {}
-    for table, comb in (("3-10", False), ("3-11", True)):
-        for rpm in (1200.0, 1800.0):
-            for name, k in (("PI", k_pi), ("OCC", k_occ)):
-                dyno = EngineDyno(rpm=rpm, combusting=comb)
-                res = simulate(dyno, control.append(k, k), R, duration=_STEP_DURATION,
-                               rpm=rpm, events_per_cycle=1, rng=seed,
-                               initial_phase=np.array([-30.0, -30.0]),
-                               bias=dyno.null_duty((-20.0, -20.0)))
-                for j, cam in enumerate(("intake", "exhaust")):
-                    reps[(table, name, rpm, cam)] = step_metrics(
-                        t, res.measured[:, j], ref, u=res.command[:, j])
-    return reps
+def dyno_step_reports(seed: int) -> Mapping[tuple[str, str, float, str], StepReport]:
+    """The dyno step tests of Tables 3-10/3-11 (item table3-10-3-11's own cached runs): PI
+    (3.36) and OCC (3.40) on both phasers; reports by (table, controller, rpm, cam)."""
+    return _dyno_steps_compute(seed).reps
 
 
 def dyno_summaries(seed: int) -> dict[tuple[str, DynoKey], StepSummary]:
