@@ -177,50 +177,37 @@ def identification_view(record: Record, settings: IdentifySettings, result: Any,
     The identified map is the one whose Markov parameters came from the data:
     the closed-loop model ``H`` for a closed-loop setup, else the plant.  Its
     frequency response is drawn against the data's own: the FIR filter of
-    all estimated Markov parameters (``result.estimate.markov``).  The
-    time-domain fit simulates the identified map on the recorded input and
-    compares it with the measured output at the ticks where each sample is
-    used (:func:`vvtlab.identification.event_ticks`).  ``command`` is the
+    all estimated Markov parameters (``result.estimate.markov``,
+    :func:`vvtlab.identification.markov_frequency_response`).  The
+    time-domain fit is :func:`vvtlab.identification.compare` of the identified
+    map on the recorded input, means removed, at the ticks where each sample
+    is used (:func:`vvtlab.identification.event_ticks`).  ``command`` is the
     equivalent ``vvtlab identify`` command line, shown in the summary.
     """
-    import control
+    from vvtlab.identification import compare, frequency_response_hz, markov_frequency_response
 
-    from vvtlab.identification import event_ticks, fit_percent, frequency_response_hz
-
-    rec = record
-    dt = rec.dt
+    dt = record.dt
     fitted = result.closed_loop if result.closed_loop is not None else result.model
     shown = f"{settings.inputs[0]} → {settings.output}"
     shown = (f"closed loop H: {shown}" if result.closed_loop is not None
              else f"plant: {shown}")
-    est = np.asarray(result.estimate.markov)[:, 0, 0]
-    fir = control.tf(est.tolist(), [1.0] + [0.0] * (est.size - 1), dt)
     freq = np.logspace(-2, np.log10(0.98 * 0.5 / dt), 300)
     h_m = frequency_response_hz(fitted, freq)[:, 0, 0]
-    h_d = np.asarray(control.frequency_response(fir, 2 * np.pi * freq).complex).reshape(-1)
-    u = input_data(rec, settings)
-    y, times = channel_data(rec, settings.output)
-    u_dev = (u - np.mean(u, axis=0)).T  # (m, N): every excitation drives the model
-    sim = control.forced_response(fitted[0, :], T=rec.time, U=u_dev)
-    yhat_fast = np.asarray(sim.outputs).reshape(-1)
-    if times is None:
-        t_fit, idx = rec.time, np.arange(rec.n_samples)
-    else:
-        idx = event_ticks(times, dt=dt, t0=rec.t0)
-        keep = idx < rec.n_samples
-        t_fit, idx, y = times[keep], idx[keep], y[keep]
-    yhat = yhat_fast[idx]
-    # compare deviations from the means (operating points are not modelled)
-    y_dev = y - float(np.mean(y))
-    yhat_dev = yhat - float(np.mean(yhat))
-    fit_pct = float(fit_percent(y_dev, yhat_dev)[0])
+    h_d = markov_frequency_response(result.estimate.markov, freq, dt=dt)[:, 0, 0]
+    y, times = channel_data(record, settings.output)
+    # deviations from the means (operating points are not modelled), at the ticks
+    # where each sample is used; event samples past the record dropped
+    fit = compare(fitted[0, :], input_data(record, settings), y, dt=dt, t0=record.t0,
+                  output_times=times, remove_means=True, outside="drop")
+    fit_pct = float(fit.fit[0])
     return IdentificationView(
         singular_values=np.asarray(result.singular_values, dtype=float),
         order=int(result.order),
         freq_hz=freq, mag_model_db=_db(h_m),
         phase_model_deg=np.degrees(np.unwrap(np.angle(h_m))),
         mag_data_db=_db(h_d), phase_data_deg=np.degrees(np.unwrap(np.angle(h_d))),
-        fit_time=t_fit, fit_measured=y_dev, fit_model=yhat_dev, fit_percent=fit_pct,
+        fit_time=fit.times, fit_measured=fit.measured[:, 0], fit_model=fit.simulated[:, 0],
+        fit_percent=fit_pct,
         summary=_model_summary(result, settings, fit_pct, command), shown=shown)
 
 

@@ -27,6 +27,8 @@ Markov parameters
 markov_prbs, markov_white, markov_general, MarkovEstimate, event_ticks
     Exact periodic (inverse) PRBS estimator, white-noise correlation,
     OKID / ARX least squares; multi-rate event-to-tick assignment.
+markov_frequency_response
+    Frequency response (Hz) of the FIR filter of Markov parameters.
 
 Realization and closed loop
 ---------------------------
@@ -90,7 +92,7 @@ from typing import Any
 from vvtlab.identification._band import ResponseBand
 from vvtlab.identification._closedloop import controller_statespace, open_loop_from_closed_loop
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
-from vvtlab.identification._data import MarkovEstimate, event_ticks
+from vvtlab.identification._data import MarkovEstimate, event_ticks, markov_frequency_response
 from vvtlab.identification._general import GeneralOptions, default_arx_order
 from vvtlab.identification._identify import Identification, identify
 from vvtlab.identification._labels import label_identification
@@ -158,6 +160,7 @@ __all__ = [
     "identify",
     "identify_record",
     "label_identification",
+    "markov_frequency_response",
     "markov_general",
     "markov_prbs",
     "markov_ratio",

@@ -8,6 +8,7 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab.identification._data import markov_frequency_response
 from vvtlab.identification._lti import frequency_response_hz
 
 __all__ = ["ResponseBand"]
@@ -55,12 +56,6 @@ class ResponseBand:
     coverage: float
 
 
-def _dtft(M: NDArray[np.float64], f: NDArray[np.float64], dt: float) -> NDArray[np.complex128]:
-    """``sum_k M[..., k] exp(-j 2 pi f k dt)`` for SISO Markov sets ``(..., L)``."""
-    z = np.exp(-2j * np.pi * np.outer(np.arange(M.shape[-1]), f) * dt)
-    return np.asarray(M @ z, dtype=complex)
-
-
 def response_band(model: control.StateSpace, per_period: NDArray[np.float64], *,
                   setup: str, dt: float, controller: control.StateSpace | None = None,
                   denominator: NDArray[np.float64] | None = None, coverage: float = 2.0,
@@ -70,9 +65,11 @@ def response_band(model: control.StateSpace, per_period: NDArray[np.float64], *,
         return None
     k, L = per_period.shape[:2]
     f = np.logspace(np.log10(1.0 / (L * dt)), np.log10(0.45 / dt), n_freq)
-    H = _dtft(per_period[:, :, 0, :].transpose(0, 2, 1), f, dt)  # (k, m, F)
+    # per-period responses, lag axis first: (F, k, m) -> (k, m, F)
+    H = markov_frequency_response(per_period[:, :, 0, :].swapaxes(0, 1), f,
+                                  dt=dt).transpose(1, 2, 0)
     if setup == "command" and denominator is not None:
-        S = _dtft(denominator[:, :L, 0, 0], f, dt)
+        S = markov_frequency_response(denominator[:, :L, 0, 0].T, f, dt=dt).T  # (k, F)
         G = H[:, 0] / S
     elif setup == "controller" and controller is not None:
         Kf = frequency_response_hz(controller, f)[:, 0, 0]

@@ -15,10 +15,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from vvtlab._validate import check_positive, real_array
+from vvtlab._validate import check_positive, check_signal, real_array
 
 __all__ = ["MarkovEstimate", "as_2d", "check_dt", "check_ticks", "event_ticks",
-           "output_ratio"]
+           "markov_frequency_response", "output_ratio"]
 
 
 @dataclass(frozen=True)
@@ -182,3 +182,51 @@ def output_ratio(ticks: NDArray[np.int64] | None) -> int | None:
     if np.all(d == d[0]) and d[0] > 1:
         return int(d[0])
     return None
+
+
+def markov_frequency_response(markov: ArrayLike, frequencies: ArrayLike, *,
+                              dt: float) -> NDArray[np.complex128]:
+    """Frequency response of the FIR filter of Markov parameters, at ``frequencies`` in Hz.
+
+    ``H(f) = sum_k markov[k] exp(-j 2 pi f k dt)``: the non-parametric response
+    the data give before any realization (thesis ch. 2), the one the identified
+    model's :func:`frequency_response_hz` is drawn against.
+
+    Parameters
+    ----------
+    markov : array_like, shape (L,) or (L, ...)
+        Markov parameters along axis 0, ``markov[0] = D``, ``markov[k] = C A^(k-1) B``
+        (e.g. ``MarkovEstimate.markov``, shape ``(L, p, m)``); any trailing axes
+        (outputs, inputs, PRBS periods) are kept.
+    frequencies : array_like, shape (F,)
+        Frequencies, Hz.
+    dt : float
+        Sample period of the Markov parameters, s.
+
+    Returns
+    -------
+    ndarray of complex, shape (F,) + markov.shape[1:]
+        The response, frequency along axis 0 (the layout of
+        :func:`frequency_response_hz`).
+
+    Raises
+    ------
+    ValueError
+        Empty or non-finite ``markov`` or ``frequencies``, or ``dt <= 0``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from vvtlab.identification import markov_frequency_response
+    >>> h = markov_frequency_response([0.0, 1.0], [0.0, 25.0], dt=0.01)  # one-tick delay
+    >>> np.round(h, 12).tolist()
+    [(1+0j), -1j]
+    """
+    d = check_positive(dt, "markov_frequency_response: dt",
+                       what="a positive sample period in s")
+    m = check_signal(markov, "markov_frequency_response: markov", ndim=tuple(range(1, 8)))
+    f = check_signal(np.atleast_1d(real_array(frequencies,
+                                              "markov_frequency_response: frequencies")),
+                     "markov_frequency_response: frequencies", ndim=(1,))
+    z = np.exp(-2j * np.pi * np.outer(f, np.arange(m.shape[0])) * d)  # (F, L)
+    return np.asarray(np.tensordot(z, m, axes=(1, 0)), dtype=np.complex128)

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
-from vvtlab._validate import check_integer
+from vvtlab._validate import check_bool, check_choice, check_integer
 from vvtlab.identification._data import as_2d, check_dt, event_ticks
 from vvtlab.identification._lti import fit_percent
 from vvtlab.identification._pem import simulate
@@ -32,17 +33,23 @@ class Comparison:
         over the samples after ``warmup``.
     simulated : ndarray, shape (K, p)
         Model output at the measured samples (simulation, or ``horizon=1``
-        one-step prediction).
+        one-step prediction); deviations from its mean with ``remove_means``.
     ticks : ndarray of int, shape (K,)
         Fast-grid index of each measured sample.
     horizon : int or None
         ``None`` for simulation, 1 for one-step-ahead prediction.
+    measured : ndarray, shape (K, p)
+        The measured samples compared (deviations with ``remove_means``).
+    times : ndarray, shape (K,)
+        Their times, s: ``output_times`` (those kept), else ``t0 + k dt``.
     """
 
     fit: F
     simulated: F
     ticks: NDArray[np.int64]
     horizon: int | None
+    measured: F
+    times: F
 
     def _summary(self) -> Summary:
         kind = "simulation" if self.horizon is None else f"{self.horizon}-step prediction"
@@ -127,8 +134,9 @@ def _discrete(model: object, dt: float) -> control.StateSpace:
 
 def _outputs(model: object, u: ArrayLike, y: ArrayLike, dt: float,
              output_times: ArrayLike | None, t0: float, horizon: int | None,
-             kalman_gain: ArrayLike | None) -> tuple[F, F, NDArray[np.int64], F]:
-    """Simulated/predicted output at the measured samples: (yhat, Y, ticks, U)."""
+             kalman_gain: ArrayLike | None, *, remove_means: bool = False,
+             outside: str = "raise") -> tuple[F, F, NDArray[np.int64], F, F]:
+    """Simulated/predicted output at the measured samples: (yhat, Y, ticks, U, times)."""
     d = check_dt(dt)
     G = _discrete(model, d)
     U = as_2d(u, "u")
@@ -144,16 +152,24 @@ def _outputs(model: object, u: ArrayLike, y: ArrayLike, dt: float,
             raise ValueError(f"y has {Y.shape[0]} samples but u has {N}; give output_times "
                              "for a slow or event-based output")
         ticks = np.arange(N)
+        times = t0 + d * ticks
     else:
-        ticks = event_ticks(np.asarray(output_times, dtype=float), dt=d, t0=t0)
+        times = np.asarray(output_times, dtype=float)
+        ticks = event_ticks(times, dt=d, t0=t0)
         if ticks.shape[0] != Y.shape[0]:
             raise ValueError(f"output_times must have {Y.shape[0]} entries to match y, got "
                              f"{ticks.shape[0]}")
-        if ticks.size and (ticks.min() < 0 or ticks.max() >= N):
+        inside = (ticks >= 0) & (ticks < N)
+        if outside == "raise" and not np.all(inside):
             raise ValueError("output_times: samples outside the input record")
+        ticks, Y, times = ticks[inside], Y[inside], times[inside]
+        if ticks.size == 0:
+            raise ValueError("output_times: no output sample falls inside the input record")
     A, B, C, D = (np.asarray(M, dtype=float) for M in (G.A, G.B, G.C, G.D))
+    if remove_means:
+        U = U - U.mean(axis=0)
     if horizon is None:
-        return simulate(A, B, C, D, U)[ticks], Y, ticks, U
+        return simulate(A, B, C, D, U)[ticks], Y, ticks, U, times
     if horizon != 1:
         raise ValueError(f"horizon must be None (simulation) or 1, got {horizon!r}")
     if output_times is not None:
@@ -165,13 +181,14 @@ def _outputs(model: object, u: ArrayLike, y: ArrayLike, dt: float,
     # innovation-form predictor: x+ = (A - K C) x + (B - K D) u + K y, yhat = C x + D u
     Ab, Bb = A - K @ C, np.hstack([B - K @ D, K])
     Db = np.hstack([D, np.zeros((C.shape[0], C.shape[0]))])
-    return simulate(Ab, Bb, C, Db, np.hstack([U, Y])), Y, ticks, U
+    return simulate(Ab, Bb, C, Db, np.hstack([U, Y])), Y, ticks, U, times
 
 
 def compare(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
             output_times: ArrayLike | None = None, t0: float = 0.0,
             horizon: int | None = None, kalman_gain: ArrayLike | None = None,
-            warmup: int = 0) -> Comparison:
+            warmup: int = 0, remove_means: bool = False,
+            outside: Literal["raise", "drop"] = "raise") -> Comparison:
     """Fit % of a model on data, per output (MATLAB's ``compare``).
 
     Parameters
@@ -198,6 +215,14 @@ def compare(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
         Predictor gain ``K`` (``Identification.predictor_gain``).
     warmup : int, optional
         Leading measured samples used only to settle the state, not in the fit.
+    remove_means : bool, optional
+        Compare deviations from the means (operating points not modelled): each
+        input's mean is removed before simulating, and the measured and the
+        model output's means (over the samples after ``warmup``) before the fit.
+        Simulation only (``horizon=None``).
+    outside : {"raise", "drop"}, optional
+        Output samples whose tick lies outside the input record: an error, or
+        dropped (as :func:`identify` drops them).
 
     Returns
     -------
@@ -205,8 +230,8 @@ def compare(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
 
     Notes
     -----
-    The data are used as given (no offset removal): pass deviations from the
-    operating point the model was identified on.
+    Without ``remove_means`` the data are used as given (no offset removal):
+    pass deviations from the operating point the model was identified on.
 
     Examples
     --------
@@ -217,13 +242,22 @@ def compare(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
     >>> y = control.forced_response(g, U=u).outputs
     >>> float(compare(g, u, y, dt=1.0).fit[0])
     100.0
+    >>> round(float(compare(g, u + 3.0, y + 1.0, dt=1.0, remove_means=True).fit[0]), 1)
+    98.9
     """
     w = check_integer(warmup, "compare: warmup", lo=0)
-    yh, Y, ticks, _ = _outputs(model, u, y, dt, output_times, t0, horizon, kalman_gain)
+    means = check_bool(remove_means, "compare: remove_means")
+    check_choice(outside, "compare: outside", ("raise", "drop"))
+    if means and horizon is not None:
+        raise ValueError("compare: remove_means needs horizon=None (simulation)")
+    yh, Y, ticks, _, times = _outputs(model, u, y, dt, output_times, t0, horizon, kalman_gain,
+                                      remove_means=means, outside=outside)
     if w >= Y.shape[0] - 1:
         raise ValueError(f"warmup = {w} leaves fewer than 2 of the {Y.shape[0]} samples")
+    if means:
+        Y, yh = Y - Y[w:].mean(axis=0), yh - yh[w:].mean(axis=0)
     return Comparison(fit=fit_percent(Y[w:], yh[w:]), simulated=yh, ticks=ticks,
-                      horizon=horizon)
+                      horizon=horizon, measured=Y, times=times)
 
 
 def _ncorr(a: F, b: F, L: int) -> F:
@@ -277,7 +311,7 @@ def resid(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
     """
     L = check_integer(max_lag, "resid: max_lag", lo=1)
     w = check_integer(warmup, "resid: warmup", lo=0)
-    yh, Y, ticks, U = _outputs(model, u, y, dt, output_times, t0, horizon, kalman_gain)
+    yh, Y, ticks, U, _ = _outputs(model, u, y, dt, output_times, t0, horizon, kalman_gain)
     E = (Y - yh)[w:]
     Us = U[ticks][w:]
     K, p = E.shape
