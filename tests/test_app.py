@@ -691,3 +691,33 @@ def test_a_reader_that_crashes_is_a_message_and_the_next_upload_works(tmp_path, 
     asyncio.run(ui._read(src.name, src.read_bytes()))
     assert ui.status.object.startswith("Loaded upload: bench log.mat"), ui.status.object
     assert _staged(work) == []
+
+
+@pytest.mark.parametrize("setup", ["controller", "open-loop"])
+def test_identification_charts_are_the_library_functions_output(example_record, setup):
+    # the app computes no numbers of its own (issue 12 point 5): the Bode data are
+    # frequency_response_hz / markov_frequency_response, the fit is compare(remove_means)
+    from vvtlab.app import _backend
+    from vvtlab.identification import compare, frequency_response_hz, markov_frequency_response
+
+    out = "phase" if setup == "controller" else "y"  # an event and a fast output
+    s = IdentifySettings(input="r", output=out, markov=60, order=2, setup=setup,
+                         controller="P:0.5", prbs_order=10)
+    rec = example_record
+    res = _backend.identify(rec, s)
+    view = _backend.identification_view(rec, s, res, command="vvtlab identify")
+    fitted = res.closed_loop if res.closed_loop is not None else res.model
+    f = view.freq_hz
+    h_d = markov_frequency_response(res.estimate.markov, f, dt=rec.dt)[:, 0, 0]
+    h_m = frequency_response_hz(fitted, f)[:, 0, 0]
+    db = 20 * np.log10(np.abs(h_d))
+    assert np.array_equal(view.mag_data_db, db)
+    assert np.array_equal(view.phase_data_deg, np.degrees(np.unwrap(np.angle(h_d))))
+    assert np.array_equal(view.mag_model_db, 20 * np.log10(np.abs(h_m)))
+    y, times = _backend.channel_data(rec, out)
+    c = compare(fitted[0, :], _backend.input_data(rec, s), y, dt=rec.dt, t0=rec.t0,
+                output_times=times, remove_means=True, outside="drop")
+    assert np.array_equal(view.fit_time, c.times)
+    assert np.array_equal(view.fit_measured, c.measured[:, 0])
+    assert np.array_equal(view.fit_model, c.simulated[:, 0])
+    assert view.fit_percent == float(c.fit[0]) and f"{view.fit_percent:.2f} %" in view.summary

@@ -88,3 +88,47 @@ def test_bad_input_errors():
         resid(g, u, np.zeros((50, 2)), dt=1.0, max_lag=0)
     with pytest.raises(ValueError, match="warmup"):
         compare(g, u, np.zeros((50, 2)), dt=1.0, warmup=-1)
+
+
+def test_compare_remove_means_is_the_fit_of_deviations():
+    # reference: python-control's simulation on the mean-removed input, means removed after
+    g = _plant()[0, :]
+    rng = np.random.default_rng(5)
+    u = rng.normal(size=(400, 2)) + np.array([2.0, -1.0])
+    y = np.asarray(control.forced_response(g, U=u.T).outputs).reshape(-1) + 4.0
+    y = y + 0.05 * rng.normal(size=y.size)
+    t = np.arange(0.5, 400.0, 3.0)  # events between ticks: used at ceil(t)
+    k = np.ceil(t).astype(int)
+    keep = k < 400
+    c = compare(g, u, y[np.minimum(k, 399)], dt=1.0, output_times=t, remove_means=True,
+                outside="drop")
+    sim = np.asarray(control.forced_response(g, U=(u - u.mean(0)).T).outputs).reshape(-1)
+    ym, yh = y[k[keep]], sim[k[keep]]
+    ym, yh = ym - ym.mean(), yh - yh.mean()
+    assert np.array_equal(c.ticks, k[keep]) and np.array_equal(c.times, t[keep])
+    assert np.max(np.abs(c.measured[:, 0] - ym)) < 1e-12
+    assert np.max(np.abs(c.simulated[:, 0] - yh)) < 1e-10
+    ref = 100 * (1 - np.linalg.norm(ym - yh) / np.linalg.norm(ym))
+    assert abs(float(c.fit[0]) - ref) < 1e-9
+    # the offsets (y + 4, u's means) ruin the plain fit, not this one
+    plain = compare(g, u, y[np.minimum(k, 399)], dt=1.0, output_times=t, outside="drop")
+    assert plain.fit[0] < 0 < 80 < c.fit[0]
+    # without dropping, the sample past the record is an error, as before
+    with pytest.raises(ValueError, match="outside the input record"):
+        compare(g, u, y[np.minimum(k, 399)], dt=1.0, output_times=t, remove_means=True)
+    # a fast output: times are the tick times
+    cf = compare(g, u, y, dt=1.0, t0=2.0)
+    assert np.array_equal(cf.times, 2.0 + np.arange(400)) and np.array_equal(cf.measured[:, 0], y)
+
+
+@pytest.mark.parametrize(("kwargs", "err", "match"), [
+    ({"remove_means": 1}, TypeError, "compare: remove_means"),
+    ({"outside": "keep"}, ValueError, "compare: outside"),
+    ({"remove_means": True, "horizon": 1, "kalman_gain": np.zeros((4, 1))}, ValueError,
+     "compare: remove_means"),
+])
+def test_compare_new_options_checked(kwargs, err, match):
+    g = _plant()[0, :]
+    u = np.random.default_rng(0).normal(size=(50, 2))
+    with pytest.raises(err, match=match):
+        compare(g, u, np.arange(50.0), dt=1.0, **kwargs)
