@@ -212,7 +212,7 @@ def part3(seed: int = 0) -> None:
         speed = rpm * (1.0 + 0.03 * np.clip(ripple, -1.0, 1.0))
         sim = vvtlab.simulate(HILPlant(), 0.5, r, duration=r.size * DT, rpm=speed,
                               quantization=0.0, event_offset=float(rng.uniform(0, 180)),
-                              seed=seed)
+                              rng=seed)
         ticks = np.ceil(sim.event_times / DT - 1e-9)
         steps = np.diff(ticks)
         cells = []

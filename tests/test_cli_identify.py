@@ -160,7 +160,7 @@ def _bench_record(path, kp, *, bias=True, n=11, periods=3):
     r = vvtlab.inverse_prbs(n, amplitude=12.0, periods=periods, offset=-14.0)
     exp = vvtlab.simulate(bench, kp, r, duration=r.size * DT, dt=DT, rpm=1500,
                           bias=float(bench.null_duty(-14.0)) if bias else None,
-                          initial_phase=-14.0 if bias else None, seed=0)
+                          initial_phase=-14.0 if bias else None, rng=0)
     write_record(path, exp.to_record())
     return path
 

@@ -28,7 +28,7 @@ def experiment() -> Record:
 
     r = v.inverse_prbs(8, amplitude=12.0, periods=3)
     run = v.simulate(make_plant("hil"), 0.5, r, duration=r.size * DT, dt=DT, rpm=1500.0,
-                     seed=1).to_record()
+                     rng=1).to_record()
     ph = run.events["phase"]
     return Record(dt=DT, t0=T0, fast={k: run.fast[k] for k in ("r", "u", "rpm")},
                   events={"phase": EventChannel(ph.times + T0, ph.values)},

@@ -30,7 +30,7 @@ def bench_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     r = inverse_prbs(11, amplitude=12.0, periods=3, offset=-14.0)
     run = simulate(bench, 0.1, r, duration=r.size * 0.005, rpm=1500,
                    bias=float(bench.null_duty(-14.0)),  # type: ignore[attr-defined]
-                   initial_phase=-14.0, seed=3)
+                   initial_phase=-14.0, rng=3)
     path = folder / "bench_log.csv"
     v.write_record(path, run.to_record())
     return path
