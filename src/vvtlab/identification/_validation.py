@@ -151,8 +151,8 @@ def _outputs(model: object, u: ArrayLike, y: ArrayLike, dt: float,
         if Y.shape[0] != N:
             raise ValueError(f"y has {Y.shape[0]} samples but u has {N}; give output_times "
                              "for a slow or event-based output")
-        ticks = np.arange(N)
-        times = t0 + d * ticks
+        ticks = np.arange(N, dtype=np.int64)
+        times = np.asarray(t0 + d * ticks, dtype=np.float64)
     else:
         times = np.asarray(output_times, dtype=float)
         ticks = event_ticks(times, dt=d, t0=t0)
