@@ -180,14 +180,16 @@ def test_bad_arguments() -> None:
 def test_phaser_schema_is_one_dataclass_shared_with_the_dyno() -> None:
     # Issue 12: the bench and the dyno compose the same PhaserHardware; the dyno's
     # differs from the bench's only in its stops (-40..0 °CA), cam harmonics and the
-    # void / push-on onsets (0.7 of the flow limit both ways: aerated engine oil, issue 13).
+    # void / push-on onsets (0.7 of the flow limit both ways: aerated engine oil, issue 13)
+    # and the push-on cap (0.22 V: the dyno's lower oil pressure stores less, fig3-30).
     from dataclasses import asdict
 
     from vvtlab.plants import EngineDynoParams
     bench, dyno = HydraulicBenchParams().phaser, EngineDynoParams().phaser
     assert type(bench) is type(dyno) is PhaserHardware
     diff = {k for k, v in asdict(bench).items() if asdict(dyno)[k] != v}
-    assert diff == {"phase_min", "phase_max", "cam_harmonics", "void_onset", "void_onset_retard"}
+    assert diff == {"phase_min", "phase_max", "cam_harmonics", "void_onset", "void_onset_retard",
+                    "sag_max"}
     quiet = HydraulicBenchParams().with_phaser(hysteresis=0.0)
     assert quiet.phaser.hysteresis == 0.0
     assert quiet.adv_rate == HydraulicBenchParams().adv_rate

@@ -15,7 +15,10 @@ Re-recorded cases (only these; every other case is still the cc7691c recording):
 after the issue-13 calibration round of the bench and the dyno (oil-compliance
 "push-on" after flow-limited travel, void onset 0.94 on the bench and 0.7 on the dyno,
 branch ``bench``; see docs/plants.md, "Calibration round (issue 13)"), which changes
-their large-signal behaviour by design.  ``python tests/test_simulation_reference.py
+their large-signal behaviour by design; ``dyno``, ``dyno_open_loop`` and
+``dyno_scalar_gain`` once more after the dyno's push-on was capped at 0.22 V and its void
+gain set to 0.02 (branch ``dyno2``: fig3-30's P = 0.1 step no longer overshoots beyond
+the nominal model; docs/plants.md, "Dyno push-on cap").  ``python tests/test_simulation_reference.py
 --write NAME ...`` re-records the named cases only.
 """
 

@@ -112,9 +112,12 @@ def engine_dyno_model(phaser: str | None = None, rpm: float = 1500.0
 #: void / push-on onset at 0.7 of the flow limit in both directions instead of 0.94 /
 #: 0.85 (calibration round 4, issue 13): the engine's own pump feeds aerated crankcase
 #: oil through the engine's galleries, so the driving chamber turns compliant at lower
-#: flows than on the bench's electric pump.
+#: flows than on the bench's electric pump.  The push-on is capped at 0.22 V (bench 0.5 V):
+#: the compressed volume the chamber can return is bounded, and smaller at the engine
+#: pump's 40-42 psi; uncapped, a P = 0.1 V/° 20° step (item fig3-30) overshoots 0.2 of its
+#: final value beyond the nominal model (3.35), which the thesis found "very similar".
 DYNO_PHASER = PhaserHardware(phase_min=-40.0, phase_max=0.0, cam_harmonics=(1.0, 0.5, 0.25),
-                             void_onset=0.7, void_onset_retard=None)
+                             void_onset=0.7, void_onset_retard=None, sag_max=0.22)
 
 
 @dataclass(frozen=True)
@@ -150,11 +153,14 @@ class EngineDynoParams(_WithPhaser):
     void_gain, sag_gain : float
         Void (°CA per °CA) and oil-compliance push-on (V per °CA, < 0) built
         during travel above 0.7 of the flow limit (``phaser.void_onset``, both
-        directions), decaying with ``phaser.sag_time`` (2.0 s), as on
-        the bench (:class:`~vvtlab.plants.HydraulicBenchParams`): 0.05 and -0.02
+        directions), decaying with ``phaser.sag_time`` (2.0 s) and capped at
+        ``phaser.sag_max`` (0.22 V), as on the bench
+        (:class:`~vvtlab.plants.HydraulicBenchParams`): 0.02 and -0.02
         (calibration round 4, issue 13: without them the OCC (3.40) stops short
         of 90 % and creeps, rising in up to 29 engine cycles, with 0-0.5°
-        overshoot; Tables 3-10/3-11: 2-3 cycles, 1.9-3.4°).
+        overshoot; Tables 3-10/3-11: 2-3 cycles, 1.9-3.4°; void 0.05 without
+        the cap made the P = 0.1 step of Fig. 3-30 overshoot beyond the nominal
+        model, see docs/plants.md, "Dyno push-on cap").
     """
 
     phaser: PhaserHardware = DYNO_PHASER
@@ -167,7 +173,7 @@ class EngineDynoParams(_WithPhaser):
     cycle_jitter_combusting: float = 0.15
     intake_delay: float = 0.012
     exhaust_delay: float = 0.0
-    void_gain: float = 0.05
+    void_gain: float = 0.02
     sag_gain: float = -0.02
 
     def __post_init__(self) -> None:
