@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["affine_kernel", "dot_kernel"]
+__all__ = ["affine_kernel", "dot_kernel", "fused_step_factory"]
 
 _KERNELS: dict[int, Callable[..., list[float]]] = {}
 
@@ -58,4 +58,38 @@ def affine_kernel(n: int) -> Callable[..., list[float]]:
     exec(compile(src, f"<affine_kernel {n}>", "exec"), ns)  # generated arithmetic only
     f = ns["kernel"]
     _KERNELS[n] = f
+    return f
+
+
+_FUSED: dict[int, Callable[..., Callable[[float], float]]] = {}
+
+
+def fused_step_factory(n: int) -> Callable[..., Callable[[float], float]]:
+    """``factory(ctrl, c_0..c_n-1, d, M_00..M_nn, g_0..g_n-1) -> step(e)``: one tick of
+    a linear controller's scalar step (``vvtlab.simulation``) unrolled for ``n >= 1`` states.
+
+    ``u = c_0 x_0 + ... + d e`` and ``x+ = M x + g e`` are written term by term in
+    the order of ``dot_kernel`` / ``affine_kernel`` (left to right), so every
+    rounding is the same as theirs.
+    """
+    f = _FUSED.get(n)
+    if f is not None:
+        return f
+    xs = [f"x{j}" for j in range(n)]
+    cs, ms, gs = ([f"c{j}" for j in range(n)], [f"m{i}_{j}" for i in range(n) for j in range(n)],
+                  [f"g{i}" for i in range(n)])
+    out = " + ".join([f"c{j} * x{j}" for j in range(n)] + ["d * e"])
+    rows = [" + ".join([f"m{i}_{j} * x{j}" for j in range(n)] + [f"g{i} * e"])
+            for i in range(n)]
+    src = (f"def factory(ctrl, {', '.join(cs)}, d, {', '.join(ms)}, {', '.join(gs)}):\n"
+           f"    def step(e):\n"
+           f"        {', '.join(xs)}, = ctrl._xs\n"
+           f"        u = {out}\n"
+           f"        ctrl._xs = [{', '.join(rows)}]\n"
+           f"        return u\n"
+           f"    return step\n")
+    ns: dict[str, Any] = {}
+    exec(compile(src, f"<fused controller {n}>", "exec"), ns)  # generated arithmetic only
+    f = ns["factory"]
+    _FUSED[n] = f
     return f

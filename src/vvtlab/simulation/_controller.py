@@ -10,7 +10,7 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab._kernels import affine_kernel, dot_kernel
+from vvtlab._kernels import affine_kernel, dot_kernel, fused_step_factory
 from vvtlab._validate import check_number, real_array
 
 __all__ = ["Controller", "Feedforward", "LinearController", "as_controller"]
@@ -116,7 +116,7 @@ class LinearController:
         if self.n_states == 0:
             d = self._d
             return lambda e: d * e
-        return _fused_factory(self.n_states)(self, *self._c, self._d,
+        return fused_step_factory(self.n_states)(self, *self._c, self._d,
                                              *self._am, *self._ag)
 
     def step(self, e: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -126,40 +126,6 @@ class LinearController:
         self.x = out[self.n_outputs:]
         u: NDArray[np.float64] = out[: self.n_outputs]
         return u
-
-
-_FUSED: dict[int, Callable[..., Callable[[float], float]]] = {}
-
-
-def _fused_factory(n: int) -> Callable[..., Callable[[float], float]]:
-    """``factory(ctrl, c_0..c_n-1, d, M_00..M_nn, g_0..g_n-1) -> step(e)``: one tick of
-    :meth:`LinearController.step_scalar` unrolled for ``n >= 1`` states.
-
-    ``u = c_0 x_0 + ... + d e`` and ``x+ = M x + g e`` are written term by term in
-    the order of ``dot_kernel`` / ``affine_kernel`` (left to right), so every
-    rounding is the same as theirs.
-    """
-    f = _FUSED.get(n)
-    if f is not None:
-        return f
-    xs = [f"x{j}" for j in range(n)]
-    cs, ms, gs = ([f"c{j}" for j in range(n)], [f"m{i}_{j}" for i in range(n) for j in range(n)],
-                  [f"g{i}" for i in range(n)])
-    out = " + ".join([f"c{j} * x{j}" for j in range(n)] + ["d * e"])
-    rows = [" + ".join([f"m{i}_{j} * x{j}" for j in range(n)] + [f"g{i} * e"])
-            for i in range(n)]
-    src = (f"def factory(ctrl, {', '.join(cs)}, d, {', '.join(ms)}, {', '.join(gs)}):\n"
-           f"    def step(e):\n"
-           f"        {', '.join(xs)}, = ctrl._xs\n"
-           f"        u = {out}\n"
-           f"        ctrl._xs = [{', '.join(rows)}]\n"
-           f"        return u\n"
-           f"    return step\n")
-    ns: dict[str, Any] = {}
-    exec(compile(src, f"<fused controller {n}>", "exec"), ns)  # generated arithmetic only
-    f = ns["factory"]
-    _FUSED[n] = f
-    return f
 
 
 def as_controller(controller: Any, dt: float) -> tuple[Controller, str]:
