@@ -364,7 +364,7 @@ def test_upload_without_time_column_is_read_again_once_dt_is_given(page, server,
 @pytest.mark.parametrize(("fmt", "case"), [("matu", 246), ("mdf", 213)])
 def test_files_that_crash_their_parser_are_a_message_and_the_server_keeps_serving(
         page, server, tmp_path, fmt, case):
-    from test_hostile_inputs import _fuzz_module
+    from test_hostile_inputs import _fuzz_module, raw_outcome, skip_if_parser_fixed
 
     if fmt == "mdf":
         pytest.importorskip("asammdf", reason="MDF4 needs the mdf extra (asammdf)")
@@ -372,6 +372,9 @@ def test_files_that_crash_their_parser_are_a_message_and_the_server_keeps_servin
     fuzz = _fuzz_module()
     src = tmp_path / f"mutated{fuzz.EXT[fmt]}"
     src.write_bytes(fuzz.case_bytes(fuzz.base_files(tmp_path), fmt, 1, case))
+    got = raw_outcome(src, fmt)
+    if got not in ("SIGSEGV", "SIGBUS"):  # fixed upstream in the installed parser
+        skip_if_parser_fixed(src, fmt, case, got)
     _upload(page, src)
     msg = _wait_status(page, "could not read the uploaded file")
     assert src.name in msg or fuzz.EXT[fmt].lstrip(".") in msg, msg

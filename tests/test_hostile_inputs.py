@@ -291,20 +291,15 @@ except BaseException as exc:
 @pytest.mark.parametrize(("fmt", "case", "raw"), RAW_FAILURES)
 def test_parser_failures_and_crashes_become_named_errors(tmp_path: Path, fmt: str, case: int,
                                                          raw: str) -> None:
-    import signal
-    import subprocess
-    import sys
-
     if fmt in ("mdf", "mat73"):
         pytest.importorskip("asammdf" if fmt == "mdf" else "h5py")
     fuzz: Any = _fuzz_module()
     base = fuzz.base_files(tmp_path)
     p = tmp_path / f"case{fuzz.EXT[fmt]}"
     p.write_bytes(fuzz.case_bytes(base, fmt, 1, case))
-    done = subprocess.run([sys.executable, "-c", _RAW, str(p), fmt], capture_output=True,
-                          text=True, timeout=120)
-    got = (signal.Signals(-done.returncode).name if done.returncode < 0
-           else done.stdout.strip())
+    got = raw_outcome(p, fmt)
+    if raw == "signal" and got not in ("SIGSEGV", "SIGBUS"):
+        skip_if_parser_fixed(p, fmt, case, got)
     # what happened before issue 16: a traceback, or a dead interpreter
     assert got in ("SIGSEGV", "SIGBUS") if raw.startswith("signal") else got == raw
     with pytest.raises(RecordReadError) as exc:
@@ -312,6 +307,33 @@ def test_parser_failures_and_crashes_become_named_errors(tmp_path: Path, fmt: st
     msg = _one_line(exc, p, "mat" if fmt != "mdf" else "mdf")
     if raw == "signal":
         assert f"the reader crashed ({got})" in msg or "the reader crashed (SIG" in msg
+
+
+def raw_outcome(path: Path, fmt: str) -> str:
+    """What the raw parser does with ``path`` in a child: the exception's type name, the
+    signal that killed it (``"SIGSEGV"``), or ``""`` when it reads the file."""
+    import signal
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", _RAW, str(path), fmt], capture_output=True,
+                          text=True, timeout=120)
+    return (signal.Signals(-done.returncode).name if done.returncode < 0
+            else done.stdout.strip())
+
+
+def skip_if_parser_fixed(path: Path, fmt: str, case: int, got: str) -> None:
+    """A crash case the installed parser no longer crashes on (asammdf 8.8.35 reads every
+    one of the first 1000 MDF cases of seed 1, where 8.8.28 died of SIGSEGV on cases 213
+    and 993): vvtlab must still give a record or a named error, but the crash path is
+    not exercised by this file, so the test says so instead of passing."""
+    try:
+        read_record(path)
+    except RecordReadError:
+        pass
+    pytest.skip(f"{fmt} fuzz case {case} no longer crashes the installed parser "
+                f"({got or 'it reads the file'}); crash containment is exercised by the "
+                "cases that still crash theirs")
 
 
 def _fuzz_module() -> object:
