@@ -412,3 +412,25 @@ def test_model_file_not_utf8_or_complex(tmp_path: Path) -> None:
     p.write_text(json.dumps(data))
     with pytest.raises(ModelFileError, match="matrix A"):
         load_model(p)
+
+
+@pytest.mark.parametrize("sig", ["SIGSEGV", "SIGBUS"])
+def test_a_reader_killed_by_a_signal_is_a_named_error_whatever_the_parser_version(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, sig: str) -> None:
+    # The fuzz cases above crash a given release of asammdf / scipy and stop crashing when
+    # those get fixed; this one does not depend on any parser: a sitecustomize on the
+    # child's PYTHONPATH kills the isolated reader with the signal at start-up, as a
+    # crashing C parser would, and the caller must get a one-line RecordReadError.
+    hook = tmp_path / "hook"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text(
+        f"import os, signal\nos.kill(os.getpid(), signal.{sig})\n", encoding="utf-8")
+    p = tmp_path / "good.csv"
+    write_record(p, REC)
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(
+        x for x in (str(hook), os.environ.get("PYTHONPATH", "")) if x))
+    with pytest.raises(RecordReadError, match=rf"the reader crashed \({sig}\)") as exc:
+        read_record(p, isolate=True)
+    assert "\n" not in str(exc.value) and "good.csv" in str(exc.value)
+    monkeypatch.delenv("PYTHONPATH")
+    assert read_record(p, isolate=True).fast["r"].size == REC.fast["r"].size  # child fine again
