@@ -136,8 +136,8 @@ def test_sweep_point_equals_run_demo_at_the_same_point(tmp_path: Path) -> None:
         if (rpm, psi) == (1500.0, 60.0):
             # with this seed the demo's order rule picks 6 here and the chain fails: the
             # sweep's row carries the error the demo raises
-            assert rows["OCC"]["error"].startswith("ValueError: the identified model has no "
-                                                   "continuous-time equivalent")
+            assert rows["OCC"]["error"].startswith("ValueError: demo_identify: the identified "
+                                                   "model has no continuous-time equivalent")
             assert "RuntimeWarning: identify: no continuous model" in rows["OCC"]["warnings"]
             with pytest.warns(RuntimeWarning), pytest.raises(ValueError, match="no continuous"):
                 run_demo(tmp_path / "demo-fails", rpm=rpm, oil_psi=psi, seed=seed,

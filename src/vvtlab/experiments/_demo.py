@@ -26,7 +26,7 @@ from pathlib import Path
 
 import control
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from vvtlab.design import OCCDesign, occ, thesis_baseline
 from vvtlab.experiments._progress import ProgressCallback, null_progress
@@ -237,12 +237,16 @@ def demo_experiment(*, rpm: float = 1500.0, oil_psi: float = 60.0,
                           seed=seed)
 
 
-def demo_identify(experiment: DemoExperiment) -> Identification:
-    """Stage 2: q-Markov COVER identification in the controller setup (3.2), q = ``MARKOV``.
+def demo_identify(experiment: DemoExperiment | Record, *, q: int = MARKOV,
+                  order: int | None = None, max_order: int = MAX_ORDER,
+                  p_gain: float = P_GAIN, prbs_order: int = PRBS_ORDER) -> Identification:
+    """Stage 2: q-Markov COVER identification in the controller setup (3.2).
 
-    ``order=None``: identification's rule (the same as ``vvtlab identify
-    --order auto``): candidates 1..``MAX_ORDER`` scored by the fit of the
-    recorded phase, only stable models with the data's DC sign; the
+    ``experiment`` is stage 1's result or any record of the same experiment (the
+    command ``r``, the event channel ``phase``): the sweep's points run this stage on
+    their own experiments.  ``order=None``: identification's rule (the same as
+    ``vvtlab identify --order auto``): candidates 1..``max_order`` scored by the fit
+    of the recorded phase, only stable models with the data's DC sign; the
     singular-value-gap order if it fits within 2 fit-% of the best, else the
     smallest such order.  ``feedthrough=False``: OCC's plant is strictly proper.
 
@@ -251,25 +255,27 @@ def demo_identify(experiment: DemoExperiment) -> Identification:
     ValueError
         When the identified model has no continuous-time equivalent (the design plant).
     """
-    record = experiment.record
+    record = experiment.record if isinstance(experiment, DemoExperiment) else experiment
     phase = record.events["phase"]
-    ident = identify(record["r"], phase.values, output_times=phase.times, dt=DT,
-                     q=MARKOV, order=None, setup="controller", controller=P_GAIN,
-                     prbs_order=PRBS_ORDER, feedthrough=False,
-                     order_selection=OrderSelection(max_order=MAX_ORDER))
+    ident = identify(record["r"], phase.values, output_times=phase.times, dt=record.dt,
+                     q=q, order=order, setup="controller", controller=p_gain,
+                     prbs_order=prbs_order, feedthrough=False,
+                     order_selection=OrderSelection(max_order=max_order))
     if ident.continuous is None:
-        raise ValueError("demo: the identified model has no continuous-time equivalent: "
+        raise ValueError("demo_identify: the identified model has no continuous-time equivalent: "
                          + "; ".join(ident.notes))
     return ident
 
 
-def demo_design(plant: control.StateSpace) -> OCCDesign:
-    """Stage 3: multi-input OCC with the thesis's (3.33) settings.
+def demo_design(plant: control.StateSpace, *, ybar: float = 200.0, W: ArrayLike | None = None,
+                V: float = 0.01, R: ArrayLike | None = None) -> OCCDesign:
+    """Stage 3: multi-input OCC, by default with the thesis's (3.33) settings.
 
-    Ȳ = 200, W = I₂, V = 0.01, R = diag(1, 20), integral input (3.33).
+    Ȳ = 200, W = I₂, V = 0.01, R = diag(1, 20), integral input (3.33); the sweep's
+    points pass their own.
     """
-    return occ(plant, ybar=200.0, W=np.eye(2), V=0.01, R=np.diag([1.0, 20.0]),
-               integrator="multi-input")
+    return occ(plant, ybar=ybar, W=np.eye(2) if W is None else W, V=V,
+               R=np.diag([1.0, 20.0]) if R is None else R, integrator="multi-input")
 
 
 def demo_step_tests(controller: object, *, rpm: float = 1500.0, oil_psi: float = 60.0,

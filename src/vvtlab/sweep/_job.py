@@ -28,8 +28,9 @@ import scipy.linalg
 
 from vvtlab._messages import error_message
 from vvtlab._thesis_data import EQ_3_27, PRINTED_CONTROLLERS
-from vvtlab.design import occ, thesis_baseline
-from vvtlab.identification import OrderSelection, dc_gain, identify
+from vvtlab.design import thesis_baseline
+from vvtlab.experiments import demo_design, demo_identify
+from vvtlab.identification import dc_gain
 from vvtlab.metrics import StepReport, step_metrics
 from vvtlab.plants import (
     HydraulicBench,
@@ -125,7 +126,9 @@ def _start(plant: Any, phase: float) -> tuple[float, dict[str, Any]]:
 
 
 def _identified_occ(job: JobOptions, point: Point, seed: int, row: dict[str, Any]) -> Any:
-    """PRBS experiment -> COVER identification -> multi-input OCC (the demo's stages 1-3)."""
+    """PRBS experiment -> COVER identification -> multi-input OCC: the point's own
+    experiment, then the demo's stages 2 and 3 (:func:`~vvtlab.experiments.demo_identify`,
+    :func:`~vvtlab.experiments.demo_design`) with the job's settings."""
     plant, _ = point_plant(job, point)
     r = inverse_prbs(job.prbs_order, amplitude=job.prbs_amplitude, periods=job.prbs_periods,
                      offset=job.prbs_center)
@@ -133,19 +136,16 @@ def _identified_occ(job: JobOptions, point: Point, seed: int, row: dict[str, Any
     exp = simulate(plant, job.p_gain, r - offset, duration=r.size * job.dt, dt=job.dt,
                    rpm=point.rpm, rng=seed, quantization=point.quantization, **start,
                    events_per_cycle=job.events_per_cycle)
-    record = exp.to_record()
-    phase = record.events["phase"]
-    ident = identify(record["r"], phase.values, output_times=phase.times, dt=job.dt,
-                     q=job.markov, order=job.order or None, setup="controller",
-                     controller=job.p_gain, prbs_order=job.prbs_order, feedthrough=False,
-                     order_selection=OrderSelection(max_order=job.max_order))
+    ident = demo_identify(exp.to_record(), q=job.markov, order=job.order or None,
+                          max_order=job.max_order, p_gain=job.p_gain,
+                          prbs_order=job.prbs_order)
     row["order"] = int(ident.order)
-    if ident.continuous is None:
-        raise ValueError("the identified model has no continuous-time equivalent: "
-                         + "; ".join(ident.notes))
-    row["dc_gain"] = float(np.real(dc_gain(ident.continuous)).ravel()[0])
-    design = occ(ident.continuous, ybar=point.ybar, W=job.W * np.eye(2), V=job.V,
-                 R=np.diag(job.R), integrator="multi-input")
+    plant_model = ident.continuous
+    if plant_model is None:  # pragma: no cover - demo_identify raises before
+        raise ValueError("the identified model has no continuous-time equivalent")
+    row["dc_gain"] = float(np.real(dc_gain(plant_model)).ravel()[0])
+    design = demo_design(plant_model, ybar=point.ybar, W=job.W * np.eye(2), V=job.V,
+                         R=np.diag(job.R))
     row["q_star"] = float(np.ravel(design.Q)[0])
     row["occ_converged"] = bool(design.converged)
     return design.controller
