@@ -4,22 +4,52 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 BASE   := $(VENV)/.installed-base
 STAMP  := $(VENV)/.installed-dev
+# The exact versions the suite passes with (every extra, Python 3.11 on Linux x86-64),
+# made by `make lock` (uv pip compile) and used as pip constraints by every install here.
+LOCK   := requirements/constraints.txt
+# `make test-latest`: the newest releases pyproject allows, in an environment of their own.
+LATEST := .venv-latest
+# The extras the README walkthrough uses right after `make demo` (its MDF4 step).
+DEMO_EXTRAS := mdf
+TEST_EXTRAS := dev,mdf,app,docs
 # Small dense solves dominate: BLAS threads only add contention on 2 cores.
 export OPENBLAS_NUM_THREADS ?= 1
 export OMP_NUM_THREADS ?= 1
 export MPLBACKEND ?= Agg
 
-.PHONY: demo test lint typecheck unit env clean browser reproduction docs fuzz
+.PHONY: demo test lint typecheck unit env clean browser reproduction docs fuzz lock test-latest
 
-# The demo needs only the runtime dependencies; the tests add the extras.
-$(BASE): pyproject.toml
+# The demo needs the runtime dependencies and the walkthrough's extra; the tests add the rest.
+$(BASE): pyproject.toml $(LOCK)
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q -e .
+	$(PY) -m pip install -q -c $(LOCK) -e '.[$(DEMO_EXTRAS)]'
 	touch $(BASE)
 
 $(STAMP): $(BASE)
-	$(PY) -m pip install -q -e '.[dev,mdf,app,docs]'
+	$(PY) -m pip install -q -c $(LOCK) -e '.[$(TEST_EXTRAS)]'
 	touch $(STAMP)
+
+# Regenerate the lock from pyproject.toml: the newest releases it allows today, for
+# Python 3.11 on Linux x86-64 (then run `make test` and commit the file if it passes).
+lock: $(BASE)
+	$(PY) -m pip install -q 'uv>=0.5'
+	$(VENV)/bin/uv pip compile pyproject.toml --all-extras --python-version 3.11 \
+	  --python-platform x86_64-unknown-linux-gnu --no-header --quiet -o $(LOCK).new
+	{ echo "# The exact versions vvtlab's suite passes with: regenerate with 'make lock'"; \
+	  echo "# (uv pip compile pyproject.toml --all-extras, Python 3.11, Linux x86-64)."; \
+	  cat $(LOCK).new; } > $(LOCK) && rm -f $(LOCK).new
+
+# The suite on the newest releases pyproject allows (no lock), in $(LATEST); the
+# versions it ran with are printed first and kept in $(LATEST)/versions.txt.
+test-latest: browser
+	test -x $(LATEST)/bin/python || $(PYTHON) -m venv $(LATEST)
+	$(LATEST)/bin/python -m pip install -q --upgrade pip
+	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e '.[$(TEST_EXTRAS)]'
+	$(LATEST)/bin/python -m pip freeze --exclude-editable > $(LATEST)/versions.txt
+	@echo "test-latest: newest releases installed:"; \
+	  grep -iE '^(numpy|scipy|control|matplotlib|pandas|panel|bokeh|asammdf|pyarrow|dask|pytest)==' \
+	  $(LATEST)/versions.txt | tr '\n' ' '; echo
+	$(LATEST)/bin/pytest -q -n 2 --durations=10
 
 env: $(STAMP)
 
@@ -58,7 +88,7 @@ reproduction: $(STAMP)
 # --strict turns every warning into an error.
 DOCS_STAMP := $(VENV)/.installed-docs
 $(DOCS_STAMP): $(BASE)
-	$(PY) -m pip install -q -e '.[docs]'
+	$(PY) -m pip install -q -c $(LOCK) -e '.[docs]'
 	touch $(DOCS_STAMP)
 
 docs: $(DOCS_STAMP)
@@ -69,4 +99,4 @@ fuzz: $(STAMP)
 	$(PY) benchmarks/fuzz.py --cases $(or $(CASES),3000)
 
 clean:
-	rm -rf $(VENV) demo-output build *.egg-info
+	rm -rf $(VENV) $(LATEST) demo-output build *.egg-info

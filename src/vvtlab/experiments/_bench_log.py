@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from vvtlab.io import EventChannel, Record, write_record
+from vvtlab.io import EventChannel, Record, check_record_format, write_record
 from vvtlab.plants import make_plant
 from vvtlab.signals import inverse_prbs
 from vvtlab.simulation import simulate
@@ -75,5 +75,7 @@ def bench_log(*, rpm: float = 1500.0, oil_psi: float = 60.0, prbs_order: int = 1
 
 def write_bench_log(path: str | os.PathLike[str], **options: float) -> Path:
     """Write :func:`bench_log` to ``path``; the format follows the suffix (``.mf4``,
-    ``.csv``, ``.mat``, ``.npz``), atomically."""
+    ``.csv``, ``.mat``, ``.npz``), atomically.  A format whose optional dependency is
+    missing (MDF4 without asammdf) is refused before the simulation starts."""
+    check_record_format(path)
     return write_record(path, bench_log(**options))  # type: ignore[arg-type]

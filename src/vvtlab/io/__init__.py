@@ -14,6 +14,8 @@ read_record_isolated, ReadLimits
     Untrusted files parsed in a child process under memory/time limits.
 RecordReadError, ModelFileError, OutputError
     Named errors (``ValueError``) naming the file (and the reader).
+check_record_format
+    The format of a record file, once its optional dependency is known installed.
 check_output, check_outputs, output_group
     Refuse outputs that are inputs or special files; commit outputs together.
 """
@@ -32,7 +34,13 @@ if TYPE_CHECKING:  # imported on first use: read_record does not load python-con
         output_group,
     )
     from vvtlab.io._errors import ModelFileError, OutputError, RecordReadError
-    from vvtlab.io._formats import RecordFormat, read_record, read_record_isolated, write_record
+    from vvtlab.io._formats import (
+        RecordFormat,
+        check_record_format,
+        read_record,
+        read_record_isolated,
+        write_record,
+    )
     from vvtlab.io._limits import DEFAULT_LIMITS, ReadLimits
     from vvtlab.io._model import (
         load_model,
@@ -59,6 +67,7 @@ __all__ = [
     "atomic_write_text",
     "check_output",
     "check_outputs",
+    "check_record_format",
     "format_values",
     "load_model",
     "load_model_metadata",
@@ -75,8 +84,8 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "vvtlab.io._atomic": ("atomic_path", "atomic_write_bytes", "atomic_write_text",
                           "check_output", "check_outputs", "output_group"),
     "vvtlab.io._errors": ("ModelFileError", "OutputError", "RecordReadError"),
-    "vvtlab.io._formats": ("RecordFormat", "read_record", "read_record_isolated",
-                           "write_record"),
+    "vvtlab.io._formats": ("RecordFormat", "check_record_format", "read_record",
+                           "read_record_isolated", "write_record"),
     "vvtlab.io._limits": ("DEFAULT_LIMITS", "ReadLimits"),
     "vvtlab.io._model": ("load_model", "load_model_metadata", "model_from_dict",
                          "model_to_dict", "save_model"),

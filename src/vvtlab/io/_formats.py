@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import html
+import importlib.util
 import json
 import logging
 import math
@@ -40,7 +41,8 @@ from vvtlab.io._parquet import read_parquet_columns, write_parquet
 from vvtlab.io._record import EventChannel, Record
 from vvtlab.io._select import ImportOptions, check_alias, parse_channels, select_from_record
 
-__all__ = ["RecordFormat", "read_direct", "read_record", "read_record_isolated", "write_record"]
+__all__ = ["RecordFormat", "check_record_format", "read_direct", "read_record",
+           "read_record_isolated", "write_record"]
 
 RecordFormat = Literal["csv", "npz", "mat", "mdf", "parquet"]
 _FORMATS: tuple[str, ...] = ("csv", "npz", "mat", "mdf", "parquet")
@@ -60,6 +62,58 @@ def _format_of(path: Path, fmt: str | None) -> str:
         raise ValueError(f"cannot tell the file format from the extension {ext!r} of {path}; "
                          f"use one of {sorted(_EXT)} or pass fmt=")
     return _EXT[ext]
+
+
+#: The optional modules each format needs, and the extra that installs them.
+_NEEDS: dict[str, tuple[tuple[str, ...], str, str]] = {
+    "mdf": (("asammdf",), "mdf", "MDF4"),
+    "parquet": (("pyarrow",), "parquet", "Parquet"),
+}
+
+
+def check_record_format(path: str | os.PathLike[str], *, fmt: str | None = None,
+                        mode: Literal["read", "write"] = "write") -> str:
+    """The record format of ``path`` (or ``fmt``), once its optional dependency is known
+    to be installed.
+
+    Call it before the work whose result is written there, so that a missing
+    extra is reported at once, not after a long computation.
+
+    Parameters
+    ----------
+    path : path-like
+        The file; the format follows its extension unless ``fmt`` is given.
+    fmt : {"csv", "npz", "mat", "mdf", "parquet"}, optional
+        Format, overriding the extension.
+    mode : {"read", "write"}
+        What the caller is about to do (only the message differs).
+
+    Returns
+    -------
+    str
+        The format.
+
+    Raises
+    ------
+    ValueError
+        Unknown format, or the package the format needs is not installed (the
+        message names it and the extra: ``pip install 'vvtlab[mdf]'``).
+
+    Examples
+    --------
+    >>> check_record_format("run.csv")
+    'csv'
+    """
+    check_choice(mode, "mode", ["read", "write"])
+    kind = _format_of(Path(path), fmt)
+    if kind in _NEEDS:
+        modules, extra, name = _NEEDS[kind]
+        missing = [m for m in modules if importlib.util.find_spec(m) is None]
+        if missing:
+            verb = "reading" if mode == "read" else "writing"
+            raise ValueError(f"{verb} {name} ({os.fspath(path)}) needs {', '.join(missing)}, "
+                             f"which is not installed: pip install 'vvtlab[{extra}]'")
+    return kind
 
 
 def _header(record: Record) -> dict[str, Any]:
@@ -430,7 +484,7 @@ def write_record(path: str | os.PathLike[str], record: Record, *,
         error no file (and no partial file) is left at ``path``.
     """
     p = Path(path)
-    kind = _format_of(p, fmt)
+    kind = check_record_format(p, fmt=fmt)
     if not isinstance(record, Record):
         raise TypeError(f"record must be a vvtlab.io.Record, got {type(record).__name__}")
     with atomic_path(p) as tmp:
