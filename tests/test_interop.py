@@ -52,9 +52,37 @@ def test_record_pandas_round_trip_is_exact_with_events():
         np.testing.assert_array_equal(back.events[name].times, rec.events[name].times)
     # events given explicitly, time index without attrs: dt from the index
     plain = pd.DataFrame({"r": rec["r"]}, index=rec.time)
-    again = Record.from_pandas(plain, {"phase": df.attrs["events"]["phase"]})
+    phase = pd.Series(rec.events["phase"].values, index=rec.events["phase"].times)
+    again = Record.from_pandas(plain, {"phase": phase})
     assert again.dt == pytest.approx(DT, rel=1e-9) and again.t0 == 1234.5
     np.testing.assert_array_equal(again.events["phase"].values, rec.events["phase"].values)
+
+
+def test_record_pandas_frame_survives_parquet_with_events(tmp_path):
+    """Issue 20.6: ``to_pandas().to_parquet()`` used to raise (event Series in attrs are
+    not JSON); the frame read back by ``pandas.read_parquet`` gives the record exactly."""
+    pytest.importorskip("pyarrow")
+    rng = np.random.default_rng(11)
+    # event times off the 5 ms fast grid (crank events), with values to the full precision
+    times = 2.0 + np.sort(rng.uniform(0.0, 0.5, 23)) + 1e-4 / 3
+    rec = Record(dt=DT, t0=2.0, fast={"r": rng.normal(size=100), "u": rng.normal(size=100)},
+                 events={"phase": EventChannel(times, rng.normal(size=23))},
+                 units={"r": "degCA", "u": "V", "phase": "degCA"},
+                 metadata={"bench": "synthetic", "rpm": "1500"})
+    assert not np.any(np.isclose((times - rec.t0) / DT % 1.0, 0.0, atol=1e-6))
+    df = rec.to_pandas()
+    json.dumps(df.attrs)  # JSON-safe: what pandas stores in the Parquet metadata
+    path = tmp_path / "frame.parquet"
+    df.to_parquet(path)
+    back = Record.from_pandas(pd.read_parquet(path))
+    assert back == rec  # exact: values, event times and values, dt, t0, units, metadata
+    np.testing.assert_array_equal(back.events["phase"].times, times)
+    # the events argument takes the same dict, an EventChannel or a Series
+    assert Record.from_pandas(df, {"phase": rec.events["phase"]}) == rec
+    with pytest.raises(ValueError, match=r"from_pandas: events\['phase'\] must have"):
+        Record.from_pandas(df, {"phase": {"times": [2.1]}})
+    with pytest.raises(TypeError, match=r"from_pandas: events\['phase'\] must be"):
+        Record.from_pandas(df, {"phase": [1.0, 2.0]})
 
 
 def test_record_accepts_a_dataframe_and_refuses_bad_frames():

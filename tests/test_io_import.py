@@ -245,7 +245,7 @@ def test_parquet_round_trip_and_foreign_frames(tmp_path: Path, small: Record) ->
     # a frame from pandas, its time index a column 't'; a text column is skipped
     frame = rec.to_pandas()
     frame["note"] = "bench 3"
-    frame.attrs = {}  # (pandas writes attrs as JSON; the event Series are not)
+    frame.attrs = {}  # a foreign frame: no vvtlab attrs, the time index is read as 't'
     frame.to_parquet(tmp_path / "frame.parquet")
     back = read_record(tmp_path / "frame.parquet")
     assert (back.dt, back.t0, list(back.fast)) == (rec.dt, rec.t0, ["r", "u"])

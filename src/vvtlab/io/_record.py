@@ -272,10 +272,14 @@ class Record:
         -------
         pandas.DataFrame
             One column per fast channel, indexed by the fast-grid time ``t`` (s).
-            ``attrs`` holds what the grid cannot: ``"dt"``, ``"t0"``, ``"units"``,
-            ``"metadata"`` and ``"events"``, a dict of event channel name to a
-            ``pandas.Series`` of its values indexed by its own times (index name
-            ``NAME_t``).  :meth:`from_pandas` reads it back exactly.
+            ``attrs`` holds what the grid cannot, all of it JSON-safe (so that
+            ``to_parquet`` stores it and ``pandas.read_parquet`` gives it back):
+            ``"dt"``, ``"t0"`` (floats), ``"units"``, ``"metadata"`` (dicts of
+            str) and ``"events"``, a dict of event channel name to
+            ``{"times": [...], "values": [...]}``, lists of floats (the times in
+            s, not on the fast grid).  :meth:`from_pandas` reads it back
+            exactly, also after a trip through Parquet (floats are stored by
+            their shortest round-trip ``repr``).
 
         Examples
         --------
@@ -284,8 +288,8 @@ class Record:
         >>> rec = Record(dt=0.005, fast={"r": np.arange(4.0)},
         ...              events={"phase": EventChannel([0.001, 0.011], [1.0, 2.0])})
         >>> df = rec.to_pandas()
-        >>> list(df.columns), list(df.attrs["events"])
-        (['r'], ['phase'])
+        >>> list(df.columns), df.attrs["events"]["phase"]
+        (['r'], {'times': [0.001, 0.011], 'values': [1.0, 2.0]})
         >>> Record.from_pandas(df) == rec
         True
         """
@@ -294,10 +298,12 @@ class Record:
         index = pd.Index(self.time, name="t")
         frame = pd.DataFrame({k: np.array(v) for k, v in self.fast.items()}, index=index)
         frame.attrs = {
-            "dt": self.dt, "t0": self.t0, "units": dict(self.units),
-            "metadata": dict(self.metadata),
-            "events": {k: pd.Series(np.array(ch.values), index=pd.Index(
-                np.array(ch.times), name=f"{k}_t"), name=k) for k, ch in self.events.items()},
+            "dt": float(self.dt), "t0": float(self.t0),
+            "units": {str(k): str(v) for k, v in self.units.items()},
+            "metadata": {str(k): str(v) for k, v in self.metadata.items()},
+            "events": {k: {"times": np.asarray(ch.times, dtype=float).tolist(),
+                           "values": np.asarray(ch.values, dtype=float).tolist()}
+                       for k, ch in self.events.items()},
         }
         return frame
 
@@ -313,9 +319,11 @@ class Record:
         frame : pandas.DataFrame
             Fast channels as columns, one row per tick; the index is the time in s
             (a ``RangeIndex`` counts ticks and needs ``dt``).
-        events : mapping of str to pandas.Series, optional
-            Event channels: values indexed by their sample times, s.  Default:
-            ``frame.attrs["events"]`` (what :meth:`to_pandas` writes).
+        events : mapping of str to pandas.Series, dict or EventChannel, optional
+            Event channels: a ``Series`` of values indexed by their sample
+            times (s), a ``{"times": [...], "values": [...]}`` dict (what
+            :meth:`to_pandas` writes) or an :class:`EventChannel`.  Default:
+            ``frame.attrs["events"]``.
         dt, t0 : float, optional
             Fast period and first time, s.  Default: ``frame.attrs``, else from
             the index (which must then be uniform to 1e-9 relative).
@@ -345,8 +353,27 @@ class Record:
             t0 = float(index[0]) if index.size and type(frame.index).__name__ != "RangeIndex" \
                 else 0.0
         ev_in = attrs.get("events", {}) if events is None else events
-        ev = {str(k): EventChannel(np.asarray(s.index, dtype=float), np.asarray(s, dtype=float))
-              for k, s in dict(ev_in).items()}
+        ev = {str(k): _event_from_pandas(k, s) for k, s in dict(ev_in).items()}
         return cls(dt=float(dt), fast=frame, events=ev, t0=float(t0),
                    units=attrs.get("units", {}) if units is None else units,
                    metadata=attrs.get("metadata", {}) if metadata is None else metadata)
+
+
+def _event_from_pandas(name: object, item: Any) -> EventChannel:
+    """An event channel from :meth:`Record.from_pandas`'s ``events``: a ``{"times",
+    "values"}`` dict (:meth:`Record.to_pandas`), an :class:`EventChannel` or a Series."""
+    if isinstance(item, EventChannel):
+        return item
+    if isinstance(item, Mapping):
+        if set(item) != {"times", "values"}:
+            raise ValueError(f"from_pandas: events[{name!r}] must have the keys 'times' and "
+                             f"'values', got {sorted(map(str, item))}")
+        return EventChannel(np.asarray(item["times"], dtype=float),
+                            np.asarray(item["values"], dtype=float))
+    import pandas as pd
+
+    if not isinstance(item, pd.Series):
+        raise TypeError(f"from_pandas: events[{name!r}] must be a pandas Series, a "
+                        f"{{'times', 'values'}} dict or an EventChannel, got "
+                        f"{type(item).__name__}")
+    return EventChannel(np.asarray(item.index, dtype=float), np.asarray(item, dtype=float))
