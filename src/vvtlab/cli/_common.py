@@ -6,6 +6,7 @@ import argparse
 import contextlib
 import math
 import os
+import re
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -109,11 +110,19 @@ def add_record_options(p: argparse.ArgumentParser, *, what: str = "the record") 
     p.add_argument("--fast", metavar="ALIAS", default=None,
                    help="channel whose raster is the fast grid (default: the raster with "
                         "the fast period; other rasters become event channels)")
+    p.add_argument("--time-column", metavar="NAME", default=None,
+                   help=f"name of the time column (s) of {what} when it is a table (CSV, "
+                        "Parquet) whose time column is not 't', e.g. time_s")
+
+
+#: The library's advice for a table without a time column, in its keyword names.
+_LIBRARY_TIME_HINT = re.compile(r"pass dt= \(the sample period in s\) or time_column=")
 
 
 def read_record_for(path: str | os.PathLike[str], args: argparse.Namespace,
                     **options: Any) -> Any:
-    """:func:`vvtlab.io.read_record` with the ``--channel`` / ``--fast`` options of ``args``."""
+    """:func:`vvtlab.io.read_record` with the ``--channel`` / ``--fast`` /
+    ``--time-column`` options of ``args``; errors about the time column name the option."""
     from vvtlab.io import read_record
 
     pairs = getattr(args, "channel", None) or []
@@ -122,8 +131,21 @@ def read_record_for(path: str | os.PathLike[str], args: argparse.Namespace,
         if alias in channels:
             raise CliError(f"--channel: alias {alias!r} is given twice")
         channels[alias] = name
-    return read_record(path, channels=channels or None, fast=getattr(args, "fast", None),
-                       **options)
+    time_column = getattr(args, "time_column", None)
+    try:
+        return read_record(path, channels=channels or None, fast=getattr(args, "fast", None),
+                           time_column=time_column, **options)
+    except KeyError as exc:
+        msg = str(exc.args[0]) if exc.args else ""
+        if time_column is not None and f"no time column {time_column!r}" in msg:
+            raise CliError(f"--time-column: {msg}") from None
+        raise
+    except ValueError as exc:
+        msg = str(exc)
+        if _LIBRARY_TIME_HINT.search(msg) is None:
+            raise
+        raise CliError(_LIBRARY_TIME_HINT.sub("give its name with --time-column NAME", msg)
+                       ) from None
 
 
 def record_note(rec: Any, path: str | os.PathLike[str]) -> str | None:

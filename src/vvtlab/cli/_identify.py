@@ -158,7 +158,7 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
         inputs=in_cols, output=args.output,
         output_time=args.output_time or (args.output if times is not None else None),
         output_mode=args.output_mode, controller=args.controller, command=args.command,
-        name=args.name, units=rec.units)
+        name=args.name, units=rec.units, time_column=args.time_column)
     save_model(out, res.model, metadata=meta)
     plots: list[str] = []
     if args.plots is not None:

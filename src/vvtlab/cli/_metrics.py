@@ -36,8 +36,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
         "metrics", help="step, end-of-cycle tracking and sinusoid metrics of a run",
         description="Metrics of a record written by 'vvtlab simulate' (or any record with "
                     "fast channels r and y, optionally u): step metrics per reference "
-                    "transition, against the reference level by default (overshoot °CA beyond "
-                    "it, 10-90 %% rise with interpolated crossings, settling into ±BAND °CA "
+                    "transition, against the reference level by default (step = the "
+                    "reference's change, overshoot °CA beyond it, 10-90 % rise with "
+                    "interpolated crossings, settling into ±BAND °CA "
                     "and staying there, final error = final response - reference, control "
                     "effort RMS(u - u_final) and peak |u|, command chatter = peak-to-peak "
                     "and RMS of u - u_final over the last FINAL_WINDOW s of each step), "

@@ -23,7 +23,8 @@ def identification_metadata(result: Identification, *, created_by: str, data: st
                             controller: str | None = None,
                             command: str | None = None,
                             name: str | None = None,
-                            units: Mapping[str, str] | None = None) -> dict[str, Any]:
+                            units: Mapping[str, str] | None = None,
+                            time_column: str | None = None) -> dict[str, Any]:
     """The metadata ``vvtlab identify`` and the workbench store with an identified model.
 
     Pass it to :func:`vvtlab.io.save_model` as ``metadata``; every field is
@@ -55,6 +56,11 @@ def identification_metadata(result: Identification, *, created_by: str, data: st
     units : mapping of str to str, optional
         The record's channel units; stored for the model's input and output
         labels (``{"inputs": [...], "outputs": [...]}``).
+    time_column : str, optional
+        The table's time column the record was read with (``vvtlab identify
+        --time-column``, :func:`vvtlab.io.read_record`'s ``time_column``), or
+        None for the default ``t``; stored so the identification can be
+        repeated from the file.
 
     Returns
     -------
@@ -77,6 +83,7 @@ def identification_metadata(result: Identification, *, created_by: str, data: st
     md: dict[str, Any] = {
         "created_by": created_by,
         "data": data,
+        "time_column": time_column,
         "input": list(inputs), "output": output,
         "output_time": output_time,
         "dt": result.dt, "setup": result.setup, "method": result.method,

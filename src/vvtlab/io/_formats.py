@@ -127,8 +127,9 @@ def _column_series(source: str, cols: dict[str, NDArray[np.float64]], opts: Impo
         raise KeyError(f"{source}: no time column {opts.time_column!r}; columns are "
                        f"{list(cols)}")
     elif opts.dt is None and any(n not in event_names for n in values):
-        raise ValueError(f"{source}: the file has no time column 't'; pass dt= (the sample "
-                         "period in s) or time_column=")
+        raise ValueError(f"{source}: the file has no time column 't' (its columns: "
+                         f"{', '.join(cols)}); pass dt= (the sample period in s) or "
+                         "time_column=")
     else:
         lengths = [cols[n].size for n in values if n not in event_names] or [0]
         grid = np.arange(max(lengths), dtype=np.float64) * float(opts.dt or 1.0)

@@ -44,7 +44,11 @@ class StepMetrics:
         Level the step metrics refer to, °CA: ``target`` by default,
         ``final`` when asked (``final="response"``) or without a reference.
     step : float
-        ``level - initial``, °CA.
+        Size of the step, °CA: with a reference (:func:`step_metrics`, the
+        default ``final="reference"``) the reference's change, ``target``
+        minus the reference just before the transition (a -20 <-> 0 °CA square
+        wave is a 20 °CA step both ways, whatever the quantized response
+        started from); else ``level - initial``.
     direction : str
         ``"advance"`` (step > 0) or ``"retard"`` (step < 0); ``"none"`` if 0.
     overshoot : float
@@ -57,8 +61,10 @@ class StepMetrics:
         ``t_start`` (s).
     rise_time : float or None
         10-90 % rise time, s, between the interpolated crossings of
-        ``initial + 0.1 step`` and ``initial + 0.9 step`` (None if 90 % is
-        never reached).
+        ``start + 0.1 step`` and ``start + 0.9 step`` (None if 90 % is
+        never reached), ``start`` being where the step starts: the reference
+        before the transition when ``step`` is the reference's change, else
+        ``initial``.
     settled : bool
         The response enters the ``±band`` band around ``level`` and stays in
         it until the end of the window, over at least the final window.
@@ -153,17 +159,21 @@ def _command(tt: NDArray[np.float64], uu: NDArray[np.float64] | None,
 def _metrics(tt: NDArray[np.float64], yy: NDArray[np.float64], uu: NDArray[np.float64] | None,
              *, y0: float, target: float | None, final: float | None, use_target: bool,
              band: float, final_window: float, rise_limits: tuple[float, float],
-             interpolate: bool) -> StepMetrics:
+             interpolate: bool, origin: float | None = None) -> StepMetrics:
+    """``origin``: the reference before the transition; with ``use_target`` the step
+    runs from it to ``target`` (else from the response ``y0`` to the level)."""
     win = _final_window(tt, final_window)
     yf = float(np.mean(yy[win])) if final is None else float(final)
-    level = target if (use_target and target is not None) else yf
-    delta = level - y0
+    use_ref = use_target and target is not None
+    level = target if use_ref else yf
+    base = origin if (use_ref and origin is not None) else y0
+    delta = level - base
     s = float(np.sign(delta))
     rel = tt - tt[0]
     if s != 0:
         overshoot = max(0.0, float(np.max(s * (yy - level))))
         ipk = int(np.argmax(s * yy))
-        rise = _rise(tt, yy, y0, delta, rise_limits, interpolate)
+        rise = _rise(tt, yy, base, delta, rise_limits, interpolate)
         pct = 100.0 * overshoot / abs(delta)
     else:
         overshoot, pct, rise = 0.0, 0.0, None
@@ -399,7 +409,11 @@ def step_metrics(t: Any, y: Any, r: Any, *, u: Any = None, band: float = 1.0,
     response at ``k0 - 1`` (just before the reference moves), the definitions
     are those of :func:`step_response_metrics`, and times count from
     ``t[k0]``.  The command chatter of a step is taken over its last
-    ``final_window`` s, just before the next transition.
+    ``final_window`` s, just before the next transition.  With
+    ``final="reference"`` a step runs from the reference before the
+    transition to the one after it: ``step`` and the 10 % / 90 % levels of
+    the rise time come from the reference, not from the (quantized) response
+    before the step.
 
     Examples
     --------
@@ -434,7 +448,8 @@ def step_metrics(t: Any, y: Any, r: Any, *, u: Any = None, band: float = 1.0,
         out.append(_metrics(
             tt[sl], yy[sl], None if uu is None else uu[sl],
             y0=float(yy[k0 - 1]) if k0 > 0 else float(yy[0]), target=float(rr[k1]),
-            final=None, use_target=final == "reference", band=band,
+            origin=float(rr[k0 - 1]) if k0 > 0 else None, final=None,
+            use_target=final == "reference", band=band,
             final_window=final_window, rise_limits=limits, interpolate=bool(interpolate)))
     return StepReport(steps=tuple(out),
                       advance=_summary("advance", [s for s in out if s.direction == "advance"]),
