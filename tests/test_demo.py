@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 import vvtlab as v
-from vvtlab.experiments import run_demo
+from vvtlab.experiments import demo_verdict, run_demo
 from vvtlab.identification import dc_gain
+from vvtlab.metrics import step_metrics
 from vvtlab.plants import hydraulic_bench_model
 
 
@@ -25,10 +26,12 @@ def test_demo_pipeline_and_report(demo) -> None:  # type: ignore[no-untyped-def]
     dc_id = float(np.real(dc_gain(demo.identification.continuous)).ravel()[0])
     dc_true = float(np.real(dc_gain(hydraulic_bench_model(1500, 60))).ravel()[0])
     assert abs(dc_id / dc_true - 1) < 0.2
-    # issue 6: the report shows OCC overshoot below PI's at similar rise time
+    # issue 6: OCC overshoot below PI's at similar rise time
     assert demo.occ_beats_pi
     text = demo.report.read_text()
-    assert "OCC overshoot below PI's at similar rise time: yes" in text
+    # issue 20.8: the report's verdict is the measured comparison, not a yes/no
+    assert demo.verdict == demo_verdict(demo.metrics) and f"**{demo.verdict}.**" in text
+    assert "similar rise time: yes" not in text
     assert demo.html.read_text().startswith("<!DOCTYPE html>")
 
 
@@ -113,5 +116,58 @@ def test_demo_stages_compose_to_run_demo(demo, tmp_path: Path) -> None:  # type:
     assert {report.name, html.name, metrics.name} == {"report.md", "report.html",
                                                        "metrics.json"}
     text = report.read_text()
-    assert "OCC overshoot below PI's at similar rise time: yes" in text
+    assert f"**{demo_verdict(steps.metrics)}.**" in text
     assert "![steps]" not in text  # no figures given, none linked
+
+
+def _square_runs() -> tuple[np.ndarray, np.ndarray]:
+    t = np.arange(0.0, 8.0, 0.005)
+    r = np.where((t // 2.0) % 2 == 1, 0.0, -20.0)  # -20 -> 0 at 2 s, 0 -> -20 at 4 s, ...
+    return t, r
+
+
+def _response(t: np.ndarray, r: np.ndarray, tau: float, ring: float) -> np.ndarray:
+    """First order towards each level, plus a decaying overshoot ``ring`` (°CA)."""
+    y = np.empty_like(t)
+    level, start, y0 = r[0], t[0], r[0]
+    for k in range(t.size):
+        if r[k] != level:
+            y0, level, start = y[k - 1], r[k], t[k]
+        s = t[k] - start
+        y[k] = level + (y0 - level) * np.exp(-s / tau) \
+            + np.sign(level - y0) * ring * np.sin(np.pi * min(s / (4 * tau), 1.0))
+    return y
+
+
+def test_demo_verdict_states_each_quantity_as_measured_per_direction() -> None:
+    """Issue 20.8: a case where OCC is worse (slower rise, later settling, more chatter)
+    and better (no overshoot); every number is the StepReport's own mean."""
+    t, r = _square_runs()
+    rng = np.random.default_rng(5)
+    occ = step_metrics(t, _response(t, r, 0.3, 0.0), r, u=0.4 * rng.standard_normal(t.size))
+    pi = step_metrics(t, _response(t, r, 0.1, 3.0), r, u=0.05 * rng.standard_normal(t.size))
+    verdict = demo_verdict({"OCC (vvtlab)": occ, "PI (3.28)": pi})
+    assert verdict.startswith("OCC (vvtlab) vs PI (3.28): advance: ") and "; retard: " in verdict
+    adv, ret = verdict.split(": ", 1)[1].split("; ")
+    for part, o, b in ((adv, occ.advance, pi.advance), (ret, occ.retard, pi.retard)):
+        assert o.rise_time > b.rise_time and o.settling_time > b.settling_time
+        assert o.overshoot < b.overshoot and o.command_ptp > 2 * b.command_ptp
+        ratio = round(o.command_ptp, 2) / round(b.command_ptp, 2)
+        assert part == (
+            f"{o.direction}: rise {o.rise_time:.2f}/{b.rise_time:.2f} s (slower), "
+            f"settling {o.settling_time:.2f}/{b.settling_time:.2f} s (later), "
+            f"overshoot {o.overshoot:.1f}/{b.overshoot:.1f} °CA (lower), "
+            f"chatter {o.command_ptp:.2f}/{b.command_ptp:.2f} V p-p ({ratio:.1f}× more)")
+    # swapped roles: every word turns round
+    back = demo_verdict({"OCC (vvtlab)": pi, "PI (3.28)": occ})
+    for word in ("(faster)", "(earlier)", "(higher)", "× less)"):
+        assert word in back
+
+
+def test_demo_verdict_says_what_did_not_happen() -> None:
+    t, r = _square_runs()
+    never = step_metrics(t, np.where(r == 0.0, -15.0, -20.0), r, u=0 * t)  # 25 % of the way
+    pi = step_metrics(t, _response(t, r, 0.1, 0.0), r, u=0 * t)
+    verdict = demo_verdict({"OCC (vvtlab)": never, "PI (3.28)": pi})
+    assert "rise not reached/" in verdict and "settling not settled/" in verdict
+    assert "chatter 0.00/0.00 V p-p (same)" in verdict

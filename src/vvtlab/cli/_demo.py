@@ -24,4 +24,5 @@ def run(args: argparse.Namespace) -> int:
     for path in result.files:
         print(f"  {path}")
     print(f"report: {result.report} (and {result.html.name})")
+    print(result.verdict)
     return 0

@@ -10,6 +10,7 @@ from vvtlab.experiments._demo import (
     demo_experiment,
     demo_identify,
     demo_step_tests,
+    demo_verdict,
     run_demo,
     write_demo_report,
 )
@@ -44,6 +45,7 @@ __all__ = [
     "demo_experiment",
     "demo_identify",
     "demo_step_tests",
+    "demo_verdict",
     "judge",
     "null_progress",
     "publish_reproduction",

@@ -21,6 +21,7 @@ import dataclasses
 import json
 import os
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -52,6 +53,7 @@ __all__ = [
     "demo_experiment",
     "demo_identify",
     "demo_step_tests",
+    "demo_verdict",
     "run_demo",
     "write_demo_report",
 ]
@@ -87,6 +89,9 @@ class DemoResult:
     occ_beats_pi : bool
         OCC's mean overshoot is below PI's with a mean rise time within 25 %
         (False if a step of either never reached 90 %).
+    verdict : str
+        The report's one-line verdict, :func:`demo_verdict` of ``metrics``:
+        rise, settling, overshoot and command chatter of OCC against PI.
     seconds : float
         Wall time of the run.
     files : tuple of Path
@@ -102,6 +107,7 @@ class DemoResult:
     design: OCCDesign
     metrics: dict[str, StepReport]
     occ_beats_pi: bool
+    verdict: str
     seconds: float
     files: tuple[Path, ...]
 
@@ -209,6 +215,85 @@ def _beats(occ_rep: StepReport, pi_rep: StepReport) -> bool:
 
 
 PI_NAME, OCC_NAME = "PI (3.28)", "OCC (vvtlab)"
+
+
+def _versus(occ: float | None, base: float | None, fmt: str, words: tuple[str, str],
+            missing: str) -> tuple[str, str]:
+    """``"occ/base"`` as printed and the word for how OCC compares, judged on the printed
+    numbers (so the word never contradicts them)."""
+    a = missing if occ is None else format(occ, fmt)
+    b = missing if base is None else format(base, fmt)
+    if occ is None or base is None:
+        return f"{a}/{b}", ""
+    x, y = float(a), float(b)
+    return f"{a}/{b}", "same" if x == y else words[0] if x < y else words[1]
+
+
+def _chatter(occ: float | None, base: float | None) -> tuple[str, str]:
+    text, word = _versus(occ, base, ".2f", ("less", "more"), "n/a")
+    if not word or word == "same" or occ is None or base is None:
+        return text, word
+    lo, hi = sorted((float(format(occ, ".2f")), float(format(base, ".2f"))))
+    return text, (f"{hi / lo:.1f}× {word}" if lo > 0 else word)
+
+
+def demo_verdict(metrics: Mapping[str, StepReport], *, controller: str = OCC_NAME,
+                 baseline: str = PI_NAME, command_unit: str = "V") -> str:
+    """The demo's one-line verdict: OCC against the baseline, per step direction, as measured.
+
+    For each direction with steps: the mean rise time, settling time,
+    overshoot and command chatter (peak-to-peak over the final window) of
+    OCC / the baseline (thesis §3.6.5, Table 3-4 definitions,
+    :func:`vvtlab.metrics.step_metrics`), each with the word saying which way
+    OCC differs (``faster``/``slower``, ``earlier``/``later``,
+    ``lower``/``higher``, ``N× more``/``N× less``; ``same`` when equal as
+    printed).  A mean that does not exist (a step never reached 90 % or
+    never settled) is said so, never replaced by a number.
+
+    Parameters
+    ----------
+    metrics : mapping of str to StepReport
+        :attr:`DemoResult.metrics` (or :attr:`DemoStepTests.metrics`).
+    controller, baseline : str
+        Keys of OCC and of the baseline in ``metrics``.
+    command_unit : str
+        Unit of the command, for the chatter.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from vvtlab.metrics import step_metrics
+    >>> t = np.arange(0, 4, 0.005)
+    >>> r = np.where(t >= 1.0, 10.0, 0.0)
+    >>> e = np.where(t >= 1.0, np.exp(-(t - 1.0) / 0.1), 1.0)
+    >>> slow = step_metrics(t, 10 * (1 - e), r, u=0.01 * np.sin(90 * t))
+    >>> fast = step_metrics(t, 10 * (1 - e ** 2) + 0.5 * (t > 1.2), r, u=0 * t)
+    >>> demo_verdict({"OCC": slow, "PI": fast}, controller="OCC", baseline="PI")
+    'OCC vs PI: advance: rise 0.22/0.11 s (slower), settling 0.24/0.12 s (later), \
+overshoot 0.0/0.5 °CA (lower), chatter 0.02/0.00 V p-p (more)'
+    """
+    parts = []
+    for direction in ("advance", "retard"):
+        o = getattr(metrics[controller], direction)
+        b = getattr(metrics[baseline], direction)
+        if not (o.count or b.count):
+            continue
+        fields = [("rise", *_versus(o.rise_time, b.rise_time, ".2f", ("faster", "slower"),
+                                    "not reached"), "s"),
+                  ("settling", *_versus(o.settling_time, b.settling_time, ".2f",
+                                        ("earlier", "later"), "not settled"), "s"),
+                  ("overshoot", *_versus(o.overshoot, b.overshoot, ".1f",
+                                         ("lower", "higher"), "n/a"), "°CA"),
+                  ("chatter", *_chatter(o.command_ptp, b.command_ptp),
+                   f"{command_unit} p-p")]
+        parts.append(f"{direction}: " + ", ".join(
+            f"{name} {text} {unit}" + (f" ({word})" if word else "")
+            for name, text, word, unit in fields))
+    return f"{controller} vs {baseline}: " + "; ".join(parts)
 PRBS_PERIODS = 3  # 1 transient period + 4 m-periods: every residue seen at p = 4 (§3.2)
 
 
@@ -387,8 +472,7 @@ def _design_and_step_lines(ident: Identification, design: OCCDesign,
         "bench at the same operating point; metrics on the measured (held, quantized) cam "
         "phase. " + _METRIC_DEFINITIONS, "",
         *_metrics_tables(steps.metrics), "",
-        "**OCC overshoot below PI's at similar rise time: "
-        f"{'yes' if steps.occ_beats_pi else 'no'}.**", ""]
+        f"**{demo_verdict(steps.metrics)}.**", ""]
 
 
 _FILES_SECTION = [
@@ -500,4 +584,5 @@ def run_demo(out_dir: str | os.PathLike[str], *, rpm: float = 1500.0, oil_psi: f
                       order=ident.order,
                       order_fits={sc.order: sc.fit for sc in ident.order_choice.scores},
                       design=design, metrics=steps.metrics, occ_beats_pi=steps.occ_beats_pi,
+                      verdict=demo_verdict(steps.metrics),
                       seconds=time.perf_counter() - start, files=tuple(files))
