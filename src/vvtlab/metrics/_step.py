@@ -164,9 +164,8 @@ def _metrics(tt: NDArray[np.float64], yy: NDArray[np.float64], uu: NDArray[np.fl
     runs from it to ``target`` (else from the response ``y0`` to the level)."""
     win = _final_window(tt, final_window)
     yf = float(np.mean(yy[win])) if final is None else float(final)
-    use_ref = use_target and target is not None
-    level = target if use_ref else yf
-    base = origin if (use_ref and origin is not None) else y0
+    level = target if (use_target and target is not None) else yf
+    base = origin if (use_target and target is not None and origin is not None) else y0
     delta = level - base
     s = float(np.sign(delta))
     rel = tt - tt[0]
