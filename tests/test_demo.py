@@ -74,14 +74,28 @@ def test_demo_reports_the_occ_command_chatter(demo) -> None:  # type: ignore[no-
 
 
 def test_demo_cli_prints_every_file(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                    monkeypatch: pytest.MonkeyPatch,
                                     demo) -> None:  # type: ignore[no-untyped-def]
+    import io
+    import sys
+
     from vvtlab.cli._main import main
 
-    assert main(["demo", "-o", str(tmp_path / "d"), "--quiet"]) == 0
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    term = Terminal()  # issue 20.9: the progress bar, on a (pretend) terminal's stderr
+    monkeypatch.setattr(sys, "stderr", term)
+    assert main(["demo", "-o", str(tmp_path / "d")]) == 0
     out = capsys.readouterr().out
     for name in ("report.md", "report.html", "model.json", "controller.json",
                  "experiment.npz", "metrics.json"):
         assert str(tmp_path / "d" / name) in out
+    assert demo.verdict.split(":")[0] in out.splitlines()[-1]  # the verdict, printed last
+    bar = term.getvalue()
+    assert "vvtlab demo" in bar and "q-Markov COVER identification" in bar and "6/6" in bar
+    assert "[1/6]" not in bar  # no second, hand-written display
 
 
 def test_demo_stages_compose_to_run_demo(demo, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]

@@ -20,14 +20,18 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--rpm", type=float, default=1500.0, help="engine speed, rpm (1500)")
     p.add_argument("--oil-psi", type=float, default=60.0, help="oil pressure, psi (60)")
     p.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar (shown on standard error when it is a terminal)")
     p.set_defaults(func=run)
     return p
 
 
 def run(args: argparse.Namespace) -> int:
-    from vvtlab.experiments import write_bench_log
+    from vvtlab.experiments import Progress, write_bench_log
 
-    path = write_bench_log(args.output, rpm=args.rpm, oil_psi=args.oil_psi, seed=args.seed)
+    with Progress("vvtlab example bench-log", enabled=False if args.quiet else None) as bar:
+        path = write_bench_log(args.output, rpm=args.rpm, oil_psi=args.oil_psi,
+                               seed=args.seed, progress=bar)
     print(f"wrote a sample bench log ({args.rpm:g} rpm, {args.oil_psi:g} psi, P = 0.1 V/° "
           f"plus the null-duty bias) to {path}")
     return 0

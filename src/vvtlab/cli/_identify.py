@@ -83,6 +83,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
                         "default G); its signals are named after the channels")
     p.add_argument("--plots", metavar="DIR", default=None,
                    help="write singular-values.png, bode.png and step.png there")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar (shown on standard error when it is a terminal)")
     p.set_defaults(func=run)
     return p
 
@@ -120,19 +122,28 @@ def run(args: argparse.Namespace) -> int:
     inputs = [args.data, args.compare]
     if args.controller and Path(args.controller.strip()).is_file():
         inputs.append(args.controller.strip())
+    from vvtlab.experiments import Progress
+
     with outputs_for({"-o": out}, inputs=inputs, folder=args.plots, folder_files=PLOT_FILES):
-        return _identify(args, out, order)
+        with Progress("vvtlab identify", enabled=False if args.quiet else None) as progress:
+            res, plots, caught, note = _identify(args, out, order, progress)
+    if note:
+        print(note)
+    _print_result(res, args, out, plots, caught)
+    return 0
 
 
-def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
+def _identify(args: argparse.Namespace, out: Path, order: int | None,
+              progress: Any) -> tuple[Any, list[str], list[warnings.WarningMessage], str | None]:
+    """Read, identify, write; the summary is printed by the caller once the bar is gone."""
     from vvtlab import __version__
     from vvtlab.identification import identification_metadata, identify, label_identification
     from vvtlab.io import save_model
 
+    total = 3 if args.plots is None else 4
+    progress(1, total, f"reading {args.data}")
     rec = read_record_for(args.data, args, dt=args.dt)
     note = record_note(rec, args.data)
-    if note:
-        print(note)
     if not np.isclose(rec.dt, args.dt, rtol=1e-9, atol=0.0):
         raise CliError(f"--dt {args.dt} s differs from the record's fast period {rec.dt} s")
     in_cols, u, y, times = _channels(args, rec)
@@ -144,6 +155,8 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
                            f"(fast channels: {list(rec.fast)})")
         command = rec.fast[args.command]
     check_integer(args.markov, "--markov", lo=2)  # the flag's name, not identify's q
+    progress(2, total, f"identifying: {args.setup} setup, q = {args.markov}, order "
+                       f"{'auto (scoring each candidate)' if order is None else order}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)  # printed below as warnings
         res = identify(u, y, dt=args.dt, q=args.markov, order=order, command=command,
@@ -159,12 +172,13 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None) -> int:
         output_time=args.output_time or (args.output if times is not None else None),
         output_mode=args.output_mode, controller=args.controller, command=args.command,
         name=args.name, units=rec.units, time_column=args.time_column)
+    progress(3, total, f"writing {out}")
     save_model(out, res.model, metadata=meta)
     plots: list[str] = []
     if args.plots is not None:
+        progress(4, total, f"plots in {args.plots}")
         plots = _write_plots(Path(args.plots), res, args.compare)
-    _print_result(res, args, out, plots, caught)
-    return 0
+    return res, plots, caught, note
 
 
 def _channels(args: argparse.Namespace,

@@ -17,7 +17,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", default="reproduction", help="output folder")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--seed", type=int, default=0, help="seed for simulated noise (default 0)")
-    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar (shown on standard error when it is a terminal)")
     p.add_argument("--docs", metavar="DIR", default=None,
                    help="also publish the report as DIR/reproduction.md with its figures in "
                         "DIR/img/reproduction (used for the committed docs)")
@@ -32,7 +33,7 @@ MARKER = "INCOMPLETE.txt"
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from vvtlab.experiments import Progress, null_progress, publish_reproduction, reproduce
+    from vvtlab.experiments import Progress, publish_reproduction, reproduce
     from vvtlab.io import atomic_write_text, check_output
 
     out = Path(args.output)
@@ -44,8 +45,10 @@ def run(args: argparse.Namespace) -> int:
     atomic_write_text(marker, "vvtlab reproduce has not finished writing this folder (it "
                       "is still running, or it was stopped); report.md and the figures here "
                       "may be missing or stale.\n")
-    res = reproduce(args.chapter, out, figures=not args.no_figures, seed=args.seed,
-                    progress=null_progress if args.quiet else Progress())
+    with Progress(f"vvtlab reproduce {args.chapter}", unit="item",
+                  enabled=False if args.quiet else None) as progress:
+        res = reproduce(args.chapter, out, figures=not args.no_figures, seed=args.seed,
+                        progress=progress)
     marker.unlink()
     counts = ", ".join(f"{k} {v}" for k, v in res.counts.items())
     if args.docs:

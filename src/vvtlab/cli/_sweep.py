@@ -26,7 +26,8 @@ def register(sub: Any) -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true",
                    help="continue the sweep in DIR: compute only the points without a file")
     p.add_argument("--no-figures", action="store_true", help="do not draw the figures")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar (shown on standard error when it is a terminal)")
     p.set_defaults(func=run)
     return p
 
@@ -43,8 +44,8 @@ def run(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec)
     try:
         res = run_sweep(spec, args.output, executor=args.executor, scheduler=args.scheduler,
-                        workers=args.workers, resume=args.resume, progress=not args.quiet,
-                        figures=not args.no_figures)
+                        workers=args.workers, resume=args.resume,
+                        progress=False if args.quiet else None, figures=not args.no_figures)
     except KeyboardInterrupt:
         print(f"vvtlab sweep: interrupted; the finished points are kept in "
               f"{args.output}/points: rerun with --resume to compute the rest",

@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from vvtlab.experiments._progress import ProgressCallback, null_progress
 from vvtlab.io import EventChannel, Record, write_record
 from vvtlab.plants import make_plant
 from vvtlab.signals import inverse_prbs
@@ -26,7 +27,8 @@ DT = 0.005
 
 def bench_log(*, rpm: float = 1500.0, oil_psi: float = 60.0, prbs_order: int = 13,
               amplitude: float = 12.0, offset: float = -14.0, periods: int = 3,
-              gain: float = 0.1, seed: int = 0) -> Record:
+              gain: float = 0.1, seed: int = 0,
+              progress: ProgressCallback = null_progress) -> Record:
     """The sample bench log (see the module docstring) as a :class:`vvtlab.Record`.
 
     Parameters
@@ -41,6 +43,9 @@ def bench_log(*, rpm: float = 1500.0, oil_psi: float = 60.0, prbs_order: int = 1
         The proportional controller, V/° (0.1 on the thesis's bench).
     seed : int
         Seed of the bench's disturbances and noise.
+    progress : callable
+        ``progress(step, total, message)`` before each stage
+        (:class:`vvtlab.experiments.Progress` draws it).
 
     Returns
     -------
@@ -56,11 +61,14 @@ def bench_log(*, rpm: float = 1500.0, oil_psi: float = 60.0, prbs_order: int = 1
     bench = make_plant("hydraulic-bench", rpm=rpm, oil_psi=oil_psi)
     r = inverse_prbs(prbs_order, amplitude=amplitude, periods=periods, offset=offset)
     null = float(bench.null_duty(offset))
+    progress(1, 2, f"simulating {r.size * DT:.1f} s of the hydraulic bench in closed loop "
+                   f"({rpm:g} rpm, {oil_psi:g} psi)")
     run = simulate(bench, gain, r, duration=r.size * DT, dt=DT, rpm=rpm, bias=null,
                    initial_phase=offset, rng=seed)
     full = run.to_record()
     fast = {k: full.fast[k] for k in ("r", "u", "rpm")}
     phase = full.events["phase"]
+    progress(2, 2, "assembling the log")
     meta = {"created_by": "vvtlab example bench-log", "bench": "hydraulic-bench",
             "rpm": repr(float(rpm)), "oil_psi": repr(float(oil_psi)),
             "controller": f"P:{gain:g}", "bias_V": repr(null),
@@ -73,7 +81,14 @@ def bench_log(*, rpm: float = 1500.0, oil_psi: float = 60.0, prbs_order: int = 1
                   units={k: full.units[k] for k in (*fast, "phase")}, metadata=meta)
 
 
-def write_bench_log(path: str | os.PathLike[str], **options: float) -> Path:
+def write_bench_log(path: str | os.PathLike[str], *,
+                    progress: ProgressCallback = null_progress, **options: float) -> Path:
     """Write :func:`bench_log` to ``path``; the format follows the suffix (``.mf4``,
-    ``.csv``, ``.mat``, ``.npz``), atomically."""
-    return write_record(path, bench_log(**options))  # type: ignore[arg-type]
+    ``.csv``, ``.mat``, ``.npz``), atomically.  ``progress`` sees the stages of
+    :func:`bench_log` and then the writing (step 3 of 3)."""
+    def stages(step: int, total: int, message: str) -> None:
+        progress(step, total + 1, message)
+
+    rec = bench_log(progress=stages, **options)  # type: ignore[arg-type]
+    progress(3, 3, f"writing {os.fspath(path)}")
+    return write_record(path, rec)

@@ -1,4 +1,4 @@
-"""Report writing: Markdown, a dependency-free Markdown-to-HTML subset, CSV tables."""
+"""Report writing: Markdown, its HTML page (Python-Markdown), CSV tables."""
 
 from __future__ import annotations
 
@@ -6,7 +6,6 @@ import csv
 import html
 import io
 import os
-import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -41,76 +40,32 @@ def write_csv_table(path: str | os.PathLike[str], header: Sequence[object],
     return Path(path)
 
 
-_INLINE = [
-    (re.compile(r"!\[([^\]]*)\]\(([^)]+)\)"), r'<img alt="\1" src="\2" style="max-width:100%">'),
-    (re.compile(r"\[([^\]]+)\]\(([^)]+)\)"), r'<a href="\2">\1</a>'),
-    (re.compile(r"`([^`]+)`"), r"<code>\1</code>"),
-    (re.compile(r"\*\*([^*]+)\*\*"), r"<strong>\1</strong>"),
-]
-
-
-def _inline(text: str) -> str:
-    out = html.escape(text, quote=False)
-    for pat, rep in _INLINE:
-        out = pat.sub(rep, out)
-    return out
+#: The page around the rendered report: standalone, no external resources.
+_STYLE = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em}"
+          "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;"
+          "padding:.25em .5em;text-align:left}th{background:#eee}code{background:#f4f4f4}"
+          "img{max-width:100%}")
 
 
 def markdown_to_html(md: str, *, title: str = "vvtlab report") -> str:
-    """Render the Markdown subset vvtlab reports use (headings, paragraphs,
-    lists, tables, code blocks, images, links) as a standalone HTML page."""
-    lines = md.splitlines()
-    body: list[str] = []
-    i = 0
-    while i < len(lines):
-        line = lines[i]
-        if line.startswith("```"):
-            j = i + 1
-            while j < len(lines) and not lines[j].startswith("```"):
-                j += 1
-            body.append("<pre><code>" + html.escape("\n".join(lines[i + 1:j])) + "</code></pre>")
-            i = j + 1
-            continue
-        m = re.match(r"^(#{1,6})\s+(.*)$", line)
-        if m:
-            k = len(m.group(1))
-            body.append(f"<h{k}>{_inline(m.group(2))}</h{k}>")
-            i += 1
-            continue
-        if line.startswith("|"):
-            rows = []
-            while i < len(lines) and lines[i].startswith("|"):
-                rows.append([c.strip().replace("\\|", "|")
-                             for c in re.split(r"(?<!\\)\|", lines[i].strip())[1:-1]])
-                i += 1
-            head, rest = rows[0], [r for r in rows[1:] if not all(set(c) <= {"-", ":"}
-                                                                  for c in r)]
-            body.append("<table><thead><tr>" + "".join(f"<th>{_inline(c)}</th>" for c in head)
-                        + "</tr></thead><tbody>"
-                        + "".join("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r)
-                                  + "</tr>" for r in rest) + "</tbody></table>")
-            continue
-        if re.match(r"^\s*[-*]\s+", line):
-            items = []
-            while i < len(lines) and re.match(r"^\s*[-*]\s+", lines[i]):
-                items.append(re.sub(r"^\s*[-*]\s+", "", lines[i]))
-                i += 1
-            body.append("<ul>" + "".join(f"<li>{_inline(t)}</li>" for t in items) + "</ul>")
-            continue
-        if not line.strip():
-            i += 1
-            continue
-        para = []
-        while i < len(lines) and lines[i].strip() and not lines[i].startswith(("#", "|", "```")):
-            para.append(lines[i])
-            i += 1
-        body.append("<p>" + _inline(" ".join(para)) + "</p>")
-    style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em}"
-             "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;"
-             "padding:.25em .5em;text-align:left}th{background:#eee}code{background:#f4f4f4}")
+    """Render a vvtlab report's Markdown as a standalone HTML page.
+
+    The Markdown is converted by Python-Markdown (the ``markdown`` package)
+    with its ``tables`` and ``fenced_code`` extensions: headings, paragraphs,
+    lists, GitHub-style tables, code blocks, images and links, as the
+    reports write them; the page adds a title and a small style sheet.
+
+    Examples
+    --------
+    >>> page = markdown_to_html("# Result\\n\\n| a | b |\\n| --- | --- |\\n| 1 | 2 |\\n")
+    >>> "<h1>Result</h1>" in page and "<th>a</th>" in page and "<td>2</td>" in page
+    True
+    """
+    import markdown
+
+    body = markdown.markdown(md, extensions=["tables", "fenced_code"], output_format="html")
     return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{html.escape(title)}"
-            f"</title><style>{style}</style></head><body>\n" + "\n".join(body)
-            + "\n</body></html>\n")
+            f"</title><style>{_STYLE}</style></head><body>\n{body}\n</body></html>\n")
 
 
 def write_report(folder: str | os.PathLike[str], markdown: str, *,

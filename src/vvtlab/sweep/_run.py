@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -25,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, get_args
 
+from vvtlab.experiments import Progress
 from vvtlab.io import atomic_path, atomic_write_text
 from vvtlab.sweep._job import METRIC_COLUMNS, run_point
 from vvtlab.sweep._spec import JobOptions, Point, SweepSpec
@@ -147,7 +147,7 @@ def sweep_table(rows: Sequence[dict[str, Any]]) -> Any:
 
 def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *,
               executor: Executor = "local", scheduler: str | None = None,
-              workers: int | None = None, resume: bool = False, progress: bool = True,
+              workers: int | None = None, resume: bool = False, progress: bool | None = None,
               figures: bool = True,
               on_row: Callable[[dict[str, Any]], None] | None = None) -> SweepResult:
     """Run every point of ``spec`` (or, resuming, those without a file) and write the table.
@@ -168,8 +168,10 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *,
         Local processes.
     resume : bool
         Continue the sweep already in ``out_dir`` (same spec): only missing points run.
-    progress : bool
-        A progress bar on standard error (tqdm).
+    progress : bool, optional
+        A progress bar on standard error (:class:`vvtlab.experiments.Progress`,
+        tqdm): ``True`` always, ``False`` never, ``None`` (default) when
+        standard error is a terminal.
     figures : bool
         Draw the heat maps / robustness histograms.
     on_row : callable, optional
@@ -194,19 +196,17 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], *,
     done = read_points(out, spec)
     missing = [p for p in spec.points() if p not in done]
     if missing:
-        from tqdm import tqdm
-
         rows = (_local(spec.job, spec.seed, missing, workers) if executor == "local"
                 else _dask(spec.job, spec.seed, missing, scheduler or ""))
-        with tqdm(total=len(missing), disable=not progress, file=sys.stderr,
-                  desc=f"sweep {spec.name}", unit="point") as bar:
+        with Progress(f"sweep {spec.name}", unit="point", enabled=progress) as bar:
+            bar.start(len(missing))
             for row in rows:
                 p = Point(**{k: row[k] for k in _COORDS})
                 atomic_write_text(out / "points" / f"{p.key}.json",
                                   json.dumps(row) + "\n")
                 if on_row is not None:
                     on_row(row)
-                bar.update(1)
+                bar.advance()
     all_rows = read_points(out, spec)
     table = sweep_table([all_rows[p] for p in spec.points()])
     table_path = out / "results.parquet"
