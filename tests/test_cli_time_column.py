@@ -73,7 +73,7 @@ def test_metrics_step_size_comes_from_the_reference(tmp_path, capsys):
         ["20.00", "-20.00"] * (len(starts) // 2) + ["20.00"] * (len(starts) % 2)
 
 
-def test_step_rise_is_measured_between_the_references_10_and_90_percent_levels():
+def test_step_from_the_reference_keeps_the_exponential_rise_time():
     # y = target + (y0 - target) exp(-t/tau) from y0 = -19 (1 °CA short of r0 = -20):
     # crossing of level L at tau ln((y0 - target) / (L - target)); the reference's
     # 10 % / 90 % levels are -18 and -2 -> tau ln(19/2) - tau ln(19/18) = tau ln 9
