@@ -167,6 +167,61 @@ class LinearPlant:
         self._cache[key] = val
         return val
 
+    def _small_propagator(self, h: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """``(Phi, Gamma)`` of an interval ``h`` as float tuples (the float path's cache)."""
+        key = round(h * 1e12)
+        hit = self._scache.get(key)
+        if hit is None:
+            phi, gam = self._propagator(h)
+            hit = (tuple(float(a) for a in phi.ravel()), tuple(float(g) for g in gam[:, 0]))
+            if len(self._scache) >= _CACHE_MAX:
+                self._scache.clear()
+            self._scache[key] = hit
+        return hit
+
+    def propagator_table(self, lengths: NDArray[np.float64]
+                         ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+        """The propagators ``advance`` uses over the intervals ``lengths`` (s, > 0), for
+        the compiled engine of :mod:`vvtlab.simulation`: ``(index, Phi, Gamma)`` with
+        ``Phi[index[i]]`` (``(K, n, n)``) and ``Gamma[index[i]]`` (``(K, n, m)``) the
+        very floats ``advance(u, t, t + lengths[i], rpm)`` would apply (its caches,
+        keyed by the length rounded to 1e-12 s, are read and filled the same way)."""
+        h = np.asarray(lengths, dtype=float)
+        n, m = self.n_states, self.n_inputs
+        if h.size == 0:
+            return (np.zeros(0, dtype=np.int64), np.zeros((0, n, n)), np.zeros((0, n, m)))
+        keys = np.rint(h * 1e12).astype(np.int64)         # round(h * 1e12): half to even
+        _, first, index = np.unique(keys, return_index=True, return_inverse=True)
+        phis = np.empty((first.size, n, n))
+        gams = np.empty((first.size, n, m))
+        for j, i in enumerate(first):
+            if self._small:
+                sp, sg = self._small_propagator(float(h[i]))
+                phis[j] = np.reshape(sp, (n, n))
+                gams[j] = np.reshape(sg, (n, m))
+            else:
+                phis[j], gams[j] = self._propagator(float(h[i]))
+        return index.astype(np.int64).reshape(-1), phis, gams
+
+    def kernel_state(self) -> dict[str, object]:
+        """The plant as the compiled engine runs it: matrices, output clip, state ``x``,
+        held command ``uh``, discrete step counter ``k`` and latch flag."""
+        clip = self._phase_limits is not None
+        lim = self._phase_limits or (np.zeros(self.n_outputs), np.zeros(self.n_outputs))
+        uh = np.array([self._us]) if self._small else np.array(self._u, dtype=float)
+        return {"discrete": self.dt > 0.0, "T": self.dt, "A": self.A, "B": self.B,
+                "C": self.C, "D": self.D, "clip": clip, "ylo": lim[0], "yhi": lim[1],
+                "x": np.array(self.x, dtype=float), "uh": uh.reshape(self.n_inputs),
+                "k": self._k, "latched": self._latched}
+
+    def set_kernel_state(self, x: NDArray[np.float64], uh: NDArray[np.float64], k: int,
+                         latched: bool) -> None:
+        """Take back the state after a compiled run (see :meth:`kernel_state`)."""
+        self.x = x
+        self._u = np.array(uh, dtype=float)
+        self._us = float(uh[0]) if self.n_inputs else 0.0
+        self._k, self._latched = int(k), bool(latched)
+
     def equilibrium(self, phase: Sequence[float] | NDArray[np.float64]
                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """State and constant command ``(x, u)`` at which the output rests at ``phase``.
@@ -231,15 +286,7 @@ class LinearPlant:
         if self._small:
             uu = float(u[0])
             if h > 0:
-                key = round(h * 1e12)
-                hit = self._scache.get(key)
-                if hit is None:
-                    phi, gam = self._propagator(h)
-                    hit = (tuple(float(a) for a in phi.ravel()),
-                           tuple(float(g) for g in gam[:, 0]))
-                    if len(self._scache) >= _CACHE_MAX:
-                        self._scache.clear()
-                    self._scache[key] = hit
+                hit = self._small_propagator(h)
                 self._xs = self._kernel(hit[0], hit[1], self._xs, uu)
             self._us = uu
             return

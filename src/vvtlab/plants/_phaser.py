@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from vvtlab._stepping import cam_oscillation, phaser_output, phaser_play, phaser_substeps
 from vvtlab._validate import check_number
 
 __all__ = ["PhaserCore", "PhaserHardware", "PhaserParams"]
@@ -304,24 +305,13 @@ class PhaserCore:
 
     def cam_phase(self, psi: float) -> float:
         """Cam-torque phase oscillation at cycle angle ``psi`` (rad), °CA."""
-        acc = 0.0
-        m = 1.0
-        sin = math.sin
-        for c in self._hw.cam_harmonics:
-            acc += c * sin(m * psi)
-            m += 1.0
-        return self.params.cam_amplitude * acc
+        return cam_oscillation(psi, self.params.cam_amplitude, self._hw.cam_harmonics)
 
     def _update_output(self) -> None:
         hw = self._hw
-        th = self.theta
-        if self.params.cam_amplitude > 0.0:
-            th += self.cam_phase(self.psi)
-            if th > hw.phase_max:
-                th = hw.phase_max
-            elif th < hw.phase_min:
-                th = hw.phase_min
-        self._y = th + self.noise + self.jitter
+        self._y = phaser_output(self.theta, self.psi, self.params.cam_amplitude,
+                                hw.cam_harmonics, hw.phase_min, hw.phase_max, self.noise,
+                                self.jitter)
 
     def advance(self, u: float, dt_total: float, rpm: float) -> None:
         """Integrate over ``dt_total`` seconds with command ``u`` (V) held
@@ -374,69 +364,19 @@ class PhaserCore:
         n, h, lag, e_drift, sd_drift, e_sag = self._steps(dt_total)
         # solenoid hysteresis (play operator): u is held, so the play output is
         # constant over the interval
-        play = self.play
-        if u - hw.hysteresis > play:
-            play = u - hw.hysteresis
-        elif u + hw.hysteresis < play:
-            play = u + hw.hysteresis
+        play = phaser_play(u, self.play, hw.hysteresis)
         # slow null drift (oil pressure variation): exact OU update once per call
         drift = self.drift
         if sd_drift > 0.0:
             drift = drift * e_drift + sd_drift * self._normal()
-        k, g, db = self._k, self._g, hw.dead_band
-        iva, ivr = 1.0 / p.adv_rate, 1.0 / p.ret_rate
-        mexp = -1.0 / hw.knee
-        knee = hw.knee
-        lo, hi = hw.phase_min, hw.phase_max
-        base = play - hw.null_duty - drift + g * self._mid
-        theta, s = self.theta, self.s
-        vg, vmax = p.void_gain, hw.void_max
+        g = self._g
         on_ret = hw.void_onset if hw.void_onset_retard is None else hw.void_onset_retard
-        on_a, on_r = hw.void_onset * p.adv_rate, -on_ret * p.ret_rate
-        void, vdir, speed = self.void, self._void_dir, self._speed
-        sgain, smax, sag = p.sag_gain, hw.sag_max, self.sag
-        for _ in range(n):
-            target = base - g * theta
-            if sag != 0.0:                           # supply sag after flow-limited motion
-                target -= sag
-                sag *= e_sag
-            s = target + (s - target) * lag          # spool lag, exact for frozen theta
-            v = 0.0
-            if s > db:                               # dead zone (spool overlap)
-                x = k * (s - db)
-                v = x * (1.0 + (x * iva) ** knee) ** mexp   # flow limit, advance
-            elif s < -db:
-                x = k * (s + db)
-                v = x * (1.0 + (-x * ivr) ** knee) ** mexp  # flow limit, retard
-            if vg > 0.0:                             # void (cavitation) at the flow limit
-                if v >= on_a or v <= on_r:           # flow-limited: the void grows
-                    sg = 1.0 if v > 0.0 else -1.0
-                    if sg != vdir:
-                        void = 0.0
-                        vdir = sg
-                    void += h * vg * sg * v
-                    if void > vmax:
-                        void = vmax
-                elif void > 0.0 and vdir * v < speed:  # valve brakes: coast on the void
-                    extra = speed - vdir * v
-                    if extra * h > void:
-                        extra = void / h
-                    void -= extra * h
-                    v += vdir * extra
-                speed = vdir * v
-            if sgain != 0.0 and (v >= on_a or v <= on_r):  # supply sag at the flow limit
-                sag += h * sgain * v
-                if sag > smax:
-                    sag = smax
-                elif sag < -smax:
-                    sag = -smax
-            theta += h * v
-            if theta > hi:                           # mechanical stops
-                theta = hi
-                void = speed = 0.0
-            elif theta < lo:
-                theta = lo
-                void = speed = 0.0
+        theta, s, void, vdir, speed, sag = phaser_substeps(
+            n, h, lag, e_sag, play - hw.null_duty - drift + g * self._mid, g, self._k,
+            hw.dead_band, 1.0 / p.adv_rate, 1.0 / p.ret_rate, hw.knee, -1.0 / hw.knee,
+            hw.phase_min, hw.phase_max, p.void_gain, hw.void_max,
+            hw.void_onset * p.adv_rate, -on_ret * p.ret_rate, p.sag_gain, hw.sag_max,
+            self.theta, self.s, self.void, self._void_dir, self._speed, self.sag)
         self.theta, self.s, self.play, self.drift = theta, s, play, drift
         self.void, self._void_dir, self._speed = void, vdir, speed
         self.sag = sag

@@ -9,6 +9,8 @@ simulate_batch, BatchResult
     Many linear loops of one structure at once, vectorised over the batch.
 Controller, Feedforward, LinearController, as_controller
     The controller / feedforward protocols and the LTI adapter.
+EngineUnavailableError
+    ``simulate(..., engine="compiled")`` cannot run the loop (says why).
 Sensor
     The cam sensor: events per engine cycle, quantization, first event's angle.
 SpeedProfile, speed_profile, crank_event_times
@@ -18,6 +20,7 @@ MAX_TICKS, MAX_RPM
 """
 
 from vvtlab.simulation._batch import BatchResult, simulate_batch
+from vvtlab.simulation._compiled import EngineUnavailableError
 from vvtlab.simulation._controller import (
     Controller,
     Feedforward,
@@ -33,6 +36,7 @@ __all__ = [
     "MAX_TICKS",
     "BatchResult",
     "Controller",
+    "EngineUnavailableError",
     "Feedforward",
     "LinearController",
     "Sensor",

@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from vvtlab._validate import check_integer, check_number, check_samples, real_array
 from vvtlab.plants import LinearPlant, Plant
 from vvtlab.signals import parse_reference
+from vvtlab.simulation._compiled import ENGINES, Engine, choose_engine, run_compiled
 from vvtlab.simulation._controller import (
     Controller,
     Feedforward,
@@ -369,7 +370,7 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
              feedforward: Feedforward | None = None, rng: int | np.random.Generator = 0,
              initial_phase: ArrayLike | None = None, record_states: bool = False,
              bias: ArrayLike | None = None, seed: int | None = None,
-             timing: Timing = "same-tick") -> SimulationResult:
+             timing: Timing = "same-tick", engine: Engine = "auto") -> SimulationResult:
     """Simulate a multi-rate VVT control loop (or an open-loop run).
 
     Parameters
@@ -439,6 +440,18 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         block feeds the controller through a ``1/z`` at the tick.  Equal to the
         same-tick run of a plant with an extra unit delay on its measurement.
         ``measured`` and ``event_tick`` say what the controller used, and when.
+    engine : {"auto", "compiled", "python"}
+        Which tick loop runs.  ``"python"``: the pure-Python reference loop.
+        ``"compiled"``: the same loop compiled by numba (the optional extra
+        ``vvtlab[fast]``); it runs the linear plants (:class:`vvtlab.plants.LinearPlant`,
+        the HIL) and the hydraulic bench and dyno at constant speed with the
+        controllers vvtlab designs (state space, PI, P: :class:`LinearController`)
+        and a constant ``bias``, and gives the reference loop's run to rounding
+        (tests: ``tests/test_simulation_engines.py``).  ``"auto"`` (default): the
+        compiled loop when it can run this loop, else the reference.
+        ``metadata["engine"]`` says which ran and why (``"compiled: numba 0.68.1"``,
+        ``"python: numba not installed"``, ``"python: the feedforward X has no
+        compiled step"``).
 
     Returns
     -------
@@ -452,6 +465,9 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         controller/plant dimensions that do not fit.
     TypeError
         Plant, controller, sensor or signals of the wrong type.
+    EngineUnavailableError
+        ``engine="compiled"`` and the compiled engine cannot run this loop (numba
+        not installed, or a part without a compiled step; the message says which).
 
     Notes
     -----
@@ -484,6 +500,9 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
     if timing not in _TIMINGS:
         raise ValueError(f"simulate: timing must be one of {', '.join(map(repr, _TIMINGS))}, "
                          f"got {timing!r}")
+    if engine not in ENGINES:
+        raise ValueError(f"simulate: engine must be one of {', '.join(map(repr, ENGINES))}, "
+                         f"got {engine!r}")
     dt = check_number(dt, "simulate: dt", lo=0.0, lo_open=True)
     duration = check_number(duration, "simulate: duration", lo=0.0, lo_open=True)
     sens = _sensor_of(sensor, events_per_cycle, quantization, event_offset)
@@ -517,18 +536,20 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         ff.reset()
 
     delayed = timing == "next-tick"
-    s = loop_state(the_plant, ctrl, ff, quantization=sens.quantization,
-                   record_states=record_states, delayed=delayed)
-    s.allocate(n, ev_t.size)
-    evl = ev_t.tolist()
-    y0 = s.sense()
-    y_held = s.quantize(y0)
-    i_ev = 0
-    while i_ev < len(evl) and evl[i_ev] <= 0.0:
-        s.event_phase[i_ev], s.event_measured[i_ev] = y0, y_held
-        i_ev += 1
-    rows = ref[:, 0].tolist() if m == p == 1 else list(ref)
-    i_ev = run_loop(s, rows, t.tolist(), rpm_t.tolist(), prof, evl, i_ev, y_held)
+    bias_only = isinstance(ff, _Biased) and ff.inner is None
+    other_ff = ff.inner if isinstance(ff, _Biased) else ff
+    compiled, engine_text = choose_engine(engine, the_plant, ctrl, other_ff,
+                                          bool(prof.constant))
+    if compiled:
+        bufs = _compiled_run(the_plant, ctrl, ff.bias if bias_only else None,  # type: ignore[union-attr]
+                             t=t, ref=ref, ev_t=ev_t, sens=sens, delayed=delayed,
+                             record_states=record_states)
+        i_ev = int(bufs.pop("n_events")[0])
+        tables = {k: v if k == "states" else _squeeze(v) for k, v in bufs.items()}
+    else:
+        i_ev, tables = _python_run(the_plant, ctrl, ff, t=t, ref=ref, rpm_t=rpm_t,
+                                   prof=prof, ev_t=ev_t, sens=sens, delayed=delayed,
+                                   record_states=record_states)
 
     meta = {"plant": type(the_plant).__name__, "controller": how, "seed": rng_text,
             "dt": repr(dt), "events_per_cycle": str(sens.events_per_cycle),
@@ -538,13 +559,69 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         ev_tick = ev_tick + 1
     if prof.constant:
         meta["rpm"] = repr(float(rpm_t[0]))
+    meta["engine"] = engine_text
     return SimulationResult(
-        time=t, reference=_squeeze(ref), command=_table(s.command, m),
-        measured=_table(s.measured, p), phase=_table(s.phase, p), rpm=rpm_t,
-        event_times=ev_t[:i_ev], event_measured=_table(s.event_measured[:i_ev], p),
-        event_phase=_table(s.event_phase[:i_ev], p), event_tick=ev_tick[:i_ev],
-        controller_output=_table(s.raw, m),
-        feedforward=None if ff is None else _table(s.ff, m),
-        states=np.array(s.states) if s.state is not None else None,
+        time=t, reference=_squeeze(ref), command=tables["command"],
+        measured=tables["measured"], phase=tables["phase"], rpm=rpm_t,
+        event_times=ev_t[:i_ev], event_measured=tables["event_measured"][:i_ev],
+        event_phase=tables["event_phase"][:i_ev], event_tick=ev_tick[:i_ev],
+        controller_output=tables["raw"],
+        feedforward=None if ff is None else tables["ff"],
+        states=tables.get("states"),
         dt=dt, events_per_cycle=sens.events_per_cycle, quantization=sens.quantization,
         closed_loop=ctrl is not None, metadata=meta)
+
+
+def _python_run(plant: Plant, ctrl: Controller | None, ff: Feedforward | None, *, t: _F,
+                ref: _F, rpm_t: _F, prof: SpeedProfile, ev_t: _F, sens: Sensor,
+                delayed: bool, record_states: bool) -> tuple[int, dict[str, _F]]:
+    """The reference engine: :func:`run_loop` on Python floats / arrays."""
+    m, p = int(plant.n_inputs), int(plant.n_outputs)
+    s = loop_state(plant, ctrl, ff, quantization=sens.quantization,
+                   record_states=record_states, delayed=delayed)
+    s.allocate(t.size, ev_t.size)
+    evl = ev_t.tolist()
+    y0 = s.sense()
+    y_held = s.quantize(y0)
+    i_ev = 0
+    while i_ev < len(evl) and evl[i_ev] <= 0.0:
+        s.event_phase[i_ev], s.event_measured[i_ev] = y0, y_held
+        i_ev += 1
+    rows = ref[:, 0].tolist() if m == p == 1 else list(ref)
+    i_ev = run_loop(s, rows, t.tolist(), rpm_t.tolist(), prof, evl, i_ev, y_held)
+    tables = {"command": _table(s.command, m), "measured": _table(s.measured, p),
+              "phase": _table(s.phase, p), "event_measured": _table(s.event_measured[:i_ev], p),
+              "event_phase": _table(s.event_phase[:i_ev], p), "raw": _table(s.raw, m)}
+    if ff is not None:
+        tables["ff"] = _table(s.ff, m)
+    if s.state is not None:
+        tables["states"] = np.array(s.states)
+    return i_ev, tables
+
+
+def _compiled_run(plant: Plant, ctrl: Controller | None, bias: _F | None, *, t: _F,
+                  ref: _F, ev_t: _F, sens: Sensor, delayed: bool, record_states: bool
+                  ) -> dict[str, _F]:
+    """The compiled engine over the same buffers (``(N, ·)`` arrays)."""
+    m, p = int(plant.n_inputs), int(plant.n_outputs)
+    n, k_ev = t.size, ev_t.size
+    y0 = np.asarray(plant.phase(), dtype=float).reshape(p)
+    q = sens.quantization
+    y_held = q * np.floor(y0 / q + 0.5) if q > 0 else y0.copy()
+    bufs = {"phase": np.zeros((n, p)), "measured": np.zeros((n, p)),
+            "command": np.zeros((n, m)), "raw": np.zeros((n, m)), "ff": np.zeros((n, m)),
+            "event_phase": np.zeros((k_ev, p)), "event_measured": np.zeros((k_ev, p))}
+    i_ev = 0
+    while i_ev < k_ev and ev_t[i_ev] <= 0.0:
+        bufs["event_phase"][i_ev], bufs["event_measured"][i_ev] = y0, y_held
+        i_ev += 1
+    state_fn = getattr(plant, "state", None)
+    keep_states = record_states and callable(state_fn)
+    if keep_states:
+        bufs["states"] = np.zeros((n, np.asarray(state_fn()).size))  # type: ignore[misc]
+    n_ev = run_compiled(plant, ctrl if isinstance(ctrl, LinearController) else None, bias,
+                        t=t, ref=ref, ev_t=ev_t, i_ev=i_ev, y_held=y_held,
+                        quantization=q, delayed=delayed, record_states=keep_states,
+                        out=bufs)
+    bufs["n_events"] = np.array([float(n_ev)])
+    return bufs

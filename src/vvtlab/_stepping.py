@@ -1,0 +1,113 @@
+"""Per-step arithmetic of the virtual plants as plain float functions (any layer may use it).
+
+One source for each plant's equations: the plants (:mod:`vvtlab.plants`) call these
+functions as they are, on Python floats; the compiled engine of
+:mod:`vvtlab.simulation` compiles the very same functions with ``numba.njit``.  So
+they use only what numba compiles: floats, ints, tuples or 1-d arrays of floats,
+``math``, no objects, no numpy calls.
+
+The equations are those of :mod:`vvtlab.plants._phaser` (thesis §3.5, SPEC §5).
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["cam_oscillation", "phaser_output", "phaser_play", "phaser_substeps"]
+
+
+def phaser_play(u: float, play: float, hysteresis: float) -> float:
+    """Solenoid hysteresis: the play operator of half width ``hysteresis`` (V)."""
+    if u - hysteresis > play:
+        return u - hysteresis
+    if u + hysteresis < play:
+        return u + hysteresis
+    return play
+
+
+def cam_oscillation(psi: float, amplitude: float, harmonics) -> float:
+    """Cam-torque phase oscillation ``A sum_j c_j sin(j psi)`` at cycle angle ``psi``
+    (rad), °CA."""
+    acc = 0.0
+    m = 1.0
+    for c in harmonics:
+        acc += c * math.sin(m * psi)
+        m += 1.0
+    return amplitude * acc
+
+
+def phaser_output(theta: float, psi: float, amplitude: float, harmonics,
+                  lo: float, hi: float, noise: float, jitter: float) -> float:
+    """Measured phase: ``clip(theta + oscillation) + noise + jitter``, °CA."""
+    th = theta
+    if amplitude > 0.0:
+        th += cam_oscillation(psi, amplitude, harmonics)
+        if th > hi:
+            th = hi
+        elif th < lo:
+            th = lo
+    return th + noise + jitter
+
+
+def phaser_substeps(n: int, h: float, lag: float, e_sag: float, base: float, g: float,
+                    k: float, db: float, iva: float, ivr: float, knee: float, mexp: float,
+                    lo: float, hi: float, vg: float, vmax: float, on_a: float, on_r: float,
+                    sgain: float, smax: float, theta: float, s: float, void: float,
+                    vdir: float, speed: float, sag: float
+                    ) -> tuple[float, float, float, float, float, float]:
+    """``n`` sub-steps of ``h`` s of one phaser with the command held.
+
+    Per sub-step: the exact exponential update of the spool lag with ``theta``
+    frozen (factor ``lag``), the dead zone ``db`` and the smooth flow limit
+    ``F(x) = x / (1 + (x / V)^knee)^(1/knee)`` (``iva = 1/V_adv``, ``ivr = 1/V_ret``,
+    ``mexp = -1/knee``), the void (grow at the flow limit beyond ``on_a`` / ``on_r``,
+    coast on it while the valve brakes), the supply sag (decay ``e_sag`` per
+    sub-step), explicit Euler for ``theta`` and the stops ``[lo, hi]``.
+
+    Returns
+    -------
+    theta, s, void, vdir, speed, sag : float
+    """
+    for _ in range(n):
+        target = base - g * theta
+        if sag != 0.0:                           # supply sag after flow-limited motion
+            target -= sag
+            sag *= e_sag
+        s = target + (s - target) * lag          # spool lag, exact for frozen theta
+        v = 0.0
+        if s > db:                               # dead zone (spool overlap)
+            x = k * (s - db)
+            v = x * (1.0 + (x * iva) ** knee) ** mexp   # flow limit, advance
+        elif s < -db:
+            x = k * (s + db)
+            v = x * (1.0 + (-x * ivr) ** knee) ** mexp  # flow limit, retard
+        if vg > 0.0:                             # void (cavitation) at the flow limit
+            if v >= on_a or v <= on_r:           # flow-limited: the void grows
+                sg = 1.0 if v > 0.0 else -1.0
+                if sg != vdir:
+                    void = 0.0
+                    vdir = sg
+                void += h * vg * sg * v
+                if void > vmax:
+                    void = vmax
+            elif void > 0.0 and vdir * v < speed:  # valve brakes: coast on the void
+                extra = speed - vdir * v
+                if extra * h > void:
+                    extra = void / h
+                void -= extra * h
+                v += vdir * extra
+            speed = vdir * v
+        if sgain != 0.0 and (v >= on_a or v <= on_r):  # supply sag at the flow limit
+            sag += h * sgain * v
+            if sag > smax:
+                sag = smax
+            elif sag < -smax:
+                sag = -smax
+        theta += h * v
+        if theta > hi:                           # mechanical stops
+            theta = hi
+            void = speed = 0.0
+        elif theta < lo:
+            theta = lo
+            void = speed = 0.0
+    return theta, s, void, vdir, speed, sag

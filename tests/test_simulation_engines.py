@@ -1,0 +1,148 @@
+"""The compiled engine gives the reference engine's run (issue 26).
+
+``simulate(..., engine="compiled")`` runs the tick loop compiled by numba;
+``engine="python"`` the pure-Python reference loop.  For every plant the compiled
+engine runs, both give the same run to <= 1e-12 °CA / V in every result array (the
+issue's bound: far below the 1e-6 °CA anything downstream resolves, and above the
+rounding differences of a matrix product summed in another order, ~1e-14 on these
+magnitudes).  The single-channel loops are in fact bit-identical (the compiled loop
+sums in the reference's order), and the tests say so where it holds.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import control as ct
+import numpy as np
+import pytest
+
+from vvtlab.plants import HILPlant, LinearPlant
+from vvtlab.signals import square_wave, time_grid
+from vvtlab.simulation import EngineUnavailableError, SimulationResult, _compiled, simulate
+
+numba = pytest.importorskip("numba", reason="the compiled engine needs numba (vvtlab[fast])")
+
+PI = ct.tf([0.2, 0.1], [1.0, 0.0])                     # PI (3.28), Tustin at 5 ms
+FIELDS = ("reference", "command", "measured", "phase", "rpm", "event_times",
+          "event_measured", "event_phase", "event_tick", "controller_output",
+          "feedforward", "states")
+TOL = 1e-12
+
+
+def _both(*args: Any, **kwargs: Any) -> tuple[SimulationResult, SimulationResult]:
+    fast = simulate(*args, engine="compiled", **kwargs)
+    ref = simulate(*args, engine="python", **kwargs)
+    assert fast.metadata["engine"].startswith("compiled: numba ")
+    assert ref.metadata["engine"] == "python: asked for (engine='python')"
+    return fast, ref
+
+
+def _assert_same(fast: SimulationResult, ref: SimulationResult, *, exact: bool) -> None:
+    for f in FIELDS:
+        a, b = getattr(fast, f), getattr(ref, f)
+        if b is None:
+            assert a is None, f
+            continue
+        assert a.shape == b.shape, f"{f}: {a.shape} vs {b.shape}"
+        if exact:
+            np.testing.assert_array_equal(a, b, err_msg=f)
+        else:
+            np.testing.assert_allclose(a, b, rtol=0.0, atol=TOL, err_msg=f)
+
+
+def _hil_p(**kw: Any) -> tuple[Any, ...]:
+    t = time_grid(3.0, 0.005)
+    return (HILPlant(), 0.5, square_wave(t, -20.0, 0.0, 1.0)), dict(
+        duration=3.0, rpm=1800.0, event_offset=22.5, record_states=True, **kw)
+
+
+@pytest.mark.parametrize("timing", ["same-tick", "next-tick"])
+def test_hil_p_between_ticks_bit_identical(timing: str) -> None:
+    args, kw = _hil_p(timing=timing)
+    _assert_same(*_both(*args, **kw), exact=True)
+
+
+def test_hil_pi_varying_speed_quantized_bit_identical() -> None:
+    fast, ref = _both(HILPlant(input_limits=(-3.0, 3.0)), PI, "square:-20,0,1",
+                      duration=3.0, rpm=lambda t: 1200.0 + 400.0 * np.sin(2.0 * t),
+                      quantization=0.5, bias=0.1)
+    _assert_same(fast, ref, exact=True)
+    assert np.any(ref.command == 3.0) or np.any(ref.command == -3.0)  # saturation ran
+
+
+def test_linear_single_rate_discrete_plant_bit_identical() -> None:
+    g = ct.tf([45.0], [0.1, 1.0]) * ct.tf([1.0], [0.02, 1.0])
+    gd = ct.ss(ct.sample_system(g, 0.005, method="zoh"))
+    kd = ct.ss(ct.sample_system(PI * 0.1, 0.005, method="tustin"))
+    t = time_grid(2.0, 0.005)
+    _assert_same(*_both(LinearPlant(gd), kd, square_wave(t, -20.0, 0.0, 0.5),
+                        duration=2.0, rpm=6000.0, quantization=0), exact=True)
+
+
+def test_discrete_plant_slower_than_the_tick_open_loop() -> None:
+    gd = ct.ss(ct.sample_system(ct.tf([2.0], [0.05, 1.0]), 0.0125, method="zoh"))
+    t = time_grid(1.0, 0.005)
+    _assert_same(*_both(LinearPlant(gd), None, np.sin(7.0 * t), duration=1.0,
+                        rpm=1500.0, record_states=True), exact=True)
+
+
+def test_mimo_linear_plant_with_stops_to_rounding() -> None:
+    # 2 x 2, 4 states, phase limits: the array paths (numpy products in the reference)
+    a = np.diag([-10.0, -3.3, -5.0, -10.0])
+    b = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 0.0], [0.0, 1.0]])
+    c = np.array([[300.0, 10.0, 0.0, 0.0], [0.0, 0.0, 10.0, 250.0]])
+    g = ct.ss(a, b, c, np.zeros((2, 2)))
+    plant = LinearPlant(g, input_limits=(-1.0, 1.0), phase_limits=(-25.0, 22.0))
+    k = ct.append(ct.ss(PI * 2.0), ct.ss(PI * 2.0))
+    t = time_grid(2.0, 0.005)
+    r = np.column_stack([square_wave(t, -20.0, 0.0, 0.5), square_wave(t, 0.0, 30.0, 0.7)])
+    fast, ref = _both(plant, k, r, duration=2.0, rpm=1700.0, events_per_cycle=3,
+                      record_states=True)
+    _assert_same(fast, ref, exact=False)
+    assert np.max(ref.phase) == 22.0                  # the stop was reached
+
+
+def test_the_plant_is_left_in_the_same_state() -> None:
+    args, kw = _hil_p()
+    a, b = HILPlant(), HILPlant()
+    simulate(a, *args[1:], engine="compiled", **kw)
+    simulate(b, *args[1:], engine="python", **kw)
+    np.testing.assert_array_equal(a.state(), b.state())
+    np.testing.assert_array_equal(a.phase(), b.phase())
+
+
+class _Object:
+    def reset(self) -> None:
+        pass
+
+    def step(self, e: Any) -> Any:
+        return 0.5 * np.asarray(e)
+
+
+def test_auto_says_which_engine_ran_and_why() -> None:
+    args, kw = _hil_p()
+    assert simulate(*args, **kw).metadata["engine"].startswith("compiled: numba ")
+    slow = simulate(args[0], _Object(), args[2], **kw)
+    assert slow.metadata["engine"] == "python: the controller _Object has no compiled step"
+    fast = simulate(*args, **kw)
+    np.testing.assert_array_equal(slow.phase, fast.phase)   # the same loop either way
+
+
+def test_compiled_refuses_what_it_cannot_run() -> None:
+    args, kw = _hil_p()
+    with pytest.raises(EngineUnavailableError,
+                       match="simulate: engine='compiled' cannot run this loop: the "
+                             "controller _Object has no compiled step"):
+        simulate(args[0], _Object(), args[2], engine="compiled", **kw)
+    with pytest.raises(ValueError, match="simulate: engine must be one of"):
+        simulate(*args, engine="fast", **kw)  # type: ignore[arg-type]
+
+
+def test_without_numba_auto_runs_the_reference_and_says_so(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(_compiled, "_STATUS", (False, "numba not installed"))
+    args, kw = _hil_p()
+    assert simulate(*args, **kw).metadata["engine"] == "python: numba not installed"
+    with pytest.raises(EngineUnavailableError, match="numba not installed"):
+        simulate(*args, engine="compiled", **kw)
