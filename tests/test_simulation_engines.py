@@ -17,7 +17,7 @@ import control as ct
 import numpy as np
 import pytest
 
-from vvtlab.plants import HILPlant, LinearPlant
+from vvtlab.plants import HILPlant, LinearPlant, make_plant
 from vvtlab.signals import square_wave, time_grid
 from vvtlab.simulation import EngineUnavailableError, SimulationResult, _compiled, simulate
 
@@ -146,3 +146,69 @@ def test_without_numba_auto_runs_the_reference_and_says_so(
     assert simulate(*args, **kw).metadata["engine"] == "python: numba not installed"
     with pytest.raises(EngineUnavailableError, match="numba not installed"):
         simulate(*args, engine="compiled", **kw)
+
+
+# --- the hydraulic bench and the engine dyno (vvtlab._stepping's phaser, compiled) ---
+
+def test_bench_pi_bit_identical_over_many_blocks_of_normals() -> None:
+    # 30 s: ~12 000 normals, so the compiled loop takes a dozen fresh blocks of 1024
+    t = time_grid(30.0, 0.005)
+    mk = lambda: make_plant("hydraulic-bench", rpm=1500.0, oil_psi=60.0)  # noqa: E731
+    fast = simulate(mk(), PI, square_wave(t, -20.0, 0.0, 1.0), duration=30.0, rpm=1500.0,
+                    rng=0, engine="compiled", event_offset=17.0)
+    ref = simulate(mk(), PI, square_wave(t, -20.0, 0.0, 1.0), duration=30.0, rpm=1500.0,
+                   rng=0, engine="python", event_offset=17.0)
+    _assert_same(fast, ref, exact=True)
+
+
+@pytest.mark.parametrize("timing", ["same-tick", "next-tick"])
+def test_bench_45_psi_transport_delay_bias_bit_identical(timing: str) -> None:
+    # 45 psi: a 20 ms transport delay (the queue of pending commands), bias, states
+    t = time_grid(3.0, 0.005)
+    bench = make_plant("hydraulic-bench", rpm=1000.0, oil_psi=45.0)
+    fast, ref = _both(bench, 0.1, square_wave(t, -24.0, -4.0, 1.0), duration=3.0,
+                      rpm=1000.0, bias=bench.null_duty(-14.0), initial_phase=-14.0, rng=7,
+                      record_states=True, timing=timing)
+    _assert_same(fast, ref, exact=True)
+    assert ref.states is not None and ref.states.shape == (600, 4)
+
+
+def test_bench_same_generator_state_and_plant_state_after_the_run() -> None:
+    t = time_grid(6.0, 0.005)
+    runs = []
+    for engine in ("compiled", "python"):
+        bench = make_plant("hydraulic-bench", rpm=1500.0, oil_psi=45.0)
+        gen = np.random.default_rng(11)
+        simulate(bench, PI, square_wave(t, -20.0, 0.0, 1.0), duration=6.0, rpm=1500.0,
+                 rng=gen, engine=engine)  # type: ignore[arg-type]
+        runs.append((gen.standard_normal(3), bench.state(), bench.phase()))
+    for a, b in zip(*runs, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_dyno_combusting_mimo_pi_bit_identical() -> None:
+    t = time_grid(3.0, 0.005)
+    pi = ct.tf([0.07, 0.01], [1.0, 0.0])
+    r = np.column_stack([square_wave(t, -30.0, -10.0, 1.0), square_wave(t, -20.0, -5.0, 1.5)])
+    fast, ref = _both(make_plant("engine-dyno", rpm=1800.0, combusting=True),
+                      ct.append(ct.ss(pi), ct.ss(pi)), r, duration=3.0, rpm=1800.0,
+                      events_per_cycle=1, rng=2, record_states=True)
+    _assert_same(fast, ref, exact=True)
+
+
+def test_dyno_open_loop_and_scalar_gain_with_bias_bit_identical() -> None:
+    t = time_grid(2.0, 0.005)
+    u = np.column_stack([2.5 + 0.5 * square_wave(t, -1.0, 1.0, 0.5), np.full(t.size, 2.4)])
+    _assert_same(*_both(make_plant("engine-dyno", rpm=1500.0), None, u, duration=2.0,
+                        rpm=1500.0, rng=1), exact=True)
+    dyno = make_plant("engine-dyno", rpm=1500.0)
+    _assert_same(*_both(dyno, 0.05, -15.0, duration=2.0, rpm=1500.0, events_per_cycle=4,
+                        bias=dyno.null_duty((-15.0, -15.0)), rng=4), exact=True)
+
+
+def test_bench_at_a_varying_speed_runs_the_reference_and_says_why() -> None:
+    t = time_grid(1.0, 0.005)
+    res = simulate(make_plant("hydraulic-bench"), PI, -10.0, duration=1.0,
+                   rpm=np.linspace(1200.0, 1800.0, t.size))
+    assert res.metadata["engine"] == ("python: the plant HydraulicBench has no compiled "
+                                      "step at a varying engine speed")

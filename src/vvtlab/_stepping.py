@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["cam_oscillation", "phaser_output", "phaser_play", "phaser_substeps"]
+__all__ = ["cam_oscillation", "phaser_cycle", "phaser_output", "phaser_play",
+           "phaser_step_factors", "phaser_substeps"]
 
 
 def phaser_play(u: float, play: float, hysteresis: float) -> float:
@@ -23,6 +24,28 @@ def phaser_play(u: float, play: float, hysteresis: float) -> float:
     if u + hysteresis < play:
         return u + hysteresis
     return play
+
+
+def phaser_step_factors(dt_total: float, max_step: float, drift_time: float, tau: float,
+                        drift_std: float, sag_time: float
+                        ) -> tuple[int, float, float, float, float, float]:
+    """Sub-steps of an interval of ``dt_total`` s and their decay factors:
+    ``(n, h, spool lag per sub-step, drift decay, drift innovation std, sag decay per
+    sub-step)`` (``h = dt_total / n <= max_step``; the drift is an exact OU update)."""
+    n_new = max(1, math.ceil(dt_total / max_step - 1e-9))
+    h_new = dt_total / n_new
+    e_d = math.exp(-dt_total / drift_time)
+    return (n_new, h_new, math.exp(-h_new / tau), e_d,
+            drift_std * math.sqrt(max(0.0, 1.0 - e_d * e_d)), math.exp(-h_new / sag_time))
+
+
+def phaser_cycle(psi: float, rpm: float, dt: float) -> tuple[float, bool]:
+    """Engine-cycle angle ``psi`` (rad, ``2 pi`` per ``120 / rpm`` s) after ``dt`` s,
+    and whether a new cycle began (``x % y`` of positive floats is C's exact ``fmod``)."""
+    psi = psi + 2.0 * math.pi * rpm / 120.0 * dt
+    if psi >= 2.0 * math.pi:
+        return psi % (2.0 * math.pi), True
+    return psi, False
 
 
 def cam_oscillation(psi: float, amplitude: float, harmonics) -> float:

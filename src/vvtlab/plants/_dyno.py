@@ -324,6 +324,11 @@ class EngineDyno:
         """Cam phases (intake, exhaust), °CA, with the cyclic disturbance and noise."""
         return np.array([self._cores[0].measured(), self._cores[1].measured()])
 
+    def phaser_cores(self) -> list[PhaserCore]:
+        """The intake and the exhaust phaser (the compiled engine of
+        :mod:`vvtlab.simulation` runs their states)."""
+        return list(self._cores)
+
     def state(self) -> NDArray[np.float64]:
         """``[theta, s, play, drift]`` of the intake then the exhaust phaser."""
         return np.array(self._cores[0].state() + self._cores[1].state())

@@ -403,6 +403,11 @@ class HydraulicBench:
         """:meth:`phase` as a float (the simulator's float path)."""
         return self._core.measured()
 
+    def phaser_cores(self) -> list[PhaserCore]:
+        """The phaser (one :class:`PhaserCore`: the compiled engine of
+        :mod:`vvtlab.simulation` runs its state)."""
+        return [self._core]
+
     def state(self) -> NDArray[np.float64]:
         """``[theta, s, play, drift]`` (see :meth:`PhaserCore.state`)."""
         return np.array(self._core.state())

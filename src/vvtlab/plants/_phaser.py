@@ -34,7 +34,14 @@ from typing import Any
 
 import numpy as np
 
-from vvtlab._stepping import cam_oscillation, phaser_output, phaser_play, phaser_substeps
+from vvtlab._stepping import (
+    cam_oscillation,
+    phaser_cycle,
+    phaser_output,
+    phaser_play,
+    phaser_step_factors,
+    phaser_substeps,
+)
 from vvtlab._validate import check_number
 
 __all__ = ["PhaserCore", "PhaserHardware", "PhaserParams"]
@@ -300,7 +307,7 @@ class PhaserCore:
 
     def _normal(self) -> float:
         if not self._normals:
-            self._normals = self._rng.standard_normal(1024).tolist()
+            self._normals = self.draw_normals()
         return self._normals.pop()
 
     def cam_phase(self, psi: float) -> float:
@@ -346,12 +353,8 @@ class PhaserCore:
         steps = self._lag_cache.get(key)
         if steps is None:
             hw = self._hw
-            n_new = max(1, math.ceil(dt_total / hw.max_step - 1e-9))
-            h_new = dt_total / n_new
-            e_d = math.exp(-dt_total / hw.drift_time)
-            steps = (n_new, h_new, math.exp(-h_new / self._tau), e_d,
-                     hw.drift_std * math.sqrt(max(0.0, 1.0 - e_d * e_d)),
-                     math.exp(-h_new / hw.sag_time))
+            steps = phaser_step_factors(dt_total, hw.max_step, hw.drift_time, self._tau,
+                                        hw.drift_std, hw.sag_time)
             if len(self._lag_cache) > 4096:
                 self._lag_cache.clear()
             self._lag_cache[key] = steps
@@ -380,13 +383,47 @@ class PhaserCore:
         self.theta, self.s, self.play, self.drift = theta, s, play, drift
         self.void, self._void_dir, self._speed = void, vdir, speed
         self.sag = sag
-        psi = self.psi + 2.0 * math.pi * rpm / 120.0 * dt_total
-        if psi >= 2.0 * math.pi:
-            psi = math.fmod(psi, 2.0 * math.pi)
+        psi, new_cycle = phaser_cycle(self.psi, rpm, dt_total)
+        if new_cycle:
             if p.cycle_jitter > 0.0:
                 self.jitter = p.cycle_jitter * self._normal()
         self.psi = psi
         self.noise = hw.noise_std * self._normal() if hw.noise_std > 0 else 0.0
+
+    def kernel_state(self) -> dict[str, Any]:
+        """The phaser as the compiled engine of :mod:`vvtlab.simulation` runs it: the
+        derived constants (``params``, in the order of ``vvtlab.simulation._ticks``'s
+        ``P_*`` columns), the state (``X_*`` columns), the pending delayed commands,
+        the normals left in the current block (popped from the end), the step cache
+        and the generator the next block comes from."""
+        p, hw = self.params, self._hw
+        on_ret = hw.void_onset if hw.void_onset_retard is None else hw.void_onset_retard
+        params = [p.transport_delay, hw.hysteresis, hw.null_duty, self._g, self._mid,
+                  self._k, hw.dead_band, 1.0 / p.adv_rate, 1.0 / p.ret_rate, hw.knee,
+                  -1.0 / hw.knee, hw.phase_min, hw.phase_max, p.void_gain, hw.void_max,
+                  hw.void_onset * p.adv_rate, -on_ret * p.ret_rate, p.sag_gain, hw.sag_max,
+                  p.cam_amplitude, p.cycle_jitter, hw.noise_std, hw.drift_std, hw.max_step,
+                  hw.drift_time, self._tau, hw.sag_time]
+        state = [self.theta, self.s, self.play, self.drift, self.noise, self.jitter, self._y,
+                 self.psi, self.clock, self._last_u, self._u_applied, self.void,
+                 self._void_dir, self._speed, self.sag]
+        return {"params": params, "state": state, "harmonics": list(hw.cam_harmonics),
+                "pending": list(self._pending), "normals": list(self._normals),
+                "cache": dict(self._lag_cache), "rng": self._rng}
+
+    def set_kernel_state(self, state: Sequence[float], pending: Sequence[tuple[float, float]],
+                         normals: list[float], cache: dict[float, _Steps]) -> None:
+        """Take back the state after a compiled run (see :meth:`kernel_state`)."""
+        (self.theta, self.s, self.play, self.drift, self.noise, self.jitter, self._y,
+         self.psi, self.clock, self._last_u, self._u_applied, self.void, self._void_dir,
+         self._speed, self.sag) = (float(v) for v in state)
+        self._pending = deque(pending)
+        self._normals = normals
+        self._lag_cache = cache
+
+    def draw_normals(self) -> list[float]:
+        """The next block of normals, as :meth:`_normal` draws it."""
+        return list(self._rng.standard_normal(1024).tolist())
 
     def measured(self) -> float:
         """Phase: slow phase plus the cam-torque oscillation (clipped to the stops)

@@ -17,7 +17,7 @@ from typing import Any, Literal, TypeAlias, get_args
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab.plants import LinearPlant, Plant
+from vvtlab.plants import EngineDyno, HydraulicBench, LinearPlant, Plant
 from vvtlab.simulation._controller import Controller, Feedforward, LinearController
 
 __all__ = ["Engine", "EngineUnavailableError", "choose_engine", "compiled_available",
@@ -28,6 +28,9 @@ Engine: TypeAlias = Literal["auto", "compiled", "python"]
 ENGINES: tuple[str, ...] = get_args(Engine)
 
 _F = NDArray[np.float64]
+#: Rows of a phaser's step cache: the reference's dict holds at most 4097 entries
+#: (cleared when it has more than 4096 before an insertion).
+_CACHE_ROWS = 4098
 
 
 class EngineUnavailableError(RuntimeError):
@@ -62,8 +65,11 @@ def compiled_plan(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
                   constant_rpm: bool) -> str | None:
     """Why the compiled loop cannot run this loop, or None when it can (``ff``: a
     feedforward other than a constant bias, which the compiled loop adds itself)."""
-    del constant_rpm  # the linear plants do not depend on the speed
-    if not isinstance(plant, LinearPlant):
+    if isinstance(plant, HydraulicBench | EngineDyno):
+        if not constant_rpm:
+            return (f"the plant {type(plant).__name__} has no compiled step at a varying "
+                    "engine speed")
+    elif not isinstance(plant, LinearPlant):
         return f"the plant {type(plant).__name__} has no compiled step"
     if ctrl is not None and not isinstance(ctrl, LinearController):
         return f"the controller {type(ctrl).__name__} has no compiled step"
@@ -94,14 +100,111 @@ def choose_engine(engine: str, plant: Plant, ctrl: Controller | None,
     return False, f"python: {why}"
 
 
+def _linear_parts(plant: LinearPlant, t: _F, ev: _F, i_ev: int) -> dict[str, Any]:
+    st = plant.kernel_state()
+    ns, m, p = int(plant.n_states), int(plant.n_inputs), int(plant.n_outputs)
+    if st["discrete"]:
+        kind = 1
+        seg = np.zeros(0, dtype=np.int64)
+        phis, gams = np.zeros((0, ns, ns)), np.zeros((0, ns, m))
+    else:
+        kind = 0
+        seg, phis, gams = plant.propagator_table(kernels()["segments"](t, ev, i_ev))
+    return {"kind": kind, "C": np.asarray(st["C"], dtype=float).reshape(p, ns),
+            "D": np.asarray(st["D"], dtype=float).reshape(p, m), "clip": bool(st["clip"]),
+            "ylo": np.asarray(st["ylo"], dtype=float), "yhi": np.asarray(st["yhi"], dtype=float),
+            "x": np.array(st["x"], dtype=float), "uh": np.array(st["uh"], dtype=float),
+            "ist": np.array([0, int(st["k"]), int(bool(st["latched"]))],  # type: ignore[call-overload]
+                            dtype=np.int64),
+            "fst": np.array([float(st["T"])]),  # type: ignore[arg-type]
+            "Phis": phis, "Gams": gams, "seg": seg,
+            "A": np.asarray(st["A"], dtype=float).reshape(ns, ns),
+            "B": np.asarray(st["B"], dtype=float).reshape(ns, m)}
+
+
+def _no_phasers() -> dict[str, Any]:
+    return {"PP": np.zeros((0, 27)), "H": np.zeros((0, 1)), "NH": np.zeros(0, dtype=np.int64),
+            "XS": np.zeros((0, 15)), "IS": np.zeros((0, 5), dtype=np.int64),
+            "PQ": np.zeros((0, 2, 1)), "NRM": np.zeros((0, 1)), "CK": np.zeros((0, 1)),
+            "CV": np.zeros((0, 1, 6))}
+
+
+def _no_linear(p: int, m: int) -> dict[str, Any]:
+    return {"C": np.zeros((p, 0)), "D": np.zeros((p, m)), "clip": False, "ylo": np.zeros(p),
+            "yhi": np.zeros(p), "x": np.zeros(0), "uh": np.zeros(m),
+            "ist": np.zeros(3, dtype=np.int64), "fst": np.zeros(1),
+            "Phis": np.zeros((0, 0, 0)), "Gams": np.zeros((0, 0, m)),
+            "seg": np.zeros(0, dtype=np.int64), "A": np.zeros((0, 0)), "B": np.zeros((0, m))}
+
+
+def _phaser_parts(cores: list[Any], n_calls: int) -> dict[str, Any]:
+    """The phasers' arrays; ``n_calls`` bounds the pending-command queue."""
+    st = [c.kernel_state() for c in cores]
+    nco = len(st)
+    nh = np.array([len(s["harmonics"]) for s in st], dtype=np.int64)
+    harm = np.zeros((nco, max(1, int(nh.max()))))
+    for j, s in enumerate(st):
+        harm[j, :nh[j]] = s["harmonics"]
+    cap_q = n_calls + max(len(s["pending"]) for s in st) + 1
+    pq = np.zeros((nco, 2, cap_q))
+    is_ = np.zeros((nco, 5), dtype=np.int64)
+    ck, cv = np.zeros((nco, _CACHE_ROWS)), np.zeros((nco, _CACHE_ROWS, 6))
+    nrm = np.zeros((nco, max(1, max(len(s["normals"]) for s in st))))
+    for j, s in enumerate(st):
+        for i, (te, ue) in enumerate(s["pending"]):
+            pq[j, 0, i], pq[j, 1, i] = te, ue
+        is_[j, 1] = len(s["pending"])
+        nrm[j, :len(s["normals"])] = s["normals"]
+        is_[j, 2] = len(s["normals"])
+        for i, (key, val) in enumerate(s["cache"].items()):
+            ck[j, i], cv[j, i] = key, val
+        is_[j, 3] = len(s["cache"])
+    return {"PP": np.array([s["params"] for s in st], dtype=float), "H": harm, "NH": nh,
+            "XS": np.array([s["state"] for s in st], dtype=float), "IS": is_, "PQ": pq,
+            "NRM": nrm, "CK": ck, "CV": cv}
+
+
+def _phasers_back(cores: list[Any], parts: dict[str, Any]) -> None:
+    is_, pq, nrm, ck, cv = parts["IS"], parts["PQ"], parts["NRM"], parts["CK"], parts["CV"]
+    for j, core in enumerate(cores):
+        head, tail = int(is_[j, 0]), int(is_[j, 1])
+        cache = {float(ck[j, i]): (int(cv[j, i, 0]), *(float(v) for v in cv[j, i, 1:]))
+                 for i in range(int(is_[j, 3]))}
+        core.set_kernel_state(parts["XS"][j].tolist(),
+                              [(float(pq[j, 0, i]), float(pq[j, 1, i]))
+                               for i in range(head, tail)],
+                              nrm[j, :int(is_[j, 2])].tolist(), cache)
+
+
+def _refill(cores: list[Any], parts: dict[str, Any]) -> None:
+    """The next block of normals for each phaser that ran out, below what it had left
+    at the start of the tick (popped from the end: what was left, then the block)."""
+    is_, old = parts["IS"], parts["NRM"]
+    blocks = {j: np.asarray(c.draw_normals(), dtype=float)
+              for j, c in enumerate(cores) if is_[j, 4]}
+    size = max(int(is_[j, 2]) + (blocks[j].size if j in blocks else 0)
+               for j in range(len(cores)))
+    nrm = np.zeros((len(cores), max(size, old.shape[1])))
+    for j in range(len(cores)):
+        left = old[j, :int(is_[j, 2])]
+        if j in blocks:
+            both = np.concatenate([blocks[j], left])
+            nrm[j, :both.size] = both
+            is_[j, 2] = both.size
+            is_[j, 4] = 0
+        else:
+            nrm[j, :left.size] = left
+    parts["NRM"] = nrm
+
+
 def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *,
-                 t: _F, ref: _F, ev_t: _F, i_ev: int, y_held: _F, quantization: float,
-                 delayed: bool, record_states: bool, out: dict[str, _F]) -> int:
+                 t: _F, ref: _F, ev_t: _F, i_ev: int, y_held: _F, rpm: float,
+                 quantization: float, delayed: bool, record_states: bool,
+                 out: dict[str, _F]) -> int:
     """Run the ticks on the compiled engine, filling ``out``'s ``(N, ·)`` buffers
     (``phase``, ``measured``, ``command``, ``raw``, ``ff``, ``event_phase``,
     ``event_measured``, ``states``); returns the number of events sampled."""
-    assert isinstance(plant, LinearPlant)
-    k = kernels()
+    kern = kernels()
     m, p = int(plant.n_inputs), int(plant.n_outputs)
     lo = np.asarray(plant.input_limits[0], dtype=float).reshape(m)
     hi = np.asarray(plant.input_limits[1], dtype=float).reshape(m)
@@ -111,36 +214,39 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
         xc = np.array(ctrl._xs if ctrl.scalar else ctrl.x, dtype=float)
     else:
         mc, xc = np.zeros((1, 1)), np.zeros(0)
-    has_ff = bias is not None
     ev = np.concatenate([ev_t, [np.inf]])
-    st = plant.kernel_state()
-    ns = int(plant.n_states)
-    x = np.array(st["x"], dtype=float)
-    uh = np.array(st["uh"], dtype=float)
-    ist = np.array([0, int(st["k"]), int(bool(st["latched"]))], dtype=np.int64)  # type: ignore[call-overload]
-    fst = np.array([float(st["T"])])  # type: ignore[arg-type]
-    if st["discrete"]:
-        kind = 1
-        seg = np.zeros(0, dtype=np.int64)
-        phis, gams = np.zeros((0, ns, ns)), np.zeros((0, ns, m))
+    cores: list[Any] = []
+    if isinstance(plant, LinearPlant):
+        parts = {**_linear_parts(plant, t, ev, i_ev), **_no_phasers()}
     else:
-        kind = 0
-        seg, phis, gams = plant.propagator_table(k["segments"](t, ev, i_ev))
-    states = out["states"] if record_states else np.zeros((0, ns))
-    n_ev = k["tick_loop"](
-        t, ref, ev, i_ev, np.array(y_held, dtype=float).reshape(p), ctrl is not None,
-        delayed, float(quantization), bounded, lo, hi, mc, xc, has_ff,
-        np.zeros(m) if bias is None else bias, kind,
-        np.asarray(st["C"], dtype=float).reshape(p, ns),
-        np.asarray(st["D"], dtype=float).reshape(p, m), bool(st["clip"]),
-        np.asarray(st["ylo"], dtype=float), np.asarray(st["yhi"], dtype=float),
-        x, uh, ist, fst, phis, gams, seg,
-        np.asarray(st["A"], dtype=float).reshape(ns, ns),
-        np.asarray(st["B"], dtype=float).reshape(ns, m),
-        out["phase"], out["measured"], out["command"], out["raw"], out["ff"],
-        out["event_phase"], out["event_measured"], states, record_states)
-    plant.set_kernel_state(x, uh, int(ist[1]), bool(ist[2]))
+        cores = list(plant.phaser_cores())  # type: ignore[attr-defined]
+        parts = {**_no_linear(p, m), **_phaser_parts(cores, t.size + ev_t.size),
+                 "kind": 2}
+    ns = parts["x"].size
+    states = out["states"] if record_states else np.zeros((0, max(ns, 4 * len(cores))))
+    carry = np.zeros((4, p))
+    carry[0] = np.asarray(y_held, dtype=float).reshape(p)
+    iev = np.array([i_ev], dtype=np.int64)
+    k0, status = 0, 1
+    while status != 0:
+        k0, status = kern["tick_loop"](
+            k0, t, ref, ev, carry, iev, ctrl is not None, delayed, float(quantization),
+            bounded, lo, hi, mc, xc, bias is not None,
+            np.zeros(m) if bias is None else bias, float(rpm), parts["kind"],
+            parts["C"], parts["D"], parts["clip"], parts["ylo"], parts["yhi"], parts["x"],
+            parts["uh"], parts["ist"], parts["fst"], parts["Phis"], parts["Gams"],
+            parts["seg"], parts["A"], parts["B"], parts["PP"], parts["H"], parts["NH"],
+            parts["XS"], parts["IS"], parts["PQ"], parts["NRM"], parts["CK"], parts["CV"],
+            out["phase"], out["measured"], out["command"], out["raw"], out["ff"],
+            out["event_phase"], out["event_measured"], states, record_states)
+        if status != 0:
+            _refill(cores, parts)
+    if isinstance(plant, LinearPlant):
+        plant.set_kernel_state(parts["x"], parts["uh"], int(parts["ist"][1]),
+                               bool(parts["ist"][2]))
+    else:
+        _phasers_back(cores, parts)
     if ctrl is not None:
         ctrl.x = xc.copy()
         ctrl._xs = [float(v) for v in xc]
-    return int(n_ev)
+    return int(iev[0])

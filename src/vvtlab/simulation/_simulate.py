@@ -542,7 +542,8 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
                                           bool(prof.constant))
     if compiled:
         bufs = _compiled_run(the_plant, ctrl, ff.bias if bias_only else None,  # type: ignore[union-attr]
-                             t=t, ref=ref, ev_t=ev_t, sens=sens, delayed=delayed,
+                             t=t, ref=ref, ev_t=ev_t, rpm=float(rpm_t[0]), sens=sens,
+                             delayed=delayed,
                              record_states=record_states)
         i_ev = int(bufs.pop("n_events")[0])
         tables = {k: v if k == "states" else _squeeze(v) for k, v in bufs.items()}
@@ -600,7 +601,8 @@ def _python_run(plant: Plant, ctrl: Controller | None, ff: Feedforward | None, *
 
 
 def _compiled_run(plant: Plant, ctrl: Controller | None, bias: _F | None, *, t: _F,
-                  ref: _F, ev_t: _F, sens: Sensor, delayed: bool, record_states: bool
+                  ref: _F, ev_t: _F, rpm: float, sens: Sensor, delayed: bool,
+                  record_states: bool
                   ) -> dict[str, _F]:
     """The compiled engine over the same buffers (``(N, ·)`` arrays)."""
     m, p = int(plant.n_inputs), int(plant.n_outputs)
@@ -620,7 +622,7 @@ def _compiled_run(plant: Plant, ctrl: Controller | None, bias: _F | None, *, t: 
     if keep_states:
         bufs["states"] = np.zeros((n, np.asarray(state_fn()).size))  # type: ignore[misc]
     n_ev = run_compiled(plant, ctrl if isinstance(ctrl, LinearController) else None, bias,
-                        t=t, ref=ref, ev_t=ev_t, i_ev=i_ev, y_held=y_held,
+                        t=t, ref=ref, ev_t=ev_t, i_ev=i_ev, y_held=y_held, rpm=rpm,
                         quantization=q, delayed=delayed, record_states=keep_states,
                         out=bufs)
     bufs["n_events"] = np.array([float(n_ev)])

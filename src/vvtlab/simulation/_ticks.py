@@ -20,12 +20,39 @@ import math
 
 import numpy as np
 
+from vvtlab._stepping import (
+    phaser_cycle,
+    phaser_output,
+    phaser_play,
+    phaser_step_factors,
+    phaser_substeps,
+)
+
 #: Plant kinds of the compiled loop.
 KIND_LINEAR = 0      # continuous LTI, exact propagators per interval (precomputed table)
 KIND_DISCRETE = 1    # discrete LTI at its own sample period
+KIND_PHASER = 2      # hydraulic phasers (vvtlab._stepping), one per command and phase
 
-#: Status of :func:`tick_loop`: all ticks done.
+#: Columns of a phaser's parameter row ``PP[j]``.
+(P_DELAY, P_HYST, P_NULL, P_G, P_MID, P_K, P_DB, P_IVA, P_IVR, P_KNEE, P_MEXP, P_LO, P_HI,
+ P_VG, P_VMAX, P_ONA, P_ONR, P_SGAIN, P_SMAX, P_AMP, P_JIT, P_NOISE, P_DSTD, P_MAXSTEP,
+ P_DTIME, P_TAU, P_STIME) = range(27)
+N_P = 27
+#: Columns of a phaser's state row ``XS[j]``.
+(X_THETA, X_S, X_PLAY, X_DRIFT, X_NOISE, X_JITTER, X_Y, X_PSI, X_CLOCK, X_LASTU, X_UAPP,
+ X_VOID, X_VDIR, X_SPEED, X_SAG) = range(15)
+N_X = 15
+#: Columns of a phaser's int state ``IS[j]``: pending-command queue head and tail,
+#: normals left, step-cache entries, "ran out of normals".
+I_HEAD, I_TAIL, I_NRM, I_CACHE, I_STARVED = range(5)
+N_I = 5
+#: Largest step cache (the reference clears its dict beyond this many entries).
+CACHE_MAX = 4096
+
+#: Status of :func:`tick_loop`: all ticks done; a phaser ran out of normals (the
+#: caller draws the next block, as the reference plant would, and resumes the tick).
 DONE = 0
+STARVED = 1
 
 
 def affine_row_sum(M, i, z, n):
@@ -125,6 +152,121 @@ def plant_advance(kind, u, ta, tb, x, uh, ist, fst, Phis, Gams, seg, A, B, tmp):
             ist[2] = 1
 
 
+def phaser_normal(j, IS, NRM):
+    """The phaser's next standard normal (the reference pops its block from the end);
+    marks the phaser starved when the block is used up."""
+    c = IS[j, I_NRM]
+    if c == 0:
+        IS[j, I_STARVED] = 1
+        return 0.0
+    c -= 1
+    IS[j, I_NRM] = c
+    return NRM[j, c]
+
+
+def phaser_steps(j, dt_total, PP, IS, CK, CV, out):
+    """Sub-steps and decay factors of an interval (the reference's cache, keyed by the
+    length rounded to 1e-12 s, so the same floats for the same interval)."""
+    key = round(dt_total, 12)
+    c = IS[j, I_CACHE]
+    for i in range(c):
+        if CK[j, i] == key:
+            for q in range(6):
+                out[q] = CV[j, i, q]
+            return
+    n_new, h_new, lag, e_d, sd_d, e_sag = phaser_step_factors(
+        dt_total, PP[j, P_MAXSTEP], PP[j, P_DTIME], PP[j, P_TAU], PP[j, P_DSTD],
+        PP[j, P_STIME])
+    out[0] = n_new
+    out[1] = h_new
+    out[2] = lag
+    out[3] = e_d
+    out[4] = sd_d
+    out[5] = e_sag
+    if c > CACHE_MAX:
+        c = 0
+    CK[j, c] = key
+    for q in range(6):
+        CV[j, c, q] = out[q]
+    IS[j, I_CACHE] = c + 1
+
+
+def phaser_integrate(j, u, dt_total, rpm, PP, XS, IS, NRM, CK, CV, stp):
+    """One interval of phaser ``j`` with ``u`` held (``PhaserCore._integrate``)."""
+    if dt_total <= 0.0:
+        return
+    phaser_steps(j, dt_total, PP, IS, CK, CV, stp)
+    n = int(stp[0])
+    play = phaser_play(u, XS[j, X_PLAY], PP[j, P_HYST])
+    drift = XS[j, X_DRIFT]
+    if stp[4] > 0.0:
+        drift = drift * stp[3] + stp[4] * phaser_normal(j, IS, NRM)
+    g = PP[j, P_G]
+    theta, s, void, vdir, speed, sag = phaser_substeps(
+        n, stp[1], stp[2], stp[5], play - PP[j, P_NULL] - drift + g * PP[j, P_MID], g,
+        PP[j, P_K], PP[j, P_DB], PP[j, P_IVA], PP[j, P_IVR], PP[j, P_KNEE], PP[j, P_MEXP],
+        PP[j, P_LO], PP[j, P_HI], PP[j, P_VG], PP[j, P_VMAX], PP[j, P_ONA], PP[j, P_ONR],
+        PP[j, P_SGAIN], PP[j, P_SMAX], XS[j, X_THETA], XS[j, X_S], XS[j, X_VOID],
+        XS[j, X_VDIR], XS[j, X_SPEED], XS[j, X_SAG])
+    XS[j, X_THETA] = theta
+    XS[j, X_S] = s
+    XS[j, X_PLAY] = play
+    XS[j, X_DRIFT] = drift
+    XS[j, X_VOID] = void
+    XS[j, X_VDIR] = vdir
+    XS[j, X_SPEED] = speed
+    XS[j, X_SAG] = sag
+    psi, new_cycle = phaser_cycle(XS[j, X_PSI], rpm, dt_total)
+    if new_cycle:
+        if PP[j, P_JIT] > 0.0:
+            XS[j, X_JITTER] = PP[j, P_JIT] * phaser_normal(j, IS, NRM)
+    XS[j, X_PSI] = psi
+    if PP[j, P_NOISE] > 0.0:
+        XS[j, X_NOISE] = PP[j, P_NOISE] * phaser_normal(j, IS, NRM)
+    else:
+        XS[j, X_NOISE] = 0.0
+
+
+def phaser_update_output(j, PP, H, NH, XS):
+    XS[j, X_Y] = phaser_output(XS[j, X_THETA], XS[j, X_PSI], PP[j, P_AMP], H[j, :NH[j]],
+                               PP[j, P_LO], PP[j, P_HI], XS[j, X_NOISE], XS[j, X_JITTER])
+
+
+def phaser_advance(j, u, dt_total, rpm, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp):
+    """``PhaserCore.advance``: the command reaches the phaser ``transport_delay`` s
+    later (a queue of pending commands ``PQ[j]``: rows time, command)."""
+    if dt_total <= 0.0:
+        return
+    delay = PP[j, P_DELAY]
+    if delay <= 0.0:
+        phaser_integrate(j, u, dt_total, rpm, PP, XS, IS, NRM, CK, CV, stp)
+        XS[j, X_CLOCK] += dt_total
+        phaser_update_output(j, PP, H, NH, XS)
+        return
+    t0 = XS[j, X_CLOCK]
+    t1 = t0 + dt_total
+    if u != XS[j, X_LASTU]:
+        tail = IS[j, I_TAIL]
+        PQ[j, 0, tail] = t0 + delay
+        PQ[j, 1, tail] = u
+        IS[j, I_TAIL] = tail + 1
+        XS[j, X_LASTU] = u
+    seg = t0
+    while IS[j, I_HEAD] < IS[j, I_TAIL] and PQ[j, 0, IS[j, I_HEAD]] < t1 - 1e-12:
+        head = IS[j, I_HEAD]
+        t_eff = PQ[j, 0, head]
+        u_new = PQ[j, 1, head]
+        IS[j, I_HEAD] = head + 1
+        if t_eff > seg:
+            phaser_integrate(j, XS[j, X_UAPP], t_eff - seg, rpm, PP, XS, IS, NRM, CK, CV,
+                             stp)
+            seg = t_eff
+        XS[j, X_UAPP] = u_new
+    phaser_integrate(j, XS[j, X_UAPP], t1 - seg, rpm, PP, XS, IS, NRM, CK, CV, stp)
+    XS[j, X_CLOCK] = t1
+    phaser_update_output(j, PP, H, NH, XS)
+
+
 def segments(t, ev, i_ev):
     """The lengths of the intervals the loop advances the plant over, in loop order
     (the continuous linear plant's propagator table is built from them)."""
@@ -147,29 +289,114 @@ def segments(t, ev, i_ev):
     return out[:c]
 
 
-def tick_loop(t, ref, ev, i_ev, y_held, closed, delayed, q, bounded, lo, hi,
-              Mc, xc, has_ff, bias,
+def plant_sense(kind, y, C, D, clip, ylo, yhi, x, uh, XS):
+    """The plant's phase now into ``y``."""
+    if kind == KIND_PHASER:
+        for j in range(y.shape[0]):
+            y[j] = XS[j, X_Y]
+    else:
+        linear_output(C, D, x, uh, y, clip, ylo, yhi)
+
+
+def plant_step(kind, u, ta, tb, rpm, x, uh, ist, fst, Phis, Gams, seg, A, B, tmp,
+               PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp):
+    """Advance the plant from ``ta`` to ``tb`` with ``u`` held at engine speed ``rpm``."""
+    if kind == KIND_PHASER:
+        for j in range(u.shape[0]):
+            phaser_advance(j, u[j], tb - ta, rpm, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp)
+    else:
+        plant_advance(kind, u, ta, tb, x, uh, ist, fst, Phis, Gams, seg, A, B, tmp)
+
+
+def copy1(a, b):
+    """``b[:] = a`` (1-d)."""
+    for i in range(a.shape[0]):
+        b[i] = a[i]
+
+
+def copy2(a, b):
+    """``b[:, :] = a`` (2-d floats)."""
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            b[i, j] = a[i, j]
+
+
+def copy2i(a, b):
+    """``b[:, :] = a`` (2-d ints)."""
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            b[i, j] = a[i, j]
+
+
+def normals_suffice(k, t, ev, i_ev, IS):
+    """Whether every phaser has the normals tick ``k`` can take at most: 3 per
+    interval integrated (drift, cycle jitter, noise), and a tick integrates at most
+    two intervals per advance (one pending command taking effect, the rest) plus one
+    per pending command already queued."""
+    n_adv = 1
+    i = i_ev
+    t_next = t[k + 1]
+    while ev[i] <= t_next:
+        n_adv += 1
+        i += 1
+    for j in range(IS.shape[0]):
+        need = 3 * (2 * n_adv + IS[j, I_TAIL] - IS[j, I_HEAD])
+        if IS[j, I_NRM] < need:
+            return False
+    return True
+
+
+def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
+              Mc, xc, has_ff, bias, rpm,
               kind, C, D, clip, ylo, yhi, x, uh, ist, fst, Phis, Gams, seg, A, B,
+              PP, H, NH, XS, IS, PQ, NRM, CK, CV,
               phases, meas, cmds, raws, ffs, ev_true, ev_meas, states, record):
-    """Run all ticks (semantics: :func:`vvtlab.simulate`, Notes); returns the number
-    of events sampled.  Arrays are ``(N, p)`` / ``(N, m)``; the plant's and the
-    controller's states are updated in place."""
+    """Run the ticks from ``k0`` (semantics: :func:`vvtlab.simulate`, Notes).
+
+    ``carry`` rows: the held reading, the reading one tick ago (next-tick timing),
+    the phase at the tick, the last event's sample; ``iev[0]`` the events sampled.
+    Arrays are ``(N, p)`` / ``(N, m)``; states are updated in place.  Returns
+    ``(k, status)``: :data:`DONE`, or :data:`STARVED` when a phaser ran out of
+    normals in tick ``k`` (everything is back as it was at the start of tick ``k``;
+    give it the next block and call again from ``k``).
+    """
     n = t.shape[0]
-    p = y_held.shape[0]
+    p = carry.shape[1]
     m = lo.shape[0]
     nc = xc.shape[0]
     ns = x.shape[0]
+    nco = XS.shape[0]
     zbuf = np.empty(2 * nc + p + 1)
     tmp = np.empty(ns + 1)
+    stp = np.empty(6)
     e = np.empty(p)
     u = np.empty(m)
-    y_prev = y_held.copy()
-    y_now = np.empty(p)
-    y = np.empty(p)
-    linear_output(C, D, x, uh, y_now, clip, ylo, yhi)
-    for i in range(p):
-        y[i] = y_now[i]
-    for k in range(n):
+    y_held = carry[0]
+    y_prev = carry[1]
+    y_now = carry[2]
+    y = carry[3]
+    i_ev = iev[0]
+    if k0 == 0:
+        for i in range(p):
+            y_prev[i] = y_held[i]
+        plant_sense(kind, y_now, C, D, clip, ylo, yhi, x, uh, XS)
+        for i in range(p):
+            y[i] = y_now[i]
+    # the start of a tick, to go back to when a phaser runs out of normals
+    s_carry = carry.copy()
+    s_xc = xc.copy()
+    s_XS = XS.copy()
+    s_IS = IS.copy()
+    s_iev = i_ev
+    snap = False
+    for k in range(k0, n):
+        snap = nco > 0 and k < n - 1 and not normals_suffice(k, t, ev, i_ev, IS)
+        if snap:                                   # (only phasers draw normals)
+            copy2(carry, s_carry)
+            copy1(xc, s_xc)
+            copy2(XS, s_XS)
+            copy2i(IS, s_IS)
+            s_iev = i_ev
         tk = t[k]
         for i in range(p):
             phases[k, i] = y_now[i]
@@ -180,8 +407,13 @@ def tick_loop(t, ref, ev, i_ev, y_held, closed, delayed, q, bounded, lo, hi,
             else:
                 meas[k, i] = y_held[i]
         if record:
-            for i in range(ns):
-                states[k, i] = x[i]
+            if kind == KIND_PHASER:
+                for j in range(nco):
+                    for i in range(4):              # theta, s, play, drift
+                        states[k, 4 * j + i] = XS[j, i]
+            else:
+                for i in range(ns):
+                    states[k, i] = x[i]
         if closed:
             for i in range(p):
                 e[i] = ref[k, i] - meas[k, i]
@@ -210,9 +442,10 @@ def tick_loop(t, ref, ev, i_ev, y_held, closed, delayed, q, bounded, lo, hi,
         while ev[i_ev] <= t_next:
             te = ev[i_ev]
             if te > ta:
-                plant_advance(kind, u, ta, te, x, uh, ist, fst, Phis, Gams, seg, A, B, tmp)
+                plant_step(kind, u, ta, te, rpm, x, uh, ist, fst, Phis, Gams, seg, A, B,
+                           tmp, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp)
                 ta = te
-            linear_output(C, D, x, uh, y, clip, ylo, yhi)
+            plant_sense(kind, y, C, D, clip, ylo, yhi, x, uh, XS)
             for i in range(p):
                 ev_true[i_ev, i] = y[i]
                 yq = y[i]
@@ -222,9 +455,27 @@ def tick_loop(t, ref, ev, i_ev, y_held, closed, delayed, q, bounded, lo, hi,
                 ev_meas[i_ev, i] = yq
             i_ev += 1
         if t_next > ta:
-            plant_advance(kind, u, ta, t_next, x, uh, ist, fst, Phis, Gams, seg, A, B, tmp)
-            linear_output(C, D, x, uh, y_now, clip, ylo, yhi)
+            plant_step(kind, u, ta, t_next, rpm, x, uh, ist, fst, Phis, Gams, seg, A, B,
+                       tmp, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp)
+            plant_sense(kind, y_now, C, D, clip, ylo, yhi, x, uh, XS)
         else:
             for i in range(p):
                 y_now[i] = y[i]
-    return i_ev
+        starved = False
+        if snap:
+            for j in range(nco):
+                if IS[j, I_STARVED] != 0:
+                    starved = True
+        if starved:
+            copy2(s_carry, carry)
+            copy1(s_xc, xc)
+            for j in range(nco):
+                for i in range(N_X):
+                    XS[j, i] = s_XS[j, i]
+                for i in range(I_CACHE):            # not the step cache: its entries stay
+                    IS[j, i] = s_IS[j, i]
+                # I_STARVED stays set: the caller refills the phasers that ran out
+            iev[0] = s_iev
+            return k, STARVED
+    iev[0] = i_ev
+    return n, DONE
