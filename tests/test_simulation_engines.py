@@ -17,7 +17,7 @@ import control as ct
 import numpy as np
 import pytest
 
-from vvtlab.plants import HILPlant, LinearPlant, make_plant
+from vvtlab.plants import CamTorque, EVVTBench, EVVTModel, HILPlant, LinearPlant, make_plant
 from vvtlab.signals import square_wave, time_grid
 from vvtlab.simulation import EngineUnavailableError, SimulationResult, _compiled, simulate
 
@@ -212,3 +212,35 @@ def test_bench_at_a_varying_speed_runs_the_reference_and_says_why() -> None:
                    rpm=np.linspace(1200.0, 1800.0, t.size))
     assert res.metadata["engine"] == ("python: the plant HydraulicBench has no compiled "
                                       "step at a varying engine speed")
+
+
+# --- the EVVT physics model and the EVVT bench ------------------------------------
+
+def test_evvt_bench_p_with_bias_bit_identical() -> None:
+    t = time_grid(3.0, 0.005)
+    r = 20.0 + square_wave(t, -10.0, 10.0, 1.0)
+    _assert_same(*_both(EVVTBench(), 70.0, r, duration=3.0, rpm=1500.0, bias=750.0,
+                        initial_phase=20.0, rng=3, record_states=True), exact=True)
+
+
+@pytest.mark.parametrize("model", ["cam torque", "stops", "no torque"])
+def test_evvt_model_pi_with_bias_bit_identical(model: str) -> None:
+    plant = {"cam torque": EVVTModel, "stops": lambda: EVVTModel(phase_range=(-30.0, 10.0)),
+             "no torque": lambda: EVVTModel(cam_torque=CamTorque(0.0, 0.0, 0.0))}[model]
+    t = time_grid(2.0, 0.005)
+    fast = simulate(plant(), ct.tf([40.0, 10.0], [1.0, 0.0]), square_wave(t, 0.0, -40.0, 0.6),
+                    duration=2.0, rpm=2000.0, events_per_cycle=12, quantization=0.0,
+                    bias=1000.0, rng=5, record_states=True, engine="compiled")
+    ref = simulate(plant(), ct.tf([40.0, 10.0], [1.0, 0.0]), square_wave(t, 0.0, -40.0, 0.6),
+                   duration=2.0, rpm=2000.0, events_per_cycle=12, quantization=0.0,
+                   bias=1000.0, rng=5, record_states=True, engine="python")
+    _assert_same(fast, ref, exact=True)
+
+
+def test_evvt_feedforward_runs_the_reference_and_says_why() -> None:
+    from vvtlab.design import HalfSpeedFeedforward
+
+    res = simulate(EVVTBench(), 70.0, 20.0, duration=0.5, rpm=1500.0,
+                   feedforward=HalfSpeedFeedforward())
+    assert res.metadata["engine"] == ("python: the feedforward HalfSpeedFeedforward has no "
+                                      "compiled step")

@@ -6,15 +6,18 @@ functions as they are, on Python floats; the compiled engine of
 they use only what numba compiles: floats, ints, tuples or 1-d arrays of floats,
 ``math``, no objects, no numpy calls.
 
-The equations are those of :mod:`vvtlab.plants._phaser` (thesis §3.5, SPEC §5).
+The equations are those of :mod:`vvtlab.plants._phaser` (the hydraulic phaser of the
+bench and the dyno, thesis §3.5, SPEC §5), :mod:`vvtlab.plants._evvt` (the EVVT physics
+model, thesis §4.2-4.4) and :mod:`vvtlab.plants._evvt_bench` (the EVVT bench).
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["cam_oscillation", "phaser_cycle", "phaser_output", "phaser_play",
-           "phaser_step_factors", "phaser_substeps"]
+__all__ = ["cam_oscillation", "cam_torque", "evvt_bench_substeps", "evvt_model_substeps",
+           "phaser_cycle", "phaser_output", "phaser_play", "phaser_step_factors",
+           "phaser_substeps"]
 
 
 def phaser_play(u: float, play: float, hysteresis: float) -> float:
@@ -134,3 +137,72 @@ def phaser_substeps(n: int, h: float, lag: float, e_sag: float, base: float, g: 
             theta = lo
             void = speed = 0.0
     return theta, s, void, vdir, speed, sag
+
+
+def cam_torque(crank_angle: float, n_cylinders: int, friction: float, profile: float,
+               preload: float, lift: float, spacing: float) -> float:
+    """Four-cylinder camshaft load torque (N·m) at ``crank_angle`` (°CA), thesis
+    §4.3.1, Fig. 4-5 (:class:`vvtlab.plants.CamTorque`)."""
+    total = n_cylinders * friction
+    for i in range(n_cylinders):
+        phi = (crank_angle - i * spacing) % 720.0
+        if phi < lift:
+            s = math.sin(2.0 * math.pi * phi / lift)
+            total += profile * s + (preload if s > 0 else -preload if s < 0 else 0.0)
+    return total
+
+
+def evvt_model_substeps(n: int, c, uu: float, wr: float, const_torque: bool,
+                        tq: float, n_cylinders: int, friction: float, profile: float,
+                        preload: float, lift: float, spacing: float, dth: float,
+                        clip: bool, lo: float, hi: float, p: float, we: float, z: float,
+                        wt: float, th: float
+                        ) -> tuple[float, float, float, float, float]:
+    """``n`` exact steps of the EVVT model (:class:`vvtlab.plants.EVVTModel`) with the
+    command ``uu`` and ring speed ``wr`` held and the cam torque held at its mid-step
+    value; ``c`` = the step's 13 entries of ``A_d`` and 12 of ``B_d``."""
+    a00, a01, a02, a03 = c[0], c[1], c[2], c[3]
+    a10, a11, a12, a13 = c[4], c[5], c[6], c[7]
+    a20, a21, a22, a23 = c[8], c[9], c[10], c[11]
+    a33 = c[12]
+    b00, b01, b02, b10, b11, b12 = c[13], c[14], c[15], c[16], c[17], c[18]
+    b20, b21, b22, b30, b31, b32 = c[19], c[20], c[21], c[22], c[23], c[24]
+    half = 0.5 * dth
+    for _ in range(n):
+        if not const_torque:
+            tq = cam_torque(th + half + p, n_cylinders, friction, profile, preload, lift,
+                            spacing)
+        p, we, z, wt = (
+            a00 * p + a01 * we + a02 * z + a03 * wt + b00 * uu + b01 * wr + b02 * tq,
+            a10 * p + a11 * we + a12 * z + a13 * wt + b10 * uu + b11 * wr + b12 * tq,
+            a20 * p + a21 * we + a22 * z + a23 * wt + b20 * uu + b21 * wr + b22 * tq,
+            a33 * wt + b30 * uu + b31 * wr + b32 * tq)
+        if clip:
+            p = min(max(p, lo), hi)
+        th = (th + dth) % 720.0
+    return p, we, z, wt, th
+
+
+def evvt_bench_substeps(n: int, h: float, c: float, w2: float, zw: float, kap: float,
+                        lo: float, hi: float, d: float, v: float, phi: float
+                        ) -> tuple[float, float, float]:
+    """``n`` classical RK4 steps of ``h`` s of the EVVT bench's linear governor
+    (speed difference ``d``, its rate ``v``; natural frequency² ``w2``, ``2 zeta
+    omega_n`` ``zw``) towards the held target ``c``; the phase integrates ``kap d``
+    and stops at ``[lo, hi]`` (:class:`vvtlab.plants.EVVTBench`)."""
+    for _ in range(n):
+        a1 = w2 * (c - d) - zw * v
+        d2, v2 = d + 0.5 * h * v, v + 0.5 * h * a1
+        a2 = w2 * (c - d2) - zw * v2
+        d3, v3 = d + 0.5 * h * v2, v + 0.5 * h * a2
+        a3 = w2 * (c - d3) - zw * v3
+        d4, v4 = d + h * v3, v + h * a3
+        a4 = w2 * (c - d4) - zw * v4
+        phi += h / 6.0 * kap * (d + 2.0 * d2 + 2.0 * d3 + d4)
+        d += h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        v += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        if phi < lo:
+            phi = lo
+        elif phi > hi:
+            phi = hi
+    return d, v, phi

@@ -27,6 +27,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from vvtlab._stepping import cam_torque, evvt_model_substeps
 from vvtlab._validate import check_integer, check_number
 
 __all__ = ["CamTorque", "EVVTLinear", "EVVTModel", "evvt_linear_model"]
@@ -116,15 +117,8 @@ class CamTorque:
 
     def __call__(self, crank_angle: float) -> float:
         """Total torque, N·m, at ``crank_angle`` (°CA of the valve events)."""
-        total = self.n_cylinders * self.friction
-        lift = self.lift_duration
-        for i in range(self.n_cylinders):
-            phi = (crank_angle - i * self.spacing) % 720.0
-            if phi < lift:
-                s = math.sin(2.0 * math.pi * phi / lift)
-                total += self.profile * s + (self.preload if s > 0 else
-                                             -self.preload if s < 0 else 0.0)
-        return total
+        return cam_torque(crank_angle, self.n_cylinders, self.friction, self.profile,
+                          self.preload, self.lift_duration, self.spacing)
 
     def evaluate(self, crank_angle: NDArray[np.float64]) -> NDArray[np.float64]:
         """Vectorised :meth:`__call__`: torque (N·m) for an array of angles (°CA)."""
@@ -295,26 +289,51 @@ class EVVTModel:
         const_torque = cam.profile == 0.0 and cam.preload == 0.0
         n = 1 if const_torque else max(1, math.ceil(h_total / self.fine_step - 1e-9))
         h = h_total / n
-        (a00, a01, a02, a03, a10, a11, a12, a13, a20, a21, a22, a23, a33,
-         b00, b01, b02, b10, b11, b12, b20, b21, b22, b30, b31, b32) = self._disc(h)
         p, we, z, wt, th = self._x
-        dth = 6.0 * rpm * h          # crank angle, °CA per step at constant speed
-        half = 0.5 * dth
         rng = self.phase_range
-        tq = cam.mean
-        for _ in range(n):
-            if not const_torque:
-                tq = cam(th + half + p)
-            p, we, z, wt = (
-                a00 * p + a01 * we + a02 * z + a03 * wt + b00 * uu + b01 * wr + b02 * tq,
-                a10 * p + a11 * we + a12 * z + a13 * wt + b10 * uu + b11 * wr + b12 * tq,
-                a20 * p + a21 * we + a22 * z + a23 * wt + b20 * uu + b21 * wr + b22 * tq,
-                a33 * wt + b30 * uu + b31 * wr + b32 * tq)
-            if rng is not None:
-                p = min(max(p, rng[0]), rng[1])
-            th = (th + dth) % 720.0
+        p, we, z, wt, th = evvt_model_substeps(
+            n, self._disc(h), uu, wr, const_torque, cam.mean, cam.n_cylinders,
+            cam.friction, cam.profile, cam.preload, cam.lift_duration, cam.spacing,
+            6.0 * rpm * h, rng is not None, rng[0] if rng else 0.0, rng[1] if rng else 0.0,
+            p, we, z, wt, th)
         self._x = [p, we, z, wt, th]
         self._rpm = rpm
+
+    def step_table(self, lengths: NDArray[np.float64]
+                   ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64],
+                              NDArray[np.float64]]:
+        """What :meth:`advance` uses over the intervals ``lengths`` (s, > 0), for the
+        compiled engine of :mod:`vvtlab.simulation`: ``(index, n, h, coefficients)``;
+        interval ``i`` takes ``n[index[i]]`` exact steps of ``h[index[i]]`` s with the
+        25 coefficients ``coefficients[index[i]]`` (the very floats of this model's
+        cache)."""
+        ht = np.asarray(lengths, dtype=float)
+        cam = self.cam_torque
+        const_torque = cam.profile == 0.0 and cam.preload == 0.0
+        uniq, index = np.unique(ht, return_inverse=True)
+        ns = np.empty(uniq.size, dtype=np.int64)
+        hs = np.empty(uniq.size)
+        co = np.empty((uniq.size, 25))
+        for j, h_total in enumerate(uniq.tolist()):
+            n = 1 if const_torque else max(1, math.ceil(h_total / self.fine_step - 1e-9))
+            ns[j], hs[j] = n, h_total / n
+            co[j] = self._disc(h_total / n)
+        return index.astype(np.int64).reshape(-1), ns, hs, co
+
+    def kernel_state(self) -> dict[str, object]:
+        """The model as the compiled engine runs it: the state ``[Φ, ω_e, z, ω_T, θ]``
+        and the cam torque and stops (see :meth:`step_table`)."""
+        cam, rng = self.cam_torque, self.phase_range
+        return {"x": list(self._x),
+                "params": [float(cam.profile == 0.0 and cam.preload == 0.0), cam.mean,
+                           float(cam.n_cylinders), cam.friction, cam.profile, cam.preload,
+                           cam.lift_duration, cam.spacing, float(rng is not None),
+                           rng[0] if rng else 0.0, rng[1] if rng else 0.0]}
+
+    def set_kernel_state(self, x: list[float], rpm: float) -> None:
+        """Take back the state after a compiled run at engine speed ``rpm``."""
+        self._x = [float(v) for v in x]
+        self._rpm = float(rpm)
 
     def _continuous(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``x' = A x + B v``, ``x = (Φ, ω_e, z, ω_T)``, ``v = (u, ω_r, T_cam)``."""

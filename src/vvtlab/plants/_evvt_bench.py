@@ -20,6 +20,7 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._stepping import evvt_bench_substeps
 from vvtlab.plants._evvt import _finite, _pair
 
 __all__ = ["GOVERNOR", "KAPPA", "OIL_SPEED_CAP_UNITS", "RPM_PER_UNIT", "VISCOSITY_TEST_RPM",
@@ -204,28 +205,25 @@ class EVVTBench:
         c = min(max(float(np.asarray(u, dtype=float).reshape(-1)[0]), -top), top) - 0.5 * rpm
         n = max(1, math.ceil(h_total / self.fine_step - 1e-9))
         h = h_total / n
-        w2 = self._wn * self._wn
-        zw = 2.0 * self._z * self._wn
-        kap = self.kappa
         lo, hi = self.phase_range
-        d, v, phi = self._d, self._v, self._phi
-        for _ in range(n):
-            # classical RK4 on the linear governor; the phase integrates d
-            a1 = w2 * (c - d) - zw * v
-            d2, v2 = d + 0.5 * h * v, v + 0.5 * h * a1
-            a2 = w2 * (c - d2) - zw * v2
-            d3, v3 = d + 0.5 * h * v2, v + 0.5 * h * a2
-            a3 = w2 * (c - d3) - zw * v3
-            d4, v4 = d + h * v3, v + h * a3
-            a4 = w2 * (c - d4) - zw * v4
-            phi += h / 6.0 * kap * (d + 2.0 * d2 + 2.0 * d3 + d4)
-            d += h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
-            v += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-            if phi < lo:
-                phi = lo
-            elif phi > hi:
-                phi = hi
+        d, v, phi = evvt_bench_substeps(n, h, c, self._wn * self._wn, 2.0 * self._z * self._wn,
+                                        self.kappa, lo, hi, self._d, self._v, self._phi)
         self._d, self._v, self._phi = d, v, phi
+
+    def kernel_state(self, rpm: float) -> dict[str, object]:
+        """The bench as the compiled engine of :mod:`vvtlab.simulation` runs it at the
+        constant engine speed ``rpm``: the state ``[Φ, d, v]`` (as :meth:`state`) and
+        ``[top_speed, omega_n, zeta, kappa, phase low, phase high, fine_step]``."""
+        wn, z = self.governor_at(rpm)
+        lo, hi = self.phase_range
+        return {"x": [self._phi, self._d, self._v],
+                "params": [self.top_speed, wn, z, self.kappa, lo, hi, self.fine_step]}
+
+    def set_kernel_state(self, x: list[float], rpm: float) -> None:
+        """Take back the state after a compiled run at engine speed ``rpm``."""
+        self._phi, self._d, self._v = (float(v) for v in x)
+        self._wn, self._z = self.governor_at(rpm)
+        self._par_rpm = float(rpm)
 
     def phase(self) -> NDArray[np.float64]:
         """True cam phase, shape (1,), °CA from the most retarded position."""

@@ -17,7 +17,7 @@ from typing import Any, Literal, TypeAlias, get_args
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab.plants import EngineDyno, HydraulicBench, LinearPlant, Plant
+from vvtlab.plants import EngineDyno, EVVTBench, EVVTModel, HydraulicBench, LinearPlant, Plant
 from vvtlab.simulation._controller import Controller, Feedforward, LinearController
 
 __all__ = ["Engine", "EngineUnavailableError", "choose_engine", "compiled_available",
@@ -65,7 +65,7 @@ def compiled_plan(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
                   constant_rpm: bool) -> str | None:
     """Why the compiled loop cannot run this loop, or None when it can (``ff``: a
     feedforward other than a constant bias, which the compiled loop adds itself)."""
-    if isinstance(plant, HydraulicBench | EngineDyno):
+    if isinstance(plant, HydraulicBench | EngineDyno | EVVTModel | EVVTBench):
         if not constant_rpm:
             return (f"the plant {type(plant).__name__} has no compiled step at a varying "
                     "engine speed")
@@ -120,6 +120,25 @@ def _linear_parts(plant: LinearPlant, t: _F, ev: _F, i_ev: int) -> dict[str, Any
             "Phis": phis, "Gams": gams, "seg": seg,
             "A": np.asarray(st["A"], dtype=float).reshape(ns, ns),
             "B": np.asarray(st["B"], dtype=float).reshape(ns, m)}
+
+
+def _no_evvt() -> dict[str, Any]:
+    return {"EN": np.zeros(0, dtype=np.int64), "EH": np.zeros(0), "ECO": np.zeros((0, 25))}
+
+
+def _evvt_parts(plant: EVVTModel | EVVTBench, t: _F, ev: _F, i_ev: int, rpm: float,
+                m: int, p: int) -> dict[str, Any]:
+    parts = _no_linear(p, m)
+    if isinstance(plant, EVVTModel):
+        st = plant.kernel_state()
+        seg, ns, hs, co = plant.step_table(kernels()["segments"](t, ev, i_ev))
+        parts.update({"kind": 3, "seg": seg, "EN": ns, "EH": hs, "ECO": co})
+    else:
+        st = plant.kernel_state(rpm)
+        parts.update({"kind": 4, **_no_evvt()})
+    parts.update({"x": np.array(st["x"], dtype=float),
+                  "fst": np.array(st["params"], dtype=float)})
+    return parts
 
 
 def _no_phasers() -> dict[str, Any]:
@@ -217,11 +236,13 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
     ev = np.concatenate([ev_t, [np.inf]])
     cores: list[Any] = []
     if isinstance(plant, LinearPlant):
-        parts = {**_linear_parts(plant, t, ev, i_ev), **_no_phasers()}
+        parts = {**_linear_parts(plant, t, ev, i_ev), **_no_phasers(), **_no_evvt()}
+    elif isinstance(plant, EVVTModel | EVVTBench):
+        parts = {**_evvt_parts(plant, t, ev, i_ev, rpm, m, p), **_no_phasers()}
     else:
         cores = list(plant.phaser_cores())  # type: ignore[attr-defined]
         parts = {**_no_linear(p, m), **_phaser_parts(cores, t.size + ev_t.size),
-                 "kind": 2}
+                 **_no_evvt(), "kind": 2}
     ns = parts["x"].size
     states = out["states"] if record_states else np.zeros((0, max(ns, 4 * len(cores))))
     carry = np.zeros((4, p))
@@ -237,13 +258,16 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
             parts["uh"], parts["ist"], parts["fst"], parts["Phis"], parts["Gams"],
             parts["seg"], parts["A"], parts["B"], parts["PP"], parts["H"], parts["NH"],
             parts["XS"], parts["IS"], parts["PQ"], parts["NRM"], parts["CK"], parts["CV"],
-            out["phase"], out["measured"], out["command"], out["raw"], out["ff"],
-            out["event_phase"], out["event_measured"], states, record_states)
+            parts["EN"], parts["EH"], parts["ECO"], out["phase"], out["measured"],
+            out["command"], out["raw"], out["ff"], out["event_phase"], out["event_measured"],
+            states, record_states)
         if status != 0:
             _refill(cores, parts)
     if isinstance(plant, LinearPlant):
         plant.set_kernel_state(parts["x"], parts["uh"], int(parts["ist"][1]),
                                bool(parts["ist"][2]))
+    elif isinstance(plant, EVVTModel | EVVTBench):
+        plant.set_kernel_state(parts["x"].tolist(), float(rpm))
     else:
         _phasers_back(cores, parts)
     if ctrl is not None:

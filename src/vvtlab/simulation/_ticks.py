@@ -21,6 +21,8 @@ import math
 import numpy as np
 
 from vvtlab._stepping import (
+    evvt_bench_substeps,
+    evvt_model_substeps,
     phaser_cycle,
     phaser_output,
     phaser_play,
@@ -32,6 +34,14 @@ from vvtlab._stepping import (
 KIND_LINEAR = 0      # continuous LTI, exact propagators per interval (precomputed table)
 KIND_DISCRETE = 1    # discrete LTI at its own sample period
 KIND_PHASER = 2      # hydraulic phasers (vvtlab._stepping), one per command and phase
+KIND_EVVT_MODEL = 3  # the EVVT physics model: exact steps from a table, cam torque
+KIND_EVVT_BENCH = 4  # the EVVT bench: RK4 on the governor
+
+#: Columns of the EVVT model's parameters ``fst`` (its state ``x``: Φ, ω_e, z, ω_T, θ).
+(E_CONST, E_MEAN, E_NCYL, E_FRIC, E_PROF, E_PRE, E_LIFT, E_SPACE, E_CLIP, E_LO,
+ E_HI) = range(11)
+#: Columns of the EVVT bench's parameters ``fst`` (its state ``x``: Φ, d, v).
+B_TOP, B_WN, B_Z, B_KAP, B_LO, B_HI, B_FINE = range(7)
 
 #: Columns of a phaser's parameter row ``PP[j]``.
 (P_DELAY, P_HYST, P_NULL, P_G, P_MID, P_K, P_DB, P_IVA, P_IVR, P_KNEE, P_MEXP, P_LO, P_HI,
@@ -289,19 +299,47 @@ def segments(t, ev, i_ev):
     return out[:c]
 
 
+def evvt_step(kind, u, ta, tb, rpm, x, ist, fst, seg, EN, EH, ECO):
+    """The EVVT model's or the EVVT bench's advance over ``[ta, tb]``."""
+    if kind == KIND_EVVT_MODEL:
+        j = seg[ist[0]]
+        ist[0] += 1
+        x[0], x[1], x[2], x[3], x[4] = evvt_model_substeps(
+            EN[j], ECO[j], u[0], 0.5 * rpm, fst[E_CONST] != 0.0, fst[E_MEAN],
+            int(fst[E_NCYL]), fst[E_FRIC], fst[E_PROF], fst[E_PRE], fst[E_LIFT],
+            fst[E_SPACE], 6.0 * rpm * EH[j], fst[E_CLIP] != 0.0, fst[E_LO], fst[E_HI],
+            x[0], x[1], x[2], x[3], x[4])
+        return
+    h_total = tb - ta
+    top = fst[B_TOP]
+    c = min(max(u[0], -top), top) - 0.5 * rpm
+    n = max(1, math.ceil(h_total / fst[B_FINE] - 1e-9))
+    h = h_total / n
+    d, v, phi = evvt_bench_substeps(n, h, c, fst[B_WN] * fst[B_WN],
+                                    2.0 * fst[B_Z] * fst[B_WN], fst[B_KAP], fst[B_LO],
+                                    fst[B_HI], x[1], x[2], x[0])
+    x[0] = phi
+    x[1] = d
+    x[2] = v
+
+
 def plant_sense(kind, y, C, D, clip, ylo, yhi, x, uh, XS):
     """The plant's phase now into ``y``."""
     if kind == KIND_PHASER:
         for j in range(y.shape[0]):
             y[j] = XS[j, X_Y]
+    elif kind == KIND_EVVT_MODEL or kind == KIND_EVVT_BENCH:
+        y[0] = x[0]
     else:
         linear_output(C, D, x, uh, y, clip, ylo, yhi)
 
 
 def plant_step(kind, u, ta, tb, rpm, x, uh, ist, fst, Phis, Gams, seg, A, B, tmp,
-               PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp):
+               PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp, EN, EH, ECO):
     """Advance the plant from ``ta`` to ``tb`` with ``u`` held at engine speed ``rpm``."""
-    if kind == KIND_PHASER:
+    if kind == KIND_EVVT_MODEL or kind == KIND_EVVT_BENCH:
+        evvt_step(kind, u, ta, tb, rpm, x, ist, fst, seg, EN, EH, ECO)
+    elif kind == KIND_PHASER:
         for j in range(u.shape[0]):
             phaser_advance(j, u[j], tb - ta, rpm, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp)
     else:
@@ -349,7 +387,7 @@ def normals_suffice(k, t, ev, i_ev, IS):
 def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
               Mc, xc, has_ff, bias, rpm,
               kind, C, D, clip, ylo, yhi, x, uh, ist, fst, Phis, Gams, seg, A, B,
-              PP, H, NH, XS, IS, PQ, NRM, CK, CV,
+              PP, H, NH, XS, IS, PQ, NRM, CK, CV, EN, EH, ECO,
               phases, meas, cmds, raws, ffs, ev_true, ev_meas, states, record):
     """Run the ticks from ``k0`` (semantics: :func:`vvtlab.simulate`, Notes).
 
@@ -443,7 +481,7 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
             te = ev[i_ev]
             if te > ta:
                 plant_step(kind, u, ta, te, rpm, x, uh, ist, fst, Phis, Gams, seg, A, B,
-                           tmp, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp)
+                           tmp, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp, EN, EH, ECO)
                 ta = te
             plant_sense(kind, y, C, D, clip, ylo, yhi, x, uh, XS)
             for i in range(p):
@@ -456,7 +494,7 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
             i_ev += 1
         if t_next > ta:
             plant_step(kind, u, ta, t_next, rpm, x, uh, ist, fst, Phis, Gams, seg, A, B,
-                       tmp, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp)
+                       tmp, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp, EN, EH, ECO)
             plant_sense(kind, y_now, C, D, clip, ylo, yhi, x, uh, XS)
         else:
             for i in range(p):
