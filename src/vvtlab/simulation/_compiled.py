@@ -100,6 +100,11 @@ def choose_engine(engine: str, plant: Plant, ctrl: Controller | None,
     return False, f"python: {why}"
 
 
+def _segments(t: _F, ev: _F, i_ev: int) -> _F:
+    out = np.empty(2 * t.size + ev.size)
+    return out[:int(kernels()["segments"](t, ev, i_ev, out))]
+
+
 def _linear_parts(plant: LinearPlant, t: _F, ev: _F, i_ev: int) -> dict[str, Any]:
     st = plant.kernel_state()
     ns, m, p = int(plant.n_states), int(plant.n_inputs), int(plant.n_outputs)
@@ -109,7 +114,7 @@ def _linear_parts(plant: LinearPlant, t: _F, ev: _F, i_ev: int) -> dict[str, Any
         phis, gams = np.zeros((0, ns, ns)), np.zeros((0, ns, m))
     else:
         kind = 0
-        seg, phis, gams = plant.propagator_table(kernels()["segments"](t, ev, i_ev))
+        seg, phis, gams = plant.propagator_table(_segments(t, ev, i_ev))
     return {"kind": kind, "C": np.asarray(st["C"], dtype=float).reshape(p, ns),
             "D": np.asarray(st["D"], dtype=float).reshape(p, m), "clip": bool(st["clip"]),
             "ylo": np.asarray(st["ylo"], dtype=float), "yhi": np.asarray(st["yhi"], dtype=float),
@@ -131,7 +136,7 @@ def _evvt_parts(plant: EVVTModel | EVVTBench, t: _F, ev: _F, i_ev: int, rpm: flo
     parts = _no_linear(p, m)
     if isinstance(plant, EVVTModel):
         st = plant.kernel_state()
-        seg, ns, hs, co = plant.step_table(kernels()["segments"](t, ev, i_ev))
+        seg, ns, hs, co = plant.step_table(_segments(t, ev, i_ev))
         parts.update({"kind": 3, "seg": seg, "EN": ns, "EH": hs, "ECO": co})
     else:
         st = plant.kernel_state(rpm)
@@ -243,11 +248,14 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
         cores = list(plant.phaser_cores())  # type: ignore[attr-defined]
         parts = {**_no_linear(p, m), **_phaser_parts(cores, t.size + ev_t.size),
                  **_no_evvt(), "kind": 2}
-    ns = parts["x"].size
+    nc, ns = xc.size, parts["x"].size
     states = out["states"] if record_states else np.zeros((0, max(ns, 4 * len(cores))))
     carry = np.zeros((4, p))
     carry[0] = np.asarray(y_held, dtype=float).reshape(p)
     iev = np.array([i_ev], dtype=np.int64)
+    work = (np.empty(2 * nc + p + 1), np.empty(ns + 1), np.empty(6), np.empty(p),
+            np.empty(m), np.empty((4, p)), np.empty(nc), np.empty_like(parts["XS"]),
+            np.empty_like(parts["IS"]))
     k0, status = 0, 1
     while status != 0:
         k0, status = kern["tick_loop"](
@@ -260,7 +268,7 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
             parts["XS"], parts["IS"], parts["PQ"], parts["NRM"], parts["CK"], parts["CV"],
             parts["EN"], parts["EH"], parts["ECO"], out["phase"], out["measured"],
             out["command"], out["raw"], out["ff"], out["event_phase"], out["event_measured"],
-            states, record_states)
+            states, record_states, *work)
         if status != 0:
             _refill(cores, parts)
     if isinstance(plant, LinearPlant):

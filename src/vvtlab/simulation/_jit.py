@@ -46,11 +46,13 @@ def _compile_all() -> dict[str, Any]:
                 clone.__module__ = fn.__module__
                 clone.__qualname__ = fn.__qualname__
                 # the callees are inlined into the two entry points (numba IR inlining:
-                # no call with a dozen array arguments, and their reference counts, per
-                # tick); the entry points are cached on disk
+                # no call with a dozen array arguments per tick); nothing allocates, so
+                # without numba's reference counting (_nrt=False: no atomic increments
+                # per array per call); the entry points are cached on disk
                 entry = name in _ENTRY_POINTS
-                compiled[name] = numba.njit(cache=True, nogil=True,
-                                            inline="never" if entry else "always")(clone)
+                options: dict[str, Any] = {"cache": True, "nogil": True, "_nrt": False,
+                                           "inline": "never" if entry else "always"}
+                compiled[name] = numba.njit(**options)(clone)
     namespace.update(compiled)             # callees resolve to compiled functions
     return compiled
 

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from vvtlab._stepping import (
     evvt_bench_substeps,
     evvt_model_substeps,
@@ -277,11 +275,11 @@ def phaser_advance(j, u, dt_total, rpm, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp)
     phaser_update_output(j, PP, H, NH, XS)
 
 
-def segments(t, ev, i_ev):
+def segments(t, ev, i_ev, out):
     """The lengths of the intervals the loop advances the plant over, in loop order
-    (the continuous linear plant's propagator table is built from them)."""
+    (the continuous linear plant's propagator table is built from them), into ``out``
+    (at least ``2 N + len(ev)`` long); returns how many."""
     n = t.shape[0]
-    out = np.empty(2 * n + ev.shape[0], dtype=np.float64)
     c = 0
     for k in range(n - 1):
         t_next = t[k + 1]
@@ -296,7 +294,7 @@ def segments(t, ev, i_ev):
         if t_next > ta:
             out[c] = t_next - ta
             c += 1
-    return out[:c]
+    return c
 
 
 def evvt_step(kind, u, ta, tb, rpm, x, ist, fst, seg, EN, EH, ECO):
@@ -388,7 +386,8 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
               Mc, xc, has_ff, bias, rpm,
               kind, C, D, clip, ylo, yhi, x, uh, ist, fst, Phis, Gams, seg, A, B,
               PP, H, NH, XS, IS, PQ, NRM, CK, CV, EN, EH, ECO,
-              phases, meas, cmds, raws, ffs, ev_true, ev_meas, states, record):
+              phases, meas, cmds, raws, ffs, ev_true, ev_meas, states, record,
+              zbuf, tmp, stp, e, u, s_carry, s_xc, s_XS, s_IS):
     """Run the ticks from ``k0`` (semantics: :func:`vvtlab.simulate`, Notes).
 
     ``carry`` rows: the held reading, the reading one tick ago (next-tick timing),
@@ -396,19 +395,14 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
     Arrays are ``(N, p)`` / ``(N, m)``; states are updated in place.  Returns
     ``(k, status)``: :data:`DONE`, or :data:`STARVED` when a phaser ran out of
     normals in tick ``k`` (everything is back as it was at the start of tick ``k``;
-    give it the next block and call again from ``k``).
+    give it the next block and call again from ``k``).  The last arguments are work
+    buffers (the compiled loop allocates nothing: no reference counting, no heap).
     """
     n = t.shape[0]
     p = carry.shape[1]
     m = lo.shape[0]
-    nc = xc.shape[0]
     ns = x.shape[0]
     nco = XS.shape[0]
-    zbuf = np.empty(2 * nc + p + 1)
-    tmp = np.empty(ns + 1)
-    stp = np.empty(6)
-    e = np.empty(p)
-    u = np.empty(m)
     y_held = carry[0]
     y_prev = carry[1]
     y_now = carry[2]
@@ -420,11 +414,7 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
         plant_sense(kind, y_now, C, D, clip, ylo, yhi, x, uh, XS)
         for i in range(p):
             y[i] = y_now[i]
-    # the start of a tick, to go back to when a phaser runs out of normals
-    s_carry = carry.copy()
-    s_xc = xc.copy()
-    s_XS = XS.copy()
-    s_IS = IS.copy()
+    # (s_*: the start of a tick, to go back to when a phaser runs out of normals)
     s_iev = i_ev
     snap = False
     for k in range(k0, n):
