@@ -10,7 +10,11 @@ Run:  .venv/bin/python benchmarks/simulation_batch.py [--seconds 82] [--loops 50
    under PI 0.1 x (3.28), 82 s each, saturation +-2.5 V, 1 degree quantization, at
    1500 rpm (4 events per cycle, every 4th tick): ``simulate_batch`` on all B at once
    vs ``simulate`` one loop at a time (timed on 10 loops, per loop), with the
-   largest difference between the two (target: batch >= 10x faster per loop).
+   largest difference between the two (target: batch >= 10x faster per loop), each on
+   the compiled engine (numba, when installed) and the reference (``engine="python"``:
+   numpy over the batch for ``simulate_batch``, the pure-Python loop for ``simulate``).
+   Issue 26: the compiled batch's cost per loop at 50 loops within 2x of its cost at
+   1000 (printed at the end).
 3. The same loops single-rate (one event per tick, no quantization, no saturation),
    where python-control's ``forced_response`` on each closed loop is the peer.
 """
@@ -18,6 +22,8 @@ Run:  .venv/bin/python benchmarks/simulation_batch.py [--seconds 82] [--loops 50
 from __future__ import annotations
 
 import argparse
+import importlib.util
+import os
 import time
 from typing import Any
 
@@ -79,20 +85,35 @@ def main() -> None:
         _single_rate(plants, k, t, r, T, best_of)
 
 
+ENGINES = ("compiled", "python") if importlib.util.find_spec("numba") else ("python",)
+PER_LOOP: dict[int, float] = {}
+
+
 def _multi_rate(plants: list[ct.StateSpace], k: ct.TransferFunction, r: Any, T: float,
                 best_of: Any) -> None:
     """The loops at 1500 rpm with quantization and saturation, batch vs one at a time."""
     b, n1 = len(plants), min(10, len(plants))
     kw: dict[str, Any] = dict(duration=T, rpm=1500.0)
-    wb, res = best_of(lambda: simulate_batch(plants, k, r, input_limits=(-2.5, 2.5), **kw),
-                      1 if b > 200 else 3)
-    w1, ones = best_of(lambda: [simulate(LinearPlant(g, input_limits=(-2.5, 2.5)), k, r, **kw)
-                                for g in plants[:n1]], 1)
-    d = max(float(np.max(np.abs(res.phase[:, i] - one.phase))) for i, one in enumerate(ones))
     print(f"-- {b} loops, 1500 rpm (multi-rate), 1 deg quantization, +-2.5 V")
-    _row("  vvtlab.simulate, one loop at a time", w1 / n1, T, "1.0", "-")
-    _row(f"  vvtlab.simulate_batch, {b} together", wb / b, T, f"{w1 / n1 / (wb / b):.1f}",
-         f"{d:.1e}")
+    w1: dict[str, float] = {}
+    for eng in ENGINES:
+        w1[eng], ones = best_of(lambda eng=eng: [
+            simulate(LinearPlant(g, input_limits=(-2.5, 2.5)), k, r, engine=eng, **kw)
+            for g in plants[:n1]], 1)
+    base = w1["python"] / n1
+    for eng in ENGINES:
+        _row(f"  vvtlab.simulate, one loop at a time, {eng}", w1[eng] / n1, T,
+             f"{base / (w1[eng] / n1):.1f}", "-")
+    for eng in ENGINES:
+        wb, res = best_of(lambda eng=eng: simulate_batch(plants, k, r, input_limits=(-2.5, 2.5),
+                                                         engine=eng, **kw),
+                          1 if b > 200 else 3)
+        d = max(float(np.max(np.abs(res.phase[:, i] - one.phase)))
+                for i, one in enumerate(ones))
+        _row(f"  vvtlab.simulate_batch, {b} together, {eng}", wb / b, T,
+             f"{base / (wb / b):.1f}", f"{d:.1e}")
+        if eng == "compiled":
+            PER_LOOP[b] = wb / b
 
 
 def _single_rate(plants: list[ct.StateSpace], k: ct.TransferFunction, t: Any, r: Any,
@@ -101,20 +122,31 @@ def _single_rate(plants: list[ct.StateSpace], k: ct.TransferFunction, t: Any, r:
     b = len(plants)
     kd = ct.ss(ct.sample_system(k, DT, method="tustin"))
     kw: dict[str, Any] = dict(duration=T, rpm=6000.0, quantization=0)
-    wb, res = best_of(lambda: simulate_batch(plants, kd, r, **kw), 1)
     n1 = min(10, b)
     loops = [ct.feedback(g * kd, 1) for g in plants[:n1]]
     wf, outs = best_of(lambda: [ct.forced_response(cl, t, r) for cl in loops], 1)
-    w1, _ = best_of(lambda: [simulate(g, kd, r, **kw) for g in plants[:n1]], 1)
-    d = max(float(np.max(np.abs(res.phase[:, i] - np.ravel(o.outputs))))
-            for i, o in enumerate(outs))
     print(f"-- {b} loops, single rate (one event per tick), python-control as the peer")
+    w1, _ = best_of(lambda: [simulate(g, kd, r, engine="python", **kw) for g in plants[:n1]], 1)
     _row("  control.forced_response, one closed loop at a time", wf / n1, T,
          f"{w1 / wf:.1f}", "-")
-    _row("  vvtlab.simulate, one loop at a time", w1 / n1, T, "1.0", "-")
-    _row(f"  vvtlab.simulate_batch, {b} together", wb / b, T, f"{w1 / n1 / (wb / b):.1f}",
-         f"{d:.1e}")
+    _row("  vvtlab.simulate, one loop at a time, python", w1 / n1, T, "1.0", "-")
+    for eng in ENGINES:
+        wb, res = best_of(lambda eng=eng: simulate_batch(plants, kd, r, engine=eng, **kw), 1)
+        d = max(float(np.max(np.abs(res.phase[:, i] - np.ravel(o.outputs))))
+                for i, o in enumerate(outs))
+        _row(f"  vvtlab.simulate_batch, {b} together, {eng}", wb / b, T,
+             f"{w1 / n1 / (wb / b):.1f}", f"{d:.1e}")
+
+
+def _verdict() -> None:
+    if 50 in PER_LOOP and 1000 in PER_LOOP:
+        ratio = PER_LOOP[50] / PER_LOOP[1000]
+        print(f"\ncompiled simulate_batch per loop: {PER_LOOP[50] * 1e3:.3f} ms at 50 loops, "
+              f"{PER_LOOP[1000] * 1e3:.3f} ms at 1000: ratio {ratio:.2f} "
+              f"({'meets' if ratio <= 2.0 else 'MISSES'} issue 26's <= 2); load average "
+              f"{os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":
     main()
+    _verdict()

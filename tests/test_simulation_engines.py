@@ -244,3 +244,49 @@ def test_evvt_feedforward_runs_the_reference_and_says_why() -> None:
                    feedforward=HalfSpeedFeedforward())
     assert res.metadata["engine"] == ("python: the feedforward HalfSpeedFeedforward has no "
                                       "compiled step")
+
+
+# --- simulate_batch on the same compiled loop ---------------------------------------
+
+def _batch_plants(b: int) -> list[Any]:
+    rng = np.random.default_rng(0)
+    return [ct.ss(ct.sample_system(ct.tf([45.0 * rng.uniform(0.8, 1.2)],
+                                         [0.1 * rng.uniform(0.7, 1.3), 1.0])
+                                   * ct.tf([1.0], [0.02, 1.0]), 0.005, method="zoh"))
+            for _ in range(b)]
+
+
+BATCH_FIELDS = ("phase", "measured", "command", "controller_output", "event_phase",
+                "event_measured", "event_times", "event_tick")
+
+
+@pytest.mark.parametrize("kw", [dict(rpm=1500.0, input_limits=(-2.5, 2.5)),
+                                dict(rpm=6000.0, quantization=0),
+                                dict(rpm=1700.0, timing="next-tick", event_offset=33.0)])
+def test_batch_compiled_equals_batch_reference_and_simulate(kw: dict[str, Any]) -> None:
+    from vvtlab.simulation import simulate_batch
+
+    plants = _batch_plants(6)
+    t = time_grid(4.0, 0.005)
+    r = square_wave(t, -20.0, 0.0, 1.0)
+    fast = simulate_batch(plants, 0.1 * PI, r, duration=4.0, engine="compiled", **kw)
+    ref = simulate_batch(plants, 0.1 * PI, r, duration=4.0, engine="python", **kw)
+    assert fast.metadata["engine"].startswith("compiled: numba ")
+    assert ref.metadata["engine"] == "python: asked for (engine='python')"
+    for f in BATCH_FIELDS:
+        np.testing.assert_array_equal(getattr(fast, f), getattr(ref, f), err_msg=f)
+    lim = kw.pop("input_limits", None)
+    one = simulate(LinearPlant(plants[4], input_limits=lim), 0.1 * PI, r, duration=4.0,
+                   engine="python", **kw)
+    _assert_same(fast.result(4), one, exact=True)  # type: ignore[arg-type]
+
+
+def test_batch_without_numba(monkeypatch: pytest.MonkeyPatch) -> None:
+    from vvtlab.simulation import simulate_batch
+
+    monkeypatch.setattr(_compiled, "_STATUS", (False, "numba not installed"))
+    plants = _batch_plants(2)
+    res = simulate_batch(plants, 0.1 * PI, -10.0, duration=0.5)
+    assert res.metadata["engine"] == "python: numba not installed"
+    with pytest.raises(EngineUnavailableError, match="numba not installed"):
+        simulate_batch(plants, 0.1 * PI, -10.0, duration=0.5, engine="compiled")

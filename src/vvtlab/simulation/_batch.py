@@ -23,6 +23,13 @@ from numpy.typing import ArrayLike, NDArray
 from vvtlab._validate import check_integer, check_number, check_samples
 from vvtlab.plants import LinearPlant
 from vvtlab.signals import parse_reference
+from vvtlab.simulation._compiled import (
+    ENGINES,
+    Engine,
+    EngineUnavailableError,
+    compiled_available,
+    kernels,
+)
 from vvtlab.simulation._controller import LinearController
 from vvtlab.simulation._loop import Sensor
 from vvtlab.simulation._simulate import (
@@ -231,7 +238,7 @@ def simulate_batch(plants: Sequence[Any], controllers: ControllerLike | Sequence
                    events_per_cycle: int | None = None, quantization: float | None = None,
                    event_offset: float | None = None,
                    input_limits: tuple[ArrayLike, ArrayLike] | None = None,
-                   timing: Timing = "same-tick") -> BatchResult:
+                   timing: Timing = "same-tick", engine: Engine = "auto") -> BatchResult:
     """Simulate many linear loops of one structure together, vectorised over the batch.
 
     Each loop is what :func:`vvtlab.simulate` runs for ``simulate(plants[i],
@@ -254,6 +261,11 @@ def simulate_batch(plants: Sequence[Any], controllers: ControllerLike | Sequence
     input_limits : (low, high), optional
         Command saturation shared by every loop; default the ``LinearPlant``s'
         (unbounded for LTI models).
+    engine : {"auto", "compiled", "python"}
+        ``"compiled"``: the compiled tick loop of :func:`vvtlab.simulate` (numba) run
+        once per loop, in one call; ``"python"``: the tick loop on ``(B,)`` numpy
+        arrays (the batch's reference); ``"auto"`` (default): compiled when numba is
+        installed.  ``metadata["engine"]`` says which ran.
 
     Returns
     -------
@@ -266,6 +278,8 @@ def simulate_batch(plants: Sequence[Any], controllers: ControllerLike | Sequence
         that is not 1 or ``B``, and what :func:`vvtlab.simulate` refuses.
     TypeError
         A plant or controller of another kind (nonlinear plants: use ``simulate``).
+    EngineUnavailableError
+        ``engine="compiled"`` without numba.
 
     Notes
     -----
@@ -287,6 +301,9 @@ def simulate_batch(plants: Sequence[Any], controllers: ControllerLike | Sequence
     >>> bool(np.array_equal(res.result(1).phase, one.phase))
     True
     """
+    if engine not in ENGINES:
+        raise ValueError(f"simulate_batch: engine must be one of "
+                         f"{', '.join(map(repr, ENGINES))}, got {engine!r}")
     if timing not in _TIMINGS:
         raise ValueError(f"simulate_batch: timing must be one of "
                          f"{', '.join(map(repr, _TIMINGS))}, got {timing!r}")
@@ -318,12 +335,23 @@ def simulate_batch(plants: Sequence[Any], controllers: ControllerLike | Sequence
     rpm_t = prof(t) if not prof.constant else np.full(n, prof.knot_rpm[0])
     ev_t, ev_tick = _event_times(prof, t, dt, sens)
     lo, hi = _limits(input_limits, limits, m)
-    out = _run(_Stack(pm), _Stack(km), ref, ev_t, t, b, lo, hi, sens.quantization,
-               timing == "next-tick")
+    ok, version = compiled_available()
+    if engine == "compiled" and not ok:
+        raise EngineUnavailableError(f"simulate_batch: engine='compiled' cannot run: "
+                                     f"{version} (pip install numba); engine='python' runs it")
+    if engine != "python" and ok:
+        out = _run_compiled(pm, km, ref, ev_t, t, dt, lo, hi, sens.quantization,
+                            timing == "next-tick")
+        engine_text = f"compiled: {version}"
+    else:
+        out = _run(_Stack(pm), _Stack(km), ref, ev_t, t, b, lo, hi, sens.quantization,
+                   timing == "next-tick")
+        engine_text = ("python: asked for (engine='python')" if engine == "python"
+                       else f"python: {version}")
     meta = {"plant": "LinearPlant", "controller": how, "seed": "0", "dt": repr(dt),
             "events_per_cycle": str(sens.events_per_cycle),
             "quantization_degCA": repr(sens.quantization), "command_unit": "unknown",
-            "timing": timing}
+            "timing": timing, "engine": engine_text}
     if prof.constant:
         meta["rpm"] = repr(float(rpm_t[0]))
     k_ev = out["event_phase"].shape[0]
@@ -424,3 +452,40 @@ def _run(P: _Stack, K: _Stack, ref: _F, ev_t: _F, t: _F, b: int, lo: _F, hi: _F,
     return {"phase": phase.data, "measured": meas.data, "command": cmd.data,
             "controller_output": raw.data, "event_phase": ev_true.data[:i_ev],
             "event_measured": ev_meas.data[:i_ev]}
+
+
+def _run_compiled(pm: Sequence[tuple[_F, _F, _F, _F]], km: Sequence[tuple[_F, _F, _F, _F]],
+                  ref: _F, ev_t: _F, t: _F, dt: float, lo: _F, hi: _F, q: float,
+                  delayed: bool) -> dict[str, _F]:
+    """Every loop on the compiled tick loop of :func:`vvtlab.simulate` (one call): each
+    loop is the run ``simulate`` gives for its plant and controller."""
+    b, n = len(pm), t.size
+    A, B, C, D = (np.ascontiguousarray(np.stack([mm[i] for mm in pm]), dtype=float)
+                  for i in range(4))
+    ns, m, p = A.shape[1], B.shape[2], C.shape[1]
+    mcs = np.ascontiguousarray(np.stack([np.block([[kc, kd], [ka, kb]])
+                                         for ka, kb, kc, kd in km]), dtype=float)
+    nc = mcs.shape[2] - p
+    n0 = int(np.count_nonzero(ev_t <= 0.0))
+    k_ev = ev_t.size
+    phase, meas = np.empty((n, b, p)), np.empty((n, b, p))   # every entry is written
+    cmd, raw = np.empty((n, b, m)), np.empty((n, b, m))
+    ev_true, ev_meas = np.empty((k_ev, b, p)), np.empty((k_ev, b, p))
+    ievs = np.zeros((b, 1), dtype=np.int64)
+    bounded = bool(np.any(np.isfinite(lo)) or np.any(np.isfinite(hi)))
+    kernels()["batch_loop"](
+        t, ref, np.concatenate([ev_t, [np.inf]]), n0, float(q), delayed, bounded,
+        np.asarray(lo, dtype=float).reshape(m), np.asarray(hi, dtype=float).reshape(m),
+        mcs, np.zeros((b, nc)), A, B, C, D, np.array([dt]), np.zeros((b, ns)),
+        np.zeros((b, m)), np.zeros((b, 3), dtype=np.int64), np.zeros((b, 4, p)), ievs,
+        phase, meas, cmd, raw, ev_true, ev_meas,
+        np.empty(2 * nc + p + 1), np.empty(ns + 1), np.empty(6), np.empty(p), np.empty(m),
+        np.empty((4, p)), np.empty(nc))
+    i_ev = int(ievs[0, 0])
+
+    def table(a: _F) -> _F:
+        return a[..., 0] if a.shape[-1] == 1 else a
+
+    return {"phase": table(phase), "measured": table(meas), "command": table(cmd),
+            "controller_output": table(raw), "event_phase": table(ev_true)[:i_ev],
+            "event_measured": table(ev_meas)[:i_ev]}

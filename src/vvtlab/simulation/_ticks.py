@@ -507,3 +507,40 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
             return k, STARVED
     iev[0] = i_ev
     return n, DONE
+
+
+
+def batch_loop(t, ref, ev, n0, q, delayed, bounded, lo, hi, Mcs, xcs, As, Bs, Cs, Ds, fst,
+               xs, uhs, ists, carries, ievs, phases, meas, cmds, raws, ev_true, ev_meas,
+               zbuf, tmp, stp, e, u, s_carry, s_xc):
+    """:func:`tick_loop` for each of ``B`` discrete linear loops from rest (plant
+    ``i``: ``As[i] .. Ds[i]`` at the period ``fst[0]``, controller
+    ``[[C, D], [A, B]] = Mcs[i]``), into the ``(N, B, ·)`` buffers (loop ``i`` in
+    column ``i``, the batch's layout); ``n0`` events at ``t <= 0`` (sampled at rest)."""
+    p = Cs.shape[1]
+    f3 = Mcs[:0]              # empty stand-ins for the other plant kinds' arrays
+    f2 = s_carry[:0]
+    f1 = stp[:0]
+    i2 = ists[:0]
+    i1 = ists[0, :0]
+    for i in range(Mcs.shape[0]):
+        carry = carries[i]
+        linear_output(Cs[i], Ds[i], xs[i], uhs[i], carry[0], False, lo, hi)
+        for j in range(n0):
+            for c in range(p):
+                ev_true[j, i, c] = carry[0, c]
+        if q > 0.0:
+            for c in range(p):
+                carry[0, c] = q * math.floor(carry[0, c] / q + 0.5)
+        for j in range(n0):
+            for c in range(p):
+                ev_meas[j, i, c] = carry[0, c]
+        ievs[i, 0] = n0
+        tick_loop(0, t, ref, ev, carry, ievs[i], True, delayed, q, bounded, lo, hi,
+                  Mcs[i], xcs[i], False, lo, 0.0,
+                  KIND_DISCRETE, Cs[i], Ds[i], False, lo, hi, xs[i], uhs[i], ists[i], fst,
+                  f3, f3, i1, As[i], Bs[i],
+                  f2, f2, i1, f2, i2, f3, f2, f2, f3, i1, f1, f2,
+                  phases[:, i], meas[:, i], cmds[:, i], raws[:, i], f2, ev_true[:, i],
+                  ev_meas[:, i], f2, False,
+                  zbuf, tmp, stp, e, u, s_carry, s_xc, f2, i2)
