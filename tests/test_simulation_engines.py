@@ -11,6 +11,7 @@ sums in the reference's order), and the tests say so where it holds.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import control as ct
@@ -101,6 +102,14 @@ def test_mimo_linear_plant_with_stops_to_rounding() -> None:
                       record_states=True)
     _assert_same(fast, ref, exact=False)
     assert np.max(ref.phase) == 22.0                  # the stop was reached
+
+
+def test_high_order_controller_to_rounding() -> None:
+    # 14 states: the reference's array path (numpy's matrix product) for the controller
+    k = ct.ss(PI) * ct.ss(ct.tf([1.0], [0.001, 1.0])) ** 13
+    t = time_grid(2.0, 0.005)
+    _assert_same(*_both(HILPlant(), k, square_wave(t, -10.0, 10.0, 0.5), duration=2.0,
+                        rpm=1500.0), exact=False)
 
 
 def test_the_plant_is_left_in_the_same_state() -> None:
@@ -290,3 +299,21 @@ def test_batch_without_numba(monkeypatch: pytest.MonkeyPatch) -> None:
     assert res.metadata["engine"] == "python: numba not installed"
     with pytest.raises(EngineUnavailableError, match="numba not installed"):
         simulate_batch(plants, 0.1 * PI, -10.0, duration=0.5, engine="compiled")
+
+
+# --- the recorded reference runs (tests/test_simulation_reference.py) on both engines ---
+
+_recorded = pytest.importorskip("test_simulation_reference")
+#: Recorded cases the compiled engine gives to rounding only: a 14-state controller,
+#: whose product the reference computes with numpy (BLAS, its own order of summation).
+_ROUNDING = {"high_order_controller"}
+
+
+@pytest.mark.parametrize("name", sorted(_recorded.CASES))
+def test_recorded_cases_the_same_on_both_engines(name: str,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    runs = {}
+    for engine in ("auto", "python"):
+        monkeypatch.setattr(_recorded, "simulate", functools.partial(simulate, engine=engine))
+        runs[engine] = _recorded.CASES[name]()
+    _assert_same(runs["auto"], runs["python"], exact=name not in _ROUNDING)

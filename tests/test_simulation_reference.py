@@ -8,8 +8,7 @@ now ``rng=N``, the same ``default_rng(N)``).  For each case it holds, per
 result array, the SHA-256 of the full float64/int64 bytes, the first
 ``HEAD`` rows, and summary statistics (size, sum, min, max).  The comparison
 is exact (bytes), no tolerance: the refactored loop performs the same
-floating-point operations in the same order.  The cases run the pure-Python
-reference engine (``engine="python"``).
+floating-point operations in the same order.
 
 Re-recorded cases (only these; every other case is still the cc7691c recording):
 ``hydraulic``, ``hydraulic_bias``, ``dyno``, ``dyno_open_loop`` and ``dyno_scalar_gain``
@@ -38,8 +37,7 @@ import pytest
 from vvtlab.design import EVVTFeedforward, HalfSpeedFeedforward
 from vvtlab.plants import EVVTBench, EVVTModel, HILPlant, LinearPlant, make_plant
 from vvtlab.signals import square_wave, time_grid
-from vvtlab.simulation import SimulationResult
-from vvtlab.simulation import simulate as _simulate
+from vvtlab.simulation import SimulationResult, simulate
 
 DATA = Path(__file__).parent / "data" / "sim_reference.npz"
 HEAD = 300
@@ -47,12 +45,6 @@ FIELDS = ("reference", "command", "measured", "phase", "rpm", "event_times",
           "event_measured", "event_phase", "event_tick", "controller_output",
           "feedforward", "states")
 PI = ct.tf([0.2, 0.1], [1.0, 0.0])                     # PI (3.28), Tustin at 5 ms
-
-
-def simulate(*args: Any, **kwargs: Any) -> SimulationResult:
-    """The reference engine (the recordings are of the pure-Python loop; the compiled
-    engine is compared with it in tests/test_simulation_engines.py)."""
-    return _simulate(*args, engine="python", **kwargs)
 
 
 class _Integrating:
