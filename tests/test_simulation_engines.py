@@ -182,15 +182,21 @@ def test_bench_45_psi_transport_delay_bias_bit_identical(timing: str) -> None:
     assert ref.states is not None and ref.states.shape == (600, 4)
 
 
-def test_bench_same_generator_state_and_plant_state_after_the_run() -> None:
+@pytest.mark.parametrize("ahead", [0, 1, 64])
+def test_bench_same_generator_state_and_plant_state_after_the_run(
+        ahead: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    # the compiled loop draws blocks of normals ahead (none: it stops and resumes a tick
+    # each time it runs out) and gives the generator back the ones the run did not take
+    monkeypatch.setattr(_compiled, "_AHEAD_MAX", ahead)
     t = time_grid(6.0, 0.005)
     runs = []
     for engine in ("compiled", "python"):
         bench = make_plant("hydraulic-bench", rpm=1500.0, oil_psi=45.0)
         gen = np.random.default_rng(11)
-        simulate(bench, PI, square_wave(t, -20.0, 0.0, 1.0), duration=6.0, rpm=1500.0,
-                 rng=gen, engine=engine)  # type: ignore[arg-type]
-        runs.append((gen.standard_normal(3), bench.state(), bench.phase()))
+        res = simulate(bench, PI, square_wave(t, -20.0, 0.0, 1.0), duration=6.0,
+                       rpm=1500.0, rng=gen, engine=engine)  # type: ignore[arg-type]
+        runs.append((res.phase, res.event_measured, gen.standard_normal(3), bench.state(),
+                     bench.phase()))
     for a, b in zip(*runs, strict=True):
         np.testing.assert_array_equal(a, b)
 
@@ -317,3 +323,14 @@ def test_recorded_cases_the_same_on_both_engines(name: str,
         monkeypatch.setattr(_recorded, "simulate", functools.partial(simulate, engine=engine))
         runs[engine] = _recorded.CASES[name]()
     _assert_same(runs["auto"], runs["python"], exact=name not in _ROUNDING)
+
+
+def test_numba_is_imported_only_when_a_run_needs_it() -> None:
+    import subprocess
+    import sys
+
+    probe = ("import sys, vvtlab.simulation, vvtlab.plants\n"
+             "print('numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True,
+                         text=True).stdout.strip()
+    assert out == "False"

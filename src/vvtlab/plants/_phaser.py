@@ -33,6 +33,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from vvtlab._stepping import (
     cam_oscillation,
@@ -423,7 +424,20 @@ class PhaserCore:
 
     def draw_normals(self) -> list[float]:
         """The next block of normals, as :meth:`_normal` draws it."""
-        return list(self._rng.standard_normal(1024).tolist())
+        return list(self.draw_normal_block().tolist())
+
+    def draw_normal_block(self) -> NDArray[np.float64]:
+        """The next block of 1024 normals from the phaser's generator (as an array)."""
+        return np.asarray(self._rng.standard_normal(1024), dtype=float)
+
+    def generator_state(self) -> dict[str, Any]:
+        """The state of the phaser's generator (``bit_generator.state``)."""
+        return dict(self._rng.bit_generator.state)
+
+    def set_generator_state(self, state: dict[str, Any]) -> None:
+        """Put the phaser's generator back to ``state`` (the compiled engine draws blocks
+        ahead and gives back the ones the run did not take)."""
+        self._rng.bit_generator.state = state
 
     def measured(self) -> float:
         """Phase: slow phase plus the cam-torque oscillation (clipped to the stops)

@@ -35,7 +35,23 @@ _CACHE_ROWS = 4098
 
 class EngineUnavailableError(RuntimeError):
     """``engine="compiled"`` was asked for but cannot run this loop (the message says why:
-    numba is not installed, or a part of the loop has no compiled step)."""
+    numba is not installed, or a part of the loop has no compiled step).
+
+    Examples
+    --------
+    >>> from vvtlab.plants import HILPlant
+    >>> from vvtlab.simulation import simulate
+    >>> class Halving:
+    ...     def reset(self): pass
+    ...     def step(self, e): return 0.5 * e
+    >>> simulate(HILPlant(), Halving(), 1.0, duration=0.1, engine="compiled")
+    ... # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    vvtlab.simulation._compiled.EngineUnavailableError: simulate: engine='compiled' ...
+    >>> simulate(HILPlant(), Halving(), 1.0, duration=0.1).metadata["engine"][:7]
+    'python:'
+    """
 
 
 _STATUS: tuple[bool, str] | None = None
@@ -148,7 +164,7 @@ def _evvt_parts(plant: EVVTModel | EVVTBench, t: _F, ev: _F, i_ev: int, rpm: flo
 
 def _no_phasers() -> dict[str, Any]:
     return {"PP": np.zeros((0, 27)), "H": np.zeros((0, 1)), "NH": np.zeros(0, dtype=np.int64),
-            "XS": np.zeros((0, 15)), "IS": np.zeros((0, 5), dtype=np.int64),
+            "XS": np.zeros((0, 16)), "IS": np.zeros((0, 6), dtype=np.int64),
             "PQ": np.zeros((0, 2, 1)), "NRM": np.zeros((0, 1)), "CK": np.zeros((0, 1)),
             "CV": np.zeros((0, 1, 6))}
 
@@ -161,8 +177,57 @@ def _no_linear(p: int, m: int) -> dict[str, Any]:
             "seg": np.zeros(0, dtype=np.int64), "A": np.zeros((0, 0)), "B": np.zeros((0, m))}
 
 
+#: Blocks of normals drawn ahead per phaser at most (64 k normals: a few hundred
+#: seconds of a bench run); a run that needs more takes them as it runs out.
+_AHEAD_MAX = 64
+
+
+class _Normals:
+    """The normals of one phaser as the reference draws them: what is left of its block,
+    then blocks of 1024 from its generator, taken in order.  Blocks are drawn ahead
+    (so the compiled loop rarely stops for one); at the end the generator is put back to
+    the state after the last block the run took from, so its state is the reference's."""
+
+    def __init__(self, core: Any, left: list[float], ahead: int) -> None:
+        self.core, self.left = core, np.asarray(left, dtype=float)
+        self.blocks: list[_F] = []
+        self.states: list[dict[str, Any]] = []    # the generator before each block
+        self.draw(ahead)
+
+    def draw(self, k: int) -> list[_F]:
+        new = []
+        for _ in range(k):
+            self.states.append(self.core.generator_state())
+            new.append(self.core.draw_normal_block())
+        self.blocks += new
+        return new
+
+    @property
+    def total(self) -> int:
+        return self.left.size + 1024 * len(self.blocks)
+
+    def stack(self) -> _F:
+        """Popped from the end: what was left, then block 0, block 1, ..."""
+        return np.concatenate([*self.blocks[::-1], self.left])
+
+    def finish(self, remaining: int) -> list[float]:
+        """After the run (``remaining`` normals not taken): put the generator back and
+        return what is left of the block the reference would be in."""
+        taken = self.total - remaining
+        if taken <= self.left.size:
+            used, rest = 0, self.left[:self.left.size - taken]
+        else:
+            used = -(-(taken - self.left.size) // 1024)
+            r = taken - self.left.size - 1024 * (used - 1)
+            rest = self.blocks[used - 1][:1024 - r]
+        if used < len(self.blocks):
+            self.core.set_generator_state(self.states[used])
+        return [float(v) for v in rest]
+
+
 def _phaser_parts(cores: list[Any], n_calls: int) -> dict[str, Any]:
-    """The phasers' arrays; ``n_calls`` bounds the pending-command queue."""
+    """The phasers' arrays; ``n_calls`` bounds the pending-command queue and the
+    intervals integrated."""
     st = [c.kernel_state() for c in cores]
     nco = len(st)
     nh = np.array([len(s["harmonics"]) for s in st], dtype=np.int64)
@@ -171,53 +236,53 @@ def _phaser_parts(cores: list[Any], n_calls: int) -> dict[str, Any]:
         harm[j, :nh[j]] = s["harmonics"]
     cap_q = n_calls + max(len(s["pending"]) for s in st) + 1
     pq = np.zeros((nco, 2, cap_q))
-    is_ = np.zeros((nco, 5), dtype=np.int64)
+    is_ = np.zeros((nco, 6), dtype=np.int64)
     ck, cv = np.zeros((nco, _CACHE_ROWS)), np.zeros((nco, _CACHE_ROWS, 6))
-    nrm = np.zeros((nco, max(1, max(len(s["normals"]) for s in st))))
+    normals = []
+    for s, core in zip(st, cores, strict=True):
+        # about two normals per interval (drift, noise) and one interval per call
+        need = 2 * n_calls + 8 - len(s["normals"])
+        normals.append(_Normals(core, s["normals"], min(_AHEAD_MAX, max(0, -(-need // 1024)))))
+    nrm = np.zeros((nco, max(1, max(nm.total for nm in normals))))
     for j, s in enumerate(st):
         for i, (te, ue) in enumerate(s["pending"]):
             pq[j, 0, i], pq[j, 1, i] = te, ue
         is_[j, 1] = len(s["pending"])
-        nrm[j, :len(s["normals"])] = s["normals"]
-        is_[j, 2] = len(s["normals"])
+        nrm[j, :normals[j].total] = normals[j].stack()
+        is_[j, 2] = normals[j].total
         for i, (key, val) in enumerate(s["cache"].items()):
             ck[j, i], cv[j, i] = key, val
         is_[j, 3] = len(s["cache"])
     return {"PP": np.array([s["params"] for s in st], dtype=float), "H": harm, "NH": nh,
-            "XS": np.array([s["state"] for s in st], dtype=float), "IS": is_, "PQ": pq,
-            "NRM": nrm, "CK": ck, "CV": cv}
+            "XS": np.array([[*s["state"], np.nan] for s in st], dtype=float), "IS": is_,
+            "PQ": pq, "NRM": nrm, "CK": ck, "CV": cv, "normals": normals}
 
 
 def _phasers_back(cores: list[Any], parts: dict[str, Any]) -> None:
-    is_, pq, nrm, ck, cv = parts["IS"], parts["PQ"], parts["NRM"], parts["CK"], parts["CV"]
+    is_, pq, ck, cv = parts["IS"], parts["PQ"], parts["CK"], parts["CV"]
     for j, core in enumerate(cores):
         head, tail = int(is_[j, 0]), int(is_[j, 1])
         cache = {float(ck[j, i]): (int(cv[j, i, 0]), *(float(v) for v in cv[j, i, 1:]))
                  for i in range(int(is_[j, 3]))}
-        core.set_kernel_state(parts["XS"][j].tolist(),
+        core.set_kernel_state(parts["XS"][j, :15].tolist(),
                               [(float(pq[j, 0, i]), float(pq[j, 1, i]))
                                for i in range(head, tail)],
-                              nrm[j, :int(is_[j, 2])].tolist(), cache)
+                              parts["normals"][j].finish(int(is_[j, 2])), cache)
 
 
 def _refill(cores: list[Any], parts: dict[str, Any]) -> None:
-    """The next block of normals for each phaser that ran out, below what it had left
-    at the start of the tick (popped from the end: what was left, then the block)."""
+    """More blocks of normals for each phaser that ran out, below what it had left at
+    the start of the tick (popped from the end: what was left, then the blocks)."""
     is_, old = parts["IS"], parts["NRM"]
-    blocks = {j: np.asarray(c.draw_normals(), dtype=float)
-              for j, c in enumerate(cores) if is_[j, 4]}
-    size = max(int(is_[j, 2]) + (blocks[j].size if j in blocks else 0)
-               for j in range(len(cores)))
+    more = {j: parts["normals"][j].draw(16) for j in range(len(cores)) if is_[j, 4]}
+    size = max(int(is_[j, 2]) + 1024 * len(more.get(j, ())) for j in range(len(cores)))
     nrm = np.zeros((len(cores), max(size, old.shape[1])))
     for j in range(len(cores)):
         left = old[j, :int(is_[j, 2])]
-        if j in blocks:
-            both = np.concatenate([blocks[j], left])
-            nrm[j, :both.size] = both
-            is_[j, 2] = both.size
-            is_[j, 4] = 0
-        else:
-            nrm[j, :left.size] = left
+        both = np.concatenate([*more[j][::-1], left]) if j in more else left
+        nrm[j, :both.size] = both
+        is_[j, 2] = both.size
+        is_[j, 4] = 0
     parts["NRM"] = nrm
 
 

@@ -49,11 +49,14 @@ N_P = 27
 #: Columns of a phaser's state row ``XS[j]``.
 (X_THETA, X_S, X_PLAY, X_DRIFT, X_NOISE, X_JITTER, X_Y, X_PSI, X_CLOCK, X_LASTU, X_UAPP,
  X_VOID, X_VDIR, X_SPEED, X_SAG) = range(15)
-N_X = 15
+#: ... and the engine's own: the interval length of the last step-cache hit.
+X_MEMO = 15
+N_X = 16
 #: Columns of a phaser's int state ``IS[j]``: pending-command queue head and tail,
-#: normals left, step-cache entries, "ran out of normals".
-I_HEAD, I_TAIL, I_NRM, I_CACHE, I_STARVED = range(5)
-N_I = 5
+#: normals left, step-cache entries, "ran out of normals", 1 + the row of the last
+#: step-cache hit (0: none; its length is ``XS[j, X_MEMO]``).
+I_HEAD, I_TAIL, I_NRM, I_CACHE, I_STARVED, I_MEMO = range(6)
+N_I = 6
 #: Largest step cache (the reference clears its dict beyond this many entries).
 CACHE_MAX = 4096
 
@@ -172,15 +175,22 @@ def phaser_normal(j, IS, NRM):
     return NRM[j, c]
 
 
-def phaser_steps(j, dt_total, PP, IS, CK, CV, out):
+def phaser_steps(j, dt_total, PP, XS, IS, CK, CV, out):
     """Sub-steps and decay factors of an interval (the reference's cache, keyed by the
     length rounded to 1e-12 s, so the same floats for the same interval)."""
+    r = IS[j, I_MEMO] - 1
+    if r >= 0 and dt_total == XS[j, X_MEMO]:      # the same length: the same entry
+        for q in range(6):
+            out[q] = CV[j, r, q]
+        return
     key = round(dt_total, 12)
     c = IS[j, I_CACHE]
     for i in range(c):
         if CK[j, i] == key:
             for q in range(6):
                 out[q] = CV[j, i, q]
+            IS[j, I_MEMO] = i + 1
+            XS[j, X_MEMO] = dt_total
             return
     n_new, h_new, lag, e_d, sd_d, e_sag = phaser_step_factors(
         dt_total, PP[j, P_MAXSTEP], PP[j, P_DTIME], PP[j, P_TAU], PP[j, P_DSTD],
@@ -193,6 +203,8 @@ def phaser_steps(j, dt_total, PP, IS, CK, CV, out):
     out[5] = e_sag
     if c > CACHE_MAX:
         c = 0
+    IS[j, I_MEMO] = c + 1
+    XS[j, X_MEMO] = dt_total
     CK[j, c] = key
     for q in range(6):
         CV[j, c, q] = out[q]
@@ -203,7 +215,7 @@ def phaser_integrate(j, u, dt_total, rpm, PP, XS, IS, NRM, CK, CV, stp):
     """One interval of phaser ``j`` with ``u`` held (``PhaserCore._integrate``)."""
     if dt_total <= 0.0:
         return
-    phaser_steps(j, dt_total, PP, IS, CK, CV, stp)
+    phaser_steps(j, dt_total, PP, XS, IS, CK, CV, stp)
     n = int(stp[0])
     play = phaser_play(u, XS[j, X_PLAY], PP[j, P_HYST])
     drift = XS[j, X_DRIFT]
@@ -502,6 +514,7 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
                     XS[j, i] = s_XS[j, i]
                 for i in range(I_CACHE):            # not the step cache: its entries stay
                     IS[j, i] = s_IS[j, i]
+                IS[j, I_MEMO] = 0                   # (and may have moved)
                 # I_STARVED stays set: the caller refills the phasers that ran out
             iev[0] = s_iev
             return k, STARVED
