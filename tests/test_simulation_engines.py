@@ -18,7 +18,15 @@ import control as ct
 import numpy as np
 import pytest
 
-from vvtlab.plants import CamTorque, EVVTBench, EVVTModel, HILPlant, LinearPlant, make_plant
+from vvtlab.plants import (
+    CamTorque,
+    EVVTBench,
+    EVVTLinear,
+    EVVTModel,
+    HILPlant,
+    LinearPlant,
+    make_plant,
+)
 from vvtlab.signals import square_wave, time_grid
 from vvtlab.simulation import EngineUnavailableError, SimulationResult, _compiled, simulate
 
@@ -250,6 +258,14 @@ def test_evvt_model_pi_with_bias_bit_identical(model: str) -> None:
                    duration=2.0, rpm=2000.0, events_per_cycle=12, quantization=0.0,
                    bias=1000.0, rng=5, record_states=True, engine="python")
     _assert_same(fast, ref, exact=True)
+
+
+def test_evvt_linear_with_torque_to_rounding() -> None:
+    # the design model (4.35): numpy products in the reference, so equal to rounding
+    t = time_grid(2.0, 0.005)
+    _assert_same(*_both(EVVTLinear(torque=2.0), ct.tf([40.0, 10.0], [1.0, 0.0]),
+                        square_wave(t, 0.0, -40.0, 0.6), duration=2.0, rpm=2000.0,
+                        events_per_cycle=12, bias=1000.0, timing="next-tick"), exact=False)
 
 
 def test_evvt_feedforward_runs_the_reference_and_says_why() -> None:

@@ -485,6 +485,13 @@ class EVVTLinear:
             raise ValueError(f"EVVTLinear.advance: t1 must be >= t0, got {t0!r}, {t1!r}")
         if h == 0.0:
             return
+        ad, bd = self._propagator(h)
+        v = np.array([float(np.asarray(u, dtype=float).reshape(-1)[0]) - 0.5 * float(rpm),
+                      self.torque])
+        self._x = ad @ self._x + bd @ v
+
+    def _propagator(self, h: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(A_d, B_d)`` over an interval of ``h`` s (rounded to 1e-12 s; cached)."""
         if h not in self._cache:
             if len(self._cache) > 4096:
                 self._cache.clear()
@@ -493,10 +500,27 @@ class EVVTLinear:
             m[:4, 4:] = self._b
             e = scipy.linalg.expm(m * h)
             self._cache[h] = (e[:4, :4], e[:4, 4:])
-        ad, bd = self._cache[h]
-        v = np.array([float(np.asarray(u, dtype=float).reshape(-1)[0]) - 0.5 * float(rpm),
-                      self.torque])
-        self._x = ad @ self._x + bd @ v
+        return self._cache[h]
+
+    def propagator_table(self, lengths: NDArray[np.float64]
+                         ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+        """``(index, A_d, B_d)``: the propagators :meth:`advance` applies over the
+        intervals ``lengths`` (s, > 0), ``A_d[index[i]]`` ``(K, 4, 4)`` and
+        ``B_d[index[i]]`` ``(K, 4, 2)`` (from its cache), for the compiled engine of
+        :mod:`vvtlab.simulation`; the input is ``(u - rpm/2, torque)``."""
+        uniq, index = np.unique(np.asarray(lengths, dtype=float), return_inverse=True)
+        ads, bds = np.empty((uniq.size, 4, 4)), np.empty((uniq.size, 4, 2))
+        for j, h in enumerate(uniq.tolist()):
+            ads[j], bds[j] = self._propagator(round(h, 12))
+        return index.astype(np.int64).reshape(-1), ads, bds
+
+    def kernel_state(self) -> dict[str, object]:
+        """The state, the output row and the constant torque (the compiled engine)."""
+        return {"x": self._x.copy(), "c": self._c.copy(), "torque": self.torque}
+
+    def set_kernel_state(self, x: NDArray[np.float64]) -> None:
+        """Take back the state after a compiled run."""
+        self._x = np.array(x, dtype=float)
 
     def phase(self) -> NDArray[np.float64]:
         """Cam phase, shape (1,), °CA."""

@@ -17,7 +17,15 @@ from typing import Any, Literal, TypeAlias, get_args
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab.plants import EngineDyno, EVVTBench, EVVTModel, HydraulicBench, LinearPlant, Plant
+from vvtlab.plants import (
+    EngineDyno,
+    EVVTBench,
+    EVVTLinear,
+    EVVTModel,
+    HydraulicBench,
+    LinearPlant,
+    Plant,
+)
 from vvtlab.simulation._controller import Controller, Feedforward, LinearController
 
 __all__ = ["Engine", "EngineUnavailableError", "choose_engine", "compiled_available",
@@ -81,7 +89,7 @@ def compiled_plan(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
                   constant_rpm: bool) -> str | None:
     """Why the compiled loop cannot run this loop, or None when it can (``ff``: a
     feedforward other than a constant bias, which the compiled loop adds itself)."""
-    if isinstance(plant, HydraulicBench | EngineDyno | EVVTModel | EVVTBench):
+    if isinstance(plant, HydraulicBench | EngineDyno | EVVTModel | EVVTBench | EVVTLinear):
         if not constant_rpm:
             return (f"the plant {type(plant).__name__} has no compiled step at a varying "
                     "engine speed")
@@ -309,6 +317,14 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
         parts = {**_linear_parts(plant, t, ev, i_ev), **_no_phasers(), **_no_evvt()}
     elif isinstance(plant, EVVTModel | EVVTBench):
         parts = {**_evvt_parts(plant, t, ev, i_ev, rpm, m, p), **_no_phasers()}
+    elif isinstance(plant, EVVTLinear):
+        st = plant.kernel_state()
+        seg, phis, gams = plant.propagator_table(_segments(t, ev, i_ev))
+        parts = {**_no_linear(p, m), **_no_phasers(), **_no_evvt(), "kind": 5,
+                 "C": np.asarray(st["c"], dtype=float).reshape(1, 4), "D": np.zeros((1, 2)),
+                 "x": np.array(st["x"], dtype=float), "uh": np.zeros(2),
+                 "fst": np.array([float(st["torque"])]),  # type: ignore[arg-type]
+                 "seg": seg, "Phis": phis, "Gams": gams}
     else:
         cores = list(plant.phaser_cores())  # type: ignore[attr-defined]
         parts = {**_no_linear(p, m), **_phaser_parts(cores, t.size + ev_t.size),
@@ -341,6 +357,8 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
                                bool(parts["ist"][2]))
     elif isinstance(plant, EVVTModel | EVVTBench):
         plant.set_kernel_state(parts["x"].tolist(), float(rpm))
+    elif isinstance(plant, EVVTLinear):
+        plant.set_kernel_state(parts["x"])
     else:
         _phasers_back(cores, parts)
     if ctrl is not None:

@@ -34,6 +34,7 @@ KIND_DISCRETE = 1    # discrete LTI at its own sample period
 KIND_PHASER = 2      # hydraulic phasers (vvtlab._stepping), one per command and phase
 KIND_EVVT_MODEL = 3  # the EVVT physics model: exact steps from a table, cam torque
 KIND_EVVT_BENCH = 4  # the EVVT bench: RK4 on the governor
+KIND_EVVT_LINEAR = 5  # the linear EVVT model (4.35): input (u - rpm/2, torque), table
 
 #: Columns of the EVVT model's parameters ``fst`` (its state ``x``: Φ, ω_e, z, ω_T, θ).
 (E_CONST, E_MEAN, E_NCYL, E_FRIC, E_PROF, E_PRE, E_LIFT, E_SPACE, E_CLIP, E_LO,
@@ -349,6 +350,12 @@ def plant_step(kind, u, ta, tb, rpm, x, uh, ist, fst, Phis, Gams, seg, A, B, tmp
     """Advance the plant from ``ta`` to ``tb`` with ``u`` held at engine speed ``rpm``."""
     if kind == KIND_EVVT_MODEL or kind == KIND_EVVT_BENCH:
         evvt_step(kind, u, ta, tb, rpm, x, ist, fst, seg, EN, EH, ECO)
+    elif kind == KIND_EVVT_LINEAR:
+        j = seg[ist[0]]
+        ist[0] += 1
+        uh[0] = u[0] - 0.5 * rpm                   # (u - rpm/2, torque)
+        uh[1] = fst[0]
+        affine_update(Phis[j], Gams[j], x, uh, tmp)
     elif kind == KIND_PHASER:
         for j in range(u.shape[0]):
             phaser_advance(j, u[j], tb - ta, rpm, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp)
