@@ -444,10 +444,12 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         Which tick loop runs.  ``"python"``: the pure-Python reference loop.
         ``"compiled"``: the same loop compiled by numba (the optional extra
         ``vvtlab[fast]``); it runs the linear plants (:class:`vvtlab.plants.LinearPlant`,
-        the HIL) and the hydraulic bench and dyno at constant speed with the
-        controllers vvtlab designs (state space, PI, P: :class:`LinearController`)
-        and a constant ``bias``, and gives the reference loop's run to rounding
-        (tests: ``tests/test_simulation_engines.py``).  ``"auto"`` (default): the
+        the HIL) at any speed, and the hydraulic bench, the dyno, the EVVT model, bench
+        and linear model at a constant speed, with the controllers vvtlab designs
+        (state space, PI, P: :class:`LinearController`) and a constant ``bias``, and
+        gives the reference loop's run (byte for byte for one-channel controllers of
+        up to 12 states; to rounding where the reference uses numpy's matrix product;
+        ``tests/test_simulation_engines.py``).  ``"auto"`` (default): the
         compiled loop when it can run this loop, else the reference.
         ``metadata["engine"]`` says which ran and why (``"compiled: numba 0.68.1"``,
         ``"python: numba not installed"``, ``"python: the feedforward X has no
