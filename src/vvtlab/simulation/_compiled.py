@@ -67,7 +67,7 @@ _STATUS: tuple[bool, str] | None = None
 
 def compiled_available() -> tuple[bool, str]:
     """``(True, "numba 0.6x")`` when the compiled engine can run, else
-    ``(False, why)``; numba is imported (and the kernels loaded) once per process."""
+    ``(False, why)``; numba is imported once per process (the kernels load on first use)."""
     global _STATUS
     if _STATUS is None:
         try:
