@@ -86,7 +86,8 @@ class _CController:
         subprocess.run([GCC, *CFLAGS, "-shared", "-fPIC", "-o", str(lib), cfile.name],
                        check=True, cwd=tmp_path, capture_output=True, text=True)
         self.lib = ctypes.CDLL(str(lib))
-        self.state = (ctypes.c_double * max(k.nstates, 1))()
+        # the state struct: x, and with limits lo, hi and the anti-windup switch
+        self.state = (ctypes.c_double * (max(k.nstates, 1) + 2 * k.noutputs + 1))()
         self.e, self.u = ctypes.c_double * 1, ctypes.c_double * 1
         getattr(self.lib, f"{name}_init")(self.state)
         self.step_fn = getattr(self.lib, f"{name}_step")

@@ -23,9 +23,13 @@ export_lpv_c, lpv_tables
     A gain schedule as C lookup tables with bilinear interpolation.
 discretize, DiscreteController
     Tustin / zoh at the 5 ms tick; a stepping object.
-export_c, export_json, export_mat, export_controller, CExport, anti_windup_gain
+export_c, export_json, export_mat, export_controller, CExport, anti_windup_gain, c_name
     C header + source (init + step, no allocation, float or double, optional output
-    limits with anti-windup), JSON model form, MATLAB ``.mat`` (A, B, C, D, Ts).
+    limits with anti-windup), JSON model form, MATLAB ``.mat`` (A, B, C, D, Ts); the C
+    prefix derived from an output file's name.
+export_fmu, fmu_files, write_fmu, FMUExport, FMUVariable, FMUBuildError, FMI2_HEADERS
+    FMI 2.0 co-simulation FMU of a controller, a gain schedule, a feedforward term or an
+    identified model: the C export plus an FMI wrapper, compiled by the system ``cc``.
 DesignError, NotStabilizableError, NotDetectableError, RiccatiError,
 OCCInfeasibleError, OCCNotConvergedError
     Named errors (all ``ValueError``).
@@ -56,6 +60,7 @@ from vvtlab.design._errors import (
 from vvtlab.design._export import (
     CExport,
     anti_windup_gain,
+    c_name,
     export_c,
     export_controller,
     export_json,
@@ -63,6 +68,15 @@ from vvtlab.design._export import (
 )
 from vvtlab.design._feedforward import EVVTFeedforward, HalfSpeedFeedforward
 from vvtlab.design._feedthrough import drop_feedthrough
+from vvtlab.design._fmu import (
+    FMI2_HEADERS,
+    FMUBuildError,
+    FMUExport,
+    FMUVariable,
+    export_fmu,
+    fmu_files,
+    write_fmu,
+)
 from vvtlab.design._lpv import (
     LPV_DENOMINATOR,
     LPV_GAINS,
@@ -93,6 +107,7 @@ from vvtlab.design._thesis import (
 )
 
 __all__ = [
+    "FMI2_HEADERS",
     "LPV_DENOMINATOR",
     "LPV_GAINS",
     "LPV_NUMERATORS",
@@ -102,6 +117,9 @@ __all__ = [
     "DesignError",
     "DiscreteController",
     "EVVTFeedforward",
+    "FMUBuildError",
+    "FMUExport",
+    "FMUVariable",
     "GainScheduledController",
     "HalfSpeedFeedforward",
     "LPVSchedule",
@@ -118,14 +136,17 @@ __all__ = [
     "anti_windup_gain",
     "augment_integral_input",
     "augment_series_integrator",
+    "c_name",
     "closed_loop_covariance",
     "discretize",
     "drop_feedthrough",
     "export_c",
+    "export_fmu",
     "export_controller",
     "export_json",
     "export_lpv_c",
     "export_mat",
+    "fmu_files",
     "lpv_occ_schedule",
     "lpv_plant",
     "lpv_tables",
@@ -142,4 +163,5 @@ __all__ = [
     "thesis_controller",
     "thesis_occ",
     "thesis_plant",
+    "write_fmu",
 ]

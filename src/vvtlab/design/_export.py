@@ -45,7 +45,7 @@ from vvtlab._validate import check_choice, is_discrete
 from vvtlab.design._discrete import Method, discretize
 from vvtlab.io import atomic_path, atomic_write_text, model_to_dict
 
-__all__ = ["CExport", "Language", "Precision", "anti_windup_gain", "export_c",
+__all__ = ["CExport", "Language", "Precision", "anti_windup_gain", "c_name", "export_c",
            "export_controller", "export_json", "export_mat"]
 
 Language = Literal["c", "json", "mat"]
@@ -53,6 +53,9 @@ Precision = Literal["double", "float"]
 _LANGS: tuple[str, ...] = get_args(Language)
 _PRECISIONS: tuple[str, ...] = get_args(Precision)
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: float's normal range in magnitude (IEEE 754 binary32): a coefficient outside it is
+#: written as an infinite, a zero or a subnormal with a few significant bits.
+FLOAT_NORMAL = (float(np.finfo(np.float32).tiny), float(np.finfo(np.float32).max))
 
 DIFFERENCE_EQUATION = "u[k] = C x[k] + D e[k]; x[k+1] = A x[k] + B e[k]; x[0] = 0"
 CLAMPED_EQUATION = ("v = C x[k] + D e[k]; u[k] = clamp(v, lo, hi); "
@@ -79,6 +82,27 @@ class CExport:
     anti_windup: str | None = None
 
 
+def c_name(path: str | os.PathLike[str]) -> str:
+    """C identifier prefix derived from an output file's name (its stem).
+
+    Characters that cannot appear in a C identifier become ``_``; a stem that
+    starts with a digit gets the prefix ``vvt_``.  Two controllers written to
+    different files (``k.c``, ``k_f32.c``) so get different symbols and include
+    guards and link into one program.
+
+    Examples
+    --------
+    >>> from vvtlab.design import c_name
+    >>> c_name("out/k_f32.c"), c_name("K.fmu"), c_name("2nd-try.c")
+    ('k_f32', 'K', 'vvt_2nd_try')
+    """
+    stem = Path(os.fspath(path)).name.split(".")[0]
+    ident = re.sub(r"[^A-Za-z0-9_]", "_", stem)
+    if not ident:
+        return "vvt_ctrl"
+    return ident if _NAME.match(ident) else f"vvt_{ident}"
+
+
 def _discrete(controller: Any, dt: float | None, method: Method) -> control.StateSpace:
     if isinstance(controller, control.TransferFunction):
         controller = control.ss(controller)
@@ -90,7 +114,8 @@ def _discrete(controller: Any, dt: float | None, method: Method) -> control.Stat
             raise ValueError(f"controller is discrete with dt={controller.dt}, not dt={dt}")
         return controller
     if dt is None:
-        raise ValueError("dt is required to export a continuous controller (e.g. 0.005)")
+        raise ValueError("dt is required to export a continuous controller (e.g. 0.005; "
+                         "the CLI's --dt)")
     return discretize(controller, dt, method=method)
 
 
@@ -156,28 +181,71 @@ def _limits(limits: tuple[ArrayLike, ArrayLike] | None, nu: int) -> tuple[np.nda
 class _Writer:
     """Formats numbers and arrays for one precision."""
 
-    def __init__(self, precision: str, name: str) -> None:
+    def __init__(self, precision: str, name: str, *, where: str = "export_c") -> None:
         self.real = f"{name}_real"
         self.float = precision == "float"
+        self.where = where
+        self.prefix = f"{name}_"
+
+    def check(self, label: str, mat: np.ndarray) -> None:
+        """Refuse, in float, a coefficient outside float's normal range (zero is fine)."""
+        if not self.float:
+            return
+        arr = np.asarray(mat, dtype=float)
+        mag = np.abs(arr)
+        bad = np.flatnonzero((mag.ravel() > FLOAT_NORMAL[1])
+                             | ((mag.ravel() < FLOAT_NORMAL[0]) & (mag.ravel() != 0.0)))
+        if bad.size:
+            idx = np.unravel_index(int(bad[0]), arr.shape) if arr.ndim else ()
+            at = f"{label}[{', '.join(str(int(i)) for i in idx)}]" if idx else label
+            raise ValueError(
+                f"{self.where}: precision='float': coefficient {at} = {arr.ravel()[bad[0]]!r} "
+                f"is outside float's normal range ({FLOAT_NORMAL[0]:.3g} to "
+                f"{FLOAT_NORMAL[1]:.3g} in magnitude, or 0); it would be written as "
+                f"{'an infinity' if mag.ravel()[bad[0]] > 1 else 'zero or a subnormal'}: "
+                "export in double, or rescale the signals")
 
     def num(self, v: float) -> str:
         s = repr(float(v))
         s = s if ("e" in s or "." in s or "n" in s) else s + ".0"
         return s + "f" if self.float else s
 
-    def array(self, name: str, mat: np.ndarray) -> str:
-        flat = np.asarray(mat, dtype=float).ravel()
+    def array(self, name: str, mat: np.ndarray, shape: tuple[int, ...] | None = None) -> str:
+        label = name[len(self.prefix):] if name.startswith(self.prefix) else name
+        arr = np.asarray(mat, dtype=float)
+        self.check(label, arr.reshape(shape) if shape is not None else arr)
+        flat = arr.ravel()
         body = ", ".join(self.num(v) for v in flat)
         return f"static const {self.real} {name}[{flat.size}] = {{{body}}};\n"
 
 
+def _signals(k: control.StateSpace) -> str:
+    ins, outs = ", ".join(k.input_labels), ", ".join(k.output_labels)
+    return f"{ins} -> {outs}"
+
+
+def _struct(name: str, nx: int, nu: int, clamped: bool) -> str:
+    """The state struct: the state, and with limits the limits (and the anti-windup switch),
+    which an application may change between ticks."""
+    fields = f"{name}_real x[{max(nx, 1)}];"
+    if clamped:
+        fields += f" {name}_real lo[{nu}]; {name}_real hi[{nu}];"
+        if nx:
+            fields += " int anti_windup;"
+    return f"typedef struct {{ {fields} }} {name}_state;\n\n"
+
+
 def _header(name: str, k: control.StateSpace, precision: str, w: _Writer,
-            lim: tuple[np.ndarray, ...] | None) -> str:
+            lim: tuple[np.ndarray, ...] | None, what: str) -> str:
     up = name.upper()
     nx, ne, nu = k.nstates, k.ninputs, k.noutputs
     law = CLAMPED_EQUATION if lim is not None else DIFFERENCE_EQUATION
+    init_extra = ("; set the limits lo, hi to the exported ones and anti_windup to 1 "
+                  "(0: L = 0, a plain clamp)" if lim is not None and nx else
+                  "; set the limits lo, hi to the exported ones" if lim is not None else "")
     lines = [
-        f"/* {name}.h: discrete controller generated by vvtlab (e -> u, e = r - y).\n",
+        f"/* {name}.h: {what} generated by vvtlab ({_signals(k)}"
+        + ("; e = r - y" if what.endswith("controller") else "") + ").\n",
         f" * dt = {float(k.dt)!r} s; {law}.\n",
         f" * Arithmetic in {precision}; no allocation, no library calls. */\n",
         f"#ifndef {up}_H\n#define {up}_H\n\n",
@@ -185,8 +253,8 @@ def _header(name: str, k: control.StateSpace, precision: str, w: _Writer,
         f"#define {up}_NX {nx}\n#define {up}_NE {ne}\n#define {up}_NU {nu}\n",
         f"#define {up}_DT {w.num(float(k.dt))}\n\n",
         f"typedef {precision} {name}_real;\n\n",
-        f"typedef struct {{ {name}_real x[{max(nx, 1)}]; }} {name}_state;\n\n",
-        f"/* zero the state */\nvoid {name}_init({name}_state *s);\n",
+        _struct(name, nx, nu, lim is not None),
+        f"/* zero the state{init_extra} */\nvoid {name}_init({name}_state *s);\n",
         f"/* one tick: u = f(x, e), then the state update */\n"
         f"void {name}_step({name}_state *s, const {name}_real e[{ne}], {name}_real u[{nu}]);\n",
     ]
@@ -211,9 +279,9 @@ def _step_body(name: str, nx: int, ne: int, nu: int, w: _Writer, clamped: bool) 
         out.append(f"        for (j = 0; j < {nx}; ++j) acc += {name}_C[i * {nx} + j] * s->x[j];\n")
     out.append(f"        for (j = 0; j < {ne}; ++j) acc += {name}_D[i * {ne} + j] * e[j];\n")
     if clamped:
-        out.append(f"        u[i] = acc < {name}_LO[i] ? {name}_LO[i] : "
-                   f"(acc > {name}_HI[i] ? {name}_HI[i] : acc);\n"
-                   + ("        du[i] = u[i] - acc;\n" if track else "") + "    }\n")
+        out.append("        u[i] = acc < s->lo[i] ? s->lo[i] : (acc > s->hi[i] ? s->hi[i] : acc);\n"
+                   + (f"        du[i] = s->anti_windup ? u[i] - acc : {w.num(0.0)};\n"
+                      if track else "") + "    }\n")
     else:
         out.append("        u[i] = acc;\n    }\n")
     if nx:
@@ -225,7 +293,7 @@ def _step_body(name: str, nx: int, ne: int, nu: int, w: _Writer, clamped: bool) 
                        f"acc += {name}_L[i * {nu} + j] * du[j];\n")
         out.append("        xn[i] = acc;\n    }\n"
                    f"    for (i = 0; i < {nx}; ++i) s->x[i] = xn[i];\n")
-    else:
+    elif not clamped:
         out.append("    (void)s;\n")
     out.append("}\n")
     return out
@@ -235,7 +303,8 @@ def export_c(controller: control.StateSpace | control.TransferFunction, *,
              dt: float | None = None, method: Method = "tustin", name: str = "vvt_ctrl",
              precision: Precision = "double",
              limits: tuple[ArrayLike, ArrayLike] | None = None,
-             header_name: str | None = None) -> CExport:
+             header_name: str | None = None,
+             what: Literal["controller", "model"] = "controller") -> CExport:
     """C99 header and source of a discrete controller (no allocation, no libm).
 
     Parameters
@@ -256,6 +325,9 @@ def export_c(controller: control.StateSpace | control.TransferFunction, *,
         state kept consistent with the clamped output (module notes: anti-windup).
     header_name : str, optional
         File name the source ``#include``-s (default ``<name>.h``).
+    what : {"controller", "model"}
+        What the header's first line calls it: a ``controller`` (``e -> u``) or
+        a discrete ``model`` (an identified plant, ``u -> phase``); the code is the same.
 
     Returns
     -------
@@ -277,6 +349,8 @@ def export_c(controller: control.StateSpace | control.TransferFunction, *,
     if not isinstance(name, str) or not _NAME.match(name):
         raise ValueError(f"name must be a C identifier, got {name!r}")
     check_choice(precision, "export_c: precision", _PRECISIONS)
+    check_choice(what, "export_c: what", ("controller", "model"))
+    what_text = "discrete controller" if what == "controller" else "discrete model"
     k = _discrete(controller, dt, method)
     A, B, C, D = _matrices(k)
     nx, ne, nu = A.shape[0], D.shape[1], D.shape[0]
@@ -297,13 +371,17 @@ def export_c(controller: control.StateSpace | control.TransferFunction, *,
                 w.array(f"{name}_LO", lim[0]), w.array(f"{name}_HI", lim[1])]
         if nx:
             src.append(w.array(f"{name}_L", L))
-    src.append(f"\nvoid {name}_init({name}_state *s)\n{{\n    int i;\n"
-               f"    for (i = 0; i < {max(nx, 1)}; ++i) s->x[i] = {w.num(0.0)};\n}}\n\n")
+    init = (f"\nvoid {name}_init({name}_state *s)\n{{\n    int i;\n"
+            f"    for (i = 0; i < {max(nx, 1)}; ++i) s->x[i] = {w.num(0.0)};\n")
+    if lim is not None:
+        init += (f"    for (i = 0; i < {nu}; ++i) {{ s->lo[i] = {name}_LO[i]; "
+                 f"s->hi[i] = {name}_HI[i]; }}\n" + ("    s->anti_windup = 1;\n" if nx else ""))
+    src.append(init + "}\n\n")
     src += _step_body(name, nx, ne, nu, w, lim is not None)
     if ne == 1 and nu == 1:
         src.append(f"\n{w.real} {name}_step1({name}_state *s, {w.real} e)\n{{\n"
                    f"    {w.real} u;\n    {name}_step(s, &e, &u);\n    return u;\n}}\n")
-    return CExport(header=_header(name, k, precision, w, lim), source="".join(src),
+    return CExport(header=_header(name, k, precision, w, lim, what_text), source="".join(src),
                    header_name=hname, anti_windup=scheme)
 
 

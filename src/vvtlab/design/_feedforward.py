@@ -92,6 +92,19 @@ class EVVTFeedforward(_Ticked):
         """Forget the history; the next ``step`` starts the filter in steady state."""
         self._t_last = None
 
+    def linear_form(self) -> tuple[control.StateSpace, np.ndarray]:
+        """The term as one discrete system ``[r, rpm] -> u_ff`` and its start state per ``r``.
+
+        ``u_ff = gain (Cf x + Df r) + speed_ratio rpm``, ``x+ = Af x + Bf r``; after
+        ``reset()`` the first tick starts from ``x = x_per_r * r`` (steady state), as
+        :meth:`step` does.  The FMU export runs this form.
+        """
+        f = self._filter
+        sys = control.ss(f.A, np.hstack([f.B, np.zeros((f.A.shape[0], 1))]),
+                         self.gain * f.C, np.array([[self.gain * f.D[0, 0], self.speed_ratio]]),
+                         self.dt, inputs=["r", "rpm"], outputs=["u_ff"])
+        return sys, self._x_per_r.copy()
+
     def step(self, t: float, r: Any, rpm: float) -> float:
         """Feedforward command for this tick (rpm units of the EVVT motor)."""
         first = self._t_last is None
@@ -124,6 +137,13 @@ class HalfSpeedFeedforward(_Ticked):
     def reset(self) -> None:
         """Forget the tick history."""
         self._t_last = None
+
+    def linear_form(self) -> tuple[control.StateSpace, np.ndarray]:
+        """The term as a static discrete system ``[r, rpm] -> u_ff`` (no state)."""
+        sys = control.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)),
+                         np.array([[0.0, self.speed_ratio]]), self.dt, inputs=["r", "rpm"],
+                         outputs=["u_ff"])
+        return sys, np.zeros(0)
 
     def step(self, t: float, r: Any, rpm: float) -> float:
         """Half engine speed for this tick."""
