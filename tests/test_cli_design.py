@@ -79,7 +79,7 @@ def test_export_json_and_c(tmp_path, plant_file):
     assert main(["export", str(kfile), "--dt", "0.005", "--method", "tustin", "--lang", "c",
                  "-o", str(cfile)]) == 0
     src = cfile.read_text()
-    assert "vvt_ctrl_step" in src
+    assert "k_step" in src  # the C prefix is the file's name (issue 20)
     gcc = shutil.which("gcc")
     if gcc is not None:  # compile-only check here; numerics are in test_export.py
         subprocess.run([gcc, "-std=c99", "-Wall", "-Werror", "-c", str(cfile), "-o",

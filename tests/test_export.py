@@ -353,13 +353,14 @@ def test_cli_export_c_pair_float_limits_and_mat(tmp_path, capsys):
 
     kfile = tmp_path / "K.json"
     save_model(kfile, pi_controller(0.2, 0.1))
-    assert main(["export", str(kfile), "--precision", "float", "--limits", "0,5",
-                 "--name", "vvt_pi", "-o", str(tmp_path / "k.c")]) == 0
+    assert main(["export", str(kfile), "--dt", "0.005", "--precision", "float", "--limits",
+                 "0,5", "--name", "vvt_pi", "-o", str(tmp_path / "k.c")]) == 0
     assert "k.h and" in capsys.readouterr().out
     header = (tmp_path / "k.h").read_text()
     assert "typedef float vvt_pi_real;" in header and "clamp" in header
     assert '#include "k.h"' in (tmp_path / "k.c").read_text()
-    assert main(["export", str(kfile), "--lang", "mat", "-o", str(tmp_path / "k.mat")]) == 0
+    assert main(["export", str(kfile), "--dt", "0.005", "--lang", "mat",
+                 "-o", str(tmp_path / "k.mat")]) == 0
     assert float(scipy.io.loadmat(tmp_path / "k.mat")["Ts"][0, 0]) == 0.005
     assert main(["export", str(kfile), "--limits", "5", "-o", str(tmp_path / "x.c")]) == 2
     assert "--limits" in capsys.readouterr().err

@@ -51,9 +51,12 @@ def test_export_onto_its_own_input_is_refused(tmp_path: Path, capsys: pytest.Cap
     assert main(["design", "pi", "--kp", "1", "--ki", "2", "-o", str(k)]) == 0
     before = _snapshot(tmp_path)
     capsys.readouterr()
-    # The default --lang c refuses a .json target by its suffix; --lang json reaches the
-    # same-file (inode) check.  Either way: exit 2, one line, nothing touched.
+    # The format follows the suffix (.json), so both reach the same-file (inode) check
+    # (a --lang c onto a .json is refused by its suffix). Exit 2, one line, nothing touched.
     assert main(["export", str(k), "-o", str(k)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "same file as the input" in err
+    assert main(["export", str(k), "--lang", "c", "-o", str(k)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "must end in .c" in err
     assert main(["export", str(k), "--lang", "json", "-o", str(k)]) == 2

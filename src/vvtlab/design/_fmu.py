@@ -41,7 +41,6 @@ from pathlib import Path
 from typing import Any, Literal
 from xml.sax.saxutils import quoteattr
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -75,6 +74,8 @@ _CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden")
 _BASE_UNITS: Mapping[str, str] = {
     "V": '<BaseUnit kg="1" m="2" s="-3" A="-1"/>',
     "deg": '<BaseUnit rad="1" factor="0.017453292519943295"/>',
+    "degCA": '<BaseUnit rad="1" factor="0.017453292519943295"/>',  # crank degrees
+    "°CA": '<BaseUnit rad="1" factor="0.017453292519943295"/>',
     "rpm": '<BaseUnit s="-1" rad="1" factor="0.10471975511965977"/>',
     "psi": '<BaseUnit kg="1" m="-1" s="-2" factor="6894.757293168361"/>',
     "s": '<BaseUnit s="1"/>',
@@ -212,7 +213,7 @@ def _plan(model: Any, *, ident: str, dt: float | None, method: Method, role: str
         kind = "state-space"
     try:
         k = _discrete(model, dt, method)
-        A, B, C, D = _matrices(k)
+        D = _matrices(k)[3]
     except (TypeError, ValueError) as exc:
         raise type(exc)(f"{where}: {exc}") from None
     for label in (*k.input_labels, *k.output_labels):
@@ -222,12 +223,12 @@ def _plan(model: Any, *, ident: str, dt: float | None, method: Method, role: str
     if len(set(k.input_labels) | set(k.output_labels)) != k.ninputs + k.noutputs:
         raise ValueError(f"{where}: input and output names must differ, got inputs "
                          f"{list(k.input_labels)} and outputs {list(k.output_labels)}")
-    lim = _limits(limits, k.noutputs)
-    code = export_c(k, name=ident, limits=limits, what=role)  # type: ignore[arg-type]
+    lim_checked = _limits(limits, k.noutputs)
+    lim = None if lim_checked is None else (lim_checked[0], lim_checked[1])
+    code = export_c(k, name=ident, limits=limits,
+                    what="model" if role == "model" else "controller")
     scheme = anti_windup_gain(k)[1] if lim is not None and k.nstates else None
-    ft = D != 0.0
-    if lim is not None:  # the clamp depends on the limits only, never hides D
-        ft = ft.copy()
+    ft = D != 0.0  # the clamp depends on the limits (parameters), never on more inputs
     return _Plan(ident, float(k.dt), kind, code, tuple(k.input_labels), tuple(k.output_labels),
                  ft, k.nstates, limits=lim, anti_windup=scheme, steady_start=x0,
                  start=tuple(0.0 for _ in k.input_labels))
@@ -753,7 +754,8 @@ def _wrapper(p: _Plan, variables: Sequence[FMUVariable], guid: str) -> str:
     else:
         init = f"    {ident}_init(&c->s);"
         output = f"    {ident}_step(&t, c->in, c->out);"
-        advance = f"    {{\n        fmi2Real u[VVT_NOUT];\n        {ident}_step(&c->s, c->in, u);\n    }}"
+        advance = (f"    {{\n        fmi2Real u[VVT_NOUT];\n"
+                   f"        {ident}_step(&c->s, c->in, u);\n    }}")
     first = "    (void)c;"
     if p.steady_start is not None and p.n_states:
         vals = ", ".join(_num(v) for v in p.steady_start)
@@ -841,7 +843,7 @@ def fmu_files(model: Any, *, name: str = "vvt_ctrl", dt: float | None = None,
         raise ValueError(f"export_fmu: name must be a C identifier, got {name!r}")
     check_choice(role, "export_fmu: role", _ROLES)
     check_choice(method, "export_fmu: method", ("tustin", "zoh"))
-    plan = _plan(model, ident=name, dt=dt, method=method, role=role, limits=limits)
+    plan = _plan(model, ident=name, dt=dt, method=method, role=str(role), limits=limits)
     unit_map = {**_DEFAULT_UNITS, **dict(units or {})}
     text = {**_DEFAULT_TEXT, **dict(descriptions or {})}
     variables = _variables(plan, unit_map, text, role)
