@@ -12,6 +12,7 @@ nav:
   - Conventions: conventions.md
   - Virtual plants: plants.md
   - Browser workbench: app.md
+  - FMUs (Simulink, OpenModelica, fmpy): fmu.md
   - Thesis reproduction: reproduction.md
   - Examples: examples.md
   - API reference:

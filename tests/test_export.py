@@ -368,3 +368,61 @@ def test_cli_export_c_pair_float_limits_and_mat(tmp_path, capsys):
                  "-o", str(tmp_path / "x.mat")]) == 2
     assert main(["export", str(kfile), "--lang", "mat", "-o", str(tmp_path / "x.json")]) == 2
     assert not any(p.name.startswith("x") for p in tmp_path.iterdir())
+
+
+@needs_gcc
+def test_walkthrough_controllers_link_into_one_binary(tmp_path, capsys):
+    # issue 20: the README's two exports (k.c, then --precision float k_f32.c) get their
+    # prefixes and include guards from the file names, so one program links both
+    from vvtlab.cli import main
+
+    kfile = tmp_path / "K.json"
+    save_model(kfile, thesis_occ("3.33").controller)
+    assert main(["export", str(kfile), "--dt", "0.005", "--method", "tustin", "--lang", "c",
+                 "-o", str(tmp_path / "k.c")]) == 0
+    assert main(["export", str(kfile), "--dt", "0.005", "--lang", "c", "--precision", "float",
+                 "-o", str(tmp_path / "k_f32.c")]) == 0
+    assert "C prefix k_f32" in capsys.readouterr().out
+    assert "#ifndef K_H" in (tmp_path / "k.h").read_text()
+    assert "#ifndef K_F32_H" in (tmp_path / "k_f32.h").read_text()
+    (tmp_path / "main.c").write_text(
+        '#include <stdio.h>\n#include "k.h"\n#include "k_f32.h"\n'
+        "int main(void)\n{\n    k_state a; k_f32_state b; int i;\n"
+        "    k_init(&a); k_f32_init(&b);\n"
+        "    for (i = 0; i < 50; ++i)\n"
+        '        printf("%.17g %.9g\\n", k_step1(&a, 1.0), (double)k_f32_step1(&b, 1.0f));\n'
+        "    return 0;\n}\n")
+    exe = tmp_path / "prog"
+    for src in ("k.c", "k_f32.c", "main.c"):
+        subprocess.run([GCC, *CFLAGS, "-c", src], check=True, cwd=tmp_path,
+                       capture_output=True, text=True)
+    subprocess.run([GCC, "-o", str(exe), "main.o", "k.o", "k_f32.o"], check=True,
+                   cwd=tmp_path, capture_output=True, text=True)
+    out = np.loadtxt(subprocess.run([str(exe)], check=True, capture_output=True,
+                                    text=True).stdout.splitlines())
+    ref = DiscreteController(discretize(thesis_occ("3.33").controller, 0.005)).run(np.ones(50))
+    assert np.max(np.abs(out[:, 0] - ref)) <= 1e-12 * np.abs(ref).max()  # double: rounding
+    assert np.max(np.abs(out[:, 1] - ref)) <= 1e-5 * np.abs(ref).max()  # float (see above)
+
+
+def test_float_export_refuses_coefficients_outside_floats_normal_range(tmp_path, capsys):
+    # issue 24: 1e45 would be written as an infinity, 1e-46 as zero; zero itself is fine
+    from vvtlab.cli import main
+
+    big = control.ss([[0.5, 1e45], [0.0, 0.2]], [[1.0], [0.0]], [[1.0, 0.0]], [[0.0]], 0.005)
+    tiny = control.ss([[0.5]], [[1.0]], [[1e-46]], [[0.0]], 0.005)
+    with pytest.raises(ValueError, match=r"^export_c: precision='float': coefficient "
+                                         r"A\[0, 1\] = 1e\+45 is outside float's normal range"):
+        export_c(big, precision="float")
+    with pytest.raises(ValueError, match=r"coefficient C\[0, 0\] = 1e-46 .*zero or a subnormal"):
+        export_c(tiny, precision="float")
+    with pytest.raises(ValueError, match=r"coefficient LO\[0\] = -1e\+39"):
+        export_c(pi_controller(0.2, 0.1), dt=0.005, precision="float", limits=(-1e39, 1.0))
+    assert "1e+45" in export_c(big).source  # double holds it
+    zero = control.ss([[0.0]], [[1.0]], [[0.0]], [[0.0]], 0.005)
+    assert "typedef float" in export_c(zero, precision="float").header
+    save_model(tmp_path / "big.json", big)
+    assert main(["export", str(tmp_path / "big.json"), "--precision", "float",
+                 "-o", str(tmp_path / "k.c")]) == 2
+    assert "coefficient A[0, 1] = 1e+45" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.json"]

@@ -498,3 +498,23 @@ def test_cli_export_fmu_of_a_controller_and_an_identified_model(tmp_path, capsys
     md = read_model_description(str(tmp_path / "G.fmu"))
     assert [v.name for v in md.modelVariables] == ["u", "phase"]
     assert "discrete model" in md.description
+
+
+@needs_cc
+def test_docs_fmu_page_python_blocks_run(tmp_path, monkeypatch, capsys):
+    # docs/fmu.md: the fmpy code is tested, block after block in one namespace
+    import re
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "fmu.md").read_text("utf-8")
+    blocks = re.findall(r"```python\n(.*?)```", page, flags=re.S)
+    assert len(blocks) == 3
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    for block in blocks:
+        exec(compile(block, "docs/fmu.md", "exec"), namespace)
+    out = capsys.readouterr().out
+    assert "[]" in out and "(the limit is 1.5)" in out
+    run = namespace["run"]
+    # the loop tracks: the phase ends within 2 °CA of the last level, held 2 s (the bound of
+    # tests/test_workflow.py for the same walkthrough run with the JSON controller)
+    assert abs(float(np.mean(run.phase[-40:])) - float(run.reference[-1])) < 2.0

@@ -198,8 +198,9 @@ class _Writer:
         if bad.size:
             idx = np.unravel_index(int(bad[0]), arr.shape) if arr.ndim else ()
             at = f"{label}[{', '.join(str(int(i)) for i in idx)}]" if idx else label
+            value = float(arr.ravel()[bad[0]])
             raise ValueError(
-                f"{self.where}: precision='float': coefficient {at} = {arr.ravel()[bad[0]]!r} "
+                f"{self.where}: precision='float': coefficient {at} = {value!r} "
                 f"is outside float's normal range ({FLOAT_NORMAL[0]:.3g} to "
                 f"{FLOAT_NORMAL[1]:.3g} in magnitude, or 0); it would be written as "
                 f"{'an infinity' if mag.ravel()[bad[0]] > 1 else 'zero or a subnormal'}: "

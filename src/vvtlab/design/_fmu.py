@@ -299,8 +299,8 @@ def _model_description(p: _Plan, variables: Sequence[FMUVariable], guid: str, *,
             attrs += 'variability="tunable" initial="exact"'
         elif v.causality == "output":
             attrs += 'variability="discrete" initial="calculated"'
-        else:
-            attrs += 'variability="discrete"'
+        else:  # sampled by the FMU at each communication point
+            attrs += 'variability="continuous"'
         attrs += f" description={quoteattr(v.description)}"
         inner = ""
         if v.type == "Boolean":

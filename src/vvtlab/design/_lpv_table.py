@@ -161,6 +161,6 @@ def export_lpv_c(schedule: GainScheduledController, *, name: str = "vvt_lpv",
     hname = header_name or f"{name}.h"
     if not re.match(r"^[A-Za-z0-9_.\-]+$", hname):
         raise ValueError(f"header_name must be a plain file name, got {hname!r}")
-    w = _Writer(precision, name)
+    w = _Writer(precision, name, where="export_lpv_c")
     return CExport(header=_header(name, schedule, precision, w),
                    source=_source(name, schedule, w, hname), header_name=hname)
