@@ -124,7 +124,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             folder = Path(tmp)
             export_fmu(k, folder / "K.fmu")
-            t_fmu, u_fmu = best_of(lambda: _fmpy_run(folder / "K.fmu", folder / "x", e), 3)
+            t_fmu, u_fmu = best_of(lambda f=folder: _fmpy_run(f / "K.fmu", f / "x", e), 3)
 
             def py(k=k) -> np.ndarray:
                 c = DiscreteController(k)
