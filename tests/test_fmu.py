@@ -9,7 +9,9 @@ rounding (<= 1e-13 here), far below it."""
 
 from __future__ import annotations
 
+import copy
 import ctypes
+import functools
 import os
 import shutil
 import subprocess
@@ -31,6 +33,7 @@ from vvtlab.design import (
     export_c,
     export_fmu,
     fmu_files,
+    lpv_occ_schedule,
     lqg,
     pd_controller,
     pi_controller,
@@ -143,6 +146,13 @@ def _lpv() -> GainScheduledController:
     return GainScheduledController((900.0, 1500.0, 1800.0), (45.0, 60.0), ks)
 
 
+@functools.cache
+def _lpv_occ() -> GainScheduledController:
+    """The thesis's LPV scheduling (3.34, Table 3-5): discrete multi-input OCC at each
+    grid point, bound 20 (as tests/test_sweep_lpv.py uses it)."""
+    return lpv_occ_schedule(ybar=20.0).controller
+
+
 def _identified() -> control.StateSpace:
     """An identified model (q-Markov COVER of a PRBS response of the thesis bench plant)."""
     from vvtlab.identification import identify
@@ -174,8 +184,9 @@ def _cases() -> dict[str, tuple]:
                              for i in range(ins["r"].size)])
         return run
 
-    def lpv_run(ins):
-        s = _lpv()
+    def lpv_run(ins, s=None):
+        s = _lpv() if s is None else s
+        s.reset()
         out = []
         for i in range(ins["e"].size):
             s.schedule(ins["rpm"][i], ins["oil_psi"][i])
@@ -196,6 +207,7 @@ def _cases() -> dict[str, tuple]:
         "evvt-feedforward": (ev, {}, ff_run(EVVTFeedforward())),
         "half-speed-feedforward": (hs, {}, ff_run(HalfSpeedFeedforward())),
         "lpv": (_lpv(), {}, lpv_run),
+        "lpv-occ-3.34": (None, {}, lambda ins: lpv_run(ins, copy.deepcopy(_lpv_occ()))),
         "identified-model": (None, {"role": "model"}, None),
     }
 
@@ -209,7 +221,7 @@ def _inputs(kind: str, sig: np.ndarray) -> dict[str, np.ndarray]:
     psi = 40.0 + 25.0 * (0.5 + 0.5 * np.sin(2 * np.pi * t / 2.0))
     if kind.endswith("feedforward"):
         return {"r": 4.0 * sig, "rpm": rpm}
-    if kind == "lpv":
+    if kind.startswith("lpv"):
         return {"e": sig, "rpm": rpm, "oil_psi": psi}
     if kind == "identified-model":
         return {"u": 0.1 * sig}
@@ -223,6 +235,8 @@ def identified() -> control.StateSpace:
 
 def _export(kind: str, path: Path, identified: control.StateSpace, **extra):
     model, opts, ref = _cases()[kind]
+    if kind == "lpv-occ-3.34":
+        model = _lpv_occ()
     if kind == "identified-model":
         model = identified
         kd = identified

@@ -75,7 +75,8 @@ def test_readme_walkthrough_runs_as_printed(tmp_path: Path,
         assert proc.returncode == 0, f"{cmd}\n{proc.stdout}\n{proc.stderr}"
         assert "warning" not in proc.stderr.lower(), f"{cmd}\n{proc.stderr}"
     for name in ("prbs.csv", "bench_log.mf4", "model.json", "K.json", "PI.json", "run.csv",
-                 "run.png", "run_pi.csv", "k.c", "k.o", "model_u.json", "k_f32.h", "k_f32.o"):
+                 "run.png", "run_pi.csv", "k.c", "k.o", "model_u.json", "k_f32.h", "k_f32.o",
+                 "K.fmu"):
         assert (tmp_path / name).is_file(), name
 
     import vvtlab as v
