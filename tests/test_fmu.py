@@ -379,7 +379,7 @@ def test_guid_is_derived_from_the_content():
     assert a.guid == b.guid and a.files == b.files
     assert len({a.guid, c.guid, d.guid}) == 3
     assert f'guid="{a.guid}"' in a.model_description
-    assert f'#define VVT_GUID "{a.guid}"' in a.files["sources/K_fmi2.c"]
+    assert f'#define K_FMI2_GUID "{a.guid}"' in a.files["sources/K_fmi2.c"]
 
 
 def test_model_description_names_units_and_descriptions(identified):
@@ -408,6 +408,9 @@ def test_fmu_bad_input(tmp_path, monkeypatch, capsys):
         fmu_files(k, name="9K", dt=DT)
     with pytest.raises(ValueError, match="limits"):
         fmu_files(_lpv(), name="L", limits=(0.0, 1.0))
+    same = control.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], DT, inputs=["x"], outputs=["x"])
+    with pytest.raises(ValueError, match="input and output names must differ"):
+        fmu_files(same, name="K")
     kfile = tmp_path / "K.json"
     save_model(kfile, k)
     before = sorted(os.listdir(tmp_path))
@@ -532,3 +535,48 @@ def test_docs_fmu_page_python_blocks_run(tmp_path, monkeypatch, capsys):
     # the loop tracks: the phase ends within 2 °CA of the last level, held 2 s (the bound of
     # tests/test_workflow.py for the same walkthrough run with the JSON controller)
     assert abs(float(np.mean(run.phase[-40:])) - float(run.reference[-1])) < 2.0
+
+
+@needs_cc
+@pytest.mark.parametrize("name", ["vvt", "VVT", "fmi2", "K_fmi2"])
+def test_mimo_fmu_with_identifiers_near_the_wrappers_own_names(tmp_path, name):
+    # a 2-in / 2-out controller with python-control's default labels (u[0], y[1]: FMI
+    # names need not be C identifiers), under prefixes close to the wrapper's and the FMI
+    # headers' names: it compiles, validates and runs as DiscreteController does
+    rng = np.random.default_rng(5)
+    mimo = control.ss(0.5 * rng.normal(size=(3, 3)) / 3, rng.normal(size=(3, 2)),
+                      rng.normal(size=(2, 3)), rng.normal(size=(2, 2)), DT)
+    path = tmp_path / f"{name}.fmu"
+    exp = export_fmu(mimo, path)
+    assert [v.name for v in exp.variables] == ["u[0]", "u[1]", "y[0]", "y[1]"]
+    assert validate_fmu(str(path)) == []
+    e = rng.normal(size=(200, 2))
+    runner = FMURunner(path, tmp_path / "x")
+    try:
+        y = np.array([runner.tick({"u[0]": a, "u[1]": b}, ["y[0]", "y[1]"]) for a, b in e])
+    finally:
+        runner.close()
+    ref = DiscreteController(mimo).run(e)
+    assert np.max(np.abs(y - ref)) <= TOL * max(1.0, np.abs(ref).max())
+
+
+@needs_cc
+@pytest.mark.parametrize("kind", ["p-limits", "pi-limits", "lpv", "evvt-feedforward",
+                                  "half-speed-feedforward"])
+def test_fmu_sources_compile_warning_free(tmp_path, kind):
+    # C99, -Wall -Wextra -pedantic -Werror: the wrapper and the C export of each shape
+    # (a static gain with limits has no state and no anti-windup switch)
+    models = {"p-limits": (pid_controller(0.08), {"dt": DT, "limits": (-1.0, 1.0)}),
+              "pi-limits": (pi_controller(0.2, 5.0), {"dt": DT, "limits": (-1.0, 1.0)}),
+              "lpv": (_lpv(), {}), "evvt-feedforward": (EVVTFeedforward(), {}),
+              "half-speed-feedforward": (HalfSpeedFeedforward(), {})}
+    model, opts = models[kind]
+    exp = fmu_files(model, name="k", **opts)
+    for rel, text in exp.files.items():
+        if rel.startswith("sources/"):
+            (tmp_path / rel.removeprefix("sources/")).write_text(text)
+    subprocess.run([CC, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-fPIC",
+                    "-shared", "-o", "k.so", "k.c", "k_fmi2.c"], cwd=tmp_path, check=True,
+                   capture_output=True, text=True)
+    names = [v.name for v in exp.variables]
+    assert ("anti_windup" in names) == (kind == "pi-limits")
