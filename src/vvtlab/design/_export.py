@@ -13,6 +13,10 @@ clamped value back into the state update (observer form of Astrom & Rundqwist, 1
 
     v = C x + D e;  u = clamp(v, lo, hi);  x+ = A x + B e + L (u - v)
 
+The limits live in the state struct (``s->lo``, ``s->hi``, set by ``<name>_init`` to the
+exported values), as does the switch ``s->anti_windup`` (1; 0 makes ``L = 0``, a plain
+clamp): an application, or the FMU's tunable parameters, may change them between ticks.
+
 While the output is inside the limits ``u = v`` and the controller is the linear one
 bit for bit.  ``L`` (computed here, written as a constant) is
 
@@ -318,7 +322,9 @@ def export_c(controller: control.StateSpace | control.TransferFunction, *,
         Discretization method for a continuous controller.
     name : str
         C identifier prefix: the header declares ``<name>_real``, ``<name>_state``,
-        ``<name>_init`` and ``<name>_step`` (and ``<name>_step1`` for SISO).
+        ``<name>_init`` and ``<name>_step`` (and ``<name>_step1`` for SISO); the include
+        guard is ``<NAME>_H``. ``vvtlab export`` takes it from the output file's name
+        (:func:`c_name`), so two exports link into one program.
     precision : {"double", "float"}
         C type of the state, coefficients and arithmetic (``<name>_real``).
     limits : (lo, hi), optional
