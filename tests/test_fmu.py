@@ -580,3 +580,70 @@ def test_fmu_sources_compile_warning_free(tmp_path, kind):
                    capture_output=True, text=True)
     names = [v.name for v in exp.variables]
     assert ("anti_windup" in names) == (kind == "pi-limits")
+
+
+def _sweep_table(path: Path) -> GainScheduledController:
+    """A sweep's results.parquet holding the thesis LPV OCC designs at its 3 x 2 grid (the
+    columns vvtlab.sweep.lpv_schedule reads), and the schedule it gives."""
+    import json
+
+    pd = pytest.importorskip("pandas")
+    pytest.importorskip("pyarrow")
+    from vvtlab.sweep import lpv_schedule
+
+    s = _lpv_occ()
+    rows = []
+    for r in s.rpms:
+        for p in s.pressures:
+            tf = control.ss2tf(s.at(r, p))
+            rows.append({"rpm": r, "oil_psi": p, "controller": "OCC", "seed": 0,
+                         "viscosity": 1.0, "gain": 1.0, "time_constant": 1.0, "delay": 0.0,
+                         "quantization": 1.0, "sample": 0, "ybar": 20.0, "error": "",
+                         "controller_tf": json.dumps({"num": np.ravel(tf.num[0][0]).tolist(),
+                                                      "den": np.ravel(tf.den[0][0]).tolist(),
+                                                      "dt": DT})})
+    table = pd.DataFrame(rows)
+    table.to_parquet(path, index=False)
+    return lpv_schedule(table, controller="OCC")
+
+
+@needs_cc
+def test_cli_export_fmu_of_a_sweep_schedule_and_a_feedforward(tmp_path, capsys):
+    from vvtlab.cli import main
+
+    schedule = _sweep_table(tmp_path / "results.parquet")
+    assert main(["export", str(tmp_path / "results.parquet"), "-o",
+                 str(tmp_path / "L.fmu")]) == 0
+    assert "gain-scheduled OCC (3 rpm x 2 oil pressures" in capsys.readouterr().out
+    assert main(["export", str(tmp_path / "results.parquet"), "-o",
+                 str(tmp_path / "L.c")]) == 0
+    assert (tmp_path / "L.h").is_file() and "L_schedule" in (tmp_path / "L.c").read_text()
+    assert main(["export", "--feedforward", "evvt:0.005", "-o", str(tmp_path / "FF.fmu")]) == 0
+    assert "feedforward evvt:0.005" in capsys.readouterr().out
+    sig = _signals()["prbs"]
+    for fmu, kind, out, ref in (
+            ("L.fmu", "lpv", "u",
+             lambda ins: _cases()["lpv"][2](ins, copy.deepcopy(schedule))),
+            ("FF.fmu", "evvt-feedforward", "u_ff", _cases()["evvt-feedforward"][2])):
+        assert validate_fmu(str(tmp_path / fmu)) == []
+        ins = _inputs(kind, sig)
+        runner = FMURunner(tmp_path / fmu, tmp_path / f"x_{kind}")
+        try:
+            u = runner.run(ins, out)
+        finally:
+            runner.close()
+        u_py = ref(ins)
+        assert np.max(np.abs(u - u_py)) <= TOL * max(1.0, np.abs(u_py).max())
+    # what does not fit is refused by name, nothing written
+    before = sorted(os.listdir(tmp_path))
+    assert main(["export", "--feedforward", "evvt", "-o", str(tmp_path / "FF.c")]) == 2
+    assert "only as an FMU" in capsys.readouterr().err
+    assert main(["export", str(tmp_path / "results.parquet"), "--limits", "0,1",
+                 "-o", str(tmp_path / "L2.fmu")]) == 2
+    assert "--limits" in capsys.readouterr().err
+    (tmp_path / "bad.parquet").write_bytes(b"not a parquet file")
+    assert main(["export", str(tmp_path / "bad.parquet"), "-o", str(tmp_path / "B.fmu")]) == 2
+    assert "cannot be read as a sweep table" in capsys.readouterr().err
+    assert main(["export", "-o", str(tmp_path / "N.fmu")]) == 2
+    assert "--feedforward" in capsys.readouterr().err
+    assert sorted(os.listdir(tmp_path)) == sorted([*before, "bad.parquet"])
