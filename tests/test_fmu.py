@@ -341,14 +341,16 @@ def test_bench_controller_fmu_on_the_hydraulic_bench_equals_vvtlab_simulate(tmp_
     from vvtlab.plants import make_plant
     from vvtlab.simulation import simulate
 
-    k = discretize(thesis_occ("3.33").controller, DT)
-    save_model(tmp_path / "K.json", k)
+    # the controller file as `vvtlab design occ` writes it: continuous (simulate
+    # discretizes it by Tustin at the tick, export by vvtlab's Tustin at --dt)
+    save_model(tmp_path / "K.json", thesis_occ("3.33").controller)
     args = ["--plant", "hydraulic-bench", "--rpm", "1500", "--oil-psi", "60",
             "--reference", "square:-20,0,2", "--duration", "4", "--bias", "null"]
     assert main(["simulate", *args, "--controller", str(tmp_path / "K.json"),
                  "-o", str(tmp_path / "run.npz")]) == 0
     cli = read_record(tmp_path / "run.npz")
-    assert main(["export", str(tmp_path / "K.json"), "-o", str(tmp_path / "K.fmu")]) == 0
+    assert main(["export", str(tmp_path / "K.json"), "--dt", "0.005",
+                 "-o", str(tmp_path / "K.fmu")]) == 0
     plant = make_plant("hydraulic-bench", rpm=1500.0, oil_psi=60.0)
     runner = FMURunner(tmp_path / "K.fmu", tmp_path / "x")
     try:
