@@ -29,11 +29,6 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="controller or identified model file (JSON), or a sweep's "
                         "results.parquet: the gain-scheduled controller over its rpm x oil "
                         "pressure grid (C or FMU; the FMU's inputs are e, rpm, oil_psi)")
-    p.add_argument("--feedforward", metavar="evvt[:TAU]|half-speed", default=None,
-                   help="FMU of a feedforward term instead of a file: 'evvt[:TAU]' "
-                        "(4.32)-(4.33) or 'half-speed' (4.38), inputs r and rpm")
-    p.add_argument("--schedule-controller", default="OCC", metavar="NAME",
-                   help="sweep table: whose designs to schedule (default OCC)")
     p.add_argument("--dt", type=finite_float, default=None,
                    help="sample time, s: required for a continuous controller (e.g. 0.005), "
                         "checked for a discrete one")
@@ -54,6 +49,12 @@ def register(sub: Any) -> argparse.ArgumentParser:
                         "auto: a model if the file was written by identify")
     p.add_argument("--sources-only", action="store_true",
                    help="FMU: write the sources without a binary (no C compiler needed)")
+    p.add_argument("--feedforward", metavar="evvt[:TAU]|half-speed", default=None,
+                   help="FMU of a feedforward term instead of a file: 'evvt[:TAU]' "
+                        "(4.32)-(4.33) or 'half-speed' (4.38), inputs r and rpm (at --dt, "
+                        "default 0.005 s)")
+    p.add_argument("--schedule-controller", default="OCC", metavar="NAME",
+                   help="sweep table: whose designs to schedule (default OCC)")
     p.add_argument("-o", "--output", required=True,
                    help="file to write (C: the .c file; its .h is written beside it)")
     p.set_defaults(func=run)
