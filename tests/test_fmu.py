@@ -649,3 +649,24 @@ def test_cli_export_fmu_of_a_sweep_schedule_and_a_feedforward(tmp_path, capsys):
     assert main(["export", "-o", str(tmp_path / "N.fmu")]) == 2
     assert "--feedforward" in capsys.readouterr().err
     assert sorted(os.listdir(tmp_path)) == sorted([*before, "bad.parquet"])
+
+
+@needs_cc
+def test_fmu_state_can_be_saved_and_restored(tmp_path):
+    # canGetAndSetFMUstate="true": a saved state replays the same ticks
+    export_fmu(thesis_occ("3.33").controller, tmp_path / "K.fmu", dt=DT, limits=(-1.0, 1.0))
+    runner = FMURunner(tmp_path / "K.fmu", tmp_path / "x")
+    e = _signals()["prbs"]
+    try:
+        runner.run({"e": e[:100]}, "u")
+        saved = runner.fmu.getFMUstate()
+        t_saved = runner.t
+        first = runner.run({"e": e[100:200]}, "u")
+        runner.fmu.setFMUstate(saved)
+        runner.t = t_saved
+        again = runner.run({"e": e[100:200]}, "u")
+        runner.fmu.freeFMUstate(saved)
+    finally:
+        runner.close()
+    np.testing.assert_array_equal(first, again)
+    assert np.ptp(first) > 0
