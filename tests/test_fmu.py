@@ -670,3 +670,35 @@ def test_fmu_state_can_be_saved_and_restored(tmp_path):
         runner.close()
     np.testing.assert_array_equal(first, again)
     assert np.ptp(first) > 0
+
+
+@needs_cc
+def test_mimo_limits_are_one_parameter_pair_per_output(tmp_path):
+    # per-output limits: y[1]'s pair clamps y[1] only (export_c's MIMO law, its state
+    # kept consistent with both clamped outputs)
+    rng = np.random.default_rng(5)
+    mimo = control.ss(0.5 * rng.normal(size=(3, 3)) / 3, rng.normal(size=(3, 2)),
+                      rng.normal(size=(2, 3)), rng.normal(size=(2, 2)), DT)
+    lo, hi = np.array([-0.5, -1.0]), np.array([0.5, 2.0])
+    exp = export_fmu(mimo, tmp_path / "M.fmu", limits=(lo, hi))
+    starts = {v.name: v.start for v in exp.variables if v.causality == "parameter"}
+    assert starts == {"y[0]_min": -0.5, "y[0]_max": 0.5, "y[1]_min": -1.0, "y[1]_max": 2.0,
+                      "anti_windup": True}
+    e = rng.normal(size=(200, 2))
+    A, B, C, D = (np.asarray(m) for m in (mimo.A, mimo.B, mimo.C, mimo.D))
+    L, _ = anti_windup_gain(mimo)
+    for hi1 in (2.0, 0.3):
+        runner = FMURunner(tmp_path / "M.fmu", tmp_path / "x", params={"y[1]_max": hi1})
+        try:
+            y = np.array([runner.tick({"u[0]": a, "u[1]": b}, ["y[0]", "y[1]"]) for a, b in e])
+        finally:
+            runner.close()
+        h = np.array([hi[0], hi1])
+        x, ref = np.zeros(3), []
+        for ek in e:
+            v = C @ x + D @ ek
+            uk = np.clip(v, lo, h)
+            x = A @ x + B @ ek + L @ (uk - v)
+            ref.append(uk)
+        np.testing.assert_allclose(y, np.array(ref), rtol=0, atol=1e-12)
+        assert y[:, 1].max() == hi1 and y[:, 0].max() == 0.5

@@ -194,8 +194,8 @@ def _plan(model: Any, *, ident: str, dt: float | None, method: Method, role: str
             if not np.all(np.isfinite(arr)):
                 raise ValueError(f"{where}: {label} coefficients contain NaN or Inf")
         code = export_lpv_c(model, name=ident)
-        ft = np.array([[bool(np.any(num[..., 0] != 0.0)), bool(np.any(num[..., 0] != 0.0)),
-                        bool(np.any(num[..., 0] != 0.0))]])
+        b0 = bool(np.any(num[..., 0] != 0.0))  # u = x0 + b0(rpm, psi) e
+        ft = np.array([[b0, b0, b0]])
         return _Plan(ident, model.dt, "gain-scheduled", code, ("e", "rpm", "oil_psi"),
                      ("u",), ft, model.n_states,
                      start=(0.0, model.rpms[0], model.pressures[0]))
@@ -762,16 +762,13 @@ def _wrapper(p: _Plan, variables: Sequence[FMUVariable], guid: str) -> str:
                  f"        for (i = 0; i < {p.n_states}; ++i) c->s.x[i] = x_per_r[i] * c->in[0];\n"
                  "    }")
     real_params, bool_params = [], []
+    limits = [v for v in variables if v.causality == "parameter" and v.type == "Real"]
+    for j, v in enumerate(limits):  # (min, max) of output 0, then of output 1, ...
+        real_params.append(f"    case {v.value_reference}: return "
+                           f"&c->s.{'lo' if j % 2 == 0 else 'hi'}[{j // 2}];")
     for v in variables:
-        if v.causality != "parameter":
-            continue
-        if v.type == "Boolean":
+        if v.causality == "parameter" and v.type == "Boolean":
             bool_params.append(f"    case {v.value_reference}: return &c->s.anti_windup;")
-        else:
-            out_name, _, side = v.name.rpartition("_")
-            i = p.outputs.index(out_name)
-            real_params.append(f"    case {v.value_reference}: return "
-                               f"&c->s.{'lo' if side == 'min' else 'hi'}[{i}];")
     text = _WRAPPER
     static_start = (f"static const fmi2Real {ident}_fmi2_start[{ident.upper()}_FMI2_NIN] = "
                     f"{{{start}}};\n\n")
