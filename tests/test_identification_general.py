@@ -77,8 +77,16 @@ def test_unstable_model_warns_and_options_are_checked():
     rng = np.random.default_rng(5)
     u = rng.normal(size=400)
     y = np.cumsum(np.cumsum(u)) * 0.01  # double integrator: Markov parameters grow
-    with pytest.warns(RuntimeWarning, match="unstable"):
+    # vvtlab's own warnings, whatever else a dependency warns about (python-control's
+    # "singular matrix" for the pole at z = 1 used to be the only one on some builds: the
+    # double pole came out at |z| = 1 - 1.1e-16, and the check was a bare ``>= 1``)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         res = identify(u, y, dt=1.0, q=10, order=2, method="general")
+    ours = [str(w.message) for w in caught if str(w.message).startswith("identify: ")]
+    assert any(m.startswith("identify: the identified model is unstable") for m in ours), ours
+    assert any(m.startswith("identify: the identified plant is unstable") for m in ours), ours
+    assert not [w for w in caught if "singular matrix" in str(w.message)]  # not passed on
     assert any("grow" in s for s in res.notes)
     with pytest.raises(ValueError, match=r"GeneralOptions\.stability"):
         GeneralOptions(stability="always")  # type: ignore[arg-type]
@@ -90,6 +98,19 @@ def test_unstable_model_warns_and_options_are_checked():
         GeneralOptions(holdout=0.9)
     with pytest.raises(TypeError, match=r"GeneralOptions\.drift must be True or False"):
         GeneralOptions(drift=1)  # type: ignore[arg-type]
+
+
+def test_marginal_pole_counts_as_unstable_on_either_side_of_the_circle():
+    """The rounding of a pole on the unit circle does not decide vvtlab's warning: a
+    spectral radius within ``UNIT_CIRCLE_MARGIN`` (1e-6, see its comment) of 1 is not
+    asymptotically stable whichever side it lands on; a clearly stable one is."""
+    from vvtlab.identification._pem import UNIT_CIRCLE_MARGIN, not_asymptotically_stable
+
+    eps = np.finfo(float).eps
+    for rho in (1.0 - eps, 1.0, 1.0 + eps, 1.0 - 2e-8, 1.02):
+        assert not_asymptotically_stable(rho), rho
+    for rho in (0.0, 0.9, 1.0 - 10 * UNIT_CIRCLE_MARGIN):
+        assert not not_asymptotically_stable(rho), rho
 
 
 def test_overparametrized_model_of_a_record_started_mid_operation_holds_from_rest():

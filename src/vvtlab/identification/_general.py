@@ -272,9 +272,10 @@ def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] |
                          "circle")
     crit = options.refine
     if crit == "auto":
-        crit = "simulation" if stable or _pem.spectral_radius(A) < 1.0 else (
+        crit = "simulation" if stable or not _pem.not_asymptotically_stable(
+            _pem.spectral_radius(A)) else (
             "prediction" if ticks is None else "none")
-    if n and crit == "simulation" and _pem.spectral_radius(A) >= 1.0:
+    if n and crit == "simulation" and _pem.not_asymptotically_stable(_pem.spectral_radius(A)):
         notes.append("general: simulation-error refinement skipped (unstable start model)")
         crit = "none"
     K: F | None = None
@@ -293,8 +294,9 @@ def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] |
         A, B, C, D, K = fit.A, fit.B, fit.C, fit.D, fit.K
         notes.append(note)
     rho = _pem.spectral_radius(A)
-    if rho >= 1.0:
-        msg = (f"the identified model is unstable (spectral radius {rho:.4g})" +
+    if _pem.not_asymptotically_stable(rho):
+        msg = (f"the identified model is unstable (spectral radius {rho:.4g}, on or outside "
+               f"the unit circle within {_pem.UNIT_CIRCLE_MARGIN:g})" +
                ("" if not stable else "; the data suggested a stable system"))
         notes.append("general: " + msg)
         warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=3)

@@ -31,6 +31,7 @@ from vvtlab.identification._options import (
     PrbsOptions,
 )
 from vvtlab.identification._order import OrderChoice, choose_order, simulated_fit
+from vvtlab.identification._pem import UNIT_CIRCLE_MARGIN, not_asymptotically_stable
 from vvtlab.identification._stages import (
     METHODS,
     OpenLoop,
@@ -632,7 +633,11 @@ def _model_alarms(G: control.StateSpace, choice: OrderChoice | None, data_dc: fl
     if np.isfinite(data_dc) and data_dc != 0 and (choice is None or any(
             s.admissible for s in choice.scores)):
         try:
-            dc = float(np.real(dc_gain(G)).ravel()[0])
+            with warnings.catch_warnings():
+                # a pole at z = 1 makes python-control warn "singular matrix in frequency
+                # response"; vvtlab's own alarm below names the unstable model instead
+                warnings.simplefilter("ignore", RuntimeWarning)
+                dc = float(np.real(dc_gain(G)).ravel()[0])
         except (ValueError, np.linalg.LinAlgError):
             dc = float("nan")
         if np.isfinite(dc) and np.sign(dc) != np.sign(data_dc):
@@ -640,9 +645,11 @@ def _model_alarms(G: control.StateSpace, choice: OrderChoice | None, data_dc: fl
                        f"data's ({data_dc:.4g}, from the Markov estimate); check the order")
     if G.nstates:
         rad = float(np.max(np.abs(G.poles())))
-        if rad >= 1.0:
+        if not_asymptotically_stable(rad):
             out.append(f"the identified plant is unstable (largest pole modulus {rad:.4g} at "
-                       f"dt = {G.dt} s); check the order, the setup and the controller")
+                       f"dt = {G.dt} s, on or outside the unit circle within "
+                       f"{UNIT_CIRCLE_MARGIN:g}); check the order, the setup and the "
+                       "controller")
     if choice is not None and not any(s.admissible for s in choice.scores):
         out.append(choice.reason)
     return out

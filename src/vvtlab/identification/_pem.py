@@ -52,6 +52,23 @@ def spectral_radius(A: F) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
 
 
+#: A discrete model whose spectral radius is at least ``1 - UNIT_CIRCLE_MARGIN`` is treated
+#: as not asymptotically stable (unstable, or a pole on the unit circle).  Why this bound:
+#: a marginal pole (an integrator, ``z = 1``) comes out of the eigenvalue arithmetic on
+#: either side of ``|z| = 1`` by rounding -- a double pole (Jordan block) by about
+#: ``sqrt(eps * ||A||) ~ 2e-8`` -- and which side depends on the LAPACK build and the CPU,
+#: so a bare ``>= 1`` makes vvtlab's warning a coin toss; ``1e-6`` is 50x that rounding,
+#: and a pole at ``1 - 1e-6`` has a time constant of 10**6 samples (83 min at 5 ms), longer
+#: than any record: for the user it is an integrator.
+UNIT_CIRCLE_MARGIN = 1e-6
+
+
+def not_asymptotically_stable(rho: float) -> bool:
+    """True when a spectral radius ``rho`` is on or outside the unit circle, within
+    :data:`UNIT_CIRCLE_MARGIN` (the same answer on every LAPACK build and CPU)."""
+    return bool(rho >= 1.0 - UNIT_CIRCLE_MARGIN)
+
+
 def simulate(A: F, B: F, C: F, D: F, U: F, x0: F | None = None) -> F:
     """Plain state recursion ``x(k+1) = A x + B u``, ``y = C x + D u`` (exact)."""
     N = U.shape[0]
