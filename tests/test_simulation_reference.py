@@ -1,14 +1,34 @@
-"""The simulator gives bit-identical results to the recorded reference runs.
+"""The simulator reproduces the recorded reference runs, to rounding.
 
 ``tests/data/sim_reference.npz`` was written by this module
 (``python tests/test_simulation_reference.py --write``) on the simulator as it
 was before the tick loop was made one (commit cc7691c, two loops: a SISO loop
 on floats and a multichannel loop on arrays; the cases then said ``seed=N``,
 now ``rng=N``, the same ``default_rng(N)``).  For each case it holds, per
-result array, the SHA-256 of the full float64/int64 bytes, the first
-``HEAD`` rows, and summary statistics (size, sum, min, max).  The comparison
-is exact (bytes), no tolerance: the refactored loop performs the same
-floating-point operations in the same order.
+result array, the SHA-256 of the full float64/int64 bytes (kept as the
+recording's fingerprint, not compared), the first ``HEAD`` rows, and summary
+statistics (size, sum, min, max).
+
+The comparison is to rounding, not to the bit (docs/conventions.md, "Tests across
+releases"): the recording was made on another machine, and part of every case's
+arithmetic is a dependency's -- the discretized plants and controllers
+(``control.sample_system`` -> scipy's ``expm``, ``tf2ss``), numpy's ``sin``/``exp``
+(SIMD kernels that differ by an ulp between CPUs).  On numpy 2.4.6 / scipy 1.17.1 /
+control 0.10.2 ``linear_single_rate``'s ZOH plant differs from the recording's in
+the last bit, and 293 of its 300 recorded commands by up to 8.6e-16 (3.5e-15 of
+the phase's scale).  Each float field is held to ``RTOL`` = 1e-12 of its scale
+(the largest recorded magnitude, at least 1 °CA / 1 V): an LTI recursion over N
+ticks accumulates ~N eps cond (400-800 ticks, eps 2.2e-16, loop gain ~10:
+~1e-12); measured, a 64-ulp (1.4e-14) relative perturbation of every case's
+reference moves no field by more than 8.6e-14 of its scale (12x below RTOL),
+while the recording and today's releases differ by 3.5e-15 at most (300x below);
+any change of the loop's semantics (a tick of delay, another discretization, a
+different random draw) moves fields by 1e-3 or more of their scale.  The sums hold
+to ``N * RTOL * scale``.  ``event_tick`` (integers) is compared exactly: ticks come
+from event times snapped within 1e-9 dt of a tick (vvtlab's integer logic).  A
+quantized ``measured`` value could jump by a quantizer step if the phase lay within
+rounding of a step boundary; none of the recorded runs does (the perturbation above
+moves no quantized sample).
 
 Re-recorded cases (only these; every other case is still the cc7691c recording):
 ``hydraulic``, ``hydraulic_bias``, ``dyno``, ``dyno_open_loop`` and ``dyno_scalar_gain``
@@ -213,16 +233,51 @@ def reference() -> dict[str, np.ndarray]:
         return {k: z[k] for k in z.files}
 
 
+#: Float fields: at most this fraction of the field's scale from the recording (module
+#: docstring: ~N eps cond for 400-800 ticks; 12x the effect of a 64-ulp input perturbation).
+RTOL = 1e-12
+#: Fields whose values are vvtlab's integer or quantizer logic: compared exactly.
+EXACT = ("event_tick",)
+
+
+def _scale(a: np.ndarray) -> float:
+    """The field's magnitude, at least 1 (°CA, V, rpm: an absolute floor of RTOL units)."""
+    return max(float(np.max(np.abs(a))) if a.size else 0.0, 1.0)
+
+
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_bit_identical_to_reference(name: str, reference: dict[str, np.ndarray]) -> None:
+def test_matches_recorded_reference(name: str, reference: dict[str, np.ndarray]) -> None:
     got = _arrays(CASES[name]())
     want = sorted(k.split("__")[1] for k in reference if k.startswith(name + "__")
                   and k.endswith("__sha256"))
     assert sorted(got) == want, f"{name}: fields {sorted(got)} vs reference {want}"
     for f, a in got.items():
         head = reference[f"{name}__{f}__head"]
-        np.testing.assert_array_equal(a[:HEAD], head, err_msg=f"{name}.{f} (first rows)")
-        assert _digest(a) == str(reference[f"{name}__{f}__sha256"]), f"{name}.{f} (bytes)"
+        size, total, lo, hi = reference[f"{name}__{f}__stats"]
+        assert a.size == int(size), f"{name}.{f}: {a.size} values, recorded {int(size)}"
+        assert a[:HEAD].shape == head.shape, f"{name}.{f}: shape"
+        if f in EXACT:
+            np.testing.assert_array_equal(a[:HEAD], head, err_msg=f"{name}.{f} (first rows)")
+            stats = [float(np.sum(a)), float(np.min(a)), float(np.max(a))] if a.size else \
+                [0.0, 0.0, 0.0]
+            assert stats == [total, lo, hi], f"{name}.{f} (sum, min, max)"
+            continue
+        tol = RTOL * max(_scale(head), abs(lo), abs(hi), 1.0)
+        np.testing.assert_allclose(a[:HEAD], head, rtol=0, atol=tol,
+                                   err_msg=f"{name}.{f} (first rows)")
+        if a.size:
+            assert abs(float(np.sum(a)) - total) <= a.size * tol, f"{name}.{f} (sum)"
+            assert abs(float(np.min(a)) - lo) <= tol and abs(float(np.max(a)) - hi) <= tol, \
+                f"{name}.{f} (min, max)"
+
+
+def test_reference_comparison_sees_a_one_tick_delay(reference: dict[str, np.ndarray]) -> None:
+    """The tolerance is not a blanket: shifting a case's command by one tick (the smallest
+    change of the loop's semantics) is far outside it."""
+    a = _arrays(CASES["linear_single_rate"]())["command"]
+    head = reference["linear_single_rate__command__head"]
+    shifted = np.r_[a[:1], a[:-1]][:HEAD]
+    assert np.max(np.abs(shifted - head)) > 1e6 * RTOL * _scale(head)
 
 
 if __name__ == "__main__" and "--write" in sys.argv:
