@@ -22,8 +22,9 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import TypeVar
 
 import pytest
 
@@ -35,6 +36,14 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic
                   "--no-first-run", "--disable-background-networking",
                   "--disable-component-update", "--disable-sync"]
 SHOTS = os.environ.get("VVTLAB_SCREENSHOTS")
+T = TypeVar("T")
+#: Every wait below polls the page's or the server's own readiness (the status line's text,
+#: a chart's data, a port accepting connections, an element appearing) and returns as soon
+#: as it is there; DEADLINE only bounds how long a wait may take before it fails.  Why
+#: 180 s: on a loaded 2-core machine an upload's status arrived just after 30 s (issue 20;
+#: the isolated reader's start-up, a 135 kB CSV took 47 s to show), so 180 s is about 4x the
+#: slowest seen, and a passing run never waits for it.
+DEADLINE = 180.0
 
 
 def _chromium() -> str | None:
@@ -51,15 +60,29 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _wait_port(port: int, proc: subprocess.Popen[bytes], timeout: float = 60.0) -> None:
+def _wait_until(probe: Callable[[], T], what: str, timeout: float = DEADLINE) -> T:
+    """``probe()`` once it is truthy, polled every 0.1 s; AssertionError naming ``what``
+    and the last value after ``timeout`` s (DEADLINE: see its comment)."""
     end = time.monotonic() + timeout
-    while time.monotonic() < end:
+    while True:
+        got = probe()
+        if got:
+            return got
+        if time.monotonic() >= end:
+            raise AssertionError(f"{what}: not within {timeout:g} s; last: {got!r}")
+        time.sleep(0.1)
+
+
+def _wait_port(port: int, proc: subprocess.Popen[bytes], timeout: float = DEADLINE) -> None:
+    """Until the server accepts a connection on ``port`` (or exits: an error at once)."""
+    def listening() -> bool:
         if proc.poll() is not None:
             raise RuntimeError(f"vvtlab app exited early with code {proc.returncode}")
         with contextlib.suppress(OSError), socket.create_connection(("127.0.0.1", port), 0.5):
-            return
-        time.sleep(0.2)
-    raise RuntimeError(f"vvtlab app did not listen on port {port} within {timeout} s")
+            return True
+        return False
+
+    _wait_until(listening, f"vvtlab app listening on port {port}", timeout)
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +101,8 @@ def session(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[object, 
         cwd=work, stdout=log, stderr=subprocess.STDOUT)
     try:
         with sync_api.sync_playwright() as pw:
-            b = pw.chromium.launch(executable_path=exe, args=CHROMIUM_FLAGS, headless=True)
+            b = pw.chromium.launch(executable_path=exe, args=CHROMIUM_FLAGS, headless=True,
+                                   timeout=DEADLINE * 1000)
             try:
                 _wait_port(port, proc)
                 yield b, f"http://127.0.0.1:{port}/", work
@@ -104,7 +128,8 @@ def page(session):
     browser, url, _ = session
     ctx = browser.new_context(viewport={"width": 1300, "height": 1000})
     pg = ctx.new_page()
-    pg.set_default_timeout(30_000)
+    pg.set_default_timeout(DEADLINE * 1000)  # every locator wait, click and goto
+    pg.set_default_navigation_timeout(DEADLINE * 1000)
     pg.goto(url)
     pg.get_by_role("button", name="Load the virtual-bench example").wait_for()
     try:
@@ -125,14 +150,21 @@ def _status(pg) -> str:
     return _text(pg, ".vvt-status")
 
 
-def _wait_status(pg, text: str, timeout: float = 30.0) -> str:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
+def _wait_status(pg, text: str, timeout: float = DEADLINE) -> str:
+    """The status line once it shows ``text``."""
+    got = ""
+
+    def shown() -> bool:
+        nonlocal got
         got = _status(pg)
-        if text in got:
-            return got
-        time.sleep(0.1)
-    raise AssertionError(f"status never showed {text!r}; last: {_status(pg)!r}")
+        return text in got
+
+    try:
+        _wait_until(shown, f"status showing {text!r}", timeout)
+    except AssertionError:
+        raise AssertionError(f"status never showed {text!r} within {timeout:g} s; "
+                             f"last: {got!r}") from None
+    return got
 
 
 def _shot(pg, selector: str, name: str) -> None:
@@ -182,14 +214,25 @@ def _chart_png(pg, selector: str) -> bytes:
     return bytes(pg.locator(selector).first.screenshot())
 
 
-def _wait_text_change(pg, selector: str, old: str, timeout: float = 30.0) -> str:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
+def _wait_text_change(pg, selector: str, old: str, timeout: float = DEADLINE) -> str:
+    got = old
+
+    def changed() -> bool:
+        nonlocal got
         got = _text(pg, selector)
-        if got != old:
-            return got
-        time.sleep(0.1)
-    raise AssertionError(f"{selector} did not change from {old!r}")
+        return got != old
+
+    _wait_until(changed, f"{selector} changing from {old!r}", timeout)
+    return got
+
+
+def _wait_chart_change(pg, selector: str, old: bytes, timeout: float = DEADLINE) -> bool:
+    """True once the chart's pixels differ from ``old`` (the canvas repaints after the
+    model text changes), False if they never do within ``timeout``."""
+    with contextlib.suppress(AssertionError):
+        return _wait_until(lambda: _chart_png(pg, selector) != old,
+                           f"{selector} repainting", timeout)
+    return False
 
 
 def test_end_to_end_example_identify_save_matches_cli_design_export(page, server, tmp_path):
@@ -217,9 +260,8 @@ def test_end_to_end_example_identify_save_matches_cli_design_export(page, server
     _wait_status(page, "Identified: order 3")
     summary3 = _wait_text_change(page, ".vvt-model", summary2)
     assert "3 states" in summary3 and summary3 != summary2
-    time.sleep(0.5)  # let the canvas repaint
-    assert _chart_png(page, ".vvt-bode") != bode2  # identified curve changed
-    assert _chart_png(page, ".vvt-sv") != sv2  # kept/discarded split moved
+    assert _wait_chart_change(page, ".vvt-bode", bode2)  # identified curve changed
+    assert _wait_chart_change(page, ".vvt-sv", sv2)  # kept/discarded split moved
     _shot(page, ".vvt-step-identify", "step2-identify.png")
 
     page.locator(".vvt-save-name input").first.fill("e2e model")
@@ -236,7 +278,7 @@ def test_end_to_end_example_identify_save_matches_cli_design_export(page, server
     argv = [str(work / "examples" / "hil-1500rpm-prbs.csv"), *argv[3:-1], str(cli_out)]
     proc = subprocess.run(
         [sys.executable, "-c", "import sys; from vvtlab.cli import main; sys.exit(main())",
-         "identify", *argv], capture_output=True, text=True, timeout=120)
+         "identify", *argv], capture_output=True, text=True, timeout=DEADLINE)
     assert proc.returncode == 0, proc.stderr
     app_model, cli_model = load_model(saved), load_model(cli_out)
     assert app_model.dt == cli_model.dt == 0.005
@@ -268,18 +310,23 @@ def example_record():
     return generate_example_record()
 
 
-def _record_points(pg, timeout: float = 30.0) -> int:
-    """Points of the record chart's output curve in the browser's own document."""
-    js = ("() => { for (const d of Bokeh.documents) { const m = "
-          "d.get_model_by_name('vvt-record-output'); if (m) return m.data.y.length; } "
-          "return -1; }")
-    end = time.monotonic() + timeout
+_POINTS_JS = ("() => { for (const d of Bokeh.documents) { const m = "
+              "d.get_model_by_name('vvt-record-output'); if (m) return m.data.y.length; } "
+              "return -1; }")
+
+
+def _record_points(pg, want: int | None = None, timeout: float = DEADLINE) -> int:
+    """Points of the record chart's output curve in the browser's own document, once the
+    chart has some (or, with ``want``, exactly ``want``); the last count after ``timeout``."""
     n = -1
-    while time.monotonic() < end:
-        n = int(pg.evaluate(js))
-        if n > 0:
-            return n
-        time.sleep(0.1)
+
+    def ready() -> bool:
+        nonlocal n
+        n = int(pg.evaluate(_POINTS_JS))
+        return n > 0 if want is None else n == want
+
+    with contextlib.suppress(AssertionError):
+        _wait_until(ready, "record chart points", timeout)
     return n
 
 
@@ -351,10 +398,7 @@ def test_upload_without_time_column_is_read_again_once_dt_is_given(page, server,
     # a new version under the same name (the page keeps dt): read, not ignored
     src.write_text("r,y\n" + "".join(f"{k % 3},{k % 5}\n" for k in range(150)))
     _upload(page, src)
-    end = time.monotonic() + 30
-    while _record_points(page) != 150 and time.monotonic() < end:
-        time.sleep(0.2)
-    assert _record_points(page) == 150
+    assert _record_points(page, want=150) == 150
     _wait_status(page, "Loaded upload: no-time.csv")
 
 
