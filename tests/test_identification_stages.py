@@ -85,7 +85,9 @@ def test_markov_ratio_recovers_the_plant_from_a_closed_loop():
     true = np.array([0.0] + [(C @ np.linalg.matrix_power(A, k - 1) @ B).item()
                              for k in range(1, 200)])
     assert np.max(np.abs(g - true)) < 1e-3 * np.max(np.abs(true))
-    with pytest.raises(ValueError, match="singular"):
+    # vvtlab's message (numpy's LinAlgError is a ValueError too: match the function's name)
+    with pytest.raises(ValueError, match="markov_ratio: the denominator's first Markov "
+                                         "parameter is singular"):
         markov_ratio(T, np.zeros_like(S))
 
 

@@ -20,7 +20,9 @@ def _execute(name: str, workdir: Path, monkeypatch: pytest.MonkeyPatch):
     # a user's Jupyter, so %matplotlib inline is the backend vvtlab must leave alone
     monkeypatch.delenv("MPLBACKEND", raising=False)
     nb = nbformat.read(EXAMPLES / name, as_version=4)
-    client = nbclient.NotebookClient(nb, timeout=120, kernel_name="python3",
+    # timeout (per cell) and startup_timeout (the kernel) stop a hang, they are no waits: a
+    # cell returns as soon as it is done; generous for a loaded 2-core machine (issue 20)
+    client = nbclient.NotebookClient(nb, timeout=600, startup_timeout=180, kernel_name="python3",
                                      resources={"metadata": {"path": str(workdir)}})
     client.execute()
     return nb

@@ -139,7 +139,8 @@ def test_sweep_point_equals_run_demo_at_the_same_point(tmp_path: Path) -> None:
             assert rows["OCC"]["error"].startswith("ValueError: demo_identify: the identified "
                                                    "model has no continuous-time equivalent")
             assert "RuntimeWarning: identify: no continuous model" in rows["OCC"]["warnings"]
-            with pytest.warns(RuntimeWarning), pytest.raises(ValueError, match="no continuous"):
+            with pytest.warns(RuntimeWarning, match="identify: no continuous model"), \
+                    pytest.raises(ValueError, match="no continuous"):
                 run_demo(tmp_path / "demo-fails", rpm=rpm, oil_psi=psi, seed=seed,
                          figures=False)
             continue
@@ -218,7 +219,10 @@ def test_killed_sweep_resumes_with_only_the_missing_points(
     def results() -> list[Path]:  # point files, not the atomic writer's temporaries
         return [f for f in points.glob("*.json") if not f.name.startswith(".")]
 
-    deadline = time.monotonic() + 120
+    # the loop returns as soon as 10 point files exist (the sweep's own progress); the
+    # deadline only bounds a sweep that never gets there: 600 s, generous for a loaded
+    # 2-core machine (issue 20), where a point can take several times its idle time
+    deadline = time.monotonic() + 600
     try:
         while time.monotonic() < deadline and proc.poll() is None:
             if points.is_dir() and len(results()) >= 10:
