@@ -23,7 +23,7 @@ from vvtlab.identification._cover import CoverRealization, qmarkov_cover
 from vvtlab.identification._data import MarkovEstimate, as_2d, check_dt
 from vvtlab.identification._general import GeneralOptions, refine_general
 from vvtlab.identification._labels import label_identification, signal_names
-from vvtlab.identification._lti import dc_gain
+from vvtlab.identification._lti import first_dc_gain
 from vvtlab.identification._options import (
     CancelRule,
     MarkovOptions,
@@ -632,14 +632,7 @@ def _model_alarms(G: control.StateSpace, choice: OrderChoice | None, data_dc: fl
     out = []
     if np.isfinite(data_dc) and data_dc != 0 and (choice is None or any(
             s.admissible for s in choice.scores)):
-        try:
-            with warnings.catch_warnings():
-                # a pole at z = 1 makes python-control warn "singular matrix in frequency
-                # response"; vvtlab's own alarm below names the unstable model instead
-                warnings.simplefilter("ignore", RuntimeWarning)
-                dc = float(np.real(dc_gain(G)).ravel()[0])
-        except (ValueError, np.linalg.LinAlgError):
-            dc = float("nan")
+        dc = first_dc_gain(G)  # NaN for a pole at z = 1: the alarm below names it
         if np.isfinite(dc) and np.sign(dc) != np.sign(data_dc):
             out.append(f"the identified plant's DC gain {dc:.4g} has the opposite sign of the "
                        f"data's ({data_dc:.4g}, from the Markov estimate); check the order")

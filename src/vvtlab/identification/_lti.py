@@ -546,6 +546,19 @@ def dc_gain(sys: control.StateSpace | control.TransferFunction) -> NDArray[np.fl
     return np.atleast_2d(np.real(np.asarray(s(1.0 if is_discrete(s) else 0.0))))
 
 
+def first_dc_gain(sys: control.StateSpace | control.TransferFunction) -> float:
+    """``dc_gain(sys)[0, 0]``, NaN when it does not exist (a pole at ``z = 1`` or
+    ``s = 0``), without python-control's "singular matrix" warning: the callers (order
+    selection, identify's alarms) name such a model in their own words."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            dc = float(np.real(dc_gain(sys)).ravel()[0])
+    except (ValueError, np.linalg.LinAlgError):
+        return float("nan")
+    return dc if np.isfinite(dc) else float("nan")
+
+
 def frequency_response_hz(sys: control.StateSpace | control.TransferFunction,
                           frequencies: ArrayLike) -> NDArray[np.complex128]:
     """Complex frequency response at ``frequencies`` in Hz, shape ``(F, p, m)``.

@@ -12,8 +12,9 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab.identification._lti import dc_gain, fit_percent
+from vvtlab.identification._lti import first_dc_gain, fit_percent
 from vvtlab.identification._options import OrderSelection
+from vvtlab.identification._pem import not_asymptotically_stable
 from vvtlab.identification._stages import simulate_lti
 
 __all__ = ["OrderChoice", "OrderScore"]
@@ -109,11 +110,11 @@ def choose_order(candidates: list[int], suggested: int, data_dc: float,
     for n in candidates:
         G, fit, aic = score(n)
         poles = np.asarray(G.poles(), dtype=complex) if G.nstates else np.zeros(0)
-        stable = bool(np.all(np.abs(poles) < 1.0)) if G.dt else bool(np.all(poles.real < 0))
-        try:
-            dc = float(np.real(dc_gain(G)).ravel()[0])
-        except (ValueError, np.linalg.LinAlgError):
-            dc = float("nan")
+        # a pole within UNIT_CIRCLE_MARGIN of |z| = 1 is not stable, whichever side rounding
+        # puts it (the same rule as identify's "unstable" warning)
+        stable = (not not_asymptotically_stable(float(np.max(np.abs(poles), initial=0.0)))
+                  if G.dt else bool(np.all(poles.real < 0)))
+        dc = first_dc_gain(G)
         sign_ok = bool(np.isfinite(dc) and np.sign(dc) == np.sign(data_dc))
         scores.append(OrderScore(n, fit, aic, stable, dc, sign_ok))
     ok = [s for s in scores if s.admissible and np.isfinite(s.fit)]

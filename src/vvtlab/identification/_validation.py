@@ -240,7 +240,7 @@ def compare(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
     >>> g = control.ss(0.9, 1.0, 0.1, 0.0, 1.0)
     >>> u = np.random.default_rng(0).normal(size=200)
     >>> y = control.forced_response(g, U=u).outputs
-    >>> float(compare(g, u, y, dt=1.0).fit[0])
+    >>> round(float(compare(g, u, y, dt=1.0).fit[0]), 9)  # y from python-control's recursion
     100.0
     >>> round(float(compare(g, u + 3.0, y + 1.0, dt=1.0, remove_means=True).fit[0]), 1)
     98.9
