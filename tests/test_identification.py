@@ -543,7 +543,9 @@ def test_identify_result_is_frozen_and_complete():
     r = vvtlab.inverse_prbs(8, periods=2)
     y = control.forced_response(g, U=r).outputs
     with warnings.catch_warnings():
-        warnings.simplefilter("error")
+        warnings.simplefilter("error")  # clean data: no warning from identify
+        for cat in (DeprecationWarning, PendingDeprecationWarning, FutureWarning):
+            warnings.simplefilter("default", cat)  # a newer release's notices about itself
         res = vvtlab.identify(r, y, dt=DT, q=10, order=1, prbs_order=8)
     assert isinstance(res, vvtlab.Identification)
     assert res.model.dt == DT and res.continuous is not None and res.continuous.dt == 0

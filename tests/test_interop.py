@@ -103,7 +103,9 @@ def test_interconnect_identified_plant_and_designed_controller_without_relabelli
         K = occ(G, ybar=[40.0], W=1.0, V=0.01, R=1.0, integrator="series").controller
     assert K.input_labels == ["e"] and K.output_labels == ["u"]
     with warnings.catch_warnings():
-        warnings.simplefilter("error")  # an unconnected signal would warn
+        warnings.simplefilter("error")  # an unconnected signal would warn (UserWarning)
+        for cat in (DeprecationWarning, PendingDeprecationWarning, FutureWarning):
+            warnings.simplefilter("default", cat)  # a newer release's notices about itself
         T = control.interconnect([G, K, control.summing_junction(["r", "-phase"], "e")],
                                  inputs="r", outputs="phase")
     ref = control.feedback(G * K)
@@ -175,6 +177,8 @@ def test_cli_writes_labels_name_and_units(tmp_path):
                  str(tmp_path / "k.json")]) == 0
     k = load_model(tmp_path / "k.json")
     with warnings.catch_warnings():
-        warnings.simplefilter("error")
+        warnings.simplefilter("error")  # an unconnected signal would warn (UserWarning)
+        for cat in (DeprecationWarning, PendingDeprecationWarning, FutureWarning):
+            warnings.simplefilter("default", cat)  # a newer release's notices about itself
         control.interconnect([g, discretize(k, DT), control.summing_junction(
             ["r", "-phase"], "e")], inputs="r", outputs="phase")

@@ -62,6 +62,41 @@ def test_the_walkthrough_has_the_steps_the_issue_asks_for() -> None:
     assert ".venv/bin" in _section()
 
 
+_DEPENDENCY_NOTICE = re.compile(
+    r"^(?P<path>\S+\.py):\d+: (Deprecation|PendingDeprecation|Future)Warning: ")
+
+
+def _warnings_shown(stderr: str) -> list[str]:
+    """Lines of ``stderr`` that are warnings: vvtlab's (``WARNING:``), gcc's on the exported
+    C, and any Python warning -- except a dependency's notice about its own future
+    (Deprecation/PendingDeprecation/FutureWarning reported at a file outside vvtlab, and the
+    source line Python prints under it), which a newer release may add on its own
+    (docs/conventions.md, "Tests across releases")."""
+    shown, skip = [], False
+    for line in stderr.splitlines():
+        m = _DEPENDENCY_NOTICE.match(line)
+        if m and "vvtlab" not in Path(m["path"]).parts:
+            skip = True
+            continue
+        if skip and line.startswith(" "):
+            skip = False
+            continue
+        skip = False
+        if "warning" in line.lower():
+            shown.append(line)
+    return shown
+
+
+def test_warnings_shown_keeps_ours_and_drops_a_dependencys_notice() -> None:
+    pkg = "/venv/lib/python3.11/site-packages/pandas/io/x.py"
+    ours = "/src/vvtlab/io/_csv.py"
+    assert _warnings_shown(f"{pkg}:7: FutureWarning: renamed\n  warnings.warn(x)\n") == []
+    assert _warnings_shown(f"{ours}:7: FutureWarning: renamed\n  warnings.warn(x)\n")
+    assert _warnings_shown(f"{pkg}:7: RuntimeWarning: invalid value\n  y = a / b\n")
+    assert _warnings_shown("  WARNING: the identified plant is unstable\n")
+    assert _warnings_shown("k.c:3:5: warning: unused variable 'x'\n")
+
+
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc for the last step")
 def test_readme_walkthrough_runs_as_printed(tmp_path: Path,
                                            monkeypatch: pytest.MonkeyPatch) -> None:
@@ -73,7 +108,7 @@ def test_readme_walkthrough_runs_as_printed(tmp_path: Path,
         proc = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True,
                               timeout=600)
         assert proc.returncode == 0, f"{cmd}\n{proc.stdout}\n{proc.stderr}"
-        assert "warning" not in proc.stderr.lower(), f"{cmd}\n{proc.stderr}"
+        assert not _warnings_shown(proc.stderr), f"{cmd}\n{proc.stderr}"
     for name in ("prbs.csv", "bench_log.mf4", "model.json", "K.json", "PI.json", "run.csv",
                  "run.png", "run_pi.csv", "k.c", "k.o", "model_u.json", "k_f32.h", "k_f32.o"):
         assert (tmp_path / name).is_file(), name
