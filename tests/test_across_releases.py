@@ -82,6 +82,8 @@ EXACT_ALLOWED: dict[tuple[str, str], str] = {
     ("test_prbs.py", "test_offset_periods_and_amplitude"): INT,
     ("test_readme.py", "test_example_bench_log_by_suffix"): ROUND,
     ("test_reproduce_framework.py", "test_publish_rewrites_figure_links"): FILE,
+    ("test_reproduce_chapter2.py",
+     "test_a_second_run_in_the_same_environment_writes_the_same_summary_bytes"): SAME,
     ("test_simulation.py", "test_event_times_constant_speed"): INT,
     ("test_simulation.py", "test_quantization_hold_and_before_first_event"): CONST,
     ("test_simulation.py", "test_open_loop_reference_is_command"): INT,

@@ -150,3 +150,17 @@ def test_eq_2_14_and_eq_2_16_claims_are_functions_of_the_numbers() -> None:
 
 def test_every_verdict_is_judged_from_claims_that_can_flip(run, claims_check) -> None:
     claims_check(list(run[1].values()))
+
+
+def test_a_second_run_in_the_same_environment_writes_the_same_summary_bytes(
+        run: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
+    # reproducible means: the same code, libraries and CPU give the same summary.json, byte
+    # for byte (seeded draws, ordered output, no time stamps).  Against a file stored from
+    # another machine only the numbers' tolerances hold (docs/conventions.md, "Tests across
+    # releases"), so the comparison is between two runs here.
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the items' identify notes
+        reproduce("chapter2", tmp_path, figures=False)
+    assert (tmp_path / "summary.json").read_bytes() == (run[0] / "summary.json").read_bytes()
