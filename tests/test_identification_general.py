@@ -113,6 +113,25 @@ def test_marginal_pole_counts_as_unstable_on_either_side_of_the_circle():
         assert not not_asymptotically_stable(rho), rho
 
 
+def test_order_selection_refuses_a_marginal_pole_on_either_side_of_the_circle():
+    """choose_order's admissibility uses the same rule: a candidate whose pole lies within
+    rounding of z = 1 is not stable (and its DC gain is NaN, with no python-control
+    warning), so the stable candidate is picked whatever the rounding."""
+    from vvtlab.identification import OrderSelection
+    from vvtlab.identification._order import choose_order
+
+    eps = np.finfo(float).eps
+    for pole in (1.0 - 4 * eps, 1.0, 1.0 + 4 * eps):
+        marginal = control.ss([[pole]], [[1.0]], [[0.1]], [[0.0]], 1.0)
+        stable = control.ss([[0.9]], [[1.0]], [[0.1]], [[0.0]], 1.0)
+        models = {1: (marginal, 95.0, 0.0), 2: (stable, 94.9, 0.0)}
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            choice = choose_order([1, 2], 1, 1.0, models.__getitem__, OrderSelection())
+        assert choice.order == 2, (pole, choice.reason)
+        assert not choice.scores[0].stable and choice.scores[1].stable, pole
+
+
 def test_overparametrized_model_of_a_record_started_mid_operation_holds_from_rest():
     """Lightly damped 4th-order plant (poles at radius 0.995 and 0.99), band-limited
     input (nothing above 0.2 cycles/sample), the record starting mid-operation (its
