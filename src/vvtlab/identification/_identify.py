@@ -23,7 +23,7 @@ from vvtlab.identification._cover import CoverRealization, qmarkov_cover
 from vvtlab.identification._data import MarkovEstimate, as_2d, check_dt
 from vvtlab.identification._general import GeneralOptions, refine_general
 from vvtlab.identification._labels import label_identification, signal_names
-from vvtlab.identification._lti import dc_gain
+from vvtlab.identification._lti import first_dc_gain
 from vvtlab.identification._options import (
     CancelRule,
     MarkovOptions,
@@ -31,6 +31,7 @@ from vvtlab.identification._options import (
     PrbsOptions,
 )
 from vvtlab.identification._order import OrderChoice, choose_order, simulated_fit
+from vvtlab.identification._pem import UNIT_CIRCLE_MARGIN, not_asymptotically_stable
 from vvtlab.identification._stages import (
     METHODS,
     OpenLoop,
@@ -631,18 +632,17 @@ def _model_alarms(G: control.StateSpace, choice: OrderChoice | None, data_dc: fl
     out = []
     if np.isfinite(data_dc) and data_dc != 0 and (choice is None or any(
             s.admissible for s in choice.scores)):
-        try:
-            dc = float(np.real(dc_gain(G)).ravel()[0])
-        except (ValueError, np.linalg.LinAlgError):
-            dc = float("nan")
+        dc = first_dc_gain(G)  # NaN for a pole at z = 1: the alarm below names it
         if np.isfinite(dc) and np.sign(dc) != np.sign(data_dc):
             out.append(f"the identified plant's DC gain {dc:.4g} has the opposite sign of the "
                        f"data's ({data_dc:.4g}, from the Markov estimate); check the order")
     if G.nstates:
         rad = float(np.max(np.abs(G.poles())))
-        if rad >= 1.0:
+        if not_asymptotically_stable(rad):
             out.append(f"the identified plant is unstable (largest pole modulus {rad:.4g} at "
-                       f"dt = {G.dt} s); check the order, the setup and the controller")
+                       f"dt = {G.dt} s, on or outside the unit circle within "
+                       f"{UNIT_CIRCLE_MARGIN:g}); check the order, the setup and the "
+                       "controller")
     if choice is not None and not any(s.admissible for s in choice.scores):
         out.append(choice.reason)
     return out
