@@ -173,3 +173,15 @@ def test_issue_13_chapter3_verdicts_read_as_the_numbers_say(run):
     # item uses (Fig. 3-17/3-18's validation), so the item differs
     dc = claim("eq3.27", "(3.27) DC gain")
     assert dc["bound"] == 0.1 and not dc["passes"] and summary["eq3.27"]["verdict"] == "differs"
+
+
+def test_calibration_flags_follow_the_registry_and_each_failure_names_a_cause(run) -> None:
+    from vvtlab.experiments._checklist import CAUSES, calibration_check
+
+    summary = list(run[2].values())
+    # every claim on a quantity of vvtlab.plants.CALIBRATION_TARGETS is flagged, none else
+    assert calibration_check(summary) == []
+    for e in summary:
+        for c in e["claims"]:
+            if not c["passes"]:
+                assert c["cause"] in CAUSES, (e["id"], c["name"])

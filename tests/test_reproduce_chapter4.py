@@ -201,3 +201,15 @@ def test_calibration_targets_are_claims_apart(run):
     # sec4.7's evidence: the SAE 30 rise follows from the cap alone (thesis 0.48 s)
     c = next(c for c in summary["sec4.7"]["claims"] if c["name"] == "SAE 30 rise s")
     assert not c["calibrated"] and c["thesis"] == 0.48
+
+
+def test_calibration_flags_follow_the_registry_and_each_failure_names_a_cause(run) -> None:
+    from vvtlab.experiments._checklist import CAUSES, calibration_check
+
+    summary = list(run[1].values())
+    # every claim on a quantity of vvtlab.plants.CALIBRATION_TARGETS is flagged, none else
+    assert calibration_check(summary) == []
+    for e in summary:
+        for c in e["claims"]:
+            if not c["passes"]:
+                assert c["cause"] in CAUSES, (e["id"], c["name"])

@@ -177,8 +177,10 @@ def test_report_counts_verdicts_and_lists_calibrated_claims(tmp_path: Path,
     from vvtlab.experiments import _reproduce as rp
 
     rp._load_items()
+    # a calibrated claim names its registered quantity (issue 23: the registry is the one
+    # home of calibration targets; a bare calibrated=True no target lists is an error)
     cal = Claim("tuned gain", vvtlab=1.0, thesis=1.0, rule="within", bound=0.1,
-                calibrated=True, reason="the plant was tuned to it")
+                quantity="hydraulic-60psi-model", reason="the plant was tuned to it")
     ev = Claim("a conclusion", vvtlab=3.0, rule="at_least", bound=2.0, reason="r")
 
     def item(ctx: object) -> list[ItemResult]:

@@ -9,16 +9,19 @@ their functions here with :func:`reproduction_item`.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
-from typing import Literal, get_args
+from typing import Any, Literal, get_args
 
 from vvtlab._validate import check_choice, check_real
+from vvtlab.plants import CALIBRATION_TARGETS, calibration_target_for
 
-__all__ = ["CHECKLIST", "Claim", "ClaimKind", "ClaimRule", "ItemContext", "ItemFunction",
-           "ItemResult", "Verdict", "compared", "judge", "reproduction_item"]
+__all__ = ["CAUSES", "CHECKLIST", "Cause", "Claim", "ClaimKind", "ClaimRule", "ItemContext",
+           "ItemFunction", "ItemResult", "Verdict", "calibration_check", "compared", "judge",
+           "reproduction_item"]
 
 Verdict = Literal["match", "better", "holds", "differs", "calibrated"]
 _VERDICTS: tuple[str, ...] = get_args(Verdict)
@@ -26,6 +29,10 @@ ClaimRule = Literal["within", "relative", "at_most", "at_least"]
 _RULES: tuple[str, ...] = get_args(ClaimRule)
 ClaimKind = Literal["match", "holds", "better"]
 _KINDS: tuple[str, ...] = get_args(ClaimKind)
+#: Why a claim fails (the small fixed set every failing claim names one of).
+Cause = Literal["bench model shortcoming", "thesis inconsistency", "identification",
+                "timing/unprinted detail", "vvtlab defect"]
+CAUSES: tuple[str, ...] = get_args(Cause)
 
 #: The reproduction checklist (docs/reproduction.md), one entry per item: id -> (chapter, title).
 CHECKLIST: dict[str, tuple[int, str]] = {
@@ -99,8 +106,11 @@ class Claim:
     on the thesis's own metric over the thesis's own range.  ``reason`` says why
     the bound is what it is.  ``calibrated`` marks a number a virtual plant was
     tuned to reach: it is checked (a missed calibration fails) but it is not
-    evidence for the thesis's claim.  A NaN ``vvtlab`` (never measured, never
-    settled) fails every rule.
+    evidence for the thesis's claim; :class:`ItemResult` sets it (and ``quantity``, the
+    key of :data:`vvtlab.plants.CALIBRATION_TARGETS`) for every claim the calibration
+    registry lists, so no item can forget it.  ``cause`` names, from :data:`CAUSES`, why
+    the claim fails where it does (empty for a claim that passes).  A NaN ``vvtlab``
+    (never measured, never settled) fails every rule.
 
     Examples
     --------
@@ -120,10 +130,17 @@ class Claim:
     thesis: float = float("nan")
     kind: ClaimKind = "holds"
     calibrated: bool = False
+    cause: Cause | Literal[""] = ""
+    quantity: str = ""
 
     def __post_init__(self) -> None:
         check_choice(self.rule, "Claim: rule", _RULES)
         check_choice(self.kind, "Claim: kind", _KINDS)
+        if self.cause:
+            check_choice(self.cause, "Claim: cause", CAUSES)
+        if self.quantity:
+            check_choice(self.quantity, "Claim: quantity", tuple(CALIBRATION_TARGETS))
+            object.__setattr__(self, "calibrated", True)
         for arg in ("vvtlab", "bound", "thesis"):
             object.__setattr__(self, arg, check_real(getattr(self, arg), f"Claim: {arg}"))
         if self.rule in ("within", "relative") and not math.isfinite(self.thesis):
@@ -182,9 +199,9 @@ class Claim:
         """The claim as JSON-ready numbers and words (NaN as None), with ``passes``."""
         out: dict[str, object] = {}
         for k in ("name", "thesis", "vvtlab", "rule", "bound", "kind", "calibrated",
-                  "reason"):
+                  "quantity", "cause", "reason"):
             v = getattr(self, k)
-            out[k] = None if isinstance(v, float) and not math.isfinite(v) else v
+            out[k] = None if (isinstance(v, float) and not math.isfinite(v)) or v == "" else v
         out["passes"] = self.passes
         return out
 
@@ -198,7 +215,9 @@ class Claim:
         return cls(str(d["name"]), vvtlab=num("vvtlab"), rule=d["rule"],  # type: ignore[arg-type]
                    bound=num("bound"), reason=str(d["reason"]), thesis=num("thesis"),
                    kind=d.get("kind", "holds"),  # type: ignore[arg-type]
-                   calibrated=bool(d.get("calibrated", False)))
+                   calibrated=bool(d.get("calibrated", False)),
+                   cause=d.get("cause") or "",  # type: ignore[arg-type]
+                   quantity=str(d.get("quantity") or ""))
 
 
 def judge(claims: Sequence[Claim]) -> Verdict:
@@ -243,7 +262,11 @@ class ItemResult:
     vvtlab could not measure (a step that never settled).  ``claims`` are the
     judged claims of the thesis column (:class:`Claim`); when given, ``verdict``
     must be :func:`judge` of them, so every verdict can be recomputed from the
-    numbers in ``summary.json``.
+    numbers in ``summary.json``.  Every claim the calibration registry lists
+    (:data:`vvtlab.plants.CALIBRATION_TARGETS`) is flagged ``calibrated`` here, and the
+    verdict is then judged again (an item whose evidence is all calibrated is
+    ``calibrated``); a claim flagged calibrated that the registry does not list is an
+    error (each calibration target is typed once, in the registry).
     """
 
     id: str
@@ -262,6 +285,10 @@ class ItemResult:
         if self.claims and self.verdict != judge(self.claims):
             raise ValueError(f"ItemResult {self.id}: verdict {self.verdict!r} is not what its "
                              f"claims give ({judge(self.claims)!r})")
+        if self.claims:
+            flagged = _flag_calibrated(self.id, self.claims)
+            object.__setattr__(self, "claims", flagged)
+            object.__setattr__(self, "verdict", judge(flagged))
         if self.verdict not in _VERDICTS:
             raise ValueError(f"ItemResult: verdict must be one of {list(_VERDICTS)}, "
                              f"got {self.verdict!r}")
@@ -273,6 +300,60 @@ class ItemResult:
                 raise TypeError(f"ItemResult: values must map str to float, got the key {k!r}")
             vals[k] = check_real(v, f"ItemResult: values[{k!r}]")
         object.__setattr__(self, "values", MappingProxyType(vals))
+
+
+def _flag_calibrated(item_id: str, claims: Sequence[Claim]) -> tuple[Claim, ...]:
+    """``claims`` with every claim the calibration registry lists flagged calibrated."""
+    out = []
+    for c in claims:
+        target = calibration_target_for(item_id, c.name)
+        if target is not None:
+            c = replace(c, calibrated=True, quantity=target.key)
+        elif c.calibrated and not c.quantity:
+            raise ValueError(f"ItemResult {item_id}: claim {c.name!r} is flagged calibrated "
+                             "but no target of vvtlab.plants.CALIBRATION_TARGETS lists it; "
+                             "register the target there")
+        out.append(c)
+    return tuple(out)
+
+
+def calibration_check(summary: Sequence[Mapping[str, Any]]) -> list[str]:
+    """What is wrong with the calibration flags of a reproduction's ``summary.json``.
+
+    One line per problem: a claim on a registered quantity without the ``calibrated``
+    flag, a claim flagged calibrated that neither a target lists nor names a registered
+    ``quantity``, and a registered pattern that
+    matches no claim of its item (a renamed claim).  Empty when all is well.
+
+    Examples
+    --------
+    >>> entry = {"id": "fig3-19", "claims": [
+    ...     {"name": "DC 60 psi > 45 psi, speeds of 3", "calibrated": False}]}
+    >>> "not flagged calibrated" in calibration_check([entry])[0]
+    True
+    """
+    problems = []
+    names: dict[str, list[str]] = {}
+    for e in summary:
+        item = str(e["id"])
+        claims: Sequence[Mapping[str, Any]] = e.get("claims") or []
+        names[item] = [str(c["name"]) for c in claims]
+        for c in claims:
+            name = str(c["name"])
+            target = calibration_target_for(item, name)
+            flagged = bool(c.get("calibrated"))
+            if target is not None and not flagged:
+                problems.append(f"{item}: claim {name!r} tests the calibrated quantity "
+                                f"{target.key!r} but is not flagged calibrated")
+            elif target is None and flagged and not c.get("quantity"):
+                problems.append(f"{item}: claim {name!r} is flagged calibrated but no "
+                                "registered target lists it")
+    for t in CALIBRATION_TARGETS.values():
+        for item, pattern in t.claims:
+            if item in names and not any(re.match(pattern, n) for n in names[item]):
+                problems.append(f"{item}: the pattern {pattern!r} of target {t.key!r} "
+                                "matches no claim")
+    return problems
 
 
 def compared(quantity: str, thesis: float, vvtlab: float,

@@ -2,6 +2,12 @@
 the engine dyno.  Every plant satisfies :class:`Plant`.
 """
 
+from vvtlab.plants._calibration import (
+    CALIBRATION_TARGETS,
+    CalibrationTarget,
+    calibration_markdown,
+    calibration_target_for,
+)
 from vvtlab.plants._dyno import EngineDyno, EngineDynoParams, engine_dyno_model
 from vvtlab.plants._evvt import CamTorque, EVVTLinear, EVVTModel, evvt_linear_model
 from vvtlab.plants._evvt_bench import EVVTBench
@@ -13,6 +19,8 @@ from vvtlab.plants._protocol import Plant
 from vvtlab.plants._registry import make_plant, plant_names, register_plant
 
 __all__ = [
+    "CALIBRATION_TARGETS",
+    "CalibrationTarget",
     "CamTorque",
     "EVVTBench",
     "EVVTLinear",
@@ -25,6 +33,8 @@ __all__ = [
     "LinearPlant",
     "PhaserHardware",
     "Plant",
+    "calibration_markdown",
+    "calibration_target_for",
     "engine_dyno_model",
     "evvt_linear_model",
     "hil_reference_model",

@@ -291,8 +291,12 @@ def _table3_6_3_7_claims(c: _LpvCounts) -> list[Claim]:
            for d in ("advance", "retard")]
     out.append(row_count_claim("rows with OCC overshoot lowest", c.occ_lowest,
                                c.thesis_occ_lowest, rows=c.rows))
-    out.append(row_count_claim("rows with PI overshoot highest", c.pi_highest,
-                               c.thesis_pi_highest, rows=c.rows))
+    # "PI highest" split in its two halves: PI above OCC is a calibration target of the
+    # bench (Table 3-4's rows), PI above LPV is evidence (the LPV design is vvtlab's)
+    out.append(row_count_claim("rows with PI overshoot above OCC's", c.pi_above["OCC"],
+                               c.thesis_pi_above["OCC"], rows=c.rows))
+    out.append(row_count_claim("rows with PI overshoot above LPV's", c.pi_above["LPV"],
+                               c.thesis_pi_above["LPV"], rows=c.rows))
     return out
 
 
@@ -313,6 +317,8 @@ class _LpvCounts:
     mean: Mapping[tuple[str, str], float]
     thesis_mean: Mapping[tuple[str, str], float]
     effort: Mapping[str, float]
+    pi_above: Mapping[str, int]
+    thesis_pi_above: Mapping[str, int]
 
 
 def _lpv_row(v: Mapping[str, Any], os_th: Sequence[float], tr_th: Sequence[float],
@@ -335,6 +341,8 @@ def _lpv_table(reps: Mapping[tuple[str, float, float], StepReport]
     values: dict[str, float] = {}
     c = dict.fromkeys(("rows", "occ_lowest", "pi_highest", "lpv_between", "thesis_occ_lowest",
                        "thesis_pi_highest"), 0)
+    above = dict.fromkeys(("OCC", "LPV"), 0)
+    th_above = dict.fromkeys(("OCC", "LPV"), 0)
     sums: dict[tuple[str, str], list[float]] = {}
     th_sums: dict[tuple[str, str], list[float]] = {}
     for psi in _PRESSURES:
@@ -355,13 +363,17 @@ def _lpv_table(reps: Mapping[tuple[str, float, float], StepReport]
                 c["occ_lowest"] += int(osv["OCC"] <= min(osv["PI"], osv["LPV"]))
                 c["lpv_between"] += int(osv["OCC"] <= osv["LPV"] <= osv["PI"])
                 c["thesis_pi_highest"] += int(th["PI"] >= max(th["OCC"], th["LPV"]))
+                for n in ("OCC", "LPV"):
+                    above[n] += int(osv["PI"] >= osv[n])
+                    th_above[n] += int(th["PI"] >= th[n])
                 c["thesis_occ_lowest"] += int(th["OCC"] <= min(th["PI"], th["LPV"]))
     effort = {n: float(np.mean([getattr(reps[(n, p, r)], d).effort_rms for p in _PRESSURES
                                 for r in _SPEEDS for d in ("advance", "retard")]))
               for n in ("OCC", "LPV", "PI")}
     return rows, values, _LpvCounts(
         **c, mean={k: float(np.mean(x)) for k, x in sums.items()},
-        thesis_mean={k: float(np.mean(x)) for k, x in th_sums.items()}, effort=effort)
+        thesis_mean={k: float(np.mean(x)) for k, x in th_sums.items()}, effort=effort,
+        pi_above=above, thesis_pi_above=th_above)
 
 
 def _table3_6_3_7_render(rows: list[tuple[str, ...]], v36: dict[str, float], c: _LpvCounts,
