@@ -165,10 +165,11 @@ def test_issue_13_chapter3_verdicts_read_as_the_numbers_say(run):
     assert not claim("table3-2-3-3", "full-order fits with an engine-cycle mode")["passes"]
     assert claim("table3-2-3-3", "1500 rpm: largest singular-value gap")["thesis"] == 1.0
     assert claim("table3-2-3-3", "1000 rpm: bench linearization")["calibrated"]
-    # Fig. 3-19: the pressure ordering is built into the bench (calibrated), the poles are
-    # judged against the thesis's own printed 2nd-order models
+    # Fig. 3-19: the pressure ordering and the pole spread are built into the bench (its
+    # 60 psi models are Table 3-3's, its 45 psi model (3.27)): all calibrated (issue 23)
     assert claim("fig3-19", "DC 60 psi > 45 psi")["calibrated"]
-    assert not claim("fig3-19", "natural-frequency spread")["calibrated"]
+    assert claim("fig3-19", "natural-frequency spread")["calibrated"]
+    assert summary["fig3-19"]["verdict"] == "calibrated"
     # (3.27): the identified DC gain is 13.7 % low, beyond the 10 % every identification
     # item uses (Fig. 3-17/3-18's validation), so the item differs
     dc = claim("eq3.27", "(3.27) DC gain")

@@ -17,6 +17,7 @@ from types import MappingProxyType
 from typing import Any, Literal, get_args
 
 from vvtlab._validate import check_choice, check_real
+from vvtlab.experiments._causes import CAUSES, Cause, cause_for
 from vvtlab.plants import CALIBRATION_TARGETS, calibration_target_for
 
 __all__ = ["CAUSES", "CHECKLIST", "Cause", "Claim", "ClaimKind", "ClaimRule", "ItemContext",
@@ -29,10 +30,6 @@ ClaimRule = Literal["within", "relative", "at_most", "at_least"]
 _RULES: tuple[str, ...] = get_args(ClaimRule)
 ClaimKind = Literal["match", "holds", "better"]
 _KINDS: tuple[str, ...] = get_args(ClaimKind)
-#: Why a claim fails (the small fixed set every failing claim names one of).
-Cause = Literal["bench model shortcoming", "thesis inconsistency", "identification",
-                "timing/unprinted detail", "vvtlab defect"]
-CAUSES: tuple[str, ...] = get_args(Cause)
 
 #: The reproduction checklist (docs/reproduction.md), one entry per item: id -> (chapter, title).
 CHECKLIST: dict[str, tuple[int, str]] = {
@@ -75,7 +72,7 @@ CHECKLIST: dict[str, tuple[int, str]] = {
     "table4-2": (4, "EVVT SI-HCCI transition tracking error per cycle, 1500/2000 rpm"),
     "table4-3": (4, "EVVT tracking error at 8 and 16 samples per cycle"),
     "sec4.4-max-error": (4, "EVVT maximum tracking error within 1.5° at 4 samples per cycle "
-                            "(§4.4, §4.8)"),
+                            "(requirement of §4.8, on Table 4-2 of §4.4)"),
     "table4-4-eq4.39": (4, "EVVT bench closed-loop identification (Table 4-4, (4.39))"),
     "fig4-13": (4, "EVVT bench 7th-order identification with the 1 Hz resonance "
                    "(Fig. 4-13)"),
@@ -303,9 +300,15 @@ class ItemResult:
 
 
 def _flag_calibrated(item_id: str, claims: Sequence[Claim]) -> tuple[Claim, ...]:
-    """``claims`` with every claim the calibration registry lists flagged calibrated."""
+    """``claims`` with every claim the calibration registry lists flagged calibrated, and
+    every failing claim :data:`vvtlab.experiments._causes.CLAIM_CAUSES` lists given its
+    cause."""
     out = []
     for c in claims:
+        if not c.passes and not c.cause:
+            listed = cause_for(item_id, c.name)
+            if listed is not None:
+                c = replace(c, cause=listed.cause)
         target = calibration_target_for(item_id, c.name)
         if target is not None:
             c = replace(c, calibrated=True, quantity=target.key)

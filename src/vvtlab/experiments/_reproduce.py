@@ -28,6 +28,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import platform
 import re
 import shutil
 import time
@@ -38,6 +39,7 @@ from pathlib import Path
 from typing import Literal, get_args
 
 from vvtlab._thesis_data import SLIPS as _PRINTED_SLIPS
+from vvtlab.experiments._causes import CAUSES, cause_for
 from vvtlab.experiments._checklist import (
     _REGISTRY,
     _VERDICTS,
@@ -77,6 +79,29 @@ class ReproductionResult:
     summary: Path
     seconds: float
     counts: dict[str, int] = field(default_factory=dict)
+    cpu_seconds: float = 0.0
+    machine: str = ""
+
+
+def machine_description() -> str:
+    """The machine a run used, in one line: OS, architecture, CPU model and count, Python,
+    and the 1-minute load average at the call (a shared machine slows every number)."""
+    model = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.lower().startswith("model name"):
+                    model = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        load = f", load average {os.getloadavg()[0]:.1f}"
+    except (OSError, AttributeError):
+        load = ""
+    return (f"{platform.system()} {platform.machine()}, {os.cpu_count()} CPUs"
+            + (f" ({model})" if model else "") + f", Python {platform.python_version()}"
+            + load)
 
 
 def _load_items() -> None:
@@ -116,7 +141,8 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
     if chapter not in _CHAPTERS:
         raise ValueError(f"chapter must be one of {list(_CHAPTERS)}, got {chapter!r}")
     _load_items()
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
+    machine = machine_description()
     out = Path(out_dir)
     (out / "tables").mkdir(parents=True, exist_ok=True)
     if figures:
@@ -128,11 +154,12 @@ def reproduce(chapter: Chapter = "all", out_dir: str | os.PathLike[str] = "repro
     items = tuple(results[i] for i in wanted if i in results)
     summary_path = _write_outputs(out, items)
     counts = {v: sum(r.verdict == v for r in items) for v in _VERDICTS}
-    seconds = time.perf_counter() - start
-    md = _markdown(chapter, items, counts, seconds)
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu_start
+    md = _markdown(chapter, items, counts, seconds, cpu=cpu, machine=machine)
     report, _ = write_report(out, md, title="vvtlab thesis reproduction")
     return ReproductionResult(out_dir=out, items=items, report=report, summary=summary_path,
-                              seconds=seconds, counts=counts)
+                              seconds=seconds, counts=counts, cpu_seconds=cpu,
+                              machine=machine)
 
 
 def _run_one(func: ItemFunction, ctx: ItemContext) -> tuple[list[ItemResult], float]:
@@ -234,28 +261,51 @@ def _headline(items: Sequence[ItemResult]) -> list[str]:
     return lines
 
 
+def _causes_section(items: Sequence[ItemResult]) -> list[str]:
+    """The failing claims grouped by their cause (a claim with none listed last)."""
+    failing = [(r.id, c) for r in items for c in r.claims if not c.passes]
+    if not failing:
+        return []
+    lines = ["## Why items differ", "",
+             "Every failing claim names its cause, one of: " + ", ".join(CAUSES)
+             + " (summary.json: each claim's `cause`).", ""]
+    for cause in (*CAUSES, ""):
+        group = [(i, c) for i, c in failing if c.cause == cause]
+        if not group:
+            continue
+        lines += [f"### {cause or 'no cause named'} ({len(group)} claims)", ""]
+        for i, c in group:
+            listed = cause_for(i, c.name)
+            lines.append(f"- [{i}](#{i.replace('.', '')}): {c.name}"
+                         + (f" — {listed.why}" if listed is not None else ""))
+        lines.append("")
+    return lines
+
+
 def _claims_table(r: ItemResult) -> list[str]:
     def num(x: float) -> str:
         return f"{x:.4g}" if math.isfinite(x) else "—"
 
     rows = [[c.name, num(c.thesis), num(c.vvtlab), c.rule.replace("_", " "), num(c.bound),
              c.kind + (", calibrated" if c.calibrated else ""),
-             "yes" if c.passes else "**no**", c.reason] for c in r.claims]
+             "yes" if c.passes else "**no**" + (f" ({c.cause})" if c.cause else ""),
+             c.reason] for c in r.claims]
     return ["Claims:", "", markdown_table(["claim", "thesis", "vvtlab", "rule", "bound", "kind",
                                            "passes", "reason"], rows), ""]
 
 
 def _markdown(chapter: str, items: Sequence[ItemResult], counts: dict[str, int],
-              seconds: float) -> str:
+              seconds: float, *, cpu: float = float("nan"), machine: str = "") -> str:
     lines = ["# vvtlab: thesis reproduction", "",
              f"Reproduction of Z. Ren's thesis ({chapter}), generated by "
-             f"`vvtlab reproduce {chapter}` in {seconds:.0f} s. Each row: the thesis's number, "
+             f"`vvtlab reproduce {chapter}` in {seconds:.0f} s wall time, {cpu:.0f} s CPU time"
+             + (f", on {machine}" if machine else "") + ". Each row: the thesis's number, "
              "vvtlab's, and the verdict.", "", _VERDICT_TEXT, "",
              "Verdicts: " + ", ".join(f"{k}: {v}" for k, v in counts.items()), "",
              *_headline(items),
              markdown_table(["item", "thesis", "vvtlab", "verdict"],
                             [[f"[{r.id}](#{r.id.replace('.', '')})", r.thesis, r.vvtlab,
-                              r.verdict] for r in items]), ""]
+                              r.verdict] for r in items]), "", *_causes_section(items)]
     current = None
     for r in items:
         ch = CHECKLIST[r.id][0]

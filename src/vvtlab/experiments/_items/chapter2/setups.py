@@ -157,6 +157,16 @@ def _setup_explanation(plant: str, n: _SetupNumbers, claims: Sequence[Claim]) ->
     return expl
 
 
+#: What the thesis says of each plant (§2.4.3 first order: every setup loses gain with the
+#: PI; §2.4.4 second order: only the general setup stays accurate).
+_SETUP_THESIS = {
+    "table2-5": "P accurate in all setups; with the PI the plants of all setups lose "
+                "low-frequency gain (§2.4.3), compensator worst",
+    "table2-6": "P accurate in all setups; with the PI only the general setup is accurate "
+                "(§2.4.4), compensator worst",
+}
+
+
 def _setup_render(item: str, n: _SetupNumbers, claims: list[Claim],
                   figures: tuple[str, ...]) -> ItemResult:
     rows: list[tuple[str, ...]] = [(
@@ -177,8 +187,7 @@ def _setup_render(item: str, n: _SetupNumbers, claims: list[Claim],
                          f"{n.thesis_range[key][0]:.3f} / {n.raw_range[key][0]:.3f}",
                          f"{n.rightmost[key][0]:+.4g} / {n.rightmost[key][1]:+.4g}"))
     return ItemResult(
-        item, thesis="P accurate in all setups; PI loses low-frequency gain in the indirect "
-                     "setups, compensator worst",
+        item, thesis=_SETUP_THESIS[item],
         vvtlab=("PI min |Ĝ/G| over 0.001-0.01 Hz: controller setup "
                 f"{n.raw_range[('PI', 'controller')][0]:.3f}, compensator "
                 f"{n.raw_range[('PI', 'compensator')][0]:.3f} (pole "

@@ -115,8 +115,14 @@ def _step_runs(seed: int) -> tuple[dict[tuple[str, float, float], StepReport], d
     return reps, shown
 
 
-def _table3_4_explanation(*, holds34: Any, n_less: Any, n_rows: Any, part2: Any) -> str:
-    """The explanation of item table3-4, from its numbers."""
+def _table3_4_explanation(*, claims: Sequence[Claim], n_less: Any, n_rows: Any, part2: Any,
+                          pi_os: tuple[float, float], th_pi_os: tuple[float, float],
+                          occ_settle: tuple[float, float]) -> str:
+    """The explanation of item table3-4, from its numbers (``claims``: overshoot, rise,
+    settling; the PI overshoot range vvtlab / thesis; the OCC settling range)."""
+    failing = [name for name, c in zip(("lower OCC overshoot", "similar rise time",
+                                        "similar settling time"), claims, strict=True)
+               if not c.passes]
     return (
         "PI (3.28) vs multi-input OCC (3.33), both Tustin at 5 ms, on the virtual bench at "
         "the eight operating points of Table 3-4, -20 ↔ 0 °CA square wave (two steps each "
@@ -126,16 +132,20 @@ def _table3_4_explanation(*, holds34: Any, n_less: Any, n_rows: Any, part2: Any)
         "10-90 % (interpolated crossings), settling into ±1 °CA of the reference and "
         "staying there (\"not settled\" otherwise; a direction's mean settling time is "
         "shown only when every step of it settled). The numbers differ as simulated "
-        "hardware must (the virtual "
-        "bench overshoots less and settles faster than the real one). The thesis's "
-        "conclusion has three parts. Lower OCC overshoot: "
+        f"hardware must: the virtual bench's PI overshoots more ({pi_os[0]:.1f}-"
+        f"{pi_os[1]:.1f}° against the thesis's {th_pi_os[0]:g}-{th_pi_os[1]:g}°) and its OCC "
+        f"settles sooner ({occ_settle[0]:.2f}-{occ_settle[1]:.2f} s against ≈ 2 s). The "
+        "thesis's conclusion has three parts. Lower OCC overshoot: "
         + ("holds in every row" if n_less == n_rows else
            f"holds in {n_less}/{n_rows} rows") + "; similar rise time: " + part2 + ". "
-        + ("All parts hold." if holds34 else
-           "Where the rise-time part fails, the OCC (designed on the 45 psi nominal model "
-           "(3.27)) retards markedly slower than the PI at 60 psi on the virtual bench, "
-           "which the thesis's bench did not show - a calibration difference of the "
-           "virtual bench's retard dynamics at high oil pressure."))
+        "The overshoot and rise parts are calibration targets of the bench (vvtlab.plants "
+        "CALIBRATION_TARGETS, round 4), checked but no evidence. "
+        + ("All parts hold." if not failing else
+           "Failing: " + ", ".join(failing) + (
+               " - the virtual bench's OCC settles faster than the real one: the bench has "
+               "no slow final creep (stiction) that would not also spoil its small-signal "
+               "fit (docs/plants.md, rounds 2-3)." if "similar settling time" in failing
+               else ".")))
 
 
 @dataclass(frozen=True)
@@ -219,11 +229,22 @@ def _table3_4_render(rows: list[tuple[str, ...]], v34: dict[str, float], c: _PiO
                 "rows OCC settling within 0.6-1.6x PI": c.settle_similar,
                 "rows OCC overshoot < PI.thesis": c.thesis_less,
                 "rows OCC rise within 0.6-1.6x PI": c.rise_similar},
-        explanation=_table3_4_explanation(holds34=judge(claims) != "differs", n_less=c.less,
-                                          n_rows=c.rows, part2=part2)
+        explanation=_table3_4_explanation(
+            claims=claims, n_less=c.less, n_rows=c.rows, part2=part2,
+            pi_os=_range(v34, "overshoot PI", "vvtlab"),
+            th_pi_os=_range(v34, "overshoot PI", "thesis"),
+            occ_settle=_range(v34, "settling OCC", "vvtlab"))
         + f" Similar settling (≈2 s, OCC within 0.6-1.6× PI's): {c.settle_similar}/{c.rows} "
           f"rows (thesis {c.thesis_settle}/16).",
         table=(header, *rows), figures=figures)
+
+
+def _range(values: Mapping[str, float], what: str, who: str) -> tuple[float, float]:
+    """Smallest and largest finite ``values`` of one quantity over the rows (keys
+    ``"<what> <row>.<who>"``)."""
+    xs = [v for k, v in values.items()
+          if k.startswith(what + " ") and k.endswith("." + who) and np.isfinite(v)]
+    return (min(xs), max(xs)) if xs else (float("nan"), float("nan"))
 
 
 def _table3_4_figures(ctx: ItemContext, sh: Mapping[str, Any]) -> tuple[str, ...]:

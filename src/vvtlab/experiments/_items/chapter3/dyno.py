@@ -339,6 +339,19 @@ def _table3_10_3_11_explanation(*, eff: Any, fin_err: Any, n_less: Any, n_rows: 
            if fin_err["PI"] > 1.0 else "") + ".")
 
 
+def _pi_reading_text() -> str:
+    """The (3.36) thesis inconsistency, both readings with their numbers."""
+    r = _pi_readings_on_3_35()
+    return (
+        " (3.36) is a thesis inconsistency, not a dyno difference: on the thesis's own "
+        f"linear model (3.35), 0.07 + 0.01/s as printed needs {r['as printed'][1]:.1f} s to "
+        f"settle to ±1° after a 20° step (overshoot {r['as printed'][0]:.1f}°), while the "
+        "thesis's PI settles in 0.5-2.9 s with 5.6-10.6° overshoot; read as 0.07 + 0.2/s it "
+        f"gives {r['read as'][0]:.1f}° and {r['read as'][1]:.2f} s, the thesis's PI. vvtlab "
+        "runs the printed reading on the dyno (no PI step settles), so the settling claims "
+        "that involve the PI fail with this cause.")
+
+
 def _settles_slower(occ: float | None, pi: float | None) -> int:
     """1 if the OCC settles later than the PI (an OCC that never settles is slower, a PI
     that never settles is not beaten)."""
@@ -416,10 +429,54 @@ def _dyno_counts(n: _DynoSteps) -> _DynoCounts:
     return _DynoCounts(**c)
 
 
+#: The two readings of the dyno PI (3.36), printed "0.07 + 0.01s": the integral gain as
+#: printed, and the one that gives the thesis's measured PI on its own model (3.35).
+_PI_READINGS = {"as printed": 0.01, "read as": 0.2}
+
+
+@functools.cache
+def _pi_readings_on_3_35() -> dict[str, tuple[float, float]]:
+    """(overshoot °CA, ±1 °CA settling s) of a 20° step of each reading of (3.36) on the
+    thesis's nominal dyno model (3.35), continuous time, unit feedback (40 s horizon, 1 ms
+    grid)."""
+    g = control.tf(list(EQ_3_35[0]), list(EQ_3_35[1]))
+    t = np.linspace(0.0, 40.0, 40001)
+    out = {}
+    for name, ki in _PI_READINGS.items():
+        loop = control.feedback(g * control.tf([0.07, ki], [1.0, 0.0]), 1)
+        y = 20.0 * np.asarray(control.step_response(loop, t).outputs).reshape(-1)
+        outside = np.nonzero(np.abs(y - 20.0) > 1.0)[0]
+        settle = float(t[outside[-1] + 1]) if outside.size else 0.0
+        out[name] = (float(max(y.max() - 20.0, 0.0)), settle)
+    return out
+
+
+def _pi_reading_claims() -> list[Claim]:
+    """(3.36) as printed cannot give the thesis's PI; the reading Ki = 0.2 does (SPEC §4.2)."""
+    th_settle = max(v[2] for v in TABLE_3_10_11.values())
+    th_os = min(v[0] for v in TABLE_3_10_11.values())
+    r = _pi_readings_on_3_35()
+    why = (f"the thesis's PI settles within {th_settle:g} s in every row of Tables 3-10/3-11; "
+           "its own model (3.35) is the loop's small-signal plant")
+    return [
+        Claim("(3.36) as printed, 0.07 + 0.01/s, on (3.35): ±1 °CA settling of a 20° step, s",
+              vvtlab=r["as printed"][1], thesis=th_settle, rule="at_most", bound=th_settle,
+              reason=why),
+        Claim("(3.36) read as 0.07 + 0.2/s on (3.35): ±1 °CA settling of a 20° step, s",
+              vvtlab=r["read as"][1], thesis=th_settle, rule="at_most", bound=th_settle,
+              reason=why),
+        Claim("(3.36) read as 0.07 + 0.2/s on (3.35): overshoot of a 20° step, °CA",
+              vvtlab=r["read as"][0], thesis=th_os, rule="at_least", bound=th_os,
+              reason="the smallest PI overshoot of Tables 3-10/3-11 (the thesis's PI "
+                     "overshoots 5.6-10.6°)"),
+    ]
+
+
 def _dyno_steps_claims(c: _DynoCounts) -> list[Claim]:
     """Tables 3-10/3-11: OCC overshoot below PI's (ties within the 1 °CA resolution a
-    minority), similar rise, OCC settles slower — each by rows, against the thesis's."""
-    return [
+    minority), similar rise, OCC settles slower — each by rows, against the thesis's; and
+    the two readings of the PI (3.36) on the thesis's own model (3.35)."""
+    return [*_pi_reading_claims(),
         row_count_claim("rows with OCC overshoot < PI (or within 1 °CA)", c.less + c.tie,
                         c.thesis_less, rows=c.rows),
         Claim("rows with OCC overshoot strictly < PI", vvtlab=c.less, thesis=c.thesis_less,
@@ -484,11 +541,14 @@ def _dyno_steps_render(n: _DynoSteps, c: _DynoCounts, claims: list[Claim],
                 "rows OCC rise within 0.6-1.6x PI": c.rise_similar,
                 **{f"mean effort rms {k}": e for k, e in eff.items()},
                 **{f"rows settled {k}": float(x) for k, x in settled.items()},
-                **{f"mean abs final error {k}": e for k, e in fin_err.items()}},
+                **{f"mean abs final error {k}": e for k, e in fin_err.items()},
+                **{f"(3.36) {name} on (3.35) {m}": x
+                   for name, v in _pi_readings_on_3_35().items()
+                   for m, x in zip(("overshoot", "settling s"), v, strict=True)}},
         explanation=_table3_10_3_11_explanation(
             eff=eff, fin_err=fin_err, n_less=c.less, n_rows=c.rows, n_tie=c.tie,
-            over_ok=claims[0].passes and claims[1].passes, rise_similar=c.rise_similar,
-            settled=settled),
+            over_ok=claims[3].passes and claims[4].passes, rise_similar=c.rise_similar,
+            settled=settled) + _pi_reading_text(),
         table=tuple(rows), figures=figures)
 
 

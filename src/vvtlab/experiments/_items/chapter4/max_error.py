@@ -1,5 +1,6 @@
 """Item sec4.4-max-error: the OCC with feedforward keeps the tracking error within 1.5°
-at 4 samples per cycle (thesis §4.4 and the conclusion §4.8).
+at 4 samples per cycle (the requirement is stated in the conclusion §4.8; the errors are
+Table 4-2's, §4.4).
 
 Numbers: the Table 4-2 runs themselves (:func:`~.transitions.table4_2_numbers`,
 cached, not rerun).  The thesis's evidence is Table 4-2, the error at the end of each
@@ -26,7 +27,7 @@ from vvtlab.experiments._items.chapter4.transitions import TIMING, table4_2_numb
 
 __all__ = ["MaxError", "max_error_claims", "max_error_numbers"]
 
-#: The requirement of §4.4/§4.8, °CA.
+#: The requirement stated in §4.8 (conclusion of chapter 4), °CA.
 REQUIREMENT = 1.5
 _SPEEDS = (1500, 2000)
 _LOOP = "OCC w/ ff"
@@ -57,7 +58,7 @@ def max_error_claims(nums: MaxError) -> tuple[Claim, ...]:
     return tuple(Claim(f"OCC w/ ff max |end-of-cycle error| at 4 samples/cycle, {rpm} rpm (°)",
                        vvtlab=nums.end_of_cycle[rpm], thesis=nums.thesis[rpm], rule="at_most",
                        bound=REQUIREMENT,
-                       reason="the thesis's requirement itself (§4.4, §4.8: less than 1.5°), "
+                       reason="the thesis's requirement itself (§4.8: less than 1.5°), "
                               "no tolerance added; judged on Table 4-2's metric")
                  for rpm in _SPEEDS)
 
@@ -84,7 +85,8 @@ def _text(nums: MaxError, claims: Sequence[Claim]) -> str:
 
 @reproduction_item("sec4.4-max-error")
 def item_sec4_4_max_error(ctx: ItemContext) -> Sequence[ItemResult]:
-    """§4.4/§4.8: maximum tracking error within 1.5° at 4 samples per cycle."""
+    """§4.8's requirement on Table 4-2 (§4.4): maximum tracking error within 1.5° at 4
+    samples per cycle."""
     nums = max_error_numbers(ctx.seed)
     claims = max_error_claims(nums)
     values: dict[str, float] = {"requirement": REQUIREMENT}
