@@ -72,7 +72,14 @@ def test_printed_designs_match_coefficient_by_coefficient(run):
 
 def test_hil_dc_gains_better_than_thesis(run):
     _, _, summary = run
-    assert summary["eq3.26"]["verdict"] == "better"
+    # issue 23: Fig. 3-4's delay rising with the cam period is judged too and fails
+    # (cause: identification); every DC-gain claim is still 'better'
+    claims = summary["eq3.26"]["claims"]
+    failing = [c for c in claims if not c["passes"]]
+    assert [c["name"][:24] for c in failing] == ["mean extra delay over 0."]
+    assert failing[0]["cause"] == "identification"
+    assert all(c["passes"] and c["kind"] == "better" for c in claims if "DC gain" in c["name"])
+    assert summary["eq3.26"]["verdict"] == "differs"
     v = _values(summary, "eq3.26")
     # (3.26): 768.6/1060.7, 1339/1664.5, 1911.6/2140.2 (printed coefficients)
     for rpm, printed in (("1000", 0.725), ("1500", 0.804), ("2000", 0.893)):

@@ -115,7 +115,14 @@ def test_bench_identification_follows_the_bench(run):
         q = f"Markov parameters {rpm} rpm"
         assert v[f"{q}.vvtlab"] == v[f"{q}.thesis"] == 100
         assert v[f"order {rpm} rpm.vvtlab"] == v[f"order {rpm} rpm.thesis"] == 4
-    assert summary["table4-4-eq4.39"]["verdict"] == "holds"
+    # issue 23: the identified gain against (4.39) itself is judged too; the bench's
+    # phase-rate gain is 1.5x (4.39)'s (KAPPA serves §4.7), so that claim fails and the
+    # item differs with that cause while the identification claims above hold
+    claims = {c["name"]: c for c in summary["table4-4-eq4.39"]["claims"]}
+    gap = claims["1500 rpm: identified |G| / |(4.39)| at 1 Hz"]
+    assert not gap["passes"] and gap["cause"] == "bench model shortcoming"
+    assert [c["name"] for c in claims.values() if not c["passes"]] == [gap["name"]]
+    assert summary["table4-4-eq4.39"]["verdict"] == "differs"
 
 
 def test_frequency_response_and_viscosity_numbers(run):

@@ -75,12 +75,31 @@ def test_registered_in_the_checklist_registry() -> None:
         assert rp._REGISTRY[item_id] is func
 
 
+def _data_matrix_eigenvalues(b) -> np.ndarray:
+    """Eigenvalues of D_q = R_q(y) - H_q W H_q^T of one Table 3-2 run, from scratch (numpy and
+    scipy's Toeplitz): R_i the held output's sample covariances after the first period, H_q
+    the lower Toeplitz matrix of the estimated Markov parameters, W the PRBS variance."""
+    from scipy.linalg import toeplitz
+
+    q = b.ident.q
+    y = np.asarray(b.sim.measured, dtype=float)[b.r.size // 4:]
+    y = y - y.mean()
+    r = np.array([y[i:] @ y[:y.size - i] / y.size for i in range(q)])
+    m = np.asarray(b.ident.estimate.markov, dtype=float).reshape(-1)[:q]
+    h = toeplitz(m, np.zeros(q))
+    return np.sort(np.linalg.eigvalsh(toeplitz(r) - np.var(b.r) * h @ h.T))[::-1]
+
+
 def test_fig3_13_gaps_recomputed_from_the_data_matrix(results) -> None:
-    s = np.asarray(_table3_2_runs(0)[1].ident.singular_values, dtype=float)
+    # issue 23: the diagram is judged with the covariances measured from the data (the
+    # thesis's tool), recomputed here without vvtlab's realization code
+    s = _data_matrix_eigenvalues(_table3_2_runs(0)[1])
+    s = s[s > 0]   # the dots of a log-scale chart
     gaps = np.log10(s[:-1] / s[1:])
     res = results["fig3-13"]
     assert _claim(res, "1500 rpm: the diagram's largest").vvtlab == int(np.argmax(gaps)) + 1
-    assert _claim(res, "1500 rpm: gap 4→5").vvtlab == pytest.approx(gaps[3] - gaps[1])
+    assert _claim(res, "1500 rpm: gap 4→5").vvtlab == pytest.approx(gaps[3] - gaps[1],
+                                                                    rel=1e-6)
     # the thesis's reasoning: the largest gap after orders 2..6
     assert _claim(res, "1500 rpm: order by").vvtlab == int(np.argmax(gaps[1:6])) + 2
 
@@ -147,26 +166,32 @@ def test_command_chatter_recomputed_from_the_commands(results) -> None:
 
 
 def test_engine_mode_and_zeros_recomputed(results) -> None:
+    from vvtlab.identification import open_loop, qmarkov_cover_data
+
     # the printed 1000 rpm 4th-order model: a pair at 52.57 rad/s = 8.37 Hz (cycle 8.33 Hz)
     p = np.roots(TABLE_3_3["1000 rpm 4th"][1])
     f_th = np.abs(p[np.argmax(p.imag)]) / (2 * np.pi)
     res = results["table3-3-engine-mode"]
-    c1000 = _claim(res, "1000 rpm")
+    c1000 = _claim(res, "1000 rpm, covariances from the data")
     assert c1000.thesis == pytest.approx(f_th / (1000 / 120), rel=1e-9)
     assert f_th == pytest.approx(8.366, abs=1e-3)
-    # vvtlab's: eigenvalues of the identified plant mapped by log(z)/dt, z = -1 modes dropped
+    # vvtlab's: eigenvalues of the data-covariance plant mapped by log(z)/dt, z = -1 modes
+    # dropped; and (Fig. 3-15) its zeros by python-control's own computation
     for rpm, b in zip((1000.0, 1500.0), _table3_2_runs(0), strict=True):
-        z = np.linalg.eigvals(np.asarray(b.ident.model.A))
+        fit = qmarkov_cover_data(b.ident.estimate.markov, b.sim.measured[b.r.size // 4:],
+                                 b.ident.q, 4, dt=0.005, W=float(np.var(b.r)))
+        ol = open_loop(fit.model, "controller", 0.1)
+        z = np.linalg.eigvals(np.asarray(ol.model.A))
         s = np.log(z[np.abs(np.angle(z)) < 0.9 * np.pi].astype(complex)) / 0.005
         f = np.abs(s) / (2 * np.pi)
         fc = rpm / 120
         best = f[np.argmin(np.abs(np.log(f / fc)))]
-        assert _claim(res, f"{rpm:g} rpm").vvtlab == pytest.approx(best / fc, rel=1e-6)
-    # Fig. 3-15: right-half-plane complex zeros of the 1000 rpm continuous plant, by
-    # python-control's own zero computation
-    zc = np.asarray(control.zeros(_table3_2_runs(0)[0].ident.continuous), dtype=complex)
-    n_rhp = int(np.sum((zc.real > 0) & (zc.imag > 1e-9)))
-    assert _claim(results["fig3-15"], "1000 rpm 4th-order plant").vvtlab == n_rhp
+        assert _claim(res, f"{rpm:g} rpm, covariances").vvtlab == pytest.approx(best / fc,
+                                                                                rel=1e-6)
+        if rpm == 1000.0:
+            zc = np.asarray(control.zeros(ol.continuous), dtype=complex)
+            n_rhp = int(np.sum((zc.real > 0) & (zc.imag > 1e-9)))
+            assert _claim(results["fig3-15"], "1000 rpm 4th-order plant").vvtlab == n_rhp
 
 
 # ------------------------------------------------------------------ verdicts can flip
@@ -227,17 +252,21 @@ def test_order_selection_verdict_flips() -> None:
 
 def test_engine_mode_and_nmp_verdicts_flip() -> None:
     real = engine_mode.engine_mode_numbers(0)
+    d = engine_mode.data_cover_numbers(0)
     w = {r: 2 * np.pi * r / 120 for r in (1000.0, 1500.0)}
     mode = {r: (-0.01 + 1.01j * w[r], -0.01 - 1.01j * w[r]) for r in w}
     # without any pole within 20 % of the cycle frequency vs with a lightly damped pair at it
-    bare = {r: tuple(p for p in real.poles[r] if abs(abs(p) / w[r] - 1) > 0.2) for r in w}
-    _flips(engine_mode.engine_mode_claims,
-           dataclasses.replace(real, poles={r: bare[r] + mode[r] for r in w}),
-           dataclasses.replace(real, poles=bare))
-    z_good = {**real.zeros, 1000.0: (3.0 + 1.05j * w[1000.0], 3.0 - 1.05j * w[1000.0])}
-    z_bad = {**real.zeros, 1000.0: (3.0 + 4.8j * w[1000.0], 3.0 - 4.8j * w[1000.0])}
-    _flips(engine_mode.nmp_claims, dataclasses.replace(real, zeros=z_good),
-           dataclasses.replace(real, zeros=z_bad))
+    bare = {r: tuple(p for p in d.poles[r] if abs(abs(p) / w[r] - 1) > 0.2) for r in w}
+    good = dataclasses.replace(d, poles={r: bare[r] + mode[r] for r in w}, poles_no_cam=bare)
+    _flips(lambda x: engine_mode.engine_mode_claims(real, x), good,
+           dataclasses.replace(good, poles=bare))
+    # ... and a mode that stays without the disturbance is not the thesis's cause
+    _flips(lambda x: engine_mode.engine_mode_claims(real, x), good,
+           dataclasses.replace(good, poles_no_cam=good.poles))
+    z_good = {**d.zeros, 1000.0: (0.3 + 1.01j * w[1000.0], 0.3 - 1.01j * w[1000.0])}
+    z_bad = {**d.zeros, 1000.0: (3.0 + 4.8j * w[1000.0], 3.0 - 4.8j * w[1000.0])}
+    good_z = dataclasses.replace(good, zeros=z_good)
+    _flips(engine_mode.nmp_claims, good_z, dataclasses.replace(good, zeros=z_bad))
 
 
 # ------------------------------------------------------------------ the new figures

@@ -44,9 +44,10 @@ _ID: Cause = "identification"
 _DETAIL: Cause = "timing/unprinted detail"
 
 _ENGINE_MODE_WHY = (
-    "vvtlab's COVER forms the output covariances from the estimated Markov parameters, so "
-    "the bench's cyclic cam disturbance, uncorrelated with the PRBS, never reaches the fit "
-    "(experiment of issue 23: item table3-3-engine-mode)")
+    "vvtlab's identify() forms the COVER output covariances from the estimated Markov "
+    "parameters, so the bench's cyclic cam disturbance, uncorrelated with the PRBS, never "
+    "reaches the fit; with the covariances measured from the data (the thesis's tool) the "
+    "mode appears (item table3-3-engine-mode)")
 
 CLAIM_CAUSES: tuple[ClaimCause, ...] = (
     ClaimCause("table3-2-3-3", r"1500 rpm: identified 2nd-order DC of the bench", _BENCH,
@@ -58,12 +59,15 @@ CLAIM_CAUSES: tuple[ClaimCause, ...] = (
     ClaimCause("table3-2-3-3", r"1500 rpm: largest singular-value gap", _ID,
                "the singular values of vvtlab's data matrix carry no dominant first-order "
                "dynamic at 1500 rpm (item fig3-13)"),
-    ClaimCause("fig3-13", r"1500 rpm:", _ID,
-               "the singular values of vvtlab's data matrix carry no dominant first-order "
-               "dynamic at 1500 rpm; the thesis's diagram comes from its own tool's "
-               "covariances (issue 23, point 4a)"),
-    ClaimCause("table3-3-engine-mode", r"", _ID, _ENGINE_MODE_WHY),
-    ClaimCause("fig3-15", r"1000 rpm: that pair's natural frequency", _ID, _ENGINE_MODE_WHY),
+    ClaimCause("fig3-13", r"1500 rpm:", _BENCH,
+               "with the covariances from the data the 1500 rpm diagram has the thesis's "
+               "dominant first gap and the cam pair (eigenvalues 3-4), but the gap after the "
+               "bench's second mode (2→3) exceeds the gap after the pair (4→5): the virtual "
+               "bench's second pole is further from its cam disturbance than the real one's"),
+    ClaimCause("fig3-15", r"1000 rpm 4th-order plant, covariances from the data: right-half",
+               _ID, "vvtlab's near-cycle zero pair sits on the imaginary axis (|Re| < 1 % of "
+               "|z|), its half plane set by the record's noise (right half plane at "
+               "1500 rpm); the thesis's own printed pair is in the left half plane"),
     ClaimCause("eq3.27", r"\(3\.27\) (DC gain|damping ratio)", _BENCH,
                "the nonlinear bench's identified 45 psi models are lower in gain and damping "
                "than the (3.27) it is built from (its 20 ms low-pressure delay and the "
@@ -104,6 +108,21 @@ CLAIM_CAUSES: tuple[ClaimCause, ...] = (
                "1.55 s on (3.35))"),
     ClaimCause("table3-10-3-11", r"\(3\.36\) as printed", _THESIS,
                "the printed integral gain cannot give the PI the thesis measured"),
+    ClaimCause("eq3.26", r"mean extra delay over 0.5-2 Hz", _ID,
+               "vvtlab's lumped delay falls with the cam period (about 1 / 4 / 6 ms at "
+               "1000 / 1500 / 2000 rpm): its multi-rate estimate places each output sample "
+               "at its event time, leaving less of the hold delay in the model than the "
+               "thesis's tool did; not resolved this round"),
+    ClaimCause("table3-10-3-11", r"rows with OCC overshoot below half", _BENCH,
+               "the virtual dyno's PI overshoots less than the thesis's (its phasers are "
+               "calibrated on Table 3-9 and the bench's large-signal behaviour)"),
+    ClaimCause("table4-4-eq4.39", r"1500 rpm: identified \|G\| / \|\(4\.39\)\|", _BENCH,
+               "the bench's phase-rate gain KAPPA is 1.5 × (4.39)'s mid-band gain so that "
+               "§4.7's rise time and Table 4-5's roll-off come out; one gain cannot give "
+               "(4.39) and §4.7 at once"),
+    ClaimCause("table4-5", r"smallest vvtlab / thesis phase lag", _BENCH,
+               "the thesis's low-frequency lags (21° at 0.1 Hz with gain 0.97) look like a "
+               "nonlinearity (stiction, backlash) the bench does not model"),
     ClaimCause("table4-2", r"error PD 2000 rpm cycle", _THESIS,
                "the printed 2000 rpm PD row lags less than the 1500 rpm row for a ramp 4/3 "
                "as fast, which a type-1 loop (ramp lag = rate/(6·7)) cannot do"),

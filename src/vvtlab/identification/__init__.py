@@ -32,8 +32,9 @@ markov_frequency_response
 
 Realization and closed loop
 ---------------------------
-qmarkov_cover, CoverRealization, suggest_order
-    q-Markov COVER with data-matrix eigenvalues and largest-gap order.
+qmarkov_cover, CoverRealization, suggest_order, qmarkov_cover_data
+    q-Markov COVER with data-matrix eigenvalues and largest-gap order; the output
+    covariances formed from the Markov parameters or measured from the data.
 open_loop_from_closed_loop, controller_statespace
     General (2.10), controller (2.11 / 3.2) and compensator (2.12) setups.
 
@@ -92,6 +93,7 @@ from typing import Any
 from vvtlab.identification._band import ResponseBand
 from vvtlab.identification._closedloop import controller_statespace, open_loop_from_closed_loop
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
+from vvtlab.identification._cover_data import qmarkov_cover_data
 from vvtlab.identification._data import MarkovEstimate, event_ticks, markov_frequency_response
 from vvtlab.identification._general import GeneralOptions, default_arx_order
 from vvtlab.identification._identify import Identification, identify
@@ -169,6 +171,7 @@ __all__ = [
     "open_loop",
     "open_loop_from_closed_loop",
     "qmarkov_cover",
+    "qmarkov_cover_data",
     "remove_mode",
     "resid",
     "siso_zeros",

@@ -101,20 +101,26 @@ _TARGETS = (
          ("eq3.34-lpv", r"Table 3-5: gain higher at 60 than at 45 psi"))),
     CalibrationTarget(
         "hydraulic-step-tests",
-        "PI (3.28) vs OCC (3.33) step tests: OCC overshoot below PI's, OCC/PI rise ratio, "
-        "PI settling ≈ 2 s",
+        "PI (3.28) vs OCC (3.33) step tests: OCC overshoot below PI's (and the OCC's 3-4° "
+        "against the PI's 5-7°), OCC/PI rise ratio, PI settling ≈ 2 s",
         "Table 3-4 (and its rows repeated in Tables 3-6/3-7)", "hydraulic-bench",
         "void_gain, sag_gain (push-on), phaser.void_onset(_retard), phaser.sag_time, "
         "transport_delay, adv_rate, ret_rate", _R4B,
         (("table3-4", r"rows with OCC overshoot < PI"),
          ("table3-4", r"rows with OCC rise within"),
+         ("table3-4", r"rows with OCC overshoot at most half"),
+         ("table3-4", r"Fig\. 3-23 \(900 rpm, 45 psi\): OCC/PI rise"),
          ("table3-6-3-7", r"rows with PI overshoot above OCC"),
          ("table3-6-3-7-settling", r"Table 3-4: PI mean settling"))),
     CalibrationTarget(
         "hydraulic-cam-ripple",
-        "the steady phase oscillation of the closed loop (≈ 1 °CA)",
-        "Table 3-4 text, §3.6.5", "hydraulic-bench", "cam_amplitude, cam_harmonics", _R1,
-        (("sec3.6.5-oscillation", r"bench: (PI|OCC) steady phase oscillation"),)),
+        "the cyclic cam disturbance: the steady phase oscillation of the closed loop "
+        "(≈ 1 °CA) and the engine-cycle mode of the 4th-order fits (at the engine-cycle "
+        "frequency by construction)",
+        "Table 3-4 text, §3.6.5, Table 3-3 (8.3 / 12.5 Hz)", "hydraulic-bench",
+        "cam_amplitude, cam_harmonics", _R1,
+        (("sec3.6.5-oscillation", r"bench: (PI|OCC) steady phase oscillation"),
+         ("table3-3-engine-mode", r"\d+ rpm, covariances from the data: the plant's mode"))),
     CalibrationTarget(
         "dyno-small-signal",
         "the dyno phasers' small-signal models (DC gains of Table 3-9), and the identified "

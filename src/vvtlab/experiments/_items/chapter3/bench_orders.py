@@ -1,10 +1,13 @@
 """Item fig3-13: the model-order selection diagram of the bench identification at
 1500 rpm (Fig. 3-13), judged on the thesis's three statements about it.
 
-The diagram is the decreasing eigenvalues of the q-Markov COVER data matrix
-(:attr:`vvtlab.identification.Identification.singular_values`) of the Table 3-2
-experiment that item table3-2-3-3 runs (``bench_identification._table3_2_runs``, cached
-there).  A gap is ``log10(s_k / s_(k+1))``, in decades.
+The diagram is the decreasing eigenvalues of the q-Markov COVER data matrix of the Table
+3-2 experiment that item table3-2-3-3 runs (``bench_identification._table3_2_runs``,
+cached there), with the output covariances measured from the data as the thesis's tool
+forms them (issue 23, item table3-3-engine-mode); the diagram of vvtlab's default
+covariances (from the Markov parameters,
+:attr:`vvtlab.identification.Identification.singular_values`) is shown beside.  A gap is
+``log10(s_k / s_(k+1))``, in decades.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import numpy as np
 from vvtlab.experiments._checklist import Claim, ItemContext, ItemResult, judge, reproduction_item
 from vvtlab.experiments._items.chapter3._common import _fig
 from vvtlab.experiments._items.chapter3.bench_identification import _table3_2_runs
+from vvtlab.experiments._items.chapter3.engine_mode import data_cover_numbers
 from vvtlab.identification import suggest_order
 
 __all__ = ["OrderNumbers", "item_fig3_13", "order_claims", "order_numbers"]
@@ -35,15 +39,21 @@ class OrderNumbers:
 
     singular_values: Mapping[float, tuple[float, ...]]
     order_used: Mapping[float, int]
+    markov_singular_values: Mapping[float, tuple[float, ...]]
 
     def gaps(self, rpm: float) -> tuple[float, ...]:
-        """``gaps[k - 1]`` = the gap after state ``k``, decades."""
-        s = np.maximum(np.asarray(self.singular_values[rpm], dtype=float), 1e-300)
+        """``gaps[k - 1]`` = the gap after state ``k``, decades, over the positive
+        eigenvalues (the dots of the thesis's log-scale chart: a data matrix formed from
+        measured covariances can have eigenvalues at or below 0, which have no dot)."""
+        s = np.asarray(self.singular_values[rpm], dtype=float)
+        s = s[s > 0]
         return tuple(float(g) for g in np.log10(s[:-1] / s[1:]))
 
     def largest_gap_order(self, rpm: float) -> int:
-        """vvtlab's rule (:func:`vvtlab.identification.suggest_order`): the largest gap."""
-        return suggest_order(self.singular_values[rpm])
+        """vvtlab's rule (:func:`vvtlab.identification.suggest_order`): the largest gap
+        (between dots of the chart, as :meth:`gaps`)."""
+        s = np.asarray(self.singular_values[rpm], dtype=float)
+        return suggest_order(s[s > 0])
 
     def low_order_choice(self, rpm: float) -> int:
         """The thesis's reasoning: the largest gap after an order in :data:`_LOW_ORDERS`."""
@@ -55,9 +65,10 @@ def order_numbers(seed: int) -> OrderNumbers:
     """The order-selection diagrams of the Table 3-2 experiments."""
     runs = dict(zip(_SPEEDS, _table3_2_runs(seed), strict=True))
     return OrderNumbers(
-        singular_values={r: tuple(float(x) for x in b.ident.singular_values)
-                         for r, b in runs.items()},
-        order_used={r: int(b.ident.order) for r, b in runs.items()})
+        singular_values=data_cover_numbers(seed).singular_values,
+        order_used={r: int(b.ident.order) for r, b in runs.items()},
+        markov_singular_values={r: tuple(float(x) for x in b.ident.singular_values)
+                                for r, b in runs.items()})
 
 
 def order_claims(n: OrderNumbers) -> tuple[Claim, ...]:
@@ -91,6 +102,12 @@ def _order_rows(n: OrderNumbers) -> list[tuple[str, ...]]:
         rows.append((f"{r:g}", " ".join(f"{x:.3g}" for x in s / s[0]),
                      " ".join(f"{x:.2f}" for x in n.gaps(r)[:7]), str(n.largest_gap_order(r)),
                      str(n.low_order_choice(r)), str(n.order_used[r])))
+    for r in _SPEEDS:
+        m = np.maximum(np.asarray(n.markov_singular_values[r][:9]), 1e-300)
+        rows.append((f"{r:g}, covariances from Markov (vvtlab's default)",
+                     " ".join(f"{x:.3g}" for x in m[:8] / m[0]),
+                     " ".join(f"{x:.2f}" for x in np.log10(m[:-1] / m[1:])[:7]), "", "",
+                     str(n.order_used[r])))
     rows.append(("thesis 1500", "(figure only)", "largest after 1; 4→5 larger than 2→3", "1",
                  "4", "4"))
     return rows
@@ -139,7 +156,9 @@ def _order_render(n: OrderNumbers, claims: Sequence[Claim],
             "The diagram of the Table 3-2 experiment of item table3-2-3-3 (PRBS order 13, "
             "P = 0.1 V/°, 60 psi; q = 60 at 1500 rpm, 90 at 1000 rpm): the eigenvalues of "
             "the COVER data matrix, decreasing, the thesis's 'diagonal elements of the Schur "
-            "decomposition'. Gaps in decades. The thesis's order 4 is the experiment's "
+            "decomposition', with the output covariances measured from the data (the "
+            "thesis's tool; the rows 'from Markov' show vvtlab's default, whose diagram "
+            "has no engine-cycle pair). Gaps in decades. The thesis's order 4 is the experiment's "
             "setting in vvtlab too, so it is not evidence; what is judged is whether "
             "vvtlab's diagram shows the thesis's shape and would lead the thesis's reasoning "
             "to order 4. "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -121,7 +122,7 @@ def _table3_4_explanation(*, claims: Sequence[Claim], n_less: Any, n_rows: Any, 
     """The explanation of item table3-4, from its numbers (``claims``: overshoot, rise,
     settling; the PI overshoot range vvtlab / thesis; the OCC settling range)."""
     failing = [name for name, c in zip(("lower OCC overshoot", "similar rise time",
-                                        "similar settling time"), claims, strict=True)
+                                        "similar settling time"), claims[:3], strict=True)
                if not c.passes]
     return (
         "PI (3.28) vs multi-input OCC (3.33), both Tustin at 5 ms, on the virtual bench at "
@@ -161,13 +162,19 @@ class _PiOccCounts:
     thesis_rise: int
     thesis_settle: int
     thesis_rise_span: tuple[float, float]
+    half: int = 0
+    thesis_half: int = 0
+    fig3_23_rise: tuple[float, float] = (float("nan"), float("nan"))
+    fig3_23_final_error: float = float("nan")
 
 
 def _table3_4_table(reps: Mapping[tuple[str, float, float], StepReport]
                     ) -> tuple[list[tuple[str, ...]], dict[str, float], _PiOccCounts]:
     rows: list[tuple[str, ...]] = []
     values: dict[str, float] = {}
-    less = rise = settle = 0
+    less = rise = settle = half = 0
+    fig_rise: list[float] = []
+    fig_err = 0.0
     for psi in _PRESSURES:
         for rpm in _SPEEDS:
             th = TABLE_3_4[(psi, rpm)]
@@ -185,7 +192,12 @@ def _table3_4_table(reps: Mapping[tuple[str, float, float], StepReport]
                              f"{t6[3]:g} / {fmt_number(oc.settling_time, 3, _UNSETTLED)}",
                              f"{t6[4]:g} / {fmt_number(pi.rise_time, 2)}",
                              f"{t6[5]:g} / {fmt_number(oc.rise_time, 2)}"))
+                if (psi, rpm) == (45.0, 900.0):   # Fig. 3-23's operating point
+                    fig_rise.append(_ratio(oc.rise_time, pi.rise_time))
+                    fig_err = max(fig_err, or_nan(pi.abs_final_error),
+                                  or_nan(oc.abs_final_error))
                 less += int(oc.overshoot < pi.overshoot)
+                half += int(oc.overshoot <= 0.5 * pi.overshoot)
                 rise += _similar(_ratio(oc.rise_time, pi.rise_time))
                 settle += _similar(_ratio(oc.settling_time, pi.settling_time))
     th_ratio = [v[o + 5] / v[o + 4] for v in TABLE_3_4.values() for o in (0, 6)]
@@ -194,7 +206,9 @@ def _table3_4_table(reps: Mapping[tuple[str, float, float], StepReport]
         sum(int(v[1] < v[0]) + int(v[7] < v[6]) for v in TABLE_3_4.values()),
         sum(_similar(x) for x in th_ratio),
         sum(_similar(v[o + 3] / v[o + 2]) for v in TABLE_3_4.values() for o in (0, 6)),
-        (min(th_ratio), max(th_ratio)))
+        (min(th_ratio), max(th_ratio)), half,
+        sum(int(v[o + 1] <= 0.5 * v[o]) for v in TABLE_3_4.values() for o in (0, 6)),
+        (fig_rise[0], fig_rise[1]), fig_err)
     return rows, values, counts
 
 
@@ -206,6 +220,20 @@ def _table3_4_claims(c: _PiOccCounts) -> list[Claim]:
                         c.thesis_rise, rows=c.rows, what=_SIMILAR_WHY),
         row_count_claim("rows with OCC settling within 0.6-1.6x PI's", c.settle_similar,
                         c.thesis_settle, rows=c.rows, what=_SIMILAR_WHY),
+        Claim("rows with OCC overshoot at most half the PI's", vvtlab=c.half,
+              thesis=c.thesis_half, rule="at_least", bound=1,
+              reason="§3.6.5: 'the OCC reduces the PI overshoot by 50 % in some conditions': "
+                     "at least one row of Table 3-4"),
+        Claim("Fig. 3-23 (900 rpm, 45 psi): OCC/PI rise, the direction furthest from 1, "
+              "|log ratio|", vvtlab=max(abs(math.log(x)) if x > 0 else math.inf
+                                        for x in c.fig3_23_rise),
+              rule="at_most", bound=math.log(1.6),
+              reason="§3.6.3: 'both controllers have very similar response times' at 900 rpm, "
+                     "45 psi: a ratio within 1/1.6-1.6 (" + _SIMILAR_WHY + ")"),
+        Claim("Fig. 3-23 (900 rpm, 45 psi): largest |final error| of PI and OCC, °CA",
+              vvtlab=c.fig3_23_final_error, rule="at_most", bound=1.0,
+              reason="'very similar ... steady-state errors': both within the 1 °CA "
+                     "resolution of the measured phase"),
     ]
 
 

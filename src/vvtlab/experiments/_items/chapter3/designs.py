@@ -99,6 +99,7 @@ def _designs_claims(n: _DesignNumbers) -> dict[str, list[Claim]]:
     return {eq: [*n.check[eq].claims, *fig.get(eq, ())] for eq in _EQS}
 
 
+
 def _designs_texts(n: _DesignNumbers) -> dict[str, tuple[str, str, str]]:
     """(thesis, vvtlab, explanation) per equation."""
     w = {eq: n.check[eq].worst_pct for eq in _EQS}

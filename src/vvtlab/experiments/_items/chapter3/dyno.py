@@ -409,11 +409,13 @@ class _DynoCounts:
     thesis_rise: int
     slower: int
     thesis_slower: int
+    half: int
+    thesis_half: int
 
 
 def _dyno_counts(n: _DynoSteps) -> _DynoCounts:
     c = dict.fromkeys(("rows", "less", "tie", "thesis_less", "rise_similar", "thesis_rise",
-                       "slower", "thesis_slower"), 0)
+                       "slower", "thesis_slower", "half", "thesis_half"), 0)
     for (table, direction, rpm, cam), th in TABLE_3_10_11.items():
         pi = getattr(n.reps[(table, "PI", rpm, cam)], direction)
         oc = getattr(n.reps[(table, "OCC", rpm, cam)], direction)
@@ -424,6 +426,8 @@ def _dyno_counts(n: _DynoSteps) -> _DynoCounts:
         c["thesis_slower"] += int(th[3] > th[2])
         c["slower"] += _settles_slower(oc.settling_time, pi.settling_time)
         c["less"] += int(oc.overshoot < pi.overshoot)
+        c["half"] += int(oc.overshoot < 0.5 * pi.overshoot)
+        c["thesis_half"] += int(th[1] < 0.5 * th[0])
         c["tie"] += int(not oc.overshoot < pi.overshoot
                         and oc.overshoot - pi.overshoot <= 1.0)
     return _DynoCounts(**c)
@@ -486,6 +490,9 @@ def _dyno_steps_claims(c: _DynoCounts) -> list[Claim]:
                         c.thesis_rise, rows=c.rows, what=_SIMILAR_WHY),
         row_count_claim("rows where OCC settles slower than PI", c.slower, c.thesis_slower,
                         rows=c.rows),
+        row_count_claim("rows with OCC overshoot below half the PI's", c.half, c.thesis_half,
+                        rows=c.rows, what="§3.9: 'the OCC reduces the overshoot by more than "
+                                          "50 % in most cases'"),
     ]
 
 

@@ -12,6 +12,7 @@ out).  Zeros are those of the zoh continuous equivalent when it exists.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 import math
@@ -27,10 +28,20 @@ from vvtlab.experiments._checklist import Claim, ItemContext, ItemResult, judge,
 from vvtlab.experiments._items._shared import s_poles
 from vvtlab.experiments._items.chapter3._common import DT, _fig, _poles_text
 from vvtlab.experiments._items.chapter3.bench_identification import _table3_2_runs
-from vvtlab.identification import Identification, qmarkov_cover, siso_zeros
+from vvtlab.identification import (
+    Identification,
+    identify,
+    open_loop,
+    qmarkov_cover,
+    qmarkov_cover_data,
+    siso_zeros,
+)
+from vvtlab.plants import HydraulicBench, HydraulicBenchParams
+from vvtlab.signals import inverse_prbs
+from vvtlab.simulation import simulate
 
-__all__ = ["EngineModeNumbers", "engine_mode_claims", "engine_mode_numbers",
-           "item_fig3_15", "item_table3_3_engine_mode", "nmp_claims"]
+__all__ = ["DataCoverNumbers", "EngineModeNumbers", "data_cover_numbers", "engine_mode_claims",
+           "engine_mode_numbers", "item_fig3_15", "item_table3_3_engine_mode", "nmp_claims"]
 
 _SPEEDS = (1000.0, 1500.0)
 _SCAN_ORDERS = range(2, 13)
@@ -103,6 +114,79 @@ def _zeros(ident: Identification) -> tuple[tuple[complex, ...], bool]:
     return tuple(complex(x) for x in np.log(z) / DT), True
 
 
+def _ol_zeros(model: Any, continuous: Any) -> tuple[complex, ...]:
+    """s-plane zeros of an open-loop plant: its zoh continuous model's, else the discrete
+    ones mapped by log(z)/dt (Nyquist zeros left out)."""
+    if continuous is not None:
+        return tuple(complex(z) for z in siso_zeros(continuous))
+    z = np.asarray(siso_zeros(model), dtype=complex)
+    z = z[(np.abs(z) > 0) & (np.abs(np.angle(z)) < 0.9 * np.pi)]
+    return tuple(complex(x) for x in np.log(z) / DT)
+
+
+@dataclass(frozen=True)
+class DataCoverNumbers:
+    """Issue 23, mechanism (a): the Table 3-2 experiments realized by COVER with the output
+    covariances measured from the data (:func:`vvtlab.identification.qmarkov_cover_data`,
+    the thesis's PRBS tool) instead of formed from the Markov parameters — by rpm: the
+    data-matrix eigenvalues, the 4th-order open-loop plant's s-plane poles and zeros; and
+    the plant's poles of the same experiment on a bench without its cyclic cam disturbance
+    (``cam_amplitude = 0``)."""
+
+    singular_values: Mapping[float, tuple[float, ...]]
+    poles: Mapping[float, tuple[complex, ...]]
+    zeros: Mapping[float, tuple[complex, ...]]
+    poles_no_cam: Mapping[float, tuple[complex, ...]]
+
+    def mode_hz(self, rpm: float, *, cam: bool = True) -> float:
+        p = _nearest((self.poles if cam else self.poles_no_cam)[rpm], cycle_hz(rpm))
+        return math.nan if p is None else abs(p) / (2 * math.pi)
+
+    def near_pair(self, rpm: float) -> complex | None:
+        """The zero (Im > 0) nearest the cycle frequency."""
+        return _nearest([z for z in self.zeros[rpm] if z.imag > 0], cycle_hz(rpm))
+
+
+#: The Table 3-2 closed-loop order (the thesis's 4th-order models) and P gain.
+_ORDER, _KP = 4, 0.1
+
+
+def _data_fit(r: np.ndarray, y_held: np.ndarray, markov: np.ndarray, q: int
+              ) -> tuple[Any, Any]:
+    """COVER from the measured covariances of the held output (first PRBS period left out,
+    as the Markov estimate does) and the plant of the controller setup (3.2)."""
+    per = r.size // 4
+    fit = qmarkov_cover_data(markov, y_held[per:], q, _ORDER, dt=DT, W=float(np.var(r)))
+    return fit, open_loop(fit.model, "controller", _KP)
+
+
+@functools.cache
+def data_cover_numbers(seed: int) -> DataCoverNumbers:
+    """Mechanism (a) on the Table 3-2 experiments, and the same without the cam disturbance
+    (one more PRBS run per speed, same seed)."""
+    runs = dict(zip(_SPEEDS, _table3_2_runs(seed), strict=True))
+    sv, poles, zeros, no_cam = {}, {}, {}, {}
+    for rpm, b in runs.items():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            fit, ol = _data_fit(b.r, b.sim.measured, b.ident.estimate.markov, b.ident.q)
+            sv[rpm] = tuple(float(x) for x in fit.singular_values)
+            poles[rpm] = tuple(complex(p) for p in s_poles(ol.model, drop_negative_real=True))
+            zeros[rpm] = _ol_zeros(ol.model, ol.continuous)
+            bench = HydraulicBench(rpm=rpm, oil_psi=b.psi, params=dataclasses.replace(
+                HydraulicBenchParams(), cam_amplitude=0.0))
+            r = inverse_prbs(b.prbs_order, amplitude=12.0, periods=4)
+            res = simulate(bench, _KP, r - 14.0, duration=r.size * DT, rpm=rpm,
+                           bias=bench.null_duty(-14.0), rng=seed, initial_phase=-14.0)
+            idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT,
+                           q=b.q, order=_ORDER, setup="controller", controller=_KP,
+                           prbs_order=b.prbs_order, loop_method="formula")
+            _, ol0 = _data_fit(r, res.measured, idr.estimate.markov, b.q)
+            no_cam[rpm] = tuple(complex(p) for p in s_poles(ol0.model,
+                                                              drop_negative_real=True))
+    return DataCoverNumbers(sv, poles, zeros, no_cam)
+
+
 def _scan(ident: Identification, rpm: float) -> dict[int, float]:
     """Closed-loop COVER fits of the same Markov parameters at each scanned order: the
     natural frequency of the mode nearest the cycle frequency, Hz."""
@@ -130,21 +214,31 @@ def engine_mode_numbers(seed: int) -> EngineModeNumbers:
         order={r: int(b.ident.order) for r, b in runs.items()})
 
 
-def engine_mode_claims(n: EngineModeNumbers) -> tuple[Claim, ...]:
-    """Table 3-3 / §3.6.1: a mode at the engine-cycle frequency at each speed."""
+def engine_mode_claims(n: EngineModeNumbers, d: DataCoverNumbers) -> tuple[Claim, ...]:
+    """Table 3-3 / §3.6.1: a mode at the engine-cycle frequency at each speed in the 4th-order
+    fits with the thesis's covariances (measured from the data), and §3.6.1's cause: none
+    without the cyclic disturbance.  (``n``, vvtlab's default covariances formed from the
+    Markov parameters, is shown beside, not judged.)"""
     out = []
     for rpm in _SPEEDS:
         fc = cycle_hz(rpm)
         th = _nearest(_printed(rpm)[0], fc)
         th_ratio = 1.0 if th is None else abs(th) / (2 * math.pi) / fc
         out.append(Claim(
-            f"{rpm:g} rpm: the plant's mode nearest the engine-cycle frequency ({fc:.3g} Hz), "
-            "f / f_cycle", vvtlab=n.mode_hz(rpm) / fc, thesis=th_ratio,
-            rule="within", bound=_MODE_TOL,
+            f"{rpm:g} rpm, covariances from the data: the plant's mode nearest the "
+            f"engine-cycle frequency ({fc:.3g} Hz), f / f_cycle", vvtlab=d.mode_hz(rpm) / fc,
+            thesis=th_ratio, rule="within", bound=_MODE_TOL,
             reason="§3.6.1: 'a dynamic mode at about 8 Hz, which corresponds to the engine "
                    "cycle (8.3 Hz)' / 'at around 12.5 Hz, equal to the engine cycle "
                    f"frequency': within {100 * _MODE_TOL:.0f} % of it (Table 3-3's printed "
                    "4th-order modes are within 2 %)"))
+        out.append(Claim(
+            f"{rpm:g} rpm, no cam disturbance: |f / f_cycle - 1| of the mode nearest the "
+            "cycle", vvtlab=abs(d.mode_hz(rpm, cam=False) / fc - 1), rule="at_least",
+            bound=_MODE_TOL,
+            reason="§3.6.1: the mode is 'not due to the system dynamics of the cam phaser' "
+                   "but the cyclic disturbance: without it no mode within "
+                   f"{100 * _MODE_TOL:.0f} % of the cycle"))
     return tuple(out)
 
 
@@ -153,23 +247,34 @@ def _nmp_deviation(pairs: Sequence[complex], rpm: float) -> float:
     return math.nan if z is None else abs(abs(z) / (2 * math.pi) / cycle_hz(rpm) - 1)
 
 
-def nmp_claims(n: EngineModeNumbers) -> tuple[Claim, ...]:
-    """Fig. 3-15: a non-minimum-phase zero pair near the cycle frequency at 1000 rpm."""
+def nmp_claims(d: DataCoverNumbers) -> tuple[Claim, ...]:
+    """Fig. 3-15: a non-minimum-phase zero pair near the cycle frequency at 1000 rpm, which
+    cancels the mode (the thesis's covariances, measured from the data)."""
     pz = _printed(1000.0)[1]
     printed_pairs = [z for z in pz if z.imag > 0]
-    pairs = n.nmp_pairs(1000.0)
+    zeros = d.zeros[1000.0]
+    pairs = tuple(z for z in zeros if z.real > 0 and z.imag > 0)
+    near = d.near_pair(1000.0)
+    mode = _nearest([p for p in d.poles[1000.0] if p.imag > 0], cycle_hz(1000.0))
+    cancel = (math.nan if near is None or mode is None else abs(near - mode) / abs(mode))
     return (
-        Claim("1000 rpm 4th-order plant: right-half-plane complex zero pairs", vvtlab=len(pairs),
+        Claim("1000 rpm 4th-order plant, covariances from the data: right-half-plane complex "
+              "zero pairs", vvtlab=len(pairs),
               thesis=sum(z.real > 0 for z in printed_pairs), rule="at_least", bound=1,
               reason="§3.6.1 (Fig. 3-15): 'there exists a pair of non-minimal phase zeros' "
                      "(thesis column: Table 3-3's printed model, whose near-cycle pair prints "
                      "in the left half plane)"),
-        Claim("1000 rpm: that pair's natural frequency, |f / f_cycle - 1|",
-              vvtlab=_nmp_deviation(pairs, 1000.0),
+        Claim("1000 rpm: the near-cycle zero pair's natural frequency, |f / f_cycle - 1|",
+              vvtlab=_nmp_deviation([near] if near is not None else [], 1000.0),
               thesis=_nmp_deviation(printed_pairs, 1000.0), rule="at_most", bound=_ZERO_TOL,
               reason="'at the frequency close to engine cycle frequency': within "
                      f"{100 * _ZERO_TOL:.0f} % (Table 3-3's printed near-cycle zero pair is "
                      "14 % above it, 9.48 vs 8.33 Hz)"),
+        Claim("1000 rpm: that zero pair against the mode, |z - p| / |p|", vvtlab=cancel,
+              rule="at_most", bound=0.05,
+              reason="'removed by pole-zero cancellation' for the 2nd-order models: the pair "
+                     "sits on the mode, within 5 % (a cancellation vvtlab's CancelRule would "
+                     "also make)"),
     )
 
 
@@ -183,26 +288,34 @@ def _scan_text(n: EngineModeNumbers, rpm: float) -> str:
     return ", ".join(hits) or f"none up to order {max(_SCAN_ORDERS)}"
 
 
-def _engine_mode_rows(n: EngineModeNumbers) -> list[tuple[str, ...]]:
+def _engine_mode_rows(n: EngineModeNumbers, d: DataCoverNumbers) -> list[tuple[str, ...]]:
     rows: list[tuple[str, ...]] = [(
         "rpm", "engine cycle Hz", "thesis 4th-order poles rad/s (Table 3-3)",
-        "thesis mode Hz", "vvtlab plant poles rad/s", "vvtlab mode frequencies Hz",
-        "vvtlab nearest / cycle", "closed-loop fits (same data) with a mode within 10 %, "
-        "order (Hz)")]
+        "thesis mode Hz", "covariances from the data: plant poles rad/s",
+        "from the data: nearest / cycle", "same, no cam disturbance: nearest / cycle",
+        "covariances from the Markov parameters (vvtlab's default): nearest / cycle",
+        "from Markov: closed-loop fits with a mode within 10 %, order (Hz)")]
     for rpm in _SPEEDS:
         p_th = _printed(rpm)[0]
-        rows.append((f"{rpm:g}", f"{cycle_hz(rpm):.3g}", _poles_text(np.sort_complex(p_th)),
-                     _hz(p_th), _poles_text(np.asarray(n.poles[rpm])), _hz(n.poles[rpm]),
-                     f"{n.mode_hz(rpm) / cycle_hz(rpm):.2f}", _scan_text(n, rpm)))
+        fc = cycle_hz(rpm)
+        rows.append((f"{rpm:g}", f"{fc:.3g}", _poles_text(np.sort_complex(p_th)),
+                     _hz(p_th), _poles_text(np.asarray(d.poles[rpm])),
+                     f"{d.mode_hz(rpm) / fc:.3f}", f"{d.mode_hz(rpm, cam=False) / fc:.2f}",
+                     f"{n.mode_hz(rpm) / fc:.2f}", _scan_text(n, rpm)))
     return rows
 
 
-def _engine_mode_values(n: EngineModeNumbers, claims: Sequence[Claim]) -> dict[str, float]:
+def _engine_mode_values(n: EngineModeNumbers, d: DataCoverNumbers) -> dict[str, float]:
     v: dict[str, float] = {}
-    for rpm, c in zip(_SPEEDS, claims, strict=True):
+    for rpm in _SPEEDS:
+        th = _nearest(_printed(rpm)[0], cycle_hz(rpm))
         v[f"engine cycle Hz {rpm:g} rpm"] = cycle_hz(rpm)
-        v[f"mode nearest the cycle Hz {rpm:g} rpm.vvtlab"] = n.mode_hz(rpm)
-        v[f"mode nearest the cycle Hz {rpm:g} rpm.thesis"] = c.thesis * cycle_hz(rpm)
+        v[f"mode nearest the cycle Hz {rpm:g} rpm.thesis"] = (
+            math.nan if th is None else abs(th) / (2 * math.pi))
+        v[f"mode nearest the cycle Hz {rpm:g} rpm.vvtlab"] = d.mode_hz(rpm)
+        v[f"mode nearest the cycle Hz {rpm:g} rpm, no cam disturbance"] = d.mode_hz(rpm,
+                                                                                  cam=False)
+        v[f"mode nearest the cycle Hz {rpm:g} rpm, covariances from Markov"] = n.mode_hz(rpm)
         v[f"order realized {rpm:g} rpm"] = n.order[rpm]
         v.update({f"closed-loop fit order {k}: mode nearest the cycle Hz {rpm:g} rpm": f
                   for k, f in n.scan[rpm].items()})
@@ -233,43 +346,55 @@ def _engine_mode_figure(ctx: ItemContext) -> tuple[str, ...]:
 def item_table3_3_engine_mode(ctx: ItemContext) -> Sequence[ItemResult]:
     """Table 3-3: the engine-cycle mode of the identified 4th-order bench models."""
     n = engine_mode_numbers(ctx.seed)
-    claims = engine_mode_claims(n)
-    r = {rpm: n.mode_hz(rpm) for rpm in _SPEEDS}
+    d = data_cover_numbers(ctx.seed)
+    claims = engine_mode_claims(n, d)
+    fc = {rpm: cycle_hz(rpm) for rpm in _SPEEDS}
     return [ItemResult(
         "table3-3-engine-mode",
         thesis="the 4th-order fits have a mode at the engine-cycle frequency (" + ", ".join(
-            f"{c.thesis * cycle_hz(rpm):.3g} Hz at {rpm:g} rpm" for rpm, c in zip(
-                _SPEEDS, claims, strict=True)) + " as printed in Table 3-3; cycle "
-               + " / ".join(f"{cycle_hz(rpm):.3g}" for rpm in _SPEEDS) + " Hz), removed by "
-               "pole-zero cancellation for the 2nd-order models",
-        vvtlab="nearest mode " + ", ".join(
-            f"{r[rpm]:.3g} Hz at {rpm:g} rpm ({r[rpm] / cycle_hz(rpm):.2f}× the cycle)"
-            for rpm in _SPEEDS)
-        + "; closed-loop fits with a mode within 10 %: " + "; ".join(
-            f"{rpm:g} rpm {_scan_text(n, rpm)}" for rpm in _SPEEDS),
-        verdict=judge(claims), claims=claims, values=_engine_mode_values(n, claims),
-        table=tuple(_engine_mode_rows(n)), figures=_engine_mode_figure(ctx),
+            f"{claims[2 * k].thesis * fc[rpm]:.3g} Hz at {rpm:g} rpm"
+            for k, rpm in enumerate(_SPEEDS)) + " as printed in Table 3-3; cycle "
+               + " / ".join(f"{fc[rpm]:.3g}" for rpm in _SPEEDS) + " Hz), caused by the "
+               "cyclic cam-torque disturbance, not the phaser (§3.6.1)",
+        vvtlab="covariances from the data: mode " + ", ".join(
+            f"{d.mode_hz(rpm):.3g} Hz at {rpm:g} rpm ({d.mode_hz(rpm) / fc[rpm]:.3f}× the "
+            "cycle)" for rpm in _SPEEDS) + "; without the cam disturbance " + ", ".join(
+            f"{d.mode_hz(rpm, cam=False) / fc[rpm]:.2f}×" for rpm in _SPEEDS)
+        + "; covariances from the Markov parameters (vvtlab's default) " + ", ".join(
+            f"{n.mode_hz(rpm) / fc[rpm]:.2f}×" for rpm in _SPEEDS),
+        verdict=judge(claims), claims=claims, values=_engine_mode_values(n, d),
+        table=tuple(_engine_mode_rows(n, d)), figures=_engine_mode_figure(ctx),
         explanation=(
-            "Full-order open-loop plants of the Table 3-2 experiments (closed-loop order 4, "
-            "(3.2), as the thesis). "
-            + ("Both have a mode at the engine-cycle frequency." if judge(claims) != "differs"
-               else "vvtlab's fourth-order plants have no mode at the engine-cycle frequency: "
-               "their two states beyond the slow pair go to sampling modes of the held slow "
-               "output (near z = -1 or at the hold's own frequencies), and the virtual "
-               "bench's cam torque, an additive disturbance uncorrelated with the PRBS, is "
-               "averaged out by the periodic cross-correlation.")
-            + " The same Markov parameters fitted at closed-loop orders "
-            + f"{min(_SCAN_ORDERS)}-{max(_SCAN_ORDERS)} (COVER, no plant step) give a mode "
-              "within 10 % of the cycle at: "
-            + "; ".join(f"{rpm:g} rpm {_scan_text(n, rpm)}" for rpm in _SPEEDS)
-            + " - weak content near the cycle frequency that a fourth-order fit does not "
-              "resolve (not judged: the thesis's claim is about its fourth-order models)."))]
+            "Issue 23 tested two mechanisms for the mode. (a) The COVER data matrix formed "
+            "from the output covariances measured from the record (qmarkov_cover_data; the "
+            "covariance-equivalent realization of Liu & Skelton, as the thesis's PRBS tool "
+            "forms it), beside vvtlab's default that forms them from the estimated Markov "
+            "parameters (qmarkov_cover). (b) A cam torque coupled to the loop (cam angle and "
+            "phase dependent) was not built this round. Result: with (a) and the bench's "
+            "existing additive cyclic disturbance (0.3 °CA, harmonics 1 and 0.3) the "
+            "4th-order plants of the Table 3-2 experiments have a lightly damped mode at "
+            + " and ".join(f"{d.mode_hz(rpm) / fc[rpm]:.3f}× the cycle at {rpm:g} rpm"
+                           for rpm in _SPEEDS)
+            + ", with a zero pair on it (pole-zero cancellation, item fig3-15); the same "
+            "experiment on a bench with cam_amplitude = 0 has none ("
+            + ", ".join(f"{d.mode_hz(rpm, cam=False) / fc[rpm]:.2f}×" for rpm in _SPEEDS)
+            + "), and vvtlab's default covariances never see the disturbance (nearest mode "
+            + ", ".join(f"{n.mode_hz(rpm) / fc[rpm]:.2f}×" for rpm in _SPEEDS)
+            + "): a disturbance uncorrelated with the PRBS cannot enter a data matrix built "
+            "from the Markov parameters alone. So the mode comes from mechanism (a), the "
+            "identification's covariances, as the thesis says (an external disturbance, not "
+            "phaser dynamics). The mode frequency itself is set by the bench's disturbance, "
+            "which sits at the engine-cycle angle by construction (its amplitude is a "
+            "calibration target, vvtlab.plants CALIBRATION_TARGETS 'hydraulic-cam-ripple'), "
+            "so the frequency claims are calibrated; the evidence is that it disappears "
+            "without the disturbance. vvtlab's identify() keeps the Markov covariances as "
+            "its default (they do not fit a disturbance as plant dynamics)."))]
 
 
-def _fig3_15_figure(ctx: ItemContext, n: EngineModeNumbers) -> tuple[str, ...]:
+def _fig3_15_figure(ctx: ItemContext, d: DataCoverNumbers) -> tuple[str, ...]:
     p_th, z_th = _printed(1000.0)
     maps: dict[str, tuple[Any, Any]] = {
-        f"vvtlab order {n.order[1000.0]}": (n.poles[1000.0], n.zeros[1000.0]),
+        "vvtlab order 4, covariances from the data": (d.poles[1000.0], d.zeros[1000.0]),
         "thesis Table 3-3 4th order": (p_th, z_th)}
     wc = 2 * math.pi * cycle_hz(1000.0)
 
@@ -286,41 +411,56 @@ def _fig3_15_figure(ctx: ItemContext, n: EngineModeNumbers) -> tuple[str, ...]:
 def item_fig3_15(ctx: ItemContext) -> Sequence[ItemResult]:
     """Fig. 3-15: non-minimum-phase zeros near the engine-cycle frequency at 1000 rpm."""
     n = engine_mode_numbers(ctx.seed)
-    claims = nmp_claims(n)
+    d = data_cover_numbers(ctx.seed)
+    claims = nmp_claims(d)
     lo, hi = _printed_pair_real_range()
     z_th = _printed(1000.0)[1]
-    pairs = n.nmp_pairs(1000.0)
-    how = "mapped by log(z)/dt" if n.zeros_mapped[1000.0] else "of the zoh continuous model"
-    rows = [("model", "zeros rad/s", "zero frequencies Hz", "right-half-plane pairs Hz"),
+    near = d.near_pair(1000.0)
+    near_1500 = d.near_pair(1500.0)
+    rows = [("model", "zeros rad/s", "zero frequencies Hz", "near-cycle pair rad/s"),
             ("thesis Table 3-3, 1000 rpm 4th order", _poles_text(np.sort_complex(z_th)),
-             _hz(z_th), _hz([z for z in z_th if z.real > 0 and z.imag > 0])),
-            (f"vvtlab order {n.order[1000.0]} ({how})", _poles_text(np.asarray(n.zeros[1000.0])),
-             _hz(n.zeros[1000.0]), _hz(pairs))]
-    near = _nearest([z for z in z_th if z.imag > 0], cycle_hz(1000.0))
-    values = {"printed near-cycle zero pair real part": math.nan if near is None else near.real,
+             _hz(z_th), _poles_text(np.asarray([z for z in z_th if z.imag > 0][:1])))]
+    for rpm in _SPEEDS:
+        zz = d.zeros[rpm]
+        pr = d.near_pair(rpm)
+        rows.append((f"vvtlab {rpm:g} rpm, order 4, covariances from the data",
+                     _poles_text(np.asarray(zz)), _hz(zz),
+                     "none" if pr is None else _poles_text(np.asarray([pr]))))
+    rows.append((f"vvtlab 1000 rpm, order {n.order[1000.0]}, covariances from Markov",
+                 _poles_text(np.asarray(n.zeros[1000.0])), _hz(n.zeros[1000.0]), "-"))
+    th_near = _nearest([z for z in z_th if z.imag > 0], cycle_hz(1000.0))
+    values = {"printed near-cycle zero pair real part":
+              math.nan if th_near is None else th_near.real,
               "printed near-cycle zero pair real part, min over the printed digits": lo,
               "printed near-cycle zero pair real part, max over the printed digits": hi,
-              "right-half-plane zero pairs.vvtlab": len(pairs),
-              **{f"right-half-plane zero pair {k + 1} Hz.vvtlab": abs(z) / (2 * math.pi)
-                 for k, z in enumerate(pairs)}}
+              "near-cycle zero pair real part 1000 rpm.vvtlab":
+              math.nan if near is None else near.real,
+              "near-cycle zero pair Hz 1000 rpm.vvtlab":
+              math.nan if near is None else abs(near) / (2 * math.pi),
+              "near-cycle zero pair real part 1500 rpm.vvtlab":
+              math.nan if near_1500 is None else near_1500.real,
+              "right-half-plane zero pairs, covariances from Markov": len(n.nmp_pairs(1000.0))}
     return [ItemResult(
         "fig3-15",
         thesis="1000 rpm 4th-order plant: a pair of non-minimum-phase zeros near the "
                "engine-cycle frequency (8.33 Hz), removed with the mode",
-        vvtlab=f"{len(pairs)} right-half-plane zero pair(s)"
-               + (f" at {_hz(pairs)} Hz" if pairs else "") + f" (engine cycle "
-               f"{cycle_hz(1000.0):.3g} Hz)",
+        vvtlab=("covariances from the data: near-cycle zero pair "
+                + ("none" if near is None else
+                   f"{abs(near) / (2 * math.pi):.3g} Hz, real part {near.real:+.2f} rad/s")
+                + " at 1000 rpm"
+                + ("" if near_1500 is None else f" ({near_1500.real:+.2f} rad/s at 1500 rpm)")
+                + f"; on the mode within {claims[2].vvtlab:.1%}"),
         verdict=judge(claims), claims=claims, values=values, table=tuple(rows),
-        figures=_fig3_15_figure(ctx, n),
+        figures=_fig3_15_figure(ctx, d),
         explanation=(
-            f"Zeros {how} of vvtlab's 1000 rpm plant (closed-loop order 4, Table 3-2 "
-            "settings, item table3-2-3-3). "
-            + ("Its non-minimum-phase pair is near the engine-cycle frequency."
-               if judge(claims) != "differs" else
-               "Its right-half-plane zeros, if any, sit with its sampling mode, not near the "
-               "engine-cycle frequency, which vvtlab's fits do not resolve (item "
-               "table3-3-engine-mode).")
-            + " Table 3-3's printed model does not settle the thesis's statement either: its "
+            "Zeros of vvtlab's 4th-order plants with the thesis's covariances (measured "
+            "from the data, item table3-3-engine-mode). The near-cycle zero pair sits on the "
+            "engine-cycle mode (the pole-zero cancellation that removes it from the "
+            "2nd-order models) on the imaginary axis: its real part is "
+            + ("n/a" if near is None else f"{near.real:+.2f} rad/s at 1000 rpm")
+            + ("" if near_1500 is None else f" and {near_1500.real:+.2f} rad/s at 1500 rpm")
+            + ", at |z| ≈ 50-80 rad/s, so its half plane is set by the record's noise. Table "
+              "3-3's printed model does not settle the thesis's statement either: its "
               f"complex zero pair near the cycle frequency prints at real part "
               f"{values['printed near-cycle zero pair real part']:.2f} rad/s (left half "
               f"plane), and over the corners of its printed digits the real part spans "

@@ -129,6 +129,13 @@ def _hil_claims(n: _HilNumbers) -> list[Claim]:
                   reason="the sampling-and-hold delay is at most one cam period plus one "
                          "5 ms tick"),
         ]
+    lo, hi = n.speeds[0], n.speeds[-1]
+    out.append(Claim(f"mean extra delay over 0.5-2 Hz, {lo.rpm} rpm minus {hi.rpm} rpm, ms",
+                     vvtlab=float(np.mean(lo.delay_ms) - np.mean(hi.delay_ms)),
+                     rule="at_least", bound=0.0,
+                     reason="Fig. 3-4: the identified models' delay rises with the cam period "
+                            f"({lo.cam_ms:.0f} ms at {lo.rpm} rpm, {hi.cam_ms:.0f} ms at "
+                            f"{hi.rpm} rpm): the slower speed's delay is not the smaller"))
     return out
 
 

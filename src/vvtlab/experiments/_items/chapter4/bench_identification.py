@@ -143,7 +143,7 @@ _GAIN_TOL, _PHASE_TOL = 0.10, 15.0
 
 
 def _table4_4_claims(gerr: dict[int, float], perr: dict[int, float],
-                     phase_439: float) -> list[Claim]:
+                     phase_439: float, gain_439: float = 1.0) -> list[Claim]:
     """§4.6.1's conclusion — the closed-loop multi-rate identification gives a model of the
     bench — against the bench's known truth over 0.2-2 Hz (evidence); the bench's 1500 rpm
     dynamics are a fit of (4.39) (a calibration, checked apart)."""
@@ -160,6 +160,10 @@ def _table4_4_claims(gerr: dict[int, float], perr: dict[int, float],
                      thesis=0.0, rule="within", bound=_PHASE_TOL, calibrated=True,
                      reason="the bench's 1500 rpm governor is a fit of (4.39) over 0.4-4 Hz "
                             "(vvtlab.plants EVVTBench); its gain is not (KAPPA serves §4.7)"))
+    out.append(Claim("1500 rpm: identified |G| / |(4.39)| at 1 Hz", vvtlab=gain_439,
+                     thesis=1.0, rule="relative", bound=_GAIN_TOL,
+                     reason="(4.39) is the thesis's identified 1500 rpm model: the same "
+                            "experiment should give its gain, within " + why_g))
     return out
 
 
@@ -220,7 +224,8 @@ def item_table4_4_eq4_39(ctx: ItemContext) -> Sequence[ItemResult]:
     table.append(("command at the speed cap", "—", *[f"{100 * b.saturated:.1f} % of the time"
                                                       for b in ids.values()]))
     ph439 = float(np.degrees(np.angle(ids[1500].g_true[i1] / ids[1500].g_439[i1])))
-    claims = _table4_4_claims(gerr, perr, ph439)
+    claims = _table4_4_claims(gerr, perr, ph439,
+                              float(abs(ids[1500].g_id[i1] / ids[1500].g_439[i1])))
     slow = {r: [p for p in _poles(b.ident.model) if abs(p) < 1.0] for r, b in ids.items()}
     p_ratio = {r: round(120.0 / (r * 4) / DT) for r in ids}
     p439 = np.sort_complex(np.asarray(control.ss(G_439).poles(), dtype=complex))

@@ -356,6 +356,14 @@ def _table4_5_claims(got: Mapping[tuple[str, int, float], tuple[float, float]],
                                 f"difference is {dg_th:.2f})"),
         row_count_claim("points from 0.1 Hz with OCC lag < P lag", lower, th_lower,
                         rows=len(pts)),
+        Claim("smallest vvtlab / thesis phase lag at 0.1-0.2 Hz (P, OCC, both speeds)",
+              vvtlab=min(got[n, r, f][1] / TABLE_4_5[r][f][2 + i]
+                         for i, n in enumerate(("P", "OCC")) for r in speeds
+                         for f in freqs if 0.1 <= f <= 0.2),
+              thesis=1.0, rule="at_least", bound=0.5,
+              reason="Table 4-5's lags themselves: within a factor 2 of the printed ones at "
+                     "the lowest tested frequencies, where a lag is most a property of the "
+                     "hardware (the loop's own lag there is a few degrees)"),
         Claim("1000 rpm peak gain near 1 Hz (smaller of P, OCC)", vvtlab=peak, thesis=1.33,
               rule="at_least", bound=1.1, calibrated=True,
               reason=cal + "; 'overshoots': a gain above 1.1"),
