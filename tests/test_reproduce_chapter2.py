@@ -80,7 +80,9 @@ def test_table_2_6_reads_holds_over_the_thesis_range(run: tuple[Path, dict[str, 
     # issue 13: below 0.01 Hz vvtlab's uncancelled compensator/PI model of G2 loses gain
     # (0.327 at 0.001 Hz, issue 13's number) and has a spurious unstable pole (+0.0091 rad/s)
     e = run[1]["table2-6"]
-    assert e["verdict"] == "holds"
+    # issue 23: Fig. 2-8's dynamic-controller errors are judged too, and vvtlab's are far
+    # below the thesis's printed plants' (DC 0.3 % vs 29 %, phase 0.02° vs 4.2°): 'better'
+    assert e["verdict"] == "better"
     v = e["values"]
     assert v["min |Ĝ/G| 0.001-0.01 Hz PI compensator.vvtlab"] == pytest.approx(0.327, abs=0.01)
     pole = next(c for c in e["claims"] if "unstable pole" in c["name"])
@@ -103,7 +105,8 @@ def test_setup_claims_are_functions_of_the_numbers() -> None:
     from vvtlab.experiments._checklist import judge
     from vvtlab.experiments._items.chapter2.setups import _SETUPS, _setup_claims, _SetupNumbers
 
-    def numbers(pi_comp_min: float, pi_general: float, pole: float) -> _SetupNumbers:
+    def numbers(pi_comp_min: float, pi_general: float, pole: float,
+                dyn_dc: float = 0.01) -> _SetupNumbers:
         keys = [(c, s) for c in ("P", "dynamic", "PI") for s in _SETUPS]
         ones = dict.fromkeys(keys, 1.0)
         th_rng = dict.fromkeys(keys, (1.0, 1.0))
@@ -115,12 +118,16 @@ def test_setup_claims_are_functions_of_the_numbers() -> None:
         right[("PI", "compensator")] = (0.02, pole)
         return _SetupNumbers("G2", thesis=ones, raw=ones, cancelled=dict(ones),
                              dominant=dict.fromkeys(keys, -1 + 0j), true_pole=-1 + 0j,
-                             thesis_range=th_rng, raw_range=rng, rightmost=right)
+                             thesis_range=th_rng, raw_range=rng, rightmost=right,
+                             dynamic_dc=dict.fromkeys(_SETUPS, (0.01, dyn_dc)),
+                             dynamic_phase=dict.fromkeys(_SETUPS, (1.0, 0.5)))
 
     assert judge(_setup_claims(numbers(0.3, 1.0, 0.01))) == "holds"
     assert judge(_setup_claims(numbers(0.97, 1.0, 0.01))) == "differs"   # loses no gain
     assert judge(_setup_claims(numbers(0.3, 0.97, 0.01))) == "differs"   # general off 3 %
     assert judge(_setup_claims(numbers(0.3, 1.0, -0.01))) == "differs"   # no unstable pole
+    # Fig. 2-8 (issue 23): a dynamic-controller DC error beyond 2 % is no 'slight' error
+    assert judge(_setup_claims(numbers(0.3, 1.0, 0.01, dyn_dc=0.03))) == "differs"
 
 
 def test_eq_2_14_and_eq_2_16_claims_are_functions_of_the_numbers() -> None:

@@ -54,6 +54,10 @@ CLAIM_CAUSES: tuple[ClaimCause, ...] = (
                "the same experiment on the bench's linearization recovers its DC within "
                "0.1 %; the nonlinear bench (hysteresis, flow limits, 1 °CA quantization) "
                "gives a lower small-signal gain than the real one"),
+    ClaimCause("table3-2-3-3", r"1500 rpm validation: advancing 10-90 % rise", _BENCH,
+               "at the P = 0.1 step's amplitude the bench's advancing flow limit is barely "
+               "reached; a lower advancing rate that shows the thesis's slower step pushes "
+               "the P step out of its 15 % calibration band (docs/plants.md)"),
     ClaimCause("table3-2-3-3", r"full-order fits with an engine-cycle mode", _ID,
                _ENGINE_MODE_WHY),
     ClaimCause("table3-2-3-3", r"1500 rpm: largest singular-value gap", _ID,
@@ -99,6 +103,10 @@ CLAIM_CAUSES: tuple[ClaimCause, ...] = (
                _THESIS,
                "(3.36) as printed, 0.07 + 0.01/s, needs 19.8 s to settle on the thesis's own "
                "model (3.35); the thesis's PI settles in 0.5-2.9 s (item table3-10-3-11)"),
+    ClaimCause("table3-6-3-7", r"§3\.7 retard: mean settling", _BENCH,
+               "as item table3-4: the virtual bench's OCC and LPV settle faster than its PI "
+               "(no slow final creep), so the thesis's 'LPV ≈ PI, OCC slightly slower' "
+               "settling is not reproduced"),
     ClaimCause("eq3.35", r"\(3\.35\) damping ratio", _BENCH,
                "the virtual dyno's identified models are less damped than Table 3-9, which "
                "they are built from (flow limits and quantization in the fit)"),
@@ -140,6 +148,9 @@ CLAIM_CAUSES: tuple[ClaimCause, ...] = (
                "captures its 1 Hz peak"),
     ClaimCause("fig4-10-4-11", r"1500 rpm retard rise", _BENCH,
                "on the bench both controllers are capped by the motor's top speed"),
+    ClaimCause("fig4-10-4-11", r"Fig\. 4-11: ±1 °CA settling", _BENCH,
+               "the bench's governor and speed cap were calibrated on Table 4-5 and §4.7, not "
+               "on Fig. 4-11; its OCC and P settle the 3-cycle transition 20-30 % apart"),
     ClaimCause("fig4-10-4-11", r"1000 rpm overshoot OCC minus P", _BENCH,
                "the bench's 1000 rpm governor was calibrated on Table 4-5's peak, not on "
                "Fig. 4-10's overshoots"),

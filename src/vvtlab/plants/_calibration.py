@@ -111,6 +111,8 @@ _TARGETS = (
          ("table3-4", r"rows with OCC overshoot at most half"),
          ("table3-4", r"Fig\. 3-23 \(900 rpm, 45 psi\): OCC/PI rise"),
          ("table3-6-3-7", r"rows with PI overshoot above OCC"),
+         ("table3-6-3-7", r"§3\.7 advance: mean rise OCC/PI"),
+         ("table3-6-3-7", r"§3\.7 retard: mean rise OCC minus PI"),
          ("table3-6-3-7-settling", r"Table 3-4: PI mean settling"))),
     CalibrationTarget(
         "hydraulic-cam-ripple",
@@ -129,7 +131,8 @@ _TARGETS = (
         "engine_dyno_model: Table 3-9's coefficients; void_gain, sag_gain accepted only "
         "while the identified DC stayed within 10 % of Table 3-9", _R4D,
         (("table3-8-3-9", r"(intake|exhaust) \d+ rpm: dyno linearization DC"),
-         ("table3-8-3-9", r"(intake|exhaust) \d+ rpm: identified DC"))),
+         ("table3-8-3-9", r"(intake|exhaust) \d+ rpm: identified DC"),
+         ("table3-8-3-9", r"Fig\. 3-29: largest \|G_intake / G_exhaust"))),
     CalibrationTarget(
         "dyno-push-on-cap",
         "the dyno's P = 0.1 V/° step against the nominal model (3.35): normalized "

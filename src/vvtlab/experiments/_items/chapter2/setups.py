@@ -53,6 +53,10 @@ class _SetupNumbers:
     thesis_range: Mapping[tuple[str, str], tuple[float, float]] = field(default_factory=dict)
     raw_range: Mapping[tuple[str, str], tuple[float, float]] = field(default_factory=dict)
     rightmost: Mapping[tuple[str, str], tuple[float, float]] = field(default_factory=dict)
+    #: dynamic controller by setup: (thesis, vvtlab) |Ĝ/G - 1| at 0.001 Hz and the phase
+    #: error (°) at the plant's corner frequency (Figs 2-5 / 2-8)
+    dynamic_dc: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    dynamic_phase: Mapping[str, tuple[float, float]] = field(default_factory=dict)
 
     def worst(self, key: tuple[str, str], *, thesis: bool = False) -> float:
         """Largest |Ĝ/G - 1| over 0.001-0.01 Hz."""
@@ -69,12 +73,22 @@ def _rightmost(model: object) -> float:
     return float(np.max(np.real(control.poles(model))))
 
 
+#: The corner frequency of each plant, rad/s: G1 = 1/(0.3 s + 1), G2 = 1/(s² + s + 1).
+_CORNER = {"G1": 1.0 / 0.3, "G2": 1.0}
+
+
+def _response_error(model: object, G: object, w: float) -> complex:
+    return complex(control.evalfr(model, 1j * w)) / complex(control.evalfr(G, 1j * w))
+
+
 def _setup_compute(plant: str) -> tuple[_SetupNumbers, dict[str, object]]:
     """Every (controller, setup) identification of ``plant``; the numbers, and the PI
     models for the figure."""
     G = PLANTS[plant]
     th, raw, can, dom = {}, {}, {}, {}
     th_rng, raw_rng, right = {}, {}, {}
+    dyn_dc: dict[str, tuple[float, ...]] = {}
+    dyn_ph: dict[str, tuple[float, ...]] = {}
     bode: dict[str, object] = {f"true {plant}": G}
     for ctrl in _CTRLS:
         for setup in _SETUPS:
@@ -86,11 +100,18 @@ def _setup_compute(plant: str) -> tuple[_SetupNumbers, dict[str, object]]:
             raw[key], can[key] = gain_ratio(m_raw, G), gain_ratio(m_can, G)
             raw_rng[key], dom[key] = _span(m_raw, G), dominant_pole(m_can)
             right[key] = (_rightmost(printed), _rightmost(m_raw))
+            if ctrl == "dynamic":
+                w0 = 2 * np.pi * 0.001
+                dyn_dc[setup] = tuple(abs(abs(_response_error(m, G, w0)) - 1)
+                                      for m in (printed, m_raw))
+                dyn_ph[setup] = tuple(abs(float(np.degrees(np.angle(
+                    _response_error(m, G, _CORNER[plant]))))) for m in (printed, m_raw))
             if ctrl == "PI":
                 bode[f"{setup} (no cancel)"] = m_raw
                 bode[f"{setup} (thesis)"] = printed
     return _SetupNumbers(plant, th, raw, can, dom, dominant_pole(G), th_rng, raw_rng,
-                         right), bode
+                         right, {k: (v[0], v[1]) for k, v in dyn_dc.items()},
+                         {k: (v[0], v[1]) for k, v in dyn_ph.items()}), bode
 
 
 def _setup_claims(n: _SetupNumbers) -> list[Claim]:
@@ -123,12 +144,37 @@ def _setup_claims(n: _SetupNumbers) -> list[Claim]:
                      thesis=n.rightmost[("PI", "compensator")][0], rule="at_least",
                      bound=0.0, reason="the thesis's compensator/PI plant has a pole in the "
                                        "right half plane (eq. 2.10-2.12); so must vvtlab's"))
+    out += _dynamic_claims(n)
     g_th, g_vv = n.worst(("PI", "general"), thesis=True), n.worst(("PI", "general"))
     kind: ClaimKind = "better" if g_th > _LOST else "holds"
     out.append(Claim("PI general: max |Ĝ/G - 1|, 0.001-0.01 Hz (stays accurate)", vvtlab=g_vv,
                      thesis=g_th, rule="at_most", bound=_ACCURATE, kind=kind,
                      reason=acc + ("; better: the thesis's own general plant loses "
                                    f"{100 * g_th:.0f} % there" if kind == "better" else "")))
+    return out
+
+
+def _dynamic_claims(n: _SetupNumbers) -> list[Claim]:
+    """§2.4.3 (Fig. 2-5: 'only very small deviation of DC gain') and §2.4.4 (Fig. 2-8: the
+    controller and compensator setups 'have slight error in DC gain, and phase shifts near
+    corner frequency') with the first-order dynamic controller: vvtlab's errors against the
+    thesis's own printed plants' — small, and ``better`` where the thesis's are larger."""
+    setups = ("controller", "compensator")
+    out = []
+    for what, data, bound, unit in (("|Ĝ/G - 1| at 0.001 Hz", n.dynamic_dc, _ACCURATE, ""),
+                                    ("phase error at the corner frequency",
+                                     n.dynamic_phase, 2.0, ", °")):
+        th = max(data[s][0] for s in setups)
+        vv = max(data[s][1] for s in setups)
+        kind: ClaimKind = "better" if th > bound else "holds"
+        out.append(Claim(f"dynamic controller, controller/compensator setups: largest {what}"
+                         + unit, vvtlab=vv, thesis=th, rule="at_most", bound=bound, kind=kind,
+                         reason=(f"'similar frequency response to the original system' with a "
+                                 f"'slight' error: within {bound:g}{unit.strip(', ') or ''} "
+                                 "(the P models' accuracy"
+                                 + (", item fig2-7-phase" if unit else "") + ")"
+                                 + ("; better: the thesis's own printed plants err by "
+                                    f"{th:.3g} there" if kind == "better" else ""))))
     return out
 
 

@@ -4,6 +4,7 @@ family and the nominal model (3.27)."""
 from __future__ import annotations
 
 import functools
+import math
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -247,6 +248,12 @@ def _table3_3_claims(v: Mapping[str, float]) -> list[Claim]:
                              vvtlab=abs(ratio - 1), rule="at_most", bound=ID_TOL,
                              reason="Fig. 3-17/3-18: the steps end at nearly the same level; "
                                     "10 %"))
+    out.append(Claim("1500 rpm validation: advancing 10-90 % rise, bench minus model, s",
+                     vvtlab=v["validation bench adv rise 1500 rpm"]
+                     - v["validation model adv rise 1500 rpm"], rule="at_least", bound=DT,
+                     reason="§3.6.2: 'the step up of the model at 1500 rpm is faster than the "
+                            "actual system': later by more than one 5 ms controller tick "
+                            "(the timing resolution of the runs)"))
     out.append(Claim("full-order fits with an engine-cycle mode (±20 % of rpm/120 Hz)",
                      vvtlab=v["full-order fits with an engine-cycle mode"], thesis=2.0,
                      rule="at_least", bound=2.0,
@@ -552,6 +559,19 @@ def _eq3_27_compute(seed: int) -> _Nominal45:
         float(np.real(control.dcgain(family[(1000.0, 45.0)].true))), gap)
 
 
+def _destabilizing_gain(num: Sequence[float] | np.ndarray, den: Sequence[float] | np.ndarray
+                        ) -> float:
+    """The smallest P gain k (V/°, 0.01-1e4 on a 0.1 % log grid) for which ``den + k num``
+    has a root with a non-negative real part; inf if none (a gain margin, (3.27)'s text)."""
+    n = np.asarray(num, dtype=float)
+    d = np.asarray(den, dtype=float)
+    n = np.pad(n, (d.size - n.size, 0)) if n.size < d.size else n
+    for k in np.logspace(-2, 4, 6001):
+        if np.any(np.roots(d + k * n).real >= 0):
+            return float(k)
+    return math.inf
+
+
 _G_327 = control.tf(list(EQ_3_27[0]), list(EQ_3_27[1]))
 _DC_327 = float(np.real(control.dcgain(_G_327)))
 _WN_327 = float(np.sqrt(EQ_3_27[1][2]))
@@ -562,7 +582,15 @@ def _eq3_27_claims(n: _Nominal45) -> list[Claim]:
                   thesis=_DC_327, rule="relative", bound=0.02, kind="match", calibrated=True,
                   reason="the virtual bench is calibrated to (3.27) at 45 psi; 2 %: "
                          "(3.34)/Table 3-5's speed dependence at 45 psi"),
-            *_nominal_claims("(3.27)", EQ_3_27[1], n.den.tolist(), dc=(_DC_327, n.dc))]
+            *_nominal_claims("(3.27)", EQ_3_27[1], n.den.tolist(), dc=(_DC_327, n.dc)),
+            Claim("(3.27): P gain that destabilizes vvtlab's nominal 45 psi model, V/°",
+                  vvtlab=_destabilizing_gain(n.num, n.den),
+                  thesis=_destabilizing_gain(EQ_3_27[0], EQ_3_27[1]), rule="at_most",
+                  bound=_destabilizing_gain(EQ_3_27[0], EQ_3_27[1]),
+                  reason="§3.6.2: '(3.27) has a pair of non-minimal phase zeros, indicating "
+                         "that high control gain will destabilize the closed-loop system': a "
+                         "finite destabilizing gain, no larger than the printed (3.27)'s "
+                         "(where its s coefficient 7.615 - 0.06 k changes sign)")]
 
 
 def _eq3_27_values(n: _Nominal45) -> dict[str, float]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import control
@@ -15,6 +15,7 @@ from vvtlab._thesis_data import (
     TABLE_3_4,
     TABLE_3_6_7_OS,
     TABLE_3_6_7_TR,
+    TABLE_3_6_7_TS,
 )
 from vvtlab.design import (
     THESIS_OCC,
@@ -346,6 +347,46 @@ def _table3_6_3_7_claims(c: _LpvCounts) -> list[Claim]:
                                c.thesis_pi_above["OCC"], rows=c.rows))
     out.append(row_count_claim("rows with PI overshoot above LPV's", c.pi_above["LPV"],
                                c.thesis_pi_above["LPV"], rows=c.rows))
+    out += _section_3_7_claims(c)
+    return out
+
+
+def _log_ratio(a: float, b: float) -> float:
+    """``|log(a / b)|`` (inf where either is missing or not positive)."""
+    return abs(math.log(a / b)) if a > 0 and b > 0 else math.inf
+
+
+def _section_3_7_claims(c: _LpvCounts) -> list[Claim]:
+    """§3.7 on Tables 3-6/3-7 (means over the 8 operating points): 'all the controllers
+    have almost identical rising time for the advance step. LPV and PI controllers have
+    similar settling time and rising time for the retard step, while the OCC controller is
+    slightly slower'."""
+    t, th = c.timing, c.thesis_timing
+    similar = ("a ratio within 1/1.6-1.6, " + _SIMILAR_WHY + "; means over the 8 operating "
+               "points of Tables 3-6/3-7")
+    out = []
+    for n in ("OCC", "LPV"):
+        out.append(Claim(f"§3.7 advance: mean rise {n}/PI, |log ratio|",
+                         vvtlab=_log_ratio(t[("rise", "advance", n)], t[("rise", "advance", "PI")]),
+                         thesis=_log_ratio(th[("rise", "advance", n)],
+                                           th[("rise", "advance", "PI")]),
+                         rule="at_most", bound=math.log(1.6),
+                         reason="'almost identical rising time for the advance step': " + similar))
+    for metric in ("rise", "settling"):
+        out.append(Claim(f"§3.7 retard: mean {metric} LPV/PI, |log ratio|",
+                         vvtlab=_log_ratio(t[(metric, "retard", "LPV")],
+                                           t[(metric, "retard", "PI")]),
+                         thesis=_log_ratio(th[(metric, "retard", "LPV")],
+                                           th[(metric, "retard", "PI")]),
+                         rule="at_most", bound=math.log(1.6),
+                         reason="'LPV and PI controllers have similar settling time and rising "
+                                "time for the retard step': " + similar))
+        out.append(Claim(f"§3.7 retard: mean {metric} OCC minus PI, s",
+                         vvtlab=t[(metric, "retard", "OCC")] - t[(metric, "retard", "PI")],
+                         thesis=th[(metric, "retard", "OCC")] - th[(metric, "retard", "PI")],
+                         rule="at_least", bound=0.0,
+                         reason="'while the OCC controller is slightly slower': its mean "
+                                "retard time is not below the PI's"))
     return out
 
 
@@ -368,6 +409,10 @@ class _LpvCounts:
     effort: Mapping[str, float]
     pi_above: Mapping[str, int]
     thesis_pi_above: Mapping[str, int]
+    #: mean rise / settling time (s, rows that rose / settled) by (metric, direction,
+    #: controller), vvtlab's and the thesis's (§3.7's rise and settling findings)
+    timing: Mapping[tuple[str, str, str], float] = field(default_factory=dict)
+    thesis_timing: Mapping[tuple[str, str, str], float] = field(default_factory=dict)
 
 
 def _lpv_row(v: Mapping[str, Any], os_th: Sequence[float], tr_th: Sequence[float],
@@ -416,13 +461,25 @@ def _lpv_table(reps: Mapping[tuple[str, float, float], StepReport]
                     above[n] += int(osv["PI"] >= osv[n])
                     th_above[n] += int(th["PI"] >= th[n])
                 c["thesis_occ_lowest"] += int(th["OCC"] <= min(th["PI"], th["LPV"]))
+    timing: dict[tuple[str, str, str], float] = {}
+    th_timing: dict[tuple[str, str, str], float] = {}
+    for j, d in enumerate(("advance", "retard")):
+        for i, n in enumerate(_NAMES36):
+            for metric, attr, table in (("rise", "rise_time", TABLE_3_6_7_TR),
+                                        ("settling", "settling_time", TABLE_3_6_7_TS)):
+                xs = [or_nan(getattr(getattr(reps[(n, p, r)], d), attr))
+                      for p in _PRESSURES for r in _SPEEDS]
+                fin = [x for x in xs if np.isfinite(x)]
+                timing[(metric, d, n)] = float(np.mean(fin)) if fin else float("nan")
+                th_timing[(metric, d, n)] = float(np.mean([v[3 * j + i]
+                                                           for v in table.values()]))
     effort = {n: float(np.mean([getattr(reps[(n, p, r)], d).effort_rms for p in _PRESSURES
                                 for r in _SPEEDS for d in ("advance", "retard")]))
               for n in ("OCC", "LPV", "PI")}
     return rows, values, _LpvCounts(
         **c, mean={k: float(np.mean(x)) for k, x in sums.items()},
         thesis_mean={k: float(np.mean(x)) for k, x in th_sums.items()}, effort=effort,
-        pi_above=above, thesis_pi_above=th_above)
+        pi_above=above, thesis_pi_above=th_above, timing=timing, thesis_timing=th_timing)
 
 
 def _table3_6_3_7_render(rows: list[tuple[str, ...]], v36: dict[str, float], c: _LpvCounts,

@@ -146,11 +146,32 @@ def _table3_9_claims(where: str, thesis: float, identified: float,
                   reason=ID_TOL_REASON + "; Table 3-9 is the dyno's truth")]
 
 
+#: Fig. 3-29's band: up to 2 Hz, where the identified models carry the phasers' dynamics.
+_BAND_3_29 = _F_DYNO <= 2.0
+
+
+def _intake_exhaust_gap(n: _DynoIDNumbers, *, thesis: bool) -> float:
+    """Largest |G_intake / G_exhaust - 1| over 0.01-2 Hz at either speed (Fig. 3-29)."""
+    by = {(r.phaser, r.rpm): (r.curve_thesis if thesis else r.curve) for r in n.rows}
+    return float(max(np.max(np.abs(by[("intake", rpm)][_BAND_3_29]
+                                   / by[("exhaust", rpm)][_BAND_3_29] - 1))
+                     for rpm in {r.rpm for r in n.rows}))
+
+
 def _table3_8_3_9_claims(n: _DynoIDNumbers) -> list[Claim]:
-    """Every Table 3-9 row's claims, in the table's order."""
-    return [c for r in n.rows
-            for c in _table3_9_claims(f"{r.phaser} {r.rpm:g} rpm", r.dc_thesis, r.dc,
-                                      r.dc_linear)]
+    """Every Table 3-9 row's claims, in the table's order, and Fig. 3-29's 'intake and
+    exhaust very similar'."""
+    out = [c for r in n.rows
+           for c in _table3_9_claims(f"{r.phaser} {r.rpm:g} rpm", r.dc_thesis, r.dc,
+                                     r.dc_linear)]
+    th = _intake_exhaust_gap(n, thesis=True)
+    out.append(Claim("Fig. 3-29: largest |G_intake / G_exhaust - 1|, 0.01-2 Hz, either speed",
+                     vvtlab=_intake_exhaust_gap(n, thesis=False), thesis=th, rule="at_most",
+                     bound=th + ID_TOL,
+                     reason="'the responses of the intake and exhaust VVT systems are also "
+                            "very similar': no further apart than Table 3-9's own rows, plus "
+                            "the identification tolerance " + ID_TOL_REASON))
+    return out
 
 
 def _table3_8_3_9_values(n: _DynoIDNumbers) -> dict[str, float]:

@@ -4,6 +4,7 @@ the virtual EVVT bench."""
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -94,6 +95,15 @@ def _square_values(where: str, adv: Any, ret: Any) -> dict[str, float]:
                          ("settling", "settling_time"), ("final error", "final_error"))}
 
 
+def _settling_after(res: SimulationResult, start: float) -> float:
+    """Time from ``start`` until the phase stays within ±1 °CA of the final reference, s
+    (NaN if it is outside at the end)."""
+    out = np.nonzero(np.abs(np.asarray(res.phase) - float(res.reference[-1])) > 1.0)[0]
+    if out.size and out[-1] == res.time.size - 1:
+        return float("nan")
+    return float(res.time[out[-1] + 1] - start) if out.size else 0.0
+
+
 def _fig4_10_runs(ks: dict[str, Any], seed: int) -> tuple[
         dict[tuple[str, int], Any], dict[tuple[str, int], Any],
         dict[str, dict[str, SimulationResult]], dict[str, dict[str, SimulationResult]]]:
@@ -118,7 +128,7 @@ def _fig4_10_runs(ks: dict[str, Any], seed: int) -> tuple[
             res2 = _bench_run(k, r2, float(rpm), seed=seed, initial=10.0)
             ce = cycle_errors(res2.time, res2.phase, res2.reference, rpm=float(rpm), start=0.5)
             m2 = _overshoot_beyond(res2, 30.0)
-            tr[name, rpm] = (m2, ce.mean_abs, ce.errors)
+            tr[name, rpm] = (m2, ce.mean_abs, ce.errors, _settling_after(res2, 0.5))
             tr_runs.setdefault(f"20° in 3 cycles, {rpm} rpm", {})[name] = res2
     return sq, tr, sq_runs, tr_runs
 
@@ -161,6 +171,11 @@ def _fig4_10_claims(sq: dict[tuple[str, int], Any], tr: dict[tuple[str, int], An
         Claim("Fig. 4-11: mean end-of-cycle |e| OCC minus P, worse speed, °", rule="at_most",
               bound=0.0, vvtlab=max(tr["OCC", r][1] - tr["P", r][1] for r in (1000, 1500)),
               reason="'OCC responds faster than P' at both speeds"),
+        Claim("Fig. 4-11: ±1 °CA settling |OCC/P - 1|, worse speed", rule="at_most",
+              bound=0.2, vvtlab=max(abs(tr["OCC", r][3] / tr["P", r][3] - 1)
+                                    if tr["P", r][3] > 0 else math.inf for r in (1000, 1500)),
+              reason="'settling times for the two controllers are also very close to each "
+                     "other': " + sim),
     ]
 
 

@@ -147,13 +147,32 @@ def table4_2_numbers(seed: int = 0) -> Table42:
     return Table42(runs, same, printed, sens)
 
 
+def late_overshoot(run: TransitionRun, rpm: int) -> float:
+    """Overshoot beyond the final reference after the second cycle, °CA (the transition
+    retards, so it is how far the phase goes below the final value; 0 if it never does)."""
+    res = run.result
+    t2 = run.start + 2 * 120.0 / rpm
+    window = res.time >= t2
+    final = float(res.reference[-1])
+    return max(0.0, float(np.max(final - np.asarray(res.phase)[window])))
+
+
 def table4_2_claims(nums: Table42) -> tuple[Claim, ...]:
-    """Every entry of Table 4-2 and its conclusion (OCC w/ ff lowest at both speeds)."""
+    """Every entry of Table 4-2 and its conclusion (OCC w/ ff lowest at both speeds), and
+    §4.4's reading of Fig. 4-6 (PD with ff overshoots more than PD without after the second
+    cycle)."""
     claims: list[Claim] = []
     for rpm in (1500, 2000):
         runs = {n: nums.runs[rpm, n] for n in LOOPS}
         claims.append(_lowest_claim(f"{rpm} rpm", runs, TABLE_4_2[rpm]))
         claims += _entry_claims(f"{rpm} rpm", runs, TABLE_4_2[rpm])
+    claims.append(Claim(
+        "§4.4 (Fig. 4-6, 1500 rpm): overshoot after cycle 2, PD w/ ff minus PD, °",
+        vvtlab=late_overshoot(nums.runs[1500, "PD w/ ff"], 1500)
+        - late_overshoot(nums.runs[1500, "PD"], 1500), rule="at_least", bound=1e-9,
+        reason="§4.4: 'after the second cycle, it has a larger overshoot ... than the PD "
+               "controller without feedforward': strictly larger (the settling half of the "
+               "sentence needs a run beyond the table's 4 cycles and is not judged)"))
     return tuple(claims)
 
 
