@@ -15,14 +15,15 @@ from vvtlab.experiments._reproduce import ReproductionResult
 
 def test_checklist_covers_spec_section_8() -> None:
     # SPEC §8: chapter 2 (4 items), chapter 3 (13), chapter 4 (8); issue 13 adds the
-    # claims never judged before (2 + 8 + 2)
+    # claims never judged before (2 + 8 + 2), issue 23 Figs 3-11 and 3-12 (0 + 2 + 0)
     by_chapter = {c: [i for i, (ch, _) in CHECKLIST.items() if ch == c] for c in (2, 3, 4)}
-    assert len(by_chapter[2]) == 4 + 2 and len(by_chapter[3]) == 13 + 8
+    assert len(by_chapter[2]) == 4 + 2 and len(by_chapter[3]) == 13 + 8 + 2
     assert len(by_chapter[4]) == 8 + 2
     issue_13 = {"fig2-7-phase", "sec2.4.1-approach-b", "fig3-13", "table3-3-engine-mode",
                 "fig3-15", "eq3.34-lpv", "fig3-24-effort", "table3-6-3-7-settling", "fig3-30",
                 "sec3.6.5-oscillation", "sec4.4-max-error", "fig4-13"}
     assert issue_13 <= set(CHECKLIST)
+    assert {"fig3-11", "fig3-12"} <= set(CHECKLIST)   # issue 23
     assert any("3.32" in s for s in SLIPS) and any("Table 3-9" in s for s in SLIPS)
 
 

@@ -27,6 +27,7 @@ __all__ = [
     "TABLE_2_2_2_3",
     "TABLE_2_4",
     "TABLE_2_5_2_6",
+    "TABLE_2_5_2_6_CLOSED_LOOP",
     "TABLE_3_3",
     "TABLE_3_4",
     "TABLE_3_5",
@@ -83,6 +84,23 @@ TABLE_2_5_2_6: dict[tuple[str, str, str], TF] = {
     ("G2", "P", "compensator"): ((1.6e-5, 0.0032, 1), (1, 1.0, 0.99)),
     ("G2", "dynamic", "compensator"): ((-3e-6, -0.0006, 1, 1.5, 0.5), (1, 2.5, 3, 2.1, 0.42)),
     ("G2", "PI", "compensator"): ((-1.3e-6, -0.0003, 1, 0.002, 0), (1, 1, 0.99, 0.0006, -0.00045)),
+}
+#: The identified closed-loop models Ĥ of Tables 2-5 and 2-6 as printed, for the controller
+#: setup (reference to output) and the compensator setup (plant-input excitation to output),
+#: keyed by (plant, controller, setup).
+TABLE_2_5_2_6_CLOSED_LOOP: dict[tuple[str, str, str], TF] = {
+    ("G1", "P", "controller"): ((-1.395e-5, 0.6651), (1, 4.019)),
+    ("G1", "dynamic", "controller"): ((2.263e-5, 3.339, 1.775), (1, 7.689, 5.185)),
+    ("G1", "PI", "controller"): ((-2.18e-5, 0.662, 16.7), (1, 3.95, 16.8)),
+    ("G1", "P", "compensator"): ((-6.97e-5, 3.33), (1, 4.02)),
+    ("G1", "dynamic", "compensator"): ((-1.03e-5, 3.33, 3.05), (1, 7.54, 4.67)),
+    ("G1", "PI", "compensator"): ((0.000132, 3.38, -0.188), (1, 4.03, 15.9)),
+    ("G2", "P", "controller"): ((3.2e-6, 0.00064, 0.20), (1, 1.0, 1.2)),
+    ("G2", "dynamic", "controller"): ((-3.7e-6, -0.00075, 1, 0.2), (1, 1.7, 2.6, 0.78)),
+    ("G2", "PI", "controller"): ((-1.3e-6, -0.00025, 0.5, 0.2), (1, 1.0, 1.5, 0.20)),
+    ("G2", "P", "compensator"): ((1.62e-5, 0.0032, 1), (1, 1.0, 1.2)),
+    ("G2", "dynamic", "compensator"): ((-3.0e-6, -0.00062, 1, 0.52), (1, 1.5, 2.5, 0.68)),
+    ("G2", "PI", "compensator"): ((1.5e-6, 0.0003, 1, 0.0023), (1, 1.0, 1.5, 0.20)),
 }
 #: (2.14): the open-loop identified plants of G1 = 1/(0.3 s + 1), G2 = 1/(s^2 + s + 1).
 EQ_2_14: dict[str, TF] = {"G1": ((-6e-5, 0.984), (0.298, 1.0)),

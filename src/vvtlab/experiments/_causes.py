@@ -50,6 +50,11 @@ _ENGINE_MODE_WHY = (
     "mode appears (item table3-3-engine-mode)")
 
 CLAIM_CAUSES: tuple[ClaimCause, ...] = (
+    ClaimCause("fig3-11", r"Fig\. 3-11, .*: share of the constant inputs", _BENCH,
+               "the bench's small-signal gain (31 °/V at 45 psi, (3.27), calibrated) forces a "
+               "1.9 V wide band of commands that hold the phase off the stops; the real "
+               "bench's was narrower (hysteresis, cam load and pressure variations not "
+               "resolved by the identified models)"),
     ClaimCause("table3-2-3-3", r"1500 rpm: identified 2nd-order DC of the bench", _BENCH,
                "the same experiment on the bench's linearization recovers its DC within "
                "0.1 %; the nonlinear bench (hysteresis, flow limits, 1 °CA quantization) "

@@ -43,7 +43,10 @@ CHECKLIST: dict[str, tuple[int, str]] = {
     "sec2.4.1-approach-b": (2, "Approach (b) of §2.4.1 (plant calculated in continuous time) "
                                "beside approach (a)"),
     "eq3.26": (3, "HIL multi-rate identification at 1000/1500/2000 rpm (Fig. 3-3/3-4)"),
+    "fig3-11": (3, "Open-loop static curve of the bench: almost binary (Fig. 3-11)"),
     "table3-2-3-3": (3, "Hydraulic bench identification, Tables 3-2/3-3"),
+    "fig3-12": (3, "Identification accuracy over the number of Markov parameters "
+                   "(Fig. 3-12)"),
     "fig3-13": (3, "Model-order selection from the data matrix at 1500 rpm (Fig. 3-13)"),
     "table3-3-engine-mode": (3, "The engine-cycle mode (~8 Hz) of the identified bench models "
                                 "(Table 3-3)"),

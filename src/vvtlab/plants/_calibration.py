@@ -115,6 +115,11 @@ _TARGETS = (
          ("table3-6-3-7", r"§3\.7 retard: mean rise OCC minus PI"),
          ("table3-6-3-7-settling", r"Table 3-4: PI mean settling"))),
     CalibrationTarget(
+        "hydraulic-hysteresis",
+        "the open-loop static curve's hysteresis (down sweep above the up sweep)",
+        "Fig. 3-11", "hydraulic-bench", "phaser hysteresis (solenoid play ±0.05 V)", _R1,
+        (("fig3-11", r"Fig\. 3-11, .*: hysteresis"),)),
+    CalibrationTarget(
         "hydraulic-cam-ripple",
         "the cyclic cam disturbance: the steady phase oscillation of the closed loop "
         "(≈ 1 °CA) and the engine-cycle mode of the 4th-order fits (at the engine-cycle "

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
+from vvtlab._thesis_data import TABLE_2_5_2_6_CLOSED_LOOP
 from vvtlab.experiments._checklist import (
     Claim,
     ClaimKind,
@@ -18,12 +19,14 @@ from vvtlab.experiments._checklist import (
     reproduction_item,
 )
 from vvtlab.experiments._items.chapter2._common import (
+    CONTROLLERS,
     PLANTS,
     THESIS_PLANTS,
     dominant_pole,
     gain_ratio,
     run_case,
 )
+from vvtlab.identification import frequency_response_hz
 
 _SETUPS = ("general", "controller", "compensator")
 _CTRLS = ("P", "dynamic", "PI")
@@ -57,6 +60,9 @@ class _SetupNumbers:
     #: error (°) at the plant's corner frequency (Figs 2-5 / 2-8)
     dynamic_dc: Mapping[str, tuple[float, float]] = field(default_factory=dict)
     dynamic_phase: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    #: the Ĥ columns (controller and compensator setups) by (controller, setup): (thesis,
+    #: vvtlab) largest |Ĥ/H_true - 1| over 0.01-1 Hz
+    closed_loop: Mapping[tuple[str, str], tuple[float, float]] = field(default_factory=dict)
 
     def worst(self, key: tuple[str, str], *, thesis: bool = False) -> float:
         """Largest |Ĝ/G - 1| over 0.001-0.01 Hz."""
@@ -81,6 +87,26 @@ def _response_error(model: object, G: object, w: float) -> complex:
     return complex(control.evalfr(model, 1j * w)) / complex(control.evalfr(G, 1j * w))
 
 
+#: The band of the Ĥ comparison, Hz (the thesis's Bode plots of Ĥ's plants start at 0.01
+#: Hz; 1 Hz is past every closed loop's bandwidth).
+_F_CL = np.logspace(-2, 0, 21)
+
+
+def _closed_loop_errors(plant: str, ctrl: str, setup: str) -> tuple[float, float]:
+    """Largest |Ĥ/H_true - 1| over :data:`_F_CL` of the printed Ĥ and of vvtlab's identified
+    closed loop (no cancellation), H_true = GK/(1+GK) (controller setup) or G/(1+GK)
+    (compensator setup, an excitation at the plant input)."""
+    G = PLANTS[plant]
+    K = CONTROLLERS[(plant, ctrl)]
+    truth = control.feedback(G * K, 1) if setup == "controller" else control.feedback(G, K)
+    num, den = TABLE_2_5_2_6_CLOSED_LOOP[(plant, ctrl, setup)]
+    ident = run_case(plant, ctrl, setup, cancel=False).closed_loop
+    t = frequency_response_hz(truth, _F_CL)[:, 0, 0]
+    out = [float(np.max(np.abs(frequency_response_hz(m, _F_CL)[:, 0, 0] / t - 1)))
+           for m in (control.tf(list(num), list(den)), ident)]
+    return out[0], out[1]
+
+
 def _setup_compute(plant: str) -> tuple[_SetupNumbers, dict[str, object]]:
     """Every (controller, setup) identification of ``plant``; the numbers, and the PI
     models for the figure."""
@@ -88,6 +114,7 @@ def _setup_compute(plant: str) -> tuple[_SetupNumbers, dict[str, object]]:
     th, raw, can, dom = {}, {}, {}, {}
     th_rng, raw_rng, right = {}, {}, {}
     dyn_dc: dict[str, tuple[float, ...]] = {}
+    cl_err: dict[tuple[str, str], tuple[float, float]] = {}
     dyn_ph: dict[str, tuple[float, ...]] = {}
     bode: dict[str, object] = {f"true {plant}": G}
     for ctrl in _CTRLS:
@@ -100,6 +127,8 @@ def _setup_compute(plant: str) -> tuple[_SetupNumbers, dict[str, object]]:
             raw[key], can[key] = gain_ratio(m_raw, G), gain_ratio(m_can, G)
             raw_rng[key], dom[key] = _span(m_raw, G), dominant_pole(m_can)
             right[key] = (_rightmost(printed), _rightmost(m_raw))
+            if setup != "general":
+                cl_err[key] = _closed_loop_errors(plant, ctrl, setup)
             if ctrl == "dynamic":
                 w0 = 2 * np.pi * 0.001
                 dyn_dc[setup] = tuple(abs(abs(_response_error(m, G, w0)) - 1)
@@ -111,7 +140,7 @@ def _setup_compute(plant: str) -> tuple[_SetupNumbers, dict[str, object]]:
                 bode[f"{setup} (thesis)"] = printed
     return _SetupNumbers(plant, th, raw, can, dom, dominant_pole(G), th_rng, raw_rng,
                          right, {k: (v[0], v[1]) for k, v in dyn_dc.items()},
-                         {k: (v[0], v[1]) for k, v in dyn_ph.items()}), bode
+                         {k: (v[0], v[1]) for k, v in dyn_ph.items()}, cl_err), bode
 
 
 def _setup_claims(n: _SetupNumbers) -> list[Claim]:
@@ -145,6 +174,7 @@ def _setup_claims(n: _SetupNumbers) -> list[Claim]:
                      bound=0.0, reason="the thesis's compensator/PI plant has a pole in the "
                                        "right half plane (eq. 2.10-2.12); so must vvtlab's"))
     out += _dynamic_claims(n)
+    out += _closed_loop_claims(n)
     g_th, g_vv = n.worst(("PI", "general"), thesis=True), n.worst(("PI", "general"))
     kind: ClaimKind = "better" if g_th > _LOST else "holds"
     out.append(Claim("PI general: max |Ĝ/G - 1|, 0.001-0.01 Hz (stays accurate)", vvtlab=g_vv,
@@ -176,6 +206,38 @@ def _dynamic_claims(n: _SetupNumbers) -> list[Claim]:
                                  + ("; better: the thesis's own printed plants err by "
                                     f"{th:.3g} there" if kind == "better" else ""))))
     return out
+
+
+def _closed_loop_claims(n: _SetupNumbers) -> list[Claim]:
+    """The Ĥ columns (identified closed loops, controller and compensator setups): within
+    3 % of the true closed loop over 0.01-1 Hz for every controller but the PI in the
+    compensator setup (the low-frequency fold of items eq2.16-2.17), which is judged
+    against the thesis's own Ĥ there; ``better`` where the printed Ĥ is further off."""
+    if not n.closed_loop:
+        return []
+    rest = [k for k in n.closed_loop if k != ("PI", "compensator")]
+    th = max(n.closed_loop[k][0] for k in rest)
+    vv = max(n.closed_loop[k][1] for k in rest)
+    kind: ClaimKind = "better" if th > _CL_TOL else "holds"
+    out = [Claim("Ĥ columns (controller, compensator setups; P, dynamic, PI but the "
+                 "compensator PI): largest |Ĥ/H - 1|, 0.01-1 Hz", vvtlab=vv, thesis=th,
+                 rule="at_most", bound=_CL_TOL, kind=kind,
+                 reason=f"{100 * _CL_TOL:g} %: the print precision of the Ĥ columns (2-3 "
+                        "digits, up to 2 % on a coefficient) and the 1 % error of the P "
+                        "models" + (f"; better: the thesis's own Ĥ err by {th:.3g}"
+                                    if kind == "better" else ""))]
+    pc_th, pc_vv = n.closed_loop[("PI", "compensator")]
+    out.append(Claim("Ĥ compensator/PI: largest |Ĥ/H - 1|, 0.01-1 Hz, at most the thesis's",
+                     vvtlab=pc_vv, thesis=pc_th, rule="at_most", bound=pc_th,
+                     kind="better",
+                     reason="the low-frequency fold of the PI's slow mode (items "
+                            "eq2.16-2.17) limits both; vvtlab's no worse than the printed Ĥ "
+                            "(better where smaller, on the thesis's own metric)"))
+    return out
+
+
+#: Tolerance of the Ĥ columns against the true closed loop (see _closed_loop_claims).
+_CL_TOL = 0.03
 
 
 def _setup_explanation(plant: str, n: _SetupNumbers, claims: Sequence[Claim]) -> str:

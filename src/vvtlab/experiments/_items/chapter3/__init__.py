@@ -25,6 +25,7 @@ Choices not fixed by the thesis (documented in each item's explanation):
 
 from vvtlab.experiments._items.chapter3 import (
     bench_identification,
+    bench_open_loop,
     bench_orders,
     bench_steps,
     designs,
@@ -38,5 +39,5 @@ from vvtlab.experiments._items.chapter3 import (
 from vvtlab.experiments._items.chapter3 import dyno_validation as dyno_validation
 from vvtlab.experiments._items.chapter3 import lpv_family as lpv_family
 
-__all__ = ["bench_identification", "bench_orders", "bench_steps", "designs", "dyno", "effort",
-           "engine_mode", "hil", "oscillation", "settling"]
+__all__ = ["bench_identification", "bench_open_loop", "bench_orders", "bench_steps", "designs",
+           "dyno", "effort", "engine_mode", "hil", "oscillation", "settling"]
