@@ -66,3 +66,59 @@ def test_bad_input_names_the_argument() -> None:
         qmarkov_cover_data(markov, y, _Q, W=np.eye(2))
     with pytest.raises(ValueError, match="qmarkov_cover_data: order"):
         qmarkov_cover_data(markov, y, _Q, 0)
+
+
+# --------------------------------------------- mechanism (b): the coupled cam torque option
+
+def _hold(params, rpm: float = 1000.0, seconds: float = 3.0):
+    from vvtlab.plants import HydraulicBench
+    from vvtlab.simulation import simulate
+
+    bench = HydraulicBench(rpm=rpm, oil_psi=60.0, params=params)
+    n = round(seconds / 0.005)
+    return simulate(bench, 0.1, np.full(n, -14.0), duration=seconds, rpm=rpm,
+                    bias=bench.null_duty(-14.0), rng=3, initial_phase=-14.0)
+
+
+def test_cam_torque_option_off_leaves_the_bench_unchanged() -> None:
+    import dataclasses
+
+    from vvtlab.plants import CamTorque, HydraulicBenchParams
+
+    base = HydraulicBenchParams()
+    a = _hold(base)
+    b = _hold(dataclasses.replace(base, cam_torque=CamTorque(), cam_torque_gain=0.0))
+    assert np.array_equal(a.phase, b.phase) and np.array_equal(a.measured, b.measured)
+
+
+@pytest.mark.parametrize(("cylinders", "harmonic"), [(4, 4), (1, 1)])
+def test_cam_torque_ripple_sits_at_its_valve_event_frequency(cylinders: int,
+                                                             harmonic: int) -> None:
+    # the true phase's ripple at hold (additive disturbance, noise and drift off): four
+    # cylinders 180° apart load the camshaft 4 times per engine cycle, one cylinder once
+    import dataclasses
+
+    from vvtlab.plants import CamTorque, HydraulicBenchParams
+
+    p = dataclasses.replace(HydraulicBenchParams(), cam_amplitude=0.0,
+                            cam_torque=CamTorque(n_cylinders=cylinders),
+                            cam_torque_gain=15.0).with_phaser(drift_std=0.0, noise_std=0.0)
+    res = _hold(p)
+    y = np.asarray(res.phase, dtype=float)[200:]          # after 1 s
+    y = y - y.mean()
+    f = np.fft.rfftfreq(y.size, 0.005)
+    spec = np.abs(np.fft.rfft(y * np.hanning(y.size)))
+    band = f > 2.0                                        # above the loop's own dynamics
+    peak = f[band][np.argmax(spec[band])]
+    f_cycle = 1000.0 / 120.0
+    # within one FFT bin (2.8 s record: 0.36 Hz) of the valve-event frequency
+    assert abs(peak - harmonic * f_cycle) <= 1.0 / (y.size * 0.005) + 1e-9
+
+
+def test_cam_torque_options_are_checked() -> None:
+    from vvtlab.plants import EngineDynoParams, HydraulicBenchParams
+
+    with pytest.raises(ValueError, match="HydraulicBenchParams: cam_torque_gain"):
+        HydraulicBenchParams(cam_torque_gain=-1.0)
+    with pytest.raises(TypeError, match="EngineDynoParams: cam_torque"):
+        EngineDynoParams(cam_torque="four cylinders")  # type: ignore[arg-type]

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from vvtlab._thesis_data import EQ_3_35
 from vvtlab._thesis_data import TABLE_3_9 as _PRINTED_3_9
 from vvtlab._validate import check_number
+from vvtlab.plants._evvt import CamTorque
 from vvtlab.plants._phaser import PhaserCore, PhaserHardware, PhaserParams, _interp, _WithPhaser
 
 __all__ = [
@@ -161,6 +162,10 @@ class EngineDynoParams(_WithPhaser):
         overshoot; Tables 3-10/3-11: 2-3 cycles, 1.9-3.4°; void 0.05 without
         the cap made the P = 0.1 step of Fig. 3-30 overshoot beyond the nominal
         model, see docs/plants.md, "Dyno push-on cap").
+    cam_torque, cam_torque_gain : CamTorque or None, float
+        Issue 23, mechanism (b), off by default: a camshaft load torque at the cam
+        angle acting on each phaser's phase velocity (as
+        :class:`~vvtlab.plants.HydraulicBenchParams`).
     """
 
     phaser: PhaserHardware = DYNO_PHASER
@@ -175,6 +180,8 @@ class EngineDynoParams(_WithPhaser):
     exhaust_delay: float = 0.0
     void_gain: float = 0.02
     sag_gain: float = -0.02
+    cam_torque: CamTorque | None = None
+    cam_torque_gain: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.phaser, PhaserHardware):
@@ -185,6 +192,10 @@ class EngineDynoParams(_WithPhaser):
                      "cycle_jitter_combusting", "intake_delay", "exhaust_delay", "void_gain",
                      "sag_gain"):
             check_number(getattr(self, name), f"EngineDynoParams: {name}")
+        check_number(self.cam_torque_gain, "EngineDynoParams: cam_torque_gain", lo=0.0)
+        if self.cam_torque is not None and not isinstance(self.cam_torque, CamTorque):
+            raise TypeError("EngineDynoParams: cam_torque must be a CamTorque or None, got "
+                            f"{type(self.cam_torque).__name__}")
 
 
 class EngineDyno:
@@ -265,7 +276,8 @@ class EngineDyno:
             cam_offset=dp.intake_cam_offset if phaser == "intake" else dp.exhaust_cam_offset,
             cycle_jitter=dp.cycle_jitter_combusting if self.combusting else 0.0,
             transport_delay=dp.intake_delay if phaser == "intake" else dp.exhaust_delay,
-            void_gain=dp.void_gain, sag_gain=dp.sag_gain, hardware=dp.phaser)
+            void_gain=dp.void_gain, sag_gain=dp.sag_gain, hardware=dp.phaser,
+            cam_torque=dp.cam_torque, cam_torque_gain=dp.cam_torque_gain)
 
     def phaser_params(self, phaser: str) -> PhaserParams:
         """Parameters of ``"intake"`` or ``"exhaust"`` at the current speed."""

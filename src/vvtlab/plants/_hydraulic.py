@@ -72,6 +72,7 @@ from numpy.typing import NDArray
 from vvtlab._thesis_data import EQ_3_27, TABLE_3_3
 from vvtlab._thesis_data import TABLE_3_5 as _PRINTED_3_5
 from vvtlab._validate import check_number
+from vvtlab.plants._evvt import CamTorque
 from vvtlab.plants._phaser import PhaserCore, PhaserHardware, PhaserParams, _interp, _WithPhaser
 
 __all__ = [
@@ -219,6 +220,12 @@ class HydraulicBenchParams(_WithPhaser):
         First-harmonic amplitude of the cam-torque phase oscillation, °CA.
     cam_offset : float
         Cycle angle of the cam-torque pattern at ``t = 0``, rad.
+    cam_torque, cam_torque_gain : CamTorque or None, float
+        Issue 23, mechanism (b), off by default: a camshaft load torque at the cam
+        angle (crank angle plus phase; the EVVT chapter's four-cylinder model of
+        friction, cam-profile sinusoid and valve-spring steps) acting on the phase
+        velocity, ``cam_torque_gain`` °CA/s per N·m of its deviation from the mean
+        (:class:`~vvtlab.plants._phaser.PhaserParams`).
     transport_delay : dict of float
         Hydraulic lag of the command at low supply pressure, s, by oil
         pressure: 20 ms at 45 psi, none at 60 psi.  Calibrated against Table
@@ -251,6 +258,8 @@ class HydraulicBenchParams(_WithPhaser):
     void_gain: dict[float, float] = field(default_factory=lambda: {45.0: 0.0, 60.0: 0.1})
     sag_gain: dict[float, float] = field(default_factory=lambda: {45.0: -0.0175,
                                                                   60.0: -0.04})
+    cam_torque: CamTorque | None = None
+    cam_torque_gain: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.phaser, PhaserHardware):
@@ -265,6 +274,10 @@ class HydraulicBenchParams(_WithPhaser):
                                 f"{{oil pressure psi: value}}, got {table!r}")
         for name in ("rate_speed_slope", "cam_amplitude", "cam_offset"):
             check_number(getattr(self, name), f"HydraulicBenchParams: {name}")
+        check_number(self.cam_torque_gain, "HydraulicBenchParams: cam_torque_gain", lo=0.0)
+        if self.cam_torque is not None and not isinstance(self.cam_torque, CamTorque):
+            raise TypeError("HydraulicBenchParams: cam_torque must be a CamTorque or None, "
+                            f"got {type(self.cam_torque).__name__}")
 
 
 class HydraulicBench:
@@ -347,7 +360,7 @@ class HydraulicBench:
             cam_amplitude=bp.cam_amplitude, cam_offset=bp.cam_offset,
             transport_delay=rate(bp.transport_delay, speed=False),
             void_gain=rate(bp.void_gain, speed=False), sag_gain=rate(bp.sag_gain, speed=False),
-            hardware=bp.phaser)
+            hardware=bp.phaser, cam_torque=bp.cam_torque, cam_torque_gain=bp.cam_torque_gain)
 
     @property
     def phaser_params(self) -> PhaserParams:

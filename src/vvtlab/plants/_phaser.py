@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from vvtlab._validate import check_number
+from vvtlab.plants._evvt import CamTorque
 
 __all__ = ["PhaserCore", "PhaserHardware", "PhaserParams"]
 
@@ -175,6 +176,14 @@ class PhaserParams:
         spool's target in the direction of that motion, so that after a
         flow-limited move the phase is held back and creeps in as the sag
         recovers (> 0; < 0 would push on instead; 0 = none).
+    cam_torque : CamTorque or None
+        A camshaft load torque coupled to the loop (issue 23, mechanism (b); off by
+        default): the torque of the valve events at the *cam* angle, crank angle plus
+        the cam phase, so the disturbance moves with the phase the loop sets.
+    cam_torque_gain : float
+        Phase velocity (°CA/s) per N·m of the torque's deviation from its cycle mean
+        (the mean load is in the calibrated null duty and flow limits); it retards
+        the phase.
     hardware : PhaserHardware
         The operating-point independent part.
     """
@@ -191,10 +200,16 @@ class PhaserParams:
     void_gain: float = 0.0
     sag_gain: float = 0.0
     hardware: PhaserHardware = field(default_factory=PhaserHardware)
+    cam_torque: CamTorque | None = None
+    cam_torque_gain: float = 0.0
 
     def __post_init__(self) -> None:
         _check_fields(self, ("a1", "a0", "b", "adv_rate", "ret_rate"),
-                      ("cam_amplitude", "cycle_jitter", "transport_delay", "void_gain"))
+                      ("cam_amplitude", "cycle_jitter", "transport_delay", "void_gain",
+                       "cam_torque_gain"))
+        if self.cam_torque is not None and not isinstance(self.cam_torque, CamTorque):
+            raise TypeError("PhaserParams: cam_torque must be a CamTorque or None, got "
+                            f"{type(self.cam_torque).__name__}")
         check_number(self.cam_offset, "PhaserParams: cam_offset")
         check_number(self.sag_gain, "PhaserParams: sag_gain")
         if not isinstance(self.hardware, PhaserHardware):
@@ -395,6 +410,11 @@ class PhaserCore:
         on_a, on_r = hw.void_onset * p.adv_rate, -on_ret * p.ret_rate
         void, vdir, speed = self.void, self._void_dir, self._speed
         sgain, smax, sag = p.sag_gain, hw.sag_max, self.sag
+        torque, tgain = p.cam_torque, p.cam_torque_gain
+        if torque is not None and tgain > 0.0:
+            t_mean = torque.mean
+            crank = self.psi * (360.0 / math.pi)        # cycle angle as crank degrees
+            dcrank = 6.0 * rpm * h                      # °CA per sub-step
         for _ in range(n):
             target = base - g * theta
             if sag != 0.0:                           # supply sag after flow-limited motion
@@ -424,6 +444,9 @@ class PhaserCore:
                     void -= extra * h
                     v += vdir * extra
                 speed = vdir * v
+            if torque is not None and tgain > 0.0:  # cam torque at the cam angle
+                crank += dcrank
+                v -= tgain * (torque(crank + theta) - t_mean)
             if sgain != 0.0 and (v >= on_a or v <= on_r):  # supply sag at the flow limit
                 sag += h * sgain * v
                 if sag > smax:

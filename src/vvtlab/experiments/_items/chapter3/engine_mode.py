@@ -36,7 +36,7 @@ from vvtlab.identification import (
     qmarkov_cover_data,
     siso_zeros,
 )
-from vvtlab.plants import HydraulicBench, HydraulicBenchParams
+from vvtlab.plants import CamTorque, HydraulicBench, HydraulicBenchParams
 from vvtlab.signals import inverse_prbs
 from vvtlab.simulation import simulate
 
@@ -137,9 +137,30 @@ class DataCoverNumbers:
     poles: Mapping[float, tuple[complex, ...]]
     zeros: Mapping[float, tuple[complex, ...]]
     poles_no_cam: Mapping[float, tuple[complex, ...]]
+    #: mechanism (b), shown not judged: the additive disturbance off and the
+    #: four-cylinder cam torque coupled to the phase on (:data:`_TORQUE_GAIN`): the
+    #: plant's poles with the covariances from the data and from the Markov parameters
+    poles_torque: Mapping[float, tuple[complex, ...]] = dataclasses.field(
+        default_factory=dict)
+    poles_torque_markov: Mapping[float, tuple[complex, ...]] = dataclasses.field(
+        default_factory=dict)
 
     def mode_hz(self, rpm: float, *, cam: bool = True) -> float:
         p = _nearest((self.poles if cam else self.poles_no_cam)[rpm], cycle_hz(rpm))
+        return math.nan if p is None else abs(p) / (2 * math.pi)
+
+    poles_single: Mapping[float, tuple[complex, ...]] = dataclasses.field(
+        default_factory=dict)
+
+    def single_mode_hz(self, rpm: float) -> float:
+        """Mode nearest the cycle with a one-cylinder coupled torque (covariances from
+        the data), Hz."""
+        p = _nearest(self.poles_single.get(rpm, ()), cycle_hz(rpm))
+        return math.nan if p is None else abs(p) / (2 * math.pi)
+
+    def torque_mode_hz(self, rpm: float, *, markov: bool = False) -> float:
+        poles = (self.poles_torque_markov if markov else self.poles_torque).get(rpm, ())
+        p = _nearest(poles, cycle_hz(rpm))
         return math.nan if p is None else abs(p) / (2 * math.pi)
 
     def near_pair(self, rpm: float) -> complex | None:
@@ -149,6 +170,25 @@ class DataCoverNumbers:
 
 #: The Table 3-2 closed-loop order (the thesis's 4th-order models) and P gain.
 _ORDER, _KP = 4, 0.1
+#: Mechanism (b): phase velocity per N·m of cam-torque deviation, °CA/s.  With the EVVT
+#: chapter's default four-cylinder torque (friction 0.5, profile 6, preload 2 N·m per
+#: cylinder) it gives a steady true-phase ripple of about 1.4 / 2.2 °CA ptp at 1000 /
+#: 1500 rpm, the size of the thesis's ≈ 1° steady oscillation.
+_TORQUE_GAIN = 15.0
+
+
+def _prbs_identification(rpm: float, b: Any, params: HydraulicBenchParams, seed: int
+                         ) -> tuple[Any, np.ndarray, Identification]:
+    """The Table 3-2 experiment of ``b`` on a bench with ``params``: the PRBS, the held
+    measured output and vvtlab's identification (covariances from Markov)."""
+    bench = HydraulicBench(rpm=rpm, oil_psi=b.psi, params=params)
+    r = inverse_prbs(b.prbs_order, amplitude=12.0, periods=4)
+    res = simulate(bench, _KP, r - 14.0, duration=r.size * DT, rpm=rpm,
+                   bias=bench.null_duty(-14.0), rng=seed, initial_phase=-14.0)
+    idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT, q=b.q,
+                   order=_ORDER, setup="controller", controller=_KP,
+                   prbs_order=b.prbs_order, loop_method="formula")
+    return r, np.asarray(res.measured), idr
 
 
 def _data_fit(r: np.ndarray, y_held: np.ndarray, markov: np.ndarray, q: int
@@ -165,26 +205,30 @@ def data_cover_numbers(seed: int) -> DataCoverNumbers:
     """Mechanism (a) on the Table 3-2 experiments, and the same without the cam disturbance
     (one more PRBS run per speed, same seed)."""
     runs = dict(zip(_SPEEDS, _table3_2_runs(seed), strict=True))
-    sv, poles, zeros, no_cam = {}, {}, {}, {}
+    sv, poles, zeros, no_cam, torque, torque_mk, one = {}, {}, {}, {}, {}, {}, {}
+
+    def poles_of(model: Any) -> tuple[complex, ...]:
+        return tuple(complex(p) for p in s_poles(model, drop_negative_real=True))
+
     for rpm, b in runs.items():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             fit, ol = _data_fit(b.r, b.sim.measured, b.ident.estimate.markov, b.ident.q)
             sv[rpm] = tuple(float(x) for x in fit.singular_values)
-            poles[rpm] = tuple(complex(p) for p in s_poles(ol.model, drop_negative_real=True))
+            poles[rpm] = poles_of(ol.model)
             zeros[rpm] = _ol_zeros(ol.model, ol.continuous)
-            bench = HydraulicBench(rpm=rpm, oil_psi=b.psi, params=dataclasses.replace(
-                HydraulicBenchParams(), cam_amplitude=0.0))
-            r = inverse_prbs(b.prbs_order, amplitude=12.0, periods=4)
-            res = simulate(bench, _KP, r - 14.0, duration=r.size * DT, rpm=rpm,
-                           bias=bench.null_duty(-14.0), rng=seed, initial_phase=-14.0)
-            idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT,
-                           q=b.q, order=_ORDER, setup="controller", controller=_KP,
-                           prbs_order=b.prbs_order, loop_method="formula")
-            _, ol0 = _data_fit(r, res.measured, idr.estimate.markov, b.q)
-            no_cam[rpm] = tuple(complex(p) for p in s_poles(ol0.model,
-                                                              drop_negative_real=True))
-    return DataCoverNumbers(sv, poles, zeros, no_cam)
+            no_dist = dataclasses.replace(HydraulicBenchParams(), cam_amplitude=0.0)
+            r, y, idr = _prbs_identification(rpm, b, no_dist, seed)
+            no_cam[rpm] = poles_of(_data_fit(r, y, idr.estimate.markov, b.q)[1].model)
+            coupled = dataclasses.replace(no_dist, cam_torque=CamTorque(),
+                                          cam_torque_gain=_TORQUE_GAIN)
+            r, y, idr = _prbs_identification(rpm, b, coupled, seed)
+            torque[rpm] = poles_of(_data_fit(r, y, idr.estimate.markov, b.q)[1].model)
+            torque_mk[rpm] = poles_of(idr.model)
+            single = dataclasses.replace(coupled, cam_torque=CamTorque(n_cylinders=1))
+            r, y, idr = _prbs_identification(rpm, b, single, seed)
+            one[rpm] = poles_of(_data_fit(r, y, idr.estimate.markov, b.q)[1].model)
+    return DataCoverNumbers(sv, poles, zeros, no_cam, torque, torque_mk, one)
 
 
 def _scan(ident: Identification, rpm: float) -> dict[int, float]:
@@ -316,6 +360,12 @@ def _engine_mode_values(n: EngineModeNumbers, d: DataCoverNumbers) -> dict[str, 
         v[f"mode nearest the cycle Hz {rpm:g} rpm, no cam disturbance"] = d.mode_hz(rpm,
                                                                                   cam=False)
         v[f"mode nearest the cycle Hz {rpm:g} rpm, covariances from Markov"] = n.mode_hz(rpm)
+        v[f"mode nearest the cycle Hz {rpm:g} rpm, coupled 4-cylinder cam torque, from the "
+          "data"] = d.torque_mode_hz(rpm)
+        v[f"mode nearest the cycle Hz {rpm:g} rpm, coupled 4-cylinder cam torque, from "
+          "Markov"] = d.torque_mode_hz(rpm, markov=True)
+        v[f"mode nearest the cycle Hz {rpm:g} rpm, coupled 1-cylinder cam torque, from the "
+          "data"] = d.single_mode_hz(rpm)
         v[f"order realized {rpm:g} rpm"] = n.order[rpm]
         v.update({f"closed-loop fit order {k}: mode nearest the cycle Hz {rpm:g} rpm": f
                   for k, f in n.scan[rpm].items()})
@@ -369,8 +419,19 @@ def item_table3_3_engine_mode(ctx: ItemContext) -> Sequence[ItemResult]:
             "from the output covariances measured from the record (qmarkov_cover_data; the "
             "covariance-equivalent realization of Liu & Skelton, as the thesis's PRBS tool "
             "forms it), beside vvtlab's default that forms them from the estimated Markov "
-            "parameters (qmarkov_cover). (b) A cam torque coupled to the loop (cam angle and "
-            "phase dependent) was not built this round. Result: with (a) and the bench's "
+            "parameters (qmarkov_cover). (b) A cam torque coupled to the loop: the EVVT "
+            "chapter's four-cylinder load (per cylinder friction, cam-profile sinusoid, "
+            "valve-spring steps, 180° apart) at the cam angle (crank angle plus phase) on the "
+            f"phase velocity ({_TORQUE_GAIN:g} °CA/s per N·m: ≈ 1.4-2.2 °CA steady ripple), "
+            "the additive disturbance off (HydraulicBenchParams.cam_torque, an option). "
+            "(b)'s nearest mode: " + ", ".join(
+                f"{d.torque_mode_hz(rpm) / fc[rpm]:.2f}× (data) / "
+                f"{d.torque_mode_hz(rpm, markov=True) / fc[rpm]:.2f}× (Markov) at {rpm:g} rpm"
+                for rpm in _SPEEDS)
+            + ": none at the cycle frequency with either covariance - four equal cylinders "
+            "180° apart load the camshaft at 4× the cycle frequency (33 / 50 Hz), which the "
+            "4-per-cycle cam sampling aliases to a constant, and the coupling to the phase "
+            "only modulates that. Result: with (a) and the bench's "
             "existing additive cyclic disturbance (0.3 °CA, harmonics 1 and 0.3) the "
             "4th-order plants of the Table 3-2 experiments have a lightly damped mode at "
             + " and ".join(f"{d.mode_hz(rpm) / fc[rpm]:.3f}× the cycle at {rpm:g} rpm"
@@ -382,8 +443,16 @@ def item_table3_3_engine_mode(ctx: ItemContext) -> Sequence[ItemResult]:
             + ", ".join(f"{n.mode_hz(rpm) / fc[rpm]:.2f}×" for rpm in _SPEEDS)
             + "): a disturbance uncorrelated with the PRBS cannot enter a data matrix built "
             "from the Markov parameters alone. So the mode comes from mechanism (a), the "
-            "identification's covariances, as the thesis says (an external disturbance, not "
-            "phaser dynamics). The mode frequency itself is set by the bench's disturbance, "
+            "identification's covariances, acting on a once-per-cycle disturbance (as the "
+            "thesis says: external, not phaser dynamics; a four-cylinder cam torque alone "
+            "does not have that component, a timing-belt or cylinder-to-cylinder imbalance "
+            "would). The default bench keeps its additive once-per-cycle disturbance; the "
+            "coupled torque stays an option (it moves no judged number into agreement and "
+            "would need the steady oscillation recalibrated). A single cylinder's torque "
+            "(one valve event per cycle, n_cylinders = 1, same gain) does give the mode with "
+            "(a): " + ", ".join(f"{d.single_mode_hz(rpm) / fc[rpm]:.2f}× at {rpm:g} rpm"
+                                for rpm in _SPEEDS) + ". "
+            "The mode frequency itself is set by the bench's disturbance, "
             "which sits at the engine-cycle angle by construction (its amplitude is a "
             "calibration target, vvtlab.plants CALIBRATION_TARGETS 'hydraulic-cam-ripple'), "
             "so the frequency claims are calibrated; the evidence is that it disappears "
