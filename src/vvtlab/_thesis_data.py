@@ -305,7 +305,10 @@ SEC_4_7: dict[str, tuple[float, float]] = {"SAE 5W20": (0.30, 50.0), "SAE 30": (
 #: Slips in the thesis text, listed in every reproduction report.
 SLIPS: tuple[str, ...] = (
     "(3.32) and (4.37) are printed with the u = −K·e sign; vvtlab uses e = r − y, u = K e.",
-    "(3.36) prints the dyno PI as \"0.07 + 0.01s\"; read as 0.07 + 0.01/s (a PI).",
+    "(3.36) prints the dyno PI as \"0.07 + 0.01s\"; vvtlab runs it as 0.07 + 0.01/s (a PI), "
+    "which needs 19.8 s to settle to ±1° after a 20° step on the thesis's own model (3.35) "
+    "while the thesis's PI settles in 0.5-2.9 s; 0.07 + 0.2/s gives the thesis's PI (6.4°, "
+    "1.55 s): a thesis inconsistency with both readings in item table3-10-3-11.",
     "(4.41) prints B with five entries for a four-state model.",
     "(4.43) constant term 6.7·10⁷ looks like a typo for ≈6.5·10⁶ (the LQG of §3.3 at the "
     "printed settings gives 6.667·10⁶).",

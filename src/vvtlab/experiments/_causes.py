@@ -66,8 +66,10 @@ CLAIM_CAUSES: tuple[ClaimCause, ...] = (
     ClaimCause("table3-2-3-3", r"full-order fits with an engine-cycle mode", _ID,
                _ENGINE_MODE_WHY),
     ClaimCause("table3-2-3-3", r"1500 rpm: largest singular-value gap", _ID,
-               "the singular values of vvtlab's data matrix carry no dominant first-order "
-               "dynamic at 1500 rpm (item fig3-13)"),
+               "vvtlab's default data matrix (covariances from the Markov parameters) has "
+               "no dominant first-order gap at 1500 rpm; with the covariances measured from "
+               "the data, as the thesis's tool forms them, the largest gap falls after state "
+               "1 as in Fig. 3-13 (item fig3-13)"),
     ClaimCause("fig3-13", r"1500 rpm:", _BENCH,
                "with the covariances from the data the 1500 rpm diagram has the thesis's "
                "dominant first gap and the cam pair (eigenvalues 3-4), but the gap after the "

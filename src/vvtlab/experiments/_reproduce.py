@@ -273,7 +273,8 @@ def _causes_section(items: Sequence[ItemResult]) -> list[str]:
         group = [(i, c) for i, c in failing if c.cause == cause]
         if not group:
             continue
-        lines += [f"### {cause or 'no cause named'} ({len(group)} claims)", ""]
+        lines += [f"### {cause or 'no cause named'} ({len(group)} "
+                  f"claim{'' if len(group) == 1 else 's'})", ""]
         for i, c in group:
             listed = cause_for(i, c.name)
             lines.append(f"- [{i}](#{i.replace('.', '')}): {c.name}"
