@@ -183,13 +183,11 @@ def test_issue_13_chapter3_verdicts_read_as_the_numbers_say(run):
     assert dc["bound"] == 0.1 and not dc["passes"] and summary["eq3.27"]["verdict"] == "differs"
 
 
+
 def test_calibration_flags_follow_the_registry_and_each_failure_names_a_cause(run) -> None:
-    from vvtlab.experiments._checklist import CAUSES, calibration_check
+    # issue 23: every claim on a quantity of vvtlab.plants.CALIBRATION_TARGETS is flagged
+    # (none else), and every failing claim names its cause
+    from vvtlab.experiments._checklist import calibration_check, cause_check
 
     summary = list(run[2].values())
-    # every claim on a quantity of vvtlab.plants.CALIBRATION_TARGETS is flagged, none else
-    assert calibration_check(summary) == []
-    for e in summary:
-        for c in e["claims"]:
-            if not c["passes"]:
-                assert c["cause"] in CAUSES, (e["id"], c["name"])
+    assert calibration_check(summary) == [] and cause_check(summary) == []

@@ -210,13 +210,11 @@ def test_calibration_targets_are_claims_apart(run):
     assert not c["calibrated"] and c["thesis"] == 0.48
 
 
+
 def test_calibration_flags_follow_the_registry_and_each_failure_names_a_cause(run) -> None:
-    from vvtlab.experiments._checklist import CAUSES, calibration_check
+    # issue 23: every claim on a quantity of vvtlab.plants.CALIBRATION_TARGETS is flagged
+    # (none else), and every failing claim names its cause
+    from vvtlab.experiments._checklist import calibration_check, cause_check
 
     summary = list(run[1].values())
-    # every claim on a quantity of vvtlab.plants.CALIBRATION_TARGETS is flagged, none else
-    assert calibration_check(summary) == []
-    for e in summary:
-        for c in e["claims"]:
-            if not c["passes"]:
-                assert c["cause"] in CAUSES, (e["id"], c["name"])
+    assert calibration_check(summary) == [] and cause_check(summary) == []

@@ -21,8 +21,8 @@ from vvtlab.experiments._causes import CAUSES, Cause, cause_for
 from vvtlab.plants import CALIBRATION_TARGETS, calibration_target_for
 
 __all__ = ["CAUSES", "CHECKLIST", "Cause", "Claim", "ClaimKind", "ClaimRule", "ItemContext",
-           "ItemFunction", "ItemResult", "Verdict", "calibration_check", "compared", "judge",
-           "reproduction_item"]
+           "ItemFunction", "ItemResult", "Verdict", "calibration_check", "cause_check", "compared",
+           "judge", "reproduction_item"]
 
 Verdict = Literal["match", "better", "holds", "differs", "calibrated"]
 _VERDICTS: tuple[str, ...] = get_args(Verdict)
@@ -360,6 +360,20 @@ def calibration_check(summary: Sequence[Mapping[str, Any]]) -> list[str]:
                 problems.append(f"{item}: the pattern {pattern!r} of target {t.key!r} "
                                 "matches no claim")
     return problems
+
+
+def cause_check(summary: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The failing claims of a reproduction's ``summary.json`` that name no cause of
+    :data:`CAUSES` (one line each; empty when every failure is explained).
+
+    Examples
+    --------
+    >>> cause_check([{"id": "eq3.27", "claims": [{"name": "x", "passes": False}]}])
+    ["eq3.27: failing claim 'x' names no cause"]
+    """
+    return [f"{e['id']}: failing claim {c['name']!r} names no cause"
+            for e in summary for c in (e.get("claims") or [])
+            if not c.get("passes") and c.get("cause") not in CAUSES]
 
 
 def compared(quantity: str, thesis: float, vvtlab: float,
