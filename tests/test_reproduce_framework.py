@@ -200,6 +200,40 @@ def test_report_counts_verdicts_and_lists_calibrated_claims(tmp_path: Path,
     assert "Calibrated items (no evidence): eq2.14." in text
     assert "- table2-5: tuned gain" in text
     assert "**calibrated**" in text and "`at_least`" in text      # the rules explained
+    # issue 23: the header gives wall and CPU time and the machine
+    assert "s wall time" in text and "s CPU time, on " in text and " CPUs" in text
+    assert res.cpu_seconds > 0 and res.machine
     summary = json.loads((tmp_path / "summary.json").read_text())
     missing = next(e for e in summary if e["id"] == "table2-6")
     assert missing["verdict"] == "differs" and missing["claims"][0]["passes"] is False
+
+
+def test_report_groups_failing_claims_by_cause(tmp_path: Path,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    from vvtlab.experiments import Claim
+    from vvtlab.experiments import _reproduce as rp
+
+    rp._load_items()
+    bad = Claim("a printed number", vvtlab=3.0, thesis=1.0, rule="within", bound=0.5,
+                cause="thesis inconsistency", reason="r")
+    ok = Claim("a conclusion", vvtlab=3.0, rule="at_least", bound=2.0, reason="r")
+
+    def item(ctx: object) -> list[ItemResult]:
+        return [ItemResult("eq2.14", thesis="x", vvtlab="y", verdict="differs",
+                           claims=(bad, ok))]
+
+    registry = {k: v for k, v in rp._REGISTRY.items() if CHECKLIST[k][0] != 2}
+    registry["eq2.14"] = item
+    monkeypatch.setattr(rp, "_REGISTRY", registry)
+    monkeypatch.setattr(rp, "_load_items", lambda: None)
+    res = reproduce("chapter2", tmp_path, figures=False)
+    text = res.report.read_text()
+    section = text.split("## Why items differ", 1)[1].split("\n## ", 1)[0]
+    assert "### thesis inconsistency (1 claim)" in section
+    assert "[eq2.14](#eq214): a printed number" in section
+    # an item vvtlab did not produce (here: left out of the registry) is a vvtlab defect
+    assert "### vvtlab defect" in section and "vvtlab produces this item" in section
+    assert "no cause named" not in section
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    entry = next(e for e in summary if e["id"] == "eq2.14")
+    assert [c["cause"] for c in entry["claims"]] == ["thesis inconsistency", None]

@@ -223,7 +223,7 @@ def _missing(item_id: str, what: str, why: str) -> ItemResult:
     """An item vvtlab could not produce: one failing claim, so its verdict is judge()'s
     like every other."""
     claim = Claim("vvtlab produces this item", vvtlab=0.0, rule="at_least", bound=1.0,
-                  reason=why)
+                  reason=why, cause="vvtlab defect")
     return ItemResult(item_id, thesis="(see thesis)", vvtlab=what, verdict=judge([claim]),
                       explanation=why, claims=(claim,))
 
