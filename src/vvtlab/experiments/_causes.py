@@ -125,9 +125,10 @@ CLAIM_CAUSES: tuple[ClaimCause, ...] = (
                "the printed integral gain cannot give the PI the thesis measured"),
     ClaimCause("eq3.26", r"mean extra delay over 0.5-2 Hz", _ID,
                "vvtlab's lumped delay falls with the cam period (about 1 / 4 / 6 ms at "
-               "1000 / 1500 / 2000 rpm): its multi-rate estimate places each output sample "
-               "at its event time, leaving less of the hold delay in the model than the "
-               "thesis's tool did; not resolved this round"),
+               "1000 / 1500 / 2000 rpm): its multi-rate estimate models the 5 ms map at the "
+               "event times, so the hold delay the thesis's models lumped (half a cam "
+               "sample, 15 / 10 / 7.5 ms) is largely absent; unsure: why the residual grows "
+               "with speed is not explained this round"),
     ClaimCause("table3-10-3-11", r"rows with OCC overshoot below half", _BENCH,
                "the virtual dyno's PI overshoots less than the thesis's (its phasers are "
                "calibrated on Table 3-9 and the bench's large-signal behaviour)"),

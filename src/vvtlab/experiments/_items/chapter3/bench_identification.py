@@ -475,8 +475,11 @@ _FIG3_19_EXPLANATION = (
     "close' is judged against the thesis's own printed 2nd-order models (Table 3-3 at "
     "60 psi: real poles; (3.27) at 45 psi: complex poles): the natural frequencies must "
     "spread no wider than theirs and the pole pairs be of the same kind at each "
-    "pressure; {holds} As for Table 3-3, the identified DC gains sit below the bench's "
-    "linearization by the hysteresis/dead-band loss.")
+    "pressure; {holds} These are calibration targets too (issue 23, vvtlab.plants "
+    "CALIBRATION_TARGETS): the bench's 60 psi models are those Table 3-3 rows and its "
+    "45 psi model is (3.27), so the spread and the pole types are built in, and the item "
+    "is no evidence for the thesis. As for Table 3-3, the identified DC gains sit below "
+    "the bench's linearization by the hysteresis/dead-band loss.")
 
 
 def _fig3_19_render(n: _FamilyNumbers, claims: list[Claim],

@@ -194,7 +194,11 @@ _TABLE3_9_EXPLANATION = (
     "virtual dyno is calibrated to Table 3-9, so the thesis's models are its truth; "
     "the conclusion checked is that the identified models stay close to each other "
     "and to Table 3-9 (DC within 10 %, the tolerance of every identification item; the "
-    "linearization matching Table 3-9 is a calibration, no evidence): {holds}"
+    "linearization matching Table 3-9 is a calibration, no evidence): {holds} The "
+    "identified DC gains were an acceptance constraint of the dyno calibration (round "
+    "4: a push-on or void was kept only while they stayed within 10 % of Table 3-9), so "
+    "they are calibration targets too, and so is Fig. 3-29's intake/exhaust gap: the "
+    "item is no evidence for the thesis."
     " As on the bench, the identified DC gains come out below the linearization "
     "(hysteresis and dead band of the spool); the thesis notes the same direction "
     "(§3.8.3: its nominal model's DC gain is smaller than the real system's).")

@@ -212,7 +212,10 @@ def item_fig3_30(ctx: ItemContext) -> list[ItemResult]:
         f"dyno ({100 * m.overshoot:.0f} % and {100 * min(over):.0f}-{100 * max(over):.0f} % "
         "of the final value). The thesis attributes "
         "the lower model DC to the PRBS length; on the virtual dyno the identified DC is "
-        "lower by the spool hysteresis/dead-band loss (item table3-2-3-3).")
+        "lower by the spool hysteresis/dead-band loss (item table3-2-3-3). Every claim here "
+        "is a calibration target (issue 23, vvtlab.plants CALIBRATION_TARGETS "
+        "'dyno-push-on-cap'): the dyno's push-on cap (0.22 V) was tuned until they passed "
+        "(margins 0.958 of 1.0 and 0.140 of 0.15), so the item is no evidence.")
     return [ItemResult(
         "fig3-30",
         thesis="normalized P = 0.1 steps of the dyno and the nominal model (3.35) very "

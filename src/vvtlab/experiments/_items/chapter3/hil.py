@@ -180,7 +180,16 @@ def _hil_render(n: _HilNumbers, claims: list[Claim], figures: tuple[str, ...]) -
                + f"; order {_ORDER}, q = {_MARKOV}, PRBS n = {_PRBS_ORDER}",
         verdict=verdict, claims=tuple(claims), values=_hil_values(n),
         explanation=_HIL_EXPLANATION if verdict != "differs" else
-        _HIL_EXPLANATION.split(" The thesis's own")[0] + f" Claims that fail: {failed}.",
+        _HIL_EXPLANATION.split(" The thesis's own")[0] + f" Claims that fail: {failed}."
+        + (" Fig. 3-4's models lag more at the longer cam period; vvtlab's extra delay "
+           "falls with it instead (" + " / ".join(f"{np.mean(sp.delay_ms):.1f}"
+                                                   for sp in n.speeds)
+           + " ms mean over 0.5-2 Hz at " + " / ".join(str(sp.rpm) for sp in n.speeds)
+           + " rpm): its multi-rate estimate models the 5 ms map at the event times, so "
+           "the hold delay the thesis's models lumped is largely absent (unsure: why the "
+           "residual grows with speed is open); the DC gains stay better than the "
+           "thesis's at every speed." if any("extra delay" in c.name and "minus" in c.name
+                                              and not c.passes for c in claims) else ""),
         table=tuple(rows), figures=figures)
 
 
