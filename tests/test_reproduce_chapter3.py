@@ -72,7 +72,14 @@ def test_printed_designs_match_coefficient_by_coefficient(run):
 
 def test_hil_dc_gains_better_than_thesis(run):
     _, _, summary = run
-    assert summary["eq3.26"]["verdict"] == "better"
+    # issue 23: Fig. 3-4's delay rising with the cam period is judged too and fails
+    # (cause: identification); every DC-gain claim is still 'better'
+    claims = summary["eq3.26"]["claims"]
+    failing = [c for c in claims if not c["passes"]]
+    assert [c["name"][:24] for c in failing] == ["mean extra delay over 0."]
+    assert failing[0]["cause"] == "identification"
+    assert all(c["passes"] and c["kind"] == "better" for c in claims if "DC gain" in c["name"])
+    assert summary["eq3.26"]["verdict"] == "differs"
     v = _values(summary, "eq3.26")
     # (3.26): 768.6/1060.7, 1339/1664.5, 1911.6/2140.2 (printed coefficients)
     for rpm, printed in (("1000", 0.725), ("1500", 0.804), ("2000", 0.893)):
@@ -165,11 +172,22 @@ def test_issue_13_chapter3_verdicts_read_as_the_numbers_say(run):
     assert not claim("table3-2-3-3", "full-order fits with an engine-cycle mode")["passes"]
     assert claim("table3-2-3-3", "1500 rpm: largest singular-value gap")["thesis"] == 1.0
     assert claim("table3-2-3-3", "1000 rpm: bench linearization")["calibrated"]
-    # Fig. 3-19: the pressure ordering is built into the bench (calibrated), the poles are
-    # judged against the thesis's own printed 2nd-order models
+    # Fig. 3-19: the pressure ordering and the pole spread are built into the bench (its
+    # 60 psi models are Table 3-3's, its 45 psi model (3.27)): all calibrated (issue 23)
     assert claim("fig3-19", "DC 60 psi > 45 psi")["calibrated"]
-    assert not claim("fig3-19", "natural-frequency spread")["calibrated"]
+    assert claim("fig3-19", "natural-frequency spread")["calibrated"]
+    assert summary["fig3-19"]["verdict"] == "calibrated"
     # (3.27): the identified DC gain is 13.7 % low, beyond the 10 % every identification
     # item uses (Fig. 3-17/3-18's validation), so the item differs
     dc = claim("eq3.27", "(3.27) DC gain")
     assert dc["bound"] == 0.1 and not dc["passes"] and summary["eq3.27"]["verdict"] == "differs"
+
+
+
+def test_calibration_flags_follow_the_registry_and_each_failure_names_a_cause(run) -> None:
+    # issue 23: every claim on a quantity of vvtlab.plants.CALIBRATION_TARGETS is flagged
+    # (none else), and every failing claim names its cause
+    from vvtlab.experiments._checklist import calibration_check, cause_check
+
+    summary = list(run[2].values())
+    assert calibration_check(summary) == [] and cause_check(summary) == []

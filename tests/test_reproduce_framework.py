@@ -15,14 +15,15 @@ from vvtlab.experiments._reproduce import ReproductionResult
 
 def test_checklist_covers_spec_section_8() -> None:
     # SPEC §8: chapter 2 (4 items), chapter 3 (13), chapter 4 (8); issue 13 adds the
-    # claims never judged before (2 + 8 + 2)
+    # claims never judged before (2 + 8 + 2), issue 23 Figs 3-11 and 3-12 (0 + 2 + 0)
     by_chapter = {c: [i for i, (ch, _) in CHECKLIST.items() if ch == c] for c in (2, 3, 4)}
-    assert len(by_chapter[2]) == 4 + 2 and len(by_chapter[3]) == 13 + 8
+    assert len(by_chapter[2]) == 4 + 2 and len(by_chapter[3]) == 13 + 8 + 2
     assert len(by_chapter[4]) == 8 + 2
     issue_13 = {"fig2-7-phase", "sec2.4.1-approach-b", "fig3-13", "table3-3-engine-mode",
                 "fig3-15", "eq3.34-lpv", "fig3-24-effort", "table3-6-3-7-settling", "fig3-30",
                 "sec3.6.5-oscillation", "sec4.4-max-error", "fig4-13"}
     assert issue_13 <= set(CHECKLIST)
+    assert {"fig3-11", "fig3-12"} <= set(CHECKLIST)   # issue 23
     assert any("3.32" in s for s in SLIPS) and any("Table 3-9" in s for s in SLIPS)
 
 
@@ -177,8 +178,10 @@ def test_report_counts_verdicts_and_lists_calibrated_claims(tmp_path: Path,
     from vvtlab.experiments import _reproduce as rp
 
     rp._load_items()
+    # a calibrated claim names its registered quantity (issue 23: the registry is the one
+    # home of calibration targets; a bare calibrated=True no target lists is an error)
     cal = Claim("tuned gain", vvtlab=1.0, thesis=1.0, rule="within", bound=0.1,
-                calibrated=True, reason="the plant was tuned to it")
+                quantity="hydraulic-60psi-model", reason="the plant was tuned to it")
     ev = Claim("a conclusion", vvtlab=3.0, rule="at_least", bound=2.0, reason="r")
 
     def item(ctx: object) -> list[ItemResult]:
@@ -197,6 +200,40 @@ def test_report_counts_verdicts_and_lists_calibrated_claims(tmp_path: Path,
     assert "Calibrated items (no evidence): eq2.14." in text
     assert "- table2-5: tuned gain" in text
     assert "**calibrated**" in text and "`at_least`" in text      # the rules explained
+    # issue 23: the header gives wall and CPU time and the machine
+    assert "s wall time" in text and "s CPU time, on " in text and " CPUs" in text
+    assert res.cpu_seconds > 0 and res.machine
     summary = json.loads((tmp_path / "summary.json").read_text())
     missing = next(e for e in summary if e["id"] == "table2-6")
     assert missing["verdict"] == "differs" and missing["claims"][0]["passes"] is False
+
+
+def test_report_groups_failing_claims_by_cause(tmp_path: Path,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    from vvtlab.experiments import Claim
+    from vvtlab.experiments import _reproduce as rp
+
+    rp._load_items()
+    bad = Claim("a printed number", vvtlab=3.0, thesis=1.0, rule="within", bound=0.5,
+                cause="thesis inconsistency", reason="r")
+    ok = Claim("a conclusion", vvtlab=3.0, rule="at_least", bound=2.0, reason="r")
+
+    def item(ctx: object) -> list[ItemResult]:
+        return [ItemResult("eq2.14", thesis="x", vvtlab="y", verdict="differs",
+                           claims=(bad, ok))]
+
+    registry = {k: v for k, v in rp._REGISTRY.items() if CHECKLIST[k][0] != 2}
+    registry["eq2.14"] = item
+    monkeypatch.setattr(rp, "_REGISTRY", registry)
+    monkeypatch.setattr(rp, "_load_items", lambda: None)
+    res = reproduce("chapter2", tmp_path, figures=False)
+    text = res.report.read_text()
+    section = text.split("## Why items differ", 1)[1].split("\n## ", 1)[0]
+    assert "### thesis inconsistency (1 claim)" in section
+    assert "[eq2.14](#eq214): a printed number" in section
+    # an item vvtlab did not produce (here: left out of the registry) is a vvtlab defect
+    assert "### vvtlab defect" in section and "vvtlab produces this item" in section
+    assert "no cause named" not in section
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    entry = next(e for e in summary if e["id"] == "eq2.14")
+    assert [c["cause"] for c in entry["claims"]] == ["thesis inconsistency", None]

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import control
@@ -14,6 +15,7 @@ from vvtlab._thesis_data import (
     TABLE_3_4,
     TABLE_3_6_7_OS,
     TABLE_3_6_7_TR,
+    TABLE_3_6_7_TS,
 )
 from vvtlab.design import (
     THESIS_OCC,
@@ -115,8 +117,14 @@ def _step_runs(seed: int) -> tuple[dict[tuple[str, float, float], StepReport], d
     return reps, shown
 
 
-def _table3_4_explanation(*, holds34: Any, n_less: Any, n_rows: Any, part2: Any) -> str:
-    """The explanation of item table3-4, from its numbers."""
+def _table3_4_explanation(*, claims: Sequence[Claim], n_less: Any, n_rows: Any, part2: Any,
+                          pi_os: tuple[float, float], th_pi_os: tuple[float, float],
+                          occ_settle: tuple[float, float]) -> str:
+    """The explanation of item table3-4, from its numbers (``claims``: overshoot, rise,
+    settling; the PI overshoot range vvtlab / thesis; the OCC settling range)."""
+    failing = [name for name, c in zip(("lower OCC overshoot", "similar rise time",
+                                        "similar settling time"), claims[:3], strict=True)
+               if not c.passes]
     return (
         "PI (3.28) vs multi-input OCC (3.33), both Tustin at 5 ms, on the virtual bench at "
         "the eight operating points of Table 3-4, -20 ↔ 0 °CA square wave (two steps each "
@@ -126,16 +134,20 @@ def _table3_4_explanation(*, holds34: Any, n_less: Any, n_rows: Any, part2: Any)
         "10-90 % (interpolated crossings), settling into ±1 °CA of the reference and "
         "staying there (\"not settled\" otherwise; a direction's mean settling time is "
         "shown only when every step of it settled). The numbers differ as simulated "
-        "hardware must (the virtual "
-        "bench overshoots less and settles faster than the real one). The thesis's "
-        "conclusion has three parts. Lower OCC overshoot: "
+        f"hardware must: the virtual bench's PI overshoots more ({pi_os[0]:.1f}-"
+        f"{pi_os[1]:.1f}° against the thesis's {th_pi_os[0]:g}-{th_pi_os[1]:g}°) and its OCC "
+        f"settles sooner ({occ_settle[0]:.2f}-{occ_settle[1]:.2f} s against ≈ 2 s). The "
+        "thesis's conclusion has three parts. Lower OCC overshoot: "
         + ("holds in every row" if n_less == n_rows else
            f"holds in {n_less}/{n_rows} rows") + "; similar rise time: " + part2 + ". "
-        + ("All parts hold." if holds34 else
-           "Where the rise-time part fails, the OCC (designed on the 45 psi nominal model "
-           "(3.27)) retards markedly slower than the PI at 60 psi on the virtual bench, "
-           "which the thesis's bench did not show - a calibration difference of the "
-           "virtual bench's retard dynamics at high oil pressure."))
+        "The overshoot and rise parts are calibration targets of the bench (vvtlab.plants "
+        "CALIBRATION_TARGETS, round 4), checked but no evidence. "
+        + ("All parts hold." if not failing else
+           "Failing: " + ", ".join(failing) + (
+               " - the virtual bench's OCC settles faster than the real one: the bench has "
+               "no slow final creep (stiction) that would not also spoil its small-signal "
+               "fit (docs/plants.md, rounds 2-3)." if "similar settling time" in failing
+               else ".")))
 
 
 @dataclass(frozen=True)
@@ -151,13 +163,19 @@ class _PiOccCounts:
     thesis_rise: int
     thesis_settle: int
     thesis_rise_span: tuple[float, float]
+    half: int = 0
+    thesis_half: int = 0
+    fig3_23_rise: tuple[float, float] = (float("nan"), float("nan"))
+    fig3_23_final_error: float = float("nan")
 
 
 def _table3_4_table(reps: Mapping[tuple[str, float, float], StepReport]
                     ) -> tuple[list[tuple[str, ...]], dict[str, float], _PiOccCounts]:
     rows: list[tuple[str, ...]] = []
     values: dict[str, float] = {}
-    less = rise = settle = 0
+    less = rise = settle = half = 0
+    fig_rise: list[float] = []
+    fig_err = 0.0
     for psi in _PRESSURES:
         for rpm in _SPEEDS:
             th = TABLE_3_4[(psi, rpm)]
@@ -175,7 +193,12 @@ def _table3_4_table(reps: Mapping[tuple[str, float, float], StepReport]
                              f"{t6[3]:g} / {fmt_number(oc.settling_time, 3, _UNSETTLED)}",
                              f"{t6[4]:g} / {fmt_number(pi.rise_time, 2)}",
                              f"{t6[5]:g} / {fmt_number(oc.rise_time, 2)}"))
+                if (psi, rpm) == (45.0, 900.0):   # Fig. 3-23's operating point
+                    fig_rise.append(_ratio(oc.rise_time, pi.rise_time))
+                    fig_err = max(fig_err, or_nan(pi.abs_final_error),
+                                  or_nan(oc.abs_final_error))
                 less += int(oc.overshoot < pi.overshoot)
+                half += int(oc.overshoot <= 0.5 * pi.overshoot)
                 rise += _similar(_ratio(oc.rise_time, pi.rise_time))
                 settle += _similar(_ratio(oc.settling_time, pi.settling_time))
     th_ratio = [v[o + 5] / v[o + 4] for v in TABLE_3_4.values() for o in (0, 6)]
@@ -184,7 +207,9 @@ def _table3_4_table(reps: Mapping[tuple[str, float, float], StepReport]
         sum(int(v[1] < v[0]) + int(v[7] < v[6]) for v in TABLE_3_4.values()),
         sum(_similar(x) for x in th_ratio),
         sum(_similar(v[o + 3] / v[o + 2]) for v in TABLE_3_4.values() for o in (0, 6)),
-        (min(th_ratio), max(th_ratio)))
+        (min(th_ratio), max(th_ratio)), half,
+        sum(int(v[o + 1] <= 0.5 * v[o]) for v in TABLE_3_4.values() for o in (0, 6)),
+        (fig_rise[0], fig_rise[1]), fig_err)
     return rows, values, counts
 
 
@@ -196,6 +221,20 @@ def _table3_4_claims(c: _PiOccCounts) -> list[Claim]:
                         c.thesis_rise, rows=c.rows, what=_SIMILAR_WHY),
         row_count_claim("rows with OCC settling within 0.6-1.6x PI's", c.settle_similar,
                         c.thesis_settle, rows=c.rows, what=_SIMILAR_WHY),
+        Claim("rows with OCC overshoot at most half the PI's", vvtlab=c.half,
+              thesis=c.thesis_half, rule="at_least", bound=1,
+              reason="§3.6.5: 'the OCC reduces the PI overshoot by 50 % in some conditions': "
+                     "at least one row of Table 3-4"),
+        Claim("Fig. 3-23 (900 rpm, 45 psi): OCC/PI rise, the direction furthest from 1, "
+              "|log ratio|", vvtlab=max(abs(math.log(x)) if x > 0 else math.inf
+                                        for x in c.fig3_23_rise),
+              rule="at_most", bound=math.log(1.6),
+              reason="§3.6.3: 'both controllers have very similar response times' at 900 rpm, "
+                     "45 psi: a ratio within 1/1.6-1.6 (" + _SIMILAR_WHY + ")"),
+        Claim("Fig. 3-23 (900 rpm, 45 psi): largest |final error| of PI and OCC, °CA",
+              vvtlab=c.fig3_23_final_error, rule="at_most", bound=1.0,
+              reason="'very similar ... steady-state errors': both within the 1 °CA "
+                     "resolution of the measured phase"),
     ]
 
 
@@ -219,11 +258,22 @@ def _table3_4_render(rows: list[tuple[str, ...]], v34: dict[str, float], c: _PiO
                 "rows OCC settling within 0.6-1.6x PI": c.settle_similar,
                 "rows OCC overshoot < PI.thesis": c.thesis_less,
                 "rows OCC rise within 0.6-1.6x PI": c.rise_similar},
-        explanation=_table3_4_explanation(holds34=judge(claims) != "differs", n_less=c.less,
-                                          n_rows=c.rows, part2=part2)
+        explanation=_table3_4_explanation(
+            claims=claims, n_less=c.less, n_rows=c.rows, part2=part2,
+            pi_os=_range(v34, "overshoot PI", "vvtlab"),
+            th_pi_os=_range(v34, "overshoot PI", "thesis"),
+            occ_settle=_range(v34, "settling OCC", "vvtlab"))
         + f" Similar settling (≈2 s, OCC within 0.6-1.6× PI's): {c.settle_similar}/{c.rows} "
           f"rows (thesis {c.thesis_settle}/16).",
         table=(header, *rows), figures=figures)
+
+
+def _range(values: Mapping[str, float], what: str, who: str) -> tuple[float, float]:
+    """Smallest and largest finite ``values`` of one quantity over the rows (keys
+    ``"<what> <row>.<who>"``)."""
+    xs = [v for k, v in values.items()
+          if k.startswith(what + " ") and k.endswith("." + who) and np.isfinite(v)]
+    return (min(xs), max(xs)) if xs else (float("nan"), float("nan"))
 
 
 def _table3_4_figures(ctx: ItemContext, sh: Mapping[str, Any]) -> tuple[str, ...]:
@@ -291,8 +341,52 @@ def _table3_6_3_7_claims(c: _LpvCounts) -> list[Claim]:
            for d in ("advance", "retard")]
     out.append(row_count_claim("rows with OCC overshoot lowest", c.occ_lowest,
                                c.thesis_occ_lowest, rows=c.rows))
-    out.append(row_count_claim("rows with PI overshoot highest", c.pi_highest,
-                               c.thesis_pi_highest, rows=c.rows))
+    # "PI highest" split in its two halves: PI above OCC is a calibration target of the
+    # bench (Table 3-4's rows), PI above LPV is evidence (the LPV design is vvtlab's)
+    out.append(row_count_claim("rows with PI overshoot above OCC's", c.pi_above["OCC"],
+                               c.thesis_pi_above["OCC"], rows=c.rows))
+    out.append(row_count_claim("rows with PI overshoot above LPV's", c.pi_above["LPV"],
+                               c.thesis_pi_above["LPV"], rows=c.rows))
+    out += _section_3_7_claims(c)
+    return out
+
+
+def _log_ratio(a: float, b: float) -> float:
+    """``|log(a / b)|`` (inf where either is missing or not positive)."""
+    return abs(math.log(a / b)) if a > 0 and b > 0 else math.inf
+
+
+def _section_3_7_claims(c: _LpvCounts) -> list[Claim]:
+    """§3.7 on Tables 3-6/3-7 (means over the 8 operating points): 'all the controllers
+    have almost identical rising time for the advance step. LPV and PI controllers have
+    similar settling time and rising time for the retard step, while the OCC controller is
+    slightly slower'."""
+    t, th = c.timing, c.thesis_timing
+    similar = ("a ratio within 1/1.6-1.6, " + _SIMILAR_WHY + "; means over the 8 operating "
+               "points of Tables 3-6/3-7")
+    out = []
+    for n in ("OCC", "LPV"):
+        out.append(Claim(f"§3.7 advance: mean rise {n}/PI, |log ratio|",
+                         vvtlab=_log_ratio(t[("rise", "advance", n)], t[("rise", "advance", "PI")]),
+                         thesis=_log_ratio(th[("rise", "advance", n)],
+                                           th[("rise", "advance", "PI")]),
+                         rule="at_most", bound=math.log(1.6),
+                         reason="'almost identical rising time for the advance step': " + similar))
+    for metric in ("rise", "settling"):
+        out.append(Claim(f"§3.7 retard: mean {metric} LPV/PI, |log ratio|",
+                         vvtlab=_log_ratio(t[(metric, "retard", "LPV")],
+                                           t[(metric, "retard", "PI")]),
+                         thesis=_log_ratio(th[(metric, "retard", "LPV")],
+                                           th[(metric, "retard", "PI")]),
+                         rule="at_most", bound=math.log(1.6),
+                         reason="'LPV and PI controllers have similar settling time and rising "
+                                "time for the retard step': " + similar))
+        out.append(Claim(f"§3.7 retard: mean {metric} OCC minus PI, s",
+                         vvtlab=t[(metric, "retard", "OCC")] - t[(metric, "retard", "PI")],
+                         thesis=th[(metric, "retard", "OCC")] - th[(metric, "retard", "PI")],
+                         rule="at_least", bound=0.0,
+                         reason="'while the OCC controller is slightly slower': its mean "
+                                "retard time is not below the PI's"))
     return out
 
 
@@ -313,6 +407,12 @@ class _LpvCounts:
     mean: Mapping[tuple[str, str], float]
     thesis_mean: Mapping[tuple[str, str], float]
     effort: Mapping[str, float]
+    pi_above: Mapping[str, int]
+    thesis_pi_above: Mapping[str, int]
+    #: mean rise / settling time (s, rows that rose / settled) by (metric, direction,
+    #: controller), vvtlab's and the thesis's (§3.7's rise and settling findings)
+    timing: Mapping[tuple[str, str, str], float] = field(default_factory=dict)
+    thesis_timing: Mapping[tuple[str, str, str], float] = field(default_factory=dict)
 
 
 def _lpv_row(v: Mapping[str, Any], os_th: Sequence[float], tr_th: Sequence[float],
@@ -335,6 +435,8 @@ def _lpv_table(reps: Mapping[tuple[str, float, float], StepReport]
     values: dict[str, float] = {}
     c = dict.fromkeys(("rows", "occ_lowest", "pi_highest", "lpv_between", "thesis_occ_lowest",
                        "thesis_pi_highest"), 0)
+    above = dict.fromkeys(("OCC", "LPV"), 0)
+    th_above = dict.fromkeys(("OCC", "LPV"), 0)
     sums: dict[tuple[str, str], list[float]] = {}
     th_sums: dict[tuple[str, str], list[float]] = {}
     for psi in _PRESSURES:
@@ -355,13 +457,29 @@ def _lpv_table(reps: Mapping[tuple[str, float, float], StepReport]
                 c["occ_lowest"] += int(osv["OCC"] <= min(osv["PI"], osv["LPV"]))
                 c["lpv_between"] += int(osv["OCC"] <= osv["LPV"] <= osv["PI"])
                 c["thesis_pi_highest"] += int(th["PI"] >= max(th["OCC"], th["LPV"]))
+                for n in ("OCC", "LPV"):
+                    above[n] += int(osv["PI"] >= osv[n])
+                    th_above[n] += int(th["PI"] >= th[n])
                 c["thesis_occ_lowest"] += int(th["OCC"] <= min(th["PI"], th["LPV"]))
+    timing: dict[tuple[str, str, str], float] = {}
+    th_timing: dict[tuple[str, str, str], float] = {}
+    for j, d in enumerate(("advance", "retard")):
+        for i, n in enumerate(_NAMES36):
+            for metric, attr, table in (("rise", "rise_time", TABLE_3_6_7_TR),
+                                        ("settling", "settling_time", TABLE_3_6_7_TS)):
+                xs = [or_nan(getattr(getattr(reps[(n, p, r)], d), attr))
+                      for p in _PRESSURES for r in _SPEEDS]
+                fin = [x for x in xs if np.isfinite(x)]
+                timing[(metric, d, n)] = float(np.mean(fin)) if fin else float("nan")
+                th_timing[(metric, d, n)] = float(np.mean([v[3 * j + i]
+                                                           for v in table.values()]))
     effort = {n: float(np.mean([getattr(reps[(n, p, r)], d).effort_rms for p in _PRESSURES
                                 for r in _SPEEDS for d in ("advance", "retard")]))
               for n in ("OCC", "LPV", "PI")}
     return rows, values, _LpvCounts(
         **c, mean={k: float(np.mean(x)) for k, x in sums.items()},
-        thesis_mean={k: float(np.mean(x)) for k, x in th_sums.items()}, effort=effort)
+        thesis_mean={k: float(np.mean(x)) for k, x in th_sums.items()}, effort=effort,
+        pi_above=above, thesis_pi_above=th_above, timing=timing, thesis_timing=th_timing)
 
 
 def _table3_6_3_7_render(rows: list[tuple[str, ...]], v36: dict[str, float], c: _LpvCounts,
