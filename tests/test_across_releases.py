@@ -66,6 +66,8 @@ EXACT_ALLOWED: dict[tuple[str, str], str] = {
     ("test_interop.py", "test_record_pandas_frame_survives_parquet_with_events"): ROUND,
     ("test_fmu.py", "test_fmu_sources_are_the_c_export_and_cannot_drift"): SAME,
     ("test_fmu.py", "test_fmu_state_can_be_saved_and_restored"): SAME,
+    ("test_reproduce_engine_mode.py",
+     "test_cam_torque_option_off_leaves_the_bench_unchanged"): SAME,
     ("test_interop.py", "test_identify_record_names_the_models_after_the_channels"): SAME,
     ("test_io_import.py", "test_bench_mdf_reads_to_the_clean_record"): ROUND,  # raw * 0.5
     ("test_io_import.py", "test_csv_channels_aliases_and_jitter"): ROUND,
