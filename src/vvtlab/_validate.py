@@ -22,11 +22,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "MAX_MAGNITUDE",
     "MAX_MESSAGE",
     "MAX_SAMPLES",
     "check_bool",
     "check_choice",
     "check_integer",
+    "check_magnitude",
     "check_number",
     "check_positive",
     "check_real",
@@ -45,6 +47,24 @@ MAX_MESSAGE = 400
 #: Largest number of samples (ticks, PRBS samples, ...) one request may ask for:
 #: 5e7 float64 samples is 400 MB per channel.
 MAX_SAMPLES = 50_000_000
+#: Largest magnitude of a signal value, gain or model coefficient vvtlab computes with
+#: (and ``1 / MAX_MAGNITUDE`` the smallest non-zero gain a design can act through).
+#: The numerics multiply two such values (covariances ``u y``, Gram matrices in an SVD,
+#: ``B R^-1 B^T`` in a Riccati equation, a gain times an error): ``1e150**2 = 1e300``
+#: stays below float's largest 1.8e308 even summed over ``MAX_SAMPLES`` = 5e7 terms
+#: (5e307), and ``1e-150**2 = 1e-300`` above its smallest normal number 2.2e-308.
+MAX_MAGNITUDE = 1e150
+#: Integers beyond this cannot be converted to a float (``float(10**400)`` overflows).
+_FLOAT_MAX = float(np.finfo(np.float64).max)
+
+
+def _int_in_float_range(value: Any, name: str) -> None:
+    """Refuse an integer too large for a float, before any conversion (no OverflowError)."""
+    if isinstance(value, Integral) and not isinstance(value, bool | np.bool_) \
+            and abs(int(value)) > _FLOAT_MAX:
+        digits = len(str(abs(int(value)))) if abs(int(value)) < 10**4000 else "over 4000"
+        raise ValueError(f"{name} must be a finite number, got an integer of {digits} digits "
+                         f"(beyond float's range, |x| <= {_FLOAT_MAX:.3g})")
 
 
 def one_line(text: object, limit: int = MAX_MESSAGE) -> str:
@@ -70,6 +90,7 @@ def check_number(value: Any, name: str, *, lo: float | None = None, hi: float | 
         if isinstance(value, complex | np.complexfloating):
             raise ValueError(f"{name} must be a real number, got the complex {value!r}")
         raise TypeError(f"{name} must be {what}, got {type(value).__name__} {one_line(value, 60)}")
+    _int_in_float_range(value, name)
     v = float(value)
     if not np.isfinite(v):
         raise ValueError(f"{name} must be a finite number, got {value!r}")
@@ -98,6 +119,7 @@ def check_real(value: Any, name: str) -> float:
     if isinstance(value, bool | np.bool_) or not isinstance(value, Real):
         raise TypeError(f"{name} must be a real number, got {type(value).__name__} "
                         f"{one_line(value, 60)}")
+    _int_in_float_range(value, name)
     return float(value)
 
 
@@ -170,8 +192,41 @@ def real_array(values: Any, name: str) -> NDArray[np.float64]:
             raise ValueError(f"{name} must be real, got complex values")
     try:
         return np.asarray(arr, dtype=np.float64)
+    except OverflowError:  # a Python integer beyond float's range (10**400)
+        raise ValueError(f"{name} holds an integer beyond float's range (|x| <= "
+                         f"{_FLOAT_MAX:.3g})") from None
     except (TypeError, ValueError) as exc:
         raise TypeError(f"{name} must be an array of numbers ({one_line(exc, 80)})") from None
+
+
+def check_magnitude(values: Any, name: str, *, limit: float = MAX_MAGNITUDE,
+                    what: str = "values") -> NDArray[np.float64]:
+    """Refuse finite values beyond ``limit`` in magnitude (an absurd scale), naming the largest.
+
+    ``values`` is checked as it is (real, finite: :func:`real_array`); the
+    limit's reason is that of :data:`MAX_MAGNITUDE`.
+
+    Examples
+    --------
+    >>> check_magnitude([1.0, -2.0], "identify: y").tolist()
+    [1.0, -2.0]
+    >>> check_magnitude([1.0, 3e300], "identify: y")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: identify: y is out of range: |values| up to 3e+300 (at index 1), ...
+    """
+    arr = real_array(values, name)
+    if arr.size:
+        mag = np.abs(arr)
+        k = int(np.argmax(np.where(np.isfinite(mag), mag, -1.0)))
+        big = float(mag.ravel()[k])
+        if big > limit:
+            where = np.unravel_index(k, arr.shape) if arr.ndim > 1 else (k,)
+            at = ", ".join(str(int(i)) for i in where)
+            raise ValueError(f"{name} is out of range: |{what}| up to {big:.3g} (at index {at}), "
+                             f"vvtlab computes with |{what}| <= {limit:.3g} (products of two "
+                             "values must stay in float range); rescale the units")
+    return arr
 
 
 def check_positive(value: Any, name: str, *, what: str = "a number") -> float:

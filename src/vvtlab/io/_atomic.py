@@ -4,6 +4,8 @@ Every file vvtlab writes goes through :func:`atomic_path`: the target is
 checked (:func:`check_output`: not an input, not a FIFO/device/directory, not
 a symbolic link), the data goes to a hidden temporary file
 ``.NAME.PID.XXXXXXXX`` beside it, is fsync'ed and renamed onto the target.
+The new file keeps the permission bits of the file it replaces (a private
+``0600`` file stays private); a new file gets ``0666`` less the umask.
 Inside an :func:`output_group` the renames wait until the group ends, so the
 outputs of one command appear together or not at all.  Temporary files left
 by a killed run (their pid is dead, or they are older than a day) are removed
@@ -204,6 +206,15 @@ def _umask() -> int:
     return mask
 
 
+def _mode_for(target: Path) -> int:
+    """Permission bits of the file that replaces ``target``: those of the file it replaces
+    (a 0600 private file stays 0600), else ``0666`` less the umask, as ``open`` would give."""
+    try:
+        return stat.S_IMODE(os.stat(target).st_mode)
+    except OSError:  # no file there yet
+        return 0o666 & ~_umask()
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str], *, suffix: str | None = None) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; fsync and rename it onto ``path`` on success.
@@ -215,6 +226,7 @@ def atomic_path(path: str | os.PathLike[str], *, suffix: str | None = None) -> I
     """
     target = check_output(path)
     folder = target.parent if str(target.parent) else Path(".")
+    mode = _mode_for(target)
     clean_stale_temporaries(folder)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{os.getpid()}.",
                                suffix=suffix or target.suffix, dir=folder)
@@ -222,7 +234,7 @@ def atomic_path(path: str | os.PathLike[str], *, suffix: str | None = None) -> I
     tmp_path = Path(tmp)
     try:
         yield tmp_path
-        os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp made it 0600: honour the umask
+        os.chmod(tmp_path, mode)  # mkstemp made it 0600
         _fsync(tmp_path)
         group = _GROUP.get()
         if group is not None:

@@ -13,6 +13,7 @@ import csv
 import io as _io
 import json
 import math
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,7 +23,7 @@ from numpy.typing import NDArray
 
 from vvtlab.io._dialect import Dialect, detect_dialect, parse_units
 from vvtlab.io._errors import RecordReadError
-from vvtlab.io._record import Record
+from vvtlab.io._record import Record, check_channel_count
 from vvtlab.io._select import ImportOptions
 
 __all__ = ["read_csv", "write_csv"]
@@ -214,11 +215,19 @@ def read_csv_columns(path: Path, opts: ImportOptions | None = None
 
 
 def _check_names(path: Path, names: list[str]) -> None:
+    """Refuse an empty or repeated name, and more columns than a record holds (before the
+    body is parsed); one pass over the names (a Counter), not one per name."""
     if not names or any(not h for h in names):
         raise _fail(path, "header row has an empty column name")
     if len(set(names)) != len(names):
-        dup = sorted({h for h in names if names.count(h) > 1})
-        raise _fail(path, f"duplicate column name(s) {dup}")
+        dup = sorted(h for h, k in Counter(names).items() if k > 1)
+        shown = ", ".join(repr(h) for h in dup[:10]) + (f", ... ({len(dup)} in all)"
+                                                         if len(dup) > 10 else "")
+        raise _fail(path, f"duplicate column name(s) [{shown}]")
+    try:
+        check_channel_count(len(names), "the header row")
+    except ValueError as exc:
+        raise _fail(path, str(exc)) from None
 
 
 def _trim(path: Path, name: str, vals: NDArray[np.float64],
@@ -246,8 +255,9 @@ def read_csv_columns_plain(path: Path, opts: ImportOptions | None = None
             if r and any(c.strip() for c in r)]
     comma = tab.dialect.decimal == ","
     cols: dict[str, NDArray[np.float64]] = {}
+    index = {n: j for j, n in enumerate(tab.names)}
     for name in tab.use:
-        j = tab.names.index(name)
+        j = index[name]
         cells = [r[j].strip() if j < len(r) else "" for r in rows]
         vals = np.full(len(cells), np.nan)
         for i, s in enumerate(cells):

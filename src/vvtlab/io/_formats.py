@@ -37,7 +37,7 @@ from vvtlab.io._isolate import default_isolation, read_isolated
 from vvtlab.io._limits import DEFAULT_LIMITS, ReadLimits, limits_from_environment
 from vvtlab.io._mdf import read_foreign_mdf
 from vvtlab.io._parquet import read_parquet_columns, write_parquet
-from vvtlab.io._record import EventChannel, Record
+from vvtlab.io._record import EventChannel, Record, check_channel_count
 from vvtlab.io._select import ImportOptions, check_alias, parse_channels, select_from_record
 
 __all__ = ["RecordFormat", "read_direct", "read_record", "read_record_isolated", "write_record"]
@@ -119,13 +119,14 @@ def _column_series(source: str, cols: dict[str, NDArray[np.float64]], opts: Impo
                    reader: str, units: Mapping[str, str] | None) -> list[Series]:
     """The columns of a foreign table as series: ``t`` (or ``time_column``) and ``NAME_t``."""
     tcol = opts.time_column or "t"
-    event_names = [n[:-2] for n in cols if n.endswith("_t") and n[:-2] in cols]
+    event_names = {n[:-2] for n in cols if n.endswith("_t") and n[:-2] in cols}  # sets:
     values = [n for n in cols if n != tcol and not (n.endswith("_t") and n[:-2] in cols)]
+    value_set = set(values)  # linear in the number of columns, however wide the file
     if tcol in cols:
         grid = cols[tcol]
     elif opts.time_column is not None:
-        raise KeyError(f"{source}: no time column {opts.time_column!r}; columns are "
-                       f"{list(cols)}")
+        raise KeyError(one_line(f"{source}: no time column {opts.time_column!r}; columns "
+                                f"are {list(cols)}"))
     elif opts.dt is None and any(n not in event_names for n in values):
         raise ValueError(f"{source}: the file has no time column 't'; pass dt= (the sample "
                          "period in s) or time_column=")
@@ -135,7 +136,7 @@ def _column_series(source: str, cols: dict[str, NDArray[np.float64]], opts: Impo
     wanted = opts.channels if opts.channels is not None else [(n, n) for n in values]
     out = []
     for alias, name in wanted:
-        if name not in values:
+        if name not in value_set:
             raise KeyError(one_line(f"{source}: unknown column {name!r}; the file has "
                                     f"{values}"))
         check_alias(alias, name, source, reader)
@@ -213,7 +214,9 @@ def _read_npz(path: Path, opts: ImportOptions, limits: ReadLimits) -> Record:
     if path.stat().st_size == 0:
         raise ValueError(f"{source}: file is empty")
     with zipfile.ZipFile(path) as zf:  # declared sizes bound the memory before reading
-        declared = sum(i.file_size for i in zf.infolist())
+        members = zf.infolist()
+        declared = sum(i.file_size for i in members)
+    check_channel_count(len(members), f"{source}: the archive")
     if declared > limits.memory_bytes:
         raise ValueError(f"{source}: the archive declares {declared / 2**20:.0f} MiB of "
                          f"arrays, over ReadLimits.memory_bytes "
@@ -273,6 +276,7 @@ def _read_mat(path: Path, opts: ImportOptions, limits: ReadLimits) -> Record:
     except NotImplementedError:
         raw = _read_mat73(path, limits)
     else:
+        check_channel_count(len(listing), f"{source}: the file")
         for name, shape, _cls in listing:
             _bound(source, f"variable {name!r}", 16.0 * math.prod(shape), limits)
         raw = scipy.io.loadmat(str(path), squeeze_me=True, chars_as_strings=True)
@@ -297,6 +301,7 @@ def _read_mat73(path: Path, limits: ReadLimits) -> dict[str, Any]:
                          ) from exc
     out: dict[str, Any] = {}
     with h5py.File(path, "r") as fh:
+        check_channel_count(len(fh), f"{path}: the file")
         for k, ds in fh.items():
             if not isinstance(ds, h5py.Dataset):
                 continue
@@ -359,6 +364,7 @@ def _read_mdf(path: Path, opts: ImportOptions, limits: ReadLimits) -> Record:
             return read_foreign_mdf(mdf, source, opts, limits, _mdf_bound)
         signals: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
         groups: list[Any] = list(mdf.groups)
+        check_channel_count(sum(len(g.channels) for g in groups), f"{source}: the file")
         for gi, group in enumerate(groups):
             _mdf_bound(source, gi, group, limits)
         for gi, group in enumerate(groups):

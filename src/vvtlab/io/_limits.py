@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from dataclasses import dataclass
 from typing import Any
@@ -71,5 +72,7 @@ def limits_from_environment() -> ReadLimits:
             v = float(text)
         except ValueError:
             raise ValueError(f"{var} must be a number, got {text!r}") from None
+        if not math.isfinite(v) or v <= 0:  # int(inf * 2**20) would overflow
+            raise ValueError(f"{var} must be a finite number > 0, got {text!r}")
         values[field] = v if field == "seconds" else int(v * 2**20)
     return dataclasses.replace(DEFAULT_LIMITS, **values) if values else DEFAULT_LIMITS

@@ -19,7 +19,7 @@ import numpy as np
 from vvtlab.io._errors import RecordReadError
 from vvtlab.io._grid import Series, build_record
 from vvtlab.io._limits import ReadLimits
-from vvtlab.io._record import Record
+from vvtlab.io._record import Record, check_channel_count
 from vvtlab.io._select import ImportOptions, check_alias, split_group
 
 __all__ = ["read_foreign_mdf"]
@@ -126,6 +126,10 @@ def read_foreign_mdf(mdf: Any, path: Any, opts: ImportOptions, limits: ReadLimit
     plan = _plan(mdf, opts, path)
     if not plan:
         raise _fail(path, "no numeric channels")
+    try:
+        check_channel_count(len(plan), "the channels to read")
+    except ValueError as exc:
+        raise _fail(path, str(exc)) from None
     groups = list(mdf.groups)
     for gi in sorted({g for _, _, g, _ in plan}):
         bound(str(path), gi, groups[gi], limits)

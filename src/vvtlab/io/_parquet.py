@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from vvtlab.io._errors import RecordReadError
 from vvtlab.io._limits import ReadLimits
-from vvtlab.io._record import Record
+from vvtlab.io._record import MAX_RECORD_CHANNELS, Record
 from vvtlab.io._select import ImportOptions
 
 __all__ = ["read_parquet_columns", "write_parquet"]
@@ -69,6 +69,10 @@ def read_parquet_columns(path: Path, opts: ImportOptions, limits: ReadLimits
     if declared > limits.memory_bytes:
         raise RecordReadError(path, "parquet", f"the file declares {declared / 2**20:.0f} MiB "
                               f"of data, over ReadLimits.memory_bytes")
+    if meta.num_columns > MAX_RECORD_CHANNELS:
+        raise RecordReadError(path, "parquet", f"the file has {meta.num_columns} columns, "
+                              f"more than a record holds (at most {MAX_RECORD_CHANNELS}, "
+                              "MAX_RECORD_CHANNELS)")
     schema = pa.parquet.read_schema(str(path))
     head = (schema.metadata or {}).get(_KEY)
     names = [n for n in schema.names if not n.startswith("__index_level_")]

@@ -12,15 +12,40 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._validate import check_number, real_array
 from vvtlab.io._summary import Summary
 
-__all__ = ["EventChannel", "Record"]
+__all__ = ["MAX_RECORD_CHANNELS", "EventChannel", "Record", "check_channel_count"]
+
+#: Most channels (fast plus event) one record holds, and every reader checks this
+#: before it parses a file's data.  Bench logs carry a few hundred channels (an INCA
+#: or CANape measurement of a full ECU calibration a few thousand); each channel costs
+#: a fixed amount of work and memory (a column parse, a series, its checks: about 1 ms
+#: and 1 KB), so 10 000 bounds a record to seconds of work, and a file with more
+#: columns is a table of something else (e.g. one row per channel, transposed).
+MAX_RECORD_CHANNELS = 10_000
+
+
+def check_channel_count(count: int, what: str) -> None:
+    """Refuse more than :data:`MAX_RECORD_CHANNELS` channels (``what`` says where from).
+
+    Examples
+    --------
+    >>> check_channel_count(20_004, "the header row")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: the header row: 20004 channels, more than a record holds (at most 10000, ...
+    """
+    if count > MAX_RECORD_CHANNELS:
+        raise ValueError(f"{what}: {count} channels, more than a record holds (at most "
+                         f"{MAX_RECORD_CHANNELS}, MAX_RECORD_CHANNELS); is the table "
+                         "transposed (one row per channel)?")
 
 
 def _as_vector(values: object, what: str) -> NDArray[np.float64]:
     try:
-        arr = np.array(values, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+        arr = np.array(real_array(values, what), dtype=np.float64)  # complex refused
+    except TypeError as exc:
         raise TypeError(f"{what}: expected a 1-D array of numbers") from exc
     if arr.ndim != 1:
         raise ValueError(f"{what}: expected a 1-D array, got shape {arr.shape}")
@@ -50,6 +75,27 @@ def _check_name(name: object, what: str) -> str:
         raise ValueError(f"{what}: channel name {name!r} is reserved (the suffix '_t' and the "
                          "name 't' hold sample times in files)")
     return name
+
+
+def _check_grid(t0: float, dt: float, n: int) -> None:
+    """The fast grid ``t0 + k dt`` must be finite and strictly increasing in float64.
+
+    Consecutive times differ by at least ``dt - spacing`` after rounding, where
+    ``spacing`` is the float spacing at the largest time: ``dt >= 2 spacing`` keeps
+    every step positive (``t0 = 1e308`` with ``dt = 0.005`` gives equal times).
+    """
+    if n == 0:
+        return
+    end = t0 + (n - 1) * dt
+    if not math.isfinite(end):
+        raise ValueError(f"Record: the fast grid t0 + k dt (t0 = {t0:g} s, dt = {dt:g} s, "
+                         f"{n} samples) leaves float's range")
+    spacing = float(np.spacing(max(abs(t0), abs(end))))
+    if n > 1 and dt < 2.0 * spacing:
+        raise ValueError(f"Record: the fast grid t0 + k dt is not increasing in float64: at "
+                         f"t = {max(abs(t0), abs(end)):g} s floats are {spacing:.3g} s apart, "
+                         f"more than half of dt = {dt:g} s (t0 is out of range; give times "
+                         "relative to the start of the run)")
 
 
 @dataclass(frozen=True)
@@ -139,16 +185,14 @@ class Record:
     metadata: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        dt = float(self.dt)
-        if not math.isfinite(dt) or dt <= 0:
-            raise ValueError(f"Record: dt must be a positive sample period in s, got {self.dt!r}")
-        t0 = float(self.t0)
-        if not math.isfinite(t0):
-            raise ValueError(f"Record: t0 must be finite, got {self.t0!r}")
+        dt = check_number(self.dt, "Record: dt", lo=0.0, lo_open=True,
+                          what="a positive sample period in s")
+        t0 = check_number(self.t0, "Record: t0", what="a finite time in s")
         fast_in = _columns(self.fast)
         if fast_in is None:
             raise TypeError("Record: fast must be a mapping of channel name to array (or a "
                             "pandas DataFrame)")
+        check_channel_count(len(fast_in) + len(self.events), "Record")
         fast: dict[str, NDArray[np.float64]] = {}
         length: int | None = None
         for name, values in fast_in.items():
@@ -174,6 +218,7 @@ class Record:
             events[name] = ch
         if not fast and not events:
             raise ValueError("Record: a record needs at least one channel")
+        _check_grid(t0, dt, length or 0)
         units = {str(k): str(v) for k, v in dict(self.units).items()}
         unknown = sorted(set(units) - set(fast) - set(events))
         if unknown:

@@ -9,12 +9,14 @@ every reader (and, as JSON, to the isolated reader's child process).
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
+from vvtlab._validate import check_real
 from vvtlab.io._errors import RecordReadError
-from vvtlab.io._record import Record
+from vvtlab.io._record import Record, check_channel_count
 
 __all__ = ["ImportOptions", "check_alias", "parse_channels", "select_from_record"]
 
@@ -40,11 +42,12 @@ def parse_channels(channels: Mapping[str, str] | Sequence[str] | None
                             f"'{alias}': '{source}'")
         pairs.append((alias, source.strip()))
     aliases = [a for a, _ in pairs]
-    dup = sorted({a for a in aliases if aliases.count(a) > 1})
+    dup = sorted(a for a, k in Counter(aliases).items() if k > 1)
     if dup:
         raise ValueError(f"channels: alias(es) {dup} given twice")
     if not pairs:
         raise ValueError("channels: expected at least one channel name")
+    check_channel_count(len(pairs), "channels")
     return tuple(pairs)
 
 
@@ -93,7 +96,7 @@ class ImportOptions:
     units_row: bool | None = None
 
     def __post_init__(self) -> None:
-        snap = float(self.snap)
+        snap = check_real(self.snap, "snap")  # an integer beyond float's range refused
         if not (math.isfinite(snap) and 0.0 <= snap < 0.5):
             raise ValueError(f"snap must be a fraction of dt in [0, 0.5), got {self.snap!r}")
         object.__setattr__(self, "snap", snap)
