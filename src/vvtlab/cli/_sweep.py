@@ -6,7 +6,11 @@ import argparse
 import sys
 from typing import Any
 
+from vvtlab._validate import one_line
 from vvtlab.cli._main import CliError
+
+#: Exit code of a sweep that completed with failed points (2 is bad input, 1 a bug).
+FAILED_POINTS = 3
 
 
 def register(sub: Any) -> argparse.ArgumentParser:
@@ -14,7 +18,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
         "sweep", help="run a calibration sweep over the operating map (TOML spec)",
         description="Run every point of a sweep spec (operating map x controllers x seeds "
                     "x perturbations), streaming one file per point into DIR/points, then "
-                    "write DIR/results.parquet and the figures. See README, 'Sweeps'.")
+                    "write DIR/results.parquet and the figures. See README, 'Sweeps'. "
+                    "Exit code 3 when the sweep completed but some points failed (their "
+                    "errors are in the table's 'error' column).")
     p.add_argument("spec", help="sweep spec (TOML), e.g. examples/sweep_thesis_map.toml")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="output folder")
     p.add_argument("--executor", choices=("local", "dask"), default="local",
@@ -50,8 +56,11 @@ def run(args: argparse.Namespace) -> int:
               f"{args.output}/points: rerun with --resume to compute the rest",
               file=sys.stderr)
         return 130
+    for path, why in res.recomputed:
+        print(f"recomputed {path}: {why}")
     print(f"sweep {spec.name}: {len(res.table)} points ({res.computed} computed, "
-          f"{res.reused} reused, {res.failed} failed) in {res.seconds:.1f} s")
+          f"{res.reused} reused, {len(res.recomputed)} recomputed, {res.failed} failed) in "
+          f"{res.seconds:.1f} s")
     print(f"table: {res.table_path}")
     for f in res.figures:
         print(f"figure: {f}")
@@ -62,4 +71,10 @@ def run(args: argparse.Namespace) -> int:
                   f"stable and overshoot <= {r.bound:g} °CA {100 * r.inside_share:.1f} %, "
                   f"stable and settled {100 * r.settled_share:.1f} %, "
                   f"overshoot p5/p50/p95 {p[5]:.2f}/{p[50]:.2f}/{p[95]:.2f} °CA")
+    if res.failed:
+        first = res.table.loc[res.table["error"] != "", "error"].iloc[0]
+        print(f"vvtlab sweep: error: {res.failed} of {len(res.table)} points failed (each "
+              f"reason is in the table's 'error' column; the first: {one_line(first, 200)})",
+              file=sys.stderr)
+        return FAILED_POINTS
     return 0

@@ -12,12 +12,14 @@ Functions and classes
 ---------------------
 SweepSpec, Axes, JobOptions, MonteCarlo, Point, load_spec, spec_from_dict, SpecError
     The declared sweep (frozen values; a TOML file for ``vvtlab sweep``).
+MAX_POINTS, SweepTooLargeError
+    The limit on a sweep's points (checked from the axis lengths, before any list).
 point_seed
     A point's seed from the sweep seed and the point's plant coordinates.
 run_point, point_plant, METRIC_COLUMNS
     The per-point job and its virtual plant.
-run_sweep, SweepResult, read_points, sweep_table
-    Running and collecting a sweep.
+run_sweep, SweepResult, read_points, scan_points, PointScan, sweep_table
+    Running and collecting a sweep; a resume checks each point file it reuses.
 operating_map, OperatingMap, robustness, Robustness, write_figures, HEATMAP_METRICS
     Heat-map grids and robustness shares computed from the table, and their figures.
 lpv_schedule
@@ -35,14 +37,23 @@ from vvtlab.sweep._results import (
     robustness,
     write_figures,
 )
-from vvtlab.sweep._run import SweepResult, read_points, run_sweep, sweep_table
+from vvtlab.sweep._run import (
+    PointScan,
+    SweepResult,
+    read_points,
+    run_sweep,
+    scan_points,
+    sweep_table,
+)
 from vvtlab.sweep._spec import (
+    MAX_POINTS,
     Axes,
     JobOptions,
     MonteCarlo,
     Point,
     SpecError,
     SweepSpec,
+    SweepTooLargeError,
     load_spec,
     point_seed,
     spec_from_dict,
@@ -50,16 +61,19 @@ from vvtlab.sweep._spec import (
 
 __all__ = [
     "HEATMAP_METRICS",
+    "MAX_POINTS",
     "METRIC_COLUMNS",
     "Axes",
     "JobOptions",
     "MonteCarlo",
     "OperatingMap",
     "Point",
+    "PointScan",
     "Robustness",
     "SpecError",
     "SweepResult",
     "SweepSpec",
+    "SweepTooLargeError",
     "load_spec",
     "lpv_schedule",
     "operating_map",
@@ -69,6 +83,7 @@ __all__ = [
     "robustness",
     "run_point",
     "run_sweep",
+    "scan_points",
     "spec_from_dict",
     "sweep_table",
     "write_figures",

@@ -19,9 +19,11 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
-__all__ = ["Axes", "Controller", "JobOptions", "MonteCarlo", "PlantKind", "Point",
-           "SpecError", "SweepSpec", "load_spec", "point_seed",
-           "spec_from_dict"]
+from vvtlab._validate import check_number, one_line
+
+__all__ = ["MAX_POINTS", "Axes", "Controller", "JobOptions", "MonteCarlo", "PlantKind",
+           "Point", "SpecError", "SweepSpec", "SweepTooLargeError", "load_spec",
+           "point_seed", "spec_from_dict"]
 
 Controller = Literal["OCC", "PI"]
 PlantKind = Literal["hydraulic-bench", "linear", "eq3.27"]
@@ -35,9 +37,47 @@ class SpecError(ValueError):
     """A sweep spec that cannot run; the message names the key (``[axes].rpm``)."""
 
 
+class SweepTooLargeError(SpecError):
+    """A spec whose grid has more than :data:`MAX_POINTS` points (``count``, ``limit``)."""
+
+    def __init__(self, message: str, *, count: int, limit: int) -> None:
+        super().__init__(message)
+        self.count = count
+        self.limit = limit
+
+
+#: Most points one sweep may have (product of the axes, seeds and Monte Carlo samples).
+#: A run keeps every point and its row in memory to write the table (about 3 KB each:
+#: 0.3 GB at 1e5 points, 3 GB at 1e6), writes one file per point into one folder, and
+#: at about 0.1 s of a core for the cheapest point (a PI step test; an identified OCC
+#: point takes seconds) 1e5 points are already hours of work: split a larger study
+#: into several sweeps.
+MAX_POINTS = 100_000
+#: Largest ``[sweep].seed`` (``numpy.random.SeedSequence`` takes any integer >= 0;
+#: the spec is stored as JSON, whose readers keep integers exact up to 2**63).
+MAX_SEED = 2**63 - 1
+#: Largest spec file read, bytes (a spec is a few hundred bytes; 1 MiB holds axes of
+#: tens of thousands of values, far beyond MAX_POINTS).
+MAX_SPEC_BYTES = 2**20
+
+
 def _check(cond: bool, key: str, expected: str, got: Any) -> None:
     if not cond:
-        raise SpecError(f"{key} must be {expected}, got {got!r}")
+        raise SpecError(f"{key} must be {expected}, got {_shown(got)}")
+
+
+def _shown(values: Any) -> str:
+    """A value for a message, bounded (a 400-digit integer or a 10 000-entry list)."""
+    return one_line(repr(values), 120)
+
+
+def _number(v: Any) -> float | None:
+    """``v`` as a finite float, or None (a bool, a string, NaN, an integer beyond float's
+    range: checked by :func:`vvtlab._validate.check_number` before any conversion)."""
+    try:
+        return check_number(v, "value")
+    except (TypeError, ValueError):
+        return None
 
 
 def _floats(values: Any, key: str, *, lo: float = -math.inf, hi: float = math.inf,
@@ -45,13 +85,14 @@ def _floats(values: Any, key: str, *, lo: float = -math.inf, hi: float = math.in
     ok = (isinstance(values, tuple | list) and len(values) > 0
           and all(isinstance(v, int | float) and not isinstance(v, bool) for v in values))
     _check(ok, key, "a non-empty list of numbers", values)
-    out = tuple(float(v) for v in values)
+    out = tuple(_number(v) for v in values)
     for v in out:
-        _check(math.isfinite(v) and lo <= v <= hi and (v > 0 or not positive), key,
+        _check(v is not None and lo <= v <= hi and (v > 0 or not positive), key,
                f"a list of finite numbers in [{lo:g}, {hi:g}]"
                + (", each > 0" if positive else ""), values)
-    _check(len(set(out)) == len(out), key, "a list without repeated values", values)
-    return out
+    floats = tuple(float(v) for v in out if v is not None)
+    _check(len(set(floats)) == len(floats), key, "a list without repeated values", values)
+    return floats
 
 
 @dataclass(frozen=True)
@@ -141,16 +182,17 @@ class MonteCarlo:
         for name, lo, hi in (("gain", -0.9, 10.0), ("time_constant", -0.9, 10.0),
                              ("delay", 0.0, 1.0)):
             v = getattr(self, name)
-            ok = (isinstance(v, tuple | list) and len(v) == 2
-                  and all(isinstance(x, int | float) and not isinstance(x, bool)
-                          and math.isfinite(x) and lo <= x <= hi for x in v)
-                  and v[0] <= v[1])
+            pair = [_number(x) if isinstance(x, int | float) else None
+                    for x in (v if isinstance(v, tuple | list) else ())]
+            ok = (len(pair) == 2 and all(x is not None and lo <= x <= hi for x in pair)
+                  and pair[0] <= pair[1])  # type: ignore[operator]
             _check(ok, k + name, f"a range [low, high] within [{lo:g}, {hi:g}]", v)
-            object.__setattr__(self, name, (float(v[0]), float(v[1])))
-        b = self.overshoot_bound
-        _check(isinstance(b, int | float) and math.isfinite(b) and b >= 0,
-               k + "overshoot_bound", "a finite number >= 0 (°CA)", b)
-        object.__setattr__(self, "overshoot_bound", float(b))
+            object.__setattr__(self, name, (float(pair[0]), float(pair[1])))  # type: ignore[arg-type]
+        b = _number(self.overshoot_bound) if isinstance(self.overshoot_bound, int | float) \
+            else None
+        _check(b is not None and b >= 0, k + "overshoot_bound",  # type: ignore[operator]
+               "a finite number >= 0 (°CA)", self.overshoot_bound)
+        object.__setattr__(self, "overshoot_bound", b)
 
     def draw(self, sweep_seed: int, sample: int) -> tuple[float, float, float]:
         """``(gain, time_constant, delay)`` of one sample."""
@@ -218,9 +260,9 @@ class JobOptions:
         for f in fields(self):
             v = getattr(self, f.name)
             if f.type == "float":
-                _check(isinstance(v, int | float) and not isinstance(v, bool)
-                       and math.isfinite(v), k + f.name, "a finite number", v)
-                object.__setattr__(self, f.name, float(v))
+                x = _number(v) if isinstance(v, int | float) else None
+                _check(x is not None, k + f.name, "a finite number", v)
+                object.__setattr__(self, f.name, x)
         for name in ("W", "V", "p_gain", "prbs_amplitude", "step_period", "step_duration",
                      "dt"):
             _check(getattr(self, name) > 0, k + name, "a number > 0", getattr(self, name))
@@ -307,8 +349,10 @@ class SweepSpec:
     def __post_init__(self) -> None:
         _check(isinstance(self.name, str) and 0 < len(self.name) <= 200, "[sweep].name",
                "a non-empty string", self.name)
-        _check(isinstance(self.seed, int) and not isinstance(self.seed, bool)
-               and 0 <= self.seed < 2**63, "[sweep].seed", "an integer >= 0", self.seed)
+        _check(isinstance(self.seed, int) and not isinstance(self.seed, bool),
+               "[sweep].seed", "an integer >= 0", self.seed)
+        _check(0 <= self.seed <= MAX_SEED, "[sweep].seed",
+               f"an integer >= 0 and at most 2**63 - 1 = {MAX_SEED}", self.seed)
         linear = self.job.plant != "hydraulic-bench"
         perturbed = (any(v != 0 for v in (*self.axes.gain, *self.axes.time_constant,
                                           *self.axes.delay)) or self.monte_carlo is not None)
@@ -324,6 +368,35 @@ class SweepSpec:
             bad = [p for p in self.axes.oil_psi if not 45.0 <= p <= 60.0]
             _check(not bad, "[axes].oil_psi", "within 45..60 psi on the hydraulic bench "
                    "and its small-signal model", list(self.axes.oil_psi))
+        count, how = self._count()
+        if count > MAX_POINTS:
+            raise SweepTooLargeError(
+                f"the sweep has {count} points ({how}), over the limit of {MAX_POINTS} "
+                "(vvtlab.sweep.MAX_POINTS: a run keeps every row in memory and one file per "
+                "point); split it into several sweeps or use fewer values",
+                count=count, limit=MAX_POINTS)
+
+    def _count(self) -> tuple[int, str]:
+        """The number of points, computed from the axis lengths (no list is built)."""
+        a = self.axes
+        if self.monte_carlo is None:
+            samples, what = len(a.gain) * len(a.time_constant) * len(a.delay), \
+                "perturbations"
+        else:
+            samples, what = self.monte_carlo.samples, "[monte_carlo].samples"
+        occ = sum(c == "OCC" for c in a.controller)
+        per_plant = occ * len(a.ybar) + (len(a.controller) - occ)  # PI: one, not per ybar
+        factors = ((len(a.rpm), "rpm"), (len(a.oil_psi), "oil_psi"),
+                   (len(a.viscosity), "viscosity"), (len(a.quantization), "quantization"),
+                   (samples, what), (a.seeds, "seeds"),
+                   (per_plant, "controller x ybar points"))
+        return (math.prod(n for n, _ in factors),
+                " x ".join(f"{n} {name}" for n, name in factors))
+
+    @property
+    def n_points(self) -> int:
+        """The number of points (``len(points())``, without building them)."""
+        return self._count()[0]
 
     def points(self) -> tuple[Point, ...]:
         """Every point, in grid order (speed, pressure, viscosity, ..., controller last)."""
@@ -400,10 +473,17 @@ def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
         If the file does not exist.
     """
     p = Path(path)
+    if p.is_file() and p.stat().st_size > MAX_SPEC_BYTES:
+        raise SpecError(f"{p}: is {p.stat().st_size / 2**20:.1f} MiB; a sweep spec is at most "
+                        f"{MAX_SPEC_BYTES // 2**20} MiB")
     try:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{p}: not valid TOML: {exc}") from None
+        raise SpecError(f"{p}: not valid TOML: {one_line(exc, 200)}") from None
     except UnicodeDecodeError:
         raise SpecError(f"{p}: not a UTF-8 text file") from None
+    except RecursionError:
+        raise SpecError(f"{p}: not valid TOML: nested too deeply") from None
+    except ValueError as exc:  # an integer literal of more than 4300 digits
+        raise SpecError(f"{p}: not valid TOML: {one_line(exc, 200)}") from None
     return spec_from_dict(data)
