@@ -27,8 +27,10 @@ export_c, export_json, export_mat, export_controller, CExport, anti_windup_gain
     C header + source (init + step, no allocation, float or double, optional output
     limits with anti-windup), JSON model form, MATLAB ``.mat`` (A, B, C, D, Ts).
 DesignError, NotStabilizableError, NotDetectableError, RiccatiError,
-OCCInfeasibleError, OCCNotConvergedError
+OCCInfeasibleError, OCCNotConvergedError, OCCNoAuthorityError
     Named errors (all ``ValueError``).
+OCCInactiveBoundWarning
+    No OCC bound binds (the controller is nearly zero; ``OCCDesign.bounds_inactive``).
 parse_controller, parse_numbers, drop_feedthrough
     Controllers (``P:KP``, ``PI:KP,KI``) and number lists from text, as the CLI and the
     app take them; a negligible feedthrough ``D`` dropped before OCC.
@@ -49,7 +51,9 @@ from vvtlab.design._errors import (
     DesignError,
     NotDetectableError,
     NotStabilizableError,
+    OCCInactiveBoundWarning,
     OCCInfeasibleError,
+    OCCNoAuthorityError,
     OCCNotConvergedError,
     RiccatiError,
 )
@@ -110,7 +114,9 @@ __all__ = [
     "NotStabilizableError",
     "OCCDesign",
     "OCCHistory",
+    "OCCInactiveBoundWarning",
     "OCCInfeasibleError",
+    "OCCNoAuthorityError",
     "OCCNotConvergedError",
     "OCCProblem",
     "RiccatiError",

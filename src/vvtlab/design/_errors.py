@@ -12,7 +12,9 @@ __all__ = [
     "DesignError",
     "NotDetectableError",
     "NotStabilizableError",
+    "OCCInactiveBoundWarning",
     "OCCInfeasibleError",
+    "OCCNoAuthorityError",
     "OCCNotConvergedError",
     "RiccatiError",
 ]
@@ -58,3 +60,28 @@ class OCCNotConvergedError(DesignError):
     def __init__(self, message: str, *, history: Any = None) -> None:
         super().__init__(message)
         self.history = history
+
+
+class OCCNoAuthorityError(DesignError):
+    """The plant's input does not reach its output in floating point (no control authority).
+
+    Raised by :func:`~vvtlab.design.occ` before any solve when ``max|C| max|B|`` (largest
+    entries), the factor every input-to-output term ``C A^k B`` carries, is below
+    ``1 / MAX_MAGNITUDE`` = 1e-150: the design's products of two gains (``B R^-1 B^T``,
+    ``C^T Q C``) fall below float's normal range and the "optimal" controller is zero.
+
+    Attributes
+    ----------
+    gain_scale : float
+        ``max|C| max|B|`` of the plant.
+    """
+
+    def __init__(self, message: str, *, gain_scale: float) -> None:
+        super().__init__(message)
+        self.gain_scale = gain_scale
+
+
+class OCCInactiveBoundWarning(RuntimeWarning):
+    """No output-variance bound binds: the loop meets every ``ybar`` with (numerically) no
+    control, so the minimum-effort OCC controller is (nearly) zero
+    (``OCCDesign.bounds_inactive``, ``OCCDesign.active`` all False)."""

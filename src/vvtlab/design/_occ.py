@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any, Literal, get_args
 
@@ -10,6 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vvtlab._validate import (
+    MAX_MAGNITUDE,
     check_choice,
     check_integer,
     check_number,
@@ -17,7 +19,9 @@ from vvtlab._validate import (
     is_discrete,
 )
 from vvtlab.design._errors import (
+    OCCInactiveBoundWarning,
     OCCInfeasibleError,
+    OCCNoAuthorityError,
     OCCNotConvergedError,
     RiccatiError,
 )
@@ -115,6 +119,13 @@ class OCCDesign:
     def q(self) -> Array:
         """The output weights ``diag(Q)``, shape (ny,)."""
         return np.diag(self.Q).copy()
+
+    @property
+    def bounds_inactive(self) -> bool:
+        """True when no bound binds (every weight negligible): ``ybar`` is met without
+        control, and the controller is (nearly) zero; :func:`occ` warns
+        (:class:`~vvtlab.design.OCCInactiveBoundWarning`)."""
+        return not bool(np.any(self.active))
 
     def __repr__(self) -> str:
         from vvtlab.design._summary import occ_summary
@@ -384,6 +395,7 @@ def occ(plant: control.StateSpace, *, ybar: ArrayLike, W: ArrayLike, V: ArrayLik
     q_max_ratio = check_number(q_max_ratio, "occ: q_max_ratio", lo=1, lo_open=True)
     # 1. the problem: design plant (with the integrator), padded Dp / Cy / M, bounds, q0
     prob = occ_problem(plant, ybar=ybar, Dp=Dp, Cy=Cy, M=M, integrator=integrator, q0=q0)
+    _check_authority(plant)
 
     def design(q: Array) -> LQGDesign:
         return lqg(prob.plant, Q=np.diag(q), R=R, W=W, V=V, Dp=prob.Dp, Cy=prob.Cy, M=prob.M)
@@ -400,6 +412,12 @@ def occ(plant: control.StateSpace, *, ybar: ArrayLike, W: ArrayLike, V: ArrayLik
     # 4. the final design with the full closed-loop Lyapunov covariances
     if len(it.qs) > 1:
         d = design(it.q)
+    if not np.any(~it.negligible):
+        y = np.diag(d.Y)
+        warnings.warn(f"occ: no bound binds: Y = {y.tolist()} <= ybar = {prob.ybar.tolist()} "
+                      "with the weights at their floor, so the controller is (nearly) zero "
+                      "(OCCDesign.bounds_inactive); lower ybar for a controller that acts",
+                      OCCInactiveBoundWarning, stacklevel=2)
     return OCCDesign(controller=_loop_controller(d, integrator, prob.nu), Q=np.diag(it.q),
                      Y=d.Y, U=d.U, cost=d.cost, iterations=len(it.qs), converged=converged,
                      active=~it.negligible, history=it.history(), ybar=prob.ybar,
@@ -476,6 +494,19 @@ def occ_problem(plant: control.StateSpace, *, ybar: ArrayLike, Dp: ArrayLike | N
             raise ValueError(f"q0 must be {ny} positive finite weight(s), got "
                              f"{np.asarray(q0).tolist()!r}")
     return OCCProblem(dplant, Dp_a, Cy_a, M_a, yb, q, nu)
+
+
+def _check_authority(plant: Any) -> None:
+    """Refuse a plant whose input does not reach its output in floating point."""
+    _A, B, C, _ = plant_matrices(control.ss(plant) if isinstance(
+        plant, control.TransferFunction) else plant)
+    scale = float(np.max(np.abs(C), initial=0.0) * np.max(np.abs(B), initial=0.0))
+    if scale < 1.0 / MAX_MAGNITUDE:  # largest entries: a norm's squares would underflow
+        raise OCCNoAuthorityError(
+            f"occ: plant has no control authority: max|C| max|B| = {scale:.3g}, below "
+            f"{1.0 / MAX_MAGNITUDE:.0e} (every input-to-output term C A^k B carries it, and "
+            "the design's products of two gains leave float's normal range); rescale the "
+            "plant's units", gain_scale=scale)
 
 
 def _check_lower_bound(d: LQGDesign, yb: Array) -> None:

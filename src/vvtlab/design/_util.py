@@ -8,7 +8,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from vvtlab._validate import real_array
+from vvtlab._validate import check_magnitude, real_array
 from vvtlab.design._errors import NotDetectableError, NotStabilizableError
 
 __all__ = [
@@ -44,6 +44,7 @@ def plant_matrices(plant: Any, name: str = "plant", *,
     for label, arr in (("A", A), ("B", B), ("C", C), ("D", D)):
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"{name}: matrix {label} contains NaN or Inf")
+        check_magnitude(arr, f"{name}: matrix {label}", what="entries")
     return A, B, C, D
 
 

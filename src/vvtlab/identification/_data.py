@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from vvtlab._validate import check_positive, check_signal, real_array
+from vvtlab._validate import check_magnitude, check_positive, check_signal, real_array
 
 __all__ = ["MarkovEstimate", "as_2d", "check_dt", "check_ticks", "event_ticks",
            "markov_frequency_response", "output_ratio"]
@@ -96,6 +96,7 @@ def as_2d(x: ArrayLike, name: str) -> NDArray[np.float64]:
         bad = int(np.argmax(~np.all(np.isfinite(arr), axis=1)))
         raise ValueError(f"{name} contains NaN or Inf (first at sample {bad}); remove or "
                          "interpolate them before identification")
+    check_magnitude(arr, name)  # the covariances and SVDs multiply two samples
     return arr
 
 

@@ -16,6 +16,7 @@ import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from vvtlab._kernels import affine_kernel, dot_kernel
+from vvtlab._validate import check_magnitude
 
 __all__ = ["LinearPlant"]
 
@@ -108,6 +109,8 @@ class LinearPlant:
         self.B = np.asarray(ss.B, dtype=float)
         self.C = np.asarray(ss.C, dtype=float)
         self.D = np.asarray(ss.D, dtype=float)
+        for k in "ABCD":
+            check_magnitude(getattr(self, k), f"LinearPlant: matrix {k}", what="entries")
         self.n_states = int(self.A.shape[0])
         self.n_inputs = int(self.B.shape[1])
         self.n_outputs = int(self.C.shape[0])

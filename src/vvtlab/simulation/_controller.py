@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vvtlab._kernels import affine_kernel, dot_kernel, fused_step_factory
-from vvtlab._validate import check_number, real_array
+from vvtlab._validate import MAX_MAGNITUDE, check_magnitude, check_number, real_array
 
 __all__ = ["Controller", "Feedforward", "LinearController", "as_controller"]
 
@@ -169,15 +169,19 @@ def as_controller(controller: Any, dt: float) -> tuple[Controller, str]:
                 for k, x in zip("ABCD", (ss.A, ss.B, ss.C, ss.D), strict=True)]
         if not all(np.all(np.isfinite(x)) for x in mats):
             raise ValueError("simulate: the controller's matrices contain NaN or Inf")
+        for k, x in zip("ABCD", mats, strict=True):
+            check_magnitude(x, f"simulate: controller matrix {k}", what="entries")
         return LinearController(*mats), how
     if isinstance(controller, Real) and not isinstance(controller, bool):
-        k = check_number(controller, "simulate: controller gain")
+        k = check_number(controller, "simulate: controller gain", lo=-MAX_MAGNITUDE,
+                         hi=MAX_MAGNITUDE)  # beyond, the loop's products overflow
         return LinearController(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
                                 np.array([[k]])), "gain"
     if isinstance(controller, np.ndarray | list | tuple):
         K = np.atleast_2d(real_array(controller, "simulate: controller gain"))
         if not np.all(np.isfinite(K)):
             raise ValueError("simulate: controller gain contains NaN or Inf")
+        check_magnitude(K, "simulate: controller gain", what="gains")
         if K.ndim != 2:
             raise TypeError("simulate: a gain controller must be a number or an (m, p) "
                             f"array, got shape {np.shape(controller)}")

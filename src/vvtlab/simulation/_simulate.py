@@ -267,6 +267,14 @@ def _as_plant(plant: PlantLike) -> Plant:
     return plant
 
 
+def _first_non_finite(values: list[Any]) -> int | None:
+    """The first tick whose recorded phase is Inf or NaN (None if all are finite)."""
+    for k, v in enumerate(values):
+        if not np.all(np.isfinite(v)):
+            return k
+    return None
+
+
 def _squeeze(a: _F) -> _F:
     return a[:, 0].copy() if a.ndim == 2 and a.shape[1] == 1 else a
 
@@ -528,7 +536,15 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         s.event_phase[i_ev], s.event_measured[i_ev] = y0, y_held
         i_ev += 1
     rows = ref[:, 0].tolist() if m == p == 1 else list(ref)
-    i_ev = run_loop(s, rows, t.tolist(), rpm_t.tolist(), prof, evl, i_ev, y_held)
+    try:
+        i_ev = run_loop(s, rows, t.tolist(), rpm_t.tolist(), prof, evl, i_ev, y_held)
+    except (OverflowError, ValueError) as exc:  # the quantizer met an infinite phase
+        k = _first_non_finite(s.phase)
+        if k is None:
+            raise
+        raise ValueError(f"simulate: the loop diverged: the cam phase left float's range "
+                         f"(|phase| > 1.8e308) at t = {t[k]:.6g} s (tick {k}); the closed "
+                         "loop is unstable, or a gain or the plant is out of scale") from exc
 
     meta = {"plant": type(the_plant).__name__, "controller": how, "seed": rng_text,
             "dt": repr(dt), "events_per_cycle": str(sens.events_per_cycle),
