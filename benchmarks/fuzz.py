@@ -1,21 +1,25 @@
-"""Byte-mutation fuzzing of vvtlab's readers (issue 16): every outcome a record or a named error.
+"""Byte-mutation fuzzing of vvtlab's readers and sweep specs: a record, a spec or a named error.
 
 Run:  .venv/bin/python benchmarks/fuzz.py [--cases 3000] [--seed 1] [--formats csv,mdf]
-      (``make fuzz``; tests/test_fuzz.py runs a small slice of the same cases)
+      [--first 0]   (``make fuzz``; tests/test_fuzz.py runs a small slice of the same cases;
+      ``--first N`` starts at case N, so a long run can be done in chunks)
 
 Valid files written by vvtlab's own writers (CSV, NPZ, compressed and plain
-MATLAB v5, MDF4, a JSON model file) are mutated with a seeded
+MATLAB v5, MDF4, Parquet, a JSON model file) and a sweep spec (TOML, read by
+``vvtlab.sweep.load_spec``) are mutated with a seeded
 ``numpy.random.default_rng`` (byte overwrites, truncation, insertion,
 deletion, and for text formats hostile tokens such as ``nan``, ``1e400``, a
-long cell or deep nesting).  A worker process reads each case in-process
-(``vvtlab.io`` readers, ``load_model``) under the default memory limit; when
+400-digit integer, a long cell or deep nesting).  A worker process reads each case
+in-process (``vvtlab.io`` readers, ``load_model``, ``load_spec`` and the spec's
+points) under the default memory limit; when
 the parser kills the worker (SIGSEGV in asammdf or scipy) or exceeds the time
 limit, the case is read again through ``read_record(..., isolate=True)``,
 which must turn it into a ``RecordReadError``.  Counted per format: records,
 named errors, crashes and time-outs contained by the isolated reader,
 tracebacks (any other exception: a bug) and interpreter crashes of the caller;
-also the slowest case, the worker's peak resident memory, and how many cases
-were refused for declaring or needing more than ``ReadLimits.memory_bytes``.
+also the cases that took the in-process reader more than HANG_SECONDS (15 s, or it
+timed out: a hang), the slowest case, the worker's peak resident memory, and how
+many cases were refused for declaring or needing more than ``ReadLimits.memory_bytes``.
 """
 
 from __future__ import annotations
@@ -36,16 +40,56 @@ from typing import Any
 
 import numpy as np
 
-FORMATS = ("csv", "npz", "mat", "matu", "mdf", "model", "mat73")
+# new formats go at the end: a format's index seeds its cases (case N stays the same file)
+FORMATS = ("csv", "npz", "mat", "matu", "mdf", "model", "mat73", "parquet", "spec")
 EXT = {"csv": ".csv", "npz": ".npz", "mat": ".mat", "matu": ".mat", "mdf": ".mf4",
-       "model": ".json", "mat73": ".mat"}
+       "model": ".json", "mat73": ".mat", "parquet": ".parquet", "spec": ".toml"}
 READER = {"csv": "csv", "npz": "npz", "mat": "mat", "matu": "mat", "mdf": "mdf",
-          "mat73": "mat"}
+          "mat73": "mat", "parquet": "parquet"}
+_TEXT = ("csv", "model", "spec")
 #: Time limit of one case, s (the isolated reader's ReadLimits.seconds as well).
 CASE_SECONDS = 20.0
+#: A case the in-process reader takes longer than this over is a hang (issue 24: none
+#: over 15 s in the default mode; a file of the base files' size reads in milliseconds).
+HANG_SECONDS = 15.0
 _TOKENS = (b"nan", b"inf", b"-inf", b"1e400", b"1e-400", b"x", b"", b'"', b"\xff\xfe",
            b"1" * 140_000, b"[" * 200_000, b"true", b"null", b"2.7", b"-1", b"200000",
            b"1j", b"{}", b"\r\n", b"\x00")
+#: The sweep spec's hostile tokens (TOML): the tokens above plus integers beyond float's
+#: and int64's range, huge axis and sample counts, and TOML's own syntax.
+_SPEC_TOKENS = (*_TOKENS, b"1" * 400, b"1208925819614629174706176", b"100000", b"1000000",
+                b"1e308", b"-0.0", b"[" * 2000, b"[[monte_carlo]]", b"=", b"'" * 3,
+                b'"' * 3, b"[1, 2, 3, 4, 5, 6, 7, 8, 9, 10]", b"{a = 1}",
+                b"1979-05-27T07:32:00Z")
+_SPEC = """[sweep]
+name = "fuzz"
+seed = 2010
+
+[axes]
+rpm = [900, 1200, 1500]
+oil_psi = [45, 60]
+viscosity = [1.0, 1.5]
+controller = ["OCC", "PI"]
+seeds = 2
+ybar = [100.0, 200.0]
+quantization = [0.0, 1.0]
+
+[job]
+plant = "linear"
+design = "thesis"
+prbs_order = 13
+markov = 60
+R = [1.0, 20.0]
+step_duration = 10.0
+dt = 0.005
+
+[monte_carlo]
+samples = 20
+gain = [-0.2, 0.2]
+time_constant = [-0.1, 0.1]
+delay = [0.0, 0.004]
+overshoot_bound = 5.0
+"""
 
 
 # ----------------------------------------------------------------------------- inputs
@@ -78,6 +122,11 @@ def base_files(folder: Path) -> dict[str, bytes]:
     out["model"] = p.read_bytes()
     with contextlib.suppress(ImportError):
         out["mat73"] = _mat73(folder / "base73.mat")
+    with contextlib.suppress(ValueError):  # Parquet needs pyarrow
+        p = folder / "base.parquet"
+        write_record(p, rec)
+        out["parquet"] = p.read_bytes()
+    out["spec"] = _SPEC.encode("utf-8")
     return out
 
 
@@ -111,7 +160,7 @@ def _fixed_clock(data: bytes, fmt: str) -> bytes:
 def mutate(data: bytes, fmt: str, rng: np.random.Generator) -> bytes:
     """One seeded mutation of ``data``."""
     buf = bytearray(data)
-    text = fmt in ("csv", "model")
+    text = fmt in _TEXT
     op = int(rng.integers(0, 6 if text else 5))
     n = len(buf)
     if n == 0:  # an earlier mutation emptied the file
@@ -133,7 +182,8 @@ def mutate(data: bytes, fmt: str, rng: np.random.Generator) -> bytes:
         width = int(rng.choice([4, 8]))
         buf[k:k + width] = (word % 2**(8 * width)).to_bytes(width, "little")
     else:  # text: replace a token (number, name, bracket) by a hostile one
-        token = _TOKENS[int(rng.integers(0, len(_TOKENS)))]
+        tokens = _SPEC_TOKENS if fmt == "spec" else _TOKENS
+        token = tokens[int(rng.integers(0, len(tokens)))]
         k = int(rng.integers(0, n))
         end = k
         while end < n and chr(buf[end]) not in ",\n:[]{} ":
@@ -155,8 +205,9 @@ def case_bytes(base: dict[str, bytes], fmt: str, seed: int, case: int) -> bytes:
 
 def _named() -> tuple[type, ...]:
     from vvtlab.io import ModelFileError, RecordReadError
+    from vvtlab.sweep import SpecError
 
-    return (RecordReadError, ModelFileError)
+    return (RecordReadError, ModelFileError, SpecError)
 
 
 def read_case(path: str, fmt: str, *, isolate: bool) -> tuple[str, str]:
@@ -168,6 +219,12 @@ def read_case(path: str, fmt: str, *, isolate: bool) -> tuple[str, str]:
     try:
         if fmt == "model":
             load_model(path)
+        elif fmt == "spec":
+            from vvtlab.sweep import load_spec
+
+            spec = load_spec(path)
+            if len(spec.points()) != spec.n_points:  # built within MAX_POINTS
+                return "traceback", "points() and n_points disagree"
         elif isolate:
             read_record(path, isolate=True, limits=limits)
         elif fmt in ("mat", "matu", "mdf", "mat73"):
@@ -191,7 +248,8 @@ def worker() -> None:
     from vvtlab.io import DEFAULT_LIMITS
     from vvtlab.io._child import _limit_memory  # the isolated reader's own memory cap
 
-    for name in ("scipy.io", "pandas", "asammdf", "vvtlab.io"):  # before the first clock
+    for name in ("scipy.io", "pandas", "asammdf", "pyarrow.parquet", "vvtlab.io",
+                 "vvtlab.sweep"):  # before the first clock
         with contextlib.suppress(ImportError):
             importlib.import_module(name)
 
@@ -241,8 +299,8 @@ class _Worker:
 # ----------------------------------------------------------------------------- driver
 
 def run(formats: tuple[str, ...], cases: int, seed: int, *,
-        folder: Path | None = None) -> dict[str, Counter[str]]:
-    """Fuzz ``cases`` mutations of each format; returns the outcome counts per format."""
+        folder: Path | None = None, first: int = 0) -> dict[str, Counter[str]]:
+    """Fuzz cases ``first .. first + cases - 1`` of each format; the outcome counts."""
     tmp = Path(tempfile.mkdtemp(prefix="vvtlab-fuzz-")) if folder is None else folder
     base = base_files(tmp)
     counts: dict[str, Counter[str]] = {}
@@ -251,11 +309,15 @@ def run(formats: tuple[str, ...], cases: int, seed: int, *,
     for fmt in formats:
         c: Counter[str] = Counter()
         path = str(tmp / f"case{EXT[fmt]}")
-        for case in range(cases):
+        if fmt not in base:  # an optional parser (asammdf, h5py, pyarrow) is missing
+            counts[fmt] = c
+            continue
+        for case in range(first, first + cases):
             Path(path).write_bytes(case_bytes(base, fmt, seed, case))
             ans = w.ask(path, fmt, CASE_SECONDS)
             if isinstance(ans, str):  # the parser crashed or hung the worker: isolate it
                 why = ans
+                c["over 15 s"] += why == "timeout"
                 w.close()
                 w = _Worker()
                 outcome, detail = read_case(path, fmt, isolate=True)
@@ -264,6 +326,7 @@ def run(formats: tuple[str, ...], cases: int, seed: int, *,
                 continue
             c[ans["outcome"]] += 1
             c["over time limit"] += ans["secs"] > CASE_SECONDS
+            c["over 15 s"] += ans["secs"] > HANG_SECONDS
             c["max ms"] = max(c["max ms"], int(1000 * ans["secs"]))
             c["peak MiB"] = max(c["peak MiB"], int(ans["rss"]))
             c["memory refused"] += ans["outcome"] == "named" and (
@@ -280,12 +343,18 @@ def run(formats: tuple[str, ...], cases: int, seed: int, *,
 def failures(c: Counter[str]) -> int:
     """Cases that are neither a record nor a named error (nor a contained crash)."""
     return (c["traceback"] + c["crash traceback"] + c["timeout traceback"]
-            + c["timeout record"] + c["over time limit"])
+            + c["timeout record"] + c["over time limit"] + c["over 15 s"])
+
+
+def cases_run(c: Counter[str]) -> int:
+    """Cases of one format that ran (every outcome, contained or not)."""
+    return (c["record"] + c["named"] + c["traceback"]
+            + sum(v for k, v in c.items() if k.startswith(("crash ", "timeout "))))
 
 
 def report(counts: dict[str, Counter[str]]) -> str:
     keys = ["record", "named", "crash contained", "timeout contained", "traceback",
-            "over time limit", "memory refused", "max ms", "peak MiB"]
+            "over time limit", "over 15 s", "memory refused", "max ms", "peak MiB"]
     extra = sorted({k for c in counts.values() for k in c} - set(keys))
     cols = keys + extra
     width = [max(len(k), 6) + 2 for k in cols]
@@ -301,6 +370,7 @@ def main() -> None:
     ap.add_argument("--cases", type=int, default=3000, help="cases per format (3000)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--formats", default=",".join(FORMATS))
+    ap.add_argument("--first", type=int, default=0, help="first case number (for chunks)")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
@@ -308,10 +378,12 @@ def main() -> None:
         return
     formats = tuple(f for f in args.formats.split(",") if f)
     t0 = time.perf_counter()
-    counts = run(formats, args.cases, args.seed)
+    counts = run(formats, args.cases, args.seed, first=args.first)
     print(report(counts))
     bad = sum(failures(c) for c in counts.values())
-    print(f"{len(formats) * args.cases} cases in {time.perf_counter() - t0:.0f} s; "
+    print(f"{sum(cases_run(c) for c in counts.values())} cases (seed {args.seed}, cases "
+          f"{args.first}..{args.first + args.cases - 1} of {','.join(formats)}) in "
+          f"{time.perf_counter() - t0:.0f} s; "
           f"tracebacks or uncontained crashes/time-outs: {bad}; interpreter crashes of the "
           "caller: 0 (this process is the caller and is still running)")
     sys.exit(1 if bad else 0)

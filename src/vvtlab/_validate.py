@@ -167,6 +167,8 @@ def check_samples(count: float, name: str, detail: str, *, limit: int = MAX_SAMP
     ...
     ValueError: simulate: duration 1e9 s at dt 0.005 s is 2e+11 samples; the limit is 5e+07
     """
+    if isinstance(count, Integral) and not isinstance(count, bool) and count > limit:
+        count = float("inf") if count > _FLOAT_MAX else float(count)  # no OverflowError
     if not np.isfinite(count) or count > limit:
         raise ValueError(f"{name}: {detail} is {count:.3g} samples; the limit is {limit:.3g}")
     return int(count)

@@ -12,7 +12,7 @@ from typing import Any
 import control
 import numpy as np
 
-from vvtlab._validate import check_integer, check_number, one_line
+from vvtlab._validate import check_integer, check_number, one_line, real_array
 from vvtlab.io._atomic import atomic_write_text
 from vvtlab.io._errors import ModelFileError
 
@@ -34,12 +34,19 @@ def _matrix(value: Any, shape: tuple[int, int], name: str, where: str) -> np.nda
         raw = np.asarray(value)
         if raw.dtype.kind == "c":
             raise ModelFileError(where, f"matrix {name} is complex, expected real numbers")
+        if raw.dtype.kind == "O" and raw.size:  # integers beyond int64 (mixed with floats)
+            if not all(isinstance(v, int | float) and not isinstance(v, bool)
+                       for v in raw.ravel()):
+                raise ModelFileError(where, f"matrix {name} must be a list of rows of numbers")
+            raw = real_array(raw, f"matrix {name}")  # an integer beyond float's: ValueError
         if raw.dtype.kind not in "fiu" and raw.size:
             raise ModelFileError(where, f"matrix {name} must be a list of rows of numbers")
         arr = np.asarray(raw, dtype=float)
     except (ValueError, TypeError) as exc:
         if isinstance(exc, ModelFileError):
             raise
+        if "beyond float's range" in str(exc):
+            raise ModelFileError(where, exc) from None
         raise ModelFileError(where, f"matrix {name} must be a list of rows of numbers "
                              "(rows of equal length)") from None
     if arr.size == 0:

@@ -34,7 +34,16 @@ _DESIGNS: tuple[str, ...] = get_args(DesignKind)
 
 
 class SpecError(ValueError):
-    """A sweep spec that cannot run; the message names the key (``[axes].rpm``)."""
+    """A sweep spec that cannot run; the message names the key (``[axes].rpm``), on one
+    line of at most 400 characters (``vvtlab._validate.one_line``)."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(one_line(message))
+
+
+def _key(name: Any) -> str:
+    """A key or section name of the file, bounded for a message."""
+    return one_line(name, 40)
 
 
 class SweepTooLargeError(SpecError):
@@ -427,11 +436,11 @@ _SECTIONS: dict[str, type] = {"axes": Axes, "job": JobOptions, "monte_carlo": Mo
 
 def _section(cls: type, data: Any, name: str) -> Any:
     if not isinstance(data, dict):
-        raise SpecError(f"[{name}] must be a table, got {data!r}")
+        raise SpecError(f"[{name}] must be a table, got {_shown(data)}")
     known = [f.name for f in fields(cls)]
     for key in data:
         if key not in known:
-            raise SpecError(f"[{name}].{key} is not a known key (expected one of "
+            raise SpecError(f"[{name}].{_key(key)} is not a known key (expected one of "
                             f"{', '.join(known)})")
     if cls is MonteCarlo and "samples" not in data:
         raise SpecError("[monte_carlo].samples is required (the number of plants to draw)")
@@ -439,7 +448,7 @@ def _section(cls: type, data: Any, name: str) -> Any:
     try:
         return cls(**kw)
     except TypeError as exc:  # a wrong kind of value the checks above did not name
-        raise SpecError(f"[{name}]: {exc}") from None
+        raise SpecError(f"[{name}]: {one_line(exc, 200)}") from None
 
 
 def spec_from_dict(data: dict[str, Any]) -> SweepSpec:
@@ -449,14 +458,15 @@ def spec_from_dict(data: dict[str, Any]) -> SweepSpec:
         raise SpecError(f"a sweep spec must be a table, got {type(data).__name__}")
     for key in data:
         if key not in ("sweep", *_SECTIONS):
-            raise SpecError(f"[{key}] is not a known section (expected sweep, axes, job, "
+            raise SpecError(f"[{_key(key)}] is not a known section (expected sweep, axes, job, "
                             "monte_carlo)")
     head = data.get("sweep", {})
     if not isinstance(head, dict):
-        raise SpecError(f"[sweep] must be a table, got {head!r}")
+        raise SpecError(f"[sweep] must be a table, got {_shown(head)}")
     for key in head:
         if key not in ("name", "seed"):
-            raise SpecError(f"[sweep].{key} is not a known key (expected one of name, seed)")
+            raise SpecError(f"[sweep].{_key(key)} is not a known key (expected one of name, "
+                            "seed)")
     parts = {name: _section(cls, data[name], name)
              for name, cls in _SECTIONS.items() if name in data}
     return SweepSpec(name=head.get("name", "sweep"), seed=head.get("seed", 0), **parts)
