@@ -2,8 +2,9 @@
 
 Functions and classes
 ---------------------
-Record, EventChannel
-    Multi-rate experiment record (fast grid + event-sampled channels).
+Record, EventChannel, MAX_RECORD_CHANNELS
+    Multi-rate experiment record (fast grid + event-sampled channels), at most
+    MAX_RECORD_CHANNELS (10 000) channels, checked by every reader before parsing.
 read_record, write_record
     CSV, NPZ, MATLAB .mat, MDF4 and Parquet; bench logs by channel name.
 save_model, load_model
@@ -41,11 +42,12 @@ if TYPE_CHECKING:  # imported on first use: read_record does not load python-con
         model_to_dict,
         save_model,
     )
-    from vvtlab.io._record import EventChannel, Record
+    from vvtlab.io._record import MAX_RECORD_CHANNELS, EventChannel, Record
     from vvtlab.io._summary import Summary, format_values
 
 __all__ = [
     "DEFAULT_LIMITS",
+    "MAX_RECORD_CHANNELS",
     "EventChannel",
     "ModelFileError",
     "OutputError",
@@ -80,6 +82,6 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "vvtlab.io._limits": ("DEFAULT_LIMITS", "ReadLimits"),
     "vvtlab.io._model": ("load_model", "load_model_metadata", "model_from_dict",
                          "model_to_dict", "save_model"),
-    "vvtlab.io._record": ("EventChannel", "Record"),
+    "vvtlab.io._record": ("MAX_RECORD_CHANNELS", "EventChannel", "Record"),
     "vvtlab.io._summary": ("Summary", "format_values"),
 })
