@@ -58,9 +58,9 @@ def run(args: argparse.Namespace) -> int:
         return 130
     for path, why in res.recomputed:
         print(f"recomputed {path}: {why}")
+    again = f"; {len(res.recomputed)} point file(s) recomputed" if res.recomputed else ""
     print(f"sweep {spec.name}: {len(res.table)} points ({res.computed} computed, "
-          f"{res.reused} reused, {len(res.recomputed)} recomputed, {res.failed} failed) in "
-          f"{res.seconds:.1f} s")
+          f"{res.reused} reused, {res.failed} failed{again}) in {res.seconds:.1f} s")
     print(f"table: {res.table_path}")
     for f in res.figures:
         print(f"figure: {f}")

@@ -20,9 +20,10 @@ __all__ = ["MAX_RECORD_CHANNELS", "EventChannel", "Record", "check_channel_count
 #: Most channels (fast plus event) one record holds, and every reader checks this
 #: before it parses a file's data.  Bench logs carry a few hundred channels (an INCA
 #: or CANape measurement of a full ECU calibration a few thousand); each channel costs
-#: a fixed amount of work and memory (a column parse, a series, its checks: about 1 ms
-#: and 1 KB), so 10 000 bounds a record to seconds of work, and a file with more
-#: columns is a table of something else (e.g. one row per channel, transposed).
+#: a fixed amount of work and memory (a column parse, a series, its checks: measured
+#: 0.1 ms and 1.3 KB per channel, a 9 999-column CSV reads in 1 s on a loaded 2-core
+#: machine), so 10 000 bounds a record to about a second of per-channel work, and a
+#: file with more columns is a table of something else (one row per channel, transposed).
 MAX_RECORD_CHANNELS = 10_000
 
 

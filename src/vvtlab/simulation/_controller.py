@@ -169,8 +169,8 @@ def as_controller(controller: Any, dt: float) -> tuple[Controller, str]:
                 for k, x in zip("ABCD", (ss.A, ss.B, ss.C, ss.D), strict=True)]
         if not all(np.all(np.isfinite(x)) for x in mats):
             raise ValueError("simulate: the controller's matrices contain NaN or Inf")
-        for k, x in zip("ABCD", mats, strict=True):
-            check_magnitude(x, f"simulate: controller matrix {k}", what="entries")
+        for label, x in zip("ABCD", mats, strict=True):
+            check_magnitude(x, f"simulate: controller matrix {label}", what="entries")
         return LinearController(*mats), how
     if isinstance(controller, Real) and not isinstance(controller, bool):
         k = check_number(controller, "simulate: controller gain", lo=-MAX_MAGNITUDE,

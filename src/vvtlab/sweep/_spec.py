@@ -56,11 +56,11 @@ class SweepTooLargeError(SpecError):
 
 
 #: Most points one sweep may have (product of the axes, seeds and Monte Carlo samples).
-#: A run keeps every point and its row in memory to write the table (about 3 KB each:
-#: 0.3 GB at 1e5 points, 3 GB at 1e6), writes one file per point into one folder, and
-#: at about 0.1 s of a core for the cheapest point (a PI step test; an identified OCC
-#: point takes seconds) 1e5 points are already hours of work: split a larger study
-#: into several sweeps.
+#: A run keeps every point and its row in memory to write the table (measured: 3.4 KB
+#: for a PI row as read back from its file, plus 0.2 KB for its Point: 0.4 GB at 1e5
+#: points, 4 GB at 1e6), writes one file per point into one folder, and at about 0.1 s
+#: of a core for the cheapest point (a PI step test; an identified OCC point takes
+#: seconds) 1e5 points are already hours of work: split a larger study into sweeps.
 MAX_POINTS = 100_000
 #: Largest ``[sweep].seed`` (``numpy.random.SeedSequence`` takes any integer >= 0;
 #: the spec is stored as JSON, whose readers keep integers exact up to 2**63).
@@ -191,15 +191,16 @@ class MonteCarlo:
         for name, lo, hi in (("gain", -0.9, 10.0), ("time_constant", -0.9, 10.0),
                              ("delay", 0.0, 1.0)):
             v = getattr(self, name)
-            pair = [_number(x) if isinstance(x, int | float) else None
-                    for x in (v if isinstance(v, tuple | list) else ())]
-            ok = (len(pair) == 2 and all(x is not None and lo <= x <= hi for x in pair)
-                  and pair[0] <= pair[1])  # type: ignore[operator]
+            pair = [x for x in (_number(x) if isinstance(x, int | float) else None
+                                for x in (v if isinstance(v, tuple | list) else ()))
+                    if x is not None]
+            ok = (len(pair) == 2 == len(v) and all(lo <= x <= hi for x in pair)
+                  and pair[0] <= pair[1])
             _check(ok, k + name, f"a range [low, high] within [{lo:g}, {hi:g}]", v)
-            object.__setattr__(self, name, (float(pair[0]), float(pair[1])))  # type: ignore[arg-type]
+            object.__setattr__(self, name, (pair[0], pair[1]))
         b = _number(self.overshoot_bound) if isinstance(self.overshoot_bound, int | float) \
             else None
-        _check(b is not None and b >= 0, k + "overshoot_bound",  # type: ignore[operator]
+        _check(b is not None and b >= 0, k + "overshoot_bound",
                "a finite number >= 0 (°CA)", self.overshoot_bound)
         object.__setattr__(self, "overshoot_bound", b)
 
