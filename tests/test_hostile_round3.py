@@ -48,6 +48,10 @@ QUICK = {"sweep": {"name": "quick", "seed": 7},
          "job": {"plant": "eq3.27", "design": "thesis", "step_duration": 4.0}}
 
 
+#: The printed design plant (3.27) as a state-space model (thesis eq. 3.27).
+G327 = control.ss([[-7.62, -20.68], [1, 0]], [[1], [0]], [[-0.063, 647.39]], [[0]])
+
+
 def _toml(d: dict[str, Any]) -> str:
     out = []
     for section, table in d.items():
@@ -234,6 +238,13 @@ def test_a_400_digit_integer_in_a_model_file_is_a_named_error(
                             "job": {"plant": "linear"}}),
     lambda: spec_from_dict({"monte_carlo": {"samples": 3, "overshoot_bound": 10**400},
                             "job": {"plant": "linear"}}),
+    lambda: __import__("vvtlab").inverse_prbs(6, offset=10**400),
+    lambda: __import__("vvtlab").prbs(6, offset=-10**400),
+    lambda: __import__("vvtlab.signals", fromlist=["x"]).square_wave(np.arange(3.0), 0,
+                                                                      10**400, 1.0),
+    lambda: __import__("vvtlab.design", fromlist=["x"]).occ(G327, ybar=10**400, W=1,
+                                                             V=0.01, R=1),
+    lambda: __import__("vvtlab.io", fromlist=["x"]).ReadLimits(memory_bytes=10**400),
 ])
 def test_integers_beyond_float_range_are_value_errors(check: Any) -> None:
     with pytest.raises(ValueError, match=r"finite|beyond float|must be"):
@@ -377,9 +388,6 @@ def test_every_writing_command_keeps_a_private_targets_mode(tmp_path: Path) -> N
 
 
 # --- 9. absurd scales get named errors; OCC names an inactive bound or no authority -----
-
-G327 = control.ss([[-7.62, -20.68], [1, 0]], [[1], [0]], [[-0.063, 647.39]], [[0]])
-
 
 def test_identify_refuses_an_absurd_scale() -> None:
     from vvtlab import identify

@@ -10,7 +10,7 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
-from vvtlab._validate import is_discrete
+from vvtlab._validate import is_discrete, real_array
 from vvtlab.design._errors import RiccatiError
 from vvtlab.design._util import (
     as_matrix,
@@ -187,13 +187,13 @@ def _resolve(plant: Any, Dp: ArrayLike | None, Cy: ArrayLike | None,
                          f"proper), got max |D| = {np.abs(D).max():.3g}; drop the feedthrough "
                          "explicitly if it is negligible")
     n = A.shape[0]
-    Dpm = B.copy() if Dp is None else np.asarray(Dp, dtype=float)
+    Dpm = B.copy() if Dp is None else real_array(Dp, "Dp")
     if Dpm.ndim == 1:
         Dpm = Dpm.reshape(-1, 1)
     Dpm = as_matrix(Dpm, (n, Dpm.shape[1] if Dpm.ndim == 2 else 1), "Dp")
-    Cym = C.copy() if Cy is None else np.atleast_2d(np.asarray(Cy, dtype=float))
+    Cym = C.copy() if Cy is None else np.atleast_2d(real_array(Cy, "Cy"))
     Cym = as_matrix(Cym, (Cym.shape[0], n), "Cy")
-    Mm = C.copy() if M is None else np.atleast_2d(np.asarray(M, dtype=float))
+    Mm = C.copy() if M is None else np.atleast_2d(real_array(M, "M"))
     Mm = as_matrix(Mm, (Mm.shape[0], n), "M")
     discrete = is_discrete(plant)
     dt = float(plant.dt) if discrete else 0.0

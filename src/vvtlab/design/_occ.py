@@ -17,6 +17,7 @@ from vvtlab._validate import (
     check_number,
     check_positive,
     is_discrete,
+    real_array,
 )
 from vvtlab.design._errors import (
     OCCInactiveBoundWarning,
@@ -480,7 +481,7 @@ def occ_problem(plant: control.StateSpace, *, ybar: ArrayLike, Dp: ArrayLike | N
     Cy_a = _pad_cols(Cy, n, extra, "Cy")
     M_a = _pad_cols(M, n, extra, "M")
     ny = (np.atleast_2d(np.asarray(Cy_a)).shape[0] if Cy_a is not None else C.shape[0])
-    yb = np.atleast_1d(np.asarray(ybar, dtype=float)).ravel()
+    yb = np.atleast_1d(real_array(ybar, "occ: ybar")).ravel()
     if yb.size == 1 and ny > 1:
         yb = np.full(ny, float(yb[0]))
     if yb.shape != (ny,) or not np.all(np.isfinite(yb)) or np.any(yb <= 0):
@@ -489,7 +490,7 @@ def occ_problem(plant: control.StateSpace, *, ybar: ArrayLike, Dp: ArrayLike | N
     if q0 is None:
         q = 1.0 / yb
     else:
-        q = np.atleast_1d(np.asarray(q0, dtype=float)).ravel()
+        q = np.atleast_1d(real_array(q0, "occ: q0")).ravel()
         if q.shape != (ny,) or not np.all(np.isfinite(q)) or np.any(q <= 0):
             raise ValueError(f"q0 must be {ny} positive finite weight(s), got "
                              f"{np.asarray(q0).tolist()!r}")

@@ -39,9 +39,10 @@ class ReadLimits:
     def __post_init__(self) -> None:
         from vvtlab._validate import check_integer, check_number
 
-        check_integer(self.memory_bytes, "ReadLimits.memory_bytes", lo=16 * 2**20)
+        # at most 2**62 bytes (beyond any machine, and within RLIMIT_AS and a float)
+        check_integer(self.memory_bytes, "ReadLimits.memory_bytes", lo=16 * 2**20, hi=2**62)
         check_number(self.seconds, "ReadLimits.seconds", lo=0, lo_open=True)
-        check_integer(self.file_bytes, "ReadLimits.file_bytes", lo=1)
+        check_integer(self.file_bytes, "ReadLimits.file_bytes", lo=1, hi=2**62)
 
 
 #: The built-in limits (2 GiB, 60 s, 1 GiB).

@@ -7,7 +7,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab._validate import check_integer, check_positive, check_samples
+from vvtlab._validate import check_integer, check_number, check_positive, check_samples
 
 __all__ = ["MSEQ_TAPS", "inverse_prbs", "mseq", "mseq_period", "prbs"]
 
@@ -148,8 +148,9 @@ def prbs(order: int, amplitude: float = 1.0, periods: int = 1,
     a = _check_amplitude(amplitude, "prbs")
     p = _check_periods(periods, "prbs")
     check_samples(float(p) * ((1 << n) - 1), "prbs", f"order {n} x {p} periods")
+    off = check_number(offset, "prbs: offset")
     one = (-a + 2.0 * a * mseq(n).astype(np.float64))
-    return np.tile(one, p) + float(offset)
+    return np.tile(one, p) + off
 
 
 def inverse_prbs(order: int, amplitude: float = 1.0, periods: int = 1,
@@ -200,4 +201,4 @@ def inverse_prbs(order: int, amplitude: float = 1.0, periods: int = 1,
     s_pos = (np.arange(2 * m) % 2) == 0  # s(k) = +a
     v_pos = u_hat == 1  # -a + 2a û = +a
     one = np.where(s_pos == v_pos, -a, a)
-    return np.tile(one, p) + float(offset)
+    return np.tile(one, p) + check_number(offset, "inverse_prbs: offset")

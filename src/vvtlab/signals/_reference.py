@@ -7,7 +7,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab._validate import check_positive
+from vvtlab._validate import check_number, check_positive
 
 __all__ = ["REFERENCE_SPECS", "parse_reference", "si_hcci_transition", "sinusoid",
            "square_wave", "steps", "time_grid"]
@@ -57,15 +57,18 @@ def square_wave(t: NDArray[np.float64], low: float, high: float, period: float, 
     period = check_positive(period, "square_wave: period")
     tt = np.maximum(np.asarray(t, dtype=float) - delay, 0.0)
     phase = np.floor(tt / (period / 2.0)).astype(int) % 2
-    first, second = (high, low) if start_high else (low, high)
-    return np.where(phase == 0, float(first), float(second))
+    lo_v = check_number(low, "square_wave: low")
+    hi_v = check_number(high, "square_wave: high")
+    first, second = (hi_v, lo_v) if start_high else (lo_v, hi_v)
+    return np.where(phase == 0, first, second)
 
 
 def sinusoid(t: NDArray[np.float64], *, amplitude: float, frequency: float,
              mean: float = 0.0, phase: float = 0.0) -> NDArray[np.float64]:
     """``mean + amplitude * sin(2 pi f t + phase)`` (thesis Table 4-5: 10° around 20°)."""
     frequency = check_positive(frequency, "sinusoid: frequency")
-    return float(mean) + float(amplitude) * np.sin(
+    return check_number(mean, "sinusoid: mean") + check_number(
+        amplitude, "sinusoid: amplitude") * np.sin(
         2 * np.pi * frequency * np.asarray(t, dtype=float) + phase)
 
 
