@@ -10,7 +10,9 @@ row).  The MDF4 file has 300 channels in 10 groups of 20 000 samples (5 ms,
 asammdf); ``read_record(channels=...)`` of 3 channels is timed beside reading
 all 300 (``read_record`` without ``channels``, and asammdf's ``MDF.select`` of
 every channel).  MDF4 is read in-process here (``isolate=False``) to time the reading,
-not the child interpreter's start-up.
+not the child interpreter's start-up.  Wide CSVs (issue 24): 9 999 channels x 5 rows
+(just under ``MAX_RECORD_CHANNELS``) beside pandas, a 100 KB header of 50 000 x ``y``
+(the duplicate-name error) and 20 006 columns (refused before the body is parsed).
 """
 
 from __future__ import annotations
@@ -63,6 +65,38 @@ def _mdf_all(path: Path) -> int:
     return len(out)
 
 
+def _wide(d: Path, repeat: int) -> None:
+    import pandas as pd
+
+    from vvtlab.io import MAX_RECORD_CHANNELS, RecordReadError, read_record
+
+    def table(cols: int) -> Path:
+        p = d / f"wide{cols}.csv"
+        p.write_text("t," + ",".join(f"c{i}" for i in range(cols - 1)) + "\n" + "\n".join(
+            f"{k * 0.005}," + ",".join([str(k)] * (cols - 1)) for k in range(5)) + "\n")
+        return p
+
+    def refused(p: Path) -> str:
+        try:
+            read_record(p)
+        except RecordReadError as exc:
+            return exc.problem
+        raise AssertionError(f"{p} was read")
+
+    within, over = table(MAX_RECORD_CHANNELS), table(MAX_RECORD_CHANNELS + 6)
+    dup = d / "dup.csv"
+    dup.write_text(",".join(["y"] * 50_000) + "\n" + ",".join(["1"] * 50_000) + "\n")
+    t_w, rec = best_of(lambda: read_record(within), repeat)
+    t_pw, _ = best_of(lambda: pd.read_csv(within), repeat)
+    t_d, why_d = best_of(lambda: refused(dup), repeat)
+    t_o, why_o = best_of(lambda: refused(over), repeat)
+    print(f"wide CSV, best of {repeat}:")
+    print(f"  {MAX_RECORD_CHANNELS - 1} channels x 5 rows: vvtlab read_record {t_w:7.3f} s "
+          f"({len(rec.fast)} channels), pandas.read_csv {t_pw:7.3f} s")
+    print(f"  50000 x 'y' header: refused in {t_d:7.3f} s ({why_d[:40]})")
+    print(f"  {MAX_RECORD_CHANNELS + 6} columns: refused in {t_o:7.3f} s ({why_o[:50]}...)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3, help="runs per case (best is shown)")
@@ -90,6 +124,7 @@ def main() -> None:
         print("  ';' + decimal comma + units row:")
         print(f"  vvtlab read_record         {t_eu:7.3f} s")
         print(f"  pandas.read_csv(sep, dec)  {t_pd_eu:7.3f} s")
+        _wide(d, args.repeat)
         try:
             import asammdf  # noqa: F401
         except ImportError:
