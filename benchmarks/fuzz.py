@@ -254,14 +254,25 @@ def worker() -> None:
             importlib.import_module(name)
 
     _limit_memory(DEFAULT_LIMITS.memory_bytes)
-    print("ready", flush=True)
+    # the answers go to a private copy of stdout; what a parser prints to file
+    # descriptor 1 (C libraries too) goes to a scratch file, counted as "stdout noise"
+    answers = os.fdopen(os.dup(1), "w", buffering=1)
+    scratch = tempfile.TemporaryFile()
+    os.dup2(scratch.fileno(), 1)
+    answers.write("ready\n")
     for line in sys.stdin:
         req = json.loads(line)
         t0 = time.perf_counter()
         outcome, detail = read_case(req["path"], req["fmt"], isolate=False)
+        secs = time.perf_counter() - t0
+        sys.stdout.flush()
+        noise = os.fstat(1).st_size
+        if noise:
+            os.ftruncate(1, 0)
+            os.lseek(1, 0, os.SEEK_SET)
         rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024  # MiB (Linux: KiB)
-        print(json.dumps({"outcome": outcome, "detail": detail[:300],
-                          "secs": time.perf_counter() - t0, "rss": rss}), flush=True)
+        answers.write(json.dumps({"outcome": outcome, "detail": detail[:300], "secs": secs,
+                                  "rss": rss, "noise": noise}) + "\n")
 
 
 class _Worker:
@@ -325,6 +336,9 @@ def run(formats: tuple[str, ...], cases: int, seed: int, *,
                 print(f"  {fmt} case {case}: {why} -> {outcome}: {detail[:120]}", flush=True)
                 continue
             c[ans["outcome"]] += 1
+            c["stdout noise"] += ans.get("noise", 0) > 0
+            if ans.get("noise", 0):
+                examples.setdefault(f"{fmt} stdout noise", f"case {case}: {ans['noise']} bytes")
             c["over time limit"] += ans["secs"] > CASE_SECONDS
             c["over 15 s"] += ans["secs"] > HANG_SECONDS
             c["max ms"] = max(c["max ms"], int(1000 * ans["secs"]))
@@ -354,7 +368,8 @@ def cases_run(c: Counter[str]) -> int:
 
 def report(counts: dict[str, Counter[str]]) -> str:
     keys = ["record", "named", "crash contained", "timeout contained", "traceback",
-            "over time limit", "over 15 s", "memory refused", "max ms", "peak MiB"]
+            "over time limit", "over 15 s", "memory refused", "stdout noise", "max ms",
+            "peak MiB"]
     extra = sorted({k for c in counts.values() for k in c} - set(keys))
     cols = keys + extra
     width = [max(len(k), 6) + 2 for k in cols]

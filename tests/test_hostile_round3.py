@@ -465,3 +465,43 @@ def test_readers_refuse_a_derived_time_axis_that_is_not_increasing(
         Record(dt=dt, t0=t0, fast={"r": np.zeros(n)})
     # bench-log epoch stamps at 5 ms are fine (floats 2.4e-7 s apart)
     assert Record(dt=0.005, t0=1.7e9, fast={"r": np.zeros(n)}).n_samples == n
+
+
+# --- found by the fuzz run: a parser that prints (asammdf prints the traceback of a -----
+# corrupt MDF4 block to stdout, fuzz case mdf 6365 of seed 24) -------------------------
+
+_NOISY = """import os, pandas
+def _noisy(*args, **kwargs):  # as a C extension writes: on file descriptor 1 itself
+    os.write(1, b"Traceback (most recent call last): a parser's own traceback")
+    raise ValueError("the noisy parser gave up")
+pandas.read_csv = _noisy
+"""
+
+
+def test_a_parser_that_prints_neither_reaches_stdout_nor_hides_its_error(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    import pandas as pd
+
+    p = tmp_path / "run.csv"
+    write_record(p, Record(dt=0.005, fast={"r": np.zeros(4)}))
+    # in-process: the print is dropped, the error is the parser's
+    def noisy(*_a: object, **_k: object) -> None:
+        print("Traceback (most recent call last): a parser's own traceback")
+        raise ValueError("the noisy parser gave up")
+
+    with monkeypatch.context() as m:
+        m.setattr(pd, "read_csv", noisy)
+        with pytest.raises(RecordReadError, match="the noisy parser gave up"):
+            read_record(p, isolate=False)
+    assert capsys.readouterr().out == ""
+    # in the isolated reader's child (a sitecustomize patches its pandas): what the parser
+    # wrote to fd 1 went onto the reply channel, and the caller got "the reader returned
+    # no usable answer" instead of the reason
+    hook = tmp_path / "hook"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text(_NOISY, encoding="utf-8")
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(
+        x for x in (str(hook), os.environ.get("PYTHONPATH", "")) if x))
+    with pytest.raises(RecordReadError, match="the noisy parser gave up"):
+        read_record(p, isolate=True)

@@ -57,11 +57,16 @@ def _pack(rec: Record) -> tuple[dict[str, Any], dict[str, Any]]:
     return meta, arrays
 
 
+#: Where the reply goes: a private copy of the original stdout (``child_main``), so a
+#: parser that prints (asammdf prints tracebacks of corrupt blocks) cannot corrupt it.
+_REPLIES: Any = None
+
+
 def _reply(meta: dict[str, Any], arrays: dict[str, Any] | None = None) -> None:
     import numpy as np
 
     head = json.dumps(meta).encode("utf-8")
-    out = sys.stdout.buffer
+    out = _REPLIES if _REPLIES is not None else sys.stdout.buffer
     out.write(len(head).to_bytes(8, "little") + head)
     if arrays is not None:
         buf = io.BytesIO()
@@ -79,9 +84,12 @@ def child_main() -> None:
     req = json.loads(sys.stdin.buffer.read().decode("utf-8"))
     path, kind = req["path"], req["kind"]
     limits = ReadLimits(**req["limits"])
+    global _REPLIES
+    _REPLIES = os.fdopen(os.dup(1), "wb")
     with contextlib.suppress(OSError):  # the parent reports; parser chatter is dropped
         fd = os.open(os.devnull, os.O_WRONLY)
         os.dup2(fd, 2)
+        os.dup2(fd, 1)  # prints of the parser (fd 1) too: the reply has its own copy
     for module in _PARSERS.get(kind, ()):  # imported before the limit: it bounds the parse
         with contextlib.suppress(ImportError):
             importlib.import_module(module)

@@ -444,16 +444,29 @@ def write_record(path: str | os.PathLike[str], record: Record, *,
     return p
 
 
+class _Discard:
+    """A text sink: what a parser prints (asammdf prints the traceback of a corrupt block
+    to stdout) is dropped, so a CLI's output is never a parser's traceback."""
+
+    def write(self, text: str) -> int:
+        return len(text)
+
+    def flush(self) -> None:
+        return None
+
+
 @contextlib.contextmanager
 def _quiet_parser() -> Iterator[None]:
-    """Silence a parser's warnings, logging and ``__del__`` noise (it fails as one error)."""
+    """Silence a parser's warnings, logging, prints and ``__del__`` noise (it fails as one
+    error).  The prints are those through ``sys.stdout``, for the parse only (a thread
+    printing meanwhile is silenced too: untrusted uploads use the isolated reader)."""
     hook = sys.unraisablehook
     logger = logging.getLogger("asammdf")
     disabled = logger.disabled
     sys.unraisablehook = lambda _unraisable: None
     logger.disabled = True
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), contextlib.redirect_stdout(_Discard()):
             warnings.simplefilter("ignore")
             yield
     finally:
