@@ -355,9 +355,11 @@ def run(formats: tuple[str, ...], cases: int, seed: int, *,
 
 
 def failures(c: Counter[str]) -> int:
-    """Cases that are neither a record nor a named error (nor a contained crash)."""
+    """Cases that are neither a record nor a named error (nor a contained crash), that
+    hung, or that printed on the caller's stdout."""
     return (c["traceback"] + c["crash traceback"] + c["timeout traceback"]
-            + c["timeout record"] + c["over time limit"] + c["over 15 s"])
+            + c["timeout record"] + c["over time limit"] + c["over 15 s"]
+            + c["stdout noise"])  # a parser's traceback printed on the caller's stdout
 
 
 def cases_run(c: Counter[str]) -> int:
