@@ -31,8 +31,10 @@ export_fmu, fmu_files, write_fmu, FMUExport, FMUVariable, FMUBuildError, FMI2_HE
     FMI 2.0 co-simulation FMU of a controller, a gain schedule, a feedforward term or an
     identified model: the C export plus an FMI wrapper, compiled by the system ``cc``.
 DesignError, NotStabilizableError, NotDetectableError, RiccatiError,
-OCCInfeasibleError, OCCNotConvergedError
+OCCInfeasibleError, OCCNotConvergedError, OCCNoAuthorityError
     Named errors (all ``ValueError``).
+OCCInactiveBoundWarning
+    No OCC bound binds (the controller is nearly zero; ``OCCDesign.bounds_inactive``).
 parse_controller, parse_numbers, drop_feedthrough
     Controllers (``P:KP``, ``PI:KP,KI``) and number lists from text, as the CLI and the
     app take them; a negligible feedthrough ``D`` dropped before OCC.
@@ -53,7 +55,9 @@ from vvtlab.design._errors import (
     DesignError,
     NotDetectableError,
     NotStabilizableError,
+    OCCInactiveBoundWarning,
     OCCInfeasibleError,
+    OCCNoAuthorityError,
     OCCNotConvergedError,
     RiccatiError,
 )
@@ -128,7 +132,9 @@ __all__ = [
     "NotStabilizableError",
     "OCCDesign",
     "OCCHistory",
+    "OCCInactiveBoundWarning",
     "OCCInfeasibleError",
+    "OCCNoAuthorityError",
     "OCCNotConvergedError",
     "OCCProblem",
     "RiccatiError",
