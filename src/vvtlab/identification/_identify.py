@@ -16,7 +16,21 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vvtlab._validate import check_bool, check_choice, check_integer, renamed_argument
-from vvtlab.identification._band import ResponseBand, response_band
+from vvtlab.identification._band import (
+    ResponseBand,
+    model_band,
+    response_band,
+    segment_markov,
+    segments,
+)
+from vvtlab.identification._evidence import (
+    RecordValidation,
+    TrustVerdict,
+    band_checks,
+    disagreement,
+    record_validation,
+    simulate_on_record,
+)
 from vvtlab.identification._checks import command_check, output_checks
 from vvtlab.identification._closedloop import controller_statespace
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover
@@ -29,6 +43,7 @@ from vvtlab.identification._options import (
     MarkovOptions,
     OrderSelection,
     PrbsOptions,
+    TrustOptions,
 )
 from vvtlab.identification._order import OrderChoice, choose_order, simulated_fit
 from vvtlab.identification._stages import (
@@ -119,6 +134,15 @@ class Identification:
     predictor_gain : ndarray or None
         Gain ``K`` of the one-step predictor (innovation form) when the general
         estimator refined the model on the prediction error (unstable plant).
+    validation : RecordValidation or None
+        The model simulated on its own record, as the experiment ran (closed-loop
+        setups through the known controller, holding the model output at the
+        measured samples' ticks): fit, residual tests, input-driven error and a
+        one-line reading (``None`` for a MIMO closed loop or ``TrustOptions(validate=False)``).
+    trust : TrustVerdict or None
+        The verdict: the reasons against the model (validation failed, band wide at
+        DC or at the crossover, two estimators disagreeing beyond the band), each
+        also a ``RuntimeWarning``.
     """
 
     model: control.StateSpace
@@ -144,6 +168,8 @@ class Identification:
     band: ResponseBand | None = None
     command_estimate: MarkovEstimate | None = None
     predictor_gain: NDArray[np.float64] | None = None
+    validation: RecordValidation | None = None
+    trust: TrustVerdict | None = None
 
     def __repr__(self) -> str:
         from vvtlab.identification._summary import identification_summary
@@ -204,6 +230,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
              prbs: PrbsOptions | None = None, estimator: MarkovOptions | None = None,
              general: GeneralOptions | None = None,
              order_selection: OrderSelection | None = None,
+             trust: TrustOptions | None = None,
              markov: int | None = None,
              ) -> Identification:
     """Identify a fast-rate plant model from (closed-loop, multi-rate) data.
@@ -328,6 +355,9 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         ``"command"`` loop method realizes the plant without them).
     order_selection : OrderSelection, optional
         Candidates and tolerance of ``order=None``.
+    trust : TrustOptions, optional
+        Thresholds of the record's validation and of the trust verdict
+        (``Identification.validation``, ``.band``, ``.trust``), each with its reason.
     markov : int, optional
         Deprecated name of ``q`` (it collided with the array
         ``Identification.markov``); warns.
@@ -426,14 +456,28 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     ol = rz.open_loop
     G = ol.model
     notes.extend(rz.notes)
-    cont = ol.continuous if ol.continuous is not None else continuous_or_none(G, notes)
+    topt = trust if trust is not None else TrustOptions()
+    if not isinstance(topt, TrustOptions):
+        raise TypeError(f"trust: expected a TrustOptions, got {type(topt).__name__}")
+    ev = _Evidence(U, Y, ticks, st, setup, route, controller, controller_discretization, d,
+                   est_len=gopt.fir_for(q), options=topt, prbs_order=prbs_order)
+    gen_opt = general if isinstance(general, GeneralOptions) else GeneralOptions()
+    G, val, rival, more = ev.choose(G, rz.closed_loop, gopt.event_estimator, gen_opt)
+    notes.extend(more)
+    kept_fir = rival is None or rival[0] == "output-error"
+    cont = (ol.continuous if ol.continuous is not None and kept_fir
+            else continuous_or_none(G, notes))
     notes.extend(ol.notes)
     closed = None if setup == "open-loop" else (
         control.feedback(G * ol.controller, np.eye(Y.shape[1])) if route == "command"
         else rz.closed_loop)
+    band = ev.band(G, ol.controller, popt, output_error=not kept_fir, gen=gen_opt)
+    verdict = ev.verdict(G, val, band, rival)
     alarms = st.alarms + _model_alarms(G, choice, data_dc)
     for msg in alarms + [n for n in notes if n.startswith("no continuous")]:
         warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=2)
+    for msg in verdict.reasons:
+        warnings.warn(f"identify: not trusted: {msg}", RuntimeWarning, stacklevel=2)
     res = Identification(
         model=G, continuous=cont, markov=mk[:q], singular_values=first.singular_values,
         suggested_order=first.suggested_order, order=want, q=q, closed_loop=closed,
@@ -441,8 +485,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         method=st.estimate.method, approach=approach, dt=d, estimate=st.estimate,
         output_ratio=st.estimate.output_ratio, notes=tuple(notes + alarms),
         loop_method="open-loop" if setup == "open-loop" else route, order_choice=choice,
-        band=_band(G, st.estimate, st.command_estimate, route, setup, ol.controller, d, popt),
-        command_estimate=st.command_estimate, predictor_gain=rz.gain)
+        band=band, command_estimate=st.command_estimate, predictor_gain=rz.gain,
+        validation=val, trust=verdict)
     return label_identification(res, inputs=signal_names(u), outputs=signal_names(y))
 
 
@@ -611,19 +655,173 @@ def _data_dc(mk: NDArray[np.float64], setup: str, controller: object, dt: float,
     return float(g) if np.isfinite(g) else float("nan")
 
 
-def _band(G: control.StateSpace, est: MarkovEstimate, est_u: MarkovEstimate | None,
-          route: str, setup: str, K: control.StateSpace | None, dt: float,
-          popt: PrbsOptions) -> ResponseBand | None:
-    if est.per_period is None:
-        return None
-    if route == "command":
-        if est_u is None or est_u.per_period is None or \
-                est_u.per_period.shape[0] != est.per_period.shape[0]:
+class _Evidence:
+    """The record's validation, the rival output-error model, the band and the verdict."""
+
+    def __init__(self, U: NDArray[np.float64], Y: NDArray[np.float64],
+                 ticks: NDArray[np.int64] | None, st: _MarkovStage, setup: str, route: str,
+                 controller: object, how: Literal["tustin", "zoh"], dt: float, *,
+                 est_len: int, options: TrustOptions, prbs_order: int | None) -> None:
+        self.U, self.Y, self.ticks, self.st = U, Y, ticks, st
+        self.setup, self.route, self.dt, self.opt = setup, route, dt, options
+        self.Kd = None
+        if setup in ("controller", "compensator") and Y.shape[1] == 1 and U.shape[1] == 1:
+            self.Kd = controller_statespace(controller, dt=dt, n_in=1, n_out=1, method=how)
+        self.fir_len = int(min(est_len, st.estimate.markov.shape[0]))
+        self.prbs_order = prbs_order
+        self.Uc = U - U.mean(axis=0)
+        self.tk = np.arange(U.shape[0]) if ticks is None else ticks
+
+    def validate(self, G: control.StateSpace, closed: control.StateSpace | None
+                 ) -> RecordValidation | None:
+        if not self.opt.validate or self.Y.shape[1] != 1:
             return None
-        return response_band(G, est.per_period, setup="command", dt=dt,
-                             denominator=est_u.per_period, coverage=popt.band_coverage)
-    return response_band(G, est.per_period, setup=setup, dt=dt, controller=K,
-                         coverage=popt.band_coverage)
+        out = simulate_on_record(G, self.setup, self.route, closed, self.Kd, self.Uc,
+                                 self.ticks)
+        if out is None or not np.all(np.isfinite(out[0])):
+            return None
+        sim, kind = out
+        warm = int(np.sum(self.tk < max(self.st.estimate.discarded, self.U.shape[0] // 20)))
+        return record_validation(sim[self.tk], self.Y, self.Uc, self.tk, warmup=warm,
+                                 kind=kind, fir_length=self.fir_len, options=self.opt)
+
+    def choose(self, G: control.StateSpace, closed: control.StateSpace | None, which: str,
+               gen: GeneralOptions
+               ) -> tuple[control.StateSpace, RecordValidation | None,
+                          tuple[str, control.StateSpace] | None, list[str]]:
+        """(kept plant, its validation, (name, rival model) or None, notes)."""
+        from vvtlab.identification._output_error import output_error_fit
+
+        val = self.validate(G, closed)
+        ok = (self.ticks is not None and self.Y.shape[1] == 1 and self.U.shape[1] == 1
+              and (self.route == "command" or self.setup == "open-loop")
+              and self.st.estimate.method == "general" and G.nstates > 0)
+        if which == "fir" or not ok:
+            if which == "output-error" and not ok:
+                return G, val, None, ["event_estimator='output-error' applies to an "
+                                      "event-sampled SISO output (open loop or the 'command' "
+                                      "loop method); FIR/COVER model kept"]
+            return G, val, None, []
+        if which == "auto" and val is None:
+            return G, val, None, ["event_estimator 'auto': no validation to choose by "
+                                  "(TrustOptions(validate=False)); FIR/COVER model kept"]
+        try:
+            Go, note = output_error_fit(G, self.st.sim_input, self.Y, self.ticks, gen)
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            return G, val, None, [f"output-error fit failed ({exc}); FIR/COVER model kept"]
+        vo = self.validate(Go, None)
+        f_fir = val.fit if val is not None else float("nan")
+        f_oe = vo.fit if vo is not None else float("nan")
+        gain = f_oe - f_fir
+        if which == "output-error" or (np.isfinite(gain) and gain > self.opt.keep_margin):
+            why = ("selected by name" if which == "output-error" else
+                   f"its validation fit {f_oe:.1f} % beats the FIR/COVER model's "
+                   f"{f_fir:.1f} % by more than {self.opt.keep_margin:g} points")
+            return Go, vo, ("FIR/COVER", G), [f"event_estimator '{which}': {note}; "
+                                              f"output-error model kept ({why})"]
+        return G, val, ("output-error", Go), [
+            f"event_estimator 'auto': {note}; FIR/COVER model kept (the output-error "
+            f"model's validation fit {f_oe:.1f} % is not better than {f_fir:.1f} % by more "
+            f"than {self.opt.keep_margin:g} points)"]
+
+    def _period(self) -> int | None:
+        """PRBS period of the excitation in fast ticks (from the estimate or the record)."""
+        if self.st.estimate.period:
+            return int(self.st.estimate.period)
+        if self.U.shape[1] != 1:
+            return None
+        from vvtlab.identification._prbs_detect import detect_prbs
+
+        try:
+            return int(detect_prbs(self.U[:, 0], self.prbs_order, "auto")[2])
+        except ValueError:
+            return None
+
+    def band(self, G: control.StateSpace, K: control.StateSpace | None, popt: PrbsOptions,
+             *, output_error: bool, gen: GeneralOptions) -> ResponseBand | None:
+        est, est_u = self.st.estimate, self.st.command_estimate
+        if G.ninputs != 1 or G.noutputs != 1:
+            return None
+        setup = "command" if self.route == "command" else self.setup
+        if output_error:
+            return self._oe_band(G, popt, gen)
+        if est.per_period is not None and (setup != "command" or (
+                est_u is not None and est_u.per_period is not None
+                and est_u.per_period.shape[0] == est.per_period.shape[0])):
+            den = est_u.per_period if (setup == "command" and est_u is not None) else None
+            return response_band(G, est.per_period, setup=setup, dt=self.dt, controller=K,
+                                 denominator=den, coverage=popt.band_coverage)
+        N = self.U.shape[0]
+        bounds, source = segments(N, est.discarded, self._period())
+        n_seg = min(int(np.sum((self.tk >= a) & (self.tk < b))) for a, b in bounds)
+        L = int(min(self.fir_len, max(2, n_seg // 4)))
+        num = segment_markov(self.U, self.Y, self.ticks, bounds, L, self.dt)
+        if num is None:
+            return None
+        den = None
+        if setup == "command":
+            den = segment_markov(self.U, self.st.sim_input, None, bounds, L, self.dt)
+            if den is None:
+                return None
+        return response_band(G, num, setup=setup, dt=self.dt, controller=K, denominator=den,
+                             coverage=popt.band_coverage, lowest=1.0 / (L * self.dt),
+                             source=f"{source} (length {L})")
+
+    def _oe_band(self, G: control.StateSpace, popt: PrbsOptions, gen: GeneralOptions
+                 ) -> ResponseBand | None:
+        """Band of the output-error model: the same fit repeated on each period (or
+        segment) alone, started from the whole-record model (its initial state fitted)."""
+        from vvtlab.identification._output_error import output_error_fit
+
+        bounds, source = segments(self.U.shape[0], 0, self._period())
+        models = []
+        for a, b in bounds:
+            rows = np.flatnonzero((self.tk >= a) & (self.tk < b))
+            if rows.size < 10 * (G.nstates + 1):
+                return None
+            try:
+                Gi, _ = output_error_fit(G, self.st.sim_input[a:b], self.Y[rows],
+                                         self.tk[rows] - a, gen)
+            except (ValueError, np.linalg.LinAlgError):
+                return None
+            models.append(Gi)
+        return model_band(G, models, dt=self.dt, K=self.Kd, coverage=popt.band_coverage,
+                          lowest=1.0 / (min(b - a for a, b in bounds) * self.dt),
+                          source=source.replace("FIR least squares", "output-error fit"))
+
+    def verdict(self, G: control.StateSpace, val: RecordValidation | None,
+                band: ResponseBand | None, rival: tuple[str, control.StateSpace] | None
+                ) -> TrustVerdict:
+        reasons: list[str] = []
+        checks: list[str] = []
+        if val is not None:
+            checks.append(f"validation fit {val.fit:.1f} %, input-driven error "
+                          f"{100 * val.error_share:.2g} %")
+            if not val.passed and np.isfinite(val.error_share):
+                reasons.append(f"the record's own validation fails: {val.reading}")
+        else:
+            checks.append("no validation on the record")
+        r, c = band_checks(band, self.opt)
+        reasons += r
+        checks += c
+        if rival is not None and band is not None:
+            frac, worst = disagreement(G, rival[1], band, rival[0])
+            checks.append(f"{rival[0]} model differs beyond the band at {100 * frac:.0f} % "
+                          "of the grid to the crossover")
+            kept_better = rival[0] == "FIR/COVER"  # the rival lost on the validation
+            if frac > DISAGREE_SHARE and not kept_better:
+                reasons.append(
+                    f"the {rival[0]} estimate disagrees with the kept model beyond the band "
+                    f"at {100 * frac:.0f} % of the grid up to the crossover (largest "
+                    f"|G| difference {100 * worst:.3g} %), and the validation does not tell "
+                    "them apart: look at both (MarkovOptions(event_estimator=...))")
+        return TrustVerdict(trusted=not reasons, reasons=tuple(reasons), checks=tuple(checks))
+
+
+#: Two estimates "disagree" when their |G| differ by more than the band's half-width on
+#: more than this share of the band grid up to the crossover: each may leave the band
+#: at a sharp resonance peak it cannot follow, a quarter of the grid is systematic.
+DISAGREE_SHARE = 0.25
 
 
 def _model_alarms(G: control.StateSpace, choice: OrderChoice | None, data_dc: float

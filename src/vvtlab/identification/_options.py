@@ -9,10 +9,20 @@ as well.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
-from vvtlab._validate import check_bool, check_integer, check_number, check_positive
+from vvtlab._validate import (
+    check_bool,
+    check_choice,
+    check_integer,
+    check_number,
+    check_positive,
+)
 
-__all__ = ["CancelRule", "MarkovOptions", "OrderSelection", "PrbsOptions"]
+__all__ = ["CancelRule", "MarkovOptions", "OrderSelection", "PrbsOptions", "TrustOptions"]
+
+#: Plant estimators for an event-sampled output (``MarkovOptions.event_estimator``).
+EVENT_ESTIMATORS = ("auto", "fir", "output-error")
 
 
 def _check_int(x: object, name: str, lo: int, *, none_ok: bool = True) -> None:
@@ -32,9 +42,12 @@ class PrbsOptions:
     output_offset : float or None
         Known output operating point; ``None``: removed by the inverse PRBS.
     band_coverage : float
-        Coverage factor of the uncertainty band from the per-period estimates:
-        the band is the mean response ``± band_coverage`` standard errors
-        (2 ≈ 95 % for Gaussian errors).
+        Coverage of the uncertainty band from the per-period (or per-segment)
+        estimates, as a normal factor: ``2`` is the 95.4 % of ``± 2`` standard
+        errors of a Gaussian.  With ``k`` estimates the standard error has
+        ``k - 1`` degrees of freedom, so the band uses the Student-t quantile of
+        that same probability (``ResponseBand.factor``; 4.5 for ``k = 3``, 2.5
+        for ``k = 8``): a normal factor would cover far less for few periods.
     """
 
     discard_periods: int | None = None
@@ -75,18 +88,31 @@ class MarkovOptions:
         at most ``N - 1``; for the PRBS estimator all ``m`` of the period.
     offset : bool
         Fit a constant output offset alongside.
+    event_estimator : {"auto", "fir", "output-error"}
+        The plant model of an event-sampled (or slow) output, controller setup
+        (``"command"`` loop method) or open loop.  ``"fir"``: the COVER realization
+        of the multi-rate FIR least-squares Markov parameters.  ``"output-error"``:
+        that model refined on the simulation error of the output samples at their
+        ticks (the plant driven by the recorded or reconstructed command; poles by
+        Gauss-Newton, ``B``, ``D`` by least squares, :mod:`._pem`), which keeps
+        lightly damped modes a finite FIR cuts off.  ``"auto"``: both, and the
+        output-error model is kept when the record's own validation fit (closed
+        loop through the controller) is better by more than
+        :attr:`TrustOptions.keep_margin` points.
     """
 
     arx_order: int | None = None
     fir_length: int | None = None
     n_markov: int | None = None
     offset: bool = True
+    event_estimator: Literal["auto", "fir", "output-error"] = "auto"
 
     def __post_init__(self) -> None:
         _check_int(self.arx_order, "arx_order", 1)
         _check_int(self.fir_length, "fir_length", 1)
         _check_int(self.n_markov, "n_markov", 2)
         check_bool(self.offset, "MarkovOptions.offset")
+        check_choice(self.event_estimator, "MarkovOptions.event_estimator", EVENT_ESTIMATORS)
 
     def arx_for(self, order: int | None, n_samples: int, n_inputs: int,
                 n_outputs: int) -> int:
@@ -160,4 +186,47 @@ class OrderSelection:
     def __post_init__(self) -> None:
         _check_int(self.max_order, "max_order", 1, none_ok=False)
         check_number(self.tolerance, "OrderSelection.tolerance", lo=0,
+                     what="a number of fit-% points")
+
+
+@dataclass(frozen=True)
+class TrustOptions:
+    """Evidence and trust verdict of :func:`identify` (``Identification.validation``,
+    ``.band``, ``.trust``).
+
+    Attributes
+    ----------
+    validate : bool
+        Simulate the identified model on the record itself (in the experiment's loop)
+        and judge it.  ``False`` skips the validation and the verdict's use of it.
+    error_share : float
+        The validation fails when the part of the output that the input explains in
+        the residual (a least-squares FIR "model-error model" from the excitation to
+        the residual, its expected noise pick-up ``L/K`` removed) exceeds this
+        fraction of the output's variance.  0.02: an RMS closed-loop response error
+        of about 14 % of the response, beyond the 10 % ``|G|`` accuracy an
+        identification for design aims at even after the error model's own noise
+        pick-up (measured at most 1 % on correct models at 50 % output noise).
+    band_width : float
+        The band is "wide" when its half-width exceeds this fraction of ``|G|`` at
+        the lowest band frequency (DC) or at the crossover.  0.5: ±50 % is ±6 dB,
+        the usual gain margin; a controller designed on the model may then
+        destabilise the loop.
+    keep_margin : float
+        Fit-% points by which a rival model (output-error fit, refinement) must
+        beat the one it replaces on the record's validation; 2 points, the
+        :class:`OrderSelection` tolerance (what slow drift and noise buy on a bench).
+    """
+
+    validate: bool = True
+    error_share: float = 0.02
+    band_width: float = 0.5
+    keep_margin: float = 2.0
+
+    def __post_init__(self) -> None:
+        check_bool(self.validate, "TrustOptions.validate")
+        check_number(self.error_share, "TrustOptions.error_share", lo=0,
+                     what="a fraction of the output variance")
+        check_positive(self.band_width, "TrustOptions.band_width")
+        check_number(self.keep_margin, "TrustOptions.keep_margin", lo=0,
                      what="a number of fit-% points")

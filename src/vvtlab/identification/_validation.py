@@ -10,13 +10,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
+from vvtlab._kernels import affine_kernel, dot_kernel
 from vvtlab._validate import check_bool, check_choice, check_integer
+from vvtlab.identification._closedloop import controller_statespace
 from vvtlab.identification._data import as_2d, check_dt, event_ticks
 from vvtlab.identification._lti import fit_percent
 from vvtlab.identification._pem import simulate
 from vvtlab.io import Summary, format_values
 
 __all__ = ["Comparison", "ResidualAnalysis", "compare", "resid"]
+
+EXCITATIONS = ("reference", "input")
 
 F = NDArray[np.float64]
 _Z99 = float(stats.norm.ppf(0.995))  # two-sided 99 % normal quantile, 2.576
@@ -132,13 +136,66 @@ def _discrete(model: object, dt: float) -> control.StateSpace:
     return model
 
 
+def loop_output(model: control.StateSpace, controller: control.StateSpace, U: F,
+                ticks: NDArray[np.int64] | None, *, excitation: str = "reference") -> F:
+    """Model output ``(N, 1)`` at every tick of the SISO loop it was identified in.
+
+    The controller sees, at each tick, the model output held from the last tick in
+    ``ticks`` at or before it (every tick when ``ticks`` is None; 0 before the first):
+    ``u(k) = K(r(k) - y_held(k))`` (``excitation="reference"``, ``U`` is ``r``) or
+    ``u(k) = K(-y_held(k)) + r2(k)`` (``"input"``, ``U`` is ``r2``); ``y = G u``, both
+    discrete at the same period, from rest.  A sample taken at tick ``k`` is held at once
+    (the algebraic loop through ``D`` and the controller's direct term is solved).
+    """
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (model.A, model.B, model.C, model.D))
+    Ak, Bk, Ck, Dk = (np.asarray(M, dtype=float) for M in (controller.A, controller.B,
+                                                           controller.C, controller.D))
+    n, nk = A.shape[0], Ak.shape[0]
+    Phi = np.block([[A, B @ Ck], [np.zeros((nk, n)), Ak]])
+    ge = np.concatenate([(B @ Dk)[:, 0], Bk[:, 0]])
+    gr = ge if excitation == "reference" else np.concatenate([B[:, 0], np.zeros(nk)])
+    c = np.concatenate([C[0], (D @ Ck)[0]])
+    dd = float((D @ Dk)[0, 0])
+    d_r = dd if excitation == "reference" else float(D[0, 0])
+    N = U.shape[0]
+    ev = np.ones(N, dtype=bool)
+    if ticks is not None:
+        ev[:] = False
+        ev[ticks[(ticks >= 0) & (ticks < N)]] = True
+    step, dot = affine_kernel(n + nk), dot_kernel(n + nk)
+    M, g, g2 = tuple(Phi.ravel().tolist()), tuple(ge.tolist()), tuple(gr.tolist())
+    cd = (tuple(c.tolist()), (0.0,))
+    w = U[:, 0].tolist()
+    evl = ev.tolist()
+    out = [0.0] * N
+    s = [0.0] * (n + nk)
+    h = 0.0
+    ref = excitation == "reference"
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(N):
+            cs = dot(cd, s, 0.0)
+            if evl[k]:
+                h = (cs + d_r * w[k]) / (1.0 + dd)
+            if ref:
+                e = w[k] - h
+                out[k] = cs + dd * e
+                s = step(M, g, s, e)
+            else:
+                out[k] = cs - dd * h + d_r * w[k]
+                s = step(M, g, s, -h)
+                s = [si + gi * w[k] for si, gi in zip(s, g2, strict=True)]
+    return np.asarray(out, dtype=float)[:, None]
+
+
 def _outputs(model: object, u: ArrayLike, y: ArrayLike, dt: float,
              output_times: ArrayLike | None, t0: float, horizon: int | None,
              kalman_gain: ArrayLike | None, *, remove_means: bool = False,
-             outside: str = "raise") -> tuple[F, F, NDArray[np.int64], F, F]:
+             outside: str = "raise", controller: object = None,
+             excitation: str = "reference") -> tuple[F, F, NDArray[np.int64], F, F]:
     """Simulated/predicted output at the measured samples: (yhat, Y, ticks, U, times)."""
     d = check_dt(dt)
     G = _discrete(model, d)
+    check_choice(excitation, "excitation", EXCITATIONS)
     U = as_2d(u, "u")
     Y = as_2d(y, "y")
     N = U.shape[0]
@@ -168,6 +225,15 @@ def _outputs(model: object, u: ArrayLike, y: ArrayLike, dt: float,
     A, B, C, D = (np.asarray(M, dtype=float) for M in (G.A, G.B, G.C, G.D))
     if remove_means:
         U = U - U.mean(axis=0)
+    if controller is not None:
+        if horizon is not None:
+            raise ValueError("controller: the closed-loop simulation needs horizon=None")
+        if G.ninputs != 1 or G.noutputs != 1:
+            raise ValueError(f"controller: the closed-loop simulation is for a SISO model, "
+                             f"got {G.noutputs} x {G.ninputs}")
+        K = controller_statespace(controller, dt=d, n_in=1, n_out=1)
+        grid = None if output_times is None else ticks
+        return loop_output(G, K, U, grid, excitation=excitation)[ticks], Y, ticks, U, times
     if horizon is None:
         return simulate(A, B, C, D, U)[ticks], Y, ticks, U, times
     if horizon != 1:
@@ -188,7 +254,8 @@ def compare(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
             output_times: ArrayLike | None = None, t0: float = 0.0,
             horizon: int | None = None, kalman_gain: ArrayLike | None = None,
             warmup: int = 0, remove_means: bool = False,
-            outside: Literal["raise", "drop"] = "raise") -> Comparison:
+            outside: Literal["raise", "drop"] = "raise", controller: object = None,
+            excitation: Literal["reference", "input"] = "reference") -> Comparison:
     """Fit % of a model on data, per output (MATLAB's ``compare``).
 
     Parameters
@@ -223,6 +290,14 @@ def compare(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
     outside : {"raise", "drop"}, optional
         Output samples whose tick lies outside the input record: an error, or
         dropped (as :func:`identify` drops them).
+    controller : float or LTI, optional
+        The loop's controller ``K`` (SISO): the model is simulated in the closed loop
+        it was identified in, from the excitation ``u`` (:func:`loop_output`): the
+        controller sees the model output held from the last measured sample (at the
+        ticks of ``output_times``, the ceil rule), as the experiment's controller did.
+    excitation : {"reference", "input"}, optional
+        Where ``u`` enters that loop: the reference ``r`` (controller setup) or the
+        plant input ``r2`` (compensator setup).
 
     Returns
     -------
@@ -251,7 +326,8 @@ def compare(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
     if means and horizon is not None:
         raise ValueError("compare: remove_means needs horizon=None (simulation)")
     yh, Y, ticks, _, times = _outputs(model, u, y, dt, output_times, t0, horizon, kalman_gain,
-                                      remove_means=means, outside=outside)
+                                      remove_means=means, outside=outside,
+                                      controller=controller, excitation=excitation)
     if w >= Y.shape[0] - 1:
         raise ValueError(f"warmup = {w} leaves fewer than 2 of the {Y.shape[0]} samples")
     if means:
@@ -284,13 +360,17 @@ def _prewhiten(u: F, order: int = 10) -> F:
 def resid(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
           output_times: ArrayLike | None = None, t0: float = 0.0,
           horizon: int | None = None, kalman_gain: ArrayLike | None = None,
-          max_lag: int = 25, warmup: int = 0) -> ResidualAnalysis:
+          max_lag: int = 25, warmup: int = 0, controller: object = None,
+          excitation: Literal["reference", "input"] = "reference",
+          remove_means: bool = False) -> ResidualAnalysis:
     """Residual whiteness and input-residual independence tests (MATLAB's ``resid``).
 
     Parameters
     ----------
-    model, u, y, dt, output_times, t0, horizon, kalman_gain, warmup
+    model, u, y, dt, output_times, t0, horizon, kalman_gain, warmup, controller, excitation
         As in :func:`compare`; the residual is ``y - yhat`` after ``warmup``.
+    remove_means : bool, optional
+        As in :func:`compare`: deviations from the means (simulation only).
         With a slow output (``output_times``) the inputs are taken at the
         output ticks.
     max_lag : int, optional
@@ -311,9 +391,19 @@ def resid(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
     """
     L = check_integer(max_lag, "resid: max_lag", lo=1)
     w = check_integer(warmup, "resid: warmup", lo=0)
-    yh, Y, ticks, U, _ = _outputs(model, u, y, dt, output_times, t0, horizon, kalman_gain)
-    E = (Y - yh)[w:]
-    Us = U[ticks][w:]
+    means = check_bool(remove_means, "resid: remove_means")
+    yh, Y, ticks, U, _ = _outputs(model, u, y, dt, output_times, t0, horizon, kalman_gain,
+                                  remove_means=means, controller=controller,
+                                  excitation=excitation)
+    if means:
+        Y, yh = Y - Y[w:].mean(axis=0), yh - yh[w:].mean(axis=0)
+    return residual_tests(Y - yh, U[ticks], L, w)
+
+
+def residual_tests(E: F, Us: F, L: int, w: int = 0) -> ResidualAnalysis:
+    """The tests of :func:`resid` on residuals ``E`` (K, p) and inputs ``Us`` (K, m) at the
+    same samples, after the first ``w``."""
+    E, Us = E[w:], Us[w:]
     K, p = E.shape
     m = Us.shape[1]
     if K < 3 * L + 10:

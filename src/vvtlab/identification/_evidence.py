@@ -1,0 +1,235 @@
+"""Evidence on an identification: the record's own validation and the trust verdict (issue 21).
+
+``identify`` simulates the identified model in the experiment's own loop (closed-loop
+setups through the known controller, the controller seeing the model output held from
+the measured samples' ticks, :func:`~vvtlab.identification.compare` with
+``controller=``), and judges the fit, the residual tests
+(:func:`~vvtlab.identification.resid`) and a model-error model; with the uncertainty
+band and a rival estimator it gives a verdict whose reasons a user can act on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.signal as sig
+from numpy.typing import NDArray
+
+from vvtlab.identification._band import ResponseBand, crossover
+from vvtlab.identification._lti import fit_percent, frequency_response_hz
+from vvtlab.identification._markov_ls import markov_general
+from vvtlab.identification._options import TrustOptions
+from vvtlab.identification._validation import loop_output, residual_tests
+from vvtlab.io import Summary
+
+__all__ = ["RecordValidation", "TrustVerdict"]
+
+F = NDArray[np.float64]
+#: Lags of the residual tests (as :func:`resid`'s default).
+MAX_LAG = 25
+
+
+@dataclass(frozen=True)
+class RecordValidation:
+    """The identified model simulated on its own record (``Identification.validation``).
+
+    Attributes
+    ----------
+    fit : float
+        Fit %, ``100 (1 - ||y - y_model|| / ||y - mean y||)``, deviations from the
+        means, after ``warmup`` samples.
+    kind : str
+        How the model was simulated (the loop, the input, the samples).
+    warmup : int
+        Leading measured samples left out (the discarded transient period).
+    samples : int
+        Measured samples compared.
+    white : bool
+        Residual whiteness (Ljung-Box, lags 1..25, 1 % level).  A simulation error
+        through a closed loop is coloured by the loop even for the right model, so
+        this is reported, not judged.
+    independent : bool
+        Residual independent of the excitation (prewhitened, lags 0..25, 1 %).
+    whiteness_pvalue, independence_pvalue : float
+    error_share : float
+        Fraction of the output variance that a least-squares FIR from the excitation
+        to the residual explains (its expected noise pick-up removed): the model's
+        input-driven error.  Near 0 for a model that misses nothing the data show.
+    passed : bool
+        ``error_share <= TrustOptions.error_share``.
+    reading : str
+        One line: what the numbers mean and what to do.
+    """
+
+    fit: float
+    kind: str
+    warmup: int
+    samples: int
+    white: bool
+    independent: bool
+    whiteness_pvalue: float
+    independence_pvalue: float
+    error_share: float
+    passed: bool
+    reading: str
+
+    def _summary(self) -> Summary:
+        return Summary("RecordValidation", (
+            ("fit", f"{self.fit:.1f} % ({self.kind})"),
+            ("input-driven error", f"{100 * self.error_share:.2g} % of the output variance"),
+            ("residual", f"independent of the input: {self.independent} "
+                         f"(p = {self.independence_pvalue:.2g}); white: {self.white}"),
+            ("reading", self.reading)))
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
+
+
+@dataclass(frozen=True)
+class TrustVerdict:
+    """Whether the evidence supports the identified model (``Identification.trust``).
+
+    Attributes
+    ----------
+    trusted : bool
+        No reason against it.
+    reasons : tuple of str
+        Each failed check, with its number and threshold (also a ``RuntimeWarning``).
+    checks : tuple of str
+        Every check made and its outcome (what was looked at).
+    """
+
+    trusted: bool
+    reasons: tuple[str, ...]
+    checks: tuple[str, ...]
+
+    def reading(self) -> str:
+        """One line for a summary."""
+        if self.trusted:
+            return "trusted: " + "; ".join(self.checks) if self.checks else "trusted"
+        return "NOT trusted: " + "; ".join(self.reasons)
+
+
+def _fir_share(e: F, Ux: F, ticks: NDArray[np.int64], length: int, total: float) -> float:
+    """Output-variance fraction of the residual ``e`` (at ``ticks``) that an FIR of
+    ``length`` lags from the (fast) excitation ``Ux`` explains, minus ``length / K`` of
+    the residual energy (the expected in-sample pick-up of noise)."""
+    K = e.size
+    L = int(min(length, max(1, K // 3)))
+    sel = ticks >= L - 1
+    if np.sum(sel) < 3 * L or total <= 0:
+        return float("nan")
+    est = markov_general(Ux, e[sel][:, None], L, arx_order=L, output_ticks=ticks[sel])
+    ehat = np.zeros(ticks[sel].size)
+    for j in range(Ux.shape[1]):
+        ehat += sig.lfilter(est.markov[:, 0, j], [1.0], Ux[:, j])[ticks[sel]]
+    ee = e[sel] - e[sel].mean()
+    ehat = ehat - ehat.mean()
+    res = float(np.sum((ee - ehat) ** 2))
+    explained = float(np.sum(ee ** 2)) - res
+    return (explained - L * Ux.shape[1] / ee.size * res) / total
+
+
+def record_validation(sim: F, Y: F, U: F, ticks: NDArray[np.int64], *, warmup: int,
+                      kind: str, fir_length: int, options: TrustOptions
+                      ) -> RecordValidation:
+    """Judge the model output ``sim`` (at the measured samples) against ``Y`` (SISO).
+
+    ``U`` is the excitation on the fast grid (means removed), ``ticks`` the samples'
+    ticks.  Deviations from the means after ``warmup``.
+    """
+    y, ym = Y[:, 0].astype(float), sim[:, 0].astype(float)
+    w = int(min(warmup, max(0, y.size - 3 * MAX_LAG - 10)))
+    yc, mc = y - y[w:].mean(), ym - ym[w:].mean()
+    fit = float(fit_percent(yc[w:], mc[w:])[0]) if np.ptp(yc[w:]) > 0 else float("nan")
+    e = yc - mc
+    if y.size - w >= 3 * MAX_LAG + 10:
+        ra = residual_tests(e[:, None], U[ticks], MAX_LAG, w)
+        pw, pi = float(ra.whiteness_pvalue[0]), float(ra.independence_pvalue[0])
+    else:
+        pw = pi = float("nan")
+    total = float(np.sum(yc[w:] ** 2))
+    share = _fir_share(e[w:], U, ticks[w:], fir_length, total) if np.isfinite(fit) \
+        else float("nan")
+    passed = bool(np.isfinite(share) and share <= options.error_share)
+    if not np.isfinite(share):
+        reading = (f"fit {fit:.1f} %; too few samples to test the residual against the "
+                   "input: record longer to validate")
+    elif passed:
+        reading = (f"fit {fit:.1f} %: the residual holds no input-driven error beyond "
+                   f"{100 * options.error_share:g} % of the output variance "
+                   f"({100 * max(share, 0.0):.2g} %); what is left is noise or "
+                   "disturbance, not model error")
+    else:
+        reading = (f"fit {fit:.1f} %: {100 * share:.2g} % of the output variance is "
+                   "input-driven error the model misses (above "
+                   f"{100 * options.error_share:g} %): try another order, "
+                   "MarkovOptions(event_estimator='output-error'), or a longer FIR "
+                   "(MarkovOptions.fir_length)")
+    return RecordValidation(fit=fit, kind=kind, warmup=w, samples=int(y.size - w),
+                            white=bool(pw > 0.01), independent=bool(pi > 0.01),
+                            whiteness_pvalue=pw, independence_pvalue=pi,
+                            error_share=float(share), passed=passed, reading=reading)
+
+
+def simulate_on_record(G: control.StateSpace, setup: str, route: str,
+                       closed: control.StateSpace | None, Kd: control.StateSpace | None,
+                       U: F, ticks: NDArray[np.int64] | None
+                       ) -> tuple[F, str] | None:
+    """Model output at every fast tick as the experiment ran it, and how; ``None`` where
+    the loop cannot be simulated (MIMO closed loop, general setup without ``K``)."""
+    from vvtlab.identification._pem import simulate
+
+    where = "at the output samples' ticks" if ticks is not None else "at every tick"
+    if setup == "open-loop":
+        A, B, C, D = (np.asarray(M, dtype=float) for M in (G.A, G.B, G.C, G.D))
+        return simulate(A, B, C, D, U), f"plant simulated from the input, {where}"
+    siso = G.ninputs == 1 and G.noutputs == 1
+    if setup in ("controller", "compensator") and siso and Kd is not None:
+        exc = "reference" if setup == "controller" else "input"
+        return (loop_output(G, Kd, U, ticks, excitation=exc),
+                f"closed loop through the known controller from the {exc}, the controller "
+                f"holding the model output {where}")
+    if setup == "general" and closed is not None and route == "formula":
+        A, B, C, D = (np.asarray(M, dtype=float) for M in (closed.A, closed.B, closed.C,
+                                                           closed.D))
+        return (simulate(A, B, C, D, U),
+                f"identified closed-loop model [H1 H2] from both excitations, {where}")
+    return None
+
+
+def band_checks(band: ResponseBand | None, options: TrustOptions) -> tuple[list[str],
+                                                                           list[str]]:
+    """(reasons, checks) of the band's width at DC and at the crossover."""
+    if band is None:
+        return [], ["no band (MIMO)"]
+    rel = (band.upper - band.magnitude) / np.maximum(band.magnitude, 1e-300)
+    i_x = int(np.argmin(np.abs(np.log(band.frequency / band.crossover))))
+    out, checks = [], []
+    for i, where in ((0, f"DC ({band.frequency[0]:.3g} Hz)"),
+                     (i_x, f"the crossover ({band.crossover:.3g} Hz)")):
+        w = float(rel[i])
+        checks.append(f"band ±{100 * w:.2g} % at {where}")
+        if not w <= options.band_width:
+            out.append(f"the uncertainty band is ±{100 * w:.3g} % of |G| at {where}, wider "
+                       f"than ±{100 * options.band_width:g} % (6 dB, a usual gain margin): "
+                       "more periods, more excitation or less noise")
+    return out, checks
+
+
+def disagreement(G: control.StateSpace, rival: control.StateSpace, band: ResponseBand,
+                 name: str) -> tuple[float, float]:
+    """(fraction of the band grid up to the crossover where ``|G| - |rival|`` exceeds
+    the band's half-width, the largest relative difference there)."""
+    f = band.frequency
+    sel = f <= band.crossover
+    a = np.abs(frequency_response_hz(G, f[sel])[:, 0, 0])
+    b = np.abs(frequency_response_hz(rival, f[sel])[:, 0, 0])
+    half = (band.upper - band.magnitude)[sel]
+    out = np.abs(a - b) > half
+    return float(np.mean(out)) if out.size else 0.0, float(np.max(np.abs(a - b) / a))
