@@ -17,7 +17,7 @@ import numpy as np
 import scipy.signal as sig
 from numpy.typing import NDArray
 
-from vvtlab.identification._band import ResponseBand, crossover
+from vvtlab.identification._band import ResponseBand
 from vvtlab.identification._lti import fit_percent, frequency_response_hz
 from vvtlab.identification._markov_ls import markov_general
 from vvtlab.identification._options import TrustOptions
@@ -233,3 +233,54 @@ def disagreement(G: control.StateSpace, rival: control.StateSpace, band: Respons
     half = (band.upper - band.magnitude)[sel]
     out = np.abs(a - b) > half
     return float(np.mean(out)) if out.size else 0.0, float(np.max(np.abs(a - b) / a))
+
+
+#: A pole counts as negative real when its angle is within this of pi (rad) and it is
+#: not at the origin: a z-pole on the negative real axis has no real continuous-time
+#: equivalent (the zoh logarithm is complex), so d2c fails for the whole model.
+NEG_REAL_ANGLE = 1e-6
+#: A refinement moves the slowest pole "toward the unit circle" when the spectral
+#: radius grows by more than this (1e-3 of the distance scale: at 5 ms a time constant
+#: change from 1 s to 1.25 s at radius 0.995).
+RADIUS_STEP = 1e-3
+
+
+def negative_real_poles(G: control.StateSpace) -> int:
+    """Number of z-poles on the negative real axis (not at the origin)."""
+    if not G.nstates:
+        return 0
+    p = np.asarray(G.poles(), dtype=complex)
+    return int(np.sum((np.abs(p) > 1e-9) & (np.abs(np.abs(np.angle(p)) - np.pi)
+                                              <= NEG_REAL_ANGLE)))
+
+
+def radius(G: control.StateSpace) -> float:
+    return float(np.max(np.abs(G.poles()))) if G.nstates else 0.0
+
+
+def keep_rival(base: control.StateSpace, base_fit: float, cand: control.StateSpace,
+               cand_fit: float, margin: float, what: str) -> tuple[bool, str]:
+    """Keep a refined/rival model ``cand`` over ``base`` only where the record supports it.
+
+    Never when its validation fit is lower, never when it adds a negative-real z-pole
+    (no continuous equivalent), and a pole moved toward the unit circle (spectral
+    radius up by more than :data:`RADIUS_STEP`) only for a fit gain above ``margin``
+    points.  Returns (keep, why)."""
+    gain = cand_fit - base_fit
+    if not np.isfinite(cand_fit) or not (gain >= 0.0 or not np.isfinite(base_fit)):
+        return False, (f"the {what} model's validation fit {cand_fit:.1f} % is below "
+                       f"{base_fit:.1f} %")
+    nb, nc = negative_real_poles(base), negative_real_poles(cand)
+    if nc > nb:
+        return False, (f"the {what} model adds {nc - nb} negative-real z-pole(s) (no "
+                       "continuous-time equivalent)")
+    rb, rc = radius(base), radius(cand)
+    if rc > rb + RADIUS_STEP and not gain > margin:
+        return False, (f"the {what} model moves a pole toward the unit circle (radius "
+                       f"{rb:.4f} -> {rc:.4f}) for a fit gain of {gain:.2f} points, not "
+                       f"more than {margin:g}")
+    return True, (f"the {what} model's validation fit {cand_fit:.1f} % is at least "
+                  f"{base_fit:.1f} %" + (f" (+{gain:.1f} points)" if gain > 0 else "")
+                  + ("" if rc <= rb + RADIUS_STEP else
+                     f", the pole moved toward the unit circle ({rb:.4f} -> {rc:.4f}) "
+                     f"bought more than {margin:g} points"))

@@ -23,18 +23,19 @@ from vvtlab.identification._band import (
     segment_markov,
     segments,
 )
+from vvtlab.identification._checks import command_check, output_checks
+from vvtlab.identification._closedloop import controller_statespace
+from vvtlab.identification._cover import CoverRealization, qmarkov_cover
+from vvtlab.identification._data import MarkovEstimate, as_2d, check_dt
 from vvtlab.identification._evidence import (
     RecordValidation,
     TrustVerdict,
     band_checks,
     disagreement,
+    keep_rival,
     record_validation,
     simulate_on_record,
 )
-from vvtlab.identification._checks import command_check, output_checks
-from vvtlab.identification._closedloop import controller_statespace
-from vvtlab.identification._cover import CoverRealization, qmarkov_cover
-from vvtlab.identification._data import MarkovEstimate, as_2d, check_dt
 from vvtlab.identification._general import GeneralOptions, refine_general
 from vvtlab.identification._labels import label_identification, signal_names
 from vvtlab.identification._lti import dc_gain
@@ -712,17 +713,13 @@ class _Evidence:
         vo = self.validate(Go, None)
         f_fir = val.fit if val is not None else float("nan")
         f_oe = vo.fit if vo is not None else float("nan")
-        gain = f_oe - f_fir
-        if which == "output-error" or (np.isfinite(gain) and gain > self.opt.keep_margin):
-            why = ("selected by name" if which == "output-error" else
-                   f"its validation fit {f_oe:.1f} % beats the FIR/COVER model's "
-                   f"{f_fir:.1f} % by more than {self.opt.keep_margin:g} points")
+        keep, why = keep_rival(G, f_fir, Go, f_oe, self.opt.keep_margin, "output-error")
+        if which == "output-error" or keep:
+            why = "selected by name" if which == "output-error" else why
             return Go, vo, ("FIR/COVER", G), [f"event_estimator '{which}': {note}; "
                                               f"output-error model kept ({why})"]
         return G, val, ("output-error", Go), [
-            f"event_estimator 'auto': {note}; FIR/COVER model kept (the output-error "
-            f"model's validation fit {f_oe:.1f} % is not better than {f_fir:.1f} % by more "
-            f"than {self.opt.keep_margin:g} points)"]
+            f"event_estimator 'auto': {note}; FIR/COVER model kept ({why})"]
 
     def _period(self) -> int | None:
         """PRBS period of the excitation in fast ticks (from the estimate or the record)."""
