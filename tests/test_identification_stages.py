@@ -186,7 +186,10 @@ def test_band_from_per_period_estimates_covers_the_truth_and_scales_with_noise(s
     one = identify(r[:2 * 2 * 511], y[:2 * 2 * 511], dt=DT, q=60, order=1, prbs_order=9,
                    **({} if setup == "open-loop" else dict(setup="controller",
                                                            controller=2.0)))
-    assert one.band is None  # a single steady period has no spread
+    # a single steady period has no period-to-period spread: the band comes from four
+    # segments of the record instead (issue 21), and says so
+    assert one.band is not None and "4 equal record segments" in one.band.source
+    assert one.band.periods == 4 and one.band.factor > one.band.coverage
 
 
 def test_weak_term_from_the_tail_halves_the_noise_and_keeps_noise_free_data_exact():

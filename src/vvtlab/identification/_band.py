@@ -77,7 +77,8 @@ class ResponseBand:
     crossover: float = float("nan")
 
 
-def crossover(G: control.StateSpace, Kd: control.StateSpace | None, f: F) -> float:
+def crossover(G: control.StateSpace, Kd: control.StateSpace | None, f: NDArray[np.float64]
+              ) -> float:
     """Highest frequency (Hz, on ``f``) where ``|K G| >= 1``; without a crossing (or a
     controller), where ``|G|`` first falls below ``|G(f_0)| / sqrt 2`` (bandwidth)."""
     g = np.abs(frequency_response_hz(G, f)[:, 0, 0])

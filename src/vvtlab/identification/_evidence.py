@@ -119,12 +119,15 @@ def _fir_share(e: F, Ux: F, ticks: NDArray[np.int64], length: int, total: float)
     """Output-variance fraction of the residual ``e`` (at ``ticks``) that an FIR of
     ``length`` lags from the (fast) excitation ``Ux`` explains, minus ``length / K`` of
     the residual energy (the expected in-sample pick-up of noise)."""
-    K = e.size
-    L = int(min(length, max(1, K // 3)))
+    K, m = e.size, Ux.shape[1]
+    L = int(min(length, max(1, K // (3 * m))))
     sel = ticks >= L - 1
-    if np.sum(sel) < 3 * L or total <= 0:
+    if np.sum(sel) < 3 * L * m or total <= 0:
         return float("nan")
-    est = markov_general(Ux, e[sel][:, None], L, arx_order=L, output_ticks=ticks[sel])
+    try:
+        est = markov_general(Ux, e[sel][:, None], L, arx_order=L, output_ticks=ticks[sel])
+    except (ValueError, np.linalg.LinAlgError):
+        return float("nan")
     ehat = np.zeros(ticks[sel].size)
     for j in range(Ux.shape[1]):
         ehat += sig.lfilter(est.markov[:, 0, j], [1.0], Ux[:, j])[ticks[sel]]

@@ -41,7 +41,8 @@ from numpy.typing import NDArray
 from vvtlab._validate import check_bool, check_choice, check_integer
 from vvtlab.identification import _pem
 from vvtlab.identification._cover import qmarkov_cover
-from vvtlab.identification._lti import balanced_truncation
+from vvtlab.identification._evidence import keep_rival
+from vvtlab.identification._lti import balanced_truncation, fit_percent
 
 __all__ = ["GeneralOptions", "default_arx_order"]
 
@@ -85,6 +86,13 @@ class GeneralOptions:
     holdout : float
         One-step prediction error: trailing fraction of the record that chooses
         the predictor poles (in (0, 0.5]).
+    keep_margin : float
+        Simulation-error refinement keeps what the data support: the refined model
+        replaces the unrefined one (COVER poles, ``B``, ``D`` by least squares, as
+        ``refine="none"``) only if its fit of the record simulated from rest is not
+        lower, it adds no negative-real z-pole (no continuous equivalent), and a pole
+        moved toward the unit circle buys more than ``keep_margin`` fit-% points
+        (2: the :class:`OrderSelection` tolerance).  ``notes`` say which was kept.
     """
 
     stability: Literal["auto", "enforce", "free"] = "auto"
@@ -95,6 +103,7 @@ class GeneralOptions:
     rest_weight: float = 0.1
     drift: bool = True
     holdout: float = 0.25
+    keep_margin: float = 2.0
 
     def __post_init__(self) -> None:
         check_choice(self.stability, "GeneralOptions.stability", STABILITY)
@@ -110,6 +119,9 @@ class GeneralOptions:
             raise ValueError(f"GeneralOptions.rest_weight must be finite and >= 0, got "
                              f"{self.rest_weight!r}")
         check_bool(self.drift, "GeneralOptions.drift")
+        if not float(self.keep_margin) >= 0.0:
+            raise ValueError(f"GeneralOptions.keep_margin must be >= 0 fit-% points, got "
+                             f"{self.keep_margin!r}")
         if not 0.0 < float(self.holdout) <= 0.5:
             raise ValueError(f"GeneralOptions.holdout must be in (0, 0.5], got "
                              f"{self.holdout!r}")
@@ -244,6 +256,33 @@ def _refine_prediction(starts: list[tuple[str, F, F, F, F]], U: F, Y: F,
                  f"{np.sqrt(fit.cost / Y.size):.4g}")
 
 
+def _unrefined(A: F, C: F, Ud: F, Yd: F, ticks: NDArray[np.int64] | None, feedthrough: bool
+               ) -> tuple[F, F, F, F]:
+    """The COVER poles kept, ``B`` and ``D`` by least squares (``refine="none"``)."""
+    sizes, th, Cb = _pem.to_blocks(A, C)
+    lin = _pem.fit_linear(th, sizes, Cb, Ud, Yd, ticks, feedthrough_inputs=Ud.shape[1],
+                          feedthrough=feedthrough)
+    return _pem.block_matrix(th, sizes), lin.B, Cb, lin.D
+
+
+def _rest_fit(M: tuple[F, F, F, F], Ud: F, Yd: F, ticks: NDArray[np.int64] | None) -> float:
+    """Fit % of the model simulated from rest on the record (means removed, all outputs)."""
+    ym = _pem.simulate(*M, Ud)
+    if ticks is not None:
+        ym = ym[ticks]
+    if not np.all(np.isfinite(ym)):
+        return float("-inf")
+    return float(np.mean(fit_percent(Yd - Yd.mean(axis=0), ym - ym.mean(axis=0))))
+
+
+def _keep_refined(base: tuple[F, F, F, F], cand: tuple[F, F, F, F], Ud: F, Yd: F,
+                  ticks: NDArray[np.int64] | None, margin: float, dt: float
+                  ) -> tuple[bool, str]:
+    fb, fc = _rest_fit(base, Ud, Yd, ticks), _rest_fit(cand, Ud, Yd, ticks)
+    return keep_rival(control.StateSpace(*base, dt), fb, control.StateSpace(*cand, dt), fc,
+                      margin, "refined")
+
+
 def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] | None, *,
                    markov: F, q: int, options: GeneralOptions, feedthrough: bool
                    ) -> tuple[control.StateSpace, F | None, list[str]]:
@@ -281,17 +320,23 @@ def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] |
     kw: dict[str, Any] = {"feedthrough": feedthrough, "max_nfev": options.max_nfev,
                           "regularization": options.regularization}
     if n and crit == "none" and stable:
-        sizes, th, Cb = _pem.to_blocks(A, C)
-        lin = _pem.fit_linear(th, sizes, Cb, Ud, Yd, ticks, feedthrough_inputs=U.shape[1],
-                              feedthrough=feedthrough)
-        A, B, C, D = _pem.block_matrix(th, sizes), lin.B, Cb, lin.D
+        A, B, C, D = _unrefined(A, C, Ud, Yd, ticks, feedthrough)
         notes.append("general: B, D re-fitted by least squares (no refinement)")
     elif n and crit in ("prediction", "simulation"):
         starts = _starts(A, B, C, D, markov, q, options.max_radius)
         fit, note = (_refine_prediction(starts, Ud, Yd, options, kw) if crit == "prediction"
                      else _refine_simulation(starts, Ud, Yd, ticks, options, kw))
-        A, B, C, D, K = fit.A, fit.B, fit.C, fit.D, fit.K
         notes.append(note)
+        if crit == "simulation" and _pem.spectral_radius(A) < 1.0:
+            base = _unrefined(A, C, Ud, Yd, ticks, feedthrough)
+            keep, why = _keep_refined(base, (fit.A, fit.B, fit.C, fit.D), Ud, Yd, ticks,
+                                      options.keep_margin, float(H.dt))
+            notes.append(f"general: {'refined' if keep else 'unrefined'} model kept ({why})")
+            if not keep:
+                A, B, C, D = base
+                fit = None
+        if fit is not None:
+            A, B, C, D, K = fit.A, fit.B, fit.C, fit.D, fit.K
     rho = _pem.spectral_radius(A)
     if rho >= 1.0:
         msg = (f"the identified model is unstable (spectral radius {rho:.4g})" +

@@ -472,7 +472,14 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     closed = None if setup == "open-loop" else (
         control.feedback(G * ol.controller, np.eye(Y.shape[1])) if route == "command"
         else rz.closed_loop)
-    band = ev.band(G, ol.controller, popt, output_error=not kept_fir, gen=gen_opt)
+    try:
+        band = ev.band(G, ol.controller, popt, output_error=not kept_fir, gen=gen_opt)
+    except (ValueError, np.linalg.LinAlgError) as exc:  # evidence must not break a result
+        band = None
+        notes.append(f"no uncertainty band: {exc}")
+    if band is None and G.ninputs == 1 and G.noutputs == 1:
+        notes.append("no uncertainty band: the record is too short for separate segment "
+                     "estimates")
     verdict = ev.verdict(G, val, band, rival)
     alarms = st.alarms + _model_alarms(G, choice, data_dc)
     for msg in alarms + [n for n in notes if n.startswith("no continuous")]:
@@ -761,7 +768,8 @@ class _Evidence:
             if den is None:
                 return None
         return response_band(G, num, setup=setup, dt=self.dt, controller=K, denominator=den,
-                             coverage=popt.band_coverage, lowest=1.0 / (L * self.dt),
+                             coverage=popt.band_coverage,
+                             lowest=1.0 / (min(b - a for a, b in bounds) * self.dt),
                              source=f"{source} (length {L})")
 
     def _oe_band(self, G: control.StateSpace, popt: PrbsOptions, gen: GeneralOptions
