@@ -11,7 +11,14 @@ PrbsOptions, MarkovOptions, CancelRule, OrderSelection
     Option groups with named defaults (PRBS estimator, Markov-estimate lengths,
     cancellation rule, order selection).
 OrderChoice, OrderScore, ResponseBand
-    Order selection report; uncertainty band from per-period PRBS estimates.
+    Order selection report; uncertainty band (per-period PRBS estimates, record
+    segments, or output-error refits on each period).
+RecordValidation, TrustVerdict, TrustOptions
+    The model simulated on its own record in the experiment's loop, the verdict and
+    its thresholds (``Identification.validation`` / ``.trust``).
+IdentificationError, ExcitationError, RecordTooShortError, OutputTimesError
+    Named refusals: no excitation, too short a record (the minimum named), output
+    times outside the input record.
 
 Stages (callable one by one)
 ----------------------------
@@ -93,6 +100,13 @@ from vvtlab.identification._band import ResponseBand
 from vvtlab.identification._closedloop import controller_statespace, open_loop_from_closed_loop
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
 from vvtlab.identification._data import MarkovEstimate, event_ticks, markov_frequency_response
+from vvtlab.identification._errors import (
+    ExcitationError,
+    IdentificationError,
+    OutputTimesError,
+    RecordTooShortError,
+)
+from vvtlab.identification._evidence import RecordValidation, TrustVerdict
 from vvtlab.identification._general import GeneralOptions, default_arx_order
 from vvtlab.identification._identify import Identification, identify
 from vvtlab.identification._labels import label_identification
@@ -115,6 +129,7 @@ from vvtlab.identification._options import (
     MarkovOptions,
     OrderSelection,
     PrbsOptions,
+    TrustOptions,
 )
 from vvtlab.identification._order import OrderChoice, OrderScore
 from vvtlab.identification._record_input import identify_record
@@ -132,17 +147,24 @@ __all__ = [
     "CancelRule",
     "Comparison",
     "CoverRealization",
+    "ExcitationError",
     "GeneralOptions",
     "Identification",
+    "IdentificationError",
     "MarkovEstimate",
     "MarkovOptions",
     "OpenLoop",
     "OrderChoice",
     "OrderScore",
     "OrderSelection",
+    "OutputTimesError",
     "PrbsOptions",
+    "RecordTooShortError",
+    "RecordValidation",
     "ResidualAnalysis",
     "ResponseBand",
+    "TrustOptions",
+    "TrustVerdict",
     "balanced_truncation",
     "cancel_pole_zero",
     "command_from_controller",

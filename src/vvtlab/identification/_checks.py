@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab.identification._errors import ExcitationError, RecordTooShortError
+
 __all__: list[str] = []
 
 #: The output "barely moves" when its standard deviation is below this fraction of the
@@ -78,3 +80,45 @@ def command_check(u_recorded: NDArray[np.float64], u_from_spec: NDArray[np.float
                        "ran another controller than the one given (check the gain); the "
                        "plant is identified from the recorded command")
     return out
+
+
+#: Least-squares rows per unknown the Markov estimate needs at least (the factor
+#: :func:`markov_general` uses: fewer rows and the noise fit is as large as the signal's).
+ROWS_PER_UNKNOWN = 2
+#: Relative singular value of the centred excitation below which an input direction
+#: counts as unexcited (round-off of a constant or duplicated column sits near 1e-16).
+RANK_TOL = 1e-8
+
+
+def refuse_record(U: NDArray[np.float64], n_out: int, ticks: NDArray[np.int64] | None,
+                  q: int, order: int | None) -> None:
+    """Named errors for records nothing can be identified from (issue 21 point 5)."""
+    N, m = U.shape
+    Uc = U - U.mean(axis=0)
+    sd = np.sqrt(np.mean(Uc ** 2, axis=0))
+    if np.any(sd == 0.0):
+        j = int(np.flatnonzero(sd == 0.0)[0])
+        name = "u" if m == 1 else f"u[:, {j}]"
+        raise ExcitationError(f"identify: {name} is constant ({U[0, j]:.6g}): a record "
+                              "without excitation holds no information about the plant; "
+                              "excite it (e.g. vvtlab.inverse_prbs)")
+    if m > 1:
+        s = np.linalg.svd(Uc / sd, compute_uv=False)
+        if s[-1] <= RANK_TOL * s[0]:
+            raise ExcitationError(f"identify: u has rank {int(np.sum(s > RANK_TOL * s[0]))} "
+                                  f"of {m} columns (the excitations are collinear): the "
+                                  "separate input channels cannot be told apart; excite them "
+                                  "independently")
+    unknowns = q * m + 1  # q Markov parameters per output and an offset
+    need = ROWS_PER_UNKNOWN * unknowns
+    rows = (N - q + 1) if ticks is None else int(np.sum(ticks >= q - 1))
+    if rows < need:
+        what = (f"{q - 1 + need} samples" if ticks is None else
+                f"{need} output samples after the first {q - 1} ticks")
+        o = "" if order is None else f" and order {order}"
+        raise RecordTooShortError(
+            f"identify: u, y: the record is too short for q = {q}{o}: {q} Markov "
+            f"parameters ({unknowns} unknowns per output with the offset) need at least "
+            f"{what} ({ROWS_PER_UNKNOWN} equations per unknown), the record has "
+            + (f"{N}" if ticks is None else f"{rows} usable of {ticks.size}")
+            + "; record longer or lower q")

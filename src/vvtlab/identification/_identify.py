@@ -23,7 +23,7 @@ from vvtlab.identification._band import (
     segment_markov,
     segments,
 )
-from vvtlab.identification._checks import command_check, output_checks
+from vvtlab.identification._checks import command_check, output_checks, refuse_record
 from vvtlab.identification._closedloop import controller_statespace
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover
 from vvtlab.identification._data import MarkovEstimate, as_2d, check_dt
@@ -421,6 +421,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         n_markov=n_markov, cancel_tol=cancel_tol, cancel_rtol=cancel_rtol))
     U, Y, ticks, cmd, notes = _data(u, y, output_times, command, d, t0, output_mode, setup)
     _check_shapes(setup, U.shape[1], Y.shape[1], q, want)
+    refuse_record(U, Y.shape[1], ticks, q, want)
     route = _route(loop_method, setup, ticks, cmd, approach)
     kw = dict(dt=d, method=method, q=q, order=want, prbs_order=prbs_order, prbs=popt,
               estimator=gopt)

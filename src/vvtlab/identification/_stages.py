@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from vvtlab._validate import check_choice, check_integer, renamed_argument
 from vvtlab.identification._closedloop import controller_statespace, open_loop_from_closed_loop
 from vvtlab.identification._data import MarkovEstimate, as_2d, check_dt, event_ticks
+from vvtlab.identification._errors import OutputTimesError
 from vvtlab.identification._lti import cancel_pole_zero, d2c, minimal_realization
 from vvtlab.identification._markov_ls import markov_general, markov_white
 from vvtlab.identification._markov_prbs import markov_prbs
@@ -156,11 +157,20 @@ def fast_ticks(output_times: ArrayLike | None, Y: NDArray[np.float64], N: int, *
         raise ValueError(f"output_times must have shape ({Y.shape[0]},) to match y, got "
                          f"{tt.shape}")
     ticks = event_ticks(tt, dt=dt, t0=t0)
+    tol = 1e-9 * dt
+    before, after = tt < t0 - tol, tt > t0 + N * dt + tol
+    if np.any(before) or np.any(after):
+        span = f"[{t0:.6g}, {t0 + N * dt:.6g}] s"
+        raise OutputTimesError(
+            f"output_times: {int(before.sum())} sample(s) before and {int(after.sum())} "
+            f"after the input record {span} (first {tt[0]:.6g} s, last {tt[-1]:.6g} s); the "
+            "input there is unknown, so they cannot be used: check t0 and the time base "
+            "of the event times, or cut the output to the input's span")
     keep = (ticks >= 0) & (ticks < N)
     notes = []
     if not np.all(keep):
-        notes.append(f"{int(np.sum(~keep))} output sample(s) outside the input record were "
-                     "dropped")
+        notes.append(f"{int(np.sum(~keep))} output sample(s) in the last tick of the input "
+                     "record (seen by no controller tick) were dropped")
         ticks, Y = ticks[keep], Y[keep]
     if ticks.size == 0:
         raise ValueError("output_times: no output sample falls inside the input record")
