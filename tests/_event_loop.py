@@ -38,11 +38,11 @@ def event_times(n_ticks, rpm, *, rng, events_per_cycle=4, ripple=0.01, lateness=
 def event_loop(plant, Kp, r, te):
     """Sampled output at the event times ``te`` of the loop ``u = Kp (r - y_held)``.
 
-    ``plant``: continuous ``control`` LTI (SISO, strictly proper).  Returns ``(te, ye, u)``:
+    ``plant``: continuous ``control`` LTI (SISO; a direct term sees the held command).  Returns ``(te, ye, u)``:
     the events inside the record, their samples and the command at every tick."""
     g = control.ss(plant)
     A, B, C = (np.asarray(x, dtype=float) for x in (g.A, g.B, g.C))
-    B, C = B[:, 0], C[0]
+    B, C, D = B[:, 0], C[0], float(np.asarray(g.D, dtype=float)[0, 0])
     n = A.shape[0]
     M = np.zeros((n + 1, n + 1))
     M[:n, :n], M[:n, n] = A, B
@@ -69,7 +69,7 @@ def event_loop(plant, Kp, r, te):
     for k in range(N):
         while j < te.size and kk[j] == k:
             Ea, Eb = mats[j]
-            ye[j] = float(C @ (Ea @ x_prev + Eb * u_prev))
+            ye[j] = float(C @ (Ea @ x_prev + Eb * u_prev)) + D * u_prev
             yh = ye[j]
             j += 1
         uk = Kp * (r[k] - yh)

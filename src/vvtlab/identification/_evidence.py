@@ -206,16 +206,19 @@ def simulate_on_record(G: control.StateSpace, setup: str, route: str,
     return None
 
 
-def band_checks(band: ResponseBand | None, options: TrustOptions) -> tuple[list[str],
-                                                                           list[str]]:
-    """(reasons, checks) of the band's width at DC and at the crossover."""
+def band_checks(band: ResponseBand | None, options: TrustOptions, *, loop: bool
+                ) -> tuple[list[str], list[str]]:
+    """(reasons, checks) of the band's width at DC and, with a known controller (``loop``),
+    at the crossover; an open-loop record has no crossover to design around."""
     if band is None:
-        return [], ["no band (MIMO)"]
+        return [], ["no band"]
     rel = (band.upper - band.magnitude) / np.maximum(band.magnitude, 1e-300)
     i_x = int(np.argmin(np.abs(np.log(band.frequency / band.crossover))))
     out, checks = [], []
-    for i, where in ((0, f"DC ({band.frequency[0]:.3g} Hz)"),
-                     (i_x, f"the crossover ({band.crossover:.3g} Hz)")):
+    where_all = [(0, f"DC ({band.frequency[0]:.3g} Hz)")]
+    if loop:
+        where_all.append((i_x, f"the crossover ({band.crossover:.3g} Hz)"))
+    for i, where in where_all:
         w = float(rel[i])
         checks.append(f"band ±{100 * w:.2g} % at {where}")
         if not w <= options.band_width:

@@ -748,7 +748,8 @@ class _Evidence:
         if G.ninputs != 1 or G.noutputs != 1:
             return None
         setup = "command" if self.route == "command" else self.setup
-        if output_error:
+        if output_error or (self.setup == "open-loop" and est.method == "general"
+                            and est.per_period is None):
             return self._oe_band(G, popt, gen)
         if est.per_period is not None and (setup != "command" or (
                 est_u is not None and est_u.per_period is not None
@@ -781,13 +782,15 @@ class _Evidence:
 
         bounds, source = segments(self.U.shape[0], 0, self._period())
         models = []
+        fast = self.ticks is None
         for a, b in bounds:
             rows = np.flatnonzero((self.tk >= a) & (self.tk < b))
             if rows.size < 10 * (G.nstates + 1):
                 return None
             try:
                 Gi, _ = output_error_fit(G, self.st.sim_input[a:b], self.Y[rows],
-                                         self.tk[rows] - a, gen)
+                                         None if fast else self.tk[rows] - a, gen,
+                                         feedthrough=fast and bool(np.any(G.D != 0)))
             except (ValueError, np.linalg.LinAlgError):
                 return None
             models.append(Gi)
@@ -807,7 +810,7 @@ class _Evidence:
                 reasons.append(f"the record's own validation fails: {val.reading}")
         else:
             checks.append("no validation on the record")
-        r, c = band_checks(band, self.opt)
+        r, c = band_checks(band, self.opt, loop=self.setup in ("controller", "compensator"))
         reasons += r
         checks += c
         if rival is not None and band is not None:

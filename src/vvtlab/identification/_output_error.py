@@ -26,20 +26,23 @@ __all__: list[str] = []
 F = NDArray[np.float64]
 
 
-def output_error_fit(start: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64],
-                     options: GeneralOptions) -> tuple[control.StateSpace, str]:
-    """Refine ``start`` (discrete plant) on ``Y`` (K, p) at fast ticks ``ticks`` from
-    the fast-grid input ``U`` (N, m); means removed.  Returns (model, note)."""
+def output_error_fit(start: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] | None,
+                     options: GeneralOptions, *, feedthrough: bool = False
+                     ) -> tuple[control.StateSpace, str]:
+    """Refine ``start`` (discrete plant) on ``Y`` (K, p) at fast ticks ``ticks`` (every
+    tick when None) from the fast-grid input ``U`` (N, m); means removed.  Returns
+    (model, note)."""
     A, B, C, D = (np.asarray(M, dtype=float) for M in (start.A, start.B, start.C, start.D))
     A, nref = reflect_unstable(A, options.max_radius)
     Ud, Yd = U - U.mean(axis=0), Y - Y.mean(axis=0)
     fit = _pem.refine(A, C, Ud, Yd, ticks, criterion="simulation", D0=D, B0=B,
-                      feedthrough=False, max_nfev=options.max_nfev,
+                      feedthrough=feedthrough, max_nfev=options.max_nfev,
                       regularization=options.regularization, drift=options.drift,
                       rest_weight=options.rest_weight)
     G = control.StateSpace(fit.A, fit.B, fit.C, fit.D, start.dt)
     rms = float(np.sqrt(fit.cost / max(Yd.size, 1)))
-    note = (f"output-error fit on the {ticks.size} output samples at their ticks, started "
+    n_out = Y.shape[0]
+    note = (f"output-error fit on the {n_out} output samples at their ticks, started "
             f"from the FIR/COVER model ({fit.nfev} evaluations, residual RMS {rms:.4g}"
             + (f"; {nref} unstable start pole(s) reflected" if nref else "") + ")")
     return G, note
