@@ -42,7 +42,7 @@ from vvtlab._validate import check_bool, check_choice, check_integer
 from vvtlab.identification import _pem
 from vvtlab.identification._cover import qmarkov_cover
 from vvtlab.identification._evidence import keep_rival
-from vvtlab.identification._lti import balanced_truncation, fit_percent
+from vvtlab.identification._lti import balanced_truncation
 
 __all__ = ["GeneralOptions", "default_arx_order"]
 
@@ -89,10 +89,11 @@ class GeneralOptions:
     keep_margin : float
         Simulation-error refinement keeps what the data support: the refined model
         replaces the unrefined one (COVER poles, ``B``, ``D`` by least squares, as
-        ``refine="none"``) only if its fit of the record simulated from rest is not
-        lower, it adds no negative-real z-pole (no continuous equivalent), and a pole
-        moved toward the unit circle buys more than ``keep_margin`` fit-% points
-        (2: the :class:`OrderSelection` tolerance).  ``notes`` say which was kept.
+        ``refine="none"``) only if its fit of the record (initial state, offset, drift
+        fitted by least squares) is not lower, it adds no negative-real z-pole (no
+        continuous equivalent), and a pole moved toward the unit circle buys more
+        than ``keep_margin`` fit-% points (2: the :class:`OrderSelection` tolerance).
+        ``notes`` say which was kept.
     """
 
     stability: Literal["auto", "enforce", "free"] = "auto"
@@ -265,22 +266,28 @@ def _unrefined(A: F, C: F, Ud: F, Yd: F, ticks: NDArray[np.int64] | None, feedth
     return _pem.block_matrix(th, sizes), lin.B, Cb, lin.D
 
 
-def _rest_fit(M: tuple[F, F, F, F], Ud: F, Yd: F, ticks: NDArray[np.int64] | None) -> float:
-    """Fit % of the model simulated from rest on the record (means removed, all outputs)."""
-    ym = _pem.simulate(*M, Ud)
-    if ticks is not None:
-        ym = ym[ticks]
-    if not np.all(np.isfinite(ym)):
+def _record_fit(M: tuple[F, F, F, F], Ud: F, Yd: F, ticks: NDArray[np.int64] | None,
+                feedthrough: bool, drift: bool) -> float:
+    """Fit % of the model on the record with its initial state (and the offset, drift)
+    fitted by least squares, poles and ``C`` as given, ``B``, ``D`` re-solved: a record
+    that starts mid-operation is judged on the dynamics, not on a state nobody knows."""
+    A, _, C, _ = M
+    if _pem.spectral_radius(A) >= 1.0:
         return float("-inf")
-    return float(np.mean(fit_percent(Yd - Yd.mean(axis=0), ym - ym.mean(axis=0))))
+    sizes, th, Cb = _pem.to_blocks(A, C)
+    r = _pem.fit_linear(th, sizes, Cb, Ud, Yd, ticks, feedthrough_inputs=Ud.shape[1],
+                        feedthrough=feedthrough, drift=drift).residual
+    den = float(np.linalg.norm(Yd - Yd.mean(axis=0)))
+    return 100.0 * (1.0 - float(np.linalg.norm(r)) / den) if den > 0 else float("nan")
 
 
 def _keep_refined(base: tuple[F, F, F, F], cand: tuple[F, F, F, F], Ud: F, Yd: F,
-                  ticks: NDArray[np.int64] | None, margin: float, dt: float
-                  ) -> tuple[bool, str]:
-    fb, fc = _rest_fit(base, Ud, Yd, ticks), _rest_fit(cand, Ud, Yd, ticks)
+                  ticks: NDArray[np.int64] | None, options: GeneralOptions, feedthrough: bool,
+                  dt: float) -> tuple[bool, str]:
+    fb = _record_fit(base, Ud, Yd, ticks, feedthrough, options.drift)
+    fc = _record_fit(cand, Ud, Yd, ticks, feedthrough, options.drift)
     return keep_rival(control.StateSpace(*base, dt), fb, control.StateSpace(*cand, dt), fc,
-                      margin, "refined")
+                      options.keep_margin, "refined")
 
 
 def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] | None, *,
@@ -330,7 +337,7 @@ def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] |
         if crit == "simulation" and _pem.spectral_radius(A) < 1.0:
             base = _unrefined(A, C, Ud, Yd, ticks, feedthrough)
             keep, why = _keep_refined(base, (fit.A, fit.B, fit.C, fit.D), Ud, Yd, ticks,
-                                      options.keep_margin, float(H.dt))
+                                      options, feedthrough, float(H.dt))
             notes.append(f"general: {'refined' if keep else 'unrefined'} model kept ({why})")
             if not keep:
                 A, B, C, D = base
