@@ -38,7 +38,8 @@ def event_times(n_ticks, rpm, *, rng, events_per_cycle=4, ripple=0.01, lateness=
 def event_loop(plant, Kp, r, te):
     """Sampled output at the event times ``te`` of the loop ``u = Kp (r - y_held)``.
 
-    ``plant``: continuous ``control`` LTI (SISO; a direct term sees the held command).  Returns ``(te, ye, u)``:
+    ``plant``: continuous ``control`` LTI (SISO; a direct term sees the held command).
+    Returns ``(te, ye, u)``:
     the events inside the record, their samples and the command at every tick."""
     g = control.ss(plant)
     A, B, C = (np.asarray(x, dtype=float) for x in (g.A, g.B, g.C))

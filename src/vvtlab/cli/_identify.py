@@ -216,9 +216,13 @@ def _print_result(res: Any, args: argparse.Namespace, out: Path, plots: list[str
         print(f"  continuous poles {np.array2string(poles, precision=4)} rad/s")
     if res.band is not None:
         rel = np.median(res.band.std_error / np.maximum(res.band.magnitude, 1e-300))
-        print(f"  uncertainty band of |G|: ±{res.band.coverage:g} standard errors from "
-              f"{res.band.periods} steady PRBS periods (median s.e. {100 * rel:.2g} % of |G|)"
+        print(f"  uncertainty band of |G|: ±{res.band.factor:.2g} standard errors from "
+              f"{res.band.source} (median s.e. {100 * rel:.2g} % of |G|)"
               + (", drawn in bode.png" if args.plots is not None else ""))
+    if res.validation is not None:
+        print(f"  validation on the record: {res.validation.reading}")
+    if res.trust is not None:
+        print(f"  {res.trust.reading()}")
     if res.order_choice is not None:
         for sc in res.order_choice.scores:
             print(f"  order {sc.order}: fit {sc.fit:6.2f} %, AIC {sc.aic:.4g}, DC {sc.dc:.4g}, "

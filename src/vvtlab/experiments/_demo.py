@@ -339,6 +339,23 @@ def _experiment_lines(exp: DemoExperiment, seconds: float) -> list[str]:
         f"{exp.simulation.command.max():.2f} V.", ""]
 
 
+def _evidence_lines(ident: Identification) -> list[str]:
+    """The record's own validation, the band and the trust verdict (issue 21)."""
+    out = []
+    if ident.validation is not None:
+        out += [f"Validation on the record ({ident.validation.kind}): "
+                f"{ident.validation.reading}.", ""]
+    if ident.band is not None:
+        b = ident.band
+        out += [f"Uncertainty band of |G|: {b.source}, ±{b.factor:.2g} standard errors; "
+                f"crossover {b.crossover:.3g} Hz.", ""]
+    if ident.trust is not None:
+        out += [f"**Trust: {'trusted' if ident.trust.trusted else 'NOT trusted'}** — "
+                + ("; ".join(ident.trust.reasons) if ident.trust.reasons else
+                   "; ".join(ident.trust.checks)) + ".", ""]
+    return out
+
+
 def _identification_lines(ident: Identification, truth: control.StateSpace) -> list[str]:
     plant = ident.continuous
     assert plant is not None and ident.order_choice is not None
@@ -356,6 +373,7 @@ def _identification_lines(ident: Identification, truth: control.StateSpace) -> l
                        [[sc.order, f"{sc.fit:.2f}", "yes" if sc.stable else "no",
                          f"{sc.dc:.3g}"] for sc in ident.order_choice.scores]), "",
         f"**Order chosen: {ident.order}** — {ident.order_choice.reason}.", "",
+        *_evidence_lines(ident),
         f"Identified open-loop plant (continuous, °CA/V): `{tf_text(plant)}`", "",
         f"Bench small-signal model at this operating point: `{tf_text(truth)}`", "",
         markdown_table(["", "identified", "bench model"],

@@ -268,25 +268,28 @@ def keep_rival(base: control.StateSpace, base_fit: float, cand: control.StateSpa
                cand_fit: float, margin: float, what: str) -> tuple[bool, str]:
     """Keep a refined/rival model ``cand`` over ``base`` only where the record supports it.
 
-    Never when its validation fit is lower, never when it adds a negative-real z-pole
-    (no continuous equivalent), and a pole moved toward the unit circle (spectral
-    radius up by more than :data:`RADIUS_STEP`) only for a fit gain above ``margin``
-    points.  Returns (keep, why)."""
+    Never when its validation fit is lower; a new negative-real z-pole (no continuous
+    equivalent) or a pole moved toward the unit circle (spectral radius up by more than
+    :data:`RADIUS_STEP`) only for a fit gain above ``margin`` points.  Returns
+    (keep, why)."""
     gain = cand_fit - base_fit
     if not np.isfinite(cand_fit) or not (gain >= 0.0 or not np.isfinite(base_fit)):
         return False, (f"the {what} model's validation fit {cand_fit:.1f} % is below "
                        f"{base_fit:.1f} %")
     nb, nc = negative_real_poles(base), negative_real_poles(cand)
-    if nc > nb:
+    if nc > nb and not gain > margin:
         return False, (f"the {what} model adds {nc - nb} negative-real z-pole(s) (no "
-                       "continuous-time equivalent)")
+                       f"continuous-time equivalent) for a fit gain of {gain:.2f} points, "
+                       f"not more than {margin:g}")
     rb, rc = radius(base), radius(cand)
     if rc > rb + RADIUS_STEP and not gain > margin:
         return False, (f"the {what} model moves a pole toward the unit circle (radius "
                        f"{rb:.4f} -> {rc:.4f}) for a fit gain of {gain:.2f} points, not "
                        f"more than {margin:g}")
+    bought = [x for x, on in ((f"a pole toward the unit circle ({rb:.4f} -> {rc:.4f})",
+                               rc > rb + RADIUS_STEP),
+                              (f"{nc - nb} new negative-real z-pole(s)", nc > nb)) if on]
     return True, (f"the {what} model's validation fit {cand_fit:.1f} % is at least "
                   f"{base_fit:.1f} %" + (f" (+{gain:.1f} points)" if gain > 0 else "")
-                  + ("" if rc <= rb + RADIUS_STEP else
-                     f", the pole moved toward the unit circle ({rb:.4f} -> {rc:.4f}) "
-                     f"bought more than {margin:g} points"))
+                  + (f"; {' and '.join(bought)} bought more than {margin:g} points"
+                     if bought else ""))

@@ -90,8 +90,8 @@ class GeneralOptions:
         Simulation-error refinement keeps what the data support: the refined model
         replaces the unrefined one (COVER poles, ``B``, ``D`` by least squares, as
         ``refine="none"``) only if its fit of the record (initial state, offset, drift
-        fitted by least squares) is not lower, it adds no negative-real z-pole (no
-        continuous equivalent), and a pole moved toward the unit circle buys more
+        fitted by least squares) is not lower, and a new negative-real z-pole (no
+        continuous equivalent) or a pole moved toward the unit circle buys more
         than ``keep_margin`` fit-% points (2: the :class:`OrderSelection` tolerance).
         ``notes`` say which was kept.
     """
@@ -334,16 +334,16 @@ def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] |
         fit, note = (_refine_prediction(starts, Ud, Yd, options, kw) if crit == "prediction"
                      else _refine_simulation(starts, Ud, Yd, ticks, options, kw))
         notes.append(note)
+        keep, base = True, (A, B, C, D)
         if crit == "simulation" and _pem.spectral_radius(A) < 1.0:
             base = _unrefined(A, C, Ud, Yd, ticks, feedthrough)
             keep, why = _keep_refined(base, (fit.A, fit.B, fit.C, fit.D), Ud, Yd, ticks,
                                       options, feedthrough, float(H.dt))
             notes.append(f"general: {'refined' if keep else 'unrefined'} model kept ({why})")
-            if not keep:
-                A, B, C, D = base
-                fit = None
-        if fit is not None:
+        if keep:
             A, B, C, D, K = fit.A, fit.B, fit.C, fit.D, fit.K
+        else:
+            A, B, C, D = base
     rho = _pem.spectral_radius(A)
     if rho >= 1.0:
         msg = (f"the identified model is unstable (spectral radius {rho:.4g})" +

@@ -464,7 +464,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     ev = _Evidence(U, Y, ticks, st, setup, route, controller, controller_discretization, d,
                    est_len=gopt.fir_for(q), options=topt, prbs_order=prbs_order)
     gen_opt = general if isinstance(general, GeneralOptions) else GeneralOptions()
-    G, val, rival, more = ev.choose(G, rz.closed_loop, gopt.event_estimator, gen_opt)
+    G, evid, rival, more = ev.choose(G, rz.closed_loop, gopt.event_estimator, gen_opt)
     notes.extend(more)
     kept_fir = rival is None or rival[0] == "output-error"
     cont = (ol.continuous if ol.continuous is not None and kept_fir
@@ -481,7 +481,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     if band is None and G.ninputs == 1 and G.noutputs == 1:
         notes.append("no uncertainty band: the record is too short for separate segment "
                      "estimates")
-    verdict = ev.verdict(G, val, band, rival)
+    verdict = ev.verdict(G, evid, band, rival)
     alarms = st.alarms + _model_alarms(G, choice, data_dc)
     for msg in alarms + [n for n in notes if n.startswith("no continuous")]:
         warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=2)
@@ -495,7 +495,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         output_ratio=st.estimate.output_ratio, notes=tuple(notes + alarms),
         loop_method="open-loop" if setup == "open-loop" else route, order_choice=choice,
         band=band, command_estimate=st.command_estimate, predictor_gain=rz.gain,
-        validation=val, trust=verdict)
+        validation=evid, trust=verdict)
     return label_identification(res, inputs=signal_names(u), outputs=signal_names(y))
 
 

@@ -66,5 +66,11 @@ def identification_summary(res: Identification) -> Summary:
         rows.append(("cancelled", f"{len(res.cancelled)} near pole/zero pair(s)"))
     if res.loop_method == "command":
         rows.append(("loop method", "command (plant from r -> y and r -> u)"))
+    if res.validation is not None:
+        rows.append(("validation", res.validation.reading))
+    if res.band is not None:
+        rows.append(("band", f"{res.band.source}, ±{res.band.factor:.2g} s.e."))
+    if res.trust is not None:
+        rows.append(("trust", res.trust.reading()))
     short = tuple(n if len(n) <= 100 else n[:99] + "…" for n in res.notes)  # full: .notes
     return Summary("Identification", tuple(rows), short)
