@@ -27,6 +27,12 @@ Run:  .venv/bin/python benchmarks/identification.py [--full] [--repeat 3] [--see
    rpm.  The default ``identify(..., order=2, setup="controller", controller=0.5,
    prbs_order=11)`` against the thesis's formula route (3.2) with the general
    estimator: DC error and max |G| error from 0.05 to 2 Hz against (3.25).
+4. Evidence on an event-sampled record (issue 21): the lightly damped plant
+   8 wn^2 / ((s^2 + 0.1 wn s + wn^2)(s + 8)), wn = 2 pi 3, in the P = 0.2 loop at 1500
+   rpm (vvtlab.simulate, speed ripple +-1 %), 4 periods of an order-11 inverse PRBS,
+   q = 60, order 3: wall time of the default call (record validation in the loop,
+   output-error estimator, band from per-period refits, verdict) beside the call
+   without them and the time measured before issue 21.
 """
 
 from __future__ import annotations
@@ -235,6 +241,47 @@ def part3(seed: int = 0) -> None:
           "saw; the default 'command' route takes the plant from r -> y and r -> u.")
 
 
+#: identify(..., order=3) on this record before issue 21 (commit cfbb665, no validation,
+#: no band, FIR/COVER model), best of 5 on the shared 2-core machine at load ~2.
+BEFORE_ISSUE_21_S = 0.118
+
+
+def part4(repeat: int) -> None:
+    from vvtlab.identification import MarkovOptions, TrustOptions, frequency_response_hz
+
+    print("\n4. Evidence on an event-sampled record: 3 Hz plant (damping 0.05), P = 0.2, "
+          "1500 rpm, 4 periods of PRBS 11")
+    wn = 2 * np.pi * 3.0
+    plant = control.tf([8 * wn ** 2], np.polymul([1.0, 0.1 * wn, wn ** 2], [1.0, 8.0]))
+    rng = np.random.default_rng(21)
+    r = vvtlab.inverse_prbs(11, periods=4)
+    ripple = np.convolve(rng.standard_normal(r.size), np.ones(10) / np.sqrt(10), "same")
+    speed = 1500.0 * (1.0 + 0.01 * np.clip(ripple, -1.0, 1.0))
+    sim = vvtlab.simulate(plant, 0.2, r, duration=r.size * DT, rpm=speed, quantization=0.0,
+                          event_offset=float(rng.uniform(0, 180)), rng=21)
+    te, ye = sim.event_times + 0.0015, sim.event_measured  # 1.5 ms event lateness
+    kw = dict(dt=DT, output_times=te, q=60, order=3, setup="controller", controller=0.2,
+              prbs_order=11)
+    f = np.logspace(np.log10(0.05), np.log10(2.0), 40)
+    g0 = np.abs(frequency_response_hz(control.c2d(control.ss(plant), DT), f)[:, 0, 0])
+    print(f"{'call':<46} {'time s':>8} {'|G| err':>8}  verdict")
+    for label, extra in (("default (validation, output-error, band)", {}),
+                         ("FIR/COVER, no validation (the old pipeline)",
+                          {"estimator": MarkovOptions(event_estimator="fir"),
+                           "trust": TrustOptions(validate=False)})):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            t, res = best_of(lambda extra=extra: vvtlab.identify(r, ye, **kw, **extra),
+                             repeat)
+        err = float(np.max(np.abs(np.abs(frequency_response_hz(res.model, f)[:, 0, 0])
+                                  / g0 - 1)))
+        verdict = res.trust.reading()[:60] if res.trust is not None else "-"
+        print(f"{label:<46} {t:>8.3f} {100 * err:>7.2f}%  {verdict}")
+    print(f"{'before issue 21 (commit cfbb665, measured)':<46} {BEFORE_ISSUE_21_S:>8.3f}")
+    print("   Times are best of --repeat on a shared machine; |G| err: max over 0.05-2 Hz "
+          "against the zoh plant.")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--full", action="store_true",
@@ -251,6 +298,7 @@ def main() -> None:
           explain=False)
     part2(max(1, args.repeat))
     part3()
+    part4(max(1, args.repeat))
 
 
 if __name__ == "__main__":

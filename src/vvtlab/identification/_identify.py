@@ -758,7 +758,10 @@ class _Evidence:
             return response_band(G, est.per_period, setup=setup, dt=self.dt, controller=K,
                                  denominator=den, coverage=popt.band_coverage)
         N = self.U.shape[0]
-        bounds, source = segments(N, est.discarded, self._period())
+        exact_u = (setup == "command" and est_u is not None and est_u.per_period is not None
+                   and est_u.period is not None)
+        start = est_u.discarded if exact_u and est_u is not None else est.discarded
+        bounds, source = segments(N, start, self._period())
         n_seg = min(int(np.sum((self.tk >= a) & (self.tk < b))) for a, b in bounds)
         L = int(min(self.fir_len, max(2, n_seg // 4)))
         num = segment_markov(self.U, self.Y, self.ticks, bounds, L, self.dt)
@@ -766,7 +769,13 @@ class _Evidence:
             return None
         den = None
         if setup == "command":
-            den = segment_markov(self.U, self.st.sim_input, None, bounds, L, self.dt)
+            # r -> u at every tick: the exact per-period PRBS estimates when the segments
+            # are those periods (same k), else FIR least squares on the same segments
+            if exact_u and est_u is not None and est_u.per_period is not None and \
+                    est_u.per_period.shape[0] == len(bounds):
+                den = est_u.per_period
+            else:
+                den = segment_markov(self.U, self.st.sim_input, None, bounds, L, self.dt)
             if den is None:
                 return None
         return response_band(G, num, setup=setup, dt=self.dt, controller=K, denominator=den,
