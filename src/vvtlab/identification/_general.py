@@ -188,17 +188,28 @@ def _starts(A: F, B: F, C: F, D: F, markov: F, q: int, max_radius: float
 
 def _refine_simulation(starts: list[tuple[str, F, F, F, F]], U: F, Y: F,
                        ticks: NDArray[np.int64] | None, options: GeneralOptions,
-                       kw: dict[str, Any]) -> tuple[_pem._Fit, str]:
+                       kw: dict[str, Any],
+                       admit: Any = None) -> tuple[_pem._Fit, str]:
     """Simulation-error refinement from every start; the smallest criterion wins.
 
     Every start is refined on the same criterion (fitted initial state, the
     from-rest term weighted by ``options.rest_weight``, offset and drift), so
-    their criterion values compare directly.
+    their criterion values compare directly.  ``admit(fit) -> bool`` (the keep rule)
+    passes over fits it rejects when another start's fit is admitted.
     """
     fits = [(name, _pem.refine(A0, C0, U, Y, ticks, criterion="simulation", B0=B0, D0=D0,
                                drift=options.drift, rest_weight=options.rest_weight, **kw))
             for name, A0, B0, C0, D0 in starts]
-    name, fit = min(fits, key=lambda c: c[1].cost)
+    if admit is not None:  # also each start refined off the negative real axis
+        fits += [(f"{name}, kept off the negative real axis",
+                  _pem.refine(A0, C0, U, Y, ticks, criterion="simulation", B0=B0, D0=D0,
+                              drift=options.drift, rest_weight=options.rest_weight,
+                              positive_real=True, **kw))
+                 for name, A0, B0, C0, D0 in starts if not any(
+                     f is not None and n == name and admit(f) for n, f in fits)]
+    ranked = sorted(fits, key=lambda c: c[1].cost)
+    ok = [c for c in ranked if admit is None or admit(c[1])]
+    name, fit = (ok or ranked)[0]
     rms = np.sqrt(fit.cost / Y.size)
     return fit, (f"general: simulation-error refinement ({len(fits)} starts; initial state "
                  f"fitted, from-rest weight {options.rest_weight:g} on the second half"
@@ -331,12 +342,19 @@ def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] |
         notes.append("general: B, D re-fitted by least squares (no refinement)")
     elif n and crit in ("prediction", "simulation"):
         starts = _starts(A, B, C, D, markov, q, options.max_radius)
+        judged = crit == "simulation" and _pem.spectral_radius(A) < 1.0
+        base = _unrefined(A, C, Ud, Yd, ticks, feedthrough) if judged else (A, B, C, D)
+
+        def admit(f: _pem._Fit) -> bool:
+            return _keep_refined(base, (f.A, f.B, f.C, f.D), Ud, Yd, ticks, options,
+                                 feedthrough, float(H.dt))[0]
+
         fit, note = (_refine_prediction(starts, Ud, Yd, options, kw) if crit == "prediction"
-                     else _refine_simulation(starts, Ud, Yd, ticks, options, kw))
+                     else _refine_simulation(starts, Ud, Yd, ticks, options, kw,
+                                             admit if judged else None))
         notes.append(note)
-        keep, base = True, (A, B, C, D)
-        if crit == "simulation" and _pem.spectral_radius(A) < 1.0:
-            base = _unrefined(A, C, Ud, Yd, ticks, feedthrough)
+        keep = True
+        if judged:
             keep, why = _keep_refined(base, (fit.A, fit.B, fit.C, fit.D), Ud, Yd, ticks,
                                       options, feedthrough, float(H.dt))
             notes.append(f"general: {'refined' if keep else 'unrefined'} model kept ({why})")

@@ -100,6 +100,22 @@ def blocks_stable(th: F, sizes: list[int]) -> bool:
     return True
 
 
+def blocks_positive(th: F, sizes: list[int]) -> bool:
+    """No block has a pole on the negative real axis (a real root below 0): every pole
+    then has a real continuous-time (zoh logarithm) equivalent."""
+    j = 0
+    for s in sizes:
+        if s == 2:
+            a1, a0 = th[j], th[j + 1]
+            disc = a1 * a1 - 4.0 * a0
+            if disc >= 0.0 and (-a1 - np.sqrt(disc)) / 2.0 < 0.0:
+                return False
+        elif th[j] < 0.0:
+            return False
+        j += s
+    return True
+
+
 def to_blocks(A: F, C: F) -> tuple[list[int], F, F]:
     """Similarity transform of ``(A, C)`` to the block-companion form (poles paired).
 
@@ -254,7 +270,7 @@ def fit_linear(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.int64
 def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
            criterion: str, D0: F, B0: F, feedthrough: bool, max_nfev: int,
            regularization: float, drift: bool = False, rest_weight: float = 0.0,
-           K0: F | None = None) -> _Fit:
+           K0: F | None = None, positive_real: bool = False) -> _Fit:
     """Minimize the simulation or one-step prediction error over ``A`` (and ``C``).
 
     ``A`` is parametrized by its pole pairs (block companion form, ``n``
@@ -265,6 +281,8 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     ``drift`` and ``rest_weight`` act).  For ``"prediction"`` the start gain is
     ``K0``, by default :func:`kalman_gain` of the start model.  ``max_nfev=0``
     keeps the start's poles and only solves the linear parameters.
+    ``positive_real``: the iterate stays off the negative real axis (a start there is
+    not refined), so the result keeps a real continuous-time equivalent.
     """
     n, p, m = A0.shape[0], C0.shape[0], U.shape[1]
     Uin = U
@@ -295,7 +313,7 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     def resid(th: F) -> F:
         ta, C = unpack(th)
         reg = w * (th - th0) if free_c else np.zeros(0)
-        if not blocks_stable(ta, sizes):
+        if not blocks_stable(ta, sizes) or (positive_real and not blocks_positive(ta, sizes)):
             return np.concatenate([bad, reg])
         r = fit_linear(ta, sizes, C, Uin, Y, rows, **lin).residual
         if not np.all(np.isfinite(r)):
@@ -304,7 +322,8 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
 
     nfev = 0
     th = th0
-    if max_nfev > 0 and blocks_stable(tha, sizes):
+    if max_nfev > 0 and blocks_stable(tha, sizes) and (
+            not positive_real or blocks_positive(tha, sizes)):
         r0 = resid(th0)
         sol = least_squares(resid, th0, method="trf", x_scale="jac", max_nfev=max_nfev,
                             xtol=1e-10, ftol=1e-10, gtol=1e-10)
