@@ -228,5 +228,6 @@ def test_plots_carry_the_per_period_uncertainty_band(tmp_path, capsys):
                  "--markov", "60", "--order", "1", "-o", str(tmp_path / "m.json"),
                  "--plots", str(tmp_path / "figs")]) == 0
     out = capsys.readouterr().out
-    assert "uncertainty band of |G|: ±2 standard errors from 4 steady PRBS periods" in out
+    # 4 estimates: the Student-t factor 3.3 of a +-2-sigma (95.4 %) band (issue 21)
+    assert "uncertainty band of |G|: ±3.3 standard errors from 4 steady PRBS periods" in out
     assert "drawn in bode.png" in out and (tmp_path / "figs" / "bode.png").is_file()

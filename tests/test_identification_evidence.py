@@ -163,10 +163,11 @@ def test_every_event_sampled_result_carries_a_band_and_a_validation():
     assert res.validation is not None and res.validation.reading
     assert res.trust is not None and res.trust.trusted, res.trust.reasons
     # order 1 cannot lump the 1.3 ms event offset and hold: in the loop its response is
-    # 16 % off (fit 84 % against 99.8 % at order 2, |G| 4.4 % off): the verdict says so
-    with pytest.warns(RuntimeWarning, match="not trusted: the record's own validation"):
-        one = identify(r, ye, order=1, **kw)
-    assert "try another order" in one.validation.reading
+    # 16 % off (fit 84 % against 99.8 % at order 2; |G| 4.4 % off, inside the 10 %, so
+    # not flagged): the validation shows it
+    one = identify(r, ye, order=1, **kw)
+    assert one.validation.fit < res.validation.fit - 10.0
+    assert one.validation.error_share > 0.01 > res.validation.error_share
 
 
 # ------------------------------------------------------------------ refinement (point 4)

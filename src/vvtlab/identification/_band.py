@@ -49,15 +49,18 @@ class ResponseBand:
 
     Notes
     -----
-    Per case: (1) the exact periodic PRBS estimator with two or more steady periods:
-    each period's own exact estimate (:attr:`MarkovEstimate.per_period`);
-    (2) otherwise (event-sampled or slow output, general inputs, a single steady
-    period): the record after the discarded transient is cut into its steady PRBS
-    periods when there are two or more, else into four equal segments, and the
-    estimator's least-squares FIR (same length) is fitted on each segment's output
-    samples alone (the input is known over the whole record, so no segment loses its
-    first lags); for the two-stage route the ``r -> u`` map is estimated on the same
-    segments.  Each estimate is mapped through the setup's formula
+    Per case (``source`` says which): (1) the exact periodic PRBS estimator with at
+    least four steady periods: each period's own exact estimate
+    (:attr:`MarkovEstimate.per_period`); (2) otherwise, for a SISO plant fitted from
+    its own input (open loop, or the two-stage ``"command"`` route of the controller
+    setup, any sampling): the output-error fit of the identified model repeated on
+    each of four steady periods (or four equal segments), started from the
+    whole-record model with its initial state fitted, and the spread of those models;
+    (3) otherwise (formula route, compensator and general setups): the estimator's
+    least-squares FIR fitted on each segment's output samples alone (the input is
+    known over the whole record, so no segment loses its first lags), mapped through
+    the setup's formula.  Fewer than four estimates are never used
+    (:data:`MIN_ESTIMATES`).  Per-period/segment estimates are mapped through the setup's formula
     pointwise in frequency (controller setup ``G = H1 / ((1 - H1) K)``, compensator
     ``G = H2 / (1 - K H2)``, two-stage route ``G = T / S``).  Their spread is
     measurement noise and period-to-period disturbance; the band does not contain
@@ -73,7 +76,7 @@ class ResponseBand:
     periods: int
     coverage: float
     factor: float = float("nan")
-    source: str = "per-period PRBS estimates"
+    source: str = "steady PRBS periods, the exact estimate of each"
     crossover: float = float("nan")
 
 
@@ -114,16 +117,23 @@ def segment_markov(U: NDArray[np.float64], Y: NDArray[np.float64],
     return np.stack(out)
 
 
+#: Fewest separate estimates a band is made of: with ``k`` estimates the Student-t factor
+#: of a 95 % band is 14 for k = 2, 4.5 for k = 3 and 3.3 for k = 4; fewer than four make
+#: any band too wide to judge a model by.
+MIN_ESTIMATES = 4
+
+
 def segments(N: int, discarded: int, period: int | None) -> tuple[list[tuple[int, int]], str]:
-    """Steady PRBS periods when two or more, else four equal segments after the transient."""
+    """Steady PRBS periods when at least :data:`MIN_ESTIMATES`, else that many equal
+    segments after the transient."""
     if period:
         k = (N - discarded) // period
-        if k >= 2:
+        if k >= MIN_ESTIMATES:
             return ([(discarded + i * period, discarded + (i + 1) * period) for i in range(k)],
                     f"{k} steady PRBS periods, FIR least squares on each")
-    n = (N - discarded) // 4
-    return ([(discarded + i * n, discarded + (i + 1) * n) for i in range(4)],
-            "4 equal record segments, FIR least squares on each")
+    k, n = MIN_ESTIMATES, (N - discarded) // MIN_ESTIMATES
+    return ([(discarded + i * n, discarded + (i + 1) * n) for i in range(k)],
+            f"{k} equal record segments, FIR least squares on each")
 
 
 def model_band(model: control.StateSpace, models: list[control.StateSpace], *, dt: float,
@@ -148,7 +158,7 @@ def model_band(model: control.StateSpace, models: list[control.StateSpace], *, d
 def response_band(model: control.StateSpace, per_period: NDArray[np.float64], *,
                   setup: str, dt: float, controller: control.StateSpace | None = None,
                   denominator: NDArray[np.float64] | None = None, coverage: float = 2.0,
-                  n_freq: int = 200, source: str = "per-period PRBS estimates",
+                  n_freq: int = 200, source: str | None = None,
                   lowest: float | None = None) -> ResponseBand | None:
     """Band from per-period Markov estimates ``(k, L, 1, m)`` (``None`` when not SISO)."""
     if model.ninputs != 1 or model.noutputs != 1 or per_period.shape[0] < 2:
@@ -178,6 +188,7 @@ def response_band(model: control.StateSpace, per_period: NDArray[np.float64], *,
     se = np.sqrt(np.sum(np.abs(G - mean) ** 2, axis=0) / (k * (k - 1)))
     mag = np.abs(frequency_response_hz(model, f)[:, 0, 0])
     t = t_factor(coverage, k)
+    source = source or f"{k} steady PRBS periods, the exact estimate of each"
     fx = crossover(model, controller if setup in ("controller", "command") else None, f)
     return ResponseBand(frequency=f, magnitude=mag, lower=np.maximum(mag - t * se, 0.0),
                         upper=mag + t * se, std_error=se, mean_response=mean,

@@ -27,6 +27,10 @@ from vvtlab.io import Summary
 __all__ = ["RecordValidation", "TrustVerdict"]
 
 F = NDArray[np.float64]
+#: Relative |G| difference below which two estimates never "disagree": two models each
+#: within 5 % of the truth (half the 10 % accuracy an identification for design aims
+#: at) can differ by that much, and no design decision changes.
+DISAGREE_FLOOR = 0.05
 #: Lags of the residual tests (as :func:`resid`'s default).
 MAX_LAG = 25
 
@@ -236,7 +240,7 @@ def disagreement(G: control.StateSpace, rival: control.StateSpace, band: Respons
     sel = f <= band.crossover
     a = np.abs(frequency_response_hz(G, f[sel])[:, 0, 0])
     b = np.abs(frequency_response_hz(rival, f[sel])[:, 0, 0])
-    half = (band.upper - band.magnitude)[sel]
+    half = np.maximum((band.upper - band.magnitude)[sel], DISAGREE_FLOOR * a)
     out = np.abs(a - b) > half
     return float(np.mean(out)) if out.size else 0.0, float(np.max(np.abs(a - b) / a))
 

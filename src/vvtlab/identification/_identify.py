@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from vvtlab._validate import check_bool, check_choice, check_integer, renamed_argument
 from vvtlab.identification._band import (
+    MIN_ESTIMATES,
     ResponseBand,
     model_band,
     response_band,
@@ -697,7 +698,7 @@ class _Evidence:
     def choose(self, G: control.StateSpace, closed: control.StateSpace | None, which: str,
                gen: GeneralOptions
                ) -> tuple[control.StateSpace, RecordValidation | None,
-                          tuple[str, control.StateSpace] | None, list[str]]:
+                          tuple[str, control.StateSpace, float] | None, list[str]]:
         """(kept plant, its validation, (name, rival model) or None, notes)."""
         from vvtlab.identification._output_error import output_error_fit
 
@@ -705,8 +706,8 @@ class _Evidence:
         ok = (self.ticks is not None and self.Y.shape[1] == 1 and self.U.shape[1] == 1
               and (self.route == "command" or self.setup == "open-loop")
               and self.st.estimate.method == "general" and G.nstates > 0)
-        if which == "fir" or not ok:
-            if which == "output-error" and not ok:
+        if not ok:
+            if which == "output-error":
                 return G, val, None, ["event_estimator='output-error' applies to an "
                                       "event-sampled SISO output (open loop or the 'command' "
                                       "loop method); FIR/COVER model kept"]
@@ -722,12 +723,14 @@ class _Evidence:
         f_fir = val.fit if val is not None else float("nan")
         f_oe = vo.fit if vo is not None else float("nan")
         keep, why = keep_rival(G, f_fir, Go, f_oe, self.opt.keep_margin, "output-error")
-        if which == "output-error" or keep:
+        if which == "output-error" or (keep and which == "auto"):
             why = "selected by name" if which == "output-error" else why
-            return Go, vo, ("FIR/COVER", G), [f"event_estimator '{which}': {note}; "
-                                              f"output-error model kept ({why})"]
-        return G, val, ("output-error", Go), [
-            f"event_estimator 'auto': {note}; FIR/COVER model kept ({why})"]
+            return Go, vo, ("FIR/COVER", G, f_fir), [f"event_estimator '{which}': {note}; "
+                                                     f"output-error model kept ({why})"]
+        why = "selected by name; the output-error fit is the evidence" if which == "fir" \
+            else why
+        return G, val, ("output-error", Go, f_oe), [
+            f"event_estimator '{which}': {note}; FIR/COVER model kept ({why})"]
 
     def _period(self) -> int | None:
         """PRBS period of the excitation in fast ticks (from the estimate or the record)."""
@@ -748,10 +751,11 @@ class _Evidence:
         if G.ninputs != 1 or G.noutputs != 1:
             return None
         setup = "command" if self.route == "command" else self.setup
-        if output_error or (self.setup == "open-loop" and est.method == "general"
-                            and est.per_period is None):
+        k = 0 if est.per_period is None else est.per_period.shape[0]
+        refit = self.route == "command" or self.setup == "open-loop"
+        if output_error or (refit and k < MIN_ESTIMATES):
             return self._oe_band(G, popt, gen)
-        if est.per_period is not None and (setup != "command" or (
+        if k >= MIN_ESTIMATES and est.per_period is not None and (setup != "command" or (
                 est_u is not None and est_u.per_period is not None
                 and est_u.per_period.shape[0] == est.per_period.shape[0])):
             den = est_u.per_period if (setup == "command" and est_u is not None) else None
@@ -808,8 +812,8 @@ class _Evidence:
                           source=source.replace("FIR least squares", "output-error fit"))
 
     def verdict(self, G: control.StateSpace, val: RecordValidation | None,
-                band: ResponseBand | None, rival: tuple[str, control.StateSpace] | None
-                ) -> TrustVerdict:
+                band: ResponseBand | None,
+                rival: tuple[str, control.StateSpace, float] | None) -> TrustVerdict:
         reasons: list[str] = []
         checks: list[str] = []
         if val is not None:
@@ -822,11 +826,15 @@ class _Evidence:
         r, c = band_checks(band, self.opt, loop=self.setup in ("controller", "compensator"))
         reasons += r
         checks += c
+        if rival is not None and val is not None and rival[2] > val.fit + self.opt.keep_margin:
+            reasons.append(f"the {rival[0]} model fits the record better ({rival[2]:.1f} % "
+                           f"against {val.fit:.1f} %, more than {self.opt.keep_margin:g} "
+                           "points): the kept model misses what the data show")
         if rival is not None and band is not None:
             frac, worst = disagreement(G, rival[1], band, rival[0])
             checks.append(f"{rival[0]} model differs beyond the band at {100 * frac:.0f} % "
                           "of the grid to the crossover")
-            kept_better = rival[0] == "FIR/COVER"  # the rival lost on the validation
+            kept_better = val is not None and val.fit > rival[2] + self.opt.keep_margin
             if frac > DISAGREE_SHARE and not kept_better:
                 reasons.append(
                     f"the {rival[0]} estimate disagrees with the kept model beyond the band "
@@ -836,9 +844,10 @@ class _Evidence:
         return TrustVerdict(trusted=not reasons, reasons=tuple(reasons), checks=tuple(checks))
 
 
-#: Two estimates "disagree" when their |G| differ by more than the band's half-width on
-#: more than this share of the band grid up to the crossover: each may leave the band
-#: at a sharp resonance peak it cannot follow, a quarter of the grid is systematic.
+#: Two estimates "disagree" when their |G| differ by more than the band's half-width (and
+#: by more than DISAGREE_FLOOR of |G|) on more than this share of the band grid up to the
+#: crossover: each may leave the band at a sharp resonance peak it cannot follow, a
+#: quarter of the grid is systematic.
 DISAGREE_SHARE = 0.25
 
 

@@ -203,10 +203,13 @@ class TrustOptions:
         The validation fails when the part of the output that the input explains in
         the residual (a least-squares FIR "model-error model" from the excitation to
         the residual, its expected noise pick-up ``L/K`` removed) exceeds this
-        fraction of the output's variance.  0.02: an RMS closed-loop response error
-        of about 14 % of the response, beyond the 10 % ``|G|`` accuracy an
-        identification for design aims at even after the error model's own noise
-        pick-up (measured at most 1 % on correct models at 50 % output noise).
+        fraction of the output's variance.  0.05: an RMS closed-loop response error
+        of about 22 % of the response, twice the 10 % ``|G|`` accuracy an
+        identification for design aims at; below it the error model's own pick-up
+        of noise that is not independent of the input (1 °CA quantization reaches
+        2.5 % on correct HIL models at 1000 rpm) would flag correct models.  A
+        model error the error model cannot represent (a mode longer than its FIR)
+        is caught by the rival estimator instead (``trust`` reasons).
     band_width : float
         The band is "wide" when its half-width exceeds this fraction of ``|G|`` at
         the lowest band frequency (DC) or at the crossover.  0.5: ±50 % is ±6 dB,
@@ -219,7 +222,7 @@ class TrustOptions:
     """
 
     validate: bool = True
-    error_share: float = 0.02
+    error_share: float = 0.05
     band_width: float = 0.5
     keep_margin: float = 2.0
 
