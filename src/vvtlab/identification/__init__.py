@@ -89,6 +89,19 @@ Choices made (and where they are documented)
   reflected, else a warning); simulation-error refinement (stable) or one-step
   prediction-error refinement in innovation form (unstable plant, gain in
   ``Identification.predictor_gain``); the deviation model (means removed).
+- Evidence on every result (issue 21): ``validation`` simulates the model in the
+  experiment's own loop (closed-loop setups through the known controller, holding the
+  model output at the measured samples' ticks) and judges it by a model-error model
+  (:class:`TrustOptions`); ``band`` per case (:class:`ResponseBand`: per-period exact
+  estimates, output-error refits per period/segment, or per-segment FIR); ``trust``
+  names each reason against the model, also as a ``RuntimeWarning``.
+- Event-sampled output, two-stage route or open loop: ``MarkovOptions.event_estimator``
+  ``"auto"`` refines the FIR/COVER model on the output samples (output error) and keeps
+  it under one rule with the general refinement: never a lower validation fit, a new
+  negative-real z-pole or a pole toward the unit circle only for more than
+  ``keep_margin`` points.
+- Refusals: :class:`ExcitationError`, :class:`RecordTooShortError` (names the
+  minimum), :class:`OutputTimesError`.
 - Continuous controllers are discretized by Tustin (``controller_discretization``)
   for approach (a); approach (b) solves with the continuous controller.
 """

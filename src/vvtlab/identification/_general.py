@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 from vvtlab._validate import check_bool, check_choice, check_integer
 from vvtlab.identification import _pem
 from vvtlab.identification._cover import qmarkov_cover
-from vvtlab.identification._evidence import keep_rival
+from vvtlab.identification._keep import keep_rival
 from vvtlab.identification._lti import balanced_truncation
 
 __all__ = ["GeneralOptions", "default_arx_order"]

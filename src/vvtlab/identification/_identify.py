@@ -33,11 +33,11 @@ from vvtlab.identification._evidence import (
     TrustVerdict,
     band_checks,
     disagreement,
-    keep_rival,
     record_validation,
     simulate_on_record,
 )
 from vvtlab.identification._general import GeneralOptions, refine_general
+from vvtlab.identification._keep import keep_rival
 from vvtlab.identification._labels import label_identification, signal_names
 from vvtlab.identification._lti import dc_gain
 from vvtlab.identification._options import (
