@@ -150,6 +150,24 @@ def test_compare_in_the_loop_is_the_closed_loop_response():
     assert compare(1.1 * g, r, y, dt=DT, controller=0.2).fit[0] < 99.0
 
 
+def test_compare_in_the_compensator_loop_and_the_summary_shows_the_verdict():
+    """Input excitation (compensator setup): u = r2 - K y, the loop of python-control's
+    feedback(G, K); and the notebook summary carries validation, band and trust rows."""
+    from vvtlab.identification._summary import identification_summary
+
+    g = control.c2d(control.ss(resonant_plant(zeta=0.3)), DT)
+    r2 = vvtlab.inverse_prbs(9, periods=5)
+    y = np.asarray(control.forced_response(control.feedback(g, 0.2), U=r2).outputs)
+    c = compare(g, r2, y, dt=DT, controller=0.2, excitation="input")
+    assert c.fit[0] == pytest.approx(100.0, abs=1e-6)
+    res = identify(r2, y, dt=DT, q=60, order=4, setup="compensator", controller=0.2,
+                   prbs_order=9)
+    assert res.validation is not None and "from the input" in res.validation.kind
+    rows = dict(identification_summary(res).rows)
+    assert {"validation", "band", "trust"} <= set(rows)
+    assert rows["trust"].startswith("trusted") == res.trust.trusted
+
+
 def test_every_event_sampled_result_carries_a_band_and_a_validation():
     """Regular timing too (the exact periodic estimator), and a band source per case."""
     plant = control.tf([1.0], [0.3, 1.0])
