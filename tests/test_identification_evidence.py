@@ -165,7 +165,7 @@ def test_compare_in_the_compensator_loop_and_the_summary_shows_the_verdict():
     assert res.validation is not None and "from the input" in res.validation.kind
     rows = dict(identification_summary(res).rows)
     assert {"validation", "band", "trust"} <= set(rows)
-    assert rows["trust"].startswith("trusted") == res.trust.trusted
+    assert (rows["trust"] == "trusted") == res.trust.trusted
 
 
 def test_every_event_sampled_result_carries_a_band_and_a_validation():

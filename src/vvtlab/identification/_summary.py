@@ -44,6 +44,10 @@ def _labels(sys: control.StateSpace) -> str:
     return f"{', '.join(sys.input_labels)} → {', '.join(sys.output_labels)}"
 
 
+def _short(text: str, n: int = 90) -> str:
+    return text if len(text) <= n else text[:n - 1] + "…"  # full text: .trust / .band
+
+
 def identification_summary(res: Identification) -> Summary:
     """Setup, q, order, DC gain, poles and fit of an identification, in a few rows."""
     g = res.model
@@ -67,10 +71,15 @@ def identification_summary(res: Identification) -> Summary:
     if res.loop_method == "command":
         rows.append(("loop method", "command (plant from r -> y and r -> u)"))
     if res.validation is not None:
-        rows.append(("validation", res.validation.reading))
+        v = res.validation
+        rows.append(("validation", f"fit {v.fit:.1f} % on the record, input-driven error "
+                                   f"{100 * v.error_share:.2g} % "
+                                   f"({'passed' if v.passed else 'FAILED'})"))
     if res.band is not None:
-        rows.append(("band", f"{res.band.source}, ±{res.band.factor:.2g} s.e."))
+        rows.append(("band", _short(f"±{res.band.factor:.2g} s.e., {res.band.source}")))
     if res.trust is not None:
-        rows.append(("trust", res.trust.reading()))
+        t = res.trust
+        rows.append(("trust", "trusted" if t.trusted else _short(
+            f"NOT trusted ({len(t.reasons)}): {t.reasons[0]}")))
     short = tuple(n if len(n) <= 100 else n[:99] + "…" for n in res.notes)  # full: .notes
     return Summary("Identification", tuple(rows), short)
