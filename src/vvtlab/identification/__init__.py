@@ -11,7 +11,14 @@ PrbsOptions, MarkovOptions, CancelRule, OrderSelection
     Option groups with named defaults (PRBS estimator, Markov-estimate lengths,
     cancellation rule, order selection).
 OrderChoice, OrderScore, ResponseBand
-    Order selection report; uncertainty band from per-period PRBS estimates.
+    Order selection report; uncertainty band (per-period PRBS estimates, record
+    segments, or output-error refits on each period).
+RecordValidation, TrustVerdict, TrustOptions
+    The model simulated on its own record in the experiment's loop, the verdict and
+    its thresholds (``Identification.validation`` / ``.trust``).
+IdentificationError, ExcitationError, RecordTooShortError, OutputTimesError
+    Named refusals: no excitation, too short a record (the minimum named), output
+    times outside the input record.
 
 Stages (callable one by one)
 ----------------------------
@@ -83,6 +90,19 @@ Choices made (and where they are documented)
   reflected, else a warning); simulation-error refinement (stable) or one-step
   prediction-error refinement in innovation form (unstable plant, gain in
   ``Identification.predictor_gain``); the deviation model (means removed).
+- Evidence on every result (issue 21): ``validation`` simulates the model in the
+  experiment's own loop (closed-loop setups through the known controller, holding the
+  model output at the measured samples' ticks) and judges it by a model-error model
+  (:class:`TrustOptions`); ``band`` per case (:class:`ResponseBand`: per-period exact
+  estimates, output-error refits per period/segment, or per-segment FIR); ``trust``
+  names each reason against the model, also as a ``RuntimeWarning``.
+- Event-sampled output, two-stage route or open loop: ``MarkovOptions.event_estimator``
+  ``"auto"`` refines the FIR/COVER model on the output samples (output error) and keeps
+  it under one rule with the general refinement: never a lower validation fit, a new
+  negative-real z-pole or a pole toward the unit circle only for more than
+  ``keep_margin`` points.
+- Refusals: :class:`ExcitationError`, :class:`RecordTooShortError` (names the
+  minimum), :class:`OutputTimesError`.
 - Continuous controllers are discretized by Tustin (``controller_discretization``)
   for approach (a); approach (b) solves with the continuous controller.
 """
@@ -95,6 +115,13 @@ from vvtlab.identification._closedloop import controller_statespace, open_loop_f
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
 from vvtlab.identification._cover_data import qmarkov_cover_data
 from vvtlab.identification._data import MarkovEstimate, event_ticks, markov_frequency_response
+from vvtlab.identification._errors import (
+    ExcitationError,
+    IdentificationError,
+    OutputTimesError,
+    RecordTooShortError,
+)
+from vvtlab.identification._evidence import RecordValidation, TrustVerdict
 from vvtlab.identification._general import GeneralOptions, default_arx_order
 from vvtlab.identification._identify import Identification, identify
 from vvtlab.identification._labels import label_identification
@@ -117,6 +144,7 @@ from vvtlab.identification._options import (
     MarkovOptions,
     OrderSelection,
     PrbsOptions,
+    TrustOptions,
 )
 from vvtlab.identification._order import OrderChoice, OrderScore
 from vvtlab.identification._record_input import identify_record
@@ -134,17 +162,24 @@ __all__ = [
     "CancelRule",
     "Comparison",
     "CoverRealization",
+    "ExcitationError",
     "GeneralOptions",
     "Identification",
+    "IdentificationError",
     "MarkovEstimate",
     "MarkovOptions",
     "OpenLoop",
     "OrderChoice",
     "OrderScore",
     "OrderSelection",
+    "OutputTimesError",
     "PrbsOptions",
+    "RecordTooShortError",
+    "RecordValidation",
     "ResidualAnalysis",
     "ResponseBand",
+    "TrustOptions",
+    "TrustVerdict",
     "balanced_truncation",
     "cancel_pole_zero",
     "command_from_controller",
