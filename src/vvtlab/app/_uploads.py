@@ -151,14 +151,26 @@ def _read_upload(path: Path, *, fmt: str, dt: float | None,
     """Parse a staged upload: the one place the workbench calls a record reader.
 
     Every upload goes through here and nothing else in the app reads an
-    uploaded file: :func:`vvtlab.io.read_record_isolated` parses it in a
-    child process with memory and time limits, so a file that crashes, hangs
-    or bloats its parser becomes a :class:`vvtlab.io.RecordReadError` and
-    never takes the server down (issue 16).
-    """
-    from vvtlab.io import read_record_isolated
+    uploaded file.  It is :func:`vvtlab.io.read_record` with the library's
+    own isolation policy (``isolate="auto"``, :func:`vvtlab.io.default_isolation`):
 
-    return read_record_isolated(path, fmt=fmt, dt=dt, time_column=time_column)
+    * ``.mat`` and MDF4 files are parsed by C extensions (scipy, asammdf) that
+      a mutated file has crashed (SIGSEGV) or made allocate gigabytes, so they
+      are parsed in a child process with memory and time limits; a crash, a
+      hang or a memory overrun becomes a :class:`vvtlab.io.RecordReadError`
+      and never takes the server down (issue 16);
+    * CSV and NPZ are parsed in-process, in the page's worker thread, with
+      their declared sizes bounded by the reader (no fuzz case of issue 16
+      crashed or bloated them): the child's start-up (a fresh interpreter
+      importing numpy and pandas, seconds on a loaded machine) was most of
+      the 47 s a 135 kB CSV took to show (issue 20).
+
+    The size limit (``max_bytes``) is checked before anything is written.
+    """
+    from vvtlab.io import read_record
+
+    return read_record(path, fmt=fmt, dt=dt, time_column=time_column,  # type: ignore[arg-type]
+                       isolate="auto")
 
 
 def remove_stale_uploads(workdir: str | os.PathLike[str], *,

@@ -29,6 +29,9 @@ export_c, export_json, export_mat, export_controller, CExport, anti_windup_gain
 DesignError, NotStabilizableError, NotDetectableError, RiccatiError,
 OCCInfeasibleError, OCCNotConvergedError
     Named errors (all ``ValueError``).
+suggest_ybar, YbarSuggestion, baseline_output_covariance
+    A default OCC bound from the plant (a multiple of its Kalman-filter floor), and the
+    output variance a baseline (P/PI) loop reaches on it.
 parse_controller, parse_numbers, drop_feedthrough
     Controllers (``P:KP``, ``PI:KP,KI``) and number lists from text, as the CLI and the
     app take them; a negligible feedthrough ``D`` dropped before OCC.
@@ -91,6 +94,7 @@ from vvtlab.design._thesis import (
     thesis_occ,
     thesis_plant,
 )
+from vvtlab.design._ybar import YbarSuggestion, baseline_output_covariance, suggest_ybar
 
 __all__ = [
     "LPV_DENOMINATOR",
@@ -115,9 +119,11 @@ __all__ = [
     "OCCProblem",
     "RiccatiError",
     "ThesisOCCSetup",
+    "YbarSuggestion",
     "anti_windup_gain",
     "augment_integral_input",
     "augment_series_integrator",
+    "baseline_output_covariance",
     "closed_loop_covariance",
     "discretize",
     "drop_feedthrough",
@@ -138,6 +144,7 @@ __all__ = [
     "pd_controller",
     "pi_controller",
     "pid_controller",
+    "suggest_ybar",
     "thesis_baseline",
     "thesis_controller",
     "thesis_occ",

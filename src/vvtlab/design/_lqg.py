@@ -22,7 +22,7 @@ from vvtlab.design._util import (
 )
 
 __all__ = ["LQGDesign", "closed_loop_covariance", "filter_gain", "lqg", "regulator_gain",
-           "riccati_covariances"]
+           "resolve_plant", "riccati_covariances"]
 
 Array = NDArray[np.float64]
 
@@ -179,8 +179,9 @@ def closed_loop_covariance(A: Array, B: Array, Dp: Array, M: Array, Ac: Array, F
     return np.asarray(0.5 * (P + P.T), dtype=float)
 
 
-def _resolve(plant: Any, Dp: ArrayLike | None, Cy: ArrayLike | None,
-             M: ArrayLike | None) -> tuple[Array, Array, Array, Array, Array, bool, float]:
+def resolve_plant(plant: Any, Dp: ArrayLike | None, Cy: ArrayLike | None,
+                  M: ArrayLike | None) -> tuple[Array, Array, Array, Array, Array, bool, float]:
+    """``(A, B, Dp, Cy, M, discrete, dt)`` of an LQG/OCC plant (``D = 0``), defaults filled."""
     A, B, C, D = plant_matrices(plant)
     if np.any(D != 0.0):
         raise ValueError("plant: D must be zero (the LQG/OCC plant of eq. 3.13 is strictly "
@@ -262,7 +263,7 @@ def lqg(plant: control.StateSpace, *, Q: ArrayLike, R: ArrayLike, W: ArrayLike, 
     >>> bool(d.Y[0, 0] > 0)
     True
     """
-    A, B, Dpm, Cym, Mm, discrete, dt = _resolve(plant, Dp, Cy, M)
+    A, B, Dpm, Cym, Mm, discrete, dt = resolve_plant(plant, Dp, Cy, M)
     n, nu = B.shape
     Qm = as_psd(Q, Cym.shape[0], "Q", definite=False)
     Rm = as_psd(R, nu, "R", definite=True)
