@@ -37,7 +37,10 @@ __all__ = [
     "input_data",
     "metadata_number",
     "metadata_text",
+    "order_note",
     "save_identified",
+    "settings_used",
+    "ybar_suggestion",
 ]
 
 #: The model name the app stores, as ``vvtlab identify --name`` defaults to.
@@ -77,14 +80,17 @@ def input_data(record: Record, settings: IdentifySettings) -> NDArray[np.float64
 
 
 def cli_command(record: Record, settings: IdentifySettings, *, data: str = "DATA.csv",
-                output: str = "model.json") -> str:
+                output: str = "model.json", time_column: str | None = None) -> str:
     """The ``vvtlab identify`` command line with the same settings.
 
     An event channel's own sample times are used by both (the CLI's
-    ``--output-time`` default).
+    ``--output-time`` default).  ``time_column`` is the time column the
+    record was read with when it is not ``t`` (``--time-column NAME``).
     """
-    args = ["vvtlab", "identify", data, "--input", settings.input,
-            "--output", settings.output, "--dt", repr(record.dt)]
+    args = ["vvtlab", "identify", data]
+    if time_column:
+        args += ["--time-column", time_column]
+    args += ["--input", settings.input, "--output", settings.output, "--dt", repr(record.dt)]
     args += ["--markov", str(settings.markov), "--order", str(settings.order),
              "--setup", settings.setup]
     if settings.controller and settings.setup != "open-loop":
@@ -98,12 +104,24 @@ def cli_command(record: Record, settings: IdentifySettings, *, data: str = "DATA
 
 
 # ---- identification -----------------------------------------------------------------
-def identify(record: Record, settings: IdentifySettings) -> Any:
+def settings_used(result: Any, settings: IdentifySettings) -> IdentifySettings:
+    """``settings`` with the order ``result`` was realized with (after ``auto_order``)."""
+    import dataclasses
+
+    order = int(result.order)
+    return settings if order == settings.order else dataclasses.replace(settings, order=order)
+
+
+def identify(record: Record, settings: IdentifySettings, *, auto_order: bool = False) -> Any:
     """:func:`vvtlab.identify` on ``record`` with the workbench's settings.
 
     The controller spec is read by :func:`vvtlab.design.parse_controller`
     (as ``vvtlab identify --controller``) and the models are labelled with
     the channel names (:func:`vvtlab.identification.label_identification`).
+    ``auto_order`` identifies with ``order="auto"`` (the rule of ``vvtlab
+    identify --order auto``: the singular-value-gap order when it fits as well
+    as the best, the reason in ``result.order_choice``) instead of
+    ``settings.order``.
     """
     from vvtlab.design import parse_controller
     from vvtlab.identification import identify as identify_model
@@ -118,7 +136,7 @@ def identify(record: Record, settings: IdentifySettings) -> Any:
     if settings.setup != "open-loop" and settings.controller:
         controller = parse_controller(settings.controller)
     result = identify_model(input_data(record, settings), y, dt=record.dt, t0=record.t0,
-                            q=settings.markov, order=settings.order,
+                            q=settings.markov, order="auto" if auto_order else settings.order,
                             setup=settings.setup, method=settings.method,  # type: ignore[arg-type]
                             output_times=times, prbs_order=settings.prbs_order,
                             controller=controller)
@@ -164,6 +182,9 @@ class IdentificationView:
     summary: str
     #: what the Bode and fit charts show, e.g. "closed loop H: r → phase" or "plant: u → y"
     shown: str = ""
+    #: why the model has its order, e.g. "order 1: the largest singular-value gap is after
+    #: state 1" (the library's order choice) or the slider's order and the gap's suggestion
+    order_note: str = ""
 
 
 def _db(x: NDArray[np.complex128]) -> NDArray[np.float64]:
@@ -208,7 +229,21 @@ def identification_view(record: Record, settings: IdentifySettings, result: Any,
         mag_data_db=_db(h_d), phase_data_deg=np.degrees(np.unwrap(np.angle(h_d))),
         fit_time=fit.times, fit_measured=fit.measured[:, 0], fit_model=fit.simulated[:, 0],
         fit_percent=fit_pct,
-        summary=_model_summary(result, settings, fit_pct, command), shown=shown)
+        summary=_model_summary(result, settings, fit_pct, command), shown=shown,
+        order_note=order_note(result))
+
+
+def order_note(result: Any) -> str:
+    """Why the identified model has its order, in one line for the order slider."""
+    choice = getattr(result, "order_choice", None)
+    if choice is not None:
+        return f"{choice.reason} (move the slider to try another order)"
+    gap = int(result.suggested_order)
+    if gap == int(result.order):
+        return (f"order {result.order} (set on the slider): the largest singular-value gap "
+                f"is after state {gap}")
+    return (f"order {result.order} (set on the slider); the largest singular-value gap is "
+            f"after state {gap}")
 
 
 def _model_summary(result: Any, settings: IdentifySettings, fit_pct: float,
@@ -278,15 +313,19 @@ class DesignView:
     model: NDArray[np.float64]
     bench: NDArray[np.float64]
     summary: str
+    #: the loop on the identified model ends within the ±1 °CA band of the step
+    reached: bool = True
+    #: what to change when it does not ("" when it does)
+    advice: str = ""
 
 
 def _positive(value: Any, name: str) -> float:
     return check_number(value, name, lo=0.0, lo_open=True, what="a positive number")
 
 
-def _design_occ(result: Any, opts: Mapping[str, Any]) -> tuple[Any, list[str]]:
-    """OCC on the identified plant (continuous when there is one) and its summary lines."""
-    from vvtlab.design import drop_feedthrough, occ, parse_numbers
+def _occ_plant(result: Any) -> tuple[Any, list[str]]:
+    """The plant OCC is designed on (continuous when there is one) and a note on ``D``."""
+    from vvtlab.design import drop_feedthrough
 
     plant = result.continuous if result.continuous is not None else result.model
     d = np.asarray(plant.D, dtype=float)
@@ -297,6 +336,29 @@ def _design_occ(result: Any, opts: Mapping[str, Any]) -> tuple[Any, list[str]]:
         plant = drop_feedthrough(plant, rtol=1e-3)
         notes.append(f"- identified D = {d.ravel().tolist()} (below 0.1 % of the DC gain: "
                      "estimation noise of M_0) set to 0 for the OCC design")
+    return plant, notes
+
+
+def ybar_suggestion(result: Any, *, W: Any, V: Any, kp: Any = None, ki: Any = None) -> Any:
+    """:func:`vvtlab.design.suggest_ybar` for the identified plant OCC is designed on.
+
+    The PI ``kp + ki/s`` (the page's baseline fields, when given) is passed as
+    the baseline whose output variance is reported beside the suggestion.
+    """
+    from vvtlab.design import pi_controller, suggest_ybar
+
+    plant, _ = _occ_plant(result)
+    baseline = None
+    if kp is not None and ki is not None:
+        baseline = pi_controller(check_number(kp, "kp"), check_number(ki, "ki"))
+    return suggest_ybar(plant, W=_positive(W, "W"), V=_positive(V, "V"), baseline=baseline)
+
+
+def _design_occ(result: Any, opts: Mapping[str, Any]) -> tuple[Any, list[str]]:
+    """OCC on the identified plant (continuous when there is one) and its summary lines."""
+    from vvtlab.design import occ, parse_numbers
+
+    plant, notes = _occ_plant(result)
     ybar = parse_numbers(opts.get("ybar"), "Ȳ")
     R = parse_numbers(opts.get("R"), "R")
     W = _positive(opts.get("W"), "W")
@@ -325,17 +387,29 @@ def _design_pi(opts: Mapping[str, Any]) -> tuple[Any, list[str]]:
     return pi_controller(kp, ki), [f"**PI controller** {kp:g} + {ki:g}/s", ""]
 
 
-def _step_lines(label: str, t: NDArray[np.float64], y: NDArray[np.float64],
-                ref: NDArray[np.float64], missing: str) -> list[str]:
-    """The step metrics of one response as a summary line (``missing`` when not run)."""
+#: Settling band of the step metrics, °CA (thesis Table 3-4, metrics.step_metrics' default).
+_BAND = 1.0
+
+
+def _step_metrics(t: NDArray[np.float64], y: NDArray[np.float64],
+                  ref: NDArray[np.float64]) -> Any:
+    """The first step's metrics (:func:`vvtlab.metrics.step_metrics`), None if not run."""
     from vvtlab.metrics import step_metrics
 
     if not np.all(np.isfinite(y)):
+        return None
+    rep = step_metrics(t, y, ref, band=_BAND)
+    return rep.steps[0] if rep.steps else None
+
+
+def _step_lines(label: str, t: NDArray[np.float64], y: NDArray[np.float64],
+                ref: NDArray[np.float64], missing: str) -> list[str]:
+    """The step metrics of one response as a summary line (``missing`` when not run)."""
+    if not np.all(np.isfinite(y)):
         return [f"- {label}: {missing}"]
-    rep = step_metrics(t, y, ref)
-    if not rep.steps:
+    m = _step_metrics(t, y, ref)
+    if m is None:
         return []
-    m = rep.steps[0]
     return [f"- {label}: overshoot {m.overshoot:.2f} °CA, 10–90 % rise "
             f"{_num(m.rise_time, ' s', 'not reached')}, ±1 °CA settling "
             f"{_num(m.settling_time, ' s', 'not settled')}, final error "
@@ -395,9 +469,45 @@ def design_and_simulate(record: Record, result: Any, kind: str,
         except (ValueError, TypeError, KeyError, ArithmeticError) as exc:
             bench_note = f"not simulated: {exc}"
     lines += _step_lines("identified model", t, model_y, ref, bench_note)
-    lines += _step_lines(f"virtual bench `{bench_name}`", t, bench_y, ref, bench_note)
+    bench_label = f"virtual bench `{bench_name}`" if bench_name else "virtual bench"
+    lines += _step_lines(bench_label, t, bench_y, ref, bench_note)
+    advice = _reach_advice(result, kind, opts, _step_metrics(t, model_y, ref), duration)
+    if advice:
+        lines += ["", f"**The designed loop does not reach the reference.** {advice}"]
     return DesignView(controller=controller, time=t, reference=ref, model=model_y,
-                      bench=bench_y, summary="\n".join(lines))
+                      bench=bench_y, summary="\n".join(lines), reached=not advice,
+                      advice=advice)
+
+
+def _reach_advice(result: Any, kind: str, opts: Mapping[str, Any], m: Any,
+                  duration: float) -> str:
+    """What to change when the identified model's loop ends outside the ±1 °CA band."""
+    err = None if m is None else m.final_error
+    if err is not None and np.isfinite(err) and abs(err) <= _BAND:
+        return ""
+    where = ("the response is not finite" if err is None or not np.isfinite(err)
+             else f"after {duration:g} s it is {err:+.2f} °CA from the step, outside the "
+                  f"±{_BAND:g} °CA band")
+    if kind == "PI":
+        return f"On the identified model {where}: raise ki (integral action) or kp."
+    target = ""
+    try:
+        hint = ybar_suggestion(result, W=opts.get("W"), V=opts.get("V"))
+        if hint.ybar[0] < max(_ybar_value(opts)):
+            target = (f", e.g. to {hint.ybar[0]:.3g} ({hint.factor:g} × this model's "
+                      f"Kalman-filter floor "
+                      f"{hint.floor[0]:.3g}, the output variance no controller beats)")
+    except ValueError:
+        pass
+    return (f"On the identified model {where}: lower Ȳ{target} — a tighter output-variance "
+            "bound makes OCC's controller faster — or lower the integrator's weight in R "
+            "(its second entry) so that integral action costs less.")
+
+
+def _ybar_value(opts: Mapping[str, Any]) -> list[float]:
+    from vvtlab.design import parse_numbers
+
+    return parse_numbers(opts.get("ybar"), "Ȳ")
 
 
 def export_controller(controller: Any, path: Path, fmt: str, *, dt: float,

@@ -104,6 +104,8 @@ class Workbench:
     result: Any = None
     settings: IdentifySettings | None = None
     design: Any = None
+    #: the time column the loaded record was read with ("" for ``t`` or none)
+    time_column: str = ""
     #: (folder, suffix, typed name) -> the file this session saved under it
     _saved: dict[tuple[str, str, str], Path] = field(default_factory=dict)
 
@@ -117,6 +119,7 @@ class Workbench:
         """Load the virtual-bench example record (simulated on first use)."""
         self.record = read_record(example_file(self.workdir))
         self.source = f"example: {EXAMPLE_NAME}"
+        self.time_column = ""
         self.result = None
         self.design = None
         return self.record
@@ -127,6 +130,7 @@ class Workbench:
         rec = read_upload(data, filename, workdir=self.workdir,
                           max_bytes=self.max_upload_bytes, dt=dt, time_column=time_column)
         self.record = rec
+        self.time_column = time_column or ""
         shown = re.sub(r"[^\w .()-]", "_", os.path.basename(str(filename)))[:80]
         self.source = f"upload: {shown}"
         self.result = None
@@ -207,12 +211,15 @@ class Workbench:
         """The excitation: ``(N,)`` for one input, ``(N, 2)`` for the general setup."""
         return _backend.input_data(self._need_record(), settings)
 
-    def compute_identification(self, settings: IdentifySettings) -> Any:
+    def compute_identification(self, settings: IdentifySettings, *,
+                               auto_order: bool = False) -> Any:
         """Run :func:`vvtlab.identify` on the loaded record; the session is not changed.
 
+        ``auto_order``: the order is the library's choice (``order="auto"``,
+        see :func:`vvtlab.app._backend.identify`), not ``settings.order``.
         Safe to call from a worker thread; :meth:`accept` then keeps the result.
         """
-        return _backend.identify(self._need_record(), settings)
+        return _backend.identify(self._need_record(), settings, auto_order=auto_order)
 
     def identification_view(self, settings: IdentifySettings,
                             result: Any = None) -> _backend.IdentificationView:
@@ -220,13 +227,18 @@ class Workbench:
         result = self.result if result is None else result
         if result is None:
             raise ValueError("no identified model yet: run the identification first")
+        settings = _backend.settings_used(result, settings)
         return _backend.identification_view(self._need_record(), settings, result,
                                             command=self.cli_command(settings))
 
     def accept(self, result: Any, settings: IdentifySettings) -> None:
-        """Make ``result`` (identified with ``settings``) the session's model."""
+        """Make ``result`` (identified with ``settings``) the session's model.
+
+        The settings kept carry the order the model was realized with (the
+        library's choice after ``auto_order``).
+        """
         self.result = result
-        self.settings = settings
+        self.settings = _backend.settings_used(result, settings)
         self.design = None
 
     def identify(self, settings: IdentifySettings) -> Any:
@@ -240,9 +252,11 @@ class Workbench:
         """The ``vvtlab identify`` command line with the same settings.
 
         An event channel's own sample times are used by both (the CLI's
-        ``--output-time`` default).
+        ``--output-time`` default); the time column the record was read with
+        is passed as ``--time-column`` when it is not ``t``.
         """
-        return _backend.cli_command(self._need_record(), settings, data=data, output=output)
+        return _backend.cli_command(self._need_record(), settings, data=data, output=output,
+                                    time_column=self.time_column or None)
 
     def _claim(self, folder_name: str, text: str, *, default: str, suffix: str) -> Path:
         """A new file in ``workdir/folder_name`` for the typed name; nothing is overwritten.
@@ -309,6 +323,18 @@ class Workbench:
                                    write=write)
 
     # ---- step 3: design ---------------------------------------------------
+    def ybar_suggestion(self, *, W: Any, V: Any, kp: Any = None, ki: Any = None,
+                        result: Any = None) -> Any:
+        """The default OCC bound for the identified model (:func:`vvtlab.design.suggest_ybar`).
+
+        ``result`` defaults to the session's model; the PI ``kp + ki/s`` is the
+        baseline whose output variance is reported beside.
+        """
+        result = self.result if result is None else result
+        if result is None:
+            raise ValueError("no identified model yet: run the identification first")
+        return _backend.ybar_suggestion(result, W=W, V=V, kp=kp, ki=ki)
+
     def design_controller(self, kind: str, opts: dict[str, Any]) -> Any:
         """Design OCC or PI for the identified plant and simulate a step (library calls)."""
         if self.result is None or self.record is None:

@@ -127,6 +127,10 @@ class WorkbenchUI:
         self._pending: tuple[str, bytes] | None = None  # an upload that needs dt
         self._last_upload: bytes | None = None
         self._built = False
+        # the order and the OCC bound follow the data until the user sets them (issue 20)
+        self._auto_order = True
+        self._auto_ybar = True
+        self._ybar_set: float | None = None
 
         # ---- shared status line -------------------------------------------
         self.status = pn.pane.Alert("Load a record to begin: upload a file or load the "
@@ -223,6 +227,10 @@ class WorkbenchUI:
         self.order_slider = pn.widgets.IntSlider(name="model order n", start=1, end=20,
                                                  value=2, step=1,
                                                  css_classes=["vvt-order"], width=360)
+        self.order_note = pn.pane.Markdown(
+            "The order starts at the data's own choice (the largest singular-value gap, "
+            "checked by the fit) at the first identification.", css_classes=["vvt-order-note"],
+            sizing_mode="stretch_width")
         self.identify_button = pn.widgets.Button(name="Identify", button_type="primary",
                                                  css_classes=["vvt-identify"])
         self._build_identify_charts()
@@ -235,7 +243,7 @@ class WorkbenchUI:
         self.save_info = pn.pane.Markdown("", css_classes=["vvt-saved"])
         self.identify_button.on_click(self._on_identify)
         self.markov_slider.param.watch(self._on_identify, "value_throttled")
-        self.order_slider.param.watch(self._on_identify, "value_throttled")
+        self.order_slider.param.watch(self._on_order, "value_throttled")
         self.save_button.on_click(self._on_save)
         self.input_sel.param.watch(self._on_channels, "value")
         self.output_sel.param.watch(self._on_channels, "value")
@@ -282,10 +290,12 @@ class WorkbenchUI:
 
         self.design_kind = pn.widgets.RadioButtonGroup(name="controller",
                                                        options=["OCC", "PI"], value="OCC")
-        # Ȳ = 6: on the example's identified plant Ȳ = 5 lies within 10 % of the OCC floor
-        # (weight q ~ 1600) and that design is unstable on the bench; 6 tracks 10 °CA.
+        # Ȳ is set from each identified model (vvtlab.design.suggest_ybar: 2x its Kalman
+        # floor) until the user types one; 6 is the example's hand-tuned value.
         self.ybar_in = pn.widgets.FloatInput(name="Ȳ (output variance bound)", value=6.0,
-                                             start=0.0, width=170)
+                                             start=0.0, width=170, css_classes=["vvt-ybar"])
+        self.ybar_note = pn.pane.Markdown("", css_classes=["vvt-ybar-note"],
+                                          sizing_mode="stretch_width")
         self.w_in = pn.widgets.FloatInput(name="W (disturbance)", value=1.0, width=130)
         self.v_in = pn.widgets.FloatInput(name="V (measurement)", value=0.01, width=130)
         self.r_in = pn.widgets.TextInput(name="R (control weight[s])", value="1,20",
@@ -329,6 +339,7 @@ class WorkbenchUI:
         self.design_button.on_click(self._on_design)
         self.export_button.on_click(self._on_export)
         self.design_kind.param.watch(self._on_kind, "value")
+        self.ybar_in.param.watch(self._on_ybar, "value")
         self._on_kind()
 
     # ---- layout ---------------------------------------------------------------
@@ -343,7 +354,7 @@ class WorkbenchUI:
             pn.Row(self.input_sel, self.input2_sel, self.output_sel, self.setup_sel,
                    self.controller_in),
             pn.Row(self.prbs_in, self.method_sel, self.identify_button),
-            pn.Row(self.markov_slider, self.order_slider),
+            pn.Row(self.markov_slider, self.order_slider), self.order_note,
             pn.Row(pn.Column(self.sv_fig, sizing_mode="stretch_width", css_classes=["vvt-sv"]),
                    pn.Column(self.bode_mag, self.bode_ph, sizing_mode="stretch_width",
                              css_classes=["vvt-bode"]),
@@ -358,6 +369,7 @@ class WorkbenchUI:
             pn.pane.Markdown("### 3 · Design and export a controller"),
             self.design_kind,
             pn.Row(self.ybar_in, self.w_in, self.v_in, self.r_in, self.integrator_sel),
+            self.ybar_note,
             pn.Row(self.kp_in, self.ki_in, self.step_in, self.bench_sel, self.rpm_in,
                    self.design_button),
             self.design_info, self.step_fig,
@@ -471,6 +483,7 @@ class WorkbenchUI:
         self._in_doc(self._record_loaded, "could not show the record")
 
     def _record_loaded(self) -> None:
+        self._auto_order = self._auto_ybar = True
         self._show_record()
         guess = self.bench.guess_settings()
         if not self.bench.input_channels():
@@ -541,17 +554,24 @@ class WorkbenchUI:
         self._generation += 1
         gen = self._generation
         bench = self.bench
+        auto = self._auto_order
+        w, v, kp, ki = self.w_in.value, self.v_in.value, self.kp_in.value, self.ki_in.value
 
         def work() -> Any:
-            result = bench.compute_identification(settings)
-            return result, bench.identification_view(settings, result)
+            result = bench.compute_identification(settings, auto_order=auto)
+            try:  # the OCC bound for this model; the design step says if it cannot be had
+                ybar = bench.ybar_suggestion(W=w, V=v, kp=kp, ki=ki, result=result)
+            except ValueError:
+                ybar = None
+            return result, bench.identification_view(settings, result), ybar
 
         try:
             async with self._lock:  # one identification at a time per page
                 if gen != self._generation:  # superseded while waiting
                     return
-                result, view = await self._run(f"Identifying (q = {settings.markov}, "
-                                               f"n = {settings.order})", work)
+                order = "chosen from the data" if auto else settings.order
+                result, view, ybar = await self._run(f"Identifying (q = {settings.markov}, "
+                                                     f"n = {order})", work)
         except Exception as exc:
             if gen == self._generation:  # a superseded request fails silently
                 self._fail("identification failed", exc)
@@ -563,13 +583,37 @@ class WorkbenchUI:
 
         def show() -> None:
             self._show_view(view)
-            self._say(f"Identified: order {settings.order}, {settings.markov} Markov "
+            self._show_ybar(ybar)
+            self._say(f"Identified: order {view.order}, {settings.markov} Markov "
                       "parameters.", "success")
 
         self._in_doc(show, "could not show the identification")
 
+    @_guarded("identification failed")
+    async def _on_order(self, *_: Any) -> None:
+        """The user moved the order slider: from now on the slider's order is used."""
+        self._auto_order = False
+        await self._on_identify()
+
+    def _on_ybar(self, event: Any) -> None:
+        """The user typed a Ȳ: it is kept (no longer set from each identified model)."""
+        if event.new != self._ybar_set:
+            self._auto_ybar = False
+            self.ybar_note.object = "Ȳ as typed."
+
+    def _show_ybar(self, suggestion: Any) -> None:
+        """Put the identified model's OCC bound in the Ȳ field (unless the user set one)."""
+        if suggestion is None or not self._auto_ybar:
+            return
+        value = float(f"{float(suggestion.ybar[0]):.3g}")
+        self._ybar_set = value
+        self.ybar_in.value = value
+        self.ybar_note.object = f"{html.escape(suggestion.reason)} (type another to override)"
+
     def _show_view(self, view: _backend.IdentificationView) -> None:
         self.order_slider.end = max(2, min(20, int(self.markov_slider.value or 2) - 1))
+        self.order_slider.value = view.order
+        self.order_note.object = html.escape(view.order_note)
         k = list(range(1, len(view.singular_values) + 1))
         s = list(view.singular_values)
         n = view.order
@@ -600,7 +644,8 @@ class WorkbenchUI:
 
     def _on_kind(self, *_: Any) -> None:
         occ = self.design_kind.value == "OCC"
-        for w in (self.ybar_in, self.w_in, self.v_in, self.r_in, self.integrator_sel):
+        for w in (self.ybar_in, self.ybar_note, self.w_in, self.v_in, self.r_in,
+                  self.integrator_sel):
             w.visible = occ
         for w in (self.kp_in, self.ki_in):
             w.visible = not occ
@@ -623,7 +668,11 @@ class WorkbenchUI:
                                   "bench": view.bench}
             self.design_info.object = view.summary
             self.export_button.disabled = False
-            self._say(f"{kind} controller designed.", "success")
+            if view.reached:
+                self._say(f"{kind} controller designed.", "success")
+            else:
+                self._say(f"{kind} controller designed, but the loop does not reach the "
+                          f"reference. {view.advice}", "warning")
 
         self._in_doc(show, "could not show the design")
 

@@ -45,6 +45,8 @@ class YbarSuggestion:
     baseline : ndarray or None, shape (ny,)
         Output variances ``diag(Y)`` of the baseline loop (eq. 3.16 with the
         baseline controller), when a baseline was given and stabilizes the plant.
+    factor : float
+        The ratio ``ybar / floor`` used.
     reason : str
         One line saying where ``ybar`` came from.
     """
@@ -52,6 +54,7 @@ class YbarSuggestion:
     ybar: Array
     floor: Array
     baseline: Array | None
+    factor: float
     reason: str
 
 
@@ -224,4 +227,4 @@ def suggest_ybar(plant: control.StateSpace, *, W: ArrayLike, V: ArrayLike,
     reason = (f"Ȳ = {', '.join(f'{v:.4g}' for v in ybar)}: {factor:g} × the Kalman-filter "
               f"floor {', '.join(f'{v:.4g}' for v in floor)} of this model (the output "
               f"variance no controller beats with these W, V){compared}")
-    return YbarSuggestion(ybar=ybar, floor=floor, baseline=base, reason=reason)
+    return YbarSuggestion(ybar=ybar, floor=floor, baseline=base, factor=factor, reason=reason)

@@ -128,7 +128,7 @@ def choose_order(candidates: list[int], suggested: int, data_dc: float,
     near = [s for s in ok if s.fit >= top - rule.tolerance]
     gap = [s for s in near if s.order == suggested]
     pick = gap[0] if gap else min(near, key=lambda s: s.order)
-    why = ("the largest singular-value gap" if gap else
+    why = (f"the largest singular-value gap is after state {suggested}" if gap else
            f"the smallest stable order with the data's DC sign within {rule.tolerance:g} "
            f"fit-% of the best ({top:.1f} %)")
     if not gap:
