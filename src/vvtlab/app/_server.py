@@ -4,20 +4,50 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
+import time
 from pathlib import Path
 from typing import Any
 
 from vvtlab._validate import check_integer
 from vvtlab.app._uploads import DEFAULT_MAX_UPLOAD_BYTES
 
-__all__ = ["serve"]
+__all__ = ["default_workers", "serve"]
 
 _LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 
+def default_workers() -> int:
+    """Server processes ``vvtlab app`` starts: 2 on Linux with two or more CPUs, else 1.
+
+    A page build is Python work under one interpreter's GIL, so one process
+    builds one page at a time; a second process on a second core builds pages
+    concurrently (and gets its share of a loaded machine's CPU).  More
+    processes than that were not measured to help on the 2-core machines the
+    workbench was tested on; ``--workers`` sets another number.  The worker
+    processes are forked (Bokeh's ``num_procs``), which needs Linux here (the
+    workers watch their parent through ``os.getppid``).
+    """
+    return 2 if sys.platform == "linux" and (os.cpu_count() or 1) >= 2 else 1
+
+
+def _exit_with_parent(parent: int, period: float = 0.5) -> None:
+    """In a forked worker: end this process once the serving parent is gone.
+
+    Tornado's parent only waits for its workers; when it is killed (SIGTERM,
+    SIGKILL) nothing tells them, and they would go on holding the port.
+    """
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(period)
+        os._exit(0)
+
+    threading.Thread(target=watch, name="vvtlab-parent-watch", daemon=True).start()
+
+
 def serve(*, port: int = 8050, host: str = "127.0.0.1", workdir: str | os.PathLike[str] = ".",
           max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES, show: bool = False,
-          start: bool = True) -> Any:
+          start: bool = True, workers: int | None = None) -> Any:
     """Serve the workbench at ``http://host:port/``.
 
     Parameters
@@ -39,6 +69,14 @@ def serve(*, port: int = 8050, host: str = "127.0.0.1", workdir: str | os.PathLi
         Open a browser tab.
     start : bool, optional
         Block and run the server (default); ``False`` returns it unstarted.
+    workers : int, optional
+        Server processes sharing the port, each building the pages of its
+        sessions (Bokeh's ``num_procs``, forked once the port is bound;
+        Panel's ``reuse_sessions`` so that a page's HTML costs no second page
+        build in whichever process serves it).  Default
+        :func:`default_workers` (2 on a multi-core Linux machine) when
+        ``start`` is true, 1 otherwise (an unstarted server lives in the
+        caller's process).  More than 1 needs ``start=True`` and Linux.
 
     Returns
     -------
@@ -48,9 +86,10 @@ def serve(*, port: int = 8050, host: str = "127.0.0.1", workdir: str | os.PathLi
     Raises
     ------
     TypeError
-        On a port or size limit that is not an integer.
+        On a port, size limit or worker count that is not an integer.
     ValueError
-        On a port outside 1..65535, an empty host or a non-positive size limit.
+        On a port outside 1..65535, an empty host, a non-positive size limit,
+        or ``workers > 1`` without ``start`` or off Linux.
     FileNotFoundError
         If ``workdir`` does not exist.
     """
@@ -58,6 +97,15 @@ def serve(*, port: int = 8050, host: str = "127.0.0.1", workdir: str | os.PathLi
     if not isinstance(host, str) or not host.strip():
         raise ValueError(f"host must be a non-empty address, got {host!r}")
     check_integer(max_upload_bytes, "serve: max_upload_bytes", lo=1)
+    if workers is None:
+        workers = default_workers() if start else 1
+    check_integer(workers, "serve: workers", lo=1, hi=64)
+    if workers > 1 and not start:
+        raise ValueError("serve: workers > 1 needs start=True (the worker processes are "
+                         f"forked from the serving process), got workers={workers}")
+    if workers > 1 and sys.platform != "linux":
+        raise ValueError(f"serve: workers > 1 is supported on Linux only, got workers={workers} "
+                         f"on {sys.platform}")
     folder = Path(workdir).resolve()
     if not folder.is_dir():
         raise FileNotFoundError(f"workdir does not exist: {folder}")
@@ -80,15 +128,30 @@ def serve(*, port: int = 8050, host: str = "127.0.0.1", workdir: str | os.PathLi
     # An upload travels in chunks of 4 MB (FileDropper); a message larger than
     # this limit closes only that browser session's connection.
     ws_limit = 16 * 1024 * 1024
+    parent = os.getpid()
+    if workers > 1:
+        # the page's HTML is rendered from one kept session; the document is built
+        # once, for the websocket, in whichever worker the browser's connection reaches
+        pn.config.reuse_sessions = True
     server = pn.serve(
-        {"/": page}, port=port, address=host, show=show, start=False,
+        {"/": page}, port=port, address=host, show=False, start=False,
         title="vvtlab workbench", allow_websocket_origin=sorted(set(origins)),
-        websocket_max_message_size=ws_limit, threaded=False)
-    print(f"vvtlab app: serving http://{host}:{port}/ (working folder {folder}; "
-          "Ctrl+C stops)", file=sys.stderr, flush=True)
+        websocket_max_message_size=ws_limit, threaded=False, num_procs=workers)
+    # with workers > 1 this runs in each forked worker; tornado numbers them 0, 1, ...
+    from tornado.process import task_id
+
+    first = task_id() in (None, 0)
+    if workers > 1:
+        _exit_with_parent(parent)
+    if first:
+        procs = f", {workers} worker processes" if workers > 1 else ""
+        print(f"vvtlab app: serving http://{host}:{port}/ (working folder {folder}{procs}; "
+              "Ctrl+C stops)", file=sys.stderr, flush=True)
     if not start:
         return server
     server.start()
+    if show and first:
+        server.io_loop.add_callback(server.show, "/")
     try:
         server.io_loop.start()
     except KeyboardInterrupt:  # pragma: no cover - interactive

@@ -20,6 +20,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="folder the server writes models/controllers into (default: .)")
     p.add_argument("--max-upload-mb", type=float, default=100.0,
                    help="refuse uploads above this size in MB of 10^6 bytes (default 100)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="server processes building pages concurrently (default: 2 on a "
+                        "multi-core Linux machine, else 1)")
     p.add_argument("--show", action="store_true", help="open a browser tab")
     p.set_defaults(func=run)
     return p
@@ -30,6 +33,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--max-upload-mb must be in (0, 10000], got {args.max_upload_mb}")
     if not 1 <= args.port <= 65535:
         raise ValueError(f"--port must be in 1..65535, got {args.port}")
+    if args.workers is not None and not 1 <= args.workers <= 64:
+        raise ValueError(f"--workers must be in 1..64, got {args.workers}")
     try:
         import panel  # noqa: F401  (the optional 'app' extra)
     except ImportError as exc:
@@ -38,5 +43,6 @@ def run(args: argparse.Namespace) -> int:
     from vvtlab.app import serve
 
     serve(port=args.port, host=args.host, workdir=args.workdir,
-          max_upload_bytes=int(args.max_upload_mb * 1_000_000), show=args.show)
+          max_upload_bytes=int(args.max_upload_mb * 1_000_000), show=args.show,
+          workers=args.workers)
     return 0
