@@ -12,8 +12,8 @@ copied back.  Speed is measured by the benchmark, not here.
 from __future__ import annotations
 
 import asyncio
-import html
 import contextlib
+import html
 import importlib.util
 import os
 import re
@@ -304,7 +304,7 @@ def test_two_workers_serve_pages_and_end_with_their_parent(tmp_path):
         workers = _children(proc.pid)
         assert len(workers) == 2, workers
         # page loads work whichever worker takes the HTML and the websocket
-        total, times = asyncio.run(bench._parallel(port, 6))
+        _, times = asyncio.run(bench._parallel(port, 6))
         assert len(times) == 6
         proc.send_signal(signal.SIGKILL)  # nothing tells the workers: they watch the parent
         proc.wait(timeout=30)
