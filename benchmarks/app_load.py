@@ -289,8 +289,9 @@ async def _stall(port: int, name: str, data: bytes, *,
                  time_column: str | None = None) -> tuple[float, float, float, str]:
     """Upload ``data`` in one session while other sessions keep asking the server.
 
-    Another session's websocket is pinged every 50 ms, and fresh page loads
-    run one after the other, for as long as the upload is being handled.
+    Another session's websocket is pinged every 50 ms, and a fresh page is
+    loaded every 0.25 s (after the previous one), for as long as the upload
+    is being handled.
     Returns (upload seconds, longest ping reply, longest page load beyond
     the median page load before the upload, the page's verdict).
     """
@@ -304,9 +305,10 @@ async def _stall(port: int, name: str, data: bytes, *,
             longest["ping"] = max(longest["ping"], await _ping(other))
             await asyncio.sleep(0.05)
 
-    async def pages() -> None:
+    async def pages() -> None:  # a browser's pace, not back to back (that would be a load)
         while not done.is_set():
             longest["page"] = max(longest["page"], await _load(port) - before)
+            await asyncio.sleep(0.25)
 
     tasks = [asyncio.create_task(ping()), asyncio.create_task(pages())]
     try:
@@ -369,58 +371,62 @@ def main() -> None:
     n, rounds = args.loads, max(1, args.rounds)
     foreign = foreign_csv_bytes()
     big = foreign_csv_bytes(tiles=106)
-    loads: dict[str, list[float]] = {"vvtlab app": [], "Panel, one Markdown pane": []}
-    first: list[float] = []
-    stalls: list[tuple[float, float, float]] = []
+    apps = {f"vvtlab app --workers {w}": w for w in (1, 2)}
+    floor_label = "Panel, one Markdown pane"
+    loads: dict[str, list[float]] = {label: [] for label in (*apps, floor_label)}
+    first: dict[str, list[float]] = {label: [] for label in apps}
+    stalls: dict[str, list[tuple[float, float, float]]] = {label: [] for label in apps}
     verdicts: set[str] = set()
-    with tempfile.TemporaryDirectory() as tmp, _hogs(args.hogs, 30 + 600):
+    with tempfile.TemporaryDirectory() as tmp, _hogs(args.hogs, 30 + 1200):
         work = Path(tmp)
-        app = [sys.executable, "-c", "import sys; from vvtlab.cli import main; sys.exit(main())",
-               "app", "--host", "127.0.0.1", "--workdir", str(work)]
+        base = [sys.executable, "-c",
+                "import sys; from vvtlab.cli import main; sys.exit(main())",
+                "app", "--host", "127.0.0.1", "--workdir", str(work)]
         floor = [sys.executable, "-c", _FLOOR]
         before = _load_average()
         for _ in range(rounds):
-            for label, cmd in (("vvtlab app", app), ("Panel, one Markdown pane", floor)):
-                with _server(cmd, work) as (port, _proc):
-                    asyncio.run(_parallel(port, 1))  # warm-up (imports)
+            with _server(floor, work) as (port, _proc):
+                asyncio.run(_parallel(port, 1))  # warm-up (imports)
+                loads[floor_label].append(asyncio.run(_parallel(port, n))[0])
+            for label, workers in apps.items():
+                with _server([*base, "--workers", str(workers)], work) as (port, _proc):
+                    asyncio.run(_parallel(port, 2 * workers))  # warm-up (each worker)
                     loads[label].append(asyncio.run(_parallel(port, n))[0])
-            with _server(app, work) as (port, _proc):
-                asyncio.run(_parallel(port, 1))
 
-                async def contact(port: int = port) -> tuple[float, str]:
-                    session = await _open(port)
-                    try:
-                        return await _upload(session, "bench-pc export.csv", foreign,
-                                             time_column="time_s")
-                    finally:
-                        session.close()
+                    async def contact(port: int = port) -> tuple[float, str]:
+                        session = await _open(port)
+                        try:
+                            return await _upload(session, "bench-pc export.csv", foreign,
+                                                 time_column="time_s")
+                        finally:
+                            session.close()
 
-                took, verdict = asyncio.run(contact())
-                first.append(took)
-                verdicts.add(verdict)
-                took, ping, page, verdict = asyncio.run(_stall(port, "big.csv", big,
-                                                               time_column="time_s"))
-                stalls.append((took, ping, page))
-                verdicts.add(verdict)
+                    took, verdict = asyncio.run(contact())
+                    first[label].append(took)
+                    verdicts.add(verdict)
+                    took, ping, page, verdict = asyncio.run(
+                        _stall(port, "big.csv", big, time_column="time_s"))
+                    stalls[label].append((took, ping, page))
+                    verdicts.add(verdict)
         after = _load_average()
     print(f"load average (1, 5, 15 min) before {before}, after {after}; "
           f"{os.cpu_count()} CPUs; {args.hogs} busy-loop processes beside; {rounds} rounds")
-    print(f"{'measurement':<58} {'median':>8} {'worst':>8}")
+    print(f"{'measurement':<64} {'median':>8} {'worst':>8}")
     for label, values in loads.items():
-        print(f"{n} parallel page loads, {label:<33} {_rounds(values)}")
-    print(f"{'foreign CSV upload (' + f'{len(foreign) / 1e3:.0f} kB' + ') to record shown':<58} "
-          f"{_rounds(first)}")
-    print(f"{'valid CSV upload (' + f'{len(big) / 1e6:.1f} MB' + ') to record shown':<58} "
-          f"{_rounds([s[0] for s in stalls])}")
-    print(f"{'  meanwhile: longest reply to another session (ping)':<58} "
-          f"{_rounds([s[1] for s in stalls])}")
-    print(f"{'  meanwhile: longest page load beyond an idle page load':<58} "
-          f"{_rounds([s[2] for s in stalls])}")
+        print(f"{f'{n} parallel page loads, {label}':<64} {_rounds(values)}")
+    for label in apps:
+        print(f"{label}:")
+        print(f"{f'  foreign CSV upload ({len(foreign) / 1e3:.0f} kB) to record shown':<64} "
+              f"{_rounds(first[label])}")
+        print(f"{f'  valid CSV upload ({len(big) / 1e6:.1f} MB) to record shown':<64} "
+              f"{_rounds([s[0] for s in stalls[label]])}")
+        print(f"{'    meanwhile: longest reply to another session (ping)':<64} "
+              f"{_rounds([s[1] for s in stalls[label]])}")
+        print(f"{'    meanwhile: longest page load beyond an idle one':<64} "
+              f"{_rounds([s[2] for s in stalls[label]])}")
     print(f"page verdicts: {sorted(verdicts)}")
     print(json.dumps({"loads": loads, "first_contact": first,
-                      "upload_15mb": [s[0] for s in stalls],
-                      "stall_ping": [s[1] for s in stalls],
-                      "stall_page": [s[2] for s in stalls], "load_average": after}))
+                      "stalls": stalls, "load_average": after}))
 
 
 if __name__ == "__main__":

@@ -558,7 +558,14 @@ class WorkbenchUI:
         w, v, kp, ki = self.w_in.value, self.v_in.value, self.kp_in.value, self.ki_in.value
 
         def work() -> Any:
-            result = bench.compute_identification(settings, auto_order=auto)
+            try:
+                result = bench.compute_identification(settings, auto_order=auto)
+            except ValueError:
+                if not auto:
+                    raise
+                # scoring every order failed (e.g. one candidate cannot be realized): the
+                # slider's order, whose own error (if any) is then the one shown
+                result = bench.compute_identification(settings)
             try:  # the OCC bound for this model; the design step says if it cannot be had
                 ybar = bench.ybar_suggestion(W=w, V=v, kp=kp, ki=ki, result=result)
             except ValueError:
