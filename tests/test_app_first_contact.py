@@ -252,16 +252,16 @@ def test_the_cli_line_carries_the_time_column(tmp_path, foreign):
 
 # ---- page builds in more than one process (issue 24) ---------------------------------------
 
-def test_serve_workers_are_checked():
+def test_serve_workers_are_checked(capsys):
     from vvtlab.app import serve
-    from vvtlab.app._server import default_workers
+    from vvtlab.cli._main import main
 
     with pytest.raises(ValueError, match="serve: workers"):
         serve(port=8050, workers=0, start=False)
     with pytest.raises(ValueError, match="needs start=True"):
         serve(port=8050, workers=2, start=False)
-    expected = 2 if sys.platform == "linux" and (os.cpu_count() or 1) >= 2 else 1
-    assert default_workers() == expected
+    assert main(["app", "--workers", "0"]) == 2
+    assert "--workers must be in 1..64" in capsys.readouterr().err
 
 
 def _free_port() -> int:

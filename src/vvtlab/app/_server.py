@@ -12,23 +12,9 @@ from typing import Any
 from vvtlab._validate import check_integer
 from vvtlab.app._uploads import DEFAULT_MAX_UPLOAD_BYTES
 
-__all__ = ["default_workers", "serve"]
+__all__ = ["serve"]
 
 _LOOPBACK = ("127.0.0.1", "localhost", "::1")
-
-
-def default_workers() -> int:
-    """Server processes ``vvtlab app`` starts: 2 on Linux with two or more CPUs, else 1.
-
-    A page build is Python work under one interpreter's GIL, so one process
-    builds one page at a time; a second process on a second core builds pages
-    concurrently (and gets its share of a loaded machine's CPU).  More
-    processes than that were not measured to help on the 2-core machines the
-    workbench was tested on; ``--workers`` sets another number.  The worker
-    processes are forked (Bokeh's ``num_procs``), which needs Linux here (the
-    workers watch their parent through ``os.getppid``).
-    """
-    return 2 if sys.platform == "linux" and (os.cpu_count() or 1) >= 2 else 1
 
 
 def _exit_with_parent(parent: int, period: float = 0.5) -> None:
@@ -47,7 +33,7 @@ def _exit_with_parent(parent: int, period: float = 0.5) -> None:
 
 def serve(*, port: int = 8050, host: str = "127.0.0.1", workdir: str | os.PathLike[str] = ".",
           max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES, show: bool = False,
-          start: bool = True, workers: int | None = None) -> Any:
+          start: bool = True, workers: int = 1) -> Any:
     """Serve the workbench at ``http://host:port/``.
 
     Parameters
@@ -71,12 +57,15 @@ def serve(*, port: int = 8050, host: str = "127.0.0.1", workdir: str | os.PathLi
         Block and run the server (default); ``False`` returns it unstarted.
     workers : int, optional
         Server processes sharing the port, each building the pages of its
-        sessions (Bokeh's ``num_procs``, forked once the port is bound;
+        sessions (Bokeh's ``num_procs``, forked once the port is bound, with
         Panel's ``reuse_sessions`` so that a page's HTML costs no second page
-        build in whichever process serves it).  Default
-        :func:`default_workers` (2 on a multi-core Linux machine) when
-        ``start`` is true, 1 otherwise (an unstarted server lives in the
-        caller's process).  More than 1 needs ``start=True`` and Linux.
+        build in whichever process serves it; the workers end with their
+        parent).  Default 1: one process, whose uploads and identifications
+        run in worker threads off the event loop.  On the 2-core machine the
+        workbench was measured on under other load, 2 workers were no faster
+        for 50 parallel page loads and let a 15 MB upload hold other sessions
+        up for up to 3 s instead of 0.4 s (``benchmarks/app_load.py``); more
+        idle cores may change that.  More than 1 needs ``start=True`` and Linux.
 
     Returns
     -------
@@ -97,8 +86,6 @@ def serve(*, port: int = 8050, host: str = "127.0.0.1", workdir: str | os.PathLi
     if not isinstance(host, str) or not host.strip():
         raise ValueError(f"host must be a non-empty address, got {host!r}")
     check_integer(max_upload_bytes, "serve: max_upload_bytes", lo=1)
-    if workers is None:
-        workers = default_workers() if start else 1
     check_integer(workers, "serve: workers", lo=1, hi=64)
     if workers > 1 and not start:
         raise ValueError("serve: workers > 1 needs start=True (the worker processes are "

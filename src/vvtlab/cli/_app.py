@@ -20,9 +20,9 @@ def register(sub: Any) -> argparse.ArgumentParser:
                    help="folder the server writes models/controllers into (default: .)")
     p.add_argument("--max-upload-mb", type=float, default=100.0,
                    help="refuse uploads above this size in MB of 10^6 bytes (default 100)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="server processes building pages concurrently (default: 2 on a "
-                        "multi-core Linux machine, else 1)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="server processes building pages concurrently, Linux only "
+                        "(default 1; see docs/app.md)")
     p.add_argument("--show", action="store_true", help="open a browser tab")
     p.set_defaults(func=run)
     return p
@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--max-upload-mb must be in (0, 10000], got {args.max_upload_mb}")
     if not 1 <= args.port <= 65535:
         raise ValueError(f"--port must be in 1..65535, got {args.port}")
-    if args.workers is not None and not 1 <= args.workers <= 64:
+    if not 1 <= args.workers <= 64:
         raise ValueError(f"--workers must be in 1..64, got {args.workers}")
     try:
         import panel  # noqa: F401  (the optional 'app' extra)
