@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import importlib
 import os
 import sys
 import threading
@@ -105,6 +107,10 @@ def serve(*, port: int = 8050, host: str = "127.0.0.1", workdir: str | os.PathLi
     from vvtlab.app._uploads import remove_stale_uploads
 
     remove_stale_uploads(folder)  # left only by a server that was killed mid-read
+    # CSV uploads are parsed in-process by pandas: imported before the port opens, so
+    # that the first upload (a newcomer's first contact) does not wait for it
+    with contextlib.suppress(ImportError):
+        importlib.import_module("pandas")
 
     def page() -> Any:
         return create_app(folder, max_upload_bytes=max_upload_bytes)
