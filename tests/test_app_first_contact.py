@@ -227,6 +227,21 @@ def test_ybar_default_comes_from_the_model_and_the_page_says_when_the_step_is_mi
     assert ui.ybar_in.value == 6.0 and "as typed" in ui.ybar_note.object
 
 
+def test_the_examples_default_ybar_tracks_on_the_model_and_the_virtual_bench(tmp_path):
+    # suggest_ybar's other plant: the HIL example (thesis eq. 3.25, P = 0.5), whose Ȳ was
+    # tuned by hand to 6 before; the suggestion (2x its floor) must track on both loops
+    ui = _ui(tmp_path)
+    asyncio.run(ui._on_example())
+    ui._record_loaded()
+    asyncio.run(ui._on_identify())
+    assert 4.0 < ui.ybar_in.value < 7.0  # 2 x the floor 2.69 of the identified plant
+    asyncio.run(ui._on_design())
+    assert ui.status.alert_type == "success", ui.status.object
+    assert "virtual bench `hil`" in ui.design_info.object
+    for y in (ui.step_src.data["model"], ui.step_src.data["bench"]):
+        assert abs(y[-1] - 10.0) <= 1.0  # the ±1 °CA band of the 10 °CA step
+
+
 def test_no_empty_markup_without_a_bench(tmp_path, foreign):
     ui = _loaded(tmp_path, foreign)
     asyncio.run(ui._on_identify())

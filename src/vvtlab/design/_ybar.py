@@ -171,8 +171,8 @@ def suggest_ybar(plant: control.StateSpace, *, W: ArrayLike, V: ArrayLike,
       (final error -0.6 °CA), where the example's 6 ends 2 °CA short.
 
     Looser bounds give slower loops (2.5× the floor leaves the unit-gain loop
-    unsettled after 3 s); bounds within about 1.5× of the floor make the
-    output weight grow without limit with the integrator augmentations.  The
+    unsettled after 3 s); on the example record, bounds up to 1.5× its floor
+    make the output weight grow without limit (multi-input integrator).  The
     output variance of a ``baseline`` controller is reported for comparison,
     not used: the P/PI loops above reach about 3.7× the floor, and OCC at
     that bound ends 2.5 °CA short of the step (its cheapest controller is
