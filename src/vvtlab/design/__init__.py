@@ -35,6 +35,9 @@ OCCInfeasibleError, OCCNotConvergedError, OCCNoAuthorityError
     Named errors (all ``ValueError``).
 OCCInactiveBoundWarning
     No OCC bound binds (the controller is nearly zero; ``OCCDesign.bounds_inactive``).
+suggest_ybar, YbarSuggestion, baseline_output_covariance
+    A default OCC bound from the plant (a multiple of its Kalman-filter floor), and the
+    output variance a baseline (P/PI) loop reaches on it.
 parse_controller, parse_numbers, drop_feedthrough
     Controllers (``P:KP``, ``PI:KP,KI``) and number lists from text, as the CLI and the
     app take them; a negligible feedthrough ``D`` dropped before OCC.
@@ -109,6 +112,7 @@ from vvtlab.design._thesis import (
     thesis_occ,
     thesis_plant,
 )
+from vvtlab.design._ybar import YbarSuggestion, baseline_output_covariance, suggest_ybar
 
 __all__ = [
     "FMI2_HEADERS",
@@ -139,9 +143,11 @@ __all__ = [
     "OCCProblem",
     "RiccatiError",
     "ThesisOCCSetup",
+    "YbarSuggestion",
     "anti_windup_gain",
     "augment_integral_input",
     "augment_series_integrator",
+    "baseline_output_covariance",
     "c_name",
     "closed_loop_covariance",
     "discretize",
@@ -165,6 +171,7 @@ __all__ = [
     "pd_controller",
     "pi_controller",
     "pid_controller",
+    "suggest_ybar",
     "thesis_baseline",
     "thesis_controller",
     "thesis_occ",
