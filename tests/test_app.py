@@ -278,7 +278,8 @@ def test_workbench_flow_matches_cli_in_process(tmp_path, capsys):
     kj = wb.export_controller("k", "JSON")
     kc = wb.export_controller("k", "C")
     assert kj.parent == kc.parent == tmp_path / "controllers"
-    assert load_model(kj).dt == 0.005 and "vvt_ctrl" in kc.read_text()
+    # the C prefix follows the file name (issue 20: two exports link into one binary)
+    assert load_model(kj).dt == 0.005 and "void k_init(" in kc.read_text()
 
 
 def test_create_app_builds_without_a_server(tmp_path):
@@ -594,7 +595,8 @@ def test_controller_exports_never_overwrite(tmp_path):
     c2 = wb.export_controller("k:1", "C")
     j1 = wb.export_controller("k/1", "JSON")
     assert (c1.name, c2.name, j1.name) == ("k_1.c", "k_1-2.c", "k_1.json")
-    assert "vvt_ctrl" in c1.read_text() and "vvt_ctrl" in c2.read_text()
+    # distinct files, distinct C symbols (issue 20): they link into one program
+    assert "void k_1_init(" in c1.read_text() and "void k_1_2_init(" in c2.read_text()
 
 
 def test_a_failed_save_leaves_no_file_and_gives_the_name_back(tmp_path, monkeypatch):
@@ -721,3 +723,13 @@ def test_identification_charts_are_the_library_functions_output(example_record, 
     assert np.array_equal(view.fit_measured, c.measured[:, 0])
     assert np.array_equal(view.fit_model, c.simulated[:, 0])
     assert view.fit_percent == float(c.fit[0]) and f"{view.fit_percent:.2f} %" in view.summary
+
+
+def test_identification_summary_carries_the_librarys_evidence(tmp_path):
+    # issue 21: the workbench shows the trust verdict and the record validation the
+    # library computed (its own words), not a second judgement of the page's
+    wb = _identified(tmp_path)
+    result = wb.result
+    view = wb.identification_view(wb.settings)
+    assert result.trust.reading() in view.summary
+    assert result.validation.reading in view.summary

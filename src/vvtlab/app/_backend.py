@@ -270,6 +270,13 @@ def _model_summary(result: Any, settings: IdentifySettings, fit_pct: float,
     if result.closed_loop is not None:
         lines.append(f"- closed-loop model H: {result.closed_loop.nstates} states, "
                      f"suggested order (largest gap) {result.suggested_order}")
+    trust = getattr(result, "trust", None)
+    if trust is not None:  # the library's verdict and its reasons, as the CLI prints them
+        lines.append(f"- **evidence: {trust.reading()}**" if not trust.trusted
+                     else f"- evidence: {trust.reading()}")
+    validation = getattr(result, "validation", None)
+    if validation is not None:
+        lines.append(f"- validation on the record: {validation.reading}")
     for note in getattr(result, "notes", ()):
         lines.append(f"- note: {note}")
     which = "closed-loop model" if settings.setup != "open-loop" else "model"

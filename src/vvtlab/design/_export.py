@@ -424,14 +424,16 @@ def export_mat(controller: control.StateSpace | control.TransferFunction, *,
 
 def export_controller(controller: control.StateSpace | control.TransferFunction,
                       path: str | os.PathLike[str], *, lang: Language, dt: float | None = 0.005,
-                      method: Method = "tustin", name: str = "vvt_ctrl",
+                      method: Method = "tustin", name: str | None = None,
                       precision: Precision = "double",
                       limits: tuple[ArrayLike, ArrayLike] | None = None,
                       metadata: dict[str, Any] | None = None) -> Path:
     """Write the controller to ``path`` atomically; returns the path written.
 
     ``lang="c"``: ``path`` is the ``.c`` file and its header is written beside it
-    with the suffix ``.h`` (both or neither); ``"json"``: a model file
+    with the suffix ``.h`` (both or neither); the C symbol prefix and include guard
+    are ``name``, by default :func:`c_name` of ``path`` (so controllers written to
+    different files link into one program); ``"json"``: a model file
     (:func:`export_json`); ``"mat"``: a MATLAB v5 file (:func:`export_mat`).
     ``precision`` and ``limits`` apply to C only.
     """
@@ -443,7 +445,8 @@ def export_controller(controller: control.StateSpace | control.TransferFunction,
         if target.suffix != ".c":
             raise ValueError(f"path: the C source must end in .c, got {target.name!r}")
         hpath = target.with_suffix(".h")
-        code = export_c(controller, dt=dt, method=method, name=name, precision=precision,
+        code = export_c(controller, dt=dt, method=method,
+                        name=c_name(target) if name is None else name, precision=precision,
                         limits=limits, header_name=hpath.name)
         with atomic_path(hpath) as th, atomic_path(target) as tc:
             th.write_text(code.header, encoding="utf-8")
