@@ -147,33 +147,42 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
     u1 = U[:, 0]
     n, kd, period, a, offset = detect_prbs(u1, prbs_order, kind)
     m, sign_fold = mseq_period(n), kd == "inverse"
-    # 2. the steady-state window: whole periods after the discarded transient
-    n_per = u1.shape[0] // period
-    disc = steady_periods(n_per, discard_periods, period)
+    # 2. the steady-state window: after the measured start-up transient (default) or
+    #    after whole discarded periods
+    N = u1.shape[0]
+    n_per = N // period
     notes: list[str] = []
-    if discard_periods is None and disc == 0:
-        msg = ("markov_prbs: only one input period recorded; it is used without "
-               "discarding a transient period (the estimate includes the start-up "
-               "transient)")
-        warnings.warn(msg, RuntimeWarning, stacklevel=2)
-        notes.append(msg)
-    start, stop = disc * period, n_per * period
-    # 3. the output samples in the window, their residues and half-period signs
+    if discard_periods is None and n_per >= 2:
+        start, stop, note = _transient_window(Y, ticks, N, period, m, sign_fold,
+                                              output_offset)
+        notes += [note] if note else []
+    else:
+        disc = steady_periods(n_per, discard_periods, period)
+        if discard_periods is None and disc == 0:
+            msg = ("markov_prbs: only one input period recorded; it is used without "
+                   "discarding a transient period (the estimate includes the start-up "
+                   "transient)")
+            warnings.warn(msg, RuntimeWarning, stacklevel=2)
+            notes.append(msg)
+        start, stop = disc * period, n_per * period
+    # 3. the output samples in the window, their residues and half-period signs (the
+    #    phase of the input period is counted from sample 0 whatever the window)
     ys, kk = window_samples(Y, ticks, start, stop)
-    rel = kk - start
-    res = rel % m
-    sgn = np.where((rel // m) % 2 == 1, -1.0, 1.0) if sign_fold else np.ones(rel.shape)
+    res, sgn = _residue_signs(kk, m, sign_fold)
     # 4. the output operating point removed
-    ys, note = _remove_offset(ys, res, sgn, m, output_offset, sign_fold)
+    per_used = (stop - start) / period
+    whole = (kk - start) < int(per_used) * period
+    ys, note = _remove_offset(ys, res, sgn, m, output_offset, sign_fold, whole)
     notes += [note] if note else []
     # 5. every residue of the period visited (gcd(p, m) = 1 for a regular slow output)
     ratio = output_ratio(ticks)
     _check_residues(res, m, n, ratio)
-    # 6. fold onto one period and apply the exact formula (eq. 2.7 / 2.8)
-    per_used = (stop - start) / period
-    w = (u1[start:start + period] - offset) / a  # unit-level one period (phase start)
-    M, blocks, note = _fold_prbs(rel // period, res, sgn[:, None] * ys, m, w, a, sign_fold,
-                                 round(per_used))
+    # 6. fold onto one period and apply the exact formula (eq. 2.7 / 2.8); whole
+    #    periods of the window are the blocks of the per-period estimates (a last
+    #    partial period joins the block before it)
+    w = (u1[:period] - offset) / a  # unit-level one period (phase 0)
+    M, blocks, note = _fold_prbs((kk - start) // period, res, sgn[:, None] * ys, m, w, a,
+                                 sign_fold, int(per_used))
     notes += [note] if note else []
     return MarkovEstimate(markov=M, method="prbs", dt=d, prbs_order=n,
                           prbs_kind=kd, period=period, periods_used=float(per_used),
@@ -206,26 +215,106 @@ def window_samples(Y: NDArray[np.float64], ticks: NDArray[np.int64] | None, star
     return Y[sel], ticks[sel]
 
 
+def _residue_signs(kk: NDArray[np.int64], m: int, sign_fold: bool
+                   ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Residue ``k mod m`` of each fast tick and its sign ``(-1)^(k div m)`` (inverse
+    PRBS, antiperiodic over ``m``; all ones for the plain PRBS)."""
+    res = kk % m
+    sgn = np.where((kk // m) % 2 == 1, -1.0, 1.0) if sign_fold else np.ones(kk.shape)
+    return res, sgn
+
+
+#: Transient detection: squared deviations of the first period from the steady-state
+#: periods, averaged over blocks of this many output samples.
+TRANSIENT_BLOCK = 32
+#: A block is quiet when its mean squared deviation (in units of the noise variance)
+#: is below ``1 + TRANSIENT_Z sqrt(2 / dof)``: a one-sided z-test of a chi-square mean.
+TRANSIENT_Z = 3.0
+#: Noise-free data: deviations below this fraction of the output's RMS count as none.
+TRANSIENT_FLOOR = 1e-12
+
+
+def _transient_window(Y: NDArray[np.float64], ticks: NDArray[np.int64] | None, N: int,
+                      period: int, m: int, sign_fold: bool,
+                      output_offset: float | ArrayLike | None) -> tuple[int, int, str]:
+    """``(start, stop, note)``: the window of all samples after the start-up transient.
+
+    The first period's output is compared with the steady-state period folded from
+    all later samples; the transient ends at the first two consecutive blocks of
+    :data:`TRANSIENT_BLOCK` samples whose mean squared deviation is at the noise
+    level (the variance measured over the first period's second half).  A transient
+    that reaches the second half, or too few samples to tell, discards the whole
+    first period (the default before)."""
+    ys, kk = window_samples(Y, ticks, 0, N)
+    res, sgn = _residue_signs(kk, m, sign_fold)
+    later = kk >= period  # the operating point from the steady-state periods only
+    whole = (kk - period) < (N - period) // period * period
+    y0, _ = _output_offset(ys[later], res[later], sgn[later], m, output_offset, sign_fold,
+                           whole[later])
+    ys = ys - y0
+    x = sgn[:, None] * ys
+    p = x.shape[1]
+    cnt = np.bincount(res[later], minlength=m)
+    xbar = np.stack([np.bincount(res[later], weights=x[later, j], minlength=m)
+                     for j in range(p)], axis=1) / np.maximum(cnt, 1)[:, None]
+    first = ~later
+    kf = kk[first]
+    whole = (period, N, "start-up transient: the first input period discarded ({why})")
+    if not np.all(cnt[res[first]] > 0):
+        return whole[0], whole[1], whole[2].format(
+            why="the later periods miss residues of the first")
+    d = x[first] - xbar[res[first]]
+    second = kf >= period // 2
+    nb = int(np.sum(~second)) // TRANSIENT_BLOCK
+    if nb < 2 or int(np.sum(second)) < TRANSIENT_BLOCK:
+        return whole[0], whole[1], whole[2].format(
+            why="too few output samples in the first period to measure the transient")
+    rms = np.sqrt(np.mean(ys ** 2, axis=0))
+    v = np.maximum(np.mean(d[second] ** 2, axis=0), (TRANSIENT_FLOOR * rms) ** 2)
+    v = np.where(v > 0, v, 1.0)  # an output identically zero: nothing to detect
+    z = np.mean(d[:nb * TRANSIENT_BLOCK] ** 2 / v, axis=1)
+    e = z.reshape(nb, TRANSIENT_BLOCK).mean(axis=1)
+    quiet = e <= 1.0 + TRANSIENT_Z * np.sqrt(2.0 / (TRANSIENT_BLOCK * p))
+    pair = quiet[:-1] & quiet[1:]
+    if not np.any(pair):
+        return whole[0], whole[1], whole[2].format(
+            why="the transient lasts into the second half of the period")
+    b = int(np.argmax(pair))
+    return (0 if b == 0 else int(kf[b * TRANSIENT_BLOCK])), N, ""
+
+
 def _remove_offset(ys: NDArray[np.float64], res: NDArray[np.int64], sgn: NDArray[np.float64],
-                   m: int, output_offset: float | ArrayLike | None, sign_fold: bool
+                   m: int, output_offset: float | ArrayLike | None, sign_fold: bool,
+                   whole: NDArray[np.bool_] | None = None
                    ) -> tuple[NDArray[np.float64], str]:
     """Output samples minus the operating point (given, or estimated for the inverse
-    PRBS, see :func:`markov_prbs` Notes), and a note when the estimate is biased."""
+    PRBS, see :func:`markov_prbs` Notes), and a note when the estimate is biased.
+    ``whole`` marks the samples of whole input periods (the mean is taken over them
+    when no residue is sampled in both half periods)."""
+    y0, note = _output_offset(ys, res, sgn, m, output_offset, sign_fold, whole)
+    return ys - y0, note
+
+
+def _output_offset(ys: NDArray[np.float64], res: NDArray[np.int64], sgn: NDArray[np.float64],
+                   m: int, output_offset: float | ArrayLike | None, sign_fold: bool,
+                   whole: NDArray[np.bool_] | None = None
+                   ) -> tuple[NDArray[np.float64], str]:
+    """The output operating point ``(p,)`` of :func:`_remove_offset` and its note."""
     p = ys.shape[1]
     if output_offset is not None:
         y0 = np.broadcast_to(np.asarray(output_offset, dtype=float), (p,))
         if not np.all(np.isfinite(y0)):
             raise ValueError("output_offset must be finite")
-        return ys - y0, ""
+        return y0, ""
     if not sign_fold:
-        return ys, ""
+        return np.zeros(p), ""
     # y = y0 + s x_r: y0 is exact from residues sampled in both half periods
     pos, neg = sgn > 0, sgn < 0
     cp = np.bincount(res[pos], minlength=m)
     cn = np.bincount(res[neg], minlength=m)
     both = (cp > 0) & (cn > 0)
     if not np.any(both):
-        return ys - ys.mean(axis=0), (
+        return (ys if whole is None else ys[whole]).mean(axis=0), (
             "output offset estimated by the mean of the slow samples (every residue is "
             "sampled in one half period only): bias of order a |H(-1)| / m; pass "
             "output_offset if it is known")
@@ -234,7 +323,7 @@ def _remove_offset(ys: NDArray[np.float64], res: NDArray[np.int64], sgn: NDArray
     sn = np.stack([np.bincount(res[neg], weights=ys[neg, j], minlength=m)
                    for j in range(p)], axis=1)
     y0 = 0.5 * (sp[both] / cp[both, None] + sn[both] / cn[both, None]).mean(axis=0)
-    return ys - y0, ""
+    return np.asarray(y0, dtype=float), ""
 
 
 def _check_residues(res: NDArray[np.int64], m: int, n: int, ratio: int | None) -> None:
@@ -276,8 +365,11 @@ def _fold_prbs(blk: NDArray[np.int64], res: NDArray[np.int64], ys: NDArray[np.fl
     harmonic the PRBS excites with power ``a^2 / m`` only, so its noise doubles the
     variance of every lag.  Where the response has died out (second half of the period)
     ``M_tau = 0`` gives ``T`` from many lags instead; it is used when it agrees with the
-    exact ``T`` within ``WEAK_TERM_SE`` standard errors of their per-period difference
-    (never on noise-free data, where the exact value is kept)."""
+    exact ``T`` within ``WEAK_TERM_SE`` standard errors (white-noise standard error of
+    ``T``, from the spread of the samples about their residue's mean: any number of
+    periods; never on noise-free data, where the exact value is kept).  Accepted, the
+    tail value differs from the exact one by at most ``WEAK_TERM_SE`` times the noise of
+    one Markov parameter."""
     p = ys.shape[1]
     k = max(int(n_blocks), 1)
     flat = np.minimum(blk, k - 1) * m + res
@@ -292,15 +384,20 @@ def _fold_prbs(blk: NDArray[np.int64], res: NDArray[np.int64], ys: NDArray[np.fl
     R = circ_xcorr(yper, w)[:m]  # unit-level input
     alt = np.where(np.arange(m) % 2 == 0, 1.0, -1.0) if sign_fold else np.ones(m)
     T = alt @ R
-    tail = slice(m // 2, m)
-    T_tail = -(alt[tail] @ R[tail]) / (m - m // 2)
+    tail = -(alt[m // 2:, None] * R[m // 2:])  # = T + noise where the response has died
+    T_tail = tail.mean(axis=0)
     c = m / (m + 1.0)
     note = ""
     T_use = T.copy()
-    if per_ok:
-        d = (T - T_tail)[p:].reshape(k, p)
-        se = d.std(axis=0, ddof=1) / np.sqrt(k)
-        dm = d.mean(axis=0)
+    n_r = cnt.sum(axis=0)  # samples folded onto each residue
+    dof = int(n_r.sum()) - m
+    if dof > 0:
+        # white-noise standard error of T from the spread of the samples about their
+        # residue's mean: T = (1/m) sum_r +-X_r, so var T = sum_r var(X_r) / m^2
+        dev = ys - x_all[res]
+        sigma2 = np.sum(dev ** 2, axis=0) / dof
+        se = np.sqrt(sigma2 * np.sum(1.0 / n_r) / m ** 2 * (1.0 + 1.0 / tail.shape[0]))
+        dm = (T - T_tail)[:p]
         noisy = se > 1e-9 * np.abs(R[:, :p]).max(axis=0)  # noise-free data: keep exact
         ok = noisy & (np.abs(dm) <= WEAK_TERM_SE * se)
         if np.any(ok):
