@@ -49,3 +49,26 @@ def lazy_exports(package: str, exports: dict[str, Iterable[str]], *,
         return sorted(set(vars(sys.modules[package])) | set(where) | subs)
 
     return __getattr__, __dir__
+
+
+def draw(function: str, result: Any, **options: Any) -> Any:
+    """Draw ``result`` with ``vvtlab.plotting.<function>`` and return the Axes drawn on.
+
+    The ``.plot()`` method of a result class in a lower layer (identification, io) calls
+    this: ``vvtlab.plotting`` (and matplotlib) are imported only when a figure is
+    drawn, by name, so the module import graph keeps pointing one way (plotting
+    imports identification, never the other way round).  The plotting function takes
+    ``ax=`` / ``fig=`` and returns its Figure; this returns the Axes it drew on —
+    one ``Axes`` for a one-panel figure, else a tuple — like ``pandas``' ``.plot()``.
+    """
+    plotting = importlib.import_module("vvtlab.plotting")
+    if function not in plotting.__all__:
+        raise AttributeError(f"vvtlab.plotting has no function {function!r}")
+    ax, fig = options.get("ax"), options.get("fig")
+    before = list(fig.axes) if fig is not None else []
+    figure = getattr(plotting, function)(result, **options)
+    if ax is not None:
+        axes = [ax] if hasattr(ax, "plot") else list(ax)
+    else:
+        axes = [a for a in figure.axes if a not in before]
+    return axes[0] if len(axes) == 1 else tuple(axes)

@@ -43,6 +43,10 @@ GeneralOptions, default_arx_order
     Stability step and prediction-error refinement of ``method="general"``.
 compare, Comparison, resid, ResidualAnalysis
     Fit % (simulation or one-step prediction) and residual tests on data.
+estimate_frequency_response, FrequencyResponseEstimate
+    Nonparametric (Welch-averaged ETFE) frequency response with coherence.
+estimate_delay, DelayEstimate
+    Dead time from the impulse response or the cross-correlation.
 identification_metadata
     The model-file metadata of a result (what ``vvtlab identify`` and the app store).
 
@@ -93,6 +97,7 @@ from vvtlab.identification._band import ResponseBand
 from vvtlab.identification._closedloop import controller_statespace, open_loop_from_closed_loop
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
 from vvtlab.identification._data import MarkovEstimate, event_ticks, markov_frequency_response
+from vvtlab.identification._delay import DelayEstimate, estimate_delay
 from vvtlab.identification._general import GeneralOptions, default_arx_order
 from vvtlab.identification._identify import Identification, identify
 from vvtlab.identification._labels import label_identification
@@ -110,6 +115,10 @@ from vvtlab.identification._lti import (
 from vvtlab.identification._markov_ls import markov_general, markov_white
 from vvtlab.identification._markov_prbs import markov_prbs
 from vvtlab.identification._metadata import identification_metadata
+from vvtlab.identification._nonparametric import (
+    FrequencyResponseEstimate,
+    estimate_frequency_response,
+)
 from vvtlab.identification._options import (
     CancelRule,
     MarkovOptions,
@@ -132,6 +141,8 @@ __all__ = [
     "CancelRule",
     "Comparison",
     "CoverRealization",
+    "DelayEstimate",
+    "FrequencyResponseEstimate",
     "GeneralOptions",
     "Identification",
     "MarkovEstimate",
@@ -151,6 +162,8 @@ __all__ = [
     "d2c",
     "dc_gain",
     "default_arx_order",
+    "estimate_delay",
+    "estimate_frequency_response",
     "estimate_markov",
     "event_ticks",
     "fit_percent",

@@ -155,6 +155,13 @@ class Identification:
 
         return identification_summary(self).html()
 
+    def plot(self, data: object = None, **options: object) -> object:  # issue 22
+        """Bode plot with the band and ``data`` (a FrequencyResponseEstimate), see
+        :func:`vvtlab.plotting.plot_identification`; returns the two Axes."""
+        from vvtlab._lazy import draw  # vvtlab.plotting is resolved when drawing
+
+        return draw("plot_identification", self, data=data, **options)
+
 
 def _options(prbs: PrbsOptions | None, estimator: MarkovOptions | None,
              cancel: bool | CancelRule, legacy: dict[str, object]

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
+from vvtlab._lazy import draw
 from vvtlab._validate import check_bool, check_choice, check_integer
 from vvtlab.identification._data import as_2d, check_dt, event_ticks
 from vvtlab.identification._lti import fit_percent
@@ -61,6 +62,10 @@ class Comparison:
 
     def _repr_html_(self) -> str:
         return self._summary().html()
+
+    def plot(self, **options: Any) -> Any:  # issue 22: drawn by vvtlab.plotting
+        """Measured vs model output (:func:`vvtlab.plotting.plot_comparison`); the Axes."""
+        return draw("plot_comparison", self, **options)
 
 
 @dataclass(frozen=True)
@@ -117,6 +122,10 @@ class ResidualAnalysis:
 
     def _repr_html_(self) -> str:
         return self._summary().html()
+
+    def plot(self, **options: Any) -> Any:  # issue 22: drawn by vvtlab.plotting
+        """Correlations with their bands (:func:`vvtlab.plotting.plot_residuals`); the Axes."""
+        return draw("plot_residuals", self, **options)
 
 
 def _discrete(model: object, dt: float) -> control.StateSpace:

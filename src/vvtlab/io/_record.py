@@ -7,11 +7,12 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from vvtlab._validate import check_choice
 from vvtlab.io._summary import Summary
 
 __all__ = ["EventChannel", "Record"]
@@ -264,6 +265,62 @@ class Record:
 
     def _repr_html_(self) -> str:
         return self.summary().html()
+
+    def detrend(self, kind: Literal["constant", "linear"] = "constant", *,
+                channels: tuple[str, ...] | list[str] | None = None) -> Record:
+        """The record with each channel's mean (or least-squares line) removed.
+
+        Parameters
+        ----------
+        kind : {"constant", "linear"}, optional
+            ``"constant"``: subtract each channel's mean; ``"linear"``: subtract
+            its least-squares straight line in time (an event channel against its
+            own sample times, so an irregular rate does not tilt it).
+        channels : sequence of str, optional
+            The channels to detrend (fast or event); default all.
+
+        Returns
+        -------
+        Record
+            A new record (times, units and metadata unchanged): the deviations from
+            the operating point that identification and validation take.
+
+        Raises
+        ------
+        ValueError
+            An unknown ``kind`` or channel name.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from vvtlab.io import EventChannel, Record
+        >>> rec = Record(dt=0.5, fast={"u": np.array([1.0, 2.0, 3.0, 4.0])},
+        ...              events={"y": EventChannel([0.0, 0.7, 1.9], [5.0, 5.7, 6.9])})
+        >>> rec.detrend()["u"].tolist()
+        [-1.5, -0.5, 0.5, 1.5]
+        >>> np.abs(rec.detrend("linear")["y"]).max() < 1e-12
+        np.True_
+        """
+        check_choice(kind, "Record.detrend: kind", ("constant", "linear"))
+        chosen = self.channels if channels is None else tuple(channels)
+        unknown = [c for c in chosen if c not in self.fast and c not in self.events]
+        if unknown:
+            raise ValueError(f"Record.detrend: channels {unknown} are not in the record; it "
+                             f"has {list(self.channels)}")
+
+        def removed(t: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+            if kind == "constant" or v.size < 2:
+                return np.asarray(v - v.mean(), dtype=np.float64)
+            tc = t - t.mean()
+            slope = float(tc @ (v - v.mean())) / float(tc @ tc)
+            return np.asarray(v - v.mean() - slope * tc, dtype=np.float64)
+
+        t = self.time
+        fast = {k: (removed(t, v) if k in chosen else v) for k, v in self.fast.items()}
+        events = {k: (EventChannel(ch.times, removed(ch.times, ch.values)) if k in chosen
+                      else ch) for k, ch in self.events.items()}
+        return Record(dt=self.dt, fast=fast, events=events, t0=self.t0, units=self.units,
+                      metadata=self.metadata)
 
     def to_pandas(self) -> Any:
         """The record as a pandas ``DataFrame`` (fast channels), events in ``attrs``.
