@@ -23,6 +23,9 @@ __all__ = ["FrequencyResponseEstimate", "estimate_frequency_response"]
 Window = Literal["hann", "hamming", "boxcar"]
 Detrend = Literal["constant", "linear", "none"]
 WINDOWS = ("hann", "hamming", "boxcar")
+#: A bin whose excitation cross-spectrum is below this fraction of the largest is
+#: treated as not excited (rounding level of the DFT of an exactly zero harmonic).
+UNEXCITED = 1e-10
 DETRENDS = ("constant", "linear", "none")
 
 
@@ -34,7 +37,9 @@ class FrequencyResponseEstimate:
     ----------
     frequency : ndarray, shape (F,)
         Frequencies, Hz: the segment's DFT bins ``k / (segment dt)``, ``k >= 1``, up
-        to the Nyquist frequency (the DC bin is left out: segments are detrended).
+        to the Nyquist frequency (the DC bin is left out: segments are detrended;
+        so are bins the excitation does not reach, e.g. the even harmonics of an
+        inverse PRBS analysed in whole periods).
     response : ndarray of complex, shape (F, p, m)
         Estimated frequency response ``G(e^{j 2 pi f dt})`` of ``u -> y``.
     coherence : ndarray, shape (F, p)
@@ -216,7 +221,13 @@ def estimate_frequency_response(u: ArrayLike, y: ArrayLike, *, dt: float,
     _, Sxy = _spectra(X, Y, fs, window, seg, nov, dtr)
     _, Syy = _spectra(Y, Y, fs, window, seg, nov, dtr)
     _, Sxx = _spectra(X, X, fs, window, seg, nov, dtr)
-    keep = f > 0
+    # DC is detrended away; an unexcited bin (e.g. an even harmonic of an inverse PRBS
+    # with whole-period segments) has no response to estimate: both are left out
+    sv = np.linalg.svd(Sxu, compute_uv=False)
+    keep = (f > 0) & (sv[:, -1] > UNEXCITED * max(float(sv[:, 0].max()), 1e-300))
+    if not np.any(keep):
+        raise ValueError("estimate_frequency_response: the excitation has no power at any "
+                         "frequency (constant input?)")
     f, Sxu, Sxy, Syy, Sxx = f[keep], Sxu[keep], Sxy[keep], Syy[keep], Sxx[keep]
     # S_xy = S_xu G^T per frequency (x the excitation: u itself, or the reference)
     G = np.transpose(np.linalg.solve(Sxu, Sxy), (0, 2, 1))
