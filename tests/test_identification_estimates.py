@@ -210,9 +210,9 @@ def test_record_detrend_constant_and_linear_on_fast_and_event_channels():
     only = rec.detrend(channels=["phase"])
     np.testing.assert_array_equal(only["r"], rec["r"])
     assert rec["r"][0] == 3.0  # the original is untouched (frozen)
-    with pytest.raises(ValueError, match="Record.detrend: kind must be one of"):
+    with pytest.raises(ValueError, match=r"Record\.detrend: kind must be one of"):
         rec.detrend("quadratic")  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match=r"Record.detrend: channels \['y'\] are not in"):
+    with pytest.raises(ValueError, match=r"Record\.detrend: channels \['y'\] are not in"):
         rec.detrend(channels=["y"])
 
 

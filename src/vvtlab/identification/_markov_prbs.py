@@ -51,8 +51,10 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
     kind : {"auto", "inverse", "plain"}, optional
         PRBS kind; ``"auto"`` tells them apart by ``u(k + m) = -u(k)``.
     discard_periods : int, optional
-        Whole input periods dropped at the start as transient.  Default: 1
-        when the record holds at least two periods, else 0 (with a warning).
+        Whole input periods dropped at the start as transient.  Default: only
+        the measured start-up transient is skipped (see Notes; ``discarded`` says
+        how many samples) when the record holds at least two periods, else
+        nothing (with a warning).
     output_ticks : array_like of int, shape (K,), optional
         Fast-grid index of each output sample (multi-rate data, see
         :func:`event_ticks`).
@@ -84,7 +86,9 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
 
     ``M_tau = m / (a^2 (m + 1)) [R(tau) + (-1)^tau sum_{j<m} (-1)^j R(j)]``,
 
-    free of the ``O(1/m)`` bias of plain correlation.  What remains is the
+    free of the ``O(1/m)`` bias of plain correlation (the correction term ``T``,
+    on the one weakly excited harmonic, is taken from the period's tail when the
+    two agree within 3 white-noise standard errors, which halves the variance).  What remains is the
     folding of the impulse response beyond one period,
     ``M_tau = g_tau + g_{tau+m} + ...`` (plain) or ``g_tau - g_{tau+m} + ...``
     (inverse), which costs low-frequency gain when ``m`` is short (thesis
@@ -92,6 +96,18 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
     constant output offset (the output mean is removed); the plain PRBS has a
     DC component, so ``y`` must be given as a deviation from its operating
     point.
+
+    Start-up transient (default): the output of the first period is compared
+    with the steady-state period folded from all later samples; the transient
+    ends at the first two consecutive blocks of 32 output samples whose mean
+    squared deviation is at the noise level (variance of the first period's
+    second half; a one-sided 3-sigma test of the block's chi-square mean; on
+    noise-free data 1e-12 of the output RMS).  Everything after it is folded,
+    a last partial period included, so that no more than the transient is lost
+    (issue 22: the whole first period was a sixth of a 6-period record).  A
+    transient that reaches the period's second half discards the whole first
+    period (note).  What stays below the noise adds a bias of order
+    ``sqrt(sum t(k)^2 / (sigma^2 N))`` noise standard errors, small.
 
     Multi-rate: every slow sample at tick ``k`` is assigned to the residue
     ``k mod m`` of one period (with the sign ``(-1)^(k div m)`` for the inverse
@@ -219,6 +235,15 @@ def _residue_signs(kk: NDArray[np.int64], m: int, sign_fold: bool
                    ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Residue ``k mod m`` of each fast tick and its sign ``(-1)^(k div m)`` (inverse
     PRBS, antiperiodic over ``m``; all ones for the plain PRBS)."""
+    if kk.size and kk[-1] - kk[0] == kk.size - 1:  # consecutive ticks: tile, no division
+        k0 = int(kk[0])
+        r0, h0 = k0 % m, (k0 // m) % 2
+        reps = (r0 + kk.size) // m + 1
+        res = np.tile(np.arange(m, dtype=np.int64), reps)[r0:r0 + kk.size]
+        if not sign_fold:
+            return res, np.ones(kk.size)
+        half = np.where((np.arange(reps) + h0) % 2 == 1, -1.0, 1.0)
+        return res, np.repeat(half, m)[r0:r0 + kk.size]
     res = kk % m
     sgn = np.where((kk // m) % 2 == 1, -1.0, 1.0) if sign_fold else np.ones(kk.shape)
     return res, sgn
@@ -259,15 +284,14 @@ def _transient_window(Y: NDArray[np.float64], ticks: NDArray[np.int64] | None, N
                      for j in range(p)], axis=1) / np.maximum(cnt, 1)[:, None]
     first = ~later
     kf = kk[first]
-    whole = (period, N, "start-up transient: the first input period discarded ({why})")
+    note = "start-up transient: the first input period discarded ({why})"
     if not np.all(cnt[res[first]] > 0):
-        return whole[0], whole[1], whole[2].format(
-            why="the later periods miss residues of the first")
+        return period, N, note.format(why="the later periods miss residues of the first")
     d = x[first] - xbar[res[first]]
     second = kf >= period // 2
     nb = int(np.sum(~second)) // TRANSIENT_BLOCK
     if nb < 2 or int(np.sum(second)) < TRANSIENT_BLOCK:
-        return whole[0], whole[1], whole[2].format(
+        return period, N, note.format(
             why="too few output samples in the first period to measure the transient")
     rms = np.sqrt(np.mean(ys ** 2, axis=0))
     v = np.maximum(np.mean(d[second] ** 2, axis=0), (TRANSIENT_FLOOR * rms) ** 2)
@@ -277,7 +301,7 @@ def _transient_window(Y: NDArray[np.float64], ticks: NDArray[np.int64] | None, N
     quiet = e <= 1.0 + TRANSIENT_Z * np.sqrt(2.0 / (TRANSIENT_BLOCK * p))
     pair = quiet[:-1] & quiet[1:]
     if not np.any(pair):
-        return whole[0], whole[1], whole[2].format(
+        return period, N, note.format(
             why="the transient lasts into the second half of the period")
     b = int(np.argmax(pair))
     return (0 if b == 0 else int(kf[b * TRANSIENT_BLOCK])), N, ""

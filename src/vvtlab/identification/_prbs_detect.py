@@ -114,7 +114,7 @@ def _search_order(v: NDArray[np.float64], kind: PrbsKind) -> tuple[int, str]:
 def _check_autocorrelation(w: NDArray[np.float64], n: int, kd: str) -> None:
     """Periodic autocorrelation of one unit-level period ``w`` is an m-sequence's (2.8)."""
     period, m = w.shape[0], mseq_period(n)
-    r = np.fft.irfft(np.abs(np.fft.rfft(w)) ** 2, n=period) / period
+    r = circ_xcorr(w[:, None], w)[:, 0]  # padded FFT: the period 2^n - 1 is awkward
     expect = np.full(period, -1.0 / m)
     expect[0] = 1.0
     if kd == "inverse":
