@@ -107,6 +107,8 @@ def test_readme_walkthrough_runs_as_printed(tmp_path: Path,
     scope: dict[str, object] = {}
     exec(compile(code, str(README), "exec"), scope)
     assert scope["G"] is not None
+    # issue 22: the deviations come from Record.detrend, the results draw themselves
+    assert (tmp_path / "compare.png").is_file() and (tmp_path / "resid.png").is_file()
 
 
 @pytest.mark.parametrize("suffix", [".csv", ".mat"])

@@ -61,10 +61,11 @@ Choices made (and where they are documented)
   (``ceil``, :func:`event_ticks`); the identified fast-rate model lumps the
   sampling delay (thesis Fig. 3-4).
 - Exact PRBS estimator: steady-state periods averaged after the measured start-up
-  transient (only it is skipped by default, not a whole period); slow outputs are folded onto the residues of one period, which needs
-  ``gcd(p, m) = 1`` and enough periods (checked, :func:`markov_prbs`).  The
-  inverse PRBS rejects an output offset (exactly unless every residue is seen
-  in one half period only); the plain PRBS needs deviation data.
+  transient (only it is skipped by default, not a whole period); slow outputs
+  are folded onto the residues of one period, which needs ``gcd(p, m) = 1``
+  and enough periods (checked, :func:`markov_prbs`).  The inverse PRBS rejects
+  an output offset (exactly unless every residue is seen in one half period
+  only); the plain PRBS needs deviation data.
 - Two simultaneous excitations (general setup): an inverse and a plain PRBS of
   one order (odd/even harmonics), or any inputs with the OKID estimator.
 - ``order`` in :func:`identify` is the order of the realized model: the closed-loop

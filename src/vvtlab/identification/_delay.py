@@ -55,8 +55,8 @@ class DelayEstimate:
         return Summary("DelayEstimate", (
             ("delay", f"{self.delay} samples ({self.seconds:.6g} s)"),
             ("method", self.method),
-            ("first significant lag", f"|value| {abs(float(self.values[self.delay])):.3g} > "
-                                      f"bound {float(self.bound[self.delay]):.3g} "
+            ("first significant lag", f"|value| {abs(float(self.values[self.delay])):.4g} > "
+                                      f"bound {float(self.bound[self.delay]):.4g} "
                                       f"({100 * self.confidence:g} %)")))
 
     def __repr__(self) -> str:
