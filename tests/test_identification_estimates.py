@@ -297,3 +297,18 @@ def test_results_import_no_vvtlab_plotting_until_drawn():
             "resid(g, u, y + 0.1 * np.random.default_rng(1).standard_normal(600), dt=1.0)\n"
             "assert 'vvtlab.plotting' not in sys.modules\n")  # (python-control imports mpl)
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def test_draw_returns_only_the_new_axes_and_refuses_unknown_plots(noisy_siso):
+    from matplotlib.figure import Figure
+
+    from vvtlab._lazy import draw
+
+    u, y = noisy_siso
+    est = estimate_frequency_response(u, y, dt=DT)
+    fig = Figure()
+    old = fig.add_axes((0.0, 0.0, 0.1, 0.1))
+    axes = _axes_ok(est.plot(fig=fig), 3)
+    assert old not in axes and all(a.figure is fig for a in axes)
+    with pytest.raises(AttributeError, match="vvtlab.plotting has no function 'plot_nothing'"):
+        draw("plot_nothing", est)

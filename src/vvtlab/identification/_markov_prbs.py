@@ -467,14 +467,18 @@ def _markov_prbs_pair(U: NDArray[np.float64], Y: NDArray[np.float64],
         raise ValueError(f"u: record of {N} samples is shorter than one common period "
                          f"2m = {P} of the two order-{n} PRBS")
     n_per = N // P
-    disc = steady_periods(n_per, discard_periods, P)
     notes: list[str] = []
-    if disc == 0:
-        notes.append("only one common period: no transient period discarded")
-    start, stop = disc * P, n_per * P
+    if discard_periods is None and n_per >= 2:  # only the measured start-up transient
+        start, stop, note = _transient_window(Y, ticks, N, P, P, False, output_offset)
+        notes += [note] if note else []
+    else:
+        disc = steady_periods(n_per, discard_periods, P)
+        if disc == 0:
+            notes.append("only one common period: no transient period discarded")
+        start, stop = disc * P, n_per * P
     p = Y.shape[1]
     ys, kk = window_samples(Y, ticks, start, stop)
-    res = (kk - start) % P
+    res = kk % P  # the phase of the common period counted from sample 0
     ys, _ = _remove_offset(ys, res, np.ones(res.shape), P, output_offset, False)
     count = np.bincount(res, minlength=P)
     missing = int(np.sum(count == 0))
@@ -487,14 +491,14 @@ def _markov_prbs_pair(U: NDArray[np.float64], Y: NDArray[np.float64],
                      "residue of 2m is needed, so p must be odd and coprime to m.")
         raise ValueError(f"output_times: the slow output samples visit {P - missing} of the "
                          f"{P} residues of the common 2m period.{extra}")
-    acc = np.zeros((P, p))
-    np.add.at(acc, res, ys)
+    acc = np.stack([np.bincount(res, weights=ys[:, j], minlength=P) for j in range(p)],
+                   axis=1)
     yper = acc / count[:, None]
     c = m / (m + 1.0)
     Ms = []
     for j in range(2):
         _, kd, _, a, off = info[j]
-        w = (U[start:start + P, j] - off) / a
+        w = (U[:P, j] - off) / a
         R = circ_xcorr(yper, w)
         if kd == "inverse":
             alt = np.where(np.arange(m) % 2 == 0, 1.0, -1.0)
