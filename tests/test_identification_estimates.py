@@ -310,5 +310,5 @@ def test_draw_returns_only_the_new_axes_and_refuses_unknown_plots(noisy_siso):
     old = fig.add_axes((0.0, 0.0, 0.1, 0.1))
     axes = _axes_ok(est.plot(fig=fig), 3)
     assert old not in axes and all(a.figure is fig for a in axes)
-    with pytest.raises(AttributeError, match="vvtlab.plotting has no function 'plot_nothing'"):
+    with pytest.raises(AttributeError, match=r"vvtlab\.plotting has no function 'plot_nothing'"):
         draw("plot_nothing", est)
