@@ -40,8 +40,9 @@ class MarkovEstimate:
     period : int or None
         Input period in fast samples (``2m`` inverse, ``m`` plain).
     periods_used : float
-        Number of steady-state input periods averaged (``"prbs"``); for the
-        other methods the record length in periods of ``L`` samples.
+        Number of steady-state input periods averaged (``"prbs"``; fractional when
+        only the start-up transient was skipped); for the other methods the record
+        length in periods of ``L`` samples.
     discarded : int
         Fast samples dropped at the start as transient.
     amplitude : float or None
@@ -55,8 +56,9 @@ class MarkovEstimate:
         Warnings and choices made (e.g. ARX order).
     per_period : ndarray, shape (k, L, p, m), or None
         ``"prbs"``: the estimate of each of the ``k >= 2`` steady-state periods
-        alone (for single-rate data their mean is ``markov``), when every period visits every
-        residue; the spread gives the uncertainty band of the response.
+        alone (whole periods after the skipped transient, a last partial period
+        joining the last), when every period visits every residue; the spread
+        gives the uncertainty band of the response.
     """
 
     markov: NDArray[np.float64]
