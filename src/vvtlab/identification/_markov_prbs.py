@@ -168,9 +168,10 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
     N = u1.shape[0]
     n_per = N // period
     notes: list[str] = []
+    y0: NDArray[np.float64] | None = None
     if discard_periods is None and n_per >= 2:
-        start, stop, note = _transient_window(Y, ticks, N, period, m, sign_fold,
-                                              output_offset)
+        start, stop, note, y0, y0_note = _transient_window(Y, ticks, N, period, m,
+                                                           sign_fold, output_offset)
         notes += [note] if note else []
     else:
         disc = steady_periods(n_per, discard_periods, period)
@@ -185,11 +186,14 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
     #    phase of the input period is counted from sample 0 whatever the window)
     ys, kk = window_samples(Y, ticks, start, stop)
     res, sgn = _residue_signs(kk, m, sign_fold)
-    # 4. the output operating point removed
+    # 4. the output operating point removed (measured on the steady-state periods)
     per_used = (stop - start) / period
-    whole = (kk - start) < int(per_used) * period
-    ys, note = _remove_offset(ys, res, sgn, m, output_offset, sign_fold, whole)
-    notes += [note] if note else []
+    if y0 is None:
+        whole = (kk - start) < int(per_used) * period
+        ys, y0_note = _remove_offset(ys, res, sgn, m, output_offset, sign_fold, whole)
+    else:
+        ys = ys - y0
+    notes += [y0_note] if y0_note else []
     # 5. every residue of the period visited (gcd(p, m) = 1 for a regular slow output)
     ratio = output_ratio(ticks)
     _check_residues(res, m, n, ratio)
@@ -261,8 +265,10 @@ TRANSIENT_FLOOR = 1e-12
 
 def _transient_window(Y: NDArray[np.float64], ticks: NDArray[np.int64] | None, N: int,
                       period: int, m: int, sign_fold: bool,
-                      output_offset: float | ArrayLike | None) -> tuple[int, int, str]:
-    """``(start, stop, note)``: the window of all samples after the start-up transient.
+                      output_offset: float | ArrayLike | None
+                      ) -> tuple[int, int, str, NDArray[np.float64], str]:
+    """``(start, stop, note, y0, y0_note)``: the window of all samples after the
+    start-up transient, and the output operating point from the periods after the first.
 
     The first period's output is compared with the steady-state period folded from
     all later samples; the transient ends at the first two consecutive blocks of
@@ -274,8 +280,8 @@ def _transient_window(Y: NDArray[np.float64], ticks: NDArray[np.int64] | None, N
     res, sgn = _residue_signs(kk, m, sign_fold)
     later = kk >= period  # the operating point from the steady-state periods only
     whole = (kk - period) < (N - period) // period * period
-    y0, _ = _output_offset(ys[later], res[later], sgn[later], m, output_offset, sign_fold,
-                           whole[later])
+    y0, y0_note = _output_offset(ys[later], res[later], sgn[later], m, output_offset,
+                                 sign_fold, whole[later])
     ys = ys - y0
     x = sgn[:, None] * ys
     p = x.shape[1]
@@ -286,13 +292,15 @@ def _transient_window(Y: NDArray[np.float64], ticks: NDArray[np.int64] | None, N
     kf = kk[first]
     note = "start-up transient: the first input period discarded ({why})"
     if not np.all(cnt[res[first]] > 0):
-        return period, N, note.format(why="the later periods miss residues of the first")
+        return (period, N, note.format(why="the later periods miss residues of the first"),
+                y0, y0_note)
     d = x[first] - xbar[res[first]]
     second = kf >= period // 2
     nb = int(np.sum(~second)) // TRANSIENT_BLOCK
     if nb < 2 or int(np.sum(second)) < TRANSIENT_BLOCK:
-        return period, N, note.format(
-            why="too few output samples in the first period to measure the transient")
+        return (period, N, note.format(
+            why="too few output samples in the first period to measure the transient"),
+            y0, y0_note)
     rms = np.sqrt(np.mean(ys ** 2, axis=0))
     v = np.maximum(np.mean(d[second] ** 2, axis=0), (TRANSIENT_FLOOR * rms) ** 2)
     v = np.where(v > 0, v, 1.0)  # an output identically zero: nothing to detect
@@ -301,10 +309,10 @@ def _transient_window(Y: NDArray[np.float64], ticks: NDArray[np.int64] | None, N
     quiet = e <= 1.0 + TRANSIENT_Z * np.sqrt(2.0 / (TRANSIENT_BLOCK * p))
     pair = quiet[:-1] & quiet[1:]
     if not np.any(pair):
-        return period, N, note.format(
-            why="the transient lasts into the second half of the period")
+        return (period, N, note.format(
+            why="the transient lasts into the second half of the period"), y0, y0_note)
     b = int(np.argmax(pair))
-    return (0 if b == 0 else int(kf[b * TRANSIENT_BLOCK])), N, ""
+    return (0 if b == 0 else int(kf[b * TRANSIENT_BLOCK])), N, "", y0, y0_note
 
 
 def _remove_offset(ys: NDArray[np.float64], res: NDArray[np.int64], sgn: NDArray[np.float64],
@@ -333,19 +341,18 @@ def _output_offset(ys: NDArray[np.float64], res: NDArray[np.int64], sgn: NDArray
     if not sign_fold:
         return np.zeros(p), ""
     # y = y0 + s x_r: y0 is exact from residues sampled in both half periods
-    pos, neg = sgn > 0, sgn < 0
-    cp = np.bincount(res[pos], minlength=m)
-    cn = np.bincount(res[neg], minlength=m)
+    half = res + m * (sgn < 0)  # residue in the positive (0..m-1) or negative half
+    cnt = np.bincount(half, minlength=2 * m)
+    cp, cn = cnt[:m], cnt[m:]
     both = (cp > 0) & (cn > 0)
     if not np.any(both):
         return (ys if whole is None else ys[whole]).mean(axis=0), (
             "output offset estimated by the mean of the slow samples (every residue is "
             "sampled in one half period only): bias of order a |H(-1)| / m; pass "
             "output_offset if it is known")
-    sp = np.stack([np.bincount(res[pos], weights=ys[pos, j], minlength=m)
-                   for j in range(p)], axis=1)
-    sn = np.stack([np.bincount(res[neg], weights=ys[neg, j], minlength=m)
-                   for j in range(p)], axis=1)
+    acc = np.stack([np.bincount(half, weights=ys[:, j], minlength=2 * m)
+                    for j in range(p)], axis=1)
+    sp, sn = acc[:m], acc[m:]
     y0 = 0.5 * (sp[both] / cp[both, None] + sn[both] / cn[both, None]).mean(axis=0)
     return np.asarray(y0, dtype=float), ""
 
@@ -469,7 +476,8 @@ def _markov_prbs_pair(U: NDArray[np.float64], Y: NDArray[np.float64],
     n_per = N // P
     notes: list[str] = []
     if discard_periods is None and n_per >= 2:  # only the measured start-up transient
-        start, stop, note = _transient_window(Y, ticks, N, P, P, False, output_offset)
+        start, stop, note, _, _ = _transient_window(Y, ticks, N, P, P, False,
+                                                    output_offset)
         notes += [note] if note else []
     else:
         disc = steady_periods(n_per, discard_periods, P)
