@@ -12,7 +12,6 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from vvtlab._validate import check_choice
 from vvtlab.io._summary import Summary
 
 __all__ = ["EventChannel", "Record"]
@@ -301,6 +300,8 @@ class Record:
         >>> np.abs(rec.detrend("linear")["y"]).max() < 1e-12
         np.True_
         """
+        from vvtlab._validate import check_choice
+
         check_choice(kind, "Record.detrend: kind", ("constant", "linear"))
         chosen = self.channels if channels is None else tuple(channels)
         unknown = [c for c in chosen if c not in self.fast and c not in self.events]
