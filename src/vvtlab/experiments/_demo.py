@@ -121,7 +121,7 @@ class DemoExperiment:
     null_duty : float
         The bias added to the P controller's command (V).
     periods : int
-        PRBS periods run (the estimator skips only the measured start-up transient).
+        PRBS periods run (the first is discarded as transient).
     rpm, oil_psi : float
         The bench's operating point.
     seed : int
@@ -332,9 +332,9 @@ def _experiment_lines(exp: DemoExperiment, seconds: float) -> list[str]:
         f"Inverse PRBS of order {PRBS_ORDER} (period {2 * m} samples = {2 * m * DT:.2f} s), "
         f"amplitude {PRBS_AMPLITUDE:g} °CA around {PRBS_CENTER:g} °CA, proportional controller "
         f"{P_GAIN} V/° plus the null-duty bias {exp.null_duty:.3f} V (thesis §3.6.1). "
-        f"{exp.periods} periods ({r.size * DT:.1f} s): only the measured start-up transient "
-        "is skipped; with one cam sample every 4 ticks the samples after it visit every "
-        "residue of the PRBS period (thesis §3.2, multi-rate PRBS q-Markov COVER). "
+        f"{exp.periods} periods ({r.size * DT:.1f} s): the first is discarded as transient; "
+        "with one cam sample every 4 ticks the remaining 4·m samples visit every residue of "
+        "the PRBS period (thesis §3.2, multi-rate PRBS q-Markov COVER). "
         f"{len(phase)} cam samples; command range {exp.simulation.command.min():.2f}–"
         f"{exp.simulation.command.max():.2f} V.", ""]
 
