@@ -82,9 +82,11 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
                    bias=bias, rng=seed, initial_phase=center)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
+        # 4 periods, the first discarded (thesis §3.6.1; the estimator's default skips
+        # only the measured transient, issue 22, which on this bench lowers the DC ~2 %)
         idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT, q=q,
                        order=order, setup="controller", controller=kp, prbs_order=n,
-                       loop_method="formula")  # the thesis's (3.2)
+                       loop_method="formula", discard_periods=1)  # the thesis's (3.2)
         second = _dominant(idr.model, 2)
         lin_dc: tuple[float, float] = (float("nan"), float("nan"))
         if linear_check:
@@ -95,7 +97,7 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
                               rng=seed, quantization=quant)
                 il = identify(r, rl.event_measured, output_times=rl.event_times, dt=DT,
                               q=q, order=order, setup="controller", controller=kp,
-                              prbs_order=n, loop_method="formula")
+                              prbs_order=n, loop_method="formula", discard_periods=1)
                 vals.append(float(dc_gain(_dominant(il.model, 2)).item()))
             lin_dc = (vals[0], vals[1])
     return _HydraulicID(rpm=rpm, psi=psi, prbs_order=n, q=q, ident=idr, second=second,
