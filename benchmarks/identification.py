@@ -1,7 +1,6 @@
 """Identification speed and accuracy: vvtlab vs python-control, and vs N4SID (issues 3, 10).
 
 Run:  .venv/bin/python benchmarks/identification.py [--full] [--repeat 3] [--seeds 5]
-      [--parts 1,1b,2,3]
 
 1. Same data, two tool chains: the thesis plant G1 = 1/(0.3 s + 1) at 5 ms, driven
    by an order-11 inverse PRBS (period 20.5 s, ten times G1's settling time; as many
@@ -17,10 +16,6 @@ Run:  .venv/bin/python benchmarks/identification.py [--full] [--repeat 3] [--see
    m = 60 run (~1.1 GB) only runs with ``--full`` and m = 300 (~5.7 GB) never.
    Repeated at N = 1e5 with sigma = 0.001, where control.markov's truncation bias
    (the impulse response beyond m lags) and not the noise sets its error.
-1b. Issue 22: the same plant and noise at N ~ 1e5 with PRBS orders 11 (24 periods) and
-   13 (6 periods): vvtlab's exact estimator against ``control.markov`` (m = 60), Markov
-   error against the true parameters (mean over ``--seeds`` draws), warm time (best of
-   ``--repeat``) and cold time (the first call in a fresh interpreter, imports done).
 2. DaISy flexible robot arm (measured data, first 600 samples identify, rest
    validate; fits from a simulation of the whole record from rest): vvtlab's
    general-input estimator (OKID/ARX, order 10) + COVER (q = 30) against
@@ -37,8 +32,6 @@ Run:  .venv/bin/python benchmarks/identification.py [--full] [--repeat 3] [--see
 from __future__ import annotations
 
 import argparse
-import subprocess
-import sys
 import warnings
 from pathlib import Path
 from typing import Any
@@ -140,68 +133,6 @@ def _row(N: int, n: int, label: str, t: float, M: list[np.ndarray], Mt: np.ndarr
     p = float(np.real(model.poles()[0]))
     print(f"{N:>9} {n:>6} {label:<34} {t:>9.4f} {err:>11.2e} {abs(dc - 1.0):>9.2e} "
           f"{abs(p - pole):>9.2e}")
-
-
-_COLD = """
-import time, warnings, numpy as np, scipy.signal as sig, control, vvtlab
-from vvtlab.identification import markov_prbs
-u = vvtlab.inverse_prbs({n}, periods={per})
-y = sig.lfilter([0.0, {cb!r}], [1.0, -{a!r}], u)
-y = y + 0.01 * np.random.default_rng(2026).standard_normal(u.size)
-t0 = time.perf_counter(); markov_prbs(u, y, prbs_order={n}); t1 = time.perf_counter()
-with warnings.catch_warnings():
-    warnings.simplefilter("ignore")
-    t2 = time.perf_counter(); control.markov(y, u, 60); t3 = time.perf_counter()
-print(t1 - t0, t3 - t2)
-"""
-
-
-def part1b(repeat: int, seeds: int) -> None:
-    g = control.c2d(control.ss(control.tf([1.0], [0.3, 1.0])), DT)
-    a, b, c = float(g.A[0, 0]), float(g.B[0, 0]), float(g.C[0, 0])
-    q = 60
-    M_true = np.array([0.0] + [c * a ** (k - 1) * b for k in range(1, q)])
-    scale = float(np.max(np.abs(M_true)))
-    print(f"\n1b. exact PRBS estimator vs control.markov(m=60) at N ~ 1e5, noise 0.01, "
-          f"Markov err: mean over {seeds} draws (issue 22)")
-    hdr = (f"{'PRBS':>5} {'periods':>8} {'N':>7} {'vvtlab err':>11} {'markov err':>11} "
-           f"{'vvtlab warm':>12} {'markov warm':>12} {'ratio':>6} {'vvtlab cold':>12} "
-           f"{'markov cold':>12} {'skipped':>8}")
-    print(hdr)
-    print("-" * len(hdr))
-    for n, per in ((11, 24), (13, 6)):
-        u = vvtlab.inverse_prbs(n, periods=per)
-        y0 = sig.lfilter([0.0, c * b], [1.0, -a], u)
-        ys = [y0 + 0.01 * np.random.default_rng(2026 + i).standard_normal(u.size)
-              for i in range(seeds)]
-        ev, em = [], []
-        for y in ys:
-            ev.append(np.max(np.abs(markov_prbs(u, y, prbs_order=n).markov[:q, 0, 0]
-                                    - M_true)) / scale)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                em.append(np.max(np.abs(np.asarray(control.markov(y, u, q)).ravel()
-                                        - M_true)) / scale)
-        y = ys[0]
-        tv, est = best_of(lambda u=u, y=y, n=n: markov_prbs(u, y, prbs_order=n), repeat)
-
-        def run_markov(u: np.ndarray = u, y: np.ndarray = y) -> Any:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                return control.markov(y, u, q)
-
-        tm, _ = best_of(run_markov, repeat)
-        out = subprocess.run([sys.executable, "-c", _COLD.format(n=n, per=per, cb=c * b, a=a)],
-                             capture_output=True, text=True, check=True)
-        cv, cm = (float(x) for x in out.stdout.split())
-        print(f"{n:>5} {per:>8} {u.size:>7} {np.mean(ev):>11.2e} {np.mean(em):>11.2e} "
-              f"{tv:>12.4f} {tm:>12.4f} {tm / tv:>6.1f} {cv:>12.4f} {cm:>12.4f} "
-              f"{est.discarded:>8}")
-    print("   times in s (wall; warm: best of --repeat in this process, cold: the first call in "
-          "a fresh interpreter after the imports).\n   Before issue 22 vvtlab dropped the "
-          "whole first period (order 13: 16382 samples, err 5.7e-3 vs 4.1e-3); now only the "
-          "measured\n   start-up transient ('skipped'), and the weak Nyquist term's pretest works "
-          "with any number of periods.")
 
 
 def _robot_arm() -> np.ndarray | None:
@@ -311,22 +242,15 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="best of R runs (default 3)")
     ap.add_argument("--sizes", default="1e4,1e5,1e6", help="record lengths N")
     ap.add_argument("--seeds", type=int, default=5, help="noise draws for the Markov error")
-    ap.add_argument("--parts", default="1,1b,2,3", help="parts to run (default all)")
     args = ap.parse_args()
-    parts = set(args.parts.split(","))
     Ns = [int(float(x)) for x in args.sizes.split(",")]
-    if "1" in parts:
-        part1(Ns, max(1, args.repeat), args.full, max(1, args.seeds))
-        # where the exactness shows: a tenth of the noise, control.markov's truncation bias
-        # (the impulse response beyond m lags) dominates its error
-        part1([100000], max(1, args.repeat), args.full, max(1, args.seeds), noise=0.001,
-              explain=False)
-    if "1b" in parts:
-        part1b(max(1, args.repeat), max(1, args.seeds))
-    if "2" in parts:
-        part2(max(1, args.repeat))
-    if "3" in parts:
-        part3()
+    part1(Ns, max(1, args.repeat), args.full, max(1, args.seeds))
+    # where the exactness shows: a tenth of the noise, control.markov's truncation bias
+    # (the impulse response beyond m lags) dominates its error
+    part1([100000], max(1, args.repeat), args.full, max(1, args.seeds), noise=0.001,
+          explain=False)
+    part2(max(1, args.repeat))
+    part3()
 
 
 if __name__ == "__main__":

@@ -10,7 +10,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
-from vvtlab._lazy import draw
 from vvtlab._validate import check_bool, check_choice, check_integer
 from vvtlab.identification._data import as_2d, check_dt, event_ticks
 from vvtlab.identification._lti import fit_percent
@@ -65,6 +64,8 @@ class Comparison:
 
     def plot(self, **options: Any) -> Any:  # issue 22: drawn by vvtlab.plotting
         """Measured vs model output (:func:`vvtlab.plotting.plot_comparison`); the Axes."""
+        from vvtlab._lazy import draw
+
         return draw("plot_comparison", self, **options)
 
 
@@ -125,6 +126,8 @@ class ResidualAnalysis:
 
     def plot(self, **options: Any) -> Any:  # issue 22: drawn by vvtlab.plotting
         """Correlations with their bands (:func:`vvtlab.plotting.plot_residuals`); the Axes."""
+        from vvtlab._lazy import draw
+
         return draw("plot_residuals", self, **options)
 
 
