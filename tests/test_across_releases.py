@@ -66,6 +66,9 @@ EXACT_ALLOWED: dict[tuple[str, str], str] = {
     ("test_interop.py", "test_record_pandas_frame_survives_parquet_with_events"): ROUND,
     ("test_fmu.py", "test_fmu_sources_are_the_c_export_and_cannot_drift"): SAME,
     ("test_fmu.py", "test_fmu_state_can_be_saved_and_restored"): SAME,
+    ("test_identification_estimates.py",
+     "test_record_detrend_constant_and_linear_on_fast_and_event_channels"):
+        "channels and event times passed through untouched: no floats computed",
     ("test_reproduce_engine_mode.py",
      "test_cam_torque_option_off_leaves_the_bench_unchanged"): SAME,
     ("test_interop.py", "test_identify_record_names_the_models_after_the_channels"): SAME,

@@ -51,6 +51,10 @@ GeneralOptions, default_arx_order
     Stability step and prediction-error refinement of ``method="general"``.
 compare, Comparison, resid, ResidualAnalysis
     Fit % (simulation or one-step prediction) and residual tests on data.
+estimate_frequency_response, FrequencyResponseEstimate
+    Nonparametric (Welch-averaged ETFE) frequency response with coherence.
+estimate_delay, DelayEstimate
+    Dead time from the impulse response or the cross-correlation.
 identification_metadata
     The model-file metadata of a result (what ``vvtlab identify`` and the app store).
 
@@ -64,11 +68,12 @@ Choices made (and where they are documented)
 - Event samples between controller ticks go to the tick at or after them
   (``ceil``, :func:`event_ticks`); the identified fast-rate model lumps the
   sampling delay (thesis Fig. 3-4).
-- Exact PRBS estimator: steady-state periods averaged, the first discarded by
-  default; slow outputs are folded onto the residues of one period, which needs
-  ``gcd(p, m) = 1`` and enough periods (checked, :func:`markov_prbs`).  The
-  inverse PRBS rejects an output offset (exactly unless every residue is seen
-  in one half period only); the plain PRBS needs deviation data.
+- Exact PRBS estimator: steady-state periods averaged after the measured start-up
+  transient (only it is skipped by default, not a whole period); slow outputs
+  are folded onto the residues of one period, which needs ``gcd(p, m) = 1``
+  and enough periods (checked, :func:`markov_prbs`).  The inverse PRBS rejects
+  an output offset (exactly unless every residue is seen in one half period
+  only); the plain PRBS needs deviation data.
 - Two simultaneous excitations (general setup): an inverse and a plain PRBS of
   one order (odd/even harmonics), or any inputs with the OKID estimator.
 - ``order`` in :func:`identify` is the order of the realized model: the closed-loop
@@ -115,6 +120,7 @@ from vvtlab.identification._closedloop import controller_statespace, open_loop_f
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
 from vvtlab.identification._cover_data import qmarkov_cover_data
 from vvtlab.identification._data import MarkovEstimate, event_ticks, markov_frequency_response
+from vvtlab.identification._delay import DelayEstimate, estimate_delay
 from vvtlab.identification._errors import (
     ExcitationError,
     IdentificationError,
@@ -139,6 +145,10 @@ from vvtlab.identification._lti import (
 from vvtlab.identification._markov_ls import markov_general, markov_white
 from vvtlab.identification._markov_prbs import markov_prbs
 from vvtlab.identification._metadata import identification_metadata
+from vvtlab.identification._nonparametric import (
+    FrequencyResponseEstimate,
+    estimate_frequency_response,
+)
 from vvtlab.identification._options import (
     CancelRule,
     MarkovOptions,
@@ -162,7 +172,9 @@ __all__ = [
     "CancelRule",
     "Comparison",
     "CoverRealization",
+    "DelayEstimate",
     "ExcitationError",
+    "FrequencyResponseEstimate",
     "GeneralOptions",
     "Identification",
     "IdentificationError",
@@ -188,6 +200,8 @@ __all__ = [
     "d2c",
     "dc_gain",
     "default_arx_order",
+    "estimate_delay",
+    "estimate_frequency_response",
     "estimate_markov",
     "event_ticks",
     "fit_percent",

@@ -184,6 +184,13 @@ class Identification:
 
         return identification_summary(self).html()
 
+    def plot(self, data: object = None, **options: object) -> object:  # issue 22
+        """Bode plot with the band and ``data`` (a FrequencyResponseEstimate), see
+        :func:`vvtlab.plotting.plot_identification`; returns the two Axes."""
+        from vvtlab._lazy import draw  # vvtlab.plotting is resolved when drawing
+
+        return draw("plot_identification", self, data=data, **options)
+
 
 def _options(prbs: PrbsOptions | None, estimator: MarkovOptions | None,
              cancel: bool | CancelRule, legacy: dict[str, object]
@@ -290,7 +297,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     t0 : float, optional
         Time of the first fast sample, s.
     discard_periods : int, optional
-        PRBS periods dropped as transient (default 1 when at least two).
+        Whole PRBS periods dropped as transient (default: only the measured
+        start-up transient, when the record holds at least two periods).
     arx_order : int, optional
         ARX order (``"general"``, default from the record length,
         :func:`~vvtlab.identification.default_arx_order`) or FIR length

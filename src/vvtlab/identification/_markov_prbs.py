@@ -51,8 +51,10 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
     kind : {"auto", "inverse", "plain"}, optional
         PRBS kind; ``"auto"`` tells them apart by ``u(k + m) = -u(k)``.
     discard_periods : int, optional
-        Whole input periods dropped at the start as transient.  Default: 1
-        when the record holds at least two periods, else 0 (with a warning).
+        Whole input periods dropped at the start as transient.  Default: only
+        the measured start-up transient is skipped (see Notes; ``discarded`` says
+        how many samples) when the record holds at least two periods, else
+        nothing (with a warning).
     output_ticks : array_like of int, shape (K,), optional
         Fast-grid index of each output sample (multi-rate data, see
         :func:`event_ticks`).
@@ -84,7 +86,9 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
 
     ``M_tau = m / (a^2 (m + 1)) [R(tau) + (-1)^tau sum_{j<m} (-1)^j R(j)]``,
 
-    free of the ``O(1/m)`` bias of plain correlation.  What remains is the
+    free of the ``O(1/m)`` bias of plain correlation (the correction term ``T``,
+    on the one weakly excited harmonic, is taken from the period's tail when the
+    two agree within 3 white-noise standard errors, which halves the variance).  What remains is the
     folding of the impulse response beyond one period,
     ``M_tau = g_tau + g_{tau+m} + ...`` (plain) or ``g_tau - g_{tau+m} + ...``
     (inverse), which costs low-frequency gain when ``m`` is short (thesis
@@ -92,6 +96,18 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
     constant output offset (the output mean is removed); the plain PRBS has a
     DC component, so ``y`` must be given as a deviation from its operating
     point.
+
+    Start-up transient (default): the output of the first period is compared
+    with the steady-state period folded from all later samples; the transient
+    ends at the first two consecutive blocks of 32 output samples whose mean
+    squared deviation is at the noise level (variance of the first period's
+    second half; a one-sided 3-sigma test of the block's chi-square mean; on
+    noise-free data 1e-12 of the output RMS).  Everything after it is folded,
+    a last partial period included, so that no more than the transient is lost
+    (issue 22: the whole first period was a sixth of a 6-period record).  A
+    transient that reaches the period's second half discards the whole first
+    period (note).  What stays below the noise adds a bias of order
+    ``sqrt(sum t(k)^2 / (sigma^2 N))`` noise standard errors, small.
 
     Multi-rate: every slow sample at tick ``k`` is assigned to the residue
     ``k mod m`` of one period (with the sign ``(-1)^(k div m)`` for the inverse
@@ -147,33 +163,46 @@ def markov_prbs(u: ArrayLike, y: ArrayLike, *, dt: float = 1.0,
     u1 = U[:, 0]
     n, kd, period, a, offset = detect_prbs(u1, prbs_order, kind)
     m, sign_fold = mseq_period(n), kd == "inverse"
-    # 2. the steady-state window: whole periods after the discarded transient
-    n_per = u1.shape[0] // period
-    disc = steady_periods(n_per, discard_periods, period)
+    # 2. the steady-state window: after the measured start-up transient (default) or
+    #    after whole discarded periods
+    N = u1.shape[0]
+    n_per = N // period
     notes: list[str] = []
-    if discard_periods is None and disc == 0:
-        msg = ("markov_prbs: only one input period recorded; it is used without "
-               "discarding a transient period (the estimate includes the start-up "
-               "transient)")
-        warnings.warn(msg, RuntimeWarning, stacklevel=2)
-        notes.append(msg)
-    start, stop = disc * period, n_per * period
-    # 3. the output samples in the window, their residues and half-period signs
+    y0: NDArray[np.float64] | None = None
+    if discard_periods is None and n_per >= 2:
+        start, stop, note, y0, y0_note = _transient_window(Y, ticks, N, period, m,
+                                                           sign_fold, output_offset)
+        notes += [note] if note else []
+    else:
+        disc = steady_periods(n_per, discard_periods, period)
+        if discard_periods is None and disc == 0:
+            msg = ("markov_prbs: only one input period recorded; it is used without "
+                   "discarding a transient period (the estimate includes the start-up "
+                   "transient)")
+            warnings.warn(msg, RuntimeWarning, stacklevel=2)
+            notes.append(msg)
+        start, stop = disc * period, n_per * period
+    # 3. the output samples in the window, their residues and half-period signs (the
+    #    phase of the input period is counted from sample 0 whatever the window)
     ys, kk = window_samples(Y, ticks, start, stop)
-    rel = kk - start
-    res = rel % m
-    sgn = np.where((rel // m) % 2 == 1, -1.0, 1.0) if sign_fold else np.ones(rel.shape)
-    # 4. the output operating point removed
-    ys, note = _remove_offset(ys, res, sgn, m, output_offset, sign_fold)
-    notes += [note] if note else []
+    res, sgn = _residue_signs(kk, m, sign_fold)
+    # 4. the output operating point removed (measured on the steady-state periods)
+    per_used = (stop - start) / period
+    if y0 is None:
+        whole = (kk - start) < int(per_used) * period
+        ys, y0_note = _remove_offset(ys, res, sgn, m, output_offset, sign_fold, whole)
+    else:
+        ys = ys - y0
+    notes += [y0_note] if y0_note else []
     # 5. every residue of the period visited (gcd(p, m) = 1 for a regular slow output)
     ratio = output_ratio(ticks)
     _check_residues(res, m, n, ratio)
-    # 6. fold onto one period and apply the exact formula (eq. 2.7 / 2.8)
-    per_used = (stop - start) / period
-    w = (u1[start:start + period] - offset) / a  # unit-level one period (phase start)
-    M, blocks, note = _fold_prbs(rel // period, res, sgn[:, None] * ys, m, w, a, sign_fold,
-                                 round(per_used))
+    # 6. fold onto one period and apply the exact formula (eq. 2.7 / 2.8); whole
+    #    periods of the window are the blocks of the per-period estimates (a last
+    #    partial period joins the block before it)
+    w = (u1[:period] - offset) / a  # unit-level one period (phase 0)
+    M, blocks, note = _fold_prbs((kk - start) // period, res, sgn[:, None] * ys, m, w, a,
+                                 sign_fold, int(per_used))
     notes += [note] if note else []
     return MarkovEstimate(markov=M, method="prbs", dt=d, prbs_order=n,
                           prbs_kind=kd, period=period, periods_used=float(per_used),
@@ -206,35 +235,126 @@ def window_samples(Y: NDArray[np.float64], ticks: NDArray[np.int64] | None, star
     return Y[sel], ticks[sel]
 
 
+def _residue_signs(kk: NDArray[np.int64], m: int, sign_fold: bool
+                   ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Residue ``k mod m`` of each fast tick and its sign ``(-1)^(k div m)`` (inverse
+    PRBS, antiperiodic over ``m``; all ones for the plain PRBS)."""
+    if kk.size and kk[-1] - kk[0] == kk.size - 1:  # consecutive ticks: tile, no division
+        k0 = int(kk[0])
+        r0, h0 = k0 % m, (k0 // m) % 2
+        reps = (r0 + kk.size) // m + 1
+        res = np.tile(np.arange(m, dtype=np.int64), reps)[r0:r0 + kk.size]
+        if not sign_fold:
+            return res, np.ones(kk.size)
+        half = np.where((np.arange(reps) + h0) % 2 == 1, -1.0, 1.0)
+        return res, np.repeat(half, m)[r0:r0 + kk.size]
+    res = kk % m
+    sgn = np.where((kk // m) % 2 == 1, -1.0, 1.0) if sign_fold else np.ones(kk.shape)
+    return res, sgn
+
+
+#: Transient detection: squared deviations of the first period from the steady-state
+#: periods, averaged over blocks of this many output samples.
+TRANSIENT_BLOCK = 32
+#: A block is quiet when its mean squared deviation (in units of the noise variance)
+#: is below ``1 + TRANSIENT_Z sqrt(2 / dof)``: a one-sided z-test of a chi-square mean.
+TRANSIENT_Z = 3.0
+#: Noise-free data: deviations below this fraction of the output's RMS count as none.
+TRANSIENT_FLOOR = 1e-12
+
+
+def _transient_window(Y: NDArray[np.float64], ticks: NDArray[np.int64] | None, N: int,
+                      period: int, m: int, sign_fold: bool,
+                      output_offset: float | ArrayLike | None
+                      ) -> tuple[int, int, str, NDArray[np.float64], str]:
+    """``(start, stop, note, y0, y0_note)``: the window of all samples after the
+    start-up transient, and the output operating point from the periods after the first.
+
+    The first period's output is compared with the steady-state period folded from
+    all later samples; the transient ends at the first two consecutive blocks of
+    :data:`TRANSIENT_BLOCK` samples whose mean squared deviation is at the noise
+    level (the variance measured over the first period's second half).  A transient
+    that reaches the second half, or too few samples to tell, discards the whole
+    first period (the default before)."""
+    ys, kk = window_samples(Y, ticks, 0, N)
+    res, sgn = _residue_signs(kk, m, sign_fold)
+    later = kk >= period  # the operating point from the steady-state periods only
+    whole = (kk - period) < (N - period) // period * period
+    y0, y0_note = _output_offset(ys[later], res[later], sgn[later], m, output_offset,
+                                 sign_fold, whole[later])
+    ys = ys - y0
+    x = sgn[:, None] * ys
+    p = x.shape[1]
+    cnt = np.bincount(res[later], minlength=m)
+    xbar = np.stack([np.bincount(res[later], weights=x[later, j], minlength=m)
+                     for j in range(p)], axis=1) / np.maximum(cnt, 1)[:, None]
+    first = ~later
+    kf = kk[first]
+    note = "start-up transient: the first input period discarded ({why})"
+    if not np.all(cnt[res[first]] > 0):
+        return (period, N, note.format(why="the later periods miss residues of the first"),
+                y0, y0_note)
+    d = x[first] - xbar[res[first]]
+    second = kf >= period // 2
+    nb = int(np.sum(~second)) // TRANSIENT_BLOCK
+    if nb < 2 or int(np.sum(second)) < TRANSIENT_BLOCK:
+        return (period, N, note.format(
+            why="too few output samples in the first period to measure the transient"),
+            y0, y0_note)
+    rms = np.sqrt(np.mean(ys ** 2, axis=0))
+    v = np.maximum(np.mean(d[second] ** 2, axis=0), (TRANSIENT_FLOOR * rms) ** 2)
+    v = np.where(v > 0, v, 1.0)  # an output identically zero: nothing to detect
+    z = np.mean(d[:nb * TRANSIENT_BLOCK] ** 2 / v, axis=1)
+    e = z.reshape(nb, TRANSIENT_BLOCK).mean(axis=1)
+    quiet = e <= 1.0 + TRANSIENT_Z * np.sqrt(2.0 / (TRANSIENT_BLOCK * p))
+    pair = quiet[:-1] & quiet[1:]
+    if not np.any(pair):
+        return (period, N, note.format(
+            why="the transient lasts into the second half of the period"), y0, y0_note)
+    b = int(np.argmax(pair))
+    return (0 if b == 0 else int(kf[b * TRANSIENT_BLOCK])), N, "", y0, y0_note
+
+
 def _remove_offset(ys: NDArray[np.float64], res: NDArray[np.int64], sgn: NDArray[np.float64],
-                   m: int, output_offset: float | ArrayLike | None, sign_fold: bool
+                   m: int, output_offset: float | ArrayLike | None, sign_fold: bool,
+                   whole: NDArray[np.bool_] | None = None
                    ) -> tuple[NDArray[np.float64], str]:
     """Output samples minus the operating point (given, or estimated for the inverse
-    PRBS, see :func:`markov_prbs` Notes), and a note when the estimate is biased."""
+    PRBS, see :func:`markov_prbs` Notes), and a note when the estimate is biased.
+    ``whole`` marks the samples of whole input periods (the mean is taken over them
+    when no residue is sampled in both half periods)."""
+    y0, note = _output_offset(ys, res, sgn, m, output_offset, sign_fold, whole)
+    return ys - y0, note
+
+
+def _output_offset(ys: NDArray[np.float64], res: NDArray[np.int64], sgn: NDArray[np.float64],
+                   m: int, output_offset: float | ArrayLike | None, sign_fold: bool,
+                   whole: NDArray[np.bool_] | None = None
+                   ) -> tuple[NDArray[np.float64], str]:
+    """The output operating point ``(p,)`` of :func:`_remove_offset` and its note."""
     p = ys.shape[1]
     if output_offset is not None:
         y0 = np.broadcast_to(np.asarray(output_offset, dtype=float), (p,))
         if not np.all(np.isfinite(y0)):
             raise ValueError("output_offset must be finite")
-        return ys - y0, ""
+        return y0, ""
     if not sign_fold:
-        return ys, ""
+        return np.zeros(p), ""
     # y = y0 + s x_r: y0 is exact from residues sampled in both half periods
-    pos, neg = sgn > 0, sgn < 0
-    cp = np.bincount(res[pos], minlength=m)
-    cn = np.bincount(res[neg], minlength=m)
+    half = res + m * (sgn < 0)  # residue in the positive (0..m-1) or negative half
+    cnt = np.bincount(half, minlength=2 * m)
+    cp, cn = cnt[:m], cnt[m:]
     both = (cp > 0) & (cn > 0)
     if not np.any(both):
-        return ys - ys.mean(axis=0), (
+        return (ys if whole is None else ys[whole]).mean(axis=0), (
             "output offset estimated by the mean of the slow samples (every residue is "
             "sampled in one half period only): bias of order a |H(-1)| / m; pass "
             "output_offset if it is known")
-    sp = np.stack([np.bincount(res[pos], weights=ys[pos, j], minlength=m)
-                   for j in range(p)], axis=1)
-    sn = np.stack([np.bincount(res[neg], weights=ys[neg, j], minlength=m)
-                   for j in range(p)], axis=1)
+    acc = np.stack([np.bincount(half, weights=ys[:, j], minlength=2 * m)
+                    for j in range(p)], axis=1)
+    sp, sn = acc[:m], acc[m:]
     y0 = 0.5 * (sp[both] / cp[both, None] + sn[both] / cn[both, None]).mean(axis=0)
-    return ys - y0, ""
+    return np.asarray(y0, dtype=float), ""
 
 
 def _check_residues(res: NDArray[np.int64], m: int, n: int, ratio: int | None) -> None:
@@ -276,8 +396,11 @@ def _fold_prbs(blk: NDArray[np.int64], res: NDArray[np.int64], ys: NDArray[np.fl
     harmonic the PRBS excites with power ``a^2 / m`` only, so its noise doubles the
     variance of every lag.  Where the response has died out (second half of the period)
     ``M_tau = 0`` gives ``T`` from many lags instead; it is used when it agrees with the
-    exact ``T`` within ``WEAK_TERM_SE`` standard errors of their per-period difference
-    (never on noise-free data, where the exact value is kept)."""
+    exact ``T`` within ``WEAK_TERM_SE`` standard errors (white-noise standard error of
+    ``T``, from the spread of the samples about their residue's mean: any number of
+    periods; never on noise-free data, where the exact value is kept).  Accepted, the
+    tail value differs from the exact one by at most ``WEAK_TERM_SE`` times the noise of
+    one Markov parameter."""
     p = ys.shape[1]
     k = max(int(n_blocks), 1)
     flat = np.minimum(blk, k - 1) * m + res
@@ -292,15 +415,20 @@ def _fold_prbs(blk: NDArray[np.int64], res: NDArray[np.int64], ys: NDArray[np.fl
     R = circ_xcorr(yper, w)[:m]  # unit-level input
     alt = np.where(np.arange(m) % 2 == 0, 1.0, -1.0) if sign_fold else np.ones(m)
     T = alt @ R
-    tail = slice(m // 2, m)
-    T_tail = -(alt[tail] @ R[tail]) / (m - m // 2)
+    tail = -(alt[m // 2:, None] * R[m // 2:])  # = T + noise where the response has died
+    T_tail = tail.mean(axis=0)
     c = m / (m + 1.0)
     note = ""
     T_use = T.copy()
-    if per_ok:
-        d = (T - T_tail)[p:].reshape(k, p)
-        se = d.std(axis=0, ddof=1) / np.sqrt(k)
-        dm = d.mean(axis=0)
+    n_r = cnt.sum(axis=0)  # samples folded onto each residue
+    dof = int(n_r.sum()) - m
+    if dof > 0:
+        # white-noise standard error of T from the spread of the samples about their
+        # residue's mean: T = (1/m) sum_r +-X_r, so var T = sum_r var(X_r) / m^2
+        dev = ys - x_all[res]
+        sigma2 = np.sum(dev ** 2, axis=0) / dof
+        se = np.sqrt(sigma2 * np.sum(1.0 / n_r) / m ** 2 * (1.0 + 1.0 / tail.shape[0]))
+        dm = (T - T_tail)[:p]
         noisy = se > 1e-9 * np.abs(R[:, :p]).max(axis=0)  # noise-free data: keep exact
         ok = noisy & (np.abs(dm) <= WEAK_TERM_SE * se)
         if np.any(ok):
@@ -346,14 +474,19 @@ def _markov_prbs_pair(U: NDArray[np.float64], Y: NDArray[np.float64],
         raise ValueError(f"u: record of {N} samples is shorter than one common period "
                          f"2m = {P} of the two order-{n} PRBS")
     n_per = N // P
-    disc = steady_periods(n_per, discard_periods, P)
     notes: list[str] = []
-    if disc == 0:
-        notes.append("only one common period: no transient period discarded")
-    start, stop = disc * P, n_per * P
+    if discard_periods is None and n_per >= 2:  # only the measured start-up transient
+        start, stop, note, _, _ = _transient_window(Y, ticks, N, P, P, False,
+                                                    output_offset)
+        notes += [note] if note else []
+    else:
+        disc = steady_periods(n_per, discard_periods, P)
+        if disc == 0:
+            notes.append("only one common period: no transient period discarded")
+        start, stop = disc * P, n_per * P
     p = Y.shape[1]
     ys, kk = window_samples(Y, ticks, start, stop)
-    res = (kk - start) % P
+    res = kk % P  # the phase of the common period counted from sample 0
     ys, _ = _remove_offset(ys, res, np.ones(res.shape), P, output_offset, False)
     count = np.bincount(res, minlength=P)
     missing = int(np.sum(count == 0))
@@ -366,14 +499,14 @@ def _markov_prbs_pair(U: NDArray[np.float64], Y: NDArray[np.float64],
                      "residue of 2m is needed, so p must be odd and coprime to m.")
         raise ValueError(f"output_times: the slow output samples visit {P - missing} of the "
                          f"{P} residues of the common 2m period.{extra}")
-    acc = np.zeros((P, p))
-    np.add.at(acc, res, ys)
+    acc = np.stack([np.bincount(res, weights=ys[:, j], minlength=P) for j in range(p)],
+                   axis=1)
     yper = acc / count[:, None]
     c = m / (m + 1.0)
     Ms = []
     for j in range(2):
         _, kd, _, a, off = info[j]
-        w = (U[start:start + P, j] - off) / a
+        w = (U[:P, j] - off) / a
         R = circ_xcorr(yper, w)
         if kd == "inverse":
             alt = np.where(np.arange(m) % 2 == 0, 1.0, -1.0)

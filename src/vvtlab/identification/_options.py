@@ -37,8 +37,9 @@ class PrbsOptions:
     Attributes
     ----------
     discard_periods : int or None
-        Input periods dropped as transient; ``None``: 1 when the record holds
-        at least two periods, else 0 (with a warning).
+        Whole input periods dropped as transient; ``None``: only the measured
+        start-up transient is skipped when the record holds at least two periods
+        (:func:`~vvtlab.identification.markov_prbs`), else nothing (with a warning).
     output_offset : float or None
         Known output operating point; ``None``: removed by the inverse PRBS.
     band_coverage : float

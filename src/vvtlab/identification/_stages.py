@@ -65,8 +65,11 @@ def _choose_method(U: NDArray[np.float64], ticks: NDArray[np.int64] | None,
     n, kd, period = infos[0][0], infos[0][1], infos[0][2]
     m = mseq_period(n)
     n_per = N // (2 * m if m_in == 2 else period)
-    disc = (1 if n_per >= 2 else 0) if prbs.discard_periods is None else prbs.discard_periods
-    what = f"{kd} PRBS of order {n} detected ({n_per} whole periods, {n_per - disc} steady)"
+    if prbs.discard_periods is not None:
+        kept = f"{n_per - prbs.discard_periods} steady"
+    else:
+        kept = "the measured start-up transient skipped" if n_per >= 2 else "none dropped"
+    what = f"{kd} PRBS of order {n} detected ({n_per} whole periods, {kept})"
     if ticks is None:
         return "prbs", f"{what}, output at every tick: exact periodic estimator", None
     steps = np.diff(ticks)

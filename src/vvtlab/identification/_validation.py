@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import control
 import numpy as np
@@ -66,6 +66,12 @@ class Comparison:
     def _repr_html_(self) -> str:
         return self._summary().html()
 
+    def plot(self, **options: Any) -> Any:  # issue 22: drawn by vvtlab.plotting
+        """Measured vs model output (:func:`vvtlab.plotting.plot_comparison`); the Axes."""
+        from vvtlab._lazy import draw
+
+        return draw("plot_comparison", self, **options)
+
 
 @dataclass(frozen=True)
 class ResidualAnalysis:
@@ -121,6 +127,12 @@ class ResidualAnalysis:
 
     def _repr_html_(self) -> str:
         return self._summary().html()
+
+    def plot(self, **options: Any) -> Any:  # issue 22: drawn by vvtlab.plotting
+        """Correlations with their bands (:func:`vvtlab.plotting.plot_residuals`); the Axes."""
+        from vvtlab._lazy import draw
+
+        return draw("plot_residuals", self, **options)
 
 
 def _discrete(model: object, dt: float) -> control.StateSpace:
