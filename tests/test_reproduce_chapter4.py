@@ -92,6 +92,48 @@ def test_table_4_2_conclusion_and_reported_pd_row(run):
     assert v["error PD 2000 rpm cycle 1.vvtlab"] > v["error PD 1500 rpm cycle 1.vvtlab"]
 
 
+def test_fig_4_6_late_overshoot_and_settling_are_judged_and_can_fail(run):
+    # thesis §4.4 on Fig. 4-6 (1500 rpm): "after the second cycle, [PD with feedforward]
+    # has a larger overshoot with longer settling time than the PD controller without
+    # feedforward".  Settling: ±1 °CA (Table 3-4's "5 % (within 1 degree)"), counted from
+    # the end of cycle 2, on runs of LATE_CYCLES cycles; "later" = at least one 5 ms tick.
+    import dataclasses
+
+    from vvtlab.experiments import judge
+    from vvtlab.experiments._items.chapter4 import transitions as tr
+
+    _, summary, _ = run
+    v = _values(summary, "table4-2")
+    st = {n: v[f"Fig. 4-6 settling after cycle 2 {n} 1500 rpm"] for n in ("PD", "PD w/ ff")}
+    os_ = {n: v[f"Fig. 4-6 overshoot after cycle 2 {n} 1500 rpm"] for n in ("PD", "PD w/ ff")}
+    assert np.isfinite(list(st.values())).all()           # both settle within the run
+    assert st["PD w/ ff"] > st["PD"] and os_["PD w/ ff"] > os_["PD"]
+    claims = {c["name"]: c for c in summary["table4-2"]["claims"]}
+    settle = claims["§4.4 (Fig. 4-6, 1500 rpm): ±1 °CA settling after cycle 2, PD w/ ff "
+                    "minus PD, s"]
+    assert settle["passes"] and settle["bound"] == tr.DT and settle["rule"] == "at_least"
+    assert settle["vvtlab"] == pytest.approx(st["PD w/ ff"] - st["PD"])
+    assert not settle["calibrated"]       # the EVVT physics model has no registered target
+    # the extended runs are the table's runs made longer: the first 4 cycles agree
+    nums = tr.table4_2_numbers(0)
+    for n, late in nums.late.items():
+        assert late.errors == nums.runs[1500, n].errors and late.peak == nums.runs[1500, n].peak
+    name = settle["name"]
+
+    def settling_claim(late):
+        c = next(c for c in tr.table4_2_claims(dataclasses.replace(nums, late=late))
+                 if c.name == name)
+        return c.passes, judge([c])
+
+    # the claim can fail: with the loops swapped PD w/ ff settles first ...
+    swapped = {"PD": nums.late["PD w/ ff"], "PD w/ ff": nums.late["PD"]}
+    assert settling_claim(swapped) == (False, "differs")
+    # ... and on the table's own 4-cycle runs neither loop has settled (NaN fails)
+    four = {n: nums.runs[1500, n] for n in ("PD", "PD w/ ff")}
+    assert np.isnan(tr.late_settling(four["PD w/ ff"], 1500))
+    assert settling_claim(four) == (False, "differs")
+
+
 def test_table_4_3_verdict_is_explained(run):
     _, summary, _ = run
     v = _values(summary, "table4-3")

@@ -31,12 +31,13 @@ from vvtlab.experiments._checklist import (
 )
 from vvtlab.experiments._items._shared import fmt_signed
 from vvtlab.experiments._items.chapter4._common import DT, TAU_FF, TAU_FF_PRINTED, _controller
-from vvtlab.metrics import cycle_errors
+from vvtlab.metrics import cycle_errors, step_response_metrics
 from vvtlab.plants import CamTorque, EVVTModel
 from vvtlab.signals import si_hcci_transition, time_grid
 from vvtlab.simulation import SimulationResult, simulate
 
-__all__ = ["LOOPS", "TIMING", "Table42", "Table43", "TransitionRun", "print_deviation",
+__all__ = ["LATE_CYCLES", "LOOPS", "SETTLE_BAND", "TIMING", "Table42", "Table43",
+           "TransitionRun", "late_overshoot", "late_settling", "print_deviation",
            "table4_2_numbers", "table4_3_numbers", "transition_run"]
 
 LOOPS = ("PD", "PD w/ ff", "OCC w/ ff")
@@ -49,6 +50,14 @@ _ENTRY_REASON = ("1 °CA: the thesis's cam-sensor resolution; the Simulink model
                  "friction and PD filter are not printed")
 #: A fall 8 -> 16 samples/cycle below this is "not significant" (the print's 0.1° digit).
 SIGNIFICANT = 0.1
+#: Cycles run for §4.4's reading of Fig. 4-6 (settling after the second cycle): the table's
+#: 4 end before the loops settle; at 1500 rpm both PD loops are inside the band within 3
+#: cycles of the ramp's end, and 12 leave 9 after it (0.72 s, well over the 0.25 s final
+#: window a settled response must stay inside).  The first 4 cycles equal the table's run.
+LATE_CYCLES = 12
+#: Settling band of Fig. 4-6's reading, ±°CA: the thesis's "5 % (within 1 degree)" settling
+#: (Table 3-4, §3.6.3), the band chapter 4's bench claims use too (Fig. 4-11).
+SETTLE_BAND = 1.0
 _CAMS = {"default": CamTorque(), "none": CamTorque(0.0, 0.0, 0.0),
          "4x": CamTorque(friction=2.0, profile=24.0, preload=8.0)}
 
@@ -77,12 +86,13 @@ class TransitionRun:
 @functools.cache
 def transition_run(name: str, rpm: int, epc: int, *, tau_ff: float = TAU_FF,
                    torque: str = "default", seed: int = 0,
-                   timing: Timing = TIMING) -> TransitionRun:
-    """One SI-HCCI transition (40° retard in 3 cycles) on the EVVT physics model."""
+                   timing: Timing = TIMING, cycles: int = 4) -> TransitionRun:
+    """One SI-HCCI transition (40° retard in 3 cycles) on the EVVT physics model, run for
+    ``cycles`` engine cycles after its start (errors and peak: the first 4)."""
     cyc = 120.0 / rpm
     preroll = 0.5
     start = preroll - preroll % cyc + cyc          # start on a cycle boundary
-    dur = start + 4 * cyc + 2 * DT
+    dur = start + cycles * cyc + 2 * DT
     t = time_grid(dur)
     r = si_hcci_transition(t, rpm=rpm, start=start, change=-40.0)
     k, kff = _loop(name)
@@ -125,12 +135,14 @@ def _lowest_claim(where: str, runs: Mapping[str, TransitionRun],
 @dataclass(frozen=True)
 class Table42:
     """Table 4-2's runs (thesis timing), the same-tick runs, the printed-τ cycle-1
-    errors and the largest entry change under zero / 4× cam torque."""
+    errors, the largest entry change under zero / 4× cam torque, and the 1500 rpm PD
+    loops run :data:`LATE_CYCLES` cycles for Fig. 4-6's late overshoot and settling."""
 
     runs: Mapping[tuple[int, str], TransitionRun]
     same_tick: Mapping[tuple[int, str], TransitionRun]
     printed_tau: Mapping[str, float]
     cam_sensitivity: float
+    late: Mapping[str, TransitionRun]
 
 
 @functools.cache
@@ -144,7 +156,8 @@ def table4_2_numbers(seed: int = 0) -> Table42:
     sens = max(float(np.max(np.abs(np.subtract(
         transition_run(n, 1500, 4, torque=cam, seed=seed).errors, runs[1500, n].errors))))
         for n in LOOPS for cam in ("none", "4x"))
-    return Table42(runs, same, printed, sens)
+    late = {n: transition_run(n, 1500, 4, seed=seed, cycles=LATE_CYCLES) for n in LOOPS[:2]}
+    return Table42(runs, same, printed, sens, late)
 
 
 def late_overshoot(run: TransitionRun, rpm: int) -> float:
@@ -157,22 +170,45 @@ def late_overshoot(run: TransitionRun, rpm: int) -> float:
     return max(0.0, float(np.max(final - np.asarray(res.phase)[window])))
 
 
+def late_settling(run: TransitionRun, rpm: int) -> float:
+    """±:data:`SETTLE_BAND` °CA settling time counted from the end of the second cycle, s:
+    until the phase stays inside the band around the final reference
+    (:func:`vvtlab.metrics.step_response_metrics`, which also asks it to stay inside over
+    the last 0.25 s); NaN if it has not settled by the end of the run."""
+    res = run.result
+    window = res.time >= run.start + 2 * 120.0 / rpm
+    m = step_response_metrics(res.time[window], np.asarray(res.phase)[window],
+                              target=float(res.reference[-1]), band=SETTLE_BAND)
+    return float("nan") if m.settling_time is None else m.settling_time
+
+
 def table4_2_claims(nums: Table42) -> tuple[Claim, ...]:
     """Every entry of Table 4-2 and its conclusion (OCC w/ ff lowest at both speeds), and
-    §4.4's reading of Fig. 4-6 (PD with ff overshoots more than PD without after the second
-    cycle)."""
+    §4.4's reading of Fig. 4-6 (PD with ff overshoots more and settles later than PD without
+    after the second cycle, on the :data:`LATE_CYCLES`-cycle runs)."""
     claims: list[Claim] = []
     for rpm in (1500, 2000):
         runs = {n: nums.runs[rpm, n] for n in LOOPS}
         claims.append(_lowest_claim(f"{rpm} rpm", runs, TABLE_4_2[rpm]))
         claims += _entry_claims(f"{rpm} rpm", runs, TABLE_4_2[rpm])
+    late = nums.late
     claims.append(Claim(
         "§4.4 (Fig. 4-6, 1500 rpm): overshoot after cycle 2, PD w/ ff minus PD, °",
-        vvtlab=late_overshoot(nums.runs[1500, "PD w/ ff"], 1500)
-        - late_overshoot(nums.runs[1500, "PD"], 1500), rule="at_least", bound=1e-9,
+        vvtlab=late_overshoot(late["PD w/ ff"], 1500) - late_overshoot(late["PD"], 1500),
+        rule="at_least", bound=1e-9,
         reason="§4.4: 'after the second cycle, it has a larger overshoot ... than the PD "
-               "controller without feedforward': strictly larger (the settling half of the "
-               "sentence needs a run beyond the table's 4 cycles and is not judged)"))
+               "controller without feedforward': strictly larger"))
+    claims.append(Claim(
+        f"§4.4 (Fig. 4-6, 1500 rpm): ±{SETTLE_BAND:g} °CA settling after cycle 2, PD w/ ff "
+        "minus PD, s",
+        vvtlab=late_settling(late["PD w/ ff"], 1500) - late_settling(late["PD"], 1500),
+        rule="at_least", bound=DT,
+        reason="§4.4: 'after the second cycle, it has a larger overshoot with longer "
+               "settling time than the PD controller without feedforward': later by at least "
+               f"one {DT * 1e3:g} ms tick (a smaller difference is not resolved); settling "
+               f"within ±{SETTLE_BAND:g} °CA, the thesis's '5 % (within 1 degree)' "
+               f"(Table 3-4), on runs of {LATE_CYCLES} cycles (the table's 4 end before "
+               "the loops settle)"))
     return tuple(claims)
 
 
@@ -203,6 +239,7 @@ def print_deviation(runs: Mapping[tuple[int, str], TransitionRun]) -> float:
 def _table4_2_text(nums: Table42, claims: Sequence[Claim]) -> str:
     failed = [c.name for c in claims if not c.passes]
     pd = (nums.runs[1500, "PD"].errors[0], nums.runs[2000, "PD"].errors[0])
+    late = nums.late
     return (
         "Timing: the thesis's study is a Simulink model (§4.4: controller output every 5 ms, "
         "feedback updated 4 times per cycle) whose block diagram is not printed; a sampled "
@@ -225,7 +262,14 @@ def _table4_2_text(nums: Table42, claims: Sequence[Claim]) -> str:
         f"{nums.printed_tau['OCC w/ ff']:+.1f}° (OCC w/ ff), so the print is taken as a slip "
         f"(§4.3.2). Cam torque (not given by the thesis): zero or 4× the defaults moves any 1500 "
         f"rpm entry by at most {nums.cam_sensitivity:.2f}°. PD derivative filter 5 ms (not "
-        "stated); OCC is vvtlab's (4.37) design; no measurement quantization.")
+        "stated); OCC is vvtlab's (4.37) design; no measurement quantization. "
+        f"Fig. 4-6 (§4.4: after the second cycle PD w/ ff has 'a larger overshoot with longer "
+        f"settling time' than PD): the two PD loops at 1500 rpm run {LATE_CYCLES} cycles "
+        "(the first 4 are the table's run); after cycle 2, PD w/ ff overshoots "
+        f"{late_overshoot(late['PD w/ ff'], 1500):.2f}° vs "
+        f"{late_overshoot(late['PD'], 1500):.2f}° and settles within ±{SETTLE_BAND:g} °CA "
+        f"{late_settling(late['PD w/ ff'], 1500):.3f} s vs "
+        f"{late_settling(late['PD'], 1500):.3f} s after the cycle-2 end.")
 
 
 def _values(where: str, runs: Mapping[str, TransitionRun],
@@ -271,6 +315,9 @@ def item_table4_2(ctx: ItemContext) -> Sequence[ItemResult]:
     values.update({f"error {n} 1500 rpm cycle 1, printed tau": x
                    for n, x in nums.printed_tau.items()})
     values["cam torque sensitivity max"] = nums.cam_sensitivity
+    for n, run in nums.late.items():
+        values[f"Fig. 4-6 overshoot after cycle 2 {n} 1500 rpm"] = late_overshoot(run, 1500)
+        values[f"Fig. 4-6 settling after cycle 2 {n} 1500 rpm"] = late_settling(run, 1500)
     values["mean |vvtlab - thesis| entries"] = print_deviation(nums.runs)
     values["mean |vvtlab - thesis| entries, same tick"] = print_deviation(nums.same_tick)
     th = _means(TABLE_4_2[1500])
