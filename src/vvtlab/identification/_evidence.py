@@ -216,6 +216,8 @@ def band_checks(band: ResponseBand | None, options: TrustOptions, *, loop: bool
     at the crossover; an open-loop record has no crossover to design around."""
     if band is None:
         return [], ["no band"]
+    if band.mimo:
+        return _mimo_band_checks(band, options)
     rel = (band.upper - band.magnitude) / np.maximum(band.magnitude, 1e-300)
     i_x = int(np.argmin(np.abs(np.log(band.frequency / band.crossover))))
     out, checks = [], []
@@ -229,6 +231,44 @@ def band_checks(band: ResponseBand | None, options: TrustOptions, *, loop: bool
             out.append(f"the uncertainty band is ±{100 * w:.3g} % of |G| at {where}, wider "
                        f"than ±{100 * options.band_width:g} % (6 dB, a usual gain margin): "
                        "more periods, more excitation or less noise")
+    return out, checks
+
+
+def _mimo_band_checks(band: ResponseBand, options: TrustOptions
+                      ) -> tuple[list[str], list[str]]:
+    """Width at DC of each pair of a MIMO band, as a share of the plant's gain there.
+
+    A pair's half-width is judged against ``||G(f_0)||_2`` (largest singular value of
+    the data's plant response, :attr:`ResponseBand.mean_response`, at the lowest band
+    frequency), not the pair's own ``|G_ij|``:
+    an element error ``|dG_ij| <= ||dG||_2`` bounds what the pair adds to the matrix
+    error a design sees, and a weak cross-coupling known to ±100 % of itself but 1 %
+    of the plant's gain is no reason to distrust the model.  For a 1x1 plant the
+    measure is the SISO one (with the data's ``|G|`` for the model's).  No crossover
+    check: a loop of several channels has no single crossover; its margins are the
+    design's and the validation's business.
+    """
+    gain = float(np.linalg.svd(band.mean_response[0], compute_uv=False)[0])
+    half = (band.upper[0] - band.magnitude[0]) / max(gain, 1e-300)
+    own = (band.upper[0] - band.magnitude[0]) / np.maximum(band.magnitude[0], 1e-300)
+    p, m = half.shape
+    where = f"DC ({band.frequency[0]:.3g} Hz)"
+    pairs = ", ".join(f"y{i + 1}<-u{j + 1} ±{100 * half[i, j]:.2g} % "
+                      f"(±{100 * own[i, j]:.2g} % of its own |G|)"
+                      for i in range(p) for j in range(m))
+    checks = [f"band at {where} per pair, as a share of the plant's gain "
+              f"||G|| = {gain:.3g}: {pairs}",
+              "no crossover check (MIMO: no single crossover; left to the design and "
+              "the validation)"]
+    out = []
+    worst = np.unravel_index(int(np.nanargmax(half)), half.shape) if np.any(
+        np.isfinite(half)) else (0, 0)
+    w = float(half[worst])
+    if not w <= options.band_width:
+        out.append(f"the uncertainty band of y{worst[0] + 1}<-u{worst[1] + 1} is "
+                   f"±{100 * w:.3g} % of the plant's gain ||G|| at {where}, wider than "
+                   f"±{100 * options.band_width:g} % (6 dB, a usual gain margin): more "
+                   "periods, more excitation or less noise")
     return out, checks
 
 

@@ -69,6 +69,8 @@ _Q_WHY = "the number of Markov parameters matched; Identification.markov is the 
 SETUPS = ("open-loop", "general", "controller", "compensator")
 APPROACHES = ("a", "b")
 LOOP_METHODS = ("auto", "formula", "command")
+#: Why a SISO result has no band (after any other reason): too few samples per segment.
+NO_SEGMENTS = "the record is too short for separate segment estimates"
 #: Plant Markov parameters computed by the "command" loop method (the recursion of
 #: markov_ratio costs L^2): 4096 lags = 20 s at 5 ms.
 RATIO_LAGS = 4096
@@ -484,13 +486,12 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         control.feedback(G * ol.controller, np.eye(Y.shape[1])) if route == "command"
         else rz.closed_loop)
     try:
-        band = ev.band(G, ol.controller, popt, output_error=not kept_fir, gen=gen_opt)
+        band, why = ev.band(G, ol.controller, popt, output_error=not kept_fir, gen=gen_opt)
     except (ValueError, np.linalg.LinAlgError) as exc:  # evidence must not break a result
-        band = None
+        band, why = None, NO_SEGMENTS if G.ninputs == 1 and G.noutputs == 1 else ""
         notes.append(f"no uncertainty band: {exc}")
-    if band is None and G.ninputs == 1 and G.noutputs == 1:
-        notes.append("no uncertainty band: the record is too short for separate segment "
-                     "estimates")
+    if band is None and why:
+        notes.append(f"no uncertainty band: {why}")
     verdict = ev.verdict(G, evid, band, rival)
     alarms = st.alarms + _model_alarms(G, choice, data_dc)
     for msg in alarms + [n for n in notes if n.startswith("no continuous")]:
@@ -755,31 +756,40 @@ class _Evidence:
             return None
 
     def band(self, G: control.StateSpace, K: control.StateSpace | None, popt: PrbsOptions,
-             *, output_error: bool, gen: GeneralOptions) -> ResponseBand | None:
+             *, output_error: bool, gen: GeneralOptions) -> tuple[ResponseBand | None, str]:
+        """(the band, or None and the one-line reason why there is none)."""
         est, est_u = self.st.estimate, self.st.command_estimate
-        if G.ninputs != 1 or G.noutputs != 1:
-            return None
+        siso = G.ninputs == 1 and G.noutputs == 1
+        short = NO_SEGMENTS
         setup = "command" if self.route == "command" else self.setup
         k = 0 if est.per_period is None else est.per_period.shape[0]
         refit = self.route == "command" or self.setup == "open-loop"
-        if output_error or (refit and k < MIN_ESTIMATES):
-            return self._oe_band(G, popt, gen)
+        if siso and (output_error or (refit and k < MIN_ESTIMATES)):
+            return self._oe_band(G, popt, gen), short
+        unformed = short if siso else (
+            f"the {setup} setup's formula cannot map the {G.noutputs}x{G.ninputs} "
+            "estimates to the plant (a non-square controller or r -> u map)")
         if k >= MIN_ESTIMATES and est.per_period is not None and (setup != "command" or (
                 est_u is not None and est_u.per_period is not None
                 and est_u.per_period.shape[0] == est.per_period.shape[0])):
             den = est_u.per_period if (setup == "command" and est_u is not None) else None
             return response_band(G, est.per_period, setup=setup, dt=self.dt, controller=K,
-                                 denominator=den, coverage=popt.band_coverage)
+                                 denominator=den, coverage=popt.band_coverage), unformed
         N = self.U.shape[0]
         exact_u = (setup == "command" and est_u is not None and est_u.per_period is not None
                    and est_u.period is not None)
         start = est_u.discarded if exact_u and est_u is not None else est.discarded
         bounds, source = segments(N, start, self._period())
         n_seg = min(int(np.sum((self.tk >= a) & (self.tk < b))) for a, b in bounds)
-        L = int(min(self.fir_len, max(2, n_seg // 4)))
+        # a quarter of a segment's samples per unknown lag and input (MIMO: per input)
+        L = int(min(self.fir_len, max(2, n_seg // (4 if siso else 4 * self.U.shape[1]))))
         num = segment_markov(self.U, self.Y, self.ticks, bounds, L, self.dt)
+        few = short if siso else (
+            f"{len(bounds)} segments of {n_seg} output samples are too short for a "
+            f"separate FIR of {L} lags from {self.U.shape[1]} inputs on each (at least "
+            f"{2 * (L * self.U.shape[1] + 1)} samples a segment): record longer")
         if num is None:
-            return None
+            return None, few
         den = None
         if setup == "command":
             # r -> u at every tick: the exact per-period PRBS estimates when the segments
@@ -790,11 +800,11 @@ class _Evidence:
             else:
                 den = segment_markov(self.U, self.st.sim_input, None, bounds, L, self.dt)
             if den is None:
-                return None
+                return None, few
         return response_band(G, num, setup=setup, dt=self.dt, controller=K, denominator=den,
                              coverage=popt.band_coverage,
                              lowest=1.0 / (min(b - a for a, b in bounds) * self.dt),
-                             source=f"{source} (length {L})")
+                             source=f"{source} (length {L})"), unformed
 
     def _oe_band(self, G: control.StateSpace, popt: PrbsOptions, gen: GeneralOptions
                  ) -> ResponseBand | None:
