@@ -252,7 +252,7 @@ def _plant_responses(H: NDArray[np.complex128], setup: str, Kf: NDArray[np.compl
     if setup == "open-loop":
         return H
     if setup == "general" and H.shape[-1] > p:
-        return np.linalg.solve(eye - H[..., :p], H[..., p:])
+        return np.asarray(np.linalg.solve(eye - H[..., :p], H[..., p:]), dtype=complex)
     if setup == "command" and S is not None and S.shape[-2] == S.shape[-1]:
         return H @ np.linalg.inv(S)
     if setup == "controller" and Kf is not None and Kf.shape[-2] == Kf.shape[-1] == p:

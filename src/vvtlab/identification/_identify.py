@@ -786,8 +786,9 @@ class _Evidence:
         num = segment_markov(self.U, self.Y, self.ticks, bounds, L, self.dt)
         few = short if siso else (
             f"{len(bounds)} segments of {n_seg} output samples are too short for a "
-            f"separate FIR of {L} lags from {self.U.shape[1]} inputs on each (at least "
-            f"{2 * (L * self.U.shape[1] + 1)} samples a segment): record longer")
+            f"separate FIR of {L} lags from {self.U.shape[1]} inputs on each (it needs "
+            f"{2 * (L * self.U.shape[1] + 1)} output samples in each, after the record's "
+            f"first {L - 1} ticks): record longer")
         if num is None:
             return None, few
         den = None

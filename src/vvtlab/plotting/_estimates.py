@@ -232,7 +232,9 @@ def plot_identification(identification: Any, *, data: Any = None, f_min: float |
     Parameters
     ----------
     identification : Identification
-        From :func:`vvtlab.identify` (SISO plant).
+        From :func:`vvtlab.identify`; a MIMO plant draws every input/output pair
+        (output ``i`` from input ``j`` labelled ``yi<-uj``, one colour each) with its
+        band (:meth:`ResponseBand.pair`) on the same two charts.
     data : FrequencyResponseEstimate, optional
         The data's nonparametric estimate
         (:func:`vvtlab.identification.estimate_frequency_response`), drawn as points
@@ -259,9 +261,10 @@ def plot_identification(identification: Any, *, data: Any = None, f_min: float |
     from vvtlab.identification import frequency_response_hz
 
     model = identification.model
-    if model.ninputs != 1 or model.noutputs != 1:
-        raise ValueError("plot_identification: the identified model is not SISO; draw "
-                         "each channel pair with plot_bode_comparison")
+    p, m = model.noutputs, model.ninputs
+    if data is not None and np.shape(data.response)[1:] != (p, m):
+        raise ValueError(f"plot_identification: data must estimate the model's {p}x{m} "
+                         f"response, got shape {np.shape(data.response)[1:]}")
     nyq = 0.5 / float(identification.dt)
     lo_default = 0.01
     if data is not None:
@@ -272,30 +275,16 @@ def plot_identification(identification: Any, *, data: Any = None, f_min: float |
         raise ValueError(f"plot_identification: need 0 < f_min < f_max, got {fa} and {fb}")
     f = np.logspace(np.log10(fa), np.log10(fb), n)
     fig, (a1, a2) = prepare_axes(2, (7.5, 6.0), ax=ax, fig=fig, who="plot_identification")
-    h = frequency_response_hz(model, f)[:, 0, 0]
-    a1.semilogx(f, _db(h), color="C0", label=f"identified (order {identification.order})")
-    a2.semilogx(f, _deg(h), color="C0")
-    if identification.continuous is not None:
-        hc = frequency_response_hz(identification.continuous, f)[:, 0, 0]
-        a1.semilogx(f, _db(hc), color="C0", ls="--", lw=0.8, label="continuous (d2c)")
+    H = frequency_response_hz(model, f)
+    Hc = (frequency_response_hz(identification.continuous, f)
+          if identification.continuous is not None else None)
     band = identification.band
-    if band is not None:
-        fbnd = np.asarray(band.frequency, dtype=float)
-        sel = (fbnd >= f[0]) & (fbnd <= f[-1])
-        a1.fill_between(fbnd[sel], _db(np.asarray(band.lower)[sel]),
-                        _db(np.asarray(band.upper)[sel]), color="C0", alpha=0.2, lw=0,
-                        label=f"band ±{band.coverage:g} s.e. ({band.periods} periods)")
-    if data is not None:
-        fd = np.asarray(data.frequency, dtype=float)
-        hd = np.asarray(data.response)[:, 0, 0]
-        ok = (np.asarray(data.coherence)[:, 0] >= 0.5) & (fd >= f[0]) & (fd <= f[-1])
-        a1.semilogx(fd[ok], _db(hd[ok]), ".", color="C3", ms=3,
-                    label="data estimate (coherence ≥ 0.5)")
-        ph = np.degrees(np.angle(hd))
-        # the model's phase branch: the data's wrapped phase moved by whole turns
-        ref = np.interp(fd, f, _deg(h))
-        ph = ph + 360.0 * np.round((ref - ph) / 360.0)
-        a2.semilogx(fd[ok], ph[ok], ".", color="C3", ms=3)
+    for k, (i, j) in enumerate((i, j) for i in range(p) for j in range(m)):
+        # one colour per input/output pair; a SISO plant draws as before (C0, no pair tag)
+        col, tag = f"C{k % 10}", ("" if p == m == 1 else f" y{i + 1}<-u{j + 1}")
+        _draw_pair(a1, a2, f, H[:, i, j], None if Hc is None else Hc[:, i, j],
+                   None if band is None else band.pair(i, j), data, i, j, col, tag,
+                   identification.order)
     a1.set_ylabel("magnitude, dB")
     a2.set_ylabel("phase, deg")
     a2.set_xlabel("frequency, Hz")
@@ -306,3 +295,29 @@ def plot_identification(identification: Any, *, data: Any = None, f_min: float |
                  f"{identification.method} estimator)")
     save_figure(fig, path)
     return fig
+
+
+def _draw_pair(a1: Any, a2: Any, f: Any, h: Any, hc: Any, band: Any, data: Any, i: int,
+               j: int, col: str, tag: str, order: int) -> None:
+    """One input/output pair of :func:`plot_identification` on the magnitude and phase."""
+    a1.semilogx(f, _db(h), color=col, label=f"identified{tag} (order {order})")
+    a2.semilogx(f, _deg(h), color=col)
+    if hc is not None:
+        a1.semilogx(f, _db(hc), color=col, ls="--", lw=0.8, label=f"continuous (d2c){tag}")
+    if band is not None:
+        fbnd = np.asarray(band.frequency, dtype=float)
+        sel = (fbnd >= f[0]) & (fbnd <= f[-1])
+        a1.fill_between(fbnd[sel], _db(np.asarray(band.lower)[sel]),
+                        _db(np.asarray(band.upper)[sel]), color=col, alpha=0.2, lw=0,
+                        label=f"band{tag} ±{band.coverage:g} s.e. ({band.periods} periods)")
+    if data is not None:
+        fd = np.asarray(data.frequency, dtype=float)
+        hd = np.asarray(data.response)[:, i, j]
+        ok = (np.asarray(data.coherence)[:, i] >= 0.5) & (fd >= f[0]) & (fd <= f[-1])
+        a1.semilogx(fd[ok], _db(hd[ok]), ".", color="C3" if not tag else col, ms=3,
+                    label=f"data estimate{tag} (coherence ≥ 0.5)")
+        ph = np.degrees(np.angle(hd))
+        # the model's phase branch: the data's wrapped phase moved by whole turns
+        ref = np.interp(fd, f, _deg(h))
+        ph = ph + 360.0 * np.round((ref - ph) / 360.0)
+        a2.semilogx(fd[ok], ph[ok], ".", color="C3" if not tag else col, ms=3)

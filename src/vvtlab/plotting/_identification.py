@@ -124,6 +124,9 @@ def plot_bode_comparison(models: Mapping[str, Any], *, f_min: float = 0.01,
         h = _resp(mdl, f)
         ax1.semilogx(f, 20 * np.log10(np.maximum(np.abs(h), 1e-300)), label=label)
         ax2.semilogx(f, np.degrees(np.unwrap(np.angle(h))), label=label)
+    if band is not None and band.mimo:
+        raise ValueError("plot_bode_comparison: band is a MIMO band (per input/output "
+                         "pair); pass one pair, band.pair(output, input)")
     if band is not None:
         fb = np.asarray(band.frequency, dtype=float)
         sel = (fb >= f[0]) & (fb <= f[-1])

@@ -1,0 +1,199 @@
+"""Uncertainty band of a MIMO identification, per input/output pair (issue 21).
+
+The band of a ``p x m`` plant comes from the same per-segment Markov estimates as the
+SISO band, each mapped through the setup's formula as a matrix at every frequency; the
+SISO results are unchanged (the 1x1 case of the matrix formulas is checked against the
+SISO code path below).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import control
+import numpy as np
+import pytest
+
+from vvtlab.identification import (
+    GeneralOptions,
+    ResponseBand,
+    TrustOptions,
+    frequency_response_hz,
+    identify,
+)
+from vvtlab.identification._band import mimo_band, response_band
+from vvtlab.identification._evidence import band_checks
+
+# A stable 2x2 plant, dt = 1: a complex pole pair 0.8 ± 0.2j (|z| = 0.82) and a real
+# pole 0.5, every pair coupled; DC gains ~ [[3.5, 3.5], [1, 5.5]] (y2 <- u1 is the weak pair).
+A = np.array([[0.8, 0.2, 0.0], [-0.2, 0.8, 0.0], [0.0, 0.0, 0.5]])
+B = np.array([[1.0, 0.0], [0.5, 1.0], [0.0, 1.0]])
+C = np.array([[1.0, 0.0, 0.5], [0.0, 1.0, 1.0]])
+PLANT = control.ss(A, B, C, np.zeros((2, 2)), 1.0)
+FAST = GeneralOptions(refine="none")  # the band does not depend on the refinement
+
+
+def _quiet(**kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return identify(**kw)
+
+
+def _open_loop(seed: int, *, n: int = 1600, noise: float = 0.3):
+    """White inputs, white output noise of ``noise`` times each output's std."""
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal((n, 2))
+    y = np.asarray(control.forced_response(PLANT, U=u.T).outputs).T
+    return u, y + noise * np.std(y, axis=0) * rng.standard_normal(y.shape)
+
+
+def _on_grid(b: ResponseBand, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The band's lower and upper bounds (F, p, m), interpolated in log f onto ``f``."""
+    p, m = b.magnitude.shape[1:]
+    lo = np.empty((f.size, p, m))
+    hi = np.empty((f.size, p, m))
+    for i in range(p):
+        for j in range(m):
+            lo[:, i, j] = np.interp(np.log(f), np.log(b.frequency), b.lower[:, i, j])
+            hi[:, i, j] = np.interp(np.log(f), np.log(b.frequency), b.upper[:, i, j])
+    return lo, hi
+
+
+def test_monte_carlo_mimo_band_covers_the_true_response_per_pair():
+    """20 noise draws (30 % of each output's std, white inputs, 1600 samples, open loop,
+    general-input estimator): the true |G_ij| lies inside the band at >= 90 % of a
+    40-point log grid (lowest band frequency -> 0.45 Hz), averaged over draws, for every
+    pair — and the band is informative: the truth scaled by 1.2 (a 20 % gain error, half
+    the band's 6 dB trust limit) is outside it on most of the grid for the three strong
+    pairs (the weak coupling y2 <- u1, ~1/5 of the others at DC, is known to ~±45 %)."""
+    cover, wrong = [], []
+    for d in range(20):
+        u, y = _open_loop(100 + d)
+        res = _quiet(u=u, y=y, dt=1.0, q=20, order=3, method="general", general=FAST)
+        b = res.band
+        assert b is not None and b.mimo and b.magnitude.shape == (b.frequency.size, 2, 2)
+        f = np.logspace(np.log10(b.frequency[0]), np.log10(0.45), 40)
+        g = np.abs(frequency_response_hz(PLANT, f))
+        lo, hi = _on_grid(b, f)
+        cover.append(np.mean((g >= lo) & (g <= hi), axis=0))
+        wrong.append(np.mean((1.2 * g >= lo) & (1.2 * g <= hi), axis=0))
+    cover_mean, wrong_mean = np.mean(cover, axis=0), np.mean(wrong, axis=0)
+    print("coverage per pair:", cover_mean.round(3).tolist(),
+          "| 1.2 x truth inside:", wrong_mean.round(3).tolist())
+    assert np.all(cover_mean >= 0.9)
+    # measured 0.35, 0.42, 0.28 (seeds 100..119): 0.6 leaves room for other BLAS
+    assert wrong_mean[0, 0] < 0.6 and wrong_mean[0, 1] < 0.6 and wrong_mean[1, 1] < 0.6
+    assert "per input/output pair" in b.source and np.isnan(b.crossover)
+
+
+def test_mimo_verdict_checks_dc_per_pair_and_says_there_is_no_crossover():
+    u, y = _open_loop(3, noise=0.1)
+    res = _quiet(u=u, y=y, dt=1.0, q=20, order=3, method="general", general=FAST)
+    assert res.trust is not None and res.trust.trusted, res.trust.reasons
+    checks = " ".join(res.trust.checks)
+    assert "per pair" in checks and all(f"y{i}<-u{j}" in checks for i in (1, 2)
+                                        for j in (1, 2))
+    assert "no crossover check (MIMO" in checks
+
+
+def _band(half: np.ndarray, mag: np.ndarray) -> ResponseBand:
+    """A two-frequency MIMO band of magnitudes ``mag`` (p, m), half-widths ``half``."""
+    f = np.array([0.01, 0.1])
+    M = np.broadcast_to(mag, (2, *mag.shape)).copy()
+    H = np.broadcast_to(half, (2, *mag.shape)).copy()
+    return ResponseBand(frequency=f, magnitude=M, lower=np.maximum(M - H, 0), upper=M + H,
+                        std_error=H / 3, mean_response=M.astype(complex), periods=4,
+                        coverage=2.0, factor=3.0)
+
+
+def test_band_checks_judge_a_pair_against_the_plant_gain():
+    """A weak coupling (1 % of the plant) known to ±100 % of itself is 1 % of the
+    plant's gain: not a reason; a strong pair at ±60 % of ||G|| is (limit ±50 %)."""
+    opt = TrustOptions()
+    mag = np.array([[10.0, 0.1], [0.1, 10.0]])  # ||G|| = 10.1
+    reasons, checks = band_checks(_band(np.array([[1.0, 0.1], [0.1, 1.0]]), mag), opt,
+                                  loop=True)
+    assert reasons == [] and "±1e+02 % of its own |G|" in checks[0]
+    reasons, _ = band_checks(_band(np.array([[1.0, 0.1], [0.1, 6.0]]), mag), opt,
+                             loop=True)
+    assert len(reasons) == 1 and "y2<-u2" in reasons[0] and "±59.4 %" in reasons[0]
+
+
+def test_mimo_controller_setup_band_through_the_matrix_formula():
+    """2x2 closed loop u = K (r - y), K = 0.3 I, white references, the recorded command
+    (two-stage route G = T S^-1): a band per pair, the truth inside it on >= 90 % of the
+    band grid (single draw: the Monte Carlo above is the coverage claim)."""
+    rng = np.random.default_rng(7)
+    K = control.ss([], [], [], 0.3 * np.eye(2), 1.0)
+    r = rng.standard_normal((3000, 2))
+    y = np.asarray(control.forced_response(control.feedback(PLANT * K, np.eye(2)),
+                                           U=r.T).outputs).T
+    u = np.asarray(control.forced_response(control.feedback(K, PLANT), U=r.T).outputs).T
+    y = y + 0.2 * np.std(y, axis=0) * rng.standard_normal(y.shape)
+    res = _quiet(u=r, y=y, dt=1.0, q=20, order=3, setup="controller",
+                 controller=0.3 * np.eye(2), command=u)
+    assert res.loop_method == "command" and res.band is not None and res.band.mimo
+    g = np.abs(frequency_response_hz(PLANT, res.band.frequency))
+    inside = np.mean((g >= res.band.lower) & (g <= res.band.upper), axis=0)
+    assert np.all(inside >= 0.9), inside
+
+
+def test_too_short_a_mimo_record_says_why_it_has_no_band():
+    """40 samples: four segments of 10, fewer than the 2 (2 m + 1) = 10 output samples an
+    FIR of the shortest length (2 lags, 2 inputs) needs on each after its first lag."""
+    u, y = _open_loop(4, n=40)
+    res = _quiet(u=u, y=y, dt=1.0, q=4, order=1, method="general", general=FAST)
+    assert res.band is None
+    why = [n for n in res.notes if n.startswith("no uncertainty band")]
+    assert len(why) == 1 and "segments of" in why[0] and "record longer" in why[0]
+    assert "no band" in res.trust.checks
+
+
+@pytest.mark.parametrize("setup", ["open-loop", "controller", "compensator", "general",
+                                   "command"])
+def test_matrix_formulas_reduce_to_the_siso_ones(setup):
+    """A 1x1 plant through the MIMO path gives the SISO path's numbers (to rounding):
+    (I - H1)^-1 H2, H1 (I - H1)^-1 K^-1, H2 (I - K H2)^-1 and T S^-1 are the SISO
+    H2 / (1 - H1), H1 / ((1 - H1) K), H2 / (1 - K H2) and T / S."""
+    rng = np.random.default_rng(11)
+    k, L = 5, 12
+    decay = 0.6 ** np.arange(L)[None, :, None, None]
+    mH = 2 if setup == "general" else 1
+    per = 0.3 * decay * (1 + 0.1 * rng.standard_normal((k, L, 1, mH)))
+    den = decay * (1 + 0.1 * rng.standard_normal((k, L, 1, 1)))
+    den[:, 0] = 1.0
+    model = control.ss([[0.6]], [[1.0]], [[0.3]], [[0.0]], 0.01)
+    K = control.ss([], [], [], [[0.5]], 0.01)
+    kw = dict(setup=setup, dt=0.01, controller=K, denominator=den)
+    siso = response_band(model, per, **kw)
+    mimo = mimo_band(model, per, **kw)
+    assert siso is not None and mimo is not None and mimo.mimo and not siso.mimo
+    for name in ("magnitude", "lower", "upper", "std_error", "mean_response"):
+        np.testing.assert_allclose(getattr(mimo, name)[:, 0, 0], getattr(siso, name),
+                                   rtol=1e-10, atol=1e-14, err_msg=name)
+    assert mimo.pair(0, 0).magnitude.shape == siso.magnitude.shape
+    assert siso.pair(0, 0) is siso
+
+
+def test_pair_refuses_a_pair_the_plant_lacks():
+    b = _band(np.ones((2, 3)), np.ones((2, 3)))
+    assert b.pair(1, 2).lower.shape == (2,)
+    with pytest.raises(ValueError, match=r"ResponseBand\.pair: input"):
+        b.pair(0, 3)
+    with pytest.raises(TypeError, match=r"ResponseBand\.pair: output"):
+        b.pair(0.5, 0)
+
+
+def test_mimo_identification_plot_draws_every_pair_with_its_band(tmp_path):
+    from vvtlab.plotting import plot_bode_comparison
+
+    u, y = _open_loop(5, noise=0.1)
+    res = _quiet(u=u, y=y, dt=1.0, q=20, order=3, method="general", general=FAST)
+    a1, a2 = res.plot()
+    labels = [c.get_label() for c in a1.collections]
+    assert len(labels) == 4 and all(f"band y{i}<-u{j}" in " ".join(labels)
+                                    for i in (1, 2) for j in (1, 2))
+    assert sum(ln.get_label().startswith("identified y") for ln in a1.lines) == 4
+    assert len(a2.lines) >= 4
+    with pytest.raises(ValueError, match="band is a MIMO band"):
+        plot_bode_comparison({"g": res.model[0, 0]}, band=res.band)
