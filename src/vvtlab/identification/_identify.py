@@ -133,7 +133,9 @@ class Identification:
         Candidates' scores and the reason, when ``order`` was chosen.
     band : ResponseBand or None
         Uncertainty band of ``|G|`` from the per-period PRBS estimates (two or
-        more steady periods, each visiting every residue; SISO).
+        more steady periods, each visiting every residue) or per-segment estimates;
+        arrays ``(F,)`` for a SISO plant, ``(F, p, m)`` per input/output pair for a
+        MIMO one (:meth:`ResponseBand.pair`).  ``None`` with the reason in ``notes``.
     command_estimate : MarkovEstimate or None
         ``r -> u`` estimate of the ``"command"`` loop method.
     predictor_gain : ndarray or None
