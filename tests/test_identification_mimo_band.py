@@ -197,3 +197,42 @@ def test_mimo_identification_plot_draws_every_pair_with_its_band(tmp_path):
     assert len(a2.lines) >= 4
     with pytest.raises(ValueError, match="band is a MIMO band"):
         plot_bode_comparison({"g": res.model[0, 0]}, band=res.band)
+
+
+def _markov(sys: control.StateSpace, n: int) -> np.ndarray:
+    """Markov parameters (n, p, m) of a discrete state-space model: D, CB, CAB, ..."""
+    A_, B_, C_, D_ = (np.asarray(x, dtype=float) for x in (sys.A, sys.B, sys.C, sys.D))
+    out, X = [D_], B_
+    for _ in range(n - 1):
+        out.append(C_ @ X)
+        X = A_ @ X
+    return np.stack(out)
+
+
+@pytest.mark.parametrize("setup", ["controller", "compensator", "general", "command"])
+def test_matrix_formulas_recover_a_2x2_plant_from_its_exact_closed_loop(setup):
+    """Noise-free Markov parameters of the 2x2 loop (python-control's ``feedback``, a
+    non-diagonal, non-commuting controller K) through the band's matrix formula give
+    the plant's response: the mean estimate equals ``frequency_response_hz(PLANT)``
+    to 1e-8 relative (300 lags: the loop's slowest pole has |z| < 0.9, 0.9^300 ~ 1e-14)."""
+    K = control.ss([], [], [], np.array([[0.1, 0.05], [-0.03, 0.12]]), 1.0)
+    I2 = control.ss([], [], [], np.eye(2), 1.0)
+    if setup == "controller":
+        H = control.feedback(PLANT * K, I2)  # r1 -> y
+    elif setup == "compensator":
+        H = control.feedback(PLANT, K)  # r2 -> y, u = r2 - K y
+    elif setup == "general":
+        H = control.feedback(PLANT, K) * control.ss([], [], [], np.hstack([K.D, np.eye(2)]),
+                                                    1.0)  # [r1 r2] -> y
+    else:
+        H = control.feedback(PLANT * K, I2)  # r -> y; the denominator r -> u
+    assert np.max(np.abs(control.feedback(PLANT * K, I2).poles())) < 0.9
+    L = 300
+    per = np.repeat(_markov(H, L)[None], 3, axis=0)
+    den = np.repeat(_markov(control.feedback(K, PLANT), L)[None], 3, axis=0)
+    b = mimo_band(PLANT, per, setup=setup, dt=1.0, controller=K, denominator=den,
+                  lowest=0.005)
+    assert b is not None
+    g = frequency_response_hz(PLANT, b.frequency)
+    np.testing.assert_allclose(b.mean_response, g, rtol=1e-8, atol=1e-10)
+    assert np.all(b.std_error < 1e-10)  # identical estimates: no spread
