@@ -236,3 +236,34 @@ def test_matrix_formulas_recover_a_2x2_plant_from_its_exact_closed_loop(setup):
     g = frequency_response_hz(PLANT, b.frequency)
     np.testing.assert_allclose(b.mean_response, g, rtol=1e-8, atol=1e-10)
     assert np.all(b.std_error < 1e-10)  # identical estimates: no spread
+
+
+def test_siso_band_is_still_the_documented_siso_band():
+    """A SISO result keeps its (F,) arrays and its source text, and its numbers are the
+    documented formula on the per-period exact estimates (open loop, 5 PRBS-9 periods):
+    ``|G_model| ± t se``, ``se = sqrt(sum |G_i - mean|^2 / (k (k - 1)))``, ``t`` the
+    Student-t (k - 1 dof) of ± 2 Gaussian."""
+    from scipy import stats
+
+    import vvtlab
+    from vvtlab.identification import markov_frequency_response
+
+    dt = 0.005
+    g = control.c2d(control.ss(control.tf([8.0], [0.3, 1.0])), dt)
+    u = vvtlab.inverse_prbs(9, periods=6)
+    y = np.asarray(control.forced_response(g, U=u).outputs).ravel()
+    y = y + 0.05 * np.random.default_rng(0).standard_normal(u.size)
+    res = _quiet(u=u, y=y, dt=dt, q=30, order=1)
+    b = res.band
+    assert b is not None and not b.mimo and b.magnitude.shape == b.frequency.shape
+    assert b.source == f"{b.periods} steady PRBS periods, the exact estimate of each"
+    per = res.estimate.per_period
+    k = per.shape[0]
+    G = markov_frequency_response(per[:, :, 0, 0].T, b.frequency, dt=dt).T  # (k, F)
+    se = np.sqrt(np.sum(np.abs(G - G.mean(axis=0)) ** 2, axis=0) / (k * (k - 1)))
+    t = stats.t.ppf(stats.norm.cdf(2.0), k - 1)
+    mag = np.abs(frequency_response_hz(res.model, b.frequency)[:, 0, 0])
+    np.testing.assert_allclose(b.std_error, se, rtol=1e-12)
+    np.testing.assert_allclose(b.upper, mag + t * se, rtol=1e-12)
+    np.testing.assert_allclose(b.lower, np.maximum(mag - t * se, 0.0), rtol=1e-12, atol=0)
+    assert np.isfinite(b.crossover)
