@@ -267,3 +267,27 @@ def test_siso_band_is_still_the_documented_siso_band():
     np.testing.assert_allclose(b.upper, mag + t * se, rtol=1e-12)
     np.testing.assert_allclose(b.lower, np.maximum(mag - t * se, 0.0), rtol=1e-12, atol=0)
     assert np.isfinite(b.crossover)
+
+
+def test_a_mimo_record_is_validated_output_by_output() -> None:
+    # issue 21: the validation on the record for several outputs judges each output on
+    # its own (the fields hold the worst); the right order passes, a too-low one fails
+    import warnings
+
+    import control as ct
+
+    rng = np.random.default_rng(3)
+    A, B = np.diag([0.7, 0.5, 0.3]), np.array([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5]])
+    C = np.array([[0.5, 0.0, 0.2], [0.1, 0.8, 0.0]])
+    G = ct.ss(A, B, C, np.zeros((2, 2)), dt=1.0)
+    u = rng.standard_normal((1600, 2))
+    y = ct.forced_response(G, U=u.T).outputs.T + 0.05 * rng.standard_normal((1600, 2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the low order's "not trusted"
+        right = identify(u, y, dt=1.0, q=20, order=3, method="general")
+        low = identify(u, y, dt=1.0, q=20, order=1, method="general")
+    assert right.validation is not None and low.validation is not None
+    assert right.validation.passed and right.trust.trusted
+    assert right.validation.reading.startswith("2 outputs, each judged: output 0:")
+    assert not low.validation.passed and not low.trust.trusted
+    assert low.validation.fit < right.validation.fit - 20

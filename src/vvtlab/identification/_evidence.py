@@ -10,6 +10,7 @@ band and a rival estimator it gives a verdict whose reasons a user can act on.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import control
@@ -24,7 +25,7 @@ from vvtlab.identification._options import TrustOptions
 from vvtlab.identification._validation import loop_output, residual_tests
 from vvtlab.io import Summary
 
-__all__ = ["RecordValidation", "TrustVerdict"]
+__all__ = ["RecordValidation", "TrustVerdict", "combine_validations"]
 
 F = NDArray[np.float64]
 #: Relative |G| difference below which two estimates never "disagree": two models each
@@ -182,6 +183,28 @@ def record_validation(sim: F, Y: F, U: F, ticks: NDArray[np.int64], *, warmup: i
                             white=bool(pw > 0.01), independent=bool(pi > 0.01),
                             whiteness_pvalue=pw, independence_pvalue=pi,
                             error_share=float(share), passed=passed, reading=reading)
+
+
+def combine_validations(per: list[RecordValidation], names: list[str]
+                        ) -> RecordValidation:
+    """One :class:`RecordValidation` of several outputs, each judged on its own: the
+    worst fit, the largest input-driven error, the smallest p-values; passed only when
+    every output passes; the reading names each output's."""
+    def worst(values: list[float], pick: Callable[[list[float]], float]) -> float:
+        finite = [v for v in values if np.isfinite(v)]
+        return float(pick(finite)) if finite else float("nan")
+
+    pw = worst([v.whiteness_pvalue for v in per], min)
+    pi = worst([v.independence_pvalue for v in per], min)
+    reading = f"{len(per)} outputs, each judged: " + " | ".join(
+        f"{n}: {v.reading}" for n, v in zip(names, per, strict=True))
+    return RecordValidation(fit=worst([v.fit for v in per], min), kind=per[0].kind,
+                            warmup=per[0].warmup, samples=min(v.samples for v in per),
+                            white=all(v.white for v in per),
+                            independent=all(v.independent for v in per),
+                            whiteness_pvalue=pw, independence_pvalue=pi,
+                            error_share=worst([v.error_share for v in per], max),
+                            passed=all(v.passed for v in per), reading=reading)
 
 
 def simulate_on_record(G: control.StateSpace, setup: str, route: str,

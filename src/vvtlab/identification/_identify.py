@@ -32,6 +32,7 @@ from vvtlab.identification._evidence import (
     RecordValidation,
     TrustVerdict,
     band_checks,
+    combine_validations,
     disagreement,
     record_validation,
     simulate_on_record,
@@ -145,7 +146,9 @@ class Identification:
         The model simulated on its own record, as the experiment ran (closed-loop
         setups through the known controller, holding the model output at the
         measured samples' ticks): fit, residual tests, input-driven error and a
-        one-line reading (``None`` for a MIMO closed loop or ``TrustOptions(validate=False)``).
+        one-line reading; for several outputs each is judged and the fields hold the
+        worst (``reading`` names every output).  ``None`` where the loop cannot be
+        simulated (a MIMO controller loop) or with ``TrustOptions(validate=False)``.
     trust : TrustVerdict or None
         The verdict: the reasons against the model (validation failed, band wide at
         DC or at the crossover, two estimators disagreeing beyond the band), each
@@ -696,7 +699,7 @@ class _Evidence:
 
     def validate(self, G: control.StateSpace, closed: control.StateSpace | None
                  ) -> RecordValidation | None:
-        if not self.opt.validate or self.Y.shape[1] != 1:
+        if not self.opt.validate:
             return None
         out = simulate_on_record(G, self.setup, self.route, closed, self.Kd, self.Uc,
                                  self.ticks)
@@ -704,8 +707,13 @@ class _Evidence:
             return None
         sim, kind = out
         warm = int(np.sum(self.tk < max(self.st.estimate.discarded, self.U.shape[0] // 20)))
-        return record_validation(sim[self.tk], self.Y, self.Uc, self.tk, warmup=warm,
-                                 kind=kind, fir_length=self.fir_len, options=self.opt)
+        p = self.Y.shape[1]
+        if sim.ndim != 2 or sim.shape[1] != p:
+            return None
+        per = [record_validation(sim[self.tk][:, [j]], self.Y[:, [j]], self.Uc, self.tk,
+                                 warmup=warm, kind=kind, fir_length=self.fir_len,
+                                 options=self.opt) for j in range(p)]
+        return per[0] if p == 1 else combine_validations(per, [f"output {j}" for j in range(p)])
 
     def choose(self, G: control.StateSpace, closed: control.StateSpace | None, which: str,
                gen: GeneralOptions
