@@ -14,12 +14,22 @@ ARX: plain least squares, na = nb = 2 and 4.  "U" marks an unstable model
 (no simulation fit) or, for prediction, an unstable predictor A - K C; "(U)" after
 a vvtlab prediction fit marks an unstable plant model (expected here); "need" is
 the issue-10 target, the best of ARX and N4SID at that order minus 1.5 points,
-and "ok" says whether vvtlab reaches it; time is the vvtlab identification CPU
-time (process time: the machine is shared).
+and "ok" says whether vvtlab reaches it.
+
+Speed (issue 22 point 1): "cpu s" is vvtlab's identification CPU time (process time,
+evidence included: validation, band, verdict), "n4sid s" nfoursid's CPU time for the
+same order on the same data (its whole pipeline, block rows 20: construction,
+subspace step, ``system_identification(rank=n)``), "x" their ratio (target <= 2).
+"auto" is ``order=None`` (orders 1..8 scored), its time against the fixed-order fit
+of the order it picks (target <= 3x) and the fit it reaches against the best fixed
+order (target within 1 point).  Random SISO plants (N = 2000, order 4, filtered
+white-noise input) close the run.  The load average is printed first and last: the
+machine is shared, so read the ratios, not the seconds.
 """
 
 from __future__ import annotations
 
+import os
 import time
 import warnings
 from pathlib import Path
@@ -29,7 +39,7 @@ import numpy as np
 import scipy.signal as sig
 
 import vvtlab
-from vvtlab.identification import fit_percent
+from vvtlab.identification import OrderSelection, fit_percent
 
 HERE = Path(__file__).resolve().parent
 
@@ -58,6 +68,43 @@ def _fmt(x: float | None) -> str:
     return "U" if x is None else f"{x:.1f}"
 
 
+def _n4sid(u: np.ndarray, y: np.ndarray, n: int, br: int):  # type: ignore[no-untyped-def]
+    """nfoursid's whole pipeline for one order: (its state-space result, CPU s)."""
+    import pandas as pd
+    from nfoursid.nfoursid import NFourSID
+    t = time.process_time()
+    cols = {f"u{j}": u[:, j] for j in range(u.shape[1])}
+    cols.update({f"y{j}": y[:, j] for j in range(y.shape[1])})
+    nf = NFourSID(pd.DataFrame(cols), output_columns=[f"y{j}" for j in range(y.shape[1])],
+                  input_columns=[f"u{j}" for j in range(u.shape[1])], num_block_rows=br)
+    nf.subspace_identification()
+    ss, _ = nf.system_identification(rank=n)
+    return ss, time.process_time() - t
+
+
+def _load() -> str:
+    return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def _vv(u: np.ndarray, y: np.ndarray, order: int | None
+        ) -> tuple[vvtlab.Identification, float]:
+    t = time.process_time()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = vvtlab.identify(u, y, dt=1.0, q=40, order=order, method="general",
+                              order_selection=OrderSelection(max_order=8))
+    return res, time.process_time() - t
+
+
+def _valfit(g: control.StateSpace, K: np.ndarray | None, u: np.ndarray, y: np.ndarray,
+            ni: int, predict: bool) -> float | None:
+    if predict:
+        return float(vvtlab.compare(g, u, y, dt=1.0, horizon=1, warmup=ni,
+                                    kalman_gain=K).fit[0]) if K is not None else None
+    st = bool(np.max(np.abs(np.linalg.eigvals(g.A))) < 1)
+    return float(vvtlab.compare(g, u, y, dt=1.0, warmup=ni).fit[0]) if st else None
+
+
 def run(name: str, predict: bool) -> None:
     data = load_daisy(name)
     if data is None:
@@ -68,46 +115,27 @@ def run(name: str, predict: bool) -> None:
     u, y = u - u[:ni].mean(), y - y[:ni].mean()
     kind = "one-step prediction" if predict else "simulation"
     print(f"\n{name}: validation {kind} fit %, samples {ni}..{len(u) - 1}")
-    arx = []
+    refs = []
     for na in (2, 4):
         a, b = arx(u[:ni], y[:ni], na)
         yh = (sig.lfilter(b, [1.0], u) + sig.lfilter(np.r_[0.0, -a[1:]], [1.0], y)
               if predict else sig.lfilter(b, a, u))
         stable = bool(np.all(np.abs(np.roots(a)) < 1))
-        arx.append(float(fit_percent(y[ni:], yh[ni:])[0]) if stable or predict else None)
-    print(f"   ARX na=nb=2: {_fmt(arx[0])}   ARX na=nb=4: {_fmt(arx[1])}")
-    try:
-        import pandas as pd
-        from nfoursid.nfoursid import NFourSID
-        nfs = []
-        for br in (10, 20, 40):
-            nf = NFourSID(pd.DataFrame({"u": u[:ni], "y": y[:ni]}), output_columns=["y"],
-                          input_columns=["u"], num_block_rows=br)
-            nf.subspace_identification()
-            nfs.append(nf)
-    except ImportError:
-        nfs = []
-    print(f"{'order':>6} {'vvtlab':>8} {'cpu s':>6} {'N4SID br=10':>12} {'br=20':>7} "
-          f"{'br=40':>7} {'need':>6} {'ok':>3}")
+        refs.append(float(fit_percent(y[ni:], yh[ni:])[0]) if stable or predict else None)
+    print(f"   ARX na=nb=2: {_fmt(refs[0])}   ARX na=nb=4: {_fmt(refs[1])}")
+    print(f"{'order':>6} {'vvtlab':>8} {'cpu s':>6} {'n4sid s':>7} {'x':>5} "
+          f"{'N4SID br=10':>12} {'br=20':>7} {'br=40':>7} {'need':>6} {'ok':>3}")
+    U, Yi = u[:ni, None], y[:ni, None]
+    fixed: dict[int, tuple[float | None, float]] = {}
     for n in range(2, 9):
-        t = time.process_time()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            res = vvtlab.identify(u[:ni], y[:ni], dt=1.0, q=40, order=n,
-                                  method="general")
-        tv = time.process_time() - t
+        res, tv = _vv(u[:ni], y[:ni], n)
         g = res.model
-        if predict:
-            K = res.predictor_gain
-            fv: float | None = float(vvtlab.compare(g, u, y, dt=1.0, horizon=1, warmup=ni,
-                                                    kalman_gain=K).fit[0]) \
-                if K is not None else None
-        else:
-            st = bool(np.max(np.abs(np.linalg.eigvals(g.A))) < 1)
-            fv = float(vvtlab.compare(g, u, y, dt=1.0, warmup=ni).fit[0]) if st else None
-        cols = []
-        for nf in nfs:
-            ss, _ = nf.system_identification(rank=n)
+        fv = _valfit(g, res.predictor_gain, u, y, ni, predict)
+        fixed[n] = (fv, tv)
+        cols, tn = [], float("nan")
+        for br in (10, 20, 40):
+            ss, t_br = _n4sid(U, Yi, n, br)
+            tn = t_br if br == 20 else tn
             gn = control.ss(ss.a, ss.b, ss.c, ss.d, 1.0)
             if predict and np.max(np.abs(np.linalg.eigvals(ss.a - ss.k @ ss.c))) >= 1:
                 cols.append(None)  # its innovation-form predictor A - K C is unstable
@@ -119,20 +147,56 @@ def run(name: str, predict: bool) -> None:
             else:
                 cols.append(None)
         unst = "" if bool(np.max(np.abs(np.linalg.eigvals(g.A))) < 1) else " (U)"
-        need = max(c for c in [*arx, *cols] if c is not None) - 1.5
+        need = max(c for c in [*refs, *cols] if c is not None) - 1.5
         ok = "yes" if fv is not None and round(fv, 1) >= round(need, 1) else "NO"
-        print(f"{n:>6} {_fmt(fv) + unst:>8} {tv:>6.2f} " +
+        print(f"{n:>6} {_fmt(fv) + unst:>8} {tv:>6.2f} {tn:>7.2f} {tv / tn:>5.1f} " +
               " ".join(f"{_fmt(c):>{w}}" for c, w in zip(cols, (12, 7, 7), strict=False)) +
               f" {need:>6.1f} {ok:>3}")
+    res, ta = _vv(u[:ni], y[:ni], None)
+    fa = _valfit(res.model, res.predictor_gain, u, y, ni, predict)
+    best = max((f for f, _ in fixed.values() if f is not None), default=float("nan"))
+    t_fix = fixed.get(res.order, (None, float("nan")))[1]
+    print(f"  auto: order {res.order}, fit {_fmt(fa)} (best fixed 2..8: {best:.1f}), "
+          f"cpu {ta:.2f} s = {ta / t_fix:.1f}x the fixed order-{res.order} fit")
+    assert res.order_choice is not None
+    print(f"        {res.order_choice.reason}")
+
+
+def random_plants(count: int = 3, N: int = 2000, n: int = 4) -> None:
+    """Random stable SISO plants (seeded), filtered white-noise input, output noise 1 %."""
+    print(f"\nrandom SISO plants, N = {N}, order {n}: fit % of the noise-free output on a "
+          "fresh input")
+    rng = np.random.default_rng(22)
+    print(f"{'plant':>6} {'vvtlab':>8} {'cpu s':>6} {'N4SID':>7} {'n4sid s':>7} {'x':>5}")
+    for k in range(count):
+        while True:
+            g = control.drss(n, 1, 1, strictly_proper=False)
+            g = control.ss(g.A * 0.95, g.B, g.C, g.D, 1.0)
+            if np.max(np.abs(np.linalg.eigvals(g.A))) < 0.98:
+                break
+        fu = sig.lfilter([1.0], [1.0, -0.5], rng.standard_normal(2 * N))
+        y0 = np.asarray(control.forced_response(g, U=fu).outputs)
+        y = y0 + 0.01 * np.std(y0) * rng.standard_normal(2 * N)
+        res, tv = _vv(fu[:N], y[:N], n)
+        ss, tn = _n4sid(fu[:N, None], y[:N, None], n, 20)
+        fv = float(fit_percent(y0[N:], np.asarray(control.forced_response(
+            res.model, U=fu).outputs)[N:])[0])
+        gn = control.ss(ss.a, ss.b, ss.c, ss.d, 1.0)
+        fn = float(fit_percent(y0[N:], np.asarray(control.forced_response(
+            gn, U=fu).outputs)[N:])[0])
+        print(f"{k:>6} {fv:>8.1f} {tv:>6.2f} {fn:>7.1f} {tn:>7.2f} {tv / tn:>5.1f}")
 
 
 def main() -> None:
     print(__doc__.splitlines()[0])
+    print(_load())
     run("robot-arm", predict=False)
     run("exchanger", predict=False)
     run("ball-and-beam", predict=True)
     print("\nball-and-beam: the plant is unstable, so vvtlab's model is unstable by design "
           "(a warning says so); (U) marks it.")
+    random_plants()
+    print(_load())
 
 
 if __name__ == "__main__":

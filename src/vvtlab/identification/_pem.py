@@ -31,6 +31,10 @@ __all__: list[str] = []
 
 F = NDArray[np.float64]
 _RHO_MAX = 1.0 - 1e-7  # spectral radius above which an iterate counts as unstable
+#: Convergence tests of the Gauss-Newton (trust-region) iteration, relative: the cost
+#: decrease per step, the step and the projected gradient.  1e-10 as before (the exact
+#: Jacobian makes each step cheap; at 1e-8 a lightly damped pole can stop short).
+XTOL = FTOL = GTOL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -45,6 +49,7 @@ class _Fit:
     drift: F
     cost: float
     nfev: int
+    stop: str = "not refined"
 
 
 def spectral_radius(A: F) -> float:
@@ -253,6 +258,36 @@ def fit_linear(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.int64
     model simulated from rest (``x0 = 0``) over the second half of the measured
     samples: a fitted initial state that cancels a persistent mode there costs.
     """
+    G, rhs, keep, nk = _linear_system(th, sizes, C, U, Y, rows,
+                                      feedthrough_inputs=feedthrough_inputs,
+                                      feedthrough=feedthrough, drift=drift,
+                                      rest_weight=rest_weight)
+    Gs, scale = _scaled(G)
+    sol = np.linalg.lstsq(Gs, rhs, rcond=None)[0] / scale
+    return _unpack_linear(sol, keep, nk, sum(sizes), C.shape[0], U.shape[1],
+                          feedthrough_inputs, drift, rhs - G @ sol)
+
+
+def _scaled(G: F) -> tuple[F, F]:
+    scale = np.linalg.norm(G, axis=0)
+    scale[scale == 0] = 1.0
+    return G / scale, scale
+
+
+def _unpack_linear(sol: F, keep: NDArray[np.bool_], nk: int, n: int, p: int, m: int, mf: int,
+                   drift: bool, residual: F) -> _Linear:
+    full = np.zeros(keep.size)
+    full[keep] = sol[:nk]
+    nu = sol[nk:]
+    return _Linear(B=full[:n * m].reshape(n, m), D=full[n * m:n * m + p * mf].reshape(p, mf),
+                   x0=full[n * m + p * mf:], offset=nu[:p],
+                   drift=nu[p:] if drift else np.zeros(p), residual=residual)
+
+
+def _linear_system(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.int64] | None,
+                   *, feedthrough_inputs: int, feedthrough: bool, drift: bool,
+                   rest_weight: float) -> tuple[F, F, NDArray[np.bool_], int]:
+    """(G, rhs, kept regressor columns, their number) of :func:`fit_linear`."""
     n, p, m = sum(sizes), C.shape[0], U.shape[1]
     mf = feedthrough_inputs
     Phi = regressors(th, sizes, C, U, feedthrough_inputs=mf)
@@ -272,16 +307,71 @@ def fit_linear(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.int64
         w = np.sqrt(rest_weight)
         G = np.vstack([G, w * Gr.reshape(-1, Gr.shape[2])])
         rhs = np.concatenate([rhs, w * Y[h:].ravel()])
-    scale = np.linalg.norm(G, axis=0)
-    scale[scale == 0] = 1.0
-    sol = np.linalg.lstsq(G / scale, rhs, rcond=None)[0] / scale
-    full = np.zeros(Phi.shape[2])
-    full[keep] = sol[:nk]
-    B = full[:n * m].reshape(n, m)
-    D = full[n * m:n * m + p * mf].reshape(p, mf)
-    nu = sol[nk:]
-    return _Linear(B=B, D=D, x0=full[n * m + p * mf:], offset=nu[:p],
-                   drift=nu[p:] if drift else np.zeros(p), residual=rhs - G @ sol)
+    return G, rhs, keep, nk
+
+
+def _delay(x: F) -> F:
+    """One-sample delay along axis 0 (zero first row)."""
+    out = np.empty_like(x)
+    out[0] = 0.0
+    out[1:] = x[:-1]
+    return out
+
+
+def output_sensitivity(th: F, sizes: list[int], C: F, U: F, B: F, x0: F, *, free_c: bool
+                       ) -> tuple[F, F]:
+    """Exact derivative of the simulated output w.r.t. the pole and ``C`` parameters.
+
+    The model of :func:`regressors` with ``B``, ``x0`` fixed: returns
+    ``(dY, dY_rest)``, each shape ``(N, p, n_par)``, ``n_par = n`` (+ ``p n`` with
+    ``free_c``), ``dY_rest`` for the same model from rest (``x0 = 0``).  The
+    sensitivity recursion per block: with ``v = (z^-1 B u + x0 delta) / den``,
+    ``d(1/den)/da_1 = -z^-1 / den^2``, so ``dv/da_1 = -(z^-1 / den) v`` and
+    ``dv/da_0 = -(z^-2 / den) v`` (one more filter per block, exact).
+    """
+    N = U.shape[0]
+    n, p = sum(sizes), C.shape[0]
+    npar = n + (p * n if free_c else 0)
+    dY = np.zeros((N, p, npar))
+    dR = np.zeros((N, p, npar))
+    imp = np.zeros(N)
+    imp[0] = 1.0
+    i = 0
+    for s in sizes:
+        den = np.array([1.0, th[i], th[i + 1]]) if s == 2 else np.array([1.0, -th[i]])
+        w = U @ B[i:i + s].T  # (N, s): the input into the block's states
+        vin = sig.lfilter([0.0, 1.0], den, w, axis=0)
+        free = sig.lfilter([1.0], den, imp)[:, None] * x0[i:i + s][None, :]
+        V = np.stack([vin + free, vin], axis=2)  # (N, s, 2): with x0, from rest
+        S = sig.lfilter([0.0, 1.0], den, V, axis=0)  # z^-1 / den v
+        for r in range(p):
+            if s == 2:
+                a1, a0 = th[i], th[i + 1]
+                c1, c2 = C[r, i], C[r, i + 1]
+
+                def T(x1: F, x2: F, c1: float = c1, c2: float = c2, a1: float = a1,
+                      a0: float = a0) -> F:
+                    return np.asarray(c1 * x1 - c2 * a0 * _delay(x1) + c2 * x2
+                                      + (c1 + c2 * a1) * _delay(x2))
+
+                da1 = -T(S[:, 0], S[:, 1]) + c2 * _delay(V[:, 1])
+                da0 = -T(_delay(S[:, 0]), _delay(S[:, 1])) - c2 * _delay(V[:, 0])
+                dY[:, r, i], dR[:, r, i] = da1[:, 0], da1[:, 1]
+                dY[:, r, i + 1], dR[:, r, i + 1] = da0[:, 0], da0[:, 1]
+                if free_c:
+                    dc1 = V[:, 0] + _delay(V[:, 1])
+                    dc2 = -a0 * _delay(V[:, 0]) + V[:, 1] + a1 * _delay(V[:, 1])
+                    k = n + r * n + i
+                    dY[:, r, k], dR[:, r, k] = dc1[:, 0], dc1[:, 1]
+                    dY[:, r, k + 1], dR[:, r, k + 1] = dc2[:, 0], dc2[:, 1]
+            else:
+                dl = C[r, i] * S[:, 0]
+                dY[:, r, i], dR[:, r, i] = dl[:, 0], dl[:, 1]
+                if free_c:
+                    k = n + r * n + i
+                    dY[:, r, k], dR[:, r, k] = V[:, 0, 0], V[:, 0, 1]
+        i += s
+    return dY, dR
 
 
 def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
@@ -337,16 +427,44 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
             return np.concatenate([bad, reg])
         return np.concatenate([r, reg])
 
+    wr = np.sqrt(rest_weight)
+
+    def jac(th: F) -> F:
+        # variable projection (Kaufman): J = -(I - P_G) dyhat/dtheta at the solved
+        # linear parameters; dyhat from the exact sensitivity recursion
+        ta, C = unpack(th)
+        G, rhs, keep, nk = _linear_system(ta, sizes, C, Uin, Y, rows, **lin)
+        Gs, scale = _scaled(G)
+        sol = np.linalg.lstsq(Gs, rhs, rcond=None)[0] / scale
+        fl = _unpack_linear(sol, keep, nk, n, p, Uin.shape[1], m, drift, rhs)
+        dY, dR = output_sensitivity(ta, sizes, C, Uin, fl.B, fl.x0, free_c=free_c)
+        if rows is not None:
+            dY, dR = dY[rows], dR[rows]
+        S = dY.reshape(-1, dY.shape[2])
+        if G.shape[0] > S.shape[0]:
+            S = np.vstack([S, wr * dR[dR.shape[0] // 2:].reshape(-1, dR.shape[2])])
+        J = -(S - Gs @ np.linalg.lstsq(Gs, S, rcond=None)[0])
+        if free_c:
+            J = np.vstack([J, w * np.eye(th.size)])
+        return np.asarray(J)
+
     nfev = 0
     th = th0
+    stop = "not refined"
     if max_nfev > 0 and blocks_stable(tha, sizes) and (
             not positive_real or blocks_positive(tha, sizes)):
         r0 = resid(th0)
-        sol = least_squares(resid, th0, method="trf", x_scale="jac", max_nfev=max_nfev,
-                            xtol=1e-10, ftol=1e-10, gtol=1e-10)
+        sol = least_squares(resid, th0, jac=jac, method="trf", x_scale="jac",
+                            max_nfev=max_nfev, xtol=XTOL, ftol=FTOL, gtol=GTOL)
         nfev = 1 + int(sol.nfev)
+        stop = (f"stopped at the cap of {max_nfev} evaluations (GeneralOptions.max_nfev)"
+                if sol.status == 0 else f"converged after {nfev} evaluations ("
+                + {1: "gradient", 2: "cost", 3: "step", 4: "cost and step"}.get(
+                    int(sol.status), "converged") + " test)")
         if 2.0 * sol.cost <= float(np.sum(r0 ** 2)):
             th = sol.x
+        else:
+            stop += "; the start kept (no decrease)"
     ta, C = unpack(th)
     fl = fit_linear(ta, sizes, C, Uin, Y, rows, **lin)
     Ab = block_matrix(ta, sizes)
@@ -357,7 +475,7 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     else:
         K, B, A = None, fl.B, Ab
     return _Fit(A=A, B=B, C=C, D=fl.D, K=K, x0=fl.x0, offset=fl.offset, drift=fl.drift,
-                cost=float(np.sum(fl.residual ** 2)), nfev=nfev)
+                cost=float(np.sum(fl.residual ** 2)), nfev=nfev, stop=stop)
 
 
 def kalman_gain(A: F, B: F, C: F, Y: F) -> F:
