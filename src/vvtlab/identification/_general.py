@@ -214,7 +214,7 @@ def _refine_simulation(starts: list[tuple[str, F, F, F, F]], U: F, Y: F,
     return fit, (f"general: simulation-error refinement ({len(fits)} starts; initial state "
                  f"fitted, from-rest weight {options.rest_weight:g} on the second half"
                  f"{', offset and drift' if options.drift else ', offset'}), chosen: {name} "
-                 f"(criterion RMS {rms:.4g})")
+                 f"(criterion RMS {rms:.4g}; {fit.stop})")
 
 
 def _predict(fit: _pem._Fit, U: F, Y: F) -> F:
@@ -302,15 +302,16 @@ def _keep_refined(base: tuple[F, F, F, F], cand: tuple[F, F, F, F], Ud: F, Yd: F
 
 
 def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] | None, *,
-                   markov: F, q: int, options: GeneralOptions, feedthrough: bool
-                   ) -> tuple[control.StateSpace, F | None, list[str]]:
+                   markov: F, q: int, options: GeneralOptions, feedthrough: bool,
+                   quick: bool = False) -> tuple[control.StateSpace, F | None, list[str]]:
     """Stabilize and refine a COVER model on the data; returns (model, gain K, notes).
 
     ``U`` (N, m) is on the fast grid; ``Y`` (N, p), or (K, p) at fast-grid
     indices ``ticks``.  Means are removed (the model maps deviations).  The
     starts are those of :func:`_starts`; simulation error:
     :func:`_refine_simulation`, one-step prediction error:
-    :func:`_refine_prediction`.
+    :func:`_refine_prediction`.  ``quick`` (order scoring): the COVER start alone, no
+    second pass off the negative real axis (the keep rule still judges the result).
     """
     notes: list[str] = []
     A, B, C, D = (np.asarray(M, dtype=float) for M in (H.A, H.B, H.C, H.D))
@@ -342,7 +343,8 @@ def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] |
         A, B, C, D = _unrefined(A, C, Ud, Yd, ticks, feedthrough)
         notes.append("general: B, D re-fitted by least squares (no refinement)")
     elif n and crit in ("prediction", "simulation"):
-        starts = _starts(A, B, C, D, markov, q, options.max_radius)
+        starts = (_starts(A, B, C, D, markov, q, options.max_radius) if not quick
+                  else [("COVER", A, B, C, D)])
         judged = crit == "simulation" and _pem.spectral_radius(A) < 1.0
         base = _unrefined(A, C, Ud, Yd, ticks, feedthrough) if judged else (A, B, C, D)
 
@@ -352,7 +354,7 @@ def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] |
 
         fit, note = (_refine_prediction(starts, Ud, Yd, options, kw) if crit == "prediction"
                      else _refine_simulation(starts, Ud, Yd, ticks, options, kw,
-                                             admit if judged else None))
+                                             admit if judged and not quick else None))
         notes.append(note)
         keep = True
         if judged:

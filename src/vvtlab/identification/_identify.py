@@ -36,10 +36,10 @@ from vvtlab.identification._evidence import (
     record_validation,
     simulate_on_record,
 )
-from vvtlab.identification._general import GeneralOptions, refine_general
+from vvtlab.identification._general import GeneralOptions, markov_grow, refine_general
 from vvtlab.identification._keep import keep_rival
 from vvtlab.identification._labels import label_identification, signal_names
-from vvtlab.identification._lti import first_dc_gain
+from vvtlab.identification._lti import first_dc_gain, fit_percent
 from vvtlab.identification._options import (
     CancelRule,
     MarkovOptions,
@@ -47,7 +47,12 @@ from vvtlab.identification._options import (
     PrbsOptions,
     TrustOptions,
 )
-from vvtlab.identification._order import OrderChoice, choose_order, simulated_fit
+from vvtlab.identification._order import (
+    OrderChoice,
+    choose_order,
+    dc_credibility,
+    simulated_fit,
+)
 from vvtlab.identification._pem import UNIT_CIRCLE_MARGIN, not_asymptotically_stable
 from vvtlab.identification._stages import (
     METHODS,
@@ -59,6 +64,7 @@ from vvtlab.identification._stages import (
     markov_ratio,
     open_loop,
     run_estimator,
+    simulate_lti,
 )
 
 __all__ = ["Identification", "identify"]
@@ -425,8 +431,14 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     _check_shapes(setup, U.shape[1], Y.shape[1], q, want)
     refuse_record(U, Y.shape[1], ticks, q, want)
     route = _route(loop_method, setup, ticks, cmd, approach)
-    kw = dict(dt=d, method=method, q=q, order=want, prbs_order=prbs_order, prbs=popt,
-              estimator=gopt)
+    osel = order_selection if order_selection is not None else OrderSelection()
+    if not isinstance(osel, OrderSelection):
+        raise TypeError(f"identify: order_selection: expected an OrderSelection, got "
+                        f"{type(osel).__name__}")
+    # order=None: one ARX/OKID stage for every candidate, its observer sized for the
+    # largest (default_arx_order: at least 2 max_order)
+    kw = dict(dt=d, method=method, q=q, order=want if want is not None else osel.max_order,
+              prbs_order=prbs_order, prbs=popt, estimator=gopt)
     st = _markov_stage(U, Y, ticks, cmd, route, setup, controller, controller_discretization,
                        kw)
     notes += st.notes
@@ -448,12 +460,23 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     real = _Realizer(mk, q, d, route, setup, controller, approach, rule,
                      controller_discretization, st.controller, refine)
     first = qmarkov_cover(mk, q, None, dt=d)
-    data_dc = _data_dc(mk, setup if route != "command" else "open-loop", controller, d,
-                       controller_discretization)
+    dc_setup = setup if route != "command" else "open-loop"
+    data_dc = _data_dc(mk, dc_setup, controller, d, controller_discretization)
+    dc_why = dc_credibility(mk, _dc_channels(dc_setup, mk))
+    if dc_why is not None and np.isfinite(data_dc):
+        notes.append(f"data DC estimate {data_dc:.4g} not used ({dc_why}): no DC-sign check")
+        data_dc = float("nan")
     choice = None
     if want is None:
-        choice = _pick_order(real, first, data_dc, st.sim_input, Y, ticks,
-                             order_selection or OrderSelection())
+        held = None
+        if osel.criterion == "validation":
+            held, why_not = _holdout_scorer(U, Y, ticks, st, route, setup, controller,
+                                            controller_discretization, kw, real, osel)
+        else:
+            why_not = "criterion 'in-sample' asked for"
+        # a growing Markov estimate is an unstable plant: stability is not asked of it
+        choice = _pick_order(real, first, data_dc, st.sim_input, Y, ticks, osel, held,
+                             why_not, dc_why, require_stable=not markov_grow(mk))
         notes.append(f"order selection: {choice.reason}")
         want = choice.order
     rz = real(want)
@@ -567,12 +590,19 @@ class _Realizer:
                  controller: object, approach: Literal["a", "b"], rule: CancelRule,
                  how: Literal["tustin", "zoh"], Kd: control.StateSpace | None,
                  refine: tuple[NDArray[np.float64], NDArray[np.float64],
-                               NDArray[np.int64] | None, GeneralOptions, bool] | None
-                 ) -> None:
+                               NDArray[np.int64] | None, GeneralOptions, bool] | None,
+                 *, quick: bool = False) -> None:
         self.args = (mk, q, dt, route, setup, controller, approach, rule, how, Kd)
         self.refine = refine
+        self.quick = quick  # order scoring: one start (refine_general(quick=True))
+        self.done: dict[int | None, _Realized] = {}
 
     def __call__(self, n: int | None) -> _Realized:
+        if n not in self.done:  # order selection and the final fit share each order
+            self.done[n] = self._realize(n)
+        return self.done[n]
+
+    def _realize(self, n: int | None) -> _Realized:
         mk, q, dt, route, setup, controller, approach, rule, how, Kd = self.args
         cov = qmarkov_cover(mk, q, n, dt=dt)
         if route == "command":
@@ -582,7 +612,7 @@ class _Realizer:
         if self.refine is not None:
             U, Y, ticks, opts, feedthrough = self.refine
             H, gain, more = refine_general(H, U, Y, ticks, markov=mk, q=q, options=opts,
-                                           feedthrough=feedthrough)
+                                           feedthrough=feedthrough, quick=self.quick)
         ol = open_loop(H, setup, controller,  # type: ignore[arg-type]
                        approach=approach, cancel=rule, discretization=how, n_r1=mk.shape[1])
         return _Realized(ol, ol.model if setup == "open-loop" else H, cov, H, gain, more)
@@ -600,16 +630,99 @@ class _Realized:
 
 def _pick_order(real: _Realizer, first: CoverRealization, data_dc: float,
                 sim_in: NDArray[np.float64], Y: NDArray[np.float64],
-                ticks: NDArray[np.int64] | None, rule: OrderSelection) -> OrderChoice:
-    """Score orders ``1..min(max_order, rank, (q - 1) p)`` (:func:`choose_order`)."""
+                ticks: NDArray[np.int64] | None, rule: OrderSelection,
+                held: _HoldOut | None, why_not: str, dc_why: str | None,
+                require_stable: bool) -> OrderChoice:
+    """Score orders ``1..min(max_order, rank, (q - 1) p)`` (:func:`choose_order`): on the
+    held-out tail when ``held`` is given, else in-sample (``why_not`` says why)."""
     def score(n: int) -> tuple[control.StateSpace, float, float]:
+        if held is not None:
+            return held(n)
         rz = real(n)
         return (rz.open_loop.model, *simulated_fit(rz.sim_model, sim_in, Y, ticks))
 
     sv = first.singular_values
     rank = int(np.sum(sv > 1e-13 * max(float(sv[0]), 1e-300)))
     top = max(1, min(rule.max_order, rank, (first.q - 1) * Y.shape[1]))
-    return choose_order(list(range(1, top + 1)), first.suggested_order, data_dc, score, rule)
+    if held is not None:
+        kind = ("simulation fit (one-step prediction fit of the models refined as "
+                "predictors: the Markov estimate grows, an unstable plant)"
+                if not require_stable else "simulation fit")
+        how = (f"scored by the {kind} of the last {held.n_out} samples, each order "
+               f"fitted on the first {held.n_fit} alone (criterion 'validation')")
+    else:
+        how = f"scored in-sample on the whole record ({why_not})"
+    dc = ("DC sign not checked: " + dc_why) if dc_why is not None else ""
+    return choose_order(list(range(1, top + 1)), first.suggested_order, data_dc, score, rule,
+                        criterion="validation" if held is not None else "in-sample",
+                        dc_check=dc, how=how, require_stable=require_stable)
+
+
+class _HoldOut:
+    """``score(n)``: the order-``n`` model fitted on the first ``n_fit`` samples, simulated
+    from rest over the whole record, its fit on the last ``n_out`` (means of the tail
+    removed)."""
+
+    def __init__(self, real: _Realizer, sim_in: NDArray[np.float64], Y: NDArray[np.float64],
+                 n_fit: int) -> None:
+        self.real, self.n_fit, self.n_out = real, n_fit, Y.shape[0] - n_fit
+        self.Uc = sim_in - sim_in[:n_fit].mean(axis=0)
+        self.Y = Y
+
+    def __call__(self, n: int) -> tuple[control.StateSpace, float, float]:
+        rz = self.real(n)
+        M = rz.sim_model
+        if rz.gain is not None:  # unstable plant: its one-step predictor, from [u, y]
+            K = rz.gain
+            A, B, C, D = (np.asarray(X, dtype=float) for X in (M.A, M.B, M.C, M.D))
+            pred = control.StateSpace(A - K @ C, np.hstack([B - K @ D, K]), C,
+                                      np.hstack([D, np.zeros((C.shape[0], K.shape[1]))]),
+                                      M.dt)
+            Yc = self.Y - self.Y[:self.n_fit].mean(axis=0)
+            ym = simulate_lti(pred, np.hstack([self.Uc, Yc]))[self.n_fit:]
+        else:
+            ym = simulate_lti(M, self.Uc)[self.n_fit:]
+        y = self.Y[self.n_fit:]
+        if not np.all(np.isfinite(ym)):
+            return rz.open_loop.model, float("-inf"), float("inf")
+        ym, y = ym - ym.mean(axis=0), y - y.mean(axis=0)
+        fit = float(np.mean(fit_percent(y, ym)))
+        v = float(np.mean((y - ym) ** 2))
+        npar = n * (n + M.ninputs + M.noutputs) + M.ninputs * M.noutputs
+        return rz.open_loop.model, fit, float(y.size * np.log(max(v, 1e-300)) + 2 * npar)
+
+
+def _holdout_scorer(U: NDArray[np.float64], Y: NDArray[np.float64],
+                    ticks: NDArray[np.int64] | None, st: _MarkovStage, route: str, setup: str,
+                    controller: object, how: Literal["tustin", "zoh"],
+                    kw: Mapping[str, object], real: _Realizer, rule: OrderSelection
+                    ) -> tuple[_HoldOut | None, str]:
+    """The hold-out scorer where it applies, else (None, why not)."""
+    if st.estimate.method != "general":
+        return None, (f"the hold-out needs the general estimator; the {st.estimate.method!r} "
+                      "estimator uses whole periods")
+    if ticks is not None or route == "command":
+        return None, "the hold-out needs the output at every fast tick (formula route)"
+    N = U.shape[0]
+    nf = N - round(rule.holdout * N)
+    try:
+        sub = _markov_stage(U[:nf], Y[:nf], None, None, route, setup, controller, how, kw)
+    except ValueError as exc:
+        return None, f"the first {nf} samples alone cannot be estimated ({exc})"
+    mk_s = sub.markov
+    q = int(kw["q"])  # type: ignore[call-overload]
+    if mk_s.shape[0] < q + 1:
+        return None, f"the first {nf} samples give fewer than q + 1 Markov parameters"
+    if real.refine is not None:
+        _, _, _, gen, feedthrough = real.refine
+        if not feedthrough:
+            mk_s = np.concatenate([np.zeros_like(mk_s[:1]), mk_s[1:]])
+        refine = (U[:nf], Y[:nf], None, gen, feedthrough)
+    else:
+        refine = None
+    args = real.args
+    sub_real = _Realizer(mk_s, *args[1:], refine, quick=True)
+    return _HoldOut(sub_real, st.sim_input, Y, nf), ""
 
 
 def _order_arg(order: object) -> int | None:
@@ -641,6 +754,14 @@ def _route(loop_method: str, setup: str, ticks: object, cmd: object, approach: s
     if loop_method == "formula" or setup != "controller" or approach == "b":
         return "formula"
     return "command" if (ticks is not None or cmd is not None) else "formula"
+
+
+def _dc_channels(setup: str, mk: NDArray[np.float64]) -> list[tuple[int, int]]:
+    """Markov channels whose sums make the data DC of :func:`_data_dc`."""
+    if setup == "general":
+        p = mk.shape[1]
+        return [(0, 0), (0, p)] if mk.shape[2] > p else [(0, 0)]
+    return [(0, 0)]
 
 
 def _data_dc(mk: NDArray[np.float64], setup: str, controller: object, dt: float,

@@ -23,6 +23,8 @@ __all__ = ["CancelRule", "MarkovOptions", "OrderSelection", "PrbsOptions", "Trus
 
 #: Plant estimators for an event-sampled output (``MarkovOptions.event_estimator``).
 EVENT_ESTIMATORS = ("auto", "fir", "output-error")
+#: Scores of the order selection (``OrderSelection.criterion``).
+ORDER_CRITERIA = ("validation", "in-sample")
 
 
 def _check_int(x: object, name: str, lo: int, *, none_ok: bool = True) -> None:
@@ -178,14 +180,41 @@ class OrderSelection:
         else the smallest admissible order that does: a state must buy more
         than ``tolerance`` points of fit (on a nonlinear bench, higher orders
         fit slow drift and noise by a point or so while their DC drifts).
+        This is the tolerance of the in-sample score.
+    criterion : {"validation", "in-sample"}
+        ``"validation"`` (general-input estimator, output at every tick, not the
+        ``"command"`` loop method): every candidate is fitted on the first
+        ``1 - holdout`` of the record alone and scored by the fit of its simulation
+        (from rest, the fitted part as warm-up) on the held-out tail; the chosen order
+        is then fitted on the whole record.  Elsewhere (PRBS periods, event samples)
+        and with ``"in-sample"``: each candidate fitted on the whole record and
+        scored on it.  The reason names which was used.
+    holdout : float
+        Trailing fraction of the record held out for ``"validation"``; 1/3 leaves
+        two thirds to fit (the ARX stage needs ``(l + 1)(m + p) <= N / 10``).
+    validation_tolerance : float
+        Fit-% points on the held-out tail within which the gap order (else the
+        smallest admissible order) is taken.  0.1, the resolution fits are reported
+        at: held-out data do not reward over-fitting, so the best held-out fit
+        decides and the tolerance only breaks ties toward fewer states (at 0.5 the
+        heat exchanger's flat held-out fits, 76.2-77.0 %, pick order 2, 1.2 points
+        behind the best fixed order on the later data).
     """
 
     max_order: int = 6
     tolerance: float = 2.0
+    criterion: Literal["validation", "in-sample"] = "validation"
+    holdout: float = 1.0 / 3.0
+    validation_tolerance: float = 0.0
 
     def __post_init__(self) -> None:
         _check_int(self.max_order, "max_order", 1, none_ok=False)
         check_number(self.tolerance, "OrderSelection.tolerance", lo=0,
+                     what="a number of fit-% points")
+        check_choice(self.criterion, "OrderSelection.criterion", ORDER_CRITERIA)
+        check_number(self.holdout, "OrderSelection.holdout", lo=0.05, hi=0.5,
+                     what="a fraction of the record in [0.05, 0.5]")
+        check_number(self.validation_tolerance, "OrderSelection.validation_tolerance", lo=0,
                      what="a number of fit-% points")
 
 

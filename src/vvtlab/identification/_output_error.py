@@ -43,6 +43,6 @@ def output_error_fit(start: control.StateSpace, U: F, Y: F, ticks: NDArray[np.in
     rms = float(np.sqrt(fit.cost / max(Yd.size, 1)))
     n_out = Y.shape[0]
     note = (f"output-error fit on the {n_out} output samples at their ticks, started "
-            f"from the FIR/COVER model ({fit.nfev} evaluations, residual RMS {rms:.4g}"
+            f"from the FIR/COVER model ({fit.stop}, residual RMS {rms:.4g}"
             + (f"; {nref} unstable start pole(s) reflected" if nref else "") + ")")
     return G, note

@@ -32,9 +32,11 @@ __all__: list[str] = []
 F = NDArray[np.float64]
 _RHO_MAX = 1.0 - 1e-7  # spectral radius above which an iterate counts as unstable
 #: Convergence tests of the Gauss-Newton (trust-region) iteration, relative: the cost
-#: decrease per step, the step and the projected gradient.  1e-10 as before (the exact
-#: Jacobian makes each step cheap; at 1e-8 a lightly damped pole can stop short).
-XTOL = FTOL = GTOL = 1e-10
+#: decrease per step, the step and the projected gradient.  1e-8: a relative cost change
+#: of 1e-8 moves a fit % by about 1e-6 points, far below what any comparison reads; on
+#: the shared DaISy records every order's validation fit equals that at 1e-10 to 0.1
+#: points (benchmarks/identification_general.py) for about 20 % fewer evaluations.
+XTOL = FTOL = GTOL = 1e-8
 
 
 @dataclass(frozen=True)

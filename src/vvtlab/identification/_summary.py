@@ -70,6 +70,15 @@ def identification_summary(res: Identification) -> Summary:
         rows.append(("cancelled", f"{len(res.cancelled)} near pole/zero pair(s)"))
     if res.loop_method == "command":
         rows.append(("loop method", "command (plant from r -> y and r -> u)"))
+    if res.order_choice is not None:
+        c = res.order_choice
+        f = next((sc.fit for sc in c.scores if sc.order == c.order), float("nan"))
+        g = next((sc.fit for sc in c.scores if sc.order == c.suggested), None)
+        where = "held-out fit" if c.criterion == "validation" else "in-sample fit"
+        rows.append(("order choice", _short(
+            f"{where} {f:.1f} % at order {c.order}; singular-value gap order "
+            f"{c.suggested}" + (f" {g:.1f} %" if g is not None else " (not a candidate)")
+            + ("; DC sign not checked" if c.dc_check else ""))))
     if res.validation is not None:
         v = res.validation
         rows.append(("validation", f"fit {v.fit:.1f} % on the record, input-driven error "
