@@ -1,0 +1,121 @@
+"""Cheap refinement of the general-input estimator (issue 22 point 1): the exact output
+sensitivity behind the Gauss-Newton Jacobian, convergence and the stated iteration cap.
+
+Speed itself is measured in ``benchmarks/identification_general.py`` (beside nfoursid),
+never here.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import control
+import numpy as np
+import pytest
+
+from vvtlab.identification import GeneralOptions, MarkovOptions, OrderSelection, _pem, identify
+
+
+def _central(f, x: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """Central differences, step eps^(1/3) |x| (relative error ~ eps^(2/3))."""
+    cols = []
+    for k in range(x.size):
+        h = 6e-6 * max(1.0, abs(float(x[k])))
+        e = np.zeros_like(x)
+        e[k] = h
+        cols.append((f(x + e) - f(x - e)) / (2 * h))
+    return np.stack(cols, axis=1)
+
+
+@pytest.mark.parametrize(("p", "m", "n"), [(1, 1, 5), (2, 2, 4), (2, 1, 3)])
+def test_output_sensitivity_equals_the_derivative_of_the_simulated_output(p, m, n):
+    """d y / d theta from the sensitivity recursion against central differences of the
+    simulated output (B, x0 fixed), with and without the initial state (from rest).
+    Central differences with step 6e-6 have a relative error of about 1e-10 here
+    (truncation h^2 ~ 1e-11, rounding eps/h ~ 1e-11 times the condition); 1e-7 leaves
+    a margin and is still a thousand times below any error of a wrong formula (a sign or
+    a missing delay changes whole columns)."""
+    rng = np.random.default_rng(7 + n)
+    N = 300
+    U = rng.standard_normal((N, m))
+    A = np.diag(rng.uniform(-0.8, 0.9, n)) + 0.05 * rng.standard_normal((n, n))
+    sizes, th, Cb = _pem.to_blocks(A, rng.standard_normal((p, n)))
+    B, x0 = rng.standard_normal((n, m)), rng.standard_normal(n)
+    free = p > 1
+
+    def y(par: np.ndarray, rest: bool) -> np.ndarray:
+        C = par[n:].reshape(p, n) if free else Cb
+        Phi = _pem.regressors(par[:n], sizes, C, U, feedthrough_inputs=m)
+        beta = np.concatenate([B.ravel(), np.zeros(p * m), 0 * x0 if rest else x0])
+        return np.asarray(Phi @ beta).ravel()
+
+    par = np.concatenate([th, Cb.ravel()]) if free else th
+    dY, dR = _pem.output_sensitivity(th, sizes, Cb, U, B, x0, free_c=free)
+    for got, rest in ((dY, False), (dR, True)):
+        ref = _central(lambda q, r=rest: y(q, r), par)
+        err = np.abs(got.reshape(-1, par.size) - ref).max() / np.abs(ref).max()
+        assert err < 1e-7, (rest, err)
+
+
+def _plant(seed: int, n: int) -> control.StateSpace:
+    rng = np.random.default_rng(seed)
+    poles = np.concatenate([0.9 * np.exp(1j * np.array([0.3, -0.3])), [0.6, 0.75]])[:n]
+    den = np.real(np.poly(poles))
+    num = np.concatenate([[0.0], rng.uniform(0.5, 1.5, n)])
+    return control.ss(control.tf(num, den, 1.0))
+
+
+def test_refinement_converges_to_the_true_poles_on_noise_free_data():
+    """Noise-free output of a 4th-order plant, started from poles 3 % off: the
+    refinement must recover the true poles (an exact model exists, the criterion is 0
+    there) and say that it converged, within the default cap."""
+    g = _plant(1, 4)
+    rng = np.random.default_rng(3)
+    U = rng.standard_normal((800, 1))
+    Y = np.asarray(control.forced_response(g, U=U[:, 0]).outputs)[:, None]
+    A0 = np.asarray(g.A) * 0.97
+    fit = _pem.refine(A0, np.asarray(g.C), U, Y, None, criterion="simulation",
+                      B0=np.asarray(g.B), D0=np.asarray(g.D), feedthrough=True,
+                      max_nfev=GeneralOptions().max_nfev, regularization=0.0)
+    assert fit.stop.startswith("converged after"), fit.stop
+    got = np.sort_complex(np.linalg.eigvals(fit.A))
+    want = np.sort_complex(np.asarray(g.poles()))
+    # pole error of a converged noise-free fit: the 1e-8 relative tests stop within
+    # about sqrt(1e-8) of the cost's minimizer in the worst-conditioned direction
+    assert np.max(np.abs(got - want)) < 1e-4
+
+
+def test_iteration_cap_is_stated_in_the_notes():
+    g = _plant(2, 4)
+    rng = np.random.default_rng(4)
+    u = rng.standard_normal(1000)
+    y = np.asarray(control.forced_response(g, U=u).outputs) + 0.01 * rng.standard_normal(1000)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = identify(u, y, dt=1.0, q=20, order=4, method="general",
+                       general=GeneralOptions(max_nfev=2))
+    assert any("stopped at the cap of 2 evaluations (GeneralOptions.max_nfev)" in n
+               for n in res.notes), res.notes
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = identify(u, y, dt=1.0, q=20, order=4, method="general")
+    assert any("converged after" in n for n in res.notes), res.notes
+
+
+def test_order_selection_ends_with_the_whole_record_fit_of_the_chosen_order():
+    """The scoring fits (on the first part of the record, one start) must not leak into
+    the result: with the same ARX stage, order=None returns exactly the fixed-order fit
+    of the order it picks (Markov parameters equal to rounding)."""
+    g = _plant(5, 4)
+    rng = np.random.default_rng(6)
+    u = rng.standard_normal(1500)
+    y = np.asarray(control.forced_response(g, U=u).outputs) + 0.02 * rng.standard_normal(1500)
+    kw = dict(dt=1.0, q=20, method="general", estimator=MarkovOptions(arx_order=16),
+              order_selection=OrderSelection(max_order=6))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        auto = identify(u, y, order=None, **kw)
+        fixed = identify(u, y, order=auto.order, **kw)
+    a = control.impulse_response(auto.model, T=np.arange(60.0)).outputs
+    b = control.impulse_response(fixed.model, T=np.arange(60.0)).outputs
+    assert np.max(np.abs(a - b)) <= 1e-9 * np.max(np.abs(b))
