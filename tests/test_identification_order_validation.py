@@ -1,0 +1,174 @@
+"""Order selection by validation (issue 22 point 4): a held-out fit beside the
+singular-value gap, its reason printed, and a DC-sign check that refuses a data DC
+estimate that is not credible."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import control
+import numpy as np
+import pytest
+
+import vvtlab
+from vvtlab.identification import OrderSelection, identify
+from vvtlab.identification._order import DC_SETTLED, choose_order, dc_credibility
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _daisy(name: str) -> tuple[np.ndarray, np.ndarray]:
+    for shared in (REPO.parent / "shared", REPO / "shared"):
+        f = shared / "data" / "daisy" / f"{name}.csv"
+        if f.is_file():
+            d = np.loadtxt(f, delimiter=",", skiprows=1)
+            return (d[:, 1], d[:, 2]) if name == "exchanger" else (d[:, 0], d[:, 1])
+    pytest.skip(f"DaISy {name}.csv not found in <repo>/../shared/data/daisy/")
+
+
+# ------------------------------------------------------------- DC credibility
+
+
+def test_dc_estimate_of_a_decaying_response_is_credible():
+    k = np.arange(200)
+    mk = (0.5 * 0.9 ** k)[:, None, None]
+    assert dc_credibility(mk, [(0, 0)]) is None
+
+
+def test_dc_estimate_of_a_growing_response_is_refused():
+    """A growing OKID estimate (an unstable plant, issue 22: -85 770 on the CD-player
+    arm) sums to a number that is no DC gain."""
+    k = np.arange(200)
+    mk = (-0.01 * 1.05 ** k)[:, None, None]
+    why = dc_credibility(mk, [(0, 0)])
+    assert why is not None and "grows" in why
+
+
+def test_dc_estimate_whose_partial_sums_still_swing_is_refused():
+    """A decaying but still ringing tail whose partial sums move by more than
+    DC_SETTLED of their final value over the last quarter: its sign is not known."""
+    k = np.arange(200)
+    mk = 0.2 * 0.995 ** k * np.cos(0.3 * k)
+    mk[0] += 0.01
+    ps = np.cumsum(mk)
+    assert np.ptp(ps[150:]) > DC_SETTLED * abs(ps[-1])  # the case is what it claims
+    why = dc_credibility(mk[:, None, None], [(0, 0)])
+    assert why is not None and "not settled" in why
+
+
+def test_unchecked_dc_sign_does_not_reject_candidates():
+    """With no credible data DC (NaN), a candidate of either DC sign stays admissible and
+    the reason says the sign was not checked; with a credible one the wrong sign is
+    rejected."""
+    plus = control.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], 1.0)
+    minus = control.ss([[0.5]], [[1.0]], [[-1.0]], [[0.0]], 1.0)
+    models = {1: (minus, 90.0, 0.0), 2: (plus, 80.0, 0.0)}
+    ch = choose_order([1, 2], 2, float("nan"), models.__getitem__, OrderSelection(),
+                      criterion="validation", dc_check="DC sign not checked: test")
+    assert ch.order == 1 and all(s.admissible for s in ch.scores)
+    assert "DC sign not checked" in ch.reason
+    ch = choose_order([1, 2], 2, 1.0, models.__getitem__, OrderSelection(),
+                      criterion="validation")
+    assert ch.order == 2 and not ch.scores[0].admissible
+
+
+def test_unstable_plant_record_gets_no_dc_sign_check():
+    """DaISy ball-and-beam (an unstable plant): its OKID Markov estimate grows, so the
+    data DC is not used (before issue 22 the +2.6e6 sum rejected every order)."""
+    u, y = _daisy("ball-and-beam")
+    ni = 600
+    u, y = u[:ni] - u[:ni].mean(), y[:ni] - y[:ni].mean()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = identify(u, y, dt=1.0, q=40, order=None, method="general")
+    ch = res.order_choice
+    assert ch is not None and np.isnan(ch.data_dc)
+    assert ch.dc_check.startswith("DC sign not checked: the Markov estimate grows")
+    assert any(n.startswith("data DC estimate") and "not used" in n for n in res.notes)
+    assert any(s.admissible for s in ch.scores)
+
+
+# ------------------------------------------------------------- validation criterion
+
+
+def _general_record(seed: int) -> tuple[np.ndarray, np.ndarray]:
+    g = control.ss(control.tf([0.0, 0.3, 0.2], [1.0, -1.2, 0.5], 1.0))
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal(1200)
+    y = np.asarray(control.forced_response(g, U=u).outputs)
+    return u, y + 0.05 * np.std(y) * rng.standard_normal(u.size)
+
+
+def test_reason_names_the_held_out_fit_and_the_gap_order():
+    u, y = _general_record(1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = identify(u, y, dt=1.0, q=20, order=None, method="general")
+    ch = res.order_choice
+    assert ch is not None and ch.criterion == "validation"
+    assert "held-out fit" in ch.reason and "fitted on the first 800 alone" in ch.reason
+    assert f"gap order {ch.suggested}" in ch.reason or "singular-value gap" in ch.reason
+    assert ch.order == 2  # a second-order plant, 5 % noise: the held-out fit says 2
+    assert "order choice" in repr(res) and "held-out fit" in repr(res)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ins = identify(u, y, dt=1.0, q=20, order=None, method="general",
+                       order_selection=OrderSelection(criterion="in-sample"))
+    assert ins.order_choice is not None and ins.order_choice.criterion == "in-sample"
+    assert "criterion 'in-sample' asked for" in ins.order_choice.reason
+
+
+def test_prbs_record_falls_back_to_the_in_sample_score_and_says_why():
+    r = vvtlab.inverse_prbs(8, periods=3)
+    g = control.c2d(control.ss(control.tf([1.0], [0.05, 1.0])), 0.005)
+    y = np.asarray(control.forced_response(g, U=r).outputs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = identify(r, y, dt=0.005, q=10, order=None, prbs_order=8)
+    ch = res.order_choice
+    assert ch is not None and ch.criterion == "in-sample"
+    assert "the hold-out needs the general estimator" in ch.reason
+
+
+def test_order_selection_options_are_checked():
+    with pytest.raises(ValueError, match=r"OrderSelection\.criterion"):
+        OrderSelection(criterion="aic")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"OrderSelection\.holdout"):
+        OrderSelection(holdout=0.9)
+
+
+def _validation_fit(name: str, order: int | None) -> tuple[float, int]:
+    """The benchmark's protocol (benchmarks/identification_general.py): first 60 %
+    identify, models run from rest over the record, fit on the rest (one-step prediction
+    for the unstable ball-and-beam)."""
+    u, y = _daisy(name)
+    ni = int(0.6 * len(u))
+    u, y = u - u[:ni].mean(), y - y[:ni].mean()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = identify(u[:ni], y[:ni], dt=1.0, q=40, order=order, method="general",
+                       order_selection=OrderSelection(max_order=8))
+        if name == "ball-and-beam":
+            fit = vvtlab.compare(res.model, u, y, dt=1.0, horizon=1, warmup=ni,
+                                 kalman_gain=res.predictor_gain).fit[0]
+        else:
+            fit = vvtlab.compare(res.model, u, y, dt=1.0, warmup=ni).fit[0]
+    return float(fit), res.order
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [
+    "robot-arm",
+    "ball-and-beam",
+    pytest.param("exchanger", marks=pytest.mark.xfail(strict=True, reason=(
+        "the heat exchanger's fixed-order validation fits are flat (54.8-55.7 %) but for "
+        "order 8 (56.2 %); the held-out fits on the identification part pick order 2 "
+        "(55.0 %, 1.2 points behind), and so does a two-fold cross-validation"))),
+])
+def test_chosen_order_is_within_one_point_of_the_best_fixed_order_up_to_8(name):
+    """Issue 22 point 4: order=None within 1 fit point of the best fixed order 2..8 on
+    the later data it never saw."""
+    fits = {n: _validation_fit(name, n)[0] for n in range(2, 9)}
+    auto, order = _validation_fit(name, None)
+    assert auto >= max(fits.values()) - 1.0, (order, auto, fits)
