@@ -263,11 +263,16 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         Order of the realized model (the closed-loop model for the
         ``"formula"`` loop method, as in thesis Table 2-4; the plant for
         ``"command"``).  ``None`` / ``"auto"``: every order up to
-        ``order_selection.max_order`` is realized and scored by the fit of the
-        recorded output; the chosen one is stable, has the data's DC sign and
-        is the singular-value-gap order when that fits within the tolerance of
-        the best, else the smallest such order (``order_choice`` has the
-        scores).  At most ``(q - 1) p`` and the data matrix's rank.
+        ``order_selection.max_order`` is realized (one ARX/OKID stage for all)
+        and scored by the fit of the recorded output -- for the general
+        estimator with the output at every tick on a held-out tail, each order
+        fitted on the rest (:class:`OrderSelection`), elsewhere in-sample; the
+        chosen one is stable (unless the Markov estimate grows: an unstable
+        plant), has the data's DC sign (when the data DC is credible) and is the
+        singular-value-gap order when that fits within the tolerance of the
+        best, else the smallest such order; it is then fitted on the whole
+        record (``order_choice`` has the scores and the reason).  At most
+        ``(q - 1) p`` and the data matrix's rank.
     output_times : array_like, shape (K,), optional
         Output sample times in s (event-based or slow output).  Each sample is
         assigned to the fast tick ``ceil((t - t0)/dt)`` at which the controller
