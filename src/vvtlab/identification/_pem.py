@@ -419,14 +419,23 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     def unpack(th: F) -> tuple[F, F]:
         return th[:n], (th[n:].reshape(p, n) if free_c else Cb)
 
+    # the linear system and its solution at the last residual evaluation: the Jacobian
+    # is asked for at an accepted iterate, which is the last point evaluated
+    last: dict[str, object] = {}
+
     def resid(th: F) -> F:
         ta, C = unpack(th)
         reg = w * (th - th0) if free_c else np.zeros(0)
         if not blocks_stable(ta, sizes) or (positive_real and not blocks_positive(ta, sizes)):
             return np.concatenate([bad, reg])
-        r = fit_linear(ta, sizes, C, Uin, Y, rows, **lin).residual
+        G, rhs, keep, nk = _linear_system(ta, sizes, C, Uin, Y, rows, **lin)
+        Gs, scale = _scaled(G)
+        sol = np.linalg.lstsq(Gs, rhs, rcond=None)[0] / scale
+        r = rhs - G @ sol
         if not np.all(np.isfinite(r)):
             return np.concatenate([bad, reg])
+        last.update(th=th.copy(), Gs=Gs, lin=_unpack_linear(sol, keep, nk, n, p,
+                                                            Uin.shape[1], m, drift, r))
         return np.concatenate([r, reg])
 
     wr = np.sqrt(rest_weight)
@@ -434,18 +443,20 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     def jac(th: F) -> F:
         # variable projection (Kaufman): J = -(I - P_G) dyhat/dtheta at the solved
         # linear parameters; dyhat from the exact sensitivity recursion
+        seen = last.get("th")
+        if not (isinstance(seen, np.ndarray) and np.array_equal(seen, th)):
+            resid(th)
         ta, C = unpack(th)
-        G, rhs, keep, nk = _linear_system(ta, sizes, C, Uin, Y, rows, **lin)
-        Gs, scale = _scaled(G)
-        sol = np.linalg.lstsq(Gs, rhs, rcond=None)[0] / scale
-        fl = _unpack_linear(sol, keep, nk, n, p, Uin.shape[1], m, drift, rhs)
+        Gs, fl = last["Gs"], last["lin"]
+        assert isinstance(Gs, np.ndarray) and isinstance(fl, _Linear)
         dY, dR = output_sensitivity(ta, sizes, C, Uin, fl.B, fl.x0, free_c=free_c)
         if rows is not None:
             dY, dR = dY[rows], dR[rows]
         S = dY.reshape(-1, dY.shape[2])
-        if G.shape[0] > S.shape[0]:
+        if Gs.shape[0] > S.shape[0]:
             S = np.vstack([S, wr * dR[dR.shape[0] // 2:].reshape(-1, dR.shape[2])])
-        J = -(S - Gs @ np.linalg.lstsq(Gs, S, rcond=None)[0])
+        Q = np.linalg.qr(Gs)[0]  # spans range(G) (a superset if G is rank deficient)
+        J = -(S - Q @ (Q.T @ S))
         if free_c:
             J = np.vstack([J, w * np.eye(th.size)])
         return np.asarray(J)
