@@ -190,7 +190,8 @@ def choose_order(candidates: list[int], suggested: int, data_dc: float,
         why = (f"the largest singular-value gap, {what} {pick.fit:.1f} % within {tol:g} "
                f"points of the best ({top:.1f} %)")
     elif tol == 0:
-        why = f"the best {what} of a {sign.strip()} ({top:.1f} %)"
+        why = (f"the best {what} ({top:.1f} %) of the {'stable ' if require_stable else ''}"
+               f"candidates{' with the data DC sign' if check_dc else ''}")
     else:
         why = (f"the smallest {sign}within {tol:g} points of the best {what} "
                f"({top:.1f} %): {pick.fit:.1f} %")
