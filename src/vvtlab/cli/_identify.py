@@ -238,8 +238,10 @@ def _print_result(res: Any, args: argparse.Namespace, out: Path, plots: list[str
     if res.trust is not None:
         print(f"  {res.trust.reading()}")
     if res.order_choice is not None:
+        held = "held-out " if res.order_choice.criterion == "validation" else ""
         for sc in res.order_choice.scores:
-            print(f"  order {sc.order}: fit {sc.fit:6.2f} %, AIC {sc.aic:.4g}, DC {sc.dc:.4g}, "
+            print(f"  order {sc.order}: {held}fit {sc.fit:6.2f} %, AIC {sc.aic:.4g}, "
+                  f"DC {sc.dc:.4g}, "
                   f"{'stable' if sc.stable else 'UNSTABLE'}"
                   + ("" if sc.dc_sign_ok else ", wrong DC sign"))
     alarms = {str(w.message).removeprefix("identify: ") for w in caught}
