@@ -37,6 +37,11 @@ _RHO_MAX = 1.0 - 1e-7  # spectral radius above which an iterate counts as unstab
 #: the shared DaISy records every order's validation fit equals that at 1e-10 to 0.1
 #: points (benchmarks/identification_general.py) for about 20 % fewer evaluations.
 XTOL = FTOL = GTOL = 1e-8
+#: The residual's least squares by QR when the column-scaled system's ``R`` has
+#: ``min |R_ii| > QR_RCOND max |R_ii|`` (a condition number below about 1e10: the residual
+#: is then accurate to ~1e-6 relative, far below any fit difference read); else the
+#: minimum-norm solution (``numpy.linalg.lstsq``) of a rank-deficient system.
+QR_RCOND = 1e-10
 
 
 @dataclass(frozen=True)
@@ -430,12 +435,19 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
             return np.concatenate([bad, reg])
         G, rhs, keep, nk = _linear_system(ta, sizes, C, Uin, Y, rows, **lin)
         Gs, scale = _scaled(G)
-        sol = np.linalg.lstsq(Gs, rhs, rcond=None)[0] / scale
+        if not np.all(np.isfinite(Gs)):
+            return np.concatenate([bad, reg])
+        Q, R = np.linalg.qr(Gs)
+        dg = np.abs(np.diag(R))
+        if dg.size and dg.min() > QR_RCOND * dg.max():
+            sol = sla.solve_triangular(R, Q.T @ rhs) / scale
+        else:  # rank deficient: the minimum-norm solution; Q then spans a superset
+            sol = np.linalg.lstsq(Gs, rhs, rcond=None)[0] / scale
         r = rhs - G @ sol
         if not np.all(np.isfinite(r)):
             return np.concatenate([bad, reg])
-        last.update(th=th.copy(), Gs=Gs, lin=_unpack_linear(sol, keep, nk, n, p,
-                                                            Uin.shape[1], m, drift, r))
+        last.update(th=th.copy(), Q=Q, lin=_unpack_linear(sol, keep, nk, n, p,
+                                                          Uin.shape[1], m, drift, r))
         return np.concatenate([r, reg])
 
     wr = np.sqrt(rest_weight)
@@ -447,16 +459,15 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         if not (isinstance(seen, np.ndarray) and np.array_equal(seen, th)):
             resid(th)
         ta, C = unpack(th)
-        Gs, fl = last["Gs"], last["lin"]
-        assert isinstance(Gs, np.ndarray) and isinstance(fl, _Linear)
+        Q, fl = last["Q"], last["lin"]
+        assert isinstance(Q, np.ndarray) and isinstance(fl, _Linear)
         dY, dR = output_sensitivity(ta, sizes, C, Uin, fl.B, fl.x0, free_c=free_c)
         if rows is not None:
             dY, dR = dY[rows], dR[rows]
         S = dY.reshape(-1, dY.shape[2])
-        if Gs.shape[0] > S.shape[0]:
+        if Q.shape[0] > S.shape[0]:
             S = np.vstack([S, wr * dR[dR.shape[0] // 2:].reshape(-1, dR.shape[2])])
-        Q = np.linalg.qr(Gs)[0]  # spans range(G) (a superset if G is rank deficient)
-        J = -(S - Q @ (Q.T @ S))
+        J = -(S - Q @ (Q.T @ S))  # Q spans range(G) (a superset if G is rank deficient)
         if free_c:
             J = np.vstack([J, w * np.eye(th.size)])
         return np.asarray(J)
