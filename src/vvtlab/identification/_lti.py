@@ -581,9 +581,11 @@ def frequency_response_hz(sys: control.StateSpace | control.TransferFunction,
     pts = np.exp(1j * w * float(s.dt)) if is_discrete(s) else 1j * w
     A, B, C, D = (np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
     n = A.shape[0]
-    out = np.empty((f.size, C.shape[0], B.shape[1]), dtype=complex)
-    for i, zz in enumerate(pts):
-        out[i] = D + (C @ np.linalg.solve(zz * np.eye(n) - A, B) if n else 0.0)
+    out = np.broadcast_to(D.astype(complex), (f.size, *D.shape)).copy()
+    if n and f.size:
+        # one batched solve for every frequency (F, n, n) \ (F, n, m)
+        M = pts[:, None, None] * np.eye(n) - A
+        out += C @ np.linalg.solve(M, np.broadcast_to(B.astype(complex), (f.size, *B.shape)))
     return out
 
 
