@@ -119,3 +119,34 @@ def test_order_selection_ends_with_the_whole_record_fit_of_the_chosen_order():
     a = control.impulse_response(auto.model, T=np.arange(60.0)).outputs
     b = control.impulse_response(fixed.model, T=np.arange(60.0)).outputs
     assert np.max(np.abs(a - b)) <= 1e-9 * np.max(np.abs(b))
+
+
+@pytest.mark.parametrize(("p", "m", "n", "ticks"), [(1, 1, 5, False), (2, 1, 3, True)])
+def test_column_gradient_equals_the_derivative_of_the_linear_system(p, m, n, ticks):
+    """Golub-Pereyra's term of the exact variable-projection Jacobian needs
+    ``(dG_j / d theta_k)^T r`` for every column of the least-squares system (B and x0
+    columns, the from-rest block, measured rows only): against central differences of
+    the system itself (same error budget as above)."""
+    rng = np.random.default_rng(11 + n)
+    N = 240
+    U = rng.standard_normal((N, m))
+    Y = rng.standard_normal((N, p))
+    A = np.diag(rng.uniform(-0.8, 0.9, n)) + 0.05 * rng.standard_normal((n, n))
+    sizes, th, Cb = _pem.to_blocks(A, rng.standard_normal((p, n)))
+    rows = np.sort(rng.choice(N, 150, replace=False)) if ticks else None
+    Ym = Y[rows] if rows is not None else Y
+    free = p > 1
+    lin = dict(feedthrough_inputs=m, feedthrough=True, drift=True, rest_weight=0.1)
+    G, _, _, nk = _pem._linear_system(th, sizes, Cb, U, Ym, rows, **lin)
+    r = rng.standard_normal(G.shape[0])
+
+    def g_of(par: np.ndarray) -> np.ndarray:
+        C = par[n:].reshape(p, n) if free else Cb
+        return _pem._linear_system(par[:n], sizes, C, U, Ym, rows, **lin)[0].T @ r
+
+    par = np.concatenate([th, Cb.ravel()]) if free else th
+    ref = _central(g_of, par).T  # (n_par, n_cols)
+    got = _pem._columns_gradient(th, sizes, Cb, U, rows, r, G.shape[1], nk, free_c=free,
+                                 rest_w=np.sqrt(0.1))
+    err = np.abs(got - ref).max() / np.abs(ref).max()
+    assert err < 1e-7, err

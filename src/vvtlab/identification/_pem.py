@@ -42,6 +42,12 @@ XTOL = FTOL = GTOL = 1e-8
 #: is then accurate to ~1e-6 relative, far below any fit difference read); else the
 #: minimum-norm solution (``numpy.linalg.lstsq``) of a rank-deficient system.
 QR_RCOND = 1e-10
+#: Evaluations with Kaufman's Jacobian (cheap: the projected output sensitivity) before
+#: the exact variable-projection Jacobian (Golub-Pereyra, one more filter per column)
+#: takes over: most fits converge within 50; a poor low-order fit with a large
+#: residual, where Kaufman's dropped term matters, otherwise crawls to the cap
+#: (DaISy robot arm, order 3: 200 evaluations against 55 with the exact one).
+KAUFMAN_STEPS = 50
 
 
 @dataclass(frozen=True)
@@ -325,60 +331,108 @@ def _delay(x: F) -> F:
     return out
 
 
+def _block_sensitivity(th: F, i: int, s: int, C: F, W: F, X0: F, *, free_c: bool
+                       ) -> tuple[F, list[int]]:
+    """Derivative of one block's output w.r.t. its pole (and ``C``) parameters for a
+    batch of ``k`` state inputs ``W`` (N, s, k) and initial states ``X0`` (s, k).
+
+    Returns ``(d, params)``: ``d`` of shape (N, p, len(params), k), ``params`` the
+    indices of those parameters in ``theta = [poles; C.ravel()]``.  With ``v = (z^-1 w
+    + x0 delta) / den``, ``d(1/den)/da_1 = -z^-1 / den^2``: ``dv/da_1 = -(z^-1/den) v``,
+    ``dv/da_0 = -(z^-2/den) v`` (exact, one more filter per state).
+    """
+    N, k = W.shape[0], W.shape[2]
+    p, n = C.shape
+    den = np.array([1.0, th[i], th[i + 1]]) if s == 2 else np.array([1.0, -th[i]])
+    imp = np.zeros(N)
+    imp[0] = 1.0
+    V = sig.lfilter([0.0, 1.0], den, W, axis=0) + \
+        sig.lfilter([1.0], den, imp)[:, None, None] * X0[None]
+    S = sig.lfilter([0.0, 1.0], den, V, axis=0)  # z^-1 / den v
+    params = list(range(i, i + s))
+    if free_c:
+        params += [n + r * n + i + j for r in range(p) for j in range(s)]
+    d = np.zeros((N, p, len(params), k))
+    for r in range(p):
+        if s == 2:
+            a1, a0 = th[i], th[i + 1]
+            c1, c2 = C[r, i], C[r, i + 1]
+
+            def T(x1: F, x2: F, c1: float = c1, c2: float = c2, a1: float = a1,
+                  a0: float = a0) -> F:
+                return np.asarray(c1 * x1 - c2 * a0 * _delay(x1) + c2 * x2
+                                  + (c1 + c2 * a1) * _delay(x2))
+
+            d[:, r, 0] = -T(S[:, 0], S[:, 1]) + c2 * _delay(V[:, 1])
+            d[:, r, 1] = -T(_delay(S[:, 0]), _delay(S[:, 1])) - c2 * _delay(V[:, 0])
+            if free_c:
+                d[:, r, 2 + 2 * r] = V[:, 0] + _delay(V[:, 1])
+                d[:, r, 3 + 2 * r] = -a0 * _delay(V[:, 0]) + V[:, 1] + a1 * _delay(V[:, 1])
+        else:
+            d[:, r, 0] = C[r, i] * S[:, 0]
+            if free_c:
+                d[:, r, 1 + r] = V[:, 0]
+    return d, params
+
+
 def output_sensitivity(th: F, sizes: list[int], C: F, U: F, B: F, x0: F, *, free_c: bool
                        ) -> tuple[F, F]:
     """Exact derivative of the simulated output w.r.t. the pole and ``C`` parameters.
 
     The model of :func:`regressors` with ``B``, ``x0`` fixed: returns
     ``(dY, dY_rest)``, each shape ``(N, p, n_par)``, ``n_par = n`` (+ ``p n`` with
-    ``free_c``), ``dY_rest`` for the same model from rest (``x0 = 0``).  The
-    sensitivity recursion per block: with ``v = (z^-1 B u + x0 delta) / den``,
-    ``d(1/den)/da_1 = -z^-1 / den^2``, so ``dv/da_1 = -(z^-1 / den) v`` and
-    ``dv/da_0 = -(z^-2 / den) v`` (one more filter per block, exact).
+    ``free_c``), ``dY_rest`` for the same model from rest (``x0 = 0``); per block
+    :func:`_block_sensitivity` (the sensitivity recursion).
     """
     N = U.shape[0]
     n, p = sum(sizes), C.shape[0]
     npar = n + (p * n if free_c else 0)
     dY = np.zeros((N, p, npar))
     dR = np.zeros((N, p, npar))
-    imp = np.zeros(N)
-    imp[0] = 1.0
     i = 0
     for s in sizes:
-        den = np.array([1.0, th[i], th[i + 1]]) if s == 2 else np.array([1.0, -th[i]])
         w = U @ B[i:i + s].T  # (N, s): the input into the block's states
-        vin = sig.lfilter([0.0, 1.0], den, w, axis=0)
-        free = sig.lfilter([1.0], den, imp)[:, None] * x0[i:i + s][None, :]
-        V = np.stack([vin + free, vin], axis=2)  # (N, s, 2): with x0, from rest
-        S = sig.lfilter([0.0, 1.0], den, V, axis=0)  # z^-1 / den v
-        for r in range(p):
-            if s == 2:
-                a1, a0 = th[i], th[i + 1]
-                c1, c2 = C[r, i], C[r, i + 1]
-
-                def T(x1: F, x2: F, c1: float = c1, c2: float = c2, a1: float = a1,
-                      a0: float = a0) -> F:
-                    return np.asarray(c1 * x1 - c2 * a0 * _delay(x1) + c2 * x2
-                                      + (c1 + c2 * a1) * _delay(x2))
-
-                da1 = -T(S[:, 0], S[:, 1]) + c2 * _delay(V[:, 1])
-                da0 = -T(_delay(S[:, 0]), _delay(S[:, 1])) - c2 * _delay(V[:, 0])
-                dY[:, r, i], dR[:, r, i] = da1[:, 0], da1[:, 1]
-                dY[:, r, i + 1], dR[:, r, i + 1] = da0[:, 0], da0[:, 1]
-                if free_c:
-                    dc1 = V[:, 0] + _delay(V[:, 1])
-                    dc2 = -a0 * _delay(V[:, 0]) + V[:, 1] + a1 * _delay(V[:, 1])
-                    k = n + r * n + i
-                    dY[:, r, k], dR[:, r, k] = dc1[:, 0], dc1[:, 1]
-                    dY[:, r, k + 1], dR[:, r, k + 1] = dc2[:, 0], dc2[:, 1]
-            else:
-                dl = C[r, i] * S[:, 0]
-                dY[:, r, i], dR[:, r, i] = dl[:, 0], dl[:, 1]
-                if free_c:
-                    k = n + r * n + i
-                    dY[:, r, k], dR[:, r, k] = V[:, 0, 0], V[:, 0, 1]
+        W = np.stack([w, w], axis=2)
+        X0 = np.stack([x0[i:i + s], np.zeros(s)], axis=1)  # with x0, from rest
+        d, params = _block_sensitivity(th, i, s, C, W, X0, free_c=free_c)
+        dY[:, :, params] = d[..., 0]
+        dR[:, :, params] = d[..., 1]
         i += s
     return dY, dR
+
+
+def _columns_gradient(th: F, sizes: list[int], C: F, U: F, rows: NDArray[np.int64] | None,
+                      r: F, n_cols: int, nk: int, *, free_c: bool, rest_w: float) -> F:
+    """``T[k, j] = (dG_j / d theta_k)^T r``: the derivative of every column of the
+    linear system of :func:`_linear_system` (``B`` columns, and ``x0`` columns) against
+    the residual ``r``; the Golub-Pereyra term of the variable-projection Jacobian."""
+    N, m = U.shape
+    n, p = sum(sizes), C.shape[0]
+    npar = n + (p * n if free_c else 0)
+    T = np.zeros((npar, n_cols))
+    Kr = N if rows is None else rows.size
+    r_meas = r[:Kr * p].reshape(Kr, p)
+    h = Kr // 2
+    r_rest = r[Kr * p:].reshape(-1, p) if r.size > Kr * p else None
+    i = 0
+    for s in sizes:
+        k = s * m + s
+        W = np.zeros((N, s, k))
+        X0 = np.zeros((s, k))
+        for a in range(s):
+            W[:, a, a * m:(a + 1) * m] = U
+            X0[a, s * m + a] = 1.0
+        d, params = _block_sensitivity(th, i, s, C, W, X0, free_c=free_c)
+        if rows is not None:
+            d = d[rows]
+        g = np.einsum("tp,tpqk->qk", r_meas, d)
+        if r_rest is not None:  # B columns only: x0 columns are zero from rest
+            g[:, :s * m] += rest_w * np.einsum("tp,tpqk->qk", r_rest, d[h:, :, :, :s * m])
+        cols = [(i + a) * m + j for a in range(s) for j in range(m)] + \
+            [nk - n + i + a for a in range(s)]
+        T[np.ix_(params, cols)] = g
+        i += s
+    return T
 
 
 def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
@@ -427,6 +481,7 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     # the linear system and its solution at the last residual evaluation: the Jacobian
     # is asked for at an accepted iterate, which is the last point evaluated
     last: dict[str, object] = {}
+    exact = [False]  # Kaufman's Jacobian first; the exact one after KAUFMAN_STEPS
 
     def resid(th: F) -> F:
         ta, C = unpack(th)
@@ -446,8 +501,8 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         r = rhs - G @ sol
         if not np.all(np.isfinite(r)):
             return np.concatenate([bad, reg])
-        last.update(th=th.copy(), Q=Q, lin=_unpack_linear(sol, keep, nk, n, p,
-                                                          Uin.shape[1], m, drift, r))
+        last.update(th=th.copy(), Q=Q, R=R, scale=scale, nk=nk,
+                    lin=_unpack_linear(sol, keep, nk, n, p, Uin.shape[1], m, drift, r))
         return np.concatenate([r, reg])
 
     wr = np.sqrt(rest_weight)
@@ -468,6 +523,18 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         if Q.shape[0] > S.shape[0]:
             S = np.vstack([S, wr * dR[dR.shape[0] // 2:].reshape(-1, dR.shape[2])])
         J = -(S - Q @ (Q.T @ S))  # Q spans range(G) (a superset if G is rank deficient)
+        if exact[0]:
+            # Golub-Pereyra's second term -(G^+)^T dG^T r, G = Q R diag(scale); left out
+            # where R is singular (rank-deficient G: Kaufman's Jacobian alone)
+            R, sc, nk = last["R"], last["scale"], last["nk"]
+            assert isinstance(R, np.ndarray) and isinstance(sc, np.ndarray)
+            dg = np.abs(np.diag(R))
+            if dg.size and dg.min() > QR_RCOND * dg.max():
+                Tg = _columns_gradient(ta, sizes, C, Uin, rows, fl.residual, Q.shape[1],
+                                       int(nk), free_c=free_c, rest_w=wr)  # type: ignore[call-overload]
+                J2 = Q @ sla.solve_triangular(R, (Tg / sc).T, trans="T")
+                if np.all(np.isfinite(J2)):
+                    J = J - J2
         if free_c:
             J = np.vstack([J, w * np.eye(th.size)])
         return np.asarray(J)
@@ -478,13 +545,27 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     if max_nfev > 0 and blocks_stable(tha, sizes) and (
             not positive_real or blocks_positive(tha, sizes)):
         r0 = resid(th0)
+        first = min(max_nfev, KAUFMAN_STEPS)
         sol = least_squares(resid, th0, jac=jac, method="trf", x_scale="jac",
-                            max_nfev=max_nfev, xtol=XTOL, ftol=FTOL, gtol=GTOL)
+                            max_nfev=first, xtol=XTOL, ftol=FTOL, gtol=GTOL)
         nfev = 1 + int(sol.nfev)
-        stop = (f"stopped at the cap of {max_nfev} evaluations (GeneralOptions.max_nfev)"
-                if sol.status == 0 else f"converged after {nfev} evaluations ("
+        how = ""
+        if sol.status == 0 and max_nfev > first:  # slow: the exact Jacobian for the rest
+            exact[0] = True
+            more = least_squares(resid, sol.x, jac=jac, method="trf", x_scale="jac",
+                                 max_nfev=max_nfev - first, xtol=XTOL, ftol=FTOL,
+                                 gtol=GTOL)
+            nfev += int(more.nfev)
+            how = (f", the exact variable-projection Jacobian after {first} evaluations "
+                   "with Kaufman's")
+            if more.cost <= sol.cost:
+                sol = more
+            else:
+                sol.status = more.status
+        stop = (f"stopped at the cap of {max_nfev} evaluations (GeneralOptions.max_nfev"
+                f"{how})" if sol.status == 0 else f"converged after {nfev} evaluations ("
                 + {1: "gradient", 2: "cost", 3: "step", 4: "cost and step"}.get(
-                    int(sol.status), "converged") + " test)")
+                    int(sol.status), "converged") + f" test{how})")
         if 2.0 * sol.cost <= float(np.sum(r0 ** 2)):
             th = sol.x
         else:
