@@ -54,10 +54,18 @@ def _assert_same(fast: SimulationResult, ref: SimulationResult, *, exact: bool) 
             assert a is None, f
             continue
         assert a.shape == b.shape, f"{f}: {a.shape} vs {b.shape}"
-        if exact:
-            np.testing.assert_array_equal(a, b, err_msg=f)
-        else:
-            np.testing.assert_allclose(a, b, rtol=0.0, atol=TOL, err_msg=f)
+        _close(a, b, f)
+
+
+def _close(a: Any, b: Any, what: str = "") -> None:
+    """The engines agree to 1e-12 of the field's scale (issue 26's bound).  Measured here
+    they are equal bit for bit (``exact`` cases: same IEEE operations in the same order),
+    but the compiled code is numba's/LLVM's, a dependency whose releases may differ in
+    ``pow`` or instruction selection, so the test holds the stated bound, not the bits
+    (docs/conventions.md, "Tests across releases")."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = max(1.0, float(np.max(np.abs(b), initial=0.0)))
+    np.testing.assert_allclose(a, b, rtol=0.0, atol=TOL * scale, err_msg=what)
 
 
 def _hil_p(**kw: Any) -> tuple[Any, ...]:
@@ -125,8 +133,8 @@ def test_the_plant_is_left_in_the_same_state() -> None:
     a, b = HILPlant(), HILPlant()
     simulate(a, *args[1:], engine="compiled", **kw)
     simulate(b, *args[1:], engine="python", **kw)
-    np.testing.assert_array_equal(a.state(), b.state())
-    np.testing.assert_array_equal(a.phase(), b.phase())
+    _close(a.state(), b.state(), "state")
+    _close(a.phase(), b.phase(), "phase")
 
 
 class _Object:
@@ -143,7 +151,36 @@ def test_auto_says_which_engine_ran_and_why() -> None:
     slow = simulate(args[0], _Object(), args[2], **kw)
     assert slow.metadata["engine"] == "python: the controller _Object has no compiled step"
     fast = simulate(*args, **kw)
-    np.testing.assert_array_equal(slow.phase, fast.phase)   # the same loop either way
+    _close(fast.phase, slow.phase, "phase")   # the same loop either way
+
+
+def test_quantizer_beyond_int64_and_divergence_alike() -> None:
+    # the sensor reads q floor(y/q + 1/2) in floats on both engines: a phase beyond 2**63
+    # (an integer floor would wrap to -9.2e18) is quantized alike, and an unstable loop
+    # whose phase leaves float's range is the same named error on both
+    G = ct.tf([1], [0.1, 1])
+    fast, ref = _both(G, 1e100, "square:-20,0,4", duration=0.06, dt=0.005, rpm=1500.0)
+    assert np.max(np.abs(ref.measured)) > 1e100
+    _assert_same(fast, ref, exact=True)
+    for engine in ("compiled", "python"):
+        with pytest.raises(ValueError, match=r"simulate: the loop diverged: .* \(tick 13\)"):
+            simulate(G, 1e100, "square:-20,0,4", duration=1.0, dt=0.005, rpm=1500.0,
+                     engine=engine)  # type: ignore[arg-type]
+
+
+def test_a_coupled_cam_torque_runs_on_the_reference_and_says_why() -> None:
+    from vvtlab.plants import CamTorque, HydraulicBench
+
+    bench = HydraulicBench(rpm=1500.0, oil_psi=60.0)
+    core = bench.phaser_cores()[0]
+    import dataclasses
+
+    core.params = dataclasses.replace(core.params, cam_torque=CamTorque(),
+                                      cam_torque_gain=15.0)
+    res = simulate(bench, PI, "square:-20,0,4", duration=1.0, rpm=1500.0)
+    assert res.metadata["engine"] == ("python: the plant HydraulicBench has no compiled "
+                                      "step with the coupled cam torque "
+                                      "(PhaserParams.cam_torque)")
 
 
 def test_compiled_refuses_what_it_cannot_run() -> None:
@@ -206,7 +243,7 @@ def test_bench_same_generator_state_and_plant_state_after_the_run(
         runs.append((res.phase, res.event_measured, gen.standard_normal(3), bench.state(),
                      bench.phase()))
     for a, b in zip(*runs, strict=True):
-        np.testing.assert_array_equal(a, b)
+        _close(a, b)
 
 
 def test_dyno_combusting_mimo_pi_bit_identical() -> None:
@@ -305,7 +342,7 @@ def test_batch_compiled_equals_batch_reference_and_simulate(kw: dict[str, Any]) 
     assert fast.metadata["engine"].startswith("compiled: numba ")
     assert ref.metadata["engine"] == "python: asked for (engine='python')"
     for f in BATCH_FIELDS:
-        np.testing.assert_array_equal(getattr(fast, f), getattr(ref, f), err_msg=f)
+        _close(getattr(fast, f), getattr(ref, f), f)
     lim = kw.pop("input_limits", None)
     one = simulate(LinearPlant(plants[4], input_limits=lim), 0.1 * PI, r, duration=4.0,
                    engine="python", **kw)

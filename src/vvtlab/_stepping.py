@@ -79,7 +79,10 @@ def phaser_substeps(n: int, h: float, lag: float, e_sag: float, base: float, g: 
                     k: float, db: float, iva: float, ivr: float, knee: float, mexp: float,
                     lo: float, hi: float, vg: float, vmax: float, on_a: float, on_r: float,
                     sgain: float, smax: float, theta: float, s: float, void: float,
-                    vdir: float, speed: float, sag: float
+                    vdir: float, speed: float, sag: float, tgain: float = 0.0,
+                    crank: float = 0.0, dcrank: float = 0.0, t_mean: float = 0.0,
+                    n_cylinders: int = 4, friction: float = 0.0, profile: float = 0.0,
+                    preload: float = 0.0, lift: float = 240.0, spacing: float = 180.0
                     ) -> tuple[float, float, float, float, float, float]:
     """``n`` sub-steps of ``h`` s of one phaser with the command held.
 
@@ -88,7 +91,10 @@ def phaser_substeps(n: int, h: float, lag: float, e_sag: float, base: float, g: 
     ``F(x) = x / (1 + (x / V)^knee)^(1/knee)`` (``iva = 1/V_adv``, ``ivr = 1/V_ret``,
     ``mexp = -1/knee``), the void (grow at the flow limit beyond ``on_a`` / ``on_r``,
     coast on it while the valve brakes), the supply sag (decay ``e_sag`` per
-    sub-step), explicit Euler for ``theta`` and the stops ``[lo, hi]``.
+    sub-step), explicit Euler for ``theta`` and the stops ``[lo, hi]``.  With
+    ``tgain > 0`` the cam torque (:func:`cam_torque`, its cycle mean ``t_mean``
+    removed) slows the vane by ``tgain`` °CA/s per N·m at the cam angle ``crank +
+    theta``, the crank advancing ``dcrank`` °CA per sub-step from ``crank``.
 
     Returns
     -------
@@ -123,6 +129,10 @@ def phaser_substeps(n: int, h: float, lag: float, e_sag: float, base: float, g: 
                 void -= extra * h
                 v += vdir * extra
             speed = vdir * v
+        if tgain > 0.0:                          # cam torque at the cam angle
+            crank += dcrank
+            v -= tgain * (cam_torque(crank + theta, n_cylinders, friction, profile,
+                                     preload, lift, spacing) - t_mean)
         if sgain != 0.0 and (v >= on_a or v <= on_r):  # supply sag at the flow limit
             sag += h * sgain * v
             if sag > smax:

@@ -23,12 +23,21 @@ export_lpv_c, lpv_tables
     A gain schedule as C lookup tables with bilinear interpolation.
 discretize, DiscreteController
     Tustin / zoh at the 5 ms tick; a stepping object.
-export_c, export_json, export_mat, export_controller, CExport, anti_windup_gain
+export_c, export_json, export_mat, export_controller, CExport, anti_windup_gain, c_name
     C header + source (init + step, no allocation, float or double, optional output
-    limits with anti-windup), JSON model form, MATLAB ``.mat`` (A, B, C, D, Ts).
+    limits with anti-windup), JSON model form, MATLAB ``.mat`` (A, B, C, D, Ts); the C
+    prefix derived from an output file's name.
+export_fmu, fmu_files, write_fmu, FMUExport, FMUVariable, FMUBuildError, FMI2_HEADERS
+    FMI 2.0 co-simulation FMU of a controller, a gain schedule, a feedforward term or an
+    identified model: the C export plus an FMI wrapper, compiled by the system ``cc``.
 DesignError, NotStabilizableError, NotDetectableError, RiccatiError,
-OCCInfeasibleError, OCCNotConvergedError
+OCCInfeasibleError, OCCNotConvergedError, OCCNoAuthorityError
     Named errors (all ``ValueError``).
+OCCInactiveBoundWarning
+    No OCC bound binds (the controller is nearly zero; ``OCCDesign.bounds_inactive``).
+suggest_ybar, YbarSuggestion, baseline_output_covariance
+    A default OCC bound from the plant (a multiple of its Kalman-filter floor), and the
+    output variance a baseline (P/PI) loop reaches on it.
 parse_controller, parse_numbers, drop_feedthrough
     Controllers (``P:KP``, ``PI:KP,KI``) and number lists from text, as the CLI and the
     app take them; a negligible feedthrough ``D`` dropped before OCC.
@@ -49,13 +58,16 @@ from vvtlab.design._errors import (
     DesignError,
     NotDetectableError,
     NotStabilizableError,
+    OCCInactiveBoundWarning,
     OCCInfeasibleError,
+    OCCNoAuthorityError,
     OCCNotConvergedError,
     RiccatiError,
 )
 from vvtlab.design._export import (
     CExport,
     anti_windup_gain,
+    c_name,
     export_c,
     export_controller,
     export_json,
@@ -63,6 +75,15 @@ from vvtlab.design._export import (
 )
 from vvtlab.design._feedforward import EVVTFeedforward, HalfSpeedFeedforward
 from vvtlab.design._feedthrough import drop_feedthrough
+from vvtlab.design._fmu import (
+    FMI2_HEADERS,
+    FMUBuildError,
+    FMUExport,
+    FMUVariable,
+    export_fmu,
+    fmu_files,
+    write_fmu,
+)
 from vvtlab.design._lpv import (
     LPV_DENOMINATOR,
     LPV_GAINS,
@@ -91,8 +112,10 @@ from vvtlab.design._thesis import (
     thesis_occ,
     thesis_plant,
 )
+from vvtlab.design._ybar import YbarSuggestion, baseline_output_covariance, suggest_ybar
 
 __all__ = [
+    "FMI2_HEADERS",
     "LPV_DENOMINATOR",
     "LPV_GAINS",
     "LPV_NUMERATORS",
@@ -102,6 +125,9 @@ __all__ = [
     "DesignError",
     "DiscreteController",
     "EVVTFeedforward",
+    "FMUBuildError",
+    "FMUExport",
+    "FMUVariable",
     "GainScheduledController",
     "HalfSpeedFeedforward",
     "LPVSchedule",
@@ -110,22 +136,29 @@ __all__ = [
     "NotStabilizableError",
     "OCCDesign",
     "OCCHistory",
+    "OCCInactiveBoundWarning",
     "OCCInfeasibleError",
+    "OCCNoAuthorityError",
     "OCCNotConvergedError",
     "OCCProblem",
     "RiccatiError",
     "ThesisOCCSetup",
+    "YbarSuggestion",
     "anti_windup_gain",
     "augment_integral_input",
     "augment_series_integrator",
+    "baseline_output_covariance",
+    "c_name",
     "closed_loop_covariance",
     "discretize",
     "drop_feedthrough",
     "export_c",
     "export_controller",
+    "export_fmu",
     "export_json",
     "export_lpv_c",
     "export_mat",
+    "fmu_files",
     "lpv_occ_schedule",
     "lpv_plant",
     "lpv_tables",
@@ -138,8 +171,10 @@ __all__ = [
     "pd_controller",
     "pi_controller",
     "pid_controller",
+    "suggest_ybar",
     "thesis_baseline",
     "thesis_controller",
     "thesis_occ",
     "thesis_plant",
+    "write_fmu",
 ]

@@ -10,7 +10,7 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
-from vvtlab._validate import is_discrete
+from vvtlab._validate import is_discrete, real_array
 from vvtlab.design._errors import RiccatiError
 from vvtlab.design._util import (
     as_matrix,
@@ -22,7 +22,7 @@ from vvtlab.design._util import (
 )
 
 __all__ = ["LQGDesign", "closed_loop_covariance", "filter_gain", "lqg", "regulator_gain",
-           "riccati_covariances"]
+           "resolve_plant", "riccati_covariances"]
 
 Array = NDArray[np.float64]
 
@@ -179,21 +179,22 @@ def closed_loop_covariance(A: Array, B: Array, Dp: Array, M: Array, Ac: Array, F
     return np.asarray(0.5 * (P + P.T), dtype=float)
 
 
-def _resolve(plant: Any, Dp: ArrayLike | None, Cy: ArrayLike | None,
-             M: ArrayLike | None) -> tuple[Array, Array, Array, Array, Array, bool, float]:
+def resolve_plant(plant: Any, Dp: ArrayLike | None, Cy: ArrayLike | None,
+                  M: ArrayLike | None) -> tuple[Array, Array, Array, Array, Array, bool, float]:
+    """``(A, B, Dp, Cy, M, discrete, dt)`` of an LQG/OCC plant (``D = 0``), defaults filled."""
     A, B, C, D = plant_matrices(plant)
     if np.any(D != 0.0):
         raise ValueError("plant: D must be zero (the LQG/OCC plant of eq. 3.13 is strictly "
                          f"proper), got max |D| = {np.abs(D).max():.3g}; drop the feedthrough "
                          "explicitly if it is negligible")
     n = A.shape[0]
-    Dpm = B.copy() if Dp is None else np.asarray(Dp, dtype=float)
+    Dpm = B.copy() if Dp is None else real_array(Dp, "Dp")
     if Dpm.ndim == 1:
         Dpm = Dpm.reshape(-1, 1)
     Dpm = as_matrix(Dpm, (n, Dpm.shape[1] if Dpm.ndim == 2 else 1), "Dp")
-    Cym = C.copy() if Cy is None else np.atleast_2d(np.asarray(Cy, dtype=float))
+    Cym = C.copy() if Cy is None else np.atleast_2d(real_array(Cy, "Cy"))
     Cym = as_matrix(Cym, (Cym.shape[0], n), "Cy")
-    Mm = C.copy() if M is None else np.atleast_2d(np.asarray(M, dtype=float))
+    Mm = C.copy() if M is None else np.atleast_2d(real_array(M, "M"))
     Mm = as_matrix(Mm, (Mm.shape[0], n), "M")
     discrete = is_discrete(plant)
     dt = float(plant.dt) if discrete else 0.0
@@ -262,7 +263,7 @@ def lqg(plant: control.StateSpace, *, Q: ArrayLike, R: ArrayLike, W: ArrayLike, 
     >>> bool(d.Y[0, 0] > 0)
     True
     """
-    A, B, Dpm, Cym, Mm, discrete, dt = _resolve(plant, Dp, Cy, M)
+    A, B, Dpm, Cym, Mm, discrete, dt = resolve_plant(plant, Dp, Cy, M)
     n, nu = B.shape
     Qm = as_psd(Q, Cym.shape[0], "Q", definite=False)
     Rm = as_psd(R, nu, "R", definite=True)

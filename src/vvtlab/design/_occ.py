@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any, Literal, get_args
 
@@ -10,14 +11,18 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vvtlab._validate import (
+    MAX_MAGNITUDE,
     check_choice,
     check_integer,
     check_number,
     check_positive,
     is_discrete,
+    real_array,
 )
 from vvtlab.design._errors import (
+    OCCInactiveBoundWarning,
     OCCInfeasibleError,
+    OCCNoAuthorityError,
     OCCNotConvergedError,
     RiccatiError,
 )
@@ -115,6 +120,13 @@ class OCCDesign:
     def q(self) -> Array:
         """The output weights ``diag(Q)``, shape (ny,)."""
         return np.diag(self.Q).copy()
+
+    @property
+    def bounds_inactive(self) -> bool:
+        """True when no bound binds (every weight negligible): ``ybar`` is met without
+        control, and the controller is (nearly) zero; :func:`occ` warns
+        (:class:`~vvtlab.design.OCCInactiveBoundWarning`)."""
+        return not bool(np.any(self.active))
 
     def __repr__(self) -> str:
         from vvtlab.design._summary import occ_summary
@@ -384,6 +396,7 @@ def occ(plant: control.StateSpace, *, ybar: ArrayLike, W: ArrayLike, V: ArrayLik
     q_max_ratio = check_number(q_max_ratio, "occ: q_max_ratio", lo=1, lo_open=True)
     # 1. the problem: design plant (with the integrator), padded Dp / Cy / M, bounds, q0
     prob = occ_problem(plant, ybar=ybar, Dp=Dp, Cy=Cy, M=M, integrator=integrator, q0=q0)
+    _check_authority(plant)
 
     def design(q: Array) -> LQGDesign:
         return lqg(prob.plant, Q=np.diag(q), R=R, W=W, V=V, Dp=prob.Dp, Cy=prob.Cy, M=prob.M)
@@ -400,6 +413,12 @@ def occ(plant: control.StateSpace, *, ybar: ArrayLike, W: ArrayLike, V: ArrayLik
     # 4. the final design with the full closed-loop Lyapunov covariances
     if len(it.qs) > 1:
         d = design(it.q)
+    if not np.any(~it.negligible):
+        y = np.diag(d.Y)
+        warnings.warn(f"occ: no bound binds: Y = {y.tolist()} <= ybar = {prob.ybar.tolist()} "
+                      "with the weights at their floor, so the controller is (nearly) zero "
+                      "(OCCDesign.bounds_inactive); lower ybar for a controller that acts",
+                      OCCInactiveBoundWarning, stacklevel=2)
     return OCCDesign(controller=_loop_controller(d, integrator, prob.nu), Q=np.diag(it.q),
                      Y=d.Y, U=d.U, cost=d.cost, iterations=len(it.qs), converged=converged,
                      active=~it.negligible, history=it.history(), ybar=prob.ybar,
@@ -462,7 +481,7 @@ def occ_problem(plant: control.StateSpace, *, ybar: ArrayLike, Dp: ArrayLike | N
     Cy_a = _pad_cols(Cy, n, extra, "Cy")
     M_a = _pad_cols(M, n, extra, "M")
     ny = (np.atleast_2d(np.asarray(Cy_a)).shape[0] if Cy_a is not None else C.shape[0])
-    yb = np.atleast_1d(np.asarray(ybar, dtype=float)).ravel()
+    yb = np.atleast_1d(real_array(ybar, "occ: ybar")).ravel()
     if yb.size == 1 and ny > 1:
         yb = np.full(ny, float(yb[0]))
     if yb.shape != (ny,) or not np.all(np.isfinite(yb)) or np.any(yb <= 0):
@@ -471,11 +490,24 @@ def occ_problem(plant: control.StateSpace, *, ybar: ArrayLike, Dp: ArrayLike | N
     if q0 is None:
         q = 1.0 / yb
     else:
-        q = np.atleast_1d(np.asarray(q0, dtype=float)).ravel()
+        q = np.atleast_1d(real_array(q0, "occ: q0")).ravel()
         if q.shape != (ny,) or not np.all(np.isfinite(q)) or np.any(q <= 0):
             raise ValueError(f"q0 must be {ny} positive finite weight(s), got "
                              f"{np.asarray(q0).tolist()!r}")
     return OCCProblem(dplant, Dp_a, Cy_a, M_a, yb, q, nu)
+
+
+def _check_authority(plant: Any) -> None:
+    """Refuse a plant whose input does not reach its output in floating point."""
+    _A, B, C, _ = plant_matrices(control.ss(plant) if isinstance(
+        plant, control.TransferFunction) else plant)
+    scale = float(np.max(np.abs(C), initial=0.0) * np.max(np.abs(B), initial=0.0))
+    if scale < 1.0 / MAX_MAGNITUDE:  # largest entries: a norm's squares would underflow
+        raise OCCNoAuthorityError(
+            f"occ: plant has no control authority: max|C| max|B| = {scale:.3g}, below "
+            f"{1.0 / MAX_MAGNITUDE:.0e} (every input-to-output term C A^k B carries it, and "
+            "the design's products of two gains leave float's normal range); rescale the "
+            "plant's units", gain_scale=scale)
 
 
 def _check_lower_bound(d: LQGDesign, yb: Array) -> None:

@@ -342,9 +342,15 @@ def demo_identify(experiment: DemoExperiment | Record, *, q: int = MARKOV,
     """
     record = experiment.record if isinstance(experiment, DemoExperiment) else experiment
     phase = record.events["phase"]
+    # thesis §3.6.1's protocol: the first period is discarded (the estimator's default
+    # skips only the measured linear transient; on the hydraulic bench the hysteresis and
+    # dead band settle over the first period below the noise: with it the identified DC
+    # comes out 1-5 % lower, demo seeds 0-5, issue 22)
+    whole = record.n_samples // (2 * (2 ** prbs_order - 1))
     ident = identify(record["r"], phase.values, output_times=phase.times, dt=record.dt,
                      q=q, order=order, setup="controller", controller=p_gain,
                      prbs_order=prbs_order, feedthrough=False,
+                     discard_periods=1 if whole >= 2 else None,
                      order_selection=OrderSelection(max_order=max_order))
     if ident.continuous is None:
         raise ValueError("demo_identify: the identified model has no continuous-time equivalent: "
@@ -424,6 +430,23 @@ def _experiment_lines(exp: DemoExperiment, seconds: float) -> list[str]:
         f"{exp.simulation.command.max():.2f} V.", ""]
 
 
+def _evidence_lines(ident: Identification) -> list[str]:
+    """The record's own validation, the band and the trust verdict (issue 21)."""
+    out = []
+    if ident.validation is not None:
+        out += [f"Validation on the record ({ident.validation.kind}): "
+                f"{ident.validation.reading}.", ""]
+    if ident.band is not None:
+        b = ident.band
+        out += [f"Uncertainty band of |G|: {b.source}, ±{b.factor:.2g} standard errors; "
+                f"crossover {b.crossover:.3g} Hz.", ""]
+    if ident.trust is not None:
+        out += [f"**Trust: {'trusted' if ident.trust.trusted else 'NOT trusted'}** — "
+                + ("; ".join(ident.trust.reasons) if ident.trust.reasons else
+                   "; ".join(ident.trust.checks)) + ".", ""]
+    return out
+
+
 def _identification_lines(ident: Identification, truth: control.StateSpace) -> list[str]:
     plant = ident.continuous
     assert plant is not None and ident.order_choice is not None
@@ -441,6 +464,7 @@ def _identification_lines(ident: Identification, truth: control.StateSpace) -> l
                        [[sc.order, f"{sc.fit:.2f}", "yes" if sc.stable else "no",
                          f"{sc.dc:.3g}"] for sc in ident.order_choice.scores]), "",
         f"**Order chosen: {ident.order}** — {ident.order_choice.reason}.", "",
+        *_evidence_lines(ident),
         f"Identified open-loop plant (continuous, °CA/V): `{tf_text(plant)}`", "",
         f"Bench small-signal model at this operating point: `{tf_text(truth)}`", "",
         markdown_table(["", "identified", "bench model"],

@@ -99,6 +99,15 @@ class Progress:
         if self._bar is not None:
             self._bar.update(n)
 
+    def write(self, text: str) -> None:
+        """A status line on the bar's stream (above the bar while it is drawn), when enabled."""
+        if not self.enabled:
+            return
+        if self._bar is not None:
+            self._bar.write(text, file=self._stream)
+        else:
+            print(text, file=self._stream, flush=True)
+
     def close(self, *, complete: bool = True) -> None:
         """End the bar, filled up to its total when ``complete``."""
         if self._bar is None:

@@ -11,7 +11,14 @@ PrbsOptions, MarkovOptions, CancelRule, OrderSelection
     Option groups with named defaults (PRBS estimator, Markov-estimate lengths,
     cancellation rule, order selection).
 OrderChoice, OrderScore, ResponseBand
-    Order selection report; uncertainty band from per-period PRBS estimates.
+    Order selection report; uncertainty band (per-period PRBS estimates, record
+    segments, or output-error refits on each period).
+RecordValidation, TrustVerdict, TrustOptions
+    The model simulated on its own record in the experiment's loop, the verdict and
+    its thresholds (``Identification.validation`` / ``.trust``).
+IdentificationError, ExcitationError, RecordTooShortError, OutputTimesError
+    Named refusals: no excitation, too short a record (the minimum named), output
+    times outside the input record.
 
 Stages (callable one by one)
 ----------------------------
@@ -32,8 +39,9 @@ markov_frequency_response
 
 Realization and closed loop
 ---------------------------
-qmarkov_cover, CoverRealization, suggest_order
-    q-Markov COVER with data-matrix eigenvalues and largest-gap order.
+qmarkov_cover, CoverRealization, suggest_order, qmarkov_cover_data
+    q-Markov COVER with data-matrix eigenvalues and largest-gap order; the output
+    covariances formed from the Markov parameters or measured from the data.
 open_loop_from_closed_loop, controller_statespace
     General (2.10), controller (2.11 / 3.2) and compensator (2.12) setups.
 
@@ -43,6 +51,10 @@ GeneralOptions, default_arx_order
     Stability step and prediction-error refinement of ``method="general"``.
 compare, Comparison, resid, ResidualAnalysis
     Fit % (simulation or one-step prediction) and residual tests on data.
+estimate_frequency_response, FrequencyResponseEstimate
+    Nonparametric (Welch-averaged ETFE) frequency response with coherence.
+estimate_delay, DelayEstimate
+    Dead time from the impulse response or the cross-correlation.
 identification_metadata
     The model-file metadata of a result (what ``vvtlab identify`` and the app store).
 
@@ -56,11 +68,12 @@ Choices made (and where they are documented)
 - Event samples between controller ticks go to the tick at or after them
   (``ceil``, :func:`event_ticks`); the identified fast-rate model lumps the
   sampling delay (thesis Fig. 3-4).
-- Exact PRBS estimator: steady-state periods averaged, the first discarded by
-  default; slow outputs are folded onto the residues of one period, which needs
-  ``gcd(p, m) = 1`` and enough periods (checked, :func:`markov_prbs`).  The
-  inverse PRBS rejects an output offset (exactly unless every residue is seen
-  in one half period only); the plain PRBS needs deviation data.
+- Exact PRBS estimator: steady-state periods averaged after the measured start-up
+  transient (only it is skipped by default, not a whole period); slow outputs
+  are folded onto the residues of one period, which needs ``gcd(p, m) = 1``
+  and enough periods (checked, :func:`markov_prbs`).  The inverse PRBS rejects
+  an output offset (exactly unless every residue is seen in one half period
+  only); the plain PRBS needs deviation data.
 - Two simultaneous excitations (general setup): an inverse and a plain PRBS of
   one order (odd/even harmonics), or any inputs with the OKID estimator.
 - ``order`` in :func:`identify` is the order of the realized model: the closed-loop
@@ -82,6 +95,19 @@ Choices made (and where they are documented)
   reflected, else a warning); simulation-error refinement (stable) or one-step
   prediction-error refinement in innovation form (unstable plant, gain in
   ``Identification.predictor_gain``); the deviation model (means removed).
+- Evidence on every result (issue 21): ``validation`` simulates the model in the
+  experiment's own loop (closed-loop setups through the known controller, holding the
+  model output at the measured samples' ticks) and judges it by a model-error model
+  (:class:`TrustOptions`); ``band`` per case (:class:`ResponseBand`: per-period exact
+  estimates, output-error refits per period/segment, or per-segment FIR); ``trust``
+  names each reason against the model, also as a ``RuntimeWarning``.
+- Event-sampled output, two-stage route or open loop: ``MarkovOptions.event_estimator``
+  ``"auto"`` refines the FIR/COVER model on the output samples (output error) and keeps
+  it under one rule with the general refinement: never a lower validation fit, a new
+  negative-real z-pole or a pole toward the unit circle only for more than
+  ``keep_margin`` points.
+- Refusals: :class:`ExcitationError`, :class:`RecordTooShortError` (names the
+  minimum), :class:`OutputTimesError`.
 - Continuous controllers are discretized by Tustin (``controller_discretization``)
   for approach (a); approach (b) solves with the continuous controller.
 """
@@ -92,7 +118,16 @@ from typing import Any
 from vvtlab.identification._band import ResponseBand
 from vvtlab.identification._closedloop import controller_statespace, open_loop_from_closed_loop
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover, suggest_order
+from vvtlab.identification._cover_data import qmarkov_cover_data
 from vvtlab.identification._data import MarkovEstimate, event_ticks, markov_frequency_response
+from vvtlab.identification._delay import DelayEstimate, estimate_delay
+from vvtlab.identification._errors import (
+    ExcitationError,
+    IdentificationError,
+    OutputTimesError,
+    RecordTooShortError,
+)
+from vvtlab.identification._evidence import RecordValidation, TrustVerdict
 from vvtlab.identification._general import GeneralOptions, default_arx_order
 from vvtlab.identification._identify import Identification, identify
 from vvtlab.identification._labels import label_identification
@@ -110,11 +145,16 @@ from vvtlab.identification._lti import (
 from vvtlab.identification._markov_ls import markov_general, markov_white
 from vvtlab.identification._markov_prbs import markov_prbs
 from vvtlab.identification._metadata import identification_metadata
+from vvtlab.identification._nonparametric import (
+    FrequencyResponseEstimate,
+    estimate_frequency_response,
+)
 from vvtlab.identification._options import (
     CancelRule,
     MarkovOptions,
     OrderSelection,
     PrbsOptions,
+    TrustOptions,
 )
 from vvtlab.identification._order import OrderChoice, OrderScore
 from vvtlab.identification._record_input import identify_record
@@ -132,17 +172,26 @@ __all__ = [
     "CancelRule",
     "Comparison",
     "CoverRealization",
+    "DelayEstimate",
+    "ExcitationError",
+    "FrequencyResponseEstimate",
     "GeneralOptions",
     "Identification",
+    "IdentificationError",
     "MarkovEstimate",
     "MarkovOptions",
     "OpenLoop",
     "OrderChoice",
     "OrderScore",
     "OrderSelection",
+    "OutputTimesError",
     "PrbsOptions",
+    "RecordTooShortError",
+    "RecordValidation",
     "ResidualAnalysis",
     "ResponseBand",
+    "TrustOptions",
+    "TrustVerdict",
     "balanced_truncation",
     "cancel_pole_zero",
     "command_from_controller",
@@ -151,6 +200,8 @@ __all__ = [
     "d2c",
     "dc_gain",
     "default_arx_order",
+    "estimate_delay",
+    "estimate_frequency_response",
     "estimate_markov",
     "event_ticks",
     "fit_percent",
@@ -169,6 +220,7 @@ __all__ = [
     "open_loop",
     "open_loop_from_closed_loop",
     "qmarkov_cover",
+    "qmarkov_cover_data",
     "remove_mode",
     "resid",
     "siso_zeros",

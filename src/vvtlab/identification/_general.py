@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 from vvtlab._validate import check_bool, check_choice, check_integer
 from vvtlab.identification import _pem
 from vvtlab.identification._cover import qmarkov_cover
+from vvtlab.identification._keep import keep_rival
 from vvtlab.identification._lti import balanced_truncation
 
 __all__ = ["GeneralOptions", "default_arx_order"]
@@ -85,6 +86,14 @@ class GeneralOptions:
     holdout : float
         One-step prediction error: trailing fraction of the record that chooses
         the predictor poles (in (0, 0.5]).
+    keep_margin : float
+        Simulation-error refinement keeps what the data support: the refined model
+        replaces the unrefined one (COVER poles, ``B``, ``D`` by least squares, as
+        ``refine="none"``) only if its fit of the record (initial state, offset, drift
+        fitted by least squares) is not lower, and a new negative-real z-pole (no
+        continuous equivalent) or a pole moved toward the unit circle buys more
+        than ``keep_margin`` fit-% points (2: the :class:`OrderSelection` tolerance).
+        ``notes`` say which was kept.
     """
 
     stability: Literal["auto", "enforce", "free"] = "auto"
@@ -95,6 +104,7 @@ class GeneralOptions:
     rest_weight: float = 0.1
     drift: bool = True
     holdout: float = 0.25
+    keep_margin: float = 2.0
 
     def __post_init__(self) -> None:
         check_choice(self.stability, "GeneralOptions.stability", STABILITY)
@@ -110,6 +120,9 @@ class GeneralOptions:
             raise ValueError(f"GeneralOptions.rest_weight must be finite and >= 0, got "
                              f"{self.rest_weight!r}")
         check_bool(self.drift, "GeneralOptions.drift")
+        if not float(self.keep_margin) >= 0.0:
+            raise ValueError(f"GeneralOptions.keep_margin must be >= 0 fit-% points, got "
+                             f"{self.keep_margin!r}")
         if not 0.0 < float(self.holdout) <= 0.5:
             raise ValueError(f"GeneralOptions.holdout must be in (0, 0.5], got "
                              f"{self.holdout!r}")
@@ -175,22 +188,33 @@ def _starts(A: F, B: F, C: F, D: F, markov: F, q: int, max_radius: float
 
 def _refine_simulation(starts: list[tuple[str, F, F, F, F]], U: F, Y: F,
                        ticks: NDArray[np.int64] | None, options: GeneralOptions,
-                       kw: dict[str, Any]) -> tuple[_pem._Fit, str]:
+                       kw: dict[str, Any],
+                       admit: Any = None) -> tuple[_pem._Fit, str]:
     """Simulation-error refinement from every start; the smallest criterion wins.
 
     Every start is refined on the same criterion (fitted initial state, the
     from-rest term weighted by ``options.rest_weight``, offset and drift), so
-    their criterion values compare directly.
+    their criterion values compare directly.  ``admit(fit) -> bool`` (the keep rule)
+    passes over fits it rejects when another start's fit is admitted.
     """
     fits = [(name, _pem.refine(A0, C0, U, Y, ticks, criterion="simulation", B0=B0, D0=D0,
                                drift=options.drift, rest_weight=options.rest_weight, **kw))
             for name, A0, B0, C0, D0 in starts]
-    name, fit = min(fits, key=lambda c: c[1].cost)
+    if admit is not None:  # also each start refined off the negative real axis
+        fits += [(f"{name}, kept off the negative real axis",
+                  _pem.refine(A0, C0, U, Y, ticks, criterion="simulation", B0=B0, D0=D0,
+                              drift=options.drift, rest_weight=options.rest_weight,
+                              positive_real=True, **kw))
+                 for name, A0, B0, C0, D0 in starts if not any(
+                     f is not None and n == name and admit(f) for n, f in fits)]
+    ranked = sorted(fits, key=lambda c: c[1].cost)
+    ok = [c for c in ranked if admit is None or admit(c[1])]
+    name, fit = (ok or ranked)[0]
     rms = np.sqrt(fit.cost / Y.size)
     return fit, (f"general: simulation-error refinement ({len(fits)} starts; initial state "
                  f"fitted, from-rest weight {options.rest_weight:g} on the second half"
                  f"{', offset and drift' if options.drift else ', offset'}), chosen: {name} "
-                 f"(criterion RMS {rms:.4g})")
+                 f"(criterion RMS {rms:.4g}; {fit.stop})")
 
 
 def _predict(fit: _pem._Fit, U: F, Y: F) -> F:
@@ -244,16 +268,50 @@ def _refine_prediction(starts: list[tuple[str, F, F, F, F]], U: F, Y: F,
                  f"{np.sqrt(fit.cost / Y.size):.4g}")
 
 
+def _unrefined(A: F, C: F, Ud: F, Yd: F, ticks: NDArray[np.int64] | None, feedthrough: bool
+               ) -> tuple[F, F, F, F]:
+    """The COVER poles kept, ``B`` and ``D`` by least squares (``refine="none"``)."""
+    sizes, th, Cb = _pem.to_blocks(A, C)
+    lin = _pem.fit_linear(th, sizes, Cb, Ud, Yd, ticks, feedthrough_inputs=Ud.shape[1],
+                          feedthrough=feedthrough)
+    return _pem.block_matrix(th, sizes), lin.B, Cb, lin.D
+
+
+def _record_fit(M: tuple[F, F, F, F], Ud: F, Yd: F, ticks: NDArray[np.int64] | None,
+                feedthrough: bool, drift: bool) -> float:
+    """Fit % of the model on the record with its initial state (and the offset, drift)
+    fitted by least squares, poles and ``C`` as given, ``B``, ``D`` re-solved: a record
+    that starts mid-operation is judged on the dynamics, not on a state nobody knows."""
+    A, _, C, _ = M
+    if _pem.spectral_radius(A) >= 1.0:
+        return float("-inf")
+    sizes, th, Cb = _pem.to_blocks(A, C)
+    r = _pem.fit_linear(th, sizes, Cb, Ud, Yd, ticks, feedthrough_inputs=Ud.shape[1],
+                        feedthrough=feedthrough, drift=drift).residual
+    den = float(np.linalg.norm(Yd - Yd.mean(axis=0)))
+    return 100.0 * (1.0 - float(np.linalg.norm(r)) / den) if den > 0 else float("nan")
+
+
+def _keep_refined(base: tuple[F, F, F, F], cand: tuple[F, F, F, F], Ud: F, Yd: F,
+                  ticks: NDArray[np.int64] | None, options: GeneralOptions, feedthrough: bool,
+                  dt: float) -> tuple[bool, str]:
+    fb = _record_fit(base, Ud, Yd, ticks, feedthrough, options.drift)
+    fc = _record_fit(cand, Ud, Yd, ticks, feedthrough, options.drift)
+    return keep_rival(control.StateSpace(*base, dt), fb, control.StateSpace(*cand, dt), fc,
+                      options.keep_margin, "refined")
+
+
 def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] | None, *,
-                   markov: F, q: int, options: GeneralOptions, feedthrough: bool
-                   ) -> tuple[control.StateSpace, F | None, list[str]]:
+                   markov: F, q: int, options: GeneralOptions, feedthrough: bool,
+                   quick: bool = False) -> tuple[control.StateSpace, F | None, list[str]]:
     """Stabilize and refine a COVER model on the data; returns (model, gain K, notes).
 
     ``U`` (N, m) is on the fast grid; ``Y`` (N, p), or (K, p) at fast-grid
     indices ``ticks``.  Means are removed (the model maps deviations).  The
     starts are those of :func:`_starts`; simulation error:
     :func:`_refine_simulation`, one-step prediction error:
-    :func:`_refine_prediction`.
+    :func:`_refine_prediction`.  ``quick`` (order scoring): the COVER start alone, no
+    second pass off the negative real axis (the keep rule still judges the result).
     """
     notes: list[str] = []
     A, B, C, D = (np.asarray(M, dtype=float) for M in (H.A, H.B, H.C, H.D))
@@ -272,29 +330,45 @@ def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] |
                          "circle")
     crit = options.refine
     if crit == "auto":
-        crit = "simulation" if stable or _pem.spectral_radius(A) < 1.0 else (
+        crit = "simulation" if stable or not _pem.not_asymptotically_stable(
+            _pem.spectral_radius(A)) else (
             "prediction" if ticks is None else "none")
-    if n and crit == "simulation" and _pem.spectral_radius(A) >= 1.0:
+    if n and crit == "simulation" and _pem.not_asymptotically_stable(_pem.spectral_radius(A)):
         notes.append("general: simulation-error refinement skipped (unstable start model)")
         crit = "none"
     K: F | None = None
     kw: dict[str, Any] = {"feedthrough": feedthrough, "max_nfev": options.max_nfev,
                           "regularization": options.regularization}
     if n and crit == "none" and stable:
-        sizes, th, Cb = _pem.to_blocks(A, C)
-        lin = _pem.fit_linear(th, sizes, Cb, Ud, Yd, ticks, feedthrough_inputs=U.shape[1],
-                              feedthrough=feedthrough)
-        A, B, C, D = _pem.block_matrix(th, sizes), lin.B, Cb, lin.D
+        A, B, C, D = _unrefined(A, C, Ud, Yd, ticks, feedthrough)
         notes.append("general: B, D re-fitted by least squares (no refinement)")
     elif n and crit in ("prediction", "simulation"):
-        starts = _starts(A, B, C, D, markov, q, options.max_radius)
+        starts = (_starts(A, B, C, D, markov, q, options.max_radius) if not quick
+                  else [("COVER", A, B, C, D)])
+        judged = crit == "simulation" and _pem.spectral_radius(A) < 1.0
+        base = _unrefined(A, C, Ud, Yd, ticks, feedthrough) if judged else (A, B, C, D)
+
+        def admit(f: _pem._Fit) -> bool:
+            return _keep_refined(base, (f.A, f.B, f.C, f.D), Ud, Yd, ticks, options,
+                                 feedthrough, float(H.dt))[0]
+
         fit, note = (_refine_prediction(starts, Ud, Yd, options, kw) if crit == "prediction"
-                     else _refine_simulation(starts, Ud, Yd, ticks, options, kw))
-        A, B, C, D, K = fit.A, fit.B, fit.C, fit.D, fit.K
+                     else _refine_simulation(starts, Ud, Yd, ticks, options, kw,
+                                             admit if judged and not quick else None))
         notes.append(note)
+        keep = True
+        if judged:
+            keep, why = _keep_refined(base, (fit.A, fit.B, fit.C, fit.D), Ud, Yd, ticks,
+                                      options, feedthrough, float(H.dt))
+            notes.append(f"general: {'refined' if keep else 'unrefined'} model kept ({why})")
+        if keep:
+            A, B, C, D, K = fit.A, fit.B, fit.C, fit.D, fit.K
+        else:
+            A, B, C, D = base
     rho = _pem.spectral_radius(A)
-    if rho >= 1.0:
-        msg = (f"the identified model is unstable (spectral radius {rho:.4g})" +
+    if _pem.not_asymptotically_stable(rho):
+        msg = (f"the identified model is unstable (spectral radius {rho:.4g}, on or outside "
+               f"the unit circle within {_pem.UNIT_CIRCLE_MARGIN:g})" +
                ("" if not stable else "; the data suggested a stable system"))
         notes.append("general: " + msg)
         warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=3)

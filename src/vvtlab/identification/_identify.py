@@ -16,21 +16,45 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vvtlab._validate import check_bool, check_choice, check_integer, renamed_argument
-from vvtlab.identification._band import ResponseBand, response_band
-from vvtlab.identification._checks import command_check, output_checks
+from vvtlab.identification._band import (
+    MIN_ESTIMATES,
+    ResponseBand,
+    model_band,
+    response_band,
+    segment_markov,
+    segments,
+)
+from vvtlab.identification._checks import command_check, output_checks, refuse_record
 from vvtlab.identification._closedloop import controller_statespace
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover
 from vvtlab.identification._data import MarkovEstimate, as_2d, check_dt
-from vvtlab.identification._general import GeneralOptions, refine_general
+from vvtlab.identification._evidence import (
+    RecordValidation,
+    TrustVerdict,
+    band_checks,
+    combine_validations,
+    disagreement,
+    record_validation,
+    simulate_on_record,
+)
+from vvtlab.identification._general import GeneralOptions, markov_grow, refine_general
+from vvtlab.identification._keep import keep_rival
 from vvtlab.identification._labels import label_identification, signal_names
-from vvtlab.identification._lti import dc_gain
+from vvtlab.identification._lti import first_dc_gain, fit_percent
 from vvtlab.identification._options import (
     CancelRule,
     MarkovOptions,
     OrderSelection,
     PrbsOptions,
+    TrustOptions,
 )
-from vvtlab.identification._order import OrderChoice, choose_order, simulated_fit
+from vvtlab.identification._order import (
+    OrderChoice,
+    choose_order,
+    dc_credibility,
+    simulated_fit,
+)
+from vvtlab.identification._pem import UNIT_CIRCLE_MARGIN, not_asymptotically_stable
 from vvtlab.identification._stages import (
     METHODS,
     OpenLoop,
@@ -41,6 +65,7 @@ from vvtlab.identification._stages import (
     markov_ratio,
     open_loop,
     run_estimator,
+    simulate_lti,
 )
 
 __all__ = ["Identification", "identify"]
@@ -51,6 +76,8 @@ _Q_WHY = "the number of Markov parameters matched; Identification.markov is the 
 SETUPS = ("open-loop", "general", "controller", "compensator")
 APPROACHES = ("a", "b")
 LOOP_METHODS = ("auto", "formula", "command")
+#: Why a SISO result has no band (after any other reason): too few samples per segment.
+NO_SEGMENTS = "the record is too short for separate segment estimates"
 #: Plant Markov parameters computed by the "command" loop method (the recursion of
 #: markov_ratio costs L^2): 4096 lags = 20 s at 5 ms.
 RATIO_LAGS = 4096
@@ -113,12 +140,25 @@ class Identification:
         Candidates' scores and the reason, when ``order`` was chosen.
     band : ResponseBand or None
         Uncertainty band of ``|G|`` from the per-period PRBS estimates (two or
-        more steady periods, each visiting every residue; SISO).
+        more steady periods, each visiting every residue) or per-segment estimates;
+        arrays ``(F,)`` for a SISO plant, ``(F, p, m)`` per input/output pair for a
+        MIMO one (:meth:`ResponseBand.pair`).  ``None`` with the reason in ``notes``.
     command_estimate : MarkovEstimate or None
         ``r -> u`` estimate of the ``"command"`` loop method.
     predictor_gain : ndarray or None
         Gain ``K`` of the one-step predictor (innovation form) when the general
         estimator refined the model on the prediction error (unstable plant).
+    validation : RecordValidation or None
+        The model simulated on its own record, as the experiment ran (closed-loop
+        setups through the known controller, holding the model output at the
+        measured samples' ticks): fit, residual tests, input-driven error and a
+        one-line reading; for several outputs each is judged and the fields hold the
+        worst (``reading`` names every output).  ``None`` where the loop cannot be
+        simulated (a MIMO controller loop) or with ``TrustOptions(validate=False)``.
+    trust : TrustVerdict or None
+        The verdict: the reasons against the model (validation failed, band wide at
+        DC or at the crossover, two estimators disagreeing beyond the band), each
+        also a ``RuntimeWarning``.
     """
 
     model: control.StateSpace
@@ -144,6 +184,8 @@ class Identification:
     band: ResponseBand | None = None
     command_estimate: MarkovEstimate | None = None
     predictor_gain: NDArray[np.float64] | None = None
+    validation: RecordValidation | None = None
+    trust: TrustVerdict | None = None
 
     def __repr__(self) -> str:
         from vvtlab.identification._summary import identification_summary
@@ -154,6 +196,13 @@ class Identification:
         from vvtlab.identification._summary import identification_summary
 
         return identification_summary(self).html()
+
+    def plot(self, data: object = None, **options: object) -> object:  # issue 22
+        """Bode plot with the band and ``data`` (a FrequencyResponseEstimate), see
+        :func:`vvtlab.plotting.plot_identification`; returns the two Axes."""
+        from vvtlab._lazy import draw  # vvtlab.plotting is resolved when drawing
+
+        return draw("plot_identification", self, data=data, **options)
 
 
 def _options(prbs: PrbsOptions | None, estimator: MarkovOptions | None,
@@ -204,6 +253,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
              prbs: PrbsOptions | None = None, estimator: MarkovOptions | None = None,
              general: GeneralOptions | None = None,
              order_selection: OrderSelection | None = None,
+             trust: TrustOptions | None = None,
              markov: int | None = None,
              ) -> Identification:
     """Identify a fast-rate plant model from (closed-loop, multi-rate) data.
@@ -227,11 +277,16 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         Order of the realized model (the closed-loop model for the
         ``"formula"`` loop method, as in thesis Table 2-4; the plant for
         ``"command"``).  ``None`` / ``"auto"``: every order up to
-        ``order_selection.max_order`` is realized and scored by the fit of the
-        recorded output; the chosen one is stable, has the data's DC sign and
-        is the singular-value-gap order when that fits within the tolerance of
-        the best, else the smallest such order (``order_choice`` has the
-        scores).  At most ``(q - 1) p`` and the data matrix's rank.
+        ``order_selection.max_order`` is realized (one ARX/OKID stage for all)
+        and scored by the fit of the recorded output -- for the general
+        estimator with the output at every tick on a held-out tail, each order
+        fitted on the rest (:class:`OrderSelection`), elsewhere in-sample; the
+        chosen one is stable (unless the Markov estimate grows: an unstable
+        plant), has the data's DC sign (when the data DC is credible) and is the
+        singular-value-gap order when that fits within the tolerance of the
+        best, else the smallest such order; it is then fitted on the whole
+        record (``order_choice`` has the scores and the reason).  At most
+        ``(q - 1) p`` and the data matrix's rank.
     output_times : array_like, shape (K,), optional
         Output sample times in s (event-based or slow output).  Each sample is
         assigned to the fast tick ``ceil((t - t0)/dt)`` at which the controller
@@ -260,7 +315,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     t0 : float, optional
         Time of the first fast sample, s.
     discard_periods : int, optional
-        PRBS periods dropped as transient (default 1 when at least two).
+        Whole PRBS periods dropped as transient (default: only the measured
+        start-up transient, when the record holds at least two periods).
     arx_order : int, optional
         ARX order (``"general"``, default from the record length,
         :func:`~vvtlab.identification.default_arx_order`) or FIR length
@@ -328,6 +384,9 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         ``"command"`` loop method realizes the plant without them).
     order_selection : OrderSelection, optional
         Candidates and tolerance of ``order=None``.
+    trust : TrustOptions, optional
+        Thresholds of the record's validation and of the trust verdict
+        (``Identification.validation``, ``.band``, ``.trust``), each with its reason.
     markov : int, optional
         Deprecated name of ``q`` (it collided with the array
         ``Identification.markov``); warns.
@@ -390,9 +449,16 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         n_markov=n_markov, cancel_tol=cancel_tol, cancel_rtol=cancel_rtol))
     U, Y, ticks, cmd, notes = _data(u, y, output_times, command, d, t0, output_mode, setup)
     _check_shapes(setup, U.shape[1], Y.shape[1], q, want)
+    refuse_record(U, Y.shape[1], ticks, q, want)
     route = _route(loop_method, setup, ticks, cmd, approach)
-    kw = dict(dt=d, method=method, q=q, order=want, prbs_order=prbs_order, prbs=popt,
-              estimator=gopt)
+    osel = order_selection if order_selection is not None else OrderSelection()
+    if not isinstance(osel, OrderSelection):
+        raise TypeError(f"identify: order_selection: expected an OrderSelection, got "
+                        f"{type(osel).__name__}")
+    # order=None: one ARX/OKID stage for every candidate, its observer sized for the
+    # largest (default_arx_order: at least 2 max_order)
+    kw = dict(dt=d, method=method, q=q, order=want if want is not None else osel.max_order,
+              prbs_order=prbs_order, prbs=popt, estimator=gopt)
     st = _markov_stage(U, Y, ticks, cmd, route, setup, controller, controller_discretization,
                        kw)
     notes += st.notes
@@ -414,26 +480,57 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     real = _Realizer(mk, q, d, route, setup, controller, approach, rule,
                      controller_discretization, st.controller, refine)
     first = qmarkov_cover(mk, q, None, dt=d)
-    data_dc = _data_dc(mk, setup if route != "command" else "open-loop", controller, d,
-                       controller_discretization)
+    dc_setup = setup if route != "command" else "open-loop"
+    data_dc = _data_dc(mk, dc_setup, controller, d, controller_discretization)
+    dc_why = dc_credibility(mk, _dc_channels(dc_setup, mk))
+    if dc_why is not None and np.isfinite(data_dc):
+        notes.append(f"data DC estimate {data_dc:.4g} not used ({dc_why}): no DC-sign check")
+        data_dc = float("nan")
     choice = None
     if want is None:
-        choice = _pick_order(real, first, data_dc, st.sim_input, Y, ticks,
-                             order_selection or OrderSelection())
+        held = None
+        if osel.criterion == "validation":
+            held, why_not = _holdout_scorer(U, Y, ticks, st, route, setup, controller,
+                                            controller_discretization, kw, real, osel)
+        else:
+            why_not = "criterion 'in-sample' asked for"
+        # a growing Markov estimate is an unstable plant: stability is not asked of it
+        choice = _pick_order(real, first, data_dc, st.sim_input, Y, ticks, osel, held,
+                             why_not, dc_why, require_stable=not markov_grow(mk))
         notes.append(f"order selection: {choice.reason}")
         want = choice.order
     rz = real(want)
     ol = rz.open_loop
     G = ol.model
     notes.extend(rz.notes)
-    cont = ol.continuous if ol.continuous is not None else continuous_or_none(G, notes)
+    topt = trust if trust is not None else TrustOptions()
+    if not isinstance(topt, TrustOptions):
+        raise TypeError(f"trust: expected a TrustOptions, got {type(topt).__name__}")
+    ev = _Evidence(U, Y, ticks, st, setup, route, controller, controller_discretization, d,
+                   est_len=gopt.fir_for(q), options=topt, prbs_order=prbs_order)
+    gen_opt = general if isinstance(general, GeneralOptions) else GeneralOptions()
+    G, evid, rival, more = ev.choose(G, rz.closed_loop, gopt.event_estimator, gen_opt)
+    notes.extend(more)
+    kept_fir = rival is None or rival[0] == "output-error"
+    cont = (ol.continuous if ol.continuous is not None and kept_fir
+            else continuous_or_none(G, notes))
     notes.extend(ol.notes)
     closed = None if setup == "open-loop" else (
         control.feedback(G * ol.controller, np.eye(Y.shape[1])) if route == "command"
         else rz.closed_loop)
+    try:
+        band, why = ev.band(G, ol.controller, popt, output_error=not kept_fir, gen=gen_opt)
+    except (ValueError, np.linalg.LinAlgError) as exc:  # evidence must not break a result
+        band, why = None, NO_SEGMENTS if G.ninputs == 1 and G.noutputs == 1 else ""
+        notes.append(f"no uncertainty band: {exc}")
+    if band is None and why:
+        notes.append(f"no uncertainty band: {why}")
+    verdict = ev.verdict(G, evid, band, rival)
     alarms = st.alarms + _model_alarms(G, choice, data_dc)
     for msg in alarms + [n for n in notes if n.startswith("no continuous")]:
         warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=2)
+    for msg in verdict.reasons:
+        warnings.warn(f"identify: not trusted: {msg}", RuntimeWarning, stacklevel=2)
     res = Identification(
         model=G, continuous=cont, markov=mk[:q], singular_values=first.singular_values,
         suggested_order=first.suggested_order, order=want, q=q, closed_loop=closed,
@@ -441,8 +538,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         method=st.estimate.method, approach=approach, dt=d, estimate=st.estimate,
         output_ratio=st.estimate.output_ratio, notes=tuple(notes + alarms),
         loop_method="open-loop" if setup == "open-loop" else route, order_choice=choice,
-        band=_band(G, st.estimate, st.command_estimate, route, setup, ol.controller, d, popt),
-        command_estimate=st.command_estimate, predictor_gain=rz.gain)
+        band=band, command_estimate=st.command_estimate, predictor_gain=rz.gain,
+        validation=evid, trust=verdict)
     return label_identification(res, inputs=signal_names(u), outputs=signal_names(y))
 
 
@@ -512,12 +609,19 @@ class _Realizer:
                  controller: object, approach: Literal["a", "b"], rule: CancelRule,
                  how: Literal["tustin", "zoh"], Kd: control.StateSpace | None,
                  refine: tuple[NDArray[np.float64], NDArray[np.float64],
-                               NDArray[np.int64] | None, GeneralOptions, bool] | None
-                 ) -> None:
+                               NDArray[np.int64] | None, GeneralOptions, bool] | None,
+                 *, quick: bool = False) -> None:
         self.args = (mk, q, dt, route, setup, controller, approach, rule, how, Kd)
         self.refine = refine
+        self.quick = quick  # order scoring: one start (refine_general(quick=True))
+        self.done: dict[int | None, _Realized] = {}
 
     def __call__(self, n: int | None) -> _Realized:
+        if n not in self.done:  # order selection and the final fit share each order
+            self.done[n] = self._realize(n)
+        return self.done[n]
+
+    def _realize(self, n: int | None) -> _Realized:
         mk, q, dt, route, setup, controller, approach, rule, how, Kd = self.args
         cov = qmarkov_cover(mk, q, n, dt=dt)
         if route == "command":
@@ -527,7 +631,7 @@ class _Realizer:
         if self.refine is not None:
             U, Y, ticks, opts, feedthrough = self.refine
             H, gain, more = refine_general(H, U, Y, ticks, markov=mk, q=q, options=opts,
-                                           feedthrough=feedthrough)
+                                           feedthrough=feedthrough, quick=self.quick)
         ol = open_loop(H, setup, controller,  # type: ignore[arg-type]
                        approach=approach, cancel=rule, discretization=how, n_r1=mk.shape[1])
         return _Realized(ol, ol.model if setup == "open-loop" else H, cov, H, gain, more)
@@ -545,16 +649,99 @@ class _Realized:
 
 def _pick_order(real: _Realizer, first: CoverRealization, data_dc: float,
                 sim_in: NDArray[np.float64], Y: NDArray[np.float64],
-                ticks: NDArray[np.int64] | None, rule: OrderSelection) -> OrderChoice:
-    """Score orders ``1..min(max_order, rank, (q - 1) p)`` (:func:`choose_order`)."""
+                ticks: NDArray[np.int64] | None, rule: OrderSelection,
+                held: _HoldOut | None, why_not: str, dc_why: str | None,
+                require_stable: bool) -> OrderChoice:
+    """Score orders ``1..min(max_order, rank, (q - 1) p)`` (:func:`choose_order`): on the
+    held-out tail when ``held`` is given, else in-sample (``why_not`` says why)."""
     def score(n: int) -> tuple[control.StateSpace, float, float]:
+        if held is not None:
+            return held(n)
         rz = real(n)
         return (rz.open_loop.model, *simulated_fit(rz.sim_model, sim_in, Y, ticks))
 
     sv = first.singular_values
     rank = int(np.sum(sv > 1e-13 * max(float(sv[0]), 1e-300)))
     top = max(1, min(rule.max_order, rank, (first.q - 1) * Y.shape[1]))
-    return choose_order(list(range(1, top + 1)), first.suggested_order, data_dc, score, rule)
+    if held is not None:
+        kind = ("simulation fit (one-step prediction fit of the models refined as "
+                "predictors: the Markov estimate grows, an unstable plant)"
+                if not require_stable else "simulation fit")
+        how = (f"scored by the {kind} of the last {held.n_out} samples, each order "
+               f"fitted on the first {held.n_fit} alone (criterion 'validation')")
+    else:
+        how = f"scored in-sample on the whole record ({why_not})"
+    dc = ("DC sign not checked: " + dc_why) if dc_why is not None else ""
+    return choose_order(list(range(1, top + 1)), first.suggested_order, data_dc, score, rule,
+                        criterion="validation" if held is not None else "in-sample",
+                        dc_check=dc, how=how, require_stable=require_stable)
+
+
+class _HoldOut:
+    """``score(n)``: the order-``n`` model fitted on the first ``n_fit`` samples, simulated
+    from rest over the whole record, its fit on the last ``n_out`` (means of the tail
+    removed)."""
+
+    def __init__(self, real: _Realizer, sim_in: NDArray[np.float64], Y: NDArray[np.float64],
+                 n_fit: int) -> None:
+        self.real, self.n_fit, self.n_out = real, n_fit, Y.shape[0] - n_fit
+        self.Uc = sim_in - sim_in[:n_fit].mean(axis=0)
+        self.Y = Y
+
+    def __call__(self, n: int) -> tuple[control.StateSpace, float, float]:
+        rz = self.real(n)
+        M = rz.sim_model
+        if rz.gain is not None:  # unstable plant: its one-step predictor, from [u, y]
+            K = rz.gain
+            A, B, C, D = (np.asarray(X, dtype=float) for X in (M.A, M.B, M.C, M.D))
+            pred = control.StateSpace(A - K @ C, np.hstack([B - K @ D, K]), C,
+                                      np.hstack([D, np.zeros((C.shape[0], K.shape[1]))]),
+                                      M.dt)
+            Yc = self.Y - self.Y[:self.n_fit].mean(axis=0)
+            ym = simulate_lti(pred, np.hstack([self.Uc, Yc]))[self.n_fit:]
+        else:
+            ym = simulate_lti(M, self.Uc)[self.n_fit:]
+        y = self.Y[self.n_fit:]
+        if not np.all(np.isfinite(ym)):
+            return rz.open_loop.model, float("-inf"), float("inf")
+        ym, y = ym - ym.mean(axis=0), y - y.mean(axis=0)
+        fit = float(np.mean(fit_percent(y, ym)))
+        v = float(np.mean((y - ym) ** 2))
+        npar = n * (n + M.ninputs + M.noutputs) + M.ninputs * M.noutputs
+        return rz.open_loop.model, fit, float(y.size * np.log(max(v, 1e-300)) + 2 * npar)
+
+
+def _holdout_scorer(U: NDArray[np.float64], Y: NDArray[np.float64],
+                    ticks: NDArray[np.int64] | None, st: _MarkovStage, route: str, setup: str,
+                    controller: object, how: Literal["tustin", "zoh"],
+                    kw: Mapping[str, object], real: _Realizer, rule: OrderSelection
+                    ) -> tuple[_HoldOut | None, str]:
+    """The hold-out scorer where it applies, else (None, why not)."""
+    if st.estimate.method != "general":
+        return None, (f"the hold-out needs the general estimator; the {st.estimate.method!r} "
+                      "estimator uses whole periods")
+    if ticks is not None or route == "command":
+        return None, "the hold-out needs the output at every fast tick (formula route)"
+    N = U.shape[0]
+    nf = N - round(rule.holdout * N)
+    try:
+        sub = _markov_stage(U[:nf], Y[:nf], None, None, route, setup, controller, how, kw)
+    except ValueError as exc:
+        return None, f"the first {nf} samples alone cannot be estimated ({exc})"
+    mk_s = sub.markov
+    q = int(kw["q"])  # type: ignore[call-overload]
+    if mk_s.shape[0] < q + 1:
+        return None, f"the first {nf} samples give fewer than q + 1 Markov parameters"
+    if real.refine is not None:
+        _, _, _, gen, feedthrough = real.refine
+        if not feedthrough:
+            mk_s = np.concatenate([np.zeros_like(mk_s[:1]), mk_s[1:]])
+        refine = (U[:nf], Y[:nf], None, gen, feedthrough)
+    else:
+        refine = None
+    args = real.args
+    sub_real = _Realizer(mk_s, *args[1:], refine, quick=True)
+    return _HoldOut(sub_real, st.sim_input, Y, nf), ""
 
 
 def _order_arg(order: object) -> int | None:
@@ -588,6 +775,14 @@ def _route(loop_method: str, setup: str, ticks: object, cmd: object, approach: s
     return "command" if (ticks is not None or cmd is not None) else "formula"
 
 
+def _dc_channels(setup: str, mk: NDArray[np.float64]) -> list[tuple[int, int]]:
+    """Markov channels whose sums make the data DC of :func:`_data_dc`."""
+    if setup == "general":
+        p = mk.shape[1]
+        return [(0, 0), (0, p)] if mk.shape[2] > p else [(0, 0)]
+    return [(0, 0)]
+
+
 def _data_dc(mk: NDArray[np.float64], setup: str, controller: object, dt: float,
              how: Literal["tustin", "zoh"]) -> float:
     """Non-parametric plant DC (first channel) from the Markov estimate; nan if undefined."""
@@ -611,19 +806,205 @@ def _data_dc(mk: NDArray[np.float64], setup: str, controller: object, dt: float,
     return float(g) if np.isfinite(g) else float("nan")
 
 
-def _band(G: control.StateSpace, est: MarkovEstimate, est_u: MarkovEstimate | None,
-          route: str, setup: str, K: control.StateSpace | None, dt: float,
-          popt: PrbsOptions) -> ResponseBand | None:
-    if est.per_period is None:
-        return None
-    if route == "command":
-        if est_u is None or est_u.per_period is None or \
-                est_u.per_period.shape[0] != est.per_period.shape[0]:
+class _Evidence:
+    """The record's validation, the rival output-error model, the band and the verdict."""
+
+    def __init__(self, U: NDArray[np.float64], Y: NDArray[np.float64],
+                 ticks: NDArray[np.int64] | None, st: _MarkovStage, setup: str, route: str,
+                 controller: object, how: Literal["tustin", "zoh"], dt: float, *,
+                 est_len: int, options: TrustOptions, prbs_order: int | None) -> None:
+        self.U, self.Y, self.ticks, self.st = U, Y, ticks, st
+        self.setup, self.route, self.dt, self.opt = setup, route, dt, options
+        self.Kd = None
+        if setup in ("controller", "compensator") and Y.shape[1] == 1 and U.shape[1] == 1:
+            self.Kd = controller_statespace(controller, dt=dt, n_in=1, n_out=1, method=how)
+        self.fir_len = int(min(est_len, st.estimate.markov.shape[0]))
+        self.prbs_order = prbs_order
+        self.Uc = U - U.mean(axis=0)
+        self.tk = np.arange(U.shape[0]) if ticks is None else ticks
+
+    def validate(self, G: control.StateSpace, closed: control.StateSpace | None
+                 ) -> RecordValidation | None:
+        if not self.opt.validate:
             return None
-        return response_band(G, est.per_period, setup="command", dt=dt,
-                             denominator=est_u.per_period, coverage=popt.band_coverage)
-    return response_band(G, est.per_period, setup=setup, dt=dt, controller=K,
-                         coverage=popt.band_coverage)
+        out = simulate_on_record(G, self.setup, self.route, closed, self.Kd, self.Uc,
+                                 self.ticks)
+        if out is None or not np.all(np.isfinite(out[0])):
+            return None
+        sim, kind = out
+        warm = int(np.sum(self.tk < max(self.st.estimate.discarded, self.U.shape[0] // 20)))
+        p = self.Y.shape[1]
+        if sim.ndim != 2 or sim.shape[1] != p:
+            return None
+        per = [record_validation(sim[self.tk][:, [j]], self.Y[:, [j]], self.Uc, self.tk,
+                                 warmup=warm, kind=kind, fir_length=self.fir_len,
+                                 options=self.opt) for j in range(p)]
+        return per[0] if p == 1 else combine_validations(per, [f"output {j}" for j in range(p)])
+
+    def choose(self, G: control.StateSpace, closed: control.StateSpace | None, which: str,
+               gen: GeneralOptions
+               ) -> tuple[control.StateSpace, RecordValidation | None,
+                          tuple[str, control.StateSpace, float] | None, list[str]]:
+        """(kept plant, its validation, (name, rival model) or None, notes)."""
+        from vvtlab.identification._output_error import output_error_fit
+
+        val = self.validate(G, closed)
+        ok = (self.ticks is not None and self.Y.shape[1] == 1 and self.U.shape[1] == 1
+              and (self.route == "command" or self.setup == "open-loop")
+              and self.st.estimate.method == "general" and G.nstates > 0)
+        if not ok:
+            if which == "output-error":
+                return G, val, None, ["event_estimator='output-error' applies to an "
+                                      "event-sampled SISO output (open loop or the 'command' "
+                                      "loop method); FIR/COVER model kept"]
+            return G, val, None, []
+        if which == "auto" and val is None:
+            return G, val, None, ["event_estimator 'auto': no validation to choose by "
+                                  "(TrustOptions(validate=False)); FIR/COVER model kept"]
+        try:
+            Go, note = output_error_fit(G, self.st.sim_input, self.Y, self.ticks, gen)
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            return G, val, None, [f"output-error fit failed ({exc}); FIR/COVER model kept"]
+        vo = self.validate(Go, None)
+        f_fir = val.fit if val is not None else float("nan")
+        f_oe = vo.fit if vo is not None else float("nan")
+        keep, why = keep_rival(G, f_fir, Go, f_oe, self.opt.keep_margin, "output-error")
+        if which == "output-error" or (keep and which == "auto"):
+            why = "selected by name" if which == "output-error" else why
+            return Go, vo, ("FIR/COVER", G, f_fir), [f"event_estimator '{which}': {note}; "
+                                                     f"output-error model kept ({why})"]
+        why = "selected by name; the output-error fit is the evidence" if which == "fir" \
+            else why
+        return G, val, ("output-error", Go, f_oe), [
+            f"event_estimator '{which}': {note}; FIR/COVER model kept ({why})"]
+
+    def _period(self) -> int | None:
+        """PRBS period of the excitation in fast ticks (from the estimate or the record)."""
+        if self.st.estimate.period:
+            return int(self.st.estimate.period)
+        if self.U.shape[1] != 1:
+            return None
+        from vvtlab.identification._prbs_detect import detect_prbs
+
+        try:
+            return int(detect_prbs(self.U[:, 0], self.prbs_order, "auto")[2])
+        except ValueError:
+            return None
+
+    def band(self, G: control.StateSpace, K: control.StateSpace | None, popt: PrbsOptions,
+             *, output_error: bool, gen: GeneralOptions) -> tuple[ResponseBand | None, str]:
+        """(the band, or None and the one-line reason why there is none)."""
+        est, est_u = self.st.estimate, self.st.command_estimate
+        siso = G.ninputs == 1 and G.noutputs == 1
+        short = NO_SEGMENTS
+        setup = "command" if self.route == "command" else self.setup
+        k = 0 if est.per_period is None else est.per_period.shape[0]
+        refit = self.route == "command" or self.setup == "open-loop"
+        if siso and (output_error or (refit and k < MIN_ESTIMATES)):
+            return self._oe_band(G, popt, gen), short
+        unformed = short if siso else (
+            f"the {setup} setup's formula cannot map the {G.noutputs}x{G.ninputs} "
+            "estimates to the plant (a non-square controller or r -> u map)")
+        if k >= MIN_ESTIMATES and est.per_period is not None and (setup != "command" or (
+                est_u is not None and est_u.per_period is not None
+                and est_u.per_period.shape[0] == est.per_period.shape[0])):
+            den = est_u.per_period if (setup == "command" and est_u is not None) else None
+            return response_band(G, est.per_period, setup=setup, dt=self.dt, controller=K,
+                                 denominator=den, coverage=popt.band_coverage), unformed
+        N = self.U.shape[0]
+        exact_u = (setup == "command" and est_u is not None and est_u.per_period is not None
+                   and est_u.period is not None)
+        start = est_u.discarded if exact_u and est_u is not None else est.discarded
+        bounds, source = segments(N, start, self._period())
+        n_seg = min(int(np.sum((self.tk >= a) & (self.tk < b))) for a, b in bounds)
+        # a quarter of a segment's samples per unknown lag and input (MIMO: per input)
+        L = int(min(self.fir_len, max(2, n_seg // (4 if siso else 4 * self.U.shape[1]))))
+        num = segment_markov(self.U, self.Y, self.ticks, bounds, L, self.dt)
+        few = short if siso else (
+            f"{len(bounds)} segments of {n_seg} output samples are too short for a "
+            f"separate FIR of {L} lags from {self.U.shape[1]} inputs on each (it needs "
+            f"{2 * (L * self.U.shape[1] + 1)} output samples in each, after the record's "
+            f"first {L - 1} ticks): record longer")
+        if num is None:
+            return None, few
+        den = None
+        if setup == "command":
+            # r -> u at every tick: the exact per-period PRBS estimates when the segments
+            # are those periods (same k), else FIR least squares on the same segments
+            if exact_u and est_u is not None and est_u.per_period is not None and \
+                    est_u.per_period.shape[0] == len(bounds):
+                den = est_u.per_period
+            else:
+                den = segment_markov(self.U, self.st.sim_input, None, bounds, L, self.dt)
+            if den is None:
+                return None, few
+        return response_band(G, num, setup=setup, dt=self.dt, controller=K, denominator=den,
+                             coverage=popt.band_coverage,
+                             lowest=1.0 / (min(b - a for a, b in bounds) * self.dt),
+                             source=f"{source} (length {L})"), unformed
+
+    def _oe_band(self, G: control.StateSpace, popt: PrbsOptions, gen: GeneralOptions
+                 ) -> ResponseBand | None:
+        """Band of the output-error model: the same fit repeated on each period (or
+        segment) alone, started from the whole-record model (its initial state fitted)."""
+        from vvtlab.identification._output_error import output_error_fit
+
+        bounds, source = segments(self.U.shape[0], 0, self._period())
+        models = []
+        fast = self.ticks is None
+        for a, b in bounds:
+            rows = np.flatnonzero((self.tk >= a) & (self.tk < b))
+            if rows.size < 10 * (G.nstates + 1):
+                return None
+            try:
+                Gi, _ = output_error_fit(G, self.st.sim_input[a:b], self.Y[rows],
+                                         None if fast else self.tk[rows] - a, gen,
+                                         feedthrough=fast and bool(np.any(G.D != 0)))
+            except (ValueError, np.linalg.LinAlgError):
+                return None
+            models.append(Gi)
+        return model_band(G, models, dt=self.dt, K=self.Kd, coverage=popt.band_coverage,
+                          lowest=1.0 / (min(b - a for a, b in bounds) * self.dt),
+                          source=source.replace("FIR least squares", "output-error fit"))
+
+    def verdict(self, G: control.StateSpace, val: RecordValidation | None,
+                band: ResponseBand | None,
+                rival: tuple[str, control.StateSpace, float] | None) -> TrustVerdict:
+        reasons: list[str] = []
+        checks: list[str] = []
+        if val is not None:
+            checks.append(f"validation fit {val.fit:.1f} %, input-driven error "
+                          f"{100 * val.error_share:.2g} %")
+            if not val.passed and np.isfinite(val.error_share):
+                reasons.append(f"the record's own validation fails: {val.reading}")
+        else:
+            checks.append("no validation on the record")
+        r, c = band_checks(band, self.opt, loop=self.setup in ("controller", "compensator"))
+        reasons += r
+        checks += c
+        if rival is not None and val is not None and rival[2] > val.fit + self.opt.keep_margin:
+            reasons.append(f"the {rival[0]} model fits the record better ({rival[2]:.1f} % "
+                           f"against {val.fit:.1f} %, more than {self.opt.keep_margin:g} "
+                           "points): the kept model misses what the data show")
+        if rival is not None and band is not None:
+            frac, worst = disagreement(G, rival[1], band, rival[0])
+            checks.append(f"{rival[0]} model differs beyond the band at {100 * frac:.0f} % "
+                          "of the grid to the crossover")
+            kept_better = val is not None and val.fit > rival[2] + self.opt.keep_margin
+            if frac > DISAGREE_SHARE and not kept_better:
+                reasons.append(
+                    f"the {rival[0]} estimate disagrees with the kept model beyond the band "
+                    f"at {100 * frac:.0f} % of the grid up to the crossover (largest "
+                    f"|G| difference {100 * worst:.3g} %), and the validation does not tell "
+                    "them apart: look at both (MarkovOptions(event_estimator=...))")
+        return TrustVerdict(trusted=not reasons, reasons=tuple(reasons), checks=tuple(checks))
+
+
+#: Two estimates "disagree" when their |G| differ by more than the band's half-width (and
+#: by more than DISAGREE_FLOOR of |G|) on more than this share of the band grid up to the
+#: crossover: each may leave the band at a sharp resonance peak it cannot follow, a
+#: quarter of the grid is systematic.
+DISAGREE_SHARE = 0.25
 
 
 def _model_alarms(G: control.StateSpace, choice: OrderChoice | None, data_dc: float
@@ -631,18 +1012,17 @@ def _model_alarms(G: control.StateSpace, choice: OrderChoice | None, data_dc: fl
     out = []
     if np.isfinite(data_dc) and data_dc != 0 and (choice is None or any(
             s.admissible for s in choice.scores)):
-        try:
-            dc = float(np.real(dc_gain(G)).ravel()[0])
-        except (ValueError, np.linalg.LinAlgError):
-            dc = float("nan")
+        dc = first_dc_gain(G)  # NaN for a pole at z = 1: the alarm below names it
         if np.isfinite(dc) and np.sign(dc) != np.sign(data_dc):
             out.append(f"the identified plant's DC gain {dc:.4g} has the opposite sign of the "
                        f"data's ({data_dc:.4g}, from the Markov estimate); check the order")
     if G.nstates:
         rad = float(np.max(np.abs(G.poles())))
-        if rad >= 1.0:
+        if not_asymptotically_stable(rad):
             out.append(f"the identified plant is unstable (largest pole modulus {rad:.4g} at "
-                       f"dt = {G.dt} s); check the order, the setup and the controller")
+                       f"dt = {G.dt} s, on or outside the unit circle within "
+                       f"{UNIT_CIRCLE_MARGIN:g}); check the order, the setup and the "
+                       "controller")
     if choice is not None and not any(s.admissible for s in choice.scores):
         out.append(choice.reason)
     return out

@@ -546,6 +546,19 @@ def dc_gain(sys: control.StateSpace | control.TransferFunction) -> NDArray[np.fl
     return np.atleast_2d(np.real(np.asarray(s(1.0 if is_discrete(s) else 0.0))))
 
 
+def first_dc_gain(sys: control.StateSpace | control.TransferFunction) -> float:
+    """``dc_gain(sys)[0, 0]``, NaN when it does not exist (a pole at ``z = 1`` or
+    ``s = 0``), without python-control's "singular matrix" warning: the callers (order
+    selection, identify's alarms) name such a model in their own words."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            dc = float(np.real(dc_gain(sys)).ravel()[0])
+    except (ValueError, np.linalg.LinAlgError):
+        return float("nan")
+    return dc if np.isfinite(dc) else float("nan")
+
+
 def frequency_response_hz(sys: control.StateSpace | control.TransferFunction,
                           frequencies: ArrayLike) -> NDArray[np.complex128]:
     """Complex frequency response at ``frequencies`` in Hz, shape ``(F, p, m)``.
@@ -568,9 +581,11 @@ def frequency_response_hz(sys: control.StateSpace | control.TransferFunction,
     pts = np.exp(1j * w * float(s.dt)) if is_discrete(s) else 1j * w
     A, B, C, D = (np.asarray(x, dtype=float) for x in (s.A, s.B, s.C, s.D))
     n = A.shape[0]
-    out = np.empty((f.size, C.shape[0], B.shape[1]), dtype=complex)
-    for i, zz in enumerate(pts):
-        out[i] = D + (C @ np.linalg.solve(zz * np.eye(n) - A, B) if n else 0.0)
+    out = np.broadcast_to(D.astype(complex), (f.size, *D.shape)).copy()
+    if n and f.size:
+        # one batched solve for every frequency (F, n, n) \ (F, n, m)
+        M = pts[:, None, None] * np.eye(n) - A
+        out += C @ np.linalg.solve(M, np.broadcast_to(B.astype(complex), (f.size, *B.shape)))
     return out
 
 

@@ -9,10 +9,22 @@ as well.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
-from vvtlab._validate import check_bool, check_integer, check_number, check_positive
+from vvtlab._validate import (
+    check_bool,
+    check_choice,
+    check_integer,
+    check_number,
+    check_positive,
+)
 
-__all__ = ["CancelRule", "MarkovOptions", "OrderSelection", "PrbsOptions"]
+__all__ = ["CancelRule", "MarkovOptions", "OrderSelection", "PrbsOptions", "TrustOptions"]
+
+#: Plant estimators for an event-sampled output (``MarkovOptions.event_estimator``).
+EVENT_ESTIMATORS = ("auto", "fir", "output-error")
+#: Scores of the order selection (``OrderSelection.criterion``).
+ORDER_CRITERIA = ("validation", "in-sample")
 
 
 def _check_int(x: object, name: str, lo: int, *, none_ok: bool = True) -> None:
@@ -27,14 +39,18 @@ class PrbsOptions:
     Attributes
     ----------
     discard_periods : int or None
-        Input periods dropped as transient; ``None``: 1 when the record holds
-        at least two periods, else 0 (with a warning).
+        Whole input periods dropped as transient; ``None``: only the measured
+        start-up transient is skipped when the record holds at least two periods
+        (:func:`~vvtlab.identification.markov_prbs`), else nothing (with a warning).
     output_offset : float or None
         Known output operating point; ``None``: removed by the inverse PRBS.
     band_coverage : float
-        Coverage factor of the uncertainty band from the per-period estimates:
-        the band is the mean response ``± band_coverage`` standard errors
-        (2 ≈ 95 % for Gaussian errors).
+        Coverage of the uncertainty band from the per-period (or per-segment)
+        estimates, as a normal factor: ``2`` is the 95.4 % of ``± 2`` standard
+        errors of a Gaussian.  With ``k`` estimates the standard error has
+        ``k - 1`` degrees of freedom, so the band uses the Student-t quantile of
+        that same probability (``ResponseBand.factor``; 4.5 for ``k = 3``, 2.5
+        for ``k = 8``): a normal factor would cover far less for few periods.
     """
 
     discard_periods: int | None = None
@@ -75,18 +91,31 @@ class MarkovOptions:
         at most ``N - 1``; for the PRBS estimator all ``m`` of the period.
     offset : bool
         Fit a constant output offset alongside.
+    event_estimator : {"auto", "fir", "output-error"}
+        The plant model of an event-sampled (or slow) output, controller setup
+        (``"command"`` loop method) or open loop.  ``"fir"``: the COVER realization
+        of the multi-rate FIR least-squares Markov parameters.  ``"output-error"``:
+        that model refined on the simulation error of the output samples at their
+        ticks (the plant driven by the recorded or reconstructed command; poles by
+        Gauss-Newton, ``B``, ``D`` by least squares, :mod:`._pem`), which keeps
+        lightly damped modes a finite FIR cuts off.  ``"auto"``: both, and the
+        output-error model is kept when the record's own validation fit (closed
+        loop through the controller) is better by more than
+        :attr:`TrustOptions.keep_margin` points.
     """
 
     arx_order: int | None = None
     fir_length: int | None = None
     n_markov: int | None = None
     offset: bool = True
+    event_estimator: Literal["auto", "fir", "output-error"] = "auto"
 
     def __post_init__(self) -> None:
         _check_int(self.arx_order, "arx_order", 1)
         _check_int(self.fir_length, "fir_length", 1)
         _check_int(self.n_markov, "n_markov", 2)
         check_bool(self.offset, "MarkovOptions.offset")
+        check_choice(self.event_estimator, "MarkovOptions.event_estimator", EVENT_ESTIMATORS)
 
     def arx_for(self, order: int | None, n_samples: int, n_inputs: int,
                 n_outputs: int) -> int:
@@ -152,12 +181,85 @@ class OrderSelection:
         else the smallest admissible order that does: a state must buy more
         than ``tolerance`` points of fit (on a nonlinear bench, higher orders
         fit slow drift and noise by a point or so while their DC drifts).
+        This is the tolerance of the in-sample score.
+    criterion : {"validation", "in-sample"}
+        ``"validation"`` (general-input estimator, output at every tick, not the
+        ``"command"`` loop method): every candidate is fitted on the first
+        ``1 - holdout`` of the record alone and scored by the fit of its simulation
+        (from rest, the fitted part as warm-up) on the held-out tail; the chosen order
+        is then fitted on the whole record.  Elsewhere (PRBS periods, event samples)
+        and with ``"in-sample"``: each candidate fitted on the whole record and
+        scored on it.  The reason names which was used.
+    holdout : float
+        Trailing fraction of the record held out for ``"validation"``; 1/3 leaves
+        two thirds to fit (the ARX stage needs ``(l + 1)(m + p) <= N / 10``).
+    validation_tolerance : float
+        Fit-% points on the held-out tail within which the gap order (else the
+        smallest admissible order) is taken.  0.1, the resolution fits are reported
+        at: held-out data do not reward over-fitting, so the best held-out fit
+        decides and the tolerance only breaks ties toward fewer states (at 0.5 the
+        heat exchanger's flat held-out fits, 76.2-77.0 %, pick order 2, 1.2 points
+        behind the best fixed order on the later data).
     """
 
     max_order: int = 6
     tolerance: float = 2.0
+    criterion: Literal["validation", "in-sample"] = "validation"
+    holdout: float = 1.0 / 3.0
+    validation_tolerance: float = 0.0
 
     def __post_init__(self) -> None:
         _check_int(self.max_order, "max_order", 1, none_ok=False)
         check_number(self.tolerance, "OrderSelection.tolerance", lo=0,
+                     what="a number of fit-% points")
+        check_choice(self.criterion, "OrderSelection.criterion", ORDER_CRITERIA)
+        check_number(self.holdout, "OrderSelection.holdout", lo=0.05, hi=0.5,
+                     what="a fraction of the record in [0.05, 0.5]")
+        check_number(self.validation_tolerance, "OrderSelection.validation_tolerance", lo=0,
+                     what="a number of fit-% points")
+
+
+@dataclass(frozen=True)
+class TrustOptions:
+    """Evidence and trust verdict of :func:`identify` (``Identification.validation``,
+    ``.band``, ``.trust``).
+
+    Attributes
+    ----------
+    validate : bool
+        Simulate the identified model on the record itself (in the experiment's loop)
+        and judge it.  ``False`` skips the validation and the verdict's use of it.
+    error_share : float
+        The validation fails when the part of the output that the input explains in
+        the residual (a least-squares FIR "model-error model" from the excitation to
+        the residual, its expected noise pick-up ``L/K`` removed) exceeds this
+        fraction of the output's variance.  0.05: an RMS closed-loop response error
+        of about 22 % of the response, twice the 10 % ``|G|`` accuracy an
+        identification for design aims at; below it the error model's own pick-up
+        of noise that is not independent of the input (1 °CA quantization reaches
+        2.5 % on correct HIL models at 1000 rpm) would flag correct models.  A
+        model error the error model cannot represent (a mode longer than its FIR)
+        is caught by the rival estimator instead (``trust`` reasons).
+    band_width : float
+        The band is "wide" when its half-width exceeds this fraction of ``|G|`` at
+        the lowest band frequency (DC) or at the crossover.  0.5: ±50 % is ±6 dB,
+        the usual gain margin; a controller designed on the model may then
+        destabilise the loop.
+    keep_margin : float
+        Fit-% points by which a rival model (output-error fit, refinement) must
+        beat the one it replaces on the record's validation; 2 points, the
+        :class:`OrderSelection` tolerance (what slow drift and noise buy on a bench).
+    """
+
+    validate: bool = True
+    error_share: float = 0.05
+    band_width: float = 0.5
+    keep_margin: float = 2.0
+
+    def __post_init__(self) -> None:
+        check_bool(self.validate, "TrustOptions.validate")
+        check_number(self.error_share, "TrustOptions.error_share", lo=0,
+                     what="a fraction of the output variance")
+        check_positive(self.band_width, "TrustOptions.band_width")
+        check_number(self.keep_margin, "TrustOptions.keep_margin", lo=0,
                      what="a number of fit-% points")

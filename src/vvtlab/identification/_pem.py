@@ -31,6 +31,23 @@ __all__: list[str] = []
 
 F = NDArray[np.float64]
 _RHO_MAX = 1.0 - 1e-7  # spectral radius above which an iterate counts as unstable
+#: Convergence tests of the Gauss-Newton (trust-region) iteration, relative: the cost
+#: decrease per step, the step and the projected gradient.  1e-8: a relative cost change
+#: of 1e-8 moves a fit % by about 1e-6 points, far below what any comparison reads; on
+#: the shared DaISy records every order's validation fit equals that at 1e-10 to 0.1
+#: points (benchmarks/identification_general.py) for about 20 % fewer evaluations.
+XTOL = FTOL = GTOL = 1e-8
+#: The residual's least squares by QR when the column-scaled system's ``R`` has
+#: ``min |R_ii| > QR_RCOND max |R_ii|`` (a condition number below about 1e10: the residual
+#: is then accurate to ~1e-6 relative, far below any fit difference read); else the
+#: minimum-norm solution (``numpy.linalg.lstsq``) of a rank-deficient system.
+QR_RCOND = 1e-10
+#: Evaluations with Kaufman's Jacobian (cheap: the projected output sensitivity) before
+#: the exact variable-projection Jacobian (Golub-Pereyra, one more filter per column)
+#: takes over: most fits converge within 50; a poor low-order fit with a large
+#: residual, where Kaufman's dropped term matters, otherwise crawls to the cap
+#: (DaISy robot arm, order 3: 200 evaluations against 55 with the exact one).
+KAUFMAN_STEPS = 50
 
 
 @dataclass(frozen=True)
@@ -45,11 +62,29 @@ class _Fit:
     drift: F
     cost: float
     nfev: int
+    stop: str = "not refined"
 
 
 def spectral_radius(A: F) -> float:
     """Largest pole magnitude of ``A`` (0 for an empty matrix)."""
     return float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+
+
+#: A discrete model whose spectral radius is at least ``1 - UNIT_CIRCLE_MARGIN`` is treated
+#: as not asymptotically stable (unstable, or a pole on the unit circle).  Why this bound:
+#: a marginal pole (an integrator, ``z = 1``) comes out of the eigenvalue arithmetic on
+#: either side of ``|z| = 1`` by rounding -- a double pole (Jordan block) by about
+#: ``sqrt(eps * ||A||) ~ 2e-8`` -- and which side depends on the LAPACK build and the CPU,
+#: so a bare ``>= 1`` makes vvtlab's warning a coin toss; ``1e-6`` is 50x that rounding,
+#: and a pole at ``1 - 1e-6`` has a time constant of 10**6 samples (83 min at 5 ms), longer
+#: than any record: for the user it is an integrator.
+UNIT_CIRCLE_MARGIN = 1e-6
+
+
+def not_asymptotically_stable(rho: float) -> bool:
+    """True when a spectral radius ``rho`` is on or outside the unit circle, within
+    :data:`UNIT_CIRCLE_MARGIN` (the same answer on every LAPACK build and CPU)."""
+    return bool(rho >= 1.0 - UNIT_CIRCLE_MARGIN)
 
 
 def simulate(A: F, B: F, C: F, D: F, U: F, x0: F | None = None) -> F:
@@ -95,6 +130,22 @@ def blocks_stable(th: F, sizes: list[int]) -> bool:
             if not (abs(a0) < r2 and abs(a1) < _RHO_MAX + a0 / _RHO_MAX):
                 return False
         elif abs(th[j]) >= _RHO_MAX:
+            return False
+        j += s
+    return True
+
+
+def blocks_positive(th: F, sizes: list[int]) -> bool:
+    """No block has a pole on the negative real axis (a real root below 0): every pole
+    then has a real continuous-time (zoh logarithm) equivalent."""
+    j = 0
+    for s in sizes:
+        if s == 2:
+            a1, a0 = th[j], th[j + 1]
+            disc = a1 * a1 - 4.0 * a0
+            if disc >= 0.0 and (-a1 - np.sqrt(disc)) / 2.0 < 0.0:
+                return False
+        elif th[j] < 0.0:
             return False
         j += s
     return True
@@ -220,6 +271,36 @@ def fit_linear(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.int64
     model simulated from rest (``x0 = 0``) over the second half of the measured
     samples: a fitted initial state that cancels a persistent mode there costs.
     """
+    G, rhs, keep, nk = _linear_system(th, sizes, C, U, Y, rows,
+                                      feedthrough_inputs=feedthrough_inputs,
+                                      feedthrough=feedthrough, drift=drift,
+                                      rest_weight=rest_weight)
+    Gs, scale = _scaled(G)
+    sol = np.linalg.lstsq(Gs, rhs, rcond=None)[0] / scale
+    return _unpack_linear(sol, keep, nk, sum(sizes), C.shape[0], U.shape[1],
+                          feedthrough_inputs, drift, rhs - G @ sol)
+
+
+def _scaled(G: F) -> tuple[F, F]:
+    scale = np.linalg.norm(G, axis=0)
+    scale[scale == 0] = 1.0
+    return G / scale, scale
+
+
+def _unpack_linear(sol: F, keep: NDArray[np.bool_], nk: int, n: int, p: int, m: int, mf: int,
+                   drift: bool, residual: F) -> _Linear:
+    full = np.zeros(keep.size)
+    full[keep] = sol[:nk]
+    nu = sol[nk:]
+    return _Linear(B=full[:n * m].reshape(n, m), D=full[n * m:n * m + p * mf].reshape(p, mf),
+                   x0=full[n * m + p * mf:], offset=nu[:p],
+                   drift=nu[p:] if drift else np.zeros(p), residual=residual)
+
+
+def _linear_system(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.int64] | None,
+                   *, feedthrough_inputs: int, feedthrough: bool, drift: bool,
+                   rest_weight: float) -> tuple[F, F, NDArray[np.bool_], int]:
+    """(G, rhs, kept regressor columns, their number) of :func:`fit_linear`."""
     n, p, m = sum(sizes), C.shape[0], U.shape[1]
     mf = feedthrough_inputs
     Phi = regressors(th, sizes, C, U, feedthrough_inputs=mf)
@@ -239,22 +320,125 @@ def fit_linear(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.int64
         w = np.sqrt(rest_weight)
         G = np.vstack([G, w * Gr.reshape(-1, Gr.shape[2])])
         rhs = np.concatenate([rhs, w * Y[h:].ravel()])
-    scale = np.linalg.norm(G, axis=0)
-    scale[scale == 0] = 1.0
-    sol = np.linalg.lstsq(G / scale, rhs, rcond=None)[0] / scale
-    full = np.zeros(Phi.shape[2])
-    full[keep] = sol[:nk]
-    B = full[:n * m].reshape(n, m)
-    D = full[n * m:n * m + p * mf].reshape(p, mf)
-    nu = sol[nk:]
-    return _Linear(B=B, D=D, x0=full[n * m + p * mf:], offset=nu[:p],
-                   drift=nu[p:] if drift else np.zeros(p), residual=rhs - G @ sol)
+    return G, rhs, keep, nk
+
+
+def _delay(x: F) -> F:
+    """One-sample delay along axis 0 (zero first row)."""
+    out = np.empty_like(x)
+    out[0] = 0.0
+    out[1:] = x[:-1]
+    return out
+
+
+def _block_sensitivity(th: F, i: int, s: int, C: F, W: F, X0: F, *, free_c: bool
+                       ) -> tuple[F, list[int]]:
+    """Derivative of one block's output w.r.t. its pole (and ``C``) parameters for a
+    batch of ``k`` state inputs ``W`` (N, s, k) and initial states ``X0`` (s, k).
+
+    Returns ``(d, params)``: ``d`` of shape (N, p, len(params), k), ``params`` the
+    indices of those parameters in ``theta = [poles; C.ravel()]``.  With ``v = (z^-1 w
+    + x0 delta) / den``, ``d(1/den)/da_1 = -z^-1 / den^2``: ``dv/da_1 = -(z^-1/den) v``,
+    ``dv/da_0 = -(z^-2/den) v`` (exact, one more filter per state).
+    """
+    N, k = W.shape[0], W.shape[2]
+    p, n = C.shape
+    den = np.array([1.0, th[i], th[i + 1]]) if s == 2 else np.array([1.0, -th[i]])
+    imp = np.zeros(N)
+    imp[0] = 1.0
+    V = sig.lfilter([0.0, 1.0], den, W, axis=0) + \
+        sig.lfilter([1.0], den, imp)[:, None, None] * X0[None]
+    S = sig.lfilter([0.0, 1.0], den, V, axis=0)  # z^-1 / den v
+    params = list(range(i, i + s))
+    if free_c:
+        params += [n + r * n + i + j for r in range(p) for j in range(s)]
+    d = np.zeros((N, p, len(params), k))
+    for r in range(p):
+        if s == 2:
+            a1, a0 = th[i], th[i + 1]
+            c1, c2 = C[r, i], C[r, i + 1]
+
+            def T(x1: F, x2: F, c1: float = c1, c2: float = c2, a1: float = a1,
+                  a0: float = a0) -> F:
+                return np.asarray(c1 * x1 - c2 * a0 * _delay(x1) + c2 * x2
+                                  + (c1 + c2 * a1) * _delay(x2))
+
+            d[:, r, 0] = -T(S[:, 0], S[:, 1]) + c2 * _delay(V[:, 1])
+            d[:, r, 1] = -T(_delay(S[:, 0]), _delay(S[:, 1])) - c2 * _delay(V[:, 0])
+            if free_c:
+                d[:, r, 2 + 2 * r] = V[:, 0] + _delay(V[:, 1])
+                d[:, r, 3 + 2 * r] = -a0 * _delay(V[:, 0]) + V[:, 1] + a1 * _delay(V[:, 1])
+        else:
+            d[:, r, 0] = C[r, i] * S[:, 0]
+            if free_c:
+                d[:, r, 1 + r] = V[:, 0]
+    return d, params
+
+
+def output_sensitivity(th: F, sizes: list[int], C: F, U: F, B: F, x0: F, *, free_c: bool
+                       ) -> tuple[F, F]:
+    """Exact derivative of the simulated output w.r.t. the pole and ``C`` parameters.
+
+    The model of :func:`regressors` with ``B``, ``x0`` fixed: returns
+    ``(dY, dY_rest)``, each shape ``(N, p, n_par)``, ``n_par = n`` (+ ``p n`` with
+    ``free_c``), ``dY_rest`` for the same model from rest (``x0 = 0``); per block
+    :func:`_block_sensitivity` (the sensitivity recursion).
+    """
+    N = U.shape[0]
+    n, p = sum(sizes), C.shape[0]
+    npar = n + (p * n if free_c else 0)
+    dY = np.zeros((N, p, npar))
+    dR = np.zeros((N, p, npar))
+    i = 0
+    for s in sizes:
+        w = U @ B[i:i + s].T  # (N, s): the input into the block's states
+        W = np.stack([w, w], axis=2)
+        X0 = np.stack([x0[i:i + s], np.zeros(s)], axis=1)  # with x0, from rest
+        d, params = _block_sensitivity(th, i, s, C, W, X0, free_c=free_c)
+        dY[:, :, params] = d[..., 0]
+        dR[:, :, params] = d[..., 1]
+        i += s
+    return dY, dR
+
+
+def _columns_gradient(th: F, sizes: list[int], C: F, U: F, rows: NDArray[np.int64] | None,
+                      r: F, n_cols: int, nk: int, *, free_c: bool, rest_w: float) -> F:
+    """``T[k, j] = (dG_j / d theta_k)^T r``: the derivative of every column of the
+    linear system of :func:`_linear_system` (``B`` columns, and ``x0`` columns) against
+    the residual ``r``; the Golub-Pereyra term of the variable-projection Jacobian."""
+    N, m = U.shape
+    n, p = sum(sizes), C.shape[0]
+    npar = n + (p * n if free_c else 0)
+    T = np.zeros((npar, n_cols))
+    Kr = N if rows is None else rows.size
+    r_meas = r[:Kr * p].reshape(Kr, p)
+    h = Kr // 2
+    r_rest = r[Kr * p:].reshape(-1, p) if r.size > Kr * p else None
+    i = 0
+    for s in sizes:
+        k = s * m + s
+        W = np.zeros((N, s, k))
+        X0 = np.zeros((s, k))
+        for a in range(s):
+            W[:, a, a * m:(a + 1) * m] = U
+            X0[a, s * m + a] = 1.0
+        d, params = _block_sensitivity(th, i, s, C, W, X0, free_c=free_c)
+        if rows is not None:
+            d = d[rows]
+        g = np.einsum("tp,tpqk->qk", r_meas, d)
+        if r_rest is not None:  # B columns only: x0 columns are zero from rest
+            g[:, :s * m] += rest_w * np.einsum("tp,tpqk->qk", r_rest, d[h:, :, :, :s * m])
+        cols = [(i + a) * m + j for a in range(s) for j in range(m)] + \
+            [nk - n + i + a for a in range(s)]
+        T[np.ix_(params, cols)] = g
+        i += s
+    return T
 
 
 def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
            criterion: str, D0: F, B0: F, feedthrough: bool, max_nfev: int,
            regularization: float, drift: bool = False, rest_weight: float = 0.0,
-           K0: F | None = None) -> _Fit:
+           K0: F | None = None, positive_real: bool = False) -> _Fit:
     """Minimize the simulation or one-step prediction error over ``A`` (and ``C``).
 
     ``A`` is parametrized by its pole pairs (block companion form, ``n``
@@ -265,6 +449,8 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     ``drift`` and ``rest_weight`` act).  For ``"prediction"`` the start gain is
     ``K0``, by default :func:`kalman_gain` of the start model.  ``max_nfev=0``
     keeps the start's poles and only solves the linear parameters.
+    ``positive_real``: the iterate stays off the negative real axis (a start there is
+    not refined), so the result keeps a real continuous-time equivalent.
     """
     n, p, m = A0.shape[0], C0.shape[0], U.shape[1]
     Uin = U
@@ -292,25 +478,98 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     def unpack(th: F) -> tuple[F, F]:
         return th[:n], (th[n:].reshape(p, n) if free_c else Cb)
 
+    # the linear system and its solution at the last residual evaluation: the Jacobian
+    # is asked for at an accepted iterate, which is the last point evaluated
+    last: dict[str, object] = {}
+    exact = [False]  # Kaufman's Jacobian first; the exact one after KAUFMAN_STEPS
+
     def resid(th: F) -> F:
         ta, C = unpack(th)
         reg = w * (th - th0) if free_c else np.zeros(0)
-        if not blocks_stable(ta, sizes):
+        if not blocks_stable(ta, sizes) or (positive_real and not blocks_positive(ta, sizes)):
             return np.concatenate([bad, reg])
-        r = fit_linear(ta, sizes, C, Uin, Y, rows, **lin).residual
+        G, rhs, keep, nk = _linear_system(ta, sizes, C, Uin, Y, rows, **lin)
+        Gs, scale = _scaled(G)
+        if not np.all(np.isfinite(Gs)):
+            return np.concatenate([bad, reg])
+        Q, R = np.linalg.qr(Gs)
+        dg = np.abs(np.diag(R))
+        if dg.size and dg.min() > QR_RCOND * dg.max():
+            sol = sla.solve_triangular(R, Q.T @ rhs) / scale
+        else:  # rank deficient: the minimum-norm solution; Q then spans a superset
+            sol = np.linalg.lstsq(Gs, rhs, rcond=None)[0] / scale
+        r = rhs - G @ sol
         if not np.all(np.isfinite(r)):
             return np.concatenate([bad, reg])
+        last.update(th=th.copy(), Q=Q, R=R, scale=scale, nk=nk,
+                    lin=_unpack_linear(sol, keep, nk, n, p, Uin.shape[1], m, drift, r))
         return np.concatenate([r, reg])
+
+    wr = np.sqrt(rest_weight)
+
+    def jac(th: F) -> F:
+        # variable projection (Kaufman): J = -(I - P_G) dyhat/dtheta at the solved
+        # linear parameters; dyhat from the exact sensitivity recursion
+        seen = last.get("th")
+        if not (isinstance(seen, np.ndarray) and np.array_equal(seen, th)):
+            resid(th)
+        ta, C = unpack(th)
+        Q, fl = last["Q"], last["lin"]
+        assert isinstance(Q, np.ndarray) and isinstance(fl, _Linear)
+        dY, dR = output_sensitivity(ta, sizes, C, Uin, fl.B, fl.x0, free_c=free_c)
+        if rows is not None:
+            dY, dR = dY[rows], dR[rows]
+        S = dY.reshape(-1, dY.shape[2])
+        if Q.shape[0] > S.shape[0]:
+            S = np.vstack([S, wr * dR[dR.shape[0] // 2:].reshape(-1, dR.shape[2])])
+        J = -(S - Q @ (Q.T @ S))  # Q spans range(G) (a superset if G is rank deficient)
+        if exact[0]:
+            # Golub-Pereyra's second term -(G^+)^T dG^T r, G = Q R diag(scale); left out
+            # where R is singular (rank-deficient G: Kaufman's Jacobian alone)
+            R, sc, nk = last["R"], last["scale"], last["nk"]
+            assert isinstance(R, np.ndarray) and isinstance(sc, np.ndarray)
+            dg = np.abs(np.diag(R))
+            if dg.size and dg.min() > QR_RCOND * dg.max():
+                Tg = _columns_gradient(ta, sizes, C, Uin, rows, fl.residual, Q.shape[1],
+                                       int(nk), free_c=free_c, rest_w=wr)  # type: ignore[call-overload]
+                J2 = Q @ sla.solve_triangular(R, (Tg / sc).T, trans="T")
+                if np.all(np.isfinite(J2)):
+                    J = J - J2
+        if free_c:
+            J = np.vstack([J, w * np.eye(th.size)])
+        return np.asarray(J)
 
     nfev = 0
     th = th0
-    if max_nfev > 0 and blocks_stable(tha, sizes):
+    stop = "not refined"
+    if max_nfev > 0 and blocks_stable(tha, sizes) and (
+            not positive_real or blocks_positive(tha, sizes)):
         r0 = resid(th0)
-        sol = least_squares(resid, th0, method="trf", x_scale="jac", max_nfev=max_nfev,
-                            xtol=1e-10, ftol=1e-10, gtol=1e-10)
+        first = min(max_nfev, KAUFMAN_STEPS)
+        sol = least_squares(resid, th0, jac=jac, method="trf", x_scale="jac",
+                            max_nfev=first, xtol=XTOL, ftol=FTOL, gtol=GTOL)
         nfev = 1 + int(sol.nfev)
+        how = ""
+        if sol.status == 0 and max_nfev > first:  # slow: the exact Jacobian for the rest
+            exact[0] = True
+            more = least_squares(resid, sol.x, jac=jac, method="trf", x_scale="jac",
+                                 max_nfev=max_nfev - first, xtol=XTOL, ftol=FTOL,
+                                 gtol=GTOL)
+            nfev += int(more.nfev)
+            how = (f", the exact variable-projection Jacobian after {first} evaluations "
+                   "with Kaufman's")
+            if more.cost <= sol.cost:
+                sol = more
+            else:
+                sol.status = more.status
+        stop = (f"stopped at the cap of {max_nfev} evaluations (GeneralOptions.max_nfev"
+                f"{how})" if sol.status == 0 else f"converged after {nfev} evaluations ("
+                + {1: "gradient", 2: "cost", 3: "step", 4: "cost and step"}.get(
+                    int(sol.status), "converged") + f" test{how})")
         if 2.0 * sol.cost <= float(np.sum(r0 ** 2)):
             th = sol.x
+        else:
+            stop += "; the start kept (no decrease)"
     ta, C = unpack(th)
     fl = fit_linear(ta, sizes, C, Uin, Y, rows, **lin)
     Ab = block_matrix(ta, sizes)
@@ -321,7 +580,7 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     else:
         K, B, A = None, fl.B, Ab
     return _Fit(A=A, B=B, C=C, D=fl.D, K=K, x0=fl.x0, offset=fl.offset, drift=fl.drift,
-                cost=float(np.sum(fl.residual ** 2)), nfev=nfev)
+                cost=float(np.sum(fl.residual ** 2)), nfev=nfev, stop=stop)
 
 
 def kalman_gain(A: F, B: F, C: F, Y: F) -> F:

@@ -44,6 +44,7 @@ from vvtlab._stepping import (
     phaser_substeps,
 )
 from vvtlab._validate import check_number
+from vvtlab.plants._evvt import CamTorque
 
 __all__ = ["PhaserCore", "PhaserHardware", "PhaserParams"]
 
@@ -184,6 +185,14 @@ class PhaserParams:
         spool's target in the direction of that motion, so that after a
         flow-limited move the phase is held back and creeps in as the sag
         recovers (> 0; < 0 would push on instead; 0 = none).
+    cam_torque : CamTorque or None
+        A camshaft load torque coupled to the loop (issue 23, mechanism (b); off by
+        default): the torque of the valve events at the *cam* angle, crank angle plus
+        the cam phase, so the disturbance moves with the phase the loop sets.
+    cam_torque_gain : float
+        Phase velocity (°CA/s) per N·m of the torque's deviation from its cycle mean
+        (the mean load is in the calibrated null duty and flow limits); it retards
+        the phase.
     hardware : PhaserHardware
         The operating-point independent part.
     """
@@ -200,10 +209,16 @@ class PhaserParams:
     void_gain: float = 0.0
     sag_gain: float = 0.0
     hardware: PhaserHardware = field(default_factory=PhaserHardware)
+    cam_torque: CamTorque | None = None
+    cam_torque_gain: float = 0.0
 
     def __post_init__(self) -> None:
         _check_fields(self, ("a1", "a0", "b", "adv_rate", "ret_rate"),
-                      ("cam_amplitude", "cycle_jitter", "transport_delay", "void_gain"))
+                      ("cam_amplitude", "cycle_jitter", "transport_delay", "void_gain",
+                       "cam_torque_gain"))
+        if self.cam_torque is not None and not isinstance(self.cam_torque, CamTorque):
+            raise TypeError("PhaserParams: cam_torque must be a CamTorque or None, got "
+                            f"{type(self.cam_torque).__name__}")
         check_number(self.cam_offset, "PhaserParams: cam_offset")
         check_number(self.sag_gain, "PhaserParams: sag_gain")
         if not isinstance(self.hardware, PhaserHardware):
@@ -375,12 +390,18 @@ class PhaserCore:
             drift = drift * e_drift + sd_drift * self._normal()
         g = self._g
         on_ret = hw.void_onset if hw.void_onset_retard is None else hw.void_onset_retard
+        torque, tgain = p.cam_torque, p.cam_torque_gain
+        tq: tuple[Any, ...] = ()
+        if torque is not None and tgain > 0.0:   # cycle angle as crank degrees, °CA/sub-step
+            tq = (tgain, self.psi * (360.0 / math.pi), 6.0 * rpm * h, torque.mean,
+                  torque.n_cylinders, torque.friction, torque.profile, torque.preload,
+                  torque.lift_duration, torque.spacing)
         theta, s, void, vdir, speed, sag = phaser_substeps(
             n, h, lag, e_sag, play - hw.null_duty - drift + g * self._mid, g, self._k,
             hw.dead_band, 1.0 / p.adv_rate, 1.0 / p.ret_rate, hw.knee, -1.0 / hw.knee,
             hw.phase_min, hw.phase_max, p.void_gain, hw.void_max,
             hw.void_onset * p.adv_rate, -on_ret * p.ret_rate, p.sag_gain, hw.sag_max,
-            self.theta, self.s, self.void, self._void_dir, self._speed, self.sag)
+            self.theta, self.s, self.void, self._void_dir, self._speed, self.sag, *tq)
         self.theta, self.s, self.play, self.drift = theta, s, play, drift
         self.void, self._void_dir, self._speed = void, vdir, speed
         self.sag = sag

@@ -93,6 +93,11 @@ def compiled_plan(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
         if not constant_rpm:
             return (f"the plant {type(plant).__name__} has no compiled step at a varying "
                     "engine speed")
+        if isinstance(plant, HydraulicBench | EngineDyno) and any(
+                c.params.cam_torque is not None and c.params.cam_torque_gain > 0.0
+                for c in plant.phaser_cores()):
+            return (f"the plant {type(plant).__name__} has no compiled step with the "
+                    "coupled cam torque (PhaserParams.cam_torque)")
     elif not isinstance(plant, LinearPlant):
         return f"the plant {type(plant).__name__} has no compiled step"
     if ctrl is not None and not isinstance(ctrl, LinearController):

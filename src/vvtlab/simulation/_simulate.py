@@ -268,6 +268,24 @@ def _as_plant(plant: PlantLike) -> Plant:
     return plant
 
 
+def _first_non_finite(values: list[Any]) -> int | None:
+    """The first tick whose recorded phase is Inf or NaN (None if all are finite)."""
+    for k, v in enumerate(values):
+        if not np.all(np.isfinite(v)):
+            return k
+    return None
+
+
+def _diverged(phase: Any, t: _F, exc: BaseException | None) -> None:
+    """Raise the named divergence error if a recorded phase is not finite."""
+    k = _first_non_finite(list(phase))
+    if k is None:
+        return
+    raise ValueError(f"simulate: the loop diverged: the cam phase left float's range "
+                     f"(|phase| > 1.8e308) at t = {t[k]:.6g} s (tick {k}); the closed "
+                     "loop is unstable, or a gain or the plant is out of scale") from exc
+
+
 def _squeeze(a: _F) -> _F:
     return a[:, 0].copy() if a.ndim == 2 and a.shape[1] == 1 else a
 
@@ -548,6 +566,8 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
                              delayed=delayed,
                              record_states=record_states)
         i_ev = int(bufs.pop("n_events")[0])
+        if sens.quantization > 0:  # where the reference's quantizer meets an infinite phase
+            _diverged(bufs["phase"], t, None)
         tables = {k: v if k == "states" else _squeeze(v) for k, v in bufs.items()}
     else:
         i_ev, tables = _python_run(the_plant, ctrl, ff, t=t, ref=ref, rpm_t=rpm_t,
@@ -591,7 +611,11 @@ def _python_run(plant: Plant, ctrl: Controller | None, ff: Feedforward | None, *
         s.event_phase[i_ev], s.event_measured[i_ev] = y0, y_held
         i_ev += 1
     rows = ref[:, 0].tolist() if m == p == 1 else list(ref)
-    i_ev = run_loop(s, rows, t.tolist(), rpm_t.tolist(), prof, evl, i_ev, y_held)
+    try:
+        i_ev = run_loop(s, rows, t.tolist(), rpm_t.tolist(), prof, evl, i_ev, y_held)
+    except (OverflowError, ValueError) as exc:  # the quantizer met an infinite phase
+        _diverged(s.phase, t, exc)
+        raise
     tables = {"command": _table(s.command, m), "measured": _table(s.measured, p),
               "phase": _table(s.phase, p), "event_measured": _table(s.event_measured[:i_ev], p),
               "event_phase": _table(s.event_phase[:i_ev], p), "raw": _table(s.raw, m)}

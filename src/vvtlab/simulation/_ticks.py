@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from vvtlab._stepping import (
     evvt_bench_substeps,
     evvt_model_substeps,
@@ -497,7 +499,7 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
                 ev_true[i_ev, i] = y[i]
                 yq = y[i]
                 if q > 0.0:
-                    yq = q * math.floor(yq / q + 0.5)
+                    yq = q * np.floor(yq / q + 0.5)
                 y_held[i] = yq
                 ev_meas[i_ev, i] = yq
             i_ev += 1
@@ -551,7 +553,7 @@ def batch_loop(t, ref, ev, n0, q, delayed, bounded, lo, hi, Mcs, xcs, As, Bs, Cs
                 ev_true[j, i, c] = carry[0, c]
         if q > 0.0:
             for c in range(p):
-                carry[0, c] = q * math.floor(carry[0, c] / q + 0.5)
+                carry[0, c] = q * np.floor(carry[0, c] / q + 0.5)
         for j in range(n0):
             for c in range(p):
                 ev_meas[j, i, c] = carry[0, c]

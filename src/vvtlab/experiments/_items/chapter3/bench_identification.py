@@ -4,6 +4,7 @@ family and the nominal model (3.27)."""
 from __future__ import annotations
 
 import functools
+import math
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -82,9 +83,11 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
                    bias=bias, rng=seed, initial_phase=center)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
+        # 4 periods, the first discarded (thesis §3.6.1; the estimator's default skips
+        # only the measured transient, issue 22, which on this bench lowers the DC ~2 %)
         idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT, q=q,
                        order=order, setup="controller", controller=kp, prbs_order=n,
-                       loop_method="formula")  # the thesis's (3.2)
+                       loop_method="formula", discard_periods=1)  # the thesis's (3.2)
         second = _dominant(idr.model, 2)
         lin_dc: tuple[float, float] = (float("nan"), float("nan"))
         if linear_check:
@@ -95,7 +98,7 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
                               rng=seed, quantization=quant)
                 il = identify(r, rl.event_measured, output_times=rl.event_times, dt=DT,
                               q=q, order=order, setup="controller", controller=kp,
-                              prbs_order=n, loop_method="formula")
+                              prbs_order=n, loop_method="formula", discard_periods=1)
                 vals.append(float(dc_gain(_dominant(il.model, 2)).item()))
             lin_dc = (vals[0], vals[1])
     return _HydraulicID(rpm=rpm, psi=psi, prbs_order=n, q=q, ident=idr, second=second,
@@ -247,6 +250,12 @@ def _table3_3_claims(v: Mapping[str, float]) -> list[Claim]:
                              vvtlab=abs(ratio - 1), rule="at_most", bound=ID_TOL,
                              reason="Fig. 3-17/3-18: the steps end at nearly the same level; "
                                     "10 %"))
+    out.append(Claim("1500 rpm validation: advancing 10-90 % rise, bench minus model, s",
+                     vvtlab=v["validation bench adv rise 1500 rpm"]
+                     - v["validation model adv rise 1500 rpm"], rule="at_least", bound=DT,
+                     reason="§3.6.2: 'the step up of the model at 1500 rpm is faster than the "
+                            "actual system': later by more than one 5 ms controller tick "
+                            "(the timing resolution of the runs)"))
     out.append(Claim("full-order fits with an engine-cycle mode (±20 % of rpm/120 Hz)",
                      vvtlab=v["full-order fits with an engine-cycle mode"], thesis=2.0,
                      rule="at_least", bound=2.0,
@@ -468,8 +477,11 @@ _FIG3_19_EXPLANATION = (
     "close' is judged against the thesis's own printed 2nd-order models (Table 3-3 at "
     "60 psi: real poles; (3.27) at 45 psi: complex poles): the natural frequencies must "
     "spread no wider than theirs and the pole pairs be of the same kind at each "
-    "pressure; {holds} As for Table 3-3, the identified DC gains sit below the bench's "
-    "linearization by the hysteresis/dead-band loss.")
+    "pressure; {holds} These are calibration targets too (issue 23, vvtlab.plants "
+    "CALIBRATION_TARGETS): the bench's 60 psi models are those Table 3-3 rows and its "
+    "45 psi model is (3.27), so the spread and the pole types are built in, and the item "
+    "is no evidence for the thesis. As for Table 3-3, the identified DC gains sit below "
+    "the bench's linearization by the hysteresis/dead-band loss.")
 
 
 def _fig3_19_render(n: _FamilyNumbers, claims: list[Claim],
@@ -552,6 +564,19 @@ def _eq3_27_compute(seed: int) -> _Nominal45:
         float(np.real(control.dcgain(family[(1000.0, 45.0)].true))), gap)
 
 
+def _destabilizing_gain(num: Sequence[float] | np.ndarray, den: Sequence[float] | np.ndarray
+                        ) -> float:
+    """The smallest P gain k (V/°, 0.01-1e4 on a 0.1 % log grid) for which ``den + k num``
+    has a root with a non-negative real part; inf if none (a gain margin, (3.27)'s text)."""
+    n = np.asarray(num, dtype=float)
+    d = np.asarray(den, dtype=float)
+    n = np.pad(n, (d.size - n.size, 0)) if n.size < d.size else n
+    for k in np.logspace(-2, 4, 6001):
+        if np.any(np.roots(d + k * n).real >= 0):
+            return float(k)
+    return math.inf
+
+
 _G_327 = control.tf(list(EQ_3_27[0]), list(EQ_3_27[1]))
 _DC_327 = float(np.real(control.dcgain(_G_327)))
 _WN_327 = float(np.sqrt(EQ_3_27[1][2]))
@@ -562,7 +587,15 @@ def _eq3_27_claims(n: _Nominal45) -> list[Claim]:
                   thesis=_DC_327, rule="relative", bound=0.02, kind="match", calibrated=True,
                   reason="the virtual bench is calibrated to (3.27) at 45 psi; 2 %: "
                          "(3.34)/Table 3-5's speed dependence at 45 psi"),
-            *_nominal_claims("(3.27)", EQ_3_27[1], n.den.tolist(), dc=(_DC_327, n.dc))]
+            *_nominal_claims("(3.27)", EQ_3_27[1], n.den.tolist(), dc=(_DC_327, n.dc)),
+            Claim("(3.27): P gain that destabilizes vvtlab's nominal 45 psi model, V/°",
+                  vvtlab=_destabilizing_gain(n.num, n.den),
+                  thesis=_destabilizing_gain(EQ_3_27[0], EQ_3_27[1]), rule="at_most",
+                  bound=_destabilizing_gain(EQ_3_27[0], EQ_3_27[1]),
+                  reason="§3.6.2: '(3.27) has a pair of non-minimal phase zeros, indicating "
+                         "that high control gain will destabilize the closed-loop system': a "
+                         "finite destabilizing gain, no larger than the printed (3.27)'s "
+                         "(where its s coefficient 7.615 - 0.06 k changes sign)")]
 
 
 def _eq3_27_values(n: _Nominal45) -> dict[str, float]:

@@ -146,11 +146,32 @@ def _table3_9_claims(where: str, thesis: float, identified: float,
                   reason=ID_TOL_REASON + "; Table 3-9 is the dyno's truth")]
 
 
+#: Fig. 3-29's band: up to 2 Hz, where the identified models carry the phasers' dynamics.
+_BAND_3_29 = _F_DYNO <= 2.0
+
+
+def _intake_exhaust_gap(n: _DynoIDNumbers, *, thesis: bool) -> float:
+    """Largest |G_intake / G_exhaust - 1| over 0.01-2 Hz at either speed (Fig. 3-29)."""
+    by = {(r.phaser, r.rpm): (r.curve_thesis if thesis else r.curve) for r in n.rows}
+    return float(max(np.max(np.abs(by[("intake", rpm)][_BAND_3_29]
+                                   / by[("exhaust", rpm)][_BAND_3_29] - 1))
+                     for rpm in {r.rpm for r in n.rows}))
+
+
 def _table3_8_3_9_claims(n: _DynoIDNumbers) -> list[Claim]:
-    """Every Table 3-9 row's claims, in the table's order."""
-    return [c for r in n.rows
-            for c in _table3_9_claims(f"{r.phaser} {r.rpm:g} rpm", r.dc_thesis, r.dc,
-                                      r.dc_linear)]
+    """Every Table 3-9 row's claims, in the table's order, and Fig. 3-29's 'intake and
+    exhaust very similar'."""
+    out = [c for r in n.rows
+           for c in _table3_9_claims(f"{r.phaser} {r.rpm:g} rpm", r.dc_thesis, r.dc,
+                                     r.dc_linear)]
+    th = _intake_exhaust_gap(n, thesis=True)
+    out.append(Claim("Fig. 3-29: largest |G_intake / G_exhaust - 1|, 0.01-2 Hz, either speed",
+                     vvtlab=_intake_exhaust_gap(n, thesis=False), thesis=th, rule="at_most",
+                     bound=th + ID_TOL,
+                     reason="'the responses of the intake and exhaust VVT systems are also "
+                            "very similar': no further apart than Table 3-9's own rows, plus "
+                            "the identification tolerance " + ID_TOL_REASON))
+    return out
 
 
 def _table3_8_3_9_values(n: _DynoIDNumbers) -> dict[str, float]:
@@ -173,7 +194,11 @@ _TABLE3_9_EXPLANATION = (
     "virtual dyno is calibrated to Table 3-9, so the thesis's models are its truth; "
     "the conclusion checked is that the identified models stay close to each other "
     "and to Table 3-9 (DC within 10 %, the tolerance of every identification item; the "
-    "linearization matching Table 3-9 is a calibration, no evidence): {holds}"
+    "linearization matching Table 3-9 is a calibration, no evidence): {holds} The "
+    "identified DC gains were an acceptance constraint of the dyno calibration (round "
+    "4: a push-on or void was kept only while they stayed within 10 % of Table 3-9), so "
+    "they are calibration targets too, and so is Fig. 3-29's intake/exhaust gap: the "
+    "item is no evidence for the thesis."
     " As on the bench, the identified DC gains come out below the linearization "
     "(hysteresis and dead band of the spool); the thesis notes the same direction "
     "(§3.8.3: its nominal model's DC gain is smaller than the real system's).")
@@ -339,6 +364,19 @@ def _table3_10_3_11_explanation(*, eff: Any, fin_err: Any, n_less: Any, n_rows: 
            if fin_err["PI"] > 1.0 else "") + ".")
 
 
+def _pi_reading_text() -> str:
+    """The (3.36) thesis inconsistency, both readings with their numbers."""
+    r = _pi_readings_on_3_35()
+    return (
+        " (3.36) is a thesis inconsistency, not a dyno difference: on the thesis's own "
+        f"linear model (3.35), 0.07 + 0.01/s as printed needs {r['as printed'][1]:.1f} s to "
+        f"settle to ±1° after a 20° step (overshoot {r['as printed'][0]:.1f}°), while the "
+        "thesis's PI settles in 0.5-2.9 s with 5.6-10.6° overshoot; read as 0.07 + 0.2/s it "
+        f"gives {r['read as'][0]:.1f}° and {r['read as'][1]:.2f} s, the thesis's PI. vvtlab "
+        "runs the printed reading on the dyno (no PI step settles), so the settling claims "
+        "that involve the PI fail with this cause.")
+
+
 def _settles_slower(occ: float | None, pi: float | None) -> int:
     """1 if the OCC settles later than the PI (an OCC that never settles is slower, a PI
     that never settles is not beaten)."""
@@ -396,11 +434,13 @@ class _DynoCounts:
     thesis_rise: int
     slower: int
     thesis_slower: int
+    half: int
+    thesis_half: int
 
 
 def _dyno_counts(n: _DynoSteps) -> _DynoCounts:
     c = dict.fromkeys(("rows", "less", "tie", "thesis_less", "rise_similar", "thesis_rise",
-                       "slower", "thesis_slower"), 0)
+                       "slower", "thesis_slower", "half", "thesis_half"), 0)
     for (table, direction, rpm, cam), th in TABLE_3_10_11.items():
         pi = getattr(n.reps[(table, "PI", rpm, cam)], direction)
         oc = getattr(n.reps[(table, "OCC", rpm, cam)], direction)
@@ -411,15 +451,61 @@ def _dyno_counts(n: _DynoSteps) -> _DynoCounts:
         c["thesis_slower"] += int(th[3] > th[2])
         c["slower"] += _settles_slower(oc.settling_time, pi.settling_time)
         c["less"] += int(oc.overshoot < pi.overshoot)
+        c["half"] += int(oc.overshoot < 0.5 * pi.overshoot)
+        c["thesis_half"] += int(th[1] < 0.5 * th[0])
         c["tie"] += int(not oc.overshoot < pi.overshoot
                         and oc.overshoot - pi.overshoot <= 1.0)
     return _DynoCounts(**c)
 
 
+#: The two readings of the dyno PI (3.36), printed "0.07 + 0.01s": the integral gain as
+#: printed, and the one that gives the thesis's measured PI on its own model (3.35).
+_PI_READINGS = {"as printed": 0.01, "read as": 0.2}
+
+
+@functools.cache
+def _pi_readings_on_3_35() -> dict[str, tuple[float, float]]:
+    """(overshoot °CA, ±1 °CA settling s) of a 20° step of each reading of (3.36) on the
+    thesis's nominal dyno model (3.35), continuous time, unit feedback (40 s horizon, 1 ms
+    grid)."""
+    g = control.tf(list(EQ_3_35[0]), list(EQ_3_35[1]))
+    t = np.linspace(0.0, 40.0, 40001)
+    out = {}
+    for name, ki in _PI_READINGS.items():
+        loop = control.feedback(g * control.tf([0.07, ki], [1.0, 0.0]), 1)
+        y = 20.0 * np.asarray(control.step_response(loop, t).outputs).reshape(-1)
+        outside = np.nonzero(np.abs(y - 20.0) > 1.0)[0]
+        settle = float(t[outside[-1] + 1]) if outside.size else 0.0
+        out[name] = (float(max(y.max() - 20.0, 0.0)), settle)
+    return out
+
+
+def _pi_reading_claims() -> list[Claim]:
+    """(3.36) as printed cannot give the thesis's PI; the reading Ki = 0.2 does (SPEC §4.2)."""
+    th_settle = max(v[2] for v in TABLE_3_10_11.values())
+    th_os = min(v[0] for v in TABLE_3_10_11.values())
+    r = _pi_readings_on_3_35()
+    why = (f"the thesis's PI settles within {th_settle:g} s in every row of Tables 3-10/3-11; "
+           "its own model (3.35) is the loop's small-signal plant")
+    return [
+        Claim("(3.36) as printed, 0.07 + 0.01/s, on (3.35): ±1 °CA settling of a 20° step, s",
+              vvtlab=r["as printed"][1], thesis=th_settle, rule="at_most", bound=th_settle,
+              reason=why),
+        Claim("(3.36) read as 0.07 + 0.2/s on (3.35): ±1 °CA settling of a 20° step, s",
+              vvtlab=r["read as"][1], thesis=th_settle, rule="at_most", bound=th_settle,
+              reason=why),
+        Claim("(3.36) read as 0.07 + 0.2/s on (3.35): overshoot of a 20° step, °CA",
+              vvtlab=r["read as"][0], thesis=th_os, rule="at_least", bound=th_os,
+              reason="the smallest PI overshoot of Tables 3-10/3-11 (the thesis's PI "
+                     "overshoots 5.6-10.6°)"),
+    ]
+
+
 def _dyno_steps_claims(c: _DynoCounts) -> list[Claim]:
     """Tables 3-10/3-11: OCC overshoot below PI's (ties within the 1 °CA resolution a
-    minority), similar rise, OCC settles slower — each by rows, against the thesis's."""
-    return [
+    minority), similar rise, OCC settles slower — each by rows, against the thesis's; and
+    the two readings of the PI (3.36) on the thesis's own model (3.35)."""
+    return [*_pi_reading_claims(),
         row_count_claim("rows with OCC overshoot < PI (or within 1 °CA)", c.less + c.tie,
                         c.thesis_less, rows=c.rows),
         Claim("rows with OCC overshoot strictly < PI", vvtlab=c.less, thesis=c.thesis_less,
@@ -429,6 +515,9 @@ def _dyno_steps_claims(c: _DynoCounts) -> list[Claim]:
                         c.thesis_rise, rows=c.rows, what=_SIMILAR_WHY),
         row_count_claim("rows where OCC settles slower than PI", c.slower, c.thesis_slower,
                         rows=c.rows),
+        row_count_claim("rows with OCC overshoot below half the PI's", c.half, c.thesis_half,
+                        rows=c.rows, what="§3.9: 'the OCC reduces the overshoot by more than "
+                                          "50 % in most cases'"),
     ]
 
 
@@ -484,11 +573,14 @@ def _dyno_steps_render(n: _DynoSteps, c: _DynoCounts, claims: list[Claim],
                 "rows OCC rise within 0.6-1.6x PI": c.rise_similar,
                 **{f"mean effort rms {k}": e for k, e in eff.items()},
                 **{f"rows settled {k}": float(x) for k, x in settled.items()},
-                **{f"mean abs final error {k}": e for k, e in fin_err.items()}},
+                **{f"mean abs final error {k}": e for k, e in fin_err.items()},
+                **{f"(3.36) {name} on (3.35) {m}": x
+                   for name, v in _pi_readings_on_3_35().items()
+                   for m, x in zip(("overshoot", "settling s"), v, strict=True)}},
         explanation=_table3_10_3_11_explanation(
             eff=eff, fin_err=fin_err, n_less=c.less, n_rows=c.rows, n_tie=c.tie,
-            over_ok=claims[0].passes and claims[1].passes, rise_similar=c.rise_similar,
-            settled=settled),
+            over_ok=claims[3].passes and claims[4].passes, rise_similar=c.rise_similar,
+            settled=settled) + _pi_reading_text(),
         table=tuple(rows), figures=figures)
 
 

@@ -129,6 +129,13 @@ def _hil_claims(n: _HilNumbers) -> list[Claim]:
                   reason="the sampling-and-hold delay is at most one cam period plus one "
                          "5 ms tick"),
         ]
+    lo, hi = n.speeds[0], n.speeds[-1]
+    out.append(Claim(f"mean extra delay over 0.5-2 Hz, {lo.rpm} rpm minus {hi.rpm} rpm, ms",
+                     vvtlab=float(np.mean(lo.delay_ms) - np.mean(hi.delay_ms)),
+                     rule="at_least", bound=0.0,
+                     reason="Fig. 3-4: the identified models' delay rises with the cam period "
+                            f"({lo.cam_ms:.0f} ms at {lo.rpm} rpm, {hi.cam_ms:.0f} ms at "
+                            f"{hi.rpm} rpm): the slower speed's delay is not the smaller"))
     return out
 
 
@@ -173,7 +180,16 @@ def _hil_render(n: _HilNumbers, claims: list[Claim], figures: tuple[str, ...]) -
                + f"; order {_ORDER}, q = {_MARKOV}, PRBS n = {_PRBS_ORDER}",
         verdict=verdict, claims=tuple(claims), values=_hil_values(n),
         explanation=_HIL_EXPLANATION if verdict != "differs" else
-        _HIL_EXPLANATION.split(" The thesis's own")[0] + f" Claims that fail: {failed}.",
+        _HIL_EXPLANATION.split(" The thesis's own")[0] + f" Claims that fail: {failed}."
+        + (" Fig. 3-4's models lag more at the longer cam period; vvtlab's extra delay "
+           "falls with it instead (" + " / ".join(f"{np.mean(sp.delay_ms):.1f}"
+                                                   for sp in n.speeds)
+           + " ms mean over 0.5-2 Hz at " + " / ".join(str(sp.rpm) for sp in n.speeds)
+           + " rpm): its multi-rate estimate models the 5 ms map at the event times, so "
+           "the hold delay the thesis's models lumped is largely absent (unsure: why the "
+           "residual grows with speed is open); the DC gains stay better than the "
+           "thesis's at every speed." if any("extra delay" in c.name and "minus" in c.name
+                                              and not c.passes for c in claims) else ""),
         table=tuple(rows), figures=figures)
 
 
