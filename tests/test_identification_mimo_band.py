@@ -291,3 +291,39 @@ def test_a_mimo_record_is_validated_output_by_output() -> None:
     assert right.validation.reading.startswith("2 outputs, each judged: output 0:")
     assert not low.validation.passed and not low.trust.trusted
     assert low.validation.fit < right.validation.fit - 20
+
+
+def test_a_mimo_controller_loop_is_validated_through_the_known_controller():
+    # issue 21: the 2x2 loop u = K (r - y) simulated on its own record through the known
+    # K: the right model passes output by output; a model of too low an order fails
+    rng = np.random.default_rng(7)
+    K = control.ss([], [], [], 0.3 * np.eye(2), 1.0)
+    r = rng.standard_normal((3000, 2))
+    y = np.asarray(control.forced_response(control.feedback(PLANT * K, np.eye(2)),
+                                           U=r.T).outputs).T
+    u = np.asarray(control.forced_response(control.feedback(K, PLANT), U=r.T).outputs).T
+    y = y + 0.05 * np.std(y, axis=0) * rng.standard_normal(y.shape)
+    right = _quiet(u=r, y=y, dt=1.0, q=20, order=3, setup="controller",
+                   controller=0.3 * np.eye(2), command=u)
+    low = _quiet(u=r, y=y, dt=1.0, q=20, order=1, setup="controller",
+                 controller=0.3 * np.eye(2), command=u)
+    assert right.validation is not None and low.validation is not None
+    assert right.validation.kind.startswith("closed loop through the known controller")
+    assert right.validation.passed, right.validation.reading
+    assert not low.validation.passed
+    assert low.validation.fit < right.validation.fit
+
+
+def test_the_mimo_loop_simulation_reduces_to_the_siso_one():
+    # loop_output_mimo on a 1x1 loop is loop_output (both excitations, held samples)
+    from vvtlab.identification._validation import loop_output, loop_output_mimo
+
+    rng = np.random.default_rng(2)
+    G = control.ss([[0.8, 0.1], [0.0, 0.5]], [[1.0], [0.5]], [[1.0, 0.3]], [[0.2]], 1.0)
+    Kc = control.ss([[0.9]], [[1.0]], [[0.05]], [[0.4]], 1.0)
+    w = rng.standard_normal((400, 1))
+    ticks = np.arange(0, 400, 3)
+    for exc in ("reference", "input"):
+        a = loop_output(G, Kc, w, ticks, excitation=exc)
+        b = loop_output_mimo(G, Kc, w, ticks, excitation=exc)
+        np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12)

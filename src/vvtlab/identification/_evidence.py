@@ -22,7 +22,7 @@ from vvtlab.identification._band import ResponseBand
 from vvtlab.identification._lti import fit_percent, frequency_response_hz
 from vvtlab.identification._markov_ls import markov_general
 from vvtlab.identification._options import TrustOptions
-from vvtlab.identification._validation import loop_output, residual_tests
+from vvtlab.identification._validation import loop_output, loop_output_mimo, residual_tests
 from vvtlab.io import Summary
 
 __all__ = ["RecordValidation", "TrustVerdict", "combine_validations"]
@@ -212,7 +212,7 @@ def simulate_on_record(G: control.StateSpace, setup: str, route: str,
                        U: F, ticks: NDArray[np.int64] | None
                        ) -> tuple[F, str] | None:
     """Model output at every fast tick as the experiment ran it, and how; ``None`` where
-    the loop cannot be simulated (MIMO closed loop, general setup without ``K``)."""
+    the loop cannot be simulated (general setup without ``K``)."""
     from vvtlab.identification._pem import simulate
 
     where = "at the output samples' ticks" if ticks is not None else "at every tick"
@@ -220,9 +220,10 @@ def simulate_on_record(G: control.StateSpace, setup: str, route: str,
         A, B, C, D = (np.asarray(M, dtype=float) for M in (G.A, G.B, G.C, G.D))
         return simulate(A, B, C, D, U), f"plant simulated from the input, {where}"
     siso = G.ninputs == 1 and G.noutputs == 1
-    if setup in ("controller", "compensator") and siso and Kd is not None:
+    if setup in ("controller", "compensator") and Kd is not None:
         exc = "reference" if setup == "controller" else "input"
-        return (loop_output(G, Kd, U, ticks, excitation=exc),
+        run = loop_output if siso else loop_output_mimo
+        return (run(G, Kd, U, ticks, excitation=exc),
                 f"closed loop through the known controller from the {exc}, the controller "
                 f"holding the model output {where}")
     if setup == "general" and closed is not None and route == "formula":

@@ -816,6 +816,7 @@ class _Evidence:
         self.U, self.Y, self.ticks, self.st = U, Y, ticks, st
         self.setup, self.route, self.dt, self.opt = setup, route, dt, options
         self.Kd = None
+        self._controller, self._how = controller, how
         if setup in ("controller", "compensator") and Y.shape[1] == 1 and U.shape[1] == 1:
             self.Kd = controller_statespace(controller, dt=dt, n_in=1, n_out=1, method=how)
         self.fir_len = int(min(est_len, st.estimate.markov.shape[0]))
@@ -827,7 +828,15 @@ class _Evidence:
                  ) -> RecordValidation | None:
         if not self.opt.validate:
             return None
-        out = simulate_on_record(G, self.setup, self.route, closed, self.Kd, self.Uc,
+        Kd = self.Kd
+        if Kd is None and self.setup in ("controller", "compensator") and not (
+                G.ninputs == 1 and G.noutputs == 1):
+            try:  # a MIMO loop: the known controller maps the p outputs' errors to m inputs
+                Kd = controller_statespace(self._controller, dt=self.dt, n_in=G.noutputs,
+                                           n_out=G.ninputs, method=self._how)
+            except (ValueError, TypeError):
+                Kd = None
+        out = simulate_on_record(G, self.setup, self.route, closed, Kd, self.Uc,
                                  self.ticks)
         if out is None or not np.all(np.isfinite(out[0])):
             return None

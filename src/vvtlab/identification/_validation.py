@@ -199,6 +199,50 @@ def loop_output(model: control.StateSpace, controller: control.StateSpace, U: F,
     return np.asarray(out, dtype=float)[:, None]
 
 
+def loop_output_mimo(model: control.StateSpace, controller: control.StateSpace, U: F,
+                     ticks: NDArray[np.int64] | None, *, excitation: str = "reference"
+                     ) -> F:
+    """:func:`loop_output` for a ``p x m`` model in a loop with a ``m x p`` controller:
+    model output ``(N, p)`` at every tick, the controller seeing every output held from
+    the last tick in ``ticks``; ``U`` is the references ``(N, p)`` (``"reference"``) or
+    the inputs added to the command ``(N, m)`` (``"input"``).  The algebraic loop through
+    ``D`` and the controller's direct term is solved (``(I + D D_K) h = C x + D_r w``)."""
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (model.A, model.B, model.C, model.D))
+    Ak, Bk, Ck, Dk = (np.asarray(M, dtype=float) for M in (controller.A, controller.B,
+                                                           controller.C, controller.D))
+    n, nk, p = A.shape[0], Ak.shape[0], C.shape[0]
+    Phi = np.block([[A, B @ Ck], [np.zeros((nk, n)), Ak]])
+    Ge = np.vstack([B @ Dk, Bk])                       # the error's input to [x; x_K]
+    Gr = np.vstack([B, np.zeros((nk, B.shape[1]))])    # an input added to the command
+    Ca = np.hstack([C, D @ Ck])
+    DD = D @ Dk
+    ref = excitation == "reference"
+    Dr = DD if ref else D
+    S = np.eye(p) + DD
+    N = U.shape[0]
+    ev = np.ones(N, dtype=bool)
+    if ticks is not None:
+        ev[:] = False
+        ev[ticks[(ticks >= 0) & (ticks < N)]] = True
+    out = np.zeros((N, p))
+    x = np.zeros(n + nk)
+    h = np.zeros(p)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(N):
+            cs = Ca @ x
+            w = U[k]
+            if ev[k]:
+                h = np.linalg.solve(S, cs + Dr @ w)
+            if ref:
+                e = w - h
+                out[k] = cs + DD @ e
+                x = Phi @ x + Ge @ e
+            else:
+                out[k] = cs - DD @ h + D @ w
+                x = Phi @ x - Ge @ h + Gr @ w
+    return out
+
+
 def _outputs(model: object, u: ArrayLike, y: ArrayLike, dt: float,
              output_times: ArrayLike | None, t0: float, horizon: int | None,
              kalman_gain: ArrayLike | None, *, remove_means: bool = False,
