@@ -272,3 +272,20 @@ def test_no_import_cycle_between_modules() -> None:
     known = {k for k in _KNOWN_VIOLATIONS_TO_FIX_AT_MERGE if k.startswith("cycle: ")}
     assert not (cycles - known), "\n".join(sorted(cycles - known))
     assert not (known - cycles), f"allow-list entries no longer needed: {sorted(known - cycles)}"
+
+
+@pytest.mark.parametrize(("importer", "summary"), [
+    ("vvtlab.identification._identify", "vvtlab.identification._summary"),
+    ("vvtlab.identification._identify", "vvtlab.identification._labels"),
+    ("vvtlab.design._occ", "vvtlab.design._summary"),
+    ("vvtlab.simulation._simulate", "vvtlab.simulation._summary"),
+])
+def test_cycles_inside_a_package_are_checked(importer: str, summary: str) -> None:
+    # the module graph has the edges between modules of one package (also a lazy import
+    # inside a method), so the cycle test above covers circles inside a package; the
+    # circles issue 22 named (result module <-> its summary/labels helper) are gone: the
+    # helper names the result type only under TYPE_CHECKING
+    graph = _graph()
+    assert summary in graph[importer]
+    assert importer not in graph[summary]
+    assert not [c for c in _cycles(graph) if importer in c or summary in c]
