@@ -48,7 +48,13 @@ import scipy.signal as sig
 from _timing import best_of  # benchmarks/_timing.py (scripts run from this folder)
 
 import vvtlab
-from vvtlab.identification import dc_gain, fit_percent, markov_prbs, qmarkov_cover
+from vvtlab.identification import (
+    MarkovOptions,
+    dc_gain,
+    fit_percent,
+    markov_prbs,
+    qmarkov_cover,
+)
 
 DT = 0.005
 HERE = Path(__file__).resolve().parent
@@ -168,7 +174,8 @@ def part2(repeat: int) -> None:
     for order in (4, 6, 8):
         def run_v(order: int = order) -> control.StateSpace:
             return vvtlab.identify(u[:ni] - mu, y[:ni] - my, dt=1.0, q=30, order=order,
-                                   method="general", arx_order=10).model
+                                   method="general",
+                                   estimator=MarkovOptions(arx_order=10)).model
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -11,6 +11,8 @@ import scipy.signal as sig
 
 import vvtlab
 from vvtlab.identification import (
+    MarkovOptions,
+    PrbsOptions,
     balanced_truncation,
     cancel_pole_zero,
     d2c,
@@ -137,7 +139,7 @@ def test_random_2x2_orders_1_to_8_first_100_markov_exact():
         uu = rng.choice([-1.0, 1.0], size=(3000, 2))
         yy = simulate(A, B, C, D, uu)
         r = identify(uu, yy, dt=1.0, q=2 * n + 2, order=n, method="general",
-                     arx_order=n + 2)
+                     estimator=MarkovOptions(arx_order=n + 2))
         g = r.model
         assert rel_err(true_markov(g.A, g.B, g.C, g.D, 100), M) < 1e-8, n
 
@@ -271,7 +273,7 @@ def test_multirate_prbs_fast_markov_exact_from_slow_samples(p):
     times = ticks * DT - 0.0013  # events between ticks, assigned to the tick after
     assert np.array_equal(event_ticks(times, dt=DT), ticks)
     est = identify(u, y[ticks], dt=DT, output_times=times, q=10, order=3,
-                   prbs_order=n, output_offset=0.0)
+                   prbs_order=n, prbs=PrbsOptions(output_offset=0.0))
     assert est.output_ratio == p
     g = est.model
     M = true_markov(A, B, C, D, 100)
@@ -581,8 +583,8 @@ def test_minimal_realization_and_mimo_controller_setup():
     Ccl = np.hstack([C, np.zeros((2, 2))])
     r = rng.choice([-1.0, 1.0], size=(4000, 2))
     y = simulate(Acl, Bcl, Ccl, np.zeros((2, 2)), r)
-    res = identify(r, y, dt=1.0, q=12, order=5, method="general", arx_order=6,
-                   setup="controller", controller=kd)
+    res = identify(r, y, dt=1.0, q=12, order=5, method="general",
+                   estimator=MarkovOptions(arx_order=6), setup="controller", controller=kd)
     assert res.model.nstates == 3
     assert rel_err(true_markov(res.model.A, res.model.B, res.model.C, res.model.D, 50),
                    M) < 1e-7

@@ -13,7 +13,7 @@ import control
 import numpy as np
 import pytest
 
-from vvtlab.identification import fit_percent, identify
+from vvtlab.identification import MarkovOptions, fit_percent, identify
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -33,7 +33,8 @@ def validation_fit(order: int, *, q: int = 30, arx_order: int = 10) -> float:
     ni = 600
     mu, my = u[:ni].mean(), y[:ni].mean()
     res = identify(u[:ni] - mu, y[:ni] - my, dt=1.0, q=q, order=order,
-                   method="general", arx_order=arx_order)
+                   method="general",
+                   estimator=MarkovOptions(arx_order=arx_order))
     yh = np.asarray(control.forced_response(res.model, U=u - mu).outputs) + my
     return float(fit_percent(y[ni:], yh[ni:])[0])
 

@@ -3,6 +3,7 @@ sanity warnings and the per-period uncertainty band."""
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import control
@@ -54,19 +55,58 @@ def test_stages_compose_to_identify():
                                frequency_response_hz(G2, f[:3]), rtol=0.02)
 
 
-def test_option_groups_equal_todays_keywords():
+def test_moved_keywords_warn_with_the_new_spelling_and_still_work():
+    # the keywords that moved into option objects: same result as the option object
+    # (bit for bit: the same options reach the same code), one DeprecationWarning each
+    # whose one line names the new spelling with the value given
     rng = np.random.default_rng(3)
     u = rng.standard_normal(3000)
     y = sig.lfilter([0, 0.1], [1, -0.9], u) + 0.01 * rng.standard_normal(3000)
-    a = identify(u, y, dt=DT, q=20, order=1, arx_order=12, n_markov=200)
+    with pytest.warns(DeprecationWarning) as caught:
+        a = identify(u, y, dt=DT, q=20, order=1, arx_order=12, n_markov=200)
+    msgs = sorted(str(w.message) for w in caught if w.category is DeprecationWarning)
+    assert msgs == [
+        "identify: arx_order= is deprecated; use estimator=MarkovOptions(arx_order=12)",
+        "identify: n_markov= is deprecated; use estimator=MarkovOptions(n_markov=200)"]
+    assert caught[0].filename == __file__  # points at the caller
     b = identify(u, y, dt=DT, q=20, order=1,
                  estimator=MarkovOptions(arx_order=12, n_markov=200))
     np.testing.assert_allclose(a.markov, b.markov, rtol=0, atol=0)
     assert MarkovOptions().arx_for(None, 3000, 1, 1) == 14  # round(3000^(1/3))
     assert MarkovOptions().fir_for(60) == 300
-    with pytest.raises(ValueError, match="either as keywords or inside MarkovOptions"):
-        identify(u, y, dt=DT, q=20, order=1, arx_order=3,
-                 estimator=MarkovOptions(arx_order=12))
+    r = vvtlab.inverse_prbs(7, periods=3)
+    yr = sig.lfilter([0, 0.1], [1, -0.9], r)
+    for old, new in (
+            (dict(discard_periods=1), "prbs=PrbsOptions(discard_periods=1)"),
+            (dict(output_offset=0.0), "prbs=PrbsOptions(output_offset=0.0)"),
+            (dict(cancel_tol=0.2), "cancel=CancelRule(tol=0.2)"),
+            (dict(cancel_rtol=0.3), "cancel=CancelRule(rtol=0.3)")):
+        with pytest.warns(DeprecationWarning, match=f"^identify: {next(iter(old))}= is "
+                          f"deprecated; use {re.escape(new)}$"):
+            identify(r, yr, dt=DT, q=10, order=1, prbs_order=7, **old)
+
+
+def test_a_moved_keyword_beside_its_option_object_is_an_error_naming_both():
+    # before: cancel=CancelRule(tol=0.1) with cancel_tol=0.2 silently ignored the keyword
+    u = np.random.default_rng(3).standard_normal(400)
+    y = sig.lfilter([0, 0.1], [1, -0.9], u)
+    cases = (
+        (dict(cancel=CancelRule(tol=0.1), cancel_tol=0.2),
+         "cancel_tol= and cancel=CancelRule(...) both given; use only "
+         "cancel=CancelRule(tol=0.2)"),
+        (dict(estimator=MarkovOptions(arx_order=12), arx_order=3),
+         "arx_order= and estimator=MarkovOptions(...) both given"),
+        (dict(prbs=PrbsOptions(), discard_periods=1),
+         "discard_periods= and prbs=PrbsOptions(...) both given"))
+    for kw, msg in cases:
+        with pytest.raises(TypeError, match=f"^identify: {re.escape(msg)}"):
+            identify(u, y, dt=DT, q=20, order=1, **kw)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match=r"^identify: unexpected keyword argument\(s\) "
+                                        r"\['arx_ordr'\]"):
+        identify(u, y, dt=DT, q=20, order=1, arx_ordr=3)
+
+
+def test_option_objects_check_their_fields():
     with pytest.raises(ValueError, match="discard_periods must be an integer >= 0"):
         PrbsOptions(discard_periods=-1)
     with pytest.raises(ValueError, match="cancel_tol must be a number > 0"):

@@ -16,6 +16,7 @@ import pytest
 
 import vvtlab
 from vvtlab.identification import (
+    CancelRule,
     controller_statespace,
     dc_gain,
     frequency_response_hz,
@@ -246,7 +247,7 @@ def test_pi_controller_near_pole_zero_cancellation_repairs(G, K, n, q, order):
         r = vvtlab.inverse_prbs(n, periods=2)
         y = loop_sim(G, K, np.zeros_like(r), r)
         fix = identify(r, y, dt=DT, q=q, order=order, setup="compensator", controller=K,
-                       cancel_tol=0.3)
+                       cancel=CancelRule(tol=0.3))
         assert dc_gain(fix.model).item() == pytest.approx(1.0, rel=0.02)
 
 

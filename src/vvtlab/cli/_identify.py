@@ -137,7 +137,13 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None,
               progress: Any) -> tuple[Any, list[str], list[warnings.WarningMessage], str | None]:
     """Read, identify, write; the summary is printed by the caller once the bar is gone."""
     from vvtlab import __version__
-    from vvtlab.identification import identification_metadata, identify, label_identification
+    from vvtlab.identification import (
+        CancelRule,
+        MarkovOptions,
+        identification_metadata,
+        identify,
+        label_identification,
+    )
     from vvtlab.io import save_model
 
     total = 3 if args.plots is None else 4
@@ -162,8 +168,9 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None,
         res = identify(u, y, dt=args.dt, q=args.markov, order=order, command=command,
                        output_times=times, setup=args.setup, controller=controller,
                        prbs_order=args.prbs_order, method=args.method, t0=rec.t0,
-                       approach=args.approach, cancel=not args.no_cancel,
-                       cancel_tol=args.cancel_tol, arx_order=args.arx_order,
+                       approach=args.approach,
+                       cancel=CancelRule(not args.no_cancel, tol=args.cancel_tol),
+                       estimator=MarkovOptions(arx_order=args.arx_order),
                        output_mode=args.output_mode, feedthrough=not args.no_feedthrough)
     res = label_identification(res, inputs=in_cols, outputs=[args.output], name=args.name)
     meta = identification_metadata(

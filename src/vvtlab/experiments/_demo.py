@@ -36,6 +36,7 @@ from vvtlab.experiments._tf import tf_text
 from vvtlab.identification import (
     Identification,
     OrderSelection,
+    PrbsOptions,
     dc_gain,
     identify,
 )
@@ -350,7 +351,7 @@ def demo_identify(experiment: DemoExperiment | Record, *, q: int = MARKOV,
     ident = identify(record["r"], phase.values, output_times=phase.times, dt=record.dt,
                      q=q, order=order, setup="controller", controller=p_gain,
                      prbs_order=prbs_order, feedthrough=False,
-                     discard_periods=1 if whole >= 2 else None,
+                     prbs=PrbsOptions(discard_periods=1 if whole >= 2 else None),
                      order_selection=OrderSelection(max_order=max_order))
     if ident.continuous is None:
         raise ValueError("demo_identify: the identified model has no continuous-time equivalent: "

@@ -205,33 +205,53 @@ class Identification:
         return draw("plot_identification", self, data=data, **options)
 
 
-def _options(prbs: PrbsOptions | None, estimator: MarkovOptions | None,
-             cancel: bool | CancelRule, legacy: dict[str, object]
-             ) -> tuple[PrbsOptions, MarkovOptions, CancelRule]:
-    """Option groups from the grouped arguments or from today's keywords (not both)."""
-    def pick(group: object, cls: type, keys: dict[str, str]) -> object:
-        given = {f: legacy[k] for k, f in keys.items() if legacy[k] is not None}
-        if group is not None:
-            if not isinstance(group, cls):
-                raise TypeError(f"{cls.__name__.lower()}: expected a {cls.__name__}, got "
-                                f"{type(group).__name__}")
-            if given:
-                raise ValueError(f"give {', '.join(k for k in keys if legacy[k] is not None)} "
-                                 f"either as keywords or inside {cls.__name__}, not both")
-            return group
-        return cls(**given)
+#: Keywords of ``identify`` that moved into an option object: old keyword ->
+#: (the ``identify`` argument, its option class, the field).  They still work for this
+#: release and warn (``DeprecationWarning``) with the new spelling.
+_MOVED: dict[str, tuple[str, type, str]] = {
+    "discard_periods": ("prbs", PrbsOptions, "discard_periods"),
+    "output_offset": ("prbs", PrbsOptions, "output_offset"),
+    "arx_order": ("estimator", MarkovOptions, "arx_order"),
+    "n_markov": ("estimator", MarkovOptions, "n_markov"),
+    "cancel_tol": ("cancel", CancelRule, "tol"),
+    "cancel_rtol": ("cancel", CancelRule, "rtol"),
+}
 
-    p = pick(prbs, PrbsOptions, {"discard_periods": "discard_periods",
-                                  "output_offset": "output_offset"})
-    g = pick(estimator, MarkovOptions, {"arx_order": "arx_order", "n_markov": "n_markov"})
-    if isinstance(cancel, CancelRule):
-        rule = cancel
-    elif isinstance(cancel, bool):
-        rule = CancelRule(cancel, float(legacy["cancel_tol"]),  # type: ignore[arg-type]
-                          float(legacy["cancel_rtol"]))  # type: ignore[arg-type]
-    else:
-        raise TypeError(f"cancel must be True, False or a CancelRule, got {cancel!r}")
-    assert isinstance(p, PrbsOptions) and isinstance(g, MarkovOptions)
+
+def _options(prbs: PrbsOptions | None, estimator: MarkovOptions | None,
+             cancel: bool | CancelRule, deprecated: Mapping[str, object]
+             ) -> tuple[PrbsOptions, MarkovOptions, CancelRule]:
+    """Option groups from the option objects; the moved keywords (``_MOVED``) warn and
+    fill a default object; a keyword beside its option object is a ``TypeError``."""
+    unknown = sorted(set(deprecated) - set(_MOVED))
+    if unknown:
+        raise TypeError(f"identify: unexpected keyword argument(s) {unknown}")
+    groups: dict[str, object] = {"prbs": prbs, "estimator": estimator, "cancel": cancel}
+    for key, kind in (("prbs", PrbsOptions), ("estimator", MarkovOptions)):
+        if groups[key] is not None and not isinstance(groups[key], kind):
+            raise TypeError(f"identify: {key}: expected a {kind.__name__}, got "
+                            f"{type(groups[key]).__name__}")
+    if not isinstance(cancel, (bool, CancelRule)):
+        raise TypeError(f"identify: cancel: expected True, False or a CancelRule, got "
+                        f"{cancel!r}")
+    moved: dict[str, dict[str, object]] = {}
+    for old, value in deprecated.items():
+        if value is None:  # as before: None is "not given"
+            continue
+        arg, cls, field = _MOVED[old]
+        new = f"{arg}={cls.__name__}({field}={value!r})"
+        given = groups[arg]
+        if given is not None and not isinstance(given, bool):
+            raise TypeError(f"identify: {old}= and {arg}={type(given).__name__}(...) both "
+                            f"given; use only {new}")
+        warnings.warn(f"identify: {old}= is deprecated; use {new}", DeprecationWarning,
+                      stacklevel=3)
+        moved.setdefault(arg, {})[field] = value
+    p = prbs if prbs is not None else PrbsOptions(**moved.get("prbs", {}))  # type: ignore[arg-type]
+    g = (estimator if estimator is not None
+         else MarkovOptions(**moved.get("estimator", {})))  # type: ignore[arg-type]
+    rule = (cancel if isinstance(cancel, CancelRule)
+            else CancelRule(cancel, **moved.get("cancel", {})))  # type: ignore[arg-type]
     return p, g, rule
 
 
@@ -241,12 +261,9 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
              setup: Literal["open-loop", "general", "controller", "compensator"] = "open-loop",
              controller: object = None, prbs_order: int | None = None,
              method: Literal["auto", "prbs", "white", "general"] = "auto",
-             t0: float = 0.0, discard_periods: int | None = None,
-             arx_order: int | None = None, n_markov: int | None = None,
+             t0: float = 0.0,
              approach: Literal["a", "b"] = "a", cancel: bool | CancelRule = True,
-             cancel_tol: float = 0.05, cancel_rtol: float = 0.1,
              controller_discretization: Literal["tustin", "zoh"] = "tustin",
-             output_offset: float | None = None,
              output_mode: Literal["samples", "held"] = "samples",
              feedthrough: bool = True, command: ArrayLike | None = None,
              loop_method: Literal["auto", "formula", "command"] = "auto",
@@ -255,6 +272,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
              order_selection: OrderSelection | None = None,
              trust: TrustOptions | None = None,
              markov: int | None = None,
+             **deprecated: object,
              ) -> Identification:
     """Identify a fast-rate plant model from (closed-loop, multi-rate) data.
 
@@ -314,16 +332,6 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         order (separated exactly on odd/even harmonics, :func:`markov_prbs`).
     t0 : float, optional
         Time of the first fast sample, s.
-    discard_periods : int, optional
-        Whole PRBS periods dropped as transient (default: only the measured
-        start-up transient, when the record holds at least two periods).
-    arx_order : int, optional
-        ARX order (``"general"``, default from the record length,
-        :func:`~vvtlab.identification.default_arx_order`) or FIR length
-        (``"general"`` with a slow output, default ``max(5 q, 100)``).
-    n_markov : int, optional
-        Markov parameters estimated and used for the covariances (default: all
-        ``m`` for PRBS, ``max(3 q, 500)`` otherwise).
     approach : {"a", "b"}, optional
         §2.4.1: (a) solve for the plant in discrete time, then d2c; (b) d2c the
         closed-loop model, then solve in continuous time (the thesis's choice).
@@ -331,13 +339,11 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         Remove near-cancelling pole/zero pairs after the closed-loop-to-
         open-loop step (SISO: :func:`cancel_pole_zero`; MIMO: only
         uncontrollable/unobservable states, :func:`minimal_realization`).
-    cancel_tol, cancel_rtol : float, optional
-        Cancellation rule of :func:`cancel_pole_zero`: pole and zero both within
-        ``cancel_tol`` rad/s of the origin, or ``|s_p - s_z| <= cancel_rtol |Re s_p|``.
+        ``True`` is ``CancelRule()`` (pole and zero both within ``tol`` = 0.05
+        rad/s of the origin, or ``|s_p - s_z| <= rtol |Re s_p|``, ``rtol`` = 0.1);
+        another rule: ``cancel=CancelRule(tol=0.1)``.
     controller_discretization : {"tustin", "zoh"}, optional
         How a continuous controller is put on the ``dt`` grid.
-    output_offset : float, optional
-        Known output operating point (``"prbs"`` only; see :func:`markov_prbs`).
     output_mode : {"samples", "held"}, optional
         How an event-based output is used.  ``"samples"`` (SPEC §3.2, Zhu's
         multirate estimator): each slow sample at its tick; checks the
@@ -375,9 +381,15 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         ``"auto"``: ``"command"`` for the controller setup with an
         event-sampled output (``output_mode="samples"``) or a recorded
         ``command``, else ``"formula"``.
-    prbs, estimator : PrbsOptions, MarkovOptions, optional
-        Estimator options; the keywords ``discard_periods``, ``output_offset``,
-        ``arx_order``, ``n_markov`` are the same fields.
+    prbs : PrbsOptions, optional
+        Options of the exact PRBS estimator: whole periods discarded
+        (``discard_periods``; default only the measured start-up transient), a
+        known output operating point (``output_offset``), the band coverage.
+    estimator : MarkovOptions, optional
+        Lengths of the general estimator: ARX order (``arx_order``, default from
+        the record length, :func:`~vvtlab.identification.default_arx_order`), FIR
+        length of a slow output, Markov parameters estimated (``n_markov``,
+        default all ``m`` for PRBS, ``max(3 q, 500)`` otherwise).
     general : GeneralOptions, optional
         Stability enforcement and prediction-error refinement after the COVER
         step of ``method="general"`` (defaults: :class:`GeneralOptions`; the
@@ -390,6 +402,13 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     markov : int, optional
         Deprecated name of ``q`` (it collided with the array
         ``Identification.markov``); warns.
+    **deprecated
+        The keywords that moved into option objects, accepted for this release
+        with a ``DeprecationWarning`` naming the new spelling:
+        ``discard_periods``, ``output_offset`` -> ``prbs=PrbsOptions(...)``;
+        ``arx_order``, ``n_markov`` -> ``estimator=MarkovOptions(...)``;
+        ``cancel_tol``, ``cancel_rtol`` -> ``cancel=CancelRule(tol=..., rtol=...)``.
+        Beside the option object they belong to they are a ``TypeError``.
 
     Returns
     -------
@@ -403,7 +422,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         slow output samples that miss PRBS residues (``gcd(p, m) > 1``), or a
         controller for which ``I - H1``, ``K`` or ``I - K H2`` is singular.
     TypeError
-        Wrong argument types.
+        Wrong argument types; a moved keyword beside its option object; an unknown keyword.
 
     Notes
     -----
@@ -444,9 +463,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     want = _order_arg(order)
     if setup in ("controller", "compensator") and controller is None:
         raise ValueError(f"controller is required for setup={setup!r}")
-    popt, gopt, rule = _options(prbs, estimator, cancel, dict(
-        discard_periods=discard_periods, output_offset=output_offset, arx_order=arx_order,
-        n_markov=n_markov, cancel_tol=cancel_tol, cancel_rtol=cancel_rtol))
+    popt, gopt, rule = _options(prbs, estimator, cancel, deprecated)
     U, Y, ticks, cmd, notes = _data(u, y, output_times, command, d, t0, output_mode, setup)
     _check_shapes(setup, U.shape[1], Y.shape[1], q, want)
     refuse_record(U, Y.shape[1], ticks, q, want)

@@ -45,6 +45,7 @@ from vvtlab.experiments._items.chapter3._common import (
 )
 from vvtlab.identification import (
     Identification,
+    PrbsOptions,
     dc_gain,
     frequency_response_hz,
     identify,
@@ -87,7 +88,8 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
         # only the measured transient, issue 22, which on this bench lowers the DC ~2 %)
         idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT, q=q,
                        order=order, setup="controller", controller=kp, prbs_order=n,
-                       loop_method="formula", discard_periods=1)  # the thesis's (3.2)
+                       loop_method="formula",
+                       prbs=PrbsOptions(discard_periods=1))  # the thesis's (3.2)
         second = _dominant(idr.model, 2)
         lin_dc: tuple[float, float] = (float("nan"), float("nan"))
         if linear_check:
@@ -98,7 +100,8 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
                               rng=seed, quantization=quant)
                 il = identify(r, rl.event_measured, output_times=rl.event_times, dt=DT,
                               q=q, order=order, setup="controller", controller=kp,
-                              prbs_order=n, loop_method="formula", discard_periods=1)
+                              prbs_order=n, loop_method="formula",
+                              prbs=PrbsOptions(discard_periods=1))
                 vals.append(float(dc_gain(_dominant(il.model, 2)).item()))
             lin_dc = (vals[0], vals[1])
     return _HydraulicID(rpm=rpm, psi=psi, prbs_order=n, q=q, ident=idr, second=second,

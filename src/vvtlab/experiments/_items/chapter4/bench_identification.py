@@ -31,7 +31,13 @@ from vvtlab.experiments._items.chapter4._common import (
     _F,
     DT,
 )
-from vvtlab.identification import GeneralOptions, Identification, frequency_response_hz, identify
+from vvtlab.identification import (
+    GeneralOptions,
+    Identification,
+    MarkovOptions,
+    frequency_response_hz,
+    identify,
+)
 from vvtlab.plants import EVVTBench
 from vvtlab.signals import inverse_prbs
 from vvtlab.simulation import simulate
@@ -83,7 +89,8 @@ def _bench_identification(rpm: int, seed: int) -> _EVVTBenchID:
         warnings.simplefilter("ignore", RuntimeWarning)
         ident = identify(r, res.event_measured, dt=DT, output_times=res.event_times, q=q,
                          order=order, setup="controller", controller=P_ID, method="general",
-                         arx_order=ARX_ORDER, general=_THESIS_COVER,
+                         estimator=MarkovOptions(arx_order=ARX_ORDER),
+                         general=_THESIS_COVER,
                          loop_method="formula")  # the thesis's (3.2)
     T = 120.0 / (rpm * 4)
     lin = bench.linear_model(float(rpm))
