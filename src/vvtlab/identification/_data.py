@@ -83,8 +83,9 @@ def as_2d(x: ArrayLike, name: str) -> NDArray[np.float64]:
     except TypeError as exc:
         if type(x).__name__ not in ("Record", "TimeResponseData"):
             raise
-        raise TypeError(f"{name} must be a numeric array, got {type(x).__name__} (identify_record "
-                        "takes a Record or a TimeResponseData by channel name)") from exc
+        raise TypeError(f"{name} must be a numeric array, got {type(x).__name__} (identify takes "
+                        "a Record or a TimeResponseData as its data, with input= and output= "
+                        "naming the channels)") from exc
     if arr.ndim == 1:
         arr = arr[:, None]
     if arr.ndim != 2 or arr.shape[0] == 0 or arr.shape[1] == 0:

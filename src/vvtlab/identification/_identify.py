@@ -7,9 +7,9 @@ open_loop), :mod:`._order` (order selection) and :mod:`._band` (uncertainty band
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import control
 import numpy as np
@@ -55,6 +55,7 @@ from vvtlab.identification._order import (
     simulated_fit,
 )
 from vvtlab.identification._pem import UNIT_CIRCLE_MARGIN, not_asymptotically_stable
+from vvtlab.identification._sources import is_record_like, record_channels
 from vvtlab.identification._stages import (
     METHODS,
     OpenLoop,
@@ -67,6 +68,7 @@ from vvtlab.identification._stages import (
     run_estimator,
     simulate_lti,
 )
+from vvtlab.io import Record
 
 __all__ = ["Identification", "identify"]
 
@@ -255,13 +257,14 @@ def _options(prbs: PrbsOptions | None, estimator: MarkovOptions | None,
     return p, g, rule
 
 
-def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
+def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
+             dt: float | None = None, q: int | None = None,
              order: int | Literal["auto"] | None,
              output_times: ArrayLike | None = None,
              setup: Literal["open-loop", "general", "controller", "compensator"] = "open-loop",
              controller: object = None, prbs_order: int | None = None,
              method: Literal["auto", "prbs", "white", "general"] = "auto",
-             t0: float = 0.0,
+             t0: float | None = None,
              approach: Literal["a", "b"] = "a", cancel: bool | CancelRule = True,
              controller_discretization: Literal["tustin", "zoh"] = "tustin",
              output_mode: Literal["samples", "held"] = "samples",
@@ -271,22 +274,37 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
              general: GeneralOptions | None = None,
              order_selection: OrderSelection | None = None,
              trust: TrustOptions | None = None,
+             input: Sequence[str] | str | None = None,
+             output: Sequence[str] | str | None = None,
              markov: int | None = None,
              **deprecated: object,
              ) -> Identification:
     """Identify a fast-rate plant model from (closed-loop, multi-rate) data.
 
+    ``identify(u, y, dt=...)`` on arrays, or ``identify(record, input="r",
+    output="phase")`` on a :class:`vvtlab.io.Record` or a python-control
+    ``TimeResponseData`` (the time base and the output times come from the data,
+    the models are named after the channels).
+
     Parameters
     ----------
-    u : array_like, shape (N,) or (N, m)
-        Excitation on the fast grid ``t0 + k dt``: the plant input
-        (open-loop), the reference ``r1`` (controller setup), the input
-        excitation ``r2`` (compensator setup), or ``[r1 | r2]`` as columns
-        (general setup: ``p`` reference columns first).
+    data : array_like, shape (N,) or (N, m); Record; or control.TimeResponseData
+        As an array (``u``): the excitation on the fast grid ``t0 + k dt``: the
+        plant input (open-loop), the reference ``r1`` (controller setup), the
+        input excitation ``r2`` (compensator setup), or ``[r1 | r2]`` as columns
+        (general setup: ``p`` reference columns first).  A ``Record``: ``input``
+        names its fast excitation channel(s), ``output`` a fast or an event
+        channel (the event channel's own times are ``output_times``; ``dt`` and
+        ``t0`` are the record's).  A ``TimeResponseData`` (e.g. from
+        ``control.forced_response``): ``input`` / ``output`` select its signals
+        by label (default all); ``dt`` from its uniform time vector.
     y : array_like, shape (N,) / (N, p), or (K,) / (K, p) with ``output_times``
-        Measured output (cam phase).
+        Measured output (cam phase), when ``data`` is the array ``u`` (required
+        then; not given with a record or a response).
     dt : float
-        Fast (input) sample period, s (0.005 on the VVT setups).
+        Fast (input) sample period, s (0.005 on the VVT setups).  Required with
+        arrays; with a record it is checked against the record's period, with a
+        response it overrides the time step.
     q : int
         The number of Markov parameters matched (thesis Table 2-4; ``q`` of the
         q-Markov COVER, kept in ``Identification.q``; the matched parameters
@@ -331,7 +349,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         ``"prbs"`` with ``r1`` an inverse and ``r2`` a plain PRBS of the same
         order (separated exactly on odd/even harmonics, :func:`markov_prbs`).
     t0 : float, optional
-        Time of the first fast sample, s.
+        Time of the first fast sample, s (default 0; with a record or a
+        response: theirs).
     approach : {"a", "b"}, optional
         §2.4.1: (a) solve for the plant in discrete time, then d2c; (b) d2c the
         closed-loop model, then solve in continuous time (the thesis's choice).
@@ -399,6 +418,10 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     trust : TrustOptions, optional
         Thresholds of the record's validation and of the trust verdict
         (``Identification.validation``, ``.band``, ``.trust``), each with its reason.
+    input, output : str or sequence of str, optional
+        Channel names when ``data`` is a record (both required: ``input`` its
+        fast channel(s), e.g. ``"r"``; ``output`` one channel, e.g. ``"phase"``)
+        or a response (signal labels, default all).  Not used with arrays.
     markov : int, optional
         Deprecated name of ``q`` (it collided with the array
         ``Identification.markov``); warns.
@@ -447,7 +470,15 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     >>> res = v.identify(r, yy, dt=0.005, q=10, order=1, prbs_order=8)
     >>> round(float(res.continuous.poles()[0].real), 3)
     -3.333
+
+    The same from a python-control response (its time base and signal names):
+
+    >>> resp = control.forced_response(g, T=np.arange(r.size) * 0.005, U=r)
+    >>> same = v.identify(resp, q=10, order=1, prbs_order=8)
+    >>> bool(np.allclose(same.markov, res.markov)), same.model.output_labels
+    (True, ['y[0]'])
     """
+    u, y, dt, t0, output_times, names = _arrays(data, y, dt, t0, output_times, input, output)
     d = check_dt(dt)
     for val, name, allowed in ((setup, "setup", SETUPS), (method, "method", METHODS),
                                (approach, "approach", APPROACHES),
@@ -557,7 +588,33 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         loop_method="open-loop" if setup == "open-loop" else route, order_choice=choice,
         band=band, command_estimate=st.command_estimate, predictor_gain=rz.gain,
         validation=evid, trust=verdict)
-    return label_identification(res, inputs=signal_names(u), outputs=signal_names(y))
+    return label_identification(res, inputs=names[0] or signal_names(u),
+                                outputs=names[1] or signal_names(y))
+
+
+def _arrays(data: object, y: ArrayLike | None, dt: float | None, t0: float | None,
+            output_times: ArrayLike | None, input: Sequence[str] | str | None,
+            output: Sequence[str] | str | None
+            ) -> tuple[Any, Any, float, float, ArrayLike | None,
+                       tuple[list[str] | None, list[str] | None]]:
+    """``u, y, dt, t0, output_times`` and the channel names, from arrays or a record."""
+    if not is_record_like(data):
+        if input is not None or output is not None:
+            raise TypeError("identify: input and output name the channels of a Record or "
+                            f"a TimeResponseData; data is a {type(data).__name__} (give "
+                            "the arrays as identify(u, y, dt=...))")
+        if y is None:
+            raise TypeError("identify: y is required when data is the input array u")
+        if dt is None:
+            raise TypeError("identify: dt is required when data is an array")
+        return data, y, dt, 0.0 if t0 is None else t0, output_times, (None, None)
+    kind = type(data).__name__
+    for given, name in ((y, "y"), (output_times, "output_times"), (t0, "t0")):
+        if given is not None:
+            raise TypeError(f"identify: {name} comes from the {kind}; name the channels "
+                            "with input= and output=")
+    ch = record_channels(data, input, output, dt)
+    return ch.u, ch.y, ch.dt, ch.t0, ch.output_times, (ch.inputs, ch.outputs)
 
 
 def _data(u: ArrayLike, y: ArrayLike, output_times: ArrayLike | None,
