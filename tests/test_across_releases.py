@@ -74,6 +74,10 @@ EXACT_ALLOWED: dict[tuple[str, str], str] = {
      "test_cam_torque_option_off_leaves_the_bench_unchanged"): SAME,
     ("test_interop.py", "test_identify_on_a_record_names_the_models_after_the_channels"): SAME,
     ("test_interop.py", "test_identify_record_is_deprecated_and_still_works"): SAME,
+    ("test_identification_api.py",
+     "test_identify_on_a_record_with_an_event_output_equals_the_array_call"): SAME,
+    ("test_identification_api.py", "test_identify_on_a_time_response_equals_the_array_call"):
+        SAME,
     ("test_io_import.py", "test_bench_mdf_reads_to_the_clean_record"): ROUND,  # raw * 0.5
     ("test_io_import.py", "test_csv_channels_aliases_and_jitter"): ROUND,
     ("test_io_import.py", "test_parquet_round_trip_and_foreign_frames"): ROUND,
