@@ -3,10 +3,12 @@
 Entry point
 -----------
 identify, Identification
-    Data -> Markov parameters -> q-Markov COVER -> open-loop plant -> d2c.
-identify_record, label_identification
-    The same from a ``Record`` or ``control.TimeResponseData`` by channel name; models
-    carry the signal names (plant ``u -> phase``, controller ``e -> u``).
+    Data -> Markov parameters -> q-Markov COVER -> open-loop plant -> d2c; the data
+    are arrays ``u, y`` with ``dt``, or a ``Record`` / ``control.TimeResponseData``
+    with ``input=``, ``output=`` naming the channels (models carry the signal names:
+    plant ``u -> phase``, controller ``e -> u``).
+label_identification
+    Rename the signals of a result.  ``identify_record`` is deprecated (warns).
 PrbsOptions, MarkovOptions, CancelRule, OrderSelection
     Option groups with named defaults (PRBS estimator, Markov-estimate lengths,
     cancellation rule, order selection).

@@ -3,8 +3,8 @@
 python-control connects systems by signal name (``control.interconnect``), so the
 models :func:`identify` returns carry names: the plant ``G`` maps the command to the
 measured output, the closed-loop model ``H`` the excitation to the output, the loop
-controller ``K`` the error ``e`` to the command (:func:`identify_record`, in
-``_record_input``, takes them from a record).
+controller ``K`` the error ``e`` to the command (:func:`identify` on a record takes
+them from its channels, :mod:`._sources`).
 """
 
 from __future__ import annotations
