@@ -33,10 +33,10 @@ PLANT = control.ss(A, B, C, np.zeros((2, 2)), 1.0)
 FAST = GeneralOptions(refine="none")  # the band does not depend on the refinement
 
 
-def _quiet(**kw):
+def _quiet(u, y, **kw):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        return identify(**kw)
+        return identify(u, y, **kw)
 
 
 def _open_loop(seed: int, *, n: int = 1600, noise: float = 0.3):
@@ -69,7 +69,7 @@ def test_monte_carlo_mimo_band_covers_the_true_response_per_pair():
     cover, wrong = [], []
     for d in range(20):
         u, y = _open_loop(100 + d)
-        res = _quiet(u=u, y=y, dt=1.0, q=20, order=3, method="general", general=FAST)
+        res = _quiet(u, y, dt=1.0, q=20, order=3, method="general", general=FAST)
         b = res.band
         assert b is not None and b.mimo and b.magnitude.shape == (b.frequency.size, 2, 2)
         f = np.logspace(np.log10(b.frequency[0]), np.log10(0.45), 40)
@@ -88,7 +88,7 @@ def test_monte_carlo_mimo_band_covers_the_true_response_per_pair():
 
 def test_mimo_verdict_checks_dc_per_pair_and_says_there_is_no_crossover():
     u, y = _open_loop(3, noise=0.1)
-    res = _quiet(u=u, y=y, dt=1.0, q=20, order=3, method="general", general=FAST)
+    res = _quiet(u, y, dt=1.0, q=20, order=3, method="general", general=FAST)
     assert res.trust is not None and res.trust.trusted, res.trust.reasons
     checks = " ".join(res.trust.checks)
     assert "per pair" in checks and all(f"y{i}<-u{j}" in checks for i in (1, 2)
@@ -142,7 +142,7 @@ def test_too_short_a_mimo_record_says_why_it_has_no_band():
     """40 samples: four segments of 10, fewer than the 2 (2 m + 1) = 10 output samples an
     FIR of the shortest length (2 lags, 2 inputs) needs on each after its first lag."""
     u, y = _open_loop(4, n=40)
-    res = _quiet(u=u, y=y, dt=1.0, q=4, order=1, method="general", general=FAST)
+    res = _quiet(u, y, dt=1.0, q=4, order=1, method="general", general=FAST)
     assert res.band is None
     why = [n for n in res.notes if n.startswith("no uncertainty band")]
     assert len(why) == 1 and "segments of" in why[0] and "record longer" in why[0]
@@ -188,7 +188,7 @@ def test_mimo_identification_plot_draws_every_pair_with_its_band(tmp_path):
     from vvtlab.plotting import plot_bode_comparison
 
     u, y = _open_loop(5, noise=0.1)
-    res = _quiet(u=u, y=y, dt=1.0, q=20, order=3, method="general", general=FAST)
+    res = _quiet(u, y, dt=1.0, q=20, order=3, method="general", general=FAST)
     a1, a2 = res.plot()
     labels = [c.get_label() for c in a1.collections]
     assert len(labels) == 4 and all(f"band y{i}<-u{j}" in " ".join(labels)
@@ -253,7 +253,7 @@ def test_siso_band_is_still_the_documented_siso_band():
     u = vvtlab.inverse_prbs(9, periods=6)
     y = np.asarray(control.forced_response(g, U=u).outputs).ravel()
     y = y + 0.05 * np.random.default_rng(0).standard_normal(u.size)
-    res = _quiet(u=u, y=y, dt=dt, q=30, order=1)
+    res = _quiet(u, y, dt=dt, q=30, order=1)
     b = res.band
     assert b is not None and not b.mimo and b.magnitude.shape == b.frequency.shape
     assert b.source == f"{b.periods} steady PRBS periods, the exact estimate of each"
