@@ -7,9 +7,9 @@ open_loop), :mod:`._order` (order selection) and :mod:`._band` (uncertainty band
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import control
 import numpy as np
@@ -55,6 +55,7 @@ from vvtlab.identification._order import (
     simulated_fit,
 )
 from vvtlab.identification._pem import UNIT_CIRCLE_MARGIN, not_asymptotically_stable
+from vvtlab.identification._sources import is_record_like, record_channels
 from vvtlab.identification._stages import (
     METHODS,
     OpenLoop,
@@ -67,6 +68,7 @@ from vvtlab.identification._stages import (
     run_estimator,
     simulate_lti,
 )
+from vvtlab.io import Record
 
 __all__ = ["Identification", "identify"]
 
@@ -205,48 +207,66 @@ class Identification:
         return draw("plot_identification", self, data=data, **options)
 
 
-def _options(prbs: PrbsOptions | None, estimator: MarkovOptions | None,
-             cancel: bool | CancelRule, legacy: dict[str, object]
-             ) -> tuple[PrbsOptions, MarkovOptions, CancelRule]:
-    """Option groups from the grouped arguments or from today's keywords (not both)."""
-    def pick(group: object, cls: type, keys: dict[str, str]) -> object:
-        given = {f: legacy[k] for k, f in keys.items() if legacy[k] is not None}
-        if group is not None:
-            if not isinstance(group, cls):
-                raise TypeError(f"{cls.__name__.lower()}: expected a {cls.__name__}, got "
-                                f"{type(group).__name__}")
-            if given:
-                raise ValueError(f"give {', '.join(k for k in keys if legacy[k] is not None)} "
-                                 f"either as keywords or inside {cls.__name__}, not both")
-            return group
-        return cls(**given)
+#: Keywords of ``identify`` that moved into an option object: old keyword ->
+#: (the ``identify`` argument, its option class, the field).  They still work for this
+#: release and warn (``DeprecationWarning``) with the new spelling.
+_MOVED: dict[str, tuple[str, type, str]] = {
+    "discard_periods": ("prbs", PrbsOptions, "discard_periods"),
+    "output_offset": ("prbs", PrbsOptions, "output_offset"),
+    "arx_order": ("estimator", MarkovOptions, "arx_order"),
+    "n_markov": ("estimator", MarkovOptions, "n_markov"),
+    "cancel_tol": ("cancel", CancelRule, "tol"),
+    "cancel_rtol": ("cancel", CancelRule, "rtol"),
+}
 
-    p = pick(prbs, PrbsOptions, {"discard_periods": "discard_periods",
-                                  "output_offset": "output_offset"})
-    g = pick(estimator, MarkovOptions, {"arx_order": "arx_order", "n_markov": "n_markov"})
-    if isinstance(cancel, CancelRule):
-        rule = cancel
-    elif isinstance(cancel, bool):
-        rule = CancelRule(cancel, float(legacy["cancel_tol"]),  # type: ignore[arg-type]
-                          float(legacy["cancel_rtol"]))  # type: ignore[arg-type]
-    else:
-        raise TypeError(f"cancel must be True, False or a CancelRule, got {cancel!r}")
-    assert isinstance(p, PrbsOptions) and isinstance(g, MarkovOptions)
+
+def _options(prbs: PrbsOptions | None, estimator: MarkovOptions | None,
+             cancel: bool | CancelRule, deprecated: Mapping[str, object]
+             ) -> tuple[PrbsOptions, MarkovOptions, CancelRule]:
+    """Option groups from the option objects; the moved keywords (``_MOVED``) warn and
+    fill a default object; a keyword beside its option object is a ``TypeError``."""
+    unknown = sorted(set(deprecated) - set(_MOVED))
+    if unknown:
+        raise TypeError(f"identify: unexpected keyword argument(s) {unknown}")
+    groups: dict[str, object] = {"prbs": prbs, "estimator": estimator, "cancel": cancel}
+    for key, kind in (("prbs", PrbsOptions), ("estimator", MarkovOptions)):
+        if groups[key] is not None and not isinstance(groups[key], kind):
+            raise TypeError(f"identify: {key}: expected a {kind.__name__}, got "
+                            f"{type(groups[key]).__name__}")
+    if not isinstance(cancel, (bool, CancelRule)):
+        raise TypeError(f"identify: cancel: expected True, False or a CancelRule, got "
+                        f"{cancel!r}")
+    moved: dict[str, dict[str, object]] = {}
+    for old, value in deprecated.items():
+        if value is None:  # as before: None is "not given"
+            continue
+        arg, cls, field = _MOVED[old]
+        new = f"{arg}={cls.__name__}({field}={value!r})"
+        given = groups[arg]
+        if given is not None and not isinstance(given, bool):
+            raise TypeError(f"identify: {old}= and {arg}={type(given).__name__}(...) both "
+                            f"given; use only {new}")
+        warnings.warn(f"identify: {old}= is deprecated; use {new}", DeprecationWarning,
+                      stacklevel=3)
+        moved.setdefault(arg, {})[field] = value
+    p = prbs if prbs is not None else PrbsOptions(**moved.get("prbs", {}))  # type: ignore[arg-type]
+    g = (estimator if estimator is not None
+         else MarkovOptions(**moved.get("estimator", {})))  # type: ignore[arg-type]
+    rule = (cancel if isinstance(cancel, CancelRule)
+            else CancelRule(cancel, **moved.get("cancel", {})))  # type: ignore[arg-type]
     return p, g, rule
 
 
-def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
+def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
+             dt: float | None = None, q: int | None = None,
              order: int | Literal["auto"] | None,
              output_times: ArrayLike | None = None,
              setup: Literal["open-loop", "general", "controller", "compensator"] = "open-loop",
              controller: object = None, prbs_order: int | None = None,
              method: Literal["auto", "prbs", "white", "general"] = "auto",
-             t0: float = 0.0, discard_periods: int | None = None,
-             arx_order: int | None = None, n_markov: int | None = None,
+             t0: float | None = None,
              approach: Literal["a", "b"] = "a", cancel: bool | CancelRule = True,
-             cancel_tol: float = 0.05, cancel_rtol: float = 0.1,
              controller_discretization: Literal["tustin", "zoh"] = "tustin",
-             output_offset: float | None = None,
              output_mode: Literal["samples", "held"] = "samples",
              feedthrough: bool = True, command: ArrayLike | None = None,
              loop_method: Literal["auto", "formula", "command"] = "auto",
@@ -254,21 +274,37 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
              general: GeneralOptions | None = None,
              order_selection: OrderSelection | None = None,
              trust: TrustOptions | None = None,
+             input: Sequence[str] | str | None = None,
+             output: Sequence[str] | str | None = None,
              markov: int | None = None,
+             **deprecated: object,
              ) -> Identification:
     """Identify a fast-rate plant model from (closed-loop, multi-rate) data.
 
+    ``identify(u, y, dt=...)`` on arrays, or ``identify(record, input="r",
+    output="phase")`` on a :class:`vvtlab.io.Record` or a python-control
+    ``TimeResponseData`` (the time base and the output times come from the data,
+    the models are named after the channels).
+
     Parameters
     ----------
-    u : array_like, shape (N,) or (N, m)
-        Excitation on the fast grid ``t0 + k dt``: the plant input
-        (open-loop), the reference ``r1`` (controller setup), the input
-        excitation ``r2`` (compensator setup), or ``[r1 | r2]`` as columns
-        (general setup: ``p`` reference columns first).
+    data : array_like, shape (N,) or (N, m); Record; or control.TimeResponseData
+        As an array (``u``): the excitation on the fast grid ``t0 + k dt``: the
+        plant input (open-loop), the reference ``r1`` (controller setup), the
+        input excitation ``r2`` (compensator setup), or ``[r1 | r2]`` as columns
+        (general setup: ``p`` reference columns first).  A ``Record``: ``input``
+        names its fast excitation channel(s), ``output`` a fast or an event
+        channel (the event channel's own times are ``output_times``; ``dt`` and
+        ``t0`` are the record's).  A ``TimeResponseData`` (e.g. from
+        ``control.forced_response``): ``input`` / ``output`` select its signals
+        by label (default all); ``dt`` from its uniform time vector.
     y : array_like, shape (N,) / (N, p), or (K,) / (K, p) with ``output_times``
-        Measured output (cam phase).
+        Measured output (cam phase), when ``data`` is the array ``u`` (required
+        then; not given with a record or a response).
     dt : float
-        Fast (input) sample period, s (0.005 on the VVT setups).
+        Fast (input) sample period, s (0.005 on the VVT setups).  Required with
+        arrays; with a record it is checked against the record's period, with a
+        response it overrides the time step.
     q : int
         The number of Markov parameters matched (thesis Table 2-4; ``q`` of the
         q-Markov COVER, kept in ``Identification.q``; the matched parameters
@@ -313,17 +349,8 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         ``"prbs"`` with ``r1`` an inverse and ``r2`` a plain PRBS of the same
         order (separated exactly on odd/even harmonics, :func:`markov_prbs`).
     t0 : float, optional
-        Time of the first fast sample, s.
-    discard_periods : int, optional
-        Whole PRBS periods dropped as transient (default: only the measured
-        start-up transient, when the record holds at least two periods).
-    arx_order : int, optional
-        ARX order (``"general"``, default from the record length,
-        :func:`~vvtlab.identification.default_arx_order`) or FIR length
-        (``"general"`` with a slow output, default ``max(5 q, 100)``).
-    n_markov : int, optional
-        Markov parameters estimated and used for the covariances (default: all
-        ``m`` for PRBS, ``max(3 q, 500)`` otherwise).
+        Time of the first fast sample, s (default 0; with a record or a
+        response: theirs).
     approach : {"a", "b"}, optional
         §2.4.1: (a) solve for the plant in discrete time, then d2c; (b) d2c the
         closed-loop model, then solve in continuous time (the thesis's choice).
@@ -331,13 +358,11 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         Remove near-cancelling pole/zero pairs after the closed-loop-to-
         open-loop step (SISO: :func:`cancel_pole_zero`; MIMO: only
         uncontrollable/unobservable states, :func:`minimal_realization`).
-    cancel_tol, cancel_rtol : float, optional
-        Cancellation rule of :func:`cancel_pole_zero`: pole and zero both within
-        ``cancel_tol`` rad/s of the origin, or ``|s_p - s_z| <= cancel_rtol |Re s_p|``.
+        ``True`` is ``CancelRule()`` (pole and zero both within ``tol`` = 0.05
+        rad/s of the origin, or ``|s_p - s_z| <= rtol |Re s_p|``, ``rtol`` = 0.1);
+        another rule: ``cancel=CancelRule(tol=0.1)``.
     controller_discretization : {"tustin", "zoh"}, optional
         How a continuous controller is put on the ``dt`` grid.
-    output_offset : float, optional
-        Known output operating point (``"prbs"`` only; see :func:`markov_prbs`).
     output_mode : {"samples", "held"}, optional
         How an event-based output is used.  ``"samples"`` (SPEC §3.2, Zhu's
         multirate estimator): each slow sample at its tick; checks the
@@ -375,9 +400,15 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         ``"auto"``: ``"command"`` for the controller setup with an
         event-sampled output (``output_mode="samples"``) or a recorded
         ``command``, else ``"formula"``.
-    prbs, estimator : PrbsOptions, MarkovOptions, optional
-        Estimator options; the keywords ``discard_periods``, ``output_offset``,
-        ``arx_order``, ``n_markov`` are the same fields.
+    prbs : PrbsOptions, optional
+        Options of the exact PRBS estimator: whole periods discarded
+        (``discard_periods``; default only the measured start-up transient), a
+        known output operating point (``output_offset``), the band coverage.
+    estimator : MarkovOptions, optional
+        Lengths of the general estimator: ARX order (``arx_order``, default from
+        the record length, :func:`~vvtlab.identification.default_arx_order`), FIR
+        length of a slow output, Markov parameters estimated (``n_markov``,
+        default all ``m`` for PRBS, ``max(3 q, 500)`` otherwise).
     general : GeneralOptions, optional
         Stability enforcement and prediction-error refinement after the COVER
         step of ``method="general"`` (defaults: :class:`GeneralOptions`; the
@@ -387,9 +418,20 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     trust : TrustOptions, optional
         Thresholds of the record's validation and of the trust verdict
         (``Identification.validation``, ``.band``, ``.trust``), each with its reason.
+    input, output : str or sequence of str, optional
+        Channel names when ``data`` is a record (both required: ``input`` its
+        fast channel(s), e.g. ``"r"``; ``output`` one channel, e.g. ``"phase"``)
+        or a response (signal labels, default all).  Not used with arrays.
     markov : int, optional
         Deprecated name of ``q`` (it collided with the array
         ``Identification.markov``); warns.
+    **deprecated
+        The keywords that moved into option objects, accepted for this release
+        with a ``DeprecationWarning`` naming the new spelling:
+        ``discard_periods``, ``output_offset`` -> ``prbs=PrbsOptions(...)``;
+        ``arx_order``, ``n_markov`` -> ``estimator=MarkovOptions(...)``;
+        ``cancel_tol``, ``cancel_rtol`` -> ``cancel=CancelRule(tol=..., rtol=...)``.
+        Beside the option object they belong to they are a ``TypeError``.
 
     Returns
     -------
@@ -403,7 +445,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         slow output samples that miss PRBS residues (``gcd(p, m) > 1``), or a
         controller for which ``I - H1``, ``K`` or ``I - K H2`` is singular.
     TypeError
-        Wrong argument types.
+        Wrong argument types; a moved keyword beside its option object; an unknown keyword.
 
     Notes
     -----
@@ -428,7 +470,15 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     >>> res = v.identify(r, yy, dt=0.005, q=10, order=1, prbs_order=8)
     >>> round(float(res.continuous.poles()[0].real), 3)
     -3.333
+
+    The same from a python-control response (its time base and signal names):
+
+    >>> resp = control.forced_response(g, T=np.arange(r.size) * 0.005, U=r)
+    >>> same = v.identify(resp, q=10, order=1, prbs_order=8)
+    >>> bool(np.allclose(same.markov, res.markov)), same.model.output_labels
+    (True, ['y[0]'])
     """
+    u, y, dt, t0, output_times, names = _arrays(data, y, dt, t0, output_times, input, output)
     d = check_dt(dt)
     for val, name, allowed in ((setup, "setup", SETUPS), (method, "method", METHODS),
                                (approach, "approach", APPROACHES),
@@ -444,9 +494,7 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
     want = _order_arg(order)
     if setup in ("controller", "compensator") and controller is None:
         raise ValueError(f"controller is required for setup={setup!r}")
-    popt, gopt, rule = _options(prbs, estimator, cancel, dict(
-        discard_periods=discard_periods, output_offset=output_offset, arx_order=arx_order,
-        n_markov=n_markov, cancel_tol=cancel_tol, cancel_rtol=cancel_rtol))
+    popt, gopt, rule = _options(prbs, estimator, cancel, deprecated)
     U, Y, ticks, cmd, notes = _data(u, y, output_times, command, d, t0, output_mode, setup)
     _check_shapes(setup, U.shape[1], Y.shape[1], q, want)
     refuse_record(U, Y.shape[1], ticks, q, want)
@@ -540,7 +588,33 @@ def identify(u: ArrayLike, y: ArrayLike, *, dt: float, q: int | None = None,
         loop_method="open-loop" if setup == "open-loop" else route, order_choice=choice,
         band=band, command_estimate=st.command_estimate, predictor_gain=rz.gain,
         validation=evid, trust=verdict)
-    return label_identification(res, inputs=signal_names(u), outputs=signal_names(y))
+    return label_identification(res, inputs=names[0] or signal_names(u),
+                                outputs=names[1] or signal_names(y))
+
+
+def _arrays(data: object, y: ArrayLike | None, dt: float | None, t0: float | None,
+            output_times: ArrayLike | None, input: Sequence[str] | str | None,
+            output: Sequence[str] | str | None
+            ) -> tuple[Any, Any, float, float, ArrayLike | None,
+                       tuple[list[str] | None, list[str] | None]]:
+    """``u, y, dt, t0, output_times`` and the channel names, from arrays or a record."""
+    if not is_record_like(data):
+        if input is not None or output is not None:
+            raise TypeError("identify: input and output name the channels of a Record or "
+                            f"a TimeResponseData; data is a {type(data).__name__} (give "
+                            "the arrays as identify(u, y, dt=...))")
+        if y is None:
+            raise TypeError("identify: y is required when data is the input array u")
+        if dt is None:
+            raise TypeError("identify: dt is required when data is an array")
+        return data, y, dt, 0.0 if t0 is None else t0, output_times, (None, None)
+    kind = type(data).__name__
+    for given, name in ((y, "y"), (output_times, "output_times"), (t0, "t0")):
+        if given is not None:
+            raise TypeError(f"identify: {name} comes from the {kind}; name the channels "
+                            "with input= and output=")
+    ch = record_channels(data, input, output, dt)
+    return ch.u, ch.y, ch.dt, ch.t0, ch.output_times, (ch.inputs, ch.outputs)
 
 
 def _data(u: ArrayLike, y: ArrayLike, output_times: ArrayLike | None,
