@@ -156,7 +156,8 @@ class Identification:
         measured samples' ticks): fit, residual tests, input-driven error and a
         one-line reading; for several outputs each is judged and the fields hold the
         worst (``reading`` names every output).  ``None`` where the loop cannot be
-        simulated (a MIMO controller loop) or with ``TrustOptions(validate=False)``.
+        simulated (the general setup without a realized closed loop, a controller that
+        cannot be put in state space) or with ``TrustOptions(validate=False)``.
     trust : TrustVerdict or None
         The verdict: the reasons against the model (validation failed, band wide at
         DC or at the crossover, two estimators disagreeing beyond the band), each
