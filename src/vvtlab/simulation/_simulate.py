@@ -268,19 +268,12 @@ def _as_plant(plant: PlantLike) -> Plant:
     return plant
 
 
-def _first_non_finite(values: list[Any]) -> int | None:
-    """The first tick whose recorded phase is Inf or NaN (None if all are finite)."""
-    for k, v in enumerate(values):
-        if not np.all(np.isfinite(v)):
-            return k
-    return None
-
-
 def _diverged(phase: Any, t: _F, exc: BaseException | None) -> None:
     """Raise the named divergence error if a recorded phase is not finite."""
-    k = _first_non_finite(list(phase))
-    if k is None:
+    ok = np.isfinite(np.asarray(phase, dtype=float))
+    if ok.all():  # one vectorized test: the tick is looked for only when it failed
         return
+    k = int(np.argmin(ok.reshape(ok.shape[0], -1).all(axis=1)))
     raise ValueError(f"simulate: the loop diverged: the cam phase left float's range "
                      f"(|phase| > 1.8e308) at t = {t[k]:.6g} s (tick {k}); the closed "
                      "loop is unstable, or a gain or the plant is out of scale") from exc
