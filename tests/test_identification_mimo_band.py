@@ -119,17 +119,23 @@ def test_band_checks_judge_a_pair_against_the_plant_gain():
     assert len(reasons) == 1 and "y2<-u2" in reasons[0] and "±59.4 %" in reasons[0]
 
 
-def test_mimo_controller_setup_band_through_the_matrix_formula():
-    """2x2 closed loop u = K (r - y), K = 0.3 I, white references, the recorded command
-    (two-stage route G = T S^-1): a band per pair, the truth inside it on >= 90 % of the
-    band grid (single draw: the Monte Carlo above is the coverage claim)."""
+def _p_loop(*, noise: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(r, y, u) of the 2x2 loop u = K (r - y), K = 0.3 I, white references (seeded),
+    output noise ``noise`` x its standard deviation."""
     rng = np.random.default_rng(7)
     K = control.ss([], [], [], 0.3 * np.eye(2), 1.0)
     r = rng.standard_normal((3000, 2))
     y = np.asarray(control.forced_response(control.feedback(PLANT * K, np.eye(2)),
                                            U=r.T).outputs).T
     u = np.asarray(control.forced_response(control.feedback(K, PLANT), U=r.T).outputs).T
-    y = y + 0.2 * np.std(y, axis=0) * rng.standard_normal(y.shape)
+    return r, y + noise * np.std(y, axis=0) * rng.standard_normal(y.shape), u
+
+
+def test_mimo_controller_setup_band_through_the_matrix_formula():
+    """2x2 closed loop u = K (r - y), K = 0.3 I, white references, the recorded command
+    (two-stage route G = T S^-1): a band per pair, the truth inside it on >= 90 % of the
+    band grid (single draw: the Monte Carlo above is the coverage claim)."""
+    r, y, u = _p_loop(noise=0.2)
     res = _quiet(u=r, y=y, dt=1.0, q=20, order=3, setup="controller",
                  controller=0.3 * np.eye(2), command=u)
     assert res.loop_method == "command" and res.band is not None and res.band.mimo
@@ -296,13 +302,7 @@ def test_a_mimo_record_is_validated_output_by_output() -> None:
 def test_a_mimo_controller_loop_is_validated_through_the_known_controller():
     # issue 21: the 2x2 loop u = K (r - y) simulated on its own record through the known
     # K: the right model passes output by output; a model of too low an order fails
-    rng = np.random.default_rng(7)
-    K = control.ss([], [], [], 0.3 * np.eye(2), 1.0)
-    r = rng.standard_normal((3000, 2))
-    y = np.asarray(control.forced_response(control.feedback(PLANT * K, np.eye(2)),
-                                           U=r.T).outputs).T
-    u = np.asarray(control.forced_response(control.feedback(K, PLANT), U=r.T).outputs).T
-    y = y + 0.05 * np.std(y, axis=0) * rng.standard_normal(y.shape)
+    r, y, u = _p_loop(noise=0.05)
     right = _quiet(u=r, y=y, dt=1.0, q=20, order=3, setup="controller",
                    controller=0.3 * np.eye(2), command=u)
     low = _quiet(u=r, y=y, dt=1.0, q=20, order=1, setup="controller",
