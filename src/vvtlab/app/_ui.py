@@ -126,7 +126,7 @@ class WorkbenchUI:
         self._lock = asyncio.Lock()
         self._pending: tuple[str, bytes] | None = None  # an upload that needs dt
         self._last_upload: bytes | None = None
-        self._built = False
+        self._built = self._attached = False
         # the order and the OCC bound follow the data until the user sets them (issue 20)
         self._auto_order = True
         self._auto_ybar = True
@@ -182,6 +182,15 @@ class WorkbenchUI:
         self._build_record_chart()
         self._build_identify()
         self._build_design()
+        self._built = True
+
+    def _attach_steps(self) -> None:
+        """Put the built steps on the page (once), after their first data is in: a raw
+        Bokeh source that joins the document and changes its data in the same tick can
+        reach the browser empty (seen in the browser test, about 1 run in 6)."""
+        if self._attached:
+            return
+        pn = self.pn
         self._load_step.extend([self.record_info, self.record_fig])
         self._page.extend([
             pn.layout.Divider(),
@@ -190,7 +199,7 @@ class WorkbenchUI:
             pn.layout.Divider(),
             pn.Column(*self._design_layout(), css_classes=["vvt-step-design"],
                       sizing_mode="stretch_width")])
-        self._built = True
+        self._attached = True
 
     def _build_record_chart(self) -> None:
         from bokeh.models import ColumnDataSource
@@ -438,6 +447,7 @@ class WorkbenchUI:
             self.kp_in.value, self.ki_in.value = guess["pi"]
         self._plot_record()
         self.result_cleared()
+        self._attach_steps()
 
     def _plot_record(self) -> None:
         bench = self.bench
