@@ -19,8 +19,6 @@ __all__ = ["FIGURE_FORMATS", "add_record_options", "check_figure", "finite_float
 #: Figure formats matplotlib's Agg/PDF/SVG/PS back ends write.
 FIGURE_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff",
                   "webp", "pgf", "raw", "rgba")
-#: Record suffixes whose format needs an optional extra (checked before the work starts).
-RECORD_NEEDS_EXTRA = (".mf4", ".mdf", ".parquet", ".pq")
 
 
 def finite_float(text: str) -> float:
@@ -56,7 +54,13 @@ def outputs_for(files: Mapping[str, str | os.PathLike[str] | None], *,
     the command creates it and then fails, the empty folder is removed again.
     ``folder_files`` are the names the command writes there.
     """
-    from vvtlab.io import OutputError, check_output, check_record_format, output_group
+    from vvtlab.io import (
+        EXTRA_SUFFIXES,
+        OutputError,
+        check_output,
+        check_record_format,
+        output_group,
+    )
 
     ins = [p for p in inputs if p is not None]
     planned = [(opt, Path(f)) for opt, f in files.items() if f is not None]
@@ -76,7 +80,7 @@ def outputs_for(files: Mapping[str, str | os.PathLike[str] | None], *,
             check_output(target, inputs=ins)
         except OutputError as exc:
             raise CliError(f"{opt}: {exc}") from None
-        if target.suffix.lower() in RECORD_NEEDS_EXTRA:  # a missing extra: said before the work
+        if target.suffix.lower() in EXTRA_SUFFIXES:  # a missing extra: said before the work
             try:
                 check_record_format(target)
             except ValueError as exc:

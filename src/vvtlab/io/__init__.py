@@ -36,6 +36,7 @@ if TYPE_CHECKING:  # imported on first use: read_record does not load python-con
     )
     from vvtlab.io._errors import ModelFileError, OutputError, RecordReadError
     from vvtlab.io._formats import (
+        EXTRA_SUFFIXES,
         RecordFormat,
         check_record_format,
         read_record,
@@ -55,6 +56,7 @@ if TYPE_CHECKING:  # imported on first use: read_record does not load python-con
 
 __all__ = [
     "DEFAULT_LIMITS",
+    "EXTRA_SUFFIXES",
     "MAX_RECORD_CHANNELS",
     "EventChannel",
     "ModelFileError",
@@ -86,7 +88,7 @@ __getattr__, __dir__ = lazy_exports(__name__, {
     "vvtlab.io._atomic": ("atomic_path", "atomic_write_bytes", "atomic_write_text",
                           "check_output", "check_outputs", "output_group"),
     "vvtlab.io._errors": ("ModelFileError", "OutputError", "RecordReadError"),
-    "vvtlab.io._formats": ("RecordFormat", "check_record_format", "read_record",
+    "vvtlab.io._formats": ("EXTRA_SUFFIXES", "RecordFormat", "check_record_format", "read_record",
                            "read_record_isolated", "write_record"),
     "vvtlab.io._limits": ("DEFAULT_LIMITS", "ReadLimits"),
     "vvtlab.io._model": ("load_model", "load_model_metadata", "model_from_dict",

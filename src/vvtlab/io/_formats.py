@@ -41,7 +41,7 @@ from vvtlab.io._parquet import read_parquet_columns, write_parquet
 from vvtlab.io._record import EventChannel, Record, check_channel_count
 from vvtlab.io._select import ImportOptions, check_alias, parse_channels, select_from_record
 
-__all__ = ["RecordFormat", "check_record_format", "read_direct", "read_record",
+__all__ = ["EXTRA_SUFFIXES", "RecordFormat", "check_record_format", "read_direct", "read_record",
            "read_record_isolated", "write_record"]
 
 RecordFormat = Literal["csv", "npz", "mat", "mdf", "parquet"]
@@ -69,6 +69,8 @@ _NEEDS: dict[str, tuple[tuple[str, ...], str, str]] = {
     "mdf": (("asammdf",), "mdf", "MDF4"),
     "parquet": (("pyarrow",), "parquet", "Parquet"),
 }
+#: File suffixes whose record format needs an optional extra (:func:`check_record_format`).
+EXTRA_SUFFIXES: tuple[str, ...] = tuple(e for e, kind in _EXT.items() if kind in _NEEDS)
 
 
 def check_record_format(path: str | os.PathLike[str], *, fmt: str | None = None,
