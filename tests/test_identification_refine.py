@@ -80,7 +80,7 @@ def test_refinement_converges_to_the_true_poles_on_noise_free_data():
     assert fit.stop.startswith("converged after"), fit.stop
     got = np.sort_complex(np.linalg.eigvals(fit.A))
     want = np.sort_complex(np.asarray(g.poles()))
-    # pole error of a converged noise-free fit: the 1e-8 relative tests stop within
+    # pole error of a converged noise-free fit: the 1e-8 step and gradient tests stop within
     # about sqrt(1e-8) of the cost's minimizer in the worst-conditioned direction
     assert np.max(np.abs(got - want)) < 1e-4
 

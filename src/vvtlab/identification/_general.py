@@ -167,10 +167,27 @@ def reflect_unstable(A: F, max_radius: float) -> tuple[F, int]:
     return An, int(bad.sum())
 
 
+#: Two start models whose poles are all this close (:func:`pole_distance`) start in the
+#: same basin: the second is not refined.  Why 0.02: on the shared DaISy records (orders
+#: 2..8, both criteria) every balanced-truncation start this close to the COVER start
+#: refined to the same criterion as COVER's to 5 digits (the distances seen were 4e-6 ..
+#: 0.015, and the starts that led elsewhere were 0.2 .. 2 apart).
+SAME_START = 0.02
+
+
+def pole_distance(A1: F, A2: F) -> float:
+    """Largest distance from a pole of either matrix to the nearest pole of the other
+    (the Hausdorff distance of the two pole sets in the z-plane)."""
+    p1, p2 = np.linalg.eigvals(A1), np.linalg.eigvals(A2)
+    d = np.abs(p1[:, None] - p2[None, :])
+    return float(max(d.min(axis=1).max(), d.min(axis=0).max())) if d.size else 0.0
+
+
 def _starts(A: F, B: F, C: F, D: F, markov: F, q: int, max_radius: float
             ) -> list[tuple[str, F, F, F, F]]:
-    """Start models: the (stabilized) COVER model and, when it exists, the balanced
-    truncation of a COVER model of twice the order (a different basin)."""
+    """Start models: the (stabilized) COVER model and, when it exists and its poles are
+    not all within :data:`SAME_START` of COVER's, the balanced truncation of a COVER
+    model of twice the order (a different basin)."""
     out = [("COVER", A, B, C, D)]
     n, p = A.shape[0], C.shape[0]
     nh = min(2 * n, (q - 1) * p)
@@ -180,7 +197,8 @@ def _starts(A: F, B: F, C: F, D: F, markov: F, q: int, max_radius: float
             Ah, _ = reflect_unstable(np.asarray(hi.A), max_radius)
             bt = balanced_truncation(control.StateSpace(Ah, hi.B, hi.C, hi.D, 1.0), n)
             Ab, Bb, Cb, Db = (np.asarray(M, dtype=float) for M in (bt.A, bt.B, bt.C, bt.D))
-            out.append((f"balanced truncation of COVER order {nh}", Ab, Bb, Cb, Db))
+            if pole_distance(A, Ab) > SAME_START:
+                out.append((f"balanced truncation of COVER order {nh}", Ab, Bb, Cb, Db))
         except ValueError:
             pass
     return out
@@ -200,13 +218,16 @@ def _refine_simulation(starts: list[tuple[str, F, F, F, F]], U: F, Y: F,
     fits = [(name, _pem.refine(A0, C0, U, Y, ticks, criterion="simulation", B0=B0, D0=D0,
                                drift=options.drift, rest_weight=options.rest_weight, **kw))
             for name, A0, B0, C0, D0 in starts]
-    if admit is not None:  # also each start refined off the negative real axis
+    if admit is not None:
+        # also each start refined off the negative real axis, when its fit is rejected and
+        # its iterates went there (else that run repeats the same iterates: same result)
+        first = list(fits)
         fits += [(f"{name}, kept off the negative real axis",
                   _pem.refine(A0, C0, U, Y, ticks, criterion="simulation", B0=B0, D0=D0,
                               drift=options.drift, rest_weight=options.rest_weight,
                               positive_real=True, **kw))
-                 for name, A0, B0, C0, D0 in starts if not any(
-                     f is not None and n == name and admit(f) for n, f in fits)]
+                 for (name, A0, B0, C0, D0), (_, f) in zip(starts, first, strict=True)
+                 if f.visited_negative_real and not admit(f)]
     ranked = sorted(fits, key=lambda c: c[1].cost)
     ok = [c for c in ranked if admit is None or admit(c[1])]
     name, fit = (ok or ranked)[0]

@@ -31,25 +31,24 @@ __all__: list[str] = []
 
 F = NDArray[np.float64]
 _RHO_MAX = 1.0 - 1e-7  # spectral radius above which an iterate counts as unstable
-#: Convergence tests of the Gauss-Newton (trust-region) iteration, relative: the cost
-#: decrease per step, the step and the projected gradient.  1e-8: a relative cost change
-#: of 1e-8 moves a fit % by about 1e-6 points, far below what any comparison reads; on
-#: the shared DaISy records every order's validation fit equals that at 1e-10 to 0.1
-#: points (benchmarks/identification_general.py) for about 20 % fewer evaluations.
-XTOL = FTOL = GTOL = 1e-8
+#: Convergence tests of the Gauss-Newton (trust-region) iteration, relative.  The cost
+#: test is stated in fit terms: with the cost ``F = ||r||^2 / 2`` and the fit
+#: ``100 (1 - ||r|| / ||y - mean y||)``, an iteration that lowers ``F`` by the fraction
+#: ``FTOL`` raises the fit by ``50 FTOL (1 - fit / 100)`` points at most, so ``FTOL =
+#: 1e-4`` stops once an iteration buys less than 0.005 fit points (the tables read 0.1).
+#: With Kaufman's approximate Jacobian that test stopped a crawl (DaISy robot arm, order
+#: 3: fit 3.9 % instead of 79.1 %), so the Jacobian is the exact one throughout.  The
+#: step and projected-gradient tests stay at 1e-8 (they end a noise-free fit, where the
+#: cost keeps falling by large fractions down to rounding).
+FTOL = 1e-4
+XTOL = GTOL = 1e-8
+#: ``scipy.optimize.least_squares`` status -> the test that ended the iteration.
+STOP_TESTS = {1: "gradient", 2: "cost", 3: "step", 4: "cost and step"}
 #: The residual's least squares by QR when the column-scaled system's ``R`` has
 #: ``min |R_ii| > QR_RCOND max |R_ii|`` (a condition number below about 1e10: the residual
 #: is then accurate to ~1e-6 relative, far below any fit difference read); else the
 #: minimum-norm solution (``numpy.linalg.lstsq``) of a rank-deficient system.
 QR_RCOND = 1e-10
-#: Evaluations with Kaufman's Jacobian (cheap: the projected output sensitivity) before
-#: the exact variable-projection Jacobian (Golub-Pereyra, one more filter per column)
-#: takes over: most fits converge within 50; a poor low-order fit with a large
-#: residual, where Kaufman's dropped term matters, otherwise crawls to the cap
-#: (DaISy robot arm, order 3: 200 evaluations against 55 with the exact one).
-KAUFMAN_STEPS = 50
-
-
 @dataclass(frozen=True)
 class _Fit:
     A: F
@@ -63,6 +62,9 @@ class _Fit:
     cost: float
     nfev: int
     stop: str = "not refined"
+    #: Some evaluated iterate had a pole on the negative real axis (with
+    #: ``positive_real=False``): only then can a run kept off that axis differ.
+    visited_negative_real: bool = False
 
 
 def spectral_radius(A: F) -> float:
@@ -481,13 +483,17 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     # the linear system and its solution at the last residual evaluation: the Jacobian
     # is asked for at an accepted iterate, which is the last point evaluated
     last: dict[str, object] = {}
-    exact = [False]  # Kaufman's Jacobian first; the exact one after KAUFMAN_STEPS
+    seen_negative = [False]
 
     def resid(th: F) -> F:
         ta, C = unpack(th)
         reg = w * (th - th0) if free_c else np.zeros(0)
-        if not blocks_stable(ta, sizes) or (positive_real and not blocks_positive(ta, sizes)):
+        if not blocks_stable(ta, sizes):
             return np.concatenate([bad, reg])
+        if not blocks_positive(ta, sizes):
+            if positive_real:
+                return np.concatenate([bad, reg])
+            seen_negative[0] = True
         G, rhs, keep, nk = _linear_system(ta, sizes, C, Uin, Y, rows, **lin)
         Gs, scale = _scaled(G)
         if not np.all(np.isfinite(Gs)):
@@ -508,8 +514,9 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     wr = np.sqrt(rest_weight)
 
     def jac(th: F) -> F:
-        # variable projection (Kaufman): J = -(I - P_G) dyhat/dtheta at the solved
-        # linear parameters; dyhat from the exact sensitivity recursion
+        # variable projection (Golub-Pereyra): Kaufman's J = -(I - P_G) dyhat/dtheta at
+        # the solved linear parameters (dyhat from the exact sensitivity recursion) and
+        # the term of the columns' derivative against the residual
         seen = last.get("th")
         if not (isinstance(seen, np.ndarray) and np.array_equal(seen, th)):
             resid(th)
@@ -523,18 +530,17 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         if Q.shape[0] > S.shape[0]:
             S = np.vstack([S, wr * dR[dR.shape[0] // 2:].reshape(-1, dR.shape[2])])
         J = -(S - Q @ (Q.T @ S))  # Q spans range(G) (a superset if G is rank deficient)
-        if exact[0]:
-            # Golub-Pereyra's second term -(G^+)^T dG^T r, G = Q R diag(scale); left out
-            # where R is singular (rank-deficient G: Kaufman's Jacobian alone)
-            R, sc, nk = last["R"], last["scale"], last["nk"]
-            assert isinstance(R, np.ndarray) and isinstance(sc, np.ndarray)
-            dg = np.abs(np.diag(R))
-            if dg.size and dg.min() > QR_RCOND * dg.max():
-                Tg = _columns_gradient(ta, sizes, C, Uin, rows, fl.residual, Q.shape[1],
-                                       int(nk), free_c=free_c, rest_w=wr)  # type: ignore[call-overload]
-                J2 = Q @ sla.solve_triangular(R, (Tg / sc).T, trans="T")
-                if np.all(np.isfinite(J2)):
-                    J = J - J2
+        # Golub-Pereyra's second term -(G^+)^T dG^T r, G = Q R diag(scale); left out
+        # where R is singular (rank-deficient G: Kaufman's Jacobian alone)
+        R, sc, nk = last["R"], last["scale"], last["nk"]
+        assert isinstance(R, np.ndarray) and isinstance(sc, np.ndarray)
+        dg = np.abs(np.diag(R))
+        if dg.size and dg.min() > QR_RCOND * dg.max():
+            Tg = _columns_gradient(ta, sizes, C, Uin, rows, fl.residual, Q.shape[1],
+                                   int(nk), free_c=free_c, rest_w=wr)  # type: ignore[call-overload]
+            J2 = Q @ sla.solve_triangular(R, (Tg / sc).T, trans="T")
+            if np.all(np.isfinite(J2)):
+                J = J - J2
         if free_c:
             J = np.vstack([J, w * np.eye(th.size)])
         return np.asarray(J)
@@ -545,27 +551,12 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     if max_nfev > 0 and blocks_stable(tha, sizes) and (
             not positive_real or blocks_positive(tha, sizes)):
         r0 = resid(th0)
-        first = min(max_nfev, KAUFMAN_STEPS)
         sol = least_squares(resid, th0, jac=jac, method="trf", x_scale="jac",
-                            max_nfev=first, xtol=XTOL, ftol=FTOL, gtol=GTOL)
+                            max_nfev=max_nfev, xtol=XTOL, ftol=FTOL, gtol=GTOL)
         nfev = 1 + int(sol.nfev)
-        how = ""
-        if sol.status == 0 and max_nfev > first:  # slow: the exact Jacobian for the rest
-            exact[0] = True
-            more = least_squares(resid, sol.x, jac=jac, method="trf", x_scale="jac",
-                                 max_nfev=max_nfev - first, xtol=XTOL, ftol=FTOL,
-                                 gtol=GTOL)
-            nfev += int(more.nfev)
-            how = (f", the exact variable-projection Jacobian after {first} evaluations "
-                   "with Kaufman's")
-            if more.cost <= sol.cost:
-                sol = more
-            else:
-                sol.status = more.status
-        stop = (f"stopped at the cap of {max_nfev} evaluations (GeneralOptions.max_nfev"
-                f"{how})" if sol.status == 0 else f"converged after {nfev} evaluations ("
-                + {1: "gradient", 2: "cost", 3: "step", 4: "cost and step"}.get(
-                    int(sol.status), "converged") + f" test{how})")
+        stop = (f"stopped at the cap of {max_nfev} evaluations (GeneralOptions.max_nfev)"
+                if sol.status == 0 else f"converged after {nfev} evaluations ("
+                + STOP_TESTS.get(int(sol.status), "converged") + " test)")
         if 2.0 * sol.cost <= float(np.sum(r0 ** 2)):
             th = sol.x
         else:
@@ -580,7 +571,8 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     else:
         K, B, A = None, fl.B, Ab
     return _Fit(A=A, B=B, C=C, D=fl.D, K=K, x0=fl.x0, offset=fl.offset, drift=fl.drift,
-                cost=float(np.sum(fl.residual ** 2)), nfev=nfev, stop=stop)
+                cost=float(np.sum(fl.residual ** 2)), nfev=nfev, stop=stop,
+                visited_negative_real=seen_negative[0])
 
 
 def kalman_gain(A: F, B: F, C: F, Y: F) -> F:
