@@ -20,6 +20,10 @@ Speed (issue 22 point 1): "cpu s" is vvtlab's identification CPU time (process t
 evidence included: validation, band, verdict), "n4sid s" nfoursid's CPU time for the
 same order on the same data (its whole pipeline, block rows 20: construction,
 subspace step, ``system_identification(rank=n)``), "x" their ratio (target <= 2).
+nfoursid gives no evidence, so the like-for-like columns split vvtlab's time: "fit s"
+is the estimation alone (ARX/OKID, COVER, stability step, refinement: "cpu s" minus
+the evidence), "x fit" its ratio to nfoursid, "evid s" the evidence (the time spent in
+``identify``'s evidence step: validation, band, verdict, timed around it here).
 "auto" is ``order=None`` (orders 1..8 scored), its time against the fixed-order fit
 of the order it picks (target <= 3x) and the fit it reaches against the best fixed
 order (target within 1 point).  Random SISO plants (N = 2000, order 4, filtered
@@ -86,14 +90,48 @@ def _load() -> str:
     return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
+_EVIDENCE = [0.0]  # CPU s spent in identify's evidence step during the last _vv call
+
+
+def _time_evidence() -> bool:
+    """Time identify's evidence step (validation, band, verdict) by wrapping its methods;
+    False when this version of vvtlab has no such step to wrap (then "n/a")."""
+    from vvtlab.identification import _identify
+    ev = getattr(_identify, "_Evidence", None)
+    names = ("choose", "band", "verdict")
+    if ev is None or not all(callable(getattr(ev, k, None)) for k in names):
+        return False
+    for k in names:
+        def timed(*a: object, _f: object = getattr(ev, k), **kw: object) -> object:
+            t = time.process_time()
+            try:
+                return _f(*a, **kw)  # type: ignore[operator]
+            finally:
+                _EVIDENCE[0] += time.process_time() - t
+        setattr(ev, k, timed)
+    return True
+
+
+EVIDENCE_TIMED = _time_evidence()
+
+
 def _vv(u: np.ndarray, y: np.ndarray, order: int | None
         ) -> tuple[vvtlab.Identification, float]:
+    _EVIDENCE[0] = 0.0
     t = time.process_time()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = vvtlab.identify(u, y, dt=1.0, q=40, order=order, method="general",
                               order_selection=OrderSelection(max_order=8))
     return res, time.process_time() - t
+
+
+def _split(total: float, tn: float) -> str:
+    """The "fit s", "x fit" and "evid s" columns of the last _vv call."""
+    if not EVIDENCE_TIMED:
+        return f"{'n/a':>6} {'n/a':>5} {'n/a':>6}"
+    fit = total - _EVIDENCE[0]
+    return f"{fit:>6.2f} {fit / tn:>5.1f} {_EVIDENCE[0]:>6.2f}"
 
 
 def _valfit(g: control.StateSpace, K: np.ndarray | None, u: np.ndarray, y: np.ndarray,
@@ -124,6 +162,7 @@ def run(name: str, predict: bool) -> None:
         refs.append(float(fit_percent(y[ni:], yh[ni:])[0]) if stable or predict else None)
     print(f"   ARX na=nb=2: {_fmt(refs[0])}   ARX na=nb=4: {_fmt(refs[1])}")
     print(f"{'order':>6} {'vvtlab':>8} {'cpu s':>6} {'n4sid s':>7} {'x':>5} "
+          f"{'fit s':>6} {'x fit':>5} {'evid s':>6} "
           f"{'N4SID br=10':>12} {'br=20':>7} {'br=40':>7} {'need':>6} {'ok':>3}")
     U, Yi = u[:ni, None], y[:ni, None]
     fixed: dict[int, tuple[float | None, float]] = {}
@@ -149,7 +188,8 @@ def run(name: str, predict: bool) -> None:
         unst = "" if bool(np.max(np.abs(np.linalg.eigvals(g.A))) < 1) else " (U)"
         need = max(c for c in [*refs, *cols] if c is not None) - 1.5
         ok = "yes" if fv is not None and round(fv, 1) >= round(need, 1) else "NO"
-        print(f"{n:>6} {_fmt(fv) + unst:>8} {tv:>6.2f} {tn:>7.2f} {tv / tn:>5.1f} " +
+        split = _split(tv, tn)
+        print(f"{n:>6} {_fmt(fv) + unst:>8} {tv:>6.2f} {tn:>7.2f} {tv / tn:>5.1f} {split} " +
               " ".join(f"{_fmt(c):>{w}}" for c, w in zip(cols, (12, 7, 7), strict=False)) +
               f" {need:>6.1f} {ok:>3}")
     res, ta = _vv(u[:ni], y[:ni], None)
@@ -167,7 +207,8 @@ def random_plants(count: int = 3, N: int = 2000, n: int = 4) -> None:
     print(f"\nrandom SISO plants, N = {N}, order {n}: fit % of the noise-free output on a "
           "fresh input")
     rng = np.random.default_rng(22)
-    print(f"{'plant':>6} {'vvtlab':>8} {'cpu s':>6} {'N4SID':>7} {'n4sid s':>7} {'x':>5}")
+    print(f"{'plant':>6} {'vvtlab':>8} {'cpu s':>6} {'N4SID':>7} {'n4sid s':>7} {'x':>5} "
+          f"{'fit s':>6} {'x fit':>5} {'evid s':>6}")
     for k in range(count):
         while True:
             g = control.drss(n, 1, 1, strictly_proper=False)
@@ -179,12 +220,13 @@ def random_plants(count: int = 3, N: int = 2000, n: int = 4) -> None:
         y = y0 + 0.01 * np.std(y0) * rng.standard_normal(2 * N)
         res, tv = _vv(fu[:N], y[:N], n)
         ss, tn = _n4sid(fu[:N, None], y[:N, None], n, 20)
+        split = _split(tv, tn)
         fv = float(fit_percent(y0[N:], np.asarray(control.forced_response(
             res.model, U=fu).outputs)[N:])[0])
         gn = control.ss(ss.a, ss.b, ss.c, ss.d, 1.0)
         fn = float(fit_percent(y0[N:], np.asarray(control.forced_response(
             gn, U=fu).outputs)[N:])[0])
-        print(f"{k:>6} {fv:>8.1f} {tv:>6.2f} {fn:>7.1f} {tn:>7.2f} {tv / tn:>5.1f}")
+        print(f"{k:>6} {fv:>8.1f} {tv:>6.2f} {fn:>7.1f} {tn:>7.2f} {tv / tn:>5.1f} {split}")
 
 
 def main() -> None:

@@ -333,81 +333,101 @@ def _delay(x: F) -> F:
     return out
 
 
-def _block_sensitivity(th: F, i: int, s: int, C: F, W: F, X0: F, *, free_c: bool
-                       ) -> tuple[F, list[int]]:
-    """Derivative of one block's output w.r.t. its pole (and ``C``) parameters for a
-    batch of ``k`` state inputs ``W`` (N, s, k) and initial states ``X0`` (s, k).
+_Units = list[tuple[F, list[int]]]
 
-    Returns ``(d, params)``: ``d`` of shape (N, p, len(params), k), ``params`` the
-    indices of those parameters in ``theta = [poles; C.ravel()]``.  With ``v = (z^-1 w
-    + x0 delta) / den``, ``d(1/den)/da_1 = -z^-1 / den^2``: ``dv/da_1 = -(z^-1/den) v``,
-    ``dv/da_0 = -(z^-2/den) v`` (exact, one more filter per state).
+
+def _unit_sensitivity(th: F, i: int, s: int, C: F, U: F, *, free_c: bool
+                      ) -> tuple[F, list[int]]:
+    """Derivative of one block's output w.r.t. its pole (and ``C``) parameters for each
+    unit state input: input ``j`` into state ``a`` (column ``a m + j``) and the initial
+    state ``e_a`` (column ``s m + a``).
+
+    Returns ``(d, params)``: ``d`` of shape (N, p, len(params), s (m + 1)), ``params``
+    the indices of those parameters in ``theta = [poles; C.ravel()]``.  With ``v = (z^-1
+    w + x0 delta) / den``, ``d(1/den)/da_1 = -z^-1 / den^2``: ``dv/da_1 = -(z^-1/den) v``,
+    ``dv/da_0 = -(z^-2/den) v`` (exact).  Every unit input drives one state with ``u_j``
+    or an impulse, so two filters of the ``m + 1`` signals ``[z^-1 u, delta]`` give them
+    all: ``P = 1/den [z^-1 u, delta]`` (the state) and ``Q = z^-1/den P``.
     """
-    N, k = W.shape[0], W.shape[2]
+    N, m = U.shape
     p, n = C.shape
     den = np.array([1.0, th[i], th[i + 1]]) if s == 2 else np.array([1.0, -th[i]])
-    imp = np.zeros(N)
-    imp[0] = 1.0
-    V = sig.lfilter([0.0, 1.0], den, W, axis=0) + \
-        sig.lfilter([1.0], den, imp)[:, None, None] * X0[None]
-    S = sig.lfilter([0.0, 1.0], den, V, axis=0)  # z^-1 / den v
+    X = np.zeros((N, m + 1))
+    X[1:, :m] = U[:-1]
+    X[0, m] = 1.0
+    P = sig.lfilter([1.0], den, X, axis=0)
+    Q = sig.lfilter([0.0, 1.0], den, P, axis=0)
     params = list(range(i, i + s))
     if free_c:
         params += [n + r * n + i + j for r in range(p) for j in range(s)]
-    d = np.zeros((N, p, len(params), k))
-    for r in range(p):
-        if s == 2:
-            a1, a0 = th[i], th[i + 1]
+    d = np.zeros((N, p, len(params), s, m + 1))
+    if s == 2:
+        a1, a0 = th[i], th[i + 1]
+        Pd, Qd = _delay(P), _delay(Q)
+        Qdd = _delay(Qd)
+        for r in range(p):
             c1, c2 = C[r, i], C[r, i + 1]
-
-            def T(x1: F, x2: F, c1: float = c1, c2: float = c2, a1: float = a1,
-                  a0: float = a0) -> F:
-                return np.asarray(c1 * x1 - c2 * a0 * _delay(x1) + c2 * x2
-                                  + (c1 + c2 * a1) * _delay(x2))
-
-            d[:, r, 0] = -T(S[:, 0], S[:, 1]) + c2 * _delay(V[:, 1])
-            d[:, r, 1] = -T(_delay(S[:, 0]), _delay(S[:, 1])) - c2 * _delay(V[:, 0])
+            # state 1 driven (v_1 = P, s_1 = Q, state 2 at rest), then state 2
+            d[:, r, 0, 0] = -(c1 * Q - c2 * a0 * Qd)
+            d[:, r, 1, 0] = -(c1 * Qd - c2 * a0 * Qdd) - c2 * Pd
+            d[:, r, 0, 1] = -(c2 * Q + (c1 + c2 * a1) * Qd) + c2 * Pd
+            d[:, r, 1, 1] = -(c2 * Qd + (c1 + c2 * a1) * Qdd)
             if free_c:
-                d[:, r, 2 + 2 * r] = V[:, 0] + _delay(V[:, 1])
-                d[:, r, 3 + 2 * r] = -a0 * _delay(V[:, 0]) + V[:, 1] + a1 * _delay(V[:, 1])
-        else:
-            d[:, r, 0] = C[r, i] * S[:, 0]
+                d[:, r, 2 + 2 * r, 0] = P
+                d[:, r, 3 + 2 * r, 0] = -a0 * Pd
+                d[:, r, 2 + 2 * r, 1] = Pd
+                d[:, r, 3 + 2 * r, 1] = P + a1 * Pd
+    else:
+        for r in range(p):
+            d[:, r, 0, 0] = C[r, i] * Q
             if free_c:
-                d[:, r, 1 + r] = V[:, 0]
-    return d, params
+                d[:, r, 1 + r, 0] = P
+    order = [a * (m + 1) + j for a in range(s) for j in range(m)] + \
+        [a * (m + 1) + m for a in range(s)]
+    return d.reshape(N, p, len(params), s * (m + 1))[..., order], params
 
 
-def output_sensitivity(th: F, sizes: list[int], C: F, U: F, B: F, x0: F, *, free_c: bool
-                       ) -> tuple[F, F]:
+def _units(th: F, sizes: list[int], C: F, U: F, *, free_c: bool) -> _Units:
+    """:func:`_unit_sensitivity` of every block (shared by the Jacobian's two terms)."""
+    out, i = [], 0
+    for s in sizes:
+        out.append(_unit_sensitivity(th, i, s, C, U, free_c=free_c))
+        i += s
+    return out
+
+
+def output_sensitivity(th: F, sizes: list[int], C: F, U: F, B: F, x0: F, *, free_c: bool,
+                       units: _Units | None = None) -> tuple[F, F]:
     """Exact derivative of the simulated output w.r.t. the pole and ``C`` parameters.
 
     The model of :func:`regressors` with ``B``, ``x0`` fixed: returns
     ``(dY, dY_rest)``, each shape ``(N, p, n_par)``, ``n_par = n`` (+ ``p n`` with
-    ``free_c``), ``dY_rest`` for the same model from rest (``x0 = 0``); per block
-    :func:`_block_sensitivity` (the sensitivity recursion).
+    ``free_c``), ``dY_rest`` for the same model from rest (``x0 = 0``): per block the
+    unit sensitivities of :func:`_unit_sensitivity` (the sensitivity recursion, linear
+    in the state input) weighted by ``B`` and ``x0`` (``units``: those, precomputed).
     """
-    N = U.shape[0]
+    N, m = U.shape
     n, p = sum(sizes), C.shape[0]
     npar = n + (p * n if free_c else 0)
     dY = np.zeros((N, p, npar))
     dR = np.zeros((N, p, npar))
+    units = _units(th, sizes, C, U, free_c=free_c) if units is None else units
     i = 0
-    for s in sizes:
-        w = U @ B[i:i + s].T  # (N, s): the input into the block's states
-        W = np.stack([w, w], axis=2)
-        X0 = np.stack([x0[i:i + s], np.zeros(s)], axis=1)  # with x0, from rest
-        d, params = _block_sensitivity(th, i, s, C, W, X0, free_c=free_c)
-        dY[:, :, params] = d[..., 0]
-        dR[:, :, params] = d[..., 1]
+    for s, (d, params) in zip(sizes, units, strict=True):
+        b = B[i:i + s].ravel()
+        dR[:, :, params] = d[..., :s * m] @ b
+        dY[:, :, params] = dR[:, :, params] + d[..., s * m:] @ x0[i:i + s]
         i += s
     return dY, dR
 
 
 def _columns_gradient(th: F, sizes: list[int], C: F, U: F, rows: NDArray[np.int64] | None,
-                      r: F, n_cols: int, nk: int, *, free_c: bool, rest_w: float) -> F:
+                      r: F, n_cols: int, nk: int, *, free_c: bool, rest_w: float,
+                      units: _Units | None = None) -> F:
     """``T[k, j] = (dG_j / d theta_k)^T r``: the derivative of every column of the
     linear system of :func:`_linear_system` (``B`` columns, and ``x0`` columns) against
-    the residual ``r``; the Golub-Pereyra term of the variable-projection Jacobian."""
+    the residual ``r``; the Golub-Pereyra term of the variable-projection Jacobian
+    (``units``: :func:`_units`, precomputed)."""
     N, m = U.shape
     n, p = sum(sizes), C.shape[0]
     npar = n + (p * n if free_c else 0)
@@ -416,15 +436,9 @@ def _columns_gradient(th: F, sizes: list[int], C: F, U: F, rows: NDArray[np.int6
     r_meas = r[:Kr * p].reshape(Kr, p)
     h = Kr // 2
     r_rest = r[Kr * p:].reshape(-1, p) if r.size > Kr * p else None
+    units = _units(th, sizes, C, U, free_c=free_c) if units is None else units
     i = 0
-    for s in sizes:
-        k = s * m + s
-        W = np.zeros((N, s, k))
-        X0 = np.zeros((s, k))
-        for a in range(s):
-            W[:, a, a * m:(a + 1) * m] = U
-            X0[a, s * m + a] = 1.0
-        d, params = _block_sensitivity(th, i, s, C, W, X0, free_c=free_c)
+    for s, (d, params) in zip(sizes, units, strict=True):
         if rows is not None:
             d = d[rows]
         g = np.einsum("tp,tpqk->qk", r_meas, d)
@@ -523,7 +537,9 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         ta, C = unpack(th)
         Q, fl = last["Q"], last["lin"]
         assert isinstance(Q, np.ndarray) and isinstance(fl, _Linear)
-        dY, dR = output_sensitivity(ta, sizes, C, Uin, fl.B, fl.x0, free_c=free_c)
+        units = _units(ta, sizes, C, Uin, free_c=free_c)
+        dY, dR = output_sensitivity(ta, sizes, C, Uin, fl.B, fl.x0, free_c=free_c,
+                                    units=units)
         if rows is not None:
             dY, dR = dY[rows], dR[rows]
         S = dY.reshape(-1, dY.shape[2])
@@ -537,7 +553,8 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         dg = np.abs(np.diag(R))
         if dg.size and dg.min() > QR_RCOND * dg.max():
             Tg = _columns_gradient(ta, sizes, C, Uin, rows, fl.residual, Q.shape[1],
-                                   int(nk), free_c=free_c, rest_w=wr)  # type: ignore[call-overload]
+                                   int(nk), free_c=free_c, rest_w=wr,  # type: ignore[call-overload]
+                                   units=units)
             J2 = Q @ sla.solve_triangular(R, (Tg / sc).T, trans="T")
             if np.all(np.isfinite(J2)):
                 J = J - J2
