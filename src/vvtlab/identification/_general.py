@@ -31,7 +31,7 @@ squares and realizes them by q-Markov COVER (as before); then, by default:
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import control
@@ -204,35 +204,74 @@ def _starts(A: F, B: F, C: F, D: F, markov: F, q: int, max_radius: float
     return out
 
 
+#: Evaluations each start gets before only the start with the smaller criterion goes on
+#: (the others go on only if that one's result is rejected by the keep rule).  Why 5:
+#: starts in different basins (DaISy robot arm, orders 3, 4, 5, 8) are already apart by
+#: a factor 2 .. 25 in the criterion after 5 evaluations, in the order they end in, and
+#: each fit's first evaluations buy the most (trust-region Gauss-Newton).
+RACE_NFEV = 5
+
+
 def _refine_simulation(starts: list[tuple[str, F, F, F, F]], U: F, Y: F,
                        ticks: NDArray[np.int64] | None, options: GeneralOptions,
                        kw: dict[str, Any],
                        admit: Any = None) -> tuple[_pem._Fit, str]:
-    """Simulation-error refinement from every start; the smallest criterion wins.
+    """Simulation-error refinement from the starts; the smallest criterion wins.
 
     Every start is refined on the same criterion (fitted initial state, the
     from-rest term weighted by ``options.rest_weight``, offset and drift), so
-    their criterion values compare directly.  ``admit(fit) -> bool`` (the keep rule)
-    passes over fits it rejects when another start's fit is admitted.
+    their criterion values compare directly.  With several starts each gets
+    :data:`RACE_NFEV` evaluations first; those that converged are candidates as they
+    are, and of those still going the one with the smallest criterion goes on, the next
+    only while no candidate is admitted.  ``admit(fit) -> bool`` (the keep rule) passes
+    over fits it rejects; a rejected fit whose iterates went onto the negative real
+    axis is also refined off it.
     """
-    fits = [(name, _pem.refine(A0, C0, U, Y, ticks, criterion="simulation", B0=B0, D0=D0,
-                               drift=options.drift, rest_weight=options.rest_weight, **kw))
-            for name, A0, B0, C0, D0 in starts]
-    if admit is not None:
-        # also each start refined off the negative real axis, when its fit is rejected and
-        # its iterates went there (else that run repeats the same iterates: same result)
-        first = list(fits)
-        fits += [(f"{name}, kept off the negative real axis",
-                  _pem.refine(A0, C0, U, Y, ticks, criterion="simulation", B0=B0, D0=D0,
-                              drift=options.drift, rest_weight=options.rest_weight,
-                              positive_real=True, **kw))
-                 for (name, A0, B0, C0, D0), (_, f) in zip(starts, first, strict=True)
-                 if f.visited_negative_real and not admit(f)]
+    cap = int(kw["max_nfev"])
+
+    def run(A0: F, B0: F, C0: F, D0: F, nfev: int, positive: bool = False, spent: int = 0
+            ) -> _pem._Fit:
+        return _pem.refine(A0, C0, U, Y, ticks, criterion="simulation", B0=B0, D0=D0,
+                           drift=options.drift, rest_weight=options.rest_weight,
+                           positive_real=positive, spent=spent, **{**kw, "max_nfev": nfev})
+
+    race = len(starts) > 1 and cap > RACE_NFEV
+    heads = [run(A0, B0, C0, D0, RACE_NFEV) if race else None
+             for _, A0, B0, C0, D0 in starts]
+    going = [k for k, h in enumerate(heads) if h is None or h.stop.startswith("stopped at")]
+    going.sort(key=lambda k: heads[k].cost if heads[k] is not None else 0.0)  # type: ignore[union-attr]
+    fits: list[tuple[str, _pem._Fit]] = []
+
+    def add(k: int, f: _pem._Fit) -> None:
+        name, A0, B0, C0, D0 = starts[k]
+        fits.append((name, f))
+        if admit is not None and f.visited_negative_real and not admit(f):
+            fits.append((f"{name}, kept off the negative real axis",
+                         run(A0, B0, C0, D0, cap, positive=True)))
+
+    for k, h in enumerate(heads):  # converged (or not refinable) within RACE_NFEV
+        if h is not None and k not in going:
+            add(k, h)
+    went_on = 0
+    for k in going:  # the rest go on from where they are, best first
+        if race and went_on and (admit is None or any(admit(g) for _, g in fits)):
+            break
+        went_on += 1
+        h = heads[k]
+        if h is None:
+            _, A0, B0, C0, D0 = starts[k]
+            add(k, run(A0, B0, C0, D0, cap))
+        else:
+            f = run(h.A, h.B, h.C, h.D, cap - h.nfev, spent=h.nfev)
+            add(k, replace(f, visited_negative_real=f.visited_negative_real
+                           or h.visited_negative_real))
     ranked = sorted(fits, key=lambda c: c[1].cost)
     ok = [c for c in ranked if admit is None or admit(c[1])]
     name, fit = (ok or ranked)[0]
     rms = np.sqrt(fit.cost / Y.size)
-    return fit, (f"general: simulation-error refinement ({len(fits)} starts; initial state "
+    how = (f"{len(starts)} starts, {RACE_NFEV} evaluations each, {went_on} going on"
+           if race else f"{len(fits)} start{'s' if len(fits) > 1 else ''}")
+    return fit, (f"general: simulation-error refinement ({how}; initial state "
                  f"fitted, from-rest weight {options.rest_weight:g} on the second half"
                  f"{', offset and drift' if options.drift else ', offset'}), chosen: {name} "
                  f"(criterion RMS {rms:.4g}; {fit.stop})")

@@ -454,7 +454,7 @@ def _columns_gradient(th: F, sizes: list[int], C: F, U: F, rows: NDArray[np.int6
 def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
            criterion: str, D0: F, B0: F, feedthrough: bool, max_nfev: int,
            regularization: float, drift: bool = False, rest_weight: float = 0.0,
-           K0: F | None = None, positive_real: bool = False) -> _Fit:
+           K0: F | None = None, positive_real: bool = False, spent: int = 0) -> _Fit:
     """Minimize the simulation or one-step prediction error over ``A`` (and ``C``).
 
     ``A`` is parametrized by its pole pairs (block companion form, ``n``
@@ -467,6 +467,9 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     keeps the start's poles and only solves the linear parameters.
     ``positive_real``: the iterate stays off the negative real axis (a start there is
     not refined), so the result keeps a real continuous-time equivalent.
+    ``spent``: evaluations already spent on this fit (it continues an earlier run from
+    that run's result): counted in ``nfev`` and in the stop reason, whose cap is then
+    ``spent + max_nfev``.
     """
     n, p, m = A0.shape[0], C0.shape[0], U.shape[1]
     Uin = U
@@ -562,7 +565,7 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
             J = np.vstack([J, w * np.eye(th.size)])
         return np.asarray(J)
 
-    nfev = 0
+    nfev = spent
     th = th0
     stop = "not refined"
     if max_nfev > 0 and blocks_stable(tha, sizes) and (
@@ -570,8 +573,9 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         r0 = resid(th0)
         sol = least_squares(resid, th0, jac=jac, method="trf", x_scale="jac",
                             max_nfev=max_nfev, xtol=XTOL, ftol=FTOL, gtol=GTOL)
-        nfev = 1 + int(sol.nfev)
-        stop = (f"stopped at the cap of {max_nfev} evaluations (GeneralOptions.max_nfev)"
+        nfev = 1 + int(sol.nfev) + spent
+        stop = (f"stopped at the cap of {max_nfev + spent} evaluations "
+                "(GeneralOptions.max_nfev)"
                 if sol.status == 0 else f"converged after {nfev} evaluations ("
                 + STOP_TESTS.get(int(sol.status), "converged") + " test)")
         if 2.0 * sol.cost <= float(np.sum(r0 ** 2)):
