@@ -91,6 +91,7 @@ def _load() -> str:
 
 
 _EVIDENCE = [0.0]  # CPU s spent in identify's evidence step during the last _vv call
+_TIMED = [False]    # the evidence step is timed (main() wraps it; importing does not)
 
 
 def _time_evidence() -> bool:
@@ -112,9 +113,6 @@ def _time_evidence() -> bool:
     return True
 
 
-EVIDENCE_TIMED = _time_evidence()
-
-
 def _vv(u: np.ndarray, y: np.ndarray, order: int | None
         ) -> tuple[vvtlab.Identification, float]:
     _EVIDENCE[0] = 0.0
@@ -128,7 +126,7 @@ def _vv(u: np.ndarray, y: np.ndarray, order: int | None
 
 def _split(total: float, tn: float) -> str:
     """The "fit s", "x fit" and "evid s" columns of the last _vv call."""
-    if not EVIDENCE_TIMED:
+    if not _TIMED[0]:
         return f"{'n/a':>6} {'n/a':>5} {'n/a':>6}"
     fit = total - _EVIDENCE[0]
     return f"{fit:>6.2f} {fit / tn:>5.1f} {_EVIDENCE[0]:>6.2f}"
@@ -230,6 +228,7 @@ def random_plants(count: int = 3, N: int = 2000, n: int = 4) -> None:
 
 
 def main() -> None:
+    _TIMED[0] = _time_evidence()
     print(__doc__.splitlines()[0])
     print(_load())
     run("robot-arm", predict=False)

@@ -7,13 +7,22 @@ never here.
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import control
 import numpy as np
 import pytest
 
-from vvtlab.identification import GeneralOptions, MarkovOptions, OrderSelection, _pem, identify
+from vvtlab.identification import (
+    GeneralOptions,
+    MarkovOptions,
+    OrderSelection,
+    _general,
+    _pem,
+    fit_percent,
+    identify,
+)
 
 
 def _central(f, x: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
@@ -150,3 +159,129 @@ def test_column_gradient_equals_the_derivative_of_the_linear_system(p, m, n, tic
                                  rest_w=np.sqrt(0.1))
     err = np.abs(got - ref).max() / np.abs(ref).max()
     assert err < 1e-7, err
+
+
+#: Every stop reason the refinement states (``_pem.refine``): converged by one of
+#: scipy's tests, stopped at the cap, or not refined; optionally the start kept.
+_STOP = re.compile(r"^(converged after \d+ evaluations \((gradient|cost|step|cost and step) "
+                   r"test\)|stopped at the cap of \d+ evaluations \(GeneralOptions\.max_nfev\)"
+                   r"|not refined)(; the start kept \(no decrease\))?$")
+
+
+def _data(seed: int, n: int, N: int = 600, noise: float = 0.02
+          ) -> tuple[control.StateSpace, np.ndarray, np.ndarray]:
+    g = _plant(seed, n)
+    rng = np.random.default_rng(seed + 100)
+    U = rng.standard_normal((N, 1))
+    Y = np.asarray(control.forced_response(g, U=U[:, 0]).outputs)[:, None]
+    return g, U, Y + noise * np.std(Y) * rng.standard_normal(Y.shape)
+
+
+def _refine(A0: np.ndarray, g: control.StateSpace, U: np.ndarray, Y: np.ndarray,
+            **kw: object) -> _pem._Fit:
+    opts: dict[str, object] = dict(criterion="simulation", B0=np.asarray(g.B),
+                                   D0=np.asarray(g.D), feedthrough=True, max_nfev=200,
+                                   regularization=1e-8, drift=True, rest_weight=0.1)
+    return _pem.refine(A0, np.asarray(g.C), U, Y, None, **{**opts, **kw})  # type: ignore[arg-type]
+
+
+def test_stop_reason_is_one_of_the_stated_ones():
+    """Converged, capped and unrefinable fits each say why they stopped, in one of the
+    stated forms; the count in the reason is the fit's own evaluation count, and a
+    continued fit (``spent``) counts the evaluations before it and states the whole cap."""
+    g, U, Y = _data(1, 4)
+    A = np.asarray(g.A)
+    done = _refine(0.97 * A, g, U, Y)
+    capped = _refine(0.97 * A, g, U, Y, max_nfev=2)
+    unstable = _refine(1.2 * A, g, U, Y)  # start outside the unit circle: not refined
+    going_on = _refine(capped.A, g, U, Y, max_nfev=1, spent=capped.nfev)
+    for f in (done, capped, unstable, going_on):
+        assert _STOP.match(f.stop), f.stop
+    assert done.stop.startswith(f"converged after {done.nfev} evaluations"), done.stop
+    assert capped.stop.startswith("stopped at the cap of 2 evaluations"), capped.stop
+    assert unstable.stop == "not refined" and unstable.nfev == 0
+    assert going_on.stop.startswith(f"stopped at the cap of {capped.nfev + 1} "), going_on.stop
+    assert going_on.nfev > capped.nfev
+
+
+def test_run_off_the_negative_real_axis_is_skipped_only_where_it_repeats_the_first():
+    """The refinement re-runs a rejected fit off the negative real axis only when the
+    first run's iterates went there: a run whose iterates never did is the same run
+    (same iterates, same criterion) with the constraint on, so skipping it loses
+    nothing.  A start with a negative-real pole is flagged (that run differs: it is
+    not refined at all)."""
+    g, U, Y = _data(1, 4)
+    A = np.asarray(g.A)  # poles 0.9 e^(+-0.3j), 0.6, 0.75: off the negative real axis
+    free = _refine(0.97 * A, g, U, Y)
+    assert not free.visited_negative_real
+    kept = _refine(0.97 * A, g, U, Y, positive_real=True)
+    assert kept.nfev == free.nfev and kept.cost == free.cost
+    assert np.array_equal(kept.A, free.A)
+    Aneg = A.copy()
+    lam, V = np.linalg.eig(A)
+    lam = np.where(np.abs(lam - 0.6) < 1e-9, -0.3, lam)  # one real pole moved to -0.3
+    Aneg = np.real(V @ np.diag(lam) @ np.linalg.inv(V))
+    assert _refine(Aneg, g, U, Y).visited_negative_real
+    assert _refine(Aneg, g, U, Y, positive_real=True).stop == "not refined"
+
+
+def test_pole_distance_is_that_of_the_pole_sets():
+    """A similarity transform and a reordering leave the distance at rounding; one pole
+    moved by 0.1 gives 0.1 (the Hausdorff distance of the pole sets)."""
+    rng = np.random.default_rng(2)
+    A = np.diag([0.9, 0.5, -0.2])
+    T = rng.standard_normal((3, 3)) + 3 * np.eye(3)
+    assert _general.pole_distance(A, np.linalg.solve(T, A @ T)) < 1e-12
+    assert _general.pole_distance(A, np.diag([0.5, -0.2, 0.9])) == 0.0
+    assert abs(_general.pole_distance(A, np.diag([0.9, 0.6, -0.2])) - 0.1) < 1e-12
+
+
+def test_race_of_starts_goes_on_with_the_start_in_the_better_basin():
+    """Two starts: the true plant's poles 3 % off, and poles far from them (a different
+    basin, a criterion many times larger).  The start in the better basin goes on after
+    the race, the refined model recovers the true poles, and the note says how many
+    starts went on."""
+    g, U, Y = _data(3, 4, noise=0.0)
+    A = np.asarray(g.A)
+    B, C, D = np.asarray(g.B), np.asarray(g.C), np.asarray(g.D)
+    far = np.diag([0.2, -0.1, 0.05, 0.3])
+    starts = [("far", far, B, C, D), ("near", 0.97 * A, B, C, D)]
+    opts = GeneralOptions()
+    kw = {"feedthrough": True, "max_nfev": opts.max_nfev,
+          "regularization": opts.regularization}
+    fit, note = _general._refine_simulation(starts, U, Y, None, opts, kw,
+                                            admit=lambda f: True)
+    assert "chosen: near" in note and "2 starts, 5 evaluations each, 1 going on" in note
+    got = np.sort_complex(np.linalg.eigvals(fit.A))
+    assert np.max(np.abs(got - np.sort_complex(np.asarray(g.poles())))) < 1e-4
+
+
+def _robot_arm() -> tuple[np.ndarray, np.ndarray]:
+    from conftest import find_shared
+
+    shared = find_shared()
+    f = None if shared is None else shared / "data" / "daisy" / "robot-arm.csv"
+    if f is None or not f.is_file():
+        pytest.skip("DaISy robot-arm.csv not found in <repo>/../shared/data/daisy/")
+    d = np.loadtxt(f, delimiter=",", skiprows=1)
+    return d[:, 0], d[:, 1]
+
+
+@pytest.mark.parametrize("order", [4, 5])
+def test_race_keeps_the_balanced_truncation_start_where_it_is_needed(order):
+    """DaISy robot arm (the benchmark's split, q = 40), orders 4 and 5: the COVER start's
+    refined criterion is 36x (order 4) and 32x (order 5) that of the balanced-truncation
+    start (measured with both refined to convergence before the race existed, validation
+    fit 94.5 % at both orders, benchmarks/identification_general.py); the race must still
+    end in that basin.  85 %: the bound test_identification_daisy.py holds the robot arm
+    to at orders 6 and 8."""
+    u, y = _robot_arm()
+    ni = int(0.6 * len(u))
+    u, y = u - u[:ni].mean(), y - y[:ni].mean()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = identify(u[:ni], y[:ni], dt=1.0, q=40, order=order, method="general")
+    assert any(f"chosen: balanced truncation of COVER order {2 * order}" in n
+               for n in res.notes), res.notes
+    yh = np.asarray(control.forced_response(res.model, U=u).outputs)
+    assert float(fit_percent(y[ni:], yh[ni:])[0]) > 85.0
