@@ -26,7 +26,7 @@ the evidence), "x fit" its ratio to nfoursid, "evid s" the evidence (the time sp
 ``identify``'s evidence step: validation, band, verdict, timed around it here).
 "auto" is ``order=None`` (orders 1..8 scored), its time against the fixed-order fit
 of the order it picks (target <= 3x) and the fit it reaches against the best fixed
-order (target within 1 point).  Random SISO plants (N = 2000, order 4, filtered
+order (target within 1 point).  Random SISO plants (seeded; N = 2000, order 4, filtered
 white-noise input) close the run.  The load average is printed first and last: the
 machine is shared, so read the ratios, not the seconds.
 """
@@ -200,7 +200,17 @@ def run(name: str, predict: bool) -> None:
     print(f"        {res.order_choice.reason}")
 
 
-def random_plants(count: int = 3, N: int = 2000, n: int = 4) -> None:
+def random_plant(rng: np.random.Generator, n: int) -> control.StateSpace:
+    """A random stable SISO plant from ``rng``: Gaussian ``A`` scaled to a spectral radius
+    drawn from [0.5, 0.95], Gaussian ``B``, ``C``, ``D`` (``control.drss`` draws from
+    numpy's global generator, so its plants changed from run to run)."""
+    A = rng.standard_normal((n, n))
+    A *= rng.uniform(0.5, 0.95) / np.max(np.abs(np.linalg.eigvals(A)))
+    return control.ss(A, rng.standard_normal((n, 1)), rng.standard_normal((1, n)),
+                      rng.standard_normal((1, 1)), 1.0)
+
+
+def random_plants(count: int = 5, N: int = 2000, n: int = 4) -> None:
     """Random stable SISO plants (seeded), filtered white-noise input, output noise 1 %."""
     print(f"\nrandom SISO plants, N = {N}, order {n}: fit % of the noise-free output on a "
           "fresh input")
@@ -208,11 +218,7 @@ def random_plants(count: int = 3, N: int = 2000, n: int = 4) -> None:
     print(f"{'plant':>6} {'vvtlab':>8} {'cpu s':>6} {'N4SID':>7} {'n4sid s':>7} {'x':>5} "
           f"{'fit s':>6} {'x fit':>5} {'evid s':>6}")
     for k in range(count):
-        while True:
-            g = control.drss(n, 1, 1, strictly_proper=False)
-            g = control.ss(g.A * 0.95, g.B, g.C, g.D, 1.0)
-            if np.max(np.abs(np.linalg.eigvals(g.A))) < 0.98:
-                break
+        g = random_plant(rng, n)
         fu = sig.lfilter([1.0], [1.0, -0.5], rng.standard_normal(2 * N))
         y0 = np.asarray(control.forced_response(g, U=fu).outputs)
         y = y0 + 0.01 * np.std(y0) * rng.standard_normal(2 * N)

@@ -192,10 +192,19 @@ def to_blocks(A: F, C: F) -> tuple[list[int], F, F]:
     return sizes, th, Cb
 
 
-def _impulse_free(den: F, N: int) -> F:
-    d = np.zeros(N)
-    d[0] = 1.0
-    return np.asarray(sig.lfilter([1.0], den, d))
+def _den(th: F, i: int, s: int) -> F:
+    """Denominator ``[1, a1, a0]`` (2x2 block) or ``[1, -lam]`` (1x1) of block ``i``."""
+    return np.array([1.0, th[i], th[i + 1]]) if s == 2 else np.array([1.0, -th[i]])
+
+
+def _drive(U: F) -> F:
+    """``[z^-1 u, delta]`` (N, m + 1): filtered by ``1 / den`` it gives a block's state
+    driven by each input and its impulse response (the initial-state column) at once."""
+    N, m = U.shape
+    X = np.zeros((N, m + 1))
+    X[1:, :m] = U[:-1]
+    X[0, m] = 1.0
+    return X
 
 
 def regressors(th: F, sizes: list[int], C: F, U: F, *, feedthrough_inputs: int) -> F:
@@ -213,18 +222,13 @@ def regressors(th: F, sizes: list[int], C: F, U: F, *, feedthrough_inputs: int) 
     mf = feedthrough_inputs
     Phi = np.zeros((N, p, n * m + p * mf + n))
     ox = n * m + p * mf
+    X = _drive(U)
     i = 0
     for s in sizes:
-        if s == 2:
-            a1, a0 = th[i], th[i + 1]
-            den = np.array([1.0, a1, a0])
-        else:
-            a1, a0 = 0.0, 0.0
-            den = np.array([1.0, -th[i]])
-        f1 = sig.lfilter([0.0, 1.0], den, U, axis=0)  # z^-1 / den u, (N, m)
-        f2 = np.vstack([np.zeros((1, m)), f1[:-1]])
-        g1 = _impulse_free(den, N)
-        g2 = np.concatenate([[0.0], g1[:-1]])
+        a1, a0 = (th[i], th[i + 1]) if s == 2 else (0.0, 0.0)
+        P = sig.lfilter([1.0], _den(th, i, s), X, axis=0)  # [z^-1 u, delta] / den
+        P2 = _delay(P)
+        f1, g1, f2, g2 = P[:, :m], P[:, m], P2[:, :m], P2[:, m]
         for r in range(p):
             if s == 2:
                 c1, c2 = C[r, i], C[r, i + 1]
@@ -336,8 +340,8 @@ def _delay(x: F) -> F:
 _Units = list[tuple[F, list[int]]]
 
 
-def _unit_sensitivity(th: F, i: int, s: int, C: F, U: F, *, free_c: bool
-                      ) -> tuple[F, list[int]]:
+def _unit_sensitivity(th: F, i: int, s: int, C: F, U: F, *, free_c: bool,
+                      X: F | None = None) -> tuple[F, list[int]]:
     """Derivative of one block's output w.r.t. its pole (and ``C``) parameters for each
     unit state input: input ``j`` into state ``a`` (column ``a m + j``) and the initial
     state ``e_a`` (column ``s m + a``).
@@ -347,15 +351,13 @@ def _unit_sensitivity(th: F, i: int, s: int, C: F, U: F, *, free_c: bool
     w + x0 delta) / den``, ``d(1/den)/da_1 = -z^-1 / den^2``: ``dv/da_1 = -(z^-1/den) v``,
     ``dv/da_0 = -(z^-2/den) v`` (exact).  Every unit input drives one state with ``u_j``
     or an impulse, so two filters of the ``m + 1`` signals ``[z^-1 u, delta]`` give them
-    all: ``P = 1/den [z^-1 u, delta]`` (the state) and ``Q = z^-1/den P``.
+    all: ``P = 1/den [z^-1 u, delta]`` (the state) and ``Q = z^-1/den P`` (``X``: the
+    :func:`_drive` of ``U``, precomputed).
     """
     N, m = U.shape
     p, n = C.shape
-    den = np.array([1.0, th[i], th[i + 1]]) if s == 2 else np.array([1.0, -th[i]])
-    X = np.zeros((N, m + 1))
-    X[1:, :m] = U[:-1]
-    X[0, m] = 1.0
-    P = sig.lfilter([1.0], den, X, axis=0)
+    den = _den(th, i, s)
+    P = sig.lfilter([1.0], den, _drive(U) if X is None else X, axis=0)
     Q = sig.lfilter([0.0, 1.0], den, P, axis=0)
     params = list(range(i, i + s))
     if free_c:
@@ -390,8 +392,9 @@ def _unit_sensitivity(th: F, i: int, s: int, C: F, U: F, *, free_c: bool
 def _units(th: F, sizes: list[int], C: F, U: F, *, free_c: bool) -> _Units:
     """:func:`_unit_sensitivity` of every block (shared by the Jacobian's two terms)."""
     out, i = [], 0
+    X = _drive(U)
     for s in sizes:
-        out.append(_unit_sensitivity(th, i, s, C, U, free_c=free_c))
+        out.append(_unit_sensitivity(th, i, s, C, U, free_c=free_c, X=X))
         i += s
     return out
 
