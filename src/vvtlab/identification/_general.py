@@ -352,13 +352,27 @@ def _record_fit(M: tuple[F, F, F, F], Ud: F, Yd: F, ticks: NDArray[np.int64] | N
     return 100.0 * (1.0 - float(np.linalg.norm(r)) / den) if den > 0 else float("nan")
 
 
-def _keep_refined(base: tuple[F, F, F, F], cand: tuple[F, F, F, F], Ud: F, Yd: F,
-                  ticks: NDArray[np.int64] | None, options: GeneralOptions, feedthrough: bool,
-                  dt: float) -> tuple[bool, str]:
-    fb = _record_fit(base, Ud, Yd, ticks, feedthrough, options.drift)
-    fc = _record_fit(cand, Ud, Yd, ticks, feedthrough, options.drift)
-    return keep_rival(control.StateSpace(*base, dt), fb, control.StateSpace(*cand, dt), fc,
-                      options.keep_margin, "refined")
+class _KeepRule:
+    """The keep rule (:func:`keep_rival`) of refined fits against the unrefined ``base``:
+    ``rule(fit) -> (keep, why)``, the base's record fit computed once and each fit's
+    verdict once (the start race asks about the same fit several times)."""
+
+    def __init__(self, base: tuple[F, F, F, F], Ud: F, Yd: F,
+                 ticks: NDArray[np.int64] | None, options: GeneralOptions, feedthrough: bool,
+                 dt: float) -> None:
+        self.args = (Ud, Yd, ticks, feedthrough, options.drift)
+        self.base = control.StateSpace(*base, dt)
+        self.fb = _record_fit(base, *self.args)
+        self.margin, self.dt = options.keep_margin, dt
+        self.seen: dict[int, tuple[_pem._Fit, tuple[bool, str]]] = {}
+
+    def __call__(self, f: _pem._Fit) -> tuple[bool, str]:
+        if id(f) not in self.seen:  # the fit is kept with its verdict: its id stays unique
+            cand = (f.A, f.B, f.C, f.D)
+            self.seen[id(f)] = (f, keep_rival(
+                self.base, self.fb, control.StateSpace(*cand, self.dt),
+                _record_fit(cand, *self.args), self.margin, "refined"))
+        return self.seen[id(f)][1]
 
 
 def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] | None, *,
@@ -407,19 +421,20 @@ def refine_general(H: control.StateSpace, U: F, Y: F, ticks: NDArray[np.int64] |
                   else [("COVER", A, B, C, D)])
         judged = crit == "simulation" and _pem.spectral_radius(A) < 1.0
         base = _unrefined(A, C, Ud, Yd, ticks, feedthrough) if judged else (A, B, C, D)
+        rule = _KeepRule(base, Ud, Yd, ticks, options, feedthrough, float(H.dt)) \
+            if judged else None
 
         def admit(f: _pem._Fit) -> bool:
-            return _keep_refined(base, (f.A, f.B, f.C, f.D), Ud, Yd, ticks, options,
-                                 feedthrough, float(H.dt))[0]
+            assert rule is not None
+            return rule(f)[0]
 
         fit, note = (_refine_prediction(starts, Ud, Yd, options, kw) if crit == "prediction"
                      else _refine_simulation(starts, Ud, Yd, ticks, options, kw,
                                              admit if judged and not quick else None))
         notes.append(note)
         keep = True
-        if judged:
-            keep, why = _keep_refined(base, (fit.A, fit.B, fit.C, fit.D), Ud, Yd, ticks,
-                                      options, feedthrough, float(H.dt))
+        if rule is not None:
+            keep, why = rule(fit)
             notes.append(f"general: {'refined' if keep else 'unrefined'} model kept ({why})")
         if keep:
             A, B, C, D, K = fit.A, fit.B, fit.C, fit.D, fit.K
