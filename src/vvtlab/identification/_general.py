@@ -12,15 +12,17 @@ squares and realizes them by q-Markov COVER (as before); then, by default:
    a ``RuntimeWarning`` that says so.
 2. **Prediction-error refinement** (:mod:`vvtlab.identification._pem`), started
    from the (stabilized) COVER model and from the balanced truncation of a
-   COVER model of twice the order.
+   COVER model of twice the order (unless its poles are all within
+   :data:`SAME_START` of COVER's: the same basin).
 
    - Stable systems: the simulation error with a fitted initial state, plus
      ``rest_weight`` times the simulation error *from rest* over the second
      half of the record (a fitted initial state must not carry the fit: without
      this term, at higher orders the optimizer parks a mode on the unit circle
      and cancels its response with the initial state, a model that fails from
-     rest), with an output offset and linear drift as nuisance terms; the start
-     whose refined criterion is smallest wins.
+     rest), with an output offset and linear drift as nuisance terms; the starts
+     race (:data:`RACE_NFEV` evaluations each, then the best one still going goes
+     on), and the start whose refined criterion is smallest wins.
    - Unstable systems: the one-step prediction error of the innovation form;
      its many linear parameters over-fit, so the candidates (each start,
      refined or not) are fitted on the first ``1 - holdout`` of the record and
