@@ -208,9 +208,12 @@ def _starts(A: F, B: F, C: F, D: F, markov: F, q: int, max_radius: float
 
 #: Evaluations each start gets before only the start with the smaller criterion goes on
 #: (the others go on only if that one's result is rejected by the keep rule).  Why 5:
-#: starts in different basins (DaISy robot arm, orders 3, 4, 5, 8) are already apart by
-#: a factor 2 .. 25 in the criterion after 5 evaluations, in the order they end in, and
-#: each fit's first evaluations buy the most (trust-region Gauss-Newton).
+#: after 5 evaluations the DaISy robot arm's starts are 110x apart where they end in
+#: different basins (order 5; the better one goes on), and equal to 4 digits where they
+#: end in the same one (order 8), while each fit's first evaluations buy the most.  A
+#: start that has converged within them does not end the race: at order 3 the COVER
+#: start, still going at a criterion 3 % above the converged balanced truncation's, ends
+#: 25x below it (a crawl), so the best start still going always goes on.
 RACE_NFEV = 5
 
 
