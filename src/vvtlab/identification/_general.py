@@ -171,9 +171,11 @@ def reflect_unstable(A: F, max_radius: float) -> tuple[F, int]:
 
 #: Two start models whose poles are all this close (:func:`pole_distance`) start in the
 #: same basin: the second is not refined.  Why 0.02: on the shared DaISy records (orders
-#: 2..8, both criteria) every balanced-truncation start this close to the COVER start
-#: refined to the same criterion as COVER's to 5 digits (the distances seen were 4e-6 ..
-#: 0.015, and the starts that led elsewhere were 0.2 .. 2 apart).
+#: 2..8, both starts refined to convergence) every balanced-truncation start within 0.015
+#: of the COVER start refined to COVER's simulation-error criterion to 6 digits (robot
+#: arm orders 2, 6, 7, exchanger 2..8); those 0.84 .. 1.47 apart ended in other basins
+#: (robot arm 3, 4, 5), one 0.2 apart in the same (robot arm 8: both are refined); the
+#: ball-and-beam starts (prediction error) are 0.043 .. 0.052 apart: both are kept.
 SAME_START = 0.02
 
 
