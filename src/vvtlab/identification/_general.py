@@ -242,7 +242,7 @@ def _refine_simulation(starts: list[tuple[str, F, F, F, F]], U: F, Y: F,
                            drift=options.drift, rest_weight=options.rest_weight,
                            positive_real=positive, spent=spent, **{**kw, "max_nfev": nfev})
 
-    race = len(starts) > 1 and cap > RACE_NFEV
+    race = len(starts) > 1 and cap > RACE_NFEV + 1  # the race itself spends RACE_NFEV + 1
     heads = [run(A0, B0, C0, D0, RACE_NFEV) if race else None
              for _, A0, B0, C0, D0 in starts]
     going = [k for k, h in enumerate(heads) if h is None or h.stop.startswith("stopped at")]

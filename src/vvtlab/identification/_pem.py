@@ -49,6 +49,8 @@ STOP_TESTS = {1: "gradient", 2: "cost", 3: "step", 4: "cost and step"}
 #: is then accurate to ~1e-6 relative, far below any fit difference read); else the
 #: minimum-norm solution (``numpy.linalg.lstsq``) of a rank-deficient system.
 QR_RCOND = 1e-10
+
+
 @dataclass(frozen=True)
 class _Fit:
     A: F
