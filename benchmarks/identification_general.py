@@ -23,7 +23,8 @@ subspace step, ``system_identification(rank=n)``), "x" their ratio (target <= 2)
 nfoursid gives no evidence, so the like-for-like columns split vvtlab's time: "fit s"
 is the estimation alone (ARX/OKID, COVER, stability step, refinement: "cpu s" minus
 the evidence), "x fit" its ratio to nfoursid, "evid s" the evidence (the time spent in
-``identify``'s evidence step: validation, band, verdict, timed around it here).
+``identify``'s evidence step: validation, band, verdict, timed around it here).  Every
+time is the best of ``REPEAT`` runs.
 "auto" is ``order=None`` (orders 1..8 scored), its time against the fixed-order fit
 of the order it picks (target <= 3x) and the fit it reaches against the best fixed
 order (target within 1 point).  Random SISO plants (seeded; N = 2000, order 4, filtered
@@ -73,17 +74,21 @@ def _fmt(x: float | None) -> str:
 
 
 def _n4sid(u: np.ndarray, y: np.ndarray, n: int, br: int):  # type: ignore[no-untyped-def]
-    """nfoursid's whole pipeline for one order: (its state-space result, CPU s)."""
+    """nfoursid's whole pipeline for one order: (its state-space result, CPU s, the best
+    of :data:`REPEAT` runs)."""
     import pandas as pd
     from nfoursid.nfoursid import NFourSID
-    t = time.process_time()
-    cols = {f"u{j}": u[:, j] for j in range(u.shape[1])}
-    cols.update({f"y{j}": y[:, j] for j in range(y.shape[1])})
-    nf = NFourSID(pd.DataFrame(cols), output_columns=[f"y{j}" for j in range(y.shape[1])],
-                  input_columns=[f"u{j}" for j in range(u.shape[1])], num_block_rows=br)
-    nf.subspace_identification()
-    ss, _ = nf.system_identification(rank=n)
-    return ss, time.process_time() - t
+    best = float("inf")
+    for _ in range(REPEAT):
+        t = time.process_time()
+        cols = {f"u{j}": u[:, j] for j in range(u.shape[1])}
+        cols.update({f"y{j}": y[:, j] for j in range(y.shape[1])})
+        nf = NFourSID(pd.DataFrame(cols), output_columns=[f"y{j}" for j in range(y.shape[1])],
+                      input_columns=[f"u{j}" for j in range(u.shape[1])], num_block_rows=br)
+        nf.subspace_identification()
+        ss, _ = nf.system_identification(rank=n)
+        best = min(best, time.process_time() - t)
+    return ss, best
 
 
 def _load() -> str:
@@ -113,15 +118,26 @@ def _time_evidence() -> bool:
     return True
 
 
+#: Every timing is the best of this many runs (CPU time; the machine is shared: the best
+#: run is the one least disturbed), the evidence time that of the same run.
+REPEAT = 3
+
+
 def _vv(u: np.ndarray, y: np.ndarray, order: int | None
         ) -> tuple[vvtlab.Identification, float]:
-    _EVIDENCE[0] = 0.0
-    t = time.process_time()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        res = vvtlab.identify(u, y, dt=1.0, q=40, order=order, method="general",
-                              order_selection=OrderSelection(max_order=8))
-    return res, time.process_time() - t
+    best, ev = float("inf"), 0.0
+    for _ in range(REPEAT):
+        _EVIDENCE[0] = 0.0
+        t = time.process_time()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = vvtlab.identify(u, y, dt=1.0, q=40, order=order, method="general",
+                                  order_selection=OrderSelection(max_order=8))
+        t = time.process_time() - t
+        if t < best:
+            best, ev = t, _EVIDENCE[0]
+    _EVIDENCE[0] = ev
+    return res, best
 
 
 def _split(total: float, tn: float) -> str:
@@ -230,7 +246,7 @@ def random_plants(count: int = 5, N: int = 2000, n: int = 4) -> None:
         gn = control.ss(ss.a, ss.b, ss.c, ss.d, 1.0)
         fn = float(fit_percent(y0[N:], np.asarray(control.forced_response(
             gn, U=fu).outputs)[N:])[0])
-        print(f"{k:>6} {fv:>8.1f} {tv:>6.2f} {fn:>7.1f} {tn:>7.2f} {tv / tn:>5.1f} {split}")
+        print(f"{k:>6} {fv:>8.2f} {tv:>6.2f} {fn:>7.2f} {tn:>7.2f} {tv / tn:>5.1f} {split}")
 
 
 def main() -> None:
