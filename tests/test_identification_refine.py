@@ -253,6 +253,7 @@ def test_race_of_starts_goes_on_with_the_start_in_the_better_basin():
                                             admit=lambda f: True)
     assert "chosen: near" in note and "2 starts, 5 evaluations each, 1 going on" in note
     got = np.sort_complex(np.linalg.eigvals(fit.A))
+    # noise-free: the bound of test_refinement_converges_to_the_true_poles_on_noise_free_data
     assert np.max(np.abs(got - np.sort_complex(np.asarray(g.poles())))) < 1e-4
 
 
