@@ -8,10 +8,12 @@ identify, Identification
     with ``input=``, ``output=`` naming the channels (models carry the signal names:
     plant ``u -> phase``, controller ``e -> u``).
 label_identification
-    Rename the signals of a result.  ``identify_record`` is deprecated (warns).
-PrbsOptions, MarkovOptions, CancelRule, OrderSelection
-    Option groups with named defaults (PRBS estimator, Markov-estimate lengths,
-    cancellation rule, order selection).
+    Rename the signals of a result.  ``identify_record`` was removed (a TypeError
+    naming ``identify(data, input=..., output=...)``).
+PrbsOptions, MarkovOptions, LoopOptions, CancelRule, OrderSelection, IdentifyOptions
+    Option groups with named defaults (PRBS estimator, Markov estimate, closed loop to
+    open loop, cancellation rule, order selection), given to ``identify(...,
+    options=...)``; ``IdentifyOptions`` is the set a run used (``Identification.options``).
 OrderChoice, OrderScore, ResponseBand
     Order selection report; uncertainty band (per-period PRBS estimates, record
     segments, or output-error refits on each period).
@@ -153,13 +155,15 @@ from vvtlab.identification._nonparametric import (
 )
 from vvtlab.identification._options import (
     CancelRule,
+    IdentifyOptions,
+    LoopOptions,
     MarkovOptions,
     OrderSelection,
     PrbsOptions,
     TrustOptions,
 )
 from vvtlab.identification._order import OrderChoice, OrderScore
-from vvtlab.identification._record_input import identify_record
+from vvtlab.identification._record_input import identify_record  # noqa: F401 (removed: raises)
 from vvtlab.identification._stages import (
     OpenLoop,
     command_from_controller,
@@ -180,6 +184,8 @@ __all__ = [
     "GeneralOptions",
     "Identification",
     "IdentificationError",
+    "IdentifyOptions",
+    "LoopOptions",
     "MarkovEstimate",
     "MarkovOptions",
     "OpenLoop",
@@ -211,7 +217,6 @@ __all__ = [
     "held_output",
     "identification_metadata",
     "identify",
-    "identify_record",
     "label_identification",
     "markov_frequency_response",
     "markov_general",

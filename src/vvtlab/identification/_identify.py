@@ -15,7 +15,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from vvtlab._validate import check_bool, check_choice, check_integer, renamed_argument
+from vvtlab._validate import check_choice, check_integer
 from vvtlab.identification._band import (
     MIN_ESTIMATES,
     ResponseBand,
@@ -42,11 +42,15 @@ from vvtlab.identification._keep import keep_rival
 from vvtlab.identification._labels import label_identification, signal_names
 from vvtlab.identification._lti import first_dc_gain, fit_percent
 from vvtlab.identification._options import (
+    GROUPS,
     CancelRule,
+    IdentifyOptions,
+    LoopOptions,
     MarkovOptions,
     OrderSelection,
     PrbsOptions,
     TrustOptions,
+    option_groups,
 )
 from vvtlab.identification._order import (
     OrderChoice,
@@ -72,12 +76,7 @@ from vvtlab.io import Record
 
 __all__ = ["Identification", "identify"]
 
-#: Why ``markov=`` became ``q=`` (the deprecation message says it).
-_Q_WHY = "the number of Markov parameters matched; Identification.markov is the array"
-
 SETUPS = ("open-loop", "general", "controller", "compensator")
-APPROACHES = ("a", "b")
-LOOP_METHODS = ("auto", "formula", "command")
 #: Why a SISO result has no band (after any other reason): too few samples per segment.
 NO_SEGMENTS = "the record is too short for separate segment estimates"
 #: Plant Markov parameters computed by the "command" loop method (the recursion of
@@ -162,6 +161,9 @@ class Identification:
         The verdict: the reasons against the model (validation failed, band wide at
         DC or at the crossover, two estimators disagreeing beyond the band), each
         also a ``RuntimeWarning``.
+    options : IdentifyOptions or None
+        The option groups the run used, defaults filled in: ``identify(...,
+        options=res.options)`` repeats it (with the same data and arguments).
     """
 
     model: control.StateSpace
@@ -189,6 +191,7 @@ class Identification:
     predictor_gain: NDArray[np.float64] | None = None
     validation: RecordValidation | None = None
     trust: TrustVerdict | None = None
+    options: IdentifyOptions | None = None
 
     def __repr__(self) -> str:
         from vvtlab.identification._summary import identification_summary
@@ -208,78 +211,136 @@ class Identification:
         return draw("plot_identification", self, data=data, **options)
 
 
-#: Keywords of ``identify`` that moved into an option object: old keyword ->
-#: (the ``identify`` argument, its option class, the field).  They still work for this
-#: release and warn (``DeprecationWarning``) with the new spelling.
-_MOVED: dict[str, tuple[str, type, str]] = {
-    "discard_periods": ("prbs", PrbsOptions, "discard_periods"),
-    "output_offset": ("prbs", PrbsOptions, "output_offset"),
-    "arx_order": ("estimator", MarkovOptions, "arx_order"),
-    "n_markov": ("estimator", MarkovOptions, "n_markov"),
-    "cancel_tol": ("cancel", CancelRule, "tol"),
-    "cancel_rtol": ("cancel", CancelRule, "rtol"),
+#: Keywords of ``identify`` moved into ``options=`` this release: old keyword -> (its
+#: option class, the field; ``None``: the keyword was the whole group).  They still work
+#: for this release and warn (``DeprecationWarning``) with the new spelling.
+MOVED: dict[str, tuple[type, str | None]] = {
+    "prbs_order": (PrbsOptions, "prbs_order"),
+    "output_mode": (MarkovOptions, "output_mode"),
+    "feedthrough": (MarkovOptions, "feedthrough"),
+    "command": (LoopOptions, "command"),
+    "loop_method": (LoopOptions, "loop_method"),
+    "approach": (LoopOptions, "approach"),
+    "cancel": (LoopOptions, "cancel"),
+    "controller_discretization": (LoopOptions, "discretization"),
+    "prbs": (PrbsOptions, None),
+    "estimator": (MarkovOptions, None),
+    "general": (GeneralOptions, None),
+    "order_selection": (OrderSelection, None),
+    "trust": (TrustOptions, None),
+}
+#: Moved this release too: an event-sampled or slow output comes as a record.
+RECORD_ONLY = ("output_times", "t0")
+#: The spelling of an event-sampled output this release asks for.
+RECORD_SPELLING = ("a Record: identify(Record.from_arrays(u, y, dt=dt, output_times=times, "
+                   "t0=t0), input='u', output='y', ...)")
+#: Keywords deprecated in the previous release, now removed: old -> the new spelling.
+REMOVED: dict[str, str] = {
+    "discard_periods": "options=PrbsOptions(discard_periods=...)",
+    "output_offset": "options=PrbsOptions(output_offset=...)",
+    "arx_order": "options=MarkovOptions(arx_order=...)",
+    "n_markov": "options=MarkovOptions(n_markov=...)",
+    "cancel_tol": "options=LoopOptions(cancel=CancelRule(tol=...))",
+    "cancel_rtol": "options=LoopOptions(cancel=CancelRule(rtol=...))",
+    "markov": "q=...",
 }
 
 
-def _options(prbs: PrbsOptions | None, estimator: MarkovOptions | None,
-             cancel: bool | CancelRule, deprecated: Mapping[str, object]
-             ) -> tuple[PrbsOptions, MarkovOptions, CancelRule]:
-    """Option groups from the option objects; the moved keywords (``_MOVED``) warn and
-    fill a default object; a keyword beside its option object is a ``TypeError``."""
-    unknown = sorted(set(deprecated) - set(_MOVED))
-    if unknown:
-        raise TypeError(f"identify: unexpected keyword argument(s) {unknown}")
-    groups: dict[str, object] = {"prbs": prbs, "estimator": estimator, "cancel": cancel}
-    for key, kind in (("prbs", PrbsOptions), ("estimator", MarkovOptions)):
-        if groups[key] is not None and not isinstance(groups[key], kind):
-            raise TypeError(f"identify: {key}: expected a {kind.__name__}, got "
-                            f"{type(groups[key]).__name__}")
-    if not isinstance(cancel, (bool, CancelRule)):
-        raise TypeError(f"identify: cancel: expected True, False or a CancelRule, got "
-                        f"{cancel!r}")
-    moved: dict[str, dict[str, object]] = {}
-    for old, value in deprecated.items():
-        if value is None:  # as before: None is "not given"
+def _spelling(value: object) -> str:
+    return repr(value) if value is None or isinstance(value, (str, bool, int, float,
+                                                              CancelRule)) else "..."
+
+
+def _normalize(options: object, moved: Mapping[str, object], setup: str,
+               is_record: bool) -> tuple[IdentifyOptions, dict[str, Any]]:
+    """The option groups of one run from ``options`` and the moved keywords (each warns
+    with its new spelling; beside its group a ``TypeError``), and ``output_times`` /
+    ``t0`` when given the old way.  Removed and unknown keywords are ``TypeError``s."""
+    for old in moved:
+        if old in REMOVED:
+            raise TypeError(f"identify: {old}= was removed; use {REMOVED[old]}")
+        if old not in MOVED and old not in RECORD_ONLY:
+            raise TypeError(f"identify: got an unexpected keyword argument {old!r}")
+    reused = isinstance(options, IdentifyOptions)
+    groups = option_groups(options)
+    from_options = set(groups)
+    given = {c for c, g in groups.items() if not reused or g != c()}
+    fields: dict[type, dict[str, object]] = {}
+    for old, value in moved.items():
+        if old in RECORD_ONLY:
+            warnings.warn(f"identify: {old}= is deprecated; use {RECORD_SPELLING}",
+                          DeprecationWarning, stacklevel=3)
             continue
-        arg, cls, field = _MOVED[old]
-        new = f"{arg}={cls.__name__}({field}={value!r})"
-        given = groups[arg]
-        if given is not None and not isinstance(given, bool):
-            raise TypeError(f"identify: {old}= and {arg}={type(given).__name__}(...) both "
-                            f"given; use only {new}")
+        cls, name = MOVED[old]
+        new = (f"options={value!r}" if name is None and value is not None else
+               f"options={cls.__name__}({name}={_spelling(value)})" if name else
+               f"options={cls.__name__}(...)")
+        if cls in from_options:
+            raise TypeError(f"identify: {old}= and options={cls.__name__}(...) both given; "
+                            f"use only {new}")
         warnings.warn(f"identify: {old}= is deprecated; use {new}", DeprecationWarning,
                       stacklevel=3)
-        moved.setdefault(arg, {})[field] = value
-    p = prbs if prbs is not None else PrbsOptions(**moved.get("prbs", {}))  # type: ignore[arg-type]
-    g = (estimator if estimator is not None
-         else MarkovOptions(**moved.get("estimator", {})))  # type: ignore[arg-type]
-    rule = (cancel if isinstance(cancel, CancelRule)
-            else CancelRule(cancel, **moved.get("cancel", {})))  # type: ignore[arg-type]
-    return p, g, rule
+        if name is None:
+            if value is not None:
+                if not isinstance(value, cls):
+                    raise TypeError(f"identify: {old}: expected a {cls.__name__}, got "
+                                    f"{type(value).__name__}")
+                if fields.get(cls):
+                    raise TypeError(f"identify: {old}= and {cls.__name__} fields given as "
+                                    f"keywords; use only {new}")
+                groups[cls] = value
+        elif value is not None:
+            if cls in groups:
+                raise TypeError(f"identify: {old}= and {cls.__name__}(...) both given; use "
+                                f"only {new}")
+            fields.setdefault(cls, {})[name] = value
+    for cls, kw in fields.items():
+        groups[cls] = cls(**kw)
+    if setup == "open-loop" and LoopOptions in groups:
+        if LoopOptions in given:
+            raise ValueError("identify: options: LoopOptions is for a closed-loop setup, "
+                             "setup='open-loop' has no loop")
+        del groups[LoopOptions]  # the old loop keywords were ignored in open loop
+    loop = groups.get(LoopOptions, LoopOptions() if setup != "open-loop" else None)
+    if isinstance(loop, LoopOptions) and isinstance(loop.command, str) and not is_record:
+        raise TypeError(f"identify: LoopOptions.command: the channel name "
+                        f"{loop.command!r} needs a Record as data; give the recorded "
+                        "command as an array")
+    opts = IdentifyOptions(
+        prbs=groups.get(PrbsOptions, PrbsOptions()),  # type: ignore[arg-type]
+        markov=groups.get(MarkovOptions, MarkovOptions()),  # type: ignore[arg-type]
+        loop=loop,  # type: ignore[arg-type]
+        general=groups.get(GeneralOptions, GeneralOptions()),
+        order_selection=groups.get(OrderSelection, OrderSelection()),  # type: ignore[arg-type]
+        trust=groups.get(TrustOptions, TrustOptions()),  # type: ignore[arg-type]
+        given=tuple(c.__name__ for c in (*GROUPS, GeneralOptions) if c in given))
+    return opts, {k: moved[k] for k in RECORD_ONLY if k in moved}
+
+
+def _unused(opts: IdentifyOptions, estimator: str, refined: bool, chose: bool
+            ) -> list[str]:
+    """Notes naming the option groups given that this run did not use."""
+    out = []
+    if "PrbsOptions" in opts.given and estimator != "prbs":
+        out.append(f"options: PrbsOptions not used by the '{estimator}' estimator (only its "
+                   "band_coverage applies, to a per-segment band)")
+    if "GeneralOptions" in opts.given and not refined:
+        out.append("options: GeneralOptions not used (they refine the general estimator's "
+                   f"model; this run: '{estimator}' estimator"
+                   + (", 'command' loop method)" if estimator == "general" else ")"))
+    if "OrderSelection" in opts.given and not chose:
+        out.append("options: OrderSelection not used (order was given)")
+    return out
 
 
 def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
-             dt: float | None = None, q: int | None = None,
-             order: int | Literal["auto"] | None,
-             output_times: ArrayLike | None = None,
+             dt: float | None = None, q: int, order: int | Literal["auto"] | None,
              setup: Literal["open-loop", "general", "controller", "compensator"] = "open-loop",
-             controller: object = None, prbs_order: int | None = None,
+             controller: object = None,
              method: Literal["auto", "prbs", "white", "general"] = "auto",
-             t0: float | None = None,
-             approach: Literal["a", "b"] = "a", cancel: bool | CancelRule = True,
-             controller_discretization: Literal["tustin", "zoh"] = "tustin",
-             output_mode: Literal["samples", "held"] = "samples",
-             feedthrough: bool = True, command: ArrayLike | None = None,
-             loop_method: Literal["auto", "formula", "command"] = "auto",
-             prbs: PrbsOptions | None = None, estimator: MarkovOptions | None = None,
-             general: GeneralOptions | None = None,
-             order_selection: OrderSelection | None = None,
-             trust: TrustOptions | None = None,
              input: Sequence[str] | str | None = None,
              output: Sequence[str] | str | None = None,
-             markov: int | None = None,
-             **deprecated: object,
-             ) -> Identification:
+             options: Any = (), **moved: Any) -> Identification:
     """Identify a fast-rate plant model from (closed-loop, multi-rate) data.
 
     ``identify(u, y, dt=...)`` on arrays, or ``identify(record, input="r",
@@ -290,18 +351,20 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
     Parameters
     ----------
     data : array_like, shape (N,) or (N, m); Record; or control.TimeResponseData
-        As an array (``u``): the excitation on the fast grid ``t0 + k dt``: the
+        As an array (``u``): the excitation on the fast grid ``k dt``: the
         plant input (open-loop), the reference ``r1`` (controller setup), the
         input excitation ``r2`` (compensator setup), or ``[r1 | r2]`` as columns
         (general setup: ``p`` reference columns first).  A ``Record``: ``input``
         names its fast excitation channel(s), ``output`` a fast or an event
-        channel (the event channel's own times are ``output_times``; ``dt`` and
-        ``t0`` are the record's).  A ``TimeResponseData`` (e.g. from
+        channel (an event channel carries its own sample times; ``dt`` and ``t0``
+        are the record's): the only way to give an event-sampled or slow output
+        (:meth:`vvtlab.io.Record.from_arrays` builds one from arrays).  A
+        ``TimeResponseData`` (e.g. from
         ``control.forced_response``): ``input`` / ``output`` select its signals
         by label (default all); ``dt`` from its uniform time vector.
-    y : array_like, shape (N,) / (N, p), or (K,) / (K, p) with ``output_times``
-        Measured output (cam phase), when ``data`` is the array ``u`` (required
-        then; not given with a record or a response).
+    y : array_like, shape (N,) or (N, p)
+        Measured output at every fast tick, when ``data`` is the array ``u``
+        (required then; not given with a record or a response).
     dt : float
         Fast (input) sample period, s (0.005 on the VVT setups).  Required with
         arrays; with a record it is checked against the record's period, with a
@@ -324,20 +387,14 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
         best, else the smallest such order; it is then fitted on the whole
         record (``order_choice`` has the scores and the reason).  At most
         ``(q - 1) p`` and the data matrix's rank.
-    output_times : array_like, shape (K,), optional
-        Output sample times in s (event-based or slow output).  Each sample is
-        assigned to the fast tick ``ceil((t - t0)/dt)`` at which the controller
-        sees it (:func:`event_ticks`), so the model lumps the sampling delay.
     setup : {"open-loop", "general", "controller", "compensator"}
         Thesis §2.3: general (2.10), controller (2.11 / 3.2), compensator (2.12).
     controller : float, control.StateSpace or control.TransferFunction, optional
         The loop's controller ``K`` (error ``r - y`` to command), needed for
         the controller and compensator setups.  A continuous controller is
-        discretized at ``dt`` with ``controller_discretization`` (Tustin by
+        discretized at ``dt`` with ``LoopOptions.discretization`` (Tustin by
         default) for approach ``"a"``; approach ``"b"`` uses it in continuous
         time (a discrete one is converted back with the same map).
-    prbs_order : int, optional
-        PRBS order ``n`` of the excitation (checked; detected when omitted).
     method : {"auto", "prbs", "white", "general"}
         Markov estimator: exact periodic PRBS, white-noise correlation, or
         OKID / ARX least squares (FIR least squares for a slow output).
@@ -349,90 +406,36 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
         warns and names the reason.  The general setup can use
         ``"prbs"`` with ``r1`` an inverse and ``r2`` a plain PRBS of the same
         order (separated exactly on odd/even harmonics, :func:`markov_prbs`).
-    t0 : float, optional
-        Time of the first fast sample, s (default 0; with a record or a
-        response: theirs).
-    approach : {"a", "b"}, optional
-        §2.4.1: (a) solve for the plant in discrete time, then d2c; (b) d2c the
-        closed-loop model, then solve in continuous time (the thesis's choice).
-    cancel : bool or CancelRule, optional
-        Remove near-cancelling pole/zero pairs after the closed-loop-to-
-        open-loop step (SISO: :func:`cancel_pole_zero`; MIMO: only
-        uncontrollable/unobservable states, :func:`minimal_realization`).
-        ``True`` is ``CancelRule()`` (pole and zero both within ``tol`` = 0.05
-        rad/s of the origin, or ``|s_p - s_z| <= rtol |Re s_p|``, ``rtol`` = 0.1);
-        another rule: ``cancel=CancelRule(tol=0.1)``.
-    controller_discretization : {"tustin", "zoh"}, optional
-        How a continuous controller is put on the ``dt`` grid.
-    output_mode : {"samples", "held"}, optional
-        How an event-based output is used.  ``"samples"`` (SPEC §3.2, Zhu's
-        multirate estimator): each slow sample at its tick; checks the
-        ``gcd(p, m)`` condition.  ``"held"``: the zero-order-held signal the
-        controller sees at every tick, identified at the fast rate; no residue
-        condition, and the model contains the sample-and-hold delay (about
-        half an event period plus the tick offset, thesis Fig. 3-4).  In a
-        closed loop the controller acts on the held signal, so ``"held"`` is
-        the output the closed-loop-to-open-loop formulas are consistent with;
-        ``"samples"`` yields a plant whose extra lag is only a few ms (see
-        tests/test_identification_thesis.py).  With ``"samples"`` the
-        controller setup uses the ``"command"`` loop method by default.
-
-    feedthrough : bool, optional
-        ``False`` states that the identified map has no direct feedthrough
-        (``M_0 = D = 0``): the estimated ``M_0`` (noise and round-off, e.g.
-        ``-2e-5`` for an event-sampled loop that cannot respond within the
-        tick) is set to zero before the realization, so the model is strictly
-        proper, as LQG/OCC design (thesis eq. 3.13) needs.  Default ``True``
-        keeps the estimate.
-
-    command : array_like, shape (N,) or (N, m), optional
-        The recorded command ``u`` on the fast grid (controller setup).  It is
-        checked against ``K(r - y)`` from ``controller`` (a warning names a
-        disagreement, e.g. a loop run with another gain) and used by the
-        ``"command"`` loop method instead of the reconstructed command.
-    loop_method : {"auto", "formula", "command"}, optional
-        Closed-loop to open-loop.  ``"formula"``: realize ``H`` and apply the
-        setup formula (eq. 2.10-2.12).  ``"command"`` (controller setup): the
-        plant's Markov parameters from those of ``r -> y`` and ``r -> u``
-        (:func:`markov_ratio`), ``u`` the recorded command or ``K(r - y_held)``
-        with the held output the controller saw; consistent for an
-        event-sampled output, where the formula mixes the sampled output with
-        the held feedback (4 % DC error at 1000 rpm on the HIL loop).
-        ``"auto"``: ``"command"`` for the controller setup with an
-        event-sampled output (``output_mode="samples"``) or a recorded
-        ``command``, else ``"formula"``.
-    prbs : PrbsOptions, optional
-        Options of the exact PRBS estimator: whole periods discarded
-        (``discard_periods``; default only the measured start-up transient), a
-        known output operating point (``output_offset``), the band coverage.
-    estimator : MarkovOptions, optional
-        Lengths of the general estimator: ARX order (``arx_order``, default from
-        the record length, :func:`~vvtlab.identification.default_arx_order`), FIR
-        length of a slow output, Markov parameters estimated (``n_markov``,
-        default all ``m`` for PRBS, ``max(3 q, 500)`` otherwise).
-    general : GeneralOptions, optional
-        Stability enforcement and prediction-error refinement after the COVER
-        step of ``method="general"`` (defaults: :class:`GeneralOptions`; the
-        ``"command"`` loop method realizes the plant without them).
-    order_selection : OrderSelection, optional
-        Candidates and tolerance of ``order=None``.
-    trust : TrustOptions, optional
-        Thresholds of the record's validation and of the trust verdict
-        (``Identification.validation``, ``.band``, ``.trust``), each with its reason.
     input, output : str or sequence of str, optional
         Channel names when ``data`` is a record (both required: ``input`` its
         fast channel(s), e.g. ``"r"``; ``output`` one channel, e.g. ``"phase"``)
         or a response (signal labels, default all).  Not used with arrays.
-    markov : int, optional
-        Deprecated name of ``q`` (it collided with the array
-        ``Identification.markov``); warns.
-    **deprecated
-        The keywords that moved into option objects, accepted for this release
-        with a ``DeprecationWarning`` naming the new spelling:
-        ``discard_periods``, ``output_offset`` -> ``prbs=PrbsOptions(...)``;
-        ``arx_order``, ``n_markov`` -> ``estimator=MarkovOptions(...)``;
-        ``cancel_tol``, ``cancel_rtol`` -> ``cancel=CancelRule(tol=..., rtol=...)``.
-        Beside the option object they belong to they are a ``TypeError``.
+    options : option object or tuple of them, optional
+        The mode-specific groups, each class at most once (defaults where not given):
+        :class:`PrbsOptions` (the exact PRBS estimator: ``prbs_order``, periods
+        discarded, a known output offset, the band coverage); :class:`MarkovOptions`
+        (the Markov estimate: ARX / FIR lengths, ``n_markov``, the event-output
+        estimator, ``output_mode`` of an event output, ``feedthrough=False`` to set
+        ``M_0`` to 0); :class:`LoopOptions` (closed-loop setups only: ``approach``,
+        pole/zero ``cancel``, controller ``discretization``, ``loop_method``, the
+        recorded ``command``); :class:`GeneralOptions` (stability and refinement after
+        the COVER step of the general estimator); :class:`OrderSelection` (``order``
+        None / "auto"); :class:`TrustOptions` (the record's validation and the
+        verdict).  ``res.options`` (an :class:`IdentifyOptions`) repeats a run.  A
+        group given that the run does not use is named in ``notes``.
+    **moved
+        This release only, each with a ``DeprecationWarning`` naming the new spelling:
+        ``prbs_order`` -> ``options=PrbsOptions(prbs_order=...)``; ``output_mode``,
+        ``feedthrough`` -> ``MarkovOptions``; ``command``, ``loop_method``,
+        ``approach``, ``cancel``, ``controller_discretization`` -> ``LoopOptions``
+        (``command``, ``loop_method``, ``approach``, ``cancel``, ``discretization``);
+        ``prbs``, ``estimator``, ``general``, ``order_selection``, ``trust`` -> the
+        object itself in ``options``; ``output_times``, ``t0`` -> a
+        :class:`~vvtlab.io.Record` as ``data`` (:meth:`Record.from_arrays`).  Beside
+        its option group a moved keyword is a ``TypeError``; the keywords removed
+        after their release of warnings (``discard_periods``, ``output_offset``,
+        ``arx_order``, ``n_markov``, ``cancel_tol``, ``cancel_rtol``, ``markov``)
+        are a ``TypeError`` naming the new spelling.
 
     Returns
     -------
@@ -446,7 +449,8 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
         slow output samples that miss PRBS residues (``gcd(p, m) > 1``), or a
         controller for which ``I - H1``, ``K`` or ``I - K H2`` is singular.
     TypeError
-        Wrong argument types; a moved keyword beside its option object; an unknown keyword.
+        Wrong argument types; an option class given twice; a moved keyword beside its
+        option group; a removed or an unknown keyword.
 
     Notes
     -----
@@ -468,42 +472,44 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
     >>> g = control.c2d(control.ss(control.tf([1], [0.3, 1])), 0.005)
     >>> r = v.inverse_prbs(8, periods=2)
     >>> yy = control.forced_response(g, U=r).outputs
-    >>> res = v.identify(r, yy, dt=0.005, q=10, order=1, prbs_order=8)
+    >>> res = v.identify(r, yy, dt=0.005, q=10, order=1,
+    ...                  options=v.identification.PrbsOptions(prbs_order=8))
     >>> round(float(res.continuous.poles()[0].real), 3)
     -3.333
 
     The same from a python-control response (its time base and signal names):
 
     >>> resp = control.forced_response(g, T=np.arange(r.size) * 0.005, U=r)
-    >>> same = v.identify(resp, q=10, order=1, prbs_order=8)
+    >>> same = v.identify(resp, q=10, order=1, options=res.options)
     >>> bool(np.allclose(same.markov, res.markov)), same.model.output_labels
     (True, ['y[0]'])
     """
-    u, y, dt, t0, output_times, names = _arrays(data, y, dt, t0, output_times, input, output)
+    check_choice(setup, "identify: setup", SETUPS)
+    check_choice(method, "identify: method", METHODS)
+    opts, old = _normalize(options, moved, setup, isinstance(data, Record))
+    popt, gopt, osel, topt = opts.prbs, opts.markov, opts.order_selection, opts.trust
+    gen_opt: GeneralOptions = opts.general
+    loop = opts.loop if opts.loop is not None else LoopOptions()
+    approach, controller_discretization = loop.approach, loop.discretization
+    rule, prbs_order, feedthrough = loop.rule, popt.prbs_order, gopt.feedthrough
+    command = loop.command
+    if isinstance(data, Record) and isinstance(command, str):
+        if command not in data.fast:
+            raise ValueError(f"identify: LoopOptions.command: {command!r} is not a fast "
+                             f"channel of the record (fast channels: {list(data.fast)})")
+        command = data.fast[command]
+    u, y, dt, t0, output_times, names = _arrays(data, y, dt, old.get("t0"),
+                                                old.get("output_times"), input, output)
     d = check_dt(dt)
-    for val, name, allowed in ((setup, "setup", SETUPS), (method, "method", METHODS),
-                               (approach, "approach", APPROACHES),
-                               (controller_discretization, "controller_discretization",
-                                ("tustin", "zoh")),
-                               (output_mode, "output_mode", ("samples", "held")),
-                               (loop_method, "loop_method", LOOP_METHODS)):
-        check_choice(val, f"identify: {name}", allowed)
-    check_bool(feedthrough, "identify: feedthrough")
-    q = check_integer(renamed_argument(q, markov, "identify: q", "markov", required=True,
-                                       why=_Q_WHY),
-                      "identify: markov" if markov is not None else "identify: q", lo=2)
+    q = check_integer(q, "identify: q", lo=2)
     want = _order_arg(order)
     if setup in ("controller", "compensator") and controller is None:
-        raise ValueError(f"controller is required for setup={setup!r}")
-    popt, gopt, rule = _options(prbs, estimator, cancel, deprecated)
-    U, Y, ticks, cmd, notes = _data(u, y, output_times, command, d, t0, output_mode, setup)
+        raise ValueError(f"identify: controller is required for setup={setup!r}")
+    U, Y, ticks, cmd, notes = _data(u, y, output_times, command, d, t0, gopt.output_mode,
+                                    setup)
     _check_shapes(setup, U.shape[1], Y.shape[1], q, want)
     refuse_record(U, Y.shape[1], ticks, q, want)
-    route = _route(loop_method, setup, ticks, cmd, approach)
-    osel = order_selection if order_selection is not None else OrderSelection()
-    if not isinstance(osel, OrderSelection):
-        raise TypeError(f"identify: order_selection: expected an OrderSelection, got "
-                        f"{type(osel).__name__}")
+    route = _route(loop.loop_method, setup, ticks, cmd, approach)
     # order=None: one ARX/OKID stage for every candidate, its observer sized for the
     # largest (default_arx_order: at least 2 max_order)
     kw = dict(dt=d, method=method, q=q, order=want if want is not None else osel.max_order,
@@ -522,10 +528,7 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
         mk = np.concatenate([np.zeros_like(mk[:1]), mk[1:]])
     refine = None
     if route != "command" and st.estimate.method == "general":
-        gen = general if general is not None else GeneralOptions()
-        if not isinstance(gen, GeneralOptions):
-            raise TypeError(f"general: expected a GeneralOptions, got {type(gen).__name__}")
-        refine = (U, Y, ticks, gen, feedthrough)
+        refine = (U, Y, ticks, gen_opt, feedthrough)
     real = _Realizer(mk, q, d, route, setup, controller, approach, rule,
                      controller_discretization, st.controller, refine)
     first = qmarkov_cover(mk, q, None, dt=d)
@@ -552,12 +555,8 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
     ol = rz.open_loop
     G = ol.model
     notes.extend(rz.notes)
-    topt = trust if trust is not None else TrustOptions()
-    if not isinstance(topt, TrustOptions):
-        raise TypeError(f"trust: expected a TrustOptions, got {type(topt).__name__}")
     ev = _Evidence(U, Y, ticks, st, setup, route, controller, controller_discretization, d,
                    est_len=gopt.fir_for(q), options=topt, prbs_order=prbs_order)
-    gen_opt = general if isinstance(general, GeneralOptions) else GeneralOptions()
     G, evid, rival, more = ev.choose(G, rz.closed_loop, gopt.event_estimator, gen_opt)
     notes.extend(more)
     kept_fir = rival is None or rival[0] == "output-error"
@@ -574,6 +573,7 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
         notes.append(f"no uncertainty band: {exc}")
     if band is None and why:
         notes.append(f"no uncertainty band: {why}")
+    notes.extend(_unused(opts, st.estimate.method, refine is not None, choice is not None))
     verdict = ev.verdict(G, evid, band, rival)
     alarms = st.alarms + _model_alarms(G, choice, data_dc)
     for msg in alarms + [n for n in notes if n.startswith("no continuous")]:
@@ -588,7 +588,7 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
         output_ratio=st.estimate.output_ratio, notes=tuple(notes + alarms),
         loop_method="open-loop" if setup == "open-loop" else route, order_choice=choice,
         band=band, command_estimate=st.command_estimate, predictor_gain=rz.gain,
-        validation=evid, trust=verdict)
+        validation=evid, trust=verdict, options=opts)
     return label_identification(res, inputs=names[0] or signal_names(u),
                                 outputs=names[1] or signal_names(y))
 

@@ -69,11 +69,11 @@ def identification_metadata(result: Identification, *, created_by: str, data: st
     Examples
     --------
     >>> from scipy.signal import lfilter
-    >>> from vvtlab.identification import identify
+    >>> from vvtlab.identification import PrbsOptions, identify
     >>> from vvtlab.signals import prbs
     >>> u = prbs(7, periods=3)
     >>> y = lfilter([0.0, 0.5], [1.0, -0.5], u)  # y+ = 0.5 y + 0.5 u: DC gain 1
-    >>> res = identify(u, y, dt=0.005, q=20, order=1, prbs_order=7)
+    >>> res = identify(u, y, dt=0.005, q=20, order=1, options=PrbsOptions(prbs_order=7))
     >>> md = identification_metadata(res, created_by="doc", data="x.csv", inputs=["u"],
     ...                              output="y")
     >>> md["setup"], md["markov"], md["order"], round(md["dc_gain"][0][0], 6)

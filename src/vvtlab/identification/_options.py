@@ -8,8 +8,11 @@ as well.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Literal
+import hashlib
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
 
 from vvtlab._validate import (
     check_bool,
@@ -19,10 +22,17 @@ from vvtlab._validate import (
     check_positive,
 )
 
-__all__ = ["CancelRule", "MarkovOptions", "OrderSelection", "PrbsOptions", "TrustOptions"]
+__all__ = ["CancelRule", "IdentifyOptions", "LoopOptions", "MarkovOptions", "OrderSelection",
+           "PrbsOptions", "TrustOptions"]
 
 #: Plant estimators for an event-sampled output (``MarkovOptions.event_estimator``).
 EVENT_ESTIMATORS = ("auto", "fir", "output-error")
+#: How an event-sampled output is used (``MarkovOptions.output_mode``).
+OUTPUT_MODES = ("samples", "held")
+#: Closed-loop-to-open-loop choices (``LoopOptions``).
+APPROACHES = ("a", "b")
+DISCRETIZATIONS = ("tustin", "zoh")
+LOOP_METHODS = ("auto", "formula", "command")
 #: Scores of the order selection (``OrderSelection.criterion``).
 ORDER_CRITERIA = ("validation", "in-sample")
 
@@ -38,6 +48,11 @@ class PrbsOptions:
 
     Attributes
     ----------
+    prbs_order : int or None
+        PRBS order ``n`` of the excitation (period ``2^n - 1``; checked against the
+        record); ``None``: detected from the input.  (Spelled as everywhere in vvtlab,
+        ``markov_prbs(prbs_order=)``, ``MarkovEstimate.prbs_order``: ``order`` is
+        :func:`identify`'s model order.)
     discard_periods : int or None
         Whole input periods dropped as transient; ``None``: only the measured
         start-up transient is skipped when the record holds at least two periods
@@ -53,11 +68,13 @@ class PrbsOptions:
         for ``k = 8``): a normal factor would cover far less for few periods.
     """
 
+    prbs_order: int | None = None
     discard_periods: int | None = None
     output_offset: float | None = None
     band_coverage: float = 2.0
 
     def __post_init__(self) -> None:
+        _check_int(self.prbs_order, "PrbsOptions.prbs_order", 2)
         _check_int(self.discard_periods, "discard_periods", 0)
         check_positive(self.band_coverage, "band_coverage")
 
@@ -102,6 +119,25 @@ class MarkovOptions:
         output-error model is kept when the record's own validation fit (closed
         loop through the controller) is better by more than
         :attr:`TrustOptions.keep_margin` points.
+    output_mode : {"samples", "held"}
+        How an event-based output is used.  ``"samples"`` (SPEC §3.2, Zhu's
+        multirate estimator): each slow sample at its tick; checks the
+        ``gcd(p, m)`` condition.  ``"held"``: the zero-order-held signal the
+        controller sees at every tick, identified at the fast rate; no residue
+        condition, and the model contains the sample-and-hold delay (about
+        half an event period plus the tick offset, thesis Fig. 3-4).  In a
+        closed loop the controller acts on the held signal, so ``"held"`` is
+        the output the closed-loop-to-open-loop formulas are consistent with;
+        ``"samples"`` yields a plant whose extra lag is only a few ms (see
+        tests/test_identification_thesis.py).  With ``"samples"`` the
+        controller setup uses the ``"command"`` loop method by default.
+    feedthrough : bool
+        ``False`` states that the identified map has no direct feedthrough
+        (``M_0 = D = 0``): the estimated ``M_0`` (noise and round-off, e.g.
+        ``-2e-5`` for an event-sampled loop that cannot respond within the
+        tick) is set to zero before the realization, so the model is strictly
+        proper, as LQG/OCC design (thesis eq. 3.13) needs.  ``True`` keeps the
+        estimate.
     """
 
     arx_order: int | None = None
@@ -109,6 +145,8 @@ class MarkovOptions:
     n_markov: int | None = None
     offset: bool = True
     event_estimator: Literal["auto", "fir", "output-error"] = "auto"
+    output_mode: Literal["samples", "held"] = "samples"
+    feedthrough: bool = True
 
     def __post_init__(self) -> None:
         _check_int(self.arx_order, "arx_order", 1)
@@ -116,6 +154,8 @@ class MarkovOptions:
         _check_int(self.n_markov, "n_markov", 2)
         check_bool(self.offset, "MarkovOptions.offset")
         check_choice(self.event_estimator, "MarkovOptions.event_estimator", EVENT_ESTIMATORS)
+        check_choice(self.output_mode, "MarkovOptions.output_mode", OUTPUT_MODES)
+        check_bool(self.feedthrough, "MarkovOptions.feedthrough")
 
     def arx_for(self, order: int | None, n_samples: int, n_inputs: int,
                 n_outputs: int) -> int:
@@ -164,6 +204,83 @@ class CancelRule:
         check_bool(self.enabled, "cancel")
         check_positive(self.tol, "cancel_tol")
         check_positive(self.rtol, "cancel_rtol")
+
+
+def _command_key(command: object) -> object:
+    """What ``LoopOptions`` compares and hashes its ``command`` by: a channel name as it
+    is, an array by its shape and a digest of its bytes (an ndarray is not hashable)."""
+    if command is None or isinstance(command, str):
+        return command
+    arr = np.ascontiguousarray(command, dtype=float)
+    return (arr.shape, hashlib.sha1(arr.tobytes()).hexdigest())
+
+
+@dataclass(frozen=True)
+class LoopOptions:
+    """Closed loop to open loop (:func:`identify` with a closed-loop ``setup``).
+
+    Attributes
+    ----------
+    approach : {"a", "b"}
+        §2.4.1: (a) solve for the plant in discrete time, then d2c; (b) d2c the
+        closed-loop model, then solve in continuous time (the thesis's choice).
+    cancel : bool or CancelRule
+        Remove near-cancelling pole/zero pairs after the closed-loop-to-open-loop
+        step (SISO: :func:`cancel_pole_zero`; MIMO: only uncontrollable/unobservable
+        states, :func:`minimal_realization`).  ``True`` is ``CancelRule()`` (pole and
+        zero both within ``tol`` = 0.05 rad/s of the origin, or
+        ``|s_p - s_z| <= rtol |Re s_p|``, ``rtol`` = 0.1); another rule:
+        ``cancel=CancelRule(tol=0.1)``; ``False`` keeps every pair.
+    discretization : {"tustin", "zoh"}
+        How a continuous controller is put on the ``dt`` grid.
+    loop_method : {"auto", "formula", "command"}
+        (``Identification.loop_method``; ``method`` is :func:`identify`'s estimator.)
+        ``"formula"``: realize ``H`` and apply the setup formula (eq. 2.10-2.12).
+        ``"command"`` (controller setup): the plant's Markov parameters from those of
+        ``r -> y`` and ``r -> u`` (:func:`markov_ratio`), ``u`` the recorded command or
+        ``K(r - y_held)`` with the held output the controller saw; consistent for an
+        event-sampled output, where the formula mixes the sampled output with the held
+        feedback (4 % DC error at 1000 rpm on the HIL loop).  ``"auto"``:
+        ``"command"`` for the controller setup with an event-sampled output
+        (``MarkovOptions.output_mode="samples"``) or a recorded ``command``, else
+        ``"formula"``.
+    command : str, array_like or None
+        The recorded command ``u`` (controller setup): the name of a fast channel when
+        the data is a record, else an array on the fast grid, shape ``(N,)`` or
+        ``(N, m)``.  Checked against ``K(r - y)`` from the controller (a warning names a
+        disagreement) and used by the ``"command"`` loop method instead of the reconstructed
+        command.  Compared and hashed by its name or by a digest of the array's bytes;
+        not in the ``repr``.
+
+    Examples
+    --------
+    >>> from vvtlab.identification import CancelRule, LoopOptions
+    >>> LoopOptions(approach="b", cancel=CancelRule(tol=0.1)).rule.tol
+    0.1
+    >>> LoopOptions(command="u") == LoopOptions(command="u")
+    True
+    """
+
+    approach: Literal["a", "b"] = "a"
+    cancel: bool | CancelRule = True
+    discretization: Literal["tustin", "zoh"] = "tustin"
+    loop_method: Literal["auto", "formula", "command"] = "auto"
+    command: Any = field(default=None, compare=False, repr=False)
+    _command_key: object = field(init=False, default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        check_choice(self.approach, "LoopOptions.approach", APPROACHES)
+        if not isinstance(self.cancel, CancelRule):
+            check_bool(self.cancel, "LoopOptions.cancel")
+        check_choice(self.discretization, "LoopOptions.discretization", DISCRETIZATIONS)
+        check_choice(self.loop_method, "LoopOptions.loop_method", LOOP_METHODS)
+        object.__setattr__(self, "_command_key", _command_key(self.command))
+
+    @property
+    def rule(self) -> CancelRule:
+        """``cancel`` as a :class:`CancelRule` (``True`` -> ``CancelRule()``)."""
+        return self.cancel if isinstance(self.cancel, CancelRule) else CancelRule(
+            bool(self.cancel))
 
 
 @dataclass(frozen=True)
@@ -263,3 +380,81 @@ class TrustOptions:
         check_positive(self.band_width, "TrustOptions.band_width")
         check_number(self.keep_margin, "TrustOptions.keep_margin", lo=0,
                      what="a number of fit-% points")
+
+
+#: The option groups :func:`identify` takes (``options=``), in ``IdentifyOptions`` order.
+GROUPS: tuple[type, ...] = (PrbsOptions, MarkovOptions, LoopOptions, OrderSelection,
+                            TrustOptions)
+
+
+@dataclass(frozen=True)
+class IdentifyOptions:
+    """The option groups one :func:`identify` run used, each filled in (defaults where
+    not given), kept on the result as ``Identification.options``: ``identify(...,
+    options=res.options)`` repeats the run.
+
+    Attributes
+    ----------
+    prbs : PrbsOptions
+    markov : MarkovOptions
+    loop : LoopOptions or None
+        ``None`` for ``setup="open-loop"``.
+    general : GeneralOptions
+    order_selection : OrderSelection
+    trust : TrustOptions
+    given : tuple of str
+        Class names of the groups given explicitly (an ``IdentifyOptions`` passed on
+        counts its groups that differ from their defaults): those the run did not use
+        are named in ``Identification.notes``.  Not compared.
+    """
+
+    prbs: PrbsOptions = PrbsOptions()
+    markov: MarkovOptions = MarkovOptions()
+    loop: LoopOptions | None = None
+    general: Any = None  # GeneralOptions (in _general), filled in by __post_init__
+    order_selection: OrderSelection = OrderSelection()
+    trust: TrustOptions = TrustOptions()
+    given: tuple[str, ...] = field(default=(), compare=False)
+
+    def __post_init__(self) -> None:
+        from vvtlab.identification._general import GeneralOptions
+
+        if self.general is None:
+            object.__setattr__(self, "general", GeneralOptions())
+        for name, cls in (("prbs", PrbsOptions), ("markov", MarkovOptions),
+                          ("general", GeneralOptions), ("order_selection", OrderSelection),
+                          ("trust", TrustOptions), ("loop", LoopOptions)):
+            value = getattr(self, name)
+            if not (isinstance(value, cls) or (name == "loop" and value is None)):
+                raise TypeError(f"IdentifyOptions: {name}: expected a {cls.__name__}, got "
+                                f"{type(value).__name__}")
+
+    def groups(self) -> tuple[object, ...]:
+        """The groups as a tuple (what ``options=`` takes)."""
+        out = (self.prbs, self.markov, self.loop, self.general, self.order_selection,
+               self.trust)
+        return tuple(g for g in out if g is not None)
+
+
+def option_groups(options: object, where: str = "identify") -> dict[type, object]:
+    """``options`` (one group, a tuple/list of them, or an ``IdentifyOptions``) by class;
+    a class given twice or anything else is a ``TypeError`` naming it."""
+    from vvtlab.identification._general import GeneralOptions
+
+    accepted = (*GROUPS, GeneralOptions)
+    names = ", ".join(c.__name__ for c in (*accepted, IdentifyOptions))
+    if isinstance(options, IdentifyOptions):
+        return {type(g): g for g in options.groups()}
+    items = list(options) if isinstance(options, (tuple, list)) else [options]
+    out: dict[type, object] = {}
+    for item in items:
+        if isinstance(item, IdentifyOptions):
+            raise TypeError(f"{where}: options: an IdentifyOptions is given alone, not "
+                            "inside a tuple")
+        if type(item) not in accepted:
+            raise TypeError(f"{where}: options: expected an option object ({names}) or a "
+                            f"tuple of them, got {type(item).__name__}")
+        if type(item) in out:
+            raise TypeError(f"{where}: options: {type(item).__name__} given twice")
+        out[type(item)] = item
+    return out

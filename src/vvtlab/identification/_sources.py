@@ -79,26 +79,33 @@ def _from_record(rec: Record, input: Sequence[str] | str | None,
         if c not in rec.fast:
             raise ValueError(f"identify: input: {c!r} is not a fast channel of the record "
                              f"(fast channels: {list(rec.fast)})")
-    if not isinstance(output, str) or output not in rec.channels:
-        raise ValueError(f"identify: output: {output!r} is not a channel of the record "
-                         f"(channels: {list(rec.channels)})")
+    outs = [output] if isinstance(output, str) else list(output)
+    for c in outs:
+        if not isinstance(c, str) or c not in rec.channels:
+            raise ValueError(f"identify: output: {c!r} is not a channel of the record "
+                             f"(channels: {list(rec.channels)})")
     if dt is not None and not np.isclose(dt, rec.dt, rtol=1e-9, atol=0.0):
         raise ValueError(f"identify: dt: {dt} s differs from the record's fast period "
                          f"{rec.dt} s")
     u = np.column_stack([rec.fast[c] for c in ins])
-    times = rec.sample_times(output) if output in rec.events else None
-    return Channels(_squeeze(u), rec[output], rec.dt, rec.t0, times, ins,
-                    [output])
+    kinds = {c in rec.events for c in outs}
+    times = rec.sample_times(outs[0]) if outs[0] in rec.events else None
+    if len(kinds) > 1 or (times is not None and any(
+            not np.array_equal(rec.sample_times(c), times) for c in outs)):
+        raise ValueError(f"identify: output: {outs} must be all fast channels or event "
+                         "channels sampled at the same times")
+    y = rec[outs[0]] if len(outs) == 1 else np.column_stack([rec[c] for c in outs])
+    return Channels(_squeeze(u), y, rec.dt, rec.t0, times, ins, outs)
 
 
 def record_channels(data: object, input: Sequence[str] | str | None,
                     output: Sequence[str] | str | None, dt: float | None) -> Channels:
     """The channels of ``data`` (a ``Record`` or a ``TimeResponseData``) by name.
 
-    A record: ``input`` names fast channels, ``output`` a fast or an event channel
-    (an event channel's own times are the output times); ``dt`` and ``t0`` are the
-    record's.  A response: ``input`` / ``output`` select signals by label (default all),
-    ``dt`` from its uniform time vector unless given.
+    A record: ``input`` names fast channels, ``output`` fast channels or event channels
+    sampled at the same times (an event channel's own times are the output times);
+    ``dt`` and ``t0`` are the record's.  A response: ``input`` / ``output`` select
+    signals by label (default all), ``dt`` from its uniform time vector unless given.
     """
     if isinstance(data, Record):
         return _from_record(data, input, output, dt)

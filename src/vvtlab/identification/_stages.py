@@ -227,7 +227,8 @@ def estimate_markov(u: ArrayLike, y: ArrayLike, *, dt: float,
     order : int, optional
         Model order, for the default ARX order.
     prbs, estimator : PrbsOptions, MarkovOptions, optional
-        Estimator options (named defaults).
+        Estimator options (named defaults); ``PrbsOptions.prbs_order`` is the
+        ``prbs_order`` (give one of the two).
     markov : int, optional
         Deprecated name of ``q`` (``MarkovEstimate.markov`` is the array); warns.
 
@@ -249,9 +250,13 @@ def estimate_markov(u: ArrayLike, y: ArrayLike, *, dt: float,
     q = check_integer(renamed_argument(q, markov, "estimate_markov: q", "markov", default=60),
                       "estimate_markov: markov" if markov is not None else "estimate_markov: q",
                       lo=2)
+    popt = prbs or PrbsOptions()
+    if prbs_order is not None and popt.prbs_order is not None:
+        raise TypeError("estimate_markov: prbs_order= and prbs=PrbsOptions(prbs_order=...) "
+                        "both given; give one")
     est = run_estimator(U, Y, ticks, dt=d, method=method, q=q, order=order,
-                    prbs_order=prbs_order, prbs=prbs or PrbsOptions(),
-                    estimator=estimator or MarkovOptions())
+                        prbs_order=popt.prbs_order if prbs_order is None else prbs_order,
+                        prbs=popt, estimator=estimator or MarkovOptions())
     return _with_notes(est, tuple(notes) + est.notes)
 
 

@@ -412,6 +412,50 @@ class Record:
         return frame
 
     @classmethod
+    def from_arrays(cls, u: Any, y: Any, *, dt: float, output_times: Any = None,
+                    t0: float = 0.0) -> Record:
+        """A record of an input ``u`` and an output ``y`` (fast, or sampled at its own
+        times): the data of :func:`vvtlab.identify` for an event-sampled output.
+
+        Parameters
+        ----------
+        u : array_like, shape (N,) or (N, m)
+            Input on the fast grid ``t0 + k dt``: fast channel ``u`` (``u1 ... um``
+            for several columns).
+        y : array_like, shape (N,) / (N, p), or (K,) / (K, p) with ``output_times``
+            Output: channel ``y`` (``y1 ... yp``), a fast channel, or an event channel
+            sampled at ``output_times`` (s, strictly increasing; every column at the
+            same times).
+        dt, t0 : float
+            Fast period and the time of the first fast sample, s.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from vvtlab.io import Record
+        >>> rec = Record.from_arrays(np.zeros(6), [1.0, 2.0], dt=0.005,
+        ...                          output_times=[0.002, 0.017])
+        >>> rec.channels, rec.sample_times("y").tolist()
+        (('u', 'y'), [0.002, 0.017])
+        """
+        def columns(x: Any, name: str) -> dict[str, NDArray[np.float64]]:
+            a = real_array(x, f"Record.from_arrays: {name}")
+            if a.ndim == 1 or (a.ndim == 2 and a.shape[1] == 1):
+                return {name: a.reshape(-1)}
+            if a.ndim != 2:
+                raise ValueError(f"Record.from_arrays: {name} must have shape (N,) or "
+                                 f"(N, channels), got {a.shape}")
+            return {f"{name}{i + 1}": a[:, i] for i in range(a.shape[1])}
+
+        fast = columns(u, "u")
+        out = columns(y, "y")
+        if output_times is None:
+            return cls(dt=dt, fast={**fast, **out}, t0=t0)
+        times = real_array(output_times, "Record.from_arrays: output_times").reshape(-1)
+        return cls(dt=dt, fast=fast, t0=t0,
+                   events={k: EventChannel(times, v) for k, v in out.items()})
+
+    @classmethod
     def from_pandas(cls, frame: Any, events: Mapping[str, Any] | None = None, *,
                     dt: float | None = None, t0: float | None = None,
                     units: Mapping[str, str] | None = None,
