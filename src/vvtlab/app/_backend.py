@@ -124,21 +124,21 @@ def identify(record: Record, settings: IdentifySettings, *, auto_order: bool = F
     ``settings.order``.
     """
     from vvtlab.design import parse_controller
+    from vvtlab.identification import PrbsOptions, label_identification
     from vvtlab.identification import identify as identify_model
-    from vvtlab.identification import label_identification
 
     for name in settings.inputs:
         if name not in record.fast:
             raise ValueError(f"input must be a fast channel of the record "
                              f"({list(record.fast)}), got {name!r}")
-    y, times = channel_data(record, settings.output)
+    channel_data(record, settings.output)  # the channel is there (the workbench's message)
     controller = None
     if settings.setup != "open-loop" and settings.controller:
         controller = parse_controller(settings.controller)
-    result = identify_model(input_data(record, settings), y, dt=record.dt, t0=record.t0,
+    result = identify_model(record, input=list(settings.inputs), output=settings.output,
                             q=settings.markov, order="auto" if auto_order else settings.order,
                             setup=settings.setup, method=settings.method,  # type: ignore[arg-type]
-                            output_times=times, prbs_order=settings.prbs_order,
+                            options=PrbsOptions(prbs_order=settings.prbs_order),
                             controller=controller)
     return label_identification(result, inputs=list(settings.inputs),
                                 outputs=[settings.output], name=MODEL_NAME)

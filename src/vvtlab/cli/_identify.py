@@ -137,14 +137,8 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None,
               progress: Any) -> tuple[Any, list[str], list[warnings.WarningMessage], str | None]:
     """Read, identify, write; the summary is printed by the caller once the bar is gone."""
     from vvtlab import __version__
-    from vvtlab.identification import (
-        CancelRule,
-        MarkovOptions,
-        identification_metadata,
-        identify,
-        label_identification,
-    )
-    from vvtlab.io import save_model
+    from vvtlab.identification import identification_metadata, identify, label_identification
+    from vvtlab.io import EventChannel, Record, save_model
 
     total = 3 if args.plots is None else 4
     progress(1, total, f"reading {args.data}")
@@ -152,26 +146,29 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None,
     note = record_note(rec, args.data)
     if not np.isclose(rec.dt, args.dt, rtol=1e-9, atol=0.0):
         raise CliError(f"--dt {args.dt} s differs from the record's fast period {rec.dt} s")
-    in_cols, u, y, times = _channels(args, rec)
+    in_cols, y, times = _channels(args, rec)
     controller = parse_controller(args.controller) if args.controller else None
-    command = None
-    if args.command is not None:
-        if args.command not in rec.fast:
-            raise CliError(f"--command: {args.command!r} is not a fast channel of {args.data} "
-                           f"(fast channels: {list(rec.fast)})")
-        command = rec.fast[args.command]
+    if args.command is not None and args.setup != "controller":
+        raise CliError(f"--command: a recorded command is used by the controller setup, "
+                       f"got --setup {args.setup}")
+    if args.command is not None and args.command not in rec.fast:
+        raise CliError(f"--command: {args.command!r} is not a fast channel of {args.data} "
+                       f"(fast channels: {list(rec.fast)})")
+    data = rec
+    if times is not None and not (args.output in rec.events
+                                  and np.array_equal(times, rec.sample_times(args.output))):
+        # --output-time names another column: the output as an event channel at its times
+        data = Record(dt=rec.dt, t0=rec.t0, fast=rec.fast, events={
+            **{k: v for k, v in rec.events.items() if k != args.output},
+            args.output: EventChannel(times, y)})
     check_integer(args.markov, "--markov", lo=2)  # the flag's name, not identify's q
     progress(2, total, f"identifying: {args.setup} setup, q = {args.markov}, order "
                        f"{'auto (scoring each candidate)' if order is None else order}")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)  # printed below as warnings
-        res = identify(u, y, dt=args.dt, q=args.markov, order=order, command=command,
-                       output_times=times, setup=args.setup, controller=controller,
-                       prbs_order=args.prbs_order, method=args.method, t0=rec.t0,
-                       approach=args.approach,
-                       cancel=CancelRule(not args.no_cancel, tol=args.cancel_tol),
-                       estimator=MarkovOptions(arx_order=args.arx_order),
-                       output_mode=args.output_mode, feedthrough=not args.no_feedthrough)
+        res = identify(data, input=in_cols, output=args.output, dt=args.dt, q=args.markov,
+                       order=order, setup=args.setup, controller=controller,
+                       method=args.method, options=_options(args))
     res = label_identification(res, inputs=in_cols, outputs=[args.output], name=args.name)
     meta = identification_metadata(
         res, created_by=f"vvtlab identify (vvtlab {__version__})", data=os.fspath(args.data),
@@ -188,9 +185,24 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None,
     return res, plots, caught, note
 
 
+def _options(args: argparse.Namespace) -> tuple[object, ...]:
+    """The option groups of :func:`vvtlab.identify` from the command line's flags (the
+    flags keep their names; this is their one translation)."""
+    from vvtlab.identification import CancelRule, LoopOptions, MarkovOptions, PrbsOptions
+
+    groups: list[object] = [
+        PrbsOptions(prbs_order=args.prbs_order),
+        MarkovOptions(arx_order=args.arx_order, output_mode=args.output_mode,
+                      feedthrough=not args.no_feedthrough)]
+    if args.setup != "open-loop":
+        groups.append(LoopOptions(approach=args.approach, command=args.command,
+                                  cancel=CancelRule(not args.no_cancel, tol=args.cancel_tol)))
+    return tuple(groups)
+
+
 def _channels(args: argparse.Namespace,
-              rec: Any) -> tuple[list[str], Any, Any, Any]:
-    """``--input`` columns, the input array, the output and its sample times (or None)."""
+              rec: Any) -> tuple[list[str], Any, Any]:
+    """``--input`` columns, the output and its sample times (or None)."""
     in_cols = [c.strip() for c in args.input.split(",") if c.strip()]
     if not in_cols:
         raise CliError(f"--input: expected a column name (or r1,r2), got {args.input!r}")
@@ -198,9 +210,6 @@ def _channels(args: argparse.Namespace,
         if c not in rec.fast:
             raise CliError(f"--input: {c!r} is not a fast channel of {args.data} "
                            f"(fast channels: {list(rec.fast)})")
-    u = np.column_stack([rec.fast[c] for c in in_cols])
-    if u.shape[1] == 1:
-        u = u[:, 0]
     if args.output not in rec.channels:
         raise CliError(f"--output: {args.output!r} is not a channel of {args.data} "
                        f"(channels: {list(rec.channels)})")
@@ -219,7 +228,7 @@ def _channels(args: argparse.Namespace,
                            f"--output has {y.size}")
     elif args.output in rec.events:
         times = rec.sample_times(args.output)
-    return in_cols, u, y, times
+    return in_cols, y, times
 
 
 def _print_result(res: Any, args: argparse.Namespace, out: Path, plots: list[str],

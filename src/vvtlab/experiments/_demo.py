@@ -35,6 +35,7 @@ from vvtlab.experiments._report import markdown_table, write_report
 from vvtlab.experiments._tf import tf_text
 from vvtlab.identification import (
     Identification,
+    MarkovOptions,
     OrderSelection,
     PrbsOptions,
     dc_gain,
@@ -342,17 +343,17 @@ def demo_identify(experiment: DemoExperiment | Record, *, q: int = MARKOV,
         When the identified model has no continuous-time equivalent (the design plant).
     """
     record = experiment.record if isinstance(experiment, DemoExperiment) else experiment
-    phase = record.events["phase"]
     # thesis §3.6.1's protocol: the first period is discarded (the estimator's default
     # skips only the measured linear transient; on the hydraulic bench the hysteresis and
     # dead band settle over the first period below the noise: with it the identified DC
     # comes out 1-5 % lower, demo seeds 0-5, issue 22)
     whole = record.n_samples // (2 * (2 ** prbs_order - 1))
-    ident = identify(record["r"], phase.values, output_times=phase.times, dt=record.dt,
-                     q=q, order=order, setup="controller", controller=p_gain,
-                     prbs_order=prbs_order, feedthrough=False,
-                     prbs=PrbsOptions(discard_periods=1 if whole >= 2 else None),
-                     order_selection=OrderSelection(max_order=max_order))
+    ident = identify(record, input="r", output="phase", q=q, order=order,
+                     setup="controller", controller=p_gain,
+                     options=(PrbsOptions(prbs_order=prbs_order,
+                                          discard_periods=1 if whole >= 2 else None),
+                              MarkovOptions(feedthrough=False),
+                              OrderSelection(max_order=max_order)))
     if ident.continuous is None:
         raise ValueError("demo_identify: the identified model has no continuous-time equivalent: "
                          + "; ".join(ident.notes))

@@ -18,7 +18,7 @@ import numpy as np
 
 from vvtlab._thesis_data import TABLE_2_2_2_3, TABLE_2_4, TABLE_2_5_2_6
 from vvtlab.experiments._closed_loop import closed_loop_response
-from vvtlab.identification import Identification, identify
+from vvtlab.identification import Identification, LoopOptions, PrbsOptions, identify
 from vvtlab.signals import inverse_prbs
 
 __all__ = ["CONTROLLERS", "DT", "F_LOW", "G1", "G2", "PLANTS", "SETTINGS", "THESIS_PLANTS",
@@ -75,7 +75,7 @@ def run_case(plant: str, controller: str, setup: str, *, prbs_order: int | None 
     zero = np.zeros_like(r)
     if setup == "open-loop":
         y = closed_loop_response(G, 0.0, r2=r, dt=DT)
-        return identify(r, y, dt=DT, q=q, order=order, prbs_order=n)
+        return identify(r, y, dt=DT, q=q, order=order, options=PrbsOptions(prbs_order=n))
     K = CONTROLLERS[(plant, controller)]
     if setup == "controller":
         y = closed_loop_response(G, K, r1=r, r2=zero, dt=DT)
@@ -89,6 +89,6 @@ def run_case(plant: str, controller: str, setup: str, *, prbs_order: int | None 
         y = closed_loop_response(G, K, r1=r, r2=r2, dt=DT)
         u = np.column_stack([r, r2])
     return identify(u, y, dt=DT, q=q, order=order, setup=setup,  # type: ignore[arg-type]
-                    controller=K, prbs_order=n if setup != "general" else None,
-                    method="general" if setup == "general" else "auto",
-                    cancel=cancel, approach=approach)  # type: ignore[arg-type]
+                    controller=K, method="general" if setup == "general" else "auto",
+                    options=(PrbsOptions(prbs_order=n if setup != "general" else None),
+                             LoopOptions(cancel=cancel, approach=approach)))  # type: ignore[arg-type]

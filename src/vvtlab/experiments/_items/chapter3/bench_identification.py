@@ -45,11 +45,13 @@ from vvtlab.experiments._items.chapter3._common import (
 )
 from vvtlab.identification import (
     Identification,
+    LoopOptions,
     PrbsOptions,
     dc_gain,
     frequency_response_hz,
     identify,
 )
+from vvtlab.io import Record
 from vvtlab.metrics import step_metrics
 from vvtlab.plants import HydraulicBench, LinearPlant
 from vvtlab.signals import inverse_prbs, square_wave, time_grid
@@ -86,10 +88,12 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
         warnings.simplefilter("ignore", RuntimeWarning)
         # 4 periods, the first discarded (thesis §3.6.1; the estimator's default skips
         # only the measured transient, issue 22, which on this bench lowers the DC ~2 %)
-        idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT, q=q,
-                       order=order, setup="controller", controller=kp, prbs_order=n,
-                       loop_method="formula",
-                       prbs=PrbsOptions(discard_periods=1))  # the thesis's (3.2)
+        idr = identify(Record.from_arrays(r, res.event_measured, dt=DT,
+                                          output_times=res.event_times),
+                       input="u", output="y", q=q, order=order, setup="controller",
+                       controller=kp,
+                       options=(PrbsOptions(prbs_order=n, discard_periods=1),
+                                LoopOptions(loop_method="formula")))  # the thesis's (3.2)
         second = _dominant(idr.model, 2)
         lin_dc: tuple[float, float] = (float("nan"), float("nan"))
         if linear_check:
@@ -98,10 +102,12 @@ def _bench_prbs(rpm: float, psi: float, n: int, q: int, order: int, seed: int, *
             for quant in (0.0, 1.0):
                 rl = simulate(LinearPlant(g_lin), kp, r, duration=r.size * DT, rpm=rpm,
                               rng=seed, quantization=quant)
-                il = identify(r, rl.event_measured, output_times=rl.event_times, dt=DT,
-                              q=q, order=order, setup="controller", controller=kp,
-                              prbs_order=n, loop_method="formula",
-                              prbs=PrbsOptions(discard_periods=1))
+                il = identify(Record.from_arrays(r, rl.event_measured, dt=DT,
+                                                 output_times=rl.event_times),
+                              input="u", output="y", q=q, order=order, setup="controller",
+                              controller=kp,
+                              options=(PrbsOptions(prbs_order=n, discard_periods=1),
+                                       LoopOptions(loop_method="formula")))
                 vals.append(float(dc_gain(_dominant(il.model, 2)).item()))
             lin_dc = (vals[0], vals[1])
     return _HydraulicID(rpm=rpm, psi=psi, prbs_order=n, q=q, ident=idr, second=second,

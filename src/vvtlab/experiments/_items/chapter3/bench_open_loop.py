@@ -23,7 +23,8 @@ import numpy as np
 from vvtlab.experiments._checklist import Claim, ItemContext, ItemResult, judge, reproduction_item
 from vvtlab.experiments._items.chapter3._common import DT, _dominant
 from vvtlab.experiments._items.chapter3.bench_identification import _table3_2_runs
-from vvtlab.identification import frequency_response_hz, identify
+from vvtlab.identification import LoopOptions, PrbsOptions, frequency_response_hz, identify
+from vvtlab.io import Record
 from vvtlab.plants import HydraulicBench
 from vvtlab.simulation import simulate
 
@@ -115,9 +116,12 @@ def markov_scan(seed: int) -> MarkovScan:
         else:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
-                idr = identify(b.r, b.sim.event_measured, output_times=b.sim.event_times,
-                               dt=DT, q=q, order=4, setup="controller", controller=0.1,
-                               prbs_order=b.prbs_order, loop_method="formula")
+                idr = identify(Record.from_arrays(b.r, b.sim.event_measured, dt=DT,
+                                                  output_times=b.sim.event_times),
+                               input="u", output="y", q=q, order=4, setup="controller",
+                               controller=0.1,
+                               options=(PrbsOptions(prbs_order=b.prbs_order),
+                                        LoopOptions(loop_method="formula")))
             second = _dominant(idr.model, 2)
         g = frequency_response_hz(second, _F_ACC)[:, 0, 0]
         err[q] = float(np.max(np.abs(g / g_true - 1)))

@@ -50,10 +50,13 @@ from vvtlab.experiments._items.chapter3._common import (
 )
 from vvtlab.experiments._items.chapter3.bench_steps import _SIMILAR_WHY, _similar
 from vvtlab.identification import (
+    LoopOptions,
+    PrbsOptions,
     dc_gain,
     frequency_response_hz,
     identify,
 )
+from vvtlab.io import Record
 from vvtlab.metrics import StepReport, step_metrics
 from vvtlab.plants import EngineDyno
 from vvtlab.signals import inverse_prbs, time_grid
@@ -80,9 +83,12 @@ def _dyno_models(seed: int) -> tuple[dict[tuple[str, float], control.StateSpace]
         for j, ph in enumerate(("intake", "exhaust")):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
-                idr = identify(r, res.event_measured[:, j], output_times=res.event_times,
-                               dt=DT, q=q, order=3, setup="controller", controller=kp,
-                               prbs_order=n, loop_method="formula")  # the thesis's (3.2)
+                idr = identify(Record.from_arrays(r, res.event_measured[:, j], dt=DT,
+                                                  output_times=res.event_times),
+                               input="u", output="y", q=q, order=3, setup="controller",
+                               controller=kp,
+                               options=(PrbsOptions(prbs_order=n),
+                                        LoopOptions(loop_method="formula")))  # thesis's (3.2)
             models[(ph, rpm)] = _dominant(idr.model, 2)
             s = control.ss(dyno.small_signal_model())
             truth[(ph, rpm)] = control.tf(control.ss(s.A, s.B[:, j:j + 1], s.C[j:j + 1, :],

@@ -30,12 +30,15 @@ from vvtlab.experiments._items.chapter3._common import DT, _fig, _poles_text
 from vvtlab.experiments._items.chapter3.bench_identification import _table3_2_runs
 from vvtlab.identification import (
     Identification,
+    LoopOptions,
+    PrbsOptions,
     identify,
     open_loop,
     qmarkov_cover,
     qmarkov_cover_data,
     siso_zeros,
 )
+from vvtlab.io import Record
 from vvtlab.plants import CamTorque, HydraulicBench, HydraulicBenchParams
 from vvtlab.signals import inverse_prbs
 from vvtlab.simulation import simulate
@@ -185,9 +188,12 @@ def _prbs_identification(rpm: float, b: Any, params: HydraulicBenchParams, seed:
     r = inverse_prbs(b.prbs_order, amplitude=12.0, periods=4)
     res = simulate(bench, _KP, r - 14.0, duration=r.size * DT, rpm=rpm,
                    bias=bench.null_duty(-14.0), rng=seed, initial_phase=-14.0)
-    idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT, q=b.q,
-                   order=_ORDER, setup="controller", controller=_KP,
-                   prbs_order=b.prbs_order, loop_method="formula")
+    idr = identify(Record.from_arrays(r, res.event_measured, dt=DT,
+                                      output_times=res.event_times),
+                   input="u", output="y", q=b.q, order=_ORDER, setup="controller",
+                   controller=_KP,
+                   options=(PrbsOptions(prbs_order=b.prbs_order),
+                            LoopOptions(loop_method="formula")))
     return r, np.asarray(res.measured), idr
 
 

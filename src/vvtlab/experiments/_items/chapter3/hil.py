@@ -27,11 +27,14 @@ from vvtlab.experiments._items.chapter3._common import (
     _pct,
 )
 from vvtlab.identification import (
+    LoopOptions,
+    PrbsOptions,
     dc_gain,
     fit_percent,
     frequency_response_hz,
     identify,
 )
+from vvtlab.io import Record
 from vvtlab.plants import HILPlant, hil_reference_model
 from vvtlab.signals import inverse_prbs
 from vvtlab.simulation import simulate
@@ -74,9 +77,12 @@ def _hil_speed(rpm: int, seed: int, r: np.ndarray, g_true: control.StateSpace) -
                    events_per_cycle=4, quantization=0.0, rng=seed, event_offset=10.0)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        idr = identify(r, res.event_measured, output_times=res.event_times, dt=DT,
-                       q=_MARKOV, order=_ORDER, setup="controller", controller=_KP,
-                       prbs_order=_PRBS_ORDER, loop_method="formula")  # the thesis's (3.2)
+        idr = identify(Record.from_arrays(r, res.event_measured, dt=DT,
+                                          output_times=res.event_times),
+                       input="u", output="y", q=_MARKOV, order=_ORDER, setup="controller",
+                       controller=_KP,
+                       options=(PrbsOptions(prbs_order=_PRBS_ORDER),
+                                LoopOptions(loop_method="formula")))  # the thesis's (3.2)
     num, den = EQ_3_26[rpm]
     g_th = control.tf(list(num), list(den))
     h_id, h_0, h_th = (frequency_response_hz(g, _F_CHECK)[:, 0, 0]

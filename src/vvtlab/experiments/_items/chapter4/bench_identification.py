@@ -34,10 +34,12 @@ from vvtlab.experiments._items.chapter4._common import (
 from vvtlab.identification import (
     GeneralOptions,
     Identification,
+    LoopOptions,
     MarkovOptions,
     frequency_response_hz,
     identify,
 )
+from vvtlab.io import Record
 from vvtlab.plants import EVVTBench
 from vvtlab.signals import inverse_prbs
 from vvtlab.simulation import simulate
@@ -87,11 +89,12 @@ def _bench_identification(rpm: int, seed: int) -> _EVVTBenchID:
     sat = float(np.mean(np.abs(res.command) >= top - 1e-9))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        ident = identify(r, res.event_measured, dt=DT, output_times=res.event_times, q=q,
-                         order=order, setup="controller", controller=P_ID, method="general",
-                         estimator=MarkovOptions(arx_order=ARX_ORDER),
-                         general=_THESIS_COVER,
-                         loop_method="formula")  # the thesis's (3.2)
+        ident = identify(Record.from_arrays(r, res.event_measured, dt=DT,
+                                            output_times=res.event_times),
+                         input="u", output="y", q=q, order=order, setup="controller",
+                         controller=P_ID, method="general",
+                         options=(MarkovOptions(arx_order=ARX_ORDER), _THESIS_COVER,
+                                  LoopOptions(loop_method="formula")))  # the thesis's (3.2)
     T = 120.0 / (rpm * 4)
     lin = bench.linear_model(float(rpm))
     # truth for a model that lumps the sampling: the bench's linear model times the mean
