@@ -49,12 +49,15 @@ from _timing import best_of  # benchmarks/_timing.py (scripts run from this fold
 
 import vvtlab
 from vvtlab.identification import (
+    LoopOptions,
     MarkovOptions,
+    PrbsOptions,
     dc_gain,
     fit_percent,
     markov_prbs,
     qmarkov_cover,
 )
+from vvtlab.io import Record
 
 DT = 0.005
 HERE = Path(__file__).resolve().parent
@@ -174,8 +177,7 @@ def part2(repeat: int) -> None:
     for order in (4, 6, 8):
         def run_v(order: int = order) -> control.StateSpace:
             return vvtlab.identify(u[:ni] - mu, y[:ni] - my, dt=1.0, q=30, order=order,
-                                   method="general",
-                                   estimator=MarkovOptions(arx_order=10)).model
+                                   method="general", options=MarkovOptions(arx_order=10)).model
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -229,13 +231,15 @@ def part3(seed: int = 0) -> None:
         ticks = np.ceil(sim.event_times / DT - 1e-9)
         steps = np.diff(ticks)
         cells = []
-        for kw in ({}, {"loop_method": "formula", "method": "general"}):
+        rec = Record.from_arrays(r, sim.event_measured, dt=DT, output_times=sim.event_times)
+        for kw in ({}, {"method": "general"}):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
-                res = vvtlab.identify(r, sim.event_measured, dt=DT,
-                                      output_times=sim.event_times, q=60, order=2,
-                                      setup="controller", controller=0.5, prbs_order=11,
-                                      **kw)  # type: ignore[arg-type]
+                res = vvtlab.identify(
+                    rec, input="u", output="y", q=60, order=2, setup="controller",
+                    controller=0.5, **kw,  # type: ignore[arg-type]
+                    options=(PrbsOptions(prbs_order=11),
+                             LoopOptions(loop_method="formula" if kw else "auto")))
             dc = float(dc_gain(res.model).item())
             err = float(np.max(np.abs(np.abs(frequency_response_hz(res.model, f)[:, 0, 0])
                                       / np.abs(g0) - 1)))
@@ -267,18 +271,19 @@ def part4(repeat: int) -> None:
     sim = vvtlab.simulate(plant, 0.2, r, duration=r.size * DT, rpm=speed, quantization=0.0,
                           event_offset=float(rng.uniform(0, 180)), rng=21)
     te, ye = sim.event_times + 0.0015, sim.event_measured  # 1.5 ms event lateness
-    kw = dict(dt=DT, output_times=te, q=60, order=3, setup="controller", controller=0.2,
-              prbs_order=11)
+    rec = Record.from_arrays(r, ye, dt=DT, output_times=te)
+    kw = dict(input="u", output="y", q=60, order=3, setup="controller", controller=0.2)
     f = np.logspace(np.log10(0.05), np.log10(2.0), 40)
     g0 = np.abs(frequency_response_hz(control.c2d(control.ss(plant), DT), f)[:, 0, 0])
     print(f"{'call':<46} {'time s':>8} {'|G| err':>8}  verdict")
-    for label, extra in (("default (validation, output-error, band)", {}),
+    prbs = PrbsOptions(prbs_order=11)
+    for label, extra in (("default (validation, output-error, band)", (prbs,)),
                          ("FIR/COVER, no validation (the old pipeline)",
-                          {"estimator": MarkovOptions(event_estimator="fir"),
-                           "trust": TrustOptions(validate=False)})):
+                          (prbs, MarkovOptions(event_estimator="fir"),
+                           TrustOptions(validate=False)))):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            t, res = best_of(lambda extra=extra: vvtlab.identify(r, ye, **kw, **extra),
+            t, res = best_of(lambda extra=extra: vvtlab.identify(rec, **kw, options=extra),
                              repeat)
         err = float(np.max(np.abs(np.abs(frequency_response_hz(res.model, f)[:, 0, 0])
                                   / g0 - 1)))

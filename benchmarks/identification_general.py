@@ -92,7 +92,7 @@ def _vv(u: np.ndarray, y: np.ndarray, order: int | None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = vvtlab.identify(u, y, dt=1.0, q=40, order=order, method="general",
-                              order_selection=OrderSelection(max_order=8))
+                              options=OrderSelection(max_order=8))
     return res, time.process_time() - t
 
 

@@ -59,8 +59,6 @@ EXACT_ALLOWED: dict[tuple[str, str], str] = {
     ("test_export.py", "test_mat_export_holds_A_B_C_D_Ts"): ROUND,
     ("test_face_helpers.py", "test_drop_feedthrough_keeps_the_dynamics"): CONST,
     ("test_identification.py", "test_multirate_prbs_fast_markov_exact_from_slow_samples"): INT,
-    ("test_identification_stages.py",
-     "test_moved_keywords_warn_with_the_new_spelling_and_still_work"): SAME,
     ("test_identification_validation.py",
      "test_compare_remove_means_is_the_fit_of_deviations"): INT,
     ("test_interop.py", "test_record_pandas_round_trip_is_exact_with_events"): ROUND,
@@ -73,9 +71,8 @@ EXACT_ALLOWED: dict[tuple[str, str], str] = {
     ("test_reproduce_engine_mode.py",
      "test_cam_torque_option_off_leaves_the_bench_unchanged"): SAME,
     ("test_interop.py", "test_identify_on_a_record_names_the_models_after_the_channels"): SAME,
-    ("test_interop.py", "test_identify_record_is_deprecated_and_still_works"): SAME,
     ("test_identification_api.py",
-     "test_identify_on_a_record_with_an_event_output_equals_the_array_call"): SAME,
+     "test_identify_on_a_record_with_an_event_output_equals_the_array_record"): SAME,
     ("test_identification_api.py", "test_identify_on_a_time_response_equals_the_array_call"):
         SAME,
     ("test_io_import.py", "test_bench_mdf_reads_to_the_clean_record"): ROUND,  # raw * 0.5

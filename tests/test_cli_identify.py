@@ -10,7 +10,7 @@ import pytest
 
 import vvtlab
 from vvtlab.cli import main
-from vvtlab.identification import dc_gain
+from vvtlab.identification import PrbsOptions, dc_gain
 from vvtlab.io import EventChannel, Record, load_model, write_record
 
 DT = 0.005
@@ -136,8 +136,9 @@ def test_identify_output_time_column(tmp_path, capsys):
     meta = json.loads((tmp_path / "a.json").read_text())["metadata"]
     assert meta["output_time"] == "stamp" and meta["output_ratio"] == 3
     ga = load_model(tmp_path / "a.json")
-    res = vvtlab.identify(r, ye, dt=DT, output_times=te + 0.001, q=60, order=4,
-                          setup="controller", controller=0.5, prbs_order=11)
+    res = vvtlab.identify(Record.from_arrays(r, ye, dt=DT, output_times=te + 0.001), input="u",
+                          output="y", q=60, order=4, setup="controller", controller=0.5,
+                          options=PrbsOptions(prbs_order=11))
     assert np.allclose(dc_gain(ga), dc_gain(res.model), rtol=1e-12)
     assert main([*base, "--output-mode", "held", "-o", str(tmp_path / "h.json")]) == 0
     gh = load_model(tmp_path / "h.json")

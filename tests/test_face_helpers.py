@@ -9,7 +9,7 @@ import pytest
 from scipy.signal import lfilter
 
 from vvtlab.design import drop_feedthrough, parse_controller, parse_numbers
-from vvtlab.identification import dc_gain, identification_metadata, identify
+from vvtlab.identification import PrbsOptions, dc_gain, identification_metadata, identify
 from vvtlab.signals import prbs
 
 
@@ -89,7 +89,7 @@ def test_drop_feedthrough_refuses_a_real_one() -> None:
 def test_identification_metadata_reads_the_result() -> None:
     u = prbs(7, periods=3)
     y = lfilter([0.0, 0.5], [1.0, -0.5], u)  # y+ = 0.5 y + 0.5 u: DC gain 1 (exact data)
-    res = identify(u, y, dt=0.005, markov=20, order=1, prbs_order=7)
+    res = identify(u, y, dt=0.005, q=20, order=1, options=PrbsOptions(prbs_order=7))
     md = identification_metadata(res, created_by="t", data="d.csv", inputs=("u",),
                                  output="y", controller=None, name="G",
                                  units={"u": "V", "y": "degCA"})

@@ -41,6 +41,7 @@ from vvtlab.design import (
     thesis_occ,
     thesis_plant,
 )
+from vvtlab.identification import PrbsOptions
 from vvtlab.io import save_model
 from vvtlab.signals import prbs
 
@@ -160,7 +161,7 @@ def _identified() -> control.StateSpace:
     g = control.c2d(thesis_plant("3.29"), DT)
     u = prbs(8, amplitude=0.5, periods=3)
     y = DiscreteController(g).run(u)
-    res = identify(u, y, dt=DT, q=40, order=2, prbs_order=8)
+    res = identify(u, y, dt=DT, q=40, order=2, options=PrbsOptions(prbs_order=8))
     m = res.model
     return control.ss(m.A, m.B, m.C, m.D, DT, inputs=["u"], outputs=["phase"])
 

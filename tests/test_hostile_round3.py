@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from vvtlab.cli import main
+from vvtlab.identification import PrbsOptions
 from vvtlab.io import (
     ModelFileError,
     Record,
@@ -397,7 +398,7 @@ def test_identify_refuses_an_absurd_scale() -> None:
     r = inverse_prbs(8, periods=2)
     y = control.forced_response(g, U=r).outputs
     with pytest.raises(ValueError, match=r"y is out of range: \|values\| up to \d\.\d+e\+299"):
-        identify(r, 1e300 * y, dt=0.005, q=10, order=1, prbs_order=8)
+        identify(r, 1e300 * y, dt=0.005, q=10, order=1, options=PrbsOptions(prbs_order=8))
 
 
 def test_simulate_refuses_absurd_gains_and_names_a_diverging_loop() -> None:

@@ -28,6 +28,7 @@ from vvtlab.identification import (
     remove_mode,
     suggest_order,
 )
+from vvtlab.io import Record
 
 DT = 0.005
 
@@ -139,7 +140,7 @@ def test_random_2x2_orders_1_to_8_first_100_markov_exact():
         uu = rng.choice([-1.0, 1.0], size=(3000, 2))
         yy = simulate(A, B, C, D, uu)
         r = identify(uu, yy, dt=1.0, q=2 * n + 2, order=n, method="general",
-                     estimator=MarkovOptions(arx_order=n + 2))
+                     options=MarkovOptions(arx_order=n + 2))
         g = r.model
         assert rel_err(true_markov(g.A, g.B, g.C, g.D, 100), M) < 1e-8, n
 
@@ -272,8 +273,9 @@ def test_multirate_prbs_fast_markov_exact_from_slow_samples(p):
     ticks = np.arange(1, u.size, p)
     times = ticks * DT - 0.0013  # events between ticks, assigned to the tick after
     assert np.array_equal(event_ticks(times, dt=DT), ticks)
-    est = identify(u, y[ticks], dt=DT, output_times=times, q=10, order=3,
-                   prbs_order=n, prbs=PrbsOptions(output_offset=0.0))
+    est = identify(Record.from_arrays(u, y[ticks], dt=DT, output_times=times), input="u",
+                   output="y", q=10, order=3,
+                   options=PrbsOptions(prbs_order=n, output_offset=0.0))
     assert est.output_ratio == p
     g = est.model
     M = true_markov(A, B, C, D, 100)
@@ -319,12 +321,12 @@ def test_rate_ratio_sharing_a_factor_with_prbs_period_is_an_error():
     y = sig.lfilter([0, 0.1], [1, -0.9], u)
     ticks = np.arange(0, u.size, 6)
     with pytest.raises(ValueError, match=r"gcd\(6, 4095\) = 3"):
-        identify(u, y[ticks], dt=DT, output_times=ticks * DT, q=10, order=1,
-                 prbs_order=12, method="prbs")
+        identify(Record.from_arrays(u, y[ticks], dt=DT, output_times=ticks * DT), input="u",
+                 output="y", q=10, order=1, method="prbs", options=PrbsOptions(prbs_order=12))
     # method="auto" never refuses what another estimator identifies: it says why it
     # left the exact estimator and uses the multi-rate FIR least squares
-    res = identify(u, y[ticks], dt=DT, output_times=ticks * DT, q=10, order=1,
-                   prbs_order=12)
+    res = identify(Record.from_arrays(u, y[ticks], dt=DT, output_times=ticks * DT), input="u",
+                   output="y", q=10, order=1, options=PrbsOptions(prbs_order=12))
     assert res.method == "general"
     assert any("gcd(6, 4095) = 3" in n for n in res.notes)
     assert dc_gain(res.model).item() == pytest.approx(1.0, rel=1e-3)
@@ -337,7 +339,7 @@ def test_record_shorter_than_one_prbs_period():
     u = vvtlab.inverse_prbs(10)[:1500]
     y = sig.lfilter([0, 0.1], [1, -0.9], u)
     with pytest.raises(ValueError, match="shorter than one period"):
-        identify(u, y, dt=DT, q=10, order=1, prbs_order=10)
+        identify(u, y, dt=DT, q=10, order=1, options=PrbsOptions(prbs_order=10))
 
 
 def test_nan_in_data_is_an_error():
@@ -379,14 +381,10 @@ def test_bad_options_name_the_argument():
         identify(u, y, dt=DT, q=1, order=1)
     with pytest.raises(TypeError, match="identify: q must be an integer, got float"):
         identify(u, y, dt=DT, q=10.5, order=1)  # type: ignore[arg-type]
-    with pytest.raises(TypeError, match="identify: q is required"):
-        identify(u, y, dt=DT, order=1)
-    # markov= (an int here, the array on Identification) is the deprecated name of q
-    with pytest.warns(DeprecationWarning, match="markov= is deprecated, pass q="):
-        old = identify(u, y, dt=DT, markov=10, order=1)
-    assert old.q == 10 and old.markov.shape == (10, 1, 1)
-    with pytest.raises(TypeError, match="not both q and its deprecated name markov"):
-        identify(u, y, dt=DT, q=10, markov=10, order=1)
+    with pytest.raises(TypeError, match="'q'"):  # required: Python's own message
+        identify(u, y, dt=DT, order=1)  # type: ignore[call-arg]
+    # markov= (the array on Identification), the old name of q: a TypeError naming q=
+    # (tests/test_identify_signature.py)
     with pytest.raises(ValueError, match="dt must be a positive"):
         identify(u, y, dt=-1.0, q=10, order=1)
     with pytest.raises(ValueError, match="controller is required"):
@@ -548,7 +546,7 @@ def test_identify_result_is_frozen_and_complete():
         warnings.simplefilter("error")  # clean data: no warning from identify
         for cat in (DeprecationWarning, PendingDeprecationWarning, FutureWarning):
             warnings.simplefilter("default", cat)  # a newer release's notices about itself
-        res = vvtlab.identify(r, y, dt=DT, q=10, order=1, prbs_order=8)
+        res = vvtlab.identify(r, y, dt=DT, q=10, order=1, options=PrbsOptions(prbs_order=8))
     assert isinstance(res, vvtlab.Identification)
     assert res.model.dt == DT and res.continuous is not None and res.continuous.dt == 0
     assert res.markov.shape == (10, 1, 1)
@@ -583,8 +581,8 @@ def test_minimal_realization_and_mimo_controller_setup():
     Ccl = np.hstack([C, np.zeros((2, 2))])
     r = rng.choice([-1.0, 1.0], size=(4000, 2))
     y = simulate(Acl, Bcl, Ccl, np.zeros((2, 2)), r)
-    res = identify(r, y, dt=1.0, q=12, order=5, method="general",
-                   estimator=MarkovOptions(arx_order=6), setup="controller", controller=kd)
+    res = identify(r, y, dt=1.0, q=12, order=5, method="general", setup="controller", controller=kd,
+                   options=MarkovOptions(arx_order=6))
     assert res.model.nstates == 3
     assert rel_err(true_markov(res.model.A, res.model.B, res.model.C, res.model.D, 50),
                    M) < 1e-7

@@ -4,8 +4,6 @@ data, and vvtlab's own code on the new spellings (issue 22, point 3)."""
 from __future__ import annotations
 
 import ast
-import dataclasses
-import inspect
 import json
 from pathlib import Path
 
@@ -16,36 +14,22 @@ import scipy.signal as sig
 
 import vvtlab
 from vvtlab.identification import (
-    CancelRule,
-    GeneralOptions,
-    MarkovOptions,
-    OrderSelection,
     PrbsOptions,
-    TrustOptions,
     identify,
 )
 from vvtlab.io import EventChannel, Record
 
 REPO = Path(__file__).resolve().parents[1]
 DT = 0.005
-#: The keywords that moved into option objects (identify's ``**deprecated``).
-MOVED = {"discard_periods", "output_offset", "arx_order", "n_markov", "cancel_tol",
-         "cancel_rtol"}
-
-
-def test_no_option_of_identify_has_two_spellings():
-    # introspected: no parameter of identify is also a field of an option object it
-    # takes, and the moved keywords are not in the signature (only **deprecated takes
-    # them, with a warning)
-    params = inspect.signature(identify).parameters
-    fields = {f.name: cls.__name__ for cls in (PrbsOptions, MarkovOptions, CancelRule,
-                                               GeneralOptions, OrderSelection, TrustOptions)
-              for f in dataclasses.fields(cls)}
-    assert not {p: fields[p] for p in params if p in fields}
-    assert not MOVED & set(params)
-    var_kw = [p.name for p in params.values() if p.kind is inspect.Parameter.VAR_KEYWORD]
-    assert var_kw == ["deprecated"]
-    assert params["q"].kind is inspect.Parameter.KEYWORD_ONLY
+#: identify's keywords that moved into ``options=`` (this release: they warn) or were
+#: removed (last release's moved keywords and ``markov=``): no caller uses them.
+MOVED = {"prbs_order", "output_times", "t0", "output_mode", "feedthrough", "command",
+         "loop_method", "approach", "cancel", "controller_discretization", "prbs",
+         "estimator", "general", "order_selection", "trust",
+         "discard_periods", "output_offset", "arx_order", "n_markov", "cancel_tol",
+         "cancel_rtol", "markov"}
+#: Files that use the old spellings on purpose: the deprecation tests.
+DEPRECATION_TESTS = {"tests/test_identify_signature.py"}
 
 
 def _event_record():
@@ -60,18 +44,18 @@ def _event_record():
     return rec, r, y[ticks], times
 
 
-def test_identify_on_a_record_with_an_event_output_equals_the_array_call():
+def test_identify_on_a_record_with_an_event_output_equals_the_array_record():
     rec, r, ye, times = _event_record()
-    kw = dict(q=10, order=1, prbs_order=8)
+    kw = dict(q=10, order=1, options=PrbsOptions(prbs_order=8))
     a = identify(rec, input="r", output="phase", **kw)
-    b = identify(r, ye, dt=DT, output_times=times, **kw)
+    b = identify(Record.from_arrays(r, ye, dt=DT, output_times=times), input="u",
+                 output="y", **kw)
     # the same computation on the same arrays: bit for bit
     np.testing.assert_array_equal(a.markov, b.markov)
     np.testing.assert_array_equal(np.asarray(a.model.A), np.asarray(b.model.A))
     assert a.output_ratio == b.output_ratio == 3
     assert a.model.input_labels == ["r"] and a.model.output_labels == ["phase"]
-    with pytest.raises(TypeError, match=r"^identify: output_times comes from the Record"):
-        identify(rec, input="r", output="phase", output_times=times, **kw)
+    assert b.model.input_labels == ["u"] and b.model.output_labels == ["y"]
     with pytest.raises(ValueError, match=r"^identify: dt: 0.01 s differs from the record"):
         identify(rec, input="r", output="phase", dt=0.01, **kw)
     with pytest.raises(ValueError, match=r"^identify: input: 'phase' is not a fast channel"):
@@ -82,9 +66,9 @@ def test_identify_on_a_time_response_equals_the_array_call():
     g = control.ss(control.tf([0, 0.1], [1, -0.9], DT), inputs="u", outputs="y")
     r = vvtlab.inverse_prbs(8, periods=2)
     resp = control.forced_response(g, T=2.0 + np.arange(r.size) * DT, U=r)
-    a = identify(resp, q=10, order=1, prbs_order=8)
-    b = identify(r, np.asarray(resp.outputs).ravel(), dt=DT, t0=2.0, q=10, order=1,
-                 prbs_order=8)
+    a = identify(resp, q=10, order=1, options=PrbsOptions(prbs_order=8))
+    b = identify(r, np.asarray(resp.outputs).ravel(), dt=DT, q=10, order=1,
+                 options=PrbsOptions(prbs_order=8))
     np.testing.assert_array_equal(a.markov, b.markov)
     assert a.model.input_labels == ["u"] and a.model.output_labels == ["y"]
 
@@ -92,24 +76,50 @@ def test_identify_on_a_time_response_equals_the_array_call():
 # ------------------------------------------------------- vvtlab's own code, new spellings
 
 
+def _name(node: ast.Call) -> str:
+    f = node.func
+    return f.id if isinstance(f, ast.Name) else f.attr if isinstance(f, ast.Attribute) else ""
+
+
+def _wrappers(tree: ast.AST) -> set[str]:
+    """Functions of the file that hand their ``**kwargs`` on to identify (a test's
+    ``_quiet(u, y, **kw)``): their calls are scanned as identify's."""
+    out = set()
+    for fn in ast.walk(tree):
+        if isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef) and fn.args.kwarg:
+            kw = fn.args.kwarg.arg
+            if any(isinstance(c, ast.Call) and _name(c) == "identify" and any(
+                    k.arg is None and isinstance(k.value, ast.Name) and k.value.id == kw
+                    for k in c.keywords) for c in ast.walk(fn)):
+                out.add(fn.name)
+    return out
+
+
 def _calls(tree: ast.AST) -> list[tuple[str, list[str], int]]:
     out = []
+    names = {"identify", "identify_record"} | _wrappers(tree)
     for node in ast.walk(tree):
         if isinstance(node, ast.Call):
-            f = node.func
-            name = f.id if isinstance(f, ast.Name) else f.attr if isinstance(
-                f, ast.Attribute) else ""
-            if name in ("identify", "identify_record"):
-                out.append((name, [k.arg for k in node.keywords if k.arg], node.lineno))
+            name = _name(node)
+            if name in names:
+                keys = [k.arg for k in node.keywords if k.arg]
+                for k in node.keywords:  # **{"prbs_order": 7} / **dict(prbs_order=7)
+                    v = k.value
+                    if k.arg is None and isinstance(v, ast.Dict):
+                        keys += [e.value for e in v.keys if isinstance(e, ast.Constant)]
+                    elif k.arg is None and isinstance(v, ast.Call) and getattr(
+                            v.func, "id", "") == "dict":
+                        keys += [kw.arg for kw in v.keywords if kw.arg]
+                out.append((name, keys, node.lineno))
     return out
 
 
 def _sources() -> list[tuple[str, str]]:
-    skip = {"src/vvtlab/identification/_record_input.py"}  # the deprecated wrapper itself
     out = [(str(p.relative_to(REPO)), p.read_text(encoding="utf-8"))
-           for d in ("src", "benchmarks") for p in sorted((REPO / d).rglob("*.py"))
-           if str(p.relative_to(REPO)) not in skip]
-    for nb in sorted((REPO / "docs" / "examples").glob("*.ipynb")):
+           for d in ("src", "benchmarks", "tests", "examples")
+           for p in sorted((REPO / d).rglob("*.py"))
+           if str(p.relative_to(REPO)) not in DEPRECATION_TESTS]
+    for nb in sorted([*(REPO / "docs").rglob("*.ipynb"), *(REPO / "examples").rglob("*.ipynb")]):
         cells = json.loads(nb.read_text(encoding="utf-8"))["cells"]
         out += [(f"{nb.relative_to(REPO)}[{i}]", "".join(c["source"]))
                 for i, c in enumerate(cells) if c["cell_type"] == "code"]
@@ -122,8 +132,10 @@ def _sources() -> list[tuple[str, str]]:
 
 
 def test_vvtlab_code_notebooks_and_docs_call_identify_with_the_new_spellings():
-    # every call of identify / identify_record in src, benchmarks, the example notebooks
-    # and the python blocks of README and docs: no moved keyword, no identify_record
+    # every call of identify / identify_record in src, tests, benchmarks, examples, the
+    # notebooks and the python blocks of README and docs (the deprecation tests aside):
+    # no moved or removed keyword, no identify_record, and no dict literal spliced in
+    # with ``**`` that carries one
     bad = []
     n_calls = 0
     for where, text in _sources():
@@ -137,7 +149,7 @@ def test_vvtlab_code_notebooks_and_docs_call_identify_with_the_new_spellings():
             if name == "identify_record" or old:
                 bad.append(f"{where}:{line}: {name} {old}")
     assert not bad, "\n".join(bad)
-    assert n_calls > 20  # the scan sees the callers (CLI, app, sweep, experiments, ...)
+    assert n_calls > 120  # the scan sees the callers (147 today: CLI, experiments, tests, docs)
 
 
 def test_a_representative_run_emits_no_deprecation_from_vvtlab(tmp_path):

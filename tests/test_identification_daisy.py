@@ -32,9 +32,8 @@ def validation_fit(order: int, *, q: int = 30, arx_order: int = 10) -> float:
     u, y = d[:, 0], d[:, 1]
     ni = 600
     mu, my = u[:ni].mean(), y[:ni].mean()
-    res = identify(u[:ni] - mu, y[:ni] - my, dt=1.0, q=q, order=order,
-                   method="general",
-                   estimator=MarkovOptions(arx_order=arx_order))
+    res = identify(u[:ni] - mu, y[:ni] - my, dt=1.0, q=q, order=order, method="general",
+                   options=MarkovOptions(arx_order=arx_order))
     yh = np.asarray(control.forced_response(res.model, U=u - mu).outputs) + my
     return float(fit_percent(y[ni:], yh[ni:])[0])
 

@@ -15,6 +15,7 @@ import vvtlab
 from vvtlab.identification import (
     DelayEstimate,
     FrequencyResponseEstimate,
+    PrbsOptions,
     compare,
     estimate_delay,
     estimate_frequency_response,
@@ -269,7 +270,7 @@ def test_identification_plot_with_band_and_data_estimate(tmp_path):
     g = control.c2d(control.ss(control.tf([1.0], [0.3, 1.0])), 0.005)
     u = vvtlab.inverse_prbs(9, periods=6)
     y = _sim(g, u)[:, 0] + 0.01 * rng.standard_normal(u.size)
-    ident = identify(u, y, dt=0.005, q=30, order=1, prbs_order=9)
+    ident = identify(u, y, dt=0.005, q=30, order=1, options=PrbsOptions(prbs_order=9))
     assert ident.band is not None
     data = estimate_frequency_response(u, y, dt=0.005, segment=1022, window="boxcar",
                                        overlap=0.0)

@@ -20,12 +20,14 @@ from vvtlab.identification import (
     GeneralOptions,
     MarkovOptions,
     OutputTimesError,
+    PrbsOptions,
     RecordTooShortError,
     compare,
     dc_gain,
     frequency_response_hz,
     identify,
 )
+from vvtlab.io import Record
 
 F_GRID = np.logspace(np.log10(0.05), np.log10(2.0), 40)
 #: The issue's accuracy: DC within 5 %, |G| within 10 % over 0.05-2 Hz.
@@ -51,8 +53,9 @@ def errors(model, plant):
 def run(r, te, ye, Kp=0.2, **kw):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = identify(r, ye, dt=DT, output_times=te, q=60, setup="controller",
-                       controller=Kp, prbs_order=11, **{"order": 3, **kw})
+        res = identify(Record.from_arrays(r, ye, dt=DT, output_times=te), input="u", output="y",
+                       q=60, setup="controller", controller=Kp, **{"order": 3, **kw},
+                       options=PrbsOptions(prbs_order=11))
     return res, [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)]
 
 
@@ -161,7 +164,7 @@ def test_compare_in_the_compensator_loop_and_the_summary_shows_the_verdict():
     c = compare(g, r2, y, dt=DT, controller=0.2, excitation="input")
     assert c.fit[0] == pytest.approx(100.0, abs=1e-6)
     res = identify(r2, y, dt=DT, q=60, order=4, setup="compensator", controller=0.2,
-                   prbs_order=9)
+                   options=PrbsOptions(prbs_order=9))
     assert res.validation is not None and "from the input" in res.validation.kind
     rows = dict(identification_summary(res).rows)
     assert {"validation", "band", "trust"} <= set(rows)
@@ -174,16 +177,17 @@ def test_every_event_sampled_result_carries_a_band_and_a_validation():
     r = vvtlab.inverse_prbs(9, periods=4)
     te = np.arange(0.0013, r.size * DT, 0.02)  # regular, every 4 ticks
     _, ye, _ = event_loop(plant, 0.5, r, te)
-    kw = dict(dt=DT, output_times=te[:ye.size], q=30, setup="controller", controller=0.5,
-              prbs_order=9)
-    res = identify(r, ye, order=None, **kw)
+    rec = Record.from_arrays(r, ye, dt=DT, output_times=te[:ye.size])
+    kw = dict(input="u", output="y", q=30, setup="controller", controller=0.5,
+              options=PrbsOptions(prbs_order=9))
+    res = identify(rec, order=None, **kw)
     assert res.band is not None and res.band.source
     assert res.validation is not None and res.validation.reading
     assert res.trust is not None and res.trust.trusted, res.trust.reasons
     # order 1 cannot lump the 1.3 ms event offset and hold: in the loop its response is
     # 16 % off (fit 84 % against 99.8 % at order 2; |G| 4.4 % off, inside the 10 %, so
     # not flagged): the validation shows it
-    one = identify(r, ye, order=1, **kw)
+    one = identify(rec, order=1, **kw)
     assert one.validation.fit < res.validation.fit - 10.0
     assert one.validation.error_share > 0.01 > res.validation.error_share
 
@@ -225,7 +229,7 @@ def test_refinement_adds_no_negative_real_pole_and_never_fits_worse():
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 plain = identify(u, y, dt=1.0, q=20, order=order, method="general",
-                                 general=GeneralOptions(refine="none"))
+                                 options=GeneralOptions(refine="none"))
                 kept = identify(u, y, dt=1.0, q=20, order=order, method="general")
             f0 = compare(plain.model, u, y, dt=1.0, remove_means=True).fit[0]
             f1 = compare(kept.model, u, y, dt=1.0, remove_means=True).fit[0]
@@ -261,4 +265,5 @@ def test_refuses_event_times_outside_the_input_record():
     t = np.arange(0.0, r.size * DT, 0.02)
     y = np.zeros(t.size) + np.sin(t)
     with pytest.raises(OutputTimesError, match="before and 0 after the input record"):
-        identify(r, y, dt=DT, output_times=t - 1.0, q=10, order=1)
+        identify(Record.from_arrays(r, y, dt=DT, output_times=t - 1.0), input="u", output="y", q=10,
+                 order=1)

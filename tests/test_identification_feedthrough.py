@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import vvtlab as v
+from vvtlab.identification import MarkovOptions, PrbsOptions
 
 
 def _loop_data() -> tuple[np.ndarray, np.ndarray]:
@@ -21,9 +22,11 @@ def _loop_data() -> tuple[np.ndarray, np.ndarray]:
 
 def test_feedthrough_false_gives_strictly_proper_models() -> None:
     r, y = _loop_data()
-    kw = dict(dt=0.005, q=30, order=1, setup="controller", controller=0.5, prbs_order=9)
-    with_d = v.identify(r, y, **kw)  # type: ignore[arg-type]
-    no_d = v.identify(r, y, feedthrough=False, **kw)  # type: ignore[arg-type]
+    kw = dict(dt=0.005, q=30, order=1, setup="controller", controller=0.5)
+    prbs = PrbsOptions(prbs_order=9)
+    with_d = v.identify(r, y, **kw, options=prbs)  # type: ignore[arg-type]
+    no_d = v.identify(r, y, **kw,  # type: ignore[arg-type]
+                      options=(prbs, MarkovOptions(feedthrough=False)))
     assert np.abs(with_d.estimate.markov[0]).max() > 0  # noise makes the estimate non-zero
     for sys in (no_d.model, no_d.closed_loop, no_d.continuous):
         assert sys is not None and np.all(np.asarray(sys.D) == 0.0)
@@ -39,4 +42,4 @@ def test_feedthrough_false_gives_strictly_proper_models() -> None:
 def test_feedthrough_must_be_a_bool() -> None:
     r, y = _loop_data()
     with pytest.raises(TypeError, match="feedthrough"):
-        v.identify(r, y, dt=0.005, q=30, order=1, feedthrough="no")  # type: ignore[arg-type]
+        v.identify(r, y, dt=0.005, q=30, order=1, options=MarkovOptions(feedthrough="no"))  # type: ignore[arg-type]

@@ -6,7 +6,7 @@ import control
 import numpy as np
 import pytest
 
-from vvtlab.identification import frequency_response_hz, markov_frequency_response
+from vvtlab.identification import PrbsOptions, frequency_response_hz, markov_frequency_response
 
 
 def _fir_response(taps: np.ndarray, f_hz: np.ndarray, dt: float) -> np.ndarray:
@@ -66,7 +66,8 @@ def test_the_uncertainty_band_uses_it():
     g = control.ss(0.8, 1.0, 0.5, 0.0, 1.0)
     u = prbs(7, amplitude=1.0, periods=5)
     y = np.asarray(control.forced_response(g, U=u).outputs) + 0.01 * rng.normal(size=u.size)
-    res = identify(u, y, dt=1.0, q=20, order=1, setup="open-loop", prbs_order=7)
+    res = identify(u, y, dt=1.0, q=20, order=1, setup="open-loop",
+                   options=PrbsOptions(prbs_order=7))
     band = res.band
     assert band is not None
     per = res.estimate.per_period  # (k, L, 1, 1)

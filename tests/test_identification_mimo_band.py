@@ -16,6 +16,7 @@ import pytest
 
 from vvtlab.identification import (
     GeneralOptions,
+    LoopOptions,
     ResponseBand,
     TrustOptions,
     frequency_response_hz,
@@ -69,7 +70,7 @@ def test_monte_carlo_mimo_band_covers_the_true_response_per_pair():
     cover, wrong = [], []
     for d in range(20):
         u, y = _open_loop(100 + d)
-        res = _quiet(u, y, dt=1.0, q=20, order=3, method="general", general=FAST)
+        res = _quiet(u, y, dt=1.0, q=20, order=3, method="general", options=FAST)
         b = res.band
         assert b is not None and b.mimo and b.magnitude.shape == (b.frequency.size, 2, 2)
         f = np.logspace(np.log10(b.frequency[0]), np.log10(0.45), 40)
@@ -88,7 +89,7 @@ def test_monte_carlo_mimo_band_covers_the_true_response_per_pair():
 
 def test_mimo_verdict_checks_dc_per_pair_and_says_there_is_no_crossover():
     u, y = _open_loop(3, noise=0.1)
-    res = _quiet(u, y, dt=1.0, q=20, order=3, method="general", general=FAST)
+    res = _quiet(u, y, dt=1.0, q=20, order=3, method="general", options=FAST)
     assert res.trust is not None and res.trust.trusted, res.trust.reasons
     checks = " ".join(res.trust.checks)
     assert "per pair" in checks and all(f"y{i}<-u{j}" in checks for i in (1, 2)
@@ -137,7 +138,7 @@ def test_mimo_controller_setup_band_through_the_matrix_formula():
     band grid (single draw: the Monte Carlo above is the coverage claim)."""
     r, y, u = _p_loop(noise=0.2)
     res = _quiet(u=r, y=y, dt=1.0, q=20, order=3, setup="controller",
-                 controller=0.3 * np.eye(2), command=u)
+                 controller=0.3 * np.eye(2), options=LoopOptions(command=u))
     assert res.loop_method == "command" and res.band is not None and res.band.mimo
     g = np.abs(frequency_response_hz(PLANT, res.band.frequency))
     inside = np.mean((g >= res.band.lower) & (g <= res.band.upper), axis=0)
@@ -148,7 +149,7 @@ def test_too_short_a_mimo_record_says_why_it_has_no_band():
     """40 samples: four segments of 10, fewer than the 2 (2 m + 1) = 10 output samples an
     FIR of the shortest length (2 lags, 2 inputs) needs on each after its first lag."""
     u, y = _open_loop(4, n=40)
-    res = _quiet(u, y, dt=1.0, q=4, order=1, method="general", general=FAST)
+    res = _quiet(u, y, dt=1.0, q=4, order=1, method="general", options=FAST)
     assert res.band is None
     why = [n for n in res.notes if n.startswith("no uncertainty band")]
     assert len(why) == 1 and "segments of" in why[0] and "record longer" in why[0]
@@ -194,7 +195,7 @@ def test_mimo_identification_plot_draws_every_pair_with_its_band(tmp_path):
     from vvtlab.plotting import plot_bode_comparison
 
     u, y = _open_loop(5, noise=0.1)
-    res = _quiet(u, y, dt=1.0, q=20, order=3, method="general", general=FAST)
+    res = _quiet(u, y, dt=1.0, q=20, order=3, method="general", options=FAST)
     a1, a2 = res.plot()
     labels = [c.get_label() for c in a1.collections]
     assert len(labels) == 4 and all(f"band y{i}<-u{j}" in " ".join(labels)
@@ -304,9 +305,9 @@ def test_a_mimo_controller_loop_is_validated_through_the_known_controller():
     # K: the right model passes output by output; a model of too low an order fails
     r, y, u = _p_loop(noise=0.05)
     right = _quiet(u=r, y=y, dt=1.0, q=20, order=3, setup="controller",
-                   controller=0.3 * np.eye(2), command=u)
+                   controller=0.3 * np.eye(2), options=LoopOptions(command=u))
     low = _quiet(u=r, y=y, dt=1.0, q=20, order=1, setup="controller",
-                 controller=0.3 * np.eye(2), command=u)
+                 controller=0.3 * np.eye(2), options=LoopOptions(command=u))
     assert right.validation is not None and low.validation is not None
     assert right.validation.kind.startswith("closed loop through the known controller")
     assert right.validation.passed, right.validation.reading

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import vvtlab
-from vvtlab.identification import OrderSelection, identify
+from vvtlab.identification import OrderSelection, PrbsOptions, identify
 from vvtlab.identification._order import DC_SETTLED, choose_order, dc_credibility
 
 REPO = Path(__file__).resolve().parents[1]
@@ -114,7 +114,7 @@ def test_reason_names_the_held_out_fit_and_the_gap_order():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ins = identify(u, y, dt=1.0, q=20, order=None, method="general",
-                       order_selection=OrderSelection(criterion="in-sample"))
+                       options=OrderSelection(criterion="in-sample"))
     assert ins.order_choice is not None and ins.order_choice.criterion == "in-sample"
     assert "criterion 'in-sample' asked for" in ins.order_choice.reason
 
@@ -125,7 +125,7 @@ def test_prbs_record_falls_back_to_the_in_sample_score_and_says_why():
     y = np.asarray(control.forced_response(g, U=r).outputs)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = identify(r, y, dt=0.005, q=10, order=None, prbs_order=8)
+        res = identify(r, y, dt=0.005, q=10, order=None, options=PrbsOptions(prbs_order=8))
     ch = res.order_choice
     assert ch is not None and ch.criterion == "in-sample"
     assert "the hold-out needs the general estimator" in ch.reason
@@ -148,7 +148,7 @@ def _validation_fit(name: str, order: int | None) -> tuple[float, int]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = identify(u[:ni], y[:ni], dt=1.0, q=40, order=order, method="general",
-                       order_selection=OrderSelection(max_order=8))
+                       options=OrderSelection(max_order=8))
         if name == "ball-and-beam":
             fit = vvtlab.compare(res.model, u, y, dt=1.0, horizon=1, warmup=ni,
                                  kalman_gain=res.predictor_gain).fit[0]

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import vvtlab
+from vvtlab.identification import PrbsOptions
 from vvtlab.plotting import plot_bode_comparison, plot_singular_values, plot_step_comparison
 
 DT = 0.005
@@ -17,7 +18,7 @@ def ident():
     g = control.c2d(control.ss(control.tf([1.0], [1.0, 1.0, 1.0])), DT)
     r = vvtlab.inverse_prbs(11, periods=2)  # Table 2-4 setting for G2
     y = control.forced_response(g, U=r).outputs
-    return vvtlab.identify(r, y, dt=DT, q=60, order=2, prbs_order=11), g
+    return vvtlab.identify(r, y, dt=DT, q=60, order=2, options=PrbsOptions(prbs_order=11)), g
 
 
 def test_singular_value_chart_marks_orders(tmp_path, ident):
@@ -59,7 +60,7 @@ def test_bode_comparison_shades_the_per_period_band(tmp_path):
     r = vvtlab.inverse_prbs(9, periods=5)
     y = np.asarray(control.forced_response(g, U=r).outputs).ravel()
     y = y + 0.05 * np.random.default_rng(2).standard_normal(y.size)
-    res = vvtlab.identify(r, y, dt=DT, q=60, order=1, prbs_order=9)
+    res = vvtlab.identify(r, y, dt=DT, q=60, order=1, options=PrbsOptions(prbs_order=9))
     assert res.band is not None and res.band.periods == 4
     fig = plot_bode_comparison({"identified": res.model}, band=res.band,
                                path=tmp_path / "band.png")

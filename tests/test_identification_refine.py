@@ -93,7 +93,7 @@ def test_iteration_cap_is_stated_in_the_notes():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = identify(u, y, dt=1.0, q=20, order=4, method="general",
-                       general=GeneralOptions(max_nfev=2))
+                       options=GeneralOptions(max_nfev=2))
     assert any("stopped at the cap of 2 evaluations (GeneralOptions.max_nfev)" in n
                for n in res.notes), res.notes
     with warnings.catch_warnings():
@@ -110,8 +110,8 @@ def test_order_selection_ends_with_the_whole_record_fit_of_the_chosen_order():
     rng = np.random.default_rng(6)
     u = rng.standard_normal(1500)
     y = np.asarray(control.forced_response(g, U=u).outputs) + 0.02 * rng.standard_normal(1500)
-    kw = dict(dt=1.0, q=20, method="general", estimator=MarkovOptions(arx_order=16),
-              order_selection=OrderSelection(max_order=6))
+    kw = dict(dt=1.0, q=20, method="general",
+              options=(MarkovOptions(arx_order=16), OrderSelection(max_order=6)))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         auto = identify(u, y, order=None, **kw)

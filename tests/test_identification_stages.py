@@ -3,7 +3,6 @@ sanity warnings and the per-period uncertainty band."""
 
 from __future__ import annotations
 
-import re
 import warnings
 
 import control
@@ -14,6 +13,7 @@ import scipy.signal as sig
 import vvtlab
 from vvtlab.identification import (
     CancelRule,
+    LoopOptions,
     MarkovOptions,
     PrbsOptions,
     dc_gain,
@@ -46,7 +46,7 @@ def test_stages_compose_to_identify():
     H = qmarkov_cover(est.markov, 60, 2, dt=DT).model
     ol = open_loop(H, "controller", 2.0)
     res = identify(r, y, dt=DT, q=60, order=2, setup="controller", controller=2.0,
-                   prbs_order=11)
+                   options=PrbsOptions(prbs_order=11))
     f = np.array([0.01, 0.1, 0.5, 1.0, 10.0])
     np.testing.assert_allclose(frequency_response_hz(ol.model, f),
                                frequency_response_hz(res.model, f), rtol=1e-9)
@@ -55,55 +55,13 @@ def test_stages_compose_to_identify():
                                frequency_response_hz(G2, f[:3]), rtol=0.02)
 
 
-def test_moved_keywords_warn_with_the_new_spelling_and_still_work():
-    # the keywords that moved into option objects: same result as the option object
-    # (bit for bit: the same options reach the same code), one DeprecationWarning each
-    # whose one line names the new spelling with the value given
-    rng = np.random.default_rng(3)
-    u = rng.standard_normal(3000)
-    y = sig.lfilter([0, 0.1], [1, -0.9], u) + 0.01 * rng.standard_normal(3000)
-    with pytest.warns(DeprecationWarning) as caught:
-        a = identify(u, y, dt=DT, q=20, order=1, arx_order=12, n_markov=200)
-    msgs = sorted(str(w.message) for w in caught if w.category is DeprecationWarning)
-    assert msgs == [
-        "identify: arx_order= is deprecated; use estimator=MarkovOptions(arx_order=12)",
-        "identify: n_markov= is deprecated; use estimator=MarkovOptions(n_markov=200)"]
-    assert caught[0].filename == __file__  # points at the caller
-    b = identify(u, y, dt=DT, q=20, order=1,
-                 estimator=MarkovOptions(arx_order=12, n_markov=200))
-    np.testing.assert_allclose(a.markov, b.markov, rtol=0, atol=0)
+def test_markov_options_lengths_have_named_defaults():
+    # the keywords that moved into MarkovOptions last release (now removed: see
+    # tests/test_identify_signature.py) keep their defaults as named formulas
     assert MarkovOptions().arx_for(None, 3000, 1, 1) == 14  # round(3000^(1/3))
-    assert MarkovOptions().fir_for(60) == 300
-    r = vvtlab.inverse_prbs(7, periods=3)
-    yr = sig.lfilter([0, 0.1], [1, -0.9], r)
-    for old, new in (
-            (dict(discard_periods=1), "prbs=PrbsOptions(discard_periods=1)"),
-            (dict(output_offset=0.0), "prbs=PrbsOptions(output_offset=0.0)"),
-            (dict(cancel_tol=0.2), "cancel=CancelRule(tol=0.2)"),
-            (dict(cancel_rtol=0.3), "cancel=CancelRule(rtol=0.3)")):
-        with pytest.warns(DeprecationWarning, match=f"^identify: {next(iter(old))}= is "
-                          f"deprecated; use {re.escape(new)}$"):
-            identify(r, yr, dt=DT, q=10, order=1, prbs_order=7, **old)
-
-
-def test_a_moved_keyword_beside_its_option_object_is_an_error_naming_both():
-    # before: cancel=CancelRule(tol=0.1) with cancel_tol=0.2 silently ignored the keyword
-    u = np.random.default_rng(3).standard_normal(400)
-    y = sig.lfilter([0, 0.1], [1, -0.9], u)
-    cases = (
-        (dict(cancel=CancelRule(tol=0.1), cancel_tol=0.2),
-         "cancel_tol= and cancel=CancelRule(...) both given; use only "
-         "cancel=CancelRule(tol=0.2)"),
-        (dict(estimator=MarkovOptions(arx_order=12), arx_order=3),
-         "arx_order= and estimator=MarkovOptions(...) both given"),
-        (dict(prbs=PrbsOptions(), discard_periods=1),
-         "discard_periods= and prbs=PrbsOptions(...) both given"))
-    for kw, msg in cases:
-        with pytest.raises(TypeError, match=f"^identify: {re.escape(msg)}"):
-            identify(u, y, dt=DT, q=20, order=1, **kw)  # type: ignore[arg-type]
-    with pytest.raises(TypeError, match=r"^identify: unexpected keyword argument\(s\) "
-                                        r"\['arx_ordr'\]"):
-        identify(u, y, dt=DT, q=20, order=1, arx_ordr=3)
+    assert MarkovOptions().fir_for(60) == 300  # max(5 q, 100)
+    assert MarkovOptions(arx_order=12).fir_for(60) == 12  # arx_order= always meant both
+    assert MarkovOptions().n_markov_for(60, 3000) == 500  # max(3 q, 500), at most N - 1
 
 
 def test_option_objects_check_their_fields():
@@ -184,12 +142,12 @@ def test_recorded_command_disagreeing_with_the_controller_warns_and_is_used():
         blind = identify(r, y, **kw)
     assert dc_gain(blind.model).item() == pytest.approx(0.5, rel=0.02)  # halved, silently
     with pytest.warns(RuntimeWarning, match=r"recorded command disagrees .* 0\.5 x K\(r - y\)"):
-        res = identify(r, y, command=u, **kw)
+        res = identify(r, y, **kw, options=LoopOptions(command=u))
     assert res.loop_method == "command"
     assert dc_gain(res.model).item() == pytest.approx(1.0, rel=0.02)
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)  # the right spec: no warning
-        ok = identify(r, y, command=u, **{**kw, "controller": 0.1})
+        ok = identify(r, y, **{**kw, "controller": 0.1}, options=LoopOptions(command=u))
     assert dc_gain(ok.model).item() == pytest.approx(1.0, rel=0.02)
 
 
@@ -212,11 +170,11 @@ def test_band_from_per_period_estimates_covers_the_truth_and_scales_with_noise(s
         if setup == "open-loop":
             y = np.asarray(control.forced_response(G1, U=r).outputs).ravel()
             y = y + sigma * np.random.default_rng(11).standard_normal(y.size)
-            res = identify(r, y, dt=DT, q=60, order=1, prbs_order=9)
+            res = identify(r, y, dt=DT, q=60, order=1, options=PrbsOptions(prbs_order=9))
         else:
             y = closed_loop_data(2.0, r, noise=sigma, seed=11, G=G1)
-            res = identify(r, y, dt=DT, q=60, order=1, prbs_order=9,
-                           setup="controller", controller=2.0)
+            res = identify(r, y, dt=DT, q=60, order=1, setup="controller", controller=2.0,
+                           options=PrbsOptions(prbs_order=9))
         b = res.band
         assert b is not None and b.periods == 8 and b.coverage == 2.0
         true = np.abs(frequency_response_hz(G1, b.frequency)[:, 0, 0])
@@ -225,9 +183,10 @@ def test_band_from_per_period_estimates_covers_the_truth_and_scales_with_noise(s
         assert np.all(b.lower <= b.magnitude) and np.all(b.magnitude <= b.upper)
         widths.append(np.median(b.std_error))
     assert widths[1] / widths[0] == pytest.approx(2.0, rel=0.25)  # linear in the noise
-    one = identify(r[:2 * 2 * 511], y[:2 * 2 * 511], dt=DT, q=60, order=1, prbs_order=9,
+    one = identify(r[:2 * 2 * 511], y[:2 * 2 * 511], dt=DT, q=60, order=1,
                    **({} if setup == "open-loop" else dict(setup="controller",
-                                                           controller=2.0)))
+                                                            controller=2.0)),
+                   options=PrbsOptions(prbs_order=9))
     # a single steady period has no period-to-period spread: the band comes from four
     # segments of the record instead (issue 21), and says so
     assert one.band is not None and "4 equal record segments" in one.band.source

@@ -17,11 +17,15 @@ import pytest
 import vvtlab
 from vvtlab.identification import (
     CancelRule,
+    LoopOptions,
+    MarkovOptions,
+    PrbsOptions,
     controller_statespace,
     dc_gain,
     frequency_response_hz,
     identify,
 )
+from vvtlab.io import Record
 
 DT = 0.005
 
@@ -101,7 +105,7 @@ def test_open_loop_2_14_table_2_4_settings_dc_and_poles_within_2_percent():
         gd = control.c2d(control.ss(G), DT)
         r = vvtlab.inverse_prbs(n, periods=2)
         y = control.forced_response(gd, U=r).outputs
-        res = identify(r, y, dt=DT, q=q, order=order, prbs_order=n)
+        res = identify(r, y, dt=DT, q=q, order=order, options=PrbsOptions(prbs_order=n))
         assert res.suggested_order == order
         gc = res.continuous
         assert gc is not None
@@ -122,7 +126,7 @@ def test_folding_error_falls_as_prbs_order_rises():
     for n in (5, 6, 7, 8, 10):
         r = vvtlab.inverse_prbs(n, periods=2)
         y = control.forced_response(gd, U=r).outputs
-        res = identify(r, y, dt=DT, q=10, order=1, prbs_order=n)
+        res = identify(r, y, dt=DT, q=10, order=1, options=PrbsOptions(prbs_order=n))
         errs.append(abs(dc_gain(res.model).item() - 1.0))
     print("DC gain error by PRBS order 5,6,7,8,10:", np.round(errs, 5))
     assert all(a > b for a, b in itertools.pairwise(errs)), errs
@@ -134,7 +138,7 @@ def test_folding_error_falls_as_prbs_order_rises():
         r = vvtlab.inverse_prbs(n, periods=2)
         y = loop_sim(G1, K, np.zeros_like(r), r)
         res = identify(r, y, dt=DT, q=60, order=2, setup="compensator", controller=K,
-                       cancel=False)
+                       options=LoopOptions(cancel=False))
         lo.append(ratio_to_true(res.model, G1, [0.01])[0])
     print("compensator/PI |G_id/G| at 0.01 Hz, n = 9, 11:", np.round(lo, 4))
     assert abs(1 - lo[1]) < abs(1 - lo[0]) / 5
@@ -143,7 +147,8 @@ def test_folding_error_falls_as_prbs_order_rises():
 # ------------------------------------------------------------------ Tables 2-5 / 2-6
 
 
-def _three_setups(G, K, n, q, order, **kw):
+def _three_setups(G, K, n, q, order, cancel=True):
+    loop = LoopOptions(cancel=cancel)
     m = 2 ** n - 1
     r = vvtlab.inverse_prbs(n, periods=2)
     z = np.zeros_like(r)
@@ -152,11 +157,13 @@ def _three_setups(G, K, n, q, order, **kw):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         out["controller"] = identify(r, loop_sim(G, K, r, z), dt=DT, q=q, order=order,
-                                     setup="controller", controller=K, prbs_order=n, **kw)
+                                     setup="controller", controller=K,
+                                     options=(PrbsOptions(prbs_order=n), loop))
         out["compensator"] = identify(r, loop_sim(G, K, z, r), dt=DT, q=q, order=order,
-                                      setup="compensator", controller=K, prbs_order=n, **kw)
+                                      setup="compensator", controller=K,
+                                      options=(PrbsOptions(prbs_order=n), loop))
         out["general"] = identify(np.column_stack([r, r2]), loop_sim(G, K, r, r2), dt=DT,
-                                  q=q, order=order, setup="general", **kw)
+                                  q=q, order=order, setup="general", options=loop)
     return out
 
 
@@ -247,7 +254,7 @@ def test_pi_controller_near_pole_zero_cancellation_repairs(G, K, n, q, order):
         r = vvtlab.inverse_prbs(n, periods=2)
         y = loop_sim(G, K, np.zeros_like(r), r)
         fix = identify(r, y, dt=DT, q=q, order=order, setup="compensator", controller=K,
-                       cancel=CancelRule(tol=0.3))
+                       options=LoopOptions(cancel=CancelRule(tol=0.3)))
         assert dc_gain(fix.model).item() == pytest.approx(1.0, rel=0.02)
 
 
@@ -267,9 +274,9 @@ def test_general_setup_with_the_exact_prbs_estimator():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             raw = identify(u, y, dt=DT, q=q, order=order, setup="general",
-                           prbs_order=n, cancel=False)
+                           options=(PrbsOptions(prbs_order=n), LoopOptions(cancel=False)))
             fix = identify(u, y, dt=DT, q=q, order=order, setup="general",
-                           prbs_order=n)
+                           options=PrbsOptions(prbs_order=n))
         assert raw.method == "prbs" and raw.estimate.prbs_kind == "inverse+plain"
         lo = ratio_to_true(raw.model, G, [1e-3, 1e-2])
         out[(n, K == 0.2)] = lo
@@ -289,9 +296,9 @@ def test_approach_a_and_b_almost_identical():
     r = vvtlab.inverse_prbs(11, periods=2)
     y = loop_sim(G1, K, r, np.zeros_like(r))
     ra = identify(r, y, dt=DT, q=60, order=2, setup="controller", controller=K,
-                  approach="a")
+                  options=LoopOptions(approach="a"))
     rb = identify(r, y, dt=DT, q=60, order=2, setup="controller", controller=K,
-                  approach="b")
+                  options=LoopOptions(approach="b"))
     assert ra.continuous is not None and rb.continuous is not None
     f = np.logspace(-2, 1, 13)
     fa = frequency_response_hz(ra.continuous, f)[:, 0, 0]
@@ -318,8 +325,9 @@ def test_hil_multirate_closed_loop_dc_and_delay(rpm):
     te, ye = hil_sim(r, rpm)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        res = identify(r, ye, dt=DT, output_times=te, q=60, order=4,
-                       setup="controller", controller=0.5, prbs_order=n)
+        res = identify(Record.from_arrays(r, ye, dt=DT, output_times=te), input="u", output="y",
+                       q=60, order=4, setup="controller", controller=0.5,
+                       options=PrbsOptions(prbs_order=n))
     T = 120.0 / (rpm * 4)
     assert res.output_ratio == round(T / DT)
     dc = dc_gain(res.model).item()
@@ -349,9 +357,9 @@ def test_hil_held_output_includes_sample_and_hold_delay(rpm):
     te, ye = hil_sim(r, rpm)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        res = identify(r, ye, dt=DT, output_times=te, q=60, order=4,
-                       setup="controller", controller=0.5, prbs_order=n,
-                       output_mode="held")
+        res = identify(Record.from_arrays(r, ye, dt=DT, output_times=te), input="u", output="y",
+                       q=60, order=4, setup="controller", controller=0.5,
+                       options=(PrbsOptions(prbs_order=n), MarkovOptions(output_mode="held")))
     T = 120.0 / (rpm * 4)
     f = np.array([0.5, 1.0, 2.0])
     fr = frequency_response_hz(res.model, f)[:, 0, 0]
@@ -376,21 +384,23 @@ def test_hil_1800_rpm_events_between_ticks():
     te, ye = hil_sim(r, 1800)
     with pytest.raises(ValueError, match="residues"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        identify(r, ye, dt=DT, output_times=te, q=60, order=4, setup="controller",
-                 controller=0.5, prbs_order=n, method="prbs")
+        identify(Record.from_arrays(r, ye, dt=DT, output_times=te), input="u", output="y", q=60,
+                 order=4, setup="controller", controller=0.5, method="prbs",
+                 options=PrbsOptions(prbs_order=n))
     with pytest.warns(RuntimeWarning, match="tick spacing of the output samples is irregular"):
         with pytest.raises(ValueError, match="residues"):
-            identify(r, ye, dt=DT, output_times=te, q=60, order=4, setup="controller",
-                     controller=0.5, prbs_order=n, method="prbs")
-    auto = identify(r, ye, dt=DT, output_times=te, q=60, order=4, setup="controller",
-                    controller=0.5, prbs_order=n)
+            identify(Record.from_arrays(r, ye, dt=DT, output_times=te), input="u", output="y", q=60,
+                     order=4, setup="controller", controller=0.5, method="prbs",
+                     options=PrbsOptions(prbs_order=n))
+    auto = identify(Record.from_arrays(r, ye, dt=DT, output_times=te), input="u", output="y", q=60,
+                    order=4, setup="controller", controller=0.5, options=PrbsOptions(prbs_order=n))
     assert auto.method == "general"
     assert "irregular" in auto.notes[0] or any("irregular" in x for x in auto.notes)
     assert dc_gain(auto.model).item() == pytest.approx(1.0, rel=0.03)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        res = identify(r, ye, dt=DT, output_times=te, q=60, order=4,
-                       setup="controller", controller=0.5, method="general")
+        res = identify(Record.from_arrays(r, ye, dt=DT, output_times=te), input="u", output="y",
+                       q=60, order=4, setup="controller", controller=0.5, method="general")
     assert res.output_ratio is None
     assert dc_gain(res.model).item() == pytest.approx(1.0, rel=0.05)
 
@@ -418,13 +428,13 @@ def test_hil_jittered_events_default_call_identifies(rpm, periods):
     assert np.ptp(np.diff(np.ceil(te / DT - 1e-9))) >= 1  # tick spacing is irregular
     f = np.logspace(np.log10(0.05), np.log10(2.0), 40)
     g0 = np.abs(frequency_response_hz(G_HIL, f)[:, 0, 0])
-    kw = dict(dt=0.005, output_times=te, q=60, order=2, setup="controller",
-              controller=0.5, prbs_order=11)
+    kw = dict(input="u", output="y", q=60, order=2, setup="controller",
+              controller=0.5, options=PrbsOptions(prbs_order=11))
     noisy = ye + 0.02 * np.ptp(ye) * rng.standard_normal(ye.size)
     for y, tol in ((ye, 0.05), (noisy, 0.10)):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # e.g. "no continuous model"
-            res = identify(r, y, **kw)
+            res = identify(Record.from_arrays(r, y, dt=0.005, output_times=te), **kw)
         dc = dc_gain(res.model).item()
         err = np.max(np.abs(np.abs(frequency_response_hz(res.model, f)[:, 0, 0]) / g0 - 1))
         print(f"jitter {rpm} rpm, {periods} periods, tol {tol}: DC {dc:.4f}, max |G| err "
@@ -441,7 +451,8 @@ def test_forcing_prbs_on_jittered_events_warns_with_the_reason():
                      (rng.uniform(size=20000) < 0.2))  # now and then late across a tick
     with pytest.warns(RuntimeWarning, match="biased here: the tick spacing .* irregular"):
         try:
-            identify(r, ye, dt=DT, output_times=te, q=60, order=2, setup="controller",
-                     controller=0.5, prbs_order=11, method="prbs")
+            identify(Record.from_arrays(r, ye, dt=DT, output_times=te), input="u", output="y", q=60,
+                     order=2, setup="controller", controller=0.5, method="prbs",
+                     options=PrbsOptions(prbs_order=11))
         except ValueError as exc:  # and, if residues are missing, the error says so too
             assert "residues" in str(exc)

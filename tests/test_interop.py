@@ -12,7 +12,12 @@ import pytest
 
 import vvtlab as v
 from vvtlab.design import discretize, occ, pi_controller
-from vvtlab.identification import identify, identify_record, label_identification
+from vvtlab.identification import (
+    MarkovOptions,
+    PrbsOptions,
+    identify,
+    label_identification,
+)
 from vvtlab.io import EventChannel, Record, load_model, read_record, write_record
 
 pd = pytest.importorskip("pandas")
@@ -100,8 +105,8 @@ def test_record_accepts_a_dataframe_and_refuses_bad_frames():
 
 
 def _identified(rec: Record):
-    return identify(rec, input="r", output="phase", q=40, order=3,
-                    setup="controller", controller=0.1, feedthrough=False)
+    return identify(rec, input="r", output="phase", q=40, order=3, setup="controller",
+                    controller=0.1, options=MarkovOptions(feedthrough=False))
 
 
 def test_identify_on_a_record_names_the_models_after_the_channels():
@@ -112,8 +117,8 @@ def test_identify_on_a_record_names_the_models_after_the_channels():
     assert res.closed_loop.input_labels == ["r"] and res.closed_loop.output_labels == ["phase"]
     assert res.controller.input_labels == ["e"] and res.controller.output_labels == ["u"]
     # same numbers as identify on the arrays (labels only differ): the same computation
-    ref = identify(rec["r"], rec["phase"], dt=DT, t0=rec.t0, q=40, order=3,
-                   setup="controller", controller=0.1, feedthrough=False)
+    ref = identify(rec["r"], rec["phase"], dt=DT, q=40, order=3, setup="controller", controller=0.1,
+                   options=MarkovOptions(feedthrough=False))
     np.testing.assert_array_equal(np.asarray(G.A), np.asarray(ref.model.A))
     np.testing.assert_array_equal(res.markov, ref.markov)
     # the identified plant is the true plant (noise-free data; measured 9e-5 relative on the
@@ -148,14 +153,14 @@ def test_identify_accepts_time_response_data():
     r = v.inverse_prbs(8, amplitude=1.0, periods=2)
     g = control.ss(PLANT, inputs="u", outputs="phase", name="bench")
     resp = control.forced_response(g, T=1.0 + np.arange(r.size) * DT, U=r)
-    res = label_identification(identify(resp, q=30, order=3, prbs_order=8),
+    res = label_identification(identify(resp, q=30, order=3, options=PrbsOptions(prbs_order=8)),
                                inputs="u", outputs="phase", name="Gid")
-    ref = identify(r, resp.outputs, dt=DT, t0=1.0, q=30, order=3, prbs_order=8)
+    ref = identify(r, resp.outputs, dt=DT, q=30, order=3, options=PrbsOptions(prbs_order=8))
     assert res.model.name == "Gid" and res.model.input_labels == ["u"]
     assert res.model.output_labels == ["phase"]
     np.testing.assert_allclose(control.dcgain(res.model), control.dcgain(ref.model), rtol=1e-12)
     # the response's own labels name the models; its time base is t0 and dt
-    plain = identify(resp, q=30, order=3, prbs_order=8)
+    plain = identify(resp, q=30, order=3, options=PrbsOptions(prbs_order=8))
     assert plain.model.input_labels == ["u"] and plain.model.output_labels == ["phase"]
     np.testing.assert_allclose(plain.markov, ref.markov, rtol=1e-12, atol=0)
     with pytest.raises(ValueError, match=r"^identify: input: \['x'\] not among"):
@@ -168,21 +173,6 @@ def test_identify_accepts_time_response_data():
         identify(r, resp.outputs, q=30, order=3)
     with pytest.raises(TypeError, match=r"^identify: y is required"):
         identify(r, dt=DT, q=30, order=3)
-
-
-def test_identify_record_is_deprecated_and_still_works():
-    rec = _closed_loop_record()
-    kw = dict(q=40, order=3, setup="controller", controller=0.1, feedthrough=False)
-    with pytest.warns(DeprecationWarning, match=r"^identify_record is deprecated; use "
-                      r"identify\(data, input=\.\.\., output=\.\.\.\) and "
-                      r"label_identification\(res, command=\.\.\., name=\.\.\.\)$"):
-        old = identify_record(rec, input="r", output="phase", name="Gid", **kw)
-    new = identify(rec, input="r", output="phase", **kw)
-    assert old.model.name == "Gid" and old.model.output_labels == ["phase"]
-    np.testing.assert_array_equal(np.asarray(old.model.A), np.asarray(new.model.A))
-    with pytest.warns(DeprecationWarning), pytest.raises(
-            TypeError, match=r"Record or a control\.TimeResponseData"):
-        identify_record(np.zeros(3), q=3, order=1)
 
 
 def test_identify_hints_at_a_transposed_array():

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import vvtlab as v
+from vvtlab.identification import PrbsOptions
 from vvtlab.io import EventChannel, Record, Summary, format_values
 from vvtlab.plotting import (
     plot_bode_comparison,
@@ -33,7 +34,7 @@ def results():
     g = control.c2d(control.ss(control.tf([1.0], [1.0, 1.0, 1.0])), DT)
     r = v.inverse_prbs(11, periods=2)
     y = control.forced_response(g, U=r).outputs
-    ident = v.identify(r, y, dt=DT, q=60, order=2, prbs_order=11)
+    ident = v.identify(r, y, dt=DT, q=60, order=2, options=PrbsOptions(prbs_order=11))
     design = v.design.thesis_occ("3.33")
     sim = v.simulate(v.plants.make_plant("hil"), design.controller, 10.0, duration=0.5)
     rec = Record(dt=DT, t0=1234.5, fast={"r": r[:400], "u": r[:400]},

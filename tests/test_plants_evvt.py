@@ -25,6 +25,8 @@ import numpy as np
 import pytest
 
 import vvtlab._thesis_data as _thesis_data
+from vvtlab.identification import PrbsOptions
+from vvtlab.io import Record
 from vvtlab.plants import (
     CamTorque,
     EVVTBench,
@@ -547,8 +549,9 @@ def test_bench_closed_loop_identification_table_4_4(rpm):
     r = 20.0 + inverse_prbs(13, 10.0, periods=periods)
     res = simulate(EVVTBench(), 70.0, r, duration=r.size * DT, rpm=rpm,
                    feedforward=HalfEngineSpeed(), initial_phase=20.0)
-    idn = identify(r, res.event_measured, output_times=res.event_times, dt=DT,
-                   q=100, order=4, setup="controller", controller=70.0, prbs_order=13)
+    idn = identify(Record.from_arrays(r, res.event_measured, dt=DT, output_times=res.event_times),
+                   input="u", output="y", q=100, order=4, setup="controller", controller=70.0,
+                   options=PrbsOptions(prbs_order=13))
     gi = idn.continuous if idn.continuous is not None else idn.model
     gb = EVVTBench().linear_model(rpm)
     for f in (0.5, 1.0, 2.0, 3.0):

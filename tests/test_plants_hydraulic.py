@@ -14,6 +14,8 @@ import control
 import numpy as np
 import pytest
 
+from vvtlab.identification import LoopOptions, PrbsOptions
+from vvtlab.io import Record
 from vvtlab.metrics import StepReport, step_metrics
 from vvtlab.plants import (
     HydraulicBench,
@@ -578,9 +580,10 @@ def test_closed_loop_identification_recovers_table_3_3(rpm: float, markov: int,
     bench = HydraulicBench(rpm=rpm, oil_psi=60)
     res = simulate(bench, 0.1, r, duration=r.size * 0.005, rpm=rpm, initial_phase=-14.0,
                    feedforward=ConstantBias(bench.null_duty(-14.0)), rng=3)
-    idn = identify(r, res.event_measured, output_times=res.event_times, dt=0.005,
-                   q=markov, order=2, setup="controller", controller=0.1,
-                   prbs_order=13, approach="b")
+    idn = identify(Record.from_arrays(r, res.event_measured, dt=0.005,
+                                      output_times=res.event_times),
+                   input="u", output="y", q=markov, order=2, setup="controller", controller=0.1,
+                   options=(PrbsOptions(prbs_order=13), LoopOptions(approach="b")))
     w = 2 * np.pi * np.array([0.05, 0.1, 0.3, 1.0, 2.0, 3.0])
     g_id = np.array([complex(np.squeeze(idn.continuous(1j * x))) for x in w])
     g_th = np.array([complex(np.squeeze(TABLE_3_3_FULL[int(rpm)](1j * x))) for x in w])
