@@ -25,7 +25,8 @@ def test_site_builds_strict_with_identify_occ_simulate_pages(tmp_path):
     pages = {name: (tmp_path / "site" / "api" / name / "index.html").read_text(encoding="utf-8")
              for name in ("identify", "occ", "simulate")}
     # rendered from the docstrings: signatures and numpydoc sections
-    assert "identify_record" in pages["identify"] and "Parameters" in pages["identify"]
+    assert "LoopOptions" in pages["identify"] and "Parameters" in pages["identify"]
+    assert "from_arrays" in pages["identify"]  # the record an event output comes in
     assert "output-covariance" in pages["occ"].lower() and "anti_windup_gain" in pages["occ"]
     assert "SimulationResult" in pages["simulate"] and "Parameters" in pages["simulate"]
     assert (tmp_path / "site" / "examples" / "python_control_interop.ipynb").is_file()

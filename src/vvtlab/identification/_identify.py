@@ -93,7 +93,7 @@ class Identification:
     model : control.StateSpace
         Identified open-loop plant, discrete, ``dt`` = input (fast) rate.
         For closed-loop setups: after removing near-cancelling pole/zero
-        pairs (when ``cancel=True``).
+        pairs (unless ``LoopOptions(cancel=False)``).
     continuous : control.StateSpace or None
         ``d2c`` (zoh, matrix logarithm) of ``model`` — for approach ``"b"``
         the continuous-time plant solved directly; ``None`` when no real
@@ -377,7 +377,7 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
         Order of the realized model (the closed-loop model for the
         ``"formula"`` loop method, as in thesis Table 2-4; the plant for
         ``"command"``).  ``None`` / ``"auto"``: every order up to
-        ``order_selection.max_order`` is realized (one ARX/OKID stage for all)
+        ``OrderSelection.max_order`` is realized (one ARX/OKID stage for all)
         and scored by the fit of the recorded output -- for the general
         estimator with the output at every tick on a held-out tail, each order
         fitted on the rest (:class:`OrderSelection`), elsewhere in-sample; the
