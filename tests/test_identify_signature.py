@@ -269,3 +269,45 @@ def test_an_option_group_the_run_does_not_use_is_named_in_the_notes():
                for n in gen.notes)
     assert not any(n.startswith("options:")
                    for n in identify(r, y, dt=DT, q=10, order=1).notes)
+
+
+def test_record_from_arrays_names_its_channels_and_carries_several_event_outputs():
+    # one input, two outputs sampled every third tick at the same times: the record
+    # (channels u, y1, y2) gives the same computation as the old output_times= call
+    r, y = _prbs_data()
+    Y = np.column_stack([y, sig.lfilter([0, 0.2], [1, -0.5], r)])
+    ticks = np.arange(1, r.size, 3)
+    times = ticks * DT
+    rec = Record.from_arrays(r, Y[ticks], dt=DT, output_times=times)
+    assert rec.channels == ("u", "y1", "y2") and set(rec.events) == {"y1", "y2"}
+    assert Record.from_arrays(np.column_stack([r, r]), y, dt=DT).channels == (
+        "u1", "u2", "y")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        new = identify(rec, input="u", output=["y1", "y2"], q=10, order=2)
+        with pytest.warns(DeprecationWarning, match="^identify: output_times= is deprecated"):
+            old = identify(r, Y[ticks], dt=DT, output_times=times, q=10, order=2)
+    _same(old, new)
+    assert new.model.output_labels == ["y1", "y2"]
+    mixed = Record(dt=DT, fast={"u": r, "f": y}, events={"y1": (times, Y[ticks, 0])})
+    with pytest.raises(ValueError, match=r"^identify: output: \['f', 'y1'\] must be all "
+                                         r"fast channels or event channels"):
+        identify(mixed, input="u", output=["f", "y1"], q=10, order=2)
+    with pytest.raises(ValueError, match=r"^Record.from_arrays: u must have shape"):
+        Record.from_arrays(np.zeros((4, 2, 2)), y, dt=DT)
+
+
+def test_loop_options_command_names_a_record_channel():
+    # the recorded command by channel name (a Record) or as the array: the same run
+    r, _ = _prbs_data()
+    ycl = sig.lfilter([0, 0.05], [1, -0.85], r)  # G K / (1 + G K), K = 0.5
+    u = 0.5 * (r - ycl)
+    rec = Record(dt=DT, fast={"r": r, "u": u, "y": ycl})
+    kw = dict(input="r", output="y", q=10, order=1, setup="controller", controller=0.5)
+    by_name = identify(rec, **kw, options=LoopOptions(command="u"))
+    by_array = identify(rec, **kw, options=LoopOptions(command=u))
+    assert by_name.loop_method == by_array.loop_method == "command"
+    _same(by_name, by_array)
+    with pytest.raises(ValueError, match=r"^identify: LoopOptions.command: 'v' is not a "
+                                         r"fast channel of the record"):
+        identify(rec, **kw, options=LoopOptions(command="v"))
