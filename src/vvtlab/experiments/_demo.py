@@ -335,7 +335,8 @@ def demo_identify(experiment: DemoExperiment | Record, *, q: int = MARKOV,
     ``vvtlab identify --order auto``): candidates 1..``max_order`` scored by the fit
     of the recorded phase, only stable models with the data's DC sign; the
     singular-value-gap order if it fits within 2 fit-% of the best, else the
-    smallest such order.  ``feedthrough=False``: OCC's plant is strictly proper.
+    smallest such order.  ``MarkovOptions(feedthrough=False)``: OCC's plant is strictly
+    proper.
 
     Raises
     ------
@@ -485,7 +486,8 @@ def _design_and_step_lines(ident: Identification, design: OCCDesign,
         "Multi-input OCC (thesis §3.6.3, eq. 3.33 settings): output-variance bound Ȳ = 200, "
         "W = I₂, V = 0.01, R = diag(1, 20); the loop controller is K1 + K2/s. OCC's plant "
         "(3.13) is strictly proper: the closed loop cannot answer within the tick it is "
-        "excited, so identification was told `feedthrough=False` (the estimated M₀, "
+        "excited, so identification was told `MarkovOptions(feedthrough=False)` (the "
+        "estimated M₀, "
         f"|M₀| = {m0:.2g}, is noise and was set to 0).", "",
         markdown_table(["", "value"], [
             ["converged", str(design.converged)], ["iterations", str(design.iterations)],
