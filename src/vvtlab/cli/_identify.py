@@ -185,12 +185,12 @@ def _identify(args: argparse.Namespace, out: Path, order: int | None,
     return res, plots, caught, note
 
 
-def _options(args: argparse.Namespace) -> tuple[object, ...]:
+def _options(args: argparse.Namespace) -> tuple[Any, ...]:
     """The option groups of :func:`vvtlab.identify` from the command line's flags (the
     flags keep their names; this is their one translation)."""
     from vvtlab.identification import CancelRule, LoopOptions, MarkovOptions, PrbsOptions
 
-    groups: list[object] = [
+    groups: list[Any] = [
         PrbsOptions(prbs_order=args.prbs_order),
         MarkovOptions(arx_order=args.arx_order, output_mode=args.output_mode,
                       feedthrough=not args.no_feedthrough)]

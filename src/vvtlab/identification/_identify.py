@@ -211,6 +211,10 @@ class Identification:
         return draw("plot_identification", self, data=data, **options)
 
 
+#: One option group of ``identify(..., options=...)``.
+OptionGroup = (PrbsOptions | MarkovOptions | LoopOptions | GeneralOptions | OrderSelection
+               | TrustOptions)
+
 #: Keywords of ``identify`` moved into ``options=`` this release: old keyword -> (its
 #: option class, the field; ``None``: the keyword was the whole group).  They still work
 #: for this release and warn (``DeprecationWarning``) with the new spelling.
@@ -340,7 +344,8 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
              method: Literal["auto", "prbs", "white", "general"] = "auto",
              input: Sequence[str] | str | None = None,
              output: Sequence[str] | str | None = None,
-             options: Any = (), **moved: Any) -> Identification:
+             options: OptionGroup | Sequence[OptionGroup] | IdentifyOptions = (),
+             **moved: Any) -> Identification:
     """Identify a fast-rate plant model from (closed-loop, multi-rate) data.
 
     ``identify(u, y, dt=...)`` on arrays, or ``identify(record, input="r",
