@@ -35,6 +35,7 @@ from vvtlab.experiments._report import markdown_table, write_report
 from vvtlab.experiments._tf import tf_text
 from vvtlab.identification import (
     Identification,
+    MarkovOptions,
     OrderSelection,
     PrbsOptions,
     dc_gain,
@@ -334,7 +335,8 @@ def demo_identify(experiment: DemoExperiment | Record, *, q: int = MARKOV,
     ``vvtlab identify --order auto``): candidates 1..``max_order`` scored by the fit
     of the recorded phase, only stable models with the data's DC sign; the
     singular-value-gap order if it fits within 2 fit-% of the best, else the
-    smallest such order.  ``feedthrough=False``: OCC's plant is strictly proper.
+    smallest such order.  ``MarkovOptions(feedthrough=False)``: OCC's plant is strictly
+    proper.
 
     Raises
     ------
@@ -342,17 +344,17 @@ def demo_identify(experiment: DemoExperiment | Record, *, q: int = MARKOV,
         When the identified model has no continuous-time equivalent (the design plant).
     """
     record = experiment.record if isinstance(experiment, DemoExperiment) else experiment
-    phase = record.events["phase"]
     # thesis §3.6.1's protocol: the first period is discarded (the estimator's default
     # skips only the measured linear transient; on the hydraulic bench the hysteresis and
     # dead band settle over the first period below the noise: with it the identified DC
     # comes out 1-5 % lower, demo seeds 0-5, issue 22)
     whole = record.n_samples // (2 * (2 ** prbs_order - 1))
-    ident = identify(record["r"], phase.values, output_times=phase.times, dt=record.dt,
-                     q=q, order=order, setup="controller", controller=p_gain,
-                     prbs_order=prbs_order, feedthrough=False,
-                     prbs=PrbsOptions(discard_periods=1 if whole >= 2 else None),
-                     order_selection=OrderSelection(max_order=max_order))
+    ident = identify(record, input="r", output="phase", q=q, order=order,
+                     setup="controller", controller=p_gain,
+                     options=(PrbsOptions(prbs_order=prbs_order,
+                                          discard_periods=1 if whole >= 2 else None),
+                              MarkovOptions(feedthrough=False),
+                              OrderSelection(max_order=max_order)))
     if ident.continuous is None:
         raise ValueError("demo_identify: the identified model has no continuous-time equivalent: "
                          + "; ".join(ident.notes))
@@ -484,7 +486,8 @@ def _design_and_step_lines(ident: Identification, design: OCCDesign,
         "Multi-input OCC (thesis §3.6.3, eq. 3.33 settings): output-variance bound Ȳ = 200, "
         "W = I₂, V = 0.01, R = diag(1, 20); the loop controller is K1 + K2/s. OCC's plant "
         "(3.13) is strictly proper: the closed loop cannot answer within the tick it is "
-        "excited, so identification was told `feedthrough=False` (the estimated M₀, "
+        "excited, so identification was told `MarkovOptions(feedthrough=False)` (the "
+        "estimated M₀, "
         f"|M₀| = {m0:.2g}, is noise and was set to 0).", "",
         markdown_table(["", "value"], [
             ["converged", str(design.converged)], ["iterations", str(design.iterations)],
