@@ -71,6 +71,8 @@ EXACT_ALLOWED: dict[tuple[str, str], str] = {
     ("test_reproduce_engine_mode.py",
      "test_cam_torque_option_off_leaves_the_bench_unchanged"): SAME,
     ("test_interop.py", "test_identify_on_a_record_names_the_models_after_the_channels"): SAME,
+    ("test_identification_refine.py",
+     "test_run_off_the_negative_real_axis_is_skipped_only_where_it_repeats_the_first"): SAME,
     ("test_identification_api.py",
      "test_identify_on_a_record_with_an_event_output_equals_the_array_record"): SAME,
     ("test_identification_api.py", "test_identify_on_a_time_response_equals_the_array_call"):
