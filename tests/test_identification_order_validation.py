@@ -1,6 +1,6 @@
-"""Order selection by validation (issue 22 point 4): a held-out fit beside the
-singular-value gap, its reason printed, and a DC-sign check that refuses a data DC
-estimate that is not credible."""
+"""Order selection by validation (issue 22 point 4): rolling-origin cross-validation
+with the one-standard-error rule beside the singular-value gap, its reason printed, and
+a DC-sign check that refuses a data DC estimate that is not credible."""
 
 from __future__ import annotations
 
@@ -13,7 +13,13 @@ import pytest
 
 import vvtlab
 from vvtlab.identification import OrderSelection, identify
-from vvtlab.identification._order import DC_SETTLED, choose_order, dc_credibility
+from vvtlab.identification._order import (
+    DC_SETTLED,
+    choose_by_folds,
+    choose_order,
+    dc_credibility,
+    one_standard_error,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -107,9 +113,16 @@ def test_reason_names_the_held_out_fit_and_the_gap_order():
         res = identify(u, y, dt=1.0, q=20, order=None, method="general")
     ch = res.order_choice
     assert ch is not None and ch.criterion == "validation"
-    assert "held-out fit" in ch.reason and "fitted on the first 800 alone" in ch.reason
-    assert f"gap order {ch.suggested}" in ch.reason or "singular-value gap" in ch.reason
+    # 1200 samples: the last half scored in 4 rolling-origin blocks of 150
+    assert "held-out fit" in ch.reason and "rolling-origin cross-validation" in ch.reason
+    assert "last 4 blocks of about 150 samples" in ch.reason
+    assert "one-standard-error rule" in ch.reason
+    assert f"gap order {ch.suggested}" in ch.reason
     assert ch.order == 2  # a second-order plant, 5 % noise: the held-out fit says 2
+    assert ch.best >= ch.order
+    for sc in ch.scores:  # the fit is the mean of the 4 fold fits, each reported
+        assert len(sc.fold_fits) == 4 and sc.fit == pytest.approx(np.mean(sc.fold_fits))
+    assert [sc.standard_error for sc in ch.scores if sc.order == ch.best] == [0.0]
     assert "order choice" in repr(res) and "held-out fit" in repr(res)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -136,6 +149,53 @@ def test_order_selection_options_are_checked():
         OrderSelection(criterion="aic")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"OrderSelection\.holdout"):
         OrderSelection(holdout=0.9)
+    with pytest.raises(ValueError, match=r"OrderSelection\.folds"):
+        OrderSelection(folds=1)  # a standard error needs two folds
+
+
+# ------------------------------------------------------------- the one-standard-error rule
+
+
+def test_one_standard_error_rule_on_a_known_table():
+    """Hand-computed (rows: folds, columns: orders 1..4).  Order 3 has the best mean
+    (60.0).  Order 1's fold-by-fold differences to it are 0.5, 0.3, 0.4, 0.4: mean 0.4,
+    standard error 0.082 / 2 = 0.041, so it is not within one standard error, nor is
+    order 2 (differences 1, 0, 2, 1: mean 1.0, standard error 0.41): order 3 is taken.
+    The folds differ in difficulty by 10 points, alike for every order: the unpaired
+    standard error of the best (std of 50, 60, 70, 60 over 2: 4.1) would take order 1."""
+    best_col = np.array([50.0, 60.0, 70.0, 60.0])
+    fits = np.column_stack([best_col - [0.5, 0.3, 0.4, 0.4], best_col - [1.0, 0.0, 2.0, 1.0],
+                            best_col, best_col - [0.2, 0.1, -0.1, 0.2]])
+    pick, best, se = one_standard_error(fits, [True] * 4)
+    assert best == 2 and pick == 2 and se[2] == 0.0
+    assert se[0] == pytest.approx(np.sqrt(0.02 / 3) / 2)
+    assert se[1] == pytest.approx(np.sqrt(2.0 / 3) / 2)
+    # order 2 with differences 1.0, -0.6, 0.8, 0.0: mean 0.3, standard error
+    # sqrt(1.64 / 3) / 2 = 0.37 -> within one standard error: the smaller order 2 is taken
+    fits[:, 1] = best_col - [1.0, -0.6, 0.8, 0.0]
+    pick, best, se = one_standard_error(fits, [True] * 4)
+    assert best == 2 and pick == 1 and se[1] == pytest.approx(np.sqrt(1.64 / 3) / 2)
+    # an inadmissible candidate is neither the best nor chosen: among orders 1 and 4,
+    # order 4 is best (59.9) and order 1 (59.6, standard error 0.071) is not within
+    pick, best, _ = one_standard_error(fits, [True, False, False, True])
+    assert best == 3 and pick == 3
+    # a fold with a constant output (NaN) is dropped; one fold left: no standard error
+    one = np.vstack([fits[:1], np.full((1, 4), np.nan)])
+    assert one_standard_error(one, [True] * 4)[0] is None
+
+
+def test_choose_by_folds_reason_names_the_rule_the_scores_and_the_best():
+    """Order 3 beats order 2 by 0.5, -0.3, 0.7 on three folds (mean 0.3, standard error
+    0.53 / sqrt 3 = 0.31): order 2 is within one standard error and taken."""
+    plant = control.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], 1.0)
+    fits = np.array([[50.0, 60.0, 60.5], [52.0, 61.0, 60.7], [51.0, 59.0, 59.7]])
+    sse = np.ones_like(fits)
+    ch = choose_by_folds([1, 2, 3], 5, 1.0, lambda n: plant, fits, sse, 300,
+                         how="test scoring")
+    assert ch.order == 2 and ch.best == 3 and ch.criterion == "validation"
+    assert "one-standard-error rule" in ch.reason and "of the best, order 3" in ch.reason
+    assert "1: 51.0 %, 2: 60.0 %, 3: 60.3 %" in ch.reason
+    assert "gap order 5 is above the candidates" in ch.reason and "test scoring" in ch.reason
 
 
 def _validation_fit(name: str, order: int | None) -> tuple[float, int]:
@@ -163,8 +223,10 @@ def _validation_fit(name: str, order: int | None) -> tuple[float, int]:
     "ball-and-beam",
     pytest.param("exchanger", marks=pytest.mark.xfail(strict=True, reason=(
         "the heat exchanger's fixed-order validation fits are flat (54.8-55.7 %) but for "
-        "order 8 (56.2 %); the held-out fits on the identification part pick order 2 "
-        "(55.0 %, 1.2 points behind), and so does a two-fold cross-validation"))),
+        "order 8 (56.2 %); on the identification part the rolling-origin cross-validated "
+        "fits put order 2 first (58.4 %, orders 3-8 57.3-57.9 %), and so do a blocked "
+        "5-fold cross-validation and one of refined models: order 2 is 55.0 % on the "
+        "later data, 1.2 points behind"))),
 ])
 def test_chosen_order_is_within_one_point_of_the_best_fixed_order_up_to_8(name):
     """Issue 22 point 4: order=None within 1 fit point of the best fixed order 2..8 on

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import control
@@ -49,9 +49,12 @@ from vvtlab.identification._options import (
     TrustOptions,
 )
 from vvtlab.identification._order import (
+    Fold,
     OrderChoice,
+    choose_by_folds,
     choose_order,
     dc_credibility,
+    fold_fits,
     simulated_fit,
 )
 from vvtlab.identification._pem import UNIT_CIRCLE_MARGIN, not_asymptotically_stable
@@ -725,12 +728,14 @@ class _Realized:
 def _pick_order(real: _Realizer, first: CoverRealization, data_dc: float,
                 sim_in: NDArray[np.float64], Y: NDArray[np.float64],
                 ticks: NDArray[np.int64] | None, rule: OrderSelection,
-                held: _HoldOut | None, why_not: str, dc_why: str | None,
+                held: _HoldOut | _Forward | None, why_not: str, dc_why: str | None,
                 require_stable: bool) -> OrderChoice:
-    """Score orders ``1..min(max_order, rank, (q - 1) p)`` (:func:`choose_order`): on the
-    held-out tail when ``held`` is given, else in-sample (``why_not`` says why)."""
+    """Score orders ``1..min(max_order, rank, (q - 1) p)``: by rolling-origin
+    cross-validation (:func:`choose_by_folds`) or on one held-out tail
+    (:func:`choose_order`) when ``held`` is given, else in-sample (``why_not`` says
+    why)."""
     def score(n: int) -> tuple[control.StateSpace, float, float]:
-        if held is not None:
+        if isinstance(held, _HoldOut):
             return held(n)
         rz = real(n)
         return (rz.open_loop.model, *simulated_fit(rz.sim_model, sim_in, Y, ticks))
@@ -738,6 +743,20 @@ def _pick_order(real: _Realizer, first: CoverRealization, data_dc: float,
     sv = first.singular_values
     rank = int(np.sum(sv > 1e-13 * max(float(sv[0]), 1e-300)))
     top = max(1, min(rule.max_order, rank, (first.q - 1) * Y.shape[1]))
+    cands = list(range(1, top + 1))
+    dc = ("DC sign not checked: " + dc_why) if dc_why is not None else ""
+    if isinstance(held, _Forward):
+        fits, sse = held.fits(cands)
+        blk = held.folds[0].n_end - held.folds[0].n_fit
+        how = (f"rolling-origin cross-validation (criterion 'validation'): each of the "
+               f"last {len(held.folds)} blocks of about {blk} samples scored by the "
+               f"simulation fit of the models fitted on every sample before it (own "
+               f"OKID/ARX stage, unrefined COVER model, B, D, initial state and offset "
+               f"by least squares, simulated from the start); only the chosen order is "
+               f"refined, on the whole record")
+        return choose_by_folds(cands, first.suggested_order, data_dc, held.plant, fits, sse,
+                               held.n_scored, dc_check=dc, how=how,
+                               require_stable=require_stable)
     if held is not None:
         kind = ("simulation fit (one-step prediction fit of the models refined as "
                 "predictors: the Markov estimate grows, an unstable plant)"
@@ -746,10 +765,28 @@ def _pick_order(real: _Realizer, first: CoverRealization, data_dc: float,
                f"fitted on the first {held.n_fit} alone (criterion 'validation')")
     else:
         how = f"scored in-sample on the whole record ({why_not})"
-    dc = ("DC sign not checked: " + dc_why) if dc_why is not None else ""
-    return choose_order(list(range(1, top + 1)), first.suggested_order, data_dc, score, rule,
+    return choose_order(cands, first.suggested_order, data_dc, score, rule,
                         criterion="validation" if held is not None else "in-sample",
                         dc_check=dc, how=how, require_stable=require_stable)
+
+
+class _Forward:
+    """Rolling-origin folds (:func:`fold_fits`) and, for admissibility, each order's
+    unrefined plant fitted on the whole record (``plant(n)``)."""
+
+    def __init__(self, folds: list[Fold], sim_in: NDArray[np.float64],
+                 Y: NDArray[np.float64], q: int, stable: bool, gen: GeneralOptions,
+                 feedthrough: bool, whole: _Realizer) -> None:
+        self.folds, self.U, self.Y, self.q = folds, sim_in, Y, q
+        self.stable, self.gen, self.feedthrough, self.whole = stable, gen, feedthrough, whole
+        self.n_scored = sum(f.n_end - f.n_fit for f in folds) * Y.shape[1]
+
+    def fits(self, cands: list[int]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        return fold_fits(self.folds, self.U, self.Y, self.q, cands, stable=self.stable,
+                         max_radius=self.gen.max_radius, feedthrough=self.feedthrough)
+
+    def plant(self, n: int) -> control.StateSpace:
+        return self.whole(n).open_loop.model
 
 
 class _HoldOut:
@@ -790,33 +827,44 @@ def _holdout_scorer(U: NDArray[np.float64], Y: NDArray[np.float64],
                     ticks: NDArray[np.int64] | None, st: _MarkovStage, route: str, setup: str,
                     controller: object, how: Literal["tustin", "zoh"],
                     kw: Mapping[str, object], real: _Realizer, rule: OrderSelection
-                    ) -> tuple[_HoldOut | None, str]:
-    """The hold-out scorer where it applies, else (None, why not)."""
+                    ) -> tuple[_HoldOut | _Forward | None, str]:
+    """The held-out scorer where it applies, else (None, why not): rolling-origin folds
+    for a stable plant, one held-out tail with refined predictors when the Markov
+    estimate grows (an unstable plant)."""
     if st.estimate.method != "general":
         return None, (f"the hold-out needs the general estimator; the {st.estimate.method!r} "
                       "estimator uses whole periods")
     if ticks is not None or route == "command":
         return None, "the hold-out needs the output at every fast tick (formula route)"
     N = U.shape[0]
-    nf = N - round(rule.holdout * N)
-    try:
-        sub = _markov_stage(U[:nf], Y[:nf], None, None, route, setup, controller, how, kw)
-    except ValueError as exc:
-        return None, f"the first {nf} samples alone cannot be estimated ({exc})"
-    mk_s = sub.markov
     q = int(kw["q"])  # type: ignore[call-overload]
-    if mk_s.shape[0] < q + 1:
-        return None, f"the first {nf} samples give fewer than q + 1 Markov parameters"
-    if real.refine is not None:
-        _, _, _, gen, feedthrough = real.refine
+    assert real.refine is not None  # the general estimator at every tick refines
+    _, _, _, gen, feedthrough = real.refine
+    grows = markov_grow(st.markov)
+    origins = ([N - round(rule.holdout * N)] if grows else
+               [N - round(rule.holdout * N * (1 - i / rule.folds)) for i in range(rule.folds)])
+    marks = []
+    for nf in origins:
+        try:
+            sub = _markov_stage(U[:nf], Y[:nf], None, None, route, setup, controller, how, kw)
+        except ValueError as exc:
+            return None, f"the first {nf} samples alone cannot be estimated ({exc})"
+        mk_s = sub.markov
+        if mk_s.shape[0] < q + 1:
+            return None, f"the first {nf} samples give fewer than q + 1 Markov parameters"
         if not feedthrough:
             mk_s = np.concatenate([np.zeros_like(mk_s[:1]), mk_s[1:]])
-        refine = (U[:nf], Y[:nf], None, gen, feedthrough)
-    else:
-        refine = None
+        marks.append(mk_s)
     args = real.args
-    sub_real = _Realizer(mk_s, *args[1:], refine, quick=True)
-    return _HoldOut(sub_real, st.sim_input, Y, nf), ""
+    if grows:
+        sub_real = _Realizer(marks[0], *args[1:], (U[:origins[0]], Y[:origins[0]], None, gen,
+                                                   feedthrough), quick=True)
+        return _HoldOut(sub_real, st.sim_input, Y, origins[0]), ""
+    ends = [*origins[1:], N]
+    folds = [Fold(mk, nf, ne) for mk, nf, ne in zip(marks, origins, ends, strict=True)]
+    stable = gen.stability != "free"
+    whole = _Realizer(*args, (U, Y, None, replace(gen, refine="none"), feedthrough))
+    return _Forward(folds, st.sim_input, Y, q, stable, gen, feedthrough, whole), ""
 
 
 def _order_arg(order: object) -> int | None:

@@ -184,28 +184,41 @@ class OrderSelection:
         This is the tolerance of the in-sample score.
     criterion : {"validation", "in-sample"}
         ``"validation"`` (general-input estimator, output at every tick, not the
-        ``"command"`` loop method): every candidate is fitted on the first
-        ``1 - holdout`` of the record alone and scored by the fit of its simulation
-        (from rest, the fitted part as warm-up) on the held-out tail; the chosen order
-        is then fitted on the whole record.  Elsewhere (PRBS periods, event samples)
-        and with ``"in-sample"``: each candidate fitted on the whole record and
-        scored on it.  The reason names which was used.
+        ``"command"`` loop method): rolling-origin cross-validation.  The last
+        ``holdout`` of the record is cut into ``folds`` blocks; each block is scored
+        by the models fitted on every sample before it (their own OKID/ARX stage,
+        unrefined COVER model, ``B``, ``D``, initial state and offset by least
+        squares), simulated from the record's start, so no held-out output is used.
+        The score is the mean fold fit; the chosen order is the smallest admissible
+        one within one standard error of the best (the one-standard-error rule, the
+        standard error that of its fold-by-fold difference to the best), and only it
+        is then fitted and refined on the whole record.  When the Markov estimate
+        grows (an unstable plant: one-step predictors) every candidate is instead
+        fitted on the first ``1 - holdout`` alone, refined, and scored on the tail
+        (``validation_tolerance``).  Elsewhere (PRBS periods, event samples) and
+        with ``"in-sample"``: each candidate fitted on the whole record and scored
+        on it.  The reason names which was used.
     holdout : float
-        Trailing fraction of the record held out for ``"validation"``; 1/3 leaves
-        two thirds to fit (the ARX stage needs ``(l + 1)(m + p) <= N / 10``).
+        Trailing fraction of the record that is scored for ``"validation"``.  1/2:
+        the first fold still fits on half the record (the ARX stage needs
+        ``(l + 1)(m + p) <= N / 10``), and the scored half gives each fold enough
+        samples for a fit.
+    folds : int
+        Blocks of the scored part (rolling origins), at least 2 (a standard error
+        needs two).  4: blocks of ``N / 8`` samples, each long against the settling
+        of the models it scores.
     validation_tolerance : float
-        Fit-% points on the held-out tail within which the gap order (else the
-        smallest admissible order) is taken.  0.1, the resolution fits are reported
-        at: held-out data do not reward over-fitting, so the best held-out fit
-        decides and the tolerance only breaks ties toward fewer states (at 0.5 the
-        heat exchanger's flat held-out fits, 76.2-77.0 %, pick order 2, 1.2 points
-        behind the best fixed order on the later data).
+        Unstable plants only (the single hold-out): fit-% points on the held-out
+        tail within which the gap order (else the smallest admissible order) is
+        taken.  0: held-out data do not reward over-fitting, so the best held-out
+        fit decides.
     """
 
     max_order: int = 6
     tolerance: float = 2.0
     criterion: Literal["validation", "in-sample"] = "validation"
-    holdout: float = 1.0 / 3.0
+    holdout: float = 0.5
+    folds: int = 4
     validation_tolerance: float = 0.0
 
     def __post_init__(self) -> None:
@@ -215,6 +228,7 @@ class OrderSelection:
         check_choice(self.criterion, "OrderSelection.criterion", ORDER_CRITERIA)
         check_number(self.holdout, "OrderSelection.holdout", lo=0.05, hi=0.5,
                      what="a fraction of the record in [0.05, 0.5]")
+        _check_int(self.folds, "OrderSelection.folds", 2, none_ok=False)
         check_number(self.validation_tolerance, "OrderSelection.validation_tolerance", lo=0,
                      what="a number of fit-% points")
 
