@@ -234,3 +234,36 @@ def test_chosen_order_is_within_one_point_of_the_best_fixed_order_up_to_8(name):
     fits = {n: _validation_fit(name, n)[0] for n in range(2, 9)}
     auto, order = _validation_fit(name, None)
     assert auto >= max(fits.values()) - 1.0, (order, auto, fits)
+
+
+# ------------------------------------------------------------- random plants, truth known
+
+
+def _order_bench():  # type: ignore[no-untyped-def]
+    """benchmarks/order_selection.py (the random plants' one home), loaded by path."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("order_selection",
+                                                  REPO / "benchmarks" / "order_selection.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n0", [2, 4, 6])
+def test_random_plants_chosen_order_is_near_the_best_and_not_needlessly_high(n0):
+    """Cases nobody tuned for (benchmarks/order_selection.py's plant seed 22 + n0, the
+    first of its table): 1500 samples of a filtered white-noise input, 5 % output
+    noise.  The reference is the same identify call at every fixed order 1..8, judged
+    on a fresh input against the noise-free output (the truth); order=None must be
+    within 1 fit point of the best (issue 22 point 4) and at most 2 states above the
+    true order (parsimony: a held-out score that cannot separate orders must not buy
+    states)."""
+    bench = _order_bench()
+    u, y, y0 = bench.record(22 + n0, n0, 0.05)
+    fits = {n: bench.fresh_fit(u, y, y0, n)[0] for n in range(1, 9)}
+    auto, order, _ = bench.fresh_fit(u, y, y0, None)
+    assert auto >= max(fits.values()) - 1.0, (order, auto, fits)
+    assert order <= n0 + 2, (order, fits)
