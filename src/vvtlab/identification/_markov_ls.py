@@ -197,10 +197,11 @@ def markov_general(u: ArrayLike, y: ArrayLike, n_markov: int, *, dt: float = 1.0
         base = (lo + 1 - j0) * m
         a_ = np.stack([th[:, base + (i - 1) * p: base + i * p] for i in range(1, lo + 1)])
         M = np.zeros((L, p, m))
-        for k in range(L):
+        for k in range(L):  # M_k = b_k + sum_i a_i M_(k-i): one contraction per lag
+            j = min(k, lo)
             acc = b[k].copy() if k <= lo else np.zeros((p, m))
-            for i in range(1, min(k, lo) + 1):
-                acc += a_[i - 1] @ M[k - i]
+            if j:
+                acc += np.einsum("ipq,iqm->pm", a_[:j], M[k - j:k][::-1])
             M[k] = acc
         notes.append(f"OKID/ARX order {lo}, condition number {cond:.3g}")
     else:

@@ -36,13 +36,17 @@ class OrderScore:
     fit : float
         Fit % (100 (1 - |y - y_model| / |y - mean y|)) of the recorded output,
         simulated from the recorded input (closed-loop model from ``r``, or the
-        plant from the command ``u``), both means removed: on the held-out tail for
-        the ``"validation"`` criterion (the model fitted on the rest), else on the
-        whole record.
+        plant from the command ``u``).  ``"validation"`` criterion: the mean of
+        ``fold_fits`` (rolling-origin cross-validation, each block scored by models
+        fitted on the samples before it), or for an unstable plant the fit on the
+        held-out tail (the model fitted on the rest, means removed); ``"in-sample"``:
+        on the whole record, means removed.
     aic : float
-        Akaike criterion ``N log(V) + 2 n_par`` of that simulation error.
+        Akaike criterion ``N log(V) + 2 n_par`` of that error (cross-validation: ``V``
+        the mean squared error over every held-out sample of the folds).
     stable : bool
-        Every plant pole strictly inside the unit circle.
+        Every plant pole strictly inside the unit circle (cross-validation: of the
+        unrefined plant fitted on the whole record, as ``dc``).
     stable_required : bool
         Stability is asked of the candidate: False when the Markov estimate grows
         (the data show an unstable plant).
