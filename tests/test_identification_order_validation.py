@@ -224,9 +224,9 @@ def _validation_fit(name: str, order: int | None) -> tuple[float, int]:
     pytest.param("exchanger", marks=pytest.mark.xfail(strict=True, reason=(
         "the heat exchanger's fixed-order validation fits are flat (54.8-55.7 %) but for "
         "order 8 (56.2 %); on the identification part the rolling-origin cross-validated "
-        "fits put order 2 first (58.4 %, orders 3-8 57.3-57.9 %), and so do a blocked "
-        "5-fold cross-validation and one of refined models: order 2 is 55.0 % on the "
-        "later data, 1.2 points behind"))),
+        "fits put order 2 first (58.4 %, orders 3-8 57.3-57.9 %), and the same rule on "
+        "a blocked 5-fold cross-validation of unrefined or of refined models also takes "
+        "order 2: 55.0 % on the later data, 1.2 points behind"))),
 ])
 def test_chosen_order_is_within_one_point_of_the_best_fixed_order_up_to_8(name):
     """Issue 22 point 4: order=None within 1 fit point of the best fixed order 2..8 on
