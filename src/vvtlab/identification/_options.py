@@ -168,7 +168,7 @@ class CancelRule:
 
 @dataclass(frozen=True)
 class OrderSelection:
-    """How ``order=None`` (or ``"auto"``) is chosen (:func:`select_order`).
+    """How ``order=None`` (or ``"auto"``) is chosen by :func:`identify`.
 
     Attributes
     ----------
