@@ -132,6 +132,27 @@ def test_reason_names_the_held_out_fit_and_the_gap_order():
     assert "criterion 'in-sample' asked for" in ins.order_choice.reason
 
 
+def test_a_held_out_block_with_a_constant_output_is_dropped_and_named():
+    """The last of the 4 blocks (samples 1050..1199) holds a constant output: its fit %
+    divides by zero motion (rounding: 1e-16), so that fold is dropped from the means and
+    the rule, and the reason says so; the other three still say order 2."""
+    g = control.ss(control.tf([0.0, 0.3, 0.2], [1.0, -1.2, 0.5], 1.0))
+    rng = np.random.default_rng(0)
+    u = rng.standard_normal(1200)
+    u[900:] = 0.0
+    y = np.asarray(control.forced_response(g, U=u).outputs)
+    y[950:] = y[950]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = identify(u, y, dt=1.0, q=20, order=None, method="general")
+    ch = res.order_choice
+    assert ch is not None and ch.order == 2
+    assert "1 of 4 folds dropped (constant output)" in ch.reason
+    for sc in ch.scores:
+        assert np.isnan(sc.fold_fits[-1]) and np.isfinite(sc.fit)
+        assert sc.fit == pytest.approx(np.mean(sc.fold_fits[:3]))
+
+
 def test_prbs_record_falls_back_to_the_in_sample_score_and_says_why():
     r = vvtlab.inverse_prbs(8, periods=3)
     g = control.c2d(control.ss(control.tf([1.0], [0.05, 1.0])), 0.005)
@@ -190,7 +211,7 @@ def test_choose_by_folds_reason_names_the_rule_the_scores_and_the_best():
     plant = control.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], 1.0)
     fits = np.array([[50.0, 60.0, 60.5], [52.0, 61.0, 60.7], [51.0, 59.0, 59.7]])
     sse = np.ones_like(fits)
-    ch = choose_by_folds([1, 2, 3], 5, 1.0, lambda n: plant, fits, sse, 300,
+    ch = choose_by_folds([1, 2, 3], 5, 1.0, lambda n: plant, fits, sse, [100] * 3,
                          how="test scoring")
     assert ch.order == 2 and ch.best == 3 and ch.criterion == "validation"
     assert "one-standard-error rule" in ch.reason and "of the best, order 3" in ch.reason

@@ -755,7 +755,7 @@ def _pick_order(real: _Realizer, first: CoverRealization, data_dc: float,
                f"by least squares, simulated from the start); only the chosen order is "
                f"refined, on the whole record")
         return choose_by_folds(cands, first.suggested_order, data_dc, held.plant, fits, sse,
-                               held.n_scored, dc_check=dc, how=how,
+                               held.scored, dc_check=dc, how=how,
                                require_stable=require_stable)
     if held is not None:
         kind = ("simulation fit (one-step prediction fit of the models refined as "
@@ -779,7 +779,7 @@ class _Forward:
                  feedthrough: bool, whole: _Realizer) -> None:
         self.folds, self.U, self.Y, self.q = folds, sim_in, Y, q
         self.stable, self.gen, self.feedthrough, self.whole = stable, gen, feedthrough, whole
-        self.n_scored = sum(f.n_end - f.n_fit for f in folds) * Y.shape[1]
+        self.scored = [(f.n_end - f.n_fit) * Y.shape[1] for f in folds]
 
     def fits(self, cands: list[int]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         return fold_fits(self.folds, self.U, self.Y, self.q, cands, stable=self.stable,

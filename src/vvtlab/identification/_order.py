@@ -57,7 +57,8 @@ class OrderScore:
         that estimate is not credible (not checked, ``OrderChoice.dc_check``).
     fold_fits : tuple of float
         Cross-validation (general inputs, stable plant): the held-out fit % of each
-        fold, oldest first; ``fit`` is their mean.  Empty otherwise.
+        fold, oldest first; ``fit`` is their mean (over the folds whose output is not
+        constant: NaN there).  Empty otherwise.
     standard_error : float
         Cross-validation: standard error of the mean fold-by-fold difference between
         the best order's fits and this order's (0 for the best); NaN otherwise.
@@ -258,6 +259,13 @@ def unrefined_response(markov: NDArray[np.float64], q: int, n: int, U: NDArray[n
         return np.asarray(Phi @ coef + lin.offset)
 
 
+#: A held-out block whose output moves by less than this fraction of the training part's
+#: (standard deviations) is constant to rounding (the fit % divides by that motion): 1e-9
+#: is far below any measurement's resolution (a 16-bit converter resolves 1.5e-5 of its
+#: range) and far above the rounding of removing a mean (1e-16).
+QUIET = 1e-9
+
+
 @dataclass(frozen=True)
 class Fold:
     """One rolling origin: the Markov estimate of the first ``n_fit`` samples alone;
@@ -274,7 +282,8 @@ def fold_fits(folds: list[Fold], U: NDArray[np.float64], Y: NDArray[np.float64],
     """(fits (folds, candidates) in %, squared errors summed) of every candidate on every
     fold (:func:`unrefined_response`); ``-inf`` for a model that is not finite there
     or whose order exceeds the fold's rank.  Fit as :func:`fit_percent` against the
-    block's output about its own mean (a block with a constant output: NaN)."""
+    block's output about its own mean (a block whose output is constant, to
+    :data:`QUIET`: NaN)."""
     fits = np.full((len(folds), len(candidates)), -np.inf)
     sse = np.full(fits.shape, np.inf)
     for i, f in enumerate(folds):
@@ -282,7 +291,8 @@ def fold_fits(folds: list[Fold], U: NDArray[np.float64], Y: NDArray[np.float64],
         y0 = Y[:f.n_fit].mean(axis=0)
         yb = Y[f.n_fit:f.n_end] - y0
         den = np.linalg.norm(yb - yb.mean(axis=0), axis=0)
-        if np.any(den == 0):
+        ref = np.std(Y[:f.n_fit], axis=0) * np.sqrt(yb.shape[0])
+        if np.any(den <= QUIET * ref):
             fits[i] = np.nan
             continue
         for j, n in enumerate(candidates):
@@ -330,19 +340,21 @@ def one_standard_error(fits: NDArray[np.float64], admissible: list[bool]
 
 def choose_by_folds(candidates: list[int], suggested: int, data_dc: float,
                     plant: Callable[[int], control.StateSpace], fits: NDArray[np.float64],
-                    sse: NDArray[np.float64], n_scored: int, *, dc_check: str = "",
+                    sse: NDArray[np.float64], scored: list[int], *, dc_check: str = "",
                     how: str = "", require_stable: bool = True) -> OrderChoice:
     """The order by :func:`one_standard_error` on the fold fits (folds, candidates).
 
     ``plant(n)`` is the order-``n`` plant fitted on the whole record (unrefined) whose
     stability and DC sign make the candidate admissible, as in :func:`choose_order`.
-    ``sse`` (summed squared held-out errors, same shape) and ``n_scored`` (held-out
-    output samples) give each candidate's AIC.  No admissible candidate with a finite
+    ``sse`` (summed squared held-out errors, same shape) and ``scored`` (held-out
+    output samples of each fold) give each candidate's AIC.  No admissible candidate with a finite
     score, or fewer than two usable folds: the best mean fit, flagged in ``reason``.
     """
-    with np.errstate(invalid="ignore"):
-        mean = np.mean(fits, axis=0)
-    total = np.sum(sse, axis=0)
+    usable = ~np.any(np.isnan(fits), axis=1)  # a fold with a constant output is dropped
+    mean = (np.mean(fits[usable], axis=0) if usable.any()
+            else np.full(fits.shape[1], np.nan))
+    total = np.sum(sse[usable], axis=0)
+    n_scored = max(int(np.sum(np.asarray(scored)[usable])), 1)
     prelim = []
     for j, n in enumerate(candidates):
         G = plant(n)
@@ -354,7 +366,9 @@ def choose_by_folds(candidates: list[int], suggested: int, data_dc: float,
     pick, best, se = one_standard_error(fits, [s.admissible for s in prelim])
     scores = tuple(OrderScore(**{**s.__dict__, "standard_error": float(se[j])})
                    for j, s in enumerate(prelim))
-    tail = "".join(f"; {x}" for x in (how, dc_check) if x)
+    dropped = int(np.sum(~usable))
+    tail = "".join(f"; {x}" for x in (how, dc_check) if x) + (
+        f"; {dropped} of {fits.shape[0]} folds dropped (constant output)" if dropped else "")
     listing = "mean held-out fits " + ", ".join(
         f"{s.order}: {s.fit:.1f} %" for s in scores)
     check_dc = bool(np.isfinite(data_dc) and data_dc != 0)
@@ -365,7 +379,7 @@ def choose_by_folds(candidates: list[int], suggested: int, data_dc: float,
         fin = [s for s in scores if np.isfinite(s.fit)]
         top = max(fin, key=lambda s: s.fit) if fin else scores[0]
         why = ("fewer than two folds have a varying output" if not fin or
-               np.sum(~np.any(np.isnan(fits), axis=1)) < 2 else
+               np.sum(usable) < 2 else
                f"none of the {cand} in {candidates[0]}..{candidates[-1]} has a finite "
                "score")
         return OrderChoice(top.order, suggested, data_dc, scores,
