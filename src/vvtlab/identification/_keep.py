@@ -16,6 +16,14 @@ NEG_REAL_ANGLE = 1e-6
 #: radius grows by more than this (1e-3 of the distance scale: at 5 ms a time constant
 #: change from 1 s to 1.25 s at radius 0.995).
 RADIUS_STEP = 1e-3
+#: Fit gains (points) within this of zero are ties, which keep the candidate ("never when
+#: its validation fit is lower").  A candidate with the base's poles and ``C`` (the start
+#: kept off the negative real axis, not refined) has the base's record fit exactly, up to
+#: rounding: on the robot arm at order 7 the gain came out +0 or -1.4e-14 (one ulp of
+#: 97.58 %) depending on how the OKID least squares summed, and the model changed by 3
+#: validation fit points.  1e-9 points is 1e5 ulps of a fit near 100 %, and far below
+#: any gain the record supports (fits are reported to 0.1 point).
+FIT_TIE = 1e-9
 
 
 def negative_real_poles(G: control.StateSpace) -> int:
@@ -35,12 +43,12 @@ def keep_rival(base: control.StateSpace, base_fit: float, cand: control.StateSpa
                cand_fit: float, margin: float, what: str) -> tuple[bool, str]:
     """Keep a refined/rival model ``cand`` over ``base`` only where the record supports it.
 
-    Never when its validation fit is lower; a new negative-real z-pole (no continuous
-    equivalent) or a pole moved toward the unit circle (spectral radius up by more than
-    :data:`RADIUS_STEP`) only for a fit gain above ``margin`` points.  Returns
-    (keep, why)."""
+    Never when its validation fit is lower (by more than :data:`FIT_TIE`: rounding);
+    a new negative-real z-pole (no continuous equivalent) or a pole moved toward the
+    unit circle (spectral radius up by more than :data:`RADIUS_STEP`) only for a fit
+    gain above ``margin`` points.  Returns (keep, why)."""
     gain = cand_fit - base_fit
-    if not np.isfinite(cand_fit) or not (gain >= 0.0 or not np.isfinite(base_fit)):
+    if not np.isfinite(cand_fit) or not (gain >= -FIT_TIE or not np.isfinite(base_fit)):
         return False, (f"the {what} model's validation fit {cand_fit:.1f} % is below "
                        f"{base_fit:.1f} %")
     nb, nc = negative_real_poles(base), negative_real_poles(cand)

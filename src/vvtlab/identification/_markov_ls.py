@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import lapack
 
 from vvtlab._validate import check_integer
 from vvtlab.identification._data import (
@@ -92,25 +96,98 @@ def markov_white(u: ArrayLike, y: ArrayLike, n_markov: int, *, dt: float = 1.0,
                           input_offset=u0, output_ratio=output_ratio(ticks))
 
 
-def _chunked_lstsq(build: object, n_rows: int, n_cols: int, rhs_cols: int,
-                   chunk: int = 20000) -> tuple[NDArray[np.float64], float]:
-    """Least squares over row blocks (TSQR); ``build(i0, i1) -> (Phi, Y)``."""
+#: Rows of the regressor built and factored at a time.  A record with at most this many
+#: regression rows is one dense block (one QR); a longer one is reduced block by block
+#: (TSQR: each block is stacked under the triangular factor so far), so memory is
+#: ``CHUNK_ROWS x (unknowns + outputs)`` doubles whatever ``N`` is (26 MB at the largest
+#: default observer, ``l = 40`` with ``m + p = 4``).
+CHUNK_ROWS = 20000
+
+Build = Callable[[int, int, NDArray[np.float64]], None]
+
+
+def _qr_r(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Triangular factor ``R`` (``min(rows, cols)`` rows) of a Fortran-ordered block,
+    overwritten (LAPACK ``dgeqrf`` with its optimal workspace, no copy)."""
+    work, _ = lapack.dgeqrf_lwork(*a.shape)  # the blocked algorithm's workspace
+    qr, _, _, info = lapack.dgeqrf(a, lwork=max(1, int(work)), overwrite_a=True)
+    if info != 0:  # pragma: no cover - only an argument error can land here
+        raise np.linalg.LinAlgError(f"dgeqrf failed (info {info})")
+    return np.triu(qr[:min(a.shape)])
+
+
+def _chunked_lstsq(build: Build, n_rows: int, n_cols: int, rhs_cols: int,
+                   chunk: int | None = None) -> tuple[NDArray[np.float64], float]:
+    """Least squares over row blocks (TSQR): ``(theta, condition number)``.
+
+    ``build(i0, i1, out)`` writes rows ``i0:i1`` of ``[Phi, Y]`` into ``out``
+    (shape ``(i1 - i0, n_cols + rhs_cols)``, Fortran order), ``chunk`` rows at
+    a time (:data:`CHUNK_ROWS` when None, read at the call).  The solution is
+    the minimum-norm least-squares one of ``numpy.linalg.lstsq`` with its default
+    cutoff (singular values of ``Phi``'s triangular factor at most
+    ``eps n_cols`` times the largest count as zero), from one SVD of that factor
+    (as LAPACK's ``gelsd`` behind ``lstsq`` solves it) that also gives the
+    condition number.  Back substitution would save 50 us a call but departs from
+    ``lstsq`` by up to 2e-9 relative on the robot-arm record's Markov parameters
+    (observer order 16, condition number 6e6), against 9e-11 with the SVD.
+    """
+    k = n_cols + rhs_cols
+    chunk = CHUNK_ROWS if chunk is None else chunk
     R: NDArray[np.float64] | None = None
-    assert callable(build)
     for i0 in range(0, n_rows, chunk):
         i1 = min(n_rows, i0 + chunk)
-        Phi, Yb = build(i0, i1)
-        blk = np.hstack([Phi, Yb])
+        top = 0 if R is None else R.shape[0]
+        blk = np.empty((top + i1 - i0, k), order="F")
         if R is not None:
-            blk = np.vstack([R, blk])
-        R = np.asarray(np.linalg.qr(blk, mode="r"), dtype=float)
+            blk[:top] = R
+        build(i0, i1, blk[top:])
+        R = _qr_r(blk)
     assert R is not None
     Rp = R[:n_cols, :n_cols]
     Ry = R[:n_cols, n_cols:]
-    s = np.linalg.svd(Rp, compute_uv=False)
+    W, s, Vt = np.linalg.svd(Rp)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
-    theta = np.asarray(np.linalg.lstsq(Rp, Ry, rcond=None)[0], dtype=float)
-    return theta, cond
+    keep = s > np.finfo(float).eps * n_cols * s[0]
+    theta = Vt[keep].T @ ((W[:, keep].T @ Ry) / s[keep, None])
+    return np.asarray(theta, dtype=float), cond
+
+
+def _observer_to_system(a: NDArray[np.float64], b: NDArray[np.float64], L: int
+                        ) -> NDArray[np.float64]:
+    """System Markov parameters ``M_0..M_{L-1}`` from the observer's (OKID recovery).
+
+    ``a`` (shape ``(l, p, p)``) and ``b`` (``(l + 1, p, m)``) are the ARX
+    coefficients; ``M_k = b_k + sum_{i=1}^{min(k, l)} a_i M_{k-i}`` (``b_k = 0``
+    for ``k > l``) is the block lower-triangular Toeplitz system
+    ``T M = B`` with unit diagonal blocks and ``-a_i`` on the ``i``-th block
+    subdiagonal, solved by forward substitution on its band (LAPACK ``dtbtrs``:
+    the same recursion, summed in a different order).
+    """
+    lo, p, m = a.shape[0], a.shape[1], b.shape[2]
+    B = np.zeros((L, p, m))
+    nb = min(L, lo + 1)
+    B[:nb] = b[:nb]
+    li = min(lo, L - 1)
+    if li < 1:
+        return B
+    kd = li * p + p - 1
+    # band storage (uplo L): ab[d, j] = T[j + d, j]; abt is its transpose, C order, so
+    # that abt.reshape(L, p, kd + 1)[k', c, d] is column j = k' p + c.  T[(k) p + r,
+    # (k - i) p + c] = -a_i[r, c] sits at d = i p + r - c for every column of colour c
+    # (entries past the matrix's end are not referenced).
+    abt = np.zeros((L * p, kd + 1))
+    abt[:, 0] = 1.0
+    i = np.arange(1, li + 1)[:, None, None]
+    r = np.arange(p)[None, :, None]
+    c = np.arange(p)[None, None, :]
+    d = np.broadcast_to(i * p + r - c, (li, p, p))
+    cc = np.broadcast_to(c, (li, p, p))
+    abt.reshape(L, p, kd + 1)[:, cc, d] = -a[:li]
+    x, info = lapack.dtbtrs(abt.T, B.reshape(L * p, m), uplo="L", trans="N", diag="U",
+                            overwrite_b=True)
+    if info != 0:  # pragma: no cover - unit diagonal: only an argument error can land here
+        raise np.linalg.LinAlgError(f"dtbtrs failed (info {info})")
+    return np.asarray(x, dtype=float).reshape(L, p, m)
 
 
 def markov_general(u: ArrayLike, y: ArrayLike, n_markov: int, *, dt: float = 1.0,
@@ -181,27 +258,27 @@ def markov_general(u: ArrayLike, y: ArrayLike, n_markov: int, *, dt: float = 1.0
                              f"({n_cols} unknowns per output); shorten arx_order or record "
                              "more data")
 
-        def build(i0: int, i1: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-            k = np.arange(lo + i0, lo + i1)
-            cols = [U[k - i] for i in range(j0, lo + 1)]
-            cols += [Y[k - i] for i in range(1, lo + 1)]
+        base = (lo + 1 - j0) * m
+
+        def build(i0: int, i1: int, out: NDArray[np.float64]) -> None:
+            # row k = lo + i0 .. lo + i1 - 1: [u(k - j0) .. u(k - lo), y(k - 1) .. y(k - lo),
+            # 1 | y(k)], one window view per channel: W[k - lo, t] = x(k - lo + t)
+            for c in range(m):
+                W = sliding_window_view(U[i0:lo + i1, c], lo + 1)
+                out[:, c:base:m] = W[:, lo - j0::-1]
+            for c in range(p):
+                W = sliding_window_view(Y[i0:lo + i1, c], lo + 1)
+                out[:, base + c:base + lo * p:p] = W[:, lo - 1::-1]
             if offset:
-                cols.append(np.ones((k.size, 1)))
-            return np.hstack(cols), Y[k]
+                out[:, n_cols - 1] = 1.0
+            out[:, n_cols:] = Y[lo + i0:lo + i1]
 
         theta, cond = _chunked_lstsq(build, rows, n_cols, p)
         th = theta.T  # (p, n_cols)
         b = np.zeros((lo + 1, p, m))
-        for idx, i in enumerate(range(j0, lo + 1)):
-            b[i] = th[:, idx * m:(idx + 1) * m]
-        base = (lo + 1 - j0) * m
-        a_ = np.stack([th[:, base + (i - 1) * p: base + i * p] for i in range(1, lo + 1)])
-        M = np.zeros((L, p, m))
-        for k in range(L):
-            acc = b[k].copy() if k <= lo else np.zeros((p, m))
-            for i in range(1, min(k, lo) + 1):
-                acc += a_[i - 1] @ M[k - i]
-            M[k] = acc
+        b[j0:] = th[:, :base].reshape(p, lo + 1 - j0, m).transpose(1, 0, 2)
+        a_ = th[:, base:base + lo * p].reshape(p, lo, p).transpose(1, 0, 2)
+        M = _observer_to_system(a_, b, L)
         notes.append(f"OKID/ARX order {lo}, condition number {cond:.3g}")
     else:
         n_cols = (lo - j0) * m + (1 if offset else 0)
@@ -212,20 +289,23 @@ def markov_general(u: ArrayLike, y: ArrayLike, n_markov: int, *, dt: float = 1.0
             raise ValueError(f"output_times: {kk.size} usable slow samples are too few for a "
                              f"multi-rate FIR fit of length arx_order={lo}")
 
-        def build_fir(i0: int, i1: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-            k = kk[i0:i1]
-            cols = [U[k - i] for i in range(j0, lo)]
+        nf = (lo - j0) * m
+
+        def build_fir(i0: int, i1: int, out: NDArray[np.float64]) -> None:
+            # slow sample j at tick k_j >= lo - 1: [u(k_j - j0) .. u(k_j - lo + 1), 1 | y_j]
+            k = kk[i0:i1] - (lo - 1)
+            for c in range(m):
+                W = sliding_window_view(U[:, c], lo)
+                out[:, c:nf:m] = W[k, lo - 1 - j0::-1]
             if offset:
-                cols.append(np.ones((k.size, 1)))
-            return np.hstack(cols), Ys[i0:i1]
+                out[:, n_cols - 1] = 1.0
+            out[:, n_cols:] = Ys[i0:i1]
 
         theta, cond = _chunked_lstsq(build_fir, kk.size, n_cols, p)
         th = theta.T
         M = np.zeros((max(L, lo), p, m))
-        for idx, i in enumerate(range(j0, lo)):
-            M[i] = th[:, idx * m:(idx + 1) * m]
-        M = M[:L] if L <= M.shape[0] else np.concatenate(
-            [M, np.zeros((L - M.shape[0], p, m))])
+        M[j0:lo] = th[:, :nf].reshape(p, lo - j0, m).transpose(1, 0, 2)
+        M = M[:L]
         notes.append(f"multi-rate FIR least squares, length {lo}, condition number {cond:.3g}")
     if not feedthrough:
         M[0] = 0.0
