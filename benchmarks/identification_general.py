@@ -28,7 +28,9 @@ time is the best of ``REPEAT`` runs.
 "auto" is ``order=None`` (orders 1..8 scored), its time against the fixed-order fit
 of the order it picks (target <= 3x) and the fit it reaches against the best fixed
 order (target within 1 point).  Random SISO plants (seeded; N = 2000, order 4, filtered
-white-noise input) close the run.  The load average is printed first and last: the
+white-noise input) follow, and ``markov_general`` (the OKID least squares every
+general-input fit starts with) beside one ``lstsq`` of a regressor of its size closes the
+run.  The load average is printed first and last: the
 machine is shared, so read the ratios, not the seconds.
 """
 
@@ -44,7 +46,7 @@ import numpy as np
 import scipy.signal as sig
 
 import vvtlab
-from vvtlab.identification import OrderSelection, fit_percent
+from vvtlab.identification import OrderSelection, fit_percent, markov_general
 
 HERE = Path(__file__).resolve().parent
 
@@ -249,6 +251,37 @@ def random_plants(count: int = 5, N: int = 2000, n: int = 4) -> None:
         print(f"{k:>6} {fv:>8.2f} {tv:>6.2f} {fn:>7.2f} {tn:>7.2f} {tv / tn:>5.1f} {split}")
 
 
+def markov_speed() -> None:
+    """``markov_general`` (the OKID / ARX least squares of every general-input fit) beside
+    its arithmetic: one ``numpy.linalg.lstsq`` of a prebuilt regressor of the same size
+    (no regressor build, no Markov recovery)."""
+    print("\nmarkov_general (OKID/ARX least squares, L = 500 Markov parameters): CPU ms, "
+          "best of 3, beside one lstsq of a prebuilt regressor of its size")
+    print(f"{'record':>22} {'N':>7} {'cols':>5} {'markov ms':>10} {'lstsq ms':>9}")
+    rng = np.random.default_rng(22)
+    cases = []
+    for name, lo in (("robot-arm", 16), ("exchanger", 16)):
+        data = load_daisy(name)
+        if data is not None:
+            ni = int(0.6 * len(data[0]))
+            cases.append((name, data[0][:ni, None], data[1][:ni, None], lo))
+    big = rng.standard_normal((100_000, 4))
+    cases.append(("random 2x2 (blocks)", big[:, :2], big[:, 2:], 20))
+    for name, u, y, lo in cases:
+        cols = (lo + 1) * u.shape[1] + lo * y.shape[1] + 1
+        phi = rng.standard_normal((u.shape[0] - lo, cols))
+        rhs = rng.standard_normal((u.shape[0] - lo, y.shape[1]))
+        tm = tl = float("inf")
+        for _ in range(REPEAT):
+            t = time.process_time()
+            markov_general(u, y, 500, arx_order=lo)
+            tm = min(tm, time.process_time() - t)
+            t = time.process_time()
+            np.linalg.lstsq(phi, rhs, rcond=None)
+            tl = min(tl, time.process_time() - t)
+        print(f"{name:>22} {u.shape[0]:>7} {cols:>5} {1e3 * tm:>10.2f} {1e3 * tl:>9.2f}")
+
+
 def main() -> None:
     _TIMED[0] = _time_evidence()
     print(__doc__.splitlines()[0])
@@ -259,6 +292,7 @@ def main() -> None:
     print("\nball-and-beam: the plant is unstable, so vvtlab's model is unstable by design "
           "(a warning says so); (U) marks it.")
     random_plants()
+    markov_speed()
     print(_load())
 
 
