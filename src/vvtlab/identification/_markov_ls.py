@@ -237,6 +237,21 @@ def markov_general(u: ArrayLike, y: ArrayLike, n_markov: int, *, dt: float = 1.0
     Slow output (``output_ticks``): past outputs are not available at every
     tick, so an FIR model ``y(k_j) = sum_{tau < l} M_tau u(k_j - tau) + c`` is
     fitted on the slow samples instead; ``l`` must cover the settling time.
+
+    Examples
+    --------
+    Noise-free ``y(k) = 0.8 y(k-1) + u(k-1)`` (order 1, observer order 1): the
+    Markov parameters ``0, 1, 0.8, 0.8^2, ...`` are recovered exactly.
+
+    >>> import numpy as np
+    >>> from vvtlab.identification import markov_general
+    >>> u = np.random.default_rng(0).standard_normal(400)
+    >>> y = np.zeros(400)
+    >>> for k in range(1, 400):
+    ...     y[k] = 0.8 * y[k - 1] + u[k - 1]
+    >>> est = markov_general(u, y, 5, arx_order=1)
+    >>> np.round(est.markov[:, 0, 0], 6) + 0.0
+    array([0.   , 1.   , 0.8  , 0.64 , 0.512])
     """
     d = check_dt(dt)
     U = as_2d(u, "u")
