@@ -57,7 +57,7 @@ def test_mimo_coloured_inputs_and_noise_markov_frequency_response_stable():
     noise = sig.lfilter([1.0, 0.5], [1.0, -0.6], rng.normal(size=(N, 2)), axis=0)
     y = y0 + 0.05 * np.std(y0, axis=0) * noise / np.std(noise, axis=0)
     w = np.linspace(0.01, 3.0, 40)
-    Gt = np.asarray(g.frequency_response(w).fresp)
+    Gt = np.asarray(g.frequency_response(w, squeeze=False).complex)
     Mt = _markov(g, 40)
     for n in (2, 4, 6, 8):
         with warnings.catch_warnings():
@@ -66,7 +66,7 @@ def test_mimo_coloured_inputs_and_noise_markov_frequency_response_stable():
             res = identify(u, y, dt=1.0, q=20, order=n, method="general")
         assert _stable(res.model), n
         if n >= 4:
-            Ge = np.asarray(res.model.frequency_response(w).fresp)
+            Ge = np.asarray(res.model.frequency_response(w, squeeze=False).complex)
             rel = np.abs(Ge - Gt).max() / np.abs(Gt).max()
             Me = _markov(res.model, 40)
             mrel = np.abs(Me - Mt).max() / np.abs(Mt).max()
