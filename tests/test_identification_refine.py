@@ -286,3 +286,98 @@ def test_race_keeps_the_balanced_truncation_start_where_it_is_needed(order):
                for n in res.notes), res.notes
     yh = np.asarray(control.forced_response(res.model, U=u).outputs)
     assert float(fit_percent(y[ni:], yh[ni:])[0]) > 85.0
+
+
+def _jit() -> object:
+    """The compiled kernels (numba, the optional extra ``fast``), or skip without numba."""
+    pytest.importorskip("numba", reason="the compiled kernels need numba (vvtlab[fast])")
+    from vvtlab.identification import _pem_jit
+    return _pem_jit
+
+
+@pytest.mark.parametrize(("p", "m", "n", "ticks"),
+                         [(1, 1, 5, False), (2, 2, 4, False), (2, 1, 3, True), (1, 2, 1, False)])
+def test_compiled_kernels_equal_the_numpy_reference(p, m, n, ticks):
+    """The numba kernels against the numpy code they replace (``_pem.regressors``,
+    ``output_sensitivity``, ``_columns_gradient``: the reference), on 2x2 and 1x1 blocks,
+    one and two outputs (free ``C``), measured rows and the from-rest block.  Both
+    evaluate the same expressions and differ only in rounding order (a plain recursion
+    against ``lfilter``'s transposed direct form, loops against ``matmul``/``einsum``):
+    a few ulps of the stable recursions' scale; ``1e-12`` of scale leaves a margin of
+    ~1e3 and is far below any formula error (a sign or a delay changes whole columns)."""
+    J = _jit()
+    rng = np.random.default_rng(31 + n + 10 * p)
+    N = 240
+    U = rng.standard_normal((N, m))
+    A = np.diag(rng.uniform(-0.8, 0.9, n)) + 0.05 * rng.standard_normal((n, n))
+    sizes, th, Cb = _pem.to_blocks(A, rng.standard_normal((p, n)))
+    B, x0 = rng.standard_normal((n, m)), rng.standard_normal(n)
+    free = p > 1
+    sz = np.asarray(sizes, dtype=np.int64)
+    X = _pem._drive(U)
+
+    def close(got: np.ndarray, want: np.ndarray) -> None:
+        assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max()
+
+    close(J.regressors(th, sz, Cb, X, U, m),  # type: ignore[attr-defined]
+          _pem.regressors(th, sizes, Cb, U, feedthrough_inputs=m))
+    rows = np.sort(rng.choice(N, 150, replace=False)) if ticks else None
+    K = N if rows is None else rows.size
+    nk = n * m + p * m + n
+    r = rng.standard_normal(K * p + (K - K // 2) * p)  # measured rows, then from-rest
+    wr = np.sqrt(0.1)
+    dY0, dR0 = _pem.output_sensitivity(th, sizes, Cb, U, B, x0, free_c=free)
+    T0 = _pem._columns_gradient(th, sizes, Cb, U, rows, r, nk + p, nk, free_c=free, rest_w=wr)
+    dY, dR, TB, TX = J.sensitivities(th, sz, Cb, X, B, x0,  # type: ignore[attr-defined]
+                                     *_pem._scatter(r, rows, N, p), wr, free)
+    close(dY, dY0)
+    close(dR, dR0)
+    close(TB, T0[:, :n * m])
+    close(TX, T0[:, nk - n:nk])
+
+
+@pytest.mark.parametrize("case", ["simulation", "multirate, two outputs", "prediction"])
+def test_refinement_with_compiled_kernels_equals_the_numpy_path(case, monkeypatch):
+    """A whole refinement with the compiled kernels and with the numpy reference
+    (``_pem._JIT = False``, what runs without numba): the same evaluations, the same stop
+    reason and the same model.  The kernels' rounding differs from numpy's by ulps (the
+    test above), which the iteration carries along: Markov parameters agree to 1e-8 of
+    their scale (measured ~1e-12 on the DaISy sets; the tolerance leaves room for an
+    ill-conditioned step amplifying the ulps, still far below any fit difference read)."""
+    _jit()
+    g, U, Y = _data(5, 4, N=400)
+    rows = None
+    kw: dict[str, object] = {}
+    if case == "multirate, two outputs":
+        g2 = control.ss(g.A, g.B, np.vstack([np.asarray(g.C), np.ones((1, 4))]),
+                        np.zeros((2, 1)), 1.0)
+        Y = np.asarray(control.forced_response(g2, U=U[:, 0]).outputs).T
+        Y = Y + 0.02 * np.std(Y) * np.random.default_rng(9).standard_normal(Y.shape)
+        rows = np.arange(0, 400, 2)
+        Y, g = Y[rows], g2
+    if case == "prediction":
+        kw = dict(criterion="prediction", rest_weight=0.0, drift=False)
+    A0 = np.asarray(g.A) * 0.97
+
+    def run() -> _pem._Fit:
+        opts: dict[str, object] = dict(criterion="simulation", B0=np.asarray(g.B),
+                                       D0=np.asarray(g.D), feedthrough=True, max_nfev=200,
+                                       regularization=1e-8, drift=True, rest_weight=0.1)
+        return _pem.refine(A0, np.asarray(g.C), U, Y, rows,  # type: ignore[arg-type]
+                           **{**opts, **kw})
+
+    monkeypatch.setattr(_pem, "_JIT", None)  # resolved again: the kernels
+    fast = run()
+    assert _pem._kernels() is not None
+    monkeypatch.setattr(_pem, "_JIT", False)
+    ref = run()
+    assert (fast.stop, fast.nfev) == (ref.stop, ref.nfev)
+    assert fast.stop.startswith("converged"), fast.stop
+
+    def markov(f: _pem._Fit) -> np.ndarray:
+        return np.concatenate([f.D.ravel()] + [
+            (f.C @ np.linalg.matrix_power(f.A, k) @ f.B).ravel() for k in range(40)])
+
+    hm, h0 = markov(fast), markov(ref)
+    assert np.abs(hm - h0).max() <= 1e-8 * np.abs(h0).max()
+    assert abs(fast.cost - ref.cost) <= 1e-8 * ref.cost

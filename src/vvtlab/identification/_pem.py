@@ -19,7 +19,7 @@ and ``C``.  Two criteria:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.linalg as sla
@@ -49,6 +49,24 @@ STOP_TESTS = {1: "gradient", 2: "cost", 3: "step", 4: "cost and step"}
 #: is then accurate to ~1e-6 relative, far below any fit difference read); else the
 #: minimum-norm solution (``numpy.linalg.lstsq``) of a rank-deficient system.
 QR_RCOND = 1e-10
+
+#: The compiled kernels (:mod:`vvtlab.identification._pem_jit`, numba: the optional extra
+#: ``fast``) once resolved, ``False`` without numba, ``None`` before the first use.  The
+#: numpy code below is the reference; the kernels evaluate the same expressions.
+_JIT: Any = None
+
+
+def _kernels() -> Any:
+    """The compiled kernels' module, or None when numba does not import."""
+    global _JIT
+    if _JIT is None:
+        try:
+            from vvtlab.identification import _pem_jit
+        except ImportError:
+            _JIT = False
+        else:
+            _JIT = _pem_jit
+    return _JIT or None
 
 
 @dataclass(frozen=True)
@@ -290,9 +308,26 @@ def fit_linear(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.int64
 
 
 def _scaled(G: F) -> tuple[F, F]:
-    scale = np.linalg.norm(G, axis=0)
+    scale = np.sqrt(np.einsum("ij,ij->j", G, G))  # column norms (one pass, no temporaries)
     scale[scale == 0] = 1.0
     return G / scale, scale
+
+
+def _qr(G: F) -> tuple[F, F]:
+    """Reduced QR of a tall ``G`` by LAPACK's ``geqrf``/``orgqr`` called directly (what
+    ``numpy.linalg.qr`` runs, without its per-call overhead; ``numpy`` for a wide one)."""
+    M, K = G.shape
+    if M < K or K == 0:
+        Q, R = np.linalg.qr(G)
+        return Q, R
+    qr, tau, _, info = sla.lapack.dgeqrf(G)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"_qr: dgeqrf failed (info {info})")
+    R = np.triu(qr[:K])
+    Q, _, info = sla.lapack.dorgqr(qr, tau)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"_qr: dorgqr failed (info {info})")
+    return Q, R
 
 
 def _unpack_linear(sol: F, keep: NDArray[np.bool_], nk: int, n: int, p: int, m: int, mf: int,
@@ -311,7 +346,10 @@ def _linear_system(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.i
     """(G, rhs, kept regressor columns, their number) of :func:`fit_linear`."""
     n, p, m = sum(sizes), C.shape[0], U.shape[1]
     mf = feedthrough_inputs
-    Phi = regressors(th, sizes, C, U, feedthrough_inputs=mf)
+    kern = _kernels()
+    Phi = (regressors(th, sizes, C, U, feedthrough_inputs=mf) if kern is None else
+           kern.regressors(th, np.asarray(sizes, dtype=np.int64), np.ascontiguousarray(C),
+                           _drive(U), U, mf))
     if rows is not None:
         Phi = Phi[rows]
     K = Phi.shape[0]
@@ -456,6 +494,19 @@ def _columns_gradient(th: F, sizes: list[int], C: F, U: F, rows: NDArray[np.int6
     return T
 
 
+def _scatter(r: F, rows: NDArray[np.int64] | None, N: int, p: int) -> tuple[F, F]:
+    """The residual of :func:`_linear_system` as two (N, p) arrays over the fast ticks:
+    the measured samples and the (weighted) from-rest block (second half of the measured
+    samples), zero where a part has no sample (the compiled kernels' layout)."""
+    ticks = np.arange(N) if rows is None else rows
+    Kr = ticks.size
+    meas, rest = np.zeros((N, p)), np.zeros((N, p))
+    meas[ticks] = r[:Kr * p].reshape(Kr, p)
+    if r.size > Kr * p:
+        rest[ticks[Kr // 2:]] = r[Kr * p:].reshape(-1, p)
+    return meas, rest
+
+
 def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
            criterion: str, D0: F, B0: F, feedthrough: bool, max_nfev: int,
            regularization: float, drift: bool = False, rest_weight: float = 0.0,
@@ -520,7 +571,7 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         Gs, scale = _scaled(G)
         if not np.all(np.isfinite(Gs)):
             return np.concatenate([bad, reg])
-        Q, R = np.linalg.qr(Gs)
+        Q, R = _qr(Gs)
         dg = np.abs(np.diag(R))
         if dg.size and dg.min() > QR_RCOND * dg.max():
             sol = sla.solve_triangular(R, Q.T @ rhs) / scale
@@ -534,6 +585,8 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         return np.concatenate([r, reg])
 
     wr = np.sqrt(rest_weight)
+    sizes_arr = np.asarray(sizes, dtype=np.int64)
+    X_drive = _drive(Uin)
 
     def jac(th: F) -> F:
         # variable projection (Golub-Pereyra): Kaufman's J = -(I - P_G) dyhat/dtheta at
@@ -545,9 +598,16 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         ta, C = unpack(th)
         Q, fl = last["Q"], last["lin"]
         assert isinstance(Q, np.ndarray) and isinstance(fl, _Linear)
-        units = _units(ta, sizes, C, Uin, free_c=free_c)
-        dY, dR = output_sensitivity(ta, sizes, C, Uin, fl.B, fl.x0, free_c=free_c,
-                                    units=units)
+        kern = _kernels()
+        if kern is None:
+            units = _units(ta, sizes, C, Uin, free_c=free_c)
+            dY, dR = output_sensitivity(ta, sizes, C, Uin, fl.B, fl.x0, free_c=free_c,
+                                        units=units)
+        else:  # both terms' sensitivities in one compiled pass
+            r_meas, r_rest = _scatter(fl.residual, rows, Uin.shape[0], p)
+            dY, dR, TB, TX = kern.sensitivities(
+                ta, sizes_arr, np.ascontiguousarray(C), X_drive, np.ascontiguousarray(fl.B),
+                np.ascontiguousarray(fl.x0), r_meas, r_rest, wr, free_c)
         if rows is not None:
             dY, dR = dY[rows], dR[rows]
         S = dY.reshape(-1, dY.shape[2])
@@ -560,9 +620,14 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         assert isinstance(R, np.ndarray) and isinstance(sc, np.ndarray)
         dg = np.abs(np.diag(R))
         if dg.size and dg.min() > QR_RCOND * dg.max():
-            Tg = _columns_gradient(ta, sizes, C, Uin, rows, fl.residual, Q.shape[1],
-                                   int(nk), free_c=free_c, rest_w=wr,  # type: ignore[call-overload]
-                                   units=units)
+            if kern is None:
+                Tg = _columns_gradient(ta, sizes, C, Uin, rows, fl.residual, Q.shape[1],
+                                       int(nk), free_c=free_c, rest_w=wr,  # type: ignore[call-overload]
+                                       units=units)
+            else:
+                Tg = np.zeros((TB.shape[0], Q.shape[1]))
+                Tg[:, :n * Uin.shape[1]] = TB
+                Tg[:, int(nk) - n:int(nk)] = TX  # type: ignore[call-overload]
             J2 = Q @ sla.solve_triangular(R, (Tg / sc).T, trans="T")
             if np.all(np.isfinite(J2)):
                 J = J - J2
