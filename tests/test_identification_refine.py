@@ -297,15 +297,17 @@ def _jit() -> object:
 
 @pytest.mark.parametrize(("p", "m", "n", "ticks"),
                          [(1, 1, 5, False), (2, 2, 4, False), (2, 1, 3, True), (1, 2, 1, False)])
-def test_compiled_kernels_equal_the_numpy_reference(p, m, n, ticks):
+def test_compiled_kernels_equal_the_numpy_reference(p, m, n, ticks, monkeypatch):
     """The numba kernels against the numpy code they replace (``_pem.regressors``,
-    ``output_sensitivity``, ``_columns_gradient``: the reference), on 2x2 and 1x1 blocks,
-    one and two outputs (free ``C``), measured rows and the from-rest block.  Both
+    ``output_sensitivity``, ``_columns_gradient``, ``simulate``: the reference), on 2x2
+    and 1x1 blocks, one and two outputs (free ``C``), measured rows and the from-rest
+    block.  Both
     evaluate the same expressions and differ only in rounding order (a plain recursion
     against ``lfilter``'s transposed direct form, loops against ``matmul``/``einsum``):
     a few ulps of the stable recursions' scale; ``1e-12`` of scale leaves a margin of
     ~1e3 and is far below any formula error (a sign or a delay changes whole columns)."""
     J = _jit()
+    monkeypatch.setattr(_pem, "_JIT", J)
     rng = np.random.default_rng(31 + n + 10 * p)
     N = 240
     U = rng.standard_normal((N, m))
@@ -334,6 +336,11 @@ def test_compiled_kernels_equal_the_numpy_reference(p, m, n, ticks):
     close(dR, dR0)
     close(TB, T0[:, :n * m])
     close(TX, T0[:, nk - n:nk])
+    Af = A / max(1.0, _pem.spectral_radius(A) / 0.95)
+    Cf, Df = rng.standard_normal((p, n)), rng.standard_normal((p, m))
+    y0 = _pem.simulate(Af, B, Cf, Df, U, x0)
+    monkeypatch.setattr(_pem, "_JIT", False)  # the numpy recursion
+    close(y0, _pem.simulate(Af, B, Cf, Df, U, x0))
 
 
 @pytest.mark.parametrize("case", ["simulation", "multirate, two outputs", "prediction"])

@@ -113,6 +113,12 @@ def simulate(A: F, B: F, C: F, D: F, U: F, x0: F | None = None) -> F:
     """Plain state recursion ``x(k+1) = A x + B u``, ``y = C x + D u`` (exact)."""
     N = U.shape[0]
     x = np.zeros(A.shape[0]) if x0 is None else np.asarray(x0, dtype=float).copy()
+    kern = _kernels()
+    if kern is not None:  # the same recursion compiled
+        c = np.ascontiguousarray
+        return np.asarray(kern.simulate(c(A, dtype=float), c(B, dtype=float),
+                                        c(C, dtype=float), c(D, dtype=float),
+                                        c(U, dtype=float), x))
     X = np.empty((N, A.shape[0]))
     Bu = U @ B.T
     with np.errstate(over="ignore", invalid="ignore"):
@@ -340,33 +346,71 @@ def _unpack_linear(sol: F, keep: NDArray[np.bool_], nk: int, n: int, p: int, m: 
                    drift=nu[p:] if drift else np.zeros(p), residual=residual)
 
 
+class _Plan(NamedTuple):
+    """The parts of :func:`_linear_system` that do not depend on ``(A, C)``."""
+    rhs: F
+    keep: NDArray[np.bool_]  # kept regressor columns (all but ``D`` without feedthrough)
+    nk: int                  # their number
+    nuisance: F              # (K, p, p | 2p) offset (and drift) columns
+    half: int                # first measured row of the from-rest block; -1 without it
+    w: float                 # its weight, sqrt(rest_weight)
+    n: int
+
+
+def _plan(n: int, p: int, m: int, Y: F, rows: NDArray[np.int64] | None, *,
+          feedthrough_inputs: int, feedthrough: bool, drift: bool,
+          rest_weight: float) -> _Plan:
+    mf = feedthrough_inputs
+    K = Y.shape[0]
+    keep = np.ones(n * m + p * mf + n, dtype=bool)
+    if not feedthrough:
+        keep[n * m:n * m + p * mf] = False
+    rhs = Y.ravel()
+    half = -1
+    if rest_weight > 0.0 and n:
+        half = K // 2
+        rhs = np.concatenate([rhs, np.sqrt(rest_weight) * Y[half:].ravel()])
+    return _Plan(rhs=rhs, keep=keep, nk=int(keep.sum()), nuisance=_nuisance(rows, K, p, drift),
+                 half=half, w=float(np.sqrt(rest_weight)), n=n)
+
+
+def _assemble(Phi: F, plan: _Plan, rows: NDArray[np.int64] | None) -> F:
+    """``G`` of :func:`_linear_system` from the regressors ``Phi`` (every fast tick)."""
+    if rows is not None:
+        Phi = Phi[rows]
+    K, p = Phi.shape[:2]
+    nk, nu, h = plan.nk, plan.nuisance, plan.half
+    nc = nk + nu.shape[2]
+    G = np.empty((K * p + (0 if h < 0 else (K - h) * p), nc))
+    G3 = G[:K * p].reshape(K, p, nc)
+    G3[:, :, :nk] = Phi if nk == Phi.shape[2] else Phi[:, :, plan.keep]
+    G3[:, :, nk:] = nu
+    if h >= 0:
+        Gr = G[K * p:].reshape(K - h, p, nc)
+        np.multiply(G3[h:], plan.w, out=Gr)
+        Gr[:, :, nk - plan.n:nk] = 0.0  # x0 columns (last of the kept model columns)
+    return G
+
+
+def _phi(th: F, sizes: list[int], C: F, U: F, mf: int, X: F | None = None) -> F:
+    """:func:`regressors` (compiled when numba imports; ``X``: ``_drive(U)``)."""
+    kern = _kernels()
+    if kern is None:
+        return regressors(th, sizes, C, U, feedthrough_inputs=mf)
+    return np.asarray(kern.regressors(th, np.asarray(sizes, dtype=np.int64),
+                                      np.ascontiguousarray(C),
+                                      _drive(U) if X is None else X, U, mf))
+
+
 def _linear_system(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.int64] | None,
                    *, feedthrough_inputs: int, feedthrough: bool, drift: bool,
                    rest_weight: float) -> tuple[F, F, NDArray[np.bool_], int]:
     """(G, rhs, kept regressor columns, their number) of :func:`fit_linear`."""
-    n, p, m = sum(sizes), C.shape[0], U.shape[1]
-    mf = feedthrough_inputs
-    kern = _kernels()
-    Phi = (regressors(th, sizes, C, U, feedthrough_inputs=mf) if kern is None else
-           kern.regressors(th, np.asarray(sizes, dtype=np.int64), np.ascontiguousarray(C),
-                           _drive(U), U, mf))
-    if rows is not None:
-        Phi = Phi[rows]
-    K = Phi.shape[0]
-    keep = np.ones(Phi.shape[2], dtype=bool)
-    if not feedthrough:
-        keep[n * m:n * m + p * mf] = False
-    nk = int(keep.sum())
-    G3 = np.concatenate([Phi[:, :, keep], _nuisance(rows, K, p, drift)], axis=2)
-    G, rhs = G3.reshape(-1, G3.shape[2]), Y.ravel()
-    if rest_weight > 0.0 and n:
-        h = K // 2
-        Gr = G3[h:].copy()
-        Gr[:, :, nk - n:nk] = 0.0  # x0 columns (last of the kept model columns)
-        w = np.sqrt(rest_weight)
-        G = np.vstack([G, w * Gr.reshape(-1, Gr.shape[2])])
-        rhs = np.concatenate([rhs, w * Y[h:].ravel()])
-    return G, rhs, keep, nk
+    plan = _plan(sum(sizes), C.shape[0], U.shape[1], Y, rows,
+                 feedthrough_inputs=feedthrough_inputs, feedthrough=feedthrough,
+                 drift=drift, rest_weight=rest_weight)
+    G = _assemble(_phi(th, sizes, C, U, feedthrough_inputs), plan, rows)
+    return G, plan.rhs, plan.keep, plan.nk
 
 
 def _delay(x: F) -> F:
@@ -553,6 +597,8 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     def unpack(th: F) -> tuple[F, F]:
         return th[:n], (th[n:].reshape(p, n) if free_c else Cb)
 
+    plan = _plan(n, p, Uin.shape[1], Y, rows, **lin)  # type: ignore[arg-type]
+    X_drive = _drive(Uin)
     # the linear system and its solution at the last residual evaluation: the Jacobian
     # is asked for at an accepted iterate, which is the last point evaluated
     last: dict[str, object] = {}
@@ -567,14 +613,15 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
             if positive_real:
                 return np.concatenate([bad, reg])
             seen_negative[0] = True
-        G, rhs, keep, nk = _linear_system(ta, sizes, C, Uin, Y, rows, **lin)
+        G = _assemble(_phi(ta, sizes, C, Uin, m, X_drive), plan, rows)
+        rhs, keep, nk = plan.rhs, plan.keep, plan.nk
         Gs, scale = _scaled(G)
         if not np.all(np.isfinite(Gs)):
             return np.concatenate([bad, reg])
         Q, R = _qr(Gs)
         dg = np.abs(np.diag(R))
         if dg.size and dg.min() > QR_RCOND * dg.max():
-            sol = sla.solve_triangular(R, Q.T @ rhs) / scale
+            sol = sla.solve_triangular(R, Q.T @ rhs, check_finite=False) / scale
         else:  # rank deficient: the minimum-norm solution; Q then spans a superset
             sol = np.linalg.lstsq(Gs, rhs, rcond=None)[0] / scale
         r = rhs - G @ sol
@@ -586,7 +633,6 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
 
     wr = np.sqrt(rest_weight)
     sizes_arr = np.asarray(sizes, dtype=np.int64)
-    X_drive = _drive(Uin)
 
     def jac(th: F) -> F:
         # variable projection (Golub-Pereyra): Kaufman's J = -(I - P_G) dyhat/dtheta at
@@ -628,7 +674,7 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
                 Tg = np.zeros((TB.shape[0], Q.shape[1]))
                 Tg[:, :n * Uin.shape[1]] = TB
                 Tg[:, int(nk) - n:int(nk)] = TX  # type: ignore[call-overload]
-            J2 = Q @ sla.solve_triangular(R, (Tg / sc).T, trans="T")
+            J2 = Q @ sla.solve_triangular(R, (Tg / sc).T, trans="T", check_finite=False)
             if np.all(np.isfinite(J2)):
                 J = J - J2
         if free_c:

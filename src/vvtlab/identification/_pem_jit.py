@@ -23,7 +23,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["regressors", "sensitivities"]
+__all__ = ["regressors", "sensitivities", "simulate"]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -202,3 +202,31 @@ def sensitivities(th: np.ndarray, sizes: np.ndarray, C: np.ndarray, X: np.ndarra
                         T[pc + 1, col1] += h11
         i += s
     return dY, dR, TB, TX
+
+
+@numba.njit(cache=True, nogil=True)
+def simulate(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, U: np.ndarray,
+             x0: np.ndarray) -> np.ndarray:
+    """``_pem.simulate(A, B, C, D, U, x0)``: ``x(k+1) = A x + B u``, ``y = C x + D u``."""
+    N, m = U.shape
+    n, p = A.shape[0], C.shape[0]
+    Y = np.zeros((N, p))
+    x = x0.copy()
+    xn = np.zeros(n)
+    for t in range(N):
+        for r in range(p):
+            acc = 0.0
+            for a in range(n):
+                acc += C[r, a] * x[a]
+            for j in range(m):
+                acc += D[r, j] * U[t, j]
+            Y[t, r] = acc
+        for a in range(n):
+            acc = 0.0
+            for b in range(n):
+                acc += A[a, b] * x[b]
+            for j in range(m):
+                acc += B[a, j] * U[t, j]
+            xn[a] = acc
+        x[:] = xn
+    return Y
