@@ -597,7 +597,7 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     def unpack(th: F) -> tuple[F, F]:
         return th[:n], (th[n:].reshape(p, n) if free_c else Cb)
 
-    plan = _plan(n, p, Uin.shape[1], Y, rows, **lin)  # type: ignore[arg-type]
+    plan = _plan(n, p, Uin.shape[1], Y, rows, **lin)
     X_drive = _drive(Uin)
     # the linear system and its solution at the last residual evaluation: the Jacobian
     # is asked for at an accepted iterate, which is the last point evaluated
