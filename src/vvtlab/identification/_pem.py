@@ -712,10 +712,28 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
                 visited_negative_real=seen_negative[0])
 
 
+#: :func:`kalman_gain`'s last results by their inputs (the prediction refinement asks for
+#: the gain of the same start twice: refined and kept); a few entries, cleared when full.
+_GAINS: dict[tuple[bytes, ...], F] = {}
+
+
 def kalman_gain(A: F, B: F, C: F, Y: F) -> F:
     """Steady-state predictor gain ``K`` (``Q = B B^T + 1e-6 I``, ``R`` = output variance)."""
     n, p = A.shape[0], C.shape[0]
-    R = np.diag(np.maximum(np.var(Y, axis=0), 1e-12))
+    var = np.var(Y, axis=0)
+    key = tuple(np.ascontiguousarray(x, dtype=float).tobytes() + repr(np.shape(x)).encode()
+                for x in (A, B, C, var))
+    if key in _GAINS:
+        return _GAINS[key].copy()
+    K = _kalman_gain(A, B, C, var, n, p)
+    if len(_GAINS) >= 8:
+        _GAINS.clear()
+    _GAINS[key] = K.copy()
+    return K
+
+
+def _kalman_gain(A: F, B: F, C: F, var: F, n: int, p: int) -> F:
+    R = np.diag(np.maximum(var, 1e-12))
     Q = B @ B.T * float(np.mean(np.diag(R))) + 1e-6 * np.eye(n) * float(np.trace(B @ B.T) + 1)
     try:
         P = sla.solve_discrete_are(A.T, C.T, Q, R)
