@@ -605,6 +605,11 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     seen_negative = [False]
 
     def resid(th: F) -> F:
+        seen = last.get("th")
+        if isinstance(seen, np.ndarray) and np.array_equal(seen, th):  # the same point
+            out = last["out"]
+            assert isinstance(out, np.ndarray)
+            return out.copy()
         ta, C = unpack(th)
         reg = w * (th - th0) if free_c else np.zeros(0)
         if not blocks_stable(ta, sizes):
@@ -629,7 +634,8 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
             return np.concatenate([bad, reg])
         last.update(th=th.copy(), Q=Q, R=R, scale=scale, nk=nk,
                     lin=_unpack_linear(sol, keep, nk, n, p, Uin.shape[1], m, drift, r))
-        return np.concatenate([r, reg])
+        last["out"] = out = np.concatenate([r, reg])
+        return out.copy()
 
     wr = np.sqrt(rest_weight)
     sizes_arr = np.asarray(sizes, dtype=np.int64)
@@ -699,7 +705,10 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         else:
             stop += "; the start kept (no decrease)"
     ta, C = unpack(th)
-    fl = fit_linear(ta, sizes, C, Uin, Y, rows, **lin)
+    seen, fl = last.get("th"), last.get("lin")
+    if not (isinstance(seen, np.ndarray) and np.array_equal(seen, th)
+            and isinstance(fl, _Linear)):  # else the last evaluation solved it at th
+        fl = fit_linear(ta, sizes, C, Uin, Y, rows, **lin)
     Ab = block_matrix(ta, sizes)
     if criterion == "prediction":
         K = fl.B[:, m:]
