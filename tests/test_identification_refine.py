@@ -388,3 +388,17 @@ def test_refinement_with_compiled_kernels_equals_the_numpy_path(case, monkeypatc
     hm, h0 = markov(fast), markov(ref)
     assert np.abs(hm - h0).max() <= 1e-8 * np.abs(h0).max()
     assert abs(fast.cost - ref.cost) <= 1e-8 * ref.cost
+
+
+def test_without_numba_the_numpy_path_runs(monkeypatch):
+    """numba is an optional extra: where it does not import, the kernels resolve to None
+    and the refinement runs on the numpy reference (and says that it converged)."""
+    import sys
+    monkeypatch.setitem(sys.modules, "numba", None)  # import numba -> ImportError
+    monkeypatch.delitem(sys.modules, "vvtlab.identification._pem_jit", raising=False)
+    monkeypatch.delattr(sys.modules["vvtlab.identification"], "_pem_jit", raising=False)
+    monkeypatch.setattr(_pem, "_JIT", None)
+    assert _pem._kernels() is None
+    g, U, Y = _data(5, 4, N=300)
+    fit = _refine(np.asarray(g.A) * 0.97, g, U, Y)
+    assert fit.stop.startswith("converged"), fit.stop

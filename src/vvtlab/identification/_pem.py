@@ -397,9 +397,10 @@ def _phi(th: F, sizes: list[int], C: F, U: F, mf: int, X: F | None = None) -> F:
     kern = _kernels()
     if kern is None:
         return regressors(th, sizes, C, U, feedthrough_inputs=mf)
-    return np.asarray(kern.regressors(th, np.asarray(sizes, dtype=np.int64),
-                                      np.ascontiguousarray(C),
-                                      _drive(U) if X is None else X, U, mf))
+    c = np.ascontiguousarray  # one compiled layout (C order) for every call
+    return np.asarray(kern.regressors(c(th, dtype=float), np.asarray(sizes, dtype=np.int64),
+                                      c(C, dtype=float), _drive(U) if X is None else c(X),
+                                      c(U, dtype=float), mf))
 
 
 def _linear_system(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.int64] | None,
@@ -657,9 +658,9 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
                                         units=units)
         else:  # both terms' sensitivities in one compiled pass
             r_meas, r_rest = _scatter(fl.residual, rows, Uin.shape[0], p)
-            dY, dR, TB, TX = kern.sensitivities(
-                ta, sizes_arr, np.ascontiguousarray(C), X_drive, np.ascontiguousarray(fl.B),
-                np.ascontiguousarray(fl.x0), r_meas, r_rest, wr, free_c)
+            c = np.ascontiguousarray
+            dY, dR, TB, TX = kern.sensitivities(c(ta), sizes_arr, c(C), X_drive, c(fl.B),
+                                                c(fl.x0), r_meas, r_rest, wr, free_c)
         if rows is not None:
             dY, dR = dY[rows], dR[rows]
         S = dY.reshape(-1, dY.shape[2])
