@@ -282,10 +282,33 @@ def markov_speed() -> None:
         print(f"{name:>22} {u.shape[0]:>7} {cols:>5} {1e3 * tm:>10.2f} {1e3 * tl:>9.2f}")
 
 
+def _kernels_line() -> str:
+    """The refinement's compiled kernels (numba, extra ``fast``): which ran, and the cold
+    cost every timing below excludes (best of ``REPEAT`` runs): importing numba and
+    loading the cached kernels, paid once per process (compiling them, once per
+    installation, is not timed here)."""
+    from vvtlab.identification import _pem
+    t = time.perf_counter()
+    kern = _pem._kernels()
+    if kern is None:
+        return "refinement: numpy path (numba not installed)"
+    rng = np.random.default_rng(0)
+    u = rng.standard_normal(200)
+    y = sig.lfilter([0.0, 1.0], [1.0, -0.5], u)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        vvtlab.identify(u, y, dt=1.0, q=10, order=2, method="general")
+    import numba
+    return (f"refinement: compiled kernels (numba {numba.__version__}); cold cost, once per "
+            f"process: {time.perf_counter() - t:.2f} s wall (numba import, cached kernels "
+            "loaded, one small identify)")
+
+
 def main() -> None:
     _TIMED[0] = _time_evidence()
     print(__doc__.splitlines()[0])
     print(_load())
+    print(_kernels_line())
     run("robot-arm", predict=False)
     run("exchanger", predict=False)
     run("ball-and-beam", predict=True)

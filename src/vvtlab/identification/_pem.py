@@ -14,6 +14,12 @@ and ``C``.  Two criteria:
   ``x(k+1) = (A - K C) x + (B - K D) u + K y``, ``yhat = C x + D u`` is a stable
   system with inputs ``[u, y]``; its matrices are the parameters, so ``A`` may
   be unstable (an unstable plant) while the predictor is not.
+
+Speed: the block recursions of one evaluation (the regressors of the linear system,
+the output sensitivities and the columns' derivative of the Jacobian) and the plain
+state recursion :func:`simulate` run as compiled kernels
+(:mod:`vvtlab.identification._pem_jit`) when numba imports (the optional extra
+``fast``), else as the numpy code here, which is the reference.
 """
 
 from __future__ import annotations
