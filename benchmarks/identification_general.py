@@ -294,7 +294,7 @@ def _kernels_line() -> str:
         return "refinement: numpy path (numba not installed)"
     rng = np.random.default_rng(0)
     u = rng.standard_normal(200)
-    y = sig.lfilter([0.0, 1.0], [1.0, -0.5], u)
+    y = sig.lfilter([0.0, 1.0, 0.5], [1.0, -1.2, 0.5], u) + 0.01 * rng.standard_normal(200)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         vvtlab.identify(u, y, dt=1.0, q=10, order=2, method="general")
