@@ -14,12 +14,18 @@ and ``C``.  Two criteria:
   ``x(k+1) = (A - K C) x + (B - K D) u + K y``, ``yhat = C x + D u`` is a stable
   system with inputs ``[u, y]``; its matrices are the parameters, so ``A`` may
   be unstable (an unstable plant) while the predictor is not.
+
+Speed: the block recursions of one evaluation (the regressors of the linear system,
+the output sensitivities and the columns' derivative of the Jacobian) and the plain
+state recursion :func:`simulate` run as compiled kernels
+(:mod:`vvtlab.identification._pem_jit`) when numba imports (the optional extra
+``fast``), else as the numpy code here, which is the reference.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.linalg as sla
@@ -49,6 +55,24 @@ STOP_TESTS = {1: "gradient", 2: "cost", 3: "step", 4: "cost and step"}
 #: is then accurate to ~1e-6 relative, far below any fit difference read); else the
 #: minimum-norm solution (``numpy.linalg.lstsq``) of a rank-deficient system.
 QR_RCOND = 1e-10
+
+#: The compiled kernels (:mod:`vvtlab.identification._pem_jit`, numba: the optional extra
+#: ``fast``) once resolved, ``False`` without numba, ``None`` before the first use.  The
+#: numpy code below is the reference; the kernels evaluate the same expressions.
+_JIT: Any = None
+
+
+def _kernels() -> Any:
+    """The compiled kernels' module, or None when numba does not import."""
+    global _JIT
+    if _JIT is None:
+        try:
+            from vvtlab.identification import _pem_jit
+        except ImportError:
+            _JIT = False
+        else:
+            _JIT = _pem_jit
+    return _JIT or None
 
 
 @dataclass(frozen=True)
@@ -95,6 +119,12 @@ def simulate(A: F, B: F, C: F, D: F, U: F, x0: F | None = None) -> F:
     """Plain state recursion ``x(k+1) = A x + B u``, ``y = C x + D u`` (exact)."""
     N = U.shape[0]
     x = np.zeros(A.shape[0]) if x0 is None else np.asarray(x0, dtype=float).copy()
+    kern = _kernels()
+    if kern is not None:  # the same recursion compiled
+        c = np.ascontiguousarray
+        return np.asarray(kern.simulate(c(A, dtype=float), c(B, dtype=float),
+                                        c(C, dtype=float), c(D, dtype=float),
+                                        c(U, dtype=float), x))
     X = np.empty((N, A.shape[0]))
     Bu = U @ B.T
     with np.errstate(over="ignore", invalid="ignore"):
@@ -290,9 +320,26 @@ def fit_linear(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.int64
 
 
 def _scaled(G: F) -> tuple[F, F]:
-    scale = np.linalg.norm(G, axis=0)
+    scale = np.sqrt(np.einsum("ij,ij->j", G, G))  # column norms (one pass, no temporaries)
     scale[scale == 0] = 1.0
     return G / scale, scale
+
+
+def _qr(G: F) -> tuple[F, F]:
+    """Reduced QR of a tall ``G`` by LAPACK's ``geqrf``/``orgqr`` called directly (what
+    ``numpy.linalg.qr`` runs, without its per-call overhead; ``numpy`` for a wide one)."""
+    M, K = G.shape
+    if M < K or K == 0:
+        Q, R = np.linalg.qr(G)
+        return Q, R
+    qr, tau, _, info = sla.lapack.dgeqrf(G)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"_qr: dgeqrf failed (info {info})")
+    R = np.triu(qr[:K])
+    Q, _, info = sla.lapack.dorgqr(qr, tau)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"_qr: dorgqr failed (info {info})")
+    return Q, R
 
 
 def _unpack_linear(sol: F, keep: NDArray[np.bool_], nk: int, n: int, p: int, m: int, mf: int,
@@ -305,30 +352,72 @@ def _unpack_linear(sol: F, keep: NDArray[np.bool_], nk: int, n: int, p: int, m: 
                    drift=nu[p:] if drift else np.zeros(p), residual=residual)
 
 
+class _Plan(NamedTuple):
+    """The parts of :func:`_linear_system` that do not depend on ``(A, C)``."""
+    rhs: F
+    keep: NDArray[np.bool_]  # kept regressor columns (all but ``D`` without feedthrough)
+    nk: int                  # their number
+    nuisance: F              # (K, p, p | 2p) offset (and drift) columns
+    half: int                # first measured row of the from-rest block; -1 without it
+    w: float                 # its weight, sqrt(rest_weight)
+    n: int
+
+
+def _plan(n: int, p: int, m: int, Y: F, rows: NDArray[np.int64] | None, *,
+          feedthrough_inputs: int, feedthrough: bool, drift: bool,
+          rest_weight: float) -> _Plan:
+    mf = feedthrough_inputs
+    K = Y.shape[0]
+    keep = np.ones(n * m + p * mf + n, dtype=bool)
+    if not feedthrough:
+        keep[n * m:n * m + p * mf] = False
+    rhs = Y.ravel()
+    half = -1
+    if rest_weight > 0.0 and n:
+        half = K // 2
+        rhs = np.concatenate([rhs, np.sqrt(rest_weight) * Y[half:].ravel()])
+    return _Plan(rhs=rhs, keep=keep, nk=int(keep.sum()), nuisance=_nuisance(rows, K, p, drift),
+                 half=half, w=float(np.sqrt(rest_weight)), n=n)
+
+
+def _assemble(Phi: F, plan: _Plan, rows: NDArray[np.int64] | None) -> F:
+    """``G`` of :func:`_linear_system` from the regressors ``Phi`` (every fast tick)."""
+    if rows is not None:
+        Phi = Phi[rows]
+    K, p = Phi.shape[:2]
+    nk, nu, h = plan.nk, plan.nuisance, plan.half
+    nc = nk + nu.shape[2]
+    G = np.empty((K * p + (0 if h < 0 else (K - h) * p), nc))
+    G3 = G[:K * p].reshape(K, p, nc)
+    G3[:, :, :nk] = Phi if nk == Phi.shape[2] else Phi[:, :, plan.keep]
+    G3[:, :, nk:] = nu
+    if h >= 0:
+        Gr = G[K * p:].reshape(K - h, p, nc)
+        np.multiply(G3[h:], plan.w, out=Gr)
+        Gr[:, :, nk - plan.n:nk] = 0.0  # x0 columns (last of the kept model columns)
+    return G
+
+
+def _phi(th: F, sizes: list[int], C: F, U: F, mf: int, X: F | None = None) -> F:
+    """:func:`regressors` (compiled when numba imports; ``X``: ``_drive(U)``)."""
+    kern = _kernels()
+    if kern is None:
+        return regressors(th, sizes, C, U, feedthrough_inputs=mf)
+    c = np.ascontiguousarray  # one compiled layout (C order) for every call
+    return np.asarray(kern.regressors(c(th, dtype=float), np.asarray(sizes, dtype=np.int64),
+                                      c(C, dtype=float), _drive(U) if X is None else c(X),
+                                      c(U, dtype=float), mf))
+
+
 def _linear_system(th: F, sizes: list[int], C: F, U: F, Y: F, rows: NDArray[np.int64] | None,
                    *, feedthrough_inputs: int, feedthrough: bool, drift: bool,
                    rest_weight: float) -> tuple[F, F, NDArray[np.bool_], int]:
     """(G, rhs, kept regressor columns, their number) of :func:`fit_linear`."""
-    n, p, m = sum(sizes), C.shape[0], U.shape[1]
-    mf = feedthrough_inputs
-    Phi = regressors(th, sizes, C, U, feedthrough_inputs=mf)
-    if rows is not None:
-        Phi = Phi[rows]
-    K = Phi.shape[0]
-    keep = np.ones(Phi.shape[2], dtype=bool)
-    if not feedthrough:
-        keep[n * m:n * m + p * mf] = False
-    nk = int(keep.sum())
-    G3 = np.concatenate([Phi[:, :, keep], _nuisance(rows, K, p, drift)], axis=2)
-    G, rhs = G3.reshape(-1, G3.shape[2]), Y.ravel()
-    if rest_weight > 0.0 and n:
-        h = K // 2
-        Gr = G3[h:].copy()
-        Gr[:, :, nk - n:nk] = 0.0  # x0 columns (last of the kept model columns)
-        w = np.sqrt(rest_weight)
-        G = np.vstack([G, w * Gr.reshape(-1, Gr.shape[2])])
-        rhs = np.concatenate([rhs, w * Y[h:].ravel()])
-    return G, rhs, keep, nk
+    plan = _plan(sum(sizes), C.shape[0], U.shape[1], Y, rows,
+                 feedthrough_inputs=feedthrough_inputs, feedthrough=feedthrough,
+                 drift=drift, rest_weight=rest_weight)
+    G = _assemble(_phi(th, sizes, C, U, feedthrough_inputs), plan, rows)
+    return G, plan.rhs, plan.keep, plan.nk
 
 
 def _delay(x: F) -> F:
@@ -456,6 +545,19 @@ def _columns_gradient(th: F, sizes: list[int], C: F, U: F, rows: NDArray[np.int6
     return T
 
 
+def _scatter(r: F, rows: NDArray[np.int64] | None, N: int, p: int) -> tuple[F, F]:
+    """The residual of :func:`_linear_system` as two (N, p) arrays over the fast ticks:
+    the measured samples and the (weighted) from-rest block (second half of the measured
+    samples), zero where a part has no sample (the compiled kernels' layout)."""
+    ticks = np.arange(N) if rows is None else rows
+    Kr = ticks.size
+    meas, rest = np.zeros((N, p)), np.zeros((N, p))
+    meas[ticks] = r[:Kr * p].reshape(Kr, p)
+    if r.size > Kr * p:
+        rest[ticks[Kr // 2:]] = r[Kr * p:].reshape(-1, p)
+    return meas, rest
+
+
 def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
            criterion: str, D0: F, B0: F, feedthrough: bool, max_nfev: int,
            regularization: float, drift: bool = False, rest_weight: float = 0.0,
@@ -502,12 +604,19 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
     def unpack(th: F) -> tuple[F, F]:
         return th[:n], (th[n:].reshape(p, n) if free_c else Cb)
 
+    plan = _plan(n, p, Uin.shape[1], Y, rows, **lin)
+    X_drive = _drive(Uin)
     # the linear system and its solution at the last residual evaluation: the Jacobian
     # is asked for at an accepted iterate, which is the last point evaluated
     last: dict[str, object] = {}
     seen_negative = [False]
 
     def resid(th: F) -> F:
+        seen = last.get("th")
+        if isinstance(seen, np.ndarray) and np.array_equal(seen, th):  # the same point
+            out = last["out"]
+            assert isinstance(out, np.ndarray)
+            return out.copy()
         ta, C = unpack(th)
         reg = w * (th - th0) if free_c else np.zeros(0)
         if not blocks_stable(ta, sizes):
@@ -516,14 +625,15 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
             if positive_real:
                 return np.concatenate([bad, reg])
             seen_negative[0] = True
-        G, rhs, keep, nk = _linear_system(ta, sizes, C, Uin, Y, rows, **lin)
+        G = _assemble(_phi(ta, sizes, C, Uin, m, X_drive), plan, rows)
+        rhs, keep, nk = plan.rhs, plan.keep, plan.nk
         Gs, scale = _scaled(G)
         if not np.all(np.isfinite(Gs)):
             return np.concatenate([bad, reg])
-        Q, R = np.linalg.qr(Gs)
+        Q, R = _qr(Gs)
         dg = np.abs(np.diag(R))
         if dg.size and dg.min() > QR_RCOND * dg.max():
-            sol = sla.solve_triangular(R, Q.T @ rhs) / scale
+            sol = sla.solve_triangular(R, Q.T @ rhs, check_finite=False) / scale
         else:  # rank deficient: the minimum-norm solution; Q then spans a superset
             sol = np.linalg.lstsq(Gs, rhs, rcond=None)[0] / scale
         r = rhs - G @ sol
@@ -531,9 +641,11 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
             return np.concatenate([bad, reg])
         last.update(th=th.copy(), Q=Q, R=R, scale=scale, nk=nk,
                     lin=_unpack_linear(sol, keep, nk, n, p, Uin.shape[1], m, drift, r))
-        return np.concatenate([r, reg])
+        last["out"] = out = np.concatenate([r, reg])
+        return out.copy()
 
     wr = np.sqrt(rest_weight)
+    sizes_arr = np.asarray(sizes, dtype=np.int64)
 
     def jac(th: F) -> F:
         # variable projection (Golub-Pereyra): Kaufman's J = -(I - P_G) dyhat/dtheta at
@@ -545,9 +657,16 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         ta, C = unpack(th)
         Q, fl = last["Q"], last["lin"]
         assert isinstance(Q, np.ndarray) and isinstance(fl, _Linear)
-        units = _units(ta, sizes, C, Uin, free_c=free_c)
-        dY, dR = output_sensitivity(ta, sizes, C, Uin, fl.B, fl.x0, free_c=free_c,
-                                    units=units)
+        kern = _kernels()
+        if kern is None:
+            units = _units(ta, sizes, C, Uin, free_c=free_c)
+            dY, dR = output_sensitivity(ta, sizes, C, Uin, fl.B, fl.x0, free_c=free_c,
+                                        units=units)
+        else:  # both terms' sensitivities in one compiled pass
+            r_meas, r_rest = _scatter(fl.residual, rows, Uin.shape[0], p)
+            c = np.ascontiguousarray
+            dY, dR, TB, TX = kern.sensitivities(c(ta), sizes_arr, c(C), X_drive, c(fl.B),
+                                                c(fl.x0), r_meas, r_rest, wr, free_c)
         if rows is not None:
             dY, dR = dY[rows], dR[rows]
         S = dY.reshape(-1, dY.shape[2])
@@ -560,10 +679,15 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         assert isinstance(R, np.ndarray) and isinstance(sc, np.ndarray)
         dg = np.abs(np.diag(R))
         if dg.size and dg.min() > QR_RCOND * dg.max():
-            Tg = _columns_gradient(ta, sizes, C, Uin, rows, fl.residual, Q.shape[1],
-                                   int(nk), free_c=free_c, rest_w=wr,  # type: ignore[call-overload]
-                                   units=units)
-            J2 = Q @ sla.solve_triangular(R, (Tg / sc).T, trans="T")
+            if kern is None:
+                Tg = _columns_gradient(ta, sizes, C, Uin, rows, fl.residual, Q.shape[1],
+                                       int(nk), free_c=free_c, rest_w=wr,  # type: ignore[call-overload]
+                                       units=units)
+            else:
+                Tg = np.zeros((TB.shape[0], Q.shape[1]))
+                Tg[:, :n * Uin.shape[1]] = TB
+                Tg[:, int(nk) - n:int(nk)] = TX  # type: ignore[call-overload]
+            J2 = Q @ sla.solve_triangular(R, (Tg / sc).T, trans="T", check_finite=False)
             if np.all(np.isfinite(J2)):
                 J = J - J2
         if free_c:
@@ -588,7 +712,10 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         else:
             stop += "; the start kept (no decrease)"
     ta, C = unpack(th)
-    fl = fit_linear(ta, sizes, C, Uin, Y, rows, **lin)
+    seen, fl = last.get("th"), last.get("lin")
+    if not (isinstance(seen, np.ndarray) and np.array_equal(seen, th)
+            and isinstance(fl, _Linear)):  # else the last evaluation solved it at th
+        fl = fit_linear(ta, sizes, C, Uin, Y, rows, **lin)
     Ab = block_matrix(ta, sizes)
     if criterion == "prediction":
         K = fl.B[:, m:]
@@ -601,10 +728,28 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
                 visited_negative_real=seen_negative[0])
 
 
+#: :func:`kalman_gain`'s last results by their inputs (the prediction refinement asks for
+#: the gain of the same start twice: refined and kept); a few entries, cleared when full.
+_GAINS: dict[tuple[bytes, ...], F] = {}
+
+
 def kalman_gain(A: F, B: F, C: F, Y: F) -> F:
     """Steady-state predictor gain ``K`` (``Q = B B^T + 1e-6 I``, ``R`` = output variance)."""
     n, p = A.shape[0], C.shape[0]
-    R = np.diag(np.maximum(np.var(Y, axis=0), 1e-12))
+    var = np.var(Y, axis=0)
+    key = tuple(np.ascontiguousarray(x, dtype=float).tobytes() + repr(np.shape(x)).encode()
+                for x in (A, B, C, var))
+    if key in _GAINS:
+        return _GAINS[key].copy()
+    K = _kalman_gain(A, B, C, var, n, p)
+    if len(_GAINS) >= 8:
+        _GAINS.clear()
+    _GAINS[key] = K.copy()
+    return K
+
+
+def _kalman_gain(A: F, B: F, C: F, var: F, n: int, p: int) -> F:
+    R = np.diag(np.maximum(var, 1e-12))
     Q = B @ B.T * float(np.mean(np.diag(R))) + 1e-6 * np.eye(n) * float(np.trace(B @ B.T) + 1)
     try:
         P = sla.solve_discrete_are(A.T, C.T, Q, R)
