@@ -10,17 +10,17 @@ band and a rival estimator it gives a verdict whose reasons a user can act on.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import control
 import numpy as np
-import scipy.signal as sig
+import scipy.linalg
 from numpy.typing import NDArray
 
 from vvtlab.identification._band import ResponseBand
 from vvtlab.identification._lti import fit_percent, frequency_response_hz
-from vvtlab.identification._markov_ls import markov_general
 from vvtlab.identification._options import TrustOptions
 from vvtlab.identification._validation import loop_output, loop_output_mimo, residual_tests
 from vvtlab.io import Summary
@@ -120,27 +120,84 @@ class TrustVerdict:
         return "NOT trusted: " + "; ".join(self.reasons)
 
 
+def _fir_gram(Ux: F, kk: NDArray[np.int64], L: int) -> tuple[F, tuple[F, bool] | None]:
+    """``(Phi, Cholesky factor of Phi' Phi or None when ill-conditioned)`` of the FIR
+    regressor (lags ``0..L-1`` of every input at the ticks ``kk``, then a constant),
+    reused while the same excitation, ticks and length come back (the FIR/COVER model
+    and its output-error rival are validated on the same record, and a sweep's points
+    share the excitation: one Gram for all)."""
+    global _GRAM
+    key = (L, Ux.shape, hashlib.blake2b(np.ascontiguousarray(Ux).tobytes()).digest(),
+           hashlib.blake2b(np.ascontiguousarray(kk).tobytes()).digest())
+    held = _GRAM
+    if held is not None and held[0] == key:
+        return held[1], held[2]
+    K, m = kk.size, Ux.shape[1]
+    Phi = np.empty((K, L * m + 1))
+    for j in range(m):
+        # row r, column i * m + j: Ux[kk[r] - i, j]; windows of L samples, newest first
+        win = np.lib.stride_tricks.sliding_window_view(Ux[:, j], L)[kk - (L - 1)]
+        Phi[:, j:L * m:m] = win[:, ::-1]
+    Phi[:, -1] = 1.0
+    gram = Phi.T @ Phi
+    fac: tuple[F, bool] | None = None
+    try:
+        fac = scipy.linalg.cho_factor(gram, lower=False, check_finite=False)
+        rcond, info = scipy.linalg.lapack.dpocon(fac[0], float(np.abs(gram).sum(0).max()))
+        if info != 0 or not rcond > _MIN_RCOND:
+            fac = None
+    except np.linalg.LinAlgError:
+        fac = None
+    _GRAM = (key, Phi, fac)
+    return Phi, fac
+
+
+#: Smallest reciprocal condition number of ``Phi' Phi`` solved by Cholesky: the
+#: coefficients' relative error is about ``eps / rcond`` (1e-4 at 1e-12) and the residual
+#: energy, stationary at the optimum, moves by its square (1e-8 relative); below it
+#: (near-collinear or repeated inputs) the dense SVD least squares on ``Phi``.
+_MIN_RCOND = 1e-12
+
+
+#: The last FIR regressor and its Gram factor (:func:`_fir_gram`), keyed on a digest of
+#: the excitation and the ticks: one entry, replaced as a whole (safe across threads).
+_GRAM: tuple[tuple[object, ...], F, tuple[F, bool] | None] | None = None
+
+
 def _fir_share(e: F, Ux: F, ticks: NDArray[np.int64], length: int, total: float) -> float:
     """Output-variance fraction of the residual ``e`` (at ``ticks``) that an FIR of
     ``length`` lags from the (fast) excitation ``Ux`` explains, minus ``length / K`` of
-    the residual energy (the expected in-sample pick-up of noise)."""
+    the residual energy (the expected in-sample pick-up of noise).
+
+    The FIR (lags ``0..L-1`` and a constant) is the least-squares fit of
+    ``markov_general(Ux, e, L, arx_order=L, output_ticks=ticks)``, solved here by the
+    normal equations ``Phi' Phi theta = Phi' e`` (Cholesky) instead of a QR of ``Phi``:
+    the same unique solution for a full-rank ``Phi`` (rounding apart, ``cond(Phi)^2 eps``
+    relative in ``theta``; the residual energy, stationary at the optimum, moves by the
+    square of that), at a fifth of the cost for the 7 000 x 301 regressor of a demo
+    record; a rank-deficient or ill-conditioned ``Phi`` (:data:`_MIN_RCOND`) gets the
+    minimum-norm solution of a dense SVD least squares instead.
+    """
     K, m = e.size, Ux.shape[1]
     L = int(min(length, max(1, K // (3 * m))))
     sel = ticks >= L - 1
-    if np.sum(sel) < 3 * L * m or total <= 0:
+    kk = ticks[sel]
+    if kk.size < 3 * L * m or total <= 0:
         return float("nan")
-    try:
-        est = markov_general(Ux, e[sel][:, None], L, arx_order=L, output_ticks=ticks[sel])
-    except (ValueError, np.linalg.LinAlgError):
+    es = e[sel]
+    if not (np.all(np.isfinite(es)) and np.all(np.isfinite(Ux))):
         return float("nan")
-    ehat = np.zeros(ticks[sel].size)
-    for j in range(Ux.shape[1]):
-        ehat += sig.lfilter(est.markov[:, 0, j], [1.0], Ux[:, j])[ticks[sel]]
-    ee = e[sel] - e[sel].mean()
-    ehat = ehat - ehat.mean()
-    res = float(np.sum((ee - ehat) ** 2))
+    Phi, fac = _fir_gram(Ux, kk, L)
+    b = Phi.T @ es
+    theta = (scipy.linalg.cho_solve(fac, b, check_finite=False) if fac is not None
+             else np.linalg.lstsq(Phi, es, rcond=None)[0])
+    if not np.all(np.isfinite(theta)):
+        return float("nan")
+    r = es - Phi @ theta
+    ee = es - es.mean()
+    res = float(np.sum(r ** 2))
     explained = float(np.sum(ee ** 2)) - res
-    return (explained - L * Ux.shape[1] / ee.size * res) / total
+    return (explained - L * m / ee.size * res) / total
 
 
 def record_validation(sim: F, Y: F, U: F, ticks: NDArray[np.int64], *, warmup: int,
