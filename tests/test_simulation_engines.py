@@ -266,11 +266,69 @@ def test_dyno_open_loop_and_scalar_gain_with_bias_bit_identical() -> None:
                         bias=dyno.null_duty((-15.0, -15.0)), rng=4), exact=True)
 
 
-def test_bench_at_a_varying_speed_runs_the_reference_and_says_why() -> None:
+#: A drive-cycle-like speed: a ramp through the bench's calibrated range with a dip, as
+#: samples per tick (linear between them: a new speed, new phaser parameters and an
+#: emptied step cache in nearly every interval) and as a few held steps.
+def _ramp(t: np.ndarray) -> np.ndarray:
+    return 900.0 + 900.0 * t / t[-1] - 250.0 * np.exp(-((t - 0.6 * t[-1]) / 0.3) ** 2)
+
+
+def _steps(t: float | np.ndarray) -> Any:
+    return np.where(np.asarray(t) < 1.0, 1000.0, np.where(np.asarray(t) < 2.0, 1600.0,
+                                                          1300.0))
+
+
+@pytest.mark.parametrize("speed", ["ramp", "steps"])
+@pytest.mark.parametrize("psi", [45.0, 60.0])
+def test_bench_at_a_varying_speed_runs_compiled_and_matches(speed: str, psi: float) -> None:
+    # 45 psi: the transport delay's queue; quantized; the states recorded
+    t = time_grid(3.0, 0.005)
+    rpm = _ramp(t) if speed == "ramp" else _steps
+    bench = make_plant("hydraulic-bench", rpm=1000.0, oil_psi=psi)
+    fast, ref = _both(bench, PI, square_wave(t, -24.0, -4.0, 1.0), duration=3.0, rpm=rpm,
+                      bias=bench.null_duty(-14.0), initial_phase=-14.0, rng=5,
+                      record_states=True)
+    _assert_same(fast, ref, exact=True)
+    assert np.ptp(ref.rpm) > 500.0
+
+
+@pytest.mark.parametrize("ahead", [0, 1])
+def test_bench_at_a_varying_speed_same_state_after_the_run(
+        ahead: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    # the loop runs out of normals mid-tick (none or one block drawn ahead) while the
+    # speed, and with it the parameters and the step cache, change: it goes back to the
+    # tick's start, speed and cache included; the plant ends at the reference's speed
+    monkeypatch.setattr(_compiled, "_AHEAD_MAX", ahead)
+    t = time_grid(6.0, 0.005)
+    runs = []
+    for engine in ("compiled", "python"):
+        bench = make_plant("hydraulic-bench", rpm=1500.0, oil_psi=45.0)
+        gen = np.random.default_rng(11)
+        res = simulate(bench, PI, square_wave(t, -20.0, 0.0, 1.0), duration=6.0,
+                       rpm=_ramp(t), rng=gen, engine=engine)  # type: ignore[arg-type]
+        runs.append((res.phase, res.event_measured, gen.standard_normal(3), bench.state(),
+                     bench.phase(), np.array(bench.phaser_cores()[0].kernel_state()["params"]),
+                     np.array([bench.rpm])))
+    for a, b in zip(*runs, strict=True):
+        _close(a, b)
+
+
+def test_dyno_at_a_varying_speed_runs_compiled_and_matches() -> None:
+    t = time_grid(3.0, 0.005)
+    r = np.column_stack([-20.0 + square_wave(t, -5.0, 5.0, 1.0), np.full(t.size, -15.0)])
+    pi = ct.tf([0.05, 0.04], [1.0, 0.0])
+    fast, ref = _both(make_plant("engine-dyno", rpm=1200.0, combusting=True),
+                      ct.append(ct.ss(pi), ct.ss(pi)), r, duration=3.0,
+                      rpm=lambda tt: 1200.0 + 300.0 * np.sin(2.0 * tt), rng=2,
+                      initial_phase=(-20.0, -15.0), record_states=True)
+    _assert_same(fast, ref, exact=False)
+
+
+def test_evvt_at_a_varying_speed_runs_the_reference_and_says_why() -> None:
     t = time_grid(1.0, 0.005)
-    res = simulate(make_plant("hydraulic-bench"), PI, -10.0, duration=1.0,
+    res = simulate(EVVTBench(), 70.0, 20.0, duration=1.0, bias=750.0,
                    rpm=np.linspace(1200.0, 1800.0, t.size))
-    assert res.metadata["engine"] == ("python: the plant HydraulicBench has no compiled "
+    assert res.metadata["engine"] == ("python: the plant EVVTBench has no compiled "
                                       "step at a varying engine speed")
 
 

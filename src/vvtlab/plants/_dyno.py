@@ -11,8 +11,8 @@ Table 3-9 at its speed; the two phasers are independent (diagonal plant).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from typing import Any
 
 import control
 import numpy as np
@@ -22,7 +22,14 @@ from vvtlab._thesis_data import EQ_3_35
 from vvtlab._thesis_data import TABLE_3_9 as _PRINTED_3_9
 from vvtlab._validate import check_number
 from vvtlab.plants._evvt import CamTorque
-from vvtlab.plants._phaser import PhaserCore, PhaserHardware, PhaserParams, _interp, _WithPhaser
+from vvtlab.plants._phaser import (
+    PhaserCore,
+    PhaserHardware,
+    PhaserParams,
+    _interp_any,
+    _WithPhaser,
+    kernel_speed_rows,
+)
 
 __all__ = [
     "DYNO_PHASER",
@@ -52,13 +59,24 @@ def dyno_oil_pressure(rpm: float) -> float:
     return min(45.0, max(30.0, 40.0 + 2.0 * (float(rpm) - 1200.0) / 300.0))
 
 
+def _oil_pressures(rpm: Any) -> Any:
+    """:func:`dyno_oil_pressure` at each speed of an array (the same floats)."""
+    return np.minimum(45.0, np.maximum(30.0, 40.0 + 2.0 * (rpm - 1200.0) / 300.0))
+
+
 def _coefficients(phaser: str, rpm: float) -> tuple[float, float, float]:
     """``(a1, a0, b)``: Table 3-9 interpolated in speed (held outside 1200-1500 rpm)."""
+    a1, a0, b = _coefficient_arrays(phaser, rpm)
+    return float(a1), float(a0), float(b)
+
+
+def _coefficient_arrays(phaser: str, rpm: Any) -> tuple[Any, Any, Any]:
+    """:func:`_coefficients` at a float or at each speed of an array."""
     speeds = [1200.0, 1500.0]
     rows = [TABLE_3_9[(phaser, r)] for r in speeds]
-    a1 = _interp(rpm, speeds, [r[3] for r in rows])
-    a0 = _interp(rpm, speeds, [r[4] for r in rows])
-    dc = _interp(rpm, speeds, [r[2] / r[4] for r in rows])
+    a1 = _interp_any(rpm, speeds, [r[3] for r in rows])
+    a0 = _interp_any(rpm, speeds, [r[4] for r in rows])
+    dc = _interp_any(rpm, speeds, [r[2] / r[4] for r in rows])
     return a1, a0, dc * a0
 
 
@@ -267,17 +285,36 @@ class EngineDyno:
 
     def _phaser_params(self, phaser: str, rpm: float) -> PhaserParams:
         dp = self.dyno_params
-        a1, a0, b = _coefficients(phaser, rpm)
-        scale = math.sqrt(dyno_oil_pressure(rpm) / 41.0)
+        sp = {k: float(v) for k, v in self._speed_fields(phaser, rpm).items()}
         amp = dp.cam_amplitude_combusting if self.combusting else dp.cam_amplitude_motoring
         return PhaserParams(
-            a1=a1, a0=a0, b=b, adv_rate=dp.adv_rate * scale, ret_rate=dp.ret_rate * scale,
-            cam_amplitude=amp,
+            **sp, cam_amplitude=amp,
             cam_offset=dp.intake_cam_offset if phaser == "intake" else dp.exhaust_cam_offset,
             cycle_jitter=dp.cycle_jitter_combusting if self.combusting else 0.0,
             transport_delay=dp.intake_delay if phaser == "intake" else dp.exhaust_delay,
             void_gain=dp.void_gain, sag_gain=dp.sag_gain, hardware=dp.phaser,
             cam_torque=dp.cam_torque, cam_torque_gain=dp.cam_torque_gain)
+
+    def _speed_fields(self, phaser: str, rpm: Any) -> dict[str, Any]:
+        """The phaser parameters that depend on speed (``a1, a0, b, adv_rate,
+        ret_rate``) at a float or at each speed of an array (the same floats)."""
+        dp = self.dyno_params
+        a1, a0, b = _coefficient_arrays(phaser, rpm)
+        scale = np.sqrt(_oil_pressures(rpm) / 41.0)
+        return {"a1": a1, "a0": a0, "b": b, "adv_rate": dp.adv_rate * scale,
+                "ret_rate": dp.ret_rate * scale}
+
+    def kernel_speed_rows(self, rpms: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(n, 2, 27)``: both phasers' kernel parameters (:func:`kernel_params`) at
+        each speed, as :meth:`reset` / :meth:`advance` at that speed set them (the
+        compiled engine of :mod:`vvtlab.simulation` at a varying speed)."""
+        r = np.asarray(rpms, dtype=float)
+        return np.stack([kernel_speed_rows(core.params, self._speed_fields(ph, r), r.size)
+                         for core, ph in zip(self._cores, _PHASERS, strict=True)], axis=1)
+
+    def set_kernel_speed(self, rpm: float) -> None:
+        """Take the speed a compiled run ended at (before the phasers' states)."""
+        self._set_rpm(float(rpm))
 
     def phaser_params(self, phaser: str) -> PhaserParams:
         """Parameters of ``"intake"`` or ``"exhaust"`` at the current speed."""

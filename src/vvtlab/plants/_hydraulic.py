@@ -64,6 +64,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import control
 import numpy as np
@@ -73,7 +74,15 @@ from vvtlab._thesis_data import EQ_3_27, TABLE_3_3
 from vvtlab._thesis_data import TABLE_3_5 as _PRINTED_3_5
 from vvtlab._validate import check_number
 from vvtlab.plants._evvt import CamTorque
-from vvtlab.plants._phaser import PhaserCore, PhaserHardware, PhaserParams, _interp, _WithPhaser
+from vvtlab.plants._phaser import (
+    PhaserCore,
+    PhaserHardware,
+    PhaserParams,
+    _interp,
+    _interp_any,
+    _WithPhaser,
+    kernel_speed_rows,
+)
 
 __all__ = [
     "HydraulicBench",
@@ -101,23 +110,30 @@ NOMINAL_3_27_45PSI: tuple[float, float, float] = (
 TABLE_3_5: dict[float, dict[float, float]] = _PRINTED_3_5
 
 
-def _speed_factor(oil_psi: float, rpm: float) -> float:
+def _speed_factor(oil_psi: float, rpm: Any) -> Any:
     row = TABLE_3_5[oil_psi]
-    return _interp(rpm, list(row), list(row.values()))
+    return _interp_any(rpm, list(row), list(row.values()))
 
 
 def _family_coefficients(rpm: float, oil_psi: float) -> tuple[float, float, float]:
     """``(a1, a0, b)`` of the small-signal model at ``(rpm, oil_psi)``."""
+    a1, a0, b = _family_arrays(rpm, oil_psi)
+    return float(a1), float(a0), float(b)
+
+
+def _family_arrays(rpm: Any, oil_psi: float) -> tuple[Any, Any, Any]:
+    """:func:`_family_coefficients` at a float or at each speed of an array."""
     # 60 psi: Table 3-3, interpolated in speed between 1000 and 1500 rpm; outside that
     # interval the poles are held and the DC gain follows Table 3-5's speed profile.
     speeds = sorted(TABLE_3_3_60PSI)
     a1s = [TABLE_3_3_60PSI[r][0] for r in speeds]
     a0s = [TABLE_3_3_60PSI[r][1] for r in speeds]
     dcs = [TABLE_3_3_60PSI[r][2] / TABLE_3_3_60PSI[r][1] for r in speeds]
-    a1_60 = _interp(rpm, speeds, a1s)
-    a0_60 = _interp(rpm, speeds, a0s)
-    r_clamped = min(max(rpm, speeds[0]), speeds[-1])
-    dc_60 = _interp(rpm, speeds, dcs) * _speed_factor(60.0, rpm) / _speed_factor(60.0, r_clamped)
+    a1_60 = _interp_any(rpm, speeds, a1s)
+    a0_60 = _interp_any(rpm, speeds, a0s)
+    r_clamped = np.minimum(np.maximum(rpm, speeds[0]), speeds[-1])
+    dc_60 = _interp_any(rpm, speeds, dcs) * _speed_factor(60.0, rpm) / _speed_factor(
+        60.0, r_clamped)
     # 45 psi: nominal (3.27) poles at every speed, DC gain shaped by Table 3-5's 45 psi row.
     a1_45, a0_45, b_45 = NOMINAL_3_27_45PSI
     dc_45 = b_45 / a0_45 * _speed_factor(45.0, rpm) / _speed_factor(45.0, 900.0)
@@ -346,21 +362,37 @@ class HydraulicBench:
 
     def _phaser_params(self, rpm: float) -> PhaserParams:
         bp = self.bench_params
-        a1, a0, b = _family_coefficients(rpm, self.oil_psi)
-
-        def rate(table: dict[float, float], speed: bool = True) -> float:
-            ps = sorted(table)
-            base = _interp(self.oil_psi, ps, [table[q] for q in ps])
-            if not speed:
-                return base
-            return base * max(0.2, 1.0 + bp.rate_speed_slope * (rpm - 1200.0) / 1000.0)
-
+        sp = {k: float(v) for k, v in self._speed_fields(rpm).items()}
         return PhaserParams(
-            a1=a1, a0=a0, b=b, adv_rate=rate(bp.adv_rate), ret_rate=rate(bp.ret_rate),
-            cam_amplitude=bp.cam_amplitude, cam_offset=bp.cam_offset,
-            transport_delay=rate(bp.transport_delay, speed=False),
-            void_gain=rate(bp.void_gain, speed=False), sag_gain=rate(bp.sag_gain, speed=False),
+            **sp, cam_amplitude=bp.cam_amplitude, cam_offset=bp.cam_offset,
+            transport_delay=self._rate(bp.transport_delay),
+            void_gain=self._rate(bp.void_gain), sag_gain=self._rate(bp.sag_gain),
             hardware=bp.phaser, cam_torque=bp.cam_torque, cam_torque_gain=bp.cam_torque_gain)
+
+    def _rate(self, table: dict[float, float]) -> float:
+        """A table by oil pressure, interpolated at the bench's pressure."""
+        ps = sorted(table)
+        return _interp(self.oil_psi, ps, [table[q] for q in ps])
+
+    def _speed_fields(self, rpm: Any) -> dict[str, Any]:
+        """The phaser parameters that depend on speed (``a1, a0, b, adv_rate,
+        ret_rate``) at a float or at each speed of an array (the same floats)."""
+        bp = self.bench_params
+        a1, a0, b = _family_arrays(rpm, self.oil_psi)
+        factor = np.maximum(0.2, 1.0 + bp.rate_speed_slope * (rpm - 1200.0) / 1000.0)
+        return {"a1": a1, "a0": a0, "b": b, "adv_rate": self._rate(bp.adv_rate) * factor,
+                "ret_rate": self._rate(bp.ret_rate) * factor}
+
+    def kernel_speed_rows(self, rpms: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(n, 1, 27)``: the phaser's kernel parameters (:func:`kernel_params`) at each
+        speed, as :meth:`reset` / :meth:`advance` at that speed set them (the compiled
+        engine of :mod:`vvtlab.simulation` at a varying speed)."""
+        r = np.asarray(rpms, dtype=float)
+        return kernel_speed_rows(self._core.params, self._speed_fields(r), r.size)[:, None]
+
+    def set_kernel_speed(self, rpm: float) -> None:
+        """Take the speed a compiled run ended at (before the phaser's state)."""
+        self._set_rpm(float(rpm))
 
     @property
     def phaser_params(self) -> PhaserParams:

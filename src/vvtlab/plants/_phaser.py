@@ -27,9 +27,11 @@ See :mod:`vvtlab.plants._hydraulic` for the meaning of each term and
 from __future__ import annotations
 
 import math
+import types
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from dataclasses import fields as fields_of
 from typing import Any
 
 import numpy as np
@@ -52,6 +54,12 @@ __all__ = ["PhaserCore", "PhaserHardware", "PhaserParams"]
 def _interp(x: float, xs: Sequence[float], ys: Sequence[float]) -> float:
     """Piecewise-linear interpolation, held constant outside ``[xs[0], xs[-1]]``."""
     return float(np.interp(x, xs, ys))
+
+
+def _interp_any(x: Any, xs: Sequence[float], ys: Sequence[float]) -> Any:
+    """:func:`_interp` on a float or elementwise on an array (the same floats: numpy's
+    interpolation is the same per element either way)."""
+    return np.interp(x, xs, ys)
 
 
 def _check_fields(obj: object, positive: Sequence[str], nonnegative: Sequence[str]) -> None:
@@ -236,6 +244,37 @@ class PhaserParams:
 _Steps = tuple[int, float, float, float, float, float]
 
 
+def _derived(a1: Any, a0: Any, b: Any, hw: PhaserHardware) -> tuple[Any, Any, Any, float]:
+    """``(tau, k, g, mid)`` of the spool lag and the flow map (floats or arrays)."""
+    return 1.0 / a1, b / a1, a0 / b, 0.5 * (hw.phase_min + hw.phase_max)
+
+
+def kernel_params(p: Any) -> list[Any]:
+    """A phaser's derived constants as the compiled engine of :mod:`vvtlab.simulation`
+    takes them (the ``P_*`` columns of ``vvtlab.simulation._ticks``), from a
+    :class:`PhaserParams` or an object with its fields, the speed-dependent ones
+    (``a1, a0, b, adv_rate, ret_rate``) possibly arrays (one value per speed)."""
+    hw = p.hardware
+    tau, k, g, mid = _derived(p.a1, p.a0, p.b, hw)
+    on_ret = hw.void_onset if hw.void_onset_retard is None else hw.void_onset_retard
+    return [p.transport_delay, hw.hysteresis, hw.null_duty, g, mid, k, hw.dead_band,
+            1.0 / p.adv_rate, 1.0 / p.ret_rate, hw.knee, -1.0 / hw.knee, hw.phase_min,
+            hw.phase_max, p.void_gain, hw.void_max, hw.void_onset * p.adv_rate,
+            -on_ret * p.ret_rate, p.sag_gain, hw.sag_max, p.cam_amplitude, p.cycle_jitter,
+            hw.noise_std, hw.drift_std, hw.max_step, hw.drift_time, tau, hw.sag_time]
+
+
+def kernel_speed_rows(base: PhaserParams, fields: dict[str, Any], n: int
+                      ) -> NDArray[np.float64]:
+    """``(n, 27)``: :func:`kernel_params` of ``base`` with the speed-dependent
+    ``fields`` (arrays of ``n`` values, one per speed) put in."""
+    view = types.SimpleNamespace(**{f.name: getattr(base, f.name) for f in fields_of(base)})
+    for k, v in fields.items():
+        setattr(view, k, v)
+    cols = [np.broadcast_to(np.asarray(c, dtype=float), (n,)) for c in kernel_params(view)]
+    return np.stack(cols, axis=1)
+
+
 class PhaserCore:
     """State and integrator of one hydraulic phaser (scalar float math, no numpy).
 
@@ -283,10 +322,7 @@ class PhaserCore:
     def _set_derived(self) -> None:
         p = self.params
         self._hw = p.hardware
-        self._tau = 1.0 / p.a1
-        self._k = p.b / p.a1
-        self._g = p.a0 / p.b
-        self._mid = 0.5 * (self._hw.phase_min + self._hw.phase_max)
+        self._tau, self._k, self._g, self._mid = _derived(p.a1, p.a0, p.b, self._hw)
         self._lag_cache: dict[float, _Steps] = {}
 
     def set_params(self, params: PhaserParams) -> None:
@@ -418,18 +454,11 @@ class PhaserCore:
         ``P_*`` columns), the state (``X_*`` columns), the pending delayed commands,
         the normals left in the current block (popped from the end), the step cache
         and the generator the next block comes from."""
-        p, hw = self.params, self._hw
-        on_ret = hw.void_onset if hw.void_onset_retard is None else hw.void_onset_retard
-        params = [p.transport_delay, hw.hysteresis, hw.null_duty, self._g, self._mid,
-                  self._k, hw.dead_band, 1.0 / p.adv_rate, 1.0 / p.ret_rate, hw.knee,
-                  -1.0 / hw.knee, hw.phase_min, hw.phase_max, p.void_gain, hw.void_max,
-                  hw.void_onset * p.adv_rate, -on_ret * p.ret_rate, p.sag_gain, hw.sag_max,
-                  p.cam_amplitude, p.cycle_jitter, hw.noise_std, hw.drift_std, hw.max_step,
-                  hw.drift_time, self._tau, hw.sag_time]
+        params = kernel_params(self.params)
         state = [self.theta, self.s, self.play, self.drift, self.noise, self.jitter, self._y,
                  self.psi, self.clock, self._last_u, self._u_applied, self.void,
                  self._void_dir, self._speed, self.sag]
-        return {"params": params, "state": state, "harmonics": list(hw.cam_harmonics),
+        return {"params": params, "state": state, "harmonics": list(self._hw.cam_harmonics),
                 "pending": list(self._pending), "normals": list(self._normals),
                 "cache": dict(self._lag_cache), "rng": self._rng}
 

@@ -27,6 +27,7 @@ from vvtlab.plants import (
     Plant,
 )
 from vvtlab.simulation._controller import Controller, Feedforward, LinearController
+from vvtlab.simulation._engine import SpeedProfile
 
 __all__ = ["Engine", "EngineUnavailableError", "choose_engine", "compiled_available",
            "run_compiled"]
@@ -90,7 +91,7 @@ def compiled_plan(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
     """Why the compiled loop cannot run this loop, or None when it can (``ff``: a
     feedforward other than a constant bias, which the compiled loop adds itself)."""
     if isinstance(plant, HydraulicBench | EngineDyno | EVVTModel | EVVTBench | EVVTLinear):
-        if not constant_rpm:
+        if not constant_rpm and not isinstance(plant, HydraulicBench | EngineDyno):
             return (f"the plant {type(plant).__name__} has no compiled step at a varying "
                     "engine speed")
         if isinstance(plant, HydraulicBench | EngineDyno) and any(
@@ -132,6 +133,31 @@ def choose_engine(engine: str, plant: Plant, ctrl: Controller | None,
 def _segments(t: _F, ev: _F, i_ev: int) -> _F:
     out = np.empty(2 * t.size + ev.size)
     return out[:int(kernels()["segments"](t, ev, i_ev, out))]
+
+
+def _midpoints(t: _F, ev: _F, i_ev: int) -> _F:
+    out = np.empty(2 * t.size + ev.size)
+    return out[:int(kernels()["interval_mids"](t, ev, i_ev, out))]
+
+
+def _speed_parts(plant: Any, prof: SpeedProfile | None, t: _F, ev: _F, i_ev: int,
+                 PP: _F) -> dict[str, Any]:
+    """A varying speed on phasers: every interval's speed (the reference's: the
+    profile at the interval's midpoint), the distinct speeds' parameter rows and the
+    columns that change (``tick_loop``'s ``rpms, ridx, VC, PPT, rs, ivl``)."""
+    nco = PP.shape[0]
+    none = {"rpms": np.zeros(0), "ridx": np.zeros(0, dtype=np.int64),
+            "VC": np.zeros(0, dtype=np.int64), "PPT": np.zeros((0, nco, 0)),
+            "rs": np.zeros(1), "ivl": np.zeros(1, dtype=np.int64)}
+    if prof is None or prof.constant or nco == 0:
+        return none
+    rpms = np.asarray(prof(_midpoints(t, ev, i_ev)), dtype=float)
+    speeds, ridx = np.unique(rpms, return_inverse=True)
+    rows = np.asarray(plant.kernel_speed_rows(speeds), dtype=float)   # (n, nco, 27)
+    vc = np.flatnonzero(np.any(rows != PP[None], axis=(0, 1)))
+    return {"rpms": rpms, "ridx": ridx.astype(np.int64).ravel(), "VC": vc.astype(np.int64),
+            "PPT": np.ascontiguousarray(rows[:, :, vc]), "rs": np.array([float(plant.rpm)]),
+            "ivl": np.zeros(1, dtype=np.int64)}
 
 
 def _linear_parts(plant: LinearPlant, t: _F, ev: _F, i_ev: int) -> dict[str, Any]:
@@ -302,10 +328,11 @@ def _refill(cores: list[Any], parts: dict[str, Any]) -> None:
 def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *,
                  t: _F, ref: _F, ev_t: _F, i_ev: int, y_held: _F, rpm: float,
                  quantization: float, delayed: bool, record_states: bool,
-                 out: dict[str, _F]) -> int:
+                 out: dict[str, _F], prof: SpeedProfile | None = None) -> int:
     """Run the ticks on the compiled engine, filling ``out``'s ``(N, ·)`` buffers
     (``phase``, ``measured``, ``command``, ``raw``, ``ff``, ``event_phase``,
-    ``event_measured``, ``states``); returns the number of events sampled."""
+    ``event_measured``, ``states``); returns the number of events sampled.  ``prof``:
+    the engine speed when it varies (phasers and linear plants), else ``rpm``."""
     kern = kernels()
     m, p = int(plant.n_inputs), int(plant.n_outputs)
     lo = np.asarray(plant.input_limits[0], dtype=float).reshape(m)
@@ -334,6 +361,8 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
         cores = list(plant.phaser_cores())  # type: ignore[attr-defined]
         parts = {**_no_linear(p, m), **_phaser_parts(cores, t.size + ev_t.size),
                  **_no_evvt(), "kind": 2}
+    sp = _speed_parts(plant, prof, t, ev, i_ev, parts["PP"])
+    varying = sp["rpms"].size > 0
     nc, ns = xc.size, parts["x"].size
     states = out["states"] if record_states else np.zeros((0, max(ns, 4 * len(cores))))
     carry = np.zeros((4, p))
@@ -341,13 +370,17 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
     iev = np.array([i_ev], dtype=np.int64)
     work = (np.empty(2 * nc + p + 1), np.empty(ns + 1), np.empty(6), np.empty(p),
             np.empty(m), np.empty((4, p)), np.empty(nc), np.empty_like(parts["XS"]),
-            np.empty_like(parts["IS"]))
+            np.empty_like(parts["IS"]),
+            *((np.empty_like(parts["PP"]), np.empty_like(parts["CK"]),
+               np.empty_like(parts["CV"])) if varying else
+              (parts["PP"][:0], parts["CK"][:0], parts["CV"][:0])))
     k0, status = 0, 1
     while status != 0:
         k0, status = kern["tick_loop"](
             k0, t, ref, ev, carry, iev, ctrl is not None, delayed, float(quantization),
             bounded, lo, hi, mc, xc, bias is not None,
-            np.zeros(m) if bias is None else bias, float(rpm), parts["kind"],
+            np.zeros(m) if bias is None else bias, float(rpm), sp["rpms"], sp["ridx"],
+            sp["VC"], sp["PPT"], sp["rs"], sp["ivl"], parts["kind"],
             parts["C"], parts["D"], parts["clip"], parts["ylo"], parts["yhi"], parts["x"],
             parts["uh"], parts["ist"], parts["fst"], parts["Phis"], parts["Gams"],
             parts["seg"], parts["A"], parts["B"], parts["PP"], parts["H"], parts["NH"],
@@ -365,6 +398,8 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
     elif isinstance(plant, EVVTLinear):
         plant.set_kernel_state(parts["x"])
     else:
+        if varying:                        # the speed first: it empties the step cache
+            plant.set_kernel_speed(float(sp["rs"][0]))  # type: ignore[attr-defined]
         _phasers_back(cores, parts)
     if ctrl is not None:
         ctrl.x = xc.copy()

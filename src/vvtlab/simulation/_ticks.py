@@ -312,6 +312,53 @@ def segments(t, ev, i_ev, out):
     return c
 
 
+def interval_mids(t, ev, i_ev, out):
+    """The midpoints of the intervals of :func:`segments`, in the same order (the
+    reference evaluates a varying engine speed there), into ``out``; returns how many."""
+    n = t.shape[0]
+    c = 0
+    for k in range(n - 1):
+        t_next = t[k + 1]
+        ta = t[k]
+        while ev[i_ev] <= t_next:
+            te = ev[i_ev]
+            if te > ta:
+                out[c] = 0.5 * (ta + te)
+                c += 1
+                ta = te
+            i_ev += 1
+        if t_next > ta:
+            out[c] = 0.5 * (ta + t_next)
+            c += 1
+    return c
+
+
+def speed_switch(i, VC, PPT, PP, H, NH, XS, IS):
+    """The phasers at a new engine speed (``PhaserCore.set_params``): the speed's
+    parameter columns ``VC`` from row ``i`` of ``PPT``, the step cache emptied, the
+    output evaluated again."""
+    for j in range(PP.shape[0]):
+        for q in range(VC.shape[0]):
+            PP[j, VC[q]] = PPT[i, j, q]
+        IS[j, I_CACHE] = 0
+        IS[j, I_MEMO] = 0
+        phaser_update_output(j, PP, H, NH, XS)
+
+
+def interval_speed(rpm, rpms, ridx, VC, PPT, rs, ivl, PP, H, NH, XS, IS):
+    """The engine speed of the next interval: ``rpm`` when constant, else the next of
+    ``rpms`` (the phasers switched to it when it differs from the last, ``rs[0]``)."""
+    if rpms.shape[0] == 0:
+        return rpm
+    c = ivl[0]
+    r = rpms[c]
+    ivl[0] = c + 1
+    if r != rs[0]:
+        rs[0] = r
+        speed_switch(ridx[c], VC, PPT, PP, H, NH, XS, IS)
+    return r
+
+
 def evvt_step(kind, u, ta, tb, rpm, x, ist, fst, seg, EN, EH, ECO):
     """The EVVT model's or the EVVT bench's advance over ``[ta, tb]``."""
     if kind == KIND_EVVT_MODEL:
@@ -404,11 +451,11 @@ def normals_suffice(k, t, ev, i_ev, IS):
 
 
 def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
-              Mc, xc, has_ff, bias, rpm,
+              Mc, xc, has_ff, bias, rpm, rpms, ridx, VC, PPT, rs, ivl,
               kind, C, D, clip, ylo, yhi, x, uh, ist, fst, Phis, Gams, seg, A, B,
               PP, H, NH, XS, IS, PQ, NRM, CK, CV, EN, EH, ECO,
               phases, meas, cmds, raws, ffs, ev_true, ev_meas, states, record,
-              zbuf, tmp, stp, e, u, s_carry, s_xc, s_XS, s_IS):
+              zbuf, tmp, stp, e, u, s_carry, s_xc, s_XS, s_IS, s_PP, s_CK, s_CV):
     """Run the ticks from ``k0`` (semantics: :func:`vvtlab.simulate`, Notes).
 
     ``carry`` rows: the held reading, the reading one tick ago (next-tick timing),
@@ -418,6 +465,11 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
     normals in tick ``k`` (everything is back as it was at the start of tick ``k``;
     give it the next block and call again from ``k``).  The last arguments are work
     buffers (the compiled loop allocates nothing: no reference counting, no heap).
+
+    A varying engine speed (phasers only): ``rpms`` holds the speed of every interval
+    in loop order (:func:`interval_mids`), ``PPT[ridx[c]]`` the parameter columns
+    ``VC`` at the speed of interval ``c``, ``rs[0]`` the phasers' speed now and
+    ``ivl[0]`` the intervals run; ``rpms`` empty: the constant ``rpm``.
     """
     n = t.shape[0]
     p = carry.shape[1]
@@ -437,6 +489,12 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
             y[i] = y_now[i]
     # (s_*: the start of a tick, to go back to when a phaser runs out of normals)
     s_iev = i_ev
+    varying = rpms.shape[0] > 0
+    s_rpm = rpm
+    s_ivl = 0
+    if varying:
+        s_rpm = rs[0]
+        s_ivl = ivl[0]
     snap = False
     for k in range(k0, n):
         snap = nco > 0 and k < n - 1 and not normals_suffice(k, t, ev, i_ev, IS)
@@ -446,6 +504,13 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
             copy2(XS, s_XS)
             copy2i(IS, s_IS)
             s_iev = i_ev
+            if varying:                            # a new speed empties the step cache
+                copy2(PP, s_PP)
+                copy2(CK, s_CK)
+                for j in range(nco):
+                    copy2(CV[j], s_CV[j])
+                s_rpm = rs[0]
+                s_ivl = ivl[0]
         tk = t[k]
         for i in range(p):
             phases[k, i] = y_now[i]
@@ -491,7 +556,8 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
         while ev[i_ev] <= t_next:
             te = ev[i_ev]
             if te > ta:
-                plant_step(kind, u, ta, te, rpm, x, uh, ist, fst, Phis, Gams, seg, A, B,
+                r = interval_speed(rpm, rpms, ridx, VC, PPT, rs, ivl, PP, H, NH, XS, IS)
+                plant_step(kind, u, ta, te, r, x, uh, ist, fst, Phis, Gams, seg, A, B,
                            tmp, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp, EN, EH, ECO)
                 ta = te
             plant_sense(kind, y, C, D, clip, ylo, yhi, x, uh, XS)
@@ -504,7 +570,8 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
                 ev_meas[i_ev, i] = yq
             i_ev += 1
         if t_next > ta:
-            plant_step(kind, u, ta, t_next, rpm, x, uh, ist, fst, Phis, Gams, seg, A, B,
+            r = interval_speed(rpm, rpms, ridx, VC, PPT, rs, ivl, PP, H, NH, XS, IS)
+            plant_step(kind, u, ta, t_next, r, x, uh, ist, fst, Phis, Gams, seg, A, B,
                        tmp, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp, EN, EH, ECO)
             plant_sense(kind, y_now, C, D, clip, ylo, yhi, x, uh, XS)
         else:
@@ -525,6 +592,14 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
                     IS[j, i] = s_IS[j, i]
                 IS[j, I_MEMO] = 0                   # (and may have moved)
                 # I_STARVED stays set: the caller refills the phasers that ran out
+            if varying:                             # back to the speed and cache then
+                copy2(s_PP, PP)
+                copy2(s_CK, CK)
+                for j in range(nco):
+                    copy2(s_CV[j], CV[j])
+                    IS[j, I_CACHE] = s_IS[j, I_CACHE]
+                rs[0] = s_rpm
+                ivl[0] = s_ivl
             iev[0] = s_iev
             return k, STARVED
     iev[0] = i_ev
@@ -559,10 +634,10 @@ def batch_loop(t, ref, ev, n0, q, delayed, bounded, lo, hi, Mcs, xcs, As, Bs, Cs
                 ev_meas[j, i, c] = carry[0, c]
         ievs[i, 0] = n0
         tick_loop(0, t, ref, ev, carry, ievs[i], True, delayed, q, bounded, lo, hi,
-                  Mcs[i], xcs[i], False, lo, 0.0,
+                  Mcs[i], xcs[i], False, lo, 0.0, f1, i1, i1, f3, f1, i1,
                   KIND_DISCRETE, Cs[i], Ds[i], False, lo, hi, xs[i], uhs[i], ists[i], fst,
                   f3, f3, i1, As[i], Bs[i],
                   f2, f2, i1, f2, i2, f3, f2, f2, f3, i1, f1, f2,
                   phases[:, i], meas[:, i], cmds[:, i], raws[:, i], f2, ev_true[:, i],
                   ev_meas[:, i], f2, False,
-                  zbuf, tmp, stp, e, u, s_carry, s_xc, f2, i2)
+                  zbuf, tmp, stp, e, u, s_carry, s_xc, f2, i2, f2, f2, f3)
