@@ -13,7 +13,9 @@ the full one; otherwise it is the one-per-process load of the cached machine cod
    between the two runs: 82 s (n = 13 PRBS length, 2 * 8191 * 5 ms) of the virtual
    hydraulic bench at 1500 rpm / 60 psi with the PI controller (3.28) on
    -20 <-> 0 degree steps; the engine dyno's two-phaser loop (PI (3.36), 1800 rpm,
-   one event per cycle); the HIL loop (3.25) with P = 0.5 at 1800 rpm (events between
+   one event per cycle); the bench at a drive-cycle speed (a per-tick profile between
+   800 and 1900 rpm: the phaser's parameters change in nearly every interval); the HIL
+   loop (3.25) with P = 0.5 at 1800 rpm (events between
    ticks) and with PI at 1500 rpm.  Targets (issue 26, CPU time on an idle core): bench
    >= 10 000x real time, dyno >= 3 000x.
 2. The same linear single-rate loop (plant zoh-sampled at 5 ms, discrete PI,
@@ -95,6 +97,14 @@ def main() -> None:
                       lambda eng: simulate(make_plant("hydraulic-bench", rpm=1500.0,
                                                       oil_psi=60.0), pi, r, duration=T,
                                            rpm=1500.0, engine=eng)))
+        # a drive-cycle-like speed, one sample per tick (linear between): new phaser
+        # parameters and an emptied step cache in nearly every interval
+        drive = 900.0 + 450.0 * (1.0 - np.cos(2.0 * np.pi * t / T)) + 100.0 * np.sin(
+            2.0 * np.pi * t / 7.0)
+        loops.append(("hydraulic bench, varying speed 800-1900 rpm (drive cycle), PI",
+                      lambda eng: simulate(make_plant("hydraulic-bench", rpm=900.0,
+                                                      oil_psi=60.0), pi, r, duration=T,
+                                           rpm=drive, engine=eng)))
     if "engine-dyno" in plant_names():
         loops.append(("engine dyno (2 phasers), 1800 rpm, PI (3.36), 1 event/cycle",
                       lambda eng: simulate(make_plant("engine-dyno", rpm=1800.0,

@@ -363,13 +363,52 @@ def test_evvt_linear_with_torque_to_rounding() -> None:
                         events_per_cycle=12, bias=1000.0, timing="next-tick"), exact=False)
 
 
-def test_evvt_feedforward_runs_the_reference_and_says_why() -> None:
+@pytest.mark.parametrize("bias", [None, 30.0])
+def test_evvt_bench_half_speed_feedforward_matches(bias: float | None) -> None:
+    # Fig. 4-10's loop: the bench with u_ff = rpm / 2 (4.38), with and without a bias
     from vvtlab.design import HalfSpeedFeedforward
 
-    res = simulate(EVVTBench(), 70.0, 20.0, duration=0.5, rpm=1500.0,
-                   feedforward=HalfSpeedFeedforward())
-    assert res.metadata["engine"] == ("python: the feedforward HalfSpeedFeedforward has no "
-                                      "compiled step")
+    t = time_grid(2.0, 0.005)
+    _assert_same(*_both(EVVTBench(), 70.0, 20.0 + square_wave(t, -10.0, 10.0, 1.0),
+                        duration=2.0, rpm=1500.0, feedforward=HalfSpeedFeedforward(),
+                        bias=bias, initial_phase=20.0, rng=3), exact=True)
+
+
+@pytest.mark.parametrize("timing", ["same-tick", "next-tick"])
+def test_evvt_model_derivative_feedforward_matches(timing: str) -> None:
+    # the SI/HCCI transition loop: u_ff = K_FF rdot_f + rpm / 2 (4.32-4.33), the filter
+    # started in steady state on the first tick, the cam torque on
+    from vvtlab.design import EVVTFeedforward
+
+    t = time_grid(1.5, 0.005)
+    ff = EVVTFeedforward(tau=0.005, gain=1.0 / 6.0)
+    r = 20.0 - 40.0 * np.clip((t - 0.5) / 0.2, 0.0, 1.0)          # a -40 °CA ramp
+    fast, ref = _both(EVVTModel(), ct.tf([40.0, 10.0], [1.0, 0.0]), r, duration=1.5,
+                      rpm=2000.0, events_per_cycle=12, quantization=0.0, feedforward=ff,
+                      rng=1, timing=timing)
+    _assert_same(fast, ref, exact=True)
+    assert fast.feedforward is not None and np.ptp(fast.feedforward) > 10.0
+    # the compiled run hands the term's state back as the reference leaves it (_both
+    # ran the reference last)
+    st = ff.kernel_state()
+    simulate(EVVTModel(), ct.tf([40.0, 10.0], [1.0, 0.0]), r, duration=1.5, rpm=2000.0,
+             events_per_cycle=12, quantization=0.0, feedforward=ff, rng=1, timing=timing,
+             engine="compiled")
+    after = ff.kernel_state()
+    _close(after["x"], st["x"])
+    assert not st["first"] and not after["first"]
+
+
+def test_a_users_feedforward_runs_the_reference_and_says_why() -> None:
+    class Ramp:
+        def reset(self) -> None:
+            pass
+
+        def step(self, t: float, r: Any, rpm: float) -> float:
+            return 700.0 + 10.0 * t
+
+    res = simulate(EVVTBench(), 70.0, 20.0, duration=0.5, rpm=1500.0, feedforward=Ramp())
+    assert res.metadata["engine"] == "python: the feedforward Ramp has no compiled step"
 
 
 # --- simulate_batch on the same compiled loop ---------------------------------------

@@ -105,6 +105,22 @@ class EVVTFeedforward(_Ticked):
                          self.dt, inputs=["r", "rpm"], outputs=["u_ff"])
         return sys, self._x_per_r.copy()
 
+    def kernel_state(self) -> dict[str, Any]:
+        """The term as the compiled engine of :mod:`vvtlab.simulation` runs it (the same
+        arithmetic as :meth:`step`): the filter's matrices, its start state per ``r``,
+        ``gain``, ``speed_ratio``, the state now and whether the next tick is the
+        first after :meth:`reset`."""
+        f = self._filter
+        return {"kind": "filtered-derivative", "A": f.A.copy(), "B": f.B[:, 0].copy(),
+                "C": f.C[0].copy(), "D": float(f.D[0, 0]), "x_per_r": self._x_per_r.copy(),
+                "gain": self.gain, "speed_ratio": self.speed_ratio, "x": f.x.copy(),
+                "first": self._t_last is None}
+
+    def set_kernel_state(self, x: Any, t_last: float) -> None:
+        """Take back the filter state and the last tick after a compiled run."""
+        self._filter.reset(np.asarray(x, dtype=float))
+        self._t_last = float(t_last)
+
     def step(self, t: float, r: Any, rpm: float) -> float:
         """Feedforward command for this tick (rpm units of the EVVT motor)."""
         first = self._t_last is None
@@ -144,6 +160,15 @@ class HalfSpeedFeedforward(_Ticked):
                          np.array([[0.0, self.speed_ratio]]), self.dt, inputs=["r", "rpm"],
                          outputs=["u_ff"])
         return sys, np.zeros(0)
+
+    def kernel_state(self) -> dict[str, Any]:
+        """The term as the compiled engine of :mod:`vvtlab.simulation` runs it."""
+        return {"kind": "speed", "speed_ratio": self.speed_ratio,
+                "first": self._t_last is None}
+
+    def set_kernel_state(self, x: Any, t_last: float) -> None:
+        """Take back the last tick after a compiled run (no state)."""
+        self._t_last = float(t_last)
 
     def step(self, t: float, r: Any, rpm: float) -> float:
         """Half engine speed for this tick."""

@@ -104,8 +104,50 @@ def compiled_plan(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
     if ctrl is not None and not isinstance(ctrl, LinearController):
         return f"the controller {type(ctrl).__name__} has no compiled step"
     if ff is not None:
-        return f"the feedforward {type(ff).__name__} has no compiled step"
+        if _ff_kind(ff) is None:
+            return f"the feedforward {type(ff).__name__} has no compiled step"
+        if plant.n_inputs != 1 or plant.n_outputs != 1:
+            return (f"the feedforward {type(ff).__name__} has a compiled step for one "
+                    "command and one phase only")
     return None
+
+
+#: The feedforward kinds the compiled loop runs (``kernel_state()["kind"]`` of
+#: vvtlab.design's EVVTFeedforward and HalfSpeedFeedforward) and their ``FF_*`` codes.
+_FF_KINDS = {"speed": 1, "filtered-derivative": 2}
+
+
+def _ff_kind(ff: Any) -> int | None:
+    """The compiled kind of a feedforward, or None: only a class that states its
+    arithmetic (``kernel_state`` and ``set_kernel_state``, vvtlab.design's), never a
+    guess from a ``step`` the compiled loop cannot read."""
+    state = getattr(ff, "kernel_state", None)
+    if not (callable(state) and callable(getattr(ff, "set_kernel_state", None))):
+        return None
+    kind = state().get("kind")
+    return _FF_KINDS.get(kind) if isinstance(kind, str) else None
+
+
+def _ff_parts(ff: Any, bias: _F | None) -> dict[str, Any]:
+    """``tick_loop``'s feedforward arrays (kind 0: the bias alone, or none)."""
+    none = {"fkind": 0, "FP": np.zeros(4), "FA": np.zeros((0, 0)), "FB": np.zeros(0),
+            "FC": np.zeros(0), "FX0": np.zeros(0), "fx": np.zeros(0),
+            "ffl": np.zeros(1, dtype=np.int64)}
+    if ff is None:
+        return none
+    kind = _ff_kind(ff)
+    st = ff.kernel_state()
+    fp = np.array([float(st.get("gain", 0.0)), float(st["speed_ratio"]),
+                   float(st.get("D", 0.0)), 0.0 if bias is None else 1.0])
+    parts = {**none, "fkind": kind, "FP": fp,
+             "ffl": np.array([1 if st["first"] else 0], dtype=np.int64)}
+    if kind == 2:
+        parts.update({"FA": np.ascontiguousarray(st["A"], dtype=float),
+                      "FB": np.asarray(st["B"], dtype=float).ravel(),
+                      "FC": np.asarray(st["C"], dtype=float).ravel(),
+                      "FX0": np.asarray(st["x_per_r"], dtype=float).ravel(),
+                      "fx": np.array(st["x"], dtype=float).ravel()})
+    return parts
 
 
 def choose_engine(engine: str, plant: Plant, ctrl: Controller | None,
@@ -328,11 +370,14 @@ def _refill(cores: list[Any], parts: dict[str, Any]) -> None:
 def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *,
                  t: _F, ref: _F, ev_t: _F, i_ev: int, y_held: _F, rpm: float,
                  quantization: float, delayed: bool, record_states: bool,
-                 out: dict[str, _F], prof: SpeedProfile | None = None) -> int:
+                 out: dict[str, _F], prof: SpeedProfile | None = None,
+                 ff: Any = None, rpm_t: _F | None = None) -> int:
     """Run the ticks on the compiled engine, filling ``out``'s ``(N, ·)`` buffers
     (``phase``, ``measured``, ``command``, ``raw``, ``ff``, ``event_phase``,
     ``event_measured``, ``states``); returns the number of events sampled.  ``prof``:
-    the engine speed when it varies (phasers and linear plants), else ``rpm``."""
+    the engine speed when it varies (phasers and linear plants), else ``rpm``; ``ff``:
+    a feedforward with a compiled kind (:func:`compiled_plan`) besides the ``bias``,
+    ``rpm_t`` the speed at each tick it takes."""
     kern = kernels()
     m, p = int(plant.n_inputs), int(plant.n_outputs)
     lo = np.asarray(plant.input_limits[0], dtype=float).reshape(m)
@@ -363,24 +408,29 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
                  **_no_evvt(), "kind": 2}
     sp = _speed_parts(plant, prof, t, ev, i_ev, parts["PP"])
     varying = sp["rpms"].size > 0
+    fp = _ff_parts(ff, bias)
     nc, ns = xc.size, parts["x"].size
     states = out["states"] if record_states else np.zeros((0, max(ns, 4 * len(cores))))
     carry = np.zeros((4, p))
     carry[0] = np.asarray(y_held, dtype=float).reshape(p)
     iev = np.array([i_ev], dtype=np.int64)
-    work = (np.empty(2 * nc + p + 1), np.empty(ns + 1), np.empty(6), np.empty(p),
-            np.empty(m), np.empty((4, p)), np.empty(nc), np.empty_like(parts["XS"]),
+    work = (np.empty(2 * nc + p + 1), np.empty(max(ns, fp["fx"].size) + 1), np.empty(6),
+            np.empty(p), np.empty(m), np.empty((4, p)), np.empty(nc), np.empty_like(parts["XS"]),
             np.empty_like(parts["IS"]),
             *((np.empty_like(parts["PP"]), np.empty_like(parts["CK"]),
                np.empty_like(parts["CV"])) if varying else
-              (parts["PP"][:0], parts["CK"][:0], parts["CV"][:0])))
+              (parts["PP"][:0], parts["CK"][:0], parts["CV"][:0])),
+            np.empty_like(fp["fx"]))
+    ticks_rpm = (np.full(t.size, float(rpm)) if rpm_t is None
+                 else np.ascontiguousarray(rpm_t, dtype=float))
     k0, status = 0, 1
     while status != 0:
         k0, status = kern["tick_loop"](
             k0, t, ref, ev, carry, iev, ctrl is not None, delayed, float(quantization),
-            bounded, lo, hi, mc, xc, bias is not None,
+            bounded, lo, hi, mc, xc, bias is not None or ff is not None,
             np.zeros(m) if bias is None else bias, float(rpm), sp["rpms"], sp["ridx"],
-            sp["VC"], sp["PPT"], sp["rs"], sp["ivl"], parts["kind"],
+            sp["VC"], sp["PPT"], sp["rs"], sp["ivl"], fp["fkind"], fp["FP"], fp["FA"],
+            fp["FB"], fp["FC"], fp["FX0"], fp["fx"], fp["ffl"], ticks_rpm, parts["kind"],
             parts["C"], parts["D"], parts["clip"], parts["ylo"], parts["yhi"], parts["x"],
             parts["uh"], parts["ist"], parts["fst"], parts["Phis"], parts["Gams"],
             parts["seg"], parts["A"], parts["B"], parts["PP"], parts["H"], parts["NH"],
@@ -404,4 +454,6 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
     if ctrl is not None:
         ctrl.x = xc.copy()
         ctrl._xs = [float(v) for v in xc]
+    if ff is not None:
+        ff.set_kernel_state(fp["fx"].copy(), float(t[-1]))
     return int(iev[0])

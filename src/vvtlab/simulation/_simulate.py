@@ -549,14 +549,14 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         ff.reset()
 
     delayed = timing == "next-tick"
-    bias_only = isinstance(ff, _Biased) and ff.inner is None
     other_ff = ff.inner if isinstance(ff, _Biased) else ff
     compiled, engine_text = choose_engine(engine, the_plant, ctrl, other_ff,
                                           bool(prof.constant))
     if compiled:
-        bufs = _compiled_run(the_plant, ctrl, ff.bias if bias_only else None,  # type: ignore[union-attr]
+        bufs = _compiled_run(the_plant, ctrl, ff.bias if isinstance(ff, _Biased) else None,
                              t=t, ref=ref, ev_t=ev_t, rpm=float(rpm_t[0]), sens=sens,
-                             delayed=delayed, record_states=record_states, prof=prof)
+                             delayed=delayed, record_states=record_states, prof=prof,
+                             ff=other_ff, rpm_t=rpm_t)
         i_ev = int(bufs.pop("n_events")[0])
         if sens.quantization > 0:  # where the reference's quantizer meets an infinite phase
             _diverged(bufs["phase"], t, None)
@@ -620,8 +620,8 @@ def _python_run(plant: Plant, ctrl: Controller | None, ff: Feedforward | None, *
 
 def _compiled_run(plant: Plant, ctrl: Controller | None, bias: _F | None, *, t: _F,
                   ref: _F, ev_t: _F, rpm: float, sens: Sensor, delayed: bool,
-                  record_states: bool, prof: SpeedProfile
-                  ) -> dict[str, _F]:
+                  record_states: bool, prof: SpeedProfile, ff: Feedforward | None,
+                  rpm_t: _F) -> dict[str, _F]:
     """The compiled engine over the same buffers (``(N, ·)`` arrays)."""
     m, p = int(plant.n_inputs), int(plant.n_outputs)
     n, k_ev = t.size, ev_t.size
@@ -642,6 +642,6 @@ def _compiled_run(plant: Plant, ctrl: Controller | None, bias: _F | None, *, t: 
     n_ev = run_compiled(plant, ctrl if isinstance(ctrl, LinearController) else None, bias,
                         t=t, ref=ref, ev_t=ev_t, i_ev=i_ev, y_held=y_held, rpm=rpm,
                         quantization=q, delayed=delayed, record_states=keep_states,
-                        out=bufs, prof=prof)
+                        out=bufs, prof=prof, ff=ff, rpm_t=rpm_t)
     bufs["n_events"] = np.array([float(n_ev)])
     return bufs

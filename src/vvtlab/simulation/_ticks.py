@@ -38,6 +38,16 @@ KIND_EVVT_MODEL = 3  # the EVVT physics model: exact steps from a table, cam tor
 KIND_EVVT_BENCH = 4  # the EVVT bench: RK4 on the governor
 KIND_EVVT_LINEAR = 5  # the linear EVVT model (4.35): input (u - rpm/2, torque), table
 
+#: Feedforward kinds of the compiled loop (``simulate(..., feedforward=...)``): the
+#: constant bias only; ``speed_ratio * rpm`` (``HalfSpeedFeedforward``, 4.38); a
+#: filtered derivative of the reference plus that (``EVVTFeedforward``, 4.32-4.33).
+FF_BIAS = 0
+FF_SPEED = 1
+FF_DERIVATIVE = 2
+#: Entries of the feedforward's parameters ``FP``: gain, speed ratio, the filter's
+#: ``D``, 1 when a bias is added.
+F_GAIN, F_RATIO, F_D, F_BIASED = range(4)
+
 #: Columns of the EVVT model's parameters ``fst`` (its state ``x``: Φ, ω_e, z, ω_T, θ).
 (E_CONST, E_MEAN, E_NCYL, E_FRIC, E_PROF, E_PRE, E_LIFT, E_SPACE, E_CLIP, E_LO,
  E_HI) = range(11)
@@ -412,6 +422,38 @@ def plant_step(kind, u, ta, tb, rpm, x, uh, ist, fst, Phis, Gams, seg, A, B, tmp
         plant_advance(kind, u, ta, tb, x, uh, ist, fst, Phis, Gams, seg, A, B, tmp)
 
 
+def feedforward_step(fkind, FP, FA, FB, FC, FX0, fx, ffl, r, rpm_k, bias, ftmp):
+    """One tick of a one-command feedforward (``u_ff``; the reference's ``step``: the
+    filter started in steady state at ``r`` on the first tick, ``ffl[0] = 1``)."""
+    if fkind == FF_BIAS:
+        return bias[0]
+    if fkind == FF_SPEED:
+        extra = FP[F_RATIO] * rpm_k
+    else:
+        nf = fx.shape[0]
+        if ffl[0] != 0:
+            for i in range(nf):
+                fx[i] = FX0[i] * r
+            ffl[0] = 0
+        rdot = FP[F_D] * r
+        if nf > 0:                                   # C x + D r, x+ = A x + B r
+            acc = FC[0] * fx[0]
+            for j in range(1, nf):
+                acc += FC[j] * fx[j]
+            rdot = acc + FP[F_D] * r
+        for i in range(nf):
+            acc = FA[i, 0] * fx[0]
+            for j in range(1, nf):
+                acc += FA[i, j] * fx[j]
+            ftmp[i] = acc + FB[i] * r
+        for i in range(nf):
+            fx[i] = ftmp[i]
+        extra = FP[F_GAIN] * rdot + FP[F_RATIO] * rpm_k
+    if FP[F_BIASED] != 0.0:
+        return bias[0] + extra
+    return extra
+
+
 def copy1(a, b):
     """``b[:] = a`` (1-d)."""
     for i in range(a.shape[0]):
@@ -452,10 +494,11 @@ def normals_suffice(k, t, ev, i_ev, IS):
 
 def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
               Mc, xc, has_ff, bias, rpm, rpms, ridx, VC, PPT, rs, ivl,
+              fkind, FP, FA, FB, FC, FX0, fx, ffl, rpm_ticks,
               kind, C, D, clip, ylo, yhi, x, uh, ist, fst, Phis, Gams, seg, A, B,
               PP, H, NH, XS, IS, PQ, NRM, CK, CV, EN, EH, ECO,
               phases, meas, cmds, raws, ffs, ev_true, ev_meas, states, record,
-              zbuf, tmp, stp, e, u, s_carry, s_xc, s_XS, s_IS, s_PP, s_CK, s_CV):
+              zbuf, tmp, stp, e, u, s_carry, s_xc, s_XS, s_IS, s_PP, s_CK, s_CV, s_fx):
     """Run the ticks from ``k0`` (semantics: :func:`vvtlab.simulate`, Notes).
 
     ``carry`` rows: the held reading, the reading one tick ago (next-tick timing),
@@ -470,6 +513,10 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
     in loop order (:func:`interval_mids`), ``PPT[ridx[c]]`` the parameter columns
     ``VC`` at the speed of interval ``c``, ``rs[0]`` the phasers' speed now and
     ``ivl[0]`` the intervals run; ``rpms`` empty: the constant ``rpm``.
+
+    A feedforward (``has_ff``) of kind ``fkind`` (:data:`FF_BIAS`, ...; one command
+    unless a bias only): :func:`feedforward_step` at the tick's speed ``rpm_ticks[k]``,
+    its filter state ``fx`` and first-tick flag ``ffl`` updated in place.
     """
     n = t.shape[0]
     p = carry.shape[1]
@@ -490,6 +537,7 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
     # (s_*: the start of a tick, to go back to when a phaser runs out of normals)
     s_iev = i_ev
     varying = rpms.shape[0] > 0
+    s_ffl = ffl[0]
     s_rpm = rpm
     s_ivl = 0
     if varying:
@@ -504,6 +552,8 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
             copy2(XS, s_XS)
             copy2i(IS, s_IS)
             s_iev = i_ev
+            copy1(fx, s_fx)
+            s_ffl = ffl[0]
             if varying:                            # a new speed empties the step cache
                 copy2(PP, s_PP)
                 copy2(CK, s_CK)
@@ -535,7 +585,12 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
         else:
             for i in range(m):
                 u[i] = ref[k, i]
-        if has_ff:
+        if has_ff and fkind != FF_BIAS:
+            v = feedforward_step(fkind, FP, FA, FB, FC, FX0, fx, ffl, ref[k, 0],
+                                 rpm_ticks[k], bias, tmp)
+            ffs[k, 0] = v
+            u[0] = u[0] + v
+        elif has_ff:
             for i in range(m):
                 ffs[k, i] = bias[i]
                 u[i] = u[i] + bias[i]
@@ -585,6 +640,8 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
         if starved:
             copy2(s_carry, carry)
             copy1(s_xc, xc)
+            copy1(s_fx, fx)
+            ffl[0] = s_ffl
             for j in range(nco):
                 for i in range(N_X):
                     XS[j, i] = s_XS[j, i]
@@ -635,9 +692,10 @@ def batch_loop(t, ref, ev, n0, q, delayed, bounded, lo, hi, Mcs, xcs, As, Bs, Cs
         ievs[i, 0] = n0
         tick_loop(0, t, ref, ev, carry, ievs[i], True, delayed, q, bounded, lo, hi,
                   Mcs[i], xcs[i], False, lo, 0.0, f1, i1, i1, f3, f1, i1,
+                  FF_BIAS, f1, f2, f1, f1, f1, f1, i1, f1,
                   KIND_DISCRETE, Cs[i], Ds[i], False, lo, hi, xs[i], uhs[i], ists[i], fst,
                   f3, f3, i1, As[i], Bs[i],
                   f2, f2, i1, f2, i2, f3, f2, f2, f3, i1, f1, f2,
                   phases[:, i], meas[:, i], cmds[:, i], raws[:, i], f2, ev_true[:, i],
                   ev_meas[:, i], f2, False,
-                  zbuf, tmp, stp, e, u, s_carry, s_xc, f2, i2, f2, f2, f3)
+                  zbuf, tmp, stp, e, u, s_carry, s_xc, f2, i2, f2, f2, f3, f1)
