@@ -168,19 +168,37 @@ def test_quantizer_beyond_int64_and_divergence_alike() -> None:
                      engine=engine)  # type: ignore[arg-type]
 
 
-def test_a_coupled_cam_torque_runs_on_the_reference_and_says_why() -> None:
-    from vvtlab.plants import CamTorque, HydraulicBench
+@pytest.mark.parametrize("speed", ["constant", "varying"])
+def test_bench_with_the_coupled_cam_torque_matches(speed: str) -> None:
+    # HydraulicBenchParams.cam_torque: the vane slowed by the cam load at the cam angle
+    # (4 cylinders, Fig. 4-5), the crank advancing 6 rpm h °CA per sub-step
+    from vvtlab.plants import CamTorque, HydraulicBench, HydraulicBenchParams
 
-    bench = HydraulicBench(rpm=1500.0, oil_psi=60.0)
-    core = bench.phaser_cores()[0]
-    import dataclasses
+    t = time_grid(2.0, 0.005)
+    mk = lambda: HydraulicBench(  # noqa: E731
+        rpm=1200.0, oil_psi=45.0,
+        params=HydraulicBenchParams(cam_torque=CamTorque(), cam_torque_gain=15.0))
+    rpm = 1200.0 if speed == "constant" else _ramp(t)
+    fast, ref = _both(mk(), PI, square_wave(t, -24.0, -4.0, 1.0), duration=2.0, rpm=rpm,
+                      bias=mk().null_duty(-14.0), initial_phase=-14.0, rng=9,
+                      record_states=True)
+    _assert_same(fast, ref, exact=True)
+    plain = simulate(HydraulicBench(rpm=1200.0, oil_psi=45.0), PI,
+                     square_wave(t, -24.0, -4.0, 1.0), duration=2.0, rpm=rpm,
+                     bias=mk().null_duty(-14.0), initial_phase=-14.0, rng=9)
+    assert np.max(np.abs(plain.phase - fast.phase)) > 0.1   # the torque is felt
 
-    core.params = dataclasses.replace(core.params, cam_torque=CamTorque(),
-                                      cam_torque_gain=15.0)
-    res = simulate(bench, PI, "square:-20,0,4", duration=1.0, rpm=1500.0)
-    assert res.metadata["engine"] == ("python: the plant HydraulicBench has no compiled "
-                                      "step with the coupled cam torque "
-                                      "(PhaserParams.cam_torque)")
+
+def test_dyno_with_the_coupled_cam_torque_matches() -> None:
+    from vvtlab.plants import CamTorque, EngineDyno, EngineDynoParams
+
+    t = time_grid(2.0, 0.005)
+    dyno = EngineDyno(rpm=1500.0, combusting=True,
+                      params=EngineDynoParams(cam_torque=CamTorque(), cam_torque_gain=10.0))
+    r = np.column_stack([-20.0 + square_wave(t, -5.0, 5.0, 1.0), np.full(t.size, -15.0)])
+    pi = ct.tf([0.05, 0.04], [1.0, 0.0])
+    _assert_same(*_both(dyno, ct.append(ct.ss(pi), ct.ss(pi)), r, duration=2.0, rpm=1500.0,
+                        rng=3, initial_phase=(-20.0, -15.0)), exact=False)
 
 
 def test_compiled_refuses_what_it_cannot_run() -> None:

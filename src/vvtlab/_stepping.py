@@ -14,6 +14,7 @@ model, thesis §4.2-4.4) and :mod:`vvtlab.plants._evvt_bench` (the EVVT bench).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 __all__ = ["cam_oscillation", "cam_torque", "evvt_bench_substeps", "evvt_model_substeps",
            "phaser_cycle", "phaser_output", "phaser_play", "phaser_step_factors",
@@ -79,10 +80,7 @@ def phaser_substeps(n: int, h: float, lag: float, e_sag: float, base: float, g: 
                     k: float, db: float, iva: float, ivr: float, knee: float, mexp: float,
                     lo: float, hi: float, vg: float, vmax: float, on_a: float, on_r: float,
                     sgain: float, smax: float, theta: float, s: float, void: float,
-                    vdir: float, speed: float, sag: float, tgain: float = 0.0,
-                    crank: float = 0.0, dcrank: float = 0.0, t_mean: float = 0.0,
-                    n_cylinders: int = 4, friction: float = 0.0, profile: float = 0.0,
-                    preload: float = 0.0, lift: float = 240.0, spacing: float = 180.0
+                    vdir: float, speed: float, sag: float, torque: tuple[Any, ...] = ()
                     ) -> tuple[float, float, float, float, float, float]:
     """``n`` sub-steps of ``h`` s of one phaser with the command held.
 
@@ -92,14 +90,23 @@ def phaser_substeps(n: int, h: float, lag: float, e_sag: float, base: float, g: 
     ``mexp = -1/knee``), the void (grow at the flow limit beyond ``on_a`` / ``on_r``,
     coast on it while the valve brakes), the supply sag (decay ``e_sag`` per
     sub-step), explicit Euler for ``theta`` and the stops ``[lo, hi]``.  With
-    ``tgain > 0`` the cam torque (:func:`cam_torque`, its cycle mean ``t_mean``
-    removed) slows the vane by ``tgain`` °CA/s per N·m at the cam angle ``crank +
-    theta``, the crank advancing ``dcrank`` °CA per sub-step from ``crank``.
+    ``torque = (tgain, crank, dcrank, t_mean, n_cylinders, friction, profile, preload,
+    lift, spacing)`` and ``tgain > 0`` the cam torque (:func:`cam_torque`, its cycle
+    mean ``t_mean`` removed) slows the vane by ``tgain`` °CA/s per N·m at the cam angle
+    ``crank + theta``, the crank advancing ``dcrank`` °CA per sub-step from ``crank``
+    (one tuple: a call of more than 30 arguments is one numba cannot inline).
 
     Returns
     -------
     theta, s, void, vdir, speed, sag : float
     """
+    tgain = crank = dcrank = t_mean = friction = profile = preload = 0.0
+    n_cylinders = 4
+    lift = 240.0
+    spacing = 180.0
+    if len(torque) == 10:
+        (tgain, crank, dcrank, t_mean, n_cylinders, friction, profile, preload, lift,
+         spacing) = torque
     for _ in range(n):
         target = base - g * theta
         if sag != 0.0:                           # supply sag after flow-limited motion

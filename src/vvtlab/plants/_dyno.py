@@ -305,7 +305,7 @@ class EngineDyno:
                 "ret_rate": dp.ret_rate * scale}
 
     def kernel_speed_rows(self, rpms: NDArray[np.float64]) -> NDArray[np.float64]:
-        """``(n, 2, 27)``: both phasers' kernel parameters (:func:`kernel_params`) at
+        """``(n, 2, 35)``: both phasers' kernel parameters (:func:`kernel_params`) at
         each speed, as :meth:`reset` / :meth:`advance` at that speed set them (the
         compiled engine of :mod:`vvtlab.simulation` at a varying speed)."""
         r = np.asarray(rpms, dtype=float)

@@ -384,7 +384,7 @@ class HydraulicBench:
                 "ret_rate": self._rate(bp.ret_rate) * factor}
 
     def kernel_speed_rows(self, rpms: NDArray[np.float64]) -> NDArray[np.float64]:
-        """``(n, 1, 27)``: the phaser's kernel parameters (:func:`kernel_params`) at each
+        """``(n, 1, 35)``: the phaser's kernel parameters (:func:`kernel_params`) at each
         speed, as :meth:`reset` / :meth:`advance` at that speed set them (the compiled
         engine of :mod:`vvtlab.simulation` at a varying speed)."""
         r = np.asarray(rpms, dtype=float)

@@ -257,16 +257,22 @@ def kernel_params(p: Any) -> list[Any]:
     hw = p.hardware
     tau, k, g, mid = _derived(p.a1, p.a0, p.b, hw)
     on_ret = hw.void_onset if hw.void_onset_retard is None else hw.void_onset_retard
+    torque, tgain = p.cam_torque, p.cam_torque_gain
+    if torque is not None and tgain > 0.0:     # as PhaserCore._integrate passes it
+        tq = [tgain, torque.mean, torque.n_cylinders, torque.friction, torque.profile,
+              torque.preload, torque.lift_duration, torque.spacing]
+    else:                                      # none (phaser_substeps' defaults)
+        tq = [0.0, 0.0, 4, 0.0, 0.0, 0.0, 240.0, 180.0]
     return [p.transport_delay, hw.hysteresis, hw.null_duty, g, mid, k, hw.dead_band,
             1.0 / p.adv_rate, 1.0 / p.ret_rate, hw.knee, -1.0 / hw.knee, hw.phase_min,
             hw.phase_max, p.void_gain, hw.void_max, hw.void_onset * p.adv_rate,
             -on_ret * p.ret_rate, p.sag_gain, hw.sag_max, p.cam_amplitude, p.cycle_jitter,
-            hw.noise_std, hw.drift_std, hw.max_step, hw.drift_time, tau, hw.sag_time]
+            hw.noise_std, hw.drift_std, hw.max_step, hw.drift_time, tau, hw.sag_time, *tq]
 
 
 def kernel_speed_rows(base: PhaserParams, fields: dict[str, Any], n: int
                       ) -> NDArray[np.float64]:
-    """``(n, 27)``: :func:`kernel_params` of ``base`` with the speed-dependent
+    """``(n, 35)``: :func:`kernel_params` of ``base`` with the speed-dependent
     ``fields`` (arrays of ``n`` values, one per speed) put in."""
     view = types.SimpleNamespace(**{f.name: getattr(base, f.name) for f in fields_of(base)})
     for k, v in fields.items():
@@ -437,7 +443,7 @@ class PhaserCore:
             hw.dead_band, 1.0 / p.adv_rate, 1.0 / p.ret_rate, hw.knee, -1.0 / hw.knee,
             hw.phase_min, hw.phase_max, p.void_gain, hw.void_max,
             hw.void_onset * p.adv_rate, -on_ret * p.ret_rate, p.sag_gain, hw.sag_max,
-            self.theta, self.s, self.void, self._void_dir, self._speed, self.sag, *tq)
+            self.theta, self.s, self.void, self._void_dir, self._speed, self.sag, tq)
         self.theta, self.s, self.play, self.drift = theta, s, play, drift
         self.void, self._void_dir, self._speed = void, vdir, speed
         self.sag = sag

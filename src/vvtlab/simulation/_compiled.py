@@ -28,6 +28,7 @@ from vvtlab.plants import (
 )
 from vvtlab.simulation._controller import Controller, Feedforward, LinearController
 from vvtlab.simulation._engine import SpeedProfile
+from vvtlab.simulation._ticks import N_P
 
 __all__ = ["Engine", "EngineUnavailableError", "choose_engine", "compiled_available",
            "run_compiled"]
@@ -94,11 +95,6 @@ def compiled_plan(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
         if not constant_rpm and not isinstance(plant, HydraulicBench | EngineDyno):
             return (f"the plant {type(plant).__name__} has no compiled step at a varying "
                     "engine speed")
-        if isinstance(plant, HydraulicBench | EngineDyno) and any(
-                c.params.cam_torque is not None and c.params.cam_torque_gain > 0.0
-                for c in plant.phaser_cores()):
-            return (f"the plant {type(plant).__name__} has no compiled step with the "
-                    "coupled cam torque (PhaserParams.cam_torque)")
     elif not isinstance(plant, LinearPlant):
         return f"the plant {type(plant).__name__} has no compiled step"
     if ctrl is not None and not isinstance(ctrl, LinearController):
@@ -195,7 +191,7 @@ def _speed_parts(plant: Any, prof: SpeedProfile | None, t: _F, ev: _F, i_ev: int
         return none
     rpms = np.asarray(prof(_midpoints(t, ev, i_ev)), dtype=float)
     speeds, ridx = np.unique(rpms, return_inverse=True)
-    rows = np.asarray(plant.kernel_speed_rows(speeds), dtype=float)   # (n, nco, 27)
+    rows = np.asarray(plant.kernel_speed_rows(speeds), dtype=float)   # (n, nco, N_P)
     vc = np.flatnonzero(np.any(rows != PP[None], axis=(0, 1)))
     return {"rpms": rpms, "ridx": ridx.astype(np.int64).ravel(), "VC": vc.astype(np.int64),
             "PPT": np.ascontiguousarray(rows[:, :, vc]), "rs": np.array([float(plant.rpm)]),
@@ -244,7 +240,7 @@ def _evvt_parts(plant: EVVTModel | EVVTBench, t: _F, ev: _F, i_ev: int, rpm: flo
 
 
 def _no_phasers() -> dict[str, Any]:
-    return {"PP": np.zeros((0, 27)), "H": np.zeros((0, 1)), "NH": np.zeros(0, dtype=np.int64),
+    return {"PP": np.zeros((0, N_P)), "H": np.zeros((0, 1)), "NH": np.zeros(0, dtype=np.int64),
             "XS": np.zeros((0, 16)), "IS": np.zeros((0, 6), dtype=np.int64),
             "PQ": np.zeros((0, 2, 1)), "NRM": np.zeros((0, 1)), "CK": np.zeros((0, 1)),
             "CV": np.zeros((0, 1, 6))}

@@ -455,9 +455,11 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         Which tick loop runs.  ``"python"``: the pure-Python reference loop.
         ``"compiled"``: the same loop compiled by numba (the optional extra
         ``vvtlab[fast]``); it runs the linear plants (:class:`vvtlab.plants.LinearPlant`,
-        the HIL) at any speed, and the hydraulic bench, the dyno, the EVVT model, bench
-        and linear model at a constant speed, with the controllers vvtlab designs
-        (state space, PI, P: :class:`LinearController`) and a constant ``bias``, and
+        the HIL), the hydraulic bench and the dyno at any speed (the coupled cam
+        torque too), and the EVVT model, bench and linear model at a constant speed,
+        with the controllers vvtlab designs (state space, PI, P:
+        :class:`LinearController`), a constant ``bias`` and vvtlab's EVVT
+        feedforwards (``EVVTFeedforward``, ``HalfSpeedFeedforward``; one command), and
         gives the reference loop's run (byte for byte for one-channel controllers of
         up to 12 states; to rounding where the reference uses numpy's matrix product;
         ``tests/test_simulation_engines.py``).  ``"auto"`` (default): the

@@ -58,7 +58,9 @@ B_TOP, B_WN, B_Z, B_KAP, B_LO, B_HI, B_FINE = range(7)
 (P_DELAY, P_HYST, P_NULL, P_G, P_MID, P_K, P_DB, P_IVA, P_IVR, P_KNEE, P_MEXP, P_LO, P_HI,
  P_VG, P_VMAX, P_ONA, P_ONR, P_SGAIN, P_SMAX, P_AMP, P_JIT, P_NOISE, P_DSTD, P_MAXSTEP,
  P_DTIME, P_TAU, P_STIME) = range(27)
-N_P = 27
+#: ... and the coupled cam torque (``PhaserParams.cam_torque``; gain 0: none).
+(P_TGAIN, P_TMEAN, P_NCYL, P_FRIC, P_PROF, P_PRE, P_LIFT, P_SPACE) = range(27, 35)
+N_P = 35
 #: Columns of a phaser's state row ``XS[j]``.
 (X_THETA, X_S, X_PLAY, X_DRIFT, X_NOISE, X_JITTER, X_Y, X_PSI, X_CLOCK, X_LASTU, X_UAPP,
  X_VOID, X_VDIR, X_SPEED, X_SAG) = range(15)
@@ -240,7 +242,10 @@ def phaser_integrate(j, u, dt_total, rpm, PP, XS, IS, NRM, CK, CV, stp):
         PP[j, P_K], PP[j, P_DB], PP[j, P_IVA], PP[j, P_IVR], PP[j, P_KNEE], PP[j, P_MEXP],
         PP[j, P_LO], PP[j, P_HI], PP[j, P_VG], PP[j, P_VMAX], PP[j, P_ONA], PP[j, P_ONR],
         PP[j, P_SGAIN], PP[j, P_SMAX], XS[j, X_THETA], XS[j, X_S], XS[j, X_VOID],
-        XS[j, X_VDIR], XS[j, X_SPEED], XS[j, X_SAG])
+        XS[j, X_VDIR], XS[j, X_SPEED], XS[j, X_SAG],
+        (PP[j, P_TGAIN], XS[j, X_PSI] * (360.0 / math.pi), 6.0 * rpm * stp[1],
+         PP[j, P_TMEAN], int(PP[j, P_NCYL]), PP[j, P_FRIC], PP[j, P_PROF], PP[j, P_PRE],
+         PP[j, P_LIFT], PP[j, P_SPACE]))
     XS[j, X_THETA] = theta
     XS[j, X_S] = s
     XS[j, X_PLAY] = play
