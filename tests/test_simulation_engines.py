@@ -342,12 +342,24 @@ def test_dyno_at_a_varying_speed_runs_compiled_and_matches() -> None:
     _assert_same(fast, ref, exact=False)
 
 
-def test_evvt_at_a_varying_speed_runs_the_reference_and_says_why() -> None:
-    t = time_grid(1.0, 0.005)
-    res = simulate(EVVTBench(), 70.0, 20.0, duration=1.0, bias=750.0,
-                   rpm=np.linspace(1200.0, 1800.0, t.size))
-    assert res.metadata["engine"] == ("python: the plant EVVTBench has no compiled "
-                                      "step at a varying engine speed")
+def test_evvt_plants_at_a_varying_speed_match() -> None:
+    # the EVVT bench (its governor by speed), the physics model (the ring speed rpm/2
+    # and the crank angle per step) and the linear model (u - rpm/2), each with the
+    # half-speed feedforward taking the tick's speed
+    from vvtlab.design import HalfSpeedFeedforward
+
+    t = time_grid(2.0, 0.005)
+    r = 20.0 + square_wave(t, -10.0, 10.0, 1.0)
+    rpm = 1000.0 + 800.0 * t / t[-1]
+    for plant, k, kw in ((EVVTBench(), 70.0, {"initial_phase": 20.0}),
+                         (EVVTModel(), ct.tf([40.0, 10.0], [1.0, 0.0]),
+                          {"events_per_cycle": 12, "quantization": 0.0}),
+                         (EVVTLinear(torque=2.0), ct.tf([40.0, 10.0], [1.0, 0.0]),
+                          {"events_per_cycle": 12})):
+        fast, ref = _both(plant, k, r, duration=2.0, rpm=rpm,
+                          feedforward=HalfSpeedFeedforward(), rng=3, **kw)
+        _assert_same(fast, ref, exact=False)
+        assert np.ptp(ref.feedforward) > 300.0
 
 
 # --- the EVVT physics model and the EVVT bench ------------------------------------

@@ -14,7 +14,7 @@ Imports nothing else from vvtlab.
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import control
 import numpy as np
@@ -164,8 +164,13 @@ class EVVTBench:
     def governor_at(self, rpm: float) -> tuple[float, float]:
         """Governor ``(omega_n rad/s, zeta)`` at engine speed ``rpm``."""
         r = float(rpm)
-        return (float(np.interp(r, self._gov_rpm, self._gov_wn)),
-                float(np.interp(r, self._gov_rpm, self._gov_z)))
+        wn, z = self._governor(r)
+        return float(wn), float(z)
+
+    def _governor(self, rpm: Any) -> tuple[Any, Any]:
+        """:meth:`governor_at` at a float or at each speed of an array (the same floats)."""
+        return (np.interp(rpm, self._gov_rpm, self._gov_wn),
+                np.interp(rpm, self._gov_rpm, self._gov_z))
 
     def linear_model(self, rpm: float) -> control.TransferFunction:
         """Small-signal model at engine speed ``rpm`` (below the speed cap,
@@ -218,6 +223,17 @@ class EVVTBench:
         lo, hi = self.phase_range
         return {"x": [self._phi, self._d, self._v],
                 "params": [self.top_speed, wn, z, self.kappa, lo, hi, self.fine_step]}
+
+    def kernel_speed_rows(self, rpms: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(n, 1, 7)``: :meth:`kernel_state`'s ``params`` at each speed (the governor
+        by speed, as :meth:`governor_at` gives it; the compiled engine of
+        :mod:`vvtlab.simulation` at a varying speed)."""
+        r = np.asarray(rpms, dtype=float)
+        lo, hi = self.phase_range
+        wn, z = self._governor(r)
+        cols = [self.top_speed, wn, z, self.kappa, lo, hi, self.fine_step]
+        return np.stack([np.broadcast_to(np.asarray(c, dtype=float), r.shape)
+                         for c in cols], axis=1)[:, None]
 
     def set_kernel_state(self, x: list[float], rpm: float) -> None:
         """Take back the state after a compiled run at engine speed ``rpm``."""

@@ -91,11 +91,9 @@ def compiled_plan(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
                   constant_rpm: bool) -> str | None:
     """Why the compiled loop cannot run this loop, or None when it can (``ff``: a
     feedforward other than a constant bias, which the compiled loop adds itself)."""
-    if isinstance(plant, HydraulicBench | EngineDyno | EVVTModel | EVVTBench | EVVTLinear):
-        if not constant_rpm and not isinstance(plant, HydraulicBench | EngineDyno):
-            return (f"the plant {type(plant).__name__} has no compiled step at a varying "
-                    "engine speed")
-    elif not isinstance(plant, LinearPlant):
+    del constant_rpm                       # every compiled plant runs at any speed
+    if not isinstance(plant, HydraulicBench | EngineDyno | EVVTModel | EVVTBench
+                      | EVVTLinear | LinearPlant):
         return f"the plant {type(plant).__name__} has no compiled step"
     if ctrl is not None and not isinstance(ctrl, LinearController):
         return f"the controller {type(ctrl).__name__} has no compiled step"
@@ -179,23 +177,25 @@ def _midpoints(t: _F, ev: _F, i_ev: int) -> _F:
 
 
 def _speed_parts(plant: Any, prof: SpeedProfile | None, t: _F, ev: _F, i_ev: int,
-                 PP: _F) -> dict[str, Any]:
-    """A varying speed on phasers: every interval's speed (the reference's: the
-    profile at the interval's midpoint), the distinct speeds' parameter rows and the
-    columns that change (``tick_loop``'s ``rpms, ridx, VC, PPT, rs, ivl``)."""
-    nco = PP.shape[0]
+                 kind: int, base: _F, rpm: float) -> dict[str, Any]:
+    """A varying speed: every interval's speed (the reference's: the profile at the
+    interval's midpoint), for the phasers and the EVVT bench the distinct speeds'
+    parameter rows and the columns of ``base`` (the rows now) that change
+    (``tick_loop``'s ``rpms, ridx, VC, PPT, rs, ivl``); the linear plants take no speed."""
+    nco = base.shape[0]
     none = {"rpms": np.zeros(0), "ridx": np.zeros(0, dtype=np.int64),
             "VC": np.zeros(0, dtype=np.int64), "PPT": np.zeros((0, nco, 0)),
-            "rs": np.zeros(1), "ivl": np.zeros(1, dtype=np.int64)}
-    if prof is None or prof.constant or nco == 0:
+            "rs": np.array([float(rpm)]), "ivl": np.zeros(1, dtype=np.int64)}
+    if prof is None or prof.constant or kind in (0, 1):
         return none
     rpms = np.asarray(prof(_midpoints(t, ev, i_ev)), dtype=float)
     speeds, ridx = np.unique(rpms, return_inverse=True)
-    rows = np.asarray(plant.kernel_speed_rows(speeds), dtype=float)   # (n, nco, N_P)
-    vc = np.flatnonzero(np.any(rows != PP[None], axis=(0, 1)))
-    return {"rpms": rpms, "ridx": ridx.astype(np.int64).ravel(), "VC": vc.astype(np.int64),
-            "PPT": np.ascontiguousarray(rows[:, :, vc]), "rs": np.array([float(plant.rpm)]),
-            "ivl": np.zeros(1, dtype=np.int64)}
+    parts = {**none, "rpms": rpms, "ridx": ridx.astype(np.int64).ravel()}
+    if kind in (2, 4):                        # phasers, EVVT bench: parameters by speed
+        rows = np.asarray(plant.kernel_speed_rows(speeds), dtype=float)  # (n, rows, cols)
+        vc = np.flatnonzero(np.any(rows != base[None], axis=(0, 1)))
+        parts.update({"VC": vc.astype(np.int64), "PPT": np.ascontiguousarray(rows[:, :, vc])})
+    return parts
 
 
 def _linear_parts(plant: LinearPlant, t: _F, ev: _F, i_ev: int) -> dict[str, Any]:
@@ -402,8 +402,9 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
         cores = list(plant.phaser_cores())  # type: ignore[attr-defined]
         parts = {**_no_linear(p, m), **_phaser_parts(cores, t.size + ev_t.size),
                  **_no_evvt(), "kind": 2}
-    sp = _speed_parts(plant, prof, t, ev, i_ev, parts["PP"])
-    varying = sp["rpms"].size > 0
+    sp = _speed_parts(plant, prof, t, ev, i_ev, parts["kind"],
+                      parts["fst"][None] if parts["kind"] == 4 else parts["PP"], float(rpm))
+    varying = sp["rpms"].size > 0 and parts["kind"] == 2   # (only phasers draw normals)
     fp = _ff_parts(ff, bias)
     nc, ns = xc.size, parts["x"].size
     states = out["states"] if record_states else np.zeros((0, max(ns, 4 * len(cores))))
@@ -440,7 +441,7 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
         plant.set_kernel_state(parts["x"], parts["uh"], int(parts["ist"][1]),
                                bool(parts["ist"][2]))
     elif isinstance(plant, EVVTModel | EVVTBench):
-        plant.set_kernel_state(parts["x"].tolist(), float(rpm))
+        plant.set_kernel_state(parts["x"].tolist(), float(sp["rs"][0]))
     elif isinstance(plant, EVVTLinear):
         plant.set_kernel_state(parts["x"])
     else:

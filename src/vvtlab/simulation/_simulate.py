@@ -455,8 +455,8 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         Which tick loop runs.  ``"python"``: the pure-Python reference loop.
         ``"compiled"``: the same loop compiled by numba (the optional extra
         ``vvtlab[fast]``); it runs the linear plants (:class:`vvtlab.plants.LinearPlant`,
-        the HIL), the hydraulic bench and the dyno at any speed (the coupled cam
-        torque too), and the EVVT model, bench and linear model at a constant speed,
+        the HIL), the hydraulic bench and the dyno (the coupled cam torque too), and
+        the EVVT model, bench and linear model, at a constant or a varying speed,
         with the controllers vvtlab designs (state space, PI, P:
         :class:`LinearController`), a constant ``bias`` and vvtlab's EVVT
         feedforwards (``EVVTFeedforward``, ``HalfSpeedFeedforward``; one command), and

@@ -348,10 +348,15 @@ def interval_mids(t, ev, i_ev, out):
     return c
 
 
-def speed_switch(i, VC, PPT, PP, H, NH, XS, IS):
-    """The phasers at a new engine speed (``PhaserCore.set_params``): the speed's
-    parameter columns ``VC`` from row ``i`` of ``PPT``, the step cache emptied, the
-    output evaluated again."""
+def speed_switch(kind, i, VC, PPT, fst, PP, H, NH, XS, IS):
+    """The plant at a new engine speed: the phasers (``PhaserCore.set_params``) take
+    the speed's parameter columns ``VC`` from row ``i`` of ``PPT``, their step cache
+    emptied and their output evaluated again; the EVVT bench its governor (``fst``
+    columns ``VC``); the other plants take the speed as it comes."""
+    if kind == KIND_EVVT_BENCH:
+        for q in range(VC.shape[0]):
+            fst[VC[q]] = PPT[i, 0, q]
+        return
     for j in range(PP.shape[0]):
         for q in range(VC.shape[0]):
             PP[j, VC[q]] = PPT[i, j, q]
@@ -360,9 +365,9 @@ def speed_switch(i, VC, PPT, PP, H, NH, XS, IS):
         phaser_update_output(j, PP, H, NH, XS)
 
 
-def interval_speed(rpm, rpms, ridx, VC, PPT, rs, ivl, PP, H, NH, XS, IS):
+def interval_speed(kind, rpm, rpms, ridx, VC, PPT, rs, ivl, fst, PP, H, NH, XS, IS):
     """The engine speed of the next interval: ``rpm`` when constant, else the next of
-    ``rpms`` (the phasers switched to it when it differs from the last, ``rs[0]``)."""
+    ``rpms`` (the plant switched to it when it differs from the last, ``rs[0]``)."""
     if rpms.shape[0] == 0:
         return rpm
     c = ivl[0]
@@ -370,7 +375,7 @@ def interval_speed(rpm, rpms, ridx, VC, PPT, rs, ivl, PP, H, NH, XS, IS):
     ivl[0] = c + 1
     if r != rs[0]:
         rs[0] = r
-        speed_switch(ridx[c], VC, PPT, PP, H, NH, XS, IS)
+        speed_switch(kind, ridx[c], VC, PPT, fst, PP, H, NH, XS, IS)
     return r
 
 
@@ -514,9 +519,10 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
     give it the next block and call again from ``k``).  The last arguments are work
     buffers (the compiled loop allocates nothing: no reference counting, no heap).
 
-    A varying engine speed (phasers only): ``rpms`` holds the speed of every interval
-    in loop order (:func:`interval_mids`), ``PPT[ridx[c]]`` the parameter columns
-    ``VC`` at the speed of interval ``c``, ``rs[0]`` the phasers' speed now and
+    A varying engine speed (the phasers and the EVVT plants): ``rpms`` holds the speed
+    of every interval in loop order (:func:`interval_mids`), ``PPT[ridx[c]]`` the
+    parameter columns ``VC`` at the speed of interval ``c`` (:func:`speed_switch`),
+    ``rs[0]`` the plant's speed now and
     ``ivl[0]`` the intervals run; ``rpms`` empty: the constant ``rpm``.
 
     A feedforward (``has_ff``) of kind ``fkind`` (:data:`FF_BIAS`, ...; one command
@@ -616,7 +622,8 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
         while ev[i_ev] <= t_next:
             te = ev[i_ev]
             if te > ta:
-                r = interval_speed(rpm, rpms, ridx, VC, PPT, rs, ivl, PP, H, NH, XS, IS)
+                r = interval_speed(kind, rpm, rpms, ridx, VC, PPT, rs, ivl, fst, PP, H, NH,
+                                   XS, IS)
                 plant_step(kind, u, ta, te, r, x, uh, ist, fst, Phis, Gams, seg, A, B,
                            tmp, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp, EN, EH, ECO)
                 ta = te
@@ -630,7 +637,8 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
                 ev_meas[i_ev, i] = yq
             i_ev += 1
         if t_next > ta:
-            r = interval_speed(rpm, rpms, ridx, VC, PPT, rs, ivl, PP, H, NH, XS, IS)
+            r = interval_speed(kind, rpm, rpms, ridx, VC, PPT, rs, ivl, fst, PP, H, NH, XS,
+                               IS)
             plant_step(kind, u, ta, t_next, r, x, uh, ist, fst, Phis, Gams, seg, A, B,
                        tmp, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp, EN, EH, ECO)
             plant_sense(kind, y_now, C, D, clip, ylo, yhi, x, uh, XS)
