@@ -272,35 +272,40 @@ def phaser_update_output(j, PP, H, NH, XS):
 
 def phaser_advance(j, u, dt_total, rpm, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp):
     """``PhaserCore.advance``: the command reaches the phaser ``transport_delay`` s
-    later (a queue of pending commands ``PQ[j]``: rows time, command)."""
+    later (a queue of pending commands ``PQ[j]``: rows time, command).  Written with
+    one integration site (numba inlines the sub-steps once, not once per branch)."""
     if dt_total <= 0.0:
         return
-    delay = PP[j, P_DELAY]
-    if delay <= 0.0:
-        phaser_integrate(j, u, dt_total, rpm, PP, XS, IS, NRM, CK, CV, stp)
-        XS[j, X_CLOCK] += dt_total
-        phaser_update_output(j, PP, H, NH, XS)
-        return
+    direct = PP[j, P_DELAY] <= 0.0
     t0 = XS[j, X_CLOCK]
     t1 = t0 + dt_total
-    if u != XS[j, X_LASTU]:
+    if not direct and u != XS[j, X_LASTU]:
         tail = IS[j, I_TAIL]
-        PQ[j, 0, tail] = t0 + delay
+        PQ[j, 0, tail] = t0 + PP[j, P_DELAY]
         PQ[j, 1, tail] = u
         IS[j, I_TAIL] = tail + 1
         XS[j, X_LASTU] = u
     seg = t0
-    while IS[j, I_HEAD] < IS[j, I_TAIL] and PQ[j, 0, IS[j, I_HEAD]] < t1 - 1e-12:
+    while True:
         head = IS[j, I_HEAD]
-        t_eff = PQ[j, 0, head]
-        u_new = PQ[j, 1, head]
-        IS[j, I_HEAD] = head + 1
-        if t_eff > seg:
-            phaser_integrate(j, XS[j, X_UAPP], t_eff - seg, rpm, PP, XS, IS, NRM, CK, CV,
-                             stp)
-            seg = t_eff
-        XS[j, X_UAPP] = u_new
-    phaser_integrate(j, XS[j, X_UAPP], t1 - seg, rpm, PP, XS, IS, NRM, CK, CV, stp)
+        pending = (not direct) and head < IS[j, I_TAIL] and PQ[j, 0, head] < t1 - 1e-12
+        if direct:                     # no delay: the command over the whole interval
+            uu = u
+            length = dt_total
+            t_end = t1
+        else:                          # the applied command up to the next change, or t1
+            uu = XS[j, X_UAPP]
+            t_end = PQ[j, 0, head] if pending else t1
+            length = t_end - seg
+        if pending:
+            IS[j, I_HEAD] = head + 1
+        if length > 0.0:               # (the reference: t_eff > seg; _integrate's guard)
+            phaser_integrate(j, uu, length, rpm, PP, XS, IS, NRM, CK, CV, stp)
+        if not pending:
+            break
+        if t_end > seg:
+            seg = t_end
+        XS[j, X_UAPP] = PQ[j, 1, head]
     XS[j, X_CLOCK] = t1
     phaser_update_output(j, PP, H, NH, XS)
 
@@ -619,14 +624,21 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
             break
         t_next = t[k + 1]
         ta = tk
-        while ev[i_ev] <= t_next:
-            te = ev[i_ev]
-            if te > ta:
+        # each event in the tick, then the rest of it: one plant-step site (numba
+        # inlines the plant once), the same intervals in the same order
+        moved = False
+        while True:
+            at_event = ev[i_ev] <= t_next
+            tb = ev[i_ev] if at_event else t_next
+            moved = tb > ta
+            if moved:
                 r = interval_speed(kind, rpm, rpms, ridx, VC, PPT, rs, ivl, fst, PP, H, NH,
                                    XS, IS)
-                plant_step(kind, u, ta, te, r, x, uh, ist, fst, Phis, Gams, seg, A, B,
+                plant_step(kind, u, ta, tb, r, x, uh, ist, fst, Phis, Gams, seg, A, B,
                            tmp, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp, EN, EH, ECO)
-                ta = te
+                ta = tb
+            if not at_event:
+                break
             plant_sense(kind, y, C, D, clip, ylo, yhi, x, uh, XS)
             for i in range(p):
                 ev_true[i_ev, i] = y[i]
@@ -636,13 +648,9 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
                 y_held[i] = yq
                 ev_meas[i_ev, i] = yq
             i_ev += 1
-        if t_next > ta:
-            r = interval_speed(kind, rpm, rpms, ridx, VC, PPT, rs, ivl, fst, PP, H, NH, XS,
-                               IS)
-            plant_step(kind, u, ta, t_next, r, x, uh, ist, fst, Phis, Gams, seg, A, B,
-                       tmp, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp, EN, EH, ECO)
+        if moved:
             plant_sense(kind, y_now, C, D, clip, ylo, yhi, x, uh, XS)
-        else:
+        else:                          # the tick ended on an event: its sample is the phase
             for i in range(p):
                 y_now[i] = y[i]
         starved = False
