@@ -14,8 +14,8 @@ the full one; otherwise it is the one-per-process load of the cached machine cod
    hydraulic bench at 1500 rpm / 60 psi with the PI controller (3.28) on
    -20 <-> 0 degree steps; the engine dyno's two-phaser loop (PI (3.36), 1800 rpm,
    one event per cycle); the bench at a drive-cycle speed (a per-tick profile between
-   800 and 1900 rpm: the phaser's parameters change in nearly every interval); the HIL
-   loop (3.25) with P = 0.5 at 1800 rpm (events between
+   800 and 1900 rpm: the phaser's parameters change in nearly every interval); the EVVT
+   model with the EVVT feedforward (4.32-4.33) and a PI; the HIL loop (3.25) with P = 0.5 at 1800 rpm (events between
    ticks) and with PI at 1500 rpm.  Targets (issue 26, CPU time on an idle core): bench
    >= 10 000x real time, dyno >= 3 000x.
 2. The same linear single-rate loop (plant zoh-sampled at 5 ms, discrete PI,
@@ -110,6 +110,16 @@ def main() -> None:
                       lambda eng: simulate(make_plant("engine-dyno", rpm=1800.0,
                                                       combusting=True), k2, r2, duration=T,
                                            rpm=1800.0, events_per_cycle=1, engine=eng)))
+    if "evvt-model" in plant_names():
+        from vvtlab.design import EVVTFeedforward
+
+        r_evvt = 20.0 + square_wave(t, -20.0, 20.0, 2.0)
+        loops.append(("EVVT model, 2000 rpm, PI + EVVTFeedforward (4.32), 12 ev/cycle",
+                      lambda eng: simulate(make_plant("evvt-model"),
+                                           ct.tf([40.0, 10.0], [1.0, 0.0]), r_evvt,
+                                           duration=T, rpm=2000.0, events_per_cycle=12,
+                                           quantization=0.0, feedforward=EVVTFeedforward(),
+                                           engine=eng)))
     loops.append(("HIL (3.25), 1800 rpm (16.7 ms events), P = 0.5",
                   lambda eng: simulate(HILPlant(), 0.5, r, duration=T, rpm=1800.0,
                                        engine=eng)))
