@@ -15,8 +15,8 @@ the full one; otherwise it is the one-per-process load of the cached machine cod
    -20 <-> 0 degree steps; the engine dyno's two-phaser loop (PI (3.36), 1800 rpm,
    one event per cycle); the bench at a drive-cycle speed (a per-tick profile between
    800 and 1900 rpm: the phaser's parameters change in nearly every interval); the EVVT
-   model with the EVVT feedforward (4.32-4.33) and a PI; the HIL loop (3.25) with P = 0.5 at 1800 rpm (events between
-   ticks) and with PI at 1500 rpm.  Targets (issue 26, CPU time on an idle core): bench
+   model with the EVVT feedforward (4.32-4.33) and a PI; the HIL loop (3.25) with
+   P = 0.5 at 1800 rpm (events between ticks) and with PI at 1500 rpm.  Targets (issue 26, CPU time on an idle core): bench
    >= 10 000x real time, dyno >= 3 000x.
 2. The same linear single-rate loop (plant zoh-sampled at 5 ms, discrete PI,
    one cam event per tick): vvtlab.simulate on both engines, python-control's
