@@ -16,8 +16,8 @@ the full one; otherwise it is the one-per-process load of the cached machine cod
    one event per cycle); the bench at a drive-cycle speed (a per-tick profile between
    800 and 1900 rpm: the phaser's parameters change in nearly every interval); the EVVT
    model with the EVVT feedforward (4.32-4.33) and a PI; the HIL loop (3.25) with
-   P = 0.5 at 1800 rpm (events between ticks) and with PI at 1500 rpm.  Targets (issue 26, CPU time on an idle core): bench
-   >= 10 000x real time, dyno >= 3 000x.
+   P = 0.5 at 1800 rpm (events between ticks) and with PI at 1500 rpm.  Targets
+   (issue 26, CPU time on an idle core): bench >= 10 000x real time, dyno >= 3 000x.
 2. The same linear single-rate loop (plant zoh-sampled at 5 ms, discrete PI,
    one cam event per tick): vvtlab.simulate on both engines, python-control's
    ``input_output_response`` on the closed-loop system, and python-control's
