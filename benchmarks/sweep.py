@@ -9,7 +9,8 @@ demo's whole chain (122.9 s closed-loop inverse-PRBS experiment of order 13 ->
 q-Markov COVER with the order rule -> multi-input OCC -> 10 s step test), a PI point
 only the step test. The three runs must give the same table (checked, bit for bit);
 the script prints points/s, the speed-up of 2 workers over 1, and the map's numbers
-(mean over the seeds) beside the thesis's Table 3-4.
+(mean over the seeds) beside the thesis's Table 3-4.  ``--save T.parquet`` on one tree
+and ``--against T.parquet`` on another check that a change leaves the table as it was.
 """
 
 from __future__ import annotations
@@ -38,6 +39,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--spec", default=str(ROOT / "examples" / "sweep_thesis_map.toml"))
     ap.add_argument("--no-dask", action="store_true", help="skip the LocalCluster run")
+    ap.add_argument("--save", metavar="PARQUET",
+                    help="write the table there (e.g. from main, before a change)")
+    ap.add_argument("--against", metavar="PARQUET",
+                    help="check the table bit for bit against one written by --save")
     args = ap.parse_args()
     spec = load_spec(args.spec)
     n = len(spec.points())
@@ -70,6 +75,12 @@ def main() -> None:
         pd.testing.assert_frame_equal(t, first, check_exact=True)
     print(f"tables identical across the {len(tables)} runs: yes; failed points: "
           f"{int((first['error'] != '').sum())}")
+    if args.save:
+        first.to_parquet(args.save, index=False, engine="pyarrow")
+    if args.against:
+        pd.testing.assert_frame_equal(first, pd.read_parquet(args.against),
+                                      check_exact=True)
+        print(f"table identical, bit for bit, to {args.against}: yes")
     for err in sorted(set(first.loc[first["error"] != "", "error"])):
         print(f"  error: {err[:110]}")
     ok = first[first["error"] == ""]
