@@ -148,7 +148,8 @@ def _fir_gram(Ux: F, kk: NDArray[np.int64], L: int) -> tuple[F, tuple[F, bool] |
             fac = None
     except np.linalg.LinAlgError:
         fac = None
-    _GRAM = (key, Phi, fac)
+    if Phi.nbytes <= _GRAM_BYTES:
+        _GRAM = (key, Phi, fac)
     return Phi, fac
 
 
@@ -160,7 +161,9 @@ _MIN_RCOND = 1e-12
 
 
 #: The last FIR regressor and its Gram factor (:func:`_fir_gram`), keyed on a digest of
-#: the excitation and the ticks: one entry, replaced as a whole (safe across threads).
+#: the excitation and the ticks: one entry, replaced as a whole (safe across threads),
+#: kept only up to :data:`_GRAM_BYTES` (the demo record's is 17 MB).
+_GRAM_BYTES = 64 * 2**20
 _GRAM: tuple[tuple[object, ...], F, tuple[F, bool] | None] | None = None
 
 
