@@ -514,3 +514,19 @@ def test_numba_is_imported_only_when_a_run_needs_it() -> None:
     out = subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True,
                          text=True).stdout.strip()
     assert out == "False"
+
+
+def test_derivative_feedforward_on_a_bench_that_runs_out_of_normals(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # no normals drawn ahead: every block end re-runs a tick, the feedforward's filter
+    # state and first-tick flag restored with it (a rate feedforward in V per °CA/s)
+    from vvtlab.design import EVVTFeedforward
+
+    monkeypatch.setattr(_compiled, "_AHEAD_MAX", 0)
+    t = time_grid(3.0, 0.005)
+    bench = make_plant("hydraulic-bench", rpm=1500.0, oil_psi=60.0)
+    fast, ref = _both(bench, PI, square_wave(t, -20.0, 0.0, 1.0), duration=3.0, rpm=1500.0,
+                      feedforward=EVVTFeedforward(tau=0.02, gain=0.002, speed_ratio=0.0),
+                      bias=bench.null_duty(-20.0), initial_phase=-20.0, rng=4)
+    _assert_same(fast, ref, exact=True)
+    assert fast.feedforward is not None and np.ptp(fast.feedforward) > 0.5
