@@ -245,11 +245,14 @@ def test_bench_45_psi_transport_delay_bias_bit_identical(timing: str) -> None:
     assert ref.states is not None and ref.states.shape == (600, 4)
 
 
+@pytest.mark.parametrize("speed", ["constant", "ramp"])
 @pytest.mark.parametrize("ahead", [0, 1, 64])
 def test_bench_same_generator_state_and_plant_state_after_the_run(
-        ahead: int, monkeypatch: pytest.MonkeyPatch) -> None:
+        ahead: int, speed: str, monkeypatch: pytest.MonkeyPatch) -> None:
     # the compiled loop draws blocks of normals ahead (none: it stops and resumes a tick
-    # each time it runs out) and gives the generator back the ones the run did not take
+    # each time it runs out) and gives the generator back the ones the run did not take;
+    # at a varying speed the re-run tick goes back to its speed, parameters and step
+    # cache too, and the plant ends at the reference's speed and parameters
     monkeypatch.setattr(_compiled, "_AHEAD_MAX", ahead)
     t = time_grid(6.0, 0.005)
     runs = []
@@ -257,9 +260,11 @@ def test_bench_same_generator_state_and_plant_state_after_the_run(
         bench = make_plant("hydraulic-bench", rpm=1500.0, oil_psi=45.0)
         gen = np.random.default_rng(11)
         res = simulate(bench, PI, square_wave(t, -20.0, 0.0, 1.0), duration=6.0,
-                       rpm=1500.0, rng=gen, engine=engine)  # type: ignore[arg-type]
+                       rpm=1500.0 if speed == "constant" else _ramp(t), rng=gen,
+                       engine=engine)  # type: ignore[arg-type]
         runs.append((res.phase, res.event_measured, gen.standard_normal(3), bench.state(),
-                     bench.phase()))
+                     bench.phase(), np.array(bench.phaser_cores()[0].kernel_state()["params"]),
+                     np.array([bench.rpm])))
     for a, b in zip(*runs, strict=True):
         _close(a, b)
 
@@ -308,27 +313,6 @@ def test_bench_at_a_varying_speed_runs_compiled_and_matches(speed: str, psi: flo
                       record_states=True)
     _assert_same(fast, ref, exact=True)
     assert np.ptp(ref.rpm) > 500.0
-
-
-@pytest.mark.parametrize("ahead", [0, 1])
-def test_bench_at_a_varying_speed_same_state_after_the_run(
-        ahead: int, monkeypatch: pytest.MonkeyPatch) -> None:
-    # the loop runs out of normals mid-tick (none or one block drawn ahead) while the
-    # speed, and with it the parameters and the step cache, change: it goes back to the
-    # tick's start, speed and cache included; the plant ends at the reference's speed
-    monkeypatch.setattr(_compiled, "_AHEAD_MAX", ahead)
-    t = time_grid(6.0, 0.005)
-    runs = []
-    for engine in ("compiled", "python"):
-        bench = make_plant("hydraulic-bench", rpm=1500.0, oil_psi=45.0)
-        gen = np.random.default_rng(11)
-        res = simulate(bench, PI, square_wave(t, -20.0, 0.0, 1.0), duration=6.0,
-                       rpm=_ramp(t), rng=gen, engine=engine)  # type: ignore[arg-type]
-        runs.append((res.phase, res.event_measured, gen.standard_normal(3), bench.state(),
-                     bench.phase(), np.array(bench.phaser_cores()[0].kernel_state()["params"]),
-                     np.array([bench.rpm])))
-    for a, b in zip(*runs, strict=True):
-        _close(a, b)
 
 
 def test_dyno_at_a_varying_speed_runs_compiled_and_matches() -> None:

@@ -166,14 +166,15 @@ def choose_engine(engine: str, plant: Plant, ctrl: Controller | None,
     return False, f"python: {why}"
 
 
+def _intervals(t: _F, ev: _F, i_ev: int) -> tuple[_F, _F]:
+    """The lengths and the midpoints of the intervals the loop advances the plant over."""
+    out, mids = np.empty(2 * t.size + ev.size), np.empty(2 * t.size + ev.size)
+    c = int(kernels()["segments"](t, ev, i_ev, out, mids))
+    return out[:c], mids[:c]
+
+
 def _segments(t: _F, ev: _F, i_ev: int) -> _F:
-    out = np.empty(2 * t.size + ev.size)
-    return out[:int(kernels()["segments"](t, ev, i_ev, out))]
-
-
-def _midpoints(t: _F, ev: _F, i_ev: int) -> _F:
-    out = np.empty(2 * t.size + ev.size)
-    return out[:int(kernels()["interval_mids"](t, ev, i_ev, out))]
+    return _intervals(t, ev, i_ev)[0]
 
 
 def _speed_parts(plant: Any, prof: SpeedProfile | None, t: _F, ev: _F, i_ev: int,
@@ -188,7 +189,7 @@ def _speed_parts(plant: Any, prof: SpeedProfile | None, t: _F, ev: _F, i_ev: int
             "rs": np.array([float(rpm)]), "ivl": np.zeros(1, dtype=np.int64)}
     if prof is None or prof.constant or kind in (0, 1):
         return none
-    rpms = np.asarray(prof(_midpoints(t, ev, i_ev)), dtype=float)
+    rpms = np.asarray(prof(_intervals(t, ev, i_ev)[1]), dtype=float)
     speeds, ridx = np.unique(rpms, return_inverse=True)
     parts = {**none, "rpms": rpms, "ridx": ridx.astype(np.int64).ravel()}
     if kind in (2, 4):                        # phasers, EVVT bench: parameters by speed

@@ -30,7 +30,7 @@ __all__ = ["kernels"]
 
 _MODULES = (_stepping, _ticks)
 #: What the engine calls from Python.
-_ENTRY_POINTS = frozenset({"tick_loop", "segments", "interval_mids", "batch_loop"})
+_ENTRY_POINTS = frozenset({"tick_loop", "segments", "batch_loop"})
 
 
 def _compile_all() -> dict[str, Any]:

@@ -310,10 +310,11 @@ def phaser_advance(j, u, dt_total, rpm, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp)
     phaser_update_output(j, PP, H, NH, XS)
 
 
-def segments(t, ev, i_ev, out):
+def segments(t, ev, i_ev, out, mids):
     """The lengths of the intervals the loop advances the plant over, in loop order
-    (the continuous linear plant's propagator table is built from them), into ``out``
-    (at least ``2 N + len(ev)`` long); returns how many."""
+    (the continuous linear plant's propagator table is built from them), into ``out``,
+    and their midpoints into ``mids`` (where the reference evaluates a varying engine
+    speed), each at least ``2 N + len(ev)`` long; returns how many."""
     n = t.shape[0]
     c = 0
     for k in range(n - 1):
@@ -323,32 +324,13 @@ def segments(t, ev, i_ev, out):
             te = ev[i_ev]
             if te > ta:
                 out[c] = te - ta
+                mids[c] = 0.5 * (ta + te)
                 c += 1
                 ta = te
             i_ev += 1
         if t_next > ta:
             out[c] = t_next - ta
-            c += 1
-    return c
-
-
-def interval_mids(t, ev, i_ev, out):
-    """The midpoints of the intervals of :func:`segments`, in the same order (the
-    reference evaluates a varying engine speed there), into ``out``; returns how many."""
-    n = t.shape[0]
-    c = 0
-    for k in range(n - 1):
-        t_next = t[k + 1]
-        ta = t[k]
-        while ev[i_ev] <= t_next:
-            te = ev[i_ev]
-            if te > ta:
-                out[c] = 0.5 * (ta + te)
-                c += 1
-                ta = te
-            i_ev += 1
-        if t_next > ta:
-            out[c] = 0.5 * (ta + t_next)
+            mids[c] = 0.5 * (ta + t_next)
             c += 1
     return c
 
@@ -525,7 +507,7 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
     buffers (the compiled loop allocates nothing: no reference counting, no heap).
 
     A varying engine speed (the phasers and the EVVT plants): ``rpms`` holds the speed
-    of every interval in loop order (:func:`interval_mids`), ``PPT[ridx[c]]`` the
+    of every interval in loop order (:func:`segments`), ``PPT[ridx[c]]`` the
     parameter columns ``VC`` at the speed of interval ``c`` (:func:`speed_switch`),
     ``rs[0]`` the plant's speed now and
     ``ivl[0]`` the intervals run; ``rpms`` empty: the constant ``rpm``.
