@@ -514,3 +514,33 @@ def test_derivative_feedforward_on_a_bench_that_runs_out_of_normals(
                       bias=bench.null_duty(-20.0), initial_phase=-20.0, rng=4)
     _assert_same(fast, ref, exact=True)
     assert fast.feedforward is not None and np.ptp(fast.feedforward) > 0.5
+
+
+def test_vvtlabs_controller_objects_run_compiled_and_match() -> None:
+    # DiscreteController and the gain-scheduled (LPV) controller at its operating point
+    # state their arithmetic (kernel_state); the compiled loop runs it and hands the
+    # state back as the reference leaves it
+    from vvtlab.design import DiscreteController, GainScheduledController, discretize
+
+    t = time_grid(2.0, 0.005)
+    r = square_wave(t, -24.0, -4.0, 1.0)
+    pis = {(rpm, 45.0): ct.ss(discretize(ct.tf([g, 0.1], [1.0, 0.0]), 0.005))
+           for rpm, g in ((900.0, 0.15), (1800.0, 0.25))}
+    for make in (lambda: DiscreteController(discretize(PI, 0.005)),
+                 lambda: GainScheduledController((900.0, 1800.0), (45.0,), pis)):
+        states = []
+        runs = []
+        for engine in ("compiled", "python"):
+            k = make()
+            if isinstance(k, GainScheduledController):
+                k.schedule(1200.0, 45.0)
+            bench = make_plant("hydraulic-bench", rpm=1200.0, oil_psi=45.0)
+            res = simulate(bench, k, r, duration=2.0, rpm=1200.0,
+                           bias=bench.null_duty(-14.0), initial_phase=-14.0, rng=6,
+                           engine=engine)  # type: ignore[arg-type]
+            runs.append(res)
+            states.append(k.kernel_state()["x"])
+        fast, ref = runs
+        assert fast.metadata["engine"].startswith("compiled: numba ")
+        _assert_same(fast, ref, exact=True)
+        _close(states[0], states[1])

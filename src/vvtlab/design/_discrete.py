@@ -136,6 +136,16 @@ class DiscreteController:
             raise ValueError(f"x0 must have {self.n_states} entries, got {x.shape}")
         self.x = x.copy()
 
+    def kernel_state(self) -> dict[str, Any]:
+        """The controller as the compiled engine of :mod:`vvtlab.simulation` runs it
+        (:meth:`step`'s ``u = C x + D e``, then ``x+ = A x + B e``)."""
+        return {"kind": "state-space", "A": self.A.copy(), "B": self.B.copy(),
+                "C": self.C.copy(), "D": self.D.copy(), "x": self.x.copy()}
+
+    def set_kernel_state(self, x: Any) -> None:
+        """Take back the state after a compiled run."""
+        self.x = np.array(x, dtype=float).reshape(self.n_states)
+
     def step(self, e: Any) -> Any:
         """One tick: error ``e`` (scalar or ``(p,)``) in, command out (same rank)."""
         ev = np.atleast_1d(np.asarray(e, dtype=float)).ravel()

@@ -233,6 +233,18 @@ class GainScheduledController:
         """Zero the state (the operating point is kept)."""
         self.x = np.zeros(self.n_states)
 
+    def kernel_state(self) -> dict[str, Any]:
+        """The controller at its operating point as the compiled engine of
+        :mod:`vvtlab.simulation` runs it (:meth:`step`'s ``u = C x + D e``, then
+        ``x+ = A x + B e``)."""
+        A, B, C, D = self._mats
+        return {"kind": "state-space", "A": A.copy(), "B": B.copy(), "C": C.copy(),
+                "D": D.copy(), "x": self.x.copy()}
+
+    def set_kernel_state(self, x: Any) -> None:
+        """Take back the state after a compiled run."""
+        self.x = np.array(x, dtype=float).reshape(self.n_states)
+
     def step(self, e: Any) -> float:
         """One tick: error in, command out."""
         ev = float(np.asarray(e, dtype=float).reshape(-1)[0])

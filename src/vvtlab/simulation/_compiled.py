@@ -96,7 +96,13 @@ def compiled_plan(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
                       | EVVTLinear | LinearPlant):
         return f"the plant {type(plant).__name__} has no compiled step"
     if ctrl is not None and not isinstance(ctrl, LinearController):
-        return f"the controller {type(ctrl).__name__} has no compiled step"
+        mats = _ctrl_matrices(ctrl)
+        if mats is None:
+            return f"the controller {type(ctrl).__name__} has no compiled step"
+        if mats[3].shape != (plant.n_inputs, plant.n_outputs):
+            return (f"the controller {type(ctrl).__name__} maps {mats[3].shape[1]} errors to "
+                    f"{mats[3].shape[0]} commands, the plant takes {plant.n_inputs} and "
+                    f"gives {plant.n_outputs}")
     if ff is not None:
         if _ff_kind(ff) is None:
             return f"the feedforward {type(ff).__name__} has no compiled step"
@@ -104,6 +110,22 @@ def compiled_plan(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
             return (f"the feedforward {type(ff).__name__} has a compiled step for one "
                     "command and one phase only")
     return None
+
+
+def _ctrl_matrices(ctrl: Any) -> tuple[_F, _F, _F, _F, _F] | None:
+    """``(A, B, C, D, x)`` of a controller object that states its arithmetic as a
+    discrete state space (``kernel_state()["kind"] == "state-space"``: vvtlab.design's
+    DiscreteController and GainScheduledController, ``u = C x + D e`` then
+    ``x+ = A x + B e``), else None."""
+    state = getattr(ctrl, "kernel_state", None)
+    if not (callable(state) and callable(getattr(ctrl, "set_kernel_state", None))):
+        return None
+    st = state()
+    if st.get("kind") != "state-space":
+        return None
+    A, B, C, D, x = (np.atleast_2d(np.asarray(st[k], dtype=float)) for k in "ABCDx")
+    n = x.size
+    return (A.reshape(n, n), B.reshape(n, -1), C.reshape(-1, n), D, x.reshape(n))
 
 
 #: The feedforward kinds the compiled loop runs (``kernel_state()["kind"]`` of
@@ -364,7 +386,7 @@ def _refill(cores: list[Any], parts: dict[str, Any]) -> None:
     parts["NRM"] = nrm
 
 
-def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *,
+def run_compiled(plant: Plant, ctrl: Controller | None, bias: _F | None, *,
                  t: _F, ref: _F, ev_t: _F, i_ev: int, y_held: _F, rpm: float,
                  quantization: float, delayed: bool, record_states: bool,
                  out: dict[str, _F], prof: SpeedProfile | None = None,
@@ -380,9 +402,15 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
     lo = np.asarray(plant.input_limits[0], dtype=float).reshape(m)
     hi = np.asarray(plant.input_limits[1], dtype=float).reshape(m)
     bounded = bool(np.any(np.isfinite(lo)) or np.any(np.isfinite(hi)))
-    if ctrl is not None:
+    mats = None if ctrl is None or isinstance(ctrl, LinearController) else \
+        _ctrl_matrices(ctrl)
+    if isinstance(ctrl, LinearController):
         mc = np.ascontiguousarray(ctrl._M, dtype=float)
         xc = np.array(ctrl._xs if ctrl.scalar else ctrl.x, dtype=float)
+    elif mats is not None:                 # [[C, D], [A, B]], as LinearController's
+        A, B, C, D, x0 = mats
+        mc = np.ascontiguousarray(np.block([[C, D], [A, B]]), dtype=float)
+        xc = x0.copy()
     else:
         mc, xc = np.zeros((1, 1)), np.zeros(0)
     ev = np.concatenate([ev_t, [np.inf]])
@@ -449,9 +477,11 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
         if varying:                        # the speed first: it empties the step cache
             plant.set_kernel_speed(float(sp["rs"][0]))  # type: ignore[attr-defined]
         _phasers_back(cores, parts)
-    if ctrl is not None:
+    if isinstance(ctrl, LinearController):
         ctrl.x = xc.copy()
         ctrl._xs = [float(v) for v in xc]
+    elif ctrl is not None:
+        ctrl.set_kernel_state(xc.copy())  # type: ignore[attr-defined]
     if ff is not None:
         ff.set_kernel_state(fp["fx"].copy(), float(t[-1]))
     return int(iev[0])

@@ -458,7 +458,8 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         the HIL), the hydraulic bench and the dyno (the coupled cam torque too), and
         the EVVT model, bench and linear model, at a constant or a varying speed,
         with the controllers vvtlab designs (state space, PI, P:
-        :class:`LinearController`), a constant ``bias`` and vvtlab's EVVT
+        :class:`LinearController`; ``DiscreteController`` and
+        ``GainScheduledController`` objects), a constant ``bias`` and vvtlab's EVVT
         feedforwards (``EVVTFeedforward``, ``HalfSpeedFeedforward``; one command), and
         gives the reference loop's run (byte for byte for one-channel controllers of
         up to 12 states; to rounding where the reference uses numpy's matrix product;
@@ -641,7 +642,7 @@ def _compiled_run(plant: Plant, ctrl: Controller | None, bias: _F | None, *, t: 
     keep_states = record_states and callable(state_fn)
     if keep_states:
         bufs["states"] = np.zeros((n, np.asarray(state_fn()).size))  # type: ignore[misc]
-    n_ev = run_compiled(plant, ctrl if isinstance(ctrl, LinearController) else None, bias,
+    n_ev = run_compiled(plant, ctrl, bias,
                         t=t, ref=ref, ev_t=ev_t, i_ev=i_ev, y_held=y_held, rpm=rpm,
                         quantization=q, delayed=delayed, record_states=keep_states,
                         out=bufs, prof=prof, ff=ff, rpm_t=rpm_t)
