@@ -168,19 +168,37 @@ def test_quantizer_beyond_int64_and_divergence_alike() -> None:
                      engine=engine)  # type: ignore[arg-type]
 
 
-def test_a_coupled_cam_torque_runs_on_the_reference_and_says_why() -> None:
-    from vvtlab.plants import CamTorque, HydraulicBench
+@pytest.mark.parametrize("speed", ["constant", "varying"])
+def test_bench_with_the_coupled_cam_torque_matches(speed: str) -> None:
+    # HydraulicBenchParams.cam_torque: the vane slowed by the cam load at the cam angle
+    # (4 cylinders, Fig. 4-5), the crank advancing 6 rpm h °CA per sub-step
+    from vvtlab.plants import CamTorque, HydraulicBench, HydraulicBenchParams
 
-    bench = HydraulicBench(rpm=1500.0, oil_psi=60.0)
-    core = bench.phaser_cores()[0]
-    import dataclasses
+    t = time_grid(2.0, 0.005)
+    mk = lambda: HydraulicBench(  # noqa: E731
+        rpm=1200.0, oil_psi=45.0,
+        params=HydraulicBenchParams(cam_torque=CamTorque(), cam_torque_gain=15.0))
+    rpm = 1200.0 if speed == "constant" else _ramp(t)
+    fast, ref = _both(mk(), PI, square_wave(t, -24.0, -4.0, 1.0), duration=2.0, rpm=rpm,
+                      bias=mk().null_duty(-14.0), initial_phase=-14.0, rng=9,
+                      record_states=True)
+    _assert_same(fast, ref, exact=True)
+    plain = simulate(HydraulicBench(rpm=1200.0, oil_psi=45.0), PI,
+                     square_wave(t, -24.0, -4.0, 1.0), duration=2.0, rpm=rpm,
+                     bias=mk().null_duty(-14.0), initial_phase=-14.0, rng=9)
+    assert np.max(np.abs(plain.phase - fast.phase)) > 0.1   # the torque is felt
 
-    core.params = dataclasses.replace(core.params, cam_torque=CamTorque(),
-                                      cam_torque_gain=15.0)
-    res = simulate(bench, PI, "square:-20,0,4", duration=1.0, rpm=1500.0)
-    assert res.metadata["engine"] == ("python: the plant HydraulicBench has no compiled "
-                                      "step with the coupled cam torque "
-                                      "(PhaserParams.cam_torque)")
+
+def test_dyno_with_the_coupled_cam_torque_matches() -> None:
+    from vvtlab.plants import CamTorque, EngineDyno, EngineDynoParams
+
+    t = time_grid(2.0, 0.005)
+    dyno = EngineDyno(rpm=1500.0, combusting=True,
+                      params=EngineDynoParams(cam_torque=CamTorque(), cam_torque_gain=10.0))
+    r = np.column_stack([-20.0 + square_wave(t, -5.0, 5.0, 1.0), np.full(t.size, -15.0)])
+    pi = ct.tf([0.05, 0.04], [1.0, 0.0])
+    _assert_same(*_both(dyno, ct.append(ct.ss(pi), ct.ss(pi)), r, duration=2.0, rpm=1500.0,
+                        rng=3, initial_phase=(-20.0, -15.0)), exact=False)
 
 
 def test_compiled_refuses_what_it_cannot_run() -> None:
@@ -227,11 +245,14 @@ def test_bench_45_psi_transport_delay_bias_bit_identical(timing: str) -> None:
     assert ref.states is not None and ref.states.shape == (600, 4)
 
 
+@pytest.mark.parametrize("speed", ["constant", "ramp"])
 @pytest.mark.parametrize("ahead", [0, 1, 64])
 def test_bench_same_generator_state_and_plant_state_after_the_run(
-        ahead: int, monkeypatch: pytest.MonkeyPatch) -> None:
+        ahead: int, speed: str, monkeypatch: pytest.MonkeyPatch) -> None:
     # the compiled loop draws blocks of normals ahead (none: it stops and resumes a tick
-    # each time it runs out) and gives the generator back the ones the run did not take
+    # each time it runs out) and gives the generator back the ones the run did not take;
+    # at a varying speed the re-run tick goes back to its speed, parameters and step
+    # cache too, and the plant ends at the reference's speed and parameters
     monkeypatch.setattr(_compiled, "_AHEAD_MAX", ahead)
     t = time_grid(6.0, 0.005)
     runs = []
@@ -239,9 +260,11 @@ def test_bench_same_generator_state_and_plant_state_after_the_run(
         bench = make_plant("hydraulic-bench", rpm=1500.0, oil_psi=45.0)
         gen = np.random.default_rng(11)
         res = simulate(bench, PI, square_wave(t, -20.0, 0.0, 1.0), duration=6.0,
-                       rpm=1500.0, rng=gen, engine=engine)  # type: ignore[arg-type]
+                       rpm=1500.0 if speed == "constant" else _ramp(t), rng=gen,
+                       engine=engine)  # type: ignore[arg-type]
         runs.append((res.phase, res.event_measured, gen.standard_normal(3), bench.state(),
-                     bench.phase()))
+                     bench.phase(), np.array(bench.phaser_cores()[0].kernel_state()["params"]),
+                     np.array([bench.rpm])))
     for a, b in zip(*runs, strict=True):
         _close(a, b)
 
@@ -266,12 +289,61 @@ def test_dyno_open_loop_and_scalar_gain_with_bias_bit_identical() -> None:
                         bias=dyno.null_duty((-15.0, -15.0)), rng=4), exact=True)
 
 
-def test_bench_at_a_varying_speed_runs_the_reference_and_says_why() -> None:
-    t = time_grid(1.0, 0.005)
-    res = simulate(make_plant("hydraulic-bench"), PI, -10.0, duration=1.0,
-                   rpm=np.linspace(1200.0, 1800.0, t.size))
-    assert res.metadata["engine"] == ("python: the plant HydraulicBench has no compiled "
-                                      "step at a varying engine speed")
+#: A drive-cycle-like speed: a ramp through the bench's calibrated range with a dip, as
+#: samples per tick (linear between them: a new speed, new phaser parameters and an
+#: emptied step cache in nearly every interval) and as a few held steps.
+def _ramp(t: np.ndarray) -> np.ndarray:
+    return 900.0 + 900.0 * t / t[-1] - 250.0 * np.exp(-((t - 0.6 * t[-1]) / 0.3) ** 2)
+
+
+def _steps(t: float | np.ndarray) -> Any:
+    return np.where(np.asarray(t) < 1.0, 1000.0, np.where(np.asarray(t) < 2.0, 1600.0,
+                                                          1300.0))
+
+
+@pytest.mark.parametrize("speed", ["ramp", "steps"])
+@pytest.mark.parametrize("psi", [45.0, 60.0])
+def test_bench_at_a_varying_speed_runs_compiled_and_matches(speed: str, psi: float) -> None:
+    # 45 psi: the transport delay's queue; quantized; the states recorded
+    t = time_grid(3.0, 0.005)
+    rpm = _ramp(t) if speed == "ramp" else _steps
+    bench = make_plant("hydraulic-bench", rpm=1000.0, oil_psi=psi)
+    fast, ref = _both(bench, PI, square_wave(t, -24.0, -4.0, 1.0), duration=3.0, rpm=rpm,
+                      bias=bench.null_duty(-14.0), initial_phase=-14.0, rng=5,
+                      record_states=True)
+    _assert_same(fast, ref, exact=True)
+    assert np.ptp(ref.rpm) > 500.0
+
+
+def test_dyno_at_a_varying_speed_runs_compiled_and_matches() -> None:
+    t = time_grid(3.0, 0.005)
+    r = np.column_stack([-20.0 + square_wave(t, -5.0, 5.0, 1.0), np.full(t.size, -15.0)])
+    pi = ct.tf([0.05, 0.04], [1.0, 0.0])
+    fast, ref = _both(make_plant("engine-dyno", rpm=1200.0, combusting=True),
+                      ct.append(ct.ss(pi), ct.ss(pi)), r, duration=3.0,
+                      rpm=lambda tt: 1200.0 + 300.0 * np.sin(2.0 * tt), rng=2,
+                      initial_phase=(-20.0, -15.0), record_states=True)
+    _assert_same(fast, ref, exact=False)
+
+
+def test_evvt_plants_at_a_varying_speed_match() -> None:
+    # the EVVT bench (its governor by speed), the physics model (the ring speed rpm/2
+    # and the crank angle per step) and the linear model (u - rpm/2), each with the
+    # half-speed feedforward taking the tick's speed
+    from vvtlab.design import HalfSpeedFeedforward
+
+    t = time_grid(2.0, 0.005)
+    r = 20.0 + square_wave(t, -10.0, 10.0, 1.0)
+    rpm = 1000.0 + 800.0 * t / t[-1]
+    for plant, k, kw in ((EVVTBench(), 70.0, {"initial_phase": 20.0}),
+                         (EVVTModel(), ct.tf([40.0, 10.0], [1.0, 0.0]),
+                          {"events_per_cycle": 12, "quantization": 0.0}),
+                         (EVVTLinear(torque=2.0), ct.tf([40.0, 10.0], [1.0, 0.0]),
+                          {"events_per_cycle": 12})):
+        fast, ref = _both(plant, k, r, duration=2.0, rpm=rpm,
+                          feedforward=HalfSpeedFeedforward(), rng=3, **kw)
+        _assert_same(fast, ref, exact=False)
+        assert np.ptp(ref.feedforward) > 300.0
 
 
 # --- the EVVT physics model and the EVVT bench ------------------------------------
@@ -305,13 +377,52 @@ def test_evvt_linear_with_torque_to_rounding() -> None:
                         events_per_cycle=12, bias=1000.0, timing="next-tick"), exact=False)
 
 
-def test_evvt_feedforward_runs_the_reference_and_says_why() -> None:
+@pytest.mark.parametrize("bias", [None, 30.0])
+def test_evvt_bench_half_speed_feedforward_matches(bias: float | None) -> None:
+    # Fig. 4-10's loop: the bench with u_ff = rpm / 2 (4.38), with and without a bias
     from vvtlab.design import HalfSpeedFeedforward
 
-    res = simulate(EVVTBench(), 70.0, 20.0, duration=0.5, rpm=1500.0,
-                   feedforward=HalfSpeedFeedforward())
-    assert res.metadata["engine"] == ("python: the feedforward HalfSpeedFeedforward has no "
-                                      "compiled step")
+    t = time_grid(2.0, 0.005)
+    _assert_same(*_both(EVVTBench(), 70.0, 20.0 + square_wave(t, -10.0, 10.0, 1.0),
+                        duration=2.0, rpm=1500.0, feedforward=HalfSpeedFeedforward(),
+                        bias=bias, initial_phase=20.0, rng=3), exact=True)
+
+
+@pytest.mark.parametrize("timing", ["same-tick", "next-tick"])
+def test_evvt_model_derivative_feedforward_matches(timing: str) -> None:
+    # the SI/HCCI transition loop: u_ff = K_FF rdot_f + rpm / 2 (4.32-4.33), the filter
+    # started in steady state on the first tick, the cam torque on
+    from vvtlab.design import EVVTFeedforward
+
+    t = time_grid(1.5, 0.005)
+    ff = EVVTFeedforward(tau=0.005, gain=1.0 / 6.0)
+    r = 20.0 - 40.0 * np.clip((t - 0.5) / 0.2, 0.0, 1.0)          # a -40 °CA ramp
+    fast, ref = _both(EVVTModel(), ct.tf([40.0, 10.0], [1.0, 0.0]), r, duration=1.5,
+                      rpm=2000.0, events_per_cycle=12, quantization=0.0, feedforward=ff,
+                      rng=1, timing=timing)
+    _assert_same(fast, ref, exact=True)
+    assert fast.feedforward is not None and np.ptp(fast.feedforward) > 10.0
+    # the compiled run hands the term's state back as the reference leaves it (_both
+    # ran the reference last)
+    st = ff.kernel_state()
+    simulate(EVVTModel(), ct.tf([40.0, 10.0], [1.0, 0.0]), r, duration=1.5, rpm=2000.0,
+             events_per_cycle=12, quantization=0.0, feedforward=ff, rng=1, timing=timing,
+             engine="compiled")
+    after = ff.kernel_state()
+    _close(after["x"], st["x"])
+    assert not st["first"] and not after["first"]
+
+
+def test_a_users_feedforward_runs_the_reference_and_says_why() -> None:
+    class Ramp:
+        def reset(self) -> None:
+            pass
+
+        def step(self, t: float, r: Any, rpm: float) -> float:
+            return 700.0 + 10.0 * t
+
+    res = simulate(EVVTBench(), 70.0, 20.0, duration=0.5, rpm=1500.0, feedforward=Ramp())
+    assert res.metadata["engine"] == "python: the feedforward Ramp has no compiled step"
 
 
 # --- simulate_batch on the same compiled loop ---------------------------------------
@@ -387,3 +498,49 @@ def test_numba_is_imported_only_when_a_run_needs_it() -> None:
     out = subprocess.run([sys.executable, "-c", probe], check=True, capture_output=True,
                          text=True).stdout.strip()
     assert out == "False"
+
+
+def test_derivative_feedforward_on_a_bench_that_runs_out_of_normals(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # no normals drawn ahead: every block end re-runs a tick, the feedforward's filter
+    # state and first-tick flag restored with it (a rate feedforward in V per °CA/s)
+    from vvtlab.design import EVVTFeedforward
+
+    monkeypatch.setattr(_compiled, "_AHEAD_MAX", 0)
+    t = time_grid(3.0, 0.005)
+    bench = make_plant("hydraulic-bench", rpm=1500.0, oil_psi=60.0)
+    fast, ref = _both(bench, PI, square_wave(t, -20.0, 0.0, 1.0), duration=3.0, rpm=1500.0,
+                      feedforward=EVVTFeedforward(tau=0.02, gain=0.002, speed_ratio=0.0),
+                      bias=bench.null_duty(-20.0), initial_phase=-20.0, rng=4)
+    _assert_same(fast, ref, exact=True)
+    assert fast.feedforward is not None and np.ptp(fast.feedforward) > 0.5
+
+
+def test_vvtlabs_controller_objects_run_compiled_and_match() -> None:
+    # DiscreteController and the gain-scheduled (LPV) controller at its operating point
+    # state their arithmetic (kernel_state); the compiled loop runs it and hands the
+    # state back as the reference leaves it
+    from vvtlab.design import DiscreteController, GainScheduledController, discretize
+
+    t = time_grid(2.0, 0.005)
+    r = square_wave(t, -24.0, -4.0, 1.0)
+    pis = {(rpm, 45.0): ct.ss(discretize(ct.tf([g, 0.1], [1.0, 0.0]), 0.005))
+           for rpm, g in ((900.0, 0.15), (1800.0, 0.25))}
+    for make in (lambda: DiscreteController(discretize(PI, 0.005)),
+                 lambda: GainScheduledController((900.0, 1800.0), (45.0,), pis)):
+        states = []
+        runs = []
+        for engine in ("compiled", "python"):
+            k = make()
+            if isinstance(k, GainScheduledController):
+                k.schedule(1200.0, 45.0)
+            bench = make_plant("hydraulic-bench", rpm=1200.0, oil_psi=45.0)
+            res = simulate(bench, k, r, duration=2.0, rpm=1200.0,
+                           bias=bench.null_duty(-14.0), initial_phase=-14.0, rng=6,
+                           engine=engine)  # type: ignore[arg-type]
+            runs.append(res)
+            states.append(k.kernel_state()["x"])
+        fast, ref = runs
+        assert fast.metadata["engine"].startswith("compiled: numba ")
+        _assert_same(fast, ref, exact=True)
+        _close(states[0], states[1])

@@ -27,6 +27,8 @@ from vvtlab.plants import (
     Plant,
 )
 from vvtlab.simulation._controller import Controller, Feedforward, LinearController
+from vvtlab.simulation._engine import SpeedProfile
+from vvtlab.simulation._ticks import N_P
 
 __all__ = ["Engine", "EngineUnavailableError", "choose_engine", "compiled_available",
            "run_compiled"]
@@ -89,22 +91,79 @@ def compiled_plan(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
                   constant_rpm: bool) -> str | None:
     """Why the compiled loop cannot run this loop, or None when it can (``ff``: a
     feedforward other than a constant bias, which the compiled loop adds itself)."""
-    if isinstance(plant, HydraulicBench | EngineDyno | EVVTModel | EVVTBench | EVVTLinear):
-        if not constant_rpm:
-            return (f"the plant {type(plant).__name__} has no compiled step at a varying "
-                    "engine speed")
-        if isinstance(plant, HydraulicBench | EngineDyno) and any(
-                c.params.cam_torque is not None and c.params.cam_torque_gain > 0.0
-                for c in plant.phaser_cores()):
-            return (f"the plant {type(plant).__name__} has no compiled step with the "
-                    "coupled cam torque (PhaserParams.cam_torque)")
-    elif not isinstance(plant, LinearPlant):
+    del constant_rpm                       # every compiled plant runs at any speed
+    if not isinstance(plant, HydraulicBench | EngineDyno | EVVTModel | EVVTBench
+                      | EVVTLinear | LinearPlant):
         return f"the plant {type(plant).__name__} has no compiled step"
     if ctrl is not None and not isinstance(ctrl, LinearController):
-        return f"the controller {type(ctrl).__name__} has no compiled step"
+        mats = _ctrl_matrices(ctrl)
+        if mats is None:
+            return f"the controller {type(ctrl).__name__} has no compiled step"
+        if mats[3].shape != (plant.n_inputs, plant.n_outputs):
+            return (f"the controller {type(ctrl).__name__} maps {mats[3].shape[1]} errors to "
+                    f"{mats[3].shape[0]} commands, the plant takes {plant.n_inputs} and "
+                    f"gives {plant.n_outputs}")
     if ff is not None:
-        return f"the feedforward {type(ff).__name__} has no compiled step"
+        if _ff_kind(ff) is None:
+            return f"the feedforward {type(ff).__name__} has no compiled step"
+        if plant.n_inputs != 1 or plant.n_outputs != 1:
+            return (f"the feedforward {type(ff).__name__} has a compiled step for one "
+                    "command and one phase only")
     return None
+
+
+def _ctrl_matrices(ctrl: Any) -> tuple[_F, _F, _F, _F, _F] | None:
+    """``(A, B, C, D, x)`` of a controller object that states its arithmetic as a
+    discrete state space (``kernel_state()["kind"] == "state-space"``: vvtlab.design's
+    DiscreteController and GainScheduledController, ``u = C x + D e`` then
+    ``x+ = A x + B e``), else None."""
+    state = getattr(ctrl, "kernel_state", None)
+    if not (callable(state) and callable(getattr(ctrl, "set_kernel_state", None))):
+        return None
+    st = state()
+    if st.get("kind") != "state-space":
+        return None
+    A, B, C, D, x = (np.atleast_2d(np.asarray(st[k], dtype=float)) for k in "ABCDx")
+    n = x.size
+    return (A.reshape(n, n), B.reshape(n, -1), C.reshape(-1, n), D, x.reshape(n))
+
+
+#: The feedforward kinds the compiled loop runs (``kernel_state()["kind"]`` of
+#: vvtlab.design's EVVTFeedforward and HalfSpeedFeedforward) and their ``FF_*`` codes.
+_FF_KINDS = {"speed": 1, "filtered-derivative": 2}
+
+
+def _ff_kind(ff: Any) -> int | None:
+    """The compiled kind of a feedforward, or None: only a class that states its
+    arithmetic (``kernel_state`` and ``set_kernel_state``, vvtlab.design's), never a
+    guess from a ``step`` the compiled loop cannot read."""
+    state = getattr(ff, "kernel_state", None)
+    if not (callable(state) and callable(getattr(ff, "set_kernel_state", None))):
+        return None
+    kind = state().get("kind")
+    return _FF_KINDS.get(kind) if isinstance(kind, str) else None
+
+
+def _ff_parts(ff: Any, bias: _F | None) -> dict[str, Any]:
+    """``tick_loop``'s feedforward arrays (kind 0: the bias alone, or none)."""
+    none = {"fkind": 0, "FP": np.zeros(4), "FA": np.zeros((0, 0)), "FB": np.zeros(0),
+            "FC": np.zeros(0), "FX0": np.zeros(0), "fx": np.zeros(0),
+            "ffl": np.zeros(1, dtype=np.int64)}
+    if ff is None:
+        return none
+    kind = _ff_kind(ff)
+    st = ff.kernel_state()
+    fp = np.array([float(st.get("gain", 0.0)), float(st["speed_ratio"]),
+                   float(st.get("D", 0.0)), 0.0 if bias is None else 1.0])
+    parts = {**none, "fkind": kind, "FP": fp,
+             "ffl": np.array([1 if st["first"] else 0], dtype=np.int64)}
+    if kind == 2:
+        parts.update({"FA": np.ascontiguousarray(st["A"], dtype=float),
+                      "FB": np.asarray(st["B"], dtype=float).ravel(),
+                      "FC": np.asarray(st["C"], dtype=float).ravel(),
+                      "FX0": np.asarray(st["x_per_r"], dtype=float).ravel(),
+                      "fx": np.array(st["x"], dtype=float).ravel()})
+    return parts
 
 
 def choose_engine(engine: str, plant: Plant, ctrl: Controller | None,
@@ -129,9 +188,37 @@ def choose_engine(engine: str, plant: Plant, ctrl: Controller | None,
     return False, f"python: {why}"
 
 
+def _intervals(t: _F, ev: _F, i_ev: int) -> tuple[_F, _F]:
+    """The lengths and the midpoints of the intervals the loop advances the plant over."""
+    out, mids = np.empty(2 * t.size + ev.size), np.empty(2 * t.size + ev.size)
+    c = int(kernels()["segments"](t, ev, i_ev, out, mids))
+    return out[:c], mids[:c]
+
+
 def _segments(t: _F, ev: _F, i_ev: int) -> _F:
-    out = np.empty(2 * t.size + ev.size)
-    return out[:int(kernels()["segments"](t, ev, i_ev, out))]
+    return _intervals(t, ev, i_ev)[0]
+
+
+def _speed_parts(plant: Any, prof: SpeedProfile | None, t: _F, ev: _F, i_ev: int,
+                 kind: int, base: _F, rpm: float) -> dict[str, Any]:
+    """A varying speed: every interval's speed (the reference's: the profile at the
+    interval's midpoint), for the phasers and the EVVT bench the distinct speeds'
+    parameter rows and the columns of ``base`` (the rows now) that change
+    (``tick_loop``'s ``rpms, ridx, VC, PPT, rs, ivl``); the linear plants take no speed."""
+    nco = base.shape[0]
+    none = {"rpms": np.zeros(0), "ridx": np.zeros(0, dtype=np.int64),
+            "VC": np.zeros(0, dtype=np.int64), "PPT": np.zeros((0, nco, 0)),
+            "rs": np.array([float(rpm)]), "ivl": np.zeros(1, dtype=np.int64)}
+    if prof is None or prof.constant or kind in (0, 1):
+        return none
+    rpms = np.asarray(prof(_intervals(t, ev, i_ev)[1]), dtype=float)
+    speeds, ridx = np.unique(rpms, return_inverse=True)
+    parts = {**none, "rpms": rpms, "ridx": ridx.astype(np.int64).ravel()}
+    if kind in (2, 4):                        # phasers, EVVT bench: parameters by speed
+        rows = np.asarray(plant.kernel_speed_rows(speeds), dtype=float)  # (n, rows, cols)
+        vc = np.flatnonzero(np.any(rows != base[None], axis=(0, 1)))
+        parts.update({"VC": vc.astype(np.int64), "PPT": np.ascontiguousarray(rows[:, :, vc])})
+    return parts
 
 
 def _linear_parts(plant: LinearPlant, t: _F, ev: _F, i_ev: int) -> dict[str, Any]:
@@ -176,7 +263,7 @@ def _evvt_parts(plant: EVVTModel | EVVTBench, t: _F, ev: _F, i_ev: int, rpm: flo
 
 
 def _no_phasers() -> dict[str, Any]:
-    return {"PP": np.zeros((0, 27)), "H": np.zeros((0, 1)), "NH": np.zeros(0, dtype=np.int64),
+    return {"PP": np.zeros((0, N_P)), "H": np.zeros((0, 1)), "NH": np.zeros(0, dtype=np.int64),
             "XS": np.zeros((0, 16)), "IS": np.zeros((0, 6), dtype=np.int64),
             "PQ": np.zeros((0, 2, 1)), "NRM": np.zeros((0, 1)), "CK": np.zeros((0, 1)),
             "CV": np.zeros((0, 1, 6))}
@@ -299,21 +386,31 @@ def _refill(cores: list[Any], parts: dict[str, Any]) -> None:
     parts["NRM"] = nrm
 
 
-def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *,
+def run_compiled(plant: Plant, ctrl: Controller | None, bias: _F | None, *,
                  t: _F, ref: _F, ev_t: _F, i_ev: int, y_held: _F, rpm: float,
                  quantization: float, delayed: bool, record_states: bool,
-                 out: dict[str, _F]) -> int:
+                 out: dict[str, _F], prof: SpeedProfile | None = None,
+                 ff: Any = None, rpm_t: _F | None = None) -> int:
     """Run the ticks on the compiled engine, filling ``out``'s ``(N, ·)`` buffers
     (``phase``, ``measured``, ``command``, ``raw``, ``ff``, ``event_phase``,
-    ``event_measured``, ``states``); returns the number of events sampled."""
+    ``event_measured``, ``states``); returns the number of events sampled.  ``prof``:
+    the engine speed when it varies (phasers and linear plants), else ``rpm``; ``ff``:
+    a feedforward with a compiled kind (:func:`compiled_plan`) besides the ``bias``,
+    ``rpm_t`` the speed at each tick it takes."""
     kern = kernels()
     m, p = int(plant.n_inputs), int(plant.n_outputs)
     lo = np.asarray(plant.input_limits[0], dtype=float).reshape(m)
     hi = np.asarray(plant.input_limits[1], dtype=float).reshape(m)
     bounded = bool(np.any(np.isfinite(lo)) or np.any(np.isfinite(hi)))
-    if ctrl is not None:
+    mats = None if ctrl is None or isinstance(ctrl, LinearController) else \
+        _ctrl_matrices(ctrl)
+    if isinstance(ctrl, LinearController):
         mc = np.ascontiguousarray(ctrl._M, dtype=float)
         xc = np.array(ctrl._xs if ctrl.scalar else ctrl.x, dtype=float)
+    elif mats is not None:                 # [[C, D], [A, B]], as LinearController's
+        A, B, C, D, x0 = mats
+        mc = np.ascontiguousarray(np.block([[C, D], [A, B]]), dtype=float)
+        xc = x0.copy()
     else:
         mc, xc = np.zeros((1, 1)), np.zeros(0)
     ev = np.concatenate([ev_t, [np.inf]])
@@ -334,20 +431,32 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
         cores = list(plant.phaser_cores())  # type: ignore[attr-defined]
         parts = {**_no_linear(p, m), **_phaser_parts(cores, t.size + ev_t.size),
                  **_no_evvt(), "kind": 2}
+    sp = _speed_parts(plant, prof, t, ev, i_ev, parts["kind"],
+                      parts["fst"][None] if parts["kind"] == 4 else parts["PP"], float(rpm))
+    varying = sp["rpms"].size > 0 and parts["kind"] == 2   # (only phasers draw normals)
+    fp = _ff_parts(ff, bias)
     nc, ns = xc.size, parts["x"].size
     states = out["states"] if record_states else np.zeros((0, max(ns, 4 * len(cores))))
     carry = np.zeros((4, p))
     carry[0] = np.asarray(y_held, dtype=float).reshape(p)
     iev = np.array([i_ev], dtype=np.int64)
-    work = (np.empty(2 * nc + p + 1), np.empty(ns + 1), np.empty(6), np.empty(p),
-            np.empty(m), np.empty((4, p)), np.empty(nc), np.empty_like(parts["XS"]),
-            np.empty_like(parts["IS"]))
+    work = (np.empty(2 * nc + p + 1), np.empty(max(ns, fp["fx"].size) + 1), np.empty(6),
+            np.empty(p), np.empty(m), np.empty((4, p)), np.empty(nc), np.empty_like(parts["XS"]),
+            np.empty_like(parts["IS"]),
+            *((np.empty_like(parts["PP"]), np.empty_like(parts["CK"]),
+               np.empty_like(parts["CV"])) if varying else
+              (parts["PP"][:0], parts["CK"][:0], parts["CV"][:0])),
+            np.empty_like(fp["fx"]))
+    ticks_rpm = (np.full(t.size, float(rpm)) if rpm_t is None
+                 else np.ascontiguousarray(rpm_t, dtype=float))
     k0, status = 0, 1
     while status != 0:
         k0, status = kern["tick_loop"](
             k0, t, ref, ev, carry, iev, ctrl is not None, delayed, float(quantization),
-            bounded, lo, hi, mc, xc, bias is not None,
-            np.zeros(m) if bias is None else bias, float(rpm), parts["kind"],
+            bounded, lo, hi, mc, xc, bias is not None or ff is not None,
+            np.zeros(m) if bias is None else bias, float(rpm), sp["rpms"], sp["ridx"],
+            sp["VC"], sp["PPT"], sp["rs"], sp["ivl"], fp["fkind"], fp["FP"], fp["FA"],
+            fp["FB"], fp["FC"], fp["FX0"], fp["fx"], fp["ffl"], ticks_rpm, parts["kind"],
             parts["C"], parts["D"], parts["clip"], parts["ylo"], parts["yhi"], parts["x"],
             parts["uh"], parts["ist"], parts["fst"], parts["Phis"], parts["Gams"],
             parts["seg"], parts["A"], parts["B"], parts["PP"], parts["H"], parts["NH"],
@@ -361,12 +470,18 @@ def run_compiled(plant: Plant, ctrl: LinearController | None, bias: _F | None, *
         plant.set_kernel_state(parts["x"], parts["uh"], int(parts["ist"][1]),
                                bool(parts["ist"][2]))
     elif isinstance(plant, EVVTModel | EVVTBench):
-        plant.set_kernel_state(parts["x"].tolist(), float(rpm))
+        plant.set_kernel_state(parts["x"].tolist(), float(sp["rs"][0]))
     elif isinstance(plant, EVVTLinear):
         plant.set_kernel_state(parts["x"])
     else:
+        if varying:                        # the speed first: it empties the step cache
+            plant.set_kernel_speed(float(sp["rs"][0]))  # type: ignore[attr-defined]
         _phasers_back(cores, parts)
-    if ctrl is not None:
+    if isinstance(ctrl, LinearController):
         ctrl.x = xc.copy()
         ctrl._xs = [float(v) for v in xc]
+    elif ctrl is not None:
+        ctrl.set_kernel_state(xc.copy())  # type: ignore[attr-defined]
+    if ff is not None:
+        ff.set_kernel_state(fp["fx"].copy(), float(t[-1]))
     return int(iev[0])

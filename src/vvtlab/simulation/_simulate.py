@@ -455,9 +455,12 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         Which tick loop runs.  ``"python"``: the pure-Python reference loop.
         ``"compiled"``: the same loop compiled by numba (the optional extra
         ``vvtlab[fast]``); it runs the linear plants (:class:`vvtlab.plants.LinearPlant`,
-        the HIL) at any speed, and the hydraulic bench, the dyno, the EVVT model, bench
-        and linear model at a constant speed, with the controllers vvtlab designs
-        (state space, PI, P: :class:`LinearController`) and a constant ``bias``, and
+        the HIL), the hydraulic bench and the dyno (the coupled cam torque too), and
+        the EVVT model, bench and linear model, at a constant or a varying speed,
+        with the controllers vvtlab designs (state space, PI, P:
+        :class:`LinearController`; ``DiscreteController`` and
+        ``GainScheduledController`` objects), a constant ``bias`` and vvtlab's EVVT
+        feedforwards (``EVVTFeedforward``, ``HalfSpeedFeedforward``; one command), and
         gives the reference loop's run (byte for byte for one-channel controllers of
         up to 12 states; to rounding where the reference uses numpy's matrix product;
         ``tests/test_simulation_engines.py``).  ``"auto"`` (default): the
@@ -549,15 +552,14 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         ff.reset()
 
     delayed = timing == "next-tick"
-    bias_only = isinstance(ff, _Biased) and ff.inner is None
     other_ff = ff.inner if isinstance(ff, _Biased) else ff
     compiled, engine_text = choose_engine(engine, the_plant, ctrl, other_ff,
                                           bool(prof.constant))
     if compiled:
-        bufs = _compiled_run(the_plant, ctrl, ff.bias if bias_only else None,  # type: ignore[union-attr]
+        bufs = _compiled_run(the_plant, ctrl, ff.bias if isinstance(ff, _Biased) else None,
                              t=t, ref=ref, ev_t=ev_t, rpm=float(rpm_t[0]), sens=sens,
-                             delayed=delayed,
-                             record_states=record_states)
+                             delayed=delayed, record_states=record_states, prof=prof,
+                             ff=other_ff, rpm_t=rpm_t)
         i_ev = int(bufs.pop("n_events")[0])
         if sens.quantization > 0:  # where the reference's quantizer meets an infinite phase
             _diverged(bufs["phase"], t, None)
@@ -621,8 +623,8 @@ def _python_run(plant: Plant, ctrl: Controller | None, ff: Feedforward | None, *
 
 def _compiled_run(plant: Plant, ctrl: Controller | None, bias: _F | None, *, t: _F,
                   ref: _F, ev_t: _F, rpm: float, sens: Sensor, delayed: bool,
-                  record_states: bool
-                  ) -> dict[str, _F]:
+                  record_states: bool, prof: SpeedProfile, ff: Feedforward | None,
+                  rpm_t: _F) -> dict[str, _F]:
     """The compiled engine over the same buffers (``(N, ·)`` arrays)."""
     m, p = int(plant.n_inputs), int(plant.n_outputs)
     n, k_ev = t.size, ev_t.size
@@ -640,9 +642,9 @@ def _compiled_run(plant: Plant, ctrl: Controller | None, bias: _F | None, *, t: 
     keep_states = record_states and callable(state_fn)
     if keep_states:
         bufs["states"] = np.zeros((n, np.asarray(state_fn()).size))  # type: ignore[misc]
-    n_ev = run_compiled(plant, ctrl if isinstance(ctrl, LinearController) else None, bias,
+    n_ev = run_compiled(plant, ctrl, bias,
                         t=t, ref=ref, ev_t=ev_t, i_ev=i_ev, y_held=y_held, rpm=rpm,
                         quantization=q, delayed=delayed, record_states=keep_states,
-                        out=bufs)
+                        out=bufs, prof=prof, ff=ff, rpm_t=rpm_t)
     bufs["n_events"] = np.array([float(n_ev)])
     return bufs

@@ -38,6 +38,16 @@ KIND_EVVT_MODEL = 3  # the EVVT physics model: exact steps from a table, cam tor
 KIND_EVVT_BENCH = 4  # the EVVT bench: RK4 on the governor
 KIND_EVVT_LINEAR = 5  # the linear EVVT model (4.35): input (u - rpm/2, torque), table
 
+#: Feedforward kinds of the compiled loop (``simulate(..., feedforward=...)``): the
+#: constant bias only; ``speed_ratio * rpm`` (``HalfSpeedFeedforward``, 4.38); a
+#: filtered derivative of the reference plus that (``EVVTFeedforward``, 4.32-4.33).
+FF_BIAS = 0
+FF_SPEED = 1
+FF_DERIVATIVE = 2
+#: Entries of the feedforward's parameters ``FP``: gain, speed ratio, the filter's
+#: ``D``, 1 when a bias is added.
+F_GAIN, F_RATIO, F_D, F_BIASED = range(4)
+
 #: Columns of the EVVT model's parameters ``fst`` (its state ``x``: Φ, ω_e, z, ω_T, θ).
 (E_CONST, E_MEAN, E_NCYL, E_FRIC, E_PROF, E_PRE, E_LIFT, E_SPACE, E_CLIP, E_LO,
  E_HI) = range(11)
@@ -48,7 +58,9 @@ B_TOP, B_WN, B_Z, B_KAP, B_LO, B_HI, B_FINE = range(7)
 (P_DELAY, P_HYST, P_NULL, P_G, P_MID, P_K, P_DB, P_IVA, P_IVR, P_KNEE, P_MEXP, P_LO, P_HI,
  P_VG, P_VMAX, P_ONA, P_ONR, P_SGAIN, P_SMAX, P_AMP, P_JIT, P_NOISE, P_DSTD, P_MAXSTEP,
  P_DTIME, P_TAU, P_STIME) = range(27)
-N_P = 27
+#: ... and the coupled cam torque (``PhaserParams.cam_torque``; gain 0: none).
+(P_TGAIN, P_TMEAN, P_NCYL, P_FRIC, P_PROF, P_PRE, P_LIFT, P_SPACE) = range(27, 35)
+N_P = 35
 #: Columns of a phaser's state row ``XS[j]``.
 (X_THETA, X_S, X_PLAY, X_DRIFT, X_NOISE, X_JITTER, X_Y, X_PSI, X_CLOCK, X_LASTU, X_UAPP,
  X_VOID, X_VDIR, X_SPEED, X_SAG) = range(15)
@@ -230,7 +242,10 @@ def phaser_integrate(j, u, dt_total, rpm, PP, XS, IS, NRM, CK, CV, stp):
         PP[j, P_K], PP[j, P_DB], PP[j, P_IVA], PP[j, P_IVR], PP[j, P_KNEE], PP[j, P_MEXP],
         PP[j, P_LO], PP[j, P_HI], PP[j, P_VG], PP[j, P_VMAX], PP[j, P_ONA], PP[j, P_ONR],
         PP[j, P_SGAIN], PP[j, P_SMAX], XS[j, X_THETA], XS[j, X_S], XS[j, X_VOID],
-        XS[j, X_VDIR], XS[j, X_SPEED], XS[j, X_SAG])
+        XS[j, X_VDIR], XS[j, X_SPEED], XS[j, X_SAG],
+        (PP[j, P_TGAIN], XS[j, X_PSI] * (360.0 / math.pi), 6.0 * rpm * stp[1],
+         PP[j, P_TMEAN], int(PP[j, P_NCYL]), PP[j, P_FRIC], PP[j, P_PROF], PP[j, P_PRE],
+         PP[j, P_LIFT], PP[j, P_SPACE]))
     XS[j, X_THETA] = theta
     XS[j, X_S] = s
     XS[j, X_PLAY] = play
@@ -257,43 +272,49 @@ def phaser_update_output(j, PP, H, NH, XS):
 
 def phaser_advance(j, u, dt_total, rpm, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp):
     """``PhaserCore.advance``: the command reaches the phaser ``transport_delay`` s
-    later (a queue of pending commands ``PQ[j]``: rows time, command)."""
+    later (a queue of pending commands ``PQ[j]``: rows time, command).  Written with
+    one integration site (numba inlines the sub-steps once, not once per branch)."""
     if dt_total <= 0.0:
         return
-    delay = PP[j, P_DELAY]
-    if delay <= 0.0:
-        phaser_integrate(j, u, dt_total, rpm, PP, XS, IS, NRM, CK, CV, stp)
-        XS[j, X_CLOCK] += dt_total
-        phaser_update_output(j, PP, H, NH, XS)
-        return
+    direct = PP[j, P_DELAY] <= 0.0
     t0 = XS[j, X_CLOCK]
     t1 = t0 + dt_total
-    if u != XS[j, X_LASTU]:
+    if not direct and u != XS[j, X_LASTU]:
         tail = IS[j, I_TAIL]
-        PQ[j, 0, tail] = t0 + delay
+        PQ[j, 0, tail] = t0 + PP[j, P_DELAY]
         PQ[j, 1, tail] = u
         IS[j, I_TAIL] = tail + 1
         XS[j, X_LASTU] = u
     seg = t0
-    while IS[j, I_HEAD] < IS[j, I_TAIL] and PQ[j, 0, IS[j, I_HEAD]] < t1 - 1e-12:
+    while True:
         head = IS[j, I_HEAD]
-        t_eff = PQ[j, 0, head]
-        u_new = PQ[j, 1, head]
-        IS[j, I_HEAD] = head + 1
-        if t_eff > seg:
-            phaser_integrate(j, XS[j, X_UAPP], t_eff - seg, rpm, PP, XS, IS, NRM, CK, CV,
-                             stp)
-            seg = t_eff
-        XS[j, X_UAPP] = u_new
-    phaser_integrate(j, XS[j, X_UAPP], t1 - seg, rpm, PP, XS, IS, NRM, CK, CV, stp)
+        pending = (not direct) and head < IS[j, I_TAIL] and PQ[j, 0, head] < t1 - 1e-12
+        if direct:                     # no delay: the command over the whole interval
+            uu = u
+            length = dt_total
+            t_end = t1
+        else:                          # the applied command up to the next change, or t1
+            uu = XS[j, X_UAPP]
+            t_end = PQ[j, 0, head] if pending else t1
+            length = t_end - seg
+        if pending:
+            IS[j, I_HEAD] = head + 1
+        if length > 0.0:               # (the reference: t_eff > seg; _integrate's guard)
+            phaser_integrate(j, uu, length, rpm, PP, XS, IS, NRM, CK, CV, stp)
+        if not pending:
+            break
+        if t_end > seg:
+            seg = t_end
+        XS[j, X_UAPP] = PQ[j, 1, head]
     XS[j, X_CLOCK] = t1
     phaser_update_output(j, PP, H, NH, XS)
 
 
-def segments(t, ev, i_ev, out):
+def segments(t, ev, i_ev, out, mids):
     """The lengths of the intervals the loop advances the plant over, in loop order
-    (the continuous linear plant's propagator table is built from them), into ``out``
-    (at least ``2 N + len(ev)`` long); returns how many."""
+    (the continuous linear plant's propagator table is built from them), into ``out``,
+    and their midpoints into ``mids`` (where the reference evaluates a varying engine
+    speed), each at least ``2 N + len(ev)`` long; returns how many."""
     n = t.shape[0]
     c = 0
     for k in range(n - 1):
@@ -303,13 +324,46 @@ def segments(t, ev, i_ev, out):
             te = ev[i_ev]
             if te > ta:
                 out[c] = te - ta
+                mids[c] = 0.5 * (ta + te)
                 c += 1
                 ta = te
             i_ev += 1
         if t_next > ta:
             out[c] = t_next - ta
+            mids[c] = 0.5 * (ta + t_next)
             c += 1
     return c
+
+
+def speed_switch(kind, i, VC, PPT, fst, PP, H, NH, XS, IS):
+    """The plant at a new engine speed: the phasers (``PhaserCore.set_params``) take
+    the speed's parameter columns ``VC`` from row ``i`` of ``PPT``, their step cache
+    emptied and their output evaluated again; the EVVT bench its governor (``fst``
+    columns ``VC``); the other plants take the speed as it comes."""
+    if kind == KIND_EVVT_BENCH:
+        for q in range(VC.shape[0]):
+            fst[VC[q]] = PPT[i, 0, q]
+        return
+    for j in range(PP.shape[0]):
+        for q in range(VC.shape[0]):
+            PP[j, VC[q]] = PPT[i, j, q]
+        IS[j, I_CACHE] = 0
+        IS[j, I_MEMO] = 0
+        phaser_update_output(j, PP, H, NH, XS)
+
+
+def interval_speed(kind, rpm, rpms, ridx, VC, PPT, rs, ivl, fst, PP, H, NH, XS, IS):
+    """The engine speed of the next interval: ``rpm`` when constant, else the next of
+    ``rpms`` (the plant switched to it when it differs from the last, ``rs[0]``)."""
+    if rpms.shape[0] == 0:
+        return rpm
+    c = ivl[0]
+    r = rpms[c]
+    ivl[0] = c + 1
+    if r != rs[0]:
+        rs[0] = r
+        speed_switch(kind, ridx[c], VC, PPT, fst, PP, H, NH, XS, IS)
+    return r
 
 
 def evvt_step(kind, u, ta, tb, rpm, x, ist, fst, seg, EN, EH, ECO):
@@ -365,6 +419,38 @@ def plant_step(kind, u, ta, tb, rpm, x, uh, ist, fst, Phis, Gams, seg, A, B, tmp
         plant_advance(kind, u, ta, tb, x, uh, ist, fst, Phis, Gams, seg, A, B, tmp)
 
 
+def feedforward_step(fkind, FP, FA, FB, FC, FX0, fx, ffl, r, rpm_k, bias, ftmp):
+    """One tick of a one-command feedforward (``u_ff``; the reference's ``step``: the
+    filter started in steady state at ``r`` on the first tick, ``ffl[0] = 1``)."""
+    if fkind == FF_BIAS:
+        return bias[0]
+    if fkind == FF_SPEED:
+        extra = FP[F_RATIO] * rpm_k
+    else:
+        nf = fx.shape[0]
+        if ffl[0] != 0:
+            for i in range(nf):
+                fx[i] = FX0[i] * r
+            ffl[0] = 0
+        rdot = FP[F_D] * r
+        if nf > 0:                                   # C x + D r, x+ = A x + B r
+            acc = FC[0] * fx[0]
+            for j in range(1, nf):
+                acc += FC[j] * fx[j]
+            rdot = acc + FP[F_D] * r
+        for i in range(nf):
+            acc = FA[i, 0] * fx[0]
+            for j in range(1, nf):
+                acc += FA[i, j] * fx[j]
+            ftmp[i] = acc + FB[i] * r
+        for i in range(nf):
+            fx[i] = ftmp[i]
+        extra = FP[F_GAIN] * rdot + FP[F_RATIO] * rpm_k
+    if FP[F_BIASED] != 0.0:
+        return bias[0] + extra
+    return extra
+
+
 def copy1(a, b):
     """``b[:] = a`` (1-d)."""
     for i in range(a.shape[0]):
@@ -404,11 +490,12 @@ def normals_suffice(k, t, ev, i_ev, IS):
 
 
 def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
-              Mc, xc, has_ff, bias, rpm,
+              Mc, xc, has_ff, bias, rpm, rpms, ridx, VC, PPT, rs, ivl,
+              fkind, FP, FA, FB, FC, FX0, fx, ffl, rpm_ticks,
               kind, C, D, clip, ylo, yhi, x, uh, ist, fst, Phis, Gams, seg, A, B,
               PP, H, NH, XS, IS, PQ, NRM, CK, CV, EN, EH, ECO,
               phases, meas, cmds, raws, ffs, ev_true, ev_meas, states, record,
-              zbuf, tmp, stp, e, u, s_carry, s_xc, s_XS, s_IS):
+              zbuf, tmp, stp, e, u, s_carry, s_xc, s_XS, s_IS, s_PP, s_CK, s_CV, s_fx):
     """Run the ticks from ``k0`` (semantics: :func:`vvtlab.simulate`, Notes).
 
     ``carry`` rows: the held reading, the reading one tick ago (next-tick timing),
@@ -418,6 +505,16 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
     normals in tick ``k`` (everything is back as it was at the start of tick ``k``;
     give it the next block and call again from ``k``).  The last arguments are work
     buffers (the compiled loop allocates nothing: no reference counting, no heap).
+
+    A varying engine speed (the phasers and the EVVT plants): ``rpms`` holds the speed
+    of every interval in loop order (:func:`segments`), ``PPT[ridx[c]]`` the
+    parameter columns ``VC`` at the speed of interval ``c`` (:func:`speed_switch`),
+    ``rs[0]`` the plant's speed now and
+    ``ivl[0]`` the intervals run; ``rpms`` empty: the constant ``rpm``.
+
+    A feedforward (``has_ff``) of kind ``fkind`` (:data:`FF_BIAS`, ...; one command
+    unless a bias only): :func:`feedforward_step` at the tick's speed ``rpm_ticks[k]``,
+    its filter state ``fx`` and first-tick flag ``ffl`` updated in place.
     """
     n = t.shape[0]
     p = carry.shape[1]
@@ -437,6 +534,13 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
             y[i] = y_now[i]
     # (s_*: the start of a tick, to go back to when a phaser runs out of normals)
     s_iev = i_ev
+    varying = rpms.shape[0] > 0
+    s_ffl = ffl[0]
+    s_rpm = rpm
+    s_ivl = 0
+    if varying:
+        s_rpm = rs[0]
+        s_ivl = ivl[0]
     snap = False
     for k in range(k0, n):
         snap = nco > 0 and k < n - 1 and not normals_suffice(k, t, ev, i_ev, IS)
@@ -446,6 +550,15 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
             copy2(XS, s_XS)
             copy2i(IS, s_IS)
             s_iev = i_ev
+            copy1(fx, s_fx)
+            s_ffl = ffl[0]
+            if varying:                            # a new speed empties the step cache
+                copy2(PP, s_PP)
+                copy2(CK, s_CK)
+                for j in range(nco):
+                    copy2(CV[j], s_CV[j])
+                s_rpm = rs[0]
+                s_ivl = ivl[0]
         tk = t[k]
         for i in range(p):
             phases[k, i] = y_now[i]
@@ -470,7 +583,12 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
         else:
             for i in range(m):
                 u[i] = ref[k, i]
-        if has_ff:
+        if has_ff and fkind != FF_BIAS:
+            v = feedforward_step(fkind, FP, FA, FB, FC, FX0, fx, ffl, ref[k, 0],
+                                 rpm_ticks[k], bias, tmp)
+            ffs[k, 0] = v
+            u[0] = u[0] + v
+        elif has_ff:
             for i in range(m):
                 ffs[k, i] = bias[i]
                 u[i] = u[i] + bias[i]
@@ -488,12 +606,21 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
             break
         t_next = t[k + 1]
         ta = tk
-        while ev[i_ev] <= t_next:
-            te = ev[i_ev]
-            if te > ta:
-                plant_step(kind, u, ta, te, rpm, x, uh, ist, fst, Phis, Gams, seg, A, B,
+        # each event in the tick, then the rest of it: one plant-step site (numba
+        # inlines the plant once), the same intervals in the same order
+        moved = False
+        while True:
+            at_event = ev[i_ev] <= t_next
+            tb = ev[i_ev] if at_event else t_next
+            moved = tb > ta
+            if moved:
+                r = interval_speed(kind, rpm, rpms, ridx, VC, PPT, rs, ivl, fst, PP, H, NH,
+                                   XS, IS)
+                plant_step(kind, u, ta, tb, r, x, uh, ist, fst, Phis, Gams, seg, A, B,
                            tmp, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp, EN, EH, ECO)
-                ta = te
+                ta = tb
+            if not at_event:
+                break
             plant_sense(kind, y, C, D, clip, ylo, yhi, x, uh, XS)
             for i in range(p):
                 ev_true[i_ev, i] = y[i]
@@ -503,11 +630,9 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
                 y_held[i] = yq
                 ev_meas[i_ev, i] = yq
             i_ev += 1
-        if t_next > ta:
-            plant_step(kind, u, ta, t_next, rpm, x, uh, ist, fst, Phis, Gams, seg, A, B,
-                       tmp, PP, H, NH, XS, IS, PQ, NRM, CK, CV, stp, EN, EH, ECO)
+        if moved:
             plant_sense(kind, y_now, C, D, clip, ylo, yhi, x, uh, XS)
-        else:
+        else:                          # the tick ended on an event: its sample is the phase
             for i in range(p):
                 y_now[i] = y[i]
         starved = False
@@ -518,6 +643,8 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
         if starved:
             copy2(s_carry, carry)
             copy1(s_xc, xc)
+            copy1(s_fx, fx)
+            ffl[0] = s_ffl
             for j in range(nco):
                 for i in range(N_X):
                     XS[j, i] = s_XS[j, i]
@@ -525,6 +652,14 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
                     IS[j, i] = s_IS[j, i]
                 IS[j, I_MEMO] = 0                   # (and may have moved)
                 # I_STARVED stays set: the caller refills the phasers that ran out
+            if varying:                             # back to the speed and cache then
+                copy2(s_PP, PP)
+                copy2(s_CK, CK)
+                for j in range(nco):
+                    copy2(s_CV[j], CV[j])
+                    IS[j, I_CACHE] = s_IS[j, I_CACHE]
+                rs[0] = s_rpm
+                ivl[0] = s_ivl
             iev[0] = s_iev
             return k, STARVED
     iev[0] = i_ev
@@ -559,10 +694,11 @@ def batch_loop(t, ref, ev, n0, q, delayed, bounded, lo, hi, Mcs, xcs, As, Bs, Cs
                 ev_meas[j, i, c] = carry[0, c]
         ievs[i, 0] = n0
         tick_loop(0, t, ref, ev, carry, ievs[i], True, delayed, q, bounded, lo, hi,
-                  Mcs[i], xcs[i], False, lo, 0.0,
+                  Mcs[i], xcs[i], False, lo, 0.0, f1, i1, i1, f3, f1, i1,
+                  FF_BIAS, f1, f2, f1, f1, f1, f1, i1, f1,
                   KIND_DISCRETE, Cs[i], Ds[i], False, lo, hi, xs[i], uhs[i], ists[i], fst,
                   f3, f3, i1, As[i], Bs[i],
                   f2, f2, i1, f2, i2, f3, f2, f2, f3, i1, f1, f2,
                   phases[:, i], meas[:, i], cmds[:, i], raws[:, i], f2, ev_true[:, i],
                   ev_meas[:, i], f2, False,
-                  zbuf, tmp, stp, e, u, s_carry, s_xc, f2, i2)
+                  zbuf, tmp, stp, e, u, s_carry, s_xc, f2, i2, f2, f2, f3, f1)
