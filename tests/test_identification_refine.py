@@ -288,6 +288,27 @@ def test_race_keeps_the_balanced_truncation_start_where_it_is_needed(order):
     assert float(fit_percent(y[ni:], yh[ni:])[0]) > 85.0
 
 
+
+def test_race_heads_rank_the_starts_as_the_trust_region_iteration_does():
+    """DaISy robot arm (the benchmark's split, q = 40), order 3: the COVER start, still
+    going after the race at a criterion above the balanced truncation's, ends ~25x below
+    it (validation fit 79.1 %, benchmarks/identification_general.py).  With the race heads
+    on MINPACK (``_pem.SHORT_NFEV`` = 0) the truncation has not converged within the race,
+    ranks first and is kept: fit 3.9 %.  60 % lies between the two basins' fits."""
+    from vvtlab.identification import _pem
+    from vvtlab.identification._general import RACE_NFEV
+
+    assert _pem.SHORT_NFEV >= RACE_NFEV  # the race heads iterate with "trf"
+    u, y = _robot_arm()
+    ni = int(0.6 * len(u))
+    u, y = u - u[:ni].mean(), y - y[:ni].mean()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = identify(u[:ni], y[:ni], dt=1.0, q=40, order=3, method="general")
+    assert any("chosen: COVER (criterion" in n for n in res.notes), res.notes
+    yh = np.asarray(control.forced_response(res.model, U=u).outputs)
+    assert float(fit_percent(y[ni:], yh[ni:])[0]) > 60.0
+
 def _jit() -> object:
     """The compiled kernels (numba, the optional extra ``fast``), or skip without numba."""
     pytest.importorskip("numba", reason="the compiled kernels need numba (vvtlab[fast])")
