@@ -3,7 +3,7 @@
 Variable projection over ``(A, C)`` (pole pairs of ``A``; ``C`` free for
 several outputs): ``B``, ``D``, the initial state and the output offset (and
 drift) enter the simulated output linearly and are solved by least squares
-inside the residual, so ``scipy.optimize.least_squares`` only searches ``A``
+inside the residual, so the nonlinear least squares (MINPACK) only searches ``A``
 and ``C``.  Two criteria:
 
 - ``"simulation"`` (output error): ``y - G u`` from the fitted initial state,
