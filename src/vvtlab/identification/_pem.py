@@ -672,6 +672,9 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
         seen = last.get("th")
         if not (isinstance(seen, np.ndarray) and np.array_equal(seen, th)):
             resid(th)
+        done = last.get("J")  # asked twice at the start (leastsq checks its shape first)
+        if isinstance(done, tuple) and np.array_equal(done[0], th):
+            return np.array(done[1])
         ta, C = unpack(th)
         Q, fl = last["Q"], last["lin"]
         assert isinstance(Q, np.ndarray) and isinstance(fl, _Linear)
@@ -710,6 +713,7 @@ def refine(A0: F, C0: F, U: F, Y: F, rows: NDArray[np.int64] | None, *,
                 J = J - J2
         if free_c:
             J = np.vstack([J, w * np.eye(th.size)])
+        last["J"] = (th.copy(), J.copy())
         return np.asarray(J)
 
     nfev = spent
