@@ -226,3 +226,46 @@ def test_command_from_a_dynamic_controller_matches_a_direct_simulation():
     u = command_from_controller(r, yh, K)[:, 0]
     ref = np.asarray(control.forced_response(K, U=r - yh).outputs).ravel()
     np.testing.assert_allclose(u, ref, rtol=1e-9, atol=1e-12)
+
+
+def test_cover_factor_is_remembered_and_gives_the_same_models():
+    """The candidate orders of an order selection realize one Markov estimate: its
+    Hankel SVD is computed once (identification._cover._factor) and every order's model
+    is the one a fresh factorization gives (the same floats: the same computation)."""
+    from vvtlab.identification import _cover
+
+    rng = np.random.default_rng(7)
+    mk = np.array([0.0] + [0.8 ** k * np.cos(0.3 * k) for k in range(120)])[:, None, None]
+    mk = mk + 1e-6 * rng.standard_normal(mk.shape)
+    _cover._FACTORS.clear()
+    first = [qmarkov_cover(mk, 12, n).model for n in (1, 2, 3)]
+    assert len(_cover._FACTORS) == 1  # one factorization for the three orders
+    Uu, sv = next(iter(_cover._FACTORS.values()))
+    for shared in (Uu, sv):
+        with pytest.raises(ValueError):  # shared by every caller: read-only
+            shared[0] = 0.0
+    _cover._FACTORS.clear()
+    for n, m0 in zip((1, 2, 3), first, strict=True):
+        m1 = qmarkov_cover(mk, 12, n).model
+        for X0, X1 in ((m0.A, m1.A), (m0.B, m1.B), (m0.C, m1.C)):
+            np.testing.assert_allclose(X1, X0, rtol=0, atol=1e-15)
+        _cover._FACTORS.clear()
+    other = mk.copy()
+    other[5] += 1e-3  # other data: another factorization, never a stale one
+    qmarkov_cover(mk, 12, 2)
+    qmarkov_cover(other, 12, 2)
+    assert len(_cover._FACTORS) == 2
+
+
+def test_open_loop_without_the_continuous_model_keeps_the_discrete_plant():
+    """Order scoring needs only the discrete plant: continuous=False skips the d2c and
+    leaves the discrete plant as it is."""
+    H = control.ss(control.c2d(control.tf([2.0], [0.3, 1.0]), 0.005))
+    full = open_loop(H, "controller", 0.5)
+    bare = open_loop(H, "controller", 0.5, continuous=False)
+    assert full.continuous is not None and bare.continuous is None
+    for X0, X1 in ((full.model.A, bare.model.A), (full.model.B, bare.model.B),
+                   (full.model.C, bare.model.C), (full.model.D, bare.model.D)):
+        np.testing.assert_allclose(X1, X0, rtol=0, atol=1e-15)
+    with pytest.raises(TypeError, match="open_loop: continuous"):
+        open_loop(H, "controller", 0.5, continuous="no")  # type: ignore[arg-type]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+import threading
 from dataclasses import dataclass
 
 import control
@@ -167,23 +169,7 @@ def qmarkov_cover(markov: ArrayLike, q: int, order: int | None = None, *, dt: fl
         except np.linalg.LinAlgError as exc:
             raise ValueError("W must be symmetric positive definite") from exc
         Hk = (Hk.reshape(q * p, K, m) @ Lw).reshape(q * p, K * m)
-    # eigen-decomposition of D_q = Hk Hk^T via the SVD of Hk (better conditioned than
-    # forming D_q); a wide Hk (long PRBS periods) is first compressed by a QR of Hk^T
-    # (Hk = R^T Q^T, same left singular vectors and values), O(K (q p)^2)
-    # A very wide Hk (K m > 2e6 entries per row block, e.g. order-15+ PRBS periods)
-    # uses the Gram matrix D_q itself: eigenvalues below ~1e-16 of the largest lose
-    # accuracy there, far below the noise floor of such records.
-    if Hk.shape[1] * Hk.shape[0] > 2e6 and Hk.shape[1] > 4 * Hk.shape[0]:
-        Dq = Hk @ Hk.T
-        S_, V_ = np.linalg.eigh(0.5 * (Dq + Dq.T))
-        idx_ = np.argsort(S_)[::-1]
-        Uu = V_[:, idx_]
-        sv = np.sqrt(np.maximum(S_[idx_], 0.0))
-    elif Hk.shape[1] > 4 * Hk.shape[0]:
-        Rt = np.asarray(np.linalg.qr(Hk.T, mode="r"), dtype=float).T
-        Uu, sv, _ = np.linalg.svd(Rt, full_matrices=False)
-    else:
-        Uu, sv, _ = np.linalg.svd(Hk, full_matrices=False)
+    Uu, sv = _factor(Hk)
     S = sv ** 2
     nmax = (q - 1) * p
     sugg = suggest_order(S, max_order=nmax, floor=1e-26)
@@ -204,3 +190,44 @@ def qmarkov_cover(markov: ArrayLike, q: int, order: int | None = None, *, dt: fl
     D = Mk[0]
     sys = control.StateSpace(A, B, C, D, float(dt))
     return CoverRealization(model=sys, singular_values=S, suggested_order=sugg, order=n, q=q)
+
+
+#: The last few factorizations of block Hankel matrices, by a digest of their bytes: the
+#: candidate orders of an order selection (and of each of its folds) realize the same
+#: Markov estimate, so its SVD is computed once, not once per order (the same floats).
+_FACTORS: dict[bytes, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
+_FACTORS_KEPT = 8
+_FACTORS_LOCK = threading.Lock()
+
+
+def _factor(Hk: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Left singular vectors and singular values of ``Hk`` (remembered, see _FACTORS)."""
+    key = hashlib.sha1(np.ascontiguousarray(Hk).view(np.uint8)).digest() + \
+        np.asarray(Hk.shape, dtype=np.int64).tobytes()
+    with _FACTORS_LOCK:
+        hit = _FACTORS.get(key)
+    if hit is not None:
+        return hit
+    # eigen-decomposition of D_q = Hk Hk^T via the SVD of Hk (better conditioned than
+    # forming D_q); a wide Hk (long PRBS periods) is first compressed by a QR of Hk^T
+    # (Hk = R^T Q^T, same left singular vectors and values), O(K (q p)^2)
+    # A very wide Hk (K m > 2e6 entries per row block, e.g. order-15+ PRBS periods)
+    # uses the Gram matrix D_q itself: eigenvalues below ~1e-16 of the largest lose
+    # accuracy there, far below the noise floor of such records.
+    if Hk.shape[1] * Hk.shape[0] > 2e6 and Hk.shape[1] > 4 * Hk.shape[0]:
+        Dq = Hk @ Hk.T
+        S_, V_ = np.linalg.eigh(0.5 * (Dq + Dq.T))
+        idx_ = np.argsort(S_)[::-1]
+        Uu = V_[:, idx_]
+        sv = np.sqrt(np.maximum(S_[idx_], 0.0))
+    elif Hk.shape[1] > 4 * Hk.shape[0]:
+        Rt = np.asarray(np.linalg.qr(Hk.T, mode="r"), dtype=float).T
+        Uu, sv, _ = np.linalg.svd(Rt, full_matrices=False)
+    else:
+        Uu, sv, _ = np.linalg.svd(Hk, full_matrices=False)
+    Uu.flags.writeable = sv.flags.writeable = False  # shared by every caller
+    with _FACTORS_LOCK:
+        while len(_FACTORS) >= _FACTORS_KEPT:
+            _FACTORS.pop(next(iter(_FACTORS)))
+        _FACTORS[key] = (Uu, sv)
+    return Uu, sv

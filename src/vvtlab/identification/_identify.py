@@ -697,10 +697,11 @@ class _Realizer:
                  how: Literal["tustin", "zoh"], Kd: control.StateSpace | None,
                  refine: tuple[NDArray[np.float64], NDArray[np.float64],
                                NDArray[np.int64] | None, GeneralOptions, bool] | None,
-                 *, quick: bool = False) -> None:
+                 *, quick: bool = False, continuous: bool = True) -> None:
         self.args = (mk, q, dt, route, setup, controller, approach, rule, how, Kd)
         self.refine = refine
         self.quick = quick  # order scoring: one start (refine_general(quick=True))
+        self.continuous = continuous  # False: no d2c (the plant is only scored)
         self.done: dict[int | None, _Realized] = {}
 
     def __call__(self, n: int | None) -> _Realized:
@@ -720,7 +721,8 @@ class _Realizer:
             H, gain, more = refine_general(H, U, Y, ticks, markov=mk, q=q, options=opts,
                                            feedthrough=feedthrough, quick=self.quick)
         ol = open_loop(H, setup, controller,  # type: ignore[arg-type]
-                       approach=approach, cancel=rule, discretization=how, n_r1=mk.shape[1])
+                       approach=approach, cancel=rule, discretization=how, n_r1=mk.shape[1],
+                       continuous=self.continuous)
         return _Realized(ol, ol.model if setup == "open-loop" else H, cov, H, gain, more)
 
 
@@ -867,12 +869,14 @@ def _holdout_scorer(U: NDArray[np.float64], Y: NDArray[np.float64],
     args = real.args
     if grows:
         sub_real = _Realizer(marks[0], *args[1:], (U[:origins[0]], Y[:origins[0]], None, gen,
-                                                   feedthrough), quick=True)
+                                                   feedthrough), quick=True,
+                             continuous=False)
         return _HoldOut(sub_real, st.sim_input, Y, origins[0]), ""
     ends = [*origins[1:], N]
     folds = [Fold(mk, nf, ne) for mk, nf, ne in zip(marks, origins, ends, strict=True)]
     stable = gen.stability != "free"
-    whole = _Realizer(*args, (U, Y, None, replace(gen, refine="none"), feedthrough))
+    whole = _Realizer(*args, (U, Y, None, replace(gen, refine="none"), feedthrough),
+                      continuous=False)  # only scored: stability, DC sign
     return _Forward(folds, st.sim_input, Y, q, stable, gen, feedthrough, whole), ""
 
 

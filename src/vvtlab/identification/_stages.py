@@ -16,7 +16,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from vvtlab._validate import check_choice, check_integer, renamed_argument
+from vvtlab._validate import check_bool, check_choice, check_integer, renamed_argument
 from vvtlab.identification._closedloop import controller_statespace, open_loop_from_closed_loop
 from vvtlab.identification._data import MarkovEstimate, as_2d, check_dt, event_ticks
 from vvtlab.identification._errors import OutputTimesError
@@ -392,7 +392,7 @@ def open_loop(closed_loop_model: control.StateSpace,
               controller: object = None, *, approach: Literal["a", "b"] = "a",
               cancel: CancelRule | None = None,
               discretization: Literal["tustin", "zoh"] = "tustin",
-              n_r1: int | None = None) -> OpenLoop:
+              n_r1: int | None = None, continuous: bool = True) -> OpenLoop:
     """Open-loop plant from an identified discrete closed-loop model (eq. 2.10-2.12, 3.2).
 
     Parameters
@@ -411,17 +411,23 @@ def open_loop(closed_loop_model: control.StateSpace,
         How a continuous controller goes to ``H.dt`` for approach ``"a"``.
     n_r1 : int, optional
         Number of reference inputs (general setup; default the outputs).
+    continuous : bool
+        Approach ``"a"`` and open loop: also the continuous-time plant (d2c, a matrix
+        logarithm); ``False`` leaves ``OpenLoop.continuous`` None (order scoring needs
+        only the discrete plant).  Approach ``"b"`` works in continuous time anyway.
 
     Returns
     -------
     OpenLoop
     """
+    check_bool(continuous, "open_loop: continuous")
     rule = cancel or CancelRule()
     H = closed_loop_model
+    to_c = continuous_or_none if continuous else _no_continuous
     d = float(H.dt)
     p = H.noutputs
     if setup == "open-loop":
-        return OpenLoop(H, continuous_or_none(H, []), None, (), None)
+        return OpenLoop(H, to_c(H, []), None, (), None)
     if setup in ("controller", "compensator") and controller is None:
         raise ValueError(f"controller is required for setup={setup!r}")
     Kd = None
@@ -434,7 +440,7 @@ def open_loop(closed_loop_model: control.StateSpace,
     if approach == "a":
         raw = open_loop_from_closed_loop(H, setup, Kd, n_r1=r1)
         G, pairs = _cancel(raw, rule, notes)
-        return OpenLoop(G, continuous_or_none(G, notes), raw, pairs, Kd, tuple(notes))
+        return OpenLoop(G, to_c(G, notes), raw, pairs, Kd, tuple(notes))
     try:
         Hc = d2c(H, method="zoh")
     except ValueError as exc:
@@ -460,6 +466,10 @@ def _cancel(raw: control.StateSpace, rule: CancelRule, notes: list[str]
     notes.append(f"MIMO plant: minimal realization {raw.nstates} -> {G.nstates} states (no "
                  "near pole/zero pairing)")
     return G, ()
+
+
+def _no_continuous(G: control.StateSpace, notes: list[str]) -> control.StateSpace | None:
+    return None
 
 
 def continuous_or_none(G: control.StateSpace, notes: list[str]) -> control.StateSpace | None:
