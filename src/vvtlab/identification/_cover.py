@@ -202,7 +202,7 @@ _FACTORS_LOCK = threading.Lock()
 
 def _factor(Hk: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Left singular vectors and singular values of ``Hk`` (remembered, see _FACTORS)."""
-    key = hashlib.sha1(np.ascontiguousarray(Hk).tobytes()).digest() + \
+    key = hashlib.blake2b(np.ascontiguousarray(Hk).tobytes()).digest() + \
         np.asarray(Hk.shape, dtype=np.int64).tobytes()
     with _FACTORS_LOCK:
         hit = _FACTORS.get(key)

@@ -212,7 +212,7 @@ def _command_key(command: object) -> object:
     if command is None or isinstance(command, str):
         return command
     arr = np.ascontiguousarray(command, dtype=float)
-    return (arr.shape, hashlib.sha1(arr.tobytes()).hexdigest())
+    return (arr.shape, hashlib.blake2b(arr.tobytes()).hexdigest())
 
 
 @dataclass(frozen=True)
