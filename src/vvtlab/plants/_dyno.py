@@ -283,6 +283,11 @@ class EngineDyno:
         """Oil pressure at the current speed, psi."""
         return dyno_oil_pressure(self.rpm)
 
+    def oil_pressure_at(self, rpm: float) -> float:
+        """Oil pressure at an engine speed, psi (:func:`dyno_oil_pressure`: the engine's
+        pump); what :func:`vvtlab.simulate` schedules a gain-scheduled controller on."""
+        return dyno_oil_pressure(rpm)
+
     def _phaser_params(self, phaser: str, rpm: float) -> PhaserParams:
         dp = self.dyno_params
         sp = {k: float(v) for k, v in self._speed_fields(phaser, rpm).items()}

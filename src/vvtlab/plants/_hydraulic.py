@@ -399,6 +399,12 @@ class HydraulicBench:
         """Parameters of the phaser at the current speed."""
         return self._core.params
 
+    def oil_pressure_at(self, rpm: float) -> float:
+        """Oil pressure at an engine speed, psi: the electric pump's ``oil_psi`` at every
+        speed; what :func:`vvtlab.simulate` schedules a gain-scheduled controller on."""
+        del rpm
+        return float(self.oil_psi)
+
     def small_signal_model(self) -> control.TransferFunction:
         """Linearisation at the current speed and oil pressure (see
         :func:`hydraulic_bench_model`; without the transport delay of

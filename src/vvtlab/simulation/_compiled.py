@@ -28,6 +28,7 @@ from vvtlab.plants import (
 )
 from vvtlab.simulation._controller import Controller, Feedforward, LinearController
 from vvtlab.simulation._engine import SpeedProfile
+from vvtlab.simulation._scheduling import is_scheduled
 from vvtlab.simulation._ticks import N_P
 
 __all__ = ["Engine", "EngineUnavailableError", "choose_engine", "compiled_available",
@@ -91,10 +92,12 @@ def compiled_plan(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
                   constant_rpm: bool) -> str | None:
     """Why the compiled loop cannot run this loop, or None when it can (``ff``: a
     feedforward other than a constant bias, which the compiled loop adds itself)."""
-    del constant_rpm                       # every compiled plant runs at any speed
     if not isinstance(plant, HydraulicBench | EngineDyno | EVVTModel | EVVTBench
                       | EVVTLinear | LinearPlant):
         return f"the plant {type(plant).__name__} has no compiled step"
+    if is_scheduled(ctrl) and not constant_rpm:   # (every compiled plant runs at any speed)
+        return (f"the controller {type(ctrl).__name__} is gain-scheduled at each tick's "
+                "engine speed, and the compiled loop runs one operating point")
     if ctrl is not None and not isinstance(ctrl, LinearController):
         mats = _ctrl_matrices(ctrl)
         if mats is None:

@@ -114,6 +114,10 @@ class LoopState:
         ``phase`` without a ``(1,)`` array each way).
     state : callable or None
         ``plant.state`` when states are recorded.
+    schedule : callable or None
+        ``schedule(rpm)``: a gain-scheduled controller moved to the operating point of
+        an engine speed (:func:`vvtlab.simulation._scheduling.scheduler`), called at each
+        tick whose speed differs from the last one scheduled; None: no schedule.
     delayed : bool
         Controller timing ``"next-tick"``: the controller uses the reading held one
         tick earlier (a unit delay between sample and controller); else the reading
@@ -135,6 +139,7 @@ class LoopState:
     advance: Callable[[Any, float, float, float], None]
     state: Callable[[], Any] | None
     delayed: bool = False
+    schedule: Callable[[float], None] | None = None
     phase: list[Any] = field(default_factory=list)
     measured: list[Any] = field(default_factory=list)
     command: list[Any] = field(default_factory=list)
@@ -231,8 +236,8 @@ def _array_parts(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
 
 
 def loop_state(plant: Plant, ctrl: Controller | None, ff: Feedforward | None, *,
-               quantization: float, record_states: bool, delayed: bool = False
-               ) -> LoopState:
+               quantization: float, record_states: bool, delayed: bool = False,
+               schedule: Callable[[float], None] | None = None) -> LoopState:
     """The :class:`LoopState` of a run (floats for one channel, arrays otherwise)."""
     m, p = int(plant.n_inputs), int(plant.n_outputs)
     lo = np.asarray(plant.input_limits[0], dtype=float).reshape(m)
@@ -242,7 +247,7 @@ def loop_state(plant: Plant, ctrl: Controller | None, ff: Feedforward | None, *,
     else:
         parts = _array_parts(plant, ctrl, ff, quantization, lo, hi)
     state_fn = getattr(plant, "state", None) if record_states else None
-    return LoopState(plant=plant, closed=ctrl is not None, delayed=delayed,
+    return LoopState(plant=plant, closed=ctrl is not None, delayed=delayed, schedule=schedule,
                      state=state_fn if callable(state_fn) else None, **parts)
 
 
@@ -263,6 +268,7 @@ def run_loop(s: LoopState, ref: list[Any], t: list[float], rpm_t: list[float],
     last = n - 1
     same_hold = hold is _same           # arrays and the float interface: no conversion
     delayed = s.delayed
+    sched, rpm_s = s.schedule, math.nan   # the speed last scheduled (none yet)
     y_prev = y_held                     # next-tick timing: the reading one tick ago
     y_now = sense()                     # the true phase at the tick
     y = y_now
@@ -276,6 +282,9 @@ def run_loop(s: LoopState, ref: list[Any], t: list[float], rpm_t: list[float],
         meas[k] = y_use
         if state is not None:
             s.states.append(np.array(state(), dtype=float).ravel())
+        if sched is not None and rpm_t[k] != rpm_s:
+            rpm_s = rpm_t[k]
+            sched(rpm_s)
         rk = ref[k]
         u = control(rk - y_use) if closed else control(rk)
         if feed is not None:

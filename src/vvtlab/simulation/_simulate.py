@@ -24,6 +24,7 @@ from vvtlab.simulation._controller import (
 )
 from vvtlab.simulation._engine import SpeedProfile, crank_event_times, speed_profile
 from vvtlab.simulation._loop import Sensor, check_sensor, loop_state, run_loop
+from vvtlab.simulation._scheduling import scheduler
 
 __all__ = ["SimulationResult", "simulate"]
 
@@ -553,9 +554,12 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
 
     delayed = timing == "next-tick"
     other_ff = ff.inner if isinstance(ff, _Biased) else ff
+    sched, sched_text = scheduler(the_plant, ctrl, rpm_t)
     compiled, engine_text = choose_engine(engine, the_plant, ctrl, other_ff,
-                                          bool(prof.constant))
+                                          bool(prof.constant) or bool(np.all(rpm_t == rpm_t[0])))
     if compiled:
+        if sched is not None:   # one speed (choose_engine): the schedule at it, before the run
+            sched(float(rpm_t[0]))
         bufs = _compiled_run(the_plant, ctrl, ff.bias if isinstance(ff, _Biased) else None,
                              t=t, ref=ref, ev_t=ev_t, rpm=float(rpm_t[0]), sens=sens,
                              delayed=delayed, record_states=record_states, prof=prof,
@@ -567,7 +571,7 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
     else:
         i_ev, tables = _python_run(the_plant, ctrl, ff, t=t, ref=ref, rpm_t=rpm_t,
                                    prof=prof, ev_t=ev_t, sens=sens, delayed=delayed,
-                                   record_states=record_states)
+                                   record_states=record_states, schedule=sched)
 
     meta = {"plant": type(the_plant).__name__, "controller": how, "seed": rng_text,
             "dt": repr(dt), "events_per_cycle": str(sens.events_per_cycle),
@@ -578,6 +582,8 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
     if prof.constant:
         meta["rpm"] = repr(float(rpm_t[0]))
     meta["engine"] = engine_text
+    if sched_text is not None:
+        meta["scheduling"] = sched_text
     return SimulationResult(
         time=t, reference=_squeeze(ref), command=tables["command"],
         measured=tables["measured"], phase=tables["phase"], rpm=rpm_t,
@@ -592,11 +598,12 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
 
 def _python_run(plant: Plant, ctrl: Controller | None, ff: Feedforward | None, *, t: _F,
                 ref: _F, rpm_t: _F, prof: SpeedProfile, ev_t: _F, sens: Sensor,
-                delayed: bool, record_states: bool) -> tuple[int, dict[str, _F]]:
+                delayed: bool, record_states: bool,
+                schedule: Callable[[float], None] | None) -> tuple[int, dict[str, _F]]:
     """The reference engine: :func:`run_loop` on Python floats / arrays."""
     m, p = int(plant.n_inputs), int(plant.n_outputs)
     s = loop_state(plant, ctrl, ff, quantization=sens.quantization,
-                   record_states=record_states, delayed=delayed)
+                   record_states=record_states, delayed=delayed, schedule=schedule)
     s.allocate(t.size, ev_t.size)
     evl = ev_t.tolist()
     y0 = s.sense()
