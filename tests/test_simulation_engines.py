@@ -544,3 +544,41 @@ def test_vvtlabs_controller_objects_run_compiled_and_match() -> None:
         assert fast.metadata["engine"].startswith("compiled: numba ")
         _assert_same(fast, ref, exact=True)
         _close(states[0], states[1])
+
+
+def test_a_gain_scheduled_controller_on_a_drive_cycle_runs_compiled_and_matches() -> None:
+    # the compiled loop switches the controller's coefficients per tick from a table of
+    # the schedule at each distinct tick speed (the state stays in the observable form,
+    # as the reference's schedule() keeps it); gains 10x apart across the speed, 0.6x
+    # across the pressure, the bench at 52 psi (between the grid's pressures)
+    from vvtlab.design import GainScheduledController, discretize
+
+    t = time_grid(2.0, 0.005)
+    r = square_wave(t, -24.0, -4.0, 1.0)
+    pis = {(rpm, psi): ct.ss(discretize(ct.tf([g * s, 2 * g * s], [1.0, 0.0]), 0.005))
+           for rpm, g in ((900.0, 0.03), (1800.0, 0.3)) for psi, s in ((45.0, 1.0), (60.0, 0.6))}
+    ramp = np.interp(t, [0.0, 0.8, 1.4, 2.0], [900.0, 1800.0, 1800.0, 1100.0])
+    bias = make_plant("hydraulic-bench", rpm=900.0, oil_psi=52.0).null_duty(-14.0)
+    runs, mats = [], []
+    for engine in ("compiled", "python"):
+        k = GainScheduledController((900.0, 1800.0), (45.0, 60.0), pis)
+        bench = make_plant("hydraulic-bench", rpm=900.0, oil_psi=52.0)
+        res = simulate(bench, k, r, duration=2.0, rpm=ramp, bias=bias, initial_phase=-14.0,
+                       rng=6, engine=engine)  # type: ignore[arg-type]
+        runs.append(res)
+        mats.append(k.kernel_state())
+    fast, ref = runs
+    assert fast.metadata["engine"].startswith("compiled: numba ")
+    assert fast.metadata["scheduling"] == ref.metadata["scheduling"] == \
+        "rpm per tick, oil 52 psi (the HydraulicBench's)"
+    _assert_same(fast, ref, exact=True)
+    for key in "ABCDx":                       # left at the last tick's point and state
+        _close(mats[0][key], mats[1][key], key)
+    # and it is the schedule that ran: frozen at the first tick's point it is another run
+    frozen = simulate(make_plant("hydraulic-bench", rpm=900.0, oil_psi=52.0),
+                      GainScheduledController((900.0, 1800.0), (45.0, 60.0), pis).at(
+                          900.0, 52.0), r, duration=2.0, rpm=ramp,
+                      bias=bias, initial_phase=-14.0, rng=6)
+    # (measured 2.7 V apart at the peak: the gains are 10x apart; 0.1 V is far below
+    # that and far above rounding)
+    assert np.max(np.abs(frozen.command - fast.command)) > 0.1

@@ -28,7 +28,6 @@ from vvtlab.plants import (
 )
 from vvtlab.simulation._controller import Controller, Feedforward, LinearController
 from vvtlab.simulation._engine import SpeedProfile
-from vvtlab.simulation._scheduling import is_scheduled
 from vvtlab.simulation._ticks import N_P
 
 __all__ = ["Engine", "EngineUnavailableError", "choose_engine", "compiled_available",
@@ -95,9 +94,7 @@ def compiled_plan(plant: Plant, ctrl: Controller | None, ff: Feedforward | None,
     if not isinstance(plant, HydraulicBench | EngineDyno | EVVTModel | EVVTBench
                       | EVVTLinear | LinearPlant):
         return f"the plant {type(plant).__name__} has no compiled step"
-    if is_scheduled(ctrl) and not constant_rpm:   # (every compiled plant runs at any speed)
-        return (f"the controller {type(ctrl).__name__} is gain-scheduled at each tick's "
-                "engine speed, and the compiled loop runs one operating point")
+    del constant_rpm                       # every compiled plant runs at any speed
     if ctrl is not None and not isinstance(ctrl, LinearController):
         mats = _ctrl_matrices(ctrl)
         if mats is None:
@@ -389,17 +386,34 @@ def _refill(cores: list[Any], parts: dict[str, Any]) -> None:
     parts["NRM"] = nrm
 
 
+def _schedule_table(ctrl: Any, schedule: Any, rpm_t: _F) -> tuple[_F, NDArray[np.int64]]:
+    """A gain-scheduled controller's ``[[C, D], [A, B]]`` at each distinct tick speed
+    (``schedule(rpm)`` then its kernel state, as the reference moves it) and each tick's
+    row (``tick_loop``'s ``MCT, cix``); the controller is left at the last tick's point,
+    where the reference leaves it."""
+    speeds, cix = np.unique(rpm_t, return_inverse=True)
+    rows = []
+    for r in speeds:
+        schedule(float(r))
+        A, B, C, D, _ = _ctrl_matrices(ctrl)  # type: ignore[misc]
+        rows.append(np.block([[C, D], [A, B]]))
+    schedule(float(rpm_t[-1]))
+    return np.ascontiguousarray(np.stack(rows), dtype=float), cix.astype(np.int64).ravel()
+
+
 def run_compiled(plant: Plant, ctrl: Controller | None, bias: _F | None, *,
                  t: _F, ref: _F, ev_t: _F, i_ev: int, y_held: _F, rpm: float,
                  quantization: float, delayed: bool, record_states: bool,
                  out: dict[str, _F], prof: SpeedProfile | None = None,
-                 ff: Any = None, rpm_t: _F | None = None) -> int:
+                 ff: Any = None, rpm_t: _F | None = None, schedule: Any = None) -> int:
     """Run the ticks on the compiled engine, filling ``out``'s ``(N, ·)`` buffers
     (``phase``, ``measured``, ``command``, ``raw``, ``ff``, ``event_phase``,
     ``event_measured``, ``states``); returns the number of events sampled.  ``prof``:
     the engine speed when it varies (phasers and linear plants), else ``rpm``; ``ff``:
     a feedforward with a compiled kind (:func:`compiled_plan`) besides the ``bias``,
-    ``rpm_t`` the speed at each tick it takes."""
+    ``rpm_t`` the speed at each tick it takes; ``schedule``: ``schedule(rpm)`` of a
+    gain-scheduled controller (:func:`vvtlab.simulation._scheduling.scheduler`), run
+    at each tick's speed in ``rpm_t``."""
     kern = kernels()
     m, p = int(plant.n_inputs), int(plant.n_outputs)
     lo = np.asarray(plant.input_limits[0], dtype=float).reshape(m)
@@ -416,6 +430,11 @@ def run_compiled(plant: Plant, ctrl: Controller | None, bias: _F | None, *,
         xc = x0.copy()
     else:
         mc, xc = np.zeros((1, 1)), np.zeros(0)
+    ticks_rpm = (np.full(t.size, float(rpm)) if rpm_t is None
+                 else np.ascontiguousarray(rpm_t, dtype=float))
+    mct, cix = np.zeros((0, 1, 1)), np.zeros(0, dtype=np.int64)
+    if schedule is not None and mats is not None:
+        mct, cix = _schedule_table(ctrl, schedule, ticks_rpm)
     ev = np.concatenate([ev_t, [np.inf]])
     cores: list[Any] = []
     if isinstance(plant, LinearPlant):
@@ -450,13 +469,11 @@ def run_compiled(plant: Plant, ctrl: Controller | None, bias: _F | None, *,
                np.empty_like(parts["CV"])) if varying else
               (parts["PP"][:0], parts["CK"][:0], parts["CV"][:0])),
             np.empty_like(fp["fx"]))
-    ticks_rpm = (np.full(t.size, float(rpm)) if rpm_t is None
-                 else np.ascontiguousarray(rpm_t, dtype=float))
     k0, status = 0, 1
     while status != 0:
         k0, status = kern["tick_loop"](
             k0, t, ref, ev, carry, iev, ctrl is not None, delayed, float(quantization),
-            bounded, lo, hi, mc, xc, bias is not None or ff is not None,
+            bounded, lo, hi, mc, xc, mct, cix, bias is not None or ff is not None,
             np.zeros(m) if bias is None else bias, float(rpm), sp["rpms"], sp["ridx"],
             sp["VC"], sp["PPT"], sp["rs"], sp["ivl"], fp["fkind"], fp["FP"], fp["FA"],
             fp["FB"], fp["FC"], fp["FX0"], fp["fx"], fp["ffl"], ticks_rpm, parts["kind"],

@@ -395,7 +395,12 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         is used as is; a continuous one is discretized by **Tustin** at
         ``dt`` (``control.sample_system(K, dt, method="tustin")``); numbers
         and arrays are static gains; any object with ``reset()`` and
-        ``step(e) -> u`` (:class:`Controller`) is called as is.  ``None``
+        ``step(e) -> u`` (:class:`Controller`) is called as is; one that also
+        has ``schedule(rpm, oil_psi)`` (``GainScheduledController``) is scheduled at
+        each tick's speed (``SimulationResult.rpm``) and the plant's oil pressure
+        (``plant.oil_pressure_at(rpm)``; a plant without one: the controller's
+        pressure axis if it has one value, else ``ValueError``) whenever the speed
+        changes, and ``metadata["scheduling"]`` says how.  ``None``
         runs open loop: ``reference`` is then the command.
     reference : array (N,) or (N, p), number, str, or callable of t
         Reference at the ``N = floor(duration / dt)`` ticks ``k * dt``
@@ -460,7 +465,9 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
         the EVVT model, bench and linear model, at a constant or a varying speed,
         with the controllers vvtlab designs (state space, PI, P:
         :class:`LinearController`; ``DiscreteController`` and
-        ``GainScheduledController`` objects), a constant ``bias`` and vvtlab's EVVT
+        ``GainScheduledController`` objects, the latter scheduled per tick from a
+        table of its coefficients at each distinct tick speed), a constant ``bias``
+        and vvtlab's EVVT
         feedforwards (``EVVTFeedforward``, ``HalfSpeedFeedforward``; one command), and
         gives the reference loop's run (byte for byte for one-channel controllers of
         up to 12 states; to rounding where the reference uses numpy's matrix product;
@@ -478,8 +485,9 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
     ------
     ValueError
         Non-positive ``duration``/``dt``/``rpm``, wrong signal shapes,
-        negative ``quantization``, controller at another sample period, or
-        controller/plant dimensions that do not fit.
+        negative ``quantization``, controller at another sample period,
+        controller/plant dimensions that do not fit, or a controller scheduled over
+        several oil pressures on a plant without one.
     TypeError
         Plant, controller, sensor or signals of the wrong type.
     EngineUnavailableError
@@ -556,14 +564,12 @@ def simulate(plant: PlantLike, controller: ControllerLike, reference: ReferenceL
     other_ff = ff.inner if isinstance(ff, _Biased) else ff
     sched, sched_text = scheduler(the_plant, ctrl, rpm_t)
     compiled, engine_text = choose_engine(engine, the_plant, ctrl, other_ff,
-                                          bool(prof.constant) or bool(np.all(rpm_t == rpm_t[0])))
+                                          bool(prof.constant))
     if compiled:
-        if sched is not None:   # one speed (choose_engine): the schedule at it, before the run
-            sched(float(rpm_t[0]))
         bufs = _compiled_run(the_plant, ctrl, ff.bias if isinstance(ff, _Biased) else None,
                              t=t, ref=ref, ev_t=ev_t, rpm=float(rpm_t[0]), sens=sens,
                              delayed=delayed, record_states=record_states, prof=prof,
-                             ff=other_ff, rpm_t=rpm_t)
+                             ff=other_ff, rpm_t=rpm_t, schedule=sched)
         i_ev = int(bufs.pop("n_events")[0])
         if sens.quantization > 0:  # where the reference's quantizer meets an infinite phase
             _diverged(bufs["phase"], t, None)
@@ -631,7 +637,8 @@ def _python_run(plant: Plant, ctrl: Controller | None, ff: Feedforward | None, *
 def _compiled_run(plant: Plant, ctrl: Controller | None, bias: _F | None, *, t: _F,
                   ref: _F, ev_t: _F, rpm: float, sens: Sensor, delayed: bool,
                   record_states: bool, prof: SpeedProfile, ff: Feedforward | None,
-                  rpm_t: _F) -> dict[str, _F]:
+                  rpm_t: _F, schedule: Callable[[float], None] | None
+                  ) -> dict[str, _F]:
     """The compiled engine over the same buffers (``(N, ·)`` arrays)."""
     m, p = int(plant.n_inputs), int(plant.n_outputs)
     n, k_ev = t.size, ev_t.size
@@ -652,6 +659,6 @@ def _compiled_run(plant: Plant, ctrl: Controller | None, bias: _F | None, *, t: 
     n_ev = run_compiled(plant, ctrl, bias,
                         t=t, ref=ref, ev_t=ev_t, i_ev=i_ev, y_held=y_held, rpm=rpm,
                         quantization=q, delayed=delayed, record_states=keep_states,
-                        out=bufs, prof=prof, ff=ff, rpm_t=rpm_t)
+                        out=bufs, prof=prof, ff=ff, rpm_t=rpm_t, schedule=schedule)
     bufs["n_events"] = np.array([float(n_ev)])
     return bufs

@@ -490,7 +490,7 @@ def normals_suffice(k, t, ev, i_ev, IS):
 
 
 def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
-              Mc, xc, has_ff, bias, rpm, rpms, ridx, VC, PPT, rs, ivl,
+              Mc, xc, MCT, cix, has_ff, bias, rpm, rpms, ridx, VC, PPT, rs, ivl,
               fkind, FP, FA, FB, FC, FX0, fx, ffl, rpm_ticks,
               kind, C, D, clip, ylo, yhi, x, uh, ist, fst, Phis, Gams, seg, A, B,
               PP, H, NH, XS, IS, PQ, NRM, CK, CV, EN, EH, ECO,
@@ -511,6 +511,10 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
     parameter columns ``VC`` at the speed of interval ``c`` (:func:`speed_switch`),
     ``rs[0]`` the plant's speed now and
     ``ivl[0]`` the intervals run; ``rpms`` empty: the constant ``rpm``.
+
+    A gain-scheduled controller (``MCT`` not empty): tick ``k`` runs the controller
+    ``[[C, D], [A, B]] = MCT[cix[k]]`` (the coefficients at the tick's operating point,
+    on the one state ``xc``), else ``Mc`` at every tick.
 
     A feedforward (``has_ff``) of kind ``fkind`` (:data:`FF_BIAS`, ...; one command
     unless a bias only): :func:`feedforward_step` at the tick's speed ``rpm_ticks[k]``,
@@ -579,7 +583,10 @@ def tick_loop(k0, t, ref, ev, carry, iev, closed, delayed, q, bounded, lo, hi,
         if closed:
             for i in range(p):
                 e[i] = ref[k, i] - meas[k, i]
-            controller_step(Mc, xc, e, u, zbuf)
+            if MCT.shape[0] > 0:
+                controller_step(MCT[cix[k]], xc, e, u, zbuf)
+            else:
+                controller_step(Mc, xc, e, u, zbuf)
         else:
             for i in range(m):
                 u[i] = ref[k, i]
@@ -694,7 +701,7 @@ def batch_loop(t, ref, ev, n0, q, delayed, bounded, lo, hi, Mcs, xcs, As, Bs, Cs
                 ev_meas[j, i, c] = carry[0, c]
         ievs[i, 0] = n0
         tick_loop(0, t, ref, ev, carry, ievs[i], True, delayed, q, bounded, lo, hi,
-                  Mcs[i], xcs[i], False, lo, 0.0, f1, i1, i1, f3, f1, i1,
+                  Mcs[i], xcs[i], f3, i1, False, lo, 0.0, f1, i1, i1, f3, f1, i1,
                   FF_BIAS, f1, f2, f1, f1, f1, f1, i1, f1,
                   KIND_DISCRETE, Cs[i], Ds[i], False, lo, hi, xs[i], uhs[i], ists[i], fst,
                   f3, f3, i1, As[i], Bs[i],
