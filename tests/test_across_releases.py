@@ -107,6 +107,11 @@ EXACT_ALLOWED: dict[tuple[str, str], str] = {
     ("test_simulation.py", "test_to_record_roundtrip"): INT,
     ("test_simulation_batch.py", "_compare"): ORDER,  # generated term by term, float-path order
     ("test_simulation_plants.py", "test_linear_plant_initial_phase_and_limits"): CONST,
+    # the controller's own schedule() and step() on the run's errors, as the loop calls them
+    ("test_simulation_scheduling.py",
+     "test_a_drive_cycle_schedules_the_controller_at_each_ticks_speed"): SAME,
+    ("test_simulation_scheduling.py",
+     "test_a_plant_without_oil_pressure_takes_the_controllers_one_pressure"): SAME,
     # writes the recording's fingerprint (--write); no test compares it
     ("test_simulation_reference.py", "_digest"): "the fingerprint of a recording, not compared",
     ("test_simulation_reference.py", "test_matches_recorded_reference"): INT,  # event_tick
