@@ -102,3 +102,38 @@ def test_a_plant_without_oil_pressure_takes_the_controllers_one_pressure() -> No
                        r"gain-scheduled over oil pressure \(45, 60 psi\) but the plant "
                        r"HILPlant has no oil pressure"):
         simulate(HILPlant(), _controller(), -8.0, duration=N * DT, rpm=ramp)
+
+
+class _Recording:
+    """A controller with an operating point that records where it is scheduled."""
+
+    def __init__(self) -> None:
+        self.points: list[tuple[float, float]] = []
+
+    def reset(self) -> None:
+        pass
+
+    def schedule(self, rpm: float, oil_psi: float) -> None:
+        self.points.append((rpm, oil_psi))
+
+    def step(self, e: np.ndarray) -> np.ndarray:
+        return 0.01 * np.asarray(e, dtype=float)
+
+
+def test_the_dyno_schedules_on_its_engine_oil_pressure_only_when_the_speed_moves() -> None:
+    from vvtlab.plants import EngineDyno
+
+    n = 200
+    speeds = np.concatenate([np.full(50, 1200.0), np.linspace(1200.0, 1500.0, 100),
+                             np.full(50, 1500.0)])
+    k = _Recording()
+    res = simulate(EngineDyno(rpm=1200.0), k, -10.0, duration=n * DT, rpm=speeds, rng=2)
+    distinct = [1200.0, *speeds[51:150].tolist()]     # each change of speed, once
+    assert [r for r, _ in k.points] == distinct
+    # the engine's pump, thesis §3.8.1: 40 psi at 1200 rpm, 42 psi at 1500 rpm, linear
+    # in between (the dyno's model of it; 1e-12: rounding of that line)
+    assert [p for _, p in k.points] == pytest.approx(
+        [40.0 + 2.0 * (r - 1200.0) / 300.0 for r in distinct], rel=1e-12)
+    assert res.metadata["scheduling"] == ("rpm per tick, oil 40..42 psi by the speed "
+                                          "(the EngineDyno's)")
+    assert res.metadata["engine"].startswith("python: the controller _Recording")
