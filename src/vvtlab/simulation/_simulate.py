@@ -91,7 +91,9 @@ class SimulationResult:
         Measurement resolution, °CA (0: none).
     closed_loop : bool
     metadata : mapping
-        Free-form description (plant, controller adaptation, seed, ...).
+        Free-form description (plant, controller adaptation, seed, ...;
+        ``"engine"``: which loop ran and why; ``"scheduling"``: how a gain-scheduled
+        controller was scheduled, e.g. ``"rpm per tick, oil 60 psi (the HydraulicBench's)"``).
     """
 
     time: _F
