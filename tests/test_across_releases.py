@@ -73,6 +73,9 @@ EXACT_ALLOWED: dict[tuple[str, str], str] = {
     ("test_interop.py", "test_identify_on_a_record_names_the_models_after_the_channels"): SAME,
     ("test_identification_refine.py",
      "test_run_off_the_negative_real_axis_is_skipped_only_where_it_repeats_the_first"): SAME,
+    ("test_identification_stages.py",
+     "test_memo_keys_tell_shapes_and_dtypes_apart_and_drop_the_oldest"):
+        "digests of bytes and integer memo values: no floats computed",
     ("test_identification_api.py",
      "test_identify_on_a_record_with_an_event_output_equals_the_array_record"): SAME,
     ("test_identification_api.py", "test_identify_on_a_time_response_equals_the_array_call"):

@@ -36,6 +36,16 @@ def _central(f, x: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
     return np.stack(cols, axis=1)
 
 
+def _random_blocks(rng: np.random.Generator, N: int, p: int, m: int, n: int):
+    """A random n-state model (poles near -0.8..0.9) in the refinement's block form, with its input,
+    ``A``, ``B`` and initial state: ``(U, A, sizes, th, Cb, B, x0)``."""
+    U = rng.standard_normal((N, m))
+    A = np.diag(rng.uniform(-0.8, 0.9, n)) + 0.05 * rng.standard_normal((n, n))
+    sizes, th, Cb = _pem.to_blocks(A, rng.standard_normal((p, n)))
+    B, x0 = rng.standard_normal((n, m)), rng.standard_normal(n)
+    return U, A, sizes, th, Cb, B, x0
+
+
 @pytest.mark.parametrize(("p", "m", "n"), [(1, 1, 5), (2, 2, 4), (2, 1, 3)])
 def test_output_sensitivity_equals_the_derivative_of_the_simulated_output(p, m, n):
     """d y / d theta from the sensitivity recursion against central differences of the
@@ -44,12 +54,8 @@ def test_output_sensitivity_equals_the_derivative_of_the_simulated_output(p, m, 
     (truncation h^2 ~ 1e-11, rounding eps/h ~ 1e-11 times the condition); 1e-7 leaves
     a margin and is still a thousand times below any error of a wrong formula (a sign or
     a missing delay changes whole columns)."""
-    rng = np.random.default_rng(7 + n)
     N = 300
-    U = rng.standard_normal((N, m))
-    A = np.diag(rng.uniform(-0.8, 0.9, n)) + 0.05 * rng.standard_normal((n, n))
-    sizes, th, Cb = _pem.to_blocks(A, rng.standard_normal((p, n)))
-    B, x0 = rng.standard_normal((n, m)), rng.standard_normal(n)
+    U, _, sizes, th, Cb, B, x0 = _random_blocks(np.random.default_rng(7 + n), N, p, m, n)
     free = p > 1
 
     def y(par: np.ndarray, rest: bool) -> np.ndarray:
@@ -329,12 +335,9 @@ def test_compiled_kernels_equal_the_numpy_reference(p, m, n, ticks, monkeypatch)
     ~1e3 and is far below any formula error (a sign or a delay changes whole columns)."""
     J = _jit()
     monkeypatch.setattr(_pem, "_JIT", J)
-    rng = np.random.default_rng(31 + n + 10 * p)
     N = 240
-    U = rng.standard_normal((N, m))
-    A = np.diag(rng.uniform(-0.8, 0.9, n)) + 0.05 * rng.standard_normal((n, n))
-    sizes, th, Cb = _pem.to_blocks(A, rng.standard_normal((p, n)))
-    B, x0 = rng.standard_normal((n, m)), rng.standard_normal(n)
+    rng = np.random.default_rng(31 + n + 10 * p)
+    U, A, sizes, th, Cb, B, x0 = _random_blocks(rng, N, p, m, n)
     free = p > 1
     sz = np.asarray(sizes, dtype=np.int64)
     X = _pem._drive(U)

@@ -240,7 +240,7 @@ def test_cover_factor_is_remembered_and_gives_the_same_models():
     _cover._FACTORS.clear()
     first = [qmarkov_cover(mk, 12, n).model for n in (1, 2, 3)]
     assert len(_cover._FACTORS) == 1  # one factorization for the three orders
-    Uu, sv = next(iter(_cover._FACTORS.values()))
+    Uu, sv = _cover._FACTORS.values()[0]
     for shared in (Uu, sv):
         with pytest.raises(ValueError):  # shared by every caller: read-only
             shared[0] = 0.0
@@ -269,3 +269,19 @@ def test_open_loop_without_the_continuous_model_keeps_the_discrete_plant():
         np.testing.assert_allclose(X1, X0, rtol=0, atol=1e-15)
     with pytest.raises(TypeError, match="open_loop: continuous"):
         open_loop(H, "controller", 0.5, continuous="no")  # type: ignore[arg-type]
+
+
+def test_memo_keys_tell_shapes_and_dtypes_apart_and_drop_the_oldest():
+    """identification._memo: a key differs when only the shape or the dtype does (the
+    same bytes), and a full memo drops its oldest entry first."""
+    from vvtlab.identification._memo import Recent, digest
+
+    a = np.arange(6.0)
+    assert digest(a) == digest(a.copy())
+    assert digest(a) != digest(a.reshape(2, 3))
+    assert digest(np.zeros(2, dtype=np.int64)) != digest(np.zeros(2))
+    assert digest(3, a) != digest(4, a)
+    memo: Recent[int] = Recent(2)
+    for k in (b"x", b"y", b"z"):
+        memo.put(k, len(memo))
+    assert memo.get(b"x") is None and memo.get(b"y") == 1 and memo.get(b"z") == 2

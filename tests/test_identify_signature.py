@@ -33,9 +33,8 @@ DT = 0.005
 GROUPS = (PrbsOptions, MarkovOptions, LoopOptions, GeneralOptions, OrderSelection,
           TrustOptions)
 #: Field names two groups share from before this release, each a different setting of a
-#: different stage (not one option spelled twice).  Renaming them touches the order
-#: selection's and the refinement's code, which other branches change this round: the
-#: lead renames at merge; a NEW shared name fails this test.
+#: different stage (not one option spelled twice).  Renaming them would be one more
+#: deprecation round for users; they stay listed here, and a NEW shared name fails.
 KNOWN_SHARED = {
     # GeneralOptions: the one-step-prediction tail; OrderSelection: the validation tail
     "holdout": {"GeneralOptions", "OrderSelection"},

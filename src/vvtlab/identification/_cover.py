@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
-import threading
 from dataclasses import dataclass
 
 import control
@@ -11,6 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vvtlab._validate import check_integer
+from vvtlab.identification._memo import Recent, digest
 
 __all__ = ["CoverRealization", "qmarkov_cover", "suggest_order"]
 
@@ -192,20 +191,16 @@ def qmarkov_cover(markov: ArrayLike, q: int, order: int | None = None, *, dt: fl
     return CoverRealization(model=sys, singular_values=S, suggested_order=sugg, order=n, q=q)
 
 
-#: The last few factorizations of block Hankel matrices, by a digest of their bytes: the
-#: candidate orders of an order selection (and of each of its folds) realize the same
-#: Markov estimate, so its SVD is computed once, not once per order (the same floats).
-_FACTORS: dict[bytes, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
-_FACTORS_KEPT = 8
-_FACTORS_LOCK = threading.Lock()
+#: The last few factorizations of block Hankel matrices: the candidate orders of an order
+#: selection (and of each of its folds) realize the same Markov estimate, so its SVD is
+#: computed once, not once per order (the same floats).
+_FACTORS: Recent[tuple[NDArray[np.float64], NDArray[np.float64]]] = Recent(8)
 
 
 def _factor(Hk: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Left singular vectors and singular values of ``Hk`` (remembered, see _FACTORS)."""
-    key = hashlib.blake2b(np.ascontiguousarray(Hk).tobytes()).digest() + \
-        np.asarray(Hk.shape, dtype=np.int64).tobytes()
-    with _FACTORS_LOCK:
-        hit = _FACTORS.get(key)
+    key = digest(Hk)
+    hit = _FACTORS.get(key)
     if hit is not None:
         return hit
     # eigen-decomposition of D_q = Hk Hk^T via the SVD of Hk (better conditioned than
@@ -226,8 +221,5 @@ def _factor(Hk: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.fl
     else:
         Uu, sv, _ = np.linalg.svd(Hk, full_matrices=False)
     Uu.flags.writeable = sv.flags.writeable = False  # shared by every caller
-    with _FACTORS_LOCK:
-        while len(_FACTORS) >= _FACTORS_KEPT:
-            _FACTORS.pop(next(iter(_FACTORS)))
-        _FACTORS[key] = (Uu, sv)
+    _FACTORS.put(key, (Uu, sv))
     return Uu, sv

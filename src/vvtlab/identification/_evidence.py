@@ -10,7 +10,6 @@ band and a rival estimator it gives a verdict whose reasons a user can act on.
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -21,6 +20,7 @@ from numpy.typing import NDArray
 
 from vvtlab.identification._band import ResponseBand
 from vvtlab.identification._lti import fit_percent, frequency_response_hz
+from vvtlab.identification._memo import Recent, digest
 from vvtlab.identification._options import TrustOptions
 from vvtlab.identification._validation import loop_output, loop_output_mimo, residual_tests
 from vvtlab.io import Summary
@@ -126,12 +126,10 @@ def _fir_gram(Ux: F, kk: NDArray[np.int64], L: int) -> tuple[F, tuple[F, bool] |
     reused while the same excitation, ticks and length come back (the FIR/COVER model
     and its output-error rival are validated on the same record, and a sweep's points
     share the excitation: one Gram for all)."""
-    global _GRAM
-    key = (L, Ux.shape, hashlib.blake2b(np.ascontiguousarray(Ux).tobytes()).digest(),
-           hashlib.blake2b(np.ascontiguousarray(kk).tobytes()).digest())
-    held = _GRAM
-    if held is not None and held[0] == key:
-        return held[1], held[2]
+    key = digest(L, Ux, kk)
+    held = _GRAM.get(key)
+    if held is not None:
+        return held
     K, m = kk.size, Ux.shape[1]
     Phi = np.empty((K, L * m + 1))
     for j in range(m):
@@ -149,7 +147,7 @@ def _fir_gram(Ux: F, kk: NDArray[np.int64], L: int) -> tuple[F, tuple[F, bool] |
     except np.linalg.LinAlgError:
         fac = None
     if Phi.nbytes <= _GRAM_BYTES:
-        _GRAM = (key, Phi, fac)
+        _GRAM.put(key, (Phi, fac))
     return Phi, fac
 
 
@@ -161,10 +159,10 @@ _MIN_RCOND = 1e-12
 
 
 #: The last FIR regressor and its Gram factor (:func:`_fir_gram`), keyed on a digest of
-#: the excitation and the ticks: one entry, replaced as a whole (safe across threads),
-#: kept only up to :data:`_GRAM_BYTES` (the demo record's is 17 MB).
+#: the excitation and the ticks: one entry, kept only up to :data:`_GRAM_BYTES` (the
+#: demo record's is 17 MB).
 _GRAM_BYTES = 64 * 2**20
-_GRAM: tuple[tuple[object, ...], F, tuple[F, bool] | None] | None = None
+_GRAM: Recent[tuple[F, tuple[F, bool] | None]] = Recent(1)
 
 
 def _fir_share(e: F, Ux: F, ticks: NDArray[np.int64], length: int, total: float) -> float:

@@ -33,6 +33,8 @@ import scipy.signal as sig
 from numpy.typing import NDArray
 from scipy.optimize import least_squares, leastsq
 
+from vvtlab.identification._memo import Recent, digest
+
 __all__: list[str] = []
 
 F = NDArray[np.float64]
@@ -771,22 +773,20 @@ def _iterate(resid: Any, jac: Any, th0: F, n_res: int, max_nfev: int
 
 
 #: :func:`kalman_gain`'s last results by their inputs (the prediction refinement asks for
-#: the gain of the same start twice: refined and kept); a few entries, cleared when full.
-_GAINS: dict[tuple[bytes, ...], F] = {}
+#: the gain of the same start twice: refined and kept); handed out as copies.
+_GAINS: Recent[F] = Recent(8)
 
 
 def kalman_gain(A: F, B: F, C: F, Y: F) -> F:
     """Steady-state predictor gain ``K`` (``Q = B B^T + 1e-6 I``, ``R`` = output variance)."""
     n, p = A.shape[0], C.shape[0]
     var = np.var(Y, axis=0)
-    key = tuple(np.ascontiguousarray(x, dtype=float).tobytes() + repr(np.shape(x)).encode()
-                for x in (A, B, C, var))
-    if key in _GAINS:
-        return _GAINS[key].copy()
+    key = digest(*(np.asarray(x, dtype=float) for x in (A, B, C, var)))
+    hit = _GAINS.get(key)
+    if hit is not None:
+        return hit.copy()
     K = _kalman_gain(A, B, C, var, n, p)
-    if len(_GAINS) >= 8:
-        _GAINS.clear()
-    _GAINS[key] = K.copy()
+    _GAINS.put(key, K.copy())
     return K
 
 
