@@ -16,15 +16,17 @@ a vvtlab prediction fit marks an unstable plant model (expected here); "need" is
 the issue-10 target, the best of ARX and N4SID at that order minus 1.5 points,
 and "ok" says whether vvtlab reaches it.
 
-Speed (issue 22 point 1): "cpu s" is vvtlab's identification CPU time (process time,
-evidence included: validation, band, verdict), "n4sid s" nfoursid's CPU time for the
+Speed (issue 22 point 1): "cpu ms" is vvtlab's identification CPU time (process time,
+evidence included: validation, band, verdict), "n4 ms" nfoursid's CPU time for the
 same order on the same data (its whole pipeline, block rows 20: construction,
-subspace step, ``system_identification(rank=n)``), "x" their ratio (target <= 2).
-nfoursid gives no evidence, so the like-for-like columns split vvtlab's time: "fit s"
-is the estimation alone (ARX/OKID, COVER, stability step, refinement: "cpu s" minus
-the evidence), "x fit" its ratio to nfoursid, "evid s" the evidence (the time spent in
+subspace step, ``system_identification(rank=n)``) at its faster BLAS setting (the
+default thread count or one thread), "x" their ratio (target <= 2).
+nfoursid gives no evidence, so the like-for-like columns split vvtlab's time: "fit ms"
+is the estimation alone (ARX/OKID, COVER, stability step, refinement: "cpu ms" minus
+the evidence), "x fit" its ratio to nfoursid, "ev ms" the evidence (the time spent in
 ``identify``'s evidence step: validation, band, verdict, timed around it here).  Every
-time is the best of ``REPEAT`` runs.
+time is the best of ``REPEAT`` runs.  vvtlab runs its identification with one BLAS
+thread (``vvtlab._blas``); the "BLAS threads" lines show what that limit is worth.
 "auto" is ``order=None`` (orders 1..8 scored), its time against the fixed-order fit
 of the order it picks (target <= 3x) and the fit it reaches against the best fixed
 order (target within 1 point).  Random SISO plants (seeded; N = 2000, order 4, filtered
@@ -75,21 +77,32 @@ def _fmt(x: float | None) -> str:
     return "U" if x is None else f"{x:.1f}"
 
 
-def _n4sid(u: np.ndarray, y: np.ndarray, n: int, br: int):  # type: ignore[no-untyped-def]
-    """nfoursid's whole pipeline for one order: (its state-space result, CPU s, the best
-    of :data:`REPEAT` runs)."""
+def _n4sid_once(u: np.ndarray, y: np.ndarray, n: int, br: int):  # type: ignore[no-untyped-def]
     import pandas as pd
     from nfoursid.nfoursid import NFourSID
+    cols = {f"u{j}": u[:, j] for j in range(u.shape[1])}
+    cols.update({f"y{j}": y[:, j] for j in range(y.shape[1])})
+    nf = NFourSID(pd.DataFrame(cols), output_columns=[f"y{j}" for j in range(y.shape[1])],
+                  input_columns=[f"u{j}" for j in range(u.shape[1])], num_block_rows=br)
+    nf.subspace_identification()
+    ss, _ = nf.system_identification(rank=n)
+    return ss
+
+
+def _n4sid(u: np.ndarray, y: np.ndarray, n: int, br: int):  # type: ignore[no-untyped-def]
+    """nfoursid's whole pipeline for one order: (its state-space result, CPU s), the best
+    of :data:`REPEAT` runs at the BLAS's default thread count and of as many with one
+    BLAS thread (``threadpoolctl``), so nfoursid is timed at its faster setting as vvtlab
+    is (vvtlab limits itself to one BLAS thread: ``vvtlab._blas``)."""
+    from threadpoolctl import threadpool_limits
     best = float("inf")
-    for _ in range(REPEAT):
-        t = time.process_time()
-        cols = {f"u{j}": u[:, j] for j in range(u.shape[1])}
-        cols.update({f"y{j}": y[:, j] for j in range(y.shape[1])})
-        nf = NFourSID(pd.DataFrame(cols), output_columns=[f"y{j}" for j in range(y.shape[1])],
-                      input_columns=[f"u{j}" for j in range(u.shape[1])], num_block_rows=br)
-        nf.subspace_identification()
-        ss, _ = nf.system_identification(rank=n)
-        best = min(best, time.process_time() - t)
+    ss = None
+    for limit in (None, 1):
+        with threadpool_limits(limit, user_api="blas"):
+            for _ in range(REPEAT):
+                t = time.process_time()
+                ss = _n4sid_once(u, y, n, br)
+                best = min(best, time.process_time() - t)
     return ss, best
 
 
@@ -122,7 +135,7 @@ def _time_evidence() -> bool:
 
 #: Every timing is the best of this many runs (CPU time; the machine is shared: the best
 #: run is the one least disturbed), the evidence time that of the same run.
-REPEAT = 3
+REPEAT = 5
 
 
 def _vv(u: np.ndarray, y: np.ndarray, order: int | None
@@ -143,11 +156,11 @@ def _vv(u: np.ndarray, y: np.ndarray, order: int | None
 
 
 def _split(total: float, tn: float) -> str:
-    """The "fit s", "x fit" and "evid s" columns of the last _vv call."""
+    """The "fit ms", "x fit" and "ev ms" columns of the last _vv call."""
     if not _TIMED[0]:
         return f"{'n/a':>6} {'n/a':>5} {'n/a':>6}"
     fit = total - _EVIDENCE[0]
-    return f"{fit:>6.2f} {fit / tn:>5.1f} {_EVIDENCE[0]:>6.2f}"
+    return f"{1e3 * fit:>6.1f} {fit / tn:>5.1f} {1e3 * _EVIDENCE[0]:>6.1f}"
 
 
 def _valfit(g: control.StateSpace, K: np.ndarray | None, u: np.ndarray, y: np.ndarray,
@@ -177,8 +190,8 @@ def run(name: str, predict: bool) -> None:
         stable = bool(np.all(np.abs(np.roots(a)) < 1))
         refs.append(float(fit_percent(y[ni:], yh[ni:])[0]) if stable or predict else None)
     print(f"   ARX na=nb=2: {_fmt(refs[0])}   ARX na=nb=4: {_fmt(refs[1])}")
-    print(f"{'order':>6} {'vvtlab':>8} {'cpu s':>6} {'n4sid s':>7} {'x':>5} "
-          f"{'fit s':>6} {'x fit':>5} {'evid s':>6} "
+    print(f"{'order':>6} {'vvtlab':>8} {'cpu ms':>6} {'n4 ms':>6} {'x':>5} "
+          f"{'fit ms':>6} {'x fit':>5} {'ev ms':>6} "
           f"{'N4SID br=10':>12} {'br=20':>7} {'br=40':>7} {'need':>6} {'ok':>3}")
     U, Yi = u[:ni, None], y[:ni, None]
     fixed: dict[int, tuple[float | None, float]] = {}
@@ -205,7 +218,8 @@ def run(name: str, predict: bool) -> None:
         need = max(c for c in [*refs, *cols] if c is not None) - 1.5
         ok = "yes" if fv is not None and round(fv, 1) >= round(need, 1) else "NO"
         split = _split(tv, tn)
-        print(f"{n:>6} {_fmt(fv) + unst:>8} {tv:>6.2f} {tn:>7.2f} {tv / tn:>5.1f} {split} " +
+        print(f"{n:>6} {_fmt(fv) + unst:>8} {1e3 * tv:>6.1f} {1e3 * tn:>6.1f} {tv / tn:>5.1f} "
+              f"{split} " +
               " ".join(f"{_fmt(c):>{w}}" for c, w in zip(cols, (12, 7, 7), strict=False)) +
               f" {need:>6.1f} {ok:>3}")
     res, ta = _vv(u[:ni], y[:ni], None)
@@ -213,7 +227,7 @@ def run(name: str, predict: bool) -> None:
     best = max((f for f, _ in fixed.values() if f is not None), default=float("nan"))
     t_fix = fixed.get(res.order, (None, float("nan")))[1]
     print(f"  auto: order {res.order}, fit {_fmt(fa)} (best fixed 2..8: {best:.1f}), "
-          f"cpu {ta:.2f} s = {ta / t_fix:.1f}x the fixed order-{res.order} fit")
+          f"cpu {1e3 * ta:.1f} ms = {ta / t_fix:.1f}x the fixed order-{res.order} fit")
     assert res.order_choice is not None
     print(f"        {res.order_choice.reason}")
 
@@ -233,8 +247,8 @@ def random_plants(count: int = 5, N: int = 2000, n: int = 4) -> None:
     print(f"\nrandom SISO plants, N = {N}, order {n}: fit % of the noise-free output on a "
           "fresh input")
     rng = np.random.default_rng(22)
-    print(f"{'plant':>6} {'vvtlab':>8} {'cpu s':>6} {'N4SID':>7} {'n4sid s':>7} {'x':>5} "
-          f"{'fit s':>6} {'x fit':>5} {'evid s':>6}")
+    print(f"{'plant':>6} {'vvtlab':>8} {'cpu ms':>6} {'N4SID':>7} {'n4 ms':>6} {'x':>5} "
+          f"{'fit ms':>6} {'x fit':>5} {'ev ms':>6}")
     for k in range(count):
         g = random_plant(rng, n)
         fu = sig.lfilter([1.0], [1.0, -0.5], rng.standard_normal(2 * N))
@@ -248,7 +262,8 @@ def random_plants(count: int = 5, N: int = 2000, n: int = 4) -> None:
         gn = control.ss(ss.a, ss.b, ss.c, ss.d, 1.0)
         fn = float(fit_percent(y0[N:], np.asarray(control.forced_response(
             gn, U=fu).outputs)[N:])[0])
-        print(f"{k:>6} {fv:>8.2f} {tv:>6.2f} {fn:>7.2f} {tn:>7.2f} {tv / tn:>5.1f} {split}")
+        print(f"{k:>6} {fv:>8.2f} {1e3 * tv:>6.1f} {fn:>7.2f} {1e3 * tn:>6.1f} {tv / tn:>5.1f} "
+              f"{split}")
 
 
 def markov_speed() -> None:
@@ -304,6 +319,40 @@ def _kernels_line() -> str:
             "loaded, one small identify)")
 
 
+def blas_threads() -> None:
+    """vvtlab with its one-BLAS-thread limit and without it (the BLAS's default count),
+    same data, same order: what ``vvtlab._blas`` is worth on this machine."""
+    from _timing import best_of  # benchmarks/_timing.py (here: the tests import this file)
+    from threadpoolctl import threadpool_info
+
+    from vvtlab import _blas
+    counts = sorted({d["num_threads"] for d in threadpool_info() if d["user_api"] == "blas"})
+    print(f"\nBLAS threads (default here: {counts}): vvtlab CPU and wall ms, best of {REPEAT}")
+    for name, n in (("exchanger", 6), ("robot-arm", 8)):
+        data = load_daisy(name)
+        if data is None:
+            continue
+        u, y = data
+        ni = int(0.6 * len(u))
+        u, y = u[:ni] - u[:ni].mean(), y[:ni] - y[:ni].mean()
+        row = []
+        for keep in (False, True):
+            _blas._KEEP = keep
+            try:
+                tc, _ = best_of(lambda u=u, y=y, n=n: _quiet(u, y, n), REPEAT, time.process_time)
+                tw, _ = best_of(lambda u=u, y=y, n=n: _quiet(u, y, n), REPEAT)
+            finally:
+                _blas._KEEP = False
+            row.append(f"{1e3 * tc:7.1f} cpu {1e3 * tw:7.1f} wall")
+        print(f"   {name} order {n}: one thread {row[0]}   default threads {row[1]}")
+
+
+def _quiet(u: np.ndarray, y: np.ndarray, n: int) -> vvtlab.Identification:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return vvtlab.identify(u, y, dt=1.0, q=40, order=n, method="general")
+
+
 def main() -> None:
     _TIMED[0] = _time_evidence()
     print(__doc__.splitlines()[0])
@@ -316,6 +365,7 @@ def main() -> None:
           "(a warning says so); (U) marks it.")
     random_plants()
     markov_speed()
+    blas_threads()
     print(_load())
 
 

@@ -126,6 +126,10 @@ def serve(*, port: int = 8050, host: str = "127.0.0.1", workdir: str | os.PathLi
         # the page's HTML is rendered from one kept session; the document is built
         # once, for the websocket, in whichever worker the browser's connection reaches
         pn.config.reuse_sessions = True
+    if start:  # this process is the server's: its identifications run in worker threads
+        from vvtlab._blas import one_blas_thread_for_this_process
+
+        one_blas_thread_for_this_process()
     server = pn.serve(
         {"/": page}, port=port, address=host, show=False, start=False,
         title="vvtlab workbench", allow_websocket_origin=sorted(set(origins)),

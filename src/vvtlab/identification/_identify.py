@@ -15,6 +15,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vvtlab._blas import one_blas_thread
 from vvtlab._validate import check_choice, check_integer
 from vvtlab.identification._band import (
     MIN_ESTIMATES,
@@ -496,113 +497,114 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
     >>> bool(np.allclose(same.markov, res.markov)), same.model.output_labels
     (True, ['y[0]'])
     """
-    check_choice(setup, "identify: setup", SETUPS)
-    check_choice(method, "identify: method", METHODS)
-    opts, old = _normalize(options, moved, setup, isinstance(data, Record))
-    popt, gopt, osel, topt = opts.prbs, opts.markov, opts.order_selection, opts.trust
-    gen_opt: GeneralOptions = opts.general
-    loop = opts.loop if opts.loop is not None else LoopOptions()
-    approach, controller_discretization = loop.approach, loop.discretization
-    rule, prbs_order, feedthrough = loop.rule, popt.prbs_order, gopt.feedthrough
-    command = loop.command
-    if isinstance(data, Record) and isinstance(command, str):
-        if command not in data.fast:
-            raise ValueError(f"identify: LoopOptions.command: {command!r} is not a fast "
-                             f"channel of the record (fast channels: {list(data.fast)})")
-        command = data.fast[command]
-    u, y, dt, t0, output_times, names = _arrays(data, y, dt, old.get("t0"),
-                                                old.get("output_times"), input, output)
-    d = check_dt(dt)
-    q = check_integer(q, "identify: q", lo=2)
-    want = _order_arg(order)
-    if setup in ("controller", "compensator") and controller is None:
-        raise ValueError(f"identify: controller is required for setup={setup!r}")
-    U, Y, ticks, cmd, notes = _data(u, y, output_times, command, d, t0, gopt.output_mode,
-                                    setup)
-    _check_shapes(setup, U.shape[1], Y.shape[1], q, want)
-    refuse_record(U, Y.shape[1], ticks, q, want)
-    route = _route(loop.loop_method, setup, ticks, cmd, approach)
-    # order=None: one ARX/OKID stage for every candidate, its observer sized for the
-    # largest (default_arx_order: at least 2 max_order)
-    kw = dict(dt=d, method=method, q=q, order=want if want is not None else osel.max_order,
-              prbs_order=prbs_order, prbs=popt, estimator=gopt)
-    st = _markov_stage(U, Y, ticks, cmd, route, setup, controller, controller_discretization,
-                       kw)
-    notes += st.notes
-    mk = st.markov
-    if mk.shape[0] < q + 1:
-        raise ValueError(f"q: q = {q} needs at least {q + 1} estimated Markov "
-                         f"parameters, the estimate has {mk.shape[0]} (raise the PRBS order "
-                         "or n_markov)")
-    if not feedthrough:
-        notes.append(f"feedthrough=False: estimated M_0 (max |M_0| = "
-                     f"{float(np.abs(mk[0]).max()):.3g}) set to 0")
-        mk = np.concatenate([np.zeros_like(mk[:1]), mk[1:]])
-    refine = None
-    if route != "command" and st.estimate.method == "general":
-        refine = (U, Y, ticks, gen_opt, feedthrough)
-    real = _Realizer(mk, q, d, route, setup, controller, approach, rule,
-                     controller_discretization, st.controller, refine)
-    first = qmarkov_cover(mk, q, None, dt=d)
-    dc_setup = setup if route != "command" else "open-loop"
-    data_dc = _data_dc(mk, dc_setup, controller, d, controller_discretization)
-    dc_why = dc_credibility(mk, _dc_channels(dc_setup, mk))
-    if dc_why is not None and np.isfinite(data_dc):
-        notes.append(f"data DC estimate {data_dc:.4g} not used ({dc_why}): no DC-sign check")
-        data_dc = float("nan")
-    choice = None
-    if want is None:
-        held = None
-        if osel.criterion == "validation":
-            held, why_not = _holdout_scorer(U, Y, ticks, st, route, setup, controller,
-                                            controller_discretization, kw, real, osel)
-        else:
-            why_not = "criterion 'in-sample' asked for"
-        # a growing Markov estimate is an unstable plant: stability is not asked of it
-        choice = _pick_order(real, first, data_dc, st.sim_input, Y, ticks, osel, held,
-                             why_not, dc_why, require_stable=not markov_grow(mk))
-        notes.append(f"order selection: {choice.reason}")
-        want = choice.order
-    rz = real(want)
-    ol = rz.open_loop
-    G = ol.model
-    notes.extend(rz.notes)
-    ev = _Evidence(U, Y, ticks, st, setup, route, controller, controller_discretization, d,
-                   est_len=gopt.fir_for(q), options=topt, prbs_order=prbs_order)
-    G, evid, rival, more = ev.choose(G, rz.closed_loop, gopt.event_estimator, gen_opt)
-    notes.extend(more)
-    kept_fir = rival is None or rival[0] == "output-error"
-    cont = (ol.continuous if ol.continuous is not None and kept_fir
-            else continuous_or_none(G, notes))
-    notes.extend(ol.notes)
-    closed = None if setup == "open-loop" else (
-        control.feedback(G * ol.controller, np.eye(Y.shape[1])) if route == "command"
-        else rz.closed_loop)
-    try:
-        band, why = ev.band(G, ol.controller, popt, output_error=not kept_fir, gen=gen_opt)
-    except (ValueError, np.linalg.LinAlgError) as exc:  # evidence must not break a result
-        band, why = None, NO_SEGMENTS if G.ninputs == 1 and G.noutputs == 1 else ""
-        notes.append(f"no uncertainty band: {exc}")
-    if band is None and why:
-        notes.append(f"no uncertainty band: {why}")
-    notes.extend(_unused(opts, st.estimate.method, refine is not None, choice is not None))
-    verdict = ev.verdict(G, evid, band, rival)
-    alarms = st.alarms + _model_alarms(G, choice, data_dc)
-    for msg in alarms + [n for n in notes if n.startswith("no continuous")]:
-        warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=2)
-    for msg in verdict.reasons:
-        warnings.warn(f"identify: not trusted: {msg}", RuntimeWarning, stacklevel=2)
-    res = Identification(
-        model=G, continuous=cont, markov=mk[:q], singular_values=first.singular_values,
-        suggested_order=first.suggested_order, order=want, q=q, closed_loop=closed,
-        open_loop_raw=ol.raw, cancelled=ol.cancelled, controller=ol.controller, setup=setup,
-        method=st.estimate.method, approach=approach, dt=d, estimate=st.estimate,
-        output_ratio=st.estimate.output_ratio, notes=tuple(notes + alarms),
-        loop_method="open-loop" if setup == "open-loop" else route, order_choice=choice,
-        band=band, command_estimate=st.command_estimate, predictor_gain=rz.gain,
-        validation=evid, trust=verdict, options=opts)
-    return label_identification(res, inputs=names[0] or signal_names(u),
-                                outputs=names[1] or signal_names(y))
+    with one_blas_thread():  # small tall solves: one BLAS thread (vvtlab._blas)
+        check_choice(setup, "identify: setup", SETUPS)
+        check_choice(method, "identify: method", METHODS)
+        opts, old = _normalize(options, moved, setup, isinstance(data, Record))
+        popt, gopt, osel, topt = opts.prbs, opts.markov, opts.order_selection, opts.trust
+        gen_opt: GeneralOptions = opts.general
+        loop = opts.loop if opts.loop is not None else LoopOptions()
+        approach, controller_discretization = loop.approach, loop.discretization
+        rule, prbs_order, feedthrough = loop.rule, popt.prbs_order, gopt.feedthrough
+        command = loop.command
+        if isinstance(data, Record) and isinstance(command, str):
+            if command not in data.fast:
+                raise ValueError(f"identify: LoopOptions.command: {command!r} is not a fast "
+                                 f"channel of the record (fast channels: {list(data.fast)})")
+            command = data.fast[command]
+        u, y, dt, t0, output_times, names = _arrays(data, y, dt, old.get("t0"),
+                                                    old.get("output_times"), input, output)
+        d = check_dt(dt)
+        q = check_integer(q, "identify: q", lo=2)
+        want = _order_arg(order)
+        if setup in ("controller", "compensator") and controller is None:
+            raise ValueError(f"identify: controller is required for setup={setup!r}")
+        U, Y, ticks, cmd, notes = _data(u, y, output_times, command, d, t0, gopt.output_mode,
+                                        setup)
+        _check_shapes(setup, U.shape[1], Y.shape[1], q, want)
+        refuse_record(U, Y.shape[1], ticks, q, want)
+        route = _route(loop.loop_method, setup, ticks, cmd, approach)
+        # order=None: one ARX/OKID stage for every candidate, its observer sized for the
+        # largest (default_arx_order: at least 2 max_order)
+        kw = dict(dt=d, method=method, q=q, order=want if want is not None else osel.max_order,
+                  prbs_order=prbs_order, prbs=popt, estimator=gopt)
+        st = _markov_stage(U, Y, ticks, cmd, route, setup, controller, controller_discretization,
+                           kw)
+        notes += st.notes
+        mk = st.markov
+        if mk.shape[0] < q + 1:
+            raise ValueError(f"q: q = {q} needs at least {q + 1} estimated Markov "
+                             f"parameters, the estimate has {mk.shape[0]} (raise the PRBS order "
+                             "or n_markov)")
+        if not feedthrough:
+            notes.append(f"feedthrough=False: estimated M_0 (max |M_0| = "
+                         f"{float(np.abs(mk[0]).max()):.3g}) set to 0")
+            mk = np.concatenate([np.zeros_like(mk[:1]), mk[1:]])
+        refine = None
+        if route != "command" and st.estimate.method == "general":
+            refine = (U, Y, ticks, gen_opt, feedthrough)
+        real = _Realizer(mk, q, d, route, setup, controller, approach, rule,
+                         controller_discretization, st.controller, refine)
+        first = qmarkov_cover(mk, q, None, dt=d)
+        dc_setup = setup if route != "command" else "open-loop"
+        data_dc = _data_dc(mk, dc_setup, controller, d, controller_discretization)
+        dc_why = dc_credibility(mk, _dc_channels(dc_setup, mk))
+        if dc_why is not None and np.isfinite(data_dc):
+            notes.append(f"data DC estimate {data_dc:.4g} not used ({dc_why}): no DC-sign check")
+            data_dc = float("nan")
+        choice = None
+        if want is None:
+            held = None
+            if osel.criterion == "validation":
+                held, why_not = _holdout_scorer(U, Y, ticks, st, route, setup, controller,
+                                                controller_discretization, kw, real, osel)
+            else:
+                why_not = "criterion 'in-sample' asked for"
+            # a growing Markov estimate is an unstable plant: stability is not asked of it
+            choice = _pick_order(real, first, data_dc, st.sim_input, Y, ticks, osel, held,
+                                 why_not, dc_why, require_stable=not markov_grow(mk))
+            notes.append(f"order selection: {choice.reason}")
+            want = choice.order
+        rz = real(want)
+        ol = rz.open_loop
+        G = ol.model
+        notes.extend(rz.notes)
+        ev = _Evidence(U, Y, ticks, st, setup, route, controller, controller_discretization, d,
+                       est_len=gopt.fir_for(q), options=topt, prbs_order=prbs_order)
+        G, evid, rival, more = ev.choose(G, rz.closed_loop, gopt.event_estimator, gen_opt)
+        notes.extend(more)
+        kept_fir = rival is None or rival[0] == "output-error"
+        cont = (ol.continuous if ol.continuous is not None and kept_fir
+                else continuous_or_none(G, notes))
+        notes.extend(ol.notes)
+        closed = None if setup == "open-loop" else (
+            control.feedback(G * ol.controller, np.eye(Y.shape[1])) if route == "command"
+            else rz.closed_loop)
+        try:
+            band, why = ev.band(G, ol.controller, popt, output_error=not kept_fir, gen=gen_opt)
+        except (ValueError, np.linalg.LinAlgError) as exc:  # evidence must not break a result
+            band, why = None, NO_SEGMENTS if G.ninputs == 1 and G.noutputs == 1 else ""
+            notes.append(f"no uncertainty band: {exc}")
+        if band is None and why:
+            notes.append(f"no uncertainty band: {why}")
+        notes.extend(_unused(opts, st.estimate.method, refine is not None, choice is not None))
+        verdict = ev.verdict(G, evid, band, rival)
+        alarms = st.alarms + _model_alarms(G, choice, data_dc)
+        for msg in alarms + [n for n in notes if n.startswith("no continuous")]:
+            warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=2)
+        for msg in verdict.reasons:
+            warnings.warn(f"identify: not trusted: {msg}", RuntimeWarning, stacklevel=2)
+        res = Identification(
+            model=G, continuous=cont, markov=mk[:q], singular_values=first.singular_values,
+            suggested_order=first.suggested_order, order=want, q=q, closed_loop=closed,
+            open_loop_raw=ol.raw, cancelled=ol.cancelled, controller=ol.controller, setup=setup,
+            method=st.estimate.method, approach=approach, dt=d, estimate=st.estimate,
+            output_ratio=st.estimate.output_ratio, notes=tuple(notes + alarms),
+            loop_method="open-loop" if setup == "open-loop" else route, order_choice=choice,
+            band=band, command_estimate=st.command_estimate, predictor_gain=rz.gain,
+            validation=evid, trust=verdict, options=opts)
+        return label_identification(res, inputs=names[0] or signal_names(u),
+                                    outputs=names[1] or signal_names(y))
 
 
 def _arrays(data: object, y: ArrayLike | None, dt: float | None, t0: float | None,

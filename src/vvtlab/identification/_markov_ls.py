@@ -9,6 +9,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import lapack
 
+from vvtlab._blas import one_blas_thread
 from vvtlab._validate import check_integer
 from vvtlab.identification._data import (
     MarkovEstimate,
@@ -190,6 +191,7 @@ def _observer_to_system(a: NDArray[np.float64], b: NDArray[np.float64], L: int
     return np.asarray(x, dtype=float).reshape(L, p, m)
 
 
+@one_blas_thread()
 def markov_general(u: ArrayLike, y: ArrayLike, n_markov: int, *, dt: float = 1.0,
                    arx_order: int = 10, feedthrough: bool = True, offset: bool = True,
                    output_ticks: ArrayLike | None = None) -> MarkovEstimate:
