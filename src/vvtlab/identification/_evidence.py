@@ -180,7 +180,10 @@ def _fir_share(e: F, Ux: F, ticks: NDArray[np.int64], length: int, total: float)
     minimum-norm solution of a dense SVD least squares instead.
     """
     K, m = e.size, Ux.shape[1]
-    L = int(min(length, max(1, K // (3 * m))))
+    # at most (K + 1) / (3 m + 1) lags: the K - L + 1 rows after the FIR's start must be
+    # at least 3 L m (the test below); K // (3 m) left too few rows whenever the FIR was
+    # cut to it (a 600-sample record: 401 rows for a 200-lag FIR), so no share at all
+    L = int(min(length, max(1, (K + 1) // (3 * m + 1))))
     sel = ticks >= L - 1
     kk = ticks[sel]
     if kk.size < 3 * L * m or total <= 0:

@@ -571,6 +571,7 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
         notes.extend(rz.notes)
         ev = _Evidence(U, Y, ticks, st, setup, route, controller, controller_discretization, d,
                        est_len=gopt.fir_for(q), options=topt, prbs_order=prbs_order)
+        ev.predictor = rz.gain  # an innovation-form model: judged on one-step prediction
         G, evid, rival, more = ev.choose(G, rz.closed_loop, gopt.event_estimator, gen_opt)
         notes.extend(more)
         kept_fir = rival is None or rival[0] == "output-error"
@@ -961,6 +962,33 @@ class _Evidence:
         self.prbs_order = prbs_order
         self.Uc = U - U.mean(axis=0)
         self.tk = np.arange(U.shape[0]) if ticks is None else ticks
+        #: the one-step predictor gain of the model being judged (a prediction-error fit of
+        #: an unstable plant, open loop, output at every tick), or None
+        self.predictor: NDArray[np.float64] | None = None
+
+    def _one_step(self, G: control.StateSpace) -> tuple[NDArray[np.float64], str] | None:
+        """The innovation-form model's one-step prediction of the record (its predictor
+        ``A - K C`` run from rest on the input and the measured output) when the plant
+        model is unstable (its simulation would diverge); None when it is stable, has no
+        gain, or its predictor is unstable."""
+        K = self.predictor
+        if (K is None or self.setup != "open-loop" or self.ticks is not None
+                or K.shape != (G.nstates, G.noutputs)):
+            return None
+        from vvtlab.identification._pem import simulate, spectral_radius
+
+        A, B, C, D = (np.asarray(M, dtype=float) for M in (G.A, G.B, G.C, G.D))
+        Ap = A - K @ C
+        if (not not_asymptotically_stable(spectral_radius(A))
+                or not_asymptotically_stable(spectral_radius(Ap))):
+            return None
+        Yc = self.Y - self.Y.mean(axis=0)
+        pred = simulate(Ap, np.hstack([B - K @ D, K]), C,
+                        np.hstack([D, np.zeros((C.shape[0], K.shape[1]))]),
+                        np.hstack([self.Uc, Yc]))
+        return pred, ("one-step prediction of the innovation-form model (its predictor "
+                      "A - K C from rest, on the input and the measured output): the plant "
+                      "model is unstable, so a free-run simulation would diverge")
 
     def validate(self, G: control.StateSpace, closed: control.StateSpace | None
                  ) -> RecordValidation | None:
@@ -974,8 +1002,8 @@ class _Evidence:
                                            n_out=G.ninputs, method=self._how)
             except (ValueError, TypeError):
                 Kd = None
-        out = simulate_on_record(G, self.setup, self.route, closed, Kd, self.Uc,
-                                 self.ticks)
+        out = self._one_step(G) or simulate_on_record(G, self.setup, self.route, closed, Kd,
+                                                      self.Uc, self.ticks)
         if out is None or not np.all(np.isfinite(out[0])):
             return None
         sim, kind = out
@@ -1047,6 +1075,8 @@ class _Evidence:
         setup = "command" if self.route == "command" else self.setup
         k = 0 if est.per_period is None else est.per_period.shape[0]
         refit = self.route == "command" or self.setup == "open-loop"
+        if siso and self._one_step(G) is not None and k < MIN_ESTIMATES:
+            return self._prediction_band(G, popt, gen), short
         if siso and (output_error or (refit and k < MIN_ESTIMATES)):
             return self._oe_band(G, popt, gen), short
         unformed = short if siso else (
@@ -1113,6 +1143,36 @@ class _Evidence:
         return model_band(G, models, dt=self.dt, K=self.Kd, coverage=popt.band_coverage,
                           lowest=1.0 / (min(b - a for a, b in bounds) * self.dt),
                           source=source.replace("FIR least squares", "output-error fit"))
+
+    def _prediction_band(self, G: control.StateSpace, popt: PrbsOptions,
+                         gen: GeneralOptions) -> ResponseBand | None:
+        """Band of an innovation-form model of an unstable plant: the one-step
+        prediction-error fit repeated on each period (or segment) alone, started from the
+        whole-record model and its gain (the criterion that model was refined on; an
+        output-error fit would first reflect the unstable poles, a different plant)."""
+        from vvtlab.identification import _pem
+
+        K = self.predictor
+        assert K is not None
+        bounds, source = segments(self.U.shape[0], 0, self._period())
+        A, B, C, D = (np.asarray(M, dtype=float) for M in (G.A, G.B, G.C, G.D))
+        models = []
+        for a, b in bounds:
+            if b - a < 10 * (G.nstates + 1):
+                return None
+            Us, Ys = self.U[a:b], self.Y[a:b]
+            try:
+                fit = _pem.refine(A, C, Us - Us.mean(axis=0), Ys - Ys.mean(axis=0), None,
+                                  criterion="prediction", B0=B, D0=D, K0=K,
+                                  feedthrough=bool(np.any(D != 0)), max_nfev=gen.max_nfev,
+                                  regularization=gen.regularization)
+            except (ValueError, np.linalg.LinAlgError):
+                return None
+            models.append(control.StateSpace(fit.A, fit.B, fit.C, fit.D, self.dt))
+        return model_band(G, models, dt=self.dt, K=self.Kd, coverage=popt.band_coverage,
+                          lowest=1.0 / (min(b - a for a, b in bounds) * self.dt),
+                          source=source.replace("FIR least squares",
+                                                "one-step prediction-error fit"))
 
     def verdict(self, G: control.StateSpace, val: RecordValidation | None,
                 band: ResponseBand | None,
