@@ -24,19 +24,22 @@ from vvtlab.identification import TrustOptions, identify
 from vvtlab.identification._evidence import record_validation
 
 
-def _unstable_record(seed: int, N: int = 1000) -> tuple[np.ndarray, np.ndarray]:
-    """An unstable second-order plant (poles 1.05 and 0.8, zero -0.5) held by a
+def _unstable_record(seed: int, N: int = 1000, poles: tuple[float, ...] = (1.05, 0.8),
+                     b: tuple[float, ...] = (0.1, 0.05)) -> tuple[np.ndarray, np.ndarray]:
+    """An unstable plant (by default poles 1.05 and 0.8, zero -0.5) held by a
     proportional feedback ``u = r - 0.8 y_measured`` (an unstable plant is run stabilized),
-    r seeded white, output noise 0.02 (about 2 % of the output's standard deviation):
-    (u, y) as recorded."""
+    r seeded white, output noise 0.02 (a few % of the output's standard deviation):
+    (u, y) as recorded.  ``b`` are the numerator's coefficients of z^-1, z^-2, ..."""
     rng = np.random.default_rng(seed)
-    a = np.poly([1.05, 0.8])
+    a = np.poly(poles)
+    na, nb = len(a) - 1, len(b)
     r, e = rng.standard_normal(N), rng.standard_normal(N)
     x = np.zeros(N)
     u, y = np.zeros(N), np.zeros(N)
     for t in range(N):
-        if t >= 2:
-            x[t] = -a[1] * x[t - 1] - a[2] * x[t - 2] + 0.1 * u[t - 1] + 0.05 * u[t - 2]
+        if t >= max(na, nb):
+            x[t] = (-sum(a[i] * x[t - i] for i in range(1, na + 1))
+                    + sum(b[i - 1] * u[t - i] for i in range(1, nb + 1)))
         y[t] = x[t] + 0.02 * e[t]
         u[t] = r[t] - 0.8 * y[t]
     return u, y
@@ -78,6 +81,59 @@ def test_a_model_that_misses_the_unstable_pole_fails_its_validation() -> None:
     assert good.validation is not None and good.validation.passed
     assert bad.validation is not None and not bad.validation.passed
     assert not bad.trust.trusted
+
+
+def test_a_one_step_residual_that_the_input_still_explains_fails() -> None:
+    """A third-order unstable plant (poles 1.05, 0.8, -0.6) fitted at order 2: the model
+    keeps the unstable and the 0.8 pole and misses -0.6; its one-step fit is still 96 %
+    (the predictor leans on the measured output), but its residual depends on the input
+    (the cross-correlation test), so the validation fails and the model is not trusted.
+    At order 3 it passes.  Judged as before by the FIR share of the output variance,
+    the wrong model's share was 0.09 % and it passed."""
+    u, y = _unstable_record(2, poles=(1.05, 0.8, -0.6), b=(0.1, 0.05, 0.04))
+    wrong, right = _identify(u, y, 2), _identify(u, y, 3)
+    assert wrong.validation is not None and right.validation is not None
+    assert "one-step prediction" in wrong.validation.kind
+    assert wrong.validation.fit > 90.0
+    assert wrong.validation.independence_pvalue < 0.01 and not wrong.validation.passed
+    assert "still depends on the input" in wrong.validation.reading
+    assert not wrong.trust.trusted
+    assert right.validation.passed and right.validation.independence_pvalue > 0.01
+
+
+def test_the_one_step_rule_on_seeded_records_it_was_not_tuned_on() -> None:
+    """Records the rule's level was not chosen on (seeds 101-110; the docstring of
+    ``_one_step_reading`` reports seeds 1-30): right-order fits pass, the order-2 fits
+    of the third-order plant mostly fail.  Bounds: at most 1 false alarm in 10 at a 1 %
+    level (a binomial tail of 4e-3 for independent tests), at least 7 of 10 caught (27/30
+    on seeds 1-30)."""
+    false_alarm = caught = 0
+    for seed in range(101, 111):
+        u, y = _unstable_record(seed)
+        v = _identify(u, y, 2).validation
+        assert v is not None and "one-step prediction" in v.kind
+        false_alarm += not v.passed
+        u, y = _unstable_record(seed, poles=(1.05, 0.8, -0.6), b=(0.1, 0.05, 0.04))
+        w = _identify(u, y, 2).validation
+        assert w is not None
+        caught += not w.passed
+    assert false_alarm <= 1
+    assert caught >= 7
+
+
+def test_an_unstable_model_without_a_stable_predictor_is_not_validated() -> None:
+    """Seed 26: the order-2 fit's predictor has a pole at 0.999999 (within the 1e-6 unit
+    circle margin), so there is no one-step validation; the simulation from the input
+    used to stand in (fit -1e22 %, and the FIR share read its residual as "no
+    input-driven error", passed).  Now there is no validation, and the verdict says why."""
+    u, y = _unstable_record(26)
+    res = _identify(u, y, 2)
+    rho = np.max(np.abs(np.linalg.eigvals(res.model.A - res.predictor_gain @ res.model.C)))
+    if rho < 1.0 - 1e-6:
+        pytest.skip(f"this machine's fit has a stable predictor (radius {rho:.8f})")
+    assert res.validation is None
+    assert not res.trust.trusted
+    assert any("cannot validate it" in r for r in res.trust.reasons)
 
 
 def test_the_ball_and_beam_record_is_judged_on_prediction() -> None:

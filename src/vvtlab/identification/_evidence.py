@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import control
 import numpy as np
@@ -62,8 +63,14 @@ class RecordValidation:
         Fraction of the output variance that a least-squares FIR from the excitation
         to the residual explains (its expected noise pick-up removed): the model's
         input-driven error.  Near 0 for a model that misses nothing the data show.
+        For a one-step prediction (a model of an unstable plant, ``kind`` says so) the
+        fraction is of the one-step residual's variance instead, reported and not
+        judged (see ``passed``).
     passed : bool
-        ``error_share <= TrustOptions.error_share``.
+        ``error_share <= TrustOptions.error_share``; for a one-step prediction, the
+        residual independent of the excitation (``independent``): the predictor's
+        residual is small whether or not the model is right, and the share is biased
+        under feedback.
     reading : str
         One line: what the numbers mean and what to do.
     """
@@ -205,12 +212,15 @@ def _fir_share(e: F, Ux: F, ticks: NDArray[np.int64], length: int, total: float)
 
 
 def record_validation(sim: F, Y: F, U: F, ticks: NDArray[np.int64], *, warmup: int,
-                      kind: str, fir_length: int, options: TrustOptions
+                      kind: str, fir_length: int, options: TrustOptions,
+                      relative_to: Literal["output", "residual"] = "output"
                       ) -> RecordValidation:
     """Judge the model output ``sim`` (at the measured samples) against ``Y`` (SISO).
 
     ``U`` is the excitation on the fast grid (means removed), ``ticks`` the samples'
-    ticks.  Deviations from the means after ``warmup``.
+    ticks.  Deviations from the means after ``warmup``.  ``relative_to``: the input-driven
+    share is of the output's variance (a simulation) or of the residual's (a one-step
+    prediction, see :class:`RecordValidation`).
     """
     y, ym = Y[:, 0].astype(float), sim[:, 0].astype(float)
     w = int(min(warmup, max(0, y.size - 3 * MAX_LAG - 10)))
@@ -222,28 +232,70 @@ def record_validation(sim: F, Y: F, U: F, ticks: NDArray[np.int64], *, warmup: i
         pw, pi = float(ra.whiteness_pvalue[0]), float(ra.independence_pvalue[0])
     else:
         pw = pi = float("nan")
-    total = float(np.sum(yc[w:] ** 2))
+    ew = e[w:] - e[w:].mean()
+    total = float(np.sum(yc[w:] ** 2)) if relative_to == "output" else float(ew @ ew)
     share = _fir_share(e[w:], U, ticks[w:], fir_length, total) if np.isfinite(fit) \
         else float("nan")
-    passed = bool(np.isfinite(share) and share <= options.error_share)
-    if not np.isfinite(share):
-        reading = (f"fit {fit:.1f} %; too few samples to test the residual against the "
-                   "input: record longer to validate")
-    elif passed:
-        reading = (f"fit {fit:.1f} %: the residual holds no input-driven error beyond "
-                   f"{100 * options.error_share:g} % of the output variance "
-                   f"({100 * max(share, 0.0):.2g} %); what is left is noise or "
-                   "disturbance, not model error")
+    if relative_to == "residual":
+        passed, reading = _one_step_reading(fit, share, pi)
     else:
-        reading = (f"fit {fit:.1f} %: {100 * share:.2g} % of the output variance is "
-                   "input-driven error the model misses (above "
-                   f"{100 * options.error_share:g} %): try another order, "
-                   "MarkovOptions(event_estimator='output-error'), or a longer FIR "
-                   "(MarkovOptions.fir_length)")
+        passed, reading = _simulation_reading(fit, share, options)
     return RecordValidation(fit=fit, kind=kind, warmup=w, samples=int(y.size - w),
                             white=bool(pw > 0.01), independent=bool(pi > 0.01),
                             whiteness_pvalue=pw, independence_pvalue=pi,
                             error_share=float(share), passed=passed, reading=reading)
+
+
+def _simulation_reading(fit: float, share: float, options: TrustOptions
+                        ) -> tuple[bool, str]:
+    """(passed, reading) of a simulation: the input-driven share of the output variance
+    at most ``options.error_share``."""
+    passed = bool(np.isfinite(share) and share <= options.error_share)
+    if not np.isfinite(share):
+        return passed, (f"fit {fit:.1f} %; too few samples to test the residual against "
+                        "the input: record longer to validate")
+    if passed:
+        return passed, (f"fit {fit:.1f} %: the residual holds no input-driven error beyond "
+                        f"{100 * options.error_share:g} % of the output variance "
+                        f"({100 * max(share, 0.0):.2g} %); what is left is noise or "
+                        "disturbance, not model error")
+    return passed, (f"fit {fit:.1f} %: {100 * share:.2g} % of the output variance is "
+                    "input-driven error the model misses (above "
+                    f"{100 * options.error_share:g} %): try another order, "
+                    "MarkovOptions(event_estimator='output-error'), or a longer FIR "
+                    "(MarkovOptions.fir_length)")
+
+
+#: Level of the one-step residual's independence test (the same 1 % as
+#: :attr:`RecordValidation.independent`).
+ONE_STEP_LEVEL = 0.01
+
+
+def _one_step_reading(fit: float, share: float, p_indep: float) -> tuple[bool, str]:
+    """(passed, reading) of a one-step prediction: its residual independent of the input
+    (the prewhitened cross-correlation test, :data:`ONE_STEP_LEVEL`).
+
+    Why not the FIR share: the predictor leans on the measured output, so its residual
+    is far below the output variance whether the model is right or not (a third-order
+    unstable plant fitted at order 2: 0.09 % of it), and relative to the residual's own
+    variance the share false-alarms under feedback, where past inputs carry past noise
+    into a coloured residual (30 seeded closed-loop records of a second-order unstable
+    plant, fitted at the right order: 6 above 5 %; the independence test: none below
+    1 %, while it caught 27/30 and 19/30 of two under-fitted plants;
+    ``tests/test_identification_unstable_evidence.py``).  The share is reported.
+    """
+    if not np.isfinite(p_indep):
+        return False, (f"fit {fit:.1f} % (one-step); too few samples to test the residual "
+                       "against the input: record longer to validate")
+    what = (f"; the input's FIR explains {100 * max(share, 0.0):.2g} % of the residual's "
+            "variance (reported, not judged: feedback biases it)") if np.isfinite(share) \
+        else ""
+    if p_indep > ONE_STEP_LEVEL:
+        return True, (f"fit {fit:.1f} % (one-step): the residual is independent of the "
+                      f"input (p = {p_indep:.2g}){what}")
+    return False, (f"fit {fit:.1f} % (one-step): the residual still depends on the input "
+                   f"(p = {p_indep:.2g} < {ONE_STEP_LEVEL:g}): the model misses input "
+                   f"dynamics; try another order{what}")
 
 
 def combine_validations(per: list[RecordValidation], names: list[str]

@@ -965,6 +965,8 @@ class _Evidence:
         #: the one-step predictor gain of the model being judged (a prediction-error fit of
         #: an unstable plant, open loop, output at every tick), or None
         self.predictor: NDArray[np.float64] | None = None
+        #: why the record could not validate the model, when that is itself a finding
+        self.unvalidated: str | None = None
 
     def _one_step(self, G: control.StateSpace) -> tuple[NDArray[np.float64], str] | None:
         """The innovation-form model's one-step prediction of the record (its predictor
@@ -1002,8 +1004,17 @@ class _Evidence:
                                            n_out=G.ninputs, method=self._how)
             except (ValueError, TypeError):
                 Kd = None
-        out = self._one_step(G) or simulate_on_record(G, self.setup, self.route, closed, Kd,
-                                                      self.Uc, self.ticks)
+        one = self._one_step(G)
+        if one is None and self.setup == "open-loop" and G.nstates and \
+                not_asymptotically_stable(float(np.max(np.abs(np.linalg.eigvals(G.A))))):
+            # its simulation from the input diverges: a fit of -1e22 % whose residual the
+            # FIR share read as "no input-driven error" (a 1e-6-margin predictor fell here)
+            self.unvalidated = ("the model is unstable and has no stable one-step "
+                                "predictor, so the record cannot validate it (its "
+                                "simulation from the input diverges)")
+            return None
+        out = one or simulate_on_record(G, self.setup, self.route, closed, Kd, self.Uc,
+                                        self.ticks)
         if out is None or not np.all(np.isfinite(out[0])):
             return None
         sim, kind = out
@@ -1011,9 +1022,11 @@ class _Evidence:
         p = self.Y.shape[1]
         if sim.ndim != 2 or sim.shape[1] != p:
             return None
+        of: Literal["output", "residual"] = (
+            "residual" if kind.startswith("one-step prediction") else "output")
         per = [record_validation(sim[self.tk][:, [j]], self.Y[:, [j]], self.Uc, self.tk,
                                  warmup=warm, kind=kind, fir_length=self.fir_len,
-                                 options=self.opt) for j in range(p)]
+                                 options=self.opt, relative_to=of) for j in range(p)]
         return per[0] if p == 1 else combine_validations(per, [f"output {j}" for j in range(p)])
 
     def choose(self, G: control.StateSpace, closed: control.StateSpace | None, which: str,
@@ -1179,13 +1192,20 @@ class _Evidence:
                 rival: tuple[str, control.StateSpace, float] | None) -> TrustVerdict:
         reasons: list[str] = []
         checks: list[str] = []
-        if val is not None:
+        if val is not None and val.kind.startswith("one-step prediction"):
+            checks.append(f"validation fit {val.fit:.1f} % (one-step), residual against the "
+                          f"input: p = {val.independence_pvalue:.2g}")
+            if not val.passed and np.isfinite(val.independence_pvalue):
+                reasons.append(f"the record's own validation fails: {val.reading}")
+        elif val is not None:
             checks.append(f"validation fit {val.fit:.1f} %, input-driven error "
                           f"{100 * val.error_share:.2g} %")
             if not val.passed and np.isfinite(val.error_share):
                 reasons.append(f"the record's own validation fails: {val.reading}")
         else:
             checks.append("no validation on the record")
+            if self.unvalidated is not None:
+                reasons.append(self.unvalidated)
         r, c = band_checks(band, self.opt, loop=self.setup in ("controller", "compensator"))
         reasons += r
         checks += c
