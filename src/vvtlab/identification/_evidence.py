@@ -17,6 +17,7 @@ from typing import Literal
 import control
 import numpy as np
 import scipy.linalg
+import scipy.stats
 from numpy.typing import NDArray
 
 from vvtlab.identification._band import ResponseBand
@@ -66,6 +67,15 @@ class RecordValidation:
         For a one-step prediction (a model of an unstable plant, ``kind`` says so) the
         fraction is of the one-step residual's variance instead, reported and not
         judged (see ``passed``).
+    nonlinear_share, nonlinear_pvalue, nonlinear_of_residual : float
+        The residual's nonlinear dependence on the input (:func:`nonlinear_test`): the
+        fraction of the output variance that Hermite terms of the model output (its
+        square and cube: a static nonlinearity after the dynamics, a saturation) and,
+        in open loop, the model driven by the input's square and cube (one before the
+        dynamics) explain beyond its linear terms; the F-test's p-value of those
+        terms; and the same energy as a fraction of the residual's.  ``nan`` where not
+        tested (a one-step prediction, too few samples).  Reported, and judged by
+        :class:`TrustVerdict` only above ``TrustOptions.error_share``.
     passed : bool
         ``error_share <= TrustOptions.error_share``; for a one-step prediction, the
         residual independent of the excitation (``independent``): the predictor's
@@ -86,11 +96,15 @@ class RecordValidation:
     error_share: float
     passed: bool
     reading: str
+    nonlinear_share: float = float("nan")
+    nonlinear_pvalue: float = float("nan")
+    nonlinear_of_residual: float = float("nan")
 
     def _summary(self) -> Summary:
         return Summary("RecordValidation", (
             ("fit", f"{self.fit:.1f} % ({self.kind})"),
             ("input-driven error", f"{100 * self.error_share:.2g} % of the output variance"),
+            ("nonlinear part", nonlinear_text(self)),
             ("residual", f"independent of the input: {self.independent} "
                          f"(p = {self.independence_pvalue:.2g}); white: {self.white}"),
             ("reading", self.reading)))
@@ -213,14 +227,16 @@ def _fir_share(e: F, Ux: F, ticks: NDArray[np.int64], length: int, total: float)
 
 def record_validation(sim: F, Y: F, U: F, ticks: NDArray[np.int64], *, warmup: int,
                       kind: str, fir_length: int, options: TrustOptions,
-                      relative_to: Literal["output", "residual"] = "output"
-                      ) -> RecordValidation:
+                      relative_to: Literal["output", "residual"] = "output",
+                      driven: F | None = None) -> RecordValidation:
     """Judge the model output ``sim`` (at the measured samples) against ``Y`` (SISO).
 
     ``U`` is the excitation on the fast grid (means removed), ``ticks`` the samples'
     ticks.  Deviations from the means after ``warmup``.  ``relative_to``: the input-driven
     share is of the output's variance (a simulation) or of the residual's (a one-step
-    prediction, see :class:`RecordValidation`).
+    prediction, see :class:`RecordValidation`).  ``driven``: the model's outputs (at the
+    samples, one column each) from the Hermite square and cube of each input, for the
+    nonlinearity test (:func:`nonlinear_test`); None: the model-output terms alone.
     """
     y, ym = Y[:, 0].astype(float), sim[:, 0].astype(float)
     w = int(min(warmup, max(0, y.size - 3 * MAX_LAG - 10)))
@@ -236,14 +252,103 @@ def record_validation(sim: F, Y: F, U: F, ticks: NDArray[np.int64], *, warmup: i
     total = float(np.sum(yc[w:] ** 2)) if relative_to == "output" else float(ew @ ew)
     share = _fir_share(e[w:], U, ticks[w:], fir_length, total) if np.isfinite(fit) \
         else float("nan")
+    nl = (float("nan"),) * 3
     if relative_to == "residual":
         passed, reading = _one_step_reading(fit, share, pi)
     else:
         passed, reading = _simulation_reading(fit, share, options)
+        if np.isfinite(fit) and y.size - w >= 3 * MAX_LAG + 10:
+            nl = nonlinear_test(e[w:], mc[w:], None if driven is None else driven[w:],
+                                total, inputs=U[ticks[w:]])
     return RecordValidation(fit=fit, kind=kind, warmup=w, samples=int(y.size - w),
                             white=bool(pw > 0.01), independent=bool(pi > 0.01),
                             whiteness_pvalue=pw, independence_pvalue=pi,
-                            error_share=float(share), passed=passed, reading=reading)
+                            error_share=float(share), passed=passed, reading=reading,
+                            nonlinear_share=nl[0], nonlinear_pvalue=nl[1],
+                            nonlinear_of_residual=nl[2])
+
+
+#: Lags (0, 1, 2) of each term of :func:`nonlinear_test`: a little dynamics around a
+#: static nonlinearity (a sensor or an actuator with its own lag).
+NL_LAGS = 3
+#: Lags of the linear FIR in :func:`nonlinear_test`'s base model.
+NL_FIR = 40
+#: Level of :func:`nonlinear_test`'s F-test.
+NL_LEVEL = 0.01
+
+
+def hermite_terms(x: F) -> tuple[F, F]:
+    """The probabilists' Hermite polynomials He2, He3 of ``x`` standardized: ``x^2 - 1``
+    and ``x^3 - 3 x``, orthogonal to each other and to ``x`` for a Gaussian ``x``, so
+    they carry what a linear term cannot."""
+    sd = float(np.std(x))
+    z = (x - x.mean()) / sd if sd > 0 else np.zeros_like(x)
+    return z ** 2 - 1.0, z ** 3 - 3.0 * z
+
+
+def _lags(b: F) -> list[F]:
+    return [np.r_[np.zeros(k), b[:b.size - k]] for k in range(NL_LAGS)]
+
+
+def nonlinear_test(e: F, model_out: F, driven: F | None, total: float,
+                   inputs: F | None = None) -> tuple[float, float, float]:
+    """How much of the residual ``e`` is a nonlinear function of the input: (share of the
+    output energy ``total``, F-test p-value, share of the residual's energy).
+
+    Nested least squares (a Billings-Voon-style test in regression form): the base is
+    a constant, lags 0..2 of the model output ``m`` and an FIR of :data:`NL_FIR` lags of
+    each column of ``inputs`` (the input at the samples: a linear misfit stays in the
+    base instead of leaking into the nonlinear terms); the full model adds lags 0..2
+    of He2(m), He3(m) (a static nonlinearity after the dynamics: a saturation, a
+    square law) and of each column of ``driven`` (the model driven by He2/He3 of an
+    input: a nonlinearity before the dynamics).  The energy the added terms explain,
+    less their expected pick-up of noise (``q / K`` of the base residual), is the
+    share.  A binary input (PRBS) has no He2 and its He3 is linear: those terms add
+    nothing, as they should.  Measured (``tests/test_identification_nonlinear.py``):
+    seeded linear plants at 2-30 % noise, right or under-fitted order, 0.01 % or less of
+    the output variance; a square law, a saturation or a square-law input 4-14 %.
+    """
+    K = e.size
+    m = model_out - model_out.mean()
+    sd = float(np.std(m))
+    if sd == 0 or K < 20 * NL_LAGS:
+        return float("nan"), float("nan"), float("nan")
+    h2, h3 = hermite_terms(m)
+    base = [np.ones(K), *_lags(m / sd)]
+    if inputs is not None:
+        L = int(min(NL_FIR, K // 20))
+        for j in range(inputs.shape[1]):
+            x = inputs[:, j] - inputs[:, j].mean()
+            base += [np.r_[np.zeros(k), x[:K - k]] for k in range(L)]
+    extra = _lags(h2) + _lags(h3)
+    if driven is not None:
+        for j in range(driven.shape[1]):
+            col = driven[:, j] - driven[:, j].mean()
+            s = float(np.std(col))
+            if s > 0:
+                extra += _lags(col / s)
+    B, Fm = np.column_stack(base), np.column_stack(base + extra)
+    rb = e - B @ np.linalg.lstsq(B, e, rcond=None)[0]
+    rf = e - Fm @ np.linalg.lstsq(Fm, e, rcond=None)[0]
+    sb, sf = float(rb @ rb), float(rf @ rf)
+    q, dof = len(extra), K - Fm.shape[1]
+    if sb <= 0 or dof <= 0 or total <= 0:
+        return float("nan"), float("nan"), float("nan")
+    gain = max(sb - sf, 0.0)
+    stat = (gain / q) / max(sf / dof, 1e-300)
+    p = float(scipy.stats.f.sf(stat, q, dof))
+    return float((gain - q / K * sb) / total), p, float(gain / sb)
+
+
+def nonlinear_text(v: RecordValidation) -> str:
+    """One line on :func:`nonlinear_test`'s numbers of ``v``."""
+    if not np.isfinite(v.nonlinear_share):
+        return "not tested"
+    sig = v.nonlinear_pvalue < NL_LEVEL
+    return (f"{100 * max(v.nonlinear_share, 0.0):.2g} % of the output variance "
+            f"({100 * v.nonlinear_of_residual:.2g} % of the residual; F-test p = "
+            f"{v.nonlinear_pvalue:.2g}: " + ("significant" if sig else "not significant")
+            + ")")
 
 
 def _simulation_reading(fit: float, share: float, options: TrustOptions
@@ -317,7 +422,11 @@ def combine_validations(per: list[RecordValidation], names: list[str]
                             independent=all(v.independent for v in per),
                             whiteness_pvalue=pw, independence_pvalue=pi,
                             error_share=worst([v.error_share for v in per], max),
-                            passed=all(v.passed for v in per), reading=reading)
+                            passed=all(v.passed for v in per), reading=reading,
+                            nonlinear_share=worst([v.nonlinear_share for v in per], max),
+                            nonlinear_pvalue=worst([v.nonlinear_pvalue for v in per], min),
+                            nonlinear_of_residual=worst(
+                                [v.nonlinear_of_residual for v in per], max))
 
 
 def simulate_on_record(G: control.StateSpace, setup: str, route: str,

@@ -30,11 +30,14 @@ from vvtlab.identification._closedloop import controller_statespace
 from vvtlab.identification._cover import CoverRealization, qmarkov_cover
 from vvtlab.identification._data import MarkovEstimate, as_2d, check_dt
 from vvtlab.identification._evidence import (
+    NL_LEVEL,
     RecordValidation,
     TrustVerdict,
     band_checks,
     combine_validations,
     disagreement,
+    hermite_terms,
+    nonlinear_text,
     record_validation,
     simulate_on_record,
 )
@@ -968,6 +971,21 @@ class _Evidence:
         #: why the record could not validate the model, when that is itself a finding
         self.unvalidated: str | None = None
 
+    def _driven(self, G: control.StateSpace) -> NDArray[np.float64] | None:
+        """The plant model driven by the Hermite square and cube of each input alone, at
+        the output samples: ``(K, p, 2 m)`` (the nonlinearity test's terms for a
+        nonlinearity before the dynamics, :func:`nonlinear_test`); None if unstable."""
+        from vvtlab.identification._pem import simulate, spectral_radius
+
+        A, B, C, D = (np.asarray(M, dtype=float) for M in (G.A, G.B, G.C, G.D))
+        if G.nstates and not_asymptotically_stable(spectral_radius(A)):
+            return None
+        cols = []
+        for i in range(self.Uc.shape[1]):
+            for h in hermite_terms(self.Uc[:, i]):
+                cols.append(simulate(A, B[:, [i]], C, D[:, [i]], h[:, None])[self.tk])
+        return np.stack(cols, axis=2)
+
     def _one_step(self, G: control.StateSpace) -> tuple[NDArray[np.float64], str] | None:
         """The innovation-form model's one-step prediction of the record (its predictor
         ``A - K C`` run from rest on the input and the measured output) when the plant
@@ -1024,9 +1042,12 @@ class _Evidence:
             return None
         of: Literal["output", "residual"] = (
             "residual" if kind.startswith("one-step prediction") else "output")
+        driven = self._driven(G) if of == "output" and self.setup == "open-loop" else None
         per = [record_validation(sim[self.tk][:, [j]], self.Y[:, [j]], self.Uc, self.tk,
                                  warmup=warm, kind=kind, fir_length=self.fir_len,
-                                 options=self.opt, relative_to=of) for j in range(p)]
+                                 options=self.opt, relative_to=of,
+                                 driven=None if driven is None else driven[:, j, :])
+               for j in range(p)]
         return per[0] if p == 1 else combine_validations(per, [f"output {j}" for j in range(p)])
 
     def choose(self, G: control.StateSpace, closed: control.StateSpace | None, which: str,
@@ -1202,6 +1223,18 @@ class _Evidence:
                           f"{100 * val.error_share:.2g} %")
             if not val.passed and np.isfinite(val.error_share):
                 reasons.append(f"the record's own validation fails: {val.reading}")
+            if np.isfinite(val.nonlinear_share):
+                checks.append(f"nonlinear part of the residual: {nonlinear_text(val)}")
+                if val.nonlinear_share > self.opt.error_share and \
+                        val.nonlinear_pvalue < NL_LEVEL:
+                    reasons.append(
+                        f"the residual follows the input nonlinearly "
+                        f"({100 * val.nonlinear_share:.2g} % of the output variance, above "
+                        f"{100 * self.opt.error_share:g} %; {100 * val.nonlinear_of_residual:.2g}"
+                        " % of the residual): the plant is nonlinear over this record's "
+                        "range (a saturation, a square law); the linear model is an "
+                        "approximation: excite less, or identify around one operating "
+                        "point")
         else:
             checks.append("no validation on the record")
             if self.unvalidated is not None:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, get_args
 
+from vvtlab._blas import one_blas_thread_for_this_process
 from vvtlab._validate import one_line
 from vvtlab.experiments import Progress
 from vvtlab.io import atomic_path, atomic_write_text
@@ -115,7 +116,10 @@ def _cores() -> int:
 def _local(job: JobOptions, seed: int, points: Sequence[Point],
            workers: int | None) -> Iterator[dict[str, Any]]:
     n = workers or _cores()
-    with ProcessPoolExecutor(max_workers=max(1, min(n, len(points)))) as pool:
+    # the workers are the sweep's own processes: one BLAS thread each for all their work
+    # (two workers of two BLAS threads on 2 cores: the 80-point map took 9.4 s, not 5.6)
+    with ProcessPoolExecutor(max_workers=max(1, min(n, len(points))),
+                             initializer=one_blas_thread_for_this_process) as pool:
         futures = [pool.submit(run_point, job, seed, p) for p in points]
         try:
             for fut in as_completed(futures):
