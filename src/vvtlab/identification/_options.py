@@ -370,7 +370,10 @@ class TrustOptions:
         of noise that is not independent of the input (1 °CA quantization reaches
         2.5 % on correct HIL models at 1000 rpm) would flag correct models.  A
         model error the error model cannot represent (a mode longer than its FIR)
-        is caught by the rival estimator instead (``trust`` reasons).
+        is caught by the rival estimator instead (``trust`` reasons).  The same bound
+        applies to the residual's nonlinear part (``RecordValidation.nonlinear_share``).
+        A one-step prediction (a model of an unstable plant) is judged by its
+        residual's independence of the input instead (see ``RecordValidation.passed``).
     band_width : float
         The band is "wide" when its half-width exceeds this fraction of ``|G|`` at
         the lowest band frequency (DC) or at the crossover.  0.5: ±50 % is ±6 dB,
