@@ -594,6 +594,9 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
         notes.extend(_unused(opts, st.estimate.method, refine is not None, choice is not None))
         verdict = ev.verdict(G, evid, band, rival)
         alarms = st.alarms + _model_alarms(G, choice, data_dc)
+        direct = ev.feedthrough_alarm(G) if st.estimate.method == "general" else None
+        if direct is not None:
+            alarms.append(direct)
         for msg in alarms + [n for n in notes if n.startswith("no continuous")]:
             warnings.warn(f"identify: {msg}", RuntimeWarning, stacklevel=2)
         for msg in verdict.reasons:
@@ -970,6 +973,38 @@ class _Evidence:
         self.predictor: NDArray[np.float64] | None = None
         #: why the record could not validate the model, when that is itself a finding
         self.unvalidated: str | None = None
+
+    def feedthrough_alarm(self, G: control.StateSpace) -> str | None:
+        """One line when an open-loop model's direct term ``D`` carries more than
+        ``TrustOptions.error_share`` of its output's variance (SISO, output at every tick).
+
+        A record taken in closed loop, analysed as open loop, fits ``D`` to the feedback:
+        the input reacts to the same sample's output, noise included.  Measured on a
+        second-order plant under ``u = r - 1.5 y``: with output noise 0.3 (1.0) ``D``
+        carried 8.9 % (76 %) of the model's output and ``|G|`` was 24 % (102 %) wrong;
+        the same fits with ``MarkovOptions(feedthrough=False)`` were within 2 %.  In open
+        loop the same plant's ``D`` carried at most 0.01 %; the DaISy robot arm (an
+        accelerometer under a torque, a real feedthrough) 1.3 %, the heat exchanger 4.3 %.
+        A plant that truly answers within the sample also raises it, so this is a
+        warning, not a reason in the verdict.
+        """
+        if (self.setup != "open-loop" or self.ticks is not None or G.ninputs != 1
+                or G.noutputs != 1 or not np.any(np.asarray(G.D) != 0)):
+            return None
+        from vvtlab.identification._pem import simulate
+
+        A, B, C, D = (np.asarray(M, dtype=float) for M in (G.A, G.B, G.C, G.D))
+        ym = simulate(A, B, C, D, self.Uc)
+        v = float(np.var(ym))
+        share = float(np.var(D[0, 0] * self.Uc[:, 0])) / v if v > 0 else 0.0
+        if not share > self.opt.error_share:
+            return None
+        return (f"the model's direct term D = {D[0, 0]:.4g} carries {100 * share:.2g} % of its "
+                "output's variance: right for a plant that answers within the sample, but "
+                "a record taken in closed loop (the input reacting to the same sample's "
+                "output) fits D to the feedback and biases the whole model; if this record "
+                "is closed loop, identify with setup='controller' or "
+                "MarkovOptions(feedthrough=False)")
 
     def _driven(self, G: control.StateSpace) -> NDArray[np.float64] | None:
         """The plant model driven by the Hermite square and cube of each input alone, at
