@@ -30,6 +30,16 @@ _BODE_TITLE = "Bode magnitude of the identified map"
 _FIT_TITLE = "time-domain fit of the {shown} (deviation from the mean; first 3 s shown)"
 
 
+def _labelled(cls: Any, label: str, **kw: Any) -> Any:
+    """A Panel widget ``cls`` with its ``label``: the ``label`` parameter where Panel has
+    it (1.9 deprecates ``name`` for it, and ``button_type`` for ``color``), ``name`` on
+    the older Panels ``vvtlab[app]`` allows (>= 1.5)."""
+    params = cls.param
+    kw["label" if "label" in params else "name"] = label
+    if "button_type" in kw and "color" in params:
+        kw["color"] = kw.pop("button_type")
+    return cls(**kw)
+
 def _fig(title: str, *, x_label: str, y_label: str, x_log: bool = False,
          y_log: bool = False, height: int = 260, window: bool = False) -> Any:
     from bokeh.models import Range1d
@@ -146,12 +156,12 @@ class WorkbenchUI:
             max_bytes=bench.max_upload_bytes, on_refused=self._on_refused,
             multiple=False, max_file_size=limit, chunk_size=4_000_000, layout="compact",
             css_classes=["vvt-upload"], width=420, previews=[])
-        self.upload_dt = pn.widgets.FloatInput(
-            name="dt (s) for files without a time column t", value=None, step=0.001,
-            width=200, css_classes=["vvt-dt"])
-        self.upload_tcol = pn.widgets.TextInput(
-            name="time column, if not t", placeholder="e.g. ts", width=150)
-        self.example_button = pn.widgets.Button(name="Load the virtual-bench example",
+        self.upload_dt = _labelled(
+            pn.widgets.FloatInput, "dt (s) for files without a time column t", value=None,
+            step=0.001, width=200, css_classes=["vvt-dt"])
+        self.upload_tcol = _labelled(
+            pn.widgets.TextInput, "time column, if not t", placeholder="e.g. ts", width=150)
+        self.example_button = _labelled(pn.widgets.Button, "Load the virtual-bench example",
                                                 button_type="primary",
                                                 css_classes=["vvt-example"])
         self.dropper.param.watch(self._on_upload, "value")
@@ -216,38 +226,38 @@ class WorkbenchUI:
 
     def _build_identify(self) -> None:
         pn = self.pn
-        self.input_sel = pn.widgets.Select(name="input (fast channel)", options=[], width=180)
-        self.input2_sel = pn.widgets.Select(name="second input r2 (general setup)",
+        self.input_sel = _labelled(pn.widgets.Select, "input (fast channel)", options=[], width=180)
+        self.input2_sel = _labelled(pn.widgets.Select, "second input r2 (general setup)",
                                             options=[""], value="", width=200)
-        self.output_sel = pn.widgets.Select(name="output", options=[], width=180)
-        self.setup_sel = pn.widgets.Select(name="setup", options=list(SETUPS),
+        self.output_sel = _labelled(pn.widgets.Select, "output", options=[], width=180)
+        self.setup_sel = _labelled(pn.widgets.Select, "setup", options=list(SETUPS),
                                            value="open-loop", width=160)
-        self.controller_in = pn.widgets.TextInput(name="controller in the loop",
+        self.controller_in = _labelled(pn.widgets.TextInput, "controller in the loop",
                                                   placeholder="P:0.5 or PI:0.2,0.1",
                                                   width=180)
-        self.prbs_in = pn.widgets.IntInput(name="PRBS order (0: unknown)", value=0,
+        self.prbs_in = _labelled(pn.widgets.IntInput, "PRBS order (0: unknown)", value=0,
                                            start=0, end=20, width=160)
-        self.method_sel = pn.widgets.Select(name="Markov estimator",
+        self.method_sel = _labelled(pn.widgets.Select, "Markov estimator",
                                             options=["auto", "prbs", "white", "general"],
                                             value="auto", width=140)
-        self.markov_slider = pn.widgets.IntSlider(name="Markov parameters q", start=4,
+        self.markov_slider = _labelled(pn.widgets.IntSlider, "Markov parameters q", start=4,
                                                   end=300, value=60, step=1,
                                                   css_classes=["vvt-markov"], width=360)
-        self.order_slider = pn.widgets.IntSlider(name="model order n", start=1, end=20,
+        self.order_slider = _labelled(pn.widgets.IntSlider, "model order n", start=1, end=20,
                                                  value=2, step=1,
                                                  css_classes=["vvt-order"], width=360)
         self.order_note = pn.pane.Markdown(
             "The order starts at the data's own choice (the largest singular-value gap, "
             "checked by the fit) at the first identification.", css_classes=["vvt-order-note"],
             sizing_mode="stretch_width")
-        self.identify_button = pn.widgets.Button(name="Identify", button_type="primary",
+        self.identify_button = _labelled(pn.widgets.Button, "Identify", button_type="primary",
                                                  css_classes=["vvt-identify"])
         self._build_identify_charts()
         self.model_info = pn.pane.Markdown("No model yet.", css_classes=["vvt-model"],
                                            sizing_mode="stretch_width")
-        self.save_name = pn.widgets.TextInput(name="model file name", value="model",
+        self.save_name = _labelled(pn.widgets.TextInput, "model file name", value="model",
                                               width=200, css_classes=["vvt-save-name"])
-        self.save_button = pn.widgets.Button(name="Save model", button_type="success",
+        self.save_button = _labelled(pn.widgets.Button, "Save model", button_type="success",
                                              disabled=True, css_classes=["vvt-save"])
         self.save_info = pn.pane.Markdown("", css_classes=["vvt-saved"])
         self.identify_button.on_click(self._on_identify)
@@ -297,30 +307,30 @@ class WorkbenchUI:
         pn = self.pn
         from bokeh.models import ColumnDataSource
 
-        self.design_kind = pn.widgets.RadioButtonGroup(name="controller",
+        self.design_kind = _labelled(pn.widgets.RadioButtonGroup, "controller",
                                                        options=["OCC", "PI"], value="OCC")
         # Ȳ is set from each identified model (vvtlab.design.suggest_ybar: 2x its Kalman
         # floor) until the user types one; 6 is the example's hand-tuned value.
-        self.ybar_in = pn.widgets.FloatInput(name="Ȳ (output variance bound)", value=6.0,
+        self.ybar_in = _labelled(pn.widgets.FloatInput, "Ȳ (output variance bound)", value=6.0,
                                              start=0.0, width=170, css_classes=["vvt-ybar"])
         self.ybar_note = pn.pane.Markdown("", css_classes=["vvt-ybar-note"],
                                           sizing_mode="stretch_width")
-        self.w_in = pn.widgets.FloatInput(name="W (disturbance)", value=1.0, width=130)
-        self.v_in = pn.widgets.FloatInput(name="V (measurement)", value=0.01, width=130)
-        self.r_in = pn.widgets.TextInput(name="R (control weight[s])", value="1,20",
+        self.w_in = _labelled(pn.widgets.FloatInput, "W (disturbance)", value=1.0, width=130)
+        self.v_in = _labelled(pn.widgets.FloatInput, "V (measurement)", value=0.01, width=130)
+        self.r_in = _labelled(pn.widgets.TextInput, "R (control weight[s])", value="1,20",
                                         width=130)
-        self.integrator_sel = pn.widgets.Select(name="integrator",
+        self.integrator_sel = _labelled(pn.widgets.Select, "integrator",
                                                 options=["none", "multi-input", "series"],
                                                 value="multi-input", width=140)
         kp, ki = PI_DEFAULTS["hil"]  # the example's bench; a record of another bench sets its own
-        self.kp_in = pn.widgets.FloatInput(name="PI kp", value=kp, width=120)
-        self.ki_in = pn.widgets.FloatInput(name="PI ki (1/s)", value=ki, width=120)
-        self.step_in = pn.widgets.FloatInput(name="step size (°CA)", value=10.0, width=130)
-        self.bench_sel = pn.widgets.Select(name="virtual bench", width=150,
+        self.kp_in = _labelled(pn.widgets.FloatInput, "PI kp", value=kp, width=120)
+        self.ki_in = _labelled(pn.widgets.FloatInput, "PI ki (1/s)", value=ki, width=120)
+        self.step_in = _labelled(pn.widgets.FloatInput, "step size (°CA)", value=10.0, width=130)
+        self.bench_sel = _labelled(pn.widgets.Select, "virtual bench", width=150,
                                            options=["", *_backend.bench_names()], value="")
-        self.rpm_in = pn.widgets.FloatInput(name="engine speed (rpm)", value=1500.0,
+        self.rpm_in = _labelled(pn.widgets.FloatInput, "engine speed (rpm)", value=1500.0,
                                             start=100.0, width=140)
-        self.design_button = pn.widgets.Button(name="Design and simulate",
+        self.design_button = _labelled(pn.widgets.Button, "Design and simulate",
                                                button_type="primary", disabled=True,
                                                css_classes=["vvt-design"])
         self.design_info = pn.pane.Markdown("Identify a model first.",
@@ -337,11 +347,11 @@ class WorkbenchUI:
         self.step_fig.line("t", "bench", source=self.step_src, color=_COLORS[1],
                            line_width=2, legend_label="virtual bench")
         self.step_fig.legend.location = "bottom_right"
-        self.export_fmt = pn.widgets.Select(name="export as", options=["JSON", "C"],
+        self.export_fmt = _labelled(pn.widgets.Select, "export as", options=["JSON", "C"],
                                             value="JSON", width=100)
-        self.export_name = pn.widgets.TextInput(name="controller file name",
+        self.export_name = _labelled(pn.widgets.TextInput, "controller file name",
                                                 value="controller", width=180)
-        self.export_button = pn.widgets.Button(name="Export controller", disabled=True,
+        self.export_button = _labelled(pn.widgets.Button, "Export controller", disabled=True,
                                                button_type="success",
                                                css_classes=["vvt-export"])
         self.export_info = pn.pane.Markdown("", css_classes=["vvt-exported"])
