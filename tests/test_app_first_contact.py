@@ -316,7 +316,13 @@ def test_two_workers_serve_pages_and_end_with_their_parent(tmp_path):
     workers: list[int] = []
     try:
         bench._wait_port(port, proc, timeout=120.0)
+        # the port listens once the parent binds it, before it forks the workers: wait for
+        # both to exist (a loaded machine once saw one at the first look)
+        end = time.monotonic() + 60.0
         workers = _children(proc.pid)
+        while len(workers) < 2 and time.monotonic() < end and proc.poll() is None:
+            time.sleep(0.1)
+            workers = _children(proc.pid)
         assert len(workers) == 2, workers
         # page loads work whichever worker takes the HTML and the websocket
         _, times = asyncio.run(bench._parallel(port, 6))
