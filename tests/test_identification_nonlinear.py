@@ -150,3 +150,44 @@ def test_the_heat_exchanger_record_shows_its_nonlinear_part() -> None:
         assert v is not None
         assert v.nonlinear_pvalue < 1e-6 and v.nonlinear_of_residual > 0.4
         assert 0.01 < v.nonlinear_share < 0.05
+
+
+def test_the_projection_equals_two_nested_least_squares() -> None:
+    """``nonlinear_test`` projects the added terms off one QR of the base; the reference is
+    the textbook form, two dense least squares (base, base + terms) and the F statistic
+    from their residual energies, written out here independently.  Full-rank terms: the
+    share and the residual fraction agree to 1e-9 relative, the p-values to 1e-6."""
+    import scipy.stats
+
+    from vvtlab.identification._evidence import NL_FIR, hermite_terms, nonlinear_test
+
+    rng = np.random.default_rng(47)
+    for K, a in ((600, 0.3), (2400, 0.05)):
+        u = rng.standard_normal((K, 1))
+        m = np.convolve(u[:, 0], 0.8 ** np.arange(20))[:K]
+        e = a * (m ** 2 - np.mean(m ** 2)) + 0.1 * rng.standard_normal(K)
+        drv = np.column_stack([np.convolve(h, 0.8 ** np.arange(20))[:K]
+                               for h in hermite_terms(u[:, 0])])
+        total = float(np.sum((m - m.mean()) ** 2))
+        got = nonlinear_test(e, m, drv, total, inputs=u)
+
+        def lag(b: np.ndarray, L: int = 3) -> list[np.ndarray]:
+            return [np.r_[np.zeros(k), b[:b.size - k]] for k in range(L)]
+
+        mc = m - m.mean()
+        h2, h3 = hermite_terms(mc)
+        base = [np.ones(K), *lag(mc / np.std(mc)),
+                *lag(u[:, 0] - u[:, 0].mean(), min(NL_FIR, K // 20))]
+        extra = lag(h2) + lag(h3)
+        for j in range(2):
+            c = drv[:, j] - drv[:, j].mean()
+            extra += lag(c / np.std(c))
+        Bm, Fm = np.column_stack(base), np.column_stack(base + extra)
+        rb = e - Bm @ np.linalg.lstsq(Bm, e, rcond=None)[0]
+        rf = e - Fm @ np.linalg.lstsq(Fm, e, rcond=None)[0]
+        sb, sf, q = rb @ rb, rf @ rf, len(extra)
+        stat = ((sb - sf) / q) / (sf / (K - Fm.shape[1]))
+        want = ((sb - sf - q / K * sb) / total, scipy.stats.f.sf(stat, q, K - Fm.shape[1]),
+                (sb - sf) / sb)
+        np.testing.assert_allclose([got[0], got[2]], [want[0], want[2]], rtol=1e-9)
+        np.testing.assert_allclose(got[1], want[1], rtol=1e-6, atol=1e-300)

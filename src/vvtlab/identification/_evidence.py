@@ -327,12 +327,30 @@ def nonlinear_test(e: F, model_out: F, driven: F | None, total: float,
             s = float(np.std(col))
             if s > 0:
                 extra += _lags(col / s)
-    B, Fm = np.column_stack(base), np.column_stack(base + extra)
-    rb = e - B @ np.linalg.lstsq(B, e, rcond=None)[0]
-    rf = e - Fm @ np.linalg.lstsq(Fm, e, rcond=None)[0]
-    sb, sf = float(rb @ rb), float(rf @ rf)
-    q, dof = len(extra), K - Fm.shape[1]
-    if sb <= 0 or dof <= 0 or total <= 0:
+    B, X = np.column_stack(base), np.column_stack(extra)
+    # the added terms' share by projection: one QR of the base, the added terms and the
+    # residual projected off it, then a small least squares (two dense SVD solves of the
+    # whole regressor cost 5x more on the exchanger's 2400 samples); a rank-deficient
+    # base (a periodic input shorter than the FIR) is projected by least squares
+    Q, R = np.linalg.qr(B)
+    d = np.abs(np.diag(R))
+    if d.size and d.min() > 1e-10 * d.max():
+        rb, Xr = e - Q @ (Q.T @ e), X - Q @ (Q.T @ X)
+        nb = B.shape[1]
+    else:
+        sol, _, nb, _ = np.linalg.lstsq(B, np.column_stack([e, X]), rcond=None)
+        both = np.column_stack([e, X]) - B @ sol
+        rb, Xr = both[:, 0], both[:, 1:]
+    live = np.linalg.norm(Xr, axis=0) > 1e-8 * np.maximum(np.linalg.norm(X, axis=0), 1e-300)
+    Xr = Xr[:, live]  # a term the base already holds (He3 of a binary input is linear)
+    sb = float(rb @ rb)
+    if not Xr.shape[1]:
+        return (0.0, 1.0, 0.0) if sb > 0 and total > 0 else (float("nan"),) * 3
+    coef, _, q, _ = np.linalg.lstsq(Xr, rb, rcond=None)
+    rf = rb - Xr @ coef
+    sf = float(rf @ rf)
+    dof = K - int(nb) - int(q)
+    if sb <= 0 or dof <= 0 or total <= 0 or q == 0:
         return float("nan"), float("nan"), float("nan")
     gain = max(sb - sf, 0.0)
     stat = (gain / q) / max(sf / dof, 1e-300)
