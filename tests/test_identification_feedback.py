@@ -10,14 +10,13 @@ Seeds 11-12 here; the warning's docstring reports seed 7.
 
 from __future__ import annotations
 
-import sys
 import warnings
-from pathlib import Path
 
 import control
 import numpy as np
 import pytest
 
+from _daisy import identification_part
 from vvtlab.identification import MarkovOptions, identify
 
 A = np.array([1.0, -1.2, 0.5])
@@ -78,18 +77,8 @@ def test_an_open_loop_record_of_a_strictly_proper_plant_is_not_warned_of(noise: 
 def test_the_daisy_robot_arm_is_not_warned_of() -> None:
     """An accelerometer under a torque: a real, small feedthrough (1.3 % of the output at
     order 2), below the 5 % bound."""
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-    try:
-        from identification_general import load_daisy
-    finally:
-        sys.path.pop(0)
-    data = load_daisy("robot-arm")
-    if data is None:
-        pytest.skip("../shared/data/daisy/robot-arm.csv not found")
-    u, y = data
-    ni = int(0.6 * len(u))
+    u, y = identification_part("robot-arm")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        identify(u[:ni] - u[:ni].mean(), y[:ni] - y[:ni].mean(), dt=1.0, q=40, order=2,
-                 method="general")
+        identify(u, y, dt=1.0, q=40, order=2, method="general")
     assert not [w for w in caught if "direct term" in str(w.message)]

@@ -13,13 +13,13 @@ from __future__ import annotations
 import functools
 import warnings
 from pathlib import Path
-from typing import Any
 
 import control
 import numpy as np
 import pytest
 import scipy.signal as sig
 
+from _daisy import daisy, reference
 from vvtlab.identification import GeneralOptions, compare, fit_percent, identify
 
 REPO = Path(__file__).resolve().parents[1]
@@ -165,28 +165,9 @@ def test_overparametrized_model_of_a_record_started_mid_operation_holds_from_res
 
 
 # ---------------------------------------------------------------- DaISy records
-def _reference_tools() -> Any:
-    """benchmarks/identification_general.py, loaded by path: the one home of the DaISy
-    loader and the plain least-squares ARX reference the benchmark prints."""
-    import importlib.util
-
-    path = REPO / "benchmarks" / "identification_general.py"
-    spec = importlib.util.spec_from_file_location("vvtlab_bench_general", path)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-_REF = _reference_tools()
+_REF = reference()
 arx = _REF.arx
-
-
-def _daisy(name: str) -> tuple[np.ndarray, np.ndarray]:
-    data = _REF.load_daisy(name)
-    if data is None:
-        pytest.skip(f"DaISy {name}.csv not found in <repo>/../shared/data/daisy/")
-    return data
+_daisy = daisy
 
 
 @functools.cache

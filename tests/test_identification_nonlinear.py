@@ -14,15 +14,14 @@ were seed 5, one second-order plant): seeds 41-44 and random fourth-order plants
 
 from __future__ import annotations
 
-import sys
 import warnings
-from pathlib import Path
 
 import control
 import numpy as np
 import pytest
 import scipy.signal as sig
 
+from _daisy import identification_part
 from vvtlab.identification import identify
 
 G2 = control.ss(control.tf([0.0, 0.2, 0.1], [1.0, -1.2, 0.5], 1.0))  # poles 0.6 +- 0.37j
@@ -122,26 +121,12 @@ def test_a_static_input_nonlinearity_on_a_binary_input_is_invisible() -> None:
     assert v is not None and v.nonlinear_share < 1e-3
 
 
-def _daisy(name: str) -> tuple[np.ndarray, np.ndarray]:
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-    try:
-        from identification_general import load_daisy
-    finally:
-        sys.path.pop(0)
-    data = load_daisy(name)
-    if data is None:
-        pytest.skip(f"../shared/data/daisy/{name}.csv not found")
-    u, y = data
-    ni = int(0.6 * len(u))
-    return u[:ni] - u[:ni].mean(), y[:ni] - y[:ni].mean()
-
-
 def test_the_heat_exchanger_record_shows_its_nonlinear_part() -> None:
     """DaISy 97-002 (a steam heat exchanger; its DaISy reference is a nonlinear
     identification study, Bittanti and Piroddi 1997): at orders 2-8 about 60 % of the
     linear model's residual follows the input nonlinearly (2.5 % of the output
     variance, under the bound: reported, not a reason)."""
-    u, y = _daisy("exchanger")
+    u, y = identification_part("exchanger")
     for order in (2, 8):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import vvtlab
+from _daisy import daisy as _daisy
 from vvtlab.identification import OrderSelection, PrbsOptions, identify
 from vvtlab.identification._order import (
     DC_SETTLED,
@@ -22,15 +23,6 @@ from vvtlab.identification._order import (
 )
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def _daisy(name: str) -> tuple[np.ndarray, np.ndarray]:
-    for shared in (REPO.parent / "shared", REPO / "shared"):
-        f = shared / "data" / "daisy" / f"{name}.csv"
-        if f.is_file():
-            d = np.loadtxt(f, delimiter=",", skiprows=1)
-            return (d[:, 1], d[:, 2]) if name == "exchanger" else (d[:, 0], d[:, 1])
-    pytest.skip(f"DaISy {name}.csv not found in <repo>/../shared/data/daisy/")
 
 
 # ------------------------------------------------------------- DC credibility

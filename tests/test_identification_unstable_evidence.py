@@ -20,6 +20,7 @@ import warnings
 import numpy as np
 import pytest
 
+from _daisy import identification_part
 from vvtlab.identification import TrustOptions, identify
 from vvtlab.identification._evidence import record_validation
 
@@ -139,20 +140,8 @@ def test_an_unstable_model_without_a_stable_predictor_is_not_validated() -> None
 def test_the_ball_and_beam_record_is_judged_on_prediction() -> None:
     """DaISy ball-and-beam (unstable; ../shared/data/daisy): at order 4 the validation
     fit was -15 116 535 % (a diverging simulation); now a one-step prediction fit."""
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
-    try:
-        from identification_general import load_daisy
-    finally:
-        sys.path.pop(0)
-    data = load_daisy("ball-and-beam")
-    if data is None:
-        pytest.skip("../shared/data/daisy/ball-and-beam.csv not found")
-    u, y = data
-    ni = int(0.6 * len(u))
-    res = _identify(u[:ni] - u[:ni].mean(), y[:ni] - y[:ni].mean(), 4)
+    u, y = identification_part("ball-and-beam")
+    res = _identify(u, y, 4)
     assert res.validation is not None and "one-step prediction" in res.validation.kind
     assert res.validation.fit > 90.0
     assert res.band is not None and "one-step prediction-error fit" in res.band.source

@@ -287,10 +287,8 @@ def _refine_simulation(starts: list[tuple[str, F, F, F, F]], U: F, Y: F,
 def _predict(fit: _pem._Fit, U: F, Y: F) -> F:
     """One-step prediction of the innovation-form fit from its own initial state."""
     assert fit.K is not None
-    K = fit.K
-    Ab, Bb = fit.A - K @ fit.C, np.hstack([fit.B - K @ fit.D, K])
-    Db = np.hstack([fit.D, np.zeros((fit.C.shape[0], K.shape[1]))])
-    return _pem.simulate(Ab, Bb, fit.C, Db, np.hstack([U, Y]), fit.x0) + fit.offset
+    return _pem.simulate(*_pem.predictor(fit.A, fit.B, fit.C, fit.D, fit.K),
+                         np.hstack([U, Y]), fit.x0) + fit.offset
 
 
 def _refine_prediction(starts: list[tuple[str, F, F, F, F]], U: F, Y: F,

@@ -65,7 +65,7 @@ from vvtlab.identification._order import (
     fold_fits,
     simulated_fit,
 )
-from vvtlab.identification._pem import UNIT_CIRCLE_MARGIN, not_asymptotically_stable
+from vvtlab.identification._pem import UNIT_CIRCLE_MARGIN, not_asymptotically_stable, predictor
 from vvtlab.identification._sources import is_record_like, record_channels
 from vvtlab.identification._stages import (
     METHODS,
@@ -573,8 +573,8 @@ def identify(data: ArrayLike | Record | Any, y: ArrayLike | None = None, *,
         G = ol.model
         notes.extend(rz.notes)
         ev = _Evidence(U, Y, ticks, st, setup, route, controller, controller_discretization, d,
-                       est_len=gopt.fir_for(q), options=topt, prbs_order=prbs_order)
-        ev.predictor = rz.gain  # an innovation-form model: judged on one-step prediction
+                       est_len=gopt.fir_for(q), options=topt, prbs_order=prbs_order,
+                       predictor=rz.gain)
         G, evid, rival, more = ev.choose(G, rz.closed_loop, gopt.event_estimator, gen_opt)
         notes.extend(more)
         kept_fir = rival is None or rival[0] == "output-error"
@@ -826,9 +826,7 @@ class _HoldOut:
         if rz.gain is not None:  # unstable plant: its one-step predictor, from [u, y]
             K = rz.gain
             A, B, C, D = (np.asarray(X, dtype=float) for X in (M.A, M.B, M.C, M.D))
-            pred = control.StateSpace(A - K @ C, np.hstack([B - K @ D, K]), C,
-                                      np.hstack([D, np.zeros((C.shape[0], K.shape[1]))]),
-                                      M.dt)
+            pred = control.StateSpace(*predictor(A, B, C, D, K), M.dt)
             Yc = self.Y - self.Y[:self.n_fit].mean(axis=0)
             ym = simulate_lti(pred, np.hstack([self.Uc, Yc]))[self.n_fit:]
         else:
@@ -957,7 +955,8 @@ class _Evidence:
     def __init__(self, U: NDArray[np.float64], Y: NDArray[np.float64],
                  ticks: NDArray[np.int64] | None, st: _MarkovStage, setup: str, route: str,
                  controller: object, how: Literal["tustin", "zoh"], dt: float, *,
-                 est_len: int, options: TrustOptions, prbs_order: int | None) -> None:
+                 est_len: int, options: TrustOptions, prbs_order: int | None,
+                 predictor: NDArray[np.float64] | None = None) -> None:
         self.U, self.Y, self.ticks, self.st = U, Y, ticks, st
         self.setup, self.route, self.dt, self.opt = setup, route, dt, options
         self.Kd = None
@@ -970,7 +969,7 @@ class _Evidence:
         self.tk = np.arange(U.shape[0]) if ticks is None else ticks
         #: the one-step predictor gain of the model being judged (a prediction-error fit of
         #: an unstable plant, open loop, output at every tick), or None
-        self.predictor: NDArray[np.float64] | None = None
+        self.predictor = predictor
         #: why the record could not validate the model, when that is itself a finding
         self.unvalidated: str | None = None
 
@@ -1033,14 +1032,11 @@ class _Evidence:
         from vvtlab.identification._pem import simulate, spectral_radius
 
         A, B, C, D = (np.asarray(M, dtype=float) for M in (G.A, G.B, G.C, G.D))
-        Ap = A - K @ C
+        P = predictor(A, B, C, D, K)
         if (not not_asymptotically_stable(spectral_radius(A))
-                or not_asymptotically_stable(spectral_radius(Ap))):
+                or not_asymptotically_stable(spectral_radius(P[0]))):
             return None
-        Yc = self.Y - self.Y.mean(axis=0)
-        pred = simulate(Ap, np.hstack([B - K @ D, K]), C,
-                        np.hstack([D, np.zeros((C.shape[0], K.shape[1]))]),
-                        np.hstack([self.Uc, Yc]))
+        pred = simulate(*P, np.hstack([self.Uc, self.Y - self.Y.mean(axis=0)]))
         return pred, ("one-step prediction of the innovation-form model (its predictor "
                       "A - K C from rest, on the input and the measured output): the plant "
                       "model is unstable, so a free-run simulation would diverge")

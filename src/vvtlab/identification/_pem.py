@@ -135,6 +135,14 @@ def not_asymptotically_stable(rho: float) -> bool:
     return bool(rho >= 1.0 - UNIT_CIRCLE_MARGIN)
 
 
+def predictor(A: F, B: F, C: F, D: F, K: F) -> tuple[F, F, F, F]:
+    """The innovation-form one-step predictor of ``(A, B, C, D)`` with gain ``K``, as a
+    system driven by ``[u, y]``: ``x+ = (A - K C) x + (B - K D) u + K y``,
+    ``yhat = C x + D u``; returns ``(A - K C, [B - K D, K], C, [D, 0])``."""
+    return (A - K @ C, np.hstack([B - K @ D, K]), C,
+            np.hstack([D, np.zeros((C.shape[0], K.shape[1]))]))
+
+
 def simulate(A: F, B: F, C: F, D: F, U: F, x0: F | None = None) -> F:
     """Plain state recursion ``x(k+1) = A x + B u``, ``y = C x + D u`` (exact)."""
     N = U.shape[0]

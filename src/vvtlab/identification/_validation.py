@@ -15,7 +15,7 @@ from vvtlab._validate import check_bool, check_choice, check_integer
 from vvtlab.identification._closedloop import controller_statespace
 from vvtlab.identification._data import as_2d, check_dt, event_ticks
 from vvtlab.identification._lti import fit_percent
-from vvtlab.identification._pem import simulate
+from vvtlab.identification._pem import predictor, simulate
 from vvtlab.io import Summary, format_values
 
 __all__ = ["Comparison", "ResidualAnalysis", "compare", "resid"]
@@ -300,10 +300,7 @@ def _outputs(model: object, u: ArrayLike, y: ArrayLike, dt: float,
         raise ValueError("kalman_gain is required for horizon=1 (e.g. "
                          "Identification.predictor_gain)")
     K = np.asarray(kalman_gain, dtype=float).reshape(A.shape[0], C.shape[0])
-    # innovation-form predictor: x+ = (A - K C) x + (B - K D) u + K y, yhat = C x + D u
-    Ab, Bb = A - K @ C, np.hstack([B - K @ D, K])
-    Db = np.hstack([D, np.zeros((C.shape[0], C.shape[0]))])
-    return simulate(Ab, Bb, C, Db, np.hstack([U, Y])), Y, ticks, U, times
+    return simulate(*predictor(A, B, C, D, K), np.hstack([U, Y])), Y, ticks, U, times
 
 
 def compare(model: object, u: ArrayLike, y: ArrayLike, *, dt: float,
